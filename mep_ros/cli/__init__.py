@@ -1,0 +1,50 @@
+"""The ``mep`` command line: one sub-command module per topic.
+
+Each module in :data:`COMMANDS` has ``register(subparsers)``, which adds its sub-command
+and sets ``func`` on the parser to a callable ``(args) -> int``. ``MepError`` becomes a
+one-line message on stderr and exit code 1 (2 for usage errors, from argparse).
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+from typing import Sequence
+
+from ..core.errors import MepError
+
+#: Sub-command modules, in the order ``mep --help`` lists them.
+COMMANDS = ["worlds"]
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The ``mep`` argument parser with every sub-command registered."""
+    parser = argparse.ArgumentParser(
+        prog="mep",
+        description="Markov Encapsulation Process: worlds, learning, experiments and the ROS 2 system.",
+        epilog="Run 'mep <command> --help' for the options of a command.",
+    )
+    sub = parser.add_subparsers(dest="command", metavar="<command>")
+    sub.required = True
+    for name in COMMANDS:
+        importlib.import_module(f"{__name__}.{name}").register(sub)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``mep`` console script."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args) or 0)
+    except MepError as e:
+        print(f"mep {args.command}: error: {e}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print(f"mep {args.command}: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,142 @@
+"""``mep worlds ...``: list, show, check, stats, plan and generate worlds."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+from ..core.errors import ConfigError
+from ..core.generator import random_world_dict
+from ..core.oracle import shortest_plan
+from ..core.stats import structure_stats
+from ..core.world_file import builtin_worlds, dump_world, load_world, world_from_dict
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add ``mep worlds`` and its sub-commands."""
+    p = sub.add_parser("worlds", help="inspect, validate and generate world files",
+                       description="Inspect, validate and generate world files (YAML).")
+    ws = p.add_subparsers(dest="worlds_command", metavar="<action>")
+    ws.required = True
+
+    q = ws.add_parser("list", help="list the built-in worlds")
+    q.set_defaults(func=cmd_list)
+
+    q = ws.add_parser("show", help="print a world: features, actions, conditions, goal")
+    q.add_argument("world", help="built-in world name or path to a world file")
+    q.add_argument("--yaml", action="store_true", help="print the normalised world file instead")
+    q.set_defaults(func=cmd_show)
+
+    q = ws.add_parser("check", help="validate a world file (exit 1 with the error)")
+    q.add_argument("file", help="path to a world file (or a built-in name)")
+    q.set_defaults(func=cmd_check)
+
+    q = ws.add_parser("stats", help="structure statistics (seed paper Table 1)")
+    q.add_argument("world", help="built-in world name or path to a world file")
+    q.add_argument("--json", action="store_true", help="print one JSON object")
+    q.set_defaults(func=cmd_stats)
+
+    q = ws.add_parser("plan", help="the oracle's shortest plan (knows the hidden conditions)")
+    q.add_argument("world", help="built-in world name or path to a world file")
+    q.add_argument("--goal", help="goal as feature=value[,feature=value] (default: the world's test goal)")
+    q.add_argument("--json", action="store_true", help="print one JSON object")
+    q.set_defaults(func=cmd_plan)
+
+    q = ws.add_parser("generate", help="write a seeded random world (the Random world's procedure)")
+    q.add_argument("--nodes", type=int, required=True, help="number of features/actions")
+    q.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    q.add_argument("--lam", type=float, default=2.0, help="Poisson rate of parents per node (default 2)")
+    q.add_argument("--out", help="write to this file instead of stdout")
+    q.set_defaults(func=cmd_generate)
+
+
+def parse_goal(text: str) -> dict[str, int]:
+    """Parse ``a=1,b=0`` into a goal mapping (clear errors on anything else)."""
+    goal: dict[str, int] = {}
+    for part in (p.strip() for p in text.split(",")):
+        if not part:
+            continue
+        name, sep, value = part.partition("=")
+        name, value = name.strip(), value.strip()
+        if not sep or not name or value not in ("0", "1"):
+            raise ConfigError(f"goal {text!r}: expected feature=0|1[,feature=0|1], bad part {part!r}")
+        goal[name] = int(value)
+    if not goal:
+        raise ConfigError(f"goal {text!r} is empty; expected feature=0|1[,feature=0|1]")
+    return goal
+
+
+def cmd_list(args: argparse.Namespace) -> int:
+    for name, path in sorted(builtin_worlds().items()):
+        w = load_world(path)
+        goal = ",".join(f"{f}={v}" for f, v in w.goal)
+        print(f"{name:<12} {w.n_features:>4} features  episode {w.episode_length:>4}  goal {goal:<24} {path}")
+    return 0
+
+
+def cmd_show(args: argparse.Namespace) -> int:
+    w = load_world(args.world)
+    if args.yaml:
+        sys.stdout.write(dump_world(w))
+        return 0
+    print(f"world {w.name} ({w.source})")
+    if w.description:
+        print(f"  {w.description}")
+    print(f"  features ({w.n_features}): {', '.join(w.features)}")
+    print(f"  initial state: {w.describe_state(w.initial_state)}")
+    print(f"  noise: {w.noise.model} p={w.noise.p}   episode length: {w.episode_length}")
+    print(f"  goal: {', '.join(f'{f}={v}' for f, v in w.goal)}")
+    if w.curriculum:
+        print("  curriculum: " + " -> ".join(",".join(f"{f}={v}" for f, v in g) for g in w.curriculum))
+    print(f"  actions ({w.n_actions}):")
+    width = max(len(a.name) for a in w.actions)
+    for a in w.actions:
+        print(f"    {a.name:<{width}}  effect: {a.effect}   condition (hidden): {a.condition}")
+    return 0
+
+
+def cmd_check(args: argparse.Namespace) -> int:
+    w = load_world(args.file)
+    print(f"{w.source}: ok: world {w.name!r}, {w.n_features} features, {w.n_actions} actions")
+    return 0
+
+
+def cmd_stats(args: argparse.Namespace) -> int:
+    s = structure_stats(load_world(args.world))
+    if args.json:
+        d = s.to_dict()
+        print(json.dumps({k: d[k] for k in ("name", "nodes", "actions", "edges_per_node_mean",
+                                           "edges_per_node_std", "state_space")}))
+        return 0
+    print(f"{s.name}: {s.nodes} nodes, {s.actions} actions, edges per node "
+          f"{s.edges_per_node_mean:.2f} ± {s.edges_per_node_std:.2f}, state space {float(s.state_space):.3g}")
+    return 0
+
+
+def cmd_plan(args: argparse.Namespace) -> int:
+    w = load_world(args.world)
+    goal = parse_goal(args.goal) if args.goal else dict(w.goal)
+    for f in goal:
+        w.feature_id(f)
+    plan = shortest_plan(w, w.initial_state, goal)
+    names = [w.actions[a].name for a in plan]
+    if args.json:
+        print(json.dumps({"world": w.name, "goal": goal, "length": len(plan), "actions": names}))
+        return 0
+    print(f"{w.name}: shortest plan to {', '.join(f'{f}={v}' for f, v in goal.items())}: {len(plan)} actions")
+    for i, n in enumerate(names, 1):
+        print(f"  {i:>3}. {n}")
+    return 0
+
+
+def cmd_generate(args: argparse.Namespace) -> int:
+    d = random_world_dict(args.nodes, args.seed, args.lam)
+    text = dump_world(world_from_dict(d, "<generated>"))
+    if args.out:
+        with open(args.out, "w", encoding="utf-8") as f:
+            f.write(text)
+        print(f"wrote {args.out}: world {d['name']!r}, {args.nodes} nodes", file=sys.stderr)
+    else:
+        sys.stdout.write(text)
+    return 0

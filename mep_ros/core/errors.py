@@ -1,0 +1,59 @@
+"""The one exception tree of mep_ros.
+
+Every error the package raises on purpose is a :class:`MepError`. Callers that
+want to turn failures into a message (the CLI, the ROS nodes) catch ``MepError``
+and show ``str(err)``; anything else is a bug.
+"""
+
+from __future__ import annotations
+
+
+class MepError(Exception):
+    """Base class of every error mep_ros raises deliberately."""
+
+
+class WorldFileError(MepError):
+    """A world file is malformed: bad YAML, a missing field, an unknown name, a bad value."""
+
+
+class ConditionSyntaxError(WorldFileError):
+    """A condition or effect expression does not parse."""
+
+
+class UnknownNameError(MepError, KeyError):
+    """A world, feature, action, skill or method name that does not exist."""
+
+    def __str__(self) -> str:  # KeyError would quote the message
+        return str(self.args[0]) if self.args else ""
+
+
+class ConfigError(MepError, ValueError):
+    """A configuration value is out of range or of the wrong type."""
+
+
+class PlanningError(MepError):
+    """A planner could not produce a plan (unreachable goal, exhausted budget)."""
+
+
+class LibraryError(MepError):
+    """A skill library file is unreadable, of another version, or made for another world."""
+
+
+class MessageError(MepError, ValueError):
+    """A mep_msgs_py payload does not decode or does not validate."""
+
+
+class BagError(MepError):
+    """A bag directory or MCAP file is missing, unreadable or truncated beyond recovery."""
+
+
+class BusyError(MepError):
+    """A request arrived while the component was busy with another one."""
+
+
+class CancelledError(MepError):
+    """A running execution was cancelled on request."""
+
+
+class CommunicationError(MepError):
+    """A ROS peer did not answer in time or went away."""

@@ -1,0 +1,98 @@
+"""One interface for every method of the experiment table, and the registry that names them.
+
+A :class:`Planner` gets a fresh copy of a world and a seed, does whatever learning it needs
+(MEP and Q-learning train; MCTS and RRT plan through the world as a simulator), then runs one
+evaluation episode from the world's initial state within ``episode_length`` primitive steps
+on the real (noisy) environment, and returns a :class:`RunResult`.
+"""
+
+from __future__ import annotations
+
+import enum
+from dataclasses import asdict, dataclass, field
+from typing import Any, Callable, Protocol
+
+from .errors import UnknownNameError
+from .world import World
+
+
+class Status(str, enum.Enum):
+    """How a run ended."""
+
+    SUCCESS = "success"  # goal reached within the episode budget
+    FAILURE = "failure"  # budget spent without reaching the goal
+    GAVE_UP = "gave_up"  # the method stopped early (no plan, unreachable by its model)
+    ERROR = "error"  # the method raised; message in ``RunResult.message``
+
+
+@dataclass
+class RunResult:
+    """The outcome of one run (training if any, then one evaluation episode)."""
+
+    method: str
+    world: str
+    seed: int
+    status: Status
+    steps: int  # primitive actions executed in the evaluation episode
+    trajectory: list[str] = field(default_factory=list)  # action names of the evaluation episode
+    train_steps: int = 0  # primitive steps (or episodes x length) spent learning
+    train_seconds: float = 0.0
+    plan_seconds: float = 0.0  # wall time of the evaluation episode, planning included
+    message: str = ""
+    extra: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def success(self) -> bool:
+        return self.status is Status.SUCCESS
+
+    def to_dict(self) -> dict[str, Any]:
+        d = asdict(self)
+        d["status"] = self.status.value
+        return d
+
+
+class Planner(Protocol):
+    """A method of the table: ``run(world, seed) -> RunResult``."""
+
+    name: str
+
+    def run(self, world: World, seed: int) -> RunResult:
+        ...
+
+
+#: method id -> factory of a configured planner
+REGISTRY: dict[str, Callable[[], Planner]] = {}
+
+
+def register(name: str) -> Callable[[Callable[[], Planner]], Callable[[], Planner]]:
+    """Decorator: register a planner factory under ``name``."""
+    def deco(factory: Callable[[], Planner]) -> Callable[[], Planner]:
+        REGISTRY[name] = factory
+        return factory
+    return deco
+
+
+def get_planner(name: str) -> Planner:
+    """A new planner for method id ``name`` (imports the modules that register methods)."""
+    _load_all()
+    try:
+        return REGISTRY[name]()
+    except KeyError:
+        raise UnknownNameError(f"unknown method {name!r}; methods: {', '.join(sorted(REGISTRY))}") from None
+
+
+def method_names() -> list[str]:
+    """Every registered method id."""
+    _load_all()
+    return sorted(REGISTRY)
+
+
+def _load_all() -> None:
+    import importlib
+
+    for mod in PLANNER_MODULES:
+        importlib.import_module(mod)
+
+
+#: Modules whose import registers methods (baselines, oracle, MEP variants).
+PLANNER_MODULES: list[str] = []

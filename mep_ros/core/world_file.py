@@ -1,0 +1,363 @@
+"""Loading, validating and finding world files (YAML, schema version 1).
+
+A world file::
+
+    version: 1                      # schema version (optional, default 1)
+    name: mining                    # a ROS-name-safe token
+    description: Crafting world ... # optional
+    dag: true                       # optional: refuse cyclic condition graphs
+    features: [wood, stone, ...]    # binary features, unique names
+    initial_state: {}               # optional mapping feature: 0|1 (others are 0)
+    actions:
+      - name: make_stick
+        effects: {stick: 1, wood: 0}   # feature: 0 | 1 | toggle  (first one is the acting feature)
+        condition: wood == 1           # hidden; string expression, list (all-of) or {all|any: [...]}
+        primary: stick                 # optional: the acting feature (default: first effect)
+    noise: {model: single_flip, p: 0.05}   # single_flip | independent_flip | none
+    episode_length: 40
+    goal: {necklace: 1}
+    curriculum: [{stick: 1}, {necklace: 1}]  # optional
+
+Only ``yaml.safe_load`` is used. Every problem raises :class:`WorldFileError` naming the file,
+the entry and the field.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import sys
+from pathlib import Path
+from typing import Any, Mapping
+
+import yaml
+
+from .conditions import AllOf, compile_dnf, features_of, parse_condition, required_features
+from .errors import ConditionSyntaxError, ConfigError, MepError, UnknownNameError, WorldFileError
+from .world import Action, Effect, Noise, World
+
+SCHEMA_VERSION = 1
+_NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
+_TOP_KEYS = {
+    "version", "name", "description", "dag", "features", "initial_state", "actions",
+    "noise", "episode_length", "goal", "curriculum",
+}
+_ACTION_KEYS = {"name", "effects", "condition", "primary", "description"}
+#: Largest world file read, in bytes (a guard against accidental huge inputs).
+MAX_FILE_BYTES = 8 * 1024 * 1024
+
+
+def _err(where: str, msg: str) -> WorldFileError:
+    return WorldFileError(f"{where}: {msg}")
+
+
+def _name(value: Any, where: str) -> str:
+    if not isinstance(value, str) or not _NAME.match(value):
+        raise _err(where, f"expected a name of letters, digits and '_' not starting with a digit, got {value!r}")
+    return value
+
+
+def _binary(value: Any, where: str) -> int:
+    if isinstance(value, bool) or not isinstance(value, int) or value not in (0, 1):
+        raise _err(where, f"features are binary: expected 0 or 1, got {value!r}")
+    return value
+
+
+def _assignment(node: Any, index: Mapping[str, int], where: str) -> tuple[tuple[str, int], ...]:
+    if not isinstance(node, Mapping) or not node:
+        raise _err(where, f"expected a non-empty mapping feature: value, got {node!r}")
+    out = []
+    for f, v in node.items():
+        if f not in index:
+            raise _err(where, f"unknown feature {f!r}")
+        out.append((f, _binary(v, f"{where}.{f}")))
+    return tuple(out)
+
+
+def world_from_dict(data: Any, source: str = "<memory>") -> World:
+    """Build and validate a :class:`World` from the parsed YAML mapping.
+
+    Raises:
+        WorldFileError: naming ``source``, the entry and the field that is wrong.
+    """
+    try:
+        return _world_from_dict(data, source)
+    except RecursionError:
+        raise WorldFileError(f"{source}: nesting too deep") from None
+    except WorldFileError:
+        raise
+    except ConfigError as e:
+        raise WorldFileError(f"{source}: {e}") from e
+
+
+def _world_from_dict(data: Any, src: str) -> World:
+    if not isinstance(data, Mapping):
+        raise _err(src, f"a world file must be a YAML mapping, got {type(data).__name__}")
+    unknown = set(map(str, data)) - _TOP_KEYS
+    if unknown:
+        raise _err(src, f"unknown top-level field(s) {sorted(unknown)}; allowed: {sorted(_TOP_KEYS)}")
+    for key in ("name", "features", "actions", "episode_length", "goal"):
+        if key not in data:
+            raise _err(src, f"missing required field {key!r}")
+    version = data.get("version", SCHEMA_VERSION)
+    if version != SCHEMA_VERSION:
+        raise _err(f"{src}: version", f"unsupported schema version {version!r}; this mep_ros reads version {SCHEMA_VERSION}")
+    name = _name(data["name"], f"{src}: name")
+    description = data.get("description", "") or ""
+    if not isinstance(description, str):
+        raise _err(f"{src}: description", "expected a string")
+    dag = data.get("dag", False)
+    if not isinstance(dag, bool):
+        raise _err(f"{src}: dag", f"expected true or false, got {dag!r}")
+
+    feats = data["features"]
+    if not isinstance(feats, list) or not feats:
+        raise _err(f"{src}: features", "expected a non-empty list of feature names")
+    features: list[str] = []
+    for i, f in enumerate(feats):
+        fname = _name(f, f"{src}: features[{i}]")
+        if fname in features:
+            raise _err(f"{src}: features[{i}]", f"duplicate feature name {fname!r}")
+        features.append(fname)
+    index = {f: i for i, f in enumerate(features)}
+
+    init = data.get("initial_state") or {}
+    initial = 0
+    if not isinstance(init, Mapping):
+        raise _err(f"{src}: initial_state", "expected a mapping feature: 0|1")
+    for f, v in init.items():
+        if f not in index:
+            raise _err(f"{src}: initial_state", f"unknown feature {f!r}")
+        initial |= _binary(v, f"{src}: initial_state.{f}") << index[f]
+
+    acts = data["actions"]
+    if not isinstance(acts, list) or not acts:
+        raise _err(f"{src}: actions", "expected a non-empty list of actions")
+    actions: list[Action] = []
+    seen: set[str] = set()
+    for i, a in enumerate(acts):
+        where = f"{src}: actions[{i}]"
+        if not isinstance(a, Mapping):
+            raise _err(where, f"expected a mapping with name, effects, condition; got {a!r}")
+        if "name" not in a:
+            raise _err(where, "missing required field 'name'")
+        aname = _name(a["name"], f"{where}.name")
+        where = f"{src}: action {aname!r}"
+        if aname in seen:
+            raise _err(where, "duplicate action name")
+        seen.add(aname)
+        extra = set(map(str, a)) - _ACTION_KEYS
+        if extra:
+            raise _err(where, f"unknown field(s) {sorted(extra)}; allowed: {sorted(_ACTION_KEYS)}")
+        if "effects" not in a:
+            raise _err(where, "missing required field 'effects'")
+        eff = a["effects"]
+        if not isinstance(eff, Mapping) or not eff:
+            raise _err(f"{where}.effects", f"expected a non-empty mapping feature: 0|1|toggle, got {eff!r}")
+        set_m = clear_m = toggle_m = 0
+        assigns: list[tuple[str, int | str]] = []
+        for f, v in eff.items():
+            if f not in index:
+                raise _err(f"{where}.effects", f"unknown feature {f!r}")
+            bit = 1 << index[f]
+            if v == "toggle":
+                toggle_m |= bit
+            else:
+                if _binary(v, f"{where}.effects.{f}"):
+                    set_m |= bit
+                else:
+                    clear_m |= bit
+            assigns.append((f, v))
+        primary_name = a.get("primary", assigns[0][0])
+        if primary_name not in index:
+            raise _err(f"{where}.primary", f"unknown feature {primary_name!r}")
+        try:
+            cond = parse_condition(a.get("condition"), f"{where}.condition")
+            dnf = compile_dnf(cond, index, f"{where}.condition")
+        except ConditionSyntaxError:
+            raise
+        effect = Effect(tuple(assigns), set_m, clear_m, toggle_m)
+        actions.append(Action(aname, i, effect, cond, dnf, index[primary_name]))
+
+    noise_node = data.get("noise") or {}
+    if not isinstance(noise_node, Mapping):
+        raise _err(f"{src}: noise", "expected a mapping {model: ..., p: ...}")
+    extra = set(map(str, noise_node)) - {"model", "p"}
+    if extra:
+        raise _err(f"{src}: noise", f"unknown field(s) {sorted(extra)}; allowed: ['model', 'p']")
+    try:
+        noise = Noise(noise_node.get("model", "single_flip"), noise_node.get("p", 0.05))
+    except ConfigError as e:
+        raise _err(src, str(e)) from None
+
+    ep = data["episode_length"]
+    if isinstance(ep, bool) or not isinstance(ep, int) or ep <= 0:
+        raise _err(f"{src}: episode_length", f"expected a positive integer, got {ep!r}")
+    goal = _assignment(data["goal"], index, f"{src}: goal")
+    curr = data.get("curriculum") or []
+    if not isinstance(curr, list):
+        raise _err(f"{src}: curriculum", "expected a list of goals")
+    curriculum = tuple(_assignment(g, index, f"{src}: curriculum[{i}]") for i, g in enumerate(curr))
+
+    if dag:
+        _check_acyclic(actions, features, src)
+    return World(
+        name, tuple(features), tuple(actions), initial, goal, ep, noise, description,
+        curriculum, version, src, dag,
+    )
+
+
+def _check_acyclic(actions: list[Action], features: list[str], src: str) -> None:
+    """Refuse a condition graph with a cycle (feature needed by an action that produces it, transitively)."""
+    edges: dict[str, set[str]] = {f: set() for f in features}
+    for a in actions:
+        produced = {f for f, v in a.effect.assignments if v != 0}
+        for need in features_of(a.condition):
+            for p in produced:
+                edges[need].add(p)
+    state: dict[str, int] = {}
+    stack: list[str] = []
+
+    def visit(n: str) -> None:
+        state[n] = 1
+        stack.append(n)
+        for m in sorted(edges[n]):
+            if state.get(m) == 1:
+                cyc = stack[stack.index(m):] + [m]
+                raise _err(f"{src}: dag", f"the world is marked 'dag: true' but its conditions form a cycle: {' -> '.join(cyc)}")
+            if m not in state:
+                visit(m)
+        stack.pop()
+        state[n] = 2
+
+    for f in features:
+        if f not in state:
+            visit(f)
+
+
+def load_world(name_or_path: str | os.PathLike[str]) -> World:
+    """Load a built-in world by name (``mining``) or a world file by path.
+
+    Raises:
+        UnknownNameError: no built-in world of that name and no such file.
+        WorldFileError: the file is malformed.
+    """
+    path = resolve_world_path(name_or_path)
+    try:
+        size = path.stat().st_size
+        if size > MAX_FILE_BYTES:
+            raise WorldFileError(f"{path}: file is {size} bytes, more than the {MAX_FILE_BYTES} a world file may have")
+        text = path.read_text(encoding="utf-8")
+    except UnicodeDecodeError as e:
+        raise WorldFileError(f"{path}: not UTF-8 text ({e.reason} at byte {e.start})") from None
+    except OSError as e:
+        raise WorldFileError(f"{path}: cannot read: {e.strerror}") from None
+    return world_from_text(text, str(path))
+
+
+def world_from_text(text: str, source: str = "<memory>") -> World:
+    """Parse world YAML text (safe loader only) and build the world."""
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as e:
+        mark = getattr(e, "problem_mark", None)
+        at = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
+        problem = getattr(e, "problem", None) or str(e).splitlines()[0]
+        raise WorldFileError(f"{source}: invalid YAML{at}: {problem}") from None
+    except (RecursionError, ValueError, TypeError) as e:
+        raise WorldFileError(f"{source}: invalid YAML: {e}") from None
+    return world_from_dict(data, source)
+
+
+# ------------------------------------------------------------------------------ finding data
+def data_dirs(kind: str) -> list[Path]:
+    """Directories where packaged data of ``kind`` (``worlds`` or ``config``) may live, in order.
+
+    ``MEP_<KIND>_PATH`` (os.pathsep separated) first, then the source checkout, then
+    ``<prefix>/share/mep_ros/<kind>`` (pip), then the ament index (colcon) when present.
+    """
+    out: list[Path] = []
+    env = os.environ.get(f"MEP_{kind.upper()}_PATH")
+    if env:
+        out += [Path(p) for p in env.split(os.pathsep) if p]
+    out.append(Path(__file__).resolve().parents[2] / kind)
+    out.append(Path(sys.prefix) / "share" / "mep_ros" / kind)
+    try:  # colcon install: <prefix>/share/mep_ros/<kind>
+        from ament_index_python.packages import get_package_share_directory  # type: ignore
+
+        out.append(Path(get_package_share_directory("mep_ros")) / kind)
+    except Exception:  # noqa: BLE001 - ament index absent or AMENT_PREFIX_PATH unset
+        pass
+    return out
+
+
+def builtin_worlds() -> dict[str, Path]:
+    """The built-in worlds by name (first found wins)."""
+    found: dict[str, Path] = {}
+    for d in data_dirs("worlds"):
+        if d.is_dir():
+            for p in sorted(d.glob("*.yaml")):
+                found.setdefault(p.stem, p)
+    return found
+
+
+def resolve_world_path(name_or_path: str | os.PathLike[str]) -> Path:
+    """The file of a built-in world name or an explicit path."""
+    s = os.fspath(name_or_path)
+    p = Path(s)
+    if p.suffix in (".yaml", ".yml") or os.sep in s or p.is_file():
+        if not p.is_file():
+            raise UnknownNameError(f"world file {s!r} does not exist")
+        return p
+    worlds = builtin_worlds()
+    if s in worlds:
+        return worlds[s]
+    raise UnknownNameError(f"unknown world {s!r}; built-in worlds: {', '.join(sorted(worlds)) or '(none found)'}")
+
+
+def world_to_dict(world: World) -> dict[str, Any]:
+    """The world as a world-file mapping (round-trips through :func:`world_from_dict`)."""
+    def cond_node(c):  # noqa: ANN001
+        from .conditions import AnyOf, Unit
+
+        if isinstance(c, Unit):
+            return str(c)
+        key = "all" if isinstance(c, AllOf) else "any"
+        return {key: [cond_node(ch) for ch in c.children]}
+
+    acts = []
+    for a in world.actions:
+        entry: dict[str, Any] = {"name": a.name, "effects": {f: v for f, v in a.effect.assignments}}
+        if not (isinstance(a.condition, AllOf) and not a.condition.children):
+            entry["condition"] = cond_node(a.condition)
+        if a.primary != world.feature_index[a.effect.assignments[0][0]]:
+            entry["primary"] = world.features[a.primary]
+        acts.append(entry)
+    out: dict[str, Any] = {
+        "version": SCHEMA_VERSION,
+        "name": world.name,
+        "description": world.description,
+        "dag": world.dag,
+        "features": list(world.features),
+        "actions": acts,
+        "noise": {"model": world.noise.model, "p": world.noise.p},
+        "episode_length": world.episode_length,
+        "goal": dict(world.goal),
+    }
+    init = {f: 1 for i, f in enumerate(world.features) if (world.initial_state >> i) & 1}
+    if init:
+        out["initial_state"] = init
+    if world.curriculum:
+        out["curriculum"] = [dict(g) for g in world.curriculum]
+    return out
+
+
+def dump_world(world: World) -> str:
+    """The world as world-file YAML text."""
+    return yaml.safe_dump(world_to_dict(world), sort_keys=False, default_flow_style=None, width=100)
+
+
+__all__ = [
+    "SCHEMA_VERSION", "builtin_worlds", "data_dirs", "dump_world", "load_world", "required_features",
+    "resolve_world_path", "world_from_dict", "world_from_text", "world_to_dict", "MepError", "UnknownNameError",
+]

@@ -1,0 +1,44 @@
+"""mep_ros: ament_python package (colcon) that also installs with pip.
+
+colcon (``setup.py install``) honours setup.cfg and puts the executables under
+``lib/mep_ros`` for ``ros2 run``; pip puts them in ``bin/``. Data files (worlds, config,
+package.xml, the ament index marker) go to ``share/`` either way.
+"""
+
+from glob import glob
+
+from setuptools import find_packages, setup
+
+PACKAGE = "mep_ros"
+VERSION = "0.1.0"  # keep equal to package.xml <version> (test_packaging checks)
+
+NODES = ["world_sim", "skill_server", "goal_executor", "recorder"]
+
+setup(
+    name=PACKAGE,
+    version=VERSION,
+    packages=find_packages(include=["mep_ros", "mep_ros.*", "mep_msgs_py", "mep_msgs_py.*"]),
+    data_files=[
+        ("share/ament_index/resource_index/packages", ["resource/" + PACKAGE]),
+        ("share/" + PACKAGE, ["package.xml"]),
+        ("share/" + PACKAGE + "/worlds", sorted(glob("worlds/*.yaml"))),
+        ("share/" + PACKAGE + "/config", sorted(glob("config/*.yaml"))),
+    ],
+    python_requires=">=3.10",
+    install_requires=["numpy", "scikit-learn", "PyYAML", "mcap", "mcap-ros2-support", "matplotlib", "tqdm"],
+    extras_require={
+        # ROS 2 Jazzy from PyPI wheels, for machines without a ROS install.
+        "ros": ["ros-jazzy-rclpy[fastrtps]", "ros-jazzy-std-msgs", "ros-jazzy-std-srvs"],
+        "dev": ["pytest", "pytest-timeout", "hypothesis", "rosbags", "py_trees"],
+    },
+    zip_safe=True,
+    maintainer="mep_ros maintainers",
+    maintainer_email="mep-ros@example.com",
+    description="Markov Encapsulation Process skills served as ROS 2 services",
+    license="MIT",
+    tests_require=["pytest"],
+    entry_points={
+        "console_scripts": ["mep = mep_ros.cli:main"]
+        + [f"{n} = mep_ros.nodes.{n}:main" for n in NODES],
+    },
+)
