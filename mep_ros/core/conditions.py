@@ -153,8 +153,9 @@ class _Parser:
         tok = self.take()
         if tok == "(":
             c = self.or_expr()
-            if self.take() != ")":
+            if self.peek() != ")":
                 raise self.fail("missing ')'")
+            self.take()
             return c
         if tok == "true":
             return TRUE

@@ -119,10 +119,13 @@ class World:
         self._clear = [~a.effect.clear_mask for a in self.actions]
         self._toggle = [a.effect.toggle_mask for a in self.actions]
         self._primary = [a.primary for a in self.actions]
-        self._simple = [len(d) == 1 for d in self._dnf]
-        self._mask0 = [d[0][0] if d else 0 for d in self._dnf]
-        self._want0 = [d[0][1] if d else 0 for d in self._dnf]
-        self._never = [len(d) == 0 for d in self._dnf]
+        # condition kinds: 0 = one conjunctive term (s & mask == want); 1 = OR of single positive
+        # bits (s & mask != 0); 2 = general DNF
+        self._kind = [0 if len(d) == 1 else 1 if d and all(m == w and m & (m - 1) == 0 for m, w in d) else 2
+                      for d in self._dnf]
+        self._mask0 = [d[0][0] if len(d) == 1 else sum(m for m, _ in d) if k == 1 else 0
+                       for d, k in zip(self._dnf, self._kind)]
+        self._want0 = [d[0][1] if len(d) == 1 else 0 for d in self._dnf]
         self.state = self.initial_state
 
     # -------------------------------------------------------------------------- naming
@@ -155,14 +158,21 @@ class World:
     # -------------------------------------------------------------------------- pure dynamics
     def applicable(self, state: int, action: int) -> bool:
         """Whether the hidden condition of ``action`` holds in ``state``."""
-        if self._simple[action]:
+        k = self._kind[action]
+        if k == 0:
             return state & self._mask0[action] == self._want0[action]
+        if k == 1:
+            return state & self._mask0[action] != 0
         return dnf_holds(self._dnf[action], state)
 
     def apply(self, state: int, action: int) -> int:
         """The noise-free successor of ``state`` under ``action`` (unchanged if the condition fails)."""
-        if self._simple[action]:
+        k = self._kind[action]
+        if k == 0:
             if state & self._mask0[action] != self._want0[action]:
+                return state
+        elif k == 1:
+            if not state & self._mask0[action]:
                 return state
         elif not dnf_holds(self._dnf[action], state):
             return state
@@ -173,8 +183,11 @@ class World:
         return self._transition(state, action, rng)[0]
 
     def _transition(self, state: int, action: int, rng: random.Random) -> tuple[int, bool, int]:
-        if self._simple[action]:
+        k = self._kind[action]
+        if k == 0:
             held = state & self._mask0[action] == self._want0[action]
+        elif k == 1:
+            held = state & self._mask0[action] != 0
         else:
             held = dnf_holds(self._dnf[action], state)
         if held:
@@ -258,5 +271,5 @@ class World:
     def with_noise(self, noise: Noise) -> "World":
         """The same world under another noise model."""
         w = self.copy()
-        object.__setattr__(w, "noise", noise)
+        w.noise = noise
         return w

@@ -274,13 +274,17 @@ def data_dirs(kind: str) -> list[Path]:
     """Directories where packaged data of ``kind`` (``worlds`` or ``config``) may live, in order.
 
     ``MEP_<KIND>_PATH`` (os.pathsep separated) first, then the source checkout, then
-    ``<prefix>/share/mep_ros/<kind>`` (pip), then the ament index (colcon) when present.
+    ``<prefix>/share/mep_ros/<kind>`` of the prefix this module is installed under (pip, colcon),
+    then ``sys.prefix``'s, then the ament index when present.
     """
     out: list[Path] = []
     env = os.environ.get(f"MEP_{kind.upper()}_PATH")
     if env:
         out += [Path(p) for p in env.split(os.pathsep) if p]
-    out.append(Path(__file__).resolve().parents[2] / kind)
+    here = Path(__file__).resolve()
+    out.append(here.parents[2] / kind)  # source checkout / editable install
+    # an install prefix above site-packages (pip, setup.py install --prefix, colcon): <prefix>/share/mep_ros/<kind>
+    out += [p / "share" / "mep_ros" / kind for p in here.parents[3:7]]
     out.append(Path(sys.prefix) / "share" / "mep_ros" / kind)
     try:  # colcon install: <prefix>/share/mep_ros/<kind>
         from ament_index_python.packages import get_package_share_directory  # type: ignore
