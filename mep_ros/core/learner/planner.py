@@ -1,0 +1,78 @@
+"""MEP as a method of the experiment table: ``"mep"`` (the paper's) and ``"mep_plus"`` (ours).
+
+Each run: a fresh agent with its own seed trains on ``world.copy()`` (reset with a seed derived
+from the run seed) for ``train_steps`` primitive steps, then pursues the world's test goal in
+one evaluation episode from the initial state within ``world.episode_length`` steps on another
+copy of the world (also seeded from the run seed).
+"""
+
+from __future__ import annotations
+
+import time
+import traceback
+from dataclasses import dataclass, field
+from typing import Any
+
+from ..errors import MepError
+from ..planners import RunResult, Status, register
+from ..port import LocalPort
+from ..world import World
+from .agent import MepAgent
+from .config import MepConfig
+
+#: The paper's mechanisms and settings (our readings where it is silent; see docs/learner.md).
+PAPER_CONFIG = MepConfig()
+#: Our improvements on top of the paper's mechanisms (see docs/learner.md for the measurements).
+PLUS_CONFIG = MepConfig(inline_self=True, target_mode="novelty")
+
+
+def derived_seed(seed: int, purpose: str) -> int:
+    """A seed for one purpose of a run (agent, training world, evaluation world), stable across runs."""
+    salt = {"agent": 1, "train": 2, "eval": 3}[purpose]
+    return (int(seed) * 1_000_003 + salt * 7_919) % (2 ** 31 - 1)
+
+
+@dataclass
+class MepPlanner:
+    """``run(world, seed) -> RunResult`` for one MEP configuration."""
+
+    name: str = "mep"
+    config: MepConfig = field(default_factory=MepConfig)
+
+    def run(self, world: World, seed: int) -> RunResult:
+        t0 = time.perf_counter()
+        try:
+            train_world = world.copy()
+            train_world.reset(seed=derived_seed(seed, "train"))
+            port = LocalPort(train_world)
+            agent = MepAgent(port.interface, self.config, derived_seed(seed, "agent"))
+            report = agent.train(port, self.config.train_steps)
+            t1 = time.perf_counter()
+            eval_world = world.copy()
+            eval_world.reset(seed=derived_seed(seed, "eval"))
+            res = agent.pursue(dict(world.goal), LocalPort(eval_world), world.episode_length)
+            t2 = time.perf_counter()
+        except MepError as e:
+            return RunResult(self.name, world.name, seed, Status.ERROR, 0, message=f"{type(e).__name__}: {e}",
+                             train_seconds=time.perf_counter() - t0)
+        except Exception as e:  # noqa: BLE001 - a run must report, not crash the harness
+            return RunResult(self.name, world.name, seed, Status.ERROR, 0,
+                             message=f"{type(e).__name__}: {e}\n{traceback.format_exc(limit=5)}",
+                             train_seconds=time.perf_counter() - t0)
+        status = Status.SUCCESS if res["success"] else (Status.FAILURE if res["steps"] >= world.episode_length
+                                                        else Status.GAVE_UP)
+        extra: dict[str, Any] = {"arms": report["arms"], "skills": report["skills"], "skills_called": res["skills"],
+                                 "config": self.config.to_dict()}
+        return RunResult(self.name, world.name, seed, status, res["steps"], trajectory=res["actions"],
+                         train_steps=report["steps"], train_seconds=t1 - t0, plan_seconds=t2 - t1,
+                         message=res["message"], extra=extra)
+
+
+@register("mep")
+def _mep() -> MepPlanner:
+    return MepPlanner("mep", PAPER_CONFIG)
+
+
+@register("mep_plus")
+def _mep_plus() -> MepPlanner:
+    return MepPlanner("mep_plus", PLUS_CONFIG)
