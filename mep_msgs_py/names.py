@@ -67,3 +67,14 @@ GOAL_EXECUTOR_RUN = "goal_executor/run"
 GOAL_EXECUTOR_CANCEL = "goal_executor/cancel"
 GOAL_EXECUTOR_FEEDBACK = "goal_executor/feedback"
 GOAL_EXECUTOR_RESULT = "goal_executor/result"
+
+#: latched WorldDescription (so bags and late joiners know the world)
+WORLD_DESCRIPTION = "world/description"
+
+#: suffix of the service-introspection event topic of every service
+SERVICE_EVENT_SUFFIX = "/_service_event"
+
+
+def service_event(service: str) -> str:
+    """The introspection event topic of ``service``."""
+    return service.rstrip("/") + SERVICE_EVENT_SUFFIX

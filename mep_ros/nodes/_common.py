@@ -1,0 +1,101 @@
+"""Shared helpers of the mep nodes: parameters with descriptions, Trigger replies, main(), introspection."""
+
+from __future__ import annotations
+
+import sys
+import time
+import traceback
+from typing import Any, Callable, Sequence
+
+import rclpy
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.service_introspection import ServiceIntrospectionState
+
+from mep_msgs_py.messages import Message, Reply, encode
+from mep_msgs_py.qos import SERVICE_EVENTS
+from mep_ros.core.errors import MepError
+
+
+def declare(node: Node, name: str, default: Any, description: str) -> Any:
+    """Declare a parameter with a description and return its value."""
+    node.declare_parameter(name, default, ParameterDescriptor(description=description))
+    return node.get_parameter(name).value
+
+
+def reply(response: Any, msg: Message, success: bool | None = None) -> Any:
+    """Fill a ``Trigger.Response`` from a mep message (``success`` from ``msg.ok`` when not given)."""
+    if success is None:
+        success = bool(getattr(msg, "ok", getattr(msg, "success", True)))
+    response.success = bool(success)
+    response.message = encode(msg)
+    return response
+
+
+def fail(response: Any, message: str, code: str = "error", **data: Any) -> Any:
+    """A refused request: ``success=False`` and a Reply naming the problem."""
+    return reply(response, Reply(ok=False, message=message, data={"code": code, **data}), False)
+
+
+def introspect(node: Node, service: Any, enabled: bool = True) -> None:
+    """Publish the service's request/response events on ``<service>/_service_event`` (for the recorder)."""
+    if enabled:
+        service.configure_introspection(node.get_clock(), SERVICE_EVENTS, ServiceIntrospectionState.CONTENTS)
+
+
+class RateLimitedLog:
+    """Log a warning at most once per ``period`` seconds (with the count of suppressed ones)."""
+
+    def __init__(self, node: Node, period: float = 5.0) -> None:
+        self.node, self.period, self.last, self.suppressed = node, period, 0.0, 0
+
+    def warn(self, text: str) -> None:
+        now = time.monotonic()
+        if now - self.last >= self.period:
+            extra = f" ({self.suppressed} similar suppressed)" if self.suppressed else ""
+            self.node.get_logger().warning(text + extra)
+            self.last, self.suppressed = now, 0
+        else:
+            self.suppressed += 1
+
+
+def run(name: str, make_node: Callable[[], Node], args: Sequence[str] | None = None,
+        make_executor: Callable[[], Any] | None = None) -> int:
+    """The Jazzy main pattern: init, spin, clean shutdown on Ctrl-C / SIGTERM / external shutdown."""
+    rclpy.init(args=args if args is None else list(args))
+    node = None
+    executor = None
+    code = 0
+    try:
+        node = make_node()
+        executor = make_executor() if make_executor else SingleThreadedExecutor()
+        executor.add_node(node)
+        while rclpy.ok():
+            executor.spin_once(timeout_sec=0.5)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except MepError as e:
+        print(f"{name}: error: {e}", file=sys.stderr)
+        code = 1
+    except Exception:  # noqa: BLE001 - a bug: show it, exit non-zero, never a silent hang
+        traceback.print_exc()
+        code = 1
+    finally:
+        if node is not None and hasattr(node, "on_shutdown"):
+            try:
+                node.on_shutdown()
+            except Exception as e:  # noqa: BLE001
+                print(f"{node.get_name()}: shutdown error: {e}", file=sys.stderr)
+        if executor is not None:
+            try:
+                executor.shutdown(timeout_sec=1.0)
+            except Exception:  # noqa: BLE001
+                pass
+        if node is not None:
+            try:
+                node.destroy_node()
+            except Exception:  # noqa: BLE001
+                pass
+        rclpy.try_shutdown()
+    return code
