@@ -1,0 +1,81 @@
+"""``mep experiment``: reproduce the seed paper's Table 2 (and more runs, worlds or methods)."""
+
+from __future__ import annotations
+
+import argparse
+import shlex
+import sys
+import time
+
+from ..core.errors import ConfigError
+from ..core.planners import method_names
+from ..experiment.runner import (
+    DEFAULT_METHODS, DEFAULT_RUNS, DEFAULT_WORLDS, QUICK_METHODS, QUICK_RUNS, ExperimentSpec, run_experiment,
+)
+
+
+def _names(text: str, what: str) -> list[str]:
+    names = [n.strip() for n in text.split(",") if n.strip()]
+    if not names:
+        raise ConfigError(f"--{what}: expected a comma-separated list, got {text!r}")
+    return names
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add ``mep experiment``."""
+    p = sub.add_parser(
+        "experiment", help="run the benchmark table (worlds x methods x runs) in parallel",
+        description="Run every (world, method, run) of the table in parallel processes, append each finished run "
+                    "to DIR/runs.jsonl, and write DIR/results.{json,csv,md,png}. The defaults reproduce the "
+                    "seed paper's protocol: 4 worlds, its 7 methods plus oracle and random, 10 runs.")
+    p.add_argument("--worlds", default=",".join(DEFAULT_WORLDS),
+                   help=f"comma-separated built-in world names or world files (default {','.join(DEFAULT_WORLDS)})")
+    p.add_argument("--methods", default=None,
+                   help=f"comma-separated method ids (default {','.join(DEFAULT_METHODS)}; "
+                        "'mep experiment --list-methods' prints them all)")
+    p.add_argument("--runs", type=int, default=None, help=f"runs per cell (default {DEFAULT_RUNS})")
+    p.add_argument("--seed", type=int, default=0, help="base seed; run seeds derive from it (default 0)")
+    p.add_argument("--jobs", type=int, default=1, help="parallel worker processes (default 1)")
+    p.add_argument("--out", default="runs/experiment", help="output folder (default runs/experiment)")
+    p.add_argument("--resume", action="store_true", help="continue DIR/runs.jsonl, skipping finished runs")
+    p.add_argument("--overwrite", action="store_true", help="discard an existing DIR/runs.jsonl")
+    p.add_argument("--quick", action="store_true",
+                   help=f"smoke run: methods {','.join(QUICK_METHODS)}, {QUICK_RUNS} runs (a minute or two)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--list-methods", action="store_true", help="print the registered method ids and exit")
+    p.set_defaults(func=cmd_experiment)
+
+
+def cmd_experiment(args: argparse.Namespace) -> int:
+    if args.list_methods:
+        for m in method_names():
+            print(m)
+        return 0
+    worlds = _names(args.worlds, "worlds")
+    if args.methods is not None:
+        methods = _names(args.methods, "methods")
+    elif args.quick:
+        known = set(method_names())
+        methods = [m for m in QUICK_METHODS if m in known]
+        skipped = [m for m in QUICK_METHODS if m not in known]
+        if skipped:
+            print(f"mep experiment: --quick skips unavailable method(s) {', '.join(skipped)}", file=sys.stderr)
+    else:
+        methods = list(DEFAULT_METHODS)
+    runs = args.runs if args.runs is not None else (QUICK_RUNS if args.quick else DEFAULT_RUNS)
+    command = "mep " + " ".join(shlex.quote(a) for a in sys.argv[1:]) if sys.argv[1:2] == ["experiment"] else ""
+    spec = ExperimentSpec(worlds=worlds, methods=methods, runs=runs, seed=args.seed, jobs=args.jobs,
+                          out=args.out, resume=args.resume, overwrite=args.overwrite,
+                          progress=not args.no_progress, command=command)
+    t0 = time.perf_counter()
+    rows = run_experiment(spec)
+    elapsed = time.perf_counter() - t0
+    width = max(len(r["method"]) for r in rows)
+    for r in rows:
+        lo, hi = r["success_ci95"]
+        steps = "--" if r["steps_mean"] is None else f"{r['steps_mean']:.1f} ± {r['steps_std']:.1f}"
+        print(f"{r['world']:<10} {r['method']:<{width}}  success {r['successes']:>3}/{r['runs']:<3} "
+              f"[{100 * lo:3.0f}-{100 * hi:3.0f}%]  steps {steps:<14} "
+              f"train {r['train_seconds']:.2f}s plan {r['plan_seconds']:.2f}s")
+    print(f"wrote {spec.out}/results.json, results.csv, results.md, results.png ({elapsed:.1f} s)")
+    return 0

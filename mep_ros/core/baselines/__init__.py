@@ -1,0 +1,19 @@
+"""The baselines of the experiment table, all behind the :class:`~mep_ros.core.planners.Planner` interface.
+
+Importing this package registers ``qlearning``, ``mcts100``, ``mcts1000``, ``mcts5000``,
+``rrt1000``, ``rrt10000``, ``oracle`` and ``random`` in :data:`mep_ros.core.planners.REGISTRY`.
+"""
+
+from __future__ import annotations
+
+from . import mcts, qlearning, rrt, simple  # noqa: F401  (registration)
+from ._sim import FastSim, derive_seed, evaluate
+from .mcts import MctsConfig, MctsPlanner
+from .qlearning import QLearningConfig, QLearningPlanner
+from .rrt import RrtConfig, RrtPlanner
+from .simple import OraclePlanner, RandomPlanner
+
+__all__ = [
+    "FastSim", "derive_seed", "evaluate", "MctsConfig", "MctsPlanner", "QLearningConfig", "QLearningPlanner",
+    "RrtConfig", "RrtPlanner", "OraclePlanner", "RandomPlanner",
+]

@@ -1,0 +1,16 @@
+"""The experiment harness behind ``mep experiment``: runs, seeds, resume, and the results table."""
+
+from __future__ import annotations
+
+from .paper import PAPER_LABELS, PAPER_METHODS, PAPER_TABLE2, PAPER_WORLDS, paper_cell
+from .report import aggregate, render_markdown, wilson_interval, write_all
+from .runner import (
+    DEFAULT_METHODS, DEFAULT_RUNS, DEFAULT_WORLDS, QUICK_METHODS, ExperimentSpec, Task, execute_task, make_tasks,
+    read_runs, run_experiment, run_seed,
+)
+
+__all__ = [
+    "PAPER_LABELS", "PAPER_METHODS", "PAPER_TABLE2", "PAPER_WORLDS", "paper_cell", "aggregate", "render_markdown",
+    "wilson_interval", "write_all", "DEFAULT_METHODS", "DEFAULT_RUNS", "DEFAULT_WORLDS", "QUICK_METHODS",
+    "ExperimentSpec", "Task", "execute_task", "make_tasks", "read_runs", "run_experiment", "run_seed",
+]

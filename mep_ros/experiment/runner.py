@@ -1,0 +1,325 @@
+"""The experiment harness: every (world, method, run) as one task, in parallel over processes.
+
+- Seeds: run *r* of world *w* gets ``derive_seed(seed, w, r)``, the same for every method
+  (common random numbers: every method meets the same environment noise seed), so a table
+  repeats exactly whatever the number of jobs or the order tasks finish in.
+- Every finished run is appended to ``DIR/runs.jsonl`` (one JSON object a line, flushed and
+  fsynced) as it completes; ``resume=True`` skips the runs already there, so an interrupted
+  experiment loses nothing.
+- Tasks run in a ``ProcessPoolExecutor`` with the ``spawn`` context (``jobs > 1``), the most
+  expensive first so the pool drains evenly; ``jobs == 1`` runs in this process.
+- At the end the aggregate is written as ``results.{json,csv,md,png}`` (see :mod:`.report`).
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import json
+import multiprocessing
+import os
+import platform
+import sys
+import time
+import traceback
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable, Sequence
+
+from ..core.baselines._sim import derive_seed
+from ..core.errors import ConfigError, MepError, UnknownNameError
+from ..core.planners import get_planner, method_names
+from ..core.world_file import load_world
+from ..core.world import World
+from .paper import PAPER_METHODS, PAPER_WORLDS
+from .report import write_all
+
+#: The default methods: the paper's seven plus the two references.
+DEFAULT_METHODS: list[str] = PAPER_METHODS + ["oracle", "random"]
+DEFAULT_WORLDS: list[str] = list(PAPER_WORLDS)
+DEFAULT_RUNS = 10
+#: ``--quick``: every world, the cheap methods, two runs.
+QUICK_METHODS: list[str] = ["mep", "qlearning", "mcts100", "rrt1000", "oracle", "random"]
+QUICK_RUNS = 2
+
+#: Rough relative cost of a run, to start the longest tasks first.
+_METHOD_COST = {"mcts5000": 60.0, "mcts1000": 12.0, "mep": 8.0, "qlearning": 4.0, "rrt10000": 2.0,
+                "mcts100": 1.5, "rrt1000": 0.5, "oracle": 0.05, "random": 0.01}
+_WORLD_COST = {"random": 3.0, "mining_v2": 2.0, "baking": 1.5, "mining": 1.0}
+
+RUNS_FILE = "runs.jsonl"
+
+
+@dataclass
+class ExperimentSpec:
+    """What to run: worlds (names or files), method ids, runs per cell, base seed, jobs, output folder."""
+
+    worlds: list[str] = field(default_factory=lambda: list(DEFAULT_WORLDS))
+    methods: list[str] = field(default_factory=lambda: list(DEFAULT_METHODS))
+    runs: int = DEFAULT_RUNS
+    seed: int = 0
+    jobs: int = 1
+    out: Path = Path("runs/experiment")
+    resume: bool = False
+    overwrite: bool = False
+    progress: bool = True
+    command: str = ""
+
+    def __post_init__(self) -> None:
+        self.out = Path(self.out)
+        if isinstance(self.runs, bool) or not isinstance(self.runs, int) or self.runs < 1:
+            raise ConfigError(f"runs: expected an integer >= 1, got {self.runs!r}")
+        if isinstance(self.jobs, bool) or not isinstance(self.jobs, int) or self.jobs < 1:
+            raise ConfigError(f"jobs: expected an integer >= 1, got {self.jobs!r}")
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int):
+            raise ConfigError(f"seed: expected an integer, got {self.seed!r}")
+        if not self.worlds:
+            raise ConfigError("worlds: the list is empty")
+        if not self.methods:
+            raise ConfigError("methods: the list is empty")
+        for kind, names in (("world", self.worlds), ("method", self.methods)):
+            dup = sorted({n for n in names if names.count(n) > 1})
+            if dup:
+                raise ConfigError(f"{kind}s: listed more than once: {', '.join(dup)}")
+
+
+@dataclass(frozen=True)
+class Task:
+    """One run: a world (as given), its label in the tables, a method, a run index and its seed."""
+
+    world_ref: str
+    world: str
+    method: str
+    run: int
+    seed: int
+
+    @property
+    def key(self) -> tuple[str, str, int]:
+        return self.world, self.method, self.run
+
+
+def run_seed(base_seed: int, world: str, run: int) -> int:
+    """The seed of run ``run`` on ``world`` (the same for every method)."""
+    return derive_seed(base_seed, "run", world, run)
+
+
+def resolve_worlds(refs: Sequence[str]) -> dict[str, World]:
+    """Load every world (built-in name or file) once, to fail early with a clear message."""
+    worlds: dict[str, World] = {}
+    for ref in refs:
+        try:
+            worlds[ref] = load_world(ref)
+        except UnknownNameError as e:
+            raise UnknownNameError(f"unknown world {ref!r}: {e}") from e
+    labels = [w.name for w in worlds.values()]
+    dup = sorted({n for n in labels if labels.count(n) > 1})
+    if dup:
+        raise ConfigError(f"worlds: several of the given worlds are named {', '.join(dup)}")
+    return worlds
+
+
+def check_methods(methods: Sequence[str]) -> None:
+    """Raise :class:`UnknownNameError` naming every unknown method id and listing the known ones."""
+    known = set(method_names())
+    bad = [m for m in methods if m not in known]
+    if bad:
+        raise UnknownNameError(
+            f"unknown method{'s' if len(bad) > 1 else ''} {', '.join(map(repr, bad))}; "
+            f"methods: {', '.join(sorted(known))}")
+
+
+def make_tasks(spec: ExperimentSpec, worlds: dict[str, World]) -> list[Task]:
+    """Every (world, method, run) of the spec, the most expensive first."""
+    tasks = [Task(ref, worlds[ref].name, m, r, run_seed(spec.seed, worlds[ref].name, r))
+             for ref in spec.worlds for m in spec.methods for r in range(spec.runs)]
+    tasks.sort(key=lambda t: -_METHOD_COST.get(t.method, 8.0) * _WORLD_COST.get(t.world, 2.0))
+    return tasks
+
+
+# ------------------------------------------------------------------------------ worker side
+_WORLD_CACHE: dict[str, World] = {}
+
+
+def _init_worker() -> None:
+    for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+        os.environ.setdefault(var, "1")
+
+
+def execute_task(task: Task) -> dict[str, Any]:
+    """Run one task and return its record (a planner's exception becomes ``status: error``)."""
+    t0 = time.perf_counter()
+    record: dict[str, Any] = {"world": task.world, "method": task.method, "run": task.run, "seed": task.seed}
+    try:
+        world = _WORLD_CACHE.get(task.world_ref)
+        if world is None:
+            world = _WORLD_CACHE[task.world_ref] = load_world(task.world_ref)
+        planner = get_planner(task.method)
+        result = planner.run(world.copy(), task.seed)
+        d = result.to_dict()
+        d.pop("world", None)
+        d.pop("method", None)
+        d.pop("seed", None)
+        record.update(d)
+    except Exception as e:  # noqa: BLE001 - a failing run is a result, not a crash of the table
+        record.update({"status": "error", "steps": 0, "trajectory": [], "train_steps": 0, "train_seconds": 0.0,
+                       "plan_seconds": 0.0, "message": f"{type(e).__name__}: {e}",
+                       "extra": {"traceback": traceback.format_exc(limit=8)}})
+    record["wall_seconds"] = time.perf_counter() - t0
+    return record
+
+
+# ------------------------------------------------------------------------------ runs.jsonl
+def read_runs(path: Path) -> list[dict[str, Any]]:
+    """The records of a ``runs.jsonl`` (a truncated last line, from an interrupted write, is ignored)."""
+    if not path.exists():
+        return []
+    records: list[dict[str, Any]] = []
+    with open(path, encoding="utf-8") as f:
+        lines = f.read().split("\n")
+    for i, line in enumerate(lines):
+        line = line.strip()
+        if not line:
+            continue
+        try:
+            rec = json.loads(line)
+        except json.JSONDecodeError:
+            if i >= len(lines) - 2:  # the last line: an interrupted append
+                break
+            raise MepError(f"{path}: line {i + 1} is not valid JSON") from None
+        if not isinstance(rec, dict) or not {"world", "method", "run", "status", "seed"} <= set(rec):
+            raise MepError(f"{path}: line {i + 1} is not a run record")
+        records.append(rec)
+    return records
+
+
+class _RunsWriter:
+    def __init__(self, path: Path) -> None:
+        self.path = path
+        # drop a truncated last line (an interrupted append) so every record starts on its own line
+        if path.exists() and path.stat().st_size:
+            data = path.read_bytes()
+            if not data.endswith(b"\n"):
+                with open(path, "r+b") as f:
+                    f.truncate(data.rfind(b"\n") + 1)
+        self.f = open(path, "a", encoding="utf-8")
+
+    def write(self, record: dict[str, Any]) -> None:
+        self.f.write(json.dumps(record, separators=(",", ":")) + "\n")
+        self.f.flush()
+        os.fsync(self.f.fileno())
+
+    def close(self) -> None:
+        self.f.close()
+
+
+# ------------------------------------------------------------------------------ driver
+def run_experiment(spec: ExperimentSpec, log: Callable[[str], None] | None = None) -> list[dict[str, Any]]:
+    """Run (or resume) an experiment and write its results; returns the result rows.
+
+    Raises:
+        UnknownNameError: an unknown world or method.
+        ConfigError: bad settings, or an existing ``runs.jsonl`` without ``resume``/``overwrite``,
+            or a resume with another seed.
+    """
+    log = log or (lambda msg: print(msg, file=sys.stderr))
+    worlds = resolve_worlds(spec.worlds)
+    check_methods(spec.methods)
+    out = spec.out
+    out.mkdir(parents=True, exist_ok=True)
+    runs_path = out / RUNS_FILE
+    meta_path = out / "meta.json"
+    previous: list[dict[str, Any]] = []
+    prior_elapsed = 0.0
+    if runs_path.exists() and runs_path.stat().st_size:
+        if spec.overwrite:
+            runs_path.unlink()
+        elif not spec.resume:
+            raise ConfigError(f"{runs_path} already holds runs; pass --resume to continue it, "
+                              "--overwrite to start again, or choose another --out")
+        else:
+            previous = read_runs(runs_path)
+            if meta_path.exists():
+                try:
+                    old = json.loads(meta_path.read_text(encoding="utf-8"))
+                    prior_elapsed = float(old.get("elapsed_seconds") or 0.0)
+                except (ValueError, OSError):
+                    old = {}
+                if "seed" in old and old["seed"] != spec.seed:
+                    raise ConfigError(f"--resume with seed {spec.seed}, but {out} was started with seed {old['seed']}")
+    tasks = make_tasks(spec, worlds)
+    wanted = {t.key: t for t in tasks}
+    done: dict[tuple[str, str, int], dict[str, Any]] = {}
+    for r in previous:
+        key = (r["world"], r["method"], int(r["run"]))
+        if key in wanted:
+            if r["seed"] != wanted[key].seed:
+                raise ConfigError(f"{runs_path}: run {key} has seed {r['seed']}, expected {wanted[key].seed} "
+                                  "(another --seed?)")
+            done[key] = r
+    todo = [t for t in tasks if t.key not in done]
+    if previous:
+        log(f"resuming {out}: {len(done)} of {len(tasks)} runs already done")
+    meta: dict[str, Any] = {
+        "command": spec.command, "worlds": spec.worlds, "methods": spec.methods, "runs": spec.runs,
+        "seed": spec.seed, "jobs": spec.jobs, "started": time.strftime("%Y-%m-%d %H:%M:%S"),
+        "host": f"{platform.node()} ({os.cpu_count()} cpus), Python {platform.python_version()}",
+    }
+    t0 = time.perf_counter()
+    writer = _RunsWriter(runs_path)
+    bar = _progress(len(tasks), len(done), spec.progress)
+    try:
+        for rec in _iterate(todo, spec.jobs):
+            writer.write(rec)
+            done[(rec["world"], rec["method"], rec["run"])] = rec
+            if bar is not None:
+                bar.set_postfix_str(f"{rec['world']}/{rec['method']}#{rec['run']} {rec['status']}", refresh=False)
+                bar.update(1)
+    finally:
+        writer.close()
+        if bar is not None:
+            bar.close()
+        meta["elapsed_seconds"] = prior_elapsed + (time.perf_counter() - t0)
+        meta["this_session_seconds"] = time.perf_counter() - t0
+        meta["finished_runs"] = len(done)
+        meta["total_runs"] = len(tasks)
+        meta_path.write_text(json.dumps(meta, indent=1) + "\n", encoding="utf-8")
+    records = [done[t.key] for t in sorted(tasks, key=lambda t: (t.world, t.method, t.run))]
+    labels = [worlds[ref].name for ref in spec.worlds]
+    errors = [r for r in records if r["status"] == "error"]
+    if errors:
+        log(f"{len(errors)} run(s) raised; first: {errors[0]['world']}/{errors[0]['method']}#{errors[0]['run']}: "
+            f"{errors[0]['message']}")
+    return write_all(records, labels, spec.methods, out, meta)
+
+
+def _progress(total: int, initial: int, enabled: bool):  # noqa: ANN202
+    if not enabled:
+        return None
+    try:
+        from tqdm import tqdm
+    except ImportError:  # pragma: no cover
+        return None
+    return tqdm(total=total, initial=initial, desc="runs", unit="run", dynamic_ncols=True, file=sys.stderr)
+
+
+def _iterate(tasks: list[Task], jobs: int):  # noqa: ANN202
+    """Yield the record of every task as it finishes."""
+    if not tasks:
+        return
+    if jobs == 1:
+        _init_worker()
+        for t in tasks:
+            yield execute_task(t)
+        return
+    for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+        os.environ.setdefault(var, "1")  # inherited by the workers: one core per job
+    ctx = multiprocessing.get_context("spawn")
+    pool = cf.ProcessPoolExecutor(max_workers=jobs, mp_context=ctx, initializer=_init_worker)
+    try:
+        futures = [pool.submit(execute_task, t) for t in tasks]
+        for fut in cf.as_completed(futures):
+            yield fut.result()
+    except BaseException:
+        pool.shutdown(wait=False, cancel_futures=True)
+        raise
+    else:
+        pool.shutdown(wait=True)

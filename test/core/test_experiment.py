@@ -1,0 +1,170 @@
+"""The experiment harness: Wilson intervals, aggregation, the four output files, resume, errors, the CLI."""
+
+from __future__ import annotations
+
+import csv
+import json
+
+import pytest
+
+from mep_ros.cli import main
+from mep_ros.core.errors import ConfigError, UnknownNameError
+from mep_ros.core.world_file import dump_world, world_from_dict
+from mep_ros.experiment import ExperimentSpec, aggregate, read_runs, run_experiment, run_seed, wilson_interval
+from mep_ros.experiment.runner import Task, execute_task
+
+from .test_baselines import tiny_dict
+
+
+@pytest.fixture()
+def tiny_file(tmp_path):
+    path = tmp_path / "tiny.yaml"
+    path.write_text(dump_world(world_from_dict(tiny_dict(noise="single_flip"))), encoding="utf-8")
+    return str(path)
+
+
+@pytest.mark.parametrize("k,n,low,high", [
+    (5, 10, 0.236593, 0.763407),
+    (0, 10, 0.0, 0.277533),
+    (10, 10, 0.722467, 1.0),
+    (8, 10, 0.490160, 0.943318),
+    (1, 1, 0.206549, 1.0),
+    (45, 100, 0.356143, 0.547553),
+])
+def test_wilson_against_hand_computed_values(k, n, low, high):
+    lo, hi = wilson_interval(k, n)
+    assert lo == pytest.approx(low, abs=1e-5)
+    assert hi == pytest.approx(high, abs=1e-5)
+
+
+def test_wilson_edge_cases():
+    assert wilson_interval(0, 0) == (0.0, 1.0)
+    with pytest.raises(ValueError):
+        wilson_interval(3, 2)
+
+
+def _rec(world, method, run, status, steps, train=0.0):
+    return {"world": world, "method": method, "run": run, "seed": run, "status": status, "steps": steps,
+            "train_steps": 10, "train_seconds": train, "plan_seconds": 0.5, "wall_seconds": 1.0}
+
+
+def test_aggregate_statistics_over_successful_runs():
+    recs = [_rec("mining", "mcts100", 0, "success", 10), _rec("mining", "mcts100", 1, "success", 20),
+            _rec("mining", "mcts100", 2, "failure", 40), _rec("mining", "mcts100", 3, "error", 0),
+            _rec("mining", "oracle", 0, "success", 13), _rec("mining", "oracle", 1, "success", 15)]
+    rows = aggregate(recs, ["mining"], ["mcts100", "oracle"])
+    r = rows[0]
+    assert (r["runs"], r["successes"], r["errors"]) == (4, 2, 1)
+    assert r["success_rate"] == 0.5
+    assert r["steps_mean"] == 15.0 and r["steps_std"] == 5.0  # population std over the successful runs
+    assert r["oracle_steps_mean"] == 14.0 and r["steps_vs_oracle"] == pytest.approx(15 / 14)
+    assert r["success_ci95"] == pytest.approx(list(wilson_interval(2, 4)))
+    assert (r["paper_success_rate"], r["paper_steps_mean"]) == (0.10, 63.8)
+    assert rows[1]["paper_success_rate"] is None  # the oracle is ours
+
+
+def test_harness_end_to_end_writes_all_four_files(tmp_path, tiny_file):
+    out = tmp_path / "exp"
+    spec = ExperimentSpec(worlds=[tiny_file], methods=["oracle", "random"], runs=2, seed=3, jobs=1, out=out,
+                          progress=False, command="mep experiment (test)")
+    rows = run_experiment(spec)
+    assert [(r["world"], r["method"]) for r in rows] == [("tiny", "oracle"), ("tiny", "random")]
+    runs = read_runs(out / "runs.jsonl")
+    assert len(runs) == 4
+    assert {(r["method"], r["run"]) for r in runs} == {(m, i) for m in ("oracle", "random") for i in range(2)}
+    for r in runs:
+        assert r["seed"] == run_seed(3, "tiny", r["run"])  # the same seed for every method
+    oracle = [r for r in runs if r["method"] == "oracle"]
+    assert all(r["status"] == "success" and 3 <= r["steps"] <= 5 for r in oracle)
+
+    data = json.loads((out / "results.json").read_text())
+    assert data == rows
+    for key in ("world", "method", "runs", "successes", "success_rate", "success_ci95", "steps_mean", "steps_std",
+                "train_seconds", "plan_seconds"):
+        assert key in data[0]
+    assert data[0]["runs"] == 2 and data[0]["successes"] == 2 and data[0]["success_rate"] == 1.0
+    assert len(data[0]["success_ci95"]) == 2
+
+    with open(out / "results.csv", newline="") as f:
+        table = list(csv.DictReader(f))
+    assert [t["method"] for t in table] == ["oracle", "random"]
+    assert float(table[0]["success_rate"]) == 1.0 and table[0]["success_ci95_high"] == "1"
+
+    md = (out / "results.md").read_text()
+    assert "mep experiment (test)" in md and "Oracle (ours)" in md and "Random (ours)" in md
+    assert "| method | tiny |" in md and "Oracle steps" in md
+    assert (out / "results.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    meta = json.loads((out / "meta.json").read_text())
+    assert meta["finished_runs"] == meta["total_runs"] == 4
+
+
+def test_parallel_run_gives_the_same_records_as_serial(tmp_path, tiny_file):
+    specs = {}
+    for jobs in (1, 2):
+        spec = ExperimentSpec(worlds=[tiny_file], methods=["mcts100", "random"], runs=2, seed=1, jobs=jobs,
+                              out=tmp_path / f"j{jobs}", progress=False)
+        run_experiment(spec)
+        specs[jobs] = sorted((r["method"], r["run"], r["status"], r["steps"], tuple(r["trajectory"]))
+                             for r in read_runs(spec.out / "runs.jsonl"))
+    assert specs[1] == specs[2]
+
+
+def test_resume_after_a_partial_runs_file(tmp_path, tiny_file):
+    out = tmp_path / "exp"
+    spec = ExperimentSpec(worlds=[tiny_file], methods=["oracle", "random"], runs=2, seed=0, jobs=1, out=out,
+                          progress=False)
+    run_experiment(spec)
+    lines = (out / "runs.jsonl").read_text().splitlines()
+    kept = json.loads(lines[0])
+    # interrupted: one finished run and half a line
+    (out / "runs.jsonl").write_text(lines[0] + "\n" + lines[1][: len(lines[1]) // 2], encoding="utf-8")
+    with pytest.raises(ConfigError, match="--resume"):
+        run_experiment(spec)
+    spec.resume = True
+    rows = run_experiment(spec)
+    runs = read_runs(out / "runs.jsonl")
+    assert len(runs) == 4 and sum(r["runs"] for r in rows) == 4
+    assert runs[0] == kept  # the finished run was not redone
+    assert len({(r["method"], r["run"]) for r in runs}) == 4
+    # resuming a complete experiment runs nothing
+    before = (out / "runs.jsonl").read_text()
+    run_experiment(spec)
+    assert (out / "runs.jsonl").read_text() == before
+    # another seed cannot resume this folder
+    spec.seed = 5
+    with pytest.raises(ConfigError, match="seed"):
+        run_experiment(spec)
+
+
+def test_a_raising_planner_becomes_an_error_record(tiny_file):
+    rec = execute_task(Task(tiny_file, "tiny", "no_such_method", 0, 1))
+    assert rec["status"] == "error" and "no_such_method" in rec["message"]
+
+
+def test_unknown_names_are_clear_errors(tmp_path):
+    with pytest.raises(UnknownNameError, match="atlantis"):
+        run_experiment(ExperimentSpec(worlds=["atlantis"], methods=["oracle"], out=tmp_path, progress=False))
+    with pytest.raises(UnknownNameError, match=r"'dijkstra'.*methods: .*mcts100"):
+        run_experiment(ExperimentSpec(worlds=["mining"], methods=["oracle", "dijkstra"], out=tmp_path,
+                                      progress=False))
+    with pytest.raises(ConfigError, match="runs"):
+        ExperimentSpec(runs=0)
+    with pytest.raises(ConfigError, match="more than once"):
+        ExperimentSpec(methods=["oracle", "oracle"])
+
+
+def test_cli_experiment(tmp_path, tiny_file, capsys):
+    out = tmp_path / "cli"
+    rc = main(["experiment", "--worlds", tiny_file, "--methods", "oracle,random", "--runs", "2", "--out", str(out),
+               "--no-progress"])
+    assert rc == 0
+    text = capsys.readouterr().out
+    assert "tiny" in text and "oracle" in text and "results.md" in text
+    assert (out / "results.md").exists()
+    rc = main(["experiment", "--worlds", "mining", "--methods", "nope", "--out", str(tmp_path / "x"),
+               "--no-progress"])
+    assert rc == 1
+    err = capsys.readouterr().err
+    assert "unknown method 'nope'" in err
+    assert main(["experiment", "--list-methods"]) == 0
+    assert "mcts5000" in capsys.readouterr().out.split()
