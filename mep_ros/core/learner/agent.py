@@ -336,14 +336,20 @@ class MepAgent:
                 self._observe_arm(eff, arm, before)
 
     def _observe_arm(self, eff: Effect, arm: Arm, state: int) -> None:
-        sk = self._skill(eff)
+        sk = self.skills.get(eff)
+        if sk is None:
+            if not self.config.observed_skills:
+                return
+            sk = self._skill(eff)
         st = sk.arms.get(arm)
+        count = self.config.count_windows
         if st is not None:
-            st.record(state, True, self.config.dataset_cap, self.rng)
+            if count:
+                st.record(state, True, self.config.dataset_cap, self.rng)
             return
         if arm in sk.retired:
             return
-        if self._add_arm(sk, arm, state, True, initial=False) and self._listeners:
+        if self._add_arm(sk, arm, state, True if count else None, initial=False) and self._listeners:
             self._emit("arm_created", sk, arm, state=state)
 
     def _update(self, sk: Skill, arm: Arm, state: int, success: bool) -> None:
@@ -397,8 +403,9 @@ class MepAgent:
                 if sub in stack or depth + 1 >= cfg.max_depth or sub not in self.skills:
                     continue  # guard: a skipped element counts as failed and leaves no trace
                 _, inner = self._exec(sub, ctx, depth + 1, stack)
-            trace.append(Step(el, before, ctx.state, inner))
-            self._learn_last(trace, exclude)
+            if ctx.state != before or not cfg.skip_noops:
+                trace.append(Step(el, before, ctx.state, inner))
+                self._learn_last(trace, exclude)
             if cfg.early_stop and holds(ctx.state, eff):
                 break
         stack.pop()
@@ -481,6 +488,11 @@ class MepAgent:
                     if self.rng.random() < 0.5:
                         return unmet[self.rng.randrange(len(unmet))]
                     break
+        if cfg.target_mode == "goal" and self.interface.goal and self.rng.random() < 0.5:
+            unmet = [(self.interface.features.index(f), int(v)) for f, v in self.interface.goal]
+            unmet = [e for e in unmet if not holds(state, e) and e in self.skills]
+            if unmet:
+                return unmet[0]
         cands = self._targets(state)
         if not cands:
             return None
@@ -533,8 +545,10 @@ class MepAgent:
                     break
                 a = self.rng.randrange(self.n_actions)
                 self._act(ctx, a)
-                top.append(Step(a, before, ctx.state, None))
                 idle = 0
+                if ctx.state == before and cfg.skip_noops:
+                    continue
+                top.append(Step(a, before, ctx.state, None))
             else:
                 n0 = ctx.steps
                 _, inner = self._exec(target, ctx, 0, [])
@@ -542,6 +556,8 @@ class MepAgent:
                     idle += 1
                     continue
                 idle = 0
+                if ctx.state == before and cfg.skip_noops:
+                    continue
                 top.append(Step(skill_element(target), before, ctx.state, inner))
             if len(top) > cfg.max_arm_length:
                 del top[0]
@@ -609,11 +625,13 @@ class MepAgent:
             _, inner = self._exec(eff, ctx, 0, [])
             if ctx.steps == n0:
                 idle += 1
-                if idle >= 3:
+                if idle >= self.config.max_idle:
                     msg = "no arm makes progress"
                     break
                 continue
             idle = 0
+            if ctx.state == before and self.config.skip_noops:
+                continue
             top.append(Step(skill_element(eff), before, ctx.state, inner))
             if len(top) > self.config.max_arm_length:
                 del top[0]

@@ -18,7 +18,7 @@ from ..errors import ConfigError
 #: Names of the success models :func:`mep_ros.core.learner.models.make_model` understands.
 SUCCESS_MODELS = ("svm", "logistic", "beta")
 #: Exploration target choices for training (see :meth:`MepAgent.train`).
-TARGET_MODES = ("uniform", "curriculum", "novelty")
+TARGET_MODES = ("uniform", "curriculum", "novelty", "goal")
 
 
 @dataclass(frozen=True)
@@ -54,7 +54,8 @@ class MepConfig:
     #: primitive steps per training episode before the world is reset; 0 = the world's episode length.
     train_episode_length: int = 0
     #: how training picks a target effect: "uniform" over unmet effects, "curriculum" (the world's
-    #: when it has one, else uniform) or "novelty" (prefer rarely achieved effects) *(ours)*.
+    #: when it has one, else uniform), "novelty" (prefer rarely achieved effects) or "goal" (the
+    #: world's test goal half of the time, else uniform) *(ours)*.
     target_mode: str = "uniform"
     #: stop an arm as soon as the skill's effect holds *(ours)*.
     early_stop: bool = True
@@ -77,6 +78,17 @@ class MepConfig:
     #: (ours, mep_plus) a window ending in a call of skill e counts for e with that call replaced
     #: by the arm it ran, so successful nested arms grow into longer arms of their own skill.
     inline_self: bool = False
+    #: a window's observation counts as a success of the arm it creates or matches (the paper's
+    #: "accumulate statistics"); off: new arms start untried and only executions count *(ours)*.
+    count_windows: bool = True
+    #: elements that changed nothing (a failed action, a skill that achieved nothing) are left out
+    #: of traces, so windows are made of state-changing elements only *(ours)*.
+    skip_noops: bool = True
+    #: a new skill for every observed unit effect (ALGORITHM.md's reading, noise effects included);
+    #: off: skills only for the unit effects some action is known to have *(ours)*.
+    observed_skills: bool = True
+    #: consecutive do-nothing skill calls before pursue gives up.
+    max_idle: int = 12
 
     def __post_init__(self) -> None:
         def num(name: str, lo: float, hi: float, lo_open: bool = False, hi_open: bool = False) -> None:
@@ -113,10 +125,11 @@ class MepConfig:
             raise ConfigError(
                 f"MepConfig.target_mode: unknown mode {self.target_mode!r}; expected one of {', '.join(TARGET_MODES)}"
             )
-        for name in ("greedy_eval", "early_stop", "trim_tail", "keep_initial_arms", "inline_self"):
+        for name in ("greedy_eval", "early_stop", "trim_tail", "keep_initial_arms", "inline_self", "count_windows", "skip_noops", "observed_skills"):
             if not isinstance(getattr(self, name), bool):
                 raise ConfigError(f"MepConfig.{name}: expected true or false, got {getattr(self, name)!r}")
         integer("min_fit_samples", 2)
+        integer("max_idle", 1)
         num("refit_growth", 1.0, math.inf, lo_open=True)
         integer("dataset_cap", 4)
         integer("state_memory", 1)

@@ -23,7 +23,7 @@ from .config import MepConfig
 #: The paper's mechanisms and settings (our readings where it is silent; see docs/learner.md).
 PAPER_CONFIG = MepConfig()
 #: Our improvements on top of the paper's mechanisms (see docs/learner.md for the measurements).
-PLUS_CONFIG = MepConfig(inline_self=True, target_mode="novelty")
+PLUS_CONFIG = MepConfig(inline_self=True, target_mode="goal", observed_skills=False)
 
 
 def derived_seed(seed: int, purpose: str) -> int:

@@ -1,0 +1,440 @@
+"""Tests of the MEP learner's mechanisms on tiny, hand-checkable worlds."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from mep_ros.core.errors import ConfigError, LibraryError, UnknownNameError
+from mep_ros.core.learner import MepAgent, MepConfig, format_tree, load_library, save_library, to_dot, ucb_score
+from mep_ros.core.learner.models import BatchPredictor, BetaModel, LogisticModel, SvmPlattModel, fit_platt
+from mep_ros.core.learner.skills import skill_element
+from mep_ros.core.port import LocalPort, WorldInterface
+from mep_ros.core.world_file import load_world, world_from_dict
+
+
+def chain_world(noise: float = 0.0, n: int = 3) -> "World":  # noqa: F821
+    """f0 <- a0 (no condition), f_i <- a_i (needs f_{i-1}); goal f_{n-1} = 1."""
+    feats = [f"f{i}" for i in range(n)]
+    actions = [{"name": "a0", "effects": {"f0": 1}}]
+    for i in range(1, n):
+        actions.append({"name": f"a{i}", "effects": {f"f{i}": 1}, "condition": f"f{i - 1} == 1"})
+    return world_from_dict({
+        "version": 1, "name": f"chain{n}", "features": feats, "actions": actions,
+        "noise": {"model": "single_flip" if noise else "none", "p": noise},
+        "episode_length": 4 * n, "goal": {feats[-1]: 1},
+    })
+
+
+def iface(n: int = 3) -> WorldInterface:
+    return WorldInterface.of(chain_world(n=n))
+
+
+# --------------------------------------------------------------------------- config
+def test_config_validates_and_round_trips():
+    c = MepConfig(gamma=0.3)
+    assert MepConfig.from_dict(c.to_dict()) == c
+    with pytest.raises(ConfigError, match="epsilon"):
+        MepConfig(epsilon=1.5)
+    with pytest.raises(ConfigError, match="success_model"):
+        MepConfig(success_model="forest")
+    with pytest.raises(ConfigError, match="bogus"):
+        MepConfig.from_dict({"bogus": 1})
+
+
+# --------------------------------------------------------------------------- skills and names
+def test_initial_skills_and_names():
+    ag = MepAgent(iface(), MepConfig(), 0)
+    assert ag.skill_names() == ["f0_to_1", "f1_to_1", "f2_to_1"]
+    assert ag.skill_for("f1", 1) == "f1_to_1"
+    sk = ag.skills[(1, 1)]
+    assert list(sk.arms) == [(1,)]
+    with pytest.raises(UnknownNameError):
+        ag.effect_of("nope_to_1")
+
+
+# --------------------------------------------------------------------------- arm creation
+def test_arm_creation_from_a_known_trace():
+    """Trace a0 (f0 appears), a1 (f1 appears): windows ending at a1 give arms (a1) and (a0, a1) for f1."""
+    ag = MepAgent(iface(), MepConfig(), 0)
+    ag.observe(0b000, 0, 0b001)
+    ag.observe(0b001, 1, 0b011)
+    f1 = ag.skills[(1, 1)]
+    assert set(f1.arms) == {(1,), (0, 1)}
+    assert (f1.arms[(0, 1)].n_t, f1.arms[(0, 1)].n_s) == (1, 1)
+    assert f1.arms[(0, 1)].states == [0b000]  # the window's start state
+    # (a0, a1) is not an arm of f0: f0 appeared after a0, not after the window's last element
+    assert set(ag.skills[(0, 1)].arms) == {(0,)}
+
+
+def test_side_effects_and_new_skills():
+    """An unexpected effect (here a noise-like flip of f2 to 1 after a0) makes a new arm of that skill."""
+    ag = MepAgent(iface(), MepConfig(), 0)
+    ag.observe(0b000, 0, 0b101)  # f0 and f2 appear together
+    assert (0,) in ag.skills[(2, 1)].arms
+    ag.observe(0b101, 1, 0b001)  # f1 does not appear, f2 goes to 0: a new skill f2_to_0
+    assert "f2_to_0" in ag.skill_names()
+    assert set(ag.skills[(2, 0)].arms) == {(1,)}
+
+
+def test_trim_tail_off_keeps_tails():
+    ag = MepAgent(iface(), MepConfig(trim_tail=False, skip_noops=False), 0)
+    ag.observe(0b000, 0, 0b001)
+    ag.observe(0b001, 2, 0b001)  # a2 fails
+    assert (0, 2) in ag.skills[(0, 1)].arms  # the useless tail a2 is kept without trimming
+    ag2 = MepAgent(iface(), MepConfig(), 0)
+    ag2.observe(0b000, 0, 0b001)
+    ag2.observe(0b001, 2, 0b001)
+    assert (0, 2) not in ag2.skills[(0, 1)].arms
+
+
+def test_deduplication_accumulates_statistics():
+    ag = MepAgent(iface(), MepConfig(), 0)
+    for _ in range(3):
+        ag.observe(0b000, 0, 0b001)
+        ag.observe(0b001, 1, 0b011)
+        ag.observe(0b011, 2, 0b111)
+        ag._obs_trace.clear()  # a new episode
+    f2 = ag.skills[(2, 1)]
+    assert set(f2.arms) == {(2,), (1, 2), (0, 1, 2)}
+    st = f2.arms[(0, 1, 2)]
+    assert (st.n_t, st.n_s, len(st.states)) == (3, 3, 3)
+
+
+def test_max_arm_length_caps_windows():
+    ag = MepAgent(iface(5), MepConfig(max_arm_length=2), 0)
+    s = 0
+    for i in range(5):
+        s2 = s | (1 << i)
+        ag.observe(s, i, s2)
+        s = s2
+    assert max(len(a) for a in ag.skills[(4, 1)].arms) == 2
+
+
+def test_max_arms_evicts_lowest_ucb():
+    ag = MepAgent(iface(), MepConfig(max_arms=3), 0)
+    sk = ag.skills[(2, 1)]
+    ag._add_arm(sk, (0, 2), 0, False, initial=False)   # a failure: lowest UCB
+    ag._add_arm(sk, (1, 2), 0, True, initial=False)
+    assert len(sk.arms) == 3
+    ag._add_arm(sk, (0, 1, 2), 0, True, initial=False)
+    assert len(sk.arms) == 3
+    assert (0, 2) not in sk.arms and (0, 2) in sk.retired
+    assert (2,) in sk.arms  # the initial arm is kept
+
+
+# --------------------------------------------------------------------------- retirement
+def test_retirement_after_min_tries():
+    ag = MepAgent(iface(), MepConfig(min_tries=3, delta=0.1, success_model="beta"), 0)
+    sk = ag.skills[(2, 1)]
+    ag._add_arm(sk, (0, 2), 0, None, initial=False)
+    events = []
+    ag.add_listener(events.append)
+    for k in range(20):
+        ag._update(sk, (0, 2), 0, False)
+        if (0, 2) not in sk.arms:
+            break
+    # counts fallback (0 + 1) / (n + 2) < 0.1 first at n = 9 failures
+    assert k + 1 == 9
+    assert (0, 2) in sk.retired
+    assert events[-1]["event"] == "arm_retired" and events[-1]["arm"] == ["a0", "a2"]
+    # the initial arm is never retired
+    for _ in range(20):
+        ag._update(sk, (2,), 0, False)
+    assert (2,) in sk.arms
+
+
+# --------------------------------------------------------------------------- UCB
+def test_ucb_score_hand_computed():
+    # p=0.8, n_s=3, n_t=4, length 2, total 10, gamma 0.5:
+    # 0.8 * 3 / (2 * 4) = 0.3 ; 0.5 * sqrt(ln 10 / 4) = 0.5 * sqrt(0.575646...) = 0.379357...
+    assert ucb_score(0.8, 3, 4, 2, 10, 0.5) == pytest.approx(0.3 + 0.5 * math.sqrt(math.log(10) / 4))
+    assert ucb_score(0.8, 3, 4, 2, 10, 0.5) == pytest.approx(0.679357, abs=1e-6)
+    assert ucb_score(0.5, 0, 0, 1, 10, 0.5) == math.inf
+    assert ucb_score(1.0, 1, 1, 1, 1, 2.0) == 1.0  # ln(1) = 0: no bonus
+
+
+def test_selection_untried_first_shortest_first():
+    ag = MepAgent(iface(), MepConfig(epsilon=0.0), 0)
+    sk = ag.skills[(2, 1)]
+    ag._add_arm(sk, (0, 1, 2), 0, None, initial=False)
+    ag._add_arm(sk, (1, 2), 0, None, initial=False)
+    sk.arms[(2,)].n_t = 5
+    sk.arms[(2,)].n_s = 5
+    arm, _ = ag._select(sk, 0, greedy=False)
+    assert arm == (1, 2)  # untried before tried, the shortest untried first
+
+
+def test_greedy_prefers_best_exploitation_score():
+    ag = MepAgent(iface(), MepConfig(epsilon=0.0, success_model="beta"), 0)
+    sk = ag.skills[(2, 1)]
+    ag._add_arm(sk, (1, 2), 0, None, initial=False)
+    for _ in range(4):
+        ag._update(sk, (1, 2), 0, True)
+        ag._update(sk, (2,), 0, False)
+    arm, _ = ag._select(sk, 0, greedy=True)
+    assert arm == (1, 2)
+
+
+# --------------------------------------------------------------------------- refinement
+def test_refinement_prunes_a_proper_subset():
+    ag = MepAgent(iface(), MepConfig(epsilon=1.0), 3)
+    sk = ag.skills[(2, 1)]
+    sk.arms.clear()
+    ag._add_arm(sk, (0, 1, 2), 0, True, initial=False)
+    events = []
+    ag.add_listener(events.append)
+    arm, mutated = ag._select(sk, 0, greedy=False)
+    assert mutated
+    assert 1 <= len(arm) < 3
+    it = iter((0, 1, 2))
+    assert all(e in it for e in arm)  # a subsequence, order kept
+    assert arm in sk.arms and sk.arms[arm].n_t == 0  # added with empty statistics
+    assert any(e["event"] == "arm_refined" for e in events)
+
+
+# --------------------------------------------------------------------------- guards
+def test_self_recursion_guard_and_depth_cap():
+    w = chain_world()
+    port = LocalPort(w)
+    ag = MepAgent(port.interface, MepConfig(epsilon=0.0), 0)
+    sk = ag.skills[(1, 1)]
+    sk.arms.clear()
+    # f1's only arm refers to itself: the element is skipped, nothing runs, the arm fails
+    ag._add_arm(sk, (skill_element((1, 1)),), 0, None, initial=False)
+    res = ag.execute("f1_to_1", port, 10)
+    assert not res.success and res.steps == 0
+    # depth cap 1: nested skills are never entered
+    ag2 = MepAgent(port.interface, MepConfig(epsilon=0.0, max_depth=1), 0)
+    sk2 = ag2.skills[(1, 1)]
+    sk2.arms.clear()
+    ag2._add_arm(sk2, (skill_element((0, 1)), 1), 0, None, initial=False)
+    w.reset()
+    res2 = ag2.execute("f1_to_1", port, 10)
+    assert res2.steps == 1 and not res2.success  # only a1 ran, and it failed (f0 missing)
+
+
+def test_execute_budget_cancel_and_early_stop():
+    w = chain_world()
+    port = LocalPort(w)
+    ag = MepAgent(port.interface, MepConfig(epsilon=0.0), 0)
+    sk = ag.skills[(1, 1)]
+    sk.arms.clear()
+    ag._add_arm(sk, (0, 1, 2, 2), 0, None, initial=False)
+    res = ag.execute("f1_to_1", port, 10)
+    assert res.success and res.steps == 2  # early stop after a1
+    assert res.arm == ["a0", "a1", "a2", "a2"]
+    w.reset()
+    assert ag.execute("f1_to_1", port, 1).steps == 1  # budget
+    w.reset()
+    res = ag.execute("f1_to_1", port, 10, cancel=lambda: True)
+    assert res.cancelled and not res.success and res.steps == 0
+    res = ag.execute("f0_to_1", port, 10)
+    with pytest.raises(UnknownNameError):
+        ag.execute("zzz_to_1", port, 10)
+
+
+def test_propose_does_not_act():
+    w = chain_world()
+    port = LocalPort(w)
+    ag = MepAgent(port.interface, MepConfig(), 0)
+    d = ag.propose("f1_to_1", 0)
+    json.dumps(d)
+    assert d["chosen"] == ["a1"] and d["arms"][0]["n_t"] == 0
+    assert w.state == 0
+
+
+# --------------------------------------------------------------------------- success models
+def _conj_data(n: int, d: int, seed: int):
+    rng = np.random.default_rng(seed)
+    X = rng.integers(0, 2, size=(n, d)).astype(np.uint8)
+    y = (X[:, 0] & X[:, 1]).astype(int)
+    return X, y
+
+
+def test_svm_platt_learns_a_condition():
+    X, y = _conj_data(120, 6, 0)
+    m = SvmPlattModel(random_state=0).fit(X, y)
+    assert m.platt_a_ <= 0
+    p = m.predict_proba(np.array([[1, 1, 0, 0, 0, 0], [0, 0, 1, 1, 1, 1]], dtype=np.uint8))[:, 1]
+    assert p[0] > 0.7 and p[1] < 0.3
+
+
+def test_one_class_fallback():
+    X = np.zeros((10, 4), dtype=np.uint8)
+    for M in (SvmPlattModel, LogisticModel, BetaModel):
+        m = M().fit(X, np.ones(10, dtype=int))
+        assert m.predict_proba(X[:1])[0, 1] == pytest.approx(11 / 12)
+
+
+def test_platt_sign_constraint():
+    # scores anti-correlated with labels: unconstrained Platt would invert; constrained gives A = 0
+    f = np.array([2.0, 1.5, 1.0, -1.0, -1.5, -2.0])
+    y = np.array([0, 0, 0, 1, 1, 1])
+    a, b = fit_platt(f, y)
+    assert a == 0.0
+    assert 1 / (1 + math.exp(b)) == pytest.approx(0.5)
+    a2, _ = fit_platt(-f, y)
+    assert a2 < 0  # correlated scores: a proper increasing sigmoid
+
+
+def test_batch_predictor_matches_models():
+    X, y = _conj_data(80, 6, 1)
+    svm = SvmPlattModel().fit(X, y)
+    lr = LogisticModel().fit(X, y)
+    bp = BatchPredictor([svm, 0.25, lr, BetaModel().fit(X, y)], 6)
+    for x in X[:10]:
+        p = bp.predict(x)
+        assert p[0] == pytest.approx(svm.predict_proba(x[None])[0, 1], abs=1e-12)
+        assert p[1] == 0.25
+        assert p[2] == pytest.approx(lr.predict_proba(x[None])[0, 1], abs=1e-12)
+
+
+def test_count_fallback_while_small():
+    ag = MepAgent(iface(), MepConfig(min_fit_samples=8), 0)
+    sk = ag.skills[(2, 1)]
+    for k in range(5):
+        ag._update(sk, (2,), 0b011, True)
+        ag._update(sk, (2,), 0b000, False)
+    st = sk.arms[(2,)]
+    assert st.model is None  # fitted lazily, at the next decision
+    _, p = ag.probabilities(sk, 0b011)
+    assert st.model is not None  # 10 samples, both classes: fitted
+    _, q = ag.probabilities(sk, 0b000)
+    assert p[0] > q[0]
+    ag2 = MepAgent(iface(), MepConfig(min_fit_samples=8), 0)
+    sk2 = ag2.skills[(2, 1)]
+    ag2._update(sk2, (2,), 0, True)
+    _, p2 = ag2.probabilities(sk2, 0)
+    assert p2[0] == pytest.approx(2 / 3)
+
+
+# --------------------------------------------------------------------------- training and evaluation
+def test_mep_solves_a_chain_world_reliably():
+    w = chain_world(noise=0.05, n=4)
+    wins = 0
+    for seed in range(10):
+        tw = w.copy()
+        tw.reset(seed=seed)
+        port = LocalPort(tw)
+        # skills only for known effects (observed_skills=False): 9/10 here, the paper reading 6/10
+        ag = MepAgent(port.interface, MepConfig(observed_skills=False), seed)
+        ag.train(port, 600)
+        ew = w.copy()
+        ew.reset(seed=100 + seed)
+        r = ag.pursue(dict(w.goal), LocalPort(ew), w.episode_length)
+        wins += r["success"]
+    assert wins >= 8
+
+
+def test_train_report_and_progress():
+    w = chain_world()
+    port = LocalPort(w)
+    ag = MepAgent(port.interface, MepConfig(), 0)
+    seen = []
+    rep = ag.train(port, 250, progress=lambda a, b: seen.append((a, b)))
+    assert rep["steps"] == 250 and seen[-1] == (250, 250)
+    assert rep["arms"] >= 3 and rep["skills"] >= 3
+
+
+# --------------------------------------------------------------------------- library
+def _trained(world, seed=0, steps=800):
+    port = LocalPort(world)
+    world.reset(seed=seed)
+    ag = MepAgent(port.interface, MepConfig(), seed)
+    ag.train(port, steps)
+    return ag
+
+
+def test_library_round_trip_selects_the_same_arms(tmp_path):
+    w = load_world("mining")
+    ag = _trained(w.copy(), steps=600)
+    path = save_library(ag, tmp_path / "lib.json")
+    ag2 = load_library(path, WorldInterface.of(w))
+    assert ag2.to_dict() == ag.to_dict()
+    runs = []
+    for agent in (ag, ag2):
+        agent.reseed(7)
+        ew = w.copy()
+        ew.reset(seed=11)
+        picks = []
+        agent.add_listener(lambda e, picks=picks: picks.append((e["event"], e["skill"], tuple(e["arm"]))))
+        r = agent.pursue(dict(w.goal), LocalPort(ew), 40)
+        runs.append((r["actions"], picks))
+    assert runs[0] == runs[1]
+    assert len(runs[0][0]) > 0
+
+
+def test_library_refuses_bad_files(tmp_path):
+    w = chain_world()
+    ag = _trained(w.copy(), steps=200)
+    path = save_library(ag, tmp_path / "lib.json")
+    text = path.read_text()
+    bad = tmp_path / "bad.json"
+    bad.write_text(text[: len(text) // 2])
+    with pytest.raises(LibraryError, match="JSON"):
+        load_library(bad, WorldInterface.of(w))
+    d = json.loads(text)
+    d["version"] = 99
+    bad.write_text(json.dumps(d))
+    with pytest.raises(LibraryError, match="version"):
+        load_library(bad, WorldInterface.of(w))
+    with pytest.raises(LibraryError, match="another world"):
+        load_library(path, WorldInterface.of(chain_world(n=4)))
+    d = json.loads(text)
+    d["skills"][0]["arms"][0]["elements"] = ["no_such_action"]
+    bad.write_text(json.dumps(d))
+    with pytest.raises(LibraryError, match="no_such_action"):
+        load_library(bad, WorldInterface.of(w))
+    d = json.loads(text)
+    d["skills"][0]["arms"][0]["n_s"] = 10 ** 6
+    bad.write_text(json.dumps(d))
+    with pytest.raises(LibraryError, match="inconsistent"):
+        load_library(bad, WorldInterface.of(w))
+    with pytest.raises(LibraryError):
+        load_library(tmp_path / "missing.json", WorldInterface.of(w))
+    assert not list(tmp_path.glob(".*.tmp"))  # no temp files left behind
+
+
+def test_introspection_tree_and_dot(tmp_path):
+    w = chain_world()
+    ag = _trained(w.copy(), steps=300)
+    text = format_tree(ag, "f2_to_1", state=0b011)
+    assert text.startswith("f2_to_1") and "N_s/N_t=" in text and "P=" in text
+    dot = to_dot(ag, "f2_to_1")
+    assert dot.startswith("digraph") and "f2_to_1" in dot
+    from mep_ros.core.learner import render
+    out = render(ag, tmp_path / "lib.png")
+    assert out.read_bytes()[:4] == b"\x89PNG"
+
+
+def test_snapshot_is_json():
+    ag = _trained(chain_world(), steps=200)
+    snap = ag.snapshot()
+    json.dumps(snap)
+    assert snap["totals"]["skills"] == len(snap["skills"])
+
+
+def test_planner_registered_and_runs():
+    from mep_ros.core.planners import get_planner
+
+    p = get_planner("mep")
+    r = p.run(chain_world(noise=0.05, n=3), 0)
+    assert r.method == "mep" and r.train_steps == 5000
+    r2 = p.run(chain_world(noise=0.05, n=3), 0)
+    assert r.steps == r2.steps and r.trajectory == r2.trajectory  # repeatable
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(reason="MEP does not yet reach the Mining goal reliably (about 1 in 8 seeds); see docs/learner.md",
+                   strict=False)
+def test_mep_reaches_the_mining_goal():
+    from mep_ros.core.planners import get_planner
+
+    w = load_world("mining")
+    p = get_planner("mep_plus")
+    wins = sum(p.run(w, seed).success for seed in range(10))
+    assert wins >= 8
