@@ -15,7 +15,7 @@ from typing import Sequence
 from ..core.errors import MepError
 
 #: Sub-command modules, in the order ``mep --help`` lists them.
-COMMANDS = ["worlds", "experiment"]
+COMMANDS = ["worlds", "experiment", "library"]
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -1,0 +1,119 @@
+"""``mep library show|export`` and ``mep train``: learn, inspect and draw skill libraries."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+from ..core.errors import ConfigError
+from ..core.learner import MepAgent, MepConfig, format_tree, load_library, render, save_library
+from ..core.learner.library import agent_from_dict, interface_from_library, read_library_json
+from ..core.port import LocalPort, WorldInterface
+from ..core.world_file import load_world
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add ``mep library`` (show, export) and ``mep train``."""
+    p = sub.add_parser("library", help="inspect and draw learned skill libraries",
+                       description="Inspect and draw skill libraries saved by 'mep train' or the skill server.")
+    ls = p.add_subparsers(dest="library_command", metavar="<action>")
+    ls.required = True
+    q = ls.add_parser("show", help="print the library as a tree: skill -> arms -> nested skills")
+    q.add_argument("library", help="library file (JSON)")
+    q.add_argument("--world", help="world name or file to check the library against (default: its own signature)")
+    q.add_argument("--state", help="state for P: 'initial' (needs --world), or features set to 1, e.g. wood,stick")
+    q.add_argument("--skill", help="root skill (default: every skill with arms)")
+    q.add_argument("--depth", type=int, default=3, help="nesting depth shown (default 3)")
+    q.add_argument("--top", type=int, default=3, help="arms per skill, best first (0 = all; default 3)")
+    q.add_argument("--json", action="store_true", help="print the snapshot as JSON instead")
+    q.set_defaults(func=cmd_show)
+    q = ls.add_parser("export", help="draw the library: .dot (Graphviz text), .png or .svg")
+    q.add_argument("library", help="library file (JSON)")
+    q.add_argument("--out", required=True, help="output file: .dot, .png or .svg")
+    q.add_argument("--world", help="world name or file to check the library against")
+    q.add_argument("--state", help="state for P (as for show)")
+    q.add_argument("--skill", help="root skill (default: every skill with arms)")
+    q.add_argument("--depth", type=int, default=2, help="nesting depth drawn (default 2)")
+    q.add_argument("--top", type=int, default=2, help="arms per skill (default 2)")
+    q.set_defaults(func=cmd_export)
+
+    t = sub.add_parser("train", help="train an MEP agent on a world and save its skill library",
+                       description="Train an MEP agent in process and save its library (JSON).")
+    t.add_argument("--world", required=True, help="world name or file")
+    t.add_argument("--steps", type=int, default=5000, help="primitive training steps (default 5000)")
+    t.add_argument("--seed", type=int, default=0, help="seed of the agent and the world (default 0)")
+    t.add_argument("--out", required=True, help="library file to write")
+    t.add_argument("--config", help="learner config overrides as JSON, e.g. '{\"gamma\": 0.3}'")
+    t.add_argument("--no-progress", action="store_true", help="no progress bar")
+    t.set_defaults(func=cmd_train)
+
+
+def _agent(args: argparse.Namespace) -> MepAgent:
+    if args.world:
+        return load_library(args.library, WorldInterface.of(load_world(args.world)))
+    d = read_library_json(args.library)
+    return agent_from_dict(d, interface_from_library(d))
+
+
+def _state(agent: MepAgent, text: str | None, world_name: str | None) -> int | None:
+    if text is None:
+        return None
+    if text == "initial":
+        if not world_name:
+            raise ConfigError("--state initial needs --world")
+        return load_world(world_name).initial_state
+    s = 0
+    for name in (t.strip() for t in text.split(",")):
+        if name:
+            if name not in agent.interface.features:
+                raise ConfigError(f"--state: world {agent.interface.name!r} has no feature {name!r}")
+            s |= 1 << agent.interface.features.index(name)
+    return s
+
+
+def cmd_show(args: argparse.Namespace) -> int:
+    agent = _agent(args)
+    if args.json:
+        print(json.dumps(agent.snapshot(), indent=1))
+        return 0
+    print(format_tree(agent, args.skill, _state(agent, args.state, args.world), args.depth, args.top))
+    return 0
+
+
+def cmd_export(args: argparse.Namespace) -> int:
+    agent = _agent(args)
+    out = render(agent, args.out, args.skill, _state(agent, args.state, args.world), args.depth, args.top)
+    print(f"wrote {out}", file=sys.stderr)
+    return 0
+
+
+def cmd_train(args: argparse.Namespace) -> int:
+    world = load_world(args.world)
+    overrides = {}
+    if args.config:
+        try:
+            overrides = json.loads(args.config)
+        except json.JSONDecodeError as e:
+            raise ConfigError(f"--config: not JSON: {e}") from e
+    config = MepConfig.from_dict({**MepConfig().to_dict(), "train_steps": args.steps, **overrides})
+    world.reset(seed=args.seed)
+    port = LocalPort(world)
+    agent = MepAgent(port.interface, config, args.seed)
+    bar = None
+    if not args.no_progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=args.steps, unit="step", desc=f"train {world.name}", file=sys.stderr)
+
+    def progress(done: int, total: int) -> None:
+        if bar is not None:
+            bar.update(done - bar.n)
+
+    rep = agent.train(port, args.steps, progress=progress)
+    if bar is not None:
+        bar.close()
+    save_library(agent, args.out)
+    print(f"wrote {args.out}: {rep['skills']} skills, {rep['arms']} arms, {rep['steps']} steps in {rep['seconds']:.1f} s",
+          file=sys.stderr)
+    return 0
