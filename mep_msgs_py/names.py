@@ -35,6 +35,8 @@ WORLD_STATE = "world/state"
 WORLD_TRANSITIONS = "world/transitions"
 WORLD_RESET = "world/reset"
 WORLD_DESCRIBE = "world/describe"
+#: current State (cheaper than describe; used before each skill execution)
+WORLD_OBSERVE = "world/observe"
 
 
 def world_act(action: str) -> str:

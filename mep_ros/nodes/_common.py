@@ -99,3 +99,39 @@ def run(name: str, make_node: Callable[[], Node], args: Sequence[str] | None = N
                 pass
         rclpy.try_shutdown()
     return code
+
+
+class Offload:
+    """Run blocking work on one worker thread and ``await`` it from an ``async`` ROS callback.
+
+    The node spins a SingleThreadedExecutor; a long service callback is ``async def`` in a
+    Reentrant group and awaits :meth:`run`, so the executor keeps serving other callbacks
+    (busy refusals, cancel, list, subscriptions) meanwhile. The worker completes an rclpy
+    Future with a done-callback registered, which triggers the executor's guard condition and
+    wakes it: no polling, no MultiThreadedExecutor (measured 10x slower here, see docs/ros.md).
+    """
+
+    def __init__(self, node: Node, name: str) -> None:
+        from concurrent.futures import ThreadPoolExecutor
+
+        self.node = node
+        self.pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix=name)
+
+    async def run(self, fn: Callable[[], Any]) -> Any:
+        from rclpy.task import Future
+
+        fut = Future(executor=self.node.executor)
+        fut.add_done_callback(lambda _f: None)  # makes set_result wake the executor
+
+        def done(pf: Any) -> None:
+            exc = pf.exception()
+            if exc is not None:
+                fut.set_exception(exc)
+            else:
+                fut.set_result(pf.result())
+
+        self.pool.submit(fn).add_done_callback(done)
+        return await fut
+
+    def shutdown(self) -> None:
+        self.pool.shutdown(wait=False, cancel_futures=True)

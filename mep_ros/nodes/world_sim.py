@@ -2,7 +2,7 @@
 
 Topics: ``world/state`` (State, latched), ``world/transitions`` (Transition, KEEP_ALL),
 ``world/description`` (WorldDescription, latched). Services (std_srvs/Trigger, JSON replies):
-``world/act/<action>`` -> Transition, ``world/reset`` -> State, ``world/describe`` -> WorldDescription.
+``world/act/<action>`` -> Transition, ``world/reset`` -> State, ``world/observe`` -> State, ``world/describe`` -> WorldDescription.
 Describe never reveals the hidden conditions or the noise.
 """
 
@@ -90,6 +90,7 @@ class WorldSim(Node):
             self.mep_services.append(self._service(srv_name, self._make_act(a.index)))
         self.mep_services.append(self._service(names.WORLD_RESET, self._on_reset))
         self.mep_services.append(self._service(names.WORLD_DESCRIBE, self._on_describe))
+        self.mep_services.append(self._service(names.WORLD_OBSERVE, self._on_observe))
         self._publish_description()
         self._publish_state()
         self.get_logger().info(f"world {world.name!r}: {world.n_features} features, {world.n_actions} actions, "
@@ -140,6 +141,9 @@ class WorldSim(Node):
         self.step_in_episode = 0
         self.world.reset(seed=self.seed * 100003 + self.episode)
         self._publish_state()
+        return reply(response, self.state_msg(), True)
+
+    def _on_observe(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
         return reply(response, self.state_msg(), True)
 
     def _on_describe(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:

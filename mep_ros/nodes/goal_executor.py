@@ -1,0 +1,207 @@
+"""goal_executor: pursues a goal by calling the skill server's skill services.
+
+``goal_executor/run`` (Trigger) pursues the goal in parameter ``goal`` (``necklace=1`` or
+``a=1,b=1``) within ``max_steps`` primitive steps: for the first unmet goal feature it calls
+``skills/<feature>_to_<value>/execute``, re-reads the state, and re-tries (that skill or the
+next unmet one) while budget and ``max_attempts`` remain. The reply (and ``goal_executor/result``)
+is a GoalResult; ``goal_executor/feedback`` reports each attempt; ``goal_executor/cancel``
+stops the run between two skill calls and forwards the cancel to the skill server.
+"""
+
+from __future__ import annotations
+
+import os
+import threading
+import time
+from typing import Any, Sequence
+
+from rclpy.callback_groups import ReentrantCallbackGroup
+from rclpy.executors import MultiThreadedExecutor
+from rclpy.node import Node
+from std_msgs.msg import String
+from std_srvs.srv import Trigger
+
+from mep_msgs_py import names
+from mep_msgs_py.messages import (Feedback, GoalResult, Reply, SkillResult, State, WorldDescription, decode, encode)
+from mep_msgs_py.qos import EVENTS, LATCHED
+from mep_ros.client import ServiceCaller
+from mep_ros.core.errors import CommunicationError, ConfigError, MepError, MessageError
+
+from ._common import declare, fail, introspect, reply, run
+
+NODE_NAME = "goal_executor"
+
+
+def parse_goal(text: str) -> dict[str, int]:
+    """``necklace=1`` / ``a=1,b=0`` -> ``{feature: value}`` (ConfigError naming the bad part)."""
+    if not isinstance(text, str) or not text.strip():
+        raise ConfigError("goal: empty; expected feature=0|1[,feature=0|1]")
+    goal: dict[str, int] = {}
+    for part in (p.strip() for p in text.split(",")):
+        if not part:
+            continue
+        name, sep, value = part.partition("=")
+        name, value = name.strip(), value.strip()
+        if not sep or not name or value not in ("0", "1"):
+            raise ConfigError(f"goal {text!r}: expected feature=0|1[,feature=0|1], bad part {part!r}")
+        goal[name] = int(value)
+    if not goal:
+        raise ConfigError(f"goal {text!r} is empty; expected feature=0|1[,feature=0|1]")
+    return goal
+
+
+class GoalExecutor(Node):
+    """The goal executor node."""
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__(NODE_NAME, **kwargs)
+        declare(self, "goal", "", "goal as feature=0|1[,feature=0|1] ('' = the world's test goal)")
+        declare(self, "max_steps", 0, "primitive step budget of one run (0 = the world's episode length)")
+        declare(self, "max_attempts", 50, "most skill calls in one run")
+        declare(self, "skill_timeout", 60.0, "timeout of one skill call (s)")
+        self.introspection = bool(declare(self, "introspection", True, "publish service events for the recorder"))
+        self.group = ReentrantCallbackGroup()
+        self.busy = threading.Lock()
+        self.cancel_event = threading.Event()
+        self.runs = 0
+        self.pub_feedback = self.create_publisher(String, names.GOAL_EXECUTOR_FEEDBACK, EVENTS)
+        self.pub_result = self.create_publisher(String, names.GOAL_EXECUTOR_RESULT, EVENTS)
+        for name, cb in ((names.GOAL_EXECUTOR_RUN, self._on_run), (names.GOAL_EXECUTOR_CANCEL, self._on_cancel)):
+            srv = self.create_service(Trigger, name, cb, callback_group=self.group)
+            introspect(self, srv, self.introspection)
+        self.caller = ServiceCaller(parent=self, name="goal_executor_client")
+        self.state: State | None = None
+        self.caller.node.create_subscription(String, names.WORLD_STATE, self._on_state, LATCHED)
+        self.description: WorldDescription | None = None
+        self.caller.node.create_subscription(String, names.WORLD_DESCRIPTION, self._on_description, LATCHED)
+        self.get_logger().info(f"ready (pid {os.getpid()})")
+
+    def _on_state(self, msg: String) -> None:
+        try:
+            s = decode(msg.data, State)
+        except MessageError:
+            return
+        if self.state is None or s.session != self.state.session or (s.episode, s.seq) >= (self.state.episode,
+                                                                                              self.state.seq):
+            self.state = s
+
+    def _on_description(self, msg: String) -> None:
+        try:
+            self.description = decode(msg.data, WorldDescription)
+        except MessageError:
+            pass
+
+    def _feedback(self, done: int, total: int, message: str, **data: Any) -> None:
+        self.pub_feedback.publish(String(data=encode(Feedback(source=NODE_NAME, kind="goal", done=done, total=total,
+                                                              message=message, data=data, stamp=time.time()))))
+
+    def _on_cancel(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        if not self.busy.locked():
+            return reply(response, Reply(ok=True, message="nothing to cancel"), True)
+        self.cancel_event.set()
+        return reply(response, Reply(ok=True, message="cancelling the goal run"), True)
+
+    def _on_run(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        if not self.busy.acquire(blocking=False):
+            return fail(response, "busy: a goal run is in progress", "busy")
+        self.cancel_event.clear()
+        try:
+            return self._run(response)
+        except MepError as e:
+            return fail(response, f"goal run: {e}", type(e).__name__)
+        except Exception as e:  # noqa: BLE001 - answer, never a trace
+            self.get_logger().error(f"goal run: internal error {type(e).__name__}: {e}")
+            return fail(response, f"goal run: internal error {type(e).__name__}: {e}", "internal")
+        finally:
+            self.busy.release()
+
+    def _current(self, timeout: float = 5.0) -> State:
+        end = time.monotonic() + timeout
+        self.caller.spin(0.0)
+        while self.state is None or self.description is None:
+            if time.monotonic() > end:
+                raise CommunicationError("no world/state or world/description received: is world_sim running?")
+            self.caller.spin(0.05)
+        self.caller.executor.spin_once(timeout_sec=0)
+        return self.state
+
+    def _run(self, response: Trigger.Response) -> Trigger.Response:
+        t0 = time.perf_counter()
+        self.runs += 1
+        text = str(self.get_parameter("goal").value)
+        state = self._current()
+        desc = self.description
+        assert desc is not None
+        goal = parse_goal(text) if text.strip() else {k: int(v) for k, v in desc.goal.items()}
+        if not goal:
+            raise ConfigError("goal: parameter 'goal' is empty and the world has no test goal")
+        unknown = [f for f in goal if f not in desc.features]
+        if unknown:
+            raise ConfigError(f"goal {text!r}: world {desc.name!r} has no feature {unknown[0]!r}")
+        max_steps = int(self.get_parameter("max_steps").value) or int(desc.episode_length)
+        max_attempts = int(self.get_parameter("max_attempts").value)
+        timeout = float(self.get_parameter("skill_timeout").value)
+        index = {f: i for i, f in enumerate(desc.features)}
+
+        def unmet(s: int) -> list[tuple[str, int]]:
+            return [(f, v) for f, v in goal.items() if ((s >> index[f]) & 1) != v]
+
+        start = state.state
+        s = start
+        steps = 0
+        attempts = 0
+        called: list[str] = []
+        message = "goal reached"
+        cancelled = False
+        while True:
+            todo = unmet(s)
+            if not todo:
+                message = "goal reached"
+                break
+            if self.cancel_event.is_set():
+                message, cancelled = "cancelled", True
+                break
+            if steps >= max_steps:
+                message = f"step budget of {max_steps} spent"
+                break
+            if attempts >= max_attempts:
+                message = f"{max_attempts} skill calls made without reaching the goal"
+                break
+            f, v = todo[0]
+            skill = names.skill_name(f, v)
+            attempts += 1
+            called.append(skill)
+            self._feedback(steps, max_steps, f"calling {skill}", skill=skill, attempt=attempts)
+            ok, msg = self.caller.call_json(names.skill_execute(skill), SkillResult, timeout=timeout,
+                                            discovery_timeout=min(timeout, 5.0), cancel=self.cancel_event.is_set)
+            if isinstance(msg, SkillResult):
+                steps += msg.steps
+                s = msg.end_state
+                if msg.cancelled:
+                    message, cancelled = "cancelled", True
+                    break
+            else:
+                text_msg = getattr(msg, "message", str(msg))
+                if "busy" in text_msg:
+                    self.caller.spin(0.05)
+                    continue
+                message = f"{skill}: {text_msg}"
+                break
+            self._feedback(steps, max_steps, f"{skill}: {msg.message}", skill=skill, success=msg.success)
+        success = not unmet(s) and steps <= max_steps
+        if not unmet(s) and steps > max_steps:
+            message = f"goal reached after {steps} steps, over the budget of {max_steps}"
+        res = GoalResult(goal=goal, success=success, steps=steps, skills=tuple(called), attempts=attempts,
+                         message=message, cancelled=cancelled, seconds=time.perf_counter() - t0,
+                         start_state=start, end_state=s, run=self.runs)
+        self.pub_result.publish(String(data=encode(res)))
+        return reply(response, res, success)
+
+
+def main(args: Sequence[str] | None = None) -> int:
+    """Entry point (``ros2 run mep_ros goal_executor``, ``python -m mep_ros.nodes.goal_executor``)."""
+    return run(NODE_NAME, GoalExecutor, args, lambda: MultiThreadedExecutor(num_threads=3))
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
