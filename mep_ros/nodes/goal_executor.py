@@ -16,18 +16,17 @@ import time
 from typing import Any, Sequence
 
 from rclpy.callback_groups import ReentrantCallbackGroup
-from rclpy.executors import MultiThreadedExecutor
 from rclpy.node import Node
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
 from mep_msgs_py import names
-from mep_msgs_py.messages import (Feedback, GoalResult, Reply, SkillResult, State, WorldDescription, decode, encode)
-from mep_msgs_py.qos import EVENTS, LATCHED
+from mep_msgs_py.messages import Feedback, GoalResult, Reply, SkillResult, WorldDescription, encode
+from mep_msgs_py.qos import EVENTS
 from mep_ros.client import ServiceCaller
-from mep_ros.core.errors import CommunicationError, ConfigError, MepError, MessageError
+from mep_ros.core.errors import CommunicationError, ConfigError, MepError
 
-from ._common import declare, fail, introspect, reply, run
+from ._common import Offload, declare, fail, introspect, reply, run
 
 NODE_NAME = "goal_executor"
 
@@ -70,26 +69,8 @@ class GoalExecutor(Node):
             srv = self.create_service(Trigger, name, cb, callback_group=self.group)
             introspect(self, srv, self.introspection)
         self.caller = ServiceCaller(parent=self, name="goal_executor_client")
-        self.state: State | None = None
-        self.caller.node.create_subscription(String, names.WORLD_STATE, self._on_state, LATCHED)
-        self.description: WorldDescription | None = None
-        self.caller.node.create_subscription(String, names.WORLD_DESCRIPTION, self._on_description, LATCHED)
+        self.offload = Offload(self, "goal_executor_worker")
         self.get_logger().info(f"ready (pid {os.getpid()})")
-
-    def _on_state(self, msg: String) -> None:
-        try:
-            s = decode(msg.data, State)
-        except MessageError:
-            return
-        if self.state is None or s.session != self.state.session or (s.episode, s.seq) >= (self.state.episode,
-                                                                                              self.state.seq):
-            self.state = s
-
-    def _on_description(self, msg: String) -> None:
-        try:
-            self.description = decode(msg.data, WorldDescription)
-        except MessageError:
-            pass
 
     def _feedback(self, done: int, total: int, message: str, **data: Any) -> None:
         self.pub_feedback.publish(String(data=encode(Feedback(source=NODE_NAME, kind="goal", done=done, total=total,
@@ -101,10 +82,16 @@ class GoalExecutor(Node):
         self.cancel_event.set()
         return reply(response, Reply(ok=True, message="cancelling the goal run"), True)
 
-    def _on_run(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+    async def _on_run(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
         if not self.busy.acquire(blocking=False):
             return fail(response, "busy: a goal run is in progress", "busy")
         self.cancel_event.clear()
+        try:
+            return await self.offload.run(lambda: self._run_guarded(response))
+        finally:
+            self.busy.release()
+
+    def _run_guarded(self, response: Trigger.Response) -> Trigger.Response:
         try:
             return self._run(response)
         except MepError as e:
@@ -112,26 +99,18 @@ class GoalExecutor(Node):
         except Exception as e:  # noqa: BLE001 - answer, never a trace
             self.get_logger().error(f"goal run: internal error {type(e).__name__}: {e}")
             return fail(response, f"goal run: internal error {type(e).__name__}: {e}", "internal")
-        finally:
-            self.busy.release()
 
-    def _current(self, timeout: float = 5.0) -> State:
-        end = time.monotonic() + timeout
-        self.caller.spin(0.0)
-        while self.state is None or self.description is None:
-            if time.monotonic() > end:
-                raise CommunicationError("no world/state or world/description received: is world_sim running?")
-            self.caller.spin(0.05)
-        self.caller.executor.spin_once(timeout_sec=0)
-        return self.state
+    def on_shutdown(self) -> None:
+        self.cancel_event.set()
+        self.offload.shutdown()
 
     def _run(self, response: Trigger.Response) -> Trigger.Response:
         t0 = time.perf_counter()
         self.runs += 1
         text = str(self.get_parameter("goal").value)
-        state = self._current()
-        desc = self.description
-        assert desc is not None
+        ok, desc = self.caller.call_json(names.WORLD_DESCRIBE, WorldDescription, timeout=5.0)
+        if not isinstance(desc, WorldDescription):
+            raise CommunicationError(f"world/describe failed: {getattr(desc, 'message', desc)}")
         goal = parse_goal(text) if text.strip() else {k: int(v) for k, v in desc.goal.items()}
         if not goal:
             raise ConfigError("goal: parameter 'goal' is empty and the world has no test goal")
@@ -146,7 +125,7 @@ class GoalExecutor(Node):
         def unmet(s: int) -> list[tuple[str, int]]:
             return [(f, v) for f, v in goal.items() if ((s >> index[f]) & 1) != v]
 
-        start = state.state
+        start = desc.state
         s = start
         steps = 0
         attempts = 0
@@ -200,7 +179,7 @@ class GoalExecutor(Node):
 
 def main(args: Sequence[str] | None = None) -> int:
     """Entry point (``ros2 run mep_ros goal_executor``, ``python -m mep_ros.nodes.goal_executor``)."""
-    return run(NODE_NAME, GoalExecutor, args, lambda: MultiThreadedExecutor(num_threads=3))
+    return run(NODE_NAME, GoalExecutor, args)
 
 
 if __name__ == "__main__":

@@ -1,0 +1,8 @@
+# goal_executor parameters.
+/**:
+  ros__parameters:
+    goal: ""            # "" = the world's test goal; e.g. "necklace=1" or "a=1,b=1"
+    max_steps: 0        # 0 = the world's episode length
+    max_attempts: 50
+    skill_timeout: 60.0
+    introspection: true
