@@ -151,7 +151,7 @@ class BagWriter:
 
     # --------------------------------------------------------------------------- writing
     def add_topic(self, name: str, msgtype: str, qos: list[dict[str, Any]] | None = None,
-                  type_hash_: str = "") -> Topic:
+                  type_hash_: str = "", msgdef_text: str | None = None) -> Topic:
         """Register ``name`` (idempotent for the same type); ``qos`` = the offered profiles."""
         t = self.topics.get(name)
         if t is not None:
@@ -161,7 +161,7 @@ class BagWriter:
         # rosbags verifies type hashes it can compute and cannot compute them for service types
         # (``pkg/srv/X_Event``): leave those empty, which rosbag2 accepts.
         digest = "" if "/srv/" in msgtype else (type_hash_ or type_hash(msgtype))
-        t = Topic(name, msgtype, list(qos or [qos_dict()]), msgdef(msgtype), digest)
+        t = Topic(name, msgtype, list(qos or [qos_dict()]), msgdef_text or msgdef(msgtype), digest)
         self.topics[name] = t
         self._register(t)
         return t

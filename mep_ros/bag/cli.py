@@ -1,0 +1,316 @@
+"""``mep bag info|learn|report|replay|recover``: offline tools on the bags the recorder writes."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+from mep_msgs_py import names
+from mep_msgs_py.messages import GoalResult, SkillEvent, TrainReport, Transition, WorldDescription
+from mep_ros.core.errors import BagError, ConfigError
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add ``mep bag`` and its sub-commands."""
+    p = sub.add_parser("bag", help="inspect, learn from, report on, replay and recover recorded bags",
+                       description="Offline tools on mep bags (rosbag2 directories with MCAP files).")
+    bs = p.add_subparsers(dest="bag_command", metavar="<action>")
+    bs.required = True
+
+    q = bs.add_parser("info", help="topics, types, counts, QoS durability, duration")
+    q.add_argument("bag", help="bag directory (with metadata.yaml) or .mcap file")
+    q.add_argument("--json", action="store_true", help="print one JSON object")
+    q.set_defaults(func=cmd_info)
+
+    q = bs.add_parser("learn", help="rebuild a skill library offline from the recorded transitions")
+    q.add_argument("bag")
+    q.add_argument("--out", required=True, help="library file to write")
+    q.add_argument("--seed", type=int, default=0, help="learner seed (default 0)")
+    q.add_argument("--config", help="JSON object of MepConfig fields, e.g. '{\"gamma\": 0.3}'")
+    q.set_defaults(func=cmd_learn)
+
+    q = bs.add_parser("report", help="success, steps and a learning-curve PNG")
+    q.add_argument("bag")
+    q.add_argument("--png", help="write the learning curve here (default <bag>/report.png)")
+    q.add_argument("--json", action="store_true", help="print one JSON object")
+    q.set_defaults(func=cmd_report)
+
+    q = bs.add_parser("replay", help="republish the recorded topics with their timing and QoS")
+    q.add_argument("bag")
+    q.add_argument("--rate", type=float, default=1.0, help="speed factor (default 1; 0 = as fast as possible)")
+    q.add_argument("--namespace", help="replace the recorded namespace prefix with this one")
+    q.add_argument("--topics", nargs="*", help="only these topics (full names; default: every mep topic)")
+    q.add_argument("--service-events", action="store_true", help="also republish <service>/_service_event")
+    q.add_argument("--wait", type=float, default=1.0, help="seconds to wait for subscribers first (default 1)")
+    q.set_defaults(func=cmd_replay)
+
+    q = bs.add_parser("recover", help="salvage the messages of a bag whose writer crashed")
+    q.add_argument("bag", help="bag directory or .mcap/.mcap.active file")
+    q.add_argument("--out", help="new bag directory (default <bag>_recovered)")
+    q.set_defaults(func=cmd_recover)
+
+
+def _open(path: str) -> Any:
+    from .reader import Bag
+
+    return Bag(path)
+
+
+# ------------------------------------------------------------------------------------ info
+def bag_info(path: str) -> dict[str, Any]:
+    """What ``mep bag info`` prints, as data."""
+    with _open(path) as b:
+        topics = b.topics()
+        return {"bag": str(path), "messages": b.message_count(), "duration_s": round(b.duration_ns() / 1e9, 3),
+                "topics": {t: {"type": d["type"], "count": d["count"], "durability": sorted(d["durability"])}
+                           for t, d in sorted(topics.items())}}
+
+
+def cmd_info(args: argparse.Namespace) -> int:
+    info = bag_info(args.bag)
+    if args.json:
+        print(json.dumps(info))
+        return 0
+    print(f"bag {info['bag']}: {info['messages']} messages over {info['duration_s']:.1f} s, "
+          f"{len(info['topics'])} topics")
+    width = max((len(t) for t in info["topics"]), default=10)
+    for t, d in info["topics"].items():
+        print(f"  {t:<{width}}  {d['count']:>7}  {d['type']:<28} {','.join(d['durability'])}")
+    return 0
+
+
+# ------------------------------------------------------------------------------------ learn
+def world_of(b: Any) -> WorldDescription:
+    """The recorded WorldDescription (latched ``world/description``)."""
+    for _t, msg in b.mep(names.WORLD_DESCRIPTION, WorldDescription):
+        return msg  # type: ignore[return-value]
+    raise BagError(f"{b.path}: no world/description message recorded; cannot tell which world it is")
+
+
+def transitions_of(b: Any) -> list[Transition]:
+    """Every recorded Transition, deduplicated and in (session, seq) order of recording."""
+    seen: set[tuple[str, int]] = set()
+    out: list[Transition] = []
+    for _t, msg in b.mep(names.WORLD_TRANSITIONS, Transition):
+        key = (msg.session, msg.seq)  # type: ignore[attr-defined]
+        if key not in seen:
+            seen.add(key)
+            out.append(msg)  # type: ignore[arg-type]
+    return out
+
+
+def learn_from_bag(path: str, out: str, seed: int = 0, config: dict[str, Any] | None = None) -> dict[str, Any]:
+    """Rebuild a library from a bag's transitions (learning from someone else's log); save it to ``out``."""
+    from mep_ros.core.learner import MepAgent, MepConfig, save_library
+    from mep_ros.nodes.world_sim import interface_from_description
+
+    with _open(path) as b:
+        desc = world_of(b)
+        trans = transitions_of(b)
+        events = sum(1 for _ in b.mep(names.SKILL_SERVER_EVENTS, SkillEvent))
+    iface = interface_from_description(desc)
+    agent = MepAgent(iface, MepConfig.from_dict(config or {}), seed=seed)
+    t0 = time.perf_counter()
+    used = 0
+    for t in trans:
+        if 0 <= t.action_index < iface.n_actions and iface.actions[t.action_index] == t.action:
+            agent.observe(t.before, t.action_index, t.after)
+            used += 1
+    save_library(agent, out)
+    snap = agent.snapshot()
+    return {"world": desc.name, "transitions": used, "events_in_bag": events, "skills": len(agent.skill_names()),
+            "arms": snap.get("totals", {}).get("arms"), "seconds": round(time.perf_counter() - t0, 3), "out": out}
+
+
+def cmd_learn(args: argparse.Namespace) -> int:
+    cfg = None
+    if args.config:
+        try:
+            cfg = json.loads(args.config)
+        except ValueError as e:
+            raise ConfigError(f"--config: not JSON: {e}") from e
+        if not isinstance(cfg, dict):
+            raise ConfigError("--config: expected a JSON object of MepConfig fields")
+    r = learn_from_bag(args.bag, args.out, args.seed, cfg)
+    print(f"learned from {r['transitions']} transitions of world {r['world']!r}: {r['skills']} skills, "
+          f"{r['arms']} arms -> {r['out']}")
+    return 0
+
+
+# ------------------------------------------------------------------------------------ report
+def bag_report(path: str, png: str | None = None) -> dict[str, Any]:
+    """Success and steps of the recorded goal runs, training size, and a learning-curve PNG."""
+    with _open(path) as b:
+        results = [m for _t, m in b.mep(names.GOAL_EXECUTOR_RESULT, GoalResult)]
+        trans = transitions_of(b)
+        created: list[int] = []
+        n_trans_at: list[tuple[int, int]] = [(t.stamp, i) for i, t in enumerate(trans)]  # type: ignore[misc]
+        events = [(t, m) for t, m in b.mep(names.SKILL_SERVER_EVENTS, SkillEvent)]
+    for _t, m in events:
+        if m.event == "arm_created":  # type: ignore[attr-defined]
+            created.append(_t)
+    wins = sum(1 for r in results if r.success)  # type: ignore[attr-defined]
+    steps = [r.steps for r in results if r.success]  # type: ignore[attr-defined]
+    rep = {"bag": str(path), "episodes": len(results), "successes": wins,
+           "success_rate": (wins / len(results)) if results else None,
+           "mean_steps_success": (sum(steps) / len(steps)) if steps else None,
+           "transitions": len(trans), "arms_created": len(created),
+           "runs": [{"success": r.success, "steps": r.steps, "attempts": r.attempts, "message": r.message}  # type: ignore[attr-defined]
+                    for r in results]}
+    out = Path(png) if png else (Path(path) / "report.png" if Path(path).is_dir() else Path(str(path) + ".png"))
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+
+        fig, (a1, a2) = plt.subplots(1, 2, figsize=(10, 3.5))
+        if created:
+            t0 = min(created + [int(s * 1e9) for s, _ in n_trans_at[:1]])
+            a1.plot([(t - t0) / 1e9 for t in created], range(1, len(created) + 1), label="arms created")
+        a1.set_xlabel("time since start (s)")
+        a1.set_ylabel("arms created (cumulative)")
+        a1.set_title("learning: arms created")
+        if results:
+            rate, k = [], 0
+            for i, r in enumerate(results):
+                k += bool(r.success)  # type: ignore[attr-defined]
+                rate.append(k / (i + 1))
+            a2.bar(range(len(results)), [r.steps for r in results],  # type: ignore[attr-defined]
+                   color=["tab:green" if r.success else "tab:red" for r in results])  # type: ignore[attr-defined]
+            a3 = a2.twinx()
+            a3.plot(range(len(results)), rate, "k-o")
+            a3.set_ylim(0, 1.05)
+            a3.set_ylabel("success rate so far")
+        a2.set_xlabel("goal run")
+        a2.set_ylabel("steps")
+        a2.set_title("evaluation")
+        fig.tight_layout()
+        fig.savefig(out, dpi=100)
+        plt.close(fig)
+        rep["png"] = str(out)
+    except Exception as e:  # noqa: BLE001 - the numbers still count
+        rep["png_error"] = str(e)
+    return rep
+
+
+def cmd_report(args: argparse.Namespace) -> int:
+    r = bag_report(args.bag, args.png)
+    if args.json:
+        print(json.dumps(r))
+        return 0
+    rate = f"{r['success_rate']:.0%}" if r["success_rate"] is not None else "-"
+    ms = f"{r['mean_steps_success']:.1f}" if r["mean_steps_success"] is not None else "-"
+    print(f"{r['bag']}: {r['episodes']} goal runs, success {r['successes']}/{r['episodes']} ({rate}), "
+          f"mean steps when successful {ms}; {r['transitions']} transitions, {r['arms_created']} arms created")
+    if "png" in r:
+        print(f"  learning curve: {r['png']}")
+    return 0
+
+
+# ------------------------------------------------------------------------------------ replay
+def _qos_profile(q: Any) -> Any:
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_ALL if q.history.name.lower() == "keep_all" else HistoryPolicy.KEEP_LAST,
+        depth=max(int(q.depth), 1) if q.durability.name.lower() == "transient_local" else max(int(q.depth), 1000),
+        reliability=(ReliabilityPolicy.BEST_EFFORT if q.reliability.name.lower() == "best_effort"
+                     else ReliabilityPolicy.RELIABLE),
+        durability=(DurabilityPolicy.TRANSIENT_LOCAL if q.durability.name.lower() == "transient_local"
+                    else DurabilityPolicy.VOLATILE))
+
+
+def replay(path: str, rate: float = 1.0, namespace: str | None = None, topics: list[str] | None = None,
+           service_events: bool = False, wait: float = 1.0, context: Any = None) -> dict[str, Any]:
+    """Republish a bag's topics (raw CDR) with the recorded QoS and timing; returns counts per topic."""
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+
+    from mep_ros.nodes.recorder import get_message
+
+    own = context is None
+    if own:
+        context = rclpy.Context()
+        rclpy.init(context=context, args=[])
+    node = rclpy.create_node("mep_bag_replay", context=context, use_global_arguments=False)
+    ex = SingleThreadedExecutor(context=context)
+    ex.add_node(node)
+    counts: dict[str, int] = {}
+    try:
+        with _open(path) as b:
+            conns = [c for c in b.connections
+                     if (topics is None or c.topic in topics)
+                     and (service_events or not c.topic.endswith("/_service_event"))
+                     and not c.topic.endswith("/recorder/status")]
+            if not conns:
+                raise BagError(f"{path}: nothing to replay")
+            prefix = _common_prefix([c.topic for c in conns])
+            pubs: dict[str, Any] = {}
+            for c in conns:
+                out = c.topic
+                if namespace is not None and prefix and out.startswith(prefix + "/"):
+                    out = namespace.rstrip("/") + out[len(prefix):]
+                qos = c.ext.offered_qos_profiles[0] if getattr(c.ext, "offered_qos_profiles", None) else None
+                prof = _qos_profile(qos) if qos is not None else 10
+                pubs[c.topic] = (node.create_publisher(get_message(c.msgtype), out, prof), out)
+                counts[out] = 0
+            end = time.monotonic() + wait
+            while time.monotonic() < end:
+                ex.spin_once(timeout_sec=0.05)
+            start_wall = time.monotonic()
+            first = None
+            for topic, _type, t, raw in b.messages([c.topic for c in conns]):
+                if first is None:
+                    first = t
+                if rate > 0:
+                    due = start_wall + (t - first) / 1e9 / rate
+                    while (left := due - time.monotonic()) > 0:
+                        ex.spin_once(timeout_sec=min(left, 0.05))
+                pub, out = pubs[topic]
+                pub.publish(raw)
+                counts[out] += 1
+            end = time.monotonic() + 0.5
+            while time.monotonic() < end:
+                ex.spin_once(timeout_sec=0.05)
+    finally:
+        ex.shutdown(timeout_sec=1.0)
+        node.destroy_node()
+        if own:
+            rclpy.try_shutdown(context=context)
+    return counts
+
+
+def _common_prefix(topics: list[str]) -> str:
+    parts = [t.split("/")[1:2] for t in topics]
+    first = {p[0] for p in parts if p}
+    return "/" + first.pop() if len(first) == 1 else ""
+
+
+def cmd_replay(args: argparse.Namespace) -> int:
+    counts = replay(args.bag, args.rate, args.namespace, args.topics, args.service_events, args.wait)
+    total = sum(counts.values())
+    print(f"replayed {total} messages on {len(counts)} topics")
+    for t, n in sorted(counts.items()):
+        print(f"  {t}: {n}")
+    return 0
+
+
+# ------------------------------------------------------------------------------------ recover
+def cmd_recover(args: argparse.Namespace) -> int:
+    from .recover import recover
+
+    r = recover(args.bag, args.out)
+    for f in r.files:
+        state = "complete" if f.complete else f"cut short ({f.error})"
+        print(f"  {f.path}: {f.messages} messages, {state}")
+    print(f"recovered {r.messages} messages into {r.out}")
+    return 0 if r.messages else 1
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(1)

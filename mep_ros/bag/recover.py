@@ -1,0 +1,113 @@
+"""Salvage what a crashed writer left: stream-read every MCAP file of a bag up to the damage.
+
+Only a streaming reader gets anything out of a file without its footer (PERF_NOTES §5): the
+seeking readers and rosbags refuse it. :func:`recover` reads each ``.mcap`` /
+``.mcap.active`` file record by record with ``mcap.stream_reader.StreamReader`` (chunks are
+decompressed as they come) until the first error, and writes the messages, with their
+channels' schemas and ``offered_qos_profiles``, into a new, finished bag that rosbags opens.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import yaml
+from mcap.records import Channel, Message, Schema
+from mcap.stream_reader import StreamReader
+
+from mep_ros.core.errors import BagError
+
+from .writer import ACTIVE, BagWriter, qos_dict
+
+
+@dataclass
+class FileReport:
+    """What one file gave."""
+
+    path: str
+    messages: int = 0
+    complete: bool = True
+    error: str = ""
+
+
+@dataclass
+class RecoverReport:
+    """What :func:`recover` did."""
+
+    out: str
+    files: list[FileReport] = field(default_factory=list)
+
+    @property
+    def messages(self) -> int:
+        return sum(f.messages for f in self.files)
+
+
+def _files(src: Path) -> list[Path]:
+    if src.is_file():
+        return [src]
+    if not src.is_dir():
+        raise BagError(f"{src}: no such bag directory or file")
+    files = [p for p in src.iterdir() if p.name.endswith(".mcap") or p.name.endswith(".mcap" + ACTIVE)]
+
+    def index(p: Path) -> tuple[int, str]:
+        stem = p.name.split(".mcap")[0]
+        tail = stem.rsplit("_", 1)[-1]
+        return (int(tail) if tail.isdigit() else 0, p.name)
+
+    if not files:
+        raise BagError(f"{src}: no .mcap or .mcap.active files")
+    return sorted(files, key=index)
+
+
+def _qos(channel: Channel) -> list[dict[str, Any]]:
+    text = channel.metadata.get("offered_qos_profiles", "")
+    try:
+        q = yaml.safe_load(text) if text else None
+    except yaml.YAMLError:
+        q = None
+    if isinstance(q, list) and all(isinstance(x, dict) for x in q) and q:
+        return q
+    return [qos_dict()]
+
+
+def recover(src: str | os.PathLike[str], out: str | os.PathLike[str] | None = None) -> RecoverReport:
+    """Rewrite every readable message of bag ``src`` into the new bag ``out`` (default ``<src>_recovered``)."""
+    src = Path(src)
+    files = _files(src)
+    dst = Path(out) if out else src.with_name(src.name.split(".mcap")[0] + "_recovered")
+    writer = BagWriter(dst)
+    report = RecoverReport(str(dst))
+    try:
+        for path in files:
+            fr = FileReport(str(path))
+            report.files.append(fr)
+            schemas: dict[int, Schema] = {}
+            channels: dict[int, Channel] = {}
+            try:
+                with open(path, "rb") as fh:
+                    for rec in StreamReader(fh, skip_magic=False, record_size_limit=256 * 2**20).records:
+                        if isinstance(rec, Schema):
+                            schemas[rec.id] = rec
+                        elif isinstance(rec, Channel):
+                            channels[rec.id] = rec
+                        elif isinstance(rec, Message):
+                            ch = channels.get(rec.channel_id)
+                            if ch is None:
+                                continue
+                            if ch.topic not in writer.topics:
+                                sc = schemas.get(ch.schema_id)
+                                msgtype = sc.name if sc else "std_msgs/msg/String"
+                                text = sc.data.decode("utf-8", "replace") if sc else None
+                                writer.add_topic(ch.topic, msgtype, _qos(ch), ch.metadata.get("topic_type_hash", ""),
+                                                 msgdef_text=text)
+                            writer.write(ch.topic, rec.log_time, rec.data)
+                            fr.messages += 1
+            except Exception as e:  # noqa: BLE001 - truncated data raises EndOfFile, struct.error, ...
+                fr.complete = False
+                fr.error = f"{type(e).__name__}: {e}"[:200]
+    finally:
+        writer.close()
+    return report
