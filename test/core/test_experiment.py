@@ -168,3 +168,15 @@ def test_cli_experiment(tmp_path, tiny_file, capsys):
     assert "unknown method 'nope'" in err
     assert main(["experiment", "--list-methods"]) == 0
     assert "mcts5000" in capsys.readouterr().out.split()
+
+
+@pytest.mark.slow
+def test_every_baseline_on_every_benchmark_world_in_parallel(tmp_path):
+    methods = ["qlearning", "mcts100", "mcts1000", "rrt1000", "rrt10000", "oracle", "random"]
+    spec = ExperimentSpec(methods=methods, runs=1, jobs=2, out=tmp_path, progress=False)
+    rows = run_experiment(spec)
+    assert len(rows) == 4 * len(methods)
+    assert all(r["errors"] == 0 and r["runs"] == 1 for r in rows)
+    oracle = {r["world"]: r for r in rows if r["method"] == "oracle"}
+    assert all(o["successes"] == 1 for o in oracle.values())
+    assert oracle["mining"]["steps_mean"] <= 15 and oracle["random"]["steps_mean"] == 3
