@@ -159,7 +159,8 @@ def render_markdown(rows: list[dict[str, Any]], worlds: Sequence[str], methods: 
         out += ["Command:", "", "```", str(meta["command"]), "```", ""]
     facts = []
     for key, label in (("runs", "runs per cell"), ("seed", "seed"), ("jobs", "jobs"),
-                       ("elapsed_seconds", "wall time (s)"), ("started", "started"), ("host", "host")):
+                       ("elapsed_seconds", "wall time (s)"), ("started", "started"), ("host", "host"),
+                       ("git_commit", "code")):
         if meta.get(key) is not None:
             v = meta[key]
             facts.append(f"{label}: {v:.0f}" if isinstance(v, float) else f"{label}: {v}")

@@ -41,10 +41,19 @@ DEFAULT_RUNS = 10
 QUICK_METHODS: list[str] = ["mep", "qlearning", "mcts100", "rrt1000", "oracle", "random"]
 QUICK_RUNS = 2
 
-#: Rough relative cost of a run, to start the longest tasks first.
-_METHOD_COST = {"mcts5000": 60.0, "mcts1000": 12.0, "mep": 8.0, "qlearning": 4.0, "rrt10000": 2.0,
-                "mcts100": 1.5, "rrt1000": 0.5, "oracle": 0.05, "random": 0.01}
-_WORLD_COST = {"random": 3.0, "mining_v2": 2.0, "baking": 1.5, "mining": 1.0}
+#: Rough seconds per run (scripts/bench_planners.py on this machine), to start the longest tasks first.
+_COST = {
+    ("mcts5000", "mining_v2"): 8.4, ("mcts5000", "baking"): 6.9, ("mcts5000", "mining"): 3.5,
+    ("mcts5000", "random"): 1.5, ("qlearning", "mining_v2"): 2.5, ("mcts1000", "mining_v2"): 1.5,
+    ("mcts1000", "baking"): 1.3,
+}
+_METHOD_COST = {"mcts5000": 5.0, "mep": 2.5, "qlearning": 1.4, "mcts1000": 0.8, "mcts100": 0.15,
+                "rrt10000": 0.1, "rrt1000": 0.05, "oracle": 0.01, "random": 0.001}
+
+
+def _cost(method: str, world: str) -> float:
+    return _COST.get((method, world), _METHOD_COST.get(method, 2.0))
+
 
 RUNS_FILE = "runs.jsonl"
 
@@ -131,7 +140,7 @@ def make_tasks(spec: ExperimentSpec, worlds: dict[str, World]) -> list[Task]:
     """Every (world, method, run) of the spec, the most expensive first."""
     tasks = [Task(ref, worlds[ref].name, m, r, run_seed(spec.seed, worlds[ref].name, r))
              for ref in spec.worlds for m in spec.methods for r in range(spec.runs)]
-    tasks.sort(key=lambda t: -_METHOD_COST.get(t.method, 8.0) * _WORLD_COST.get(t.world, 2.0))
+    tasks.sort(key=lambda t: -_cost(t.method, t.world))
     return tasks
 
 
@@ -262,6 +271,7 @@ def run_experiment(spec: ExperimentSpec, log: Callable[[str], None] | None = Non
         "command": spec.command, "worlds": spec.worlds, "methods": spec.methods, "runs": spec.runs,
         "seed": spec.seed, "jobs": spec.jobs, "started": time.strftime("%Y-%m-%d %H:%M:%S"),
         "host": f"{platform.node()} ({os.cpu_count()} cpus), Python {platform.python_version()}",
+        "git_commit": _git_commit(),
     }
     t0 = time.perf_counter()
     writer = _RunsWriter(runs_path)
@@ -289,6 +299,19 @@ def run_experiment(spec: ExperimentSpec, log: Callable[[str], None] | None = Non
         log(f"{len(errors)} run(s) raised; first: {errors[0]['world']}/{errors[0]['method']}#{errors[0]['run']}: "
             f"{errors[0]['message']}")
     return write_all(records, labels, spec.methods, out, meta)
+
+
+def _git_commit() -> str | None:
+    """The commit of the code that ran (``None`` outside a git checkout)."""
+    import subprocess
+
+    try:
+        root = Path(__file__).resolve().parents[2]
+        out = subprocess.run(["git", "-C", str(root), "rev-parse", "HEAD"], capture_output=True, text=True,
+                             timeout=5, check=False)
+        return out.stdout.strip() or None
+    except (OSError, subprocess.SubprocessError):
+        return None
 
 
 def _progress(total: int, initial: int, enabled: bool):  # noqa: ANN202
