@@ -180,3 +180,29 @@ def test_every_baseline_on_every_benchmark_world_in_parallel(tmp_path):
     oracle = {r["world"]: r for r in rows if r["method"] == "oracle"}
     assert all(o["successes"] == 1 for o in oracle.values())
     assert oracle["mining"]["steps_mean"] <= 15 and oracle["random"]["steps_mean"] == 3
+
+
+def test_an_interrupted_experiment_keeps_its_finished_runs(tmp_path, tiny_file, monkeypatch):
+    import mep_ros.experiment.runner as runner
+
+    real = runner.execute_task
+    calls = []
+
+    def flaky(task):
+        calls.append(task)
+        if len(calls) == 3:
+            raise KeyboardInterrupt
+        return real(task)
+
+    monkeypatch.setattr(runner, "execute_task", flaky)
+    out = tmp_path / "exp"
+    spec = ExperimentSpec(worlds=[tiny_file], methods=["oracle", "random"], runs=2, jobs=1, out=out, progress=False)
+    with pytest.raises(KeyboardInterrupt):
+        run_experiment(spec)
+    assert len(read_runs(out / "runs.jsonl")) == 2
+    meta = json.loads((out / "meta.json").read_text())
+    assert meta["finished_runs"] == 2 and meta["total_runs"] == 4
+    monkeypatch.setattr(runner, "execute_task", real)
+    spec.resume = True
+    rows = run_experiment(spec)
+    assert sum(r["runs"] for r in rows) == 4
