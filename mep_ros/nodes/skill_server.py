@@ -158,6 +158,10 @@ class SkillServer(Node):
         self.dirty = False
         self.log_bad = RateLimitedLog(self)
         self.started = time.monotonic()
+        self.last_library = 0.0
+        self.library_due = False
+        self.library_period = float(declare(self, "library_period", 2.0, "publish skill_server/library at "
+                                                                          "most this often (s)"))
 
         self.pub_events = self.create_publisher(String, names.SKILL_SERVER_EVENTS, EVENTS)
         self.pub_library = self.create_publisher(String, names.SKILL_SERVER_LIBRARY, LATCHED)
@@ -213,7 +217,7 @@ class SkillServer(Node):
         agent.add_listener(self._on_event)
         self.agent = agent
         self.skill_list = list(agent.skill_names())
-        self._publish_library()
+        self._publish_library(force=True)
 
     def _housekeeping(self) -> None:
         """Timer: connect to the world, add services of new skills, drain observations, autosave."""
@@ -236,6 +240,8 @@ class SkillServer(Node):
                     if len(self.foreign) == n:
                         break
                 self._drain()
+                if self.library_due:
+                    self._publish_library()
                 self._maybe_autosave()
             finally:
                 self.lock.release()
@@ -307,9 +313,19 @@ class SkillServer(Node):
         if ev.get("event") == "arm_created":
             self.dirty = True
 
-    def _publish_library(self) -> None:
+    def _publish_library(self, force: bool = False) -> None:
+        """Publish the (latched) snapshot; at most once per ``library_period`` unless forced.
+
+        The snapshot of a trained library is large (every arm), so after a skill call it is only
+        marked due, and the housekeeping timer publishes it when the agent is free.
+        """
         if self.agent is None:
             return
+        if not force and time.monotonic() - self.last_library < self.library_period:
+            self.library_due = True
+            return
+        self.library_due = False
+        self.last_library = time.monotonic()
         snap = self.agent.snapshot()
         msg = LibrarySnapshot(world=str(snap.get("world", "")), skills=_jsonable(snap.get("skills", [])),
                               totals=_jsonable(snap.get("totals", {})), observations=self.observations,
@@ -434,8 +450,7 @@ class SkillServer(Node):
 
         def progress(done: int, total: int) -> None:
             self._feedback("train", done, total)
-            if done % 500 < 100:
-                self._publish_library()
+            self._publish_library()
             self._maybe_autosave_training(done)
 
         def work() -> Trigger.Response:
@@ -448,6 +463,7 @@ class SkillServer(Node):
                 r = self.agent.train(self.port, steps, progress=progress, cancel=self.cancel_event.is_set)
             finally:
                 self.event_filter = self.exec_filter
+            self._publish_library(force=True)
             self.dirty = True
             self.unsaved += int(r.get("steps", 0))
             rep = TrainReport(steps=int(r.get("steps", 0)), seconds=float(r.get("seconds", 0.0)),
