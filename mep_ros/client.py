@@ -118,6 +118,30 @@ class ServiceCaller:
                 raise CommunicationError(f"service {self._full(service)} returned nothing")
             return res
 
+    def call_async(self, service: str) -> Any:
+        """Start a call without waiting (for tick-based callers such as behaviour trees).
+
+        Drive it with :meth:`poll`; ``remove`` it with :meth:`abandon`. The server must be known
+        (see :meth:`wait_for`), else :class:`CommunicationError`.
+        """
+        with self._lock:
+            cli = self.client(service)
+            if not cli.service_is_ready():
+                raise CommunicationError(f"service {self._full(service)} is not available")
+            return cli.call_async(Trigger.Request())
+
+    def poll(self, future: Any, timeout: float = 0.0) -> bool:
+        """Spin once (up to ``timeout`` s); whether ``future`` is done."""
+        with self._lock:
+            if not future.done():
+                self.executor.spin_once(timeout_sec=timeout)
+            return future.done()
+
+    def abandon(self, service: str, future: Any) -> None:
+        """Forget a pending call (the server keeps running; cancel it separately)."""
+        with self._lock:
+            self.client(service).remove_pending_request(future)
+
     def call_json(self, service: str, expected: type[Message] | None = None, timeout: float = 10.0,
                   **kw: Any) -> tuple[bool, Message]:
         """Call and decode the response's JSON message: ``(success, message)``."""
