@@ -195,3 +195,27 @@ def test_goal_executor_runs_and_refuses_malformed_goals(ros):
         assert not ok and isinstance(m, Reply) and pattern in m.message
     ok, m = c.call_json(names.GOAL_EXECUTOR_CANCEL, Reply)
     assert ok
+
+
+def test_skill_client_facade(ros):
+    import rclpy
+    from mep_ros.client import SkillClient
+    from mep_ros.core.errors import CommunicationError
+    ros.start(WorldSim, world="mining", seed=8)
+    ros.start(SkillServer, seed=8, train_steps=100)
+    node = rclpy.create_node("user_node", context=ros.context, namespace=ros.ns)
+    try:
+        sc = SkillClient(node)
+        assert sc.wait_ready(15)
+        wait_skills(sc.caller)
+        assert "necklace_to_1" in sc.list_skills()
+        rep = sc.train(timeout=60)
+        assert rep.steps == 100
+        r = sc.execute("wood_to_1", timeout=30)
+        assert isinstance(r, SkillResult) and r.success
+        assert sc.propose("stick_to_1").skill == "stick_to_1"
+        with pytest.raises(CommunicationError, match="no_such_skill_to_1/execute is not available"):
+            sc.execute("no_such_skill_to_1", timeout=1.0)
+        sc.close()
+    finally:
+        node.destroy_node()
