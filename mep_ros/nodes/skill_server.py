@@ -20,7 +20,6 @@ ROS call and no deadlock. Every wait has a timeout.
 from __future__ import annotations
 
 import collections
-import dataclasses
 import json
 import os
 import threading
@@ -38,7 +37,7 @@ from mep_msgs_py.messages import (Feedback, LibrarySnapshot, Proposal, Reply, Sk
                                   SkillResult, State, TrainReport, Transition, WorldDescription, decode, encode)
 from mep_msgs_py.qos import EVENTS, LATCHED, LOSSLESS
 from mep_ros.client import ServiceCaller
-from mep_ros.core.errors import CommunicationError, MepError, MessageError, UnknownNameError
+from mep_ros.core.errors import CommunicationError, MepError, MessageError
 from mep_ros.core.learner import MepAgent, MepConfig, load_library, save_library
 from mep_ros.core.port import WorldInterface
 
