@@ -103,6 +103,10 @@ class MepAgent:
         self._listeners: list[Listener] = []
         self._obs_trace: list[Step] = []  # windows over transitions reported through observe()
         self.total_steps = 0
+        self._last_p: float | None = None
+        # per action: (mask of its known-effect features, their known values)
+        self._known = [(sum(1 << f for f, _ in effs), sum(v << f for f, v in effs)) for effs in interface.effects]
+        self._noisy = 0  # features whose latest change no known effect explains
         for a, effs in enumerate(interface.effects):
             for eff in effs:
                 sk = self._skill(tuple(eff))
@@ -216,7 +220,8 @@ class MepAgent:
         order, p = self.probabilities(sk, state)
         n_s = np.array([st.n_s for st in order], dtype=float)
         n_t = np.array([st.n_t for st in order], dtype=float)
-        length = np.array([len(st.arm) for st in order], dtype=float)
+        by_steps = self.config.length_by_steps
+        length = np.array([st.length(by_steps) for st in order], dtype=float)
         return order, p, ucb_scores(p, n_s, n_t, length, gamma)
 
     def marginal(self, sk: Skill, st: ArmStats) -> float:
@@ -249,6 +254,7 @@ class MepAgent:
             cand = [i for i in range(len(order)) if score[i] >= top - 1e-12]
         i = cand[0] if len(cand) == 1 else cand[self.rng.randrange(len(cand))]
         arm = order[i].arm
+        self._last_p = float(p[i]) if order[i].n_t > 0 else None
         if self._listeners:
             self._emit("arm_selected", sk, arm, p=float(p[i]), ucb=_finite(score[i]), state=state)
         if not greedy and len(arm) >= 2 and cfg.epsilon > 0 and self.rng.random() < cfg.epsilon:
@@ -304,6 +310,12 @@ class MepAgent:
             changed = last.before ^ after
             if not changed:
                 return
+            if cfg.clean_traces:
+                changed &= ~self._noisy
+            if cfg.intended_only:
+                changed &= self._known[last.element][0] if last.element >= 0 else 0
+            if not changed:
+                return
             live = [(f, (after >> f) & 1) for f in _bits(changed)]
         else:
             live = None
@@ -352,7 +364,7 @@ class MepAgent:
         if self._add_arm(sk, arm, state, True if count else None, initial=False) and self._listeners:
             self._emit("arm_created", sk, arm, state=state)
 
-    def _update(self, sk: Skill, arm: Arm, state: int, success: bool) -> None:
+    def _update(self, sk: Skill, arm: Arm, state: int, success: bool, steps: int = 0) -> None:
         """Record an execution of ``arm`` for ``sk``; retire the arm if it is hopeless."""
         st = sk.arms.get(arm)
         sk.attempts += 1
@@ -361,6 +373,8 @@ class MepAgent:
             return
         cfg = self.config
         st.record(state, success, cfg.dataset_cap, self.rng)
+        st.n_exec += 1
+        st.cost += steps
         if (not success and st.n_t >= cfg.min_tries and not (cfg.keep_initial_arms and st.initial)
                 and self.marginal(sk, st) < cfg.delta):
             del sk.arms[arm]
@@ -370,11 +384,102 @@ class MepAgent:
                 self._emit("arm_retired", sk, arm, reason="delta")
 
     # ------------------------------------------------------------------ execution
-    def _act(self, ctx: _Ctx, a: int) -> None:
+    def _act(self, ctx: _Ctx, a: int, own: Effect | None = None) -> None:
+        before = ctx.state
         ctx.state = ctx.port.act(a)
         ctx.steps += 1
         self.total_steps += 1
         self._remember(ctx.state)
+        self._track_noise(a, before, ctx.state)
+        if self.config.learn_primitives:
+            self._learn_primitive(a, before, ctx.state, own)
+
+    def _track_noise(self, a: int, before: int, after: int) -> None:
+        changed = before ^ after
+        mask, want = self._known[a]
+        explained = changed & mask & ~(after ^ want)
+        self._noisy = (self._noisy & ~changed) | (changed & ~explained)
+
+    def _element_ok(self, step: Step) -> bool:
+        """Whether a trace element did what it is for (primitive: a known effect happened; skill: its effect)."""
+        el = step.element
+        if el >= 0:
+            mask, want = self._known[el]
+            return bool((step.before ^ step.after) & mask & ~(step.after ^ want))
+        eff = element_effect(el)
+        return holds(step.after, eff) and not holds(step.before, eff)
+
+    def _extend(self, trace: list[Step], step: Step, exclude: tuple[Effect, Arm] | None, cap: bool) -> None:
+        """Append ``step`` to ``trace`` and create arms from the windows ending at it."""
+        if self.config.clean_traces and not self._element_ok(step):
+            trace.clear()
+            return
+        trace.append(step)
+        if cap and len(trace) > self.config.max_arm_length:
+            del trace[0]
+        self._learn_last(trace, exclude)
+
+    def _learn_primitive(self, a: int, before: int, after: int, own: Effect | None) -> None:
+        """Record primitive ``a`` run from ``before`` as a try of arm ``(a,)`` of each skill of its known effects.
+
+        ``own`` is the skill whose selected arm is exactly ``(a,)``: its execution is recorded by
+        :meth:`_update`, so it is skipped here.
+        """
+        cfg = self.config
+        for f, v in self.interface.effects[a]:
+            eff = (f, v)
+            if eff == own or holds(before, eff):
+                continue
+            sk = self.skills.get(eff)
+            st = sk.arms.get((a,)) if sk is not None else None
+            if st is not None:
+                st.record(before, holds(after, eff), cfg.dataset_cap, self.rng)
+
+    def _repair(self, sk: Skill, state: int, stack: list[Effect]) -> Arm | None:
+        """A precondition-repaired arm for ``sk`` at ``state`` (see ``MepConfig.repair``), or None."""
+        cfg = self.config
+        base = None  # the most successful arm, primitive (initial) arms first: theirs is the best evidence
+        for st in sk.arms.values():
+            if st.n_s >= 2 and (base is None or (st.initial, st.n_s, -len(st.arm)) > (base.initial, base.n_s, -len(base.arm))):
+                base = st
+        if base is None:
+            return None
+        wins = [s for s, lab in zip(base.states, base.labels) if lab]
+        if len(wins) < 2:
+            return None
+        need = []
+        for f in range(self.n_features):
+            if f == sk.effect[0] or (state >> f) & 1:
+                continue
+            on = sum((s >> f) & 1 for s in wins) / len(wins)
+            if on >= cfg.repair_support:
+                eff = (f, 1)
+                if eff in self.skills and eff not in stack:
+                    need.append(eff)
+        if not need:
+            return None
+        room = min(cfg.repair_max, max(0, cfg.max_arm_length - len(base.arm)))
+        model = self._entry(sk, base)
+        if not isinstance(model, float) and len(need) > 1:
+            # greedy probe of the base arm's success model: add the prerequisite whose effect raises
+            # P(success) most, until P reaches repair_below (correlated but irrelevant features are left out)
+            chosen: list[Effect] = []
+            probe = state
+            left = list(need)
+            while left and len(chosen) < room:
+                rows = np.stack([self.state_row(probe | (1 << e[0])) for e in left])
+                pr = model.predict_proba(rows)[:, 1]
+                k = int(np.argmax(pr))
+                chosen.append(left.pop(k))
+                probe |= 1 << chosen[-1][0]
+                if pr[k] >= cfg.repair_below:
+                    break
+            need = chosen
+        need.sort(key=lambda e: self.skills[e].successes)
+        pre = tuple(skill_element(e) for e in need[:room])
+        if not pre:
+            return None
+        return pre + base.arm
 
     def _exec(self, eff: Effect, ctx: _Ctx, depth: int, stack: list[Effect]) -> tuple[bool, Arm | None]:
         """Execute the skill of ``eff`` from ``ctx.state``; returns (success, arm run)."""
@@ -384,10 +489,32 @@ class MepAgent:
         sk = self.skills.get(eff)
         if sk is None:
             return False, None
-        arm, _ = self._select(sk, s0, ctx.greedy)
+        cfg = self.config
+        arm, refined = self._select(sk, s0, ctx.greedy)
         if arm is None:
             return False, None
-        cfg = self.config
+        if cfg.repair_first and not refined:
+            # the primitive arm if it is likely to work here, else the repaired arm
+            prim = [st for st in sk.arms.values() if st.initial]
+            if prim:
+                order, p = self.probabilities(sk, s0)
+                best = max((pi, st.arm) for st, pi in zip(order, p) if st.initial)
+                if best[0] >= cfg.repair_below:
+                    arm = best[1]
+                    self._last_p = best[0]
+                else:
+                    self._last_p = 0.0
+        if cfg.repair and not refined and (self._last_p is None or self._last_p < cfg.repair_below):
+            fixed = self._repair(sk, s0, stack)
+            if fixed is not None and fixed != arm and fixed not in sk.retired:
+                if fixed not in sk.arms:
+                    self._add_arm(sk, fixed, s0, None, initial=False)
+                    if self._listeners:
+                        self._emit("arm_refined", sk, fixed, parent=self.arm_names(arm), reason="repair")
+                    arm = fixed
+                elif sk.arms[fixed].n_t < cfg.min_tries or sk.arms[fixed].n_s * 2 >= sk.arms[fixed].n_t:
+                    arm = fixed
+        n0 = ctx.steps
         stack.append(eff)
         trace: list[Step] = []
         exclude = (eff, arm)
@@ -397,20 +524,19 @@ class MepAgent:
             before = ctx.state
             inner = None
             if el >= 0:
-                self._act(ctx, el)
+                self._act(ctx, el, eff if len(arm) == 1 else None)
             else:
                 sub = element_effect(el)
                 if sub in stack or depth + 1 >= cfg.max_depth or sub not in self.skills:
                     continue  # guard: a skipped element counts as failed and leaves no trace
                 _, inner = self._exec(sub, ctx, depth + 1, stack)
             if ctx.state != before or not cfg.skip_noops:
-                trace.append(Step(el, before, ctx.state, inner))
-                self._learn_last(trace, exclude)
+                self._extend(trace, Step(el, before, ctx.state, inner), exclude, False)
             if cfg.early_stop and holds(ctx.state, eff):
                 break
         stack.pop()
         success = holds(ctx.state, eff)
-        self._update(sk, arm, s0, success)
+        self._update(sk, arm, s0, success, ctx.steps - n0)
         if self._listeners:
             self._emit("skill_executed", sk, arm, success=success, depth=depth, start_state=s0, end_state=ctx.state)
         return success, arm
@@ -468,11 +594,9 @@ class MepAgent:
         tr = self._obs_trace
         if tr and tr[-1].after != s:
             tr.clear()
-        tr.append(Step(a, int(s), int(s2), None))
-        if len(tr) > self.config.max_arm_length:
-            del tr[0]
         self._remember(int(s2))
-        self._learn_last(tr, None)
+        self._track_noise(a, int(s), int(s2))
+        self._extend(tr, Step(a, int(s), int(s2), None), None, True)
 
     # ------------------------------------------------------------------ training
     def _targets(self, state: int) -> list[Effect]:
@@ -548,7 +672,7 @@ class MepAgent:
                 idle = 0
                 if ctx.state == before and cfg.skip_noops:
                     continue
-                top.append(Step(a, before, ctx.state, None))
+                self._extend(top, Step(a, before, ctx.state, None), None, True)
             else:
                 n0 = ctx.steps
                 _, inner = self._exec(target, ctx, 0, [])
@@ -558,10 +682,7 @@ class MepAgent:
                 idle = 0
                 if ctx.state == before and cfg.skip_noops:
                     continue
-                top.append(Step(skill_element(target), before, ctx.state, inner))
-            if len(top) > cfg.max_arm_length:
-                del top[0]
-            self._learn_last(top, None)
+                self._extend(top, Step(skill_element(target), before, ctx.state, inner), None, True)
             if progress is not None and ctx.steps - last_report >= 100:
                 last_report = ctx.steps
                 progress(ctx.steps, steps)
@@ -632,10 +753,7 @@ class MepAgent:
             idle = 0
             if ctx.state == before and self.config.skip_noops:
                 continue
-            top.append(Step(skill_element(eff), before, ctx.state, inner))
-            if len(top) > self.config.max_arm_length:
-                del top[0]
-            self._learn_last(top, None)
+            self._extend(top, Step(skill_element(eff), before, ctx.state, inner), None, True)
         success = all(holds(ctx.state, e) for e in effs)
         return {"success": success, "steps": ctx.steps, "skills": called, "actions": actions,
                 "cancelled": ctx.cancelled, "message": msg, "end_state": ctx.state}

@@ -89,6 +89,33 @@ class MepConfig:
     observed_skills: bool = True
     #: consecutive do-nothing skill calls before pursue gives up.
     max_idle: int = 12
+    #: (ours, mep_plus) every primitive execution, wherever it happens (random exploration, inside
+    #: any arm), is an observation of the primitive arm ``(a,)`` of each skill whose effect ``a`` is
+    #: known to have, so primitive arms' success models see failures as well as successes.
+    learn_primitives: bool = False
+    #: (ours, mep_plus) precondition repair: when the selected arm's P(success | s) is below
+    #: ``repair_below``, prepend to the skill's most successful arm the skills of the features that
+    #: were 1 in at least ``repair_support`` of its successful start states and are 0 now
+    #: (at most ``repair_max`` of them, rarest first), add that arm and run it.
+    repair: bool = False
+    #: (ours, mep_plus) clean traces: an element that failed (a primitive whose known effect did not
+    #: happen, a skill whose effect was not reached) ends the trace window, and a change the last
+    #: element's known effects do not explain (noise) makes no arm: arms are cut only from runs of
+    #: elements that did what they are for.
+    clean_traces: bool = False
+    #: (ours, mep_plus) ``||arm||`` in eq. (5) is the arm's mean primitive steps per execution (its
+    #: element count until it has run), so an arm that reaches its effect through a long detour
+    #: (a side effect of a deep skill) no longer outranks the direct one.
+    length_by_steps: bool = False
+    #: (ours, mep_plus) arms are cut only for the known effects of the window's last element (a
+    #: primitive action), not for side effects a nested skill happened to cause on its way.
+    intended_only: bool = False
+    repair_below: float = 0.5
+    repair_support: float = 0.85
+    repair_max: int = 3
+    #: (ours, mep_plus) with ``repair``: run a primitive arm when its P(success | s) reaches
+    #: ``repair_below``, else the repaired arm; other arms are chosen by UCB only when no repair applies.
+    repair_first: bool = False
 
     def __post_init__(self) -> None:
         def num(name: str, lo: float, hi: float, lo_open: bool = False, hi_open: bool = False) -> None:
@@ -125,7 +152,11 @@ class MepConfig:
             raise ConfigError(
                 f"MepConfig.target_mode: unknown mode {self.target_mode!r}; expected one of {', '.join(TARGET_MODES)}"
             )
-        for name in ("greedy_eval", "early_stop", "trim_tail", "keep_initial_arms", "inline_self", "count_windows", "skip_noops", "observed_skills"):
+        num("repair_below", 0.0, 1.0)
+        num("repair_support", 0.0, 1.0, lo_open=True)
+        integer("repair_max", 1)
+        for name in ("greedy_eval", "early_stop", "trim_tail", "keep_initial_arms", "inline_self", "count_windows",
+                     "skip_noops", "observed_skills", "learn_primitives", "repair", "clean_traces", "length_by_steps", "intended_only", "repair_first"):
             if not isinstance(getattr(self, name), bool):
                 raise ConfigError(f"MepConfig.{name}: expected true or false, got {getattr(self, name)!r}")
         integer("min_fit_samples", 2)

@@ -48,6 +48,7 @@ def agent_to_dict(agent: Any) -> dict[str, Any]:
                 "elements": agent.arm_names(st.arm), "initial": st.initial, "n_t": st.n_t, "n_s": st.n_s,
                 "states": [str(s) for s in st.states], "labels": list(st.labels), "seen": st.seen,
                 "fit_seen": st.fit_seen, "model": st.model.to_dict() if st.model is not None else None,
+                "n_exec": st.n_exec, "cost": st.cost,
             })
         skills.append({
             "skill": sk.name, "feature": agent.interface.features[sk.effect[0]], "value": sk.effect[1],
@@ -149,6 +150,10 @@ def agent_from_dict(d: Any, interface: WorldInterface) -> Any:
                 st.labels = [int(x) for x in _need(ad, "labels", list, w2)]
                 st.seen = _need(ad, "seen", int, w2)
                 st.fit_seen = _need(ad, "fit_seen", int, w2)
+                st.n_exec = _need(ad, "n_exec", int, w2) if "n_exec" in ad else 0
+                st.cost = _need(ad, "cost", int, w2) if "cost" in ad else 0
+                if st.n_exec < 0 or st.cost < 0:
+                    raise LibraryError(f"library: {w2}: n_exec and cost must not be negative")
                 if not 0 <= st.n_s <= st.n_t or len(st.states) != len(st.labels) or any(x not in (0, 1) for x in st.labels):
                     raise LibraryError(f"library: {w2}: inconsistent statistics (n_s, n_t, dataset)")
                 md = ad.get("model")

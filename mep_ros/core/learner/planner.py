@@ -23,7 +23,10 @@ from .config import MepConfig
 #: The paper's mechanisms and settings (our readings where it is silent; see docs/learner.md).
 PAPER_CONFIG = MepConfig()
 #: Our improvements on top of the paper's mechanisms (see docs/learner.md for the measurements).
-PLUS_CONFIG = MepConfig(inline_self=True, target_mode="goal", observed_skills=False)
+PLUS_CONFIG = MepConfig(
+    observed_skills=False, clean_traces=True, intended_only=True, learn_primitives=True, repair=True,
+    repair_first=True, length_by_steps=True, max_depth=12,
+)
 
 
 def derived_seed(seed: int, purpose: str) -> int:

@@ -66,6 +66,9 @@ class ArmStats:
     seen: int = 0
     fit_seen: int = 0
     model: Model | None = None
+    #: executions of this arm (not window observations) and the primitive steps they took in all
+    n_exec: int = 0
+    cost: int = 0
 
     def record(self, state: int, success: bool, cap: int, rng: random.Random) -> None:
         """Add one observation to the counts and the reservoir."""
@@ -80,6 +83,12 @@ class ArmStats:
             if j < cap:
                 self.states[j] = state
                 self.labels[j] = int(success)
+
+    def length(self, by_steps: bool) -> float:
+        """``||arm||`` of eq. (5): elements, or (``by_steps``) mean primitive steps per execution."""
+        if by_steps and self.n_exec:
+            return max(1.0, self.cost / self.n_exec)
+        return float(len(self.arm))
 
     @property
     def count_p(self) -> float:
