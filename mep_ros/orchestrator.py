@@ -327,8 +327,11 @@ class Orchestrator:
                 self.check_children()
                 if time.monotonic() > end:
                     raise CommunicationError(f"{self.ns}/{svc} not available after {self.o.ready_timeout:.0f} s")
-        while True:  # the skill server has connected to the world
-            ok, msg = self.call(names.SKILL_SERVER_LIST, SkillList, 10.0)
+        while True:  # the skill server has connected to the world (and loaded its library)
+            try:
+                ok, msg = self.call(names.SKILL_SERVER_LIST, SkillList, 5.0)
+            except CommunicationError:
+                msg = None
             if isinstance(msg, SkillList) and msg.world:
                 break
             self.check_children()
@@ -403,7 +406,15 @@ class Orchestrator:
                              "namespace": self.ns, "domain_id": self.domain, "library": str(self.library)})
         if o.train_steps > 0:
             t0 = time.monotonic()
-            ok, rep = self.call(names.SKILL_SERVER_TRAIN, TrainReport, o.train_timeout)
+            for attempt in range(4):
+                try:
+                    ok, rep = self.call(names.SKILL_SERVER_TRAIN, TrainReport, o.train_timeout)
+                    break
+                except ChildDied:
+                    if attempt == 3 or not o.restart:
+                        raise
+                    self.wait_ready()  # the restarted skill server loaded the last autosaved library
+                    self.say("  training again after the restart")
             self.say("")
             if not isinstance(rep, TrainReport):
                 raise MepError(f"training failed: {getattr(rep, 'message', rep)}")

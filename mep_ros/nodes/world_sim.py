@@ -25,7 +25,7 @@ from mep_ros.core.port import WorldInterface
 from mep_ros.core.world import Noise, World
 from mep_ros.core.world_file import load_world
 
-from ._common import declare, fail, introspect, reply, run
+from ._common import RateLimitedLog, declare, fail, introspect, reply, run
 
 NODE_NAME = "world_sim"
 
@@ -72,6 +72,7 @@ class WorldSim(Node):
         self.world = world
         self.world.reset(seed=self.seed * 100003)
         self.session = uuid.uuid4().hex[:12]
+        self.log = RateLimitedLog(self)
         self.seq = 0
         self.episode = 0
         self.step_in_episode = 0
@@ -130,8 +131,11 @@ class WorldSim(Node):
                        action_index=action, before=before, after=after, episode=self.episode,
                        step=self.step_in_episode, session=self.session, stamp=time.time())
         text = encode(t)
-        self.pub_trans.publish(String(data=text))
-        self._publish_state()
+        try:
+            self.pub_trans.publish(String(data=text))
+            self._publish_state()
+        except Exception as e:  # noqa: BLE001 - a stuck subscriber must not take the world down
+            self.log.warn(f"publish failed (a subscriber went away?): {e}")
         response.success = True
         response.message = text
         return response
