@@ -28,7 +28,7 @@ PAPER_TABLE2: dict[str, dict[str, tuple[float, float | None, float | None]]] = {
 PAPER_LABELS: dict[str, str] = {
     "mep": "MEP", "qlearning": "Q-learning", "mcts100": "MCTS (100)", "mcts1000": "MCTS (1000)",
     "mcts5000": "MCTS (5000)", "rrt1000": "RRT (1000)", "rrt10000": "RRT (10000)",
-    "oracle": "Oracle (ours)", "random": "Random (ours)",
+    "oracle": "Oracle (ours)", "random": "Random (ours)", "mep_plus": "MEP+ (ours, improved)",
 }
 
 #: The methods of the paper's table, in its order.
