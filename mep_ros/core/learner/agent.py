@@ -435,8 +435,39 @@ class MepAgent:
             if st is not None:
                 st.record(before, holds(after, eff), cfg.dataset_cap, self.rng)
 
+    def _common_met(self, st: ArmStats, state: int) -> bool:
+        """Whether every feature that was 1 in (nearly) all of the arm's successful starts is 1 in ``state``.
+
+        A check on the success model where it extrapolates: a state unlike any in the dataset
+        can get a confident P from a model that never saw such a state fail.
+        """
+        wins = [s for s, lab in zip(st.states, st.labels) if lab]
+        if len(wins) < 2:
+            return True
+        all_on = -1
+        for s in wins:
+            all_on &= s
+        # features on in every success but at most one (noise), computed without a per-feature loop when exact
+        if len(wins) >= 8:
+            need = 0
+            limit = len(wins) - max(1, int(len(wins) * (1 - self.config.repair_support)))
+            for f in range(self.n_features):
+                if sum((s >> f) & 1 for s in wins) >= limit:
+                    need |= 1 << f
+        else:
+            need = all_on & ((1 << self.n_features) - 1)
+        return state & need == need
+
     def _repair(self, sk: Skill, state: int, stack: list[Effect]) -> Arm | None:
-        """A precondition-repaired arm for ``sk`` at ``state`` (see ``MepConfig.repair``), or None."""
+        """A precondition-repaired arm for ``sk`` at ``state`` (see ``MepConfig.repair``), or None.
+
+        The base is the skill's most successful arm (primitive arms first). With a fitted success
+        model, prerequisites are found by probing it: repeatedly add the unmet feature whose effect
+        raises P(success) most (among several that reach ``repair_below``, the one whose skill
+        succeeded most often), until P reaches ``repair_below`` or nothing helps. Without a fitted
+        model, the features that were 1 in at least ``repair_support`` of the base arm's successful
+        start states are used. Prerequisites run rarest skill first.
+        """
         cfg = self.config
         base = None  # the most successful arm, primitive (initial) arms first: theirs is the best evidence
         for st in sk.arms.values():
@@ -444,41 +475,43 @@ class MepAgent:
                 base = st
         if base is None:
             return None
-        wins = [s for s, lab in zip(base.states, base.labels) if lab]
-        if len(wins) < 2:
+        room = min(cfg.repair_max, max(0, cfg.max_arm_length - len(base.arm)))
+        if not room:
             return None
-        need = []
-        for f in range(self.n_features):
-            if f == sk.effect[0] or (state >> f) & 1:
-                continue
-            on = sum((s >> f) & 1 for s in wins) / len(wins)
-            if on >= cfg.repair_support:
-                eff = (f, 1)
-                if eff in self.skills and eff not in stack:
-                    need.append(eff)
+        offs = [(f, 1) for f in range(self.n_features)
+                if f != sk.effect[0] and not (state >> f) & 1 and (f, 1) in self.skills and (f, 1) not in stack]
+        if not offs:
+            return None
+        model = self._entry(sk, base)
+        wins = [s for s, lab in zip(base.states, base.labels) if lab]
+        common = [e for e in offs if sum((s >> e[0]) & 1 for s in wins) >= cfg.repair_support * len(wins)]
+        need: list[Effect] = []
+        if isinstance(model, float):
+            if len(wins) < 2:
+                return None
+            need = common
+        else:
+            # probe among the features common to the successes first, then among all unmet ones
+            probe = state
+            p_now = float(model.predict_proba(self.state_row(probe)[None, :])[0, 1])
+            for left in (list(common), [e for e in offs if e not in common]):
+                while left and len(need) < room and p_now < cfg.repair_target:
+                    rows = np.stack([self.state_row(probe | (1 << e[0])) for e in left])
+                    pr = model.predict_proba(rows)[:, 1]
+                    enough = [i for i in range(len(left)) if pr[i] >= cfg.repair_target]
+                    if enough:
+                        k = max(enough, key=lambda i: (self.skills[left[i]].successes, pr[i]))
+                    else:
+                        k = int(np.argmax(pr))
+                        if pr[k] < p_now + 0.02:
+                            break  # nothing the model believes in
+                    need.append(left.pop(k))
+                    probe |= 1 << need[-1][0]
+                    p_now = float(pr[k])
         if not need:
             return None
-        room = min(cfg.repair_max, max(0, cfg.max_arm_length - len(base.arm)))
-        model = self._entry(sk, base)
-        if not isinstance(model, float) and len(need) > 1:
-            # greedy probe of the base arm's success model: add the prerequisite whose effect raises
-            # P(success) most, until P reaches repair_below (correlated but irrelevant features are left out)
-            chosen: list[Effect] = []
-            probe = state
-            left = list(need)
-            while left and len(chosen) < room:
-                rows = np.stack([self.state_row(probe | (1 << e[0])) for e in left])
-                pr = model.predict_proba(rows)[:, 1]
-                k = int(np.argmax(pr))
-                chosen.append(left.pop(k))
-                probe |= 1 << chosen[-1][0]
-                if pr[k] >= cfg.repair_below:
-                    break
-            need = chosen
         need.sort(key=lambda e: self.skills[e].successes)
         pre = tuple(skill_element(e) for e in need[:room])
-        if not pre:
-            return None
         return pre + base.arm
 
     def _exec(self, eff: Effect, ctx: _Ctx, depth: int, stack: list[Effect]) -> tuple[bool, Arm | None]:
@@ -499,7 +532,7 @@ class MepAgent:
             if prim:
                 order, p = self.probabilities(sk, s0)
                 best = max((pi, st.arm) for st, pi in zip(order, p) if st.initial)
-                if best[0] >= cfg.repair_below:
+                if best[0] >= cfg.repair_below and self._common_met(sk.arms[best[1]], s0):
                     arm = best[1]
                     self._last_p = best[0]
                 else:
@@ -512,7 +545,8 @@ class MepAgent:
                     if self._listeners:
                         self._emit("arm_refined", sk, fixed, parent=self.arm_names(arm), reason="repair")
                     arm = fixed
-                elif sk.arms[fixed].n_t < cfg.min_tries or sk.arms[fixed].n_s * 2 >= sk.arms[fixed].n_t:
+                elif (cfg.repair_first or sk.arms[fixed].n_t < cfg.min_tries
+                      or sk.arms[fixed].n_s * 2 >= sk.arms[fixed].n_t):
                     arm = fixed
         n0 = ctx.steps
         stack.append(eff)

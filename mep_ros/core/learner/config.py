@@ -113,6 +113,8 @@ class MepConfig:
     repair_below: float = 0.5
     repair_support: float = 0.85
     repair_max: int = 3
+    #: the model probe adds prerequisites until the predicted P(success) reaches this.
+    repair_target: float = 0.5
     #: (ours, mep_plus) with ``repair``: run a primitive arm when its P(success | s) reaches
     #: ``repair_below``, else the repaired arm; other arms are chosen by UCB only when no repair applies.
     repair_first: bool = False
@@ -155,6 +157,7 @@ class MepConfig:
         num("repair_below", 0.0, 1.0)
         num("repair_support", 0.0, 1.0, lo_open=True)
         integer("repair_max", 1)
+        num("repair_target", 0.0, 1.0)
         for name in ("greedy_eval", "early_stop", "trim_tail", "keep_initial_arms", "inline_self", "count_windows",
                      "skip_noops", "observed_skills", "learn_primitives", "repair", "clean_traces", "length_by_steps", "intended_only", "repair_first"):
             if not isinstance(getattr(self, name), bool):
