@@ -39,6 +39,10 @@ from mep_msgs_py.qos import EVENTS, LATCHED, LOSSLESS
 from mep_ros.client import ServiceCaller
 from mep_ros.core.errors import CommunicationError, MepError, MessageError
 from mep_ros.core.learner import MepAgent, MepConfig, load_library, save_library
+from mep_ros.core.learner.planner import PAPER_CONFIG, PLUS_CONFIG
+
+#: learner variants selectable by the ``variant`` parameter
+VARIANTS = {"mep_plus": PLUS_CONFIG, "mep": PAPER_CONFIG}
 from mep_ros.core.port import WorldInterface
 
 from ._common import Offload, RateLimitedLog, declare, fail, introspect, reply, run
@@ -73,9 +77,22 @@ class RosWorldPort:
         res = self.caller.call(names.WORLD_OBSERVE, timeout=self.act_timeout, discovery_timeout=self.act_timeout)
         s = decode(res.message, State)
         if s.session != self.session:
-            raise CommunicationError(f"the world restarted (session {s.session}, was {self.session})")
+            self._adopt(s.session)
         self.state, self.key = s.state, (s.episode, s.seq)
         return s.state
+
+    def _adopt(self, session: str) -> None:
+        """world_sim restarted (a new session): continue with it if it is the same world, else refuse."""
+        from mep_ros.core.learner.library import world_signature
+
+        res = self.caller.call(names.WORLD_DESCRIBE, timeout=self.act_timeout, discovery_timeout=self.act_timeout)
+        iface = interface_from_description(decode(res.message, WorldDescription))
+        if world_signature(iface) != world_signature(self.interface):
+            raise CommunicationError(f"the world restarted as a different world ({iface.name!r}, session {session}; "
+                                     f"this library is for {self.interface.name!r}): restart the skill server")
+        self.session = session
+        self.own.clear()
+        self.key = (0, 0)
 
     def observe(self) -> int:
         return self.state
@@ -108,7 +125,11 @@ class SkillServer(Node):
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(NODE_NAME, **kwargs)
-        defaults = MepConfig().to_dict()
+        variant = str(declare(self, "variant", "mep_plus", "learner variant giving the defaults of the settings "
+                                                          "below: 'mep_plus' (ours, default) or 'mep' (the paper's)"))
+        if variant not in VARIANTS:
+            raise MepError(f"parameter variant: unknown learner variant {variant!r}; expected one of {', '.join(VARIANTS)}")
+        defaults = VARIANTS[variant].to_dict()
         cfg: dict[str, Any] = {}
         for k, v in defaults.items():
             cfg[k] = declare(self, k, v, f"learner setting MepConfig.{k} (see docs/learner.md)")
