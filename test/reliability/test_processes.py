@@ -1,0 +1,263 @@
+"""Process faults with real processes: a dead child under the orchestrator, a world that goes away
+mid-execution, cancel between two primitive steps, and an audit for waits without a timeout."""
+
+from __future__ import annotations
+
+import ast
+import json
+import os
+import re
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import pytest
+
+from mep_msgs_py import names
+from mep_msgs_py.messages import Reply, SkillResult, State, Transition, decode
+
+from .conftest import domain_id, wait_server, wait_until
+
+pytestmark = [pytest.mark.ros, pytest.mark.timeout(400)]
+REPO = Path(__file__).resolve().parents[2]
+
+
+def start_run(out: Path, *extra: str) -> tuple[subprocess.Popen, int]:
+    dom = domain_id()
+    code = "import sys; from mep_ros.cli import main; sys.exit(main(sys.argv[1:]))"
+    env = dict(os.environ, PYTHONUNBUFFERED="1")
+    env.pop("ROS_AUTOMATIC_DISCOVERY_RANGE", None)  # the orchestrator must set it itself
+    p = subprocess.Popen([sys.executable, "-c", code, "run", "--world", "mining", "--seed", "2", "--out", str(out),
+                          "--domain-id", str(dom), "--namespace", f"/orch{dom}", "--no-plot", *extra],
+                         env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    return p, dom
+
+
+def child_pid(out: Path, name: str, after: int = 0, timeout: float = 60) -> int:
+    """The pid a node logged at start (``pid N``), different from ``after``."""
+    def find() -> int:
+        try:
+            pids = [int(x) for x in re.findall(r"pid (\d+)", (out / "logs" / f"{name}.log").read_text(errors="replace"))]
+        except OSError:
+            return 0
+        return next((p for p in reversed(pids) if p != after), 0)
+    return wait_until(find, timeout, 0.1, f"{name} pid in its log")
+
+
+def wait_training(tee: "Tee", timeout: float = 60) -> None:
+    """The run has passed readiness and is training."""
+    wait_until(lambda: "all nodes ready" in tee.text or tee.p.poll() is not None, timeout, 0.1, "training started")
+    assert "all nodes ready" in tee.text, tee.text
+
+
+class Tee(threading.Thread):
+    def __init__(self, p: subprocess.Popen, path: Path) -> None:
+        super().__init__(daemon=True)
+        self.p, self.path, self.text = p, path, ""
+
+    def run(self) -> None:
+        with open(self.path, "w") as f:
+            for line in self.p.stdout:
+                f.write(line)
+                f.flush()
+                self.text += line
+
+
+def environ(pid: int) -> dict[str, str]:
+    raw = Path(f"/proc/{pid}/environ").read_bytes()
+    return dict(x.split("=", 1) for x in raw.decode(errors="replace").split("\0") if "=" in x)
+
+
+def test_orchestrator_stops_nonzero_naming_a_killed_child_and_isolates_dds(tmp_path):
+    out = tmp_path / "run"
+    p, dom = start_run(out, "--train-steps", "100000", "--episodes", "1", "--no-record", "--ready-timeout", "40")
+    tee = Tee(p, tmp_path / "orch.out")
+    tee.start()
+    try:
+        pid = child_pid(out, "skill_server")
+        env = environ(pid)  # the DDS isolation of the children
+        assert env["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "LOCALHOST" and env["ROS_DOMAIN_ID"] == str(dom)
+        wait_training(tee)
+        os.kill(pid, signal.SIGKILL)
+        rc = p.wait(60)
+    finally:
+        if p.poll() is None:
+            p.send_signal(signal.SIGINT)
+            p.wait(30)
+    tee.join(5)
+    assert rc == 3, tee.text
+    assert f"skill_server (pid {pid}) died: killed by signal SIGKILL" in tee.text
+    res = json.loads((out / "results.json").read_text())
+    assert res["status"] == "failed" and "skill_server" in res["failures"][0]
+    for n in ("world_sim", "goal_executor"):  # the others were stopped cleanly
+        assert f"{n}: stopped by SIGINT" in tee.text, tee.text
+
+
+@pytest.mark.slow
+def test_orchestrator_restart_of_skill_server_and_recorder(tmp_path):
+    out = tmp_path / "run"
+    p, dom = start_run(out, "--train-steps", "1500", "--episodes", "2", "--restart", "--ready-timeout", "40",
+                       "-p", "skill_server:autosave_observations:=300")
+    tee = Tee(p, tmp_path / "orch.out")
+    tee.start()
+    try:
+        pid = child_pid(out, "skill_server")
+        wait_training(tee)
+        time.sleep(1.5)
+        os.kill(pid, signal.SIGKILL)
+        pid2 = child_pid(out, "skill_server", after=pid)  # restarted
+        rpid = child_pid(out, "recorder")
+        wait_until(lambda: "training again" in tee.text, 60, 0.1, "training again")
+        time.sleep(1.0)
+        os.kill(rpid, signal.SIGKILL)
+        rc = p.wait(240)
+    finally:
+        if p.poll() is None:
+            p.send_signal(signal.SIGINT)
+            p.wait(30)
+    tee.join(5)
+    assert rc == 0, tee.text
+    assert f"skill_server (pid {pid}) died: killed by signal SIGKILL" in tee.text and "restarting skill_server" in tee.text
+    assert pid2 != pid
+    res = json.loads((out / "results.json").read_text())
+    assert res["status"] == "ok" and res["train"]["steps"] == 1500 and len(res["episodes"]) == 2
+    assert len(res["failures"]) >= 1
+    if "restarting recorder" in tee.text:  # the recorder died during training: a new bag, the old recoverable
+        assert (out / "bag_1" / "metadata.yaml").exists()
+
+
+def test_world_killed_mid_execution_then_back(procs):
+    """Skill calls in a loop (and then a training run) while world_sim is killed: the call in flight
+    returns success=False naming the world within act_timeout + slack; when a world comes back the
+    server serves again."""
+    procs.start("world_sim", world="mining", seed=3)
+    procs.start("skill_server", seed=3, act_timeout=1.0, execute_budget=100000, train_steps=100000)
+    c, c2 = procs.caller(), procs.caller()
+    wait_server(c)
+    out: dict = {"calls": []}
+    stop = threading.Event()
+
+    def go() -> None:
+        skills = ["necklace_to_1", "wood_to_1", "stone_pickaxe_to_1", "iron_to_1"]
+        i = 0
+        while not stop.is_set():
+            ok, m = c.call_json(names.skill_execute(skills[i % 4]), timeout=30)
+            out["calls"].append((time.monotonic(), ok, m))
+            i += 1
+            if not ok and "world" in getattr(m, "message", ""):
+                return
+    th = threading.Thread(target=go)
+    th.start()
+    wait_until(lambda: len(out["calls"]) >= 3, 20, what="skill calls served")
+    procs.kill9("world_sim")
+    t_kill = time.monotonic()
+    th.join(20)
+    stop.set()
+    assert not th.is_alive()
+    t, ok, m = out["calls"][-1]
+    assert not ok and "world" in m.message, m
+    assert t - t_kill < 6.0  # bounded by act_timeout (1 s) + slack
+    ok, m = c2.call_json(names.SKILL_SERVER_LIST, timeout=5)  # still serving
+    assert ok
+    t0 = time.monotonic()
+    ok, m = c2.call_json(names.SKILL_SERVER_TRAIN, timeout=30)  # no world: a clear refusal, bounded
+    assert not ok and "world" in m.message and time.monotonic() - t0 < 6.0, m
+    # the world comes back (a new session): the server reconnects and serves again
+    procs.start("world_sim", name="world2", world="mining", seed=4)
+
+    def served() -> bool:
+        ok, m = c2.call_json(names.skill_execute("wood_to_1"), timeout=10)
+        return isinstance(m, SkillResult)
+    wait_until(served, 30, 0.5, "skill served by the restarted world")
+
+
+def test_cancel_stops_between_two_primitive_steps(procs):
+    """A running request (training: the long one) is cancelled; it stops on a step boundary."""
+    procs.start("world_sim", world="mining", seed=5)
+    procs.start("skill_server", seed=5, train_steps=100000)
+    c, c2 = procs.caller(), procs.caller()
+    wait_server(c)
+    from std_msgs.msg import String
+
+    from mep_msgs_py.messages import TrainReport
+    from mep_msgs_py.qos import LOSSLESS
+    seen: list[Transition] = []
+    c2.node.create_subscription(String, names.WORLD_TRANSITIONS, lambda m: seen.append(decode(m.data, Transition)),
+                                LOSSLESS)
+    c2.spin(1.0)  # match the subscription
+    out: dict = {}
+    th = threading.Thread(target=lambda: out.update(r=c.call_json(names.SKILL_SERVER_TRAIN, TrainReport, timeout=60)))
+    th.start()
+    c2.spin(1.5)
+    ok, m = c2.call_json(names.SKILL_SERVER_CANCEL, Reply, timeout=5)
+    assert ok and "cancelling train" in m.message, m
+    t0 = time.monotonic()
+    th.join(10)
+    assert not th.is_alive() and time.monotonic() - t0 < 5
+    ok, r = out["r"]
+    assert isinstance(r, TrainReport) and r.cancelled and 0 < r.steps < 100000, r
+    c2.spin(1.0)
+    ok, s = c2.call_json(names.WORLD_OBSERVE, State, timeout=5)
+    n = len(seen)
+    c2.spin(1.0)
+    assert len(seen) == n  # nothing runs after the reply
+    assert n == r.steps and s.state == seen[-1].after  # every step completed, none half-done
+
+
+# --------------------------------------------------------------------------- wait audit
+WAITS = {"wait", "join", "acquire", "wait_for_service", "get", "spin", "result", "wait_for_future",
+         "spin_until_future_complete", "communicate"}
+
+
+#: ``.result()`` of futures already known to be done (no wait at all), with the reason.
+DONE_FUTURES = {
+    "mep_ros/nodes/_common.py: pf.result()": "inside the future's done-callback",
+    "mep_ros/experiment/runner.py: fut.result()": "yielded by concurrent.futures.as_completed",
+    "mep_ros/client.py: fut.result()": "after the spin loop saw fut.done()",
+}
+
+
+def unbounded_waits(root: Path) -> list[str]:
+    """Calls that may block forever: a wait-like method with neither a timeout nor blocking=False."""
+    bad = []
+    for path in sorted(root.rglob("*.py")):
+        tree = ast.parse(path.read_text(), str(path))
+        for node in ast.walk(tree):
+            if not (isinstance(node, ast.Call) and isinstance(node.func, ast.Attribute)):
+                continue
+            name = node.func.attr
+            if name not in WAITS:
+                continue
+            kws = {k.arg for k in node.keywords}
+            if kws & {"timeout", "timeout_sec", "blocking"}:
+                continue
+            if name == "spin_until_future_complete" and len(node.args) >= 3:
+                continue
+            if name in ("wait", "join", "acquire", "wait_for_service", "communicate", "spin") and node.args:
+                continue  # positional timeout (or blocking flag)
+            if name == "get" and node.args:
+                continue  # dict.get(key); queue.get() with no timeout is flagged
+            where = f"{path.relative_to(root.parent)}: {ast.get_source_segment(path.read_text(), node)}"
+            if where in DONE_FUTURES:
+                continue
+            bad.append(f"{path.relative_to(root.parent)}:{node.lineno}: {ast.get_source_segment(path.read_text(), node)}")
+    return bad
+
+
+def test_no_wait_without_timeout():
+    bad = []
+    for d in ("mep_ros", "mep_msgs_py", "scripts"):
+        if (REPO / d).is_dir():
+            bad += unbounded_waits(REPO / d)
+    assert not bad, "waits without a timeout:\n" + "\n".join(bad)
+
+
+def test_audit_catches_an_unbounded_wait(tmp_path):
+    (tmp_path / "m").mkdir()
+    (tmp_path / "m" / "x.py").write_text("def f(t, e, l, ex):\n    t.join()\n    e.wait()\n    l.acquire()\n"
+                                         "    ex.spin()\n    t.join(5)\n    l.acquire(blocking=False)\n")
+    bad = unbounded_waits(tmp_path / "m")
+    assert len(bad) == 4, bad
