@@ -212,6 +212,7 @@ class Orchestrator:
             p += [f"world:={self.o.world}", f"seed:={self.o.seed}"]
         elif name == "skill_server":
             p += [f"seed:={self.o.seed}", f"train_steps:={self.o.train_steps}", f"library_path:={self.library}"]
+            p += [f"allowed_dirs:={self.dir.resolve()}"]
         elif name == "goal_executor":
             if self.o.goal:
                 p += [f"goal:={self.o.goal}"]
@@ -219,6 +220,7 @@ class Orchestrator:
                 p += [f"max_steps:={self.o.max_steps}"]
         elif name == "recorder":
             p += [f"bag_path:={self.bag}"]
+            p += [f"allowed_dirs:={self.dir.resolve()}"]
         for extra in self.o.params:  # node:name:=value
             node, _, rest = extra.partition(":")
             if node == name and rest:
@@ -398,6 +400,19 @@ class Orchestrator:
             rclpy.try_shutdown(context=self.context)
             self.caller = None
 
+    def _stop_running_request(self, timeout: float = 30.0) -> None:
+        """Cancel what the skill server still runs for an abandoned call and wait until it is free."""
+        from mep_msgs_py.messages import SkillList
+
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            ok, msg = self.call(names.SKILL_SERVER_LIST, SkillList, 5.0)
+            if isinstance(msg, SkillList) and not msg.busy:
+                return
+            self.call(names.SKILL_SERVER_CANCEL, None, 5.0)
+            self.caller.spin(0.2)
+        raise CommunicationError(f"skill_server still busy {timeout:.0f} s after cancel")
+
     def _experiment(self) -> int:
         from mep_msgs_py.messages import GoalResult, TrainReport
 
@@ -414,6 +429,7 @@ class Orchestrator:
                     if attempt == 3 or not o.restart:
                         raise
                     self.wait_ready()  # the restarted skill server loaded the last autosaved library
+                    self._stop_running_request()  # another child died: the server still trains the old call
                     self.say("  training again after the restart")
             self.say("")
             if not isinstance(rep, TrainReport):
