@@ -26,7 +26,7 @@ from mep_msgs_py.qos import LATCHED
 from mep_ros.bag.writer import BagWriter, qos_dict
 from mep_ros.core.errors import BagError
 
-from ._common import RateLimitedLog, declare, run
+from ._common import ALLOWED_DIRS_DOC, RateLimitedLog, allowed_dirs, confine, declare, run
 
 NODE_NAME = "recorder"
 STATUS_TOPIC = "recorder/status"
@@ -89,7 +89,8 @@ class Recorder(Node):
         self.prefix = (prefix or ns).rstrip("/")
         if self.prefix and not self.prefix.startswith("/"):
             self.prefix = "/" + self.prefix
-        self.bag_path = Path(bag or f"bags/mep_{stamp}")
+        self.bag_path = confine(bag or f"bags/mep_{stamp}", allowed_dirs(declare(self, "allowed_dirs", "",
+                                                                                ALLOWED_DIRS_DOC)), "bag_path")
         self.writer = BagWriter(self.bag_path, chunk_size=self.chunk_size, max_file_bytes=int(max_mb * 2**20),
                                 max_file_seconds=max_s, flush_period=flush)
         self.subs: dict[str, Any] = {}

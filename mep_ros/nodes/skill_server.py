@@ -45,7 +45,8 @@ from mep_ros.core.learner.planner import PAPER_CONFIG, PLUS_CONFIG
 VARIANTS = {"mep_plus": PLUS_CONFIG, "mep": PAPER_CONFIG}
 from mep_ros.core.port import WorldInterface
 
-from ._common import Offload, RateLimitedLog, declare, fail, introspect, reply, run
+from ._common import (ALLOWED_DIRS_DOC, Offload, RateLimitedLog, allowed_dirs, confine, declare, fail, introspect,
+                      reply, run)
 from .world_sim import interface_from_description
 
 NODE_NAME = "skill_server"
@@ -137,6 +138,9 @@ class SkillServer(Node):
         self.seed = int(declare(self, "seed", 0, "seed of the learner's random generator"))
         self.library_path = str(declare(self, "library_path", "", "skill library file: loaded at start when "
                                                                      "present, saved on request, periodically and on shutdown ('' = none)"))
+        allowed = allowed_dirs(declare(self, "allowed_dirs", "", ALLOWED_DIRS_DOC))
+        if self.library_path:  # save/load never write or read outside the configured directories
+            self.library_path = str(confine(self.library_path, allowed, "library_path"))
         self.autosave_period = float(declare(self, "autosave_period", 30.0, "save the library every N seconds "
                                                                              "while it changes (0 = off)"))
         self.autosave_observations = int(declare(self, "autosave_observations", 1000, "save after M new "
