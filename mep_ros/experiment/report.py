@@ -166,6 +166,8 @@ def render_markdown(rows: list[dict[str, Any]], worlds: Sequence[str], methods: 
             facts.append(f"{label}: {v:.0f}" if isinstance(v, float) else f"{label}: {v}")
     if facts:
         out += ["; ".join(facts) + ".", ""]
+    if meta.get("git_modified"):
+        out += ["Uncommitted changes in the working tree during the run: " + ", ".join(meta["git_modified"]) + ".", ""]
     out += [
         "Success = goal reached within the world's episode length (95% Wilson interval in brackets); steps = "
         "primitive actions of the successful runs, mean ± population std (as the paper reports them).", "",

@@ -272,6 +272,7 @@ def run_experiment(spec: ExperimentSpec, log: Callable[[str], None] | None = Non
         "seed": spec.seed, "jobs": spec.jobs, "started": time.strftime("%Y-%m-%d %H:%M:%S"),
         "host": f"{platform.node()} ({os.cpu_count()} cpus), Python {platform.python_version()}",
         "git_commit": _git_commit(),
+        "git_modified": _git_modified(),
     }
     t0 = time.perf_counter()
     writer = _RunsWriter(runs_path)
@@ -310,6 +311,19 @@ def _git_commit() -> str | None:
         out = subprocess.run(["git", "-C", str(root), "rev-parse", "HEAD"], capture_output=True, text=True,
                              timeout=5, check=False)
         return out.stdout.strip() or None
+    except (OSError, subprocess.SubprocessError):
+        return None
+
+
+def _git_modified() -> list[str] | None:
+    """Package files that differ from the commit (uncommitted edits that took part in the run)."""
+    import subprocess
+
+    try:
+        root = Path(__file__).resolve().parents[2]
+        out = subprocess.run(["git", "-C", str(root), "status", "--porcelain", "--", "mep_ros", "worlds"],
+                             capture_output=True, text=True, timeout=5, check=False)
+        return [line[3:] for line in out.stdout.splitlines() if line.strip()] if out.returncode == 0 else None
     except (OSError, subprocess.SubprocessError):
         return None
 
