@@ -512,6 +512,7 @@ class MepAgent:
             return None
         need.sort(key=lambda e: self.skills[e].successes)
         pre = tuple(skill_element(e) for e in need[:room])
+        self._repair_pre = len(pre)
         return pre + base.arm
 
     def _exec(self, eff: Effect, ctx: _Ctx, depth: int, stack: list[Effect]) -> tuple[bool, Arm | None]:
@@ -539,6 +540,12 @@ class MepAgent:
                     self._last_p = 0.0
         if cfg.repair and not refined and (self._last_p is None or self._last_p < cfg.repair_below):
             fixed = self._repair(sk, s0, stack)
+            if fixed is not None and not ctx.greedy and cfg.repair_prune > 0 and self.rng.random() < cfg.repair_prune:
+                # an intervention: leave out a random non-empty subset of the prerequisites, so the
+                # data can show which of them the base arm really needs
+                k = self._repair_pre
+                drop = self.rng.randrange(1, 1 << k)
+                fixed = tuple(e for j, e in enumerate(fixed[:k]) if not (drop >> j) & 1) + fixed[k:]
             if fixed is not None and fixed != arm and fixed not in sk.retired:
                 if fixed not in sk.arms:
                     self._add_arm(sk, fixed, s0, None, initial=False)

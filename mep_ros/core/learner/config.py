@@ -115,6 +115,10 @@ class MepConfig:
     repair_max: int = 3
     #: the model probe adds prerequisites until the predicted P(success) reaches this.
     repair_target: float = 0.5
+    #: in training, the probability of leaving out a random subset of a repaired arm's prerequisites
+    #: (the paper's refinement by random pruning, applied to repairs): without it the agent's own
+    #: habits make irrelevant features look necessary.
+    repair_prune: float = 0.0
     #: (ours, mep_plus) with ``repair``: run a primitive arm when its P(success | s) reaches
     #: ``repair_below``, else the repaired arm; other arms are chosen by UCB only when no repair applies.
     repair_first: bool = False
@@ -158,6 +162,7 @@ class MepConfig:
         num("repair_support", 0.0, 1.0, lo_open=True)
         integer("repair_max", 1)
         num("repair_target", 0.0, 1.0)
+        num("repair_prune", 0.0, 1.0)
         for name in ("greedy_eval", "early_stop", "trim_tail", "keep_initial_arms", "inline_self", "count_windows",
                      "skip_noops", "observed_skills", "learn_primitives", "repair", "clean_traces", "length_by_steps", "intended_only", "repair_first"):
             if not isinstance(getattr(self, name), bool):
