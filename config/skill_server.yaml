@@ -1,6 +1,7 @@
 # skill_server parameters (learner settings are MepConfig fields; see docs/learner.md).
 /**:
   ros__parameters:
+    variant: mep_plus             # learner defaults: mep_plus (ours) or mep (the paper's reading)
     seed: 0
     train_steps: 5000
     library_path: ""              # "" = no persistence; the orchestrator sets runs/<ts>/library.json
