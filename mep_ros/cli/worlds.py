@@ -6,10 +6,10 @@ import argparse
 import json
 import sys
 
-from ..core.errors import ConfigError
 from ..core.generator import random_world_dict
 from ..core.oracle import shortest_plan
 from ..core.stats import structure_stats
+from ..core.world import parse_goal
 from ..core.world_file import builtin_worlds, dump_world, load_world, world_from_dict
 
 
@@ -49,22 +49,6 @@ def register(sub: argparse._SubParsersAction) -> None:
     q.add_argument("--lam", type=float, default=2.0, help="Poisson rate of parents per node (default 2)")
     q.add_argument("--out", help="write to this file instead of stdout")
     q.set_defaults(func=cmd_generate)
-
-
-def parse_goal(text: str) -> dict[str, int]:
-    """Parse ``a=1,b=0`` into a goal mapping (clear errors on anything else)."""
-    goal: dict[str, int] = {}
-    for part in (p.strip() for p in text.split(",")):
-        if not part:
-            continue
-        name, sep, value = part.partition("=")
-        name, value = name.strip(), value.strip()
-        if not sep or not name or value not in ("0", "1"):
-            raise ConfigError(f"goal {text!r}: expected feature=0|1[,feature=0|1], bad part {part!r}")
-        goal[name] = int(value)
-    if not goal:
-        raise ConfigError(f"goal {text!r} is empty; expected feature=0|1[,feature=0|1]")
-    return goal
 
 
 def cmd_list(args: argparse.Namespace) -> int:

@@ -273,3 +273,21 @@ class World:
         w = self.copy()
         w.noise = noise
         return w
+
+
+def parse_goal(text: str) -> dict[str, int]:
+    """Parse a goal written ``necklace=1`` or ``a=1,b=0`` into ``{feature: value}`` (ConfigError naming the bad part)."""
+    if not isinstance(text, str) or not text.strip():
+        raise ConfigError("goal: empty; expected feature=0|1[,feature=0|1]")
+    goal: dict[str, int] = {}
+    for part in (p.strip() for p in text.split(",")):
+        if not part:
+            continue
+        name, sep, value = part.partition("=")
+        name, value = name.strip(), value.strip()
+        if not sep or not name or value not in ("0", "1"):
+            raise ConfigError(f"goal {text!r}: expected feature=0|1[,feature=0|1], bad part {part!r}")
+        goal[name] = int(value)
+    if not goal:
+        raise ConfigError(f"goal {text!r} is empty; expected feature=0|1[,feature=0|1]")
+    return goal

@@ -23,30 +23,13 @@ from std_srvs.srv import Trigger
 from mep_msgs_py import names
 from mep_msgs_py.messages import Feedback, GoalResult, Reply, SkillResult, WorldDescription, encode
 from mep_msgs_py.qos import EVENTS
-from mep_ros.client import ServiceCaller
+from mep_ros.client import SERVICE_QOS, ServiceCaller
 from mep_ros.core.errors import CommunicationError, ConfigError, MepError
+from mep_ros.core.world import parse_goal
 
 from ._common import Offload, declare, fail, introspect, reply, run
 
 NODE_NAME = "goal_executor"
-
-
-def parse_goal(text: str) -> dict[str, int]:
-    """``necklace=1`` / ``a=1,b=0`` -> ``{feature: value}`` (ConfigError naming the bad part)."""
-    if not isinstance(text, str) or not text.strip():
-        raise ConfigError("goal: empty; expected feature=0|1[,feature=0|1]")
-    goal: dict[str, int] = {}
-    for part in (p.strip() for p in text.split(",")):
-        if not part:
-            continue
-        name, sep, value = part.partition("=")
-        name, value = name.strip(), value.strip()
-        if not sep or not name or value not in ("0", "1"):
-            raise ConfigError(f"goal {text!r}: expected feature=0|1[,feature=0|1], bad part {part!r}")
-        goal[name] = int(value)
-    if not goal:
-        raise ConfigError(f"goal {text!r} is empty; expected feature=0|1[,feature=0|1]")
-    return goal
 
 
 class GoalExecutor(Node):
@@ -66,7 +49,7 @@ class GoalExecutor(Node):
         self.pub_feedback = self.create_publisher(String, names.GOAL_EXECUTOR_FEEDBACK, EVENTS)
         self.pub_result = self.create_publisher(String, names.GOAL_EXECUTOR_RESULT, EVENTS)
         for name, cb in ((names.GOAL_EXECUTOR_RUN, self._on_run), (names.GOAL_EXECUTOR_CANCEL, self._on_cancel)):
-            srv = self.create_service(Trigger, name, cb, callback_group=self.group)
+            srv = self.create_service(Trigger, name, cb, qos_profile=SERVICE_QOS, callback_group=self.group)
             introspect(self, srv, self.introspection)
         self.caller = ServiceCaller(parent=self, name="goal_executor_client")
         self.offload = Offload(self, "goal_executor_worker")

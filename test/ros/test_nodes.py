@@ -10,7 +10,8 @@ import pytest
 from mep_msgs_py import names
 from mep_msgs_py.messages import (GoalResult, Proposal, Reply, SkillList, SkillResult, State, TrainReport, Transition,
                                   WorldDescription, decode)
-from mep_ros.nodes.goal_executor import GoalExecutor, parse_goal
+from mep_ros.core.world import parse_goal
+from mep_ros.nodes.goal_executor import GoalExecutor
 from mep_ros.nodes.skill_server import SkillServer
 from mep_ros.nodes.world_sim import WorldSim
 from mep_ros.core.errors import ConfigError
