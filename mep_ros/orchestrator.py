@@ -295,7 +295,13 @@ class Orchestrator:
         except MepError:
             return
         if fb.kind == "train" and fb.total:
-            self.say(f"\r  training: {fb.done:>6}/{fb.total} steps ({100 * fb.done // fb.total:3d} %)", end="")
+            pct = 100 * fb.done // fb.total
+            line = f"  training: {fb.done:>6}/{fb.total} steps ({pct:3d} %)"
+            if getattr(self.out, "isatty", lambda: False)():
+                self.say("\r" + line, end="")  # one line, rewritten in place
+            elif pct // 20 > getattr(self, "_train_pct_said", -1):
+                self._train_pct_said = pct // 20  # a log file gets a line every 20 %
+                self.say(line)
 
     def _on_recorder(self, msg: Any) -> None:
         from mep_msgs_py.messages import Reply, decode
