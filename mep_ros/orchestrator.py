@@ -195,11 +195,22 @@ class Orchestrator:
         self.feedback: dict[str, Any] = {}
         self.failures: list[str] = []
         self.results: dict[str, Any] = {}
+        self._output_closed = False
 
     # ------------------------------------------------------------------------------ output
     def say(self, text: str = "", end: str = "\n") -> None:
-        if not self.o.quiet:
+        """Print progress; a closed output (``mep run | head``) silences it but never stops the run's cleanup."""
+        if self.o.quiet or self._output_closed:
+            return
+        try:
             print(text, end=end, file=self.out, flush=True)
+        except (BrokenPipeError, ValueError, OSError):
+            self._output_closed = True
+            try:  # keep the interpreter's exit flush from raising again
+                devnull = os.open(os.devnull, os.O_WRONLY)
+                os.dup2(devnull, self.out.fileno())
+            except (OSError, ValueError, AttributeError):
+                pass
 
     # ------------------------------------------------------------------------------ children
     def _cmd(self, name: str) -> list[str]:
