@@ -27,6 +27,7 @@ from typing import Any, Callable
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from std_srvs.srv import Trigger
 
 from mep_msgs_py import names
@@ -34,6 +35,14 @@ from mep_msgs_py.messages import (Message, Proposal, Reply, SkillList, SkillResu
 from mep_ros.core.errors import CommunicationError, MessageError
 
 _ids = itertools.count()
+
+#: QoS of every mep service and service client (both ends use it). The ROS default (reliable,
+#: KEEP_LAST 10) silently drops requests beyond ~10 in flight: a burst of 1,000 ``call_async``
+#: calls got 22 answers and 978 never came back. A depth of 1,000 on the client's request writer
+#: and the server's request reader keeps a burst of 1,000 (tested in test/reliability/test_load.py);
+#: beyond that the oldest requests are dropped and their callers time out.
+SERVICE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000, reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.VOLATILE)
 
 
 class ServiceCaller:
@@ -61,7 +70,7 @@ class ServiceCaller:
         """The (cached) client of ``service``."""
         cli = self._clients.get(service)
         if cli is None:
-            cli = self.node.create_client(Trigger, service)
+            cli = self.node.create_client(Trigger, service, qos_profile=SERVICE_QOS)
             self._clients[service] = cli
         return cli
 

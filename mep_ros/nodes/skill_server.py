@@ -36,7 +36,7 @@ from mep_msgs_py import names
 from mep_msgs_py.messages import (Feedback, LibrarySnapshot, Proposal, Reply, SkillEvent, SkillList,
                                   SkillResult, State, TrainReport, Transition, WorldDescription, decode, encode)
 from mep_msgs_py.qos import EVENTS, LATCHED, LOSSLESS
-from mep_ros.client import ServiceCaller
+from mep_ros.client import SERVICE_QOS, ServiceCaller
 from mep_ros.core.errors import CommunicationError, MepError, MessageError
 from mep_ros.core.learner import MepAgent, MepConfig, load_library, save_library
 from mep_ros.core.learner.planner import PAPER_CONFIG, PLUS_CONFIG
@@ -214,7 +214,7 @@ class SkillServer(Node):
         return {e.strip() for e in text.split(",") if e.strip()}
 
     def _service(self, name: str, cb: Any) -> Any:
-        srv = self.create_service(Trigger, name, cb, callback_group=self.group)
+        srv = self.create_service(Trigger, name, cb, qos_profile=SERVICE_QOS, callback_group=self.group)
         introspect(self, srv, self.introspection)
         return srv
 

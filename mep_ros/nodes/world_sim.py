@@ -20,6 +20,7 @@ from std_srvs.srv import Trigger
 from mep_msgs_py import names
 from mep_msgs_py.messages import State, Transition, WorldDescription, encode
 from mep_msgs_py.qos import LATCHED, LOSSLESS
+from mep_ros.client import SERVICE_QOS
 from mep_ros.core.errors import ConfigError
 from mep_ros.core.port import WorldInterface
 from mep_ros.core.world import Noise, World
@@ -98,7 +99,7 @@ class WorldSim(Node):
                                f"session {self.session} (pid {os.getpid()})")
 
     def _service(self, name: str, cb: Any) -> Any:
-        srv = self.create_service(Trigger, name, cb)
+        srv = self.create_service(Trigger, name, cb, qos_profile=SERVICE_QOS)
         introspect(self, srv, self.introspection)
         return srv
 
