@@ -3,74 +3,197 @@ foreign transitions into a running skill server (memory bounded; decision time r
 
 from __future__ import annotations
 
+import collections
+import itertools
 import json
+import os
 import subprocess
 import sys
 import threading
 import time
 from pathlib import Path
+from typing import Any
 
 import pytest
 
 from mep_msgs_py import names
-from mep_msgs_py.messages import Reply, SkillList, SkillResult
+from mep_msgs_py.messages import SkillList
 
-from .conftest import domain_id, wait_server
+from .conftest import Procs, wait_server, wait_until
 
 pytestmark = [pytest.mark.ros, pytest.mark.timeout(400)]
 REPO = Path(__file__).resolve().parents[2]
+CLIENT = Path(__file__).resolve().parent / "load_client.py"
+_n = itertools.count()
+
+
+def _load_domain() -> int:
+    """This file's ROS_DOMAIN_ID range is 80-89 (the other reliability tests use 60-79)."""
+    return 80 + (os.getpid() + next(_n)) % 10
+
+
+@pytest.fixture
+def load_procs(tmp_path):
+    p = Procs(tmp_path)
+    p.domain = _load_domain()
+    p.env["ROS_DOMAIN_ID"] = str(p.domain)
+    try:
+        yield p
+    finally:
+        p.close()
+
+
+class ServerSide:
+    """What the skill server itself says it did: service-introspection events and feedback.
+
+    Counts, per execute service, the RESPONSE_SENT / REQUEST_RECEIVED events by request id
+    ``(client gid, sequence number)`` and the executions the server started (Feedback
+    ``execute`` with ``done == 0`` and the bare skill name), on a node spun in a thread.
+    """
+
+    def __init__(self, procs: Procs, skills: list[str]) -> None:
+        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+        from service_msgs.msg import ServiceEventInfo
+        from std_msgs.msg import String
+        from std_srvs.srv import Trigger
+
+        qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10000, reliability=ReliabilityPolicy.RELIABLE)
+        self.node = procs.node("load_watch")
+        self.responses: collections.Counter = collections.Counter()
+        self.requests: collections.Counter = collections.Counter()
+        self.started: collections.Counter = collections.Counter()
+        self.lock = threading.Lock()
+
+        def on_event(skill: str):
+            def cb(ev: Any) -> None:
+                key = (skill, bytes(ev.info.client_gid), ev.info.sequence_number)
+                with self.lock:
+                    if ev.info.event_type == ServiceEventInfo.RESPONSE_SENT:
+                        self.responses[key] += 1
+                    elif ev.info.event_type == ServiceEventInfo.REQUEST_RECEIVED:
+                        self.requests[key] += 1
+            return cb
+
+        for s in skills:
+            self.node.create_subscription(Trigger.Event, names.skill_execute(s) + "/_service_event", on_event(s), qos)
+
+        def on_feedback(msg: Any) -> None:
+            fb = json.loads(msg.data)
+            if fb.get("kind") == "execute" and fb.get("done") == 0 and ":" not in fb.get("message", ":"):
+                with self.lock:
+                    self.started[fb["message"]] += 1
+        self.node.create_subscription(String, names.SKILL_SERVER_FEEDBACK, on_feedback, qos)
+        self.executor = SingleThreadedExecutor(context=procs.context)
+        self.executor.add_node(self.node)
+        self.stop = threading.Event()
+        self.thread = threading.Thread(target=self._spin, daemon=True)
+        self.thread.start()
+
+    def _spin(self) -> None:
+        while not self.stop.is_set():
+            self.executor.spin_once(timeout_sec=0.05)
+
+    def totals(self) -> tuple[int, int, int, int]:
+        """(requests received, responses sent, request ids answered more than once, executions started)."""
+        with self.lock:
+            return (sum(self.requests.values()), sum(self.responses.values()),
+                    sum(1 for v in self.responses.values() if v > 1), sum(self.started.values()))
+
+    def close(self) -> None:
+        self.stop.set()
+        self.thread.join(5)
+        self.executor.shutdown(timeout_sec=1.0)
+        self.node.destroy_node()
+
+
+def _run_clients(procs: Procs, tmp: Path, jobs: list[list[str]], timeout: float) -> list[dict[str, Any]]:
+    """Run one load_client.py process per job (started together); their JSON outputs."""
+    outs, ps = [], []
+    start_at = time.time() + 4.0  # after every client discovered the services
+    for i, args in enumerate(jobs):
+        out = tmp / f"client{i}.json"
+        outs.append(out)
+        ps.append(subprocess.Popen([sys.executable, str(CLIENT), "--ns", procs.ns, "--start-at", str(start_at),
+                                    "--out", str(out), *args], env=procs.env, stdout=subprocess.PIPE,
+                                   stderr=subprocess.STDOUT, text=True))
+    logs = []
+    for p in ps:
+        try:
+            logs.append(p.communicate(timeout=timeout)[0])
+        except subprocess.TimeoutExpired:
+            p.kill()
+            logs.append(p.communicate()[0])
+    for p, log in zip(ps, logs):
+        assert p.returncode == 0, log
+    return [json.loads(o.read_text()) for o in outs]
+
+
+def _kinds(recs: list[dict[str, Any]]) -> collections.Counter:
+    return collections.Counter(r["kind"].split(":")[0] for r in recs)
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(reason="OPEN: with 4 ServiceCallers on 4 threads of one test process only 6 of 100 calls "
-                          "came back (the rest timed out); not yet known whether responses are lost by the server "
-                          "or by several executors in one context. See docs/reliability.md.", strict=False)
-def test_four_clients_and_a_burst_of_1000(procs):
+def test_four_client_processes_and_a_burst_of_1000(load_procs, tmp_path):
+    """4 client processes x 25 execute calls at once, then a burst of 1,000 calls in flight from one
+    client: every call is answered once (served, or refused as busy), the server sent exactly one
+    response per request id and ran exactly one execution per served call, and
+    ``skill_server/list`` answers within 2 s right after."""
+    procs = load_procs
     procs.start("world_sim", world="mining", seed=1)
-    procs.start("skill_server", seed=1)
+    procs.start("skill_server", seed=1, autosave_period=0.0, autosave_observations=0)
     c0 = procs.caller()
     wait_server(c0)
-    callers = [procs.caller() for _ in range(4)]
-    answers: list[list[str]] = [[] for _ in range(4)]
-    skills = ["wood_to_1", "stone_to_1", "stick_to_1", "wood_to_0"]
+    # necklace_to_1 (untrained: runs its whole step budget) makes the calls overlap
+    skills = ["wood_to_1", "necklace_to_1", "stone_to_1", "stick_to_1"]
+    watch = ServerSide(procs, skills)
+    try:
+        time.sleep(1.0)  # the watch node matches the event publishers
+        jobs = [["--mode", "seq", "--calls", "25", "--timeout", "30",
+                 "--skills", ",".join(skills[i:] + skills[:i])] for i in range(4)]
+        res = _run_clients(procs, tmp_path, jobs, timeout=120)
+        recs = [r for d in res for r in d["records"]]
+        k4 = _kinds(recs)
+        assert len(recs) == 100 and set(k4) <= {"served", "busy"}, (k4, [r for r in recs if
+                                                                        r["kind"].split(":")[0] not in ("served", "busy")][:5])
+        assert k4["served"] >= 4 and k4["busy"] >= 1, k4  # both outcomes happened: the calls did overlap
+        assert all(r["answers"] == 1 for r in recs)
+        wait_until(lambda: watch.totals()[1] >= 100, 10, what="100 responses seen by introspection")
+        received, sent, dup, started = watch.totals()
+        assert (received, sent, dup) == (100, 100, 0), watch.totals()
+        four = (k4, received, sent, started)
 
-    def client(i: int) -> None:
-        for k in range(25):
-            ok, m = callers[i].call_json(names.skill_execute(skills[(i + k) % 4]), timeout=60)
-            answers[i].append("served" if isinstance(m, SkillResult) else
-                              "busy" if isinstance(m, Reply) and m.data.get("code") == "busy" else f"other {m}")
-    ths = [threading.Thread(target=client, args=(i,)) for i in range(4)]
-    for t in ths:
-        t.start()
-    for t in ths:
-        t.join(120)
-    flat = [a for x in answers for a in x]
-    assert len(flat) == 100 and all(a in ("served", "busy") for a in flat), flat
-    assert flat.count("served") >= 4
-    # a burst: 1,000 calls in flight at once; each future gets exactly one answer
-    c = callers[0]
-    assert c.wait_for(names.skill_execute("wood_to_1"), 10)
-    futs = [c.call_async(names.skill_execute("wood_to_1")) for _ in range(1000)]
-    end = time.monotonic() + 120
-    while not all(f.done() for f in futs) and time.monotonic() < end:
-        c.poll(futs[0], 0.05)
-    done = [f for f in futs if f.done()]
-    assert len(done) == 1000, f"{1000 - len(done)} calls never answered"
-    kinds = {"served": 0, "busy": 0}
-    for f in done:
-        kinds["served" if f.result().success or "SkillResult" in f.result().message else "busy"] += 1
-    t0 = time.monotonic()
-    ok, m = c0.call_json(names.SKILL_SERVER_LIST, SkillList, timeout=5)  # still responsive
-    assert ok and time.monotonic() - t0 < 2.0
-    print(f"4 clients x 25 calls: {flat.count('served')} served, {flat.count('busy')} busy; "
-          f"burst of 1000: {kinds}")
+        # the burst: 1,000 call_async at once from one client process
+        (tmp_path / "burst").mkdir()
+        (b,) = _run_clients(procs, tmp_path / "burst", [["--mode", "burst", "--calls", "1000", "--timeout", "60", "--skills", "wood_to_1"]],
+                            timeout=120)
+        kb = _kinds(b["records"])
+        assert len(b["records"]) == 1000 and set(kb) <= {"served", "busy"}, kb
+        assert all(r["answers"] == 1 for r in b["records"]), "a call was answered twice or never"
+        t0 = time.monotonic()
+        ok, m = c0.call_json(names.SKILL_SERVER_LIST, SkillList, timeout=5)  # still responsive
+        list_s = time.monotonic() - t0
+        assert ok and isinstance(m, SkillList) and list_s < 2.0, (ok, m, list_s)
+        wait_until(lambda: watch.totals()[1] >= 1100, 15, what="1,100 responses seen by introspection")
+        time.sleep(0.5)  # a duplicate would show up here
+        received, sent, dup, started = watch.totals()
+        assert (received, sent, dup) == (1100, 1100, 0), watch.totals()
+        served = k4["served"] + kb["served"]
+        # every served call (and only those) ran one execution on the server
+        held = sum(1 for r in recs + b["records"] if r["kind"] == "served" and r.get("message") == "effect already holds")
+        assert started == served, (started, served)
+        print(f"4 processes x 25: {dict(four[0])}; burst of 1000: {dict(kb)} in {b['seconds']:.2f} s; "
+              f"server: {received} requests, {sent} responses, {dup} duplicated, {started} executions started "
+              f"({held} of them 'effect already holds'); list after the burst {list_s * 1000:.0f} ms")
+    finally:
+        watch.close()
 
 
 @pytest.mark.slow
 def test_bench_load_memory_bounded(tmp_path):
     out = tmp_path / "load.json"
     p = subprocess.run([sys.executable, str(REPO / "scripts" / "bench_load.py"), "--transitions", "20000", "--block",
-                        "5000", "--domain-id", str(domain_id()), "--json", str(out)], capture_output=True, text=True,
+                        "5000", "--domain-id", str(_load_domain()), "--json", str(out)], capture_output=True, text=True,
                        timeout=360)
     assert p.returncode == 0, p.stdout + p.stderr
     print(p.stdout)
