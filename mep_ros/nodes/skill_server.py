@@ -199,7 +199,8 @@ class SkillServer(Node):
                          (names.SKILL_SERVER_CANCEL, self._on_cancel)):
             self._service(name, cb)
         self.caller = ServiceCaller(parent=self, name="skill_server_port")
-        self.caller.node.create_subscription(String, names.WORLD_TRANSITIONS, self._on_transition, LOSSLESS)
+        self.sub_transitions = self.caller.node.create_subscription(String, names.WORLD_TRANSITIONS,
+                                                                    self._on_transition, LOSSLESS)
         self.offload = Offload(self, "skill_server_worker")
         self.create_timer(0.25, self._housekeeping, callback_group=self.connect_group)
         self.get_logger().info(f"waiting for the world (world/describe), pid {os.getpid()}")
@@ -257,13 +258,11 @@ class SkillServer(Node):
                 self._add_skill_services(skill)
         if self.lock.acquire(blocking=False):
             try:
-                self.caller.spin(0.0)
-                for _ in range(10000):  # take what is queued (bounded)
-                    n = len(self.foreign)
-                    self.caller.executor.spin_once(timeout_sec=0)
-                    if len(self.foreign) == n:
-                        break
+                self._take_transitions(2000)  # bounded: ~0.1 s of the main thread per tick, 8k/s
+                n0 = self.observations
                 self._drain()
+                if self.observations != n0:  # learned from others: the latched snapshot is stale
+                    self.library_due = True
                 if self.library_due:
                     self._publish_library()
                 self._maybe_autosave()
@@ -289,6 +288,25 @@ class SkillServer(Node):
             self.log_bad.warn(f"dropped a malformed message on world/transitions: {e}")
             return
         self.foreign.append(t)
+
+    def _take_transitions(self, limit: int) -> int:
+        """Take up to ``limit`` queued ``world/transitions`` messages straight from the subscription.
+
+        The caller holds the request lock (no executor is spinning the port's node meanwhile).
+        Before, an idle server drained them with ``spin_once(timeout_sec=0)`` until one brought
+        nothing; that stopped after about one message per housekeeping tick, so an idle server
+        learned ~4 foreign transitions per second (the load bench: 280 of 5,000 after 20 s) and
+        the backlog was served one message per ``spin_once`` inside later requests.
+        """
+        sub, n = self.sub_transitions, 0
+        with sub.handle:
+            while n < limit:
+                taken = sub.handle.take_message(String, False)
+                if taken is None:
+                    break
+                self._on_transition(taken[0])
+                n += 1
+        return n
 
     def _drain(self) -> None:
         """Feed queued foreign transitions to the agent (caller holds the lock)."""
@@ -422,6 +440,7 @@ class SkillServer(Node):
 
     def _locked_inner(self, response: Trigger.Response, what: str, work: Callable[[], Any]) -> Trigger.Response:
         try:
+            self._take_transitions(20000)
             self._drain()
             return work()
         except CommunicationError as e:
