@@ -3,11 +3,17 @@
 
 Starts world_sim and skill_server (own ROS_DOMAIN_ID, LOCALHOST discovery), publishes
 ``--transitions`` random-policy transitions of the world on ``world/transitions`` in blocks, and
-after each block prints the skill server's RSS (``/proc/<pid>/status``) and its decision time (median
-of ``skills/<skill>/propose`` round trips, the arm choice by UCB over every arm). Ends with the
-ratios last/first block: memory bounded and decisions flat mean ratios near 1.
+after each block waits until the server has learned from all of them (``observations`` of its
+latched ``skill_server/library`` snapshot; a shortfall is reported as lost), then prints its RSS
+(``/proc/<pid>/status``), its arm count, and round-trip medians of ``skills/<skill>/propose`` (the
+decision: arm choice by UCB over the skill's arms, plus a ``world/observe``), with two controls:
+``skill_server/list`` (no learner, no worker thread) and ``world/observe`` straight to world_sim.
+Ends with the ratios last/first block: memory bounded and decisions flat mean ratios near 1.
 
-    python scripts/bench_load.py --transitions 50000 --block 5000
+    python scripts/bench_load.py --transitions 50000 --block 5000 --json load.json
+
+``decision_biggest_ms`` is the same for the skill with the most arms at that point (the cost
+of a decision grows with a skill's arm count, which ``max_arms`` caps).
 """
 
 from __future__ import annotations
@@ -38,8 +44,11 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--block", type=int, default=5000)
     p.add_argument("--world", default="mining")
     p.add_argument("--skill", default="necklace_to_1")
-    p.add_argument("--domain-id", type=int, default=int(os.environ.get("ROS_DOMAIN_ID", "0") or 0) or 77)
+    p.add_argument("--domain-id", type=int, default=int(os.environ.get("ROS_DOMAIN_ID", "0") or 0) or 88)
     p.add_argument("--json", help="also write the rows to this file")
+    p.add_argument("--drain-timeout", type=float, default=120.0, help="most seconds to wait for the server to learn a block")
+    p.add_argument("--server-log", help="write the skill server's output to this file")
+    p.add_argument("--verbose", action="store_true")
     a = p.parse_args(argv)
 
     env = dict(os.environ, ROS_DOMAIN_ID=str(a.domain_id), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
@@ -49,14 +58,15 @@ def main(argv: list[str] | None = None) -> int:
     procs = [subprocess.Popen(base + ["mep_ros.nodes.world_sim", "--ros-args", "-r", f"__ns:={ns}", "-p",
                                       f"world:={a.world}"], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL),
              subprocess.Popen(base + ["mep_ros.nodes.skill_server", "--ros-args", "-r", f"__ns:={ns}", "-p",
-                                      "events:=none"], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)]
+                                      "events:=none"], env=env, stdout=open(a.server_log, "w") if a.server_log else subprocess.DEVNULL,
+                              stderr=subprocess.STDOUT)]
     server = procs[1]
     import rclpy
     from std_msgs.msg import String
 
     from mep_msgs_py import names
-    from mep_msgs_py.messages import SkillList, Transition, encode
-    from mep_msgs_py.qos import LOSSLESS
+    from mep_msgs_py.messages import LibrarySnapshot, SkillList, Transition, decode, encode
+    from mep_msgs_py.qos import LATCHED, LOSSLESS
     from mep_ros.client import ServiceCaller
     from mep_ros.core.world_file import load_world
 
@@ -76,25 +86,62 @@ def main(argv: list[str] | None = None) -> int:
                 raise SystemExit("skill_server did not come up within 60 s")
             time.sleep(0.2)
         pub = c.node.create_publisher(String, names.WORLD_TRANSITIONS, LOSSLESS)
+        snap: dict = {}
+
+        def on_library(msg: String) -> None:
+            try:
+                m = decode(msg.data, LibrarySnapshot)
+            except Exception:  # noqa: BLE001 - a bench: skip a bad one
+                return
+            per = {sk.get("skill", ""): len(sk.get("arms", [])) for sk in m.skills if isinstance(sk, dict)}
+            big = max(per, key=per.get) if per else a.skill
+            snap.update(observations=m.observations, arms=int(m.totals.get("arms", 0)), skill_arms=per.get(a.skill, 0),
+                        biggest=big, biggest_arms=per.get(big, 0))
+        c.node.create_subscription(String, names.SKILL_SERVER_LIBRARY, on_library, LATCHED)
         c.spin(1.5)  # match
         world = load_world(a.world)
         rng = random.Random(1)
         s = world.reset(1)
         seq = 0
 
-        def decision_ms(n: int = 21) -> float:
-            c.call(names.skill_propose(a.skill), timeout=120)  # first one also drains the queue
+        def median_ms(service: str, n: int = 21) -> float:
+            c.call(service, timeout=30)
             ts = []
             for _ in range(n):
                 t0 = time.perf_counter()
-                c.call(names.skill_propose(a.skill), timeout=30)
+                c.call(service, timeout=30)
                 ts.append((time.perf_counter() - t0) * 1000)
             return statistics.median(ts)
 
-        print(f"{'transitions':>11} {'rss_MB':>8} {'decision_ms':>11} {'publish_s':>9}")
-        row = {"transitions": 0, "rss_mb": rss_mb(server.pid), "decision_ms": decision_ms(), "publish_s": 0.0}
-        rows.append(row)
-        print(f"{row['transitions']:>11} {row['rss_mb']:>8.1f} {row['decision_ms']:>11.2f} {0:>9.1f}", flush=True)
+        def drained(target: int, timeout: float = 120.0) -> float:
+            """Seconds until the server's snapshot counts ``target`` observations (or the timeout)."""
+            t0 = time.monotonic()
+            while snap.get("observations", -1) < target and time.monotonic() - t0 < timeout:
+                c.call(names.SKILL_SERVER_LIST, timeout=30)
+                c.spin(0.25)
+                if a.verbose:
+                    print(f"  {time.monotonic() - t0:6.2f} s: observed {snap.get('observations')}", flush=True)
+            return time.monotonic() - t0
+
+        def measure(pub_s: float) -> dict:
+            drain_s = drained(seq, a.drain_timeout)
+            row = {"transitions": seq, "observed": snap.get("observations", 0), "arms": snap.get("arms", 0),
+                   "skill_arms": snap.get("skill_arms", 0), "rss_mb": rss_mb(server.pid),
+                   "decision_ms": median_ms(names.skill_propose(a.skill)),
+                   "biggest": snap.get("biggest", ""), "biggest_arms": snap.get("biggest_arms", 0),
+                   "decision_biggest_ms": median_ms(names.skill_propose(snap.get("biggest") or a.skill)),
+                   "list_ms": median_ms(names.SKILL_SERVER_LIST), "observe_ms": median_ms(names.WORLD_OBSERVE),
+                   "publish_s": pub_s, "drain_s": drain_s}
+            rows.append(row)
+            print(" ".join(f"{row[k]:>{w}.{d}f}" if isinstance(row[k], float) else f"{row[k]:>{w}}"
+                           for k, w, d in COLS), flush=True)
+            return row
+
+        COLS = [("transitions", 11, 0), ("observed", 9, 0), ("arms", 5, 0), ("rss_mb", 7, 1), ("skill_arms", 10, 0),
+                ("decision_ms", 11, 2), ("biggest_arms", 12, 0), ("decision_biggest_ms", 19, 2),
+                ("list_ms", 8, 2), ("observe_ms", 10, 2), ("publish_s", 9, 1), ("drain_s", 7, 1)]
+        print(" ".join(f"{k:>{w}}" for k, w, _ in COLS))
+        measure(0.0)
         while seq < a.transitions:
             t0 = time.monotonic()
             for i in range(min(a.block, a.transitions - seq)):
@@ -108,14 +155,20 @@ def main(argv: list[str] | None = None) -> int:
                                                           action_index=act, before=before, after=s, session="bench"))))
                 if seq % 500 == 0:
                     c.spin(0.02)
-            pub_s = time.monotonic() - t0
-            row = {"transitions": seq, "rss_mb": rss_mb(server.pid), "decision_ms": decision_ms(), "publish_s": pub_s}
-            rows.append(row)
-            print(f"{row['transitions']:>11} {row['rss_mb']:>8.1f} {row['decision_ms']:>11.2f} {pub_s:>9.1f}", flush=True)
+            measure(time.monotonic() - t0)
         first, second, last = rows[0], rows[1], rows[-1]
+        head, tail = rows[1:4], rows[-3:]  # medians of 3 blocks: one noisy block on a shared machine is not a trend
+
+        def med(rs: list, k: str) -> float:
+            return statistics.median(r[k] for r in rs)
         ratios = {"rss_last_over_first_block": last["rss_mb"] / second["rss_mb"],
                   "rss_last_over_start": last["rss_mb"] / first["rss_mb"],
-                  "decision_last_over_first_block": last["decision_ms"] / second["decision_ms"]}
+                  "decision_last_over_first_block": last["decision_ms"] / second["decision_ms"],
+                  "decision_last3_over_first3": med(tail, "decision_ms") / med(head, "decision_ms"),
+                  "decision_biggest_last3_over_first3": med(tail, "decision_biggest_ms") / med(head, "decision_biggest_ms"),
+                  "list_last_over_first_block": last["list_ms"] / second["list_ms"],
+                  "arms_last_over_first_block": last["arms"] / max(1, second["arms"]),
+                  "observed_over_published": last["observed"] / max(1, last["transitions"])}
         print("ratios: " + ", ".join(f"{k} {v:.2f}" for k, v in ratios.items()))
         if a.json:
             with open(a.json, "w") as f:

@@ -190,13 +190,20 @@ def test_four_client_processes_and_a_burst_of_1000(load_procs, tmp_path):
 
 
 @pytest.mark.slow
-def test_bench_load_memory_bounded(tmp_path):
+def test_bench_load_50000_transitions_bounded_and_flat(tmp_path):
+    """50,000 foreign transitions into a running skill server (scripts/bench_load.py): every one
+    learned, RSS bounded, decision time flat (medians of 3 blocks, so one noisy block on a shared
+    machine is not a trend). ~25 s here."""
     out = tmp_path / "load.json"
-    p = subprocess.run([sys.executable, str(REPO / "scripts" / "bench_load.py"), "--transitions", "20000", "--block",
-                        "5000", "--domain-id", str(_load_domain()), "--json", str(out)], capture_output=True, text=True,
-                       timeout=360)
+    p = subprocess.run([sys.executable, str(REPO / "scripts" / "bench_load.py"), "--transitions", "50000", "--block",
+                        "5000", "--domain-id", str(_load_domain()), "--drain-timeout", "60", "--json", str(out)],
+                       capture_output=True, text=True, timeout=360)
     assert p.returncode == 0, p.stdout + p.stderr
     print(p.stdout)
+    rows = json.loads(out.read_text())["rows"]
     r = json.loads(out.read_text())["ratios"]
-    assert r["rss_last_over_start"] < 1.6, r  # bounded: caps and reservoirs, no per-transition growth
-    assert r["decision_last_over_first_block"] < 10.0, r  # loose: see docs/reliability.md for the figure
+    assert [x["observed"] for x in rows] == [x["transitions"] for x in rows], "the server did not learn every transition"
+    assert r["rss_last_over_start"] < 1.3, r  # bounded: caps and reservoirs, no per-transition growth
+    assert r["decision_last3_over_first3"] < 2.0, r  # flat (was 4.1x from 2.5k to 10k before the drain fix)
+    # the skill with the most arms: a decision scores every arm (capped by max_arms) -> may grow a little
+    assert r["decision_biggest_last3_over_first3"] < 3.0, r
