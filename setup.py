@@ -25,11 +25,14 @@ setup(
         ("share/" + PACKAGE + "/config", sorted(glob("config/*.yaml"))),
     ],
     python_requires=">=3.10",
-    install_requires=["numpy", "scikit-learn", "PyYAML", "mcap", "mcap-ros2-support", "matplotlib", "tqdm"],
+    install_requires=[
+        "numpy", "scikit-learn", "PyYAML", "mcap", "mcap-ros2-support", "zstandard", "rosbags",
+        "matplotlib", "tqdm", "graphviz",
+    ],
     extras_require={
         # ROS 2 Jazzy from PyPI wheels, for machines without a ROS install.
         "ros": ["ros-jazzy-rclpy[fastrtps]", "ros-jazzy-std-msgs", "ros-jazzy-std-srvs"],
-        "dev": ["pytest", "pytest-timeout", "hypothesis", "rosbags", "py_trees"],
+        "dev": ["pytest", "pytest-timeout", "hypothesis", "py_trees"],
     },
     zip_safe=True,
     maintainer="mep_ros maintainers",
