@@ -459,3 +459,17 @@ def test_paper_mep_runs_and_reports():
 
     r = get_planner("mep").run(load_world("mining"), 0)
     assert r.status in (Status.SUCCESS, Status.FAILURE, Status.GAVE_UP) and r.train_steps == 5000
+
+
+def test_retired_arms_are_bounded():
+    """A skill remembers at most max_retired retired arms, oldest forgotten first (bounded memory)."""
+    from mep_ros.core.learner.skills import Skill
+
+    sk = Skill((0, 1), "a_to_1")
+    for i in range(10):
+        sk.retire((i,), cap=4)
+    assert list(sk.retired) == [(6,), (7,), (8,), (9,)]
+    sk.retire((7,), cap=4)  # retiring again refreshes its place
+    assert list(sk.retired) == [(6,), (8,), (9,), (7,)]
+    with pytest.raises(ConfigError):
+        MepConfig(max_retired=-1)

@@ -157,12 +157,11 @@ def test_library_field_mutations(trained):
     """Every field of a real library replaced by wrong values: loads or LibraryError, never half-loaded."""
     iface, path = trained
     base = json.loads(path.read_text())
-    rng = random.Random(1)
     paths = [p for p in _paths(base) if p]
     bad_values = [None, -1, 10**30, "x", [], {}, 1.5, True, [[1, 2]], {"a": 1}]
     tried = 0
     for p in paths:
-        for v in rng.sample(bad_values, 4):
+        for v in bad_values:  # every wrong value at every field (a sample once hid an OverflowError)
             d = json.loads(json.dumps(base))
             node = d
             for k in p[:-1]:

@@ -283,7 +283,7 @@ class MepAgent:
             if worst is None:
                 return False
             del sk.arms[worst.arm]
-            sk.retired.add(worst.arm)
+            sk.retire(worst.arm, cfg.max_retired)
             if self._listeners:
                 self._emit("arm_retired", sk, worst.arm, reason="evicted")
         st = ArmStats(arm, initial=initial)
@@ -378,7 +378,7 @@ class MepAgent:
         if (not success and st.n_t >= cfg.min_tries and not (cfg.keep_initial_arms and st.initial)
                 and self.marginal(sk, st) < cfg.delta):
             del sk.arms[arm]
-            sk.retired.add(arm)
+            sk.retire(arm, cfg.max_retired)
             sk.version += 1
             if self._listeners:
                 self._emit("arm_retired", sk, arm, reason="delta")

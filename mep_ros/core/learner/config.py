@@ -41,6 +41,9 @@ class MepConfig:
     max_arms: int = 64
     #: tries before an arm can be retired *(ours)*.
     min_tries: int = 3
+    #: retired/evicted arms remembered per skill (so they are not re-admitted); the oldest are
+    #: forgotten beyond this, keeping a long-running server's memory bounded *(ours)*.
+    max_retired: int = 256
     #: nesting depth cap of skill execution *(ours)*.
     max_depth: int = 4
     #: success model: "svm" (paper: RBF SVC + Platt), "logistic" or "beta".
@@ -146,6 +149,7 @@ class MepConfig:
         integer("max_arm_length", 1)
         integer("max_arms", 2)
         integer("min_tries", 1)
+        integer("max_retired", 0)
         integer("max_depth", 1)
         if self.success_model not in SUCCESS_MODELS:
             raise ConfigError(

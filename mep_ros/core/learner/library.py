@@ -53,7 +53,7 @@ def agent_to_dict(agent: Any) -> dict[str, Any]:
         skills.append({
             "skill": sk.name, "feature": agent.interface.features[sk.effect[0]], "value": sk.effect[1],
             "attempts": sk.attempts, "successes": sk.successes,
-            "retired": [agent.arm_names(a) for a in sorted(sk.retired)], "arms": arms,
+            "retired": [agent.arm_names(a) for a in sk.retired], "arms": arms,
         })
     version, internal, gauss = agent.rng.getstate()
     return {
@@ -101,7 +101,7 @@ def agent_from_dict(d: Any, interface: WorldInterface) -> Any:
     try:
         rs = _need(d, "rng_state", dict, "top")
         agent.rng.setstate((int(rs["version"]), tuple(int(x) for x in rs["internal"]), rs["gauss"]))
-    except (KeyError, TypeError, ValueError) as e:
+    except (KeyError, TypeError, ValueError, OverflowError) as e:
         raise LibraryError(f"library: rng_state is invalid: {e}") from e
     names = {}
     for i, a in enumerate(interface.actions):
@@ -137,7 +137,7 @@ def agent_from_dict(d: Any, interface: WorldInterface) -> Any:
                 raise LibraryError(f"library: {where}: skill name {sd['skill']!r} does not match its effect ({sk.name!r})")
             sk.attempts = _need(sd, "attempts", int, where)
             sk.successes = _need(sd, "successes", int, where)
-            sk.retired = {arm_of(a, where + ".retired") for a in _need(sd, "retired", list, where)}
+            sk.retired = dict.fromkeys(arm_of(a, where + ".retired") for a in _need(sd, "retired", list, where))
             for j, ad in enumerate(_need(sd, "arms", list, where)):
                 w2 = f"{where}.arms[{j}]"
                 arm = arm_of(_need(ad, "elements", list, w2), w2)
@@ -162,7 +162,7 @@ def agent_from_dict(d: Any, interface: WorldInterface) -> Any:
             sk.version += 1
     except LibraryError:
         raise
-    except (TypeError, ValueError, KeyError, AttributeError) as e:
+    except (TypeError, ValueError, KeyError, AttributeError, OverflowError) as e:
         raise LibraryError(f"library: invalid content: {e}") from e
     return agent
 
@@ -230,7 +230,7 @@ def interface_from_library(d: Mapping[str, Any]) -> WorldInterface:
         sig = d["world"]
         effects = tuple(tuple((int(f), int(v)) for f, v in effs) for effs in sig["effects"])
         return WorldInterface(str(sig["name"]), tuple(sig["features"]), tuple(sig["actions"]), effects, 0)
-    except (KeyError, TypeError, ValueError) as e:
+    except (KeyError, TypeError, ValueError, OverflowError) as e:
         raise LibraryError(f"library: world signature is invalid: {e}") from e
 
 

@@ -103,9 +103,18 @@ class Skill:
     effect: Effect
     name: str
     arms: dict[Arm, ArmStats] = field(default_factory=dict)
-    retired: set[Arm] = field(default_factory=set)
+    #: arms that left (retired or evicted) and are not re-admitted: an insertion-ordered set,
+    #: bounded by :meth:`retire` so a server that runs for days keeps bounded memory
+    retired: dict[Arm, None] = field(default_factory=dict)
     #: bumped whenever an arm enters, leaves or is refitted (invalidates the batch predictor)
     version: int = 0
     attempts: int = 0
     successes: int = 0
     cache: object | None = None  # (version, order, predictor, model_positions)
+
+    def retire(self, arm: Arm, cap: int) -> None:
+        """Remember ``arm`` as retired; past ``cap`` entries the oldest is forgotten (and may return)."""
+        self.retired.pop(arm, None)
+        self.retired[arm] = None
+        while len(self.retired) > cap:
+            del self.retired[next(iter(self.retired))]
