@@ -10,7 +10,7 @@ from pathlib import Path
 from typing import Any
 
 from mep_msgs_py import names
-from mep_msgs_py.messages import GoalResult, SkillEvent, TrainReport, Transition, WorldDescription
+from mep_msgs_py.messages import GoalResult, SkillEvent, Transition, WorldDescription
 from mep_ros.core.errors import BagError, ConfigError
 
 

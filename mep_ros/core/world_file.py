@@ -322,7 +322,7 @@ def resolve_world_path(name_or_path: str | os.PathLike[str]) -> Path:
 def world_to_dict(world: World) -> dict[str, Any]:
     """The world as a world-file mapping (round-trips through :func:`world_from_dict`)."""
     def cond_node(c):  # noqa: ANN001
-        from .conditions import AnyOf, Unit
+        from .conditions import Unit
 
         if isinstance(c, Unit):
             return str(c)

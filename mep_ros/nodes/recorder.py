@@ -14,7 +14,6 @@ from __future__ import annotations
 import importlib
 import os
 import time
-from pathlib import Path
 from typing import Any, Sequence
 
 from rclpy.node import Node

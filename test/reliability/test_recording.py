@@ -33,7 +33,7 @@ def test_recorder_kill9_with_rotation_bounded_loss(procs, tmp_path):
     from rosbags.typesys import Stores, get_typestore
 
     bag = tmp_path / "bag"
-    rec = procs.start("recorder", bag_path=str(bag), max_file_mb=0.03, max_file_seconds=1.0)
+    procs.start("recorder", bag_path=str(bag), max_file_mb=0.03, max_file_seconds=1.0)
     procs.start("world_sim", world="mining", seed=1)
     c = procs.caller()
     assert c.wait_for(names.WORLD_DESCRIBE, 30)

@@ -9,7 +9,7 @@ import pytest
 
 from mep_msgs_py import names
 from mep_msgs_py.messages import (GoalResult, Proposal, Reply, SkillList, SkillResult, State, TrainReport, Transition,
-                                  WorldDescription, decode)
+                                  WorldDescription)
 from mep_ros.core.world import parse_goal
 from mep_ros.nodes.goal_executor import GoalExecutor
 from mep_ros.nodes.skill_server import SkillServer

@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import math
 import random
-import time
 from dataclasses import dataclass
 
 from ..errors import ConfigError
