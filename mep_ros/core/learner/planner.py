@@ -26,7 +26,7 @@ PAPER_CONFIG = MepConfig()
 PLUS_CONFIG = MepConfig(
     observed_skills=False, clean_traces=True, intended_only=True, learn_primitives=True, repair=True,
     repair_first=True, length_by_steps=True, max_depth=12, train_episode_length=150, repair_target=0.9,
-    repair_max=4, repair_prune=0.2,
+    repair_max=4, repair_prune=0.2, repair_support=0.95,
 )
 
 
