@@ -104,6 +104,7 @@ class MepAgent:
         self._obs_trace: list[Step] = []  # windows over transitions reported through observe()
         self.total_steps = 0
         self._last_p: float | None = None
+        self._last_probs: tuple[list[ArmStats], np.ndarray] = ([], np.zeros(0))
         # per action: (mask of its known-effect features, their known values)
         self._known = [(sum(1 << f for f, _ in effs), sum(v << f for f, v in effs)) for effs in interface.effects]
         self._noisy = 0  # features whose latest change no known effect explains
@@ -240,6 +241,7 @@ class MepAgent:
         cfg = self.config
         gamma = 0.0 if greedy else cfg.gamma
         order, p, score = self._scores(sk, state, gamma)
+        self._last_probs = (order, p)  # reused by repair_first in _exec: same skill, same state
         if greedy:
             tried = np.isfinite(score) & (score > 0)
             if tried.any():
@@ -444,18 +446,17 @@ class MepAgent:
         wins = [s for s, lab in zip(st.states, st.labels) if lab]
         if len(wins) < 2:
             return True
-        all_on = -1
-        for s in wins:
-            all_on &= s
-        # features on in every success but at most one (noise), computed without a per-feature loop when exact
         if len(wins) >= 8:
+            # features on in all successes but a (1 - repair_support) share, at least one (noise)
             need = 0
             limit = len(wins) - max(1, int(len(wins) * (1 - self.config.repair_support)))
             for f in range(self.n_features):
                 if sum((s >> f) & 1 for s in wins) >= limit:
                     need |= 1 << f
         else:
-            need = all_on & ((1 << self.n_features) - 1)
+            need = (1 << self.n_features) - 1  # few successes: features on in every one
+            for s in wins:
+                need &= s
         return state & need == need
 
     def _repair(self, sk: Skill, state: int, stack: list[Effect]) -> Arm | None:
@@ -529,9 +530,8 @@ class MepAgent:
             return False, None
         if cfg.repair_first and not refined:
             # the primitive arm if it is likely to work here, else the repaired arm
-            prim = [st for st in sk.arms.values() if st.initial]
-            if prim:
-                order, p = self.probabilities(sk, s0)
+            order, p = self._last_probs
+            if any(st.initial for st in order):
                 best = max((pi, st.arm) for st, pi in zip(order, p) if st.initial)
                 if best[0] >= cfg.repair_below and self._common_met(sk.arms[best[1]], s0):
                     arm = best[1]
