@@ -396,18 +396,20 @@ class MepAgent:
         if self.config.learn_primitives:
             self._learn_primitive(a, before, ctx.state, own)
 
+    def _explained(self, a: int, before: int, after: int) -> int:
+        """The features that changed from ``before`` to ``after`` as action ``a``'s known effect says."""
+        mask, want = self._known[a]
+        return (before ^ after) & mask & ~(after ^ want)
+
     def _track_noise(self, a: int, before: int, after: int) -> None:
         changed = before ^ after
-        mask, want = self._known[a]
-        explained = changed & mask & ~(after ^ want)
-        self._noisy = (self._noisy & ~changed) | (changed & ~explained)
+        self._noisy = (self._noisy & ~changed) | (changed & ~self._explained(a, before, after))
 
     def _element_ok(self, step: Step) -> bool:
         """Whether a trace element did what it is for (primitive: a known effect happened; skill: its effect)."""
         el = step.element
         if el >= 0:
-            mask, want = self._known[el]
-            return bool((step.before ^ step.after) & mask & ~(step.after ^ want))
+            return bool(self._explained(el, step.before, step.after))
         eff = element_effect(el)
         return holds(step.after, eff) and not holds(step.before, eff)
 
