@@ -21,9 +21,11 @@ WANT="$(cat "$ROOT/constraints.txt" "$ROOT/setup.py" "$ROOT/package.xml" | "$PY"
 if [ ! -f "$STAMP" ] || [ "$(cat "$STAMP")" != "$WANT" ]; then
   echo "mep_ros: installing dependencies (pinned by constraints.txt) into $VENV ..." >&2
   "$PY" -m pip install -q --disable-pip-version-check --upgrade pip setuptools wheel >&2
-  "$PY" -m pip install -q --disable-pip-version-check -c "$ROOT/constraints.txt" -e "$ROOT[ros,dev]" >&2
+  "$PY" -m pip install -q --disable-pip-version-check -c "$ROOT/constraints.txt" -e "$ROOT[ros,build,dev]" >&2
   echo "$WANT" > "$STAMP"
 fi
+# The typed interfaces (mep_msgs) are a rosidl package: built with cmake into the venv.
+source "$ROOT/scripts/build_interfaces.sh"
 # Keep DDS on this machine unless the caller said otherwise; never export the wheels' guard.
 export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"
 unset _ROS_WHEELS_BOOTSTRAP_COMPLETE || true

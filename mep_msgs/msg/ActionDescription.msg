@@ -1,0 +1,4 @@
+# A primitive action as the learner may know it: its name and its known effect (never its
+# hidden condition).
+string name
+FeatureValue[] effects

@@ -1,0 +1,3 @@
+# A named detail of an event or a report (values are text, as in diagnostic_msgs/KeyValue).
+string key
+string value

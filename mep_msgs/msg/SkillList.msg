@@ -1,0 +1,7 @@
+# What the skill server serves (skill_server/list).
+string world
+string[] skills
+bool busy
+string running             # the request running now ('' = none)
+uint64 observations        # transitions learned from others
+uint64 rejected            # messages refused at the validation point (bad values, strangers)
