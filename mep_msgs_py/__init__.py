@@ -1,15 +1,6 @@
-"""mep_msgs_py: the mep message schemas (JSON in std_msgs/String), ROS names and QoS profiles.
+"""mep_msgs_py: the Python face of the typed mep_msgs interfaces: ROS names, QoS and value conversions.
 
-``mep_msgs_py.messages`` and ``mep_msgs_py.names`` import no ROS; ``mep_msgs_py.ros`` (String
-conversion) and ``mep_msgs_py.qos`` (QoS profiles) need rclpy.
+``mep_msgs_py.names`` (topic, service and action names) and ``mep_msgs_py.values`` (bitsets,
+goals, stamps to and from message fields) import no rclpy; ``mep_msgs_py.qos`` (QoS profiles)
+does. Nothing here imports ``mep_ros``.
 """
-
-from .messages import (REGISTRY, SCHEMA_VERSION, Feedback, GoalResult, LibrarySnapshot, Message, Proposal,
-                       Reply, SkillEvent, SkillList, SkillResult, State, TrainReport, Transition,
-                       WorldDescription, decode, decode_dict, encode)
-
-__all__ = [
-    "REGISTRY", "SCHEMA_VERSION", "Feedback", "GoalResult", "LibrarySnapshot", "Message", "Proposal", "Reply",
-    "SkillEvent", "SkillList", "SkillResult", "State", "TrainReport", "Transition", "WorldDescription",
-    "decode", "decode_dict", "encode",
-]

@@ -16,7 +16,7 @@ from typing import Any, Callable, Mapping
 
 import numpy as np
 
-from mep_msgs_py.names import skill_name
+from mep_ros.core.naming import skill_name
 from ..errors import ConfigError, UnknownNameError
 from ..port import WorldInterface, WorldPort
 from .config import MepConfig

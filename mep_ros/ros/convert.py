@@ -1,0 +1,206 @@
+"""Core objects to and from the typed mep_msgs messages: the one place where the two meet.
+
+Readers here are the validation point for values from outside: a message from a peer is checked
+against the world's signature (feature count, action names and indices, text lengths) and a
+:class:`~mep_msgs_py.errors.MessageError` names the field that does not fit.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Mapping, Sequence
+
+from mep_msgs.msg import (ActionDescription, ArmScore, ArmStats, Assignment, Condition, GoalResult, LibrarySnapshot,
+                          Proposal, SkillEvent, SkillResult, SkillStats, State, TrainReport, Transition,
+                          WorldDescription)
+from mep_msgs_py.errors import MessageError
+from mep_msgs_py.values import (MAX_TEXT, assignment, bits_to_values, feature_values, key_values, reply, stamp,
+                                true_names, values_to_bits)
+from mep_ros.core.port import WorldInterface
+
+#: Most features and actions a described world may have (a bound on what a peer can make us allocate).
+MAX_FEATURES = 100_000
+
+
+def _text(value: Any, where: str, limit: int = MAX_TEXT) -> str:
+    s = str(value)
+    if len(s) > limit:
+        raise MessageError(f"{where}: {len(s)} characters, at most {limit} allowed")
+    return s
+
+
+# ------------------------------------------------------------------------------------------ world
+def description_msg(iface: WorldInterface, state: int = 0, session: str = "") -> WorldDescription:
+    """The public description of a world (names and known effects only)."""
+    return WorldDescription(
+        stamp=stamp(), name=iface.name, session=session, features=list(iface.features),
+        actions=[ActionDescription(name=a, effects=feature_values((iface.features[f], v) for f, v in effs))
+                 for a, effs in zip(iface.actions, iface.effects)],
+        episode_length=int(iface.episode_length), goal=Assignment(values=feature_values(iface.goal)),
+        curriculum=[Assignment(values=feature_values(g)) for g in iface.curriculum],
+        state=bits_to_values(state, iface.n_features))
+
+
+def interface_of(msg: Any) -> WorldInterface:
+    """The learner's :class:`WorldInterface` of a received ``WorldDescription`` (validated)."""
+    name = _text(msg.name, "description.name")
+    features = [_text(f, f"description.features[{i}]") for i, f in enumerate(msg.features)]
+    if len(features) > MAX_FEATURES or len(msg.actions) > MAX_FEATURES:
+        raise MessageError(f"description: {len(features)} features, {len(msg.actions)} actions; "
+                           f"at most {MAX_FEATURES} each")
+    if len(set(features)) != len(features):
+        raise MessageError("description.features: duplicate feature names")
+    index = {f: i for i, f in enumerate(features)}
+    actions, effects = [], []
+    for i, a in enumerate(msg.actions):
+        actions.append(_text(a.name, f"description.actions[{i}].name"))
+        eff = assignment(a.effects, features, f"description.actions[{i}].effects")
+        effects.append(tuple((index[f], v) for f, v in eff.items()))
+    if len(set(actions)) != len(actions):
+        raise MessageError("description.actions: duplicate action names")
+    goal = assignment(msg.goal.values, features, "description.goal")
+    curriculum = tuple(tuple(assignment(g.values, features, f"description.curriculum[{k}]").items())
+                       for k, g in enumerate(msg.curriculum))
+    return WorldInterface(name, tuple(features), tuple(actions), tuple(effects), int(msg.episode_length),
+                          tuple(goal.items()), curriculum)
+
+
+def state_msg(iface: WorldInterface, bits: int, session: str, episode: int, step: int, seq: int) -> State:
+    """A ``State`` message."""
+    return State(stamp=stamp(), world=iface.name, session=session, episode=int(episode), step=int(step), seq=int(seq),
+                 values=bits_to_values(bits, iface.n_features), true_features=true_names(bits, iface.features))
+
+
+def transition_msg(iface: WorldInterface, session: str, seq: int, action: int, before: int, after: int,
+                   episode: int, step: int) -> Transition:
+    """A ``Transition`` message."""
+    n = iface.n_features
+    return Transition(stamp=stamp(), seq=int(seq), session=session, world=iface.name, action=iface.actions[action],
+                      action_index=int(action), episode=int(episode), step=int(step),
+                      before=bits_to_values(before, n), after=bits_to_values(after, n))
+
+
+@dataclass(frozen=True)
+class Step:
+    """A validated transition: who made it, which action, the states before and after (bitsets)."""
+
+    session: str
+    seq: int
+    episode: int
+    action: int
+    before: int
+    after: int
+
+
+def read_state(msg: Any, iface: WorldInterface, where: str = "state") -> int:
+    """The bitset of a ``State`` (validated against the world's feature count)."""
+    return values_to_bits(msg.values, iface.n_features, f"{where}.values")
+
+
+def read_transition(msg: Any, iface: WorldInterface) -> Step:
+    """A validated :class:`Step` of a ``Transition`` (raises MessageError naming the bad field)."""
+    session = _text(msg.session, "transition.session", 64)
+    a = int(msg.action_index)
+    if not 0 <= a < iface.n_actions:
+        raise MessageError(f"transition.action_index: {a} is not an action of world {iface.name!r} "
+                           f"(0..{iface.n_actions - 1})")
+    if msg.action != iface.actions[a]:
+        raise MessageError(f"transition.action: {str(msg.action)[:MAX_TEXT]!r} is not action {a} "
+                           f"({iface.actions[a]!r}) of world {iface.name!r}")
+    if msg.world != iface.name:
+        raise MessageError(f"transition.world: {str(msg.world)[:MAX_TEXT]!r}, expected {iface.name!r}")
+    n = iface.n_features
+    return Step(session, int(msg.seq), int(msg.episode), a, values_to_bits(msg.before, n, "transition.before"),
+                values_to_bits(msg.after, n, "transition.after"))
+
+
+# ------------------------------------------------------------------------------------------ skills
+def skill_result_msg(r: Any, iface: WorldInterface, budget: int, seconds: float) -> SkillResult:
+    """A ``SkillResult`` of the learner's execution result."""
+    n = iface.n_features
+    if r.success:
+        code = 0
+    elif r.cancelled:
+        code = 9  # Reply.CANCELLED
+    else:
+        code = 10  # Reply.FAILED
+    return SkillResult(reply=reply(code, str(r.message)), skill=str(r.skill), success=bool(r.success),
+                       steps=int(r.steps), budget=int(budget), arm=[str(x) for x in r.arm],
+                       cancelled=bool(r.cancelled), seconds=float(seconds),
+                       start_state=bits_to_values(int(r.start_state), n), end_state=bits_to_values(int(r.end_state), n))
+
+
+def refused_skill(skill: str, code: int, message: str, budget: int = 0) -> SkillResult:
+    """A ``SkillResult`` of a refused request (nothing ran)."""
+    return SkillResult(reply=reply(code, message), skill=_clip(skill), success=False, budget=int(budget))
+
+
+def refused_goal(code: int, message: str, goal: Any = (), budget: int = 0, run: int = 0) -> GoalResult:
+    """A ``GoalResult`` of a refused request (nothing ran)."""
+    return GoalResult(reply=reply(code, message), goal=list(goal), success=False, budget=int(budget), run=int(run))
+
+
+def _clip(text: Any) -> str:
+    s = str(text)
+    return s if len(s) <= MAX_TEXT else s[:MAX_TEXT] + "..."
+
+
+def proposal_msg(skill: str, iface: WorldInterface, state: int, p: Mapping[str, Any]) -> Proposal:
+    """A ``Proposal`` of the learner's ``propose`` dict."""
+    return Proposal(skill=skill, state=bits_to_values(state, iface.n_features), arm=[str(x) for x in p.get("arm", ())],
+                    reason=str(p.get("reason", "")), probability=_num(p.get("probability", 0.0)),
+                    scores=[ArmScore(elements=[str(x) for x in s.get("arm", ())], probability=_num(s.get("p", 0.0)),
+                                     ucb=_num(s.get("ucb", 0.0)), n_s=int(s.get("n_s", 0)), n_t=int(s.get("n_t", 0)))
+                            for s in p.get("scores", ())])
+
+
+def _num(x: Any) -> float:
+    try:
+        v = float(x)
+    except (TypeError, ValueError):
+        return 0.0
+    return v if v == v and abs(v) != float("inf") else 0.0
+
+
+_FORMS = {"unknown": Condition.UNKNOWN, "all": Condition.ALL, "any": Condition.ANY, "none": Condition.NONE}
+
+
+def snapshot_msg(snap: Mapping[str, Any], observations: int) -> LibrarySnapshot:
+    """A ``LibrarySnapshot`` of the learner's ``snapshot()`` dict."""
+    totals = snap.get("totals", {})
+    skills = [SkillStats(name=str(s["skill"]), effect=feature_values([(s["feature"], s["value"])])[0],
+                         attempts=int(s.get("attempts", 0)), successes=int(s.get("successes", 0)),
+                         retired=int(s.get("retired", 0)),
+                         arms=[ArmStats(elements=[str(x) for x in a["arm"]], n_s=int(a.get("n_s", 0)),
+                                        n_t=int(a.get("n_t", 0)), length=int(a.get("length", len(a["arm"]))),
+                                        initial=bool(a.get("initial", False)), model=str(a.get("model", "")))
+                               for a in s.get("arms", ())])
+              for s in snap.get("skills", ())]
+    conditions = [Condition(action=str(c["action"]), form=_FORMS.get(str(c.get("form", "unknown")), 0),
+                            literals=feature_values(c.get("literals", ())), successes=int(c.get("successes", 0)),
+                            failures=int(c.get("failures", 0)), errors=int(c.get("errors", 0)))
+                  for c in snap.get("conditions", ())]
+    return LibrarySnapshot(stamp=stamp(), world=str(snap.get("world", "")), observations=int(observations),
+                           steps=int(totals.get("steps", 0)), n_skills=int(totals.get("skills", len(skills))),
+                           n_arms=int(totals.get("arms", 0)), n_retired=int(totals.get("retired", 0)),
+                           skills=skills, conditions=conditions)
+
+
+def train_report_msg(r: Mapping[str, Any], skills: Sequence[str], total_steps: int) -> TrainReport:
+    """A ``TrainReport`` of the learner's ``train`` dict."""
+    return TrainReport(steps=int(r.get("steps", 0)), total_steps=int(total_steps), seconds=float(r.get("seconds", 0.0)),
+                       skills=list(skills), arms=int(r.get("arms", 0)), episodes=int(r.get("episodes", 0)),
+                       cancelled=bool(r.get("cancelled", False)))
+
+
+def event_msg(ev: Mapping[str, Any], features: Sequence[str]) -> SkillEvent:
+    """A ``SkillEvent`` of a learner event dict (states in ``data`` shown as the names of true features)."""
+    data = {}
+    for k, v in ev.items():
+        if k in ("event", "skill", "arm"):
+            continue
+        if k.endswith("state") and isinstance(v, int):
+            v = true_names(v, features)
+        data[k] = v
+    return SkillEvent(stamp=stamp(), event=str(ev.get("event", "")), skill=str(ev.get("skill", "")),
+                      arm=[str(x) for x in ev.get("arm", ())], data=key_values(data))
