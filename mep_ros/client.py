@@ -13,8 +13,13 @@ Example::
     node = rclpy.create_node("my_task", namespace="/mep")
     skills = SkillClient(node)
     print(skills.list_skills())
-    result = skills.execute("necklace_to_1", timeout=30.0)
-    print(result.success, result.steps, result.arm)
+    result = skills.execute("necklace_to_1", timeout=30.0,
+                            feedback_cb=lambda fb: print(fb.steps_done, fb.action))
+    print(result.success, result.steps, result.arm, result.reply.message)
+
+Every reply carries a ``mep_msgs/Reply`` (``code`` constant and ``message``); a refusal is a
+typed result with ``success == False``, never an exception, except when the server does not
+answer at all (:class:`~mep_ros.core.errors.CommunicationError`).
 """
 
 from __future__ import annotations
@@ -28,11 +33,13 @@ import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-from std_srvs.srv import Trigger
+from rclpy.action import ActionClient
 
+from mep_msgs.action import ExecuteSkill, Train as TrainAction
+from mep_msgs.msg import Reply, SkillResult
+from mep_msgs.srv import Cancel, Execute, ListSkills, LoadLibrary, Propose, SaveLibrary, Train
 from mep_msgs_py import names
-from mep_msgs_py.messages import (Message, Proposal, Reply, SkillList, SkillResult, TrainReport, decode)
-from mep_ros.core.errors import CommunicationError, MessageError
+from mep_ros.core.errors import CommunicationError
 
 _ids = itertools.count()
 
@@ -46,7 +53,7 @@ SERVICE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000, reliabilit
 
 
 class ServiceCaller:
-    """Call ``std_srvs/Trigger`` services synchronously with timeouts, on a private node and executor.
+    """Call typed services synchronously with timeouts, on a private node and executor.
 
     Thread-safe (one call at a time). ``close()`` destroys the helper node.
     """
@@ -66,12 +73,14 @@ class ServiceCaller:
         self._lock = threading.RLock()
         self.calls = 0
 
-    def client(self, service: str) -> Any:
-        """The (cached) client of ``service``."""
+    def client(self, srv_type: Any, service: str) -> Any:
+        """The (cached) client of ``service`` (of type ``srv_type``)."""
         cli = self._clients.get(service)
         if cli is None:
-            cli = self.node.create_client(Trigger, service, qos_profile=SERVICE_QOS)
+            cli = self.node.create_client(srv_type, service, qos_profile=SERVICE_QOS)
             self._clients[service] = cli
+        elif cli.srv_type is not srv_type:
+            raise CommunicationError(f"service {self._full(service)}: already used as {cli.srv_type.__name__}")
         return cli
 
     def spin(self, seconds: float) -> None:
@@ -84,10 +93,10 @@ class ServiceCaller:
                     break
                 self.executor.spin_once(timeout_sec=min(left, 0.05))
 
-    def wait_for(self, service: str, timeout: float) -> bool:
+    def wait_for(self, srv_type: Any, service: str, timeout: float) -> bool:
         """Wait (spinning) until ``service`` has a server; False on timeout."""
         with self._lock:
-            cli = self.client(service)
+            cli = self.client(srv_type, service)
             end = time.monotonic() + timeout
             while not cli.service_is_ready():
                 if time.monotonic() >= end or not self.context_ok():
@@ -98,20 +107,22 @@ class ServiceCaller:
     def context_ok(self) -> bool:
         return self.context.ok() if self.context is not None else rclpy.ok()
 
-    def call(self, service: str, timeout: float = 10.0, discovery_timeout: float | None = None,
-             cancel: Callable[[], bool] | None = None) -> Trigger.Response:
-        """Call ``service`` and return its response; :class:`CommunicationError` on timeout.
+    def call(self, srv_type: Any, service: str, request: Any = None, timeout: float = 10.0,
+             discovery_timeout: float | None = None, cancel: Callable[[], bool] | None = None) -> Any:
+        """Call ``service`` with ``request`` (default: an empty one) and return its response.
+
+        :class:`CommunicationError` when the server does not appear or answer in time.
 
         ``discovery_timeout`` (default: ``timeout``) bounds the wait for the server to appear;
         ``cancel`` (polled) abandons the wait early.
         """
         with self._lock:
-            cli = self.client(service)
+            cli = self.client(srv_type, service)
             start = time.monotonic()
             dt = timeout if discovery_timeout is None else discovery_timeout
-            if not cli.service_is_ready() and not self.wait_for(service, dt):
+            if not cli.service_is_ready() and not self.wait_for(srv_type, service, dt):
                 raise CommunicationError(f"service {self._full(service)} is not available (waited {dt:.1f} s)")
-            fut = cli.call_async(Trigger.Request())
+            fut = cli.call_async(request if request is not None else srv_type.Request())
             end = start + timeout
             while not fut.done():
                 left = end - time.monotonic()
@@ -127,17 +138,17 @@ class ServiceCaller:
                 raise CommunicationError(f"service {self._full(service)} returned nothing")
             return res
 
-    def call_async(self, service: str) -> Any:
+    def call_async(self, srv_type: Any, service: str, request: Any = None) -> Any:
         """Start a call without waiting (for tick-based callers such as behaviour trees).
 
         Drive it with :meth:`poll`; ``remove`` it with :meth:`abandon`. The server must be known
         (see :meth:`wait_for`), else :class:`CommunicationError`.
         """
         with self._lock:
-            cli = self.client(service)
+            cli = self.client(srv_type, service)
             if not cli.service_is_ready():
                 raise CommunicationError(f"service {self._full(service)} is not available")
-            return cli.call_async(Trigger.Request())
+            return cli.call_async(request if request is not None else srv_type.Request())
 
     def poll(self, future: Any, timeout: float = 0.0) -> bool:
         """Spin once (up to ``timeout`` s); whether ``future`` is done."""
@@ -149,19 +160,9 @@ class ServiceCaller:
     def abandon(self, service: str, future: Any) -> None:
         """Forget a pending call (the server keeps running; cancel it separately)."""
         with self._lock:
-            self.client(service).remove_pending_request(future)
-
-    def call_json(self, service: str, expected: type[Message] | None = None, timeout: float = 10.0,
-                  **kw: Any) -> tuple[bool, Message]:
-        """Call and decode the response's JSON message: ``(success, message)``."""
-        res = self.call(service, timeout=timeout, **kw)
-        try:
-            msg = decode(res.message)
-        except MessageError:
-            msg = Reply(ok=bool(res.success), message=res.message)
-        if expected is not None and not isinstance(msg, expected) and not isinstance(msg, Reply):
-            raise MessageError(f"{self._full(service)}: expected {expected.TYPE}, got {msg.TYPE}")
-        return bool(res.success), msg
+            cli = self._clients.get(service)
+            if cli is not None:
+                cli.remove_pending_request(future)
 
     def _full(self, service: str) -> str:
         ns = self.node.get_namespace().rstrip("/")
@@ -181,8 +182,77 @@ class ServiceCaller:
                 pass
 
 
+class SkillCall:
+    """A skill running through the ``ExecuteSkill`` action: poll it, read its feedback, cancel it.
+
+    Made by :meth:`SkillClient.execute_async`; :meth:`poll` drives the client's private executor
+    (so it works from a behaviour tree's tick), :attr:`feedback` is the latest feedback.
+    """
+
+    def __init__(self, client: "SkillClient", skill: str, goal_future: Any,
+                 feedback_cb: Callable[[Any], None] | None) -> None:
+        self.client, self.skill = client, skill
+        self._goal_future = goal_future
+        self._goal_handle: Any = None
+        self._result_future: Any = None
+        self._result: SkillResult | None = None
+        self._user_cb = feedback_cb
+        self.feedback: Any = None
+        self.feedbacks = 0
+
+    def _on_feedback(self, msg: Any) -> None:
+        self.feedback = msg.feedback
+        self.feedbacks += 1
+        if self._user_cb is not None:
+            self._user_cb(msg.feedback)
+
+    def _advance(self) -> None:
+        if self._result is not None:
+            return
+        if self._goal_handle is None and self._goal_future.done():
+            gh = self._goal_future.result()
+            if gh is None or not gh.accepted:
+                self._result = SkillResult(reply=Reply(code=Reply.BUSY, message="goal rejected by the skill server"),
+                                           skill=self.skill, success=False)
+                return
+            self._goal_handle = gh
+            self._result_future = gh.get_result_async()
+        if self._result_future is not None and self._result_future.done():
+            res = self._result_future.result()
+            self._result = res.result.result if res is not None else SkillResult(
+                reply=Reply(code=Reply.INTERNAL, message="no result"), skill=self.skill, success=False)
+
+    def poll(self, timeout: float = 0.0) -> bool:
+        """Process callbacks for up to ``timeout`` s; whether the result has arrived."""
+        with self.client.caller._lock:  # noqa: SLF001 - the caller's executor is shared with the action client
+            self._advance()
+            if self._result is None:
+                self.client.caller.executor.spin_once(timeout_sec=timeout)
+                self._advance()
+        return self._result is not None
+
+    def done(self) -> bool:
+        return self._result is not None
+
+    def result(self, timeout: float = 60.0) -> SkillResult:
+        """Wait up to ``timeout`` s for the result (:class:`CommunicationError` if it does not come)."""
+        end = time.monotonic() + timeout
+        while not self.poll(min(0.1, max(0.0, end - time.monotonic()))):
+            if time.monotonic() >= end:
+                raise CommunicationError(f"skill {self.skill}: no result within {timeout:.1f} s")
+        assert self._result is not None
+        return self._result
+
+    def cancel(self) -> None:
+        """Ask the server to stop this skill at its next step boundary (the result reports what ran)."""
+        if self._goal_handle is None:
+            self.poll(0.0)
+        if self._goal_handle is not None and self._result is None:
+            self._goal_handle.cancel_goal_async()
+
+
 class SkillClient:
-    """A blocking facade over the skill server's services for use in any rclpy node or script.
+    """A facade over the skill server's services and its ``ExecuteSkill`` action, for any rclpy node or script.
 
     ``SkillClient(node)`` creates a private helper node in ``node``'s context and namespace, so
     it neither needs nor disturbs the executor that spins ``node``.
@@ -191,49 +261,80 @@ class SkillClient:
     def __init__(self, node: Node, namespace: str | None = None, server_timeout: float = 10.0) -> None:
         self.caller = ServiceCaller(parent=node, name=f"{node.get_name()}_skill_client", namespace=namespace)
         self.server_timeout = server_timeout
+        self._action = ActionClient(self.caller.node, ExecuteSkill, names.SKILL_SERVER_EXECUTE_SKILL)
+        self._train_action = ActionClient(self.caller.node, TrainAction, names.SKILL_SERVER_TRAIN_SKILLS)
+
+    def _call(self, srv: Any, service: str, request: Any = None, timeout: float = 10.0) -> Any:
+        return self.caller.call(srv, service, request, timeout=timeout,
+                                discovery_timeout=min(timeout, self.server_timeout))
 
     def wait_ready(self, timeout: float = 10.0) -> bool:
-        """Whether the skill server answers ``skill_server/list`` within ``timeout``."""
-        return self.caller.wait_for(names.SKILL_SERVER_LIST, timeout)
+        """Whether the skill server's ``skill_server/list`` is up within ``timeout``."""
+        return self.caller.wait_for(ListSkills, names.SKILL_SERVER_LIST, timeout)
 
     def list_skills(self, timeout: float = 10.0) -> list[str]:
         """The skills the server currently offers."""
-        ok, msg = self.caller.call_json(names.SKILL_SERVER_LIST, SkillList, timeout=timeout)
-        if not isinstance(msg, SkillList):
-            raise CommunicationError(f"skill_server/list failed: {getattr(msg, 'message', msg)}")
-        return list(msg.skills)
+        res = self._call(ListSkills, names.SKILL_SERVER_LIST, timeout=timeout)
+        if res.reply.code != Reply.OK:
+            raise CommunicationError(f"skill_server/list: {res.reply.message}")
+        return list(res.list.skills)
 
-    def execute(self, skill: str, timeout: float = 60.0) -> SkillResult:
-        """Run ``skill`` from the current state; the result says whether it reached its effect."""
-        ok, msg = self.caller.call_json(names.skill_execute(skill), SkillResult, timeout=timeout,
-                                        discovery_timeout=min(timeout, self.server_timeout))
-        if isinstance(msg, SkillResult):
-            return msg
-        return SkillResult(skill=skill, success=False, message=getattr(msg, "message", str(msg)))
+    def execute(self, skill: str, budget: int = 0, mode: int = Execute.Request.DEFAULT, timeout: float = 60.0,
+                feedback_cb: Callable[[Any], None] | None = None) -> SkillResult:
+        """Run ``skill`` from the current state; the typed result says whether it reached its effect.
 
-    def propose(self, skill: str, timeout: float = 10.0) -> Proposal:
-        """The arm the server would pick now for ``skill``, with its scores, without acting."""
-        ok, msg = self.caller.call_json(names.skill_propose(skill), Proposal, timeout=timeout)
-        if not isinstance(msg, Proposal):
-            raise CommunicationError(f"propose {skill} failed: {getattr(msg, 'message', msg)}")
-        return msg
+        Without ``feedback_cb`` this calls the ``skill_server/execute`` service; with it, the
+        ``ExecuteSkill`` action, and ``feedback_cb(feedback)`` is called after every primitive step.
+        """
+        if feedback_cb is not None:
+            return self.execute_async(skill, budget, mode, feedback_cb=feedback_cb,
+                                      timeout=min(timeout, self.server_timeout)).result(timeout)
+        res = self._call(Execute, names.SKILL_SERVER_EXECUTE, Execute.Request(skill=skill, budget=budget, mode=mode),
+                         timeout=timeout)
+        return res.result
 
-    def train(self, timeout: float = 600.0) -> TrainReport:
-        """Run the server's training (``train_steps`` primitive steps)."""
-        ok, msg = self.caller.call_json(names.SKILL_SERVER_TRAIN, TrainReport, timeout=timeout)
-        if not isinstance(msg, TrainReport):
-            raise CommunicationError(f"skill_server/train failed: {getattr(msg, 'message', msg)}")
-        return msg
+    def execute_async(self, skill: str, budget: int = 0, mode: int = Execute.Request.DEFAULT,
+                      feedback_cb: Callable[[Any], None] | None = None, timeout: float = 10.0) -> SkillCall:
+        """Start ``skill`` through the ``ExecuteSkill`` action and return at once (see :class:`SkillCall`)."""
+        with self.caller._lock:  # noqa: SLF001
+            end = time.monotonic() + timeout
+            while not self._action.server_is_ready():
+                if time.monotonic() >= end:
+                    raise CommunicationError(f"action {self.caller._full(names.SKILL_SERVER_EXECUTE_SKILL)} "  # noqa: SLF001
+                                             f"is not available (waited {timeout:.1f} s)")
+                self.caller.executor.spin_once(timeout_sec=0.02)
+            call = SkillCall(self, skill, None, feedback_cb)
+            call._goal_future = self._action.send_goal_async(  # noqa: SLF001
+                ExecuteSkill.Goal(skill=skill, budget=budget, mode=mode), feedback_callback=call._on_feedback)  # noqa: SLF001
+        return call
 
-    def cancel(self, timeout: float = 5.0) -> bool:
-        """Ask the server to stop its running execution or training."""
-        ok, _ = self.caller.call_json(names.SKILL_SERVER_CANCEL, timeout=timeout)
-        return ok
+    def propose(self, skill: str, mode: int = Execute.Request.DEFAULT, timeout: float = 10.0) -> Any:
+        """The arm ``execute`` would run now for ``skill`` (``mep_msgs/Proposal``), without acting."""
+        res = self._call(Propose, names.SKILL_SERVER_PROPOSE, Propose.Request(skill=skill, mode=mode), timeout)
+        if res.reply.code != Reply.OK:
+            raise CommunicationError(f"propose {skill}: {res.reply.message}")
+        return res.proposal
 
-    def save(self, timeout: float = 30.0) -> Reply:
-        """Ask the server to save its library now."""
-        _, msg = self.caller.call_json(names.SKILL_SERVER_SAVE, Reply, timeout=timeout)
-        return msg  # type: ignore[return-value]
+    def train(self, steps: int = 0, timeout: float = 600.0) -> Any:
+        """Train for ``steps`` primitive steps (0 = the server's ``train_steps``); the ``Train`` response."""
+        return self._call(Train, names.SKILL_SERVER_TRAIN, Train.Request(steps=steps), timeout)
+
+    def cancel(self, timeout: float = 5.0) -> Any:
+        """Ask the server to stop its running execution or training (the ``Cancel`` response)."""
+        return self._call(Cancel, names.SKILL_SERVER_CANCEL, timeout=timeout)
+
+    def save(self, path: str = "", timeout: float = 30.0) -> Any:
+        """Save the library now (to ``path``, or the server's ``library_path``)."""
+        return self._call(SaveLibrary, names.SKILL_SERVER_SAVE, SaveLibrary.Request(path=path), timeout)
+
+    def load(self, path: str = "", timeout: float = 30.0) -> Any:
+        """Replace the server's library by the file at ``path`` (or its ``library_path``)."""
+        return self._call(LoadLibrary, names.SKILL_SERVER_LOAD, LoadLibrary.Request(path=path), timeout)
 
     def close(self) -> None:
+        for a in (self._action, self._train_action):
+            try:
+                a.destroy()
+            except Exception:  # noqa: BLE001 - shutting down a dead context
+                pass
         self.caller.close()

@@ -1,35 +1,50 @@
-"""goal_executor: pursues a goal by calling the skill server's skill services.
+"""goal_executor: pursues a goal by calling the skill server's skills, within a step budget.
 
-``goal_executor/run`` (Trigger) pursues the goal in parameter ``goal`` (``necklace=1`` or
-``a=1,b=1``) within ``max_steps`` primitive steps: for the first unmet goal feature it calls
-``skills/<feature>_to_<value>/execute``, re-reads the state, and re-tries (that skill or the
-next unmet one) while budget and ``max_attempts`` remain. The reply (and ``goal_executor/result``)
-is a GoalResult; ``goal_executor/feedback`` reports each attempt; ``goal_executor/cancel``
-stops the run between two skill calls and forwards the cancel to the skill server.
+Service ``goal_executor/run`` (Run: goal, budget) and action ``goal_executor/run_goal`` (RunGoal:
+feedback per skill call, cancel between steps) pursue a goal: for the first unmet goal literal it
+calls ``skill_server/execute`` for ``<feature>_to_<value>`` with the *remaining* budget, re-reads
+the state from the result, and tries again (that skill or the next unmet one) while budget and
+``max_attempts`` remain, so a run never takes more primitive steps than its budget. The result
+(also on ``goal_executor/result``) is a GoalResult; ``goal_executor/feedback`` reports each
+attempt; ``goal_executor/cancel`` stops the run and forwards the cancel to the skill server.
 """
 
 from __future__ import annotations
 
 import os
-import threading
 import time
-from typing import Any, Sequence
+from typing import Any, Callable, Sequence
 
+from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.node import Node
-from std_msgs.msg import String
-from std_srvs.srv import Trigger
 
+from mep_msgs.action import RunGoal
+from mep_msgs.msg import Feedback, GoalResult, Reply
+from mep_msgs.srv import Cancel, Execute, Run
 from mep_msgs_py import names
-from mep_msgs_py.messages import Feedback, GoalResult, Reply, SkillResult, WorldDescription, encode
 from mep_msgs_py.qos import EVENTS
+from mep_msgs_py.values import assignment, bits_to_values, feature_values, reply, stamp, values_to_bits
 from mep_ros.client import SERVICE_QOS, ServiceCaller
-from mep_ros.core.errors import CommunicationError, ConfigError, MepError
+from mep_ros.core.errors import ConfigError
+from mep_ros.core.naming import skill_name
 from mep_ros.core.world import parse_goal
-
-from ._common import Offload, declare, fail, introspect, reply, run
+from mep_ros.ros.convert import refused_goal
+from mep_ros.ros.guard import RequestGuard
+from mep_ros.ros.params import Param, declare
+from mep_ros.ros.runtime import introspect, run
+from mep_ros.ros.world_port import describe
 
 NODE_NAME = "goal_executor"
+
+PARAMS = (
+    Param("goal", "", "default goal as feature=0|1[,feature=0|1] ('' = the world's test goal)"),
+    Param("max_steps", 0, "default primitive step budget of one run (0 = the world's episode length)",
+          min=0, max=10 ** 6),
+    Param("max_attempts", 50, "most skill calls in one run", min=1, max=10 ** 5),
+    Param("skill_timeout", 60.0, "timeout of one skill call (s)", min=0.1, max=86400.0),
+    Param("introspection", True, "publish service events for the recorder"),
+)
 
 
 class GoalExecutor(Node):
@@ -37,127 +52,155 @@ class GoalExecutor(Node):
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(NODE_NAME, **kwargs)
-        declare(self, "goal", "", "goal as feature=0|1[,feature=0|1] ('' = the world's test goal)")
-        declare(self, "max_steps", 0, "primitive step budget of one run (0 = the world's episode length)")
-        declare(self, "max_attempts", 50, "most skill calls in one run")
-        declare(self, "skill_timeout", 60.0, "timeout of one skill call (s)")
-        self.introspection = bool(declare(self, "introspection", True, "publish service events for the recorder"))
+        self.p = declare(self, PARAMS)
+        if self.p["goal"].strip():
+            parse_goal(self.p["goal"])  # ConfigError at start, naming the text
         self.group = ReentrantCallbackGroup()
-        self.busy = threading.Lock()
-        self.cancel_event = threading.Event()
+        self.guard = RequestGuard(self, NODE_NAME)
         self.runs = 0
-        self.pub_feedback = self.create_publisher(String, names.GOAL_EXECUTOR_FEEDBACK, EVENTS)
-        self.pub_result = self.create_publisher(String, names.GOAL_EXECUTOR_RESULT, EVENTS)
-        for name, cb in ((names.GOAL_EXECUTOR_RUN, self._on_run), (names.GOAL_EXECUTOR_CANCEL, self._on_cancel)):
-            srv = self.create_service(Trigger, name, cb, qos_profile=SERVICE_QOS, callback_group=self.group)
-            introspect(self, srv, self.introspection)
+        self.pub_feedback = self.create_publisher(Feedback, names.GOAL_EXECUTOR_FEEDBACK, EVENTS)
+        self.pub_result = self.create_publisher(GoalResult, names.GOAL_EXECUTOR_RESULT, EVENTS)
+        for srv_type, name, cb in ((Run, names.GOAL_EXECUTOR_RUN, self._on_run),
+                                   (Cancel, names.GOAL_EXECUTOR_CANCEL, self._on_cancel)):
+            srv = self.create_service(srv_type, name, cb, qos_profile=SERVICE_QOS, callback_group=self.group)
+            introspect(self, srv, self.p["introspection"])
+        self.action = ActionServer(self, RunGoal, names.GOAL_EXECUTOR_RUN_GOAL, execute_callback=self._on_goal_run,
+                                   goal_callback=lambda _g: GoalResponse.ACCEPT,
+                                   cancel_callback=self._on_cancel_goal, callback_group=self.group)
         self.caller = ServiceCaller(parent=self, name="goal_executor_client")
-        self.offload = Offload(self, "goal_executor_worker")
+        # a second caller: the first is busy inside the worker's skill call when a cancel comes
+        self.cancel_caller = ServiceCaller(parent=self, name="goal_executor_cancel")
         self.get_logger().info(f"ready (pid {os.getpid()})")
 
-    def _feedback(self, done: int, total: int, message: str, **data: Any) -> None:
-        self.pub_feedback.publish(String(data=encode(Feedback(source=NODE_NAME, kind="goal", done=done, total=total,
-                                                              message=message, data=data, stamp=time.time()))))
-
-    def _on_cancel(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
-        if not self.busy.locked():
-            return reply(response, Reply(ok=True, message="nothing to cancel"), True)
-        self.cancel_event.set()
-        return reply(response, Reply(ok=True, message="cancelling the goal run"), True)
-
-    async def _on_run(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
-        if not self.busy.acquire(blocking=False):
-            return fail(response, "busy: a goal run is in progress", "busy")
-        self.cancel_event.clear()
-        try:
-            return await self.offload.run(lambda: self._run_guarded(response))
-        finally:
-            self.busy.release()
-
-    def _run_guarded(self, response: Trigger.Response) -> Trigger.Response:
-        try:
-            return self._run(response)
-        except MepError as e:
-            return fail(response, f"goal run: {e}", type(e).__name__)
-        except Exception as e:  # noqa: BLE001 - answer, never a trace
-            self.get_logger().error(f"goal run: internal error {type(e).__name__}: {e}")
-            return fail(response, f"goal run: internal error {type(e).__name__}: {e}", "internal")
-
     def on_shutdown(self) -> None:
-        self.cancel_event.set()
-        self.offload.shutdown()
+        self.guard.shutdown(timeout=5.0)
 
-    def _run(self, response: Trigger.Response) -> Trigger.Response:
+    def _cancel(self) -> str:
+        """Stop the running goal and the skill it is running; what was running."""
+        running = self.guard.cancel()
+        if running:
+            try:
+                self.cancel_caller.call(Cancel, names.SKILL_SERVER_CANCEL, timeout=2.0, discovery_timeout=0.5)
+            except Exception as e:  # noqa: BLE001 - the run stops at its next step boundary anyway
+                self.get_logger().warning(f"forwarding the cancel to the skill server failed: {e}")
+        return running
+
+    def _on_cancel_goal(self, goal_handle: Any) -> CancelResponse:
+        self._cancel()
+        return CancelResponse.ACCEPT
+
+    def _on_cancel(self, request: Cancel.Request, response: Cancel.Response) -> Cancel.Response:
+        running = self._cancel()
+        response.cancelled = running
+        response.reply = reply(Reply.OK, f"cancelling {running}" if running else "nothing to cancel")
+        return response
+
+    async def _on_run(self, request: Run.Request, response: Run.Response) -> Run.Response:
+        response.result = await self._guarded(request.goal, request.budget, None, self.guard.cancel_event.is_set)
+        return response
+
+    async def _on_goal_run(self, goal_handle: Any) -> RunGoal.Result:
+        guard = self.guard
+
+        def cancel() -> bool:
+            return guard.cancel_event.is_set() or goal_handle.is_cancel_requested
+
+        res = RunGoal.Result()
+        res.result = await self._guarded(goal_handle.request.goal, goal_handle.request.budget,
+                                         goal_handle.publish_feedback, cancel)
+        if res.result.cancelled and goal_handle.is_cancel_requested:
+            goal_handle.canceled()
+        elif res.result.success:
+            goal_handle.succeed()
+        else:
+            goal_handle.abort()
+        return res
+
+    async def _guarded(self, goal: Sequence[Any], budget: int, on_feedback: Callable[[Any], None] | None,
+                       cancel: Callable[[], bool]) -> GoalResult:
+        def refuse(code: int, message: str) -> GoalResult:
+            return refused_goal(code, message, goal, budget, self.runs)
+        return await self.guard.run("goal run", lambda: self._pursue(goal, budget, on_feedback, cancel), refuse)
+
+    def _feedback(self, done: int, total: int, message: str) -> None:
+        self.pub_feedback.publish(Feedback(stamp=stamp(), source=NODE_NAME, kind="goal", done=int(done),
+                                           total=int(total), message=message[:1000]))
+
+    def _pursue(self, goal_msg: Sequence[Any], budget: int, on_feedback: Callable[[Any], None] | None,
+                cancel: Callable[[], bool]) -> GoalResult:
+        """The goal run (worker thread)."""
         t0 = time.perf_counter()
         self.runs += 1
-        text = str(self.get_parameter("goal").value)
-        ok, desc = self.caller.call_json(names.WORLD_DESCRIBE, WorldDescription, timeout=5.0)
-        if not isinstance(desc, WorldDescription):
-            raise CommunicationError(f"world/describe failed: {getattr(desc, 'message', desc)}")
-        goal = parse_goal(text) if text.strip() else {k: int(v) for k, v in desc.goal.items()}
+        iface, desc = describe(self.caller, timeout=5.0)
+        if goal_msg:
+            goal = assignment(goal_msg, iface.features, "goal")
+        elif self.p["goal"].strip():
+            goal = parse_goal(self.p["goal"])
+        else:
+            goal = dict(iface.goal)
         if not goal:
-            raise ConfigError("goal: parameter 'goal' is empty and the world has no test goal")
-        unknown = [f for f in goal if f not in desc.features]
+            raise ConfigError("goal: the request's goal is empty, parameter goal is empty and the world has no test goal")
+        unknown = [f for f in goal if f not in iface.features]
         if unknown:
-            raise ConfigError(f"goal {text!r}: world {desc.name!r} has no feature {unknown[0]!r}")
-        max_steps = int(self.get_parameter("max_steps").value) or int(desc.episode_length)
-        max_attempts = int(self.get_parameter("max_attempts").value)
-        timeout = float(self.get_parameter("skill_timeout").value)
-        index = {f: i for i, f in enumerate(desc.features)}
+            raise ConfigError(f"goal: world {iface.name!r} has no feature {unknown[0]!r}")
+        max_steps = int(budget) or self.p["max_steps"] or int(iface.episode_length)
+        index = {f: i for i, f in enumerate(iface.features)}
+        n = iface.n_features
 
         def unmet(s: int) -> list[tuple[str, int]]:
             return [(f, v) for f, v in goal.items() if ((s >> index[f]) & 1) != v]
 
-        start = desc.state
-        s = start
-        steps = 0
-        attempts = 0
+        start = s = values_to_bits(desc.state, n, "description.state")
+        steps = attempts = 0
         called: list[str] = []
-        message = "goal reached"
-        cancelled = False
+        code, message, cancelled = Reply.OK, "goal reached", False
         while True:
             todo = unmet(s)
             if not todo:
-                message = "goal reached"
+                code, message = Reply.OK, "goal reached"
                 break
-            if self.cancel_event.is_set():
-                message, cancelled = "cancelled", True
+            if cancel():
+                code, message, cancelled = Reply.CANCELLED, "cancelled", True
                 break
             if steps >= max_steps:
-                message = f"step budget of {max_steps} spent"
+                code, message = Reply.FAILED, f"step budget of {max_steps} spent"
                 break
-            if attempts >= max_attempts:
-                message = f"{max_attempts} skill calls made without reaching the goal"
+            if attempts >= self.p["max_attempts"]:
+                code, message = Reply.FAILED, f"{attempts} skill calls made without reaching the goal"
                 break
             f, v = todo[0]
-            skill = names.skill_name(f, v)
+            skill = skill_name(f, v)
             attempts += 1
             called.append(skill)
-            self._feedback(steps, max_steps, f"calling {skill}", skill=skill, attempt=attempts)
-            ok, msg = self.caller.call_json(names.skill_execute(skill), SkillResult, timeout=timeout,
-                                            discovery_timeout=min(timeout, 5.0), cancel=self.cancel_event.is_set)
-            if isinstance(msg, SkillResult):
-                steps += msg.steps
-                s = msg.end_state
-                if msg.cancelled:
-                    message, cancelled = "cancelled", True
-                    break
-            else:
-                text_msg = getattr(msg, "message", str(msg))
-                if "busy" in text_msg:
-                    self.caller.spin(0.05)
-                    continue
-                message = f"{skill}: {text_msg}"
+            self._feedback(steps, max_steps, f"calling {skill}")
+            res = self.caller.call(Execute, names.SKILL_SERVER_EXECUTE,
+                                   Execute.Request(skill=skill, budget=max_steps - steps),
+                                   timeout=self.p["skill_timeout"],
+                                   discovery_timeout=min(self.p["skill_timeout"], 5.0)).result
+            if res.reply.code == Reply.BUSY:  # someone else's request: wait a moment and try again
+                attempts -= 1
+                called.pop()
+                self.caller.spin(0.05)
+                continue
+            if res.reply.code not in (Reply.OK, Reply.FAILED, Reply.CANCELLED):
+                code, message = res.reply.code, f"{skill}: {res.reply.message}"
                 break
-            self._feedback(steps, max_steps, f"{skill}: {msg.message}", skill=skill, success=msg.success)
-        success = not unmet(s) and steps <= max_steps
-        if not unmet(s) and steps > max_steps:
-            message = f"goal reached after {steps} steps, over the budget of {max_steps}"
-        res = GoalResult(goal=goal, success=success, steps=steps, skills=tuple(called), attempts=attempts,
-                         message=message, cancelled=cancelled, seconds=time.perf_counter() - t0,
-                         start_state=start, end_state=s, run=self.runs)
-        self.pub_result.publish(String(data=encode(res)))
-        return reply(response, res, success)
+            steps += res.steps
+            s = values_to_bits(res.end_state, n, "result.end_state") if len(res.end_state) else s
+            if on_feedback is not None:
+                on_feedback(RunGoal.Feedback(attempt=attempts, steps_done=steps, budget=max_steps, skill=skill,
+                                             skill_success=res.success, unmet=feature_values(unmet(s))))
+            self._feedback(steps, max_steps, f"{skill}: {res.reply.message}")
+            if res.cancelled:
+                code, message, cancelled = Reply.CANCELLED, "cancelled", True
+                break
+        success = not unmet(s)
+        result = GoalResult(reply=reply(code, message), goal=feature_values(goal), success=success, steps=steps,
+                            budget=max_steps, attempts=attempts, skills=called, cancelled=cancelled,
+                            seconds=time.perf_counter() - t0, start_state=bits_to_values(start, n),
+                            end_state=bits_to_values(s, n), run=self.runs)
+        self.pub_result.publish(result)
+        return result
 
 
 def main(args: Sequence[str] | None = None) -> int:

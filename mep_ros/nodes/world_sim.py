@@ -1,52 +1,43 @@
-"""world_sim: a mep world behind ROS 2 services (one service per primitive action).
+"""world_sim: a mep world behind the typed world interface (one ``world/act`` service for every action).
 
-Topics: ``world/state`` (State, latched), ``world/transitions`` (Transition, KEEP_ALL),
-``world/description`` (WorldDescription, latched). Services (std_srvs/Trigger, JSON replies):
-``world/act/<action>`` -> Transition, ``world/reset`` -> State, ``world/observe`` -> State, ``world/describe`` -> WorldDescription.
-Describe never reveals the hidden conditions or the noise.
+Topics: ``world/state`` (State, latched), ``world/transitions`` (Transition, lossless),
+``world/description`` (WorldDescription, latched). Services: ``world/act`` (Act: the action's
+name in the request), ``world/reset`` (Reset), ``world/observe`` (Observe), ``world/describe``
+(Describe). The description never reveals the hidden conditions or the noise.
 """
 
 from __future__ import annotations
 
 import os
-import time
 import uuid
 from typing import Any, Sequence
 
 from rclpy.node import Node
-from std_msgs.msg import String
-from std_srvs.srv import Trigger
 
+from mep_msgs.msg import Reply, State, Transition, WorldDescription
+from mep_msgs.srv import Act, Describe, Observe, Reset
 from mep_msgs_py import names
-from mep_msgs_py.messages import State, Transition, WorldDescription, encode
 from mep_msgs_py.qos import LATCHED, LOSSLESS
+from mep_msgs_py.values import MAX_TEXT, reply
 from mep_ros.client import SERVICE_QOS
-from mep_ros.core.errors import ConfigError
 from mep_ros.core.port import WorldInterface
-from mep_ros.core.world import Noise, World
+from mep_ros.core.world import Noise
 from mep_ros.core.world_file import load_world
-
-from ._common import RateLimitedLog, declare, fail, introspect, reply, run
+from mep_ros.ros.convert import description_msg, state_msg, transition_msg
+from mep_ros.ros.params import Param, declare
+from mep_ros.ros.runtime import RateLimitedLog, introspect, run
 
 NODE_NAME = "world_sim"
 
-
-def describe(world: World, state: int = 0, session: str = "") -> WorldDescription:
-    """The public description of ``world`` (names and known effects only)."""
-    iface = WorldInterface.of(world)
-    return WorldDescription(
-        name=world.name, features=tuple(world.features), actions=tuple(iface.actions),
-        effects=[[list(e) for e in effs] for effs in iface.effects], episode_length=world.episode_length,
-        goal={f: int(v) for f, v in world.goal}, curriculum=[{f: int(v) for f, v in g} for g in world.curriculum],
-        state=state, session=session)
-
-
-def interface_from_description(d: WorldDescription) -> WorldInterface:
-    """The learner's :class:`WorldInterface` from a received description."""
-    effects = tuple(tuple((int(f), int(v)) for f, v in effs) for effs in d.effects)
-    return WorldInterface(d.name, tuple(d.features), tuple(d.actions), effects, int(d.episode_length),
-                          tuple((f, int(v)) for f, v in d.goal.items()),
-                          tuple(tuple((f, int(v)) for f, v in g.items()) for g in d.curriculum))
+PARAMS = (
+    Param("world", "mining", "built-in world name or path to a world file (YAML)"),
+    Param("noise_model", "", "noise model override ('' = the world file's)",
+          choices=("", "single_flip", "independent_flip", "none")),
+    Param("noise", -1.0, "noise probability override (-1 = the world file's)", min=-1.0, max=1.0),
+    Param("seed", 0, "seed of the noise generator; episode k resets with seed*100003+k", min=0, max=2 ** 31 - 1),
+    Param("episode_length", 0, "episode length override (0 = the world file's)", min=0, max=10 ** 6),
+    Param("introspection", True, "publish service events (<service>/_service_event) for the recorder"),
+)
 
 
 class WorldSim(Node):
@@ -54,108 +45,80 @@ class WorldSim(Node):
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(NODE_NAME, **kwargs)
-        wname = declare(self, "world", "mining", "built-in world name or path to a world file (YAML)")
-        noise_model = declare(self, "noise_model", "", "noise model override: single_flip, independent_flip, "
-                                                        "none ('' = the world file's)")
-        noise = declare(self, "noise", -1.0, "noise probability override in [0,1] (-1 = the world file's)")
-        self.seed = int(declare(self, "seed", 0, "seed of the noise generator; episode k resets with seed*100003+k"))
-        ep_len = int(declare(self, "episode_length", 0, "episode length override (0 = the world file's)"))
-        self.introspection = bool(declare(self, "introspection", True,
-                                          "publish service events (<service>/_service_event) for the recorder"))
-        world = load_world(str(wname))
-        if noise_model or float(noise) >= 0:
-            world = world.with_noise(Noise(noise_model or world.noise.model,
-                                           float(noise) if float(noise) >= 0 else world.noise.p))
-        if ep_len < 0:
-            raise ConfigError(f"episode_length: expected >= 0, got {ep_len}")
-        if ep_len:
-            world.episode_length = ep_len
+        p = declare(self, PARAMS)
+        world = load_world(str(p["world"]))
+        if p["noise_model"] or p["noise"] >= 0:
+            world = world.with_noise(Noise(p["noise_model"] or world.noise.model,
+                                           p["noise"] if p["noise"] >= 0 else world.noise.p))
+        if p["episode_length"]:
+            world.episode_length = p["episode_length"]
         self.world = world
+        self.seed = p["seed"]
         self.world.reset(seed=self.seed * 100003)
+        self.iface = WorldInterface.of(world)
+        self.action_index = {a: i for i, a in enumerate(self.iface.actions)}
         self.session = uuid.uuid4().hex[:12]
         self.log = RateLimitedLog(self)
         self.seq = 0
         self.episode = 0
         self.step_in_episode = 0
 
-        self.pub_state = self.create_publisher(String, names.WORLD_STATE, LATCHED)
-        self.pub_trans = self.create_publisher(String, names.WORLD_TRANSITIONS, LOSSLESS)
-        self.pub_desc = self.create_publisher(String, names.WORLD_DESCRIPTION, LATCHED)
-        self.mep_services = []
-        seen: dict[str, str] = {}
-        for a in world.actions:
-            srv_name = names.world_act(a.name)
-            if srv_name in seen:
-                raise ConfigError(f"world {world.name!r}: actions {seen[srv_name]!r} and {a.name!r} map to the "
-                                  f"same service name {srv_name!r}")
-            seen[srv_name] = a.name
-            self.mep_services.append(self._service(srv_name, self._make_act(a.index)))
-        self.mep_services.append(self._service(names.WORLD_RESET, self._on_reset))
-        self.mep_services.append(self._service(names.WORLD_DESCRIBE, self._on_describe))
-        self.mep_services.append(self._service(names.WORLD_OBSERVE, self._on_observe))
-        self._publish_description()
-        self._publish_state()
+        self.pub_state = self.create_publisher(State, names.WORLD_STATE, LATCHED)
+        self.pub_trans = self.create_publisher(Transition, names.WORLD_TRANSITIONS, LOSSLESS)
+        self.pub_desc = self.create_publisher(WorldDescription, names.WORLD_DESCRIPTION, LATCHED)
+        for srv_type, name, cb in ((Act, names.WORLD_ACT, self._on_act), (Reset, names.WORLD_RESET, self._on_reset),
+                                   (Describe, names.WORLD_DESCRIBE, self._on_describe),
+                                   (Observe, names.WORLD_OBSERVE, self._on_observe)):
+            srv = self.create_service(srv_type, name, cb, qos_profile=SERVICE_QOS)
+            introspect(self, srv, p["introspection"])
+        self.pub_desc.publish(self.description())
+        self.pub_state.publish(self.state())
         self.get_logger().info(f"world {world.name!r}: {world.n_features} features, {world.n_actions} actions, "
                                f"session {self.session} (pid {os.getpid()})")
 
-    def _service(self, name: str, cb: Any) -> Any:
-        srv = self.create_service(Trigger, name, cb, qos_profile=SERVICE_QOS)
-        introspect(self, srv, self.introspection)
-        return srv
+    def state(self) -> State:
+        return state_msg(self.iface, self.world.state, self.session, self.episode, self.step_in_episode, self.seq)
 
-    # ---------------------------------------------------------------- publishing
-    def state_msg(self) -> State:
-        w = self.world
-        return State(world=w.name, state=w.state, true_features=tuple(f for i, f in enumerate(w.features)
-                                                                       if (w.state >> i) & 1),
-                     episode=self.episode, step=self.step_in_episode, seq=self.seq, session=self.session)
+    def description(self) -> WorldDescription:
+        return description_msg(self.iface, self.world.state, self.session)
 
-    def _publish_state(self) -> None:
-        self.pub_state.publish(String(data=encode(self.state_msg())))
-
-    def _publish_description(self) -> None:
-        self.pub_desc.publish(String(data=encode(describe(self.world, self.world.state, self.session))))
-
-    # ---------------------------------------------------------------- services
-    def _make_act(self, action: int) -> Any:
-        def on_act(request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
-            return self.act(action, response)
-        return on_act
-
-    def act(self, action: int, response: Trigger.Response) -> Trigger.Response:
+    def _on_act(self, request: Act.Request, response: Act.Response) -> Act.Response:
         """One primitive step: publish the transition and the new state, reply with the transition."""
+        action = self.action_index.get(request.action)
+        if action is None:
+            response.reply = reply(Reply.UNKNOWN_ACTION, f"world {self.world.name!r} has no action "
+                                                         f"{request.action[:MAX_TEXT]!r} (see world/describe)")
+            return response
         before = self.world.state
         after, _info = self.world.step(action)
         self.seq += 1
         self.step_in_episode += 1
-        t = Transition(seq=self.seq, world=self.world.name, action=self.world.actions[action].name,
-                       action_index=action, before=before, after=after, episode=self.episode,
-                       step=self.step_in_episode, session=self.session, stamp=time.time())
-        text = encode(t)
+        t = transition_msg(self.iface, self.session, self.seq, action, before, after, self.episode,
+                           self.step_in_episode)
         try:
-            self.pub_trans.publish(String(data=text))
-            self._publish_state()
+            self.pub_trans.publish(t)
+            self.pub_state.publish(self.state())
         except Exception as e:  # noqa: BLE001 - a stuck subscriber must not take the world down
             self.log.warn(f"publish failed (a subscriber went away?): {e}")
-        response.success = True
-        response.message = text
+        response.transition = t
         return response
 
-    def _on_reset(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+    def _on_reset(self, request: Reset.Request, response: Reset.Response) -> Reset.Response:
         self.episode += 1
         self.step_in_episode = 0
-        self.world.reset(seed=self.seed * 100003 + self.episode)
-        self._publish_state()
-        return reply(response, self.state_msg(), True)
+        seed = request.seed if request.seed >= 0 else self.seed * 100003 + self.episode
+        self.world.reset(seed=seed)
+        response.state = self.state()
+        self.pub_state.publish(response.state)
+        return response
 
-    def _on_observe(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
-        return reply(response, self.state_msg(), True)
+    def _on_observe(self, request: Observe.Request, response: Observe.Response) -> Observe.Response:
+        response.state = self.state()
+        return response
 
-    def _on_describe(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
-        try:
-            return reply(response, describe(self.world, self.world.state, self.session), True)
-        except Exception as e:  # noqa: BLE001 - never a trace to the caller
-            return fail(response, f"describe failed: {e}")
+    def _on_describe(self, request: Describe.Request, response: Describe.Response) -> Describe.Response:
+        response.description = self.description()
+        return response
 
 
 def main(args: Sequence[str] | None = None) -> int:

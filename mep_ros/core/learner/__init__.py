@@ -17,3 +17,9 @@ __all__ = [
     "SvmPlattModel", "LogisticModel", "BetaModel", "make_model", "fit_platt",
     "format_tree", "to_dot", "render", "SUCCESS_MODELS", "TARGET_MODES",
 ]
+
+from .planner import PAPER_CONFIG, PLUS_CONFIG  # noqa: E402 - after the modules planner builds on
+
+#: the learner variants by name: "mep_plus" (ours, what the skill server runs by default) and "mep" (the paper's)
+VARIANTS: dict[str, MepConfig] = {"mep_plus": PLUS_CONFIG, "mep": PAPER_CONFIG}
+__all__ += ["VARIANTS"]

@@ -1,65 +1,19 @@
-"""Shared helpers of the mep nodes: parameters with descriptions, Trigger replies, main(), introspection."""
+"""How a mep node runs: the Jazzy main pattern, work offloaded from the executor, rate-limited logs, introspection."""
 
 from __future__ import annotations
 
-import os
 import sys
 import time
-from pathlib import Path
 import traceback
 from typing import Any, Callable, Sequence
 
 import rclpy
-from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.service_introspection import ServiceIntrospectionState
 
-from mep_msgs_py.messages import Message, Reply, encode
 from mep_msgs_py.qos import SERVICE_EVENTS
 from mep_ros.core.errors import ConfigError, MepError
-
-
-def declare(node: Node, name: str, default: Any, description: str) -> Any:
-    """Declare a parameter with a description and return its value."""
-    node.declare_parameter(name, default, ParameterDescriptor(description=description))
-    return node.get_parameter(name).value
-
-
-ALLOWED_DIRS_DOC = ("directories that library/bag paths may be in, ':'-separated ('' = the current directory "
-                    "and the system temp directory); a path outside is refused")
-
-
-def allowed_dirs(text: str) -> list[Path]:
-    """The directories of parameter ``allowed_dirs`` (``''`` = the working directory and the temp directory)."""
-    import tempfile
-
-    parts = [p for p in str(text).split(":") if p.strip()] or [os.getcwd(), tempfile.gettempdir()]
-    return [Path(p).expanduser().resolve() for p in parts]
-
-
-def confine(path: str, allowed: list[Path], what: str) -> Path:
-    """``path`` resolved (symlinks and ``..`` included); :class:`ConfigError` if it leaves ``allowed``."""
-    p = Path(path).expanduser()
-    resolved = (p if p.is_absolute() else Path(os.getcwd()) / p).resolve()
-    if not any(resolved == d or d in resolved.parents for d in allowed):
-        raise ConfigError(f"{what} {path!r} resolves to {resolved}, outside the allowed directories "
-                          f"({', '.join(map(str, allowed))}); set parameter allowed_dirs to widen them")
-    return resolved
-
-
-def reply(response: Any, msg: Message, success: bool | None = None) -> Any:
-    """Fill a ``Trigger.Response`` from a mep message (``success`` from ``msg.ok`` when not given)."""
-    if success is None:
-        success = bool(getattr(msg, "ok", getattr(msg, "success", True)))
-    response.success = bool(success)
-    response.message = encode(msg)
-    return response
-
-
-def fail(response: Any, message: str, code: str = "error", **data: Any) -> Any:
-    """A refused request: ``success=False`` and a Reply naming the problem."""
-    return reply(response, Reply(ok=False, message=message, data={"code": code, **data}), False)
 
 
 def introspect(node: Node, service: Any, enabled: bool = True) -> None:

@@ -1,0 +1,98 @@
+"""One long request at a time: the request guard of the skill server and the goal executor.
+
+A second long request while one runs is refused at once with ``Reply.BUSY`` (never queued, never
+blocking the executor); the work runs on the node's worker thread (:class:`~mep_ros.ros.runtime.Offload`)
+so list, cancel and subscriptions keep being served; a cancel sets :attr:`cancel_event`, which
+the work polls at step boundaries; every error becomes a typed refusal with its code.
+"""
+
+from __future__ import annotations
+
+import threading
+from typing import Any, Callable
+
+from mep_msgs.msg import Reply
+from mep_msgs_py.errors import MessageError
+from mep_ros.core.errors import (CancelledError, CommunicationError, ConfigError, LibraryError, MepError,
+                                 UnknownNameError)
+
+from .runtime import Offload
+
+#: exception class -> reply code (the first match in this order wins)
+CODES: tuple[tuple[type[BaseException], int], ...] = (
+    (CommunicationError, Reply.WORLD_ERROR), (UnknownNameError, Reply.UNKNOWN_SKILL),
+    (LibraryError, Reply.LIBRARY_ERROR), (CancelledError, Reply.CANCELLED), (MessageError, Reply.BAD_REQUEST),
+    (ConfigError, Reply.BAD_REQUEST), (MepError, Reply.BAD_REQUEST),
+)
+
+
+def code_of(e: BaseException) -> int:
+    """The reply code of an exception (``INTERNAL`` for a bug)."""
+    for cls, code in CODES:
+        if isinstance(e, cls):
+            return code
+    return Reply.INTERNAL
+
+
+class RequestGuard:
+    """Run long requests one at a time on a worker thread; refuse the others at once."""
+
+    def __init__(self, node: Any, name: str) -> None:
+        self.node = node
+        self.offload = Offload(node, f"{name}_worker")
+        self.lock = threading.Lock()       # taken (non-blocking) by the one running request
+        self.work_lock = threading.Lock()  # held by the worker while it runs the work
+        self.cancel_event = threading.Event()
+        self.running = ""
+
+    def busy(self) -> bool:
+        return bool(self.running)
+
+    async def run(self, what: str, work: Callable[[], Any], refuse: Callable[[int, str], Any],
+                  before: Callable[[], None] | None = None, after: Callable[[], None] | None = None) -> Any:
+        """``work()`` on the worker thread, or ``refuse(code, message)`` (busy, or an error in ``work``)."""
+        if not self.lock.acquire(blocking=False):
+            return refuse(Reply.BUSY, f"busy: {self.running or 'another request'} is running")
+        self.running = what
+        self.cancel_event.clear()
+        try:
+            return await self.offload.run(lambda: self._locked(what, work, refuse, before, after))
+        finally:
+            self.running = ""
+            self.lock.release()
+
+    def _locked(self, what: str, work: Callable[[], Any], refuse: Callable[[int, str], Any],
+                before: Callable[[], None] | None, after: Callable[[], None] | None) -> Any:
+        with self.work_lock:
+            try:
+                if before is not None:
+                    before()
+                return work()
+            except Exception as e:  # noqa: BLE001 - every failure becomes a typed answer; the node keeps serving
+                code = code_of(e)
+                if code == Reply.INTERNAL:
+                    self.node.get_logger().error(f"{what}: internal error {type(e).__name__}: {e}")
+                    return refuse(code, f"{what}: internal error {type(e).__name__}: {e}")
+                return refuse(code, f"{what}: {e}")
+            finally:
+                if after is not None:
+                    try:
+                        after()
+                    except Exception as e:  # noqa: BLE001
+                        self.node.get_logger().warning(f"after {what}: {e}")
+
+    def cancel(self) -> str:
+        """Ask the running request to stop; what was running ('' = nothing)."""
+        running = self.running
+        if running:
+            self.cancel_event.set()
+        return running
+
+    def shutdown(self, timeout: float = 10.0) -> bool:
+        """Cancel the running request and wait for the worker to let go (True if it did)."""
+        self.cancel_event.set()
+        ok = self.work_lock.acquire(timeout=timeout)
+        if ok:
+            self.work_lock.release()
+        self.offload.shutdown()
+        return ok

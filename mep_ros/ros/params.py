@@ -1,0 +1,110 @@
+"""Node parameters declared once, each with its default, range and description, validated with a clear error.
+
+A parameter is static (read at start; a later ``set`` is refused as read-only, so nothing claims
+success and is then ignored) unless declared ``dynamic`` (read at every use, bounded by its range).
+A wrong value names the parameter, what was given and what is allowed.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Iterable, Sequence
+
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
+from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
+from rclpy.node import Node
+
+from mep_ros.core.errors import ConfigError
+
+
+@dataclass(frozen=True)
+class Param:
+    """One parameter: name, default (its type is the parameter's type), description and bounds."""
+
+    name: str
+    default: Any
+    description: str
+    min: float | int | None = None
+    max: float | int | None = None
+    choices: tuple[str, ...] = ()
+    dynamic: bool = False
+
+    def allowed(self) -> str:
+        """What values are allowed, in words."""
+        kind = type(self.default).__name__
+        if self.choices:
+            return f"one of {', '.join(map(repr, self.choices))}"
+        if self.min is not None or self.max is not None:
+            return f"{kind} in [{self.min if self.min is not None else '-inf'}, {self.max if self.max is not None else 'inf'}]"
+        return kind
+
+    def check(self, value: Any) -> Any:
+        """``value`` if allowed, else :class:`ConfigError` naming the parameter."""
+        want = type(self.default)
+        ok_type = isinstance(value, want) and not (want is int and isinstance(value, bool))
+        if want is float and isinstance(value, int) and not isinstance(value, bool):
+            value, ok_type = float(value), True
+        if not ok_type:
+            raise ConfigError(f"parameter {self.name}: got {value!r} ({type(value).__name__}), expected {self.allowed()}")
+        if self.choices and value not in self.choices:
+            raise ConfigError(f"parameter {self.name}: got {value!r}, expected {self.allowed()}")
+        if (self.min is not None and value < self.min) or (self.max is not None and value > self.max):
+            raise ConfigError(f"parameter {self.name}: got {value!r}, expected {self.allowed()}")
+        return value
+
+    def descriptor(self) -> ParameterDescriptor:
+        d = ParameterDescriptor(description=f"{self.description} (allowed: {self.allowed()}; default {self.default!r})",
+                                read_only=not self.dynamic)
+        if isinstance(self.default, int) and not isinstance(self.default, bool) and (self.min is not None
+                                                                                    or self.max is not None):
+            d.integer_range = [IntegerRange(from_value=int(self.min if self.min is not None else -2 ** 63),
+                                            to_value=int(self.max if self.max is not None else 2 ** 63 - 1), step=0)]
+        elif isinstance(self.default, float) and (self.min is not None or self.max is not None):
+            d.floating_point_range = [FloatingPointRange(from_value=float(self.min if self.min is not None else -1e308),
+                                                         to_value=float(self.max if self.max is not None else 1e308),
+                                                         step=0.0)]
+        return d
+
+
+def declare(node: Node, params: Iterable[Param]) -> dict[str, Any]:
+    """Declare ``params`` on ``node`` and return their values; a bad override raises ConfigError naming it."""
+    table = {p.name: p for p in params}
+    values: dict[str, Any] = {}
+    for p in table.values():
+        try:
+            node.declare_parameter(p.name, p.default, p.descriptor())
+        except (InvalidParameterTypeException, InvalidParameterValueException) as e:
+            given = _override(node, p.name)
+            raise ConfigError(f"parameter {p.name}: got {given!r}, expected {p.allowed()}") from e
+        values[p.name] = p.check(node.get_parameter(p.name).value)
+
+    def on_set(changes: Sequence[Any]) -> SetParametersResult:
+        for c in changes:
+            p = table.get(c.name)
+            if p is None:
+                continue
+            if not p.dynamic:
+                return SetParametersResult(successful=False, reason=f"parameter {c.name} is read at start only: "
+                                                                    f"restart the node to change it")
+            try:
+                p.check(c.value)
+            except ConfigError as e:
+                return SetParametersResult(successful=False, reason=str(e))
+        return SetParametersResult(successful=True)
+
+    node.add_on_set_parameters_callback(on_set)
+    return values
+
+
+def _override(node: Node, name: str) -> Any:
+    """The value given for ``name`` on the command line or in a params file (for error messages)."""
+    try:
+        ov = node._parameter_overrides.get(name)  # noqa: SLF001 - rclpy keeps them here; for the error text only
+        return ov.value if ov is not None else None
+    except AttributeError:  # pragma: no cover
+        return None
+
+
+def current(node: Node, param: Param) -> Any:
+    """The value of a dynamic parameter now (validated)."""
+    return param.check(node.get_parameter(param.name).value)

@@ -1,0 +1,120 @@
+"""The learner's port to a world over ROS: act, observe and reset through the world interface's services.
+
+Any node serving the world interface (``world_sim``, ``robot_bridge``) is a world: ``world/act``
+takes the action's name in the request, so one client serves every action.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Callable
+
+from mep_msgs.msg import Reply
+from mep_msgs.srv import Act, Describe, Observe, Reset
+from mep_msgs_py import names
+from mep_msgs_py.errors import MessageError
+from mep_ros.client import ServiceCaller
+from mep_ros.core.errors import CommunicationError
+from mep_ros.core.learner.library import world_signature
+from mep_ros.core.port import WorldInterface
+
+from .convert import interface_of, read_state, read_transition
+
+
+def describe(caller: ServiceCaller, timeout: float, discovery_timeout: float | None = None) -> tuple[WorldInterface, Any]:
+    """Call ``world/describe``: the world's interface and the description message (validated)."""
+    res = caller.call(Describe, names.WORLD_DESCRIBE, timeout=timeout, discovery_timeout=discovery_timeout)
+    if res.reply.code != Reply.OK:
+        raise CommunicationError(f"world/describe: {res.reply.message}")
+    try:
+        return interface_of(res.description), res.description
+    except MessageError as e:
+        raise CommunicationError(f"world/describe sent a description that does not fit: {e}") from e
+
+
+class RosWorldPort:
+    """A :class:`~mep_ros.core.port.WorldPort` over the world interface's services.
+
+    ``act`` calls ``world/act`` and returns the state after the step; ``observe`` returns the
+    state of the last reply (:meth:`refresh` re-reads it with ``world/observe``: others may have
+    moved the world); ``reset`` calls ``world/reset``. ``own`` holds the ``(session, seq)`` of every
+    transition this port caused, so the learner does not learn them twice from the topic.
+    ``on_step(action, state)`` is called after every step. A step the world refuses (``REFUSED``:
+    a safety guard) changed nothing and counts as a failed step; any other refusal raises
+    :class:`~mep_ros.core.errors.CommunicationError`.
+    """
+
+    def __init__(self, caller: ServiceCaller, interface: WorldInterface, state: int, session: str,
+                 act_timeout: float = 5.0) -> None:
+        self.caller = caller
+        self.interface = interface
+        self.session = session
+        self.act_timeout = act_timeout
+        self.state = int(state)
+        self.key = (0, 0)
+        self.own: set[tuple[str, int]] = set()
+        self.steps = 0
+        self.refused = 0
+        self.last_refusal = ""
+        self.on_step: Callable[[int, int], None] | None = None
+        self._requests = [Act.Request(action=a) for a in interface.actions]
+
+    def refresh(self) -> int:
+        """Fetch the world's current state (``world/observe``)."""
+        res = self.caller.call(Observe, names.WORLD_OBSERVE, timeout=self.act_timeout,
+                               discovery_timeout=self.act_timeout)
+        if res.reply.code != Reply.OK:
+            raise CommunicationError(f"world/observe: {res.reply.message}")
+        if res.state.session != self.session:
+            self._adopt(res.state.session)
+        self.state, self.key = self._read(res.state), (res.state.episode, res.state.seq)
+        return self.state
+
+    def _read(self, state_msg: Any) -> int:
+        try:
+            return read_state(state_msg, self.interface)
+        except MessageError as e:
+            raise CommunicationError(f"the world sent a state that does not fit: {e}") from e
+
+    def _adopt(self, session: str) -> None:
+        """The world restarted (a new session): continue with it if it is the same world, else refuse."""
+        iface, _ = describe(self.caller, self.act_timeout, self.act_timeout)
+        if world_signature(iface) != world_signature(self.interface):
+            raise CommunicationError(f"the world restarted as a different world ({iface.name!r}, session {session}; "
+                                     f"this library is for {self.interface.name!r}): restart the skill server")
+        self.session = session
+        self.own.clear()
+        self.key = (0, 0)
+
+    def observe(self) -> int:
+        return self.state
+
+    def act(self, action: int) -> int:
+        res = self.caller.call(Act, names.WORLD_ACT, self._requests[action], timeout=self.act_timeout,
+                               discovery_timeout=self.act_timeout)
+        if res.reply.code == Reply.REFUSED:  # a safety guard: nothing happened, a failed step for the learner
+            self.refused += 1
+            self.last_refusal = res.reply.message[:200]
+            if self.on_step is not None:
+                self.on_step(action, self.state)
+            return self.state
+        if res.reply.code != Reply.OK:
+            raise CommunicationError(f"world/act {self.interface.actions[action]}: {res.reply.message[:200]}")
+        try:
+            t = read_transition(res.transition, self.interface)
+        except MessageError as e:
+            raise CommunicationError(f"the world answered with a transition that does not fit: {e}") from e
+        self.own.add((t.session, t.seq))
+        self.steps += 1
+        key = (t.episode, t.seq)
+        if key >= self.key:
+            self.state, self.key = t.after, key
+        if self.on_step is not None:
+            self.on_step(action, t.after)
+        return t.after
+
+    def reset(self) -> int:
+        res = self.caller.call(Reset, names.WORLD_RESET, timeout=self.act_timeout)
+        if res.reply.code != Reply.OK:
+            raise CommunicationError(f"world/reset: {res.reply.message}")
+        self.state, self.key = self._read(res.state), (res.state.episode, res.state.seq)
+        return self.state
