@@ -1,4 +1,4 @@
-"""``mep run``: the orchestrated ROS 2 run (start the nodes, train, evaluate, record, report)."""
+"""``mep run`` and ``mep serve``: the orchestrated ROS 2 system (start the nodes, train, evaluate or serve, report)."""
 
 from __future__ import annotations
 
@@ -8,12 +8,23 @@ from .. import orchestrator
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    """Add ``mep run``."""
+    """Add ``mep run`` and ``mep serve``."""
     p = sub.add_parser("run", help="start the ROS 2 nodes, train, evaluate, record a bag, report",
                        description=orchestrator.__doc__.split("\n\n")[0])
     orchestrator.add_arguments(p)
     p.set_defaults(func=cmd_run)
+    s = sub.add_parser("serve", help="start the ROS 2 nodes, train (or load a library), keep the skills up until "
+                                     "Ctrl-C",
+                       description="Start world_sim, skill_server, goal_executor and recorder, train for "
+                                   "--train-steps (0 = only serve the --library), reset the world, print the "
+                                   "action and service names a task stack calls, and serve until Ctrl-C.")
+    orchestrator.add_serve_arguments(s)
+    s.set_defaults(func=cmd_serve)
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    return orchestrator.Orchestrator(orchestrator.options_from_args(args)).run()
+    return orchestrator.Session(orchestrator.options_from_args(args)).run()
+
+
+def cmd_serve(args: argparse.Namespace) -> int:
+    return orchestrator.Session(orchestrator.options_from_args(args, serve=True)).run()

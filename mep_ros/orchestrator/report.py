@@ -1,0 +1,81 @@
+"""What a run reports: the results table lines, results.json and results.png."""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+from typing import Any
+
+from mep_ros.experiment.report import wilson_interval
+
+
+def summary(episodes: list[dict[str, Any]]) -> dict[str, Any]:
+    """Success rate, its 95 % Wilson interval and the mean steps of the successful episodes."""
+    n = len(episodes)
+    wins = sum(bool(r["success"]) for r in episodes)
+    lo, hi = wilson_interval(wins, n)
+    steps = [r["steps"] for r in episodes if r["success"]]
+    return {"successes": wins, "success_rate": wins / n if n else None, "success_ci95": [round(lo, 3), round(hi, 3)],
+            "mean_steps_success": (sum(steps) / len(steps)) if steps else None}
+
+
+def summary_line(s: dict[str, Any], n: int) -> str:
+    """``success 9/10 = 90% (95 % CI 60%-98%), mean steps when successful 18.1``."""
+    lo, hi = s["success_ci95"]
+    line = f"success {s['successes']}/{n} = {s['successes'] / n:.0%} (95 % CI {lo:.0%}-{hi:.0%})"
+    if s["mean_steps_success"] is not None:
+        line += f", mean steps when successful {s['mean_steps_success']:.1f}"
+    return line
+
+
+HEADER = f"{'ep':>3} {'success':>7} {'steps':>5} {'calls':>5} {'seconds':>7}  message"
+
+
+def episode_line(row: dict[str, Any], wins: int) -> str:
+    return (f"{row['episode']:>3} {'yes' if row['success'] else 'no':>7} {row['steps']:>5} {row['skill_calls']:>5} "
+            f"{row['seconds']:>7.2f}  {row['message'][:60]}   [{wins}/{row['episode'] + 1}]")
+
+
+def write_results(results: dict[str, Any], directory: Path, plot: bool = True) -> str | None:
+    """Write results.json atomically (and results.png); the plot error, if any."""
+    path = directory / "results.json"
+    tmp = path.with_suffix(".json.tmp")
+    tmp.write_text(json.dumps(results, indent=2, default=str), encoding="utf-8")
+    os.replace(tmp, path)
+    if plot and results.get("episodes"):
+        try:
+            plot_results(results, directory / "results.png")
+        except Exception as e:  # noqa: BLE001 - a plot must not fail the run
+            return str(e)
+    return None
+
+
+def plot_results(results: dict[str, Any], path: Path) -> None:
+    """Steps per episode (green = success) and the running success rate."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    eps = results["episodes"]
+    x = [r["episode"] for r in eps]
+    fig, ax = plt.subplots(figsize=(7, 3.5))
+    ax.bar(x, [r["steps"] for r in eps], color=["tab:green" if r["success"] else "tab:red" for r in eps])
+    ax.set_xlabel("evaluation episode")
+    ax.set_ylabel("primitive steps")
+    ax2 = ax.twinx()
+    wins = 0
+    rate = []
+    for i, r in enumerate(eps):
+        wins += bool(r["success"])
+        rate.append(wins / (i + 1))
+    ax2.plot(x, rate, color="black", marker="o", label="success rate so far")
+    ax2.set_ylim(0, 1.05)
+    ax2.set_ylabel("success rate")
+    ax.set_title(f"mep run: {results.get('world')} ({results.get('train_steps')} training steps)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+

@@ -1,0 +1,111 @@
+"""Node processes of a run: start them in their own sessions, watch them, stop them in order, name the dead."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from mep_ros.core.errors import MepError
+
+NODES = ("recorder", "world_sim", "skill_server", "goal_executor")
+RESTARTABLE = ("skill_server", "recorder")
+
+
+class ChildDied(MepError):
+    """A node process exited while the run needed it."""
+
+
+def pick_domain_id() -> int:
+    """A per-run DDS domain in 10..99 (``ROS_DOMAIN_ID`` when set; else from the pid)."""
+    env = os.environ.get("ROS_DOMAIN_ID", "")
+    if env.isdigit() and 0 <= int(env) <= 101:
+        return int(env)
+    return 10 + os.getpid() % 90
+
+
+def config_file(node: str) -> Path | None:
+    """The packaged ``config/<node>.yaml`` (source checkout, pip or colcon install)."""
+    from mep_ros.core.world_file import data_dirs
+
+    for d in data_dirs("config"):
+        p = d / f"{node}.yaml"
+        if p.is_file():
+            return p
+    return None
+
+
+def tail(path: Path, lines: int = 15) -> str:
+    """The last ``lines`` lines of a log file."""
+    try:
+        with open(path, "rb") as f:
+            f.seek(0, os.SEEK_END)
+            size = f.tell()
+            f.seek(max(0, size - 16384))
+            text = f.read().decode("utf-8", "replace")
+    except OSError:
+        return "(no log)"
+    return "\n".join(text.splitlines()[-lines:])
+
+
+@dataclass
+class Child:
+    """One node process."""
+
+    name: str
+    cmd: list[str]
+    log: Path
+    proc: subprocess.Popen | None = None
+    restarts: int = 0
+    _fh: Any = None
+
+    def start(self, env: dict[str, str]) -> None:
+        self._fh = open(self.log, "ab")
+        self._fh.write(f"\n=== start {time.strftime('%H:%M:%S')}: {' '.join(self.cmd)}\n".encode())
+        self._fh.flush()
+        self.proc = subprocess.Popen(self.cmd, env=env, stdout=self._fh, stderr=subprocess.STDOUT,
+                                     stdin=subprocess.DEVNULL, start_new_session=True)
+
+    def alive(self) -> bool:
+        return self.proc is not None and self.proc.poll() is None
+
+    def status(self) -> str:
+        rc = self.proc.returncode if self.proc else None
+        if rc is None:
+            return "running"
+        if rc < 0:
+            try:
+                return f"killed by signal {signal.Signals(-rc).name}"
+            except ValueError:
+                return f"killed by signal {-rc}"
+        return f"exit code {rc}"
+
+    def stop(self, sigint_timeout: float = 8.0, sigterm_timeout: float = 4.0) -> str:
+        """SIGINT, then SIGTERM, then SIGKILL (each after a timeout). Returns how it ended."""
+        p = self.proc
+        how = "not started"
+        if p is not None:
+            how = "already exited"
+            for sig, wait in ((signal.SIGINT, sigint_timeout), (signal.SIGTERM, sigterm_timeout),
+                              (signal.SIGKILL, 5.0)):
+                if p.poll() is not None:
+                    break
+                try:
+                    p.send_signal(sig)
+                except ProcessLookupError:
+                    break
+                try:
+                    p.wait(timeout=wait)
+                    how = f"stopped by {sig.name}"
+                except subprocess.TimeoutExpired:
+                    how = f"did not stop on {sig.name}"
+        if self._fh is not None:
+            self._fh.close()
+            self._fh = None
+        return how
+
+
