@@ -1,115 +1,108 @@
-"""mep_msgs_py: round trip per type, validation naming the bad field, String conversion, names."""
+"""mep_msgs_py and mep_ros.ros.convert: values to and from typed fields, validation naming the field, names."""
 
 from __future__ import annotations
 
-import dataclasses
-import json
+import random
 
 import pytest
 
-from mep_msgs_py import messages, names
-from mep_msgs_py.messages import (Feedback, GoalResult, LibrarySnapshot, Proposal, Reply, SkillEvent, SkillList,
-                                  SkillResult, State, TrainReport, Transition, WorldDescription, decode, encode)
-from mep_ros.core.errors import MepError, MessageError
-
-SAMPLES = [
-    State(world="mining", state=5, true_features=("wood", "string"), episode=2, step=3, seq=9, session="abc"),
-    Transition(seq=7, world="mining", action="get_wood", action_index=0, before=0, after=1, episode=1, step=1,
-               session="abc", stamp=12.5),
-    WorldDescription(name="w", features=("a", "b"), actions=("x",), effects=[[[0, 1]]], episode_length=10,
-                     goal={"a": 1}, curriculum=[{"a": 1}], state=0, session="s"),
-    SkillResult(skill="a_to_1", success=True, steps=3, start_state=0, end_state=1, arm=("x", "skill:b_to_1"),
-                message="effect reached", seconds=0.1),
-    GoalResult(goal={"a": 1}, success=False, steps=40, skills=("a_to_1",), attempts=3, message="budget"),
-    SkillEvent(event="arm_created", skill="a_to_1", arm=("x",), data={"n": 1}, stamp=1.0),
-    LibrarySnapshot(world="w", skills=[{"skill": "a_to_1"}], totals={"arms": 1}, observations=4),
-    Feedback(source="skill_server", kind="train", done=100, total=5000),
-    SkillList(skills=("a_to_1", "b_to_0"), busy=True, world="w"),
-    Proposal(skill="a_to_1", state=0, data={"chosen": ["x"]}),
-    TrainReport(steps=10, seconds=0.5, skills=("a_to_1",), arms=2),
-    Reply(ok=False, message="busy", data={"code": "busy"}),
-]
+from mep_msgs.msg import FeatureValue, Reply, Transition
+from mep_msgs_py import names
+from mep_msgs_py.errors import MessageError
+from mep_msgs_py.values import (assignment, bits_to_values, code_name, feature_values, key_value_dict, key_values,
+                                seconds_of, stamp, true_names, values_to_bits)
+from mep_ros.core.port import WorldInterface
+from mep_ros.core.world_file import load_world
+from mep_ros.ros.convert import (description_msg, interface_of, read_transition, snapshot_msg, state_msg,
+                                 transition_msg)
 
 
-def test_every_type_has_a_sample():
-    assert {type(m).TYPE for m in SAMPLES} == set(messages.REGISTRY)
+@pytest.mark.parametrize("n", [0, 1, 7, 22, 64, 1000])
+def test_bits_round_trip(n):
+    rng = random.Random(n)
+    for _ in range(20):
+        bits = rng.getrandbits(n) if n else 0
+        v = bits_to_values(bits, n)
+        assert len(v) == n and all(isinstance(x, bool) for x in v)
+        assert values_to_bits(v, n) == bits
+        assert all(v[i] == bool((bits >> i) & 1) for i in range(n))
 
 
-@pytest.mark.parametrize("msg", SAMPLES, ids=lambda m: m.TYPE)
-def test_round_trip(msg):
-    text = encode(msg)
-    d = json.loads(text)
-    assert d["type"] == msg.TYPE and d["version"] == messages.SCHEMA_VERSION
-    back = decode(text)
-    assert back == msg and type(back) is type(msg)
-    assert decode(text, type(msg)) == msg
+def test_values_are_validated():
+    with pytest.raises(MessageError, match="expected 3 values"):
+        values_to_bits([True, False], 3, "transition.before")
+    with pytest.raises(MessageError, match="does not fit"):
+        bits_to_values(8, 3)
+    with pytest.raises(MessageError, match="does not fit"):
+        bits_to_values(-1, 3)
+    with pytest.raises(MessageError, match="true/false"):
+        values_to_bits([1, 0, 2], 3)
 
 
-@pytest.mark.parametrize("msg", SAMPLES, ids=lambda m: m.TYPE)
-def test_bad_field_is_named(msg):
-    d = msg.to_dict()
-    f = dataclasses.fields(msg)[0].name
-    d[f] = [1] if isinstance(d[f], dict) else {"not": "right"}
-    with pytest.raises(MessageError, match=rf"{msg.TYPE}\.{f}"):
-        decode(json.dumps(d))
+def test_goal_assignment_names_the_bad_entry():
+    fvs = feature_values({"a": 1, "b": 0})
+    assert assignment(fvs, ["a", "b"]) == {"a": 1, "b": 0}
+    with pytest.raises(MessageError, match=r"goal\[1\].feature: unknown feature 'zz'"):
+        assignment([FeatureValue(feature="a", value=True), FeatureValue(feature="zz", value=True)], ["a"])
+    with pytest.raises(MessageError, match="both 0 and 1"):
+        assignment([FeatureValue(feature="a", value=True), FeatureValue(feature="a", value=False)], ["a"])
 
 
-def test_validation_errors():
-    t = SAMPLES[1].to_dict()
-    for mutate, pattern in [
-        (lambda d: d.pop("seq"), r"Transition\.seq: required field missing"),
-        (lambda d: d.update(before=True), r"Transition\.before: expected an integer"),
-        (lambda d: d.update(stamp=float("nan")), r"invalid JSON|finite"),
-        (lambda d: d.update(extra=1), r"Transition\.extra: unknown field"),
-        (lambda d: d.update(version=99), r"Transition\.version: schema version 99"),
-        (lambda d: d.update(type="Nope"), r"unknown message type"),
-    ]:
-        d = dict(t)
-        mutate(d)
-        with pytest.raises(MessageError, match=pattern):
-            decode(json.dumps(d))
-    with pytest.raises(MessageError, match="expected State, got Transition"):
-        decode(encode(SAMPLES[1]), State)
-    for bad in ("", "{", "[]", "null", b"\xff\xfe", "1" * 10):
-        with pytest.raises(MepError):
-            decode(bad)
+def test_stamps_key_values_codes():
+    t = stamp(12.25)
+    assert (t.sec, t.nanosec) == (12, 250_000_000) and seconds_of(t) == 12.25
+    assert key_value_dict(key_values({"p": 0.5, "arm": ["x", "y"], "n": 3})) == {"p": "0.5", "arm": "x y", "n": "3"}
+    assert code_name(Reply.BUSY) == "BUSY" and code_name(Reply.INTERNAL) == "INTERNAL"
 
 
-def test_encode_validates():
-    with pytest.raises(MessageError, match=r"State\.state"):
-        encode(State(world="w", state="zero"))  # type: ignore[arg-type]
+def test_description_round_trip_hides_conditions():
+    w = load_world("mining")
+    iface = WorldInterface.of(w)
+    d = description_msg(iface, state=5, session="s1")
+    assert interface_of(d) == iface
+    text = str(d)
+    for secret in ("condition", "noise", "=="):
+        assert secret not in text
+    assert values_to_bits(d.state, iface.n_features) == 5
 
 
-def test_codec_imports_no_ros():
-    import subprocess
-    import sys
-    code = ("import sys, mep_msgs_py, mep_msgs_py.messages, mep_msgs_py.names; "
-            "bad=[m for m in sys.modules if m.split('.')[0] in ('rclpy','std_msgs','std_srvs')]; "
-            "assert not bad, bad")
-    subprocess.run([sys.executable, "-c", code], check=True)
+def test_read_transition_validates_against_the_world():
+    iface = WorldInterface.of(load_world("mining"))
+    t = transition_msg(iface, "sess", 7, 2, 5, 7, 1, 3)
+    step = read_transition(t, iface)
+    assert (step.session, step.seq, step.action, step.before, step.after) == ("sess", 7, 2, 5, 7)
+    bad = []
+    for field, value in (("action_index", 99), ("action", "make_stick"), ("world", "baking"),
+                         ("before", [True] * 3), ("session", "x" * 1000)):
+        m = transition_msg(iface, "sess", 7, 2, 5, 7, 1, 3)
+        setattr(m, field, value)
+        with pytest.raises(MessageError) as e:
+            read_transition(m, iface)
+        bad.append(str(e.value))
+        assert field.split("_")[0] in str(e.value)
+    assert len(set(bad)) == 5
 
 
-def test_string_conversion():
-    from mep_msgs_py.ros import from_string_msg, to_string_msg
-    m = to_string_msg(SAMPLES[0])
-    assert type(m).__name__ == "String"
-    assert from_string_msg(m, State) == SAMPLES[0]
+def test_state_and_snapshot_messages():
+    iface = WorldInterface.of(load_world("mining"))
+    s = state_msg(iface, 0b101, "s", 1, 2, 3)
+    assert s.true_features == true_names(0b101, iface.features) and len(s.values) == iface.n_features
+    snap = {"world": "mining", "totals": {"skills": 1, "arms": 1, "retired": 0, "steps": 10},
+            "skills": [{"skill": "wood_to_1", "feature": "wood", "value": 1, "attempts": 2, "successes": 1,
+                        "retired": 0, "arms": [{"arm": ["get_wood"], "n_s": 1, "n_t": 2, "length": 1,
+                                                "initial": True, "model": "counts"}]}],
+            "conditions": [{"action": "make_stick", "form": "all", "literals": [["wood", 1]], "successes": 9,
+                            "failures": 3, "errors": 0}]}
+    m = snapshot_msg(snap, observations=4)
+    assert m.n_arms == 1 and m.skills[0].arms[0].elements == ["get_wood"] and m.observations == 4
+    assert m.conditions[0].form == m.conditions[0].ALL and m.conditions[0].literals[0].feature == "wood"
 
 
-@pytest.mark.parametrize("raw,want", [("pick-up", "pick_up"), ("2step", "n_2step"), ("a  b", "a_b"),
-                                      ("__x__", "x"), ("", "unnamed"), ("é/ü", "unnamed"), ("ok_1", "ok_1")])
-def test_sanitize_gives_valid_ros_tokens(raw, want):
-    from rclpy.validate_topic_name import validate_topic_name
-    tok = names.sanitize_token(raw)
-    assert tok == want
-    validate_topic_name(f"skills/{tok}/execute")  # raises on an invalid name
-    validate_topic_name(names.world_act(raw))
+def test_names_are_relative_and_few():
+    every = [v for k, v in vars(names).items() if k.isupper() and isinstance(v, str) and "/" in v]
+    assert every and all(not n.startswith("/") for n in every)
+    assert names.service_event(names.WORLD_ACT) == "world/act/_service_event"
 
 
-def test_skill_names_and_builders():
-    assert names.skill_name("necklace", 1) == "necklace_to_1"
-    assert names.skill_execute("necklace_to_1") == "skills/necklace_to_1/execute"
-    assert names.skill_propose("a-b") == "skills/a_b/propose"
-    assert names.service_event("world/reset") == "world/reset/_service_event"
-    for n in (names.WORLD_STATE, names.WORLD_TRANSITIONS, names.SKILL_SERVER_LIBRARY, names.GOAL_EXECUTOR_RUN):
-        assert not n.startswith("/")
+def test_transition_type_is_typed():
+    assert Transition.get_fields_and_field_types()["before"] == "sequence<boolean>"

@@ -1,4 +1,4 @@
-"""In-process tests of the nodes' services, bad requests and concurrency (real rclpy over DDS)."""
+"""In-process tests of the nodes' typed services and actions, refusals and concurrency (real rclpy over DDS)."""
 
 from __future__ import annotations
 
@@ -7,80 +7,128 @@ import time
 
 import pytest
 
+from mep_msgs.msg import FeatureValue, Reply
+from mep_msgs.srv import Act, Cancel, Describe, Execute, ListSkills, LoadLibrary, Observe, Propose, Reset, Run, \
+    SaveLibrary, Train
 from mep_msgs_py import names
-from mep_msgs_py.messages import (GoalResult, Proposal, Reply, SkillList, SkillResult, State, TrainReport, Transition,
-                                  WorldDescription)
+from mep_msgs_py.values import values_to_bits
+from mep_ros.core.errors import ConfigError, MepError
 from mep_ros.core.world import parse_goal
 from mep_ros.nodes.goal_executor import GoalExecutor
 from mep_ros.nodes.skill_server import SkillServer
 from mep_ros.nodes.world_sim import WorldSim
-from mep_ros.core.errors import ConfigError
 
 pytestmark = [pytest.mark.ros, pytest.mark.timeout(180)]
 
 
-def wait_skills(c, timeout=20.0) -> SkillList:
+def until(cond, timeout=20.0, caller=None, what="condition"):
+    """Wait (spinning ``caller`` if given) until ``cond()`` is truthy; its value."""
     end = time.monotonic() + timeout
     while time.monotonic() < end:
-        ok, m = c.call_json(names.SKILL_SERVER_LIST, timeout=10)
-        if isinstance(m, SkillList) and m.world:
-            return m
-        c.spin(0.1)
-    raise AssertionError("skill_server never connected to the world")
+        v = cond()
+        if v:
+            return v
+        if caller is not None:
+            caller.spin(0.05)
+        else:
+            time.sleep(0.05)
+    raise AssertionError(f"timed out waiting for {what}")
+
+
+def wait_skills(c, timeout=20.0):
+    def ready():
+        r = c.call(ListSkills, names.SKILL_SERVER_LIST, timeout=10).list
+        return r if r.world else None
+    return until(ready, timeout, c, "skill_server to connect to the world")
 
 
 def test_world_sim_services(ros):
     ros.start(WorldSim, world="mining", seed=3)
     c = ros.caller()
-    ok, d = c.call_json(names.WORLD_DESCRIBE, WorldDescription, timeout=15)
-    assert ok and d.name == "mining" and "necklace" in d.features and len(d.actions) == 22
-    text = c.call(names.WORLD_DESCRIBE).message
-    for secret in ("condition", "noise", "wood == 1"):
-        assert secret not in text  # the learner never sees conditions or noise
-    ok, t1 = c.call_json(names.world_act("get_wood"), Transition)
-    ok2, t2 = c.call_json(names.world_act("make_stick"), Transition)
-    assert ok and ok2 and t2.seq == t1.seq + 1 and t1.action == "get_wood"
-    assert t1.after & 1 and t2.before == t1.after
-    ok, s = c.call_json(names.WORLD_OBSERVE, State)
-    assert s.state == t2.after and s.seq == t2.seq
-    ok, r = c.call_json(names.WORLD_RESET, State)
-    assert ok and r.episode == 1 and r.step == 0 and r.state == 0
+    d = c.call(Describe, names.WORLD_DESCRIBE, timeout=15).description
+    assert d.name == "mining" and "necklace" in d.features and len(d.actions) == 22
+    n = len(d.features)
+    t1 = c.call(Act, names.WORLD_ACT, Act.Request(action="get_wood")).transition
+    t2 = c.call(Act, names.WORLD_ACT, Act.Request(action="make_stick")).transition
+    assert t2.seq == t1.seq + 1 and t1.action == "get_wood" and t1.session == t2.session
+    assert values_to_bits(t1.after, n) & 1 and list(t2.before) == list(t1.after)
+    s = c.call(Observe, names.WORLD_OBSERVE).state
+    assert list(s.values) == list(t2.after) and s.seq == t2.seq
+    r = c.call(Reset, names.WORLD_RESET).state
+    assert r.episode == 1 and r.step == 0 and not any(r.values) and r.true_features == []
+    bad = c.call(Act, names.WORLD_ACT, Act.Request(action="fly"))
+    assert bad.reply.code == Reply.UNKNOWN_ACTION and "fly" in bad.reply.message
 
 
-def test_world_sim_bad_world_is_refused(ros):
-    from mep_ros.core.errors import MepError
+def test_world_sim_bad_world_and_bad_parameter_are_refused(ros):
     with pytest.raises(MepError, match="no_such_world"):
         ros.start(WorldSim, world="no_such_world")
+    with pytest.raises(ConfigError, match=r"parameter noise: got 2\.0, expected float in \[-1\.0, 1\.0\]"):
+        ros.start(WorldSim, world="mining", noise=2.0)
 
 
 def test_skill_server_without_world_says_so(ros):
     ros.start(SkillServer)
     c = ros.caller()
-    ok, m = c.call_json(names.SKILL_SERVER_TRAIN, timeout=15)
-    assert not ok and isinstance(m, Reply) and "no world yet" in m.message
+    r = c.call(Train, names.SKILL_SERVER_TRAIN, timeout=15)
+    assert r.reply.code == Reply.NO_WORLD and "no world yet" in r.reply.message
 
 
-def test_skill_server_services(ros, tmp_path):
+def test_skill_server_services(ros, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
     lib = tmp_path / "lib.json"
     ros.start(WorldSim, world="mining", seed=1)
     ros.start(SkillServer, seed=1, train_steps=300, library_path=str(lib), autosave_period=0.0)
     c = ros.caller()
     skills = wait_skills(c)
     assert "necklace_to_1" in skills.skills and skills.world == "mining"
-    ok, rep = c.call_json(names.SKILL_SERVER_TRAIN, TrainReport, timeout=120)
-    assert ok and rep.steps == 300 and rep.arms > 0
-    ok, p = c.call_json(names.skill_propose("wood_to_1"), Proposal, timeout=15)
-    assert ok and p.skill == "wood_to_1" and p.data["arms"]
-    c.call(names.WORLD_RESET)
-    ok, r = c.call_json(names.skill_execute("wood_to_1"), SkillResult, timeout=30)
-    assert isinstance(r, SkillResult) and r.skill == "wood_to_1"
-    assert r.success and r.steps >= 1 and r.end_state & 1
-    ok, m = c.call_json(names.SKILL_SERVER_SAVE, Reply, timeout=30)
-    assert ok and lib.exists()
-    ok, m = c.call_json(names.SKILL_SERVER_LOAD, Reply, timeout=30)
-    assert ok and m.data["skills"] >= 22
-    ok, m = c.call_json(names.SKILL_SERVER_CANCEL, Reply)
-    assert ok and "nothing" in m.message
+    r = c.call(Train, names.SKILL_SERVER_TRAIN, timeout=120)
+    assert r.reply.code == Reply.OK and r.report.steps == 300 and r.report.arms > 0
+    r = c.call(Train, names.SKILL_SERVER_TRAIN, Train.Request(steps=50), timeout=120)
+    assert r.report.steps == 50 and r.report.total_steps >= 350
+    p = c.call(Propose, names.SKILL_SERVER_PROPOSE, Propose.Request(skill="wood_to_1"), timeout=15)
+    assert p.reply.code == Reply.OK and p.proposal.skill == "wood_to_1" and p.proposal.scores
+    c.call(Reset, names.WORLD_RESET)
+    res = c.call(Execute, names.SKILL_SERVER_EXECUTE, Execute.Request(skill="wood_to_1"), timeout=30).result
+    assert res.skill == "wood_to_1" and res.success and res.steps >= 1 and res.end_state[0]
+    assert res.reply.code == Reply.OK
+    m = c.call(SaveLibrary, names.SKILL_SERVER_SAVE, timeout=30)
+    assert m.reply.code == Reply.OK and lib.exists()
+    m = c.call(LoadLibrary, names.SKILL_SERVER_LOAD, timeout=30)
+    assert m.reply.code == Reply.OK and m.skills >= 22
+    out = c.call(SaveLibrary, names.SKILL_SERVER_SAVE, SaveLibrary.Request(path="/etc/lib.json"), timeout=30)
+    assert out.reply.code == Reply.BAD_REQUEST and "outside the allowed directories" in out.reply.message
+    m = c.call(Cancel, names.SKILL_SERVER_CANCEL)
+    assert m.reply.code == Reply.OK and "nothing" in m.reply.message
+
+
+def test_every_refusal_is_typed_with_a_code(ros):
+    ros.start(WorldSim, world="mining", seed=9)
+    ros.start(SkillServer, seed=9, train_steps=50)
+    c = ros.caller()
+    wait_skills(c)
+    for req, code, text in ((Execute.Request(skill="unicorn_to_1"), Reply.UNKNOWN_SKILL, "no skill 'unicorn_to_1'"),
+                            (Execute.Request(skill="wood_to_1", mode=7), Reply.BAD_REQUEST, "mode: got 7")):
+        r = c.call(Execute, names.SKILL_SERVER_EXECUTE, req, timeout=15).result
+        assert not r.success and r.reply.code == code and text in r.reply.message
+    r = c.call(Propose, names.SKILL_SERVER_PROPOSE, Propose.Request(skill="nope"), timeout=15)
+    assert r.reply.code == Reply.UNKNOWN_SKILL
+    r = c.call(Train, names.SKILL_SERVER_TRAIN, Train.Request(steps=10 ** 8), timeout=15)
+    assert r.reply.code == Reply.BAD_REQUEST and "at most" in r.reply.message
+    r = c.call(LoadLibrary, names.SKILL_SERVER_LOAD, timeout=15)
+    assert r.reply.code == Reply.CONFIG
+
+
+def test_skill_budget_is_never_exceeded(ros):
+    ros.start(WorldSim, world="mining", seed=11)
+    ros.start(SkillServer, seed=11)
+    c = ros.caller()
+    wait_skills(c)
+    for budget in (1, 3, 7):
+        c.call(Reset, names.WORLD_RESET)
+        r = c.call(Execute, names.SKILL_SERVER_EXECUTE, Execute.Request(skill="necklace_to_1", budget=budget,
+                                                                       mode=Execute.Request.EXPLORE), timeout=30).result
+        assert r.steps <= budget and r.budget == budget
 
 
 def test_skill_server_learns_from_others_transitions(ros):
@@ -89,14 +137,13 @@ def test_skill_server_learns_from_others_transitions(ros):
     c = ros.caller()
     wait_skills(c)
     for a in ("get_wood", "make_stick", "get_stone", "make_stone_pickaxe"):
-        c.call(names.world_act(a))
-    end = time.monotonic() + 10
-    while server.observations < 4 and time.monotonic() < end:
-        time.sleep(0.1)
-    assert server.observations == 4  # each foreign transition once, none of its own
-    ok, r = c.call_json(names.skill_execute("wood_to_1"), SkillResult, timeout=30)  # already holds: 0 own steps
-    time.sleep(0.5)
-    assert server.observations == 4
+        c.call(Act, names.WORLD_ACT, Act.Request(action=a))
+    until(lambda: server.intake.learned >= 4, 10, c, "4 foreign transitions learned")
+    assert server.intake.learned == 4  # each foreign transition once, none of its own
+    c.call(Execute, names.SKILL_SERVER_EXECUTE, Execute.Request(skill="wood_to_1"), timeout=30)  # holds: no steps
+    c.call(Execute, names.SKILL_SERVER_EXECUTE, Execute.Request(skill="gold_to_1", budget=5), timeout=30)
+    c.spin(0.5)
+    assert c.call(ListSkills, names.SKILL_SERVER_LIST).list.observations == 4
 
 
 def test_busy_cancel_and_responsiveness_during_training(ros):
@@ -107,54 +154,27 @@ def test_busy_cancel_and_responsiveness_during_training(ros):
     c, c2 = ros.caller(), ros.caller()
     wait_skills(c)
     out: dict = {}
-
-    def train() -> None:
-        out["train"] = c.call_json(names.SKILL_SERVER_TRAIN, TrainReport, timeout=120)
-
-    th = threading.Thread(target=train)
+    th = threading.Thread(target=lambda: out.update(r=c.call(Train, names.SKILL_SERVER_TRAIN, timeout=120)))
     th.start()
-    time.sleep(1.0)
+    until(lambda: c2.call(ListSkills, names.SKILL_SERVER_LIST, timeout=5).list.busy, 20, c2, "training to start")
     lat = []
     for _ in range(10):
         t0 = time.monotonic()
-        ok, m = c2.call_json(names.SKILL_SERVER_LIST, SkillList, timeout=5)
+        m = c2.call(ListSkills, names.SKILL_SERVER_LIST, timeout=5).list
         lat.append(time.monotonic() - t0)
-        assert ok and m.busy
+        assert m.busy and m.running == "train"
     assert max(lat) < 2.0, lat
-    ok, m = c2.call_json(names.skill_execute("necklace_to_1"), timeout=5)
-    assert not ok and isinstance(m, Reply) and m.data["code"] == "busy"
-    ok, m = c2.call_json(names.SKILL_SERVER_TRAIN, timeout=5)
-    assert not ok and "busy" in m.message
-    ok, s = c2.call_json(names.WORLD_RESET, State, timeout=5)  # reset during the run
-    assert ok
-    ok, m = c2.call_json(names.SKILL_SERVER_CANCEL, Reply, timeout=5)
-    assert ok and "cancelling train" in m.message
+    r = c2.call(Execute, names.SKILL_SERVER_EXECUTE, Execute.Request(skill="necklace_to_1"), timeout=5).result
+    assert r.reply.code == Reply.BUSY and "train is running" in r.reply.message
+    assert c2.call(Train, names.SKILL_SERVER_TRAIN, timeout=5).reply.code == Reply.BUSY
+    assert c2.call(Reset, names.WORLD_RESET, timeout=5).reply.code == Reply.OK  # reset during the run
+    m = c2.call(Cancel, names.SKILL_SERVER_CANCEL, timeout=5)
+    assert m.cancelled == "train" and "cancelling train" in m.reply.message
     th.join(timeout=30)
     assert not th.is_alive()
-    ok, rep = out["train"]
-    assert isinstance(rep, TrainReport) and rep.cancelled and 0 < rep.steps < 200000
-    ok, m = c2.call_json(names.SKILL_SERVER_LIST, SkillList, timeout=5)
-    assert ok and not m.busy
-
-
-def test_skill_call_while_one_runs_is_refused(ros):
-    ros.start(WorldSim, world="mining", seed=5)
-    ros.start(SkillServer, seed=5, execute_budget=100000, train_steps=0)
-    c, c2 = ros.caller(), ros.caller()
-    wait_skills(c)
-    out: dict = {}
-    th = threading.Thread(target=lambda: out.update(r=c.call_json(names.skill_execute("necklace_to_1"), timeout=60)))
-    th.start()
-    time.sleep(0.7)
-    ok, m = c2.call_json(names.skill_execute("wood_to_1"), timeout=5)
-    busy = not ok and isinstance(m, Reply) and m.data.get("code") == "busy"
-    c2.call_json(names.SKILL_SERVER_CANCEL, timeout=5)
-    th.join(timeout=30)
-    assert not th.is_alive()
-    ok, r = out["r"]
-    assert isinstance(r, SkillResult)
-    if r.steps > 50:  # it was still running when the second call came
-        assert busy
+    rep = out["r"]
+    assert rep.reply.code == Reply.CANCELLED and rep.report.cancelled and 0 < rep.report.steps < 200000
+    assert not c2.call(ListSkills, names.SKILL_SERVER_LIST, timeout=5).list.busy
 
 
 def test_unknown_skill_and_world_gone(ros):
@@ -162,13 +182,12 @@ def test_unknown_skill_and_world_gone(ros):
     ros.start(SkillServer, seed=6, act_timeout=1.0)
     c = ros.caller()
     wait_skills(c)
-    # destroy the world's services: the skill call must come back with success=False in bounded time
-    for srv in list(world.mep_services):
+    for srv in list(world.services):  # the world's services vanish: a skill call answers in bounded time
         world.destroy_service(srv)
     t0 = time.monotonic()
-    ok, m = c.call_json(names.skill_execute("necklace_to_1"), timeout=30)
-    assert not ok and time.monotonic() - t0 < 15
-    assert isinstance(m, Reply) and "world" in m.message
+    r = c.call(Execute, names.SKILL_SERVER_EXECUTE, Execute.Request(skill="necklace_to_1"), timeout=30).result
+    assert not r.success and time.monotonic() - t0 < 15
+    assert r.reply.code == Reply.WORLD_ERROR and "world" in r.reply.message
 
 
 def test_parse_goal():
@@ -179,44 +198,76 @@ def test_parse_goal():
             parse_goal(bad)
 
 
-def test_goal_executor_runs_and_refuses_malformed_goals(ros):
+def test_goal_executor_runs_within_budget_and_refuses_bad_goals(ros):
     ros.start(WorldSim, world="mining", seed=7)
     ros.start(SkillServer, seed=7, train_steps=300)
-    ge = ros.start(GoalExecutor, goal="wood=1,stick=1", max_steps=40)
+    ros.start(GoalExecutor, goal="wood=1,stick=1", max_steps=40)
     c = ros.caller()
     wait_skills(c)
-    ok, res = c.call_json(names.GOAL_EXECUTOR_RUN, GoalResult, timeout=60)
-    assert isinstance(res, GoalResult) and res.goal == {"wood": 1, "stick": 1}
-    assert res.skills and res.skills[0] == "wood_to_1" and res.steps <= 40 + 40
-    assert ok == res.success
+    res = c.call(Run, names.GOAL_EXECUTOR_RUN, timeout=60).result
+    assert {(g.feature, g.value) for g in res.goal} == {("wood", True), ("stick", True)}
+    assert res.skills and res.skills[0] == "wood_to_1" and res.steps <= 40
+    for budget in (1, 2, 5):
+        c.call(Reset, names.WORLD_RESET)
+        res = c.call(Run, names.GOAL_EXECUTOR_RUN, Run.Request(goal=[FeatureValue(feature="necklace", value=True)],
+                                                               budget=budget), timeout=60).result
+        assert res.steps <= budget and res.budget == budget
+    r = c.call(Run, names.GOAL_EXECUTOR_RUN, Run.Request(goal=[FeatureValue(feature="unicorn", value=True)]),
+               timeout=30).result
+    assert not r.success and r.reply.code == Reply.BAD_REQUEST and "unknown feature 'unicorn'" in r.reply.message
+    m = c.call(Cancel, names.GOAL_EXECUTOR_CANCEL)
+    assert m.reply.code == Reply.OK and m.cancelled == ""
+
+
+def test_goal_executor_bad_goal_parameter_fails_at_start(ros):
+    with pytest.raises(ConfigError, match="necklace=2"):
+        ros.start(GoalExecutor, goal="necklace=2")
+
+
+def test_static_parameters_refuse_changes_at_run_time(ros):
     from rclpy.parameter import Parameter
-    for bad, pattern in (("necklace=2", "bad part"), ("unicorn=1", "no feature 'unicorn'"), ("x", "bad part")):
-        ge.set_parameters([Parameter("goal", value=bad)])
-        ok, m = c.call_json(names.GOAL_EXECUTOR_RUN, timeout=30)
-        assert not ok and isinstance(m, Reply) and pattern in m.message
-    ok, m = c.call_json(names.GOAL_EXECUTOR_CANCEL, Reply)
-    assert ok
+    server = ros.start(SkillServer, seed=1)
+    r = server.set_parameters([Parameter("library_path", value="/tmp/x.json")])[0]
+    assert not r.successful and "read at start only" in r.reason or "read-only" in r.reason
+    r = server.set_parameters([Parameter("train_steps", value=10 ** 12)])[0]
+    assert not r.successful
+    r = server.set_parameters([Parameter("train_steps", value=100)])[0]
+    assert r.successful
 
 
-def test_skill_client_facade(ros):
+def test_skill_client_facade_with_the_action(ros):
     import rclpy
+
     from mep_ros.client import SkillClient
-    from mep_ros.core.errors import CommunicationError
     ros.start(WorldSim, world="mining", seed=8)
-    ros.start(SkillServer, seed=8, train_steps=100)
+    ros.start(SkillServer, seed=8, train_steps=1500)
     node = rclpy.create_node("user_node", context=ros.context, namespace=ros.ns)
     try:
         sc = SkillClient(node)
         assert sc.wait_ready(15)
         wait_skills(sc.caller)
         assert "necklace_to_1" in sc.list_skills()
-        rep = sc.train(timeout=60)
-        assert rep.steps == 100
-        r = sc.execute("wood_to_1", timeout=30)
-        assert isinstance(r, SkillResult) and r.success
+        assert sc.train(timeout=120).report.steps == 1500
+        sc.caller.call(Reset, names.WORLD_RESET)
+        fbs = []
+        r = sc.execute("necklace_to_1", budget=40, timeout=60, feedback_cb=fbs.append)
+        assert r.skill == "necklace_to_1" and 0 < r.steps <= 40
+        assert len(fbs) == r.steps  # feedback after every primitive step
+        assert [f.steps_done for f in fbs] == list(range(1, r.steps + 1))
+        assert all(f.action for f in fbs) and len(fbs[-1].state) == 22 and list(fbs[-1].state) == list(r.end_state)
         assert sc.propose("stick_to_1").skill == "stick_to_1"
-        with pytest.raises(CommunicationError, match="no_such_skill_to_1/execute is not available"):
-            sc.execute("no_such_skill_to_1", timeout=1.0)
+        r = sc.execute("no_such_skill_to_1", timeout=10.0)
+        assert r.reply.code == Reply.UNKNOWN_SKILL
+        # cancel lands within one step: the result reports what ran
+        sc.caller.call(Reset, names.WORLD_RESET)
+        call = sc.execute_async("necklace_to_1", budget=40, mode=Execute.Request.EXPLORE)
+        until(lambda: call.poll(0.02) or call.feedbacks >= 2, 30, what="two feedbacks")
+        if not call.done():
+            seen = call.feedbacks
+            call.cancel()
+            res = call.result(30)
+            assert res.cancelled and res.reply.code == Reply.CANCELLED
+            assert res.steps <= seen + 2  # stopped at a step boundary (feedback in flight at most)
         sc.close()
     finally:
         node.destroy_node()
