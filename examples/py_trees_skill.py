@@ -1,16 +1,15 @@
 #!/usr/bin/env python3
-"""A py_trees behaviour that runs a learned MEP skill through the skill server (non-blocking).
+"""A py_trees behaviour that runs a learned MEP skill through the skill server's ExecuteSkill action.
 
-``RunSkill("necklace_to_1", node)`` starts ``skills/necklace_to_1/execute`` when it is first
-ticked, returns RUNNING while the call is in flight (each tick spins the client once, so the
-tree keeps ticking other behaviours), SUCCESS or FAILURE from the SkillResult, and cancels the
-skill (``skill_server/cancel``) if the tree preempts it. Example tree: a Sequence that gets a
-stone pickaxe, then the necklace.
+``RunSkill("necklace_to_1", node)`` sends an ``ExecuteSkill`` goal when it is first ticked,
+returns RUNNING while the skill runs (each tick spins the client once, so the tree keeps ticking
+other behaviours; ``feedback_message`` shows the steps done and the action just taken),
+SUCCESS or FAILURE from the typed SkillResult, and cancels the goal if the tree preempts it (the
+skill stops at its next step boundary). Example tree: a Sequence of skills.
 
-Run against a live system (e.g. ``mep run --train-steps 5000 --episodes 0`` keeps nothing
-running; start the nodes yourself, see docs/ros.md)::
+Run against a ready system (``mep serve`` in another terminal prints the namespace and domain)::
 
-    python examples/py_trees_skill.py --namespace /mep necklace_to_1
+    ROS_DOMAIN_ID=<id> python examples/py_trees_skill.py --namespace /mep wood_to_1 stick_to_1
 """
 
 from __future__ import annotations
@@ -23,67 +22,62 @@ from typing import Any
 import py_trees
 import rclpy
 
+from mep_msgs.msg import SkillResult
 from mep_msgs_py import names
-from mep_msgs_py.messages import SkillResult, decode
-from mep_ros.client import ServiceCaller
+from mep_ros.client import SkillCall, SkillClient
 from mep_ros.core.errors import MepError
 
 
 class RunSkill(py_trees.behaviour.Behaviour):
     """Execute one learned skill; SUCCESS when the skill reports success."""
 
-    def __init__(self, skill: str, node: Any, timeout: float = 60.0, name: str | None = None,
+    def __init__(self, skill: str, node: Any, budget: int = 0, timeout: float = 60.0, name: str | None = None,
                  tick_wait: float = 0.0) -> None:
         super().__init__(name or skill)
         self.skill = skill
-        self.service = names.skill_execute(skill)
-        self.caller = ServiceCaller(parent=node, name=f"bt_{names.sanitize_token(skill)}")
+        self.client = SkillClient(node)
+        self.budget = budget
         self.timeout = timeout
-        self.tick_wait = tick_wait  # how long one tick may wait for the reply (0 = never blocks)
-        self.future: Any = None
+        self.tick_wait = tick_wait  # how long one tick may wait (0 = never blocks)
+        self.call: SkillCall | None = None
         self.started = 0.0
         self.result: SkillResult | None = None
+        self.feedbacks = 0
 
     def setup(self, **kwargs: Any) -> None:
         timeout = float(kwargs.get("timeout", 10.0))
-        if not self.caller.wait_for(self.service, timeout):
-            raise MepError(f"{self.name}: service {self.service} not available after {timeout} s")
+        if not self.client.wait_ready(timeout):
+            raise MepError(f"{self.name}: the skill server is not available after {timeout} s")
 
     def initialise(self) -> None:
         self.result = None
-        self.future = self.caller.call_async(self.service)
+        self.call = self.client.execute_async(self.skill, budget=self.budget, feedback_cb=self._on_feedback)
         self.started = time.monotonic()
 
+    def _on_feedback(self, fb: Any) -> None:
+        self.feedbacks += 1
+        self.feedback_message = f"step {fb.steps_done}/{fb.budget}: {fb.action}"
+
     def update(self) -> py_trees.common.Status:
-        if self.future is None:
+        if self.call is None:
             return py_trees.common.Status.FAILURE
-        if not self.caller.poll(self.future, timeout=self.tick_wait):
+        if not self.call.poll(self.tick_wait):
             if time.monotonic() - self.started > self.timeout:
                 self.feedback_message = f"timed out after {self.timeout} s"
                 return py_trees.common.Status.FAILURE
             return py_trees.common.Status.RUNNING
-        res = self.future.result()
-        self.future = None
-        try:
-            msg = decode(res.message)
-        except MepError:
-            msg = None
-        self.result = msg if isinstance(msg, SkillResult) else None
-        self.feedback_message = getattr(msg, "message", res.message)[:120]
-        ok = res.success and self.result is not None and self.result.success
-        return py_trees.common.Status.SUCCESS if ok else py_trees.common.Status.FAILURE
+        self.result = self.call.result(0.0)
+        self.call = None
+        self.feedback_message = self.result.reply.message[:120]
+        return py_trees.common.Status.SUCCESS if self.result.success else py_trees.common.Status.FAILURE
 
     def terminate(self, new_status: py_trees.common.Status) -> None:
-        if new_status == py_trees.common.Status.INVALID and self.future is not None:  # preempted
-            self.caller.abandon(self.service, self.future)
-            self.future = None
-            try:
-                self.caller.call(names.SKILL_SERVER_CANCEL, timeout=5.0)
-            except MepError:
-                pass
+        if new_status == py_trees.common.Status.INVALID and self.call is not None:  # preempted
+            self.call.cancel()
+            self.call = None
 
     def shutdown(self) -> None:
-        self.caller.close()
+        self.client.close()
 
 
 def build_tree(node: Any, skills: list[str]) -> py_trees.trees.BehaviourTree:
@@ -107,11 +101,13 @@ def main(argv: list[str] | None = None) -> int:
         end = time.monotonic() + a.timeout
         while tree.root.status not in (py_trees.common.Status.SUCCESS, py_trees.common.Status.FAILURE):
             tree.tick()
-            time.sleep(0.005)
             if time.monotonic() > end:
                 break
         print(py_trees.display.unicode_tree(tree.root, show_status=True))
         return 0 if tree.root.status == py_trees.common.Status.SUCCESS else 1
+    except MepError as e:
+        print(f"py_trees_skill: error: {e}", file=sys.stderr)
+        return 1
     finally:
         tree.shutdown()
         node.destroy_node()

@@ -8,8 +8,9 @@ from pathlib import Path
 
 import pytest
 
+from mep_msgs.srv import ListSkills, Observe
 from mep_msgs_py import names
-from mep_msgs_py.messages import SkillList
+from mep_msgs_py.values import values_to_bits
 from mep_ros.nodes.skill_server import SkillServer
 from mep_ros.nodes.world_sim import WorldSim
 
@@ -28,14 +29,11 @@ def load_example():
 def test_behaviour_tree_runs_skills(ros):
     ex = load_example()
     ros.start(WorldSim, world="mining", seed=0)
-    ros.start(SkillServer, seed=0, train_steps=0)
+    ros.start(SkillServer, seed=0)
     c = ros.caller()
     end = time.monotonic() + 20
-    while time.monotonic() < end:
-        ok, m = c.call_json(names.SKILL_SERVER_LIST)
-        if isinstance(m, SkillList) and m.world:
-            break
-        time.sleep(0.1)
+    while time.monotonic() < end and not c.call(ListSkills, names.SKILL_SERVER_LIST).list.world:
+        c.spin(0.1)
     import rclpy
     node = rclpy.create_node("bt_test", context=ros.context, namespace=ros.ns)
     tree = ex.build_tree(node, ["wood_to_1", "stick_to_1"])
@@ -52,8 +50,9 @@ def test_behaviour_tree_runs_skills(ros):
         assert tree.root.status == py_trees.common.Status.SUCCESS, [ch.feedback_message for ch in tree.root.children]
         results = [ch.result for ch in tree.root.children]
         assert [r.skill for r in results] == ["wood_to_1", "stick_to_1"] and all(r.success for r in results)
-        ok, s = c.call_json(names.WORLD_OBSERVE)
-        assert s.state & 0b10001 == 0b10001  # wood (bit 0) and stick (bit 4) hold in the world
+        assert all(ch.feedbacks == ch.result.steps for ch in tree.root.children)  # feedback per primitive step
+        s = values_to_bits(c.call(Observe, names.WORLD_OBSERVE).state.values, 22)
+        assert s & 0b10001 == 0b10001  # wood (bit 0) and stick (bit 4) hold in the world
     finally:
         tree.shutdown()
         node.destroy_node()
