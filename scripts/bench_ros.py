@@ -1,11 +1,13 @@
 #!/usr/bin/env python3
-"""ROS round-trip costs in one run: a bare Trigger, one primitive step, one skill step (ratios).
+"""ROS round-trip costs in one run: a bare typed service, one primitive step, one skill step (ratios).
 
-1. bare: a std_srvs/Trigger server process that answers at once; a client (persistent
-   executor + spin_once, the fast pattern) in this process.
-2. primitive: ``world/act/<action>`` of a world_sim process (one step + two publishes).
-3. skill step: ``skills/<skill>/execute`` through the full stack (this process -> skill_server
-   -> world_sim), divided by the primitive steps it took.
+1. bare: a ``mep_msgs/srv/Act`` server process that answers at once (the world's own request
+   and response types, so the ratio isolates the world's work); a client (persistent executor +
+   spin_once, the fast pattern) in this process.
+2. primitive: ``world/act`` of a world_sim process (one step, two typed publishes).
+3. skill step: ``skill_server/execute`` (service) and ``skill_server/execute_skill`` (action,
+   feedback after every step) through the full stack (this process -> skill_server ->
+   world_sim), divided by the primitive steps taken; the two interleaved on the same skill.
 Also the textbook ``spin_until_future_complete`` loop for contrast (grows with the call count).
 
 Usage: scripts/bench_ros.py [--calls 1000] [--domain-id 48]
@@ -23,12 +25,12 @@ import time
 BARE_SERVER = """
 import rclpy
 from rclpy.executors import SingleThreadedExecutor, ExternalShutdownException
-from std_srvs.srv import Trigger
+from mep_msgs.srv import Act
 rclpy.init()
 n = rclpy.create_node('bench_bare', namespace='/bench')
 def cb(req, res):
-    res.success = True; res.message = 'ok'; return res
-n.create_service(Trigger, 'bare', cb)
+    return res
+n.create_service(Act, 'bare', cb)
 ex = SingleThreadedExecutor(); ex.add_node(n)
 try:
     while rclpy.ok():
@@ -64,70 +66,78 @@ def main() -> int:
     ]
     try:
         import rclpy
-        from std_srvs.srv import Trigger
 
-        from mep_msgs_py.messages import SkillList, SkillResult
-        from mep_ros.client import ServiceCaller
+        from mep_msgs.srv import Act, Describe, Execute, ListSkills, Reset, Train
+        from mep_ros.client import SERVICE_QOS, ServiceCaller, SkillClient
 
         rclpy.init()
         c = ServiceCaller(namespace="/bench", name="bench_client")
-        for svc in ("bare", "world/describe", "skill_server/list"):
-            if not c.wait_for(svc, 30):
+        for srv, svc in ((Act, "bare"), (Describe, "world/describe"), (ListSkills, "skill_server/list")):
+            if not c.wait_for(srv, svc, 30):
                 print(f"bench_ros: {svc} did not come up", file=sys.stderr)
                 return 1
-        while True:
-            ok, m = c.call_json("skill_server/list", SkillList, timeout=10)
-            if isinstance(m, SkillList) and m.world:
-                break
-            time.sleep(0.2)
+        while not c.call(ListSkills, "skill_server/list", timeout=10).list.world:
+            c.spin(0.2)
+        req = Act.Request(action="get_wood")
 
         def timed(service: str, n: int) -> list[float]:
             for _ in range(20):
-                c.call(service)
+                c.call(Act, service, req)
             out = []
             for _ in range(n):
                 t0 = time.perf_counter()
-                c.call(service)
+                c.call(Act, service, req)
                 out.append(time.perf_counter() - t0)
             return out
 
         bare = timed("bare", a.calls)
-        prim = timed("world/act/get_wood", a.calls)
+        prim = timed("world/act", a.calls)
         # the textbook loop, for contrast (fresh node + client, as the tutorials write it)
         node = rclpy.create_node("bench_textbook", namespace="/bench")
-        cli = node.create_client(Trigger, "bare")
+        cli = node.create_client(Act, "bare", qos_profile=SERVICE_QOS)
         cli.wait_for_service(10)
         text = []
         for _ in range(min(a.calls, 500)):
             t0 = time.perf_counter()
-            fut = cli.call_async(Trigger.Request())
+            fut = cli.call_async(req)
             rclpy.spin_until_future_complete(node, fut, timeout_sec=5)
             text.append(time.perf_counter() - t0)
-        node.destroy_node()
         t0 = time.perf_counter()
-        ok, _ = c.call_json("skill_server/train", timeout=300)
+        c.call(Train, "skill_server/train", Train.Request(steps=3000), timeout=300)
         train_s = time.perf_counter() - t0
-        per_step, skill_calls = [], 0
-        for _ in range(a.skill_calls):
-            c.call("world/reset")
+        skills = SkillClient(node)
+        via = {"service": [], "action": []}
+        feedbacks = 0
+        for k in range(2 * a.skill_calls):
+            kind = "service" if k % 2 == 0 else "action"
+            c.call(Reset, "world/reset")
             t0 = time.perf_counter()
-            ok, r = c.call_json("skills/stone_pickaxe_to_1/execute", SkillResult, timeout=60)
+            if kind == "service":
+                r = skills.execute("necklace_to_1", mode=Execute.Request.GREEDY, timeout=60)
+            else:
+                fb = []
+                r = skills.execute("necklace_to_1", mode=Execute.Request.GREEDY, timeout=60,
+                                   feedback_cb=fb.append)
+                feedbacks += len(fb)
             dt = time.perf_counter() - t0
-            if isinstance(r, SkillResult) and r.steps:
-                per_step.append(dt / r.steps)
-                skill_calls += 1
+            if r.steps:
+                via[kind].append(dt / r.steps)
+        skills.close()
+        node.destroy_node()
         mb, mp = statistics.median(bare), statistics.median(prim)
         print(f"bench_ros ({a.calls} calls each; medians, p99 in brackets; ROS_DOMAIN_ID={a.domain_id})")
-        print(f"  bare Trigger round trip (spin_once client):   {mb * 1e3:7.3f} ms [{pct(bare, .99) * 1e3:.3f}]")
-        print(f"  primitive step world/act/<action>:            {mp * 1e3:7.3f} ms [{pct(prim, .99) * 1e3:.3f}]"
+        print(f"  bare typed service round trip (mep_msgs/Act): {mb * 1e3:7.3f} ms [{pct(bare, .99) * 1e3:.3f}]")
+        print(f"  primitive step world/act:                     {mp * 1e3:7.3f} ms [{pct(prim, .99) * 1e3:.3f}]"
               f"   ratio to bare {mp / mb:.2f}x (target <= 2x)")
-        if per_step:
-            ms = statistics.median(per_step)
-            print(f"  skill step through the full stack (per prim): {ms * 1e3:7.3f} ms"
-                  f"   ratio to bare {ms / mb:.2f}x, to primitive {ms / mp:.2f}x ({skill_calls} executions)")
+        if via["service"] and via["action"]:
+            ms, ma = statistics.median(via["service"]), statistics.median(via["action"])
+            print(f"  skill step via skill_server/execute:          {ms * 1e3:7.3f} ms per primitive step"
+                  f"   ratio to primitive {ms / mp:.2f}x ({len(via['service'])} executions)")
+            print(f"  skill step via action execute_skill:          {ma * 1e3:7.3f} ms per primitive step"
+                  f"   ratio to the service {ma / ms:.2f}x (target <= 1.2x; {feedbacks} feedbacks)")
         print(f"  textbook spin_until_future_complete loop:     first 100 {statistics.median(text[:100]) * 1e3:.3f} ms,"
               f" last 100 {statistics.median(text[-100:]) * 1e3:.3f} ms (ratio to bare {statistics.median(text) / mb:.1f}x)")
-        print(f"  skill_server/train of 1000 steps:             {train_s:.2f} s = {train_s:.2f} ms per step incl. learning")
+        print(f"  skill_server/train of 3000 steps:             {train_s:.2f} s = {train_s / 3:.2f} ms per step incl. learning")
         c.close()
         rclpy.try_shutdown()
         return 0
