@@ -18,8 +18,10 @@ A world file::
     goal: {necklace: 1}
     curriculum: [{stick: 1}, {necklace: 1}]  # optional
 
-Only ``yaml.safe_load`` is used. Every problem raises :class:`WorldFileError` naming the file,
-the entry and the field.
+Only safe YAML loading is used (a strict ``SafeLoader``: libyaml's parser when present), and it
+refuses anchors and aliases (``&a`` / ``*a``: an alias bomb expands exponentially), merge keys
+(``<<``) and duplicate keys, naming the line. Every problem raises :class:`WorldFileError` naming
+the file, the entry (or line) and the field. Loading is linear in the file size.
 """
 
 from __future__ import annotations
@@ -31,6 +33,9 @@ from pathlib import Path
 from typing import Any, Mapping
 
 import yaml
+from yaml.composer import Composer
+from yaml.events import AliasEvent
+from yaml.nodes import MappingNode
 
 from .conditions import AllOf, compile_dnf, features_of, parse_condition, required_features
 from .errors import ConditionSyntaxError, ConfigError, MepError, UnknownNameError, WorldFileError
@@ -45,6 +50,58 @@ _TOP_KEYS = {
 _ACTION_KEYS = {"name", "effects", "condition", "primary", "description"}
 #: Largest world file read, in bytes (a guard against accidental huge inputs).
 MAX_FILE_BYTES = 8 * 1024 * 1024
+
+
+class _Refused(yaml.MarkedYAMLError):
+    """Well-formed YAML that a world file may not use (an anchor, an alias, a merge key, a duplicate key)."""
+
+
+class _StrictLoading:
+    """Refusals shared by both strict loaders: no anchors or aliases, no merge keys, no duplicate keys."""
+
+    def compose_node(self, parent: Any, index: Any) -> Any:
+        event = self.peek_event()  # type: ignore[attr-defined]
+        anchor = getattr(event, "anchor", None)
+        if isinstance(event, AliasEvent):
+            raise _Refused(problem=f"alias '*{anchor}': anchors and aliases are not allowed in world files",
+                           problem_mark=event.start_mark)
+        if anchor is not None:
+            raise _Refused(problem=f"anchor '&{anchor}': anchors and aliases are not allowed in world files",
+                           problem_mark=event.start_mark)
+        return super().compose_node(parent, index)  # type: ignore[misc]
+
+    def construct_mapping(self, node: Any, deep: bool = False) -> Any:
+        if isinstance(node, MappingNode):
+            first: dict[Any, Any] = {}
+            for key_node, _ in node.value:
+                if key_node.tag == "tag:yaml.org,2002:merge":
+                    raise _Refused(problem="merge key '<<' is not allowed in world files",
+                                   problem_mark=key_node.start_mark)
+                key = self.construct_object(key_node, deep=True)  # type: ignore[attr-defined]
+                try:
+                    seen = first.setdefault(key, key_node.start_mark)
+                except TypeError:
+                    continue  # unhashable: the base class refuses it
+                if seen is not key_node.start_mark:
+                    raise _Refused(problem=f"duplicate key {key!r} (first at line {seen.line + 1}); "
+                                           "a key may appear only once in a mapping",
+                                   problem_mark=key_node.start_mark)
+        return super().construct_mapping(node, deep=deep)  # type: ignore[misc]
+
+
+class PyWorldLoader(_StrictLoading, yaml.SafeLoader):
+    """The strict safe loader in pure Python."""
+
+
+if getattr(yaml, "__with_libyaml__", False):
+    class WorldLoader(_StrictLoading, Composer, yaml.CSafeLoader):  # type: ignore[misc]
+        """The strict safe loader on libyaml's parser (events from C; composing in Python, to see anchors)."""
+
+        def __init__(self, stream: Any) -> None:
+            yaml.CSafeLoader.__init__(self, stream)
+            Composer.__init__(self)
+else:  # pragma: no cover - PyYAML built without libyaml
+    WorldLoader = PyWorldLoader  # type: ignore[misc]
 
 
 def _err(where: str, msg: str) -> WorldFileError:
@@ -114,12 +171,13 @@ def _world_from_dict(data: Any, src: str) -> World:
     if not isinstance(feats, list) or not feats:
         raise _err(f"{src}: features", "expected a non-empty list of feature names")
     features: list[str] = []
+    index: dict[str, int] = {}  # the membership test is a dict's (a list's made loading quadratic)
     for i, f in enumerate(feats):
         fname = _name(f, f"{src}: features[{i}]")
-        if fname in features:
+        if fname in index:
             raise _err(f"{src}: features[{i}]", f"duplicate feature name {fname!r}")
+        index[fname] = i
         features.append(fname)
-    index = {f: i for i, f in enumerate(features)}
 
     init = data.get("initial_state") or {}
     initial = 0
@@ -215,24 +273,26 @@ def _check_acyclic(actions: list[Action], features: list[str], src: str) -> None
         for need in features_of(a.condition):
             for p in produced:
                 edges[need].add(p)
-    state: dict[str, int] = {}
-    stack: list[str] = []
-
-    def visit(n: str) -> None:
-        state[n] = 1
-        stack.append(n)
-        for m in sorted(edges[n]):
-            if state.get(m) == 1:
-                cyc = stack[stack.index(m):] + [m]
+    # iterative depth-first search (a recursive one hit Python's recursion limit on a ~1,000-feature chain)
+    state: dict[str, int] = {}  # 1: on the current path, 2: done
+    for root in features:
+        if root in state:
+            continue
+        state[root] = 1
+        path = [root]
+        todo = [iter(sorted(edges[root]))]
+        while todo:
+            m = next(todo[-1], None)
+            if m is None:
+                todo.pop()
+                state[path.pop()] = 2
+            elif state.get(m) == 1:
+                cyc = path[path.index(m):] + [m]
                 raise _err(f"{src}: dag", f"the world is marked 'dag: true' but its conditions form a cycle: {' -> '.join(cyc)}")
-            if m not in state:
-                visit(m)
-        stack.pop()
-        state[n] = 2
-
-    for f in features:
-        if f not in state:
-            visit(f)
+            elif m not in state:
+                state[m] = 1
+                path.append(m)
+                todo.append(iter(sorted(edges[m])))
 
 
 def load_world(name_or_path: str | os.PathLike[str]) -> World:
@@ -255,10 +315,22 @@ def load_world(name_or_path: str | os.PathLike[str]) -> World:
     return world_from_text(text, str(path))
 
 
-def world_from_text(text: str, source: str = "<memory>") -> World:
-    """Parse world YAML text (safe loader only) and build the world."""
+def _parse(text: str) -> Any:
+    """The single YAML document of ``text`` through :class:`WorldLoader` (safe constructors only)."""
+    loader = WorldLoader(text)
     try:
-        data = yaml.safe_load(text)
+        return loader.get_single_data()
+    finally:
+        loader.dispose()
+
+
+def world_from_text(text: str, source: str = "<memory>") -> World:
+    """Parse world YAML text (the strict safe loader) and build the world."""
+    try:
+        data = _parse(text)
+    except _Refused as e:
+        mark = e.problem_mark
+        raise WorldFileError(f"{source}: line {mark.line + 1}, column {mark.column + 1}: {e.problem}") from None
     except yaml.YAMLError as e:
         mark = getattr(e, "problem_mark", None)
         at = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
