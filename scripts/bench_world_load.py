@@ -22,7 +22,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from mep_ros.core.world_file import load_world  # noqa: E402
+from mep_ros.core.world_file import load_world
 
 
 def chain_world_text(n: int, dag: bool) -> str:
