@@ -1,68 +1,242 @@
-"""The message types mep bags hold, in a rosbags typestore (pure Python, no ROS needed).
+"""Full ``ros2msg`` schema texts of installed interface types, and a rosbags typestore that reads them back.
 
-rosbags' Jazzy store has ``std_msgs/msg/String`` but not the service-introspection event type
-``std_srvs/srv/Trigger_Event``; it is added here with the layout rosidl generates
-(``service_msgs/ServiceEventInfo info``, ``Trigger_Request[<=1] request``,
-``Trigger_Response[<=1] response``), so the CDR that rclpy publishes deserializes unchanged.
+The MCAP schema of a channel is, as rosbag2 writes it, the type's own definition followed, for
+each type it uses (recursively, each once), by a line of 80 ``=``, a line ``MSG: pkg/msg/Type``
+and that type's definition. Definitions come from the installed interface files
+(``share/<pkg>/msg/*.msg``, ``srv/*.srv``, ``action/*.action`` found through the ament index), so
+comments and constants are kept. Types that have no file of their own are composed here the way
+rosidl composes them:
+
+* ``pkg/srv/X_Request`` / ``X_Response``: the two halves of ``X.srv``;
+* ``pkg/srv/X_Event`` (service introspection): ``service_msgs/ServiceEventInfo info``,
+  ``X_Request[<=1] request``, ``X_Response[<=1] response``;
+* ``pkg/action/X_Goal`` / ``X_Result`` / ``X_Feedback``: the three parts of ``X.action``;
+* ``pkg/action/X_FeedbackMessage`` (topic ``<action>/_action/feedback``): ``goal_id`` and ``feedback``;
+* ``pkg/action/X_SendGoal_*`` / ``X_GetResult_*`` (the action's services, their events too).
+
+In the parts of ``.srv`` and ``.action`` files a type name without a package is written out as
+``pkg/Type``: readers resolve a bare name relative to the *enclosing* type's name, which for
+``pkg/srv/X_Response`` would not be ``pkg/msg``.
+
+rosbags (0.11) files ``pkg/srv/X`` under ``pkg/srv/msg/X``; :func:`register_schema` registers the
+bag's schemas and also adds each such type under its real name, so ``deserialize_cdr(raw,
+"mep_msgs/srv/Act_Event")`` works. Nothing here imports rclpy.
 """
 
 from __future__ import annotations
 
+import os
+import re
+import sys
 from functools import lru_cache
+from pathlib import Path
 from typing import Any
 
-from rosbags.typesys import Stores, get_typestore
-from rosbags.typesys.base import Nodetype
+from rosbags.typesys import Stores, get_typestore, get_types_from_msg
 
-STRING = "std_msgs/msg/String"
-TRIGGER_EVENT = "std_srvs/srv/Trigger_Event"
+from mep_ros.core.errors import BagError
 
-_TRIGGER = {
-    "std_srvs/srv/Trigger_Request": ([], [("structure_needs_at_least_one_member", (Nodetype.BASE, ("uint8", 0)))]),
-    "std_srvs/srv/Trigger_Response": ([], [("success", (Nodetype.BASE, ("bool", 0))),
-                                           ("message", (Nodetype.BASE, ("string", 0)))]),
-    TRIGGER_EVENT: ([], [
-        ("info", (Nodetype.NAME, "service_msgs/msg/ServiceEventInfo")),
-        ("request", (Nodetype.SEQUENCE, ((Nodetype.NAME, "std_srvs/srv/Trigger_Request"), 1))),
-        ("response", (Nodetype.SEQUENCE, ((Nodetype.NAME, "std_srvs/srv/Trigger_Response"), 1))),
-    ]),
-}
+SEP = "=" * 80
 
+#: built-in field types of the .msg format
+PRIMITIVES = frozenset({"bool", "byte", "char", "float32", "float64", "int8", "uint8", "int16", "uint16", "int32",
+                        "uint32", "int64", "uint64", "string", "wstring"})
 
-@lru_cache(maxsize=1)
-def typestore() -> Any:
-    """A Jazzy typestore that also knows ``std_srvs/srv/Trigger_*``."""
-    ts = get_typestore(Stores.ROS2_JAZZY)
-    ts.register(_TRIGGER)
-    return ts
+#: suffixes of the types rosidl derives from a .srv / .action file, longest first
+_SRV_PARTS = ("_Request", "_Response", "_Event")
+_ACTION_PARTS = ("_SendGoal_Request", "_SendGoal_Response", "_SendGoal_Event", "_GetResult_Request",
+                 "_GetResult_Response", "_GetResult_Event", "_FeedbackMessage", "_Feedback", "_Result", "_Goal")
+
+_FIELD = re.compile(r"^(\s*)([A-Za-z][A-Za-z0-9_/]*)((?:<=\d+)?(?:\[[^\]]*\])?)(\s+[A-Za-z].*)$")
+_PART_SEP = re.compile(r"^---\s*$", re.MULTILINE)
 
 
-_SEP = "=" * 80
+def split_type(msgtype: str) -> tuple[str, str, str]:
+    """``("pkg", "msg"|"srv"|"action", "Type")`` of ``pkg/msg/Type`` (``pkg/Type`` means ``pkg/msg/Type``)."""
+    parts = msgtype.split("/")
+    if len(parts) == 2:
+        parts = [parts[0], "msg", parts[1]]
+    if len(parts) != 3 or parts[1] not in ("msg", "srv", "action") or not all(parts):
+        raise BagError(f"unsupported message type name {msgtype!r}")
+    return parts[0], parts[1], parts[2]
 
 
+def full_name(ref: str, package: str) -> str:
+    """The ``pkg/ns/Type`` a field type names inside ``package`` (a bare name is ``package/msg/Type``)."""
+    if "/" not in ref:
+        return f"{package}/msg/{ref}"
+    pkg, ns, name = split_type(ref)
+    return f"{pkg}/{ns}/{name}"
+
+
+def _prefixes() -> list[Path]:
+    """Install prefixes to look in: AMENT_PREFIX_PATH, then this interpreter's (the venv holds the wheels)."""
+    out = [Path(p) for p in os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep) if p]
+    for p in (sys.prefix, sys.base_prefix):
+        if Path(p) not in out:
+            out.append(Path(p))
+    return out
+
+
+@lru_cache(maxsize=None)
+def _share(package: str) -> Path:
+    """``share/<package>`` of an installed interface package (ament index first, then the prefixes)."""
+    try:
+        from ament_index_python.packages import get_package_share_directory
+
+        return Path(get_package_share_directory(package))
+    except Exception:  # noqa: BLE001 - no AMENT_PREFIX_PATH (a plain venv) or not indexed: search the prefixes
+        pass
+    for prefix in _prefixes():
+        if (prefix / "share" / package).is_dir():
+            return prefix / "share" / package
+    raise BagError(f"interface package {package!r} is not installed (looked in the ament index and "
+                   f"{', '.join(str(p) for p in _prefixes())})")
+
+
+@lru_cache(maxsize=None)
+def _file(package: str, ns: str, base: str) -> str:
+    path = _share(package) / ns / f"{base}.{ns}"
+    try:
+        return path.read_text(encoding="utf-8")
+    except OSError as e:
+        raise BagError(f"no interface file {path} for {package}/{ns}/{base}") from e
+
+
+def _parts(package: str, ns: str, base: str, n: int) -> list[str]:
+    parts = _PART_SEP.split(_file(package, ns, base))
+    if len(parts) != n:
+        raise BagError(f"{package}/{ns}/{base}.{ns}: expected {n} parts separated by ---, found {len(parts)}")
+    return [_qualify(p, package) for p in parts]
+
+
+def _qualify(text: str, package: str) -> str:
+    """``text`` with every bare non-primitive field type written ``package/Type``."""
+    out = []
+    for line in text.splitlines():
+        m = _FIELD.match(line)
+        if m and "/" not in m.group(2) and m.group(2) not in PRIMITIVES and not line.lstrip().startswith("#"):
+            line = f"{m.group(1)}{package}/{m.group(2)}{m.group(3)}{m.group(4)}"
+        out.append(line)
+    return "\n".join(out).strip("\n") + "\n"
+
+
+def _event(package: str, ns: str, service: str) -> str:
+    return (f"service_msgs/ServiceEventInfo info\n{package}/{ns}/{service}_Request[<=1] request\n"
+            f"{package}/{ns}/{service}_Response[<=1] response\n")
+
+
+def own_definition(msgtype: str) -> str:
+    """The definition of ``msgtype`` alone (no dependencies), from its installed interface file."""
+    pkg, ns, name = split_type(msgtype)
+    if ns == "msg":
+        return _file(pkg, "msg", name).strip("\n") + "\n"
+    if ns == "srv":
+        for suffix in _SRV_PARTS:
+            if name.endswith(suffix) and len(name) > len(suffix):
+                base = name[: -len(suffix)]
+                if suffix == "_Event":
+                    return _event(pkg, "srv", base)
+                return _parts(pkg, "srv", base, 2)[0 if suffix == "_Request" else 1]
+        raise BagError(f"{msgtype}: a service type must end in _Request, _Response or _Event")
+    for suffix in _ACTION_PARTS:
+        if name.endswith(suffix) and len(name) > len(suffix):
+            base = name[: -len(suffix)]
+            break
+    else:
+        raise BagError(f"{msgtype}: an action type must end in one of {', '.join(_ACTION_PARTS)}")
+    a = f"{pkg}/action/{base}"
+    if suffix in ("_Goal", "_Result", "_Feedback"):
+        return _parts(pkg, "action", base, 3)[("_Goal", "_Result", "_Feedback").index(suffix)]
+    return {
+        "_FeedbackMessage": f"unique_identifier_msgs/UUID goal_id\n{a}_Feedback feedback\n",
+        "_SendGoal_Request": f"unique_identifier_msgs/UUID goal_id\n{a}_Goal goal\n",
+        "_SendGoal_Response": "bool accepted\nbuiltin_interfaces/Time stamp\n",
+        "_GetResult_Request": "unique_identifier_msgs/UUID goal_id\n",
+        "_GetResult_Response": f"int8 status\n{a}_Result result\n",
+        "_SendGoal_Event": _event(pkg, "action", f"{base}_SendGoal"),
+        "_GetResult_Event": _event(pkg, "action", f"{base}_GetResult"),
+    }[suffix]
+
+
+def dependencies(text: str, package: str) -> list[str]:
+    """Full names of the non-primitive field types of one definition, in order of first use."""
+    out: list[str] = []
+    for line in text.splitlines():
+        line = line.split("#", 1)[0]
+        m = _FIELD.match(line)
+        if not m or m.group(2) in PRIMITIVES or "=" in m.group(4):  # constants are primitive anyway
+            continue
+        name = full_name(m.group(2), package)
+        if name not in out:
+            out.append(name)
+    return out
+
+
+@lru_cache(maxsize=256)
 def msgdef(msgtype: str) -> str:
-    """The ``ros2msg`` schema text of ``msgtype`` including its dependencies (MCAP registry format)."""
-    ts = typestore()
-    if msgtype.startswith("std_srvs/srv/Trigger_"):
-        if msgtype == TRIGGER_EVENT:
-            info, _ = ts.generate_msgdef("service_msgs/msg/ServiceEventInfo", ros_version=2)
-            return "\n".join([
-                "service_msgs/ServiceEventInfo info",
-                "std_srvs/Trigger_Request[<=1] request",
-                "std_srvs/Trigger_Response[<=1] response",
-                _SEP, "MSG: service_msgs/ServiceEventInfo", info.rstrip("\n"),
-                _SEP, "MSG: std_srvs/Trigger_Request", "uint8 structure_needs_at_least_one_member",
-                _SEP, "MSG: std_srvs/Trigger_Response", "bool success", "string message", ""])
-        if msgtype.endswith("_Request"):
-            return "uint8 structure_needs_at_least_one_member\n"
-        return "bool success\nstring message\n"
+    """The full ``ros2msg`` schema text of ``msgtype`` (its definition, then every dependency once)."""
+    pkg, ns, name = split_type(msgtype)
+    root = f"{pkg}/{ns}/{name}"
+    try:
+        top = own_definition(root)
+    except BagError:
+        text = _from_typestore(root)
+        if text is None:
+            raise
+        return text
+    seen = {root}
+    chunks = [top.rstrip("\n")]
+
+    def visit(text: str, package: str) -> None:
+        for dep in dependencies(text, package):
+            if dep in seen:
+                continue
+            seen.add(dep)
+            body = own_definition(dep)
+            chunks.extend([SEP, f"MSG: {dep}", body.rstrip("\n")])
+            visit(body, dep.split("/", 1)[0])
+
+    visit(top, pkg)
+    return "\n".join(chunks) + "\n"
+
+
+def _from_typestore(msgtype: str) -> str | None:
+    """rosbags' own text of a standard type whose interface package is not installed (None if unknown)."""
+    ts = jazzy()
+    if msgtype not in ts.fielddefs:
+        return None
     text, _ = ts.generate_msgdef(msgtype, ros_version=2)
     return text
 
 
-def type_hash(msgtype: str) -> str:
-    """A RIHS01 type hash of ``msgtype`` as rosbags computes it ('' when it cannot)."""
+def jazzy() -> Any:
+    """A fresh rosbags typestore of ROS 2 Jazzy's standard types."""
+    return get_typestore(Stores.ROS2_JAZZY)
+
+
+def types_of_schema(text: str, msgtype: str) -> dict[str, Any]:
+    """rosbags type definitions of one schema text, with ``pkg/srv/X`` types also under their real names."""
+    typs = dict(get_types_from_msg(text, msgtype))
+    for key in list(typs):
+        if "/srv/msg/" in key:
+            typs.setdefault(key.replace("/srv/msg/", "/srv/"), typs[key])
+    return typs
+
+
+def register_schema(ts: Any, text: str, msgtype: str) -> None:
+    """Register a bag schema in rosbags typestore ``ts`` (see the module doc for service names)."""
     try:
-        return typestore().hash_rihs01(msgtype)
-    except Exception:  # noqa: BLE001 - rosbags cannot hash /srv/ types; the recorder uses the live hash
+        ts.register(types_of_schema(text, msgtype))
+    except Exception as e:  # noqa: BLE001 - rosbags raises TypesysError and parser errors
+        raise BagError(f"schema of {msgtype} does not parse or conflicts with a known type: {e}") from e
+
+
+def type_hash(msgtype: str, text: str | None = None) -> str:
+    """The RIHS01 hash rosbags computes for ``msgtype`` from its schema text ('' when it cannot)."""
+    try:
+        ts = jazzy()
+        register_schema(ts, text or msgdef(msgtype), msgtype)
+        return str(ts.hash_rihs01(msgtype))
+    except Exception:  # noqa: BLE001 - rosbags cannot hash some names (pkg/srv/...): then no hash
         return ""
