@@ -1,4 +1,8 @@
-"""``mep bag info|learn|report|replay|recover``: offline tools on the bags the recorder writes."""
+"""``mep bag info|learn|report|replay|recover``: offline tools on the typed bags the recorder writes.
+
+``info``, ``learn`` and ``report`` read with rosbags and import no rclpy (only ``replay`` does,
+when it runs). Bags of the old JSON-in-String format are refused, naming the format.
+"""
 
 from __future__ import annotations
 
@@ -6,11 +10,13 @@ import argparse
 import json
 import sys
 import time
+from collections import Counter
 from pathlib import Path
 from typing import Any
 
 from mep_msgs_py import names
-from mep_msgs_py.messages import GoalResult, SkillEvent, Transition, WorldDescription
+from mep_msgs_py.errors import MessageError
+from mep_msgs_py.values import key_value_dict
 from mep_ros.core.errors import BagError, ConfigError
 
 
@@ -84,45 +90,56 @@ def cmd_info(args: argparse.Namespace) -> int:
 
 
 # ------------------------------------------------------------------------------------ learn
-def world_of(b: Any) -> WorldDescription:
-    """The recorded WorldDescription (latched ``world/description``)."""
-    for _t, msg in b.mep(names.WORLD_DESCRIPTION, WorldDescription):
-        return msg  # type: ignore[return-value]
-    raise BagError(f"{b.path}: no world/description message recorded; cannot tell which world it is")
+def world_of(b: Any) -> tuple[Any, Any]:
+    """``(WorldInterface, message)`` of the recorded ``world/description`` (the last one; validated)."""
+    from mep_ros.ros.convert import interface_of
+
+    last = None
+    for _t, msg in b.mep(names.WORLD_DESCRIPTION):
+        last = msg
+    if last is None:
+        raise BagError(f"{b.path}: no world/description message recorded; cannot tell which world it is")
+    try:
+        return interface_of(last), last
+    except MessageError as e:
+        raise BagError(f"{b.path}: the recorded world/description is not valid: {e}") from e
 
 
-def transitions_of(b: Any) -> list[Transition]:
-    """Every recorded Transition, deduplicated and in (session, seq) order of recording."""
+def transitions_of(b: Any, iface: Any) -> tuple[list[Any], int]:
+    """Every recorded transition of world ``iface`` as a validated ``Step``, deduplicated by (session, seq),
+    in order of recording; and how many recorded transitions were refused (another world, bad values)."""
+    from mep_ros.ros.convert import read_transition
+
     seen: set[tuple[str, int]] = set()
-    out: list[Transition] = []
-    for _t, msg in b.mep(names.WORLD_TRANSITIONS, Transition):
-        key = (msg.session, msg.seq)  # type: ignore[attr-defined]
+    out: list[Any] = []
+    refused = 0
+    for _t, msg in b.mep(names.WORLD_TRANSITIONS):
+        try:
+            step = read_transition(msg, iface)
+        except MessageError:
+            refused += 1
+            continue
+        key = (step.session, step.seq)
         if key not in seen:
             seen.add(key)
-            out.append(msg)  # type: ignore[arg-type]
-    return out
+            out.append(step)
+    return out, refused
 
 
 def learn_from_bag(path: str, out: str, seed: int = 0, config: dict[str, Any] | None = None) -> dict[str, Any]:
     """Rebuild a library from a bag's transitions (learning from someone else's log); save it to ``out``."""
     from mep_ros.core.learner import MepAgent, MepConfig, save_library
-    from mep_ros.nodes.world_sim import interface_from_description
 
     with _open(path) as b:
-        desc = world_of(b)
-        trans = transitions_of(b)
-        events = sum(1 for _ in b.mep(names.SKILL_SERVER_EVENTS, SkillEvent))
-    iface = interface_from_description(desc)
+        iface, _desc = world_of(b)
+        steps, refused = transitions_of(b, iface)
     agent = MepAgent(iface, MepConfig.from_dict(config or {}), seed=seed)
     t0 = time.perf_counter()
-    used = 0
-    for t in trans:
-        if 0 <= t.action_index < iface.n_actions and iface.actions[t.action_index] == t.action:
-            agent.observe(t.before, t.action_index, t.after)
-            used += 1
+    for st in steps:
+        agent.observe(st.before, st.action, st.after)
     save_library(agent, out)
     snap = agent.snapshot()
-    return {"world": desc.name, "transitions": used, "events_in_bag": events, "skills": len(agent.skill_names()),
+    return {"world": iface.name, "transitions": len(steps), "refused": refused, "skills": len(agent.skill_names()),
             "arms": snap.get("totals", {}).get("arms"), "seconds": round(time.perf_counter() - t0, 3), "out": out}
 
 
@@ -130,83 +147,127 @@ def cmd_learn(args: argparse.Namespace) -> int:
     cfg = None
     if args.config:
         try:
-            cfg = json.loads(args.config)
+            cfg = json.loads(args.config)  # a command-line option, not a ROS message
         except ValueError as e:
             raise ConfigError(f"--config: not JSON: {e}") from e
         if not isinstance(cfg, dict):
             raise ConfigError("--config: expected a JSON object of MepConfig fields")
     r = learn_from_bag(args.bag, args.out, args.seed, cfg)
-    print(f"learned from {r['transitions']} transitions of world {r['world']!r}: {r['skills']} skills, "
+    refused = f" ({r['refused']} refused)" if r["refused"] else ""
+    print(f"learned from {r['transitions']} transitions{refused} of world {r['world']!r}: {r['skills']} skills, "
           f"{r['arms']} arms -> {r['out']}")
     return 0
 
 
 # ------------------------------------------------------------------------------------ report
+def _goal_run(r: Any) -> dict[str, Any]:
+    return {"success": bool(r.success), "steps": int(r.steps), "budget": int(r.budget), "attempts": int(r.attempts),
+            "skills": [str(s) for s in r.skills], "cancelled": bool(r.cancelled), "code": int(r.reply.code),
+            "message": str(r.reply.message), "seconds": round(float(r.seconds), 4), "run": int(r.run)}
+
+
+def _library(snap: Any) -> dict[str, Any]:
+    skills = []
+    for s in snap.skills:
+        arms = [{"arm": [str(x) for x in a.elements], "n_s": int(a.n_s), "n_t": int(a.n_t), "length": int(a.length),
+                 "initial": bool(a.initial), "model": str(a.model)} for a in s.arms]
+        skills.append({"skill": str(s.name), "attempts": int(s.attempts), "successes": int(s.successes),
+                       "retired": int(s.retired), "arms": arms,
+                       "best_arm_rate": max((a["n_s"] / a["n_t"] for a in arms if a["n_t"]), default=None)})
+    n_t = sum(a["n_t"] for s in skills for a in s["arms"])
+    n_s = sum(a["n_s"] for s in skills for a in s["arms"])
+    return {"world": str(snap.world), "skills": int(snap.n_skills), "arms": int(snap.n_arms),
+            "retired": int(snap.n_retired), "steps": int(snap.steps), "observations": int(snap.observations),
+            "arm_executions": n_t, "arm_successes": n_s, "arm_success_rate": (n_s / n_t) if n_t else None,
+            "conditions": len(snap.conditions), "per_skill": skills}
+
+
 def bag_report(path: str, png: str | None = None) -> dict[str, Any]:
-    """Success and steps of the recorded goal runs, training size, and a learning-curve PNG."""
+    """Skill events, goal results and arm statistics (last library snapshot) of a bag, and a PNG."""
     with _open(path) as b:
-        results = [m for _t, m in b.mep(names.GOAL_EXECUTOR_RESULT, GoalResult)]
-        trans = transitions_of(b)
-        created: list[int] = []
-        n_trans_at: list[tuple[int, int]] = [(t.stamp, i) for i, t in enumerate(trans)]  # type: ignore[misc]
-        events = [(t, m) for t, m in b.mep(names.SKILL_SERVER_EVENTS, SkillEvent)]
-    for _t, m in events:
-        if m.event == "arm_created":  # type: ignore[attr-defined]
-            created.append(_t)
-    wins = sum(1 for r in results if r.success)  # type: ignore[attr-defined]
-    steps = [r.steps for r in results if r.success]  # type: ignore[attr-defined]
-    rep = {"bag": str(path), "episodes": len(results), "successes": wins,
-           "success_rate": (wins / len(results)) if results else None,
+        results = [(t, m) for t, m in b.mep(names.GOAL_EXECUTOR_RESULT)]
+        events = [(t, str(m.event), str(m.skill), key_value_dict(m.data)) for t, m in b.mep(names.SKILL_SERVER_EVENTS)]
+        snaps = [m for _t, m in b.mep(names.SKILL_SERVER_LIBRARY)]
+        n_trans = sum(1 for _ in b.mep(names.WORLD_TRANSITIONS))
+        first = min([t for t, *_ in events] + [t for t, _ in results], default=0)
+    runs = [_goal_run(m) for _t, m in results]
+    wins = sum(1 for r in runs if r["success"])
+    steps = [r["steps"] for r in runs if r["success"]]
+    by_kind = Counter(e for _t, e, _s, _d in events)
+    executed = [(s, d) for _t, e, s, d in events if e == "skill_executed"]
+    per_skill: dict[str, dict[str, int]] = {}
+    for s, d in executed:
+        row = per_skill.setdefault(s, {"executions": 0, "successes": 0})
+        row["executions"] += 1
+        row["successes"] += d.get("success", "").lower() in ("true", "1")
+    created = [t for t, e, _s, _d in events if e == "arm_created"]
+    rep = {"bag": str(path), "episodes": len(runs), "successes": wins,
+           "success_rate": (wins / len(runs)) if runs else None,
            "mean_steps_success": (sum(steps) / len(steps)) if steps else None,
-           "transitions": len(trans), "arms_created": len(created),
-           "runs": [{"success": r.success, "steps": r.steps, "attempts": r.attempts, "message": r.message}  # type: ignore[attr-defined]
-                    for r in results]}
+           "transitions": n_trans, "arms_created": len(created), "events": dict(sorted(by_kind.items())),
+           "skill_executions": per_skill, "runs": runs,
+           "library": _library(snaps[-1]) if snaps else None, "library_snapshots": len(snaps)}
     out = Path(png) if png else (Path(path) / "report.png" if Path(path).is_dir() else Path(str(path) + ".png"))
     try:
-        import matplotlib
-
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-
-        fig, (a1, a2) = plt.subplots(1, 2, figsize=(10, 3.5))
-        if created:
-            t0 = min(created + [int(s * 1e9) for s, _ in n_trans_at[:1]])
-            a1.plot([(t - t0) / 1e9 for t in created], range(1, len(created) + 1), label="arms created")
-        a1.set_xlabel("time since start (s)")
-        a1.set_ylabel("arms created (cumulative)")
-        a1.set_title("learning: arms created")
-        if results:
-            rate, k = [], 0
-            for i, r in enumerate(results):
-                k += bool(r.success)  # type: ignore[attr-defined]
-                rate.append(k / (i + 1))
-            a2.bar(range(len(results)), [r.steps for r in results],  # type: ignore[attr-defined]
-                   color=["tab:green" if r.success else "tab:red" for r in results])  # type: ignore[attr-defined]
-            a3 = a2.twinx()
-            a3.plot(range(len(results)), rate, "k-o")
-            a3.set_ylim(0, 1.05)
-            a3.set_ylabel("success rate so far")
-        a2.set_xlabel("goal run")
-        a2.set_ylabel("steps")
-        a2.set_title("evaluation")
-        fig.tight_layout()
-        fig.savefig(out, dpi=100)
-        plt.close(fig)
+        _plot(out, [(t - first) / 1e9 for t in created], runs)
         rep["png"] = str(out)
     except Exception as e:  # noqa: BLE001 - the numbers still count
         rep["png_error"] = str(e)
     return rep
 
 
+def _plot(out: Path, created_s: list[float], runs: list[dict[str, Any]]) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(10, 3.5))
+    if created_s:
+        a1.plot(created_s, range(1, len(created_s) + 1), label="arms created")
+    a1.set_xlabel("time since the first event (s)")
+    a1.set_ylabel("arms created (cumulative)")
+    a1.set_title("learning: arms created")
+    if runs:
+        rate, k = [], 0
+        for i, r in enumerate(runs):
+            k += bool(r["success"])
+            rate.append(k / (i + 1))
+        a2.bar(range(len(runs)), [r["steps"] for r in runs],
+               color=["tab:green" if r["success"] else "tab:red" for r in runs])
+        a3 = a2.twinx()
+        a3.plot(range(len(runs)), rate, "k-o")
+        a3.set_ylim(0, 1.05)
+        a3.set_ylabel("success rate so far")
+    a2.set_xlabel("goal run")
+    a2.set_ylabel("steps")
+    a2.set_title("evaluation")
+    fig.tight_layout()
+    fig.savefig(out, dpi=100)
+    plt.close(fig)
+
+
 def cmd_report(args: argparse.Namespace) -> int:
     r = bag_report(args.bag, args.png)
     if args.json:
-        print(json.dumps(r))
+        print(json.dumps(r))  # the report of a CLI command, not a ROS message
         return 0
     rate = f"{r['success_rate']:.0%}" if r["success_rate"] is not None else "-"
     ms = f"{r['mean_steps_success']:.1f}" if r["mean_steps_success"] is not None else "-"
     print(f"{r['bag']}: {r['episodes']} goal runs, success {r['successes']}/{r['episodes']} ({rate}), "
           f"mean steps when successful {ms}; {r['transitions']} transitions, {r['arms_created']} arms created")
+    if r["events"]:
+        print("  skill events: " + ", ".join(f"{k} {v}" for k, v in r["events"].items()))
+    lib = r["library"]
+    if lib:
+        ar = f"{lib['arm_success_rate']:.0%}" if lib["arm_success_rate"] is not None else "-"
+        print(f"  library ({r['library_snapshots']} snapshots, last): {lib['skills']} skills, {lib['arms']} arms, "
+              f"{lib['retired']} retired, {lib['steps']} learner steps; arms ran {lib['arm_executions']} times, "
+              f"{ar} succeeded")
+        for s in lib["per_skill"]:
+            best = f"{s['best_arm_rate']:.0%}" if s["best_arm_rate"] is not None else "-"
+            print(f"    {s['skill']:<28} {len(s['arms']):>3} arms  {s['successes']}/{s['attempts']} ok  "
+                  f"best arm {best}")
     if "png" in r:
         print(f"  learning curve: {r['png']}")
     return 0
@@ -231,7 +292,7 @@ def replay(path: str, rate: float = 1.0, namespace: str | None = None, topics: l
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
 
-    from mep_ros.nodes.recorder import get_message
+    from mep_ros.bag.types import message_class as get_message
 
     own = context is None
     if own:
@@ -246,6 +307,7 @@ def replay(path: str, rate: float = 1.0, namespace: str | None = None, topics: l
             conns = [c for c in b.connections
                      if (topics is None or c.topic in topics)
                      and (service_events or not c.topic.endswith("/_service_event"))
+                     and (topics is not None or "/_action/" not in c.topic)
                      and not c.topic.endswith("/recorder/status")]
             if not conns:
                 raise BagError(f"{path}: nothing to replay")

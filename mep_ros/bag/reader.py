@@ -1,4 +1,11 @@
-"""Reading mep bags with rosbags (an independent reader): messages, mep payloads, the world."""
+"""Reading mep bags with rosbags (an independent reader): connections, raw and decoded typed messages.
+
+Messages are decoded with a typestore built from the Jazzy standard types plus the bag's own
+``ros2msg`` schemas (see :mod:`mep_ros.bag.types`), so any recorded type decodes without the
+interface package installed. Bags of the old format (JSON text in ``std_msgs/msg/String`` on the
+mep topics) are refused with a :class:`~mep_ros.core.errors.BagError` naming that format.
+Imports no rclpy.
+"""
 
 from __future__ import annotations
 
@@ -7,11 +14,28 @@ from pathlib import Path
 from typing import Any, Iterator
 
 from rosbags.highlevel import AnyReader
+from rosbags.interfaces import MessageDefinitionFormat
 
-from mep_msgs_py.messages import Message, decode
-from mep_ros.core.errors import BagError, MessageError
+from mep_msgs_py import names
+from mep_ros.core.errors import BagError
 
-from .types import STRING, typestore
+from .types import jazzy, register_schema
+
+STRING = "std_msgs/msg/String"
+
+#: mep topics (relative names) and the typed message each carries; the old format had String on all of them
+MEP_TOPICS = {
+    names.WORLD_STATE: "mep_msgs/msg/State",
+    names.WORLD_TRANSITIONS: "mep_msgs/msg/Transition",
+    names.WORLD_DESCRIPTION: "mep_msgs/msg/WorldDescription",
+    names.SKILL_SERVER_EVENTS: "mep_msgs/msg/SkillEvent",
+    names.SKILL_SERVER_LIBRARY: "mep_msgs/msg/LibrarySnapshot",
+    names.SKILL_SERVER_FEEDBACK: "mep_msgs/msg/Feedback",
+    names.GOAL_EXECUTOR_FEEDBACK: "mep_msgs/msg/Feedback",
+    names.GOAL_EXECUTOR_RESULT: "mep_msgs/msg/GoalResult",
+}
+
+OLD_FORMAT = "mep JSON-in-std_msgs/msg/String format (mep_ros before the typed mep_msgs interfaces)"
 
 
 def bag_paths(path: str | os.PathLike[str]) -> list[Path]:
@@ -24,8 +48,8 @@ def bag_paths(path: str | os.PathLike[str]) -> list[Path]:
         if files:
             return files
         active = sorted(p.glob("*.mcap.active"))
-        raise BagError(f"{p}: no metadata.yaml and no finished .mcap file"
-                       + (f" (found {len(active)} unfinished .mcap.active: run 'mep bag recover {p}')" if active else ""))
+        hint = f" (found {len(active)} unfinished .mcap.active: run 'mep bag recover {p}')" if active else ""
+        raise BagError(f"{p}: no metadata.yaml and no finished .mcap file{hint}")
     if p.is_file() and p.suffix == ".mcap":
         return [p]
     if p.is_file() and p.name.endswith(".mcap.active"):
@@ -33,19 +57,51 @@ def bag_paths(path: str | os.PathLike[str]) -> list[Path]:
     raise BagError(f"{p}: not a bag directory or .mcap file")
 
 
-class Bag:
-    """A read-only view of a bag: connections and messages (raw or decoded)."""
+def suffix_of(topic: str) -> str | None:
+    """The mep topic (relative name, e.g. ``world/transitions``) that ``topic`` ends in, or None."""
+    for rel in MEP_TOPICS:
+        if topic == "/" + rel or topic.endswith("/" + rel):
+            return rel
+    return None
 
-    def __init__(self, path: str | os.PathLike[str]) -> None:
+
+def typestore_of(connections: list[Any]) -> Any:
+    """A rosbags typestore: Jazzy's standard types plus every ``ros2msg`` schema of ``connections``."""
+    ts = jazzy()
+    done: set[str] = set()
+    for c in connections:
+        if c.msgtype in done or c.msgdef.format != MessageDefinitionFormat.MSG or not c.msgdef.data:
+            continue
+        register_schema(ts, c.msgdef.data, c.msgtype)
+        done.add(c.msgtype)
+    return ts
+
+
+class Bag:
+    """A read-only view of a bag: connections, raw messages and messages decoded to structured objects."""
+
+    def __init__(self, path: str | os.PathLike[str], *, allow_old: bool = False) -> None:
         self.path = Path(path)
         paths = bag_paths(path)
         try:
-            self.reader = AnyReader(paths, default_typestore=typestore())
+            self.reader = AnyReader(paths, default_typestore=jazzy())
             self.reader.open()
         except BagError:
             raise
         except Exception as e:  # noqa: BLE001 - rosbags raises many types
             raise BagError(f"{path}: cannot open: {type(e).__name__}: {e} (try 'mep bag recover')") from e
+        try:
+            if not allow_old:
+                old = sorted(c.topic for c in self.reader.connections
+                             if c.msgtype == STRING and suffix_of(c.topic) is not None)
+                if old:
+                    raise BagError(f"{path}: recorded in the old {OLD_FORMAT}: {', '.join(old[:3])} carry "
+                                   f"{STRING}; this mep_ros reads typed bags only (re-record the run, or read the "
+                                   "bag with an mep_ros release from before the typed interfaces)")
+            self.typestore = typestore_of(list(self.reader.connections))
+        except BaseException:
+            self.reader.close()
+            raise
 
     def close(self) -> None:
         self.reader.close()
@@ -79,17 +135,24 @@ class Bag:
             yield c.topic, c.msgtype, t, raw
 
     def deserialize(self, raw: bytes, msgtype: str) -> Any:
-        return typestore().deserialize_cdr(raw, msgtype)
+        """One message decoded with the bag's typestore (a rosbags dataclass with the message's fields)."""
+        try:
+            return self.typestore.deserialize_cdr(raw, msgtype)
+        except Exception as e:  # noqa: BLE001 - KeyError for an unknown type, SerdeError, ...
+            raise BagError(f"{self.path}: cannot decode a {msgtype}: {type(e).__name__}: {e}") from e
 
-    def mep(self, topic_suffix: str, expected: type[Message] | None = None) -> Iterator[tuple[int, Message]]:
-        """Decoded mep messages of the String topics ending in ``topic_suffix``; malformed ones are skipped."""
-        topics = [c.topic for c in self.reader.connections if c.topic.endswith("/" + topic_suffix)
-                  and c.msgtype == STRING]
-        for _topic, _type, t, raw in self.messages(topics):
-            try:
-                yield t, decode(self.deserialize(raw, STRING).data, expected)
-            except MessageError:
-                continue
+    def decoded(self, topics: list[str] | None = None) -> Iterator[tuple[str, int, Any]]:
+        """``(topic, timestamp_ns, message)`` of ``topics`` (default: all), decoded, in time order."""
+        for topic, msgtype, t, raw in self.messages(topics):
+            yield topic, t, self.deserialize(raw, msgtype)
+
+    def mep(self, rel: str) -> Iterator[tuple[int, Any]]:
+        """``(timestamp_ns, message)`` of the typed mep topics ending in ``rel`` (e.g. ``world/transitions``)."""
+        want = MEP_TOPICS.get(rel)
+        topics = [c.topic for c in self.reader.connections
+                  if suffix_of(c.topic) == rel and (want is None or c.msgtype == want)]
+        for _topic, t, msg in self.decoded(topics) if topics else ():
+            yield t, msg
 
     def duration_ns(self) -> int:
         return int(self.reader.duration)

@@ -111,3 +111,26 @@ def recover(src: str | os.PathLike[str], out: str | os.PathLike[str] | None = No
     finally:
         writer.close()
     return report
+
+
+def scan(src: str | os.PathLike[str]) -> dict[str, int]:
+    """Messages per topic readable now in bag ``src``, the file being written included (stream-read up to the
+    last flushed chunk); for watching a live recording. Never raises on a damaged or growing file."""
+    counts: dict[str, int] = {}
+    try:
+        files = _files(Path(src))
+    except BagError:
+        return counts
+    for path in files:
+        channels: dict[int, str] = {}
+        try:
+            with open(path, "rb") as fh:
+                for rec in StreamReader(fh, skip_magic=False, record_size_limit=256 * 2**20).records:
+                    if isinstance(rec, Channel):
+                        channels[rec.id] = rec.topic
+                    elif isinstance(rec, Message) and rec.channel_id in channels:
+                        t = channels[rec.channel_id]
+                        counts[t] = counts.get(t, 0) + 1
+        except Exception:  # noqa: BLE001 - the end of a growing file is not a record yet
+            continue
+    return counts

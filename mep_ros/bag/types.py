@@ -25,6 +25,7 @@ bag's schemas and also adds each such type under its real name, so ``deserialize
 
 from __future__ import annotations
 
+import importlib
 import os
 import re
 import sys
@@ -32,7 +33,7 @@ from functools import lru_cache
 from pathlib import Path
 from typing import Any
 
-from rosbags.typesys import Stores, get_typestore, get_types_from_msg
+from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
 from mep_ros.core.errors import BagError
 
@@ -208,6 +209,41 @@ def _from_typestore(msgtype: str) -> str | None:
         return None
     text, _ = ts.generate_msgdef(msgtype, ros_version=2)
     return text
+
+
+_SRV_CLASS = {"_Request": "Request", "_Response": "Response", "_Event": "Event"}
+_ACTION_CLASS = {"_SendGoal_Request": ("SendGoalService", "Request"),
+                 "_SendGoal_Response": ("SendGoalService", "Response"),
+                 "_SendGoal_Event": ("SendGoalService", "Event"),
+                 "_GetResult_Request": ("GetResultService", "Request"),
+                 "_GetResult_Response": ("GetResultService", "Response"),
+                 "_GetResult_Event": ("GetResultService", "Event"),
+                 "_FeedbackMessage": ("FeedbackMessage",), "_Feedback": ("Feedback",), "_Result": ("Result",),
+                 "_Goal": ("Goal",)}
+
+
+def message_class(msgtype: str) -> Any:
+    """The Python class of an installed ``pkg/msg/T``, ``pkg/srv/T_Event`` (and _Request, _Response) or
+    ``pkg/action/T_FeedbackMessage`` (and the other action parts): needed even for raw subscriptions."""
+    pkg, ns, name = split_type(msgtype)
+    try:
+        mod = importlib.import_module(f"{pkg}.{ns}")
+        if ns == "msg":
+            return getattr(mod, name)
+        parts = _SRV_CLASS if ns == "srv" else _ACTION_CLASS
+        for suffix, path in sorted(parts.items(), key=lambda kv: -len(kv[0])):
+            if name.endswith(suffix) and len(name) > len(suffix):
+                obj = getattr(mod, name[: -len(suffix)])
+                if ns == "srv":
+                    return getattr(obj, path)  # type: ignore[arg-type]
+                if path[0] in ("Goal", "Result", "Feedback"):
+                    return getattr(obj, path[0])
+                for attr in ("Impl", *path):
+                    obj = getattr(obj, attr)
+                return obj
+        raise AttributeError(f"no part of {ns} {name} is called that")
+    except (ImportError, AttributeError) as e:
+        raise BagError(f"message type {msgtype!r} is not installed: {e}") from e
 
 
 def jazzy() -> Any:

@@ -158,10 +158,14 @@ class BagWriter:
             if t.msgtype != msgtype:
                 raise BagError(f"topic {name}: type {msgtype} differs from the recorded {t.msgtype}")
             return t
-        # rosbags verifies type hashes it can compute and cannot compute them for service types
-        # (``pkg/srv/X_Event``): leave those empty, which rosbag2 accepts.
-        digest = "" if "/srv/" in msgtype else (type_hash_ or type_hash(msgtype))
-        t = Topic(name, msgtype, list(qos or [qos_dict()]), msgdef_text or msgdef(msgtype), digest)
+        # rosbags refuses a bag whose stored type hash differs from the one it computes from the
+        # schema; it cannot compute the right one for pkg/srv/* types (it files them under
+        # pkg/srv/msg/*). Store the publisher's hash only where rosbags agrees with it, else none
+        # (rosbag2 accepts an empty hash).
+        text = msgdef_text or msgdef(msgtype)
+        computed = type_hash(msgtype, text)
+        digest = type_hash_ if type_hash_ and type_hash_ == computed else ""
+        t = Topic(name, msgtype, list(qos or [qos_dict()]), text, digest)
         self.topics[name] = t
         self._register(t)
         return t

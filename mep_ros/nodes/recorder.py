@@ -1,36 +1,59 @@
-"""recorder: writes every mep topic and service event, serialized, into a rosbag2-compatible MCAP bag.
+"""recorder: writes every mep topic, service event and action topic, typed, into a rosbag2-compatible MCAP bag.
 
 It subscribes with ``raw=True`` (the CDR bytes go to the file without a decode/encode round
-trip) to every topic under its namespace (by default its own: ``/mep``), which includes the
-service-introspection event topics ``<service>/_service_event`` of every mep service, and
-discovers new topics (e.g. services of newly learned skills) every ``discovery_period``
-seconds. Each channel records the publishers' offered QoS, so latched topics replay latched.
-See :mod:`mep_ros.bag.writer` for the file layout, chunking, rotation and crash behaviour.
-Publishes ``recorder/status`` (latched JSON Reply with the recorded topics) on every change.
+trip) to every topic under its namespace (by default its own: ``/mep``): the typed mep topics,
+the service-introspection event topics ``<service>/_service_event`` (``pkg/srv/X_Event``) and
+the action topics ``<action>/_action/feedback`` (``pkg/action/X_FeedbackMessage``) and
+``<action>/_action/status`` (``action_msgs/msg/GoalStatusArray``). Parameters ``extra_topics``
+and ``topic_regex`` add topics outside the namespace (a robot's own topics), of any installed
+type; types come from the graph. New topics are discovered every ``discovery_period`` seconds.
+Each channel carries the full ``ros2msg`` schema (:mod:`mep_ros.bag.types`) and the publishers'
+offered QoS, so latched topics replay latched. See :mod:`mep_ros.bag.writer` for the file
+layout, chunking, rotation and crash behaviour. Publishes ``recorder/status``
+(``mep_msgs/msg/RecorderStatus``, latched) whenever the set of recorded topics changes.
 """
 
 from __future__ import annotations
 
-import importlib
 import os
+import re
 import time
 from typing import Any, Sequence
 
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-from std_msgs.msg import String
 
-from mep_msgs_py.messages import Reply, encode
+from mep_msgs.msg import RecorderStatus
 from mep_msgs_py.qos import LATCHED
+from mep_msgs_py.values import stamp
+from mep_ros.bag.types import message_class as get_message
 from mep_ros.bag.writer import BagWriter, qos_dict
-from mep_ros.core.errors import BagError
-
-from ._common import ALLOWED_DIRS_DOC, RateLimitedLog, allowed_dirs, confine, declare, run
+from mep_ros.core.errors import ConfigError
+from mep_ros.ros.params import Param, declare
+from mep_ros.ros.paths import ALLOWED_DIRS_DOC, allowed_dirs, confine
+from mep_ros.ros.runtime import RateLimitedLog, run
 
 NODE_NAME = "recorder"
 STATUS_TOPIC = "recorder/status"
 IGNORED = ("/rosout", "/parameter_events")
+ACTION_TOPICS = ("/_action/feedback", "/_action/status")
 
+PARAMS = (
+    Param("bag_path", "", "bag directory to create ('' = bags/mep_<timestamp>)"),
+    Param("prefix", "", "record every topic under this namespace ('' = the node's namespace)"),
+    Param("extra_topics", "", "more topics to record, comma- or space-separated (relative names resolve in the "
+                              "node's namespace), e.g. '/robot1/battery, /robot1/odom'"),
+    Param("topic_regex", "", "also record every topic whose full name matches this Python regex ('' = none)"),
+    Param("chunk_size", 32 * 1024, "MCAP chunk size in bytes (a crash loses at most one chunk)", min=1024,
+          max=2 ** 30),
+    Param("max_file_mb", 64.0, "rotate to a new file after this many MiB", min=0.001),
+    Param("max_file_seconds", 300.0, "rotate to a new file after this many seconds", min=0.001),
+    Param("flush_period", 0.25, "flush the open chunk to the OS at least this often (s)", min=0.001),
+    Param("discovery_period", 0.5, "look for new topics this often (s)", min=0.01),
+    Param("service_events", True, "record <service>/_service_event topics"),
+    Param("action_topics", True, "record <action>/_action/feedback and <action>/_action/status"),
+    Param("allowed_dirs", "", ALLOWED_DIRS_DOC),
+)
 
 def _policy_name(p: Any) -> str:
     return getattr(p, "name", str(p)).lower()
@@ -54,15 +77,9 @@ def offered_qos(profile: Any) -> dict[str, Any]:
     return d
 
 
-def get_message(msgtype: str) -> Any:
-    """The Python class of ``pkg/msg/Type`` or ``pkg/srv/Type_Event`` (needed even for raw subscriptions)."""
-    parts = msgtype.split("/")
-    if len(parts) != 3 or parts[1] not in ("msg", "srv", "action"):
-        raise BagError(f"unsupported message type name {msgtype!r}")
-    try:
-        return getattr(importlib.import_module(f"{parts[0]}.{parts[1]}"), parts[2])
-    except (ImportError, AttributeError) as e:
-        raise BagError(f"message type {msgtype!r} is not installed: {e}") from e
+def topic_list(text: str) -> list[str]:
+    """The names of parameter ``extra_topics`` (comma- or space-separated)."""
+    return [t for t in re.split(r"[,\s]+", str(text)) if t]
 
 
 class Recorder(Node):
@@ -70,43 +87,48 @@ class Recorder(Node):
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(NODE_NAME, **kwargs)
-        stamp = time.strftime("%Y%m%d_%H%M%S")
-        bag = str(declare(self, "bag_path", "", f"bag directory to create ('' = bags/mep_<timestamp>, e.g. "
-                                                  f"bags/mep_{stamp})"))
-        prefix = str(declare(self, "prefix", "", "record topics under this namespace ('' = the node's namespace)"))
-        self.chunk_size = int(declare(self, "chunk_size", 32 * 1024, "MCAP chunk size in bytes (a crash loses "
-                                                                       "at most one chunk)"))
-        max_mb = float(declare(self, "max_file_mb", 64.0, "rotate to a new file after this many MiB"))
-        max_s = float(declare(self, "max_file_seconds", 300.0, "rotate to a new file after this many seconds"))
-        flush = float(declare(self, "flush_period", 0.25, "flush the open chunk to the OS at least this often (s)"))
-        self.discovery_period = float(declare(self, "discovery_period", 0.5, "look for new topics this often (s)"))
-        self.service_events = bool(declare(self, "service_events", True, "record <service>/_service_event topics"))
-        if self.chunk_size < 1024 or max_mb <= 0 or max_s <= 0 or flush <= 0 or self.discovery_period <= 0:
-            raise BagError("recorder: chunk_size >= 1024 and positive max_file_mb, max_file_seconds, "
-                           "flush_period, discovery_period are required")
+        p = declare(self, PARAMS)
+        stamp_text = time.strftime("%Y%m%d_%H%M%S")
+        self.chunk_size = int(p["chunk_size"])
+        self.discovery_period = float(p["discovery_period"])
+        self.service_events = bool(p["service_events"])
+        self.action_topics = bool(p["action_topics"])
         ns = self.get_namespace()
-        self.prefix = (prefix or ns).rstrip("/")
+        self.prefix = (p["prefix"] or ns).rstrip("/")
         if self.prefix and not self.prefix.startswith("/"):
             self.prefix = "/" + self.prefix
-        self.bag_path = confine(bag or f"bags/mep_{stamp}", allowed_dirs(declare(self, "allowed_dirs", "",
-                                                                                ALLOWED_DIRS_DOC)), "bag_path")
-        self.writer = BagWriter(self.bag_path, chunk_size=self.chunk_size, max_file_bytes=int(max_mb * 2**20),
-                                max_file_seconds=max_s, flush_period=flush)
+        self.extra = {self.resolve_topic_name(t) for t in topic_list(p["extra_topics"])}
+        try:
+            self.regex = re.compile(p["topic_regex"]) if p["topic_regex"] else None
+        except re.error as e:
+            raise ConfigError(f"parameter topic_regex: {p['topic_regex']!r} is not a regular expression: {e}") from e
+        self.bag_path = confine(p["bag_path"] or f"bags/mep_{stamp_text}", allowed_dirs(p["allowed_dirs"]),
+                                "bag_path")
+        self.writer = BagWriter(self.bag_path, chunk_size=self.chunk_size,
+                                max_file_bytes=int(p["max_file_mb"] * 2**20),
+                                max_file_seconds=float(p["max_file_seconds"]), flush_period=float(p["flush_period"]))
         self.subs: dict[str, Any] = {}
         self.errors = RateLimitedLog(self)
-        self.pub_status = self.create_publisher(String, STATUS_TOPIC, LATCHED)
+        self.pub_status = self.create_publisher(RecorderStatus, STATUS_TOPIC, LATCHED)
         self.create_timer(self.discovery_period, self.discover)
-        self.create_timer(min(0.1, flush), self.writer.tick)
+        self.create_timer(min(0.1, float(p["flush_period"])), self.writer.tick)
         self.discover()
-        self.get_logger().info(f"recording {self.prefix or '/'}/** to {self.bag_path} (pid {os.getpid()})")
+        extra = f" and {len(self.extra)} extra topic(s)" if self.extra else ""
+        extra += f" and topics matching {self.regex.pattern!r}" if self.regex else ""
+        self.get_logger().info(f"recording {self.prefix or '/'}/**{extra} to {self.bag_path} (pid {os.getpid()})")
 
     def wanted(self, topic: str) -> bool:
-        if topic in IGNORED:
+        """Whether ``topic`` (a full name) is to be recorded."""
+        if topic in IGNORED or topic == self.resolve_topic_name(STATUS_TOPIC):
             return False
-        if self.prefix and not (topic.startswith(self.prefix + "/")):
+        if topic in self.extra or (self.regex is not None and self.regex.fullmatch(topic)):
+            return True
+        if self.prefix and not topic.startswith(self.prefix + "/"):
             return False
-        if topic.endswith("/_service_event") and not self.service_events:
-            return False
+        if topic.endswith("/_service_event"):
+            return self.service_events
+        if "/_action/" in topic:
+            return self.action_topics and topic.endswith(ACTION_TOPICS)
         return True
 
     def discover(self) -> None:
@@ -126,11 +148,18 @@ class Recorder(Node):
                 self.errors.warn(f"cannot record {topic} ({msgtype}): {e}")
                 self.subs[topic] = None
         if changed:
-            self.pub_status.publish(String(data=encode(Reply(ok=True, message=str(self.bag_path), data={
-                "topics": sorted(t for t, s in self.subs.items() if s is not None),
-                "bag": str(self.bag_path)}))))
+            self.publish_status()
+
+    def recorded(self) -> list[str]:
+        """The topics subscribed so far."""
+        return sorted(t for t, s in self.subs.items() if s is not None)
+
+    def publish_status(self) -> None:
+        self.pub_status.publish(RecorderStatus(stamp=stamp(), bag=str(self.bag_path), topics=self.recorded(),
+                                               messages=int(self.writer.count)))
 
     def _subscribe(self, topic: str, msgtype: str, infos: list[Any]) -> None:
+        cls = get_message(msgtype)
         profiles = [offered_qos(i.qos_profile) for i in infos]
         latched = any(p["durability"] == "transient_local" for p in profiles)
         best_effort = all(p["reliability"] == "best_effort" for p in profiles)
@@ -150,7 +179,6 @@ class Recorder(Node):
         if not live_hash.startswith("RIHS01_"):
             live_hash = ""
         self.writer.add_topic(topic, msgtype, uniq, live_hash)
-        cls = get_message(msgtype)
 
         def on_msg(data: bytes, _topic: str = topic) -> None:
             try:
