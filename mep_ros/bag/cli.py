@@ -51,7 +51,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     q.add_argument("--namespace", help="replace the recorded namespace prefix with this one")
     q.add_argument("--topics", nargs="*", help="only these topics (full names; default: every mep topic)")
     q.add_argument("--service-events", action="store_true", help="also republish <service>/_service_event")
-    q.add_argument("--wait", type=float, default=1.0, help="seconds to wait for subscribers first (default 1)")
+    q.add_argument("--wait", type=float, default=1.0,
+                   help="wait up to this many seconds for a subscriber on every topic (default 1)")
     q.set_defaults(func=cmd_replay)
 
     q = bs.add_parser("recover", help="salvage the messages of a bag whose writer crashed")
@@ -321,8 +322,8 @@ def replay(path: str, rate: float = 1.0, namespace: str | None = None, topics: l
                 prof = _qos_profile(qos) if qos is not None else 10
                 pubs[c.topic] = (node.create_publisher(get_message(c.msgtype), out, prof), out)
                 counts[out] = 0
-            end = time.monotonic() + wait
-            while time.monotonic() < end:
+            end = time.monotonic() + wait  # until every topic has a subscriber, or wait seconds
+            while time.monotonic() < end and not all(p.get_subscription_count() for p, _o in pubs.values()):
                 ex.spin_once(timeout_sec=0.05)
             start_wall = time.monotonic()
             first = None
