@@ -1,24 +1,32 @@
-"""Recorder crash with rotation (real processes): kill -9 mid-run; every rotated file is complete,
-only the open one is damaged, and ``mep bag recover`` salvages >= 95 % into a bag rosbags opens.
-(The plain kill -9 + recover case is test/system/test_system.py::test_recorder_kill9_then_recover.)"""
+"""Recorder crash with rotation (a real recorder process, typed transitions from the test): kill -9 mid-run; every
+rotated file is complete, only the open one is damaged, and ``mep bag recover`` salvages >= 95 % into a typed bag."""
 
 from __future__ import annotations
 
-import json
+import os
+import signal
 import subprocess
 import sys
 import time
+import uuid
 
 import pytest
 
-from mep_msgs_py import names
-
-from .conftest import wait_until
-
 pytestmark = [pytest.mark.ros, pytest.mark.timeout(300)]
+rclpy = pytest.importorskip("rclpy")
+
+MEP_CLI = "import sys; from mep_ros.cli import main; sys.exit(main(sys.argv[1:]))"
 
 
-def transitions_in(path) -> int:
+def _wait(cond, timeout: float, what: str):  # noqa: ANN001, ANN202
+    end = time.monotonic() + timeout
+    while not (v := cond()):
+        if time.monotonic() > end:
+            raise AssertionError(f"timed out after {timeout:.0f} s waiting for {what}")
+    return v
+
+
+def transitions_in(path) -> int:  # noqa: ANN001
     from mcap.reader import make_reader
 
     with open(path, "rb") as f:
@@ -28,48 +36,86 @@ def transitions_in(path) -> int:
                if chans[cid].endswith("world/transitions"))
 
 
-def test_recorder_kill9_with_rotation_bounded_loss(procs, tmp_path):
-    from rosbags.highlevel import AnyReader
-    from rosbags.typesys import Stores, get_typestore
+@pytest.fixture
+def recorder(tmp_path):
+    started: list[subprocess.Popen] = []
 
+    def start(env: dict[str, str], ns: str, **params) -> subprocess.Popen:  # noqa: ANN003
+        cmd = [sys.executable, "-m", "mep_ros.nodes.recorder", "--ros-args", "-r", f"__ns:={ns}"]
+        for k, v in params.items():
+            cmd += ["-p", f"{k}:={v}"]
+        log = open(tmp_path / "recorder.log", "wb")
+        p = subprocess.Popen(cmd, env=env, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
+        log.close()
+        started.append(p)
+        return p
+
+    yield start
+    for p in started:
+        if p.poll() is None:
+            os.kill(p.pid, signal.SIGKILL)
+            p.wait(10)
+
+
+def test_recorder_kill9_with_rotation_bounded_loss(recorder, tmp_path):
+    from rclpy.executors import SingleThreadedExecutor
+
+    from mep_msgs.msg import RecorderStatus, Transition
+    from mep_msgs_py.qos import LATCHED, LOSSLESS
+    from mep_ros.bag.reader import Bag
+    from mep_ros.bag.recover import scan
+    from mep_ros.core.port import WorldInterface
+    from mep_ros.core.world_file import load_world
+    from mep_ros.ros.convert import transition_msg
+
+    domain = 150 + os.getpid() % 10
+    ns = f"/rec{uuid.uuid4().hex[:8]}"
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", PYTHONUNBUFFERED="1")
     bag = tmp_path / "bag"
-    procs.start("recorder", bag_path=str(bag), max_file_mb=0.03, max_file_seconds=1.0)
-    procs.start("world_sim", world="mining", seed=1)
-    c = procs.caller()
-    assert c.wait_for(names.WORLD_DESCRIBE, 30)
-    from std_msgs.msg import String
-
-    from mep_msgs_py.qos import LATCHED
-    status: list[str] = []
-    c.node.create_subscription(String, "recorder/status", lambda m: status.append(m.data), LATCHED)
-    wait_until(lambda: (c.spin(0.1), any("world/transitions" in s for s in status))[1], 30, 0.0,
-               "recorder subscribed to world/transitions")
-    c.spin(0.5)
-    sent = 0
-    t_end = time.monotonic() + 4.0
-    while time.monotonic() < t_end:
-        assert c.call(names.world_act("get_wood" if sent % 2 else "get_stone"), timeout=10).success
-        sent += 1
-    rate = sent / 4.0
-    time.sleep(0.6)  # > flush_period (0.25 s)
-    procs.kill9("recorder")
+    rec = recorder(env, ns, bag_path=str(bag), allowed_dirs=str(tmp_path), max_file_mb=0.03, max_file_seconds=1.0)
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, domain_id=domain)
+    node = rclpy.create_node("rec_test", context=ctx, use_global_arguments=False)
+    ex = SingleThreadedExecutor(context=ctx)
+    ex.add_node(node)
+    try:
+        pub = node.create_publisher(Transition, f"{ns}/world/transitions", LOSSLESS)
+        status: list = []
+        node.create_subscription(RecorderStatus, f"{ns}/recorder/status", status.append, LATCHED)
+        topic = f"{ns}/world/transitions"
+        _wait(lambda: (ex.spin_once(timeout_sec=0.05), status and topic in status[-1].topics
+                       and node.count_subscribers(topic) >= 1)[1], 60, "recorder subscribed to world/transitions")
+        iface = WorldInterface.of(load_world("mining"))
+        sent = 0
+        t_end = time.monotonic() + 4.0
+        while time.monotonic() < t_end:
+            for _ in range(50):
+                sent += 1
+                pub.publish(transition_msg(iface, "s", sent, sent % iface.n_actions, sent % 7, sent % 11, 0, sent))
+            ex.spin_once(timeout_sec=0.05)
+        rate = sent / 4.0
+        # what the recorder received is flushed to the OS (at least flush_period apart): then kill it
+        _wait(lambda: (ex.spin_once(timeout_sec=0.05), scan(bag).get(topic, 0) >= 0.97 * sent)[1], 60,
+              "the recorder flushed what it received")
+        os.kill(rec.pid, signal.SIGKILL)
+        rec.wait(10)
+    finally:
+        ex.shutdown(timeout_sec=1.0)
+        node.destroy_node()
+        rclpy.try_shutdown(context=ctx)
     finished = sorted(bag.glob("*.mcap"))
     active = sorted(bag.glob("*.mcap.active"))
     assert len(finished) >= 2 and len(active) == 1, (finished, active)  # rotated by size/time
     in_finished = sum(transitions_in(f) for f in finished)  # complete files: summary and all
     # only the open file can lose anything, and it holds at most ~max_file_seconds of data
     assert sent - in_finished <= rate * 1.5 + 50, (sent, in_finished, rate)
-    code = "import sys; from mep_ros.cli import main; sys.exit(main(sys.argv[1:]))"
-    p = subprocess.run([sys.executable, "-c", code, "bag", "recover", str(bag), "--out", str(tmp_path / "rec")],
-                       capture_output=True, text=True, timeout=120, env=procs.env)
+    p = subprocess.run([sys.executable, "-c", MEP_CLI, "bag", "recover", str(bag), "--out", str(tmp_path / "rec")],
+                       capture_output=True, text=True, timeout=120, env=env)
     assert p.returncode == 0, p.stdout + p.stderr
-    ts = get_typestore(Stores.ROS2_JAZZY)
-    with AnyReader([tmp_path / "rec"], default_typestore=ts) as r:
-        n = sum(c.msgcount for c in r.connections if c.topic.endswith("world/transitions"))
-        seqs = sorted(json.loads(r.deserialize(raw, con.msgtype).data)["seq"]
-                      for con, _t, raw in r.messages(connections=[x for x in r.connections
-                                                                  if x.topic.endswith("world/transitions")]))
-    assert n >= 0.95 * sent, (n, sent)
+    with Bag(tmp_path / "rec") as b:
+        seqs = [int(m.seq) for _t, m in b.mep("world/transitions")]
+        assert b.connections[0].msgtype == "mep_msgs/msg/Transition"
+    assert len(seqs) >= 0.95 * sent, (len(seqs), sent)
     assert len(set(seqs)) == len(seqs)  # no duplicates from overlapping files
     print(f"recorder kill -9 with rotation: sent {sent}, in {len(finished)} finished files {in_finished}, "
-          f"recovered {n} ({n / sent:.1%})")
+          f"recovered {len(seqs)} ({len(seqs) / sent:.1%})")
