@@ -264,6 +264,10 @@ def test_recorder_typed_bag_decodes_everywhere(procs, tmp_path):
     from mcap_ros2.decoder import DecoderFactory
 
     meta = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    hashes = {t["topic_metadata"]["type"]: t["topic_metadata"]["type_description_hash"]
+              for t in meta["topics_with_message_count"]}
+    assert all(h.startswith("RIHS01_") for t, h in hashes.items() if "/srv/" not in t), hashes  # the live hashes
+    assert all(h == "" for t, h in hashes.items() if "/srv/" in t), hashes  # rosbags cannot compute these
     decoded: dict[str, list] = {}
     for f in meta["relative_file_paths"]:
         with open(bag / f, "rb") as fh:
