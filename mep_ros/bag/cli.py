@@ -80,13 +80,14 @@ def bag_info(path: str) -> dict[str, Any]:
 def cmd_info(args: argparse.Namespace) -> int:
     info = bag_info(args.bag)
     if args.json:
-        print(json.dumps(info))
+        print(json.dumps(info))  # the output of a CLI command, not a ROS message
         return 0
     print(f"bag {info['bag']}: {info['messages']} messages over {info['duration_s']:.1f} s, "
           f"{len(info['topics'])} topics")
     width = max((len(t) for t in info["topics"]), default=10)
+    tw = max((len(d["type"]) for d in info["topics"].values()), default=10)
     for t, d in info["topics"].items():
-        print(f"  {t:<{width}}  {d['count']:>7}  {d['type']:<28} {','.join(d['durability'])}")
+        print(f"  {t:<{width}}  {d['count']:>7}  {d['type']:<{tw}}  {','.join(d['durability'])}")
     return 0
 
 

@@ -1,4 +1,4 @@
-"""``mep bag info|learn|report|replay|recover``: offline tools on mep bags (stub filled below)."""
+"""``mep bag info|learn|report|replay|recover``: registers the sub-commands of :mod:`mep_ros.bag.cli`."""
 
 from __future__ import annotations
 

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import os
 import re
+import sys
 import time
 from typing import Any, Sequence
 
@@ -191,7 +192,11 @@ class Recorder(Node):
     def on_shutdown(self) -> None:
         """Finish the bag (called by main on Ctrl-C / SIGTERM)."""
         self.writer.close()
-        self.get_logger().info(f"bag {self.bag_path}: {self.writer.count} messages in {len(self.writer.files)} file(s)")
+        text = f"bag {self.bag_path}: {self.writer.count} messages in {len(self.writer.files)} file(s)"
+        if self.context.ok():
+            self.get_logger().info(text)
+        else:  # after Ctrl-C the context is gone and the logger cannot reach /rosout
+            print(f"[recorder] {text}", file=sys.stderr, flush=True)
 
 
 def _executor() -> Any:
