@@ -11,10 +11,10 @@ import sys
 from typing import Sequence
 
 from mep_msgs_py import names
-from mep_ros.core.errors import ConfigError, MepError
+from mep_ros.core.errors import MepError
 
 from .session import Options, Session
-from .supervision import ChildDied, pick_domain_id
+from .supervision import MAX_DOMAIN_ID, ChildDied, check_domain_id, pick_domain_id
 
 __all__ = ["Options", "Session", "ChildDied", "pick_domain_id", "add_arguments", "options_from_args",
            "main"]
@@ -32,7 +32,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--restart", action="store_true", help="restart skill_server/recorder when they die")
     p.add_argument("--goal", default="", help="goal feature=0|1[,...] (default: the world's test goal)")
     p.add_argument("--max-steps", type=int, default=0, help="step budget per episode (default: episode length)")
-    p.add_argument("--domain-id", type=int, help="ROS_DOMAIN_ID (default: $ROS_DOMAIN_ID or 10 + pid %% 90)")
+    p.add_argument("--domain-id", type=int, help=f"ROS_DOMAIN_ID, 0..{MAX_DOMAIN_ID} (default: $ROS_DOMAIN_ID, else "
+                                                 "10 + pid %% 90)")
     p.add_argument("--subnet", action="store_true", help="let DDS discover beyond this machine (default LOCALHOST)")
     p.add_argument("--ready-timeout", type=float, default=60.0, help="seconds to wait for the nodes (default 60)")
     p.add_argument("-p", "--param", action="append", default=[], metavar="NODE:NAME:=VALUE",
@@ -49,8 +50,8 @@ def add_serve_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def options_from_args(a: argparse.Namespace, serve: bool = False) -> Options:
-    if a.domain_id is not None and not 0 <= a.domain_id <= 101:
-        raise ConfigError(f"--domain-id {a.domain_id}: expected 0..101")
+    if a.domain_id is not None:
+        check_domain_id(a.domain_id, "--domain-id")
     return Options(world=a.world, train_steps=a.train_steps, episodes=a.episodes, seed=a.seed,
                    namespace=a.namespace, out=a.out, record=not a.no_record, restart=a.restart, goal=a.goal,
                    max_steps=a.max_steps, domain_id=a.domain_id, discovery="SUBNET" if a.subnet else "LOCALHOST",

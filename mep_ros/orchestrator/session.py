@@ -66,6 +66,7 @@ class Session:
                    for t in ns.strip("/").split("/")):
             raise ConfigError(f"--namespace {opts.namespace!r} is not a valid ROS namespace")
         self.ns = ns.rstrip("/") or "/"
+        self.domain = opts.domain_id if opts.domain_id is not None else pick_domain_id()
         self.dir = Path(opts.out) if opts.out else Path("runs") / time.strftime("%Y%m%d_%H%M%S")
         if self.dir.exists() and (not self.dir.is_dir() or any(self.dir.iterdir())):
             raise ConfigError(f"--out {self.dir}: exists and is not an empty directory")
@@ -80,7 +81,6 @@ class Session:
             if not src.is_file():
                 raise ConfigError(f"--library {opts.library}: no such file")
             self.library.write_bytes(src.read_bytes())  # the server loads it at start and saves into the run
-        self.domain = opts.domain_id if opts.domain_id is not None else pick_domain_id()
         self.env = dict(os.environ)
         self.env["ROS_DOMAIN_ID"] = str(self.domain)
         self.env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = opts.discovery

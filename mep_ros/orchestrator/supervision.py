@@ -10,7 +10,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from mep_ros.core.errors import MepError
+from mep_ros.core.errors import ConfigError, MepError
 
 NODES = ("recorder", "world_sim", "skill_server", "goal_executor")
 RESTARTABLE = ("skill_server", "recorder")
@@ -20,11 +20,25 @@ class ChildDied(MepError):
     """A node process exited while the run needed it."""
 
 
+#: Largest DDS domain id on Linux: Fast DDS maps domain d to UDP ports 7400 + 250 d + offsets (up to
+#: +11 + 2 per participant), so d = 232 still leaves room for ~60 participants below port 65535.
+MAX_DOMAIN_ID = 232
+
+
+def check_domain_id(value: object, what: str = "ROS_DOMAIN_ID") -> int:
+    """``value`` as a domain id, or :class:`ConfigError` naming it and the allowed range."""
+    text = str(value).strip()
+    if not text.isdigit() or not 0 <= int(text) <= MAX_DOMAIN_ID:
+        raise ConfigError(f"{what} {text!r}: expected an integer in 0..{MAX_DOMAIN_ID} (Fast DDS's port "
+                          f"arithmetic on Linux: 7400 + 250 * id must stay below 65535)")
+    return int(text)
+
+
 def pick_domain_id() -> int:
-    """A per-run DDS domain in 10..99 (``ROS_DOMAIN_ID`` when set; else from the pid)."""
+    """The run's DDS domain: ``$ROS_DOMAIN_ID`` when set (any valid id, never replaced), else 10 + pid % 90."""
     env = os.environ.get("ROS_DOMAIN_ID", "")
-    if env.isdigit() and 0 <= int(env) <= 101:
-        return int(env)
+    if env.strip():
+        return check_domain_id(env)
     return 10 + os.getpid() % 90
 
 

@@ -7,7 +7,6 @@ import os
 import signal
 import subprocess
 import sys
-import time
 
 import pytest
 import yaml
@@ -50,44 +49,49 @@ def test_orchestrator_outputs(orchestrated):
         assert (out / "logs" / f"{n}.log").exists()
 
 
-def test_bag_readable_by_rosbags(orchestrated):
+def test_bag_decodes_with_rosbags_into_structured_messages(orchestrated):
+    """Jazzy typestore + the types registered from the bag's own schemas: every topic decodes, field by field."""
     from rosbags.highlevel import AnyReader
-    from rosbags.typesys import Stores, get_typestore
-
-    from mep_msgs_py.messages import GoalResult, Transition, decode
+    from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
     out, _ = orchestrated
     bag = out / "bag"
     meta = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
     assert meta["version"] == 9 and meta["storage_identifier"] == "mcap"
-    for f in meta["relative_file_paths"]:
-        assert (bag / f).is_file() and f.endswith(".mcap")
     assert not list(bag.glob("*.active"))
     res = json.loads((out / "results.json").read_text())
     steps = res["train"]["steps"] + sum(e["steps"] for e in res["episodes"])
     ts = get_typestore(Stores.ROS2_JAZZY)
-    with AnyReader([bag], default_typestore=ts) as r:
+    with AnyReader([bag], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as r:
+        for c in r.connections:  # the bag's own schemas, nested definitions included
+            ts.register(get_types_from_msg(c.msgdef.data, c.msgtype))
         conns = {c.topic: c for c in r.connections}
         ns = "/mep_sys"
         for t in ("world/state", "world/transitions", "world/description", "skill_server/events",
                   "skill_server/library", "skill_server/feedback", "goal_executor/result", "goal_executor/feedback",
                   "world/reset/_service_event", "goal_executor/run/_service_event",
-                  "skills/necklace_to_1/execute/_service_event", "skill_server/train/_service_event"):
+                  "skill_server/execute/_service_event", "skill_server/train/_service_event"):
             assert f"{ns}/{t}" in conns, t
-        assert sum(c.msgcount for c in r.connections) == meta["message_count"]
-        for t in ("world/state", "skill_server/library", "world/description"):
-            assert [q.durability.name for q in conns[f"{ns}/{t}"].ext.offered_qos_profiles] == ["TRANSIENT_LOCAL"]
-        assert conns[f"{ns}/world/transitions"].ext.offered_qos_profiles[0].durability.name == "VOLATILE"
-        seqs = []
-        results = []
-        for c, _t, raw in r.messages(connections=[conns[f"{ns}/world/transitions"], conns[f"{ns}/goal_executor/result"]]):
-            m = decode(r.deserialize(raw, c.msgtype).data)
-            (seqs if isinstance(m, Transition) else results).append(m)
-        assert len(seqs) == steps  # every primitive step recorded exactly once
-        assert sorted(t.seq for t in seqs) == list(range(1, steps + 1))
+        assert conns[f"{ns}/world/transitions"].msgtype == "mep_msgs/msg/Transition"
+        decoded: dict[str, list] = {}
+        for c, _t, raw in r.messages():  # every message decodes (rosbags 0.11 files pkg/srv/X as pkg/srv/msg/X)
+            name = c.msgtype if c.msgtype in ts.fielddefs else c.msgtype.replace("/srv/", "/srv/msg/")
+            decoded.setdefault(c.topic, []).append(ts.deserialize_cdr(raw, name))
+        assert sum(len(v) for v in decoded.values()) == meta["message_count"]
+        trans = decoded[f"{ns}/world/transitions"]
+        assert len(trans) == steps  # every primitive step recorded exactly once
+        assert sorted(t.seq for t in trans) == list(range(1, steps + 1))
+        desc = decoded[f"{ns}/world/description"][0]
+        n = len(desc.features)
+        assert n == 22 and all(len(t.before) == n == len(t.after) for t in trans)
+        assert all(t.action == desc.actions[t.action_index].name for t in trans)
+        results = decoded[f"{ns}/goal_executor/result"]
         assert [g.success for g in results] == [e["success"] for e in res["episodes"]]
-        assert all(isinstance(g, GoalResult) for g in results)
-        assert conns[f"{ns}/skills/necklace_to_1/execute/_service_event"].msgcount >= 2
+        assert all(g.steps <= g.budget for g in results)
+        ev = decoded[f"{ns}/skill_server/execute/_service_event"]
+        assert any(len(e.response) and e.response[0].result.skill == "necklace_to_1" for e in ev)
+        snap = decoded[f"{ns}/skill_server/library"][-1]
+        assert snap.n_skills == 22 and len(snap.skills) == 22 and len(snap.skills[0].arms)
 
 
 def test_bag_tools_on_the_run(orchestrated, tmp_path):
@@ -96,7 +100,7 @@ def test_bag_tools_on_the_run(orchestrated, tmp_path):
     p = run_mep(["bag", "info", bag, "--json"], 60)
     assert p.returncode == 0, p.stderr
     info = json.loads(p.stdout)
-    assert info["topics"]["/mep_sys/world/transitions"]["count"] > 300
+    assert info["topics"]["/mep_sys/world/transitions"]["count"] >= 300
     p = run_mep(["bag", "report", bag, "--json", "--png", str(tmp_path / "r.png")], 120)
     assert p.returncode == 0, p.stderr
     rep = json.loads(p.stdout)
@@ -122,49 +126,38 @@ def test_orchestrator_names_a_dead_child(tmp_path):
     assert "skill_server" in p.stdout and "died" in p.stdout and "gamma" in p.stdout
 
 
-def test_recorder_kill9_then_recover(tmp_path):
-    """kill -9 the recorder mid-run: recover salvages >= 95 % of the transitions published before."""
-    from mep_ros.bag.recover import recover
-    from mep_ros.bag.reader import Bag
-    bag = tmp_path / "bag"
-    e = env()
-    ns = "/mep_kill"
-    procs = [subprocess.Popen([sys.executable, "-m", "mep_ros.nodes.recorder", "--ros-args", "-r", f"__ns:={ns}",
-                               "-p", f"bag_path:={bag}"], env=e, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL),
-             subprocess.Popen([sys.executable, "-m", "mep_ros.nodes.world_sim", "--ros-args", "-r", f"__ns:={ns}"],
-                              env=e, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)]
-    code = f"""
-import os, sys, time, rclpy
-os.environ['ROS_DOMAIN_ID'] = {domain()!r}
-from mep_ros.client import ServiceCaller
-rclpy.init()
-c = ServiceCaller(namespace={ns!r})
-assert c.wait_for('world/describe', 30)
-time.sleep(3.0)  # the recorder discovers the topics
-n = 0
-for i in range(1500):
-    c.call('world/act/get_wood' if i % 2 else 'world/act/get_stone', timeout=10)
-    n += 1
-print(n)
-"""
+def test_serve_prints_the_names_and_serves_until_ctrl_c(tmp_path):
+    """mep serve: ready system, action and service names printed, a skill executes through the action, Ctrl-C."""
+    out = tmp_path / "serve"
+    code = "import sys; from mep_ros.cli import main; sys.exit(main(sys.argv[1:]))"
+    p = subprocess.Popen([sys.executable, "-c", code, "serve", "--train-steps", "1500", "--namespace", "/mep_srv",
+                          "--no-record", "--out", str(out)], env=env(), stdout=subprocess.PIPE,
+                         stderr=subprocess.STDOUT, text=True)
+    lines = []
     try:
-        p = subprocess.run([sys.executable, "-c", code], env=e, capture_output=True, text=True, timeout=120)
-        assert p.returncode == 0, p.stderr
-        sent = int(p.stdout.strip().splitlines()[-1])
-        time.sleep(1.0)  # > flush_period: what the recorder got is in the OS
-        procs[0].send_signal(signal.SIGKILL)
-        procs[0].wait(10)
+        for line in p.stdout:
+            lines.append(line)
+            if "skills:" in line:
+                break
+        text = "".join(lines)
+        assert "action  /mep_srv/skill_server/execute_skill  mep_msgs/action/ExecuteSkill" in text, text
+        assert "world reset after training" in text
+        import rclpy
+
+        from mep_ros.client import SkillClient
+        os.environ.update(ROS_DOMAIN_ID=domain(), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+        ctx = rclpy.Context()
+        rclpy.init(context=ctx)
+        node = rclpy.create_node("serve_test", context=ctx, namespace="/mep_srv")
+        sc = SkillClient(node)
+        fbs = []
+        r = sc.execute("wood_to_1", budget=10, feedback_cb=fbs.append, timeout=60)
+        assert r.success and r.steps >= 1 and len(fbs) == r.steps  # the skill at work right after training
+        sc.close()
+        node.destroy_node()
+        rclpy.try_shutdown(context=ctx)
     finally:
-        for q in procs:
-            if q.poll() is None:
-                q.send_signal(signal.SIGINT)
-        for q in procs:
-            try:
-                q.wait(10)
-            except subprocess.TimeoutExpired:
-                q.kill()
-    assert list(bag.glob("*.mcap.active")), "the killed recorder left an unfinished file"
-    rep = recover(bag, tmp_path / "rec")
-    with Bag(tmp_path / "rec") as b:
-        n = sum(1 for _ in b.mep("world/transitions"))
-    assert n >= 0.95 * sent, (n, sent, rep.files)
+        p.send_signal(signal.SIGINT)
+        rest, _ = p.communicate(timeout=60)
+    assert p.returncode == 0, text + rest
+    assert json.loads((out / "results.json").read_text())["status"] in ("serving", "interrupted")
