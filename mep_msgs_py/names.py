@@ -31,6 +31,7 @@ SKILL_SERVER_CANCEL = "skill_server/cancel"                #: mep_msgs/srv/Cance
 SKILL_SERVER_EVENTS = "skill_server/events"                #: mep_msgs/msg/SkillEvent
 SKILL_SERVER_LIBRARY = "skill_server/library"              #: mep_msgs/msg/LibrarySnapshot, latched
 SKILL_SERVER_FEEDBACK = "skill_server/feedback"            #: mep_msgs/msg/Feedback
+SKILL_SERVER_RESULT = "skill_server/result"                #: mep_msgs/msg/SkillResult of every execution
 
 # goal_executor
 GOAL_EXECUTOR_RUN = "goal_executor/run"                    #: mep_msgs/srv/Run

@@ -6,7 +6,7 @@ Services: ``skill_server/execute`` (Execute: skill, budget, mode), ``skill_serve
 Actions: ``skill_server/execute_skill`` (ExecuteSkill: feedback after every primitive step, cancel
 at the next step boundary) and ``skill_server/train_skills`` (Train: progress, cancel). Topics:
 ``skill_server/events`` (SkillEvent), ``skill_server/library`` (LibrarySnapshot, latched),
-``skill_server/feedback`` (Feedback). It learns from every ``world/transitions`` message it did not
+``skill_server/feedback`` (Feedback), ``skill_server/result`` (SkillResult of every execution). It learns from every ``world/transitions`` message it did not
 cause (validated against the world first; see :mod:`mep_ros.ros.intake`).
 
 The node wires ROS to the learner and holds no algorithm: the port to the world is
@@ -27,7 +27,8 @@ from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallb
 from rclpy.node import Node
 
 from mep_msgs.action import ExecuteSkill, Train as TrainAction
-from mep_msgs.msg import Feedback, LibrarySnapshot, Reply, SkillEvent, SkillList, TrainReport, Transition
+from mep_msgs.msg import (Feedback, LibrarySnapshot, Reply, SkillEvent, SkillList, SkillResult, TrainReport,
+                          Transition)
 from mep_msgs.srv import Cancel, Execute, ListSkills, LoadLibrary, Propose, SaveLibrary, Train
 from mep_msgs_py import names
 from mep_msgs_py.qos import EVENTS, LATCHED, LOSSLESS
@@ -135,6 +136,7 @@ class SkillServer(Node):
         self.pub_events = self.create_publisher(SkillEvent, names.SKILL_SERVER_EVENTS, EVENTS)
         self.pub_library = self.create_publisher(LibrarySnapshot, names.SKILL_SERVER_LIBRARY, LATCHED)
         self.pub_feedback = self.create_publisher(Feedback, names.SKILL_SERVER_FEEDBACK, EVENTS)
+        self.pub_result = self.create_publisher(SkillResult, names.SKILL_SERVER_RESULT, EVENTS)
         for srv_type, name, cb in ((Execute, names.SKILL_SERVER_EXECUTE, self._on_execute),
                                    (Propose, names.SKILL_SERVER_PROPOSE, self._on_propose),
                                    (Train, names.SKILL_SERVER_TRAIN, self._on_train),
@@ -336,6 +338,7 @@ class SkillServer(Node):
         self.autosave.changed(int(r.steps))
         res = skill_result_msg(r, self.interface, budget, time.perf_counter() - t0)
         self._feedback("execute", res.steps, budget, f"{skill}: {res.reply.message}")
+        self.pub_result.publish(res)  # the bag holds every execution's result, also those run through the action
         return res
 
     async def _on_execute(self, request: Execute.Request, response: Execute.Response) -> Execute.Response:
