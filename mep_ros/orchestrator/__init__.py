@@ -14,7 +14,7 @@ from mep_msgs_py import names
 from mep_ros.core.errors import ConfigError, MepError
 
 from .session import Options, Session
-from .supervision import ChildDied, pick_domain_id
+from .supervision import MAX_DOMAIN_ID, ChildDied, pick_domain_id
 
 __all__ = ["Options", "Session", "ChildDied", "pick_domain_id", "add_arguments", "options_from_args",
            "main"]
@@ -49,8 +49,8 @@ def add_serve_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def options_from_args(a: argparse.Namespace, serve: bool = False) -> Options:
-    if a.domain_id is not None and not 0 <= a.domain_id <= 101:
-        raise ConfigError(f"--domain-id {a.domain_id}: expected 0..101")
+    if a.domain_id is not None and not 0 <= a.domain_id <= MAX_DOMAIN_ID:
+        raise ConfigError(f"--domain-id {a.domain_id}: expected 0..{MAX_DOMAIN_ID}")
     return Options(world=a.world, train_steps=a.train_steps, episodes=a.episodes, seed=a.seed,
                    namespace=a.namespace, out=a.out, record=not a.no_record, restart=a.restart, goal=a.goal,
                    max_steps=a.max_steps, domain_id=a.domain_id, discovery="SUBNET" if a.subnet else "LOCALHOST",

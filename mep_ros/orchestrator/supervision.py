@@ -10,7 +10,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from mep_ros.core.errors import MepError
+from mep_ros.core.errors import ConfigError, MepError
 
 NODES = ("recorder", "world_sim", "skill_server", "goal_executor")
 RESTARTABLE = ("skill_server", "recorder")
@@ -20,10 +20,16 @@ class ChildDied(MepError):
     """A node process exited while the run needed it."""
 
 
+#: the valid ROS_DOMAIN_IDs on Linux (Fast DDS ports 7400 + 250 * id + offsets stay below 65536)
+MAX_DOMAIN_ID = 232
+
+
 def pick_domain_id() -> int:
-    """A per-run DDS domain in 10..99 (``ROS_DOMAIN_ID`` when set; else from the pid)."""
-    env = os.environ.get("ROS_DOMAIN_ID", "")
-    if env.isdigit() and 0 <= int(env) <= 101:
+    """``ROS_DOMAIN_ID`` when set (any valid id, else ConfigError); else a per-run domain in 10..99 from the pid."""
+    env = os.environ.get("ROS_DOMAIN_ID", "").strip()
+    if env:
+        if not env.isdigit() or int(env) > MAX_DOMAIN_ID:
+            raise ConfigError(f"ROS_DOMAIN_ID={env!r}: expected an integer in 0..{MAX_DOMAIN_ID}")
         return int(env)
     return 10 + os.getpid() % 90
 
