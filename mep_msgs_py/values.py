@@ -11,6 +11,7 @@ module imports no rclpy.
 from __future__ import annotations
 
 import math
+import numbers
 import time
 from typing import Any, Iterable, Mapping, Sequence
 
@@ -37,6 +38,8 @@ def bits_to_values(bits: int, n: int) -> list[bool]:
 
 def values_to_bits(values: Sequence[bool] | Any, n: int, where: str = "values") -> int:
     """The bitset of a ``bool[]`` that must have exactly ``n`` entries (raises MessageError naming ``where``)."""
+    if isinstance(values, (numbers.Number, str)) or values is None:  # bytes(10**12) would allocate 1 TB
+        raise MessageError(f"{where}: expected {n} booleans, got {type(values).__name__}")
     try:
         raw = bytes(values)  # list of bools, numpy bool array (rosbags) or bytes
     except (TypeError, ValueError) as e:
