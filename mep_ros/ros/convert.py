@@ -7,6 +7,7 @@ against the world's signature (feature count, action names and indices, text len
 
 from __future__ import annotations
 
+import numbers
 from dataclasses import dataclass
 from typing import Any, Mapping, Sequence
 
@@ -23,10 +24,22 @@ MAX_FEATURES = 100_000
 
 
 def _text(value: Any, where: str, limit: int = MAX_TEXT) -> str:
-    s = str(value)
+    if not isinstance(value, str):
+        raise MessageError(f"{where}: expected text, got {type(value).__name__}")
+    s = value
     if len(s) > limit:
         raise MessageError(f"{where}: {len(s)} characters, at most {limit} allowed")
     return s
+
+
+def _uint(value: Any, where: str, bits: int) -> int:
+    """An unsigned integer field of ``bits`` bits (rclpy and rosbags give ints, numpy ints included)."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
+        raise MessageError(f"{where}: expected an integer, got {type(value).__name__}")
+    v = int(value)
+    if not 0 <= v < 2 ** bits:
+        raise MessageError(f"{where}: {v if abs(v) < 10 ** 30 else 'a huge number'} is not a uint{bits}")
+    return v
 
 
 # ------------------------------------------------------------------------------------------ world
@@ -61,7 +74,7 @@ def interface_of(msg: Any) -> WorldInterface:
     goal = assignment(msg.goal.values, features, "description.goal")
     curriculum = tuple(tuple(assignment(g.values, features, f"description.curriculum[{k}]").items())
                        for k, g in enumerate(msg.curriculum))
-    return WorldInterface(name, tuple(features), tuple(actions), tuple(effects), int(msg.episode_length),
+    return WorldInterface(name, tuple(features), tuple(actions), tuple(effects), _uint(msg.episode_length, "description.episode_length", 32),
                           tuple(goal.items()), curriculum)
 
 
@@ -100,17 +113,19 @@ def read_state(msg: Any, iface: WorldInterface, where: str = "state") -> int:
 def read_transition(msg: Any, iface: WorldInterface) -> Step:
     """A validated :class:`Step` of a ``Transition`` (raises MessageError naming the bad field)."""
     session = _text(msg.session, "transition.session", 64)
-    a = int(msg.action_index)
+    a = _uint(msg.action_index, "transition.action_index", 32)
     if not 0 <= a < iface.n_actions:
         raise MessageError(f"transition.action_index: {a} is not an action of world {iface.name!r} "
                            f"(0..{iface.n_actions - 1})")
-    if msg.action != iface.actions[a]:
-        raise MessageError(f"transition.action: {str(msg.action)[:MAX_TEXT]!r} is not action {a} "
-                           f"({iface.actions[a]!r}) of world {iface.name!r}")
-    if msg.world != iface.name:
-        raise MessageError(f"transition.world: {str(msg.world)[:MAX_TEXT]!r}, expected {iface.name!r}")
+    action, world = _text(msg.action, "transition.action"), _text(msg.world, "transition.world")
+    if action != iface.actions[a]:
+        raise MessageError(f"transition.action: {action!r} is not action {a} ({iface.actions[a]!r}) of world "
+                           f"{iface.name!r}")
+    if world != iface.name:
+        raise MessageError(f"transition.world: {world!r}, expected {iface.name!r}")
     n = iface.n_features
-    return Step(session, int(msg.seq), int(msg.episode), a, values_to_bits(msg.before, n, "transition.before"),
+    return Step(session, _uint(msg.seq, "transition.seq", 64), _uint(msg.episode, "transition.episode", 32), a,
+                values_to_bits(msg.before, n, "transition.before"),
                 values_to_bits(msg.after, n, "transition.after"))
 
 
