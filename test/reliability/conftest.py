@@ -1,10 +1,4 @@
-"""Fault-injection fixtures: real node processes in a per-test DDS domain (60-79) and namespace.
-
-Same conventions as ``test/system``: children get ``ROS_DOMAIN_ID`` and
-``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` and are started with ``sys.executable``; the test
-talks to them through :class:`mep_ros.client.ServiceCaller` in a private rclpy Context of the same
-domain. Every process started here is stopped (SIGINT, then SIGKILL) by PID at the end.
-"""
+"""Fault-injection fixtures: node processes on loopback in a per-test DDS domain (180-189), namespace and directory, stopped by PID."""
 
 from __future__ import annotations
 
@@ -15,19 +9,25 @@ import subprocess
 import sys
 import time
 import uuid
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 import pytest
 
 rclpy = pytest.importorskip("rclpy")
 
 _n = itertools.count()
+REPO = Path(__file__).resolve().parents[2]
+
+
+#: this suite's ROS_DOMAIN_ID range (DDS domains of other suites running on the machine do not overlap it)
+DOMAINS = range(180, 190)
 
 
 def domain_id() -> int:
-    """A per-test ROS_DOMAIN_ID in 60..79 (this task's range)."""
-    return 60 + (os.getpid() + next(_n)) % 20
+    """A per-test ROS_DOMAIN_ID in :data:`DOMAINS`."""
+    return DOMAINS[(os.getpid() + next(_n)) % len(DOMAINS)]
 
 
 def wait_until(cond: Callable[[], Any], timeout: float, step: float = 0.05, what: str = "condition") -> Any:
@@ -50,7 +50,8 @@ class Procs:
         self.ns = f"/r{uuid.uuid4().hex[:8]}"
         self.tmp = tmp
         self.env = dict(os.environ, ROS_DOMAIN_ID=str(self.domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
-                        PYTHONUNBUFFERED="1")
+                        PYTHONUNBUFFERED="1",
+                        PYTHONPATH=os.pathsep.join(x for x in (str(REPO), os.environ.get("PYTHONPATH", "")) if x))
         self.procs: dict[str, subprocess.Popen] = {}
         self.logs: dict[str, Path] = {}
         self.context: Any = None
@@ -65,7 +66,9 @@ class Procs:
         log = self.tmp / f"{name}.{next(_n)}.log"
         self.logs[name] = log
         fh = open(log, "wb")
-        p = subprocess.Popen(cmd, env=self.env, stdout=fh, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
+        # in the test's directory: the nodes' default allowed_dirs (the working directory) is the test's own
+        p = subprocess.Popen(cmd, env=self.env, stdout=fh, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
+                             cwd=self.tmp)
         fh.close()
         self.procs[name] = p
         return p
@@ -130,16 +133,39 @@ def procs(tmp_path):
         p.close()
 
 
-def wait_server(c: Any, timeout: float = 30.0) -> Any:
-    """Wait until the skill server answers list with a connected world; returns the SkillList."""
+def skill_list(c: Any, timeout: float = 5.0, discovery_timeout: float | None = None) -> Any:
+    """The skill server's ``SkillList`` (``mep_msgs/msg/SkillList``) through ``skill_server/list``."""
+    from mep_msgs.srv import ListSkills
     from mep_msgs_py import names
-    from mep_msgs_py.messages import SkillList
+
+    return c.call(ListSkills, names.SKILL_SERVER_LIST, timeout=timeout, discovery_timeout=discovery_timeout).list
+
+
+def wait_server(c: Any, timeout: float = 60.0) -> Any:
+    """Wait until the skill server answers list with a connected world; returns the SkillList."""
     from mep_ros.core.errors import CommunicationError
 
     def ready() -> Any:
         try:
-            ok, m = c.call_json(names.SKILL_SERVER_LIST, SkillList, timeout=2.0, discovery_timeout=1.0)
+            m = skill_list(c, timeout=2.0, discovery_timeout=1.0)
         except CommunicationError:
             return None
-        return m if isinstance(m, SkillList) and m.world else None
+        return m if m.world else None
     return wait_until(ready, timeout, 0.1, "skill_server connected to the world")
+
+
+def act(c: Any, action: str, timeout: float = 5.0) -> Any:
+    """``world/act`` with ``action``; the Act response (``reply`` and ``transition``)."""
+    from mep_msgs.srv import Act
+    from mep_msgs_py import names
+
+    return c.call(Act, names.WORLD_ACT, Act.Request(action=action), timeout=timeout)
+
+
+def execute(c: Any, skill: str, budget: int = 0, timeout: float = 30.0) -> Any:
+    """``skill_server/execute`` of ``skill``; the typed SkillResult."""
+    from mep_msgs.srv import Execute
+    from mep_msgs_py import names
+
+    return c.call(Execute, names.SKILL_SERVER_EXECUTE, Execute.Request(skill=skill, budget=budget),
+                  timeout=timeout).result

@@ -1,101 +1,182 @@
-"""Fuzzing every decoder of outside input: message payloads and skill library files.
-
-Each input either decodes or raises a MepError with a message; no other exception type escapes,
-and nothing hangs (pytest-timeout bounds the whole file).
-"""
+"""Fuzzing the typed validation point (convert, values), a running skill server, and the skill library loader."""
 
 from __future__ import annotations
 
 import json
-import random
+from types import SimpleNamespace
+from typing import Any
 
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, Phase, given, settings
 from hypothesis import strategies as st
 
-from mep_msgs_py import messages
-from mep_ros.core.errors import LibraryError, MepError, MessageError
+from mep_msgs_py.errors import MessageError
+from mep_msgs_py.values import bits_to_values, values_to_bits
+from mep_ros.core.errors import LibraryError, MepError
 from mep_ros.core.learner import MepAgent, MepConfig
 from mep_ros.core.learner.library import agent_from_dict, load_library, save_library
 from mep_ros.core.port import LocalPort, WorldInterface
 from mep_ros.core.world_file import load_world
+from mep_ros.ros.convert import Step, description_msg, interface_of, read_transition
+
+MINING = WorldInterface.of(load_world("mining"))
+N, K = MINING.n_features, MINING.n_actions
 
 json_values = st.recursive(
     st.none() | st.booleans() | st.integers(-2**70, 2**70) | st.floats(allow_nan=True) | st.text(max_size=10),
     lambda kids: st.lists(kids, max_size=4) | st.dictionaries(st.text(max_size=8), kids, max_size=4),
     max_leaves=15,
 )
+#: what a duck-typed peer (or a decoded bag) may put in a field: any ints, strings, lists, floats, None
+anything = st.recursive(
+    st.none() | st.booleans() | st.integers() | st.floats(allow_nan=True) | st.text(max_size=80),
+    lambda kids: st.lists(kids, max_size=30), max_leaves=40)
+bool_lists = st.lists(st.booleans(), min_size=0, max_size=2 * N + 2) | st.builds(lambda v: [bool(v)] * N, st.booleans())
+names = st.sampled_from(list(MINING.actions) + ["", "fly", "get_wood ", "x" * 300]) | st.text(max_size=70)
 
 
-def _valid_payloads() -> list[dict]:
-    """One valid dict per message type, built by encoding a default-ish instance where possible."""
-    out = []
-    for name, cls in sorted(messages.REGISTRY.items()):
-        import dataclasses
-
-        kwargs = {}
-        for f in dataclasses.fields(cls):
-            if f.default is not dataclasses.MISSING or f.default_factory is not dataclasses.MISSING:  # type: ignore[misc]
-                continue
-            tp = str(f.type)
-            kwargs[f.name] = ({} if "dict" in tp else () if "tuple" in tp else [] if "list" in tp
-                              else 0 if "int" in tp else 0.0 if "float" in tp else False if "bool" in tp else "x")
-        try:
-            out.append(cls(**kwargs).to_dict())
-        except Exception:  # noqa: BLE001 - a type whose required fields need more care: skip it here
-            continue
-    return out
+def check_step(step: Step) -> None:
+    """A Step is only ever made of values that fit the world."""
+    assert 0 <= step.action < K and 0 <= step.before < 2 ** N and 0 <= step.after < 2 ** N
+    assert isinstance(step.session, str) and len(step.session) <= 64 and 0 <= step.seq < 2 ** 64
 
 
-VALID = _valid_payloads()
-
-
-def test_valid_payloads_found():
-    assert len(VALID) >= 6, "the fuzz corpus should cover most message types"
-    for d in VALID:
-        assert messages.decode(json.dumps(d)).to_dict() == d
-
-
-@settings(max_examples=500, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(st.sampled_from(range(len(VALID))), st.text(max_size=12), json_values)
-def test_fuzz_message_fields(i, key, value):
-    """Any field of any message replaced (or added) with any JSON value: decodes or MessageError."""
-    d = dict(VALID[i])
-    if key == "" and len(d) > 2:
-        key = sorted(d)[len(d) // 2]
-    d[key] = value
+def read_or_refuse(msg: Any) -> Step | None:
     try:
-        text = json.dumps(d, allow_nan=True)
-    except (ValueError, OverflowError):
+        step = read_transition(msg, MINING)
+    except MessageError as e:
+        assert str(e)
+        return None
+    check_step(step)
+    return step
+
+
+@settings(max_examples=400, deadline=None)
+@given(anything, st.integers(-3, 300))
+def test_values_to_bits_any_input(values, n):
+    try:
+        bits = values_to_bits(values, n)
+    except MessageError as e:
+        assert str(e)
         return
+    assert 0 <= bits < 2 ** max(n, 0) and isinstance(values, (list, tuple, bytes, bytearray))
+
+
+@settings(max_examples=400, deadline=None)
+@given(st.integers(), st.integers(0, 300))
+def test_bits_round_trip_any_int(bits, n):
     try:
-        messages.decode(text)
+        values = bits_to_values(bits, n)
+    except MessageError:
+        assert bits < 0 or bits >> n
+        return
+    assert len(values) == n and values_to_bits(values, n) == bits
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.integers(0, 2 ** 64 - 1), st.text(max_size=80), st.text(max_size=20) | st.just(MINING.name), names,
+       st.integers(0, 2 ** 32 - 1) | st.integers(0, K), st.integers(0, 2 ** 32 - 1), bool_lists, bool_lists)
+def test_fuzz_typed_transition(seq, session, world, action, index, episode, before, after):
+    """Any well-typed Transition (the only kind DDS delivers): a valid Step or MessageError."""
+    from mep_msgs.msg import Transition
+
+    msg = Transition(seq=seq, session=session, world=world, action=action, action_index=index, episode=episode,
+                     before=before, after=after)
+    step = read_or_refuse(msg)
+    if step is not None:
+        assert (msg.world, msg.action, len(before), len(after)) == (MINING.name, MINING.actions[index], N, N)
+
+
+@settings(max_examples=400, deadline=None)
+@given(st.fixed_dictionaries({k: anything | st.just(v) for k, v in dict(
+    seq=1, session="s", world=MINING.name, action=MINING.actions[0], action_index=0, episode=0,
+    before=[False] * N, after=[False] * N).items()}))
+def test_fuzz_duck_typed_transition(fields):
+    """Any ints, strings and lists in any field of a duck-typed transition: a valid Step or MessageError."""
+    read_or_refuse(SimpleNamespace(**fields))
+
+
+def description_like(features: Any, actions: Any, goal: Any, length: Any, name: Any) -> Any:
+    return SimpleNamespace(name=name, features=features, actions=actions, episode_length=length,
+                           goal=SimpleNamespace(values=goal), curriculum=[])
+
+
+fv = st.builds(lambda f, v: SimpleNamespace(feature=f, value=v), anything | st.sampled_from(MINING.features), anything)
+
+
+@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.lists(anything | st.sampled_from(MINING.features), max_size=8),
+       st.lists(st.builds(lambda n, e: SimpleNamespace(name=n, effects=e), anything, st.lists(fv, max_size=3)),
+                max_size=4), st.lists(fv, max_size=3), anything, anything)
+def test_fuzz_world_description(features, actions, goal, length, name):
+    """A peer's WorldDescription: a WorldInterface whose names are unique texts, or MessageError."""
+    try:
+        iface = interface_of(description_like(features, actions, goal, length, name))
     except MessageError as e:
         assert str(e)
+        return
+    assert len(set(iface.features)) == len(iface.features) and all(isinstance(f, str) for f in iface.features)
+    assert iface.episode_length >= 0
 
 
-@settings(max_examples=500, deadline=None)
-@given(st.binary(max_size=200) | st.text(max_size=200))
-def test_fuzz_message_bytes(data):
-    try:
-        messages.decode(data)
-    except MessageError as e:
-        assert str(e)
+def test_description_round_trip():
+    assert interface_of(description_msg(MINING)) == MINING
 
 
-def test_mutated_message_text():
-    rng = random.Random(0)
-    for d in VALID:
-        text = json.dumps(d)
-        for _ in range(200):
-            chars = list(text)
-            for _ in range(rng.randint(1, 4)):
-                j = rng.randrange(len(chars))
-                chars[j] = rng.choice('{}[]":,0123456789abcnulltrue-.eE ')
-            try:
-                messages.decode("".join(chars))
-            except MessageError:
-                pass
+# ------------------------------------------------------------------------------- a running skill server
+transitions = st.builds(
+    dict, seq=st.integers(0, 2 ** 64 - 1), session=st.text(max_size=70), world=st.just(MINING.name) | st.text(max_size=9),
+    action=st.sampled_from(MINING.actions) | st.text(max_size=9), action_index=st.integers(0, K) | st.integers(0, 2 ** 32 - 1),
+    episode=st.integers(0, 2 ** 32 - 1), before=bool_lists, after=bool_lists)
+
+
+def rss_mb(pid: int) -> float:
+    with open(f"/proc/{pid}/status") as f:
+        return next(int(line.split()[1]) / 1024 for line in f if line.startswith("VmRSS:"))
+
+
+@pytest.mark.ros
+@pytest.mark.timeout(300)
+@settings(max_examples=1, deadline=None, phases=[Phase.generate], database=None,
+          suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow, HealthCheck.data_too_large])
+@given(st.lists(transitions, min_size=400, max_size=400))
+def test_fuzz_published_transitions_at_a_running_server(procs, batch):
+    """400 random well-typed Transitions published at a running skill server: it keeps answering,
+    its RSS stays within 1.2x, and afterwards a save/load round trip works and a skill still runs."""
+    from mep_msgs.msg import Reply, Transition
+    from mep_msgs.srv import LoadLibrary, SaveLibrary
+    from mep_msgs_py import names as ros_names
+    from mep_msgs_py.qos import LOSSLESS
+
+    from .conftest import execute, skill_list, wait_server, wait_until
+    from .test_bad_input import publisher
+
+    lib = procs.tmp / "lib.json"
+    procs.start("world_sim", world="mining", seed=7)
+    server = procs.start("skill_server", seed=7, library_path=str(lib), allowed_dirs=str(procs.tmp),
+                         autosave_period=0.0, autosave_observations=0)
+    c = procs.caller()
+    wait_server(c)
+    rss0 = rss_mb(server.pid)
+    _, pub = publisher(procs, Transition, ros_names.WORLD_TRANSITIONS, LOSSLESS)
+    n0 = skill_list(c)
+    for i, fields in enumerate(batch):
+        pub.publish(Transition(**fields))
+        if i % 100 == 99:
+            assert skill_list(c).world == MINING.name  # still answering while it takes them
+    wait_until(lambda: (lambda m: m.observations + m.rejected - n0.observations - n0.rejected >= len(batch))(
+        skill_list(c)), 60, what="every published transition learned or rejected")
+    m = skill_list(c)
+    assert m.rejected > 0 and server.poll() is None
+    assert rss_mb(server.pid) < 1.2 * rss0 + 5, (rss0, rss_mb(server.pid))
+    assert c.call(SaveLibrary, ros_names.SKILL_SERVER_SAVE, timeout=30).reply.code == Reply.OK
+    assert c.call(LoadLibrary, ros_names.SKILL_SERVER_LOAD, timeout=30).reply.code == Reply.OK
+    for skill in ("wood_to_1", "stone_to_1"):
+        r = execute(c, skill, timeout=60)
+        assert r.reply.code in (Reply.OK, Reply.FAILED), r.reply
+    assert "Traceback" not in procs.log("skill_server")
+    print(f"published {len(batch)}: learned {m.observations - n0.observations}, rejected {m.rejected - n0.rejected}; "
+          f"RSS {rss0:.0f} -> {rss_mb(server.pid):.0f} MB")
 
 
 # ------------------------------------------------------------------------------- libraries

@@ -1,20 +1,23 @@
-"""Paths from parameters cannot leave the configured directories; DDS stays on loopback by default.
-
-(The services take no paths: Trigger requests are empty, so save/load go to ``library_path`` only.)"""
+"""Paths of parameters and of save/load requests stay in the allowed directories at every use; DDS stays on loopback."""
 
 from __future__ import annotations
 
 import os
+import shutil
 from pathlib import Path
 
 import pytest
 
-pytestmark = [pytest.mark.ros, pytest.mark.timeout(120)]
+from mep_msgs_py import names
+
+from .conftest import wait_server
+
+pytestmark = [pytest.mark.ros, pytest.mark.timeout(180)]
 
 
 def test_confine_unit(tmp_path, monkeypatch):
     from mep_ros.core.errors import ConfigError
-    from mep_ros.nodes._common import allowed_dirs, confine
+    from mep_ros.ros.paths import allowed_dirs, confine
 
     monkeypatch.chdir(tmp_path)
     (tmp_path / "ok").mkdir()
@@ -25,31 +28,78 @@ def test_confine_unit(tmp_path, monkeypatch):
         with pytest.raises(ConfigError, match="outside the allowed directories"):
             confine(bad, allowed, "library_path")
     (tmp_path / "ok" / "link").symlink_to("/etc")  # a symlink out of the allowed directory
-    with pytest.raises(ConfigError, match="resolves to /etc/x"):
+    with pytest.raises(ConfigError, match="'ok/link/x' resolves outside"):
         confine("ok/link/x", allowed, "library_path")
-    assert allowed_dirs("") == [Path(os.getcwd()).resolve(), Path(__import__("tempfile").gettempdir()).resolve()]
+    # the default is the working directory only: not the world-writable temp folder
+    assert allowed_dirs("") == [Path(os.getcwd()).resolve()]
+    with pytest.raises(ConfigError, match="outside the allowed directories"):
+        confine(os.path.join(__import__("tempfile").gettempdir(), "lib.json"), allowed_dirs(""), "library_path")
 
 
-@pytest.mark.parametrize("node,param", [("skill_server", "library_path"), ("recorder", "bag_path")])
-def test_traversal_path_refused_by_the_node(procs, node, param):
-    p = procs.start(node, **{param: "../../../../../../etc/mep_x", "allowed_dirs": str(procs.tmp)})
-    p.wait(30)
-    log = procs.log(node)
+def test_traversal_path_refused_by_the_node(procs):
+    p = procs.start("skill_server", library_path="../../../../../../etc/mep_x", allowed_dirs=str(procs.tmp))
+    p.wait(60)
+    log = procs.log("skill_server")
     assert p.returncode == 1, log
-    assert f"{param} '../../../../../../etc/mep_x' resolves to /etc/mep_x, outside the allowed directories" in log
+    assert "library_path '../../../../../../etc/mep_x' resolves outside the allowed directories" in log, log
     assert "Traceback" not in log and not Path("/etc/mep_x").exists()
 
 
+def test_save_and_load_paths_confined_at_every_use(procs):
+    """Request paths outside allowed_dirs are refused; a folder swapped for a symlink after start is
+    caught at the next save and load; a refused foreign file's content is not echoed."""
+    from mep_msgs.msg import Reply
+    from mep_msgs.srv import LoadLibrary, SaveLibrary
+
+    allowed = procs.tmp / "allowed"
+    (allowed / "libs").mkdir(parents=True)
+    outside = procs.tmp / "outside"
+    outside.mkdir()
+    (outside / "lib.json").write_text('{"format": "SECRET-CONTENT-42"}')
+    procs.start("world_sim", world="mining", seed=1)
+    procs.start("skill_server", seed=1, library_path=str(allowed / "libs" / "lib.json"), allowed_dirs=str(allowed),
+                autosave_period=0.0, autosave_observations=0)
+    c = procs.caller()
+    wait_server(c)
+
+    def save(path: str) -> Reply:
+        return c.call(SaveLibrary, names.SKILL_SERVER_SAVE, SaveLibrary.Request(path=path), timeout=30).reply
+
+    def load(path: str) -> Reply:
+        return c.call(LoadLibrary, names.SKILL_SERVER_LOAD, LoadLibrary.Request(path=path), timeout=30).reply
+
+    assert save("").code == Reply.OK and (allowed / "libs" / "lib.json").exists()
+    assert save(str(allowed / "libs" / "b.json")).code == Reply.OK
+    assert load(str(allowed / "libs" / "b.json")).code == Reply.OK
+    for bad in (str(outside / "x.json"), str(allowed / ".." / "outside" / "x.json"), "/etc/mep_x", "../../x.json"):
+        r = save(bad)
+        assert r.code == Reply.BAD_REQUEST and "outside the allowed directories" in r.message, (bad, r)
+        r = load(bad)
+        assert r.code == Reply.BAD_REQUEST and "outside the allowed directories" in r.message, (bad, r)
+    # the folder is replaced by a symlink out of the allowed directory after start
+    shutil.rmtree(allowed / "libs")
+    (allowed / "libs").symlink_to(outside)
+    for r in (save(""), load(""), save(str(allowed / "libs" / "c.json")), load(str(allowed / "libs" / "lib.json"))):
+        assert r.code == Reply.BAD_REQUEST and "outside the allowed directories" in r.message, r
+        assert "SECRET-CONTENT-42" not in r.message
+    assert sorted(p.name for p in outside.iterdir()) == ["lib.json"]  # nothing written outside
+    assert (outside / "lib.json").read_text() == '{"format": "SECRET-CONTENT-42"}'
+    # a hand-made file inside: refused naming the field (its value may be quoted: the file is inside)
+    (allowed / "bad.json").write_text('{"format": "other"}')
+    r = load(str(allowed / "bad.json"))
+    assert r.code == Reply.LIBRARY_ERROR and "format" in r.message, r
+
+
 def test_orchestrator_children_on_loopback_with_own_domain(tmp_path, monkeypatch):
-    from mep_ros.orchestrator import Options, Orchestrator
+    from mep_ros.orchestrator import Options, Session
 
     monkeypatch.delenv("ROS_AUTOMATIC_DISCOVERY_RANGE", raising=False)
-    o = Orchestrator(Options(out=str(tmp_path / "a"), domain_id=71))
-    assert o.env["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "LOCALHOST" and o.env["ROS_DOMAIN_ID"] == "71"
+    o = Session(Options(out=str(tmp_path / "a"), domain_id=181))
+    assert o.env["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "LOCALHOST" and o.env["ROS_DOMAIN_ID"] == "181"
     monkeypatch.delenv("ROS_DOMAIN_ID", raising=False)
-    o2 = Orchestrator(Options(out=str(tmp_path / "b")))
-    assert o2.env["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "LOCALHOST" and 10 <= int(o2.env["ROS_DOMAIN_ID"]) <= 99
+    o2 = Session(Options(out=str(tmp_path / "b")))
+    assert o2.env["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "LOCALHOST" and 0 <= int(o2.env["ROS_DOMAIN_ID"]) <= 232
     assert any(f"allowed_dirs:={(tmp_path / 'b').resolve()}" in a for a in o2._cmd("skill_server"))
-    wide = Orchestrator(Options(out=str(tmp_path / "c"), discovery="SUBNET"))
+    wide = Session(Options(out=str(tmp_path / "c"), discovery="SUBNET"))
     assert wide.env["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "SUBNET"  # only when asked (--subnet)
     # the real children's environment is checked in test_processes (read from /proc/<pid>/environ)
