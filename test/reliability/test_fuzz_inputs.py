@@ -127,7 +127,11 @@ def test_description_round_trip():
 transitions = st.builds(
     dict, seq=st.integers(0, 2 ** 64 - 1), session=st.text(max_size=70), world=st.just(MINING.name) | st.text(max_size=9),
     action=st.sampled_from(MINING.actions) | st.text(max_size=9), action_index=st.integers(0, K) | st.integers(0, 2 ** 32 - 1),
-    episode=st.integers(0, 2 ** 32 - 1), before=bool_lists, after=bool_lists)
+    episode=st.integers(0, 2 ** 32 - 1), before=bool_lists, after=bool_lists) | st.builds(
+    lambda a, **kw: dict(kw, action_index=a, action=MINING.actions[a], world=MINING.name),  # right names, any states
+    st.integers(0, K - 1), seq=st.integers(0, 2 ** 64 - 1), session=st.text(max_size=64),
+    episode=st.integers(0, 2 ** 32 - 1), before=st.lists(st.booleans(), min_size=N, max_size=N),
+    after=st.lists(st.booleans(), min_size=N, max_size=N))
 
 
 def rss_mb(pid: int) -> float:
@@ -135,13 +139,23 @@ def rss_mb(pid: int) -> float:
         return next(int(line.split()[1]) / 1024 for line in f if line.startswith("VmRSS:"))
 
 
+def drawn(strategy: Any, n: int) -> list[Any]:
+    """``n`` examples of ``strategy`` as hypothesis generates them (varied, edge cases included)."""
+    out: list[Any] = []
+
+    @settings(max_examples=n, deadline=None, database=None, phases=[Phase.generate],
+              suppress_health_check=list(HealthCheck))
+    @given(strategy)
+    def collect(x: Any) -> None:
+        out.append(x)
+    collect()
+    return out
+
+
 @pytest.mark.ros
 @pytest.mark.timeout(300)
-@settings(max_examples=1, deadline=None, phases=[Phase.generate], database=None,
-          suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow, HealthCheck.data_too_large])
-@given(st.lists(transitions, min_size=400, max_size=400))
-def test_fuzz_published_transitions_at_a_running_server(procs, batch):
-    """400 random well-typed Transitions published at a running skill server: it keeps answering,
+def test_fuzz_published_transitions_at_a_running_server(procs):
+    """Hypothesis-drawn well-typed Transitions published at a running skill server: it keeps answering,
     its RSS stays within 1.2x, and afterwards a save/load round trip works and a skill still runs."""
     from mep_msgs.msg import Reply, Transition
     from mep_msgs.srv import LoadLibrary, SaveLibrary
@@ -159,6 +173,8 @@ def test_fuzz_published_transitions_at_a_running_server(procs, batch):
     wait_server(c)
     rss0 = rss_mb(server.pid)
     _, pub = publisher(procs, Transition, ros_names.WORLD_TRANSITIONS, LOSSLESS)
+    # one message per (session, seq): a repeated key is a duplicate, dropped without a count
+    batch = list({(t["session"], t["seq"]): t for t in drawn(transitions, 600)}.values())
     n0 = skill_list(c)
     for i, fields in enumerate(batch):
         pub.publish(Transition(**fields))
@@ -167,7 +183,7 @@ def test_fuzz_published_transitions_at_a_running_server(procs, batch):
     wait_until(lambda: (lambda m: m.observations + m.rejected - n0.observations - n0.rejected >= len(batch))(
         skill_list(c)), 60, what="every published transition learned or rejected")
     m = skill_list(c)
-    assert m.rejected > 0 and server.poll() is None
+    assert m.rejected > n0.rejected and m.observations > n0.observations and server.poll() is None
     assert rss_mb(server.pid) < 1.2 * rss0 + 5, (rss0, rss_mb(server.pid))
     assert c.call(SaveLibrary, ros_names.SKILL_SERVER_SAVE, timeout=30).reply.code == Reply.OK
     assert c.call(LoadLibrary, ros_names.SKILL_SERVER_LOAD, timeout=30).reply.code == Reply.OK
