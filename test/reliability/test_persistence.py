@@ -16,14 +16,15 @@ from pathlib import Path
 
 import pytest
 
+from mep_msgs.msg import Reply
+from mep_msgs.srv import Cancel, LoadLibrary, SaveLibrary, Train
 from mep_msgs_py import names
-from mep_msgs_py.messages import Reply, TrainReport
 from mep_ros.core.errors import CommunicationError, LibraryError
 from mep_ros.core.learner.library import load_library, read_library_json
 from mep_ros.core.port import WorldInterface
 from mep_ros.core.world_file import load_world
 
-from .conftest import wait_server, wait_until
+from .conftest import act, skill_list, wait_server, wait_until
 
 pytestmark = [pytest.mark.ros, pytest.mark.timeout(600)]
 
@@ -75,8 +76,7 @@ def train_in_background(c, proc) -> dict:
 
     def go() -> None:
         try:
-            out["r"] = c.call_json(names.SKILL_SERVER_TRAIN, TrainReport, timeout=120,
-                                   cancel=lambda: proc.poll() is not None)
+            out["r"] = c.call(Train, names.SKILL_SERVER_TRAIN, timeout=120, cancel=lambda: proc.poll() is not None)
         except CommunicationError as e:
             out["err"] = str(e)
     th = threading.Thread(target=go, daemon=True)
@@ -129,11 +129,11 @@ def crash_trials(procs, tmp_path: Path, trials: int, seed: int) -> list[dict]:
     proc = start_server(procs, lib, train_steps=300)
     c = procs.caller()
     wait_server(c)
-    ok, rep = c.call_json(names.SKILL_SERVER_TRAIN, TrainReport, timeout=120)
-    assert ok and isinstance(rep, TrainReport), rep
-    assert rep.data["start_steps"] == prev["total_steps"], (rep.data, prev["total_steps"])
-    ok, m = c.call_json(names.SKILL_SERVER_SAVE, Reply, timeout=30)
-    assert ok, m
+    rep = c.call(Train, names.SKILL_SERVER_TRAIN, timeout=120)
+    assert rep.reply.code == Reply.OK, rep.reply
+    assert rep.report.total_steps - rep.report.steps == prev["total_steps"], (rep.report, prev["total_steps"])
+    m = c.call(SaveLibrary, names.SKILL_SERVER_SAVE, timeout=30)
+    assert m.reply.code == Reply.OK, m.reply
     d = read_library_json(lib)
     assert d["total_steps"] == prev["total_steps"] + 300 and n_arms(d) >= n_arms(prev)
     assert procs.stop("skill_server") == 0
@@ -161,16 +161,18 @@ def test_save_on_request_period_observations_and_shutdown(procs, tmp_path):
     wait_server(c)
     assert not lib.exists()  # nothing learned yet, nothing saved
     for i in range(45):  # foreign transitions: the server observes them
-        assert c.call(names.world_act("get_wood" if i % 2 else "get_stone"), timeout=5).success
+        assert act(c, "get_wood" if i % 2 else "get_stone").reply.code == Reply.OK
     wait_until(lib.exists, 10, what="autosave after 40 observations")
     first = read_library_json(lib)
     assert sum(n for n, _ in arm_stats(first).values()) > 0  # others' transitions were learned from
-    ok, m = c.call_json(names.SKILL_SERVER_SAVE, Reply, timeout=30)
-    assert ok and m.data["path"] == str(lib)
-    for i in range(10):
-        c.call(names.world_act("get_wood"), timeout=5)
+    m = c.call(SaveLibrary, names.SKILL_SERVER_SAVE, timeout=30)
+    assert m.reply.code == Reply.OK and m.path == str(lib), m
     saved = read_library_json(lib)
-    time.sleep(1.0)
+    n = skill_list(c).observations
+    for i in range(10):
+        act(c, "get_wood")
+    wait_until(lambda: skill_list(c).observations >= n + 10, 10, what="10 more observations")
+    time.sleep(1.0)  # the absence of a save: nothing to wait for (4 housekeeping ticks)
     assert read_library_json(lib) == saved  # 10 < M new observations, no period: not saved yet
     assert procs.stop("skill_server") == 0  # clean shutdown saves
     after = read_library_json(lib)
@@ -183,16 +185,16 @@ def test_save_on_request_period_observations_and_shutdown(procs, tmp_path):
     wait_server(c2)
     job = train_in_background(c2, proc)
     wait_until(lib2.exists, 15, what="autosave by period during training")
-    assert procs.caller().call_json(names.SKILL_SERVER_CANCEL, timeout=5)[0]  # (c2 is busy in train)
+    assert procs.caller().call(Cancel, names.SKILL_SERVER_CANCEL, timeout=5).cancelled == "train"  # (c2 is busy)
     job["thread"].join(30)
-    assert not job["thread"].is_alive() and job["r"][1].cancelled
+    assert not job["thread"].is_alive() and job["r"].report.cancelled, job
     assert procs.stop("s2") == 0
     saved = read_library_json(lib2)["total_steps"]
     proc = procs.start("skill_server", name="s3", seed=1, library_path=str(lib2), train_steps=10)
     c3 = procs.caller()
     wait_server(c3)
-    ok, rep = c3.call_json(names.SKILL_SERVER_TRAIN, TrainReport, timeout=60)
-    assert ok and rep.data["start_steps"] == saved  # loaded at start
+    rep = c3.call(Train, names.SKILL_SERVER_TRAIN, timeout=60)
+    assert rep.reply.code == Reply.OK and rep.report.total_steps - rep.report.steps == saved  # loaded at start
     assert "loaded library" in procs.log("s3")
 
 
@@ -217,27 +219,24 @@ def test_bad_library_refused_by_load_service_and_at_start(procs, tmp_path):
                 autosave_observations=0)
     c = procs.caller()
     wait_server(c)
-    ok, rep = c.call_json(names.SKILL_SERVER_TRAIN, TrainReport, timeout=60)
-    assert ok
-    assert c.call_json(names.SKILL_SERVER_SAVE, Reply, timeout=30)[0]
+    assert c.call(Train, names.SKILL_SERVER_TRAIN, timeout=60).reply.code == Reply.OK
+    assert c.call(SaveLibrary, names.SKILL_SERVER_SAVE, timeout=30).reply.code == Reply.OK
     good = read_library_json(lib)
-    ok, m = c.call_json(names.SKILL_SERVER_LIST, timeout=5)
-    skills = m.skills
+    skills = list(skill_list(c).skills)
     for kind, (content, word) in _bad_files(good).items():
         lib.write_text(content)
-        ok, m = c.call_json(names.SKILL_SERVER_LOAD, Reply, timeout=30)
-        assert not ok and isinstance(m, Reply) and m.data["code"] == "LibraryError", (kind, m)
+        m = c.call(LoadLibrary, names.SKILL_SERVER_LOAD, timeout=30).reply
+        assert m.code == Reply.LIBRARY_ERROR, (kind, m)
         assert word in m.message and "Traceback" not in m.message, (kind, m.message)
-        ok, m = c.call_json(names.SKILL_SERVER_LIST, timeout=5)  # still serving, library unchanged
-        assert ok and m.skills == skills, kind
+        assert list(skill_list(c).skills) == skills, kind  # still serving, library unchanged
     assert not Path("/tmp/pwn").exists()
     # the server kept its in-memory library: saving writes the good one back, and it loads
-    assert c.call_json(names.SKILL_SERVER_SAVE, Reply, timeout=30)[0]
+    assert c.call(SaveLibrary, names.SKILL_SERVER_SAVE, timeout=30).reply.code == Reply.OK
     assert read_library_json(lib)["total_steps"] == good["total_steps"]
-    ok, m = c.call_json(names.SKILL_SERVER_LOAD, Reply, timeout=30)
-    assert ok, m
+    m = c.call(LoadLibrary, names.SKILL_SERVER_LOAD, timeout=30)
+    assert m.reply.code == Reply.OK and m.skills == len(skills), m
     # a bad file at start: the node refuses to start, naming the problem
     lib.write_text(_bad_files(good)["version"][0])
-    p = procs.start("skill_server", name="bad", seed=2, library_path=str(lib))
+    p = procs.start("skill_server", name="bad", seed=2, library_path=str(lib), allowed_dirs=str(tmp_path))
     p.wait(30)
     assert p.returncode != 0 and "version" in procs.log("bad"), procs.log("bad")
