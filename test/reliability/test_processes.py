@@ -17,9 +17,8 @@ from pathlib import Path
 import pytest
 
 from mep_msgs_py import names
-from mep_msgs_py.messages import Reply, SkillResult, State, Transition, decode
 
-from .conftest import domain_id, wait_server, wait_until
+from .conftest import domain_id, execute, skill_list, wait_server, wait_until
 
 pytestmark = [pytest.mark.ros, pytest.mark.timeout(400)]
 REPO = Path(__file__).resolve().parents[2]
@@ -27,7 +26,9 @@ REPO = Path(__file__).resolve().parents[2]
 
 def start_run(out: Path, *extra: str) -> tuple[subprocess.Popen, int]:
     dom = domain_id()
-    code = "import sys; from mep_ros.cli import main; sys.exit(main(sys.argv[1:]))"
+    # the mep CLI without its bag sub-command (its tools are being rewritten elsewhere; mep run does not need them)
+    code = ("import sys; import mep_ros.cli as cli; cli.COMMANDS = [c for c in cli.COMMANDS if c != 'bag']; "
+            "sys.exit(cli.main(sys.argv[1:]))")
     env = dict(os.environ, PYTHONUNBUFFERED="1")
     env.pop("ROS_AUTOMATIC_DISCOVERY_RANGE", None)  # the orchestrator must set it itself
     p = subprocess.Popen([sys.executable, "-c", code, "run", "--world", "mining", "--seed", "2", "--out", str(out),
@@ -47,7 +48,7 @@ def child_pid(out: Path, name: str, after: int = 0, timeout: float = 60) -> int:
     return wait_until(find, timeout, 0.1, f"{name} pid in its log")
 
 
-def wait_training(tee: "Tee", timeout: float = 60) -> None:
+def wait_training(tee: Tee, timeout: float = 60) -> None:
     """The run has passed readiness and is training."""
     wait_until(lambda: "all nodes ready" in tee.text or tee.p.poll() is not None, timeout, 0.1, "training started")
     assert "all nodes ready" in tee.text, tee.text
@@ -133,6 +134,9 @@ def test_world_killed_mid_execution_then_back(procs):
     """Skill calls in a loop (and then a training run) while world_sim is killed: the call in flight
     returns success=False naming the world within act_timeout + slack; when a world comes back the
     server serves again."""
+    from mep_msgs.msg import Reply
+    from mep_msgs.srv import Train
+
     procs.start("world_sim", world="mining", seed=3)
     procs.start("skill_server", seed=3, act_timeout=1.0, execute_budget=100000, train_steps=100000)
     c, c2 = procs.caller(), procs.caller()
@@ -144,10 +148,10 @@ def test_world_killed_mid_execution_then_back(procs):
         skills = ["necklace_to_1", "wood_to_1", "stone_pickaxe_to_1", "iron_to_1"]
         i = 0
         while not stop.is_set():
-            ok, m = c.call_json(names.skill_execute(skills[i % 4]), timeout=30)
-            out["calls"].append((time.monotonic(), ok, m))
+            r = execute(c, skills[i % 4], timeout=30)
+            out["calls"].append((time.monotonic(), r))
             i += 1
-            if not ok and "world" in getattr(m, "message", ""):
+            if r.reply.code == Reply.WORLD_ERROR:
                 return
     th = threading.Thread(target=go)
     th.start()
@@ -157,20 +161,18 @@ def test_world_killed_mid_execution_then_back(procs):
     th.join(20)
     stop.set()
     assert not th.is_alive()
-    t, ok, m = out["calls"][-1]
-    assert not ok and "world" in m.message, m
+    t, r = out["calls"][-1]
+    assert r.reply.code == Reply.WORLD_ERROR and "world" in r.reply.message and not r.success, r
     assert t - t_kill < 6.0  # bounded by act_timeout (1 s) + slack
-    ok, m = c2.call_json(names.SKILL_SERVER_LIST, timeout=5)  # still serving
-    assert ok
+    assert skill_list(c2).world == "mining"  # still serving
     t0 = time.monotonic()
-    ok, m = c2.call_json(names.SKILL_SERVER_TRAIN, timeout=30)  # no world: a clear refusal, bounded
-    assert not ok and "world" in m.message and time.monotonic() - t0 < 6.0, m
+    m = c2.call(Train, names.SKILL_SERVER_TRAIN, timeout=30)  # no world: a clear refusal, bounded
+    assert m.reply.code == Reply.WORLD_ERROR and "world" in m.reply.message and time.monotonic() - t0 < 6.0, m
     # the world comes back (a new session): the server reconnects and serves again
     procs.start("world_sim", name="world2", world="mining", seed=4)
 
     def served() -> bool:
-        ok, m = c2.call_json(names.skill_execute("wood_to_1"), timeout=10)
-        return isinstance(m, SkillResult)
+        return execute(c2, "wood_to_1", timeout=10).reply.code in (Reply.OK, Reply.FAILED)
     wait_until(served, 30, 0.5, "skill served by the restarted world")
 
 
@@ -180,31 +182,30 @@ def test_cancel_stops_between_two_primitive_steps(procs):
     procs.start("skill_server", seed=5, train_steps=100000)
     c, c2 = procs.caller(), procs.caller()
     wait_server(c)
-    from std_msgs.msg import String
-
-    from mep_msgs_py.messages import TrainReport
+    from mep_msgs.msg import Reply, Transition
+    from mep_msgs.srv import Cancel, Observe, Train
     from mep_msgs_py.qos import LOSSLESS
-    seen: list[Transition] = []
-    c2.node.create_subscription(String, names.WORLD_TRANSITIONS, lambda m: seen.append(decode(m.data, Transition)),
-                                LOSSLESS)
-    c2.spin(1.0)  # match the subscription
+
+    seen: list = []
+    sub = c2.node.create_subscription(Transition, names.WORLD_TRANSITIONS, seen.append, LOSSLESS)
+    wait_until(lambda: c2.spin(0.05) or sub.get_publisher_count() >= 1, 20, what="world/transitions matched")
     out: dict = {}
-    th = threading.Thread(target=lambda: out.update(r=c.call_json(names.SKILL_SERVER_TRAIN, TrainReport, timeout=60)))
+    th = threading.Thread(target=lambda: out.update(r=c.call(Train, names.SKILL_SERVER_TRAIN, timeout=60)))
     th.start()
-    c2.spin(1.5)
-    ok, m = c2.call_json(names.SKILL_SERVER_CANCEL, Reply, timeout=5)
-    assert ok and "cancelling train" in m.message, m
+    wait_until(lambda: c2.spin(0.05) or len(seen) >= 20, 30, what="training under way")
+    m = c2.call(Cancel, names.SKILL_SERVER_CANCEL, timeout=5)
+    assert m.reply.code == Reply.OK and m.cancelled == "train" and "cancelling train" in m.reply.message, m
     t0 = time.monotonic()
     th.join(10)
     assert not th.is_alive() and time.monotonic() - t0 < 5
-    ok, r = out["r"]
-    assert isinstance(r, TrainReport) and r.cancelled and 0 < r.steps < 100000, r
-    c2.spin(1.0)
-    ok, s = c2.call_json(names.WORLD_OBSERVE, State, timeout=5)
+    r = out["r"]
+    assert r.reply.code == Reply.CANCELLED and r.report.cancelled and 0 < r.report.steps < 100000, r
+    wait_until(lambda: c2.spin(0.05) or len(seen) >= r.report.steps, 10, what="every step's transition")
+    s = c2.call(Observe, names.WORLD_OBSERVE, timeout=5).state
     n = len(seen)
-    c2.spin(1.0)
+    c2.spin(1.0)  # the absence of further steps: nothing to wait for
     assert len(seen) == n  # nothing runs after the reply
-    assert n == r.steps and s.state == seen[-1].after  # every step completed, none half-done
+    assert n == r.report.steps and list(s.values) == list(seen[-1].after)  # every step completed, none half-done
 
 
 # --------------------------------------------------------------------------- wait audit
@@ -214,9 +215,11 @@ WAITS = {"wait", "join", "acquire", "wait_for_service", "get", "spin", "result",
 
 #: ``.result()`` of futures already known to be done (no wait at all), with the reason.
 DONE_FUTURES = {
-    "mep_ros/nodes/_common.py: pf.result()": "inside the future's done-callback",
+    "mep_ros/ros/runtime.py: pf.result()": "inside the future's done-callback",
     "mep_ros/experiment/runner.py: fut.result()": "yielded by concurrent.futures.as_completed",
     "mep_ros/client.py: fut.result()": "after the spin loop saw fut.done()",
+    "mep_ros/client.py: self._goal_future.result()": "after self._goal_future.done()",
+    "mep_ros/client.py: self._result_future.result()": "after self._result_future.done()",
 }
 
 
@@ -236,7 +239,7 @@ def unbounded_waits(root: Path) -> list[str]:
                 continue
             if name == "spin_until_future_complete" and len(node.args) >= 3:
                 continue
-            if name in ("wait", "join", "acquire", "wait_for_service", "communicate", "spin") and node.args:
+            if name in ("wait", "join", "acquire", "wait_for_service", "communicate", "spin", "result") and node.args:
                 continue  # positional timeout (or blocking flag)
             if name == "get" and node.args:
                 continue  # dict.get(key); queue.get() with no timeout is flagged
