@@ -5,7 +5,7 @@ Starts world_sim and skill_server (own ROS_DOMAIN_ID, LOCALHOST discovery), publ
 ``--transitions`` random-policy transitions of the world on ``world/transitions`` in blocks, and
 after each block waits until the server has learned from all of them (``observations`` of its
 latched ``skill_server/library`` snapshot; a shortfall is reported as lost), then prints its RSS
-(``/proc/<pid>/status``), its arm count, and round-trip medians of ``skills/<skill>/propose`` (the
+(``/proc/<pid>/status``), its arm count, and round-trip medians of ``skill_server/propose`` (the
 decision: arm choice by UCB over the skill's arms, plus a ``world/observe``), with two controls:
 ``skill_server/list`` (no learner, no worker thread) and ``world/observe`` straight to world_sim.
 Ends with the ratios last/first block: memory bounded and decisions flat mean ratios near 1.
@@ -62,11 +62,12 @@ def main(argv: list[str] | None = None) -> int:
                               stderr=subprocess.STDOUT)]
     server = procs[1]
     import rclpy
-    from std_msgs.msg import String
 
+    from mep_msgs.msg import LibrarySnapshot, Transition
+    from mep_msgs.srv import ListSkills, Observe, Propose
     from mep_msgs_py import names
-    from mep_msgs_py.messages import LibrarySnapshot, SkillList, Transition, decode, encode
     from mep_msgs_py.qos import LATCHED, LOSSLESS
+    from mep_msgs_py.values import bits_to_values
     from mep_ros.client import ServiceCaller
     from mep_ros.core.world_file import load_world
 
@@ -77,39 +78,34 @@ def main(argv: list[str] | None = None) -> int:
         end = time.monotonic() + 60
         while True:
             try:
-                ok, m = c.call_json(names.SKILL_SERVER_LIST, SkillList, timeout=2, discovery_timeout=2)
-                if isinstance(m, SkillList) and m.world:
+                if c.call(ListSkills, names.SKILL_SERVER_LIST, timeout=2, discovery_timeout=2).list.world:
                     break
             except Exception:  # noqa: BLE001 - not up yet
                 pass
             if time.monotonic() > end:
                 raise SystemExit("skill_server did not come up within 60 s")
             time.sleep(0.2)
-        pub = c.node.create_publisher(String, names.WORLD_TRANSITIONS, LOSSLESS)
+        pub = c.node.create_publisher(Transition, names.WORLD_TRANSITIONS, LOSSLESS)
         snap: dict = {}
 
-        def on_library(msg: String) -> None:
-            try:
-                m = decode(msg.data, LibrarySnapshot)
-            except Exception:  # noqa: BLE001 - a bench: skip a bad one
-                return
-            per = {sk.get("skill", ""): len(sk.get("arms", [])) for sk in m.skills if isinstance(sk, dict)}
+        def on_library(m: LibrarySnapshot) -> None:
+            per = {sk.name: len(sk.arms) for sk in m.skills}
             big = max(per, key=per.get) if per else a.skill
-            snap.update(observations=m.observations, arms=int(m.totals.get("arms", 0)), skill_arms=per.get(a.skill, 0),
+            snap.update(observations=int(m.observations), arms=int(m.n_arms), skill_arms=per.get(a.skill, 0),
                         biggest=big, biggest_arms=per.get(big, 0))
-        c.node.create_subscription(String, names.SKILL_SERVER_LIBRARY, on_library, LATCHED)
+        c.node.create_subscription(LibrarySnapshot, names.SKILL_SERVER_LIBRARY, on_library, LATCHED)
         c.spin(1.5)  # match
         world = load_world(a.world)
         rng = random.Random(1)
         s = world.reset(1)
         seq = 0
 
-        def median_ms(service: str, n: int = 21) -> float:
-            c.call(service, timeout=30)
+        def median_ms(srv: type, service: str, request: object = None, n: int = 21) -> float:
+            c.call(srv, service, request, timeout=30)
             ts = []
             for _ in range(n):
                 t0 = time.perf_counter()
-                c.call(service, timeout=30)
+                c.call(srv, service, request, timeout=30)
                 ts.append((time.perf_counter() - t0) * 1000)
             return statistics.median(ts)
 
@@ -117,7 +113,7 @@ def main(argv: list[str] | None = None) -> int:
             """Seconds until the server's snapshot counts ``target`` observations (or the timeout)."""
             t0 = time.monotonic()
             while snap.get("observations", -1) < target and time.monotonic() - t0 < timeout:
-                c.call(names.SKILL_SERVER_LIST, timeout=30)
+                c.call(ListSkills, names.SKILL_SERVER_LIST, timeout=30)
                 c.spin(0.25)
                 if a.verbose:
                     print(f"  {time.monotonic() - t0:6.2f} s: observed {snap.get('observations')}", flush=True)
@@ -127,10 +123,12 @@ def main(argv: list[str] | None = None) -> int:
             drain_s = drained(seq, a.drain_timeout)
             row = {"transitions": seq, "observed": snap.get("observations", 0), "arms": snap.get("arms", 0),
                    "skill_arms": snap.get("skill_arms", 0), "rss_mb": rss_mb(server.pid),
-                   "decision_ms": median_ms(names.skill_propose(a.skill)),
+                   "decision_ms": median_ms(Propose, names.SKILL_SERVER_PROPOSE, Propose.Request(skill=a.skill)),
                    "biggest": snap.get("biggest", ""), "biggest_arms": snap.get("biggest_arms", 0),
-                   "decision_biggest_ms": median_ms(names.skill_propose(snap.get("biggest") or a.skill)),
-                   "list_ms": median_ms(names.SKILL_SERVER_LIST), "observe_ms": median_ms(names.WORLD_OBSERVE),
+                   "decision_biggest_ms": median_ms(Propose, names.SKILL_SERVER_PROPOSE,
+                                                    Propose.Request(skill=snap.get("biggest") or a.skill)),
+                   "list_ms": median_ms(ListSkills, names.SKILL_SERVER_LIST),
+                   "observe_ms": median_ms(Observe, names.WORLD_OBSERVE),
                    "publish_s": pub_s, "drain_s": drain_s}
             rows.append(row)
             print(" ".join(f"{row[k]:>{w}.{d}f}" if isinstance(row[k], float) else f"{row[k]:>{w}}"
@@ -151,8 +149,9 @@ def main(argv: list[str] | None = None) -> int:
                 before = s
                 s, _ = world.step(act)
                 seq += 1
-                pub.publish(String(data=encode(Transition(seq=seq, world=world.name, action=world.actions[act].name,
-                                                          action_index=act, before=before, after=s, session="bench"))))
+                n = world.n_features
+                pub.publish(Transition(seq=seq, world=world.name, action=world.actions[act].name, action_index=act,
+                                       before=bits_to_values(before, n), after=bits_to_values(s, n), session="bench"))
                 if seq % 500 == 0:
                     c.spin(0.02)
             measure(time.monotonic() - t0)
