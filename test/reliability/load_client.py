@@ -1,14 +1,14 @@
-"""A skill-server load client run as its own process by ``test_load.py`` (one rclpy context each).
+"""A skill-server load client run as its own process by ``test_load.py``: seq or burst calls of ``skill_server/execute``, records written as JSON.
 
     python test/reliability/load_client.py --ns /r1 --mode seq --calls 25 --skills wood_to_1,stone_to_1 \
         --start-at <time.time()> --out out.json
     python test/reliability/load_client.py --ns /r1 --mode burst --calls 1000 --skills wood_to_1 --out out.json
 
-``seq``: N blocking ``skills/<skill>/execute`` calls in a row (skills in turn). ``burst``: N calls
-started at once with ``call_async`` (all in flight), then spun until every one is answered or the
-deadline passes. Writes JSON: one record per request (``kind`` served / busy / other / lost,
-``ms``, ``answers`` = how often its done-callback ran) and the client's gid (to match the server's
-service-introspection events). ``ROS_DOMAIN_ID`` comes from the environment.
+``seq``: N blocking Execute calls in a row (skills in turn). ``burst``: N calls started at once with
+``call_async`` (all in flight), then spun until every one is answered or the deadline passes. One
+record per request (``kind`` served / busy / other / lost, ``ms``, ``answers`` = how often its
+done-callback ran) and the client's gid (to match the server's service-introspection events).
+``ROS_DOMAIN_ID`` comes from the environment.
 """
 
 from __future__ import annotations
@@ -21,21 +21,18 @@ from typing import Any
 
 
 def classify(res: Any, rec: dict[str, Any] | None = None) -> str:
-    """served (a SkillResult; its steps and message go into ``rec``), busy (a refusal naming busy), or other:<text>."""
-    from mep_msgs_py.messages import Reply, SkillResult, decode
-    from mep_ros.core.errors import MessageError
+    """served (the skill ran: OK or FAILED; its steps and message go into ``rec``), busy (refused BUSY), or other:<code> <text>."""
+    from mep_msgs.msg import Reply
+    from mep_msgs_py.values import code_name
 
-    try:
-        m = decode(res.message)
-    except MessageError:
-        return f"other:{res.message[:120]}"
-    if isinstance(m, SkillResult):
+    r = res.result
+    if r.reply.code in (Reply.OK, Reply.FAILED):
         if rec is not None:
-            rec.update(steps=m.steps, message=m.message)
+            rec.update(steps=int(r.steps), message=r.reply.message)
         return "served"
-    if isinstance(m, Reply) and m.data.get("code") == "busy" and "busy" in m.message:
+    if r.reply.code == Reply.BUSY and "busy" in r.reply.message:
         return "busy"
-    return f"other:{res.message[:200]}"
+    return f"other:{code_name(r.reply.code)} {r.reply.message[:200]}"
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -51,6 +48,7 @@ def main(argv: list[str] | None = None) -> int:
 
     import rclpy
 
+    from mep_msgs.srv import Execute
     from mep_msgs_py import names
     from mep_ros.client import ServiceCaller
     from mep_ros.core.errors import CommunicationError
@@ -60,11 +58,11 @@ def main(argv: list[str] | None = None) -> int:
     c = ServiceCaller(namespace=a.ns, name="load_client")
     recs: list[dict[str, Any]] = []
     try:
-        for s in set(skills):
-            if not c.wait_for(names.skill_execute(s), 20.0):
-                raise SystemExit(f"load_client: {names.skill_execute(s)} not available")
-        gid = list(c.client(names.skill_execute(skills[0])).handle.get_gid()) if hasattr(
-            c.client(names.skill_execute(skills[0])).handle, "get_gid") else []
+        svc = names.SKILL_SERVER_EXECUTE
+        if not c.wait_for(Execute, svc, 20.0):
+            raise SystemExit(f"load_client: {svc} not available")
+        handle = c.client(Execute, svc).handle
+        gid = list(handle.get_gid()) if hasattr(handle, "get_gid") else []
         while time.time() < a.start_at:
             c.spin(min(0.05, max(0.0, a.start_at - time.time())))
         t_start = time.perf_counter()
@@ -74,7 +72,7 @@ def main(argv: list[str] | None = None) -> int:
                 t0 = time.perf_counter()
                 rec: dict[str, Any] = {"i": k, "skill": skill}
                 try:
-                    rec["kind"] = classify(c.call(names.skill_execute(skill), timeout=a.timeout), rec)
+                    rec["kind"] = classify(c.call(Execute, svc, Execute.Request(skill=skill), timeout=a.timeout), rec)
                     rec["answers"] = 1
                 except CommunicationError as e:
                     rec["kind"], rec["answers"] = f"lost:{e}", 0
@@ -86,7 +84,7 @@ def main(argv: list[str] | None = None) -> int:
                 skill = skills[k % len(skills)]
                 rec = {"i": k, "skill": skill, "kind": "lost", "answers": 0, "t0": time.perf_counter()}
                 recs.append(rec)
-                f = c.call_async(names.skill_execute(skill))
+                f = c.call_async(Execute, svc, Execute.Request(skill=skill))
 
                 def done(fut: Any, rec: dict[str, Any] = rec) -> None:
                     rec["answers"] += 1

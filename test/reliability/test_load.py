@@ -1,5 +1,4 @@
-"""Load: concurrent clients and a burst of calls (every call answered once), and the bench of
-foreign transitions into a running skill server (memory bounded; decision time reported)."""
+"""Load through real processes: concurrent clients and a burst of typed calls are each answered once, and foreign transitions keep memory bounded."""
 
 from __future__ import annotations
 
@@ -17,9 +16,8 @@ from typing import Any
 import pytest
 
 from mep_msgs_py import names
-from mep_msgs_py.messages import SkillList
 
-from .conftest import Procs, wait_server, wait_until
+from .conftest import DOMAINS, Procs, skill_list, wait_server, wait_until
 
 pytestmark = [pytest.mark.ros, pytest.mark.timeout(400)]
 REPO = Path(__file__).resolve().parents[2]
@@ -28,8 +26,8 @@ _n = itertools.count()
 
 
 def _load_domain() -> int:
-    """This file's ROS_DOMAIN_ID range is 80-89 (the other reliability tests use 60-79)."""
-    return 80 + (os.getpid() + next(_n)) % 10
+    """A ROS_DOMAIN_ID of this suite's range, away from the one the other tests of this process pick next."""
+    return DOMAINS[(os.getpid() + 5 + next(_n)) % len(DOMAINS)]
 
 
 @pytest.fixture
@@ -46,17 +44,18 @@ def load_procs(tmp_path):
 class ServerSide:
     """What the skill server itself says it did: service-introspection events and feedback.
 
-    Counts, per execute service, the RESPONSE_SENT / REQUEST_RECEIVED events by request id
+    Counts the RESPONSE_SENT / REQUEST_RECEIVED events of ``skill_server/execute`` by request id
     ``(client gid, sequence number)`` and the executions the server started (Feedback
     ``execute`` with ``done == 0`` and the bare skill name), on a node spun in a thread.
     """
 
-    def __init__(self, procs: Procs, skills: list[str]) -> None:
+    def __init__(self, procs: Procs) -> None:
         from rclpy.executors import SingleThreadedExecutor
         from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
         from service_msgs.msg import ServiceEventInfo
-        from std_msgs.msg import String
-        from std_srvs.srv import Trigger
+
+        from mep_msgs.msg import Feedback
+        from mep_msgs.srv import Execute
 
         qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10000, reliability=ReliabilityPolicy.RELIABLE)
         self.node = procs.node("load_watch")
@@ -65,25 +64,21 @@ class ServerSide:
         self.started: collections.Counter = collections.Counter()
         self.lock = threading.Lock()
 
-        def on_event(skill: str):
-            def cb(ev: Any) -> None:
-                key = (skill, bytes(ev.info.client_gid), ev.info.sequence_number)
-                with self.lock:
-                    if ev.info.event_type == ServiceEventInfo.RESPONSE_SENT:
-                        self.responses[key] += 1
-                    elif ev.info.event_type == ServiceEventInfo.REQUEST_RECEIVED:
-                        self.requests[key] += 1
-            return cb
+        def on_event(ev: Any) -> None:
+            key = (bytes(ev.info.client_gid), ev.info.sequence_number)
+            with self.lock:
+                if ev.info.event_type == ServiceEventInfo.RESPONSE_SENT:
+                    self.responses[key] += 1
+                elif ev.info.event_type == ServiceEventInfo.REQUEST_RECEIVED:
+                    self.requests[key] += 1
 
-        for s in skills:
-            self.node.create_subscription(Trigger.Event, names.skill_execute(s) + "/_service_event", on_event(s), qos)
+        self.node.create_subscription(Execute.Event, names.service_event(names.SKILL_SERVER_EXECUTE), on_event, qos)
 
-        def on_feedback(msg: Any) -> None:
-            fb = json.loads(msg.data)
-            if fb.get("kind") == "execute" and fb.get("done") == 0 and ":" not in fb.get("message", ":"):
+        def on_feedback(fb: Any) -> None:
+            if fb.kind == "execute" and fb.done == 0 and fb.message and ":" not in fb.message:
                 with self.lock:
-                    self.started[fb["message"]] += 1
-        self.node.create_subscription(String, names.SKILL_SERVER_FEEDBACK, on_feedback, qos)
+                    self.started[fb.message] += 1
+        self.node.create_subscription(Feedback, names.SKILL_SERVER_FEEDBACK, on_feedback, qos)
         self.executor = SingleThreadedExecutor(context=procs.context)
         self.executor.add_node(self.node)
         self.stop = threading.Event()
@@ -146,9 +141,10 @@ def test_four_client_processes_and_a_burst_of_1000(load_procs, tmp_path):
     wait_server(c0)
     # necklace_to_1 (untrained: runs its whole step budget) makes the calls overlap
     skills = ["wood_to_1", "necklace_to_1", "stone_to_1", "stick_to_1"]
-    watch = ServerSide(procs, skills)
+    watch = ServerSide(procs)
     try:
-        time.sleep(1.0)  # the watch node matches the event publishers
+        wait_until(lambda: all(s.get_publisher_count() >= 1 for s in watch.node.subscriptions), 20,
+                   what="the watch node matched the event and feedback publishers")
         jobs = [["--mode", "seq", "--calls", "25", "--timeout", "30",
                  "--skills", ",".join(skills[i:] + skills[:i])] for i in range(4)]
         res = _run_clients(procs, tmp_path, jobs, timeout=120)
@@ -171,11 +167,11 @@ def test_four_client_processes_and_a_burst_of_1000(load_procs, tmp_path):
         assert len(b["records"]) == 1000 and set(kb) <= {"served", "busy"}, kb
         assert all(r["answers"] == 1 for r in b["records"]), "a call was answered twice or never"
         t0 = time.monotonic()
-        ok, m = c0.call_json(names.SKILL_SERVER_LIST, SkillList, timeout=5)  # still responsive
+        m = skill_list(c0)  # still responsive
         list_s = time.monotonic() - t0
-        assert ok and isinstance(m, SkillList) and list_s < 2.0, (ok, m, list_s)
+        assert m.world == "mining" and list_s < 2.0, (m, list_s)
         wait_until(lambda: watch.totals()[1] >= 1100, 15, what="1,100 responses seen by introspection")
-        time.sleep(0.5)  # a duplicate would show up here
+        time.sleep(0.5)  # a duplicate would show up here: the absence of an event, nothing to wait for
         received, sent, dup, started = watch.totals()
         assert (received, sent, dup) == (1100, 1100, 0), watch.totals()
         served = k4["served"] + kb["served"]
