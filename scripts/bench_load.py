@@ -46,7 +46,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--skill", default="necklace_to_1")
     p.add_argument("--domain-id", type=int, default=int(os.environ.get("ROS_DOMAIN_ID", "0") or 0) or 88)
     p.add_argument("--json", help="also write the rows to this file")
-    p.add_argument("--drain-timeout", type=float, default=120.0, help="most seconds to wait for the server to learn a block")
+    p.add_argument("--drain-timeout", type=float, default=120.0,
+                   help="most seconds the server may take to learn a block")
     p.add_argument("--server-log", help="write the skill server's output to this file")
     p.add_argument("--verbose", action="store_true")
     a = p.parse_args(argv)
@@ -56,9 +57,11 @@ def main(argv: list[str] | None = None) -> int:
     ns = f"/load{uuid.uuid4().hex[:6]}"
     base = [sys.executable, "-m"]
     procs = [subprocess.Popen(base + ["mep_ros.nodes.world_sim", "--ros-args", "-r", f"__ns:={ns}", "-p",
-                                      f"world:={a.world}"], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL),
+                                      f"world:={a.world}"], env=env, stdout=subprocess.DEVNULL,
+                              stderr=subprocess.DEVNULL),
              subprocess.Popen(base + ["mep_ros.nodes.skill_server", "--ros-args", "-r", f"__ns:={ns}", "-p",
-                                      "events:=none"], env=env, stdout=open(a.server_log, "w") if a.server_log else subprocess.DEVNULL,
+                                      "events:=none"], env=env,
+                              stdout=open(a.server_log, "w") if a.server_log else subprocess.DEVNULL,
                               stderr=subprocess.STDOUT)]
     server = procs[1]
     import rclpy
@@ -164,7 +167,8 @@ def main(argv: list[str] | None = None) -> int:
                   "rss_last_over_start": last["rss_mb"] / first["rss_mb"],
                   "decision_last_over_first_block": last["decision_ms"] / second["decision_ms"],
                   "decision_last3_over_first3": med(tail, "decision_ms") / med(head, "decision_ms"),
-                  "decision_biggest_last3_over_first3": med(tail, "decision_biggest_ms") / med(head, "decision_biggest_ms"),
+                  "decision_biggest_last3_over_first3": (med(tail, "decision_biggest_ms")
+                                                         / med(head, "decision_biggest_ms")),
                   "list_last_over_first_block": last["list_ms"] / second["list_ms"],
                   "arms_last_over_first_block": last["arms"] / max(1, second["arms"]),
                   "observed_over_published": last["observed"] / max(1, last["transitions"])}

@@ -1,4 +1,4 @@
-"""Fault-injection fixtures: node processes on loopback in a per-test DDS domain (180-189), namespace and directory, stopped by PID."""
+"""Fault-injection fixtures: node processes on loopback in a per-test DDS domain (180-189), namespace and directory."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""A skill-server load client run as its own process by ``test_load.py``: seq or burst calls of ``skill_server/execute``, records written as JSON.
+"""A load client process for ``test_load.py``: seq or burst calls of ``skill_server/execute``, records as JSON.
 
     python test/reliability/load_client.py --ns /r1 --mode seq --calls 25 --skills wood_to_1,stone_to_1 \
         --start-at <time.time()> --out out.json
@@ -21,7 +21,7 @@ from typing import Any
 
 
 def classify(res: Any, rec: dict[str, Any] | None = None) -> str:
-    """served (the skill ran: OK or FAILED; its steps and message go into ``rec``), busy (refused BUSY), or other:<code> <text>."""
+    """served (the skill ran: OK or FAILED; steps and message go into ``rec``), busy (BUSY), or other:<code> <text>."""
     from mep_msgs.msg import Reply
     from mep_msgs_py.values import code_name
 

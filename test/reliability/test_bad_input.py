@@ -1,4 +1,4 @@
-"""Bad input through real processes: well-typed messages with wrong values are rejected and counted, and services refuse with a typed code."""
+"""Bad input through real processes: typed messages with wrong values are rejected and counted; refusals are typed."""
 
 from __future__ import annotations
 
@@ -261,7 +261,8 @@ def test_orchestrator_takes_odd_feedback(tmp_path):
     from mep_ros.orchestrator import Options, Session
     s = Session(Options(out=str(tmp_path / "o"), quiet=True))
     for fb in (Feedback(), Feedback(kind="train", done=5, total=0), Feedback(kind="train", done=10 ** 9, total=1),
-               Feedback(kind="x" * 10_000, done=2 ** 32 - 1, total=2 ** 32 - 1), Feedback(kind="train", done=1, total=3)):
+               Feedback(kind="x" * 10_000, done=2 ** 32 - 1, total=2 ** 32 - 1),
+               Feedback(kind="train", done=1, total=3)):
         s._on_feedback(fb)
     s._on_recorder(RecorderStatus())
     assert s.recorder_topics == []

@@ -125,8 +125,9 @@ def test_description_round_trip():
 
 # ------------------------------------------------------------------------------- a running skill server
 transitions = st.builds(
-    dict, seq=st.integers(0, 2 ** 64 - 1), session=st.text(max_size=70), world=st.just(MINING.name) | st.text(max_size=9),
-    action=st.sampled_from(MINING.actions) | st.text(max_size=9), action_index=st.integers(0, K) | st.integers(0, 2 ** 32 - 1),
+    dict, seq=st.integers(0, 2 ** 64 - 1), session=st.text(max_size=70),
+    world=st.just(MINING.name) | st.text(max_size=9), action=st.sampled_from(MINING.actions) | st.text(max_size=9),
+    action_index=st.integers(0, K) | st.integers(0, 2 ** 32 - 1),
     episode=st.integers(0, 2 ** 32 - 1), before=bool_lists, after=bool_lists) | st.builds(
     lambda a, **kw: dict(kw, action_index=a, action=MINING.actions[a], world=MINING.name),  # right names, any states
     st.integers(0, K - 1), seq=st.integers(0, 2 ** 64 - 1), session=st.text(max_size=64),

@@ -1,4 +1,4 @@
-"""Load through real processes: concurrent clients and a burst of typed calls are each answered once, and foreign transitions keep memory bounded."""
+"""Load through real processes: every typed call of concurrent clients answered once; foreign transitions bounded."""
 
 from __future__ import annotations
 
@@ -150,8 +150,8 @@ def test_four_client_processes_and_a_burst_of_1000(load_procs, tmp_path):
         res = _run_clients(procs, tmp_path, jobs, timeout=120)
         recs = [r for d in res for r in d["records"]]
         k4 = _kinds(recs)
-        assert len(recs) == 100 and set(k4) <= {"served", "busy"}, (k4, [r for r in recs if
-                                                                        r["kind"].split(":")[0] not in ("served", "busy")][:5])
+        odd = [r for r in recs if r["kind"].split(":")[0] not in ("served", "busy")]
+        assert len(recs) == 100 and set(k4) <= {"served", "busy"}, (k4, odd[:5])
         assert k4["served"] >= 4 and k4["busy"] >= 1, k4  # both outcomes happened: the calls did overlap
         assert all(r["answers"] == 1 for r in recs)
         wait_until(lambda: watch.totals()[1] >= 100, 10, what="100 responses seen by introspection")
@@ -161,8 +161,8 @@ def test_four_client_processes_and_a_burst_of_1000(load_procs, tmp_path):
 
         # the burst: 1,000 call_async at once from one client process
         (tmp_path / "burst").mkdir()
-        (b,) = _run_clients(procs, tmp_path / "burst", [["--mode", "burst", "--calls", "1000", "--timeout", "60", "--skills", "wood_to_1"]],
-                            timeout=120)
+        burst = ["--mode", "burst", "--calls", "1000", "--timeout", "60", "--skills", "wood_to_1"]
+        (b,) = _run_clients(procs, tmp_path / "burst", [burst], timeout=120)
         kb = _kinds(b["records"])
         assert len(b["records"]) == 1000 and set(kb) <= {"served", "busy"}, kb
         assert all(r["answers"] == 1 for r in b["records"]), "a call was answered twice or never"
@@ -176,7 +176,8 @@ def test_four_client_processes_and_a_burst_of_1000(load_procs, tmp_path):
         assert (received, sent, dup) == (1100, 1100, 0), watch.totals()
         served = k4["served"] + kb["served"]
         # every served call (and only those) ran one execution on the server
-        held = sum(1 for r in recs + b["records"] if r["kind"] == "served" and r.get("message") == "effect already holds")
+        held = sum(1 for r in recs + b["records"]
+                   if r["kind"] == "served" and r.get("message") == "effect already holds")
         assert started == served, (started, served)
         print(f"4 processes x 25: {dict(four[0])}; burst of 1000: {dict(kb)} in {b['seconds']:.2f} s; "
               f"server: {received} requests, {sent} responses, {dup} duplicated, {started} executions started "
@@ -198,7 +199,7 @@ def test_bench_load_50000_transitions_bounded_and_flat(tmp_path):
     print(p.stdout)
     rows = json.loads(out.read_text())["rows"]
     r = json.loads(out.read_text())["ratios"]
-    assert [x["observed"] for x in rows] == [x["transitions"] for x in rows], "the server did not learn every transition"
+    assert [x["observed"] for x in rows] == [x["transitions"] for x in rows], "the server did not learn them all"
     assert r["rss_last_over_start"] < 1.3, r  # bounded: caps and reservoirs, no per-transition growth
     assert r["decision_last3_over_first3"] < 2.0, r  # flat (was 4.1x from 2.5k to 10k before the drain fix)
     # the skill with the most arms: a decision scores every arm (capped by max_arms) -> may grow a little

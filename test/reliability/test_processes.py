@@ -41,7 +41,8 @@ def child_pid(out: Path, name: str, after: int = 0, timeout: float = 60) -> int:
     """The pid a node logged at start (``pid N``), different from ``after``."""
     def find() -> int:
         try:
-            pids = [int(x) for x in re.findall(r"pid (\d+)", (out / "logs" / f"{name}.log").read_text(errors="replace"))]
+            text = (out / "logs" / f"{name}.log").read_text(errors="replace")
+            pids = [int(x) for x in re.findall(r"pid (\d+)", text)]
         except OSError:
             return 0
         return next((p for p in reversed(pids) if p != after), 0)
@@ -121,7 +122,8 @@ def test_orchestrator_restart_of_skill_server_and_recorder(tmp_path):
             p.wait(30)
     tee.join(5)
     assert rc == 0, tee.text
-    assert f"skill_server (pid {pid}) died: killed by signal SIGKILL" in tee.text and "restarting skill_server" in tee.text
+    assert f"skill_server (pid {pid}) died: killed by signal SIGKILL" in tee.text
+    assert "restarting skill_server" in tee.text
     assert pid2 != pid
     res = json.loads((out / "results.json").read_text())
     assert res["status"] == "ok" and res["train"]["steps"] == 1500 and len(res["episodes"]) == 2
@@ -246,7 +248,8 @@ def unbounded_waits(root: Path) -> list[str]:
             where = f"{path.relative_to(root.parent)}: {ast.get_source_segment(path.read_text(), node)}"
             if where in DONE_FUTURES:
                 continue
-            bad.append(f"{path.relative_to(root.parent)}:{node.lineno}: {ast.get_source_segment(path.read_text(), node)}")
+            src = ast.get_source_segment(path.read_text(), node)
+            bad.append(f"{path.relative_to(root.parent)}:{node.lineno}: {src}")
     return bad
 
 
