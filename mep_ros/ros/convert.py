@@ -74,7 +74,8 @@ def interface_of(msg: Any) -> WorldInterface:
     goal = assignment(msg.goal.values, features, "description.goal")
     curriculum = tuple(tuple(assignment(g.values, features, f"description.curriculum[{k}]").items())
                        for k, g in enumerate(msg.curriculum))
-    return WorldInterface(name, tuple(features), tuple(actions), tuple(effects), _uint(msg.episode_length, "description.episode_length", 32),
+    length = _uint(msg.episode_length, "description.episode_length", 32)
+    return WorldInterface(name, tuple(features), tuple(actions), tuple(effects), length,
                           tuple(goal.items()), curriculum)
 
 
