@@ -53,6 +53,7 @@ class Procs:
                         PYTHONUNBUFFERED="1",
                         PYTHONPATH=os.pathsep.join(x for x in (str(REPO), os.environ.get("PYTHONPATH", "")) if x))
         self.procs: dict[str, subprocess.Popen] = {}
+        self.started: list[subprocess.Popen] = []
         self.logs: dict[str, Path] = {}
         self.context: Any = None
         self.callers: list[Any] = []
@@ -71,6 +72,7 @@ class Procs:
                              cwd=self.tmp)
         fh.close()
         self.procs[name] = p
+        self.started.append(p)  # a later start under the same name must not hide this one from close()
         return p
 
     def log(self, name: str) -> str:
@@ -120,6 +122,10 @@ class Procs:
                 self.stop(name, timeout=10.0)
             except Exception:  # noqa: BLE001
                 pass
+        for p in self.started:  # replaced under their name: stopped by PID too
+            if p.poll() is None:
+                p.kill()
+                p.wait(5)
         if self.context is not None:
             rclpy.try_shutdown(context=self.context)
 
