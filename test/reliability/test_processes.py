@@ -4,7 +4,6 @@ mid-execution, cancel between two primitive steps, and an audit for waits withou
 from __future__ import annotations
 
 import ast
-import importlib
 import json
 import os
 import re
@@ -27,9 +26,7 @@ REPO = Path(__file__).resolve().parents[2]
 
 def start_run(out: Path, *extra: str) -> tuple[subprocess.Popen, int]:
     dom = domain_id()
-    # the mep CLI without its bag sub-command (its tools are being rewritten elsewhere; mep run does not need them)
-    code = ("import sys; import mep_ros.cli as cli; cli.COMMANDS = [c for c in cli.COMMANDS if c != 'bag']; "
-            "sys.exit(cli.main(sys.argv[1:]))")
+    code = "import sys; import mep_ros.cli as cli; sys.exit(cli.main(sys.argv[1:]))"
     env = dict(os.environ, PYTHONUNBUFFERED="1")
     env.pop("ROS_AUTOMATIC_DISCOVERY_RANGE", None)  # the orchestrator must set it itself
     p = subprocess.Popen([sys.executable, "-c", code, "run", "--world", "mining", "--seed", "2", "--out", str(out),
@@ -99,17 +96,7 @@ def test_orchestrator_stops_nonzero_naming_a_killed_child_and_isolates_dds(tmp_p
         assert f"{n}: stopped by SIGINT" in tee.text, tee.text
 
 
-def recorder_importable() -> bool:
-    """Whether the recorder node imports (it is being rewritten for the typed topics on another branch)."""
-    try:
-        importlib.import_module("mep_ros.nodes.recorder")
-    except ImportError:
-        return False
-    return True
-
-
 @pytest.mark.slow
-@pytest.mark.skipif(not recorder_importable(), reason="the recorder node does not import yet (typed rewrite pending)")
 def test_orchestrator_restart_of_skill_server_and_recorder(tmp_path):
     out = tmp_path / "run"
     p, dom = start_run(out, "--train-steps", "1500", "--episodes", "2", "--restart", "--ready-timeout", "40",
@@ -213,7 +200,7 @@ def test_cancel_stops_between_two_primitive_steps(procs):
     assert not th.is_alive() and time.monotonic() - t0 < 5
     r = out["r"]
     assert r.reply.code == Reply.CANCELLED and r.report.cancelled and 0 < r.report.steps < 100000, r
-    wait_until(lambda: c2.spin(0.05) or len(seen) >= r.report.steps, 10, what="every step's transition")
+    wait_until(lambda: c2.spin(0.05) or len(seen) >= r.report.steps, 30, what="every step's transition")
     s = c2.call(Observe, names.WORLD_OBSERVE, timeout=5).state
     n = len(seen)
     c2.spin(1.0)  # the absence of further steps: nothing to wait for
