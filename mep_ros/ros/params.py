@@ -1,7 +1,7 @@
 """Node parameters declared once, each with its default, range and description, validated with a clear error.
 
-A parameter is static (read at start; a later ``set`` is refused as read-only, so nothing claims
-success and is then ignored) unless declared ``dynamic`` (read at every use, bounded by its range).
+A parameter is static (read at start and declared read-only: a later ``set`` is refused by rclpy
+with "Trying to set a read-only parameter", so nothing claims success and is then ignored) unless declared ``dynamic`` (read at every use, bounded by its range).
 A wrong value names the parameter, what was given and what is allowed.
 """
 
@@ -83,10 +83,7 @@ def declare(node: Node, params: Iterable[Param]) -> dict[str, Any]:
             p = table.get(c.name)
             if p is None:
                 continue
-            if not p.dynamic:
-                return SetParametersResult(successful=False, reason=f"parameter {c.name} is read at start only: "
-                                                                    f"restart the node to change it")
-            try:
+            try:  # (static parameters are read-only: rclpy refuses them before this callback)
                 p.check(c.value)
             except ConfigError as e:
                 return SetParametersResult(successful=False, reason=str(e))

@@ -228,7 +228,7 @@ def test_static_parameters_refuse_changes_at_run_time(ros):
     from rclpy.parameter import Parameter
     server = ros.start(SkillServer, seed=1)
     r = server.set_parameters([Parameter("library_path", value="/tmp/x.json")])[0]
-    assert not r.successful and "read at start only" in r.reason or "read-only" in r.reason
+    assert not r.successful and "read-only" in r.reason
     r = server.set_parameters([Parameter("train_steps", value=10 ** 12)])[0]
     assert not r.successful
     r = server.set_parameters([Parameter("train_steps", value=100)])[0]
