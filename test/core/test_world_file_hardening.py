@@ -1,0 +1,137 @@
+"""Hand-made world files cannot stall or fool the loader: aliases, duplicate keys, long DAG chains, big worlds."""
+
+from __future__ import annotations
+
+import time
+
+import pytest
+import yaml
+
+from mep_ros.core import world_file
+from mep_ros.core.errors import WorldFileError
+from mep_ros.core.world_file import PyWorldLoader, WorldLoader, load_world, world_from_dict, world_from_text
+
+HEAD = "name: t\nfeatures: [a, b]\nepisode_length: 5\n"
+
+
+@pytest.fixture(params=["libyaml", "python"])
+def loader(request, monkeypatch):
+    """Run the test with both strict loaders (libyaml's parser, and the pure-Python fallback)."""
+    if request.param == "python":
+        monkeypatch.setattr(world_file, "WorldLoader", PyWorldLoader)
+    return request.param
+
+
+def chain_text(n: int, dag: bool = True, back_edge: bool = False) -> str:
+    """An ``n``-feature chain world: action ``ai`` makes ``fi`` when ``f(i-1) == 1``."""
+    lines = ["name: chain", f"dag: {str(dag).lower()}", "features:"] + [f"  - f{i}" for i in range(n)]
+    lines += ["actions:", "  - {name: a0, effects: {f0: 1}" + (f", condition: f{n - 1} == 1}}" if back_edge else "}")]
+    lines += [f"  - {{name: a{i}, effects: {{f{i}: 1}}, condition: f{i - 1} == 1}}" for i in range(1, n)]
+    lines += ["episode_length: 10", f"goal: {{f{n - 1}: 1}}", ""]
+    return "\n".join(lines)
+
+
+def alias_bomb(levels: int = 9) -> str:
+    """A valid-looking world whose conditions nest anchors 9 wide and ``levels`` deep (9**levels units)."""
+    lines = [HEAD.rstrip("\n"), "goal: {a: 1}", "actions:",
+             "- {name: l0, effects: {a: 1}, condition: &l0 [a==1,a==1,a==1,a==1,a==1,a==1,a==1,a==1,a==1]}"]
+    for i in range(1, levels):
+        lines.append(f"- {{name: l{i}, effects: {{a: 1}}, condition: &l{i} [{','.join([f'*l{i - 1}'] * 9)}]}}")
+    return "\n".join(lines) + "\n"
+
+
+def test_strict_loaders_are_safe_loaders():
+    assert issubclass(PyWorldLoader, yaml.SafeLoader)
+    assert issubclass(WorldLoader, yaml.constructor.SafeConstructor)
+    assert not issubclass(WorldLoader, (yaml.constructor.FullConstructor, yaml.constructor.UnsafeConstructor))
+
+
+def test_alias_bomb_refused_fast(loader):
+    text = alias_bomb()
+    assert len(text.encode()) < 1024  # the issue's bomb was 580 bytes; this one expands to 9**9 units
+    t0 = time.process_time()
+    with pytest.raises(WorldFileError, match=r"^bomb\.yaml: line 6, column 42: anchor '&l0': anchors and aliases"):
+        world_from_text(text, "bomb.yaml")
+    assert time.process_time() - t0 < 1.0
+
+
+@pytest.mark.parametrize("text,where", [
+    ("x: &a [a == 1]\n", "line 4, column 4: anchor '&a'"),
+    ("goal: *g\n", "line 4, column 7: alias '*g'"),
+    ("actions:\n  - {name: x, effects: {a: 1}, condition: *c}\n", "line 5, column 43: alias '*c'"),
+    ("actions:\n  - {name: x, effects: &e {a: 1}}\n", "line 5, column 24: anchor '&e'"),
+])
+def test_anchors_and_aliases_refused_naming_the_line(loader, text, where):
+    with pytest.raises(WorldFileError, match="^w.yaml: " + where.replace("*", r"\*")):
+        world_from_text(HEAD + text, "w.yaml")
+
+
+def test_duplicate_top_level_key_names_key_and_lines(loader):
+    text = HEAD + "actions:\n  - {name: x, effects: {a: 1}}\ngoal: {a: 1}\nactions:\n  - {name: y, effects: {b: 1}}\n"
+    with pytest.raises(WorldFileError, match=r"^w\.yaml: line 7, column 1: duplicate key 'actions' \(first at line 4\)"):
+        world_from_text(text, "w.yaml")
+
+
+@pytest.mark.parametrize("effects,where", [
+    ("{b: 1, b: 0}", "line 7, column 21: duplicate key 'b' (first at line 7)"),
+    ("\n      a: 1\n      b: 1\n      a: 0", "line 10, column 7: duplicate key 'a' (first at line 8)"),
+])
+def test_duplicate_key_in_effects_names_key_and_line(loader, effects, where):
+    text = HEAD + f"goal: {{a: 1}}\nactions:\n  - name: x\n    effects: {effects}\n"
+    with pytest.raises(WorldFileError, match="^w.yaml: " + where.replace("(", r"\(").replace(")", r"\)")):
+        world_from_text(text, "w.yaml")
+
+
+def test_duplicate_keys_that_compare_equal_and_merge_keys_refused(loader):
+    with pytest.raises(WorldFileError, match=r"duplicate key 'name' \(first at line 1\)"):
+        world_from_text("name: t\n'name': u\n", "w.yaml")
+    with pytest.raises(WorldFileError, match=r"line 4, column 1: merge key '<<' is not allowed"):
+        world_from_text(HEAD + "<<: {goal: {a: 1}}\n", "w.yaml")
+
+
+def test_a_valid_file_still_loads(loader):
+    w = world_from_text(HEAD + "goal: {b: 1}\nactions:\n  - {name: x, effects: {a: 1}}\n"
+                        "  - {name: y, effects: {b: 1}, condition: [a == 1]}\n", "w.yaml")
+    assert [a.name for a in w.actions] == ["x", "y"] and w.goal == (("b", 1),)
+    assert load_world("mining").name == "mining"
+
+
+def test_dag_chain_of_1000_features_loads():
+    w = world_from_text(chain_text(1000), "chain.yaml")
+    assert w.dag and w.n_features == 1000
+
+
+def test_cycle_through_a_long_chain_still_named():
+    with pytest.raises(WorldFileError, match=r"chain\.yaml: dag: .*form a cycle: f0 -> f1 -> f2 -> .* -> f1999 -> f0$"):
+        world_from_text(chain_text(2000, back_edge=True), "chain.yaml")
+
+
+def chain_dict(n: int) -> dict:
+    """The mapping of :func:`chain_text` (``dag: false``), built without YAML."""
+    actions = [{"name": "a0", "effects": {"f0": 1}}]
+    actions += [{"name": f"a{i}", "effects": {f"f{i}": 1}, "condition": f"f{i - 1} == 1"} for i in range(1, n)]
+    return {"name": "chain", "features": [f"f{i}" for i in range(n)], "actions": actions,
+            "episode_length": 10, "goal": {f"f{n - 1}": 1}}
+
+
+def test_big_world_loads(tmp_path):
+    """20,000 features under ``dag: true`` (1.4 MB) load from a file; scripts/bench_world_load.py has 100,000."""
+    path = tmp_path / "chain.yaml"
+    path.write_text(chain_text(20000), encoding="utf-8")
+    w = load_world(path)
+    assert w.n_features == 20000 and w.dag and w.actions[-1].name == "a19999"
+
+
+def test_validation_is_linear_in_size():
+    """8x the features cost well under 16x the CPU time (the old loader's list look-ups: ~60x)."""
+    def cpu(n: int) -> float:
+        data, best = chain_dict(n), float("inf")
+        for _ in range(3 if n < 10000 else 1):
+            t0 = time.process_time()
+            w = world_from_dict(data, "chain.yaml")
+            best = min(best, time.process_time() - t0)
+        assert w.n_features == n
+        return best
+
+    small, big = cpu(2500), cpu(20000)
+    assert big / small < 16, f"2,500 features {small:.3f} s, 20,000 features {big:.3f} s CPU"
