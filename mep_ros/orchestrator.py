@@ -21,6 +21,7 @@ import os
 import signal
 import subprocess
 import sys
+import tempfile
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -48,12 +49,27 @@ def wilson(k: int, n: int, z: float = 1.96) -> tuple[float, float]:
     return (max(0.0, c - h), min(1.0, c + h))
 
 
+#: The highest DDS domain. RTPS (Fast DDS defaults) puts a participant on UDP ports
+#: 7400 + 250 * domain + d (d = 0, 1, 10 or 11) + 2 * participant_id, at most 65535: domain 232 still has
+#: room for participant ids 0..62 (7400 + 58000 + 11 + 124 = 65535; a run has about 6), 233 has none.
+#: On Linux, domains 102..214 reach into the ephemeral port range (32768-60999 by default), where another
+#: program's outgoing port can occasionally clash; ROS 2 recommends 0..101, but every id up to 232 works.
+MAX_DOMAIN_ID = 232
+
+
 def pick_domain_id() -> int:
-    """A per-run DDS domain in 10..99 (``ROS_DOMAIN_ID`` when set; else from the pid)."""
+    """The run's DDS domain: ``$ROS_DOMAIN_ID`` when set (honoured for every id 0..232), else ``10 + pid % 90``.
+
+    Raises:
+        ConfigError: ``ROS_DOMAIN_ID`` is set but not an integer 0..232; it is never silently replaced.
+    """
     env = os.environ.get("ROS_DOMAIN_ID", "")
-    if env.isdigit() and 0 <= int(env) <= 101:
-        return int(env)
-    return 10 + os.getpid() % 90
+    if not env:
+        return 10 + os.getpid() % 90
+    if not (env.isascii() and env.isdigit()) or int(env) > MAX_DOMAIN_ID:
+        raise ConfigError(f"ROS_DOMAIN_ID={env!r}: expected an integer 0..{MAX_DOMAIN_ID} "
+                          f"(a higher domain's DDS ports would exceed 65535); unset it or use --domain-id")
+    return int(env)
 
 
 def config_file(node: str) -> Path | None:
@@ -530,6 +546,35 @@ def plot_results(results: dict[str, Any], path: Path) -> None:
     plt.close(fig)
 
 
+def out_dir(value: str) -> str:
+    """``--out``: a directory that is empty or can be created (checked by creating and removing a probe in it).
+
+    Raises:
+        argparse.ArgumentTypeError: naming the path and the reason (argparse prints it on one line, exit 2).
+    """
+    if not value:
+        return value  # the default, runs/<timestamp>
+    path = Path(value)
+    try:
+        if path.exists():
+            if not path.is_dir():
+                raise argparse.ArgumentTypeError(f"{value}: exists and is not a directory")
+            if any(path.iterdir()):
+                raise argparse.ArgumentTypeError(f"{value}: exists and is not empty")
+        parent = path
+        while not parent.exists():  # the nearest existing folder, where the first new one would be created
+            parent = parent.parent
+        if not parent.is_dir():
+            raise argparse.ArgumentTypeError(f"{value}: {parent} is not a directory")
+    except OSError as e:
+        raise argparse.ArgumentTypeError(f"{value}: cannot use it: {e.strerror}") from None
+    try:
+        os.rmdir(tempfile.mkdtemp(prefix=".mep-out-probe-", dir=parent))
+    except OSError as e:
+        raise argparse.ArgumentTypeError(f"{value}: cannot create a directory in {parent}: {e.strerror}") from None
+    return value
+
+
 def add_arguments(p: argparse.ArgumentParser) -> None:
     """The options of ``mep run`` / ``scripts/orchestrate.py``."""
     p.add_argument("--world", default="mining", help="built-in world or world file (default mining)")
@@ -537,7 +582,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--episodes", type=int, default=10, help="evaluation episodes (default 10)")
     p.add_argument("--seed", type=int, default=0, help="seed of world noise and learner (default 0)")
     p.add_argument("--namespace", default=names.DEFAULT_NAMESPACE, help="ROS namespace (default /mep)")
-    p.add_argument("--out", help="output directory (default runs/<timestamp>)")
+    p.add_argument("--out", type=out_dir, help="output directory, new or empty (default runs/<timestamp>)")
     p.add_argument("--no-record", action="store_true", help="do not start the recorder")
     p.add_argument("--restart", action="store_true", help="restart skill_server/recorder when they die")
     p.add_argument("--goal", default="", help="goal feature=0|1[,...] (default: the world's test goal)")
@@ -551,8 +596,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def options_from_args(a: argparse.Namespace) -> Options:
-    if a.domain_id is not None and not 0 <= a.domain_id <= 101:
-        raise ConfigError(f"--domain-id {a.domain_id}: expected 0..101")
+    if a.domain_id is not None and not 0 <= a.domain_id <= MAX_DOMAIN_ID:
+        raise ConfigError(f"--domain-id {a.domain_id}: expected 0..{MAX_DOMAIN_ID}")
     return Options(world=a.world, train_steps=a.train_steps, episodes=a.episodes, seed=a.seed,
                    namespace=a.namespace, out=a.out, record=not a.no_record, restart=a.restart, goal=a.goal,
                    max_steps=a.max_steps, domain_id=a.domain_id, discovery="SUBNET" if a.subnet else "LOCALHOST",
