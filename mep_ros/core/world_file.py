@@ -19,8 +19,8 @@ A world file::
     curriculum: [{stick: 1}, {necklace: 1}]  # optional
 
 Only safe YAML loading is used (a strict ``SafeLoader``: libyaml's parser when present), and it
-refuses anchors and aliases (``&a`` / ``*a``: an alias bomb expands exponentially), merge keys
-(``<<``) and duplicate keys, naming the line. Every problem raises :class:`WorldFileError` naming
+refuses aliases (``*a`` of an ``&a``: an alias bomb expands exponentially), merge keys (``<<``),
+tagged collections and duplicate keys, naming the line. Every problem raises :class:`WorldFileError` naming
 the file, the entry (or line) and the field. Loading is linear in the file size.
 """
 
@@ -33,9 +33,7 @@ from pathlib import Path
 from typing import Any, Mapping
 
 import yaml
-from yaml.composer import Composer
-from yaml.events import AliasEvent
-from yaml.nodes import MappingNode
+from yaml.nodes import MappingNode, ScalarNode, SequenceNode
 
 from .conditions import AllOf, compile_dnf, features_of, parse_condition, required_features
 from .errors import ConditionSyntaxError, ConfigError, MepError, UnknownNameError, WorldFileError
@@ -56,37 +54,79 @@ class _Refused(yaml.MarkedYAMLError):
     """Well-formed YAML that a world file may not use (an anchor, an alias, a merge key, a duplicate key)."""
 
 
+_MAP, _SEQ, _STR = "tag:yaml.org,2002:map", "tag:yaml.org,2002:seq", "tag:yaml.org,2002:str"
+_MERGE = "tag:yaml.org,2002:merge"
+
+
 class _StrictLoading:
-    """Refusals shared by both strict loaders: no anchors or aliases, no merge keys, no duplicate keys."""
+    """Build the document from the composed nodes without recursion, refusing what a world file may not use.
 
-    def compose_node(self, parent: Any, index: Any) -> Any:
-        event = self.peek_event()  # type: ignore[attr-defined]
-        anchor = getattr(event, "anchor", None)
-        if isinstance(event, AliasEvent):
-            raise _Refused(problem=f"alias '*{anchor}': anchors and aliases are not allowed in world files",
-                           problem_mark=event.start_mark)
-        if anchor is not None:
-            raise _Refused(problem=f"anchor '&{anchor}': anchors and aliases are not allowed in world files",
-                           problem_mark=event.start_mark)
-        return super().compose_node(parent, index)  # type: ignore[misc]
+    An alias (``*a``) makes the composer hand out the anchored node again, so a node met twice is an
+    alias: refused, naming both places. Also refused: duplicate keys (naming both lines), merge keys
+    (``<<``) and tagged collections (``!!set``, ``!!omap``, ...). Scalars go through the safe
+    constructors (``SafeConstructor``); mappings and lists are built here in one pass, in document order.
+    """
 
-    def construct_mapping(self, node: Any, deep: bool = False) -> Any:
-        if isinstance(node, MappingNode):
-            first: dict[Any, Any] = {}
-            for key_node, _ in node.value:
-                if key_node.tag == "tag:yaml.org,2002:merge":
-                    raise _Refused(problem="merge key '<<' is not allowed in world files",
-                                   problem_mark=key_node.start_mark)
-                key = self.construct_object(key_node, deep=True)  # type: ignore[attr-defined]
+    def construct_document(self, node: Any) -> Any:
+        root = self._container(node)
+        if root is None:
+            return super().construct_document(node)  # type: ignore[misc]  - a scalar document
+        seen = {id(node)}
+        stack = [(node, root, iter(node.value), {})]
+        while stack:
+            parent, out, items, keys = stack[-1]
+            item = next(items, None)
+            if item is None:
+                stack.pop()
+                continue
+            if isinstance(out, dict):
+                key_node, value_node = item
+                if key_node.tag == _MERGE:
+                    raise _Refused(problem="merge key '<<' is not allowed in world files", problem_mark=key_node.start_mark)
+                self._once(key_node, seen, key_node.start_mark, "a key")
+                key = self._scalar(key_node)
                 try:
-                    seen = first.setdefault(key, key_node.start_mark)
+                    first = keys.get(key)
                 except TypeError:
-                    continue  # unhashable: the base class refuses it
-                if seen is not key_node.start_mark:
-                    raise _Refused(problem=f"duplicate key {key!r} (first at line {seen.line + 1}); "
-                                           "a key may appear only once in a mapping",
-                                   problem_mark=key_node.start_mark)
-        return super().construct_mapping(node, deep=deep)  # type: ignore[misc]
+                    raise _Refused(problem="a mapping key must be a scalar", problem_mark=key_node.start_mark) from None
+                if first is not None:
+                    raise _Refused(problem=f"duplicate key {key!r} (first at line {first.line + 1}); "
+                                           "a key may appear only once in a mapping", problem_mark=key_node.start_mark)
+                keys[key] = key_node.start_mark
+                self._once(value_node, seen, key_node.start_mark, f"the value of {key!r}")
+                value = self._container(value_node)
+                out[key] = self._scalar(value_node) if value is None else value
+            else:
+                value_node = item
+                self._once(value_node, seen, parent.start_mark, f"item {len(out)} of the list")
+                value = self._container(value_node)
+                out.append(self._scalar(value_node) if value is None else value)
+            if value is not None:
+                stack.append((value_node, value, iter(value_node.value), {}))
+        return root
+
+    @staticmethod
+    def _once(node: Any, seen: set[int], where: Any, what: str) -> None:
+        if id(node) in seen:
+            m = node.start_mark
+            raise _Refused(problem=f"{what} is an alias of the node anchored at line {m.line + 1}, column "
+                                   f"{m.column + 1}; anchors and aliases are not allowed in world files",
+                           problem_mark=where)
+        seen.add(id(node))
+
+    @staticmethod
+    def _container(node: Any) -> dict | list | None:
+        """A new empty dict or list for a mapping or list node, None for a scalar."""
+        if isinstance(node, (MappingNode, SequenceNode)):
+            if node.tag not in (_MAP, _SEQ):
+                raise _Refused(problem=f"tag {node.tag!r} is not allowed in world files", problem_mark=node.start_mark)
+            return {} if node.tag == _MAP else []
+        return None
+
+    def _scalar(self, node: Any) -> Any:
+        if node.tag == _STR and isinstance(node, ScalarNode):
+            return node.value
+        return self.construct_object(node, deep=True)  # type: ignore[attr-defined]  - safe constructors only
 
 
 class PyWorldLoader(_StrictLoading, yaml.SafeLoader):
@@ -94,12 +134,8 @@ class PyWorldLoader(_StrictLoading, yaml.SafeLoader):
 
 
 if getattr(yaml, "__with_libyaml__", False):
-    class WorldLoader(_StrictLoading, Composer, yaml.CSafeLoader):  # type: ignore[misc]
-        """The strict safe loader on libyaml's parser (events from C; composing in Python, to see anchors)."""
-
-        def __init__(self, stream: Any) -> None:
-            yaml.CSafeLoader.__init__(self, stream)
-            Composer.__init__(self)
+    class WorldLoader(_StrictLoading, yaml.CSafeLoader):  # type: ignore[misc]
+        """The strict safe loader on libyaml (parsing and composing in C: about 4x faster than pure Python)."""
 else:  # pragma: no cover - PyYAML built without libyaml
     WorldLoader = PyWorldLoader  # type: ignore[misc]
 

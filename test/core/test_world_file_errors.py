@@ -116,8 +116,10 @@ def test_not_a_mapping_and_binary_file(tmp_path):
 
 
 def test_unsafe_yaml_tags_refused():
-    with pytest.raises(WorldFileError, match="invalid YAML"):
+    with pytest.raises(WorldFileError, match=r"evil\.yaml: line 1, column 7: tag '.*python/object/apply:os.system' is not allowed"):
         world_from_text("name: !!python/object/apply:os.system ['echo hi']\n", "evil.yaml")
+    with pytest.raises(WorldFileError, match="invalid YAML"):  # a tagged scalar: no safe constructor for it
+        world_from_text("name: !!python/name:os.system x\n", "evil.yaml")
 
 
 def test_expression_grammar():

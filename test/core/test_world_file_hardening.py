@@ -50,20 +50,29 @@ def test_alias_bomb_refused_fast(loader):
     text = alias_bomb()
     assert len(text.encode()) < 1024  # the bomb was 580 bytes; this one expands to 9**9 units
     t0 = time.process_time()
-    with pytest.raises(WorldFileError, match=r"^bomb\.yaml: line 6, column 42: anchor '&l0': anchors and aliases"):
+    with pytest.raises(WorldFileError, match=r"^bomb\.yaml: line 7, column 42: item 0 of the list is an alias of the node "
+                                             r"anchored at line 6, column 42; anchors and aliases are not allowed"):
         world_from_text(text, "bomb.yaml")
     assert time.process_time() - t0 < 1.0
 
 
 @pytest.mark.parametrize("text,where", [
-    ("x: &a [a == 1]\n", "line 4, column 4: anchor '&a'"),
-    ("goal: *g\n", "line 4, column 7: alias '*g'"),
-    ("actions:\n  - {name: x, effects: {a: 1}, condition: *c}\n", "line 5, column 43: alias '*c'"),
-    ("actions:\n  - {name: x, effects: &e {a: 1}}\n", "line 5, column 24: anchor '&e'"),
+    ("goal: &g {a: 1}\ncurriculum: [*g]\n", "line 5, column 13: item 0 of the list is an alias of the node anchored at line 4, column 7"),
+    ("description: &d x\nnoise: {model: none, p: 0.0}\ngoal: {a: 1}\nactions: [{name: x, effects: {a: 1}, condition: *d}]\n",
+     "line 7, column 38: the value of 'condition' is an alias of the node anchored at line 4, column 14"),
+    ("goal: {a: 1}\nactions:\n  - {name: x, effects: &e {a: 1}}\n  - {name: y, effects: *e}\n",
+     "line 7, column 15: the value of 'effects' is an alias of the node anchored at line 6, column 24"),
 ])
-def test_anchors_and_aliases_refused_naming_the_line(loader, text, where):
-    with pytest.raises(WorldFileError, match="^w.yaml: " + where.replace("*", r"\*")):
+def test_aliases_refused_naming_both_places(loader, text, where):
+    with pytest.raises(WorldFileError, match="^w.yaml: " + where + "; anchors and aliases are not allowed"):
         world_from_text(HEAD + text, "w.yaml")
+
+
+def test_undefined_alias_and_tagged_collections_refused(loader):
+    with pytest.raises(WorldFileError, match=r"^w\.yaml: invalid YAML at line 4, column 7: found undefined alias"):
+        world_from_text(HEAD + "goal: *g\n", "w.yaml")
+    with pytest.raises(WorldFileError, match=r"^w\.yaml: line 4, column 7: tag 'tag:yaml.org,2002:omap' is not allowed"):
+        world_from_text(HEAD + "goal: !!omap [a: 1]\n", "w.yaml")
 
 
 def test_duplicate_top_level_key_names_key_and_lines(loader):
