@@ -9,8 +9,8 @@ check, YAML, validation, the DAG check), so the figure is what ``world_sim`` and
     python scripts/bench_world_load.py                 # 1k, 10k, 40k, 100k features, dag: false and true
     python scripts/bench_world_load.py --sizes 1000 10000 --no-dag
 
-``us/KB`` is the load time per kilobyte of file; a flat column means loading is linear in size. ``cpu s``
-is this process's CPU time for the same load (steadier than the wall clock on a shared machine).
+``cpu s`` is this process's CPU time for the same load (steadier than the wall clock on a shared machine);
+``us/KB`` is time per kilobyte of file (wall, CPU): a flat column means loading is linear in the file size.
 """
 
 from __future__ import annotations
@@ -43,7 +43,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--no-dag", action="store_true", help="only dag: false (the DAG check is skipped)")
     ap.add_argument("--repeat", type=int, default=1, help="loads per size; the best time is shown (default 1)")
     a = ap.parse_args(argv)
-    print(f"{'features':>9} {'dag':>5} {'KB':>8} {'load s':>8} {'cpu s':>8} {'us/KB':>8}")
+    print(f"{'features':>9} {'dag':>5} {'KB':>8} {'load s':>8} {'cpu s':>8} {'us/KB':>8} {'cpu us/KB':>10}")
     with tempfile.TemporaryDirectory() as tmp:
         for dag in (False,) if a.no_dag else (False, True):
             for n in a.sizes:
@@ -56,7 +56,7 @@ def main(argv: list[str] | None = None) -> int:
                     world = load_world(path)
                     best, cpu = min(best, time.perf_counter() - t0), min(cpu, time.process_time() - c0)
                 assert world.n_features == n
-                print(f"{n:>9} {str(dag).lower():>5} {kb:>8.0f} {best:>8.2f} {cpu:>8.2f} {best / kb * 1e6:>8.1f}", flush=True)
+                print(f"{n:>9} {str(dag).lower():>5} {kb:>8.0f} {best:>8.2f} {cpu:>8.2f} {best / kb * 1e6:>8.0f} {cpu / kb * 1e6:>10.0f}", flush=True)
     return 0
 
 

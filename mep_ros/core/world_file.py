@@ -26,10 +26,13 @@ the file, the entry (or line) and the field. Loading is linear in the file size.
 
 from __future__ import annotations
 
+import contextlib
+import gc
 import os
 import re
 import sys
 from pathlib import Path
+from collections.abc import Iterator
 from typing import Any, Mapping
 
 import yaml
@@ -360,8 +363,26 @@ def _parse(text: str) -> Any:
         loader.dispose()
 
 
+@contextlib.contextmanager
+def _gc_paused() -> Iterator[None]:
+    """Pause the cyclic garbage collector: a big world allocates millions of objects without cycles, and the
+    collector's passes over them grew with the heap (100,000 features: 3x the time, and not linear)."""
+    enabled = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if enabled:
+            gc.enable()
+
+
 def world_from_text(text: str, source: str = "<memory>") -> World:
     """Parse world YAML text (the strict safe loader) and build the world."""
+    with _gc_paused():
+        return _world_from_text(text, source)
+
+
+def _world_from_text(text: str, source: str) -> World:
     try:
         data = _parse(text)
     except _Refused as e:
