@@ -31,8 +31,8 @@ import gc
 import os
 import re
 import sys
-from pathlib import Path
 from collections.abc import Iterator
+from pathlib import Path
 from typing import Any, Mapping
 
 import yaml
