@@ -54,7 +54,7 @@ MAX_FILE_BYTES = 8 * 1024 * 1024
 
 
 class _Refused(yaml.MarkedYAMLError):
-    """Well-formed YAML that a world file may not use (an anchor, an alias, a merge key, a duplicate key)."""
+    """Well-formed YAML that a world file may not use (an alias, a merge key, a tagged collection, a duplicate key)."""
 
 
 _MAP, _SEQ, _STR = "tag:yaml.org,2002:map", "tag:yaml.org,2002:seq", "tag:yaml.org,2002:str"
@@ -120,10 +120,12 @@ class _StrictLoading:
     @staticmethod
     def _container(node: Any) -> dict | list | None:
         """A new empty dict or list for a mapping or list node, None for a scalar."""
+        if isinstance(node, MappingNode) and node.tag == _MAP:
+            return {}
+        if isinstance(node, SequenceNode) and node.tag == _SEQ:
+            return []
         if isinstance(node, (MappingNode, SequenceNode)):
-            if node.tag not in (_MAP, _SEQ):
-                raise _Refused(problem=f"tag {node.tag!r} is not allowed in world files", problem_mark=node.start_mark)
-            return {} if node.tag == _MAP else []
+            raise _Refused(problem=f"tag {node.tag!r} is not allowed in world files", problem_mark=node.start_mark)
         return None
 
     def _scalar(self, node: Any) -> Any:

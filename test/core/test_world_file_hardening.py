@@ -73,6 +73,9 @@ def test_undefined_alias_and_tagged_collections_refused(loader):
         world_from_text(HEAD + "goal: *g\n", "w.yaml")
     with pytest.raises(WorldFileError, match=r"^w\.yaml: line 4, column 7: tag 'tag:yaml.org,2002:omap' is not allowed"):
         world_from_text(HEAD + "goal: !!omap [a: 1]\n", "w.yaml")
+    with pytest.raises(WorldFileError, match=r"^w\.yaml: line 4, column 7: tag 'tag:yaml.org,2002:seq' is not allowed"):
+        world_from_text(HEAD + "goal: !!seq {a: 1}\n", "w.yaml")
+    assert world_from_text(HEAD + "goal: !!map {a: 1}\nactions: !!seq [{name: x, effects: {a: 1}}]\n", "w.yaml").goal
 
 
 def test_duplicate_top_level_key_names_key_and_lines(loader):
