@@ -7,7 +7,10 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
+import tempfile
+from pathlib import Path
 from typing import Sequence
 
 from mep_msgs_py import names
@@ -16,8 +19,37 @@ from mep_ros.core.errors import MepError
 from .session import Options, Session
 from .supervision import MAX_DOMAIN_ID, ChildDied, check_domain_id, pick_domain_id
 
-__all__ = ["Options", "Session", "ChildDied", "pick_domain_id", "add_arguments", "options_from_args",
+__all__ = ["Options", "Session", "MAX_DOMAIN_ID", "out_dir", "ChildDied", "pick_domain_id", "add_arguments", "options_from_args",
            "main"]
+
+
+def out_dir(value: str) -> str:
+    """``--out``: a directory that is empty or can be created (checked by creating and removing a probe in it).
+
+    Raises:
+        argparse.ArgumentTypeError: naming the path and the reason (argparse prints it on one line, exit 2).
+    """
+    if not value:
+        return value  # the default, runs/<timestamp>
+    path = Path(value)
+    try:
+        if path.exists():
+            if not path.is_dir():
+                raise argparse.ArgumentTypeError(f"{value}: exists and is not a directory")
+            if any(path.iterdir()):
+                raise argparse.ArgumentTypeError(f"{value}: exists and is not empty")
+        parent = path
+        while not parent.exists():  # the nearest existing folder, where the first new one would be created
+            parent = parent.parent
+        if not parent.is_dir():
+            raise argparse.ArgumentTypeError(f"{value}: {parent} is not a directory")
+    except OSError as e:
+        raise argparse.ArgumentTypeError(f"{value}: cannot use it: {e.strerror}") from None
+    try:
+        os.rmdir(tempfile.mkdtemp(prefix=".mep-out-probe-", dir=parent))
+    except OSError as e:
+        raise argparse.ArgumentTypeError(f"{value}: cannot create a directory in {parent}: {e.strerror}") from None
+    return value
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -27,7 +59,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--episodes", type=int, default=10, help="evaluation episodes (default 10)")
     p.add_argument("--seed", type=int, default=0, help="seed of world noise and learner (default 0)")
     p.add_argument("--namespace", default=names.DEFAULT_NAMESPACE, help="ROS namespace (default /mep)")
-    p.add_argument("--out", help="output directory (default runs/<timestamp>)")
+    p.add_argument("--out", type=out_dir, help="output directory, empty or new (default runs/<timestamp>)")
     p.add_argument("--no-record", action="store_true", help="do not start the recorder")
     p.add_argument("--restart", action="store_true", help="restart skill_server/recorder when they die")
     p.add_argument("--goal", default="", help="goal feature=0|1[,...] (default: the world's test goal)")
@@ -51,7 +83,7 @@ def add_serve_arguments(p: argparse.ArgumentParser) -> None:
 
 def options_from_args(a: argparse.Namespace, serve: bool = False) -> Options:
     if a.domain_id is not None:
-        check_domain_id(a.domain_id, "--domain-id")
+        check_domain_id(a.domain_id)
     return Options(world=a.world, train_steps=a.train_steps, episodes=a.episodes, seed=a.seed,
                    namespace=a.namespace, out=a.out, record=not a.no_record, restart=a.restart, goal=a.goal,
                    max_steps=a.max_steps, domain_id=a.domain_id, discovery="SUBNET" if a.subnet else "LOCALHOST",
