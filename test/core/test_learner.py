@@ -11,6 +11,8 @@ import pytest
 from mep_ros.core.errors import ConfigError, LibraryError, UnknownNameError
 from mep_ros.core.learner import MepAgent, MepConfig, format_tree, load_library, save_library, to_dot, ucb_score
 from mep_ros.core.learner.models import BatchPredictor, BetaModel, LogisticModel, SvmPlattModel, fit_platt
+from mep_ros.core.learner.arms import add_arm, update
+from mep_ros.core.learner.selection import select
 from mep_ros.core.learner.skills import skill_element
 from mep_ros.core.port import LocalPort, WorldInterface
 from mep_ros.core.world_file import load_world, world_from_dict
@@ -47,7 +49,7 @@ def test_config_validates_and_round_trips():
 
 # --------------------------------------------------------------------------- skills and names
 def test_initial_skills_and_names():
-    ag = MepAgent(iface(), MepConfig(), 0)
+    ag = MepAgent(iface(), MepConfig.paper(), 0)
     assert ag.skill_names() == ["f0_to_1", "f1_to_1", "f2_to_1"]
     assert ag.skill_for("f1", 1) == "f1_to_1"
     sk = ag.skills[(1, 1)]
@@ -59,7 +61,7 @@ def test_initial_skills_and_names():
 # --------------------------------------------------------------------------- arm creation
 def test_arm_creation_from_a_known_trace():
     """Trace a0 (f0 appears), a1 (f1 appears): windows ending at a1 give arms (a1) and (a0, a1) for f1."""
-    ag = MepAgent(iface(), MepConfig(), 0)
+    ag = MepAgent(iface(), MepConfig.paper(), 0)
     ag.observe(0b000, 0, 0b001)
     ag.observe(0b001, 1, 0b011)
     f1 = ag.skills[(1, 1)]
@@ -72,7 +74,7 @@ def test_arm_creation_from_a_known_trace():
 
 def test_side_effects_and_new_skills():
     """An unexpected effect (here a noise-like flip of f2 to 1 after a0) makes a new arm of that skill."""
-    ag = MepAgent(iface(), MepConfig(), 0)
+    ag = MepAgent(iface(), MepConfig.paper(), 0)
     ag.observe(0b000, 0, 0b101)  # f0 and f2 appear together
     assert (0,) in ag.skills[(2, 1)].arms
     ag.observe(0b101, 1, 0b001)  # f1 does not appear, f2 goes to 0: a new skill f2_to_0
@@ -81,18 +83,18 @@ def test_side_effects_and_new_skills():
 
 
 def test_trim_tail_off_keeps_tails():
-    ag = MepAgent(iface(), MepConfig(trim_tail=False, skip_noops=False), 0)
+    ag = MepAgent(iface(), MepConfig.paper().replace(trim_tail=False, skip_noops=False), 0)
     ag.observe(0b000, 0, 0b001)
     ag.observe(0b001, 2, 0b001)  # a2 fails
     assert (0, 2) in ag.skills[(0, 1)].arms  # the useless tail a2 is kept without trimming
-    ag2 = MepAgent(iface(), MepConfig(), 0)
+    ag2 = MepAgent(iface(), MepConfig.paper(), 0)
     ag2.observe(0b000, 0, 0b001)
     ag2.observe(0b001, 2, 0b001)
     assert (0, 2) not in ag2.skills[(0, 1)].arms
 
 
 def test_deduplication_accumulates_statistics():
-    ag = MepAgent(iface(), MepConfig(), 0)
+    ag = MepAgent(iface(), MepConfig.paper(), 0)
     for _ in range(3):
         ag.observe(0b000, 0, 0b001)
         ag.observe(0b001, 1, 0b011)
@@ -105,7 +107,7 @@ def test_deduplication_accumulates_statistics():
 
 
 def test_max_arm_length_caps_windows():
-    ag = MepAgent(iface(5), MepConfig(max_arm_length=2), 0)
+    ag = MepAgent(iface(5), MepConfig.paper().replace(max_arm_length=2), 0)
     s = 0
     for i in range(5):
         s2 = s | (1 << i)
@@ -115,12 +117,12 @@ def test_max_arm_length_caps_windows():
 
 
 def test_max_arms_evicts_lowest_ucb():
-    ag = MepAgent(iface(), MepConfig(max_arms=3), 0)
+    ag = MepAgent(iface(), MepConfig.paper().replace(max_arms=3), 0)
     sk = ag.skills[(2, 1)]
-    ag._add_arm(sk, (0, 2), 0, False, initial=False)   # a failure: lowest UCB
-    ag._add_arm(sk, (1, 2), 0, True, initial=False)
+    add_arm(ag, sk, (0, 2), 0, False, initial=False)   # a failure: lowest UCB
+    add_arm(ag, sk, (1, 2), 0, True, initial=False)
     assert len(sk.arms) == 3
-    ag._add_arm(sk, (0, 1, 2), 0, True, initial=False)
+    add_arm(ag, sk, (0, 1, 2), 0, True, initial=False)
     assert len(sk.arms) == 3
     assert (0, 2) not in sk.arms and (0, 2) in sk.retired
     assert (2,) in sk.arms  # the initial arm is kept
@@ -128,13 +130,13 @@ def test_max_arms_evicts_lowest_ucb():
 
 # --------------------------------------------------------------------------- retirement
 def test_retirement_after_min_tries():
-    ag = MepAgent(iface(), MepConfig(min_tries=3, delta=0.1, success_model="beta"), 0)
+    ag = MepAgent(iface(), MepConfig.paper().replace(min_tries=3, delta=0.1, success_model="beta"), 0)
     sk = ag.skills[(2, 1)]
-    ag._add_arm(sk, (0, 2), 0, None, initial=False)
+    add_arm(ag, sk, (0, 2), 0, None, initial=False)
     events = []
     ag.add_listener(events.append)
     for k in range(20):
-        ag._update(sk, (0, 2), 0, False)
+        update(ag, sk, (0, 2), 0, False)
         if (0, 2) not in sk.arms:
             break
     # counts fallback (0 + 1) / (n + 2) < 0.1 first at n = 9 failures
@@ -143,7 +145,7 @@ def test_retirement_after_min_tries():
     assert events[-1]["event"] == "arm_retired" and events[-1]["arm"] == ["a0", "a2"]
     # the initial arm is never retired
     for _ in range(20):
-        ag._update(sk, (2,), 0, False)
+        update(ag, sk, (2,), 0, False)
     assert (2,) in sk.arms
 
 
@@ -158,41 +160,47 @@ def test_ucb_score_hand_computed():
 
 
 def test_selection_untried_first_shortest_first():
-    ag = MepAgent(iface(), MepConfig(epsilon=0.0), 0)
+    ag = MepAgent(iface(), MepConfig.paper().replace(epsilon=0.0), 0)
     sk = ag.skills[(2, 1)]
-    ag._add_arm(sk, (0, 1, 2), 0, None, initial=False)
-    ag._add_arm(sk, (1, 2), 0, None, initial=False)
+    add_arm(ag, sk, (0, 1, 2), 0, None, initial=False)
+    add_arm(ag, sk, (1, 2), 0, None, initial=False)
     sk.arms[(2,)].n_t = 5
     sk.arms[(2,)].n_s = 5
-    arm, _ = ag._select(sk, 0, greedy=False)
+    arm = select(ag, sk, 0, False, []).arm
     assert arm == (1, 2)  # untried before tried, the shortest untried first
 
 
 def test_greedy_prefers_best_exploitation_score():
-    ag = MepAgent(iface(), MepConfig(epsilon=0.0, success_model="beta"), 0)
+    ag = MepAgent(iface(), MepConfig.paper().replace(epsilon=0.0, success_model="beta"), 0)
     sk = ag.skills[(2, 1)]
-    ag._add_arm(sk, (1, 2), 0, None, initial=False)
+    add_arm(ag, sk, (1, 2), 0, None, initial=False)
     for _ in range(4):
-        ag._update(sk, (1, 2), 0, True)
-        ag._update(sk, (2,), 0, False)
-    arm, _ = ag._select(sk, 0, greedy=True)
+        update(ag, sk, (1, 2), 0, True)
+        update(ag, sk, (2,), 0, False)
+    arm = select(ag, sk, 0, True, []).arm
     assert arm == (1, 2)
 
 
 # --------------------------------------------------------------------------- refinement
 def test_refinement_prunes_a_proper_subset():
-    ag = MepAgent(iface(), MepConfig(epsilon=1.0), 3)
+    w = chain_world()
+    port = LocalPort(w)
+    ag = MepAgent(port.interface, MepConfig.paper().replace(epsilon=1.0), 3)
     sk = ag.skills[(2, 1)]
     sk.arms.clear()
-    ag._add_arm(sk, (0, 1, 2), 0, True, initial=False)
+    add_arm(ag, sk, (0, 1, 2), 0, True, initial=False)
     events = []
     ag.add_listener(events.append)
-    arm, mutated = ag._select(sk, 0, greedy=False)
-    assert mutated
+    ch = select(ag, sk, 0, False, [])
+    assert ch.parent == (0, 1, 2) and ch.new
+    arm = ch.arm
     assert 1 <= len(arm) < 3
     it = iter((0, 1, 2))
     assert all(e in it for e in arm)  # a subsequence, order kept
-    assert arm in sk.arms and sk.arms[arm].n_t == 0  # added with empty statistics
+    assert arm not in sk.arms  # select decides only; execute adds it
+    res = ag.execute("f2_to_1", port, 10)
+    assert tuple(res.arm) == tuple(ag.arm_names(arm))
+    assert arm in sk.arms and sk.arms[arm].n_t == 1  # added with empty statistics, then run once
     assert any(e["event"] == "arm_refined" for e in events)
 
 
@@ -200,18 +208,18 @@ def test_refinement_prunes_a_proper_subset():
 def test_self_recursion_guard_and_depth_cap():
     w = chain_world()
     port = LocalPort(w)
-    ag = MepAgent(port.interface, MepConfig(epsilon=0.0), 0)
+    ag = MepAgent(port.interface, MepConfig.paper().replace(epsilon=0.0), 0)
     sk = ag.skills[(1, 1)]
     sk.arms.clear()
     # f1's only arm refers to itself: the element is skipped, nothing runs, the arm fails
-    ag._add_arm(sk, (skill_element((1, 1)),), 0, None, initial=False)
+    add_arm(ag, sk, (skill_element((1, 1)),), 0, None, initial=False)
     res = ag.execute("f1_to_1", port, 10)
     assert not res.success and res.steps == 0
     # depth cap 1: nested skills are never entered
-    ag2 = MepAgent(port.interface, MepConfig(epsilon=0.0, max_depth=1), 0)
+    ag2 = MepAgent(port.interface, MepConfig.paper().replace(epsilon=0.0, max_depth=1), 0)
     sk2 = ag2.skills[(1, 1)]
     sk2.arms.clear()
-    ag2._add_arm(sk2, (skill_element((0, 1)), 1), 0, None, initial=False)
+    add_arm(ag2, sk2, (skill_element((0, 1)), 1), 0, None, initial=False)
     w.reset()
     res2 = ag2.execute("f1_to_1", port, 10)
     assert res2.steps == 1 and not res2.success  # only a1 ran, and it failed (f0 missing)
@@ -220,10 +228,10 @@ def test_self_recursion_guard_and_depth_cap():
 def test_execute_budget_cancel_and_early_stop():
     w = chain_world()
     port = LocalPort(w)
-    ag = MepAgent(port.interface, MepConfig(epsilon=0.0), 0)
+    ag = MepAgent(port.interface, MepConfig.paper().replace(epsilon=0.0), 0)
     sk = ag.skills[(1, 1)]
     sk.arms.clear()
-    ag._add_arm(sk, (0, 1, 2, 2), 0, None, initial=False)
+    add_arm(ag, sk, (0, 1, 2, 2), 0, None, initial=False)
     res = ag.execute("f1_to_1", port, 10)
     assert res.success and res.steps == 2  # early stop after a1
     assert res.arm == ["a0", "a1", "a2", "a2"]
@@ -240,10 +248,11 @@ def test_execute_budget_cancel_and_early_stop():
 def test_propose_does_not_act():
     w = chain_world()
     port = LocalPort(w)
-    ag = MepAgent(port.interface, MepConfig(), 0)
+    ag = MepAgent(port.interface, MepConfig.paper(), 0)
     d = ag.propose("f1_to_1", 0)
     json.dumps(d)
-    assert d["chosen"] == ["a1"] and d["arms"][0]["n_t"] == 0
+    assert d["arm"] == ["a1"] and d["reason"] == "ucb" and d["scores"][0]["n_t"] == 0
+    assert set(d["scores"][0]) >= {"arm", "p", "ucb", "n_s", "n_t"}
     assert w.state == 0
 
 
@@ -294,20 +303,20 @@ def test_batch_predictor_matches_models():
 
 
 def test_count_fallback_while_small():
-    ag = MepAgent(iface(), MepConfig(min_fit_samples=8), 0)
+    ag = MepAgent(iface(), MepConfig.paper().replace(min_fit_samples=8), 0)
     sk = ag.skills[(2, 1)]
     for k in range(5):
-        ag._update(sk, (2,), 0b011, True)
-        ag._update(sk, (2,), 0b000, False)
+        update(ag, sk, (2,), 0b011, True)
+        update(ag, sk, (2,), 0b000, False)
     st = sk.arms[(2,)]
     assert st.model is None  # fitted lazily, at the next decision
     _, p = ag.probabilities(sk, 0b011)
     assert st.model is not None  # 10 samples, both classes: fitted
     _, q = ag.probabilities(sk, 0b000)
     assert p[0] > q[0]
-    ag2 = MepAgent(iface(), MepConfig(min_fit_samples=8), 0)
+    ag2 = MepAgent(iface(), MepConfig.paper().replace(min_fit_samples=8), 0)
     sk2 = ag2.skills[(2, 1)]
-    ag2._update(sk2, (2,), 0, True)
+    update(ag2, sk2, (2,), 0, True)
     _, p2 = ag2.probabilities(sk2, 0)
     assert p2[0] == pytest.approx(2 / 3)
 
@@ -321,7 +330,7 @@ def test_mep_solves_a_chain_world_reliably():
         tw.reset(seed=seed)
         port = LocalPort(tw)
         # skills only for known effects (observed_skills=False): 9/10 here, the paper reading 6/10
-        ag = MepAgent(port.interface, MepConfig(observed_skills=False), seed)
+        ag = MepAgent(port.interface, MepConfig.paper().replace(observed_skills=False), seed)
         ag.train(port, 600)
         ew = w.copy()
         ew.reset(seed=100 + seed)
@@ -333,7 +342,7 @@ def test_mep_solves_a_chain_world_reliably():
 def test_train_report_and_progress():
     w = chain_world()
     port = LocalPort(w)
-    ag = MepAgent(port.interface, MepConfig(), 0)
+    ag = MepAgent(port.interface, MepConfig.paper(), 0)
     seen = []
     rep = ag.train(port, 250, progress=lambda a, b: seen.append((a, b)))
     assert rep["steps"] == 250 and seen[-1] == (250, 250)
@@ -344,7 +353,7 @@ def test_train_report_and_progress():
 def _trained(world, seed=0, steps=800):
     port = LocalPort(world)
     world.reset(seed=seed)
-    ag = MepAgent(port.interface, MepConfig(), seed)
+    ag = MepAgent(port.interface, MepConfig.paper(), seed)
     ag.train(port, steps)
     return ag
 

@@ -1,19 +1,32 @@
 """The MEP learner (paper Section 3): skills, arms, success models, UCB, training, libraries.
 
 Public API (the contract the ROS skill server and the experiment harness code against):
-:class:`MepConfig`, :class:`MepAgent`, :class:`ExecutionResult`, :func:`save_library`,
+:class:`MepConfig` (default: ``mep_plus``), :data:`VARIANTS` (name -> config), :class:`MepAgent`, :class:`ExecutionResult`, :func:`save_library`,
 :func:`load_library`, :func:`ucb_score`, the success models, and the introspection helpers
 :func:`format_tree`, :func:`to_dot`, :func:`render`.
 """
 
 from .agent import ExecutionResult, MepAgent
-from .config import SUCCESS_MODELS, TARGET_MODES, MepConfig
+from .config import SUCCESS_MODELS, VARIANTS, MepConfig
 from .library import format_tree, load_library, render, save_library, to_dot
 from .models import BetaModel, LogisticModel, SvmPlattModel, fit_platt, make_model
 from .ucb import ucb_score
 
 __all__ = [
-    "MepConfig", "MepAgent", "ExecutionResult", "save_library", "load_library", "ucb_score",
-    "SvmPlattModel", "LogisticModel", "BetaModel", "make_model", "fit_platt",
-    "format_tree", "to_dot", "render", "SUCCESS_MODELS", "TARGET_MODES",
+    "SUCCESS_MODELS",
+    "VARIANTS",
+    "BetaModel",
+    "ExecutionResult",
+    "LogisticModel",
+    "MepAgent",
+    "MepConfig",
+    "SvmPlattModel",
+    "fit_platt",
+    "format_tree",
+    "load_library",
+    "make_model",
+    "render",
+    "save_library",
+    "to_dot",
+    "ucb_score",
 ]

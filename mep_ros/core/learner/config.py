@@ -1,206 +1,175 @@
-"""The learner's settings: one frozen, validated dataclass.
+"""The learner's settings: one frozen dataclass whose every field declares its range and default once.
 
-Every choice the paper leaves open is a field here, with the project's default reading
-(marked *(ours)* in ``docs/learner.md``), so a user or a ROS parameter file can switch to
-another reading. :meth:`MepConfig.from_dict` / :meth:`MepConfig.to_dict` carry it through
-ROS parameters and the library file.
+``MepConfig()`` is ``mep_plus``, the learner the skill server runs by default;
+:meth:`MepConfig.paper` is the paper's reading (``mep``). Every field carries its allowed range
+(or choices) in its metadata, and :meth:`MepConfig.__post_init__` validates all of them from that
+one declaration, with errors naming the parameter, the value given and what is allowed.
+:meth:`MepConfig.from_dict` / :meth:`MepConfig.to_dict` carry it through ROS parameters and the
+library file. See ``docs/learner.md`` for what each mechanism does and what it measured.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import math
-from dataclasses import dataclass
-from typing import Any, Mapping
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any
 
 from ..errors import ConfigError
 
 #: Names of the success models :func:`mep_ros.core.learner.models.make_model` understands.
 SUCCESS_MODELS = ("svm", "logistic", "beta")
-#: Exploration target choices for training (see :meth:`MepAgent.train`).
-TARGET_MODES = ("uniform", "curriculum", "novelty", "goal")
+INF = math.inf
+
+
+def _num(default: float, lo: float, hi: float, doc: str, lo_open: bool = False, hi_open: bool = False) -> Any:
+    return field(default=default, metadata={"kind": "float", "range": (lo, hi, lo_open, hi_open), "doc": doc})
+
+
+def _int(default: int, lo: int, doc: str, hi: int | None = None) -> Any:
+    return field(default=default, metadata={"kind": "int", "range": (lo, hi), "doc": doc})
+
+
+def _bool(default: bool, doc: str) -> Any:
+    return field(default=default, metadata={"kind": "bool", "doc": doc})
+
+
+def _choice(default: str, choices: tuple[str, ...], doc: str) -> Any:
+    return field(default=default, metadata={"kind": "choice", "choices": choices, "doc": doc})
 
 
 @dataclass(frozen=True)
 class MepConfig:
-    """Settings of a :class:`~mep_ros.core.learner.agent.MepAgent`.
+    """Settings of a :class:`~mep_ros.core.learner.agent.MepAgent`; the defaults are ``mep_plus``.
 
     The paper's settings are ``epsilon=0.2`` (refinement), ``delta=0.1`` (retirement) and 5,000
     training steps; everything else is our reading (see ``docs/learner.md``).
     """
 
-    #: UCB exploration weight of eq. (5) (the paper gives no number; chosen on the worlds).
-    gamma: float = 0.5
-    #: probability of refining (randomly pruning) the selected arm (paper: 0.2).
-    epsilon: float = 0.2
-    #: retirement threshold on an arm's marginal success probability (paper: 0.1).
-    delta: float = 0.1
-    #: longest arm created from a trace window *(ours)*.
-    max_arm_length: int = 6
-    #: most arms per skill; the lowest-UCB arm is evicted before a new one enters *(ours)*.
-    max_arms: int = 64
-    #: tries before an arm can be retired *(ours)*.
-    min_tries: int = 3
-    #: retired/evicted arms remembered per skill (so they are not re-admitted); the oldest are
-    #: forgotten beyond this, keeping a long-running server's memory bounded *(ours)*.
-    max_retired: int = 256
-    #: nesting depth cap of skill execution *(ours)*.
-    max_depth: int = 4
-    #: success model: "svm" (paper: RBF SVC + Platt), "logistic" or "beta".
-    success_model: str = "svm"
-    #: probability of a uniformly random primitive action at a training decision *(ours)*.
-    p_random: float = 0.3
-    #: primitive steps of one training run (paper: 5,000).
-    train_steps: int = 5000
-    #: evaluation without exploration (gamma = 0, no refinement, tried arms before untried ones).
-    greedy_eval: bool = True
-    #: primitive steps per training episode before the world is reset; 0 = the world's episode length.
-    train_episode_length: int = 0
-    #: how training picks a target effect: "uniform" over unmet effects, "curriculum" (the world's
-    #: when it has one, else uniform), "novelty" (prefer rarely achieved effects) or "goal" (the
-    #: world's test goal half of the time, else uniform) *(ours)*.
-    target_mode: str = "uniform"
-    #: stop an arm as soon as the skill's effect holds *(ours)*.
-    early_stop: bool = True
-    #: keep only windows whose last element is where the effect first appeared *(ours)*.
-    trim_tail: bool = True
-    #: the primitive arms a skill starts with are never retired or evicted *(ours)*.
-    keep_initial_arms: bool = True
-    #: samples (and both classes) needed before a success model is fitted instead of the counts.
-    min_fit_samples: int = 8
-    #: refit a model when its dataset grew by this factor since the last fit.
-    refit_growth: float = 1.5
-    #: cap of each (skill, arm) dataset (reservoir sampling beyond it).
-    dataset_cap: int = 256
-    #: size of the reservoir of recently seen states used for the marginal success probability.
-    state_memory: int = 64
-    #: SVM regularisation C.
-    svm_c: float = 1.0
-    #: logistic regression inverse regularisation C.
-    logistic_c: float = 1.0
-    #: (ours, mep_plus) a window ending in a call of skill e counts for e with that call replaced
-    #: by the arm it ran, so successful nested arms grow into longer arms of their own skill.
-    inline_self: bool = False
-    #: a window's observation counts as a success of the arm it creates or matches (the paper's
-    #: "accumulate statistics"); off: new arms start untried and only executions count *(ours)*.
-    count_windows: bool = True
-    #: elements that changed nothing (a failed action, a skill that achieved nothing) are left out
-    #: of traces, so windows are made of state-changing elements only *(ours)*.
-    skip_noops: bool = True
-    #: a new skill for every observed unit effect (ALGORITHM.md's reading, noise effects included);
-    #: off: skills only for the unit effects some action is known to have *(ours)*.
-    observed_skills: bool = True
-    #: consecutive do-nothing skill calls before pursue gives up.
-    max_idle: int = 12
-    #: (ours, mep_plus) every primitive execution, wherever it happens (random exploration, inside
-    #: any arm), is an observation of the primitive arm ``(a,)`` of each skill whose effect ``a`` is
-    #: known to have, so primitive arms' success models see failures as well as successes.
-    learn_primitives: bool = False
-    #: (ours, mep_plus) precondition repair: when the selected arm's P(success | s) is below
-    #: ``repair_below``, prepend to the skill's most successful arm the skills of the features that
-    #: were 1 in at least ``repair_support`` of its successful start states and are 0 now
-    #: (at most ``repair_max`` of them, rarest first), add that arm and run it.
-    repair: bool = False
-    #: (ours, mep_plus) clean traces: an element that failed (a primitive whose known effect did not
-    #: happen, a skill whose effect was not reached) ends the trace window, and a change the last
-    #: element's known effects do not explain (noise) makes no arm: arms are cut only from runs of
-    #: elements that did what they are for.
-    clean_traces: bool = False
-    #: (ours, mep_plus) ``||arm||`` in eq. (5) is the arm's mean primitive steps per execution (its
-    #: element count until it has run), so an arm that reaches its effect through a long detour
-    #: (a side effect of a deep skill) no longer outranks the direct one.
-    length_by_steps: bool = False
-    #: (ours, mep_plus) arms are cut only for the known effects of the window's last element (a
-    #: primitive action), not for side effects a nested skill happened to cause on its way.
-    intended_only: bool = False
-    repair_below: float = 0.5
-    repair_support: float = 0.85
-    repair_max: int = 3
-    #: the model probe adds prerequisites until the predicted P(success) reaches this.
-    repair_target: float = 0.5
-    #: in training, the probability of leaving out a random subset of a repaired arm's prerequisites
-    #: (the paper's refinement by random pruning, applied to repairs): without it the agent's own
-    #: habits make irrelevant features look necessary.
-    repair_prune: float = 0.0
-    #: (ours, mep_plus) with ``repair``: run a primitive arm when its P(success | s) reaches
-    #: ``repair_below``, else the repaired arm; other arms are chosen by UCB only when no repair applies.
-    repair_first: bool = False
+    # ---- the paper's mechanisms (Section 3) and their numbers
+    gamma: float = _num(0.5, 0.0, INF, "UCB exploration weight of eq. (5) (the paper gives no number)")
+    epsilon: float = _num(0.2, 0.0, 1.0, "probability of refining (randomly pruning) the selected arm (paper: 0.2)")
+    delta: float = _num(0.1, 0.0, 1.0, "retirement threshold on an arm's marginal success (paper: 0.1)",
+                        hi_open=True)
+    max_arm_length: int = _int(6, 1, "longest arm cut from a trace window (ours)")
+    max_arms: int = _int(64, 2, "most arms per skill; the lowest-UCB arm is evicted first (ours)")
+    min_tries: int = _int(3, 1, "tries before an arm can be retired (ours)")
+    max_retired: int = _int(256, 0, "retired arms remembered per skill, oldest forgotten first (ours)")
+    max_depth: int = _int(12, 1, "nesting depth cap of skill execution (ours; Mining's chain is 8 deep)")
+    success_model: str = _choice("svm", SUCCESS_MODELS, "P(success | s) per arm: the paper's RBF SVM + Platt")
+    p_random: float = _num(0.3, 0.0, 1.0, "probability of a random primitive at a training decision (ours)")
+    train_steps: int = _int(5000, 0, "primitive steps of one training run (paper: 5,000)")
+    greedy_eval: bool = _bool(True, "evaluation with gamma = 0, no refinement, no probes (ours)")
+    train_episode_length: int = _int(150, 0, "training steps between world resets; 0 = the episode length (ours)")
+    early_stop: bool = _bool(True, "stop an arm once the skill's effect holds (ours)")
+    trim_tail: bool = _bool(True, "windows end where the effect first appeared (ours)")
+    keep_initial_arms: bool = _bool(True, "primitive arms are never retired or evicted (ours)")
+    count_windows: bool = _bool(True, "a window's observation counts as a success of its arm (paper)")
+    skip_noops: bool = _bool(True, "elements that changed nothing leave no trace entry (ours)")
+    max_idle: int = _int(12, 1, "do-nothing skill calls before pursue gives up (ours)")
+    # ---- the success model's numbers
+    min_fit_samples: int = _int(8, 2, "samples (both classes) before a model replaces the counts")
+    refit_growth: float = _num(1.5, 1.0, INF, "refit when the dataset grew by this factor", lo_open=True)
+    dataset_cap: int = _int(256, 4, "reservoir size of each (skill, arm) dataset")
+    state_memory: int = _int(64, 1, "recent states for an arm's marginal success probability")
+    svm_c: float = _num(1.0, 0.0, INF, "SVM regularisation C", lo_open=True)
+    logistic_c: float = _num(1.0, 0.0, INF, "logistic regression inverse regularisation C", lo_open=True)
+    # ---- mep_plus mechanisms (each measured in docs/learner.md; all off in MepConfig.paper())
+    observed_skills: bool = _bool(False, "a skill for every observed effect, noise included (paper reading)")
+    clean_traces: bool = _bool(True, "failed elements end a window; noise makes no arm")
+    intended_only: bool = _bool(True, "arms only for the known effects of the window's last primitive")
+    length_by_steps: bool = _bool(True, "||arm|| in eq. (5) is the arm's mean primitive steps")
+    learn_primitives: bool = _bool(True, "every execution of a primitive trains its primitive arms' models")
+    conditions: bool = _bool(True, "learn each primitive's precondition (AND/OR set cover); run it when it holds")
+    condition_noise: float = _num(0.2, 0.0, 0.5, "share of contrary samples a condition literal may have")
+    repair: bool = _bool(True, "when the condition fails, run [skills of the missing literals..., action]")
+    repair_max: int = _int(6, 1, "most prerequisites of a repaired arm")
+    protect_repairs: bool = _bool(True, "a condition-built arm is not retired while its condition stands, "
+                                        "and is re-admitted when the condition builds it again")
+    probe: float = _num(0.3, 0.0, 1.0, "in training, chance of running a primitive whose condition hypotheses "
+                                        "disagree on the state (data that separates them)")
 
     def __post_init__(self) -> None:
-        def num(name: str, lo: float, hi: float, lo_open: bool = False, hi_open: bool = False) -> None:
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(float(v)):
-                raise ConfigError(f"MepConfig.{name}: expected a number, got {v!r}")
-            if v < lo or v > hi or (lo_open and v == lo) or (hi_open and v == hi):
-                lb = "(" if lo_open else "["
-                rb = ")" if hi_open else "]"
-                raise ConfigError(f"MepConfig.{name}: {v!r} is outside {lb}{lo}, {hi}{rb}")
+        for f in dataclasses.fields(self):
+            _check(f, getattr(self, f.name))
 
-        def integer(name: str, lo: int) -> None:
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, int):
-                raise ConfigError(f"MepConfig.{name}: expected an integer, got {v!r}")
-            if v < lo:
-                raise ConfigError(f"MepConfig.{name}: {v!r} is below the minimum {lo}")
+    @classmethod
+    def paper(cls) -> MepConfig:
+        """The paper's mechanisms as we read them (``mep``): every ``mep_plus`` mechanism off."""
+        return cls(observed_skills=True, clean_traces=False, intended_only=False, length_by_steps=False,
+                   learn_primitives=False, conditions=False, repair=False, protect_repairs=False, probe=0.0,
+                   max_depth=4, train_episode_length=0)
 
-        num("gamma", 0.0, math.inf)
-        num("epsilon", 0.0, 1.0)
-        num("delta", 0.0, 1.0, hi_open=True)
-        integer("max_arm_length", 1)
-        integer("max_arms", 2)
-        integer("min_tries", 1)
-        integer("max_retired", 0)
-        integer("max_depth", 1)
-        if self.success_model not in SUCCESS_MODELS:
-            raise ConfigError(
-                f"MepConfig.success_model: unknown model {self.success_model!r}; expected one of {', '.join(SUCCESS_MODELS)}"
-            )
-        num("p_random", 0.0, 1.0)
-        integer("train_steps", 0)
-        integer("train_episode_length", 0)
-        if self.target_mode not in TARGET_MODES:
-            raise ConfigError(
-                f"MepConfig.target_mode: unknown mode {self.target_mode!r}; expected one of {', '.join(TARGET_MODES)}"
-            )
-        num("repair_below", 0.0, 1.0)
-        num("repair_support", 0.0, 1.0, lo_open=True)
-        integer("repair_max", 1)
-        num("repair_target", 0.0, 1.0)
-        num("repair_prune", 0.0, 1.0)
-        for name in ("greedy_eval", "early_stop", "trim_tail", "keep_initial_arms", "inline_self", "count_windows",
-                     "skip_noops", "observed_skills", "learn_primitives", "repair", "clean_traces", "length_by_steps", "intended_only", "repair_first"):
-            if not isinstance(getattr(self, name), bool):
-                raise ConfigError(f"MepConfig.{name}: expected true or false, got {getattr(self, name)!r}")
-        integer("min_fit_samples", 2)
-        integer("max_idle", 1)
-        num("refit_growth", 1.0, math.inf, lo_open=True)
-        integer("dataset_cap", 4)
-        integer("state_memory", 1)
-        num("svm_c", 0.0, math.inf, lo_open=True)
-        num("logistic_c", 0.0, math.inf, lo_open=True)
+    @classmethod
+    def describe(cls) -> list[dict[str, Any]]:
+        """Every field with its default, allowed range or choices, and what it is for."""
+        out = []
+        for f in dataclasses.fields(cls):
+            m = dict(f.metadata)
+            out.append({"name": f.name, "default": f.default, "allowed": _allowed(m), "doc": m.get("doc", "")})
+        return out
 
     def to_dict(self) -> dict[str, Any]:
         """All fields as a JSON-able dict."""
         return dataclasses.asdict(self)
 
     @classmethod
-    def from_dict(cls, d: Mapping[str, Any]) -> "MepConfig":
+    def from_dict(cls, d: Mapping[str, Any]) -> MepConfig:
         """A config from a mapping; unknown keys raise :class:`ConfigError` naming them."""
         if not isinstance(d, Mapping):
             raise ConfigError(f"MepConfig: expected a mapping, got {type(d).__name__}")
-        names = {f.name for f in dataclasses.fields(cls)}
-        unknown = sorted(set(d) - names)
+        fields = {f.name: f for f in dataclasses.fields(cls)}
+        unknown = sorted(set(d) - set(fields))
         if unknown:
-            raise ConfigError(f"MepConfig: unknown field(s) {', '.join(map(str, unknown))}; known: {', '.join(sorted(names))}")
+            raise ConfigError(f"MepConfig: unknown field(s) {', '.join(map(str, unknown))}; "
+                              f"known: {', '.join(sorted(fields))}")
         kw = dict(d)
         # ROS parameters and JSON give floats for ints sometimes; accept integral floats for int fields
-        for f in dataclasses.fields(cls):
-            if f.name in kw and f.type in ("int", int) and isinstance(kw[f.name], float) and kw[f.name].is_integer():
-                kw[f.name] = int(kw[f.name])
-            if f.name in kw and f.type in ("float", float) and isinstance(kw[f.name], int) and not isinstance(kw[f.name], bool):
-                kw[f.name] = float(kw[f.name])
+        for name, v in kw.items():
+            kind = fields[name].metadata.get("kind")
+            if kind == "int" and isinstance(v, float) and v.is_integer():
+                kw[name] = int(v)
+            elif kind == "float" and isinstance(v, int) and not isinstance(v, bool):
+                kw[name] = float(v)
         return cls(**kw)
 
-    def replace(self, **changes: Any) -> "MepConfig":
+    def replace(self, **changes: Any) -> MepConfig:
         """A copy with some fields changed (validated)."""
         return dataclasses.replace(self, **changes)
+
+
+def _allowed(m: Mapping[str, Any]) -> str:
+    kind = m.get("kind")
+    if kind == "bool":
+        return "true or false"
+    if kind == "choice":
+        return "one of " + ", ".join(m["choices"])
+    if kind == "int":
+        lo, hi = m["range"]
+        return f"an integer >= {lo}" if hi is None else f"an integer in [{lo}, {hi}]"
+    lo, hi, lo_open, hi_open = m["range"]
+    return f"a number in {'(' if lo_open else '['}{lo}, {hi}{')' if hi_open or hi == INF else ']'}"
+
+
+def _check(f: dataclasses.Field, v: Any) -> None:
+    m = f.metadata
+    kind = m.get("kind")
+    bad = False
+    if kind == "bool":
+        bad = not isinstance(v, bool)
+    elif kind == "choice":
+        bad = v not in m["choices"]
+    elif kind == "int":
+        lo, hi = m["range"]
+        bad = isinstance(v, bool) or not isinstance(v, int) or v < lo or (hi is not None and v > hi)
+    elif kind == "float":
+        lo, hi, lo_open, hi_open = m["range"]
+        bad = (isinstance(v, bool) or not isinstance(v, (int, float)) or math.isnan(float(v))
+               or v < lo or v > hi or (lo_open and v == lo) or (hi_open and v == hi) or (hi == INF and v == INF))
+    if bad:
+        raise ConfigError(f"MepConfig.{f.name}: got {v!r}; allowed: {_allowed(m)} (default {f.default!r})")
+
+
+#: The named learners: ``mep_plus`` (ours, the default ``MepConfig()``) and ``mep`` (the paper's reading).
+VARIANTS: dict[str, MepConfig] = {"mep_plus": MepConfig(), "mep": MepConfig.paper()}

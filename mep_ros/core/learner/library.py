@@ -18,8 +18,9 @@ import os
 import shutil
 import subprocess
 import tempfile
+from collections.abc import Mapping
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any
 
 from ..errors import ConfigError, LibraryError, MepError
 from ..port import WorldInterface
@@ -49,6 +50,7 @@ def agent_to_dict(agent: Any) -> dict[str, Any]:
                 "states": [str(s) for s in st.states], "labels": list(st.labels), "seen": st.seen,
                 "fit_seen": st.fit_seen, "model": st.model.to_dict() if st.model is not None else None,
                 "n_exec": st.n_exec, "cost": st.cost,
+                "built": None if st.built is None else [st.built[0], st.built[1], [list(x) for x in st.built[2]]],
             })
         skills.append({
             "skill": sk.name, "feature": agent.interface.features[sk.effect[0]], "value": sk.effect[1],
@@ -62,6 +64,8 @@ def agent_to_dict(agent: Any) -> dict[str, Any]:
         "rng_state": {"version": version, "internal": list(internal), "gauss": gauss},
         "recent_states": [str(s) for s in agent.recent], "recent_pos": agent._recent_pos,
         "total_steps": agent.total_steps, "skills": skills,
+        "conditions": agent.preconditions.to_list(),
+        "noisy": str(agent.noisy),
     }
 
 
@@ -156,10 +160,16 @@ def agent_from_dict(d: Any, interface: WorldInterface) -> Any:
                     raise LibraryError(f"library: {w2}: n_exec and cost must not be negative")
                 if not 0 <= st.n_s <= st.n_t or len(st.states) != len(st.labels) or any(x not in (0, 1) for x in st.labels):
                     raise LibraryError(f"library: {w2}: inconsistent statistics (n_s, n_t, dataset)")
+                b = ad.get("built")
+                if b is not None:
+                    st.built = (int(b[0]), str(b[1]), tuple((int(f), int(v)) for f, v in b[2]))
                 md = ad.get("model")
                 st.model = None if md is None else model_from_dict(md)
                 sk.arms[arm] = st
             sk.version += 1
+        if "conditions" in d:
+            agent.preconditions.load(_need(d, "conditions", list, "top"))
+        agent.noisy = int(d.get("noisy", 0))
     except LibraryError:
         raise
     except (TypeError, ValueError, KeyError, AttributeError, OverflowError) as e:
@@ -403,6 +413,18 @@ def _render_matplotlib(agent: Any, out: Path, skill: str | None, state: int | No
     plt.close(fig)
 
 
-__all__ = ["FORMAT", "VERSION", "agent_to_dict", "agent_from_dict", "save_library", "load_library",
-           "read_library_json", "interface_from_library", "format_tree", "to_dot", "render", "world_signature",
-           "MepError"]
+__all__ = [
+    "FORMAT",
+    "VERSION",
+    "MepError",
+    "agent_from_dict",
+    "agent_to_dict",
+    "format_tree",
+    "interface_from_library",
+    "load_library",
+    "read_library_json",
+    "render",
+    "save_library",
+    "to_dot",
+    "world_signature",
+]

@@ -20,7 +20,8 @@ All three fall back to the smoothed rate ``(n1 + 1) / (n + 2)`` when fitted on o
 from __future__ import annotations
 
 import math
-from typing import Any, Sequence
+from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 
@@ -122,7 +123,7 @@ class SvmPlattModel:
         self.C = C
         self.random_state = random_state
 
-    def fit(self, X: np.ndarray, y: np.ndarray) -> "SvmPlattModel":
+    def fit(self, X: np.ndarray, y: np.ndarray) -> SvmPlattModel:
         """Fit the SVM and the sigmoid on ``X`` (``(n, d)`` 0/1) and ``y`` (``(n,)`` 0/1)."""
         from sklearn.svm import SVC
 
@@ -176,7 +177,7 @@ class SvmPlattModel:
         }
 
     @classmethod
-    def from_dict(cls, d: dict[str, Any]) -> "SvmPlattModel":
+    def from_dict(cls, d: dict[str, Any]) -> SvmPlattModel:
         m = cls(C=float(d["C"]))
         n = int(d["d"])
         m.n_features_in_ = n
@@ -200,7 +201,7 @@ class LogisticModel:
         self.C = C
         self.random_state = random_state
 
-    def fit(self, X: np.ndarray, y: np.ndarray) -> "LogisticModel":
+    def fit(self, X: np.ndarray, y: np.ndarray) -> LogisticModel:
         """Fit on 0/1 rows ``X`` and labels ``y``."""
         from sklearn.linear_model import LogisticRegression
 
@@ -230,7 +231,7 @@ class LogisticModel:
                 "coef": [float(c) for c in self.coef_], "intercept": self.intercept_}
 
     @classmethod
-    def from_dict(cls, d: dict[str, Any]) -> "LogisticModel":
+    def from_dict(cls, d: dict[str, Any]) -> LogisticModel:
         m = cls(C=float(d["C"]))
         m.n_features_in_ = int(d["d"])
         m.constant_ = None if d["constant"] is None else float(d["constant"])
@@ -249,7 +250,7 @@ class BetaModel:
     def __init__(self, random_state: int | None = None) -> None:
         self.random_state = random_state
 
-    def fit(self, X: np.ndarray, y: np.ndarray) -> "BetaModel":
+    def fit(self, X: np.ndarray, y: np.ndarray) -> BetaModel:
         y = np.asarray(y)
         self.n_features_in_ = np.asarray(X).shape[1]
         self.p_ = _smoothed(y)
@@ -264,7 +265,7 @@ class BetaModel:
         return {"kind": self.kind, "d": int(self.n_features_in_), "p": self.p_}
 
     @classmethod
-    def from_dict(cls, d: dict[str, Any]) -> "BetaModel":
+    def from_dict(cls, d: dict[str, Any]) -> BetaModel:
         m = cls()
         m.n_features_in_ = int(d["d"])
         m.p_ = float(d["p"])

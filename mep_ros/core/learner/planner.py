@@ -1,4 +1,4 @@
-"""MEP as a method of the experiment table: ``"mep"`` (the paper's) and ``"mep_plus"`` (ours).
+"""MEP as methods of the experiment table: one per named variant in ``VARIANTS`` (``mep``, ``mep_plus``).
 
 Each run: a fresh agent with its own seed trains on ``world.copy()`` (reset with a seed derived
 from the run seed) for ``train_steps`` primitive steps, then pursues the world's test goal in
@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import time
 import traceback
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -18,16 +19,12 @@ from ..planners import RunResult, Status, register
 from ..port import LocalPort
 from ..world import World
 from .agent import MepAgent
-from .config import MepConfig
+from .config import VARIANTS, MepConfig
 
 #: The paper's mechanisms and settings (our readings where it is silent; see docs/learner.md).
-PAPER_CONFIG = MepConfig()
-#: Our improvements on top of the paper's mechanisms (see docs/learner.md for the measurements).
-PLUS_CONFIG = MepConfig(
-    observed_skills=False, clean_traces=True, intended_only=True, learn_primitives=True, repair=True,
-    repair_first=True, length_by_steps=True, max_depth=12, train_episode_length=150, repair_target=0.9,
-    repair_max=4, repair_prune=0.2, repair_support=0.95,
-)
+PAPER_CONFIG = VARIANTS["mep"]
+#: Ours, the default learner (``MepConfig()``).
+PLUS_CONFIG = VARIANTS["mep_plus"]
 
 
 def derived_seed(seed: int, purpose: str) -> int:
@@ -72,11 +69,9 @@ class MepPlanner:
                          message=res["message"], extra=extra)
 
 
-@register("mep")
-def _mep() -> MepPlanner:
-    return MepPlanner("mep", PAPER_CONFIG)
+def _factory(name: str) -> Callable[[], MepPlanner]:
+    return lambda: MepPlanner(name, VARIANTS[name])
 
 
-@register("mep_plus")
-def _mep_plus() -> MepPlanner:
-    return MepPlanner("mep_plus", PLUS_CONFIG)
+for _name in VARIANTS:
+    register(_name)(_factory(_name))

@@ -69,6 +69,8 @@ class ArmStats:
     #: executions of this arm (not window observations) and the primitive steps they took in all
     n_exec: int = 0
     cost: int = 0
+    #: for an arm built by precondition repair: (action, form, literals) of the condition it was built from
+    built: tuple | None = None
 
     def record(self, state: int, success: bool, cap: int, rng: random.Random) -> None:
         """Add one observation to the counts and the reservoir."""

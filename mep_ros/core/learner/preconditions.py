@@ -1,0 +1,219 @@
+"""Learned preconditions: per primitive action, the smallest conjunction or disjunction of literals explaining its outcomes.
+
+Every execution of a primitive action ``a`` from state ``s`` (wherever it happens: random
+exploration, inside an arm, or a transition reported through ``observe()``) is a sample
+``(s, success)``, where success means that a known effect of ``a`` happened. Samples whose known
+effects all held already are uninformative and ignored. From the distinct states (with their
+success and failure counts) :func:`fit_condition` fits, by greedy set cover,
+
+- the smallest AND of literals that holds in (nearly) all success states and is violated by the
+  failure states, and
+- the smallest OR of literals that holds in (nearly) no failure state and covers the success
+  states,
+
+and keeps the better fit (errors plus half an error per literal; "none" when the action never
+failed). A literal is ``(feature, value)``, so ``value == 0`` (a feature that must be off) is as
+expressible as ``value == 1``. ``noise`` is the share of contrary samples a literal may have and
+still be a candidate, so a few noise-flipped outcomes do not hide the true condition.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+#: Condition forms: all literals (AND), any literal (OR), no condition, not known yet.
+FORMS = ("all", "any", "none", "unknown")
+#: A literal: (feature index, required value 0/1).
+Literal = tuple[int, int]
+#: Cost of one literal in the fit score, in errors (the smaller hypothesis wins near-ties).
+LITERAL_COST = 0.5
+
+
+@dataclass(frozen=True)
+class Condition:
+    """A learned condition and its evidence (weighted counts of samples)."""
+
+    form: str
+    literals: tuple[Literal, ...] = ()
+    successes: int = 0
+    failures: int = 0
+    errors: int = 0
+
+    def holds(self, state: int) -> bool | None:
+        """Whether the condition holds in ``state`` (``None`` while it is unknown)."""
+        if self.form == "unknown":
+            return None
+        if self.form == "none":
+            return True
+        sat = (((state >> f) & 1) == v for f, v in self.literals)
+        return all(sat) if self.form == "all" else any(sat)
+
+    def unmet(self, state: int) -> list[Literal]:
+        """The literals that are false in ``state``."""
+        return [(f, v) for f, v in self.literals if ((state >> f) & 1) != v]
+
+    @property
+    def score(self) -> float:
+        return self.errors + LITERAL_COST * len(self.literals)
+
+
+def _rows(states: Sequence[int], n_features: int) -> np.ndarray:
+    nbytes = max(1, (n_features + 7) // 8)
+    buf = b"".join(int(s).to_bytes(nbytes, "little") for s in states)
+    bits = np.unpackbits(np.frombuffer(buf, dtype=np.uint8).reshape(len(states), nbytes), axis=1, bitorder="little")
+    return bits[:, :n_features].astype(np.float64)
+
+
+def _greedy(cover: np.ndarray, weights: np.ndarray, cand: np.ndarray, penalty: np.ndarray, max_literals: int,
+            bonus: np.ndarray) -> list[int]:
+    """Greedy set cover: columns of ``cover`` (which rows a literal covers) until no gain is left."""
+    uncovered = weights.copy()
+    chosen: list[int] = []
+    while len(chosen) < max_literals and uncovered.sum() > 0:
+        gain = uncovered @ cover
+        score = np.where(cand, gain - penalty + bonus, -np.inf)
+        best = int(np.argmax(score))
+        if not np.isfinite(score[best]) or gain[best] <= 0 or score[best] <= 0:
+            break
+        chosen.append(best)
+        uncovered = uncovered * (1.0 - cover[:, best])
+    return chosen
+
+
+def fit_condition(states: Sequence[int], succ: Sequence[float], fail: Sequence[float], n_features: int,
+                  noise: float = 0.05, max_literals: int = 8) -> tuple[Condition, Condition]:
+    """The best condition for the samples, and the runner-up hypothesis of the other form.
+
+    Args:
+        states: distinct start states.
+        succ: per state, how often the action succeeded there.
+        fail: per state, how often it failed there.
+        n_features: number of features.
+        noise: share of contrary samples a candidate literal may have.
+        max_literals: most literals of a fitted condition.
+    """
+    ws = np.asarray(succ, dtype=float)
+    wf = np.asarray(fail, dtype=float)
+    ns, nf = float(ws.sum()), float(wf.sum())
+    if ns <= 0 or not len(states):
+        c = Condition("unknown", (), int(ns), int(nf), 0)
+        return c, c
+    x = _rows(states, n_features)
+    lit = np.concatenate([x, 1.0 - x], axis=1)  # column f: feature f == 1; column F + f: feature f == 0
+    names = [(f, 1) for f in range(n_features)] + [(f, 0) for f in range(n_features)]
+    bonus = np.concatenate([np.full(n_features, 1e-6), np.zeros(n_features)])  # ties: positive literals first
+    sat_s = ws @ lit
+    sat_f = wf @ lit
+    fits = [Condition("none", (), int(ns), int(nf), round(nf))]
+    # AND: candidates hold in (nearly) every success; each chosen literal excludes failures
+    cand = sat_s >= (1.0 - noise) * ns - 1e-9
+    chosen = _greedy(1.0 - lit, wf, cand, ns - sat_s, max_literals, bonus)
+    if chosen:
+        all_sat = lit[:, chosen].min(axis=1)
+        err = float(ws @ (1.0 - all_sat) + wf @ all_sat)
+        fits.append(Condition("all", tuple(names[i] for i in chosen), int(ns), int(nf), round(err)))
+    # OR: candidates hold in (nearly) no failure; each chosen literal covers successes
+    cand = sat_f <= noise * nf + 1e-9
+    chosen = _greedy(lit, ws, cand, sat_f, max_literals, bonus)
+    if len(chosen) >= 2:
+        any_sat = lit[:, chosen].max(axis=1)
+        err = float(wf @ any_sat + ws @ (1.0 - any_sat))
+        fits.append(Condition("any", tuple(names[i] for i in chosen), int(ns), int(nf), round(err)))
+    order = {"none": 0, "all": 1, "any": 2}
+    fits.sort(key=lambda c: (c.score, len(c.literals), order[c.form]))
+    best = fits[0]
+    other = next((c for c in fits[1:] if c.form != best.form), best)
+    return best, other
+
+
+class ActionEvidence:
+    """The (state -> success/failure counts) samples of one action and its fitted condition, refit lazily."""
+
+    __slots__ = ("_fit", "_pending", "_total", "cap", "counts", "n_features", "noise")
+
+    def __init__(self, n_features: int, noise: float, cap: int) -> None:
+        self.counts: dict[int, list[int]] = {}
+        self.cap = cap
+        self.noise = noise
+        self.n_features = n_features
+        self._fit: tuple[Condition, Condition] | None = None
+        self._pending = 0
+        self._total = 0
+
+    def record(self, state: int, success: bool) -> None:
+        c = self.counts.get(state)
+        if c is None:
+            if len(self.counts) >= self.cap:
+                del self.counts[next(iter(self.counts))]  # the oldest distinct state goes
+            c = self.counts[state] = [0, 0]
+        c[0 if success else 1] += 1
+        self._total += 1
+        self._pending += 1
+        if self._fit is not None and self._fit[0].holds(state) is not bool(success):
+            self._fit = None  # the current condition got this one wrong: refit at the next question
+
+    def fitted(self) -> tuple[Condition, Condition]:
+        """(best, runner-up), refit when the data contradicted the fit or grew by 5 %."""
+        if self._fit is None or self._pending > self._total // 20:
+            states = list(self.counts)
+            self._fit = fit_condition(states, [self.counts[s][0] for s in states],
+                                      [self.counts[s][1] for s in states], self.n_features, self.noise)
+            self._pending = 0
+        return self._fit
+
+    def to_list(self) -> list[list]:
+        return [[str(s), c[0], c[1]] for s, c in self.counts.items()]
+
+
+class Preconditions:
+    """The learned condition of every primitive action of a world (see module docstring)."""
+
+    def __init__(self, effects: Sequence[Sequence[tuple[int, int]]], n_features: int, noise: float = 0.05,
+                 cap: int = 1024) -> None:
+        self.effects = [tuple(map(tuple, e)) for e in effects]
+        self._known = [(sum(1 << f for f, _ in e), sum(v << f for f, v in e)) for e in self.effects]
+        self.n_features = n_features
+        self.evidence = [ActionEvidence(n_features, noise, cap) for _ in self.effects]
+
+    def observe(self, action: int, before: int, after: int) -> bool | None:
+        """Record one execution of ``action``; returns its success (``None`` when uninformative)."""
+        mask, want = self._known[action]
+        todo = mask & (before ^ want)  # known-effect features not at their value yet
+        if not todo:
+            return None
+        success = bool(todo & ~(after ^ want))
+        self.evidence[action].record(before, success)
+        return success
+
+    def condition(self, action: int) -> Condition:
+        """The current best condition of ``action``."""
+        return self.evidence[action].fitted()[0]
+
+    def uncertain(self, action: int, state: int) -> bool:
+        """Whether the best and the runner-up hypothesis disagree on ``state`` (a sample there separates them)."""
+        best, other = self.evidence[action].fitted()
+        if best.form == "unknown":
+            return True
+        return other is not best and other.holds(state) != best.holds(state) and other.score <= best.score + 2
+
+    def to_list(self) -> list[list[list]]:
+        return [ev.to_list() for ev in self.evidence]
+
+    def load(self, data: Iterable[Iterable[Sequence]]) -> None:
+        """Restore the samples saved by :meth:`to_list` (same action order)."""
+        data = list(data)
+        if len(data) != len(self.evidence):
+            raise ValueError(f"conditions: {len(data)} actions, expected {len(self.evidence)}")
+        for ev, rows in zip(self.evidence, data):
+            ev.counts.clear()
+            for s, k, m in rows:
+                k, m = int(k), int(m)
+                if k < 0 or m < 0:
+                    raise ValueError("conditions: negative counts")
+                ev.counts[int(s)] = [k, m]
+                ev._total += k + m
+            ev._fit = None
+            ev._pending = 0
