@@ -10,7 +10,14 @@ import time
 from ..core.errors import ConfigError
 from ..core.planners import method_names
 from ..experiment.runner import (
-    DEFAULT_METHODS, DEFAULT_RUNS, DEFAULT_WORLDS, QUICK_METHODS, QUICK_RUNS, ExperimentSpec, run_experiment,
+    DEFAULT_METHODS,
+    DEFAULT_RUNS,
+    DEFAULT_WORLDS,
+    QUICK_METHODS,
+    QUICK_RUNS,
+    ExperimentSpec,
+    run_experiment,
+    suite_summary,
 )
 
 
@@ -29,7 +36,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                     "to DIR/runs.jsonl, and write DIR/results.{json,csv,md,png}. The defaults reproduce the "
                     "seed paper's protocol: 4 worlds, its 7 methods plus oracle and random, 10 runs.")
     p.add_argument("--worlds", default=",".join(DEFAULT_WORLDS),
-                   help=f"comma-separated built-in world names or world files (default {','.join(DEFAULT_WORLDS)})")
+                   help=f"comma-separated built-in world names, world files, or gen:N[@SEED] (N generated deep worlds, "
+                        f"seeds SEED..SEED+N-1, default SEED 0) (default {','.join(DEFAULT_WORLDS)})")
     p.add_argument("--methods", default=None,
                    help=f"comma-separated method ids (default {','.join(DEFAULT_METHODS)}; "
                         "'mep experiment --list-methods' prints them all)")
@@ -77,5 +85,10 @@ def cmd_experiment(args: argparse.Namespace) -> int:
         print(f"{r['world']:<10} {r['method']:<{width}}  success {r['successes']:>3}/{r['runs']:<3} "
               f"[{100 * lo:3.0f}-{100 * hi:3.0f}%]  steps {steps:<14} "
               f"train {r['train_seconds']:.2f}s plan {r['plan_seconds']:.2f}s")
+    for sm in suite_summary(rows, spec.methods):
+        lo, hi = sm["success_ci95"]
+        ratio = "--" if sm["steps_ratio"] is None else f"{sm['steps_ratio']:.2f}x (pooled {sm['pooled_ratio']:.2f}x)"
+        print(f"generated suite ({sm['worlds']} worlds) {sm['method']:<{width}}  success {sm['successes']}/{sm['runs']} "
+              f"[{100 * lo:.1f}-{100 * hi:.1f}%]  steps vs oracle {ratio}")
     print(f"wrote {spec.out}/results.json, results.csv, results.md, results.png ({elapsed:.1f} s)")
     return 0

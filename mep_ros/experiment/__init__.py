@@ -5,12 +5,38 @@ from __future__ import annotations
 from .paper import PAPER_LABELS, PAPER_METHODS, PAPER_TABLE2, PAPER_WORLDS, paper_cell
 from .report import aggregate, render_markdown, wilson_interval, write_all
 from .runner import (
-    DEFAULT_METHODS, DEFAULT_RUNS, DEFAULT_WORLDS, QUICK_METHODS, ExperimentSpec, Task, execute_task, make_tasks,
-    read_runs, run_experiment, run_seed,
+    DEFAULT_METHODS,
+    DEFAULT_RUNS,
+    DEFAULT_WORLDS,
+    QUICK_METHODS,
+    ExperimentSpec,
+    Task,
+    execute_task,
+    make_tasks,
+    read_runs,
+    run_experiment,
+    run_seed,
 )
 
 __all__ = [
-    "PAPER_LABELS", "PAPER_METHODS", "PAPER_TABLE2", "PAPER_WORLDS", "paper_cell", "aggregate", "render_markdown",
-    "wilson_interval", "write_all", "DEFAULT_METHODS", "DEFAULT_RUNS", "DEFAULT_WORLDS", "QUICK_METHODS",
-    "ExperimentSpec", "Task", "execute_task", "make_tasks", "read_runs", "run_experiment", "run_seed",
+    "DEFAULT_METHODS",
+    "DEFAULT_RUNS",
+    "DEFAULT_WORLDS",
+    "PAPER_LABELS",
+    "PAPER_METHODS",
+    "PAPER_TABLE2",
+    "PAPER_WORLDS",
+    "QUICK_METHODS",
+    "ExperimentSpec",
+    "Task",
+    "aggregate",
+    "execute_task",
+    "make_tasks",
+    "paper_cell",
+    "read_runs",
+    "render_markdown",
+    "run_experiment",
+    "run_seed",
+    "wilson_interval",
+    "write_all",
 ]

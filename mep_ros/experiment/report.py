@@ -6,8 +6,9 @@ import csv
 import json
 import math
 import os
+from collections.abc import Iterable, Sequence
 from pathlib import Path
-from typing import Any, Iterable, Sequence
+from typing import Any
 
 from .paper import PAPER_LABELS, paper_cell
 
@@ -169,8 +170,8 @@ def render_markdown(rows: list[dict[str, Any]], worlds: Sequence[str], methods: 
     if meta.get("git_modified"):
         out += ["Uncommitted changes in the working tree during the run: " + ", ".join(meta["git_modified"]) + ".", ""]
     out += [
-        "Success = goal reached within the world's episode length (95% Wilson interval in brackets); steps = "
-        "primitive actions of the successful runs, mean ± population std (as the paper reports them).", "",
+        ("Success = goal reached within the world's episode length (95% Wilson interval in brackets); steps = "
+         "primitive actions of the successful runs, mean ± population std (as the paper reports them)."), "",
         "## Ours vs the paper's Table 2", "",
         "Each cell: **ours** success [95% CI], steps — *paper* success, steps.", "",
     ]
@@ -198,8 +199,8 @@ def render_markdown(rows: list[dict[str, Any]], worlds: Sequence[str], methods: 
     out += ["## Details per world", ""]
     for w in worlds:
         out += [f"### {w}", "",
-                "| method | runs | success [95% CI] | paper | steps | paper steps | steps / oracle | train s/run | "
-                "plan s/run | errors |",
+                ("| method | runs | success [95% CI] | paper | steps | paper steps | steps / oracle | train s/run | "
+                 "plan s/run | errors |"),
                 "|---|---|---|---|---|---|---|---|---|---|"]
         for m in methods:
             r = by.get((w, m))

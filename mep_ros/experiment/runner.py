@@ -21,15 +21,16 @@ import platform
 import sys
 import time
 import traceback
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Sequence
+from typing import Any
 
 from ..core.baselines._sim import derive_seed
 from ..core.errors import ConfigError, MepError, UnknownNameError
 from ..core.planners import get_planner, method_names
-from ..core.world_file import load_world
 from ..core.world import World
+from ..core.world_file import load_world
 from .paper import PAPER_METHODS, PAPER_WORLDS
 from .report import write_all
 
@@ -75,6 +76,7 @@ class ExperimentSpec:
 
     def __post_init__(self) -> None:
         self.out = Path(self.out)
+        self.worlds = expand_worlds(self.worlds)
         if isinstance(self.runs, bool) or not isinstance(self.runs, int) or self.runs < 1:
             raise ConfigError(f"runs: expected an integer >= 1, got {self.runs!r}")
         if isinstance(self.jobs, bool) or not isinstance(self.jobs, int) or self.jobs < 1:
@@ -106,6 +108,70 @@ class Task:
         return self.world, self.method, self.run
 
 
+#: ``--worlds gen:N`` (or ``gen:N@S``): N deep generated worlds, seeds 0..N-1 (or S..S+N-1), as ``deep:<seed>`` refs.
+GEN_PREFIX = "gen:"
+DEEP_PREFIX = "deep:"
+
+
+def expand_worlds(refs: Sequence[str]) -> list[str]:
+    """World refs with every ``gen:N[@S]`` suite replaced by its ``deep:<seed>`` worlds."""
+    out: list[str] = []
+    for ref in refs:
+        if not ref.startswith(GEN_PREFIX):
+            out.append(ref)
+            continue
+        body = ref[len(GEN_PREFIX):]
+        count, _, start = body.partition("@")
+        try:
+            n, s0 = int(count), int(start or 0)
+        except ValueError:
+            raise ConfigError(f"worlds: {ref!r}: expected gen:N or gen:N@SEED (N worlds, seeds from SEED)") from None
+        if not 1 <= n <= 1000 or s0 < 0:
+            raise ConfigError(f"worlds: {ref!r}: N must be 1-1000 and SEED >= 0")
+        out.extend(f"{DEEP_PREFIX}{s}" for s in range(s0, s0 + n))
+    return out
+
+
+def load_ref(ref: str) -> World:
+    """A world from a ref: a built-in name, a world file, or ``deep:<seed>`` (a generated deep world)."""
+    if ref.startswith(DEEP_PREFIX):
+        from ..core.generator import deep_world
+
+        try:
+            seed = int(ref[len(DEEP_PREFIX):])
+        except ValueError:
+            raise ConfigError(f"worlds: {ref!r}: expected deep:<seed>") from None
+        return deep_world(seed)
+    return load_world(ref)
+
+
+def suite_summary(rows: Sequence[dict[str, Any]], methods: Sequence[str]) -> list[dict[str, Any]]:
+    """Per method, over the generated (``deep_s*``) worlds: pooled success with its Wilson interval and steps vs the oracle.
+
+    ``steps_ratio`` is the mean over worlds of (method's mean steps / oracle's mean steps), over
+    the worlds where both succeeded at least once; ``pooled_ratio`` is total steps over total oracle steps there.
+    """
+    from .report import wilson_interval
+
+    out = []
+    deep = [r for r in rows if str(r["world"]).startswith("deep_s")]
+    if not deep:
+        return out
+    for m in methods:
+        rs = [r for r in deep if r["method"] == m]
+        k = sum(r["successes"] for r in rs)
+        n = sum(r["runs"] for r in rs)
+        ratios = [r["steps_mean"] / r["oracle_steps_mean"] for r in rs
+                  if r["steps_mean"] is not None and r.get("oracle_steps_mean")]
+        num = sum(r["steps_mean"] for r in rs if r["steps_mean"] is not None and r.get("oracle_steps_mean"))
+        den = sum(r["oracle_steps_mean"] for r in rs if r["steps_mean"] is not None and r.get("oracle_steps_mean"))
+        lo, hi = wilson_interval(k, n)
+        out.append({"method": m, "worlds": len(rs), "successes": k, "runs": n, "success_ci95": [lo, hi],
+                    "steps_ratio": sum(ratios) / len(ratios) if ratios else None,
+                    "pooled_ratio": num / den if den else None})
+    return out
+
+
 def run_seed(base_seed: int, world: str, run: int) -> int:
     """The seed of run ``run`` on ``world`` (the same for every method)."""
     return derive_seed(base_seed, "run", world, run)
@@ -116,7 +182,7 @@ def resolve_worlds(refs: Sequence[str]) -> dict[str, World]:
     worlds: dict[str, World] = {}
     for ref in refs:
         try:
-            worlds[ref] = load_world(ref)
+            worlds[ref] = load_ref(ref)
         except UnknownNameError as e:
             raise UnknownNameError(f"unknown world {ref!r}: {e}") from e
     labels = [w.name for w in worlds.values()]
@@ -160,7 +226,7 @@ def execute_task(task: Task) -> dict[str, Any]:
     try:
         world = _WORLD_CACHE.get(task.world_ref)
         if world is None:
-            world = _WORLD_CACHE[task.world_ref] = load_world(task.world_ref)
+            world = _WORLD_CACHE[task.world_ref] = load_ref(task.world_ref)
         planner = get_planner(task.method)
         result = planner.run(world.copy(), task.seed)
         d = result.to_dict()
@@ -209,7 +275,7 @@ class _RunsWriter:
             if not data.endswith(b"\n"):
                 with open(path, "r+b") as f:
                     f.truncate(data.rfind(b"\n") + 1)
-        self.f = open(path, "a", encoding="utf-8")
+        self.f = open(path, "a", encoding="utf-8")  # noqa: SIM115 - closed by close()
 
     def write(self, record: dict[str, Any]) -> None:
         self.f.write(json.dumps(record, separators=(",", ":")) + "\n")
@@ -328,7 +394,7 @@ def _git_modified() -> list[str] | None:
         return None
 
 
-def _progress(total: int, initial: int, enabled: bool):  # noqa: ANN202
+def _progress(total: int, initial: int, enabled: bool):
     if not enabled:
         return None
     try:
@@ -338,7 +404,7 @@ def _progress(total: int, initial: int, enabled: bool):  # noqa: ANN202
     return tqdm(total=total, initial=initial, desc="runs", unit="run", dynamic_ncols=True, file=sys.stderr)
 
 
-def _iterate(tasks: list[Task], jobs: int):  # noqa: ANN202
+def _iterate(tasks: list[Task], jobs: int):
     """Yield the record of every task as it finishes."""
     if not tasks:
         return

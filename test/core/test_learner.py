@@ -10,15 +10,15 @@ import pytest
 
 from mep_ros.core.errors import ConfigError, LibraryError, UnknownNameError
 from mep_ros.core.learner import MepAgent, MepConfig, format_tree, load_library, save_library, to_dot, ucb_score
-from mep_ros.core.learner.models import BatchPredictor, BetaModel, LogisticModel, SvmPlattModel, fit_platt
 from mep_ros.core.learner.arms import add_arm, update
+from mep_ros.core.learner.models import BatchPredictor, BetaModel, LogisticModel, SvmPlattModel, fit_platt
 from mep_ros.core.learner.selection import select
 from mep_ros.core.learner.skills import skill_element
 from mep_ros.core.port import LocalPort, WorldInterface
 from mep_ros.core.world_file import load_world, world_from_dict
 
 
-def chain_world(noise: float = 0.0, n: int = 3) -> "World":  # noqa: F821
+def chain_world(noise: float = 0.0, n: int = 3) -> World:  # noqa: F821
     """f0 <- a0 (no condition), f_i <- a_i (needs f_{i-1}); goal f_{n-1} = 1."""
     feats = [f"f{i}" for i in range(n)]
     actions = [{"name": "a0", "effects": {"f0": 1}}]
