@@ -8,7 +8,7 @@ import sys
 
 from ..core.errors import ConfigError
 from ..core.learner import MepAgent, MepConfig, format_tree, load_library, render, save_library
-from ..core.learner.library import agent_from_dict, interface_from_library, read_library_json
+from ..core.learner.library import agent_from_dict, format_conditions, interface_from_library, read_library_json
 from ..core.port import LocalPort, WorldInterface
 from ..core.world_file import load_world
 
@@ -78,6 +78,9 @@ def cmd_show(args: argparse.Namespace) -> int:
         print(json.dumps(agent.snapshot(), indent=1))
         return 0
     print(format_tree(agent, args.skill, _state(agent, args.state, args.world), args.depth, args.top))
+    if args.skill is None and agent.config.conditions:
+        print()
+        print(format_conditions(agent))
     return 0
 
 

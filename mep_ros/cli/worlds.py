@@ -6,7 +6,7 @@ import argparse
 import json
 import sys
 
-from ..core.generator import random_world_dict
+from ..core.generator import DEEP_DEFAULTS, deep_world_dict, random_world_dict
 from ..core.oracle import shortest_plan
 from ..core.stats import structure_stats
 from ..core.world import parse_goal
@@ -43,10 +43,28 @@ def register(sub: argparse._SubParsersAction) -> None:
     q.add_argument("--json", action="store_true", help="print one JSON object")
     q.set_defaults(func=cmd_plan)
 
-    q = ws.add_parser("generate", help="write a seeded random world (the Random world's procedure)")
-    q.add_argument("--nodes", type=int, required=True, help="number of features/actions")
+    q = ws.add_parser("generate", help="write a seeded generated world (deep layered by default; --nodes: the "
+                                       "Random world's procedure)")
     q.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
-    q.add_argument("--lam", type=float, default=2.0, help="Poisson rate of parents per node (default 2)")
+    q.add_argument("--nodes", type=int, help="the published Random procedure with this many nodes (goals 1-5 steps)")
+    q.add_argument("--lam", type=float, default=2.0, help="with --nodes: Poisson rate of parents per node (default 2)")
+    d = DEEP_DEFAULTS
+    q.add_argument("--depth", type=int, default=d["depth"],
+                   help=f"deep: layers above the raw materials; longest required chain = depth + 1 (default {d['depth']})")
+    q.add_argument("--width", type=int, default=d["width"], help=f"deep: features per layer (default {d['width']})")
+    q.add_argument("--and-share", type=float, default=d["and_share"],
+                   help=f"deep: share of AND conditions, the rest OR (default {d['and_share']})")
+    q.add_argument("--max-parents", type=int, default=d["max_parents"],
+                   help=f"deep: most literals per condition (default {d['max_parents']})")
+    q.add_argument("--consume", type=float, default=d["consume"],
+                   help=f"deep: chance an AND action uses up one ingredient (default {d['consume']})")
+    q.add_argument("--irrelevant", type=int, default=d["irrelevant"],
+                   help=f"deep: features the goal never needs (default {d['irrelevant']})")
+    q.add_argument("--noise", type=float, default=d["noise"], help=f"deep: single-flip noise (default {d['noise']})")
+    q.add_argument("--min-plan", type=int, default=d["min_plan"],
+                   help=f"deep: shortest oracle plan accepted (default {d['min_plan']})")
+    q.add_argument("--max-plan", type=int, default=d["max_plan"],
+                   help=f"deep: longest oracle plan accepted (default {d['max_plan']})")
     q.add_argument("--out", help="write to this file instead of stdout")
     q.set_defaults(func=cmd_generate)
 
@@ -115,12 +133,23 @@ def cmd_plan(args: argparse.Namespace) -> int:
 
 
 def cmd_generate(args: argparse.Namespace) -> int:
-    d = random_world_dict(args.nodes, args.seed, args.lam)
-    text = dump_world(world_from_dict(d, "<generated>"))
+    if args.nodes is not None:
+        d = random_world_dict(args.nodes, args.seed, args.lam)
+        w = world_from_dict(d, "<generated>")
+        n = len(shortest_plan(w, w.initial_state, dict(w.goal)))
+        what = f"{args.nodes} nodes"
+    else:
+        d, n = deep_world_dict(args.seed, depth=args.depth, width=args.width, and_share=args.and_share,
+                               max_parents=args.max_parents, consume=args.consume, irrelevant=args.irrelevant,
+                               noise=args.noise, min_plan=args.min_plan, max_plan=args.max_plan)
+        w = world_from_dict(d, "<generated>")
+        what = f"{w.n_features} features, depth {args.depth}"
+    text = dump_world(w)
     if args.out:
         with open(args.out, "w", encoding="utf-8") as f:
             f.write(text)
-        print(f"wrote {args.out}: world {d['name']!r}, {args.nodes} nodes", file=sys.stderr)
+        print(f"wrote {args.out}: world {d['name']!r}, {what}; oracle plan {n} steps", file=sys.stderr)
     else:
         sys.stdout.write(text)
+        print(f"world {d['name']!r}, {what}; oracle plan {n} steps", file=sys.stderr)
     return 0

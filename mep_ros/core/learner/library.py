@@ -293,6 +293,23 @@ def format_tree(agent: Any, skill: str | None = None, state: int | None = None, 
     return "\n".join(lines)
 
 
+def format_conditions(agent: Any) -> str:
+    """One line per primitive action: its learned precondition and the evidence behind it.
+
+    E.g. ``make_necklace  needs ALL of diamond=1, gold=1   (31 successes, 240 failures, 0 misfit)``.
+    """
+    rows = agent.conditions()
+    width = max((len(r["action"]) for r in rows), default=0)
+    lines = ["learned preconditions (per primitive action):"]
+    for r in rows:
+        lits = ", ".join(f"{f}={v}" for f, v in r["literals"])
+        what = {"all": f"needs ALL of {lits}", "any": f"needs ANY of {lits}", "none": "needs nothing",
+                "unknown": "unknown (never succeeded)"}[r["form"]]
+        lines.append(f"  {r['action']:<{width}}  {what:<48} ({r['successes']} successes, {r['failures']} failures, "
+                     f"{r['errors']} misfit)")
+    return "\n".join(lines)
+
+
 def to_dot(agent: Any, skill: str | None = None, state: int | None = None, depth: int = 3, top: int = 3) -> str:
     """Graphviz DOT text of the library (or the part reachable from ``skill``)."""
     import graphviz
