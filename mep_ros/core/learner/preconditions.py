@@ -84,7 +84,7 @@ def _greedy(cover: np.ndarray, weights: np.ndarray, cand: np.ndarray, penalty: n
 
 
 def fit_condition(states: Sequence[int], succ: Sequence[float], fail: Sequence[float], n_features: int,
-                  noise: float = 0.05, max_literals: int = 8) -> tuple[Condition, Condition]:
+                  noise: float = 0.2, max_literals: int = 8) -> tuple[Condition, Condition]:
     """The best condition for the samples, and the runner-up hypothesis of the other form.
 
     Args:
@@ -171,7 +171,7 @@ class ActionEvidence:
 class Preconditions:
     """The learned condition of every primitive action of a world (see module docstring)."""
 
-    def __init__(self, effects: Sequence[Sequence[tuple[int, int]]], n_features: int, noise: float = 0.05,
+    def __init__(self, effects: Sequence[Sequence[tuple[int, int]]], n_features: int, noise: float = 0.2,
                  cap: int = 1024) -> None:
         self.effects = [tuple(map(tuple, e)) for e in effects]
         self._known = [(sum(1 << f for f, _ in e), sum(v << f for f, v in e)) for e in self.effects]

@@ -1,0 +1,188 @@
+"""Tests of learned preconditions, precondition repair, and propose == execute, through the public API."""
+
+from __future__ import annotations
+
+import random
+
+import pytest
+
+from mep_ros.core.errors import ConfigError
+from mep_ros.core.generator import deep_world_dict
+from mep_ros.core.learner import VARIANTS, MepAgent, MepConfig
+from mep_ros.core.learner.preconditions import fit_condition
+from mep_ros.core.port import LocalPort
+from mep_ros.core.world_file import load_world, world_from_dict
+
+
+def _samples(cond, n_features=10, n=300, flip=0.0, seed=0):
+    rng = random.Random(seed)
+    counts: dict[int, list[int]] = {}
+    for _ in range(n):
+        s = rng.getrandbits(n_features)
+        ok = cond(s) != (rng.random() < flip)
+        counts.setdefault(s, [0, 0])[0 if ok else 1] += 1
+    states = list(counts)
+    return states, [counts[s][0] for s in states], [counts[s][1] for s in states], n_features
+
+
+def test_condition_learning_and():
+    c, _ = fit_condition(*_samples(lambda s: s & 0b101 == 0b101))
+    assert c.form == "all" and set(c.literals) == {(0, 1), (2, 1)} and c.errors == 0
+
+
+def test_condition_learning_or():
+    c, _ = fit_condition(*_samples(lambda s: bool(s & 0b110)))
+    assert c.form == "any" and set(c.literals) == {(1, 1), (2, 1)} and c.errors == 0
+
+
+def test_condition_learning_tolerates_noise():
+    """4 % of the outcomes flipped: the same literals, the misfits counted."""
+    c, _ = fit_condition(*_samples(lambda s: s & 0b101 == 0b101, flip=0.04, seed=1))
+    assert c.form == "all" and set(c.literals) == {(0, 1), (2, 1)} and c.errors > 0
+    c, _ = fit_condition(*_samples(lambda s: bool(s & 0b110), flip=0.04, seed=2))
+    assert c.form == "any" and set(c.literals) == {(1, 1), (2, 1)}
+
+
+def test_condition_with_no_parents_and_unknown():
+    c, _ = fit_condition(*_samples(lambda s: True))
+    assert c.form == "none" and c.literals == () and c.holds(0)
+    c, _ = fit_condition(*_samples(lambda s: False))
+    assert c.form == "unknown" and c.holds(0) is None
+
+
+def test_condition_with_a_negative_literal():
+    c, _ = fit_condition(*_samples(lambda s: bool(s & 1) and not s & 0b1000))
+    assert c.form == "all" and set(c.literals) == {(0, 1), (3, 0)}
+    assert c.holds(0b0001) and not c.holds(0b1001)
+
+
+# --------------------------------------------------------------------------- through the agent
+def _world(actions, features, goal, noise=0.0):
+    return world_from_dict({"version": 1, "name": "t", "features": features, "actions": actions,
+                            "noise": {"model": "single_flip" if noise else "none", "p": noise},
+                            "episode_length": 30, "goal": goal})
+
+
+def _trained(world, steps=600, seed=0, config=None):
+    world.reset(seed=seed)
+    port = LocalPort(world)
+    ag = MepAgent(port.interface, config or MepConfig(), seed)
+    ag.train(port, steps)
+    return ag, port
+
+
+def _conds(ag):
+    return {c["action"]: (c["form"], sorted(map(tuple, c["literals"]))) for c in ag.snapshot()["conditions"]}
+
+
+def test_agent_learns_conditions_from_its_own_experience():
+    w = _world([{"name": "get_a", "effects": {"a": 1}}, {"name": "get_b", "effects": {"b": 1}},
+                {"name": "make_c", "effects": {"c": 1}, "condition": "a == 1 and b == 1"},
+                {"name": "make_d", "effects": {"d": 1}, "condition": "a == 1 or b == 1"},
+                {"name": "make_e", "effects": {"e": 1}, "condition": "c == 1 and d == 0"}],
+               ["a", "b", "c", "d", "e"], {"e": 1}, noise=0.05)
+    ag, _ = _trained(w, steps=1500)
+    conds = _conds(ag)
+    assert conds["get_a"] == ("none", [])
+    assert conds["make_c"] == ("all", [("a", 1), ("b", 1)])
+    assert conds["make_d"] == ("any", [("a", 1), ("b", 1)])
+    assert conds["make_e"] == ("all", [("c", 1), ("d", 0)])
+    snap = ag.snapshot()["conditions"][2]
+    assert snap["successes"] > 0 and snap["failures"] > 0 and snap["errors"] >= 0
+
+
+def _consuming_world():
+    """make_b uses up a; make_g needs a and b: from nothing, b must be made before a."""
+    return _world([{"name": "get_a", "effects": {"a": 1}},
+                   {"name": "make_b", "effects": {"b": 1, "a": 0}, "condition": "a == 1"},
+                   {"name": "make_g", "effects": {"g": 1}, "condition": "a == 1 and b == 1"}],
+                  ["a", "b", "g"], {"g": 1})
+
+
+def test_repair_orders_prerequisites_under_consumption():
+    ag, _ = _trained(_consuming_world())
+    assert _conds(ag)["make_g"] == ("all", [("a", 1), ("b", 1)])
+    d = ag.propose("g_to_1", 0b000, greedy=True)
+    assert d["reason"] == "repair"
+    assert d["arm"] == ["skill:b_to_1", "skill:a_to_1", "make_g"]
+    # a already holds, only b is missing, but making b uses a up: a is made again after b
+    d = ag.propose("g_to_1", 0b001, greedy=True)
+    assert d["arm"] == ["skill:b_to_1", "skill:a_to_1", "make_g"]
+    # both hold: the action runs directly
+    assert ag.propose("g_to_1", 0b011, greedy=True)["reason"] == "direct"
+    ew = _consuming_world()
+    r = ag.execute("g_to_1", LocalPort(ew), 20, greedy=True)
+    assert r.success and r.steps == 4
+
+
+def test_a_repair_that_undoes_a_needed_feature_is_not_built():
+    """get_a clears b and get_b clears a: no order gives both, so no repaired arm is built."""
+    w = _world([{"name": "get_a", "effects": {"a": 1, "b": 0}}, {"name": "get_b", "effects": {"b": 1, "a": 0}},
+                {"name": "make_g", "effects": {"g": 1}, "condition": "a == 1 and b == 1"}], ["a", "b", "g"], {"g": 1})
+    ag, _ = _trained(w, steps=300)
+    d = ag.propose("g_to_1", 0b000, greedy=True)
+    assert d["reason"] != "repair"
+
+
+def test_propose_is_what_execute_runs():
+    """For many states, both greedy and exploring: propose's arm is the arm execute then runs."""
+    world = load_world("mining_v2")
+    ag, _ = _trained(world.copy(), steps=1500, seed=3)
+    rng = random.Random(5)
+    reasons = set()
+    for k in range(60):
+        state = rng.getrandbits(world.n_features)
+        skill = ag.skill_names()[rng.randrange(len(ag.skill_names()))]
+        greedy = k % 2 == 0
+        d = ag.propose(skill, state, greedy=greedy)
+        w = world.copy()
+        w.reset(seed=k, state=state)
+        r = ag.execute(skill, LocalPort(w), 30, greedy=greedy)
+        assert r.arm == d["arm"], (skill, state, greedy, d["reason"])
+        assert 0.0 <= d["probability"] <= 1.0
+        reasons.add(d["reason"])
+    assert {"direct", "repair"} <= reasons
+
+
+class _Calls(list):
+    def append_args(self, *args):
+        self.append(args)
+
+
+def test_on_step_and_budget():
+    world = load_world("mining")
+    ag, _ = _trained(world.copy(), steps=1000, seed=1)
+    for budget in (0, 1, 3, 7, 40):
+        w = world.copy()
+        w.reset(seed=2)
+        calls = _Calls()
+        r = ag.execute("necklace_to_1", LocalPort(w), budget, on_step=calls.append_args)
+        assert r.steps <= budget and len(calls) == r.steps
+        assert [c[0] for c in calls] == list(range(1, r.steps + 1))
+        for steps_done, action, arm, element, state in calls:
+            assert tuple(arm) == tuple(r.arm) and element in arm
+            assert 0 <= action < ag.n_actions and isinstance(state, int)
+
+
+def test_variants_and_validation_messages():
+    assert VARIANTS["mep_plus"] == MepConfig() and VARIANTS["mep"] == MepConfig.paper()
+    assert MepConfig().conditions and not MepConfig.paper().conditions
+    with pytest.raises(ConfigError, match=r"MepConfig\.probe: got 1\.5; allowed: a number in \[0\.0, 1\.0\]"):
+        MepConfig(probe=1.5)
+    with pytest.raises(ConfigError, match=r"repair_max: got 0; allowed: an integer >= 1 \(default 6\)"):
+        MepConfig(repair_max=0)
+    with pytest.raises(ConfigError, match="success_model: got 'forest'; allowed: one of svm, logistic, beta"):
+        MepConfig(success_model="forest")
+    names = {d["name"] for d in MepConfig.describe()}
+    assert {"conditions", "repair", "probe", "protect_repairs"} <= names
+
+
+def test_deep_worlds_have_8_to_20_step_plans():
+    for seed in range(4):
+        d, n = deep_world_dict(seed)
+        assert 8 <= n <= 20 and f"oracle plan {n} steps" in d["description"]
+        assert any(len(a.get("effects", {})) > 1 for a in d["actions"]) or seed  # consuming effects occur
+    d, n = deep_world_dict(0, depth=3, min_plan=1, max_plan=100, consume=0.0, irrelevant=0)
+    assert all(len(a["effects"]) == 1 for a in d["actions"])
+    with pytest.raises(ConfigError, match="depth"):
+        deep_world_dict(0, depth=0)
