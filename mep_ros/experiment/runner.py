@@ -34,8 +34,8 @@ from ..core.world_file import load_world
 from .paper import PAPER_METHODS, PAPER_WORLDS
 from .report import write_all
 
-#: The default methods: the paper's seven plus the two references.
-DEFAULT_METHODS: list[str] = PAPER_METHODS + ["oracle", "random"]
+#: The default methods: the paper's seven, our default learner mep_plus, and the two references.
+DEFAULT_METHODS: list[str] = PAPER_METHODS[:1] + ["mep_plus"] + PAPER_METHODS[1:] + ["oracle", "random"]
 DEFAULT_WORLDS: list[str] = list(PAPER_WORLDS)
 DEFAULT_RUNS = 10
 #: ``--quick``: every world, the cheap methods, two runs.
@@ -48,7 +48,7 @@ _COST = {
     ("mcts5000", "random"): 1.5, ("qlearning", "mining_v2"): 2.5, ("mcts1000", "mining_v2"): 1.5,
     ("mcts1000", "baking"): 1.3,
 }
-_METHOD_COST = {"mcts5000": 5.0, "mep": 2.5, "qlearning": 1.4, "mcts1000": 0.8, "mcts100": 0.15,
+_METHOD_COST = {"mcts5000": 5.0, "mep": 2.5, "mep_plus": 1.0, "qlearning": 1.4, "mcts1000": 0.8, "mcts100": 0.15,
                 "rrt10000": 0.1, "rrt1000": 0.05, "oracle": 0.01, "random": 0.001}
 
 

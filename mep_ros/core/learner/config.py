@@ -173,3 +173,31 @@ def _check(f: dataclasses.Field, v: Any) -> None:
 
 #: The named learners: ``mep_plus`` (ours, the default ``MepConfig()``) and ``mep`` (the paper's reading).
 VARIANTS: dict[str, MepConfig] = {"mep_plus": MepConfig(), "mep": MepConfig.paper()}
+
+#: mep_plus with one mechanism removed (or the paper's value restored), for the ablation in docs/learner.md;
+#: registered as experiment methods ``mep_plus-<name>``.
+ABLATIONS: dict[str, MepConfig] = {
+    "no_conditions": MepConfig(conditions=False, repair=False, protect_repairs=False, probe=0.0),
+    "no_repair": MepConfig(repair=False),
+    "no_protect": MepConfig(protect_repairs=False),
+    "no_probe": MepConfig(probe=0.0),
+    "no_clean_traces": MepConfig(clean_traces=False),
+    "no_intended_only": MepConfig(intended_only=False),
+    "no_length_by_steps": MepConfig(length_by_steps=False),
+    "no_learn_primitives": MepConfig(learn_primitives=False),
+    "observed_skills": MepConfig(observed_skills=True),
+    "short_episodes": MepConfig(train_episode_length=0),
+    "depth4": MepConfig(max_depth=4),
+}
+
+#: Readings of the paper's Section 3 tried for ``mep`` (MepConfig.paper() with one choice changed), registered as
+#: experiment methods ``mep-<name>``; their Mining results are in docs/learner.md.
+PAPER_READINGS: dict[str, MepConfig] = {
+    "known_skills": MepConfig.paper().replace(observed_skills=False),
+    "no_window_counts": MepConfig.paper().replace(count_windows=False),
+    "keep_tails": MepConfig.paper().replace(trim_tail=False),
+    "logistic": MepConfig.paper().replace(success_model="logistic"),
+    "explore_eval": MepConfig.paper().replace(greedy_eval=False),
+    "gamma0.1": MepConfig.paper().replace(gamma=0.1),
+    "depth12_ep150": MepConfig.paper().replace(max_depth=12, train_episode_length=150),
+}

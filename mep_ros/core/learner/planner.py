@@ -19,7 +19,7 @@ from ..planners import RunResult, Status, register
 from ..port import LocalPort
 from ..world import World
 from .agent import MepAgent
-from .config import VARIANTS, MepConfig
+from .config import ABLATIONS, PAPER_READINGS, VARIANTS, MepConfig
 
 #: The paper's mechanisms and settings (our readings where it is silent; see docs/learner.md).
 PAPER_CONFIG = VARIANTS["mep"]
@@ -69,9 +69,13 @@ class MepPlanner:
                          message=res["message"], extra=extra)
 
 
-def _factory(name: str) -> Callable[[], MepPlanner]:
-    return lambda: MepPlanner(name, VARIANTS[name])
+def _factory(name: str, config: MepConfig) -> Callable[[], MepPlanner]:
+    return lambda: MepPlanner(name, config)
 
 
-for _name in VARIANTS:
-    register(_name)(_factory(_name))
+for _name, _config in VARIANTS.items():
+    register(_name)(_factory(_name, _config))
+for _name, _config in ABLATIONS.items():
+    register(f"mep_plus-{_name}")(_factory(f"mep_plus-{_name}", _config))
+for _name, _config in PAPER_READINGS.items():
+    register(f"mep-{_name}")(_factory(f"mep-{_name}", _config))
