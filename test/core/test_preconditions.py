@@ -75,13 +75,20 @@ def _conds(ag):
     return {c["action"]: (c["form"], sorted(map(tuple, c["literals"]))) for c in ag.snapshot()["conditions"]}
 
 
-def test_agent_learns_conditions_from_its_own_experience():
+def test_agent_learns_conditions_from_observed_transitions():
     w = _world([{"name": "get_a", "effects": {"a": 1}}, {"name": "get_b", "effects": {"b": 1}},
                 {"name": "make_c", "effects": {"c": 1}, "condition": "a == 1 and b == 1"},
                 {"name": "make_d", "effects": {"d": 1}, "condition": "a == 1 or b == 1"},
                 {"name": "make_e", "effects": {"e": 1}, "condition": "c == 1 and d == 0"}],
-               ["a", "b", "c", "d", "e"], {"e": 1}, noise=0.05)
-    ag, _ = _trained(w, steps=1500)
+               ["a", "b", "c", "d", "e"], {"e": 1})
+    ag = MepAgent(LocalPort(w).interface, MepConfig(), 0)
+    rng = random.Random(0)
+    for _ in range(400):  # transitions someone else caused, from random states
+        s = rng.getrandbits(5)
+        a = rng.randrange(5)
+        w.reset(state=s)
+        after, _ = w.step(a)
+        ag.observe(s, a, after)
     conds = _conds(ag)
     assert conds["get_a"] == ("none", [])
     assert conds["make_c"] == ("all", [("a", 1), ("b", 1)])

@@ -275,6 +275,7 @@ class MepAgent:
         if depth == 0:
             ctx.top_arm = tuple(self.arm_names(arm))
         n0 = ctx.steps
+        repaired = choice.reason == "repair"
         stack.append(eff)
         trace: list[Step] = []
         exclude = (eff, arm)
@@ -290,8 +291,14 @@ class MepAgent:
             else:
                 sub = element_effect(el)
                 if sub in stack or depth + 1 >= cfg.max_depth or sub not in self.skills:
+                    if repaired:
+                        break  # a prerequisite cannot be reached: the action would fail
                     continue  # guard: a skipped element counts as failed and leaves no trace
-                _, inner = self.run_skill(sub, ctx, depth + 1, stack)
+                ok, inner = self.run_skill(sub, ctx, depth + 1, stack)
+                if repaired and not ok:
+                    if ctx.state != before or not cfg.skip_noops:
+                        _arms.extend(self, trace, Step(el, before, ctx.state, inner), exclude, False)
+                    break  # a prerequisite failed: running the action now would waste a step
             if ctx.state != before or not cfg.skip_noops:
                 _arms.extend(self, trace, Step(el, before, ctx.state, inner), exclude, False)
             if cfg.early_stop and holds(ctx.state, eff):

@@ -41,6 +41,9 @@ class Condition:
     successes: int = 0
     failures: int = 0
     errors: int = 0
+    #: per literal (for the far edge of an OR's version space): its share of the credit for the successes,
+    #: each success split evenly among the never-refuted literals that held there (1.0 = the most credited)
+    credit: tuple[float, ...] = ()
 
     def holds(self, state: int) -> bool | None:
         """Whether the condition holds in ``state`` (``None`` while it is unknown)."""
@@ -85,7 +88,7 @@ def _greedy(cover: np.ndarray, weights: np.ndarray, cand: np.ndarray, penalty: n
 
 def fit_condition(states: Sequence[int], succ: Sequence[float], fail: Sequence[float], n_features: int,
                   noise: float = 0.2, max_literals: int = 8) -> tuple[Condition, Condition]:
-    """The best condition for the samples, and the runner-up hypothesis of the other form.
+    """The best condition for the samples, and the far edge of its version space (see below).
 
     Args:
         states: distinct start states.
@@ -117,7 +120,10 @@ def fit_condition(states: Sequence[int], succ: Sequence[float], fail: Sequence[f
         fits.append(Condition("all", tuple(names[i] for i in chosen), int(ns), int(nf), round(err)))
     # OR: candidates hold in (nearly) no failure; each chosen literal covers successes
     cand = sat_f <= noise * nf + 1e-9
-    chosen = _greedy(lit, ws, cand, sat_f, max_literals, bonus)
+    # each success is split among the candidates that held there, so a literal seen in sparse successes
+    # (where little else could explain them) outranks one that is merely on in most rich states
+    w_or = ws / np.maximum(lit[:, cand].sum(axis=1), 1.0)
+    chosen = _greedy(lit, w_or, cand, sat_f * (w_or.sum() / max(ns, 1e-12)), max_literals, bonus)
     if len(chosen) >= 2:
         any_sat = lit[:, chosen].max(axis=1)
         err = float(wf @ any_sat + ws @ (1.0 - any_sat))
@@ -125,8 +131,22 @@ def fit_condition(states: Sequence[int], succ: Sequence[float], fail: Sequence[f
     order = {"none": 0, "all": 1, "any": 2}
     fits.sort(key=lambda c: (c.score, len(c.literals), order[c.form]))
     best = fits[0]
-    other = next((c for c in fits[1:] if c.form != best.form), best)
-    return best, other
+    # the far edge of the version space of the best's form: for an OR, every literal that never holds in a
+    # failure and holds in some success (any of them might be a parent); for an AND, every literal that holds
+    # in (nearly) all successes. Where this edge and the best fit disagree, a sample separates them.
+    if best.form == "any":
+        edge = np.flatnonzero((sat_f <= noise * nf + 1e-9) & (sat_s > 0))
+        held = lit[:, edge]
+        share = ws / np.maximum(held.sum(axis=1), 1.0)
+        credit = share @ held
+        credit = credit / max(float(credit.max()), 1e-12)
+        bound = Condition("any", tuple(names[i] for i in edge), int(ns), int(nf), 0, tuple(float(c) for c in credit))
+    elif best.form == "all":
+        edge = np.flatnonzero(sat_s >= (1.0 - noise) * ns - 1e-9)
+        bound = Condition("all", tuple(names[i] for i in edge), int(ns), int(nf), 0)
+    else:
+        bound = best
+    return best, bound
 
 
 class ActionEvidence:
@@ -192,12 +212,18 @@ class Preconditions:
         """The current best condition of ``action``."""
         return self.evidence[action].fitted()[0]
 
+    def edge(self, action: int) -> Condition:
+        """The far edge of the best fit's version space (for an OR: every never-refuted literal, with credit)."""
+        return self.evidence[action].fitted()[1]
+
     def uncertain(self, action: int, state: int) -> bool:
-        """Whether the best and the runner-up hypothesis disagree on ``state`` (a sample there separates them)."""
-        best, other = self.evidence[action].fitted()
+        """Whether the data leave open if ``action`` works at ``state``: the best fit and the far edge of its
+        version space disagree there (for an OR: no chosen literal holds but another never-refuted one does),
+        or nothing is known yet."""
+        best, bound = self.evidence[action].fitted()
         if best.form == "unknown":
             return True
-        return other is not best and other.holds(state) != best.holds(state) and other.score <= best.score + 2
+        return bound.holds(state) != best.holds(state)
 
     def to_list(self) -> list[list[list]]:
         return [ev.to_list() for ev in self.evidence]

@@ -120,7 +120,11 @@ class Repairer:
                     continue
                 required = list(cond.literals)
             else:
-                opts = [(self._best(x, state, memo, 1)[0], x) for x in cond.literals if x in available and x != goal]
+                # one parent: the never-refuted literal with the least expected cost (steps / credit)
+                edge = self.conditions.edge(a)
+                credit = dict(zip(edge.literals, edge.credit))
+                opts = [(self._best(x, state, memo, 1)[0] / max(credit.get(x, 0.0), 0.05), x)
+                        for x in cond.literals if x in available and x != goal]
                 if not opts:
                     continue
                 _, x = min(opts)
