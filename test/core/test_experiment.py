@@ -183,7 +183,7 @@ def test_every_baseline_on_every_benchmark_world_in_parallel(tmp_path):
 
 
 def test_an_interrupted_experiment_keeps_its_finished_runs(tmp_path, tiny_file, monkeypatch):
-    import mep_ros.experiment.runner as runner
+    from mep_ros.experiment import runner
 
     real = runner.execute_task
     calls = []
@@ -206,3 +206,22 @@ def test_an_interrupted_experiment_keeps_its_finished_runs(tmp_path, tiny_file, 
     spec.resume = True
     rows = run_experiment(spec)
     assert sum(r["runs"] for r in rows) == 4
+
+
+def test_generated_suite_refs_and_summary(tmp_path):
+    """--worlds gen:N@S expands to N deep worlds; the suite summary pools them against the oracle."""
+    from mep_ros.experiment.runner import expand_worlds, load_ref, suite_summary
+
+    assert expand_worlds(["mining", "gen:3@5"]) == ["mining", "deep:5", "deep:6", "deep:7"]
+    assert expand_worlds(["gen:2"]) == ["deep:0", "deep:1"]
+    assert load_ref("deep:5").name == "deep_s5"
+    with pytest.raises(ConfigError, match="gen:N"):
+        expand_worlds(["gen:x"])
+    spec = ExperimentSpec(worlds=["gen:2@40"], methods=["oracle", "random"], runs=2, out=tmp_path / "g",
+                          progress=False)
+    rows = run_experiment(spec, log=lambda m: None)
+    summ = {s["method"]: s for s in suite_summary(rows, spec.methods)}
+    assert summ["oracle"]["worlds"] == 2 and summ["oracle"]["successes"] == 4
+    assert summ["oracle"]["steps_ratio"] == pytest.approx(1.0)
+    lo, hi = summ["random"]["success_ci95"]
+    assert 0.0 <= lo <= hi <= 1.0
