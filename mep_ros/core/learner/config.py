@@ -61,7 +61,7 @@ class MepConfig:
     p_random: float = _num(0.3, 0.0, 1.0, "probability of a random primitive at a training decision (ours)")
     train_steps: int = _int(5000, 0, "primitive steps of one training run (paper: 5,000)")
     greedy_eval: bool = _bool(True, "evaluation with gamma = 0, no refinement, no probes (ours)")
-    train_episode_length: int = _int(150, 0, "training steps between world resets; 0 = the episode length (ours)")
+    train_episode_length: int = _int(60, 0, "training steps between world resets; 0 = the episode length (ours)")
     early_stop: bool = _bool(True, "stop an arm once the skill's effect holds (ours)")
     trim_tail: bool = _bool(True, "windows end where the effect first appeared (ours)")
     keep_initial_arms: bool = _bool(True, "primitive arms are never retired or evicted (ours)")
@@ -87,7 +87,7 @@ class MepConfig:
     repair_max: int = _int(6, 1, "most prerequisites of a repaired arm")
     protect_repairs: bool = _bool(True, "a condition-built arm is not retired while its condition stands, "
                                         "and is re-admitted when the condition builds it again")
-    probe: float = _num(0.3, 0.0, 1.0, "in training, chance of running a primitive whose condition hypotheses "
+    probe: float = _num(1.0, 0.0, 1.0, "in training, chance of running a primitive whose condition hypotheses "
                                         "disagree on the state (data that separates them)")
 
     def __post_init__(self) -> None:
@@ -186,7 +186,7 @@ ABLATIONS: dict[str, MepConfig] = {
     "no_length_by_steps": MepConfig(length_by_steps=False),
     "no_learn_primitives": MepConfig(learn_primitives=False),
     "observed_skills": MepConfig(observed_skills=True),
-    "short_episodes": MepConfig(train_episode_length=0),
+    "world_episodes": MepConfig(train_episode_length=0),
     "depth4": MepConfig(max_depth=4),
 }
 
@@ -199,5 +199,5 @@ PAPER_READINGS: dict[str, MepConfig] = {
     "logistic": MepConfig.paper().replace(success_model="logistic"),
     "explore_eval": MepConfig.paper().replace(greedy_eval=False),
     "gamma0.1": MepConfig.paper().replace(gamma=0.1),
-    "depth12_ep150": MepConfig.paper().replace(max_depth=12, train_episode_length=150),
+    "depth12_ep60": MepConfig.paper().replace(max_depth=12, train_episode_length=60),
 }
