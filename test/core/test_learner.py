@@ -438,8 +438,8 @@ def test_planner_registered_and_runs():
 
 
 def test_mep_plus_reaches_the_mining_goal():
-    """After 5,000 training steps, mep_plus reaches the necklace in >= 9 of 10 seeds (measured: 20/20),
-    within 2x the oracle's 13 steps on average (measured ~21)."""
+    """After 5,000 training steps, mep_plus reaches the necklace in >= 9 of 10 seeds (measured: 100/100),
+    within 1.25x the oracle's 13 steps on average (measured 13.2)."""
     from mep_ros.core.planners import get_planner
 
     w = load_world("mining")
@@ -447,13 +447,13 @@ def test_mep_plus_reaches_the_mining_goal():
     runs = [p.run(w, seed) for seed in range(10)]
     wins = [r for r in runs if r.success]
     assert len(wins) >= 9, [(r.status.value, r.steps, r.message) for r in runs]
-    assert sum(r.steps for r in wins) / len(wins) <= 26
+    assert sum(r.steps for r in wins) / len(wins) <= 16
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("world,min_wins", [("mining_v2", 7), ("baking", 8), ("random", 8)])
+@pytest.mark.parametrize("world,min_wins", [("mining_v2", 9), ("baking", 9), ("random", 9)])
 def test_mep_plus_reaches_the_other_goals(world, min_wins):
-    """mep_plus on the other benchmark worlds (measured at 20 seeds: 90 %, 90 %, 100 %)."""
+    """mep_plus on the other benchmark worlds (measured at 100 runs: 100 %, 100 %, 100 %)."""
     from mep_ros.core.planners import get_planner
 
     w = load_world(world)
