@@ -87,8 +87,8 @@ class MepConfig:
     repair_max: int = _int(6, 1, "most prerequisites of a repaired arm")
     protect_repairs: bool = _bool(True, "a condition-built arm is not retired while its condition stands, "
                                         "and is re-admitted when the condition builds it again")
-    probe: float = _num(1.0, 0.0, 1.0, "in training, chance of running a primitive whose condition hypotheses "
-                                        "disagree on the state (data that separates them)")
+    probe: float = _num(1.0, 0.0, 1.0, "when not greedy (training), chance of running a primitive whose condition "
+                                        "hypotheses disagree on the state (data that separates them)")
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
