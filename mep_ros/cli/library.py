@@ -78,9 +78,13 @@ def cmd_show(args: argparse.Namespace) -> int:
         print(json.dumps(agent.snapshot(), indent=1))
         return 0
     print(format_tree(agent, args.skill, _state(agent, args.state, args.world), args.depth, args.top))
-    if args.skill is None and agent.config.conditions:
+    if agent.config.conditions:
+        names = None
+        if args.skill is not None:  # the conditions of the skill's own primitive actions
+            sk = agent.skills[agent.effect_of(args.skill)]
+            names = {agent.element_name(st.arm[0]) for st in sk.arms.values() if st.initial}
         print()
-        print(format_conditions(agent))
+        print(format_conditions(agent, names))
     return 0
 
 

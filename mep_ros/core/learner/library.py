@@ -293,12 +293,12 @@ def format_tree(agent: Any, skill: str | None = None, state: int | None = None, 
     return "\n".join(lines)
 
 
-def format_conditions(agent: Any) -> str:
-    """One line per primitive action: its learned precondition and the evidence behind it.
+def format_conditions(agent: Any, actions: Any = None) -> str:
+    """One line per primitive action (or only those named in ``actions``): its learned precondition and support.
 
     E.g. ``make_necklace  needs ALL of diamond=1, gold=1   (31 successes, 240 failures, 0 misfit)``.
     """
-    rows = agent.conditions()
+    rows = [r for r in agent.conditions() if actions is None or r["action"] in actions]
     width = max((len(r["action"]) for r in rows), default=0)
     lines = ["learned preconditions (per primitive action):"]
     for r in rows:
