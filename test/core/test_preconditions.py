@@ -193,3 +193,18 @@ def test_deep_worlds_have_8_to_20_step_plans():
     assert all(len(a["effects"]) == 1 for a in d["actions"])
     with pytest.raises(ConfigError, match="depth"):
         deep_world_dict(0, depth=0)
+
+
+def test_library_keeps_conditions_and_show_prints_them(tmp_path, capsys):
+    from mep_ros.cli import main
+    from mep_ros.core.learner import load_library, save_library
+
+    w = _consuming_world()
+    ag, _ = _trained(w)
+    path = save_library(ag, tmp_path / "lib.json")
+    ag2 = load_library(path, LocalPort(_consuming_world()).interface)
+    assert ag2.snapshot()["conditions"] == ag.snapshot()["conditions"]
+    assert ag2.propose("g_to_1", 0, greedy=True)["arm"] == ag.propose("g_to_1", 0, greedy=True)["arm"]
+    assert main(["library", "show", str(path)]) == 0
+    out = capsys.readouterr().out
+    assert "make_g" in out and "needs ALL of a=1, b=1" in out and "needs nothing" in out
