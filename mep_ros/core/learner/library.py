@@ -57,6 +57,7 @@ def agent_to_dict(agent: Any) -> dict[str, Any]:
             "attempts": sk.attempts, "successes": sk.successes,
             "retired": [agent.arm_names(a) for a in sk.retired], "arms": arms,
         })
+    agent.preconditions.refresh()  # the loaded agent fits on the same samples: make this one's fits current
     version, internal, gauss = agent.rng.getstate()
     return {
         "format": FORMAT, "version": VERSION, "world": world_signature(agent.interface),

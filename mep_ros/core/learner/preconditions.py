@@ -225,6 +225,13 @@ class Preconditions:
             return True
         return bound.holds(state) != best.holds(state)
 
+    def refresh(self) -> None:
+        """Refit every condition that has unseen samples (so a saved and a loaded library decide alike)."""
+        for ev in self.evidence:
+            if ev._fit is None or ev._pending:
+                ev._fit = None
+                ev.fitted()
+
     def to_list(self) -> list[list[list]]:
         return [ev.to_list() for ev in self.evidence]
 
