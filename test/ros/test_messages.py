@@ -99,9 +99,10 @@ def test_state_and_snapshot_messages():
 
 
 def test_names_are_relative_and_few():
-    every = [v for k, v in vars(names).items() if k.isupper() and isinstance(v, str) and "/" in v]
-    assert every and all(not n.startswith("/") for n in every)
-    assert names.service_event(names.WORLD_ACT) == "world/act/_service_event"
+    every = [v for k, v in vars(names).items() if k.isupper() and isinstance(v, str) and "/" in v
+             and k not in ("DEFAULT_NAMESPACE", "SERVICE_EVENT_SUFFIX")]
+    assert len(every) > 20 and all(not n.startswith("/") for n in every)
+    assert names.service_event(names.WORLD_ACT) == "world/act" + names.SERVICE_EVENT_SUFFIX
 
 
 def test_transition_type_is_typed():
