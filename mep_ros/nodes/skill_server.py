@@ -148,7 +148,8 @@ class SkillServer(Node):
             introspect(self, srv, p["introspection"])
         self.execute_action = ActionServer(self, ExecuteSkill, names.SKILL_SERVER_EXECUTE_SKILL,
                                            execute_callback=self._on_execute_goal, goal_callback=self._on_goal,
-                                           cancel_callback=self._on_cancel_goal, callback_group=self.group)
+                                           cancel_callback=self._on_cancel_goal, callback_group=self.group,
+                                           feedback_pub_qos_profile=EVENTS)
         self.train_action = ActionServer(self, TrainAction, names.SKILL_SERVER_TRAIN_SKILLS,
                                          execute_callback=self._on_train_goal, goal_callback=self._on_goal,
                                          cancel_callback=self._on_cancel_goal, callback_group=self.group)
