@@ -1,0 +1,68 @@
+# The demo robot cell (examples/tabletop_robot.py) as an MEP world: put the cup on the shelf.
+# The bridge reads the features from the robot's own topics and calls its own services and action;
+# the robot's physics (when a grasp works, where a released cup lands) stays hidden in the robot.
+version: 1
+name: tabletop
+description: a gripper on a sliding arm, a cup on the table and a shelf with a scale
+features:
+  - name: arm_at_cup
+    topic: joint_states
+    type: sensor_msgs/msg/JointState
+    field: position[0]               # the arm_slide joint, metres
+    predicate: between [0.9, 1.1]
+  - name: arm_at_shelf
+    topic: joint_states
+    type: sensor_msgs/msg/JointState
+    field: position[0]
+    predicate: between [1.9, 2.1]
+  - name: holding
+    topic: cup/in_gripper
+    type: std_msgs/msg/Bool          # field defaults to 'data', predicate to 'truthy'
+  - name: cup_on_shelf
+    topic: shelf/weight
+    type: std_msgs/msg/Float64
+    predicate: "> 0.1"               # kg
+    stale_after: 0.5
+  - name: area_clear
+    topic: safety/area_clear
+    type: std_msgs/msg/Bool
+actions:
+  - name: grasp
+    service: gripper/grip
+    type: std_srvs/srv/SetBool
+    request: {data: true}
+    timeout: 2.0
+    effects: {holding: 1}
+    settle: 0.2
+    success_field: success           # the gripper says when it closed on nothing
+  - name: release
+    service: gripper/grip
+    type: std_srvs/srv/SetBool
+    request: {data: false}
+    timeout: 2.0
+    effects: {holding: 0}
+    settle: 0.2
+  - name: move_to_cup
+    action: arm/move
+    type: test_msgs/action/Fibonacci
+    goal: {order: 1}                 # pose 1: above the cup
+    timeout: 3.0
+    effects: {arm_at_cup: 1, arm_at_shelf: 0}
+    settle: 0.2
+    allowed: area_clear == 1         # never move the arm while a person is in the cell
+  - name: move_to_shelf
+    action: arm/move
+    type: test_msgs/action/Fibonacci
+    goal: {order: 2}
+    timeout: 3.0
+    effects: {arm_at_shelf: 1, arm_at_cup: 0}
+    settle: 0.2
+    allowed: area_clear == 1
+reset:
+  service: cell/reset
+  type: std_srvs/srv/Trigger
+  timeout: 2.0
+  settle: 0.3
+episode_length: 20
+goal: {cup_on_shelf: 1}
+training: {steps: 400, minutes: 1.5, episodes: 10}

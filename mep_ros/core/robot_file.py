@@ -1,0 +1,600 @@
+"""Loading and validating robot files (YAML): a robot's topics, services and actions declared as an MEP world.
+
+A robot file::
+
+    version: 1
+    name: tabletop                    # a ROS-name-safe token (the world's name)
+    description: ...                  # optional
+    features:                         # each a boolean read from a topic
+      - name: gripper_open
+        topic: gripper/open           # relative names follow the bridge's namespace
+        type: std_msgs/msg/Bool       # any installed message type
+        field: data                   # field path: a.b[2].c (default: data)
+        predicate: truthy             # truthy | falsy | == V | != V | > T | >= T | < T | <= T | in [..] | between [lo, hi]
+        stale_after: 1.0              # seconds without a message -> unknown, acting refused (default 1.0)
+    actions:                          # each a call of an existing service or action
+      - name: open_gripper
+        service: gripper/set          # or  action: arm/move  (exactly one of the two)
+        type: std_srvs/srv/SetBool    # an installed service (or action) type
+        request: {data: true}         # constant request (or goal:) fields
+        timeout: 2.0                  # seconds for the call (default 5)
+        effects: {gripper_open: 1}    # the known effect, as in world files (0 | 1)
+        settle: 0.3                   # seconds the effect may take to show in the features (default 0.5)
+        success_field: success        # optional: response/result field; false = the robot says it failed
+        allowed: "area_clear == 1"    # optional safety guard: a condition over features, checked before calling
+    reset:                            # a service, a list of actions, or none
+      service: cell/reset
+      type: std_srvs/srv/Trigger
+    episode_length: 20
+    goal: {cup_on_shelf: 1}
+    curriculum: [{holding: 1}]        # optional
+    training: {steps: 600, minutes: 2, episodes: 10}   # budgets: steps and/or minutes, evaluation episodes
+
+Only ``yaml.safe_load`` is used and no ROS type is imported here: the types and field paths are
+checked against the installed interfaces when the bridge starts (:mod:`mep_ros.ros.robot`). Every
+problem raises :class:`RobotFileError` naming the file, the entry and the field.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import re
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from .conditions import Condition, Dnf, compile_dnf, dnf_holds, parse_condition
+from .errors import MepError, WorldFileError
+from .port import WorldInterface
+
+SCHEMA_VERSION = 1
+MAX_FILE_BYTES = 1024 * 1024
+_NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
+#: a ROS topic or service name as written in a robot file (relative or absolute, '~' not allowed)
+_ROS_NAME = re.compile(r"^/?[A-Za-z_][A-Za-z0-9_]*(/[A-Za-z_][A-Za-z0-9_]*)*$")
+#: an interface type name: package/msg/Type (``srv`` and ``action`` for calls)
+_TYPE = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*)/(msg|srv|action)/([A-Z][A-Za-z0-9]*)$")
+#: a field path: a.b[2].c
+_PATH_PART = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*)((?:\[\d+\])*)$")
+
+_TOP_KEYS = {"version", "name", "description", "features", "actions", "reset", "episode_length", "goal",
+             "curriculum", "training"}
+_FEATURE_KEYS = {"name", "topic", "type", "field", "predicate", "stale_after", "description"}
+_ACTION_KEYS = {"name", "service", "action", "type", "request", "goal", "timeout", "effects", "settle",
+                "success_field", "allowed", "description"}
+_RESET_KEYS = {"service", "type", "request", "timeout", "settle", "actions"}
+_TRAINING_KEYS = {"steps", "minutes", "episodes", "seed"}
+_OPS = ("==", "!=", ">=", "<=", ">", "<", "in", "between")
+
+
+class RobotFileError(WorldFileError):
+    """A robot file is malformed: bad YAML, a missing field, an unknown name or type, a bad value."""
+
+
+def _err(where: str, msg: str) -> RobotFileError:
+    return RobotFileError(f"{where}: {msg}")
+
+
+# ----------------------------------------------------------------------------------- predicates
+@dataclass(frozen=True)
+class Predicate:
+    """A test that turns one message field's value into a boolean feature value."""
+
+    op: str  #: truthy, falsy, ==, !=, >, >=, <, <=, in, between
+    arg: Any = None
+
+    def __call__(self, value: Any) -> bool:
+        op, arg = self.op, self.arg
+        if op == "truthy":
+            return bool(value)
+        if op == "falsy":
+            return not bool(value)
+        if op == "==":
+            return value == arg
+        if op == "!=":
+            return value != arg
+        if op == "in":
+            return value in arg
+        x = float(value)
+        if op == "between":
+            return arg[0] <= x <= arg[1]
+        return {">": x > arg, ">=": x >= arg, "<": x < arg, "<=": x <= arg}[op]
+
+    def __str__(self) -> str:
+        return self.op if self.arg is None else f"{self.op} {self.arg!r}"
+
+
+def parse_predicate(node: Any, where: str) -> Predicate:
+    """``truthy``, ``falsy`` or ``OP VALUE`` (VALUE read as YAML: numbers, true/false, strings, lists)."""
+    if node is None:
+        return Predicate("truthy")
+    if not isinstance(node, str):
+        raise _err(where, f"expected a string such as 'truthy', '== 1', '> 0.5', 'in [a, b]', got {node!r}")
+    text = node.strip()
+    if text in ("truthy", "falsy"):
+        return Predicate(text)
+    for op in _OPS:
+        if text.startswith(op):
+            rest = text[len(op):].strip()
+            break
+    else:
+        raise _err(where, f"unknown predicate {node!r}; expected truthy, falsy or one of {', '.join(_OPS)} and a value")
+    if not rest:
+        raise _err(where, f"predicate {node!r}: missing the value after {op!r}")
+    try:
+        arg = yaml.safe_load(rest)
+    except yaml.YAMLError:
+        raise _err(where, f"predicate {node!r}: cannot read the value {rest!r}") from None
+    if op in ("in",):
+        if not isinstance(arg, list) or not arg:
+            raise _err(where, f"predicate {node!r}: 'in' needs a non-empty list, e.g. 'in [1, 2]'")
+        return Predicate(op, tuple(arg))
+    if op == "between":
+        if (not isinstance(arg, list) or len(arg) != 2 or not all(_is_number(x) for x in arg)
+                or not arg[0] <= arg[1]):
+            raise _err(where, f"predicate {node!r}: 'between' needs [low, high] numbers with low <= high")
+        return Predicate(op, (float(arg[0]), float(arg[1])))
+    if op in (">", ">=", "<", "<="):
+        if not _is_number(arg):
+            raise _err(where, f"predicate {node!r}: {op!r} needs a number, got {arg!r}")
+        return Predicate(op, float(arg))
+    if isinstance(arg, (list, dict)):
+        raise _err(where, f"predicate {node!r}: {op!r} needs a single value, got {arg!r}")
+    return Predicate(op, arg)
+
+
+def _is_number(x: Any) -> bool:
+    return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
+
+
+# ----------------------------------------------------------------------------------- the spec
+@dataclass(frozen=True)
+class FeatureSpec:
+    """A boolean feature read from a topic."""
+
+    name: str
+    topic: str
+    type: str
+    field: tuple[tuple[str, tuple[int, ...]], ...]  #: path parts: (attribute, indices)
+    field_text: str
+    predicate: Predicate
+    stale_after: float
+
+
+@dataclass(frozen=True)
+class CallSpec:
+    """A call of an existing service or action with constant request/goal fields."""
+
+    kind: str  #: "service" or "action"
+    name: str  #: the ROS service or action name
+    type: str
+    request: Mapping[str, Any]
+    timeout: float
+    settle: float
+    success_field: str = ""
+    success_path: tuple[tuple[str, tuple[int, ...]], ...] = ()
+
+
+@dataclass(frozen=True)
+class ActionSpec:
+    """A primitive action of the robot: the call, its known effect and its safety guard."""
+
+    name: str
+    call: CallSpec
+    effects: tuple[tuple[int, int], ...]  #: (feature index, 0|1)
+    allowed: Condition | None
+    allowed_dnf: Dnf | None
+    allowed_text: str = ""
+
+    def guard_holds(self, state: int) -> bool:
+        """Whether the safety guard lets the action run in ``state`` (no guard: always)."""
+        return self.allowed_dnf is None or dnf_holds(self.allowed_dnf, state)
+
+    def effect_holds(self, state: int) -> bool:
+        """Whether the known effect shows in ``state``."""
+        return all(((state >> f) & 1) == v for f, v in self.effects)
+
+
+@dataclass(frozen=True)
+class ResetSpec:
+    """How the robot gets back to its start state: a call, a list of actions, or nothing."""
+
+    call: CallSpec | None = None
+    actions: tuple[int, ...] = ()
+
+    @property
+    def none(self) -> bool:
+        return self.call is None and not self.actions
+
+
+@dataclass(frozen=True)
+class Training:
+    """Budgets of a robot run: primitive steps and/or wall minutes, evaluation episodes."""
+
+    steps: int = 1000
+    minutes: float = 0.0  #: 0 = no time budget
+    episodes: int = 10
+    seed: int = 0
+
+
+@dataclass(frozen=True)
+class RobotSpec:
+    """A validated robot file."""
+
+    name: str
+    source: str
+    features: tuple[FeatureSpec, ...]
+    actions: tuple[ActionSpec, ...]
+    reset: ResetSpec
+    episode_length: int
+    goal: tuple[tuple[str, int], ...]
+    curriculum: tuple[tuple[tuple[str, int], ...], ...] = ()
+    training: Training = field(default_factory=Training)
+    description: str = ""
+
+    @property
+    def feature_names(self) -> tuple[str, ...]:
+        return tuple(f.name for f in self.features)
+
+    def interface(self) -> WorldInterface:
+        """The world interface the learner sees: names and known effects (the robot decides the rest)."""
+        return WorldInterface(self.name, self.feature_names, tuple(a.name for a in self.actions),
+                              tuple(a.effects for a in self.actions), self.episode_length, self.goal,
+                              self.curriculum)
+
+    def topics(self) -> list[tuple[str, str]]:
+        """``(topic, type)`` of every feature topic, each once."""
+        return list(dict.fromkeys((f.topic, f.type) for f in self.features))
+
+    def calls(self) -> list[CallSpec]:
+        """Every service or action the bridge calls (actions and reset), each name once."""
+        out: dict[tuple[str, str], CallSpec] = {}
+        for a in self.actions:
+            out.setdefault((a.call.kind, a.call.name), a.call)
+        if self.reset.call is not None:
+            out.setdefault((self.reset.call.kind, self.reset.call.name), self.reset.call)
+        return list(out.values())
+
+
+# ----------------------------------------------------------------------------------- parsing
+def _name(value: Any, where: str) -> str:
+    if not isinstance(value, str) or not _NAME.match(value):
+        raise _err(where, f"expected a name of letters, digits and '_' not starting with a digit, got {value!r}")
+    return value
+
+
+def _ros_name(value: Any, where: str) -> str:
+    if not isinstance(value, str) or not _ROS_NAME.match(value):
+        raise _err(where, f"expected a ROS name such as 'gripper/set' or '/arm/move', got {value!r}")
+    return value
+
+
+def _type(value: Any, kinds: Sequence[str], where: str) -> str:
+    m = _TYPE.match(value) if isinstance(value, str) else None
+    if m is None or m.group(2) not in kinds:
+        shapes = " or ".join(f"'package/{k}/Type'" for k in kinds)
+        raise _err(where, f"expected an interface type {shapes}, got {value!r}")
+    return value
+
+
+def _seconds(value: Any, where: str, default: float, allow_zero: bool = False) -> float:
+    if value is None:
+        return default
+    if not _is_number(value) or value < 0 or (value == 0 and not allow_zero) or value > 3600:
+        raise _err(where, f"expected a number of seconds in {'[0' if allow_zero else '(0'}, 3600], got {value!r}")
+    return float(value)
+
+
+def parse_field_path(value: Any, where: str) -> tuple[tuple[str, tuple[int, ...]], ...]:
+    """``a.b[2].c`` -> ``(("a", ()), ("b", (2,)), ("c", ()))`` (syntax only; types are checked at start)."""
+    if not isinstance(value, str) or not value:
+        raise _err(where, f"expected a field path such as 'data' or 'position[0]', got {value!r}")
+    parts = []
+    for part in value.split("."):
+        m = _PATH_PART.match(part)
+        if m is None:
+            raise _err(where, f"bad field path {value!r}: {part!r} is not 'name' or 'name[index]'")
+        parts.append((m.group(1), tuple(int(i) for i in re.findall(r"\[(\d+)\]", m.group(2)))))
+    return tuple(parts)
+
+
+def _unit_effects(node: Any, index: Mapping[str, int], where: str) -> tuple[tuple[int, int], ...]:
+    if not isinstance(node, Mapping) or not node:
+        raise _err(where, f"expected a non-empty mapping feature: 0|1 (the known effect), got {node!r}")
+    out = []
+    for f, v in node.items():
+        if f not in index:
+            raise _err(f"{where}.{f}", f"unknown feature {f!r}; features: {', '.join(index)}")
+        if isinstance(v, bool) or v not in (0, 1):
+            raise _err(f"{where}.{f}", f"a known effect is 0 or 1 on a robot (toggle is not readable back), got {v!r}")
+        out.append((index[f], int(v)))
+    return tuple(out)
+
+
+def _assignment(node: Any, index: Mapping[str, int], where: str) -> tuple[tuple[str, int], ...]:
+    if not isinstance(node, Mapping) or not node:
+        raise _err(where, f"expected a non-empty mapping feature: 0|1, got {node!r}")
+    out = []
+    for f, v in node.items():
+        if f not in index:
+            raise _err(f"{where}.{f}", f"unknown feature {f!r}")
+        if isinstance(v, bool) or v not in (0, 1):
+            raise _err(f"{where}.{f}", f"features are binary: expected 0 or 1, got {v!r}")
+        out.append((str(f), int(v)))
+    return tuple(out)
+
+
+def _constants(node: Any, where: str) -> dict[str, Any]:
+    if node is None:
+        return {}
+    if not isinstance(node, Mapping):
+        raise _err(where, f"expected a mapping field: constant, got {node!r}")
+    for k, v in node.items():
+        parse_field_path(k, f"{where}.{k}")
+        if isinstance(v, Mapping):
+            raise _err(f"{where}.{k}", "nested mappings are not supported: write the field path, e.g. 'pose.x: 1.0'")
+    return dict(node)
+
+
+def _call(node: Mapping[str, Any], where: str, keys: set[str]) -> CallSpec:
+    has_srv, has_act = "service" in node, "action" in node
+    if has_srv == has_act:
+        raise _err(where, "needs exactly one of 'service' or 'action' (the robot's call)")
+    kind = "service" if has_srv else "action"
+    name = _ros_name(node[kind], f"{where}.{kind}")
+    if "type" not in node:
+        raise _err(where, f"missing required field 'type' (the {kind} type, e.g. "
+                          f"{'std_srvs/srv/Trigger' if has_srv else 'test_msgs/action/Fibonacci'})")
+    typ = _type(node["type"], ("srv",) if has_srv else ("action",), f"{where}.type")
+    const_key = "request" if has_srv else "goal"
+    other = "goal" if has_srv else "request"
+    if other in node and other in keys:
+        raise _err(f"{where}.{other}", f"a {kind} takes '{const_key}:' fields, not '{other}:'")
+    request = _constants(node.get(const_key), f"{where}.{const_key}")
+    timeout = _seconds(node.get("timeout"), f"{where}.timeout", 5.0)
+    settle = _seconds(node.get("settle"), f"{where}.settle", 0.5, allow_zero=True)
+    sf = node.get("success_field")
+    path: tuple = ()
+    if sf is not None:
+        path = parse_field_path(sf, f"{where}.success_field")
+    return CallSpec(kind, name, typ, request, timeout, settle, sf or "", path)
+
+
+def robot_from_dict(data: Any, source: str = "<memory>") -> RobotSpec:
+    """Build and validate a :class:`RobotSpec` from the parsed YAML mapping (raises :class:`RobotFileError`)."""
+    try:
+        return _robot_from_dict(data, source)
+    except RecursionError:
+        raise RobotFileError(f"{source}: nesting too deep") from None
+    except RobotFileError:
+        raise
+    except MepError as e:  # a condition that does not parse: its message names the entry and field
+        raise RobotFileError(f"{source}: {e}") from e
+
+
+def _robot_from_dict(data: Any, src: str) -> RobotSpec:
+    if not isinstance(data, Mapping):
+        raise _err(src, f"a robot file must be a YAML mapping, got {type(data).__name__}")
+    unknown = set(map(str, data)) - _TOP_KEYS
+    if unknown:
+        raise _err(src, f"unknown top-level field(s) {sorted(unknown)}; allowed: {sorted(_TOP_KEYS)}")
+    for key in ("name", "features", "actions", "goal"):
+        if key not in data:
+            raise _err(src, f"missing required field {key!r}")
+    version = data.get("version", SCHEMA_VERSION)
+    if version != SCHEMA_VERSION:
+        raise _err(f"{src}: version", f"unsupported schema version {version!r}; this mep_ros reads {SCHEMA_VERSION}")
+    name = _name(data["name"], f"{src}: name")
+    description = data.get("description") or ""
+    if not isinstance(description, str):
+        raise _err(f"{src}: description", "expected a string")
+
+    feats = data["features"]
+    if not isinstance(feats, list) or not feats:
+        raise _err(f"{src}: features", "expected a non-empty list of features")
+    features: list[FeatureSpec] = []
+    index: dict[str, int] = {}
+    for i, f in enumerate(feats):
+        where = f"{src}: features[{i}]"
+        if not isinstance(f, Mapping):
+            raise _err(where, f"expected a mapping with name, topic, type; got {f!r}")
+        if "name" not in f:
+            raise _err(where, "missing required field 'name'")
+        fname = _name(f["name"], f"{where}.name")
+        where = f"{src}: feature {fname!r}"
+        if fname in index:
+            raise _err(f"{where}.name", "duplicate feature name")
+        extra = set(map(str, f)) - _FEATURE_KEYS
+        if extra:
+            raise _err(where, f"unknown field(s) {sorted(extra)}; allowed: {sorted(_FEATURE_KEYS)}")
+        for key in ("topic", "type"):
+            if key not in f:
+                raise _err(where, f"missing required field {key!r}")
+        topic = _ros_name(f["topic"], f"{where}.topic")
+        typ = _type(f["type"], ("msg",), f"{where}.type")
+        ftext = f.get("field", "data")
+        path = parse_field_path(ftext, f"{where}.field")
+        pred = parse_predicate(f.get("predicate"), f"{where}.predicate")
+        stale = _seconds(f.get("stale_after"), f"{where}.stale_after", 1.0)
+        index[fname] = len(features)
+        features.append(FeatureSpec(fname, topic, typ, path, ftext, pred, stale))
+
+    acts = data["actions"]
+    if not isinstance(acts, list) or not acts:
+        raise _err(f"{src}: actions", "expected a non-empty list of actions")
+    actions: list[ActionSpec] = []
+    names: set[str] = set()
+    for i, a in enumerate(acts):
+        where = f"{src}: actions[{i}]"
+        if not isinstance(a, Mapping):
+            raise _err(where, f"expected a mapping with name, service or action, type, effects; got {a!r}")
+        if "name" not in a:
+            raise _err(where, "missing required field 'name'")
+        aname = _name(a["name"], f"{where}.name")
+        where = f"{src}: action {aname!r}"
+        if aname in names:
+            raise _err(f"{where}.name", "duplicate action name")
+        names.add(aname)
+        extra = set(map(str, a)) - _ACTION_KEYS
+        if extra:
+            raise _err(where, f"unknown field(s) {sorted(extra)}; allowed: {sorted(_ACTION_KEYS)}")
+        if "effects" not in a:
+            raise _err(where, "missing required field 'effects' (the known effect, e.g. {gripper_open: 1})")
+        effects = _unit_effects(a["effects"], index, f"{where}.effects")
+        call = _call(a, where, _ACTION_KEYS)
+        allowed = dnf = None
+        text = ""
+        if a.get("allowed") is not None:
+            allowed = parse_condition(a["allowed"], f"{where}.allowed")
+            try:
+                dnf = compile_dnf(allowed, index, f"{where}.allowed")
+            except WorldFileError as e:
+                raise RobotFileError(str(e)) from None
+            text = str(allowed)
+        actions.append(ActionSpec(aname, call, effects, allowed, dnf, text))
+
+    reset = _reset(data.get("reset"), {a.name: i for i, a in enumerate(actions)}, f"{src}: reset")
+    ep = data.get("episode_length", 20)
+    if isinstance(ep, bool) or not isinstance(ep, int) or not 0 < ep <= 1_000_000:
+        raise _err(f"{src}: episode_length", f"expected a positive integer, got {ep!r}")
+    goal = _assignment(data["goal"], index, f"{src}: goal")
+    curr = data.get("curriculum") or []
+    if not isinstance(curr, list):
+        raise _err(f"{src}: curriculum", "expected a list of goals")
+    curriculum = tuple(_assignment(g, index, f"{src}: curriculum[{i}]") for i, g in enumerate(curr))
+    training = _training(data.get("training"), f"{src}: training")
+    return RobotSpec(name, src, tuple(features), tuple(actions), reset, ep, goal, curriculum, training, description)
+
+
+def _reset(node: Any, actions: Mapping[str, int], where: str) -> ResetSpec:
+    if node is None or node == "none":
+        return ResetSpec()
+    if isinstance(node, list):
+        node = {"actions": node}
+    if not isinstance(node, Mapping):
+        raise _err(where, f"expected none, a list of action names, or a mapping with 'service', got {node!r}")
+    extra = set(map(str, node)) - _RESET_KEYS
+    if extra:
+        raise _err(where, f"unknown field(s) {sorted(extra)}; allowed: {sorted(_RESET_KEYS)}")
+    if "actions" in node:
+        if "service" in node or "action" in node:
+            raise _err(where, "either 'actions' or a 'service', not both")
+        items = node["actions"]
+        if not isinstance(items, list) or not items:
+            raise _err(f"{where}.actions", f"expected a non-empty list of action names, got {items!r}")
+        out = []
+        for k, n in enumerate(items):
+            if n not in actions:
+                raise _err(f"{where}.actions[{k}]", f"unknown action {n!r}; actions: {', '.join(actions)}")
+            out.append(actions[n])
+        return ResetSpec(actions=tuple(out))
+    if "service" not in node:
+        raise _err(where, "needs 'service' (and 'type') or 'actions'")
+    return ResetSpec(call=_call(node, where, _RESET_KEYS))
+
+
+def _training(node: Any, where: str) -> Training:
+    if node is None:
+        return Training()
+    if not isinstance(node, Mapping):
+        raise _err(where, f"expected a mapping with steps, minutes, episodes; got {node!r}")
+    extra = set(map(str, node)) - _TRAINING_KEYS
+    if extra:
+        raise _err(where, f"unknown field(s) {sorted(extra)}; allowed: {sorted(_TRAINING_KEYS)}")
+    vals = {}
+    for key, lo in (("steps", 0), ("episodes", 0), ("seed", 0)):
+        v = node.get(key, getattr(Training, key))
+        if isinstance(v, bool) or not isinstance(v, int) or v < lo:
+            raise _err(f"{where}.{key}", f"expected a non-negative integer, got {v!r}")
+        vals[key] = v
+    minutes = node.get("minutes", 0.0)
+    if not _is_number(minutes) or minutes < 0:
+        raise _err(f"{where}.minutes", f"expected a non-negative number of minutes, got {minutes!r}")
+    if vals["steps"] == 0 and minutes == 0:
+        raise _err(where, "give a budget: steps > 0 or minutes > 0")
+    return Training(vals["steps"], float(minutes), vals["episodes"], vals["seed"])
+
+
+def robot_from_text(text: str, source: str = "<memory>") -> RobotSpec:
+    """Parse robot YAML text (safe loader only) and validate it."""
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as e:
+        mark = getattr(e, "problem_mark", None)
+        at = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
+        problem = getattr(e, "problem", None) or str(e).splitlines()[0]
+        raise RobotFileError(f"{source}: invalid YAML{at}: {problem}") from None
+    except (RecursionError, ValueError, TypeError) as e:
+        raise RobotFileError(f"{source}: invalid YAML: {e}") from None
+    return robot_from_dict(data, source)
+
+
+def load_robot(path: str | os.PathLike[str]) -> RobotSpec:
+    """Load and validate the robot file at ``path``."""
+    p = Path(path)
+    try:
+        size = p.stat().st_size
+        if size > MAX_FILE_BYTES:
+            raise RobotFileError(f"{p}: file is {size} bytes, more than the {MAX_FILE_BYTES} a robot file may have")
+        text = p.read_text(encoding="utf-8")
+    except UnicodeDecodeError as e:
+        raise RobotFileError(f"{p}: not UTF-8 text ({e.reason} at byte {e.start})") from None
+    except OSError as e:
+        raise RobotFileError(f"{p}: cannot read: {e.strerror}") from None
+    return robot_from_text(text, str(p))
+
+
+# ----------------------------------------------------------------------------------- the board
+class FeatureBoard:
+    """The latest value of every feature and when it arrived: the robot's state, or why it is unknown.
+
+    Pure bookkeeping (the ROS side feeds it): :meth:`update` stores a feature's value at a time,
+    :meth:`read` gives the bitset and the features that are stale (no message for longer than
+    their ``stale_after``, or none yet) at a time.
+    """
+
+    def __init__(self, features: Sequence[FeatureSpec]) -> None:
+        self.features = tuple(features)
+        self.values = [0] * len(self.features)
+        self.stamps: list[float | None] = [None] * len(self.features)
+        self.updates = 0
+
+    def update(self, i: int, value: bool, now: float) -> None:
+        self.values[i] = 1 if value else 0
+        self.stamps[i] = now
+        self.updates += 1
+
+    def bits(self) -> int:
+        return sum(v << i for i, v in enumerate(self.values))
+
+    def stale(self, now: float) -> list[str]:
+        """Why features are unknown at ``now``: one text per stale feature (empty: all fresh)."""
+        out = []
+        for f, t in zip(self.features, self.stamps):
+            if t is None:
+                out.append(f"feature {f.name!r}: no message on {f.topic} yet")
+            elif now - t > f.stale_after:
+                out.append(f"feature {f.name!r}: no message on {f.topic} for {now - t:.1f} s "
+                           f"(stale_after {f.stale_after:g} s)")
+        return out
+
+    def fresh_since(self, t: float) -> bool:
+        """Whether every feature has a value that arrived at or after ``t``."""
+        return all(s is not None and s >= t for s in self.stamps)
+
+
+def guard_reason(action: ActionSpec, state: int, features: Sequence[str]) -> str:
+    """Why ``action``'s safety guard refuses to run in ``state`` ('' when it may run)."""
+    if action.guard_holds(state):
+        return ""
+    now = ", ".join(f"{f}={(state >> i) & 1}" for i, f in enumerate(features))
+    return f"guard of action {action.name!r} does not hold: allowed only when {action.allowed_text} (now {now})"
+
+
+__all__ = ["ActionSpec", "CallSpec", "FeatureBoard", "FeatureSpec", "Predicate", "ResetSpec", "RobotFileError",
+           "RobotSpec", "Training", "guard_reason", "load_robot", "parse_field_path", "parse_predicate",
+           "robot_from_dict", "robot_from_text"]
