@@ -443,7 +443,7 @@ def _robot_from_dict(data: Any, src: str) -> RobotSpec:
         if extra:
             raise _err(where, f"unknown field(s) {sorted(extra)}; allowed: {sorted(_ACTION_KEYS)}")
         if "effects" not in a:
-            raise _err(where, "missing required field 'effects' (the known effect, e.g. {gripper_open: 1})")
+            raise _err(where, "missing required field 'effects' (the known effect, e.g. {holding: 1})")
         effects = _unit_effects(a["effects"], index, f"{where}.effects")
         call = _call(a, where, _ACTION_KEYS)
         allowed = dnf = None

@@ -124,6 +124,35 @@ def _set(obj: Any, path: Path, value: Any) -> None:
         setattr(obj, attr, value)
 
 
+_INT_BITS = {"int8": (True, 8), "uint8": (False, 8), "int16": (True, 16), "uint16": (False, 16), "int32": (True, 32),
+             "uint32": (False, 32), "int64": (True, 64), "uint64": (False, 64), "byte": (False, 8),
+             "octet": (False, 8), "char": (False, 8)}
+
+
+def _misfit(t: str, value: Any) -> str:
+    """Why ``value`` cannot go into a field of rosidl type ``t`` ('' if it fits)."""
+    base = re.sub(r"<\d+>$", "", t)
+    m, a = _SEQ.match(t), _ARRAY.match(t)
+    if m or a:
+        if not isinstance(value, list):
+            return f"the field is a {t}: expected a list"
+        return next((w for w in (_misfit((m or a).group(1), v) for v in value) if w), "")
+    if base == "boolean":
+        return "" if isinstance(value, bool) else "the field is a boolean: expected true or false"
+    if base in ("float", "double"):
+        ok = isinstance(value, (int, float)) and not isinstance(value, bool)
+        return "" if ok else f"the field is a {base}: expected a number"
+    if base in _INT_BITS:
+        if isinstance(value, bool) or not isinstance(value, int):
+            return f"the field is an {base}: expected an integer"
+        signed, bits = _INT_BITS[base]
+        lo, hi = (-(1 << (bits - 1)), (1 << (bits - 1)) - 1) if signed else (0, (1 << bits) - 1)
+        return "" if lo <= value <= hi else f"the field is an {base}: {value} is outside [{lo}, {hi}]"
+    if base in ("string", "wstring"):
+        return "" if isinstance(value, str) else f"the field is a {base}: expected text"
+    return f"the field is a {t}: set its fields one by one (e.g. {base.split('/')[-1].lower()}.x: 1)"
+
+
 def build_request(cls: Any, constants: dict[str, Any], type_name: str, where: str) -> Any:
     """An instance of ``cls`` with the constant fields set (types checked by rclpy; RobotFileError naming the field)."""
     from mep_ros.core.robot_file import parse_field_path
@@ -131,7 +160,10 @@ def build_request(cls: Any, constants: dict[str, Any], type_name: str, where: st
     msg = cls()
     for key, value in constants.items():
         path = parse_field_path(key, f"{where}.{key}")
-        walk_path(cls, path, key, type_name, f"{where}.{key}")
+        leaf = walk_path(cls, path, key, type_name, f"{where}.{key}")
+        why = _misfit(leaf, value)
+        if why:
+            raise RobotFileError(f"{where}.{key}: cannot set {key} of {type_name} to {value!r}: {why}")
         try:
             _set(msg, path, value)
         except (AssertionError, TypeError, ValueError, IndexError) as e:

@@ -1,0 +1,166 @@
+"""Robot fixtures: the demo robot and the bridge as real processes in a per-test DDS domain (160-169) and namespace.
+
+The test talks to them with plain rclpy clients in a private Context of the same domain. Every
+process started here is stopped (SIGINT, then SIGKILL) by its PID at the end.
+"""
+
+from __future__ import annotations
+
+import itertools
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+import uuid
+from pathlib import Path
+from typing import Any, Callable
+
+import pytest
+
+rclpy = pytest.importorskip("rclpy")
+pytest.importorskip("test_msgs")
+pytest.importorskip("sensor_msgs")
+
+from rclpy.executors import SingleThreadedExecutor  # noqa: E402
+from rclpy.node import Node  # noqa: E402
+
+REPO = Path(__file__).resolve().parents[2]
+ROBOT = REPO / "examples" / "tabletop_robot.py"
+TABLETOP = REPO / "config" / "robots" / "tabletop.yaml"
+_n = itertools.count()
+
+
+def wait_until(cond: Callable[[], Any], timeout: float, what: str, step: float = 0.05) -> Any:
+    """Poll ``cond`` until truthy (returned) or fail after ``timeout`` s."""
+    end = time.monotonic() + timeout
+    while True:
+        v = cond()
+        if v:
+            return v
+        if time.monotonic() > end:
+            raise AssertionError(f"timed out after {timeout:.0f} s waiting for {what}")
+        time.sleep(step)
+
+
+class Cell:
+    """The demo robot and the bridge (processes) and a client node of one test."""
+
+    def __init__(self, tmp: Path) -> None:
+        self.domain = 160 + (os.getpid() + next(_n)) % 10
+        self.ns = f"/rb{uuid.uuid4().hex[:8]}"
+        self.tmp = tmp
+        self.env = dict(os.environ, ROS_DOMAIN_ID=str(self.domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
+                        PYTHONUNBUFFERED="1", PYTHONPATH=str(REPO) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+        self.procs: dict[str, subprocess.Popen] = {}
+        self.context = rclpy.Context()
+        rclpy.init(args=[], context=self.context, domain_id=self.domain)
+        self.node = Node(f"test_{uuid.uuid4().hex[:6]}", namespace=self.ns, context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.clients: dict[str, Any] = {}
+
+    # ------------------------------------------------------------------ processes
+    def start(self, name: str, cmd: list[str]) -> subprocess.Popen:
+        log = open(self.tmp / f"{name}.log", "w")  # noqa: SIM115 - closed with the process
+        p = subprocess.Popen(cmd + ["--ros-args", "-r", f"__ns:={self.ns}"], stdout=log, stderr=subprocess.STDOUT,
+                             env=self.env, cwd=REPO)
+        self.procs[name] = p
+        return p
+
+    def start_robot(self, **params: Any) -> subprocess.Popen:
+        args = [a for k, v in params.items() for a in ("-p", f"{k}:={v}")]
+        return self.start("robot", [sys.executable, str(ROBOT)] + (["--ros-args"] + args if args else []))
+
+    def start_bridge(self, config: Path = TABLETOP) -> subprocess.Popen:
+        return self.start("bridge", [sys.executable, "-m", "mep_ros.nodes.robot_bridge", "--ros-args",
+                                     "-p", f"config:={config}"])
+
+    def log(self, name: str) -> str:
+        return (self.tmp / f"{name}.log").read_text()
+
+    def stop(self, name: str) -> None:
+        p = self.procs.pop(name)
+        if p.poll() is None:
+            p.send_signal(signal.SIGINT)
+            try:
+                p.wait(timeout=5)
+            except subprocess.TimeoutExpired:
+                p.kill()
+                p.wait(timeout=5)
+
+    def close(self) -> None:
+        for name in list(self.procs):
+            self.stop(name)
+        self.executor.shutdown(timeout_sec=1)
+        self.node.destroy_node()
+        rclpy.try_shutdown(context=self.context)
+
+    # ------------------------------------------------------------------ calls
+    def call(self, srv_type: Any, name: str, timeout: float = 10.0, **fields: Any) -> Any:
+        cli = self.clients.get(name)
+        if cli is None:
+            cli = self.clients[name] = self.node.create_client(srv_type, name)
+        end = time.monotonic() + timeout
+        while not cli.service_is_ready():
+            if time.monotonic() > end:
+                raise AssertionError(f"service {self.ns}/{name} did not come up within {timeout:g} s")
+            self.executor.spin_once(timeout_sec=0.05)
+        fut = cli.call_async(srv_type.Request(**fields))
+        while not fut.done():
+            if time.monotonic() > end:
+                cli.remove_pending_request(fut)
+                raise AssertionError(f"{self.ns}/{name} did not answer within {timeout:g} s")
+            self.executor.spin_once(timeout_sec=0.05)
+        return fut.result()
+
+    def spin(self, seconds: float) -> None:
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            self.executor.spin_once(timeout_sec=0.01)
+
+    def act(self, action: str, timeout: float = 10.0) -> Any:
+        from mep_msgs.srv import Act
+        return self.call(Act, "world/act", timeout, action=action)
+
+    def reset(self) -> Any:
+        from mep_msgs.srv import Reset
+        return self.call(Reset, "world/reset")
+
+    def observe(self) -> Any:
+        from mep_msgs.srv import Observe
+        return self.call(Observe, "world/observe")
+
+    def sim(self, panel: str, on: bool) -> None:
+        from std_srvs.srv import SetBool
+        assert self.call(SetBool, f"sim/{panel}", data=on).success
+
+    def counts(self) -> dict[str, int]:
+        from std_srvs.srv import Trigger
+        return json.loads(self.call(Trigger, "sim/counts").message)
+
+    until = staticmethod(wait_until)
+    tabletop = TABLETOP
+
+    def ready(self, timeout: float = 20.0) -> None:
+        """Wait until the bridge reads every feature (observe says OK)."""
+        wait_until(lambda: self.observe().reply.code == 0, timeout, "the bridge to read every feature")
+
+
+@pytest.fixture
+def cell(tmp_path: Path):
+    c = Cell(tmp_path)
+    try:
+        yield c
+    finally:
+        c.close()
+
+
+@pytest.fixture
+def running(cell: Cell) -> Cell:
+    """The demo robot and the bridge, up and reading every feature."""
+    cell.start_robot()
+    cell.start_bridge()
+    cell.ready()
+    return cell
