@@ -65,4 +65,4 @@ reset:
   settle: 0.3
 episode_length: 20
 goal: {cup_on_shelf: 1}
-training: {steps: 400, minutes: 1.5, episodes: 10}
+training: {steps: 600, minutes: 1.5, episodes: 10}
