@@ -27,7 +27,7 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parents[1]
 
 
-def _call(node, executor, cli, req, timeout: float = 10.0):  # noqa: ANN001, ANN202
+def _call(node, executor, cli, req, timeout: float = 10.0):
     fut = cli.call_async(req)
     end = time.monotonic() + timeout
     while not fut.done():

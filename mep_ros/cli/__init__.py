@@ -15,7 +15,7 @@ from typing import Sequence
 from ..core.errors import MepError
 
 #: Sub-command modules, in the order ``mep --help`` lists them.
-COMMANDS = ["worlds", "experiment", "library", "run", "bag"]
+COMMANDS = ["worlds", "experiment", "library", "run", "bag", "robot"]
 
 
 def build_parser() -> argparse.ArgumentParser:

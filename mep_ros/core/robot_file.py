@@ -105,7 +105,10 @@ class Predicate:
         return {">": x > arg, ">=": x >= arg, "<": x < arg, "<=": x <= arg}[op]
 
     def __str__(self) -> str:
-        return self.op if self.arg is None else f"{self.op} {self.arg!r}"
+        if self.arg is None:
+            return self.op
+        arg = list(self.arg) if isinstance(self.arg, tuple) else self.arg
+        return f"{self.op} {arg!r}"
 
 
 def parse_predicate(node: Any, where: str) -> Predicate:

@@ -14,8 +14,9 @@ import subprocess
 import sys
 import time
 import uuid
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 import pytest
 
@@ -23,8 +24,8 @@ rclpy = pytest.importorskip("rclpy")
 pytest.importorskip("test_msgs")
 pytest.importorskip("sensor_msgs")
 
-from rclpy.executors import SingleThreadedExecutor  # noqa: E402
-from rclpy.node import Node  # noqa: E402
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
 
 REPO = Path(__file__).resolve().parents[2]
 ROBOT = REPO / "examples" / "tabletop_robot.py"

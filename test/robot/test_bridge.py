@@ -96,7 +96,7 @@ def test_robot_service_disappears_and_returns(running: Cell) -> None:
     assert back.transition.seq > 0
 
 
-def test_bridge_refuses_a_bad_robot_file_at_start(cell: Cell, tmp_path) -> None:  # noqa: ANN001
+def test_bridge_refuses_a_bad_robot_file_at_start(cell: Cell, tmp_path) -> None:
     bad = tmp_path / "bad.yaml"
     bad.write_text(cell.tabletop.read_text().replace("std_msgs/msg/Float64", "std_msgs/msg/Float65"))
     assert cell.start_bridge(bad).wait(timeout=30) == 1

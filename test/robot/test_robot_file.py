@@ -62,7 +62,7 @@ def _del(d: dict, *path: object) -> None:
 
 
 # (id, mutation, the entry and field the one-line error must name, needs the ROS interfaces)
-def _m(fn):  # noqa: ANN001, ANN202
+def _m(fn):
     def apply(d: dict) -> dict:
         d = copy.deepcopy(d)
         fn(d)
@@ -139,7 +139,7 @@ def _error(tmp_path: Path, data: object, ros: bool) -> str:
 
 
 @pytest.mark.parametrize("case, mutate, entry, detail, ros", CASES, ids=[c[0] for c in CASES])
-def test_malformed_robot_file(tmp_path: Path, case: str, mutate, entry: str, detail: str, ros: bool) -> None:  # noqa: ANN001
+def test_malformed_robot_file(tmp_path: Path, case: str, mutate, entry: str, detail: str, ros: bool) -> None:
     if ros:
         pytest.importorskip("rclpy")
     text = _error(tmp_path, mutate(_data()), ros)
