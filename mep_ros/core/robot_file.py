@@ -12,6 +12,7 @@ A robot file::
         field: data                   # field path: a.b[2].c (default: data)
         predicate: truthy             # truthy | falsy | == V | != V | > T | >= T | < T | <= T | in [..] | between [lo, hi]
         stale_after: 1.0              # seconds without a message -> unknown, acting refused (default 1.0)
+        latched: false                # true for a transient-local topic published on change (read its last value)
     actions:                          # each a call of an existing service or action
       - name: open_gripper
         service: gripper/set          # or  action: arm/move  (exactly one of the two)
@@ -63,7 +64,7 @@ _PATH_PART = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*)((?:\[\d+\])*)$")
 
 _TOP_KEYS = {"version", "name", "description", "features", "actions", "reset", "episode_length", "goal",
              "curriculum", "training"}
-_FEATURE_KEYS = {"name", "topic", "type", "field", "predicate", "stale_after", "description"}
+_FEATURE_KEYS = {"name", "topic", "type", "field", "predicate", "stale_after", "latched", "description"}
 _ACTION_KEYS = {"name", "service", "action", "type", "request", "goal", "timeout", "effects", "settle",
                 "success_field", "allowed", "description"}
 _RESET_KEYS = {"service", "type", "request", "timeout", "settle", "actions"}
@@ -166,6 +167,7 @@ class FeatureSpec:
     field_text: str
     predicate: Predicate
     stale_after: float
+    latched: bool = False  #: subscribe reliable + transient-local (else best-effort, which matches any publisher)
 
 
 @dataclass(frozen=True)
@@ -423,8 +425,11 @@ def _robot_from_dict(data: Any, src: str) -> RobotSpec:
         path = parse_field_path(ftext, f"{where}.field")
         pred = parse_predicate(f.get("predicate"), f"{where}.predicate")
         stale = _seconds(f.get("stale_after"), f"{where}.stale_after", 1.0)
+        latched = f.get("latched", False)
+        if not isinstance(latched, bool):
+            raise _err(f"{where}.latched", f"expected true or false, got {latched!r}")
         index[fname] = len(features)
-        features.append(FeatureSpec(fname, topic, typ, path, ftext, pred, stale))
+        features.append(FeatureSpec(fname, topic, typ, path, ftext, pred, stale, latched))
 
     acts = data["actions"]
     if not isinstance(acts, list) or not acts:

@@ -25,6 +25,7 @@ from typing import Any
 from rclpy.action import ActionClient
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.task import Future
 
 from mep_ros.core.robot_file import ActionSpec, CallSpec, FeatureBoard, RobotFileError, RobotSpec, guard_reason
@@ -234,6 +235,13 @@ def resolve(spec: RobotSpec) -> ResolvedRobot:
 
 
 # ------------------------------------------------------------------------------------- the link
+def _feature_qos(latched: bool) -> QoSProfile:
+    """Best-effort depth 10 (matches reliable and best-effort sensor publishers), or the latched profile."""
+    if latched:
+        return QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    return QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT, durability=DurabilityPolicy.VOLATILE)
+
+
 @dataclass
 class Outcome:
     """What one act (or reset) did: the reply code, why, and the states around it."""
@@ -261,7 +269,8 @@ class RobotLink:
         by_topic: dict[str, list[int]] = {}
         for i, f in enumerate(self.spec.features):
             by_topic.setdefault(f.topic, []).append(i)
-        self.subscriptions = [node.create_subscription(robot.topic_types[t], t, self._on_message(idx), 10,
+        self.subscriptions = [node.create_subscription(robot.topic_types[t], t, self._on_message(idx),
+                                                       _feature_qos(any(self.spec.features[i].latched for i in idx)),
                                                        callback_group=self.group)
                               for t, idx in by_topic.items()]
         self.clients: dict[tuple[str, str], Any] = {}
