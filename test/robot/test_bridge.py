@@ -102,3 +102,24 @@ def test_bridge_refuses_a_bad_robot_file_at_start(cell: Cell, tmp_path) -> None:
     assert cell.start_bridge(bad).wait(timeout=30) == 1
     log = cell.log("bridge")
     assert f"{bad}: feature 'cup_on_shelf'.type: type 'std_msgs/msg/Float65' is not installed" in log, log
+
+
+def test_no_reset_and_a_call_that_times_out(cell: Cell, tmp_path) -> None:
+    text = cell.tabletop.read_text()
+    text = text[:text.index("reset:")] + "reset: none\n" + text[text.index("episode_length:"):]
+    text = text.replace("goal: {order: 1}                 # pose 1: above the cup\n    timeout: 3.0",
+                        "goal: {order: 1}\n    timeout: 0.05")
+    robot = tmp_path / "no_reset.yaml"
+    robot.write_text(text)
+    cell.start_robot()
+    cell.start_bridge(robot)
+    cell.ready()
+    r = cell.reset()
+    assert r.reply.code == Reply.CONFIG and "declares no reset" in r.reply.message
+    assert r.state.episode == 1 and r.state.step == 0
+    before = cell.counts()["arm/move"]
+    res = cell.act("move_to_cup")
+    assert res.reply.code == Reply.WORLD_ERROR
+    assert "action arm/move did not finish within 0.05 s" in res.reply.message
+    assert res.transition.seq == 1, "the robot got the goal: the step is a transition"
+    assert cell.counts()["arm/move"] == before + 1

@@ -154,3 +154,33 @@ def test_invalid_yaml(tmp_path: Path) -> None:
     path.write_text("name: x\nfeatures: [a\n")
     with pytest.raises(RobotFileError, match=r"robot.yaml: invalid YAML at line \d+"):
         load_robot(path)
+
+
+def test_board_staleness_and_guard_reason() -> None:
+    from mep_ros.core.robot_file import FeatureBoard, guard_reason
+
+    spec = load_robot(TABLETOP)
+    board = FeatureBoard(spec.features)
+    assert len(board.stale(0.0)) == 5 and "no message on joint_states yet" in board.stale(0.0)[0]
+    for i in range(5):
+        board.update(i, i == 4, 10.0)
+    assert board.stale(10.4) == [] and board.bits() == 0b10000
+    stale = board.stale(10.7)  # cup_on_shelf has stale_after 0.5, the others 1.0
+    assert stale == ["feature 'cup_on_shelf': no message on shelf/weight for 0.7 s (stale_after 0.5 s)"]
+    assert board.fresh_since(10.0) and not board.fresh_since(10.1)
+    move = spec.actions[2]
+    assert guard_reason(move, 0b10000, spec.feature_names) == ""
+    why = guard_reason(move, 0b00000, spec.feature_names)
+    assert why.startswith("guard of action 'move_to_cup' does not hold: allowed only when area_clear == 1")
+    assert "area_clear=0" in why
+
+
+def test_reset_forms(tmp_path: Path) -> None:
+    d = _data()
+    d["reset"] = ["release", "move_to_cup"]
+    p = tmp_path / "r.yaml"
+    p.write_text(yaml.safe_dump(d))
+    assert load_robot(p).reset.actions == (1, 2)
+    d["reset"] = None
+    p.write_text(yaml.safe_dump(d))
+    assert load_robot(p).reset.none
