@@ -22,6 +22,8 @@
 
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-hypothesis</test_depend>
+  <test_depend>sensor_msgs</test_depend>  <!-- the demo robot, examples/tabletop_robot.py -->
+  <test_depend>test_msgs</test_depend>
 
   <export>
     <build_type>ament_python</build_type>
