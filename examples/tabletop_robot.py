@@ -10,7 +10,8 @@ name                      type                           what
                                                          false if it closed on nothing) or open (false)
 ``arm/move``              test_msgs/action/Fibonacci     move the arm to pose ``order`` (0 home, 1 cup,
                                                          2 shelf); a long motion with feedback
-``cell/reset``            std_srvs/srv/Trigger           arm home, gripper closed, cup back on the table
+``cell/reset``            std_srvs/srv/Trigger           arm parked over the shelf, gripper open, cup back
+                                                         on the table
 ``joint_states``          sensor_msgs/msg/JointState     ``arm_slide`` position (m, noisy), ``finger``
                                                          opening (m); all topics at ``rate`` Hz
 ``cup/in_gripper``        std_msgs/msg/Bool              the cup detector in the gripper (flickers)
@@ -54,7 +55,7 @@ class Cell:
 
     def reset(self) -> None:
         with self.lock:
-            self.pose, self.x, self.closed, self.cup = HOME, 0.0, False, TABLE
+            self.pose, self.x, self.closed, self.cup = SHELF, POSES[SHELF], False, TABLE  # parked over the shelf
 
     def grip(self, close: bool) -> tuple[bool, str]:
         """Close the gripper on whatever is under it (True) or open it (False): (success, message)."""
@@ -120,7 +121,7 @@ def main(argv: list[str] | None = None) -> int:
             super().__init__("tabletop_robot")
             self.declare_parameter("seed", 0)
             self.declare_parameter("latency", 0.02)
-            self.declare_parameter("motion_time", 0.1)
+            self.declare_parameter("motion_time", 0.06)
             self.declare_parameter("rate", 100.0)
             self.cell = Cell(int(self.get_parameter("seed").value))
             self.latency = float(self.get_parameter("latency").value)

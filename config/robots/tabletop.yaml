@@ -10,11 +10,6 @@ features:
     type: sensor_msgs/msg/JointState
     field: position[0]               # the arm_slide joint, metres
     predicate: between [0.9, 1.1]
-  - name: arm_at_shelf
-    topic: joint_states
-    type: sensor_msgs/msg/JointState
-    field: position[0]
-    predicate: between [1.9, 2.1]
   - name: holding
     topic: cup/in_gripper
     type: std_msgs/msg/Bool          # field defaults to 'data', predicate to 'truthy'
@@ -47,15 +42,15 @@ actions:
     type: test_msgs/action/Fibonacci
     goal: {order: 1}                 # pose 1: above the cup
     timeout: 3.0
-    effects: {arm_at_cup: 1, arm_at_shelf: 0}
+    effects: {arm_at_cup: 1}
     settle: 0.2
     allowed: area_clear == 1         # never move the arm while a person is in the cell
   - name: move_to_shelf
     action: arm/move
     type: test_msgs/action/Fibonacci
-    goal: {order: 2}
+    goal: {order: 2}                 # pose 2: above the shelf (where a reset parks the arm)
     timeout: 3.0
-    effects: {arm_at_shelf: 1, arm_at_cup: 0}
+    effects: {arm_at_cup: 0}         # the arm leaves the cup for the shelf
     settle: 0.2
     allowed: area_clear == 1
 reset:
@@ -65,4 +60,4 @@ reset:
   settle: 0.3
 episode_length: 20
 goal: {cup_on_shelf: 1}
-training: {steps: 600, minutes: 1.5, episodes: 10}
+training: {steps: 800, minutes: 1.5, episodes: 10}

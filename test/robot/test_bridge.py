@@ -24,22 +24,23 @@ def test_describe_act_reset_and_transitions(running: Cell) -> None:
     latched: list[WorldDescription] = []
     c.node.create_subscription(WorldDescription, names.WORLD_DESCRIPTION, latched.append, LATCHED)
     d = c.call(Describe, names.WORLD_DESCRIBE).description
-    assert list(d.features) == ["arm_at_cup", "arm_at_shelf", "holding", "cup_on_shelf", "area_clear"]
+    assert list(d.features) == ["arm_at_cup", "holding", "cup_on_shelf", "area_clear"]
     assert [a.name for a in d.actions] == ["grasp", "release", "move_to_cup", "move_to_shelf"]
-    assert [(e.feature, e.value) for e in d.actions[2].effects] == [("arm_at_cup", True), ("arm_at_shelf", False)]
+    assert [(e.feature, e.value) for e in d.actions[2].effects] == [("arm_at_cup", True)]
     assert [(g.feature, g.value) for g in d.goal.values] == [("cup_on_shelf", True)]
     r = c.reset()
     assert r.reply.code == Reply.OK and r.state.episode == 1
-    assert list(r.state.values) == [False, False, False, False, True]
+    assert list(r.state.values) == [False, False, False, True]
     for action in ("move_to_cup", "grasp", "move_to_shelf", "release"):
         for _ in range(5):  # the robot's hidden physics may fail a grasp or a motion; then try again
             res = c.act(action)
             assert res.reply.code == Reply.OK, res.reply.message
-            if res.transition.after[{"move_to_cup": 0, "grasp": 2, "move_to_shelf": 1, "release": 3}[action]]:
+            after = res.transition.after
+            if {"move_to_cup": after[0], "grasp": after[1], "move_to_shelf": not after[0], "release": after[2]}[action]:
                 break
         else:
             pytest.fail(f"{action} never showed its effect")
-    assert res.transition.after[3], "the cup is on the shelf"
+    assert res.transition.after[2], "the cup is on the shelf"
     assert res.transition.action == "release" and res.transition.action_index == 1
     c.until(lambda: (c.spin(0.05), len(seen) >= res.transition.seq)[1], 10, "the transitions on the topic")
     assert [t.seq for t in seen] == list(range(1, res.transition.seq + 1))
@@ -51,7 +52,7 @@ def test_describe_act_reset_and_transitions(running: Cell) -> None:
 def test_guard_blocks_unsafe_action_and_the_robot_never_gets_the_call(running: Cell) -> None:
     c = running
     c.sim("intrusion", True)
-    c.until(lambda: not c.observe().state.values[4], 10, "area_clear to read false")
+    c.until(lambda: not c.observe().state.values[3], 10, "area_clear to read false")
     before = c.counts()
     res = c.act("move_to_cup")
     assert res.reply.code == Reply.REFUSED
@@ -62,7 +63,7 @@ def test_guard_blocks_unsafe_action_and_the_robot_never_gets_the_call(running: C
     assert ok.reply.code == Reply.OK
     assert c.counts()["gripper/grip"] == before["gripper/grip"] + 1
     c.sim("intrusion", False)
-    c.until(lambda: c.observe().state.values[4], 10, "area_clear to read true")
+    c.until(lambda: c.observe().state.values[3], 10, "area_clear to read true")
     assert c.act("move_to_cup").reply.code == Reply.OK
     assert c.counts()["arm/move"] == before["arm/move"] + 1
 

@@ -29,14 +29,14 @@ def _action(d: dict, name: str) -> dict:
 def test_tabletop_loads() -> None:
     spec = load_robot(TABLETOP)
     iface = spec.interface()
-    assert iface.features == ("arm_at_cup", "arm_at_shelf", "holding", "cup_on_shelf", "area_clear")
+    assert iface.features == ("arm_at_cup", "holding", "cup_on_shelf", "area_clear")
     assert iface.actions == ("grasp", "release", "move_to_cup", "move_to_shelf")
-    assert iface.effects[2] == ((0, 1), (1, 0))
+    assert iface.effects[2] == ((0, 1),) and iface.effects[3] == ((0, 0),)
     assert iface.goal == (("cup_on_shelf", 1),)
     assert spec.reset.call is not None and spec.reset.call.name == "cell/reset"
     move = spec.actions[2]
     assert move.call.kind == "action" and move.call.request == {"order": 1}
-    assert not move.guard_holds(0b00000) and move.guard_holds(0b10000)
+    assert not move.guard_holds(0b0000) and move.guard_holds(0b1000)
     assert [t for t, _ in spec.topics()] == ["joint_states", "cup/in_gripper", "shelf/weight", "safety/area_clear"]
     assert spec.training.steps > 0 and spec.training.episodes == 10
 
@@ -161,16 +161,16 @@ def test_board_staleness_and_guard_reason() -> None:
 
     spec = load_robot(TABLETOP)
     board = FeatureBoard(spec.features)
-    assert len(board.stale(0.0)) == 5 and "no message on joint_states yet" in board.stale(0.0)[0]
-    for i in range(5):
-        board.update(i, i == 4, 10.0)
-    assert board.stale(10.4) == [] and board.bits() == 0b10000
+    assert len(board.stale(0.0)) == 4 and "no message on joint_states yet" in board.stale(0.0)[0]
+    for i in range(4):
+        board.update(i, i == 3, 10.0)
+    assert board.stale(10.4) == [] and board.bits() == 0b1000
     stale = board.stale(10.7)  # cup_on_shelf has stale_after 0.5, the others 1.0
     assert stale == ["feature 'cup_on_shelf': no message on shelf/weight for 0.7 s (stale_after 0.5 s)"]
     assert board.fresh_since(10.0) and not board.fresh_since(10.1)
     move = spec.actions[2]
-    assert guard_reason(move, 0b10000, spec.feature_names) == ""
-    why = guard_reason(move, 0b00000, spec.feature_names)
+    assert guard_reason(move, 0b1000, spec.feature_names) == ""
+    why = guard_reason(move, 0b0000, spec.feature_names)
     assert why.startswith("guard of action 'move_to_cup' does not hold: allowed only when area_clear == 1")
     assert "area_clear=0" in why
 
