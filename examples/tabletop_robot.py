@@ -21,12 +21,15 @@ name                      type                           what
 
 Hidden physics decides success: closing the gripper grasps the cup only if the arm is at the cup
 and the cup is on the table (and then 90 % of the time); opening it drops a held cup, onto the
-shelf if the arm is there, else back onto the table; a motion fails 5 % of the time (aborted). Every call takes tens of ms. The ``sim/*`` services are the test bench's panel, not part of
+shelf if the arm is there, else back onto the table; a motion fails 5 % of the time (aborted).
+Every call takes tens of ms. The ``sim/*`` services are the test bench's panel, not part of
 the robot: ``sim/intrusion`` (SetBool: a person enters the cell), ``sim/gripper_offline``
 (SetBool: the gripper's service disappears), ``sim/mute_weight`` (SetBool: the scale stops
 publishing) and ``sim/counts`` (Trigger: JSON of the calls each robot service and action received).
 
-Run: ``python examples/tabletop_robot.py [--ros-args -r __ns:=/mep]``.
+Run: ``python examples/tabletop_robot.py [--ros-args -r __ns:=/mep -p seed:=0 -p latency:=0.02 -p motion_time:=0.06
+-p rate:=100.0 -p grasp_p:=0.9 -p move_p:=0.95 -p flicker:=0.01]`` (``flicker``: how often the cup detector
+reads wrong).
 """
 
 from __future__ import annotations
@@ -46,9 +49,9 @@ TABLE, GRIPPER, ON_SHELF = "table", "gripper", "shelf"
 class Cell:
     """The cell's physics (no ROS): what the robot's calls do, with hidden success rules and noise."""
 
-    def __init__(self, seed: int = 0, grasp_p: float = 0.9, move_p: float = 0.95) -> None:
+    def __init__(self, seed: int = 0, grasp_p: float = 0.9, move_p: float = 0.95, flicker: float = 0.01) -> None:
         self.rng = random.Random(seed)
-        self.grasp_p, self.move_p = grasp_p, move_p
+        self.grasp_p, self.move_p, self.flicker = grasp_p, move_p, flicker
         self.lock = threading.Lock()
         self.intrusion = False
         self.reset()
@@ -96,7 +99,7 @@ class Cell:
             return {
                 "x": self.x + r.gauss(0.0, 0.01),
                 "finger": 0.05 if held else (0.0 if self.closed else 0.08),
-                "in_gripper": (not held) if r.random() < 0.01 else held,
+                "in_gripper": (not held) if r.random() < self.flicker else held,
                 "weight": (0.25 if self.cup == ON_SHELF else 0.0) + r.gauss(0.0, 0.01),
                 "area_clear": not self.intrusion,
             }
@@ -123,7 +126,12 @@ def main(argv: list[str] | None = None) -> int:
             self.declare_parameter("latency", 0.02)
             self.declare_parameter("motion_time", 0.06)
             self.declare_parameter("rate", 100.0)
-            self.cell = Cell(int(self.get_parameter("seed").value))
+            self.declare_parameter("grasp_p", 0.9)
+            self.declare_parameter("move_p", 0.95)
+            self.declare_parameter("flicker", 0.01)
+            value = lambda name: self.get_parameter(name).value
+            self.cell = Cell(int(value("seed")), float(value("grasp_p")), float(value("move_p")),
+                             float(value("flicker")))
             self.latency = float(self.get_parameter("latency").value)
             self.motion_time = float(self.get_parameter("motion_time").value)
             self.counts = {"gripper/grip": 0, "arm/move": 0, "cell/reset": 0}

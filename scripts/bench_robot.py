@@ -54,7 +54,8 @@ def run(latency: float, calls: int, rate: float, domain: int) -> dict[str, float
                          + ["-p", f"latency:={latency}", "-p", f"rate:={rate}"], env=env, stdout=subprocess.DEVNULL,
                          stderr=subprocess.DEVNULL),
         subprocess.Popen([sys.executable, "-m", "mep_ros.nodes.robot_bridge"] + ros
-                         + ["-p", f"config:={REPO / 'config' / 'robots' / 'tabletop.yaml'}", "-p", "introspection:=false"],
+                         + ["-p", f"config:={REPO / 'config' / 'robots' / 'tabletop.yaml'}",
+                            "-p", "introspection:=false"],
                          env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL),
     ]
     ctx = rclpy.Context()

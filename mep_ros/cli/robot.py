@@ -1,5 +1,4 @@
-"""``mep robot check FILE``: validate a robot file, list the topics, services and actions it uses and whether they are up,
-read the robot's state once."""
+"""``mep robot check FILE``: validate a robot file, list what it uses and whether that is up, read the state once."""
 
 from __future__ import annotations
 

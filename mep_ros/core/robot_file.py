@@ -10,7 +10,8 @@ A robot file::
         topic: gripper/open           # relative names follow the bridge's namespace
         type: std_msgs/msg/Bool       # any installed message type
         field: data                   # field path: a.b[2].c (default: data)
-        predicate: truthy             # truthy | falsy | == V | != V | > T | >= T | < T | <= T | in [..] | between [lo, hi]
+        predicate: truthy             # truthy | falsy | == V | != V | > T | >= T | < T | <= T | in [..]
+                                      # | between [lo, hi]
         stale_after: 1.0              # seconds without a message -> unknown, acting refused (default 1.0)
         latched: false                # true for a transient-local topic published on change (read its last value)
     actions:                          # each a call of an existing service or action

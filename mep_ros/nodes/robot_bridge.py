@@ -10,28 +10,31 @@ read by :mod:`mep_ros.core.robot_file`, the robot side (features, guards, calls,
 from __future__ import annotations
 
 import os
-import sys
 import uuid
 from collections.abc import Sequence
 from typing import Any
 
-import rclpy
-from rcl_interfaces.msg import ParameterDescriptor
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
-from rclpy.service_introspection import ServiceIntrospectionState
 
 from mep_msgs.msg import Reply, State, Transition, WorldDescription
 from mep_msgs.srv import Act, Describe, Observe, Reset
 from mep_msgs_py import names
-from mep_msgs_py.qos import LATCHED, LOSSLESS, SERVICE_EVENTS
-from mep_msgs_py.values import reply
-from mep_ros.core.errors import ConfigError, MepError
+from mep_msgs_py.qos import LATCHED, LOSSLESS
+from mep_msgs_py.values import MAX_TEXT, reply
+from mep_ros.client import SERVICE_QOS
+from mep_ros.core.errors import ConfigError
 from mep_ros.core.robot_file import load_robot
 from mep_ros.ros.convert import description_msg, state_msg, transition_msg
+from mep_ros.ros.params import Param, declare
 from mep_ros.ros.robot import RobotLink, resolve
+from mep_ros.ros.runtime import RateLimitedLog, introspect, run
 
 NODE_NAME = "robot_bridge"
+
+PARAMS = (
+    Param("config", "", "path to the robot file (YAML, see docs/robot.md)"),
+    Param("introspection", True, "publish service events (<service>/_service_event) for the recorder"),
+)
 
 
 class RobotBridge(Node):
@@ -39,9 +42,8 @@ class RobotBridge(Node):
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(NODE_NAME, **kwargs)
-        path = self._declare("config", "", "path to the robot file (YAML, see docs/robot.md)")
-        introspection = bool(self._declare("introspection", True, "publish service events "
-                                           "(<service>/_service_event) for the recorder"))
+        p = declare(self, PARAMS)
+        path = p["config"]
         if not path:
             raise ConfigError("parameter 'config' is not set: give the robot file, -p config:=robot.yaml")
         self.robot = resolve(load_robot(str(path)))
@@ -50,27 +52,23 @@ class RobotBridge(Node):
         self.session = uuid.uuid4().hex[:12]
         self.seq = self.episode = self.step = 0
         self.busy = False
+        self.log = RateLimitedLog(self)
         self.link = RobotLink(self, self.robot)
         g = self.link.group
         self.pub_state = self.create_publisher(State, names.WORLD_STATE, LATCHED)
         self.pub_trans = self.create_publisher(Transition, names.WORLD_TRANSITIONS, LOSSLESS)
         self.pub_desc = self.create_publisher(WorldDescription, names.WORLD_DESCRIPTION, LATCHED)
-        self.mep_services = [self.create_service(t, n, cb, callback_group=g) for t, n, cb in (
-            (Act, names.WORLD_ACT, self._on_act), (Reset, names.WORLD_RESET, self._on_reset),
-            (Observe, names.WORLD_OBSERVE, self._on_observe), (Describe, names.WORLD_DESCRIBE, self._on_describe))]
-        if introspection:
-            for s in self.mep_services:
-                s.configure_introspection(self.get_clock(), SERVICE_EVENTS, ServiceIntrospectionState.CONTENTS)
+        for srv_type, name, cb in ((Act, names.WORLD_ACT, self._on_act), (Reset, names.WORLD_RESET, self._on_reset),
+                                   (Observe, names.WORLD_OBSERVE, self._on_observe),
+                                   (Describe, names.WORLD_DESCRIBE, self._on_describe)):
+            srv = self.create_service(srv_type, name, cb, qos_profile=SERVICE_QOS, callback_group=g)
+            introspect(self, srv, p["introspection"])
         self.pub_desc.publish(description_msg(self.iface, 0, self.session))
         self._first = self.create_timer(0.05, self._publish_first_state, callback_group=g)
         self.get_logger().info(f"robot {self.iface.name!r} from {path}: {self.iface.n_features} features, "
                                f"{self.iface.n_actions} actions, reset: "
                                f"{'none' if self.robot.spec.reset.none else 'yes'}, session {self.session} "
                                f"(pid {os.getpid()})")
-
-    def _declare(self, name: str, default: Any, description: str) -> Any:
-        self.declare_parameter(name, default, ParameterDescriptor(description=description))
-        return self.get_parameter(name).value
 
     def _state(self) -> Any:
         return state_msg(self.iface, self.link.state(), self.session, self.episode, self.step, self.seq)
@@ -87,7 +85,7 @@ class RobotBridge(Node):
         i = self.index.get(request.action)
         if i is None:
             response.reply = reply(Reply.UNKNOWN_ACTION, f"robot {self.iface.name!r} has no action "
-                                   f"{str(request.action)[:100]!r}; actions: {', '.join(self.iface.actions)}")
+                                   f"{request.action[:MAX_TEXT]!r}; actions: {', '.join(self.iface.actions)}")
             return response
         if self.busy:
             response.reply = reply(Reply.BUSY, "another act or reset is running on the robot")
@@ -105,8 +103,11 @@ class RobotBridge(Node):
             self.seq += 1
             self.step += 1
             t = transition_msg(self.iface, self.session, self.seq, i, out.before, out.after, self.episode, self.step)
-            self.pub_trans.publish(t)
-            self.pub_state.publish(self._state())
+            try:
+                self.pub_trans.publish(t)
+                self.pub_state.publish(self._state())
+            except Exception as e:  # noqa: BLE001 - a stuck subscriber must not take the bridge down
+                self.log.warn(f"publish failed (a subscriber went away?): {e}")
             response.transition = t
         return response
 
@@ -150,27 +151,7 @@ class RobotBridge(Node):
 
 def main(args: Sequence[str] | None = None) -> int:
     """Entry point (``ros2 run mep_ros robot_bridge``, ``python -m mep_ros.nodes.robot_bridge``)."""
-    rclpy.init(args=args if args is None else list(args))
-    node = None
-    code = 0
-    executor = SingleThreadedExecutor()
-    try:
-        node = RobotBridge()
-        executor.add_node(node)
-        while rclpy.ok():
-            executor.spin_once(timeout_sec=0.5)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except MepError as e:
-        print(f"{NODE_NAME}: error: {e}", file=sys.stderr)
-        code = 1
-    finally:
-        if node is not None:
-            node.on_shutdown()
-            node.destroy_node()
-        executor.shutdown(timeout_sec=1.0)
-        rclpy.try_shutdown()
-    return code
+    return run(NODE_NAME, RobotBridge, args)
 
 
 if __name__ == "__main__":

@@ -210,7 +210,7 @@ def _resolve_call(call: CallSpec, where: str) -> ResolvedCall:
 
 
 def resolve(spec: RobotSpec) -> ResolvedRobot:
-    """Import every type of ``spec`` and check its field paths and constants (RobotFileError naming file, entry, field)."""
+    """Import every type of ``spec``, check its field paths and constants (RobotFileError naming file, entry, field)."""
     src = spec.source
     topic_types: dict[str, Any] = {}
     topic_first: dict[str, str] = {}
@@ -322,8 +322,8 @@ class RobotLink:
         fut.add_done_callback(lambda _f: None)  # makes set_result wake the executor
         return fut
 
-    async def until(self, pred: Callable[[], bool], timeout: float) -> bool:
-        """Wait (on the executor) until ``pred()`` holds after a feature message, or ``timeout`` seconds."""
+    async def until(self, pred: Callable[[], bool], timeout: float, poll: float = 0.0) -> bool:
+        """Wait until ``pred()`` holds after a feature message (or every ``poll`` s), or ``timeout`` seconds."""
         if pred():
             return True
         if timeout <= 0:
@@ -331,12 +331,16 @@ class RobotLink:
         fut = self._future()
         entry = (pred, fut)
         self.waiters.append(entry)
-        timer = self.node.create_timer(timeout, lambda: fut.done() or fut.set_result(False), callback_group=self.group)
+        timers = [self.node.create_timer(timeout, lambda: fut.done() or fut.set_result(False),
+                                         callback_group=self.group)]
+        if poll > 0:
+            timers.append(self.node.create_timer(poll, self._wake, callback_group=self.group))
         try:
             return bool(await fut)
         finally:
-            timer.cancel()
-            self.node.destroy_timer(timer)
+            for t in timers:
+                t.cancel()
+                self.node.destroy_timer(t)
             self.waiters.remove(entry)
 
     async def _within(self, inner: Future, timeout: float) -> bool:
@@ -359,15 +363,15 @@ class RobotLink:
         c = self.clients[(call.kind, call.name)]
         return bool(c.service_is_ready() if call.kind == "service" else c.server_is_ready())
 
-    async def call(self, rc: ResolvedCall) -> tuple[bool | None, str]:
+    async def call(self, rc: ResolvedCall, t_end: float | None = None) -> tuple[bool | None, str]:
         """Call the robot once: (True: done, False: the robot says it failed, None: no answer in time), and why."""
         spec = rc.spec
         client = self.clients[(spec.kind, spec.name)]
-        t_end = self.clock() + spec.timeout
+        t_end = self.clock() + spec.timeout if t_end is None else t_end
         if spec.kind == "service":
             self.calls["service"] += 1
             fut = client.call_async(copy.copy(rc.request))
-            if not await self._within(fut, spec.timeout):
+            if not await self._within(fut, t_end - self.clock()):
                 client.remove_pending_request(fut)
                 return None, f"service {spec.name} did not answer within {spec.timeout:g} s"
             response = fut.result()
@@ -376,7 +380,7 @@ class RobotLink:
             return self._judge(rc, response, f"service {spec.name}")
         self.calls["action"] += 1
         gfut = client.send_goal_async(copy.copy(rc.request))
-        if not await self._within(gfut, spec.timeout):
+        if not await self._within(gfut, t_end - self.clock()):
             return None, f"action {spec.name} did not accept or reject the goal within {spec.timeout:g} s"
         handle = gfut.result()
         if handle is None or not handle.accepted:
@@ -434,10 +438,11 @@ class RobotLink:
         why = guard_reason(a, before, self.spec.feature_names)
         if why:
             return Outcome(R.REFUSED, f"{a.name} refused: {why}", False, before, before)
-        if not self.ready(a.call):
+        t_end = t0 + a.call.timeout
+        if not await self.until(lambda: self.ready(a.call), a.call.timeout, poll=0.05):
             return Outcome(R.WORLD_ERROR, f"{a.name} not sent: the robot's {a.call.kind} {a.call.name} is not "
-                                          f"available", False, before, before)
-        ok, why = await self.call(rc)
+                                          f"available (waited {a.call.timeout:g} s)", False, before, before)
+        ok, why = await self.call(rc, t_end)
         since = self.clock()
         after, unknown = await self.readback(since, a.call.settle, a.effect_holds if ok else None)
         seconds = self.clock() - t0
@@ -461,10 +466,10 @@ class RobotLink:
                                      "training runs without resets", False, before, before)
         if spec.call is not None:
             rc = self.robot.reset
-            if not self.ready(spec.call):
+            if not await self.until(lambda: self.ready(spec.call), spec.call.timeout, poll=0.05):
                 return Outcome(R.WORLD_ERROR, f"reset not sent: the robot's {spec.call.kind} {spec.call.name} is "
-                                              "not available", False, before, before)
-            ok, why = await self.call(rc)
+                                              f"not available (waited {spec.call.timeout:g} s)", False, before, before)
+            ok, why = await self.call(rc, t0 + spec.call.timeout)
             after, unknown = await self.readback(self.clock(), spec.call.settle, None)
             if ok is not True or unknown:
                 return Outcome(R.WORLD_ERROR, f"reset failed: {why or unknown}", True, before, after,

@@ -24,8 +24,8 @@ rclpy = pytest.importorskip("rclpy")
 pytest.importorskip("test_msgs")
 pytest.importorskip("sensor_msgs")
 
-from rclpy.executors import SingleThreadedExecutor
-from rclpy.node import Node
+from rclpy.executors import SingleThreadedExecutor  # noqa: E402
+from rclpy.node import Node  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[2]
 ROBOT = REPO / "examples" / "tabletop_robot.py"

@@ -1,4 +1,4 @@
-"""The robot bridge over the demo robot (real processes): the world interface, guards, staleness, a vanishing service."""
+"""The robot bridge over the demo robot (real processes): world interface, guards, staleness, a vanishing service."""
 
 from __future__ import annotations
 
@@ -15,10 +15,13 @@ Cell = Any  # the fixture's class (test/robot/conftest.py)
 pytestmark = pytest.mark.ros
 
 
-def test_describe_act_reset_and_transitions(running: Cell) -> None:
+def test_describe_act_reset_and_transitions(cell: Cell) -> None:
     from mep_msgs.srv import Describe
 
-    c = running
+    c = cell
+    c.start_robot(flicker=0.0)  # exact readings: the detector does not flicker
+    c.start_bridge()
+    c.ready()
     seen: list[Transition] = []
     c.node.create_subscription(Transition, names.WORLD_TRANSITIONS, seen.append, LOSSLESS)
     latched: list[WorldDescription] = []
@@ -112,7 +115,7 @@ def test_no_reset_and_a_call_that_times_out(cell: Cell, tmp_path) -> None:
                         "goal: {order: 1}\n    timeout: 0.05")
     robot = tmp_path / "no_reset.yaml"
     robot.write_text(text)
-    cell.start_robot()
+    cell.start_robot(move_p=1.0)  # the motion only times out, never fails by itself
     cell.start_bridge(robot)
     cell.ready()
     r = cell.reset()

@@ -12,7 +12,8 @@ pytestmark = pytest.mark.ros
 
 
 def _check(cell: Any, *args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "mep_ros.cli.robot", "check", *args, "--namespace", cell.ns], check=False,
+    return subprocess.run([sys.executable, "-m", "mep_ros.cli.robot", "check", *args, "--namespace", cell.ns],
+                          check=False,
                           env=cell.env, capture_output=True, text=True, timeout=60)
 
 

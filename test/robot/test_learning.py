@@ -1,5 +1,7 @@
-"""Learning over the bridge (real robot and bridge processes, the MEP learner in this process): the demo goal is learned,
-and a robot service that vanishes mid-training fails steps with a reason while training goes on."""
+"""Learning over the bridge (real robot and bridge processes, the MEP learner in this process).
+
+The demo goal is learned, and a robot service that vanishes mid-training fails steps with a reason while
+training goes on."""
 
 from __future__ import annotations
 
