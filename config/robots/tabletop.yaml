@@ -60,4 +60,8 @@ reset:
   settle: 0.3
 episode_length: 20
 goal: {cup_on_shelf: 1}
-training: {steps: 800, minutes: 1.5, episodes: 10}
+# The learner: the paper's MEP ('mep'), which makes a skill for every effect it observes; the goal
+# cup_on_shelf is no action's known effect (releasing over the shelf puts it there), so mep_plus,
+# which keeps to known effects, has no skill for it.
+training: {steps: 800, minutes: 1.5, episodes: 10, variant: mep}
+start: [python, ../../examples/tabletop_robot.py]   # how `mep run --robot` starts this (demo) robot

@@ -31,6 +31,9 @@ A robot file::
     goal: {cup_on_shelf: 1}
     curriculum: [{holding: 1}]        # optional
     training: {steps: 600, minutes: 2, episodes: 10}   # budgets: steps and/or minutes, evaluation episodes
+                                      # (and variant: the skill server's learner variant, e.g. mep)
+    start: [python, ../../examples/tabletop_robot.py]   # optional: how ``mep run --robot`` starts the robot
+                                      # (a simulator, a demo); leave it out for a robot that is already up
 
 Only ``yaml.safe_load`` is used and no ROS type is imported here: the types and field paths are
 checked against the installed interfaces when the bridge starts (:mod:`mep_ros.ros.robot`). Every
@@ -64,12 +67,12 @@ _TYPE = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*)/(msg|srv|action)/([A-Z][A-Za-z0-9
 _PATH_PART = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*)((?:\[\d+\])*)$")
 
 _TOP_KEYS = {"version", "name", "description", "features", "actions", "reset", "episode_length", "goal",
-             "curriculum", "training"}
+             "curriculum", "training", "start"}
 _FEATURE_KEYS = {"name", "topic", "type", "field", "predicate", "stale_after", "latched", "description"}
 _ACTION_KEYS = {"name", "service", "action", "type", "request", "goal", "timeout", "effects", "settle",
                 "success_field", "allowed", "description"}
 _RESET_KEYS = {"service", "type", "request", "timeout", "settle", "actions"}
-_TRAINING_KEYS = {"steps", "minutes", "episodes", "seed"}
+_TRAINING_KEYS = {"steps", "minutes", "episodes", "seed", "variant"}
 _OPS = ("==", "!=", ">=", "<=", ">", "<", "in", "between")
 
 
@@ -225,6 +228,7 @@ class Training:
     minutes: float = 0.0  #: 0 = no time budget
     episodes: int = 10
     seed: int = 0
+    variant: str = ""  #: the skill server's learner variant for this robot ('' = its default)
 
 
 @dataclass(frozen=True)
@@ -241,6 +245,7 @@ class RobotSpec:
     curriculum: tuple[tuple[tuple[str, int], ...], ...] = ()
     training: Training = field(default_factory=Training)
     description: str = ""
+    start: tuple[str, ...] = ()  #: the command that starts the robot (empty: it is already running)
 
     @property
     def feature_names(self) -> tuple[str, ...]:
@@ -476,7 +481,13 @@ def _robot_from_dict(data: Any, src: str) -> RobotSpec:
         raise _err(f"{src}: curriculum", "expected a list of goals")
     curriculum = tuple(_assignment(g, index, f"{src}: curriculum[{i}]") for i, g in enumerate(curr))
     training = _training(data.get("training"), f"{src}: training")
-    return RobotSpec(name, src, tuple(features), tuple(actions), reset, ep, goal, curriculum, training, description)
+    start = data.get("start") or []
+    if isinstance(start, str):
+        start = start.split()
+    if not isinstance(start, list) or not all(isinstance(x, str) and x for x in start):
+        raise _err(f"{src}: start", f"expected a command as a list of words, e.g. [python, robot.py], got {start!r}")
+    return RobotSpec(name, src, tuple(features), tuple(actions), reset, ep, goal, curriculum, training, description,
+                     tuple(start))
 
 
 def _reset(node: Any, actions: Mapping[str, int], where: str) -> ResetSpec:
@@ -525,7 +536,31 @@ def _training(node: Any, where: str) -> Training:
         raise _err(f"{where}.minutes", f"expected a non-negative number of minutes, got {minutes!r}")
     if vals["steps"] == 0 and minutes == 0:
         raise _err(where, "give a budget: steps > 0 or minutes > 0")
-    return Training(vals["steps"], float(minutes), vals["episodes"], vals["seed"])
+    from .learner import VARIANTS
+
+    variant = node.get("variant", "")
+    if variant != "" and variant not in VARIANTS:
+        raise _err(f"{where}.variant", f"unknown learner variant {variant!r}; variants: {', '.join(VARIANTS)}")
+    return Training(vals["steps"], float(minutes), vals["episodes"], vals["seed"], str(variant))
+
+
+def start_command(spec: RobotSpec) -> list[str]:
+    """The robot file's ``start`` command: ``python`` is this interpreter, a relative path that exists next to the
+    robot file is taken from there (so the file works from any directory). Empty when the robot is already up."""
+    if not spec.start:
+        return []
+    import sys
+
+    base = Path(spec.source).resolve().parent
+    out = []
+    for i, word in enumerate(spec.start):
+        if i == 0 and word in ("python", "python3"):
+            out.append(sys.executable)
+        elif not os.path.isabs(word) and (base / word).exists():
+            out.append(str((base / word).resolve()))
+        else:
+            out.append(word)
+    return out
 
 
 def robot_from_text(text: str, source: str = "<memory>") -> RobotSpec:
@@ -606,4 +641,4 @@ def guard_reason(action: ActionSpec, state: int, features: Sequence[str]) -> str
 
 __all__ = ["ActionSpec", "CallSpec", "FeatureBoard", "FeatureSpec", "Predicate", "ResetSpec", "RobotFileError",
            "RobotSpec", "Training", "guard_reason", "load_robot", "parse_field_path", "parse_predicate",
-           "robot_from_dict", "robot_from_text"]
+           "robot_from_dict", "robot_from_text", "start_command"]

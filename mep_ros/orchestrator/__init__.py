@@ -23,8 +23,12 @@ __all__ = ["Options", "Session", "ChildDied", "pick_domain_id", "add_arguments",
 def add_arguments(p: argparse.ArgumentParser) -> None:
     """The options of ``mep run`` / ``scripts/orchestrate.py``."""
     p.add_argument("--world", default="mining", help="built-in world or world file (default mining)")
-    p.add_argument("--train-steps", type=int, default=5000, help="primitive steps of training (default 5000)")
-    p.add_argument("--episodes", type=int, default=10, help="evaluation episodes (default 10)")
+    p.add_argument("--robot", default="", metavar="FILE",
+                   help="a robot file (docs/robot.md): start its robot and robot_bridge instead of world_sim; "
+                        "its training budget and episodes are the defaults")
+    p.add_argument("--train-steps", type=int, default=None, help="primitive steps of training (default 5000, or the "
+                                                                   "robot file's)")
+    p.add_argument("--episodes", type=int, default=None, help="evaluation episodes (default 10, or the robot file's)")
     p.add_argument("--seed", type=int, default=0, help="seed of world noise and learner (default 0)")
     p.add_argument("--namespace", default=names.DEFAULT_NAMESPACE, help="ROS namespace (default /mep)")
     p.add_argument("--out", help="output directory (default runs/<timestamp>)")
@@ -39,20 +43,29 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("-p", "--param", action="append", default=[], metavar="NODE:NAME:=VALUE",
                    help="extra node parameter, e.g. skill_server:gamma:=0.3 (repeatable)")
     p.add_argument("--no-plot", action="store_true", help="skip results.png")
+    p.add_argument("--library", help="a library file to start from (copied into the run directory; with "
+                                     "--train-steps 0 it is evaluated or served as it is)")
 
 
 def add_serve_arguments(p: argparse.ArgumentParser) -> None:
     """The options of ``mep serve`` (those of ``mep run`` without the evaluation, plus ``--library``)."""
     add_arguments(p)
-    p.add_argument("--library", help="a library file to serve (copied into the run directory; with --train-steps 0 "
-                                     "it is served as it is)")
     p.set_defaults(episodes=0)
 
 
 def options_from_args(a: argparse.Namespace, serve: bool = False) -> Options:
     if a.domain_id is not None:
         check_domain_id(a.domain_id, "--domain-id")
-    return Options(world=a.world, train_steps=a.train_steps, episodes=a.episodes, seed=a.seed,
+    steps, episodes = a.train_steps, a.episodes
+    if a.robot and (steps is None or episodes is None):
+        from mep_ros.core.robot_file import load_robot
+
+        training = load_robot(a.robot).training
+        steps = training.steps if steps is None else steps
+        episodes = training.episodes if episodes is None else episodes
+    steps = 5000 if steps is None else steps
+    episodes = 10 if episodes is None else episodes
+    return Options(world=a.world, train_steps=steps, episodes=episodes, seed=a.seed, robot=a.robot,
                    namespace=a.namespace, out=a.out, record=not a.no_record, restart=a.restart, goal=a.goal,
                    max_steps=a.max_steps, domain_id=a.domain_id, discovery="SUBNET" if a.subnet else "LOCALHOST",
                    ready_timeout=a.ready_timeout, params=list(a.param), plot=not a.no_plot and not serve,

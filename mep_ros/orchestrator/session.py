@@ -48,6 +48,7 @@ class Options:
     quiet: bool = False
     serve: bool = False
     library: str | None = None
+    robot: str = ""  #: a robot file: the robot (its ``start`` command) and robot_bridge instead of world_sim
 
 
 class Session:
@@ -58,9 +59,18 @@ class Session:
         self.out = out_stream or sys.stdout
         if opts.train_steps < 0 or opts.episodes < 0:
             raise ConfigError("--train-steps and --episodes must be >= 0")
-        from mep_ros.core.world_file import load_world
+        self.robot = None
+        if opts.robot:  # fail fast: the robot file and its types, before starting anything
+            from mep_ros.core.robot_file import load_robot
+            from mep_ros.ros.robot import resolve
 
-        load_world(opts.world)  # fail fast with the loader's message, before starting anything
+            self.robot = resolve(load_robot(opts.robot)).spec
+            opts.world = self.robot.name
+        else:
+            from mep_ros.core.world_file import load_world
+
+            load_world(opts.world)  # fail fast with the loader's message, before starting anything
+        self.world_node = "robot_bridge" if self.robot else "world_sim"
         ns = opts.namespace if opts.namespace.startswith("/") else "/" + opts.namespace
         if not all(t and (t[0].isalpha() or t[0] == "_") and t.replace("_", "a").isalnum()
                    for t in ns.strip("/").split("/")):
@@ -109,6 +119,10 @@ class Session:
 
     # ------------------------------------------------------------------------------ children
     def _cmd(self, name: str) -> list[str]:
+        if name == "robot":  # the robot file's own start command, in our namespace
+            from mep_ros.core.robot_file import start_command
+
+            return start_command(self.robot) + ["--ros-args", "-r", f"__ns:={self.ns}"]
         cmd = [sys.executable, "-m", f"mep_ros.nodes.{name}", "--ros-args", "-r", f"__ns:={self.ns}"]
         cfg = config_file(name)
         if cfg is not None:
@@ -116,8 +130,12 @@ class Session:
         p: list[str] = []
         if name == "world_sim":
             p += [f"world:={self.o.world}", f"seed:={self.o.seed}"]
+        elif name == "robot_bridge":
+            p += [f"config:={Path(self.o.robot).resolve()}"]
         elif name == "skill_server":
             p += [f"seed:={self.o.seed}", f"library_path:={self.library}", f"allowed_dirs:={self.dir.resolve()}"]
+            if self.robot and self.robot.training.variant:
+                p += [f"variant:={self.robot.training.variant}"]
             if self.o.train_steps:
                 p += [f"train_steps:={self.o.train_steps}"]
         elif name == "goal_executor":
@@ -127,6 +145,9 @@ class Session:
                 p += [f"max_steps:={self.o.max_steps}"]
         elif name == "recorder":
             p += [f"bag_path:={self.bag}", f"allowed_dirs:={self.dir.resolve()}"]
+            outside = [t for t, _ in self.robot.topics() if t.startswith("/")] if self.robot else []
+            if outside:  # the robot's own topics outside our namespace, next to ours
+                p += [f"extra_topics:={','.join(outside)}"]
         for extra in self.o.params:  # node:name:=value
             node, _, rest = extra.partition(":")
             if node == name and rest:
@@ -136,7 +157,8 @@ class Session:
         return cmd
 
     def start_children(self) -> None:
-        for name in ("recorder", "world_sim", "skill_server", "goal_executor"):
+        robot = ("robot",) if self.robot and self.robot.start else ()
+        for name in ("recorder", *robot, self.world_node, "skill_server", "goal_executor"):
             if name == "recorder" and not self.o.record:
                 continue
             c = Child(name, self._cmd(name), self.dir / "logs" / f"{name}.log")
@@ -167,7 +189,8 @@ class Session:
         raise ChildDied(msg)
 
     def stop_children(self) -> None:
-        for name in [n for n in ("goal_executor", "skill_server", "world_sim", "recorder") if n in self.children]:
+        order = ("goal_executor", "skill_server", "world_sim", "robot_bridge", "robot", "recorder")
+        for name in [n for n in order if n in self.children]:
             how = self.children[name].stop()
             self.say(f"  {name}: {how}")
 
@@ -237,6 +260,16 @@ class Session:
             if time.monotonic() > end:
                 raise CommunicationError("skill_server did not connect to the world in time")
             self.caller.spin(0.2)
+        while self.robot:  # the bridge reads every feature of the robot
+            from mep_msgs.srv import Observe
+
+            res = self.call(Observe, names.WORLD_OBSERVE, timeout=5.0)
+            if res.reply.code == 0:
+                break
+            self.check_children()
+            if time.monotonic() > end:
+                raise CommunicationError(f"the robot is not ready: {res.reply.message}")
+            self.caller.spin(0.2)
         if self.o.record:
             want = {f"{self.ns}/{names.WORLD_TRANSITIONS}", f"{self.ns}/{names.SKILL_SERVER_EVENTS}",
                     f"{self.ns}/{names.GOAL_EXECUTOR_RESULT}"}
@@ -253,7 +286,7 @@ class Session:
         o = self.o
         t_start = time.monotonic()
         what = "serve" if o.serve else "run"
-        self.say(f"mep {what}: world {o.world}, {o.train_steps} training steps"
+        self.say(f"mep {what}: {'robot ' + o.robot if o.robot else 'world ' + o.world}, {o.train_steps} training steps"
                  + ("" if o.serve else f", {o.episodes} episodes") + f", seed {o.seed}")
         self.say(f"  output {self.dir}  (ROS_DOMAIN_ID={self.domain}, discovery {o.discovery}, namespace {self.ns})")
         code = 0
@@ -313,6 +346,27 @@ class Session:
             self.caller.spin(0.2)
         raise CommunicationError(f"skill_server still busy {timeout:.0f} s after cancel")
 
+    def _call_train(self, steps: int) -> Any:
+        """``skill_server/train``; with a robot file's ``minutes`` budget, cancelled when the time is up."""
+        from mep_msgs.srv import Cancel, Train
+
+        minutes = self.robot.training.minutes if self.robot else 0.0
+        if not minutes:
+            return self.call(Train, names.SKILL_SERVER_TRAIN, Train.Request(steps=steps), self.o.train_timeout)
+        self.caller.wait_for(Train, names.SKILL_SERVER_TRAIN, self.o.ready_timeout)
+        fut = self.caller.call_async(Train, names.SKILL_SERVER_TRAIN, Train.Request(steps=steps))
+        t0 = time.monotonic()
+        cancelled = False
+        while not self.caller.poll(fut, 0.1):
+            self.check_children()
+            waited = time.monotonic() - t0
+            if not cancelled and waited >= minutes * 60:
+                self.call(Cancel, names.SKILL_SERVER_CANCEL, timeout=10.0)
+                cancelled = True
+            if waited > self.o.train_timeout:
+                raise CommunicationError(f"skill_server/train did not answer within {self.o.train_timeout:.0f} s")
+        return fut.result()
+
     def _train(self) -> None:
         from mep_msgs.msg import Reply
         from mep_msgs.srv import Reset, Train
@@ -321,7 +375,7 @@ class Session:
         t0 = time.monotonic()
         for attempt in range(4):
             try:
-                res = self.call(Train, names.SKILL_SERVER_TRAIN, Train.Request(steps=o.train_steps), o.train_timeout)
+                res = self._call_train(o.train_steps)
                 break
             except ChildDied:
                 if attempt == 3 or not o.restart:
@@ -330,7 +384,10 @@ class Session:
                 self._stop_running_request()  # another child died: the server still trains the old call
                 self.say("  training again after the restart")
         self.say("")
-        if res.reply.code != Reply.OK:
+        minutes = self.robot.training.minutes if self.robot else 0.0
+        if res.reply.code == Reply.CANCELLED and minutes and time.monotonic() - t0 >= minutes * 60:
+            self.say(f"  training stopped at the robot file's time budget ({minutes:g} min)")
+        elif res.reply.code != Reply.OK:
             raise MepError(f"training failed: {res.reply.message}")
         rep = res.report
         self.results["train"] = {"steps": rep.steps, "arms": rep.arms, "skills": len(rep.skills),

@@ -39,8 +39,12 @@ class RosWorldPort:
     moved the world); ``reset`` calls ``world/reset``. ``own`` holds the ``(session, seq)`` of every
     transition this port caused, so the learner does not learn them twice from the topic.
     ``on_step(action, state)`` is called after every step. A step the world refuses (``REFUSED``:
-    a safety guard) changed nothing and counts as a failed step; any other refusal raises
-    :class:`~mep_ros.core.errors.CommunicationError`.
+    a safety guard, a stale feature) changed nothing and counts as a failed step; so does a step
+    whose robot call failed (``WORLD_ERROR`` from ``robot_bridge``: the robot's service was down or
+    did not answer; with a transition when the robot got the command, whose state is then taken);
+    any other refusal raises :class:`~mep_ros.core.errors.CommunicationError`. A world that
+    declares no reset (``world/reset`` replies ``CONFIG``) is trained without resets:
+    :meth:`reset` returns the current state and ``no_reset`` says why.
     """
 
     def __init__(self, caller: ServiceCaller, interface: WorldInterface, state: int, session: str,
@@ -55,6 +59,7 @@ class RosWorldPort:
         self.steps = 0
         self.refused = 0
         self.last_refusal = ""
+        self.no_reset = ""
         self.on_step: Callable[[int, int], None] | None = None
         self._requests = [Act.Request(action=a) for a in interface.actions]
 
@@ -91,13 +96,18 @@ class RosWorldPort:
     def act(self, action: int) -> int:
         res = self.caller.call(Act, names.WORLD_ACT, self._requests[action], timeout=self.act_timeout,
                                discovery_timeout=self.act_timeout)
-        if res.reply.code == Reply.REFUSED:  # a safety guard: nothing happened, a failed step for the learner
+        executed = res.transition.seq > 0
+        if res.reply.code == Reply.REFUSED or (res.reply.code == Reply.WORLD_ERROR and not executed):
+            # a safety guard, a stale feature, a robot service that is down: nothing happened, a failed step
             self.refused += 1
             self.last_refusal = res.reply.message[:200]
             if self.on_step is not None:
                 self.on_step(action, self.state)
             return self.state
-        if res.reply.code != Reply.OK:
+        if res.reply.code == Reply.WORLD_ERROR:  # the robot got the command but did not answer in time
+            self.refused += 1
+            self.last_refusal = res.reply.message[:200]
+        elif res.reply.code != Reply.OK:
             raise CommunicationError(f"world/act {self.interface.actions[action]}: {res.reply.message[:200]}")
         try:
             t = read_transition(res.transition, self.interface)
@@ -114,7 +124,9 @@ class RosWorldPort:
 
     def reset(self) -> int:
         res = self.caller.call(Reset, names.WORLD_RESET, timeout=self.act_timeout)
-        if res.reply.code != Reply.OK:
+        if res.reply.code == Reply.CONFIG:  # a world without a reset: go on from where it is
+            self.no_reset = res.reply.message[:200]
+        elif res.reply.code != Reply.OK:
             raise CommunicationError(f"world/reset: {res.reply.message}")
         self.state, self.key = self._read(res.state), (res.state.episode, res.state.seq)
         return self.state
