@@ -13,7 +13,7 @@ import pytest
 
 from mep_msgs.msg import Reply
 from mep_msgs_py.values import values_to_bits
-from mep_ros.core.learner import MepAgent
+from mep_ros.core.learner import VARIANTS, MepAgent
 from mep_ros.core.robot_file import load_robot
 from mep_ros.ros.convert import interface_of
 
@@ -66,7 +66,7 @@ def test_learns_the_demo_goal_through_the_bridge_despite_a_vanishing_service(run
     c = running
     spec = load_robot(c.tabletop)
     port = BridgePort(c)
-    agent = MepAgent(port.interface, seed=spec.training.seed)
+    agent = MepAgent(port.interface, VARIANTS[spec.training.variant or "mep_plus"], seed=spec.training.seed)
     outage: dict[str, float] = {}
 
     def progress(done: int, total: int) -> None:

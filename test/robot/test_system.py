@@ -1,0 +1,60 @@
+"""``mep run --robot``: the demo robot, the bridge, the skill server, the goal executor and the recorder as processes.
+
+The demo goal is learned within the robot file's budget (>= 9/10 evaluation episodes), the library
+loads again in a fresh skill server and still reaches the goal, the bag holds the robot's own topics
+next to ours and ``mep bag learn`` rebuilds a library from it.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from mep_ros.core.robot_file import load_robot
+
+pytestmark = [pytest.mark.ros, pytest.mark.slow, pytest.mark.timeout(600)]
+
+REPO = Path(__file__).resolve().parents[2]
+TABLETOP = REPO / "config" / "robots" / "tabletop.yaml"
+
+
+def mep(*args: str, timeout: float = 400) -> subprocess.CompletedProcess:
+    env = dict(os.environ, ROS_DOMAIN_ID=str(160 + os.getpid() % 10), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    code = "import sys; from mep_ros.cli import main; sys.exit(main(sys.argv[1:]))"
+    return subprocess.run([sys.executable, "-c", code, *args], env=env, capture_output=True, text=True,
+                          timeout=timeout, check=False)
+
+
+def test_mep_run_robot_learns_reloads_and_records(tmp_path: Path) -> None:
+    spec = load_robot(TABLETOP)
+    run = tmp_path / "run"
+    p = mep("run", "--robot", str(TABLETOP), "--out", str(run), "--namespace", "/mep_robot")
+    assert p.returncode == 0, p.stdout[-3000:] + p.stderr[-3000:]
+    res = json.loads((run / "results.json").read_text())
+    assert res["world"] == "tabletop" and res["train"]["steps"] == spec.training.steps
+    assert res["train"]["seconds"] < 120, res["train"]
+    wins = sum(e["success"] for e in res["episodes"])
+    assert len(res["episodes"]) == spec.training.episodes and wins >= 9, p.stdout[-3000:]
+    for n in ("robot", "robot_bridge", "skill_server", "goal_executor", "recorder"):
+        assert (run / "logs" / f"{n}.log").exists(), n
+
+    again = tmp_path / "again"  # a fresh skill server with the saved library, no training
+    p = mep("run", "--robot", str(TABLETOP), "--train-steps", "0", "--episodes", "5", "--library",
+            str(run / "library.json"), "--out", str(again), "--namespace", "/mep_robot", "--no-record")
+    assert p.returncode == 0, p.stdout[-3000:] + p.stderr[-3000:]
+    res2 = json.loads((again / "results.json").read_text())
+    assert sum(e["success"] for e in res2["episodes"]) >= 4, p.stdout[-3000:]
+
+    info = mep("bag", "info", str(run / "bag"))
+    assert info.returncode == 0, info.stderr
+    for topic in ("/mep_robot/joint_states", "/mep_robot/cup/in_gripper", "/mep_robot/shelf/weight",
+                  "/mep_robot/world/transitions", "/mep_robot/skill_server/events"):
+        assert topic in info.stdout, topic
+    learned = mep("bag", "learn", str(run / "bag"), "--out", str(tmp_path / "from_bag.json"))
+    assert learned.returncode == 0, learned.stderr
+    assert "of world 'tabletop'" in learned.stdout and (tmp_path / "from_bag.json").stat().st_size > 100
