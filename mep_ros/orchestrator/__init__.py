@@ -48,7 +48,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def add_serve_arguments(p: argparse.ArgumentParser) -> None:
-    """The options of ``mep serve`` (those of ``mep run`` without the evaluation, plus ``--library``)."""
+    """The options of ``mep serve`` (those of ``mep run``, no evaluation episodes by default)."""
     add_arguments(p)
     p.set_defaults(episodes=0)
 

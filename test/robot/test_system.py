@@ -58,3 +58,48 @@ def test_mep_run_robot_learns_reloads_and_records(tmp_path: Path) -> None:
     learned = mep("bag", "learn", str(run / "bag"), "--out", str(tmp_path / "from_bag.json"))
     assert learned.returncode == 0, learned.stderr
     assert "of world 'tabletop'" in learned.stdout and (tmp_path / "from_bag.json").stat().st_size > 100
+
+
+def test_training_goes_on_while_a_robot_service_is_down(cell, tmp_path: Path) -> None:  # noqa: ANN001
+    """The real skill server trains over the bridge; the gripper's service vanishes for a while mid-training: those
+    steps fail with the reason (seen in the bridge's act replies), training finishes its budget, the learned skills
+    stay, and acting works again once the service is back."""
+    import time
+
+    from mep_msgs.msg import Reply
+    from mep_msgs.srv import Act, ListSkills, Train
+    from mep_msgs_py.qos import SERVICE_EVENTS
+
+    c = cell
+    c.start_robot()
+    c.start_bridge()
+    c.ready()
+    c.start("skill_server", [sys.executable, "-m", "mep_ros.nodes.skill_server", "--ros-args", "-p", "variant:=mep",
+                             "-p", f"allowed_dirs:={tmp_path}", "-p", "autosave_period:=0.0"])
+    replies: list = []
+    c.node.create_subscription(Act.Event, "world/act/_service_event",
+                               lambda e: replies.extend(r.reply for r in e.response), SERVICE_EVENTS)
+    c.until(lambda: c.call(ListSkills, "skill_server/list", timeout=20).list.world == "tabletop", 30,
+            "the skill server to connect to the bridge")
+    cli = c.node.create_client(Train, "skill_server/train")
+    assert cli.wait_for_service(timeout_sec=10)
+    fut = cli.call_async(Train.Request(steps=400))
+    t0 = time.monotonic()
+    c.until(lambda: (c.spin(0.05), len(replies) >= 100)[1], 60, "a hundred training steps")
+    c.sim("gripper_offline", True)
+    c.until(lambda: (c.spin(0.05), any(r.code == Reply.WORLD_ERROR for r in replies))[1], 30,
+            "a training step to fail on the missing service")
+    skills_during = set(c.call(ListSkills, "skill_server/list").list.skills)
+    c.spin(3.0)
+    c.sim("gripper_offline", False)
+    c.until(lambda: (c.spin(0.05), fut.done())[1], 180, "training to finish")
+    res = fut.result()
+    assert res.reply.code == Reply.OK, res.reply.message
+    assert res.report.steps == 400
+    failed = [r.message for r in replies if r.code == Reply.WORLD_ERROR]
+    assert failed and all("gripper/grip" in m and "not available" in m for m in failed), failed[:3]
+    after_outage = [r for r in replies[replies.index(next(r for r in replies if r.code == Reply.WORLD_ERROR)):]
+                    if r.code == Reply.OK]
+    assert after_outage, "training did not act again after the outage"
+    assert skills_during <= set(c.call(ListSkills, "skill_server/list").list.skills), "skills were lost"
+    assert time.monotonic() - t0 < 170
