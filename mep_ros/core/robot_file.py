@@ -16,7 +16,7 @@ A robot file::
         latched: false                # true for a transient-local topic published on change (read its last value)
     actions:                          # each a call of an existing service or action
       - name: open_gripper
-        service: gripper/set          # or  action: arm/move  (exactly one of the two)
+        service: gripper/grip         # or  action: arm/move  (exactly one of the two)
         type: std_srvs/srv/SetBool    # an installed service (or action) type
         request: {data: true}         # constant request (or goal:) fields
         timeout: 2.0                  # seconds for the call (default 5)
