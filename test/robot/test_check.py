@@ -12,8 +12,8 @@ pytestmark = pytest.mark.ros
 
 
 def _check(cell: Any, *args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "mep_ros.cli.robot", "check", *args, "--namespace", cell.ns],
-                          check=False,
+    code = "import sys; from mep_ros.cli import main; sys.exit(main(sys.argv[1:]))"  # the mep command
+    return subprocess.run([sys.executable, "-c", code, "robot", "check", *args, "--namespace", cell.ns], check=False,
                           env=cell.env, capture_output=True, text=True, timeout=60)
 
 
@@ -38,4 +38,5 @@ def test_check_bad_file_is_one_line(cell: Any, tmp_path) -> None:
     r = _check(cell, str(bad), "--offline")
     assert r.returncode == 1
     lines = r.stderr.strip().splitlines()
-    assert len(lines) == 1 and f"{bad}: feature 'arm_at_cup'.field: bad field path 'position.x'" in lines[0], r.stderr
+    assert len(lines) == 1 and lines[0].startswith(f"mep robot: error: {bad}: feature 'arm_at_cup'.field: bad field "
+                                                   "path 'position.x'"), r.stderr
