@@ -69,16 +69,18 @@ def test_learns_the_demo_goal_through_the_bridge_despite_a_vanishing_service(run
     agent = MepAgent(port.interface, VARIANTS[spec.training.variant or "mep_plus"], seed=spec.training.seed)
     outage: dict[str, float] = {}
 
+    def back() -> None:
+        with port.lock:
+            c.sim("gripper_offline", False)
+        outage["end"] = time.monotonic()
+
     def progress(done: int, total: int) -> None:
-        # a third into training the gripper's service vanishes until the next progress report (~100 steps)
+        # a third into training the gripper's service vanishes for 3 s
         if done >= total // 3 and "start" not in outage:
             outage["start"] = time.monotonic()
             with port.lock:
                 c.sim("gripper_offline", True)
-        elif "start" in outage and "end" not in outage and time.monotonic() - outage["start"] > 1.0:
-            outage["end"] = time.monotonic()
-            with port.lock:
-                c.sim("gripper_offline", False)
+            threading.Timer(3.0, back).start()
 
     port.reset()
     t0 = time.monotonic()
