@@ -103,3 +103,17 @@ def test_training_goes_on_while_a_robot_service_is_down(cell, tmp_path: Path) ->
     assert after_outage, "training did not act again after the outage"
     assert skills_during <= set(c.call(ListSkills, "skill_server/list").list.skills), "skills were lost"
     assert time.monotonic() - t0 < 170
+
+
+def test_the_robot_files_time_budget_stops_training(tmp_path: Path) -> None:
+    robot = tmp_path / "quick.yaml"
+    robot.write_text(TABLETOP.read_text().replace("training: {steps: 800, minutes: 1.5,", "training: {steps: 100000, "
+                                                                                        "minutes: 0.1,")
+                     .replace("../../examples/tabletop_robot.py", str(REPO / "examples" / "tabletop_robot.py")))
+    run = tmp_path / "run"
+    p = mep("run", "--robot", str(robot), "--episodes", "1", "--out", str(run), "--namespace", "/mep_quick",
+            "--no-record")
+    assert p.returncode == 0, p.stdout[-3000:] + p.stderr[-3000:]
+    assert "training stopped at the robot file's time budget (0.1 min)" in p.stdout, p.stdout[-2000:]
+    res = json.loads((run / "results.json").read_text())
+    assert 0 < res["train"]["steps"] < 100000 and res["train"]["seconds"] < 30, res["train"]
