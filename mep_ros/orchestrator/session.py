@@ -11,7 +11,9 @@ keeps the skills up until Ctrl-C instead. Ctrl-C at any point still leaves a fin
 from __future__ import annotations
 
 import os
+import signal
 import sys
+import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -49,6 +51,20 @@ class Options:
     serve: bool = False
     library: str | None = None
     robot: str = ""  #: a robot file: the robot (its ``start`` command) and robot_bridge instead of world_sim
+
+
+def _sigterm_as_interrupt() -> Any:
+    """SIGTERM stops a run like Ctrl-C (the children are in their own sessions and would outlive it otherwise).
+
+    Returns the previous handler (None when not on the main thread, where signals cannot be set).
+    """
+    if threading.current_thread() is not threading.main_thread():
+        return None
+
+    def on_term(signum: int, frame: Any) -> None:
+        raise KeyboardInterrupt
+
+    return signal.signal(signal.SIGTERM, on_term)
 
 
 class Session:
@@ -291,6 +307,7 @@ class Session:
         self.say(f"  output {self.dir}  (ROS_DOMAIN_ID={self.domain}, discovery {o.discovery}, namespace {self.ns})")
         code = 0
         interrupted = False
+        previous = _sigterm_as_interrupt()
         try:
             self.start_children()
             self._init_ros()
@@ -324,6 +341,8 @@ class Session:
                 self.say(f"  (no plot: {err})")
             self.say(f"results: {self.dir / 'results.json'}" + (f"   bag: {self.bag}" if o.record else "")
                      + f"   total {self.results['seconds_total']:.1f} s")
+            if previous is not None:
+                signal.signal(signal.SIGTERM, previous)
         return code
 
     def _shutdown_ros(self) -> None:

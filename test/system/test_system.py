@@ -127,7 +127,7 @@ def test_orchestrator_names_a_dead_child(tmp_path):
 
 
 def test_serve_prints_the_names_and_serves_until_ctrl_c(tmp_path):
-    """mep serve: ready system, action and service names printed, a skill executes through the action, Ctrl-C."""
+    """mep serve: ready system, action and service names printed, a skill executes through the action, SIGTERM."""
     out = tmp_path / "serve"
     code = "import sys; from mep_ros.cli import main; sys.exit(main(sys.argv[1:]))"
     p = subprocess.Popen([sys.executable, "-c", code, "serve", "--train-steps", "1500", "--namespace", "/mep_srv",
@@ -157,7 +157,9 @@ def test_serve_prints_the_names_and_serves_until_ctrl_c(tmp_path):
         node.destroy_node()
         rclpy.try_shutdown(context=ctx)
     finally:
-        p.send_signal(signal.SIGINT)
+        p.send_signal(signal.SIGTERM)  # like Ctrl-C: the children (in their own sessions) are stopped too
         rest, _ = p.communicate(timeout=60)
     assert p.returncode == 0, text + rest
+    for node in ("goal_executor", "skill_server", "world_sim"):
+        assert f"{node}: stopped by SIGINT" in rest, rest
     assert json.loads((out / "results.json").read_text())["status"] in ("serving", "interrupted")
