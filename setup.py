@@ -38,6 +38,8 @@ setup(
                   "ros-jazzy-ament-cmake", "ros-jazzy-ament-cmake-include-directories", "ros-jazzy-ament-cmake-ros",
                   "ros-jazzy-ament-cmake-gmock", "ros-jazzy-ament-cmake-gtest", "ros-jazzy-ament-cmake-pytest",
                   "ros-jazzy-python-cmake-module", "ros-jazzy-ament-package"],
+        # mep experiment --scheduler: sweeps on an existing Dask distributed cluster.
+        "cluster": ["distributed"],
         "dev": ["pytest", "pytest-timeout", "hypothesis", "py_trees", "ruff"],
     },
     zip_safe=True,

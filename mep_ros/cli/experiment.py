@@ -36,6 +36,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--runs", type=int, default=None, help=f"runs per cell (default {DEFAULT_RUNS})")
     p.add_argument("--seed", type=int, default=0, help="base seed; run seeds derive from it (default 0)")
     p.add_argument("--jobs", type=int, default=1, help="parallel worker processes (default 1)")
+    p.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                   help="run the tasks on this Dask distributed scheduler (tcp://HOST:PORT) instead of --jobs "
+                        "local processes; needs mep_ros[cluster]")
     p.add_argument("--out", default="runs/experiment", help="output folder (default runs/experiment)")
     p.add_argument("--resume", action="store_true", help="continue DIR/runs.jsonl, skipping finished runs")
     p.add_argument("--overwrite", action="store_true", help="discard an existing DIR/runs.jsonl")
@@ -66,7 +69,7 @@ def cmd_experiment(args: argparse.Namespace) -> int:
     command = "mep " + " ".join(shlex.quote(a) for a in sys.argv[1:]) if sys.argv[1:2] == ["experiment"] else ""
     spec = ExperimentSpec(worlds=worlds, methods=methods, runs=runs, seed=args.seed, jobs=args.jobs,
                           out=args.out, resume=args.resume, overwrite=args.overwrite,
-                          progress=not args.no_progress, command=command)
+                          progress=not args.no_progress, command=command, scheduler=args.scheduler)
     t0 = time.perf_counter()
     rows = run_experiment(spec)
     elapsed = time.perf_counter() - t0

@@ -72,6 +72,7 @@ class ExperimentSpec:
     overwrite: bool = False
     progress: bool = True
     command: str = ""
+    scheduler: str | None = None  # a Dask scheduler address: run the tasks on that cluster (see .cluster)
 
     def __post_init__(self) -> None:
         self.out = Path(self.out)
@@ -269,7 +270,7 @@ def run_experiment(spec: ExperimentSpec, log: Callable[[str], None] | None = Non
         log(f"resuming {out}: {len(done)} of {len(tasks)} runs already done")
     meta: dict[str, Any] = {
         "command": spec.command, "worlds": spec.worlds, "methods": spec.methods, "runs": spec.runs,
-        "seed": spec.seed, "jobs": spec.jobs, "started": time.strftime("%Y-%m-%d %H:%M:%S"),
+        "seed": spec.seed, "jobs": spec.jobs, "scheduler": spec.scheduler, "started": time.strftime("%Y-%m-%d %H:%M:%S"),
         "host": f"{platform.node()} ({os.cpu_count()} cpus), Python {platform.python_version()}",
         "git_commit": _git_commit(),
         "git_modified": _git_modified(),
@@ -278,7 +279,9 @@ def run_experiment(spec: ExperimentSpec, log: Callable[[str], None] | None = Non
     writer = _RunsWriter(runs_path)
     bar = _progress(len(tasks), len(done), spec.progress)
     try:
-        for rec in _iterate(todo, spec.jobs):
+        if spec.scheduler:
+            from . import cluster
+        for rec in cluster.iterate(todo, spec.scheduler, log) if spec.scheduler else _iterate(todo, spec.jobs):
             writer.write(rec)
             done[(rec["world"], rec["method"], rec["run"])] = rec
             if bar is not None:
