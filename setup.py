@@ -23,6 +23,7 @@ setup(
         ("share/" + PACKAGE, ["package.xml"]),
         ("share/" + PACKAGE + "/worlds", sorted(glob("worlds/*.yaml"))),
         ("share/" + PACKAGE + "/config", sorted(glob("config/*.yaml"))),
+        ("share/" + PACKAGE + "/config/dds", sorted(glob("config/dds/*.xml"))),
     ],
     python_requires=">=3.10",
     install_requires=[

@@ -1,0 +1,44 @@
+"""Drive a mep session whose nodes run on other (simulated) hosts: the orchestrator's own train and evaluate, no children.
+
+``drive.py OPTIONS_JSON``: the fields of :class:`mep_ros.orchestrator.session.Options` as JSON. The
+session's domain and discovery come from the environment (``ROS_DOMAIN_ID``,
+``ROS_AUTOMATIC_DISCOVERY_RANGE``, ``ROS_STATIC_PEERS``) like any node's; results go to
+``OUT/results.json`` exactly as ``mep run`` writes them. The nodes' command lines come from
+:func:`node_commands`, so they get the same parameters ``mep run`` gives them.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import sys
+from pathlib import Path
+
+from mep_ros.orchestrator.session import Options, Session
+
+
+class RemoteSession(Session):
+    """A session that starts and stops no node: they run elsewhere."""
+
+    def start_children(self) -> None:
+        return None
+
+    def stop_children(self) -> None:
+        return None
+
+
+def node_commands(opts: Options, directory: Path) -> dict[str, list[str]]:
+    """The command line ``mep run`` would use for every node (their library, bag and logs under ``directory``)."""
+    planner = Session(Options(**{**opts.__dict__, "out": str(directory)}))
+    return {name: planner._cmd(name) for name in ("recorder", "world_sim", "skill_server", "goal_executor")}
+
+
+def main(argv: list[str]) -> int:
+    fields = json.loads(argv[0])
+    fields.setdefault("discovery", os.environ.get("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST"))
+    fields.setdefault("domain_id", int(os.environ["ROS_DOMAIN_ID"]))
+    return RemoteSession(Options(**fields)).run()
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
