@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from .netns import Hosts, nft_reason, our_namespaces, root_reason
+from .netns import Hosts, nft_reason, our_namespaces, prefix, root_reason
 
 REPO = Path(__file__).resolve().parents[2]
 PEER = str(Path(__file__).with_name("peer.py"))
@@ -29,8 +29,8 @@ def no_leftover_namespaces():
     """After the session: ``ip netns list`` holds none of the namespaces this test process created."""
     yield
     if root_reason() is None:
-        left = our_namespaces()
-        assert not left, f"network namespaces left behind: {left}"
+        left = our_namespaces() + [str(p) for p in Path("/dev/shm").glob(prefix() + "*")]
+        assert not left, f"network namespaces or host /dev/shm directories left behind: {left}"
 
 
 def ros_env(domain: int, discovery: str = "SUBNET", peers: str | None = None, **extra: str) -> dict[str, str]:

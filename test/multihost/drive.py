@@ -1,4 +1,4 @@
-"""Drive a mep session whose nodes run on other (simulated) hosts: the orchestrator's own train and evaluate, no children.
+"""Drive a mep session whose nodes run on other (simulated) hosts: the orchestrator's train and evaluate, no children.
 
 ``drive.py OPTIONS_JSON``: the fields of :class:`mep_ros.orchestrator.session.Options` as JSON. The
 session's domain and discovery come from the environment (``ROS_DOMAIN_ID``,
@@ -14,6 +14,7 @@ import os
 import sys
 from pathlib import Path
 
+from mep_msgs_py import names
 from mep_ros.orchestrator.session import Options, Session
 
 
@@ -25,6 +26,16 @@ class RemoteSession(Session):
 
     def stop_children(self) -> None:
         return None
+
+    def _experiment(self) -> int:
+        """The run, then what the checks need: transitions the server learned from the topic, the world's seq."""
+        from mep_msgs.srv import ListSkills, Observe
+
+        code = super()._experiment()
+        listing = self.call(ListSkills, names.SKILL_SERVER_LIST, timeout=10.0).list
+        self.results["observations"] = int(listing.observations)
+        self.results["world_seq"] = int(self.call(Observe, names.WORLD_OBSERVE, timeout=10.0).state.seq)
+        return code
 
 
 def node_commands(opts: Options, directory: Path) -> dict[str, list[str]]:

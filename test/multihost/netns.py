@@ -3,9 +3,10 @@
 Topology: every host ``X`` is a namespace ``<prefix>X`` whose ``eth0`` is one end of a veth; the other
 end (``pX``) is a port of ``br0`` in a fourth namespace ``<prefix>BR``. Nothing is created in the root
 namespace, so no packet can leave through the machine's own interface. Processes start with
-``ip netns exec NS unshare --uts sh -c 'mount tmpfs /dev/shm; hostname X; exec "$@"'`` so each host
-has its own hostname and ``/dev/shm`` (no Fast DDS shared memory across hosts) and ``Popen.pid`` is
-the program's own PID. Faults: :meth:`Hosts.link` takes a host's bridge port down/up (a pulled
+``ip netns exec NS unshare --uts sh -c 'mount --bind SHM_X /dev/shm; hostname X; exec "$@"'`` so each
+host has its own hostname and ``/dev/shm`` (a directory ``/dev/shm/<prefix>X`` shared by that host's
+processes: Fast DDS's shared memory works within a host, never across) and ``Popen.pid`` is the
+program's own PID. Faults: :meth:`Hosts.link` takes a host's bridge port down/up (a pulled
 cable), :meth:`Hosts.loss` drops a share of the host's outgoing packets with nftables.
 
 Teardown (``with Hosts(...)`` or :meth:`Hosts.close`) always ends the processes it started, by PID,
@@ -96,6 +97,9 @@ class Hosts:
         self.bridge = f"{self.tag}BR"
         self.ns = {n: f"{self.tag}{n}" for n in self.names}
         self._addr = {n: f"{SUBNET}.{i + 1}" for i, n in enumerate(self.names)}
+        #: each host's /dev/shm: one directory (on the machine's tmpfs) shared by all its processes, so
+        #: Fast DDS's shared-memory transport works within a host and never across hosts
+        self.shm = {n: f"/dev/shm/{self.tag}{n}" for n in self.names}
         self.procs: list[subprocess.Popen] = []
         self._created: list[str] = []
         self._logs: list[IO[bytes]] = []
@@ -124,6 +128,8 @@ class Hosts:
         _ip("-n", self.bridge, "link", "set", "br0", "type", "bridge", "mcast_snooping", "0")
         _ip("-n", self.bridge, "link", "set", "br0", "up")
         for n in self.names:
+            os.makedirs(self.shm[n], mode=0o1777)
+            os.chmod(self.shm[n], 0o1777)
             ns = self.ns[n]
             self._add_ns(ns)
             _ip("link", "add", "eth0", "netns", ns, "type", "veth", "peer", "name", f"p{n}", "netns", self.bridge)
@@ -149,6 +155,8 @@ class Hosts:
         for name in reversed(self._created):
             subprocess.run(["ip", "netns", "del", name], capture_output=True, timeout=30, check=False)
         self._created.clear()
+        for d in self.shm.values():
+            shutil.rmtree(d, ignore_errors=True)
 
     # ------------------------------------------------------------------ use
     def addr(self, name: str) -> str:
@@ -157,7 +165,7 @@ class Hosts:
 
     def command(self, name: str, argv: Sequence[str]) -> list[str]:
         """The argv that runs ``argv`` on host ``name``: own hostname and /dev/shm, exec'd (so its PID is ours)."""
-        script = f'mount -t tmpfs shm_{name} /dev/shm && hostname {name} && exec "$@"'
+        script = f'mount --bind {self.shm[name]} /dev/shm && hostname {name} && exec "$@"'
         return ["ip", "netns", "exec", self.ns[name], "unshare", "--uts", "sh", "-c", script, "_", *argv]
 
     def spawn(self, name: str, argv: Sequence[str], env: dict[str, str] | None = None,

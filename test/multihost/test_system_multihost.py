@@ -1,0 +1,154 @@
+"""The mep system across simulated hosts: world_sim on A, skill_server on B, goal_executor + recorder + driver on C.
+
+Each node gets the command line ``mep run`` would give it (:func:`drive.node_commands`); the driver
+on C is the orchestrator's own session without children. The result must equal a one-host ``mep
+run`` with the same seeds, and the bag on C must hold every transition (seqs 1..N, none twice).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Any, Callable
+
+import pytest
+
+from .conftest import REPO, ros_env
+from .drive import node_commands
+
+pytestmark = [pytest.mark.ros, pytest.mark.slow, pytest.mark.timeout(900)]
+
+DOMAIN = 174
+WORLD, TRAIN, EPISODES, SEED = "mining", 1500, 3, 3
+PLACEMENT = {"world_sim": "A", "skill_server": "B", "goal_executor": "C", "recorder": "C"}
+
+
+def _opts(out: Path, **kw) -> dict:
+    return {"world": WORLD, "train_steps": TRAIN, "episodes": EPISODES, "seed": SEED, "namespace": "/mep",
+            "out": str(out), "plot": False, **kw}
+
+
+def _comparable(res: dict) -> dict:
+    return {"train_steps": res["train"]["steps"], "arms": res["train"]["arms"], "skills": res["train"]["skills"],
+            "episodes": [(e["success"], e["steps"], e["skill_calls"], e["skills"]) for e in res["episodes"]]}
+
+
+@pytest.fixture(scope="module")
+def one_host(tmp_path_factory):
+    """The reference: ``mep run`` with every node on this host (loopback, LOCALHOST discovery)."""
+    out = tmp_path_factory.mktemp("onehost") / "r"
+    code = "import sys; from mep_ros.cli import main; sys.exit(main(sys.argv[1:]))"
+    env = dict(os.environ, PYTHONPATH=str(REPO), ROS_DOMAIN_ID=str(DOMAIN + 1),
+               ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    env.pop("ROS_STATIC_PEERS", None)
+    p = subprocess.run([sys.executable, "-c", code, "run", "--world", WORLD, "--train-steps", str(TRAIN),
+                        "--episodes", str(EPISODES), "--seed", str(SEED), "--out", str(out), "--no-plot"],
+                       env=env, capture_output=True, text=True, timeout=600)
+    assert p.returncode == 0, p.stdout[-3000:] + p.stderr[-3000:]
+    return json.loads((out / "results.json").read_text())
+
+
+def _run_on_hosts(net, tmp_path: Path, discovery: str, peers: dict[str, str] | None = None,
+                  during: Callable[[Path], None] | None = None, **opts: Any) -> tuple[dict, Path]:
+    """Nodes placed as :data:`PLACEMENT`, the driver on C; ``during(drive_log)`` runs while it drives."""
+    nodes_dir = tmp_path / "nodes"
+    cmds = node_commands(_opts_obj(nodes_dir, **opts), nodes_dir)
+    for name, host in PLACEMENT.items():
+        env = ros_env(DOMAIN, discovery, peers.get(host) if peers else None)
+        net.spawn(host, cmds[name], env=env, log=nodes_dir / "logs" / f"{name}.log")
+    drive_out = tmp_path / "drive"
+    env = ros_env(DOMAIN, discovery, peers.get("C") if peers else None)
+    driver = net.spawn("C", [sys.executable, str(Path(__file__).with_name("drive.py")),
+                             json.dumps(_opts(drive_out, **opts))], env=env, log=tmp_path / "drive.log")
+    if during is not None:
+        during(tmp_path / "drive.log")
+    try:
+        rc = driver.wait(timeout=700)
+    except subprocess.TimeoutExpired:
+        pytest.fail("driver did not finish:\n" + (tmp_path / "drive.log").read_text()[-3000:])
+    log = (tmp_path / "drive.log").read_text(errors="replace")
+    assert rc == 0, log[-3000:] + _logs(nodes_dir)
+    crashed = [p.args[-1] for p in net.procs if p is not driver and p.poll() is not None]
+    assert not crashed, f"nodes ended during the run: {crashed}" + _logs(nodes_dir)
+    for p in net.procs:  # stop the nodes (SIGINT, as mep run does: the recorder finishes its bag)
+        if p is not driver and p.poll() is None:
+            p.send_signal(2)
+    for p in net.procs:
+        p.wait(timeout=30)
+    return json.loads((drive_out / "results.json").read_text()), nodes_dir / "bag"
+
+
+def _opts_obj(out: Path, **kw: Any):
+    from mep_ros.orchestrator.session import Options
+
+    return Options(**_opts(out, **kw))
+
+
+def _logs(d: Path) -> str:
+    return "".join(f"\n--- {p.name}\n{p.read_text(errors='replace')[-1500:]}" for p in sorted((d / "logs").glob("*")))
+
+
+def _check_transitions(bag: Path, res: dict) -> None:
+    """The bag holds every transition once (seqs 1..N); the server learned each once (own steps + from the topic)."""
+    from mep_ros.bag.reader import Bag
+
+    with Bag(bag) as b:
+        seqs = [int(m.seq) for _, m in b.mep("world/transitions")]
+    assert sorted(seqs) == list(range(1, res["world_seq"] + 1)), (len(seqs), res["world_seq"])
+    own = res["train"]["steps"] + sum(e["steps"] for e in res["episodes"])
+    assert own + res["observations"] == res["world_seq"], (own, res["observations"], res["world_seq"])
+
+
+@pytest.mark.parametrize("discovery", ["SUBNET", "STATIC_PEERS"])
+def test_train_and_evaluate_across_three_hosts(hosts, tmp_path, one_host, discovery):
+    net = hosts(("A", "B", "C"))
+    if discovery == "SUBNET":
+        res, bag = _run_on_hosts(net, tmp_path, "SUBNET")
+    else:  # LOCALHOST range, every host lists the other two
+        peers = {h: ";".join(net.addr(o) for o in ("A", "B", "C") if o != h) for h in ("A", "B", "C")}
+        res, bag = _run_on_hosts(net, tmp_path, "LOCALHOST", peers)
+    assert res["status"] == "ok"
+    assert _comparable(res) == _comparable(one_host)
+    print(f"\n{discovery}: success {res['successes']}/{EPISODES}, training {res['train']['seconds']} s "
+          f"(one host {one_host['train']['seconds']} s)")
+    _check_transitions(bag, res)
+    assert res["observations"] == 0  # a healthy link: every step's reply came back
+
+
+def _wait_for(cond: Callable[[], bool], timeout: float, what: str) -> None:
+    end = time.monotonic() + timeout
+    while not cond():
+        if time.monotonic() > end:
+            pytest.fail(f"{what}: not within {timeout} s")
+        time.sleep(0.1)
+
+
+def test_link_cut_during_training(hosts, tmp_path):
+    """B's bridge port down for 5 s while it trains: the step fails with a reason, training resumes, nothing lost."""
+    net = hosts(("A", "B", "C"))
+    steps = 3000
+    cut = {}
+
+    def pull_the_cable(drive_log: Path) -> None:
+        _wait_for(lambda: drive_log.exists() and "training:" in drive_log.read_text(errors="replace"), 300,
+                  "training under way")
+        net.link("B", up=False)
+        cut["down"] = time.monotonic()
+        time.sleep(5.0)  # the outage itself (a fixed 5 s), not a wait for a condition
+        net.link("B", up=True)
+        cut["up"] = time.monotonic()
+
+    res, bag = _run_on_hosts(net, tmp_path, "SUBNET", during=pull_the_cable, train_steps=steps, episodes=2,
+                             params=["skill_server:act_timeout:=2.0"])
+    assert res["status"] == "ok" and res["train"]["steps"] == steps
+    log = (tmp_path / "nodes" / "logs" / "skill_server.log").read_text(errors="replace")
+    failed = [ln for ln in log.splitlines() if "training step failed:" in ln]
+    assert failed and "world/act" in failed[0], log[-3000:]  # reported, with the reason
+    print(f"\nlink down {cut['up'] - cut['down']:.1f} s; skill_server: {failed[0][-160:]}; "
+          f"learned from the topic {res['observations']} transitions whose reply was lost; "
+          f"training {res['train']['seconds']} s")
+    _check_transitions(bag, res)
