@@ -62,6 +62,8 @@ PARAMS = (
           min=0, max=10 ** 6),
     Param("greedy", True, "execute skills greedily (no exploration) when a request says DEFAULT"),
     Param("act_timeout", 5.0, "timeout of one world/act call (s)", min=0.01, max=3600.0),
+    Param("outage_timeout", 60.0, "a training whose step failed (the world did not answer) waits this long for the "
+                                  "world to answer again, then resumes (0 = fail at once)", min=0.0, max=1e6),
     Param("world_timeout", 0.0, "give up waiting for world/describe after this many seconds (0 = keep trying)",
           min=0.0, max=1e6),
     Param("introspection", True, "publish service events for the recorder"),
@@ -424,12 +426,56 @@ class SkillServer(Node):
         self.port.refresh()
         self.event_filter = self.train_filter
         try:
-            r = self.agent.train(self.port, steps, progress=progress, cancel=cancel)
+            r = self._train_through_outages(steps, progress, cancel)
         finally:
             self.event_filter = self.exec_filter
         self.autosave.changed(int(r.get("steps", 0)) - saved_at[0])
         self._publish_library(force=True)
         return train_report_msg(r, self.agent.skill_names(), getattr(self.agent, "total_steps", 0))
+
+    def _train_through_outages(self, steps: int, progress: Callable[[int, int], None],
+                               cancel: Callable[[], bool]) -> dict[str, Any]:
+        """``agent.train``, resumed when a step fails because the world does not answer (a cut link).
+
+        The failed step is reported (log and ``skill_server/feedback`` with the reason); the training
+        waits up to ``outage_timeout`` s for ``world/observe`` to answer, then trains the remaining
+        steps from the world's current state. A step whose request reached the world but whose reply
+        was lost comes back on ``world/transitions`` and is learned from there, once.
+        """
+        assert self.agent is not None and self.port is not None
+        total: dict[str, Any] = {"steps": 0, "interruptions": 0}
+        t0 = time.perf_counter()
+        while True:
+            start = self.port.steps
+            try:
+                r = self.agent.train(self.port, steps - total["steps"], progress=progress, cancel=cancel)
+            except CommunicationError as e:
+                total["steps"] += self.port.steps - start
+                total["interruptions"] += 1
+                msg = f"training step failed: {e}; waiting up to {self.p['outage_timeout']:.0f} s for the world"
+                self.get_logger().warning(msg)
+                self._feedback("train", total["steps"], steps, msg)
+                if not self._await_world(cancel):
+                    raise
+                self._feedback("train", total["steps"], steps, f"the world answers again: training resumes "
+                                                                 f"({steps - total['steps']} steps left)")
+                continue
+            r["steps"] += total["steps"]
+            r["seconds"] = time.perf_counter() - t0
+            r["interruptions"] = total["interruptions"]
+            return r
+
+    def _await_world(self, cancel: Callable[[], bool]) -> bool:
+        """Whether ``world/observe`` answers within ``outage_timeout`` s (False on cancel or time-out)."""
+        assert self.port is not None
+        end = time.monotonic() + float(self.p["outage_timeout"])
+        while time.monotonic() < end and not cancel():
+            try:
+                self.port.refresh()
+                return True
+            except CommunicationError:
+                continue  # each try waits up to act_timeout
+        return False
 
     async def _on_train(self, request: Train.Request, response: Train.Response) -> Train.Response:
         def work() -> Train.Response:

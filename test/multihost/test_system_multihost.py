@@ -130,7 +130,7 @@ def _wait_for(cond: Callable[[], bool], timeout: float, what: str) -> None:
 def test_link_cut_during_training(hosts, tmp_path):
     """B's bridge port down for 5 s while it trains: the step fails with a reason, training resumes, nothing lost."""
     net = hosts(("A", "B", "C"))
-    steps = 3000
+    steps = 8000  # ~20 s of training: the 5 s cut falls inside it
     cut = {}
 
     def pull_the_cable(drive_log: Path) -> None:
