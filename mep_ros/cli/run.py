@@ -12,6 +12,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("run", help="start the ROS 2 nodes, train, evaluate, record a bag, report",
                        description=orchestrator.__doc__.split("\n\n")[0])
     orchestrator.add_arguments(p)
+    p.add_argument("--robots", type=int, default=1,
+                   help="a fleet of N robots under /robot1../robotN that train in parallel (the --train-steps split "
+                        "across them) and learn from each other's transitions; see docs/fleet.md (default 1)")
     p.set_defaults(func=cmd_run)
     s = sub.add_parser("serve", help="start the ROS 2 nodes, train (or load a library), keep the skills up until "
                                      "Ctrl-C",
@@ -23,6 +26,10 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def cmd_run(args: argparse.Namespace) -> int:
+    if args.robots != 1:
+        from ..orchestrator.fleet import Fleet
+
+        return Fleet(orchestrator.options_from_args(args), args.robots).run()
     return orchestrator.Session(orchestrator.options_from_args(args)).run()
 
 
