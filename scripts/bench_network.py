@@ -25,7 +25,7 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO / "test" / "multihost"))
 
-from netns import Hosts, nft_reason
+from netns import Hosts, nft_reason  # noqa: E402
 
 PROFILE = REPO / "config" / "dds" / "lossy_links.xml"
 PEER = REPO / "test" / "multihost" / "peer.py"

@@ -35,10 +35,9 @@ def no_leftover_namespaces():
 
 def ros_env(domain: int, discovery: str = "SUBNET", peers: str | None = None, **extra: str) -> dict[str, str]:
     """The environment of a ROS process on a simulated host."""
-    env = dict(os.environ, PYTHONPATH=str(REPO), ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE=discovery,
+    env = {k: v for k, v in os.environ.items() if k not in ("ROS_STATIC_PEERS", "FASTRTPS_DEFAULT_PROFILES_FILE")}
+    env.update(PYTHONPATH=str(REPO), ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE=discovery,
                PYTHONUNBUFFERED="1", **extra)
-    env.pop("ROS_STATIC_PEERS", None)
-    env.pop("FASTRTPS_DEFAULT_PROFILES_FILE", None)
     if peers:
         env["ROS_STATIC_PEERS"] = peers
     return env
