@@ -53,15 +53,16 @@ def one_host(tmp_path_factory):
 
 
 def _run_on_hosts(net, tmp_path: Path, discovery: str, peers: dict[str, str] | None = None,
-                  during: Callable[[Path], None] | None = None, **opts: Any) -> tuple[dict, Path]:
+                  during: Callable[[Path], None] | None = None, extra_env: dict[str, str] | None = None,
+                  **opts: Any) -> tuple[dict, Path]:
     """Nodes placed as :data:`PLACEMENT`, the driver on C; ``during(drive_log)`` runs while it drives."""
     nodes_dir = tmp_path / "nodes"
     cmds = node_commands(_opts_obj(nodes_dir, **opts), nodes_dir)
     for name, host in PLACEMENT.items():
-        env = ros_env(DOMAIN, discovery, peers.get(host) if peers else None)
+        env = ros_env(DOMAIN, discovery, peers.get(host) if peers else None, **(extra_env or {}))
         net.spawn(host, cmds[name], env=env, log=nodes_dir / "logs" / f"{name}.log")
     drive_out = tmp_path / "drive"
-    env = ros_env(DOMAIN, discovery, peers.get("C") if peers else None)
+    env = ros_env(DOMAIN, discovery, peers.get("C") if peers else None, **(extra_env or {}))
     driver = net.spawn("C", [sys.executable, str(Path(__file__).with_name("drive.py")),
                              json.dumps(_opts(drive_out, **opts))], env=env, log=tmp_path / "drive.log")
     if during is not None:
@@ -152,3 +153,33 @@ def test_link_cut_during_training(hosts, tmp_path):
           f"learned from the topic {res['observations']} transitions whose reply was lost; "
           f"training {res['train']['seconds']} s")
     _check_transitions(bag, res)
+
+
+def _step_gaps(bag: Path, first: int, last: int) -> list[float]:
+    """Seconds between consecutive transitions ``first..last`` (world stamps): one primitive step each."""
+    from mep_ros.bag.reader import Bag
+
+    with Bag(bag) as b:
+        t = {int(m.seq): m.stamp.sec + m.stamp.nanosec * 1e-9 for _, m in b.mep("world/transitions")}
+    return [t[s + 1] - t[s] for s in range(first, last) if s in t and s + 1 in t]
+
+
+@pytest.mark.parametrize("profile", [False, True], ids=["default", "lossy_links"])
+def test_training_under_5_percent_loss(hosts, need_nft, tmp_path, profile):
+    """Every host drops 5 % of what it sends: training completes; with lossy_links.xml a step's p99 is < 0.5 s."""
+    net = hosts(("A", "B", "C"))
+    for h in ("A", "B", "C"):
+        net.loss(h, 5)
+    extra = {"FASTRTPS_DEFAULT_PROFILES_FILE": str(REPO / "config" / "dds" / "lossy_links.xml")} if profile else {}
+    steps = 1500 if profile else 300  # default DDS: ~0.3 s a step on average (docs/fleet.md), keep CI short
+    res, bag = _run_on_hosts(net, tmp_path, "SUBNET", train_steps=steps, episodes=2, extra_env=extra,
+                             params=["skill_server:act_timeout:=10.0"])
+    assert res["status"] == "ok" and res["train"]["steps"] == steps
+    _check_transitions(bag, res)
+    gaps = sorted(_step_gaps(bag, 1, steps))
+    p99 = gaps[int(0.99 * (len(gaps) - 1))]
+    print(f"\n5 % loss each way, {'lossy_links.xml' if profile else 'default DDS'}: {steps} training steps in "
+          f"{res['train']['seconds']} s, step p50 {1000 * gaps[len(gaps) // 2]:.1f} ms p99 {1000 * p99:.0f} ms "
+          f"max {1000 * gaps[-1]:.0f} ms, {sum(g > 0.5 for g in gaps)} steps > 0.5 s")
+    if profile:
+        assert p99 < 0.5
