@@ -47,7 +47,8 @@ class RobotSession(Session):
 class Fleet:
     """``robots`` sessions sharing one DDS domain; see the module doc."""
 
-    def __init__(self, opts: Options, robots: int, out_stream: Any = None) -> None:
+    def __init__(self, opts: Options, robots: int, out_stream: Any = None,
+                 session_cls: type[Session] | None = None) -> None:
         if robots < 1 or robots > 32:
             raise ConfigError(f"--robots {robots}: expected 1..32")
         if opts.serve:
@@ -64,7 +65,7 @@ class Fleet:
             ro = replace(opts, namespace=robot_namespace(k), out=str(self.dir / f"robot{k}"), seed=opts.seed + k - 1,
                          train_steps=share[k - 1], record=opts.record and k == 1, plot=False,
                          params=list(opts.params) + ([f"skill_server:peers:={peers}"] if peers else []))
-            s = RobotSession(ro, out_stream)
+            s = (session_cls or RobotSession)(ro, out_stream)
             if k == 1:
                 self.domain = s.domain
             else:

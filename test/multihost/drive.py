@@ -1,6 +1,6 @@
 """Drive a mep session whose nodes run on other (simulated) hosts: the orchestrator's train and evaluate, no children.
 
-``drive.py OPTIONS_JSON``: the fields of :class:`mep_ros.orchestrator.session.Options` as JSON. The
+``drive.py [--robots N] OPTIONS_JSON``: the fields of :class:`mep_ros.orchestrator.session.Options` as JSON. The
 session's domain and discovery come from the environment (``ROS_DOMAIN_ID``,
 ``ROS_AUTOMATIC_DISCOVERY_RANGE``, ``ROS_STATIC_PEERS``) like any node's; results go to
 ``OUT/results.json`` exactly as ``mep run`` writes them. The nodes' command lines come from
@@ -15,6 +15,7 @@ import sys
 from pathlib import Path
 
 from mep_msgs_py import names
+from mep_ros.orchestrator.fleet import Fleet, RobotSession
 from mep_ros.orchestrator.session import Options, Session
 
 
@@ -38,6 +39,23 @@ class RemoteSession(Session):
         return code
 
 
+class RemoteRobotSession(RobotSession):
+    """One robot of a fleet whose nodes run elsewhere."""
+
+    def start_children(self) -> None:
+        return None
+
+    def stop_children(self) -> None:
+        return None
+
+
+def fleet_node_commands(opts: Options, robots: int, directory: Path) -> list[dict[str, list[str]]]:
+    """The command lines ``mep run --robots N`` would use, robot by robot (namespace, seed, peers)."""
+    fleet = Fleet(Options(**{**opts.__dict__, "out": str(directory)}), robots)
+    return [{name: s._cmd(name) for name in ("recorder", "world_sim", "skill_server", "goal_executor")}
+            for s in fleet.sessions]
+
+
 def node_commands(opts: Options, directory: Path) -> dict[str, list[str]]:
     """The command line ``mep run`` would use for every node (their library, bag and logs under ``directory``)."""
     planner = Session(Options(**{**opts.__dict__, "out": str(directory)}))
@@ -45,9 +63,13 @@ def node_commands(opts: Options, directory: Path) -> dict[str, list[str]]:
 
 
 def main(argv: list[str]) -> int:
-    fields = json.loads(argv[0])
+    """``drive.py OPTIONS_JSON`` (one robot) or ``drive.py --robots N OPTIONS_JSON`` (a fleet)."""
+    robots = int(argv[1]) if argv[0] == "--robots" else 0
+    fields = json.loads(argv[-1])
     fields.setdefault("discovery", os.environ.get("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST"))
     fields.setdefault("domain_id", int(os.environ["ROS_DOMAIN_ID"]))
+    if robots:
+        return Fleet(Options(**fields), robots, session_cls=RemoteRobotSession).run()
     return RemoteSession(Options(**fields)).run()
 
 
