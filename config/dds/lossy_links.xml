@@ -12,6 +12,19 @@
 -->
 <profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <data_writer profile_name="mep_lossy_links_writer" is_default_profile="true">
+    <!-- rmw_fastrtps sends a service reply only once the server has matched the client's reply
+         reader, waiting at most the reply writer's max_blocking_time (100 ms by default); under
+         loss that match (endpoint discovery) can come later, and the reply was dropped ("client
+         will not receive response"): the first call of a new client then waited for its whole
+         timeout. 3 s lets discovery catch up (measured at 20 % loss, first call of a fresh client:
+         4 of 12 answered calls lost without, 1 of 14 with). The kind is overridden by each topic's
+         ROS QoS. -->
+    <qos>
+      <reliability>
+        <kind>RELIABLE</kind>
+        <max_blocking_time><sec>3</sec><nanosec>0</nanosec></max_blocking_time>
+      </reliability>
+    </qos>
     <times>
       <initialHeartbeatDelay><sec>0</sec><nanosec>12000000</nanosec></initialHeartbeatDelay>
       <heartbeatPeriod><sec>0</sec><nanosec>100000000</nanosec></heartbeatPeriod>

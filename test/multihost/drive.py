@@ -15,6 +15,7 @@ import sys
 from pathlib import Path
 
 from mep_msgs_py import names
+from mep_ros.core.errors import CommunicationError
 from mep_ros.orchestrator.fleet import Fleet, RobotSession
 from mep_ros.orchestrator.session import Options, Session
 
@@ -33,10 +34,19 @@ class RemoteSession(Session):
         from mep_msgs.srv import ListSkills, Observe
 
         code = super()._experiment()
-        listing = self.call(ListSkills, names.SKILL_SERVER_LIST, timeout=10.0).list
-        self.results["observations"] = int(listing.observations)
-        self.results["world_seq"] = int(self.call(Observe, names.WORLD_OBSERVE, timeout=10.0).state.seq)
+        self.results["observations"] = int(self._again(ListSkills, names.SKILL_SERVER_LIST).list.observations)
+        self.results["world_seq"] = int(self._again(Observe, names.WORLD_OBSERVE).state.seq)
         return code
+
+    def _again(self, srv: type, service: str, tries: int = 3) -> object:
+        """An idempotent call, tried again when its reply is lost (a lossy link)."""
+        for i in range(tries):
+            try:
+                return self.call(srv, service, timeout=10.0)
+            except CommunicationError:
+                if i == tries - 1:
+                    raise
+        raise AssertionError("unreachable")
 
 
 class RemoteRobotSession(RobotSession):
