@@ -39,10 +39,6 @@ class LibraryError(MepError):
     """A skill library file is unreadable, of another version, or made for another world."""
 
 
-class MessageError(MepError, ValueError):
-    """A mep_msgs_py payload does not decode or does not validate."""
-
-
 class BagError(MepError):
     """A bag directory or MCAP file is missing, unreadable or truncated beyond recovery."""
 

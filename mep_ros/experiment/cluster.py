@@ -51,9 +51,14 @@ def worker_info() -> dict[str, Any]:
     return {"mep_ros": _package_version(), "host": platform.node(), "pid": os.getpid()}
 
 
-def run_task(task: runner.Task, world_text: str) -> dict[str, Any]:
-    """Worker side: the record of ``task``, its world built from ``world_text`` (cached per content)."""
+def run_task(task: runner.Task, world_text: str | None) -> dict[str, Any]:
+    """Worker side: the record of ``task``, its world built from ``world_text`` (cached per content).
+
+    ``None``: a generated world (``deep:<seed>``), which the worker generates itself from its seed.
+    """
     runner._init_worker()
+    if world_text is None:
+        return runner.execute_task(task)
     key = "sha256:" + hashlib.sha256(world_text.encode("utf-8")).hexdigest()
     if key not in runner._WORLD_CACHE:
         runner._WORLD_CACHE[key] = world_from_text(world_text, task.world_ref)
@@ -79,10 +84,11 @@ def iterate(tasks: Sequence[runner.Task], address: str,
         return
     distributed = _import_distributed()
     log = log or (lambda msg: None)
-    texts: dict[str, str] = {}
+    texts: dict[str, str | None] = {}
     for t in tasks:
         if t.world_ref not in texts:
-            texts[t.world_ref] = resolve_world_path(t.world_ref).read_text(encoding="utf-8")
+            generated = t.world_ref.startswith(runner.DEEP_PREFIX)
+            texts[t.world_ref] = None if generated else resolve_world_path(t.world_ref).read_text(encoding="utf-8")
     try:
         client = distributed.Client(address, timeout=CONNECT_TIMEOUT, set_as_default=False)
     except (OSError, TimeoutError) as e:

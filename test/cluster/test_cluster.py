@@ -112,3 +112,12 @@ def test_a_killed_workers_runs_are_rerun_and_counted_once(tmp_path, dask_cluster
     run_experiment(_spec(tmp_path / "local", worlds=["mining"], methods=["mcts1000"], runs=6))
     assert got == _results(tmp_path / "local" / "runs.jsonl")
     print(f"\nkilled worker {addr} (pid {pid}) while it ran {keys}; all 6 runs recorded once")
+
+
+def test_generated_worlds_run_on_the_cluster(tmp_path, dask_cluster):
+    """``gen:N`` worlds have no file: the workers generate them from their seeds, with the same records."""
+    kw = {"worlds": ["gen:2"], "methods": ["oracle", "random"], "runs": 2}
+    run_experiment(_spec(tmp_path / "local", **kw))
+    run_experiment(_spec(tmp_path / "cluster", scheduler=dask_cluster.address, **kw))
+    local = _results(tmp_path / "local" / "runs.jsonl")
+    assert len(local) == 8 and _results(tmp_path / "cluster" / "runs.jsonl") == local
