@@ -93,13 +93,18 @@ def _logs(d: Path) -> str:
     return "".join(f"\n--- {p.name}\n{p.read_text(errors='replace')[-1500:]}" for p in sorted((d / "logs").glob("*")))
 
 
-def _check_transitions(bag: Path, res: dict, learned: bool = True) -> None:
-    """The bag holds every transition once (seqs 1..N); the server learned each once (own steps + from the topic)."""
+def _check_transitions(bag: Path, res: dict, learned: bool = True, tail: int = 0) -> None:
+    """The bag holds every transition once (seqs 1..N); the server learned each once (own steps + from the topic).
+
+    ``tail``: up to that many of the last transitions may still have been in flight when the nodes were
+    stopped (default DDS under loss resends after 3 s; delivery is in order, so only the tail can miss).
+    """
     from mep_ros.bag.reader import Bag
 
     with Bag(bag) as b:
         seqs = [int(m.seq) for _, m in b.mep("world/transitions")]
-    assert sorted(seqs) == list(range(1, res["world_seq"] + 1)), (len(seqs), res["world_seq"])
+    n = res["world_seq"]
+    assert sorted(seqs) == list(range(1, len(seqs) + 1)) and n - tail <= len(seqs) <= n, (len(seqs), n)
     if not learned:
         return
     own = res["train"]["steps"] + sum(e["steps"] for e in res["episodes"])
@@ -178,7 +183,7 @@ def test_training_under_5_percent_loss(hosts, need_nft, tmp_path, profile):
                              params=["skill_server:act_timeout:=10.0"])
     assert res["status"] == "ok" and res["train"]["steps"] == steps
     # an evaluation episode whose execute reply was lost counts 0 steps the server did take: check the bag only
-    _check_transitions(bag, res, learned=False)
+    _check_transitions(bag, res, learned=False, tail=0 if profile else 20)
     gaps = sorted(_step_gaps(bag, 1, steps))
     p99 = gaps[int(0.99 * (len(gaps) - 1))]
     print(f"\n5 % loss each way, {'lossy_links.xml' if profile else 'default DDS'}: {steps} training steps in "
