@@ -24,6 +24,7 @@ setup(
         ("share/" + PACKAGE + "/worlds", sorted(glob("worlds/*.yaml"))),
         ("share/" + PACKAGE + "/config", sorted(glob("config/*.yaml"))),
         ("share/" + PACKAGE + "/config/robots", sorted(glob("config/robots/*.yaml"))),
+        ("share/" + PACKAGE + "/config/dds", sorted(glob("config/dds/*.xml"))),
     ],
     python_requires=">=3.10",
     install_requires=[
@@ -41,6 +42,8 @@ setup(
                   "ros-jazzy-ament-cmake", "ros-jazzy-ament-cmake-include-directories", "ros-jazzy-ament-cmake-ros",
                   "ros-jazzy-ament-cmake-gmock", "ros-jazzy-ament-cmake-gtest", "ros-jazzy-ament-cmake-pytest",
                   "ros-jazzy-python-cmake-module", "ros-jazzy-ament-package"],
+        # mep experiment --scheduler: sweeps on an existing Dask distributed cluster.
+        "cluster": ["distributed"],
         "dev": ["pytest", "pytest-timeout", "hypothesis", "py_trees", "ruff"],
     },
     zip_safe=True,
