@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy)
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 #: Current values (``world/state``, ``skill_server/library``, ``world/description``):
 #: late joiners get the last one. Latch state, never commands.

@@ -16,6 +16,7 @@ import time
 from typing import Any, Iterable, Mapping, Sequence
 
 from builtin_interfaces.msg import Time
+
 from mep_msgs.msg import FeatureValue, KeyValue, Reply
 
 from .errors import MessageError

@@ -30,12 +30,13 @@ import time
 from typing import Any, Callable
 
 import rclpy
+from rclpy.action import ActionClient
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-from rclpy.action import ActionClient
 
-from mep_msgs.action import ExecuteSkill, Train as TrainAction
+from mep_msgs.action import ExecuteSkill
+from mep_msgs.action import Train as TrainAction
 from mep_msgs.msg import Reply, SkillResult
 from mep_msgs.srv import Cancel, Execute, ListSkills, LoadLibrary, Propose, SaveLibrary, Train
 from mep_msgs_py import names

@@ -137,9 +137,9 @@ def main() -> int:
     ap.add_argument("--no-record", action="store_true", help="without the recorder")
     ap.add_argument("--domain-id", type=int, default=int(os.environ.get("ROS_DOMAIN_ID", "0") or 0) or 77)
     a = ap.parse_args()
-    from mep_ros.core.generator import random_world_dict
-
     import yaml
+
+    from mep_ros.core.generator import random_world_dict
 
     tmp = Path(tempfile.mkdtemp(prefix="bench_scale_"))
     worlds = [("mining", "mining")]

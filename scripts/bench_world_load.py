@@ -56,7 +56,8 @@ def main(argv: list[str] | None = None) -> int:
                     world = load_world(path)
                     best, cpu = min(best, time.perf_counter() - t0), min(cpu, time.process_time() - c0)
                 assert world.n_features == n
-                print(f"{n:>9} {str(dag).lower():>5} {kb:>8.0f} {best:>8.2f} {cpu:>8.2f} {best / kb * 1e6:>8.0f} {cpu / kb * 1e6:>10.0f}", flush=True)
+                print(f"{n:>9} {str(dag).lower():>5} {kb:>8.0f} {best:>8.2f} {cpu:>8.2f} {best / kb * 1e6:>8.0f} "
+                      f"{cpu / kb * 1e6:>10.0f}", flush=True)
     return 0
 
 

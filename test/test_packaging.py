@@ -40,7 +40,8 @@ def test_colcon_style_install(tmp_path):
     """`setup.py install --prefix P` (what colcon's ament_python build does) gives the ros2 run layout."""
     prefix = tmp_path / "install"
     build = tmp_path / "build"
-    env = dict(os.environ, PYTHONPATH=str(prefix / "lib" / f"python{sys.version_info.major}.{sys.version_info.minor}" / "site-packages"))
+    site = prefix / "lib" / f"python{sys.version_info.major}.{sys.version_info.minor}" / "site-packages"
+    env = dict(os.environ, PYTHONPATH=str(site))
     env.pop("_ROS_WHEELS_BOOTSTRAP_COMPLETE", None)
     r = subprocess.run(
         [sys.executable, "setup.py", "-q", "build", "--build-base", str(build), "install", "--prefix", str(prefix),

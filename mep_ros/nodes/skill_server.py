@@ -6,8 +6,9 @@ Services: ``skill_server/execute`` (Execute: skill, budget, mode), ``skill_serve
 Actions: ``skill_server/execute_skill`` (ExecuteSkill: feedback after every primitive step, cancel
 at the next step boundary) and ``skill_server/train_skills`` (Train: progress, cancel). Topics:
 ``skill_server/events`` (SkillEvent), ``skill_server/library`` (LibrarySnapshot, latched),
-``skill_server/feedback`` (Feedback), ``skill_server/result`` (SkillResult of every execution). It learns from every ``world/transitions`` message it did not
-cause (validated against the world first; see :mod:`mep_ros.ros.intake`).
+``skill_server/feedback`` (Feedback), ``skill_server/result`` (SkillResult of every execution).
+It learns from every ``world/transitions`` message it did not cause (validated against the world
+first; see :mod:`mep_ros.ros.intake`).
 
 The node wires ROS to the learner and holds no algorithm: the port to the world is
 :mod:`mep_ros.ros.world_port`, one-request-at-a-time is :mod:`mep_ros.ros.guard`, when to save is
@@ -26,9 +27,9 @@ from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
 from rclpy.node import Node
 
-from mep_msgs.action import ExecuteSkill, Train as TrainAction
-from mep_msgs.msg import (Feedback, LibrarySnapshot, Reply, SkillEvent, SkillList, SkillResult, TrainReport,
-                          Transition)
+from mep_msgs.action import ExecuteSkill
+from mep_msgs.action import Train as TrainAction
+from mep_msgs.msg import Feedback, LibrarySnapshot, Reply, SkillEvent, SkillList, SkillResult, TrainReport, Transition
 from mep_msgs.srv import Cancel, Execute, ListSkills, LoadLibrary, Propose, SaveLibrary, Train
 from mep_msgs_py import names
 from mep_msgs_py.qos import EVENTS, LATCHED, LOSSLESS
@@ -38,8 +39,7 @@ from mep_ros.core.errors import CommunicationError, MepError, UnknownNameError
 from mep_ros.core.learner import VARIANTS, MepAgent, MepConfig, load_library, save_library
 from mep_ros.core.port import WorldInterface
 from mep_ros.ros.autosave import AutosavePolicy
-from mep_ros.ros.convert import (event_msg, proposal_msg, refused_skill, skill_result_msg, snapshot_msg,
-                                 train_report_msg)
+from mep_ros.ros.convert import event_msg, proposal_msg, refused_skill, skill_result_msg, snapshot_msg, train_report_msg
 from mep_ros.ros.guard import RequestGuard
 from mep_ros.ros.intake import TransitionIntake
 from mep_ros.ros.params import Param, current, declare

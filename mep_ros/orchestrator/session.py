@@ -23,7 +23,7 @@ from mep_msgs_py import names
 from mep_ros.core.errors import CommunicationError, ConfigError, MepError
 
 from . import report
-from .supervision import RESTARTABLE, ChildDied, Child, config_file, pick_domain_id, tail
+from .supervision import RESTARTABLE, Child, ChildDied, config_file, pick_domain_id, tail
 
 
 @dataclass
@@ -388,7 +388,7 @@ class Session:
 
     def _train(self) -> None:
         from mep_msgs.msg import Reply
-        from mep_msgs.srv import Reset, Train
+        from mep_msgs.srv import Reset
 
         o = self.o
         t0 = time.monotonic()

@@ -11,12 +11,35 @@ import numbers
 from dataclasses import dataclass
 from typing import Any, Mapping, Sequence
 
-from mep_msgs.msg import (ActionDescription, ArmScore, ArmStats, Assignment, Condition, GoalResult, LibrarySnapshot,
-                          Proposal, SkillEvent, SkillResult, SkillStats, State, TrainReport, Transition,
-                          WorldDescription)
+from mep_msgs.msg import (
+    ActionDescription,
+    ArmScore,
+    ArmStats,
+    Assignment,
+    Condition,
+    GoalResult,
+    LibrarySnapshot,
+    Proposal,
+    SkillEvent,
+    SkillResult,
+    SkillStats,
+    State,
+    TrainReport,
+    Transition,
+    WorldDescription,
+)
 from mep_msgs_py.errors import MessageError
-from mep_msgs_py.values import (MAX_TEXT, assignment, bits_to_values, feature_values, key_values, reply, stamp,
-                                true_names, values_to_bits)
+from mep_msgs_py.values import (
+    MAX_TEXT,
+    assignment,
+    bits_to_values,
+    feature_values,
+    key_values,
+    reply,
+    stamp,
+    true_names,
+    values_to_bits,
+)
 from mep_ros.core.port import WorldInterface
 
 #: Most features and actions a described world may have (a bound on what a peer can make us allocate).

@@ -13,8 +13,14 @@ from typing import Any, Callable
 
 from mep_msgs.msg import Reply
 from mep_msgs_py.errors import MessageError
-from mep_ros.core.errors import (CancelledError, CommunicationError, ConfigError, LibraryError, MepError,
-                                 UnknownNameError)
+from mep_ros.core.errors import (
+    CancelledError,
+    CommunicationError,
+    ConfigError,
+    LibraryError,
+    MepError,
+    UnknownNameError,
+)
 
 from .runtime import Offload
 

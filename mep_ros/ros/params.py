@@ -1,7 +1,8 @@
 """Node parameters declared once, each with its default, range and description, validated with a clear error.
 
 A parameter is static (read at start and declared read-only: a later ``set`` is refused by rclpy
-with "Trying to set a read-only parameter", so nothing claims success and is then ignored) unless declared ``dynamic`` (read at every use, bounded by its range).
+with "Trying to set a read-only parameter", so nothing claims success and is then ignored) unless
+declared ``dynamic`` (read at every use, bounded by its range).
 A wrong value names the parameter, what was given and what is allowed.
 """
 

@@ -13,7 +13,7 @@ from rclpy.node import Node
 from rclpy.service_introspection import ServiceIntrospectionState
 
 from mep_msgs_py.qos import SERVICE_EVENTS
-from mep_ros.core.errors import ConfigError, MepError
+from mep_ros.core.errors import MepError
 
 
 def introspect(node: Node, service: Any, enabled: bool = True) -> None:

@@ -116,7 +116,8 @@ def test_not_a_mapping_and_binary_file(tmp_path):
 
 
 def test_unsafe_yaml_tags_refused():
-    with pytest.raises(WorldFileError, match=r"evil\.yaml: line 1, column 7: tag '.*python/object/apply:os.system' is not allowed"):
+    with pytest.raises(WorldFileError,
+                       match=r"evil\.yaml: line 1, column 7: tag '.*python/object/apply:os.system' is not allowed"):
         world_from_text("name: !!python/object/apply:os.system ['echo hi']\n", "evil.yaml")
     with pytest.raises(WorldFileError, match="invalid YAML"):  # a tagged scalar: no safe constructor for it
         world_from_text("name: !!python/name:os.system x\n", "evil.yaml")
@@ -154,7 +155,8 @@ yaml_scalars = st.one_of(st.none(), st.booleans(), st.integers(-3, 3), st.text(m
 yaml_values = st.recursive(
     yaml_scalars,
     lambda kids: st.one_of(st.lists(kids, max_size=4),
-                           st.dictionaries(st.sampled_from(["all", "any", "a", "b", "name", "effects", "condition"]) | st.text(max_size=6), kids, max_size=4)),
+                           st.dictionaries(st.sampled_from(["all", "any", "a", "b", "name", "effects", "condition"])
+                                           | st.text(max_size=6), kids, max_size=4)),
     max_leaves=20,
 )
 

@@ -57,7 +57,8 @@ def test_alias_bomb_refused_fast(loader):
 
 
 @pytest.mark.parametrize("text,where", [
-    ("goal: &g {a: 1}\ncurriculum: [*g]\n", "line 5, column 13: item 0 of the list is an alias of the node anchored at line 4, column 7"),
+    ("goal: &g {a: 1}\ncurriculum: [*g]\n",
+     "line 5, column 13: item 0 of the list is an alias of the node anchored at line 4, column 7"),
     ("description: &d x\nnoise: {model: none, p: 0.0}\ngoal: {a: 1}\nactions: [{name: x, effects: {a: 1}, condition: *d}]\n",
      "line 7, column 38: the value of 'condition' is an alias of the node anchored at line 4, column 14"),
     ("goal: {a: 1}\nactions:\n  - {name: x, effects: &e {a: 1}}\n  - {name: y, effects: *e}\n",

@@ -9,12 +9,21 @@ import pytest
 from mep_msgs.msg import FeatureValue, Reply, Transition
 from mep_msgs_py import names
 from mep_msgs_py.errors import MessageError
-from mep_msgs_py.values import (assignment, bits_to_values, code_name, feature_values, key_value_dict, key_values,
-                                seconds_of, stamp, true_names, values_to_bits)
+from mep_msgs_py.values import (
+    assignment,
+    bits_to_values,
+    code_name,
+    feature_values,
+    key_value_dict,
+    key_values,
+    seconds_of,
+    stamp,
+    true_names,
+    values_to_bits,
+)
 from mep_ros.core.port import WorldInterface
 from mep_ros.core.world_file import load_world
-from mep_ros.ros.convert import (description_msg, interface_of, read_transition, snapshot_msg, state_msg,
-                                 transition_msg)
+from mep_ros.ros.convert import description_msg, interface_of, read_transition, snapshot_msg, state_msg, transition_msg
 
 
 @pytest.mark.parametrize("n", [0, 1, 7, 22, 64, 1000])

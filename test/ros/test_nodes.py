@@ -8,8 +8,20 @@ import time
 import pytest
 
 from mep_msgs.msg import FeatureValue, Reply
-from mep_msgs.srv import Act, Cancel, Describe, Execute, ListSkills, LoadLibrary, Observe, Propose, Reset, Run, \
-    SaveLibrary, Train
+from mep_msgs.srv import (
+    Act,
+    Cancel,
+    Describe,
+    Execute,
+    ListSkills,
+    LoadLibrary,
+    Observe,
+    Propose,
+    Reset,
+    Run,
+    SaveLibrary,
+    Train,
+)
 from mep_msgs_py import names
 from mep_msgs_py.values import values_to_bits
 from mep_ros.core.errors import ConfigError, MepError

@@ -1,7 +1,8 @@
 """The MEP learner (paper Section 3): skills, arms, success models, UCB, training, libraries.
 
 Public API (the contract the ROS skill server and the experiment harness code against):
-:class:`MepConfig` (default: ``mep_plus``), :data:`VARIANTS` (name -> config), :class:`MepAgent`, :class:`ExecutionResult`, :func:`save_library`,
+:class:`MepConfig` (default: ``mep_plus``), :data:`VARIANTS` (name -> config), :class:`MepAgent`,
+:class:`ExecutionResult`, :func:`save_library`,
 :func:`load_library`, :func:`ucb_score`, the success models, and the introspection helpers
 :func:`format_tree`, :func:`to_dot`, :func:`render`.
 """

@@ -17,8 +17,8 @@ from typing import Any
 
 import numpy as np
 
-from ..naming import skill_name
 from ..errors import ConfigError, UnknownNameError
+from ..naming import skill_name
 from ..port import WorldInterface, WorldPort
 from . import arms as _arms
 from . import evaluation as _evaluation
