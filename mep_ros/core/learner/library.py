@@ -3,8 +3,9 @@
 A library holds the world signature (name, features, actions, known effects), the learner
 config, the agent's seed and generator state, and per skill its arms with N_t, N_s, datasets and
 fitted success models, so that a loaded library selects the same arms as the saved agent would.
-:func:`load_library` refuses truncated, hand-broken, other-version and other-world files with
-:class:`~mep_ros.core.errors.LibraryError`.
+:func:`load_library` refuses truncated, oversized, too deeply nested, hand-broken, other-version and
+other-world files with :class:`~mep_ros.core.errors.LibraryError`: every field is checked against the
+world and the config (:mod:`.library_check`) before the agent is built, and the error names the field.
 
 Introspection: :func:`format_tree` (skill -> arms -> nested skills, with N_s/N_t and P at a
 state), :func:`to_dot` (Graphviz DOT text) and :func:`render` (DOT, PNG or SVG; PNG/SVG drawn with
@@ -15,18 +16,23 @@ from __future__ import annotations
 
 import json
 import os
+import re
+import secrets
 import shutil
 import subprocess
-import tempfile
+import time
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
 from ..errors import ConfigError, LibraryError, MepError
+from ..naming import skill_name
 from ..port import WorldInterface
+from . import library_check as chk
 from .config import MepConfig
 from .models import model_from_dict
-from .skills import Arm, ArmStats, Skill, element_effect, is_skill, skill_element
+from .preconditions import FORMS, Preconditions
+from .skills import Arm, ArmStats, Effect, Skill, element_effect, is_skill, skill_element
 
 FORMAT = "mep_ros.skill_library"
 #: Version of the library file format; files of any other version are refused.
@@ -70,121 +76,293 @@ def agent_to_dict(agent: Any) -> dict[str, Any]:
     }
 
 
-def _need(d: Mapping[str, Any], key: str, typ: type | tuple[type, ...], where: str) -> Any:
-    if not isinstance(d, Mapping) or key not in d:
-        raise LibraryError(f"library: {where}: missing field {key!r}")
-    v = d[key]
-    if not isinstance(v, typ) or (isinstance(v, bool) and typ in (int, (int,))):
-        raise LibraryError(f"library: {where}.{key}: expected {getattr(typ, '__name__', typ)}, got {type(v).__name__}")
-    return v
+_TOP = ("format", "version", "world", "config", "seed", "rng_state", "recent_states", "recent_pos", "total_steps",
+        "skills")
+_SKILL = ("skill", "feature", "value", "attempts", "successes", "retired", "arms")
+_ARM = ("elements", "initial", "n_t", "n_s", "states", "labels", "seen", "fit_seen")
+_MODEL = {"svm": ("kind", "C", "d", "constant", "gamma", "sv", "coef", "intercept", "a", "b"),
+          "logistic": ("kind", "C", "d", "constant", "coef", "intercept"), "beta": ("kind", "d", "p")}
+#: Size limits of a loaded library's config (the config itself allows more; a library file may not).
+CONFIG_CAPS = {"dataset_cap": 1 << 16, "state_memory": 1 << 16, "max_arms": 1 << 12, "max_retired": 1 << 16,
+               "max_arm_length": 256, "repair_max": 256, "max_depth": 256}
+#: Largest int any other config field may have in a library file.
+CONFIG_INT_MAX = 10**9
+
+
+def _config(v: Any) -> MepConfig:
+    fields = [f["name"] for f in MepConfig.describe()]
+    d = chk.obj(v, "config", (), fields)
+    for k, x in d.items():
+        w = f"config.{k}"
+        if isinstance(x, str):
+            chk.text(x, w, 40)
+        elif isinstance(x, int) and not isinstance(x, bool):
+            chk.integer(x, w, -CONFIG_INT_MAX, CONFIG_CAPS.get(k, CONFIG_INT_MAX))
+        elif isinstance(x, float):
+            chk.number(x, w, -1e300, 1e300)
+        elif not isinstance(x, bool):
+            raise chk.fail(w, f"expected a number, a string or true/false, got {chk.type_name(x)}")
+    try:
+        return MepConfig.from_dict(d)
+    except ConfigError as e:
+        raise LibraryError(f"library: config: {e}") from e
+
+
+def _rng_state(v: Any) -> tuple:
+    rs = chk.obj(v, "rng_state", ("version", "internal", "gauss"))
+    ver = chk.integer(rs["version"], "rng_state.version", 3, 3)
+    internal = chk.ints(rs["internal"], "rng_state.internal", 0, (1 << 32) - 1, 625, 625)
+    chk.integer(internal[624], "rng_state.internal[624]", 0, 624)
+    gauss = rs["gauss"]
+    if gauss is not None:
+        gauss = chk.number(gauss, "rng_state.gauss")
+    return (ver, tuple(internal), gauss)
+
+
+def _model(v: Any, where: str, n: int, cap: int) -> Any:
+    if not isinstance(v, Mapping) or v.get("kind") not in _MODEL:
+        raise chk.fail(where, "expected a model object with kind svm, logistic or beta")
+    kind = v["kind"]
+    md = chk.obj(v, where, _MODEL[kind])
+    chk.integer(md["d"], where + ".d", n, n)  # the model's dimension is the world's feature count
+    if kind == "beta":
+        chk.number(md["p"], where + ".p", 0.0, 1.0)
+        return model_from_dict(dict(md))
+    chk.number(md["C"], where + ".C", 0.0, 1e300)
+    if md["constant"] is not None:
+        chk.number(md["constant"], where + ".constant", 0.0, 1.0)
+    chk.number(md["intercept"], where + ".intercept")
+    if kind == "svm":
+        chk.number(md["gamma"], where + ".gamma", 0.0)
+        sv = chk.states(md["sv"], where + ".sv", n, cap)
+        coef = chk.seq(md["coef"], where + ".coef", len(sv), len(sv))
+        chk.number(md["a"], where + ".a")
+        chk.number(md["b"], where + ".b")
+        out = dict(md, sv=[str(s) for s in sv])
+    else:
+        coef = chk.seq(md["coef"], where + ".coef", n, n)
+        out = dict(md)
+    for i, c in enumerate(coef):
+        chk.number(c, f"{where}.coef[{i}]")
+    return model_from_dict(out)
+
+
+def _built(v: Any, where: str, n_features: int, n_actions: int) -> tuple:
+    b = chk.seq(v, where, 3, 3)
+    action = chk.integer(b[0], where + "[0]", 0, n_actions - 1)
+    form = chk.text(b[1], where + "[1]", 16)
+    if form not in FORMS:
+        raise chk.fail(where + "[1]", f"{chk.clip(form)} is not one of {', '.join(FORMS)}")
+    lits = []
+    for i, lit in enumerate(chk.seq(b[2], where + "[2]", 2 * n_features)):
+        w = f"{where}[2][{i}]"
+        pair = chk.seq(lit, w, 2, 2)
+        lits.append((chk.integer(pair[0], w + "[0]", 0, n_features - 1), chk.integer(pair[1], w + "[1]", 0, 1)))
+    return (action, form, tuple(lits))
 
 
 def agent_from_dict(d: Any, interface: WorldInterface) -> Any:
-    """Rebuild a :class:`~mep_ros.core.learner.agent.MepAgent` from :func:`agent_to_dict` output."""
+    """Rebuild a :class:`~mep_ros.core.learner.agent.MepAgent` from :func:`agent_to_dict` output.
+
+    Every field is checked against ``interface`` and the library's config before the agent is built
+    (ranges, finite numbers, states within ``0 .. 2**n_features - 1``, model dimensions, dataset and
+    list sizes within the config's caps); a refusal is a :class:`LibraryError` naming the field path.
+    """
     from .agent import MepAgent
 
     if not isinstance(d, Mapping):
-        raise LibraryError(f"library: expected a JSON object at the top, got {type(d).__name__}")
+        raise LibraryError(f"library: expected a JSON object at the top, got {chk.type_name(d)}")
     if d.get("format") != FORMAT:
-        raise LibraryError(f"library: not a skill library (format {d.get('format')!r}, expected {FORMAT!r})")
-    ver = d.get("version")
-    if ver != VERSION:
-        raise LibraryError(f"library: file version {ver!r} is not supported (this build reads version {VERSION})")
-    sig = _need(d, "world", dict, "top")
+        raise LibraryError(f"library: not a mep_ros skill library (its format field is not {FORMAT!r})")
+    if d.get("version") != VERSION:
+        raise LibraryError(f"library: file version {chk.clip(d.get('version'), 20)} is not supported "
+                           f"(this build reads version {VERSION})")
+    chk.obj(d, "top", _TOP, ("conditions", "noisy"))
     want = world_signature(interface)
+    sig = chk.obj(d["world"], "world", tuple(want))
     for key in ("name", "features", "actions", "effects"):
-        if sig.get(key) != want[key]:
+        if sig[key] != want[key]:
             raise LibraryError(
-                f"library: made for another world: world.{key} differs (library world {sig.get('name')!r}, "
+                f"library: made for another world: world.{key} differs (library world {chk.clip(sig['name'])}, "
                 f"loading for {interface.name!r})")
-    try:
-        config = MepConfig.from_dict(_need(d, "config", dict, "top"))
-    except ConfigError as e:
-        raise LibraryError(f"library: config: {e}") from e
-    seed = _need(d, "seed", int, "top")
-    agent = MepAgent(interface, config, seed)
-    try:
-        rs = _need(d, "rng_state", dict, "top")
-        agent.rng.setstate((int(rs["version"]), tuple(int(x) for x in rs["internal"]), rs["gauss"]))
-    except (KeyError, TypeError, ValueError, OverflowError) as e:
-        raise LibraryError(f"library: rng_state is invalid: {e}") from e
-    names = {}
-    for i, a in enumerate(interface.actions):
-        names[a] = i
-    for name, eff in agent._by_name.items():
-        names["skill:" + name] = skill_element(eff)
+    config = _config(d["config"])
+    n, n_act = interface.n_features, interface.n_actions
+    seed = chk.integer(d["seed"], "seed", -(1 << 63), (1 << 64) - 1)
+    rng_state = _rng_state(d["rng_state"])
+    recent = chk.states(d["recent_states"], "recent_states", n, config.state_memory)
+    recent_pos = chk.integer(d["recent_pos"], "recent_pos", 0, max(len(recent), 1) - 1)
+    total_steps = chk.count(d["total_steps"], "total_steps")
+    noisy = chk.state(d["noisy"], "noisy", n) if "noisy" in d else 0
+
+    names: dict[str, int] = {a: i for i, a in enumerate(interface.actions)}
+    for f, fname in enumerate(interface.features):
+        for v in (0, 1):
+            names.setdefault("skill:" + skill_name(fname, v), skill_element((f, v)))
+    max_len = max(config.max_arm_length, config.repair_max + 1)
 
     def arm_of(elems: Any, where: str) -> Arm:
-        if not isinstance(elems, list) or not elems:
-            raise LibraryError(f"library: {where}: an arm must be a non-empty list of element names")
-        try:
-            return tuple(names[e] for e in elems)
-        except (KeyError, TypeError):
-            bad = [e for e in elems if not isinstance(e, str) or e not in names]
-            raise LibraryError(f"library: {where}: unknown element(s) {bad!r}") from None
+        items = chk.seq(elems, where, max_len, 1)
+        arm = []
+        for i, e in enumerate(items):
+            if not isinstance(e, str) or e not in names:
+                raise chk.fail(f"{where}[{i}]", f"unknown element {chk.clip(e)} (not an action or skill of the world)")
+            arm.append(names[e])
+        return tuple(arm)
 
+    cap = config.dataset_cap
+    initial_arms: dict[Effect, int] = {}
+    for effs in interface.effects:
+        for eff in effs:
+            initial_arms[tuple(eff)] = initial_arms.get(tuple(eff), 0) + 1
+    skills: list[Skill] = []
+    seen_effects: set[Effect] = set()
+    for k, sv in enumerate(chk.seq(d["skills"], "skills", 2 * n)):
+        where = f"skills[{k}]"
+        sd = chk.obj(sv, where, _SKILL)
+        fname = chk.text(sd["feature"], where + ".feature")
+        if fname not in interface.features:
+            raise chk.fail(where + ".feature", f"no feature {chk.clip(fname)} in the world")
+        eff = (interface.features.index(fname), chk.integer(sd["value"], where + ".value", 0, 1))
+        if eff in seen_effects:
+            raise chk.fail(where, f"skill {fname}={eff[1]} appears twice")
+        seen_effects.add(eff)
+        sk = Skill(eff, skill_name(fname, eff[1]))
+        if chk.text(sd["skill"], where + ".skill") != sk.name:
+            raise chk.fail(where + ".skill", f"name {chk.clip(sd['skill'])} does not match its effect ({sk.name!r})")
+        sk.attempts = chk.count(sd["attempts"], where + ".attempts")
+        sk.successes = chk.count(sd["successes"], where + ".successes", sk.attempts)
+        for j, a in enumerate(chk.seq(sd["retired"], where + ".retired", config.max_retired)):
+            sk.retired[arm_of(a, f"{where}.retired[{j}]")] = None
+        for j, av in enumerate(chk.seq(sd["arms"], where + ".arms", config.max_arms + initial_arms.get(eff, 0))):
+            w2 = f"{where}.arms[{j}]"
+            ad = chk.obj(av, w2, _ARM, ("model", "n_exec", "cost", "built"))
+            arm = arm_of(ad["elements"], w2 + ".elements")
+            if arm in sk.arms:
+                raise chk.fail(w2 + ".elements", "duplicate arm")
+            st = ArmStats(arm, initial=chk.flag(ad["initial"], w2 + ".initial"))
+            st.n_t = chk.count(ad["n_t"], w2 + ".n_t")
+            st.n_s = chk.count(ad["n_s"], w2 + ".n_s")
+            if st.n_s > st.n_t:
+                raise chk.fail(w2 + ".n_s", f"{st.n_s} is outside 0..{st.n_t} (inconsistent statistics: n_s > n_t)")
+            st.states = chk.states(ad["states"], w2 + ".states", n, cap)
+            st.labels = chk.ints(ad["labels"], w2 + ".labels", 0, 1, len(st.states), len(st.states))
+            st.seen = chk.integer(ad["seen"], w2 + ".seen", len(st.states), chk.MAX_COUNT)
+            st.fit_seen = chk.count(ad["fit_seen"], w2 + ".fit_seen")
+            st.n_exec = chk.count(ad.get("n_exec", 0), w2 + ".n_exec")
+            st.cost = chk.count(ad.get("cost", 0), w2 + ".cost")
+            if ad.get("built") is not None:
+                st.built = _built(ad["built"], w2 + ".built", n, n_act)
+            if ad.get("model") is not None:
+                st.model = _model(ad["model"], w2 + ".model", n, cap)
+            sk.arms[arm] = st
+        sk.version += 1
+        skills.append(sk)
+    conditions = None
+    if "conditions" in d:
+        ev_cap = Preconditions(interface.effects, n).evidence[0].cap if n_act else 0
+        conditions = []
+        for a, rows in enumerate(chk.seq(d["conditions"], "conditions", n_act, n_act)):
+            w = f"conditions[{a}]"
+            rows = chk.seq(rows, w, ev_cap)
+            for i, row in enumerate(rows):
+                if not isinstance(row, list) or len(row) != 3:
+                    chk.seq(row, f"{w}[{i}]", 3, 3)
+            try:
+                cols = [list(c) for c in zip(*rows)] if rows else [[], [], []]
+                sts = chk.states(cols[0], w + "[*][0]", n, ev_cap)
+                ks = chk.ints(cols[1], w + "[*][1]", 0, chk.MAX_COUNT)
+                ms = chk.ints(cols[2], w + "[*][2]", 0, chk.MAX_COUNT)
+            except LibraryError:  # name the row
+                for i, r in enumerate(rows):
+                    chk.state(r[0], f"{w}[{i}][0]", n)
+                    chk.count(r[1], f"{w}[{i}][1]")
+                    chk.count(r[2], f"{w}[{i}][2]")
+                raise
+            conditions.append(list(zip(sts, ks, ms)))
+
+    agent = MepAgent(interface, config, seed)
     try:
-        agent.recent = [int(s) for s in _need(d, "recent_states", list, "top")]
-        agent._recent_pos = _need(d, "recent_pos", int, "top")
-        agent.total_steps = _need(d, "total_steps", int, "top")
-        agent.skills.clear()
-        for k, sd in enumerate(_need(d, "skills", list, "top")):
-            where = f"skills[{k}]"
-            fname = _need(sd, "feature", str, where)
-            value = _need(sd, "value", int, where)
-            if fname not in interface.features or value not in (0, 1):
-                raise LibraryError(f"library: {where}: no feature {fname!r} with value {value!r} in the world")
-            eff = (interface.features.index(fname), value)
-            if eff in agent.skills:
-                raise LibraryError(f"library: {where}: skill {fname}={value} appears twice")
-            sk = agent._skill(eff)
-            if _need(sd, "skill", str, where) != sk.name:
-                raise LibraryError(f"library: {where}: skill name {sd['skill']!r} does not match its effect ({sk.name!r})")
-            sk.attempts = _need(sd, "attempts", int, where)
-            sk.successes = _need(sd, "successes", int, where)
-            sk.retired = dict.fromkeys(arm_of(a, where + ".retired") for a in _need(sd, "retired", list, where))
-            for j, ad in enumerate(_need(sd, "arms", list, where)):
-                w2 = f"{where}.arms[{j}]"
-                arm = arm_of(_need(ad, "elements", list, w2), w2)
-                if arm in sk.arms:
-                    raise LibraryError(f"library: {w2}: duplicate arm {ad['elements']!r}")
-                st = ArmStats(arm, initial=bool(_need(ad, "initial", bool, w2)))
-                st.n_t = _need(ad, "n_t", int, w2)
-                st.n_s = _need(ad, "n_s", int, w2)
-                st.states = [int(s) for s in _need(ad, "states", list, w2)]
-                st.labels = [int(x) for x in _need(ad, "labels", list, w2)]
-                st.seen = _need(ad, "seen", int, w2)
-                st.fit_seen = _need(ad, "fit_seen", int, w2)
-                st.n_exec = _need(ad, "n_exec", int, w2) if "n_exec" in ad else 0
-                st.cost = _need(ad, "cost", int, w2) if "cost" in ad else 0
-                if st.n_exec < 0 or st.cost < 0:
-                    raise LibraryError(f"library: {w2}: n_exec and cost must not be negative")
-                if not 0 <= st.n_s <= st.n_t or len(st.states) != len(st.labels) or any(x not in (0, 1) for x in st.labels):
-                    raise LibraryError(f"library: {w2}: inconsistent statistics (n_s, n_t, dataset)")
-                b = ad.get("built")
-                if b is not None:
-                    st.built = (int(b[0]), str(b[1]), tuple((int(f), int(v)) for f, v in b[2]))
-                md = ad.get("model")
-                st.model = None if md is None else model_from_dict(md)
-                sk.arms[arm] = st
-            sk.version += 1
-        if "conditions" in d:
-            agent.preconditions.load(_need(d, "conditions", list, "top"))
-        agent.noisy = int(d.get("noisy", 0))
-    except LibraryError:
-        raise
-    except (TypeError, ValueError, KeyError, AttributeError, OverflowError) as e:
-        raise LibraryError(f"library: invalid content: {e}") from e
+        agent.rng.setstate(rng_state)
+    except (TypeError, ValueError, OverflowError) as e:
+        raise chk.fail("rng_state", "not a valid generator state") from e
+    agent.recent = recent
+    agent._recent_pos = recent_pos
+    agent.total_steps = total_steps
+    agent.noisy = noisy
+    agent.skills.clear()
+    for sk in skills:
+        agent.skills[sk.effect] = sk
+    if conditions is not None:
+        agent.preconditions.load([[[str(s), k, m] for s, k, m in rows] for rows in conditions])
     return agent
 
 
+#: Largest library file :func:`read_library_json` reads.
+MAX_LIBRARY_BYTES = 64 * 1024 * 1024
+#: Age after which a temp file of the old naming (no pid in its name) counts as abandoned.
+OLD_TEMP_AGE = 600.0
+_TEMP_NEW = re.compile(r"([0-9]{1,10})\.[0-9a-f]{12}")
+_TEMP_OLD = re.compile(r"[a-z0-9_]{8}")
+
+
+def _pid_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except (PermissionError, OverflowError, OSError):
+        return True  # exists (another user's) or cannot tell: keep its file
+    return True
+
+
+def clean_temp_files(path: str | os.PathLike[str]) -> list[str]:
+    """Remove temp files of library ``path`` left by a killed save; returns the names removed.
+
+    Removed: ``.{name}.{pid}.{random}.tmp`` whose pid is not alive (never this process's own), and
+    old-style ``.{name}.{random}.tmp`` (no pid) older than :data:`OLD_TEMP_AGE` seconds. Only regular
+    files in the library's folder, never followed through symlinks; errors are ignored.
+    """
+    path = Path(path)
+    folder = path.parent if str(path.parent) else Path(".")
+    prefix, removed = "." + path.name + ".", []
+    try:
+        with os.scandir(folder) as it:
+            entries = [e for e in it if e.name.startswith(prefix) and e.name.endswith(".tmp")]
+    except OSError:
+        return removed
+    now = time.time()
+    for e in entries:
+        middle = e.name[len(prefix):-len(".tmp")]
+        try:
+            if not e.is_file(follow_symlinks=False):
+                continue
+            m = _TEMP_NEW.fullmatch(middle)
+            if m:
+                pid = int(m.group(1))
+                if pid <= 0 or pid == os.getpid() or _pid_alive(pid):
+                    continue
+            elif not (_TEMP_OLD.fullmatch(middle) and now - e.stat(follow_symlinks=False).st_mtime > OLD_TEMP_AGE):
+                continue
+            os.unlink(os.path.join(folder, e.name))
+            removed.append(e.name)
+        except OSError:
+            continue
+    return removed
+
+
 def save_library(agent: Any, path: str | os.PathLike[str]) -> Path:
-    """Write the agent's library to ``path`` atomically (temp file in the same folder, fsync, rename)."""
+    """Write the agent's library to ``path`` atomically (temp file in the same folder, fsync, rename).
+
+    The temp file is ``.{name}.{pid}.{random}.tmp``; temp files of dead savers are removed first
+    (see :func:`clean_temp_files`).
+    """
     path = Path(path)
     data = json.dumps(agent_to_dict(agent), separators=(",", ":"))
     folder = path.parent if str(path.parent) else Path(".")
     folder.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix="." + path.name + ".", suffix=".tmp", dir=folder)
+    clean_temp_files(path)
+    tmp = str(folder / f".{path.name}.{os.getpid()}.{secrets.token_hex(6)}.tmp")
+    fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_NOFOLLOW", 0), 0o600)
     try:
         with os.fdopen(fd, "w", encoding="utf-8") as f:
             f.write(data)
@@ -209,25 +387,40 @@ def save_library(agent: Any, path: str | os.PathLike[str]) -> Path:
 
 
 def read_library_json(path: str | os.PathLike[str]) -> dict[str, Any]:
-    """The raw JSON of a library file (raises :class:`LibraryError` on unreadable or non-JSON files)."""
+    """The raw JSON of a library file (raises :class:`LibraryError` on unreadable, oversized or non-JSON files)."""
+    name = os.fspath(path)
     try:
-        with open(path, "r", encoding="utf-8") as f:
-            text = f.read()
+        with open(path, "rb") as f:
+            size = os.fstat(f.fileno()).st_size
+            if size > MAX_LIBRARY_BYTES:
+                raise LibraryError(f"library {name!r}: file is {size} bytes, more than the {MAX_LIBRARY_BYTES} "
+                                   "a library may have")
+            raw = f.read(MAX_LIBRARY_BYTES + 1)
     except OSError as e:
-        raise LibraryError(f"library {os.fspath(path)!r}: cannot read: {e.strerror or e}") from e
+        raise LibraryError(f"library {name!r}: cannot read: {e.strerror or e}") from e
+    if len(raw) > MAX_LIBRARY_BYTES:
+        raise LibraryError(f"library {name!r}: more than the {MAX_LIBRARY_BYTES} bytes a library may have")
+    try:
+        text = raw.decode("utf-8")
     except UnicodeDecodeError as e:
-        raise LibraryError(f"library {os.fspath(path)!r}: not UTF-8 text") from e
+        raise LibraryError(f"library {name!r}: not UTF-8 text") from e
     try:
         d = json.loads(text)
     except json.JSONDecodeError as e:
-        raise LibraryError(f"library {os.fspath(path)!r}: not valid JSON (truncated or edited?): {e}") from e
+        raise LibraryError(f"library {name!r}: not valid JSON (truncated or edited?): {e.msg} at line {e.lineno} "
+                           f"column {e.colno}") from e
+    except RecursionError as e:
+        raise LibraryError(f"library {name!r}: JSON nested too deeply (a library is a few levels deep)") from e
+    except ValueError as e:  # e.g. an integer literal of more than 4,300 digits
+        raise LibraryError(f"library {name!r}: not a valid library: {chk.clip(str(e), 120)}") from e
     if not isinstance(d, dict):
-        raise LibraryError(f"library {os.fspath(path)!r}: expected a JSON object")
+        raise LibraryError(f"library {name!r}: expected a JSON object")
     return d
 
 
 def load_library(path: str | os.PathLike[str], interface: WorldInterface) -> Any:
     """Load a library saved by :func:`save_library` for the world ``interface``."""
+    clean_temp_files(path)
     d = read_library_json(path)
     try:
         return agent_from_dict(d, interface)
@@ -237,12 +430,25 @@ def load_library(path: str | os.PathLike[str], interface: WorldInterface) -> Any
 
 def interface_from_library(d: Mapping[str, Any]) -> WorldInterface:
     """A :class:`WorldInterface` rebuilt from a library's world signature (for viewing without the world)."""
-    try:
-        sig = d["world"]
-        effects = tuple(tuple((int(f), int(v)) for f, v in effs) for effs in sig["effects"])
-        return WorldInterface(str(sig["name"]), tuple(sig["features"]), tuple(sig["actions"]), effects, 0)
-    except (KeyError, TypeError, ValueError, OverflowError) as e:
-        raise LibraryError(f"library: world signature is invalid: {e}") from e
+    if not isinstance(d, Mapping):
+        raise LibraryError(f"library: expected a JSON object at the top, got {chk.type_name(d)}")
+    sig = chk.obj(d.get("world"), "world", ("name", "features", "actions", "effects"))
+    name = chk.text(sig["name"], "world.name")
+    feats = [chk.text(f, f"world.features[{i}]") for i, f in enumerate(chk.seq(sig["features"], "world.features",
+                                                                             1 << 16, 1))]
+    acts = [chk.text(a, f"world.actions[{i}]") for i, a in enumerate(chk.seq(sig["actions"], "world.actions",
+                                                                           1 << 16))]
+    if len(set(feats)) != len(feats) or len(set(acts)) != len(acts):
+        raise chk.fail("world", "duplicate feature or action names")
+    effects = []
+    for a, effs in enumerate(chk.seq(sig["effects"], "world.effects", len(acts), len(acts))):
+        row = []
+        for i, e in enumerate(chk.seq(effs, f"world.effects[{a}]", len(feats))):
+            w = f"world.effects[{a}][{i}]"
+            pair = chk.seq(e, w, 2, 2)
+            row.append((chk.integer(pair[0], w + "[0]", 0, len(feats) - 1), chk.integer(pair[1], w + "[1]", 0, 1)))
+        effects.append(tuple(row))
+    return WorldInterface(name, tuple(feats), tuple(acts), tuple(effects), 0)
 
 
 # ---------------------------------------------------------------------------------------------- views
@@ -339,7 +545,8 @@ def to_dot(agent: Any, skill: str | None = None, state: int | None = None, depth
                         elif sub.effect not in done:
                             g.node(sub.name, sub.name, shape="box", style="rounded")
 
-    roots = [agent.skills[agent.effect_of(skill)]] if skill is not None else [s for s in agent.skills.values() if s.arms]
+    roots = ([agent.skills[agent.effect_of(skill)]] if skill is not None
+             else [s for s in agent.skills.values() if s.arms])
     for sk in roots:
         visit(sk, 1)
     return g.source
@@ -399,7 +606,8 @@ def _render_matplotlib(agent: Any, out: Path, skill: str | None, state: int | No
                         if sub.name in nodes:
                             edges.append((aid, sub.name, True))
 
-    roots = [agent.skills[agent.effect_of(skill)]] if skill is not None else [s for s in agent.skills.values() if s.arms]
+    roots = ([agent.skills[agent.effect_of(skill)]] if skill is not None
+             else [s for s in agent.skills.values() if s.arms])
     for sk in roots:
         visit(sk, 0)
     cols: dict[int, list[str]] = {}
@@ -437,6 +645,7 @@ __all__ = [
     "MepError",
     "agent_from_dict",
     "agent_to_dict",
+    "clean_temp_files",
     "format_tree",
     "interface_from_library",
     "load_library",
