@@ -12,7 +12,7 @@ import time
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, event, example, given, settings
 from hypothesis import strategies as st
 
 from mep_ros.core.errors import LibraryError, MepError
@@ -44,9 +44,11 @@ def base(tmp_path_factory):
     agent.train(LocalPort(env), 600)
     path = save_library(agent, tmp_path_factory.mktemp("lib") / "lib.json")
     d = json.loads(path.read_text())
-    arms = [a for s in d["skills"] for a in s["arms"] if a["states"]]
-    for a, m in zip(arms, _models()):
+    mixed = [a for s in d["skills"] for a in s["arms"]
+             if len(a["labels"]) >= 8 and 0 < sum(a["labels"]) < len(a["labels"])]
+    for a, m in zip(mixed, _models()):
         a["model"] = m
+        a["fit_seen"] = a["seen"]  # current: the loaded agent predicts with it instead of refitting
     agent_from_dict(d, IFACE)  # the models are accepted
     return d
 
@@ -252,14 +254,27 @@ values = st.one_of(
     st.sampled_from(["0", "1", "-1", str(HI), str(HI + 1), str(2**64), "1e3", "", "mine_stone", "skill:stone_to_1"]),
     st.lists(st.integers(-1, 3), max_size=3), st.dictionaries(st.text(max_size=4), st.integers(), max_size=2),
 )
-mutations = st.lists(st.tuples(st.integers(0, 10**6), st.integers(0, 10**6),
-                               st.sampled_from(["set", "set", "set", "delete", "add", "truncate"]), values),
-                     min_size=1, max_size=3)
+_ARM = ("skills", "*", "arms", "*")
+#: fields whose values the learner computes with (half the mutations go there; the rest anywhere)
+HOT = [("recent_pos",), ("recent_states", "*"), ("noisy",), ("seed",), ("total_steps",), ("rng_state", "gauss"),
+       ("conditions", "*", "*", 0), ("conditions", "*", "*", 1), ("conditions", "*", "*", 2),
+       ("skills", "*", "attempts"), ("skills", "*", "successes"), ("skills", "*", "value"),
+       ("config", "dataset_cap"), ("config", "state_memory"), ("config", "max_arms"), ("config", "min_fit_samples")]
+HOT += [_ARM + (k,) for k in ("n_t", "n_s", "seen", "fit_seen", "n_exec", "cost", "initial", "built")]
+HOT += [_ARM + ("states", "*"), _ARM + ("labels", "*"), _ARM + ("elements", "*"), _ARM + ("built", 0)]
+HOT += [_ARM + ("model", k) for k in ("d", "gamma", "intercept", "a", "b", "constant", "p", "C", "sv", "coef")]
+HOT += [_ARM + ("model", "coef", "*"), _ARM + ("model", "sv", "*")]
+mutations = st.lists(st.tuples(st.integers(0, 10**6) | st.sampled_from(HOT), st.integers(0, 10**6),
+                               st.sampled_from(["tweak"] * 4 + ["set", "set", "delete", "add", "truncate"]), values,
+                               st.integers(-2, 2**N + 1)),
+                     min_size=1, max_size=6)
 
 
 def _mutate(doc: dict, groups: dict, keys: list, muts) -> None:
-    for gi, pi, op, v in muts:
-        paths = groups[keys[gi % len(keys)]]
+    for gi, pi, op, v, r in muts:
+        paths = groups.get(gi if isinstance(gi, tuple) else keys[gi % len(keys)])
+        if not paths:
+            continue
         path = paths[pi % len(paths)]
         parent = doc
         try:
@@ -269,7 +284,18 @@ def _mutate(doc: dict, groups: dict, keys: list, muts) -> None:
             node = parent[key]
         except (KeyError, IndexError, TypeError):
             continue  # an earlier mutation removed it
-        if op == "set":
+        if op == "tweak":  # a value of the same type, often in range: what gets past the type checks
+            if isinstance(node, bool):
+                parent[key] = not node
+            elif isinstance(node, int):  # near, negative, beyond the state space, anything
+                parent[key] = [r % (2 * node + 3), -1 - r % 3, node + 2**N + r % 3, r][r % 4]
+            elif isinstance(node, float):
+                parent[key] = [node * (r % 7 - 3) + (r % 5) / 4, math.nan, -math.inf, 1e300 * r][r % 4]
+            elif isinstance(node, str) and node.isdigit():
+                parent[key] = [str(abs(r) % 2**N), "-" + str(abs(r) % 5 + 1), str(2**N + abs(r)), str(2**64)][r % 4]
+            elif isinstance(node, list) and node:
+                node.insert(r % (len(node) + 1), node[r % len(node)])
+        elif op == "set":
             parent[key] = v
         elif op == "delete":
             del parent[key]
@@ -294,9 +320,14 @@ def _use(agent: MepAgent, seed: int, tmp_path) -> None:
     assert again.to_dict() == agent.to_dict()
 
 
-@settings(max_examples=70, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture,
+@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture,
                                                                   HealthCheck.too_slow])
 @given(muts=mutations, seed=st.integers(0, 3))
+@example(muts=[(("recent_pos",), 0, "set", 100, 0)], seed=0)  # the issue's reports, then random ones
+@example(muts=[(("conditions", "*", "*", 0), 0, "set", "-1", 0)], seed=0)
+@example(muts=[(("skills", "*", "arms", "*", "model", "d"), 0, "set", N - 1, 0)], seed=0)
+@example(muts=[(("skills", "*", "arms", "*", "states", "*"), 5, "set", str(2**300), 0)], seed=0)
+@example(muts=[(("skills", "*", "arms", "*", "n_t"), 3, "set", 10**400, 0)], seed=0)
 def test_any_accepted_library_executes_and_trains(base, tmp_path, muts, seed):
     """Mutated real libraries: either LibraryError on load, or execute/train/save/load raise nothing but MepError."""
     groups = _groups(base)
@@ -309,7 +340,9 @@ def test_any_accepted_library_executes_and_trains(base, tmp_path, muts, seed):
         agent = load_library(p, IFACE)
     except LibraryError as e:
         assert str(e) and len(str(e)) < 400
+        event("refused")
         return
+    event("accepted")
     try:
         _use(agent, seed, tmp_path)
     except MepError:
