@@ -252,14 +252,17 @@ def _paths(node, prefix=()):
 
 
 def test_library_field_mutations(trained):
-    """Every field of a real library replaced by wrong values: loads or LibraryError, never half-loaded."""
+    """Every field of a real library replaced by wrong values: LibraryError with a short message, or an agent
+    that then trains without an internal error (a sample once hid an OverflowError)."""
     iface, path = trained
     base = json.loads(path.read_text())
     paths = [p for p in _paths(base) if p]
-    bad_values = [None, -1, 10**30, "x", [], {}, 1.5, True, [[1, 2]], {"a": 1}]
-    tried = 0
+    bad_values = [None, -1, 10**30, 10**400, "x", "-1", str(2**64), [], {}, 1.5, float("nan"), float("inf"), True,
+                  [[1, 2]], {"a": 1}, "y" * 10_000]
+    tried = accepted = 0
+    world = load_world("mining")
     for p in paths:
-        for v in bad_values:  # every wrong value at every field (a sample once hid an OverflowError)
+        for v in bad_values:
             d = json.loads(json.dumps(base))
             node = d
             for k in p[:-1]:
@@ -267,10 +270,18 @@ def test_library_field_mutations(trained):
             node[p[-1]] = v
             tried += 1
             try:
-                agent_from_dict(d, iface)
+                agent = agent_from_dict(d, iface)
             except LibraryError as e:
-                assert str(e)
-    assert tried > 20
+                assert str(e) and len(str(e)) < 400 and "y" * 100 not in str(e), (p, str(e)[:500])
+                continue
+            accepted += 1
+            env = world.copy()
+            env.reset(seed=0)
+            try:
+                agent.train(LocalPort(env), 60)
+            except MepError:
+                pass
+    assert tried > 20 and accepted < tried
 
 
 @settings(max_examples=200, deadline=None)
