@@ -133,6 +133,7 @@ def test_counts_and_positions_out_of_range_are_refused(base, tmp_path):
         (lambda d: d.__setitem__("extra", [[[]]]), r"top: unknown field\(s\) 'extra'"),
         (lambda d: d["skills"][0].pop("arms"), r"skills\[0\]: missing field 'arms'"),
         (lambda d: d.__setitem__("conditions", d["conditions"][:-1]), r"conditions: \d+ items"),
+        (lambda d: d.__setitem__("version", True), r"file version True is not supported"),
     ]
     for mutate, match in cases:
         d = _doc(base)

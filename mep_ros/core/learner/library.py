@@ -174,7 +174,7 @@ def agent_from_dict(d: Any, interface: WorldInterface) -> Any:
         raise LibraryError(f"library: expected a JSON object at the top, got {chk.type_name(d)}")
     if d.get("format") != FORMAT:
         raise LibraryError(f"library: not a mep_ros skill library (its format field is not {FORMAT!r})")
-    if d.get("version") != VERSION:
+    if type(d.get("version")) is not int or d["version"] != VERSION:  # not true, not 1.0
         raise LibraryError(f"library: file version {chk.clip(d.get('version'), 20)} is not supported "
                            f"(this build reads version {VERSION})")
     chk.obj(d, "top", _TOP, ("conditions", "noisy"))
