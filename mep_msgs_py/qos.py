@@ -9,14 +9,21 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 LATCHED = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
-#: Streams that must not be dropped (``world/transitions``): reliable with a very deep queue.
+#: Streams that must not be dropped (``world/transitions``): reliable with a very deep queue, and
+#: transient local, so a late joiner (a recorder restarted after a crash) receives the last 10,000
+#: transitions it missed (the writer keeps that history for reliability anyway). Learners subscribe
+#: with :data:`LOSSLESS_LIVE` instead, so a restarted learner does not learn old transitions twice.
 #: Not KEEP_ALL: with KEEP_ALL a subscriber that is killed (kill -9) leaves its unacknowledged
 #: samples in the writer's history until its lease expires; the history fills, ``publish``
 #: blocks and then fails ("cannot publish data") and took world_sim down in a fault-injection
 #: run. The publishing rate is bounded by the act service round trip (~2k/s), so 10,000 samples
 #: absorb a 5 s stall of a live subscriber (measured: KEEP_LAST(10) lost 6 % at 5k msg/s).
 LOSSLESS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10000, reliability=ReliabilityPolicy.RELIABLE,
-                      durability=DurabilityPolicy.VOLATILE)
+                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+#: The subscription side of ``world/transitions`` for learners: live messages only (no history on join).
+LOSSLESS_LIVE = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10000, reliability=ReliabilityPolicy.RELIABLE,
+                           durability=DurabilityPolicy.VOLATILE)
 
 #: Event and feedback streams: reliable with a deep queue.
 EVENTS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000, reliability=ReliabilityPolicy.RELIABLE,

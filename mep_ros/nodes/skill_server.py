@@ -32,7 +32,7 @@ from mep_msgs.action import Train as TrainAction
 from mep_msgs.msg import Feedback, LibrarySnapshot, Reply, SkillEvent, SkillList, SkillResult, TrainReport, Transition
 from mep_msgs.srv import Cancel, Execute, ListSkills, LoadLibrary, Propose, SaveLibrary, Train
 from mep_msgs_py import names
-from mep_msgs_py.qos import EVENTS, LATCHED, LOSSLESS
+from mep_msgs_py.qos import EVENTS, LATCHED, LOSSLESS_LIVE
 from mep_msgs_py.values import MAX_TEXT, bits_to_values, reply, stamp
 from mep_ros.client import SERVICE_QOS, ServiceCaller
 from mep_ros.core.errors import CommunicationError, MepError, UnknownNameError
@@ -158,7 +158,7 @@ class SkillServer(Node):
         # The port's private node carries the transitions subscription: it is drained by the worker
         # while a request runs and by the housekeeping timer when idle (no main-thread wake-ups).
         self.caller = ServiceCaller(parent=self, name="skill_server_port")
-        self.intake = TransitionIntake(self.caller.node, Transition, LOSSLESS, self.log_bad,
+        self.intake = TransitionIntake(self.caller.node, Transition, LOSSLESS_LIVE, self.log_bad,
                                        [names.WORLD_TRANSITIONS] + [f"{ns.rstrip('/')}/{names.WORLD_TRANSITIONS}"
                                                                     for ns in p["peers"].split(",") if ns.strip()])
         self.create_timer(0.25, self._housekeeping, callback_group=self.housekeeping_group)

@@ -92,11 +92,17 @@ class Fleet:
             except (MepError, OSError) as e:  # ChildDied is a MepError
                 errors[k] = f"{what}: {type(e).__name__}: {e}"
 
-        threads = [threading.Thread(target=work, args=(k, s), daemon=True) for k, s in self._alive()]
+        alive = self._alive()
+        threads = [threading.Thread(target=work, args=(k, s), daemon=True) for k, s in alive]
         for t in threads:
             t.start()
-        for t in threads:
-            t.join()
+        # every call inside is bounded (training, episodes, readiness); this bound only catches a bug
+        bound = self.o.ready_timeout + self.o.train_timeout + (self.o.episodes or 0) * self.o.episode_timeout + 60
+        end = time.monotonic() + bound
+        for (k, _s), t in zip(alive, threads):
+            t.join(max(0.0, end - time.monotonic()))
+            if t.is_alive():
+                errors[k] = f"{what}: no answer within {bound:.0f} s"
         for k, msg in sorted(errors.items()):
             self.status[k] = msg
             self.say(f"  ! robot{k} left out: {msg.splitlines()[0]}")

@@ -101,6 +101,7 @@ class Session:
         except OSError as e:
             raise ConfigError(f"--out {self.dir}: cannot create it: {e.strerror}") from e
         self.bag = self.dir / "bag"
+        self.bags: list[Path] = []  # earlier bags (the recorder died and was restarted)
         self.library = self.dir / "library.json"
         if opts.library:
             src = Path(opts.library)
@@ -198,6 +199,7 @@ class Session:
             self.failures.append(msg)
             c.restarts += 1
             if c.name == "recorder":  # a crashed recorder leaves a bag to recover; record on in a new one
+                self.bags.append(self.bag)
                 self.bag = self.dir / f"bag_{c.restarts}"
                 c.cmd = self._cmd("recorder")
             c.start(self.env)
@@ -254,7 +256,19 @@ class Session:
             raise
 
     def wait_ready(self) -> None:
-        """Every node answers (and the recorder records the world topics) within ``ready_timeout``."""
+        """Every node answers (and the recorder records the world topics) within ``ready_timeout``.
+
+        A child that dies and is restarted (``--restart``) meanwhile is waited for again.
+        """
+        for _ in range(4):
+            try:
+                return self._wait_ready()
+            except ChildDied as e:
+                if not str(e).endswith(" restarted"):
+                    raise
+        return self._wait_ready()
+
+    def _wait_ready(self) -> None:
         from mep_msgs.srv import Describe, ListSkills, Run
 
         t0 = time.monotonic()
@@ -335,6 +349,8 @@ class Session:
             self.results["failures"] = self.failures
             self.results["seconds_total"] = round(time.monotonic() - t_start, 2)
             self.results["bag"] = str(self.bag) if o.record else None
+            if self.bags:
+                self.results["bags"] = self._recover_earlier_bags() + [str(self.bag)]
             self.results["logs"] = str(self.dir / "logs")
             err = report.write_results(self.results, self.dir, o.plot)
             if err:
@@ -344,6 +360,24 @@ class Session:
             if previous is not None:
                 signal.signal(signal.SIGTERM, previous)
         return code
+
+    def _recover_earlier_bags(self) -> list[str]:
+        """The bags of recorders that died: each recovered into a finished bag (``<bag>_recovered``) when it can be.
+
+        A restarted recorder also receives the last 10,000 transitions it missed (``world/transitions``
+        is transient local), so the bags together hold every step; ``mep bag learn`` drops the overlap.
+        """
+        from mep_ros.bag.recover import recover
+
+        out = []
+        for bag in self.bags:
+            try:
+                out.append(recover(bag).out)
+                self.say(f"  recovered the bag of the recorder that died: {out[-1]}")
+            except MepError as e:
+                self.say(f"  could not recover {bag}: {e}")
+                out.append(str(bag))
+        return out
 
     def _shutdown_ros(self) -> None:
         if self.caller is not None:

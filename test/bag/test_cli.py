@@ -97,7 +97,7 @@ def test_replay_republishes_typed_transitions(tmp_path, procs):
     from rclpy.executors import SingleThreadedExecutor
 
     from mep_msgs.msg import Transition
-    from mep_msgs_py.qos import LOSSLESS
+    from mep_msgs_py.qos import LOSSLESS_LIVE
 
     _iface, trans, bag = session_bag(tmp_path / "bag", 120)
     domain = domain_id()
@@ -108,7 +108,7 @@ def test_replay_republishes_typed_transitions(tmp_path, procs):
     ex = SingleThreadedExecutor(context=ctx)
     ex.add_node(node)
     got: list = []
-    node.create_subscription(Transition, f"{ns}/world/transitions", got.append, LOSSLESS)
+    node.create_subscription(Transition, f"{ns}/world/transitions", got.append, LOSSLESS_LIVE)
     try:
         p = procs([sys.executable, "-c", MEP_CLI, "bag", "replay", str(bag), "--rate", "0", "--namespace", ns,
                    "--topics", "/mep/world/transitions", "--wait", "30"], "replay", ros_env(domain))

@@ -126,8 +126,19 @@ def test_orchestrator_restart_of_skill_server_and_recorder(tmp_path):
     res = json.loads((out / "results.json").read_text())
     assert res["status"] == "ok" and res["train"]["steps"] == 1500 and len(res["episodes"]) == 2
     assert len(res["failures"]) >= 1
-    if "restarting recorder" in tee.text:  # the recorder died during training: a new bag, the old recoverable
-        assert (out / "bag_1" / "metadata.yaml").exists()
+    assert "restarting recorder" in tee.text
+    # the recorder died during training: a new bag, the old one recovered, every step in one of them
+    assert (out / "bag_1" / "metadata.yaml").exists() and (out / "bag_recovered" / "metadata.yaml").exists()
+    assert res["bags"] == [str(out / "bag_recovered"), str(out / "bag_1")]
+    from mep_ros.bag.reader import Bag
+    seqs: dict[str, set] = {}
+    for b in res["bags"]:
+        with Bag(b) as bag:
+            for _, m in bag.mep("world/transitions"):
+                seqs.setdefault(m.session, set()).add(m.seq)
+    assert len(seqs) == 1  # one world_sim session
+    (got,) = seqs.values()
+    assert got == set(range(1, max(got) + 1)), sorted(set(range(1, max(got) + 1)) - got)[:20]  # no gap
 
 
 def test_world_killed_mid_execution_then_back(procs):
@@ -184,10 +195,10 @@ def test_cancel_stops_between_two_primitive_steps(procs):
     wait_server(c)
     from mep_msgs.msg import Reply, Transition
     from mep_msgs.srv import Cancel, Observe, Train
-    from mep_msgs_py.qos import LOSSLESS
+    from mep_msgs_py.qos import LOSSLESS_LIVE
 
     seen: list = []
-    sub = c2.node.create_subscription(Transition, names.WORLD_TRANSITIONS, seen.append, LOSSLESS)
+    sub = c2.node.create_subscription(Transition, names.WORLD_TRANSITIONS, seen.append, LOSSLESS_LIVE)
     wait_until(lambda: c2.spin(0.05) or sub.get_publisher_count() >= 1, 20, what="world/transitions matched")
     out: dict = {}
     th = threading.Thread(target=lambda: out.update(r=c.call(Train, names.SKILL_SERVER_TRAIN, timeout=60)))
@@ -220,6 +231,12 @@ DONE_FUTURES = {
     "mep_ros/client.py: fut.result()": "after the spin loop saw fut.done()",
     "mep_ros/client.py: self._goal_future.result()": "after self._goal_future.done()",
     "mep_ros/client.py: self._result_future.result()": "after self._result_future.done()",
+    "mep_ros/experiment/cluster.py: fut.result()": "yielded by distributed.as_completed",
+    "mep_ros/orchestrator/session.py: fut.result()": "after the poll loop saw it done",
+    "mep_ros/ros/robot.py: fut.result()": "after _within() saw it done",
+    "mep_ros/ros/robot.py: gfut.result()": "after _within() saw it done",
+    "mep_ros/ros/robot.py: rfut.result()": "after _within() saw it done",
+    "scripts/bench_robot.py: fut.result()": "after the spin loop saw fut.done()",
 }
 
 

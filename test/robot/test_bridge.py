@@ -8,7 +8,7 @@ import pytest
 
 from mep_msgs.msg import Reply, Transition, WorldDescription
 from mep_msgs_py import names
-from mep_msgs_py.qos import LATCHED, LOSSLESS
+from mep_msgs_py.qos import LATCHED, LOSSLESS_LIVE
 
 Cell = Any  # the fixture's class (test/robot/conftest.py)
 
@@ -23,7 +23,7 @@ def test_describe_act_reset_and_transitions(cell: Cell) -> None:
     c.start_bridge()
     c.ready()
     seen: list[Transition] = []
-    c.node.create_subscription(Transition, names.WORLD_TRANSITIONS, seen.append, LOSSLESS)
+    c.node.create_subscription(Transition, names.WORLD_TRANSITIONS, seen.append, LOSSLESS_LIVE)
     latched: list[WorldDescription] = []
     c.node.create_subscription(WorldDescription, names.WORLD_DESCRIPTION, latched.append, LATCHED)
     d = c.call(Describe, names.WORLD_DESCRIBE).description
