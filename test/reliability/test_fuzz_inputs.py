@@ -157,7 +157,8 @@ def drawn(strategy: Any, n: int) -> list[Any]:
 @pytest.mark.timeout(300)
 def test_fuzz_published_transitions_at_a_running_server(procs):
     """Hypothesis-drawn well-typed Transitions published at a running skill server: it keeps answering,
-    its RSS stays within 1.2x, and afterwards a save/load round trip works and a skill still runs."""
+    its RSS stays within 1.2x, and afterwards a save/load round trip works and, after training, the skills
+    still reach the Mining goal."""
     from mep_msgs.msg import Reply, Transition
     from mep_msgs.srv import LoadLibrary, SaveLibrary
     from mep_msgs_py import names as ros_names
@@ -191,6 +192,14 @@ def test_fuzz_published_transitions_at_a_running_server(procs):
     for skill in ("wood_to_1", "stone_to_1"):
         r = execute(c, skill, timeout=60)
         assert r.reply.code in (Reply.OK, Reply.FAILED), r.reply
+    # and the skills still reach the Mining goal after the usual training
+    from mep_msgs.srv import Reset, Train
+    assert c.call(Train, ros_names.SKILL_SERVER_TRAIN, Train.Request(steps=5000), timeout=300).reply.code == Reply.OK
+    reached = 0
+    for _ in range(3):
+        c.call(Reset, ros_names.WORLD_RESET, timeout=10)
+        reached += execute(c, "necklace_to_1", timeout=60).success
+    assert reached >= 2, reached
     assert "Traceback" not in procs.log("skill_server")
     print(f"published {len(batch)}: learned {m.observations - n0.observations}, rejected {m.rejected - n0.rejected}; "
           f"RSS {rss0:.0f} -> {rss_mb(server.pid):.0f} MB")
