@@ -112,10 +112,11 @@ def crash_trials(procs, tmp_path: Path, trials: int, seed: int) -> list[dict]:
             assert d["total_steps"] >= w.max_steps  # never behind a save already completed
             if prev is not None:  # continued from the previous trial's save, lost nothing of it
                 assert d["total_steps"] >= prev["total_steps"]
-                stats = arm_stats(d)
-                for k, (n_t, n_s) in arm_stats(prev).items():
-                    if k in stats:
-                        assert stats[k][0] >= n_t, (k, stats[k], n_t)
+                # every skill's counters kept (an arm's own n_t may restart: mep_plus retires arms and
+                # re-admits condition-built ones with fresh statistics while it trains)
+                attempts = {sk["skill"]: sk["attempts"] for sk in d["skills"]}
+                for sk in prev["skills"]:
+                    assert attempts.get(sk["skill"], 0) >= sk["attempts"], (sk["skill"], sk["attempts"])
                 assert n_arms(d) >= 0.8 * n_arms(prev)  # arm caps may retire some, never wipe them
             rec.update(total_steps=d["total_steps"], arms=n_arms(d))
             prev = d
