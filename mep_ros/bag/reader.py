@@ -16,24 +16,11 @@ from typing import Any, Iterator
 from rosbags.highlevel import AnyReader
 from rosbags.interfaces import MessageDefinitionFormat
 
-from mep_msgs_py import names
 from mep_ros.core.errors import BagError
 
-from .types import jazzy, register_schema
+from .types import MEP_TOPICS, jazzy, register_schema, suffix_of
 
 STRING = "std_msgs/msg/String"
-
-#: mep topics (relative names) and the typed message each carries; the old format had String on all of them
-MEP_TOPICS = {
-    names.WORLD_STATE: "mep_msgs/msg/State",
-    names.WORLD_TRANSITIONS: "mep_msgs/msg/Transition",
-    names.WORLD_DESCRIPTION: "mep_msgs/msg/WorldDescription",
-    names.SKILL_SERVER_EVENTS: "mep_msgs/msg/SkillEvent",
-    names.SKILL_SERVER_LIBRARY: "mep_msgs/msg/LibrarySnapshot",
-    names.SKILL_SERVER_FEEDBACK: "mep_msgs/msg/Feedback",
-    names.GOAL_EXECUTOR_FEEDBACK: "mep_msgs/msg/Feedback",
-    names.GOAL_EXECUTOR_RESULT: "mep_msgs/msg/GoalResult",
-}
 
 OLD_FORMAT = "mep JSON-in-std_msgs/msg/String format (mep_ros before the typed mep_msgs interfaces)"
 
@@ -55,14 +42,6 @@ def bag_paths(path: str | os.PathLike[str]) -> list[Path]:
     if p.is_file() and p.name.endswith(".mcap.active"):
         raise BagError(f"{p}: an unfinished file; run 'mep bag recover {p}'")
     raise BagError(f"{p}: not a bag directory or .mcap file")
-
-
-def suffix_of(topic: str) -> str | None:
-    """The mep topic (relative name, e.g. ``world/transitions``) that ``topic`` ends in, or None."""
-    for rel in MEP_TOPICS:
-        if topic == "/" + rel or topic.endswith("/" + rel):
-            return rel
-    return None
 
 
 def typestore_of(connections: list[Any]) -> Any:

@@ -35,9 +35,31 @@ from typing import Any
 
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
+from mep_msgs_py import names
 from mep_ros.core.errors import BagError
 
 SEP = "=" * 80
+
+#: mep topics (relative names) and the typed message each carries; the old format had String on all of them
+MEP_TOPICS = {
+    names.WORLD_STATE: "mep_msgs/msg/State",
+    names.WORLD_TRANSITIONS: "mep_msgs/msg/Transition",
+    names.WORLD_DESCRIPTION: "mep_msgs/msg/WorldDescription",
+    names.SKILL_SERVER_EVENTS: "mep_msgs/msg/SkillEvent",
+    names.SKILL_SERVER_LIBRARY: "mep_msgs/msg/LibrarySnapshot",
+    names.SKILL_SERVER_FEEDBACK: "mep_msgs/msg/Feedback",
+    names.GOAL_EXECUTOR_FEEDBACK: "mep_msgs/msg/Feedback",
+    names.GOAL_EXECUTOR_RESULT: "mep_msgs/msg/GoalResult",
+}
+
+
+def suffix_of(topic: str) -> str | None:
+    """The mep topic (relative name, e.g. ``world/transitions``) that ``topic`` ends in, or None."""
+    for rel in MEP_TOPICS:
+        if topic == "/" + rel or topic.endswith("/" + rel):
+            return rel
+    return None
+
 
 #: built-in field types of the .msg format
 PRIMITIVES = frozenset({"bool", "byte", "char", "float32", "float64", "int8", "uint8", "int16", "uint16", "int32",

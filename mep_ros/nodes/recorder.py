@@ -27,6 +27,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from mep_msgs.msg import RecorderStatus
 from mep_msgs_py.qos import LATCHED
 from mep_msgs_py.values import stamp
+from mep_ros.bag.types import MEP_TOPICS, suffix_of
 from mep_ros.bag.types import message_class as get_message
 from mep_ros.bag.writer import BagWriter, qos_dict
 from mep_ros.core.errors import ConfigError
@@ -139,7 +140,15 @@ class Recorder(Node):
             if topic in self.subs or not self.wanted(topic) or not types:
                 continue
             msgtype = types[0]
-            infos = self.get_publishers_info_by_topic(topic)
+            expected = MEP_TOPICS.get(suffix_of(topic) or "") if topic.startswith(self.prefix + "/") else None
+            if expected is not None and expected != msgtype:
+                # a mep topic is recorded with its own type only: a stranger publishing another type on it
+                # first must not take the channel (the real publisher's messages would then be lost)
+                if expected not in types:
+                    self.errors.warn(f"not recording {topic} yet: offered as {', '.join(types)}, not {expected}")
+                    continue
+                msgtype = expected
+            infos = [i for i in self.get_publishers_info_by_topic(topic) if i.topic_type == msgtype]
             if not infos:
                 continue
             try:

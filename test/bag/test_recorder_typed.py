@@ -309,3 +309,61 @@ def test_recorder_typed_bag_decodes_everywhere(procs, tmp_path):
     lib_path = tmp_path / "lib.json"
     out = mep("learn", str(bag), "--out", str(lib_path)).stdout
     assert f"learned from {N_TRANSITIONS} transitions of world {iface.name!r}" in out and lib_path.is_file()
+
+
+def test_a_stranger_type_on_a_mep_topic_does_not_take_the_channel(procs, tmp_path):
+    """A String publisher on world/transitions that appears first: the recorder waits for the typed publisher."""
+    from rclpy.executors import SingleThreadedExecutor
+    from std_msgs.msg import String
+
+    from mep_msgs.msg import RecorderStatus, State, Transition
+    from mep_msgs_py.qos import LATCHED, LOSSLESS
+    from mep_ros.bag.reader import Bag
+    from mep_ros.bag.recover import scan
+
+    domain = domain_id()
+    ns = f"/s{uuid.uuid4().hex[:8]}"
+    bag = tmp_path / "bag"
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, domain_id=domain)
+    node = rclpy.create_node("stranger", context=ctx, use_global_arguments=False)
+    ex = SingleThreadedExecutor(context=ctx)
+    ex.add_node(node)
+    ctx2 = rclpy.Context()  # another participant: one participant cannot offer two types on one topic
+    rclpy.init(context=ctx2, domain_id=domain)
+    node2 = rclpy.create_node("stranger2", context=ctx2, use_global_arguments=False)
+
+    def spin_until(cond, what: str):  # noqa: ANN001, ANN202
+        def step():  # noqa: ANN202
+            ex.spin_once(timeout_sec=0.05)
+            return cond()
+        return wait_until(step, 60, what, step=0.0)
+
+    try:
+        topic = f"{ns}/world/transitions"
+        wrong = node2.create_publisher(String, topic, LOSSLESS)
+        state = node.create_publisher(State, f"{ns}/world/state", LATCHED)
+        status: list = []
+        node.create_subscription(RecorderStatus, f"{ns}/recorder/status", status.append, LATCHED)
+        rec = procs(recorder_cmd(ns, bag_path=str(bag), allowed_dirs=str(tmp_path)), "recorder", ros_env(domain))
+        spin_until(lambda: status and f"{ns}/world/state" in status[-1].topics, "recorder recording world/state")
+        assert topic not in status[-1].topics  # only the stranger's type is offered so far
+        right = node.create_publisher(Transition, topic, LOSSLESS)
+        spin_until(lambda: topic in status[-1].topics and right.get_subscription_count() >= 1,
+                   "recorder recording the typed world/transitions")
+        _iface, _desc, trans = world_session(5)
+        for t in trans:
+            wrong.publish(String(data="{}"))
+            right.publish(t)
+        state.publish(State(world="w"))
+        spin_until(lambda: scan(bag).get(topic, 0) >= 5, "5 transitions in the bag")
+    finally:
+        ex.shutdown(timeout_sec=1.0)
+        node.destroy_node()
+        node2.destroy_node()
+        rclpy.try_shutdown(context=ctx)
+        rclpy.try_shutdown(context=ctx2)
+    assert rec.stop() == 0, rec.text()
+    with Bag(bag) as b:
+        assert b.topics()[topic]["type"] == "mep_msgs/msg/Transition"
+        assert [int(m.seq) for _t, m in b.mep("world/transitions")] == [1, 2, 3, 4, 5]
