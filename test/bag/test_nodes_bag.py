@@ -1,0 +1,95 @@
+"""A bag of the real nodes (world_sim, skill_server, goal_executor, recorder as processes): every topic and service
+event decodes with rosbags' Jazzy typestore plus the bag's own schemas, and ``mep bag learn`` reads it."""
+
+from __future__ import annotations
+
+import sys
+import uuid
+
+import pytest
+
+from .conftest import domain_id, recorder_cmd, ros_env, wait_until
+
+pytestmark = [pytest.mark.ros, pytest.mark.timeout(300)]
+rclpy = pytest.importorskip("rclpy")
+
+
+def node_cmd(node: str, ns: str, **params) -> list[str]:  # noqa: ANN003
+    cmd = [sys.executable, "-m", f"mep_ros.nodes.{node}", "--ros-args", "-r", f"__ns:={ns}"]
+    for k, v in params.items():
+        cmd += ["-p", f"{k}:={v}"]
+    return cmd
+
+
+def test_bag_of_the_nodes_decodes_every_message(procs, tmp_path):
+    from mep_msgs.msg import RecorderStatus, Reply
+    from mep_msgs.srv import Reset, Run
+    from mep_msgs_py.qos import LATCHED
+    from mep_ros.bag.cli import learn_from_bag
+    from mep_ros.client import ServiceCaller, SkillClient
+    from mep_ros.core.errors import CommunicationError
+
+    domain = domain_id()
+    ns = f"/n{uuid.uuid4().hex[:8]}"
+    env = ros_env(domain)
+    bag = tmp_path / "bag"
+    rec = procs(recorder_cmd(ns, bag_path=str(bag), allowed_dirs=str(tmp_path)), "recorder", env)
+    nodes = [procs(node_cmd("world_sim", ns, world="mining", seed=1), "world_sim", env),
+             procs(node_cmd("skill_server", ns, seed=1), "skill_server", env),
+             procs(node_cmd("goal_executor", ns), "goal_executor", env)]
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, domain_id=domain)
+    node = rclpy.create_node("driver", namespace=ns, context=ctx, use_global_arguments=False)
+    client = SkillClient(node)
+    caller = ServiceCaller(context=ctx, name="driver_caller", namespace=ns)
+    try:
+        def trained() -> bool:
+            try:
+                return client.train(300, timeout=120).reply.code == Reply.OK
+            except CommunicationError:
+                return False
+
+        wait_until(trained, 90, "skill_server trained (world connected)", step=0.2)
+        status: list = []
+        caller.node.create_subscription(RecorderStatus, "recorder/status", status.append, LATCHED)
+        fb_topic = f"{ns}/skill_server/execute_skill/_action/feedback"
+        wait_until(lambda: (caller.spin(0.05), status and fb_topic in status[-1].topics)[1], 30,
+                   "the recorder records the action feedback", step=0.0)
+        assert caller.call(Reset, "world/reset", Reset.Request(seed=2), timeout=10).reply.code == Reply.OK
+        feedback: list = []
+        for skill in client.list_skills()[:3]:
+            client.execute(skill, budget=10, feedback_cb=feedback.append, timeout=60)
+        assert caller.wait_for(Run, "goal_executor/run", 30)
+        caller.call(Run, "goal_executor/run", Run.Request(budget=20), timeout=120)
+    finally:
+        client.close()
+        caller.close()
+        node.destroy_node()
+        rclpy.try_shutdown(context=ctx)
+    for p in nodes:
+        assert p.stop() == 0, p.text()[-2000:]
+    assert rec.stop() == 0, rec.text()[-2000:]
+
+    from rosbags.highlevel import AnyReader
+    from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+
+    ts = get_typestore(Stores.ROS2_JAZZY)
+    count: dict[str, int] = {}
+    with AnyReader([bag], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as r:
+        for c in r.connections:
+            ts.register(get_types_from_msg(c.msgdef.data, c.msgtype))
+        for c, _t, raw in r.messages():
+            name = c.msgtype if c.msgtype in ts.fielddefs else c.msgtype.replace("/srv/", "/srv/msg/")
+            msg = ts.deserialize_cdr(raw, name)
+            assert type(msg).__name__.endswith(c.msgtype.rsplit("/", 1)[-1]), (c.topic, type(msg))
+            count[c.topic] = count.get(c.topic, 0) + 1
+        types = {c.topic: c.msgtype for c in r.connections}
+    for rel in ("world/transitions", "world/state", "world/description", "skill_server/events",
+                "skill_server/library", "world/act/_service_event", "skill_server/train/_service_event",
+                "skill_server/execute_skill/_action/feedback", "skill_server/execute_skill/_action/status",
+                "goal_executor/run/_service_event", "goal_executor/result"):
+        assert count.get(f"{ns}/{rel}", 0) >= 1, (rel, sorted(count))
+    assert all(t.startswith(("mep_msgs/", "action_msgs/")) for t in types.values()), types
+    assert count[f"{ns}/skill_server/execute_skill/_action/feedback"] == len(feedback)
+    r = learn_from_bag(str(bag), str(tmp_path / "lib.json"))
+    assert r["world"] == "mining" and r["transitions"] == count[f"{ns}/world/transitions"]
