@@ -16,7 +16,8 @@ rosidl composes them:
 
 In the parts of ``.srv`` and ``.action`` files a type name without a package is written out as
 ``pkg/Type``: readers resolve a bare name relative to the *enclosing* type's name, which for
-``pkg/srv/X_Response`` would not be ``pkg/msg``.
+``pkg/srv/X_Response`` would not be ``pkg/msg``. A type installed without its interface files
+gets its definition from its generated class (fields only).
 
 rosbags (0.11) files ``pkg/srv/X`` under ``pkg/srv/msg/X``; :func:`register_schema` registers the
 bag's schemas and also adds each such type under its real name, so ``deserialize_cdr(raw,
@@ -149,8 +150,52 @@ def _event(package: str, ns: str, service: str) -> str:
             f"{package}/{ns}/{service}_Response[<=1] response\n")
 
 
+_BASIC = {"boolean": "bool", "octet": "byte", "float": "float32", "double": "float64", "long double": "float64"}
+
+
+def _slot_text(slot: Any) -> str:
+    """The .msg type of a rosidl type (``rosidl_parser.definition``) of a generated message class."""
+    from rosidl_parser import definition as d
+
+    if isinstance(slot, d.Array):
+        return f"{_slot_text(slot.value_type)}[{slot.size}]"
+    if isinstance(slot, d.BoundedSequence):
+        return f"{_slot_text(slot.value_type)}[<={slot.maximum_size}]"
+    if isinstance(slot, d.UnboundedSequence):
+        return f"{_slot_text(slot.value_type)}[]"
+    if isinstance(slot, d.NamespacedType):  # pkg/Type for messages (as .msg files write them), else pkg/srv/Type
+        ns = slot.namespaces[1:] if list(slot.namespaces[1:]) != ["msg"] else []
+        return "/".join([slot.namespaces[0], *ns, slot.name])
+    if isinstance(slot, (d.BoundedString, d.BoundedWString)):
+        return ("wstring" if isinstance(slot, d.BoundedWString) else "string") + f"<={slot.maximum_size}"
+    if isinstance(slot, d.UnboundedWString):
+        return "wstring"
+    if isinstance(slot, d.UnboundedString):
+        return "string"
+    return _BASIC.get(slot.typename, slot.typename)
+
+
+def definition_from_class(msgtype: str) -> str:
+    """The definition of ``msgtype`` from its generated Python class (fields only: no comments or constants);
+    for types installed without their interface files."""
+    cls = message_class(msgtype)
+    fields = cls.get_fields_and_field_types()
+    lines = [f"{_slot_text(slot)} {name}" for name, slot in zip(fields, cls.SLOT_TYPES)]
+    return "\n".join(lines) + "\n"
+
+
 def own_definition(msgtype: str) -> str:
-    """The definition of ``msgtype`` alone (no dependencies), from its installed interface file."""
+    """The definition of ``msgtype`` alone (no dependencies): its installed interface file, else its class."""
+    try:
+        return _own_definition(msgtype)
+    except BagError as e:
+        try:
+            return definition_from_class(msgtype)
+        except BagError:
+            raise e from None
+
+
+def _own_definition(msgtype: str) -> str:
     pkg, ns, name = split_type(msgtype)
     if ns == "msg":
         return _file(pkg, "msg", name).strip("\n") + "\n"
@@ -282,12 +327,32 @@ def types_of_schema(text: str, msgtype: str) -> dict[str, Any]:
     return typs
 
 
+def _wire(value: Any) -> Any:
+    """A rosbags field list with the aliases of one byte (char, byte = uint8) made equal, tuples as lists."""
+    if isinstance(value, (list, tuple)):
+        return [_wire(v) for v in value]
+    return "uint8" if value in ("char", "byte", "octet") else value
+
+
 def register_schema(ts: Any, text: str, msgtype: str) -> None:
-    """Register a bag schema in rosbags typestore ``ts`` (see the module doc for service names)."""
+    """Register a bag schema in rosbags typestore ``ts`` (see the module doc for service names).
+
+    A type ``ts`` already has with the same fields is kept as it is (a schema may lack its constants,
+    or word them differently); one with other fields is a conflict, named in the BagError."""
     try:
-        ts.register(types_of_schema(text, msgtype))
+        typs = types_of_schema(text, msgtype)
     except Exception as e:  # noqa: BLE001 - rosbags raises TypesysError and parser errors
-        raise BagError(f"schema of {msgtype} does not parse or conflicts with a known type: {e}") from e
+        raise BagError(f"schema of {msgtype} does not parse: {e}") from e
+    for name in list(typs):
+        have = ts.fielddefs.get(name)
+        if have is not None and have != typs[name]:
+            if _wire(have[1]) != _wire(typs[name][1]):
+                raise BagError(f"schema of {msgtype}: type {name} has other fields than the known {name}")
+            del typs[name]
+    try:
+        ts.register(typs)
+    except Exception as e:  # noqa: BLE001
+        raise BagError(f"schema of {msgtype} conflicts with a known type: {e}") from e
 
 
 def type_hash(msgtype: str, text: str | None = None) -> str:

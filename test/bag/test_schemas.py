@@ -128,6 +128,23 @@ def plain_mcap(v):  # noqa: ANN001, ANN201
     return plain(v)
 
 
+@pytest.mark.parametrize("msgtype", ["mep_msgs/msg/LibrarySnapshot", "mep_msgs/srv/Act_Event",
+                                     "mep_msgs/action/ExecuteSkill_FeedbackMessage", "action_msgs/msg/GoalStatusArray"])
+def test_types_installed_without_interface_files_get_their_schema_from_the_class(msgtype, monkeypatch):
+    from rclpy.serialization import serialize_message
+
+    def missing(package: str, ns: str, base: str) -> str:
+        raise T.BagError(f"no interface file for {package}/{ns}/{base}")
+
+    monkeypatch.setattr(T, "_file", missing)
+    text = T.msgdef.__wrapped__(msgtype)  # not the cached text of the files
+    assert "#" not in text and "\nMSG: " in text  # no comments: the text came from the class
+    msg = populate(T.message_class(msgtype)())
+    ts = T.jazzy()
+    T.register_schema(ts, text, msgtype)
+    assert plain(ts.deserialize_cdr(serialize_message(msg), msgtype)) == plain(msg)
+
+
 def test_unknown_type_is_named():
     with pytest.raises(T.BagError, match="not installed|no interface file"):
         T.msgdef("no_such_pkg/msg/Nothing")
