@@ -387,6 +387,21 @@ class Session:
             rclpy.try_shutdown(context=self.context)
             self.caller = None
 
+    def reset(self, tries: int = 3) -> Any:
+        """``world/reset`` (a new episode), tried again when its reply is lost (a lossy link): a reset is idempotent here."""
+        from mep_msgs.srv import Reset
+
+        for i in range(tries):
+            try:
+                return self.call(Reset, names.WORLD_RESET, timeout=10.0).state
+            except ChildDied:
+                raise
+            except CommunicationError:
+                if i == tries - 1:
+                    raise
+                self.say("  world/reset did not answer; trying again")
+        raise AssertionError("unreachable")
+
     def _stop_running_request(self, timeout: float = 30.0) -> None:
         """Cancel what the skill server still runs for an abandoned call and wait until it is free."""
         from mep_msgs.srv import Cancel, ListSkills
@@ -422,7 +437,6 @@ class Session:
 
     def _train(self) -> None:
         from mep_msgs.msg import Reply
-        from mep_msgs.srv import Reset
 
         o = self.o
         t0 = time.monotonic()
@@ -447,12 +461,12 @@ class Session:
                                  "seconds": round(time.monotonic() - t0, 2), "learner_seconds": rep.seconds}
         self.say(f"  trained {rep.steps} steps in {time.monotonic() - t0:.1f} s: {len(rep.skills)} skills, "
                  f"{rep.arms} arms")
-        state = self.call(Reset, names.WORLD_RESET, timeout=10.0).state
+        state = self.reset()
         self.say(f"  world reset after training (training left it wherever it ended): "
                  f"{len(state.true_features)} of {len(state.values)} features true")
 
     def _experiment(self) -> int:
-        from mep_msgs.srv import Reset, Run, SaveLibrary
+        from mep_msgs.srv import Run, SaveLibrary
 
         o = self.o
         self.results.update({"world": o.world, "seed": o.seed, "train_steps": o.train_steps, "episodes": [],
@@ -464,7 +478,7 @@ class Session:
         for ep in range(o.episodes):
             for attempt in range(2):
                 try:
-                    self.call(Reset, names.WORLD_RESET, timeout=10.0)
+                    self.reset()
                     res = self.call(Run, names.GOAL_EXECUTOR_RUN, Run.Request(), o.episode_timeout).result
                     break
                 except ChildDied:
