@@ -50,10 +50,14 @@ class _Window:
 class TransitionIntake:
     """Subscriptions to ``world/transitions`` topics whose messages feed the learner after validation."""
 
-    def __init__(self, node: Any, msg_type: Any, qos: Any, log: Any, topics: Sequence[str]) -> None:
+    def __init__(self, node: Any, msg_type: Any, log: Any, topics: Sequence[tuple[str, Any]]) -> None:
+        """Subscribe to every ``(topic, qos)`` of ``topics`` (a topic listed twice is subscribed once)."""
         self.msg_type = msg_type
         self.log = log
-        self.subs = [node.create_subscription(msg_type, t, self._queue, qos) for t in dict.fromkeys(topics)]
+        first: dict[str, Any] = {}
+        for topic, qos in topics:
+            first.setdefault(topic, qos)
+        self.subs = [node.create_subscription(msg_type, t, self._queue, qos) for t, qos in first.items()]
         self.queue: collections.deque[Any] = collections.deque(maxlen=200_000)
         self.sessions: collections.OrderedDict[str, _Window] = collections.OrderedDict()
         self.interface: WorldInterface | None = None
