@@ -36,7 +36,6 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from mep_msgs.action import ExecuteSkill
-from mep_msgs.action import Train as TrainAction
 from mep_msgs.msg import Reply, SkillResult
 from mep_msgs.srv import Cancel, Execute, ListSkills, LoadLibrary, Propose, SaveLibrary, Train
 from mep_msgs_py import names
@@ -263,7 +262,6 @@ class SkillClient:
         self.caller = ServiceCaller(parent=node, name=f"{node.get_name()}_skill_client", namespace=namespace)
         self.server_timeout = server_timeout
         self._action = ActionClient(self.caller.node, ExecuteSkill, names.SKILL_SERVER_EXECUTE_SKILL)
-        self._train_action = ActionClient(self.caller.node, TrainAction, names.SKILL_SERVER_TRAIN_SKILLS)
 
     def _call(self, srv: Any, service: str, request: Any = None, timeout: float = 10.0) -> Any:
         return self.caller.call(srv, service, request, timeout=timeout,
@@ -333,7 +331,7 @@ class SkillClient:
         return self._call(LoadLibrary, names.SKILL_SERVER_LOAD, LoadLibrary.Request(path=path), timeout)
 
     def close(self) -> None:
-        for a in (self._action, self._train_action):
+        for a in (self._action,):
             try:
                 a.destroy()
             except Exception:  # noqa: BLE001 - shutting down a dead context

@@ -32,7 +32,7 @@ from mep_msgs.action import Train as TrainAction
 from mep_msgs.msg import Feedback, LibrarySnapshot, Reply, SkillEvent, SkillList, SkillResult, TrainReport, Transition
 from mep_msgs.srv import Cancel, Execute, ListSkills, LoadLibrary, Propose, SaveLibrary, Train
 from mep_msgs_py import names
-from mep_msgs_py.qos import EVENTS, LATCHED, LOSSLESS_LIVE
+from mep_msgs_py.qos import EVENTS, LATCHED, LOSSLESS, LOSSLESS_LIVE
 from mep_msgs_py.values import MAX_TEXT, bits_to_values, reply, stamp
 from mep_ros.client import SERVICE_QOS, ServiceCaller
 from mep_ros.core.errors import CommunicationError, MepError, UnknownNameError
@@ -158,9 +158,13 @@ class SkillServer(Node):
         # The port's private node carries the transitions subscription: it is drained by the worker
         # while a request runs and by the housekeeping timer when idle (no main-thread wake-ups).
         self.caller = ServiceCaller(parent=self, name="skill_server_port")
-        self.intake = TransitionIntake(self.caller.node, Transition, LOSSLESS_LIVE, self.log_bad,
-                                       [names.WORLD_TRANSITIONS] + [f"{ns.rstrip('/')}/{names.WORLD_TRANSITIONS}"
-                                                                    for ns in p["peers"].split(",") if ns.strip()])
+        # Own world: live only (its steps come back in the act replies). Peers: transient local, so
+        # what a peer published before the two matched (at start, after a restart of either) is
+        # learned too; the intake's (session, seq) window drops what was already learned.
+        self.intake = TransitionIntake(self.caller.node, Transition, self.log_bad,
+                                       [(f"{ns.rstrip('/')}/{names.WORLD_TRANSITIONS}", LOSSLESS)
+                                        for ns in p["peers"].split(",") if ns.strip()]
+                                       + [(names.WORLD_TRANSITIONS, LOSSLESS_LIVE)])
         self.create_timer(0.25, self._housekeeping, callback_group=self.housekeeping_group)
         self.get_logger().info(f"waiting for the world (world/describe), pid {os.getpid()}")
 
