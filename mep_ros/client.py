@@ -30,6 +30,7 @@ import time
 from typing import Any, Callable
 
 import rclpy
+from action_msgs.msg import GoalStatus
 from rclpy.action import ActionClient
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
@@ -219,8 +220,15 @@ class SkillCall:
             self._result_future = gh.get_result_async()
         if self._result_future is not None and self._result_future.done():
             res = self._result_future.result()
-            self._result = res.result.result if res is not None else SkillResult(
-                reply=Reply(code=Reply.INTERNAL, message="no result"), skill=self.skill, success=False)
+            if res is None:
+                self._result = SkillResult(reply=Reply(code=Reply.INTERNAL, message="no result"), skill=self.skill,
+                                           success=False)
+            elif res.status == GoalStatus.STATUS_UNKNOWN:  # asked after the server's result_timeout
+                self._result = SkillResult(reply=Reply(code=Reply.INTERNAL, message=(
+                    "the skill server no longer keeps this goal's result (asked later than its result_timeout)")),
+                    skill=self.skill, success=False)
+            else:
+                self._result = res.result.result
 
     def poll(self, timeout: float = 0.0) -> bool:
         """Process callbacks for up to ``timeout`` s; whether the result has arrived."""

@@ -31,7 +31,7 @@ from mep_ros.core.naming import skill_name
 from mep_ros.core.world import parse_goal
 from mep_ros.ros.convert import refused_goal
 from mep_ros.ros.guard import RequestGuard
-from mep_ros.ros.params import Param, declare
+from mep_ros.ros.params import RESULT_TIMEOUT, Param, declare
 from mep_ros.ros.runtime import introspect, run
 from mep_ros.ros.world_port import describe
 
@@ -44,6 +44,7 @@ PARAMS = (
     Param("max_attempts", 50, "most skill calls in one run", min=1, max=10 ** 5),
     Param("skill_timeout", 60.0, "timeout of one skill call (s)", min=0.1, max=86400.0),
     Param("introspection", True, "publish service events for the recorder"),
+    RESULT_TIMEOUT,
 )
 
 
@@ -66,7 +67,8 @@ class GoalExecutor(Node):
             introspect(self, srv, self.p["introspection"])
         self.action = ActionServer(self, RunGoal, names.GOAL_EXECUTOR_RUN_GOAL, execute_callback=self._on_goal_run,
                                    goal_callback=lambda _g: GoalResponse.ACCEPT,
-                                   cancel_callback=self._on_cancel_goal, callback_group=self.group)
+                                   cancel_callback=self._on_cancel_goal, callback_group=self.group,
+                                   result_timeout=self.p["result_timeout"])
         self.caller = ServiceCaller(parent=self, name="goal_executor_client")
         # a second caller: the first is busy inside the worker's skill call when a cancel comes
         self.cancel_caller = ServiceCaller(parent=self, name="goal_executor_cancel")

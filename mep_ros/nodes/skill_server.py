@@ -42,7 +42,7 @@ from mep_ros.ros.autosave import AutosavePolicy
 from mep_ros.ros.convert import event_msg, proposal_msg, refused_skill, skill_result_msg, snapshot_msg, train_report_msg
 from mep_ros.ros.guard import RequestGuard
 from mep_ros.ros.intake import TransitionIntake
-from mep_ros.ros.params import Param, current, declare
+from mep_ros.ros.params import RESULT_TIMEOUT, Param, current, declare
 from mep_ros.ros.paths import ALLOWED_DIRS_DOC, allowed_dirs, confine
 from mep_ros.ros.runtime import RateLimitedLog, introspect, run
 from mep_ros.ros.world_port import RosWorldPort, describe
@@ -74,6 +74,7 @@ PARAMS = (
     Param("library_period", 2.0, "publish skill_server/library at most this often (s)", min=0.0, max=3600.0),
     Param("peers", "", "comma list of other robots' namespaces (e.g. /robot2,/robot3) whose world/transitions "
                        "this server also learns from ('' = none)"),
+    RESULT_TIMEOUT,
 )
 #: the learner settings that may change while the node runs (read at each use)
 TRAIN_STEPS = Param("train_steps", 5000, "primitive steps of a train request that asks for 0", min=1, max=10 ** 7,
@@ -151,10 +152,11 @@ class SkillServer(Node):
         self.execute_action = ActionServer(self, ExecuteSkill, names.SKILL_SERVER_EXECUTE_SKILL,
                                            execute_callback=self._on_execute_goal, goal_callback=self._on_goal,
                                            cancel_callback=self._on_cancel_goal, callback_group=self.group,
-                                           feedback_pub_qos_profile=EVENTS)
+                                           feedback_pub_qos_profile=EVENTS, result_timeout=p["result_timeout"])
         self.train_action = ActionServer(self, TrainAction, names.SKILL_SERVER_TRAIN_SKILLS,
                                          execute_callback=self._on_train_goal, goal_callback=self._on_goal,
-                                         cancel_callback=self._on_cancel_goal, callback_group=self.group)
+                                         cancel_callback=self._on_cancel_goal, callback_group=self.group,
+                                         result_timeout=p["result_timeout"])
         # The port's private node carries the transitions subscription: it is drained by the worker
         # while a request runs and by the housekeeping timer when idle (no main-thread wake-ups).
         self.caller = ServiceCaller(parent=self, name="skill_server_port")

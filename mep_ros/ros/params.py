@@ -106,3 +106,13 @@ def _override(node: Node, name: str) -> Any:
 def current(node: Node, param: Param) -> Any:
     """The value of a dynamic parameter now (validated)."""
     return param.check(node.get_parameter(param.name).value)
+
+
+#: How long an action server keeps a finished goal's result for a client that asks for it late. Every
+#: status message of an action carries all kept goals, and a client spends ~13 us per goal per message
+#: turning it into Python (measured, docs/ros.md): rclpy's default of 900 s made a client that ran 80
+#: skills in a row spend 2.4 ms on each status message. Clients ask for the result when the goal is
+#: accepted (mep_ros.client, rclcpp, the ros2 CLI), so a few seconds of margin suffice.
+RESULT_TIMEOUT = Param("result_timeout", 5.0, "seconds an action keeps a finished goal's result for a client that "
+                       "asks late (every status message carries the kept goals)", min=0.5, max=3600.0)
+
