@@ -182,10 +182,10 @@ class GoalExecutor(Node):
                 called.pop()
                 self.caller.spin(0.05)
                 continue
+            steps += res.steps  # also those of an execution the world stopped answering (WORLD_ERROR)
             if res.reply.code not in (Reply.OK, Reply.FAILED, Reply.CANCELLED):
                 code, message = res.reply.code, f"{skill}: {res.reply.message}"
                 break
-            steps += res.steps
             s = values_to_bits(res.end_state, n, "result.end_state") if len(res.end_state) else s
             if on_feedback is not None:
                 on_feedback(RunGoal.Feedback(attempt=attempts, steps_done=steps, budget=max_steps, skill=skill,

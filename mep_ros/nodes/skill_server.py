@@ -314,36 +314,56 @@ class SkillServer(Node):
 
     def _run_skill(self, skill: str, budget: int, mode: int, on_feedback: Callable[[Any], None] | None,
                    cancel: Callable[[], bool]) -> Any:
-        """Execute ``skill`` (worker thread); the typed SkillResult."""
+        """Execute ``skill`` (worker thread); the typed SkillResult.
+
+        A step the world does not answer (``act_timeout``: a cut link, a world that went away) ends
+        the execution at once with ``WORLD_ERROR``, the reason, and the steps that did run (each
+        learned once); it is not resumed as a training is: the caller asked for a behaviour from the
+        state it saw, and decides what to do next (try again, re-plan). The failed step may still have
+        run: its transition then comes back on ``world/transitions`` and is learned from there.
+        """
         assert self.agent is not None and self.port is not None and self.interface is not None
         self._check_request(skill, mode)
         t0 = time.perf_counter()
-        self.port.refresh()
+        port = self.port
+        start_state = port.refresh()
         budget = self._budget(budget)
         self._feedback("execute", 0, budget, skill)
         kw: dict[str, Any] = {}
-        port = self.port
         n = self.interface.n_features
-        if on_feedback is not None:
-            if self._execute_takes_on_step:
-                def step(done: int, action: int, arm: Sequence[str], element: str, state: int) -> None:
+        ran: dict[str, Any] = {"steps": 0, "arm": []}  # what ran so far (the result of an interrupted execution)
+        if self._execute_takes_on_step:
+            def step(done: int, action: int, arm: Sequence[str], element: str, state: int) -> None:
+                ran["steps"], ran["arm"] = done, list(arm)
+                if on_feedback is not None:
                     on_feedback(ExecuteSkill.Feedback(steps_done=done, budget=budget, action=port.interface.actions[action],
                                                       element=element, arm=list(arm), state=bits_to_values(state, n)))
-                kw["on_step"] = step
-            else:
-                start = port.steps
+            kw["on_step"] = step
+        else:
+            start = port.steps
 
-                def port_step(action: int, state: int) -> None:
+            def port_step(action: int, state: int) -> None:
+                ran["steps"] = port.steps - start
+                if on_feedback is not None:
                     on_feedback(ExecuteSkill.Feedback(steps_done=port.steps - start, budget=budget,
                                                       action=port.interface.actions[action],
                                                       state=bits_to_values(state, n)))
-                port.on_step = port_step
+            port.on_step = port_step
         try:
             r = self.agent.execute(skill, port, budget, cancel=cancel, greedy=self._greedy(mode), **kw)
+        except CommunicationError as e:
+            r = None
+            message = f"{skill}: step {ran['steps'] + 1} failed, execution stopped after {ran['steps']} steps: {e}"
+            self.get_logger().warning(f"execution failed: {message}")
+            res = SkillResult(reply=reply(Reply.WORLD_ERROR, message), skill=skill, success=False,
+                              steps=int(ran["steps"]), budget=int(budget), arm=[str(x) for x in ran["arm"]],
+                              seconds=time.perf_counter() - t0, start_state=bits_to_values(start_state, n),
+                              end_state=bits_to_values(port.state, n))
         finally:
             port.on_step = None
-        self.autosave.changed(int(r.steps))
-        res = skill_result_msg(r, self.interface, budget, time.perf_counter() - t0)
+        if r is not None:
+            res = skill_result_msg(r, self.interface, budget, time.perf_counter() - t0)
+        self.autosave.changed(int(res.steps))
         self._feedback("execute", res.steps, budget, f"{skill}: {res.reply.message}")
         self.pub_result.publish(res)  # the bag holds every execution's result, also those run through the action
         return res

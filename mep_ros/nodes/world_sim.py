@@ -9,6 +9,7 @@ name in the request), ``world/reset`` (Reset), ``world/observe`` (Observe), ``wo
 from __future__ import annotations
 
 import os
+import time
 import uuid
 from typing import Any, Sequence
 
@@ -24,10 +25,14 @@ from mep_ros.core.port import WorldInterface
 from mep_ros.core.world import Noise
 from mep_ros.core.world_file import load_world
 from mep_ros.ros.convert import description_msg, state_msg, transition_msg
-from mep_ros.ros.params import Param, declare
+from mep_ros.ros.params import Param, current, declare
 from mep_ros.ros.runtime import RateLimitedLog, introspect, run
 
 NODE_NAME = "world_sim"
+
+#: a slow robot: seconds every world/act takes before it steps (dynamic: may be set while the node runs)
+STEP_DELAY = Param("step_delay", 0.0, "seconds added to every world/act before the step (simulates a slow robot; "
+                                      "the world serves nothing else meanwhile)", min=0.0, max=10.0, dynamic=True)
 
 PARAMS = (
     Param("world", "mining", "built-in world name or path to a world file (YAML)"),
@@ -36,6 +41,7 @@ PARAMS = (
     Param("noise", -1.0, "noise probability override (-1 = the world file's)", min=-1.0, max=1.0),
     Param("seed", 0, "seed of the noise generator; episode k resets with seed*100003+k", min=0, max=2 ** 31 - 1),
     Param("episode_length", 0, "episode length override (0 = the world file's)", min=0, max=10 ** 6),
+    STEP_DELAY,
     Param("introspection", True, "publish service events (<service>/_service_event) for the recorder"),
 )
 
@@ -89,6 +95,9 @@ class WorldSim(Node):
             response.reply = reply(Reply.UNKNOWN_ACTION, f"world {self.world.name!r} has no action "
                                                          f"{request.action[:MAX_TEXT]!r} (see world/describe)")
             return response
+        delay = current(self, STEP_DELAY)
+        if delay > 0:
+            time.sleep(delay)  # a slow robot: the step takes this long (one callback at a time, like its driver)
         before = self.world.state
         after, _info = self.world.step(action)
         self.seq += 1

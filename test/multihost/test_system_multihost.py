@@ -54,7 +54,7 @@ def one_host(tmp_path_factory):
 
 def _run_on_hosts(net, tmp_path: Path, discovery: str, peers: dict[str, str] | None = None,
                   during: Callable[[Path], None] | None = None, extra_env: dict[str, str] | None = None,
-                  **opts: Any) -> tuple[dict, Path]:
+                  driver_args: tuple[str, ...] = (), **opts: Any) -> tuple[dict, Path]:
     """Nodes placed as :data:`PLACEMENT`, the driver on C; ``during(drive_log)`` runs while it drives."""
     nodes_dir = tmp_path / "nodes"
     cmds = node_commands(_opts_obj(nodes_dir, **opts), nodes_dir)
@@ -63,7 +63,7 @@ def _run_on_hosts(net, tmp_path: Path, discovery: str, peers: dict[str, str] | N
         net.spawn(host, cmds[name], env=env, log=nodes_dir / "logs" / f"{name}.log")
     drive_out = tmp_path / "drive"
     env = ros_env(DOMAIN, discovery, peers.get("C") if peers else None, **(extra_env or {}))
-    driver = net.spawn("C", [sys.executable, str(Path(__file__).with_name("drive.py")),
+    driver = net.spawn("C", [sys.executable, str(Path(__file__).with_name("drive.py")), *driver_args,
                              json.dumps(_opts(drive_out, **opts))], env=env, log=tmp_path / "drive.log")
     if during is not None:
         during(tmp_path / "drive.log")
@@ -107,7 +107,8 @@ def _check_transitions(bag: Path, res: dict, learned: bool = True, tail: int = 0
     assert sorted(seqs) == list(range(1, len(seqs) + 1)) and n - tail <= len(seqs) <= n, (len(seqs), n)
     if not learned:
         return
-    own = res["train"]["steps"] + sum(e["steps"] for e in res["episodes"])
+    own = (res["train"]["steps"] + sum(e["steps"] for e in res["episodes"])
+           + sum(x["steps"] for x in res.get("executions", ())))  # drive.py --slow-execution's own executions
     assert own + res["observations"] == res["world_seq"], (own, res["observations"], res["world_seq"])
 
 
@@ -159,6 +160,55 @@ def test_link_cut_during_training(hosts, tmp_path):
     print(f"\nlink down {cut['up'] - cut['down']:.1f} s; skill_server: {failed[0][-160:]}; "
           f"learned from the topic {res['observations']} transitions whose reply was lost; "
           f"training {res['train']['seconds']} s")
+    _check_transitions(bag, res)
+
+
+def test_link_cut_during_skill_execution(hosts, tmp_path):
+    """B's bridge port down for 5 s inside a skill execution: it fails promptly with the reason, the next succeeds.
+
+    The execution is made long on purpose (world_sim's ``step_delay`` 0.5 s: a slow robot) and the
+    cable is pulled at its first feedback, so the cut lands inside it every run. The driver on C
+    loses B too: the execution's result reaches it once the link is back.
+    """
+    from mep_msgs.msg import Reply
+
+    net = hosts(("A", "B", "C"))
+    delay, act_timeout = 0.5, 2.0
+    cut = {}
+
+    def pull_the_cable(drive_log: Path) -> None:
+        _wait_for(lambda: drive_log.exists() and "slow execution feedback:" in drive_log.read_text(errors="replace"),
+                  300, "the slow execution under way")
+        net.link("B", up=False)
+        cut["down"] = time.monotonic()
+        time.sleep(5.0)  # the outage itself (a fixed 5 s), not a wait for a condition
+        net.link("B", up=True)
+        cut["up"] = time.monotonic()
+
+    res, bag = _run_on_hosts(net, tmp_path, "SUBNET", during=pull_the_cable, episodes=2,
+                             driver_args=("--slow-execution", str(delay)),
+                             params=[f"skill_server:act_timeout:={act_timeout}"])
+    assert res["status"] == "ok", res
+    ex = {x["phase"]: x for x in res["executions"]}  # "probe": the last probe, that of the chosen skill
+    probe, slow, after = ex["probe"], ex["slow"], ex["after"]
+    assert slow["skill"] == probe["skill"] == after["skill"]
+    # the interrupted execution: reported failed with the reason, steps that ran counted
+    assert slow["outcome"] == "result", slow  # the client got the result once the link was back
+    assert slow["code"] == Reply.WORLD_ERROR and "world/act" in slow["message"], slow
+    assert 1 <= slow["steps"] < probe["steps"], slow  # stopped where the cut landed, inside the skill
+    # promptly: one act_timeout after the last step that answered (not outage_timeout, not the link's return)
+    assert slow["seconds"] < slow["steps"] * delay + act_timeout + 1.0, slow
+    log = (tmp_path / "nodes" / "logs" / "skill_server.log").read_text(errors="replace")
+    failed = [ln for ln in log.splitlines() if "execution failed:" in ln]
+    assert len(failed) == 1 and "world/act" in failed[0], log[-3000:]
+    # service resumed by itself: the same skill at full speed, nothing restarted (no node ended: _run_on_hosts)
+    assert after["outcome"] == "result" and after["code"] == Reply.OK and after["success"], after
+    assert not any("WORLD_ERROR" in e["message"] or "world/act" in e["message"] for e in res["episodes"])
+    print(f"\nlink down {cut['up'] - cut['down']:.1f} s inside a {delay} s/step execution of {slow['skill']}: "
+          f"{slow['steps']} steps, failed after {slow['seconds']} s on the server ({slow['message'][-120:]}), "
+          f"result at the client after {slow['wall']} s; next execution: code {after['code']}, "
+          f"success {after['success']}, {after['steps']} steps in {after['seconds']} s; learned from the topic "
+          f"{res['observations']} transitions whose reply was lost")
     _check_transitions(bag, res)
 
 

@@ -202,6 +202,37 @@ def test_unknown_skill_and_world_gone(ros):
     assert r.reply.code == Reply.WORLD_ERROR and "world" in r.reply.message
 
 
+def test_slow_world_and_an_execution_whose_world_stops_answering(ros):
+    """world_sim's step_delay (dynamic, 0..10 s) slows every act; an act not answered within act_timeout
+    ends the execution at once with WORLD_ERROR naming world/act, and the late step is learned from the topic."""
+    from rclpy.parameter import Parameter
+    world = ros.start(WorldSim, world="mining", seed=4)
+    server = ros.start(SkillServer, seed=4, act_timeout=0.5)
+    c = ros.caller()
+    wait_skills(c)
+    assert c.call(Train, names.SKILL_SERVER_TRAIN, Train.Request(steps=300), timeout=60).reply.code == Reply.OK
+    r = world.set_parameters([Parameter("step_delay", value=10.5)])[0]
+    assert not r.successful and "step_delay" in r.reason
+    assert world.set_parameters([Parameter("step_delay", value=0.2)])[0].successful
+    t0 = time.monotonic()
+    c.call(Act, names.WORLD_ACT, Act.Request(action="get_wood"))
+    assert time.monotonic() - t0 >= 0.2
+    until(lambda: server.intake.learned == 1, 10, c, "the foreign step learned")
+    assert world.set_parameters([Parameter("step_delay", value=1.5)])[0].successful  # slower than act_timeout
+    c.call(Reset, names.WORLD_RESET)
+    seq = world.seq
+    t0 = time.monotonic()
+    r = c.call(Execute, names.SKILL_SERVER_EXECUTE, Execute.Request(skill="wood_to_1"), timeout=30).result
+    took = time.monotonic() - t0
+    assert r.reply.code == Reply.WORLD_ERROR and "world/act" in r.reply.message and not r.success, r.reply.message
+    assert r.steps == 0 and took < 1.5  # one act_timeout, not the slow step, not outage_timeout
+    until(lambda: world.seq == seq + 1 and server.intake.learned == 2, 10, c, "the late step learned from the topic")
+    assert world.set_parameters([Parameter("step_delay", value=0.0)])[0].successful
+    c.call(Reset, names.WORLD_RESET)
+    r = c.call(Execute, names.SKILL_SERVER_EXECUTE, Execute.Request(skill="wood_to_1"), timeout=30).result
+    assert r.reply.code == Reply.OK and r.success and r.steps >= 1, r.reply.message
+
+
 def test_parse_goal():
     assert parse_goal("necklace=1") == {"necklace": 1}
     assert parse_goal("a=1, b=0") == {"a": 1, "b": 0}
