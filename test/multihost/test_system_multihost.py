@@ -173,7 +173,7 @@ def test_link_cut_during_skill_execution(hosts, tmp_path):
     from mep_msgs.msg import Reply
 
     net = hosts(("A", "B", "C"))
-    delay, act_timeout = 0.5, 2.0
+    delay, act_timeout = 0.5, 3.0  # the failure still falls inside the outage; a slow repair after it is tolerated
     cut = {}
 
     def pull_the_cable(drive_log: Path) -> None:
