@@ -3,6 +3,7 @@
 Each node gets the command line ``mep run`` would give it (:func:`drive.node_commands`); the driver
 on C is the orchestrator's own session without children. The result must equal a one-host ``mep
 run`` with the same seeds, and the bag on C must hold every transition (seqs 1..N, none twice).
+Faults: B's cable pulled for 5 s during training and during a (slowed) skill execution; 5 % loss.
 """
 
 from __future__ import annotations
