@@ -54,11 +54,11 @@ import yaml
 
 from .conditions import Condition, Dnf, compile_dnf, dnf_holds, parse_condition
 from .errors import MepError, WorldFileError
+from .file_checks import check_name, invalid_yaml, named_entries, read_text
 from .port import WorldInterface
 
 SCHEMA_VERSION = 1
 MAX_FILE_BYTES = 1024 * 1024
-_NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 #: a ROS topic or service name as written in a robot file (relative or absolute, '~' not allowed)
 _ROS_NAME = re.compile(r"^/?[A-Za-z_][A-Za-z0-9_]*(/[A-Za-z_][A-Za-z0-9_]*)*$")
 #: an interface type name: package/msg/Type (``srv`` and ``action`` for calls)
@@ -273,9 +273,7 @@ class RobotSpec:
 
 # ----------------------------------------------------------------------------------- parsing
 def _name(value: Any, where: str) -> str:
-    if not isinstance(value, str) or not _NAME.match(value):
-        raise _err(where, f"expected a name of letters, digits and '_' not starting with a digit, got {value!r}")
-    return value
+    return check_name(value, where, RobotFileError)
 
 
 def _ros_name(value: Any, where: str) -> str:
@@ -404,24 +402,10 @@ def _robot_from_dict(data: Any, src: str) -> RobotSpec:
     if not isinstance(description, str):
         raise _err(f"{src}: description", "expected a string")
 
-    feats = data["features"]
-    if not isinstance(feats, list) or not feats:
-        raise _err(f"{src}: features", "expected a non-empty list of features")
     features: list[FeatureSpec] = []
     index: dict[str, int] = {}
-    for i, f in enumerate(feats):
-        where = f"{src}: features[{i}]"
-        if not isinstance(f, Mapping):
-            raise _err(where, f"expected a mapping with name, topic, type; got {f!r}")
-        if "name" not in f:
-            raise _err(where, "missing required field 'name'")
-        fname = _name(f["name"], f"{where}.name")
-        where = f"{src}: feature {fname!r}"
-        if fname in index:
-            raise _err(f"{where}.name", "duplicate feature name")
-        extra = set(map(str, f)) - _FEATURE_KEYS
-        if extra:
-            raise _err(where, f"unknown field(s) {sorted(extra)}; allowed: {sorted(_FEATURE_KEYS)}")
+    for fname, where, f in named_entries(data["features"], src, "feature", _FEATURE_KEYS, "name, topic, type",
+                                         RobotFileError):
         for key in ("topic", "type"):
             if key not in f:
                 raise _err(where, f"missing required field {key!r}")
@@ -437,25 +421,9 @@ def _robot_from_dict(data: Any, src: str) -> RobotSpec:
         index[fname] = len(features)
         features.append(FeatureSpec(fname, topic, typ, path, ftext, pred, stale, latched))
 
-    acts = data["actions"]
-    if not isinstance(acts, list) or not acts:
-        raise _err(f"{src}: actions", "expected a non-empty list of actions")
     actions: list[ActionSpec] = []
-    names: set[str] = set()
-    for i, a in enumerate(acts):
-        where = f"{src}: actions[{i}]"
-        if not isinstance(a, Mapping):
-            raise _err(where, f"expected a mapping with name, service or action, type, effects; got {a!r}")
-        if "name" not in a:
-            raise _err(where, "missing required field 'name'")
-        aname = _name(a["name"], f"{where}.name")
-        where = f"{src}: action {aname!r}"
-        if aname in names:
-            raise _err(f"{where}.name", "duplicate action name")
-        names.add(aname)
-        extra = set(map(str, a)) - _ACTION_KEYS
-        if extra:
-            raise _err(where, f"unknown field(s) {sorted(extra)}; allowed: {sorted(_ACTION_KEYS)}")
+    for aname, where, a in named_entries(data["actions"], src, "action", _ACTION_KEYS,
+                                         "name, service or action, type, effects", RobotFileError):
         if "effects" not in a:
             raise _err(where, "missing required field 'effects' (the known effect, e.g. {holding: 1})")
         effects = _unit_effects(a["effects"], index, f"{where}.effects")
@@ -567,29 +535,15 @@ def robot_from_text(text: str, source: str = "<memory>") -> RobotSpec:
     """Parse robot YAML text (safe loader only) and validate it."""
     try:
         data = yaml.safe_load(text)
-    except yaml.YAMLError as e:
-        mark = getattr(e, "problem_mark", None)
-        at = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
-        problem = getattr(e, "problem", None) or str(e).splitlines()[0]
-        raise RobotFileError(f"{source}: invalid YAML{at}: {problem}") from None
-    except (RecursionError, ValueError, TypeError) as e:
-        raise RobotFileError(f"{source}: invalid YAML: {e}") from None
+    except (yaml.YAMLError, RecursionError, ValueError, TypeError) as e:
+        raise invalid_yaml(e, source, RobotFileError) from None
     return robot_from_dict(data, source)
 
 
 def load_robot(path: str | os.PathLike[str]) -> RobotSpec:
     """Load and validate the robot file at ``path``."""
     p = Path(path)
-    try:
-        size = p.stat().st_size
-        if size > MAX_FILE_BYTES:
-            raise RobotFileError(f"{p}: file is {size} bytes, more than the {MAX_FILE_BYTES} a robot file may have")
-        text = p.read_text(encoding="utf-8")
-    except UnicodeDecodeError as e:
-        raise RobotFileError(f"{p}: not UTF-8 text ({e.reason} at byte {e.start})") from None
-    except OSError as e:
-        raise RobotFileError(f"{p}: cannot read: {e.strerror}") from None
-    return robot_from_text(text, str(p))
+    return robot_from_text(read_text(p, MAX_FILE_BYTES, "robot", RobotFileError), str(p))
 
 
 # ----------------------------------------------------------------------------------- the board

@@ -29,7 +29,6 @@ from __future__ import annotations
 import contextlib
 import gc
 import os
-import re
 import sys
 from collections.abc import Iterator
 from pathlib import Path
@@ -40,10 +39,10 @@ from yaml.nodes import MappingNode, ScalarNode, SequenceNode
 
 from .conditions import AllOf, compile_dnf, features_of, parse_condition, required_features
 from .errors import ConditionSyntaxError, ConfigError, MepError, UnknownNameError, WorldFileError
+from .file_checks import check_name, invalid_yaml, named_entries, read_text
 from .world import Action, Effect, Noise, World
 
 SCHEMA_VERSION = 1
-_NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 _TOP_KEYS = {
     "version", "name", "description", "dag", "features", "initial_state", "actions",
     "noise", "episode_length", "goal", "curriculum",
@@ -150,9 +149,7 @@ def _err(where: str, msg: str) -> WorldFileError:
 
 
 def _name(value: Any, where: str) -> str:
-    if not isinstance(value, str) or not _NAME.match(value):
-        raise _err(where, f"expected a name of letters, digits and '_' not starting with a digit, got {value!r}")
-    return value
+    return check_name(value, where, WorldFileError)
 
 
 def _binary(value: Any, where: str) -> int:
@@ -229,25 +226,9 @@ def _world_from_dict(data: Any, src: str) -> World:
             raise _err(f"{src}: initial_state", f"unknown feature {f!r}")
         initial |= _binary(v, f"{src}: initial_state.{f}") << index[f]
 
-    acts = data["actions"]
-    if not isinstance(acts, list) or not acts:
-        raise _err(f"{src}: actions", "expected a non-empty list of actions")
     actions: list[Action] = []
-    seen: set[str] = set()
-    for i, a in enumerate(acts):
-        where = f"{src}: actions[{i}]"
-        if not isinstance(a, Mapping):
-            raise _err(where, f"expected a mapping with name, effects, condition; got {a!r}")
-        if "name" not in a:
-            raise _err(where, "missing required field 'name'")
-        aname = _name(a["name"], f"{where}.name")
-        where = f"{src}: action {aname!r}"
-        if aname in seen:
-            raise _err(where, "duplicate action name")
-        seen.add(aname)
-        extra = set(map(str, a)) - _ACTION_KEYS
-        if extra:
-            raise _err(where, f"unknown field(s) {sorted(extra)}; allowed: {sorted(_ACTION_KEYS)}")
+    for aname, where, a in named_entries(data["actions"], src, "action", _ACTION_KEYS, "name, effects, condition",
+                                         WorldFileError):
         if "effects" not in a:
             raise _err(where, "missing required field 'effects'")
         eff = a["effects"]
@@ -276,7 +257,7 @@ def _world_from_dict(data: Any, src: str) -> World:
         except ConditionSyntaxError:
             raise
         effect = Effect(tuple(assigns), set_m, clear_m, toggle_m)
-        actions.append(Action(aname, i, effect, cond, dnf, index[primary_name]))
+        actions.append(Action(aname, len(actions), effect, cond, dnf, index[primary_name]))
 
     noise_node = data.get("noise") or {}
     if not isinstance(noise_node, Mapping):
@@ -344,16 +325,7 @@ def load_world(name_or_path: str | os.PathLike[str]) -> World:
         WorldFileError: the file is malformed.
     """
     path = resolve_world_path(name_or_path)
-    try:
-        size = path.stat().st_size
-        if size > MAX_FILE_BYTES:
-            raise WorldFileError(f"{path}: file is {size} bytes, more than the {MAX_FILE_BYTES} a world file may have")
-        text = path.read_text(encoding="utf-8")
-    except UnicodeDecodeError as e:
-        raise WorldFileError(f"{path}: not UTF-8 text ({e.reason} at byte {e.start})") from None
-    except OSError as e:
-        raise WorldFileError(f"{path}: cannot read: {e.strerror}") from None
-    return world_from_text(text, str(path))
+    return world_from_text(read_text(path, MAX_FILE_BYTES, "world", WorldFileError), str(path))
 
 
 def _parse(text: str) -> Any:
@@ -390,13 +362,8 @@ def _world_from_text(text: str, source: str) -> World:
     except _Refused as e:
         mark = e.problem_mark
         raise WorldFileError(f"{source}: line {mark.line + 1}, column {mark.column + 1}: {e.problem}") from None
-    except yaml.YAMLError as e:
-        mark = getattr(e, "problem_mark", None)
-        at = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
-        problem = getattr(e, "problem", None) or str(e).splitlines()[0]
-        raise WorldFileError(f"{source}: invalid YAML{at}: {problem}") from None
-    except (RecursionError, ValueError, TypeError) as e:
-        raise WorldFileError(f"{source}: invalid YAML: {e}") from None
+    except (yaml.YAMLError, RecursionError, ValueError, TypeError) as e:
+        raise invalid_yaml(e, source, WorldFileError) from None
     return world_from_dict(data, source)
 
 

@@ -57,7 +57,7 @@ def test_base_loads():
         (("features",), [], "features: expected a non-empty list"),
         (("features",), ["a", "a"], r"features\[1\]: duplicate feature name 'a'"),
         (("features",), ["a", "2b"], r"features\[1\]: expected a name"),
-        (("actions", 1, "name"), "get_a", "action 'get_a': duplicate action name"),
+        (("actions", 1, "name"), "get_a", "action 'get_a'.name: duplicate action name"),
         (("actions", 1, "condition"), "wod == 1", r"action 'make_b'\.condition: unknown feature 'wod'"),
         (("actions", 1, "condition"), "a === 1", r"action 'make_b'\.condition: .*"),
         (("actions", 1, "condition"), "a == 1 and", "unexpected end of expression"),

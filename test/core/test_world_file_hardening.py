@@ -139,7 +139,7 @@ def test_validation_is_linear_in_size():
     """8x the features cost well under 16x the CPU time (the old loader's list look-ups: ~60x)."""
     def cpu(n: int) -> float:
         data, best = chain_dict(n), float("inf")
-        for _ in range(3 if n < 10000 else 1):
+        for _ in range(7 if n < 10000 else 3):  # the best of several: a load spike on this shared box only adds
             t0 = time.process_time()
             w = world_from_dict(data, "chain.yaml")
             best = min(best, time.process_time() - t0)

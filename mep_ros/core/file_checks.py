@@ -1,0 +1,76 @@
+"""Checks shared by the hand-made YAML files (world files, robot files): reading, YAML errors, names, named lists.
+
+Each check takes the error class of its file kind (``WorldFileError``, ``RobotFileError``), so a
+message always names the file, the entry and the field, in one wording for both kinds.
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Iterator, Mapping
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from .errors import MepError
+
+#: a feature, action or world name: letters, digits and '_', not starting with a digit
+NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
+
+
+def read_text(path: Path, limit: int, kind: str, err: type[MepError]) -> str:
+    """The UTF-8 text of ``path`` (at most ``limit`` bytes); ``err`` says what is wrong otherwise."""
+    try:
+        size = path.stat().st_size
+        if size > limit:
+            raise err(f"{path}: file is {size} bytes, more than the {limit} a {kind} file may have")
+        return path.read_text(encoding="utf-8")
+    except UnicodeDecodeError as e:
+        raise err(f"{path}: not UTF-8 text ({e.reason} at byte {e.start})") from None
+    except OSError as e:
+        raise err(f"{path}: cannot read: {e.strerror}") from None
+
+
+def invalid_yaml(e: Exception, source: str, err: type[MepError]) -> MepError:
+    """The error to raise for what a YAML loader raised on ``source`` (with the line and column when known)."""
+    if isinstance(e, yaml.YAMLError):
+        mark = getattr(e, "problem_mark", None)
+        at = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
+        problem = getattr(e, "problem", None) or str(e).splitlines()[0]
+        return err(f"{source}: invalid YAML{at}: {problem}")
+    return err(f"{source}: invalid YAML: {e}")  # RecursionError, ValueError, TypeError from the loader
+
+
+def check_name(value: Any, where: str, err: type[MepError]) -> str:
+    """``value`` if it is a name (see :data:`NAME`)."""
+    if not isinstance(value, str) or not NAME.match(value):
+        raise err(f"{where}: expected a name of letters, digits and '_' not starting with a digit, got {value!r}")
+    return value
+
+
+def named_entries(items: Any, src: str, kind: str, keys: set[str], shape: str,
+                  err: type[MepError]) -> Iterator[tuple[str, str, Mapping[str, Any]]]:
+    """The entries of the non-empty list ``src: <kind>s``: ``(name, where, entry)`` for each.
+
+    Every entry must be a mapping (``shape`` says with which fields) with a unique ``name`` and
+    no field outside ``keys``; ``where`` is ``"src: <kind> 'name'"`` for the caller's own checks.
+    """
+    if not isinstance(items, list) or not items:
+        raise err(f"{src}: {kind}s: expected a non-empty list of {kind}s")
+    seen: set[str] = set()
+    for i, entry in enumerate(items):
+        where = f"{src}: {kind}s[{i}]"
+        if not isinstance(entry, Mapping):
+            raise err(f"{where}: expected a mapping with {shape}; got {entry!r}")
+        if "name" not in entry:
+            raise err(f"{where}: missing required field 'name'")
+        name = check_name(entry["name"], f"{where}.name", err)
+        where = f"{src}: {kind} {name!r}"
+        if name in seen:
+            raise err(f"{where}.name: duplicate {kind} name")
+        seen.add(name)
+        extra = set(map(str, entry)) - keys
+        if extra:
+            raise err(f"{where}: unknown field(s) {sorted(extra)}; allowed: {sorted(keys)}")
+        yield name, where, entry
