@@ -25,7 +25,7 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from mep_msgs.msg import RecorderStatus
-from mep_msgs_py.qos import LATCHED
+from mep_msgs_py.qos import LATCHED, LOSSLESS
 from mep_msgs_py.values import stamp
 from mep_ros.bag.types import MEP_TOPICS, suffix_of
 from mep_ros.bag.types import message_class as get_message
@@ -175,9 +175,14 @@ class Recorder(Node):
         best_effort = all(p["reliability"] == "best_effort" for p in profiles)
         keep_all = any(p["history"] == "keep_all" for p in profiles)
         depth = max([p["depth"] for p in profiles] + [1])
+        # Discovery does not carry the writer's depth (rclpy reports 0), and a transient-local writer
+        # replays its whole history to a late joiner at once (world/transitions: up to LOSSLESS.depth,
+        # 10,000): a reader shallower than that lost the middle of the replay when a restarted recorder
+        # joined during training (1,000 deep: 582 of 1,793 replayed transitions, in CI).
+        floor = LOSSLESS.depth if latched else 1000
         qos = QoSProfile(
             history=HistoryPolicy.KEEP_ALL if keep_all else HistoryPolicy.KEEP_LAST,
-            depth=max(depth, 1000),
+            depth=max(depth, floor),
             reliability=ReliabilityPolicy.BEST_EFFORT if best_effort else ReliabilityPolicy.RELIABLE,
             durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
         # Record one profile per distinct offer (rosbag2 stores the list of publishers' offers).
