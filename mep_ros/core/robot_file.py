@@ -311,30 +311,29 @@ def parse_field_path(value: Any, where: str) -> tuple[tuple[str, tuple[int, ...]
     return tuple(parts)
 
 
-def _unit_effects(node: Any, index: Mapping[str, int], where: str) -> tuple[tuple[int, int], ...]:
+def _binary_mapping(node: Any, index: Mapping[str, int], where: str, expected: str,
+                    wrong_value: str) -> list[tuple[str, int]]:
+    """``node`` as ``[(feature, 0|1)]``: a non-empty mapping of known features to 0 or 1."""
     if not isinstance(node, Mapping) or not node:
-        raise _err(where, f"expected a non-empty mapping feature: 0|1 (the known effect), got {node!r}")
+        raise _err(where, f"expected a non-empty mapping {expected}, got {node!r}")
     out = []
     for f, v in node.items():
         if f not in index:
             raise _err(f"{where}.{f}", f"unknown feature {f!r}; features: {', '.join(index)}")
         if isinstance(v, bool) or v not in (0, 1):
-            raise _err(f"{where}.{f}", f"a known effect is 0 or 1 on a robot (toggle is not readable back), got {v!r}")
-        out.append((index[f], int(v)))
-    return tuple(out)
+            raise _err(f"{where}.{f}", f"{wrong_value}, got {v!r}")
+        out.append((str(f), int(v)))
+    return out
+
+
+def _unit_effects(node: Any, index: Mapping[str, int], where: str) -> tuple[tuple[int, int], ...]:
+    pairs = _binary_mapping(node, index, where, "feature: 0|1 (the known effect)",
+                            "a known effect is 0 or 1 on a robot (toggle is not readable back)")
+    return tuple((index[f], v) for f, v in pairs)
 
 
 def _assignment(node: Any, index: Mapping[str, int], where: str) -> tuple[tuple[str, int], ...]:
-    if not isinstance(node, Mapping) or not node:
-        raise _err(where, f"expected a non-empty mapping feature: 0|1, got {node!r}")
-    out = []
-    for f, v in node.items():
-        if f not in index:
-            raise _err(f"{where}.{f}", f"unknown feature {f!r}")
-        if isinstance(v, bool) or v not in (0, 1):
-            raise _err(f"{where}.{f}", f"features are binary: expected 0 or 1, got {v!r}")
-        out.append((str(f), int(v)))
-    return tuple(out)
+    return tuple(_binary_mapping(node, index, where, "feature: 0|1", "features are binary: expected 0 or 1"))
 
 
 def _constants(node: Any, where: str) -> dict[str, Any]:
