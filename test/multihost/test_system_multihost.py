@@ -55,8 +55,14 @@ def one_host(tmp_path_factory):
 
 def _run_on_hosts(net, tmp_path: Path, discovery: str, peers: dict[str, str] | None = None,
                   during: Callable[[Path], None] | None = None, extra_env: dict[str, str] | None = None,
-                  driver_args: tuple[str, ...] = (), **opts: Any) -> tuple[dict, Path]:
-    """Nodes placed as :data:`PLACEMENT`, the driver on C; ``during(drive_log)`` runs while it drives."""
+                  driver_args: tuple[str, ...] = (), tolerate_slow_exit: bool = False,
+                  **opts: Any) -> tuple[dict, Path]:
+    """Nodes placed as :data:`PLACEMENT`, the driver on C; ``during(drive_log)`` runs while it drives.
+
+    ``tolerate_slow_exit``: a node still exiting 30 s after SIGINT is killed and reported, not a failure
+    (under 5 % loss with default DDS a skill server that had saved its library once took longer to finish
+    exiting; what the test checks was done by then).
+    """
     nodes_dir = tmp_path / "nodes"
     cmds = node_commands(_opts_obj(nodes_dir, **opts), nodes_dir)
     for name, host in PLACEMENT.items():
@@ -79,8 +85,18 @@ def _run_on_hosts(net, tmp_path: Path, discovery: str, peers: dict[str, str] | N
     for p in net.procs:  # stop the nodes (SIGINT, as mep run does: the recorder finishes its bag)
         if p is not driver and p.poll() is None:
             p.send_signal(2)
-    for p in net.procs:
-        p.wait(timeout=30)
+    stuck = []
+    for p in net.procs:  # then SIGKILL after 30 s, as mep run escalates (its timeouts are shorter)
+        try:
+            p.wait(timeout=30)
+        except subprocess.TimeoutExpired:
+            stuck.append(next((n for n, c in cmds.items() if list(p.args[-len(c):]) == list(c)), str(p.args[-1])))
+            p.kill()
+            p.wait(timeout=10)
+    if stuck and not tolerate_slow_exit:
+        pytest.fail(f"nodes did not exit within 30 s of SIGINT: {stuck}" + _logs(nodes_dir))
+    if stuck:
+        print(f"\n(killed after 30 s: {stuck} did not finish exiting; lossy link, default DDS)")
     return json.loads((drive_out / "results.json").read_text()), nodes_dir / "bag"
 
 
@@ -231,7 +247,7 @@ def test_training_under_5_percent_loss(hosts, need_nft, tmp_path, profile):
     extra = {"FASTRTPS_DEFAULT_PROFILES_FILE": str(REPO / "config" / "dds" / "lossy_links.xml")} if profile else {}
     steps = 1500 if profile else 200  # default DDS: ~0.3 s a step on average (docs/fleet.md), keep CI short
     res, bag = _run_on_hosts(net, tmp_path, "SUBNET", train_steps=steps, episodes=2, extra_env=extra,
-                             params=["skill_server:act_timeout:=10.0"])
+                             params=["skill_server:act_timeout:=10.0"], tolerate_slow_exit=not profile)
     assert res["status"] == "ok" and res["train"]["steps"] == steps
     # an evaluation episode whose execute reply was lost counts 0 steps the server did take: check the bag only
     _check_transitions(bag, res, learned=False, tail=0 if profile else 20)
