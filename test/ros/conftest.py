@@ -31,9 +31,9 @@ class RosHarness:
         self.spinners: list[tuple[object, SingleThreadedExecutor, threading.Thread]] = []
         self.callers: list[object] = []
 
-    def start(self, cls, **params):
+    def start(self, cls, namespace=None, **params):
         overrides = [Parameter(k, value=v) for k, v in params.items()]
-        node = cls(context=self.context, namespace=self.ns, parameter_overrides=overrides)
+        node = cls(context=self.context, namespace=namespace or self.ns, parameter_overrides=overrides)
         ex = SingleThreadedExecutor(context=self.context)
         ex.add_node(node)
         stop = threading.Event()
@@ -53,9 +53,9 @@ class RosHarness:
         self.spinners.append((node, ex, th))
         return node
 
-    def caller(self):
+    def caller(self, namespace=None):
         from mep_ros.client import ServiceCaller
-        c = ServiceCaller(context=self.context, name=f"test_caller_{next(_count)}", namespace=self.ns)
+        c = ServiceCaller(context=self.context, name=f"test_caller_{next(_count)}", namespace=namespace or self.ns)
         self.callers.append(c)
         return c
 

@@ -314,3 +314,22 @@ def test_skill_client_facade_with_the_action(ros):
         sc.close()
     finally:
         node.destroy_node()
+
+
+def test_a_peers_transitions_from_before_the_server_started_are_learned(ros):
+    """A peer's world/transitions is subscribed transient local: the steps a peer took before this
+    server (or its subscription) existed are learned too, once each (live-only learned none of them)."""
+    peer = ros.ns + "_peer"
+    ros.start(WorldSim, namespace=peer, world="mining", seed=5)
+    pc = ros.caller(namespace=peer)
+    actions = ["get_wood", "make_stick", "get_stone", "get_wood", "get_string"] * 6
+    for a in actions:
+        assert pc.call(Act, names.WORLD_ACT, Act.Request(action=a), timeout=15).reply.code == Reply.OK
+    ros.start(WorldSim, world="mining", seed=1)
+    ros.start(SkillServer, peers=peer, seed=1)
+    c = ros.caller()
+    wait_skills(c)
+    got = until(lambda: c.call(ListSkills, names.SKILL_SERVER_LIST).list.observations >= len(actions) or None,
+                20, c, f"the {len(actions)} steps the peer took before the server started")
+    assert got and c.call(ListSkills, names.SKILL_SERVER_LIST).list.observations == len(actions)
+
