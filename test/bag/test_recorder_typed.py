@@ -367,3 +367,48 @@ def test_a_stranger_type_on_a_mep_topic_does_not_take_the_channel(procs, tmp_pat
     with Bag(bag) as b:
         assert b.topics()[topic]["type"] == "mep_msgs/msg/Transition"
         assert [int(m.seq) for _t, m in b.mep("world/transitions")] == [1, 2, 3, 4, 5]
+
+
+def test_a_recorder_that_joins_late_records_the_whole_replayed_history(procs, tmp_path):
+    """3,000 transitions are published before the recorder starts and 3,000 more while it joins (a
+    training going on): the transient-local writer replays its history at once and the recorder keeps
+    every one. (The loss a too shallow reader had shows only when the recorder is slower than the
+    replay, on a loaded machine: docs/reliability.md; this test holds the replay itself.)"""
+    import threading
+    import time
+
+    from mep_ros.bag.reader import Bag
+    from mep_ros.bag.recover import scan
+
+    domain = domain_id()
+    tag = uuid.uuid4().hex[:8]
+    ns, robot = f"/b{tag}", f"/rb{tag}"
+    bag = tmp_path / "bag"
+    n = 6000
+    _iface, _desc, transitions = world_session(n)
+    peer = Peer(domain, ns, robot)
+    pub = peer.pubs["world/transitions"]
+
+    def live() -> None:  # the second half at ~1 kHz, from another thread, while the recorder starts
+        for t in transitions[n // 2:]:
+            pub.publish(t)
+            time.sleep(0.001)
+
+    try:
+        for t in transitions[: n // 2]:
+            pub.publish(t)
+        rec = procs(recorder_cmd(ns, bag_path=str(bag), allowed_dirs=str(tmp_path)), "recorder", ros_env(domain))
+        th = threading.Thread(target=live, daemon=True)
+        th.start()
+        th.join(60)
+        topic = f"{ns}/world/transitions"
+        wait_until(lambda: scan(bag).get(topic, 0) >= n or rec.p.poll() is not None, 30,
+                   f"{n} transitions in the bag", step=0.2)
+    except AssertionError:
+        pass  # the check below says how many
+    finally:
+        peer.close()
+    assert rec.stop() == 0, rec.text()
+    with Bag(bag) as b:
+        seqs = sorted(int(m.seq) for _, m in b.mep("world/transitions"))
+    assert seqs == list(range(1, n + 1)), f"{len(seqs)} of {n} recorded"
