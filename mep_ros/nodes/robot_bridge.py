@@ -16,10 +16,9 @@ from typing import Any
 
 from rclpy.node import Node
 
-from mep_msgs.msg import Reply, State, Transition, WorldDescription
+from mep_msgs.msg import Reply
 from mep_msgs.srv import Act, Describe, Observe, Reset
 from mep_msgs_py import names
-from mep_msgs_py.qos import LATCHED, LOSSLESS
 from mep_msgs_py.values import MAX_TEXT, reply
 from mep_ros.client import SERVICE_QOS
 from mep_ros.core.errors import ConfigError
@@ -28,6 +27,7 @@ from mep_ros.ros.convert import description_msg, state_msg, transition_msg
 from mep_ros.ros.params import Param, declare
 from mep_ros.ros.robot import RobotLink, resolve
 from mep_ros.ros.runtime import RateLimitedLog, introspect, run
+from mep_ros.ros.world_topics import WorldTopics
 
 NODE_NAME = "robot_bridge"
 
@@ -55,15 +55,13 @@ class RobotBridge(Node):
         self.log = RateLimitedLog(self)
         self.link = RobotLink(self, self.robot)
         g = self.link.group
-        self.pub_state = self.create_publisher(State, names.WORLD_STATE, LATCHED)
-        self.pub_trans = self.create_publisher(Transition, names.WORLD_TRANSITIONS, LOSSLESS)
-        self.pub_desc = self.create_publisher(WorldDescription, names.WORLD_DESCRIPTION, LATCHED)
+        self.topics = WorldTopics(self, self.log)
         for srv_type, name, cb in ((Act, names.WORLD_ACT, self._on_act), (Reset, names.WORLD_RESET, self._on_reset),
                                    (Observe, names.WORLD_OBSERVE, self._on_observe),
                                    (Describe, names.WORLD_DESCRIBE, self._on_describe)):
             srv = self.create_service(srv_type, name, cb, qos_profile=SERVICE_QOS, callback_group=g)
             introspect(self, srv, p["introspection"])
-        self.pub_desc.publish(description_msg(self.iface, 0, self.session))
+        self.topics.description.publish(description_msg(self.iface, 0, self.session))
         self._first = self.create_timer(0.05, self._publish_first_state, callback_group=g)
         self.get_logger().info(f"robot {self.iface.name!r} from {path}: {self.iface.n_features} features, "
                                f"{self.iface.n_actions} actions, reset: "
@@ -77,8 +75,8 @@ class RobotBridge(Node):
         """Publish the state and description once every feature has been read."""
         if not self.link.stale():
             self._first.cancel()
-            self.pub_desc.publish(description_msg(self.iface, self.link.state(), self.session))
-            self.pub_state.publish(self._state())
+            self.topics.description.publish(description_msg(self.iface, self.link.state(), self.session))
+            self.topics.state.publish(self._state())
 
     # ---------------------------------------------------------------- services
     async def _on_act(self, request: Act.Request, response: Act.Response) -> Act.Response:
@@ -103,11 +101,7 @@ class RobotBridge(Node):
             self.seq += 1
             self.step += 1
             t = transition_msg(self.iface, self.session, self.seq, i, out.before, out.after, self.episode, self.step)
-            try:
-                self.pub_trans.publish(t)
-                self.pub_state.publish(self._state())
-            except Exception as e:  # noqa: BLE001 - a stuck subscriber must not take the bridge down
-                self.log.warn(f"publish failed (a subscriber went away?): {e}")
+            self.topics.step(t, self._state())
             response.transition = t
         return response
 
@@ -130,7 +124,7 @@ class RobotBridge(Node):
                 self.episode += 1
                 self.step = 0
         response.state = self._state()
-        self.pub_state.publish(response.state)
+        self.topics.state.publish(response.state)
         return response
 
     def _on_observe(self, request: Observe.Request, response: Observe.Response) -> Observe.Response:

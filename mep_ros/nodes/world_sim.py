@@ -15,10 +15,9 @@ from typing import Any, Sequence
 
 from rclpy.node import Node
 
-from mep_msgs.msg import Reply, State, Transition, WorldDescription
+from mep_msgs.msg import Reply, State, WorldDescription
 from mep_msgs.srv import Act, Describe, Observe, Reset
 from mep_msgs_py import names
-from mep_msgs_py.qos import LATCHED, LOSSLESS
 from mep_msgs_py.values import MAX_TEXT, reply
 from mep_ros.client import SERVICE_QOS
 from mep_ros.core.port import WorldInterface
@@ -27,6 +26,7 @@ from mep_ros.core.world_file import load_world
 from mep_ros.ros.convert import description_msg, state_msg, transition_msg
 from mep_ros.ros.params import Param, current, declare
 from mep_ros.ros.runtime import RateLimitedLog, introspect, run
+from mep_ros.ros.world_topics import WorldTopics
 
 NODE_NAME = "world_sim"
 
@@ -69,16 +69,14 @@ class WorldSim(Node):
         self.episode = 0
         self.step_in_episode = 0
 
-        self.pub_state = self.create_publisher(State, names.WORLD_STATE, LATCHED)
-        self.pub_trans = self.create_publisher(Transition, names.WORLD_TRANSITIONS, LOSSLESS)
-        self.pub_desc = self.create_publisher(WorldDescription, names.WORLD_DESCRIPTION, LATCHED)
+        self.topics = WorldTopics(self, self.log)
         for srv_type, name, cb in ((Act, names.WORLD_ACT, self._on_act), (Reset, names.WORLD_RESET, self._on_reset),
                                    (Describe, names.WORLD_DESCRIBE, self._on_describe),
                                    (Observe, names.WORLD_OBSERVE, self._on_observe)):
             srv = self.create_service(srv_type, name, cb, qos_profile=SERVICE_QOS)
             introspect(self, srv, p["introspection"])
-        self.pub_desc.publish(self.description())
-        self.pub_state.publish(self.state())
+        self.topics.description.publish(self.description())
+        self.topics.state.publish(self.state())
         self.get_logger().info(f"world {world.name!r}: {world.n_features} features, {world.n_actions} actions, "
                                f"session {self.session} (pid {os.getpid()})")
 
@@ -104,11 +102,7 @@ class WorldSim(Node):
         self.step_in_episode += 1
         t = transition_msg(self.iface, self.session, self.seq, action, before, after, self.episode,
                            self.step_in_episode)
-        try:
-            self.pub_trans.publish(t)
-            self.pub_state.publish(self.state())
-        except Exception as e:  # noqa: BLE001 - a stuck subscriber must not take the world down
-            self.log.warn(f"publish failed (a subscriber went away?): {e}")
+        self.topics.step(t, self.state())
         response.transition = t
         return response
 
@@ -118,7 +112,7 @@ class WorldSim(Node):
         seed = request.seed if request.seed >= 0 else self.seed * 100003 + self.episode
         self.world.reset(seed=seed)
         response.state = self.state()
-        self.pub_state.publish(response.state)
+        self.topics.state.publish(response.state)
         return response
 
     def _on_observe(self, request: Observe.Request, response: Observe.Response) -> Observe.Response:
