@@ -7,6 +7,24 @@ and show ``str(err)``; anything else is a bug.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+from typing import Any
+
+#: Longest foreign text quoted in an error.
+CLIP = 60
+
+
+def clip(v: Any, n: int = CLIP) -> str:
+    """A short, safe rendering of a foreign value for an error message (bounded, whatever was given)."""
+    if isinstance(v, int) and not isinstance(v, bool) and v.bit_length() > 190:
+        return f"an integer of {v.bit_length()} bits"
+    if isinstance(v, (list, tuple)):
+        return f"a list of {len(v)} item(s)"
+    if isinstance(v, Mapping):
+        return f"an object of {len(v)} field(s)"
+    r = repr(v) if isinstance(v, (str, int, float, bool)) or v is None else f"a {type(v).__name__}"
+    return r if len(r) <= n else r[: n - 3] + "..."
+
 
 class MepError(Exception):
     """Base class of every error mep_ros raises deliberately."""

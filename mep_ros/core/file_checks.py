@@ -13,7 +13,7 @@ from typing import Any
 
 import yaml
 
-from .errors import MepError
+from .errors import MepError, clip
 
 #: a feature, action or world name: letters, digits and '_', not starting with a digit
 NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
@@ -45,7 +45,7 @@ def invalid_yaml(e: Exception, source: str, err: type[MepError]) -> MepError:
 def check_name(value: Any, where: str, err: type[MepError]) -> str:
     """``value`` if it is a name (see :data:`NAME`)."""
     if not isinstance(value, str) or not NAME.match(value):
-        raise err(f"{where}: expected a name of letters, digits and '_' not starting with a digit, got {value!r}")
+        raise err(f"{where}: expected a name of letters, digits and '_' not starting with a digit, got {clip(value)}")
     return value
 
 

@@ -53,7 +53,7 @@ from typing import Any
 import yaml
 
 from .conditions import Condition, Dnf, compile_dnf, dnf_holds, parse_condition
-from .errors import MepError, WorldFileError
+from .errors import MepError, WorldFileError, clip
 from .file_checks import check_name, invalid_yaml, named_entries, read_text
 from .port import WorldInterface
 
@@ -278,7 +278,7 @@ def _name(value: Any, where: str) -> str:
 
 def _ros_name(value: Any, where: str) -> str:
     if not isinstance(value, str) or not _ROS_NAME.match(value):
-        raise _err(where, f"expected a ROS name such as 'gripper/set' or '/arm/move', got {value!r}")
+        raise _err(where, f"expected a ROS name such as 'gripper/set' or '/arm/move', got {clip(value)}")
     return value
 
 
@@ -286,7 +286,7 @@ def _type(value: Any, kinds: Sequence[str], where: str) -> str:
     m = _TYPE.match(value) if isinstance(value, str) else None
     if m is None or m.group(2) not in kinds:
         shapes = " or ".join(f"'package/{k}/Type'" for k in kinds)
-        raise _err(where, f"expected an interface type {shapes}, got {value!r}")
+        raise _err(where, f"expected an interface type {shapes}, got {clip(value)}")
     return value
 
 
@@ -294,14 +294,14 @@ def _seconds(value: Any, where: str, default: float, allow_zero: bool = False) -
     if value is None:
         return default
     if not _is_number(value) or value < 0 or (value == 0 and not allow_zero) or value > 3600:
-        raise _err(where, f"expected a number of seconds in {'[0' if allow_zero else '(0'}, 3600], got {value!r}")
+        raise _err(where, f"expected a number of seconds in {'[0' if allow_zero else '(0'}, 3600], got {clip(value)}")
     return float(value)
 
 
 def parse_field_path(value: Any, where: str) -> tuple[tuple[str, tuple[int, ...]], ...]:
     """``a.b[2].c`` -> ``(("a", ()), ("b", (2,)), ("c", ()))`` (syntax only; types are checked at start)."""
     if not isinstance(value, str) or not value:
-        raise _err(where, f"expected a field path such as 'data' or 'position[0]', got {value!r}")
+        raise _err(where, f"expected a field path such as 'data' or 'position[0]', got {clip(value)}")
     parts = []
     for part in value.split("."):
         m = _PATH_PART.match(part)

@@ -38,7 +38,7 @@ import yaml
 from yaml.nodes import MappingNode, ScalarNode, SequenceNode
 
 from .conditions import AllOf, compile_dnf, features_of, parse_condition, required_features
-from .errors import ConditionSyntaxError, ConfigError, MepError, UnknownNameError, WorldFileError
+from .errors import ConditionSyntaxError, ConfigError, MepError, UnknownNameError, WorldFileError, clip
 from .file_checks import check_name, invalid_yaml, named_entries, read_text
 from .world import Action, Effect, Noise, World
 
@@ -154,7 +154,7 @@ def _name(value: Any, where: str) -> str:
 
 def _binary(value: Any, where: str) -> int:
     if isinstance(value, bool) or not isinstance(value, int) or value not in (0, 1):
-        raise _err(where, f"features are binary: expected 0 or 1, got {value!r}")
+        raise _err(where, f"features are binary: expected 0 or 1, got {clip(value)}")
     return value
 
 

@@ -15,7 +15,7 @@ from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescri
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.node import Node
 
-from mep_ros.core.errors import ConfigError
+from mep_ros.core.errors import ConfigError, clip
 
 
 @dataclass(frozen=True)
@@ -46,11 +46,11 @@ class Param:
         if want is float and isinstance(value, int) and not isinstance(value, bool):
             value, ok_type = float(value), True
         if not ok_type:
-            raise ConfigError(f"parameter {self.name}: got {value!r} ({type(value).__name__}), expected {self.allowed()}")
+            raise ConfigError(f"parameter {self.name}: got {clip(value)} ({type(value).__name__}), expected {self.allowed()}")
         if self.choices and value not in self.choices:
-            raise ConfigError(f"parameter {self.name}: got {value!r}, expected {self.allowed()}")
+            raise ConfigError(f"parameter {self.name}: got {clip(value)}, expected {self.allowed()}")
         if (self.min is not None and value < self.min) or (self.max is not None and value > self.max):
-            raise ConfigError(f"parameter {self.name}: got {value!r}, expected {self.allowed()}")
+            raise ConfigError(f"parameter {self.name}: got {clip(value)}, expected {self.allowed()}")
         return value
 
     def descriptor(self) -> ParameterDescriptor:

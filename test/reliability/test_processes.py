@@ -216,7 +216,9 @@ def test_cancel_stops_between_two_primitive_steps(procs):
     n = len(seen)
     c2.spin(1.0)  # the absence of further steps: nothing to wait for
     assert len(seen) == n  # nothing runs after the reply
-    assert n == r.report.steps and list(s.values) == list(seen[-1].after)  # every step completed, none half-done
+    assert n == r.report.steps and s.seq == seen[-1].seq  # every step completed, none half-done, none after
+    # the world is where the last step left it, unless training had just begun an episode (a reset) when cancelled
+    assert list(s.values) == list(seen[-1].after) or (s.step == 0 and s.episode > seen[-1].episode), (s, seen[-1])
 
 
 # --------------------------------------------------------------------------- wait audit

@@ -135,7 +135,9 @@ class Cell:
 
     def sim(self, panel: str, on: bool) -> None:
         from std_srvs.srv import SetBool
-        assert self.call(SetBool, f"sim/{panel}", data=on).success
+        # 30 s: once, on a loaded machine, the panel's service was not seen again within 10 s right after
+        # the robot had destroyed another of its services (gripper_offline)
+        assert self.call(SetBool, f"sim/{panel}", timeout=30.0, data=on).success
 
     def counts(self) -> dict[str, int]:
         from std_srvs.srv import Trigger

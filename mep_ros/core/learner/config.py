@@ -16,7 +16,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
-from ..errors import ConfigError
+from ..errors import ConfigError, clip
 
 #: Names of the success models :func:`mep_ros.core.learner.models.make_model` understands.
 SUCCESS_MODELS = ("svm", "logistic", "beta")
@@ -168,7 +168,7 @@ def _check(f: dataclasses.Field, v: Any) -> None:
         bad = (isinstance(v, bool) or not isinstance(v, (int, float)) or math.isnan(float(v))
                or v < lo or v > hi or (lo_open and v == lo) or (hi_open and v == hi) or (hi == INF and v == INF))
     if bad:
-        raise ConfigError(f"MepConfig.{f.name}: got {v!r}; allowed: {_allowed(m)} (default {f.default!r})")
+        raise ConfigError(f"MepConfig.{f.name}: got {clip(v)}; allowed: {_allowed(m)} (default {f.default!r})")
 
 
 #: The named learners: ``mep_plus`` (ours, the default ``MepConfig()``) and ``mep`` (the paper's reading).

@@ -6,28 +6,12 @@ import math
 from collections.abc import Iterable, Mapping
 from typing import Any
 
-from ..errors import LibraryError
+from ..errors import CLIP, LibraryError, clip
 
 #: Largest count (tries, successes, steps, samples) a library may hold.
 MAX_COUNT = 10**12
 #: Largest magnitude of a model parameter (finite numbers only).
 MAX_PARAM = 1e9
-#: Longest foreign text quoted in an error.
-CLIP = 60
-
-
-def clip(v: Any, n: int = CLIP) -> str:
-    """A short, safe rendering of a foreign value for an error message."""
-    if isinstance(v, int) and not isinstance(v, bool) and v.bit_length() > 190:
-        return f"an integer of {v.bit_length()} bits"
-    if isinstance(v, (list, tuple)):
-        return f"a list of {len(v)} item(s)"
-    if isinstance(v, Mapping):
-        return f"an object of {len(v)} field(s)"
-    r = repr(v) if isinstance(v, (str, int, float, bool)) or v is None else f"a {type(v).__name__}"
-    return r if len(r) <= n else r[: n - 3] + "..."
-
-
 def fail(where: str, what: str) -> LibraryError:
     """The error for field ``where``."""
     return LibraryError(f"library: {where}: {what}")
