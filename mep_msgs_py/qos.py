@@ -11,8 +11,9 @@ LATCHED = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=Relia
 
 #: Streams that must not be dropped (``world/transitions``): reliable with a very deep queue, and
 #: transient local, so a late joiner (a recorder restarted after a crash) receives the last 10,000
-#: transitions it missed (the writer keeps that history for reliability anyway). Learners subscribe
-#: with :data:`LOSSLESS_LIVE` instead, so a restarted learner does not learn old transitions twice.
+#: transitions it missed (the writer keeps that history for reliability anyway). A learner subscribes
+#: to its own world with :data:`LOSSLESS_LIVE` instead, so a restarted learner does not learn old
+#: transitions twice, and to its peers' with this profile (what they did before it joined counts).
 #: Not KEEP_ALL: with KEEP_ALL a subscriber that is killed (kill -9) leaves its unacknowledged
 #: samples in the writer's history until its lease expires; the history fills, ``publish``
 #: blocks and then fails ("cannot publish data") and took world_sim down in a fault-injection
@@ -21,7 +22,7 @@ LATCHED = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=Relia
 LOSSLESS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10000, reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
-#: The subscription side of ``world/transitions`` for learners: live messages only (no history on join).
+#: A learner's subscription to its own world's ``world/transitions``: live messages only (no history on join).
 LOSSLESS_LIVE = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10000, reliability=ReliabilityPolicy.RELIABLE,
                            durability=DurabilityPolicy.VOLATILE)
 
