@@ -148,7 +148,14 @@ class Cell:
 
     def ready(self, timeout: float = 20.0) -> None:
         """Wait until the bridge reads every feature (observe says OK)."""
-        wait_until(lambda: self.observe().reply.code == 0, timeout, "the bridge to read every feature")
+        from mep_msgs.srv import Observe
+
+        def ok() -> bool:
+            try:
+                return self.call(Observe, "world/observe", timeout=3.0).reply.code == 0
+            except AssertionError:  # a reply lost just after discovery (CI, once): observe is idempotent, ask again
+                return False
+        wait_until(ok, timeout, "the bridge to read every feature")
 
 
 @pytest.fixture
