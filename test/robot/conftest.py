@@ -135,8 +135,11 @@ class Cell:
 
     def sim(self, panel: str, on: bool) -> None:
         from std_srvs.srv import SetBool
-        # 30 s: once, on a loaded machine, the panel's service was not seen again within 10 s right after
-        # the robot had destroyed another of its services (gripper_offline)
+        # A fresh client each time: twice in CI a cached client never saw the panel's service again (30 s)
+        # after the robot had destroyed another of its services (gripper_offline).
+        for cli in [self.clients.pop(f"sim/{panel}", None)]:
+            if cli is not None:
+                self.node.destroy_client(cli)
         assert self.call(SetBool, f"sim/{panel}", timeout=30.0, data=on).success
 
     def counts(self) -> dict[str, int]:
