@@ -339,9 +339,8 @@ class SkillClient:
         return self._call(LoadLibrary, names.SKILL_SERVER_LOAD, LoadLibrary.Request(path=path), timeout)
 
     def close(self) -> None:
-        for a in (self._action,):
-            try:
-                a.destroy()
-            except Exception:  # noqa: BLE001 - shutting down a dead context
-                pass
+        try:
+            self._action.destroy()
+        except Exception:  # noqa: BLE001 - shutting down a dead context
+            pass
         self.caller.close()
