@@ -44,6 +44,9 @@ from mep_ros.core.errors import CommunicationError
 
 _ids = itertools.count()
 
+#: after an action's result, how long a client waits at most for the last step's feedback (sent before it)
+FEEDBACK_GRACE = 2.0
+
 #: QoS of every mep service and service client (both ends use it). The ROS default (reliable,
 #: KEEP_LAST 10) silently drops requests beyond ~10 in flight: a burst of 1,000 ``call_async``
 #: calls got 22 answers and 978 never came back. A depth of 1,000 on the client's request writer
@@ -197,6 +200,8 @@ class SkillCall:
         self._goal_handle: Any = None
         self._result_future: Any = None
         self._result: SkillResult | None = None
+        self._arrived: SkillResult | None = None  # the result, held until the last step's feedback is in
+        self._drain_until = 0.0
         self._user_cb = feedback_cb
         self.feedback: Any = None
         self.feedbacks = 0
@@ -218,17 +223,24 @@ class SkillCall:
                 return
             self._goal_handle = gh
             self._result_future = gh.get_result_async()
-        if self._result_future is not None and self._result_future.done():
+        if self._arrived is None and self._result_future is not None and self._result_future.done():
             res = self._result_future.result()
             if res is None:
-                self._result = SkillResult(reply=Reply(code=Reply.INTERNAL, message="no result"), skill=self.skill,
-                                           success=False)
+                self._arrived = SkillResult(reply=Reply(code=Reply.INTERNAL, message="no result"), skill=self.skill,
+                                            success=False)
             elif res.status == GoalStatus.STATUS_UNKNOWN:  # asked after the server's result_timeout
-                self._result = SkillResult(reply=Reply(code=Reply.INTERNAL, message=(
+                self._arrived = SkillResult(reply=Reply(code=Reply.INTERNAL, message=(
                     "the skill server no longer keeps this goal's result (asked later than its result_timeout)")),
                     skill=self.skill, success=False)
             else:
-                self._result = res.result.result
+                self._arrived = res.result.result
+            self._drain_until = time.monotonic() + FEEDBACK_GRACE
+        if self._arrived is not None:
+            # The last step's feedback is published before the result, but on another topic: the
+            # executor may hand over the result first. Wait (bounded) until that feedback is in.
+            last = self.feedback.steps_done if self.feedback is not None else 0
+            if last >= self._arrived.steps or time.monotonic() >= self._drain_until:
+                self._result = self._arrived
 
     def poll(self, timeout: float = 0.0) -> bool:
         """Process callbacks for up to ``timeout`` s; whether the result has arrived."""
@@ -255,7 +267,7 @@ class SkillCall:
         """Ask the server to stop this skill at its next step boundary (the result reports what ran)."""
         if self._goal_handle is None:
             self.poll(0.0)
-        if self._goal_handle is not None and self._result is None:
+        if self._goal_handle is not None and self._arrived is None:
             self._goal_handle.cancel_goal_async()
 
 
@@ -291,7 +303,9 @@ class SkillClient:
         """Run ``skill`` from the current state; the typed result says whether it reached its effect.
 
         Without ``feedback_cb`` this calls the ``skill_server/execute`` service; with it, the
-        ``ExecuteSkill`` action, and ``feedback_cb(feedback)`` is called after every primitive step.
+        ``ExecuteSkill`` action, and ``feedback_cb(feedback)`` is called with the server's step feedback
+        (at most every ``feedback_period`` s, a skill server parameter; the last step's always comes, before
+        this returns).
         """
         if feedback_cb is not None:
             return self.execute_async(skill, budget, mode, feedback_cb=feedback_cb,

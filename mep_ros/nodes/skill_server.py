@@ -17,7 +17,6 @@ The node wires ROS to the learner and holds no algorithm: the port to the world 
 
 from __future__ import annotations
 
-import inspect
 import os
 import time
 from pathlib import Path
@@ -40,6 +39,7 @@ from mep_ros.core.learner import VARIANTS, MepAgent, MepConfig, load_library, sa
 from mep_ros.core.port import WorldInterface
 from mep_ros.ros.autosave import AutosavePolicy
 from mep_ros.ros.convert import event_msg, proposal_msg, refused_skill, skill_result_msg, snapshot_msg, train_report_msg
+from mep_ros.ros.feedback import FeedbackThrottle
 from mep_ros.ros.guard import RequestGuard
 from mep_ros.ros.intake import TransitionIntake
 from mep_ros.ros.params import RESULT_TIMEOUT, Param, current, declare
@@ -72,6 +72,8 @@ PARAMS = (
     Param("train_events", "arm_created,arm_refined,arm_retired", "SkillEvents to publish during training (same "
           "syntax; the selections and executions of training are ~4 per step)"),
     Param("library_period", 2.0, "publish skill_server/library at most this often (s)", min=0.0, max=3600.0),
+    Param("feedback_period", 0.05, "send an execute_skill feedback at most every N seconds (0 = after every step); "
+                                   "the last step's is always sent", min=0.0, max=3600.0),
     Param("peers", "", "comma list of other robots' namespaces (e.g. /robot2,/robot3) whose world/transitions "
                        "this server also learns from ('' = none)"),
     RESULT_TIMEOUT,
@@ -190,7 +192,6 @@ class SkillServer(Node):
 
     def _install(self, agent: MepAgent) -> None:
         agent.add_listener(self._on_event)
-        self._execute_takes_on_step = "on_step" in inspect.signature(agent.execute).parameters
         self.agent = agent
         self._publish_library(force=True)
 
@@ -331,28 +332,17 @@ class SkillServer(Node):
         start_state = port.refresh()
         budget = self._budget(budget)
         self._feedback("execute", 0, budget, skill)
-        kw: dict[str, Any] = {}
         n = self.interface.n_features
         ran: dict[str, Any] = {"steps": 0, "arm": []}  # what ran so far (the result of an interrupted execution)
-        if self._execute_takes_on_step:
-            def step(done: int, action: int, arm: Sequence[str], element: str, state: int) -> None:
-                ran["steps"], ran["arm"] = done, list(arm)
-                if on_feedback is not None:
-                    on_feedback(ExecuteSkill.Feedback(steps_done=done, budget=budget, action=port.interface.actions[action],
-                                                      element=element, arm=list(arm), state=bits_to_values(state, n)))
-            kw["on_step"] = step
-        else:
-            start = port.steps
+        throttle = FeedbackThrottle(self.p["feedback_period"], on_feedback)
 
-            def port_step(action: int, state: int) -> None:
-                ran["steps"] = port.steps - start
-                if on_feedback is not None:
-                    on_feedback(ExecuteSkill.Feedback(steps_done=port.steps - start, budget=budget,
-                                                      action=port.interface.actions[action],
-                                                      state=bits_to_values(state, n)))
-            port.on_step = port_step
+        def step(done: int, action: int, arm: Sequence[str], element: str, state: int) -> None:
+            ran["steps"], ran["arm"] = done, list(arm)
+            throttle.offer(lambda: ExecuteSkill.Feedback(steps_done=done, budget=budget,
+                                                         action=port.interface.actions[action], element=element,
+                                                         arm=list(arm), state=bits_to_values(state, n)))
         try:
-            r = self.agent.execute(skill, port, budget, cancel=cancel, greedy=self._greedy(mode), **kw)
+            r = self.agent.execute(skill, port, budget, cancel=cancel, greedy=self._greedy(mode), on_step=step)
         except CommunicationError as e:
             r = None
             message = f"{skill}: step {ran['steps'] + 1} failed, execution stopped after {ran['steps']} steps: {e}"
@@ -362,7 +352,7 @@ class SkillServer(Node):
                               seconds=time.perf_counter() - t0, start_state=bits_to_values(start_state, n),
                               end_state=bits_to_values(port.state, n))
         finally:
-            port.on_step = None
+            throttle.flush()  # the last step's feedback always goes out, before the result
         if r is not None:
             res = skill_result_msg(r, self.interface, budget, time.perf_counter() - t0)
         self.autosave.changed(int(res.steps))

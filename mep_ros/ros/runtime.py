@@ -15,6 +15,11 @@ from rclpy.service_introspection import ServiceIntrospectionState
 from mep_msgs_py.qos import SERVICE_EVENTS
 from mep_ros.core.errors import MepError
 
+from . import signals
+
+#: the longest error line a node prints (a hostile input must not make a megabyte of log)
+MAX_ERROR = 2000
+
 
 def introspect(node: Node, service: Any, enabled: bool = True) -> None:
     """Publish the service's request/response events on ``<service>/_service_event`` (for the recorder)."""
@@ -38,9 +43,17 @@ class RateLimitedLog:
             self.suppressed += 1
 
 
+def _quiet_when_stopping(unraisable: Any) -> None:
+    """Drop the errors of half-built rclpy objects' ``__del__`` once a stop was requested (else the default)."""
+    if rclpy.ok() and not signals.requested:
+        sys.__unraisablehook__(unraisable)
+
+
 def run(name: str, make_node: Callable[[], Node], args: Sequence[str] | None = None,
         make_executor: Callable[[], Any] | None = None) -> int:
     """The Jazzy main pattern: init, spin, clean shutdown on Ctrl-C / SIGTERM / external shutdown."""
+    signals.while_starting()
+    sys.unraisablehook = _quiet_when_stopping
     rclpy.init(args=args if args is None else list(args))
     node = None
     executor = None
@@ -49,16 +62,21 @@ def run(name: str, make_node: Callable[[], Node], args: Sequence[str] | None = N
         node = make_node()
         executor = make_executor() if make_executor else SingleThreadedExecutor()
         executor.add_node(node)
-        while rclpy.ok():
+        while rclpy.ok() and not signals.requested:
             executor.spin_once(timeout_sec=0.5)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except MepError as e:
-        print(f"{name}: error: {e}", file=sys.stderr)
-        code = 1
-    except Exception:  # noqa: BLE001 - a bug: show it, exit non-zero, never a silent hang
-        traceback.print_exc()
-        code = 1
+    except Exception as e:  # noqa: BLE001 - a bug: show it, exit non-zero, never a silent hang
+        if not rclpy.ok() or signals.requested:
+            # SIGINT/SIGTERM shut the context down while a callback ran (a timer asking the graph, a
+            # publish): rcl then raises "context is invalid". That is the requested stop, not a crash.
+            pass
+        elif isinstance(e, MepError):
+            print(f"{name}: error: {str(e)[:MAX_ERROR]}", file=sys.stderr)
+            code = 1
+        else:
+            traceback.print_exc()
+            code = 1
     finally:
         if node is not None and hasattr(node, "on_shutdown"):
             try:

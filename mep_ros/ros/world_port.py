@@ -6,7 +6,7 @@ takes the action's name in the request, so one client serves every action.
 
 from __future__ import annotations
 
-from typing import Any, Callable
+from typing import Any
 
 from mep_msgs.msg import Reply
 from mep_msgs.srv import Act, Describe, Observe, Reset
@@ -38,7 +38,7 @@ class RosWorldPort:
     state of the last reply (:meth:`refresh` re-reads it with ``world/observe``: others may have
     moved the world); ``reset`` calls ``world/reset``. ``own`` holds the ``(session, seq)`` of every
     transition this port caused, so the learner does not learn them twice from the topic.
-    ``on_step(action, state)`` is called after every step. A step the world refuses (``REFUSED``:
+    A step the world refuses (``REFUSED``:
     a safety guard, a stale feature) changed nothing and counts as a failed step; so does a step
     whose robot call failed (``WORLD_ERROR`` from ``robot_bridge``: the robot's service was down or
     did not answer; with a transition when the robot got the command, whose state is then taken);
@@ -60,7 +60,6 @@ class RosWorldPort:
         self.refused = 0
         self.last_refusal = ""
         self.no_reset = ""
-        self.on_step: Callable[[int, int], None] | None = None
         self._requests = [Act.Request(action=a) for a in interface.actions]
 
     def refresh(self) -> int:
@@ -101,8 +100,6 @@ class RosWorldPort:
             # a safety guard, a stale feature, a robot service that is down: nothing happened, a failed step
             self.refused += 1
             self.last_refusal = res.reply.message[:200]
-            if self.on_step is not None:
-                self.on_step(action, self.state)
             return self.state
         if res.reply.code == Reply.WORLD_ERROR:  # the robot got the command but did not answer in time
             self.refused += 1
@@ -118,8 +115,6 @@ class RosWorldPort:
         key = (t.episode, t.seq)
         if key >= self.key:
             self.state, self.key = t.after, key
-        if self.on_step is not None:
-            self.on_step(action, t.after)
         return t.after
 
     def reset(self) -> int:

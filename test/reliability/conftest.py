@@ -60,8 +60,11 @@ class Procs:
 
     # ------------------------------------------------------------------ processes
     def start(self, node: str, name: str | None = None, **params: Any) -> subprocess.Popen:
-        name = name or node
-        cmd = [sys.executable, "-m", f"mep_ros.nodes.{node}", "--ros-args", "-r", f"__ns:={self.ns}"]
+        return self.start_cmd(name or node, [sys.executable, "-m", f"mep_ros.nodes.{node}"], **params)
+
+    def start_cmd(self, name: str, cmd: list[str], **params: Any) -> subprocess.Popen:
+        """Start ``cmd`` (a node's command line) in the test's namespace with ``params`` as ROS parameters."""
+        cmd = list(cmd) + ["--ros-args", "-r", f"__ns:={self.ns}"]
         for k, v in params.items():
             cmd += ["-p", f"{k}:={v}"]
         log = self.tmp / f"{name}.{next(_n)}.log"

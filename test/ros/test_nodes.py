@@ -282,8 +282,8 @@ def test_skill_client_facade_with_the_action(ros):
     import rclpy
 
     from mep_ros.client import SkillClient
-    ros.start(WorldSim, world="mining", seed=8)
-    ros.start(SkillServer, seed=8, train_steps=1500)
+    world = ros.start(WorldSim, world="mining", seed=8)
+    ros.start(SkillServer, seed=8, train_steps=1500, feedback_period=0.0)  # 0: a feedback after every step
     node = rclpy.create_node("user_node", context=ros.context, namespace=ros.ns)
     try:
         sc = SkillClient(node)
@@ -295,13 +295,15 @@ def test_skill_client_facade_with_the_action(ros):
         fbs = []
         r = sc.execute("necklace_to_1", budget=40, timeout=60, feedback_cb=fbs.append)
         assert r.skill == "necklace_to_1" and 0 < r.steps <= 40
-        assert len(fbs) == r.steps  # feedback after every primitive step
+        assert len(fbs) == r.steps  # feedback after every primitive step, all in before execute returns
         assert [f.steps_done for f in fbs] == list(range(1, r.steps + 1))
         assert all(f.action for f in fbs) and len(fbs[-1].state) == 22 and list(fbs[-1].state) == list(r.end_state)
         assert sc.propose("stick_to_1").skill == "stick_to_1"
         r = sc.execute("no_such_skill_to_1", timeout=10.0)
         assert r.reply.code == Reply.UNKNOWN_SKILL
-        # cancel lands within one step: the result reports what ran
+        # cancel lands within one step: the result reports what ran (a slow world: 200 ms a step, so the
+        # cancel lands inside the execution, not after it)
+        world.set_parameters([rclpy.parameter.Parameter("step_delay", value=0.2)])
         sc.caller.call(Reset, names.WORLD_RESET)
         call = sc.execute_async("necklace_to_1", budget=40, mode=Execute.Request.EXPLORE)
         until(lambda: call.poll(0.02) or call.feedbacks >= 2, 30, what="two feedbacks")
@@ -333,3 +335,28 @@ def test_a_peers_transitions_from_before_the_server_started_are_learned(ros):
                 20, c, f"the {len(actions)} steps the peer took before the server started")
     assert got and c.call(ListSkills, names.SKILL_SERVER_LIST).list.observations == len(actions)
 
+
+
+def test_action_feedback_at_the_default_period_ends_with_the_last_step(ros):
+    """Default feedback_period (50 ms): fewer messages on a slow world, in order, the last step's always in."""
+    import rclpy
+
+    from mep_ros.client import SkillClient
+    ros.start(WorldSim, world="mining", seed=9, step_delay=0.02)  # ~20 ms a step: a slow robot
+    ros.start(SkillServer, seed=9, train_steps=300)
+    node = rclpy.create_node("user_node2", context=ros.context, namespace=ros.ns)
+    try:
+        sc = SkillClient(node)
+        assert sc.wait_ready(15)
+        wait_skills(sc.caller)
+        assert sc.train(timeout=300).report.steps == 300
+        sc.caller.call(Reset, names.WORLD_RESET)
+        fbs = []
+        r = sc.execute("necklace_to_1", budget=40, mode=Execute.Request.EXPLORE, timeout=60, feedback_cb=fbs.append)
+        assert r.steps >= 5, r
+        done = [f.steps_done for f in fbs]
+        assert done == sorted(set(done)) and done[-1] == r.steps  # increasing, ends with the last step
+        assert len(fbs) < r.steps  # throttled: 20 ms steps, at most one feedback per 50 ms
+        sc.close()
+    finally:
+        node.destroy_node()

@@ -1,0 +1,42 @@
+"""Per-step feedback at a bounded rate: at most one message every ``period`` seconds, the last step always sent."""
+
+from __future__ import annotations
+
+import time
+from typing import Any, Callable
+
+
+class FeedbackThrottle:
+    """Pass step feedback to ``send`` at most every ``period`` s; :meth:`flush` sends the last one held back.
+
+    A step's message is built only when it is sent (``offer`` takes a factory), so a held-back step
+    costs no message. ``period`` 0 sends every step. ``send`` None: nothing is sent (a service call).
+    """
+
+    def __init__(self, period: float, send: Callable[[Any], None] | None,
+                 clock: Callable[[], float] = time.monotonic) -> None:
+        self.period, self.send, self.clock = float(period), send, clock
+        self.last = -float("inf")
+        self.pending: Callable[[], Any] | None = None
+        self.sent = 0
+
+    def offer(self, make: Callable[[], Any]) -> None:
+        """A step happened: send its feedback now if the period has passed, else hold it."""
+        if self.send is None:
+            return
+        now = self.clock()
+        if now - self.last >= self.period:
+            self.pending = None
+            self.last = now
+            self.sent += 1
+            self.send(make())
+        else:
+            self.pending = make
+
+    def flush(self) -> None:
+        """Send the feedback held back (the last step's), if any."""
+        if self.pending is not None and self.send is not None:
+            make, self.pending = self.pending, None
+            self.last = self.clock()
+            self.sent += 1
+            self.send(make())
