@@ -56,6 +56,12 @@ SERVICE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000, reliabilit
                          durability=DurabilityPolicy.VOLATILE)
 
 
+def action_client(node: Node, action_type: Any, name: str, **kw: Any) -> ActionClient:
+    """An rclpy ActionClient whose goal, result and cancel requests use :data:`SERVICE_QOS` (bursts are kept)."""
+    return ActionClient(node, action_type, name, goal_service_qos_profile=SERVICE_QOS,
+                        result_service_qos_profile=SERVICE_QOS, cancel_service_qos_profile=SERVICE_QOS, **kw)
+
+
 class ServiceCaller:
     """Call typed services synchronously with timeouts, on a private node and executor.
 
@@ -281,7 +287,7 @@ class SkillClient:
     def __init__(self, node: Node, namespace: str | None = None, server_timeout: float = 10.0) -> None:
         self.caller = ServiceCaller(parent=node, name=f"{node.get_name()}_skill_client", namespace=namespace)
         self.server_timeout = server_timeout
-        self._action = ActionClient(self.caller.node, ExecuteSkill, names.SKILL_SERVER_EXECUTE_SKILL)
+        self._action = action_client(self.caller.node, ExecuteSkill, names.SKILL_SERVER_EXECUTE_SKILL)
 
     def _call(self, srv: Any, service: str, request: Any = None, timeout: float = 10.0) -> Any:
         return self.caller.call(srv, service, request, timeout=timeout,

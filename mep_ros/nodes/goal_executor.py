@@ -15,7 +15,7 @@ import os
 import time
 from typing import Any, Callable, Sequence
 
-from rclpy.action import ActionServer, CancelResponse, GoalResponse
+from rclpy.action import CancelResponse
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.node import Node
 
@@ -32,7 +32,7 @@ from mep_ros.core.world import parse_goal
 from mep_ros.ros.convert import refused_goal
 from mep_ros.ros.guard import RequestGuard
 from mep_ros.ros.params import RESULT_TIMEOUT, Param, declare
-from mep_ros.ros.runtime import introspect, run
+from mep_ros.ros.runtime import action_server, introspect, run
 from mep_ros.ros.world_port import describe
 
 NODE_NAME = "goal_executor"
@@ -65,10 +65,8 @@ class GoalExecutor(Node):
                                    (Cancel, names.GOAL_EXECUTOR_CANCEL, self._on_cancel)):
             srv = self.create_service(srv_type, name, cb, qos_profile=SERVICE_QOS, callback_group=self.group)
             introspect(self, srv, self.p["introspection"])
-        self.action = ActionServer(self, RunGoal, names.GOAL_EXECUTOR_RUN_GOAL, execute_callback=self._on_goal_run,
-                                   goal_callback=lambda _g: GoalResponse.ACCEPT,
-                                   cancel_callback=self._on_cancel_goal, callback_group=self.group,
-                                   result_timeout=self.p["result_timeout"])
+        self.action = action_server(self, RunGoal, names.GOAL_EXECUTOR_RUN_GOAL, self._on_goal_run,
+                                    self._on_cancel_goal, self.p["result_timeout"], callback_group=self.group)
         self.caller = ServiceCaller(parent=self, name="goal_executor_client")
         # a second caller: the first is busy inside the worker's skill call when a cancel comes
         self.cancel_caller = ServiceCaller(parent=self, name="goal_executor_cancel")

@@ -22,7 +22,7 @@ import time
 from pathlib import Path
 from typing import Any, Callable, Sequence
 
-from rclpy.action import ActionServer, CancelResponse, GoalResponse
+from rclpy.action import CancelResponse
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
 from rclpy.node import Node
 
@@ -44,7 +44,7 @@ from mep_ros.ros.guard import RequestGuard
 from mep_ros.ros.intake import TransitionIntake
 from mep_ros.ros.params import RESULT_TIMEOUT, Param, current, declare
 from mep_ros.ros.paths import ALLOWED_DIRS_DOC, allowed_dirs, confine
-from mep_ros.ros.runtime import RateLimitedLog, introspect, run
+from mep_ros.ros.runtime import RateLimitedLog, action_server, introspect, run
 from mep_ros.ros.world_port import RosWorldPort, describe
 
 NODE_NAME = "skill_server"
@@ -151,14 +151,11 @@ class SkillServer(Node):
                                    (Cancel, names.SKILL_SERVER_CANCEL, self._on_cancel)):
             srv = self.create_service(srv_type, name, cb, qos_profile=SERVICE_QOS, callback_group=self.group)
             introspect(self, srv, p["introspection"])
-        self.execute_action = ActionServer(self, ExecuteSkill, names.SKILL_SERVER_EXECUTE_SKILL,
-                                           execute_callback=self._on_execute_goal, goal_callback=self._on_goal,
-                                           cancel_callback=self._on_cancel_goal, callback_group=self.group,
-                                           feedback_pub_qos_profile=EVENTS, result_timeout=p["result_timeout"])
-        self.train_action = ActionServer(self, TrainAction, names.SKILL_SERVER_TRAIN_SKILLS,
-                                         execute_callback=self._on_train_goal, goal_callback=self._on_goal,
-                                         cancel_callback=self._on_cancel_goal, callback_group=self.group,
-                                         result_timeout=p["result_timeout"])
+        self.execute_action = action_server(self, ExecuteSkill, names.SKILL_SERVER_EXECUTE_SKILL, self._on_execute_goal,
+                                            self._on_cancel_goal, p["result_timeout"], callback_group=self.group,
+                                            feedback_pub_qos_profile=EVENTS)
+        self.train_action = action_server(self, TrainAction, names.SKILL_SERVER_TRAIN_SKILLS, self._on_train_goal,
+                                          self._on_cancel_goal, p["result_timeout"], callback_group=self.group)
         # The port's private node carries the transitions subscription: it is drained by the worker
         # while a request runs and by the housekeeping timer when idle (no main-thread wake-ups).
         self.caller = ServiceCaller(parent=self, name="skill_server_port")
@@ -371,10 +368,7 @@ class SkillServer(Node):
             return response
         return await self._guarded(f"execute {request.skill[:MAX_TEXT]}", work, refuse)
 
-    # actions: accept every goal (a busy server answers the goal with a BUSY result, typed like any refusal)
-    def _on_goal(self, goal_request: Any) -> GoalResponse:
-        return GoalResponse.ACCEPT
-
+    # actions: every goal is accepted (a busy server answers the goal with a BUSY result, typed like any refusal)
     def _on_cancel_goal(self, goal_handle: Any) -> CancelResponse:
         return CancelResponse.ACCEPT
 

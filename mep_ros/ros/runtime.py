@@ -8,11 +8,13 @@ import traceback
 from typing import Any, Callable, Sequence
 
 import rclpy
+from rclpy.action import ActionServer, GoalResponse
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.service_introspection import ServiceIntrospectionState
 
 from mep_msgs_py.qos import SERVICE_EVENTS
+from mep_ros.client import SERVICE_QOS
 from mep_ros.core.errors import MepError
 
 from . import signals
@@ -25,6 +27,17 @@ def introspect(node: Node, service: Any, enabled: bool = True) -> None:
     """Publish the service's request/response events on ``<service>/_service_event`` (for the recorder)."""
     if enabled:
         service.configure_introspection(node.get_clock(), SERVICE_EVENTS, ServiceIntrospectionState.CONTENTS)
+
+
+def action_server(node: Node, action_type: Any, name: str, execute_callback: Callable[..., Any],
+                  cancel_callback: Callable[[Any], Any], result_timeout: float, **kw: Any) -> ActionServer:
+    """An rclpy ActionServer that accepts every goal, with goal, result and cancel services as deep as every
+    mep service (:data:`~mep_ros.client.SERVICE_QOS`): rclpy's default depth of 10 answered 11 of 50
+    concurrent goals. A goal that cannot run now gets a typed BUSY result, never silence."""
+    return ActionServer(node, action_type, name, execute_callback=execute_callback,
+                        goal_callback=lambda _goal: GoalResponse.ACCEPT, cancel_callback=cancel_callback,
+                        goal_service_qos_profile=SERVICE_QOS, result_service_qos_profile=SERVICE_QOS,
+                        cancel_service_qos_profile=SERVICE_QOS, result_timeout=result_timeout, **kw)
 
 
 class RateLimitedLog:
