@@ -17,6 +17,7 @@ WORLD_ACT = "world/act"                        #: mep_msgs/srv/Act
 WORLD_RESET = "world/reset"                    #: mep_msgs/srv/Reset
 WORLD_DESCRIBE = "world/describe"              #: mep_msgs/srv/Describe
 WORLD_OBSERVE = "world/observe"                #: mep_msgs/srv/Observe
+WORLD_HISTORY = "world/history"                #: mep_msgs/srv/History
 
 # skill_server
 SKILL_SERVER_EXECUTE = "skill_server/execute"              #: mep_msgs/srv/Execute

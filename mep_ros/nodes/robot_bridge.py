@@ -27,13 +27,14 @@ from mep_ros.ros.convert import description_msg, state_msg, transition_msg
 from mep_ros.ros.params import Param, declare
 from mep_ros.ros.robot import RobotLink, resolve
 from mep_ros.ros.runtime import RateLimitedLog, introspect, run
-from mep_ros.ros.world_topics import WorldTopics
+from mep_ros.ros.world_topics import HISTORY_DEPTH, WorldTopics
 
 NODE_NAME = "robot_bridge"
 
 PARAMS = (
     Param("config", "", "path to the robot file (YAML, see docs/robot.md)"),
     Param("introspection", True, "publish service events (<service>/_service_event) for the recorder"),
+    HISTORY_DEPTH,
 )
 
 
@@ -55,7 +56,7 @@ class RobotBridge(Node):
         self.log = RateLimitedLog(self)
         self.link = RobotLink(self, self.robot)
         g = self.link.group
-        self.topics = WorldTopics(self, self.log)
+        self.topics = WorldTopics(self, self.log, self.session, p["history_depth"], callback_group=g)
         for srv_type, name, cb in ((Act, names.WORLD_ACT, self._on_act), (Reset, names.WORLD_RESET, self._on_reset),
                                    (Observe, names.WORLD_OBSERVE, self._on_observe),
                                    (Describe, names.WORLD_DESCRIBE, self._on_describe)):

@@ -7,8 +7,8 @@ Actions: ``skill_server/execute_skill`` (ExecuteSkill: feedback after every prim
 at the next step boundary) and ``skill_server/train_skills`` (Train: progress, cancel). Topics:
 ``skill_server/events`` (SkillEvent), ``skill_server/library`` (LibrarySnapshot, latched),
 ``skill_server/feedback`` (Feedback), ``skill_server/result`` (SkillResult of every execution).
-It learns from every ``world/transitions`` message it did not cause (validated against the world
-first; see :mod:`mep_ros.ros.intake`).
+It learns every step of its world (and of its ``peers``) it did not cause, as the world recorded it
+(``world/history``; the topic ``world/transitions`` only says that a step happened; see :mod:`mep_ros.ros.intake`).
 
 The node wires ROS to the learner and holds no algorithm: the port to the world is
 :mod:`mep_ros.ros.world_port`, one-request-at-a-time is :mod:`mep_ros.ros.guard`, when to save is
@@ -29,9 +29,9 @@ from rclpy.node import Node
 from mep_msgs.action import ExecuteSkill
 from mep_msgs.action import Train as TrainAction
 from mep_msgs.msg import Feedback, LibrarySnapshot, Reply, SkillEvent, SkillList, SkillResult, TrainReport, Transition
-from mep_msgs.srv import Cancel, Execute, ListSkills, LoadLibrary, Propose, SaveLibrary, Train
+from mep_msgs.srv import Cancel, Execute, History, ListSkills, LoadLibrary, Propose, SaveLibrary, Train
 from mep_msgs_py import names
-from mep_msgs_py.qos import EVENTS, LATCHED, LOSSLESS, LOSSLESS_LIVE
+from mep_msgs_py.qos import EVENTS, LATCHED, LOSSLESS_LIVE
 from mep_msgs_py.values import MAX_TEXT, bits_to_values, reply, stamp
 from mep_ros.client import SERVICE_QOS, ServiceCaller
 from mep_ros.core.errors import CommunicationError, MepError, UnknownNameError
@@ -74,8 +74,8 @@ PARAMS = (
     Param("library_period", 2.0, "publish skill_server/library at most this often (s)", min=0.0, max=3600.0),
     Param("feedback_period", 0.05, "send an execute_skill feedback at most every N seconds (0 = after every step); "
                                    "the last step's is always sent", min=0.0, max=3600.0),
-    Param("peers", "", "comma list of other robots' namespaces (e.g. /robot2,/robot3) whose world/transitions "
-                       "this server also learns from ('' = none)"),
+    Param("peers", "", "comma list of other robots' namespaces (e.g. /robot2,/robot3) whose world steps "
+                       "this server also learns (from their world/history; '' = none: only its own world teaches)"),
     RESULT_TIMEOUT,
 )
 #: the learner settings that may change while the node runs (read at each use)
@@ -159,17 +159,28 @@ class SkillServer(Node):
         # The port's private node carries the transitions subscription: it is drained by the worker
         # while a request runs and by the housekeeping timer when idle (no main-thread wake-ups).
         self.caller = ServiceCaller(parent=self, name="skill_server_port")
-        # Own world: live only (its steps come back in the act replies). Peers: transient local, so
-        # what a peer published before the two matched (at start, after a restart of either) is
-        # learned too; the intake's (session, seq) window drops what was already learned.
-        self.intake = TransitionIntake(self.caller.node, Transition, self.log_bad,
-                                       [(f"{ns.rstrip('/')}/{names.WORLD_TRANSITIONS}", LOSSLESS)
-                                        for ns in p["peers"].split(",") if ns.strip()]
-                                       + [(names.WORLD_TRANSITIONS, LOSSLESS_LIVE)])
+        # world/transitions of the own world and of each peer are hints; what is learned is fetched from
+        # that world's world/history (mep_ros.ros.intake): nothing forged is learned, nothing dropped is lost.
+        peers = [ns.strip().rstrip("/") for ns in p["peers"].split(",") if ns.strip()]
+        self.intake = TransitionIntake(
+            self.caller.node, Transition, self.log_bad,
+            [("", names.WORLD_TRANSITIONS, LOSSLESS_LIVE, self._history(names.WORLD_HISTORY, p["act_timeout"]))]
+            + [(ns, f"{ns}/{names.WORLD_TRANSITIONS}", LOSSLESS_LIVE,
+                self._history(f"{ns}/{names.WORLD_HISTORY}", min(2.0, p["act_timeout"]))) for ns in peers])
         self.create_timer(0.25, self._housekeeping, callback_group=self.housekeeping_group)
         self.get_logger().info(f"waiting for the world (world/describe), pid {os.getpid()}")
 
     # ----------------------------------------------------------------------- world connection
+    def _history(self, service: str, timeout: float) -> Callable[[int, int], Any]:
+        """``fetch(from_seq, count)`` of a world's ``world/history`` (CommunicationError if it does not answer)."""
+        def fetch(from_seq: int, count: int) -> Any:
+            res = self.caller.call(History, service, History.Request(from_seq=from_seq, max_count=count),
+                                   timeout=timeout, discovery_timeout=min(timeout, 0.5))
+            if res.reply.code != Reply.OK:
+                raise CommunicationError(f"{service}: {res.reply.message}")
+            return res
+        return fetch
+
     def _connect(self) -> None:
         iface, desc = describe(self.caller, timeout=5.0, discovery_timeout=0.2)
         agent = None
@@ -459,10 +470,13 @@ class SkillServer(Node):
         assert self.agent is not None and self.port is not None
         total: dict[str, Any] = {"steps": 0, "interruptions": 0}
         t0 = time.perf_counter()
+        def overall(done: int, _part: int) -> None:  # progress of the whole training, across its resumptions
+            progress(total["steps"] + done, steps)
+
         while True:
             start = self.port.steps
             try:
-                r = self.agent.train(self.port, steps - total["steps"], progress=progress, cancel=cancel)
+                r = self.agent.train(self.port, steps - total["steps"], progress=overall, cancel=cancel)
             except CommunicationError as e:
                 total["steps"] += self.port.steps - start
                 total["interruptions"] += 1
@@ -533,7 +547,8 @@ class SkillServer(Node):
         response.list = SkillList(world=self.interface.name if self.interface else "",
                                   skills=list(self.agent.skill_names()) if self.agent else [],
                                   busy=self.guard.busy(), running=self.guard.running,
-                                  observations=self.intake.learned, rejected=self.intake.rejected)
+                                  observations=self.intake.learned, rejected=self.intake.rejected,
+                                  unrecovered=self.intake.unrecovered)
         response.reply = reply(Reply.OK if self.agent else Reply.NO_WORLD, "" if self.agent else "no world yet")
         return response
 

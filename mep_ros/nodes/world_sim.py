@@ -3,7 +3,8 @@
 Topics: ``world/state`` (State, latched), ``world/transitions`` (Transition, lossless),
 ``world/description`` (WorldDescription, latched). Services: ``world/act`` (Act: the action's
 name in the request), ``world/reset`` (Reset), ``world/observe`` (Observe), ``world/describe``
-(Describe). The description never reveals the hidden conditions or the noise.
+(Describe), ``world/history`` (History: the last ``history_depth`` transitions by seq). The
+description never reveals the hidden conditions or the noise.
 """
 
 from __future__ import annotations
@@ -26,7 +27,7 @@ from mep_ros.core.world_file import load_world
 from mep_ros.ros.convert import description_msg, state_msg, transition_msg
 from mep_ros.ros.params import Param, current, declare
 from mep_ros.ros.runtime import RateLimitedLog, introspect, run
-from mep_ros.ros.world_topics import WorldTopics
+from mep_ros.ros.world_topics import HISTORY_DEPTH, WorldTopics
 
 NODE_NAME = "world_sim"
 
@@ -42,6 +43,7 @@ PARAMS = (
     Param("seed", 0, "seed of the noise generator; episode k resets with seed*100003+k", min=0, max=2 ** 31 - 1),
     Param("episode_length", 0, "episode length override (0 = the world file's)", min=0, max=10 ** 6),
     STEP_DELAY,
+    HISTORY_DEPTH,
     Param("introspection", True, "publish service events (<service>/_service_event) for the recorder"),
 )
 
@@ -69,7 +71,7 @@ class WorldSim(Node):
         self.episode = 0
         self.step_in_episode = 0
 
-        self.topics = WorldTopics(self, self.log)
+        self.topics = WorldTopics(self, self.log, self.session, p["history_depth"])
         for srv_type, name, cb in ((Act, names.WORLD_ACT, self._on_act), (Reset, names.WORLD_RESET, self._on_reset),
                                    (Describe, names.WORLD_DESCRIBE, self._on_describe),
                                    (Observe, names.WORLD_OBSERVE, self._on_observe)):

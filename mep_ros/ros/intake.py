@@ -1,133 +1,226 @@
-"""Transitions from others enter here: taken from the subscriptions, validated, de-duplicated, learned.
+"""Transitions others caused enter here: announced on ``world/transitions``, learned as the world itself recorded them.
 
-The one validation point for ``world/transitions`` (of this world and of peers): every message is
-checked against the world's signature (:func:`~mep_ros.ros.convert.read_transition`: action index
-and name, world name, state lengths, text lengths) before it reaches the learner; rejected
-messages are counted (:attr:`TransitionIntake.rejected`, shown by ``skill_server/list``) and
-logged at a bounded rate. Duplicates are told apart by ``(session, seq)`` in a bounded window of
-recently seen seqs per session, with a bounded number of sessions: a stranger's message cannot
-grow memory without bound, nor push a high-water mark forward and so silence later real
-transitions.
+A topic message is only a hint ("seq N happened in session S"): what the learner learns is fetched from
+the world's own record, ``world/history`` (:class:`~mep_ros.ros.world_topics.WorldTopics`), in batches
+of up to 1,000 by seq. So a message forged on the topic (any session, any seq, any content) is never
+learned and cannot pre-empt the real step of that seq; a message DDS dropped (a flood, a cut link) is
+recovered from the history, and a gap is seen even when no message comes (the world's seq in every act
+reply, a poll every :data:`POLL` s). What is gone from the history before it was fetched is counted
+(:attr:`TransitionIntake.unrecovered`), never silent. Steps this server caused itself (the port's
+``own`` keys) are skipped without a fetch.
+
+Who may teach: the own world and the peers the operator lists (parameter ``peers``); rclpy's message
+info carries no publisher identity, so the topic itself is trusted for nothing. Without SROS2 a node
+that serves ``world/history`` in the world's place could still lie (docs/reliability.md).
 """
 
 from __future__ import annotations
 
 import collections
-from typing import Any, Sequence
+import time
+from typing import Any, Callable, Sequence
 
 from mep_msgs_py.errors import MessageError
-from mep_ros.core.errors import MepError
+from mep_ros.core.errors import CommunicationError, MepError
 from mep_ros.core.port import WorldInterface
 
 from .convert import read_transition
 
-#: seqs remembered per session for duplicate detection
-WINDOW = 20_000
-#: sessions remembered (least recently seen forgotten first)
-MAX_SESSIONS = 32
-#: own (session, seq) keys remembered whose topic copy has not come yet
+#: own (session, seq) keys remembered whose seq the intake has not passed yet
 MAX_OWN = 100_000
+#: topic copies remembered per world until compared with the record (the rest are only hints)
+MAX_PENDING = 20_000
+#: seconds between two history polls of a world that announced nothing (a lost last message is found)
+POLL = 2.0
+#: seconds before a world whose history did not answer is asked again
+RETRY = 5.0
+#: transitions per world/history call (the service's MAX_COUNT)
+BATCH = 1000
+
+#: ``fetch(from_seq, max_count)`` -> a ``History`` response (raises CommunicationError)
+Fetch = Callable[[int, int], Any]
 
 
-class _Window:
-    """The recently seen seqs of one session (bounded)."""
+class WorldFeed:
+    """One world this server learns from: the hints its topic gives, and how far its record has been read."""
 
-    def __init__(self) -> None:
-        self.order: collections.deque[int] = collections.deque()
-        self.seen: set[int] = set()
-
-    def add(self, seq: int) -> bool:
-        """Whether ``seq`` is new (then it is remembered)."""
-        if seq in self.seen:
-            return False
-        self.seen.add(seq)
-        self.order.append(seq)
-        if len(self.order) > WINDOW:
-            self.seen.discard(self.order.popleft())
-        return True
+    def __init__(self, name: str, fetch: Fetch) -> None:
+        self.name = name            # '' = the server's own world, else the peer's namespace
+        self.fetch = fetch
+        self.session = ""           # the world's real session (from its history, or the port's)
+        self.next_seq = 0           # every seq below is accounted for (own, learned or unrecovered); 0 = from the oldest
+        self.hint = 0               # the highest seq announced on the topic for ``session``
+        self.pending: dict[int, tuple[int, int, int]] = {}  # seq -> (action, before, after) of topic copies
+        self.strangers: collections.Counter[str] = collections.Counter()  # messages of other sessions
+        self.retry_at = 0.0
+        self.polled_at = 0.0
+        self.unrecovered = 0
 
 
 class TransitionIntake:
-    """Subscriptions to ``world/transitions`` topics whose messages feed the learner after validation."""
+    """Subscriptions to ``world/transitions`` (hints) and the worlds' histories (what is learned)."""
 
-    def __init__(self, node: Any, msg_type: Any, log: Any, topics: Sequence[tuple[str, Any]]) -> None:
-        """Subscribe to every ``(topic, qos)`` of ``topics`` (a topic listed twice is subscribed once)."""
+    def __init__(self, node: Any, msg_type: Any, log: Any, feeds: Sequence[tuple[str, str, Any, Fetch]],
+                 clock: Callable[[], float] = time.monotonic) -> None:
+        """``feeds``: ``(name, topic, qos, fetch)`` per world, the own world first (name '')."""
         self.msg_type = msg_type
         self.log = log
-        first: dict[str, Any] = {}
-        for topic, qos in topics:
-            first.setdefault(topic, qos)
-        self.subs = [node.create_subscription(msg_type, t, self._queue, qos) for t, qos in first.items()]
-        self.queue: collections.deque[Any] = collections.deque(maxlen=200_000)
-        self.sessions: collections.OrderedDict[str, _Window] = collections.OrderedDict()
+        self.clock = clock
+        self.feeds = [WorldFeed(name, fetch) for name, _t, _q, fetch in feeds]
+        self.subs = [node.create_subscription(msg_type, topic, lambda _m: None, qos) for _n, topic, qos, _f in feeds]
         self.interface: WorldInterface | None = None
         self.port: Any = None
         self.learned = 0
         self.rejected = 0
-        self.duplicates = 0
+
+    @property
+    def unrecovered(self) -> int:
+        """Steps of the worlds neither caused nor learned by this server: gone from their history before fetched."""
+        return sum(f.unrecovered for f in self.feeds)
 
     def attach(self, interface: WorldInterface, port: Any) -> None:
-        """Validate against ``interface``; skip what ``port`` caused itself (its ``own`` keys)."""
+        """Validate against ``interface``; the own world is ``port``'s from its current seq on (its own steps skipped)."""
         self.interface, self.port = interface, port
+        own = self.feeds[0]
+        own.session, own.next_seq = port.session, int(port.key[1]) + 1
 
-    def _queue(self, msg: Any) -> None:
-        self.queue.append(msg)
-
+    # ------------------------------------------------------------------ hints
     def take(self, limit: int) -> int:
-        """Move up to ``limit`` waiting messages from the subscriptions into the queue (no executor needed)."""
+        """Read up to ``limit`` waiting topic messages as hints (no executor needed); how many were read."""
         n = 0
-        for sub in self.subs:
+        for feed, sub in zip(self.feeds, self.subs):
             with sub.handle:
                 while n < limit:
                     taken = sub.handle.take_message(self.msg_type, False)
                     if taken is None:
                         break
-                    self.queue.append(taken[0])
+                    self._hint(feed, taken[0])
                     n += 1
         return n
 
-    def _new(self, session: str, seq: int) -> bool:
-        w = self.sessions.get(session)
-        if w is None:
-            w = self.sessions[session] = _Window()
-            while len(self.sessions) > MAX_SESSIONS:
-                self.sessions.popitem(last=False)
-        else:
-            self.sessions.move_to_end(session)
-        return w.add(seq)
+    def _hint(self, feed: WorldFeed, msg: Any) -> None:
+        assert self.interface is not None
+        try:
+            t = read_transition(msg, self.interface)
+        except (MessageError, ValueError, TypeError) as e:
+            self.rejected += 1
+            self.log.warn(f"rejected a message on {feed.name + '/' if feed.name else ''}world/transitions: {e}")
+            return
+        if t.session != feed.session:
+            if len(feed.strangers) < 32 or t.session in feed.strangers:
+                feed.strangers[t.session] += 1
+            else:
+                self.rejected += 1
+            return
+        if t.seq < feed.next_seq:
+            return  # accounted for already (own, or fetched before its copy came)
+        feed.hint = max(feed.hint, t.seq)
+        if len(feed.pending) < MAX_PENDING:
+            feed.pending[t.seq] = (t.action, t.before, t.after)
 
+    # ------------------------------------------------------------------ the record
     def learn(self, agent: Any, limit: int) -> int:
-        """Take, validate and learn up to ``limit`` messages; how many were learned."""
+        """Read the hints, then learn up to ``limit`` transitions from the worlds' records; how many were learned."""
         if self.interface is None:
             return 0
         self.take(limit)
-        own = self.port.own if self.port is not None else set()
         n0 = self.learned
-        q = self.queue
-        for _ in range(min(limit, len(q))):
-            msg = q.popleft()
-            try:
-                t = read_transition(msg, self.interface)
-            except (MessageError, ValueError, TypeError) as e:
-                self.rejected += 1
-                self.log.warn(f"rejected a message on world/transitions: {e}")
-                continue
-            key = (t.session, t.seq)
-            if key in own:
-                own.discard(key)
-                self._new(t.session, t.seq)
-                continue
-            if not self._new(t.session, t.seq):
-                self.duplicates += 1
-                continue
-            try:
-                agent.observe(t.before, t.action, t.after)
-            except MepError as e:
-                self.rejected += 1
-                self.log.warn(f"rejected transition seq {t.seq}: {e}")
-                continue
-            self.learned += 1
-        if len(own) > MAX_OWN:  # replies whose topic copy never came: forget the oldest
+        for i, feed in enumerate(self.feeds):
+            self._sync(feed, agent, limit - (self.learned - n0), own=i == 0)
+        own = self.port.own
+        if len(own) > MAX_OWN:  # replies whose seq the intake never reached: forget the oldest
             for key in sorted(own, key=lambda k: k[1])[: MAX_OWN // 2]:
                 own.discard(key)
         return self.learned - n0
+
+    def _sync(self, feed: WorldFeed, agent: Any, limit: int, own: bool) -> None:
+        now = self.clock()
+        if now < feed.retry_at or limit <= 0:
+            return
+        keys: set[tuple[str, int]] = self.port.own if own else set()
+        if own and self.port.session != feed.session:  # the port adopted a restarted world: read it from its start
+            self._restart(feed, self.port.session, 1, keys)
+        latest = max(feed.hint, int(self.port.key[1]) if own else 0)
+        ask = bool(feed.strangers) or not feed.session or now - feed.polled_at >= POLL
+        while limit > 0:
+            while 0 < feed.next_seq <= latest and (feed.session, feed.next_seq) in keys:
+                keys.discard((feed.session, feed.next_seq))
+                feed.pending.pop(feed.next_seq, None)
+                feed.next_seq += 1
+            if not ask and not 0 < feed.next_seq <= latest:
+                return
+            count = BATCH
+            if 0 < feed.next_seq <= latest:  # up to the next step of our own (it needs no fetch)
+                count = next((k for k in range(min(BATCH, latest - feed.next_seq + 1))
+                              if (feed.session, feed.next_seq + k) in keys), min(BATCH, latest - feed.next_seq + 1))
+            try:
+                r = feed.fetch(feed.next_seq, min(count, limit))
+            except CommunicationError as e:
+                feed.retry_at = now + RETRY
+                self.log.warn(f"{feed.name or 'own world'}: world/history did not answer ({e}); transitions of "
+                              f"others wait (asked again in {RETRY:.0f} s)")
+                return
+            feed.polled_at, ask = now, False
+            if r.session != feed.session:
+                if own:  # the world restarted and the port has not seen it yet: wait for the port to adopt it
+                    return
+                self._restart(feed, r.session, int(r.first_seq), keys)
+            self._settle_strangers(feed)
+            if r.first_seq > feed.next_seq:  # dropped by DDS and gone from the history: counted, not silent
+                lost = [s for s in range(feed.next_seq, int(r.first_seq)) if (feed.session, s) not in keys]
+                feed.unrecovered += len(lost)
+                for s in range(feed.next_seq, int(r.first_seq)):
+                    keys.discard((feed.session, s))
+                    feed.pending.pop(s, None)
+                feed.next_seq = int(r.first_seq)
+            for msg in r.transitions:
+                limit -= self._learn_one(feed, agent, msg, keys)
+            if feed.hint > r.last_seq:  # announced seqs the world never made: forged
+                ahead = [s for s in feed.pending if s > r.last_seq]
+                self.rejected += len(ahead)
+                for s in ahead:
+                    del feed.pending[s]
+                feed.hint = int(r.last_seq)
+            latest = min(max(latest, int(r.last_seq)), int(r.last_seq))
+            if not r.transitions:
+                return
+
+    def _learn_one(self, feed: WorldFeed, agent: Any, msg: Any, keys: set[tuple[str, int]]) -> int:
+        """Learn one transition of the record (unless ours); 1 if learned."""
+        assert self.interface is not None
+        try:
+            t = read_transition(msg, self.interface)
+        except (MessageError, ValueError, TypeError) as e:
+            self.rejected += 1
+            self.log.warn(f"rejected a transition of {feed.name + '/' if feed.name else ''}world/history: {e}")
+            feed.next_seq = max(feed.next_seq, int(msg.seq) + 1)
+            return 0
+        if t.seq < feed.next_seq:
+            return 0
+        feed.next_seq = t.seq + 1
+        copy = feed.pending.pop(t.seq, None)
+        if (t.session, t.seq) in keys:
+            keys.discard((t.session, t.seq))
+            return 0
+        if copy is not None and copy != (t.action, t.before, t.after):
+            self.rejected += 1  # a topic message claimed this seq with other content: forged
+        try:
+            agent.observe(t.before, t.action, t.after)
+        except MepError as e:
+            self.rejected += 1
+            self.log.warn(f"rejected transition seq {t.seq}: {e}")
+            return 0
+        self.learned += 1
+        return 1
+
+    def _restart(self, feed: WorldFeed, session: str, first: int, keys: set[tuple[str, int]]) -> None:
+        """A world's (new) session: read its record from ``first`` (0 = its oldest)."""
+        feed.session, feed.next_seq, feed.hint = session, max(0, first), 0
+        feed.pending.clear()
+
+    def _settle_strangers(self, feed: WorldFeed) -> None:
+        """Messages naming a session other than the world's real one are forged (or of a world that is gone)."""
+        for session, n in feed.strangers.items():
+            if session != feed.session:
+                self.rejected += n
+        feed.strangers.clear()

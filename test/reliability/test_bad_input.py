@@ -107,26 +107,25 @@ def test_malformed_typed_transitions_rejected_counted_and_skills_still_work(proc
     print(f"bad typed transitions published: {sent} ({len(cases)} kinds x 3); rejected {sent}; log lines {lines}")
 
 
-def test_many_peer_sessions_do_not_stop_learning(procs):
-    """200 valid transitions with distinct 60-character sessions (more than intake.MAX_SESSIONS): the
-    session table stays bounded and later real transitions are still learned."""
+def test_many_stranger_sessions_teach_nothing_and_do_not_stop_learning(procs):
+    """200 valid-looking transitions with distinct 60-character sessions on the world's topic: none is
+    learned (only the world's own record teaches), each is counted, and later real steps are learned."""
     from mep_msgs.msg import Transition
     from mep_msgs_py.qos import LOSSLESS
-    from mep_ros.ros.intake import MAX_SESSIONS
 
     c = start_mining(procs, seed=2)
     desc = describe(c)
     _, pub = publisher(procs, Transition, names.WORLD_TRANSITIONS, LOSSLESS)
     n0 = observations(c)
-    assert 200 > MAX_SESSIONS
     for i in range(200):
         pub.publish(good_transition(desc, session=f"{i:04d}".ljust(60, "s"), seq=1))
-    wait_until(lambda: observations(c) >= n0 + 200, 30, what="200 peer transitions learned")
-    n1 = observations(c)
+    wait_until(lambda: skill_list(c).rejected >= 200, 30, what="200 strangers' transitions counted")
+    assert observations(c) == n0
+    foreign = procs.caller()  # a second client acting on the world directly: the server did not cause these
     for i in range(20):
-        act(c, "get_wood" if i % 2 else "get_stone")
-    wait_until(lambda: observations(c) >= n1 + 20, 20, what="20 real transitions learned after 200 sessions")
-    assert skill_list(c).rejected == 0
+        act(foreign, "get_wood" if i % 2 else "get_stone")
+    wait_until(lambda: observations(c) >= n0 + 20, 20, what="20 real transitions learned after 200 strangers")
+    assert observations(c) == n0 + 20 and skill_list(c).rejected == 200
 
 
 def test_foreign_high_seq_in_the_real_session_does_not_silence_learning(procs):

@@ -1,0 +1,200 @@
+"""TransitionIntake: others' steps are learned as the world recorded them (world/history), never as the topic says.
+
+The world's record and the topic are plain objects here (the record is the real ``History`` response type);
+what is checked is what reaches the learner: forged messages never, dropped ones always (while the history
+holds them), the server's own steps never twice, and what the history lost is counted.
+"""
+
+from __future__ import annotations
+
+import pytest
+
+pytest.importorskip("mep_msgs")
+
+from mep_msgs.msg import Reply  # noqa: E402
+from mep_msgs.srv import History  # noqa: E402
+from mep_ros.core.errors import CommunicationError  # noqa: E402
+from mep_ros.core.port import WorldInterface  # noqa: E402
+from mep_ros.core.world_file import load_world  # noqa: E402
+from mep_ros.ros.convert import transition_msg  # noqa: E402
+from mep_ros.ros.intake import POLL, TransitionIntake  # noqa: E402
+
+WORLD = load_world("mining")
+IFACE = WorldInterface.of(WORLD)
+
+
+class Topic:
+    """A subscription's handle: ``take_message`` hands out what was published to it."""
+
+    def __init__(self) -> None:
+        self.queue: list = []
+        self.handle = self
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *a):
+        return False
+
+    def take_message(self, _type, _raw):
+        return (self.queue.pop(0), None) if self.queue else None
+
+
+class Node:
+    def __init__(self) -> None:
+        self.topics: list[Topic] = []
+
+    def create_subscription(self, *_a):
+        self.topics.append(Topic())
+        return self.topics[-1]
+
+
+class World:
+    """A world's record (world/history, depth-bounded) and its step counter."""
+
+    def __init__(self, session: str = "real", depth: int = 10_000) -> None:
+        self.session, self.depth, self.seq, self.record, self.calls = session, depth, 0, [], 0
+        self.down = False
+        WORLD.reset(seed=1)
+
+    def step(self, action: int) -> object:
+        before = WORLD.state
+        after, _ = WORLD.step(action)
+        self.seq += 1
+        t = transition_msg(IFACE, self.session, self.seq, action, before, after, 0, self.seq)
+        self.record = (self.record + [t])[-self.depth:]
+        return t
+
+    def fetch(self, from_seq: int, count: int) -> object:
+        self.calls += 1
+        if self.down:
+            raise CommunicationError("world/history did not answer within 1.0 s")
+        r = History.Response(reply=Reply(code=Reply.OK), session=self.session)
+        r.first_seq = self.record[0].seq if self.record else 0
+        r.last_seq = self.seq
+        r.transitions = [t for t in self.record if t.seq >= from_seq][:min(count, 1000)]
+        return r
+
+
+class Port:
+    def __init__(self, world: World) -> None:
+        self.session, self.key, self.own = world.session, (0, world.seq), set()
+
+
+class Agent:
+    def __init__(self) -> None:
+        self.seen: list[tuple[int, int, int]] = []
+
+    def observe(self, before: int, action: int, after: int) -> None:
+        self.seen.append((before, action, after))
+
+
+class Clock:
+    t = 0.0
+
+    def __call__(self) -> float:
+        return self.t
+
+
+class Log:
+    def warn(self, _text: str) -> None:
+        pass
+
+
+def _setup(peers: int = 0, depth: int = 10_000):
+    worlds = [World("real", depth)] + [World(f"peer{i}") for i in range(peers)]
+    node, clock = Node(), Clock()
+    intake = TransitionIntake(node, object, Log(), [("", "world/transitions", None, worlds[0].fetch)]
+                              + [(f"/r{i}", f"/r{i}/world/transitions", None, w.fetch) for i, w in enumerate(worlds[1:])],
+                              clock=clock)
+    port = Port(worlds[0])
+    intake.attach(IFACE, port)
+    return worlds, node.topics, port, intake, clock
+
+
+def _content(t) -> tuple[int, int, int]:
+    from mep_ros.ros.convert import read_transition
+    s = read_transition(t, IFACE)
+    return s.before, s.action, s.after
+
+
+def test_forged_future_seqs_are_never_learned_and_do_not_preempt_the_real_steps():
+    (world,), (topic,), _port, intake, _clock = _setup()
+    agent = Agent()
+    for k in range(1, 501):  # the world's real session and its next 500 seqs, from someone else
+        topic.queue.append(transition_msg(IFACE, "real", world.seq + k, 0, 0, 0b1, 0, k))
+    assert intake.learn(agent, 10_000) == 0 and intake.rejected == 500
+    real = [world.step(k % IFACE.n_actions) for k in range(500)]  # a third party's 500 real steps
+    topic.queue.extend(real)
+    assert intake.learn(agent, 10_000) == 500
+    assert agent.seen == [_content(t) for t in real]
+
+
+def test_forged_content_for_a_real_seq_is_counted_and_the_record_learned():
+    (world,), (topic,), _port, intake, _clock = _setup()
+    agent = Agent()
+    t = world.step(0)
+    topic.queue.append(transition_msg(IFACE, "real", t.seq, 3, 0, 0, 0, 1))  # the right seq, other content
+    assert intake.learn(agent, 100) == 1 and agent.seen == [_content(t)] and intake.rejected == 1
+
+
+def test_what_the_topic_dropped_is_fetched_from_the_history():
+    (world,), (topic,), _port, intake, _clock = _setup(depth=20_000)
+    agent = Agent()
+    steps = [world.step(k % 5) for k in range(20_000)]  # a flood; the topic delivers one in a hundred
+    topic.queue.extend(steps[::100])
+    assert intake.learn(agent, 100_000) == 20_000  # every step, in order, in 20 calls of 1,000
+    assert world.calls == 20 and agent.seen == [_content(t) for t in steps] and intake.unrecovered == 0
+
+
+def test_a_lost_last_message_is_found_by_the_poll():
+    (world,), (_topic,), _port, intake, clock = _setup()
+    agent = Agent()
+    t = world.step(0)  # its topic copy never came
+    intake.learn(agent, 100)
+    clock.t += POLL
+    intake.learn(agent, 100)
+    assert agent.seen == [_content(t)]
+
+
+def test_own_steps_are_skipped_without_a_fetch():
+    (world,), (topic,), port, intake, _clock = _setup()
+    agent = Agent()
+    intake.learn(agent, 100)  # the first poll
+    calls = world.calls
+    for k in range(100):
+        t = world.step(k % 5)
+        port.own.add(("real", t.seq))
+        port.key = (0, t.seq)
+        topic.queue.append(t)
+    assert intake.learn(agent, 1000) == 0 and world.calls == calls and not port.own
+    foreign = world.step(1)  # a third party's step between two of ours
+    mine = world.step(2)
+    port.own.add(("real", mine.seq))
+    port.key = (0, mine.seq)
+    assert intake.learn(agent, 1000) == 1 and agent.seen == [_content(foreign)] and world.calls == calls + 1
+
+
+def test_what_the_history_no_longer_holds_is_counted():
+    (world,), (topic,), _port, intake, _clock = _setup(depth=50)
+    agent = Agent()
+    steps = [world.step(k % 5) for k in range(200)]
+    topic.queue.append(steps[-1])
+    assert intake.learn(agent, 10_000) == 50 and intake.unrecovered == 150
+
+
+def test_a_peer_is_read_from_its_oldest_step_and_a_silent_history_is_asked_again_later():
+    (_own, peer), (_t0, peer_topic), _port, intake, clock = _setup(peers=1)
+    agent = Agent()
+    before = [peer.step(k % 5) for k in range(30)]  # before this server existed
+    peer.down = True
+    assert intake.learn(agent, 1000) == 0  # no answer: no exception, asked again after RETRY
+    peer.down = False
+    assert intake.learn(agent, 1000) == 0  # not yet
+    clock.t += 10
+    assert intake.learn(agent, 1000) == 30 and agent.seen == [_content(t) for t in before]
+    peer_topic.queue.append(transition_msg(IFACE, "someone", 99, 0, 0, 0, 0, 1))  # a stranger's session
+    intake.learn(agent, 1000)
+    clock.t += POLL
+    intake.learn(agent, 1000)
+    assert intake.rejected == 1 and len(agent.seen) == 30
