@@ -5,9 +5,10 @@
    and response types, so the ratio isolates the world's work); a client (persistent executor +
    spin_once, the fast pattern) in this process.
 2. primitive: ``world/act`` of a world_sim process (one step, two typed publishes).
-3. skill step: ``skill_server/execute`` (service) and ``skill_server/execute_skill`` (action,
-   feedback after every step) through the full stack (this process -> skill_server ->
-   world_sim), divided by the primitive steps taken; the two interleaved on the same skill.
+3. skill step: ``skill_server/execute`` (service) and ``skill_server/execute_skill`` (action, at the
+   default ``feedback_period`` of 50 ms and at 0 = a feedback after every step) through the full stack
+   (this process -> skill_server -> world_sim), divided by the primitive steps taken; the three
+   interleaved on the same skill.
 Also the textbook ``spin_until_future_complete`` loop for contrast (grows with the call count).
 
 Usage: scripts/bench_ros.py [--calls 1000] [--domain-id 48]
@@ -45,6 +46,16 @@ finally:
 def pct(xs: list[float], q: float) -> float:
     xs = sorted(xs)
     return xs[min(len(xs) - 1, int(q * len(xs)))]
+
+
+def set_feedback_period(c, value: float) -> None:
+    """Set the skill server's dynamic ``feedback_period`` (rcl_interfaces/SetParameters)."""
+    from rcl_interfaces.srv import SetParameters
+    from rclpy.parameter import Parameter
+
+    req = SetParameters.Request(parameters=[Parameter("feedback_period", value=value).to_parameter_msg()])
+    if not c.call(SetParameters, "skill_server/set_parameters", req, timeout=10).results[0].successful:
+        raise SystemExit("bench_ros: could not set skill_server feedback_period")
 
 
 def main() -> int:
@@ -106,10 +117,12 @@ def main() -> int:
         c.call(Train, "skill_server/train", Train.Request(steps=3000), timeout=300)
         train_s = time.perf_counter() - t0
         skills = SkillClient(node)
-        via = {"service": [], "action": []}
-        feedbacks = 0
-        for k in range(2 * a.skill_calls):
-            kind = "service" if k % 2 == 0 else "action"
+        via: dict[str, list[float]] = {"service": [], "action": [], "action0": []}
+        feedbacks = {"action": 0, "action0": 0}
+        for k in range(3 * a.skill_calls):  # interleaved: the three ways see the same machine load
+            kind = ("service", "action", "action0")[k % 3]
+            if kind != "service":  # the default feedback period, then a feedback after every step
+                set_feedback_period(c, 0.05 if kind == "action" else 0.0)
             c.call(Reset, "world/reset")
             t0 = time.perf_counter()
             if kind == "service":
@@ -118,7 +131,7 @@ def main() -> int:
                 fb = []
                 r = skills.execute("necklace_to_1", mode=Execute.Request.GREEDY, timeout=60,
                                    feedback_cb=fb.append)
-                feedbacks += len(fb)
+                feedbacks[kind] += len(fb)
             dt = time.perf_counter() - t0
             if r.steps:
                 via[kind].append(dt / r.steps)
@@ -133,8 +146,12 @@ def main() -> int:
             ms, ma = statistics.median(via["service"]), statistics.median(via["action"])
             print(f"  skill step via skill_server/execute:          {ms * 1e3:7.3f} ms per primitive step"
                   f"   ratio to primitive {ms / mp:.2f}x ({len(via['service'])} executions)")
+            m0 = statistics.median(via["action0"])
             print(f"  skill step via action execute_skill:          {ma * 1e3:7.3f} ms per primitive step"
-                  f"   ratio to the service {ma / ms:.2f}x (target <= 1.2x; {feedbacks} feedbacks)")
+                  f"   ratio to the service {ma / ms:.2f}x (target <= 1.2x; feedback_period 50 ms: "
+                  f"{feedbacks['action']} feedbacks)")
+            print(f"  the same, a feedback after every step:        {m0 * 1e3:7.3f} ms per primitive step"
+                  f"   ratio to the service {m0 / ms:.2f}x (feedback_period 0: {feedbacks['action0']} feedbacks)")
         print(f"  textbook spin_until_future_complete loop:     first 100 {statistics.median(text[:100]) * 1e3:.3f} ms,"
               f" last 100 {statistics.median(text[-100:]) * 1e3:.3f} ms (ratio to bare {statistics.median(text) / mb:.1f}x)")
         print(f"  skill_server/train of 3000 steps:             {train_s:.2f} s = {train_s / 3:.2f} ms per step incl. learning")

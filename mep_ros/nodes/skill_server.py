@@ -50,6 +50,10 @@ from mep_ros.ros.world_port import RosWorldPort, describe
 NODE_NAME = "skill_server"
 EVENT_KINDS = ("arm_created", "arm_refined", "arm_retired", "arm_selected", "skill_executed")
 
+#: execute_skill feedback rate (read at each execution)
+FEEDBACK_PERIOD = Param("feedback_period", 0.05, "send an execute_skill feedback at most every N seconds (0 = after "
+                        "every step); the last step's is always sent", min=0.0, max=3600.0, dynamic=True)
+
 PARAMS = (
     Param("variant", "mep_plus", "learner variant giving the defaults of the learner settings",
           choices=tuple(VARIANTS)),
@@ -72,11 +76,10 @@ PARAMS = (
     Param("train_events", "arm_created,arm_refined,arm_retired", "SkillEvents to publish during training (same "
           "syntax; the selections and executions of training are ~4 per step)"),
     Param("library_period", 2.0, "publish skill_server/library at most this often (s)", min=0.0, max=3600.0),
-    Param("feedback_period", 0.05, "send an execute_skill feedback at most every N seconds (0 = after every step); "
-                                   "the last step's is always sent", min=0.0, max=3600.0),
     Param("peers", "", "comma list of other robots' namespaces (e.g. /robot2,/robot3) whose world steps "
                        "this server also learns (from their world/history; '' = none: only its own world teaches)"),
     RESULT_TIMEOUT,
+    FEEDBACK_PERIOD,
 )
 #: the learner settings that may change while the node runs (read at each use)
 TRAIN_STEPS = Param("train_steps", 5000, "primitive steps of a train request that asks for 0", min=1, max=10 ** 7,
@@ -342,7 +345,7 @@ class SkillServer(Node):
         self._feedback("execute", 0, budget, skill)
         n = self.interface.n_features
         ran: dict[str, Any] = {"steps": 0, "arm": []}  # what ran so far (the result of an interrupted execution)
-        throttle = FeedbackThrottle(self.p["feedback_period"], on_feedback)
+        throttle = FeedbackThrottle(current(self, FEEDBACK_PERIOD), on_feedback)
 
         def step(done: int, action: int, arm: Sequence[str], element: str, state: int) -> None:
             ran["steps"], ran["arm"] = done, list(arm)
