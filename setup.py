@@ -1,6 +1,7 @@
-"""mep_ros: ament_python package (colcon) that also installs with pip.
+"""mep_ros: the Python package, installed by pip and, in a colcon workspace, by CMakeLists.txt.
 
-colcon (``setup.py install``) honours setup.cfg and puts the executables under
+colcon builds mep_ros as an ament_cmake package (package.xml) whose CMakeLists.txt builds mep_msgs
+and then runs ``setup.py install`` here, which honours setup.cfg and puts the executables under
 ``lib/mep_ros`` for ``ros2 run``; pip puts them in ``bin/``. Data files (worlds, config,
 package.xml, the ament index marker) go to ``share/`` either way.
 """
@@ -44,7 +45,10 @@ setup(
                   "ros-jazzy-python-cmake-module", "ros-jazzy-ament-package"],
         # mep experiment --scheduler: sweeps on an existing Dask distributed cluster.
         "cluster": ["distributed"],
-        "dev": ["pytest", "pytest-timeout", "hypothesis", "py_trees", "ruff"],
+        "dev": ["pytest", "pytest-timeout", "hypothesis", "py_trees", "ruff",
+                # test/system/test_colcon_workspace.py: a ROS user's `colcon build` of a workspace
+                "colcon-core", "colcon-ros", "colcon-cmake", "colcon-python-setup-py",
+                "colcon-recursive-crawl", "colcon-package-selection", "colcon-bash"],
     },
     zip_safe=True,
     maintainer="mep_ros maintainers",

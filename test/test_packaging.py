@@ -24,9 +24,17 @@ def test_versions_agree():
 
 def test_package_xml_declares_runtime_deps():
     xml = (REPO / "package.xml").read_text()
-    assert "<package format=\"3\">" in xml and "<build_type>ament_python</build_type>" in xml
-    for dep in ["rclpy", "std_msgs", "std_srvs", "python3-numpy", "python3-sklearn", "python3-yaml", "mcap-ros2-support"]:
+    assert "<package format=\"3\">" in xml and "<build_type>ament_cmake</build_type>" in xml
+    for dep in ["rclpy", "std_msgs", "std_srvs", "python3-numpy", "python3-sklearn", "python3-yaml",
+                "rosidl_default_runtime", "python3-mcap-ros2-support-pip", "python3-rosbags-pip"]:
         assert f"<exec_depend>{dep}</exec_depend>" in xml, dep
+    # CMakeLists.txt builds the nested mep_msgs/: mep_ros needs what building it needs
+    for tag, dep in [("buildtool_depend", "ament_cmake"), ("buildtool_depend", "rosidl_default_generators"),
+                     ("depend", "builtin_interfaces"), ("depend", "action_msgs")]:
+        assert f"<{tag}>{dep}</{tag}>" in xml, dep
+    msgs = (REPO / "mep_msgs" / "package.xml").read_text()
+    for dep in ["builtin_interfaces", "action_msgs"]:
+        assert f"<depend>{dep}</depend>" in msgs and f"<depend>{dep}</depend>" in xml, dep
 
 
 def test_setup_cfg_uses_underscored_keys():
@@ -37,7 +45,7 @@ def test_setup_cfg_uses_underscored_keys():
 
 @pytest.mark.slow
 def test_colcon_style_install(tmp_path):
-    """`setup.py install --prefix P` (what colcon's ament_python build does) gives the ros2 run layout."""
+    """`setup.py install --prefix P` (what CMakeLists.txt runs in a colcon build) gives the ros2 run layout."""
     prefix = tmp_path / "install"
     build = tmp_path / "build"
     site = prefix / "lib" / f"python{sys.version_info.major}.{sys.version_info.minor}" / "site-packages"
