@@ -19,6 +19,7 @@ from __future__ import annotations
 import json
 import os
 import re
+import resource
 import shutil
 import signal
 import subprocess
@@ -31,7 +32,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-pytestmark = [pytest.mark.slow, pytest.mark.ros, pytest.mark.timeout(1200)]
+pytestmark = [pytest.mark.slow, pytest.mark.ros, pytest.mark.timeout(1800)]
 
 REPO = Path(__file__).resolve().parents[2]
 VENV = Path(sys.prefix)
@@ -44,13 +45,29 @@ NS = f"/mep_ws{uuid.uuid4().hex[:6]}"
 DOMAIN = str(160 + os.getpid() % 40)
 
 
-def underlay_env() -> dict[str, str]:
-    """The environment after `source /opt/ros/jazzy/setup.bash`: this venv is the Jazzy install."""
+def venv_env() -> dict[str, str]:
+    """The environment of the venv install (scripts/run): its python finds its own libraries."""
     e = {k: v for k, v in os.environ.items()
-         if k not in ("PYTHONPATH", "COLCON_PREFIX_PATH", "_ROS_WHEELS_BOOTSTRAP_COMPLETE")}
+         if k not in ("PYTHONPATH", "COLCON_PREFIX_PATH", "AMENT_PREFIX_PATH", "CMAKE_PREFIX_PATH",
+                      "LD_LIBRARY_PATH", "_ROS_WHEELS_BOOTSTRAP_COMPLETE")}
     e.update(PATH=f"{VENV / 'bin'}{os.pathsep}{e.get('PATH', '')}", VIRTUAL_ENV=str(VENV),
-             AMENT_PREFIX_PATH=str(VENV), CMAKE_PREFIX_PATH=str(VENV),
              ROS_DOMAIN_ID=DOMAIN, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    return e
+
+
+def underlay_env() -> dict[str, str]:
+    """The environment after `source /opt/ros/jazzy/setup.bash`: this venv is the Jazzy install.
+
+    Its library folders are set here, in a fixed order, as Jazzy's setup sets /opt/ros/jazzy/lib, and
+    the wheels' bootstrap is told it is done: it would put them in LD_LIBRARY_PATH in a random order
+    (through a set), in front of the workspace's lib/ about every other start, and the venv's own
+    libmep_msgs__*.so would then shadow the workspace's.
+    """
+    e = venv_env()
+    site = VENV / "lib" / f"python{sys.version_info.major}.{sys.version_info.minor}" / "site-packages"
+    libs = [str(VENV / "lib"), *sorted(str(d) for d in site.glob("ros_*.libs") if d.is_dir())]
+    e.update(AMENT_PREFIX_PATH=str(VENV), CMAKE_PREFIX_PATH=str(VENV), LD_LIBRARY_PATH=os.pathsep.join(libs),
+             _ROS_WHEELS_BOOTSTRAP_COMPLETE="1")
     # colcon-cmake runs make with -j<cores> -l<cores>; on a shared, loaded machine the load limit makes
     # the build serial (6 min 53 s instead of about 2 min). A -j in MAKEFLAGS replaces both (colcon-cmake).
     e.setdefault("MAKEFLAGS", f"-j{os.cpu_count() or 2}")
@@ -72,9 +89,7 @@ def sourced(ws: Path) -> dict[str, str]:
     """The environment after the README's `source install/setup.bash`, read back from bash."""
     r = subprocess.run(["bash", "-c", f"{SOURCE_LINE} && env -0"], cwd=ws, env=underlay_env(),
                        capture_output=True, check=True, timeout=60)
-    env = dict(kv.split("=", 1) for kv in r.stdout.decode().split("\0") if "=" in kv)
-    env.pop("_ROS_WHEELS_BOOTSTRAP_COMPLETE", None)
-    return env
+    return dict(kv.split("=", 1) for kv in r.stdout.decode().split("\0") if "=" in kv)
 
 
 @pytest.fixture(scope="module")
@@ -83,12 +98,14 @@ def workspace(tmp_path_factory):
     copy_checkout(ws / "src" / "mep_ros")
     seconds = {}
     for line in BUILD_LINES:
-        t0 = time.monotonic()
+        t0, c0 = time.monotonic(), resource.getrusage(resource.RUSAGE_CHILDREN)
         r = subprocess.run(["bash", "-c", line], cwd=ws, env=underlay_env(), capture_output=True, text=True,
-                           timeout=900)
-        seconds[line] = time.monotonic() - t0
+                           timeout=1200)
+        c1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+        seconds[line] = {"wall_s": round(time.monotonic() - t0, 1),
+                         "cpu_s": round(c1.ru_utime - c0.ru_utime + c1.ru_stime - c0.ru_stime, 1)}
         assert r.returncode == 0, f"{line}: exit {r.returncode}\n{r.stdout[-3000:]}\n{r.stderr[-3000:]}"
-    print(f"\n[colcon workspace] {json.dumps({k: round(v, 1) for k, v in seconds.items()})}", file=sys.stderr)
+    print(f"\n[colcon workspace] {json.dumps(seconds)}, load {os.getloadavg()[0]:.1f}", file=sys.stderr)
     return ws, sourced(ws)
 
 
@@ -163,6 +180,11 @@ def call(srv, name, req, timeout=120):
     return fut.result()
 
 out = {}
+# ready: the skill server answers list with OK once it has the world's description (ros2 service call ... list)
+deadline = time.monotonic() + 120
+while (code := call(ListSkills, "skill_server/list", ListSkills.Request()).reply.code) != Reply.OK:
+    assert code == Reply.NO_WORLD and time.monotonic() < deadline, f"skill_server/list: code {code}"
+    rclpy.spin_once(node, timeout_sec=0.2)
 # ros2 service call {ns}/world/reset mep_msgs/srv/Reset "{}"
 out["reset"] = call(Reset, "world/reset", Reset.Request()).reply.code
 # ros2 service call {ns}/skill_server/train mep_msgs/srv/Train "{steps: 300}"
@@ -220,10 +242,9 @@ def served(workspace, tmp_path_factory):
         "skill_server": start([str(prefix / "lib/mep_ros/skill_server"), *ros_args], env, tmp / "skill_server.log"),
     }
     # The venv install (scripts/run's), not the workspace: its own mep_msgs build, no workspace sourced.
-    venv_env = {k: v for k, v in underlay_env().items() if k not in ("AMENT_PREFIX_PATH", "CMAKE_PREFIX_PATH")}
     bag = tmp / "bag"
     procs["recorder"] = start([str(VENV / "bin" / "python"), "-m", "mep_ros.nodes.recorder", *ros_args,
-                               "-p", f"bag_path:={bag}", "-p", f"allowed_dirs:={tmp}"], venv_env,
+                               "-p", f"bag_path:={bag}", "-p", f"allowed_dirs:={tmp}"], venv_env(),
                               tmp / "recorder.log")
     try:
         r = subprocess.run([str(VENV / "bin" / "python"), "-c", CLIENT, NS], env=env, capture_output=True,
@@ -265,24 +286,34 @@ def test_nodes_stop_cleanly_on_ctrl_c(served):
 
 
 def test_a_bag_of_the_venv_install_reads_with_the_workspace_types_and_back(served):
-    """Every message of the venv recorder's bag decodes with the colcon-built classes and re-encodes to the
-    same bytes; the type hashes of both builds (and the bag's) are the same."""
+    """Every message of the venv recorder's bag decodes with the colcon-built classes and encodes back to a
+    message the bag's own schemas (rosbags) read as the same; the type hashes of both builds (and the
+    bag's) are the same. Bytes are compared after one canonical encoding (rosbags'): DDS writers leave
+    alignment padding of their own, so the recorded bytes and rclpy's differ there (action_msgs too)."""
     ws, env, bag = served["ws"], served["env"], served["bag"]
     out = json.loads(py(env, f"""
         import json
         from rclpy.serialization import deserialize_message, serialize_message
         from mep_ros.bag.reader import Bag
         from mep_ros.bag.types import message_class
-        n, same = 0, 0
+        n, same, ours = 0, 0, 0
         with Bag({str(bag)!r}) as b:
+            ts = b.typestore
+
+            def canonical(data, msgtype):
+                name = msgtype if msgtype in ts.fielddefs else msgtype.replace("/srv/", "/srv/msg/")
+                return bytes(ts.serialize_cdr(ts.deserialize_cdr(data, name), name))
+
             for topic, msgtype, _t, raw in b.messages():
                 cls = message_class(msgtype)
                 assert cls.__module__.startswith("mep_msgs") is msgtype.startswith("mep_msgs/"), cls
+                back = serialize_message(deserialize_message(bytes(raw), cls))
                 n += 1
-                same += serialize_message(deserialize_message(bytes(raw), cls)) == bytes(raw)
-        print(json.dumps({{"n": n, "same": same}}))
+                ours += msgtype.startswith("mep_msgs/")
+                same += canonical(back, msgtype) == canonical(bytes(raw), msgtype)
+        print(json.dumps({{"n": n, "same": same, "mep_msgs": ours}}))
     """, timeout=300))
-    assert out["n"] > 300 and out["same"] == out["n"]
+    assert out["mep_msgs"] > 300 and out["same"] == out["n"], out
     meta = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
     mep_topics = {m["topic_metadata"]["name"]: (m["topic_metadata"]["type"],
                                                  m["topic_metadata"].get("type_description_hash", ""))
