@@ -68,9 +68,6 @@ def underlay_env() -> dict[str, str]:
     libs = [str(VENV / "lib"), *sorted(str(d) for d in site.glob("ros_*.libs") if d.is_dir())]
     e.update(AMENT_PREFIX_PATH=str(VENV), CMAKE_PREFIX_PATH=str(VENV), LD_LIBRARY_PATH=os.pathsep.join(libs),
              _ROS_WHEELS_BOOTSTRAP_COMPLETE="1")
-    # colcon-cmake runs make with -j<cores> -l<cores>; on a shared, loaded machine the load limit makes
-    # the build serial (6 min 53 s instead of about 2 min). A -j in MAKEFLAGS replaces both (colcon-cmake).
-    e.setdefault("MAKEFLAGS", f"-j{os.cpu_count() or 2}")
     return e
 
 
