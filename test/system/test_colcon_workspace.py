@@ -3,7 +3,7 @@
 Done here with colcon from the package index (colcon-core, colcon-ros, colcon-cmake, ...: the dev
 extra) over this venv's ROS wheels. Stand-ins, because the ros2 CLI is not on the package index:
 - `source /opt/ros/jazzy/setup.bash`: AMENT_PREFIX_PATH and CMAKE_PREFIX_PATH are this venv
-  (its ROS wheels), PATH has its colcon and cmake.
+  (its ROS wheels), LD_LIBRARY_PATH its library folders, PATH has its colcon and cmake.
 - `git clone <this repository> src/mep_ros`: the checkout's files (tracked and not ignored) copied.
 - `ros2 interface list` / `ros2 interface show`: the ament index (`rosidl_interfaces` resource and
   share/mep_msgs) read with ament_index_python, which is what those commands read.
@@ -11,7 +11,7 @@ extra) over this venv's ROS wheels. Stand-ins, because the ros2 CLI is not on th
 - `ros2 service call` / `ros2 action send_goal --feedback`: a client script with rclpy in the sourced
   environment (the colcon-built mep_msgs types), the same requests.
 A recorder of the venv install (the venv's own mep_msgs build, not the workspace's) records the
-run; the bag then reads with the colcon-built types and back, byte for byte, with the same hashes.
+run; the bag then reads with the colcon-built types and back (the same messages), same type hashes.
 """
 
 from __future__ import annotations
@@ -134,8 +134,7 @@ def test_colcon_build_installs_both_packages_and_every_interface(workspace):
     install = ws / "install" / "mep_ros"
     assert Path(out["msgs"]) == install and Path(out["ros"]) == install  # the workspace's, not the venv's
     src = ws / "src" / "mep_ros" / "mep_msgs"
-    want = sorted(f"{p.parent.name}/{p.name}" for kind, ext in (("msg", "msg"), ("srv", "srv"), ("action", "action"))
-                  for p in (src / kind).glob(f"*.{ext}"))
+    want = sorted(f"{kind}/{p.name}" for kind in ("msg", "srv", "action") for p in (src / kind).glob(f"*.{kind}"))
     assert len(want) >= 36
     assert sorted(i for i in out["index"] if not i.endswith(".idl")) == want
     share = Path(out["share"])
@@ -146,8 +145,8 @@ def test_colcon_build_installs_both_packages_and_every_interface(workspace):
 
 
 def start(cmd: list[str], env: dict[str, str], log: Path) -> subprocess.Popen:
-    f = open(log, "w")  # noqa: SIM115 - closed with the process
-    p = subprocess.Popen(cmd, env=env, stdout=f, stderr=subprocess.STDOUT)
+    with open(log, "w") as f:  # the child keeps its own copy of the descriptor
+        p = subprocess.Popen(cmd, env=env, stdout=f, stderr=subprocess.STDOUT)
     p.log = log  # type: ignore[attr-defined]
     return p
 
@@ -168,8 +167,10 @@ ns = sys.argv[1]
 rclpy.init()
 node = rclpy.create_node("workspace_client")
 
+clients = {}
+
 def call(srv, name, req, timeout=120):
-    c = node.create_client(srv, f"{ns}/{name}")
+    c = clients.get(name) or clients.setdefault(name, node.create_client(srv, f"{ns}/{name}"))
     assert c.wait_for_service(timeout_sec=60), f"{ns}/{name} is not served"
     fut = c.call_async(req)
     rclpy.spin_until_future_complete(node, fut, timeout_sec=timeout)
@@ -233,10 +234,12 @@ def served(workspace, tmp_path_factory):
     prefix = Path(py(env, "from ament_index_python.packages import get_package_prefix as p; print(p('mep_ros'))")
                   .strip())
     ros_args = ["--ros-args", "-r", f"__ns:={NS}"]
+    node_env = dict(env, PYTHONFAULTHANDLER="1")  # a crash at exit leaves its Python stack in the log
     procs = {
-        "world_sim": start([str(prefix / "lib/mep_ros/world_sim"), *ros_args, "-p", "world:=mining"], env,
+        "world_sim": start([str(prefix / "lib/mep_ros/world_sim"), *ros_args, "-p", "world:=mining"], node_env,
                            tmp / "world_sim.log"),
-        "skill_server": start([str(prefix / "lib/mep_ros/skill_server"), *ros_args], env, tmp / "skill_server.log"),
+        "skill_server": start([str(prefix / "lib/mep_ros/skill_server"), *ros_args], node_env,
+                              tmp / "skill_server.log"),
     }
     # The venv install (scripts/run's), not the workspace: its own mep_msgs build, no workspace sourced.
     bag = tmp / "bag"
