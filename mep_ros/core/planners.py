@@ -95,4 +95,4 @@ def _load_all() -> None:
 
 
 #: Modules whose import registers methods (baselines, oracle, MEP variants).
-PLANNER_MODULES: list[str] = ["mep_ros.core.learner.planner", "mep_ros.core.baselines"]
+PLANNER_MODULES: list[str] = ["mep_ros.core.learner.planner", "mep_ros.core.baselines", "mep_ros.core.stacks.method"]
