@@ -10,6 +10,7 @@ from ..core.errors import ConfigError
 from ..core.learner import MepAgent, MepConfig, format_tree, load_library, render, save_library
 from ..core.learner.library import agent_from_dict, format_conditions, interface_from_library, read_library_json
 from ..core.port import LocalPort, WorldInterface
+from ..core.world import parse_goal
 from ..core.world_file import load_world
 
 
@@ -28,9 +29,19 @@ def register(sub: argparse._SubParsersAction) -> None:
     q.add_argument("--top", type=int, default=3, help="arms per skill, best first (0 = all; default 3)")
     q.add_argument("--json", action="store_true", help="print the snapshot as JSON instead")
     q.set_defaults(func=cmd_show)
-    q = ls.add_parser("export", help="draw the library: .dot (Graphviz text), .png or .svg")
+    q = ls.add_parser("export", help="draw the library (.dot, .png, .svg), or export it as PDDL or a BehaviorTree.CPP tree",
+                      description="Draw the library (--out), write its learned model as PDDL (--pddl DIR: domain.pddl, "
+                                  "problem.pddl), or write a goal as a BehaviorTree.CPP v4 tree of its skills (--bt). "
+                                  "See docs/stacks.md.")
     q.add_argument("library", help="library file (JSON)")
-    q.add_argument("--out", required=True, help="output file: .dot, .png or .svg")
+    what = q.add_mutually_exclusive_group(required=True)
+    what.add_argument("--out", help="output file: .dot, .png or .svg")
+    what.add_argument("--pddl", metavar="DIR", help="write DIR/domain.pddl and DIR/problem.pddl (the learned model)")
+    what.add_argument("--bt", metavar="FILE", help="write the goal as a BehaviorTree.CPP v4 tree with the skill palette")
+    q.add_argument("--goal", help="goal for --pddl/--bt, e.g. necklace=1,wood=0 (default: the --world's goal)")
+    q.add_argument("--durative", action="store_true", help="--pddl: unit-duration durative actions (PlanSys2)")
+    q.add_argument("--no-check", action="store_true",
+                   help="--pddl: write without planning first (default: refuse a goal Fast Downward cannot reach)")
     q.add_argument("--world", help="world name or file to check the library against")
     q.add_argument("--state", help="state for P (as for show)")
     q.add_argument("--skill", help="root skill (default: every skill with arms)")
@@ -88,8 +99,39 @@ def cmd_show(args: argparse.Namespace) -> int:
     return 0
 
 
+def _goal(agent: MepAgent, args: argparse.Namespace) -> dict[str, int]:
+    if args.goal:
+        return parse_goal(args.goal)
+    if args.world:
+        return dict(load_world(args.world).goal)
+    raise ConfigError("--goal is needed (or --world, whose goal is the default)")
+
+
+def _export_stacks(agent: MepAgent, args: argparse.Namespace) -> int:
+    from ..core.stacks.export import export_bt, export_pddl
+    from ..core.stacks.method import learned_model
+
+    goal = _goal(agent, args)
+    if args.pddl:
+        state = _state(agent, args.state or ("initial" if args.world else None), args.world) or 0
+        model = learned_model(agent.interface, agent.preconditions)
+        rep = export_pddl(model, state, goal, args.pddl, args.durative, check=not args.no_check)
+        left = f", {len(rep.left_out)} left out (condition unknown or no known effect)" if rep.left_out else ""
+        plan = f"; Fast Downward plan: {len(rep.plan.actions)} step(s)" if rep.plan is not None else ""
+        print(f"wrote {', '.join(map(str, rep.files))}: {rep.actions} action(s){left}{plan}", file=sys.stderr)
+        return 0
+    palette = [sk.name for sk in agent.skills.values() if sk.arms]
+    desc = {sk.name: f"{agent.interface.features[sk.effect[0]]} := {sk.effect[1]}; {len(sk.arms)} arm(s), "
+                     f"{sk.successes}/{sk.attempts} successes" for sk in agent.skills.values() if sk.arms}
+    out = export_bt(agent.interface.features, goal, palette, args.bt, desc)
+    print(f"wrote {out}: {len(goal)} goal skill(s), {len(palette)} skill node type(s)", file=sys.stderr)
+    return 0
+
+
 def cmd_export(args: argparse.Namespace) -> int:
     agent = _agent(args)
+    if args.pddl or args.bt:
+        return _export_stacks(agent, args)
     out = render(agent, args.out, args.skill, _state(agent, args.state, args.world), args.depth, args.top)
     print(f"wrote {out}", file=sys.stderr)
     return 0

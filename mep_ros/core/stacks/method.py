@@ -5,7 +5,8 @@ two methods' rows are paired. The evaluation episode (same world seed as ``mep_p
 from the observed state with :func:`~mep_ros.core.stacks.planning.solve` and executes the plan
 step by step; every transition is reported to the learner (``observe``), and when the observed
 state differs from the one the model predicts (noise moved a feature, or a step failed because the
-learned condition was wrong there) it re-plans from the observed state over the refitted model.
+learned condition was wrong there) it re-plans from the observed state over the refitted model
+(as the oracle re-plans after noise: a flip may also shorten the way).
 A goal the model cannot reach ends the run early (``gave_up``).
 """
 
@@ -24,8 +25,9 @@ from ..learner.preconditions import Preconditions
 from ..planners import RunResult, Status, register
 from ..port import LocalPort, WorldInterface, WorldPort
 from ..world import World
+from .extra import require
 from .pddl import PlanningModel
-from .planning import ENGINES, require, solve
+from .planning import ENGINES, solve
 
 
 def learned_model(interface: WorldInterface, preconditions: Preconditions) -> PlanningModel:
@@ -67,15 +69,17 @@ def plan_and_execute(model_now: Callable[[], PlanningModel], observe: Callable[[
         if not plan.actions:
             message = "the planner returned an empty plan for an unmet goal"
             break
-        for a in plan.actions:
+        todo = list(plan.actions)
+        while todo and not reached(state) and steps < budget:
+            a = todo.pop(0)
             predicted = model.apply(a, state)
             after = port.act(a)
             observe(state, a, after)
             actions.append(model.actions[a])
             steps += 1
             state = after
-            if reached(state) or steps >= budget or state != predicted:
-                break
+            if state != predicted:
+                break  # noise moved a feature or a step failed: re-plan from the observed state
         if not reached(state):
             model = model_now()  # re-plan over the refitted conditions
     if reached(state):

@@ -8,27 +8,16 @@ learned model); ``fast-downward`` (LAMA's first iteration) is the faster, satisf
 
 from __future__ import annotations
 
-import importlib
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
 from ..errors import ConfigError, PlanningError
-from .pddl import PlanningModel, domain_text, problem_text
+from .extra import require
+from .pddl import PlanningModel, problem_text
 
-EXTRA = "stacks"
 #: The unified-planning engines this module may call.
 ENGINES = ("fast-downward-opt", "fast-downward")
-
-
-def require(*modules: str) -> None:
-    """Raise a one-line error naming the ``stacks`` extra when one of ``modules`` is not installed."""
-    for mod in modules:
-        try:
-            importlib.import_module(mod)
-        except ImportError:
-            raise ConfigError(f"this needs the optional package {mod.split('.')[0]!r}: "
-                              f"pip install 'mep_ros[{EXTRA}]'") from None
 
 
 def _environment() -> Any:
@@ -62,6 +51,42 @@ def parse(domain: str, problem: str) -> Any:
         raise PlanningError(f"unified-planning cannot read the PDDL: {type(e).__name__}: {str(e)[:200]}") from e
 
 
+def build(model: PlanningModel, state: int, goal: Mapping[str, int]) -> Any:
+    """The unified-planning problem of ``model``, ``state`` and ``goal`` built directly, the same task the PDDL files
+    of :func:`~mep_ros.core.stacks.pddl.domain_text` and :func:`~mep_ros.core.stacks.pddl.problem_text` state
+    (parsing that text costs seconds; building it, milliseconds)."""
+    _environment()
+    from unified_planning.shortcuts import And, BoolType, Fluent, InstantaneousAction, Not, Or, Problem
+
+    lits = model.goal_literals(goal)
+    names = model.names
+    fluents = [Fluent(p, BoolType()) for p in names.predicates]
+
+    def lit(f: int, v: int) -> Any:
+        return fluents[f]() if v else Not(fluents[f]())
+
+    problem = Problem(names.domain)
+    for fl in fluents:
+        problem.add_fluent(fl, default_initial_value=False)
+    for a in range(len(model.actions)):
+        if not model.usable(a):
+            continue
+        act = InstantaneousAction(names.actions[a])
+        c = model.conditions[a]
+        if c.form in ("all", "any") and c.literals:
+            terms = [lit(f, v) for f, v in c.literals]
+            act.add_precondition(Or(*terms) if c.form == "any" and len(terms) > 1 else And(*terms))
+        for f, v in model.effects[a]:
+            act.add_effect(fluents[f], bool(v))
+        problem.add_action(act)
+    for f in range(len(model.features)):
+        if (state >> f) & 1:
+            problem.set_initial_value(fluents[f], True)
+    for f, v in lits:
+        problem.add_goal(lit(f, v))
+    return problem
+
+
 def solve(model: PlanningModel, state: int, goal: Mapping[str, int], engine: str = ENGINES[0],
           timeout: float = 60.0) -> Plan:
     """A plan from ``state`` to ``goal`` under ``model`` (``PlanningError`` when no plan reaches the goal)."""
@@ -69,7 +94,8 @@ def solve(model: PlanningModel, state: int, goal: Mapping[str, int], engine: str
         raise ConfigError(f"engine: {engine!r} is not one of {', '.join(ENGINES)}")
     if not timeout > 0:
         raise ConfigError(f"timeout: expected seconds > 0, got {timeout!r}")
-    problem = parse(domain_text(model, goal), problem_text(model, state, goal))
+    problem_text(model, state, goal)  # the same checks of the state and goal as the exported files get
+    problem = build(model, state, goal)
     from unified_planning.engines import PlanGenerationResultStatus as S
     from unified_planning.shortcuts import OneshotPlanner
 
