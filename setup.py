@@ -44,6 +44,8 @@ setup(
                   "ros-jazzy-python-cmake-module", "ros-jazzy-ament-package"],
         # mep experiment --scheduler: sweeps on an existing Dask distributed cluster.
         "cluster": ["distributed"],
+        # Task stacks (docs/stacks.md): PDDL planning over the learned model, BehaviorTree.CPP v4 skill nodes.
+        "stacks": ["unified-planning", "up-fast-downward", "pddl", "behaviortreepy"],
         "dev": ["pytest", "pytest-timeout", "hypothesis", "py_trees", "ruff"],
     },
     zip_safe=True,

@@ -28,6 +28,7 @@ SKILL_SERVER_LIST = "skill_server/list"                    #: mep_msgs/srv/ListS
 SKILL_SERVER_SAVE = "skill_server/save"                    #: mep_msgs/srv/SaveLibrary
 SKILL_SERVER_LOAD = "skill_server/load"                    #: mep_msgs/srv/LoadLibrary
 SKILL_SERVER_CANCEL = "skill_server/cancel"                #: mep_msgs/srv/Cancel
+SKILL_SERVER_EXPORT_PDDL = "skill_server/export_pddl"      #: mep_msgs/srv/ExportPddl
 SKILL_SERVER_EVENTS = "skill_server/events"                #: mep_msgs/msg/SkillEvent
 SKILL_SERVER_LIBRARY = "skill_server/library"              #: mep_msgs/msg/LibrarySnapshot, latched
 SKILL_SERVER_FEEDBACK = "skill_server/feedback"            #: mep_msgs/msg/Feedback

@@ -109,7 +109,7 @@ def _goal(agent: MepAgent, args: argparse.Namespace) -> dict[str, int]:
 
 def _export_stacks(agent: MepAgent, args: argparse.Namespace) -> int:
     from ..core.stacks.export import export_bt, export_pddl
-    from ..core.stacks.method import learned_model
+    from ..core.stacks.pddl import learned_model
 
     goal = _goal(agent, args)
     if args.pddl:

@@ -30,7 +30,7 @@ from rclpy.node import Node
 from mep_msgs.action import ExecuteSkill
 from mep_msgs.action import Train as TrainAction
 from mep_msgs.msg import Feedback, LibrarySnapshot, Reply, SkillEvent, SkillList, SkillResult, TrainReport, Transition
-from mep_msgs.srv import Cancel, Execute, ListSkills, LoadLibrary, Propose, SaveLibrary, Train
+from mep_msgs.srv import Cancel, Execute, ExportPddl, ListSkills, LoadLibrary, Propose, SaveLibrary, Train
 from mep_msgs_py import names
 from mep_msgs_py.qos import EVENTS, LATCHED, LOSSLESS, LOSSLESS_LIVE
 from mep_msgs_py.values import MAX_TEXT, bits_to_values, reply, stamp
@@ -38,6 +38,8 @@ from mep_ros.client import SERVICE_QOS, ServiceCaller
 from mep_ros.core.errors import CommunicationError, MepError, UnknownNameError
 from mep_ros.core.learner import VARIANTS, MepAgent, MepConfig, load_library, save_library
 from mep_ros.core.port import WorldInterface
+from mep_ros.core.stacks.export import pddl_texts
+from mep_ros.core.stacks.pddl import learned_model
 from mep_ros.ros.autosave import AutosavePolicy
 from mep_ros.ros.convert import event_msg, proposal_msg, refused_skill, skill_result_msg, snapshot_msg, train_report_msg
 from mep_ros.ros.guard import RequestGuard
@@ -146,7 +148,8 @@ class SkillServer(Node):
                                    (ListSkills, names.SKILL_SERVER_LIST, self._on_list),
                                    (SaveLibrary, names.SKILL_SERVER_SAVE, self._on_save),
                                    (LoadLibrary, names.SKILL_SERVER_LOAD, self._on_load),
-                                   (Cancel, names.SKILL_SERVER_CANCEL, self._on_cancel)):
+                                   (Cancel, names.SKILL_SERVER_CANCEL, self._on_cancel),
+                                   (ExportPddl, names.SKILL_SERVER_EXPORT_PDDL, self._on_export_pddl)):
             srv = self.create_service(srv_type, name, cb, qos_profile=SERVICE_QOS, callback_group=self.group)
             introspect(self, srv, p["introspection"])
         self.execute_action = ActionServer(self, ExecuteSkill, names.SKILL_SERVER_EXECUTE_SKILL,
@@ -552,6 +555,22 @@ class SkillServer(Node):
                                   observations=self.intake.learned, rejected=self.intake.rejected)
         response.reply = reply(Reply.OK if self.agent else Reply.NO_WORLD, "" if self.agent else "no world yet")
         return response
+
+    async def _on_export_pddl(self, request: ExportPddl.Request, response: ExportPddl.Response) -> ExportPddl.Response:
+        """The current learned model as PDDL text at the world's current state (docs/stacks.md)."""
+        def work() -> ExportPddl.Response:
+            assert self.agent is not None and self.port is not None and self.interface is not None
+            model = learned_model(self.interface, self.agent.preconditions)
+            texts = pddl_texts(model, self.port.refresh(), request.goal[:2048], self.interface.goal,
+                               request.durative)
+            response.domain, response.problem, response.left_out = texts.domain, texts.problem, list(texts.left_out)
+            response.reply = reply(Reply.OK, "")
+            return response
+
+        def refuse(code: int, message: str) -> ExportPddl.Response:
+            response.reply = reply(code, message)
+            return response
+        return await self._guarded("export_pddl", work, refuse)
 
     async def _on_save(self, request: SaveLibrary.Request, response: SaveLibrary.Response) -> SaveLibrary.Response:
         def work() -> SaveLibrary.Response:

@@ -12,6 +12,8 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
+from ..errors import ConfigError
+from ..world import parse_goal
 from .bt import goal_skills, tree_xml
 from .files import write_all
 from .pddl import PlanningModel, domain_text, problem_text
@@ -47,6 +49,28 @@ def export_pddl(model: PlanningModel, state: int, goal: Mapping[str, int], folde
     files = write_all({folder / DOMAIN_FILE: domain, folder / PROBLEM_FILE: problem})
     left = tuple(model.actions[a] for a in range(len(model.actions)) if not model.usable(a))
     return PddlExport(tuple(files), len(model.actions) - len(left), left, plan)
+
+
+@dataclass(frozen=True)
+class PddlTexts:
+    """The PDDL of a running system's learned model: domain and problem text, and the actions left out."""
+
+    domain: str
+    problem: str
+    left_out: tuple[str, ...]
+
+
+def pddl_texts(model: PlanningModel, state: int, goal_text: str, default_goal: Mapping[str, int],
+               durative: bool = False) -> PddlTexts:
+    """Domain and problem text of ``model`` at ``state`` for ``goal_text`` (``''`` = ``default_goal``), unchecked.
+
+    Raises ConfigError/UnknownNameError naming the bad goal part.
+    """
+    goal = parse_goal(goal_text) if goal_text.strip() else dict(default_goal)
+    if not goal:
+        raise ConfigError("goal: empty, and the world has no test goal; expected feature=0|1[,feature=0|1]")
+    left = tuple(model.actions[a] for a in range(len(model.actions)) if not model.usable(a))
+    return PddlTexts(domain_text(model, goal, durative), problem_text(model, state, goal), left)
 
 
 def export_bt(features: Sequence[str], goal: Mapping[str, int], palette: Sequence[str],

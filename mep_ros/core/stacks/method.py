@@ -21,18 +21,12 @@ from ..errors import MepError, PlanningError
 from ..learner.agent import MepAgent
 from ..learner.config import MepConfig
 from ..learner.planner import PLUS_CONFIG, derived_seed
-from ..learner.preconditions import Preconditions
 from ..planners import RunResult, Status, register
-from ..port import LocalPort, WorldInterface, WorldPort
+from ..port import LocalPort, WorldPort
 from ..world import World
 from .extra import require
-from .pddl import PlanningModel
+from .pddl import PlanningModel, learned_model
 from .planning import ENGINES, solve
-
-
-def learned_model(interface: WorldInterface, preconditions: Preconditions) -> PlanningModel:
-    """The current planning model: the interface's known effects and each action's learned condition now."""
-    return PlanningModel.learned(interface, [preconditions.condition(a) for a in range(interface.n_actions)])
 
 
 def plan_and_execute(model_now: Callable[[], PlanningModel], observe: Callable[[int, int, int], None],

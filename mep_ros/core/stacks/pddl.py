@@ -25,7 +25,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 from ..errors import ConfigError, UnknownNameError
-from ..learner.preconditions import Condition
+from ..learner.preconditions import Condition, Preconditions
 from ..port import WorldInterface
 
 #: Words a PDDL name may not be (PDDL 2.1 keywords and the durative time specifiers).
@@ -136,6 +136,11 @@ class PlanningModel:
                 raise ConfigError(f"goal {f}={v!r}: features are binary, expected 0 or 1")
             out.append((self.features.index(f), int(v)))
         return out
+
+
+def learned_model(interface: WorldInterface, preconditions: Preconditions) -> PlanningModel:
+    """The current planning model: the interface's known effects and each action's learned condition now."""
+    return PlanningModel.learned(interface, [preconditions.condition(a) for a in range(interface.n_actions)])
 
 
 def _lit(names: PddlNames, f: int, v: int) -> str:

@@ -8,6 +8,7 @@ learned model); ``fast-downward`` (LAMA's first iteration) is the faster, satisf
 
 from __future__ import annotations
 
+import os
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
@@ -87,6 +88,22 @@ def build(model: PlanningModel, state: int, goal: Mapping[str, int]) -> Any:
     return problem
 
 
+def _private_sas_file(planner: Any) -> None:
+    """Make Fast Downward write its translated task next to the plan file (a fresh temp folder per call).
+
+    Its driver writes ``output.sas`` into the working directory by default, so two planners started
+    in one folder (parallel experiment jobs, a test next to an experiment) read each other's tasks.
+    """
+    base = getattr(planner, "_base_cmd", None)
+    if base is None:  # pragma: no cover - another engine layout: it keeps its own defaults
+        return
+
+    def cmd(plan_filename: str) -> list[str]:
+        return [*base(plan_filename), "--sas-file", os.path.join(os.path.dirname(plan_filename), "output.sas")]
+
+    planner._base_cmd = cmd  # noqa: SLF001
+
+
 def solve(model: PlanningModel, state: int, goal: Mapping[str, int], engine: str = ENGINES[0],
           timeout: float = 60.0) -> Plan:
     """A plan from ``state`` to ``goal`` under ``model`` (``PlanningError`` when no plan reaches the goal)."""
@@ -100,6 +117,7 @@ def solve(model: PlanningModel, state: int, goal: Mapping[str, int], engine: str
     from unified_planning.shortcuts import OneshotPlanner
 
     with OneshotPlanner(name=engine) as planner:
+        _private_sas_file(planner)
         result = planner.solve(problem, timeout=timeout)
     if result.status not in (S.SOLVED_SATISFICING, S.SOLVED_OPTIMALLY) or result.plan is None:
         why = {S.UNSOLVABLE_PROVEN: "no plan reaches it under the learned model",
