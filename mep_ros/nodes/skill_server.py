@@ -561,8 +561,11 @@ class SkillServer(Node):
         def work() -> ExportPddl.Response:
             assert self.agent is not None and self.port is not None and self.interface is not None
             model = learned_model(self.interface, self.agent.preconditions)
-            texts = pddl_texts(model, self.port.refresh(), request.goal[:2048], self.interface.goal,
-                               request.durative)
+            try:
+                texts = pddl_texts(model, self.port.refresh(), request.goal[:2048], self.interface.goal,
+                                   request.durative)
+            except UnknownNameError as e:  # a goal feature, not a skill: BAD_REQUEST, not UNKNOWN_SKILL
+                raise MepError(str(e)) from None
             response.domain, response.problem, response.left_out = texts.domain, texts.problem, list(texts.left_out)
             response.reply = reply(Reply.OK, "")
             return response
