@@ -223,3 +223,29 @@ def test_a_missing_extra_names_it(monkeypatch):
     with pytest.raises(ConfigError, match=r"pip install 'mep_ros\[stacks\]'") as e:
         require("unified_planning", "up_fast_downward")
     assert "\n" not in str(e.value) and isinstance(e.value, MepError)
+
+
+_SOLVER = """
+import sys
+from mep_ros.core.learner.preconditions import Condition
+from mep_ros.core.stacks.pddl import PlanningModel
+from mep_ros.core.stacks.planning import solve
+n, tag = int(sys.argv[1]), sys.argv[2]
+model = PlanningModel(tag, tuple(f"{tag}{i}" for i in range(n)), tuple(f"make_{tag}{i}" for i in range(n)),
+                      tuple(((i, 1),) for i in range(n)),
+                      (Condition("none"),) + tuple(Condition("all", ((i - 1, 1),)) for i in range(1, n)))
+for _ in range(6):
+    plan = solve(model, 0, {f"{tag}{n - 1}": 1})
+    assert plan.names == tuple(f"make_{tag}{i}" for i in range(n)), plan.names
+"""
+
+
+def test_parallel_planners_in_one_folder_do_not_read_each_others_tasks(tmp_path):
+    """Fast Downward's translated task goes to each call's temp folder, not to the shared working directory."""
+    import subprocess
+
+    procs = [subprocess.Popen([sys.executable, "-c", _SOLVER, str(n), tag], cwd=tmp_path, stderr=subprocess.PIPE,
+                              text=True) for n, tag in ((5, "a"), (8, "b"))]
+    errors = [p.communicate(timeout=300)[1] for p in procs]
+    assert [p.returncode for p in procs] == [0, 0], errors
+    assert list(tmp_path.iterdir()) == []
