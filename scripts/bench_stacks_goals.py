@@ -2,7 +2,8 @@
 """Goals never trained (mep_ros.experiment.goals): planning over the learned model vs composing skills vs the oracle.
 
 Prints one row per world and method (success with its Wilson 95 % interval, mean steps of the
-successes, steps vs the oracle over the runs both solved) and writes every record to OUT/goals.jsonl.
+successes, steps vs the oracle over the runs both solved) and writes every record to OUT/goals.jsonl
+(``--first N`` appends runs N.. to it, so a sweep continues where it stopped).
 
     .venv/bin/python scripts/bench_stacks_goals.py --worlds baking,mining,mining_v2,random --runs 100 --jobs 2
 """
@@ -23,17 +24,21 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--worlds", default="baking,mining,mining_v2,random", help="world refs (gen:N for a deep suite)")
     ap.add_argument("--runs", type=int, default=100, help="runs (goals) per world (default 100)")
     ap.add_argument("--jobs", type=int, default=1, help="worker processes (default 1)")
+    ap.add_argument("--first", type=int, default=0, help="index of the first run (default 0; runs continue a sweep)")
     ap.add_argument("--seed", type=int, default=0, help="base seed (default 0)")
     ap.add_argument("--out", default="runs/stacks_goals", help="output folder (default runs/stacks_goals)")
     a = ap.parse_args(argv)
     out = Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
-    with open(out / "goals.jsonl", "w", encoding="utf-8") as f:
+    path = out / "goals.jsonl"
+    old = [json.loads(line) for line in path.read_text(encoding="utf-8").splitlines() if line.strip()] \
+        if a.first and path.exists() else []
+    with open(path, "a" if old else "w", encoding="utf-8") as f:
         def keep(rec: dict) -> None:
             f.write(json.dumps(rec) + "\n")
             f.flush()
 
-        records = run_all(expand_worlds(a.worlds.split(",")), a.runs, a.jobs, a.seed, keep)
+        records = old + run_all(expand_worlds(a.worlds.split(",")), a.runs, a.jobs, a.seed, keep, a.first)
     rows = summary(records)
     (out / "summary.json").write_text(json.dumps(rows, indent=1) + "\n", encoding="utf-8")
     print("| world | method | success | 95 % CI | steps (successes) | steps / oracle |")

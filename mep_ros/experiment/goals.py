@@ -100,9 +100,10 @@ def run_one(ref: str, run: int, base_seed: int = 0, steps: int = 5000) -> list[d
 
 
 def run_all(refs: Sequence[str], runs: int, jobs: int = 1, base_seed: int = 0,
-            on_record: Callable[[dict[str, Any]], None] | None = None) -> list[dict[str, Any]]:
-    """Every (world, run), in ``jobs`` processes; returns the records (also passed to ``on_record`` as they come)."""
-    tasks = [(ref, r) for r in range(runs) for ref in refs]  # interleaved: a stopped sweep covers every world
+            on_record: Callable[[dict[str, Any]], None] | None = None, first: int = 0) -> list[dict[str, Any]]:
+    """Runs ``first .. first + runs - 1`` of every world, in ``jobs`` processes; returns the records (also passed to
+    ``on_record`` as they come)."""
+    tasks = [(ref, r) for r in range(first, first + runs) for ref in refs]  # interleaved: a stopped sweep covers every world
     records: list[dict[str, Any]] = []
 
     def take(recs: list[dict[str, Any]]) -> None:
