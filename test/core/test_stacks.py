@@ -249,3 +249,10 @@ def test_parallel_planners_in_one_folder_do_not_read_each_others_tasks(tmp_path)
     errors = [p.communicate(timeout=300)[1] for p in procs]
     assert [p.returncode for p in procs] == [0, 0], errors
     assert list(tmp_path.iterdir()) == []
+
+
+def test_export_without_the_extra_is_one_line_naming_it(mining_library, tmp_path, capsys, monkeypatch):
+    monkeypatch.setitem(sys.modules, "up_fast_downward", None)
+    code, err = cli(capsys, "library", "export", str(mining_library), "--world", "mining", "--pddl", str(tmp_path / "p"))
+    assert code == 1 and "pip install 'mep_ros[stacks]'" in err and err.count("\n") == 1, err
+    assert not (tmp_path / "p").exists()
