@@ -3,3 +3,6 @@ builtin_interfaces/Time stamp
 string bag                 # the bag directory being written
 string[] topics            # the topics subscribed so far
 uint64 messages            # messages written so far
+uint64 oversized           # messages refused for their size (parameter max_message_kb), never written
+uint64 dropped             # messages not written because the bag reached a cap (max_total_mb, max_files)
+string stopped             # '' while recording; else why the bag stopped growing (the cap and its value)

@@ -12,6 +12,7 @@ uint8 LIBRARY_ERROR = 8    # a library file was refused (the message names the f
 uint8 CANCELLED = 9        # cancelled by a cancel request or an action cancel
 uint8 FAILED = 10          # ran to the end of its budget without reaching the effect
 uint8 REFUSED = 11         # the world refused to act (a safety guard, a stale feature)
+uint8 FILE_ERROR = 12      # a file was refused (a symlink met, not a regular file, a recording's) or the OS failed: the message names the path
 uint8 INTERNAL = 255       # a bug: the message has the exception; the node keeps serving
 
 uint8 code

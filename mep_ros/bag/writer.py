@@ -12,6 +12,12 @@ zstd chunks of ``chunk_size`` bytes (small: a crash loses at most one chunk), a 
 least every ``flush_period`` seconds, and rotation to a new file after ``max_file_bytes`` or
 ``max_file_seconds``. After each flush everything written is in the OS's page
 cache even if the process is killed with SIGKILL; ``mep bag recover`` salvages the rest.
+
+Bounds (each 0 = none): a message longer than ``max_message_bytes`` is refused and counted in
+:attr:`BagWriter.oversized` before anything is written; when the bag would pass ``max_total_bytes``
+(all its files together) or would need more than ``max_files`` files, the open file is finished, the
+bag stops growing (:attr:`BagWriter.stopped` says why) and every later message is counted in
+:attr:`BagWriter.dropped`, never written. The bag on disk stays readable either way.
 """
 
 from __future__ import annotations
@@ -32,6 +38,7 @@ from .types import msgdef, type_hash
 INFINITE = {"sec": 9223372036, "nsec": 854775807}
 ZERO = {"sec": 0, "nsec": 0}
 ACTIVE = ".active"
+_NOFOLLOW = getattr(os, "O_NOFOLLOW", 0)
 
 
 def qos_dict(history: str = "keep_last", depth: int = 10, reliability: str = "reliable",
@@ -86,11 +93,22 @@ class BagWriter:
 
     def __init__(self, path: str | os.PathLike[str], *, chunk_size: int = 32 * 1024,
                  max_file_bytes: int = 64 * 1024 * 1024, max_file_seconds: float = 300.0,
-                 flush_period: float = 0.25, compression: str = "zstd", library: str = "mep_ros") -> None:
+                 flush_period: float = 0.25, compression: str = "zstd", library: str = "mep_ros",
+                 dir_fd: int | None = None, max_message_bytes: int = 0, max_total_bytes: int = 0,
+                 max_files: int = 0) -> None:
+        """``dir_fd``: the bag directory already opened (e.g. by :func:`mep_ros.ros.paths.open_folder`;
+        the writer owns it then): every file is created and renamed relative to it, never by path."""
         self.path = Path(path)
-        if self.path.exists() and any(self.path.iterdir()):
+        if dir_fd is None:
+            try:
+                self.path.mkdir(parents=True, exist_ok=True)
+                dir_fd = os.open(self.path, os.O_RDONLY | getattr(os, "O_DIRECTORY", 0))
+            except OSError as e:
+                raise BagError(f"bag directory {self.path}: {e.strerror or e}") from None
+        self.dir_fd = dir_fd
+        if os.listdir(self.dir_fd):
+            os.close(self.dir_fd)
             raise BagError(f"bag directory {self.path} exists and is not empty; not overwriting")
-        self.path.mkdir(parents=True, exist_ok=True)
         self.chunk_size = int(chunk_size)
         self.max_file_bytes = int(max_file_bytes)
         self.max_file_seconds = float(max_file_seconds)
@@ -98,20 +116,26 @@ class BagWriter:
         self.compression = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4,
                             "none": CompressionType.NONE}[compression]
         self.library = library
+        self.max_message_bytes, self.max_total_bytes, self.max_files = (int(max_message_bytes), int(max_total_bytes),
+                                                                        int(max_files))
         self.topics: dict[str, Topic] = {}
         self.files: list[FileInfo] = []
         self.current: _File | None = None
         self.last_flush = time.monotonic()
         self.count = 0
         self.closed = False
+        self.finished_bytes = 0  # size of the finished files
+        self.oversized = 0
+        self.dropped = 0
+        self.stopped = ""
         self._open_file()
 
     # --------------------------------------------------------------------------- files
     def _open_file(self) -> None:
         index = len(self.files)
         final = self.path / f"{self.path.name}_{index}.mcap"
-        active = final.with_name(final.name + ACTIVE)
-        stream = open(active, "xb")  # Writer.flush() pushes it to the OS: flushed chunks survive SIGKILL
+        fd = os.open(final.name + ACTIVE, os.O_WRONLY | os.O_CREAT | os.O_EXCL | _NOFOLLOW, 0o644, dir_fd=self.dir_fd)
+        stream = os.fdopen(fd, "wb")  # Writer.flush() pushes it to the OS: flushed chunks survive SIGKILL
         w = Writer(stream, chunk_size=self.chunk_size, compression=self.compression)
         w.start(profile="ros2", library=self.library)
         self.current = _File(final, w, stream, time.monotonic())
@@ -139,15 +163,28 @@ class BagWriter:
         f.stream.flush()
         os.fsync(f.stream.fileno())
         f.stream.close()
-        os.replace(f.path.with_name(f.path.name + ACTIVE), f.path)
+        os.replace(f.path.name + ACTIVE, f.path.name, src_dir_fd=self.dir_fd, dst_dir_fd=self.dir_fd)
+        self.finished_bytes += os.stat(f.path.name, dir_fd=self.dir_fd).st_size
         self.files.append(FileInfo(f.path.name, f.count, f.start_ns, f.end_ns))
         self.current = None
         self.write_metadata()
 
     def rotate(self) -> None:
-        """Finish the current file and start the next one."""
+        """Finish the current file and start the next one (or stop, when ``max_files`` are written)."""
         self._close_file()
+        if self.max_files and len(self.files) >= self.max_files:
+            self._stop(f"max_files: {len(self.files)} file(s) written, the most allowed")
+            return
         self._open_file()
+
+    def _stop(self, why: str) -> None:
+        """Finish the open file (if any) and write nothing more: later messages are counted in ``dropped``."""
+        self._close_file()
+        self.stopped = why
+
+    def total_bytes(self) -> int:
+        """Bytes of the bag's files so far (the open one up to its last write)."""
+        return self.finished_bytes + (self.current.stream.tell() if self.current is not None else 0)
 
     # --------------------------------------------------------------------------- writing
     def add_topic(self, name: str, msgtype: str, qos: list[dict[str, Any]] | None = None,
@@ -167,16 +204,25 @@ class BagWriter:
         digest = type_hash_ if type_hash_ and type_hash_ == computed else ""
         t = Topic(name, msgtype, list(qos or [qos_dict()]), text, digest)
         self.topics[name] = t
-        self._register(t)
+        if self.current is not None:  # a stopped bag registers no channel (nothing more is written)
+            self._register(t)
         return t
 
-    def write(self, topic: str, stamp_ns: int, data: bytes) -> None:
-        """Write one serialized (CDR) message on a registered topic."""
+    def write(self, topic: str, stamp_ns: int, data: bytes) -> bool:
+        """Write one serialized (CDR) message on a registered topic; False if refused (oversized) or dropped (stopped)."""
         t = self.topics.get(topic)
         if t is None:
             raise BagError(f"topic {topic} was not added to the bag")
+        if self.max_message_bytes and len(data) > self.max_message_bytes:
+            self.oversized += 1
+            return False
+        if not self.stopped and self.max_total_bytes and self.total_bytes() + len(data) > self.max_total_bytes:
+            self._stop(f"max_total_bytes: the bag has {self.total_bytes()} bytes, a message of {len(data)} more "
+                       f"would pass the {self.max_total_bytes} allowed")
         f = self.current
-        assert f is not None
+        if self.stopped or f is None:
+            self.dropped += 1
+            return False
         f.writer.add_message(channel_id=t.channel_id, log_time=stamp_ns, publish_time=stamp_ns, data=data,
                              sequence=t.count)
         t.count += 1
@@ -187,6 +233,7 @@ class BagWriter:
         f.end_ns = max(f.end_ns, stamp_ns)
         if f.stream.tell() >= self.max_file_bytes:
             self.rotate()
+        return True
 
     def tick(self) -> None:
         """Call periodically: flush the open chunk every ``flush_period`` s; rotate by time."""
@@ -204,17 +251,20 @@ class BagWriter:
         """Finish the open file, rename it, write ``metadata.yaml``."""
         if self.closed:
             return
-        self._close_file()
-        self.closed = True
+        try:
+            self._close_file()
+        finally:
+            self.closed = True
+            os.close(self.dir_fd)
 
     # --------------------------------------------------------------------------- metadata
     def write_metadata(self) -> None:
         """(Re)write ``metadata.yaml`` for the finished files (atomic rename)."""
-        write_metadata(self.path, self.files, list(self.topics.values()))
+        write_metadata(self.path, self.files, list(self.topics.values()), self.dir_fd)
 
 
-def write_metadata(path: Path, files: list[FileInfo], topics: list[Topic]) -> None:
-    """Write a rosbag2 v9 ``metadata.yaml`` describing ``files`` and ``topics``."""
+def write_metadata(path: Path, files: list[FileInfo], topics: list[Topic], dir_fd: int | None = None) -> None:
+    """Write a rosbag2 v9 ``metadata.yaml`` describing ``files`` and ``topics`` (in ``dir_fd`` if given, else ``path``)."""
     starts = [f.start_ns for f in files if f.count]
     ends = [f.end_ns for f in files if f.count]
     start = min(starts) if starts else 0
@@ -240,9 +290,15 @@ def write_metadata(path: Path, files: list[FileInfo], topics: list[Topic]) -> No
         "custom_data": {"writer": "mep_ros"},
         "ros_distro": "jazzy",
     }
-    tmp = path / "metadata.yaml.tmp"
-    with open(tmp, "w", encoding="utf-8") as fh:
-        yaml.safe_dump({"rosbag2_bagfile_information": info}, fh, default_flow_style=False, sort_keys=False)
-        fh.flush()
-        os.fsync(fh.fileno())
-    os.replace(tmp, path / "metadata.yaml")
+    own = dir_fd is None
+    fd = os.open(path, os.O_RDONLY | getattr(os, "O_DIRECTORY", 0)) if dir_fd is None else dir_fd
+    try:
+        flags = os.O_WRONLY | os.O_CREAT | os.O_TRUNC | _NOFOLLOW
+        with os.fdopen(os.open("metadata.yaml.tmp", flags, 0o644, dir_fd=fd), "w", encoding="utf-8") as fh:
+            yaml.safe_dump({"rosbag2_bagfile_information": info}, fh, default_flow_style=False, sort_keys=False)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace("metadata.yaml.tmp", "metadata.yaml", src_dir_fd=fd, dst_dir_fd=fd)
+    finally:
+        if own:
+            os.close(fd)

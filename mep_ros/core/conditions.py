@@ -21,7 +21,13 @@ import re
 from dataclasses import dataclass
 from typing import Mapping, Sequence, Union
 
-from .errors import ConditionSyntaxError, WorldFileError
+from .errors import ConditionSyntaxError, WorldFileError, clip
+
+#: deepest nesting of parentheses or all/any mappings a condition may have (deeper: a one-line error,
+#: never a RecursionError)
+MAX_DEPTH = 64
+#: longest quote of a condition's text in an error
+QUOTE = 120
 
 #: Comparison operators understood in unit conditions.
 OPERATORS = ("==", "!=", "<=", ">=", "<", ">")
@@ -102,7 +108,7 @@ def _tokenize(text: str, where: str) -> list[str]:
         m = _TOKEN.match(text, pos)
         if not m or m.end() == pos:
             raise ConditionSyntaxError(
-                f"{where}: unexpected character {text[pos:].strip()[:1]!r} at position {pos} in {text!r}"
+                f"{where}: unexpected character {text[pos:].strip()[:1]!r} at position {pos} in {clip(text, QUOTE)}"
             )
         tokens.append(m.group(1) or m.group(2) or m.group(3))
         pos = m.end()
@@ -114,10 +120,10 @@ class _Parser:
     and_expr := atom ('and' atom)*; atom := '(' or_expr ')' | NAME OP INT | 'true' | 'false'."""
 
     def __init__(self, tokens: list[str], text: str, where: str) -> None:
-        self.t, self.i, self.text, self.where = tokens, 0, text, where
+        self.t, self.i, self.text, self.where, self.depth = tokens, 0, text, where, 0
 
     def fail(self, msg: str) -> ConditionSyntaxError:
-        return ConditionSyntaxError(f"{self.where}: {msg} in {self.text!r}")
+        return ConditionSyntaxError(f"{self.where}: {msg} in {clip(self.text, QUOTE)}")
 
     def peek(self) -> str | None:
         return self.t[self.i] if self.i < len(self.t) else None
@@ -152,7 +158,11 @@ class _Parser:
     def atom(self) -> Condition:
         tok = self.take()
         if tok == "(":
+            self.depth += 1
+            if self.depth > MAX_DEPTH:
+                raise self.fail(f"parentheses nested more than {MAX_DEPTH} deep")
             c = self.or_expr()
+            self.depth -= 1
             if self.peek() != ")":
                 raise self.fail("missing ')'")
             self.take()
@@ -162,13 +172,13 @@ class _Parser:
         if tok == "false":
             return AnyOf(())
         if not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", tok) or tok in ("and", "or"):
-            raise self.fail(f"expected a feature name, got {tok!r}")
+            raise self.fail(f"expected a feature name, got {clip(tok)}")
         op = self.take()
         if op not in OPERATORS:
-            raise self.fail(f"expected one of {', '.join(OPERATORS)} after {tok!r}, got {op!r}")
+            raise self.fail(f"expected one of {', '.join(OPERATORS)} after {clip(tok)}, got {clip(op)}")
         val = self.take()
         if not re.fullmatch(r"-?\d+", val):
-            raise self.fail(f"expected an integer after '{tok} {op}', got {val!r}")
+            raise self.fail(f"expected an integer after '{tok} {op}', got {clip(val)}")
         return Unit(tok, op, int(val))
 
 
@@ -181,12 +191,14 @@ def parse_expression(text: str, where: str = "condition") -> Condition:
     return _Parser(_tokenize(text, where), text, where).parse()
 
 
-def parse_condition(node: object, where: str = "condition") -> Condition:
+def parse_condition(node: object, where: str = "condition", depth: int = 0) -> Condition:
     """Parse a condition from its YAML form: None, a string, a list (all-of) or {all|any: [...]}.
 
     Raises:
-        ConditionSyntaxError: naming ``where`` and what is wrong.
+        ConditionSyntaxError: naming ``where`` and what is wrong (nested more than :data:`MAX_DEPTH` deep, too).
     """
+    if depth > MAX_DEPTH:
+        raise ConditionSyntaxError(f"{clip(where, QUOTE)}: lists or all/any mappings nested more than {MAX_DEPTH} deep")
     if node is None:
         return TRUE
     if isinstance(node, str):
@@ -194,20 +206,21 @@ def parse_condition(node: object, where: str = "condition") -> Condition:
     if isinstance(node, bool) or not isinstance(node, (list, tuple, Mapping)):
         raise ConditionSyntaxError(
             f"{where}: a condition must be a string, a list or a mapping with 'all' or 'any', "
-            f"got {type(node).__name__} {node!r}"
+            f"got {type(node).__name__} {clip(node)}"
         )
     if isinstance(node, (list, tuple)):
-        return AllOf(tuple(parse_condition(c, f"{where}[{i}]") for i, c in enumerate(node)))
+        return AllOf(tuple(parse_condition(c, f"{where}[{i}]", depth + 1) for i, c in enumerate(node)))
     keys = set(node)
     if len(keys) != 1 or not keys <= {"all", "any"}:
         raise ConditionSyntaxError(
-            f"{where}: a condition mapping needs exactly one key, 'all' or 'any'; got {sorted(map(str, keys))}"
+            f"{where}: a condition mapping needs exactly one key, 'all' or 'any'; "
+            f"got {clip(', '.join(sorted(map(str, keys))), QUOTE)}"
         )
     key = next(iter(keys))
     items = node[key]
     if not isinstance(items, (list, tuple)):
         raise ConditionSyntaxError(f"{where}.{key}: expected a list, got {type(items).__name__}")
-    children = tuple(parse_condition(c, f"{where}.{key}[{i}]") for i, c in enumerate(items))
+    children = tuple(parse_condition(c, f"{where}.{key}[{i}]", depth + 1) for i, c in enumerate(items))
     return AllOf(children) if key == "all" else AnyOf(children)
 
 

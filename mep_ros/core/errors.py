@@ -57,6 +57,10 @@ class LibraryError(MepError):
     """A skill library file is unreadable, of another version, or made for another world."""
 
 
+class PathError(MepError):
+    """A file path is refused (a symlink met, not a regular file, a recording's file, too big) or the OS refused it."""
+
+
 class BagError(MepError):
     """A bag directory or MCAP file is missing, unreadable or truncated beyond recovery."""
 

@@ -4,7 +4,9 @@ Service ``goal_executor/run`` (Run: goal, budget) and action ``goal_executor/run
 feedback per skill call, cancel between steps) pursue a goal: for the first unmet goal literal it
 calls ``skill_server/execute`` for ``<feature>_to_<value>`` with the *remaining* budget, re-reads
 the state from the result, and tries again (that skill or the next unmet one) while budget and
-``max_attempts`` remain, so a run never takes more primitive steps than its budget. The result
+``max_attempts`` remain, so a run never takes more primitive steps than its budget. A skill server
+busy with another request (a training) is waited for at most ``busy_timeout`` seconds in all, then
+the run ends with ``BUSY`` and the server's reason. The result
 (also on ``goal_executor/result``) is a GoalResult; ``goal_executor/feedback`` reports each
 attempt; ``goal_executor/cancel`` stops the run and forwards the cancel to the skill server.
 """
@@ -30,7 +32,7 @@ from mep_ros.core.errors import ConfigError
 from mep_ros.core.naming import skill_name
 from mep_ros.core.world import parse_goal
 from mep_ros.ros.convert import refused_goal
-from mep_ros.ros.guard import RequestGuard
+from mep_ros.ros.guard import BusyWait, RequestGuard
 from mep_ros.ros.params import RESULT_TIMEOUT, Param, declare
 from mep_ros.ros.runtime import introspect, run
 from mep_ros.ros.world_port import describe
@@ -43,6 +45,9 @@ PARAMS = (
           min=0, max=10 ** 6),
     Param("max_attempts", 50, "most skill calls in one run", min=1, max=10 ** 5),
     Param("skill_timeout", 60.0, "timeout of one skill call (s)", min=0.1, max=86400.0),
+    Param("busy_timeout", 10.0, "longest a run waits in all for a skill server busy with another request (s), "
+                                "then it ends with BUSY and the server's reason (0 = at the first BUSY)",
+          min=0.0, max=86400.0),
     Param("introspection", True, "publish service events for the recorder"),
     RESULT_TIMEOUT,
 )
@@ -154,6 +159,7 @@ class GoalExecutor(Node):
 
         start = s = values_to_bits(desc.state, n, "description.state")
         steps = attempts = 0
+        busy = BusyWait(self.p["busy_timeout"])
         called: list[str] = []
         code, message, cancelled = Reply.OK, "goal reached", False
         while True:
@@ -179,10 +185,13 @@ class GoalExecutor(Node):
                                    Execute.Request(skill=skill, budget=max_steps - steps),
                                    timeout=self.p["skill_timeout"],
                                    discovery_timeout=min(self.p["skill_timeout"], 5.0)).result
-            if res.reply.code == Reply.BUSY:  # someone else's request: wait a moment and try again
+            if res.reply.code == Reply.BUSY:  # someone else's request: wait a moment and try again, within busy_timeout
                 attempts -= 1
                 called.pop()
-                self.caller.spin(0.05)
+                if busy.spent(res.reply.message):
+                    code, message = Reply.BUSY, busy.reason()
+                    break
+                self.caller.spin(busy.pause())
                 continue
             steps += res.steps  # also those of an execution the world stopped answering (WORLD_ERROR)
             if res.reply.code not in (Reply.OK, Reply.FAILED, Reply.CANCELLED):

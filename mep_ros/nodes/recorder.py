@@ -32,7 +32,7 @@ from mep_ros.bag.types import message_class as get_message
 from mep_ros.bag.writer import BagWriter, qos_dict
 from mep_ros.core.errors import ConfigError
 from mep_ros.ros.params import Param, declare
-from mep_ros.ros.paths import ALLOWED_DIRS_DOC, allowed_dirs, confine
+from mep_ros.ros.paths import ALLOWED_DIRS_DOC, allowed_dirs, confine, open_folder
 from mep_ros.ros.runtime import RateLimitedLog, run
 
 NODE_NAME = "recorder"
@@ -50,6 +50,11 @@ PARAMS = (
           max=2 ** 30),
     Param("max_file_mb", 64.0, "rotate to a new file after this many MiB", min=0.001),
     Param("max_file_seconds", 300.0, "rotate to a new file after this many seconds", min=0.001),
+    Param("max_total_mb", 4096.0, "stop the bag when its files together would pass this many MiB (0 = no cap); "
+                                  "later messages are counted as dropped", min=0.0, max=2.0 ** 30),
+    Param("max_files", 0, "stop the bag after this many files (max splits; 0 = no limit)", min=0, max=10 ** 6),
+    Param("max_message_kb", 1024.0, "refuse (and count) a message longer than this many KiB (0 = no limit)",
+          min=0.0, max=2.0 ** 22),
     Param("flush_period", 0.25, "flush the open chunk to the OS at least this often (s)", min=0.001),
     Param("discovery_period", 0.5, "look for new topics this often (s)", min=0.01),
     Param("service_events", True, "record <service>/_service_event topics"),
@@ -104,16 +109,22 @@ class Recorder(Node):
             self.regex = re.compile(p["topic_regex"]) if p["topic_regex"] else None
         except re.error as e:
             raise ConfigError(f"parameter topic_regex: {p['topic_regex']!r} is not a regular expression: {e}") from e
-        self.bag_path = confine(p["bag_path"] or f"bags/mep_{stamp_text}", allowed_dirs(p["allowed_dirs"]),
-                                "bag_path")
+        bag, allowed = p["bag_path"] or f"bags/mep_{stamp_text}", allowed_dirs(p["allowed_dirs"])
+        self.bag_path = confine(bag, allowed, "parameter bag_path")
+        # opened from the allowed folder with no symlink followed: every bag file is made relative to it
         self.writer = BagWriter(self.bag_path, chunk_size=self.chunk_size,
                                 max_file_bytes=int(p["max_file_mb"] * 2**20),
-                                max_file_seconds=float(p["max_file_seconds"]), flush_period=float(p["flush_period"]))
+                                max_file_seconds=float(p["max_file_seconds"]), flush_period=float(p["flush_period"]),
+                                dir_fd=open_folder(bag, allowed, "parameter bag_path", create=True),
+                                max_message_bytes=int(p["max_message_kb"] * 1024),
+                                max_total_bytes=int(p["max_total_mb"] * 2**20), max_files=int(p["max_files"]))
+        self.reported = ("", 0, 0)
         self.subs: dict[str, Any] = {}
         self.errors = RateLimitedLog(self)
         self.pub_status = self.create_publisher(RecorderStatus, STATUS_TOPIC, LATCHED)
         self.create_timer(self.discovery_period, self.discover)
-        self.create_timer(min(0.1, float(p["flush_period"])), self.writer.tick)
+        self.last_report = 0.0
+        self.create_timer(min(0.1, float(p["flush_period"])), self.tick)
         self.discover()
         extra = f" and {len(self.extra)} extra topic(s)" if self.extra else ""
         extra += f" and topics matching {self.regex.pattern!r}" if self.regex else ""
@@ -165,8 +176,24 @@ class Recorder(Node):
         return sorted(t for t, s in self.subs.items() if s is not None)
 
     def publish_status(self) -> None:
+        w = self.writer
         self.pub_status.publish(RecorderStatus(stamp=stamp(), bag=str(self.bag_path), topics=self.recorded(),
-                                               messages=int(self.writer.count)))
+                                               messages=int(w.count), oversized=w.oversized, dropped=w.dropped,
+                                               stopped=w.stopped))
+        self.reported = (w.stopped, w.oversized, w.dropped)
+
+    def tick(self) -> None:
+        """Timer: flush/rotate the bag; say (log and status, at a bounded rate) when it stops or refuses messages."""
+        self.writer.tick()
+        w = self.writer
+        if (w.stopped, w.oversized, w.dropped) != self.reported and time.monotonic() - self.last_report >= 1.0:
+            if w.stopped and w.stopped != self.reported[0]:
+                self.get_logger().warning(f"bag {self.bag_path} stopped growing: {w.stopped}")
+            if w.oversized != self.reported[1] or w.dropped != self.reported[2]:
+                self.errors.warn(f"bag {self.bag_path}: {w.oversized} oversized message(s) refused (parameter "
+                                 f"max_message_kb), {w.dropped} dropped after the bag stopped")
+            self.last_report = time.monotonic()
+            self.publish_status()
 
     def _subscribe(self, topic: str, msgtype: str, infos: list[Any]) -> None:
         cls = get_message(msgtype)
@@ -206,7 +233,10 @@ class Recorder(Node):
     def on_shutdown(self) -> None:
         """Finish the bag (called by main on Ctrl-C / SIGTERM)."""
         self.writer.close()
-        text = f"bag {self.bag_path}: {self.writer.count} messages in {len(self.writer.files)} file(s)"
+        w = self.writer
+        text = f"bag {self.bag_path}: {w.count} messages in {len(w.files)} file(s)"
+        if w.oversized or w.dropped or w.stopped:
+            text += f"; {w.oversized} oversized refused, {w.dropped} dropped" + (f" ({w.stopped})" if w.stopped else "")
         if self.context.ok():
             self.get_logger().info(text)
         else:  # after Ctrl-C the context is gone and the logger cannot reach /rosout

@@ -38,12 +38,13 @@ from mep_ros.client import SERVICE_QOS, ServiceCaller
 from mep_ros.core.errors import CommunicationError, MepError, UnknownNameError
 from mep_ros.core.learner import VARIANTS, MepAgent, MepConfig, load_library, save_library
 from mep_ros.core.port import WorldInterface
+from mep_ros.core.safe_files import lstat_at
 from mep_ros.ros.autosave import AutosavePolicy
 from mep_ros.ros.convert import event_msg, proposal_msg, refused_skill, skill_result_msg, snapshot_msg, train_report_msg
 from mep_ros.ros.guard import RequestGuard
 from mep_ros.ros.intake import TransitionIntake
 from mep_ros.ros.params import RESULT_TIMEOUT, Param, current, declare
-from mep_ros.ros.paths import ALLOWED_DIRS_DOC, allowed_dirs, confine
+from mep_ros.ros.paths import ALLOWED_DIRS_DOC, allowed_dirs, confine, open_place
 from mep_ros.ros.runtime import RateLimitedLog, introspect, run
 from mep_ros.ros.world_port import RosWorldPort, describe
 
@@ -175,9 +176,11 @@ class SkillServer(Node):
         iface, desc = describe(self.caller, timeout=5.0, discovery_timeout=0.2)
         agent = None
         path = self.p["library_path"]
-        if path and Path(path).exists():
-            agent = load_library(str(confine(path, self.allowed, "parameter library_path")), iface)
-            self.get_logger().info(f"loaded library {path}: {len(agent.skill_names())} skills")
+        if path:
+            with open_place(path, self.allowed, "parameter library_path", create=True) as place:
+                if lstat_at(place.dir_fd, place.name) is not None:
+                    agent = load_library(place, iface)
+                    self.get_logger().info(f"loaded library {path}: {len(agent.skill_names())} skills")
         if agent is None:
             agent = MepAgent(iface, self.config, seed=self.p["seed"])
         self.interface = iface
@@ -255,7 +258,8 @@ class SkillServer(Node):
         target = path or self.p["library_path"]
         if not target or self.agent is None:
             return None
-        written = save_library(self.agent, str(confine(target, self.allowed, "library path")))
+        with open_place(target, self.allowed, "library path", create=True, not_in_recording=True) as place:
+            written = save_library(self.agent, place)
         if not path or path == self.p["library_path"]:
             self.autosave.saved()
         return written
@@ -574,8 +578,9 @@ class SkillServer(Node):
             if not target:
                 response.reply = reply(Reply.CONFIG, "load: no path given and parameter library_path is not set")
                 return response
-            path = confine(target, self.allowed, "library path")
-            agent = load_library(str(path), self.interface)  # LibraryError: nothing changes
+            with open_place(target, self.allowed, "library path") as place:  # nothing changes on an error
+                agent = load_library(place, self.interface, self.guard.cancel_event.is_set)
+                path = place.path
             self._install(agent)
             response.reply, response.path = reply(Reply.OK, f"loaded {path}"), str(path)
             response.skills = len(agent.skill_names())

@@ -15,9 +15,10 @@ from typing import Sequence
 
 from mep_msgs_py import names
 from mep_ros.core.errors import MepError
+from mep_ros.ros.domain import MAX_DOMAIN_ID, check_domain_id
 
 from .session import Options, Session
-from .supervision import MAX_DOMAIN_ID, ChildDied, check_domain_id, pick_domain_id
+from .supervision import ChildDied, pick_domain_id
 
 __all__ = ["Options", "Session", "MAX_DOMAIN_ID", "out_dir", "ChildDied", "pick_domain_id", "add_arguments", "options_from_args",
            "main"]

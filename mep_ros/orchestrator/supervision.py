@@ -10,7 +10,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from mep_ros.core.errors import ConfigError, MepError
+from mep_ros.core.errors import MepError
+from mep_ros.ros.domain import env_domain_id
 
 NODES = ("recorder", "world_sim", "skill_server", "goal_executor")
 RESTARTABLE = ("skill_server", "recorder")
@@ -20,39 +21,14 @@ class ChildDied(MepError):
     """A node process exited while the run needed it."""
 
 
-#: The highest DDS domain. RTPS (Fast DDS defaults) puts a participant on UDP ports
-#: 7400 + 250 * domain + d (d = 0, 1, 10 or 11) + 2 * participant_id, at most 65535: domain 232 still has
-#: room for participant ids 0..62 (7400 + 58000 + 11 + 124 = 65535; a run has about 6), 233 has none.
-#: On Linux, domains 102..214 reach into the ephemeral port range (32768-60999 by default), where another
-#: program's outgoing port can occasionally clash; ROS 2 recommends 0..101, but every id up to 232 works.
-MAX_DOMAIN_ID = 232
-
-
-def _valid_domain(text: str) -> bool:
-    return text.isascii() and text.isdigit() and int(text) <= MAX_DOMAIN_ID
-
-
-def check_domain_id(value: int) -> int:
-    """``--domain-id``: ``value`` if in 0..232, else :class:`ConfigError` naming it."""
-    if not 0 <= int(value) <= MAX_DOMAIN_ID:
-        raise ConfigError(f"--domain-id {value}: expected 0..{MAX_DOMAIN_ID} (a higher domain's DDS ports would "
-                          f"exceed 65535)")
-    return int(value)
-
-
 def pick_domain_id() -> int:
     """The run's DDS domain: ``$ROS_DOMAIN_ID`` when set (honoured for every id 0..232), else ``10 + pid % 90``.
 
     Raises:
         ConfigError: ``ROS_DOMAIN_ID`` is set but not an integer 0..232; it is never silently replaced.
     """
-    env = os.environ.get("ROS_DOMAIN_ID", "")
-    if not env:
-        return 10 + os.getpid() % 90
-    if not _valid_domain(env):
-        raise ConfigError(f"ROS_DOMAIN_ID={env!r}: expected an integer 0..{MAX_DOMAIN_ID} "
-                          f"(a higher domain's DDS ports would exceed 65535); unset it or use --domain-id")
-    return int(env)
+    env = env_domain_id("; unset it or use --domain-id")
+    return 10 + os.getpid() % 90 if env is None else env
 
 
 def config_file(node: str) -> Path | None:

@@ -9,6 +9,7 @@ the work polls at step boundaries; every error becomes a typed refusal with its 
 from __future__ import annotations
 
 import threading
+import time
 from typing import Any, Callable
 
 from mep_msgs.msg import Reply
@@ -19,6 +20,7 @@ from mep_ros.core.errors import (
     ConfigError,
     LibraryError,
     MepError,
+    PathError,
     UnknownNameError,
 )
 
@@ -27,7 +29,8 @@ from .runtime import Offload
 #: exception class -> reply code (the first match in this order wins)
 CODES: tuple[tuple[type[BaseException], int], ...] = (
     (CommunicationError, Reply.WORLD_ERROR), (UnknownNameError, Reply.UNKNOWN_SKILL),
-    (LibraryError, Reply.LIBRARY_ERROR), (CancelledError, Reply.CANCELLED), (MessageError, Reply.BAD_REQUEST),
+    (LibraryError, Reply.LIBRARY_ERROR), (PathError, Reply.FILE_ERROR), (CancelledError, Reply.CANCELLED),
+    (MessageError, Reply.BAD_REQUEST),
     (ConfigError, Reply.BAD_REQUEST), (MepError, Reply.BAD_REQUEST),
 )
 
@@ -102,3 +105,38 @@ class RequestGuard:
             self.work_lock.release()
         self.offload.shutdown()
         return ok
+
+
+class BusyWait:
+    """The time a caller has waited, in all, for a peer that answers BUSY; spent after ``timeout`` seconds.
+
+    The first BUSY starts the clock; :meth:`pause` grows from 50 ms to 0.5 s (a long training is not
+    polled 20 times a second); :meth:`reason` says how long and what the peer was busy with.
+    """
+
+    def __init__(self, timeout: float) -> None:
+        self.timeout = float(timeout)
+        self.first: float | None = None
+        self.tries = 0
+        self.last = ""
+
+    def spent(self, message: str) -> bool:
+        """Record one BUSY answer (``message``: the peer's reason); True when the wait is over."""
+        now = time.monotonic()
+        if self.first is None:
+            self.first = now
+        self.tries += 1
+        self.last = message
+        return now - self.first >= self.timeout
+
+    def waited(self) -> float:
+        return 0.0 if self.first is None else time.monotonic() - self.first
+
+    def pause(self) -> float:
+        """How long to wait before the next try (never past the end of the wait)."""
+        left = self.timeout - self.waited()
+        return max(0.0, min(0.05 * 2 ** min(self.tries - 1, 4), 0.5, left))
+
+    def reason(self) -> str:
+        return (f"the skill server stayed busy for {self.waited():.1f} s ({self.tries} tries; parameter "
+                f"busy_timeout = {self.timeout:g} s): {self.last}")

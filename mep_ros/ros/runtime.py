@@ -13,7 +13,9 @@ from rclpy.node import Node
 from rclpy.service_introspection import ServiceIntrospectionState
 
 from mep_msgs_py.qos import SERVICE_EVENTS
-from mep_ros.core.errors import MepError
+from mep_ros.core.errors import ConfigError, MepError
+
+from .domain import env_domain_id
 
 
 def introspect(node: Node, service: Any, enabled: bool = True) -> None:
@@ -40,7 +42,15 @@ class RateLimitedLog:
 
 def run(name: str, make_node: Callable[[], Node], args: Sequence[str] | None = None,
         make_executor: Callable[[], Any] | None = None) -> int:
-    """The Jazzy main pattern: init, spin, clean shutdown on Ctrl-C / SIGTERM / external shutdown."""
+    """The Jazzy main pattern: init, spin, clean shutdown on Ctrl-C / SIGTERM / external shutdown.
+
+    A ``ROS_DOMAIN_ID`` that is not an integer 0..232 ends it at once with a one-line error, exit 2.
+    """
+    try:
+        env_domain_id()
+    except ConfigError as e:
+        print(f"{name}: error: {e}", file=sys.stderr)
+        return 2
     rclpy.init(args=args if args is None else list(args))
     node = None
     executor = None

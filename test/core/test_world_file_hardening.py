@@ -159,3 +159,34 @@ def test_validation_is_linear_in_size():
 
     small, big = cpu(2500), cpu(20000)
     assert big / small < 20, f"2,500 features {small:.3f} s, 20,000 features {big:.3f} s CPU"
+
+
+@pytest.mark.parametrize("condition", [
+    "not " * 100_000 + "a == 1",                     # the probe's condition: 400,129 characters of error before
+    "(" * 100_000 + "a == 1" + ")" * 100_000,          # deep parentheses: a RecursionError before
+    "a == 1 and " * 50_000 + "a == ",                  # an error at the very end of a long text
+    "a == 1 or " * 20_000 + "b $ 1",                   # a bad character deep inside
+])
+def test_long_or_deep_condition_gives_a_short_one_line_error(tmp_path, capsys, condition):
+    from mep_ros.cli import main
+
+    f = tmp_path / "w.yaml"
+    f.write_text(yaml.safe_dump({"name": "t", "features": ["a", "b"], "episode_length": 5, "goal": {"a": 1},
+                                 "actions": [{"name": "x", "effects": {"a": 1}, "condition": condition}]}, width=10 ** 9))
+    assert main(["worlds", "check", str(f)]) != 0
+    out = capsys.readouterr()
+    text = (out.out + out.err).strip()
+    assert "\n" not in text and len(text) < 600 and "RecursionError" not in text and "Traceback" not in text, text[:2000]
+    assert "w.yaml" in text and "condition" in text, text
+
+
+def test_deeply_nested_condition_lists_give_a_one_line_error(tmp_path, capsys):
+    from mep_ros.cli import main
+
+    f = tmp_path / "w.yaml"
+    f.write_text(HEAD + "goal: {a: 1}\nactions:\n- {name: x, effects: {a: 1}, condition: "
+                 + "{all: [" * 5000 + "a == 1" + "]}" * 5000 + "}\n")
+    assert main(["worlds", "check", str(f)]) != 0
+    out = capsys.readouterr()
+    text = (out.out + out.err).strip()
+    assert "\n" not in text and len(text) < 600 and "Traceback" not in text, text[:2000]

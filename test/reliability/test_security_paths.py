@@ -27,9 +27,15 @@ def test_confine_unit(tmp_path, monkeypatch):
     for bad in ("../../etc/x", "ok/../../x", "/etc/passwd", "ok/../elsewhere.json", "~/x.json"):
         with pytest.raises(ConfigError, match="outside the allowed directories"):
             confine(bad, allowed, "library_path")
-    (tmp_path / "ok" / "link").symlink_to("/etc")  # a symlink out of the allowed directory
-    with pytest.raises(ConfigError, match="'ok/link/x' resolves outside"):
-        confine("ok/link/x", allowed, "library_path")
+    (tmp_path / "ok" / "link").symlink_to("/etc")  # a symlink out of the allowed directory: refused where it is met
+    from mep_ros.core.errors import PathError
+    from mep_ros.ros.paths import open_place
+
+    with pytest.raises(PathError, match=r"library_path 'ok/link/x': 'link' is a symbolic link \(not followed\)"):
+        open_place("ok/link/x", allowed, "library_path")
+    with pytest.raises(PathError, match=r"'link' is a symbolic link"):
+        open_place("ok/link/x", allowed, "library_path", create=True)
+    assert not Path("/etc/x").exists()
     # the default is the working directory only: not the world-writable temp folder
     assert allowed_dirs("") == [Path(os.getcwd()).resolve()]
     with pytest.raises(ConfigError, match="outside the allowed directories"):
@@ -41,13 +47,13 @@ def test_traversal_path_refused_by_the_node(procs):
     p.wait(60)
     log = procs.log("skill_server")
     assert p.returncode == 1, log
-    assert "library_path '../../../../../../etc/mep_x' resolves outside the allowed directories" in log, log
+    assert "library_path '../../../../../../etc/mep_x' is outside the allowed directories" in log, log
     assert "Traceback" not in log and not Path("/etc/mep_x").exists()
 
 
 def test_save_and_load_paths_confined_at_every_use(procs):
     """Request paths outside allowed_dirs are refused; a folder swapped for a symlink after start is
-    caught at the next save and load; a refused foreign file's content is not echoed."""
+    refused (never followed) at the next save and load; a refused foreign file's content is not echoed."""
     from mep_msgs.msg import Reply
     from mep_msgs.srv import LoadLibrary, SaveLibrary
 
@@ -80,7 +86,7 @@ def test_save_and_load_paths_confined_at_every_use(procs):
     shutil.rmtree(allowed / "libs")
     (allowed / "libs").symlink_to(outside)
     for r in (save(""), load(""), save(str(allowed / "libs" / "c.json")), load(str(allowed / "libs" / "lib.json"))):
-        assert r.code == Reply.BAD_REQUEST and "outside the allowed directories" in r.message, r
+        assert r.code == Reply.FILE_ERROR and "'libs' is a symbolic link (not followed)" in r.message, r
         assert "SECRET-CONTENT-42" not in r.message
     assert sorted(p.name for p in outside.iterdir()) == ["lib.json"]  # nothing written outside
     assert (outside / "lib.json").read_text() == '{"format": "SECRET-CONTENT-42"}'
