@@ -9,8 +9,11 @@ and ``topic_regex`` add topics outside the namespace (a robot's own topics), of 
 type; types come from the graph. New topics are discovered every ``discovery_period`` seconds.
 Each channel carries the full ``ros2msg`` schema (:mod:`mep_ros.bag.types`) and the publishers'
 offered QoS, so latched topics replay latched. See :mod:`mep_ros.bag.writer` for the file
-layout, chunking, rotation and crash behaviour. Publishes ``recorder/status``
-(``mep_msgs/msg/RecorderStatus``, latched) whenever the set of recorded topics changes.
+layout, chunking, rotation, crash behaviour and bounds: ``max_message_kb`` (a longer message is
+refused and counted), ``max_total_mb`` and ``max_files`` (the bag stops growing, later messages
+are counted as dropped). Publishes ``recorder/status`` (``mep_msgs/msg/RecorderStatus``,
+latched) whenever the set of recorded topics changes, and at most once a second while the
+refused/dropped counts change or when the bag stops (also logged, rate-limited).
 """
 
 from __future__ import annotations

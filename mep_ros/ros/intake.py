@@ -8,6 +8,12 @@ logged at a bounded rate. Duplicates are told apart by ``(session, seq)`` in a b
 recently seen seqs per session, with a bounded number of sessions: a stranger's message cannot
 grow memory without bound, nor push a high-water mark forward and so silence later real
 transitions.
+
+Size comes first: the subscriptions take the serialized (CDR) bytes, and a message longer than
+the largest valid transition of the world (:func:`max_transition_bytes`) is counted
+(:attr:`TransitionIntake.oversized`, also in ``rejected``) and dropped before it is decoded or
+queued; the queue is bounded in bytes (:data:`MAX_QUEUE_BYTES`) as well as in count, and what
+does not fit is counted in :attr:`TransitionIntake.dropped`.
 """
 
 from __future__ import annotations
@@ -15,7 +21,10 @@ from __future__ import annotations
 import collections
 from typing import Any, Sequence
 
+from rclpy.serialization import deserialize_message
+
 from mep_msgs_py.errors import MessageError
+from mep_msgs_py.values import MAX_TEXT
 from mep_ros.core.errors import MepError
 from mep_ros.core.port import WorldInterface
 
@@ -27,6 +36,21 @@ WINDOW = 20_000
 MAX_SESSIONS = 32
 #: own (session, seq) keys remembered whose topic copy has not come yet
 MAX_OWN = 100_000
+#: most messages waiting to be learned
+MAX_QUEUE = 200_000
+#: most bytes (serialized) waiting to be learned
+MAX_QUEUE_BYTES = 32 * 2 ** 20
+#: features assumed before the world is known (the most a library may have)
+MAX_FEATURES = 1 << 16
+
+
+def max_transition_bytes(n_features: int) -> int:
+    """The longest serialized ``Transition`` that can be valid for a world of ``n_features`` features.
+
+    CDR: header, stamp, seq, three strings of at most MAX_TEXT characters (4 bytes each in UTF-8), the
+    uint32s and two bool arrays of ``n_features``; rounded up generously (1 KiB slack).
+    """
+    return 1024 + 64 + 3 * (8 + 4 * MAX_TEXT) + 2 * (8 + int(n_features))
 
 
 class _Window:
@@ -57,8 +81,12 @@ class TransitionIntake:
         first: dict[str, Any] = {}
         for topic, qos in topics:
             first.setdefault(topic, qos)
-        self.subs = [node.create_subscription(msg_type, t, self._queue, qos) for t, qos in first.items()]
-        self.queue: collections.deque[Any] = collections.deque(maxlen=200_000)
+        self.subs = [node.create_subscription(msg_type, t, self._queue, qos, raw=True) for t, qos in first.items()]
+        self.queue: collections.deque[bytes] = collections.deque()
+        self.queued_bytes = 0
+        self.max_bytes = max_transition_bytes(MAX_FEATURES)
+        self.oversized = 0
+        self.dropped = 0
         self.sessions: collections.OrderedDict[str, _Window] = collections.OrderedDict()
         self.interface: WorldInterface | None = None
         self.port: Any = None
@@ -69,9 +97,24 @@ class TransitionIntake:
     def attach(self, interface: WorldInterface, port: Any) -> None:
         """Validate against ``interface``; skip what ``port`` caused itself (its ``own`` keys)."""
         self.interface, self.port = interface, port
+        self.max_bytes = max_transition_bytes(interface.n_features)
 
-    def _queue(self, msg: Any) -> None:
-        self.queue.append(msg)
+    def _queue(self, data: bytes) -> None:
+        """Keep one serialized message, unless it is oversized or the queue is full (counted, logged)."""
+        n = len(data)
+        if n > self.max_bytes:
+            self.oversized += 1
+            self.rejected += 1
+            self.log.warn(f"rejected a message on world/transitions: {n} bytes, more than the {self.max_bytes} a "
+                          f"transition of this world can have ({self.oversized} oversized so far)")
+            return
+        if len(self.queue) >= MAX_QUEUE or self.queued_bytes + n > MAX_QUEUE_BYTES:
+            self.dropped += 1
+            self.log.warn(f"dropped a transition: the intake queue is full ({len(self.queue)} messages, "
+                          f"{self.queued_bytes} bytes; {self.dropped} dropped so far)")
+            return
+        self.queue.append(data)
+        self.queued_bytes += n
 
     def take(self, limit: int) -> int:
         """Move up to ``limit`` waiting messages from the subscriptions into the queue (no executor needed)."""
@@ -79,10 +122,10 @@ class TransitionIntake:
         for sub in self.subs:
             with sub.handle:
                 while n < limit:
-                    taken = sub.handle.take_message(self.msg_type, False)
+                    taken = sub.handle.take_message(self.msg_type, True)
                     if taken is None:
                         break
-                    self.queue.append(taken[0])
+                    self._queue(taken[0])
                     n += 1
         return n
 
@@ -105,10 +148,11 @@ class TransitionIntake:
         n0 = self.learned
         q = self.queue
         for _ in range(min(limit, len(q))):
-            msg = q.popleft()
+            data = q.popleft()
+            self.queued_bytes -= len(data)
             try:
-                t = read_transition(msg, self.interface)
-            except (MessageError, ValueError, TypeError) as e:
+                t = read_transition(deserialize_message(data, self.msg_type), self.interface)
+            except (MessageError, ValueError, TypeError, RuntimeError) as e:  # RuntimeError: not CDR of the type
                 self.rejected += 1
                 self.log.warn(f"rejected a message on world/transitions: {e}")
                 continue
