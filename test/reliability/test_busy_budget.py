@@ -39,6 +39,7 @@ def test_goal_run_during_a_long_training_ends_busy_within_its_deadline(procs):
         took = time.monotonic() - t0
         if not res.success:
             break
+    print(f"\n{res.reply.message} ({took:.1f} s)")
     assert res.reply.code == Reply.BUSY, (res.reply, res.steps, res.attempts, res.start_state)
     assert "train" in res.reply.message and "busy_timeout = 2 s" in res.reply.message, res.reply.message
     assert res.steps == 0 and res.attempts == 0 and took < 30, (res, took)
