@@ -231,7 +231,11 @@ def test_bad_library_refused_by_load_service_and_at_start(procs, tmp_path):
         assert word in m.message and "Traceback" not in m.message, (kind, m.message)
         assert list(skill_list(c).skills) == skills, kind  # still serving, library unchanged
     assert not Path("/tmp/pwn").exists()
-    # the server kept its in-memory library: saving writes the good one back, and it loads
+    # the last file ("code") is not a library (another format field): a save never overwrites it (issue 19, F6)
+    m = c.call(SaveLibrary, names.SKILL_SERVER_SAVE, timeout=30).reply
+    assert m.code == Reply.FILE_ERROR and "not a mep_ros skill library" in m.message, m
+    # a damaged library is one: the server kept its in-memory library, saving writes the good one back, and it loads
+    lib.write_text(_bad_files(good)["truncated"][0])
     assert c.call(SaveLibrary, names.SKILL_SERVER_SAVE, timeout=30).reply.code == Reply.OK
     assert read_library_json(lib)["total_steps"] == good["total_steps"]
     m = c.call(LoadLibrary, names.SKILL_SERVER_LOAD, timeout=30)
