@@ -29,11 +29,18 @@ def allowed_dirs(text: str) -> list[Path]:
 
 
 def _placed(path: str, allowed: list[Path], what: str) -> tuple[Path, list[str]]:
+    """(the allowed folder, the components below it) of ``path``: placed as written, else as resolved now.
+
+    The second try lets a path through a symlink *above* the allowed folder (``/home/me/link/runs``
+    for the allowed ``/data/runs``) be used; the file is still reached by a walk with no symlink
+    followed below the allowed folder.
+    """
     p = os.path.normpath(os.path.join(os.getcwd(), os.path.expanduser(str(path))))
-    for d in allowed:
-        ds = str(d)
-        if p == ds or p.startswith(ds.rstrip("/") + "/"):
-            return d, [c for c in p[len(ds):].split("/") if c]
+    for candidate in (p, os.path.realpath(p)):
+        for d in allowed:
+            ds = str(d)
+            if candidate == ds or candidate.startswith(ds.rstrip("/") + "/"):
+                return d, [c for c in candidate[len(ds):].split("/") if c]
     raise ConfigError(f"{what} {str(path)[:200]!r} is outside the allowed directories "
                       f"({', '.join(map(str, allowed))}); set parameter allowed_dirs to widen them")
 

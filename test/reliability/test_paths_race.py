@@ -170,3 +170,21 @@ def test_save_never_overwrites_a_recording_or_a_foreign_file_and_load_refuses_od
     assert save(allowed / "lib.json").code == Reply.OK
     assert load(allowed / "lib.json").code == Reply.OK
     shutil.rmtree(bag)
+
+
+def test_a_symlink_above_the_allowed_folder_is_the_operators_choice(tmp_path):
+    """A path through a symlink above the allowed folder is placed (resolved); below it, a symlink is refused."""
+    from mep_ros.core.errors import ConfigError, PathError
+    from mep_ros.ros.paths import allowed_dirs, open_place
+
+    (tmp_path / "real" / "runs" / "sub").mkdir(parents=True)
+    (tmp_path / "outside").mkdir()
+    (tmp_path / "link").symlink_to(tmp_path / "real")
+    (tmp_path / "real" / "runs" / "out").symlink_to(tmp_path / "outside")
+    roots = allowed_dirs(str(tmp_path / "real" / "runs"))
+    with open_place(str(tmp_path / "link" / "runs" / "sub" / "lib.json"), roots, "library path") as place:
+        assert place.path == str(tmp_path / "real" / "runs" / "sub" / "lib.json")
+    with pytest.raises(PathError, match="'out' is a symbolic link"):
+        open_place(str(tmp_path / "real" / "runs" / "out" / "lib.json"), roots, "library path")
+    with pytest.raises(ConfigError, match="outside the allowed directories"):
+        open_place(str(tmp_path / "link" / "runs" / "out" / "lib.json"), roots, "library path")
