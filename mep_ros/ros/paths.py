@@ -14,7 +14,7 @@ import os
 from pathlib import Path
 
 from mep_ros.core.errors import ConfigError, PathError
-from mep_ros.core.safe_files import Place, open_dir, open_root
+from mep_ros.core.safe_files import Place, open_dir, open_root, reason
 
 ALLOWED_DIRS_DOC = ("directories that library/bag paths may be in, ':'-separated ('' = the current directory); "
                     "a path outside them, or through a symlink, is refused")
@@ -36,11 +36,16 @@ def _placed(path: str, allowed: list[Path], what: str) -> tuple[Path, list[str]]
     followed below the allowed folder.
     """
     p = os.path.normpath(os.path.join(os.getcwd(), os.path.expanduser(str(path))))
-    for candidate in (p, os.path.realpath(p)):
+    for resolve in (False, True):
+        if resolve:
+            try:
+                p = os.path.realpath(p)
+            except OSError as e:  # a component changed while it was resolved (readlink of a swapped link)
+                raise PathError(f"{what} {str(path)[:200]!r}: changed while it was resolved: {reason(e)}") from None
         for d in allowed:
             ds = str(d)
-            if candidate == ds or candidate.startswith(ds.rstrip("/") + "/"):
-                return d, [c for c in candidate[len(ds):].split("/") if c]
+            if p == ds or p.startswith(ds.rstrip("/") + "/"):
+                return d, [c for c in p[len(ds):].split("/") if c]
     raise ConfigError(f"{what} {str(path)[:200]!r} is outside the allowed directories "
                       f"({', '.join(map(str, allowed))}); set parameter allowed_dirs to widen them")
 
