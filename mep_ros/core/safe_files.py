@@ -66,7 +66,7 @@ def open_dir(root_fd: int, parts: Sequence[str], shown: str, create: bool = Fals
             if e.errno in (errno.ELOOP, errno.ENOTDIR):  # Linux: ENOTDIR for O_DIRECTORY | O_NOFOLLOW on a symlink
                 try:
                     st = lstat_at(fd, parts[i]) if parts else None
-                except OSError:
+                except PathError:
                     st = None
                 what = "a symbolic link (not followed)" if st is not None and stat.S_ISLNK(st.st_mode) else "not a folder"
                 raise PathError(f"{shown}: {where!r} is {what}") from None
@@ -88,12 +88,14 @@ def open_root(path: str) -> int:
         os.close(root)
 
 
-def lstat_at(dir_fd: int, name: str) -> os.stat_result | None:
-    """``lstat`` of ``name`` in ``dir_fd`` (``None`` if there is nothing of that name)."""
+def lstat_at(dir_fd: int, name: str, shown: str = "") -> os.stat_result | None:
+    """``lstat`` of ``name`` in ``dir_fd`` (``None`` if there is nothing of that name; :class:`PathError` on an OS error)."""
     try:
         return os.stat(name, dir_fd=dir_fd, follow_symlinks=False)
     except FileNotFoundError:
         return None
+    except OSError as e:
+        raise PathError(f"{shown or name}: cannot stat: {reason(e)}") from None
 
 
 def read_regular(dir_fd: int, name: str, max_bytes: int, shown: str, *, prefix: int = 0,

@@ -375,7 +375,7 @@ _LIBRARY_HEAD = re.compile(rb'\s*\{\s*"format"\s*:\s*"' + re.escape(FORMAT.encod
 
 def _check_replaceable(place: Place) -> None:
     """Refuse (:class:`PathError`) to replace anything but a library file, an empty file, or nothing."""
-    st = lstat_at(place.dir_fd, place.name)
+    st = lstat_at(place.dir_fd, place.name, place.shown)
     if st is None:
         return
     if not stat.S_ISREG(st.st_mode):
