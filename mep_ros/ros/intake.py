@@ -9,6 +9,10 @@ reply, a poll every :data:`POLL` s). What is gone from the history before it was
 (:attr:`TransitionIntake.unrecovered`), never silent. Steps this server caused itself (the port's
 ``own`` keys) are skipped without a fetch.
 
+Size comes first: the subscriptions take the serialized (CDR) bytes, and a message longer than the
+largest valid transition of the world (:func:`max_transition_bytes`) is counted (:attr:`TransitionIntake.oversized`,
+also in ``rejected``) and dropped before it is decoded; nothing waits in a queue (a hint is read at once).
+
 Who may teach: the own world and the peers the operator lists (parameter ``peers``); rclpy's message
 info carries no publisher identity, so the topic itself is trusted for nothing. Without SROS2 a node
 that serves ``world/history`` in the world's place could still lie (docs/reliability.md).
@@ -20,7 +24,10 @@ import collections
 import time
 from typing import Any, Callable, Sequence
 
+from rclpy.serialization import deserialize_message
+
 from mep_msgs_py.errors import MessageError
+from mep_msgs_py.values import MAX_TEXT
 from mep_ros.core.errors import CommunicationError, MepError
 from mep_ros.core.port import WorldInterface
 
@@ -36,6 +43,19 @@ POLL = 2.0
 RETRY = 5.0
 #: transitions per world/history call (the service's MAX_COUNT)
 BATCH = 1000
+
+#: features assumed before the world is known (the most a library may have)
+MAX_FEATURES = 1 << 16
+
+
+def max_transition_bytes(n_features: int) -> int:
+    """The longest serialized ``Transition`` that can be valid for a world of ``n_features`` features.
+
+    CDR: header, stamp, seq, three strings of at most MAX_TEXT characters (4 bytes each in UTF-8), the
+    uint32s and two bool arrays of ``n_features``; rounded up generously (1 KiB slack).
+    """
+    return 1024 + 64 + 3 * (8 + 4 * MAX_TEXT) + 2 * (8 + int(n_features))
+
 
 #: ``fetch(from_seq, max_count)`` -> a ``History`` response (raises CommunicationError)
 Fetch = Callable[[int, int], Any]
@@ -67,11 +87,14 @@ class TransitionIntake:
         self.log = log
         self.clock = clock
         self.feeds = [WorldFeed(name, fetch) for name, _t, _q, fetch in feeds]
-        self.subs = [node.create_subscription(msg_type, topic, lambda _m: None, qos) for _n, topic, qos, _f in feeds]
+        self.subs = [node.create_subscription(msg_type, topic, lambda _m: None, qos, raw=True)
+                     for _n, topic, qos, _f in feeds]
         self.interface: WorldInterface | None = None
         self.port: Any = None
         self.learned = 0
         self.rejected = 0
+        self.oversized = 0
+        self.max_bytes = max_transition_bytes(MAX_FEATURES)
 
     @property
     def unrecovered(self) -> int:
@@ -81,6 +104,7 @@ class TransitionIntake:
     def attach(self, interface: WorldInterface, port: Any) -> None:
         """Validate against ``interface``; the own world is ``port``'s from its current seq on (its own steps skipped)."""
         self.interface, self.port = interface, port
+        self.max_bytes = max_transition_bytes(interface.n_features)
         own = self.feeds[0]
         own.session, own.next_seq = port.session, int(port.key[1]) + 1
 
@@ -91,20 +115,27 @@ class TransitionIntake:
         for feed, sub in zip(self.feeds, self.subs):
             with sub.handle:
                 while n < limit:
-                    taken = sub.handle.take_message(self.msg_type, False)
+                    taken = sub.handle.take_message(self.msg_type, True)  # raw: the size is checked first
                     if taken is None:
                         break
                     self._hint(feed, taken[0])
                     n += 1
         return n
 
-    def _hint(self, feed: WorldFeed, msg: Any) -> None:
+    def _hint(self, feed: WorldFeed, data: bytes) -> None:
         assert self.interface is not None
-        try:
-            t = read_transition(msg, self.interface)
-        except (MessageError, ValueError, TypeError) as e:
+        where = f"{feed.name + '/' if feed.name else ''}world/transitions"
+        if len(data) > self.max_bytes:
+            self.oversized += 1
             self.rejected += 1
-            self.log.warn(f"rejected a message on {feed.name + '/' if feed.name else ''}world/transitions: {e}")
+            self.log.warn(f"rejected a message on {where}: {len(data)} bytes, more than the {self.max_bytes} a "
+                          f"transition of this world can have ({self.oversized} oversized so far)")
+            return
+        try:
+            t = read_transition(deserialize_message(data, self.msg_type), self.interface)
+        except (MessageError, ValueError, TypeError, RuntimeError) as e:  # RuntimeError: not CDR of the type
+            self.rejected += 1
+            self.log.warn(f"rejected a message on {where}: {e}")
             return
         if t.session != feed.session:
             if len(feed.strangers) < 32 or t.session in feed.strangers:

@@ -11,7 +11,9 @@ import pytest
 
 pytest.importorskip("mep_msgs")
 
-from mep_msgs.msg import Reply  # noqa: E402
+from rclpy.serialization import serialize_message  # noqa: E402
+
+from mep_msgs.msg import Reply, Transition  # noqa: E402
 from mep_msgs.srv import History  # noqa: E402
 from mep_ros.core.errors import CommunicationError  # noqa: E402
 from mep_ros.core.port import WorldInterface  # noqa: E402
@@ -36,8 +38,9 @@ class Topic:
     def __exit__(self, *a):
         return False
 
-    def take_message(self, _type, _raw):
-        return (self.queue.pop(0), None) if self.queue else None
+    def take_message(self, _type, raw):
+        assert raw  # the intake takes the bytes: their size is checked before they are decoded
+        return (serialize_message(self.queue.pop(0)), None) if self.queue else None
 
 
 class Node:
@@ -104,7 +107,7 @@ class Log:
 def _setup(peers: int = 0, depth: int = 10_000):
     worlds = [World("real", depth)] + [World(f"peer{i}") for i in range(peers)]
     node, clock = Node(), Clock()
-    intake = TransitionIntake(node, object, Log(), [("", "world/transitions", None, worlds[0].fetch)]
+    intake = TransitionIntake(node, Transition, Log(), [("", "world/transitions", None, worlds[0].fetch)]
                               + [(f"/r{i}", f"/r{i}/world/transitions", None, w.fetch) for i, w in enumerate(worlds[1:])],
                               clock=clock)
     port = Port(worlds[0])
@@ -198,3 +201,14 @@ def test_a_peer_is_read_from_its_oldest_step_and_a_silent_history_is_asked_again
     clock.t += POLL
     intake.learn(agent, 1000)
     assert intake.rejected == 1 and len(agent.seen) == 30
+
+
+def test_an_oversized_message_is_refused_before_it_is_decoded():
+    (world,), (topic,), _port, intake, _clock = _setup()
+    agent = Agent()
+    t = world.step(0)
+    big = transition_msg(IFACE, "real", t.seq, 0, 0, 0, 0, 1)
+    big.world = "x" * (1 << 20)  # a 1 MiB field
+    topic.queue.extend([big, t])
+    intake.learn(agent, 100)
+    assert intake.oversized == 1 and intake.rejected == 1 and agent.seen == [_content(t)]
