@@ -138,6 +138,8 @@ class MepAgent:
                     sk.arms[(a,)] = ArmStats((a,), initial=True)
                     sk.version += 1
         self.preconditions = Preconditions(interface.effects, self.n_features, self.config.condition_noise)
+        #: per unit effect, the actions whose known effect sets it
+        self.producers = producers
         self.repairer = Repairer(self.preconditions, producers, interface.effects, self.config.max_depth)
 
     # ------------------------------------------------------------------ names
@@ -213,6 +215,11 @@ class MepAgent:
         else:
             self.recent[self._recent_pos] = state
             self._recent_pos = (self._recent_pos + 1) % cap
+
+    @property
+    def known(self) -> list[tuple[int, int]]:
+        """Per action: (mask of its known-effect features, their known values as bits)."""
+        return self._known
 
     def known_mask(self, a: int) -> int:
         """The features action ``a``'s known effect sets."""

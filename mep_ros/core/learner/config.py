@@ -89,6 +89,14 @@ class MepConfig:
                                         "and is re-admitted when the condition builds it again")
     probe: float = _num(1.0, 0.0, 1.0, "when not greedy (training), chance of running a primitive whose condition "
                                         "hypotheses disagree on the state (data that separates them)")
+    open_probe: bool = _bool(True, "a probe runs wherever some hypothesis consistent with the samples says the "
+                                   "action works and another says it fails (exact for AND), not only at the far edge")
+    explore_primitives: bool = _bool(True, "a random training step tries an action whose outcome is still open here "
+                                           "(never a no-op, never one known to fail); see exploration.py")
+    goal_share: float = _num(0.0, 0.0, 1.0, "share of training skill targets that are the world's goal effects "
+                                            "(when its interface names a goal)")
+    frontier: float = _num(1.0, 0.0, 1.0, "at a random training step, chance of testing an action that never "
+                                           "worked where no failure rules it out, or reaching such a state first")
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
@@ -99,7 +107,7 @@ class MepConfig:
         """The paper's mechanisms as we read them (``mep``): every ``mep_plus`` mechanism off."""
         return cls(observed_skills=True, clean_traces=False, intended_only=False, length_by_steps=False,
                    learn_primitives=False, conditions=False, repair=False, protect_repairs=False, probe=0.0,
-                   max_depth=4, train_episode_length=0)
+                   explore_primitives=False, frontier=0.0, open_probe=False, max_depth=4, train_episode_length=0)
 
     @classmethod
     def describe(cls) -> list[dict[str, Any]]:
@@ -181,6 +189,9 @@ ABLATIONS: dict[str, MepConfig] = {
     "no_repair": MepConfig(repair=False),
     "no_protect": MepConfig(protect_repairs=False),
     "no_probe": MepConfig(probe=0.0),
+    "no_explore_primitives": MepConfig(explore_primitives=False),
+    "no_frontier": MepConfig(frontier=0.0),
+    "no_open_probe": MepConfig(open_probe=False),
     "no_clean_traces": MepConfig(clean_traces=False),
     "no_intended_only": MepConfig(intended_only=False),
     "no_length_by_steps": MepConfig(length_by_steps=False),

@@ -86,8 +86,34 @@ def _greedy(cover: np.ndarray, weights: np.ndarray, cand: np.ndarray, penalty: n
     return chosen
 
 
+def _prune(chosen: list[int], lit: np.ndarray, ws: np.ndarray, wf: np.ndarray, conj: bool) -> list[int]:
+    """Backward elimination after the greedy cover: drop a literal while that lowers errors + LITERAL_COST per literal.
+
+    Greedy set cover can pick a literal that is merely correlated with the true parents early (it excluded
+    the most failures), and then the true parent too; the first one is redundant afterwards.
+    """
+
+    def score(cols: list[int]) -> float:
+        if not cols:
+            sat = np.full(lit.shape[0], 1.0 if conj else 0.0)
+        else:
+            sat = lit[:, cols].min(axis=1) if conj else lit[:, cols].max(axis=1)
+        return float(ws @ (1.0 - sat) + wf @ sat) + LITERAL_COST * len(cols)
+
+    chosen = list(chosen)
+    best = score(chosen)
+    while len(chosen) > (1 if conj else 2):
+        trials = [(score(chosen[:i] + chosen[i + 1:]), i) for i in range(len(chosen))]
+        sc, i = min(trials)
+        if sc >= best - 1e-9:
+            break
+        best = sc
+        del chosen[i]
+    return chosen
+
+
 def fit_condition(states: Sequence[int], succ: Sequence[float], fail: Sequence[float], n_features: int,
-                  noise: float = 0.2, max_literals: int = 8) -> tuple[Condition, Condition]:
+                  noise: float = 0.2, max_literals: int = 8, prune: bool = True) -> tuple[Condition, Condition]:
     """The best condition for the samples, and the far edge of its version space (see below).
 
     Args:
@@ -97,6 +123,7 @@ def fit_condition(states: Sequence[int], succ: Sequence[float], fail: Sequence[f
         n_features: number of features.
         noise: share of contrary samples a candidate literal may have.
         max_literals: most literals of a fitted condition.
+        prune: drop redundant literals of the greedy cover (:func:`_prune`).
     """
     ws = np.asarray(succ, dtype=float)
     wf = np.asarray(fail, dtype=float)
@@ -114,6 +141,8 @@ def fit_condition(states: Sequence[int], succ: Sequence[float], fail: Sequence[f
     # AND: candidates hold in (nearly) every success; each chosen literal excludes failures
     cand = sat_s >= (1.0 - noise) * ns - 1e-9
     chosen = _greedy(1.0 - lit, wf, cand, ns - sat_s, max_literals, bonus)
+    if chosen and prune:
+        chosen = _prune(chosen, lit, ws, wf, True)
     if chosen:
         all_sat = lit[:, chosen].min(axis=1)
         err = float(ws @ (1.0 - all_sat) + wf @ all_sat)
@@ -124,6 +153,8 @@ def fit_condition(states: Sequence[int], succ: Sequence[float], fail: Sequence[f
     # (where little else could explain them) outranks one that is merely on in most rich states
     w_or = ws / np.maximum(lit[:, cand].sum(axis=1), 1.0)
     chosen = _greedy(lit, w_or, cand, sat_f * (w_or.sum() / max(ns, 1e-12)), max_literals, bonus)
+    if len(chosen) >= 3 and prune:
+        chosen = _prune(chosen, lit, ws, wf, False)
     if len(chosen) >= 2:
         any_sat = lit[:, chosen].max(axis=1)
         err = float(wf @ any_sat + ws @ (1.0 - any_sat))
@@ -184,6 +215,35 @@ class ActionEvidence:
             self._pending = 0
         return self._fit
 
+    def open_at(self, state: int) -> bool:
+        """Whether some hypothesis consistent with the samples predicts success at ``state`` and another failure.
+
+        For a fitted AND the version space is exact and cheap: the hypotheses are the sets of literals
+        that held in (nearly) every success (the far edge) that still exclude (nearly) every failure.
+        Failure is predicted by the far edge itself; success by the edge's literals true at ``state``,
+        when they exclude the failures. Other forms use the far-edge test of :meth:`Preconditions.uncertain`.
+        """
+        best, bound = self.fitted()
+        if best.form == "unknown":
+            return True
+        if best.form != "all":
+            return bound.holds(state) != best.holds(state)
+        if bound.holds(state):
+            return False  # every consistent AND holds here: it works
+        mask = want = 0
+        for f, v in bound.literals:
+            if ((state >> f) & 1) == v:
+                mask |= 1 << f
+                want |= v << f
+        allowed = self.noise * best.failures + 1e-9
+        bad = 0
+        for st, (_, k) in self.counts.items():
+            if k and not ((st ^ want) & mask):
+                bad += k
+                if bad > allowed:
+                    return False  # the literals true here do not explain the failures: it fails
+        return True
+
     def to_list(self) -> list[list]:
         return [[str(s), c[0], c[1]] for s, c in self.counts.items()]
 
@@ -224,6 +284,10 @@ class Preconditions:
         if best.form == "unknown":
             return True
         return bound.holds(state) != best.holds(state)
+
+    def open_at(self, action: int, state: int) -> bool:
+        """Whether the samples leave open if ``action`` works at ``state`` (see :meth:`ActionEvidence.open_at`)."""
+        return self.evidence[action].open_at(state)
 
     def refresh(self) -> None:
         """Refit every condition that has unseen samples (so a saved and a loaded library decide alike)."""

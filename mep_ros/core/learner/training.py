@@ -8,6 +8,7 @@ from typing import TYPE_CHECKING, Any
 
 from ..errors import ConfigError
 from ..port import WorldPort
+from . import exploration
 from .arms import extend
 from .skills import Effect, Step, holds, skill_element
 
@@ -42,6 +43,8 @@ def train(agent: MepAgent, port: WorldPort, steps: int | None = None,
         raise ConfigError(f"train: steps must be a non-negative integer, got {steps!r}")
     ep_len = cfg.train_episode_length or agent.interface.episode_length or steps
     reset = reset_fn(port)
+    feats = agent.interface.features
+    goal = [(feats.index(f), int(v)) for f, v in agent.interface.goal if f in feats and v in (0, 1)]
     t0 = time.perf_counter()
     ctx = Ctx(port, port.observe(), 0, cancel, False)
     top: list[Step] = []
@@ -58,14 +61,27 @@ def train(agent: MepAgent, port: WorldPort, steps: int | None = None,
         ctx.limit = min(steps, ep_start + ep_len) if reset is not None else steps
         before = ctx.state
         target = None
+        conds = agent.preconditions if cfg.conditions else None
+        a = None
         if idle < 8 and agent.rng.random() >= cfg.p_random:
             cands = targets(agent, ctx.state)
-            if cands:
+            if cands and goal and cfg.goal_share > 0 and agent.rng.random() < cfg.goal_share:
+                unmet = [e for e in goal if e in cands]
+                target = unmet[agent.rng.randrange(len(unmet))] if unmet else None
+            if cands and target is None:
                 target = cands[agent.rng.randrange(len(cands))]
+        elif idle < 8 and cfg.frontier > 0 and conds is not None and agent.rng.random() < cfg.frontier:
+            a, target = exploration.frontier(agent.rng, ctx.state, agent.known, conds, agent.producers)
+            sk = agent.skills.get(target) if target is not None else None
+            if sk is None or not sk.arms:
+                target = None
         if target is None:
             if ctx.stopped():
                 break
-            a = agent.rng.randrange(agent.n_actions)
+            if a is None and cfg.explore_primitives:
+                a = exploration.choose_primitive(agent.rng, ctx.state, agent.known, conds)
+            if a is None:
+                a = agent.rng.randrange(agent.n_actions)
             agent.act(ctx, a)
             idle = 0
             if ctx.state == before and cfg.skip_noops:

@@ -1,0 +1,124 @@
+"""Exploration that spends each training step on what is still unknown: which primitive a random step tries.
+
+The training loop (:mod:`.training`) asks at every random decision, and this module answers from
+the learner's own evidence (named inputs, never the agent):
+
+- :func:`frontier`: an action that never worked yet (its condition is unknown), tried only at a
+  state that no recorded failure rules out; when every such state is ruled out, the effect to
+  reach first (the learned model's next step towards a state where the question can be asked).
+- :func:`choose_primitive`: otherwise, never an action whose known effects all hold already (its
+  outcome is dropped as uninformative), never one whose learned condition is *known* to fail
+  here; first among the actions whose outcome the data leave open at this state, else among
+  those known to work (they move the state on).
+
+Both return ``None`` when they have nothing to offer, and the caller falls back to the uniform
+choice (the paper's exploration, as we read it). See ``docs/learner.md`` for what each measured.
+"""
+
+from __future__ import annotations
+
+import random
+from collections.abc import Mapping, Sequence
+
+from .preconditions import Preconditions
+from .skills import Effect
+
+
+def informative(state: int, known: Sequence[tuple[int, int]]) -> list[int]:
+    """The actions with a known effect that does not hold at ``state`` (only their outcome carries information).
+
+    Args:
+        state: the current bitset state.
+        known: per action, (mask of its known-effect features, their known values as bits).
+    """
+    return [a for a, (mask, want) in enumerate(known) if mask & (state ^ want)]
+
+
+def open_at(conditions: Preconditions, action: int, state: int) -> bool:
+    """Whether the data leave open if ``action`` works at ``state`` (condition unknown or hypotheses disagree)."""
+    return conditions.open_at(action, state)
+
+
+def choose_primitive(rng: random.Random, state: int, known: Sequence[tuple[int, int]],
+                     conditions: Preconditions | None) -> int | None:
+    """The primitive a random training step tries at ``state`` (see module docstring); ``None``: no preference.
+
+    Args:
+        rng: the learner's random generator (one draw per call at most).
+        state: the current state.
+        known: per action, (known-effect mask, known values), as in :func:`informative`.
+        conditions: the learned preconditions (``None``: conditions are not learned; then only the
+            no-op filter applies).
+    """
+    cands = informative(state, known)
+    if not cands:
+        return None
+    if conditions is None:
+        return cands[rng.randrange(len(cands))]
+    unsure: list[int] = []
+    works: list[int] = []
+    for a in cands:
+        if open_at(conditions, a, state):
+            unsure.append(a)
+        elif conditions.condition(a).holds(state):
+            works.append(a)
+    pool = unsure or works
+    if not pool:
+        return None
+    return pool[rng.randrange(len(pool))]
+
+
+def frontier(rng: random.Random, state: int, known: Sequence[tuple[int, int]], conditions: Preconditions,
+             producers: Mapping[Effect, Sequence[int]]) -> tuple[int | None, Effect | None]:
+    """A test of an action that never worked yet: ``(action, None)`` to try it now, ``(None, effect)`` to reach first.
+
+    The frontier is the actions whose known effect does not hold, that failed at least once and
+    never worked (their condition is unknown). Read as a conjunction of features that must be on,
+    a failure at ``f`` says that every state with no feature on beyond ``f``'s fails too; so an
+    action is worth trying at ``state`` only when no failure state covers it. When each frontier
+    action is covered, the learned model names the next step: the feature that is off here and in
+    most of the covering failures, among those some action with a learned condition sets (so the
+    skill of it can reach it). ``(None, None)``: nothing to test.
+
+    Args:
+        rng: the learner's random generator.
+        state: the current state.
+        known: per action, (known-effect mask, known values).
+        conditions: the learned preconditions (their samples are the failures).
+        producers: effect -> the actions whose known effect sets it.
+    """
+    reachable = 0
+    for (f, v), acts in producers.items():
+        if v == 1 and any(conditions.condition(a).form != "unknown" for a in acts):
+            reachable |= 1 << f
+    testable: list[int] = []
+    steps: dict[Effect, float] = {}
+    for a in informative(state, known):
+        ev = conditions.evidence[a]
+        if conditions.condition(a).form != "unknown" or not ev.counts:
+            continue
+        covering = [st for st in ev.counts if not (state & ~st)]
+        if not covering:
+            testable.append(a)
+            continue
+        off = reachable & ~state & ~known[a][0]
+        if not off:
+            continue
+        best, best_n = -1, 0
+        f = 0
+        while off >> f:
+            if (off >> f) & 1:
+                n = sum(1 for st in covering if not (st >> f) & 1)
+                if n > best_n:
+                    best, best_n = f, n
+            f += 1
+        if best >= 0:
+            steps[(best, 1)] = steps.get((best, 1), 0.0) + best_n / len(covering)
+    if testable:
+        return testable[rng.randrange(len(testable))], None
+    if steps:
+        effs = sorted(steps)
+        top = max(steps.values())
+        cands = [e for e in effs if steps[e] >= top - 1e-12]
+        return None, cands[rng.randrange(len(cands))]
+    return None, None

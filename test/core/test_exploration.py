@@ -1,0 +1,110 @@
+"""Tests of the exploration mechanisms (mep_ros.core.learner.exploration) and of the AND version-space test."""
+
+from __future__ import annotations
+
+import random
+
+from mep_ros.core.learner import MepAgent, MepConfig
+from mep_ros.core.learner.exploration import choose_primitive, frontier, informative
+from mep_ros.core.learner.preconditions import Preconditions, fit_condition
+from mep_ros.core.port import LocalPort
+from mep_ros.core.world_file import load_world
+
+# a 4-feature chain world's interface: action i sets feature i (i = 0..3)
+EFFECTS = [[(i, 1)] for i in range(4)]
+KNOWN = [(1 << i, 1 << i) for i in range(4)]
+PRODUCERS = {(i, 1): [i] for i in range(4)}
+
+
+def _conds(samples: list[tuple[int, int, bool]]) -> Preconditions:
+    """Preconditions fed with (action, before, success) samples."""
+    p = Preconditions(EFFECTS, 4)
+    for a, before, ok in samples:
+        p.observe(a, before, before | (1 << a) if ok else before)
+    return p
+
+
+def test_informative_leaves_out_actions_whose_effects_hold():
+    assert informative(0b0101, KNOWN) == [1, 3]
+    assert informative(0b1111, KNOWN) == []
+
+
+def test_choose_primitive_never_a_noop_nor_one_known_to_fail():
+    # action 1 needs feature 0 (learned: it worked with 0 on, failed with it off, 6 times each)
+    p = _conds([(1, 0b0001, True)] * 6 + [(1, 0b0000, False)] * 6 + [(0, 0, True)] * 3
+               + [(2, 0b0011, True)] * 3 + [(3, 0, True)] * 3)
+    assert p.condition(1).form == "all" and p.condition(1).literals == ((0, 1),)
+    rng = random.Random(0)
+    # at state 0b1100 (2 and 3 hold): 0 works; 1 is known to fail (feature 0 off); 2, 3 are no-ops
+    picks = {choose_primitive(rng, 0b1100, KNOWN, p) for _ in range(50)}
+    assert picks == {0}
+    # without learned conditions only the no-op filter applies
+    picks = {choose_primitive(rng, 0b1100, KNOWN, None) for _ in range(50)}
+    assert picks == {0, 1}
+    assert choose_primitive(rng, 0b1111, KNOWN, p) is None
+
+
+def test_choose_primitive_prefers_an_open_question():
+    # action 2 never tried: its outcome is open everywhere; 0 and 3 are known to work anywhere
+    p = _conds([(0, 0, True)] * 3 + [(3, 0, True)] * 3 + [(1, 0b0001, True)] * 6 + [(1, 0, False)] * 6)
+    rng = random.Random(1)
+    assert {choose_primitive(rng, 0b0000, KNOWN, p) for _ in range(50)} == {2}
+
+
+def test_open_at_sees_past_a_redundant_literal():
+    """Failures explained by feature 0 alone: a state with 0 on and 1 off is still open (the AND may need only 0)."""
+    p = _conds([(2, 0b0011, True)] * 5 + [(2, 0b0000, False)] * 5 + [(2, 0b0010, False)] * 3)
+    assert p.condition(2).holds(0b0011) is True
+    assert not p.open_at(2, 0b0011)  # every consistent AND holds: it works
+    assert p.open_at(2, 0b0001)  # {0} alone explains every failure: open
+    assert not p.open_at(2, 0b0010)  # {1} alone does not (failed at 0b0010): it fails
+
+
+def test_fit_prunes_a_literal_made_redundant_by_a_later_one():
+    # true condition: feature 0; feature 1 is on in most states where 0 is, so greedy cover may take it first
+    rng = random.Random(3)
+    counts: dict[int, list[int]] = {}
+    for _ in range(400):
+        s = rng.getrandbits(6)
+        if s & 1 and rng.random() < 0.9:
+            s |= 2
+        counts.setdefault(s, [0, 0])[0 if s & 1 else 1] += 1
+    states = list(counts)
+    c, _ = fit_condition(states, [counts[s][0] for s in states], [counts[s][1] for s in states], 6)
+    assert c.form == "all" and c.literals == ((0, 1),)
+
+
+def test_frontier_tests_where_no_failure_rules_it_out_else_reaches_first():
+    # action 3 never worked; it failed at 0b0011; actions 0-2 are learned (no condition)
+    p = _conds([(3, 0b0011, False)] * 4 + [(0, 0, True)] * 3 + [(1, 0, True)] * 3 + [(2, 0, True)] * 3)
+    rng = random.Random(0)
+    # at 0b0001 the failure at 0b0011 covers the state: reach feature 2 first (off in the covering failure)
+    assert frontier(rng, 0b0001, KNOWN, p, PRODUCERS) == (None, (2, 1))
+    # at 0b0100 no failure covers the state: test action 3 now
+    assert frontier(rng, 0b0100, KNOWN, p, PRODUCERS) == (3, None)
+    # nothing on the frontier once 3 worked
+    p.observe(3, 0b0111, 0b1111)
+    assert frontier(rng, 0b0001, KNOWN, p, PRODUCERS) == (None, None)
+
+
+def test_paper_variant_keeps_the_uniform_exploration():
+    cfg = MepConfig.paper()
+    assert not cfg.explore_primitives and cfg.frontier == 0.0
+    plus = MepConfig()
+    assert plus.explore_primitives and plus.frontier > 0
+
+
+def test_training_with_exploration_learns_the_mining_chain_in_500_steps():
+    world = load_world("mining")
+    w = world.copy()
+    w.reset(seed=5)
+    port = LocalPort(w)
+    agent = MepAgent(port.interface, MepConfig(), seed=5)
+    agent.train(port, 500)
+    names = {c["action"]: c for c in agent.conditions()}
+    # the deepest action of the test goal's chain worked at least once (its condition is learned)
+    assert names["make_necklace"]["form"] == "all"
+    ew = world.copy()
+    ew.reset(seed=6)
+    res = agent.pursue(dict(world.goal), LocalPort(ew), world.episode_length)
+    assert res["success"]
