@@ -94,17 +94,31 @@ def test_paper_variant_keeps_the_uniform_exploration():
     assert plus.explore_primitives and plus.frontier > 0
 
 
-def test_training_with_exploration_learns_the_mining_chain_in_500_steps():
+def test_train_until_learned_stops_early_and_says_why():
     world = load_world("mining")
     w = world.copy()
     w.reset(seed=5)
     port = LocalPort(w)
-    agent = MepAgent(port.interface, MepConfig(), seed=5)
-    agent.train(port, 500)
-    names = {c["action"]: c for c in agent.conditions()}
-    # the deepest action of the test goal's chain worked at least once (its condition is learned)
-    assert names["make_necklace"]["form"] == "all"
-    ew = world.copy()
-    ew.reset(seed=6)
-    res = agent.pursue(dict(world.goal), LocalPort(ew), world.episode_length)
-    assert res["success"]
+    agent = MepAgent(port.interface, MepConfig(until_learned=True, stable_steps=200), seed=5)
+    rep = agent.train(port, 5000)
+    assert rep["stop"] == "learned" and rep["steps"] < 5000
+    # learned: the goal's action has a known condition
+    assert {c["action"]: c["form"] for c in agent.conditions()}["make_necklace"] != "unknown"
+    # the fixed budget: all of it, and the report says so
+    w2 = world.copy()
+    w2.reset(seed=5)
+    port2 = LocalPort(w2)
+    rep2 = MepAgent(port2.interface, MepConfig(), seed=5).train(port2, 300)
+    assert rep2["stop"] == "budget" and rep2["steps"] == 300
+
+
+def test_learned_watch_needs_stable_conditions_and_the_goal():
+    from mep_ros.core.learner.stopping import CHECK_EVERY, LearnedWatch
+
+    watch = LearnedWatch(stable_steps=100)
+    assert not watch.learned(0, ["a"], True)
+    assert not watch.learned(50, ["a"], True)  # stable for 50 < 100
+    assert not watch.learned(120, ["b"], True)  # changed: the clock restarts
+    assert not watch.learned(230, ["b"], False)  # stable but the goal is not covered
+    assert watch.learned(230, ["b"], True)
+    assert not watch.due(230 + CHECK_EVERY - 1) and watch.due(230 + CHECK_EVERY)

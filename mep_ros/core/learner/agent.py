@@ -396,16 +396,19 @@ class MepAgent:
 
     # ------------------------------------------------------------------ training and evaluation
     def train(self, port: WorldPort, steps: int | None = None, progress: Callable[[int, int], None] | None = None,
-              cancel: Cancel = None) -> dict[str, Any]:
+              cancel: Cancel = None, until_learned: bool | None = None) -> dict[str, Any]:
         """Explore for ``steps`` primitive steps (default ``config.train_steps``), learning arms and conditions.
 
         At each top-level decision: with probability ``p_random`` a uniformly random primitive
         action, else the skill of a uniformly chosen effect that does not hold. The top-level
         sequence of decisions is a trace too. If the port has a ``reset() -> int`` method (or is
         a :class:`~mep_ros.core.port.LocalPort`), the world is reset to its initial state every
-        ``train_episode_length`` steps. Returns ``{steps, seconds, arms, skills, cancelled, episodes}``.
+        ``train_episode_length`` steps. With ``until_learned`` (default ``config.until_learned``)
+        training stops early once the learned model stopped changing (:mod:`.stopping`); ``steps``
+        is then the hard cap. Returns ``{steps, seconds, arms, skills, cancelled, episodes, stop}``,
+        ``stop`` being why it ended: ``budget``, ``learned`` or ``cancelled``.
         """
-        return _training.train(self, port, steps, progress, cancel)
+        return _training.train(self, port, steps, progress, cancel, until_learned)
 
     def pursue(self, goal: Mapping[str, int], port: WorldPort, max_steps: int, cancel: Cancel = None,
                greedy: bool | None = None) -> dict[str, Any]:

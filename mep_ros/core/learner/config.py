@@ -60,6 +60,11 @@ class MepConfig:
     success_model: str = _choice("svm", SUCCESS_MODELS, "P(success | s) per arm: the paper's RBF SVM + Platt")
     p_random: float = _num(0.3, 0.0, 1.0, "probability of a random primitive at a training decision (ours)")
     train_steps: int = _int(5000, 0, "primitive steps of one training run (paper: 5,000)")
+    until_learned: bool = _bool(False, "training stops once the learned conditions held still for stable_steps "
+                                       "and every goal effect's action is known; train_steps is the hard cap")
+    stable_steps: int = _int(300, 25, "until_learned: steps without a change of any learned condition")
+    eval_frontier: bool = _bool(True, "pursue: when a goal effect's skill failed and no action setting it ever "
+                                      "worked, test one where no failure rules it out (or reach such a state)")
     greedy_eval: bool = _bool(True, "evaluation with gamma = 0, no refinement, no probes (ours)")
     train_episode_length: int = _int(60, 0, "training steps between world resets; 0 = the episode length (ours)")
     early_stop: bool = _bool(True, "stop an arm once the skill's effect holds (ours)")
@@ -89,7 +94,7 @@ class MepConfig:
                                         "and is re-admitted when the condition builds it again")
     probe: float = _num(1.0, 0.0, 1.0, "when not greedy (training), chance of running a primitive whose condition "
                                         "hypotheses disagree on the state (data that separates them)")
-    open_probe: bool = _bool(True, "a probe runs wherever some hypothesis consistent with the samples says the "
+    open_probe: bool = _bool(False, "a probe runs wherever some hypothesis consistent with the samples says the "
                                    "action works and another says it fails (exact for AND), not only at the far edge")
     explore_primitives: bool = _bool(True, "a random training step tries an action whose outcome is still open here "
                                            "(never a no-op, never one known to fail); see exploration.py")
@@ -107,7 +112,7 @@ class MepConfig:
         """The paper's mechanisms as we read them (``mep``): every ``mep_plus`` mechanism off."""
         return cls(observed_skills=True, clean_traces=False, intended_only=False, length_by_steps=False,
                    learn_primitives=False, conditions=False, repair=False, protect_repairs=False, probe=0.0,
-                   explore_primitives=False, frontier=0.0, open_probe=False, max_depth=4, train_episode_length=0)
+                   explore_primitives=False, frontier=0.0, eval_frontier=False, max_depth=4, train_episode_length=0)
 
     @classmethod
     def describe(cls) -> list[dict[str, Any]]:
@@ -191,7 +196,7 @@ ABLATIONS: dict[str, MepConfig] = {
     "no_probe": MepConfig(probe=0.0),
     "no_explore_primitives": MepConfig(explore_primitives=False),
     "no_frontier": MepConfig(frontier=0.0),
-    "no_open_probe": MepConfig(open_probe=False),
+    "no_eval_frontier": MepConfig(eval_frontier=False),
     "no_clean_traces": MepConfig(clean_traces=False),
     "no_intended_only": MepConfig(intended_only=False),
     "no_length_by_steps": MepConfig(length_by_steps=False),

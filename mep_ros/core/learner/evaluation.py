@@ -7,6 +7,7 @@ from typing import TYPE_CHECKING, Any
 
 from ..errors import ConfigError, UnknownNameError
 from ..port import WorldPort
+from . import exploration
 from .arms import extend
 from .skills import Effect, Step, holds, skill_element
 
@@ -45,6 +46,23 @@ def goal_effects(agent: MepAgent, goal: Mapping[str, int]) -> list[Effect]:
     return effs
 
 
+def _frontier_step(agent: MepAgent, ctx: Any, eff: Effect) -> bool:
+    """When no action that sets ``eff`` ever worked: one step towards testing one (see exploration.frontier)."""
+    conds = agent.preconditions
+    acts = agent.producers.get(eff, ())
+    if not agent.config.conditions or not acts or any(conds.condition(a).form != "unknown" for a in acts):
+        return False
+    a, sub = exploration.frontier(agent.rng, ctx.state, agent.known, conds, agent.producers, acts)
+    if a is not None:
+        agent.act(ctx, a)
+        return True
+    if sub is not None and agent.skills.get(sub) is not None and agent.skills[sub].arms:
+        n0 = ctx.steps
+        agent.run_skill(sub, ctx, 0, [])
+        return ctx.steps > n0
+    return False
+
+
 def pursue(agent: MepAgent, goal: Mapping[str, int], port: WorldPort, max_steps: int, cancel: Cancel = None,
            greedy: bool | None = None) -> dict[str, Any]:
     """See :meth:`MepAgent.pursue`."""
@@ -57,6 +75,7 @@ def pursue(agent: MepAgent, goal: Mapping[str, int], port: WorldPort, max_steps:
     called: list[str] = []
     top: list[Step] = []
     idle = 0
+    stuck = 0
     msg = "step budget spent"
     while True:
         unmet = [e for e in effs if not holds(ctx.state, e)]
@@ -67,10 +86,13 @@ def pursue(agent: MepAgent, goal: Mapping[str, int], port: WorldPort, max_steps:
             msg = "cancelled" if ctx.cancelled else msg
             break
         eff = unmet[0]
+        if stuck and agent.config.eval_frontier and _frontier_step(agent, ctx, eff):
+            continue
         agent.skill(eff)
         called.append(agent.skills[eff].name)
         before, n0 = ctx.state, ctx.steps
-        _, inner = agent.run_skill(eff, ctx, 0, [])
+        ok, inner = agent.run_skill(eff, ctx, 0, [])
+        stuck = 0 if ok else stuck + 1
         if ctx.steps == n0:
             idle += 1
             if idle >= agent.config.max_idle:

@@ -69,7 +69,8 @@ def choose_primitive(rng: random.Random, state: int, known: Sequence[tuple[int, 
 
 
 def frontier(rng: random.Random, state: int, known: Sequence[tuple[int, int]], conditions: Preconditions,
-             producers: Mapping[Effect, Sequence[int]]) -> tuple[int | None, Effect | None]:
+             producers: Mapping[Effect, Sequence[int]],
+             actions: Sequence[int] | None = None) -> tuple[int | None, Effect | None]:
     """A test of an action that never worked yet: ``(action, None)`` to try it now, ``(None, effect)`` to reach first.
 
     The frontier is the actions whose known effect does not hold, that failed at least once and
@@ -86,6 +87,7 @@ def frontier(rng: random.Random, state: int, known: Sequence[tuple[int, int]], c
         known: per action, (known-effect mask, known values).
         conditions: the learned preconditions (their samples are the failures).
         producers: effect -> the actions whose known effect sets it.
+        actions: only these actions count as the frontier (default: every action).
     """
     reachable = 0
     for (f, v), acts in producers.items():
@@ -93,7 +95,11 @@ def frontier(rng: random.Random, state: int, known: Sequence[tuple[int, int]], c
             reachable |= 1 << f
     testable: list[int] = []
     steps: dict[Effect, float] = {}
-    for a in informative(state, known):
+    pool = informative(state, known)
+    if actions is not None:
+        keep = set(actions)
+        pool = [a for a in pool if a in keep]
+    for a in pool:
         ev = conditions.evidence[a]
         if conditions.condition(a).form != "unknown" or not ev.counts:
             continue
@@ -104,16 +110,19 @@ def frontier(rng: random.Random, state: int, known: Sequence[tuple[int, int]], c
         off = reachable & ~state & ~known[a][0]
         if not off:
             continue
-        best, best_n = -1, 0
+        tally: dict[int, int] = {}
         f = 0
         while off >> f:
             if (off >> f) & 1:
                 n = sum(1 for st in covering if not (st >> f) & 1)
-                if n > best_n:
-                    best, best_n = f, n
+                if n:
+                    tally[f] = n
             f += 1
-        if best >= 0:
-            steps[(best, 1)] = steps.get((best, 1), 0.0) + best_n / len(covering)
+        if tally:
+            top_n = max(tally.values())
+            ties = [g for g, n in tally.items() if n == top_n]
+            g = ties[rng.randrange(len(ties))]
+            steps[(g, 1)] = steps.get((g, 1), 0.0) + top_n / len(covering)
     if testable:
         return testable[rng.randrange(len(testable))], None
     if steps:

@@ -1,8 +1,8 @@
 """MEP as methods of the experiment table: one per named variant in ``VARIANTS`` (``mep``, ``mep_plus``).
 
 Each run: a fresh agent with its own seed trains on ``world.copy()`` (reset with a seed derived
-from the run seed) for ``train_steps`` primitive steps, then pursues the world's test goal in
-one evaluation episode from the initial state within ``world.episode_length`` steps on another
+from the run seed) for ``train_steps`` primitive steps (with ``until_learned``: until learned, capped
+there), then pursues the world's test goal in one evaluation episode from the initial state within ``world.episode_length`` steps on another
 copy of the world (also seeded from the run seed).
 """
 
@@ -63,7 +63,7 @@ class MepPlanner:
         status = Status.SUCCESS if res["success"] else (Status.FAILURE if res["steps"] >= world.episode_length
                                                         else Status.GAVE_UP)
         extra: dict[str, Any] = {"arms": report["arms"], "skills": report["skills"], "skills_called": res["skills"],
-                                 "config": self.config.to_dict()}
+                                 "train_stop": report["stop"], "config": self.config.to_dict()}
         return RunResult(self.name, world.name, seed, status, res["steps"], trajectory=res["actions"],
                          train_steps=report["steps"], train_seconds=t1 - t0, plan_seconds=t2 - t1,
                          message=res["message"], extra=extra)

@@ -11,6 +11,7 @@ from ..port import WorldPort
 from . import exploration
 from .arms import extend
 from .skills import Effect, Step, holds, skill_element
+from .stopping import LearnedWatch
 
 if TYPE_CHECKING:
     from .agent import Cancel, MepAgent
@@ -32,8 +33,15 @@ def reset_fn(port: WorldPort) -> Callable[[], int] | None:
     return None
 
 
+def goal_covered(agent: MepAgent, goal: list[Effect]) -> bool:
+    """Whether every goal effect has a producing action whose learned condition is known."""
+    conds = agent.preconditions
+    return all(any(conds.condition(a).form != "unknown" for a in agent.producers.get(e, ())) for e in goal)
+
+
 def train(agent: MepAgent, port: WorldPort, steps: int | None = None,
-          progress: Callable[[int, int], None] | None = None, cancel: Cancel = None) -> dict[str, Any]:
+          progress: Callable[[int, int], None] | None = None, cancel: Cancel = None,
+          until_learned: bool | None = None) -> dict[str, Any]:
     """Explore for ``steps`` primitive steps (default ``config.train_steps``); see :meth:`MepAgent.train`."""
     from .agent import Ctx
 
@@ -45,6 +53,9 @@ def train(agent: MepAgent, port: WorldPort, steps: int | None = None,
     reset = reset_fn(port)
     feats = agent.interface.features
     goal = [(feats.index(f), int(v)) for f, v in agent.interface.goal if f in feats and v in (0, 1)]
+    until_learned = cfg.until_learned if until_learned is None else bool(until_learned)
+    watch = LearnedWatch(cfg.stable_steps) if until_learned and cfg.conditions else None
+    stop = "budget"
     t0 = time.perf_counter()
     ctx = Ctx(port, port.observe(), 0, cancel, False)
     top: list[Step] = []
@@ -53,6 +64,11 @@ def train(agent: MepAgent, port: WorldPort, steps: int | None = None,
     idle = 0
     last_report = 0
     while ctx.steps < steps and not ctx.cancelled:
+        if watch is not None and watch.due(ctx.steps):
+            keys = [agent.condition_key(a) for a in range(agent.n_actions)]
+            if watch.learned(ctx.steps, keys, goal_covered(agent, goal)):
+                stop = "learned"
+                break
         if reset is not None and ctx.steps - ep_start >= ep_len:
             ctx.state = reset()
             top.clear()
@@ -104,4 +120,4 @@ def train(agent: MepAgent, port: WorldPort, steps: int | None = None,
         progress(ctx.steps, steps)
     return {"steps": ctx.steps, "arms": sum(len(s.arms) for s in agent.skills.values()),
             "skills": len(agent.skills), "seconds": time.perf_counter() - t0, "cancelled": ctx.cancelled,
-            "episodes": episodes}
+            "episodes": episodes, "stop": "cancelled" if ctx.cancelled else stop}

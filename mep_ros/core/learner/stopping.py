@@ -1,0 +1,45 @@
+"""The "train until learned" rule: training stops once the learned model has stopped changing, with a hard cap.
+
+:class:`LearnedWatch` is fed, every :data:`CHECK_EVERY` training steps, the learner's own evidence:
+the learned condition of every primitive action (form and literals) and whether each goal effect
+(when the world names one) has a producing action whose condition is known. The model counts as
+learned when no condition changed for ``stable_steps`` steps and every goal effect is covered;
+the caller's step budget stays the hard cap. See ``docs/learner.md`` for what it measured.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Hashable, Sequence
+
+#: Training steps between two looks at the evidence.
+CHECK_EVERY = 25
+#: Why a training run ended.
+STOP_REASONS = ("budget", "learned", "cancelled")
+
+
+class LearnedWatch:
+    """Tracks when the learned conditions last changed (see module docstring).
+
+    Args:
+        stable_steps: steps without a change after which the model counts as learned.
+    """
+
+    def __init__(self, stable_steps: int) -> None:
+        self.stable_steps = int(stable_steps)
+        self._keys: tuple | None = None
+        self.changed_at = 0
+        self._next = 0
+
+    def due(self, step: int) -> bool:
+        """Whether ``step`` is a step to look at the evidence."""
+        return step >= self._next
+
+    def learned(self, step: int, conditions: Sequence[Hashable], goal_covered: bool) -> bool:
+        """Record the evidence at ``step``; ``True`` once nothing changed for ``stable_steps`` and the goal is covered."""
+        self._next = step + CHECK_EVERY
+        keys = tuple(conditions)
+        if keys != self._keys:
+            self._keys = keys
+            self.changed_at = step
+            return False
+        return goal_covered and step - self.changed_at >= self.stable_steps
