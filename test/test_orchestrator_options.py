@@ -95,3 +95,24 @@ def test_mep_run_out_file_exits_2_with_one_line(tmp_path):
                        timeout=60, env=env)
     assert p.returncode == 2 and "Traceback" not in p.stderr, p.stderr
     assert p.stderr.strip().splitlines()[-1] == f"mep run: error: argument --out: {f}: exists and is not a directory"
+
+
+def test_train_steps_auto_means_until_learned_with_a_cap(tmp_path):
+    args = build_parser().parse_args(["run", "--train-steps", "auto", "--out", str(tmp_path / "a")])
+    o = options_from_args(args)
+    assert o.until_learned and o.train_steps == 5000
+    o = options_from_args(build_parser().parse_args(["serve", "--train-steps", "auto:800", "--out", str(tmp_path / "b")]))
+    assert o.until_learned and o.train_steps == 800
+    o = options_from_args(build_parser().parse_args(["run", "--train-steps", "300", "--out", str(tmp_path / "c")]))
+    assert not o.until_learned and o.train_steps == 300
+    # the skill server is told
+    s = Session(Options(out=str(tmp_path / "d"), quiet=True, until_learned=True, train_steps=900))
+    assert "until_learned:=true" in s._cmd("skill_server")
+    assert "until_learned:=true" not in Session(Options(out=str(tmp_path / "e"), quiet=True))._cmd("skill_server")
+
+
+@pytest.mark.parametrize("value", ["autox", "auto:0", "-3", "many"])
+def test_a_bad_train_steps_is_one_line_naming_it(capsys, value):
+    with pytest.raises(SystemExit):
+        build_parser().parse_args(["run", "--train-steps", value])
+    assert "--train-steps" in capsys.readouterr().err

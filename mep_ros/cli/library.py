@@ -9,6 +9,7 @@ import sys
 from ..core.errors import ConfigError
 from ..core.learner import MepAgent, MepConfig, format_tree, load_library, render, save_library
 from ..core.learner.library import agent_from_dict, format_conditions, interface_from_library, read_library_json
+from ..core.learner.stopping import parse_budget
 from ..core.port import LocalPort, WorldInterface
 from ..core.world_file import load_world
 
@@ -41,7 +42,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     t = sub.add_parser("train", help="train an MEP agent on a world and save its skill library",
                        description="Train an MEP agent in process and save its library (JSON).")
     t.add_argument("--world", required=True, help="world name or file")
-    t.add_argument("--steps", type=int, default=5000, help="primitive training steps (default 5000)")
+    t.add_argument("--steps", default="5000",
+                   help="primitive training steps (default 5000); 'auto' or 'auto:CAP' = until learned, at most CAP "
+                        "steps (default 5000)")
     t.add_argument("--seed", type=int, default=0, help="seed of the agent and the world (default 0)")
     t.add_argument("--out", required=True, help="library file to write")
     t.add_argument("--config", help="learner config overrides as JSON, e.g. '{\"gamma\": 0.3}'")
@@ -103,7 +106,10 @@ def cmd_train(args: argparse.Namespace) -> int:
             overrides = json.loads(args.config)
         except json.JSONDecodeError as e:
             raise ConfigError(f"--config: not JSON: {e}") from e
-    config = MepConfig.from_dict({**MepConfig().to_dict(), "train_steps": args.steps, **overrides})
+    steps, until = parse_budget(args.steps, "--steps")
+    steps = 5000 if steps is None else steps
+    config = MepConfig.from_dict({**MepConfig().to_dict(), "train_steps": steps, "until_learned": until,
+                                  **overrides})
     world.reset(seed=args.seed)
     port = LocalPort(world)
     agent = MepAgent(port.interface, config, args.seed)
@@ -111,16 +117,17 @@ def cmd_train(args: argparse.Namespace) -> int:
     if not args.no_progress:
         from tqdm import tqdm
 
-        bar = tqdm(total=args.steps, unit="step", desc=f"train {world.name}", file=sys.stderr)
+        bar = tqdm(total=steps, unit="step", desc=f"train {world.name}", file=sys.stderr)
 
     def progress(done: int, total: int) -> None:
         if bar is not None:
             bar.update(done - bar.n)
 
-    rep = agent.train(port, args.steps, progress=progress)
+    rep = agent.train(port, steps, progress=progress)
     if bar is not None:
         bar.close()
     save_library(agent, args.out)
-    print(f"wrote {args.out}: {rep['skills']} skills, {rep['arms']} arms, {rep['steps']} steps in {rep['seconds']:.1f} s",
+    print(f"wrote {args.out}: {rep['skills']} skills, {rep['arms']} arms, {rep['steps']} steps in {rep['seconds']:.1f} s "
+          f"(stopped: {rep['stop']})",
           file=sys.stderr)
     return 0

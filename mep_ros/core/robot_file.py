@@ -31,6 +31,7 @@ A robot file::
     goal: {cup_on_shelf: 1}
     curriculum: [{holding: 1}]        # optional
     training: {steps: 600, minutes: 2, episodes: 10}   # budgets: steps and/or minutes, evaluation episodes
+                                                       # (until_learned: true stops earlier once learned)
                                       # (and variant: the skill server's learner variant, e.g. mep)
     start: [python, ../../examples/tabletop_robot.py]   # optional: how ``mep run --robot`` starts the robot
                                       # (a simulator, a demo); leave it out for a robot that is already up
@@ -72,7 +73,7 @@ _FEATURE_KEYS = {"name", "topic", "type", "field", "predicate", "stale_after", "
 _ACTION_KEYS = {"name", "service", "action", "type", "request", "goal", "timeout", "effects", "settle",
                 "success_field", "allowed", "description"}
 _RESET_KEYS = {"service", "type", "request", "timeout", "settle", "actions"}
-_TRAINING_KEYS = {"steps", "minutes", "episodes", "seed", "variant"}
+_TRAINING_KEYS = {"steps", "minutes", "episodes", "seed", "variant", "until_learned"}
 _OPS = ("==", "!=", ">=", "<=", ">", "<", "in", "between")
 
 
@@ -229,6 +230,7 @@ class Training:
     episodes: int = 10
     seed: int = 0
     variant: str = ""  #: the skill server's learner variant for this robot ('' = its default)
+    until_learned: bool = False  #: stop training once learned (MepConfig.until_learned); ``steps`` is then the cap
 
 
 @dataclass(frozen=True)
@@ -508,7 +510,10 @@ def _training(node: Any, where: str) -> Training:
     variant = node.get("variant", "")
     if variant != "" and variant not in VARIANTS:
         raise _err(f"{where}.variant", f"unknown learner variant {variant!r}; variants: {', '.join(VARIANTS)}")
-    return Training(vals["steps"], float(minutes), vals["episodes"], vals["seed"], str(variant))
+    until = node.get("until_learned", False)
+    if not isinstance(until, bool):
+        raise _err(f"{where}.until_learned", f"expected true or false, got {until!r}")
+    return Training(vals["steps"], float(minutes), vals["episodes"], vals["seed"], str(variant), until)
 
 
 def start_command(spec: RobotSpec) -> list[str]:

@@ -52,14 +52,25 @@ def out_dir(value: str) -> str:
     return value
 
 
+def train_steps_arg(value: str) -> tuple[int | None, bool]:
+    """``--train-steps``: an integer >= 0, ``auto`` or ``auto:CAP`` -> (steps or None, until learned)."""
+    from mep_ros.core.learner.stopping import parse_budget
+
+    try:
+        return parse_budget(value, "--train-steps")
+    except MepError as e:
+        raise argparse.ArgumentTypeError(str(e)) from None
+
+
 def add_arguments(p: argparse.ArgumentParser) -> None:
     """The options of ``mep run`` / ``scripts/orchestrate.py``."""
     p.add_argument("--world", default="mining", help="built-in world or world file (default mining)")
     p.add_argument("--robot", default="", metavar="FILE",
                    help="a robot file (docs/robot.md): start its robot and robot_bridge instead of world_sim; "
                         "its training budget and episodes are the defaults")
-    p.add_argument("--train-steps", type=int, default=None, help="primitive steps of training (default 5000, or the "
-                                                                   "robot file's)")
+    p.add_argument("--train-steps", type=train_steps_arg, default=None,
+                   help="primitive steps of training (default 5000, or the robot file's); 'auto' or 'auto:CAP' = until "
+                        "learned (MepConfig.until_learned), at most CAP steps (default 5000, or the robot file's)")
     p.add_argument("--episodes", type=int, default=None, help="evaluation episodes (default 10, or the robot file's)")
     p.add_argument("--seed", type=int, default=0, help="seed of world noise and learner (default 0)")
     p.add_argument("--namespace", default=names.DEFAULT_NAMESPACE, help="ROS namespace (default /mep)")
@@ -88,16 +99,17 @@ def add_serve_arguments(p: argparse.ArgumentParser) -> None:
 def options_from_args(a: argparse.Namespace, serve: bool = False) -> Options:
     if a.domain_id is not None:
         check_domain_id(a.domain_id)
-    steps, episodes = a.train_steps, a.episodes
-    if a.robot and (steps is None or episodes is None):
+    (steps, until), episodes = a.train_steps or (None, False), a.episodes
+    if a.robot:
         from mep_ros.core.robot_file import load_robot
 
         training = load_robot(a.robot).training
+        until = until or (a.train_steps is None and training.until_learned)
         steps = training.steps if steps is None else steps
         episodes = training.episodes if episodes is None else episodes
     steps = 5000 if steps is None else steps
     episodes = 10 if episodes is None else episodes
-    return Options(world=a.world, train_steps=steps, episodes=episodes, seed=a.seed, robot=a.robot,
+    return Options(world=a.world, train_steps=steps, until_learned=until, episodes=episodes, seed=a.seed, robot=a.robot,
                    namespace=a.namespace, out=a.out, record=not a.no_record, restart=a.restart, goal=a.goal,
                    max_steps=a.max_steps, domain_id=a.domain_id, discovery="SUBNET" if a.subnet else "LOCALHOST",
                    ready_timeout=a.ready_timeout, params=list(a.param), plot=not a.no_plot and not serve,

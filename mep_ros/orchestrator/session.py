@@ -32,6 +32,7 @@ class Options:
 
     world: str = "mining"
     train_steps: int = 5000
+    until_learned: bool = False  #: train until learned (the skill server's until_learned), train_steps the cap
     episodes: int = 10
     seed: int = 0
     namespace: str = names.DEFAULT_NAMESPACE
@@ -155,6 +156,8 @@ class Session:
                 p += [f"variant:={self.robot.training.variant}"]
             if self.o.train_steps:
                 p += [f"train_steps:={self.o.train_steps}"]
+            if self.o.until_learned:
+                p += ["until_learned:=true"]
         elif name == "goal_executor":
             if self.o.goal:
                 p += [f"goal:={self.o.goal}"]
@@ -316,7 +319,8 @@ class Session:
         o = self.o
         t_start = time.monotonic()
         what = "serve" if o.serve else "run"
-        self.say(f"mep {what}: {'robot ' + o.robot if o.robot else 'world ' + o.world}, {o.train_steps} training steps"
+        budget = f"{o.train_steps} training steps" + (" at most (until learned)" if o.until_learned else "")
+        self.say(f"mep {what}: {'robot ' + o.robot if o.robot else 'world ' + o.world}, {budget}"
                  + ("" if o.serve else f", {o.episodes} episodes") + f", seed {o.seed}")
         self.say(f"  output {self.dir}  (ROS_DOMAIN_ID={self.domain}, discovery {o.discovery}, namespace {self.ns})")
         code = 0
@@ -457,10 +461,14 @@ class Session:
         elif res.reply.code != Reply.OK:
             raise MepError(f"training failed: {res.reply.message}")
         rep = res.report
+        # the only early end of a training request that is not a cancel is the learned stop (until_learned)
+        stop = "cancelled" if rep.cancelled else ("learned" if o.until_learned and rep.steps < o.train_steps
+                                                  else "budget")
         self.results["train"] = {"steps": rep.steps, "arms": rep.arms, "skills": len(rep.skills),
-                                 "seconds": round(time.monotonic() - t0, 2), "learner_seconds": rep.seconds}
+                                 "seconds": round(time.monotonic() - t0, 2), "learner_seconds": rep.seconds,
+                                 "until_learned": o.until_learned, "max_steps": o.train_steps, "stop": stop}
         self.say(f"  trained {rep.steps} steps in {time.monotonic() - t0:.1f} s: {len(rep.skills)} skills, "
-                 f"{rep.arms} arms")
+                 f"{rep.arms} arms" + (f" (stopped: {stop})" if o.until_learned else ""))
         state = self.reset()
         self.say(f"  world reset after training (training left it wherever it ended): "
                  f"{len(state.true_features)} of {len(state.values)} features true")

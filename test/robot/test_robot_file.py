@@ -123,6 +123,8 @@ CASES = [
      "feature 'holding'.topic", "ROS name", False),
     ("no_budget", _m(lambda d: d.update(training={"steps": 0})),
      "training", "budget", False),
+    ("until_learned_not_bool", _m(lambda d: d.update(training={"steps": 500, "until_learned": "yes"})),
+     "training.until_learned", "true or false", False),
 ]
 
 
@@ -184,3 +186,18 @@ def test_reset_forms(tmp_path: Path) -> None:
     d["reset"] = None
     p.write_text(yaml.safe_dump(d))
     assert load_robot(p).reset.none
+
+
+def test_training_until_learned_is_read_with_steps_as_the_cap(tmp_path: Path) -> None:
+    data = _data()
+    data["training"] = {"steps": 700, "until_learned": True}
+    path = tmp_path / "robot.yaml"
+    path.write_text(yaml.safe_dump(data, sort_keys=False))
+    t = load_robot(path).training
+    assert t.until_learned and t.steps == 700
+    assert not load_robot(_write(tmp_path / "b.yaml", _data())).training.until_learned
+
+
+def _write(path: Path, data: object) -> Path:
+    path.write_text(yaml.safe_dump(data, sort_keys=False))
+    return path

@@ -1,9 +1,10 @@
 """MEP as methods of the experiment table: one per named variant in ``VARIANTS`` (``mep``, ``mep_plus``).
 
 Each run: a fresh agent with its own seed trains on ``world.copy()`` (reset with a seed derived
-from the run seed) for ``train_steps`` primitive steps (with ``until_learned``: until learned, capped
-there), then pursues the world's test goal in one evaluation episode from the initial state within ``world.episode_length`` steps on another
-copy of the world (also seeded from the run seed).
+from the run seed) for ``train_steps`` primitive steps (with ``until_learned``: until learned,
+capped there), then pursues the world's test goal in one evaluation episode from the initial
+state within ``world.episode_length`` steps on another copy of the world (also seeded from the
+run seed).
 """
 
 from __future__ import annotations

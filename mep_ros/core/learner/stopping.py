@@ -11,10 +11,32 @@ from __future__ import annotations
 
 from collections.abc import Hashable, Sequence
 
+from ..errors import ConfigError
+
 #: Training steps between two looks at the evidence.
 CHECK_EVERY = 25
 #: Why a training run ended.
 STOP_REASONS = ("budget", "learned", "cancelled")
+
+
+def parse_budget(value: str | int, name: str = "steps") -> tuple[int | None, bool]:
+    """A training budget as given on a command line: ``N`` -> (N, False); ``auto`` -> (None, True) (until learned,
+    the default cap); ``auto:CAP`` -> (CAP, True). Raises :class:`ConfigError` naming ``name``."""
+    if isinstance(value, int) and not isinstance(value, bool):
+        if value < 0:
+            raise ConfigError(f"{name}: expected an integer >= 0, 'auto' or 'auto:CAP', got {value!r}")
+        return value, False
+    v = str(value).strip()
+    if v == "auto":
+        return None, True
+    auto = v.startswith("auto:")
+    try:
+        n = int(v[5:] if auto else v)
+    except ValueError:
+        n = -1
+    if n < (1 if auto else 0):
+        raise ConfigError(f"{name}: expected an integer >= 0, 'auto' or 'auto:CAP' (CAP >= 1), got {value!r}")
+    return n, auto
 
 
 class LearnedWatch:
