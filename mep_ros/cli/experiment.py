@@ -18,6 +18,7 @@ from ..experiment.runner import (
     ExperimentSpec,
     run_experiment,
     suite_summary,
+    with_budgets,
 )
 
 
@@ -41,6 +42,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--methods", default=None,
                    help=f"comma-separated method ids (default {','.join(DEFAULT_METHODS)}; "
                         "'mep experiment --list-methods' prints them all)")
+    p.add_argument("--train-steps", default=None, metavar="N[,N...]",
+                   help="training budgets in primitive steps, e.g. 100,250,500,1000,2000,5000: every method that "
+                        "takes one (mep, mep_plus, qlearning) runs once per budget as <id>@<N> (the learning curve, "
+                        "learning_curve.{md,png}); the others once")
     p.add_argument("--runs", type=int, default=None, help=f"runs per cell (default {DEFAULT_RUNS})")
     p.add_argument("--seed", type=int, default=0, help="base seed; run seeds derive from it (default 0)")
     p.add_argument("--jobs", type=int, default=1, help="parallel worker processes (default 1)")
@@ -73,6 +78,15 @@ def cmd_experiment(args: argparse.Namespace) -> int:
             print(f"mep experiment: --quick skips unavailable method(s) {', '.join(skipped)}", file=sys.stderr)
     else:
         methods = list(DEFAULT_METHODS)
+    if args.train_steps is not None:
+        budgets = []
+        for part in args.train_steps.split(","):
+            if not part.strip().isdigit() or int(part) < 1:
+                raise ConfigError(f"--train-steps: {part.strip()!r} is not an integer >= 1 (a list like 100,500,5000)")
+            budgets.append(int(part))
+        if len(set(budgets)) != len(budgets):
+            raise ConfigError(f"--train-steps: a budget is listed more than once: {args.train_steps}")
+        methods = with_budgets(methods, budgets)
     runs = args.runs if args.runs is not None else (QUICK_RUNS if args.quick else DEFAULT_RUNS)
     command = "mep " + " ".join(shlex.quote(a) for a in sys.argv[1:]) if sys.argv[1:2] == ["experiment"] else ""
     spec = ExperimentSpec(worlds=worlds, methods=methods, runs=runs, seed=args.seed, jobs=args.jobs,

@@ -72,9 +72,56 @@ def register(name: str) -> Callable[[Callable[[], Planner]], Callable[[], Planne
     return deco
 
 
-def get_planner(name: str) -> Planner:
-    """A new planner for method id ``name`` (imports the modules that register methods)."""
+#: method id -> factory of that method given a training budget of primitive steps (method ids ``<id>@<steps>``)
+BUDGETED: dict[str, Callable[[int], Planner]] = {}
+BUDGET_SEP = "@"
+
+
+def register_budgeted(name: str) -> Callable[[Callable[[int], Planner]], Callable[[int], Planner]]:
+    """Decorator: register ``factory(steps)`` so that method id ``name@steps`` trains for ``steps`` primitive steps."""
+    def deco(factory: Callable[[int], Planner]) -> Callable[[int], Planner]:
+        BUDGETED[name] = factory
+        return factory
+    return deco
+
+
+def split_budget(name: str) -> tuple[str, int | None]:
+    """``mep_plus@500`` -> (``mep_plus``, 500); a plain id -> (id, None). Raises UnknownNameError on a bad budget."""
+    base, sep, tail = name.partition(BUDGET_SEP)
+    if not sep:
+        return name, None
+    if not tail.isdigit() or int(tail) < 1:
+        raise UnknownNameError(f"method {name!r}: the training budget after '@' must be an integer >= 1")
+    return base, int(tail)
+
+
+def budgeted_names() -> list[str]:
+    """Method ids that take a training budget (``<id>@<steps>``)."""
     _load_all()
+    return sorted(BUDGETED)
+
+
+def is_method(name: str) -> bool:
+    """Whether ``name`` is a registered method id or ``<budgeted id>@<steps>``."""
+    _load_all()
+    if BUDGET_SEP not in name:
+        return name in REGISTRY
+    try:
+        base, _ = split_budget(name)
+    except UnknownNameError:
+        return False
+    return base in BUDGETED
+
+
+def get_planner(name: str) -> Planner:
+    """A new planner for method id ``name`` or ``<id>@<steps>`` (imports the modules that register methods)."""
+    _load_all()
+    base, steps = split_budget(name)
+    if steps is not None:
+        if base not in BUDGETED:
+            raise UnknownNameError(f"method {name!r}: {base!r} takes no training budget; those that do: "
+                                   f"{', '.join(sorted(BUDGETED))}")
+        return BUDGETED[base](steps)
     try:
         return REGISTRY[name]()
     except KeyError:

@@ -17,7 +17,7 @@ CSV_COLUMNS = [
     "world", "method", "runs", "successes", "success_rate", "success_ci95_low", "success_ci95_high",
     "steps_mean", "steps_std", "steps_min", "steps_max", "steps_vs_oracle", "oracle_steps_mean",
     "train_steps", "train_seconds", "plan_seconds", "run_seconds", "errors", "gave_up",
-    "paper_success_rate", "paper_steps_mean", "paper_steps_std",
+    "paper_success_rate", "paper_steps_mean", "paper_steps_std", "method_base", "train_budget",
 ]
 
 
@@ -76,9 +76,12 @@ def aggregate(records: Iterable[dict[str, Any]], worlds: Sequence[str], methods:
             low, high = wilson_interval(len(ok), n)
             paper = paper_cell(method, world)
             mean = _mean(steps)
+            base, _, budget = method.partition("@")
             rows.append({
                 "world": world,
                 "method": method,
+                "method_base": base,
+                "train_budget": int(budget) if budget.isdigit() else None,
                 "runs": n,
                 "successes": len(ok),
                 "success_rate": len(ok) / n if n else None,
@@ -274,6 +277,88 @@ def write_png(rows: list[dict[str, Any]], worlds: Sequence[str], methods: Sequen
     os.replace(tmp, path)
 
 
+def curve_rows(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """The rows of methods given a training budget (``<id>@<steps>``), for the learning curve."""
+    return [r for r in rows if r.get("train_budget")]
+
+
+def render_curve_markdown(rows: list[dict[str, Any]], worlds: Sequence[str]) -> str:
+    """The learning curve as a table: one row per (method, budget), per world success [Wilson 95 %] and steps/oracle."""
+    cr = curve_rows(rows)
+    by = {(r["world"], r["method"]): r for r in rows}
+    methods = list(dict.fromkeys((r["method_base"], r["train_budget"]) for r in cr))
+    methods.sort(key=lambda m: (m[0], m[1]))
+    head = "| method | training steps | " + " | ".join(worlds) + " |"
+    lines = [head, "|---|---|" + "---|" * len(worlds)]
+    for base, n in methods:
+        cells = []
+        for w in worlds:
+            r = by.get((w, f"{base}@{n}"))
+            if r is None or not r["runs"]:
+                cells.append("-")
+                continue
+            lo, hi = r["success_ci95"]
+            ratio = "" if r["steps_vs_oracle"] is None else f", {r['steps_vs_oracle']:.2f}x"
+            cells.append(f"{r['successes']}/{r['runs']} [{100 * lo:.0f}-{100 * hi:.0f}]{ratio}")
+        lines.append(f"| {base} | {n:,} | " + " | ".join(cells) + " |")
+    for ref in ("random",):
+        cells = []
+        for w in worlds:
+            r = by.get((w, ref))
+            cells.append("-" if r is None or not r["runs"] else f"{r['successes']}/{r['runs']}")
+        if any(c != "-" for c in cells):
+            lines.append(f"| {ref} | - | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n\nCells: successes/runs [Wilson 95 % interval, %], mean steps of the successful runs / " \
+        "the oracle's.\n"
+
+
+def write_curve_png(rows: list[dict[str, Any]], worlds: Sequence[str], path: Path) -> None:
+    """``learning_curve.png``: success and steps/oracle against training steps (log x), one line per method."""
+    import matplotlib
+
+    matplotlib.use("Agg", force=True)
+    import matplotlib.pyplot as plt
+
+    cr = curve_rows(rows)
+    bases = list(dict.fromkeys(r["method_base"] for r in cr))
+    by = {(r["world"], r["method"]): r for r in rows}
+    ncol = max(1, len(worlds))
+    fig, axes = plt.subplots(2, ncol, figsize=(3.2 * ncol + 1, 6.0), squeeze=False)
+    for j, w in enumerate(worlds):
+        ax_s, ax_r = axes[0][j], axes[1][j]
+        for k, base in enumerate(bases):
+            pts = sorted((r["train_budget"], r) for r in cr if r["world"] == w and r["method_base"] == base)
+            if not pts:
+                continue
+            xs = [n for n, _ in pts]
+            ax_s.plot(xs, [100 * (r["success_rate"] or 0.0) for _, r in pts], "o-", label=base, color=f"C{k}")
+            ax_s.fill_between(xs, [100 * r["success_ci95"][0] for _, r in pts],
+                              [100 * r["success_ci95"][1] for _, r in pts], alpha=0.15, color=f"C{k}")
+            rp = [(n, r["steps_vs_oracle"]) for n, r in pts if r["steps_vs_oracle"] is not None]
+            if rp:
+                ax_r.plot([n for n, _ in rp], [v for _, v in rp], "o-", label=base, color=f"C{k}")
+        rnd = by.get((w, "random"))
+        if rnd and rnd["runs"]:
+            ax_s.axhline(100 * (rnd["success_rate"] or 0.0), color="grey", linestyle=":", label="random")
+        ax_r.axhline(1.0, color="grey", linestyle="--", linewidth=1)
+        for ax in (ax_s, ax_r):
+            ax.set_xscale("log")
+            ax.set_xlabel("training steps")
+        ax_s.set_title(w)
+        ax_s.set_ylim(0, 105)
+        ax_r.set_yscale("log")
+        if j == 0:
+            ax_s.set_ylabel("success % (95% Wilson band)")
+            ax_r.set_ylabel("steps / oracle (successful runs)")
+            ax_s.legend(fontsize=7)
+    fig.suptitle("learning curve: the same primitive-step budget for every method", fontsize=9)
+    fig.tight_layout()
+    tmp = path.with_name(path.stem + ".tmp.png")
+    fig.savefig(tmp, dpi=110)
+    plt.close(fig)
+    os.replace(tmp, path)
+
+
 def write_all(records: list[dict[str, Any]], worlds: Sequence[str], methods: Sequence[str], out: Path,
               meta: dict[str, Any] | None = None) -> list[dict[str, Any]]:
     """Aggregate and write ``results.{json,csv,md,png}`` into ``out``; returns the rows."""
@@ -282,4 +367,7 @@ def write_all(records: list[dict[str, Any]], worlds: Sequence[str], methods: Seq
     write_csv(rows, out / "results.csv")
     write_markdown(rows, worlds, methods, out / "results.md", meta)
     write_png(rows, worlds, methods, out / "results.png")
+    if curve_rows(rows):
+        _atomic_write(out / "learning_curve.md", render_curve_markdown(rows, worlds))
+        write_curve_png(rows, worlds, out / "learning_curve.png")
     return rows

@@ -28,7 +28,7 @@ from typing import Any
 
 from ..core.baselines._sim import derive_seed
 from ..core.errors import ConfigError, MepError, UnknownNameError
-from ..core.planners import get_planner, method_names
+from ..core.planners import budgeted_names, get_planner, is_method, method_names, split_budget
 from ..core.world import World
 from ..core.world_file import load_world
 from .paper import PAPER_METHODS, PAPER_WORLDS
@@ -53,7 +53,21 @@ _METHOD_COST = {"mcts5000": 5.0, "mep": 2.5, "mep_plus": 1.0, "qlearning": 1.4, 
 
 
 def _cost(method: str, world: str) -> float:
-    return _COST.get((method, world), _METHOD_COST.get(method, 2.0))
+    base, steps = split_budget(method) if is_method(method) else (method, None)
+    c = _COST.get((base, world), _METHOD_COST.get(base, 2.0))
+    return c if steps is None else c * steps / 5000
+
+
+def with_budgets(methods: Sequence[str], budgets: Sequence[int]) -> list[str]:
+    """Every method that takes a training budget once per budget (``mep_plus@500``, ...); the others once."""
+    takes = set(budgeted_names())
+    out: list[str] = []
+    for m in methods:
+        if m in takes:
+            out.extend(f"{m}@{n}" for n in budgets)
+        else:
+            out.append(m)
+    return out
 
 
 RUNS_FILE = "runs.jsonl"
@@ -196,11 +210,11 @@ def resolve_worlds(refs: Sequence[str]) -> dict[str, World]:
 def check_methods(methods: Sequence[str]) -> None:
     """Raise :class:`UnknownNameError` naming every unknown method id and listing the known ones."""
     known = set(method_names())
-    bad = [m for m in methods if m not in known]
+    bad = [m for m in methods if not is_method(m)]
     if bad:
         raise UnknownNameError(
             f"unknown method{'s' if len(bad) > 1 else ''} {', '.join(map(repr, bad))}; "
-            f"methods: {', '.join(sorted(known))}")
+            f"methods: {', '.join(sorted(known))} (and <id>@<steps> for {', '.join(budgeted_names())})")
 
 
 def make_tasks(spec: ExperimentSpec, worlds: dict[str, World]) -> list[Task]:

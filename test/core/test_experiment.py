@@ -225,3 +225,31 @@ def test_generated_suite_refs_and_summary(tmp_path):
     assert summ["oracle"]["steps_ratio"] == pytest.approx(1.0)
     lo, hi = summ["random"]["success_ci95"]
     assert 0.0 <= lo <= hi <= 1.0
+
+
+def test_training_budgets_make_a_learning_curve(tmp_path, tiny_file, capsys):
+    """--train-steps: every method that takes a budget once per budget, its runs train exactly that many steps."""
+    out = tmp_path / "curve"
+    rc = main(["experiment", "--worlds", tiny_file, "--methods", "mep_plus,qlearning,oracle,random", "--runs", "2",
+               "--train-steps", "30,60", "--out", str(out), "--no-progress"])
+    assert rc == 0
+    rows = json.loads((out / "results.json").read_text())
+    methods = {r["method"] for r in rows}
+    assert methods == {"mep_plus@30", "mep_plus@60", "qlearning@30", "qlearning@60", "oracle", "random"}
+    runs = read_runs(out / "runs.jsonl")
+    for r in runs:
+        if "@" in r["method"]:
+            assert r["train_steps"] <= int(r["method"].split("@")[1])
+    assert any(r["method"] == "qlearning@60" and r["train_steps"] == 60 for r in runs)
+    assert {r["train_budget"] for r in rows if r["method_base"] == "mep_plus"} == {30, 60}
+    table = (out / "learning_curve.md").read_text()
+    assert "| mep_plus | 30 |" in table and "| qlearning | 60 |" in table
+    assert (out / "learning_curve.png").stat().st_size > 0
+    capsys.readouterr()
+    assert main(["experiment", "--worlds", tiny_file, "--methods", "mep", "--train-steps", "10,x",
+                 "--out", str(tmp_path / "bad"), "--no-progress"]) == 1
+    assert "--train-steps" in capsys.readouterr().err
+    with pytest.raises(UnknownNameError, match="takes no training budget"):
+        from mep_ros.core.planners import get_planner
+
+        get_planner("oracle@100")

@@ -21,7 +21,7 @@ import time
 from dataclasses import dataclass
 
 from ..errors import ConfigError
-from ..planners import RunResult, register
+from ..planners import RunResult, register, register_budgeted
 from ..world import World
 from ._sim import ALL_OF, ALWAYS, ANY_BIT, FastSim, derive_seed, evaluate
 
@@ -31,6 +31,8 @@ class QLearningConfig:
     """Settings of :class:`QLearningPlanner` (defaults: the seed paper's)."""
 
     episodes: int = 20_000
+    #: stop training after this many primitive steps (the episode in progress is cut); 0 = no cap
+    max_steps: int = 0
     gamma: float = 0.99
     alpha: float = 0.1
     epsilon: float = 0.1
@@ -38,6 +40,8 @@ class QLearningConfig:
     def __post_init__(self) -> None:
         if isinstance(self.episodes, bool) or not isinstance(self.episodes, int) or self.episodes < 0:
             raise ConfigError(f"qlearning.episodes: expected an integer >= 0, got {self.episodes!r}")
+        if isinstance(self.max_steps, bool) or not isinstance(self.max_steps, int) or self.max_steps < 0:
+            raise ConfigError(f"qlearning.max_steps: expected an integer >= 0, got {self.max_steps!r}")
         for name in ("gamma", "alpha", "epsilon"):
             v = getattr(self, name)
             if not isinstance(v, (int, float)) or isinstance(v, bool) or not 0.0 <= v <= 1.0:
@@ -92,10 +96,15 @@ class QLearningPlanner:
         self.train_successes = 0
         if s0 & gm == gw:
             return Q, 0
+        cap = cfg.max_steps or -1
         for _ in range(cfg.episodes):
+            if steps == cap:
+                break
             s = s0
             row = Qget(s)
             for _t in range(horizon):
+                if steps == cap:
+                    break
                 # epsilon-greedy choice
                 if rnd() < eps or row is None:
                     a = int(rnd() * n)
@@ -166,3 +175,9 @@ def _independent(state: int, n_features: int, p: float, rnd) -> int:  # noqa: AN
 @register("qlearning")
 def _qlearning() -> QLearningPlanner:
     return QLearningPlanner()
+
+
+@register_budgeted("qlearning")
+def _qlearning_budget(steps: int) -> QLearningPlanner:
+    """Q-learning given ``steps`` primitive steps (its episodes cut to that budget)."""
+    return QLearningPlanner(QLearningConfig(max_steps=steps), name=f"qlearning@{steps}")

@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from ..errors import MepError
-from ..planners import RunResult, Status, register
+from ..planners import RunResult, Status, register, register_budgeted
 from ..port import LocalPort
 from ..world import World
 from .agent import MepAgent
@@ -80,3 +80,11 @@ for _name, _config in ABLATIONS.items():
     register(f"mep_plus-{_name}")(_factory(f"mep_plus-{_name}", _config))
 for _name, _config in PAPER_READINGS.items():
     register(f"mep-{_name}")(_factory(f"mep-{_name}", _config))
+
+
+def _budget_factory(name: str, config: MepConfig) -> Callable[[int], MepPlanner]:
+    return lambda steps: MepPlanner(f"{name}@{steps}", config.replace(train_steps=steps))
+
+
+for _name, _config in VARIANTS.items():
+    register_budgeted(_name)(_budget_factory(_name, _config))
