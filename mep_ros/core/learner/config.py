@@ -94,12 +94,8 @@ class MepConfig:
                                         "and is re-admitted when the condition builds it again")
     probe: float = _num(1.0, 0.0, 1.0, "when not greedy (training), chance of running a primitive whose condition "
                                         "hypotheses disagree on the state (data that separates them)")
-    open_probe: bool = _bool(False, "a probe runs wherever some hypothesis consistent with the samples says the "
-                                   "action works and another says it fails (exact for AND), not only at the far edge")
     explore_primitives: bool = _bool(True, "a random training step tries an action whose outcome is still open here "
                                            "(never a no-op, never one known to fail); see exploration.py")
-    goal_share: float = _num(0.0, 0.0, 1.0, "share of training skill targets that are the world's goal effects "
-                                            "(when its interface names a goal)")
     frontier: float = _num(1.0, 0.0, 1.0, "at a random training step, chance of testing an action that never "
                                            "worked where no failure rules it out, or reaching such a state first")
 

@@ -112,8 +112,7 @@ def select(agent: MepAgent, sk: Skill, state: int, greedy: bool, stack: list[Eff
                 arm = max(direct, key=lambda a: conds.condition(a[0]).successes)
                 return Choice(arm, "direct")
             if not greedy and cfg.probe > 0:
-                test = conds.open_at if cfg.open_probe else conds.uncertain
-                unsure = [a for a in prims if test(a[0], state)]
+                unsure = [a for a in prims if conds.uncertain(a[0], state)]
                 if unsure and agent.rng.random() < cfg.probe:
                     return Choice(unsure[agent.rng.randrange(len(unsure))], "direct")
             if cfg.repair:

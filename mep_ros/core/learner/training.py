@@ -81,10 +81,7 @@ def train(agent: MepAgent, port: WorldPort, steps: int | None = None,
         a = None
         if idle < 8 and agent.rng.random() >= cfg.p_random:
             cands = targets(agent, ctx.state)
-            if cands and goal and cfg.goal_share > 0 and agent.rng.random() < cfg.goal_share:
-                unmet = [e for e in goal if e in cands]
-                target = unmet[agent.rng.randrange(len(unmet))] if unmet else None
-            if cands and target is None:
+            if cands:
                 target = cands[agent.rng.randrange(len(cands))]
         elif idle < 8 and cfg.frontier > 0 and conds is not None and agent.rng.random() < cfg.frontier:
             a, target = exploration.frontier(agent.rng, ctx.state, agent.known, conds, agent.producers)
