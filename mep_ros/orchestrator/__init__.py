@@ -52,6 +52,10 @@ def out_dir(value: str) -> str:
     return value
 
 
+#: The default training budget of ``mep run`` / ``mep serve``: until learned, at most this many steps.
+DEFAULT_TRAIN_CAP = 5000
+
+
 def train_steps_arg(value: str) -> tuple[int | None, bool]:
     """``--train-steps``: an integer >= 0, ``auto`` or ``auto:CAP`` -> (steps or None, until learned)."""
     from mep_ros.core.learner.stopping import parse_budget
@@ -69,8 +73,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="a robot file (docs/robot.md): start its robot and robot_bridge instead of world_sim; "
                         "its training budget and episodes are the defaults")
     p.add_argument("--train-steps", type=train_steps_arg, default=None,
-                   help="primitive steps of training (default 5000, or the robot file's); 'auto' or 'auto:CAP' = until "
-                        "learned (MepConfig.until_learned), at most CAP steps (default 5000, or the robot file's)")
+                   help="primitive steps of training: N, or 'auto' / 'auto:CAP' = until learned (MepConfig.until_learned), "
+                        "at most CAP steps (default 5000, or the robot file's steps); default: auto, or the robot "
+                        "file's budget")
     p.add_argument("--episodes", type=int, default=None, help="evaluation episodes (default 10, or the robot file's)")
     p.add_argument("--seed", type=int, default=0, help="seed of world noise and learner (default 0)")
     p.add_argument("--namespace", default=names.DEFAULT_NAMESPACE, help="ROS namespace (default /mep)")
@@ -107,7 +112,9 @@ def options_from_args(a: argparse.Namespace, serve: bool = False) -> Options:
         until = until or (a.train_steps is None and training.until_learned)
         steps = training.steps if steps is None else steps
         episodes = training.episodes if episodes is None else episodes
-    steps = 5000 if steps is None else steps
+    if steps is None and not a.robot:
+        until = True  # the default budget: until learned, at most DEFAULT_TRAIN_CAP steps
+    steps = DEFAULT_TRAIN_CAP if steps is None else steps
     episodes = 10 if episodes is None else episodes
     return Options(world=a.world, train_steps=steps, until_learned=until, episodes=episodes, seed=a.seed, robot=a.robot,
                    namespace=a.namespace, out=a.out, record=not a.no_record, restart=a.restart, goal=a.goal,

@@ -89,24 +89,26 @@ def frontier(rng: random.Random, state: int, known: Sequence[tuple[int, int]], c
         producers: effect -> the actions whose known effect sets it.
         actions: only these actions count as the frontier (default: every action).
     """
-    reachable = 0
-    for (f, v), acts in producers.items():
-        if v == 1 and any(conditions.condition(a).form != "unknown" for a in acts):
-            reachable |= 1 << f
-    testable: list[int] = []
-    steps: dict[Effect, float] = {}
     pool = informative(state, known)
     if actions is not None:
         keep = set(actions)
         pool = [a for a in pool if a in keep]
-    for a in pool:
-        ev = conditions.evidence[a]
-        if conditions.condition(a).form != "unknown" or not ev.counts:
-            continue
-        covering = [st for st in ev.counts if not (state & ~st)]
-        if not covering:
-            testable.append(a)
-            continue
+    ev = conditions.evidence
+    frontier_actions = [a for a in pool if not ev[a].worked and ev[a].counts]
+    if not frontier_actions:
+        return None, None
+    # first pass, cheap: an action no failure state covers (any() stops at the first cover)
+    testable = [a for a in frontier_actions
+                if not any(not (state & ~st) for st in ev[a].counts)]
+    if testable:
+        return testable[rng.randrange(len(testable))], None
+    reachable = 0
+    for (f, v), acts in producers.items():
+        if v == 1 and any(ev[a].worked for a in acts):
+            reachable |= 1 << f
+    steps: dict[Effect, float] = {}
+    for a in frontier_actions:
+        covering = [st for st in ev[a].counts if not (state & ~st)]
         off = reachable & ~state & ~known[a][0]
         if not off:
             continue
@@ -123,8 +125,6 @@ def frontier(rng: random.Random, state: int, known: Sequence[tuple[int, int]], c
             ties = [g for g, n in tally.items() if n == top_n]
             g = ties[rng.randrange(len(ties))]
             steps[(g, 1)] = steps.get((g, 1), 0.0) + top_n / len(covering)
-    if testable:
-        return testable[rng.randrange(len(testable))], None
     if steps:
         effs = sorted(steps)
         top = max(steps.values())

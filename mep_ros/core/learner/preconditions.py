@@ -183,7 +183,7 @@ def fit_condition(states: Sequence[int], succ: Sequence[float], fail: Sequence[f
 class ActionEvidence:
     """The (state -> success/failure counts) samples of one action and its fitted condition, refit lazily."""
 
-    __slots__ = ("_fit", "_pending", "_total", "cap", "counts", "n_features", "noise")
+    __slots__ = ("_fit", "_pending", "_total", "cap", "counts", "n_features", "noise", "worked")
 
     def __init__(self, n_features: int, noise: float, cap: int) -> None:
         self.counts: dict[int, list[int]] = {}
@@ -193,14 +193,17 @@ class ActionEvidence:
         self._fit: tuple[Condition, Condition] | None = None
         self._pending = 0
         self._total = 0
+        #: successes among the kept samples (0: the action never worked, its condition is unknown)
+        self.worked = 0
 
     def record(self, state: int, success: bool) -> None:
         c = self.counts.get(state)
         if c is None:
             if len(self.counts) >= self.cap:
-                del self.counts[next(iter(self.counts))]  # the oldest distinct state goes
+                self.worked -= self.counts.pop(next(iter(self.counts)))[0]  # the oldest distinct state goes
             c = self.counts[state] = [0, 0]
         c[0 if success else 1] += 1
+        self.worked += int(bool(success))
         self._total += 1
         self._pending += 1
         if self._fit is not None and self._fit[0].holds(state) is not bool(success):
@@ -306,11 +309,13 @@ class Preconditions:
             raise ValueError(f"conditions: {len(data)} actions, expected {len(self.evidence)}")
         for ev, rows in zip(self.evidence, data):
             ev.counts.clear()
+            ev.worked = 0
             for s, k, m in rows:
                 k, m = int(k), int(m)
                 if k < 0 or m < 0:
                     raise ValueError("conditions: negative counts")
                 ev.counts[int(s)] = [k, m]
                 ev._total += k + m
+                ev.worked += k
             ev._fit = None
             ev._pending = 0
