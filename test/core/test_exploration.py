@@ -89,9 +89,9 @@ def test_frontier_tests_where_no_failure_rules_it_out_else_reaches_first():
 
 def test_paper_variant_keeps_the_uniform_exploration():
     cfg = MepConfig.paper()
-    assert not cfg.explore_primitives and cfg.frontier == 0.0
+    assert not cfg.explore_primitives and cfg.frontier == 0.0 and not cfg.eval_frontier
     plus = MepConfig()
-    assert plus.explore_primitives and plus.frontier > 0
+    assert plus.explore_primitives and plus.eval_frontier
 
 
 def test_train_until_learned_stops_early_and_says_why():

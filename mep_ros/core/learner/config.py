@@ -96,7 +96,7 @@ class MepConfig:
                                         "hypotheses disagree on the state (data that separates them)")
     explore_primitives: bool = _bool(True, "a random training step tries an action whose outcome is still open here "
                                            "(never a no-op, never one known to fail); see exploration.py")
-    frontier: float = _num(1.0, 0.0, 1.0, "at a random training step, chance of testing an action that never "
+    frontier: float = _num(0.0, 0.0, 1.0, "at a random training step, chance of testing an action that never "
                                            "worked where no failure rules it out, or reaching such a state first")
 
     def __post_init__(self) -> None:
@@ -191,7 +191,7 @@ ABLATIONS: dict[str, MepConfig] = {
     "no_protect": MepConfig(protect_repairs=False),
     "no_probe": MepConfig(probe=0.0),
     "no_explore_primitives": MepConfig(explore_primitives=False),
-    "no_frontier": MepConfig(frontier=0.0),
+    "frontier": MepConfig(frontier=1.0),
     "no_eval_frontier": MepConfig(eval_frontier=False),
     "no_clean_traces": MepConfig(clean_traces=False),
     "no_intended_only": MepConfig(intended_only=False),
