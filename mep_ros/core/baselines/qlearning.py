@@ -31,11 +31,11 @@ class QLearningConfig:
     """Settings of :class:`QLearningPlanner` (defaults: the seed paper's)."""
 
     episodes: int = 20_000
-    #: stop training after this many primitive steps (the episode in progress is cut); 0 = no cap
-    max_steps: int = 0
     gamma: float = 0.99
     alpha: float = 0.1
     epsilon: float = 0.1
+    #: stop training after this many primitive steps (the episode in progress is cut); 0 = no cap
+    max_steps: int = 0
 
     def __post_init__(self) -> None:
         if isinstance(self.episodes, bool) or not isinstance(self.episodes, int) or self.episodes < 0:
