@@ -122,3 +122,38 @@ def test_learned_watch_needs_stable_conditions_and_the_goal():
     assert not watch.learned(230, ["b"], False)  # stable but the goal is not covered
     assert watch.learned(230, ["b"], True)
     assert not watch.due(230 + CHECK_EVERY - 1) and watch.due(230 + CHECK_EVERY)
+
+
+def _chain_world():
+    from mep_ros.core.world_file import world_from_dict
+
+    return world_from_dict({
+        "version": 1, "name": "chain3", "features": ["a", "b", "g"],
+        "actions": [{"name": "get_a", "effects": {"a": 1}},
+                    {"name": "get_b", "effects": {"b": 1}, "condition": "a == 1"},
+                    {"name": "get_g", "effects": {"g": 1}, "condition": "b == 1"}],
+        "episode_length": 12, "goal": {"g": 1}, "noise": {"model": "none", "p": 0.0}})
+
+
+def _agent_that_never_saw_get_g_work(config: MepConfig) -> MepAgent:
+    from mep_ros.core.port import WorldInterface
+
+    agent = MepAgent(WorldInterface.of(_chain_world()), config, seed=0)
+    for _ in range(3):  # get_a and get_b work (get_b needs a); get_g failed at 0 and at {a}
+        agent.observe(0b000, 0, 0b001)
+        agent.observe(0b001, 1, 0b011)
+        agent.observe(0b000, 1, 0b000)
+        agent.observe(0b000, 2, 0b000)
+        agent.observe(0b001, 2, 0b001)
+    return agent
+
+
+def test_eval_frontier_reaches_a_state_no_failure_rules_out_before_trying_again():
+    world = _chain_world()
+    res = _agent_that_never_saw_get_g_work(MepConfig()).pursue({"g": 1}, LocalPort(world.copy()), 12)
+    assert res["success"], res
+    # get_g once where it failed before, then the way to b (a, b), then get_g again
+    assert res["actions"] == ["get_g", "get_a", "get_b", "get_g"]
+    # without it, the same failing primitive again and again
+    res = _agent_that_never_saw_get_g_work(MepConfig(eval_frontier=False)).pursue({"g": 1}, LocalPort(world.copy()), 12)
+    assert not res["success"] and set(res["actions"]) == {"get_g"}
