@@ -341,12 +341,15 @@ def write_curve_png(rows: list[dict[str, Any]], worlds: Sequence[str], path: Pat
         if rnd and rnd["runs"]:
             ax_s.axhline(100 * (rnd["success_rate"] or 0.0), color="grey", linestyle=":", label="random")
         ax_r.axhline(1.0, color="grey", linestyle="--", linewidth=1)
+        budgets = sorted({r["train_budget"] for r in cr})
         for ax in (ax_s, ax_r):
             ax.set_xscale("log")
+            ax.minorticks_off()
+            ax.set_xticks(budgets)
+            ax.set_xticklabels([f"{n:,}" for n in budgets], rotation=45, fontsize=7)
             ax.set_xlabel("training steps")
         ax_s.set_title(w)
         ax_s.set_ylim(0, 105)
-        ax_r.set_yscale("log")
         if j == 0:
             ax_s.set_ylabel("success % (95% Wilson band)")
             ax_r.set_ylabel("steps / oracle (successful runs)")
