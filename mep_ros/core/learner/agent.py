@@ -138,6 +138,8 @@ class MepAgent:
                     sk.arms[(a,)] = ArmStats((a,), initial=True)
                     sk.version += 1
         self.preconditions = Preconditions(interface.effects, self.n_features, self.config.condition_noise)
+        #: per unit effect, the actions whose known effect sets it
+        self.producers = producers
         self.repairer = Repairer(self.preconditions, producers, interface.effects, self.config.max_depth)
 
     # ------------------------------------------------------------------ names
@@ -213,6 +215,11 @@ class MepAgent:
         else:
             self.recent[self._recent_pos] = state
             self._recent_pos = (self._recent_pos + 1) % cap
+
+    @property
+    def known(self) -> list[tuple[int, int]]:
+        """Per action: (mask of its known-effect features, their known values as bits)."""
+        return self._known
 
     def known_mask(self, a: int) -> int:
         """The features action ``a``'s known effect sets."""
@@ -389,16 +396,19 @@ class MepAgent:
 
     # ------------------------------------------------------------------ training and evaluation
     def train(self, port: WorldPort, steps: int | None = None, progress: Callable[[int, int], None] | None = None,
-              cancel: Cancel = None) -> dict[str, Any]:
+              cancel: Cancel = None, until_learned: bool | None = None) -> dict[str, Any]:
         """Explore for ``steps`` primitive steps (default ``config.train_steps``), learning arms and conditions.
 
         At each top-level decision: with probability ``p_random`` a uniformly random primitive
         action, else the skill of a uniformly chosen effect that does not hold. The top-level
         sequence of decisions is a trace too. If the port has a ``reset() -> int`` method (or is
         a :class:`~mep_ros.core.port.LocalPort`), the world is reset to its initial state every
-        ``train_episode_length`` steps. Returns ``{steps, seconds, arms, skills, cancelled, episodes}``.
+        ``train_episode_length`` steps. With ``until_learned`` (default ``config.until_learned``)
+        training stops early once the learned model stopped changing (:mod:`.stopping`); ``steps``
+        is then the hard cap. Returns ``{steps, seconds, arms, skills, cancelled, episodes, stop}``,
+        ``stop`` being why it ended: ``budget``, ``learned`` or ``cancelled``.
         """
-        return _training.train(self, port, steps, progress, cancel)
+        return _training.train(self, port, steps, progress, cancel, until_learned)
 
     def pursue(self, goal: Mapping[str, int], port: WorldPort, max_steps: int, cancel: Cancel = None,
                greedy: bool | None = None) -> dict[str, Any]:

@@ -1,9 +1,10 @@
 """MEP as methods of the experiment table: one per named variant in ``VARIANTS`` (``mep``, ``mep_plus``).
 
 Each run: a fresh agent with its own seed trains on ``world.copy()`` (reset with a seed derived
-from the run seed) for ``train_steps`` primitive steps, then pursues the world's test goal in
-one evaluation episode from the initial state within ``world.episode_length`` steps on another
-copy of the world (also seeded from the run seed).
+from the run seed) for ``train_steps`` primitive steps (with ``until_learned``: until learned,
+capped there), then pursues the world's test goal in one evaluation episode from the initial
+state within ``world.episode_length`` steps on another copy of the world (also seeded from the
+run seed).
 """
 
 from __future__ import annotations
@@ -15,7 +16,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from ..errors import MepError
-from ..planners import RunResult, Status, register
+from ..planners import RunResult, Status, register, register_budgeted
 from ..port import LocalPort
 from ..world import World
 from .agent import MepAgent
@@ -63,7 +64,7 @@ class MepPlanner:
         status = Status.SUCCESS if res["success"] else (Status.FAILURE if res["steps"] >= world.episode_length
                                                         else Status.GAVE_UP)
         extra: dict[str, Any] = {"arms": report["arms"], "skills": report["skills"], "skills_called": res["skills"],
-                                 "config": self.config.to_dict()}
+                                 "train_stop": report["stop"], "config": self.config.to_dict()}
         return RunResult(self.name, world.name, seed, status, res["steps"], trajectory=res["actions"],
                          train_steps=report["steps"], train_seconds=t1 - t0, plan_seconds=t2 - t1,
                          message=res["message"], extra=extra)
@@ -79,3 +80,11 @@ for _name, _config in ABLATIONS.items():
     register(f"mep_plus-{_name}")(_factory(f"mep_plus-{_name}", _config))
 for _name, _config in PAPER_READINGS.items():
     register(f"mep-{_name}")(_factory(f"mep-{_name}", _config))
+
+
+def _budget_factory(name: str, config: MepConfig) -> Callable[[int], MepPlanner]:
+    return lambda steps: MepPlanner(f"{name}@{steps}", config.replace(train_steps=steps))
+
+
+for _name, _config in VARIANTS.items():
+    register_budgeted(_name)(_budget_factory(_name, _config))
