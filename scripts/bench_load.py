@@ -1,9 +1,10 @@
 #!/usr/bin/env python3
 """Load benchmark: N foreign transitions into a running skill server (real processes).
 
-Starts world_sim and skill_server (own ROS_DOMAIN_ID, LOCALHOST discovery), publishes
-``--transitions`` random-policy transitions of the world on ``world/transitions`` in blocks, and
-after each block waits until the server has learned from all of them (``observations`` of its
+Starts world_sim and skill_server (own ROS_DOMAIN_ID, LOCALHOST discovery), makes ``--transitions``
+random-policy steps of the world through ``world/act`` as a third party (bursts of 500 in flight,
+one episode each: the server did not cause them, so it learns them from the world's record,
+``world/history``), in blocks, and after each block waits until the server has learned all of them (``observations`` of its
 latched ``skill_server/library`` snapshot; a shortfall is reported as lost), then prints its RSS
 (``/proc/<pid>/status``), its arm count, and round-trip medians of ``skill_server/propose`` (the
 decision: arm choice by UCB over the skill's arms, plus a ``world/observe``), with two controls:
@@ -28,6 +29,9 @@ import subprocess
 import sys
 import time
 import uuid
+
+#: world/act calls in flight at a time (an episode: reset, then this many random steps)
+BURST = 500
 
 
 def rss_mb(pid: int) -> float:
@@ -66,11 +70,10 @@ def main(argv: list[str] | None = None) -> int:
     server = procs[1]
     import rclpy
 
-    from mep_msgs.msg import LibrarySnapshot, Transition
-    from mep_msgs.srv import ListSkills, Observe, Propose
+    from mep_msgs.msg import LibrarySnapshot
+    from mep_msgs.srv import Act, ListSkills, Observe, Propose, Reset
     from mep_msgs_py import names
-    from mep_msgs_py.qos import LATCHED, LOSSLESS
-    from mep_msgs_py.values import bits_to_values
+    from mep_msgs_py.qos import LATCHED
     from mep_ros.client import ServiceCaller
     from mep_ros.core.world_file import load_world
 
@@ -88,7 +91,8 @@ def main(argv: list[str] | None = None) -> int:
             if time.monotonic() > end:
                 raise SystemExit("skill_server did not come up within 60 s")
             time.sleep(0.2)
-        pub = c.node.create_publisher(Transition, names.WORLD_TRANSITIONS, LOSSLESS)
+        if not c.wait_for(Act, names.WORLD_ACT, 30):
+            raise SystemExit("world_sim did not come up within 30 s")
         snap: dict = {}
 
         def on_library(m: LibrarySnapshot) -> None:
@@ -100,7 +104,6 @@ def main(argv: list[str] | None = None) -> int:
         c.spin(1.5)  # match
         world = load_world(a.world)
         rng = random.Random(1)
-        s = world.reset(1)
         seq = 0
 
         def median_ms(srv: type, service: str, request: object = None, n: int = 21) -> float:
@@ -132,7 +135,7 @@ def main(argv: list[str] | None = None) -> int:
                                                     Propose.Request(skill=snap.get("biggest") or a.skill)),
                    "list_ms": median_ms(ListSkills, names.SKILL_SERVER_LIST),
                    "observe_ms": median_ms(Observe, names.WORLD_OBSERVE),
-                   "publish_s": pub_s, "drain_s": drain_s}
+                   "steps_s": pub_s, "drain_s": drain_s}
             rows.append(row)
             print(" ".join(f"{row[k]:>{w}.{d}f}" if isinstance(row[k], float) else f"{row[k]:>{w}}"
                            for k, w, d in COLS), flush=True)
@@ -140,23 +143,21 @@ def main(argv: list[str] | None = None) -> int:
 
         COLS = [("transitions", 11, 0), ("observed", 9, 0), ("arms", 5, 0), ("rss_mb", 7, 1), ("skill_arms", 10, 0),
                 ("decision_ms", 11, 2), ("biggest_arms", 12, 0), ("decision_biggest_ms", 19, 2),
-                ("list_ms", 8, 2), ("observe_ms", 10, 2), ("publish_s", 9, 1), ("drain_s", 7, 1)]
+                ("list_ms", 8, 2), ("observe_ms", 10, 2), ("steps_s", 9, 1), ("drain_s", 7, 1)]
         print(" ".join(f"{k:>{w}}" for k, w, _ in COLS))
         measure(0.0)
         while seq < a.transitions:
             t0 = time.monotonic()
-            for i in range(min(a.block, a.transitions - seq)):
-                if i % world.episode_length == 0:
-                    s = world.reset(rng.randrange(10**6))
-                act = rng.randrange(world.n_actions)
-                before = s
-                s, _ = world.step(act)
-                seq += 1
-                n = world.n_features
-                pub.publish(Transition(seq=seq, world=world.name, action=world.actions[act].name, action_index=act,
-                                       before=bits_to_values(before, n), after=bits_to_values(s, n), session="bench"))
-                if seq % 500 == 0:
-                    c.spin(0.02)
+            left = min(a.block, a.transitions - seq)
+            while left > 0:  # a third party's random-policy steps, BURST in flight at a time, an episode each
+                c.call(Reset, names.WORLD_RESET, Reset.Request(seed=rng.randrange(10 ** 6)), timeout=30)
+                futs = [c.call_async(Act, names.WORLD_ACT, Act.Request(action=world.actions[rng.randrange(
+                    world.n_actions)])) for _ in range(min(BURST, left))]
+                while not all(f.done() for f in futs):
+                    c.poll(futs[-1], 0.05)
+                made = sum(1 for f in futs if f.result().reply.code == 0)
+                seq += made
+                left -= len(futs)
             measure(time.monotonic() - t0)
         first, second, last = rows[0], rows[1], rows[-1]
         head, tail = rows[1:4], rows[-3:]  # medians of 3 blocks: one noisy block on a shared machine is not a trend
@@ -171,7 +172,7 @@ def main(argv: list[str] | None = None) -> int:
                                                          / med(head, "decision_biggest_ms")),
                   "list_last_over_first_block": last["list_ms"] / second["list_ms"],
                   "arms_last_over_first_block": last["arms"] / max(1, second["arms"]),
-                  "observed_over_published": last["observed"] / max(1, last["transitions"])}
+                  "observed_over_made": last["observed"] / max(1, last["transitions"])}
         print("ratios: " + ", ".join(f"{k} {v:.2f}" for k, v in ratios.items()))
         if a.json:
             with open(a.json, "w") as f:

@@ -73,6 +73,7 @@ class WorldFeed:
         self.pending: dict[int, tuple[int, int, int]] = {}  # seq -> (action, before, after) of topic copies
         self.strangers: collections.Counter[str] = collections.Counter()  # messages of other sessions
         self.retry_at = 0.0
+        self.retry_key: tuple[int, ...] = ()  # the own world's port key when its history last failed
         self.polled_at = 0.0
         self.unrecovered = 0
 
@@ -166,8 +167,10 @@ class TransitionIntake:
 
     def _sync(self, feed: WorldFeed, agent: Any, limit: int, own: bool) -> None:
         now = self.clock()
-        if now < feed.retry_at or limit <= 0:
+        if limit <= 0:
             return
+        if now < feed.retry_at and not (own and tuple(self.port.key) != feed.retry_key):
+            return  # its history did not answer lately (the own world: unless its acts were answered since)
         keys: set[tuple[str, int]] = self.port.own if own else set()
         if own and self.port.session != feed.session:  # the port adopted a restarted world: read it from its start
             self._restart(feed, self.port.session, 1, keys)
@@ -188,6 +191,7 @@ class TransitionIntake:
                 r = feed.fetch(feed.next_seq, min(count, limit))
             except CommunicationError as e:
                 feed.retry_at = now + RETRY
+                feed.retry_key = tuple(self.port.key) if own else ()
                 self.log.warn(f"{feed.name or 'own world'}: world/history did not answer ({e}); transitions of "
                               f"others wait (asked again in {RETRY:.0f} s)")
                 return

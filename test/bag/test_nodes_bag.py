@@ -49,9 +49,15 @@ def test_bag_of_the_nodes_decodes_every_message(procs, tmp_path):
             except CommunicationError:
                 return False
 
-        wait_until(trained, 90, "skill_server trained (world connected)", step=0.2)
         status: list = []
         caller.node.create_subscription(RecorderStatus, "recorder/status", status.append, LATCHED)
+        # Service events are volatile (like rosbag2, a recorder keeps what comes after it subscribed): the
+        # train call below is the first of the run, so wait until the recorder has that topic (CI: the
+        # train event was missing when the call came before the recorder's discovery had found it).
+        train_topic = f"{ns}/skill_server/train/_service_event"
+        wait_until(lambda: (caller.spin(0.05), status and train_topic in status[-1].topics)[1], 60,
+                   "the recorder records the train service events", step=0.0)
+        wait_until(trained, 90, "skill_server trained (world connected)", step=0.2)
         fb_topic = f"{ns}/skill_server/execute_skill/_action/feedback"
         wait_until(lambda: (caller.spin(0.05), status and fb_topic in status[-1].topics)[1], 30,
                    "the recorder records the action feedback", step=0.0)

@@ -156,9 +156,9 @@ def drawn(strategy: Any, n: int) -> list[Any]:
 @pytest.mark.ros
 @pytest.mark.timeout(300)
 def test_fuzz_published_transitions_at_a_running_server(procs):
-    """Hypothesis-drawn well-typed Transitions published at a running skill server: it keeps answering,
-    its RSS stays within 1.2x, and afterwards a save/load round trip works and, after training, the skills
-    still reach the Mining goal."""
+    """Hypothesis-drawn well-typed Transitions published at a running skill server: none is learned
+    (each counted), it keeps answering, its RSS stays within 1.2x, and afterwards a save/load round
+    trip works and, after training, the skills still reach the Mining goal."""
     from mep_msgs.msg import Reply, Transition
     from mep_msgs.srv import LoadLibrary, SaveLibrary
     from mep_msgs_py import names as ros_names
@@ -182,10 +182,11 @@ def test_fuzz_published_transitions_at_a_running_server(procs):
         pub.publish(Transition(**fields))
         if i % 100 == 99:
             assert skill_list(c).world == MINING.name  # still answering while it takes them
-    wait_until(lambda: (lambda m: m.observations + m.rejected - n0.observations - n0.rejected >= len(batch))(
-        skill_list(c)), 60, what="every published transition learned or rejected")
+    wait_until(lambda: skill_list(c).rejected - n0.rejected >= len(batch), 60,
+               what="every published transition counted as rejected")
     m = skill_list(c)
-    assert m.rejected > n0.rejected and m.observations > n0.observations and server.poll() is None
+    # none is learned: only the world's own record (world/history) teaches; every one is counted
+    assert m.rejected - n0.rejected == len(batch) and m.observations == n0.observations and server.poll() is None
     assert rss_mb(server.pid) < 1.2 * rss0 + 5, (rss0, rss_mb(server.pid))
     assert c.call(SaveLibrary, ros_names.SKILL_SERVER_SAVE, timeout=30).reply.code == Reply.OK
     assert c.call(LoadLibrary, ros_names.SKILL_SERVER_LOAD, timeout=30).reply.code == Reply.OK

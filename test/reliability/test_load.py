@@ -188,7 +188,7 @@ def test_four_client_processes_and_a_burst_of_1000(load_procs, tmp_path):
 
 @pytest.mark.slow
 def test_bench_load_50000_transitions_bounded_and_flat(tmp_path):
-    """50,000 foreign transitions into a running skill server (scripts/bench_load.py): every one
+    """50,000 foreign world steps (a third party's world/act) into a running skill server (scripts/bench_load.py): every one
     learned, RSS bounded, decision time flat (medians of 3 blocks, so one noisy block on a shared
     machine is not a trend). ~25 s here."""
     out = tmp_path / "load.json"

@@ -47,7 +47,7 @@ class Node:
     def __init__(self) -> None:
         self.topics: list[Topic] = []
 
-    def create_subscription(self, *_a):
+    def create_subscription(self, *_a, **_kw):
         self.topics.append(Topic())
         return self.topics[-1]
 
@@ -212,3 +212,20 @@ def test_an_oversized_message_is_refused_before_it_is_decoded():
     topic.queue.extend([big, t])
     intake.learn(agent, 100)
     assert intake.oversized == 1 and intake.rejected == 1 and agent.seen == [_content(t)]
+
+
+def test_the_own_world_is_asked_again_as_soon_as_its_acts_are_answered():
+    """A cut link: world/history fails once; the next act reply shows the world back: no waiting for RETRY."""
+    (world,), (_topic,), port, intake, _clock = _setup()
+    agent = Agent()
+    lost = world.step(0)  # its reply was lost in the cut (not ours), its topic copy too
+    world.down = True
+    port.key = (0, lost.seq)  # (a hint of it: the next reply's seq tells)
+    intake.learn(agent, 100)
+    assert agent.seen == []
+    world.down = False
+    mine = world.step(1)
+    port.own.add(("real", mine.seq))
+    port.key = (0, mine.seq)
+    intake.learn(agent, 100)
+    assert agent.seen == [_content(lost)]
