@@ -75,6 +75,7 @@ def main(argv: list[str] | None = None) -> int:
     from mep_msgs_py import names
     from mep_msgs_py.qos import LATCHED
     from mep_ros.client import ServiceCaller
+    from mep_ros.core.port import WorldInterface
     from mep_ros.core.world_file import load_world
 
     rows = []
@@ -102,7 +103,7 @@ def main(argv: list[str] | None = None) -> int:
                         biggest=big, biggest_arms=per.get(big, 0))
         c.node.create_subscription(LibrarySnapshot, names.SKILL_SERVER_LIBRARY, on_library, LATCHED)
         c.spin(1.5)  # match
-        world = load_world(a.world)
+        actions = WorldInterface.of(load_world(a.world)).actions
         rng = random.Random(1)
         seq = 0
 
@@ -151,8 +152,8 @@ def main(argv: list[str] | None = None) -> int:
             left = min(a.block, a.transitions - seq)
             while left > 0:  # a third party's random-policy steps, BURST in flight at a time, an episode each
                 c.call(Reset, names.WORLD_RESET, Reset.Request(seed=rng.randrange(10 ** 6)), timeout=30)
-                futs = [c.call_async(Act, names.WORLD_ACT, Act.Request(action=world.actions[rng.randrange(
-                    world.n_actions)])) for _ in range(min(BURST, left))]
+                futs = [c.call_async(Act, names.WORLD_ACT, Act.Request(action=actions[rng.randrange(
+                    len(actions))])) for _ in range(min(BURST, left))]
                 while not all(f.done() for f in futs):
                     c.poll(futs[-1], 0.05)
                 made = sum(1 for f in futs if f.result().reply.code == 0)
