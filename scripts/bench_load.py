@@ -154,9 +154,10 @@ def main(argv: list[str] | None = None) -> int:
                 c.call(Reset, names.WORLD_RESET, Reset.Request(seed=rng.randrange(10 ** 6)), timeout=30)
                 futs = [c.call_async(Act, names.WORLD_ACT, Act.Request(action=actions[rng.randrange(
                     len(actions))])) for _ in range(min(BURST, left))]
-                while not all(f.done() for f in futs):
+                end = time.monotonic() + 60
+                while not all(f.done() for f in futs) and time.monotonic() < end:
                     c.poll(futs[-1], 0.05)
-                made = sum(1 for f in futs if f.result().reply.code == 0)
+                made = sum(1 for f in futs if f.done() and f.result().reply.code == 0)
                 seq += made
                 left -= len(futs)
             measure(time.monotonic() - t0)

@@ -239,6 +239,8 @@ DONE_FUTURES = {
     "mep_ros/ros/robot.py: gfut.result()": "after _within() saw it done",
     "mep_ros/ros/robot.py: rfut.result()": "after _within() saw it done",
     "scripts/bench_robot.py: fut.result()": "after the spin loop saw fut.done()",
+    "scripts/bench_load.py: f.result()": "after f.done()",
+    "mep_ros/experiment/goals.py: fut.result()": "yielded by concurrent.futures.as_completed",
 }
 
 
