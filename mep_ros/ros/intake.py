@@ -88,8 +88,9 @@ class TransitionIntake:
         self.log = log
         self.clock = clock
         self.feeds = [WorldFeed(name, fetch) for name, _t, _q, fetch in feeds]
-        self.subs = [node.create_subscription(msg_type, topic, lambda _m: None, qos, raw=True)
-                     for _n, topic, qos, _f in feeds]
+        # the callback runs when the node's executor spins (during the port's act calls); take() drains otherwise
+        self.subs = [node.create_subscription(msg_type, topic, lambda data, feed=feed: self._hint(feed, data), qos,
+                                              raw=True) for feed, (_n, topic, qos, _f) in zip(self.feeds, feeds)]
         self.interface: WorldInterface | None = None
         self.port: Any = None
         self.learned = 0
@@ -124,7 +125,8 @@ class TransitionIntake:
         return n
 
     def _hint(self, feed: WorldFeed, data: bytes) -> None:
-        assert self.interface is not None
+        if self.interface is None:
+            return  # not attached yet: the world's record is read from the attach point on anyway
         where = f"{feed.name + '/' if feed.name else ''}world/transitions"
         if len(data) > self.max_bytes:
             self.oversized += 1

@@ -134,13 +134,33 @@ class Cell:
         return self.call(Observe, "world/observe")
 
     def sim(self, panel: str, on: bool) -> None:
+        """The demo robot's test panel, called from a participant of its own made for this call: in CI the
+        test node's client (cached, and once also a fresh one) never saw the panel's service again within
+        30 s after the robot had destroyed another of its services (gripper_offline): the discovery data
+        of that participant, not the robot, which answered the fresh participant at once."""
+        from rclpy.executors import SingleThreadedExecutor
         from std_srvs.srv import SetBool
-        # A fresh client each time: twice in CI a cached client never saw the panel's service again (30 s)
-        # after the robot had destroyed another of its services (gripper_offline).
-        for cli in [self.clients.pop(f"sim/{panel}", None)]:
-            if cli is not None:
-                self.node.destroy_client(cli)
-        assert self.call(SetBool, f"sim/{panel}", timeout=30.0, data=on).success
+
+        ctx = rclpy.Context()
+        rclpy.init(args=[], context=ctx, domain_id=self.domain)
+        try:
+            node = Node(f"panel_{uuid.uuid4().hex[:6]}", namespace=self.ns, context=ctx)
+            ex = SingleThreadedExecutor(context=ctx)
+            ex.add_node(node)
+            cli = node.create_client(SetBool, f"sim/{panel}")
+            end = time.monotonic() + 30
+            while not cli.service_is_ready():
+                assert time.monotonic() < end, f"service {self.ns}/sim/{panel} did not come up within 30 s"
+                ex.spin_once(timeout_sec=0.05)
+            fut = cli.call_async(SetBool.Request(data=on))
+            while not fut.done():
+                assert time.monotonic() < end, f"{self.ns}/sim/{panel} did not answer within 30 s"
+                ex.spin_once(timeout_sec=0.05)
+            assert fut.result().success
+            ex.shutdown(timeout_sec=1)
+            node.destroy_node()
+        finally:
+            rclpy.try_shutdown(context=ctx)
 
     def counts(self) -> dict[str, int]:
         from std_srvs.srv import Trigger

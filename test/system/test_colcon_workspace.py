@@ -183,6 +183,19 @@ deadline = time.monotonic() + 120
 while (code := call(ListSkills, "skill_server/list", ListSkills.Request()).reply.code) != Reply.OK:
     assert code == Reply.NO_WORLD and time.monotonic() < deadline, f"skill_server/list: code {code}"
     rclpy.spin_once(node, timeout_sec=0.2)
+# the venv's recorder records what comes after it subscribed (volatile topics, as rosbag2): wait for it
+from mep_msgs.msg import RecorderStatus
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+status = []
+node.create_subscription(RecorderStatus, f"{ns}/recorder/status", status.append,
+                         QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                                    durability=DurabilityPolicy.TRANSIENT_LOCAL))
+want = {f"{ns}/world/transitions", f"{ns}/skill_server/library", f"{ns}/world/act/_service_event",
+        f"{ns}/skill_server/train/_service_event"}
+deadline = time.monotonic() + 120
+while not (status and want <= set(status[-1].topics)):
+    assert time.monotonic() < deadline, f"the recorder does not record {sorted(want)}"
+    rclpy.spin_once(node, timeout_sec=0.2)
 # ros2 service call {ns}/world/reset mep_msgs/srv/Reset "{}"
 out["reset"] = call(Reset, "world/reset", Reset.Request()).reply.code
 # ros2 service call {ns}/skill_server/train mep_msgs/srv/Train "{steps: 300}"
@@ -264,7 +277,8 @@ def test_installed_nodes_answer_a_typed_service_and_the_execute_skill_action(ser
     assert c["reset"] == 0 and c["train"] == 0 and c["trained"] == 300
     assert "wood_to_1" in c["skills"] and len(c["skills"]) == 22
     assert c["accepted"] and c["skill"] == "wood_to_1" and c["budget"] == 30
-    assert 1 <= c["steps"] <= 30 and c["feedback"] == list(range(1, c["steps"] + 1))  # one feedback per step
+    fb = c["feedback"]  # at most every feedback_period (50 ms), the last step's always
+    assert 1 <= c["steps"] <= 30 and fb and fb == sorted(set(fb)) and fb[-1] == c["steps"]
     assert c["status"] == (4 if c["success"] else 6)  # GoalStatus SUCCEEDED / ABORTED, as send_goal prints
     assert c["code"] == (0 if c["success"] else 10)  # Reply.OK / Reply.FAILED
 
