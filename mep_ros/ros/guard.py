@@ -12,6 +12,8 @@ import threading
 import time
 from typing import Any, Callable
 
+from rclpy.executors import ExternalShutdownException
+
 from mep_msgs.msg import Reply
 from mep_msgs_py.errors import MessageError
 from mep_ros.core.errors import (
@@ -77,6 +79,8 @@ class RequestGuard:
                 if before is not None:
                     before()
                 return work()
+            except ExternalShutdownException:  # the node is stopping (SIGINT/SIGTERM): not a bug
+                return refuse(Reply.CANCELLED, f"{what}: stopped, the node is shutting down")
             except Exception as e:  # noqa: BLE001 - every failure becomes a typed answer; the node keeps serving
                 code = code_of(e)
                 if code == Reply.INTERNAL:

@@ -142,11 +142,15 @@ class Offload:
         fut.add_done_callback(lambda _f: None)  # makes set_result wake the executor
 
         def done(pf: Any) -> None:
-            exc = pf.exception()
-            if exc is not None:
-                fut.set_exception(exc)
-            else:
-                fut.set_result(pf.result())
+            try:
+                exc = pf.exception()
+                if exc is not None:
+                    fut.set_exception(exc)
+                else:
+                    fut.set_result(pf.result())
+            except Exception:  # noqa: BLE001 - the executor is gone: a stop, nobody waits for this any more
+                if rclpy.ok() and not signals.requested:
+                    raise
 
         self.pool.submit(fn).add_done_callback(done)
         return await fut
