@@ -34,6 +34,23 @@ def derived_seed(seed: int, purpose: str) -> int:
     return (int(seed) * 1_000_003 + salt * 7_919) % (2 ** 31 - 1)
 
 
+def trained_for_run(world: World, config: MepConfig, seed: int) -> tuple[MepAgent, dict[str, Any]]:
+    """Run ``seed``'s learner and its training report: trained on a copy of ``world`` reset with the run's
+    training seed (every MEP method of the table trains so, which pairs their rows)."""
+    train_world = world.copy()
+    train_world.reset(seed=derived_seed(seed, "train"))
+    port = LocalPort(train_world)
+    agent = MepAgent(port.interface, config, derived_seed(seed, "agent"))
+    return agent, agent.train(port, config.train_steps)
+
+
+def eval_port(world: World, seed: int) -> LocalPort:
+    """Run ``seed``'s evaluation episode: a copy of ``world`` reset with the run's evaluation seed."""
+    eval_world = world.copy()
+    eval_world.reset(seed=derived_seed(seed, "eval"))
+    return LocalPort(eval_world)
+
+
 @dataclass
 class MepPlanner:
     """``run(world, seed) -> RunResult`` for one MEP configuration."""
@@ -44,15 +61,9 @@ class MepPlanner:
     def run(self, world: World, seed: int) -> RunResult:
         t0 = time.perf_counter()
         try:
-            train_world = world.copy()
-            train_world.reset(seed=derived_seed(seed, "train"))
-            port = LocalPort(train_world)
-            agent = MepAgent(port.interface, self.config, derived_seed(seed, "agent"))
-            report = agent.train(port, self.config.train_steps)
+            agent, report = trained_for_run(world, self.config, seed)
             t1 = time.perf_counter()
-            eval_world = world.copy()
-            eval_world.reset(seed=derived_seed(seed, "eval"))
-            res = agent.pursue(dict(world.goal), LocalPort(eval_world), world.episode_length)
+            res = agent.pursue(dict(world.goal), eval_port(world, seed), world.episode_length)
             t2 = time.perf_counter()
         except MepError as e:
             return RunResult(self.name, world.name, seed, Status.ERROR, 0, message=f"{type(e).__name__}: {e}",

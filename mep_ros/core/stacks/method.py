@@ -18,11 +18,10 @@ from dataclasses import dataclass
 from typing import Any
 
 from ..errors import MepError, PlanningError
-from ..learner.agent import MepAgent
 from ..learner.config import MepConfig
-from ..learner.planner import PLUS_CONFIG, derived_seed
+from ..learner.planner import PLUS_CONFIG, eval_port, trained_for_run
 from ..planners import RunResult, Status, register
-from ..port import LocalPort, WorldPort
+from ..port import WorldPort
 from ..world import World
 from .extra import require
 from .pddl import PlanningModel, learned_model
@@ -94,16 +93,10 @@ class MepFdPlanner:
         require("unified_planning", "up_fast_downward")
         t0 = time.perf_counter()
         try:
-            train_world = world.copy()
-            train_world.reset(seed=derived_seed(seed, "train"))
-            port = LocalPort(train_world)
-            agent = MepAgent(port.interface, self.config, derived_seed(seed, "agent"))
-            report = agent.train(port, self.config.train_steps)
+            agent, report = trained_for_run(world, self.config, seed)
             t1 = time.perf_counter()
-            eval_world = world.copy()
-            eval_world.reset(seed=derived_seed(seed, "eval"))
             res = plan_and_execute(lambda: learned_model(agent.interface, agent.preconditions), agent.observe,
-                                   LocalPort(eval_world), dict(world.goal), world.episode_length, self.engine)
+                                   eval_port(world, seed), dict(world.goal), world.episode_length, self.engine)
             t2 = time.perf_counter()
         except MepError as e:
             return RunResult(self.name, world.name, seed, Status.ERROR, 0, message=f"{type(e).__name__}: {e}",
