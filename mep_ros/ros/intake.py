@@ -77,6 +77,11 @@ class WorldFeed:
         self.polled_at = 0.0
         self.unrecovered = 0
 
+    @property
+    def prefix(self) -> str:
+        """How its topics' names begin in messages ('' for the own world, else '<namespace>/')."""
+        return f"{self.name}/" if self.name else ""
+
 
 class TransitionIntake:
     """Subscriptions to ``world/transitions`` (hints) and the worlds' histories (what is learned)."""
@@ -127,7 +132,7 @@ class TransitionIntake:
     def _hint(self, feed: WorldFeed, data: bytes) -> None:
         if self.interface is None:
             return  # not attached yet: the world's record is read from the attach point on anyway
-        where = f"{feed.name + '/' if feed.name else ''}world/transitions"
+        where = f"{feed.prefix}world/transitions"
         if len(data) > self.max_bytes:
             self.oversized += 1
             self.rejected += 1
@@ -175,7 +180,7 @@ class TransitionIntake:
             return  # its history did not answer lately (the own world: unless its acts were answered since)
         keys: set[tuple[str, int]] = self.port.own if own else set()
         if own and self.port.session != feed.session:  # the port adopted a restarted world: read it from its start
-            self._restart(feed, self.port.session, 1, keys)
+            self._restart(feed, self.port.session, 1)
         latest = max(feed.hint, int(self.port.key[1]) if own else 0)
         ask = bool(feed.strangers) or not feed.session or now - feed.polled_at >= POLL
         while limit > 0:
@@ -187,8 +192,8 @@ class TransitionIntake:
                 return
             count = BATCH
             if 0 < feed.next_seq <= latest:  # up to the next step of our own (it needs no fetch)
-                count = next((k for k in range(min(BATCH, latest - feed.next_seq + 1))
-                              if (feed.session, feed.next_seq + k) in keys), min(BATCH, latest - feed.next_seq + 1))
+                span = min(BATCH, latest - feed.next_seq + 1)
+                count = next((k for k in range(span) if (feed.session, feed.next_seq + k) in keys), span)
             try:
                 r = feed.fetch(feed.next_seq, min(count, limit))
             except CommunicationError as e:
@@ -201,13 +206,14 @@ class TransitionIntake:
             if r.session != feed.session:
                 if own:  # the world restarted and the port has not seen it yet: wait for the port to adopt it
                     return
-                self._restart(feed, r.session, int(r.first_seq), keys)
+                self._restart(feed, r.session, int(r.first_seq))
             self._settle_strangers(feed)
             if r.first_seq > feed.next_seq:  # dropped by DDS and gone from the history: counted, not silent
-                lost = [s for s in range(feed.next_seq, int(r.first_seq)) if (feed.session, s) not in keys]
-                feed.unrecovered += len(lost)
                 for s in range(feed.next_seq, int(r.first_seq)):
-                    keys.discard((feed.session, s))
+                    if (feed.session, s) in keys:
+                        keys.discard((feed.session, s))
+                    else:
+                        feed.unrecovered += 1
                     feed.pending.pop(s, None)
                 feed.next_seq = int(r.first_seq)
             for msg in r.transitions:
@@ -218,7 +224,7 @@ class TransitionIntake:
                 for s in ahead:
                     del feed.pending[s]
                 feed.hint = int(r.last_seq)
-            latest = min(max(latest, int(r.last_seq)), int(r.last_seq))
+            latest = int(r.last_seq)
             if not r.transitions:
                 return
 
@@ -229,7 +235,7 @@ class TransitionIntake:
             t = read_transition(msg, self.interface)
         except (MessageError, ValueError, TypeError) as e:
             self.rejected += 1
-            self.log.warn(f"rejected a transition of {feed.name + '/' if feed.name else ''}world/history: {e}")
+            self.log.warn(f"rejected a transition of {feed.prefix}world/history: {e}")
             feed.next_seq = max(feed.next_seq, int(msg.seq) + 1)
             return 0
         if t.seq < feed.next_seq:
@@ -250,9 +256,9 @@ class TransitionIntake:
         self.learned += 1
         return 1
 
-    def _restart(self, feed: WorldFeed, session: str, first: int, keys: set[tuple[str, int]]) -> None:
+    def _restart(self, feed: WorldFeed, session: str, first: int) -> None:
         """A world's (new) session: read its record from ``first`` (0 = its oldest)."""
-        feed.session, feed.next_seq, feed.hint = session, max(0, first), 0
+        feed.session, feed.next_seq, feed.hint = session, first, 0
         feed.pending.clear()
 
     def _settle_strangers(self, feed: WorldFeed) -> None:
