@@ -70,7 +70,9 @@ class WorldFeed:
         self.session = ""           # the world's real session (from its history, or the port's)
         self.next_seq = 0           # every seq below is accounted for (own, learned or unrecovered); 0 = from the oldest
         self.hint = 0               # the highest seq announced on the topic for ``session``
-        self.pending: dict[int, tuple[int, int, int]] = {}  # seq -> (action, before, after) of topic copies
+        # seq -> ((action, before, after), arrival number) of topic copies not yet compared with the record
+        self.pending: dict[int, tuple[tuple[int, int, int], int]] = {}
+        self.arrivals = 0           # topic copies of ``session`` read so far (orders them against a fetch)
         self.strangers: collections.Counter[str] = collections.Counter()  # messages of other sessions
         self.retry_at = 0.0
         self.retry_key: tuple[int, ...] = ()  # the own world's port key when its history last failed
@@ -154,8 +156,9 @@ class TransitionIntake:
         if t.seq < feed.next_seq:
             return  # accounted for already (own, or fetched before its copy came)
         feed.hint = max(feed.hint, t.seq)
+        feed.arrivals += 1
         if len(feed.pending) < MAX_PENDING:
-            feed.pending[t.seq] = (t.action, t.before, t.after)
+            feed.pending[t.seq] = ((t.action, t.before, t.after), feed.arrivals)
 
     # ------------------------------------------------------------------ the record
     def learn(self, agent: Any, limit: int) -> int:
@@ -194,6 +197,7 @@ class TransitionIntake:
             if 0 < feed.next_seq <= latest:  # up to the next step of our own (it needs no fetch)
                 span = min(BATCH, latest - feed.next_seq + 1)
                 count = next((k for k in range(span) if (feed.session, feed.next_seq + k) in keys), span)
+            asked = feed.arrivals  # copies read up to here were published before the world answers this
             try:
                 r = feed.fetch(feed.next_seq, min(count, limit))
             except CommunicationError as e:
@@ -218,12 +222,13 @@ class TransitionIntake:
                 feed.next_seq = int(r.first_seq)
             for msg in r.transitions:
                 limit -= self._learn_one(feed, agent, msg, keys)
-            if feed.hint > r.last_seq:  # announced seqs the world never made: forged
-                ahead = [s for s in feed.pending if s > r.last_seq]
+            if feed.hint > r.last_seq:  # announced before the fetch, never made by the world: forged
+                # (a copy read while the fetch was under way may be of a step made after the world answered)
+                ahead = [s for s, (_, n) in feed.pending.items() if s > r.last_seq and n <= asked]
                 self.rejected += len(ahead)
                 for s in ahead:
                     del feed.pending[s]
-                feed.hint = int(r.last_seq)
+                feed.hint = max((s for s in feed.pending if s > r.last_seq), default=int(r.last_seq))
             latest = int(r.last_seq)
             if not r.transitions:
                 return
@@ -245,7 +250,7 @@ class TransitionIntake:
         if (t.session, t.seq) in keys:
             keys.discard((t.session, t.seq))
             return 0
-        if copy is not None and copy != (t.action, t.before, t.after):
+        if copy is not None and copy[0] != (t.action, t.before, t.after):
             self.rejected += 1  # a topic message claimed this seq with other content: forged
         try:
             agent.observe(t.before, t.action, t.after)

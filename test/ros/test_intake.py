@@ -58,6 +58,7 @@ class World:
     def __init__(self, session: str = "real", depth: int = 10_000) -> None:
         self.session, self.depth, self.seq, self.record, self.calls = session, depth, 0, [], 0
         self.down = False
+        self.during_fetch = None  # called after the world answered a fetch, before the reply arrives
         WORLD.reset(seed=1)
 
     def step(self, action: int) -> object:
@@ -76,6 +77,8 @@ class World:
         r.first_seq = self.record[0].seq if self.record else 0
         r.last_seq = self.seq
         r.transitions = [t for t in self.record if t.seq >= from_seq][:min(count, 1000)]
+        if self.during_fetch is not None:
+            self.during_fetch()
         return r
 
 
@@ -229,3 +232,25 @@ def test_the_own_world_is_asked_again_as_soon_as_its_acts_are_answered():
     port.key = (0, mine.seq)
     intake.learn(agent, 100)
     assert agent.seen == [_content(lost)]
+
+
+def test_a_real_step_announced_while_a_fetch_is_under_way_is_not_counted_as_forged():
+    """The executor spins while the fetch waits, so a step made after the world answered can be read as a
+    hint before the reply arrives: ahead of the reply's last seq, but real (learned at the next look)."""
+    (world,), (topic,), _port, intake, clock = _setup()
+    agent = Agent()
+    first = world.step(0)
+    topic.queue.append(first)
+    made = []
+
+    def step_meanwhile() -> None:
+        world.during_fetch = None
+        made.append(world.step(1))
+        topic.queue.append(made[-1])
+        intake.take(10)  # what the executor's spin does during the call
+
+    world.during_fetch = step_meanwhile
+    intake.learn(agent, 100)
+    assert intake.rejected == 0 and agent.seen == [_content(first)]
+    intake.learn(agent, 100)
+    assert intake.rejected == 0 and agent.seen == [_content(first), _content(made[0])]
