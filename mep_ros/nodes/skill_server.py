@@ -2,9 +2,10 @@
 
 Services: ``skill_server/execute`` (Execute: skill, budget, mode), ``skill_server/propose``
 (Propose), ``skill_server/train`` (Train: steps), ``skill_server/list`` (ListSkills),
-``skill_server/save|load`` (SaveLibrary/LoadLibrary: path), ``skill_server/cancel`` (Cancel).
-Actions: ``skill_server/execute_skill`` (ExecuteSkill: feedback after every primitive step, cancel
-at the next step boundary) and ``skill_server/train_skills`` (Train: progress, cancel). Topics:
+``skill_server/save|load`` (SaveLibrary/LoadLibrary: path), ``skill_server/cancel`` (Cancel),
+``skill_server/export_pddl`` (ExportPddl: the learned model as PDDL text).
+Actions: ``skill_server/execute_skill`` (ExecuteSkill: step feedback at most every ``feedback_period``,
+the last step's always; cancel at the next step boundary) and ``skill_server/train_skills`` (Train: progress, cancel). Topics:
 ``skill_server/events`` (SkillEvent), ``skill_server/library`` (LibrarySnapshot, latched),
 ``skill_server/feedback`` (Feedback), ``skill_server/result`` (SkillResult of every execution).
 It learns every step of its world (and of its ``peers``) it did not cause, as the world recorded it

@@ -16,12 +16,13 @@ import time
 
 import pytest
 
+from mep_ros.nodes import NODES
+
 from .conftest import REPO, skill_list, wait_until
 
 pytestmark = pytest.mark.slow
 
 ROUNDS = int(os.environ.get("MEP_SIGNAL_ROUNDS", "6"))
-NODES = ("world_sim", "skill_server", "goal_executor", "recorder", "robot_bridge")
 
 
 def _burn(stop) -> None:  # a CPU-burning process (users run the tests beside other work)
@@ -124,7 +125,7 @@ def test_random_moment_signal_exits_0(procs, burners, tmp_path, node):
         log = procs.log(name)
         if code != 0 or "Traceback" in log:
             failures.append(f"round {k} ({sig.name}): exit {code}\n{log[-1500:]}")
-        if node == "skill_server" and "skills" in log and "world 'mining'" in log:
+        if node == "skill_server" and "world 'mining'" in log:  # it had connected: its library was saved
             wait_until(lib.exists, 5, what="library saved")
         if node == "goal_executor":
             procs.stop(f"ss{k}")

@@ -8,12 +8,14 @@ import sys
 
 import pytest
 
+from mep_ros.nodes import NODES
+
 from .conftest import REPO
 
 pytestmark = [pytest.mark.ros, pytest.mark.timeout(300)]
 
 
-@pytest.mark.parametrize("node", ["world_sim", "skill_server", "goal_executor", "recorder", "robot_bridge"])
+@pytest.mark.parametrize("node", NODES)
 def test_node_refuses_a_domain_id_out_of_range(node, tmp_path):
     for bad in ("233", "1000", "abc", "-1"):
         env = dict(os.environ, ROS_DOMAIN_ID=bad, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",

@@ -32,11 +32,12 @@ from pathlib import Path
 import pytest
 import yaml
 
+from mep_ros.nodes import NODES
+
 pytestmark = [pytest.mark.slow, pytest.mark.ros, pytest.mark.timeout(1800)]
 
 REPO = Path(__file__).resolve().parents[2]
 VENV = Path(sys.prefix)
-NODES = ["world_sim", "skill_server", "goal_executor", "recorder", "robot_bridge"]
 # The README's workspace lines, run as written (test_the_readme_gives_these_lines keeps them in step).
 CLONE_LINE = "mkdir -p ~/ws/src && cd ~/ws/src && git clone <this repository> mep_ros && cd ~/ws"
 BUILD_LINES = ["colcon build", "colcon build --packages-up-to mep_ros"]
