@@ -155,6 +155,8 @@ class TransitionIntake:
             return
         if t.seq < feed.next_seq:
             return  # accounted for already (own, or fetched before its copy came)
+        if feed is self.feeds[0] and (t.session, t.seq) in self.port.own:
+            return  # a step of ours (its reply came first): never fetched, nothing to compare
         feed.hint = max(feed.hint, t.seq)
         feed.arrivals += 1
         if len(feed.pending) < MAX_PENDING:
