@@ -10,8 +10,16 @@ from pathlib import Path
 
 import pytest
 
+from mep_ros.nodes import NODES
+
 REPO = Path(__file__).resolve().parents[1]
-EXECUTABLES = ["world_sim", "skill_server", "goal_executor", "recorder", "mep"]
+EXECUTABLES = [*NODES, "mep"]
+
+
+def test_setup_py_installs_every_node():
+    """setup.py keeps its own node list (it does not import the package at build time): the same as the package's."""
+    m = re.search(r"^NODES = \[(.*?)\]", (REPO / "setup.py").read_text(), re.M)
+    assert m and [x.strip().strip('"') for x in m.group(1).split(",")] == list(NODES)
 
 
 def test_versions_agree():
