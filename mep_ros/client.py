@@ -27,14 +27,17 @@ from __future__ import annotations
 import itertools
 import threading
 import time
+import uuid
 from typing import Any, Callable
 
 import rclpy
 from action_msgs.msg import GoalStatus
 from rclpy.action import ActionClient
+from rclpy.action.client import ClientGoalHandle
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from unique_identifier_msgs.msg import UUID
 
 from mep_msgs.action import ExecuteSkill
 from mep_msgs.msg import Reply, SkillResult
@@ -60,6 +63,60 @@ def action_client(node: Node, action_type: Any, name: str, **kw: Any) -> ActionC
     """An rclpy ActionClient whose goal, result and cancel requests use :data:`SERVICE_QOS` (bursts are kept)."""
     return ActionClient(node, action_type, name, goal_service_qos_profile=SERVICE_QOS,
                         result_service_qos_profile=SERVICE_QOS, cancel_service_qos_profile=SERVICE_QOS, **kw)
+
+
+#: a goal whose response has not come within this many seconds is sent again, same goal id (the wait doubles)
+GOAL_RESEND = 1.0
+
+
+class Goal:
+    """One action goal, sent so that a lost goal response is not a lost goal.
+
+    A server that has not yet matched a new client's response reader drops its response (Fast DDS
+    waits 100 ms, then logs ``failed to send response (timeout): client will not receive response``)
+    while the goal runs: CI lost the first of 200 goals sent right after ``server_is_ready()``, and
+    under 5 % packet loss such a match can lag by seconds. So the request is sent again with the
+    same goal id when no response came within ``resend`` s (then 2x, 4x ...). A server that already
+    has the goal rejects the copy (rclpy refuses a known id), so a rejection after a copy was sent is
+    settled by asking for the goal's result: :attr:`assumed` is set and a ``STATUS_UNKNOWN`` result
+    means the server never had it. Drive the node's executor and call :meth:`poll` until it is True.
+    """
+
+    def __init__(self, client: ActionClient, goal: Any, feedback_cb: Callable[[Any], None] | None = None,
+                 resend: float = GOAL_RESEND, goal_id: UUID | None = None) -> None:
+        self.client, self.goal, self.feedback_cb = client, goal, feedback_cb
+        self.goal_id = goal_id if goal_id is not None else UUID(uuid=list(uuid.uuid4().bytes))
+        self.handle: ClientGoalHandle | None = None  #: the accepted goal's handle (its result, its cancel)
+        self.rejected = False
+        self.assumed = False  #: accepted only by inference (every answer was to a copy): see the class text
+        self.sent = 0
+        self._wait = resend
+        self._futures: list[Any] = []
+        self._send()
+
+    def _send(self) -> None:
+        self._futures.append(self.client.send_goal_async(self.goal, self.feedback_cb, goal_uuid=self.goal_id))
+        self.sent += 1
+        self._next = time.monotonic() + self._wait
+        self._wait *= 2
+
+    def poll(self) -> bool:
+        """Whether the goal is settled (:attr:`handle` set, or :attr:`rejected`); sends a copy when due."""
+        if self.handle is not None or self.rejected:
+            return True
+        answers = [f.result() for f in self._futures if f.done()]
+        for gh in answers:
+            if gh is not None and gh.accepted:
+                self.handle = gh
+                return True
+        if answers and self.sent == 1:
+            self.rejected = True
+        elif answers:  # a copy was rejected: the server has the goal (its answer to the first was lost) or refused it
+            response = self.client._action_type.Impl.SendGoalService.Response(accepted=True)  # noqa: SLF001
+            self.handle, self.assumed = ClientGoalHandle(self.client, self.goal_id, response), True
+        elif time.monotonic() >= self._next:
+            self._send()
+        return self.handle is not None or self.rejected
 
 
 class ServiceCaller:
@@ -117,14 +174,28 @@ class ServiceCaller:
     def context_ok(self) -> bool:
         return self.context.ok() if self.context is not None else rclpy.ok()
 
+    def prepare(self, *services: tuple[Any, str]) -> None:
+        """Create the clients of ``(srv_type, service)`` pairs now, so discovery is long done at their first call.
+
+        A server drops its response to a client whose response reader it has not matched yet (see
+        :class:`Goal`); a client made at its first call (a save at the end of a training) meets that.
+        """
+        with self._lock:
+            for srv_type, service in services:
+                self.client(srv_type, service)
+
     def call(self, srv_type: Any, service: str, request: Any = None, timeout: float = 10.0,
-             discovery_timeout: float | None = None, cancel: Callable[[], bool] | None = None) -> Any:
+             discovery_timeout: float | None = None, cancel: Callable[[], bool] | None = None,
+             resend: float | None = None) -> Any:
         """Call ``service`` with ``request`` (default: an empty one) and return its response.
 
         :class:`CommunicationError` when the server does not appear or answer in time.
 
         ``discovery_timeout`` (default: ``timeout``) bounds the wait for the server to appear;
-        ``cancel`` (polled) abandons the wait early.
+        ``cancel`` (polled) abandons the wait early. ``resend`` (for requests that are safe to repeat:
+        a list, a save, an observation) sends the request again when no answer came within ``resend``
+        s (then 2x, 4x ...): the first answer wins, so a response lost to discovery costs seconds, not
+        the whole timeout.
         """
         with self._lock:
             cli = self.client(srv_type, service)
@@ -132,17 +203,30 @@ class ServiceCaller:
             dt = timeout if discovery_timeout is None else discovery_timeout
             if not cli.service_is_ready() and not self.wait_for(srv_type, service, dt):
                 raise CommunicationError(f"service {self._full(service)} is not available (waited {dt:.1f} s)")
-            fut = cli.call_async(request if request is not None else srv_type.Request())
+            req = request if request is not None else srv_type.Request()
+            futs = [cli.call_async(req)]
+            wait = resend
+            again = time.monotonic() + resend if resend else float("inf")
             end = start + timeout
-            while not fut.done():
-                left = end - time.monotonic()
+            while not any(f.done() for f in futs):
+                now = time.monotonic()
+                left = end - now
                 if left <= 0 or (cancel is not None and cancel()) or not self.context_ok():
-                    cli.remove_pending_request(fut)
+                    for f in futs:
+                        cli.remove_pending_request(f)
                     if left <= 0:
                         raise CommunicationError(f"service {self._full(service)} did not answer within {timeout:.1f} s")
                     raise CommunicationError(f"call to {self._full(service)} abandoned")
-                self.executor.spin_once(timeout_sec=min(left, 0.1))
+                if now >= again:
+                    futs.append(cli.call_async(req))
+                    wait *= 2
+                    again = now + wait
+                self.executor.spin_once(timeout_sec=min(left, again - now, 0.1))
             self.calls += 1
+            fut = next(f for f in futs if f.done())
+            for f in futs:
+                if f is not fut:
+                    cli.remove_pending_request(f)
             res = fut.result()
             if res is None:  # pragma: no cover - rclpy sets an exception instead
                 raise CommunicationError(f"service {self._full(service)} returned nothing")
@@ -199,10 +283,10 @@ class SkillCall:
     (so it works from a behaviour tree's tick), :attr:`feedback` is the latest feedback.
     """
 
-    def __init__(self, client: "SkillClient", skill: str, goal_future: Any,
+    def __init__(self, client: "SkillClient", skill: str, goal: Goal | None,
                  feedback_cb: Callable[[Any], None] | None) -> None:
         self.client, self.skill = client, skill
-        self._goal_future = goal_future
+        self._goal: Goal | None = goal
         self._goal_handle: Any = None
         self._result_future: Any = None
         self._result: SkillResult | None = None
@@ -221,19 +305,21 @@ class SkillCall:
     def _advance(self) -> None:
         if self._result is not None:
             return
-        if self._goal_handle is None and self._goal_future.done():
-            gh = self._goal_future.result()
-            if gh is None or not gh.accepted:
+        if self._goal_handle is None and self._goal is not None and self._goal.poll():
+            if self._goal.rejected:
                 self._result = SkillResult(reply=Reply(code=Reply.BUSY, message="goal rejected by the skill server"),
                                            skill=self.skill, success=False)
                 return
-            self._goal_handle = gh
-            self._result_future = gh.get_result_async()
+            self._goal_handle = self._goal.handle
+            self._result_future = self._goal_handle.get_result_async()
         if self._arrived is None and self._result_future is not None and self._result_future.done():
             res = self._result_future.result()
             if res is None:
                 self._arrived = SkillResult(reply=Reply(code=Reply.INTERNAL, message="no result"), skill=self.skill,
                                             success=False)
+            elif res.status == GoalStatus.STATUS_UNKNOWN and self._goal is not None and self._goal.assumed:
+                self._arrived = SkillResult(reply=Reply(code=Reply.BUSY, message="goal rejected by the skill server"),
+                                            skill=self.skill, success=False)
             elif res.status == GoalStatus.STATUS_UNKNOWN:  # asked after the server's result_timeout
                 self._arrived = SkillResult(reply=Reply(code=Reply.INTERNAL, message=(
                     "the skill server no longer keeps this goal's result (asked later than its result_timeout)")),
@@ -331,8 +417,8 @@ class SkillClient:
                                              f"is not available (waited {timeout:.1f} s)")
                 self.caller.executor.spin_once(timeout_sec=0.02)
             call = SkillCall(self, skill, None, feedback_cb)
-            call._goal_future = self._action.send_goal_async(  # noqa: SLF001
-                ExecuteSkill.Goal(skill=skill, budget=budget, mode=mode), feedback_callback=call._on_feedback)  # noqa: SLF001
+            call._goal = Goal(self._action, ExecuteSkill.Goal(skill=skill, budget=budget, mode=mode),  # noqa: SLF001
+                              feedback_cb=call._on_feedback)  # noqa: SLF001
         return call
 
     def propose(self, skill: str, mode: int = Execute.Request.DEFAULT, timeout: float = 10.0) -> Any:

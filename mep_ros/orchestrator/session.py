@@ -249,11 +249,12 @@ class Session:
     def _stop_waiting(self) -> bool:
         return self.dead() is not None
 
-    def call(self, srv: Any, service: str, request: Any = None, timeout: float = 10.0) -> Any:
-        """Call a mep service; a child death abandons the wait (ChildDied)."""
+    def call(self, srv: Any, service: str, request: Any = None, timeout: float = 10.0,
+             resend: float | None = None) -> Any:
+        """Call a mep service; a child death abandons the wait (ChildDied). ``resend``: see ServiceCaller.call."""
         try:
             return self.caller.call(srv, service, request, timeout=timeout, discovery_timeout=self.o.ready_timeout,
-                                    cancel=self._stop_waiting)
+                                    cancel=self._stop_waiting, resend=resend)
         except CommunicationError:
             self.check_children()
             raise
@@ -272,8 +273,13 @@ class Session:
         return self._wait_ready()
 
     def _wait_ready(self) -> None:
-        from mep_msgs.srv import Describe, ListSkills, Run
+        from mep_msgs.srv import Cancel, Describe, ListSkills, Observe, Reset, Run, SaveLibrary, Train
 
+        # every client this run will use, made now: its first call then finds discovery done both ways
+        self.caller.prepare((Describe, names.WORLD_DESCRIBE), (ListSkills, names.SKILL_SERVER_LIST),
+                            (Run, names.GOAL_EXECUTOR_RUN), (Observe, names.WORLD_OBSERVE), (Reset, names.WORLD_RESET),
+                            (Cancel, names.SKILL_SERVER_CANCEL), (Train, names.SKILL_SERVER_TRAIN),
+                            (SaveLibrary, names.SKILL_SERVER_SAVE))
         t0 = time.monotonic()
         end = t0 + self.o.ready_timeout
         for srv, svc in ((Describe, names.WORLD_DESCRIBE), (ListSkills, names.SKILL_SERVER_LIST),
@@ -284,7 +290,7 @@ class Session:
                     raise CommunicationError(f"{self.ns}/{svc} not available after {self.o.ready_timeout:.0f} s")
         while True:  # the skill server has connected to the world (and loaded its library)
             try:
-                res = self.call(ListSkills, names.SKILL_SERVER_LIST, timeout=5.0)
+                res = self.call(ListSkills, names.SKILL_SERVER_LIST, timeout=5.0, resend=1.0)
                 if res.list.world:
                     break
             except CommunicationError:
@@ -296,7 +302,7 @@ class Session:
         while self.robot:  # the bridge reads every feature of the robot
             from mep_msgs.srv import Observe
 
-            res = self.call(Observe, names.WORLD_OBSERVE, timeout=5.0)
+            res = self.call(Observe, names.WORLD_OBSERVE, timeout=5.0, resend=1.0)
             if res.reply.code == 0:
                 break
             self.check_children()
@@ -412,7 +418,7 @@ class Session:
 
         end = time.monotonic() + timeout
         while time.monotonic() < end:
-            if not self.call(ListSkills, names.SKILL_SERVER_LIST, timeout=5.0).list.busy:
+            if not self.call(ListSkills, names.SKILL_SERVER_LIST, timeout=5.0, resend=1.0).list.busy:
                 return
             self.call(Cancel, names.SKILL_SERVER_CANCEL, timeout=5.0)
             self.caller.spin(0.2)
@@ -503,7 +509,7 @@ class Session:
         self.results.update(s)
         if o.episodes:
             self.say("  " + report.summary_line(s, o.episodes))
-        self.call(SaveLibrary, names.SKILL_SERVER_SAVE, timeout=30.0)
+        self.call(SaveLibrary, names.SKILL_SERVER_SAVE, timeout=30.0, resend=2.0)
         self.results["status"] = "ok"
         return 0
 
@@ -516,8 +522,8 @@ class Session:
                              "library": str(self.library), "mode": "serve"})
         if o.train_steps > 0:
             self._train()
-        skills = list(self.call(ListSkills, names.SKILL_SERVER_LIST, timeout=10.0).list.skills)
-        self.call(SaveLibrary, names.SKILL_SERVER_SAVE, timeout=30.0)
+        skills = list(self.call(ListSkills, names.SKILL_SERVER_LIST, timeout=10.0, resend=1.0).list.skills)
+        self.call(SaveLibrary, names.SKILL_SERVER_SAVE, timeout=30.0, resend=2.0)
         ns = self.ns.rstrip("/")
         self.say(f"\nserving {len(skills)} skills of world {o.world} on ROS_DOMAIN_ID={self.domain} "
                  f"(ROS_AUTOMATIC_DISCOVERY_RANGE={o.discovery}); Ctrl-C stops")

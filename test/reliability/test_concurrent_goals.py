@@ -22,7 +22,7 @@ def _fire(procs, action_type, action_name, goal, n: int) -> tuple[list[float], l
     """Send ``n`` goals at once: the seconds until each goal's response, and (seconds, result) of each result."""
     from rclpy.executors import SingleThreadedExecutor
 
-    from mep_ros.client import action_client
+    from mep_ros.client import Goal, action_client
 
     node = procs.node("goals")
     ex = SingleThreadedExecutor(context=procs.context)
@@ -30,18 +30,17 @@ def _fire(procs, action_type, action_name, goal, n: int) -> tuple[list[float], l
     cli = action_client(node, action_type, action_name)
     wait_until(lambda: cli.server_is_ready() or ex.spin_once(timeout_sec=0.05), 30, what="the action server")
     t0 = time.monotonic()
-    sent = [cli.send_goal_async(goal) for _ in range(n)]
+    sent = [Goal(cli, goal) for _ in range(n)]  # a goal response lost to discovery is asked again (Goal's text)
     answered: dict[int, float] = {}
     pending: dict[int, object] = {}
     results: dict[int, tuple[float, object]] = {}
     while len(results) < n and time.monotonic() - t0 < 60:
         ex.spin_once(timeout_sec=0.01)
         for i, f in enumerate(sent):
-            if i not in answered and f.done():
+            if i not in answered and f.poll():
                 answered[i] = time.monotonic() - t0
-                gh = f.result()
-                if gh.accepted:
-                    pending[i] = gh.get_result_async()
+                if f.handle is not None:
+                    pending[i] = f.handle.get_result_async()
                 else:
                     results[i] = (answered[i], None)
         for i, r in list(pending.items()):
@@ -89,3 +88,53 @@ def test_concurrent_run_goal_goals_each_answered(procs, n):
     wait_server(procs.caller())
     _check(n, "run_goal", *_fire(procs, RunGoal, names.GOAL_EXECUTOR_RUN_GOAL,
                                  RunGoal.Goal(goal=[FeatureValue(feature="necklace", value=True)], budget=40), n))
+
+
+def test_a_goal_whose_response_was_lost_is_still_had(procs):
+    """:class:`mep_ros.client.Goal`: copies of a goal are harmless, and a goal whose first answer went elsewhere is had.
+
+    The lost response is played by another client that sends the goal first with the same id (its
+    answer goes to that client); the ``Goal`` then only ever hears rejections of copies, and settles
+    it by the goal's result.
+    """
+    from rclpy.executors import SingleThreadedExecutor
+
+    from mep_msgs.action import ExecuteSkill
+    from mep_msgs.msg import Reply
+    from mep_ros.client import Goal, action_client
+
+    procs.start("world_sim", world="mining", seed=5)
+    procs.start("skill_server", seed=5)
+    wait_server(procs.caller())
+    node = procs.node("goals")
+    ex = SingleThreadedExecutor(context=procs.context)
+    ex.add_node(node)
+    first, cli = (action_client(node, ExecuteSkill, names.SKILL_SERVER_EXECUTE_SKILL) for _ in range(2))
+    wait_until(lambda: (first.server_is_ready() and cli.server_is_ready()) or ex.spin_once(timeout_sec=0.05), 30,
+               what="the action server")
+    goal = ExecuteSkill.Goal(skill="wood_to_1", budget=20, mode=2)
+
+    def settle(g: Goal) -> Goal:
+        wait_until(lambda: g.poll() or ex.spin_once(timeout_sec=0.01), 30, what="the goal's answer")
+        return g
+
+    # copies sent every few ms while the first is answered: the first's acceptance wins, the copies are refused
+    fresh = Goal(cli, goal, resend=1e-3)
+    wait_until(lambda: fresh.poll() or fresh.sent > 2, 5, what="copies")  # no spin: no answer yet, so copies go
+    settle(fresh)
+    assert fresh.sent > 1 and fresh.handle is not None and not fresh.assumed
+    res = fresh.handle.get_result_async()
+    wait_until(lambda: res.done() or ex.spin_once(timeout_sec=0.05), 30, what="the result")
+    assert res.result().result.result.reply.code == Reply.OK, res.result().result.result.reply
+
+    # the answer to the first copy went to ``first``: the goal runs, ``Goal`` hears only refused copies
+    lost = first.send_goal_async(goal)
+    wait_until(lambda: lost.done() or ex.spin_once(timeout_sec=0.05), 30, what="the first client's answer")
+    assert lost.result().accepted
+    had = Goal(cli, goal, resend=1e-3, goal_id=lost.result().goal_id)
+    wait_until(lambda: had.poll() or had.sent > 1, 5, what="a copy")  # no spin: no answer yet, so a copy is sent
+    settle(had)
+    assert had.assumed and had.handle is not None and not had.rejected
+    res = had.handle.get_result_async()
+    wait_until(lambda: res.done() or ex.spin_once(timeout_sec=0.05), 30, what="the result")
+    assert res.result().result.result.skill == "wood_to_1" and res.result().result.result.reply.code == Reply.OK
