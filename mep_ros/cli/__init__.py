@@ -2,13 +2,16 @@
 
 Each module in :data:`COMMANDS` has ``register(subparsers)``, which adds its sub-command
 and sets ``func`` on the parser to a callable ``(args) -> int``. ``MepError`` becomes a
-one-line message on stderr and exit code 1 (2 for usage errors, from argparse).
+one-line message on stderr and exit code 1 (2 for usage errors, from argparse); a reader that
+closes the pipe early (``mep worlds show mining | head``) ends the command quietly with 141, as a
+shell's own tools do on SIGPIPE.
 """
 
 from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
 from typing import Sequence
 
@@ -44,6 +47,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print(f"mep {args.command}: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:
+        # the reader is gone: what is still buffered for stdout would fail again at exit (Python's
+        # "Exception ignored ... BrokenPipeError"), so stdout goes to /dev/null first (Python docs, SIGPIPE)
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 141
 
 
 if __name__ == "__main__":  # pragma: no cover
