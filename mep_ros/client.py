@@ -122,7 +122,10 @@ class Goal:
 class ServiceCaller:
     """Call typed services synchronously with timeouts, on a private node and executor.
 
-    Thread-safe (one call at a time). ``close()`` destroys the helper node.
+    Thread-safe, and calls from several threads run side by side: a call holds no lock while it
+    waits, only while it spins the private executor (at most 0.1 s at a time), and whichever thread
+    spins delivers every thread's answers (a long ``train`` on one thread does not hold up a ``list``
+    on another). ``close()`` destroys the helper node.
     """
 
     def __init__(self, context: Any = None, name: str = "mep_caller", namespace: str | None = None,
@@ -137,39 +140,49 @@ class ServiceCaller:
         self.executor = SingleThreadedExecutor(context=context)
         self.executor.add_node(self.node)
         self._clients: dict[str, Any] = {}
+        self._clients_lock = threading.Lock()
+        # one thread at a time spins the executor (and touches an ActionClient, which rclpy does not lock)
         self._lock = threading.RLock()
         self.calls = 0
 
     def client(self, srv_type: Any, service: str) -> Any:
         """The (cached) client of ``service`` (of type ``srv_type``)."""
-        cli = self._clients.get(service)
-        if cli is None:
-            cli = self.node.create_client(srv_type, service, qos_profile=SERVICE_QOS)
-            self._clients[service] = cli
-        elif cli.srv_type is not srv_type:
+        with self._clients_lock:
+            cli = self._clients.get(service)
+            if cli is None:
+                cli = self.node.create_client(srv_type, service, qos_profile=SERVICE_QOS)
+                self._clients[service] = cli
+        if cli.srv_type is not srv_type:
             raise CommunicationError(f"service {self._full(service)}: already used as {cli.srv_type.__name__}")
         return cli
 
+    def spin_once(self, timeout: float) -> None:
+        """Process callbacks for up to ``timeout`` s; if another thread is spinning, wait (that long at most) instead."""
+        got = self._lock.acquire(timeout=timeout) if timeout > 0 else self._lock.acquire(blocking=False)
+        if got:
+            try:
+                self.executor.spin_once(timeout_sec=timeout)
+            finally:
+                self._lock.release()
+
     def spin(self, seconds: float) -> None:
         """Process this node's callbacks (subscriptions added to :attr:`node`) for ``seconds``."""
-        with self._lock:
-            end = time.monotonic() + seconds
-            while True:
-                left = end - time.monotonic()
-                if left <= 0:
-                    break
-                self.executor.spin_once(timeout_sec=min(left, 0.05))
+        end = time.monotonic() + seconds
+        while True:
+            left = end - time.monotonic()
+            if left <= 0:
+                break
+            self.spin_once(min(left, 0.05))
 
     def wait_for(self, srv_type: Any, service: str, timeout: float) -> bool:
         """Wait (spinning) until ``service`` has a server; False on timeout."""
-        with self._lock:
-            cli = self.client(srv_type, service)
-            end = time.monotonic() + timeout
-            while not cli.service_is_ready():
-                if time.monotonic() >= end or not self.context_ok():
-                    return False
-                self.executor.spin_once(timeout_sec=0.02)
-            return True
+        cli = self.client(srv_type, service)
+        end = time.monotonic() + timeout
+        while not cli.service_is_ready():
+            if time.monotonic() >= end or not self.context_ok():
+                return False
+            self.spin_once(0.02)
+        return True
 
     def context_ok(self) -> bool:
         return self.context.ok() if self.context is not None else rclpy.ok()
@@ -180,9 +193,8 @@ class ServiceCaller:
         A server drops its response to a client whose response reader it has not matched yet (see
         :class:`Goal`); a client made at its first call (a save at the end of a training) meets that.
         """
-        with self._lock:
-            for srv_type, service in services:
-                self.client(srv_type, service)
+        for srv_type, service in services:
+            self.client(srv_type, service)
 
     def call(self, srv_type: Any, service: str, request: Any = None, timeout: float = 10.0,
              discovery_timeout: float | None = None, cancel: Callable[[], bool] | None = None,
@@ -197,40 +209,40 @@ class ServiceCaller:
         s (then 2x, 4x ...): the first answer wins, so a response lost to discovery costs seconds, not
         the whole timeout.
         """
-        with self._lock:
-            cli = self.client(srv_type, service)
-            start = time.monotonic()
-            dt = timeout if discovery_timeout is None else discovery_timeout
-            if not cli.service_is_ready() and not self.wait_for(srv_type, service, dt):
-                raise CommunicationError(f"service {self._full(service)} is not available (waited {dt:.1f} s)")
-            req = request if request is not None else srv_type.Request()
-            futs = [cli.call_async(req)]
-            wait = resend
-            again = time.monotonic() + resend if resend else float("inf")
-            end = start + timeout
-            while not any(f.done() for f in futs):
-                now = time.monotonic()
-                left = end - now
-                if left <= 0 or (cancel is not None and cancel()) or not self.context_ok():
-                    for f in futs:
-                        cli.remove_pending_request(f)
-                    if left <= 0:
-                        raise CommunicationError(f"service {self._full(service)} did not answer within {timeout:.1f} s")
-                    raise CommunicationError(f"call to {self._full(service)} abandoned")
-                if now >= again:
-                    futs.append(cli.call_async(req))
-                    wait *= 2
-                    again = now + wait
-                self.executor.spin_once(timeout_sec=min(left, again - now, 0.1))
-            self.calls += 1
-            fut = next(f for f in futs if f.done())
-            for f in futs:
-                if f is not fut:
+        cli = self.client(srv_type, service)
+        start = time.monotonic()
+        dt = timeout if discovery_timeout is None else discovery_timeout
+        if not cli.service_is_ready() and not self.wait_for(srv_type, service, dt):
+            raise CommunicationError(f"service {self._full(service)} is not available (waited {dt:.1f} s)")
+        req = request if request is not None else srv_type.Request()
+        futs = [cli.call_async(req)]
+        wait = resend
+        again = time.monotonic() + resend if resend else float("inf")
+        end = start + timeout
+        while not any(f.done() for f in futs):
+            now = time.monotonic()
+            left = end - now
+            if left <= 0 or (cancel is not None and cancel()) or not self.context_ok():
+                for f in futs:
                     cli.remove_pending_request(f)
-            res = fut.result()
-            if res is None:  # pragma: no cover - rclpy sets an exception instead
-                raise CommunicationError(f"service {self._full(service)} returned nothing")
-            return res
+                if left <= 0:
+                    raise CommunicationError(f"service {self._full(service)} did not answer within {timeout:.1f} s")
+                raise CommunicationError(f"call to {self._full(service)} abandoned")
+            if now >= again:
+                futs.append(cli.call_async(req))
+                wait *= 2
+                again = now + wait
+            self.spin_once(min(left, again - now, 0.1))
+        with self._clients_lock:
+            self.calls += 1
+        fut = next(f for f in futs if f.done())
+        for f in futs:
+            if f is not fut:
+                cli.remove_pending_request(f)
+        res = fut.result()
+        if res is None:  # pragma: no cover - rclpy sets an exception instead
+            raise CommunicationError(f"service {self._full(service)} returned nothing")
+        return res
 
     def call_async(self, srv_type: Any, service: str, request: Any = None) -> Any:
         """Start a call without waiting (for tick-based callers such as behaviour trees).
@@ -238,25 +250,22 @@ class ServiceCaller:
         Drive it with :meth:`poll`; ``remove`` it with :meth:`abandon`. The server must be known
         (see :meth:`wait_for`), else :class:`CommunicationError`.
         """
-        with self._lock:
-            cli = self.client(srv_type, service)
-            if not cli.service_is_ready():
-                raise CommunicationError(f"service {self._full(service)} is not available")
-            return cli.call_async(request if request is not None else srv_type.Request())
+        cli = self.client(srv_type, service)
+        if not cli.service_is_ready():
+            raise CommunicationError(f"service {self._full(service)} is not available")
+        return cli.call_async(request if request is not None else srv_type.Request())
 
     def poll(self, future: Any, timeout: float = 0.0) -> bool:
         """Spin once (up to ``timeout`` s); whether ``future`` is done."""
-        with self._lock:
-            if not future.done():
-                self.executor.spin_once(timeout_sec=timeout)
-            return future.done()
+        if not future.done():
+            self.spin_once(timeout)
+        return future.done()
 
     def abandon(self, service: str, future: Any) -> None:
         """Forget a pending call (the server keeps running; cancel it separately)."""
-        with self._lock:
-            cli = self._clients.get(service)
-            if cli is not None:
-                cli.remove_pending_request(future)
+        cli = self._clients.get(service)
+        if cli is not None:
+            cli.remove_pending_request(future)
 
     def _full(self, service: str) -> str:
         ns = self.node.get_namespace().rstrip("/")

@@ -26,7 +26,7 @@ def test_goal_run_during_a_long_training_ends_busy_within_its_deadline(procs):
     c = procs.caller()
     wait_server(c)
     out: dict = {}
-    trainer = procs.caller()  # a caller of its own: one caller is not shared between threads
+    trainer = procs.caller()  # a caller of its own (one shared by threads works too: test_shared_caller.py)
     th = threading.Thread(target=lambda: out.setdefault("r", trainer.call(Train, names.SKILL_SERVER_TRAIN, timeout=200)),
                           daemon=True)
     th.start()
