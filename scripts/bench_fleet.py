@@ -12,6 +12,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import signal
 import subprocess
 import sys
 import tempfile
@@ -34,9 +35,21 @@ def _run(n: int, seed: int, a: argparse.Namespace) -> dict | None:
     env = dict(os.environ, ROS_DOMAIN_ID=str(a.domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
                PYTHONPATH=str(REPO))
     env.pop("ROS_STATIC_PEERS", None)
-    p = subprocess.run([sys.executable, "-c", CODE, str(n), str(a.train_steps), str(a.episodes), str(seed),
-                        str(out), a.world], env=env, capture_output=True, text=True, timeout=3600)
-    (a.out / f"n{n}_s{seed}.log").write_text(p.stdout + p.stderr)
+    # Its own process group: Ctrl-C reaches it once, from here, and it gets the time to stop its nodes
+    # (subprocess.run kills a child 0.25 s after a KeyboardInterrupt, which left the robots' nodes running).
+    p = subprocess.Popen([sys.executable, "-c", CODE, str(n), str(a.train_steps), str(a.episodes), str(seed),
+                          str(out), a.world], env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                         start_new_session=True)
+    try:
+        log, _ = p.communicate(timeout=3600)
+    except BaseException:  # Ctrl-C, or the hour is up: the fleet stops its nodes, then this script stops
+        p.send_signal(signal.SIGINT)
+        try:
+            p.wait(60)
+        except subprocess.TimeoutExpired:
+            p.kill()
+        raise
+    (a.out / f"n{n}_s{seed}.log").write_text(log)
     if p.returncode != 0:
         print(f"N={n} seed {seed}: exit {p.returncode}, see {a.out / f'n{n}_s{seed}.log'}", file=sys.stderr)
         return None
@@ -98,4 +111,8 @@ def main() -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    try:
+        sys.exit(main())
+    except KeyboardInterrupt:
+        print("bench_fleet: interrupted (the running fleet stopped its nodes first)", file=sys.stderr)
+        sys.exit(130)
