@@ -1,0 +1,51 @@
+"""``mep run --robot`` over the parcel demo cell: the 7-step chain is learned within the robot file's training block.
+
+The robot (examples/parcel_robot.py), the bridge, the skill server, the goal executor run as processes;
+the evaluation episodes reach the goal with the robot file's learner and budget, and never in fewer
+steps than the cell's shortest plan (a shorter success would mean a broken cell: the goal reachable
+without the chain).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from mep_ros.core.robot_file import load_robot
+
+pytestmark = [pytest.mark.ros, pytest.mark.slow, pytest.mark.timeout(600)]
+
+REPO = Path(__file__).resolve().parents[2]
+PARCEL = REPO / "config" / "robots" / "parcel.yaml"
+SHORTEST = 7  # examples/parcel_robot.py PLAN (test_parcel_cell.py checks it)
+
+
+def mep(*args: str, timeout: float = 400) -> subprocess.CompletedProcess:
+    env = dict(os.environ, ROS_DOMAIN_ID=str(160 + os.getpid() % 10), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    code = "import sys; from mep_ros.cli import main; sys.exit(main(sys.argv[1:]))"
+    return subprocess.run([sys.executable, "-c", code, *args], env=env, capture_output=True, text=True,
+                          timeout=timeout, check=False)
+
+
+def test_mep_run_robot_learns_the_parcel_chain(tmp_path: Path) -> None:
+    spec = load_robot(PARCEL)
+    run = tmp_path / "run"
+    p = mep("run", "--robot", str(PARCEL), "--episodes", "5", "--out", str(run), "--namespace", "/mep_parcel",
+            "--no-record")
+    assert p.returncode == 0, p.stdout[-3000:] + p.stderr[-3000:]
+    res = json.loads((run / "results.json").read_text())
+    assert res["world"] == "parcel", res["world"]
+    train = res["train"]
+    assert 0 < train["steps"] <= spec.training.steps, train
+    if spec.training.until_learned:
+        assert train["until_learned"] and train["stop"] in ("learned", "budget"), train
+    eps = res["episodes"]
+    wins = [e for e in eps if e["success"]]
+    assert len(eps) == 5 and len(wins) >= 4, p.stdout[-3000:]
+    assert all(e["steps"] >= SHORTEST for e in wins), [e["steps"] for e in wins]
+    assert min(e["steps"] for e in wins) <= SHORTEST + 2, p.stdout[-3000:]  # near the shortest plan, not a random walk
