@@ -34,8 +34,9 @@ def _summary(spec: RobotSpec) -> list[str]:
     out = [(f"robot {spec.name!r} ({spec.source}): {len(spec.features)} features, {len(spec.actions)} actions, "
             f"episode_length {spec.episode_length}, goal {dict(spec.goal)}")]
     t = spec.training
-    out.append(f"  training: {t.steps} steps" + (f" or {t.minutes:g} min" if t.minutes else "")
-               + f", {t.episodes} evaluation episodes")
+    out.append(f"  training: {t.steps} steps" + (" at most (until learned)" if t.until_learned else "")
+               + (f" or {t.minutes:g} min" if t.minutes else "") + f", {t.episodes} evaluation episodes"
+               + f", learner {t.variant or 'the skill server default (mep_plus)'}")
     if spec.reset.none:
         out.append("  reset: none (training runs without resets)")
     elif spec.reset.call is not None:

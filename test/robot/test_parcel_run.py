@@ -18,7 +18,7 @@ import pytest
 
 from mep_ros.core.robot_file import load_robot
 
-pytestmark = [pytest.mark.ros, pytest.mark.slow, pytest.mark.timeout(600)]
+pytestmark = [pytest.mark.ros, pytest.mark.timeout(600)]
 
 REPO = Path(__file__).resolve().parents[2]
 PARCEL = REPO / "config" / "robots" / "parcel.yaml"
@@ -32,6 +32,15 @@ def mep(*args: str, timeout: float = 400) -> subprocess.CompletedProcess:
                           timeout=timeout, check=False)
 
 
+def test_robot_check_reads_the_parcel_file() -> None:
+    p = mep("robot", "check", str(PARCEL), "--offline", timeout=60)
+    assert p.returncode == 0, p.stdout + p.stderr
+    assert "7 features, 10 actions" in p.stdout and "file OK" in p.stdout, p.stdout
+    assert "800 steps at most (until learned)" in p.stdout and "learner mep_plus" in p.stdout, p.stdout
+    assert "allowed: door_closed == 1" in p.stdout
+
+
+@pytest.mark.slow
 def test_mep_run_robot_learns_the_parcel_chain(tmp_path: Path) -> None:
     spec = load_robot(PARCEL)
     run = tmp_path / "run"
