@@ -11,7 +11,8 @@ An oracle (the hand-written shortest policy, re-planned after every step) plays 
 on a cell of the same seed: the floor on steps.
 
     python scripts/robot_learning.py [--cells tabletop,parcel] [--variants mep,mep_plus] [--budgets 400,800,auto:800]
-                                     [--runs 50] [--seed 1000] [--jobs 2] [--out /tmp/robot_learning.json]
+                                     [--place [--place-allowed EXPR]] [--runs 50] [--seed 1000] [--jobs 2]
+                                     [--out /tmp/robot_learning.json]
 """
 
 from __future__ import annotations
@@ -111,7 +112,8 @@ class CellPort:
         return {f: (s >> i) & 1 for i, f in enumerate(self.spec.feature_names)}
 
 
-def _spec(cell: str, place: bool) -> RobotSpec:
+def _spec(cell: str, place: bool | str) -> RobotSpec:
+    """The cell's robot file; for the tabletop with ``place``, plus a 'place' action (a string: its ``allowed`` guard)."""
     spec = load_robot(REPO / "config" / "robots" / f"{cell}.yaml")
     if cell == "tabletop" and place:  # the docs' alternative for mep_plus: the goal as a known effect of 'place'
         import yaml
@@ -119,13 +121,15 @@ def _spec(cell: str, place: bool) -> RobotSpec:
         data = yaml.safe_load(Path(spec.source).read_text())
         release = next(a for a in data["actions"] if a["name"] == "release")
         data["actions"].append({**release, "name": "place", "effects": {"cup_on_shelf": 1}})
+        if isinstance(place, str):
+            data["actions"][-1]["allowed"] = place
         from mep_ros.core.robot_file import robot_from_dict
 
         spec = robot_from_dict(data, spec.source)
     return spec
 
 
-def one_run(task: tuple[str, str, str, int, bool]) -> dict[str, Any]:
+def one_run(task: tuple[str, str, str, int, bool | str]) -> dict[str, Any]:
     cell_name, variant, budget, seed, place = task
     make, readings, calls, oracle = CELLS[cell_name]()
     spec = _spec(cell_name, place)
@@ -181,12 +185,14 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--variants", default="mep,mep_plus")
     ap.add_argument("--budgets", default="400,800,auto:800", help="steps, or auto:CAP = until learned")
     ap.add_argument("--place", action="store_true", help="tabletop: add a 'place' action whose known effect is the goal")
+    ap.add_argument("--place-allowed", default="", help="with --place: its safety guard, e.g. 'arm_at_cup == 0'")
     ap.add_argument("--runs", type=int, default=50)
     ap.add_argument("--seed", type=int, default=1000, help="runs use seeds SEED..SEED+RUNS-1")
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--out", default="")
     a = ap.parse_args(argv)
-    tasks = [(c, v, b, a.seed + i, a.place) for c in a.cells.split(",") for v in a.variants.split(",")
+    place = (a.place_allowed or True) if a.place else False
+    tasks = [(c, v, b, a.seed + i, place) for c in a.cells.split(",") for v in a.variants.split(",")
              for b in a.budgets.split(",") for i in range(a.runs)]
     with ProcessPoolExecutor(a.jobs) as pool:
         rows = list(pool.map(one_run, tasks, chunksize=4))
@@ -197,7 +203,7 @@ def main(argv: list[str] | None = None) -> int:
         for v in a.variants.split(","):
             for b in a.budgets.split(","):
                 s = summarise([r for r in rows if (r["cell"], r["variant"], r["budget"]) == (c, v, b)])
-                table.append({"cell": c, "variant": v, "budget": b, "place": a.place, **s})
+                table.append({"cell": c, "variant": v, "budget": b, "place": place, **s})
                 lo, hi = s["runs_9of10_ci95"]
                 st = f"{s['steps_mean']:.2f} ({s['oracle_steps_mean']:.2f})" if s["steps_mean"] else "-"
                 ratio = f"{s['steps_vs_oracle']:.2f}x" if s["steps_vs_oracle"] else "-"

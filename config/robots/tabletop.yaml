@@ -64,7 +64,8 @@ goal: {cup_on_shelf: 1}
 # cup_on_shelf is no action's known effect (releasing over the shelf puts it there), so mep_plus,
 # which keeps to known effects, has no skill for it. Measured (docs/robot.md, 50 in-process training
 # runs on this cell's physics each): mep at 800 steps reached >= 9/10 in 49/50 runs (500 steps: 46/50,
-# 300: 43/50); mep_plus with the goal declared by a 'place' action 39/50 at 800 and 36/50 until learned.
+# 300: 43/50); mep_plus with the goal declared by a 'place' action 39/50 at 800 and 36/50 until learned,
+# with that place guarded by 'allowed: arm_at_cup == 0' 47/50 at 800 and 46/50 until learned (~440 steps).
 # So this short chain keeps mep and its 800 steps (until_learned does nothing for mep).
 training: {steps: 800, minutes: 1.5, episodes: 10, variant: mep}
 start: [python, ../../examples/tabletop_robot.py]   # how `mep run --robot` starts this (demo) robot
