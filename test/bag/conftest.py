@@ -1,4 +1,4 @@
-"""Bag test helpers: typed mep messages of a real world, offline bags, DDS domains 150-159, processes by PID."""
+"""Bag test helpers: typed mep messages of a real world, offline bags, processes by PID."""
 
 from __future__ import annotations
 
@@ -10,28 +10,11 @@ import subprocess
 import sys
 import time
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 import pytest
 
 _n = itertools.count()
-
-
-def domain_id() -> int:
-    """A ROS_DOMAIN_ID in 150..159 (this worktree's range)."""
-    return 150 + (os.getpid() + next(_n)) % 10
-
-
-def wait_until(cond: Callable[[], Any], timeout: float, what: str, step: float = 0.05) -> Any:
-    """Poll ``cond`` until truthy (returned) or fail after ``timeout`` s."""
-    end = time.monotonic() + timeout
-    while True:
-        v = cond()
-        if v:
-            return v
-        if time.monotonic() > end:
-            raise AssertionError(f"timed out after {timeout:.0f} s waiting for {what}")
-        time.sleep(step)
 
 
 def world_session(n: int, world: str = "mining", seed: int = 1, session: str = "s1") -> tuple[Any, Any, list[Any]]:

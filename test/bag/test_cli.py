@@ -10,7 +10,8 @@ import uuid
 
 import pytest
 
-from .conftest import domain_id, ros_env, wait_until, world_session, write_bag
+from ..conftest import domain_id, wait_until
+from .conftest import ros_env, world_session, write_bag
 
 pytestmark = [pytest.mark.timeout(240)]
 rclpy = pytest.importorskip("rclpy")

@@ -8,7 +8,8 @@ import uuid
 
 import pytest
 
-from .conftest import domain_id, recorder_cmd, ros_env, wait_until
+from ..conftest import domain_id, wait_until
+from .conftest import recorder_cmd, ros_env
 
 pytestmark = [pytest.mark.ros, pytest.mark.timeout(300)]
 rclpy = pytest.importorskip("rclpy")

@@ -10,7 +10,8 @@ import uuid
 
 import pytest
 
-from .conftest import domain_id, recorder_cmd, ros_env, wait_until, world_session
+from ..conftest import domain_id, wait_until
+from .conftest import recorder_cmd, ros_env, world_session
 
 pytestmark = [pytest.mark.ros, pytest.mark.timeout(240)]
 rclpy = pytest.importorskip("rclpy")

@@ -7,27 +7,13 @@ import os
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
 
+from ..conftest import wait_until
+
 REPO = Path(__file__).resolve().parents[2]
-
-
-def _wait(cond, timeout: float, what: str, procs=()):
-    """Poll ``cond()`` until it is true (or a process in ``procs`` died, or ``timeout`` passed)."""
-    deadline = time.monotonic() + timeout
-    while True:
-        value = cond()
-        if value:
-            return value
-        for p in procs:
-            if p.poll() is not None:
-                raise AssertionError(f"{what}: process {p.args[:3]} exited with {p.returncode}")
-        if time.monotonic() > deadline:
-            raise AssertionError(f"{what}: not within {timeout} s")
-        time.sleep(0.05)
 
 
 class DaskCluster:
@@ -56,8 +42,8 @@ class DaskCluster:
         sched_file = self.tmp / "scheduler.json"
         sched = self._spawn([sys.executable, "-m", "distributed.cli.dask_scheduler", "--host", self.host,
                              "--port", "0", "--no-dashboard", "--scheduler-file", str(sched_file)], "scheduler.log")
-        _wait(lambda: sched_file.exists() and sched_file.stat().st_size, 60, "scheduler file", [sched])
-        self.address = _wait(lambda: _read_address(sched_file), 10, "scheduler address", [sched])
+        wait_until(lambda: sched_file.exists() and sched_file.stat().st_size, 60, "scheduler file", procs=[sched])
+        self.address = wait_until(lambda: _read_address(sched_file), 10, "scheduler address", procs=[sched])
         for i in range(self.n):
             self.workers.append(self._spawn(
                 [sys.executable, "-m", "distributed.cli.dask_worker", self.address, "--nthreads", "1",

@@ -14,7 +14,7 @@ import pytest
 from mep_ros.cli import experiment as experiment_cli
 from mep_ros.experiment import ExperimentSpec, read_runs, run_experiment
 
-from .conftest import _wait
+from ..conftest import wait_until
 
 pytest.importorskip("distributed")
 
@@ -97,7 +97,7 @@ def test_a_killed_workers_runs_are_rerun_and_counted_once(tmp_path, dask_cluster
                     return addr, list(keys)
             return None
 
-        addr, keys = _wait(busy_worker, 60, "a worker running a task")
+        addr, keys = wait_until(busy_worker, 60, "a worker running a task")
         pid = watcher.run(os.getpid, workers=[addr])[addr]
         victim = next(p for p in dask_cluster.workers if p.pid == pid)  # one we started: end it by its PID
         os.kill(pid, signal.SIGKILL)

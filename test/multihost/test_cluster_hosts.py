@@ -12,6 +12,7 @@ from pathlib import Path
 
 import pytest
 
+from ..conftest import wait_until
 from .conftest import REPO
 
 pytestmark = [pytest.mark.slow, pytest.mark.timeout(600)]
@@ -22,17 +23,6 @@ import json, sys
 from mep_ros.experiment import ExperimentSpec, run_experiment
 run_experiment(ExperimentSpec(**json.loads(sys.argv[1])))
 """
-
-
-def _wait(cond, timeout: float, what: str):  # noqa: ANN001, ANN202
-    end = time.monotonic() + timeout
-    while True:
-        v = cond()
-        if v:
-            return v
-        if time.monotonic() > end:
-            pytest.fail(f"{what}: not within {timeout} s")
-        time.sleep(0.05)
 
 
 def _records(path: Path) -> dict:
@@ -59,11 +49,11 @@ def test_sweep_on_a_cluster_of_simulated_hosts_with_a_worker_killed(hosts, tmp_p
         except (OSError, ValueError, KeyError):
             return None
 
-    addr = _wait(address, 60, "scheduler address")
+    addr = wait_until(address, 60, "scheduler address")
     workers = {h: net.spawn(h, [sys.executable, "-m", "distributed.cli.dask_worker", addr, "--nthreads", "1",
                                 "--no-nanny", "--no-dashboard", "--host", net.addr(h), "--death-timeout", "60"],
                             env=env, log=tmp_path / f"worker_{h}.log") for h in ("B", "C")}
-    _wait(lambda: all("Registered to" in (tmp_path / f"worker_{h}.log").read_text(errors="replace")
+    wait_until(lambda: all("Registered to" in (tmp_path / f"worker_{h}.log").read_text(errors="replace")
                       for h in ("B", "C")), 60, "both workers registered")
     spec = {"worlds": ["mining"], "methods": ["mcts1000", "oracle"], "runs": 4, "seed": 11, "jobs": 1,
             "progress": False}
@@ -72,7 +62,7 @@ def test_sweep_on_a_cluster_of_simulated_hosts_with_a_worker_killed(hosts, tmp_p
                              json.dumps({**spec, "out": str(tmp_path / "cluster"), "scheduler": addr})],
                        env=env, log=tmp_path / "driver.log")
     runs = tmp_path / "cluster" / "runs.jsonl"
-    _wait(lambda: runs.exists() and runs.read_text().count("\n") >= 1, 120, "a first record")
+    wait_until(lambda: runs.exists() and runs.read_text().count("\n") >= 1, 120, "a first record")
     victim = workers["C"]
     os.kill(victim.pid, signal.SIGKILL)  # the worker on host C (exec'd: this PID is the worker itself)
     try:

@@ -9,12 +9,13 @@ from pathlib import Path
 
 import pytest
 
+from ..conftest import domain_id
 from .conftest import ros_env
 from .drive import fleet_node_commands
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow, pytest.mark.timeout(600)]
 
-DOMAIN = 173
+DOMAIN = domain_id()
 
 
 def test_two_robots_on_two_hosts_learn_from_each_other(hosts, tmp_path):

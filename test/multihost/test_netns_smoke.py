@@ -6,11 +6,12 @@ import subprocess
 
 import pytest
 
+from ..conftest import domain_id
 from .conftest import last_json, peer_argv, ros_env
 from .netns import our_namespaces
 
 pytestmark = pytest.mark.ros
-DOMAIN = 171
+DOMAIN = domain_id()
 
 
 def _talk_listen(net, tmp_path, talker_env, listener_env):

@@ -18,12 +18,13 @@ from typing import Any, Callable
 
 import pytest
 
+from ..conftest import domain_id, wait_until
 from .conftest import REPO, ros_env
 from .drive import node_commands
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow, pytest.mark.timeout(900)]
 
-DOMAIN = 174
+DOMAIN = domain_id()
 WORLD, TRAIN, EPISODES, SEED = "mining", 1500, 3, 3
 PLACEMENT = {"world_sim": "A", "skill_server": "B", "goal_executor": "C", "recorder": "C"}
 
@@ -43,7 +44,7 @@ def one_host(tmp_path_factory):
     """The reference: ``mep run`` with every node on this host (loopback, LOCALHOST discovery)."""
     out = tmp_path_factory.mktemp("onehost") / "r"
     code = "import sys; from mep_ros.cli import main; sys.exit(main(sys.argv[1:]))"
-    env = dict(os.environ, PYTHONPATH=str(REPO), ROS_DOMAIN_ID=str(DOMAIN + 1),
+    env = dict(os.environ, PYTHONPATH=str(REPO), ROS_DOMAIN_ID=str(domain_id()),
                ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
     env.pop("ROS_STATIC_PEERS", None)
     p = subprocess.run([sys.executable, "-c", code, "run", "--world", WORLD, "--train-steps", str(TRAIN),
@@ -145,14 +146,6 @@ def test_train_and_evaluate_across_three_hosts(hosts, tmp_path, one_host, discov
     assert res["observations"] == 0  # a healthy link: every step's reply came back
 
 
-def _wait_for(cond: Callable[[], bool], timeout: float, what: str) -> None:
-    end = time.monotonic() + timeout
-    while not cond():
-        if time.monotonic() > end:
-            pytest.fail(f"{what}: not within {timeout} s")
-        time.sleep(0.1)
-
-
 def test_link_cut_during_training(hosts, tmp_path):
     """B's bridge port down for 5 s while it trains: the step fails with a reason, training resumes, nothing lost."""
     net = hosts(("A", "B", "C"))
@@ -160,8 +153,8 @@ def test_link_cut_during_training(hosts, tmp_path):
     cut = {}
 
     def pull_the_cable(drive_log: Path) -> None:
-        _wait_for(lambda: drive_log.exists() and "training:" in drive_log.read_text(errors="replace"), 300,
-                  "training under way")
+        wait_until(lambda: drive_log.exists() and "training:" in drive_log.read_text(errors="replace"), 300,
+                   "training under way", step=0.1)
         net.link("B", up=False)
         cut["down"] = time.monotonic()
         time.sleep(5.0)  # the outage itself (a fixed 5 s), not a wait for a condition
@@ -194,8 +187,8 @@ def test_link_cut_during_skill_execution(hosts, tmp_path):
     cut = {}
 
     def pull_the_cable(drive_log: Path) -> None:
-        _wait_for(lambda: drive_log.exists() and "slow execution feedback:" in drive_log.read_text(errors="replace"),
-                  300, "the slow execution under way")
+        wait_until(lambda: drive_log.exists() and "slow execution feedback:" in drive_log.read_text(errors="replace"),
+                   300, "the slow execution under way", step=0.1)
         net.link("B", up=False)
         cut["down"] = time.monotonic()
         time.sleep(5.0)  # the outage itself (a fixed 5 s), not a wait for a condition

@@ -1,4 +1,4 @@
-"""Fault-injection fixtures: node processes on loopback in a per-test DDS domain (180-189), namespace and directory."""
+"""Fault-injection fixtures: node processes on loopback in a per-test DDS domain, namespace and directory."""
 
 from __future__ import annotations
 
@@ -7,9 +7,7 @@ import os
 import signal
 import subprocess
 import sys
-import time
 import uuid
-from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -17,29 +15,10 @@ import pytest
 
 rclpy = pytest.importorskip("rclpy")
 
+from ..conftest import domain_id, wait_until  # noqa: E402
+
 _n = itertools.count()
 REPO = Path(__file__).resolve().parents[2]
-
-
-#: this suite's ROS_DOMAIN_ID range (DDS domains of other suites running on the machine do not overlap it)
-DOMAINS = range(180, 190)
-
-
-def domain_id() -> int:
-    """A per-test ROS_DOMAIN_ID in :data:`DOMAINS`."""
-    return DOMAINS[(os.getpid() + next(_n)) % len(DOMAINS)]
-
-
-def wait_until(cond: Callable[[], Any], timeout: float, step: float = 0.05, what: str = "condition") -> Any:
-    """Poll ``cond`` until truthy (returned) or fail the test after ``timeout`` s."""
-    end = time.monotonic() + timeout
-    while True:
-        v = cond()
-        if v:
-            return v
-        if time.monotonic() > end:
-            raise AssertionError(f"timed out after {timeout:.0f} s waiting for {what}")
-        time.sleep(step)
 
 
 class Procs:
@@ -160,7 +139,7 @@ def wait_server(c: Any, timeout: float = 60.0) -> Any:
         except CommunicationError:
             return None
         return m if m.world else None
-    return wait_until(ready, timeout, 0.1, "skill_server connected to the world")
+    return wait_until(ready, timeout, "skill_server connected to the world", step=0.1)
 
 
 def act(c: Any, action: str, timeout: float = 5.0) -> Any:

@@ -11,7 +11,8 @@ import pytest
 
 from mep_msgs_py import names
 
-from .conftest import act, execute, skill_list, wait_server, wait_until
+from ..conftest import wait_until
+from .conftest import act, execute, skill_list, wait_server
 
 pytestmark = [pytest.mark.ros, pytest.mark.timeout(300)]
 

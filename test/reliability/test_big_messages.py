@@ -10,7 +10,8 @@ import pytest
 
 from mep_msgs_py import names
 
-from .conftest import skill_list, wait_server, wait_until
+from ..conftest import wait_until
+from .conftest import skill_list, wait_server
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow, pytest.mark.timeout(600)]
 
@@ -79,7 +80,7 @@ def test_600_transitions_of_1_mib_are_refused_before_they_are_kept(procs):
         def step():
             executor.spin_once(timeout_sec=0.05)
             return cond()
-        return wait_until(step, timeout, 0.0, what)
+        return wait_until(step, timeout, what, step=0.0)
 
     spin_until(lambda: pub.get_subscription_count() >= 2, 60, "the skill server and the recorder to subscribe")
     spin_until(lambda: status and any(t.endswith("/world/transitions") for t in status[-1].topics), 60,
@@ -88,7 +89,7 @@ def test_600_transitions_of_1_mib_are_refused_before_they_are_kept(procs):
     th = threading.Thread(target=lambda: out.setdefault("r", trainer.call(Train, names.SKILL_SERVER_TRAIN,
                                                                           timeout=300)), daemon=True)
     th.start()
-    wait_until(lambda: skill_list(c).busy, 30, 0.1, "the training to start")
+    wait_until(lambda: skill_list(c).busy, 30, "the training to start", step=0.1)
     base = {"skill_server": rss(server.pid), "recorder": rss(recorder.pid)}
     peak = Peak({"skill_server": server.pid, "recorder": recorder.pid})
     rejected0 = skill_list(c).rejected

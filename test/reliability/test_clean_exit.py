@@ -18,7 +18,8 @@ import pytest
 
 from mep_ros.nodes import NODES
 
-from .conftest import REPO, skill_list, wait_until
+from ..conftest import wait_until
+from .conftest import REPO, skill_list
 
 pytestmark = pytest.mark.slow
 

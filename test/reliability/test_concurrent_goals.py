@@ -13,7 +13,8 @@ import pytest
 
 from mep_msgs_py import names
 
-from .conftest import wait_server, wait_until
+from ..conftest import wait_until
+from .conftest import wait_server
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 

@@ -164,7 +164,8 @@ def test_fuzz_published_transitions_at_a_running_server(procs):
     from mep_msgs_py import names as ros_names
     from mep_msgs_py.qos import LOSSLESS
 
-    from .conftest import execute, skill_list, wait_server, wait_until
+    from ..conftest import wait_until
+    from .conftest import execute, skill_list, wait_server
     from .test_bad_input import publisher
 
     lib = procs.tmp / "lib.json"

@@ -3,9 +3,7 @@
 from __future__ import annotations
 
 import collections
-import itertools
 import json
-import os
 import subprocess
 import sys
 import threading
@@ -17,24 +15,17 @@ import pytest
 
 from mep_msgs_py import names
 
-from .conftest import DOMAINS, Procs, skill_list, wait_server, wait_until
+from ..conftest import domain_id, wait_until
+from .conftest import Procs, skill_list, wait_server
 
 pytestmark = [pytest.mark.ros, pytest.mark.timeout(400)]
 REPO = Path(__file__).resolve().parents[2]
 CLIENT = Path(__file__).resolve().parent / "load_client.py"
-_n = itertools.count()
-
-
-def _load_domain() -> int:
-    """A ROS_DOMAIN_ID of this suite's range, away from the one the other tests of this process pick next."""
-    return DOMAINS[(os.getpid() + 5 + next(_n)) % len(DOMAINS)]
 
 
 @pytest.fixture
 def load_procs(tmp_path):
-    p = Procs(tmp_path)
-    p.domain = _load_domain()
-    p.env["ROS_DOMAIN_ID"] = str(p.domain)
+    p = Procs(tmp_path)  # a domain of its own (domain_id)
     try:
         yield p
     finally:
@@ -186,6 +177,7 @@ def test_four_client_processes_and_a_burst_of_1000(load_procs, tmp_path):
         watch.close()
 
 
+@pytest.mark.bench  # figures and ratios of a timing benchmark: not in CI (-m bench runs it)
 @pytest.mark.slow
 def test_bench_load_50000_transitions_bounded_and_flat(tmp_path):
     """50,000 foreign world steps (a third party's world/act) into a running skill server (scripts/bench_load.py): every one
@@ -193,7 +185,7 @@ def test_bench_load_50000_transitions_bounded_and_flat(tmp_path):
     machine is not a trend). ~25 s here."""
     out = tmp_path / "load.json"
     p = subprocess.run([sys.executable, str(REPO / "scripts" / "bench_load.py"), "--transitions", "50000", "--block",
-                        "5000", "--domain-id", str(_load_domain()), "--drain-timeout", "60", "--json", str(out)],
+                        "5000", "--domain-id", str(domain_id()), "--drain-timeout", "60", "--json", str(out)],
                        capture_output=True, text=True, timeout=360)
     assert p.returncode == 0, p.stdout + p.stderr
     print(p.stdout)

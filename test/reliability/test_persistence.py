@@ -24,7 +24,8 @@ from mep_ros.core.learner.library import load_library, read_library_json
 from mep_ros.core.port import WorldInterface
 from mep_ros.core.world_file import load_world
 
-from .conftest import act, skill_list, wait_server, wait_until
+from ..conftest import wait_until
+from .conftest import act, skill_list, wait_server
 
 pytestmark = [pytest.mark.ros, pytest.mark.timeout(600)]
 

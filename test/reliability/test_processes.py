@@ -18,7 +18,8 @@ import pytest
 
 from mep_msgs_py import names
 
-from .conftest import domain_id, execute, skill_list, wait_server, wait_until
+from ..conftest import domain_id, wait_until
+from .conftest import execute, skill_list, wait_server
 
 pytestmark = [pytest.mark.ros, pytest.mark.timeout(400)]
 REPO = Path(__file__).resolve().parents[2]
@@ -44,12 +45,12 @@ def child_pid(out: Path, name: str, after: int = 0, timeout: float = 60) -> int:
         except OSError:
             return 0
         return next((p for p in reversed(pids) if p != after), 0)
-    return wait_until(find, timeout, 0.1, f"{name} pid in its log")
+    return wait_until(find, timeout, f"{name} pid in its log", step=0.1)
 
 
 def wait_training(tee: Tee, timeout: float = 60) -> None:
     """The run has passed readiness and is training."""
-    wait_until(lambda: "all nodes ready" in tee.text or tee.p.poll() is not None, timeout, 0.1, "training started")
+    wait_until(lambda: "all nodes ready" in tee.text or tee.p.poll() is not None, timeout, "training started", step=0.1)
     assert "all nodes ready" in tee.text, tee.text
 
 
@@ -110,7 +111,7 @@ def test_orchestrator_restart_of_skill_server_and_recorder(tmp_path):
         os.kill(pid, signal.SIGKILL)
         pid2 = child_pid(out, "skill_server", after=pid)  # restarted
         rpid = child_pid(out, "recorder")
-        wait_until(lambda: "training again" in tee.text, 60, 0.1, "training again")
+        wait_until(lambda: "training again" in tee.text, 60, "training again", step=0.1)
         time.sleep(1.0)
         os.kill(rpid, signal.SIGKILL)
         rc = p.wait(240)
@@ -184,7 +185,7 @@ def test_world_killed_mid_execution_then_back(procs):
 
     def served() -> bool:
         return execute(c2, "wood_to_1", timeout=10).reply.code in (Reply.OK, Reply.FAILED)
-    wait_until(served, 30, 0.5, "skill served by the restarted world")
+    wait_until(served, 30, "skill served by the restarted world", step=0.5)
 
 
 def test_cancel_stops_between_two_primitive_steps(procs):
@@ -231,6 +232,7 @@ DONE_FUTURES = {
     "mep_ros/ros/runtime.py: pf.result()": "inside the future's done-callback",
     "mep_ros/experiment/runner.py: fut.result()": "yielded by concurrent.futures.as_completed",
     "mep_ros/client.py: fut.result()": "after the spin loop saw fut.done()",
+    "mep_ros/client.py: f.result()": "only of the goal futures f.done() says are done (Goal.poll)",
     "mep_ros/client.py: self._goal_future.result()": "after self._goal_future.done()",
     "mep_ros/client.py: self._result_future.result()": "after self._result_future.done()",
     "mep_ros/experiment/cluster.py: fut.result()": "yielded by distributed.as_completed",

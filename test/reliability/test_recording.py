@@ -15,15 +15,9 @@ import pytest
 pytestmark = [pytest.mark.ros, pytest.mark.timeout(300)]
 rclpy = pytest.importorskip("rclpy")
 
+from ..conftest import domain_id, wait_until  # noqa: E402
+
 MEP_CLI = "import sys; from mep_ros.cli import main; sys.exit(main(sys.argv[1:]))"
-
-
-def _wait(cond, timeout: float, what: str):  # noqa: ANN001, ANN202
-    end = time.monotonic() + timeout
-    while not (v := cond()):
-        if time.monotonic() > end:
-            raise AssertionError(f"timed out after {timeout:.0f} s waiting for {what}")
-    return v
 
 
 def transitions_in(path) -> int:  # noqa: ANN001
@@ -68,7 +62,7 @@ def test_recorder_kill9_with_rotation_bounded_loss(recorder, tmp_path):
     from mep_ros.core.world_file import load_world
     from mep_ros.ros.convert import transition_msg
 
-    domain = 150 + os.getpid() % 10
+    domain = domain_id()
     ns = f"/rec{uuid.uuid4().hex[:8]}"
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", PYTHONUNBUFFERED="1")
     bag = tmp_path / "bag"
@@ -83,8 +77,9 @@ def test_recorder_kill9_with_rotation_bounded_loss(recorder, tmp_path):
         status: list = []
         node.create_subscription(RecorderStatus, f"{ns}/recorder/status", status.append, LATCHED)
         topic = f"{ns}/world/transitions"
-        _wait(lambda: (ex.spin_once(timeout_sec=0.05), status and topic in status[-1].topics
-                       and node.count_subscribers(topic) >= 1)[1], 60, "recorder subscribed to world/transitions")
+        wait_until(lambda: (ex.spin_once(timeout_sec=0.05), status and topic in status[-1].topics
+                            and node.count_subscribers(topic) >= 1)[1], 60, "recorder subscribed to world/transitions",
+                   step=0.0)
         iface = WorldInterface.of(load_world("mining"))
         sent = 0
         t_end = time.monotonic() + 4.0
@@ -95,8 +90,8 @@ def test_recorder_kill9_with_rotation_bounded_loss(recorder, tmp_path):
             ex.spin_once(timeout_sec=0.05)
         rate = sent / 4.0
         # what the recorder received is flushed to the OS (at least flush_period apart): then kill it
-        _wait(lambda: (ex.spin_once(timeout_sec=0.05), scan(bag).get(topic, 0) >= 0.97 * sent)[1], 60,
-              "the recorder flushed what it received")
+        wait_until(lambda: (ex.spin_once(timeout_sec=0.05), scan(bag).get(topic, 0) >= 0.97 * sent)[1], 60,
+                   "the recorder flushed what it received", step=0.0)
         os.kill(rec.pid, signal.SIGKILL)
         rec.wait(10)
     finally:

@@ -14,7 +14,8 @@ import pytest
 
 from mep_msgs_py import names
 
-from .conftest import skill_list, wait_until
+from ..conftest import wait_until
+from .conftest import skill_list
 from .test_bad_input import describe, good_transition, observations, publisher, start_mining
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow, pytest.mark.timeout(400)]

@@ -1,4 +1,4 @@
-"""Robot fixtures: the demo robot and the bridge as real processes in a per-test DDS domain (160-169) and namespace.
+"""Robot fixtures: the demo robot and the bridge as real processes in a per-test DDS domain and namespace.
 
 The test talks to them with plain rclpy clients in a private Context of the same domain. Every
 process started here is stopped (SIGINT, then SIGKILL) by its PID at the end.
@@ -6,7 +6,6 @@ process started here is stopped (SIGINT, then SIGKILL) by its PID at the end.
 
 from __future__ import annotations
 
-import itertools
 import json
 import os
 import signal
@@ -14,7 +13,6 @@ import subprocess
 import sys
 import time
 import uuid
-from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -27,29 +25,18 @@ pytest.importorskip("sensor_msgs")
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.node import Node  # noqa: E402
 
+from ..conftest import domain_id, wait_until  # noqa: E402
+
 REPO = Path(__file__).resolve().parents[2]
 ROBOT = REPO / "examples" / "tabletop_robot.py"
 TABLETOP = REPO / "config" / "robots" / "tabletop.yaml"
-_n = itertools.count()
-
-
-def wait_until(cond: Callable[[], Any], timeout: float, what: str, step: float = 0.05) -> Any:
-    """Poll ``cond`` until truthy (returned) or fail after ``timeout`` s."""
-    end = time.monotonic() + timeout
-    while True:
-        v = cond()
-        if v:
-            return v
-        if time.monotonic() > end:
-            raise AssertionError(f"timed out after {timeout:.0f} s waiting for {what}")
-        time.sleep(step)
 
 
 class Cell:
     """The demo robot and the bridge (processes) and a client node of one test."""
 
     def __init__(self, tmp: Path) -> None:
-        self.domain = 160 + (os.getpid() + next(_n)) % 10
+        self.domain = domain_id()
         self.ns = f"/rb{uuid.uuid4().hex[:8]}"
         self.tmp = tmp
         self.env = dict(os.environ, ROS_DOMAIN_ID=str(self.domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",

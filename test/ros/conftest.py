@@ -14,19 +14,19 @@ rclpy = pytest.importorskip("rclpy")
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
 
+from ..conftest import domain_id  # noqa: E402
+
 os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-if not os.environ.get("ROS_DOMAIN_ID"):
-    os.environ["ROS_DOMAIN_ID"] = str(10 + os.getpid() % 90)
 
 _count = itertools.count()
 
 
 class RosHarness:
-    """Nodes of one test, each on its own SingleThreadedExecutor thread, in one private Context."""
+    """Nodes of one test, each on its own SingleThreadedExecutor thread, in one private Context on its own domain."""
 
     def __init__(self) -> None:
         self.context = rclpy.Context()
-        rclpy.init(context=self.context, args=[])
+        rclpy.init(context=self.context, args=[], domain_id=domain_id())
         self.ns = f"/t{uuid.uuid4().hex[:8]}"
         self.spinners: list[tuple[object, SingleThreadedExecutor, threading.Thread]] = []
         self.callers: list[object] = []

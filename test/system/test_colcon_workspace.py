@@ -34,6 +34,8 @@ import yaml
 
 from mep_ros.nodes import NODES
 
+from ..conftest import domain_id
+
 pytestmark = [pytest.mark.slow, pytest.mark.ros, pytest.mark.timeout(1800)]
 
 REPO = Path(__file__).resolve().parents[2]
@@ -43,7 +45,7 @@ CLONE_LINE = "mkdir -p ~/ws/src && cd ~/ws/src && git clone <this repository> me
 BUILD_LINES = ["colcon build", "colcon build --packages-up-to mep_ros"]
 SOURCE_LINE = "source install/setup.bash"
 NS = f"/mep_ws{uuid.uuid4().hex[:6]}"
-DOMAIN = str(160 + os.getpid() % 40)
+DOMAIN = str(domain_id())
 
 
 def venv_env() -> dict[str, str]:

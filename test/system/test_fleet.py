@@ -13,6 +13,8 @@ import time
 
 import pytest
 
+from ..conftest import domain_id
+
 pytestmark = [pytest.mark.ros, pytest.mark.slow, pytest.mark.timeout(600)]
 
 CODE = "import sys; from mep_ros.cli import main; sys.exit(main(sys.argv[1:]))"
@@ -28,7 +30,7 @@ def test_two_robots_train_in_parallel_and_learn_from_each_other(tmp_path):
     out = tmp_path / "fleet"
     p = subprocess.run([sys.executable, "-c", CODE, "run", "--robots", "2", "--world", "mining", "--train-steps",
                         "1000", "--episodes", "2", "--seed", "4", "--out", str(out), "--no-plot"],
-                       env=_env(176), capture_output=True, text=True, timeout=500)
+                       env=_env(domain_id()), capture_output=True, text=True, timeout=500)
     assert p.returncode == 0, p.stdout[-3000:] + p.stderr[-3000:]
     res = json.loads((out / "results.json").read_text())
     assert res["status"] == "ok" and res["robots"] == 2 and res["train_wall_seconds"] > 0
@@ -45,7 +47,7 @@ def test_a_robot_that_dies_mid_training_does_not_stop_the_others(tmp_path):
     p = subprocess.Popen([sys.executable, "-c", CODE, "run", "--robots", "2", "--world", "mining", "--train-steps",
                           "6000", "--episodes", "1", "--seed", "5", "--out", str(out), "--no-plot", "--no-record",
                           "-p", "skill_server:act_timeout:=2.0", "-p", "skill_server:outage_timeout:=3.0"],
-                         env=_env(177), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+                         env=_env(domain_id()), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     lines: list[str] = []
     reader = threading.Thread(target=lambda: lines.extend(iter(p.stdout.readline, "")), daemon=True)
     reader.start()

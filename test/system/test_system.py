@@ -11,15 +11,17 @@ import sys
 import pytest
 import yaml
 
+from ..conftest import domain_id
+
 pytestmark = [pytest.mark.ros, pytest.mark.timeout(400)]
 
 
-def domain() -> str:
-    return os.environ.get("ROS_DOMAIN_ID") or str(10 + os.getpid() % 90)
+#: the DDS domain of this module's processes and of its in-process client
+DOMAIN = domain_id()
 
 
 def env() -> dict[str, str]:
-    e = dict(os.environ, ROS_DOMAIN_ID=domain(), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    e = dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
     return e
 
 
@@ -145,9 +147,9 @@ def test_serve_prints_the_names_and_serves_until_ctrl_c(tmp_path):
         import rclpy
 
         from mep_ros.client import SkillClient
-        os.environ.update(ROS_DOMAIN_ID=domain(), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+        os.environ.update(ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
         ctx = rclpy.Context()
-        rclpy.init(context=ctx)
+        rclpy.init(context=ctx, domain_id=DOMAIN)
         node = rclpy.create_node("serve_test", context=ctx, namespace="/mep_srv")
         sc = SkillClient(node)
         fbs = []
