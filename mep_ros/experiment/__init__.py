@@ -10,13 +10,12 @@ from .runner import (
     DEFAULT_WORLDS,
     QUICK_METHODS,
     ExperimentSpec,
-    Task,
-    execute_task,
     make_tasks,
     read_runs,
     run_experiment,
     run_seed,
 )
+from .worker import Task, execute_task
 
 __all__ = [
     "DEFAULT_METHODS",

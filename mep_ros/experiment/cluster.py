@@ -14,14 +14,14 @@ pure Python and hold the GIL, so one process per core is what parallelises.
 from __future__ import annotations
 
 import dataclasses
-import hashlib
 import os
 from collections.abc import Callable, Iterator, Sequence
 from typing import Any
 
 from ..core.errors import ConfigError, MepError
-from ..core.world_file import resolve_world_path, world_from_text
-from . import runner
+from ..core.world_file import resolve_world_path
+from . import worker
+from .worker import DEEP_PREFIX, Task
 
 #: Seconds to wait for the scheduler to answer and for at least one worker to join.
 CONNECT_TIMEOUT = 30.0
@@ -51,26 +51,23 @@ def worker_info() -> dict[str, Any]:
     return {"mep_ros": _package_version(), "host": platform.node(), "pid": os.getpid()}
 
 
-def run_task(task: runner.Task, world_text: str | None) -> dict[str, Any]:
+def run_task(task: Task, world_text: str | None) -> dict[str, Any]:
     """Worker side: the record of ``task``, its world built from ``world_text`` (cached per content).
 
     ``None``: a generated world (``deep:<seed>``), which the worker generates itself from its seed.
     """
-    runner._init_worker()
+    worker.init_worker()
     if world_text is None:
-        return runner.execute_task(task)
-    key = "sha256:" + hashlib.sha256(world_text.encode("utf-8")).hexdigest()
-    if key not in runner._WORLD_CACHE:
-        runner._WORLD_CACHE[key] = world_from_text(world_text, task.world_ref)
-    return runner.execute_task(dataclasses.replace(task, world_ref=key))
+        return worker.execute_task(task)
+    return worker.execute_task(dataclasses.replace(task, world_ref=worker.cache_world_text(world_text, task.world_ref)))
 
 
-def task_key(task: runner.Task) -> str:
+def task_key(task: Task) -> str:
     """The Dask key of a task: its run key and seed, so a resubmission is recognisably the same run."""
     return f"mep-run-{task.world}-{task.method}-{task.run}-{task.seed}"
 
 
-def iterate(tasks: Sequence[runner.Task], address: str,
+def iterate(tasks: Sequence[Task], address: str,
             log: Callable[[str], None] | None = None) -> Iterator[dict[str, Any]]:
     """Yield the record of every task as the cluster at ``address`` finishes it (at most one per run key).
 
@@ -87,7 +84,7 @@ def iterate(tasks: Sequence[runner.Task], address: str,
     texts: dict[str, str | None] = {}
     for t in tasks:
         if t.world_ref not in texts:
-            generated = t.world_ref.startswith(runner.DEEP_PREFIX)
+            generated = t.world_ref.startswith(DEEP_PREFIX)
             texts[t.world_ref] = None if generated else resolve_world_path(t.world_ref).read_text(encoding="utf-8")
     try:
         client = distributed.Client(address, timeout=CONNECT_TIMEOUT, set_as_default=False)

@@ -20,7 +20,6 @@ import os
 import platform
 import sys
 import time
-import traceback
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -28,11 +27,11 @@ from typing import Any
 
 from ..core.baselines._sim import derive_seed
 from ..core.errors import ConfigError, MepError, UnknownNameError
-from ..core.planners import budgeted_names, get_planner, is_method, method_names, split_budget
+from ..core.planners import budgeted_names, is_method, method_names, split_budget
 from ..core.world import World
-from ..core.world_file import load_world
 from .paper import PAPER_METHODS, PAPER_WORLDS
 from .report import write_all
+from .worker import DEEP_PREFIX, Task, execute_task, init_worker, load_ref
 
 #: The default methods: the paper's seven, our default learner mep_plus, and the two references.
 DEFAULT_METHODS: list[str] = PAPER_METHODS[:1] + ["mep_plus"] + PAPER_METHODS[1:] + ["oracle", "random"]
@@ -108,24 +107,8 @@ class ExperimentSpec:
                 raise ConfigError(f"{kind}s: listed more than once: {', '.join(dup)}")
 
 
-@dataclass(frozen=True)
-class Task:
-    """One run: a world (as given), its label in the tables, a method, a run index and its seed."""
-
-    world_ref: str
-    world: str
-    method: str
-    run: int
-    seed: int
-
-    @property
-    def key(self) -> tuple[str, str, int]:
-        return self.world, self.method, self.run
-
-
 #: ``--worlds gen:N`` (or ``gen:N@S``): N deep generated worlds, seeds 0..N-1 (or S..S+N-1), as ``deep:<seed>`` refs.
 GEN_PREFIX = "gen:"
-DEEP_PREFIX = "deep:"
 
 
 def expand_worlds(refs: Sequence[str]) -> list[str]:
@@ -145,19 +128,6 @@ def expand_worlds(refs: Sequence[str]) -> list[str]:
             raise ConfigError(f"worlds: {ref!r}: N must be 1-1000 and SEED >= 0")
         out.extend(f"{DEEP_PREFIX}{s}" for s in range(s0, s0 + n))
     return out
-
-
-def load_ref(ref: str) -> World:
-    """A world from a ref: a built-in name, a world file, or ``deep:<seed>`` (a generated deep world)."""
-    if ref.startswith(DEEP_PREFIX):
-        from ..core.generator import deep_world
-
-        try:
-            seed = int(ref[len(DEEP_PREFIX):])
-        except ValueError:
-            raise ConfigError(f"worlds: {ref!r}: expected deep:<seed>") from None
-        return deep_world(seed)
-    return load_world(ref)
 
 
 def suite_summary(rows: Sequence[dict[str, Any]], methods: Sequence[str]) -> list[dict[str, Any]]:
@@ -223,38 +193,6 @@ def make_tasks(spec: ExperimentSpec, worlds: dict[str, World]) -> list[Task]:
              for ref in spec.worlds for m in spec.methods for r in range(spec.runs)]
     tasks.sort(key=lambda t: -_cost(t.method, t.world))
     return tasks
-
-
-# ------------------------------------------------------------------------------ worker side
-_WORLD_CACHE: dict[str, World] = {}
-
-
-def _init_worker() -> None:
-    for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
-        os.environ.setdefault(var, "1")
-
-
-def execute_task(task: Task) -> dict[str, Any]:
-    """Run one task and return its record (a planner's exception becomes ``status: error``)."""
-    t0 = time.perf_counter()
-    record: dict[str, Any] = {"world": task.world, "method": task.method, "run": task.run, "seed": task.seed}
-    try:
-        world = _WORLD_CACHE.get(task.world_ref)
-        if world is None:
-            world = _WORLD_CACHE[task.world_ref] = load_ref(task.world_ref)
-        planner = get_planner(task.method)
-        result = planner.run(world.copy(), task.seed)
-        d = result.to_dict()
-        d.pop("world", None)
-        d.pop("method", None)
-        d.pop("seed", None)
-        record.update(d)
-    except Exception as e:  # noqa: BLE001 - a failing run is a result, not a crash of the table
-        record.update({"status": "error", "steps": 0, "trajectory": [], "train_steps": 0, "train_seconds": 0.0,
-                       "plan_seconds": 0.0, "message": f"{type(e).__name__}: {e}",
-                       "extra": {"traceback": traceback.format_exc(limit=8)}})
-    record["wall_seconds"] = time.perf_counter() - t0
-    return record
 
 
 # ------------------------------------------------------------------------------ runs.jsonl
@@ -427,14 +365,14 @@ def _iterate(tasks: list[Task], jobs: int):
     if not tasks:
         return
     if jobs == 1:
-        _init_worker()
+        init_worker()
         for t in tasks:
             yield execute_task(t)
         return
     for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
         os.environ.setdefault(var, "1")  # inherited by the workers: one core per job
     ctx = multiprocessing.get_context("spawn")
-    pool = cf.ProcessPoolExecutor(max_workers=jobs, mp_context=ctx, initializer=_init_worker)
+    pool = cf.ProcessPoolExecutor(max_workers=jobs, mp_context=ctx, initializer=init_worker)
     try:
         futures = [pool.submit(execute_task, t) for t in tasks]
         for fut in cf.as_completed(futures):

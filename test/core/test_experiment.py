@@ -11,7 +11,7 @@ from mep_ros.cli import main
 from mep_ros.core.errors import ConfigError, UnknownNameError
 from mep_ros.core.world_file import dump_world, world_from_dict
 from mep_ros.experiment import ExperimentSpec, aggregate, read_runs, run_experiment, run_seed, wilson_interval
-from mep_ros.experiment.runner import Task, execute_task
+from mep_ros.experiment.worker import Task, execute_task
 
 from .test_baselines import tiny_dict
 
@@ -210,7 +210,8 @@ def test_an_interrupted_experiment_keeps_its_finished_runs(tmp_path, tiny_file, 
 
 def test_generated_suite_refs_and_summary(tmp_path):
     """--worlds gen:N@S expands to N deep worlds; the suite summary pools them against the oracle."""
-    from mep_ros.experiment.runner import expand_worlds, load_ref, suite_summary
+    from mep_ros.experiment.runner import expand_worlds, suite_summary
+    from mep_ros.experiment.worker import load_ref
 
     assert expand_worlds(["mining", "gen:3@5"]) == ["mining", "deep:5", "deep:6", "deep:7"]
     assert expand_worlds(["gen:2"]) == ["deep:0", "deep:1"]

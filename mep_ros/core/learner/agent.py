@@ -25,14 +25,12 @@ from . import evaluation as _evaluation
 from . import selection as _selection
 from . import training as _training
 from .config import MepConfig
+from .context import Cancel, Ctx, StepCallback
 from .preconditions import Preconditions
 from .repair import Repairer
 from .skills import Arm, ArmStats, Effect, Skill, Step, element_effect, holds, is_skill
 
 Listener = Callable[[dict], None]
-Cancel = Callable[[], bool] | None
-#: ``on_step(steps_done, action, top_arm, element, state)`` after every primitive step of an execution
-StepCallback = Callable[[int, int, tuple, str, int], None] | None
 
 
 @dataclass
@@ -52,43 +50,6 @@ class ExecutionResult:
         return {"skill": self.skill, "success": self.success, "steps": self.steps,
                 "start_state": self.start_state, "end_state": self.end_state, "arm": list(self.arm),
                 "message": self.message, "cancelled": self.cancelled}
-
-
-class Ctx:
-    """One execution's running state: the port, the current state, the step budget, cancel, progress callback."""
-
-    __slots__ = (
-        "cancel",
-        "cancelled",
-        "greedy",
-        "limit",
-        "on_step",
-        "port",
-        "state",
-        "steps",
-        "top_arm",
-        "top_element",
-    )
-
-    def __init__(self, port: WorldPort, state: int, limit: int, cancel: Cancel, greedy: bool,
-                 on_step: StepCallback = None) -> None:
-        self.port = port
-        self.state = state
-        self.steps = 0
-        self.limit = limit
-        self.cancel = cancel
-        self.cancelled = False
-        self.greedy = greedy
-        self.on_step = on_step
-        self.top_arm: tuple[str, ...] = ()
-        self.top_element = ""
-
-    def stopped(self) -> bool:
-        if self.steps >= self.limit:
-            return True
-        if self.cancel is not None and not self.cancelled and self.cancel():
-            self.cancelled = True
-        return self.cancelled
 
 
 class MepAgent:

@@ -9,10 +9,11 @@ from ..errors import ConfigError, UnknownNameError
 from ..port import WorldPort
 from . import exploration
 from .arms import extend
+from .context import Cancel, Ctx
 from .skills import Effect, Step, holds, skill_element
 
 if TYPE_CHECKING:
-    from .agent import Cancel, MepAgent
+    from .agent import MepAgent
 
 
 class _Recorder:
@@ -66,8 +67,6 @@ def _frontier_step(agent: MepAgent, ctx: Any, eff: Effect) -> bool:
 def pursue(agent: MepAgent, goal: Mapping[str, int], port: WorldPort, max_steps: int, cancel: Cancel = None,
            greedy: bool | None = None) -> dict[str, Any]:
     """See :meth:`MepAgent.pursue`."""
-    from .agent import Ctx
-
     effs = goal_effects(agent, goal)
     greedy = agent.config.greedy_eval if greedy is None else greedy
     rec = _Recorder(port, agent.interface.actions)

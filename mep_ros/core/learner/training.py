@@ -10,11 +10,12 @@ from ..errors import ConfigError
 from ..port import WorldPort
 from . import exploration
 from .arms import extend
+from .context import Cancel, Ctx
 from .skills import Effect, Step, holds, skill_element
 from .stopping import LearnedWatch
 
 if TYPE_CHECKING:
-    from .agent import Cancel, MepAgent
+    from .agent import MepAgent
 
 
 def targets(agent: MepAgent, state: int) -> list[Effect]:
@@ -43,8 +44,6 @@ def train(agent: MepAgent, port: WorldPort, steps: int | None = None,
           progress: Callable[[int, int], None] | None = None, cancel: Cancel = None,
           until_learned: bool | None = None) -> dict[str, Any]:
     """Explore for ``steps`` primitive steps (default ``config.train_steps``); see :meth:`MepAgent.train`."""
-    from .agent import Ctx
-
     cfg = agent.config
     steps = cfg.train_steps if steps is None else steps
     if isinstance(steps, bool) or not isinstance(steps, int) or steps < 0:
