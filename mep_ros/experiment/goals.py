@@ -24,12 +24,12 @@ import random
 from collections.abc import Callable, Sequence
 from typing import Any
 
-from ..core.baselines._sim import derive_seed
 from ..core.errors import PlanningError
 from ..core.learner.agent import MepAgent
-from ..core.learner.planner import PLUS_CONFIG, derived_seed
+from ..core.learner.planner import PLUS_CONFIG
 from ..core.oracle import OraclePolicy, shortest_plan
 from ..core.port import LocalPort
+from ..core.seeds import derive_seed, mep_seed
 from ..core.stacks.method import plan_and_execute
 from ..core.stacks.pddl import learned_model
 from ..core.world import World
@@ -69,9 +69,9 @@ def run_one(ref: str, run: int, base_seed: int = 0, steps: int = 5000) -> list[d
     goal = draw_goal(world, random.Random(seed))
     budget = 2 * world.episode_length
     train = world.copy()
-    train.reset(seed=derived_seed(seed, "train"))
+    train.reset(seed=mep_seed(seed, "train"))
     port = LocalPort(train)
-    agent = MepAgent(port.interface, PLUS_CONFIG, derived_seed(seed, "agent"))
+    agent = MepAgent(port.interface, PLUS_CONFIG, mep_seed(seed, "agent"))
     agent.train(port, steps)
     mask, want = world.goal_masks(goal)
     base = {"world": world.name, "run": run, "seed": seed, "goal": goal,

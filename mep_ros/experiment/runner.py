@@ -25,9 +25,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from ..core.baselines._sim import derive_seed
 from ..core.errors import ConfigError, MepError, UnknownNameError
 from ..core.planners import budgeted_names, is_method, method_names, split_budget
+from ..core.seeds import derive_seed
 from ..core.world import World
 from .paper import PAPER_METHODS, PAPER_WORLDS
 from .report import write_all

@@ -7,10 +7,10 @@ import random
 import pytest
 
 from mep_ros.core.baselines import FastSim, MctsConfig, MctsPlanner, QLearningPlanner, RrtConfig, RrtPlanner
-from mep_ros.core.baselines._sim import derive_seed
 from mep_ros.core.baselines.qlearning import QLearningConfig, _greedy
 from mep_ros.core.errors import ConfigError, UnknownNameError
 from mep_ros.core.planners import REGISTRY, Status, get_planner, method_names
+from mep_ros.core.seeds import derive_seed, mep_seed
 from mep_ros.core.world_file import load_world, world_from_dict
 
 BASELINES = ["qlearning", "mcts100", "mcts1000", "mcts5000", "rrt1000", "rrt10000", "oracle", "random"]
@@ -182,3 +182,10 @@ def test_derive_seed_is_stable_and_distinct():
     assert derive_seed(0, "x") != derive_seed(1, "x") != derive_seed(0, "y")
     assert derive_seed(3, "env") == 4657501583389589075  # sha256-based: the same in every process
     assert 0 <= derive_seed(123, "a", 4) < 2 ** 63
+
+
+def test_mep_seed_keeps_the_seeds_the_mep_figures_were_measured_with():
+    assert [mep_seed(5, p) for p in ("agent", "train", "eval")] == [5_007_934, 5_015_853, 5_023_772]
+    assert mep_seed(10 ** 6, "train") == (10 ** 12 + 10 ** 6 * 3 + 2 * 7_919) % (2 ** 31 - 1)
+    with pytest.raises(KeyError):
+        mep_seed(1, "other")

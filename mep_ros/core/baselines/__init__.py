@@ -6,8 +6,9 @@ Importing this package registers ``qlearning``, ``mcts100``, ``mcts1000``, ``mct
 
 from __future__ import annotations
 
+from ..seeds import derive_seed
 from . import mcts, qlearning, rrt, simple  # noqa: F401  (registration)
-from ._sim import FastSim, derive_seed, evaluate
+from ._sim import FastSim, evaluate
 from .mcts import MctsConfig, MctsPlanner
 from .qlearning import QLearningConfig, QLearningPlanner
 from .rrt import RrtConfig, RrtPlanner

@@ -1,4 +1,4 @@
-"""Shared machinery of the baselines: a compiled simulator, seeds and the evaluation episode.
+"""Shared machinery of the baselines: a compiled simulator and the evaluation episode.
 
 :class:`FastSim` holds a world's dynamics as flat per-action tables so that the planners'
 hot loops (Q-learning updates, MCTS rollouts, RRT extensions) can inline a transition
@@ -13,23 +13,17 @@ primitive actions, stopping as soon as the goal holds.
 
 from __future__ import annotations
 
-import hashlib
 import random
 import time
 from typing import Callable
 
 from ..conditions import dnf_holds
 from ..planners import RunResult, Status
+from ..seeds import derive_seed
 from ..world import World
 
 #: Condition kinds of :attr:`FastSim.kind`.
 ALWAYS, ALL_OF, ANY_BIT, GENERAL = 0, 1, 2, 3
-
-
-def derive_seed(seed: int, *tags: object) -> int:
-    """A 63-bit seed derived from ``seed`` and ``tags`` (stable across processes and runs)."""
-    text = ":".join([str(int(seed))] + [str(t) for t in tags])
-    return int.from_bytes(hashlib.sha256(text.encode()).digest()[:8], "big") >> 1
 
 
 class FastSim:

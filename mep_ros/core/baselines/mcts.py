@@ -22,8 +22,9 @@ from dataclasses import dataclass
 
 from ..errors import ConfigError
 from ..planners import RunResult, register
+from ..seeds import derive_seed
 from ..world import World
-from ._sim import ALL_OF, ALWAYS, ANY_BIT, FastSim, derive_seed, evaluate
+from ._sim import ALL_OF, ALWAYS, ANY_BIT, FastSim, evaluate
 
 #: The exploration constant of the seed paper.
 C_UCT = 1.0 / math.sqrt(2.0)

@@ -22,8 +22,9 @@ from dataclasses import dataclass
 
 from ..errors import ConfigError
 from ..planners import RunResult, register, register_budgeted
+from ..seeds import derive_seed
 from ..world import World
-from ._sim import ALL_OF, ALWAYS, ANY_BIT, FastSim, derive_seed, evaluate
+from ._sim import ALL_OF, ALWAYS, ANY_BIT, FastSim, evaluate
 
 
 @dataclass(frozen=True)

@@ -26,8 +26,9 @@ import numpy as np
 
 from ..errors import ConfigError
 from ..planners import RunResult, register
+from ..seeds import derive_seed
 from ..world import World
-from ._sim import FastSim, derive_seed, evaluate
+from ._sim import FastSim, evaluate
 
 _M64 = (1 << 64) - 1
 

@@ -12,8 +12,9 @@ import time
 
 from ..oracle import OraclePolicy
 from ..planners import RunResult, register
+from ..seeds import derive_seed
 from ..world import World
-from ._sim import derive_seed, evaluate
+from ._sim import evaluate
 
 
 class OraclePlanner:

@@ -18,6 +18,7 @@ from typing import Any
 from ..errors import MepError
 from ..planners import RunResult, Status, register, register_budgeted
 from ..port import LocalPort
+from ..seeds import mep_seed
 from ..world import World
 from .agent import MepAgent
 from .config import ABLATIONS, PAPER_READINGS, VARIANTS, MepConfig
@@ -28,26 +29,20 @@ PAPER_CONFIG = VARIANTS["mep"]
 PLUS_CONFIG = VARIANTS["mep_plus"]
 
 
-def derived_seed(seed: int, purpose: str) -> int:
-    """A seed for one purpose of a run (agent, training world, evaluation world), stable across runs."""
-    salt = {"agent": 1, "train": 2, "eval": 3}[purpose]
-    return (int(seed) * 1_000_003 + salt * 7_919) % (2 ** 31 - 1)
-
-
 def trained_for_run(world: World, config: MepConfig, seed: int) -> tuple[MepAgent, dict[str, Any]]:
     """Run ``seed``'s learner and its training report: trained on a copy of ``world`` reset with the run's
     training seed (every MEP method of the table trains so, which pairs their rows)."""
     train_world = world.copy()
-    train_world.reset(seed=derived_seed(seed, "train"))
+    train_world.reset(seed=mep_seed(seed, "train"))
     port = LocalPort(train_world)
-    agent = MepAgent(port.interface, config, derived_seed(seed, "agent"))
+    agent = MepAgent(port.interface, config, mep_seed(seed, "agent"))
     return agent, agent.train(port, config.train_steps)
 
 
 def eval_port(world: World, seed: int) -> LocalPort:
     """Run ``seed``'s evaluation episode: a copy of ``world`` reset with the run's evaluation seed."""
     eval_world = world.copy()
-    eval_world.reset(seed=derived_seed(seed, "eval"))
+    eval_world.reset(seed=mep_seed(seed, "eval"))
     return LocalPort(eval_world)
 
 
