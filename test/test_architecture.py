@@ -149,8 +149,9 @@ RULES = {
     "mep_ros.ros.convert": ("rclpy",),
 }
 
-#: modules that load no rclpy when imported (the offline bag tools; the message conversions)
-RCLPY_FREE = sorted(m for m in GRAPH if _within(m, "mep_ros.bag") or m == "mep_ros.ros.convert")
+#: modules that load no rclpy when imported (the offline bag tools; the message conversions; the type importer)
+RCLPY_FREE = sorted(m for m in GRAPH if _within(m, "mep_ros.bag") or m in ("mep_ros.ros.convert",
+                                                                          "mep_ros.ros.interfaces"))
 
 #: Known circles, each listed exactly, so any new one (or a change to one of these) fails. Issue 20: the learner's
 #: mechanisms (arms, selection, training, evaluation, library) are free functions over the whole agent; they are to

@@ -26,7 +26,6 @@ bag's schemas and also adds each such type under its real name, so ``deserialize
 
 from __future__ import annotations
 
-import importlib
 import os
 import re
 import sys
@@ -38,6 +37,7 @@ from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
 from mep_msgs_py import names
 from mep_ros.core.errors import BagError
+from mep_ros.ros.interfaces import interface_class
 
 SEP = "=" * 80
 
@@ -278,37 +278,12 @@ def _from_typestore(msgtype: str) -> str | None:
     return text
 
 
-_SRV_CLASS = {"_Request": "Request", "_Response": "Response", "_Event": "Event"}
-_ACTION_CLASS = {"_SendGoal_Request": ("SendGoalService", "Request"),
-                 "_SendGoal_Response": ("SendGoalService", "Response"),
-                 "_SendGoal_Event": ("SendGoalService", "Event"),
-                 "_GetResult_Request": ("GetResultService", "Request"),
-                 "_GetResult_Response": ("GetResultService", "Response"),
-                 "_GetResult_Event": ("GetResultService", "Event"),
-                 "_FeedbackMessage": ("FeedbackMessage",), "_Feedback": ("Feedback",), "_Result": ("Result",),
-                 "_Goal": ("Goal",)}
-
-
 def message_class(msgtype: str) -> Any:
     """The Python class of an installed ``pkg/msg/T``, ``pkg/srv/T_Event`` (and _Request, _Response) or
     ``pkg/action/T_FeedbackMessage`` (and the other action parts): needed even for raw subscriptions."""
     pkg, ns, name = split_type(msgtype)
     try:
-        mod = importlib.import_module(f"{pkg}.{ns}")
-        if ns == "msg":
-            return getattr(mod, name)
-        parts = _SRV_CLASS if ns == "srv" else _ACTION_CLASS
-        for suffix, path in sorted(parts.items(), key=lambda kv: -len(kv[0])):
-            if name.endswith(suffix) and len(name) > len(suffix):
-                obj = getattr(mod, name[: -len(suffix)])
-                if ns == "srv":
-                    return getattr(obj, path)  # type: ignore[arg-type]
-                if path[0] in ("Goal", "Result", "Feedback"):
-                    return getattr(obj, path[0])
-                for attr in ("Impl", *path):
-                    obj = getattr(obj, attr)
-                return obj
-        raise AttributeError(f"no part of {ns} {name} is called that")
+        return interface_class(pkg, ns, name)
     except (ImportError, AttributeError) as e:
         raise BagError(f"message type {msgtype!r} is not installed: {e}") from e
 

@@ -15,7 +15,6 @@ completed by subscriptions and timers, never sleeps.
 from __future__ import annotations
 
 import copy
-import importlib
 import re
 import time
 from collections.abc import Callable, Sequence
@@ -29,6 +28,7 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.task import Future
 
 from mep_ros.core.robot_file import ActionSpec, CallSpec, FeatureBoard, RobotFileError, RobotSpec, guard_reason
+from mep_ros.ros.interfaces import interface_class
 
 Path = tuple[tuple[str, tuple[int, ...]], ...]
 
@@ -46,13 +46,12 @@ def import_type(name: str, where: str) -> Any:
     """The class of interface type ``pkg/msg/Type`` (``srv``, ``action``); RobotFileError naming ``where``."""
     pkg, kind, typ = name.split("/")
     try:
-        module = importlib.import_module(f"{pkg}.{kind}")
+        cls = interface_class(pkg, kind, typ, parts=False)
     except ImportError:
         raise RobotFileError(f"{where}: type {name!r} is not installed (no Python module {pkg}.{kind}; "
                              f"install the package that provides {pkg})") from None
-    cls = getattr(module, typ, None)
-    if cls is None:
-        raise RobotFileError(f"{where}: type {name!r} is not installed ({pkg}.{kind} has no {typ})")
+    except AttributeError:
+        raise RobotFileError(f"{where}: type {name!r} is not installed ({pkg}.{kind} has no {typ})") from None
     need = {"msg": ("get_fields_and_field_types",), "srv": ("Request", "Response"),
             "action": ("Goal", "Result", "Feedback")}[kind]
     if not all(hasattr(cls, a) for a in need):
