@@ -21,6 +21,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
+from action_msgs.msg import GoalStatus
 from rclpy.action import ActionClient
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.node import Node
@@ -32,9 +33,10 @@ from mep_ros.ros.interfaces import interface_class
 
 Path = tuple[tuple[str, tuple[int, ...]], ...]
 
-#: GoalStatus.STATUS_SUCCEEDED (action_msgs)
-_SUCCEEDED = 4
-_STATUS = {0: "unknown", 1: "accepted", 2: "executing", 3: "canceling", 4: "succeeded", 5: "canceled", 6: "aborted"}
+_STATUS = {GoalStatus.STATUS_UNKNOWN: "unknown", GoalStatus.STATUS_ACCEPTED: "accepted",
+           GoalStatus.STATUS_EXECUTING: "executing", GoalStatus.STATUS_CANCELING: "canceling",
+           GoalStatus.STATUS_SUCCEEDED: "succeeded", GoalStatus.STATUS_CANCELED: "canceled",
+           GoalStatus.STATUS_ABORTED: "aborted"}
 _SEQ = re.compile(r"^sequence<(.+?)(?:,\s*(\d+))?>$")
 _ARRAY = re.compile(r"^(.+)\[(\d+)\]$")
 _PRIMITIVES = {"boolean", "byte", "char", "float", "double", "int8", "uint8", "int16", "uint16", "int32", "uint32",
@@ -390,7 +392,7 @@ class RobotLink:
             return None, f"action {spec.name} did not finish within {spec.timeout:g} s (goal cancelled)"
         wrapped = rfut.result()
         status = int(getattr(wrapped, "status", 0))
-        if status != _SUCCEEDED:
+        if status != GoalStatus.STATUS_SUCCEEDED:
             return False, f"action {spec.name} ended {_STATUS.get(status, status)}"
         return self._judge(rc, wrapped.result, f"action {spec.name}")
 
