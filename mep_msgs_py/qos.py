@@ -1,4 +1,4 @@
-"""QoS profiles of the mep topics (see ARCHITECTURE.md and docs/ros.md for the reasons)."""
+"""QoS profiles of the mep topics, each with its reason below (docs/ros.md says which topic has which)."""
 
 from __future__ import annotations
 

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Thin wrapper: the same as ``mep run`` (see mep_ros/orchestrator.py)."""
+"""Thin wrapper: the same as ``mep run`` (see the mep_ros/orchestrator package)."""
 import sys
 
 from mep_ros.orchestrator import main

@@ -65,10 +65,6 @@ class BagError(MepError):
     """A bag directory or MCAP file is missing, unreadable or truncated beyond recovery."""
 
 
-class BusyError(MepError):
-    """A request arrived while the component was busy with another one."""
-
-
 class CancelledError(MepError):
     """A running execution was cancelled on request."""
 

@@ -555,8 +555,9 @@ class FeatureBoard:
     """The latest value of every feature and when it arrived: the robot's state, or why it is unknown.
 
     Pure bookkeeping (the ROS side feeds it): :meth:`update` stores a feature's value at a time,
-    :meth:`read` gives the bitset and the features that are stale (no message for longer than
-    their ``stale_after``, or none yet) at a time.
+    :meth:`bits` gives the bitset, :meth:`stale` the features that are stale at a time (no message
+    for longer than their ``stale_after``, or none yet) and :meth:`fresh_since` whether every
+    feature has a value from a time on.
     """
 
     def __init__(self, features: Sequence[FeatureSpec]) -> None:
