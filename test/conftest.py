@@ -59,3 +59,14 @@ def wait_until(cond: Callable[[], Any], timeout: float, what: str = "condition",
 @pytest.fixture(scope="session")
 def repo_root() -> Path:
     return REPO
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    """Benchmarks (``bench``) run only when the marker expression names them (``-m bench``): ``-m slow`` or
+    ``-m "slow or not slow"`` leave them out too."""
+    if "bench" in (config.getoption("markexpr") or ""):
+        return
+    keep = [i for i in items if i.get_closest_marker("bench") is None]
+    if len(keep) < len(items):
+        config.hook.pytest_deselected(items=[i for i in items if i.get_closest_marker("bench") is not None])
+        items[:] = keep
