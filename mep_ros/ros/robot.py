@@ -15,13 +15,13 @@ completed by subscriptions and timers, never sleeps.
 from __future__ import annotations
 
 import copy
-import importlib
 import re
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
+from action_msgs.msg import GoalStatus
 from rclpy.action import ActionClient
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.node import Node
@@ -29,12 +29,14 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.task import Future
 
 from mep_ros.core.robot_file import ActionSpec, CallSpec, FeatureBoard, RobotFileError, RobotSpec, guard_reason
+from mep_ros.ros.interfaces import interface_class
 
 Path = tuple[tuple[str, tuple[int, ...]], ...]
 
-#: GoalStatus.STATUS_SUCCEEDED (action_msgs)
-_SUCCEEDED = 4
-_STATUS = {0: "unknown", 1: "accepted", 2: "executing", 3: "canceling", 4: "succeeded", 5: "canceled", 6: "aborted"}
+_STATUS = {GoalStatus.STATUS_UNKNOWN: "unknown", GoalStatus.STATUS_ACCEPTED: "accepted",
+           GoalStatus.STATUS_EXECUTING: "executing", GoalStatus.STATUS_CANCELING: "canceling",
+           GoalStatus.STATUS_SUCCEEDED: "succeeded", GoalStatus.STATUS_CANCELED: "canceled",
+           GoalStatus.STATUS_ABORTED: "aborted"}
 _SEQ = re.compile(r"^sequence<(.+?)(?:,\s*(\d+))?>$")
 _ARRAY = re.compile(r"^(.+)\[(\d+)\]$")
 _PRIMITIVES = {"boolean", "byte", "char", "float", "double", "int8", "uint8", "int16", "uint16", "int32", "uint32",
@@ -46,13 +48,12 @@ def import_type(name: str, where: str) -> Any:
     """The class of interface type ``pkg/msg/Type`` (``srv``, ``action``); RobotFileError naming ``where``."""
     pkg, kind, typ = name.split("/")
     try:
-        module = importlib.import_module(f"{pkg}.{kind}")
+        cls = interface_class(pkg, kind, typ, parts=False)
     except ImportError:
         raise RobotFileError(f"{where}: type {name!r} is not installed (no Python module {pkg}.{kind}; "
                              f"install the package that provides {pkg})") from None
-    cls = getattr(module, typ, None)
-    if cls is None:
-        raise RobotFileError(f"{where}: type {name!r} is not installed ({pkg}.{kind} has no {typ})")
+    except AttributeError:
+        raise RobotFileError(f"{where}: type {name!r} is not installed ({pkg}.{kind} has no {typ})") from None
     need = {"msg": ("get_fields_and_field_types",), "srv": ("Request", "Response"),
             "action": ("Goal", "Result", "Feedback")}[kind]
     if not all(hasattr(cls, a) for a in need):
@@ -391,7 +392,7 @@ class RobotLink:
             return None, f"action {spec.name} did not finish within {spec.timeout:g} s (goal cancelled)"
         wrapped = rfut.result()
         status = int(getattr(wrapped, "status", 0))
-        if status != _SUCCEEDED:
+        if status != GoalStatus.STATUS_SUCCEEDED:
             return False, f"action {spec.name} ended {_STATUS.get(status, status)}"
         return self._judge(rc, wrapped.result, f"action {spec.name}")
 
