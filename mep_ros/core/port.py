@@ -62,6 +62,20 @@ class WorldPort(Protocol):
         ...
 
 
+class LivePort(WorldPort, Protocol):
+    """A :class:`WorldPort` whose world others may move too (the skill server's port over ROS).
+
+    ``steps`` counts the steps this port took; it raises
+    :class:`~mep_ros.core.errors.CommunicationError` when the world does not answer.
+    """
+
+    steps: int
+
+    def refresh(self) -> int:
+        """Re-read the world's current state (``observe`` gives the last one known)."""
+        ...
+
+
 #: Called with ``(state_before, action, state_after)`` for every primitive step a port takes.
 TransitionListener = Callable[[int, int, int], None]
 

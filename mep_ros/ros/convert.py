@@ -11,12 +11,14 @@ import numbers
 from dataclasses import dataclass
 from typing import Any, Mapping, Sequence
 
+from mep_msgs.action import ExecuteSkill
 from mep_msgs.msg import (
     ActionDescription,
     ArmScore,
     ArmStats,
     Assignment,
     Condition,
+    Feedback,
     GoalResult,
     LibrarySnapshot,
     Proposal,
@@ -154,19 +156,26 @@ def read_transition(msg: Any, iface: WorldInterface) -> Step:
 
 
 # ------------------------------------------------------------------------------------------ skills
-def skill_result_msg(r: Any, iface: WorldInterface, budget: int, seconds: float) -> SkillResult:
-    """A ``SkillResult`` of the learner's execution result."""
+def skill_result_msg(r: Any, iface: WorldInterface, budget: int, seconds: float, code: int | None = None) -> SkillResult:
+    """A ``SkillResult`` of the learner's execution result (``code``: of the error that stopped it)."""
     n = iface.n_features
-    if r.success:
-        code = 0
-    elif r.cancelled:
-        code = 9  # Reply.CANCELLED
-    else:
-        code = 10  # Reply.FAILED
+    if code is None:
+        code = 0 if r.success else 9 if r.cancelled else 10  # Reply.OK, CANCELLED, FAILED
     return SkillResult(reply=reply(code, str(r.message)), skill=str(r.skill), success=bool(r.success),
                        steps=int(r.steps), budget=int(budget), arm=[str(x) for x in r.arm],
                        cancelled=bool(r.cancelled), seconds=float(seconds),
                        start_state=bits_to_values(int(r.start_state), n), end_state=bits_to_values(int(r.end_state), n))
+
+
+def step_feedback_msg(f: Any, n_features: int) -> ExecuteSkill.Feedback:
+    """An ``execute_skill`` feedback of a :class:`~mep_ros.ros.skill_service.StepFeedback`."""
+    return ExecuteSkill.Feedback(steps_done=int(f.steps_done), budget=int(f.budget), action=f.action,
+                                 element=f.element, arm=list(f.arm), state=bits_to_values(f.state, n_features))
+
+
+def feedback_msg(source: str, kind: str, done: int, total: int, message: str = "") -> Feedback:
+    """A ``Feedback`` of a node's progress (the message clipped to 1,000 characters)."""
+    return Feedback(stamp=stamp(), source=source, kind=kind, done=int(done), total=int(total), message=message[:1000])
 
 
 def refused_skill(skill: str, code: int, message: str, budget: int = 0) -> SkillResult:

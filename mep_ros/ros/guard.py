@@ -17,6 +17,7 @@ from rclpy.executors import ExternalShutdownException
 from mep_msgs.msg import Reply
 from mep_msgs_py.errors import MessageError
 from mep_ros.core.errors import (
+    BusyError,
     CancelledError,
     CommunicationError,
     ConfigError,
@@ -26,12 +27,14 @@ from mep_ros.core.errors import (
     UnknownNameError,
 )
 
+from .gate import RequestGate
 from .runtime import Offload
 
 #: exception class -> reply code (the first match in this order wins)
 CODES: tuple[tuple[type[BaseException], int], ...] = (
     (CommunicationError, Reply.WORLD_ERROR), (UnknownNameError, Reply.UNKNOWN_SKILL),
     (LibraryError, Reply.LIBRARY_ERROR), (PathError, Reply.FILE_ERROR), (CancelledError, Reply.CANCELLED),
+    (BusyError, Reply.BUSY),
     (MessageError, Reply.BAD_REQUEST),
     (ConfigError, Reply.BAD_REQUEST), (MepError, Reply.BAD_REQUEST),
 )
@@ -46,35 +49,45 @@ def code_of(e: BaseException) -> int:
 
 
 class RequestGuard:
-    """Run long requests one at a time on a worker thread; refuse the others at once."""
+    """Run long requests one at a time on a worker thread; refuse the others at once.
 
-    def __init__(self, node: Any, name: str) -> None:
+    Admission is a :class:`~mep_ros.ros.gate.RequestGate` (``gate``: a service's own, shared).
+    """
+
+    def __init__(self, node: Any, name: str, gate: RequestGate | None = None) -> None:
         self.node = node
         self.offload = Offload(node, f"{name}_worker")
-        self.lock = threading.Lock()       # taken (non-blocking) by the one running request
-        self.work_lock = threading.Lock()  # held by the worker while it runs the work
-        self.cancel_event = threading.Event()
-        self.running = ""
+        self.gate = gate if gate is not None else RequestGate()
+
+    @property
+    def lock(self) -> threading.Lock:
+        return self.gate.lock
+
+    @property
+    def cancel_event(self) -> threading.Event:
+        return self.gate.cancel_event
+
+    @property
+    def running(self) -> str:
+        return self.gate.running
 
     def busy(self) -> bool:
-        return bool(self.running)
+        return self.gate.busy()
 
     async def run(self, what: str, work: Callable[[], Any], refuse: Callable[[int, str], Any],
                   before: Callable[[], None] | None = None, after: Callable[[], None] | None = None) -> Any:
         """``work()`` on the worker thread, or ``refuse(code, message)`` (busy, or an error in ``work``)."""
-        if not self.lock.acquire(blocking=False):
-            return refuse(Reply.BUSY, f"busy: {self.running or 'another request'} is running")
-        self.running = what
-        self.cancel_event.clear()
+        busy = self.gate.enter(what)
+        if busy:
+            return refuse(Reply.BUSY, busy)
         try:
             return await self.offload.run(lambda: self._locked(what, work, refuse, before, after))
         finally:
-            self.running = ""
-            self.lock.release()
+            self.gate.leave()
 
     def _locked(self, what: str, work: Callable[[], Any], refuse: Callable[[int, str], Any],
                 before: Callable[[], None] | None, after: Callable[[], None] | None) -> Any:
-        with self.work_lock:
+        with self.gate.work_lock:
             try:
                 if before is not None:
                     before()
@@ -96,17 +109,11 @@ class RequestGuard:
 
     def cancel(self) -> str:
         """Ask the running request to stop; what was running ('' = nothing)."""
-        running = self.running
-        if running:
-            self.cancel_event.set()
-        return running
+        return self.gate.cancel()
 
     def shutdown(self, timeout: float = 10.0) -> bool:
         """Cancel the running request and wait for the worker to let go (True if it did)."""
-        self.cancel_event.set()
-        ok = self.work_lock.acquire(timeout=timeout)
-        if ok:
-            self.work_lock.release()
+        ok = self.gate.stop(timeout)
         self.offload.shutdown()
         return ok
 

@@ -9,7 +9,7 @@ A wrong value names the parameter, what was given and what is allowed.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, Iterable, Sequence
+from typing import Any, Iterable, Mapping, Sequence
 
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
@@ -101,6 +101,29 @@ def _override(node: Node, name: str) -> Any:
         return ov.value if ov is not None else None
     except AttributeError:  # pragma: no cover
         return None
+
+
+def described(rows: Iterable[Mapping[str, Any]], values: Mapping[str, Any], what: str,
+              dynamic: Mapping[str, Param] | None = None) -> list[Param]:
+    """One parameter per described setting (``MepConfig.describe()`` rows): its range, choices and doc, once.
+
+    ``values`` gives each default (a variant's); ``dynamic`` replaces a setting by its own declaration
+    (its range and default in ``values``). ``what`` names the settings' home in each description.
+    """
+    out = []
+    for row in rows:
+        name, value = row["name"], values[row["name"]]
+        d = (dynamic or {}).get(name)
+        if d is not None:
+            out.append(Param(name, type(d.default)(value), d.description, d.min, d.max, d.choices, d.dynamic))
+            continue
+        if isinstance(value, float) and row["min"] is not None:
+            bounds = (float(row["min"]), None if row["max"] is None else float(row["max"]))
+        else:
+            bounds = (row["min"], row["max"])
+        out.append(Param(name, value, f"{row['doc']} ({what}.{name}: {row['allowed']})", *bounds,
+                         choices=tuple(row["choices"])))
+    return out
 
 
 def current(node: Node, param: Param) -> Any:

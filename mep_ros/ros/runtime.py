@@ -41,6 +41,16 @@ def action_server(node: Node, action_type: Any, name: str, execute_callback: Cal
                         cancel_service_qos_profile=SERVICE_QOS, result_timeout=result_timeout, **kw)
 
 
+def finish_goal(goal_handle: Any, cancelled: bool, ok: bool) -> None:
+    """End an action goal: canceled when its cancel was asked and honoured, else succeeded or aborted."""
+    if cancelled and goal_handle.is_cancel_requested:
+        goal_handle.canceled()
+    elif ok:
+        goal_handle.succeed()
+    else:
+        goal_handle.abort()
+
+
 class RateLimitedLog:
     """Log a warning at most once per ``period`` seconds (with the count of suppressed ones)."""
 

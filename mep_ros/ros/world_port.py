@@ -6,10 +6,10 @@ takes the action's name in the request, so one client serves every action.
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, Callable
 
 from mep_msgs.msg import Reply
-from mep_msgs.srv import Act, Describe, Observe, Reset
+from mep_msgs.srv import Act, Describe, History, Observe, Reset
 from mep_msgs_py import names
 from mep_msgs_py.errors import MessageError
 from mep_ros.client import ServiceCaller
@@ -29,6 +29,17 @@ def describe(caller: ServiceCaller, timeout: float, discovery_timeout: float | N
         return interface_of(res.description), res.description
     except MessageError as e:
         raise CommunicationError(f"world/describe sent a description that does not fit: {e}") from e
+
+
+def history_fetch(caller: ServiceCaller, service: str, timeout: float) -> Callable[[int, int], Any]:
+    """``fetch(from_seq, count)`` of a world's ``world/history`` (CommunicationError if it does not answer)."""
+    def fetch(from_seq: int, count: int) -> Any:
+        res = caller.call(History, service, History.Request(from_seq=from_seq, max_count=count),
+                          timeout=timeout, discovery_timeout=min(timeout, 0.5))
+        if res.reply.code != Reply.OK:
+            raise CommunicationError(f"{service}: {res.reply.message}")
+        return res
+    return fetch
 
 
 class RosWorldPort:
@@ -61,6 +72,14 @@ class RosWorldPort:
         self.last_refusal = ""
         self.no_reset = ""
         self._requests = [Act.Request(action=a) for a in interface.actions]
+
+    @classmethod
+    def connect(cls, caller: ServiceCaller, act_timeout: float) -> RosWorldPort:
+        """A port to the world that answers ``world/describe`` now, its state read (CommunicationError if none)."""
+        iface, desc = describe(caller, timeout=5.0, discovery_timeout=0.2)
+        port = cls(caller, iface, 0, desc.session, act_timeout)
+        port.refresh()
+        return port
 
     def refresh(self) -> int:
         """Fetch the world's current state (``world/observe``)."""

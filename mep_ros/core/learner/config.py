@@ -65,7 +65,8 @@ class MepConfig:
     stable_steps: int = _int(300, 25, "until_learned: steps without a change of any learned condition")
     eval_frontier: bool = _bool(True, "pursue: when a goal effect's skill failed and no action setting it ever "
                                       "worked, test one where no failure rules it out (or reach such a state)")
-    greedy_eval: bool = _bool(True, "evaluation with gamma = 0, no refinement, no probes (ours)")
+    greedy_eval: bool = _bool(True, "evaluation with gamma = 0, no refinement, no probes (ours); the skill "
+                                      "server's executions in mode DEFAULT too")
     train_episode_length: int = _int(60, 0, "training steps between world resets; 0 = the episode length (ours)")
     early_stop: bool = _bool(True, "stop an arm once the skill's effect holds (ours)")
     trim_tail: bool = _bool(True, "windows end where the effect first appeared (ours)")
@@ -112,11 +113,17 @@ class MepConfig:
 
     @classmethod
     def describe(cls) -> list[dict[str, Any]]:
-        """Every field with its default, allowed range or choices, and what it is for."""
+        """Every field with its default, allowed values (in words, and as ``min``/``max`` or ``choices``) and use.
+
+        ``min``/``max`` are the closed bounds (None: unbounded); an open bound (``delta < 1``) is
+        only in the words, and :meth:`__post_init__` checks it.
+        """
         out = []
         for f in dataclasses.fields(cls):
             m = dict(f.metadata)
-            out.append({"name": f.name, "default": f.default, "allowed": _allowed(m), "doc": m.get("doc", "")})
+            lo, hi = (m["range"][0], m["range"][1]) if "range" in m else (None, None)
+            out.append({"name": f.name, "default": f.default, "allowed": _allowed(m), "doc": m.get("doc", ""),
+                        "min": lo, "max": None if hi == INF else hi, "choices": tuple(m.get("choices", ()))})
         return out
 
     def to_dict(self) -> dict[str, Any]:

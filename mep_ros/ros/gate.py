@@ -1,0 +1,51 @@
+"""One long request at a time, without ROS: who runs, the busy refusal naming it, and the cancel flag.
+
+:class:`~mep_ros.ros.guard.RequestGuard` runs a node's requests through a gate on its worker
+thread; :class:`~mep_ros.ros.skill_service.SkillService` shares its gate with the node's guard, so
+in process and behind ROS the same request is refused with the same words.
+"""
+
+from __future__ import annotations
+
+import threading
+
+
+class RequestGate:
+    """Admit one request at a time (never queued): :meth:`enter` says at once why a second one cannot run."""
+
+    def __init__(self) -> None:
+        self.lock = threading.Lock()       # taken (non-blocking) by the one running request
+        self.work_lock = threading.Lock()  # held while the work runs (shutdown waits on it)
+        self.cancel_event = threading.Event()
+        self.running = ""
+
+    def enter(self, what: str) -> str:
+        """Start request ``what``: '' when admitted (the caller must :meth:`leave`), else why it is refused."""
+        if not self.lock.acquire(blocking=False):
+            return f"busy: {self.running or 'another request'} is running"
+        self.running = what
+        self.cancel_event.clear()
+        return ""
+
+    def leave(self) -> None:
+        """The admitted request ended."""
+        self.running = ""
+        self.lock.release()
+
+    def busy(self) -> bool:
+        return bool(self.running)
+
+    def cancel(self) -> str:
+        """Ask the running request to stop; what was running ('' = nothing)."""
+        running = self.running
+        if running:
+            self.cancel_event.set()
+        return running
+
+    def stop(self, timeout: float) -> bool:
+        """Cancel what runs and wait up to ``timeout`` s for its work to end (True if it did)."""
+        self.cancel_event.set()
+        ok = self.work_lock.acquire(timeout=timeout)
+        if ok:
+            self.work_lock.release()
+        return ok

@@ -1,0 +1,442 @@
+"""The skill server's behaviour without ROS: execute, propose, train through outages, save and load the library.
+
+:class:`SkillService` holds the learner and what it needs as named inputs: a world port (any
+:class:`~mep_ros.core.port.LivePort`: :class:`~mep_ros.ros.world_port.RosWorldPort` in the node, an in-process port
+over a :mod:`mep_ros.core` world in the tests), a clock, a save policy
+(:class:`~mep_ros.ros.autosave.AutosavePolicy`), a one-at-a-time gate
+(:class:`~mep_ros.ros.gate.RequestGate`) and plain callables that publish events, snapshots and
+feedback. It takes and returns plain values (states as bitsets, dicts, :class:`Execution`); the
+node (:mod:`mep_ros.nodes.skill_server`) converts messages (:mod:`mep_ros.ros.convert`) and
+wires endpoints to it. Every method that reads the world runs on the caller's thread and polls
+``cancel`` at step boundaries.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable, Sequence
+
+from mep_ros.core.errors import BusyError, CommunicationError, MepError, UnknownNameError
+from mep_ros.core.learner import MepAgent, MepConfig, load_library, save_library
+from mep_ros.core.learner.agent import ExecutionResult
+from mep_ros.core.port import LivePort, WorldInterface
+from mep_ros.core.safe_files import lstat_at
+from mep_ros.core.stacks.export import pddl_texts
+from mep_ros.core.stacks.pddl import learned_model
+
+from .autosave import AutosavePolicy
+from .feedback import FeedbackThrottle
+from .gate import RequestGate
+from .paths import allowed_dirs, open_place
+
+#: the SkillEvent kinds a learner emits
+EVENT_KINDS = ("arm_created", "arm_refined", "arm_retired", "arm_selected", "skill_executed")
+#: execution modes (the values of Execute.Request.DEFAULT, GREEDY, EXPLORE)
+DEFAULT, GREEDY, EXPLORE = 0, 1, 2
+#: the longest skill name quoted in a refusal (mep_msgs_py.values.MAX_TEXT, the longest text a message carries)
+NAME_SHOWN = 256
+#: skill names listed in an unknown-skill refusal (skill_server/list has them all)
+NAMES_LISTED = 12
+
+Cancel = Callable[[], bool]
+
+
+def event_filter(text: str, param: str) -> frozenset[str] | None:
+    """The events to publish of a parameter's text ('all' = None, 'none', or a comma list of EVENT_KINDS)."""
+    text = text.strip()
+    if text == "all":
+        return None
+    if text == "none":
+        return frozenset()
+    kinds = {e.strip() for e in text.split(",") if e.strip()}
+    bad = sorted(kinds - set(EVENT_KINDS))
+    if bad:
+        raise MepError(f"parameter {param}: unknown event {bad[0]!r}; expected 'all', 'none' or a comma list of "
+                       f"{', '.join(EVENT_KINDS)}")
+    return frozenset(kinds)
+
+
+@dataclass(frozen=True)
+class Settings:
+    """The static settings of a skill service (the node's parameters of the same names)."""
+
+    seed: int = 0
+    library_path: str = ""
+    allowed: Sequence[Path] = field(default_factory=lambda: allowed_dirs(""))
+    execute_budget: int = 0
+    outage_timeout: float = 60.0
+    library_period: float = 2.0
+    events: frozenset[str] | None = None
+    train_events: frozenset[str] | None = frozenset({"arm_created", "arm_refined", "arm_retired"})
+    max_train_steps: int = 10 ** 7
+
+
+@dataclass(frozen=True)
+class StepFeedback:
+    """One step of an execution, as its feedback reports it."""
+
+    steps_done: int
+    budget: int
+    action: str
+    element: str
+    arm: tuple[str, ...]
+    state: int
+
+
+@dataclass(frozen=True)
+class Execution:
+    """One execution: the learner's result, its budget and duration, and the error that stopped it (if any)."""
+
+    result: ExecutionResult
+    budget: int
+    seconds: float
+    error: CommunicationError | None = None
+
+
+def _never() -> bool:
+    return False
+
+
+def _quiet(*_args: Any) -> None:
+    return None
+
+
+class SkillService:
+    """The skill server's learner and requests; see the module docstring for its inputs."""
+
+    def __init__(self, config: MepConfig, settings: Settings | None = None, *,
+                 autosave: AutosavePolicy | None = None, gate: RequestGate | None = None,
+                 learn: Callable[[MepAgent, int], int] | None = None,
+                 on_event: Callable[[dict[str, Any]], None] = _quiet,
+                 on_library: Callable[[dict[str, Any]], None] = _quiet,
+                 on_feedback: Callable[[str, int, int, str], None] = _quiet,
+                 warn: Callable[[str], None] = _quiet, warn_often: Callable[[str], None] | None = None,
+                 train_steps: Callable[[], int] | None = None, feedback_period: Callable[[], float] = lambda: 0.0,
+                 clock: Callable[[], float] = time.monotonic) -> None:
+        """``learn(agent, limit)`` learns the steps others caused (the intake); ``warn_often`` is rate-limited
+        (default ``warn``); ``train_steps`` and ``feedback_period`` are read at each use (default: the config's
+        ``train_steps``, 0 s)."""
+        self.config = config
+        self.settings = settings if settings is not None else Settings()
+        self.autosave = autosave if autosave is not None else AutosavePolicy(0.0, 0, clock)
+        self.gate = gate if gate is not None else RequestGate()
+        self.learn = learn
+        self.on_event, self.on_library, self.on_feedback = on_event, on_library, on_feedback
+        self.warn, self.warn_often = warn, warn_often or warn
+        self.train_steps = train_steps or (lambda: config.train_steps)
+        self.feedback_period = feedback_period
+        self.clock = clock
+        self.agent: MepAgent | None = None
+        self.port: LivePort | None = None
+        self.interface: WorldInterface | None = None
+        self.event_filter = self.settings.events
+        self.last_library = -float("inf")
+        self.library_due = False
+
+    # ----------------------------------------------------------------------- the world and the learner
+    def connect(self, port: LivePort) -> bool:
+        """Serve the world behind ``port``: the library at ``library_path`` when present, else a new learner.
+
+        True when a library was loaded (a bad file raises :class:`~mep_ros.core.errors.LibraryError`).
+        """
+        iface, agent, path = port.interface, None, self.settings.library_path
+        if path:
+            with open_place(path, self.settings.allowed, "parameter library_path", create=True) as place:
+                if lstat_at(place.dir_fd, place.name) is not None:
+                    agent = load_library(place, iface)
+        loaded = agent is not None
+        if agent is None:
+            agent = MepAgent(iface, self.config, seed=self.settings.seed)
+        self.port, self.interface = port, iface
+        self.install(agent)
+        return loaded
+
+    def install(self, agent: MepAgent) -> None:
+        """Serve ``agent`` from now on (its events published) and publish its snapshot."""
+        agent.add_listener(self._on_event)
+        self.agent = agent
+        self.publish_library(force=True)
+
+    def _ready(self) -> tuple[MepAgent, LivePort]:
+        if self.agent is None or self.port is None:
+            raise CommunicationError("no world yet: waiting for world/describe")
+        return self.agent, self.port
+
+    def arm_count(self) -> int:
+        """Arms of every skill now."""
+        return sum(len(s.arms) for s in self.agent.skills.values()) if self.agent is not None else 0
+
+    # ----------------------------------------------------------------------- requests, in process
+    def call(self, what: str, work: Callable[[], Any]) -> Any:
+        """Run ``work()`` as the request ``what``, as the node runs one (others' steps learned before and after).
+
+        :class:`~mep_ros.core.errors.BusyError` naming what runs when another request runs.
+        """
+        busy = self.gate.enter(what)
+        if busy:
+            raise BusyError(busy)
+        try:
+            with self.gate.work_lock:
+                self.before()
+                try:
+                    return work()
+                finally:
+                    self.after()
+        finally:
+            self.gate.leave()
+
+    def cancel(self) -> str:
+        """Ask the running request to stop at its next step boundary; what was running ('' = nothing)."""
+        return self.gate.cancel()
+
+    def before(self) -> None:
+        """Before a request: learn the steps others caused meanwhile."""
+        self.learn_queued(20000)
+
+    def after(self) -> None:
+        """After a request: learn others' steps, publish the snapshot, save when due."""
+        self.learn_queued(20000)
+        self.publish_library()
+        self.maybe_autosave()
+
+    def tick(self) -> None:
+        """When idle (no request runs): learn others' steps, publish the snapshot when due, autosave."""
+        if self.agent is None or not self.gate.lock.acquire(blocking=False):
+            return
+        try:
+            if self.learn_queued(2000):
+                self.library_due = True
+            if self.library_due:
+                self.publish_library()
+            self.maybe_autosave()
+        finally:
+            self.gate.lock.release()
+
+    def learn_queued(self, limit: int) -> int:
+        """Learn up to ``limit`` steps others caused (the caller holds the gate); how many."""
+        if self.agent is None or self.learn is None:
+            return 0
+        n = self.learn(self.agent, limit)
+        if n:
+            self.autosave.changed(n)
+        return n
+
+    # ----------------------------------------------------------------------- events, snapshots, feedback
+    def _on_event(self, ev: dict[str, Any]) -> None:
+        kind = str(ev.get("event", ""))
+        if kind == "arm_created":
+            self.autosave.changed(0)
+        if self.event_filter is None or kind in self.event_filter:
+            try:
+                self.on_event(ev)
+            except Exception as e:  # noqa: BLE001 - an event must never break learning
+                self.warn_often(f"event not published: {e}")
+
+    def publish_library(self, force: bool = False) -> None:
+        """Publish the learner's snapshot; at most once per ``library_period`` unless forced."""
+        if self.agent is None:
+            return
+        now = self.clock()
+        if not force and now - self.last_library < self.settings.library_period:
+            self.library_due = True
+            return
+        self.library_due = False
+        self.last_library = now
+        self.on_library(self.agent.snapshot())
+
+    # ----------------------------------------------------------------------- skills
+    def budget(self, asked: int) -> int:
+        """The step budget of an execution asking for ``asked`` (0: ``execute_budget``, else the episode length)."""
+        length = self.interface.episode_length if self.interface is not None else 0
+        return int(asked) or self.settings.execute_budget or length or 100
+
+    def greedy(self, mode: int) -> bool:
+        """Whether ``mode`` executes greedily (DEFAULT: the learner setting ``greedy_eval``)."""
+        return mode == GREEDY or (mode == DEFAULT and self.config.greedy_eval)
+
+    def check(self, skill: str, mode: int) -> None:
+        """A bad mode: MepError; an unknown skill: UnknownNameError naming it and the skills there are."""
+        if mode not in (DEFAULT, GREEDY, EXPLORE):
+            raise MepError(f"mode: got {mode}, expected 0 (DEFAULT), 1 (GREEDY) or 2 (EXPLORE)")
+        agent, _port = self._ready()
+        names = agent.skill_names()
+        if skill not in names:
+            shown = ", ".join(names[:NAMES_LISTED]) + (", ..." if len(names) > NAMES_LISTED else "")
+            raise UnknownNameError(f"no skill {skill[:NAME_SHOWN]!r} (skill_server/list has the {len(names)} "
+                                   f"skills: {shown or 'none yet'})")
+
+    def execute(self, skill: str, budget: int = 0, mode: int = DEFAULT,
+                on_step: Callable[[StepFeedback], None] | None = None, cancel: Cancel | None = None) -> Execution:
+        """Execute ``skill`` from the world's current state within ``budget`` steps (0: :meth:`budget`).
+
+        ``on_step`` gets a :class:`StepFeedback` at most every ``feedback_period`` s, the last step's always.
+        A step the world does not answer ends the execution at once with the error and the steps that
+        did run (each learned once); it is not resumed as a training is: the caller asked for a
+        behaviour from the state it saw, and decides what to do next (try again, re-plan). The failed
+        step may still have run: its transition then comes back from the world's record.
+        """
+        agent, port = self._ready()
+        self.check(skill, mode)
+        cancel = cancel or self.gate.cancel_event.is_set
+        t0 = self.clock()
+        start_state = port.refresh()
+        budget = self.budget(budget)
+        self.on_feedback("execute", 0, budget, skill)
+        actions = port.interface.actions
+        ran: list[Any] = [0, []]  # steps and arm so far (the result of an interrupted execution)
+        throttle = FeedbackThrottle(self.feedback_period(), on_step, self.clock)
+
+        def step(done: int, action: int, arm: Sequence[str], element: str, state: int) -> None:
+            names = tuple(arm)
+            ran[0], ran[1] = done, list(names)
+            throttle.offer(lambda: StepFeedback(done, budget, actions[action], element, names, state))
+
+        error = None
+        try:
+            r = agent.execute(skill, port, budget, cancel=cancel, greedy=self.greedy(mode), on_step=step)
+        except CommunicationError as e:
+            error = e
+            message = f"{skill}: step {ran[0] + 1} failed, execution stopped after {ran[0]} steps: {e}"
+            self.warn(f"execution failed: {message}")
+            r = ExecutionResult(skill, False, int(ran[0]), start_state, port.observe(), ran[1], message)
+        finally:
+            throttle.flush()  # the last step's feedback always goes out, before the result
+        self.autosave.changed(int(r.steps))
+        self.on_feedback("execute", r.steps, budget, f"{skill}: {r.message}")
+        return Execution(r, budget, self.clock() - t0, error)
+
+    def propose(self, skill: str, mode: int = DEFAULT) -> tuple[int, dict[str, Any]]:
+        """The world's current state and what ``execute(skill, mode=mode)`` would run first there (nothing runs)."""
+        agent, port = self._ready()
+        self.check(skill, mode)
+        state = port.refresh()
+        return state, agent.propose(skill, state, greedy=self.greedy(mode))
+
+    def export_pddl(self, goal: str = "", durative: bool = False) -> Any:
+        """The learned model as PDDL texts at the world's current state (docs/stacks.md)."""
+        agent, port = self._ready()
+        model = learned_model(port.interface, agent.preconditions)
+        try:
+            return pddl_texts(model, port.refresh(), goal[:2048], port.interface.goal, durative)
+        except UnknownNameError as e:  # a goal feature, not a skill: a bad request, not an unknown skill
+            raise MepError(str(e)) from None
+
+    # ----------------------------------------------------------------------- training
+    def train(self, steps: int = 0, on_progress: Callable[[int, int], None] | None = None,
+              cancel: Cancel | None = None) -> dict[str, Any]:
+        """Train ``steps`` primitive steps (0: ``train_steps``), through outages; the learner's train report."""
+        agent, port = self._ready()
+        steps = int(steps) or int(self.train_steps())
+        if steps > self.settings.max_train_steps:
+            raise MepError(f"steps: got {steps}, expected at most {self.settings.max_train_steps}")
+        cancel = cancel or self.gate.cancel_event.is_set
+        saved_at = [0]
+
+        def progress(done: int, total: int) -> None:
+            self.on_feedback("train", done, total, "")
+            if on_progress is not None:
+                on_progress(done, total)
+            self.publish_library()
+            self.autosave.changed(done - saved_at[0])
+            saved_at[0] = done
+            self.maybe_autosave()
+
+        port.refresh()
+        self.event_filter = self.settings.train_events  # a training selects and executes ~4 times per step
+        try:
+            r = self._train_through_outages(agent, port, steps, progress, cancel)
+        finally:
+            self.event_filter = self.settings.events
+        self.autosave.changed(int(r.get("steps", 0)) - saved_at[0])
+        self.publish_library(force=True)
+        return r
+
+    def _train_through_outages(self, agent: MepAgent, port: LivePort, steps: int,
+                               progress: Callable[[int, int], None], cancel: Cancel) -> dict[str, Any]:
+        """``agent.train``, resumed when a step fails because the world does not answer (a cut link).
+
+        The failed step is reported (``warn`` and feedback with the reason); the training waits up to
+        ``outage_timeout`` s for the world to answer again, then trains the remaining steps from the
+        world's current state. A step whose request reached the world but whose reply was lost comes
+        back from the world's record and is learned from there, once.
+        """
+        total = {"steps": 0, "interruptions": 0}
+        t0 = self.clock()
+
+        def overall(done: int, _part: int) -> None:  # progress of the whole training, across its resumptions
+            progress(total["steps"] + done, steps)
+
+        while True:
+            start = port.steps
+            try:
+                r = agent.train(port, steps - total["steps"], progress=overall, cancel=cancel)
+            except CommunicationError as e:
+                total["steps"] += port.steps - start
+                total["interruptions"] += 1
+                msg = (f"training step failed: {e}; waiting up to {self.settings.outage_timeout:.0f} s "
+                       f"for the world")
+                self.warn(msg)
+                self.on_feedback("train", total["steps"], steps, msg)
+                if not self._await_world(port, cancel):
+                    raise
+                self.on_feedback("train", total["steps"], steps, f"the world answers again: training resumes "
+                                                                   f"({steps - total['steps']} steps left)")
+                continue
+            r["steps"] += total["steps"]
+            r["seconds"] = self.clock() - t0
+            r["interruptions"] = total["interruptions"]
+            return r
+
+    def _await_world(self, port: LivePort, cancel: Cancel) -> bool:
+        """Whether the world answers within ``outage_timeout`` s (False on cancel or time-out)."""
+        end = self.clock() + float(self.settings.outage_timeout)
+        while self.clock() < end and not cancel():
+            try:
+                port.refresh()
+                return True
+            except CommunicationError:
+                continue  # each try waits as long as the port's own timeout
+        return False
+
+    # ----------------------------------------------------------------------- the library file
+    def save(self, path: str = "") -> Path | None:
+        """Save the library to ``path`` (or ``library_path``); the file written, None without a path or learner."""
+        target = path or self.settings.library_path
+        if not target or self.agent is None:
+            return None
+        with open_place(target, self.settings.allowed, "library path", create=True, not_in_recording=True) as place:
+            written = save_library(self.agent, place)
+        if not path or path == self.settings.library_path:
+            self.autosave.saved()
+        return written
+
+    def load(self, path: str = "", cancel: Cancel | None = None) -> tuple[Path, int] | None:
+        """Serve the library at ``path`` (or ``library_path``): the file and its skill count; None without a path.
+
+        Nothing changes on an error (:class:`~mep_ros.core.errors.LibraryError`, ``PathError``).
+        """
+        self._ready()
+        target = path or self.settings.library_path
+        if not target:
+            return None
+        with open_place(target, self.settings.allowed, "library path") as place:
+            agent = load_library(place, self.interface, cancel or self.gate.cancel_event.is_set)
+            where = place.path
+        self.install(agent)
+        return where, len(agent.skill_names())
+
+    def maybe_autosave(self) -> None:
+        """Save to ``library_path`` when the save policy says it is due (a failure is warned, not retried at once)."""
+        if self.settings.library_path and self.agent is not None and self.autosave.due():
+            try:
+                self.save()
+            except (OSError, MepError) as e:
+                self.autosave.saved()  # do not retry at every tick; the next change makes it due again
+                self.warn_often(f"autosave to {self.settings.library_path} failed: {e}")
+
+    def final_save(self) -> Path | None:
+        """On shutdown (no request runs): learn what others left queued, then save to ``library_path``."""
+        self.learn_queued(10 ** 6)
+        return self.save()
