@@ -412,7 +412,7 @@ class SkillService:
             self.autosave.saved()
         return written
 
-    def load(self, path: str = "", cancel: Cancel | None = None) -> tuple[Path, int] | None:
+    def load(self, path: str = "", cancel: Cancel | None = None) -> tuple[str, int] | None:
         """Serve the library at ``path`` (or ``library_path``): the file and its skill count; None without a path.
 
         Nothing changes on an error (:class:`~mep_ros.core.errors.LibraryError`, ``PathError``).
