@@ -95,10 +95,6 @@ class Execution:
     error: CommunicationError | None = None
 
 
-def _never() -> bool:
-    return False
-
-
 def _quiet(*_args: Any) -> None:
     return None
 
