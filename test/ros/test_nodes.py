@@ -278,6 +278,20 @@ def test_static_parameters_refuse_changes_at_run_time(ros):
     assert r.successful
 
 
+def test_learner_parameters_carry_mepconfig_ranges_and_docs_under_one_name(ros):
+    server = ros.start(SkillServer, seed=1, variant="mep")
+    gamma = server.describe_parameter("gamma")
+    assert "UCB exploration weight" in gamma.description and "MepConfig.gamma: a number in [0.0, inf)" in gamma.description
+    assert gamma.floating_point_range[0].from_value == 0.0 and gamma.read_only
+    assert server.get_parameter("max_depth").value == 4  # the variant's default
+    assert server.describe_parameter("max_arms").integer_range[0].from_value == 2
+    assert server.has_parameter("greedy_eval") and not server.has_parameter("greedy")  # one name per setting
+    with pytest.raises(ConfigError, match=r"parameter delta: got 2.0, expected float in \[0.0, 1.0\]"):
+        ros.start(SkillServer, delta=2.0)
+    with pytest.raises(ConfigError, match="parameter success_model: got 'tree', expected one of 'svm', 'logistic'"):
+        ros.start(SkillServer, success_model="tree")
+
+
 def test_skill_client_facade_with_the_action(ros):
     import rclpy
 
