@@ -8,6 +8,7 @@ in process and behind ROS the same request is refused with the same words.
 from __future__ import annotations
 
 import threading
+from typing import Any, Callable
 
 
 class RequestGate:
@@ -31,6 +32,25 @@ class RequestGate:
         """The admitted request ended."""
         self.running = ""
         self.lock.release()
+
+    def hold(self, work: Callable[[], Any], before: Callable[[], None] | None = None,
+             after: Callable[[], None] | None = None, after_failed: Callable[[Exception], None] | None = None) -> Any:
+        """``before()``, ``work()``, then ``after()`` whatever happened, holding the work lock (the request entered).
+
+        An error of ``after`` goes to ``after_failed`` (it must not hide the request's own answer).
+        """
+        with self.work_lock:
+            try:
+                if before is not None:
+                    before()
+                return work()
+            finally:
+                if after is not None:
+                    try:
+                        after()
+                    except Exception as e:  # noqa: BLE001
+                        if after_failed is not None:
+                            after_failed(e)
 
     def busy(self) -> bool:
         return bool(self.running)

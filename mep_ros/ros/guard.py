@@ -87,25 +87,18 @@ class RequestGuard:
 
     def _locked(self, what: str, work: Callable[[], Any], refuse: Callable[[int, str], Any],
                 before: Callable[[], None] | None, after: Callable[[], None] | None) -> Any:
-        with self.gate.work_lock:
-            try:
-                if before is not None:
-                    before()
-                return work()
-            except ExternalShutdownException:  # the node is stopping (SIGINT/SIGTERM): not a bug
-                return refuse(Reply.CANCELLED, f"{what}: stopped, the node is shutting down")
-            except Exception as e:  # noqa: BLE001 - every failure becomes a typed answer; the node keeps serving
-                code = code_of(e)
-                if code == Reply.INTERNAL:
-                    self.node.get_logger().error(f"{what}: internal error {type(e).__name__}: {e}")
-                    return refuse(code, f"{what}: internal error {type(e).__name__}: {e}")
-                return refuse(code, f"{what}: {e}")
-            finally:
-                if after is not None:
-                    try:
-                        after()
-                    except Exception as e:  # noqa: BLE001
-                        self.node.get_logger().warning(f"after {what}: {e}")
+        def after_failed(e: Exception) -> None:
+            self.node.get_logger().warning(f"after {what}: {e}")
+        try:
+            return self.gate.hold(work, before, after, after_failed)
+        except ExternalShutdownException:  # the node is stopping (SIGINT/SIGTERM): not a bug
+            return refuse(Reply.CANCELLED, f"{what}: stopped, the node is shutting down")
+        except Exception as e:  # noqa: BLE001 - every failure becomes a typed answer; the node keeps serving
+            code = code_of(e)
+            if code == Reply.INTERNAL:
+                self.node.get_logger().error(f"{what}: internal error {type(e).__name__}: {e}")
+                return refuse(code, f"{what}: internal error {type(e).__name__}: {e}")
+            return refuse(code, f"{what}: {e}")
 
     def cancel(self) -> str:
         """Ask the running request to stop; what was running ('' = nothing)."""

@@ -174,12 +174,7 @@ class SkillService:
         if busy:
             raise BusyError(busy)
         try:
-            with self.gate.work_lock:
-                self.before()
-                try:
-                    return work()
-                finally:
-                    self.after()
+            return self.gate.hold(work, self.before, self.after, lambda e: self.warn(f"after {what}: {e}"))
         finally:
             self.gate.leave()
 
