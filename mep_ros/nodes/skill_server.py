@@ -36,7 +36,7 @@ from mep_ros.ros.guard import RequestGuard, code_of
 from mep_ros.ros.intake import TransitionIntake
 from mep_ros.ros.params import current, declare
 from mep_ros.ros.runtime import RateLimitedLog, action_server, finish_goal, introspect, run
-from mep_ros.ros.skill_params import FEEDBACK_PERIOD, PARAMS, TRAIN_STEPS, learner_params, settings_of
+from mep_ros.ros.skill_params import FEEDBACK_PERIOD, PARAMS, RENAMED, TRAIN_STEPS, learner_params, settings_of
 from mep_ros.ros.skill_service import SkillService
 from mep_ros.ros.world_port import RosWorldPort, history_fetch
 
@@ -48,7 +48,7 @@ class SkillServer(Node):
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(NODE_NAME, **kwargs)
-        p = self.p = declare(self, PARAMS)
+        p = self.p = declare(self, PARAMS, RENAMED)
         learner = learner_params(p["variant"])
         self.train_param = next(q for q in learner if q.name == TRAIN_STEPS.name)
         config = MepConfig.from_dict(declare(self, learner))  # ConfigError names the setting

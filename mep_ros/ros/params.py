@@ -67,8 +67,15 @@ class Param:
         return d
 
 
-def declare(node: Node, params: Iterable[Param]) -> dict[str, Any]:
-    """Declare ``params`` on ``node`` and return their values; a bad override raises ConfigError naming it."""
+def declare(node: Node, params: Iterable[Param], renamed: Mapping[str, str] | None = None) -> dict[str, Any]:
+    """Declare ``params`` on ``node`` and return their values; a bad override raises ConfigError naming it.
+
+    ``renamed`` maps a former parameter name to the one that replaced it: an override of the former
+    one is refused (rclpy would ignore it silently).
+    """
+    for old, new in (renamed or {}).items():
+        if _override(node, old) is not None:
+            raise ConfigError(f"parameter {old}: no longer exists; set {new} instead")
     table = {p.name: p for p in params}
     values: dict[str, Any] = {}
     for p in table.values():

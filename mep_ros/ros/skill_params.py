@@ -44,6 +44,9 @@ PARAMS = (
     FEEDBACK_PERIOD,
 )
 
+#: former parameter names -> the one setting they duplicated (refused when given)
+RENAMED = {"greedy": "greedy_eval"}
+
 
 def learner_params(variant: str) -> list[Param]:
     """One parameter per MepConfig setting: its range and doc from MepConfig, its default the variant's."""

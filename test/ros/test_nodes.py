@@ -286,6 +286,8 @@ def test_learner_parameters_carry_mepconfig_ranges_and_docs_under_one_name(ros):
     assert server.get_parameter("max_depth").value == 4  # the variant's default
     assert server.describe_parameter("max_arms").integer_range[0].from_value == 2
     assert server.has_parameter("greedy_eval") and not server.has_parameter("greedy")  # one name per setting
+    with pytest.raises(ConfigError, match="parameter greedy: no longer exists; set greedy_eval instead"):
+        ros.start(SkillServer, greedy=False)  # rclpy alone would ignore it silently
     with pytest.raises(ConfigError, match=r"parameter delta: got 2.0, expected float in \[0.0, 1.0\]"):
         ros.start(SkillServer, delta=2.0)
     with pytest.raises(ConfigError, match="parameter success_model: got 'tree', expected one of 'svm', 'logistic'"):
