@@ -65,6 +65,10 @@ class BagError(MepError):
     """A bag directory or MCAP file is missing, unreadable or truncated beyond recovery."""
 
 
+class BusyError(MepError):
+    """A request arrived while another one runs (raised by :class:`~mep_ros.ros.skill_service.SkillService`)."""
+
+
 class CancelledError(MepError):
     """A running execution was cancelled on request."""
 
