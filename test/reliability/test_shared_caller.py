@@ -9,7 +9,8 @@ import pytest
 
 from mep_msgs_py import names
 
-from .conftest import skill_list, wait_server, wait_until
+from ..conftest import wait_until
+from .conftest import skill_list, wait_server
 
 pytestmark = [pytest.mark.ros, pytest.mark.timeout(240)]
 
@@ -30,7 +31,7 @@ def test_one_caller_shared_by_threads_answers_each_while_a_training_runs(procs):
     th = threading.Thread(target=lambda: out.setdefault("r", c.call(Train, names.SKILL_SERVER_TRAIN, timeout=200)),
                           daemon=True)
     th.start()
-    wait_until(lambda: skill_list(c).busy, 30, 0.1, "the training to start")
+    wait_until(lambda: skill_list(c).busy, 30, "the training to start", step=0.1)
     took = []
     for _ in range(10):
         t0 = time.monotonic()
