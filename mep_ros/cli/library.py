@@ -8,7 +8,9 @@ import sys
 
 from ..core.errors import ConfigError
 from ..core.learner import MepAgent, MepConfig, format_tree, load_library, render, save_library
-from ..core.learner.library import agent_from_dict, format_conditions, interface_from_library, read_library_json
+from ..core.learner.library import agent_from_dict, interface_from_library
+from ..core.learner.library_files import read_library_json
+from ..core.learner.library_views import format_conditions
 from ..core.learner.stopping import parse_budget
 from ..core.port import LocalPort, WorldInterface
 from ..core.world import parse_goal

@@ -17,7 +17,8 @@ from hypothesis import strategies as st
 
 from mep_ros.core.errors import LibraryError, MepError
 from mep_ros.core.learner import MepAgent, MepConfig, load_library, save_library
-from mep_ros.core.learner.library import MAX_LIBRARY_BYTES, agent_from_dict
+from mep_ros.core.learner.library import agent_from_dict
+from mep_ros.core.learner.library_files import MAX_LIBRARY_BYTES
 from mep_ros.core.learner.models import BetaModel, LogisticModel, SvmPlattModel
 from mep_ros.core.port import LocalPort, WorldInterface
 from mep_ros.core.world_file import load_world

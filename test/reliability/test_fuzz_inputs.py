@@ -14,7 +14,8 @@ from mep_msgs_py.errors import MessageError
 from mep_msgs_py.values import bits_to_values, values_to_bits
 from mep_ros.core.errors import LibraryError, MepError
 from mep_ros.core.learner import MepAgent, MepConfig
-from mep_ros.core.learner.library import agent_from_dict, load_library, save_library
+from mep_ros.core.learner.library import agent_from_dict
+from mep_ros.core.learner.library_files import load_library, save_library
 from mep_ros.core.port import LocalPort, WorldInterface
 from mep_ros.core.world_file import load_world
 from mep_ros.ros.convert import Step, description_msg, interface_of, read_transition

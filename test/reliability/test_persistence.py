@@ -20,7 +20,7 @@ from mep_msgs.msg import Reply
 from mep_msgs.srv import Cancel, LoadLibrary, SaveLibrary, Train
 from mep_msgs_py import names
 from mep_ros.core.errors import CommunicationError, LibraryError
-from mep_ros.core.learner.library import load_library, read_library_json
+from mep_ros.core.learner.library_files import load_library, read_library_json
 from mep_ros.core.port import WorldInterface
 from mep_ros.core.world_file import load_world
 

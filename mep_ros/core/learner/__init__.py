@@ -9,7 +9,8 @@ Public API (the contract the ROS skill server and the experiment harness code ag
 
 from .agent import ExecutionResult, MepAgent
 from .config import SUCCESS_MODELS, VARIANTS, MepConfig
-from .library import format_tree, load_library, render, save_library, to_dot
+from .library_files import load_library, save_library
+from .library_views import format_tree, render, to_dot
 from .models import BetaModel, LogisticModel, SvmPlattModel, fit_platt, make_model
 from .ucb import ucb_score
 

@@ -1,40 +1,28 @@
-"""Skill libraries: versioned JSON files (never pickle), written atomically, and their pictures.
+"""The skill-library file format: an agent as versioned, checked JSON data (never pickle), and back.
 
 A library holds the world signature (name, features, actions, known effects), the learner
 config, the agent's seed and generator state, and per skill its arms with N_t, N_s, datasets and
 fitted success models, so that a loaded library selects the same arms as the saved agent would.
-:func:`load_library` refuses truncated, oversized, too deeply nested, hand-broken, other-version and
-other-world files with :class:`~mep_ros.core.errors.LibraryError`: every field is checked against the
-world and the config (:mod:`.library_check`) before the agent is built, and the error names the field.
+:func:`agent_from_dict` refuses hand-broken, other-version and other-world data with
+:class:`~mep_ros.core.errors.LibraryError`: every field is checked against the world and the config
+(:mod:`.library_check`) before the agent is built, and the error names the field.
 
-Introspection: :func:`format_tree` (skill -> arms -> nested skills, with N_s/N_t and P at a
-state), :func:`to_dot` (Graphviz DOT text) and :func:`render` (DOT, PNG or SVG; PNG/SVG drawn with
-matplotlib unless a ``dot`` binary is installed).
+Reading and writing the files: :mod:`.library_files`; trees and pictures of a library: :mod:`.library_views`.
 """
 
 from __future__ import annotations
 
-import json
-import os
-import re
-import shutil
-import stat
-import subprocess
-import time
-from collections.abc import Callable, Mapping
-from pathlib import Path
+from collections.abc import Mapping
 from typing import Any
 
-from ..errors import CancelledError, ConfigError, LibraryError, MepError, PathError
+from ..errors import ConfigError, LibraryError, MepError
 from ..naming import skill_name
 from ..port import WorldInterface
-from ..safe_files import Place, lstat_at, place_of, read_regular, write_atomic
-from ..safe_files import kind as file_kind
 from . import library_check as chk
 from .config import MepConfig
 from .models import model_from_dict
 from .preconditions import FORMS, Preconditions
-from .skills import Arm, ArmStats, Effect, Skill, element_effect, is_skill, skill_element
+from .skills import Arm, ArmStats, Effect, Skill, skill_element
 
 FORMAT = "mep_ros.skill_library"
 #: Version of the library file format; files of any other version are refused.
@@ -298,168 +286,6 @@ def agent_from_dict(d: Any, interface: WorldInterface) -> Any:
         agent.preconditions.load([[[str(s), k, m] for s, k, m in rows] for rows in conditions])
     return agent
 
-
-#: Largest library file :func:`read_library_json` reads.
-MAX_LIBRARY_BYTES = 64 * 1024 * 1024
-#: Age after which a temp file of the old naming (no pid in its name) counts as abandoned.
-OLD_TEMP_AGE = 600.0
-_TEMP_NEW = re.compile(r"([0-9]{1,10})\.[0-9a-f]{12}")
-_TEMP_OLD = re.compile(r"[a-z0-9_]{8}")
-
-
-def _pid_alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except (PermissionError, OverflowError, OSError):
-        return True  # exists (another user's) or cannot tell: keep its file
-    return True
-
-
-def _place(path: str | os.PathLike[str] | Place, create: bool = False) -> tuple[Place, bool]:
-    """(the place, whether it was opened here and is to be closed)."""
-    if isinstance(path, Place):
-        return path, False
-    return place_of(path, create=create), True
-
-
-def clean_temp_files(path: str | os.PathLike[str] | Place) -> list[str]:
-    """Remove temp files of library ``path`` left by a killed save; returns the names removed.
-
-    Removed: ``.{name}.{pid}.{random}.tmp`` whose pid is not alive (never this process's own), and
-    old-style ``.{name}.{random}.tmp`` (no pid) older than :data:`OLD_TEMP_AGE` seconds. Only regular
-    files in the library's (opened) folder, never followed through symlinks; errors are ignored.
-    """
-    try:
-        place, own = _place(path)
-    except PathError:
-        return []
-    try:
-        return _clean(place)
-    finally:
-        if own:
-            place.close()
-
-
-def _clean(place: Place) -> list[str]:
-    prefix, removed = "." + place.name + ".", []
-    try:
-        entries = [n for n in os.listdir(place.dir_fd) if n.startswith(prefix) and n.endswith(".tmp")]
-    except OSError:
-        return removed
-    now = time.time()
-    for name in entries:
-        middle = name[len(prefix):-len(".tmp")]
-        try:
-            st = os.stat(name, dir_fd=place.dir_fd, follow_symlinks=False)
-            if not stat.S_ISREG(st.st_mode):
-                continue
-            m = _TEMP_NEW.fullmatch(middle)
-            if m:
-                pid = int(m.group(1))
-                if pid <= 0 or pid == os.getpid() or _pid_alive(pid):
-                    continue
-            elif not (_TEMP_OLD.fullmatch(middle) and now - st.st_mtime > OLD_TEMP_AGE):
-                continue
-            os.unlink(name, dir_fd=place.dir_fd)
-            removed.append(name)
-        except OSError:
-            continue
-    return removed
-
-
-#: how an existing file that a save may replace starts: a library (its "format" field first)
-_LIBRARY_HEAD = re.compile(rb'\s*\{\s*"format"\s*:\s*"' + re.escape(FORMAT.encode()) + rb'"')
-
-
-def _check_replaceable(place: Place) -> None:
-    """Refuse (:class:`PathError`) to replace anything but a library file, an empty file, or nothing."""
-    st = lstat_at(place.dir_fd, place.name, place.shown)
-    if st is None:
-        return
-    if not stat.S_ISREG(st.st_mode):
-        raise PathError(f"{place.shown}: is {file_kind(st.st_mode)}; a save replaces only a library file")
-    if st.st_size == 0:
-        return
-    head = read_regular(place.dir_fd, place.name, MAX_LIBRARY_BYTES, place.shown, prefix=256)
-    if not _LIBRARY_HEAD.match(head):
-        raise PathError(f"{place.shown}: exists and is not a mep_ros skill library (its first bytes are not "
-                        f'{{"format": "{FORMAT}"...); a save never overwrites another kind of file')
-
-
-def save_library(agent: Any, path: str | os.PathLike[str] | Place) -> Path:
-    """Write the agent's library to ``path`` atomically (temp file in the same opened folder, fsync, rename).
-
-    ``path`` is a file name (its folder made if missing) or a :class:`Place` (an opened folder and a
-    name, e.g. from :func:`mep_ros.ros.paths.open_place`). An existing file is replaced only if it
-    is a library (or empty): :class:`PathError` otherwise, and for any file-system failure. The temp
-    file is ``.{name}.{pid}.{random}.tmp``; temp files of dead savers are removed first.
-    """
-    data = json.dumps(agent_to_dict(agent), separators=(",", ":")).encode("utf-8")
-    place, own = _place(path, create=True)
-    try:
-        _check_replaceable(place)
-        _clean(place)
-        write_atomic(place.dir_fd, place.name, data, place.shown)
-    finally:
-        if own:
-            place.close()
-    return Path(place.path or place.name)
-
-
-def read_library_json(path: str | os.PathLike[str] | Place,
-                      cancelled: Callable[[], bool] | None = None) -> dict[str, Any]:
-    """The raw JSON of a library file (raises :class:`LibraryError` on unreadable, oversized or non-JSON files).
-
-    Only a regular file is read (a FIFO, device or folder is refused at once, without blocking);
-    ``cancelled()`` is polled between chunks (:class:`CancelledError`).
-    """
-    try:
-        place, own = _place(path)
-    except PathError as e:
-        raise LibraryError(f"library {os.fspath(path)!r}: {e}") from None
-    name = place.shown if isinstance(path, Place) else repr(os.fspath(path))
-    try:
-        raw = read_regular(place.dir_fd, place.name, MAX_LIBRARY_BYTES, name, cancelled=cancelled)
-    except PathError as e:
-        raise LibraryError(f"library {e}") from None
-    finally:
-        if own:
-            place.close()
-    if cancelled is not None and cancelled():
-        raise CancelledError(f"library {name}: load cancelled")
-    try:
-        text = raw.decode("utf-8")
-    except UnicodeDecodeError as e:
-        raise LibraryError(f"library {name}: not UTF-8 text") from e
-    try:
-        d = json.loads(text)
-    except json.JSONDecodeError as e:
-        raise LibraryError(f"library {name}: not valid JSON (truncated or edited?): {e.msg} at line {e.lineno} "
-                           f"column {e.colno}") from e
-    except RecursionError as e:
-        raise LibraryError(f"library {name}: JSON nested too deeply (a library is a few levels deep)") from e
-    except ValueError as e:  # e.g. an integer literal of more than 4,300 digits
-        raise LibraryError(f"library {name}: not a valid library: {chk.clip(str(e), 120)}") from e
-    if not isinstance(d, dict):
-        raise LibraryError(f"library {name}: expected a JSON object")
-    return d
-
-
-def load_library(path: str | os.PathLike[str] | Place, interface: WorldInterface,
-                 cancelled: Callable[[], bool] | None = None) -> Any:
-    """Load a library saved by :func:`save_library` for the world ``interface`` (``cancelled``: see :func:`read_library_json`)."""
-    clean_temp_files(path)
-    d = read_library_json(path, cancelled)
-    if cancelled is not None and cancelled():
-        raise CancelledError(f"library {path.shown if isinstance(path, Place) else os.fspath(path)}: load cancelled")
-    try:
-        return agent_from_dict(d, interface)
-    except LibraryError as e:
-        raise LibraryError(f"{path.shown if isinstance(path, Place) else os.fspath(path)}: {e}") from e
-
-
 def interface_from_library(d: Mapping[str, Any]) -> WorldInterface:
     """A :class:`WorldInterface` rebuilt from a library's world signature (for viewing without the world)."""
     if not isinstance(d, Mapping):
@@ -483,207 +309,12 @@ def interface_from_library(d: Mapping[str, Any]) -> WorldInterface:
     return WorldInterface(name, tuple(feats), tuple(acts), tuple(effects), 0)
 
 
-# ---------------------------------------------------------------------------------------------- views
-def _best_arms(agent: Any, sk: Skill, state: int | None, top: int) -> list[tuple[ArmStats, float]]:
-    if state is None:
-        order = list(sk.arms.values())
-        ps = [st.count_p for st in order]
-    else:
-        order, p = agent.probabilities(sk, state)
-        ps = [float(x) for x in p]
-    ranked = sorted(zip(order, ps), key=lambda t: (-(t[0].n_s / t[0].n_t if t[0].n_t else 0.0) * t[1] / len(t[0].arm),
-                                                    len(t[0].arm)))
-    return ranked[:top] if top > 0 else ranked
-
-
-def format_tree(agent: Any, skill: str | None = None, state: int | None = None, depth: int = 3, top: int = 3) -> str:
-    """A readable tree: skill -> its best arms (N_s/N_t, P at ``state``) -> nested skills' arms.
-
-    Args:
-        agent: the agent.
-        skill: the root skill (all skills with arms when ``None``).
-        state: the state for P (the count estimate when ``None``).
-        depth: how deep nested skills are expanded.
-        top: how many arms per skill (ranked by exploitation score at ``state``); 0 = all.
-    """
-    lines: list[str] = []
-
-    def walk(sk: Skill, indent: str, d: int, seen: tuple) -> None:
-        total_t = sum(st.n_t for st in sk.arms.values())
-        lines.append(f"{indent}{sk.name}  ({len(sk.arms)} arms, {total_t} tries, {len(sk.retired)} retired)")
-        for st, p in _best_arms(agent, sk, state, top):
-            names = " ".join(agent.arm_names(st.arm))
-            lines.append(f"{indent}  - [{names}]  N_s/N_t={st.n_s}/{st.n_t}  P={p:.2f}  len={len(st.arm)}"
-                         + ("  (initial)" if st.initial else ""))
-            if d < depth:
-                for el in st.arm:
-                    if is_skill(el):
-                        sub = agent.skills.get(element_effect(el))
-                        if sub is not None and sub.effect not in seen:
-                            walk(sub, indent + "      ", d + 1, seen + (sub.effect,))
-
-    if skill is not None:
-        sk = agent.skills[agent.effect_of(skill)]
-        walk(sk, "", 1, (sk.effect,))
-    else:
-        for sk in agent.skills.values():
-            if sk.arms:
-                walk(sk, "", 1, (sk.effect,))
-    return "\n".join(lines)
-
-
-def format_conditions(agent: Any, actions: Any = None) -> str:
-    """One line per primitive action (or only those named in ``actions``): its learned precondition and support.
-
-    E.g. ``make_necklace  needs ALL of diamond=1, gold=1   (31 successes, 240 failures, 0 misfit)``.
-    """
-    rows = [r for r in agent.conditions() if actions is None or r["action"] in actions]
-    width = max((len(r["action"]) for r in rows), default=0)
-    lines = ["learned preconditions (per primitive action):"]
-    for r in rows:
-        lits = ", ".join(f"{f}={v}" for f, v in r["literals"])
-        what = {"all": f"needs ALL of {lits}", "any": f"needs ANY of {lits}", "none": "needs nothing",
-                "unknown": "unknown (never succeeded)"}[r["form"]]
-        lines.append(f"  {r['action']:<{width}}  {what:<48} ({r['successes']} successes, {r['failures']} failures, "
-                     f"{r['errors']} misfit)")
-    return "\n".join(lines)
-
-
-def to_dot(agent: Any, skill: str | None = None, state: int | None = None, depth: int = 3, top: int = 3) -> str:
-    """Graphviz DOT text of the library (or the part reachable from ``skill``)."""
-    import graphviz
-
-    g = graphviz.Digraph("mep_library", graph_attr={"rankdir": "LR", "fontsize": "10"},
-                         node_attr={"fontsize": "10", "fontname": "Helvetica"})
-    done: set = set()
-
-    def visit(sk: Skill, d: int) -> None:
-        if sk.effect in done:
-            return
-        done.add(sk.effect)
-        g.node(sk.name, sk.name, shape="box", style="rounded,filled", fillcolor="#dde8f7")
-        for k, (st, p) in enumerate(_best_arms(agent, sk, state, top)):
-            aid = f"{sk.name}__arm{k}"
-            label = "\\n".join(agent.arm_names(st.arm)) + f"\\nN_s/N_t={st.n_s}/{st.n_t} P={p:.2f}"
-            g.node(aid, label, shape="note")
-            g.edge(sk.name, aid)
-            for el in st.arm:
-                if is_skill(el):
-                    sub = agent.skills.get(element_effect(el))
-                    if sub is not None:
-                        g.edge(aid, sub.name, style="dashed")
-                        if d < depth:
-                            visit(sub, d + 1)
-                        elif sub.effect not in done:
-                            g.node(sub.name, sub.name, shape="box", style="rounded")
-
-    roots = ([agent.skills[agent.effect_of(skill)]] if skill is not None
-             else [s for s in agent.skills.values() if s.arms])
-    for sk in roots:
-        visit(sk, 1)
-    return g.source
-
-
-def render(agent: Any, out: str | os.PathLike[str], skill: str | None = None, state: int | None = None,
-           depth: int = 3, top: int = 3) -> Path:
-    """Write the library picture to ``out``: ``.dot`` (DOT text), ``.png`` or ``.svg``.
-
-    PNG/SVG use the ``dot`` binary when it is installed, else a layered drawing with matplotlib.
-    """
-    out = Path(out)
-    ext = out.suffix.lower()
-    if ext not in (".dot", ".gv", ".png", ".svg"):
-        raise ConfigError(f"export: unsupported file type {out.suffix!r}; use .dot, .png or .svg")
-    src = to_dot(agent, skill, state, depth, top)
-    if ext in (".dot", ".gv"):
-        out.write_text(src, encoding="utf-8")
-        return out
-    dot = shutil.which("dot")
-    if dot:
-        try:
-            subprocess.run([dot, f"-T{ext[1:]}", "-o", str(out)], input=src.encode(), check=True, timeout=60)
-            return out
-        except (OSError, subprocess.SubprocessError):
-            pass
-    _render_matplotlib(agent, out, skill, state, depth, top)
-    return out
-
-
-def _render_matplotlib(agent: Any, out: Path, skill: str | None, state: int | None, depth: int, top: int) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    # layered layout: column = nesting level, skills and their arms alternate
-    nodes: dict[str, tuple[int, str, str]] = {}  # id -> (level, label, kind)
-    edges: list[tuple[str, str, bool]] = []
-    done: set = set()
-
-    def visit(sk: Skill, level: int) -> None:
-        if sk.effect in done:
-            return
-        done.add(sk.effect)
-        nodes[sk.name] = (level, sk.name, "skill")
-        for k, (st, p) in enumerate(_best_arms(agent, sk, state, top)):
-            aid = f"{sk.name}__arm{k}"
-            nodes[aid] = (level + 1, "\n".join(agent.arm_names(st.arm)) + f"\n{st.n_s}/{st.n_t} P={p:.2f}", "arm")
-            edges.append((sk.name, aid, False))
-            for el in st.arm:
-                if is_skill(el):
-                    sub = agent.skills.get(element_effect(el))
-                    if sub is not None:
-                        if (level + 2) // 2 < depth:
-                            visit(sub, level + 2)
-                        if sub.name in nodes:
-                            edges.append((aid, sub.name, True))
-
-    roots = ([agent.skills[agent.effect_of(skill)]] if skill is not None
-             else [s for s in agent.skills.values() if s.arms])
-    for sk in roots:
-        visit(sk, 0)
-    cols: dict[int, list[str]] = {}
-    for nid, (lvl, _, _) in nodes.items():
-        cols.setdefault(lvl, []).append(nid)
-    pos = {}
-    height = max((len(v) for v in cols.values()), default=1)
-    for lvl, ids in cols.items():
-        for r, nid in enumerate(ids):
-            pos[nid] = (lvl * 3.0, -(r + 0.5) * height / max(len(ids), 1) * 1.6)
-    fig_w = max(6.0, 2.2 * (max(cols, default=0) + 1))
-    fig_h = max(4.0, 0.9 * height)
-    fig, ax = plt.subplots(figsize=(min(fig_w, 60), min(fig_h, 200)))
-    for a, b, dashed in edges:
-        (x1, y1), (x2, y2) = pos[a], pos[b]
-        ax.annotate("", xy=(x2, y2), xytext=(x1, y1),
-                    arrowprops={"arrowstyle": "->", "lw": 0.7, "ls": "--" if dashed else "-", "color": "#555"})
-    for nid, (lvl, label, kind) in nodes.items():
-        x, y = pos[nid]
-        ax.text(x, y, label, ha="center", va="center", fontsize=6,
-                bbox={"boxstyle": "round", "fc": "#dde8f7" if kind == "skill" else "#fff8dc", "ec": "#333", "lw": 0.5})
-    ax.set_axis_off()
-    xs = [p[0] for p in pos.values()] or [0]
-    ys = [p[1] for p in pos.values()] or [0]
-    ax.set_xlim(min(xs) - 2, max(xs) + 2)
-    ax.set_ylim(min(ys) - 1, max(ys) + 1)
-    fig.tight_layout()
-    fig.savefig(out, format=out.suffix[1:], dpi=120)
-    plt.close(fig)
-
-
 __all__ = [
     "FORMAT",
     "VERSION",
     "MepError",
     "agent_from_dict",
     "agent_to_dict",
-    "clean_temp_files",
-    "format_tree",
     "interface_from_library",
-    "load_library",
-    "read_library_json",
-    "render",
-    "save_library",
-    "to_dot",
     "world_signature",
 ]
