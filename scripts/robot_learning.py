@@ -31,7 +31,8 @@ sys.path.insert(0, str(REPO))
 
 from mep_ros.core.baselines._sim import derive_seed  # noqa: E402
 from mep_ros.core.learner import VARIANTS, MepAgent  # noqa: E402
-from mep_ros.core.robot_file import RobotSpec, load_robot  # noqa: E402
+from mep_ros.core.robot_file import load_robot  # noqa: E402
+from mep_ros.core.robot_spec import RobotSpec  # noqa: E402
 from mep_ros.experiment.report import wilson_interval  # noqa: E402
 
 

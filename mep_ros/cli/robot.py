@@ -8,7 +8,8 @@ import time
 from collections.abc import Sequence
 
 from ..core.errors import MepError
-from ..core.robot_file import RobotSpec, load_robot
+from ..core.robot_file import load_robot
+from ..core.robot_spec import RobotSpec
 
 
 def register(sub: argparse._SubParsersAction) -> None:

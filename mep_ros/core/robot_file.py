@@ -38,7 +38,8 @@ A robot file::
 
 Only ``yaml.safe_load`` is used and no ROS type is imported here: the types and field paths are
 checked against the installed interfaces when the bridge starts (:mod:`mep_ros.ros.robot`). Every
-problem raises :class:`RobotFileError` naming the file, the entry and the field.
+problem raises :class:`RobotFileError` naming the file, the entry and the field. The result is a
+:class:`~mep_ros.core.robot_spec.RobotSpec`; the running robot's state is :mod:`mep_ros.core.robot_state`.
 """
 
 from __future__ import annotations
@@ -47,16 +48,15 @@ import math
 import os
 import re
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import yaml
 
-from .conditions import Condition, Dnf, compile_dnf, dnf_holds, parse_condition
+from .conditions import compile_dnf, parse_condition
 from .errors import MepError, WorldFileError, clip
 from .file_checks import check_name, invalid_yaml, named_entries, read_text
-from .port import WorldInterface
+from .robot_spec import ActionSpec, CallSpec, FeatureSpec, Predicate, ResetSpec, RobotSpec, Training
 
 SCHEMA_VERSION = 1
 MAX_FILE_BYTES = 1024 * 1024
@@ -86,37 +86,6 @@ def _err(where: str, msg: str) -> RobotFileError:
 
 
 # ----------------------------------------------------------------------------------- predicates
-@dataclass(frozen=True)
-class Predicate:
-    """A test that turns one message field's value into a boolean feature value."""
-
-    op: str  #: truthy, falsy, ==, !=, >, >=, <, <=, in, between
-    arg: Any = None
-
-    def __call__(self, value: Any) -> bool:
-        op, arg = self.op, self.arg
-        if op == "truthy":
-            return bool(value)
-        if op == "falsy":
-            return not bool(value)
-        if op == "==":
-            return value == arg
-        if op == "!=":
-            return value != arg
-        if op == "in":
-            return value in arg
-        x = float(value)
-        if op == "between":
-            return arg[0] <= x <= arg[1]
-        return {">": x > arg, ">=": x >= arg, "<": x < arg, "<=": x <= arg}[op]
-
-    def __str__(self) -> str:
-        if self.arg is None:
-            return self.op
-        arg = list(self.arg) if isinstance(self.arg, tuple) else self.arg
-        return f"{self.op} {arg!r}"
-
-
 def parse_predicate(node: Any, where: str) -> Predicate:
     """``truthy``, ``falsy`` or ``OP VALUE`` (VALUE read as YAML: numbers, true/false, strings, lists)."""
     if node is None:
@@ -158,119 +127,6 @@ def parse_predicate(node: Any, where: str) -> Predicate:
 
 def _is_number(x: Any) -> bool:
     return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
-
-
-# ----------------------------------------------------------------------------------- the spec
-@dataclass(frozen=True)
-class FeatureSpec:
-    """A boolean feature read from a topic."""
-
-    name: str
-    topic: str
-    type: str
-    field: tuple[tuple[str, tuple[int, ...]], ...]  #: path parts: (attribute, indices)
-    field_text: str
-    predicate: Predicate
-    stale_after: float
-    latched: bool = False  #: subscribe reliable + transient-local (else best-effort, which matches any publisher)
-
-
-@dataclass(frozen=True)
-class CallSpec:
-    """A call of an existing service or action with constant request/goal fields."""
-
-    kind: str  #: "service" or "action"
-    name: str  #: the ROS service or action name
-    type: str
-    request: Mapping[str, Any]
-    timeout: float
-    settle: float
-    success_field: str = ""
-    success_path: tuple[tuple[str, tuple[int, ...]], ...] = ()
-
-
-@dataclass(frozen=True)
-class ActionSpec:
-    """A primitive action of the robot: the call, its known effect and its safety guard."""
-
-    name: str
-    call: CallSpec
-    effects: tuple[tuple[int, int], ...]  #: (feature index, 0|1)
-    allowed: Condition | None
-    allowed_dnf: Dnf | None
-    allowed_text: str = ""
-
-    def guard_holds(self, state: int) -> bool:
-        """Whether the safety guard lets the action run in ``state`` (no guard: always)."""
-        return self.allowed_dnf is None or dnf_holds(self.allowed_dnf, state)
-
-    def effect_holds(self, state: int) -> bool:
-        """Whether the known effect shows in ``state``."""
-        return all(((state >> f) & 1) == v for f, v in self.effects)
-
-
-@dataclass(frozen=True)
-class ResetSpec:
-    """How the robot gets back to its start state: a call, a list of actions, or nothing."""
-
-    call: CallSpec | None = None
-    actions: tuple[int, ...] = ()
-
-    @property
-    def none(self) -> bool:
-        return self.call is None and not self.actions
-
-
-@dataclass(frozen=True)
-class Training:
-    """Budgets of a robot run: primitive steps and/or wall minutes, evaluation episodes."""
-
-    steps: int = 1000
-    minutes: float = 0.0  #: 0 = no time budget
-    episodes: int = 10
-    seed: int = 0
-    variant: str = ""  #: the skill server's learner variant for this robot ('' = its default)
-    until_learned: bool = False  #: stop training once learned (MepConfig.until_learned); ``steps`` is then the cap
-
-
-@dataclass(frozen=True)
-class RobotSpec:
-    """A validated robot file."""
-
-    name: str
-    source: str
-    features: tuple[FeatureSpec, ...]
-    actions: tuple[ActionSpec, ...]
-    reset: ResetSpec
-    episode_length: int
-    goal: tuple[tuple[str, int], ...]
-    curriculum: tuple[tuple[tuple[str, int], ...], ...] = ()
-    training: Training = field(default_factory=Training)
-    description: str = ""
-    start: tuple[str, ...] = ()  #: the command that starts the robot (empty: it is already running)
-
-    @property
-    def feature_names(self) -> tuple[str, ...]:
-        return tuple(f.name for f in self.features)
-
-    def interface(self) -> WorldInterface:
-        """The world interface the learner sees: names and known effects (the robot decides the rest)."""
-        return WorldInterface(self.name, self.feature_names, tuple(a.name for a in self.actions),
-                              tuple(a.effects for a in self.actions), self.episode_length, self.goal,
-                              self.curriculum)
-
-    def topics(self) -> list[tuple[str, str]]:
-        """``(topic, type)`` of every feature topic, each once."""
-        return list(dict.fromkeys((f.topic, f.type) for f in self.features))
-
-    def calls(self) -> list[CallSpec]:
-        """Every service or action the bridge calls (actions and reset), each name once."""
-        out: dict[tuple[str, str], CallSpec] = {}
-        for a in self.actions:
-            out.setdefault((a.call.kind, a.call.name), a.call)
-        if self.reset.call is not None:
-            out.setdefault((self.reset.call.kind, self.reset.call.name), self.reset.call)
-        return list(out.values())
 
 
 # ----------------------------------------------------------------------------------- parsing
@@ -550,54 +406,5 @@ def load_robot(path: str | os.PathLike[str]) -> RobotSpec:
     return robot_from_text(read_text(p, MAX_FILE_BYTES, "robot", RobotFileError), str(p))
 
 
-# ----------------------------------------------------------------------------------- the board
-class FeatureBoard:
-    """The latest value of every feature and when it arrived: the robot's state, or why it is unknown.
-
-    Pure bookkeeping (the ROS side feeds it): :meth:`update` stores a feature's value at a time,
-    :meth:`bits` gives the bitset, :meth:`stale` the features that are stale at a time (no message
-    for longer than their ``stale_after``, or none yet) and :meth:`fresh_since` whether every
-    feature has a value from a time on.
-    """
-
-    def __init__(self, features: Sequence[FeatureSpec]) -> None:
-        self.features = tuple(features)
-        self.values = [0] * len(self.features)
-        self.stamps: list[float | None] = [None] * len(self.features)
-        self.updates = 0
-
-    def update(self, i: int, value: bool, now: float) -> None:
-        self.values[i] = 1 if value else 0
-        self.stamps[i] = now
-        self.updates += 1
-
-    def bits(self) -> int:
-        return sum(v << i for i, v in enumerate(self.values))
-
-    def stale(self, now: float) -> list[str]:
-        """Why features are unknown at ``now``: one text per stale feature (empty: all fresh)."""
-        out = []
-        for f, t in zip(self.features, self.stamps):
-            if t is None:
-                out.append(f"feature {f.name!r}: no message on {f.topic} yet")
-            elif now - t > f.stale_after:
-                out.append(f"feature {f.name!r}: no message on {f.topic} for {now - t:.1f} s "
-                           f"(stale_after {f.stale_after:g} s)")
-        return out
-
-    def fresh_since(self, t: float) -> bool:
-        """Whether every feature has a value that arrived at or after ``t``."""
-        return all(s is not None and s >= t for s in self.stamps)
-
-
-def guard_reason(action: ActionSpec, state: int, features: Sequence[str]) -> str:
-    """Why ``action``'s safety guard refuses to run in ``state`` ('' when it may run)."""
-    if action.guard_holds(state):
-        return ""
-    now = ", ".join(f"{f}={(state >> i) & 1}" for i, f in enumerate(features))
-    return f"guard of action {action.name!r} does not hold: allowed only when {action.allowed_text} (now {now})"
-
-
-__all__ = ["ActionSpec", "CallSpec", "FeatureBoard", "FeatureSpec", "Predicate", "ResetSpec", "RobotFileError",
-           "RobotSpec", "Training", "guard_reason", "load_robot", "parse_field_path", "parse_predicate",
+__all__ = ["MAX_FILE_BYTES", "SCHEMA_VERSION", "RobotFileError", "load_robot", "parse_field_path", "parse_predicate",
            "robot_from_dict", "robot_from_text", "start_command"]

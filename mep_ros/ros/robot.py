@@ -1,10 +1,10 @@
 """The robot side of the bridge: interface types by name, field paths, feature subscriptions, guarded calls, readback.
 
-:func:`resolve` checks a validated :class:`~mep_ros.core.robot_file.RobotSpec` against the installed
+:func:`resolve` checks a validated :class:`~mep_ros.core.robot_spec.RobotSpec` against the installed
 interfaces (every type imported by name, every field path walked through the type, every constant
 request field set) and raises :class:`~mep_ros.core.robot_file.RobotFileError` naming the file,
 the entry and the field. :class:`RobotLink` then lives on a node: one subscription per feature
-topic feeding a :class:`~mep_ros.core.robot_file.FeatureBoard`, one client per robot service or
+topic feeding a :class:`~mep_ros.core.robot_state.FeatureBoard`, one client per robot service or
 action, and :meth:`RobotLink.act`, a coroutine for the node's executor that refuses (stale
 feature, guard, unknown action) without calling the robot, else calls it with its timeout and reads
 the state back: once every feature has a message newer than the call's end and the known effect
@@ -28,7 +28,9 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.task import Future
 
-from mep_ros.core.robot_file import ActionSpec, CallSpec, FeatureBoard, RobotFileError, RobotSpec, guard_reason
+from mep_ros.core.robot_file import RobotFileError
+from mep_ros.core.robot_spec import ActionSpec, CallSpec, RobotSpec
+from mep_ros.core.robot_state import FeatureBoard, guard_reason
 from mep_ros.ros.interfaces import interface_class
 
 Path = tuple[tuple[str, tuple[int, ...]], ...]

@@ -8,7 +8,8 @@ from pathlib import Path
 import pytest
 import yaml
 
-from mep_ros.core.robot_file import Predicate, RobotFileError, load_robot, parse_predicate
+from mep_ros.core.robot_file import RobotFileError, load_robot, parse_predicate
+from mep_ros.core.robot_spec import Predicate
 
 REPO = Path(__file__).resolve().parents[2]
 TABLETOP = REPO / "config" / "robots" / "tabletop.yaml"
@@ -159,7 +160,7 @@ def test_invalid_yaml(tmp_path: Path) -> None:
 
 
 def test_board_staleness_and_guard_reason() -> None:
-    from mep_ros.core.robot_file import FeatureBoard, guard_reason
+    from mep_ros.core.robot_state import FeatureBoard, guard_reason
 
     spec = load_robot(TABLETOP)
     board = FeatureBoard(spec.features)
