@@ -53,7 +53,7 @@ def _summary(spec: RobotSpec) -> list[str]:
 
 def cmd_check(args: argparse.Namespace) -> int:
     spec = load_robot(args.file)
-    try:
+    try:  # through ros.robot: it needs rclpy, so a missing ROS 2 install is told here (or tolerated by --offline)
         from ..ros.robot import resolve
     except ImportError as e:
         if not args.offline:
@@ -73,7 +73,8 @@ def _check_live(spec: RobotSpec, namespace: str, wait: float) -> int:
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.node import Node
 
-    from ..ros.robot import RobotLink, resolve
+    from ..ros.robot import RobotLink
+    from ..ros.robot_resolve import resolve
 
     ctx = rclpy.Context()
     rclpy.init(args=[], context=ctx)

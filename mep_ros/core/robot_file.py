@@ -37,7 +37,7 @@ A robot file::
                                       # (a simulator, a demo); leave it out for a robot that is already up
 
 Only ``yaml.safe_load`` is used and no ROS type is imported here: the types and field paths are
-checked against the installed interfaces when the bridge starts (:mod:`mep_ros.ros.robot`). Every
+checked against the installed interfaces when the bridge starts (:mod:`mep_ros.ros.robot_resolve`). Every
 problem raises :class:`RobotFileError` naming the file, the entry and the field. The result is a
 :class:`~mep_ros.core.robot_spec.RobotSpec`; the running robot's state is :mod:`mep_ros.core.robot_state`.
 """
