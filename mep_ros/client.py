@@ -43,6 +43,7 @@ from mep_msgs.action import ExecuteSkill
 from mep_msgs.msg import Reply, SkillResult
 from mep_msgs.srv import Cancel, Execute, ListSkills, LoadLibrary, Propose, SaveLibrary, Train
 from mep_msgs_py import names
+from mep_msgs_py.qos import EVENTS
 from mep_ros.core.errors import CommunicationError
 
 _ids = itertools.count()
@@ -60,7 +61,13 @@ SERVICE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000, reliabilit
 
 
 def action_client(node: Node, action_type: Any, name: str, **kw: Any) -> ActionClient:
-    """An rclpy ActionClient whose goal, result and cancel requests use :data:`SERVICE_QOS` (bursts are kept)."""
+    """An rclpy ActionClient whose goal, result and cancel requests use :data:`SERVICE_QOS` (bursts are kept).
+
+    Its feedback reader is as deep as the server's feedback writer (``EVENTS``, 1,000): rclpy's default
+    of 10 lost the middle of a burst when the client fell behind (CI: 7 of 13 per-step feedbacks, the
+    newest kept, on a loaded machine).
+    """
+    kw.setdefault("feedback_sub_qos_profile", EVENTS)
     return ActionClient(node, action_type, name, goal_service_qos_profile=SERVICE_QOS,
                         result_service_qos_profile=SERVICE_QOS, cancel_service_qos_profile=SERVICE_QOS, **kw)
 
