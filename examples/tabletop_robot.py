@@ -109,7 +109,7 @@ def main(argv: list[str] | None = None) -> int:
     """Run the demo robot until Ctrl-C / SIGTERM."""
     import rclpy
     from rclpy.action import ActionServer
-    from rclpy.callback_groups import ReentrantCallbackGroup
+    from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
     from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
     from rclpy.node import Node
     from sensor_msgs.msg import JointState
@@ -137,6 +137,10 @@ def main(argv: list[str] | None = None) -> int:
             self.counts = {"gripper/grip": 0, "arm/move": 0, "cell/reset": 0}
             self.mute_weight = False
             self.group = ReentrantCallbackGroup()
+            # the gripper's service and the panel that takes it away share one exclusive group: rclpy sends a
+            # response after the callback returns, and a service destroyed in between makes the executor raise
+            # InvalidHandle out of spin (the robot died when the panel came during a grip)
+            self.gripper_group = MutuallyExclusiveCallbackGroup()
             self.pub_joints = self.create_publisher(JointState, "joint_states", 10)
             self.pub_cup = self.create_publisher(Bool, "cup/in_gripper", 10)
             self.pub_weight = self.create_publisher(Float64, "shelf/weight", 10)
@@ -145,13 +149,14 @@ def main(argv: list[str] | None = None) -> int:
             self.create_service(Trigger, "cell/reset", self.on_reset, callback_group=self.group)
             self.arm = ActionServer(self, Fibonacci, "arm/move", self.on_move, callback_group=self.group)
             self.create_service(SetBool, "sim/intrusion", self.on_intrusion, callback_group=self.group)
-            self.create_service(SetBool, "sim/gripper_offline", self.on_offline, callback_group=self.group)
+            self.create_service(SetBool, "sim/gripper_offline", self.on_offline,
+                                callback_group=self.gripper_group)
             self.create_service(SetBool, "sim/mute_weight", self.on_mute, callback_group=self.group)
             self.create_service(Trigger, "sim/counts", self.on_counts, callback_group=self.group)
             self.create_timer(1.0 / float(self.get_parameter("rate").value), self.publish, callback_group=self.group)
 
         def _gripper_service(self) -> Any:
-            return self.create_service(SetBool, "gripper/grip", self.on_gripper, callback_group=self.group)
+            return self.create_service(SetBool, "gripper/grip", self.on_gripper, callback_group=self.gripper_group)
 
         def _wait(self) -> None:
             time.sleep(self.latency * (0.5 + self.cell.rng.random()))

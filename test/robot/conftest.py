@@ -68,6 +68,11 @@ class Cell:
     def log(self, name: str) -> str:
         return (self.tmp / f"{name}.log").read_text()
 
+    def assert_alive(self, name: str) -> None:
+        p = self.procs.get(name)
+        if p is not None and p.poll() is not None:
+            raise AssertionError(f"{name} exited with {p.returncode}:\n{self.log(name)[-3000:]}")
+
     def stop(self, name: str) -> None:
         p = self.procs.pop(name)
         if p.poll() is None:
@@ -121,10 +126,9 @@ class Cell:
         return self.call(Observe, "world/observe")
 
     def sim(self, panel: str, on: bool) -> None:
-        """The demo robot's test panel, called from a participant of its own made for this call: in CI the
-        test node's client (cached, and once also a fresh one) never saw the panel's service again within
-        30 s after the robot had destroyed another of its services (gripper_offline): the discovery data
-        of that participant, not the robot, which answered the fresh participant at once."""
+        """The demo robot's test panel, called from a participant of its own made for this call (a fresh
+        client sees the service at once, whatever the test node's discovery data hold); a robot that exited
+        is said with its log's tail rather than as a service that did not come up."""
         from rclpy.executors import SingleThreadedExecutor
         from std_srvs.srv import SetBool
 
@@ -137,6 +141,7 @@ class Cell:
             cli = node.create_client(SetBool, f"sim/{panel}")
             end = time.monotonic() + 30
             while not cli.service_is_ready():
+                self.assert_alive("robot")
                 assert time.monotonic() < end, f"service {self.ns}/sim/{panel} did not come up within 30 s"
                 ex.spin_once(timeout_sec=0.05)
             fut = cli.call_async(SetBool.Request(data=on))

@@ -107,6 +107,35 @@ def test_training_goes_on_while_a_robot_service_is_down(cell, tmp_path: Path) ->
     assert time.monotonic() - t0 < 170
 
 
+def test_the_demo_robot_outlives_its_gripper_going_offline_mid_grip(cell) -> None:  # noqa: ANN001
+    """Grips in flight while the panel takes the gripper's service away and back: the robot stays up and
+    answers every panel call (it once died of rclpy's InvalidHandle when the service went mid-grip)."""
+    import time
+
+    from std_srvs.srv import SetBool
+
+    c = cell
+    c.start_robot(latency=0.005)
+    node = c.node
+    grip = node.create_client(SetBool, "gripper/grip")
+    panel = node.create_client(SetBool, "sim/gripper_offline")
+    c.until(lambda: (c.spin(0.02), grip.service_is_ready() and panel.service_is_ready())[1], 30,
+            "the robot's gripper and panel", procs=list(c.procs.values()))
+    for k in range(150):
+        for _ in range(3):
+            grip.call_async(SetBool.Request(data=bool(k % 2)))
+        if k % 2:  # a grip under way when the service goes
+            c.spin(0.002)
+        fut = panel.call_async(SetBool.Request(data=k % 2 == 0))
+        end = time.monotonic() + 30
+        while not fut.done():
+            c.assert_alive("robot")
+            assert time.monotonic() < end, f"panel call {k} not answered within 30 s"
+            c.spin(0.01)
+        assert fut.result().success
+    c.assert_alive("robot")
+
+
 def test_the_robot_files_time_budget_stops_training(tmp_path: Path) -> None:
     robot = tmp_path / "quick.yaml"
     robot.write_text(TABLETOP.read_text().replace("training: {steps: 800, minutes: 1.5,", "training: {steps: 100000, "
