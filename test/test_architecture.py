@@ -152,7 +152,7 @@ RULES = {
 #: modules that load no rclpy when imported (the offline bag tools; the message conversions; the type importer)
 RCLPY_FREE = sorted(m for m in GRAPH if _within(m, "mep_ros.bag") or m in (
     "mep_ros.ros.convert", "mep_ros.ros.interfaces", "mep_ros.ros.robot_resolve", "mep_ros.ros.skill_service",
-    "mep_ros.ros.gate"))
+    "mep_ros.ros.gate", "mep_ros.ros.record_gaps"))
 
 #: Known circles, each listed exactly, so any new one (or a change to one of these) fails. Issue 20: the learner's
 #: mechanisms (arms, selection, training, evaluation, library) are free functions over the whole agent; they are to

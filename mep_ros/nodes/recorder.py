@@ -14,6 +14,9 @@ refused and counted), ``max_total_mb`` and ``max_files`` (the bag stops growing,
 are counted as dropped). Publishes ``recorder/status`` (``mep_msgs/msg/RecorderStatus``,
 latched) whenever the set of recorded topics changes, and at most once a second while the
 refused/dropped counts change or when the bag stops (also logged, rate-limited).
+A world's ``world/transitions`` that DDS dropped are fetched from its ``world/history`` and written
+once (parameter ``fill_gaps``; :mod:`mep_ros.ros.record_gaps`); what the history no longer held is
+counted (``RecorderStatus.unrecovered``).
 """
 
 from __future__ import annotations
@@ -26,22 +29,29 @@ from typing import Any, Sequence
 
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.serialization import deserialize_message, serialize_message
 
-from mep_msgs.msg import RecorderStatus
+from mep_msgs.msg import RecorderStatus, Transition
+from mep_msgs.srv import History
 from mep_msgs_py.qos import LATCHED, LOSSLESS
 from mep_msgs_py.values import stamp
 from mep_ros.bag.types import MEP_TOPICS, suffix_of
 from mep_ros.bag.types import message_class as get_message
 from mep_ros.bag.writer import BagWriter, qos_dict
+from mep_ros.client import SERVICE_QOS
 from mep_ros.core.errors import ConfigError
 from mep_ros.ros.params import Param, declare
 from mep_ros.ros.paths import ALLOWED_DIRS_DOC, allowed_dirs, confine, open_folder
+from mep_ros.ros.record_gaps import RecordGaps
 from mep_ros.ros.runtime import RateLimitedLog, run
 
 NODE_NAME = "recorder"
 STATUS_TOPIC = "recorder/status"
 IGNORED = ("/rosout", "/parameter_events")
 ACTION_TOPICS = ("/_action/feedback", "/_action/status")
+TRANSITION_TYPE = "mep_msgs/msg/Transition"
+#: seconds a world/history call may take before it counts as not answered
+HISTORY_TIMEOUT = 10.0
 
 PARAMS = (
     Param("bag_path", "", "bag directory to create ('' = bags/mep_<timestamp>)"),
@@ -62,6 +72,8 @@ PARAMS = (
     Param("discovery_period", 0.5, "look for new topics this often (s)", min=0.01),
     Param("service_events", True, "record <service>/_service_event topics"),
     Param("action_topics", True, "record <action>/_action/feedback and <action>/_action/status"),
+    Param("fill_gaps", True, "fetch the world/transitions that DDS dropped from the world's world/history and "
+                             "write them once (the rest counted as unrecovered)"),
     Param("allowed_dirs", "", ALLOWED_DIRS_DOC),
 )
 
@@ -121,7 +133,10 @@ class Recorder(Node):
                                 dir_fd=open_folder(bag, allowed, "parameter bag_path", create=True),
                                 max_message_bytes=int(p["max_message_kb"] * 1024),
                                 max_total_bytes=int(p["max_total_mb"] * 2**20), max_files=int(p["max_files"]))
-        self.reported = ("", 0, 0)
+        self.reported: tuple[Any, ...] = ()
+        self.fill_gaps = bool(p["fill_gaps"])
+        self.gaps: dict[str, tuple[RecordGaps, Any]] = {}  # transitions topic -> (its gaps, its history client)
+        self.pending: dict[str, tuple[Any, float]] = {}     # transitions topic -> (history call, when sent)
         self.subs: dict[str, Any] = {}
         self.errors = RateLimitedLog(self)
         self.pub_status = self.create_publisher(RecorderStatus, STATUS_TOPIC, LATCHED)
@@ -178,25 +193,71 @@ class Recorder(Node):
         """The topics subscribed so far."""
         return sorted(t for t, s in self.subs.items() if s is not None)
 
+    def counts(self) -> tuple[Any, ...]:
+        """What the status reports besides the topics: (stopped, oversized, dropped, recovered, unrecovered)."""
+        w = self.writer
+        return (w.stopped, w.oversized, w.dropped, sum(g.recovered for g, _ in self.gaps.values()),
+                sum(g.unrecovered for g, _ in self.gaps.values()))
+
     def publish_status(self) -> None:
         w = self.writer
+        self.reported = self.counts()
         self.pub_status.publish(RecorderStatus(stamp=stamp(), bag=str(self.bag_path), topics=self.recorded(),
                                                messages=int(w.count), oversized=w.oversized, dropped=w.dropped,
-                                               stopped=w.stopped))
-        self.reported = (w.stopped, w.oversized, w.dropped)
+                                               stopped=w.stopped, recovered=self.reported[3],
+                                               unrecovered=self.reported[4]))
 
     def tick(self) -> None:
-        """Timer: flush/rotate the bag; say (log and status, at a bounded rate) when it stops or refuses messages."""
+        """Timer: flush/rotate the bag; fill gaps from the worlds' histories; say (log and status, at a bounded
+        rate) when the bag stops, refuses messages or misses steps."""
         self.writer.tick()
+        self.fill()
         w = self.writer
-        if (w.stopped, w.oversized, w.dropped) != self.reported and time.monotonic() - self.last_report >= 1.0:
-            if w.stopped and w.stopped != self.reported[0]:
+        now = self.counts()
+        if now != self.reported and time.monotonic() - self.last_report >= 1.0:
+            before = self.reported or ("", 0, 0, 0, 0)
+            if w.stopped and w.stopped != before[0]:
                 self.get_logger().warning(f"bag {self.bag_path} stopped growing: {w.stopped}")
-            if w.oversized != self.reported[1] or w.dropped != self.reported[2]:
+            if now[1:3] != before[1:3]:
                 self.errors.warn(f"bag {self.bag_path}: {w.oversized} oversized message(s) refused (parameter "
                                  f"max_message_kb), {w.dropped} dropped after the bag stopped")
+            if now[4] != before[4]:
+                self.errors.warn(f"bag {self.bag_path}: {now[4]} world step(s) lost by DDS and gone from the "
+                                 f"world's history before they could be fetched")
             self.last_report = time.monotonic()
             self.publish_status()
+
+    def fill(self) -> None:
+        """Ask each world's history for what its topic lost (one call per world at a time), write what came."""
+        for topic, (gaps, client) in self.gaps.items():
+            call = self.pending.get(topic)
+            if call is not None:
+                fut, sent = call
+                if fut.done():
+                    del self.pending[topic]
+                    self._write_fetched(topic, gaps, fut.result())
+                elif time.monotonic() - sent > HISTORY_TIMEOUT:
+                    del self.pending[topic]
+                    client.remove_pending_request(fut)
+                    gaps.failed()
+                continue
+            req = gaps.request()
+            if req is None or not client.service_is_ready():
+                continue
+            self.pending[topic] = (client.call_async(History.Request(from_seq=req[0], max_count=req[1])),
+                                   time.monotonic())
+            gaps.sent()
+
+    def _write_fetched(self, topic: str, gaps: RecordGaps, res: Any) -> None:
+        if res is None or res.reply.code != 0:
+            gaps.failed()
+            return
+        by_seq = {int(t.seq): t for t in res.transitions}
+        for seq in gaps.answered(res.session, int(res.first_seq), int(res.last_seq), by_seq):
+            try:
+                self.writer.write(topic, time.time_ns(), serialize_message(by_seq[seq]))
+            except Exception as e:  # noqa: BLE001
+                self.errors.warn(f"write failed on {topic}: {e}")
 
     def _subscribe(self, topic: str, msgtype: str, infos: list[Any]) -> None:
         cls = get_message(msgtype)
@@ -225,7 +286,20 @@ class Recorder(Node):
             live_hash = ""
         self.writer.add_topic(topic, msgtype, uniq, live_hash)
 
+        gaps = None
+        if self.fill_gaps and msgtype == TRANSITION_TYPE and topic.endswith("/world/transitions"):
+            gaps = RecordGaps()
+            history = self.create_client(History, topic[: -len("transitions")] + "history", qos_profile=SERVICE_QOS)
+            self.gaps[topic] = (gaps, history)
+
         def on_msg(data: bytes, _topic: str = topic) -> None:
+            if gaps is not None:
+                try:
+                    t = deserialize_message(data, Transition)
+                    if not gaps.seen(t.session, int(t.seq)):
+                        return  # written from the world's history already
+                except Exception:  # noqa: BLE001 - not a transition after all: recorded as it came
+                    pass
             try:
                 self.writer.write(_topic, time.time_ns(), data)
             except Exception as e:  # noqa: BLE001
@@ -240,6 +314,9 @@ class Recorder(Node):
         text = f"bag {self.bag_path}: {w.count} messages in {len(w.files)} file(s)"
         if w.oversized or w.dropped or w.stopped:
             text += f"; {w.oversized} oversized refused, {w.dropped} dropped" + (f" ({w.stopped})" if w.stopped else "")
+        _, _, _, recovered, unrecovered = self.counts()
+        if recovered or unrecovered:
+            text += f"; {recovered} world step(s) fetched from the history, {unrecovered} lost"
         if self.context.ok():
             self.get_logger().info(text)
         else:  # after Ctrl-C the context is gone and the logger cannot reach /rosout

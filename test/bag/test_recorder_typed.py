@@ -413,3 +413,69 @@ def test_a_recorder_that_joins_late_records_the_whole_replayed_history(procs, tm
     with Bag(bag) as b:
         seqs = sorted(int(m.seq) for _, m in b.mep("world/transitions"))
     assert seqs == list(range(1, n + 1)), f"{len(seqs)} of {n} recorded"
+
+
+def test_what_dds_dropped_is_fetched_from_the_worlds_history_and_written_once(procs, tmp_path):
+    """A world whose topic lost every third transition and its last five (as a flood or a cut link would): the
+    recorder fetches them from the world's ``world/history`` and the bag holds every seq exactly once; the seqs the
+    history no longer held are counted in ``recorder/status`` (unrecovered), the fetched ones too (recovered)."""
+    from rclpy.executors import SingleThreadedExecutor
+
+    from mep_msgs.msg import RecorderStatus, Transition
+    from mep_msgs.srv import History
+    from mep_msgs_py.qos import LATCHED, LOSSLESS
+    from mep_ros.bag.reader import Bag
+    from mep_ros.bag.recover import scan
+    from mep_ros.client import SERVICE_QOS
+
+    domain = domain_id()
+    ns = f"/g{uuid.uuid4().hex[:8]}"
+    bag = tmp_path / "bag"
+    n, oldest_held = 300, 31
+    _iface, _desc, transitions = world_session(n)
+    shown = [t for t in transitions[: n - 5] if t.seq % 3]  # what the topic delivered
+    lost = list(range(3, oldest_held, 3))                   # dropped, and gone from the history too
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, domain_id=domain)
+    node = rclpy.create_node("gappy_world", namespace=ns, context=ctx, use_global_arguments=False)
+    ex = SingleThreadedExecutor(context=ctx)
+    ex.add_node(node)
+    pub = node.create_publisher(Transition, "world/transitions", LOSSLESS)
+    asked: list[tuple[int, int]] = []
+
+    def history(req, res):  # noqa: ANN001, ANN202 - the world's record: seqs oldest_held..n
+        asked.append((int(req.from_seq), int(req.max_count)))
+        res.session, res.first_seq, res.last_seq = "s1", oldest_held, n
+        res.transitions = [t for t in transitions[oldest_held - 1:] if t.seq >= req.from_seq][
+            : req.max_count or History.Request.MAX_COUNT]
+        return res
+
+    status: list = []
+    node.create_subscription(RecorderStatus, "recorder/status", status.append, LATCHED)
+
+    def spin_until(cond, timeout, what):  # noqa: ANN001, ANN202
+        return wait_until(lambda: (ex.spin_once(timeout_sec=0.02), cond())[1], timeout, what, procs=[rec.p])
+
+    topic = f"{ns}/world/transitions"
+    for t in shown:
+        pub.publish(t)
+    rec = procs(recorder_cmd(ns, bag_path=str(bag), allowed_dirs=str(tmp_path), flush_period=0.05), "recorder",
+                ros_env(domain))
+    try:
+        # the world's history answers only once the recorder has what the topic replayed (the order fixed)
+        spin_until(lambda: scan(bag).get(topic, 0) >= len(shown), 60, f"{len(shown)} replayed transitions in the bag")
+        node.create_service(History, "world/history", history, qos_profile=SERVICE_QOS)
+        spin_until(lambda: status and status[-1].recovered + status[-1].unrecovered >= n - len(shown), 60,
+                   "the recorder to fetch or count every missing seq")
+    finally:
+        code = rec.stop()
+        ex.shutdown(timeout_sec=1)
+        node.destroy_node()
+        rclpy.try_shutdown(context=ctx)
+    assert code == 0, rec.text()
+    assert (status[-1].unrecovered, status[-1].recovered) == (len(lost), n - len(shown) - len(lost)), rec.text()
+    with Bag(bag) as b:
+        seqs = sorted(int(m.seq) for _, m in b.mep("world/transitions"))
+    assert seqs == [s for s in range(1, n + 1) if s not in lost], f"{len(seqs)} recorded, asked {asked[:10]}"
+    assert max(c for _, c in asked) > 1, "the last five were not fetched in one call"
+    assert "fetched from the history" in rec.text()
