@@ -21,8 +21,7 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parents[1]
 CODE = """
 import sys
-from mep_ros.orchestrator.fleet import Fleet
-from mep_ros.orchestrator.session import Options
+from mep_ros.orchestrator import Fleet, Options
 n, steps, episodes, seed, out, world = sys.argv[1:7]
 opts = Options(world=world, train_steps=int(steps), episodes=int(episodes), seed=int(seed), out=out, record=False,
                plot=False)

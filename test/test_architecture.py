@@ -145,6 +145,7 @@ RULES = {
     "mep_ros.core": ("rclpy", "std_msgs", "std_srvs", "mep_msgs", "mep_msgs_py", "mep_ros.ros", "mep_ros.nodes",
                      "mep_ros.client", "mep_ros.bag", "mep_ros.experiment", "mep_ros.cli", "mep_ros.orchestrator"),
     "mep_ros.experiment": ("mep_ros.nodes", "mep_ros.orchestrator"),
+    "mep_ros.orchestrator": ("argparse", "mep_ros.cli"),  # it takes a plain Options; the command line is cli/
     "mep_msgs_py": ("mep_ros",),
     "mep_ros.ros.convert": ("rclpy",),
 }

@@ -9,10 +9,10 @@ from pathlib import Path
 
 import pytest
 
-from mep_ros import orchestrator
 from mep_ros.cli import build_parser
+from mep_ros.cli.options import options_from_args, out_dir
 from mep_ros.core.errors import ConfigError
-from mep_ros.orchestrator import MAX_DOMAIN_ID, Options, Session, options_from_args, pick_domain_id
+from mep_ros.orchestrator import MAX_DOMAIN_ID, Options, Session, pick_domain_id
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -82,7 +82,7 @@ def test_out_in_proc_or_not_empty_is_a_usage_error(capsys, tmp_path):
 def test_good_out_is_accepted_and_nothing_is_left_behind(tmp_path):
     target = tmp_path / "a" / "b"
     assert build_parser().parse_args(["run", "--out", str(target)]).out == str(target)
-    assert orchestrator.out_dir(str(tmp_path)) == str(tmp_path)  # an existing empty folder
+    assert out_dir(str(tmp_path)) == str(tmp_path)  # an existing empty folder
     assert list(tmp_path.iterdir()) == []  # the probe folder was removed, nothing created
 
 
@@ -107,8 +107,9 @@ def test_train_steps_auto_means_until_learned_with_a_cap(tmp_path):
     assert not o.until_learned and o.train_steps == 300
     # the skill server is told
     s = Session(Options(out=str(tmp_path / "d"), quiet=True, until_learned=True, train_steps=900))
-    assert "until_learned:=true" in s._cmd("skill_server")
-    assert "until_learned:=true" not in Session(Options(out=str(tmp_path / "e"), quiet=True))._cmd("skill_server")
+    assert "until_learned:=true" in s.node_commands()["skill_server"]
+    plain = Session(Options(out=str(tmp_path / "e"), quiet=True))
+    assert "until_learned:=true" not in plain.node_commands()["skill_server"]
 
 
 @pytest.mark.parametrize("value", ["autox", "auto:0", "-3", "many"])

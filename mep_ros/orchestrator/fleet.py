@@ -11,6 +11,9 @@ other robots' training transitions, then evaluates every robot for ``--episodes`
 A robot whose node dies or whose request fails is reported (``robots[k].status``) and left out;
 the others go on. Results: ``OUT/results.json`` (the fleet: training wall time, success and steps
 of every robot and pooled) and each robot's own ``OUT/robot<k>/``.
+
+``Fleet(opts, n, attach=True)`` drives robots whose nodes run elsewhere (started from
+:func:`fleet_node_commands`), as ``Session(opts, attach=True)`` does for one robot.
 """
 
 from __future__ import annotations
@@ -26,7 +29,10 @@ from mep_msgs_py import names
 from mep_ros.core.errors import ConfigError, MepError
 
 from . import report
-from .session import Options, Session
+from .options import Options, check_out_dir
+from .plan import node_commands
+from .session import Session
+from .supervision import pick_domain_id
 
 #: seconds to wait, after training, for every server to have learned the others' training transitions
 SYNC_TIMEOUT = 120.0
@@ -44,34 +50,44 @@ class RobotSession(Session):
         super().say(f"[{name}] {text}" if text.strip() and not text.startswith("\r") else text, end)
 
 
-class Fleet:
-    """``robots`` sessions sharing one DDS domain; see the module doc."""
+def robot_options(opts: Options, robots: int, directory: Path) -> list[Options]:
+    """The options of each robot: its namespace, folder ``directory/robot<k>``, seed, share of the training steps
+    (the first ones take the remainder), the recorder on robot 1 only, and the other robots as its peers."""
+    share = [opts.train_steps // robots + (1 if k < opts.train_steps % robots else 0) for k in range(robots)]
+    out = []
+    for k in range(1, robots + 1):
+        peers = ",".join(robot_namespace(j) for j in range(1, robots + 1) if j != k)
+        out.append(replace(opts, namespace=robot_namespace(k), out=str(directory / f"robot{k}"), seed=opts.seed + k - 1,
+                           train_steps=share[k - 1], record=opts.record and k == 1, plot=False,
+                           params=list(opts.params) + ([f"skill_server:peers:={peers}"] if peers else [])))
+    return out
 
-    def __init__(self, opts: Options, robots: int, out_stream: Any = None,
-                 session_cls: type[Session] | None = None) -> None:
+
+def fleet_node_commands(opts: Options, robots: int) -> list[dict[str, list[str]]]:
+    """The command lines of every robot's nodes (robot 1 first), as ``mep run --robots N`` starts them.
+
+    As :func:`.plan.node_commands`: ``opts.out`` names the fleet's folder; nothing is created.
+    """
+    if not opts.out:
+        raise ConfigError("fleet_node_commands: Options.out must name the fleet's folder")
+    return [node_commands(ro) for ro in robot_options(opts, robots, Path(opts.out))]
+
+
+class Fleet:
+    """``robots`` sessions sharing one DDS domain; see the module doc. ``opts`` is read, never changed."""
+
+    def __init__(self, opts: Options, robots: int, out_stream: Any = None, *, attach: bool = False) -> None:
         if robots < 1 or robots > 32:
             raise ConfigError(f"--robots {robots}: expected 1..32")
         if opts.serve:
             raise ConfigError("--robots works with mep run, not mep serve")
-        self.o = opts
+        self.options = opts
         self.n = robots
         self.dir = Path(opts.out) if opts.out else Path("runs") / time.strftime("fleet_%Y%m%d_%H%M%S")
-        if self.dir.exists() and (not self.dir.is_dir() or any(self.dir.iterdir())):
-            raise ConfigError(f"--out {self.dir}: exists and is not an empty directory")
-        share = [opts.train_steps // robots + (1 if k < opts.train_steps % robots else 0) for k in range(robots)]
-        self.sessions: list[Session] = []
-        for k in range(1, robots + 1):
-            peers = ",".join(robot_namespace(j) for j in range(1, robots + 1) if j != k)
-            ro = replace(opts, namespace=robot_namespace(k), out=str(self.dir / f"robot{k}"), seed=opts.seed + k - 1,
-                         train_steps=share[k - 1], record=opts.record and k == 1, plot=False,
-                         params=list(opts.params) + ([f"skill_server:peers:={peers}"] if peers else []))
-            s = (session_cls or RobotSession)(ro, out_stream)
-            if k == 1:
-                self.domain = s.domain
-            else:
-                s.domain = self.domain  # one domain: the robots see each other
-                s.env["ROS_DOMAIN_ID"] = str(self.domain)
-            self.sessions.append(s)
+        check_out_dir(self.dir, attach)
+        self.domain = opts.domain_id if opts.domain_id is not None else pick_domain_id()  # one: they see each other
+        self.sessions: list[Session] = [RobotSession(replace(ro, domain_id=self.domain), out_stream, attach=attach)
+                                        for ro in robot_options(opts, robots, self.dir)]
         self.out = self.sessions[0].out
         self.status: dict[int, str] = {k: "ok" for k in range(1, robots + 1)}
         self.results: dict[str, Any] = {}
@@ -97,7 +113,8 @@ class Fleet:
         for t in threads:
             t.start()
         # every call inside is bounded (training, episodes, readiness); this bound only catches a bug
-        bound = self.o.ready_timeout + self.o.train_timeout + (self.o.episodes or 0) * self.o.episode_timeout + 60
+        o = self.options
+        bound = o.ready_timeout + o.train_timeout + (o.episodes or 0) * o.episode_timeout + 60
         end = time.monotonic() + bound
         for (k, _s), t in zip(alive, threads):
             t.join(max(0.0, end - time.monotonic()))
@@ -119,10 +136,10 @@ class Fleet:
                 if got >= want or time.monotonic() > end:
                     s.results["peer_observations"] = int(got)
                     break
-                s.caller.spin(0.2)
+                s.link.spin(0.2)
 
     def run(self) -> int:
-        o = self.o
+        o = self.options
         t_start = time.monotonic()
         self.say(f"mep run --robots {self.n}: world {o.world}, {o.train_steps} training steps split across "
                  f"{self.n} robots, {o.episodes} episodes each, seed {o.seed}")
@@ -132,18 +149,16 @@ class Fleet:
         train_wall = None
         try:
             for s in self.sessions:
-                s.start_children()
+                s.start()
             for s in self.sessions:
-                s._init_ros()
+                s.connect()
             self._parallel("ready", Session.wait_ready)
             t0 = time.monotonic()
-            self._parallel("training", Session._train)
+            self._parallel("training", Session.train)
             train_wall = time.monotonic() - t0
             self.say(f"  fleet trained in {train_wall:.1f} s (wall)")
             self._wait_learned()
-            for s in self.sessions:
-                s.o = replace(s.o, train_steps=0)  # _experiment: evaluation only, the training is done
-            self._parallel("evaluation", Session._experiment)
+            self._parallel("evaluation", Session.evaluate)
         except KeyboardInterrupt:
             code = 130
             self.say("\n  interrupted: stopping the robots")
@@ -153,10 +168,7 @@ class Fleet:
         finally:
             self.say("stopping:")
             for s in self.sessions:
-                try:
-                    s._shutdown_ros()
-                finally:
-                    s.stop_children()
+                s.stop()
             self._write(train_wall, time.monotonic() - t_start)
         if code == 0 and not self._alive():
             code = 3
@@ -167,7 +179,7 @@ class Fleet:
         pooled: list[dict[str, Any]] = []
         for k, s in enumerate(self.sessions, 1):
             eps = s.results.get("episodes", [])
-            row = {"robot": k, "namespace": s.ns, "seed": s.o.seed, "status": self.status[k],
+            row = {"robot": k, "namespace": s.ns, "seed": s.options.seed, "status": self.status[k],
                    "train": s.results.get("train"), "peer_observations": s.results.get("peer_observations"),
                    **report.summary(eps)} if eps else {"robot": k, "namespace": s.ns, "status": self.status[k],
                                                        "train": s.results.get("train")}
@@ -176,8 +188,8 @@ class Fleet:
             s.results["status"] = "ok" if self.status[k] == "ok" else "failed"
             s.results["train_steps"] = s.results.get("train", {}).get("steps", 0) if s.results.get("train") else 0
             report.write_results(s.results, s.dir, plot=False)
-        self.results = {"world": self.o.world, "robots": self.n, "seed": self.o.seed,
-                        "train_steps_total": self.o.train_steps, "train_wall_seconds": train_wall,
+        self.results = {"world": self.options.world, "robots": self.n, "seed": self.options.seed,
+                        "train_steps_total": self.options.train_steps, "train_wall_seconds": train_wall,
                         "seconds_total": round(total, 2), "domain_id": self.domain,
                         "pooled": report.summary(pooled) if pooled else None, "per_robot": robots,
                         "status": "ok" if all(v == "ok" for v in self.status.values()) else "degraded"}

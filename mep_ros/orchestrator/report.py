@@ -1,13 +1,36 @@
-"""What a run reports: the results table lines, results.json and results.png."""
+"""What a run reports: the rows of results.json (training, episodes), the lines it prints, results.json and results.png."""
 
 from __future__ import annotations
 
 import json
 import os
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable
 
+from mep_msgs_py import names
+from mep_ros.core.errors import MepError
 from mep_ros.experiment.report import wilson_interval
+
+
+def train_row(rep: Any, seconds: float, until_learned: bool, max_steps: int) -> dict[str, Any]:
+    """``results["train"]`` from a ``skill_server/train`` report: steps, arms, skills, seconds, why it stopped."""
+    # the only early end of a training request that is not a cancel is the learned stop (until_learned)
+    stop = "cancelled" if rep.cancelled else ("learned" if until_learned and rep.steps < max_steps else "budget")
+    return {"steps": rep.steps, "arms": rep.arms, "skills": len(rep.skills), "seconds": round(seconds, 2),
+            "learner_seconds": rep.seconds, "until_learned": until_learned, "max_steps": max_steps, "stop": stop}
+
+
+def train_line(row: dict[str, Any]) -> str:
+    """``  trained 300 steps in 2.1 s: 12 skills, 40 arms`` (and why it stopped, when until learned)."""
+    return (f"  trained {row['steps']} steps in {row['seconds']:.1f} s: {row['skills']} skills, {row['arms']} arms"
+            + (f" (stopped: {row['stop']})" if row["until_learned"] else ""))
+
+
+def episode_row(episode: int, res: Any) -> dict[str, Any]:
+    """One row of ``results["episodes"]`` from a ``goal_executor/run`` result."""
+    return {"episode": episode, "success": bool(res.success), "steps": int(res.steps),
+            "skill_calls": int(res.attempts), "seconds": round(float(res.seconds), 3),
+            "message": str(res.reply.message), "skills": list(res.skills)}
 
 
 def summary(episodes: list[dict[str, Any]]) -> dict[str, Any]:
@@ -35,6 +58,39 @@ HEADER = f"{'ep':>3} {'success':>7} {'steps':>5} {'calls':>5} {'seconds':>7}  me
 def episode_line(row: dict[str, Any], wins: int) -> str:
     return (f"{row['episode']:>3} {'yes' if row['success'] else 'no':>7} {row['steps']:>5} {row['skill_calls']:>5} "
             f"{row['seconds']:>7.2f}  {row['message'][:60]}   [{wins}/{row['episode'] + 1}]")
+
+
+def serve_lines(namespace: str, skills: list[str]) -> list[str]:
+    """What ``mep serve`` prints about the actions and services a task stack calls, and the skills."""
+    ns = namespace.rstrip("/")
+    lines = [f"  action  {ns}/{names.SKILL_SERVER_EXECUTE_SKILL}  mep_msgs/action/ExecuteSkill  "
+             "{skill: <name>, budget: <steps>}",
+             f"  action  {ns}/{names.GOAL_EXECUTOR_RUN_GOAL}  mep_msgs/action/RunGoal  "
+             "{goal: [{feature: <f>, value: true}], budget: <steps>}"]
+    for svc, typ in ((names.SKILL_SERVER_EXECUTE, "Execute"), (names.SKILL_SERVER_LIST, "ListSkills"),
+                     (names.SKILL_SERVER_PROPOSE, "Propose"), (names.GOAL_EXECUTOR_RUN, "Run"),
+                     (names.WORLD_RESET, "Reset"), (names.WORLD_OBSERVE, "Observe")):
+        lines.append(f"  service {ns}/{svc}  mep_msgs/srv/{typ}")
+    return lines + [f"  skills: {', '.join(skills[:12])}{' ...' if len(skills) > 12 else ''}"]
+
+
+def recover_bags(bags: list[Path], say: Callable[[str], None]) -> list[str]:
+    """The bags of recorders that died: each recovered into a finished bag (``<bag>_recovered``) when it can be.
+
+    A restarted recorder also receives the last 10,000 transitions it missed (``world/transitions``
+    is transient local), so the bags together hold every step; ``mep bag learn`` drops the overlap.
+    """
+    from mep_ros.bag.recover import recover
+
+    out = []
+    for bag in bags:
+        try:
+            out.append(recover(bag).out)
+            say(f"  recovered the bag of the recorder that died: {out[-1]}")
+        except MepError as e:
+            say(f"  could not recover {bag}: {e}")
+            out.append(str(bag))
+    return out
 
 
 def write_results(results: dict[str, Any], directory: Path, plot: bool = True) -> str | None:

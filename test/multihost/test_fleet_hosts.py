@@ -11,7 +11,6 @@ import pytest
 
 from ..conftest import domain_id
 from .conftest import ros_env
-from .drive import fleet_node_commands
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow, pytest.mark.timeout(600)]
 
@@ -19,25 +18,29 @@ DOMAIN = domain_id()
 
 
 def test_two_robots_on_two_hosts_learn_from_each_other(hosts, tmp_path):
-    from mep_ros.orchestrator.session import Options
+    from mep_ros.orchestrator import Options, fleet_node_commands
 
     n, steps = 2, 2000
     net = hosts(("R1", "R2", "C"))
-    opts = {"world": "mining", "train_steps": steps, "episodes": 2, "seed": 6, "record": False, "plot": False}
-    cmds = fleet_node_commands(Options(**opts), n, tmp_path / "nodes")
+    out = tmp_path / "fleet"  # the robots' libraries (out/robot<k>/) and the driver's results
+    opts = {"world": "mining", "train_steps": steps, "episodes": 2, "seed": 6, "record": False, "plot": False,
+            "out": str(out)}
+    cmds = fleet_node_commands(Options(**opts), n)
+    for k in range(1, n + 1):
+        (out / f"robot{k}").mkdir(parents=True)
     env = ros_env(DOMAIN, "SUBNET")
     for k, robot in enumerate(cmds, 1):
         for name in ("world_sim", "skill_server", "goal_executor"):
             net.spawn(f"R{k}", robot[name], env=env, log=tmp_path / f"r{k}_{name}.log")
     drive = Path(__file__).with_name("drive.py")
     driver = net.spawn("C", [sys.executable, str(drive), "--robots", str(n),
-                             json.dumps({**opts, "out": str(tmp_path / "drive")})], env=env, log=tmp_path / "drive.log")
+                             json.dumps(opts)], env=env, log=tmp_path / "drive.log")
     try:
         rc = driver.wait(timeout=500)
     except subprocess.TimeoutExpired:
         pytest.fail("driver did not finish:\n" + (tmp_path / "drive.log").read_text()[-3000:])
     assert rc == 0, (tmp_path / "drive.log").read_text()[-3000:]
-    res = json.loads((tmp_path / "drive" / "results.json").read_text())
+    res = json.loads((out / "results.json").read_text())
     assert res["status"] == "ok"
     for k, r in enumerate(res["per_robot"], 1):
         assert r["namespace"] == f"/robot{k}" and r["train"]["steps"] == steps // n

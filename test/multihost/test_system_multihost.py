@@ -1,7 +1,7 @@
 """The mep system across simulated hosts: world_sim on A, skill_server on B, goal_executor + recorder + driver on C.
 
-Each node gets the command line ``mep run`` would give it (:func:`drive.node_commands`); the driver
-on C is the orchestrator's own session without children. The result must equal a one-host ``mep
+Each node gets the command line ``mep run`` would give it (``mep_ros.orchestrator.node_commands``);
+the driver on C is the orchestrator's own session attached to them (drive.py). The result must equal a one-host ``mep
 run`` with the same seeds, and the bag on C must hold every transition (seqs 1..N, none twice).
 Faults: B's cable pulled for 5 s during training and during a (slowed) skill execution; 5 % loss.
 """
@@ -20,7 +20,6 @@ import pytest
 
 from ..conftest import domain_id, wait_until
 from .conftest import REPO, ros_env
-from .drive import node_commands
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow, pytest.mark.timeout(900)]
 
@@ -64,15 +63,18 @@ def _run_on_hosts(net, tmp_path: Path, discovery: str, peers: dict[str, str] | N
     (under 5 % loss with default DDS a skill server that had saved its library once took longer to finish
     exiting; what the test checks was done by then).
     """
-    nodes_dir = tmp_path / "nodes"
-    cmds = node_commands(_opts_obj(nodes_dir, **opts), nodes_dir)
+    from mep_ros.orchestrator import Options, node_commands
+
+    nodes_dir = tmp_path / "nodes"  # the nodes' library, bag and logs, and the driver's results.json
+    (nodes_dir / "logs").mkdir(parents=True)
+    cmds = node_commands(Options(**_opts(nodes_dir, **opts)))
+    assert set(cmds) == set(PLACEMENT), cmds
     for name, host in PLACEMENT.items():
         env = ros_env(DOMAIN, discovery, peers.get(host) if peers else None, **(extra_env or {}))
         net.spawn(host, cmds[name], env=env, log=nodes_dir / "logs" / f"{name}.log")
-    drive_out = tmp_path / "drive"
     env = ros_env(DOMAIN, discovery, peers.get("C") if peers else None, **(extra_env or {}))
     driver = net.spawn("C", [sys.executable, str(Path(__file__).with_name("drive.py")), *driver_args,
-                             json.dumps(_opts(drive_out, **opts))], env=env, log=tmp_path / "drive.log")
+                             json.dumps(_opts(nodes_dir, **opts))], env=env, log=tmp_path / "drive.log")
     if during is not None:
         during(tmp_path / "drive.log")
     try:
@@ -98,13 +100,9 @@ def _run_on_hosts(net, tmp_path: Path, discovery: str, peers: dict[str, str] | N
         pytest.fail(f"nodes did not exit within 30 s of SIGINT: {stuck}" + _logs(nodes_dir))
     if stuck:
         print(f"\n(killed after 30 s: {stuck} did not finish exiting; lossy link, default DDS)")
-    return json.loads((drive_out / "results.json").read_text()), nodes_dir / "bag"
-
-
-def _opts_obj(out: Path, **kw: Any):
-    from mep_ros.orchestrator.session import Options
-
-    return Options(**_opts(out, **kw))
+    res = json.loads((nodes_dir / "results.json").read_text())
+    assert res["bag"] == str(nodes_dir / "bag") and res["library"] == str(nodes_dir / "library.json"), res
+    return res, nodes_dir / "bag"
 
 
 def _logs(d: Path) -> str:

@@ -263,6 +263,6 @@ def test_orchestrator_takes_odd_feedback(tmp_path):
     for fb in (Feedback(), Feedback(kind="train", done=5, total=0), Feedback(kind="train", done=10 ** 9, total=1),
                Feedback(kind="x" * 10_000, done=2 ** 32 - 1, total=2 ** 32 - 1),
                Feedback(kind="train", done=1, total=3)):
-        s._on_feedback(fb)
-    s._on_recorder(RecorderStatus())
-    assert s.recorder_topics == []
+        s.link._on_feedback(fb)
+    s.link._on_recorder(RecorderStatus())
+    assert s.link.recorder_topics == []

@@ -105,7 +105,7 @@ def test_orchestrator_children_on_loopback_with_own_domain(tmp_path, monkeypatch
     monkeypatch.delenv("ROS_DOMAIN_ID", raising=False)
     o2 = Session(Options(out=str(tmp_path / "b")))
     assert o2.env["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "LOCALHOST" and 0 <= int(o2.env["ROS_DOMAIN_ID"]) <= 232
-    assert any(f"allowed_dirs:={(tmp_path / 'b').resolve()}" in a for a in o2._cmd("skill_server"))
+    assert any(f"allowed_dirs:={(tmp_path / 'b').resolve()}" in a for a in o2.node_commands()["skill_server"])
     wide = Session(Options(out=str(tmp_path / "c"), discovery="SUBNET"))
     assert wide.env["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "SUBNET"  # only when asked (--subnet)
     # the real children's environment is checked in test_processes (read from /proc/<pid>/environ)
