@@ -1,0 +1,125 @@
+"""The orchestrator's attach mode, through its public API: nodes started here from ``node_commands``, then an attached
+``Session`` (no children of its own) that trains, evaluates, runs its hooks and writes results.json."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+from pathlib import Path
+
+import pytest
+
+from mep_ros.core.errors import ConfigError
+from mep_ros.orchestrator import Options, Session, node_commands
+
+from ..conftest import domain_id
+
+pytestmark = [pytest.mark.ros, pytest.mark.timeout(400)]
+
+
+def _stop(procs: dict[str, subprocess.Popen]) -> dict[str, int]:
+    """SIGINT every node (the recorder finishes its bag), SIGKILL after 30 s; the exit codes."""
+    for p in procs.values():
+        if p.poll() is None:
+            p.send_signal(signal.SIGINT)
+    for p in procs.values():
+        try:
+            p.wait(timeout=30)
+        except subprocess.TimeoutExpired:
+            p.kill()
+            p.wait(timeout=10)
+    return {name: p.returncode for name, p in procs.items()}
+
+
+def test_an_attached_session_trains_and_evaluates_nodes_it_did_not_start(tmp_path, monkeypatch):
+    from mep_msgs.srv import ListSkills
+    from mep_msgs_py import names
+    from mep_ros.bag.reader import Bag
+
+    domain = domain_id()
+    # the session's own link joins this domain; monkeypatch puts the test process's environment back
+    monkeypatch.setenv("ROS_DOMAIN_ID", str(domain))
+    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    out = tmp_path / "run"
+    opts = Options(world="mining", train_steps=300, episodes=2, seed=1, out=str(out), namespace="/mep_attach",
+                   domain_id=domain, plot=False, quiet=True)
+    cmds = node_commands(opts)
+    assert list(cmds) == ["recorder", "world_sim", "skill_server", "goal_executor"]
+    assert not out.exists()  # planning creates nothing
+    (out / "logs").mkdir(parents=True)
+    env = dict(os.environ, PYTHONUNBUFFERED="1")
+    env.pop("ROS_STATIC_PEERS", None)
+    procs: dict[str, subprocess.Popen] = {}
+    seen: dict[str, object] = {}
+
+    def after_training(s: Session) -> None:  # a hook: the training is done, the nodes answer its calls
+        seen["train"] = dict(s.results["train"])
+        seen["skills"] = len(s.call(ListSkills, names.SKILL_SERVER_LIST, timeout=10.0).list.skills)
+
+    def after_evaluation(s: Session) -> None:
+        s.results["episodes_seen_by_hook"] = len(s.results["episodes"])
+
+    try:
+        for name, cmd in cmds.items():
+            with open(out / "logs" / f"{name}.log", "wb") as log:
+                procs[name] = subprocess.Popen(cmd, env=env, stdout=log, stderr=subprocess.STDOUT,
+                                               stdin=subprocess.DEVNULL)
+        session = Session(opts, attach=True, after_training=after_training, after_evaluation=after_evaluation)
+        assert session.node_commands() == cmds
+        code = session.run()
+        logs = "".join(f"\n--- {p.name}\n{p.read_text(errors='replace')[-1500:]}" for p in (out / "logs").iterdir())
+        assert code == 0, logs
+        assert session.children == {}  # it started nothing
+        running = [n for n, p in procs.items() if p.poll() is None]
+        assert running == list(cmds), f"an attached session stops no node: {running}{logs}"
+    finally:
+        codes = _stop(procs)
+    assert codes == dict.fromkeys(cmds, 0), codes
+    res = json.loads((out / "results.json").read_text())
+    assert res["status"] == "ok" and res["world"] == "mining" and res["namespace"] == "/mep_attach"
+    assert res["domain_id"] == domain and res["train"]["steps"] == 300 and len(res["episodes"]) == 2
+    assert seen["train"] == res["train"] and seen["skills"] == res["train"]["skills"] > 0
+    assert res["episodes_seen_by_hook"] == 2
+    assert res["bag"] == str(out / "bag") and res["library"] == str(out / "library.json")
+    assert Path(res["library"]).is_file()  # saved by the skill server we started, where its command line said
+    with Bag(out / "bag") as b:
+        seqs = sorted(int(m.seq) for _, m in b.mep("world/transitions"))
+    steps = res["train"]["steps"] + sum(e["steps"] for e in res["episodes"])
+    assert seqs == list(range(1, steps + 1))  # the recorder we started recorded every step of the attached run
+
+
+def test_an_attached_session_without_nodes_fails_naming_what_is_missing(tmp_path, monkeypatch):
+    domain = domain_id()
+    monkeypatch.setenv("ROS_DOMAIN_ID", str(domain))
+    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    out = tmp_path / "run"
+    opts = Options(train_steps=10, episodes=1, out=str(out), namespace="/mep_nobody", domain_id=domain,
+                   ready_timeout=2.0, plot=False, quiet=True)
+    assert Session(opts, attach=True).run() == 1
+    res = json.loads((out / "results.json").read_text())
+    assert res["status"] == "failed" and "/mep_nobody/world/describe not available after 2 s" in res["failures"][0]
+
+
+def test_attach_options_that_need_started_nodes_are_refused(tmp_path):
+    with pytest.raises(ConfigError, match="--restart: an attached session starts no node"):
+        Session(Options(out=str(tmp_path / "a"), restart=True), attach=True)
+    lib = tmp_path / "lib.json"
+    lib.write_text("{}")
+    with pytest.raises(ConfigError, match=f"--library {lib}: an attached session starts no skill_server"):
+        Session(Options(out=str(tmp_path / "b"), library=str(lib)), attach=True)
+    with pytest.raises(ConfigError, match="Options.out must name the run folder"):
+        node_commands(Options())
+
+
+def test_an_attached_session_may_share_its_folder_with_its_nodes_but_not_an_earlier_result(tmp_path):
+    out = tmp_path / "run"
+    (out / "logs").mkdir(parents=True)
+    (out / "logs" / "world_sim.log").write_text("the nodes write here\n")
+    with pytest.raises(ConfigError, match="exists and is not an empty directory"):
+        Session(Options(out=str(out), quiet=True))  # a session that starts its nodes wants a new folder
+    Session(Options(out=str(out), quiet=True), attach=True)
+    (out / "results.json").write_text("{}")
+    with pytest.raises(ConfigError, match="holds the results.json of an earlier run"):
+        Session(Options(out=str(out), quiet=True), attach=True)
