@@ -345,7 +345,8 @@ class Session:
         except KeyboardInterrupt:
             interrupted = True
             code = 0 if o.serve else 130
-            self.say("\n  interrupted: stopping the nodes (the bag is finished on the way out)")
+            self.say("\n  interrupted: " + ("the nodes started elsewhere keep running" if self.attach
+                                          else "stopping the nodes (the bag is finished on the way out)"))
         except ChildDied as e:
             code = 3
             self.say(f"\nmep {what}: error: {e}")
