@@ -117,3 +117,18 @@ def test_a_bad_train_steps_is_one_line_naming_it(capsys, value):
     with pytest.raises(SystemExit):
         build_parser().parse_args(["run", "--train-steps", value])
     assert "--train-steps" in capsys.readouterr().err
+
+
+def test_a_session_reads_its_options_and_never_changes_them(tmp_path):
+    """The robot's name is the session's world; the caller's Options stay as given (and cannot be changed)."""
+    import dataclasses
+
+    from mep_ros.core.robot_file import load_robot
+
+    robot = REPO / "config" / "robots" / "tabletop.yaml"
+    opts = Options(robot=str(robot), out=str(tmp_path / "r"), quiet=True)
+    s = Session(opts)
+    assert s.world == load_robot(robot).name != "mining" and opts.world == "mining"
+    assert list(s.node_commands()) == ["recorder", "robot", "robot_bridge", "skill_server", "goal_executor"]
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        opts.world = "x"  # type: ignore[misc]
