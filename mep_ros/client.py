@@ -72,6 +72,14 @@ def action_client(node: Node, action_type: Any, name: str, **kw: Any) -> ActionC
                         result_service_qos_profile=SERVICE_QOS, cancel_service_qos_profile=SERVICE_QOS, **kw)
 
 
+def train_request(steps: int = 0, until_learned: bool | None = None) -> Any:
+    """A ``Train`` request: ``steps`` (0 = the server's ``train_steps``) and its stop rule (``until_learned``
+    True: stop once learned, ``steps`` the cap; False: all the steps; None: the server's parameter decides)."""
+    stop = (Train.Request.DEFAULT if until_learned is None else
+            Train.Request.UNTIL_LEARNED if until_learned else Train.Request.FIXED)
+    return Train.Request(steps=int(steps), stop=stop)
+
+
 #: a goal whose response has not come within this many seconds is sent again, same goal id (the wait doubles)
 GOAL_RESEND = 1.0
 
@@ -444,9 +452,14 @@ class SkillClient:
             raise CommunicationError(f"propose {skill}: {res.reply.message}")
         return res.proposal
 
-    def train(self, steps: int = 0, timeout: float = 600.0) -> Any:
-        """Train for ``steps`` primitive steps (0 = the server's ``train_steps``); the ``Train`` response."""
-        return self._call(Train, names.SKILL_SERVER_TRAIN, Train.Request(steps=steps), timeout)
+    def train(self, steps: int = 0, timeout: float = 600.0, until_learned: bool | None = None) -> Any:
+        """Train for ``steps`` primitive steps (0 = the server's ``train_steps``); the ``Train`` response (its
+        ``report.steps`` used, ``report.stopped_because``).
+
+        ``until_learned``: True stops once learned (``steps`` the cap), False trains all the steps, None lets the
+        server's parameter ``until_learned`` decide.
+        """
+        return self._call(Train, names.SKILL_SERVER_TRAIN, train_request(steps, until_learned), timeout)
 
     def cancel(self, timeout: float = 5.0) -> Any:
         """Ask the server to stop its running execution or training (the ``Cancel`` response)."""

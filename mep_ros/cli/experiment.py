@@ -8,6 +8,7 @@ import sys
 import time
 
 from ..core.errors import ConfigError
+from ..core.learner.stopping import parse_budget
 from ..core.planners import method_names
 from ..experiment.runner import (
     DEFAULT_METHODS,
@@ -45,7 +46,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--train-steps", default=None, metavar="N[,N...]",
                    help="training budgets in primitive steps, e.g. 100,250,500,1000,2000,5000: every method that "
                         "takes one (mep, mep_plus, qlearning) runs once per budget as <id>@<N> (the learning curve, "
-                        "learning_curve.{md,png}); the others once")
+                        "learning_curve.{md,png}); the others once. 'auto' / 'auto:CAP' = until learned "
+                        "(MepConfig.until_learned; the MEP variants only, as <id>@auto), at most CAP steps "
+                        "(default the variant's train_steps)")
     p.add_argument("--runs", type=int, default=None, help=f"runs per cell (default {DEFAULT_RUNS})")
     p.add_argument("--seed", type=int, default=0, help="base seed; run seeds derive from it (default 0)")
     p.add_argument("--jobs", type=int, default=1, help="parallel worker processes (default 1)")
@@ -81,9 +84,11 @@ def cmd_experiment(args: argparse.Namespace) -> int:
     if args.train_steps is not None:
         budgets = []
         for part in args.train_steps.split(","):
-            if not part.strip().isdigit() or int(part) < 1:
-                raise ConfigError(f"--train-steps: {part.strip()!r} is not an integer >= 1 (a list like 100,500,5000)")
-            budgets.append(int(part))
+            steps, until = parse_budget(part.strip(), "--train-steps")
+            if not until and steps < 1:
+                raise ConfigError(f"--train-steps: {part.strip()!r} is not an integer >= 1, 'auto' or 'auto:CAP' "
+                                  "(a list like 100,500,auto,auto:500)")
+            budgets.append(part.strip() if until else steps)
         if len(set(budgets)) != len(budgets):
             raise ConfigError(f"--train-steps: a budget is listed more than once: {args.train_steps}")
         methods = with_budgets(methods, budgets)
@@ -99,9 +104,11 @@ def cmd_experiment(args: argparse.Namespace) -> int:
     for r in rows:
         lo, hi = r["success_ci95"]
         steps = "--" if r["steps_mean"] is None else f"{r['steps_mean']:.1f} ± {r['steps_std']:.1f}"
+        trained = "" if not r["train_steps_median"] else f"train {r['train_steps_median']:.0f} steps (median)" + (
+            f", {r['train_learned']} learned" if r["train_learned"] else "") + ", "
         print(f"{r['world']:<10} {r['method']:<{width}}  success {r['successes']:>3}/{r['runs']:<3} "
               f"[{100 * lo:3.0f}-{100 * hi:3.0f}%]  steps {steps:<14} "
-              f"train {r['train_seconds']:.2f}s plan {r['plan_seconds']:.2f}s")
+              f"{trained}train {r['train_seconds']:.2f}s plan {r['plan_seconds']:.2f}s")
     for sm in suite_summary(rows, spec.methods):
         lo, hi = sm["success_ci95"]
         ratio = "--" if sm["steps_ratio"] is None else f"{sm['steps_ratio']:.2f}x (pooled {sm['pooled_ratio']:.2f}x)"

@@ -12,7 +12,7 @@ import enum
 from dataclasses import asdict, dataclass, field
 from typing import Any, Callable, Protocol
 
-from .errors import UnknownNameError
+from .errors import ConfigError, UnknownNameError
 from .world import World
 
 
@@ -73,26 +73,42 @@ def register(name: str) -> Callable[[Callable[[], Planner]], Callable[[], Planne
 
 
 #: method id -> factory of that method given a training budget of primitive steps (method ids ``<id>@<steps>``)
-BUDGETED: dict[str, Callable[[int], Planner]] = {}
+BUDGETED: dict[str, Callable[..., Planner]] = {}
+#: the budgeted ids that also train until learned (``<id>@auto``, ``<id>@auto:CAP``): ``factory(cap, until_learned=True)``
+UNTIL_LEARNED: set[str] = set()
 BUDGET_SEP = "@"
 
 
-def register_budgeted(name: str) -> Callable[[Callable[[int], Planner]], Callable[[int], Planner]]:
-    """Decorator: register ``factory(steps)`` so that method id ``name@steps`` trains for ``steps`` primitive steps."""
-    def deco(factory: Callable[[int], Planner]) -> Callable[[int], Planner]:
+def register_budgeted(name: str, until_learned: bool = False) -> Callable[[Callable[..., Planner]],
+                                                                          Callable[..., Planner]]:
+    """Decorator: register ``factory(steps)`` so that method id ``name@steps`` trains for ``steps`` primitive steps;
+    with ``until_learned``, ``factory(cap, until_learned=True)`` makes ``name@auto`` (cap ``None``: the method's
+    default) and ``name@auto:CAP``, which train until learned."""
+    def deco(factory: Callable[..., Planner]) -> Callable[..., Planner]:
         BUDGETED[name] = factory
+        if until_learned:
+            UNTIL_LEARNED.add(name)
         return factory
     return deco
 
 
-def split_budget(name: str) -> tuple[str, int | None]:
-    """``mep_plus@500`` -> (``mep_plus``, 500); a plain id -> (id, None). Raises UnknownNameError on a bad budget."""
+def split_budget(name: str) -> tuple[str, int | None, bool]:
+    """``mep_plus@500`` -> (``mep_plus``, 500, False); ``mep_plus@auto`` -> (``mep_plus``, None, True) and
+    ``mep_plus@auto:800`` -> (``mep_plus``, 800, True) (until learned, the cap); a plain id -> (id, None, False).
+    Raises UnknownNameError on a bad budget."""
+    from .learner.stopping import parse_budget
+
     base, sep, tail = name.partition(BUDGET_SEP)
     if not sep:
-        return name, None
-    if not tail.isdigit() or int(tail) < 1:
-        raise UnknownNameError(f"method {name!r}: the training budget after '@' must be an integer >= 1")
-    return base, int(tail)
+        return name, None, False
+    try:
+        steps, until = parse_budget(tail, f"method {name!r}")
+    except ConfigError:
+        steps, until = 0, False
+    if not until and not steps:
+        raise UnknownNameError(f"method {name!r}: the training budget after '@' must be an integer >= 1, "
+                               f"'auto' or 'auto:CAP'")
+    return base, steps, until
 
 
 def budgeted_names() -> list[str]:
@@ -101,22 +117,33 @@ def budgeted_names() -> list[str]:
     return sorted(BUDGETED)
 
 
+def until_learned_names() -> list[str]:
+    """Method ids that also train until learned (``<id>@auto``, ``<id>@auto:CAP``)."""
+    _load_all()
+    return sorted(UNTIL_LEARNED)
+
+
 def is_method(name: str) -> bool:
     """Whether ``name`` is a registered method id or ``<budgeted id>@<steps>``."""
     _load_all()
     if BUDGET_SEP not in name:
         return name in REGISTRY
     try:
-        base, _ = split_budget(name)
+        base, _, until = split_budget(name)
     except UnknownNameError:
         return False
-    return base in BUDGETED
+    return base in (UNTIL_LEARNED if until else BUDGETED)
 
 
 def get_planner(name: str) -> Planner:
     """A new planner for method id ``name`` or ``<id>@<steps>`` (imports the modules that register methods)."""
     _load_all()
-    base, steps = split_budget(name)
+    base, steps, until = split_budget(name)
+    if until:
+        if base not in UNTIL_LEARNED:
+            raise UnknownNameError(f"method {name!r}: {base!r} does not train until learned; those that do: "
+                                   f"{', '.join(sorted(UNTIL_LEARNED))}")
+        return BUDGETED[base](steps, until_learned=True)
     if steps is not None:
         if base not in BUDGETED:
             raise UnknownNameError(f"method {name!r}: {base!r} takes no training budget; those that do: "

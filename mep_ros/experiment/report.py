@@ -18,6 +18,7 @@ CSV_COLUMNS = [
     "steps_mean", "steps_std", "steps_min", "steps_max", "steps_vs_oracle", "oracle_steps_mean",
     "train_steps", "train_seconds", "plan_seconds", "run_seconds", "errors", "gave_up",
     "paper_success_rate", "paper_steps_mean", "paper_steps_std", "method_base", "train_budget",
+    "train_steps_median", "train_learned",
 ]
 
 
@@ -45,6 +46,13 @@ def wilson_interval(successes: int, n: int, z: float = 1.959963984540054) -> tup
 
 def _mean(xs: Sequence[float]) -> float | None:
     return sum(xs) / len(xs) if xs else None
+
+
+def _median(xs: Sequence[float]) -> float | None:
+    if not xs:
+        return None
+    ys, k = sorted(xs), len(xs) // 2
+    return ys[k] if len(ys) % 2 else (ys[k - 1] + ys[k]) / 2
 
 
 def _std(xs: Sequence[float]) -> float | None:
@@ -93,6 +101,10 @@ def aggregate(records: Iterable[dict[str, Any]], worlds: Sequence[str], methods:
                 "oracle_steps_mean": oracle_mean,
                 "steps_vs_oracle": (mean / oracle_mean) if mean is not None and oracle_mean else None,
                 "train_steps": _mean([float(r.get("train_steps", 0)) for r in rs]),
+                "train_steps_median": _median([float(r.get("train_steps", 0)) for r in rs]),
+                # why each run's training ended (the MEP methods: budget, learned, cancelled)
+                "train_stops": _counts(r.get("extra", {}).get("train_stop") for r in rs),
+                "train_learned": sum(1 for r in rs if r.get("extra", {}).get("train_stop") == "learned"),
                 "train_seconds": _mean([float(r.get("train_seconds", 0.0)) for r in rs]),
                 "plan_seconds": _mean([float(r.get("plan_seconds", 0.0)) for r in rs]),
                 "run_seconds": _mean([float(r.get("wall_seconds", 0.0)) for r in rs]),
@@ -103,6 +115,14 @@ def aggregate(records: Iterable[dict[str, Any]], worlds: Sequence[str], methods:
                 "paper_steps_std": paper[2] if paper else None,
             })
     return rows
+
+
+def _counts(values: Iterable[Any]) -> dict[str, int]:
+    out: dict[str, int] = {}
+    for v in values:
+        if v:
+            out[str(v)] = out.get(str(v), 0) + 1
+    return dict(sorted(out.items()))
 
 
 # ------------------------------------------------------------------------------ writers
@@ -147,6 +167,15 @@ def _secs(x: float | None) -> str:
     if x is None:
         return "-"
     return f"{x:.3f}" if x < 1 else f"{x:.2f}" if x < 100 else f"{x:.0f}"
+
+
+def _train_steps(r: dict[str, Any]) -> str:
+    """The median training steps of a row, and its runs' stop reasons when one stopped before its budget."""
+    if not r.get("train_steps_median"):
+        return "-"
+    stops = r.get("train_stops") or {}
+    why = ", ".join(f"{k} {v}" for k, v in stops.items()) if set(stops) - {"budget"} else ""
+    return f"{r['train_steps_median']:,.0f}" + (f" ({why})" if why else "")
 
 
 def _label(method: str) -> str:
@@ -202,9 +231,9 @@ def render_markdown(rows: list[dict[str, Any]], worlds: Sequence[str], methods: 
     out += ["## Details per world", ""]
     for w in worlds:
         out += [f"### {w}", "",
-                ("| method | runs | success [95% CI] | paper | steps | paper steps | steps / oracle | train s/run | "
-                 "plan s/run | errors |"),
-                "|---|---|---|---|---|---|---|---|---|---|"]
+                ("| method | runs | success [95% CI] | paper | steps | paper steps | steps / oracle | train steps "
+                 "(median) | train s/run | plan s/run | errors |"),
+                "|---|---|---|---|---|---|---|---|---|---|---|"]
         for m in methods:
             r = by.get((w, m))
             if r is None:
@@ -215,7 +244,7 @@ def render_markdown(rows: list[dict[str, Any]], worlds: Sequence[str], methods: 
                 f"| {_label(m)} | {r['runs']} | {_pct(r['success_rate'])} [{100 * lo:.0f}-{100 * hi:.0f}] | "
                 f"{_pct(r['paper_success_rate'])} | {_steps(r['steps_mean'], r['steps_std'])} | "
                 f"{_steps(r['paper_steps_mean'], r['paper_steps_std']) if r['paper_success_rate'] is not None else '-'} | "
-                f"{ratio} | {_secs(r['train_seconds'])} | {_secs(r['plan_seconds'])} | {r['errors']} |")
+                f"{ratio} | {_train_steps(r)} | {_secs(r['train_seconds'])} | {_secs(r['plan_seconds'])} | {r['errors']} |")
         out.append("")
     return "\n".join(out) + "\n"
 

@@ -26,7 +26,7 @@ from pathlib import Path
 from typing import Any
 
 from ..core.errors import ConfigError, MepError, UnknownNameError
-from ..core.planners import budgeted_names, is_method, method_names, split_budget
+from ..core.planners import budgeted_names, is_method, method_names, split_budget, until_learned_names
 from ..core.seeds import derive_seed
 from ..core.world import World
 from .paper import PAPER_METHODS, PAPER_WORLDS
@@ -52,18 +52,20 @@ _METHOD_COST = {"mcts5000": 5.0, "mep": 2.5, "mep_plus": 1.0, "qlearning": 1.4, 
 
 
 def _cost(method: str, world: str) -> float:
-    base, steps = split_budget(method) if is_method(method) else (method, None)
+    base, steps, _ = split_budget(method) if is_method(method) else (method, None, False)
     c = _COST.get((base, world), _METHOD_COST.get(base, 2.0))
     return c if steps is None else c * steps / 5000
 
 
-def with_budgets(methods: Sequence[str], budgets: Sequence[int]) -> list[str]:
-    """Every method that takes a training budget once per budget (``mep_plus@500``, ...); the others once."""
-    takes = set(budgeted_names())
+def with_budgets(methods: Sequence[str], budgets: Sequence[str | int]) -> list[str]:
+    """Every method that takes a training budget once per budget (``mep_plus@500``, ``mep_plus@auto``, ...); the
+    others once. A budget is ``N``, ``auto`` or ``auto:CAP`` (:func:`~mep_ros.core.learner.stopping.parse_budget`);
+    the until-learned ones go only to the methods that train until learned (the MEP variants)."""
+    takes, until = set(budgeted_names()), set(until_learned_names())
     out: list[str] = []
     for m in methods:
         if m in takes:
-            out.extend(f"{m}@{n}" for n in budgets)
+            out.extend(f"{m}@{b}" for b in budgets if m in until or not str(b).startswith("auto"))
         else:
             out.append(m)
     return out
@@ -184,7 +186,8 @@ def check_methods(methods: Sequence[str]) -> None:
     if bad:
         raise UnknownNameError(
             f"unknown method{'s' if len(bad) > 1 else ''} {', '.join(map(repr, bad))}; "
-            f"methods: {', '.join(sorted(known))} (and <id>@<steps> for {', '.join(budgeted_names())})")
+            f"methods: {', '.join(sorted(known))} (and <id>@<steps> for {', '.join(budgeted_names())}; "
+            f"<id>@auto, <id>@auto:CAP for {', '.join(until_learned_names())})")
 
 
 def make_tasks(spec: ExperimentSpec, worlds: dict[str, World]) -> list[Task]:

@@ -190,9 +190,11 @@ class SkillServer(Node):
         def progress(done: int, total: int) -> None:
             goal_handle.publish_feedback(TrainAction.Feedback(done=done, total=total, arms=s.arm_count(),
                                                               skills=len(s.agent.skill_names())))
-        r = s.train(request.steps, None if goal_handle is None else progress, self._cancelled(goal_handle))
+        until = convert.read_train_stop(request)
+        r = s.train(request.steps, None if goal_handle is None else progress, self._cancelled(goal_handle), until)
         out.report = convert.train_report_msg(r, s.agent.skill_names(), s.agent.total_steps)
-        out.reply = reply(Reply.CANCELLED if out.report.cancelled else Reply.OK, f"trained {out.report.steps} steps")
+        out.reply = reply(Reply.CANCELLED if out.report.cancelled else Reply.OK,
+                          f"trained {out.report.steps} steps (stopped: {out.report.stopped_because})")
         return out
 
     def _on_list(self, request: ListSkills.Request, response: ListSkills.Response) -> ListSkills.Response:

@@ -427,12 +427,14 @@ class Session:
     def _call_train(self, steps: int) -> Any:
         """``skill_server/train``; with a robot file's ``minutes`` budget, cancelled when the time is up."""
         from mep_msgs.srv import Cancel, Train
+        from mep_ros.client import train_request
 
+        request = train_request(steps, True if self.o.until_learned else None)  # None: the server's parameter
         minutes = self.robot.training.minutes if self.robot else 0.0
         if not minutes:
-            return self.call(Train, names.SKILL_SERVER_TRAIN, Train.Request(steps=steps), self.o.train_timeout)
+            return self.call(Train, names.SKILL_SERVER_TRAIN, request, self.o.train_timeout)
         self.caller.wait_for(Train, names.SKILL_SERVER_TRAIN, self.o.ready_timeout)
-        fut = self.caller.call_async(Train, names.SKILL_SERVER_TRAIN, Train.Request(steps=steps))
+        fut = self.caller.call_async(Train, names.SKILL_SERVER_TRAIN, request)
         t0 = time.monotonic()
         cancelled = False
         while not self.caller.poll(fut, 0.1):
@@ -462,19 +464,17 @@ class Session:
                 self.say("  training again after the restart")
         self.say("")
         minutes = self.robot.training.minutes if self.robot else 0.0
+        rep, stop = res.report, res.report.stopped_because  # the server's reason: budget, learned or cancelled
         if res.reply.code == Reply.CANCELLED and minutes and time.monotonic() - t0 >= minutes * 60:
             self.say(f"  training stopped at the robot file's time budget ({minutes:g} min)")
+            stop = "time"
         elif res.reply.code != Reply.OK:
             raise MepError(f"training failed: {res.reply.message}")
-        rep = res.report
-        # the only early end of a training request that is not a cancel is the learned stop (until_learned)
-        stop = "cancelled" if rep.cancelled else ("learned" if o.until_learned and rep.steps < o.train_steps
-                                                  else "budget")
         self.results["train"] = {"steps": rep.steps, "arms": rep.arms, "skills": len(rep.skills),
                                  "seconds": round(time.monotonic() - t0, 2), "learner_seconds": rep.seconds,
-                                 "until_learned": o.until_learned, "max_steps": o.train_steps, "stop": stop}
+                                 "until_learned": rep.until_learned, "max_steps": rep.budget, "stop": stop}
         self.say(f"  trained {rep.steps} steps in {time.monotonic() - t0:.1f} s: {len(rep.skills)} skills, "
-                 f"{rep.arms} arms" + (f" (stopped: {stop})" if o.until_learned else ""))
+                 f"{rep.arms} arms" + (f" (stopped: {stop})" if rep.until_learned or stop != "budget" else ""))
         state = self.reset()
         self.say(f"  world reset after training (training left it wherever it ended): "
                  f"{len(state.true_features)} of {len(state.values)} features true")

@@ -30,6 +30,7 @@ from mep_msgs.msg import (
     Transition,
     WorldDescription,
 )
+from mep_msgs.srv import Train
 from mep_msgs_py.errors import MessageError
 from mep_msgs_py.values import (
     MAX_TEXT,
@@ -235,10 +236,25 @@ def snapshot_msg(snap: Mapping[str, Any], observations: int) -> LibrarySnapshot:
 
 
 def train_report_msg(r: Mapping[str, Any], skills: Sequence[str], total_steps: int) -> TrainReport:
-    """A ``TrainReport`` of the learner's ``train`` dict."""
+    """A ``TrainReport`` of the skill service's ``train`` dict (the learner's report, its budget and stop rule)."""
     return TrainReport(steps=int(r.get("steps", 0)), total_steps=int(total_steps), seconds=float(r.get("seconds", 0.0)),
                        skills=list(skills), arms=int(r.get("arms", 0)), episodes=int(r.get("episodes", 0)),
-                       cancelled=bool(r.get("cancelled", False)))
+                       cancelled=bool(r.get("cancelled", False)), budget=int(r.get("budget", 0)),
+                       until_learned=bool(r.get("until_learned", False)), stopped_because=str(r.get("stop", "")))
+
+
+#: ``Train`` request ``stop`` (srv and action goal alike) -> ``until_learned`` of the request (None: the learner's
+#: config decides)
+TRAIN_STOPS = {Train.Request.DEFAULT: None, Train.Request.FIXED: False, Train.Request.UNTIL_LEARNED: True}
+
+
+def read_train_stop(msg: Any) -> bool | None:
+    """The ``until_learned`` a ``Train`` request (or action goal) asks for by its ``stop`` field."""
+    try:
+        return TRAIN_STOPS[int(msg.stop)]
+    except KeyError:
+        raise MessageError(f"stop: got {msg.stop}, expected {Train.Request.DEFAULT} (DEFAULT), "
+                           f"{Train.Request.FIXED} (FIXED) or {Train.Request.UNTIL_LEARNED} (UNTIL_LEARNED)") from None
 
 
 def event_msg(ev: Mapping[str, Any], features: Sequence[str]) -> SkillEvent:

@@ -316,10 +316,16 @@ class SkillService:
 
     # ----------------------------------------------------------------------- training
     def train(self, steps: int = 0, on_progress: Callable[[int, int], None] | None = None,
-              cancel: Cancel | None = None) -> dict[str, Any]:
-        """Train ``steps`` primitive steps (0: ``train_steps``), through outages; the learner's train report."""
+              cancel: Cancel | None = None, until_learned: bool | None = None) -> dict[str, Any]:
+        """Train ``steps`` primitive steps (0: ``train_steps``), through outages; the learner's train report
+        (``steps`` used, ``stop``: why it ended) with the request's ``budget`` and ``until_learned``.
+
+        ``until_learned``: stop once learned, ``steps`` being the cap (``None``: the learner's config decides,
+        as before the request had a say).
+        """
         agent, port = self._ready()
         steps = int(steps) or int(self.train_steps())
+        until = agent.config.until_learned if until_learned is None else bool(until_learned)
         if steps > self.settings.max_train_steps:
             raise MepError(f"steps: got {steps}, expected at most {self.settings.max_train_steps}")
         cancel = cancel or self.gate.cancel_event.is_set
@@ -337,15 +343,16 @@ class SkillService:
         port.refresh()
         self.event_filter = self.settings.train_events  # a training selects and executes ~4 times per step
         try:
-            r = self._train_through_outages(agent, port, steps, progress, cancel)
+            r = self._train_through_outages(agent, port, steps, progress, cancel, until)
         finally:
             self.event_filter = self.settings.events
         self.autosave.changed(int(r.get("steps", 0)) - saved_at[0])
         self.publish_library(force=True)
-        return r
+        return {**r, "budget": steps, "until_learned": until}
 
     def _train_through_outages(self, agent: MepAgent, port: LivePort, steps: int,
-                               progress: Callable[[int, int], None], cancel: Cancel) -> dict[str, Any]:
+                               progress: Callable[[int, int], None], cancel: Cancel,
+                               until_learned: bool) -> dict[str, Any]:
         """``agent.train``, resumed when a step fails because the world does not answer (a cut link).
 
         The failed step is reported (``warn`` and feedback with the reason); the training waits up to
@@ -362,7 +369,8 @@ class SkillService:
         while True:
             start = port.steps
             try:
-                r = agent.train(port, steps - total["steps"], progress=overall, cancel=cancel)
+                r = agent.train(port, steps - total["steps"], progress=overall, cancel=cancel,
+                                until_learned=until_learned)
             except CommunicationError as e:
                 total["steps"] += port.steps - start
                 total["interruptions"] += 1

@@ -254,3 +254,35 @@ def test_training_budgets_make_a_learning_curve(tmp_path, tiny_file, capsys):
         from mep_ros.core.planners import get_planner
 
         get_planner("oracle@100")
+
+
+def test_an_until_learned_budget_records_each_runs_steps_and_stop_and_the_median(tmp_path, capsys):
+    """--train-steps auto / auto:CAP: the MEP variants train until learned (as <id>@auto), others skip it; every run
+    records its steps used and why training stopped, the table the median steps used."""
+    out = tmp_path / "auto"
+    rc = main(["experiment", "--worlds", "mining", "--methods", "mep_plus,qlearning,oracle", "--runs", "3",
+               "--train-steps", "auto,auto:200,100", "--out", str(out), "--no-progress"])
+    assert rc == 0
+    printed = capsys.readouterr().out
+    rows = {r["method"]: r for r in json.loads((out / "results.json").read_text())}
+    assert set(rows) == {"mep_plus@auto", "mep_plus@auto:200", "mep_plus@100", "qlearning@100", "oracle"}
+    runs = [r for r in read_runs(out / "runs.jsonl") if r["method"] == "mep_plus@auto"]
+    assert all(r["extra"]["train_stop"] == "learned" and 0 < r["train_steps"] < 5000 for r in runs)
+    auto = rows["mep_plus@auto"]
+    assert auto["train_learned"] == 3 and auto["train_stops"] == {"learned": 3}
+    assert auto["train_steps_median"] == sorted(r["train_steps"] for r in runs)[1]
+    assert auto["train_budget"] is None  # not a point of the learning curve
+    capped = rows["mep_plus@auto:200"]
+    assert capped["train_steps_median"] <= 200 and set(capped["train_stops"]) <= {"learned", "budget"}
+    assert rows["mep_plus@100"]["train_stops"] == {"budget": 3}
+    assert f"train {auto['train_steps_median']:.0f} steps (median), 3 learned" in printed
+    assert f"| {auto['train_steps_median']:,.0f} (learned 3) |" in (out / "results.md").read_text()
+    from mep_ros.core.planners import get_planner, split_budget
+
+    assert split_budget("mep@auto") == ("mep", None, True) and split_budget("mep@auto:9") == ("mep", 9, True)
+    assert get_planner("mep_plus@auto:300").config.until_learned
+    for bad in ("mep@auto:0", "mep@0", "mep@autox"):
+        with pytest.raises(UnknownNameError, match="'auto' or 'auto:CAP'"):
+            split_budget(bad)
+    with pytest.raises(UnknownNameError, match="does not train until learned"):
+        get_planner("qlearning@auto")

@@ -114,6 +114,52 @@ def test_skill_server_services(ros, tmp_path, monkeypatch):
     assert m.reply.code == Reply.OK and "nothing" in m.reply.message
 
 
+def test_a_train_request_until_learned_stops_before_its_cap_and_says_why(ros):
+    """The request's stop field: UNTIL_LEARNED stops once learned (steps the cap), by service and by action;
+    a request of steps only (stop DEFAULT) trains as before: all its steps, or the parameter's."""
+    from mep_msgs.action import Train as TrainAction
+    from mep_ros.client import Goal, action_client, train_request
+
+    ros.start(WorldSim, world="mining", seed=2)
+    ros.start(SkillServer, seed=2, train_steps=300)
+    c = ros.caller()
+    wait_skills(c)
+    r = c.call(Train, names.SKILL_SERVER_TRAIN, Train.Request(steps=50), timeout=60)
+    assert r.reply.code == Reply.OK and "stopped: budget" in r.reply.message
+    rep = r.report
+    assert (rep.steps, rep.budget, rep.until_learned, rep.stopped_because) == (50, 50, False, "budget")
+    r = c.call(Train, names.SKILL_SERVER_TRAIN, timeout=60)  # steps 0: the parameter train_steps
+    assert (r.report.steps, r.report.budget, r.report.stopped_because) == (300, 300, "budget")
+    r = c.call(Train, names.SKILL_SERVER_TRAIN, train_request(5000, until_learned=True), timeout=120)
+    rep = r.report
+    assert r.reply.code == Reply.OK and rep.stopped_because == "learned" and rep.until_learned
+    assert 0 < rep.steps < 5000 and rep.budget == 5000 and not rep.cancelled
+    client = action_client(c.node, TrainAction, names.SKILL_SERVER_TRAIN_SKILLS)
+    until(client.server_is_ready, 15, c, "the train action server")
+    fbs = []
+    goal = Goal(client, TrainAction.Goal(steps=5000, stop=TrainAction.Goal.UNTIL_LEARNED), fbs.append)
+    until(goal.poll, 15, c, "the train goal to be accepted")
+    fut = goal.handle.get_result_async()
+    until(fut.done, 120, c, "the train goal's result")
+    res = fut.result().result
+    assert res.reply.code == Reply.OK and res.report.stopped_because == "learned" and res.report.steps < 5000
+    assert fbs and all(f.feedback.total == 5000 for f in fbs)
+    r = c.call(Train, names.SKILL_SERVER_TRAIN, Train.Request(steps=10, stop=7), timeout=15)
+    assert r.reply.code == Reply.BAD_REQUEST and "stop: got 7" in r.reply.message
+    client.destroy()
+
+
+def test_the_parameter_until_learned_decides_a_default_request_a_fixed_one_overrides_it(ros):
+    ros.start(WorldSim, world="mining", seed=3)
+    ros.start(SkillServer, seed=3, train_steps=5000, until_learned=True)
+    c = ros.caller()
+    wait_skills(c)
+    rep = c.call(Train, names.SKILL_SERVER_TRAIN, timeout=120).report
+    assert rep.stopped_because == "learned" and rep.until_learned and rep.steps < 5000 == rep.budget
+    rep = c.call(Train, names.SKILL_SERVER_TRAIN, Train.Request(steps=400, stop=Train.Request.FIXED), timeout=60).report
+    assert (rep.steps, rep.until_learned, rep.stopped_because) == (400, False, "budget")
+
+
 def test_every_refusal_is_typed_with_a_code(ros):
     ros.start(WorldSim, world="mining", seed=9)
     ros.start(SkillServer, seed=9, train_steps=50)

@@ -60,11 +60,11 @@ class Recorder:
                 "on_feedback": lambda *f: self.feedback.append(f), "warn": self.warnings.append}
 
 
-def service(tmp_path=None, port=None, rec=None, **settings) -> tuple[SkillService, InProcessPort]:
+def service(tmp_path=None, port=None, rec=None, config=None, **settings) -> tuple[SkillService, InProcessPort]:
     port = port or InProcessPort(chain_world())
     if tmp_path is not None:
         settings.setdefault("allowed", [tmp_path])
-    s = SkillService(MepConfig(), Settings(seed=3, **settings), autosave=AutosavePolicy(0.0, 0),
+    s = SkillService(config or MepConfig(), Settings(seed=3, **settings), autosave=AutosavePolicy(0.0, 0),
                      **(rec.outputs() if rec else {}))
     s.connect(port)
     return s, port
@@ -101,6 +101,20 @@ def test_train_then_execute_succeeds_on_an_easy_world():
     assert steps and steps[-1].steps_done == ex.result.steps and steps[-1].action == "a2"
     assert rec.feedback[-1] == ("execute", ex.result.steps, 12, "f2_to_1: effect reached")
     assert any(e["event"] == "skill_executed" for e in rec.events)  # executions publish every event kind
+
+
+def test_a_training_until_learned_stops_before_its_cap_and_says_why_a_fixed_one_spends_its_budget():
+    s, port = service()
+    r = s.call("train", lambda: s.train(5000, until_learned=True))
+    assert r["stop"] == "learned" and r["until_learned"] and r["budget"] == 5000
+    assert 0 < r["steps"] < 5000 and r["steps"] == port.steps
+    r = s.call("train", lambda: s.train(300))  # as before the request had a say: the config decides (a fixed budget)
+    assert (r["stop"], r["steps"], r["budget"], r["until_learned"]) == ("budget", 300, 300, False)
+    s2, _ = service(config=MepConfig(until_learned=True))  # what the node parameter until_learned sets
+    r = s2.call("train", lambda: s2.train(5000))
+    assert r["stop"] == "learned" and r["until_learned"] and r["steps"] < 5000
+    r = s2.call("train", lambda: s2.train(400, until_learned=False))  # the request overrides it
+    assert (r["stop"], r["steps"], r["until_learned"]) == ("budget", 400, False)
 
 
 def test_a_request_while_another_runs_is_refused_naming_it_and_a_cancel_stops_training_at_a_step_boundary():

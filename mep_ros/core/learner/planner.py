@@ -88,9 +88,16 @@ for _name, _config in PAPER_READINGS.items():
     register(f"mep-{_name}")(_factory(f"mep-{_name}", _config))
 
 
-def _budget_factory(name: str, config: MepConfig) -> Callable[[int], MepPlanner]:
-    return lambda steps: MepPlanner(f"{name}@{steps}", config.replace(train_steps=steps))
+def _budget_factory(name: str, config: MepConfig) -> Callable[..., MepPlanner]:
+    """``name@N`` (N steps), ``name@auto`` (until learned, capped at the variant's ``train_steps``), ``name@auto:CAP``."""
+    def make(steps: int | None, until_learned: bool = False) -> MepPlanner:
+        if not until_learned:
+            return MepPlanner(f"{name}@{steps}", config.replace(train_steps=steps))
+        label = "auto" if steps is None else f"auto:{steps}"
+        return MepPlanner(f"{name}@{label}", config.replace(train_steps=steps or config.train_steps,
+                                                            until_learned=True))
+    return make
 
 
 for _name, _config in VARIANTS.items():
-    register_budgeted(_name)(_budget_factory(_name, _config))
+    register_budgeted(_name, until_learned=True)(_budget_factory(_name, _config))
