@@ -12,18 +12,18 @@ from mep_ros.core.errors import MepError
 from mep_ros.experiment.report import wilson_interval
 
 
-def train_row(rep: Any, seconds: float, until_learned: bool, max_steps: int) -> dict[str, Any]:
-    """``results["train"]`` from a ``skill_server/train`` report: steps, arms, skills, seconds, why it stopped."""
-    # the only early end of a training request that is not a cancel is the learned stop (until_learned)
-    stop = "cancelled" if rep.cancelled else ("learned" if until_learned and rep.steps < max_steps else "budget")
+def train_row(rep: Any, seconds: float, stop: str) -> dict[str, Any]:
+    """``results["train"]`` from a ``skill_server/train`` report: steps, arms, skills, seconds, why it stopped
+    (``stop``: the server's reason, or ``time`` when the robot file's minutes ran out)."""
     return {"steps": rep.steps, "arms": rep.arms, "skills": len(rep.skills), "seconds": round(seconds, 2),
-            "learner_seconds": rep.seconds, "until_learned": until_learned, "max_steps": max_steps, "stop": stop}
+            "learner_seconds": rep.seconds, "until_learned": bool(rep.until_learned), "max_steps": int(rep.budget),
+            "stop": stop}
 
 
 def train_line(row: dict[str, Any]) -> str:
-    """``  trained 300 steps in 2.1 s: 12 skills, 40 arms`` (and why it stopped, when until learned)."""
+    """``  trained 300 steps in 2.1 s: 12 skills, 40 arms`` (and why it stopped, when until learned or early)."""
     return (f"  trained {row['steps']} steps in {row['seconds']:.1f} s: {row['skills']} skills, {row['arms']} arms"
-            + (f" (stopped: {row['stop']})" if row["until_learned"] else ""))
+            + (f" (stopped: {row['stop']})" if row["until_learned"] or row["stop"] != "budget" else ""))
 
 
 def episode_row(episode: int, res: Any) -> dict[str, Any]:

@@ -206,14 +206,16 @@ class Session:
     def _call_train(self, steps: int) -> Any:
         """``skill_server/train``; with a robot file's ``minutes`` budget, cancelled when the time is up."""
         from mep_msgs.srv import Cancel, Train
+        from mep_ros.client import train_request
 
         o = self.options
+        request = train_request(steps, True if o.until_learned else None)  # None: the server's parameter
         minutes = self.robot.training.minutes if self.robot else 0.0
         if not minutes:
-            return self.call(Train, names.SKILL_SERVER_TRAIN, Train.Request(steps=steps), o.train_timeout)
+            return self.call(Train, names.SKILL_SERVER_TRAIN, request, o.train_timeout)
         caller = self.link.caller
         caller.wait_for(Train, names.SKILL_SERVER_TRAIN, o.ready_timeout)
-        fut = caller.call_async(Train, names.SKILL_SERVER_TRAIN, Train.Request(steps=steps))
+        fut = caller.call_async(Train, names.SKILL_SERVER_TRAIN, request)
         t0 = time.monotonic()
         cancelled = False
         while not caller.poll(fut, 0.1):
@@ -245,11 +247,13 @@ class Session:
                 self.say("  training again after the restart")
         self.say("")
         minutes = self.robot.training.minutes if self.robot else 0.0
+        stop = res.report.stopped_because  # the server's reason: budget, learned or cancelled
         if res.reply.code == Reply.CANCELLED and minutes and time.monotonic() - t0 >= minutes * 60:
             self.say(f"  training stopped at the robot file's time budget ({minutes:g} min)")
+            stop = "time"
         elif res.reply.code != Reply.OK:
             raise MepError(f"training failed: {res.reply.message}")
-        self.results["train"] = report.train_row(res.report, time.monotonic() - t0, o.until_learned, o.train_steps)
+        self.results["train"] = report.train_row(res.report, time.monotonic() - t0, stop)
         self.say(report.train_line(self.results["train"]))
         state = self.reset()
         self.say(f"  world reset after training (training left it wherever it ended): "
