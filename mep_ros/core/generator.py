@@ -15,17 +15,21 @@ from __future__ import annotations
 import numpy as np
 
 from .errors import ConfigError, MepError
+from .params import check_all, describe, integer, number, settings
 from .world import World
 from .world_file import world_from_dict
 
+#: The options of :func:`random_world_dict` (``nodes`` has no default there; 100 is the built-in ``random`` world's).
+RANDOM_OPTIONS = {
+    "nodes": integer(100, "features of the world, one action each", min=1, max=4096),
+    "lam": number(2.0, "Poisson rate of a node's number of parents", min=0.0, min_open=True),
+}
 
-def random_world_dict(nodes: int, seed: int, lam: float = 2.0, name: str | None = None,
+
+def random_world_dict(nodes: int, seed: int, lam: float = RANDOM_OPTIONS["lam"].default, name: str | None = None,
                       episode_length: int | None = None) -> dict:
-    """A world-file mapping for a random world of ``nodes`` features."""
-    if isinstance(nodes, bool) or not isinstance(nodes, int) or not 1 <= nodes <= 4096:
-        raise ConfigError(f"nodes: expected an integer from 1 to 4096, got {nodes!r}")
-    if not lam > 0:
-        raise ConfigError(f"lam: expected a positive Poisson rate, got {lam!r}")
+    """A world-file mapping for a random world of ``nodes`` features (:data:`RANDOM_OPTIONS`)."""
+    check_all("random_world_dict", RANDOM_OPTIONS, {"nodes": nodes, "lam": lam})
     rng = np.random.default_rng(seed)
     width = max(2, len(str(nodes - 1)))
     fname = [f"f{i:0{width}d}" for i in range(nodes)]
@@ -50,14 +54,36 @@ def random_world_dict(nodes: int, seed: int, lam: float = 2.0, name: str | None 
     }
 
 
-def random_world(nodes: int, seed: int, lam: float = 2.0) -> World:
+def random_world(nodes: int, seed: int, lam: float = RANDOM_OPTIONS["lam"].default) -> World:
     """A compiled random world (see :func:`random_world_dict`)."""
     return world_from_dict(random_world_dict(nodes, seed, lam), f"<random nodes={nodes} seed={seed}>")
 
 
-#: Defaults of :func:`deep_world_dict` (also the ``mep worlds generate --deep`` options).
-DEEP_DEFAULTS = {"depth": 6, "width": 3, "and_share": 0.6, "max_parents": 3, "consume": 0.25, "irrelevant": 6,
-                 "noise": 0.05, "min_plan": 8, "max_plan": 20}
+@settings
+class DeepOptions:
+    """The options of :func:`deep_world_dict` (also the ``mep worlds generate --deep`` options)."""
+
+    depth: int = integer(6, "layers above the raw features (the longest required chain is depth + 1 actions)",
+                         min=1, max=64)
+    width: int = integer(3, "nodes per layer below the top one", min=1, max=64)
+    and_share: float = number(0.6, "probability that an action needs all its parents (AND) rather than one (OR)",
+                              min=0.0, max=1.0)
+    max_parents: int = integer(3, "most parents of a node (one from the layer below, the rest from any lower one)",
+                               min=1, max=8)
+    consume: float = number(0.25, "probability that an AND action uses up one of its ingredients", min=0.0, max=1.0)
+    irrelevant: int = integer(6, "extra features whose actions the goal never needs", min=0, max=256)
+    noise: float = number(0.05, "single-flip noise probability (0 = none)", min=0.0, max=1.0)
+    min_plan: int = integer(8, "shortest allowed oracle plan to the goal", min=1, max=10_000)
+    max_plan: int = integer(20, "longest allowed oracle plan to the goal (>= min_plan)", min=1, max=10_000)
+
+    def __post_init__(self) -> None:
+        if self.min_plan > self.max_plan:
+            raise ConfigError(f"DeepOptions.max_plan: got {self.max_plan!r}; allowed: an integer >= min_plan "
+                              f"({self.min_plan})")
+
+
+#: Defaults of :func:`deep_world_dict` (the ``mep worlds generate --deep`` option defaults).
+DEEP_DEFAULTS = {row["name"]: row["default"] for row in describe(DeepOptions)}
 
 
 def _deep_candidate(rng: np.random.Generator, depth: int, width: int, and_share: float, max_parents: int,
@@ -97,10 +123,8 @@ def _deep_candidate(rng: np.random.Generator, depth: int, width: int, and_share:
     return names, actions, names[layers[-1][0]]
 
 
-def deep_world_dict(seed: int, depth: int = 6, width: int = 3, and_share: float = 0.6, max_parents: int = 3,
-                    consume: float = 0.25, irrelevant: int = 6, noise: float = 0.05, min_plan: int = 8,
-                    max_plan: int = 20, name: str | None = None, tries: int = 200) -> tuple[dict, int]:
-    """A seeded layered world whose goal's shortest plan has ``min_plan``-``max_plan`` steps.
+def deep_world_dict(seed: int, name: str | None = None, tries: int = 200, **options: int | float) -> tuple[dict, int]:
+    """A seeded layered world whose goal's shortest plan has ``min_plan``-``max_plan`` steps (``options``: :class:`DeepOptions`).
 
     Layer 0 holds ``width`` raw features (actions without a condition); each node of layers
     ``1..depth`` needs one node of the layer below (so the longest required chain is ``depth + 1``
@@ -118,33 +142,24 @@ def deep_world_dict(seed: int, depth: int = 6, width: int = 3, and_share: float 
     """
     from .oracle import shortest_plan
 
-    for key, v, lo, hi in (("depth", depth, 1, 64), ("width", width, 1, 64), ("max_parents", max_parents, 1, 8),
-                           ("irrelevant", irrelevant, 0, 256), ("min_plan", min_plan, 1, 10_000),
-                           ("max_plan", max_plan, 1, 10_000)):
-        if isinstance(v, bool) or not isinstance(v, int) or not lo <= v <= hi:
-            raise ConfigError(f"{key}: expected an integer from {lo} to {hi}, got {v!r}")
-    for key, v in (("and_share", and_share), ("consume", consume), ("noise", noise)):
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not 0.0 <= float(v) <= 1.0:
-            raise ConfigError(f"{key}: expected a number in [0, 1], got {v!r}")
-    if min_plan > max_plan:
-        raise ConfigError(f"min_plan {min_plan} is above max_plan {max_plan}")
+    o = DeepOptions(**options)  # type: ignore[arg-type]
     rng = np.random.default_rng(seed)
     for _ in range(tries):
-        names, actions, goal = _deep_candidate(rng, depth, width, and_share, max_parents, consume, irrelevant)
+        names, actions, goal = _deep_candidate(rng, o.depth, o.width, o.and_share, o.max_parents, o.consume, o.irrelevant)
         d = {"version": 1, "name": name or f"deep_s{seed}", "dag": True, "features": names, "actions": actions,
-             "noise": {"model": "single_flip" if noise > 0 else "none", "p": float(noise)},
+             "noise": {"model": "single_flip" if o.noise > 0 else "none", "p": float(o.noise)},
              "episode_length": 40, "goal": {goal: 1}}
         world = world_from_dict(d, "<deep candidate>")
         try:
             n = len(shortest_plan(world, world.initial_state, {goal: 1}))
         except MepError:
             continue
-        if min_plan <= n <= max_plan:
+        if o.min_plan <= n <= o.max_plan:
             d["episode_length"] = max(40, 4 * n)
-            d["description"] = (f"Deep generated world: seed {seed}, depth {depth}, width {width}, AND share "
-                                f"{and_share}, consume {consume}, {irrelevant} irrelevant features; oracle plan {n} steps.")
+            d["description"] = (f"Deep generated world: seed {seed}, depth {o.depth}, width {o.width}, AND share "
+                                f"{o.and_share}, consume {o.consume}, {o.irrelevant} irrelevant features; oracle plan {n} steps.")
             return d, n
-    raise ConfigError(f"deep world seed {seed}: no candidate with a {min_plan}-{max_plan}-step plan in {tries} draws "
+    raise ConfigError(f"deep world seed {seed}: no candidate with a {o.min_plan}-{o.max_plan}-step plan in {tries} draws "
                       "(change depth, width or the plan range)")
 
 

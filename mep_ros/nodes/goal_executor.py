@@ -30,6 +30,7 @@ from mep_msgs_py.values import assignment, bits_to_values, feature_values, reply
 from mep_ros.client import SERVICE_QOS, ServiceCaller
 from mep_ros.core.errors import ConfigError
 from mep_ros.core.naming import skill_name
+from mep_ros.core.params import flag, integer, number, text
 from mep_ros.core.world import parse_goal
 from mep_ros.ros.convert import refused_goal
 from mep_ros.ros.guard import BusyWait, RequestGuard
@@ -40,15 +41,15 @@ from mep_ros.ros.world_port import describe
 NODE_NAME = "goal_executor"
 
 PARAMS = (
-    Param("goal", "", "default goal as feature=0|1[,feature=0|1] ('' = the world's test goal)"),
-    Param("max_steps", 0, "default primitive step budget of one run (0 = the world's episode length)",
-          min=0, max=10 ** 6),
-    Param("max_attempts", 50, "most skill calls in one run", min=1, max=10 ** 5),
-    Param("skill_timeout", 60.0, "timeout of one skill call (s)", min=0.1, max=86400.0),
-    Param("busy_timeout", 10.0, "longest a run waits in all for a skill server busy with another request (s), "
-                                "then it ends with BUSY and the server's reason (0 = at the first BUSY)",
-          min=0.0, max=86400.0),
-    Param("introspection", True, "publish service events for the recorder"),
+    Param("goal", text("", "default goal as feature=0|1[,feature=0|1] ('' = the world's test goal)")),
+    Param("max_steps", integer(0, "default primitive step budget of one run (0 = the world's episode length)",
+                               min=0, max=10 ** 6)),
+    Param("max_attempts", integer(50, "most skill calls in one run", min=1, max=10 ** 5)),
+    Param("skill_timeout", number(60.0, "timeout of one skill call (s)", min=0.1, max=86400.0)),
+    Param("busy_timeout", number(10.0, "longest a run waits in all for a skill server busy with another request "
+                                       "(s), then it ends with BUSY and the server's reason (0 = at the first BUSY)",
+                                 min=0.0, max=86400.0)),
+    Param("introspection", flag(True, "publish service events for the recorder")),
     RESULT_TIMEOUT,
 )
 

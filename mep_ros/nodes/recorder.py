@@ -34,6 +34,7 @@ from mep_ros.bag.types import MEP_TOPICS, suffix_of
 from mep_ros.bag.types import message_class as get_message
 from mep_ros.bag.writer import BagWriter, qos_dict
 from mep_ros.core.errors import ConfigError
+from mep_ros.core.params import flag, integer, number, text
 from mep_ros.ros.params import Param, declare
 from mep_ros.ros.paths import ALLOWED_DIRS_DOC, allowed_dirs, confine, open_folder
 from mep_ros.ros.runtime import RateLimitedLog, run
@@ -44,25 +45,25 @@ IGNORED = ("/rosout", "/parameter_events")
 ACTION_TOPICS = ("/_action/feedback", "/_action/status")
 
 PARAMS = (
-    Param("bag_path", "", "bag directory to create ('' = bags/mep_<timestamp>)"),
-    Param("prefix", "", "record every topic under this namespace ('' = the node's namespace)"),
-    Param("extra_topics", "", "more topics to record, comma- or space-separated (relative names resolve in the "
-                              "node's namespace), e.g. '/robot1/battery, /robot1/odom'"),
-    Param("topic_regex", "", "also record every topic whose full name matches this Python regex ('' = none)"),
-    Param("chunk_size", 32 * 1024, "MCAP chunk size in bytes (a crash loses at most one chunk)", min=1024,
-          max=2 ** 30),
-    Param("max_file_mb", 64.0, "rotate to a new file after this many MiB", min=0.001),
-    Param("max_file_seconds", 300.0, "rotate to a new file after this many seconds", min=0.001),
-    Param("max_total_mb", 4096.0, "stop the bag when its files together would pass this many MiB (0 = no cap); "
-                                  "later messages are counted as dropped", min=0.0, max=2.0 ** 30),
-    Param("max_files", 0, "stop the bag after this many files (max splits; 0 = no limit)", min=0, max=10 ** 6),
-    Param("max_message_kb", 1024.0, "refuse (and count) a message longer than this many KiB (0 = no limit)",
-          min=0.0, max=2.0 ** 22),
-    Param("flush_period", 0.25, "flush the open chunk to the OS at least this often (s)", min=0.001),
-    Param("discovery_period", 0.5, "look for new topics this often (s)", min=0.01),
-    Param("service_events", True, "record <service>/_service_event topics"),
-    Param("action_topics", True, "record <action>/_action/feedback and <action>/_action/status"),
-    Param("allowed_dirs", "", ALLOWED_DIRS_DOC),
+    Param("bag_path", text("", "bag directory to create ('' = bags/mep_<timestamp>)")),
+    Param("prefix", text("", "record every topic under this namespace ('' = the node's namespace)")),
+    Param("extra_topics", text("", "more topics to record, comma- or space-separated (relative names resolve in "
+                                   "the node's namespace), e.g. '/robot1/battery, /robot1/odom'")),
+    Param("topic_regex", text("", "also record every topic whose full name matches this Python regex ('' = none)")),
+    Param("chunk_size", integer(32 * 1024, "MCAP chunk size in bytes (a crash loses at most one chunk)",
+                                min=1024, max=2 ** 30)),
+    Param("max_file_mb", number(64.0, "rotate to a new file after this many MiB", min=0.001)),
+    Param("max_file_seconds", number(300.0, "rotate to a new file after this many seconds", min=0.001)),
+    Param("max_total_mb", number(4096.0, "stop the bag when its files together would pass this many MiB (0 = no "
+                                         "cap); later messages are counted as dropped", min=0.0, max=2.0 ** 30)),
+    Param("max_files", integer(0, "stop the bag after this many files (max splits; 0 = no limit)", min=0, max=10 ** 6)),
+    Param("max_message_kb", number(1024.0, "refuse (and count) a message longer than this many KiB (0 = no limit)",
+                                   min=0.0, max=2.0 ** 22)),
+    Param("flush_period", number(0.25, "flush the open chunk to the OS at least this often (s)", min=0.001)),
+    Param("discovery_period", number(0.5, "look for new topics this often (s)", min=0.01)),
+    Param("service_events", flag(True, "record <service>/_service_event topics")),
+    Param("action_topics", flag(True, "record <action>/_action/feedback and <action>/_action/status")),
+    Param("allowed_dirs", text("", ALLOWED_DIRS_DOC)),
 )
 
 def _policy_name(p: Any) -> str:

@@ -22,6 +22,7 @@ from mep_msgs_py import names
 from mep_msgs_py.values import MAX_TEXT, reply
 from mep_ros.client import SERVICE_QOS
 from mep_ros.core.errors import ConfigError
+from mep_ros.core.params import flag, text
 from mep_ros.core.robot_file import load_robot
 from mep_ros.ros.convert import description_msg, state_msg, transition_msg
 from mep_ros.ros.params import Param, declare
@@ -32,8 +33,8 @@ from mep_ros.ros.world_topics import HISTORY_DEPTH, WorldTopics
 NODE_NAME = "robot_bridge"
 
 PARAMS = (
-    Param("config", "", "path to the robot file (YAML, see docs/robot.md)"),
-    Param("introspection", True, "publish service events (<service>/_service_event) for the recorder"),
+    Param("config", text("", "path to the robot file (YAML, see docs/robot.md)")),
+    Param("introspection", flag(True, "publish service events (<service>/_service_event) for the recorder")),
     HISTORY_DEPTH,
 )
 

@@ -21,6 +21,7 @@ from mep_msgs.srv import Act, Describe, Observe, Reset
 from mep_msgs_py import names
 from mep_msgs_py.values import MAX_TEXT, reply
 from mep_ros.client import SERVICE_QOS
+from mep_ros.core.params import choice, flag, integer, number, text
 from mep_ros.core.port import WorldInterface
 from mep_ros.core.world import Noise
 from mep_ros.core.world_file import load_world
@@ -32,19 +33,21 @@ from mep_ros.ros.world_topics import HISTORY_DEPTH, WorldTopics
 NODE_NAME = "world_sim"
 
 #: a slow robot: seconds every world/act takes before it steps (dynamic: may be set while the node runs)
-STEP_DELAY = Param("step_delay", 0.0, "seconds added to every world/act before the step (simulates a slow robot; "
-                                      "the world serves nothing else meanwhile)", min=0.0, max=10.0, dynamic=True)
+STEP_DELAY = Param("step_delay", number(0.0, "seconds added to every world/act before the step (simulates a slow "
+                                             "robot; the world serves nothing else meanwhile)", min=0.0, max=10.0),
+                   dynamic=True)
 
 PARAMS = (
-    Param("world", "mining", "built-in world name or path to a world file (YAML)"),
-    Param("noise_model", "", "noise model override ('' = the world file's)",
-          choices=("", "single_flip", "independent_flip", "none")),
-    Param("noise", -1.0, "noise probability override (-1 = the world file's)", min=-1.0, max=1.0),
-    Param("seed", 0, "seed of the noise generator; episode k resets with seed*100003+k", min=0, max=2 ** 31 - 1),
-    Param("episode_length", 0, "episode length override (0 = the world file's)", min=0, max=10 ** 6),
+    Param("world", text("mining", "built-in world name or path to a world file (YAML)")),
+    Param("noise_model", choice("", ("", "single_flip", "independent_flip", "none"),
+                                "noise model override ('' = the world file's)")),
+    Param("noise", number(-1.0, "noise probability override (-1 = the world file's)", min=-1.0, max=1.0)),
+    Param("seed", integer(0, "seed of the noise generator; episode k resets with seed*100003+k",
+                          min=0, max=2 ** 31 - 1)),
+    Param("episode_length", integer(0, "episode length override (0 = the world file's)", min=0, max=10 ** 6)),
     STEP_DELAY,
     HISTORY_DEPTH,
-    Param("introspection", True, "publish service events (<service>/_service_event) for the recorder"),
+    Param("introspection", flag(True, "publish service events (<service>/_service_event) for the recorder")),
 )
 
 

@@ -13,11 +13,13 @@ from mep_msgs_py import names
 from mep_msgs_py.qos import LATCHED, LOSSLESS
 from mep_msgs_py.values import reply
 from mep_ros.client import SERVICE_QOS
+from mep_ros.core.params import integer
 
 from .params import Param
 
-HISTORY_DEPTH = Param("history_depth", 10000, "transitions the world keeps for world/history (a learner fetches "
-                      "what the topic lost from there; ~1 KB each at 22 features)", min=1, max=1_000_000)
+HISTORY_DEPTH = Param("history_depth", integer(10000, "transitions the world keeps for world/history (a learner "
+                                                     "fetches what the topic lost from there; ~1 KB each at 22 "
+                                                     "features)", min=1, max=1_000_000))
 
 
 class WorldTopics:

@@ -167,12 +167,16 @@ def test_rrt_handles_wide_states():
 
 
 def test_configs_reject_bad_values():
-    with pytest.raises(ConfigError, match="simulations"):
+    with pytest.raises(ConfigError, match=r"^MctsConfig\.simulations: got 0; allowed: an integer >= 1 \(default 1000\)$"):
         MctsConfig(simulations=0)
-    with pytest.raises(ConfigError, match="goal_bias"):
+    with pytest.raises(ConfigError, match=r"^MctsConfig\.c: got nan; allowed: a number in \[0\.0, inf\)"):
+        MctsConfig(c=float("nan"))
+    with pytest.raises(ConfigError, match=r"^RrtConfig\.goal_bias: got 2\.0; allowed: a number in \[0\.0, 1\.0\]"):
         RrtConfig(goal_bias=2.0)
-    with pytest.raises(ConfigError, match="alpha"):
+    with pytest.raises(ConfigError, match=r"^QLearningConfig\.alpha: got -0\.1; allowed: a number in \[0\.0, 1\.0\]"):
         QLearningConfig(alpha=-0.1)
+    with pytest.raises(ConfigError, match=r"^QLearningConfig\.episodes: got True; allowed: an integer >= 0"):
+        QLearningConfig(episodes=True)
     with pytest.raises(UnknownNameError, match="mcts7"):
         get_planner("mcts7")
 

@@ -178,7 +178,7 @@ def test_variants_and_validation_messages():
         MepConfig(probe=1.5)
     with pytest.raises(ConfigError, match=r"repair_max: got 0; allowed: an integer >= 1 \(default 6\)"):
         MepConfig(repair_max=0)
-    with pytest.raises(ConfigError, match="success_model: got 'forest'; allowed: one of svm, logistic, beta"):
+    with pytest.raises(ConfigError, match="success_model: got 'forest'; allowed: one of 'svm', 'logistic', 'beta'"):
         MepConfig(success_model="forest")
     names = {d["name"] for d in MepConfig.describe()}
     assert {"conditions", "repair", "probe", "protect_repairs"} <= names
@@ -191,8 +191,10 @@ def test_deep_worlds_have_8_to_20_step_plans():
         assert any(len(a.get("effects", {})) > 1 for a in d["actions"]) or seed  # consuming effects occur
     d, n = deep_world_dict(0, depth=3, min_plan=1, max_plan=100, consume=0.0, irrelevant=0)
     assert all(len(a["effects"]) == 1 for a in d["actions"])
-    with pytest.raises(ConfigError, match="depth"):
+    with pytest.raises(ConfigError, match=r"^DeepOptions\.depth: got 0; allowed: an integer in \[1, 64\] \(default 6\)$"):
         deep_world_dict(0, depth=0)
+    with pytest.raises(ConfigError, match=r"^DeepOptions\.max_plan: got 4; allowed: an integer >= min_plan \(5\)$"):
+        deep_world_dict(0, min_plan=5, max_plan=4)
 
 
 def test_library_keeps_conditions_and_show_prints_them(tmp_path, capsys):

@@ -186,7 +186,9 @@ def test_bad_parameter_at_start_is_a_one_line_error(procs, param, value):
     log = procs.log("skill_server")
     errors = [line for line in log.splitlines() if "error" in line]
     assert p.returncode == 1, log
-    assert len(errors) == 1 and f"parameter {param}" in errors[0] and "Traceback" not in log, log
+    assert len(errors) == 1 and "Traceback" not in log, log
+    assert f"skill_server: error: skill_server.{param}: got " in errors[0] and value in errors[0], errors[0]
+    assert "; allowed: " in errors[0], errors[0]
 
 
 def test_service_refusals_are_typed_and_clear(procs):

@@ -75,7 +75,7 @@ def test_world_sim_services(ros):
 def test_world_sim_bad_world_and_bad_parameter_are_refused(ros):
     with pytest.raises(MepError, match="no_such_world"):
         ros.start(WorldSim, world="no_such_world")
-    with pytest.raises(ConfigError, match=r"parameter noise: got 2\.0, expected float in \[-1\.0, 1\.0\]"):
+    with pytest.raises(ConfigError, match=r"^world_sim\.noise: got 2\.0; allowed: a number in \[-1\.0, 1\.0\] \(default -1\.0\)$"):
         ros.start(WorldSim, world="mining", noise=2.0)
 
 
@@ -281,16 +281,19 @@ def test_static_parameters_refuse_changes_at_run_time(ros):
 def test_learner_parameters_carry_mepconfig_ranges_and_docs_under_one_name(ros):
     server = ros.start(SkillServer, seed=1, variant="mep")
     gamma = server.describe_parameter("gamma")
-    assert "UCB exploration weight" in gamma.description and "MepConfig.gamma: a number in [0.0, inf)" in gamma.description
+    assert "UCB exploration weight" in gamma.description and "(MepConfig.gamma)" in gamma.description
+    assert "allowed: a number in [0.0, inf)" in gamma.description
     assert gamma.floating_point_range[0].from_value == 0.0 and gamma.read_only
     assert server.get_parameter("max_depth").value == 4  # the variant's default
     assert server.describe_parameter("max_arms").integer_range[0].from_value == 2
     assert server.has_parameter("greedy_eval") and not server.has_parameter("greedy")  # one name per setting
-    with pytest.raises(ConfigError, match="parameter greedy: no longer exists; set greedy_eval instead"):
+    with pytest.raises(ConfigError, match="skill_server.greedy: no longer exists; set greedy_eval instead"):
         ros.start(SkillServer, greedy=False)  # rclpy alone would ignore it silently
-    with pytest.raises(ConfigError, match=r"parameter delta: got 2.0, expected float in \[0.0, 1.0\]"):
+    with pytest.raises(ConfigError, match=r"skill_server\.delta: got 2\.0; allowed: a number in \[0\.0, 1\.0\)"):
         ros.start(SkillServer, delta=2.0)
-    with pytest.raises(ConfigError, match="parameter success_model: got 'tree', expected one of 'svm', 'logistic'"):
+    with pytest.raises(ConfigError, match=r"skill_server\.delta: got 1\.0; allowed: a number in \[0\.0, 1\.0\)"):
+        ros.start(SkillServer, delta=1.0)  # the open bound: inside the ROS range, refused by MepConfig's spec
+    with pytest.raises(ConfigError, match="skill_server.success_model: got 'tree'; allowed: one of 'svm', 'logistic', 'beta'"):
         ros.start(SkillServer, success_model="tree")
 
 

@@ -18,9 +18,8 @@ from __future__ import annotations
 
 import math
 import random
-from dataclasses import dataclass
 
-from ..errors import ConfigError
+from ..params import integer, number, settings
 from ..planners import RunResult, register
 from ..seeds import derive_seed
 from ..world import World
@@ -30,18 +29,12 @@ from ._sim import ALL_OF, ALWAYS, ANY_BIT, FastSim, evaluate
 C_UCT = 1.0 / math.sqrt(2.0)
 
 
-@dataclass(frozen=True)
+@settings
 class MctsConfig:
     """Settings of :class:`MctsPlanner`."""
 
-    simulations: int = 1000
-    c: float = C_UCT
-
-    def __post_init__(self) -> None:
-        if isinstance(self.simulations, bool) or not isinstance(self.simulations, int) or self.simulations < 1:
-            raise ConfigError(f"mcts.simulations: expected an integer >= 1, got {self.simulations!r}")
-        if not isinstance(self.c, (int, float)) or isinstance(self.c, bool) or self.c < 0:
-            raise ConfigError(f"mcts.c: expected a number >= 0, got {self.c!r}")
+    simulations: int = integer(1000, "UCT iterations grown from the current state at every real step", min=1)
+    c: float = number(C_UCT, "UCT exploration constant (seed paper: 1/sqrt(2))", min=0.0)
 
 
 class _Node:

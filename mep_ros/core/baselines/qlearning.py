@@ -18,35 +18,24 @@ from __future__ import annotations
 
 import random
 import time
-from dataclasses import dataclass
 
-from ..errors import ConfigError
+from ..params import integer, number, settings
 from ..planners import RunResult, register, register_budgeted
 from ..seeds import derive_seed
 from ..world import World
 from ._sim import ALL_OF, ALWAYS, ANY_BIT, FastSim, evaluate
 
 
-@dataclass(frozen=True)
+@settings
 class QLearningConfig:
     """Settings of :class:`QLearningPlanner` (defaults: the seed paper's)."""
 
-    episodes: int = 20_000
-    gamma: float = 0.99
-    alpha: float = 0.1
-    epsilon: float = 0.1
-    #: stop training after this many primitive steps (the episode in progress is cut); 0 = no cap
-    max_steps: int = 0
-
-    def __post_init__(self) -> None:
-        if isinstance(self.episodes, bool) or not isinstance(self.episodes, int) or self.episodes < 0:
-            raise ConfigError(f"qlearning.episodes: expected an integer >= 0, got {self.episodes!r}")
-        if isinstance(self.max_steps, bool) or not isinstance(self.max_steps, int) or self.max_steps < 0:
-            raise ConfigError(f"qlearning.max_steps: expected an integer >= 0, got {self.max_steps!r}")
-        for name in ("gamma", "alpha", "epsilon"):
-            v = getattr(self, name)
-            if not isinstance(v, (int, float)) or isinstance(v, bool) or not 0.0 <= v <= 1.0:
-                raise ConfigError(f"qlearning.{name}: expected a number in [0, 1], got {v!r}")
+    episodes: int = integer(20_000, "training episodes of the world's episode length from its initial state", min=0)
+    gamma: float = number(0.99, "discount", min=0.0, max=1.0)
+    alpha: float = number(0.1, "learning rate", min=0.0, max=1.0)
+    epsilon: float = number(0.1, "probability of a random action while training (epsilon-greedy)", min=0.0, max=1.0)
+    max_steps: int = integer(0, "stop training after this many primitive steps (the episode in progress is cut); "
+                                "0 = no cap", min=0)
 
 
 def _greedy(q: dict[int, float] | None, n: int, rnd) -> int:  # noqa: ANN001

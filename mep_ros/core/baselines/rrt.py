@@ -20,11 +20,10 @@ tree's states packed in 64-bit words.
 from __future__ import annotations
 
 import random
-from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import ConfigError
+from ..params import integer, number, settings
 from ..planners import RunResult, register
 from ..seeds import derive_seed
 from ..world import World
@@ -33,19 +32,12 @@ from ._sim import FastSim, evaluate
 _M64 = (1 << 64) - 1
 
 
-@dataclass(frozen=True)
+@settings
 class RrtConfig:
     """Settings of :class:`RrtPlanner`."""
 
-    nodes: int = 1000
-    goal_bias: float = 0.05
-
-    def __post_init__(self) -> None:
-        if isinstance(self.nodes, bool) or not isinstance(self.nodes, int) or self.nodes < 1:
-            raise ConfigError(f"rrt.nodes: expected an integer >= 1, got {self.nodes!r}")
-        if not isinstance(self.goal_bias, (int, float)) or isinstance(self.goal_bias, bool) \
-                or not 0.0 <= self.goal_bias <= 1.0:
-            raise ConfigError(f"rrt.goal_bias: expected a probability in [0, 1], got {self.goal_bias!r}")
+    nodes: int = integer(1000, "extension attempts (at most as many new nodes) at every real step", min=1)
+    goal_bias: float = number(0.05, "probability of sampling the goal instead of a random state", min=0.0, max=1.0)
 
 
 class RrtPlanner:
