@@ -19,9 +19,9 @@ from .params import check_all, describe, integer, number, settings
 from .world import World
 from .world_file import world_from_dict
 
-#: The options of :func:`random_world_dict` (``nodes`` has no default there; 100 is the built-in ``random`` world's).
+#: The options of :func:`random_world_dict` (``nodes`` has no default: it is always given).
 RANDOM_OPTIONS = {
-    "nodes": integer(100, "features of the world, one action each", min=1, max=4096),
+    "nodes": integer(None, "features of the world, one action each", min=1, max=4096),
     "lam": number(2.0, "Poisson rate of a node's number of parents", min=0.0, min_open=True),
 }
 

@@ -37,7 +37,7 @@ class Spec:
     """One setting: its kind, default, allowed values and what it is for (build it with :func:`integer` & co)."""
 
     kind: str
-    default: Any
+    default: Any  #: None: no default (an argument that is always given)
     doc: str
     min: float | None = None  #: lower bound (None: unbounded)
     max: float | None = None  #: upper bound (None: unbounded)

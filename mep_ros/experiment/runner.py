@@ -26,6 +26,7 @@ from pathlib import Path
 from typing import Any
 
 from ..core.errors import ConfigError, MepError, UnknownNameError
+from ..core.params import check_all, integer
 from ..core.planners import budgeted_names, is_method, method_names, split_budget
 from ..core.seeds import derive_seed
 from ..core.world import World
@@ -37,6 +38,12 @@ from .worker import DEEP_PREFIX, Task, execute_task, init_worker, load_ref
 DEFAULT_METHODS: list[str] = PAPER_METHODS[:1] + ["mep_plus"] + PAPER_METHODS[1:] + ["oracle", "random"]
 DEFAULT_WORLDS: list[str] = list(PAPER_WORLDS)
 DEFAULT_RUNS = 10
+#: The numbers of an :class:`ExperimentSpec` (checked on construction).
+SPEC_COUNTS = {
+    "runs": integer(DEFAULT_RUNS, "runs per (world, method) cell", min=1),
+    "seed": integer(0, "base seed; run k of a cell derives its seed from it"),
+    "jobs": integer(1, "worker processes", min=1),
+}
 #: ``--quick``: every world, the cheap methods, two runs.
 QUICK_METHODS: list[str] = ["mep", "qlearning", "mcts100", "rrt1000", "oracle", "random"]
 QUICK_RUNS = 2
@@ -78,9 +85,9 @@ class ExperimentSpec:
 
     worlds: list[str] = field(default_factory=lambda: list(DEFAULT_WORLDS))
     methods: list[str] = field(default_factory=lambda: list(DEFAULT_METHODS))
-    runs: int = DEFAULT_RUNS
-    seed: int = 0
-    jobs: int = 1
+    runs: int = SPEC_COUNTS["runs"].default
+    seed: int = SPEC_COUNTS["seed"].default
+    jobs: int = SPEC_COUNTS["jobs"].default
     out: Path = Path("runs/experiment")
     resume: bool = False
     overwrite: bool = False
@@ -91,12 +98,7 @@ class ExperimentSpec:
     def __post_init__(self) -> None:
         self.out = Path(self.out)
         self.worlds = expand_worlds(self.worlds)
-        if isinstance(self.runs, bool) or not isinstance(self.runs, int) or self.runs < 1:
-            raise ConfigError(f"runs: expected an integer >= 1, got {self.runs!r}")
-        if isinstance(self.jobs, bool) or not isinstance(self.jobs, int) or self.jobs < 1:
-            raise ConfigError(f"jobs: expected an integer >= 1, got {self.jobs!r}")
-        if isinstance(self.seed, bool) or not isinstance(self.seed, int):
-            raise ConfigError(f"seed: expected an integer, got {self.seed!r}")
+        check_all("ExperimentSpec", SPEC_COUNTS, {"runs": self.runs, "seed": self.seed, "jobs": self.jobs})
         if not self.worlds:
             raise ConfigError("worlds: the list is empty")
         if not self.methods:

@@ -75,7 +75,8 @@ def test_world_sim_services(ros):
 def test_world_sim_bad_world_and_bad_parameter_are_refused(ros):
     with pytest.raises(MepError, match="no_such_world"):
         ros.start(WorldSim, world="no_such_world")
-    with pytest.raises(ConfigError, match=r"^world_sim\.noise: got 2\.0; allowed: a number in \[-1\.0, 1\.0\] \(default -1\.0\)$"):
+    with pytest.raises(ConfigError, match=r"^world_sim\.noise: got 2\.0; allowed: a number in \[-1\.0, 1\.0\] "
+                                          r"\(default -1\.0\)$"):
         ros.start(WorldSim, world="mining", noise=2.0)
 
 

@@ -16,6 +16,7 @@ from collections.abc import Mapping, Sequence
 
 from ..errors import ConfigError, UnknownNameError
 from ..naming import skill_name
+from ..params import integer
 
 #: The tree's ID (``main_tree_to_execute``).
 TREE_ID = "reach_goal"
@@ -36,7 +37,11 @@ def goal_skills(features: Sequence[str], goal: Mapping[str, int]) -> list[str]:
     return out
 
 
-def tree_xml(goal: Sequence[str], palette: Sequence[str], attempts: int = 3,
+#: ``num_attempts`` of the retry around the goal's sequence (:func:`tree_xml`).
+ATTEMPTS = integer(3, "num_attempts of the retry around the goal's sequence", min=1)
+
+
+def tree_xml(goal: Sequence[str], palette: Sequence[str], attempts: int = ATTEMPTS.default,
              descriptions: Mapping[str, str] | None = None) -> str:
     """The BTCPP_format 4 XML: the goal's skills as a retried sequence, and the palette as TreeNodesModel.
 
@@ -46,8 +51,7 @@ def tree_xml(goal: Sequence[str], palette: Sequence[str], attempts: int = 3,
         attempts: ``num_attempts`` of the retry around the sequence (>= 1).
         descriptions: optional ``skill -> text`` shown as the node's description in Groot2.
     """
-    if isinstance(attempts, bool) or not isinstance(attempts, int) or attempts < 1:
-        raise ConfigError(f"attempts: expected an integer >= 1, got {attempts!r}")
+    ATTEMPTS.check(attempts, "tree_xml.attempts")
     if not goal:
         raise ConfigError("goal: no skill to run")
     bad = [s for s in list(goal) + list(palette) if not _ID.match(s)]

@@ -13,7 +13,8 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
-from ..errors import ConfigError, PlanningError
+from ..errors import PlanningError
+from ..params import check_all, choice, number
 from .extra import require
 from .pddl import PlanningModel, problem_text
 
@@ -104,13 +105,17 @@ def _private_sas_file(planner: Any) -> None:
     planner._base_cmd = cmd  # noqa: SLF001
 
 
-def solve(model: PlanningModel, state: int, goal: Mapping[str, int], engine: str = ENGINES[0],
-          timeout: float = 60.0) -> Plan:
+#: The options of :func:`solve`.
+SOLVE_OPTIONS = {
+    "engine": choice(ENGINES[0], ENGINES, "unified-planning engine"),
+    "timeout": number(60.0, "seconds the planner may take", min=0.0, min_open=True),
+}
+
+
+def solve(model: PlanningModel, state: int, goal: Mapping[str, int], engine: str = SOLVE_OPTIONS["engine"].default,
+          timeout: float = SOLVE_OPTIONS["timeout"].default) -> Plan:
     """A plan from ``state`` to ``goal`` under ``model`` (``PlanningError`` when no plan reaches the goal)."""
-    if engine not in ENGINES:
-        raise ConfigError(f"engine: {engine!r} is not one of {', '.join(ENGINES)}")
-    if not timeout > 0:
-        raise ConfigError(f"timeout: expected seconds > 0, got {timeout!r}")
+    check_all("solve", SOLVE_OPTIONS, {"engine": engine, "timeout": timeout})
     problem_text(model, state, goal)  # the same checks of the state and goal as the exported files get
     problem = build(model, state, goal)
     from unified_planning.engines import PlanGenerationResultStatus as S
