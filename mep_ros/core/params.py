@@ -6,8 +6,8 @@ Every setting of the package is declared once as a :class:`Spec` built by :func:
 - a class decorated with :func:`settings` declares its fields as specs and becomes a frozen
   dataclass that validates every field on construction (``MepConfig``, the baselines' configs,
   the deep world generator's options);
-- a function checks its arguments with :func:`check_all` against a mapping of specs (the random
-  world generator);
+- a function or a mutable object checks its values with :func:`check_all` against a mapping of
+  specs (the random world generator, the stacks' ``tree_xml``/``solve``, ``ExperimentSpec``);
 - a ROS node declares ``mep_ros.ros.params.Param(name, spec)``, whose descriptor carries the
   spec's range and doc and whose values the spec checks.
 
