@@ -177,6 +177,12 @@ class ServiceCaller:
         if got:
             try:
                 self.executor.spin_once(timeout_sec=timeout)
+            except Exception:
+                if self.context_ok():
+                    raise
+                # rclpy raises RCLError / ExternalShutdownException when the context ends mid-spin (Ctrl-C)
+                raise CommunicationError(f"{self.node.get_fully_qualified_name()}: the ROS context was shut down "
+                                         f"during a call") from None
             finally:
                 self._lock.release()
 
@@ -363,7 +369,7 @@ class SkillCall:
         with self.client.caller._lock:  # noqa: SLF001 - the caller's executor is shared with the action client
             self._advance()
             if self._result is None:
-                self.client.caller.executor.spin_once(timeout_sec=timeout)
+                self.client.caller.spin_once(timeout)
                 self._advance()
         return self._result is not None
 
@@ -439,7 +445,7 @@ class SkillClient:
                 if time.monotonic() >= end:
                     raise CommunicationError(f"action {self.caller._full(names.SKILL_SERVER_EXECUTE_SKILL)} "  # noqa: SLF001
                                              f"is not available (waited {timeout:.1f} s)")
-                self.caller.executor.spin_once(timeout_sec=0.02)
+                self.caller.spin_once(0.02)
             call = SkillCall(self, skill, None, feedback_cb)
             call._goal = Goal(self._action, ExecuteSkill.Goal(skill=skill, budget=budget, mode=mode),  # noqa: SLF001
                               feedback_cb=call._on_feedback)  # noqa: SLF001

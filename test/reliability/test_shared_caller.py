@@ -42,3 +42,34 @@ def test_one_caller_shared_by_threads_answers_each_while_a_training_runs(procs):
     c.call(Cancel, names.SKILL_SERVER_CANCEL, timeout=10)
     th.join(60)
     assert out["r"].report.cancelled, out
+
+
+def test_a_caller_whose_context_is_shut_down_mid_spin_says_so():
+    """Ctrl-C ends the ROS context while another thread spins the caller: a CommunicationError naming that, not
+    rclpy's RCLError from inside the executor."""
+    import rclpy
+
+    from mep_ros.client import ServiceCaller
+    from mep_ros.core.errors import CommunicationError
+
+    from ..conftest import domain_id
+
+    ctx = rclpy.Context()
+    rclpy.init(args=[], context=ctx, domain_id=domain_id())
+    caller = ServiceCaller(context=ctx)
+    out: list = []
+
+    def spin() -> None:
+        try:
+            caller.spin(60)
+            out.append(None)
+        except Exception as e:  # noqa: BLE001 - the test looks at what came out
+            out.append(e)
+
+    th = threading.Thread(target=spin, daemon=True)
+    th.start()
+    # (shut down before or while it spins: either way the spin ends with the error)
+    rclpy.shutdown(context=ctx)
+    th.join(20)
+    assert not th.is_alive(), "the spin went on after the context was shut down"
+    assert isinstance(out[0], CommunicationError) and "shut down" in str(out[0]), repr(out[0])
