@@ -36,7 +36,8 @@ A robot file::
     start: [python, ../../examples/tabletop_robot.py]   # optional: how ``mep run --robot`` starts the robot
                                       # (a simulator, a demo); leave it out for a robot that is already up
 
-Only ``yaml.safe_load`` is used and no ROS type is imported here: the types and field paths are
+Only the strict safe loader is used (:mod:`mep_ros.core.strict_yaml`, as for world files: no aliases,
+merge keys, tags or duplicate keys) and no ROS type is imported here: the types and field paths are
 checked against the installed interfaces when the bridge starts (:mod:`mep_ros.ros.robot_resolve`). Every
 problem raises :class:`RobotFileError` naming the file, the entry and the field. The result is a
 :class:`~mep_ros.core.robot_spec.RobotSpec`; the running robot's state is :mod:`mep_ros.core.robot_state`.
@@ -51,12 +52,11 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-import yaml
-
 from .conditions import compile_dnf, parse_condition
 from .errors import MepError, WorldFileError, clip
-from .file_checks import check_name, invalid_yaml, named_entries, read_text
+from .file_checks import check_name, named_entries, read_text
 from .robot_spec import ActionSpec, CallSpec, FeatureSpec, Predicate, ResetSpec, RobotSpec, Training
+from .strict_yaml import parse_document
 
 SCHEMA_VERSION = 1
 MAX_FILE_BYTES = 1024 * 1024
@@ -104,9 +104,9 @@ def parse_predicate(node: Any, where: str) -> Predicate:
     if not rest:
         raise _err(where, f"predicate {node!r}: missing the value after {op!r}")
     try:
-        arg = yaml.safe_load(rest)
-    except yaml.YAMLError:
-        raise _err(where, f"predicate {node!r}: cannot read the value {rest!r}") from None
+        arg = parse_document(rest, where, "robot", RobotFileError)
+    except RobotFileError as e:
+        raise _err(where, f"predicate {node!r}: cannot read the value {rest!r} ({str(e).rsplit(': ', 1)[-1]})") from None
     if op in ("in",):
         if not isinstance(arg, list) or not arg:
             raise _err(where, f"predicate {node!r}: 'in' needs a non-empty list, e.g. 'in [1, 2]'")
@@ -392,12 +392,9 @@ def start_command(spec: RobotSpec) -> list[str]:
 
 
 def robot_from_text(text: str, source: str = "<memory>") -> RobotSpec:
-    """Parse robot YAML text (safe loader only) and validate it."""
-    try:
-        data = yaml.safe_load(text)
-    except (yaml.YAMLError, RecursionError, ValueError, TypeError) as e:
-        raise invalid_yaml(e, source, RobotFileError) from None
-    return robot_from_dict(data, source)
+    """Parse robot YAML text (the strict safe loader of world files too: no aliases, merge keys, tags or duplicate
+    keys) and validate it."""
+    return robot_from_dict(parse_document(text, source, "robot", RobotFileError), source)
 
 
 def load_robot(path: str | os.PathLike[str]) -> RobotSpec:

@@ -18,7 +18,7 @@ A world file::
     goal: {necklace: 1}
     curriculum: [{stick: 1}, {necklace: 1}]  # optional
 
-Only safe YAML loading is used (a strict ``SafeLoader``: libyaml's parser when present), and it
+Only the strict safe loader is used (:mod:`mep_ros.core.strict_yaml`, shared with robot files): it
 refuses aliases (``*a`` of an ``&a``: an alias bomb expands exponentially), merge keys (``<<``),
 tagged collections and duplicate keys, naming the line. Every problem raises :class:`WorldFileError` naming
 the file, the entry (or line) and the field. Loading is linear in the file size.
@@ -26,20 +26,17 @@ the file, the entry (or line) and the field. Loading is linear in the file size.
 
 from __future__ import annotations
 
-import contextlib
-import gc
 import os
 import sys
-from collections.abc import Iterator
 from pathlib import Path
 from typing import Any, Mapping
 
 import yaml
-from yaml.nodes import MappingNode, ScalarNode, SequenceNode
 
 from .conditions import AllOf, compile_dnf, features_of, parse_condition, required_features
 from .errors import ConditionSyntaxError, ConfigError, MepError, UnknownNameError, WorldFileError, clip
-from .file_checks import check_name, invalid_yaml, named_entries, read_text
+from .file_checks import check_name, named_entries, read_text
+from .strict_yaml import gc_paused, parse_document
 from .world import Action, Effect, Noise, World
 
 SCHEMA_VERSION = 1
@@ -50,98 +47,6 @@ _TOP_KEYS = {
 _ACTION_KEYS = {"name", "effects", "condition", "primary", "description"}
 #: Largest world file read, in bytes (a guard against accidental huge inputs).
 MAX_FILE_BYTES = 8 * 1024 * 1024
-
-
-class _Refused(yaml.MarkedYAMLError):
-    """Well-formed YAML that a world file may not use (an alias, a merge key, a tagged collection, a duplicate key)."""
-
-
-_MAP, _SEQ, _STR = "tag:yaml.org,2002:map", "tag:yaml.org,2002:seq", "tag:yaml.org,2002:str"
-_MERGE = "tag:yaml.org,2002:merge"
-
-
-class _StrictLoading:
-    """Build the document from the composed nodes without recursion, refusing what a world file may not use.
-
-    An alias (``*a``) makes the composer hand out the anchored node again, so a node met twice is an
-    alias: refused, naming both places. Also refused: duplicate keys (naming both lines), merge keys
-    (``<<``) and tagged collections (``!!set``, ``!!omap``, ...). Scalars go through the safe
-    constructors (``SafeConstructor``); mappings and lists are built here in one pass, in document order.
-    """
-
-    def construct_document(self, node: Any) -> Any:
-        root = self._container(node)
-        if root is None:
-            return super().construct_document(node)  # type: ignore[misc]  - a scalar document
-        seen = {id(node)}
-        stack = [(node, root, iter(node.value), {})]
-        while stack:
-            parent, out, items, keys = stack[-1]
-            item = next(items, None)
-            if item is None:
-                stack.pop()
-                continue
-            if isinstance(out, dict):
-                key_node, value_node = item
-                if key_node.tag == _MERGE:
-                    raise _Refused(problem="merge key '<<' is not allowed in world files", problem_mark=key_node.start_mark)
-                self._once(key_node, seen, key_node.start_mark, "a key")
-                key = self._scalar(key_node)
-                try:
-                    first = keys.get(key)
-                except TypeError:
-                    raise _Refused(problem="a mapping key must be a scalar", problem_mark=key_node.start_mark) from None
-                if first is not None:
-                    raise _Refused(problem=f"duplicate key {key!r} (first at line {first.line + 1}); "
-                                           "a key may appear only once in a mapping", problem_mark=key_node.start_mark)
-                keys[key] = key_node.start_mark
-                self._once(value_node, seen, key_node.start_mark, f"the value of {key!r}")
-                value = self._container(value_node)
-                out[key] = self._scalar(value_node) if value is None else value
-            else:
-                value_node = item
-                self._once(value_node, seen, parent.start_mark, f"item {len(out)} of the list")
-                value = self._container(value_node)
-                out.append(self._scalar(value_node) if value is None else value)
-            if value is not None:
-                stack.append((value_node, value, iter(value_node.value), {}))
-        return root
-
-    @staticmethod
-    def _once(node: Any, seen: set[int], where: Any, what: str) -> None:
-        if id(node) in seen:
-            m = node.start_mark
-            raise _Refused(problem=f"{what} is an alias of the node anchored at line {m.line + 1}, column "
-                                   f"{m.column + 1}; anchors and aliases are not allowed in world files",
-                           problem_mark=where)
-        seen.add(id(node))
-
-    @staticmethod
-    def _container(node: Any) -> dict | list | None:
-        """A new empty dict or list for a mapping or list node, None for a scalar."""
-        if isinstance(node, MappingNode) and node.tag == _MAP:
-            return {}
-        if isinstance(node, SequenceNode) and node.tag == _SEQ:
-            return []
-        if isinstance(node, (MappingNode, SequenceNode)):
-            raise _Refused(problem=f"tag {node.tag!r} is not allowed in world files", problem_mark=node.start_mark)
-        return None
-
-    def _scalar(self, node: Any) -> Any:
-        if node.tag == _STR and isinstance(node, ScalarNode):
-            return node.value
-        return self.construct_object(node, deep=True)  # type: ignore[attr-defined]  - safe constructors only
-
-
-class PyWorldLoader(_StrictLoading, yaml.SafeLoader):
-    """The strict safe loader in pure Python."""
-
-
-if getattr(yaml, "__with_libyaml__", False):
-    class WorldLoader(_StrictLoading, yaml.CSafeLoader):  # type: ignore[misc]
-        """The strict safe loader on libyaml (parsing and composing in C: about 4x faster than pure Python)."""
-else:  # pragma: no cover - PyYAML built without libyaml
-    WorldLoader = PyWorldLoader  # type: ignore[misc]
 
 
 def _err(where: str, msg: str) -> WorldFileError:
@@ -328,43 +233,10 @@ def load_world(name_or_path: str | os.PathLike[str]) -> World:
     return world_from_text(read_text(path, MAX_FILE_BYTES, "world", WorldFileError), str(path))
 
 
-def _parse(text: str) -> Any:
-    """The single YAML document of ``text`` through :class:`WorldLoader` (safe constructors only)."""
-    loader = WorldLoader(text)
-    try:
-        return loader.get_single_data()
-    finally:
-        loader.dispose()
-
-
-@contextlib.contextmanager
-def _gc_paused() -> Iterator[None]:
-    """Pause the cyclic garbage collector: a big world allocates millions of objects without cycles, and the
-    collector's passes over them grew with the heap (100,000 features: 3x the time, and not linear)."""
-    enabled = gc.isenabled()
-    gc.disable()
-    try:
-        yield
-    finally:
-        if enabled:
-            gc.enable()
-
-
 def world_from_text(text: str, source: str = "<memory>") -> World:
     """Parse world YAML text (the strict safe loader) and build the world."""
-    with _gc_paused():
-        return _world_from_text(text, source)
-
-
-def _world_from_text(text: str, source: str) -> World:
-    try:
-        data = _parse(text)
-    except _Refused as e:
-        mark = e.problem_mark
-        raise WorldFileError(f"{source}: line {mark.line + 1}, column {mark.column + 1}: {e.problem}") from None
-    except (yaml.YAMLError, RecursionError, ValueError, TypeError) as e:
-        raise invalid_yaml(e, source, WorldFileError) from None
-    return world_from_dict(data, source)
+    with gc_paused():
+        return world_from_dict(parse_document(text, source, "world", WorldFileError), source)
 
 
 # ------------------------------------------------------------------------------ finding data

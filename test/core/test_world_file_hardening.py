@@ -7,9 +7,10 @@ import time
 import pytest
 import yaml
 
-from mep_ros.core import world_file
+from mep_ros.core import strict_yaml
 from mep_ros.core.errors import WorldFileError
-from mep_ros.core.world_file import PyWorldLoader, WorldLoader, load_world, world_from_dict, world_from_text
+from mep_ros.core.strict_yaml import PyStrictLoader, StrictLoader
+from mep_ros.core.world_file import load_world, world_from_dict, world_from_text
 
 HEAD = "name: t\nfeatures: [a, b]\nepisode_length: 5\n"
 
@@ -18,7 +19,7 @@ HEAD = "name: t\nfeatures: [a, b]\nepisode_length: 5\n"
 def loader(request, monkeypatch):
     """Run the test with both strict loaders (libyaml's parser, and the pure-Python fallback)."""
     if request.param == "python":
-        monkeypatch.setattr(world_file, "WorldLoader", PyWorldLoader)
+        monkeypatch.setattr(strict_yaml, "StrictLoader", PyStrictLoader)
     return request.param
 
 
@@ -41,9 +42,9 @@ def alias_bomb(levels: int = 9) -> str:
 
 
 def test_strict_loaders_are_safe_loaders():
-    assert issubclass(PyWorldLoader, yaml.SafeLoader)
-    assert issubclass(WorldLoader, yaml.constructor.SafeConstructor)
-    assert not issubclass(WorldLoader, (yaml.constructor.FullConstructor, yaml.constructor.UnsafeConstructor))
+    assert issubclass(PyStrictLoader, yaml.SafeLoader)
+    assert issubclass(StrictLoader, yaml.constructor.SafeConstructor)
+    assert not issubclass(StrictLoader, (yaml.constructor.FullConstructor, yaml.constructor.UnsafeConstructor))
 
 
 def test_alias_bomb_refused_fast(loader):

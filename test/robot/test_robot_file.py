@@ -88,9 +88,9 @@ CASES = [
      "action 'grasp'", "effects", False),
     ("unknown_feature_in_guard", _m(lambda d: _action(d, "move_to_cup").update(allowed="area_clr == 1")),
      "action 'move_to_cup'.allowed", "area_clr", False),
-    ("duplicate_feature", _m(lambda d: d["features"].append(dict(_feature(d, "holding")))),
+    ("duplicate_feature", _m(lambda d: d["features"].append(copy.deepcopy(_feature(d, "holding")))),
      "feature 'holding'.name", "duplicate", False),
-    ("duplicate_action", _m(lambda d: d["actions"].append(dict(_action(d, "grasp")))),
+    ("duplicate_action", _m(lambda d: d["actions"].append(copy.deepcopy(_action(d, "grasp")))),
      "action 'grasp'.name", "duplicate", False),
     ("unknown_feature_in_effect", _m(lambda d: _action(d, "release").update(effects={"gripper_open": 1})),
      "action 'release'.effects.gripper_open", "unknown feature", False),
@@ -157,6 +157,21 @@ def test_invalid_yaml(tmp_path: Path) -> None:
     path.write_text("name: x\nfeatures: [a\n")
     with pytest.raises(RobotFileError, match=r"robot.yaml: invalid YAML at line \d+"):
         load_robot(path)
+
+
+@pytest.mark.parametrize("extra, refused", [
+    ("x_anchor: &d cell\nx_alias: *d\n", "anchors and aliases are not allowed in robot files"),
+    ("goal: {cup_on_shelf: true}\n", "duplicate key 'goal'"),
+    ("x_set: !!set {steps: null}\n", "tag 'tag:yaml.org,2002:set' is not allowed in robot files"),
+])
+def test_a_robot_file_is_read_by_the_strict_loader_of_world_files(tmp_path: Path, extra: str, refused: str) -> None:
+    """Aliases (a bomb's tool), duplicate keys (the last one silently won before) and tagged collections are refused
+    with the line, as in world files."""
+    p = tmp_path / "robot.yaml"
+    p.write_text(TABLETOP.read_text() + extra)
+    with pytest.raises(RobotFileError) as e:
+        load_robot(p)
+    assert refused in str(e.value) and f"{p}: line " in str(e.value), str(e.value)
 
 
 def test_board_staleness_and_guard_reason() -> None:
