@@ -13,8 +13,6 @@ import random
 import time
 
 from mep_ros.core.learner import VARIANTS, MepAgent, MepConfig
-from mep_ros.core.learner.arms import add_arm, update
-from mep_ros.core.learner.selection import select
 from mep_ros.core.port import LocalPort
 from mep_ros.core.world_file import load_world
 
@@ -43,15 +41,15 @@ def decision_seconds(world, n_arms: int, model: str, seed: int, reps: int = 50) 
         arm = tuple(rng.randrange(world.n_actions) for _ in range(rng.randint(1, 6)))
         if arm in sk.arms:
             continue
-        add_arm(ag, sk, arm, 0, None, initial=False)
+        ag.arms.add_arm(sk, arm, 0, None, initial=False)
         for _ in range(24):  # a dataset with both classes, so every arm has a fitted model
             s = rng.getrandbits(d)
-            update(ag, sk, arm, s, bool(s & 1))
+            ag.arms.update(sk, arm, s, bool(s & 1))
     state = rng.getrandbits(d)
-    select(ag, sk, state, False, [])  # fits models and builds the batch predictor once
+    ag.selector.select(sk, state, False, [])  # fits models and builds the batch predictor once
     t0 = time.perf_counter()
     for _ in range(reps):
-        select(ag, sk, state, False, [])
+        ag.selector.select(sk, state, False, [])
     return (time.perf_counter() - t0) / reps
 
 

@@ -154,15 +154,6 @@ RCLPY_FREE = sorted(m for m in GRAPH if _within(m, "mep_ros.bag") or m in (
     "mep_ros.ros.convert", "mep_ros.ros.interfaces", "mep_ros.ros.robot_resolve", "mep_ros.ros.skill_service",
     "mep_ros.ros.gate"))
 
-#: Known circles, each listed exactly, so any new one (or a change to one of these) fails. Issue 20: the learner's
-#: mechanisms (arms, selection, training, evaluation, library) are free functions over the whole agent; they are to
-#: take what they use (named inputs or a state object, as repair.Repairer does), which ends this circle.
-ALLOWED_CIRCLES = [
-    ["mep_ros.core.learner.agent", "mep_ros.core.learner.arms", "mep_ros.core.learner.evaluation",
-     "mep_ros.core.learner.library", "mep_ros.core.learner.selection", "mep_ros.core.learner.training"],
-]
-
-
 @pytest.mark.parametrize("layer", sorted(RULES))
 def test_a_layer_imports_nothing_it_must_not(layer):
     assert not rule_breaks(GRAPH, {layer: RULES[layer]}), "\n".join(rule_breaks(GRAPH, {layer: RULES[layer]}))
@@ -173,8 +164,8 @@ def test_relative_imports_are_resolved():
     """core imports its own modules only relatively: they are in the graph under their absolute names."""
     found = {imp for imp, _, _ in GRAPH["mep_ros.core.learner.agent"]}
     assert {"mep_ros.core.errors", "mep_ros.core.learner.config", "mep_ros.core.learner.arms"} <= found, found
-    lazy = {imp for imp, eager, _ in GRAPH["mep_ros.core.learner.agent"] if not eager}
-    assert "mep_ros.core.learner.library" in lazy, lazy  # a function-level import, kept
+    lazy = {imp for found in GRAPH.values() for imp, eager, _ in found if not eager}
+    assert any(_within(imp, "mep_ros.core") for imp in lazy), lazy  # function-level imports in core, kept
 
 
 @pytest.mark.parametrize("module", RCLPY_FREE)
@@ -184,11 +175,9 @@ def test_bag_tools_and_conversions_load_no_rclpy(module):
 
 
 def test_no_import_circle_among_mep_ros_modules():
+    """No exception: a circle of modules (lazy and type-checking imports included) fails."""
     found = circles(GRAPH)
-    new = [c for c in found if c not in ALLOWED_CIRCLES]
-    gone = [c for c in ALLOWED_CIRCLES if c not in found]
-    assert not new, "import circles:\n" + "\n".join(" <-> ".join(c) for c in new)
-    assert not gone, f"no longer a circle, take it off ALLOWED_CIRCLES: {gone}"
+    assert not found, "import circles:\n" + "\n".join(" <-> ".join(c) for c in found)
 
 
 def test_the_checks_find_a_bad_import_and_a_circle(tmp_path):

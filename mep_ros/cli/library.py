@@ -8,7 +8,7 @@ import sys
 
 from ..core.errors import ConfigError
 from ..core.learner import MepAgent, MepConfig, format_tree, load_library, render, save_library
-from ..core.learner.library import agent_from_dict, interface_from_library
+from ..core.learner.library import interface_from_library
 from ..core.learner.library_files import read_library_json
 from ..core.learner.library_views import format_conditions
 from ..core.learner.stopping import parse_budget
@@ -69,7 +69,7 @@ def _agent(args: argparse.Namespace) -> MepAgent:
     if args.world:
         return load_library(args.library, WorldInterface.of(load_world(args.world)))
     d = read_library_json(args.library)
-    return agent_from_dict(d, interface_from_library(d))
+    return MepAgent.from_dict(d, interface_from_library(d))
 
 
 def _state(agent: MepAgent, text: str | None, world_name: str | None) -> int | None:

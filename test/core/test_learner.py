@@ -10,9 +10,7 @@ import pytest
 
 from mep_ros.core.errors import ConfigError, LibraryError, UnknownNameError
 from mep_ros.core.learner import MepAgent, MepConfig, format_tree, load_library, save_library, to_dot, ucb_score
-from mep_ros.core.learner.arms import add_arm, update
 from mep_ros.core.learner.models import BatchPredictor, BetaModel, LogisticModel, SvmPlattModel, fit_platt
-from mep_ros.core.learner.selection import select
 from mep_ros.core.learner.skills import skill_element
 from mep_ros.core.port import LocalPort, WorldInterface
 from mep_ros.core.world_file import load_world, world_from_dict
@@ -95,11 +93,10 @@ def test_trim_tail_off_keeps_tails():
 
 def test_deduplication_accumulates_statistics():
     ag = MepAgent(iface(), MepConfig.paper(), 0)
-    for _ in range(3):
+    for _ in range(3):  # each pass starts where the last did not end: observe starts a new trace
         ag.observe(0b000, 0, 0b001)
         ag.observe(0b001, 1, 0b011)
         ag.observe(0b011, 2, 0b111)
-        ag._obs_trace.clear()  # a new episode
     f2 = ag.skills[(2, 1)]
     assert set(f2.arms) == {(2,), (1, 2), (0, 1, 2)}
     st = f2.arms[(0, 1, 2)]
@@ -119,10 +116,10 @@ def test_max_arm_length_caps_windows():
 def test_max_arms_evicts_lowest_ucb():
     ag = MepAgent(iface(), MepConfig.paper().replace(max_arms=3), 0)
     sk = ag.skills[(2, 1)]
-    add_arm(ag, sk, (0, 2), 0, False, initial=False)   # a failure: lowest UCB
-    add_arm(ag, sk, (1, 2), 0, True, initial=False)
+    ag.arms.add_arm(sk, (0, 2), 0, False, initial=False)   # a failure: lowest UCB
+    ag.arms.add_arm(sk, (1, 2), 0, True, initial=False)
     assert len(sk.arms) == 3
-    add_arm(ag, sk, (0, 1, 2), 0, True, initial=False)
+    ag.arms.add_arm(sk, (0, 1, 2), 0, True, initial=False)
     assert len(sk.arms) == 3
     assert (0, 2) not in sk.arms and (0, 2) in sk.retired
     assert (2,) in sk.arms  # the initial arm is kept
@@ -132,11 +129,11 @@ def test_max_arms_evicts_lowest_ucb():
 def test_retirement_after_min_tries():
     ag = MepAgent(iface(), MepConfig.paper().replace(min_tries=3, delta=0.1, success_model="beta"), 0)
     sk = ag.skills[(2, 1)]
-    add_arm(ag, sk, (0, 2), 0, None, initial=False)
+    ag.arms.add_arm(sk, (0, 2), 0, None, initial=False)
     events = []
     ag.add_listener(events.append)
     for k in range(20):
-        update(ag, sk, (0, 2), 0, False)
+        ag.arms.update(sk, (0, 2), 0, False)
         if (0, 2) not in sk.arms:
             break
     # counts fallback (0 + 1) / (n + 2) < 0.1 first at n = 9 failures
@@ -145,7 +142,7 @@ def test_retirement_after_min_tries():
     assert events[-1]["event"] == "arm_retired" and events[-1]["arm"] == ["a0", "a2"]
     # the initial arm is never retired
     for _ in range(20):
-        update(ag, sk, (2,), 0, False)
+        ag.arms.update(sk, (2,), 0, False)
     assert (2,) in sk.arms
 
 
@@ -162,22 +159,22 @@ def test_ucb_score_hand_computed():
 def test_selection_untried_first_shortest_first():
     ag = MepAgent(iface(), MepConfig.paper().replace(epsilon=0.0), 0)
     sk = ag.skills[(2, 1)]
-    add_arm(ag, sk, (0, 1, 2), 0, None, initial=False)
-    add_arm(ag, sk, (1, 2), 0, None, initial=False)
+    ag.arms.add_arm(sk, (0, 1, 2), 0, None, initial=False)
+    ag.arms.add_arm(sk, (1, 2), 0, None, initial=False)
     sk.arms[(2,)].n_t = 5
     sk.arms[(2,)].n_s = 5
-    arm = select(ag, sk, 0, False, []).arm
+    arm = ag.selector.select(sk, 0, False, []).arm
     assert arm == (1, 2)  # untried before tried, the shortest untried first
 
 
 def test_greedy_prefers_best_exploitation_score():
     ag = MepAgent(iface(), MepConfig.paper().replace(epsilon=0.0, success_model="beta"), 0)
     sk = ag.skills[(2, 1)]
-    add_arm(ag, sk, (1, 2), 0, None, initial=False)
+    ag.arms.add_arm(sk, (1, 2), 0, None, initial=False)
     for _ in range(4):
-        update(ag, sk, (1, 2), 0, True)
-        update(ag, sk, (2,), 0, False)
-    arm = select(ag, sk, 0, True, []).arm
+        ag.arms.update(sk, (1, 2), 0, True)
+        ag.arms.update(sk, (2,), 0, False)
+    arm = ag.selector.select(sk, 0, True, []).arm
     assert arm == (1, 2)
 
 
@@ -188,10 +185,10 @@ def test_refinement_prunes_a_proper_subset():
     ag = MepAgent(port.interface, MepConfig.paper().replace(epsilon=1.0), 3)
     sk = ag.skills[(2, 1)]
     sk.arms.clear()
-    add_arm(ag, sk, (0, 1, 2), 0, True, initial=False)
+    ag.arms.add_arm(sk, (0, 1, 2), 0, True, initial=False)
     events = []
     ag.add_listener(events.append)
-    ch = select(ag, sk, 0, False, [])
+    ch = ag.selector.select(sk, 0, False, [])
     assert ch.parent == (0, 1, 2) and ch.new
     arm = ch.arm
     assert 1 <= len(arm) < 3
@@ -212,14 +209,14 @@ def test_self_recursion_guard_and_depth_cap():
     sk = ag.skills[(1, 1)]
     sk.arms.clear()
     # f1's only arm refers to itself: the element is skipped, nothing runs, the arm fails
-    add_arm(ag, sk, (skill_element((1, 1)),), 0, None, initial=False)
+    ag.arms.add_arm(sk, (skill_element((1, 1)),), 0, None, initial=False)
     res = ag.execute("f1_to_1", port, 10)
     assert not res.success and res.steps == 0
     # depth cap 1: nested skills are never entered
     ag2 = MepAgent(port.interface, MepConfig.paper().replace(epsilon=0.0, max_depth=1), 0)
     sk2 = ag2.skills[(1, 1)]
     sk2.arms.clear()
-    add_arm(ag2, sk2, (skill_element((0, 1)), 1), 0, None, initial=False)
+    ag2.arms.add_arm(sk2, (skill_element((0, 1)), 1), 0, None, initial=False)
     w.reset()
     res2 = ag2.execute("f1_to_1", port, 10)
     assert res2.steps == 1 and not res2.success  # only a1 ran, and it failed (f0 missing)
@@ -231,7 +228,7 @@ def test_execute_budget_cancel_and_early_stop():
     ag = MepAgent(port.interface, MepConfig.paper().replace(epsilon=0.0), 0)
     sk = ag.skills[(1, 1)]
     sk.arms.clear()
-    add_arm(ag, sk, (0, 1, 2, 2), 0, None, initial=False)
+    ag.arms.add_arm(sk, (0, 1, 2, 2), 0, None, initial=False)
     res = ag.execute("f1_to_1", port, 10)
     assert res.success and res.steps == 2  # early stop after a1
     assert res.arm == ["a0", "a1", "a2", "a2"]
@@ -306,8 +303,8 @@ def test_count_fallback_while_small():
     ag = MepAgent(iface(), MepConfig.paper().replace(min_fit_samples=8), 0)
     sk = ag.skills[(2, 1)]
     for k in range(5):
-        update(ag, sk, (2,), 0b011, True)
-        update(ag, sk, (2,), 0b000, False)
+        ag.arms.update(sk, (2,), 0b011, True)
+        ag.arms.update(sk, (2,), 0b000, False)
     st = sk.arms[(2,)]
     assert st.model is None  # fitted lazily, at the next decision
     _, p = ag.probabilities(sk, 0b011)
@@ -316,7 +313,7 @@ def test_count_fallback_while_small():
     assert p[0] > q[0]
     ag2 = MepAgent(iface(), MepConfig.paper().replace(min_fit_samples=8), 0)
     sk2 = ag2.skills[(2, 1)]
-    update(ag2, sk2, (2,), 0, True)
+    ag2.arms.update(sk2, (2,), 0, True)
     _, p2 = ag2.probabilities(sk2, 0)
     assert p2[0] == pytest.approx(2 / 3)
 

@@ -17,7 +17,6 @@ from hypothesis import strategies as st
 
 from mep_ros.core.errors import LibraryError, MepError
 from mep_ros.core.learner import MepAgent, MepConfig, load_library, save_library
-from mep_ros.core.learner.library import agent_from_dict
 from mep_ros.core.learner.library_files import MAX_LIBRARY_BYTES
 from mep_ros.core.learner.models import BetaModel, LogisticModel, SvmPlattModel
 from mep_ros.core.port import LocalPort, WorldInterface
@@ -50,7 +49,7 @@ def base(tmp_path_factory):
     for a, m in zip(mixed, _models()):
         a["model"] = m
         a["fit_seen"] = a["seen"]  # current: the loaded agent predicts with it instead of refitting
-    agent_from_dict(d, IFACE)  # the models are accepted
+    MepAgent.from_dict(d, IFACE)  # the models are accepted
     return d
 
 
@@ -192,7 +191,7 @@ def test_deep_nesting_oversize_and_foreign_format_are_refused_clearly(base, tmp_
     d = _doc(base)
     d["skills"] = deep
     with pytest.raises(LibraryError, match=r"skills\[0\]: expected an object"):
-        agent_from_dict(d, IFACE)
+        MepAgent.from_dict(d, IFACE)
     big = tmp_path / "big.json"
     with open(big, "wb") as f:
         f.truncate(MAX_LIBRARY_BYTES + 1)  # sparse: nothing is read
@@ -209,7 +208,7 @@ def test_deep_nesting_oversize_and_foreign_format_are_refused_clearly(base, tmp_
     d = _doc(base)
     d["world"]["name"] = "W" * 5000
     with pytest.raises(LibraryError, match="another world") as e:
-        agent_from_dict(d, IFACE)
+        MepAgent.from_dict(d, IFACE)
     assert "W" * 100 not in str(e.value)
 
 

@@ -14,7 +14,6 @@ from mep_msgs_py.errors import MessageError
 from mep_msgs_py.values import bits_to_values, values_to_bits
 from mep_ros.core.errors import LibraryError, MepError
 from mep_ros.core.learner import MepAgent, MepConfig
-from mep_ros.core.learner.library import agent_from_dict
 from mep_ros.core.learner.library_files import load_library, save_library
 from mep_ros.core.port import LocalPort, WorldInterface
 from mep_ros.core.world_file import load_world
@@ -282,7 +281,7 @@ def test_library_field_mutations(trained):
             node[p[-1]] = v
             tried += 1
             try:
-                agent = agent_from_dict(d, iface)
+                agent = MepAgent.from_dict(d, iface)
             except LibraryError as e:
                 assert str(e) and len(str(e)) < 400 and "y" * 100 not in str(e), (p, str(e)[:500])
                 continue
@@ -301,6 +300,6 @@ def test_library_field_mutations(trained):
 def test_fuzz_library_documents(doc):
     iface = WorldInterface.of(load_world("mining"))
     try:
-        agent_from_dict(doc, iface)
+        MepAgent.from_dict(doc, iface)
     except MepError as e:
         assert str(e)

@@ -1,10 +1,13 @@
 """The MEP agent: the public facade over skills, arms and learned preconditions, and hierarchical skill execution.
 
 :class:`MepAgent` executes skills hierarchically against a :class:`~mep_ros.core.port.WorldPort`
-(in process or behind ROS services). The mechanisms live in their own modules: trace mining and
-arm bookkeeping in :mod:`.arms`, the arm decision in :mod:`.selection` (one function for execute
-and propose), learned preconditions in :mod:`.preconditions`, precondition repair in
-:mod:`.repair`, the training loop in :mod:`.training` and goal pursuit in :mod:`.evaluation`.
+(in process or behind ROS services). The mechanisms live in their own modules and take what they
+use by name, never the agent: remembered states in :mod:`.memory`, trace mining and arm
+bookkeeping in :mod:`.arms` (:class:`~.arms.ArmBook`), the arm decision in :mod:`.selection`
+(:class:`~.selection.Selector`, one decision for execute and propose), learned preconditions in
+:mod:`.preconditions`, precondition repair in :mod:`.repair`, the training loop in :mod:`.training`,
+goal pursuit in :mod:`.evaluation` and the library format in :mod:`.library`. The agent builds
+them over one shared state (its skills, generator, memory and conditions) and wires them together.
 See ``docs/learner.md``.
 """
 
@@ -20,14 +23,16 @@ import numpy as np
 from ..errors import ConfigError, UnknownNameError
 from ..naming import skill_name
 from ..port import WorldInterface, WorldPort
-from . import arms as _arms
 from . import evaluation as _evaluation
-from . import selection as _selection
+from . import library as _library
 from . import training as _training
+from .arms import ArmBook
 from .config import MepConfig
 from .context import Cancel, Ctx, StepCallback
+from .memory import StateMemory
 from .preconditions import Preconditions
 from .repair import Repairer
+from .selection import Selector
 from .skills import Arm, ArmStats, Effect, Skill, Step, element_effect, holds, is_skill
 
 Listener = Callable[[dict], None]
@@ -72,24 +77,19 @@ class MepAgent:
         if not isinstance(self.config, MepConfig):
             raise ConfigError(f"MepAgent: config must be a MepConfig, got {type(self.config).__name__}")
         self.seed = int(seed)
-        self.rng = random.Random(self.seed)
+        self._rng = random.Random(self.seed)  # one generator, shared by every mechanism: reseeded in place
         self.n_features = interface.n_features
         self.n_actions = interface.n_actions
-        self._nbytes = max(1, (self.n_features + 7) // 8)
         self.skills: dict[Effect, Skill] = {}
         self._by_name: dict[str, Effect] = {}
         for f, fname in enumerate(interface.features):
             for v in (0, 1):
                 self._by_name.setdefault(skill_name(fname, v), (f, v))
-        self.recent: list[int] = []  # ring buffer of recently seen states
-        self._recent_pos = 0
+        #: recent states, noisy features and known effects as bits
+        self.memory = StateMemory(interface.effects, self.n_features, self.config.state_memory)
         self._listeners: list[Listener] = []
         self._obs_trace: list[Step] = []  # windows over transitions reported through observe()
         self.total_steps = 0
-        # per action: (mask of its known-effect features, their known values)
-        self._known = [(sum(1 << f for f, _ in effs), sum(v << f for f, v in effs)) for effs in interface.effects]
-        #: features whose latest change no known effect explains (noise, as far as the agent can tell)
-        self.noisy = 0
         producers: dict[Effect, list[int]] = {}
         for a, effs in enumerate(interface.effects):
             for eff in effs:
@@ -102,6 +102,12 @@ class MepAgent:
         #: per unit effect, the actions whose known effect sets it
         self.producers = producers
         self.repairer = Repairer(self.preconditions, producers, interface.effects, self.config.max_depth)
+        #: the arm decision (execute and propose)
+        self.selector = Selector(self.config, self._rng, self.memory, self.preconditions, self.repairer, self.skills,
+                                 self.arm_names)
+        #: trace mining and each skill's arms
+        self.arms = ArmBook(self.config, self._rng, self.memory, self.preconditions, self.selector, self.skills,
+                            self.skill, interface.effects, self.emit)
 
     # ------------------------------------------------------------------ names
     def skill_names(self) -> list[str]:
@@ -143,8 +149,6 @@ class MepAgent:
             self.skills[eff] = sk
         return sk
 
-    _skill = skill  # the library loader's name for it
-
     # ------------------------------------------------------------------ events
     def add_listener(self, cb: Listener) -> None:
         """Call ``cb(event_dict)`` on arm_created/refined/retired/selected and skill_executed."""
@@ -161,48 +165,14 @@ class MepAgent:
     def reseed(self, seed: int) -> None:
         """Restart the agent's random generator from ``seed``."""
         self.seed = int(seed)
-        self.rng = random.Random(self.seed)
+        self._rng.seed(self.seed)
 
     # ------------------------------------------------------------------ states and effects
-    def state_row(self, state: int) -> np.ndarray:
-        """A bitset state as a 0/1 ``uint8`` row of length ``n_features``."""
-        b = np.frombuffer(int(state).to_bytes(self._nbytes, "little"), dtype=np.uint8)
-        return np.unpackbits(b, bitorder="little")[: self.n_features]
-
-    def _remember(self, state: int) -> None:
-        cap = self.config.state_memory
-        if len(self.recent) < cap:
-            self.recent.append(state)
-        else:
-            self.recent[self._recent_pos] = state
-            self._recent_pos = (self._recent_pos + 1) % cap
-
-    @property
-    def known(self) -> list[tuple[int, int]]:
-        """Per action: (mask of its known-effect features, their known values as bits)."""
-        return self._known
-
-    def known_mask(self, a: int) -> int:
-        """The features action ``a``'s known effect sets."""
-        return self._known[a][0]
-
-    def explained(self, a: int, before: int, after: int) -> int:
-        """The features that changed from ``before`` to ``after`` as action ``a``'s known effect says."""
-        mask, want = self._known[a]
-        return (before ^ after) & mask & ~(after ^ want)
-
     def _saw(self, a: int, before: int, after: int) -> None:
-        """Book-keeping of every primitive transition: recent states, noise, preconditions, primitive arms."""
-        self._remember(after)
-        changed = before ^ after
-        self.noisy = (self.noisy & ~changed) | (changed & ~self.explained(a, before, after))
+        """Book-keeping of every primitive transition: recent states, noise, preconditions."""
+        self.memory.saw(a, before, after)
         if self.config.conditions:
             self.preconditions.observe(a, before, after)
-
-    def condition_key(self, action: int) -> tuple:
-        """(action, form, literals) of ``action``'s current learned condition."""
-        c = self.preconditions.condition(action)
-        return (action, c.form, c.literals)
 
     # ------------------------------------------------------------------ execution
     def act(self, ctx: Ctx, a: int, own: Effect | None = None) -> None:
@@ -213,7 +183,7 @@ class MepAgent:
         self.total_steps += 1
         self._saw(a, before, ctx.state)
         if self.config.learn_primitives:
-            _arms.learn_primitive(self, a, before, ctx.state, own)
+            self.arms.learn_primitive(a, before, ctx.state, own)
         if ctx.on_step is not None:
             ctx.on_step(ctx.steps, a, ctx.top_arm, ctx.top_element or self.interface.actions[a], ctx.state)
 
@@ -226,11 +196,11 @@ class MepAgent:
         if sk is None:
             return False, None
         cfg = self.config
-        choice = _selection.select(self, sk, s0, ctx.greedy, stack)
+        choice = self.selector.select(sk, s0, ctx.greedy, stack)
         arm = choice.arm
         if arm is None:
             return False, None
-        if choice.new and _arms.add_arm(self, sk, arm, s0, None, initial=False):
+        if choice.new and self.arms.add_arm(sk, arm, s0, None, initial=False):
             if choice.parent is not None:
                 self.emit("arm_refined", sk, arm, parent=self.arm_names(choice.parent))
             else:
@@ -264,15 +234,15 @@ class MepAgent:
                 ok, inner = self.run_skill(sub, ctx, depth + 1, stack)
                 if repaired and not ok:
                     if ctx.state != before or not cfg.skip_noops:
-                        _arms.extend(self, trace, Step(el, before, ctx.state, inner), exclude, False)
+                        self.arms.extend(trace, Step(el, before, ctx.state, inner), exclude, False)
                     break  # a prerequisite failed: running the action now would waste a step
             if ctx.state != before or not cfg.skip_noops:
-                _arms.extend(self, trace, Step(el, before, ctx.state, inner), exclude, False)
+                self.arms.extend(trace, Step(el, before, ctx.state, inner), exclude, False)
             if cfg.early_stop and holds(ctx.state, eff):
                 break
         stack.pop()
         success = holds(ctx.state, eff)
-        _arms.update(self, sk, arm, s0, success, ctx.steps - n0)
+        self.arms.update(sk, arm, s0, success, ctx.steps - n0)
         if self._listeners:
             self.emit("skill_executed", sk, arm, success=success, depth=depth, start_state=s0, end_state=ctx.state)
         return success, arm
@@ -312,7 +282,7 @@ class MepAgent:
     def propose(self, skill: str, state: int, greedy: bool = False) -> dict[str, Any]:
         """The arm ``execute(skill, ..., greedy=greedy)`` would run first at ``state``, why, and every arm's score.
 
-        The decision is :func:`~mep_ros.core.learner.selection.select`, the same function
+        The decision is :meth:`~mep_ros.core.learner.selection.Selector.select`, the same one
         execute uses, run with the agent's random generator restored afterwards, so nothing
         changes and the next execute from ``state`` runs the arm reported here.
 
@@ -324,15 +294,15 @@ class MepAgent:
         eff = self.effect_of(skill)
         sk = self.skills[eff]
         state = int(state)
-        table = _selection.score_table(self, sk, state, greedy)
+        table = self.selector.score_table(sk, state, greedy)
         base = {"skill": skill, "state": state, "holds": holds(state, eff), "scores": table}
         if holds(state, eff):
             return {**base, "arm": [], "reason": "holds", "probability": 1.0}
-        saved = self.rng.getstate()
+        saved = self._rng.getstate()
         try:
-            choice = _selection.select(self, sk, state, greedy, [])
+            choice = self.selector.select(sk, state, greedy, [])
         finally:
-            self.rng.setstate(saved)
+            self._rng.setstate(saved)
         if choice.arm is None:
             return {**base, "arm": [], "reason": choice.reason, "probability": 0.0}
         names = self.arm_names(choice.arm)
@@ -349,11 +319,11 @@ class MepAgent:
         if tr and tr[-1].after != s:
             tr.clear()
         self._saw(a, int(s), int(s2))
-        _arms.extend(self, tr, Step(a, int(s), int(s2), None), None, True)
+        self.arms.extend(tr, Step(a, int(s), int(s2), None), None, True)
 
     def probabilities(self, sk: Skill, state: int) -> tuple[list[ArmStats], np.ndarray]:
         """Every arm of ``sk`` and its P(success | state), in one batched evaluation."""
-        return _selection.probabilities(self, sk, state)
+        return self.selector.probabilities(sk, state)
 
     # ------------------------------------------------------------------ training and evaluation
     def train(self, port: WorldPort, steps: int | None = None, progress: Callable[[int, int], None] | None = None,
@@ -369,7 +339,10 @@ class MepAgent:
         is then the hard cap. Returns ``{steps, seconds, arms, skills, cancelled, episodes, stop}``,
         ``stop`` being why it ended: ``budget``, ``learned`` or ``cancelled``.
         """
-        return _training.train(self, port, steps, progress, cancel, until_learned)
+        return _training.train(port, steps, progress, cancel, until_learned, config=self.config,
+                               interface=self.interface, rng=self._rng, skills=self.skills,
+                               conditions=self.preconditions, producers=self.producers, known=self.memory.known,
+                               arms=self.arms, act=self.act, run_skill=self.run_skill)
 
     def pursue(self, goal: Mapping[str, int], port: WorldPort, max_steps: int, cancel: Cancel = None,
                greedy: bool | None = None) -> dict[str, Any]:
@@ -378,7 +351,10 @@ class MepAgent:
         Returns a dict with ``success``, ``steps``, ``skills`` (names called, in order),
         ``actions`` (primitive action names taken), ``cancelled``, ``message`` and ``end_state``.
         """
-        return _evaluation.pursue(self, goal, port, max_steps, cancel, greedy)
+        return _evaluation.pursue(goal, port, max_steps, cancel, greedy, config=self.config,
+                                  interface=self.interface, rng=self._rng, skills=self.skills, skill=self.skill,
+                                  conditions=self.preconditions, producers=self.producers,
+                                  known=self.memory.known, arms=self.arms, act=self.act, run_skill=self.run_skill)
 
     # ------------------------------------------------------------------ summaries
     def conditions(self) -> list[dict[str, Any]]:
@@ -409,13 +385,24 @@ class MepAgent:
 
     def to_dict(self) -> dict[str, Any]:
         """The whole learned library as JSON-able data (see :mod:`mep_ros.core.learner.library`)."""
-        from .library import agent_to_dict
-
-        return agent_to_dict(self)
+        m = self.memory
+        return _library.library_to_dict(
+            interface=self.interface, config=self.config, seed=self.seed, rng=self._rng, recent=m.recent,
+            recent_pos=m.pos, total_steps=self.total_steps, skills=self.skills, conditions=self.preconditions,
+            noisy=m.noisy, arm_names=self.arm_names)
 
     @classmethod
-    def from_dict(cls, d: Mapping[str, Any], interface: WorldInterface) -> MepAgent:
-        """Rebuild an agent from :meth:`to_dict` output (raises :class:`LibraryError`)."""
-        from .library import agent_from_dict
-
-        return agent_from_dict(d, interface)
+    def from_dict(cls, d: Any, interface: WorldInterface) -> MepAgent:
+        """Rebuild an agent from :meth:`to_dict` output, every field checked first (raises :class:`LibraryError`
+        naming the field; see :func:`~mep_ros.core.learner.library.read_library`)."""
+        lib = _library.read_library(d, interface)
+        agent = cls(interface, lib.config, lib.seed)
+        agent._rng.setstate(lib.rng_state)
+        agent.memory.restore(lib.recent, lib.recent_pos, lib.noisy)
+        agent.total_steps = lib.total_steps
+        agent.skills.clear()
+        for sk in lib.skills:
+            agent.skills[sk.effect] = sk
+        if lib.conditions is not None:
+            agent.preconditions.load(lib.conditions)
+        return agent

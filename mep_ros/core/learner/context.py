@@ -1,4 +1,4 @@
-"""One skill execution's running state (:class:`Ctx`) and the callback types it carries, shared by the agent,
+"""One skill execution's running state (:class:`Ctx`) and the callback types around it, shared by the agent,
 training and goal pursuit."""
 
 from __future__ import annotations
@@ -6,6 +6,7 @@ from __future__ import annotations
 from collections.abc import Callable
 
 from ..port import WorldPort
+from .skills import Arm, Effect
 
 Cancel = Callable[[], bool] | None
 #: ``on_step(steps_done, action, top_arm, element, state)`` after every primitive step of an execution
@@ -47,3 +48,9 @@ class Ctx:
         if self.cancel is not None and not self.cancelled and self.cancel():
             self.cancelled = True
         return self.cancelled
+
+
+#: ``act(ctx, action)``: take a primitive through ``ctx``'s port and learn from the transition
+Act = Callable[[Ctx, int], None]
+#: ``run_skill(effect, ctx, depth, stack) -> (success, arm run)``: execute a skill hierarchically from ``ctx.state``
+RunSkill = Callable[[Effect, Ctx, int, list[Effect]], tuple[bool, Arm | None]]

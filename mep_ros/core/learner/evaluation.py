@@ -2,18 +2,18 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping
-from typing import TYPE_CHECKING, Any
+import random
+from collections.abc import Callable, Mapping, Sequence
+from typing import Any
 
 from ..errors import ConfigError, UnknownNameError
-from ..port import WorldPort
+from ..port import WorldInterface, WorldPort
 from . import exploration
-from .arms import extend
-from .context import Cancel, Ctx
-from .skills import Effect, Step, holds, skill_element
-
-if TYPE_CHECKING:
-    from .agent import MepAgent
+from .arms import ArmBook
+from .config import MepConfig
+from .context import Act, Cancel, Ctx, RunSkill
+from .preconditions import Preconditions
+from .skills import Effect, Skill, Step, holds, skill_element
 
 
 class _Recorder:
@@ -33,43 +33,52 @@ class _Recorder:
         return self.inner.act(a)
 
 
-def goal_effects(agent: MepAgent, goal: Mapping[str, int]) -> list[Effect]:
+def goal_effects(interface: WorldInterface, goal: Mapping[str, int]) -> list[Effect]:
     """The unit effects of a goal mapping feature -> 0/1 (clear errors for bad names and values)."""
     if not isinstance(goal, Mapping) or not goal:
         raise ConfigError(f"pursue: goal must be a non-empty mapping feature -> 0/1, got {goal!r}")
     effs: list[Effect] = []
     for f, v in goal.items():
-        if f not in agent.interface.features:
-            raise UnknownNameError(f"pursue: world {agent.interface.name!r} has no feature {f!r}")
+        if f not in interface.features:
+            raise UnknownNameError(f"pursue: world {interface.name!r} has no feature {f!r}")
         if v not in (0, 1):
             raise ConfigError(f"pursue: goal {f}={v!r}: features are binary")
-        effs.append((agent.interface.features.index(f), int(v)))
+        effs.append((interface.features.index(f), int(v)))
     return effs
 
 
-def _frontier_step(agent: MepAgent, ctx: Any, eff: Effect) -> bool:
+def _frontier_step(ctx: Ctx, eff: Effect, rng: random.Random, skills: dict[Effect, Skill],
+                   conditions: Preconditions, producers: Mapping[Effect, Sequence[int]],
+                   known: Sequence[tuple[int, int]], act: Act, run_skill: RunSkill) -> bool:
     """When no action that sets ``eff`` ever worked: one step towards testing one (see exploration.frontier)."""
-    conds = agent.preconditions
-    acts = agent.producers.get(eff, ())
-    if not agent.config.conditions or not acts or any(conds.condition(a).form != "unknown" for a in acts):
+    acts = producers.get(eff, ())
+    if not acts or any(conditions.condition(a).form != "unknown" for a in acts):
         return False
-    a, sub = exploration.frontier(agent.rng, ctx.state, agent.known, conds, agent.producers, acts)
+    a, sub = exploration.frontier(rng, ctx.state, known, conditions, producers, acts)
     if a is not None:
-        agent.act(ctx, a)
+        act(ctx, a)
         return True
-    if sub is not None and agent.skills.get(sub) is not None and agent.skills[sub].arms:
+    if sub is not None and skills.get(sub) is not None and skills[sub].arms:
         n0 = ctx.steps
-        agent.run_skill(sub, ctx, 0, [])
+        run_skill(sub, ctx, 0, [])
         return ctx.steps > n0
     return False
 
 
-def pursue(agent: MepAgent, goal: Mapping[str, int], port: WorldPort, max_steps: int, cancel: Cancel = None,
-           greedy: bool | None = None) -> dict[str, Any]:
-    """See :meth:`MepAgent.pursue`."""
-    effs = goal_effects(agent, goal)
-    greedy = agent.config.greedy_eval if greedy is None else greedy
-    rec = _Recorder(port, agent.interface.actions)
+def pursue(goal: Mapping[str, int], port: WorldPort, max_steps: int, cancel: Cancel, greedy: bool | None, *,
+           config: MepConfig, interface: WorldInterface, rng: random.Random, skills: dict[Effect, Skill],
+           skill: Callable[[Effect], Skill], conditions: Preconditions, producers: Mapping[Effect, Sequence[int]],
+           known: Sequence[tuple[int, int]], arms: ArmBook, act: Act, run_skill: RunSkill) -> dict[str, Any]:
+    """See :meth:`MepAgent.pursue`.
+
+    Args (after the call's own): the learner's settings, world interface, random generator, skills,
+    the skill factory (a goal literal's skill is created if missing), learned conditions, producers,
+    known effects as bit masks, arm book (the top-level trace's windows), and how to take a
+    primitive (``act``) and execute a skill (``run_skill``).
+    """
+    effs = goal_effects(interface, goal)
+    greedy = config.greedy_eval if greedy is None else greedy
+    rec = _Recorder(port, interface.actions)
     ctx = Ctx(rec, port.observe(), max_steps, cancel, greedy)
     called: list[str] = []
     top: list[Step] = []
@@ -85,23 +94,23 @@ def pursue(agent: MepAgent, goal: Mapping[str, int], port: WorldPort, max_steps:
             msg = "cancelled" if ctx.cancelled else msg
             break
         eff = unmet[0]
-        if stuck and agent.config.eval_frontier and _frontier_step(agent, ctx, eff):
+        if stuck and config.eval_frontier and config.conditions and _frontier_step(
+                ctx, eff, rng, skills, conditions, producers, known, act, run_skill):
             continue
-        agent.skill(eff)
-        called.append(agent.skills[eff].name)
+        called.append(skill(eff).name)
         before, n0 = ctx.state, ctx.steps
-        ok, inner = agent.run_skill(eff, ctx, 0, [])
+        ok, inner = run_skill(eff, ctx, 0, [])
         stuck = 0 if ok else stuck + 1
         if ctx.steps == n0:
             idle += 1
-            if idle >= agent.config.max_idle:
+            if idle >= config.max_idle:
                 msg = "no arm makes progress"
                 break
             continue
         idle = 0
-        if ctx.state == before and agent.config.skip_noops:
+        if ctx.state == before and config.skip_noops:
             continue
-        extend(agent, top, Step(skill_element(eff), before, ctx.state, inner), None, True)
+        arms.extend(top, Step(skill_element(eff), before, ctx.state, inner), None, True)
     success = all(holds(ctx.state, e) for e in effs)
     return {"success": success, "steps": ctx.steps, "skills": called, "actions": rec.actions,
             "cancelled": ctx.cancelled, "message": msg, "end_state": ctx.state}

@@ -3,16 +3,19 @@
 A library holds the world signature (name, features, actions, known effects), the learner
 config, the agent's seed and generator state, and per skill its arms with N_t, N_s, datasets and
 fitted success models, so that a loaded library selects the same arms as the saved agent would.
-:func:`agent_from_dict` refuses hand-broken, other-version and other-world data with
-:class:`~mep_ros.core.errors.LibraryError`: every field is checked against the world and the config
-(:mod:`.library_check`) before the agent is built, and the error names the field.
+:func:`library_to_dict` writes the learner's parts (named inputs, not the agent); :func:`read_library`
+refuses hand-broken, other-version and other-world data with :class:`~mep_ros.core.errors.LibraryError`:
+every field is checked against the world and the config (:mod:`.library_check`) before anything is
+built, and the error names the field. :meth:`MepAgent.to_dict` and :meth:`MepAgent.from_dict` use them.
 
 Reading and writing the files: :mod:`.library_files`; trees and pictures of a library: :mod:`.library_views`.
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+import random
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
 from typing import Any
 
 from ..errors import ConfigError, LibraryError, MepError
@@ -35,35 +38,54 @@ def world_signature(interface: WorldInterface) -> dict[str, Any]:
             "effects": [[list(e) for e in effs] for effs in interface.effects]}
 
 
-def agent_to_dict(agent: Any) -> dict[str, Any]:
-    """A JSON-able dict of the whole agent (see module docstring)."""
-    skills = []
-    for sk in agent.skills.values():
+def library_to_dict(*, interface: WorldInterface, config: MepConfig, seed: int, rng: random.Random,
+                    recent: Sequence[int], recent_pos: int, total_steps: int, skills: Mapping[Effect, Skill],
+                    conditions: Preconditions, noisy: int, arm_names: Callable[[Arm], list[str]]) -> dict[str, Any]:
+    """A JSON-able dict of a whole learner (see module docstring): its world, settings, seed and generator
+    state, remembered states, step count, skills, learned conditions and noisy features."""
+    out = []
+    for sk in skills.values():
         arms = []
         for st in sk.arms.values():
             arms.append({
-                "elements": agent.arm_names(st.arm), "initial": st.initial, "n_t": st.n_t, "n_s": st.n_s,
+                "elements": arm_names(st.arm), "initial": st.initial, "n_t": st.n_t, "n_s": st.n_s,
                 "states": [str(s) for s in st.states], "labels": list(st.labels), "seen": st.seen,
                 "fit_seen": st.fit_seen, "model": st.model.to_dict() if st.model is not None else None,
                 "n_exec": st.n_exec, "cost": st.cost,
                 "built": None if st.built is None else [st.built[0], st.built[1], [list(x) for x in st.built[2]]],
             })
-        skills.append({
-            "skill": sk.name, "feature": agent.interface.features[sk.effect[0]], "value": sk.effect[1],
+        out.append({
+            "skill": sk.name, "feature": interface.features[sk.effect[0]], "value": sk.effect[1],
             "attempts": sk.attempts, "successes": sk.successes,
-            "retired": [agent.arm_names(a) for a in sk.retired], "arms": arms,
+            "retired": [arm_names(a) for a in sk.retired], "arms": arms,
         })
-    agent.preconditions.refresh()  # the loaded agent fits on the same samples: make this one's fits current
-    version, internal, gauss = agent.rng.getstate()
+    conditions.refresh()  # the loaded agent fits on the same samples: make this one's fits current
+    version, internal, gauss = rng.getstate()
     return {
-        "format": FORMAT, "version": VERSION, "world": world_signature(agent.interface),
-        "config": agent.config.to_dict(), "seed": agent.seed,
+        "format": FORMAT, "version": VERSION, "world": world_signature(interface),
+        "config": config.to_dict(), "seed": seed,
         "rng_state": {"version": version, "internal": list(internal), "gauss": gauss},
-        "recent_states": [str(s) for s in agent.recent], "recent_pos": agent._recent_pos,
-        "total_steps": agent.total_steps, "skills": skills,
-        "conditions": agent.preconditions.to_list(),
-        "noisy": str(agent.noisy),
+        "recent_states": [str(s) for s in recent], "recent_pos": recent_pos,
+        "total_steps": total_steps, "skills": out,
+        "conditions": conditions.to_list(),
+        "noisy": str(noisy),
     }
+
+
+@dataclass(frozen=True)
+class Library:
+    """A checked library's content, ready to be taken by a new learner (see :meth:`MepAgent.from_dict`)."""
+
+    config: MepConfig
+    seed: int
+    rng_state: tuple
+    recent: list[int]
+    recent_pos: int
+    total_steps: int
+    noisy: int
+    skills: list[Skill]
+    #: per action, its evidence rows ``[state as str, successes, failures]``; ``None``: the file has none
+    conditions: list[list[list]] | None
 
 
 _TOP = ("format", "version", "world", "config", "seed", "rng_state", "recent_states", "recent_pos", "total_steps",
@@ -106,7 +128,12 @@ def _rng_state(v: Any) -> tuple:
     gauss = rs["gauss"]
     if gauss is not None:
         gauss = chk.number(gauss, "rng_state.gauss")
-    return (ver, tuple(internal), gauss)
+    state = (ver, tuple(internal), gauss)
+    try:
+        random.Random().setstate(state)
+    except (TypeError, ValueError, OverflowError) as e:
+        raise chk.fail("rng_state", "not a valid generator state") from e
+    return state
 
 
 def _model(v: Any, where: str, n: int, cap: int) -> Any:
@@ -151,15 +178,13 @@ def _built(v: Any, where: str, n_features: int, n_actions: int) -> tuple:
     return (action, form, tuple(lits))
 
 
-def agent_from_dict(d: Any, interface: WorldInterface) -> Any:
-    """Rebuild a :class:`~mep_ros.core.learner.agent.MepAgent` from :func:`agent_to_dict` output.
+def read_library(d: Any, interface: WorldInterface) -> Library:
+    """The content of :func:`library_to_dict` output, checked for ``interface``.
 
-    Every field is checked against ``interface`` and the library's config before the agent is built
+    Every field is checked against ``interface`` and the library's config before anything is built
     (ranges, finite numbers, states within ``0 .. 2**n_features - 1``, model dimensions, dataset and
     list sizes within the config's caps); a refusal is a :class:`LibraryError` naming the field path.
     """
-    from .agent import MepAgent
-
     if not isinstance(d, Mapping):
         raise LibraryError(f"library: expected a JSON object at the top, got {chk.type_name(d)}")
     if d.get("format") != FORMAT:
@@ -270,21 +295,9 @@ def agent_from_dict(d: Any, interface: WorldInterface) -> Any:
                 raise
             conditions.append(list(zip(sts, ks, ms)))
 
-    agent = MepAgent(interface, config, seed)
-    try:
-        agent.rng.setstate(rng_state)
-    except (TypeError, ValueError, OverflowError) as e:
-        raise chk.fail("rng_state", "not a valid generator state") from e
-    agent.recent = recent
-    agent._recent_pos = recent_pos
-    agent.total_steps = total_steps
-    agent.noisy = noisy
-    agent.skills.clear()
-    for sk in skills:
-        agent.skills[sk.effect] = sk
-    if conditions is not None:
-        agent.preconditions.load([[[str(s), k, m] for s, k, m in rows] for rows in conditions])
-    return agent
+    rows = None if conditions is None else [[[str(s), k, m] for s, k, m in r] for r in conditions]
+    return Library(config, seed, rng_state, recent, recent_pos, total_steps, noisy, skills, rows)
+
 
 def interface_from_library(d: Mapping[str, Any]) -> WorldInterface:
     """A :class:`WorldInterface` rebuilt from a library's world signature (for viewing without the world)."""
@@ -313,8 +326,9 @@ __all__ = [
     "FORMAT",
     "VERSION",
     "MepError",
-    "agent_from_dict",
-    "agent_to_dict",
+    "Library",
     "interface_from_library",
+    "library_to_dict",
+    "read_library",
     "world_signature",
 ]

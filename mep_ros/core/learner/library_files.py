@@ -1,7 +1,7 @@
 """Skill-library files on disk: atomic save, bounded load, and clean-up of temp files a killed save left.
 
 :func:`load_library` refuses truncated, oversized, too deeply nested, non-UTF-8 and non-JSON files with
-:class:`~mep_ros.core.errors.LibraryError` and then checks the content (:func:`.library.agent_from_dict`);
+:class:`~mep_ros.core.errors.LibraryError` and then checks the content (:meth:`MepAgent.from_dict`);
 :func:`save_library` replaces only a library (or an empty file), through a temp file in the same opened folder.
 """
 
@@ -21,7 +21,8 @@ from ..port import WorldInterface
 from ..safe_files import Place, lstat_at, place_of, read_regular, write_atomic
 from ..safe_files import kind as file_kind
 from . import library_check as chk
-from .library import FORMAT, agent_from_dict, agent_to_dict
+from .agent import MepAgent
+from .library import FORMAT
 
 #: Largest library file :func:`read_library_json` reads.
 MAX_LIBRARY_BYTES = 64 * 1024 * 1024
@@ -112,7 +113,7 @@ def _check_replaceable(place: Place) -> None:
                         f'{{"format": "{FORMAT}"...); a save never overwrites another kind of file')
 
 
-def save_library(agent: Any, path: str | os.PathLike[str] | Place) -> Path:
+def save_library(agent: MepAgent, path: str | os.PathLike[str] | Place) -> Path:
     """Write the agent's library to ``path`` atomically (temp file in the same opened folder, fsync, rename).
 
     ``path`` is a file name (its folder made if missing) or a :class:`Place` (an opened folder and a
@@ -120,7 +121,7 @@ def save_library(agent: Any, path: str | os.PathLike[str] | Place) -> Path:
     is a library (or empty): :class:`PathError` otherwise, and for any file-system failure. The temp
     file is ``.{name}.{pid}.{random}.tmp``; temp files of dead savers are removed first.
     """
-    data = json.dumps(agent_to_dict(agent), separators=(",", ":")).encode("utf-8")
+    data = json.dumps(agent.to_dict(), separators=(",", ":")).encode("utf-8")
     place, own = _place(path, create=True)
     try:
         _check_replaceable(place)
@@ -172,14 +173,14 @@ def read_library_json(path: str | os.PathLike[str] | Place,
 
 
 def load_library(path: str | os.PathLike[str] | Place, interface: WorldInterface,
-                 cancelled: Callable[[], bool] | None = None) -> Any:
+                 cancelled: Callable[[], bool] | None = None) -> MepAgent:
     """Load a library saved by :func:`save_library` for the world ``interface`` (``cancelled``: see :func:`read_library_json`)."""
     clean_temp_files(path)
     d = read_library_json(path, cancelled)
     if cancelled is not None and cancelled():
         raise CancelledError(f"library {path.shown if isinstance(path, Place) else os.fspath(path)}: load cancelled")
     try:
-        return agent_from_dict(d, interface)
+        return MepAgent.from_dict(d, interface)
     except LibraryError as e:
         raise LibraryError(f"{path.shown if isinstance(path, Place) else os.fspath(path)}: {e}") from e
 

@@ -275,6 +275,11 @@ class Preconditions:
         """The current best condition of ``action``."""
         return self.evidence[action].fitted()[0]
 
+    def key(self, action: int) -> tuple:
+        """(action, form, literals) of ``action``'s current condition: equal keys, the same learned condition."""
+        c = self.condition(action)
+        return (action, c.form, c.literals)
+
     def edge(self, action: int) -> Condition:
         """The far edge of the best fit's version space (for an OR: every never-refuted literal, with credit)."""
         return self.evidence[action].fitted()[1]
