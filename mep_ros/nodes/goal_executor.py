@@ -1,7 +1,8 @@
 """goal_executor: pursues a goal by calling the skill server's skills, within a step budget.
 
 Service ``goal_executor/run`` (Run: goal, budget) and action ``goal_executor/run_goal`` (RunGoal:
-feedback per skill call, cancel between steps) pursue a goal: for the first unmet goal literal it
+feedback per skill call, cancel between steps) pursue a goal with the core goal loop
+(:func:`mep_ros.core.goal_loop.pursue_goal`): for the first unmet goal literal it
 calls ``skill_server/execute`` for ``<feature>_to_<value>`` with the *remaining* budget, re-reads
 the state from the result, and tries again (that skill or the next unmet one) while budget and
 ``max_attempts`` remain, so a run never takes more primitive steps than its budget. A skill server
@@ -29,6 +30,7 @@ from mep_msgs_py.qos import EVENTS
 from mep_msgs_py.values import assignment, bits_to_values, feature_values, reply, stamp, values_to_bits
 from mep_ros.client import SERVICE_QOS, ServiceCaller
 from mep_ros.core.errors import ConfigError
+from mep_ros.core.goal_loop import Attempt, GoalRun, pursue_goal
 from mep_ros.core.naming import skill_name
 from mep_ros.core.world import parse_goal
 from mep_ros.ros.convert import refused_goal
@@ -149,65 +151,57 @@ class GoalExecutor(Node):
         if unknown:
             raise ConfigError(f"goal: world {iface.name!r} has no feature {unknown[0]!r}")
         max_steps = int(budget) or self.p["max_steps"] or int(iface.episode_length)
-        index = {f: i for i, f in enumerate(iface.features)}
-        n = iface.n_features
-
-        def unmet(s: int) -> list[tuple[str, int]]:
-            return [(f, v) for f, v in goal.items() if ((s >> index[f]) & 1) != v]
-
-        start = s = values_to_bits(desc.state, n, "description.state")
-        steps = attempts = 0
+        feats, n = iface.features, iface.n_features
+        lits = [(feats.index(f), int(v)) for f, v in goal.items()]
+        start = values_to_bits(desc.state, n, "description.state")
         busy = BusyWait(self.p["busy_timeout"])
-        called: list[str] = []
-        code, message, cancelled = Reply.OK, "goal reached", False
-        while True:
-            todo = unmet(s)
-            if not todo:
-                code, message = Reply.OK, "goal reached"
-                break
+        failure: list[tuple[int, str]] = []  # the code and message of a run the server ended (BUSY, an error)
+
+        def stopped(run: GoalRun) -> str | None:
             if cancel():
-                code, message, cancelled = Reply.CANCELLED, "cancelled", True
-                break
-            if steps >= max_steps:
-                code, message = Reply.FAILED, f"step budget of {max_steps} spent"
-                break
-            if attempts >= self.p["max_attempts"]:
-                code, message = Reply.FAILED, f"{attempts} skill calls made without reaching the goal"
-                break
-            f, v = todo[0]
-            skill = skill_name(f, v)
-            attempts += 1
-            called.append(skill)
-            self._feedback(steps, max_steps, f"calling {skill}")
-            res = self.caller.call(Execute, names.SKILL_SERVER_EXECUTE,
-                                   Execute.Request(skill=skill, budget=max_steps - steps),
-                                   timeout=self.p["skill_timeout"],
-                                   discovery_timeout=min(self.p["skill_timeout"], 5.0)).result
-            if res.reply.code == Reply.BUSY:  # someone else's request: wait a moment and try again, within busy_timeout
-                attempts -= 1
-                called.pop()
-                if busy.spent(res.reply.message):
-                    code, message = Reply.BUSY, busy.reason()
+                return "cancelled"
+            return "budget" if run.steps >= max_steps else None
+
+        def attempt(lit: tuple[int, int], run: GoalRun) -> Attempt:
+            skill = skill_name(feats[lit[0]], lit[1])
+            while True:
+                self._feedback(run.steps, max_steps, f"calling {skill}")
+                res = self.caller.call(Execute, names.SKILL_SERVER_EXECUTE,
+                                       Execute.Request(skill=skill, budget=max_steps - run.steps),
+                                       timeout=self.p["skill_timeout"],
+                                       discovery_timeout=min(self.p["skill_timeout"], 5.0)).result
+                if res.reply.code != Reply.BUSY:
                     break
+                # someone else's request: wait a moment and try again (not an attempt), within busy_timeout
+                if busy.spent(res.reply.message):
+                    failure.append((Reply.BUSY, busy.reason()))
+                    return Attempt(run.state, 0, stop="server", made=False)
                 self.caller.spin(busy.pause())
-                continue
-            steps += res.steps  # also those of an execution the world stopped answering (WORLD_ERROR)
+                if cancel():
+                    return Attempt(run.state, 0, stop="cancelled", made=False)
+            # its steps count also when the world stopped answering (WORLD_ERROR)
             if res.reply.code not in (Reply.OK, Reply.FAILED, Reply.CANCELLED):
-                code, message = res.reply.code, f"{skill}: {res.reply.message}"
-                break
-            s = values_to_bits(res.end_state, n, "result.end_state") if len(res.end_state) else s
+                failure.append((res.reply.code, f"{skill}: {res.reply.message}"))
+                return Attempt(run.state, res.steps, stop="server")
+            state = values_to_bits(res.end_state, n, "result.end_state") if len(res.end_state) else run.state
+            steps = run.steps + res.steps
             if on_feedback is not None:
-                on_feedback(RunGoal.Feedback(attempt=attempts, steps_done=steps, budget=max_steps, skill=skill,
-                                             skill_success=res.success, unmet=feature_values(unmet(s))))
+                unmet = [(feats[f], v) for f, v in lits if ((state >> f) & 1) != v]
+                on_feedback(RunGoal.Feedback(attempt=run.attempts, steps_done=steps, budget=max_steps, skill=skill,
+                                             skill_success=res.success, unmet=feature_values(unmet)))
             self._feedback(steps, max_steps, f"{skill}: {res.reply.message}")
-            if res.cancelled:
-                code, message, cancelled = Reply.CANCELLED, "cancelled", True
-                break
-        success = not unmet(s)
-        result = GoalResult(reply=reply(code, message), goal=feature_values(goal), success=success, steps=steps,
-                            budget=max_steps, attempts=attempts, skills=called, cancelled=cancelled,
+            return Attempt(state, res.steps, res.success, stop="cancelled" if res.cancelled else None)
+
+        run = pursue_goal(lits, start, attempt, stopped=stopped, max_attempts=self.p["max_attempts"])
+        code, message = {"reached": (Reply.OK, "goal reached"), "cancelled": (Reply.CANCELLED, "cancelled"),
+                         "budget": (Reply.FAILED, f"step budget of {max_steps} spent"),
+                         "attempts": (Reply.FAILED, f"{run.attempts} skill calls made without reaching the goal"),
+                         }.get(run.stop) or failure[0]
+        result = GoalResult(reply=reply(code, message), goal=feature_values(goal), success=not run.unmet(lits),
+                            steps=run.steps, budget=max_steps, attempts=run.attempts,
+                            skills=[skill_name(feats[f], v) for f, v in run.called], cancelled=run.stop == "cancelled",
                             seconds=time.perf_counter() - t0, start_state=bits_to_values(start, n),
-                            end_state=bits_to_values(s, n), run=self.runs)
+                            end_state=bits_to_values(run.state, n), run=self.runs)
         self.pub_result.publish(result)
         return result
 

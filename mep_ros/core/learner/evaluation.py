@@ -1,4 +1,8 @@
-"""Evaluation: pursue a goal by executing its unmet features' skills until it holds or the budget is spent."""
+"""Evaluation: pursue a goal by executing its unmet features' skills until it holds or the budget is spent.
+
+The loop is :func:`mep_ros.core.goal_loop.pursue_goal` (shared with the goal executor node); this
+module gives it the learner's skill execution, its frontier detour and its limit ``max_idle``.
+"""
 
 from __future__ import annotations
 
@@ -7,6 +11,7 @@ from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 from ..errors import ConfigError, UnknownNameError
+from ..goal_loop import Attempt, GoalRun, pursue_goal
 from ..port import WorldInterface, WorldPort
 from . import exploration
 from .arms import ArmBook
@@ -31,6 +36,11 @@ class _Recorder:
     def act(self, a: int) -> int:
         self.actions.append(self.names[a])
         return self.inner.act(a)
+
+
+#: the result's message for each reason the goal loop ended
+_MESSAGES = {"reached": "goal reached", "budget": "step budget spent", "cancelled": "cancelled",
+             "idle": "no arm makes progress"}
 
 
 def goal_effects(interface: WorldInterface, goal: Mapping[str, int]) -> list[Effect]:
@@ -82,35 +92,29 @@ def pursue(goal: Mapping[str, int], port: WorldPort, max_steps: int, cancel: Can
     ctx = Ctx(rec, port.observe(), max_steps, cancel, greedy)
     called: list[str] = []
     top: list[Step] = []
-    idle = 0
     stuck = 0
-    msg = "step budget spent"
-    while True:
-        unmet = [e for e in effs if not holds(ctx.state, e)]
-        if not unmet:
-            msg = "goal reached"
-            break
-        if ctx.stopped():
-            msg = "cancelled" if ctx.cancelled else msg
-            break
-        eff = unmet[0]
+
+    def stopped(run: GoalRun) -> str | None:
+        return ("cancelled" if ctx.cancelled else "budget") if ctx.stopped() else None
+
+    def detour(eff: Effect, run: GoalRun) -> Attempt | None:
+        n0 = ctx.steps
         if stuck and config.eval_frontier and config.conditions and _frontier_step(
                 ctx, eff, rng, skills, conditions, producers, known, act, run_skill):
-            continue
+            return Attempt(ctx.state, ctx.steps - n0)
+        return None
+
+    def attempt(eff: Effect, run: GoalRun) -> Attempt:
+        nonlocal stuck
         called.append(skill(eff).name)
         before, n0 = ctx.state, ctx.steps
         ok, inner = run_skill(eff, ctx, 0, [])
         stuck = 0 if ok else stuck + 1
-        if ctx.steps == n0:
-            idle += 1
-            if idle >= config.max_idle:
-                msg = "no arm makes progress"
-                break
-            continue
-        idle = 0
-        if ctx.state == before and config.skip_noops:
-            continue
-        arms.extend(top, Step(skill_element(eff), before, ctx.state, inner), None, True)
+        if ctx.steps > n0 and (ctx.state != before or not config.skip_noops):
+            arms.extend(top, Step(skill_element(eff), before, ctx.state, inner), None, True)
+        return Attempt(ctx.state, ctx.steps - n0, ok)
+
+    run = pursue_goal(effs, ctx.state, attempt, stopped=stopped, max_idle=config.max_idle, detour=detour)
     success = all(holds(ctx.state, e) for e in effs)
     return {"success": success, "steps": ctx.steps, "skills": called, "actions": rec.actions,
-            "cancelled": ctx.cancelled, "message": msg, "end_state": ctx.state}
+            "cancelled": ctx.cancelled, "message": _MESSAGES[run.stop], "end_state": ctx.state}
