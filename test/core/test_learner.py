@@ -163,8 +163,7 @@ def test_selection_untried_first_shortest_first():
     ag.arms.add_arm(sk, (1, 2), 0, None, initial=False)
     sk.arms[(2,)].n_t = 5
     sk.arms[(2,)].n_s = 5
-    arm = ag.selector.select(sk, 0, False, []).arm
-    assert arm == (1, 2)  # untried before tried, the shortest untried first
+    assert ag.propose("f2_to_1", 0)["arm"] == ["a1", "a2"]  # untried before tried, the shortest untried first
 
 
 def test_greedy_prefers_best_exploitation_score():
@@ -174,8 +173,7 @@ def test_greedy_prefers_best_exploitation_score():
     for _ in range(4):
         ag.arms.update(sk, (1, 2), 0, True)
         ag.arms.update(sk, (2,), 0, False)
-    arm = ag.selector.select(sk, 0, True, []).arm
-    assert arm == (1, 2)
+    assert ag.propose("f2_to_1", 0, greedy=True)["arm"] == ["a1", "a2"]
 
 
 # --------------------------------------------------------------------------- refinement

@@ -14,10 +14,11 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import ConfigError
+from .agent import MepAgent
 from .skills import ArmStats, Skill, element_effect, is_skill
 
 
-def _best_arms(agent: Any, sk: Skill, state: int | None, top: int) -> list[tuple[ArmStats, float]]:
+def _best_arms(agent: MepAgent, sk: Skill, state: int | None, top: int) -> list[tuple[ArmStats, float]]:
     if state is None:
         order = list(sk.arms.values())
         ps = [st.count_p for st in order]
@@ -29,7 +30,7 @@ def _best_arms(agent: Any, sk: Skill, state: int | None, top: int) -> list[tuple
     return ranked[:top] if top > 0 else ranked
 
 
-def format_tree(agent: Any, skill: str | None = None, state: int | None = None, depth: int = 3, top: int = 3) -> str:
+def format_tree(agent: MepAgent, skill: str | None = None, state: int | None = None, depth: int = 3, top: int = 3) -> str:
     """A readable tree: skill -> its best arms (N_s/N_t, P at ``state``) -> nested skills' arms.
 
     Args:
@@ -65,7 +66,7 @@ def format_tree(agent: Any, skill: str | None = None, state: int | None = None, 
     return "\n".join(lines)
 
 
-def format_conditions(agent: Any, actions: Any = None) -> str:
+def format_conditions(agent: MepAgent, actions: Any = None) -> str:
     """One line per primitive action (or only those named in ``actions``): its learned precondition and support.
 
     E.g. ``make_necklace  needs ALL of diamond=1, gold=1   (31 successes, 240 failures, 0 misfit)``.
@@ -82,7 +83,7 @@ def format_conditions(agent: Any, actions: Any = None) -> str:
     return "\n".join(lines)
 
 
-def to_dot(agent: Any, skill: str | None = None, state: int | None = None, depth: int = 3, top: int = 3) -> str:
+def to_dot(agent: MepAgent, skill: str | None = None, state: int | None = None, depth: int = 3, top: int = 3) -> str:
     """Graphviz DOT text of the library (or the part reachable from ``skill``)."""
     import graphviz
 
@@ -117,7 +118,7 @@ def to_dot(agent: Any, skill: str | None = None, state: int | None = None, depth
     return g.source
 
 
-def render(agent: Any, out: str | os.PathLike[str], skill: str | None = None, state: int | None = None,
+def render(agent: MepAgent, out: str | os.PathLike[str], skill: str | None = None, state: int | None = None,
            depth: int = 3, top: int = 3) -> Path:
     """Write the library picture to ``out``: ``.dot`` (DOT text), ``.png`` or ``.svg``.
 
@@ -142,7 +143,7 @@ def render(agent: Any, out: str | os.PathLike[str], skill: str | None = None, st
     return out
 
 
-def _render_matplotlib(agent: Any, out: Path, skill: str | None, state: int | None, depth: int, top: int) -> None:
+def _render_matplotlib(agent: MepAgent, out: Path, skill: str | None, state: int | None, depth: int, top: int) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
