@@ -134,7 +134,8 @@ class RecordGaps:
         if self.session:
             self.unrecovered += sum(1 for s in range(self.next_seq, self.owed + 1) if s not in self.held)
         self.session = session
-        self.held = {s for s in self.early.pop(session, set()) if s <= last_seq}
+        # every copy of it in the bag, also one newer than this answer (published while the answer was under way)
+        self.held = self.early.pop(session, set())
         self.early.clear()
         self.fetched.clear()
         self.owed, self.owed_at = 0, float("inf")

@@ -117,3 +117,15 @@ def test_a_history_that_does_not_answer_is_asked_again_later() -> None:
     assert g.request() is None
     clock.t += record_gaps.RETRY
     assert g.request() == req
+
+
+def test_a_copy_that_came_before_the_first_answer_but_is_newer_than_it_is_not_fetched_again() -> None:
+    clock = Clock()
+    g = RecordGaps(clock)
+    world = History("s", 1, 3)
+    req = g.request()
+    for s in (1, 2, 3, 5):   # 5 was published while the world's answer (newest: 3) was under way; 4 was lost
+        g.seen("s", s)
+    assert world.answer(g, req) == []
+    world.last = 5
+    assert drain(g, world, clock) == [4]
