@@ -206,7 +206,7 @@ def test_the_checks_find_a_bad_import_and_a_circle(tmp_path):
 def test_no_json_on_ros_message_paths():
     """Typed messages only: no json.loads/json.dumps in the nodes, the ROS layer, the client or mep_msgs_py."""
     paths = [p for m, p in sources().items() if _within(m, "mep_ros.nodes") or _within(m, "mep_ros.ros")
-             or _within(m, "mep_msgs_py") or m == "mep_ros.client"]
+             or _within(m, "mep_msgs_py") or _within(m, "mep_ros.client")]
     hits = []
     for f in paths:
         for node in ast.walk(ast.parse(f.read_text(encoding="utf-8"))):

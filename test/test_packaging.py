@@ -67,6 +67,8 @@ def test_colcon_style_install(tmp_path):
     assert r.returncode == 0, r.stderr[-3000:]
     for exe in EXECUTABLES:
         assert (prefix / "lib" / "mep_ros" / exe).is_file(), f"missing lib/mep_ros/{exe}"
+    for init in sorted((REPO / "mep_ros").rglob("__init__.py")):  # every subpackage (mep_ros/client/ ...) installed
+        assert (site / init.relative_to(REPO)).is_file(), f"missing {init.relative_to(REPO)}"
     share = prefix / "share"
     assert (share / "ament_index" / "resource_index" / "packages" / "mep_ros").is_file()
     assert (share / "mep_ros" / "package.xml").is_file()
