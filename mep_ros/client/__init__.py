@@ -15,9 +15,7 @@ Example::
                             feedback_cb=lambda fb: print(fb.steps_done, fb.action))
     print(result.success, result.steps, result.arm, result.reply.message)
 
-Every reply carries a ``mep_msgs/Reply`` (``code`` constant and ``message``); a refusal is a
-typed result with ``success == False``, never an exception, except when the server does not
-answer at all (:class:`~mep_ros.core.errors.CommunicationError`).
+A refusal is a typed result with ``success == False``, not an exception (see :mod:`.skills`).
 """
 
 from .caller import ServiceCaller
