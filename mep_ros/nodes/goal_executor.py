@@ -18,7 +18,6 @@ import os
 import time
 from typing import Any, Callable, Sequence
 
-from rclpy.action import CancelResponse
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.node import Node
 
@@ -74,7 +73,7 @@ class GoalExecutor(Node):
             srv = self.create_service(srv_type, name, cb, qos_profile=SERVICE_QOS, callback_group=self.group)
             introspect(self, srv, self.p["introspection"])
         self.action = action_server(self, RunGoal, names.GOAL_EXECUTOR_RUN_GOAL, self._on_goal_run,
-                                    self._on_cancel_goal, self.p["result_timeout"], callback_group=self.group)
+                                    self.p["result_timeout"], lambda _gh: self._cancel(), callback_group=self.group)
         self.caller = ServiceCaller(parent=self, name="goal_executor_client")
         # a second caller: the first is busy inside the worker's skill call when a cancel comes
         self.cancel_caller = ServiceCaller(parent=self, name="goal_executor_cancel")
@@ -92,10 +91,6 @@ class GoalExecutor(Node):
             except Exception as e:  # noqa: BLE001 - the run stops at its next step boundary anyway
                 self.get_logger().warning(f"forwarding the cancel to the skill server failed: {e}")
         return running
-
-    def _on_cancel_goal(self, goal_handle: Any) -> CancelResponse:
-        self._cancel()
-        return CancelResponse.ACCEPT
 
     def _on_cancel(self, request: Cancel.Request, response: Cancel.Response) -> Cancel.Response:
         running = self._cancel()

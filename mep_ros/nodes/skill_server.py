@@ -16,7 +16,6 @@ import os
 import time
 from typing import Any, Callable, Sequence
 
-from rclpy.action import CancelResponse
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
 from rclpy.node import Node
 
@@ -81,10 +80,10 @@ class SkillServer(Node):
             srv = self.create_service(srv_type, name, cb, qos_profile=SERVICE_QOS, callback_group=group)
             introspect(self, srv, p["introspection"])
         self.execute_action = action_server(self, ExecuteSkill, names.SKILL_SERVER_EXECUTE_SKILL,
-                                            self._act("execute", ExecuteSkill.Result, self._run_skill), _accept,
+                                            self._act("execute", ExecuteSkill.Result, self._run_skill),
                                             p["result_timeout"], callback_group=group, feedback_pub_qos_profile=EVENTS)
         self.train_action = action_server(self, TrainAction, names.SKILL_SERVER_TRAIN_SKILLS,
-                                          self._act("train", TrainAction.Result, self._train), _accept,
+                                          self._act("train", TrainAction.Result, self._train),
                                           p["result_timeout"], callback_group=group)
         # the port's private node carries the transitions subscriptions (drained by the worker in a request,
         # by the housekeeping timer when idle); each world's topic is a hint, its world/history what is learned
@@ -234,11 +233,6 @@ class SkillServer(Node):
         response.cancelled = running = self.guard.cancel()
         response.reply = reply(Reply.OK, f"cancelling {running}" if running else "nothing to cancel")
         return response
-
-
-def _accept(_goal_handle: Any) -> CancelResponse:
-    """Every cancel is accepted: the request stops at its next step boundary."""
-    return CancelResponse.ACCEPT
 
 
 def main(args: Sequence[str] | None = None) -> int:

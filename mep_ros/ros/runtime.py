@@ -8,7 +8,7 @@ import traceback
 from typing import Any, Callable, Sequence
 
 import rclpy
-from rclpy.action import ActionServer, GoalResponse
+from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.service_introspection import ServiceIntrospectionState
@@ -31,12 +31,18 @@ def introspect(node: Node, service: Any, enabled: bool = True) -> None:
 
 
 def action_server(node: Node, action_type: Any, name: str, execute_callback: Callable[..., Any],
-                  cancel_callback: Callable[[Any], Any], result_timeout: float, **kw: Any) -> ActionServer:
+                  result_timeout: float, cancel_callback: Callable[[Any], Any] | None = None,
+                  **kw: Any) -> ActionServer:
     """An rclpy ActionServer that accepts every goal, with goal, result and cancel services as deep as every
     mep service (:data:`~mep_ros.client.SERVICE_QOS`): rclpy's default depth of 10 answered 11 of 50
-    concurrent goals. A goal that cannot run now gets a typed BUSY result, never silence."""
+    concurrent goals. A goal that cannot run now gets a typed BUSY result, never silence. Every cancel is
+    accepted (the request stops at its next step boundary); ``cancel_callback`` is told first."""
+    def accept_cancel(goal_handle: Any) -> CancelResponse:
+        if cancel_callback is not None:
+            cancel_callback(goal_handle)
+        return CancelResponse.ACCEPT
     return ActionServer(node, action_type, name, execute_callback=execute_callback,
-                        goal_callback=lambda _goal: GoalResponse.ACCEPT, cancel_callback=cancel_callback,
+                        goal_callback=lambda _goal: GoalResponse.ACCEPT, cancel_callback=accept_cancel,
                         goal_service_qos_profile=SERVICE_QOS, result_service_qos_profile=SERVICE_QOS,
                         cancel_service_qos_profile=SERVICE_QOS, result_timeout=result_timeout, **kw)
 
