@@ -53,8 +53,8 @@ from pathlib import Path
 from typing import Any
 
 from .conditions import compile_dnf, parse_condition
-from .errors import MepError, WorldFileError, clip
-from .file_checks import check_name, named_entries, read_text
+from .errors import WorldFileError, clip
+from .file_checks import binary_mapping, built, check_header, check_name, goals, named_entries, read_text
 from .robot_spec import ActionSpec, CallSpec, FeatureSpec, Predicate, ResetSpec, RobotSpec, Training
 from .strict_yaml import parse_document
 
@@ -169,29 +169,10 @@ def parse_field_path(value: Any, where: str) -> tuple[tuple[str, tuple[int, ...]
     return tuple(parts)
 
 
-def _binary_mapping(node: Any, index: Mapping[str, int], where: str, expected: str,
-                    wrong_value: str) -> list[tuple[str, int]]:
-    """``node`` as ``[(feature, 0|1)]``: a non-empty mapping of known features to 0 or 1."""
-    if not isinstance(node, Mapping) or not node:
-        raise _err(where, f"expected a non-empty mapping {expected}, got {node!r}")
-    out = []
-    for f, v in node.items():
-        if f not in index:
-            raise _err(f"{where}.{f}", f"unknown feature {f!r}; features: {', '.join(index)}")
-        if isinstance(v, bool) or v not in (0, 1):
-            raise _err(f"{where}.{f}", f"{wrong_value}, got {v!r}")
-        out.append((str(f), int(v)))
-    return out
-
-
 def _unit_effects(node: Any, index: Mapping[str, int], where: str) -> tuple[tuple[int, int], ...]:
-    pairs = _binary_mapping(node, index, where, "feature: 0|1 (the known effect)",
-                            "a known effect is 0 or 1 on a robot (toggle is not readable back)")
+    pairs = binary_mapping(node, index, where, RobotFileError, "feature: 0|1 (the known effect)",
+                           "a known effect is 0 or 1 on a robot (toggle is not readable back)")
     return tuple((index[f], v) for f, v in pairs)
-
-
-def _assignment(node: Any, index: Mapping[str, int], where: str) -> tuple[tuple[str, int], ...]:
-    return tuple(_binary_mapping(node, index, where, "feature: 0|1", "features are binary: expected 0 or 1"))
 
 
 def _constants(node: Any, where: str) -> dict[str, Any]:
@@ -232,32 +213,12 @@ def _call(node: Mapping[str, Any], where: str, keys: set[str]) -> CallSpec:
 
 def robot_from_dict(data: Any, source: str = "<memory>") -> RobotSpec:
     """Build and validate a :class:`RobotSpec` from the parsed YAML mapping (raises :class:`RobotFileError`)."""
-    try:
-        return _robot_from_dict(data, source)
-    except RecursionError:
-        raise RobotFileError(f"{source}: nesting too deep") from None
-    except RobotFileError:
-        raise
-    except MepError as e:  # a condition that does not parse: its message names the entry and field
-        raise RobotFileError(f"{source}: {e}") from e
+    return built(_robot_from_dict, data, source, RobotFileError)
 
 
 def _robot_from_dict(data: Any, src: str) -> RobotSpec:
-    if not isinstance(data, Mapping):
-        raise _err(src, f"a robot file must be a YAML mapping, got {type(data).__name__}")
-    unknown = set(map(str, data)) - _TOP_KEYS
-    if unknown:
-        raise _err(src, f"unknown top-level field(s) {sorted(unknown)}; allowed: {sorted(_TOP_KEYS)}")
-    for key in ("name", "features", "actions", "goal"):
-        if key not in data:
-            raise _err(src, f"missing required field {key!r}")
-    version = data.get("version", SCHEMA_VERSION)
-    if version != SCHEMA_VERSION:
-        raise _err(f"{src}: version", f"unsupported schema version {version!r}; this mep_ros reads {SCHEMA_VERSION}")
-    name = _name(data["name"], f"{src}: name")
-    description = data.get("description") or ""
-    if not isinstance(description, str):
-        raise _err(f"{src}: description", "expected a string")
+    name, description = check_header(data, src, "robot", RobotFileError, _TOP_KEYS,
+                                     ("name", "features", "actions", "goal"), SCHEMA_VERSION)
 
     features: list[FeatureSpec] = []
     index: dict[str, int] = {}
@@ -300,11 +261,7 @@ def _robot_from_dict(data: Any, src: str) -> RobotSpec:
     ep = data.get("episode_length", 20)
     if isinstance(ep, bool) or not isinstance(ep, int) or not 0 < ep <= 1_000_000:
         raise _err(f"{src}: episode_length", f"expected a positive integer, got {ep!r}")
-    goal = _assignment(data["goal"], index, f"{src}: goal")
-    curr = data.get("curriculum") or []
-    if not isinstance(curr, list):
-        raise _err(f"{src}: curriculum", "expected a list of goals")
-    curriculum = tuple(_assignment(g, index, f"{src}: curriculum[{i}]") for i, g in enumerate(curr))
+    goal, curriculum = goals(data, index, src, RobotFileError)
     training = _training(data.get("training"), f"{src}: training")
     start = data.get("start") or []
     if isinstance(start, str):

@@ -35,7 +35,7 @@ import yaml
 
 from .conditions import AllOf, compile_dnf, features_of, parse_condition, required_features
 from .errors import ConditionSyntaxError, ConfigError, MepError, UnknownNameError, WorldFileError, clip
-from .file_checks import check_name, named_entries, read_text
+from .file_checks import built, check_header, check_name, goals, named_entries, read_text
 from .strict_yaml import gc_paused, parse_document
 from .world import Action, Effect, Noise, World
 
@@ -63,49 +63,18 @@ def _binary(value: Any, where: str) -> int:
     return value
 
 
-def _assignment(node: Any, index: Mapping[str, int], where: str) -> tuple[tuple[str, int], ...]:
-    if not isinstance(node, Mapping) or not node:
-        raise _err(where, f"expected a non-empty mapping feature: value, got {node!r}")
-    out = []
-    for f, v in node.items():
-        if f not in index:
-            raise _err(where, f"unknown feature {f!r}")
-        out.append((f, _binary(v, f"{where}.{f}")))
-    return tuple(out)
-
-
 def world_from_dict(data: Any, source: str = "<memory>") -> World:
     """Build and validate a :class:`World` from the parsed YAML mapping.
 
     Raises:
         WorldFileError: naming ``source``, the entry and the field that is wrong.
     """
-    try:
-        return _world_from_dict(data, source)
-    except RecursionError:
-        raise WorldFileError(f"{source}: nesting too deep") from None
-    except WorldFileError:
-        raise
-    except ConfigError as e:
-        raise WorldFileError(f"{source}: {e}") from e
+    return built(_world_from_dict, data, source, WorldFileError)
 
 
 def _world_from_dict(data: Any, src: str) -> World:
-    if not isinstance(data, Mapping):
-        raise _err(src, f"a world file must be a YAML mapping, got {type(data).__name__}")
-    unknown = set(map(str, data)) - _TOP_KEYS
-    if unknown:
-        raise _err(src, f"unknown top-level field(s) {sorted(unknown)}; allowed: {sorted(_TOP_KEYS)}")
-    for key in ("name", "features", "actions", "episode_length", "goal"):
-        if key not in data:
-            raise _err(src, f"missing required field {key!r}")
-    version = data.get("version", SCHEMA_VERSION)
-    if version != SCHEMA_VERSION:
-        raise _err(f"{src}: version", f"unsupported schema version {version!r}; this mep_ros reads version {SCHEMA_VERSION}")
-    name = _name(data["name"], f"{src}: name")
-    description = data.get("description", "") or ""
-    if not isinstance(description, str):
-        raise _err(f"{src}: description", "expected a string")
+    name, description = check_header(data, src, "world", WorldFileError, _TOP_KEYS,
+                                     ("name", "features", "actions", "episode_length", "goal"), SCHEMA_VERSION)
     dag = data.get("dag", False)
     if not isinstance(dag, bool):
         raise _err(f"{src}: dag", f"expected true or false, got {dag!r}")
@@ -178,17 +147,13 @@ def _world_from_dict(data: Any, src: str) -> World:
     ep = data["episode_length"]
     if isinstance(ep, bool) or not isinstance(ep, int) or ep <= 0:
         raise _err(f"{src}: episode_length", f"expected a positive integer, got {ep!r}")
-    goal = _assignment(data["goal"], index, f"{src}: goal")
-    curr = data.get("curriculum") or []
-    if not isinstance(curr, list):
-        raise _err(f"{src}: curriculum", "expected a list of goals")
-    curriculum = tuple(_assignment(g, index, f"{src}: curriculum[{i}]") for i, g in enumerate(curr))
+    goal, curriculum = goals(data, index, src, WorldFileError)
 
     if dag:
         _check_acyclic(actions, features, src)
     return World(
         name, tuple(features), tuple(actions), initial, goal, ep, noise, description,
-        curriculum, version, src, dag,
+        curriculum, SCHEMA_VERSION, src, dag,
     )
 
 
