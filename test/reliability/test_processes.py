@@ -242,6 +242,7 @@ DONE_FUTURES = {
     "scripts/bench_robot.py: fut.result()": "after the spin loop saw fut.done()",
     "scripts/bench_load.py: f.result()": "after f.done()",
     "mep_ros/experiment/goals.py: fut.result()": "yielded by concurrent.futures.as_completed",
+    "mep_ros/nodes/recorder.py: fut.result()": "after fut.done() (Recorder.fill)",
 }
 
 
