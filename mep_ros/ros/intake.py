@@ -11,7 +11,8 @@ reply, a poll every :data:`POLL` s). What is gone from the history before it was
 
 Size comes first: the subscriptions take the serialized (CDR) bytes, and a message longer than the
 largest valid transition of the world (:func:`max_transition_bytes`) is counted (:attr:`TransitionIntake.oversized`,
-also in ``rejected``) and dropped before it is decoded; nothing waits in a queue (a hint is read at once).
+also in ``rejected``) and dropped before it is decoded; nothing waits in a queue (the first hint a spin reads
+takes the others waiting with it).
 
 Who may teach: the own world and the peers the operator lists (parameter ``peers``); rclpy's message
 info carries no publisher identity, so the topic itself is trusted for nothing. Without SROS2 a node
@@ -95,8 +96,9 @@ class TransitionIntake:
         self.log = log
         self.clock = clock
         self.feeds = [WorldFeed(name, fetch) for name, _t, _q, fetch in feeds]
-        # the callback runs when the node's executor spins (during the port's act calls); take() drains otherwise
-        self.subs = [node.create_subscription(msg_type, topic, lambda data, feed=feed: self._hint(feed, data), qos,
+        # the callback runs when the node's executor spins (during the port's act calls) and drains what else
+        # waits; take() drains otherwise
+        self.subs = [node.create_subscription(msg_type, topic, lambda data, feed=feed: self._arrived(feed, data), qos,
                                               raw=True) for feed, (_n, topic, qos, _f) in zip(self.feeds, feeds)]
         self.interface: WorldInterface | None = None
         self.port: Any = None
@@ -130,6 +132,15 @@ class TransitionIntake:
                     self._hint(feed, taken[0])
                     n += 1
         return n
+
+    def _arrived(self, feed: WorldFeed, data: bytes) -> None:
+        """A subscription callback: this message, then every other one waiting (up to :data:`BATCH`).
+
+        An executor spin runs one callback; a worker's spin (one per act call) would otherwise read one hint
+        per step, and a flood faster than the steps would wait in the DDS reader (1 MiB messages: +450 MiB).
+        """
+        self._hint(feed, data)
+        self.take(BATCH)
 
     def _hint(self, feed: WorldFeed, data: bytes) -> None:
         if self.interface is None:
