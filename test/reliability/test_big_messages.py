@@ -51,8 +51,8 @@ class Peak:
 
 def test_600_transitions_of_1_mib_are_refused_before_they_are_kept(procs):
     """F1: the skill server's intake and the recorder refuse (and count) each 1 MiB transition: RSS grows
-    by less than
-    250 MiB per node, training included (before: +1,092 MB skill server, +1,460 MB recorder) and the bag stays small."""
+    by less than 250 MiB per node, training included (before: +1,092 MB skill server, +1,460 MB recorder) and
+    the bag stays small."""
     from rclpy.duration import Duration
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
