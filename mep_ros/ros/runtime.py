@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import faulthandler
+import os
 import sys
+import threading
 import time
 import traceback
 from typing import Any, Callable, Sequence
@@ -22,6 +25,8 @@ from .domain import env_domain_id
 
 #: the longest error line a node prints (a hostile input must not make a megabyte of log)
 MAX_ERROR = 2000
+#: seconds the ROS teardown after ``on_shutdown`` may take before the process ends anyway (its work is done)
+TEARDOWN_TIMEOUT = 5.0
 
 
 def introspect(node: Node, service: Any, enabled: bool = True) -> None:
@@ -121,6 +126,7 @@ def run(name: str, make_node: Callable[[], Node], args: Sequence[str] | None = N
                 node.on_shutdown()
             except Exception as e:  # noqa: BLE001
                 print(f"{node.get_name()}: shutdown error: {e}", file=sys.stderr)
+        exit_after_teardown(name, code)
         if executor is not None:
             try:
                 executor.shutdown(timeout_sec=1.0)
@@ -133,6 +139,27 @@ def run(name: str, make_node: Callable[[], Node], args: Sequence[str] | None = N
                 pass
         rclpy.try_shutdown()
     return code
+
+
+def exit_after_teardown(name: str, code: int, timeout: float = TEARDOWN_TIMEOUT) -> threading.Timer:
+    """End the process with ``code`` if what follows (executor, node and context teardown, interpreter exit)
+    has not ended it within ``timeout`` s; the stacks of its threads go to stderr first.
+
+    The node's own work (a bag finished, a library saved) is done by then. Once in a fresh-clone CI a
+    recorder whose bag was finished was still alive 30 s after SIGINT (a multihost run after a link
+    cut): a teardown stuck inside DDS must not turn a clean stop into a kill.
+    """
+    def stuck() -> None:
+        print(f"{name}: the ROS teardown did not finish within {timeout:g} s after the node's work was done; "
+              f"exiting with {code}. Where each thread was:", file=sys.stderr, flush=True)
+        faulthandler.dump_traceback(file=sys.stderr, all_threads=True)
+        sys.stderr.flush()
+        os._exit(code)
+
+    timer = threading.Timer(timeout, stuck)
+    timer.daemon = True  # never holds the process up itself
+    timer.start()
+    return timer
 
 
 class Offload:

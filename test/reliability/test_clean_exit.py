@@ -6,10 +6,10 @@ execution, saving), with two CPU-burning processes beside it; the skill server's
 
 from __future__ import annotations
 
-import multiprocessing
 import os
 import random
 import signal
+import subprocess
 import sys
 import threading
 import time
@@ -26,23 +26,19 @@ pytestmark = pytest.mark.slow
 ROUNDS = int(os.environ.get("MEP_SIGNAL_ROUNDS", "6"))
 
 
-def _burn(stop) -> None:  # a CPU-burning process (users run the tests beside other work)
-    while not stop.is_set():
-        sum(i * i for i in range(10_000))
+#: a CPU-burning process (users run the tests beside other work); a fresh interpreter, not a fork of
+#: this one, which holds DDS participants: with forked burners, test_skill_client_facade_with_the_action
+#: run after this file got 2 and 8 of 13 per-step feedbacks (2 of 2 runs); with fresh ones 13 of 13 (3 of 3)
+BURN = "while True: sum(i * i for i in range(10_000))"
 
 
 @pytest.fixture
 def burners():
-    stop = multiprocessing.Event()
-    ps = [multiprocessing.Process(target=_burn, args=(stop,), daemon=True) for _ in range(2)]
-    for p in ps:
-        p.start()
+    ps = [subprocess.Popen([sys.executable, "-c", BURN]) for _ in range(2)]
     yield
-    stop.set()
     for p in ps:
-        p.join(10)
-        if p.is_alive():
-            p.kill()
+        p.kill()
+        p.wait(10)
 
 
 def _catches_sigterm(pid: int) -> bool:

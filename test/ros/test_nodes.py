@@ -361,7 +361,7 @@ def test_skill_client_facade_with_the_action(ros):
         fbs = []
         r = sc.execute("necklace_to_1", budget=40, timeout=60, feedback_cb=fbs.append)
         assert r.skill == "necklace_to_1" and 0 < r.steps <= 40
-        assert len(fbs) == r.steps  # feedback after every primitive step, all in before execute returns
+        assert len(fbs) == r.steps, [f.steps_done for f in fbs]  # feedback after every step, all in before execute returns
         assert [f.steps_done for f in fbs] == list(range(1, r.steps + 1))
         assert all(f.action for f in fbs) and len(fbs[-1].state) == 22 and list(fbs[-1].state) == list(r.end_state)
         assert sc.propose("stick_to_1").skill == "stick_to_1"
