@@ -137,7 +137,7 @@ class TransitionIntake:
         """A subscription callback: this message, then every other one waiting (up to :data:`BATCH`).
 
         An executor spin runs one callback; a worker's spin (one per act call) would otherwise read one hint
-        per step, and a flood faster than the steps would wait in the DDS reader (1 MiB messages: +450 MiB).
+        per step, and a flood faster than the steps would wait in the DDS reader (1 MiB messages: +447 MiB kept).
         """
         self._hint(feed, data)
         self.take(BATCH)

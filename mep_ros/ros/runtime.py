@@ -89,6 +89,8 @@ def run(name: str, make_node: Callable[[], Node], args: Sequence[str] | None = N
     """The Jazzy main pattern: init, spin, clean shutdown on Ctrl-C / SIGTERM / external shutdown.
 
     A ``ROS_DOMAIN_ID`` that is not an integer 0..232 ends it at once with a one-line error, exit 2.
+    It is a process's main: once ``node.on_shutdown`` is done, the process ends within
+    :data:`TEARDOWN_TIMEOUT` s even if the teardown hangs (:func:`exit_after_teardown`).
     """
     signals.while_starting()
     sys.unraisablehook = _quiet_when_stopping
