@@ -47,7 +47,7 @@ setup(
         "cluster": ["distributed"],
         # Task stacks (docs/stacks.md): PDDL planning over the learned model, BehaviorTree.CPP v4 skill nodes.
         "stacks": ["unified-planning", "up-fast-downward", "pddl", "behaviortreepy"],
-        "dev": ["pytest", "pytest-timeout", "hypothesis", "py_trees", "ruff",
+        "dev": ["pytest", "pytest-timeout", "pytest-xdist", "hypothesis", "py_trees", "ruff",
                 # test/system/test_colcon_workspace.py: a ROS user's `colcon build` of a workspace
                 "colcon-core", "colcon-ros", "colcon-cmake", "colcon-python-setup-py",
                 "colcon-recursive-crawl", "colcon-package-selection", "colcon-bash"],

@@ -30,13 +30,23 @@ BENCHMARK_WORLDS = ["mining", "mining_v2", "baking", "random"]
 #: The ROS_DOMAIN_IDs of the processes a test starts. scripts/test's per-run domain (the default of in-process
 #: nodes and of ``mep run``) is in 10..99, so a test's own processes never meet those of another run's in-process
 #: nodes; two runs at once start at different points of this range (by pid), so they rarely share a domain either.
-TEST_DOMAINS = range(150, 190)
-_domains = itertools.count(os.getpid() % len(TEST_DOMAINS))
+#: Parallel workers (pytest-xdist, ``-n``) each take their own slice of it, and each its own in-process domain.
+TEST_DOMAINS = range(150, 220)
+_WORKER = int(os.environ.get("PYTEST_XDIST_WORKER", "gw0").removeprefix("gw") or 0)
+_WORKERS = max(1, int(os.environ.get("PYTEST_XDIST_WORKER_COUNT", "1")))
+_SLICE = TEST_DOMAINS[_WORKER * len(TEST_DOMAINS) // _WORKERS:(_WORKER + 1) * len(TEST_DOMAINS) // _WORKERS]
+_domains = itertools.count(os.getpid() % len(_SLICE))
+if _WORKER and "ROS_DOMAIN_ID" in os.environ:
+    # Worker N's in-process nodes (rclpy reads ROS_DOMAIN_ID at init) sit N/_WORKERS of the way round 10..99
+    # from scripts/test's domain, so two workers' nodes never meet.
+    _base = int(os.environ["ROS_DOMAIN_ID"])
+    os.environ["ROS_DOMAIN_ID"] = str(10 + (_base - 10 + _WORKER * (90 // _WORKERS)) % 90)
 
 
 def domain_id() -> int:
-    """A ROS_DOMAIN_ID of :data:`TEST_DOMAINS` for one test: each call the next one, so consecutive tests differ."""
-    return TEST_DOMAINS[next(_domains) % len(TEST_DOMAINS)]
+    """A ROS_DOMAIN_ID of :data:`TEST_DOMAINS` (this worker's slice) for one test: each call the next one, so
+    consecutive tests differ."""
+    return _SLICE[next(_domains) % len(_SLICE)]
 
 
 def wait_until(cond: Callable[[], Any], timeout: float, what: str = "condition", *, step: float = 0.05,

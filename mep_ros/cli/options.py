@@ -52,8 +52,9 @@ def train_steps_arg(value: str) -> tuple[int | None, bool]:
         raise argparse.ArgumentTypeError(str(e)) from None
 
 
-def add_arguments(p: argparse.ArgumentParser) -> None:
-    """The options of ``mep run``."""
+def add_arguments(p: argparse.ArgumentParser, *, attach: bool = False) -> None:
+    """The options of ``mep run`` (``attach``: those of ``mep attach``, which starts no node: ``--out`` is required
+    and may hold the nodes' own files; no ``--restart`` or ``--library``)."""
     p.add_argument("--world", default="mining", help="built-in world or world file (default mining)")
     p.add_argument("--robot", default="", metavar="FILE",
                    help="a robot file (docs/robot.md): start its robot and robot_bridge instead of world_sim; "
@@ -65,9 +66,15 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--episodes", type=int, default=None, help="evaluation episodes (default 10, or the robot file's)")
     p.add_argument("--seed", type=int, default=0, help="seed of world noise and learner (default 0)")
     p.add_argument("--namespace", default=names.DEFAULT_NAMESPACE, help="ROS namespace (default /mep)")
-    p.add_argument("--out", type=out_dir, help="output directory, empty or new (default runs/<timestamp>)")
-    p.add_argument("--no-record", action="store_true", help="do not start the recorder")
-    p.add_argument("--restart", action="store_true", help="restart skill_server/recorder when they die")
+    if attach:
+        p.add_argument("--out", required=True, metavar="DIR",
+                       help="the run folder the nodes were given (their library.json and bag) and where results.json "
+                            "goes; it may hold the nodes' logs, not an earlier results.json")
+        p.add_argument("--no-record", action="store_true", help="the nodes run without a recorder")
+    else:
+        p.add_argument("--out", type=out_dir, help="output directory, empty or new (default runs/<timestamp>)")
+        p.add_argument("--no-record", action="store_true", help="do not start the recorder")
+        p.add_argument("--restart", action="store_true", help="restart skill_server/recorder when they die")
     p.add_argument("--goal", default="", help="goal feature=0|1[,...] (default: the world's test goal)")
     p.add_argument("--max-steps", type=int, default=0, help="step budget per episode (default: episode length)")
     p.add_argument("--domain-id", type=int, help=f"ROS_DOMAIN_ID, 0..{MAX_DOMAIN_ID} (default: $ROS_DOMAIN_ID, else "
@@ -77,6 +84,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("-p", "--param", action="append", default=[], metavar="NODE:NAME:=VALUE",
                    help="extra node parameter, e.g. skill_server:gamma:=0.3 (repeatable)")
     p.add_argument("--no-plot", action="store_true", help="skip results.png")
+    if attach:
+        return
     p.add_argument("--library", help="a library file to start from (copied into the run directory; with "
                                      "--train-steps 0 it is evaluated or served as it is)")
 
@@ -109,7 +118,7 @@ def options_from_args(a: argparse.Namespace, serve: bool = False) -> Options:
     steps = DEFAULT_TRAIN_CAP if steps is None else steps
     episodes = 10 if episodes is None else episodes
     return Options(world=a.world, train_steps=steps, until_learned=until, episodes=episodes, seed=a.seed, robot=a.robot,
-                   namespace=a.namespace, out=a.out, record=not a.no_record, restart=a.restart, goal=a.goal,
+                   namespace=a.namespace, out=a.out, record=not a.no_record, restart=getattr(a, "restart", False), goal=a.goal,
                    max_steps=a.max_steps, domain_id=a.domain_id, discovery="SUBNET" if a.subnet else "LOCALHOST",
                    ready_timeout=a.ready_timeout, params=list(a.param), plot=not a.no_plot and not serve,
                    serve=serve, library=getattr(a, "library", None))

@@ -18,6 +18,8 @@ import pytest
 
 from mep_ros.core.robot_file import load_robot
 
+from ..conftest import domain_id
+
 pytestmark = [pytest.mark.ros, pytest.mark.timeout(600)]
 
 REPO = Path(__file__).resolve().parents[2]
@@ -26,7 +28,7 @@ SHORTEST = 7  # examples/parcel_robot.py PLAN (test_parcel_cell.py checks it)
 
 
 def mep(*args: str, timeout: float = 400) -> subprocess.CompletedProcess:
-    env = dict(os.environ, ROS_DOMAIN_ID=str(160 + os.getpid() % 10), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id()), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
     code = "import sys; from mep_ros.cli import main; sys.exit(main(sys.argv[1:]))"
     return subprocess.run([sys.executable, "-c", code, *args], env=env, capture_output=True, text=True,
                           timeout=timeout, check=False)

@@ -5,8 +5,10 @@ from __future__ import annotations
 
 import json
 import os
+import shlex
 import signal
 import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -123,3 +125,45 @@ def test_an_attached_session_may_share_its_folder_with_its_nodes_but_not_an_earl
     (out / "results.json").write_text("{}")
     with pytest.raises(ConfigError, match="holds the results.json of an earlier run"):
         Session(Options(out=str(out), quiet=True), attach=True)
+
+
+def test_mep_attach_prints_the_node_commands_then_drives_the_nodes_started_from_them(tmp_path):
+    """The command-line way of the test above: ``mep attach --commands`` lists the nodes, they are started from
+    those lines (as on other hosts), and ``mep attach`` with the same options trains, evaluates and reports."""
+    domain = domain_id()
+    out = tmp_path / "run"
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", PYTHONUNBUFFERED="1")
+    env.pop("ROS_STATIC_PEERS", None)
+    mep = [sys.executable, "-c", "import sys; from mep_ros.cli import main; sys.exit(main(sys.argv[1:]))", "attach",
+           "--out", str(out), "--namespace", "/mep_cli", "--train-steps", "300", "--episodes", "2", "--seed", "1",
+           "--no-plot"]
+    listed = subprocess.run([*mep, "--commands"], env=env, capture_output=True, text=True, timeout=120, check=True)
+    cmds = dict(line.split(": ", 1) for line in listed.stdout.splitlines())
+    assert list(cmds) == ["recorder", "world_sim", "skill_server", "goal_executor"], listed.stdout
+    assert not out.exists()  # listing creates nothing
+    (out / "logs").mkdir(parents=True)
+    procs: dict[str, subprocess.Popen] = {}
+    try:
+        for name, line in cmds.items():
+            with open(out / "logs" / f"{name}.log", "wb") as log:
+                procs[name] = subprocess.Popen(shlex.split(line), env=env, stdout=log, stderr=subprocess.STDOUT,
+                                               stdin=subprocess.DEVNULL)
+        run = subprocess.run(mep, env=env, capture_output=True, text=True, timeout=300, check=False)
+        assert run.returncode == 0, run.stdout[-2000:] + run.stderr[-2000:]
+        assert "attached to nodes started elsewhere" in run.stdout
+        assert [n for n, p in procs.items() if p.poll() is None] == list(cmds)  # it stopped none
+    finally:
+        codes = _stop(procs)
+    assert codes == dict.fromkeys(cmds, 0), codes
+    res = json.loads((out / "results.json").read_text())
+    assert res["status"] == "ok" and res["namespace"] == "/mep_cli" and res["domain_id"] == domain
+    assert res["train"]["steps"] == 300 and len(res["episodes"]) == 2 and res["train"]["skills"] > 0
+    assert (out / "library.json").is_file()  # saved by the skill server started from the listed line
+
+
+def test_mep_attach_needs_the_run_folder(capsys):
+    from mep_ros.cli import main
+
+    with pytest.raises(SystemExit) as e:
+        main(["attach", "--commands"])
+    assert e.value.code == 2 and "the following arguments are required: --out" in capsys.readouterr().err
