@@ -73,10 +73,16 @@ def repo_root() -> Path:
 
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
     """Benchmarks (``bench``) run only when the marker expression names them (``-m bench``): ``-m slow`` or
-    ``-m "slow or not slow"`` leave them out too."""
-    if "bench" in (config.getoption("markexpr") or ""):
-        return
-    keep = [i for i in items if i.get_closest_marker("bench") is None]
-    if len(keep) < len(items):
-        config.hook.pytest_deselected(items=[i for i in items if i.get_closest_marker("bench") is not None])
-        items[:] = keep
+    ``-m "slow or not slow"`` leave them out too; files with more slow tests run first."""
+    if "bench" not in (config.getoption("markexpr") or ""):
+        keep = [i for i in items if i.get_closest_marker("bench") is None]
+        if len(keep) < len(items):
+            config.hook.pytest_deselected(items=[i for i in items if i.get_closest_marker("bench") is not None])
+            items[:] = keep
+    # Files with the most slow tests first (stable otherwise): scripts/test runs the files on parallel workers
+    # (``--dist loadfile``, in the order collected), so the long ones start first and the short ones fill in;
+    # a long file handed out last would end the run alone on one worker.
+    slow: dict[str, int] = {}
+    for i in items:
+        slow[i.nodeid.split("::")[0]] = slow.get(i.nodeid.split("::")[0], 0) + bool(i.get_closest_marker("slow"))
+    items.sort(key=lambda i: -slow[i.nodeid.split("::")[0]])
