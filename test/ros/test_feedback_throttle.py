@@ -36,7 +36,7 @@ def test_steps_within_a_period_are_held_and_the_last_is_flushed():
         th.offer(make(i))
         clock.t += 0.01
     th.flush()
-    assert sent[0] == 1 and sent[-1] == 10  # the first at once, the last always
+    assert sent[0] == 6 and sent[-1] == 10  # the first after a period from the start, the last always
     assert sent == sorted(sent) and len(sent) < 10
     assert all(b - a >= 5 for a, b in zip(sent[:-2], sent[1:-1]))  # 50 ms apart (5 steps)
     assert built == sent  # held-back steps never built a message
@@ -49,3 +49,23 @@ def test_no_sender_sends_nothing():
     th.offer(lambda: 1 / 0)  # never built
     th.flush()
     assert th.sent == 0
+
+
+def test_an_execution_shorter_than_the_period_gets_only_its_last_step():
+    sent, clock = [], Clock()
+    th = FeedbackThrottle(0.05, sent.append, clock)
+    for i in range(1, 4):
+        th.offer(lambda i=i: i)
+        clock.t += 0.001
+    th.flush()
+    assert sent == [3]
+
+
+def test_steps_slower_than_the_period_each_get_their_feedback():
+    sent, clock = [], Clock()
+    th = FeedbackThrottle(0.05, sent.append, clock)
+    for i in range(1, 5):  # a step every second, as on a robot
+        clock.t += 1.0
+        th.offer(lambda i=i: i)
+    th.flush()
+    assert sent == [1, 2, 3, 4]
