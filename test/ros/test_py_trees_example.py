@@ -29,7 +29,7 @@ def load_example():
 def test_behaviour_tree_runs_skills(ros):
     ex = load_example()
     ros.start(WorldSim, world="mining", seed=0)
-    ros.start(SkillServer, seed=0)
+    ros.start(SkillServer, seed=0, feedback_period=0.0)  # 0: a feedback after every step
     c = ros.caller()
     end = time.monotonic() + 20
     while time.monotonic() < end and not c.call(ListSkills, names.SKILL_SERVER_LIST).list.world:
