@@ -236,7 +236,7 @@ def test_training_under_5_percent_loss(hosts, need_nft, tmp_path, profile):
     for h in ("A", "B", "C"):
         net.loss(h, 5)
     extra = {"FASTRTPS_DEFAULT_PROFILES_FILE": str(REPO / "config" / "dds" / "lossy_links.xml")} if profile else {}
-    steps = 1500 if profile else 200  # default DDS: ~0.3 s a step on average (docs/fleet.md), keep CI short
+    steps = 1500 if profile else 100  # default DDS: 0.3-1 s a step on average (docs/fleet.md), keep CI short
     res, bag = _run_on_hosts(net, tmp_path, "SUBNET", train_steps=steps, episodes=2, extra_env=extra,
                              params=["skill_server:act_timeout:=10.0"], tolerate_slow_exit=not profile)
     assert res["status"] == "ok" and res["train"]["steps"] == steps
