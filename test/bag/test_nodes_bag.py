@@ -55,9 +55,13 @@ def test_bag_of_the_nodes_decodes_every_message(procs, tmp_path):
         # Service events are volatile (like rosbag2, a recorder keeps what comes after it subscribed): the
         # train call below is the first of the run, so wait until the recorder has that topic (CI: the
         # train event was missing when the call came before the recorder's discovery had found it).
+        # The same for the world's topics: a recorder that found world_sim's participant only after the
+        # world had stopped has nothing of it to record (CI, 3 workers, a slow hour: no world/transitions
+        # in the bag, every skill_server topic there); one that finds it late still gets the latched history.
         train_topic = f"{ns}/skill_server/train/_service_event"
-        wait_until(lambda: (caller.spin(0.05), status and train_topic in status[-1].topics)[1], 60,
-                   "the recorder records the train service events", step=0.0)
+        want = {train_topic, f"{ns}/world/transitions", f"{ns}/world/state"}
+        wait_until(lambda: (caller.spin(0.05), status and want <= set(status[-1].topics))[1], 60,
+                   "the recorder records the train service events and the world's topics", step=0.0)
         wait_until(trained, 90, "skill_server trained (world connected)", step=0.2)
         fb_topic = f"{ns}/skill_server/execute_skill/_action/feedback"
         wait_until(lambda: (caller.spin(0.05), status and fb_topic in status[-1].topics)[1], 30,
@@ -95,7 +99,8 @@ def test_bag_of_the_nodes_decodes_every_message(procs, tmp_path):
                 "skill_server/library", "world/act/_service_event", "skill_server/train/_service_event",
                 "skill_server/execute_skill/_action/feedback", "skill_server/execute_skill/_action/status",
                 "goal_executor/run/_service_event", "goal_executor/result"):
-        assert count.get(f"{ns}/{rel}", 0) >= 1, (rel, sorted(count))
+        assert count.get(f"{ns}/{rel}", 0) >= 1, (rel, sorted(t.removeprefix(ns) for t in count),
+                                                  status[-1].topics if status else None, rec.text()[-3000:])
     assert all(t.startswith(("mep_msgs/", "action_msgs/")) for t in types.values()), types
     assert count[f"{ns}/skill_server/execute_skill/_action/feedback"] == len(feedback)
     r = learn_from_bag(str(bag), str(tmp_path / "lib.json"))
