@@ -154,7 +154,7 @@ def test_serve_prints_the_names_and_serves_until_ctrl_c(tmp_path):
         sc = SkillClient(node)
         fbs = []
         r = sc.execute("wood_to_1", budget=10, feedback_cb=fbs.append, timeout=60)
-        assert r.success and r.steps >= 1 and fbs[-1].steps_done == r.steps  # the skill at work, its last step's feedback in
+        assert r.success and r.steps >= 1 and fbs and fbs[-1].steps_done == r.steps, (r, fbs)  # the skill at work
         sc.close()
         node.destroy_node()
         rclpy.try_shutdown(context=ctx)
