@@ -157,3 +157,34 @@ def test_eval_frontier_reaches_a_state_no_failure_rules_out_before_trying_again(
     # without it, the same failing primitive again and again
     res = _agent_that_never_saw_get_g_work(MepConfig(eval_frontier=False)).pursue({"g": 1}, LocalPort(world.copy()), 12)
     assert not res["success"] and set(res["actions"]) == {"get_g"}
+
+
+def test_training_does_not_rerun_an_arm_that_failed_from_this_very_state():
+    """Arm (0,) has the better record but failed from state 0; training picks (1,) there, evaluation still (0,)."""
+    from mep_ros.core.learner.memory import StateMemory
+    from mep_ros.core.learner.repair import Repairer
+    from mep_ros.core.learner.selection import Selector, failed_from
+    from mep_ros.core.learner.skills import ArmStats, Skill
+
+    def stats(arm, samples):
+        st = ArmStats(arm, initial=True)
+        for state, ok in samples:
+            st.record(state, ok, 256, random.Random(0))
+        return st
+
+    good = stats((0,), [(0b0100, True)] * 6 + [(0, False)])
+    fair = stats((1,), [(0b0100, True), (0b0010, False), (0b0001, False)])
+    assert failed_from(good, 0) and not failed_from(good, 0b0100) and not failed_from(fair, 0)
+    sk = Skill((3, 1), "f3", {(0,): good, (1,): fair})
+    conds = Preconditions(EFFECTS, 4)
+
+    def select(cfg, greedy):
+        sel = Selector(cfg, random.Random(0), StateMemory(EFFECTS, 4, 8), conds, Repairer(conds, PRODUCERS, EFFECTS, 4),
+                       {(3, 1): sk}, lambda arm: [str(e) for e in arm])
+        return sel.select(sk, 0, greedy, []).arm
+
+    cfg = MepConfig(conditions=False, epsilon=0.0)
+    assert select(cfg, greedy=False) == (1,)
+    assert select(cfg, greedy=True) == (0,)  # evaluation keeps the best record (measured better, docs/learner.md)
+    assert select(cfg.replace(avoid_failed=False), greedy=False) == (0,)
+    assert not MepConfig.paper().avoid_failed and MepConfig().avoid_failed

@@ -210,3 +210,37 @@ def test_library_keeps_conditions_and_show_prints_them(tmp_path, capsys):
     assert main(["library", "show", str(path)]) == 0
     out = capsys.readouterr().out
     assert "make_g" in out and "needs ALL of a=1, b=1" in out and "needs nothing" in out
+
+
+def test_consumed_features_are_the_presumed_condition_until_the_data_speak():
+    """An action that uses up features 0 and 1 (effects f0 := 0, f1 := 0, f2 := 1) is presumed to need them."""
+    from mep_ros.core.learner.preconditions import Preconditions
+
+    effects = [[(0, 1)], [(1, 1)], [(2, 1), (0, 0), (1, 0)], [(3, 1)]]
+    p = Preconditions(effects, 4, consumed_prior=True)
+    c = p.condition(2)
+    assert c.form == "all" and c.literals == ((0, 1), (1, 1)) and c.successes == 0
+    assert p.open_at(2, 0b0000)  # a presumption, not evidence: its outcome is still open everywhere
+    assert Preconditions(effects, 4).condition(2).form == "unknown"  # off: nothing is presumed
+    assert p.condition(3).form == "unknown"  # consumes nothing: nothing presumed
+    p.observe(2, 0b0001, 0b0001)  # a failure where the presumption does not hold: consistent with it
+    assert p.condition(2).literals == ((0, 1), (1, 1))
+    p.observe(2, 0b1011, 0b1011)  # failures where it holds refute it (beyond the noise share)
+    p.observe(2, 0b0011, 0b0011)
+    assert p.condition(2).form == "unknown"
+    q = Preconditions(effects, 4, consumed_prior=True)
+    for _ in range(3):  # successes: the data's fit replaces the presumption (here: only feature 3 matters)
+        q.observe(2, 0b1000, 0b1100)
+        q.observe(2, 0b0000, 0b0000)
+    c = q.condition(2)
+    assert c.form == "all" and c.literals == ((3, 1),) and c.successes == 3
+
+
+def test_the_consumed_prior_carries_mining_v2_at_500_steps():
+    """MiningV2's deep actions rarely work within 500 steps; presuming their consumed ingredients reaches the goal."""
+    from mep_ros.core.learner.planner import MepPlanner
+
+    world = load_world("mining_v2")
+    wins = {on: sum(MepPlanner("x", MepConfig(train_steps=500, consumed_prior=on)).run(world.copy(), seed)
+                    .status.value == "success" for seed in range(10)) for on in (True, False)}
+    assert wins[True] >= 9 and wins[True] > wins[False], wins

@@ -98,7 +98,8 @@ class MepAgent:
                 if (a,) not in sk.arms:
                     sk.arms[(a,)] = ArmStats((a,), initial=True)
                     sk.version += 1
-        self.preconditions = Preconditions(interface.effects, self.n_features, self.config.condition_noise)
+        self.preconditions = Preconditions(interface.effects, self.n_features, self.config.condition_noise,
+                                           consumed_prior=self.config.consumed_prior)
         #: per unit effect, the actions whose known effect sets it
         self.producers = producers
         self.repairer = Repairer(self.preconditions, producers, interface.effects, self.config.max_depth)

@@ -81,6 +81,10 @@ class MepConfig:
                                "hypotheses disagree on the state (data that separates them)", min=0.0, max=1.0)
     explore_primitives: bool = flag(True, "a random training step tries an action whose outcome is still open here "
                                           "(never a no-op, never one known to fail); see exploration.py")
+    consumed_prior: bool = flag(True, "before an action ever worked, presume it needs every feature it consumes "
+                                       "(an effect f := 0 reads as f == 1 required) until failures refute it")
+    avoid_failed: bool = flag(True, "training: an arm that failed from exactly this state (and never worked from "
+                                    "it) is not chosen from it again while another arm has not failed there")
     frontier: float = number(0.0, "at a random training step, chance of testing an action that never "
                                   "worked where no failure rules it out, or reaching such a state first",
                              min=0.0, max=1.0)
@@ -90,7 +94,8 @@ class MepConfig:
         """The paper's mechanisms as we read them (``mep``): every ``mep_plus`` mechanism off."""
         return cls(observed_skills=True, clean_traces=False, intended_only=False, length_by_steps=False,
                    learn_primitives=False, conditions=False, repair=False, protect_repairs=False, probe=0.0,
-                   explore_primitives=False, frontier=0.0, eval_frontier=False, max_depth=4, train_episode_length=0)
+                   explore_primitives=False, frontier=0.0, eval_frontier=False, consumed_prior=False,
+                   avoid_failed=False, max_depth=4, train_episode_length=0)
 
     @classmethod
     def describe(cls) -> list[dict[str, Any]]:
@@ -130,6 +135,8 @@ ABLATIONS: dict[str, MepConfig] = {
     "no_explore_primitives": MepConfig(explore_primitives=False),
     "frontier": MepConfig(frontier=1.0),
     "no_eval_frontier": MepConfig(eval_frontier=False),
+    "no_consumed_prior": MepConfig(consumed_prior=False),
+    "no_avoid_failed": MepConfig(avoid_failed=False),
     "no_clean_traces": MepConfig(clean_traces=False),
     "no_intended_only": MepConfig(intended_only=False),
     "no_length_by_steps": MepConfig(length_by_steps=False),

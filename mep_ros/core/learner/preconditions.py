@@ -15,6 +15,10 @@ and keeps the better fit (errors plus half an error per literal; "none" when the
 failed). A literal is ``(feature, value)``, so ``value == 0`` (a feature that must be off) is as
 expressible as ``value == 1``. ``noise`` is the share of contrary samples a literal may have and
 still be a candidate, so a few noise-flipped outcomes do not hide the true condition.
+
+Before an action ever worked its condition is unknown, unless the learner presumes one
+(``consumed_prior``): every feature the action consumes (a known effect ``f := 0``) must be on,
+the STRIPS convention del(a) <= pre(a), until failures where it held refute it (:func:`consumed`).
 """
 
 from __future__ import annotations
@@ -183,10 +187,12 @@ def fit_condition(states: Sequence[int], succ: Sequence[float], fail: Sequence[f
 class ActionEvidence:
     """The (state -> success/failure counts) samples of one action and its fitted condition, refit lazily."""
 
-    __slots__ = ("_fit", "_pending", "_total", "cap", "counts", "n_features", "noise", "worked")
+    __slots__ = ("_fit", "_pending", "_total", "cap", "counts", "n_features", "noise", "prior", "worked")
 
-    def __init__(self, n_features: int, noise: float, cap: int) -> None:
+    def __init__(self, n_features: int, noise: float, cap: int, prior: tuple[Literal, ...] = ()) -> None:
         self.counts: dict[int, list[int]] = {}
+        #: the presumed condition before any success (the features the action consumes must be on), or ()
+        self.prior = prior
         self.cap = cap
         self.noise = noise
         self.n_features = n_features
@@ -215,8 +221,22 @@ class ActionEvidence:
             states = list(self.counts)
             self._fit = fit_condition(states, [self.counts[s][0] for s in states],
                                       [self.counts[s][1] for s in states], self.n_features, self.noise)
+            if self._fit[0].form == "unknown" and self.prior:
+                self._fit = self._presumed(self._fit[0])
             self._pending = 0
         return self._fit
+
+    def _presumed(self, unknown: Condition) -> tuple[Condition, Condition]:
+        """Before any success: the prior AND (every consumed feature on) unless the failures refute it."""
+        mask = want = 0
+        for f, v in self.prior:
+            mask |= 1 << f
+            want |= v << f
+        bad = sum(k for st, (_, k) in self.counts.items() if k and not ((st ^ want) & mask))
+        if bad > self.noise * unknown.failures + 1e-9:
+            return unknown, unknown
+        c = Condition("all", self.prior, 0, unknown.failures, bad)
+        return c, c
 
     def open_at(self, state: int) -> bool:
         """Whether some hypothesis consistent with the samples predicts success at ``state`` and another failure.
@@ -227,7 +247,7 @@ class ActionEvidence:
         when they exclude the failures. Other forms use the far-edge test of :meth:`Preconditions.uncertain`.
         """
         best, bound = self.fitted()
-        if best.form == "unknown":
+        if best.form == "unknown" or not best.successes:
             return True
         if best.form != "all":
             return bound.holds(state) != best.holds(state)
@@ -251,15 +271,24 @@ class ActionEvidence:
         return [[str(s), c[0], c[1]] for s, c in self.counts.items()]
 
 
+def consumed(effect: Sequence[tuple[int, int]]) -> tuple[Literal, ...]:
+    """The literals an action presumably needs because it uses them up: ``(f, 1)`` for every effect ``f := 0``.
+
+    The STRIPS convention that an action deletes only what it requires (del(a) <= pre(a)).
+    """
+    return tuple(sorted((int(f), 1) for f, v in effect if int(v) == 0))
+
+
 class Preconditions:
     """The learned condition of every primitive action of a world (see module docstring)."""
 
     def __init__(self, effects: Sequence[Sequence[tuple[int, int]]], n_features: int, noise: float = 0.2,
-                 cap: int = 1024) -> None:
+                 cap: int = 1024, consumed_prior: bool = False) -> None:
         self.effects = [tuple(map(tuple, e)) for e in effects]
         self._known = [(sum(1 << f for f, _ in e), sum(v << f for f, v in e)) for e in self.effects]
         self.n_features = n_features
-        self.evidence = [ActionEvidence(n_features, noise, cap) for _ in self.effects]
+        self.evidence = [ActionEvidence(n_features, noise, cap, consumed(e) if consumed_prior else ())
+                         for e in self.effects]
 
     def observe(self, action: int, before: int, after: int) -> bool | None:
         """Record one execution of ``action``; returns its success (``None`` when uninformative)."""

@@ -141,7 +141,8 @@ class Selector:
                 if cfg.repair:
                     available = {e for e, s in self.skills.items() if s.arms and e not in stack}
                     plan = self.repairer.plan(sk.effect, state, [a[0] for a in prims], available, cfg.repair_max)
-                    if plan is not None and (cfg.protect_repairs or plan.arm not in sk.retired):
+                    if plan is not None and (cfg.protect_repairs or plan.arm not in sk.retired) and not (
+                            not greedy and cfg.avoid_failed and failed_from(sk.arms.get(plan.arm), state)):
                         return Choice(plan.arm, "repair", new=plan.arm not in sk.arms, built=plan.key)
         return self._by_ucb(sk, state, greedy)
 
@@ -153,7 +154,11 @@ class Selector:
             tried = np.isfinite(score) & (score > 0)
             if tried.any():
                 score = np.where(tried, score, -1.0)
-        inf = np.isinf(score)
+        if not greedy and cfg.avoid_failed and len(order) > 1:
+            failed = np.array([failed_from(st, state) for st in order])
+            if failed.any() and not failed.all():
+                score = np.where(failed, -np.inf, score)
+        inf = np.isposinf(score)
         if inf.any():
             lengths = [len(order[i].arm) if inf[i] else 10 ** 9 for i in range(len(order))]
             best = min(lengths)
@@ -175,6 +180,19 @@ class Selector:
         order, p, score = self.scores(sk, state, 0.0 if greedy else self.config.gamma)
         return [{"arm": self.arm_names(st.arm), "p": float(pi), "ucb": _finite(si), "n_s": st.n_s, "n_t": st.n_t,
                  "length": len(st.arm)} for st, pi, si in zip(order, p, score)]
+
+
+def failed_from(st: ArmStats | None, state: int) -> bool:
+    """Whether the arm failed from exactly ``state`` and never succeeded from it (in its dataset)."""
+    if st is None:
+        return False
+    failed = False
+    for s, ok in zip(st.states, st.labels):
+        if s == state:
+            if ok:
+                return False
+            failed = True
+    return failed
 
 
 def _finite(x: float) -> float | None:
