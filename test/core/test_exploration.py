@@ -188,3 +188,24 @@ def test_training_does_not_rerun_an_arm_that_failed_from_this_very_state():
     assert select(cfg, greedy=True) == (0,)  # evaluation keeps the best record (measured better, docs/learner.md)
     assert select(cfg.replace(avoid_failed=False), greedy=False) == (0,)
     assert not MepConfig.paper().avoid_failed and MepConfig().avoid_failed
+
+
+def test_goal_share_rehearses_the_goal_late_in_the_budget():
+    """After goal_after of the budget, goal_share of the skill targets are the world's goal (Mining: necklace)."""
+    world = load_world("mining")
+
+    def goal_calls(cfg):
+        agent = MepAgent(LocalPort(world.copy()).interface, cfg, 3)
+        calls = []
+        agent.add_listener(lambda e: calls.append(e["skill"]) if e["event"] == "skill_executed"
+                           and e["depth"] == 0 else None)
+        w = world.copy()
+        w.reset(seed=3)
+        agent.train(LocalPort(w), 400)
+        return sum(1 for s in calls if "necklace" in s), len(calls)
+
+    focused, n_focused = goal_calls(MepConfig(goal_share=1.0, goal_after=0.5))
+    plain, n_plain = goal_calls(MepConfig(goal_share=0.0))
+    assert n_focused and n_plain
+    assert focused / n_focused > 2 * (plain / n_plain) and focused >= 10, (focused, n_focused, plain, n_plain)
+    assert MepConfig.paper().goal_share == 0.0

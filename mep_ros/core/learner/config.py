@@ -85,6 +85,10 @@ class MepConfig:
                                        "(an effect f := 0 reads as f == 1 required) until failures refute it")
     avoid_failed: bool = flag(True, "training: an arm that failed from exactly this state (and never worked from "
                                     "it) is not chosen from it again while another arm has not failed there")
+    goal_share: float = number(0.3, "training: share of skill targets on the world's goal effects (when it names "
+                                    "a goal) once goal_after of the budget is spent", min=0.0, max=1.0)
+    goal_after: float = number(0.7, "training: the share of the step budget after which goal_share applies",
+                               min=0.0, max=1.0)
     frontier: float = number(0.0, "at a random training step, chance of testing an action that never "
                                   "worked where no failure rules it out, or reaching such a state first",
                              min=0.0, max=1.0)
@@ -95,7 +99,7 @@ class MepConfig:
         return cls(observed_skills=True, clean_traces=False, intended_only=False, length_by_steps=False,
                    learn_primitives=False, conditions=False, repair=False, protect_repairs=False, probe=0.0,
                    explore_primitives=False, frontier=0.0, eval_frontier=False, consumed_prior=False,
-                   avoid_failed=False, max_depth=4, train_episode_length=0)
+                   avoid_failed=False, goal_share=0.0, max_depth=4, train_episode_length=0)
 
     @classmethod
     def describe(cls) -> list[dict[str, Any]]:
@@ -137,6 +141,7 @@ ABLATIONS: dict[str, MepConfig] = {
     "no_eval_frontier": MepConfig(eval_frontier=False),
     "no_consumed_prior": MepConfig(consumed_prior=False),
     "no_avoid_failed": MepConfig(avoid_failed=False),
+    "no_goal_share": MepConfig(goal_share=0.0),
     "no_clean_traces": MepConfig(clean_traces=False),
     "no_intended_only": MepConfig(intended_only=False),
     "no_length_by_steps": MepConfig(length_by_steps=False),

@@ -1,4 +1,10 @@
-"""The training loop: exploration by random primitives and by skills of unmet effects, inside MEP's skill-and-arm loop."""
+"""The training loop: exploration by random primitives and by skills of unmet effects, inside MEP's skill-and-arm loop.
+
+A training decision is a random primitive (``p_random``; which one: :mod:`.exploration`) or the
+skill of an unmet effect, drawn uniformly, except that after ``goal_after`` of the budget a share
+``goal_share`` of these targets is the world's goal (when it names one): the last part of the
+budget rehearses the task the learner will be asked to do.
+"""
 
 from __future__ import annotations
 
@@ -86,6 +92,8 @@ def train(port: WorldPort, steps: int | None, progress: Callable[[int, int], Non
         a = None
         if idle < 8 and rng.random() >= cfg.p_random:
             cands = targets(skills, ctx.state)
+            if cands and goal and cfg.goal_share > 0 and ctx.steps >= steps * cfg.goal_after and rng.random() < cfg.goal_share:
+                cands = [e for e in goal if e in cands] or cands
             if cands:
                 target = cands[rng.randrange(len(cands))]
         elif idle < 8 and cfg.frontier > 0 and conds is not None and rng.random() < cfg.frontier:
