@@ -7,11 +7,10 @@ skill, when to stop, and its limits; the callers keep their own defaults (``max_
 learner, ``max_attempts`` for the node) and turn :class:`GoalRun` into their own results.
 
 Each round: the goal holds -> ``reached``; ``stopped(run)`` names a reason -> that reason;
-``max_attempts`` skill calls made -> ``attempts``; ``detour(literal)`` acted instead of a skill
--> its state and steps taken, next round; else ``attempt(literal, run)`` (counted in ``run.attempts`` and ``run.called``
-before it runs, uncounted again when it reports ``made=False``), its steps added, its stop reason
-ends the loop; ``max_idle`` calls in a row that took no step -> ``idle``. ``run.steps`` counts every
-step the loop was told of (attempts and detours).
+``max_attempts`` skill calls made -> ``attempts``; else ``attempt(literal, run)`` (counted in
+``run.attempts`` and ``run.called`` before it runs, uncounted again when it reports ``made=False``),
+its steps added, its stop reason ends the loop; ``max_idle`` calls in a row that took no step ->
+``idle``. ``run.steps`` counts every step the attempts reported.
 """
 
 from __future__ import annotations
@@ -58,8 +57,7 @@ class GoalRun:
 
 def pursue_goal(goal: Sequence[Literal], state: int, attempt: Callable[[Literal, GoalRun], Attempt], *,
                 stopped: Callable[[GoalRun], str | None], max_attempts: int | None = None,
-                max_idle: int | None = None, detour: Callable[[Literal, GoalRun], Attempt | None] | None = None,
-                ) -> GoalRun:
+                max_idle: int | None = None) -> GoalRun:
     """Pursue ``goal`` from ``state`` by skill calls (see module docstring).
 
     Args:
@@ -69,7 +67,6 @@ def pursue_goal(goal: Sequence[Literal], state: int, attempt: Callable[[Literal,
         stopped: a reason to stop before the next call (budget spent, cancelled), else ``None``.
         max_attempts: most skill calls (``None``: no limit).
         max_idle: most skill calls in a row that take no step (``None``: no limit).
-        detour: act otherwise for a literal before its skill call: what it did, or ``None`` (it did not).
     """
     run = GoalRun(state)
     idle = 0
@@ -86,12 +83,6 @@ def pursue_goal(goal: Sequence[Literal], state: int, attempt: Callable[[Literal,
             run.stop = "attempts"
             return run
         lit = unmet[0]
-        if detour is not None:
-            took = detour(lit, run)
-            if took is not None:
-                run.steps += took.steps
-                run.state = took.state
-                continue
         run.attempts += 1
         run.called.append(lit)
         out = attempt(lit, run)

@@ -50,15 +50,12 @@ def test_idle_calls_in_a_row_end_the_loop_and_a_step_resets_the_count():
     assert (run.stop, run.attempts, run.steps) == ("idle", 6, 1)
 
 
-def test_a_detour_acts_instead_of_a_skill_call_and_an_uncounted_attempt_stops():
-    def detour(lit, run):
-        return Attempt(setting(run.state, lit), 2) if lit == (0, 1) else None
-
+def test_an_uncounted_attempt_stops_without_counting():
     def busy(lit, run):
         return Attempt(run.state, 0, stop="server", made=False)
 
-    run = pursue_goal(GOAL, 0, busy, stopped=never, detour=detour)
-    assert (run.stop, run.state, run.steps, run.attempts, run.called) == ("server", 0b01, 2, 0, [])
+    run = pursue_goal(GOAL, 0, busy, stopped=never)
+    assert (run.stop, run.state, run.steps, run.attempts, run.called) == ("server", 0, 0, 0, [])
 
 
 def test_an_attempt_that_says_stop_ends_the_loop_with_its_steps_and_state():

@@ -353,9 +353,8 @@ class MepAgent:
         ``actions`` (primitive action names taken), ``cancelled``, ``message`` and ``end_state``.
         """
         return _evaluation.pursue(goal, port, max_steps, cancel, greedy, config=self.config,
-                                  interface=self.interface, rng=self._rng, skills=self.skills, skill=self.skill,
-                                  conditions=self.preconditions, producers=self.producers,
-                                  known=self.memory.known, arms=self.arms, act=self.act, run_skill=self.run_skill)
+                                  interface=self.interface, skill=self.skill, arms=self.arms,
+                                  run_skill=self.run_skill)
 
     # ------------------------------------------------------------------ summaries
     def conditions(self) -> list[dict[str, Any]]:

@@ -46,8 +46,9 @@ class MepConfig:
     until_learned: bool = flag(False, "training stops once the learned conditions held still for stable_steps "
                                       "and every goal effect's action is known; train_steps is the hard cap")
     stable_steps: int = integer(300, "until_learned: steps without a change of any learned condition", min=25)
-    eval_frontier: bool = flag(True, "pursue: when a goal effect's skill failed and no action setting it ever "
-                                     "worked, test one where no failure rules it out (or reach such a state)")
+    eval_frontier: bool = flag(True, "evaluation (greedy): a skill whose actions never worked does not rerun one "
+                                     "from a state it failed from: it tests one where no failure rules it out, or "
+                                     "reaches such a state first (exploration.frontier)")
     greedy_eval: bool = flag(True, "evaluation with gamma = 0, no refinement, no probes (ours); the skill "
                                    "server's executions in mode DEFAULT too")
     train_episode_length: int = integer(60, "training steps between world resets; 0 = the episode length (ours)",

@@ -1,23 +1,21 @@
 """Evaluation: pursue a goal by executing its unmet features' skills until it holds or the budget is spent.
 
 The loop is :func:`mep_ros.core.goal_loop.pursue_goal` (shared with the goal executor node); this
-module gives it the learner's skill execution, its frontier detour and its limit ``max_idle``.
+module gives it the learner's skill execution and its limit ``max_idle``; the frontier test of a
+never-working action happens inside skill selection (:meth:`.selection.Selector.select`).
 """
 
 from __future__ import annotations
 
-import random
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Mapping
 from typing import Any
 
 from ..errors import ConfigError, UnknownNameError
 from ..goal_loop import Attempt, GoalRun, pursue_goal
 from ..port import WorldInterface, WorldPort
-from . import exploration
 from .arms import ArmBook
 from .config import MepConfig
-from .context import Act, Cancel, Ctx, RunSkill
-from .preconditions import Preconditions
+from .context import Cancel, Ctx, RunSkill
 from .skills import Effect, Skill, Step, holds, skill_element
 
 
@@ -57,34 +55,14 @@ def goal_effects(interface: WorldInterface, goal: Mapping[str, int]) -> list[Eff
     return effs
 
 
-def _frontier_step(ctx: Ctx, eff: Effect, rng: random.Random, skills: dict[Effect, Skill],
-                   conditions: Preconditions, producers: Mapping[Effect, Sequence[int]],
-                   known: Sequence[tuple[int, int]], act: Act, run_skill: RunSkill) -> bool:
-    """When no action that sets ``eff`` ever worked: one step towards testing one (see exploration.frontier)."""
-    acts = producers.get(eff, ())
-    if not acts or any(conditions.condition(a).form != "unknown" for a in acts):
-        return False
-    a, sub = exploration.frontier(rng, ctx.state, known, conditions, producers, acts)
-    if a is not None:
-        act(ctx, a)
-        return True
-    if sub is not None and skills.get(sub) is not None and skills[sub].arms:
-        n0 = ctx.steps
-        run_skill(sub, ctx, 0, [])
-        return ctx.steps > n0
-    return False
-
-
 def pursue(goal: Mapping[str, int], port: WorldPort, max_steps: int, cancel: Cancel, greedy: bool | None, *,
-           config: MepConfig, interface: WorldInterface, rng: random.Random, skills: dict[Effect, Skill],
-           skill: Callable[[Effect], Skill], conditions: Preconditions, producers: Mapping[Effect, Sequence[int]],
-           known: Sequence[tuple[int, int]], arms: ArmBook, act: Act, run_skill: RunSkill) -> dict[str, Any]:
+           config: MepConfig, interface: WorldInterface, skill: Callable[[Effect], Skill], arms: ArmBook,
+           run_skill: RunSkill) -> dict[str, Any]:
     """See :meth:`MepAgent.pursue`.
 
-    Args (after the call's own): the learner's settings, world interface, random generator, skills,
-    the skill factory (a goal literal's skill is created if missing), learned conditions, producers,
-    known effects as bit masks, arm book (the top-level trace's windows), and how to take a
-    primitive (``act``) and execute a skill (``run_skill``).
+    Args (after the call's own): the learner's settings, world interface, the skill factory (a goal
+    literal's skill is created if missing), arm book (the top-level trace's windows), and how to
+    execute a skill (``run_skill``).
     """
     effs = goal_effects(interface, goal)
     greedy = config.greedy_eval if greedy is None else greedy
@@ -92,29 +70,19 @@ def pursue(goal: Mapping[str, int], port: WorldPort, max_steps: int, cancel: Can
     ctx = Ctx(rec, port.observe(), max_steps, cancel, greedy)
     called: list[str] = []
     top: list[Step] = []
-    stuck = 0
 
     def stopped(run: GoalRun) -> str | None:
         return ("cancelled" if ctx.cancelled else "budget") if ctx.stopped() else None
 
-    def detour(eff: Effect, run: GoalRun) -> Attempt | None:
-        n0 = ctx.steps
-        if stuck and config.eval_frontier and config.conditions and _frontier_step(
-                ctx, eff, rng, skills, conditions, producers, known, act, run_skill):
-            return Attempt(ctx.state, ctx.steps - n0)
-        return None
-
     def attempt(eff: Effect, run: GoalRun) -> Attempt:
-        nonlocal stuck
         called.append(skill(eff).name)
         before, n0 = ctx.state, ctx.steps
         ok, inner = run_skill(eff, ctx, 0, [])
-        stuck = 0 if ok else stuck + 1
         if ctx.steps > n0 and (ctx.state != before or not config.skip_noops):
             arms.extend(top, Step(skill_element(eff), before, ctx.state, inner), None, True)
         return Attempt(ctx.state, ctx.steps - n0, ok)
 
-    run = pursue_goal(effs, ctx.state, attempt, stopped=stopped, max_idle=config.max_idle, detour=detour)
+    run = pursue_goal(effs, ctx.state, attempt, stopped=stopped, max_idle=config.max_idle)
     success = all(holds(ctx.state, e) for e in effs)
     return {"success": success, "steps": ctx.steps, "skills": called, "actions": rec.actions,
             "cancelled": ctx.cancelled, "message": _MESSAGES[run.stop], "end_state": ctx.state}

@@ -21,15 +21,16 @@ from typing import Any
 
 import numpy as np
 
+from . import exploration
 from .config import MepConfig
 from .memory import StateMemory
 from .models import BatchPredictor, make_model
 from .preconditions import Preconditions
 from .repair import Repairer
-from .skills import Arm, ArmStats, Effect, Skill
+from .skills import Arm, ArmStats, Effect, Skill, skill_element
 from .ucb import ucb_scores
 
-REASONS = ("ucb", "greedy", "direct", "repair", "holds")
+REASONS = ("ucb", "greedy", "direct", "repair", "holds", "frontier")
 
 
 @dataclass(frozen=True)
@@ -144,7 +145,29 @@ class Selector:
                     if plan is not None and (cfg.protect_repairs or plan.arm not in sk.retired) and not (
                             not greedy and cfg.avoid_failed and failed_from(sk.arms.get(plan.arm), state)):
                         return Choice(plan.arm, "repair", new=plan.arm not in sk.arms, built=plan.key)
-        return self._by_ucb(sk, state, greedy)
+        choice = self._by_ucb(sk, state, greedy)
+        if greedy and cfg.eval_frontier and cfg.conditions:
+            return self._frontier(sk, state, stack, choice)
+        return choice
+
+    def _frontier(self, sk: Skill, state: int, stack: list[Effect], choice: Choice) -> Choice:
+        """Evaluation: instead of rerunning a never-working primitive from a state it failed from, one step of
+        :func:`exploration.frontier` (the action where no failure rules it out, or the skill of a feature to
+        reach first); the choice itself when that does not apply."""
+        arm = choice.arm
+        if arm is None or len(arm) != 1 or arm[0] < 0 or not failed_from(sk.arms.get(arm), state):
+            return choice
+        prims = [st.arm[0] for st in sk.arms.values() if st.initial and len(st.arm) == 1 and st.arm[0] >= 0]
+        if any(self.conditions.condition(a).form != "unknown" for a in prims):
+            return choice
+        a, sub = exploration.frontier(self.rng, state, self.memory.known, self.conditions, self.repairer.producers,
+                                      prims)
+        if a is not None:
+            return Choice((a,), "frontier")
+        if sub is not None and sub not in stack and sub != sk.effect and self.skills.get(sub) is not None \
+                and self.skills[sub].arms:
+            return Choice((skill_element(sub),), "frontier")
+        return choice
 
     def _by_ucb(self, sk: Skill, state: int, greedy: bool) -> Choice:
         cfg = self.config
