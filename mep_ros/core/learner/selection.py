@@ -207,15 +207,9 @@ class Selector:
 
 def failed_from(st: ArmStats | None, state: int) -> bool:
     """Whether the arm failed from exactly ``state`` and never succeeded from it (in its dataset)."""
-    if st is None:
+    if st is None or state not in st.states:
         return False
-    failed = False
-    for s, ok in zip(st.states, st.labels):
-        if s == state:
-            if ok:
-                return False
-            failed = True
-    return failed
+    return not any(ok for s, ok in zip(st.states, st.labels) if s == state)
 
 
 def _finite(x: float) -> float | None:
