@@ -80,6 +80,8 @@ def test_frontier_tests_where_no_failure_rules_it_out_else_reaches_first():
     rng = random.Random(0)
     # at 0b0001 the failure at 0b0011 covers the state: reach feature 2 first (off in the covering failure)
     assert frontier(rng, 0b0001, KNOWN, p, PRODUCERS) == (None, (2, 1))
+    # a skill being executed (on the stack) is never the feature to reach first: nothing left to propose here
+    assert frontier(rng, 0b0001, KNOWN, p, PRODUCERS, avoid={(2, 1)}) == (None, None)
     # at 0b0100 no failure covers the state: test action 3 now
     assert frontier(rng, 0b0100, KNOWN, p, PRODUCERS) == (3, None)
     # nothing on the frontier once 3 worked

@@ -18,7 +18,7 @@ choice (the paper's exploration, as we read it). See ``docs/learner.md`` for wha
 from __future__ import annotations
 
 import random
-from collections.abc import Mapping, Sequence
+from collections.abc import Collection, Mapping, Sequence
 
 from .preconditions import Preconditions
 from .skills import Effect
@@ -70,7 +70,7 @@ def choose_primitive(rng: random.Random, state: int, known: Sequence[tuple[int, 
 
 def frontier(rng: random.Random, state: int, known: Sequence[tuple[int, int]], conditions: Preconditions,
              producers: Mapping[Effect, Sequence[int]],
-             actions: Sequence[int] | None = None) -> tuple[int | None, Effect | None]:
+             actions: Sequence[int] | None = None, avoid: Collection[Effect] = ()) -> tuple[int | None, Effect | None]:
     """A test of an action that never worked yet: ``(action, None)`` to try it now, ``(None, effect)`` to reach first.
 
     The frontier is the actions whose known effect does not hold, that failed at least once and
@@ -88,6 +88,7 @@ def frontier(rng: random.Random, state: int, known: Sequence[tuple[int, int]], c
         conditions: the learned preconditions (their samples are the failures).
         producers: effect -> the actions whose known effect sets it.
         actions: only these actions count as the frontier (default: every action).
+        avoid: effects never proposed to reach first (the skills being executed: they wait on this one).
     """
     pool = informative(state, known)
     if actions is not None:
@@ -104,7 +105,7 @@ def frontier(rng: random.Random, state: int, known: Sequence[tuple[int, int]], c
         return testable[rng.randrange(len(testable))], None
     reachable = 0
     for (f, v), acts in producers.items():
-        if v == 1 and any(ev[a].worked for a in acts):
+        if v == 1 and (f, v) not in avoid and any(ev[a].worked for a in acts):
             reachable |= 1 << f
     steps: dict[Effect, float] = {}
     for a in frontier_actions:

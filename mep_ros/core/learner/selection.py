@@ -161,7 +161,7 @@ class Selector:
         if any(self.conditions.condition(a).form != "unknown" for a in prims):
             return choice
         a, sub = exploration.frontier(self.rng, state, self.memory.known, self.conditions, self.repairer.producers,
-                                      prims)
+                                      prims, avoid={*stack, sk.effect})
         if a is not None:
             return Choice((a,), "frontier")
         if sub is not None and sub not in stack and sub != sk.effect and self.skills.get(sub) is not None \
