@@ -108,7 +108,7 @@ reset:
 episode_length: 30
 goal: {parcel_in_cart: 1}
 # The learner: mep_plus (the default), trained until learned with 800 steps as the cap (docs/robot.md, measured in
-# process over 50 training runs on this cell's physics: 49/50 reached >= 9/10, median 551 steps, 1.00x the oracle's
+# process over 50 training runs on this cell's physics: 48/50 reached >= 9/10, median 630 steps, 1.01x the oracle's
 # steps). The paper's mep fails this 7-step chain: 0/50 runs >= 9/10 at 800 steps, 2/50 at 3,000.
 training: {steps: 800, until_learned: true, minutes: 3.0, episodes: 10, variant: mep_plus}
 start: [python, ../../examples/parcel_robot.py]   # how `mep run --robot` starts this (demo) robot
