@@ -244,3 +244,11 @@ def test_the_consumed_prior_carries_mining_v2_at_500_steps():
     wins = {on: sum(MepPlanner("x", MepConfig(train_steps=500, consumed_prior=on)).run(world.copy(), seed)
                     .status.value == "success" for seed in range(10)) for on in (True, False)}
     assert wins[True] >= 9 and wins[True] > wins[False], wins
+
+
+def test_library_show_marks_a_presumed_condition():
+    from mep_ros.core.learner.library_views import format_conditions
+
+    world = load_world("mining_v2")
+    out = format_conditions(MepAgent(LocalPort(world.copy()).interface, MepConfig(), 0), ["make_necklace"])
+    assert "presumed ALL of diamond=1, gold=1 (what it consumes)" in out and "0 successes" in out, out

@@ -78,6 +78,8 @@ def format_conditions(agent: MepAgent, actions: Any = None) -> str:
         lits = ", ".join(f"{f}={v}" for f, v in r["literals"])
         what = {"all": f"needs ALL of {lits}", "any": f"needs ANY of {lits}", "none": "needs nothing",
                 "unknown": "unknown (never succeeded)"}[r["form"]]
+        if r["form"] == "all" and not r["successes"]:
+            what = f"presumed ALL of {lits} (what it consumes)"  # consumed_prior: never worked yet
         lines.append(f"  {r['action']:<{width}}  {what:<48} ({r['successes']} successes, {r['failures']} failures, "
                      f"{r['errors']} misfit)")
     return "\n".join(lines)
