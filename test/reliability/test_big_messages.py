@@ -91,6 +91,10 @@ def test_600_transitions_of_1_mib_are_refused_before_they_are_kept(procs):
                                                                           timeout=300)), daemon=True)
     th.start()
     wait_until(lambda: skill_list(c).busy, 30, "the training to start", step=0.1)
+    # the training's first success model loads scikit-learn's SVM (+86 MiB, once, lazily): counted in the base,
+    # not as what the flood left behind (it was, and put the skill server's figure near the bound by itself)
+    wait_until(lambda: "sklearn/svm/_libsvm" in open(f"/proc/{server.pid}/maps").read(), 60,
+               "the training's first success model (scikit-learn's SVM loaded)", step=0.1)
     base = {"skill_server": rss(server.pid), "recorder": rss(recorder.pid)}
     peak = Peak({"skill_server": server.pid, "recorder": recorder.pid})
     rejected0 = skill_list(c).rejected
@@ -126,7 +130,10 @@ def test_600_transitions_of_1_mib_are_refused_before_they_are_kept(procs):
     assert not recorder_ok, recorder_ok
     # What a node keeps is the DDS reader's payload pool (Fast DDS keeps the buffers it grew: at most the
     # 64 samples the sender's history holds in flight, 1 MiB each) plus, for the skill server, the training's
-    # own growth (measured +1 to +89 MiB in 12 s without any message). Measured +70 to +129 MiB for the
+    # own growth (measured +1 to +89 MiB in 12 s without any message; the base is taken once the training has
+    # loaded scikit-learn: before that, 2026-12-23, +167 to +248 MiB at 61bb060 and +189 to +309 MiB after it,
+    # 86 MiB of it the SVM's import during the flood; since: +23 to +24 MiB in four runs, the recorder +62 to
+    # +85 MiB). Measured earlier +70 to +129 MiB for the
     # skill server (the high end beside 4 CPU burners; +24 MiB since the drain below), +32 to +140 MiB for
     # the recorder (how far its reader fell behind at worst decides how many 1 MiB buffers the pool grew);
     # before the size check +848 and +505 MiB; before the intake drained the reader at each spin (one hint
