@@ -33,7 +33,10 @@ def test_goal_run_during_a_long_training_ends_busy_within_its_deadline(procs):
     th.start()
     wait_until(lambda: skill_list(c).busy, 30, "the training to start", step=0.1)
     g = procs.caller()
-    for _ in range(5):  # the training moves the world: a run may find its goal met already (no skill called)
+    # the training moves the world: a run may find its goal met already (no skill called, answered at once); with
+    # the learner of 2026-12-23 all 5 tries of a fresh-clone CI run found the necklace made, so the test tries
+    # until a run has to wait (each met goal is an instant answer)
+    for _ in range(500):
         t0 = time.monotonic()
         res = g.call(Run, names.GOAL_EXECUTOR_RUN, Run.Request(goal=[FeatureValue(feature="necklace", value=True)],
                                                               budget=5), timeout=60, discovery_timeout=30).result
