@@ -164,7 +164,8 @@ def test_link_cut_during_training(hosts, tmp_path):
     assert res["status"] == "ok" and res["train"]["steps"] == steps
     log = (tmp_path / "nodes" / "logs" / "skill_server.log").read_text(errors="replace")
     failed = [ln for ln in log.splitlines() if "training step failed:" in ln]
-    assert failed and "world/act" in failed[0], log[-3000:]  # reported, with the reason
+    # reported, with the reason: the world service the step was waiting on (a step, or the reset every 60 steps)
+    assert failed and ("world/act" in failed[0] or "world/reset" in failed[0]), log[-3000:]
     print(f"\nlink down {cut['up'] - cut['down']:.1f} s; skill_server: {failed[0][-160:]}; "
           f"learned from the topic {res['observations']} transitions whose reply was lost; "
           f"training {res['train']['seconds']} s")
