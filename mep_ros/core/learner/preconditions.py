@@ -228,11 +228,8 @@ class ActionEvidence:
 
     def _presumed(self, unknown: Condition) -> tuple[Condition, Condition]:
         """Before any success: the prior AND (every consumed feature on) unless the failures refute it."""
-        mask = want = 0
-        for f, v in self.prior:
-            mask |= 1 << f
-            want |= v << f
-        bad = sum(k for st, (_, k) in self.counts.items() if k and not ((st ^ want) & mask))
+        presumed = Condition("all", self.prior, 0, unknown.failures)
+        bad = sum(k for st, (_, k) in self.counts.items() if k and presumed.holds(st))
         if bad > self.noise * unknown.failures + 1e-9:
             return unknown, unknown
         c = Condition("all", self.prior, 0, unknown.failures, bad)

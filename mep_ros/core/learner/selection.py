@@ -142,9 +142,10 @@ class Selector:
                 if cfg.repair:
                     available = {e for e, s in self.skills.items() if s.arms and e not in stack}
                     plan = self.repairer.plan(sk.effect, state, [a[0] for a in prims], available, cfg.repair_max)
-                    if plan is not None and (cfg.protect_repairs or plan.arm not in sk.retired) and not (
-                            not greedy and cfg.avoid_failed and failed_from(sk.arms.get(plan.arm), state)):
-                        return Choice(plan.arm, "repair", new=plan.arm not in sk.arms, built=plan.key)
+                    if plan is not None and (cfg.protect_repairs or plan.arm not in sk.retired):
+                        rerun = not greedy and cfg.avoid_failed and failed_from(sk.arms.get(plan.arm), state)
+                        if not rerun:
+                            return Choice(plan.arm, "repair", new=plan.arm not in sk.arms, built=plan.key)
         choice = self._by_ucb(sk, state, greedy)
         if greedy and cfg.eval_frontier and cfg.conditions:
             return self._frontier(sk, state, stack, choice)
@@ -164,8 +165,7 @@ class Selector:
                                       prims, avoid={*stack, sk.effect})
         if a is not None:
             return Choice((a,), "frontier")
-        if sub is not None and sub not in stack and sub != sk.effect and self.skills.get(sub) is not None \
-                and self.skills[sub].arms:
+        if sub is not None and self.skills.get(sub) is not None and self.skills[sub].arms:  # never one in avoid
             return Choice((skill_element(sub),), "frontier")
         return choice
 
