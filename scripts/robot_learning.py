@@ -31,6 +31,7 @@ sys.path.insert(0, str(REPO))
 
 from mep_ros.core.baselines._sim import derive_seed  # noqa: E402
 from mep_ros.core.learner import VARIANTS, MepAgent  # noqa: E402
+from mep_ros.core.learner.config import ABLATIONS  # noqa: E402
 from mep_ros.core.robot_file import load_robot  # noqa: E402
 from mep_ros.core.robot_spec import RobotSpec  # noqa: E402
 from mep_ros.experiment.report import wilson_interval  # noqa: E402
@@ -130,6 +131,16 @@ def _spec(cell: str, place: bool | str) -> RobotSpec:
     return spec
 
 
+def _config(variant: str):
+    """A variant (``mep``, ``mep_plus``) or an ablation of ``mep_plus`` (``mep_plus-no_goal_share``)."""
+    if variant in VARIANTS:
+        return VARIANTS[variant]
+    name = variant.removeprefix("mep_plus-")
+    if name in ABLATIONS:
+        return ABLATIONS[name]
+    raise SystemExit(f"--variants: unknown {variant!r}; known: {sorted(VARIANTS)} or mep_plus-<one of {sorted(ABLATIONS)}>")
+
+
 def one_run(task: tuple[str, str, str, int, bool | str]) -> dict[str, Any]:
     cell_name, variant, budget, seed, place = task
     make, readings, calls, oracle = CELLS[cell_name]()
@@ -137,7 +148,7 @@ def one_run(task: tuple[str, str, str, int, bool | str]) -> dict[str, Any]:
     until = budget.startswith("auto")
     steps = int(budget.split(":")[1]) if until else int(budget)
     port = CellPort(spec, make(derive_seed(seed, "cell", cell_name)), readings, calls)
-    agent = MepAgent(spec.interface(), VARIANTS[variant], seed=derive_seed(seed, "agent", cell_name))
+    agent = MepAgent(spec.interface(), _config(variant), seed=derive_seed(seed, "agent", cell_name))
     port.reset()
     rep = agent.train(port, steps, until_learned=until)
     goal, ep_len = dict(spec.goal), spec.episode_length

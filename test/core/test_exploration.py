@@ -7,7 +7,7 @@ import random
 from mep_ros.core.learner import MepAgent, MepConfig
 from mep_ros.core.learner.exploration import choose_primitive, frontier, informative
 from mep_ros.core.learner.preconditions import Preconditions, fit_condition
-from mep_ros.core.port import LocalPort
+from mep_ros.core.port import LocalPort, WorldInterface
 from mep_ros.core.world_file import load_world
 
 # a 4-feature chain world's interface: action i sets feature i (i = 0..3)
@@ -138,8 +138,6 @@ def _chain_world():
 
 
 def _agent_that_never_saw_get_g_work(config: MepConfig) -> MepAgent:
-    from mep_ros.core.port import WorldInterface
-
     agent = MepAgent(WorldInterface.of(_chain_world()), config, seed=0)
     for _ in range(3):  # get_a and get_b work (get_b needs a); get_g failed at 0 and at {a}
         agent.observe(0b000, 0, 0b001)
@@ -152,13 +150,51 @@ def _agent_that_never_saw_get_g_work(config: MepConfig) -> MepAgent:
 
 def test_eval_frontier_reaches_a_state_no_failure_rules_out_before_trying_again():
     world = _chain_world()
-    res = _agent_that_never_saw_get_g_work(MepConfig()).pursue({"g": 1}, LocalPort(world.copy()), 12)
+    cfg = MepConfig(skip_covered=False)
+    res = _agent_that_never_saw_get_g_work(cfg).pursue({"g": 1}, LocalPort(world.copy()), 12)
     assert res["success"], res
     # get_g once where it failed before, then the way to b (a, b), then get_g again
     assert res["actions"] == ["get_g", "get_a", "get_b", "get_g"]
     # without it, the same failing primitive again and again
-    res = _agent_that_never_saw_get_g_work(MepConfig(eval_frontier=False)).pursue({"g": 1}, LocalPort(world.copy()), 12)
+    res = _agent_that_never_saw_get_g_work(cfg.replace(eval_frontier=False)).pursue({"g": 1}, LocalPort(world.copy()), 12)
     assert not res["success"] and set(res["actions"]) == {"get_g"}
+
+
+def test_skip_covered_never_tries_a_never_working_action_where_its_failures_cover_every_feature_on():
+    """get_g failed at {} and {a}: every feature on at {} and at {a} was on at a failure, so it cannot work there
+    (none of them is its parent); b is new to it. Evaluation goes straight to b, training skips the probe."""
+    world = _chain_world()
+    agent = _agent_that_never_saw_get_g_work(MepConfig())
+    ev = agent.preconditions.evidence[2]
+    assert ev.stale(0b000) and ev.stale(0b001) and not ev.stale(0b010) and not ev.stale(0b011)
+    assert not agent.preconditions.evidence[1].stale(0b000)  # get_b worked: its learned condition decides
+    assert not agent.preconditions.uncertain(2, 0b001) and agent.preconditions.uncertain(2, 0b011)
+    res = agent.pursue({"g": 1}, LocalPort(world.copy()), 12)
+    assert res["success"] and res["actions"] == ["get_a", "get_b", "get_g"], res
+    # a random training step at {a}: get_b (its outcome is open or known to work), never get_g
+    from mep_ros.core.learner.exploration import choose_primitive
+    picks = {choose_primitive(random.Random(i), 0b001, agent.memory.known, agent.preconditions) for i in range(40)}
+    assert 2 not in picks
+    off = _agent_that_never_saw_get_g_work(MepConfig(skip_covered=False))
+    assert not off.preconditions.evidence[2].stale(0b001)
+    assert 2 in {choose_primitive(random.Random(i), 0b001, off.memory.known, off.preconditions) for i in range(40)}
+
+
+def test_eval_frontier_does_not_rerun_a_known_action_from_a_state_it_failed_from():
+    """get_g worked once at {a, b} (its one-success condition names a, not b) and then failed at {a}: evaluation at
+    {a} does not run it again there but reaches b first (a feature off at every failure, that get_b sets)."""
+    world = _chain_world()
+    agent = MepAgent(WorldInterface.of(world), MepConfig(), seed=0)
+    for _ in range(3):
+        agent.observe(0b000, 0, 0b001)
+        agent.observe(0b001, 1, 0b011)
+        agent.observe(0b000, 1, 0b000)
+    agent.observe(0b011, 2, 0b111)
+    agent.observe(0b001, 2, 0b001)
+    w = world.copy()
+    w.reset(state=0b001)
+    res = agent.pursue({"g": 1}, LocalPort(w), 12)
+    assert res["success"] and res["actions"] == ["get_b", "get_g"], res
 
 
 def test_training_does_not_rerun_an_arm_that_failed_from_this_very_state():
@@ -199,11 +235,14 @@ def test_goal_share_rehearses_the_goal_late_in_the_budget():
     def goal_calls(cfg):
         agent = MepAgent(LocalPort(world.copy()).interface, cfg, 3)
         calls = []
-        agent.add_listener(lambda e: calls.append(e["skill"]) if e["event"] == "skill_executed"
-                           and e["depth"] == 0 else None)
+        necklace = 1 << world.features.index("necklace")
         w = world.copy()
         w.reset(seed=3)
-        agent.train(LocalPort(w), 400)
+        port = LocalPort(w)
+        # top-level calls in the second half while the goal does not hold (once it holds, the episode goes elsewhere)
+        agent.add_listener(lambda e: calls.append(e["skill"]) if e["event"] == "skill_executed" and e["depth"] == 0
+                           and not e["start_state"] & necklace and agent.total_steps >= 200 else None)
+        agent.train(port, 400)
         return sum(1 for s in calls if "necklace" in s), len(calls)
 
     focused, n_focused = goal_calls(MepConfig(goal_share=1.0, goal_after=0.5))

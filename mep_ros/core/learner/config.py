@@ -46,12 +46,12 @@ class MepConfig:
     until_learned: bool = flag(False, "training stops once the learned conditions held still for stable_steps "
                                       "and every goal effect's action is known; train_steps is the hard cap")
     stable_steps: int = integer(300, "until_learned: steps without a change of any learned condition", min=25)
-    eval_frontier: bool = flag(True, "evaluation (greedy): a skill whose actions never worked does not rerun one "
-                                     "from a state it failed from: it tests one where no failure rules it out, or "
-                                     "reaches such a state first (exploration.frontier)")
+    eval_frontier: bool = flag(True, "evaluation (greedy): a skill does not rerun a primitive from a state it failed "
+                                     "from: it tests one where no failure rules it out, or reaches such a state "
+                                     "first (exploration.frontier)")
     greedy_eval: bool = flag(True, "evaluation with gamma = 0, no refinement, no probes (ours); the skill "
                                    "server's executions in mode DEFAULT too")
-    train_episode_length: int = integer(60, "training steps between world resets; 0 = the episode length (ours)",
+    train_episode_length: int = integer(0, "training steps between world resets; 0 = the episode length (ours)",
                                         min=0)
     early_stop: bool = flag(True, "stop an arm once the skill's effect holds (ours)")
     trim_tail: bool = flag(True, "windows end where the effect first appeared (ours)")
@@ -84,6 +84,9 @@ class MepConfig:
                                           "(never a no-op, never one known to fail); see exploration.py")
     consumed_prior: bool = flag(True, "before an action ever worked, presume it needs every feature it consumes "
                                        "(an effect f := 0 reads as f == 1 required) until failures refute it")
+    skip_covered: bool = flag(True, "an action that never worked is not tried where every feature on was on at one "
+                                    "of its failures (none is its parent): probes and random steps skip it, a skill "
+                                    "takes the frontier step instead (exploration.frontier)")
     avoid_failed: bool = flag(True, "training: an arm that failed from exactly this state (and never worked from "
                                     "it) is not chosen from it again while another arm has not failed there")
     goal_share: float = number(0.3, "training: share of skill targets on the world's goal effects (when it names "
@@ -100,7 +103,7 @@ class MepConfig:
         return cls(observed_skills=True, clean_traces=False, intended_only=False, length_by_steps=False,
                    learn_primitives=False, conditions=False, repair=False, protect_repairs=False, probe=0.0,
                    explore_primitives=False, frontier=0.0, eval_frontier=False, consumed_prior=False,
-                   avoid_failed=False, goal_share=0.0, max_depth=4, train_episode_length=0)
+                   avoid_failed=False, skip_covered=False, goal_share=0.0, max_depth=4, train_episode_length=0)
 
     @classmethod
     def describe(cls) -> list[dict[str, Any]]:
@@ -142,13 +145,14 @@ ABLATIONS: dict[str, MepConfig] = {
     "no_eval_frontier": MepConfig(eval_frontier=False),
     "no_consumed_prior": MepConfig(consumed_prior=False),
     "no_avoid_failed": MepConfig(avoid_failed=False),
+    "no_skip_covered": MepConfig(skip_covered=False),
     "no_goal_share": MepConfig(goal_share=0.0),
     "no_clean_traces": MepConfig(clean_traces=False),
     "no_intended_only": MepConfig(intended_only=False),
     "no_length_by_steps": MepConfig(length_by_steps=False),
     "no_learn_primitives": MepConfig(learn_primitives=False),
     "observed_skills": MepConfig(observed_skills=True),
-    "world_episodes": MepConfig(train_episode_length=0),
+    "episodes60": MepConfig(train_episode_length=60),
     "depth4": MepConfig(max_depth=4),
 }
 

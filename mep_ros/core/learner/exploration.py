@@ -70,7 +70,8 @@ def choose_primitive(rng: random.Random, state: int, known: Sequence[tuple[int, 
 
 def frontier(rng: random.Random, state: int, known: Sequence[tuple[int, int]], conditions: Preconditions,
              producers: Mapping[Effect, Sequence[int]],
-             actions: Sequence[int] | None = None, avoid: Collection[Effect] = ()) -> tuple[int | None, Effect | None]:
+             actions: Sequence[int] | None = None, avoid: Collection[Effect] = (),
+             worked: bool = False) -> tuple[int | None, Effect | None]:
     """A test of an action that never worked yet: ``(action, None)`` to try it now, ``(None, effect)`` to reach first.
 
     The frontier is the actions whose known effect does not hold, that failed at least once and
@@ -89,18 +90,19 @@ def frontier(rng: random.Random, state: int, known: Sequence[tuple[int, int]], c
         producers: effect -> the actions whose known effect sets it.
         actions: only these actions count as the frontier (default: every action).
         avoid: effects never proposed to reach first (the skills being executed: they wait on this one).
+        worked: count actions that worked before as well (their failures are read the same way).
     """
     pool = informative(state, known)
     if actions is not None:
         keep = set(actions)
         pool = [a for a in pool if a in keep]
     ev = conditions.evidence
-    frontier_actions = [a for a in pool if not ev[a].worked and ev[a].counts]
+    frontier_actions = [a for a in pool if (worked or not ev[a].worked) and any(k for _, k in ev[a].counts.values())]
     if not frontier_actions:
         return None, None
     # first pass, cheap: an action no failure state covers (any() stops at the first cover)
     testable = [a for a in frontier_actions
-                if not any(not (state & ~st) for st in ev[a].counts)]
+                if not any(k and not (state & ~st) for st, (_, k) in ev[a].counts.items())]
     if testable:
         return testable[rng.randrange(len(testable))], None
     reachable = 0
@@ -109,7 +111,7 @@ def frontier(rng: random.Random, state: int, known: Sequence[tuple[int, int]], c
             reachable |= 1 << f
     steps: dict[Effect, float] = {}
     for a in frontier_actions:
-        covering = [st for st in ev[a].counts if not (state & ~st)]
+        covering = [st for st, (_, k) in ev[a].counts.items() if k and not (state & ~st)]
         off = reachable & ~state & ~known[a][0]
         if not off:
             continue

@@ -187,10 +187,16 @@ def fit_condition(states: Sequence[int], succ: Sequence[float], fail: Sequence[f
 class ActionEvidence:
     """The (state -> success/failure counts) samples of one action and its fitted condition, refit lazily."""
 
-    __slots__ = ("_fit", "_pending", "_total", "cap", "counts", "n_features", "noise", "prior", "worked")
+    __slots__ = ("_fit", "_pending", "_total", "cap", "counts", "covers", "monotone", "n_features", "noise",
+                 "prior", "worked")
 
-    def __init__(self, n_features: int, noise: float, cap: int, prior: tuple[Literal, ...] = ()) -> None:
+    def __init__(self, n_features: int, noise: float, cap: int, prior: tuple[Literal, ...] = (),
+                 monotone: bool = False) -> None:
         self.counts: dict[int, list[int]] = {}
+        #: the maximal failure states (none is a subset of another), kept while the action never worked
+        self.covers: list[int] = []
+        #: read a never-working action's failures as monotone (see :meth:`stale`)
+        self.monotone = monotone
         #: the presumed condition before any success (the features the action consumes must be on), or ()
         self.prior = prior
         self.cap = cap
@@ -210,10 +216,27 @@ class ActionEvidence:
             c = self.counts[state] = [0, 0]
         c[0 if success else 1] += 1
         self.worked += int(bool(success))
+        if not success and self.monotone:
+            self._cover(state)
         self._total += 1
         self._pending += 1
         if self._fit is not None and self._fit[0].holds(state) is not bool(success):
             self._fit = None  # the current condition got this one wrong: refit at the next question
+
+    def _cover(self, state: int) -> None:
+        if any(not (state & ~st) for st in self.covers):
+            return  # a known failure state covers it already
+        self.covers = [st for st in self.covers if st & ~state]
+        self.covers.append(state)
+
+    def stale(self, state: int) -> bool:
+        """Whether the action never worked and every feature on at ``state`` was on at some failure of it."""
+        if self.worked or not self.monotone:
+            return False
+        u = 0
+        for st in self.covers:
+            u |= st
+        return not (state & ~u)
 
     def fitted(self) -> tuple[Condition, Condition]:
         """(best, runner-up), refit when the data contradicted the fit or grew by 5 %."""
@@ -245,7 +268,7 @@ class ActionEvidence:
         """
         best, bound = self.fitted()
         if best.form == "unknown" or not best.successes:
-            return True
+            return not self.stale(state)
         if best.form != "all":
             return bound.holds(state) != best.holds(state)
         if bound.holds(state):
@@ -280,11 +303,11 @@ class Preconditions:
     """The learned condition of every primitive action of a world (see module docstring)."""
 
     def __init__(self, effects: Sequence[Sequence[tuple[int, int]]], n_features: int, noise: float = 0.2,
-                 cap: int = 1024, consumed_prior: bool = False) -> None:
+                 cap: int = 1024, consumed_prior: bool = False, monotone: bool = False) -> None:
         self.effects = [tuple(map(tuple, e)) for e in effects]
         self._known = [(sum(1 << f for f, _ in e), sum(v << f for f, v in e)) for e in self.effects]
         self.n_features = n_features
-        self.evidence = [ActionEvidence(n_features, noise, cap, consumed(e) if consumed_prior else ())
+        self.evidence = [ActionEvidence(n_features, noise, cap, consumed(e) if consumed_prior else (), monotone)
                          for e in self.effects]
 
     def observe(self, action: int, before: int, after: int) -> bool | None:
@@ -314,9 +337,10 @@ class Preconditions:
         """Whether the data leave open if ``action`` works at ``state``: the best fit and the far edge of its
         version space disagree there (for an OR: no chosen literal holds but another never-refuted one does),
         or nothing is known yet."""
-        best, bound = self.evidence[action].fitted()
+        ev = self.evidence[action]
+        best, bound = ev.fitted()
         if best.form == "unknown":
-            return True
+            return not ev.stale(state)
         return bound.holds(state) != best.holds(state)
 
     def open_at(self, action: int, state: int) -> bool:
@@ -340,6 +364,7 @@ class Preconditions:
             raise ValueError(f"conditions: {len(data)} actions, expected {len(self.evidence)}")
         for ev, rows in zip(self.evidence, data):
             ev.counts.clear()
+            ev.covers.clear()
             ev.worked = 0
             for s, k, m in rows:
                 k, m = int(k), int(m)
@@ -348,5 +373,7 @@ class Preconditions:
                 ev.counts[int(s)] = [k, m]
                 ev._total += k + m
                 ev.worked += k
+                if m and ev.monotone:
+                    ev._cover(int(s))
             ev._fit = None
             ev._pending = 0

@@ -147,22 +147,24 @@ class Selector:
                         if not rerun:
                             return Choice(plan.arm, "repair", new=plan.arm not in sk.arms, built=plan.key)
         choice = self._by_ucb(sk, state, greedy)
-        if greedy and cfg.eval_frontier and cfg.conditions:
-            return self._frontier(sk, state, stack, choice)
+        if cfg.conditions and (cfg.eval_frontier if greedy else cfg.skip_covered):
+            return self._frontier(sk, state, stack, choice, greedy)
         return choice
 
-    def _frontier(self, sk: Skill, state: int, stack: list[Effect], choice: Choice) -> Choice:
-        """Evaluation: instead of rerunning a never-working primitive from a state it failed from, one step of
-        :func:`exploration.frontier` (the action where no failure rules it out, or the skill of a feature to
-        reach first); the choice itself when that does not apply."""
+    def _frontier(self, sk: Skill, state: int, stack: list[Effect], choice: Choice, greedy: bool) -> Choice:
+        """Instead of a primitive that cannot teach or work here, one step of :func:`exploration.frontier` (the
+        action where no failure rules it out, or the skill of a feature to reach first); the choice itself when
+        that does not apply. The primitive is replaced when it never worked and every feature on here was on at
+        one of its failures (``skip_covered``), and in evaluation when it failed from exactly this state."""
         arm = choice.arm
-        if arm is None or len(arm) != 1 or arm[0] < 0 or not failed_from(sk.arms.get(arm), state):
+        if arm is None or len(arm) != 1 or arm[0] < 0:
+            return choice
+        stale = self.conditions.evidence[arm[0]].stale(state)
+        if not stale and not (greedy and failed_from(sk.arms.get(arm), state)):
             return choice
         prims = [st.arm[0] for st in sk.arms.values() if st.initial and len(st.arm) == 1 and st.arm[0] >= 0]
-        if any(self.conditions.condition(a).form != "unknown" for a in prims):
-            return choice
         a, sub = exploration.frontier(self.rng, state, self.memory.known, self.conditions, self.repairer.producers,
-                                      prims, avoid={*stack, sk.effect})
+                                      prims, avoid={*stack, sk.effect}, worked=not stale)
         if a is not None:
             return Choice((a,), "frontier")
         if sub is not None and self.skills.get(sub) is not None and self.skills[sub].arms:  # never one in avoid
