@@ -51,7 +51,7 @@ class MepConfig:
                                      "first (exploration.frontier)")
     greedy_eval: bool = flag(True, "evaluation with gamma = 0, no refinement, no probes (ours); the skill "
                                    "server's executions in mode DEFAULT too")
-    train_episode_length: int = integer(0, "training steps between world resets; 0 = the episode length (ours)",
+    train_episode_length: int = integer(60, "training steps between world resets; 0 = the episode length (ours)",
                                         min=0)
     early_stop: bool = flag(True, "stop an arm once the skill's effect holds (ours)")
     trim_tail: bool = flag(True, "windows end where the effect first appeared (ours)")
@@ -152,7 +152,7 @@ ABLATIONS: dict[str, MepConfig] = {
     "no_length_by_steps": MepConfig(length_by_steps=False),
     "no_learn_primitives": MepConfig(learn_primitives=False),
     "observed_skills": MepConfig(observed_skills=True),
-    "episodes60": MepConfig(train_episode_length=60),
+    "world_episodes": MepConfig(train_episode_length=0),
     "depth4": MepConfig(max_depth=4),
 }
 
