@@ -250,3 +250,31 @@ def test_goal_share_rehearses_the_goal_late_in_the_budget():
     assert n_focused and n_plain
     assert focused / n_focused > 2 * (plain / n_plain) and focused >= 10, (focused, n_focused, plain, n_plain)
     assert MepConfig.paper().goal_share == 0.0
+
+
+def test_frontier_batch_reaches_several_new_features_before_one_test():
+    """get_g (needs c) failed only at {}; a, b and c are each one known-working step away. With the batch the
+    evaluation turns on all three before it tries get_g once (a failure would have ruled out all three at once);
+    without it get_g is tried after each new feature until c happens to be on."""
+    from mep_ros.core.world_file import world_from_dict
+
+    world = world_from_dict({
+        "version": 1, "name": "fan3", "features": ["a", "b", "c", "g"],
+        "actions": [{"name": "get_a", "effects": {"a": 1}}, {"name": "get_b", "effects": {"b": 1}},
+                    {"name": "get_c", "effects": {"c": 1}},
+                    {"name": "get_g", "effects": {"g": 1}, "condition": "c == 1"}],
+        "episode_length": 12, "goal": {"g": 1}, "noise": {"model": "none", "p": 0.0}})
+
+    def g_tries(cfg, seed):
+        agent = MepAgent(WorldInterface.of(world), cfg, seed=seed)
+        for _ in range(3):
+            for a in range(3):
+                agent.observe(0, a, 1 << a)
+            agent.observe(0, 3, 0)
+        res = agent.pursue({"g": 1}, LocalPort(world.copy()), 12)
+        assert res["success"], res
+        return res["actions"].count("get_g")
+
+    assert MepConfig().frontier_batch >= 3 and MepConfig.paper().frontier_batch == 0
+    assert all(g_tries(MepConfig(), seed) == 1 for seed in range(8))
+    assert max(g_tries(MepConfig(frontier_batch=0), seed) for seed in range(8)) > 1

@@ -49,6 +49,9 @@ class MepConfig:
     eval_frontier: bool = flag(True, "evaluation (greedy): a skill does not rerun a primitive from a state it failed "
                                      "from: it tests one where no failure rules it out, or reaches such a state "
                                      "first (exploration.frontier)")
+    frontier_batch: int = integer(4, "frontier: before testing a never-working action, reach features new to it "
+                                      "(off at all its failures), each one known-working step away, until this many "
+                                      "are on: one failure rules them all out (0 = off)", min=0)
     greedy_eval: bool = flag(True, "evaluation with gamma = 0, no refinement, no probes (ours); the skill "
                                    "server's executions in mode DEFAULT too")
     train_episode_length: int = integer(60, "training steps between world resets; 0 = the episode length (ours)",
@@ -102,7 +105,7 @@ class MepConfig:
         """The paper's mechanisms as we read them (``mep``): every ``mep_plus`` mechanism off."""
         return cls(observed_skills=True, clean_traces=False, intended_only=False, length_by_steps=False,
                    learn_primitives=False, conditions=False, repair=False, protect_repairs=False, probe=0.0,
-                   explore_primitives=False, frontier=0.0, eval_frontier=False, consumed_prior=False,
+                   explore_primitives=False, frontier=0.0, eval_frontier=False, frontier_batch=0, consumed_prior=False,
                    avoid_failed=False, skip_covered=False, goal_share=0.0, max_depth=4, train_episode_length=0)
 
     @classmethod
@@ -146,6 +149,7 @@ ABLATIONS: dict[str, MepConfig] = {
     "no_consumed_prior": MepConfig(consumed_prior=False),
     "no_avoid_failed": MepConfig(avoid_failed=False),
     "no_skip_covered": MepConfig(skip_covered=False),
+    "no_frontier_batch": MepConfig(frontier_batch=0),
     "no_goal_share": MepConfig(goal_share=0.0),
     "no_clean_traces": MepConfig(clean_traces=False),
     "no_intended_only": MepConfig(intended_only=False),

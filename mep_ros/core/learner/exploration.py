@@ -71,7 +71,7 @@ def choose_primitive(rng: random.Random, state: int, known: Sequence[tuple[int, 
 def frontier(rng: random.Random, state: int, known: Sequence[tuple[int, int]], conditions: Preconditions,
              producers: Mapping[Effect, Sequence[int]],
              actions: Sequence[int] | None = None, avoid: Collection[Effect] = (),
-             worked: bool = False) -> tuple[int | None, Effect | None]:
+             worked: bool = False, batch: int = 0) -> tuple[int | None, Effect | None]:
     """A test of an action that never worked yet: ``(action, None)`` to try it now, ``(None, effect)`` to reach first.
 
     The frontier is the actions whose known effect does not hold, that failed at least once and
@@ -91,6 +91,8 @@ def frontier(rng: random.Random, state: int, known: Sequence[tuple[int, int]], c
         actions: only these actions count as the frontier (default: every action).
         avoid: effects never proposed to reach first (the skills being executed: they wait on this one).
         worked: count actions that worked before as well (their failures are read the same way).
+        batch: before a test, reach features new to the action (off at all its failures) that one known-working
+            step sets, until ``batch`` of them are on: one failure then rules out all of them at once.
     """
     pool = informative(state, known)
     if actions is not None:
@@ -104,7 +106,17 @@ def frontier(rng: random.Random, state: int, known: Sequence[tuple[int, int]], c
     testable = [a for a in frontier_actions
                 if not any(k and not (state & ~st) for st, (_, k) in ev[a].counts.items())]
     if testable:
-        return testable[rng.randrange(len(testable))], None
+        a = testable[rng.randrange(len(testable))]
+        if batch > 0 and not ev[a].worked and ev[a].monotone:
+            seen = ev[a].seen_at_failures()
+            if (state & ~seen).bit_count() < batch:
+                cheap = [(f, v) for (f, v), acts in producers.items()
+                         if v == 1 and not (state >> f) & 1 and not (seen >> f) & 1 and (f, v) not in avoid
+                         and not known[a][0] >> f & 1
+                         and any(ev[p].worked and conditions.condition(p).holds(state) for p in acts)]
+                if cheap:
+                    return None, cheap[rng.randrange(len(cheap))]
+        return a, None
     reachable = 0
     for (f, v), acts in producers.items():
         if v == 1 and (f, v) not in avoid and any(ev[a].worked for a in acts):

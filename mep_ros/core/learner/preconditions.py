@@ -229,14 +229,18 @@ class ActionEvidence:
         self.covers = [st for st in self.covers if st & ~state]
         self.covers.append(state)
 
+    def seen_at_failures(self) -> int:
+        """The features on at some failure of the action, as a bit mask (kept with ``monotone`` only)."""
+        u = 0
+        for st in self.covers:
+            u |= st
+        return u
+
     def stale(self, state: int) -> bool:
         """Whether the action never worked and every feature on at ``state`` was on at some failure of it."""
         if self.worked or not self.monotone:
             return False
-        u = 0
-        for st in self.covers:
-            u |= st
-        return not (state & ~u)
+        return not (state & ~self.seen_at_failures())
 
     def fitted(self) -> tuple[Condition, Condition]:
         """(best, runner-up), refit when the data contradicted the fit or grew by 5 %."""

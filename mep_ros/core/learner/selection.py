@@ -155,16 +155,21 @@ class Selector:
         """Instead of a primitive that cannot teach or work here, one step of :func:`exploration.frontier` (the
         action where no failure rules it out, or the skill of a feature to reach first); the choice itself when
         that does not apply. The primitive is replaced when it never worked and every feature on here was on at
-        one of its failures (``skip_covered``), and in evaluation when it failed from exactly this state."""
+        one of its failures (``skip_covered``) or fewer than ``frontier_batch`` were not, and in evaluation
+        when it failed from exactly this state."""
         arm = choice.arm
         if arm is None or len(arm) != 1 or arm[0] < 0:
             return choice
-        stale = self.conditions.evidence[arm[0]].stale(state)
-        if not stale and not (greedy and failed_from(sk.arms.get(arm), state)):
+        ev = self.conditions.evidence[arm[0]]
+        stale = ev.stale(state)
+        batch = self.config.frontier_batch
+        few = (batch > 0 and ev.monotone and not ev.worked and bool(ev.counts)
+               and (state & ~ev.seen_at_failures()).bit_count() < batch)
+        if not stale and not few and not (greedy and failed_from(sk.arms.get(arm), state)):
             return choice
         prims = [st.arm[0] for st in sk.arms.values() if st.initial and len(st.arm) == 1 and st.arm[0] >= 0]
         a, sub = exploration.frontier(self.rng, state, self.memory.known, self.conditions, self.repairer.producers,
-                                      prims, avoid={*stack, sk.effect}, worked=not stale)
+                                      prims, avoid={*stack, sk.effect}, worked=not stale, batch=batch)
         if a is not None:
             return Choice((a,), "frontier")
         if sub is not None and self.skills.get(sub) is not None and self.skills[sub].arms:  # never one in avoid
