@@ -94,7 +94,7 @@ class MepConfig:
                                     "it) is not chosen from it again while another arm has not failed there")
     goal_share: float = number(0.3, "training: share of skill targets on the world's goal effects (when it names "
                                     "a goal) once goal_after of the budget is spent", min=0.0, max=1.0)
-    goal_after: float = number(0.7, "training: the share of the step budget after which goal_share applies",
+    goal_after: float = number(0.5, "training: the share of the step budget after which goal_share applies",
                                min=0.0, max=1.0)
     frontier: float = number(0.0, "at a random training step, chance of testing an action that never "
                                   "worked where no failure rules it out, or reaching such a state first",
