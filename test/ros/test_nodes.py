@@ -406,19 +406,22 @@ def test_a_peers_transitions_from_before_the_server_started_are_learned(ros):
 def test_action_feedback_at_the_default_period_ends_with_the_last_step(ros):
     """Default feedback_period (50 ms): fewer messages on a slow world, in order, the last step's always in."""
     import rclpy
+    from rclpy.parameter import Parameter
 
     from mep_ros.client import SkillClient
-    ros.start(WorldSim, world="mining", seed=9, step_delay=0.02)  # ~20 ms a step: a slow robot
-    ros.start(SkillServer, seed=9, train_steps=300)
+    world = ros.start(WorldSim, world="mining", seed=9)
+    ros.start(SkillServer, seed=9)
     node = rclpy.create_node("user_node2", context=ros.context, namespace=ros.ns)
     try:
         sc = SkillClient(node)
         assert sc.wait_ready(15)
         wait_skills(sc.caller)
-        assert sc.train(timeout=300).report.steps == 300
+        # learned, so that the necklace's skill runs its whole chain (13 steps from a reset)
+        assert sc.train(5000, timeout=300, until_learned=True).report.steps > 0
+        assert world.set_parameters([Parameter("step_delay", value=0.02)])[0].successful  # ~20 ms a step: slow
         sc.caller.call(Reset, names.WORLD_RESET)
         fbs = []
-        r = sc.execute("necklace_to_1", budget=40, mode=Execute.Request.EXPLORE, timeout=60, feedback_cb=fbs.append)
+        r = sc.execute("necklace_to_1", budget=40, timeout=60, feedback_cb=fbs.append)
         assert r.steps >= 5, r
         done = [f.steps_done for f in fbs]
         assert done == sorted(set(done)) and done[-1] == r.steps  # increasing, ends with the last step
