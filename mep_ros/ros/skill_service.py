@@ -13,6 +13,7 @@ wires endpoints to it. Every method that reads the world runs on the caller's th
 
 from __future__ import annotations
 
+import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -436,6 +437,14 @@ class SkillService:
                 self.warn_often(f"autosave to {self.settings.library_path} failed: {e}")
 
     def final_save(self) -> Path | None:
-        """On shutdown (no request runs): learn what others left queued, then save to ``library_path``."""
-        self.learn_queued(10 ** 6)
+        """On shutdown (no request runs): learn what others left queued, then save to ``library_path``.
+
+        A stop can take the ROS context down first (SIGTERM during a request): learning the queue may then fail
+        ("context is invalid"); what was learned is saved all the same.
+        """
+        try:
+            self.learn_queued(10 ** 6)
+        except Exception as e:  # noqa: BLE001 - the library must not be lost to a shutdown race
+            print(f"skill_server: queued transitions not learned at shutdown ({e}); saving the rest",
+                  file=sys.stderr, flush=True)
         return self.save()
