@@ -107,15 +107,14 @@ def frontier(rng: random.Random, state: int, known: Sequence[tuple[int, int]], c
                 if not any(k and not (state & ~st) for st, (_, k) in ev[a].counts.items())]
     if testable:
         a = testable[rng.randrange(len(testable))]
-        if batch > 0 and not ev[a].worked and ev[a].monotone:
-            seen = ev[a].seen_at_failures()
-            if (state & ~seen).bit_count() < batch:
-                cheap = [(f, v) for (f, v), acts in producers.items()
-                         if v == 1 and not (state >> f) & 1 and not (seen >> f) & 1 and (f, v) not in avoid
-                         and not known[a][0] >> f & 1
-                         and any(ev[p].worked and conditions.condition(p).holds(state) for p in acts)]
-                if cheap:
-                    return None, cheap[rng.randrange(len(cheap))]
+        if batch > 0 and not ev[a].worked and ev[a].monotone and ev[a].new_features(state) < batch:
+            seen = ev[a].failed_on
+            cheap = [(f, v) for (f, v), acts in producers.items()
+                     if v == 1 and not (state >> f) & 1 and not (seen >> f) & 1 and (f, v) not in avoid
+                     and not known[a][0] >> f & 1
+                     and any(ev[p].worked and conditions.condition(p).holds(state) for p in acts)]
+            if cheap:
+                return None, cheap[rng.randrange(len(cheap))]
         return a, None
     reachable = 0
     for (f, v), acts in producers.items():

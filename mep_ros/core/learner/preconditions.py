@@ -187,14 +187,14 @@ def fit_condition(states: Sequence[int], succ: Sequence[float], fail: Sequence[f
 class ActionEvidence:
     """The (state -> success/failure counts) samples of one action and its fitted condition, refit lazily."""
 
-    __slots__ = ("_fit", "_pending", "_total", "cap", "counts", "covers", "monotone", "n_features", "noise",
+    __slots__ = ("_fit", "_pending", "_total", "cap", "counts", "failed_on", "monotone", "n_features", "noise",
                  "prior", "worked")
 
     def __init__(self, n_features: int, noise: float, cap: int, prior: tuple[Literal, ...] = (),
                  monotone: bool = False) -> None:
         self.counts: dict[int, list[int]] = {}
-        #: the maximal failure states (none is a subset of another), kept while the action never worked
-        self.covers: list[int] = []
+        #: the features on at some failure of the action, as a bit mask (kept with ``monotone`` only)
+        self.failed_on = 0
         #: read a never-working action's failures as monotone (see :meth:`stale`)
         self.monotone = monotone
         #: the presumed condition before any success (the features the action consumes must be on), or ()
@@ -217,30 +217,19 @@ class ActionEvidence:
         c[0 if success else 1] += 1
         self.worked += int(bool(success))
         if not success and self.monotone:
-            self._cover(state)
+            self.failed_on |= state
         self._total += 1
         self._pending += 1
         if self._fit is not None and self._fit[0].holds(state) is not bool(success):
             self._fit = None  # the current condition got this one wrong: refit at the next question
 
-    def _cover(self, state: int) -> None:
-        if any(not (state & ~st) for st in self.covers):
-            return  # a known failure state covers it already
-        self.covers = [st for st in self.covers if st & ~state]
-        self.covers.append(state)
-
-    def seen_at_failures(self) -> int:
-        """The features on at some failure of the action, as a bit mask (kept with ``monotone`` only)."""
-        u = 0
-        for st in self.covers:
-            u |= st
-        return u
+    def new_features(self, state: int) -> int:
+        """How many features on at ``state`` were off at every failure of the action (its candidate parents here)."""
+        return (state & ~self.failed_on).bit_count()
 
     def stale(self, state: int) -> bool:
         """Whether the action never worked and every feature on at ``state`` was on at some failure of it."""
-        if self.worked or not self.monotone:
-            return False
-        return not (state & ~self.seen_at_failures())
+        return self.monotone and not self.worked and not self.new_features(state)
 
     def fitted(self) -> tuple[Condition, Condition]:
         """(best, runner-up), refit when the data contradicted the fit or grew by 5 %."""
@@ -368,7 +357,7 @@ class Preconditions:
             raise ValueError(f"conditions: {len(data)} actions, expected {len(self.evidence)}")
         for ev, rows in zip(self.evidence, data):
             ev.counts.clear()
-            ev.covers.clear()
+            ev.failed_on = 0
             ev.worked = 0
             for s, k, m in rows:
                 k, m = int(k), int(m)
@@ -378,6 +367,6 @@ class Preconditions:
                 ev._total += k + m
                 ev.worked += k
                 if m and ev.monotone:
-                    ev._cover(int(s))
+                    ev.failed_on |= int(s)
             ev._fit = None
             ev._pending = 0

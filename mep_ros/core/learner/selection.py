@@ -163,8 +163,7 @@ class Selector:
         ev = self.conditions.evidence[arm[0]]
         stale = ev.stale(state)
         batch = self.config.frontier_batch
-        few = (batch > 0 and ev.monotone and not ev.worked and bool(ev.counts)
-               and (state & ~ev.seen_at_failures()).bit_count() < batch)
+        few = batch > 0 and ev.monotone and not ev.worked and bool(ev.counts) and ev.new_features(state) < batch
         if not stale and not few and not (greedy and failed_from(sk.arms.get(arm), state)):
             return choice
         prims = [st.arm[0] for st in sk.arms.values() if st.initial and len(st.arm) == 1 and st.arm[0] >= 0]
