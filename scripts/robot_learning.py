@@ -30,8 +30,9 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
 from mep_ros.core.baselines._sim import derive_seed  # noqa: E402
-from mep_ros.core.learner import VARIANTS, MepAgent  # noqa: E402
-from mep_ros.core.learner.config import ABLATIONS  # noqa: E402
+from mep_ros.core.errors import UnknownNameError  # noqa: E402
+from mep_ros.core.learner import MepAgent  # noqa: E402
+from mep_ros.core.planners import get_planner  # noqa: E402
 from mep_ros.core.robot_file import load_robot  # noqa: E402
 from mep_ros.core.robot_spec import RobotSpec  # noqa: E402
 from mep_ros.experiment.report import wilson_interval  # noqa: E402
@@ -132,13 +133,14 @@ def _spec(cell: str, place: bool | str) -> RobotSpec:
 
 
 def _config(variant: str):
-    """A variant (``mep``, ``mep_plus``) or an ablation of ``mep_plus`` (``mep_plus-no_goal_share``)."""
-    if variant in VARIANTS:
-        return VARIANTS[variant]
-    name = variant.removeprefix("mep_plus-")
-    if name in ABLATIONS:
-        return ABLATIONS[name]
-    raise SystemExit(f"--variants: unknown {variant!r}; known: {sorted(VARIANTS)} or mep_plus-<one of {sorted(ABLATIONS)}>")
+    """The learner settings of an MEP method id of the experiment (``mep``, ``mep_plus-no_goal_share``, ...)."""
+    try:
+        config = getattr(get_planner(variant), "config", None)
+    except UnknownNameError as e:
+        raise SystemExit(f"--variants: {e}") from None
+    if config is None:
+        raise SystemExit(f"--variants: {variant!r} is not an MEP learner")
+    return config
 
 
 def one_run(task: tuple[str, str, str, int, bool | str]) -> dict[str, Any]:
@@ -204,6 +206,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--out", default="")
     a = ap.parse_args(argv)
     place = (a.place_allowed or True) if a.place else False
+    for v in a.variants.split(","):
+        _config(v)  # an unknown name stops here, before any run
     tasks = [(c, v, b, a.seed + i, place) for c in a.cells.split(",") for v in a.variants.split(",")
              for b in a.budgets.split(",") for i in range(a.runs)]
     with ProcessPoolExecutor(a.jobs) as pool:
