@@ -172,7 +172,6 @@ def test_skip_covered_never_tries_a_never_working_action_where_its_failures_cove
     res = agent.pursue({"g": 1}, LocalPort(world.copy()), 12)
     assert res["success"] and res["actions"] == ["get_a", "get_b", "get_g"], res
     # a random training step at {a}: get_b (its outcome is open or known to work), never get_g
-    from mep_ros.core.learner.exploration import choose_primitive
     picks = {choose_primitive(random.Random(i), 0b001, agent.memory.known, agent.preconditions) for i in range(40)}
     assert 2 not in picks
     off = _agent_that_never_saw_get_g_work(MepConfig(skip_covered=False))
