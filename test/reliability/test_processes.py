@@ -212,7 +212,12 @@ def test_cancel_stops_between_two_primitive_steps(procs):
     assert not th.is_alive() and time.monotonic() - t0 < 5
     r = out["r"]
     assert r.reply.code == Reply.CANCELLED and r.report.cancelled and 0 < r.report.steps < 100000, r
-    wait_until(lambda: c2.spin(0.05) or len(seen) >= r.report.steps, 30, what="every step's transition")
+    try:
+        wait_until(lambda: c2.spin(0.05) or len(seen) >= r.report.steps, 30, what="every step's transition")
+    except AssertionError as e:  # say which: a transition lost on the topic, or a step counted that the world never ran
+        w = c2.call(Observe, names.WORLD_OBSERVE, timeout=5).state
+        raise AssertionError(f"{e}: {len(seen)} transitions seen of {r.report.steps} steps reported; the world's seq "
+                             f"{w.seq}, the last seen {seen[-1].seq if seen else None}") from None
     s = c2.call(Observe, names.WORLD_OBSERVE, timeout=5).state
     n = len(seen)
     c2.spin(1.0)  # the absence of further steps: nothing to wait for
