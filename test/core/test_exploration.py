@@ -5,7 +5,7 @@ from __future__ import annotations
 import random
 
 from mep_ros.core.learner import MepAgent, MepConfig
-from mep_ros.core.learner.exploration import choose_primitive, frontier, informative
+from mep_ros.core.learner.exploration import choose_primitive, frontier, goal_chain, goal_test, informative
 from mep_ros.core.learner.preconditions import Preconditions, fit_condition
 from mep_ros.core.port import LocalPort, WorldInterface
 from mep_ros.core.world_file import load_world
@@ -277,3 +277,50 @@ def test_frontier_batch_reaches_several_new_features_before_one_test():
     assert MepConfig().frontier_batch >= 3 and MepConfig.paper().frontier_batch == 0
     assert all(g_tries(MepConfig(), seed) == 1 for seed in range(8))
     assert max(g_tries(MepConfig(frontier_batch=0), seed) for seed in range(8)) > 1
+
+
+def test_goal_chain_names_the_goals_producers_then_those_of_their_unmet_literals():
+    """Action 3 (the goal f3) learned to need f2; action 2 never worked. The chain is [3], then 2 (f2 is off)."""
+    p = _conds([(3, 0b0100, True)] * 3 + [(3, 0b0000, False)] * 3 + [(2, 0b0000, False)])
+    assert p.condition(3).literals == ((2, 1),)
+    assert goal_chain(0b0000, [(3, 1)], PRODUCERS, p, 0) == [3]
+    assert goal_chain(0b0000, [(3, 1)], PRODUCERS, p, 1) == [3, 2]
+    assert goal_chain(0b0000, [(3, 1)], PRODUCERS, p, 4) == [3, 2]  # 2's condition is unknown: nothing below it
+    assert goal_chain(0b0100, [(3, 1)], PRODUCERS, p, 1) == [3]  # f2 holds already
+    assert goal_chain(0b1000, [(3, 1)], PRODUCERS, p, 1) == []  # the goal holds
+
+
+def test_goal_test_tries_where_features_new_to_the_action_are_on():
+    """Action 3 never worked and failed at {} and {0}: at {0, 1, 2} two features are new to it (1 and 2), so it is
+    tested when two suffice, not when three are asked; action 1 works with 0 on: not tested where that holds, and
+    tested where it says no but new features are on."""
+    p = Preconditions(EFFECTS, 4, monotone=True)
+    for before, ok, a in [(0b0000, False, 3), (0b0001, False, 3), (0b0001, True, 1), (0b0000, False, 1)]:
+        p.observe(a, before, before | (1 << a) if ok else before)
+    rng = random.Random(0)
+    assert p.evidence[3].new_features(0b0111) == 2
+    assert goal_test(rng, 0b0111, [3], p, 2) == 3
+    assert goal_test(rng, 0b0111, [3], p, 3) is None
+    assert goal_test(rng, 0b0001, [3], p, 1) is None  # nothing new to it there
+    assert goal_test(rng, 0b0101, [1], p, 1) is None  # its condition holds: nothing to learn
+    assert goal_test(rng, 0b1100, [1], p, 2) == 1  # its condition says no, yet 2 and 3 are new to it
+
+
+def test_goal_tests_get_the_goals_action_working_in_more_training_runs():
+    """Random world, 300 training steps, 20 seeds: the goal's action (a99, behind two OR levels) works during
+    training in more runs with the goal tests than without."""
+    world = load_world("random")
+
+    def runs_where_it_worked(cfg):
+        n = 0
+        for seed in range(20):
+            agent = MepAgent(LocalPort(world.copy()).interface, cfg, seed)
+            w = world.copy()
+            w.reset(seed=seed)
+            agent.train(LocalPort(w), 300)
+            n += agent.preconditions.evidence[99].worked > 0
+        return n
+
+    with_tests, without = runs_where_it_worked(MepConfig()), runs_where_it_worked(MepConfig(goal_tests=False))
+    assert with_tests > without, (with_tests, without)
+    assert not MepConfig.paper().goal_tests

@@ -96,6 +96,11 @@ class MepConfig:
                                     "a goal) once goal_after of the budget is spent", min=0.0, max=1.0)
     goal_after: float = number(0.5, "training: the share of the step budget after which goal_share applies",
                                min=0.0, max=1.0)
+    goal_tests: bool = flag(True, "training: before each decision, try an action the goal may need where features "
+                                  "new to it are on (frontier_batch of them) and it never worked or its condition "
+                                  "says no here (exploration.goal_test)")
+    goal_test_depth: int = integer(1, "goal_tests: condition levels below the goal's producers (exploration.goal_chain)",
+                                   min=0)
     frontier: float = number(0.0, "at a random training step, chance of testing an action that never "
                                   "worked where no failure rules it out, or reaching such a state first",
                              min=0.0, max=1.0)
@@ -106,7 +111,8 @@ class MepConfig:
         return cls(observed_skills=True, clean_traces=False, intended_only=False, length_by_steps=False,
                    learn_primitives=False, conditions=False, repair=False, protect_repairs=False, probe=0.0,
                    explore_primitives=False, frontier=0.0, eval_frontier=False, frontier_batch=0, consumed_prior=False,
-                   avoid_failed=False, skip_covered=False, goal_share=0.0, max_depth=4, train_episode_length=0)
+                   avoid_failed=False, skip_covered=False, goal_share=0.0, goal_tests=False, max_depth=4,
+                   train_episode_length=0)
 
     @classmethod
     def describe(cls) -> list[dict[str, Any]]:
@@ -151,6 +157,8 @@ ABLATIONS: dict[str, MepConfig] = {
     "no_skip_covered": MepConfig(skip_covered=False),
     "no_frontier_batch": MepConfig(frontier_batch=0),
     "no_goal_share": MepConfig(goal_share=0.0),
+    "no_goal_tests": MepConfig(goal_tests=False),
+    "goal_test_depth0": MepConfig(goal_test_depth=0),
     "no_clean_traces": MepConfig(clean_traces=False),
     "no_intended_only": MepConfig(intended_only=False),
     "no_length_by_steps": MepConfig(length_by_steps=False),

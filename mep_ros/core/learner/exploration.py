@@ -11,14 +11,18 @@ the learner's own evidence (named inputs, never the agent):
   here; first among the actions whose outcome the data leave open at this state, else among
   those known to work (they move the state on).
 
-Both return ``None`` when they have nothing to offer, and the caller falls back to the uniform
+- :func:`goal_test`: before any other decision, an action the world's goal may need (see
+  :func:`goal_chain`) that this state can teach about: features new to it are on (off at all its
+  failures), and it never worked, or its learned condition says no here.
+
+They return ``None`` when they have nothing to offer, and the caller falls back to the uniform
 choice (the paper's exploration, as we read it). See ``docs/learner.md`` for what each measured.
 """
 
 from __future__ import annotations
 
 import random
-from collections.abc import Collection, Mapping, Sequence
+from collections.abc import Collection, Iterable, Mapping, Sequence
 
 from .preconditions import Preconditions
 from .skills import Effect
@@ -145,3 +149,67 @@ def frontier(rng: random.Random, state: int, known: Sequence[tuple[int, int]], c
         cands = [e for e in effs if steps[e] >= top - 1e-12]
         return None, cands[rng.randrange(len(cands))]
     return None, None
+
+
+def goal_chain(state: int, goal: Sequence[Effect], producers: Mapping[Effect, Sequence[int]],
+               conditions: Preconditions, depth: int) -> list[int]:
+    """The actions that reaching ``goal`` from ``state`` may need by the learned model, nearest first.
+
+    Level 0 is the producers of the unmet goal effects; level k + 1 the producers of the positive
+    literals of level k's learned conditions that do not hold at ``state``.
+
+    Args:
+        state: the current state.
+        goal: the goal's unit effects.
+        producers: effect -> the actions whose known effect sets it.
+        conditions: the learned preconditions.
+        depth: levels below the goal's producers.
+    """
+    seen: set[int] = set()
+
+    def producers_of(effects: Iterable[Effect]) -> list[int]:
+        out = [a for e in effects for a in producers.get(e, ()) if a not in seen]
+        seen.update(out)
+        return list(dict.fromkeys(out))
+
+    layer = producers_of(e for e in goal if (state >> e[0]) & 1 != e[1])
+    chain = list(layer)
+    for _ in range(depth):
+        unmet = []
+        for a in layer:
+            c = conditions.condition(a)
+            if c.form in ("all", "any"):
+                unmet += [(f, 1) for f, v in c.literals if v == 1 and not (state >> f) & 1]
+        layer = producers_of(unmet)
+        if not layer:
+            break
+        chain += layer
+    return chain
+
+
+def goal_test(rng: random.Random, state: int, chain: Sequence[int], conditions: Preconditions,
+              batch: int) -> int | None:
+    """An action of the goal's chain worth trying at ``state`` now, or ``None`` (see module docstring).
+
+    Worth trying: at least ``batch`` features new to it are on (one outcome then speaks for all of
+    them), and it never worked while its presumed condition (if any) does not fail here, or it
+    worked and its learned condition does not hold here (a success would show another parent).
+
+    Args:
+        rng: the learner's random generator (one draw when there is a choice).
+        state: the current state.
+        chain: the goal's chain (:func:`goal_chain`).
+        conditions: the learned preconditions.
+        batch: fewest new features (at least 1).
+    """
+    tests = []
+    for a in chain:
+        ev = conditions.evidence[a]
+        if not ev.monotone or ev.new_features(state) < max(1, batch):
+            continue
+        holds = conditions.condition(a).holds(state)
+        if holds is False if ev.worked else holds is not False:
+            tests.append(a)
+    if not tests:
+        return None
+    return tests[0] if len(tests) == 1 else tests[rng.randrange(len(tests))]

@@ -3,7 +3,8 @@
 A training decision is a random primitive (``p_random``; which one: :mod:`.exploration`) or the
 skill of an unmet effect, drawn uniformly, except that after ``goal_after`` of the budget a share
 ``goal_share`` of these targets is the world's goal (when it names one): the last part of the
-budget rehearses the task the learner will be asked to do.
+budget rehearses the task the learner will be asked to do. Before every decision, an action the
+goal may need is tried where the state can teach about it (``goal_tests``, :func:`.exploration.goal_test`).
 """
 
 from __future__ import annotations
@@ -90,13 +91,16 @@ def train(port: WorldPort, steps: int | None, progress: Callable[[int, int], Non
         target = None
         conds = conditions if cfg.conditions else None
         a = None
-        if idle < 8 and rng.random() >= cfg.p_random:
+        if cfg.goal_tests and conds is not None and goal:  # taken below as a random primitive step
+            chain = exploration.goal_chain(ctx.state, goal, producers, conds, cfg.goal_test_depth)
+            a = exploration.goal_test(rng, ctx.state, chain, conds, cfg.frontier_batch)
+        if a is None and idle < 8 and rng.random() >= cfg.p_random:
             cands = targets(skills, ctx.state)
             if cands and goal and cfg.goal_share > 0 and ctx.steps >= steps * cfg.goal_after and rng.random() < cfg.goal_share:
                 cands = [e for e in goal if e in cands] or cands
             if cands:
                 target = cands[rng.randrange(len(cands))]
-        elif idle < 8 and cfg.frontier > 0 and conds is not None and rng.random() < cfg.frontier:
+        elif a is None and idle < 8 and cfg.frontier > 0 and conds is not None and rng.random() < cfg.frontier:
             a, target = exploration.frontier(rng, ctx.state, known, conds, producers)
             sk = skills.get(target) if target is not None else None
             if sk is None or not sk.arms:
