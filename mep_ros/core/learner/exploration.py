@@ -12,8 +12,9 @@ the learner's own evidence (named inputs, never the agent):
   those known to work (they move the state on).
 
 - :func:`goal_test`: before any other decision, an action the world's goal may need (see
-  :func:`goal_chain`) that this state can teach about: features new to it are on (off at all its
-  failures), and it never worked, or its learned condition says no here.
+  :func:`goal_chain`) that works here by its learned condition, or that this state can teach
+  about: features new to it are on (off at all its failures), and it never worked, or its learned
+  condition says no here.
 
 They return ``None`` when they have nothing to offer, and the caller falls back to the uniform
 choice (the paper's exploration, as we read it). See ``docs/learner.md`` for what each measured.
@@ -189,11 +190,13 @@ def goal_chain(state: int, goal: Sequence[Effect], producers: Mapping[Effect, Se
 
 def goal_test(rng: random.Random, state: int, chain: Sequence[int], conditions: Preconditions,
               batch: int) -> int | None:
-    """An action of the goal's chain worth trying at ``state`` now, or ``None`` (see module docstring).
+    """An action of the goal's chain to run at ``state`` now, or ``None`` (see module docstring).
 
-    Worth trying: at least ``batch`` features new to it are on (one outcome then speaks for all of
-    them), and it never worked while its presumed condition (if any) does not fail here, or it
-    worked and its learned condition does not hold here (a success would show another parent).
+    One whose learned condition holds here (it moves the state towards the goal, and its outcome
+    checks the condition), or one this state can teach about: at least ``batch`` features new to it
+    are on (one outcome then speaks for all of them), and it never worked while its presumed condition
+    (if any) does not fail here, or its learned condition says no here (a success would show another
+    parent).
 
     Args:
         rng: the learner's random generator (one draw when there is a choice).
@@ -205,10 +208,11 @@ def goal_test(rng: random.Random, state: int, chain: Sequence[int], conditions: 
     tests = []
     for a in chain:
         ev = conditions.evidence[a]
-        if not ev.monotone or ev.new_features(state) < max(1, batch):
-            continue
         holds = conditions.condition(a).holds(state)
-        if holds is False if ev.worked else holds is not False:
+        if ev.worked and holds:
+            tests.append(a)
+        elif ev.monotone and ev.new_features(state) >= max(1, batch) and (holds is False if ev.worked
+                                                                           else holds is not False):
             tests.append(a)
     if not tests:
         return None
