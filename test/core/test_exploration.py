@@ -292,8 +292,9 @@ def test_goal_chain_names_the_goals_producers_then_those_of_their_unmet_literals
 
 def test_goal_test_tries_where_features_new_to_the_action_are_on():
     """Action 3 never worked and failed at {} and {0}: at {0, 1, 2} two features are new to it (1 and 2), so it is
-    tested when two suffice, not when three are asked; action 1 works with 0 on: run where that holds, tested where
-    it says no only when new features are on."""
+    tested when two suffice, not when three are asked. Action 1 worked once, at {0} (learned: needs 0): run where
+    that holds but the one success does not settle it, not where it surely works, tested where it says no only
+    when new features are on."""
     p = Preconditions(EFFECTS, 4, monotone=True)
     for before, ok, a in [(0b0000, False, 3), (0b0001, False, 3), (0b0001, True, 1), (0b0000, False, 1)]:
         p.observe(a, before, before | (1 << a) if ok else before)
@@ -302,7 +303,8 @@ def test_goal_test_tries_where_features_new_to_the_action_are_on():
     assert goal_test(rng, 0b0111, [3], p, 2) == 3
     assert goal_test(rng, 0b0111, [3], p, 3) is None
     assert goal_test(rng, 0b0001, [3], p, 1) is None  # nothing new to it there
-    assert goal_test(rng, 0b0101, [1], p, 4) == 1  # its condition holds: it moves the state towards the goal
+    assert goal_test(rng, 0b0101, [1], p, 4) == 1  # holds, but {0, 2} is not the success state: open
+    assert goal_test(rng, 0b0001, [1], p, 4) is None  # the very success state: it works, nothing to learn
     assert goal_test(rng, 0b1100, [1], p, 2) == 1  # its condition says no, yet 2 and 3 are new to it
     assert goal_test(rng, 0b0000, [1], p, 1) is None  # says no, and nothing new to it (it failed right here)
 

@@ -96,9 +96,10 @@ class MepConfig:
                                     "a goal) once goal_after of the budget is spent", min=0.0, max=1.0)
     goal_after: float = number(0.5, "training: the share of the step budget after which goal_share applies",
                                min=0.0, max=1.0)
-    goal_tests: bool = flag(True, "training: before each decision, run an action the goal may need where its learned "
-                                  "condition holds, or where features new to it are on (frontier_batch of them) and "
-                                  "it never worked or its condition says no (exploration.goal_test)")
+    goal_tests: bool = flag(True, "training: before each decision, run an action the goal may need whose outcome "
+                                  "here is open: its learned condition holds but the samples do not settle it, or "
+                                  "frontier_batch features new to it are on and it never worked or its condition "
+                                  "says no (exploration.goal_test)")
     goal_test_depth: int = integer(2, "goal_tests: condition levels below the goal's producers (exploration.goal_chain)",
                                    min=0)
     frontier: float = number(0.0, "at a random training step, chance of testing an action that never "

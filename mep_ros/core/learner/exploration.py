@@ -12,9 +12,9 @@ the learner's own evidence (named inputs, never the agent):
   those known to work (they move the state on).
 
 - :func:`goal_test`: before any other decision, an action the world's goal may need (see
-  :func:`goal_chain`) that works here by its learned condition, or that this state can teach
-  about: features new to it are on (off at all its failures), and it never worked, or its learned
-  condition says no here.
+  :func:`goal_chain`) whose outcome this state leaves open: its learned condition holds but the
+  samples do not settle it, or features new to it are on (off at all its failures) and it never
+  worked or its learned condition says no here.
 
 They return ``None`` when they have nothing to offer, and the caller falls back to the uniform
 choice (the paper's exploration, as we read it). See ``docs/learner.md`` for what each measured.
@@ -192,11 +192,13 @@ def goal_test(rng: random.Random, state: int, chain: Sequence[int], conditions: 
               batch: int) -> int | None:
     """An action of the goal's chain to run at ``state`` now, or ``None`` (see module docstring).
 
-    One whose learned condition holds here (it moves the state towards the goal, and its outcome
-    checks the condition), or one this state can teach about: at least ``batch`` features new to it
-    are on (one outcome then speaks for all of them), and it never worked while its presumed condition
-    (if any) does not fail here, or its learned condition says no here (a success would show another
-    parent).
+    One whose learned condition holds here while its samples leave the outcome open (``open_at``: a
+    condition learned from one or two successes; it moves the state towards the goal, and its outcome
+    checks the condition), or one this state can teach about otherwise: at least ``batch`` features
+    new to it are on (one outcome then speaks for all of them), and it never worked while its presumed
+    condition (if any) does not fail here, or its learned condition says no here (a success would
+    show another parent). An action known to work here is not run for its own sake: that would
+    rehearse the plan instead of learning (the demo robot cells lost 5-9 of 50 runs to it).
 
     Args:
         rng: the learner's random generator (one draw when there is a choice).
@@ -210,7 +212,8 @@ def goal_test(rng: random.Random, state: int, chain: Sequence[int], conditions: 
         ev = conditions.evidence[a]
         holds = conditions.condition(a).holds(state)
         if ev.worked and holds:
-            tests.append(a)
+            if conditions.open_at(a, state):
+                tests.append(a)
         elif ev.monotone and ev.new_features(state) >= max(1, batch) and (holds is False if ev.worked
                                                                            else holds is not False):
             tests.append(a)
