@@ -99,7 +99,9 @@ def test_training_goes_on_while_a_robot_service_is_down(cell, tmp_path: Path) ->
     assert res.reply.code == Reply.OK, res.reply.message
     assert res.report.steps == 400
     failed = [r.message for r in replies if r.code == Reply.WORLD_ERROR]
-    assert failed and all("gripper/grip" in m and "not available" in m for m in failed), failed[:3]
+    # a call already sent when the service went away times out ("did not answer"); later ones find it gone
+    assert failed and all("gripper/grip" in m and ("not available" in m or "did not answer" in m) for m in failed), \
+        failed[:3]
     after_outage = [r for r in replies[replies.index(next(r for r in replies if r.code == Reply.WORLD_ERROR)):]
                     if r.code == Reply.OK]
     assert after_outage, "training did not act again after the outage"
