@@ -26,7 +26,7 @@ import random
 from collections.abc import Collection, Iterable, Mapping, Sequence
 
 from .preconditions import Preconditions
-from .skills import Effect
+from .skills import Effect, holds
 
 
 def informative(state: int, known: Sequence[tuple[int, int]]) -> list[int]:
@@ -169,18 +169,23 @@ def goal_chain(state: int, goal: Sequence[Effect], producers: Mapping[Effect, Se
     seen: set[int] = set()
 
     def producers_of(effects: Iterable[Effect]) -> list[int]:
-        out = [a for e in effects for a in producers.get(e, ()) if a not in seen]
-        seen.update(out)
-        return list(dict.fromkeys(out))
+        """The producers of ``effects`` not in the chain yet, in order."""
+        out = []
+        for e in effects:
+            for a in producers.get(e, ()):
+                if a not in seen:
+                    seen.add(a)
+                    out.append(a)
+        return out
 
-    layer = producers_of(e for e in goal if (state >> e[0]) & 1 != e[1])
+    layer = producers_of(e for e in goal if not holds(state, e))
     chain = list(layer)
     for _ in range(depth):
         unmet = []
         for a in layer:
             c = conditions.condition(a)
             if c.form in ("all", "any"):
-                unmet += [(f, 1) for f, v in c.literals if v == 1 and not (state >> f) & 1]
+                unmet += [(f, v) for f, v in c.literals if v == 1 and not holds(state, (f, v))]
         layer = producers_of(unmet)
         if not layer:
             break
@@ -210,12 +215,12 @@ def goal_test(rng: random.Random, state: int, chain: Sequence[int], conditions: 
     tests = []
     for a in chain:
         ev = conditions.evidence[a]
-        holds = conditions.condition(a).holds(state)
-        if ev.worked and holds:
+        verdict = conditions.condition(a).holds(state)  # None: not known yet
+        if ev.worked and verdict:
             if conditions.open_at(a, state):
                 tests.append(a)
-        elif ev.monotone and ev.new_features(state) >= max(1, batch) and (holds is False if ev.worked
-                                                                           else holds is not False):
+        elif ev.monotone and ev.new_features(state) >= max(1, batch) and (verdict is False if ev.worked
+                                                                           else verdict is not False):
             tests.append(a)
     if not tests:
         return None
