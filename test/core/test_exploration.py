@@ -51,6 +51,17 @@ def test_choose_primitive_prefers_an_open_question():
     assert {choose_primitive(rng, 0b0000, KNOWN, p) for _ in range(50)} == {2}
 
 
+def test_choose_primitive_prefer_working_moves_the_state_on_first():
+    # 0 and 3 known to work anywhere, 2 never tried (open): prefer_working 1 takes a working one always,
+    # 0.5 both kinds; where nothing known works, the open one all the same
+    p = _conds([(0, 0, True)] * 3 + [(3, 0, True)] * 3 + [(1, 0b0001, True)] * 6 + [(1, 0, False)] * 6)
+    rng = random.Random(2)
+    assert {choose_primitive(rng, 0b0000, KNOWN, p, 1.0) for _ in range(50)} == {0, 3}
+    picks = [choose_primitive(rng, 0b0000, KNOWN, p, 0.5) for _ in range(400)]
+    assert set(picks) == {0, 2, 3} and 120 < picks.count(2) < 280
+    assert {choose_primitive(rng, 0b1011, KNOWN, p, 1.0) for _ in range(50)} == {2}
+
+
 def test_open_at_sees_past_a_redundant_literal():
     """Failures explained by feature 0 alone: a state with 0 on and 1 off is still open (the AND may need only 0)."""
     p = _conds([(2, 0b0011, True)] * 5 + [(2, 0b0000, False)] * 5 + [(2, 0b0010, False)] * 3)

@@ -39,7 +39,8 @@ class MepConfig:
     max_arms: int = integer(64, "most arms per skill; the lowest-UCB arm is evicted first (ours)", min=2)
     min_tries: int = integer(3, "tries before an arm can be retired (ours)", min=1)
     max_retired: int = integer(256, "retired arms remembered per skill, oldest forgotten first (ours)", min=0)
-    max_depth: int = integer(12, "nesting depth cap of skill execution (ours; Mining's chain is 8 deep)", min=1)
+    max_depth: int = integer(16, "nesting depth cap of skill execution (ours; Mining's chain is 8 deep, and a "
+                                 "stand-in literal of a learned condition can add levels)", min=1)
     success_model: str = choice("svm", SUCCESS_MODELS, "P(success | s) per arm: the paper's RBF SVM + Platt")
     p_random: float = number(0.3, "probability of a random primitive at a training decision (ours)", min=0.0, max=1.0)
     train_steps: int = integer(5000, "primitive steps of one training run (paper: 5,000)", min=0)
@@ -102,6 +103,11 @@ class MepConfig:
                                   "says no (exploration.goal_test)")
     goal_test_depth: int = integer(2, "goal_tests: condition levels below the goal's producers (exploration.goal_chain)",
                                    min=0)
+    prefer_working: float = number(0.0, "training: at a random primitive step, chance of an action known to work "
+                                        "here (it moves the state on) over one whose outcome is open there: tests "
+                                        "at richer states say more (off: on Random it trades success for steps) "
+                                        "(exploration.choose_primitive, docs/learner.md)",
+                                   min=0.0, max=1.0)
     frontier: float = number(0.0, "at a random training step, chance of testing an action that never "
                                   "worked where no failure rules it out, or reaching such a state first",
                              min=0.0, max=1.0)
@@ -160,6 +166,7 @@ ABLATIONS: dict[str, MepConfig] = {
     "no_goal_share": MepConfig(goal_share=0.0),
     "no_goal_tests": MepConfig(goal_tests=False),
     "goal_test_depth0": MepConfig(goal_test_depth=0),
+    "prefer_working": MepConfig(prefer_working=0.85),
     "no_clean_traces": MepConfig(clean_traces=False),
     "no_intended_only": MepConfig(intended_only=False),
     "no_length_by_steps": MepConfig(length_by_steps=False),

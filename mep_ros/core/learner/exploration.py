@@ -8,8 +8,9 @@ the learner's own evidence (named inputs, never the agent):
   reach first (the learned model's next step towards a state where the question can be asked).
 - :func:`choose_primitive`: otherwise, never an action whose known effects all hold already (its
   outcome is dropped as uninformative), never one whose learned condition is *known* to fail
-  here; first among the actions whose outcome the data leave open at this state, else among
-  those known to work (they move the state on).
+  here; with chance ``prefer_working`` among those known to work (they move the state on, and a
+  test at a richer state says more: a failure there rules out more features, a success is
+  likelier), else among the actions whose outcome the data leave open at this state.
 
 - :func:`goal_test`: before any other decision, an action the world's goal may need (see
   :func:`goal_chain`) whose outcome this state leaves open: its learned condition holds but the
@@ -45,15 +46,17 @@ def open_at(conditions: Preconditions, action: int, state: int) -> bool:
 
 
 def choose_primitive(rng: random.Random, state: int, known: Sequence[tuple[int, int]],
-                     conditions: Preconditions | None) -> int | None:
+                     conditions: Preconditions | None, prefer_working: float = 0.0) -> int | None:
     """The primitive a random training step tries at ``state`` (see module docstring); ``None``: no preference.
 
     Args:
-        rng: the learner's random generator (one draw per call at most).
+        rng: the learner's random generator (two draws per call at most).
         state: the current state.
         known: per action, (known-effect mask, known values), as in :func:`informative`.
         conditions: the learned preconditions (``None``: conditions are not learned; then only the
             no-op filter applies).
+        prefer_working: chance of choosing among the actions known to work here when there are
+            both those and open ones (0: open ones first, always).
     """
     cands = informative(state, known)
     if not cands:
@@ -67,7 +70,10 @@ def choose_primitive(rng: random.Random, state: int, known: Sequence[tuple[int, 
             unsure.append(a)
         elif conditions.condition(a).holds(state):
             works.append(a)
-    pool = unsure or works
+    if works and unsure and prefer_working > 0 and rng.random() < prefer_working:
+        pool = works
+    else:
+        pool = unsure or works
     if not pool:
         return None
     return pool[rng.randrange(len(pool))]

@@ -109,7 +109,7 @@ def train(port: WorldPort, steps: int | None, progress: Callable[[int, int], Non
             if ctx.stopped():
                 break
             if a is None and cfg.explore_primitives:
-                a = exploration.choose_primitive(rng, ctx.state, known, conds)
+                a = exploration.choose_primitive(rng, ctx.state, known, conds, cfg.prefer_working)
             if a is None:
                 a = rng.randrange(interface.n_actions)
             act(ctx, a)
