@@ -5,7 +5,7 @@ from __future__ import annotations
 import random
 
 from mep_ros.core.learner import MepAgent, MepConfig
-from mep_ros.core.learner.exploration import choose_primitive, frontier, goal_chain, goal_test, informative
+from mep_ros.core.learner.exploration import candidate_parents, choose_primitive, frontier, goal_chain, goal_test, informative
 from mep_ros.core.learner.preconditions import Preconditions, fit_condition
 from mep_ros.core.port import LocalPort, WorldInterface
 from mep_ros.core.world_file import load_world
@@ -299,6 +299,23 @@ def test_goal_chain_names_the_goals_producers_then_those_of_their_unmet_literals
     assert goal_chain(0b0000, [(3, 1)], PRODUCERS, p, 4) == [3, 2]  # 2's condition is unknown: nothing below it
     assert goal_chain(0b0100, [(3, 1)], PRODUCERS, p, 1) == [3]  # f2 holds already
     assert goal_chain(0b1000, [(3, 1)], PRODUCERS, p, 1) == []  # the goal holds
+
+
+def test_goal_chain_reaches_for_a_never_working_goal_actions_candidate_parents():
+    """Action 3 (the goal f3) failed at {} and {0} and never worked: read monotonically, one of f1, f2 must be on for
+    it, so with untried_parents the chain takes their producers (not 0's: f0 was on at a failure); by default, and
+    once 3 has worked, it does not."""
+    p = Preconditions(EFFECTS, 4, monotone=True)
+    for before in (0b0000, 0b0001):
+        p.observe(3, before, before)
+    assert candidate_parents(p, 3, 0b0000) == [(1, 1), (2, 1)]  # not 3's own effect either
+    assert candidate_parents(p, 3, 0b0100) == [(1, 1)]  # f2 is on already: only f1 is left to reach
+    assert goal_chain(0b0000, [(3, 1)], PRODUCERS, p, 2) == [3]
+    assert goal_chain(0b0000, [(3, 1)], PRODUCERS, p, 2, untried_parents=True) == [3, 1, 2]
+    assert goal_chain(0b0000, [(3, 1)], PRODUCERS, p, 0, untried_parents=True) == [3]  # no level below the goal's
+    assert candidate_parents(_conds([(3, 0, False)]), 3, 0) == []  # failures not read monotonically
+    p.observe(3, 0b0011, 0b1011)
+    assert p.evidence[3].worked and candidate_parents(p, 3, 0b0000) == []
 
 
 def test_goal_test_tries_where_features_new_to_the_action_are_on():

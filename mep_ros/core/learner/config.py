@@ -103,10 +103,13 @@ class MepConfig:
                                   "says no (exploration.goal_test)")
     goal_test_depth: int = integer(2, "goal_tests: condition levels below the goal's producers (exploration.goal_chain)",
                                    min=0)
-    prefer_working: float = number(0.0, "training: at a random primitive step, chance of an action known to work "
-                                        "here (it moves the state on) over one whose outcome is open there: tests "
-                                        "at richer states say more (off: on Random it trades success for steps) "
-                                        "(exploration.choose_primitive, docs/learner.md)",
+    untried_after: float = number(0.5, "goal_tests: once this share of the budget is spent, a goal action that "
+                                       "never worked brings the producers of its candidate parents (features off "
+                                       "at all its failures) into the goal chain (exploration.goal_chain; 1 = never)",
+                                  min=0.0, max=1.0)
+    prefer_working: float = number(0.85, "training: at a random primitive step, chance of an action known to work "
+                                         "here (it moves the state on) over one whose outcome is open there: tests "
+                                         "at richer states say more (exploration.choose_primitive, docs/learner.md)",
                                    min=0.0, max=1.0)
     frontier: float = number(0.0, "at a random training step, chance of testing an action that never "
                                   "worked where no failure rules it out, or reaching such a state first",
@@ -119,7 +122,7 @@ class MepConfig:
                    learn_primitives=False, conditions=False, repair=False, protect_repairs=False, probe=0.0,
                    explore_primitives=False, frontier=0.0, eval_frontier=False, frontier_batch=0, consumed_prior=False,
                    avoid_failed=False, skip_covered=False, goal_share=0.0, goal_tests=False, max_depth=4,
-                   train_episode_length=0)
+                   train_episode_length=0, prefer_working=0.0, untried_after=1.0)
 
     @classmethod
     def describe(cls) -> list[dict[str, Any]]:
@@ -166,7 +169,8 @@ ABLATIONS: dict[str, MepConfig] = {
     "no_goal_share": MepConfig(goal_share=0.0),
     "no_goal_tests": MepConfig(goal_tests=False),
     "goal_test_depth0": MepConfig(goal_test_depth=0),
-    "prefer_working": MepConfig(prefer_working=0.85),
+    "no_prefer_working": MepConfig(prefer_working=0.0),
+    "no_untried_parents": MepConfig(untried_after=1.0),
     "no_clean_traces": MepConfig(clean_traces=False),
     "no_intended_only": MepConfig(intended_only=False),
     "no_length_by_steps": MepConfig(length_by_steps=False),

@@ -13,9 +13,10 @@ the learner's own evidence (named inputs, never the agent):
   likelier), else among the actions whose outcome the data leave open at this state.
 
 - :func:`goal_test`: before any other decision, an action the world's goal may need (see
-  :func:`goal_chain`) whose outcome this state leaves open: its learned condition holds but the
-  samples do not settle it, or features new to it are on (off at all its failures) and it never
-  worked or its learned condition says no here.
+  :func:`goal_chain`; late in training it also names the producers of a never-working goal
+  action's :func:`candidate_parents`) whose outcome this state leaves open: its learned condition
+  holds but the samples do not settle it, or features new to it are on (off at all its failures)
+  and it never worked or its learned condition says no here.
 
 They return ``None`` when they have nothing to offer, and the caller falls back to the uniform
 choice (the paper's exploration, as we read it). See ``docs/learner.md`` for what each measured.
@@ -159,11 +160,14 @@ def frontier(rng: random.Random, state: int, known: Sequence[tuple[int, int]], c
 
 
 def goal_chain(state: int, goal: Sequence[Effect], producers: Mapping[Effect, Sequence[int]],
-               conditions: Preconditions, depth: int) -> list[int]:
+               conditions: Preconditions, depth: int, untried_parents: bool = False) -> list[int]:
     """The actions that reaching ``goal`` from ``state`` may need by the learned model, nearest first.
 
     Level 0 is the producers of the unmet goal effects; level k + 1 the producers of the positive
-    literals of level k's learned conditions that do not hold at ``state``.
+    literals of level k's learned conditions that do not hold at ``state``. With ``untried_parents``,
+    a goal producer that never worked (its condition unknown) brings in the producers of its candidate
+    parents: the features off here and off at every one of its failures (read monotonically, one of
+    them must be on for it to work), so the goal tests reach for the part of the world it needs.
 
     Args:
         state: the current state.
@@ -171,6 +175,7 @@ def goal_chain(state: int, goal: Sequence[Effect], producers: Mapping[Effect, Se
         producers: effect -> the actions whose known effect sets it.
         conditions: the learned preconditions.
         depth: levels below the goal's producers.
+        untried_parents: level 1 also takes a never-working goal producer's candidate parents (see above).
     """
     seen: set[int] = set()
 
@@ -186,17 +191,36 @@ def goal_chain(state: int, goal: Sequence[Effect], producers: Mapping[Effect, Se
 
     layer = producers_of(e for e in goal if not holds(state, e))
     chain = list(layer)
-    for _ in range(depth):
+    for level in range(depth):
         unmet = []
         for a in layer:
             c = conditions.condition(a)
             if c.form in ("all", "any"):
                 unmet += [(f, v) for f, v in c.literals if v == 1 and not holds(state, (f, v))]
+            elif untried_parents and level == 0 and c.form == "unknown":
+                unmet += candidate_parents(conditions, a, state)
         layer = producers_of(unmet)
         if not layer:
             break
         chain += layer
     return chain
+
+
+def candidate_parents(conditions: Preconditions, action: int, state: int) -> list[Effect]:
+    """The features a never-working ``action`` may need: off at ``state``, off at every one of its failures and
+    not its own effects (``[]`` when it worked, was never tried, or its failures are not read monotonically).
+
+    Args:
+        conditions: the learned preconditions (the action's samples).
+        action: the action.
+        state: the current state.
+    """
+    ev = conditions.evidence[action]
+    if not ev.monotone or ev.worked or not ev.counts:
+        return []
+    own = sum(1 << f for f, _ in conditions.effects[action])
+    never = ~(ev.failed_on | state | own)
+    return [(f, 1) for f in range(conditions.n_features) if (never >> f) & 1]
 
 
 def goal_test(rng: random.Random, state: int, chain: Sequence[int], conditions: Preconditions,

@@ -4,7 +4,8 @@ A training decision is a random primitive (``p_random``; which one: :mod:`.explo
 skill of an unmet effect, drawn uniformly, except that after ``goal_after`` of the budget a share
 ``goal_share`` of these targets is the world's goal (when it names one): the last part of the
 budget rehearses the task the learner will be asked to do. Before every decision, an action the
-goal may need is tried where the state can teach about it (``goal_tests``, :func:`.exploration.goal_test`).
+goal may need is tried where the state can teach about it (``goal_tests``, :func:`.exploration.goal_test`;
+after ``untried_after`` of the budget, the candidate parents of a goal action that never worked count too).
 """
 
 from __future__ import annotations
@@ -92,7 +93,8 @@ def train(port: WorldPort, steps: int | None, progress: Callable[[int, int], Non
         conds = conditions if cfg.conditions else None
         a = None
         if cfg.goal_tests and conds is not None and goal:  # taken below as a random primitive step
-            chain = exploration.goal_chain(ctx.state, goal, producers, conds, cfg.goal_test_depth)
+            chain = exploration.goal_chain(ctx.state, goal, producers, conds, cfg.goal_test_depth,
+                                           untried_parents=ctx.steps >= steps * cfg.untried_after)
             a = exploration.goal_test(rng, ctx.state, chain, conds, cfg.frontier_batch)
         if a is None and idle < 8 and rng.random() >= cfg.p_random:
             cands = targets(skills, ctx.state)
