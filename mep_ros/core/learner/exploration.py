@@ -41,11 +41,6 @@ def informative(state: int, known: Sequence[tuple[int, int]]) -> list[int]:
     return [a for a, (mask, want) in enumerate(known) if mask & (state ^ want)]
 
 
-def open_at(conditions: Preconditions, action: int, state: int) -> bool:
-    """Whether the data leave open if ``action`` works at ``state`` (condition unknown or hypotheses disagree)."""
-    return conditions.open_at(action, state)
-
-
 def choose_primitive(rng: random.Random, state: int, known: Sequence[tuple[int, int]],
                      conditions: Preconditions | None, prefer_working: float = 0.0) -> int | None:
     """The primitive a random training step tries at ``state`` (see module docstring); ``None``: no preference.
@@ -67,7 +62,7 @@ def choose_primitive(rng: random.Random, state: int, known: Sequence[tuple[int, 
     unsure: list[int] = []
     works: list[int] = []
     for a in cands:
-        if open_at(conditions, a, state):
+        if conditions.open_at(a, state):
             unsure.append(a)
         elif conditions.condition(a).holds(state):
             works.append(a)
