@@ -9,7 +9,7 @@ import pytest
 from mep_ros.core.errors import ConfigError
 from mep_ros.core.generator import deep_world_dict
 from mep_ros.core.learner import VARIANTS, MepAgent, MepConfig
-from mep_ros.core.learner.preconditions import fit_condition
+from mep_ros.core.learner.preconditions import Preconditions, fit_condition
 from mep_ros.core.port import LocalPort
 from mep_ros.core.world_file import load_world, world_from_dict
 
@@ -214,7 +214,6 @@ def test_library_keeps_conditions_and_show_prints_them(tmp_path, capsys):
 
 def test_consumed_features_are_the_presumed_condition_until_the_data_speak():
     """An action that uses up features 0 and 1 (effects f0 := 0, f1 := 0, f2 := 1) is presumed to need them."""
-    from mep_ros.core.learner.preconditions import Preconditions
 
     effects = [[(0, 1)], [(1, 1)], [(2, 1), (0, 0), (1, 0)], [(3, 1)]]
     p = Preconditions(effects, 4, consumed_prior=True)
@@ -252,3 +251,27 @@ def test_library_show_marks_a_presumed_condition():
     world = load_world("mining_v2")
     out = format_conditions(MepAgent(LocalPort(world.copy()).interface, MepConfig(), 0), ["make_necklace"])
     assert "presumed ALL of diamond=1, gold=1 (what it consumes)" in out and "0 successes" in out, out
+
+
+def test_reachable_ties_name_a_feature_the_learner_has_seen_set():
+    """Action 3 worked once, at {f0, f2}, and failed at {}: f0 and f2 explain that alike. Plain ties take the
+    lowest index (f0); with reachable_ties, f2, which action 2 was seen to set (f0 only ever came on by noise).
+    A refresh refits a condition whose preference moved since its fit, so a saved library decides alike."""
+    effects = [[(i, 1)] for i in range(4)]
+
+    def learner(reachable_ties):
+        p = Preconditions(effects, 4, reachable_ties=reachable_ties)
+        p.observe(3, 0b0101, 0b1101)
+        p.observe(3, 0b0000, 0b0000)
+        return p
+
+    assert learner(False).condition(3).literals == ((0, 1),)
+    p = learner(True)
+    assert p.reachable() == 0b1000 and p.condition(3).literals == ((0, 1),)  # only f3 seen set: the plain tie
+    p.observe(2, 0b0000, 0b0100)
+    assert p.reachable() == 0b1100
+    p.refresh()
+    assert p.condition(3).literals == ((2, 1),)
+    q = Preconditions(effects, 4, reachable_ties=True)
+    q.load(p.to_list())
+    assert q.condition(3).literals == p.condition(3).literals

@@ -100,7 +100,8 @@ class MepAgent:
                     sk.version += 1
         self.preconditions = Preconditions(interface.effects, self.n_features, self.config.condition_noise,
                                            consumed_prior=self.config.consumed_prior,
-                                           monotone=self.config.skip_covered)
+                                           monotone=self.config.skip_covered,
+                                           reachable_ties=self.config.reachable_ties)
         #: per unit effect, the actions whose known effect sets it
         self.producers = producers
         self.repairer = Repairer(self.preconditions, producers, interface.effects, self.config.max_depth)

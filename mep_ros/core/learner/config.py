@@ -78,6 +78,8 @@ class MepConfig:
     learn_primitives: bool = flag(True, "every execution of a primitive trains its primitive arms' models")
     conditions: bool = flag(True, "learn each primitive's precondition (AND/OR set cover); run it when it holds")
     condition_noise: float = number(0.2, "share of contrary samples a condition literal may have", min=0.0, max=0.5)
+    reachable_ties: bool = flag(True, "a condition fit breaks ties between literals that explain the samples alike "
+                                      "towards features some action was seen to set (not one only noise turned on)")
     repair: bool = flag(True, "when the condition fails, run [skills of the missing literals..., action]")
     repair_max: int = integer(6, "most prerequisites of a repaired arm", min=1)
     protect_repairs: bool = flag(True, "a condition-built arm is not retired while its condition stands, "
@@ -122,7 +124,7 @@ class MepConfig:
                    learn_primitives=False, conditions=False, repair=False, protect_repairs=False, probe=0.0,
                    explore_primitives=False, frontier=0.0, eval_frontier=False, frontier_batch=0, consumed_prior=False,
                    avoid_failed=False, skip_covered=False, goal_share=0.0, goal_tests=False, max_depth=4,
-                   train_episode_length=0, prefer_working=0.0, untried_after=1.0)
+                   train_episode_length=0, prefer_working=0.0, untried_after=1.0, reachable_ties=False)
 
     @classmethod
     def describe(cls) -> list[dict[str, Any]]:
@@ -171,6 +173,7 @@ ABLATIONS: dict[str, MepConfig] = {
     "goal_test_depth0": MepConfig(goal_test_depth=0),
     "no_prefer_working": MepConfig(prefer_working=0.0),
     "no_untried_parents": MepConfig(untried_after=1.0),
+    "no_reachable_ties": MepConfig(reachable_ties=False),
     "no_clean_traces": MepConfig(clean_traces=False),
     "no_intended_only": MepConfig(intended_only=False),
     "no_length_by_steps": MepConfig(length_by_steps=False),

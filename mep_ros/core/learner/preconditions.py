@@ -12,9 +12,13 @@ success and failure counts) :func:`fit_condition` fits, by greedy set cover,
   states,
 
 and keeps the better fit (errors plus half an error per literal; "none" when the action never
-failed). A literal is ``(feature, value)``, so ``value == 0`` (a feature that must be off) is as
-expressible as ``value == 1``. ``noise`` is the share of contrary samples a literal may have and
-still be a candidate, so a few noise-flipped outcomes do not hide the true condition.
+failed). Where literals explain the samples equally (a condition from one success: every feature
+on there and at no failure does), positive ones win, and among them (``reachable_ties``) those of
+a feature some action has been seen to set, so the condition names what the learner can reach
+rather than a feature that only noise turned on. A literal is ``(feature, value)``, so
+``value == 0`` (a feature that must be off) is as expressible as ``value == 1``. ``noise`` is the
+share of contrary samples a literal may have and still be a candidate, so a few noise-flipped
+outcomes do not hide the true condition.
 
 Before an action ever worked its condition is unknown, unless the learner presumes one
 (``consumed_prior``): every feature the action consumes (a known effect ``f := 0``) must be on,
@@ -23,7 +27,7 @@ the STRIPS convention del(a) <= pre(a), until failures where it held refute it (
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -117,7 +121,8 @@ def _prune(chosen: list[int], lit: np.ndarray, ws: np.ndarray, wf: np.ndarray, c
 
 
 def fit_condition(states: Sequence[int], succ: Sequence[float], fail: Sequence[float], n_features: int,
-                  noise: float = 0.2, max_literals: int = 8, prune: bool = True) -> tuple[Condition, Condition]:
+                  noise: float = 0.2, max_literals: int = 8, prune: bool = True,
+                  prefer: int = 0) -> tuple[Condition, Condition]:
     """The best condition for the samples, and the far edge of its version space (see below).
 
     Args:
@@ -128,6 +133,7 @@ def fit_condition(states: Sequence[int], succ: Sequence[float], fail: Sequence[f
         noise: share of contrary samples a candidate literal may have.
         max_literals: most literals of a fitted condition.
         prune: drop redundant literals of the greedy cover (:func:`_prune`).
+        prefer: bit mask of features whose positive literal wins a tie over another positive literal.
     """
     ws = np.asarray(succ, dtype=float)
     wf = np.asarray(fail, dtype=float)
@@ -138,7 +144,8 @@ def fit_condition(states: Sequence[int], succ: Sequence[float], fail: Sequence[f
     x = _rows(states, n_features)
     lit = np.concatenate([x, 1.0 - x], axis=1)  # column f: feature f == 1; column F + f: feature f == 0
     names = [(f, 1) for f in range(n_features)] + [(f, 0) for f in range(n_features)]
-    bonus = np.concatenate([np.full(n_features, 1e-6), np.zeros(n_features)])  # ties: positive literals first
+    # ties: positive literals first, among them the preferred features'
+    bonus = np.concatenate([1e-6 + 1e-6 * _rows([prefer], n_features)[0], np.zeros(n_features)])
     sat_s = ws @ lit
     sat_f = wf @ lit
     fits = [Condition("none", (), int(ns), int(nf), round(nf))]
@@ -187,11 +194,11 @@ def fit_condition(states: Sequence[int], succ: Sequence[float], fail: Sequence[f
 class ActionEvidence:
     """The (state -> success/failure counts) samples of one action and its fitted condition, refit lazily."""
 
-    __slots__ = ("_fit", "_pending", "_total", "cap", "counts", "failed_on", "monotone", "n_features", "noise",
-                 "prior", "worked")
+    __slots__ = ("_fit", "_fit_prefer", "_pending", "_total", "cap", "counts", "failed_on", "monotone",
+                 "n_features", "noise", "prefer", "prior", "worked")
 
     def __init__(self, n_features: int, noise: float, cap: int, prior: tuple[Literal, ...] = (),
-                 monotone: bool = False) -> None:
+                 monotone: bool = False, prefer: Callable[[], int] | None = None) -> None:
         self.counts: dict[int, list[int]] = {}
         #: the features on at some failure of the action, as a bit mask (kept with ``monotone`` only)
         self.failed_on = 0
@@ -202,7 +209,10 @@ class ActionEvidence:
         self.cap = cap
         self.noise = noise
         self.n_features = n_features
+        #: the features whose literals win ties at the next fit (see :func:`fit_condition`), or ``None``
+        self.prefer = prefer
         self._fit: tuple[Condition, Condition] | None = None
+        self._fit_prefer = 0
         self._pending = 0
         self._total = 0
         #: successes among the kept samples (0: the action never worked, its condition is unknown)
@@ -235,8 +245,10 @@ class ActionEvidence:
         """(best, runner-up), refit when the data contradicted the fit or grew by 5 %."""
         if self._fit is None or self._pending > self._total // 20:
             states = list(self.counts)
+            self._fit_prefer = self.prefer() if self.prefer is not None else 0
             self._fit = fit_condition(states, [self.counts[s][0] for s in states],
-                                      [self.counts[s][1] for s in states], self.n_features, self.noise)
+                                      [self.counts[s][1] for s in states], self.n_features, self.noise,
+                                      prefer=self._fit_prefer)
             if self._fit[0].form == "unknown" and self.prior:
                 self._fit = self._presumed(self._fit[0])
             self._pending = 0
@@ -296,12 +308,24 @@ class Preconditions:
     """The learned condition of every primitive action of a world (see module docstring)."""
 
     def __init__(self, effects: Sequence[Sequence[tuple[int, int]]], n_features: int, noise: float = 0.2,
-                 cap: int = 1024, consumed_prior: bool = False, monotone: bool = False) -> None:
+                 cap: int = 1024, consumed_prior: bool = False, monotone: bool = False,
+                 reachable_ties: bool = False) -> None:
         self.effects = [tuple(map(tuple, e)) for e in effects]
         self._known = [(sum(1 << f for f, _ in e), sum(v << f for f, v in e)) for e in self.effects]
+        self._sets = [sum(1 << f for f, v in e if v) for e in self.effects]
         self.n_features = n_features
-        self.evidence = [ActionEvidence(n_features, noise, cap, consumed(e) if consumed_prior else (), monotone)
-                         for e in self.effects]
+        self.reachable_ties = reachable_ties
+        prefer = self.reachable if reachable_ties else None
+        self.evidence = [ActionEvidence(n_features, noise, cap, consumed(e) if consumed_prior else (), monotone,
+                                        prefer) for e in self.effects]
+
+    def reachable(self) -> int:
+        """The features some action was seen to set (a known effect ``f := 1`` of an action that worked), as a bit mask."""
+        out = 0
+        for ev, sets in zip(self.evidence, self._sets):
+            if ev.worked:
+                out |= sets
+        return out
 
     def observe(self, action: int, before: int, after: int) -> bool | None:
         """Record one execution of ``action``; returns its success (``None`` when uninformative)."""
@@ -341,9 +365,11 @@ class Preconditions:
         return self.evidence[action].open_at(state)
 
     def refresh(self) -> None:
-        """Refit every condition that has unseen samples (so a saved and a loaded library decide alike)."""
+        """Refit every condition that has unseen samples or whose tie preference moved since its fit (so a saved
+        and a loaded library decide alike)."""
+        reach = self.reachable() if self.reachable_ties else 0
         for ev in self.evidence:
-            if ev._fit is None or ev._pending:
+            if ev._fit is None or ev._pending or ev._fit_prefer != reach:
                 ev._fit = None
                 ev.fitted()
 
