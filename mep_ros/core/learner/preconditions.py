@@ -312,7 +312,6 @@ class Preconditions:
                  reachable_ties: bool = False) -> None:
         self.effects = [tuple(map(tuple, e)) for e in effects]
         self._known = [(sum(1 << f for f, _ in e), sum(v << f for f, v in e)) for e in self.effects]
-        self._sets = [sum(1 << f for f, v in e if v) for e in self.effects]
         self.n_features = n_features
         self.reachable_ties = reachable_ties
         prefer = self.reachable if reachable_ties else None
@@ -322,9 +321,9 @@ class Preconditions:
     def reachable(self) -> int:
         """The features some action was seen to set (a known effect ``f := 1`` of an action that worked), as a bit mask."""
         out = 0
-        for ev, sets in zip(self.evidence, self._sets):
+        for ev, (_, want) in zip(self.evidence, self._known):
             if ev.worked:
-                out |= sets
+                out |= want  # the known values as bits: exactly the effects f := 1
         return out
 
     def observe(self, action: int, before: int, after: int) -> bool | None:
