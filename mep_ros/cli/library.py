@@ -32,24 +32,31 @@ def register(sub: argparse._SubParsersAction) -> None:
     q.add_argument("--top", type=int, default=3, help="arms per skill, best first (0 = all; default 3)")
     q.add_argument("--json", action="store_true", help="print the snapshot as JSON instead")
     q.set_defaults(func=cmd_show)
-    q = ls.add_parser("export", help="draw the library (.dot, .png, .svg), or export it as PDDL or a BehaviorTree.CPP tree",
-                      description="Draw the library (--out), write its learned model as PDDL (--pddl DIR: domain.pddl, "
-                                  "problem.pddl), or write a goal as a BehaviorTree.CPP v4 tree of its skills (--bt). "
-                                  "See docs/stacks.md.")
+    q = ls.add_parser("export", help="draw the learned model (.dot, .png, .svg), or export it as PDDL or a "
+                                     "BehaviorTree.CPP tree",
+                      description="Draw the learned model as a graph (--out: one node per feature, an edge from each "
+                                  "literal of a learned condition to the feature its action produces; with --world "
+                                  "the true conditions overlaid; --skill NAME draws that skill's arms instead; see "
+                                  "docs/report.md), write it as PDDL (--pddl DIR: domain.pddl, problem.pddl), or write "
+                                  "a goal as a BehaviorTree.CPP v4 tree of its skills (--bt; see docs/stacks.md).")
     q.add_argument("library", help="library file (JSON)")
     what = q.add_mutually_exclusive_group(required=True)
     what.add_argument("--out", help="output file: .dot, .png or .svg")
     what.add_argument("--pddl", metavar="DIR", help="write DIR/domain.pddl and DIR/problem.pddl (the learned model)")
     what.add_argument("--bt", metavar="FILE", help="write the goal as a BehaviorTree.CPP v4 tree with the skill palette")
-    q.add_argument("--goal", help="goal for --pddl/--bt, e.g. necklace=1,wood=0 (default: the --world's goal)")
+    q.add_argument("--goal", help="goal for --pddl/--bt, e.g. necklace=1,wood=0 (default: the --world's goal); "
+                                  "--out: draw only the goal's features and what their conditions need")
     q.add_argument("--durative", action="store_true", help="--pddl: unit-duration durative actions (PlanSys2)")
     q.add_argument("--no-check", action="store_true",
                    help="--pddl: write without planning first (default: refuse a goal Fast Downward cannot reach)")
-    q.add_argument("--world", help="world name or file to check the library against")
-    q.add_argument("--state", help="state for P (as for show)")
-    q.add_argument("--skill", help="root skill (default: every skill with arms)")
-    q.add_argument("--depth", type=int, default=2, help="nesting depth drawn (default 2)")
-    q.add_argument("--top", type=int, default=2, help="arms per skill (default 2)")
+    q.add_argument("--world", help="world name or file to check the library against; --out: overlay its true "
+                                   "conditions (learned and true, learned but not true, true but not learned)")
+    q.add_argument("--state", help="--skill: state for P (as for show)")
+    q.add_argument("--skill", help="--out: draw this skill's arms (skill -> arms -> nested skills) instead of the model")
+    q.add_argument("--depth", type=int, default=None,
+                   help="--out: conditions drawn back from --goal, or without it the deepest feature drawn (default "
+                        "all); --skill: nesting depth (default 2)")
+    q.add_argument("--top", type=int, default=2, help="--skill: arms per skill (default 2)")
     q.set_defaults(func=cmd_export)
 
     t = sub.add_parser("train", help="train an MEP agent on a world and save its skill library",
@@ -137,8 +144,17 @@ def cmd_export(args: argparse.Namespace) -> int:
     agent = _agent(args)
     if args.pddl or args.bt:
         return _export_stacks(agent, args)
-    out = render(agent, args.out, args.skill, _state(agent, args.state, args.world), args.depth, args.top)
-    print(f"wrote {out}", file=sys.stderr)
+    if args.skill is not None:  # the arms view of one skill
+        agent.effect_of(args.skill)  # an unknown skill: one line naming it
+        depth = 2 if args.depth is None else args.depth
+        out = render(agent, args.out, args.skill, _state(agent, args.state, args.world), depth, args.top)
+        print(f"wrote {out}", file=sys.stderr)
+        return 0
+    from ..report.graph import write_graph
+
+    world = load_world(args.world) if args.world else None
+    goal = list(parse_goal(args.goal)) if args.goal else None
+    print(write_graph(agent, args.out, world, goal, args.depth), file=sys.stderr)
     return 0
 
 
