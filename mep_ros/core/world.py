@@ -104,6 +104,8 @@ class World:
     version: int = 1
     source: str = "<memory>"
     dag: bool = False
+    #: an imported PDDL problem's domain, problem and original names (world file key ``pddl``), else empty
+    pddl: dict = field(default_factory=dict)
     state: int = field(init=False, default=0)
     _rng: random.Random = field(init=False, repr=False, default_factory=lambda: random.Random(0))
 
@@ -126,6 +128,10 @@ class World:
         self._mask0 = [d[0][0] if len(d) == 1 else sum(m for m, _ in d) if k == 1 else 0
                        for d, k in zip(self._dnf, self._kind)]
         self._want0 = [d[0][1] if len(d) == 1 else 0 for d in self._dnf]
+        # step()'s table: one tuple per action, and the StepInfo of a noise-free step (shared: it is frozen)
+        self._ops = list(zip(self._kind, self._mask0, self._want0, self._set, self._clear, self._toggle,
+                             self._primary, self._dnf))
+        self._quiet = [(StepInfo(i, False, 0), StepInfo(i, True, 0)) for i in range(self.n_actions)]
         self.state = self.initial_state
 
     # -------------------------------------------------------------------------- naming
@@ -216,10 +222,35 @@ class World:
         return self.state
 
     def step(self, action: int | str) -> tuple[int, StepInfo]:
-        """Execute one primitive action; returns the new state and a :class:`StepInfo`."""
-        a = self.action_id(action)
-        self.state, held, flipped = self._transition(self.state, a, self._rng)
-        return self.state, StepInfo(a, held, flipped)
+        """Execute one primitive action; returns the new state and a :class:`StepInfo`.
+
+        The same transition as :meth:`simulate` with the world's generator (the same draws in the
+        same order), written out flat: the hot path of every in-process rollout.
+        """
+        if type(action) is not int or not 0 <= action < self.n_actions:
+            action = self.action_id(action)
+        noise = self.noise
+        if noise.model == "independent_flip":
+            self.state, held, flipped = self._transition(self.state, action, self._rng)
+            return self.state, StepInfo(action, held, flipped)
+        kind, mask, want, set_, keep, toggle, primary, dnf = self._ops[action]
+        s = self.state
+        if kind == 0:
+            held = s & mask == want
+        elif kind == 1:
+            held = s & mask != 0
+        else:
+            held = dnf_holds(dnf, s)
+        if held:
+            s = ((s | set_) & keep) ^ toggle
+        if noise.model == "single_flip" and self.n_features > 1 and self._rng.random() < noise.p:
+            k = self._rng.randrange(self.n_features - 1)
+            if k >= primary:
+                k += 1
+            self.state = s ^ (1 << k)
+            return self.state, StepInfo(action, held, 1 << k)
+        self.state = s
+        return s, self._quiet[action][held]
 
     # -------------------------------------------------------------------------- goals & states
     def goal_masks(self, goal: Iterable[tuple[str, int]] | Mapping[str, int] | None = None) -> tuple[int, int]:
@@ -263,7 +294,7 @@ class World:
         """An independent environment on the same compiled world (own state and generator)."""
         w = World(
             self.name, self.features, self.actions, self.initial_state, self.goal, self.episode_length,
-            self.noise, self.description, self.curriculum, self.version, self.source, self.dag,
+            self.noise, self.description, self.curriculum, self.version, self.source, self.dag, self.pddl,
         )
         w.state = self.state
         return w
