@@ -153,7 +153,7 @@ RULES = {
 #: modules that load no rclpy when imported (the offline bag tools; the message conversions; the type importer)
 RCLPY_FREE = sorted(m for m in GRAPH if _within(m, "mep_ros.bag") or m in (
     "mep_ros.ros.convert", "mep_ros.ros.interfaces", "mep_ros.ros.robot_resolve", "mep_ros.ros.skill_service",
-    "mep_ros.ros.gate", "mep_ros.ros.record_gaps"))
+    "mep_ros.ros.gate", "mep_ros.ros.record_gaps", "mep_ros.ros.admission"))
 
 @pytest.mark.parametrize("layer", sorted(RULES))
 def test_a_layer_imports_nothing_it_must_not(layer):

@@ -19,6 +19,8 @@ from mep_msgs_py.errors import MessageError
 from mep_msgs_py.values import key_value_dict
 from mep_ros.core.errors import BagError, ConfigError
 
+from .types import WORLD_RECORD, suffix_of
+
 
 def register(sub: argparse._SubParsersAction) -> None:
     """Add ``mep bag`` and its sub-commands."""
@@ -37,6 +39,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     q.add_argument("--out", required=True, help="library file to write")
     q.add_argument("--seed", type=int, default=0, help="learner seed (default 0)")
     q.add_argument("--config", help="JSON object of MepConfig fields, e.g. '{\"gamma\": 0.3}'")
+    q.add_argument("--unconfirmed", action="store_true",
+                   help="a bag without the world's record (world/record): learn its world/transitions copies")
     q.set_defaults(func=cmd_learn)
 
     q = bs.add_parser("report", help="success, steps and a learning-curve PNG")
@@ -107,42 +111,69 @@ def world_of(b: Any) -> tuple[Any, Any]:
         raise BagError(f"{b.path}: the recorded world/description is not valid: {e}") from e
 
 
-def transitions_of(b: Any, iface: Any) -> tuple[list[Any], int]:
-    """Every recorded transition of world ``iface`` as a validated ``Step``, deduplicated by (session, seq),
-    in order of recording; and how many recorded transitions were refused (another world, bad values)."""
-    from mep_ros.ros.convert import read_transition
-
-    seen: set[tuple[str, int]] = set()
-    out: list[Any] = []
-    refused = 0
-    for _t, msg in b.mep(names.WORLD_TRANSITIONS):
-        try:
-            step = read_transition(msg, iface)
-        except MessageError:
-            refused += 1
-            continue
-        key = (step.session, step.seq)
-        if key not in seen:
-            seen.add(key)
-            out.append(step)
-    return out, refused
+def has_record(b: Any) -> bool:
+    """Whether bag ``b`` holds a world's record (``world/record`` with at least one message)."""
+    return any(suffix_of(c.topic) == WORLD_RECORD and c.msgcount for c in b.connections)
 
 
-def learn_from_bag(path: str, out: str, seed: int = 0, config: dict[str, Any] | None = None) -> dict[str, Any]:
+def transitions_of(b: Any, iface: Any, unconfirmed: bool = False) -> tuple[list[Any], Any]:
+    """What a learner takes of the recorded transitions of world ``iface``, by the live intake's rules
+    (:mod:`mep_ros.ros.admission`): the world's record (``world/record``, its history as the recorder copied it),
+    each (session, seq) once, in seq order; the topic copies (``world/transitions``) only judged against it.
+    Returns the steps and the :class:`~mep_ros.ros.admission.OfflineIntake` (its counts).
+
+    A bag without a world record (recorded before the recorder copied it, with ``world_record:=false``, or of a
+    world whose history never answered) is refused unless ``unconfirmed``: then its topic copies stand for the
+    record, the copies of a (session, seq) that disagree refused."""
+    from mep_ros.ros.admission import OfflineIntake
+
+    intake = OfflineIntake(iface)
+    if has_record(b):
+        for _t, (msg, data) in b.mep(WORLD_RECORD, raw=True):
+            intake.record(msg, len(data))
+        for _t, (msg, data) in b.mep(names.WORLD_TRANSITIONS, raw=True):
+            intake.copy(msg, len(data))
+    elif unconfirmed:
+        for _t, (msg, data) in b.mep(names.WORLD_TRANSITIONS, raw=True):
+            intake.record(msg, len(data))
+    else:
+        raise BagError(f"{b.path}: no {WORLD_RECORD} in the bag (the world's own record, which the recorder copies "
+                       f"from its world/history): its {names.WORLD_TRANSITIONS} copies are hints nobody confirmed; "
+                       "pass --unconfirmed to learn them anyway (copies of one seq that disagree are refused)")
+    return intake.steps(), intake
+
+
+def learn_from_bag(path: str, out: str, seed: int = 0, config: dict[str, Any] | None = None,
+                   unconfirmed: bool = False) -> dict[str, Any]:
     """Rebuild a library from a bag's transitions (learning from someone else's log); save it to ``out``."""
     from mep_ros.core.learner import MepAgent, MepConfig, save_library
 
     with _open(path) as b:
         iface, _desc = world_of(b)
-        steps, refused = transitions_of(b, iface)
+        steps, intake = transitions_of(b, iface, unconfirmed)
+        skips = b.skips()
+        confirmed = has_record(b)
     agent = MepAgent(iface, MepConfig.from_dict(config or {}), seed=seed)
     t0 = time.perf_counter()
     for st in steps:
         agent.observe(st.before, st.action, st.after)
     save_library(agent, out)
     snap = agent.snapshot()
-    return {"world": iface.name, "transitions": len(steps), "refused": refused, "skills": len(agent.skill_names()),
+    return {"world": iface.name, "transitions": len(steps), "refused": sum(intake.refused.values()),
+            "refused_by_reason": dict(intake.refused), "confirmed_copies": intake.confirmed,
+            "from_record": confirmed,
+            "undecodable": skips, "skills": len(agent.skill_names()),
             "arms": snap.get("totals", {}).get("arms"), "seconds": round(time.perf_counter() - t0, 3), "out": out}
+
+
+def skipped_lines(skips: dict[str, Any]) -> list[str]:
+    """What did not decode, for a command's output (one line per listed message)."""
+    if not skips["undecodable"]:
+        return []
+    lines = [f"  skipped {skips['undecodable']} undecodable message(s): "
+             + ", ".join(f"{t} {n}" for t, n in skips["per_topic"].items())]
+    lines += [f"    {s['topic']} message {s['index']} ({s['bytes']} bytes): {s['error']}" for s in skips["first"]]
+    return lines
 
 
 def cmd_learn(args: argparse.Namespace) -> int:
@@ -154,10 +185,16 @@ def cmd_learn(args: argparse.Namespace) -> int:
             raise ConfigError(f"--config: not JSON: {e}") from e
         if not isinstance(cfg, dict):
             raise ConfigError("--config: expected a JSON object of MepConfig fields")
-    r = learn_from_bag(args.bag, args.out, args.seed, cfg)
-    refused = f" ({r['refused']} refused)" if r["refused"] else ""
+    from mep_ros.ros.admission import refusal_text
+
+    r = learn_from_bag(args.bag, args.out, args.seed, cfg, args.unconfirmed)
+    refused = f" ({r['refused']} refused: {refusal_text(r['refused_by_reason'])})" if r["refused"] else ""
     print(f"learned from {r['transitions']} transitions{refused} of world {r['world']!r}: {r['skills']} skills, "
           f"{r['arms']} arms -> {r['out']}")
+    if not r["from_record"]:
+        print("  (unconfirmed: the bag has no world record; its world/transitions copies were learned)")
+    for line in skipped_lines(r["undecodable"]):
+        print(line)
     return 0
 
 
@@ -186,11 +223,30 @@ def _library(snap: Any) -> dict[str, Any]:
 
 def bag_report(path: str, png: str | None = None) -> dict[str, Any]:
     """Skill events, goal results and arm statistics (last library snapshot) of a bag, and a PNG."""
+    invalid: Counter[str] = Counter()
+
+    def event(t: int, m: Any) -> Any:
+        try:
+            return (t, str(m.event), str(m.skill), key_value_dict(m.data))
+        except MessageError:  # decodes, but its values do not fit (a forged event): counted, not fatal
+            invalid[names.SKILL_SERVER_EVENTS] += 1
+            return None
+
     with _open(path) as b:
         results = [(t, m) for t, m in b.mep(names.GOAL_EXECUTOR_RESULT)]
-        events = [(t, str(m.event), str(m.skill), key_value_dict(m.data)) for t, m in b.mep(names.SKILL_SERVER_EVENTS)]
+        events = [e for e in (event(t, m) for t, m in b.mep(names.SKILL_SERVER_EVENTS)) if e is not None]
         snaps = [m for _t, m in b.mep(names.SKILL_SERVER_LIBRARY)]
         n_trans = sum(1 for _ in b.mep(names.WORLD_TRANSITIONS))
+        learnable = None
+        try:
+            iface, _desc = world_of(b)
+            learned, intake = transitions_of(b, iface, unconfirmed=True)
+            learnable = {"from_record": has_record(b),
+                         "transitions": len(learned), "refused": sum(intake.refused.values()),
+                         "refused_by_reason": dict(intake.refused), "confirmed_copies": intake.confirmed}
+        except BagError:  # no (valid) world description: nothing to judge the transitions by
+            pass
+        skips = b.skips()
         first = min([t for t, *_ in events] + [t for t, _ in results], default=0)
     runs = [_goal_run(m) for _t, m in results]
     wins = sum(1 for r in runs if r["success"])
@@ -208,7 +264,8 @@ def bag_report(path: str, png: str | None = None) -> dict[str, Any]:
            "mean_steps_success": (sum(steps) / len(steps)) if steps else None,
            "transitions": n_trans, "arms_created": len(created), "events": dict(sorted(by_kind.items())),
            "skill_executions": per_skill, "runs": runs,
-           "library": _library(snaps[-1]) if snaps else None, "library_snapshots": len(snaps)}
+           "library": _library(snaps[-1]) if snaps else None, "library_snapshots": len(snaps),
+           "learnable": learnable, "undecodable": skips, "invalid": dict(invalid)}
     out = Path(png) if png else (Path(path) / "report.png" if Path(path).is_dir() else Path(str(path) + ".png"))
     try:
         _plot(out, [(t - first) / 1e9 for t in created], runs)
@@ -258,6 +315,17 @@ def cmd_report(args: argparse.Namespace) -> int:
     ms = f"{r['mean_steps_success']:.1f}" if r["mean_steps_success"] is not None else "-"
     print(f"{r['bag']}: {r['episodes']} goal runs, success {r['successes']}/{r['episodes']} ({rate}), "
           f"mean steps when successful {ms}; {r['transitions']} transitions, {r['arms_created']} arms created")
+    ln = r["learnable"]
+    if ln is not None:
+        from mep_ros.ros.admission import refusal_text
+
+        where = "the world's record" if ln["from_record"] else "world/transitions (no world record: unconfirmed)"
+        refused = f"; refused {ln['refused']} ({refusal_text(ln['refused_by_reason'])})" if ln["refused"] else ""
+        print(f"  learnable: {ln['transitions']} transitions of {where}{refused}")
+    for line in skipped_lines(r["undecodable"]):
+        print(line)
+    if r["invalid"]:
+        print("  invalid (decoded, values out of range): " + ", ".join(f"{k} {v}" for k, v in r["invalid"].items()))
     if r["events"]:
         print("  skill events: " + ", ".join(f"{k} {v}" for k, v in r["events"].items()))
     lib = r["library"]
@@ -310,7 +378,8 @@ def replay(path: str, rate: float = 1.0, namespace: str | None = None, topics: l
                      if (topics is None or c.topic in topics)
                      and (service_events or not c.topic.endswith("/_service_event"))
                      and (topics is not None or "/_action/" not in c.topic)
-                     and not c.topic.endswith("/recorder/status")]
+                     and not c.topic.endswith("/recorder/status")
+                     and (topics is not None or suffix_of(c.topic) != WORLD_RECORD)]
             if not conns:
                 raise BagError(f"{path}: nothing to replay")
             prefix = _common_prefix([c.topic for c in conns])
@@ -371,8 +440,12 @@ def cmd_recover(args: argparse.Namespace) -> int:
     r = recover(args.bag, args.out)
     for f in r.files:
         state = "complete" if f.complete else f"cut short ({f.error})"
-        print(f"  {f.path}: {f.messages} messages, {state}")
-    print(f"recovered {r.messages} messages into {r.out}")
+        bad = f", {f.undecodable} undecodable left out" if f.undecodable else ""
+        print(f"  {f.path}: {f.messages} messages{bad}, {state}")
+        for topic, i, why in f.skipped:
+            print(f"    left out {topic} message {i}: {why}")
+    bad = f" ({r.undecodable} undecodable left out)" if r.undecodable else ""
+    print(f"recovered {r.messages} messages{bad} into {r.out}")
     return 0 if r.messages else 1
 
 

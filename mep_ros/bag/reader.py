@@ -10,6 +10,8 @@ Imports no rclpy.
 from __future__ import annotations
 
 import os
+import stat
+from collections import Counter
 from pathlib import Path
 from typing import Any, Iterator
 
@@ -17,6 +19,7 @@ from rosbags.highlevel import AnyReader
 from rosbags.interfaces import MessageDefinitionFormat
 
 from mep_ros.core.errors import BagError
+from mep_ros.core.safe_files import kind
 
 from .types import MEP_TOPICS, jazzy, register_schema, suffix_of
 
@@ -25,22 +28,42 @@ STRING = "std_msgs/msg/String"
 OLD_FORMAT = "mep JSON-in-std_msgs/msg/String format (mep_ros before the typed mep_msgs interfaces)"
 
 
+def regular_file(p: Path) -> Path:
+    """``p`` if it is a regular file (not followed if a symlink to one is fine); else a one-line BagError.
+
+    A FIFO named ``x.mcap`` would block the reader's open() forever, a device would be read without end.
+    """
+    try:
+        st = p.stat()
+    except OSError as e:
+        raise BagError(f"{p}: cannot read: {e.strerror or e}") from None
+    if not stat.S_ISREG(st.st_mode):
+        raise BagError(f"{p}: not a regular file ({kind(st.st_mode)}); a bag holds regular files only")
+    return p
+
+
 def bag_paths(path: str | os.PathLike[str]) -> list[Path]:
-    """What to give AnyReader: a bag directory with metadata.yaml, or a single .mcap file."""
+    """What to give AnyReader: a bag directory with metadata.yaml, or a single .mcap file (regular files only)."""
     p = Path(path)
     if p.is_dir():
-        if (p / "metadata.yaml").is_file():
+        meta = p / "metadata.yaml"
+        if meta.exists() or meta.is_symlink():
+            regular_file(meta)
+            for f in p.iterdir():  # every file the metadata may name
+                if f.name.endswith((".mcap", ".db3")):
+                    regular_file(f)
             return [p]
         files = sorted(p.glob("*.mcap"))
         if files:
-            return files
+            return [regular_file(f) for f in files]
         active = sorted(p.glob("*.mcap.active"))
         hint = f" (found {len(active)} unfinished .mcap.active: run 'mep bag recover {p}')" if active else ""
         raise BagError(f"{p}: no metadata.yaml and no finished .mcap file{hint}")
-    if p.is_file() and p.suffix == ".mcap":
-        return [p]
-    if p.is_file() and p.name.endswith(".mcap.active"):
+    if p.name.endswith(".mcap.active") and p.exists():
+        regular_file(p)
         raise BagError(f"{p}: an unfinished file; run 'mep bag recover {p}'")
+    if p.suffix == ".mcap" and p.exists():
+        return [regular_file(p)]
     raise BagError(f"{p}: not a bag directory or .mcap file")
 
 
@@ -56,11 +79,18 @@ def typestore_of(connections: list[Any]) -> Any:
     return ts
 
 
+#: undecodable messages listed one by one (the rest only counted)
+MAX_SKIPPED_SHOWN = 20
+
+
 class Bag:
     """A read-only view of a bag: connections, raw messages and messages decoded to structured objects."""
 
     def __init__(self, path: str | os.PathLike[str], *, allow_old: bool = False) -> None:
         self.path = Path(path)
+        self.undecodable: Counter[str] = Counter()  # topic -> messages that did not decode
+        self.skipped: list[dict[str, Any]] = []
+        self._skipped_keys: set[tuple[str, int]] = set()
         paths = bag_paths(path)
         try:
             self.reader = AnyReader(paths, default_typestore=jazzy())
@@ -118,20 +148,49 @@ class Bag:
         try:
             return self.typestore.deserialize_cdr(raw, msgtype)
         except Exception as e:  # noqa: BLE001 - KeyError for an unknown type, SerdeError, ...
-            raise BagError(f"{self.path}: cannot decode a {msgtype}: {type(e).__name__}: {e}") from e
+            raise BagError(f"{self.path}: cannot decode a {msgtype}: {type(e).__name__}: {str(e)[:200]}") from e
 
-    def decoded(self, topics: list[str] | None = None) -> Iterator[tuple[str, int, Any]]:
-        """``(topic, timestamp_ns, message)`` of ``topics`` (default: all), decoded, in time order."""
-        for topic, msgtype, t, raw in self.messages(topics):
-            yield topic, t, self.deserialize(raw, msgtype)
+    def decoded(self, topics: list[str] | None = None, raw: bool = False) -> Iterator[tuple[str, int, Any]]:
+        """``(topic, timestamp_ns, message)`` of ``topics`` (default: all), decoded one by one, in time order
+        (with ``raw``: ``(topic, timestamp_ns, (message, cdr_bytes))``).
 
-    def mep(self, rel: str) -> Iterator[tuple[int, Any]]:
-        """``(timestamp_ns, message)`` of the typed mep topics ending in ``rel`` (e.g. ``world/transitions``)."""
+        A message that does not decode is skipped and counted in :attr:`undecodable` with where it is
+        (:attr:`skipped`: topic, its index among that topic's messages, its time and why); one bad
+        message never spoils the rest of the bag.
+        """
+        index: Counter[str] = Counter()
+        for topic, msgtype, t, data in self.messages(topics):
+            i = index[topic]
+            index[topic] += 1
+            try:
+                msg = self.typestore.deserialize_cdr(data, msgtype)
+            except Exception as e:  # noqa: BLE001 - SerdeError, IndexError, struct.error, ...: one message
+                self._skip(topic, i, t, len(data), f"{type(e).__name__}: {str(e)[:120]}")
+                continue
+            yield topic, t, ((msg, data) if raw else msg)
+
+    def _skip(self, topic: str, index: int, t: int, size: int, why: str) -> None:
+        key = (topic, index)
+        if key in self._skipped_keys:  # the same message read again (a second pass over the topic)
+            return
+        self._skipped_keys.add(key)
+        self.undecodable[topic] += 1
+        if len(self.skipped) < MAX_SKIPPED_SHOWN:
+            self.skipped.append({"topic": topic, "index": index, "time_ns": int(t), "bytes": size, "error": why})
+
+    def mep(self, rel: str, raw: bool = False) -> Iterator[tuple[int, Any]]:
+        """``(timestamp_ns, message)`` of the typed mep topics ending in ``rel`` (e.g. ``world/transitions``);
+        with ``raw``, ``(timestamp_ns, (message, cdr_bytes))``. Undecodable ones are skipped (:meth:`decoded`)."""
         want = MEP_TOPICS.get(rel)
         topics = [c.topic for c in self.reader.connections
                   if suffix_of(c.topic) == rel and (want is None or c.msgtype == want)]
-        for _topic, t, msg in self.decoded(topics) if topics else ():
+        for _topic, t, msg in self.decoded(topics, raw) if topics else ():
             yield t, msg
+
+    def skips(self) -> dict[str, Any]:
+        """What did not decode so far: the count per topic and the first :data:`MAX_SKIPPED_SHOWN` (topic, index)."""
+        return {"undecodable": sum(self.undecodable.values()), "per_topic": dict(sorted(self.undecodable.items())),
+                "first": list(self.skipped)}
 
     def duration_ns(self) -> int:
         return int(self.reader.duration)

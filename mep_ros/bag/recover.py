@@ -5,6 +5,10 @@ seeking readers and rosbags refuse it. :func:`recover` reads each ``.mcap`` /
 ``.mcap.active`` file record by record with ``mcap.stream_reader.StreamReader`` (chunks are
 decompressed as they come) until the first error, and writes the messages, with their
 channels' schemas and ``offered_qos_profiles``, into a new, finished bag that rosbags opens.
+Each message is decoded against its channel's schema first: one that does not decode (a length field
+saying 2^31, a cut message) is left out and counted with its topic and index
+(:attr:`FileReport.undecodable`), so the recovered bag reads whole. Only regular files are read
+(a FIFO named ``x.mcap`` would block forever).
 """
 
 from __future__ import annotations
@@ -20,7 +24,38 @@ from mcap.stream_reader import StreamReader
 
 from mep_ros.core.errors import BagError
 
+from .reader import regular_file
+from .types import jazzy, register_schema
 from .writer import ACTIVE, BagWriter, qos_dict
+
+#: undecodable messages listed per file (the rest only counted)
+MAX_LISTED = 20
+
+
+class _Decoder:
+    """Decodes a message of a channel against its schema (a typestore per schema); None if it can."""
+
+    def __init__(self) -> None:
+        self.stores: dict[int, tuple[Any, str] | None] = {}
+
+    def error(self, schema: Schema | None, raw: bytes) -> str | None:
+        if schema is None or schema.encoding != "ros2msg":
+            return None  # nothing to decode it by: kept as it is
+        if schema.id not in self.stores:
+            try:
+                ts = jazzy()
+                register_schema(ts, schema.data.decode("utf-8", "replace"), schema.name)
+                self.stores[schema.id] = (ts, schema.name)
+            except Exception:  # noqa: BLE001 - a schema rosbags cannot read: its messages are kept unjudged
+                self.stores[schema.id] = None
+        store = self.stores[schema.id]
+        if store is None:
+            return None
+        try:
+            store[0].deserialize_cdr(raw, store[1])
+        except Exception as e:  # noqa: BLE001 - SerdeError, IndexError, struct.error, ...
+            return f"{type(e).__name__}: {str(e)[:120]}"
+        return None
 
 
 @dataclass
@@ -31,6 +66,8 @@ class FileReport:
     messages: int = 0
     complete: bool = True
     error: str = ""
+    undecodable: int = 0
+    skipped: list[tuple[str, int, str]] = field(default_factory=list)  # (topic, index in topic, why), the first few
 
 
 @dataclass
@@ -44,13 +81,19 @@ class RecoverReport:
     def messages(self) -> int:
         return sum(f.messages for f in self.files)
 
+    @property
+    def undecodable(self) -> int:
+        return sum(f.undecodable for f in self.files)
+
 
 def _files(src: Path) -> list[Path]:
-    if src.is_file():
-        return [src]
+    if src.exists() and not src.is_dir():
+        return [regular_file(src)]
     if not src.is_dir():
         raise BagError(f"{src}: no such bag directory or file")
     files = [p for p in src.iterdir() if p.name.endswith(".mcap") or p.name.endswith(".mcap" + ACTIVE)]
+    for p in files:
+        regular_file(p)
 
     def index(p: Path) -> tuple[int, str]:
         stem = p.name.split(".mcap")[0]
@@ -86,6 +129,8 @@ def recover(src: str | os.PathLike[str], out: str | os.PathLike[str] | None = No
             report.files.append(fr)
             schemas: dict[int, Schema] = {}
             channels: dict[int, Channel] = {}
+            decoder = _Decoder()
+            index: dict[str, int] = {}
             try:
                 with open(path, "rb") as fh:
                     for rec in StreamReader(fh, skip_magic=False, record_size_limit=256 * 2**20).records:
@@ -96,6 +141,13 @@ def recover(src: str | os.PathLike[str], out: str | os.PathLike[str] | None = No
                         elif isinstance(rec, Message):
                             ch = channels.get(rec.channel_id)
                             if ch is None:
+                                continue
+                            i = index[ch.topic] = index.get(ch.topic, -1) + 1
+                            why = decoder.error(schemas.get(ch.schema_id), rec.data)
+                            if why is not None:
+                                fr.undecodable += 1
+                                if len(fr.skipped) < MAX_LISTED:
+                                    fr.skipped.append((ch.topic, i, why))
                                 continue
                             if ch.topic not in writer.topics:
                                 sc = schemas.get(ch.schema_id)

@@ -41,10 +41,14 @@ from mep_ros.ros.interfaces import interface_class
 
 SEP = "=" * 80
 
+#: the channel where the recorder copies a world's own record (its world/history): a bag name, never a topic
+WORLD_RECORD = "world/record"
+
 #: mep topics (relative names) and the typed message each carries; the old format had String on all of them
 MEP_TOPICS = {
     names.WORLD_STATE: "mep_msgs/msg/State",
     names.WORLD_TRANSITIONS: "mep_msgs/msg/Transition",
+    WORLD_RECORD: "mep_msgs/msg/Transition",
     names.WORLD_DESCRIPTION: "mep_msgs/msg/WorldDescription",
     names.SKILL_SERVER_EVENTS: "mep_msgs/msg/SkillEvent",
     names.SKILL_SERVER_LIBRARY: "mep_msgs/msg/LibrarySnapshot",

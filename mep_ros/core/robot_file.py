@@ -65,6 +65,10 @@ _ROS_NAME = re.compile(r"^/?[A-Za-z_][A-Za-z0-9_]*(/[A-Za-z_][A-Za-z0-9_]*)*$")
 #: an interface type name: package/msg/Type (``srv`` and ``action`` for calls)
 _TYPE = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*)/(msg|srv|action)/([A-Z][A-Za-z0-9]*)$")
 #: a field path: a.b[2].c
+#: the longest field path a robot file may give, and the most digits of one index in it (an int of 5,000
+#: digits is past Python's int-from-text limit: it raised a ValueError traceback)
+MAX_FIELD_PATH = 1000
+MAX_INDEX_DIGITS = 18
 _PATH_PART = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*)((?:\[\d+\])*)$")
 
 _TOP_KEYS = {"version", "name", "description", "features", "actions", "reset", "episode_length", "goal",
@@ -91,7 +95,7 @@ def parse_predicate(node: Any, where: str) -> Predicate:
     if node is None:
         return Predicate("truthy")
     if not isinstance(node, str):
-        raise _err(where, f"expected a string such as 'truthy', '== 1', '> 0.5', 'in [a, b]', got {node!r}")
+        raise _err(where, f"expected a string such as 'truthy', '== 1', '> 0.5', 'in [a, b]', got {clip(node)}")
     text = node.strip()
     if text in ("truthy", "falsy"):
         return Predicate(text)
@@ -100,28 +104,28 @@ def parse_predicate(node: Any, where: str) -> Predicate:
             rest = text[len(op):].strip()
             break
     else:
-        raise _err(where, f"unknown predicate {node!r}; expected truthy, falsy or one of {', '.join(_OPS)} and a value")
+        raise _err(where, f"unknown predicate {clip(node)}; expected truthy, falsy or one of {', '.join(_OPS)} and a value")
     if not rest:
-        raise _err(where, f"predicate {node!r}: missing the value after {op!r}")
+        raise _err(where, f"predicate {clip(node)}: missing the value after {op!r}")
     try:
         arg = parse_document(rest, where, "robot", RobotFileError)
     except RobotFileError as e:
-        raise _err(where, f"predicate {node!r}: cannot read the value {rest!r} ({str(e).rsplit(': ', 1)[-1]})") from None
+        raise _err(where, f"predicate {clip(node)}: cannot read the value {clip(rest)} ({str(e).rsplit(': ', 1)[-1]})") from None
     if op in ("in",):
         if not isinstance(arg, list) or not arg:
-            raise _err(where, f"predicate {node!r}: 'in' needs a non-empty list, e.g. 'in [1, 2]'")
+            raise _err(where, f"predicate {clip(node)}: 'in' needs a non-empty list, e.g. 'in [1, 2]'")
         return Predicate(op, tuple(arg))
     if op == "between":
         if (not isinstance(arg, list) or len(arg) != 2 or not all(_is_number(x) for x in arg)
                 or not arg[0] <= arg[1]):
-            raise _err(where, f"predicate {node!r}: 'between' needs [low, high] numbers with low <= high")
+            raise _err(where, f"predicate {clip(node)}: 'between' needs [low, high] numbers with low <= high")
         return Predicate(op, (float(arg[0]), float(arg[1])))
     if op in (">", ">=", "<", "<="):
         if not _is_number(arg):
-            raise _err(where, f"predicate {node!r}: {op!r} needs a number, got {arg!r}")
+            raise _err(where, f"predicate {clip(node)}: {op!r} needs a number, got {clip(arg)}")
         return Predicate(op, float(arg))
     if isinstance(arg, (list, dict)):
-        raise _err(where, f"predicate {node!r}: {op!r} needs a single value, got {arg!r}")
+        raise _err(where, f"predicate {clip(node)}: {op!r} needs a single value, got {clip(arg)}")
     return Predicate(op, arg)
 
 
@@ -160,12 +164,20 @@ def parse_field_path(value: Any, where: str) -> tuple[tuple[str, tuple[int, ...]
     """``a.b[2].c`` -> ``(("a", ()), ("b", (2,)), ("c", ()))`` (syntax only; types are checked at start)."""
     if not isinstance(value, str) or not value:
         raise _err(where, f"expected a field path such as 'data' or 'position[0]', got {clip(value)}")
+    if len(value) > MAX_FIELD_PATH:
+        raise _err(where, f"field path {clip(value)} is {len(value)} characters long, more than the "
+                          f"{MAX_FIELD_PATH} allowed")
     parts = []
     for part in value.split("."):
         m = _PATH_PART.match(part)
         if m is None:
-            raise _err(where, f"bad field path {value!r}: {part!r} is not 'name' or 'name[index]'")
-        parts.append((m.group(1), tuple(int(i) for i in re.findall(r"\[(\d+)\]", m.group(2)))))
+            raise _err(where, f"bad field path {clip(value)}: {clip(part)} is not 'name' or 'name[index]'")
+        indices = re.findall(r"\[(\d+)\]", m.group(2))
+        for i in indices:
+            if len(i) > MAX_INDEX_DIGITS:
+                raise _err(where, f"bad field path {clip(value)}: index {clip(i)} has {len(i)} digits, more than "
+                                  f"the {MAX_INDEX_DIGITS} an array index can have")
+        parts.append((m.group(1), tuple(int(i) for i in indices)))
     return tuple(parts)
 
 
@@ -179,11 +191,12 @@ def _constants(node: Any, where: str) -> dict[str, Any]:
     if node is None:
         return {}
     if not isinstance(node, Mapping):
-        raise _err(where, f"expected a mapping field: constant, got {node!r}")
+        raise _err(where, f"expected a mapping field: constant, got {clip(node)}")
     for k, v in node.items():
-        parse_field_path(k, f"{where}.{k}")
+        key = str(k) if len(str(k)) <= 80 else clip(str(k), 80)
+        parse_field_path(k, f"{where}.{key}")
         if isinstance(v, Mapping):
-            raise _err(f"{where}.{k}", "nested mappings are not supported: write the field path, e.g. 'pose.x: 1.0'")
+            raise _err(f"{where}.{key}", "nested mappings are not supported: write the field path, e.g. 'pose.x: 1.0'")
     return dict(node)
 
 
@@ -235,7 +248,7 @@ def _robot_from_dict(data: Any, src: str) -> RobotSpec:
         stale = _seconds(f.get("stale_after"), f"{where}.stale_after", 1.0)
         latched = f.get("latched", False)
         if not isinstance(latched, bool):
-            raise _err(f"{where}.latched", f"expected true or false, got {latched!r}")
+            raise _err(f"{where}.latched", f"expected true or false, got {clip(latched)}")
         index[fname] = len(features)
         features.append(FeatureSpec(fname, topic, typ, path, ftext, pred, stale, latched))
 
@@ -281,7 +294,7 @@ def _reset(node: Any, actions: Mapping[str, int], where: str) -> ResetSpec:
         raise _err(where, f"expected none, a list of action names, or a mapping with 'service', got {node!r}")
     extra = set(map(str, node)) - _RESET_KEYS
     if extra:
-        raise _err(where, f"unknown field(s) {sorted(extra)}; allowed: {sorted(_RESET_KEYS)}")
+        raise _err(where, f"unknown field(s) {clip(sorted(map(str, extra)))}; allowed: {sorted(_RESET_KEYS)}")
     if "actions" in node:
         if "service" in node or "action" in node:
             raise _err(where, "either 'actions' or a 'service', not both")
@@ -306,7 +319,7 @@ def _training(node: Any, where: str) -> Training:
         raise _err(where, f"expected a mapping with steps, minutes, episodes; got {node!r}")
     extra = set(map(str, node)) - _TRAINING_KEYS
     if extra:
-        raise _err(where, f"unknown field(s) {sorted(extra)}; allowed: {sorted(_TRAINING_KEYS)}")
+        raise _err(where, f"unknown field(s) {clip(sorted(map(str, extra)))}; allowed: {sorted(_TRAINING_KEYS)}")
     vals = {}
     for key, lo in (("steps", 0), ("episodes", 0), ("seed", 0)):
         v = node.get(key, getattr(Training, key))

@@ -9,10 +9,12 @@ reply, a poll every :data:`POLL` s). What is gone from the history before it was
 (:attr:`TransitionIntake.unrecovered`), never silent. Steps this server caused itself (the port's
 ``own`` keys) are skipped without a fetch.
 
+The rules (the size a transition of the world can have, its validity, what two copies of a seq must agree
+on) have one home, :mod:`mep_ros.ros.admission`, which ``mep bag learn`` applies to a recording too.
 Size comes first: the subscriptions take the serialized (CDR) bytes, and a message longer than the
-largest valid transition of the world (:func:`max_transition_bytes`) is counted (:attr:`TransitionIntake.oversized`,
-also in ``rejected``) and dropped before it is decoded; nothing waits in a queue (the first hint a spin reads
-takes the others waiting with it).
+largest valid transition of the world (:func:`~mep_ros.ros.admission.max_transition_bytes`) is counted
+(:attr:`TransitionIntake.oversized`, also in ``rejected``) and dropped before it is decoded; nothing waits
+in a queue (the first hint a spin reads takes the others waiting with it).
 
 Who may teach: the own world and the peers the operator lists (parameter ``peers``); rclpy's message
 info carries no publisher identity, so the topic itself is trusted for nothing. Without SROS2 a node
@@ -28,11 +30,10 @@ from typing import Any, Callable, Sequence
 from rclpy.serialization import deserialize_message
 
 from mep_msgs_py.errors import MessageError
-from mep_msgs_py.values import MAX_TEXT
 from mep_ros.core.errors import CommunicationError, MepError
 from mep_ros.core.port import WorldInterface
 
-from .convert import read_transition
+from .admission import MAX_FEATURES, content, max_transition_bytes, read_step
 
 #: own (session, seq) keys remembered whose seq the intake has not passed yet
 MAX_OWN = 100_000
@@ -44,19 +45,6 @@ POLL = 2.0
 RETRY = 5.0
 #: transitions per world/history call (the service's MAX_COUNT)
 BATCH = 1000
-
-#: features assumed before the world is known (the most a library may have)
-MAX_FEATURES = 1 << 16
-
-
-def max_transition_bytes(n_features: int) -> int:
-    """The longest serialized ``Transition`` that can be valid for a world of ``n_features`` features.
-
-    CDR: header, stamp, seq, three strings of at most MAX_TEXT characters (4 bytes each in UTF-8), the
-    uint32s and two bool arrays of ``n_features``; rounded up generously (1 KiB slack).
-    """
-    return 1024 + 64 + 3 * (8 + 4 * MAX_TEXT) + 2 * (8 + int(n_features))
-
 
 #: ``fetch(from_seq, max_count)`` -> a ``History`` response (raises CommunicationError)
 Fetch = Callable[[int, int], Any]
@@ -153,8 +141,8 @@ class TransitionIntake:
                           f"transition of this world can have ({self.oversized} oversized so far)")
             return
         try:
-            t = read_transition(deserialize_message(data, self.msg_type), self.interface)
-        except (MessageError, ValueError, TypeError, RuntimeError) as e:  # RuntimeError: not CDR of the type
+            t = read_step(deserialize_message(data, self.msg_type), self.interface)
+        except (MessageError, RuntimeError) as e:  # RuntimeError: not CDR of the type
             self.rejected += 1
             self.log.warn(f"rejected a message on {where}: {e}")
             return
@@ -171,7 +159,7 @@ class TransitionIntake:
         feed.hint = max(feed.hint, t.seq)
         feed.arrivals += 1
         if len(feed.pending) < MAX_PENDING:
-            feed.pending[t.seq] = ((t.action, t.before, t.after), feed.arrivals)
+            feed.pending[t.seq] = (content(t), feed.arrivals)
 
     # ------------------------------------------------------------------ the record
     def learn(self, agent: Any, limit: int) -> int:
@@ -250,8 +238,8 @@ class TransitionIntake:
         """Learn one transition of the record (unless ours); 1 if learned."""
         assert self.interface is not None
         try:
-            t = read_transition(msg, self.interface)
-        except (MessageError, ValueError, TypeError) as e:
+            t = read_step(msg, self.interface)
+        except MessageError as e:
             self.rejected += 1
             self.log.warn(f"rejected a transition of {feed.prefix}world/history: {e}")
             feed.next_seq = max(feed.next_seq, int(msg.seq) + 1)
@@ -263,7 +251,7 @@ class TransitionIntake:
         if (t.session, t.seq) in keys:
             keys.discard((t.session, t.seq))
             return 0
-        if copy is not None and copy[0] != (t.action, t.before, t.after):
+        if copy is not None and copy[0] != content(t):
             self.rejected += 1  # a topic message claimed this seq with other content: forged
         try:
             agent.observe(t.before, t.action, t.after)

@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Sequence
 
-from mep_ros.core.errors import BusyError, CommunicationError, MepError, UnknownNameError
+from mep_ros.core.errors import BusyError, CommunicationError, ConfigError, MepError, PathError, UnknownNameError
 from mep_ros.core.learner import MepAgent, MepConfig, load_library, save_library
 from mep_ros.core.learner.agent import ExecutionResult
 from mep_ros.core.port import LivePort, WorldInterface
@@ -406,11 +406,19 @@ class SkillService:
         target = path or self.settings.library_path
         if not target or self.agent is None:
             return None
-        with open_place(target, self.settings.allowed, "library path", create=True, not_in_recording=True) as place:
+        with self._library_place(target, create=True, not_in_recording=True) as place:
             written = save_library(self.agent, place)
         if not path or path == self.settings.library_path:
             self.autosave.saved()
         return written
+
+    def _library_place(self, target: str, **kw: Any) -> Any:
+        """The opened place of library file ``target``; its errors say "library path '...'" once (the library's
+        reader prefixes "library" to what the place is called, so the place is called "path")."""
+        try:
+            return open_place(target, self.settings.allowed, "path", **kw)
+        except (PathError, ConfigError) as e:
+            raise type(e)(f"library {e}") from None
 
     def load(self, path: str = "", cancel: Cancel | None = None) -> tuple[str, int] | None:
         """Serve the library at ``path`` (or ``library_path``): the file and its skill count; None without a path.
@@ -421,7 +429,7 @@ class SkillService:
         target = path or self.settings.library_path
         if not target:
             return None
-        with open_place(target, self.settings.allowed, "library path") as place:
+        with self._library_place(target) as place:
             agent = load_library(place, self.interface, cancel or self.gate.cancel_event.is_set)
             where = place.path
         self.install(agent)

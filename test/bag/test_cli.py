@@ -27,8 +27,8 @@ def session_bag(path, n: int = 300):  # noqa: ANN001, ANN201
     snap = {"world": iface.name, "totals": {"skills": 1, "arms": 1, "retired": 0, "steps": n},
             "skills": [{"skill": "x_to_1", "feature": iface.features[1], "value": 1, "attempts": 2, "successes": 1,
                         "arms": [{"arm": [iface.actions[0]], "n_s": 1, "n_t": 2, "length": 1}]}]}
-    msgs = [("world/description", desc)] + [("world/transitions", t) for t in trans]
-    msgs += [("world/transitions", trans[0])]  # a duplicate (session, seq): counted once
+    msgs = [("world/description", desc)] + [(rel, t) for t in trans for rel in ("world/transitions", "world/record")]
+    msgs += [("world/transitions", trans[0])]  # a duplicate (session, seq): learned once
     msgs += [("skill_server/events", event_msg({"event": "arm_created", "skill": "x_to_1", "arm": ["a"]}, ()))]
     msgs += [("skill_server/library", snapshot_msg(snap, 0))]
     msgs += [("goal_executor/result", GoalResult(reply=Reply(code=0, message="ok"), success=True, steps=4, run=1))]
