@@ -42,7 +42,7 @@ from .world import Action, Effect, Noise, World
 SCHEMA_VERSION = 1
 _TOP_KEYS = {
     "version", "name", "description", "dag", "features", "initial_state", "actions",
-    "noise", "episode_length", "goal", "curriculum",
+    "noise", "episode_length", "goal", "curriculum", "pddl",
 }
 _ACTION_KEYS = {"name", "effects", "condition", "primary", "description"}
 #: Largest world file read, in bytes (a guard against accidental huge inputs).
@@ -153,8 +153,28 @@ def _world_from_dict(data: Any, src: str) -> World:
         _check_acyclic(actions, features, src)
     return World(
         name, tuple(features), tuple(actions), initial, goal, ep, noise, description,
-        curriculum, SCHEMA_VERSION, src, dag,
+        curriculum, SCHEMA_VERSION, src, dag, _pddl_names(data.get("pddl"), index, actions, src),
     )
+
+
+def _pddl_names(node: Any, index: Mapping[str, int], actions: list[Action], src: str) -> dict[str, Any]:
+    """The optional ``pddl`` mapping of an imported world: its domain, problem and original names."""
+    if node is None:
+        return {}
+    where = f"{src}: pddl"
+    if not isinstance(node, Mapping) or set(node) - {"domain", "problem", "features", "actions"}:
+        raise _err(where, "expected a mapping with domain, problem, features, actions")
+    known = {"features": index, "actions": {a.name for a in actions}}
+    out: dict[str, Any] = {"domain": str(node.get("domain", "")), "problem": str(node.get("problem", ""))}
+    for key, names in known.items():
+        m = node.get(key) or {}
+        if not isinstance(m, Mapping):
+            raise _err(f"{where}.{key}", "expected a mapping name: '(pddl text)'")
+        for k, v in m.items():
+            if k not in names or not isinstance(v, str):
+                raise _err(f"{where}.{key}", f"entry {clip(k)}: expected a {key[:-1]} of this world and a text")
+        out[key] = dict(m)
+    return out
 
 
 def _check_acyclic(actions: list[Action], features: list[str], src: str) -> None:
@@ -288,6 +308,8 @@ def world_to_dict(world: World) -> dict[str, Any]:
         out["initial_state"] = init
     if world.curriculum:
         out["curriculum"] = [dict(g) for g in world.curriculum]
+    if world.pddl:
+        out["pddl"] = dict(world.pddl)
     return out
 
 
