@@ -1,9 +1,12 @@
 #!/usr/bin/env python3
-"""Tick a BehaviorTree.CPP v4 tree of learned skills (``mep library export --bt``) against a running system.
+"""Tick a BehaviorTree.CPP v4 tree of learned skills (exported by ``mep library export --bt``, or hand-written) on a system.
 
 The tree is ticked by real BehaviorTree.CPP (``behaviortreepy``); its skill nodes are
 :class:`mep_ros.behavior_tree.SkillNodes`: each node sends an ``ExecuteSkill`` goal when it
-starts, polls it while running, and cancels it when the tree halts it (Ctrl-C halts the tree).
+starts, polls it while running, and cancels it when the tree halts it (a ``Timeout``, a reactive
+node, ``--timeout``, Ctrl-C or SIGTERM). A tree without a TreeNodesModel may use every skill the
+server offers, as node IDs. Exit code: 0 when the tree ends SUCCESS, 1 when it fails or is halted
+by ``--timeout``, 130 / 143 when halted by SIGINT / SIGTERM.
 
 Run against a ready system (``mep serve`` in another terminal prints the namespace and domain)::
 
@@ -14,11 +17,12 @@ Run against a ready system (``mep serve`` in another terminal prints the namespa
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
-import time
 from pathlib import Path
 
 import rclpy
+from rclpy.signals import SignalHandlerOptions
 
 from mep_msgs_py import names
 from mep_ros.behavior_tree import SkillNodes, load_tree
@@ -28,37 +32,51 @@ from mep_ros.core.errors import MepError
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("tree", help="tree file written by 'mep library export LIB --bt FILE'")
+    ap.add_argument("tree", help="a BTCPP_format=\"4\" tree file (e.g. written by 'mep library export LIB --bt FILE')")
     ap.add_argument("--namespace", default=names.DEFAULT_NAMESPACE)
     ap.add_argument("--timeout", type=float, default=300.0, help="halt the tree after this many seconds")
     a = ap.parse_args(argv)
-    rclpy.init()
+    # rclpy's own handlers would shut the context down on Ctrl-C, before the halted skills' cancels are sent
+    rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
     node = rclpy.create_node("mep_bt_cpp_example", namespace=a.namespace)
     client = SkillClient(node)
+    runner = None
+    caught: list[int] = []
     try:
         if not client.wait_ready(15.0):
             raise MepError("the skill server is not available after 15 s")
         import behaviortreepy as bt
 
         skill_nodes = SkillNodes(client, tick_wait=0.05)
-        tree = load_tree(Path(a.tree).read_text(encoding="utf-8"), skill_nodes)
-        end = time.monotonic() + a.timeout
-        status = tree.tick_once()
-        try:
-            while status == bt.NodeStatus.RUNNING and time.monotonic() < end:
-                status = tree.tick_once()
-        finally:
-            if status == bt.NodeStatus.RUNNING:
-                tree.halt_tree()  # cancels the running skill
+        runner = load_tree(Path(a.tree).read_text(encoding="utf-8"), skill_nodes)
+
+        def on_signal(signum: int, _frame: object) -> None:
+            caught.append(signum)
+            runner.halt()  # cancels the running skills
+
+        for s in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(s, on_signal)
+        status = runner.run(timeout=a.timeout)
+        halted = runner.halted
+        settled = runner.close()  # waits for the cancelled skills' results
         for run in skill_nodes.runs:
-            steps = run.result.steps if run.result is not None else "-"
-            print(f"{run.skill}: {run.outcome or 'running'} ({steps} steps)")
+            r = run.result
+            how = "" if r is None else f" ({r.steps} steps{', cancelled' if r.cancelled else ''})"
+            print(f"{run.skill}: {run.outcome or 'running'}{how}")
+        if not settled:
+            print("bt_skill: a cancelled skill's result did not come within 10 s", file=sys.stderr)
+        if halted:
+            why = signal.Signals(caught[0]).name if caught else f"--timeout {a.timeout:g} s"
+            print(f"tree: halted ({why})")
+            return 128 + caught[0] if caught else 1
         print(f"tree: {status.name}")
         return 0 if status == bt.NodeStatus.SUCCESS else 1
     except (MepError, OSError) as e:
         print(f"bt_skill: error: {e}", file=sys.stderr)
         return 1
     finally:
+        if runner is not None:
+            runner.halt()
         client.close()
         node.destroy_node()
         rclpy.try_shutdown()

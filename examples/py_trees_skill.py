@@ -4,8 +4,10 @@
 ``RunSkill("necklace_to_1", node)`` sends an ``ExecuteSkill`` goal when it is first ticked,
 returns RUNNING while the skill runs (each tick spins the client once, so the tree keeps ticking
 other behaviours; ``feedback_message`` shows the steps done and the action just taken),
-SUCCESS or FAILURE from the typed SkillResult, and cancels the goal if the tree preempts it (the
-skill stops at its next step boundary). Example tree: a Sequence of skills.
+SUCCESS or FAILURE from the typed SkillResult, and cancels the goal whenever it is stopped while the
+skill runs: pre-empted by a higher-priority branch, a ``py_trees.decorators.Timeout`` around it, or
+its own ``timeout`` (the skill stops at its next step boundary; :attr:`RunSkill.cancelled` keeps the
+call for its result). Example tree: a Sequence of skills.
 
 Run against a ready system (``mep serve`` in another terminal prints the namespace and domain)::
 
@@ -40,6 +42,7 @@ class RunSkill(py_trees.behaviour.Behaviour):
         self.timeout = timeout
         self.tick_wait = tick_wait  # how long one tick may wait (0 = never blocks)
         self.call: SkillCall | None = None
+        self.cancelled: list[SkillCall] = []  # calls cancelled while running (their results say how they ended)
         self.started = 0.0
         self.result: SkillResult | None = None
         self.feedbacks = 0
@@ -64,6 +67,7 @@ class RunSkill(py_trees.behaviour.Behaviour):
         if not self.call.poll(self.tick_wait):
             if time.monotonic() - self.started > self.timeout:
                 self.feedback_message = f"timed out after {self.timeout} s"
+                self._cancel()
                 return py_trees.common.Status.FAILURE
             return py_trees.common.Status.RUNNING
         self.result = self.call.result(0.0)
@@ -72,8 +76,12 @@ class RunSkill(py_trees.behaviour.Behaviour):
         return py_trees.common.Status.SUCCESS if self.result.success else py_trees.common.Status.FAILURE
 
     def terminate(self, new_status: py_trees.common.Status) -> None:
-        if new_status == py_trees.common.Status.INVALID and self.call is not None:  # preempted
+        self._cancel()  # a call still here was stopped before its result: pre-empted or timed out
+
+    def _cancel(self) -> None:
+        if self.call is not None:
             self.call.cancel()
+            self.cancelled.append(self.call)
             self.call = None
 
     def shutdown(self) -> None:
