@@ -61,7 +61,7 @@ def main(argv: list[str] | None = None) -> int:
         settled = runner.close()  # waits for the cancelled skills' results
         for run in skill_nodes.runs:
             r = run.result
-            how = "" if r is None else f" ({r.steps} steps{', cancelled' if r.cancelled else ''})"
+            how = "" if r is None else f" ({r.steps} step{'' if r.steps == 1 else 's'}: {r.reply.message[:80]})"
             print(f"{run.skill}: {run.outcome or 'running'}{how}")
         if not settled:
             print("bt_skill: a cancelled skill's result did not come within 10 s", file=sys.stderr)
