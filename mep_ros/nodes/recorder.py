@@ -16,7 +16,10 @@ latched) whenever the set of recorded topics changes, and at most once a second 
 refused/dropped counts change or when the bag stops (also logged, rate-limited).
 A world's ``world/transitions`` that DDS dropped are fetched from its ``world/history`` and written
 once (parameter ``fill_gaps``; :mod:`mep_ros.ros.record_gaps`); what the history no longer held is
-counted (``RecorderStatus.unrecovered``).
+counted (``RecorderStatus.unrecovered``). Beside it, each world's own record (its ``world/history``, each
+seq once, the topic a hint only) is copied to ``<world>/world/record`` (parameter ``world_record``): that
+is what ``mep bag learn`` learns, by the live intake's rules, so a forged copy on the topic is recorded
+as it came (for who analyses the bag) and never learned (docs/bags.md).
 """
 
 from __future__ import annotations
@@ -35,7 +38,7 @@ from mep_msgs.msg import RecorderStatus, Transition
 from mep_msgs.srv import History
 from mep_msgs_py.qos import LATCHED, LOSSLESS
 from mep_msgs_py.values import stamp
-from mep_ros.bag.types import MEP_TOPICS, suffix_of
+from mep_ros.bag.types import MEP_TOPICS, WORLD_RECORD, suffix_of
 from mep_ros.bag.types import message_class as get_message
 from mep_ros.bag.writer import BagWriter, qos_dict
 from mep_ros.client import SERVICE_QOS
@@ -43,8 +46,8 @@ from mep_ros.core.errors import ConfigError
 from mep_ros.core.params import flag, integer, number, text
 from mep_ros.ros.params import Param, declare
 from mep_ros.ros.paths import ALLOWED_DIRS_DOC, allowed_dirs, confine, open_folder
-from mep_ros.ros.record_gaps import RecordGaps
-from mep_ros.ros.runtime import RateLimitedLog, run
+from mep_ros.ros.record_gaps import BATCH, RecordGaps, WorldRecord
+from mep_ros.ros.runtime import RateLimitedLog, run, steady_timer
 
 NODE_NAME = "recorder"
 STATUS_TOPIC = "recorder/status"
@@ -75,6 +78,8 @@ PARAMS = (
     Param("action_topics", flag(True, "record <action>/_action/feedback and <action>/_action/status")),
     Param("fill_gaps", flag(True, "fetch the world/transitions that DDS dropped from the world's world/history and "
                                   "write them once (the rest counted as unrecovered)")),
+    Param("world_record", flag(True, "copy each world's world/history (its own record of its steps, each once) to "
+                                     "<world>/world/record: what 'mep bag learn' learns")),
     Param("allowed_dirs", text("", ALLOWED_DIRS_DOC)),
 )
 
@@ -136,14 +141,17 @@ class Recorder(Node):
                                 max_total_bytes=int(p["max_total_mb"] * 2**20), max_files=int(p["max_files"]))
         self.reported: tuple[Any, ...] = ()
         self.fill_gaps = bool(p["fill_gaps"])
-        self.gaps: dict[str, tuple[RecordGaps, Any]] = {}  # transitions topic -> (its gaps, its history client)
-        self.pending: dict[str, tuple[Any, float]] = {}     # transitions topic -> (history call, when sent)
+        self.world_record = bool(p["world_record"])
+        # bag topic written from a world's history -> (RecordGaps of world/transitions or WorldRecord of
+        # world/record, the world's history client)
+        self.fetchers: dict[str, tuple[Any, Any]] = {}
+        self.pending: dict[str, tuple[Any, float]] = {}     # bag topic -> (history call, when sent)
         self.subs: dict[str, Any] = {}
         self.errors = RateLimitedLog(self)
         self.pub_status = self.create_publisher(RecorderStatus, STATUS_TOPIC, LATCHED)
-        self.create_timer(self.discovery_period, self.discover)
+        steady_timer(self, self.discovery_period, self.discover)  # steady: not stopped by use_sim_time
         self.last_report = 0.0
-        self.create_timer(min(0.1, float(p["flush_period"])), self.tick)
+        steady_timer(self, min(0.1, float(p["flush_period"])), self.tick)
         self.discover()
         extra = f" and {len(self.extra)} extra topic(s)" if self.extra else ""
         extra += f" and topics matching {self.regex.pattern!r}" if self.regex else ""
@@ -152,6 +160,8 @@ class Recorder(Node):
     def wanted(self, topic: str) -> bool:
         """Whether ``topic`` (a full name) is to be recorded."""
         if topic in IGNORED or topic == self.resolve_topic_name(STATUS_TOPIC):
+            return False
+        if topic.endswith("/" + WORLD_RECORD):  # the recorder's own copy of a world's history: never from the wire
             return False
         if topic in self.extra or (self.regex is not None and self.regex.fullmatch(topic)):
             return True
@@ -197,8 +207,13 @@ class Recorder(Node):
     def counts(self) -> tuple[Any, ...]:
         """What the status reports besides the topics: (stopped, oversized, dropped, recovered, unrecovered)."""
         w = self.writer
-        return (w.stopped, w.oversized, w.dropped, sum(g.recovered for g, _ in self.gaps.values()),
-                sum(g.unrecovered for g, _ in self.gaps.values()))
+        gaps = [g for g, _ in self.fetchers.values() if isinstance(g, RecordGaps)]
+        return (w.stopped, w.oversized, w.dropped, sum(g.recovered for g in gaps), sum(g.unrecovered for g in gaps))
+
+    def records(self) -> tuple[int, int]:
+        """Steps copied into the worlds' records, and those gone from a history before they were copied."""
+        recs = [r for r, _ in self.fetchers.values() if isinstance(r, WorldRecord)]
+        return sum(r.copied for r in recs), sum(r.missed for r in recs)
 
     def publish_status(self) -> None:
         w = self.writer
@@ -230,7 +245,7 @@ class Recorder(Node):
 
     def fill(self) -> None:
         """Ask each world's history for what its topic lost (one call per world at a time), write what came."""
-        for topic, (gaps, client) in self.gaps.items():
+        for topic, (gaps, client) in self.fetchers.items():
             call = self.pending.get(topic)
             if call is not None:
                 fut, sent = call
@@ -249,12 +264,15 @@ class Recorder(Node):
                                    time.monotonic())
             gaps.sent()
 
-    def _write_fetched(self, topic: str, gaps: RecordGaps, res: Any) -> None:
+    def _write_fetched(self, topic: str, gaps: Any, res: Any) -> None:
         if res is None or res.reply.code != 0:
             gaps.failed()
             return
         by_seq = {int(t.seq): t for t in res.transitions}
-        for seq in gaps.answered(res.session, int(res.first_seq), int(res.last_seq), by_seq):
+        write = gaps.answered(res.session, int(res.first_seq), int(res.last_seq), by_seq)
+        if write and topic not in self.writer.topics:  # a world record: its channel once it has a step
+            self.writer.add_topic(topic, TRANSITION_TYPE, [qos_dict(depth=BATCH)])
+        for seq in write:
             try:
                 self.writer.write(topic, time.time_ns(), serialize_message(by_seq[seq]))
             except Exception as e:  # noqa: BLE001
@@ -287,17 +305,23 @@ class Recorder(Node):
             live_hash = ""
         self.writer.add_topic(topic, msgtype, uniq, live_hash)
 
-        gaps = None
-        if self.fill_gaps and msgtype == TRANSITION_TYPE and topic.endswith("/world/transitions"):
-            gaps = RecordGaps()
+        gaps = record = None
+        if msgtype == TRANSITION_TYPE and topic.endswith("/world/transitions") and (self.fill_gaps or self.world_record):
             history = self.create_client(History, topic[: -len("transitions")] + "history", qos_profile=SERVICE_QOS)
-            self.gaps[topic] = (gaps, history)
+            if self.fill_gaps:
+                gaps = RecordGaps()
+                self.fetchers[topic] = (gaps, history)
+            if self.world_record:
+                record = WorldRecord()
+                self.fetchers[topic[: -len("transitions")] + "record"] = (record, history)  # a channel at its 1st step
 
         def on_msg(data: bytes, _topic: str = topic) -> None:
-            if gaps is not None:
+            if gaps is not None or record is not None:
                 try:
                     t = deserialize_message(data, Transition)
-                    if not gaps.seen(t.session, int(t.seq)):
+                    if record is not None:
+                        record.hint(t.session, int(t.seq))
+                    if gaps is not None and not gaps.seen(t.session, int(t.seq)):
                         return  # written from the world's history already
                 except Exception:  # noqa: BLE001 - not a transition after all: recorded as it came
                     pass
@@ -318,6 +342,9 @@ class Recorder(Node):
         _, _, _, recovered, unrecovered = self.counts()
         if recovered or unrecovered:
             text += f"; {recovered} world step(s) fetched from the history, {unrecovered} lost"
+        copied, missed = self.records()
+        if copied or missed:
+            text += f"; world record: {copied} step(s) copied" + (f", {missed} gone from the history first" if missed else "")
         if self.context.ok():
             self.get_logger().info(text)
         else:  # after Ctrl-C the context is gone and the logger cannot reach /rosout

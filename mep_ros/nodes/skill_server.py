@@ -34,7 +34,7 @@ from mep_ros.ros.autosave import AutosavePolicy
 from mep_ros.ros.guard import RequestGuard, code_of
 from mep_ros.ros.intake import TransitionIntake
 from mep_ros.ros.params import current, declare
-from mep_ros.ros.runtime import RateLimitedLog, action_server, finish_goal, introspect, run
+from mep_ros.ros.runtime import RateLimitedLog, action_server, finish_goal, introspect, run, steady_timer
 from mep_ros.ros.skill_params import FEEDBACK_PERIOD, PARAMS, RENAMED, TRAIN_STEPS, learner_params, settings_of
 from mep_ros.ros.skill_service import SkillService
 from mep_ros.ros.world_port import RosWorldPort, history_fetch
@@ -94,7 +94,7 @@ class SkillServer(Node):
             [("", names.WORLD_TRANSITIONS, LOSSLESS_LIVE, history_fetch(self.caller, names.WORLD_HISTORY, p["act_timeout"]))]
             + [(ns, f"{ns}/{names.WORLD_TRANSITIONS}", LOSSLESS_LIVE,
                 history_fetch(self.caller, f"{ns}/{names.WORLD_HISTORY}", min(2.0, p["act_timeout"]))) for ns in peers])
-        self.create_timer(0.25, self._housekeeping, callback_group=MutuallyExclusiveCallbackGroup())
+        steady_timer(self, 0.25, self._housekeeping, callback_group=MutuallyExclusiveCallbackGroup())  # not on /clock
         self.get_logger().info(f"waiting for the world (world/describe), pid {os.getpid()}")
 
     # ----------------------------------------------------------------------- the world, topics

@@ -4,7 +4,8 @@ A parameter is static (read at start and declared read-only: a later ``set`` is 
 with "Trying to set a read-only parameter", so nothing claims success and is then ignored) unless
 declared ``dynamic`` (read at every use, bounded by its range). Its ROS descriptor carries the
 spec's range and doc; a wrong value is refused by the spec, in its one shape:
-``<node>.<name>: got <value>; allowed: <what> (default <default>)``.
+``<node>.<name>: got <value>; allowed: <what> (default <default>)``. rclpy's own ``use_sim_time`` is fixed
+at start too (:func:`refuse_timing_changes`, applied by :func:`declare`).
 """
 
 from __future__ import annotations
@@ -62,6 +63,7 @@ def declare(node: Node, params: Iterable[Param], renamed: Mapping[str, str] | No
     one is refused (rclpy would ignore it silently).
     """
     owner = node.get_name()
+    refuse_timing_changes(node)
     for old, new in (renamed or {}).items():
         if _override(node, old) is not None:
             raise ConfigError(f"{owner}.{old}: no longer exists; set {new} instead")
@@ -87,6 +89,29 @@ def declare(node: Node, params: Iterable[Param], renamed: Mapping[str, str] | No
 
     node.add_on_set_parameters_callback(on_set)
     return values
+
+
+#: rclpy's own parameters that change how a node keeps time: taken at start only. ``use_sim_time:=true`` set by a
+#: peer while the node runs would move its ROS clock to /clock: with no /clock its action servers' result
+#: expiry and every timer on that clock stop (the nodes' own housekeeping timers are steady anyway,
+#: :func:`~mep_ros.ros.runtime.steady_timer`).
+FIXED_AT_START = ("use_sim_time",)
+
+
+def refuse_timing_changes(node: Node) -> None:
+    """Refuse, with one line naming the parameter, a change of :data:`FIXED_AT_START` while ``node`` runs
+    (a value given at start, ``-p use_sim_time:=true``, is the operator's and stays)."""
+    owner = node.get_name()
+
+    def on_set(changes: Sequence[Any]) -> SetParametersResult:
+        for c in changes:
+            if c.name in FIXED_AT_START:
+                return SetParametersResult(successful=False, reason=(
+                    f"{owner}.{c.name}: set at start only (--ros-args -p {c.name}:=...); a change while the node "
+                    "runs is refused (it would move the node's clock to /clock)"))
+        return SetParametersResult(successful=True)
+
+    node.add_on_set_parameters_callback(on_set)
 
 
 def _override(node: Node, name: str) -> Any:

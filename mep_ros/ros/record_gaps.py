@@ -160,3 +160,73 @@ class RecordGaps:
             self.next_seq += 1
         if self.next_seq > self.owed:  # nothing owed any more
             self.owed_at = float("inf")
+
+
+class WorldRecord:
+    """One world's own record, ``world/history``, copied into the bag seq by seq (``<world>/world/record``).
+
+    The topic is a hint only ("seq N happened"), as for the live intake (:mod:`mep_ros.ros.intake`): what is
+    copied is what the world's history answers, each seq of its session once, in order, from the oldest step it
+    held when first asked. Offline learning learns this record and nothing else (:mod:`mep_ros.ros.admission`),
+    so a forged copy on the topic, recorded on ``world/transitions`` as it came, is never learned. What the
+    history no longer held when asked is counted (:attr:`missed`). Pure bookkeeping: the recorder does the calls.
+    """
+
+    def __init__(self, clock: Callable[[], float] = time.monotonic) -> None:
+        self.clock = clock
+        self.session = ""           # the world's session, from its history ('' until it answered once)
+        self.next_seq = 0           # the next seq to copy (0: from the oldest the history holds)
+        self.hinted = 0             # the highest seq of ``session`` announced on the topic
+        self.copied = 0
+        self.missed = 0
+        self.asking = False
+        self.polled_at = float("-inf")
+        self.retry_at = float("-inf")
+        self.stranger_at = float("-inf")
+
+    def hint(self, session: str, seq: int) -> None:
+        """A topic copy announced ``seq`` of ``session`` (trusted for nothing but "ask the history")."""
+        if session == self.session:
+            self.hinted = max(self.hinted, seq)
+        elif self.clock() - self.stranger_at >= GRACE:  # another session (a restart, or a forger): ask soon
+            self.stranger_at, self.polled_at = self.clock(), float("-inf")
+
+    def request(self) -> tuple[int, int] | None:
+        """``(from_seq, max_count)`` to ask ``world/history`` now, or None."""
+        now = self.clock()
+        if self.asking or now < self.retry_at:
+            return None
+        if self.session and 0 < self.next_seq <= self.hinted:
+            return (self.next_seq, BATCH)
+        if now - self.polled_at >= POLL:
+            return (self.next_seq if self.session else 0, BATCH)
+        return None
+
+    def sent(self) -> None:
+        self.asking = True
+
+    def failed(self) -> None:
+        self.asking, self.retry_at = False, self.clock() + RETRY
+
+    def answered(self, session: str, first_seq: int, last_seq: int, seqs: Iterable[int]) -> list[int]:
+        """The history's answer; the seqs to copy into the record, in order."""
+        self.asking, self.polled_at = False, self.clock()
+        if session != self.session:  # the world (re)started: its record from the oldest step it holds
+            if self.session:
+                self.missed += max(0, self.hinted - self.next_seq + 1)
+            self.session, self.next_seq, self.hinted = session, first_seq or last_seq + 1, 0
+        seqs = sorted(set(seqs))
+        if seqs and first_seq <= self.next_seq < seqs[0]:  # a hole in the answer (a history is consecutive)
+            first_seq = seqs[0]
+        if first_seq > self.next_seq:  # gone from the history before it was asked for
+            self.missed += first_seq - self.next_seq
+            self.next_seq = first_seq
+        out = []
+        for s in seqs:
+            if s == self.next_seq and s <= last_seq:
+                out.append(s)
+                self.next_seq = s + 1
+        self.copied += len(out)
+        if self.next_seq <= last_seq:  # more to copy than one answer held
+            self.hinted = max(self.hinted, last_seq)
+        return out

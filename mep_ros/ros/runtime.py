@@ -29,6 +29,14 @@ MAX_ERROR = 2000
 TEARDOWN_TIMEOUT = 5.0
 
 
+def steady_timer(node: Node, period: float, callback: Callable[[], Any], **kw: Any) -> Any:
+    """A timer of ``node`` on the steady clock: it fires every ``period`` s whatever ``use_sim_time`` says (a
+    timer on the node's ROS clock stops when sim time is on and no /clock comes)."""
+    from rclpy.clock import Clock, ClockType
+
+    return node.create_timer(period, callback, clock=Clock(clock_type=ClockType.STEADY_TIME), **kw)
+
+
 def introspect(node: Node, service: Any, enabled: bool = True) -> None:
     """Publish the service's request/response events on ``<service>/_service_event`` (for the recorder)."""
     if enabled:
@@ -78,6 +86,27 @@ class RateLimitedLog:
             self.suppressed += 1
 
 
+#: allocations from this size on get their own mapping, returned to the OS when freed (glibc's M_MMAP_THRESHOLD)
+MMAP_THRESHOLD = 256 * 1024
+
+
+def return_big_buffers() -> bool:
+    """Make glibc give every big buffer (a received 1 MiB message, its copies) back to the OS when it is freed.
+
+    By default glibc raises its mmap threshold to the size of the last freed mapped block (up to 32 MiB), so
+    after the first 1 MiB message is freed every later one comes from the heap, which keeps the memory: a
+    flood of 1 MiB transitions left each node ~0.9 GB larger for good. A fixed threshold (``mallopt``)
+    turns that off. False where there is no glibc (nothing changes)."""
+    import ctypes
+    import ctypes.util
+
+    try:
+        libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6")
+        return bool(libc.mallopt(-3, MMAP_THRESHOLD))  # M_MMAP_THRESHOLD
+    except (OSError, AttributeError):
+        return False
+
+
 def _quiet_when_stopping(unraisable: Any) -> None:
     """Drop the errors of half-built rclpy objects' ``__del__`` once a stop was requested (else the default)."""
     if rclpy.ok() and not signals.requested:
@@ -99,6 +128,7 @@ def run(name: str, make_node: Callable[[], Node], args: Sequence[str] | None = N
     except ConfigError as e:
         print(f"{name}: error: {e}", file=sys.stderr)
         return 2
+    return_big_buffers()
     rclpy.init(args=args if args is None else list(args))
     node = None
     executor = None

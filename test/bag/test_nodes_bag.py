@@ -104,4 +104,8 @@ def test_bag_of_the_nodes_decodes_every_message(procs, tmp_path):
     assert all(t.startswith(("mep_msgs/", "action_msgs/")) for t in types.values()), types
     assert count[f"{ns}/skill_server/execute_skill/_action/feedback"] == len(feedback)
     r = learn_from_bag(str(bag), str(tmp_path / "lib.json"))
-    assert r["world"] == "mining" and r["transitions"] == count[f"{ns}/world/transitions"]
+    # learned: the world's record as the recorder copied it from world/history (every topic copy confirmed by it)
+    assert r["world"] == "mining" and 0 < r["transitions"] == count[f"{ns}/world/record"]
+    # a copy the record does not have is one of the last steps, made after the recorder's last history call
+    assert set(r["refused_by_reason"]) <= {"not in the world's record"}, r
+    assert r["confirmed_copies"] + r["refused"] == count[f"{ns}/world/transitions"]

@@ -308,8 +308,10 @@ def test_recorder_typed_bag_decodes_everywhere(procs, tmp_path):
     assert rep["library"]["arm_executions"] == 4 and rep["library"]["arm_successes"] == 3
     assert [r["message"] for r in rep["runs"]] == ["ok", "budget spent"]
     lib_path = tmp_path / "lib.json"
-    out = mep("learn", str(bag), "--out", str(lib_path)).stdout
+    # the test's publishers stand for a world with no world/history: nothing confirmed them (no world record)
+    out = mep("learn", str(bag), "--out", str(lib_path), "--unconfirmed").stdout
     assert f"learned from {N_TRANSITIONS} transitions of world {iface.name!r}" in out and lib_path.is_file()
+    assert "unconfirmed: the bag has no world record" in out
 
 
 def test_a_stranger_type_on_a_mep_topic_does_not_take_the_channel(procs, tmp_path):
