@@ -3,6 +3,7 @@ condition, filters, and one-line errors of ``mep library export``."""
 
 from __future__ import annotations
 
+import os
 import re
 import struct
 
@@ -14,7 +15,10 @@ from mep_ros.core.port import LocalPort, WorldInterface
 from mep_ros.core.world_file import load_world, world_from_text
 from mep_ros.report.graph import COLOURS, Learned, agent_graph, have_dot, model_graph, render
 
-needs_dot = pytest.mark.skipif(not have_dot(), reason="Graphviz's dot program is not installed")
+#: Graphviz's dot draws PNG and SVG (.ci/run installs it when root; there, MEP_REQUIRE_ROOT_TESTS=1 turns the skip
+#: into a failure)
+needs_dot = pytest.mark.skipif(not have_dot() and os.environ.get("MEP_REQUIRE_ROOT_TESTS") != "1",
+                               reason="Graphviz's dot program is not installed (Debian: apt-get install graphviz)")
 
 #: a small world: make_c needs b (the truth a library trained on LIAR learns wrong)
 TRUTH = """
