@@ -74,6 +74,8 @@ def main(argv: list[str] | None = None) -> int:
     except (MepError, OSError) as e:
         print(f"bt_skill: error: {e}", file=sys.stderr)
         return 1
+    except KeyboardInterrupt:  # before the tree's handlers are in place
+        return 130
     finally:
         if runner is not None:
             runner.halt()

@@ -310,5 +310,6 @@ def load_tree(xml: str, nodes: SkillNodes, factory: Any = None, skills: Iterable
     try:
         tree = factory.create_tree_from_text(xml)
     except Exception as e:  # noqa: BLE001 - the bindings raise RuntimeError subclasses of many kinds
-        raise ConfigError(f"behavior tree: BehaviorTree.CPP refused the tree: {str(e)[:200]}") from None
-    return TreeRunner(tree, nodes, gil_free=any(el.tag in TIMER_HALTS for el in root.iter()))
+        raise ConfigError(f"behavior tree: BehaviorTree.CPP refused the tree: {' '.join(str(e).split())[:200]}") from None
+    # a tree that includes other files may have a Timeout there too
+    return TreeRunner(tree, nodes, gil_free=any(el.tag in TIMER_HALTS or el.tag == "include" for el in root.iter()))

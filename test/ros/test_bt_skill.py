@@ -152,6 +152,18 @@ def test_halting_the_tree_cancels_the_running_skill_within_one_step(system, libr
     assert result.steps <= steps_at_halt + 1, (result.steps, steps_at_halt)
 
 
+def test_a_tree_naming_what_is_not_a_skill_is_refused_in_one_line(system):
+    from mep_ros.behavior_tree import SkillNodes, load_tree
+    from mep_ros.core.errors import ConfigError
+
+    nodes = SkillNodes(system.client)
+    with pytest.raises(ConfigError, match="BehaviorTree.CPP refused the tree: .*no_such_skill") as e:
+        load_tree(tree_xml("<Sequence><wood_to_1/><no_such_skill/></Sequence>"), nodes)
+    assert "\n" not in str(e.value) and len(str(e.value)) < 300
+    with pytest.raises(ConfigError, match='expected <root BTCPP_format="4">'):
+        load_tree("<root><BehaviorTree ID='M'><wood_to_1/></BehaviorTree></root>", nodes)
+
+
 def test_timeout_cancels_a_longer_skill_and_the_server_serves_the_next(system):
     """The issue's tree: a Timeout fires from BT.CPP's timer thread while necklace_to_1 runs (13 steps x 0.1 s)."""
     from mep_ros.behavior_tree import SkillNodes, load_tree
