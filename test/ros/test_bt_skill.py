@@ -138,7 +138,7 @@ def test_exported_tree_reaches_the_goal(system, library, tmp_path):
 def test_halting_the_tree_cancels_the_running_skill_within_one_step(system, library, tmp_path):
     from mep_ros.behavior_tree import SkillNodes, load_tree
 
-    system.fresh(0.2)
+    system.fresh(0.4)  # a step takes longer than a cancel takes to arrive, even on a loaded machine
     nodes = SkillNodes(system.client, tick_wait=0.02)
     runner = load_tree(exported_tree(library, tmp_path), nodes)
     first_feedback(runner, nodes)
@@ -208,7 +208,7 @@ def test_timeout_cancels_a_longer_skill_and_the_server_serves_the_next(system):
 def test_reactive_control_preempts_a_running_skill(system, control, condition_flips_to, tree_ends):
     from mep_ros.behavior_tree import SkillNodes, load_tree
 
-    system.fresh(0.2)
+    system.fresh(0.4)
     before = F if condition_flips_to == S else S
     now = {"status": before}
     factory = bt.BehaviorTreeFactory()

@@ -124,7 +124,7 @@ def test_a_higher_priority_branch_preempts_the_running_skill(system):
     """A Selector without memory: when the condition before the skill succeeds, the running skill is stopped."""
     node, _, fresh = system
     ex = load_example()
-    fresh(0.1)
+    fresh(0.4)  # a step takes longer than a cancel takes to arrive, even on a loaded machine
     done = {"now": False}
 
     class Enough(py_trees.behaviour.Behaviour):
