@@ -281,6 +281,19 @@ def test_halt_from_another_thread_while_the_tree_ticks(system, body):
     assert runner.close() and necklace.result.cancelled
 
 
+def test_halt_from_another_thread_during_a_delay(system):
+    """A Delay waiting on its timer thread, halted by a supervisor: the tree stops, its skill never starts."""
+    from mep_ros.behavior_tree import SkillNodes, load_tree
+
+    nodes = SkillNodes(system.client, tick_wait=0.05)
+    runner = load_tree(tree_xml('<Delay delay_msec="60000"><wood_to_1/></Delay>'), nodes)
+    threading.Timer(0.2, runner.halt).start()
+    t0 = time.monotonic()
+    assert runner.run(timeout=30) == IDLE and runner.halted and not nodes.runs
+    assert time.monotonic() - t0 < 2.0
+    runner.close()
+
+
 def test_the_same_tree_run_20_times_leaves_no_thread_or_memory_behind(system):
     from mep_ros.behavior_tree import SkillNodes, load_tree
 
