@@ -24,6 +24,7 @@ import re
 import threading
 import time
 import xml.etree.ElementTree as ET
+from collections import deque
 from collections.abc import Iterable
 from dataclasses import dataclass, field
 from functools import lru_cache
@@ -59,16 +60,21 @@ class SkillNodes:
         budget: step budget of each skill (0 = the server's default).
         tick_wait: seconds one tick may wait for the result (0 = never blocks).
         timeout: seconds a skill may run before its node fails (and cancels it).
+        keep: how many runs :attr:`runs` keeps (the latest; a tree ticked for days starts skills without end).
     """
 
     client: SkillClient
     budget: int = 0
     tick_wait: float = 0.0
     timeout: float = 120.0
-    runs: list[NodeRun] = field(default_factory=list)  # every run, in start order
+    keep: int = 1000
+    runs: deque[NodeRun] = field(init=False)  # the latest ``keep`` runs, in start order
     _active: dict[int, NodeRun] = field(default_factory=dict)
     _stopped: list[NodeRun] = field(default_factory=list)  # halted or timed out, result not yet in
     _factories: list[Any] = field(default_factory=list)  # kept alive as long as their trees call back
+
+    def __post_init__(self) -> None:
+        self.runs = deque(maxlen=self.keep)
 
     def register(self, factory: Any, skills: Iterable[str]) -> list[str]:
         """Register one stateful action type per skill (named as the skill) on ``factory``; returns the names."""
