@@ -176,10 +176,11 @@ def _tree_pointer(tree: Any, abi: bytes) -> int | None:
     """The ``BT::Tree*`` behind a ``behaviortreepy.Tree`` (pybind11's ``_pybind11_conduit_v1_``), or None."""
     name = ctypes.create_string_buffer(b"N2BT4TreeE")  # typeid(BT::Tree).name(): pybind11 finds types by name
     type_info = (ctypes.c_void_p * 2)(None, ctypes.cast(name, ctypes.c_void_p).value)  # {vtable, name}
-    new_capsule = ctypes.pythonapi.PyCapsule_New
-    new_capsule.argtypes, new_capsule.restype = [ctypes.c_void_p, ctypes.c_char_p, ctypes.c_void_p], ctypes.py_object
-    get_pointer = ctypes.pythonapi.PyCapsule_GetPointer
-    get_pointer.argtypes, get_pointer.restype = [ctypes.py_object, ctypes.c_char_p], ctypes.c_void_p
+    # own prototypes: setting argtypes on ctypes.pythonapi's functions would change them for everyone
+    new_capsule = ctypes.PYFUNCTYPE(ctypes.py_object, ctypes.c_void_p, ctypes.c_char_p, ctypes.c_void_p)(
+        ("PyCapsule_New", ctypes.pythonapi))
+    get_pointer = ctypes.PYFUNCTYPE(ctypes.c_void_p, ctypes.py_object, ctypes.c_char_p)(
+        ("PyCapsule_GetPointer", ctypes.pythonapi))
     capsule = new_capsule(ctypes.addressof(type_info), b"St9type_info", None)
     try:
         out = tree._pybind11_conduit_v1_(abi, capsule, b"raw_pointer_ephemeral")  # noqa: SLF001
