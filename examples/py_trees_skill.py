@@ -7,7 +7,8 @@ other behaviours; ``feedback_message`` shows the steps done and the action just 
 SUCCESS or FAILURE from the typed SkillResult, and cancels the goal whenever it is stopped while the
 skill runs: pre-empted by a higher-priority branch, a ``py_trees.decorators.Timeout`` around it, or
 its own ``timeout`` (the skill stops at its next step boundary; :attr:`RunSkill.cancelled` keeps the
-call for its result). Example tree: a Sequence of skills.
+call for its result). Example tree: a Sequence of skills; Ctrl-C or ``--timeout`` stops it and
+cancels the running skill (exit code 130 / 1).
 
 Run against a ready system (``mep serve`` in another terminal prints the namespace and domain)::
 
@@ -23,6 +24,7 @@ from typing import Any
 
 import py_trees
 import rclpy
+from rclpy.signals import SignalHandlerOptions
 
 from mep_msgs.msg import SkillResult
 from mep_msgs_py import names
@@ -101,18 +103,30 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--namespace", default=names.DEFAULT_NAMESPACE)
     ap.add_argument("--timeout", type=float, default=120.0, help="give up after this many seconds")
     a = ap.parse_args(argv)
-    rclpy.init()
+    # rclpy's own handlers would shut the context down on Ctrl-C, before the running skill's cancel is sent
+    rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
     node = rclpy.create_node("mep_bt_example", namespace=a.namespace)
     tree = build_tree(node, a.skills)
+    code = 1
     try:
         tree.setup(timeout=15.0)
         end = time.monotonic() + a.timeout
-        while tree.root.status not in (py_trees.common.Status.SUCCESS, py_trees.common.Status.FAILURE):
-            tree.tick()
-            if time.monotonic() > end:
-                break
+        try:
+            while tree.root.status not in (py_trees.common.Status.SUCCESS, py_trees.common.Status.FAILURE):
+                tree.tick()
+                if time.monotonic() > end:
+                    break
+            code = 0 if tree.root.status == py_trees.common.Status.SUCCESS else 1
+        except KeyboardInterrupt:
+            code = 130
+        if tree.root.status == py_trees.common.Status.RUNNING:  # --timeout or Ctrl-C: stop (cancel) the running skill
+            tree.root.stop(py_trees.common.Status.INVALID)
+        for skill in tree.root.iterate():
+            for call in getattr(skill, "cancelled", ()):
+                r = call.result(10.0)
+                skill.feedback_message = f"cancelled after {r.steps} step(s)" if r.cancelled else r.reply.message[:120]
         print(py_trees.display.unicode_tree(tree.root, show_status=True))
-        return 0 if tree.root.status == py_trees.common.Status.SUCCESS else 1
+        return code
     except MepError as e:
         print(f"py_trees_skill: error: {e}", file=sys.stderr)
         return 1
