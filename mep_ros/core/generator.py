@@ -59,6 +59,39 @@ def random_world(nodes: int, seed: int, lam: float = RANDOM_OPTIONS["lam"].defau
     return world_from_dict(random_world_dict(nodes, seed, lam), f"<random nodes={nodes} seed={seed}>")
 
 
+def wide_world_dict(features: int, actions: int, seed: int, name: str | None = None) -> dict:
+    """A seeded world with many actions per feature, the shape of a grounded planning problem (for cost benchmarks).
+
+    Action ``j`` sets feature ``j % features``, so each feature has about ``actions / features`` producers, each
+    with its own condition: the first producer of each of the first ``max(2, features // 20)`` features needs
+    nothing; every other producer needs all of 1-3 features of lower index, and uses one of them up (sets it to
+    0) with probability 0.3. The goal is the last feature; noise single_flip 0.05.
+    """
+    check_all("wide_world_dict", {"features": RANDOM_OPTIONS["nodes"], "actions": integer(None, "actions", min=1,
+              max=65536)}, {"features": features, "actions": actions})
+    rng = np.random.default_rng(seed)
+    width = max(2, len(str(features - 1)))
+    fname = [f"f{i:0{width}d}" for i in range(features)]
+    roots = max(2, features // 20)
+    out = []
+    for j in range(actions):
+        t = j % features
+        a: dict = {"name": f"a{j:0{len(str(actions - 1))}d}_{fname[t]}", "effects": {fname[t]: 1}}
+        if t > 0 and not (t < roots and j < features):
+            k = int(rng.integers(1, 4))
+            parents = [int(p) for p in rng.choice(t, size=min(t, k), replace=False)]
+            a["condition"] = " and ".join(f"{fname[p]} == 1" for p in parents)
+            if rng.random() < 0.3:
+                a["effects"][fname[int(rng.choice(parents))]] = 0
+        out.append(a)
+    return {
+        "version": 1, "name": name or f"wide_{features}x{actions}_s{seed}",
+        "description": f"Wide generated world: {features} features, {actions} actions, seed {seed}.",
+        "dag": True, "features": fname, "actions": out, "noise": {"model": "single_flip", "p": 0.05},
+        "episode_length": 100, "goal": {fname[-1]: 1},
+    }
+
+
 @settings
 class DeepOptions:
     """The options of :func:`deep_world_dict` (also the ``mep worlds generate --deep`` options)."""

@@ -195,10 +195,11 @@ class ActionEvidence:
     """The (state -> success/failure counts) samples of one action and its fitted condition, refit lazily."""
 
     __slots__ = ("_fit", "_fit_prefer", "_pending", "_total", "cap", "counts", "failed_on", "monotone",
-                 "n_features", "noise", "prefer", "prior", "worked")
+                 "n_features", "noise", "on_worked", "prefer", "prior", "worked")
 
     def __init__(self, n_features: int, noise: float, cap: int, prior: tuple[Literal, ...] = (),
-                 monotone: bool = False, prefer: Callable[[], int] | None = None) -> None:
+                 monotone: bool = False, prefer: Callable[[], int] | None = None,
+                 on_worked: Callable[[], None] | None = None) -> None:
         self.counts: dict[int, list[int]] = {}
         #: the features on at some failure of the action, as a bit mask (kept with ``monotone`` only)
         self.failed_on = 0
@@ -217,8 +218,11 @@ class ActionEvidence:
         self._total = 0
         #: successes among the kept samples (0: the action never worked, its condition is unknown)
         self.worked = 0
+        #: called when ``worked`` turns from 0 to positive or back (:meth:`Preconditions.reachable` keeps a cache)
+        self.on_worked = on_worked
 
     def record(self, state: int, success: bool) -> None:
+        had = self.worked > 0
         c = self.counts.get(state)
         if c is None:
             if len(self.counts) >= self.cap:
@@ -226,6 +230,8 @@ class ActionEvidence:
             c = self.counts[state] = [0, 0]
         c[0 if success else 1] += 1
         self.worked += int(bool(success))
+        if (self.worked > 0) is not had and self.on_worked is not None:
+            self.on_worked()
         if not success and self.monotone:
             self.failed_on |= state
         self._total += 1
@@ -315,15 +321,22 @@ class Preconditions:
         self.n_features = n_features
         self.reachable_ties = reachable_ties
         prefer = self.reachable if reachable_ties else None
+        self._reachable: int | None = None  # cache of reachable(), dropped when an action starts or stops working
         self.evidence = [ActionEvidence(n_features, noise, cap, consumed(e) if consumed_prior else (), monotone,
-                                        prefer) for e in self.effects]
+                                        prefer, self._forget_reachable) for e in self.effects]
+
+    def _forget_reachable(self) -> None:
+        self._reachable = None
 
     def reachable(self) -> int:
         """The features some action was seen to set (a known effect ``f := 1`` of an action that worked), as a bit mask."""
-        out = 0
-        for ev, (_, want) in zip(self.evidence, self._known):
-            if ev.worked:
-                out |= want  # the known values as bits: exactly the effects f := 1
+        out = self._reachable
+        if out is None:
+            out = 0
+            for ev, (_, want) in zip(self.evidence, self._known):
+                if ev.worked:
+                    out |= want  # the known values as bits: exactly the effects f := 1
+            self._reachable = out
         return out
 
     def observe(self, action: int, before: int, after: int) -> bool | None:
@@ -338,7 +351,11 @@ class Preconditions:
 
     def condition(self, action: int) -> Condition:
         """The current best condition of ``action``."""
-        return self.evidence[action].fitted()[0]
+        ev = self.evidence[action]
+        fit = ev._fit
+        if fit is None or ev._pending > ev._total // 20:  # ActionEvidence.fitted's test, without the call
+            fit = ev.fitted()
+        return fit[0]
 
     def key(self, action: int) -> tuple:
         """(action, form, literals) of ``action``'s current condition: equal keys, the same learned condition."""
@@ -395,3 +412,4 @@ class Preconditions:
                     ev.failed_on |= int(s)
             ev._fit = None
             ev._pending = 0
+        self._reachable = None
