@@ -18,7 +18,7 @@ from typing import Sequence
 from ..core.errors import MepError
 
 #: Sub-command modules, in the order ``mep --help`` lists them.
-COMMANDS = ["worlds", "experiment", "library", "run", "attach", "bag", "robot"]
+COMMANDS = ["worlds", "experiment", "library", "run", "attach", "bag", "robot", "report"]
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -115,4 +115,10 @@ def cmd_experiment(args: argparse.Namespace) -> int:
         print(f"generated suite ({sm['worlds']} worlds) {sm['method']:<{width}}  success {sm['successes']}/{sm['runs']} "
               f"[{100 * lo:.1f}-{100 * hi:.1f}%]  steps vs oracle {ratio}")
     print(f"wrote {spec.out}/results.json, results.csv, results.md, results.png ({elapsed:.1f} s)")
+    try:  # the table as one self-contained page; it never fails the experiment
+        from ..report.page import experiment_page
+
+        print(f"wrote {experiment_page(spec.out)}")
+    except Exception as e:  # noqa: BLE001
+        print(f"mep experiment: no report.html: {type(e).__name__}: {str(e)[:200]}", file=sys.stderr)
     return 0

@@ -52,6 +52,17 @@ def train_steps_arg(value: str) -> tuple[int | None, bool]:
         raise argparse.ArgumentTypeError(str(e)) from None
 
 
+def port_arg(value: str) -> int:
+    """``--view-port``: an integer 0..65535 (0: a free port)."""
+    try:
+        port = int(value)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a port 0..65535, got {value[:40]!r}") from None
+    if not 0 <= port <= 65535:
+        raise argparse.ArgumentTypeError(f"expected a port 0..65535, got {port}")
+    return port
+
+
 def add_arguments(p: argparse.ArgumentParser, *, attach: bool = False) -> None:
     """The options of ``mep run`` (``attach``: those of ``mep attach``, which starts no node: ``--out`` is required
     and may hold the nodes' own files; no ``--restart`` or ``--library``)."""
@@ -88,6 +99,12 @@ def add_arguments(p: argparse.ArgumentParser, *, attach: bool = False) -> None:
         return
     p.add_argument("--library", help="a library file to start from (copied into the run directory; with "
                                      "--train-steps 0 it is evaluated or served as it is)")
+    p.add_argument("--no-report", action="store_true", help="do not write report.html (mep report DIR writes it later)")
+    p.add_argument("--view", action="store_true",
+                   help="serve the live view (the run's report, updated while it trains and executes) on 127.0.0.1 "
+                        "and print its URL; see docs/report.md")
+    p.add_argument("--view-port", type=port_arg, default=0, metavar="PORT",
+                   help="the live view's port on 127.0.0.1, 0..65535 (default 0: a free one)")
 
 
 def add_serve_arguments(p: argparse.ArgumentParser) -> None:
@@ -121,4 +138,6 @@ def options_from_args(a: argparse.Namespace, serve: bool = False) -> Options:
                    namespace=a.namespace, out=a.out, record=not a.no_record, restart=getattr(a, "restart", False), goal=a.goal,
                    max_steps=a.max_steps, domain_id=a.domain_id, discovery="SUBNET" if a.subnet else "LOCALHOST",
                    ready_timeout=a.ready_timeout, params=list(a.param), plot=not a.no_plot and not serve,
-                   serve=serve, library=getattr(a, "library", None))
+                   serve=serve, library=getattr(a, "library", None), report=not getattr(a, "no_report", True),
+                   view=getattr(a, "view", False),
+                   view_port=getattr(a, "view_port", 0))

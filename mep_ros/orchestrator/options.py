@@ -38,6 +38,9 @@ class Options:
     serve: bool = False
     library: str | None = None
     robot: str = ""  #: a robot file: the robot (its ``start`` command) and robot_bridge instead of world_sim
+    report: bool = False  #: write report.html at the end (the command line's default; read from the bag: ~1 s)
+    view: bool = False  #: serve the live view (the run's report, updated while it runs) on 127.0.0.1
+    view_port: int = 0  #: the live view's port (0: a free one)
 
 
 def check_out_dir(path: Path, attach: bool = False) -> None:

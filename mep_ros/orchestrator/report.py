@@ -135,3 +135,57 @@ def plot_results(results: dict[str, Any], path: Path) -> None:
     plt.close(fig)
 
 
+
+
+def write_report(directory: Path) -> str:
+    """Write ``directory/report.html`` (:mod:`mep_ros.report`) and return the line to print. Never raises: a run is
+    never failed by its report (a bag it cannot read, no ``dot``: the line says so)."""
+    try:
+        from mep_ros.report.page import write_page
+        from mep_ros.report.run_data import run_data
+
+        data = run_data(directory)
+        out = write_page(data, directory / "report.html")
+        g = data.get("graph") or {}
+        return f"report: {out}" + (f"  (model graph not drawn: {g['error'][:120]})" if "error" in g else "")
+    except Exception as e:  # noqa: BLE001 - the report must not fail the run
+        return f"  (no report.html: {type(e).__name__}: {str(e)[:200]})"
+
+
+class LiveView:
+    """The live view of one run (``--view``): its state, fed from the session's node, served on 127.0.0.1.
+
+    Made before the nodes start, so a port that cannot be bound ends the run at once (ConfigError naming it).
+    """
+
+    def __init__(self, title: str, params: list[tuple[str, str]], world: str | None, port: int) -> None:
+        from mep_ros.report.live import LiveServer, LiveState
+
+        w = None
+        if world:
+            from mep_ros.core.world_file import load_world
+
+            try:
+                w = load_world(world)
+            except MepError:
+                w = None
+        self.state = LiveState(title, params, w)
+        self.server = LiveServer(self.state, port)
+        self.subscriptions: list[Any] = []
+
+    @property
+    def url(self) -> str:
+        return self.server.url
+
+    def start(self, node: Any) -> None:
+        """Subscribe ``node`` (the session's rclpy node) to the topics and start serving."""
+        from mep_ros.report.live import subscribe
+
+        self.subscriptions = subscribe(node, self.state)
+        self.server.start()
+
+    def phase(self, text: str) -> None:
+        self.state.set_phase(text)
+
+    def close(self) -> None:
+        self.server.close()

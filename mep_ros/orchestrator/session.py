@@ -334,17 +334,28 @@ class Session:
                  + ("  attached to nodes started elsewhere" if self.attach else ""))
         code = 0
         interrupted = False
+        self.view = None
+        if o.view:  # bound before any node starts: a port in use ends the run here (one line, exit 1)
+            self.view = report.LiveView(f"mep {what}: {'robot ' + o.robot if o.robot else 'world ' + self.world} "
+                                        f"(live)", [(k, str(v)) for k, v in self._fields().items() if k != "episodes"],
+                                        None if self.robot else o.world, o.view_port)
         previous = sigterm_as_interrupt()
         try:
             self.start()
             self.connect()
+            if self.view is not None:
+                self.view.start(self.node)
+                self.say(f"  live view: {self.view.url}  (127.0.0.1 only)")
             self.wait_ready()
             self.results.update(self._fields())
             if o.train_steps > 0:
+                self._phase("training")
                 self.train()
             if o.serve:
+                self._phase("serving")
                 self.serve()
             else:
+                self._phase("evaluating")
                 code = self.evaluate()
         except KeyboardInterrupt:
             interrupted = True
@@ -361,14 +372,21 @@ class Session:
             self.failures.append(str(e))
         finally:
             self.say("stopping:")
+            self._phase("stopping")
             self.stop()
             self._finish(interrupted, code, time.monotonic() - t_start)
+            if self.view is not None:
+                self.view.close()
             if previous is not None:
                 signal.signal(signal.SIGTERM, previous)
         return code
 
+    def _phase(self, text: str) -> None:
+        if self.view is not None:
+            self.view.phase(text)
+
     def _finish(self, interrupted: bool, code: int, seconds: float) -> None:
-        """Complete and write results.json (and results.png)."""
+        """Complete and write results.json (and results.png), then report.html (which never fails the run)."""
         o = self.options
         self.results.setdefault("status", "interrupted" if interrupted else ("ok" if code == 0 else "failed"))
         self.results["failures"] = self.failures
@@ -382,3 +400,5 @@ class Session:
             self.say(f"  (no plot: {err})")
         self.say(f"results: {self.dir / 'results.json'}" + (f"   bag: {self.bag}" if o.record else "")
                  + f"   total {self.results['seconds_total']:.1f} s")
+        if o.report:
+            self.say(report.write_report(self.dir))

@@ -1,0 +1,80 @@
+#!/usr/bin/env python3
+"""Benchmark: what the live view costs training. ``mep run`` with and without ``--view`` (alternating, same seed,
+a fixed training budget), the view's page loaded every 2 s during the run as a browser on it would; prints the
+training seconds of each run (results.json's ``train.seconds``) and the ratio of the medians.
+
+    .venv/bin/python scripts/bench_view.py --pairs 3 --steps 5000
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import re
+import statistics
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+import urllib.request
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+MEP = [sys.executable, "-c", "import sys; from mep_ros.cli import main; sys.exit(main())"]
+
+
+def one_run(out: Path, steps: int, view: bool, domain: int) -> dict:
+    cmd = [*MEP, "run", "--world", "mining", "--train-steps", str(steps), "--episodes", "3", "--seed", "0",
+           "--out", str(out), "--no-plot", "--domain-id", str(domain)] + (["--view"] if view else [])
+    proc = subprocess.Popen(cmd, cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                            env={**os.environ, "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"})
+    loads = [0]
+    lines: list[str] = []
+
+    def poll(url: str) -> None:
+        while proc.poll() is None:
+            try:
+                with urllib.request.urlopen(url, timeout=5) as r:
+                    r.read()
+                loads[0] += 1
+            except OSError:
+                pass
+            time.sleep(2.0)
+
+    for line in proc.stdout:
+        lines.append(line)
+        m = re.search(r"live view: (\S+)", line)
+        if m:
+            threading.Thread(target=poll, args=(m.group(1),), daemon=True).start()
+    code = proc.wait()
+    if code != 0:
+        raise SystemExit(f"run failed ({code}):\n{''.join(lines)[-2000:]}")
+    train = json.loads((out / "results.json").read_text())["train"]
+    return {"view": view, "seconds": train["seconds"], "learner_seconds": train["learner_seconds"],
+            "steps": train["steps"], "page_loads": loads[0]}
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--pairs", type=int, default=3, help="runs with and without the view (default 3 each)")
+    ap.add_argument("--steps", type=int, default=5000, help="training steps per run (default 5000)")
+    args = ap.parse_args()
+    rows = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for k in range(args.pairs):
+            for view in ((False, True) if k % 2 == 0 else (True, False)):
+                r = one_run(Path(tmp) / f"run{len(rows)}", args.steps, view, 120 + len(rows) % 20)
+                rows.append(r)
+                print(f"view={'yes' if view else 'no ':<3}  training {r['seconds']:6.2f} s  (learner "
+                      f"{r['learner_seconds']:.2f} s, {r['steps']} steps, {r['page_loads']} page loads)", flush=True)
+    without = statistics.median(r["seconds"] for r in rows if not r["view"])
+    with_view = statistics.median(r["seconds"] for r in rows if r["view"])
+    print(f"median training seconds: without the view {without:.2f}, with it {with_view:.2f}: "
+          f"ratio {with_view / without:.3f}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
