@@ -48,7 +48,6 @@ class NodeRun:
     started: float
     outcome: str = ""
     result: Any = None
-    cancel_sent: bool = False
 
 
 @dataclass
@@ -122,21 +121,11 @@ class SkillNodes:
     def _stop(self, run: NodeRun, outcome: str) -> None:
         run.outcome = outcome
         self._stopped.append(run)
-        self._send_cancel(run)
-
-    def _send_cancel(self, run: NodeRun) -> None:
-        # The caller's lock serialises this thread's use of the client with the ticking thread's polls.
-        with self.client.caller._lock:  # noqa: SLF001
-            if not run.cancel_sent:
-                run.call.cancel()
-                # a goal not yet accepted has no handle to cancel: chase() sends the cancel once it has one
-                run.cancel_sent = run.call._goal_handle is not None or run.call.done()  # noqa: SLF001
+        run.call.cancel()  # any thread; a goal not yet accepted is cancelled once a poll sees it accepted
 
     def chase(self) -> None:
-        """Send the cancels still owed (a goal halted before the server accepted it) and collect stopped results."""
+        """Poll the halted and timed-out skills: a cancel still owed goes out, results that came are kept."""
         for run in list(self._stopped):
-            if not run.cancel_sent:
-                self._send_cancel(run)
             if run.call.poll(0.0):
                 run.result = run.call.result(0.0)
                 self._stopped.remove(run)

@@ -53,6 +53,7 @@ class SkillCall:
         self._result: SkillResult | None = None
         self._arrived: SkillResult | None = None  # the result, held until the last step's feedback is in
         self._drain_until = 0.0
+        self._cancel = ""  # "" | "wanted" (sent once the goal is accepted) | "sent"
         self._user_cb = feedback_cb
         self.feedback: Any = None
         self.feedbacks = 0
@@ -73,6 +74,7 @@ class SkillCall:
                 return
             self._goal_handle = self._goal.handle
             self._result_future = self._goal_handle.get_result_async()
+            self._send_cancel()
         if self._arrived is None and self._result_future is not None and self._result_future.done():
             res = self._result_future.result()
             if res is None:
@@ -117,10 +119,17 @@ class SkillCall:
         return self._result
 
     def cancel(self) -> None:
-        """Ask the server to stop this skill at its next step boundary (the result reports what ran)."""
-        if self._goal_handle is None:
-            self.poll(0.0)
-        if self._goal_handle is not None and self._arrived is None:
+        """Ask the server to stop this skill at its next step boundary (the result reports what ran); from any
+        thread. A goal not yet accepted is cancelled as soon as a later poll sees it accepted."""
+        with self.client.caller._lock:  # noqa: SLF001
+            self._cancel = self._cancel or "wanted"
+            if self._goal_handle is None:
+                self.poll(0.0)
+            self._send_cancel()
+
+    def _send_cancel(self) -> None:
+        if self._cancel == "wanted" and self._goal_handle is not None and self._arrived is None:
+            self._cancel = "sent"
             self._goal_handle.cancel_goal_async()
 
 
