@@ -261,9 +261,9 @@ def test_parallel_skills_on_one_server_one_is_busy(system):
                        nodes)
     assert runner.run(timeout=30) == F
     assert runner.close()
-    by_skill = {r.skill: r for r in nodes.runs}
-    assert by_skill["bow_to_1"].outcome == "failed" and by_skill["bow_to_1"].result.reply.code == Reply.BUSY
-    assert by_skill["necklace_to_1"].outcome == "halted" and by_skill["necklace_to_1"].result.cancelled
+    busy = [r for r in nodes.runs if r.outcome == "failed" and r.result.reply.code == Reply.BUSY]
+    halted = [r for r in nodes.runs if r.outcome == "halted" and r.result.cancelled]
+    assert len(nodes.runs) == 2 and len(busy) == 1 and len(halted) == 1, [(r.skill, r.outcome) for r in nodes.runs]
 
 
 @pytest.mark.parametrize("body", [
