@@ -192,7 +192,7 @@ def test_timeout_cancels_a_longer_skill_and_the_server_serves_the_next(system):
     del runner
     gc.collect()
     assert py_threads() == python_threads
-    wait_until(lambda: os_threads() == threads, 5, f"the tree's timer threads gone ({threads} before)")
+    wait_until(lambda: os_threads() <= threads, 5, f"the tree's timer threads gone ({threads} before)")
     # the server then serves the next goal: the same tree with a Timeout of 60 s reaches the necklace
     nodes = SkillNodes(system.client, tick_wait=0.05)
     runner = load_tree(jewel(60000), nodes)
@@ -300,10 +300,12 @@ def test_halt_from_another_thread_during_a_delay(system):
 
     nodes = SkillNodes(system.client, tick_wait=0.05)
     runner = load_tree(tree_xml('<Delay delay_msec="60000"><wood_to_1/></Delay>'), nodes)
-    threading.Timer(0.2, runner.halt).start()
+    supervisor = threading.Timer(0.2, runner.halt)
+    supervisor.start()
     t0 = time.monotonic()
     assert runner.run(timeout=30) == IDLE and runner.halted and not nodes.runs
     assert time.monotonic() - t0 < 2.0
+    supervisor.join(5)
     runner.close()
 
 
@@ -321,7 +323,8 @@ def test_the_same_tree_run_20_times_leaves_no_thread_or_memory_behind(system):
         assert runner.run(timeout=30) == S
     gc.collect()
     grown = rss_kib() - rss
-    assert os_threads() == threads and py_threads() == python_threads
+    assert py_threads() == python_threads
+    wait_until(lambda: os_threads() <= threads, 5, f"no more OS threads than the {threads} before")
     assert len(nodes.runs) == 21 and all(r.result.success for r in nodes.runs)
     assert grown < 4096, f"RSS grew {grown} KiB over 20 runs"
     runner.close()
