@@ -12,8 +12,7 @@ LATCHED = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=Relia
 #: Streams that must not be dropped (``world/transitions``): reliable with a very deep queue, and
 #: transient local, so a late joiner (a recorder restarted after a crash) receives the last 10,000
 #: transitions it missed (the writer keeps that history for reliability anyway). A learner subscribes
-#: to its own world with :data:`LOSSLESS_LIVE` instead, so a restarted learner does not learn old
-#: transitions twice, and to its peers' with this profile (what they did before it joined counts).
+#: with :data:`HINTS` instead (what it learns comes from the world's history).
 #: Not KEEP_ALL: with KEEP_ALL a subscriber that is killed (kill -9) leaves its unacknowledged
 #: samples in the writer's history until its lease expires; the history fills, ``publish``
 #: blocks and then fails ("cannot publish data") and took world_sim down in a fault-injection
@@ -22,9 +21,17 @@ LATCHED = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=Relia
 LOSSLESS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10000, reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
-#: A learner's subscription to its own world's ``world/transitions``: live messages only (no history on join).
+#: A live subscriber of ``world/transitions`` that wants every message from now on (no history on join).
 LOSSLESS_LIVE = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10000, reliability=ReliabilityPolicy.RELIABLE,
                            durability=DurabilityPolicy.VOLATILE)
+
+#: A learner's subscriptions to ``world/transitions`` (its own world's and its peers'): hints only, since what it
+#: learns is fetched from the world's ``world/history`` (a hint DDS drops is made up for from there). Shallow on
+#: purpose: a DDS reader keeps the buffers it grew for the samples waiting in it, so its depth times the
+#: biggest sample is what a flood can leave in the node (10,000 deep: +315 to +400 MB after 600-1,000
+#: unpaced 1 MiB messages; 100 deep: +102 MB; scripts/bench_flood.py, docs/reliability.md).
+HINTS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=250, reliability=ReliabilityPolicy.RELIABLE,
+                   durability=DurabilityPolicy.VOLATILE)
 
 #: Event and feedback streams: reliable with a deep queue.
 EVENTS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000, reliability=ReliabilityPolicy.RELIABLE,

@@ -33,6 +33,16 @@ def rss_mb(pid: int) -> float:
     return float("nan")
 
 
+def rss_parts(pid: int) -> dict[str, float]:
+    """RssAnon, RssFile and RssShmem of ``pid`` in MB (what the RSS is made of)."""
+    out = {}
+    with open(f"/proc/{pid}/status") as f:
+        for line in f:
+            if line.startswith(("RssAnon:", "RssFile:", "RssShmem:")):
+                out[line.split(":")[0]] = round(int(line.split()[1]) / 1024.0, 1)
+    return out
+
+
 def flood(domain: int, count: int = 1000, mib: float = 1.0, depth: int = 1000, settle: float = 5.0,
           ns: str | None = None, log_dir: str | None = None) -> dict:
     """Start the four nodes, flood, measure; returns ``{"nodes": {name: {...}}, "seconds": s, ...}``."""
@@ -73,7 +83,7 @@ def flood(domain: int, count: int = 1000, mib: float = 1.0, depth: int = 1000, s
                 raise SystemExit("skill_server did not come up within 90 s")
         pub = c.node.create_publisher(Transition, names.WORLD_TRANSITIONS, QoSProfile(
             history=HistoryPolicy.KEEP_LAST, depth=depth, reliability=ReliabilityPolicy.RELIABLE,
-            durability=DurabilityPolicy.VOLATILE))
+            durability=DurabilityPolicy.TRANSIENT_LOCAL))  # as the world: the recorder takes it too
         end = time.monotonic() + 30
         while pub.get_subscription_count() < 2 and time.monotonic() < end:  # the skill server and the recorder
             c.spin(0.05)
@@ -99,6 +109,7 @@ def flood(domain: int, count: int = 1000, mib: float = 1.0, depth: int = 1000, s
         stop.set()
         th.join()
         after = {n: rss_mb(p.pid) for n, p in procs.items()}
+        parts = {n: rss_parts(p.pid) for n, p in procs.items()}
         alive = {n: p.poll() is None for n, p in procs.items()}
         lst = c.call(ListSkills, names.SKILL_SERVER_LIST, timeout=10).list
         c.node.destroy_publisher(pub)
@@ -118,7 +129,7 @@ def flood(domain: int, count: int = 1000, mib: float = 1.0, depth: int = 1000, s
     return {"count": count, "mib": mib, "depth": depth, "seconds": round(seconds, 2), "rejected": int(lst.rejected),
             "nodes": {n: {"before_mb": round(before[n], 1), "peak_mb": round(peak[n], 1), "after_mb": round(after[n], 1),
                           "growth_mb": round(after[n] - before[n], 1), "peak_growth_mb": round(peak[n] - before[n], 1),
-                          "alive": alive[n]} for n in NODES}}
+                          "after_parts_mb": parts[n], "alive": alive[n]} for n in NODES}}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -136,7 +147,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"{'node':<14} {'before':>8} {'peak':>8} {'after':>8} {'growth':>8}  (MB RSS)")
     for n, d in r["nodes"].items():
         print(f"{n:<14} {d['before_mb']:>8.0f} {d['peak_mb']:>8.0f} {d['after_mb']:>8.0f} {d['growth_mb']:>+8.0f}"
-              + ("" if d["alive"] else "  (died)"))
+              + f"  {d['after_parts_mb']}" + ("" if d["alive"] else "  (died)"))
     if a.json:
         with open(a.json, "w") as fh:
             json.dump(r, fh, indent=1)

@@ -316,6 +316,9 @@ class Recorder(Node):
                 self.fetchers[topic[: -len("transitions")] + "record"] = (record, history)  # a channel at its 1st step
 
         def on_msg(data: bytes, _topic: str = topic) -> None:
+            if self.writer.max_message_bytes and len(data) > self.writer.max_message_bytes:
+                self.writer.write(_topic, 0, data)  # refused and counted, never decoded (a flood of big ones is cheap)
+                return
             if gaps is not None or record is not None:
                 try:
                     t = deserialize_message(data, Transition)

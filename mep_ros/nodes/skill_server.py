@@ -24,7 +24,7 @@ from mep_msgs.action import Train as TrainAction
 from mep_msgs.msg import Feedback, LibrarySnapshot, Reply, SkillEvent, SkillList, SkillResult, Transition
 from mep_msgs.srv import Cancel, Execute, ExportPddl, ListSkills, LoadLibrary, Propose, SaveLibrary, Train
 from mep_msgs_py import names
-from mep_msgs_py.qos import EVENTS, LATCHED, LOSSLESS_LIVE
+from mep_msgs_py.qos import EVENTS, HINTS, LATCHED
 from mep_msgs_py.values import MAX_TEXT, reply
 from mep_ros.client import SERVICE_QOS, ServiceCaller
 from mep_ros.core.errors import CommunicationError, MepError
@@ -91,8 +91,8 @@ class SkillServer(Node):
         peers = [ns.strip().rstrip("/") for ns in p["peers"].split(",") if ns.strip()]
         self.intake = TransitionIntake(
             self.caller.node, Transition, self.log_bad,
-            [("", names.WORLD_TRANSITIONS, LOSSLESS_LIVE, history_fetch(self.caller, names.WORLD_HISTORY, p["act_timeout"]))]
-            + [(ns, f"{ns}/{names.WORLD_TRANSITIONS}", LOSSLESS_LIVE,
+            [("", names.WORLD_TRANSITIONS, HINTS, history_fetch(self.caller, names.WORLD_HISTORY, p["act_timeout"]))]
+            + [(ns, f"{ns}/{names.WORLD_TRANSITIONS}", HINTS,
                 history_fetch(self.caller, f"{ns}/{names.WORLD_HISTORY}", min(2.0, p["act_timeout"]))) for ns in peers])
         steady_timer(self, 0.25, self._housekeeping, callback_group=MutuallyExclusiveCallbackGroup())  # not on /clock
         self.get_logger().info(f"waiting for the world (world/describe), pid {os.getpid()}")

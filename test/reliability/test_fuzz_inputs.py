@@ -181,8 +181,9 @@ def test_fuzz_published_transitions_at_a_running_server(procs):
     n0 = skill_list(c)
     for i, fields in enumerate(batch):
         pub.publish(Transition(**fields))
-        if i % 100 == 99:
+        if i % 100 == 99:  # in bursts no deeper than the skill server's hint reader (HINTS, 250): each is read
             assert skill_list(c).world == MINING.name  # still answering while it takes them
+            wait_until(lambda i=i: skill_list(c).rejected - n0.rejected >= i + 1, 60, what=f"{i + 1} counted")
     wait_until(lambda: skill_list(c).rejected - n0.rejected >= len(batch), 60,
                what="every published transition counted as rejected")
     m = skill_list(c)

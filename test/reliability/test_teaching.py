@@ -47,9 +47,10 @@ def test_forged_future_seqs_are_not_learned_and_the_real_steps_are(procs):
     desc = describe(c)
     state = c.call(Observe, names.WORLD_OBSERVE, timeout=5).state
     _, pub = publisher(procs, Transition, names.WORLD_TRANSITIONS, LOSSLESS)
-    for k in range(1, 501):
+    for k in range(1, 501):  # in bursts no deeper than the skill server's hint reader (HINTS, 250): each is read
         pub.publish(good_transition(desc, session=state.session, seq=int(state.seq) + k, action=k % 3))
-    wait_until(lambda: skill_list(c).rejected >= 500, 30, what="500 forged seqs counted")
+        if k % 100 == 0:
+            wait_until(lambda k=k: skill_list(c).rejected >= k, 30, what=f"{k} forged seqs counted")
     third = procs.caller()  # a third party acting on the world directly
     assert _real_steps(third, 500, burst=1) == 500
     wait_until(lambda: observations(c) >= 500, 30, what="the 500 real steps learned")
