@@ -6,8 +6,10 @@ import argparse
 import json
 import sys
 
+from ..core.errors import ConfigError
 from ..core.generator import DEEP_DEFAULTS, deep_world_dict, random_world_dict
 from ..core.oracle import shortest_plan
+from ..core.pddl_worlds import ACTION_PREDICATES, EPISODE_FACTOR, import_world
 from ..core.stats import structure_stats
 from ..core.world import parse_goal
 from ..core.world_file import builtin_worlds, dump_world, load_world, world_from_dict
@@ -67,6 +69,25 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help=f"deep: longest oracle plan accepted (default {d['max_plan']})")
     q.add_argument("--out", help="write to this file instead of stdout")
     q.set_defaults(func=cmd_generate)
+
+    q = ws.add_parser("import", help="a world file from a PDDL domain and problem (grounded)",
+                      description="Ground a PDDL problem into a world file: STRIPS with typing, negative "
+                                  "preconditions, equality, constants, disjunctive and quantified preconditions. "
+                                  "Refused with one line (nothing written): conditional effects, numeric fluents, "
+                                  "derived predicates, probabilistic effects, disjunctive goals, a goal no plan "
+                                  "reaches. See docs/pddl.md.")
+    q.add_argument("domain", help="the PDDL domain file")
+    q.add_argument("problem", help="the PDDL problem file")
+    q.add_argument("--out", help="write the world file here (default: print it)")
+    q.add_argument("--name", help="the world's name (default: DOMAIN_PROBLEM)")
+    q.add_argument("--noise", default="none",
+                   help="none (default), P (single_flip with probability P), or MODEL:P")
+    q.add_argument("--episode-factor", type=float, default=EPISODE_FACTOR,
+                   help=f"episode length = this times the shortest plan, at least 10 (default {EPISODE_FACTOR:g})")
+    q.add_argument("--action-predicates", choices=ACTION_PREDICATES, default="auto",
+                   help="PDDLGym's action predicates (named in a '; (:actions ...)' comment of the domain) hold "
+                        "for every typed grounding: auto (when the comment is there, default), pddlgym, none")
+    q.set_defaults(func=cmd_import)
 
 
 def cmd_list(args: argparse.Namespace) -> int:
@@ -152,4 +173,37 @@ def cmd_generate(args: argparse.Namespace) -> int:
     else:
         sys.stdout.write(text)
         print(f"world {d['name']!r}, {what}; oracle plan {n} steps", file=sys.stderr)
+    return 0
+
+
+def _noise(text: str) -> dict:
+    """``none``, ``P`` or ``MODEL:P`` -> a world file's noise mapping."""
+    if text == "none":
+        return {"model": "none"}
+    model, _, p = text.rpartition(":")
+    try:
+        return {"model": model or "single_flip", "p": float(p)}
+    except ValueError:
+        raise ConfigError(f"--noise: expected none, P or MODEL:P (e.g. 0.05, independent_flip:0.01), "
+                          f"got {text[:60]!r}") from None
+
+
+def cmd_import(args: argparse.Namespace) -> int:
+    import time
+
+    t0 = time.perf_counter()
+    data = import_world(args.domain, args.problem, noise=_noise(args.noise), episode_factor=args.episode_factor,
+                        action_predicates=args.action_predicates, name=args.name)
+    w = world_from_dict(data, args.problem)  # the file as written must load
+    text = dump_world(w)
+    what = (f"world {w.name!r}: {w.n_features} features, {w.n_actions} actions, goal of {len(w.goal)} literal(s), "
+            f"episode {w.episode_length} ({time.perf_counter() - t0:.2f} s)")
+    if args.out:
+        from pathlib import Path
+
+        Path(args.out).write_text(text, encoding="utf-8")
+        print(f"wrote {args.out}: {what}", file=sys.stderr)
+    else:
+        sys.stdout.write(text)
+        print(what, file=sys.stderr)
     return 0

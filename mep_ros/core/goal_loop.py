@@ -1,10 +1,13 @@
-"""The goal loop: run the skill of the first unmet goal literal, take the state it left, until the goal holds or a limit.
+"""The goal loop: run the skill of the next goal literal, take the state it left, until the goal holds or a limit.
 
 One home for "pursue a goal with skills", used by the learner's :meth:`MepAgent.pursue` (skills
 executed in process) and by the goal executor node (skills called on the skill server). The loop
 takes what it uses by name: the goal's literals, the start state, how to attempt one literal's
-skill, when to stop, and its limits; the callers keep their own defaults (``max_idle`` for the
-learner, ``max_attempts`` for the node) and turn :class:`GoalRun` into their own results.
+skill, when to stop, which literal comes next, and its limits; the callers keep their own defaults
+(``max_idle`` for the learner, ``max_attempts`` for the node) and turn :class:`GoalRun` into their own
+results. Which literal comes next: ``choose(unmet, run)``, by both callers a plan over the learned
+model (:func:`mep_ros.core.model_plan.next_step`: the literal the first planned action serves, and
+that action in ``run.planned``), else the first unmet goal literal in goal order.
 
 Each round: the goal holds -> ``reached``; ``stopped(run)`` names a reason -> that reason;
 ``max_attempts`` skill calls made -> ``attempts``; else ``attempt(literal, run)`` (counted in
@@ -49,15 +52,21 @@ class GoalRun:
     called: list[Literal] = field(default_factory=list)
     #: ``reached``, ``attempts``, ``idle``, or a reason from ``stopped`` or an :class:`Attempt`
     stop: str = ""
+    #: the action a plan meant the current attempt's skill to take (``None``: no plan)
+    planned: int | None = None
 
     def unmet(self, goal: Sequence[Literal]) -> list[Literal]:
         """The goal literals that do not hold at the current state, in goal order."""
         return [(f, v) for f, v in goal if (self.state >> f) & 1 != v]
 
 
+#: ``choose(unmet, run)``: the literal to pursue next and the action planned for it, or ``None`` (first unmet)
+Chooser = Callable[[list[Literal], "GoalRun"], "tuple[Literal, int | None] | None"]
+
+
 def pursue_goal(goal: Sequence[Literal], state: int, attempt: Callable[[Literal, GoalRun], Attempt], *,
                 stopped: Callable[[GoalRun], str | None], max_attempts: int | None = None,
-                max_idle: int | None = None) -> GoalRun:
+                max_idle: int | None = None, choose: Chooser | None = None) -> GoalRun:
     """Pursue ``goal`` from ``state`` by skill calls (see module docstring).
 
     Args:
@@ -67,6 +76,7 @@ def pursue_goal(goal: Sequence[Literal], state: int, attempt: Callable[[Literal,
         stopped: a reason to stop before the next call (budget spent, cancelled), else ``None``.
         max_attempts: most skill calls (``None``: no limit).
         max_idle: most skill calls in a row that take no step (``None``: no limit).
+        choose: the next literal and its planned action (``None`` or a ``None`` answer: the first unmet literal).
     """
     run = GoalRun(state)
     idle = 0
@@ -82,7 +92,8 @@ def pursue_goal(goal: Sequence[Literal], state: int, attempt: Callable[[Literal,
         if max_attempts is not None and run.attempts >= max_attempts:
             run.stop = "attempts"
             return run
-        lit = unmet[0]
+        picked = choose(unmet, run) if choose is not None else None
+        lit, run.planned = picked if picked is not None else (unmet[0], None)
         run.attempts += 1
         run.called.append(lit)
         out = attempt(lit, run)

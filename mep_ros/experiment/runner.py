@@ -32,7 +32,7 @@ from ..core.seeds import derive_seed
 from ..core.world import World
 from .paper import PAPER_METHODS, PAPER_WORLDS
 from .report import write_all
-from .worker import DEEP_PREFIX, Task, execute_task, init_worker, load_ref
+from .worker import DEEP_PREFIX, PDDL_PREFIX, Task, execute_task, init_worker, load_ref
 
 #: The default methods: the paper's seven, our default learner mep_plus, and the two references.
 DEFAULT_METHODS: list[str] = PAPER_METHODS[:1] + ["mep_plus"] + PAPER_METHODS[1:] + ["oracle", "random"]
@@ -119,6 +119,9 @@ def expand_worlds(refs: Sequence[str]) -> list[str]:
     """World refs with every ``gen:N[@S]`` suite replaced by its ``deep:<seed>`` worlds."""
     out: list[str] = []
     for ref in refs:
+        if ref.startswith(PDDL_PREFIX):
+            out.extend(_pddl_refs(ref))
+            continue
         if not ref.startswith(GEN_PREFIX):
             out.append(ref)
             continue
@@ -132,6 +135,16 @@ def expand_worlds(refs: Sequence[str]) -> list[str]:
             raise ConfigError(f"worlds: {ref!r}: N must be 1-1000 and SEED >= 0")
         out.extend(f"{DEEP_PREFIX}{s}" for s in range(s0, s0 + n))
     return out
+
+
+def _pddl_refs(ref: str) -> list[str]:
+    """``pddl:DOMAIN:FOLDER`` -> one ``pddl:DOMAIN:PROBLEM`` per problem file of FOLDER; a problem ref as it is."""
+    from ..core.pddl_worlds import pddl_problems
+
+    domain, _, problem = ref[len(PDDL_PREFIX):].partition(":")
+    if problem and os.path.isdir(problem):
+        return [f"{PDDL_PREFIX}{domain}:{p}" for p in pddl_problems(problem)]
+    return [ref]
 
 
 def suite_summary(rows: Sequence[dict[str, Any]], methods: Sequence[str]) -> list[dict[str, Any]]:

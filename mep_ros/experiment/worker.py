@@ -20,6 +20,8 @@ from ..core.world_file import load_world, world_from_text
 
 #: A generated deep world as a world ref: ``deep:<seed>``.
 DEEP_PREFIX = "deep:"
+#: ``pddl:DOMAIN.pddl:PROBLEM.pddl``: a PDDL problem grounded into a world (mep_ros.core.pddl_worlds)
+PDDL_PREFIX = "pddl:"
 
 
 @dataclass(frozen=True)
@@ -47,6 +49,13 @@ def load_ref(ref: str) -> World:
         except ValueError:
             raise ConfigError(f"worlds: {ref!r}: expected deep:<seed>") from None
         return deep_world(seed)
+    if ref.startswith(PDDL_PREFIX):
+        from ..core.pddl_worlds import load_pddl_world
+
+        domain, sep, problem = ref[len(PDDL_PREFIX):].partition(":")
+        if not sep or not domain or not problem:
+            raise ConfigError(f"worlds: {ref!r}: expected pddl:DOMAIN.pddl:PROBLEM.pddl (or pddl:DOMAIN.pddl:FOLDER)")
+        return load_pddl_world(domain, problem)
     return load_world(ref)
 
 

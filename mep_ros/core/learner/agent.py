@@ -21,6 +21,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import ConfigError, UnknownNameError
+from ..model_plan import ActionModel
 from ..naming import skill_name
 from ..port import WorldInterface, WorldPort
 from . import evaluation as _evaluation
@@ -199,7 +200,7 @@ class MepAgent:
         if sk is None:
             return False, None
         cfg = self.config
-        choice = self.selector.select(sk, s0, ctx.greedy, stack)
+        choice = self.selector.select(sk, s0, ctx.greedy, stack, prefer=ctx.prefer if depth == 0 else None)
         arm = choice.arm
         if arm is None:
             return False, None
@@ -356,7 +357,15 @@ class MepAgent:
         """
         return _evaluation.pursue(goal, port, max_steps, cancel, greedy, config=self.config,
                                   interface=self.interface, skill=self.skill, arms=self.arms,
-                                  run_skill=self.run_skill)
+                                  run_skill=self.run_skill, model=self.action_model)
+
+    def action_model(self) -> ActionModel | None:
+        """The learned model a goal is planned over (known effects, learned conditions); ``None`` without
+        learned conditions or with ``plan_goals`` off."""
+        if not (self.config.conditions and self.config.plan_goals):
+            return None
+        conds = [self.preconditions.condition(a) for a in range(self.interface.n_actions)]
+        return ActionModel.of(self.interface.effects, [(c.form, c.literals) for c in conds])
 
     # ------------------------------------------------------------------ summaries
     def conditions(self) -> list[dict[str, Any]]:

@@ -113,6 +113,9 @@ class MepConfig:
                                          "here (it moves the state on) over one whose outcome is open there: tests "
                                          "at richer states say more (exploration.choose_primitive, docs/learner.md)",
                                    min=0.0, max=1.0)
+    plan_goals: bool = flag(True, "a goal's next literal is the one the first action of the shortest plan over the "
+                                  "learned model serves (re-planned after every skill call), that action run by its "
+                                  "skill; goal order where the model has no plan (mep_ros.core.model_plan)")
     frontier: float = number(0.0, "at a random training step, chance of testing an action that never "
                                   "worked where no failure rules it out, or reaching such a state first",
                              min=0.0, max=1.0)
@@ -124,7 +127,8 @@ class MepConfig:
                    learn_primitives=False, conditions=False, repair=False, protect_repairs=False, probe=0.0,
                    explore_primitives=False, frontier=0.0, eval_frontier=False, frontier_batch=0, consumed_prior=False,
                    avoid_failed=False, skip_covered=False, goal_share=0.0, goal_tests=False, max_depth=4,
-                   train_episode_length=0, prefer_working=0.0, untried_after=1.0, reachable_ties=False)
+                   train_episode_length=0, prefer_working=0.0, untried_after=1.0, reachable_ties=False,
+                   plan_goals=False)
 
     @classmethod
     def describe(cls) -> list[dict[str, Any]]:
@@ -174,6 +178,7 @@ ABLATIONS: dict[str, MepConfig] = {
     "no_prefer_working": MepConfig(prefer_working=0.0),
     "no_untried_parents": MepConfig(untried_after=1.0),
     "no_reachable_ties": MepConfig(reachable_ties=False),
+    "no_plan_goals": MepConfig(plan_goals=False),
     "no_clean_traces": MepConfig(clean_traces=False),
     "no_intended_only": MepConfig(intended_only=False),
     "no_length_by_steps": MepConfig(length_by_steps=False),

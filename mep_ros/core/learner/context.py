@@ -23,6 +23,7 @@ class Ctx:
         "limit",
         "on_step",
         "port",
+        "prefer",
         "state",
         "steps",
         "top_arm",
@@ -41,6 +42,8 @@ class Ctx:
         self.on_step = on_step
         self.top_arm: tuple[str, ...] = ()
         self.top_element = ""
+        #: the primitive a goal plan meant the top-level skill to run (``None``: the skill chooses)
+        self.prefer: int | None = None
 
     def stopped(self) -> bool:
         if self.steps >= self.limit:

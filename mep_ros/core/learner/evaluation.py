@@ -12,6 +12,7 @@ from typing import Any
 
 from ..errors import ConfigError, UnknownNameError
 from ..goal_loop import Attempt, GoalRun, pursue_goal
+from ..model_plan import ActionModel, next_step
 from ..port import WorldInterface, WorldPort
 from .arms import ArmBook
 from .config import MepConfig
@@ -57,12 +58,13 @@ def goal_effects(interface: WorldInterface, goal: Mapping[str, int]) -> list[Eff
 
 def pursue(goal: Mapping[str, int], port: WorldPort, max_steps: int, cancel: Cancel, greedy: bool | None, *,
            config: MepConfig, interface: WorldInterface, skill: Callable[[Effect], Skill], arms: ArmBook,
-           run_skill: RunSkill) -> dict[str, Any]:
+           run_skill: RunSkill, model: Callable[[], ActionModel | None] = lambda: None) -> dict[str, Any]:
     """See :meth:`MepAgent.pursue`.
 
     Args (after the call's own): the learner's settings, world interface, the skill factory (a goal
-    literal's skill is created if missing), arm book (the top-level trace's windows), and how to
-    execute a skill (``run_skill``).
+    literal's skill is created if missing), arm book (the top-level trace's windows), how to
+    execute a skill (``run_skill``), and the learned model to plan the next literal over (``model()``,
+    asked before every call: it learns as it goes; ``None``: goal order).
     """
     effs = goal_effects(interface, goal)
     greedy = config.greedy_eval if greedy is None else greedy
@@ -74,15 +76,25 @@ def pursue(goal: Mapping[str, int], port: WorldPort, max_steps: int, cancel: Can
     def stopped(run: GoalRun) -> str | None:
         return ("cancelled" if ctx.cancelled else "budget") if ctx.stopped() else None
 
+    failed: list[tuple[int, int]] = []  # (planned action, state) of calls that took no step toward it
+
+    def choose(unmet: list[Effect], run: GoalRun) -> tuple[Effect, int] | None:
+        m = model()
+        return None if m is None else next_step(m, run.state, effs, avoid=failed)
+
     def attempt(eff: Effect, run: GoalRun) -> Attempt:
         called.append(skill(eff).name)
         before, n0 = ctx.state, ctx.steps
+        ctx.prefer = run.planned
         ok, inner = run_skill(eff, ctx, 0, [])
+        ctx.prefer = None
+        if run.planned is not None and not ok:
+            failed.append((run.planned, before))
         if ctx.steps > n0 and (ctx.state != before or not config.skip_noops):
             arms.extend(top, Step(skill_element(eff), before, ctx.state, inner), None, True)
         return Attempt(ctx.state, ctx.steps - n0, ok)
 
-    run = pursue_goal(effs, ctx.state, attempt, stopped=stopped, max_idle=config.max_idle)
+    run = pursue_goal(effs, ctx.state, attempt, stopped=stopped, max_idle=config.max_idle, choose=choose)
     success = all(holds(ctx.state, e) for e in effs)
     return {"success": success, "steps": ctx.steps, "skills": called, "actions": rec.actions,
             "cancelled": ctx.cancelled, "message": _MESSAGES[run.stop], "end_state": ctx.state}

@@ -122,8 +122,9 @@ class Selector:
         return float(np.mean(e.predict_proba(x)[:, 1]))
 
     # ------------------------------------------------------------------------------------------ the decision
-    def select(self, sk: Skill, state: int, greedy: bool, stack: list[Effect]) -> Choice:
-        """The arm skill ``sk`` runs at ``state`` (see module docstring); ``stack`` = skills being executed."""
+    def select(self, sk: Skill, state: int, greedy: bool, stack: list[Effect], prefer: int | None = None) -> Choice:
+        """The arm skill ``sk`` runs at ``state`` (see module docstring); ``stack`` = skills being executed;
+        ``prefer``: the primitive a goal plan chose, run when it is a direct candidate."""
         cfg = self.config
         if not sk.arms:
             return Choice(None, "greedy" if greedy else "ucb")
@@ -132,6 +133,8 @@ class Selector:
             if prims:
                 conds = self.conditions
                 direct = [a for a in prims if conds.condition(a[0]).holds(state) is True]
+                if prefer is not None and (prefer,) in direct:
+                    return Choice((prefer,), "direct")
                 if direct:
                     arm = max(direct, key=lambda a: conds.condition(a[0]).successes)
                     return Choice(arm, "direct")

@@ -18,14 +18,22 @@ __all__ = ["ACTION_PREDICATES", "EPISODE_FACTOR", "PddlError", "import_world", "
 
 def import_world(domain: str | Path, problem: str | Path, *, noise: dict[str, Any] | None = None,
                  episode_factor: float = EPISODE_FACTOR, action_predicates: str = "auto",
-                 name: str | None = None) -> dict[str, Any]:
+                 name: str | None = None, max_expansions: int | None = None) -> dict[str, Any]:
     """The world file (a mapping, ready for ``yaml.safe_dump``) of a PDDL problem.
 
     Raises:
         PddlError: one line naming the file and what cannot be read or held by a world.
     """
     return ground_problem(read_domain(domain), read_problem(problem), noise=noise, episode_factor=episode_factor,
-                          action_predicates=action_predicates, name=name)
+                          action_predicates=action_predicates, name=name or _default_name(domain, problem),
+                          max_expansions=max_expansions)
+
+
+def _default_name(domain: str | Path, problem: str | Path) -> str:
+    """``<domain file stem>_<problem file stem>`` as a world name (problems of a folder often share a name)."""
+    from .grounding import _names
+
+    return _names([(Path(domain).stem, Path(problem).stem)])[0]
 
 
 def load_pddl_world(domain: str | Path, problem: str | Path, **kwargs: Any):  # noqa: ANN201

@@ -95,8 +95,10 @@ class _Grounder:
         self.types = _Types(dom, objects)
         self.fluent_preds = _changed_predicates(dom)
         use_ap = action_predicates == "pddlgym" or (action_predicates == "auto" and bool(dom.action_predicates))
-        self.always = set(dom.action_predicates) - self.fluent_preds if use_ap else set()
         self.init = set(prob.init)
+        # an action predicate the problem lists in :init is read from there (PDDLGym writes some that way)
+        listed = {atom[0] for atom in self.init}
+        self.always = set(dom.action_predicates) - self.fluent_preds - listed if use_ap else set()
         for atom in self.init:
             if atom[0] not in dom.predicates:
                 raise PddlError(f"{prob.source}: :init names an unknown predicate {atom[0]!r}")
@@ -385,8 +387,9 @@ def _pddl_text(k: tuple[str, ...]) -> str:
 
 def ground_problem(dom: Domain, prob: Problem, *, noise: dict[str, Any] | None = None,
                    episode_factor: float = EPISODE_FACTOR, action_predicates: str = "auto",
-                   name: str | None = None) -> dict[str, Any]:
-    """The world file (as a mapping) of ``prob`` under ``dom``.
+                   name: str | None = None, max_expansions: int | None = None) -> dict[str, Any]:
+    """The world file (as a mapping) of ``prob`` under ``dom``; ``max_expansions=0`` skips the shortest plan
+    (the episode length is then a placeholder: the caller filters by size before paying for a search).
 
     Raises:
         PddlError: a construct no world can hold, or a goal no plan reaches; naming the file.
@@ -447,18 +450,19 @@ def ground_problem(dom: Domain, prob: Problem, *, noise: dict[str, Any] | None =
                  "features": {fname[x]: _pddl_text(x) for x in atoms},
                  "actions": {an: _pddl_text((a.schema,) + a.args) for a, an in zip(acts, anames)}},
     }
-    plan_len = _plan_length(data, prob.source)
-    data["episode_length"] = max(10, math.ceil(episode_factor * plan_len))
+    if max_expansions != 0:
+        plan_len = _plan_length(data, prob.source, max_expansions)
+        data["episode_length"] = max(10, math.ceil(episode_factor * plan_len))
     return data
 
 
-def _plan_length(data: dict[str, Any], source: str) -> int:
+def _plan_length(data: dict[str, Any], source: str, max_expansions: int | None) -> int:
     from ..errors import PlanningError
     from ..oracle import shortest_plan
     from ..world_file import world_from_dict
 
     world = world_from_dict({**data, "noise": {"model": "none"}}, source)
     try:
-        return len(shortest_plan(world))
+        return len(shortest_plan(world) if max_expansions is None else shortest_plan(world, max_expansions=max_expansions))
     except PlanningError as err:
         raise PddlError(f"{source}: no plan reaches the goal ({err})") from None

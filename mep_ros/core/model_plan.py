@@ -1,0 +1,130 @@
+"""Planning over a learned action model: the shortest action sequence to a goal under the learned conditions.
+
+The model is what a learner knows: every primitive action's known effects and its learned
+condition (``all`` / ``any`` of literals, ``none``, or ``unknown``: never seen to work, so never
+planned). :func:`plan` is breadth-first search over bitset states restricted to the actions
+relevant to the goal (as the oracle's, :mod:`mep_ros.core.oracle`), so a plan is as short as the
+model allows; :func:`next_step` is what a goal loop asks before each skill call: the first planned
+action and the goal literal it serves (its first effect that does not hold yet). Callers re-plan
+from the state a call left, so a surprise (noise, a wrong condition) costs one plan, not the goal.
+``avoid`` holds (action, state) pairs that just failed, so a failed action is never planned again
+from the identical state. Used by the learner's goal pursuit and by the goal executor node alike.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+
+#: a literal: (feature index, value 0/1)
+Literal = tuple[int, int]
+#: most states a plan may expand before it gives up (``None``: the caller falls back)
+MAX_EXPANSIONS = 20_000
+
+
+@dataclass(frozen=True)
+class ActionModel:
+    """A learned model: per action its unit effects and its condition ``(form, literals)``.
+
+    ``form`` is ``all``, ``any``, ``none`` or ``unknown`` (see
+    :class:`mep_ros.core.learner.preconditions.Condition`); literals are ``(feature, value)``.
+    """
+
+    effects: tuple[tuple[Literal, ...], ...]
+    conditions: tuple[tuple[str, tuple[Literal, ...]], ...]
+
+    @classmethod
+    def of(cls, effects: Sequence[Iterable[Literal]], conditions: Sequence[tuple[str, Iterable[Literal]]]) -> ActionModel:
+        if len(effects) != len(conditions):
+            raise ValueError(f"ActionModel: {len(effects)} effects but {len(conditions)} conditions")
+        return cls(tuple(tuple((int(f), int(v)) for f, v in e) for e in effects),
+                   tuple((str(form), tuple((int(f), int(v)) for f, v in lits)) for form, lits in conditions))
+
+
+def _compiled(model: ActionModel, acts: Sequence[int]) -> list[tuple[int, list[tuple[int, int]], int, int]]:
+    """(action, DNF terms (mask, want), set mask, clear mask) of the plannable actions among ``acts``."""
+    out = []
+    for a in acts:
+        form, lits = model.conditions[a]
+        if form == "unknown":
+            continue
+        if form == "none" or not lits:
+            terms = [(0, 0)]
+        elif form == "all":
+            terms = [(sum(1 << f for f, _ in lits), sum(v << f for f, v in lits))]
+        else:
+            terms = [(1 << f, v << f) for f, v in lits]
+        set_m = sum(1 << f for f, v in model.effects[a] if v)
+        clear_m = sum(1 << f for f, v in model.effects[a] if not v)
+        out.append((a, terms, set_m, clear_m & ~set_m))
+    return out
+
+
+def relevant(model: ActionModel, goal_features: Iterable[int]) -> list[int]:
+    """Actions that can change a feature that matters for the goal (backward closure over learned conditions)."""
+    need = set(goal_features)
+    chosen: set[int] = set()
+    grew = True
+    while grew:
+        grew = False
+        for a, eff in enumerate(model.effects):
+            if a not in chosen and any(f in need for f, _ in eff):
+                chosen.add(a)
+                need.update(f for f, _ in model.conditions[a][1])
+                grew = True
+    return sorted(chosen)
+
+
+def plan(model: ActionModel, state: int, goal: Sequence[Literal], *, avoid: Iterable[tuple[int, int]] = (),
+         max_expansions: int = MAX_EXPANSIONS) -> list[int] | None:
+    """The shortest action sequence from ``state`` to ``goal`` under ``model``; ``[]`` when the goal holds,
+    ``None`` when the model reaches it nowhere within ``max_expansions`` states."""
+    mask = sum(1 << f for f, _ in goal)
+    want = sum(v << f for f, v in goal)
+    if state & mask == want:
+        return []
+    acts = _compiled(model, relevant(model, [f for f, _ in goal]))
+    banned = {a for a, s in avoid if s == state}
+    parent: dict[int, tuple[int, int]] = {state: (-1, -1)}
+    frontier = deque([state])
+    expanded = 0
+    while frontier:
+        s = frontier.popleft()
+        expanded += 1
+        if expanded > max_expansions:
+            return None
+        for a, terms, set_m, clear_m in acts:
+            if s == state and a in banned:
+                continue
+            for m, w in terms:
+                if s & m == w:
+                    break
+            else:
+                continue
+            t = (s | set_m) & ~clear_m
+            if t in parent:
+                continue
+            parent[t] = (s, a)
+            if t & mask == want:
+                out = []
+                while t != state:
+                    t, a2 = parent[t]
+                    out.append(a2)
+                return out[::-1]
+            frontier.append(t)
+    return None
+
+
+def next_step(model: ActionModel, state: int, goal: Sequence[Literal], *, avoid: Iterable[tuple[int, int]] = (),
+              max_expansions: int = MAX_EXPANSIONS) -> tuple[Literal, int] | None:
+    """The goal literal to pursue next and the action planned for it: the first planned action's first effect
+    that does not hold at ``state``; ``None`` when there is no plan (the caller falls back to its own order)."""
+    steps = plan(model, state, goal, avoid=avoid, max_expansions=max_expansions)
+    if not steps:
+        return None
+    a = steps[0]
+    for f, v in model.effects[a]:
+        if (state >> f) & 1 != v:
+            return (f, v), a
+    return None
