@@ -59,6 +59,17 @@ def register(sub: argparse._SubParsersAction) -> None:
     q.add_argument("--top", type=int, default=2, help="--skill: arms per skill (default 2)")
     q.set_defaults(func=cmd_export)
 
+    q = ls.add_parser("compare", help="the learned conditions against a world's true ones (precision, recall, exact)",
+                      description="Per action, the learned and the true condition; in total the literal precision "
+                                  "and recall over (action, literal) pairs and the count of exactly learned "
+                                  "conditions.")
+    q.add_argument("library", help="library JSON file")
+    q.add_argument("--world", required=True, help="the world the library was learned on (name or file: its true "
+                                                  "conditions are read)")
+    q.add_argument("--json", action="store_true", help="print one JSON object")
+    q.add_argument("--all", action="store_true", help="list every action (default: the ones not learned exactly)")
+    q.set_defaults(func=cmd_compare)
+
     t = sub.add_parser("train", help="train an MEP agent on a world and save its skill library",
                        description="Train an MEP agent in process and save its library (JSON).")
     t.add_argument("--world", required=True, help="world name or file")
@@ -155,6 +166,32 @@ def cmd_export(args: argparse.Namespace) -> int:
     world = load_world(args.world) if args.world else None
     goal = list(parse_goal(args.goal)) if args.goal else None
     print(write_graph(agent, args.out, world, goal, args.depth), file=sys.stderr)
+    return 0
+
+
+def cmd_compare(args: argparse.Namespace) -> int:
+    from ..core.model_compare import compare
+
+    world = load_world(args.world)
+    agent = load_library(args.library, WorldInterface.of(world))
+    c = compare(agent.conditions(), world)
+    if args.json:
+        print(json.dumps({"library": args.library, "world": world.name, **c.to_dict()}))
+        return 0
+
+    def pct(x: float | None) -> str:
+        return "-" if x is None else f"{x:.1%}"
+
+    rows = [a for a in c.actions if args.all or not a.exact]
+    if rows:
+        width = max(len(a.action) for a in rows)
+        print(f"{'action':<{width}}  exact  learned{'':<28} true")
+        for a in rows:
+            lt = (" and " if a.learned_form == "all" else " or ").join(f"{f}=={v}" for f, v in sorted(a.learned))
+            learned = {"unknown": "(unknown)", "none": "(none)"}.get(a.learned_form, lt or "(none)")
+            print(f"{a.action:<{width}}  {'yes' if a.exact else 'no':<5}  {learned:<35} {a.true_text or '(none)'}")
+    print(f"{world.name}: {c.exact} of {len(c.actions)} conditions learned exactly; literal precision "
+          f"{pct(c.precision)}, recall {pct(c.recall)} ({c.both} literals learned and true)")
     return 0
 
 

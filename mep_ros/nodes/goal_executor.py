@@ -2,9 +2,12 @@
 
 Service ``goal_executor/run`` (Run: goal, budget) and action ``goal_executor/run_goal`` (RunGoal:
 feedback per skill call, cancel between steps) pursue a goal with the core goal loop
-(:func:`mep_ros.core.goal_loop.pursue_goal`): for the first unmet goal literal it
-calls ``skill_server/execute`` for ``<feature>_to_<value>`` with the *remaining* budget, re-reads
-the state from the result, and tries again (that skill or the next unmet one) while budget and
+(:func:`mep_ros.core.goal_loop.pursue_goal`), the learner's own route: before every call it plans
+over the learned model of the newest ``skill_server/library`` snapshot
+(:func:`mep_ros.core.model_plan.next_step`) and calls ``skill_server/execute`` for the skill
+``<feature>_to_<value>`` of the literal the first planned action serves, naming that action (the
+first unmet goal literal where the model has no plan), with the *remaining* budget, re-reads
+the state from the result, and plans again while budget and
 ``max_attempts`` remain, so a run never takes more primitive steps than its budget. A skill server
 busy with another request (a training) is waited for at most ``busy_timeout`` seconds in all, then
 the run ends with ``BUSY`` and the server's reason. The result
@@ -22,18 +25,19 @@ from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.node import Node
 
 from mep_msgs.action import RunGoal
-from mep_msgs.msg import Feedback, GoalResult, Reply
+from mep_msgs.msg import Feedback, GoalResult, LibrarySnapshot, Reply
 from mep_msgs.srv import Cancel, Execute, Run
 from mep_msgs_py import names
-from mep_msgs_py.qos import EVENTS
+from mep_msgs_py.qos import EVENTS, LATCHED
 from mep_msgs_py.values import assignment, bits_to_values, feature_values, reply, stamp, values_to_bits
 from mep_ros.client import SERVICE_QOS, ServiceCaller
 from mep_ros.core.errors import ConfigError
 from mep_ros.core.goal_loop import Attempt, GoalRun, pursue_goal
+from mep_ros.core.model_plan import ActionModel, next_step
 from mep_ros.core.naming import skill_name
 from mep_ros.core.params import flag, integer, number, text
 from mep_ros.core.world import parse_goal
-from mep_ros.ros.convert import refused_goal
+from mep_ros.ros.convert import model_conditions, refused_goal
 from mep_ros.ros.guard import BusyWait, RequestGuard
 from mep_ros.ros.params import RESULT_TIMEOUT, Param, declare
 from mep_ros.ros.runtime import action_server, introspect, run
@@ -74,6 +78,9 @@ class GoalExecutor(Node):
             introspect(self, srv, self.p["introspection"])
         self.action = action_server(self, RunGoal, names.GOAL_EXECUTOR_RUN_GOAL, self._on_goal_run,
                                     self.p["result_timeout"], lambda _gh: self._cancel(), callback_group=self.group)
+        self.library: LibrarySnapshot | None = None  # the newest learned model, planned over before each call
+        self.create_subscription(LibrarySnapshot, names.SKILL_SERVER_LIBRARY, self._on_library, LATCHED,
+                                 callback_group=self.group)
         self.caller = ServiceCaller(parent=self, name="goal_executor_client")
         # a second caller: the first is busy inside the worker's skill call when a cancel comes
         self.cancel_caller = ServiceCaller(parent=self, name="goal_executor_cancel")
@@ -125,6 +132,9 @@ class GoalExecutor(Node):
             return refused_goal(code, message, goal, budget, self.runs)
         return await self.guard.run("goal run", lambda: self._pursue(goal, budget, on_feedback, cancel), refuse)
 
+    def _on_library(self, msg: LibrarySnapshot) -> None:
+        self.library = msg
+
     def _feedback(self, done: int, total: int, message: str) -> None:
         self.pub_feedback.publish(Feedback(stamp=stamp(), source=NODE_NAME, kind="goal", done=int(done),
                                            total=int(total), message=message[:1000]))
@@ -153,17 +163,28 @@ class GoalExecutor(Node):
         busy = BusyWait(self.p["busy_timeout"])
         failure: list[tuple[int, str]] = []  # the code and message of a run the server ended (BUSY, an error)
 
+        failed: list[tuple[int, int]] = []  # (planned action, state) of calls that did not reach their effect
+
         def stopped(run: GoalRun) -> str | None:
             if cancel():
                 return "cancelled"
             return "budget" if run.steps >= max_steps else None
 
+        def choose(unmet: list[tuple[int, int]], run: GoalRun) -> tuple[tuple[int, int], int] | None:
+            snap = self.library
+            conds = None if snap is None or snap.world != iface.name else \
+                model_conditions(snap, iface.actions, feats)
+            if conds is None:
+                return None
+            return next_step(ActionModel.of(iface.effects, conds), run.state, lits, avoid=failed)
+
         def attempt(lit: tuple[int, int], run: GoalRun) -> Attempt:
             skill = skill_name(feats[lit[0]], lit[1])
+            action = iface.actions[run.planned] if run.planned is not None else ""
             while True:
                 self._feedback(run.steps, max_steps, f"calling {skill}")
                 res = self.caller.call(Execute, names.SKILL_SERVER_EXECUTE,
-                                       Execute.Request(skill=skill, budget=max_steps - run.steps),
+                                       Execute.Request(skill=skill, budget=max_steps - run.steps, action=action),
                                        timeout=self.p["skill_timeout"],
                                        discovery_timeout=min(self.p["skill_timeout"], 5.0)).result
                 if res.reply.code != Reply.BUSY:
@@ -186,9 +207,11 @@ class GoalExecutor(Node):
                 on_feedback(RunGoal.Feedback(attempt=run.attempts, steps_done=steps, budget=max_steps, skill=skill,
                                              skill_success=res.success, unmet=feature_values(unmet)))
             self._feedback(steps, max_steps, f"{skill}: {res.reply.message}")
+            if run.planned is not None and not res.success:
+                failed.append((run.planned, run.state))
             return Attempt(state, res.steps, res.success, stop="cancelled" if res.cancelled else None)
 
-        run = pursue_goal(lits, start, attempt, stopped=stopped, max_attempts=self.p["max_attempts"])
+        run = pursue_goal(lits, start, attempt, stopped=stopped, max_attempts=self.p["max_attempts"], choose=choose)
         code, message = {"reached": (Reply.OK, "goal reached"), "cancelled": (Reply.CANCELLED, "cancelled"),
                          "budget": (Reply.FAILED, f"step budget of {max_steps} spent"),
                          "attempts": (Reply.FAILED, f"{run.attempts} skill calls made without reaching the goal"),

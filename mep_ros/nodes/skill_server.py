@@ -171,7 +171,8 @@ class SkillServer(Node):
         """Execute the requested skill (worker thread): ``out.result``, also published on skill_server/result."""
         n = self.service.interface.n_features
         send = None if goal_handle is None else (lambda f: goal_handle.publish_feedback(convert.step_feedback_msg(f, n)))
-        ex = self.service.execute(goal.skill, goal.budget, goal.mode, send, self._cancelled(goal_handle))
+        ex = self.service.execute(goal.skill, goal.budget, goal.mode, send, self._cancelled(goal_handle),
+                                  getattr(goal, "action", ""))
         out.result = convert.skill_result_msg(ex.result, self.service.interface, ex.budget, ex.seconds,
                                               None if ex.error is None else code_of(ex.error))
         self.pub_result.publish(out.result)  # the bag holds every execution's result, also the action's

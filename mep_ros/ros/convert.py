@@ -235,6 +235,23 @@ def snapshot_msg(snap: Mapping[str, Any], observations: int) -> LibrarySnapshot:
                            skills=skills, conditions=conditions)
 
 
+def model_conditions(snap: LibrarySnapshot, actions: Sequence[str],
+                     features: Sequence[str]) -> list[tuple[str, list[tuple[int, int]]]] | None:
+    """Per action (in ``actions`` order) its learned ``(form, literals)`` from a library snapshot, for
+    :class:`mep_ros.core.model_plan.ActionModel`; ``None`` when the snapshot is of another world or has none."""
+    forms = {v: k for k, v in _FORMS.items()}
+    index = {f: i for i, f in enumerate(features)}
+    by_action = {c.action: c for c in snap.conditions}
+    if not by_action or set(by_action) != set(actions):
+        return None
+    out = []
+    for a in actions:
+        c = by_action[a]
+        lits = [(index[lit.feature], int(lit.value)) for lit in c.literals if lit.feature in index]
+        out.append((forms.get(int(c.form), "unknown"), lits))
+    return out
+
+
 def train_report_msg(r: Mapping[str, Any], skills: Sequence[str], total_steps: int) -> TrainReport:
     """A ``TrainReport`` of the skill service's ``train`` dict (the learner's report, its budget and stop rule)."""
     return TrainReport(steps=int(r.get("steps", 0)), total_steps=int(total_steps), seconds=float(r.get("seconds", 0.0)),

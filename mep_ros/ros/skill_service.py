@@ -260,8 +260,10 @@ class SkillService:
                                    f"skills: {shown or 'none yet'})")
 
     def execute(self, skill: str, budget: int = 0, mode: int = DEFAULT,
-                on_step: Callable[[StepFeedback], None] | None = None, cancel: Cancel | None = None) -> Execution:
-        """Execute ``skill`` from the world's current state within ``budget`` steps (0: :meth:`budget`).
+                on_step: Callable[[StepFeedback], None] | None = None, cancel: Cancel | None = None,
+                action: str = "") -> Execution:
+        """Execute ``skill`` from the world's current state within ``budget`` steps (0: :meth:`budget`);
+        ``action``: the primitive a goal plan chose for it ('' = the skill chooses).
 
         ``on_step`` gets a :class:`StepFeedback` at most every ``feedback_period`` s, the last step's always.
         A step the world does not answer ends the execution at once with the error and the steps that
@@ -271,6 +273,12 @@ class SkillService:
         """
         agent, port = self._ready()
         self.check(skill, mode)
+        prefer = None
+        if action:
+            if action not in port.interface.actions:
+                raise UnknownNameError(f"execute {skill[:NAME_SHOWN]!r}: world {port.interface.name!r} has no "
+                                       f"action {action[:NAME_SHOWN]!r}")
+            prefer = port.interface.actions.index(action)
         cancel = cancel or self.gate.cancel_event.is_set
         t0 = self.clock()
         start_state = port.refresh()
@@ -287,7 +295,7 @@ class SkillService:
 
         error = None
         try:
-            r = agent.execute(skill, port, budget, cancel=cancel, greedy=self.greedy(mode), on_step=step)
+            r = agent.execute(skill, port, budget, cancel=cancel, greedy=self.greedy(mode), on_step=step, prefer=prefer)
         except CommunicationError as e:
             error = e
             message = f"{skill}: step {ran[0] + 1} failed, execution stopped after {ran[0]} steps: {e}"

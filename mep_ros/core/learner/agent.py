@@ -252,14 +252,15 @@ class MepAgent:
         return success, arm
 
     def execute(self, skill: str, port: WorldPort, budget: int, cancel: Cancel = None, greedy: bool = False,
-                on_step: StepCallback = None) -> ExecutionResult:
+                on_step: StepCallback = None, prefer: int | None = None) -> ExecutionResult:
         """Execute skill ``skill`` from the port's current state within ``budget`` primitive steps.
 
         Success means the skill's effect holds at the end and did not at the start (or already
         held: then nothing runs and the result is a success with zero steps). ``cancel()`` is
         polled between primitive steps; ``on_step(steps_done, action, arm, element, state)`` is
         called after each primitive step (``arm``: the top-level arm's element names, ``element``:
-        its element now running). Never more than ``budget`` steps are taken. Raises
+        its element now running). Never more than ``budget`` steps are taken. ``prefer``: the primitive a
+        goal plan chose (:mod:`mep_ros.core.model_plan`), run when its learned condition holds. Raises
         :class:`UnknownNameError` for an unknown skill.
         """
         eff = self.effect_of(skill)
@@ -267,6 +268,7 @@ class MepAgent:
             raise ConfigError(f"execute: budget must be a non-negative integer, got {budget!r}")
         s0 = port.observe()
         ctx = Ctx(port, s0, budget, cancel, greedy, on_step)
+        ctx.prefer = prefer
         if holds(s0, eff):
             return ExecutionResult(skill, True, 0, s0, s0, [], "effect already holds")
         ok, arm = self.run_skill(eff, ctx, 0, [])
