@@ -36,7 +36,7 @@ from rclpy.serialization import deserialize_message, serialize_message
 
 from mep_msgs.msg import RecorderStatus, Transition
 from mep_msgs.srv import History
-from mep_msgs_py.qos import LATCHED, LOSSLESS
+from mep_msgs_py.qos import HINTS, LATCHED, LOSSLESS
 from mep_msgs_py.values import stamp
 from mep_ros.bag.types import MEP_TOPICS, WORLD_RECORD, suffix_of
 from mep_ros.bag.types import message_class as get_message
@@ -290,6 +290,11 @@ class Recorder(Node):
         # 10,000): a reader shallower than that lost the middle of the replay when a restarted recorder
         # joined during training (1,000 deep: 582 of 1,793 replayed transitions, in CI).
         floor = LOSSLESS.depth if latched else 1000
+        if self.world_record and msgtype == TRANSITION_TYPE and topic.endswith("/world/transitions"):
+            # the world's steps come into the bag from its history (world/record): the topic copies are kept for
+            # who analyses the wire, and a reader as shallow as the skill server's keeps what a flood of big
+            # messages can leave in this node at HINTS.depth samples (world_record:=false: the deep reader)
+            floor = depth = HINTS.depth
         qos = QoSProfile(
             history=HistoryPolicy.KEEP_ALL if keep_all else HistoryPolicy.KEEP_LAST,
             depth=max(depth, floor),

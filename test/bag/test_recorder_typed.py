@@ -400,7 +400,9 @@ def test_a_recorder_that_joins_late_records_the_whole_replayed_history(procs, tm
     try:
         for t in transitions[: n // 2]:
             pub.publish(t)
-        rec = procs(recorder_cmd(ns, bag_path=str(bag), allowed_dirs=str(tmp_path)), "recorder", ros_env(domain))
+        # no world/history here: the copies are the record, read by the deep reader (world_record:=false)
+        rec = procs(recorder_cmd(ns, bag_path=str(bag), allowed_dirs=str(tmp_path), world_record="false"), "recorder",
+                    ros_env(domain))
         th = threading.Thread(target=live, daemon=True)
         th.start()
         th.join(60)
