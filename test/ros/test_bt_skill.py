@@ -276,17 +276,23 @@ def test_halt_from_another_thread_while_the_tree_ticks(system, body):
     system.fresh(0.2)
     nodes = SkillNodes(system.client, tick_wait=0.05)
     runner = load_tree(tree_xml(body), nodes)
-    halted_at = []
+    halted_at, done = [], threading.Event()
 
-    def supervisor() -> None:
-        wait_until(lambda: len(nodes.runs) == 2 and nodes.runs[-1].call.feedbacks >= 1, 30, "necklace_to_1 running")
-        halted_at.append(time.monotonic())
-        runner.halt()
+    def supervisor() -> None:  # halts the tree once necklace_to_1 has taken a step
+        end = time.monotonic() + 30
+        while not done.is_set() and time.monotonic() < end:
+            if len(nodes.runs) == 2 and nodes.runs[-1].call.feedbacks >= 1:
+                halted_at.append(time.monotonic())
+                runner.halt()
+                return
+            time.sleep(0.02)
 
     th = threading.Thread(target=supervisor)
     th.start()
     status = runner.run(timeout=60)
+    done.set()
     th.join(10)
+    assert halted_at, (status, [(r.skill, r.outcome, r.result and r.result.reply.message) for r in nodes.runs])
     assert not th.is_alive() and status == IDLE and runner.halted
     assert time.monotonic() - halted_at[0] < 2.0
     necklace = nodes.runs[-1]
