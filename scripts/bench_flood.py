@@ -107,7 +107,7 @@ def flood(domain: int, count: int = 1000, mib: float = 1.0, depth: int = 1000, s
         seconds = time.monotonic() - t0
         c.spin(settle)
         stop.set()
-        th.join()
+        th.join(5)
         after = {n: rss_mb(p.pid) for n, p in procs.items()}
         parts = {n: rss_parts(p.pid) for n, p in procs.items()}
         alive = {n: p.poll() is None for n, p in procs.items()}
