@@ -113,8 +113,8 @@ def _producers(actions: Sequence[str], effects: Sequence[Sequence[tuple[int, int
 def depths(features: Sequence[str], actions: Sequence[str], effects: Sequence[Sequence[tuple[int, int]]],
            learned: Mapping[str, Learned]) -> dict[str, int | None]:
     """Per feature, how many learned conditions deep it is: 0 when an action makes it with no positive literal
-    needed, else 1 + the depth of what its cheapest producer needs (ALL: the deepest literal, ANY: the shallowest);
-    None when no chain of known conditions reaches it."""
+    needed, else 1 + the depth of the deepest feature its cheapest producer's condition names (for ANY: of those
+    reached), so every positive literal's edge points right; None when no chain of known conditions reaches it."""
     index = {f: i for i, f in enumerate(features)}
     prod = _producers(actions, effects)
     d: dict[int, int | None] = {i: None for i in range(len(features))}
@@ -132,8 +132,8 @@ def depths(features: Sequence[str], actions: Sequence[str], effects: Sequence[Se
                 else:
                     ds = [d[g] for g in pos]
                     known = [x for x in ds if x is not None]
-                    if c.form == "any":
-                        cand = 1 + min(known) if known else None
+                    if c.form == "any":  # drawn right of every alternative it names that is reached
+                        cand = 1 + max(known) if known else None
                     else:
                         cand = 1 + max(known) if len(known) == len(ds) else None
                 if cand is not None and (best is None or cand < best):
