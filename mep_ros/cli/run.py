@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 
 from .. import orchestrator
+from ..core.errors import ConfigError
 from .options import add_arguments, add_serve_arguments, options_from_args
 
 
@@ -28,6 +29,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def cmd_run(args: argparse.Namespace) -> int:
     if args.robots != 1:
+        if args.view:
+            raise ConfigError(f"--view: serves one robot's run, not a fleet of --robots {args.robots}")
         return orchestrator.Fleet(options_from_args(args), args.robots).run()
     return orchestrator.Session(options_from_args(args)).run()
 
