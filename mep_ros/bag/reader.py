@@ -98,7 +98,7 @@ class Bag:
         except BagError:
             raise
         except Exception as e:  # noqa: BLE001 - rosbags raises many types
-            raise BagError(f"{path}: cannot open: {type(e).__name__}: {e} (try 'mep bag recover')") from e
+            raise BagError(f"{path}: cannot open: {type(e).__name__}: {str(e)[:200]} (try 'mep bag recover')") from e
         try:
             if not allow_old:
                 old = sorted(c.topic for c in self.reader.connections
