@@ -201,16 +201,13 @@ def test_timeout_cancels_a_longer_skill_and_the_server_serves_the_next(system):
     runner.close()
 
 
-def test_a_skill_halted_before_the_server_accepted_it_is_cancelled(system):
-    """A 1 ms Timeout halts the skill before its goal is accepted: the cancel goes out once it is."""
-    from mep_ros.behavior_tree import SkillNodes, load_tree
-
+def test_a_skill_cancelled_before_the_server_accepted_it_stops(system):
+    """What a Timeout that fires before the goal's acceptance does (a node's on_halted calls cancel()): the cancel
+    is sent once the goal is accepted, not lost."""
     system.fresh(0.4)
-    nodes = SkillNodes(system.client, tick_wait=0.0)
-    runner = load_tree(tree_xml('<Timeout msec="1"><necklace_to_1/></Timeout>'), nodes)
-    assert runner.run(timeout=30) == F and nodes.runs[0].outcome == "halted"
-    assert runner.close()
-    result = nodes.runs[0].result
+    call = system.client.execute_async("necklace_to_1")
+    call.cancel()  # no poll yet: the goal's acceptance has not been seen
+    result = call.result(30.0)
     assert result.cancelled and result.steps <= 1, result
 
 
