@@ -112,7 +112,7 @@ def test_one_bad_message_and_forgeries_spoil_nothing(tmp_path, capsys):
     from mep_ros.ros.convert import read_transition
 
     bag, real, put = forged_bag(tmp_path / "bag")
-    rep = mep("bag", "report", str(bag), "--json")
+    rep = mep_here(capsys, "bag", "report", str(bag), "--json", "--png", str(tmp_path / "r.png"))
     assert rep.returncode == 0, rep.stderr
     r = json.loads(rep.stdout)
     assert r["undecodable"]["undecodable"] == 1 and r["undecodable"]["per_topic"] == {"/mep/world/transitions": 1}
@@ -143,8 +143,10 @@ def test_one_bad_message_and_forgeries_spoil_nothing(tmp_path, capsys):
     assert rec.returncode == 0, rec.stderr
     assert "1 undecodable left out" in rec.stdout and f"left out /mep/world/transitions message {put['bad_index']}" \
         in rec.stdout, rec.stdout
-    r2 = json.loads(mep_here(capsys, "bag", "report", str(tmp_path / "rec"), "--json").stdout)
-    assert r2["undecodable"]["undecodable"] == 0 and r2["learnable"]["transitions"] == N
+    from mep_ros.bag.cli import learn_from_bag
+
+    r2 = learn_from_bag(str(tmp_path / "rec"), str(tmp_path / "lib2.json"))
+    assert r2["undecodable"]["undecodable"] == 0 and r2["transitions"] == N and r2["refused"] == put["forged"]
 
 
 def test_a_bag_without_the_worlds_record_is_learned_only_when_asked(tmp_path, capsys):
