@@ -176,6 +176,8 @@ class SkillServer(Node):
         out.result = convert.skill_result_msg(ex.result, self.service.interface, ex.budget, ex.seconds,
                                               None if ex.error is None else code_of(ex.error))
         self.pub_result.publish(out.result)  # the bag holds every execution's result, also the action's
+        if out.result.cancelled:
+            self.get_logger().info(f"execute {goal.skill[:MAX_TEXT]}: cancelled after {out.result.steps} step(s)")
         return out
 
     def _propose(self, request: Propose.Request, response: Propose.Response) -> Propose.Response:
