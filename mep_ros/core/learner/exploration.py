@@ -186,14 +186,22 @@ def goal_chain(state: int, goal: Sequence[Effect], producers: Mapping[Effect, Se
 
     layer = producers_of(e for e in goal if not holds(state, e))
     chain = list(layer)
+    condition = conditions.condition
     for level in range(depth):
         unmet = []
+        listed = state  # the features already in unmet (or on): a repeated effect brings no new producer
         for a in layer:
-            c = conditions.condition(a)
+            c = condition(a)
             if c.form in ("all", "any"):
-                unmet += [(f, v) for f, v in c.literals if v == 1 and not holds(state, (f, v))]
+                for f, v in c.literals:
+                    if v == 1 and not (listed >> f) & 1:
+                        listed |= 1 << f
+                        unmet.append((f, 1))
             elif untried_parents and level == 0 and c.form == "unknown":
-                unmet += candidate_parents(conditions, a, state)
+                for e in candidate_parents(conditions, a, state):
+                    if not (listed >> e[0]) & 1:
+                        listed |= 1 << e[0]
+                        unmet.append(e)
         layer = producers_of(unmet)
         if not layer:
             break
@@ -238,14 +246,15 @@ def goal_test(rng: random.Random, state: int, chain: Sequence[int], conditions: 
         batch: fewest new features (at least 1).
     """
     tests = []
+    evidence, condition, need = conditions.evidence, conditions.condition, max(1, batch)
     for a in chain:
-        ev = conditions.evidence[a]
-        verdict = conditions.condition(a).holds(state)  # None: not known yet
+        ev = evidence[a]
+        verdict = condition(a).holds(state)  # None: not known yet
         if ev.worked and verdict:
-            if conditions.open_at(a, state):
+            if ev.open_at(state):
                 tests.append(a)
-        elif ev.monotone and ev.new_features(state) >= max(1, batch) and (verdict is False if ev.worked
-                                                                           else verdict is not False):
+        elif ev.monotone and (state & ~ev.failed_on).bit_count() >= need and (  # ev.new_features(state), inline
+                verdict is False if ev.worked else verdict is not False):
             tests.append(a)
     if not tests:
         return None

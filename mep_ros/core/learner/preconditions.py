@@ -28,7 +28,7 @@ the STRIPS convention del(a) <= pre(a), until failures where it held refute it (
 from __future__ import annotations
 
 from collections.abc import Callable, Iterable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -52,15 +52,28 @@ class Condition:
     #: per literal (for the far edge of an OR's version space): its share of the credit for the successes,
     #: each success split evenly among the never-refuted literals that held there (1.0 = the most credited)
     credit: tuple[float, ...] = ()
+    #: the features of the literals that must be on, and of those that must be off, as bit masks (for holds)
+    on: int = field(default=0, init=False, repr=False, compare=False)
+    off: int = field(default=0, init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        on = off = 0
+        for f, v in self.literals:
+            if v:
+                on |= 1 << f
+            else:
+                off |= 1 << f
+        object.__setattr__(self, "on", on)
+        object.__setattr__(self, "off", off)
 
     def holds(self, state: int) -> bool | None:
         """Whether the condition holds in ``state`` (``None`` while it is unknown)."""
-        if self.form == "unknown":
-            return None
-        if self.form == "none":
-            return True
-        sat = (((state >> f) & 1) == v for f, v in self.literals)
-        return all(sat) if self.form == "all" else any(sat)
+        form = self.form
+        if form == "all":
+            return state & self.on == self.on and not state & self.off
+        if form == "any":
+            return bool(state & self.on) or bool(self.off & ~state)
+        return None if form == "unknown" else True
 
     def unmet(self, state: int) -> list[Literal]:
         """The literals that are false in ``state``."""
