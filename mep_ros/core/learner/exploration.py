@@ -186,12 +186,10 @@ def goal_chain(state: int, goal: Sequence[Effect], producers: Mapping[Effect, Se
 
     layer = producers_of(e for e in goal if not holds(state, e))
     chain = list(layer)
-    condition = conditions.condition
     for level in range(depth):
         unmet = []
         listed = state  # the features already in unmet (or on): a repeated effect brings no new producer
-        for a in layer:
-            c = condition(a)
+        for a, c in zip(layer, conditions.conditions(layer)):
             if c.form in ("all", "any"):
                 for f, v in c.literals:
                     if v == 1 and not (listed >> f) & 1:
@@ -246,10 +244,9 @@ def goal_test(rng: random.Random, state: int, chain: Sequence[int], conditions: 
         batch: fewest new features (at least 1).
     """
     tests = []
-    evidence, condition, need = conditions.evidence, conditions.condition, max(1, batch)
-    for a in chain:
+    evidence, need = conditions.evidence, max(1, batch)
+    for a, verdict in zip(chain, conditions.holds_at(chain, state)):  # verdict None: not known yet
         ev = evidence[a]
-        verdict = condition(a).holds(state)  # None: not known yet
         if ev.worked and verdict:
             if ev.open_at(state):
                 tests.append(a)

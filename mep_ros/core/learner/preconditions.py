@@ -370,6 +370,37 @@ class Preconditions:
             fit = ev.fitted()
         return fit[0]
 
+    def conditions(self, actions: Iterable[int]) -> list[Condition]:
+        """:meth:`condition` of each of ``actions``, in order (one call for a long list)."""
+        out = []
+        evidence = self.evidence
+        for a in actions:
+            ev = evidence[a]
+            fit = ev._fit
+            if fit is None or ev._pending > ev._total // 20:
+                fit = ev.fitted()
+            out.append(fit[0])
+        return out
+
+    def holds_at(self, actions: Iterable[int], state: int) -> list[bool | None]:
+        """Whether each of ``actions``' current condition holds at ``state`` (:meth:`Condition.holds`), in order."""
+        out = []
+        evidence = self.evidence
+        for a in actions:
+            ev = evidence[a]
+            fit = ev._fit
+            if fit is None or ev._pending > ev._total // 20:
+                fit = ev.fitted()
+            c = fit[0]
+            form = c.form
+            if form == "all":
+                out.append(state & c.on == c.on and not state & c.off)
+            elif form == "any":
+                out.append(bool(state & c.on) or bool(c.off & ~state))
+            else:
+                out.append(None if form == "unknown" else True)
+        return out
+
     def key(self, action: int) -> tuple:
         """(action, form, literals) of ``action``'s current condition: equal keys, the same learned condition."""
         c = self.condition(action)
