@@ -13,11 +13,12 @@ wires endpoints to it. Every method that reads the world runs on the caller's th
 
 from __future__ import annotations
 
+import contextlib
 import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Sequence
+from typing import Any, Callable, Iterator, Sequence
 
 from mep_ros.core.errors import BusyError, CommunicationError, ConfigError, MepError, PathError, UnknownNameError
 from mep_ros.core.learner import MepAgent, MepConfig, load_library, save_library
@@ -420,13 +421,16 @@ class SkillService:
             self.autosave.saved()
         return written
 
-    def _library_place(self, target: str, **kw: Any) -> Any:
-        """The opened place of library file ``target``; its errors say "library path '...'" once (the library's
-        reader prefixes "library" to what the place is called, so the place is called "path")."""
+    @contextlib.contextmanager
+    def _library_place(self, target: str, **kw: Any) -> Iterator[Any]:
+        """The opened place of library file ``target``, closed after the block; every error names it "library
+        path '...'" once (the library's reader and writer prefix "library" to some of theirs already)."""
         try:
-            return open_place(target, self.settings.allowed, "path", **kw)
+            with open_place(target, self.settings.allowed, "path", **kw) as place:
+                yield place
         except (PathError, ConfigError) as e:
-            raise type(e)(f"library {e}") from None
+            text = str(e)
+            raise type(e)(text if text.startswith("library ") else f"library {text}") from None
 
     def load(self, path: str = "", cancel: Cancel | None = None) -> tuple[str, int] | None:
         """Serve the library at ``path`` (or ``library_path``): the file and its skill count; None without a path.

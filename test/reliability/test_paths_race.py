@@ -154,6 +154,7 @@ def test_save_never_overwrites_a_recording_or_a_foreign_file_and_load_refuses_od
     for target in (bag / "run1_0.mcap", bag / "lib.json", bag / "sub" / "lib.json", allowed / "notes.txt"):
         r = save(target)
         assert r.code == Reply.FILE_ERROR and target.name in r.message, (target, r)
+        assert "library path '" in r.message and "library library" not in r.message, r  # said once (issue 31)
     assert (bag / "run1_0.mcap").read_bytes().startswith(b"\x89MCAP0") and (allowed / "notes.txt").read_text() == \
         "my notes\n"
     assert not (bag / "lib.json").exists() and not (bag / "sub").exists()
@@ -162,6 +163,7 @@ def test_save_never_overwrites_a_recording_or_a_foreign_file_and_load_refuses_od
         t0 = time.monotonic()
         r = load(target)
         assert r.code in (Reply.FILE_ERROR, Reply.LIBRARY_ERROR) and why in r.message and target.name in r.message, r
+        assert "library path '" in r.message and "library library" not in r.message, r
         assert time.monotonic() - t0 < 10, r
         lst = c.call(ListSkills, names.SKILL_SERVER_LIST, ListSkills.Request(), timeout=30)
         assert not lst.list.busy, lst
