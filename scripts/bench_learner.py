@@ -2,15 +2,29 @@
 """MEP cost benchmark: training cost per primitive step of every named variant, also as a multiple of the bare
 world step, and the decision cost (arm selection, batched P + UCB) as a skill's arm count grows (10, 100, 1000).
 
+With ``--scale``: training cost per step and peak memory against the world's size instead: Mining (22
+actions) and generated worlds of 300, 1,000, 2,400 and 6,000 actions (``generator.wide_world_dict``, about
+8.7 actions per feature: 2,400 actions over 276 features), mep_plus, each training in its own process;
+with ``--baseline REV`` the same trainings of the learner at git revision REV run alternately with this
+tree's (or, with ``--at REV2``, with those of revision REV2), and the table shows both side by side.
+
 Usage: scripts/bench_learner.py [--world mining[,mining_v2,...]] [--steps 5000] [--seed 0]
+       scripts/bench_learner.py --scale [--steps 1000] [--sizes 22,300,1000,2400,6000] [--baseline REV] [--at REV]
 Ratios are measured within one run, so they hold on a shared, noisy machine.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import os
 import random
+import resource
+import subprocess
+import sys
+import tempfile
 import time
+from pathlib import Path
 
 from mep_ros.core.learner import VARIANTS, MepAgent, MepConfig
 from mep_ros.core.port import LocalPort
@@ -53,12 +67,95 @@ def decision_seconds(world, n_arms: int, model: str, seed: int, reps: int = 50) 
     return (time.perf_counter() - t0) / reps
 
 
+#: --scale: actions -> features of the generated worlds (22: Mining itself)
+SCALE_FEATURES = {300: 35, 1000: 115, 2400: 276, 6000: 690}
+
+
+def scale_worker(world_file: str, steps: int, seed: int) -> None:
+    """One training in this process: print ms per step, peak RSS and the library's size as one JSON line."""
+    w = load_world(world_file)
+    w.reset(seed=seed)
+    port = LocalPort(w)
+    ag = MepAgent(port.interface, VARIANTS["mep_plus"], seed)
+    t0 = time.perf_counter()
+    rep = ag.train(port, steps)
+    dt = time.perf_counter() - t0
+    print(json.dumps({"ms": dt / max(1, rep["steps"]) * 1e3, "steps": rep["steps"], "arms": rep["arms"],
+                      "skills": rep["skills"], "rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}))
+
+
+def scale(args: argparse.Namespace) -> int:
+    import yaml
+
+    from mep_ros.core.generator import wide_world_dict
+
+    tmp = Path(tempfile.mkdtemp(prefix="bench_learner_"))
+    repo = str(Path(__file__).resolve().parents[1])
+
+    def tree_at(rev: str, option: str) -> str:
+        """mep_ros and worlds of git revision ``rev``, unpacked into the temporary folder."""
+        root = tmp / f"rev_{len(os.listdir(tmp))}"
+        root.mkdir()
+        archive = subprocess.run(["git", "-C", repo, "archive", rev, "mep_ros", "worlds"], capture_output=True,
+                                 check=False)
+        if archive.returncode:
+            sys.exit(f"bench_learner: {option} {rev[:40]!r}: git archive failed: "
+                     f"{archive.stderr.decode(errors='replace').strip()[:200]}")
+        subprocess.run(["tar", "-x", "-C", str(root)], input=archive.stdout, check=True)
+        return str(root)
+
+    trees = {f"at {args.at}": tree_at(args.at, "--at")} if args.at else {"this tree": repo}
+    if args.baseline:
+        trees = {f"at {args.baseline}": tree_at(args.baseline, "--baseline"), **trees}
+    sizes = [int(x) for x in args.sizes.split(",")]
+    rows = []
+    for n in sizes:
+        if n == 22:
+            label, wf = "mining", "mining"
+        else:
+            feats = SCALE_FEATURES.get(n, max(22, round(n / 8.7)))
+            label, wf = f"wide {feats}x{n}", str(tmp / f"wide_{n}.yaml")
+            Path(wf).write_text(yaml.safe_dump(wide_world_dict(feats, n, 1)), encoding="utf-8")
+        res = {}
+        for name, root in trees.items():  # alternately, world by world
+            env = dict(os.environ, PYTHONPATH=root)
+            out = subprocess.run([sys.executable, __file__, "--scale-worker", wf, "--steps", str(args.steps),
+                                  "--seed", str(args.seed)], env=env, cwd=tmp, capture_output=True, text=True)
+            if out.returncode:
+                sys.exit(f"bench_learner: the {name} training on {label} failed: {out.stderr.strip()[-400:]}")
+            res[name] = json.loads(out.stdout.strip().splitlines()[-1])
+            print(f"  {label}, {name}: {res[name]['ms']:.2f} ms/step, {res[name]['rss_mb']:.0f} MB", flush=True)
+        rows.append((label, n, res))
+    names = list(trees)
+    print(f"\nbench_learner --scale: mep_plus, {args.steps} training steps, seed {args.seed}; ms per step and peak RSS")
+    head = " | ".join(f"{x} ms/step | {x} MB" for x in names)
+    print(f"| world | actions | {head} |" + (" speed-up |" if len(names) > 1 else ""))
+    print("|---|---|" + "---|---|" * len(names) + ("---|" if len(names) > 1 else ""))
+    for label, n, res in rows:
+        cells = " | ".join(f"{res[x]['ms']:.2f} | {res[x]['rss_mb']:.0f}" for x in names)
+        extra = f" {res[names[0]]['ms'] / res[names[-1]]['ms']:.1f}x |" if len(names) > 1 else ""
+        print(f"| {label} | {n} | {cells} |{extra}")
+    return 0
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--world", default="mining")
-    ap.add_argument("--steps", type=int, default=5000)
+    ap.add_argument("--steps", type=int, default=None, help="training steps (default 5000; --scale: 1000)")
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--scale", action="store_true", help="training cost and memory against the number of actions")
+    ap.add_argument("--sizes", default="22,300,1000,2400,6000", help="--scale: action counts (22 = Mining)")
+    ap.add_argument("--baseline", metavar="REV", help="--scale: also the learner at git revision REV, alternately")
+    ap.add_argument("--at", metavar="REV", help="--scale: the learner at git revision REV instead of this tree")
+    ap.add_argument("--scale-worker", metavar="WORLD", help=argparse.SUPPRESS)
     args = ap.parse_args()
+    if args.scale_worker:
+        scale_worker(args.scale_worker, args.steps or 1000, args.seed)
+        return 0
+    if args.scale:
+        args.steps = args.steps or 1000
+        return scale(args)
+    args.steps = args.steps or 5000
     for wname in args.world.split(","):
         world = load_world(wname)
         bare = bare_step_seconds(world, 50_000, args.seed)
