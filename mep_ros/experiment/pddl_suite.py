@@ -75,7 +75,7 @@ def build_suite(domains: tuple[str, ...] = DOMAINS, per_domain: int = PER_DOMAIN
     src = pddl_dir(progress)
     wdir = cache_dir() / "worlds"
     wdir.mkdir(parents=True, exist_ok=True)
-    index = wdir / "index.yaml"
+    index = cache_dir() / "suite_index.yaml"
     known = yaml.safe_load(index.read_text()) if index.is_file() else {}
     out: list[SuiteWorld] = []
     for d in domains:

@@ -241,8 +241,8 @@ class _Grounder:
             if lit[0] != "=" and lit[0] not in self.dom.predicates:
                 continue
             vs = [x for x in lit[1:] if x.startswith("?")]
-            if not all(v in names for v in vs):
-                continue
+            if not vs or not all(v in names for v in vs):
+                continue  # a ground literal is folded when the precondition is grounded
             last = max((names.index(v) for v in vs), default=0)
             checks[last].append((lit, positive))
         return checks
@@ -400,7 +400,7 @@ def ground_problem(dom: Domain, prob: Problem, *, noise: dict[str, Any] | None =
     g = _Grounder(dom, prob, action_predicates)
     goal = g.ground(prob.goal, {}, f"{prob.source}: :goal")
     if goal is False:
-        raise PddlError(f"{prob.source}: the goal can never hold (it contradicts atoms no action changes)")
+        raise PddlError(f"{prob.source}: no plan reaches the goal: it contradicts atoms no action changes")
     lits = [goal] if goal is not True and goal[0] == "lit" else (goal[1] if goal is not True else [])
     if goal is not True and (goal[0] == "or" or any(x[0] != "lit" for x in lits)):
         raise PddlError(f"{prob.source}: a disjunctive goal (or, exists, imply) cannot be a world's goal")
