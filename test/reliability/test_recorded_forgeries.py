@@ -6,14 +6,12 @@ its operator and no /clock: its housekeeping is steady, so it still learns what 
 A forger publishes on ``world/transitions`` one raw message whose ``bool[]`` length field says 2^31 (its bytes
 made here), copies of the world's real session with other content for the seqs about to be made, copies of
 another session and of seqs the world never makes; a third party makes the real steps through ``world/act``.
-``mep bag report`` and ``mep bag learn`` read the whole bag and learn exactly the real steps: what the world's
+``mep bag learn`` reads the whole bag and learns exactly the real steps: what the world's
 history says, copied by the recorder to ``world/record``; every forged copy is refused; the idle skill server
 learned the same steps live.
 """
 
 from __future__ import annotations
-
-import json
 
 import pytest
 
@@ -46,7 +44,7 @@ def refuse_sim_time(c) -> None:  # noqa: ANN001
         assert got is (node == "skill_server")  # the operator's start value stays; nobody else's changed
 
 
-def test_forged_and_undecodable_copies_are_recorded_and_never_learned(procs, capsys):
+def test_forged_and_undecodable_copies_are_recorded_and_never_learned(procs):
     from rclpy.executors import SingleThreadedExecutor
 
     from mep_msgs.msg import Transition
@@ -90,19 +88,16 @@ def test_forged_and_undecodable_copies_are_recorded_and_never_learned(procs, cap
     print(procs.log("recorder")[-600:])
     assert recorder.returncode == 0
 
-    from mep_ros.cli import main
+    from mep_ros.bag.cli import learn_from_bag
 
-    capsys.readouterr()
-    assert main(["bag", "report", str(bag), "--json"]) == 0  # the CLI's main in this process (the nodes are real)
-    r = json.loads(capsys.readouterr().out)
-    print({k: r[k] for k in ("transitions", "learnable", "undecodable")})
-    assert r["undecodable"]["undecodable"] == 1
-    assert r["learnable"]["from_record"] and r["learnable"]["transitions"] == REAL
-    assert r["learnable"]["refused"] == len(forged), r["learnable"]
-    assert main(["bag", "learn", str(bag), "--out", str(procs.tmp / "lib.json")]) == 0
-    out = capsys.readouterr().out
-    print(out)
-    assert f"learned from {REAL} transitions ({len(forged)} refused" in out
+    # offline, in this process (the nodes are the real processes; test/bag/test_bad_messages.py runs the CLI)
+    r = learn_from_bag(str(bag), str(procs.tmp / "lib.json"))
+    print({k: r[k] for k in ("transitions", "refused_by_reason", "confirmed_copies", "undecodable")})
+    assert r["undecodable"]["undecodable"] == 1 and "2147483648" in r["undecodable"]["first"][0]["error"]
+    assert r["from_record"] and r["transitions"] == REAL and r["confirmed_copies"] == REAL
+    assert r["refused"] == len(forged) and r["refused_by_reason"] == {
+        "forged (not what the world recorded for its seq)": 50, "another session than the world's": 25,
+        "not in the world's record": 25}, r
 
 
 def _record_count(bag) -> int:  # noqa: ANN001
