@@ -18,7 +18,7 @@ CSV_COLUMNS = [
     "steps_mean", "steps_std", "steps_min", "steps_max", "steps_vs_oracle", "oracle_steps_mean",
     "train_steps", "train_seconds", "plan_seconds", "run_seconds", "errors", "gave_up",
     "paper_success_rate", "paper_steps_mean", "paper_steps_std", "method_base", "train_budget",
-    "train_steps_median", "train_learned",
+    "train_steps_median", "train_learned", "exact_share",
 ]
 
 
@@ -105,6 +105,9 @@ def aggregate(records: Iterable[dict[str, Any]], worlds: Sequence[str], methods:
                 # why each run's training ended (the MEP methods: budget, learned, cancelled)
                 "train_stops": _counts(r.get("extra", {}).get("train_stop") for r in rs),
                 "train_learned": sum(1 for r in rs if r.get("extra", {}).get("train_stop") == "learned"),
+                # the mean share of actions whose learned condition is exactly the true one (model_compare)
+                "exact_share": _mean([float(r["extra"]["exact_share"]) for r in rs
+                                      if r.get("extra", {}).get("exact_share") is not None]),
                 "train_seconds": _mean([float(r.get("train_seconds", 0.0)) for r in rs]),
                 "plan_seconds": _mean([float(r.get("plan_seconds", 0.0)) for r in rs]),
                 "run_seconds": _mean([float(r.get("wall_seconds", 0.0)) for r in rs]),
@@ -232,8 +235,8 @@ def render_markdown(rows: list[dict[str, Any]], worlds: Sequence[str], methods: 
     for w in worlds:
         out += [f"### {w}", "",
                 ("| method | runs | success [95% CI] | paper | steps | paper steps | steps / oracle | train steps "
-                 "(median) | train s/run | plan s/run | errors |"),
-                "|---|---|---|---|---|---|---|---|---|---|---|"]
+                 "(median) | conditions exact | train s/run | plan s/run | errors |"),
+                "|---|---|---|---|---|---|---|---|---|---|---|---|"]
         for m in methods:
             r = by.get((w, m))
             if r is None:
@@ -244,7 +247,8 @@ def render_markdown(rows: list[dict[str, Any]], worlds: Sequence[str], methods: 
                 f"| {_label(m)} | {r['runs']} | {_pct(r['success_rate'])} [{100 * lo:.0f}-{100 * hi:.0f}] | "
                 f"{_pct(r['paper_success_rate'])} | {_steps(r['steps_mean'], r['steps_std'])} | "
                 f"{_steps(r['paper_steps_mean'], r['paper_steps_std']) if r['paper_success_rate'] is not None else '-'} | "
-                f"{ratio} | {_train_steps(r)} | {_secs(r['train_seconds'])} | {_secs(r['plan_seconds'])} | {r['errors']} |")
+                f"{ratio} | {_train_steps(r)} | {_pct(r.get('exact_share'))} | {_secs(r['train_seconds'])} | "
+                f"{_secs(r['plan_seconds'])} | {r['errors']} |")
         out.append("")
     return "\n".join(out) + "\n"
 

@@ -71,6 +71,10 @@ class MepPlanner:
                                                         else Status.GAVE_UP)
         extra: dict[str, Any] = {"arms": report["arms"], "skills": report["skills"], "skills_called": res["skills"],
                                  "train_stop": report["stop"], "config": self.config.to_dict()}
+        if self.config.conditions:
+            from ..model_compare import compare
+
+            extra["exact_share"] = compare(agent.conditions(), world).to_dict()["share_exact"]
         return RunResult(self.name, world.name, seed, status, res["steps"], trajectory=res["actions"],
                          train_steps=report["steps"], train_seconds=t1 - t0, plan_seconds=t2 - t1,
                          message=res["message"], extra=extra)

@@ -1,0 +1,95 @@
+#!/usr/bin/env python3
+"""The PDDL benchmark suite: PDDLGym's smallest solvable problems as worlds, the learner against the oracle.
+
+Fetches the PDDL files of the ``pddlgym`` 0.0.7 wheel into a cache (mep_ros.experiment.pddl_suite; nothing
+of its gym code is imported), grounds the two smallest solvable problems of each of 18 domains (<= 100
+features, <= 300 ground actions, plans <= 20 steps), runs ``mep experiment`` on them and prints one
+markdown table: features, actions, plan length, then per training budget the success (of the runs) and
+the mean steps over the oracle's on the successful runs, and the share of exactly learned conditions.
+
+Usage: scripts/bench_pddl.py [--runs 5] [--steps 500,1000,5000] [--noise none|0.05] [--jobs 2]
+                             [--methods mep_plus] [--domains blocks,hanoi] [--out runs/pddl] [--seed 7000]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+
+from mep_ros.experiment.pddl_suite import DOMAINS, build_suite  # noqa: E402
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--runs", type=int, default=5)
+    ap.add_argument("--steps", default="500,1000,5000", help="training budgets (auto = until learned)")
+    ap.add_argument("--noise", default="none", help="none, or single-flip probability (e.g. 0.05)")
+    ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--methods", default="mep_plus")
+    ap.add_argument("--domains", default=",".join(DOMAINS))
+    ap.add_argument("--out", default="runs/pddl")
+    ap.add_argument("--seed", type=int, default=7000, help="base seed of the runs (choose one not tuned on)")
+    a = ap.parse_args()
+    suite = build_suite(tuple(a.domains.split(",")))
+    worlds = [str(w.path) for w in suite]
+    if a.noise != "none":
+        import yaml
+
+        noisy = Path(a.out) / "worlds"
+        noisy.mkdir(parents=True, exist_ok=True)
+        out = []
+        for w in suite:
+            d = yaml.safe_load(w.path.read_text())
+            d["noise"] = {"model": "single_flip", "p": float(a.noise)}
+            p = noisy / w.path.name
+            p.write_text(yaml.safe_dump(d, sort_keys=False, width=100))
+            out.append(str(p))
+        worlds = out
+    out_dir = Path(a.out)
+    cmd = [sys.executable, "-c", "import sys; from mep_ros.cli import main; sys.exit(main(sys.argv[1:]))",
+           "experiment", "--worlds", ",".join(worlds), "--methods", f"{a.methods},oracle", "--runs", str(a.runs),
+           "--jobs", str(a.jobs), "--train-steps", a.steps, "--seed", str(a.seed), "--out", str(out_dir)]
+    r = subprocess.run(cmd)
+    if r.returncode != 0:
+        return r.returncode
+    rows = json.loads((out_dir / "results.json").read_text())["rows"]
+    print_table(suite, rows, a.methods.split(","))
+    return 0
+
+
+def print_table(suite, rows, methods) -> None:  # noqa: ANN001
+    oracle = {r["world"]: r for r in rows if r["method"] == "oracle"}
+    cols = sorted({r["method"] for r in rows if r["method"] != "oracle"})
+    print("| problem | features | actions | plan | " + " | ".join(cols) + " |")
+    print("|---|---|---|---|" + "---|" * len(cols))
+    ratios: dict[str, list[float]] = {c: [] for c in cols}
+    for w in suite:
+        name = w.path.stem
+        cells = []
+        for c in cols:
+            row = next((r for r in rows if r["world"] == name and r["method"] == c), None)
+            if row is None:
+                cells.append("-")
+                continue
+            o = oracle.get(name, {}).get("steps_mean")
+            ratio = row["steps_mean"] / o if row.get("steps_mean") is not None and o else None
+            if ratio is not None:
+                ratios[c].append(ratio)
+            exact = row.get("exact_share")
+            cells.append(f"{row['successes']}/{row['runs']}" + (f", {ratio:.2f}x" if ratio is not None else "")
+                         + (f", exact {exact:.0%}" if exact is not None else ""))
+        print(f"| {w.domain}/{w.problem} | {w.features} | {w.actions} | {w.plan} | " + " | ".join(cells) + " |")
+    for c in cols:
+        if ratios[c]:
+            print(f"{c}: median steps/oracle {statistics.median(ratios[c]):.2f}x, max {max(ratios[c]):.2f}x")
+
+
+if __name__ == "__main__":
+    sys.exit(main())
