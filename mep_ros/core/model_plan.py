@@ -16,6 +16,7 @@ from __future__ import annotations
 from collections import deque
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
+from functools import lru_cache
 
 #: a literal: (feature index, value 0/1)
 Literal = tuple[int, int]
@@ -119,8 +120,17 @@ def plan(model: ActionModel, state: int, goal: Sequence[Literal], *, avoid: Iter
 def next_step(model: ActionModel, state: int, goal: Sequence[Literal], *, avoid: Iterable[tuple[int, int]] = (),
               max_expansions: int = MAX_EXPANSIONS) -> tuple[Literal, int] | None:
     """The goal literal to pursue next and the action planned for it: the first planned action's first effect
-    that does not hold at ``state``; ``None`` when there is no plan (the caller falls back to its own order)."""
-    steps = plan(model, state, goal, avoid=avoid, max_expansions=max_expansions)
+    that does not hold at ``state``; ``None`` when there is no plan (the caller falls back to its own order).
+    Remembered per (model, state, goal, avoided here): a loop that asks again without anything changed
+    (an idle call, a model without a plan) pays for one search."""
+    banned = tuple(sorted({a for a, s in avoid if s == state}))
+    return _next_step(model, state, tuple(goal), banned, max_expansions)
+
+
+@lru_cache(maxsize=256)
+def _next_step(model: ActionModel, state: int, goal: tuple[Literal, ...], banned: tuple[int, ...],
+               max_expansions: int) -> tuple[Literal, int] | None:
+    steps = plan(model, state, goal, avoid=[(a, state) for a in banned], max_expansions=max_expansions)
     if not steps:
         return None
     a = steps[0]
