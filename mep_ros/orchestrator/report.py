@@ -172,6 +172,8 @@ class LiveView:
         self.state = LiveState(title, params, w)
         self.server = LiveServer(self.state, port)
         self.subscriptions: list[Any] = []
+        self.steps: list[Any] = []
+        self.node: Any = None
 
     @property
     def url(self) -> str:
@@ -181,11 +183,17 @@ class LiveView:
         """Subscribe ``node`` (the session's rclpy node) to the topics and start serving."""
         from mep_ros.report.live import subscribe
 
+        self.node = node
         self.subscriptions = subscribe(node, self.state)
         self.server.start()
 
     def phase(self, text: str) -> None:
+        """The run's phase (training, evaluating, serving, stopping); after training, the episodes' steps too."""
+        from mep_ros.report.live import subscribe
+
         self.state.set_phase(text)
+        if text in ("evaluating", "serving") and self.node is not None and not self.steps:
+            self.steps = subscribe(self.node, self.state, steps=True)
 
     def close(self) -> None:
         self.server.close()

@@ -208,8 +208,16 @@ def model_graph(features: Sequence[str], actions: Sequence[str], effects: Sequen
         "rankdir": "LR", "ranksep": "0.22", "nodesep": "0.12", "fontname": "Helvetica", "fontsize": str(ROW_FONT),
         "labelloc": "b", "labeljust": "l", "newrank": "true", "bgcolor": "white", "pad": "0.1"},
         node_attr={"shape": "plain", "fontname": "Helvetica"})
-    top = max((v for v in dep.values() if v is not None), default=0)
-    rank_of = {f: (dep[f] if dep[f] is not None else top + 1) for f in shown}
+    # the columns: the learned depth; a feature no learned chain reaches goes where the true conditions put it
+    # (with a world), else into one last column
+    layout = dep
+    if truth is not None:
+        stand_in = {a: (c if c.form != "unknown" or a not in truth
+                        else Learned("all", tuple(sorted(truth[a].literals)))) for a, c in learned.items()}
+        stand_in.update({a: Learned("all", tuple(sorted(t.literals))) for a, t in truth.items() if a not in learned})
+        layout = depths(features, actions, effects, stand_in)
+    top = max((v for v in layout.values() if v is not None), default=0)
+    rank_of = {f: (layout[f] if layout[f] is not None else top + 1) for f in shown}
     for r in sorted(set(rank_of.values())):
         with g.subgraph() as s:
             s.attr(rank="same")

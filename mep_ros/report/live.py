@@ -4,7 +4,7 @@
 and their learned conditions, the newest transitions and goal results), thread-safe; :func:`subscribe` feeds
 it from an rclpy node (the orchestrator's own); :class:`LiveServer` serves it with the standard library's
 ``http.server`` on the loopback address only: ``/`` is the report page (it reloads itself every
-``refresh`` seconds), ``/state.json`` the same data as JSON. The page is drawn only when it is asked for,
+:data:`REFRESH` seconds), ``/state.json`` the same data as JSON. The page is drawn only when it is asked for,
 in the server's thread, so a run nobody watches does no drawing at all.
 """
 
@@ -25,6 +25,11 @@ HOST = "127.0.0.1"
 KEEP_TRANSITIONS = 2000
 #: how many of the newest goal results (episodes) it shows as strips
 KEEP_EPISODES = 20
+#: seconds between the page's reloads in the browser
+REFRESH = 5.0
+#: the model graph is drawn again at most this often (seconds): Graphviz takes a fraction of a second of the
+#: machine that trains
+GRAPH_PERIOD = 10.0
 
 
 class LiveState:
@@ -49,6 +54,7 @@ class LiveState:
         self.phase = "starting"
         self._graph_key: Any = None
         self._graph: dict[str, Any] = {}
+        self._graph_at = 0.0
 
     def now(self) -> float:
         return round(time.monotonic() - self.t0, 3)
@@ -105,8 +111,9 @@ class LiveState:
             self.phase = phase
 
     # ------------------------------------------------------------------ read by the server
-    def data(self) -> dict[str, Any]:
-        """The report's data (as :func:`mep_ros.report.run_data.run_data` gives it for a finished run)."""
+    def data(self, graph: bool = True) -> dict[str, Any]:
+        """The report's data (as :func:`mep_ros.report.run_data.run_data` gives it for a finished run); ``graph``:
+        with the model graph (drawn again when due, see :meth:`graph`)."""
         from .messages import step_outcome
 
         with self.lock:
@@ -118,6 +125,7 @@ class LiveState:
                 "title": self.title, "params": list(self.params) + [("phase", self.phase)],
                 "training": list(self.training), "links": [], "notes": [],
                 "live": {"steps_seen": self.steps_seen, "train_done": self.train["done"],
+                         "steps": self.train["done"] + self.steps_seen,
                          "train_total": self.train["total"], "phase": self.phase, "episodes": len(self.results),
                          "seconds": self.now()},
                 "results": {"episodes": [{"episode": r["episode"], "success": r["success"], "steps": r["steps"],
@@ -134,7 +142,8 @@ class LiveState:
                      for x in window if x[3] == episode]
             strips.append({"episode": r["episode"], "success": r["success"], "steps": steps, "message": r["message"]})
         d["strips"] = strips
-        d["graph"] = self.graph()
+        if graph:
+            d["graph"] = self.graph()
         return d
 
     def graph(self) -> dict[str, Any]:
@@ -143,7 +152,8 @@ class LiveState:
 
         with self.lock:
             key = json.dumps(self.conditions, sort_keys=True)
-            if key == self._graph_key:
+            recent = self._graph and time.monotonic() - self._graph_at < GRAPH_PERIOD and self.phase != "stopping"
+            if key == self._graph_key or recent:
                 return self._graph
             features, actions, effects, rows = list(self.features), list(self.actions), list(self.effects), \
                 list(self.conditions)
@@ -157,15 +167,19 @@ class LiveState:
         except Exception as e:  # noqa: BLE001 - the view shows what went wrong, the run goes on
             out = {"error": f"{type(e).__name__}: {str(e)[:200]}"}
         with self.lock:
-            self._graph_key, self._graph = key, out
+            self._graph_key, self._graph, self._graph_at = key, out, time.monotonic()
         return out
 
 
-def subscribe(node: Any, state: LiveState) -> list[Any]:
+def subscribe(node: Any, state: LiveState, steps: bool = False) -> list[Any]:
     """Feed ``state`` from the mep topics seen by ``node`` (its namespace); the subscriptions.
 
-    ``world/transitions`` is read best effort: the live view may miss a step under load, the recorder
-    (reliable) never does, and the world's publisher waits for no acknowledgement from it.
+    Without ``steps``: the world's description, training feedback, library snapshots and goal results, what the
+    view shows while the system trains. With ``steps``: ``world/transitions`` and ``skill_server/events``, the
+    episodes' steps and their skills, subscribed once training is over (training's thousands of steps and arm
+    events would cost it, and the view shows no training step one by one). ``world/transitions`` is read best
+    effort: the view may miss a step under load, the recorder (reliable) never does, and the world's publisher
+    waits for no acknowledgement from the view.
     """
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
@@ -173,13 +187,14 @@ def subscribe(node: Any, state: LiveState) -> list[Any]:
     from mep_msgs_py import names
     from mep_msgs_py.qos import EVENTS, LATCHED
 
-    best_effort = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000, reliability=ReliabilityPolicy.BEST_EFFORT,
-                             durability=DurabilityPolicy.VOLATILE)
+    if steps:
+        best_effort = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
+                                 reliability=ReliabilityPolicy.BEST_EFFORT, durability=DurabilityPolicy.VOLATILE)
+        return [node.create_subscription(SkillEvent, names.SKILL_SERVER_EVENTS, state.on_event, EVENTS),
+                node.create_subscription(Transition, names.WORLD_TRANSITIONS, state.on_transition, best_effort)]
     return [node.create_subscription(WorldDescription, names.WORLD_DESCRIPTION, state.on_description, LATCHED),
             node.create_subscription(Feedback, names.SKILL_SERVER_FEEDBACK, state.on_feedback, EVENTS),
             node.create_subscription(LibrarySnapshot, names.SKILL_SERVER_LIBRARY, state.on_library, LATCHED),
-            node.create_subscription(SkillEvent, names.SKILL_SERVER_EVENTS, state.on_event, EVENTS),
-            node.create_subscription(Transition, names.WORLD_TRANSITIONS, state.on_transition, best_effort),
             node.create_subscription(GoalResult, names.GOAL_EXECUTOR_RESULT, state.on_result, EVENTS)]
 
 
@@ -190,7 +205,7 @@ class LiveServer:
         ConfigError: the port cannot be bound (in use, or not allowed), naming it.
     """
 
-    def __init__(self, state: LiveState, port: int = 0, refresh: float = 2.0) -> None:
+    def __init__(self, state: LiveState, port: int = 0, refresh: float = REFRESH) -> None:
         from .page import render_page
 
         self.state = state
@@ -202,8 +217,7 @@ class LiveServer:
                     body = render_page(state.data(), refresh=refresh).encode("utf-8")
                     kind = "text/html; charset=utf-8"
                 elif path == "/state.json":
-                    d = state.data()
-                    d.pop("graph", None)
+                    d = state.data(graph=False)
                     body = json.dumps(d, default=str).encode("utf-8")
                     kind = "application/json"
                 else:

@@ -189,10 +189,10 @@ def render_page(data: dict[str, Any], refresh: float | None = None) -> str:
     live = data.get("live")
     if live:
         total = f"/{live['train_total']}" if live.get("train_total") else ""
-        body.append(f'<p class="live" id="live">live: {_e(live["phase"])}, training step '
-                    f'<b id="train-done">{live["train_done"]}</b>{total}, <b id="steps-seen">{live["steps_seen"]}</b> '
-                    f'steps seen, <b id="episodes-done">{live["episodes"]}</b> episodes, {live["seconds"]:.0f} s '
-                    f'(this page reloads every {refresh or 0:g} s)</p>')
+        body.append(f'<p class="live" id="live">live: {_e(live["phase"])}, <b id="steps">{live["steps"]}</b> steps '
+                    f'(training <b id="train-done">{live["train_done"]}</b>{total}, then '
+                    f'<b id="steps-seen">{live["steps_seen"]}</b>), <b id="episodes-done">{live["episodes"]}</b> '
+                    f'episodes, {live["seconds"]:.0f} s (this page reloads every {refresh or 0:g} s)</p>')
     for n in data.get("notes", []):
         body.append(f'<p class="note">{_e(n)}</p>')
     body.append("<h2>Parameters</h2><table id=\"parameters\">" + "".join(

@@ -130,17 +130,17 @@ def live_run(tmp_path_factory):
             with urllib.request.urlopen(url + "state.json", timeout=10) as r:
                 return json.loads(r.read())
 
-        wait_until(lambda: state()["live"]["steps_seen"] > 0, 90, "the first steps in the live view", procs=[proc])
+        wait_until(lambda: state()["live"]["steps"] > 0, 90, "the first steps in the live view", procs=[proc])
         if CHROMIUM is not None:
             for k in range(2):
                 if k:  # the second load once more steps were seen than at the first
-                    wait_until(lambda: state()["live"]["steps_seen"] > loads[0]["steps"], 60, "more steps",
+                    wait_until(lambda: state()["live"]["steps"] > loads[0]["steps"], 60, "more steps",
                                procs=[proc])
                 net = tmp / f"live{k}.netlog.json"
                 dom = chromium(tmp, url, "--dump-dom", netlog=net)
                 shot = tmp / f"live{k}.png"
                 chromium(tmp, url, f"--screenshot={shot}", "--window-size=1400,1800")
-                steps = int(re.search(r'id="steps-seen">(\d+)<', dom).group(1))
+                steps = int(re.search(r'id="steps">(\d+)<', dom).group(1))
                 loads.append({"dom": dom, "steps": steps, "netlog": net, "screenshot": shot})
         code = proc.wait(timeout=300)
     finally:
