@@ -36,15 +36,27 @@ def regular_file(p: Path) -> Path:
     try:
         st = p.stat()
     except OSError as e:
-        raise BagError(f"{p}: cannot read: {e.strerror or e}") from None
+        raise BagError(f"{shown(p)}: cannot read: {e.strerror or e}") from None
     if not stat.S_ISREG(st.st_mode):
-        raise BagError(f"{p}: not a regular file ({kind(st.st_mode)}); a bag holds regular files only")
+        raise BagError(f"{shown(p)}: not a regular file ({kind(st.st_mode)}); a bag holds regular files only")
     return p
 
 
 def bag_paths(path: str | os.PathLike[str]) -> list[Path]:
     """What to give AnyReader: a bag directory with metadata.yaml, or a single .mcap file (regular files only)."""
-    p = Path(path)
+    try:
+        return _bag_paths(Path(path))
+    except OSError as e:  # a name too long, a loop of symlinks, no permission: one line, the path clipped
+        raise BagError(f"{shown(path)}: {e.strerror or e}") from None
+
+
+def shown(path: str | os.PathLike[str]) -> str:
+    """A path as an error shows it (at most 200 characters)."""
+    text = os.fspath(path)
+    return text if len(text) <= 200 else text[:197] + "..."
+
+
+def _bag_paths(p: Path) -> list[Path]:
     if p.is_dir():
         meta = p / "metadata.yaml"
         if meta.exists() or meta.is_symlink():
@@ -58,13 +70,13 @@ def bag_paths(path: str | os.PathLike[str]) -> list[Path]:
             return [regular_file(f) for f in files]
         active = sorted(p.glob("*.mcap.active"))
         hint = f" (found {len(active)} unfinished .mcap.active: run 'mep bag recover {p}')" if active else ""
-        raise BagError(f"{p}: no metadata.yaml and no finished .mcap file{hint}")
+        raise BagError(f"{shown(p)}: no metadata.yaml and no finished .mcap file{hint}")
     if p.name.endswith(".mcap.active") and p.exists():
         regular_file(p)
-        raise BagError(f"{p}: an unfinished file; run 'mep bag recover {p}'")
+        raise BagError(f"{shown(p)}: an unfinished file; run 'mep bag recover {shown(p)}'")
     if p.suffix == ".mcap" and p.exists():
         return [regular_file(p)]
-    raise BagError(f"{p}: not a bag directory or .mcap file")
+    raise BagError(f"{shown(p)}: not a bag directory or .mcap file")
 
 
 def typestore_of(connections: list[Any]) -> Any:

@@ -24,7 +24,7 @@ from mcap.stream_reader import StreamReader
 
 from mep_ros.core.errors import BagError
 
-from .reader import regular_file
+from .reader import regular_file, shown
 from .types import jazzy, register_schema
 from .writer import ACTIVE, BagWriter, qos_dict
 
@@ -87,10 +87,17 @@ class RecoverReport:
 
 
 def _files(src: Path) -> list[Path]:
+    try:
+        return _listed(src)
+    except OSError as e:  # a name too long, no permission: one line, the path clipped
+        raise BagError(f"{shown(src)}: {e.strerror or e}") from None
+
+
+def _listed(src: Path) -> list[Path]:
     if src.exists() and not src.is_dir():
         return [regular_file(src)]
     if not src.is_dir():
-        raise BagError(f"{src}: no such bag directory or file")
+        raise BagError(f"{shown(src)}: no such bag directory or file")
     files = [p for p in src.iterdir() if p.name.endswith(".mcap") or p.name.endswith(".mcap" + ACTIVE)]
     for p in files:
         regular_file(p)
@@ -101,7 +108,7 @@ def _files(src: Path) -> list[Path]:
         return (int(tail) if tail.isdigit() else 0, p.name)
 
     if not files:
-        raise BagError(f"{src}: no .mcap or .mcap.active files")
+        raise BagError(f"{shown(src)}: no .mcap or .mcap.active files")
     return sorted(files, key=index)
 
 

@@ -35,6 +35,10 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+#: the longest error a command prints
+MAX_ERROR = 2000
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``mep`` console script."""
     parser = build_parser()
@@ -42,7 +46,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         return int(args.func(args) or 0)
     except MepError as e:
-        print(f"mep {args.command}: error: {e}", file=sys.stderr)
+        text = str(e)  # clipped: an error may quote what it was given (a path, a field, a value)
+        print(f"mep {args.command}: error: {text if len(text) <= MAX_ERROR else text[:MAX_ERROR - 3] + '...'}",
+              file=sys.stderr)
         return 1
     except KeyboardInterrupt:
         print(f"mep {args.command}: interrupted", file=sys.stderr)

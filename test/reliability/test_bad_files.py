@@ -49,3 +49,14 @@ def test_the_5000_digit_index_as_a_process(tmp_path):
                         str(robot_file(tmp_path, "position[" + "9" * 5000 + "]"))],
                        capture_output=True, text=True, timeout=60)
     assert p.returncode == 1 and "Traceback" not in p.stderr and len(p.stderr.strip().splitlines()) == 1, p.stderr
+
+
+@pytest.mark.parametrize("command", ["info", "learn", "report", "recover"])
+def test_a_bag_path_too_long_for_the_os_is_one_short_line(capsys, command):
+    """A 10,000-character bag path (the OS: 'File name too long'): one short line, exit 1, never a traceback."""
+    from mep_ros.cli import main
+
+    extra = ["--out", "/tmp/x"] if command in ("learn", "recover") else []
+    assert main(["bag", command, "/nowhere/" + "x" * 10_000, *extra]) == 1
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and len(err) < 400 and "File name too long" in err, err[-300:]
