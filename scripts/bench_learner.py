@@ -80,10 +80,11 @@ def scale_worker(world_file: str, steps: int, seed: int) -> None:
     w.reset(seed=seed)
     port = LocalPort(w)
     ag = MepAgent(port.interface, VARIANTS["mep_plus"], seed)
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     rep = ag.train(port, steps)
-    dt = time.perf_counter() - t0
-    print(json.dumps({"ms": dt / max(1, rep["steps"]) * 1e3, "steps": rep["steps"], "arms": rep["arms"],
+    dt, dc = time.perf_counter() - t0, time.process_time() - c0
+    n = max(1, rep["steps"])
+    print(json.dumps({"ms": dt / n * 1e3, "cpu_ms": dc / n * 1e3, "steps": rep["steps"], "arms": rep["arms"],
                       "skills": rep["skills"], "rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}))
 
 
@@ -127,16 +128,18 @@ def scale(args: argparse.Namespace) -> int:
             if out.returncode:
                 sys.exit(f"bench_learner: the {name} training on {label} failed: {out.stderr.strip()[-400:]}")
             res[name] = json.loads(out.stdout.strip().splitlines()[-1])
-            print(f"  {label}, {name}: {res[name]['ms']:.2f} ms/step, {res[name]['rss_mb']:.0f} MB", flush=True)
+            print(f"  {label}, {name}: {res[name]['ms']:.2f} ms/step ({res[name]['cpu_ms']:.2f} CPU), "
+                  f"{res[name]['rss_mb']:.0f} MB", flush=True)
         rows.append((label, n, res))
     names = list(trees)
-    print(f"\nbench_learner --scale: mep_plus, {args.steps} training steps, seed {args.seed}; ms per step and peak RSS")
-    head = " | ".join(f"{x} ms/step | {x} MB" for x in names)
+    print(f"\nbench_learner --scale: mep_plus, {args.steps} training steps, seed {args.seed}; CPU ms per step (the "
+          "process's CPU time: what a busy machine changes least), wall ms per step, peak RSS")
+    head = " | ".join(f"{x} CPU ms/step | wall | MB" for x in names)
     print(f"| world | actions | {head} |" + (" speed-up |" if len(names) > 1 else ""))
-    print("|---|---|" + "---|---|" * len(names) + ("---|" if len(names) > 1 else ""))
+    print("|---|---|" + "---|---|---|" * len(names) + ("---|" if len(names) > 1 else ""))
     for label, n, res in rows:
-        cells = " | ".join(f"{res[x]['ms']:.2f} | {res[x]['rss_mb']:.0f}" for x in names)
-        extra = f" {res[names[0]]['ms'] / res[names[-1]]['ms']:.1f}x |" if len(names) > 1 else ""
+        cells = " | ".join(f"{res[x]['cpu_ms']:.2f} | {res[x]['ms']:.2f} | {res[x]['rss_mb']:.0f}" for x in names)
+        extra = f" {res[names[0]]['cpu_ms'] / res[names[-1]]['cpu_ms']:.1f}x |" if len(names) > 1 else ""
         print(f"| {label} | {n} | {cells} |{extra}")
     return 0
 
