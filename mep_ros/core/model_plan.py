@@ -43,6 +43,12 @@ class ActionModel:
                    tuple((str(form), tuple((int(f), int(v)) for f, v in lits)) for form, lits in conditions))
 
 
+def planned_condition(form: str, literals: Iterable[Literal], successes: int) -> tuple[str, tuple[Literal, ...]]:
+    """The condition a plan may rely on: an action never seen to work (its condition only presumed, e.g. from
+    what it consumes) is ``unknown`` until it works once."""
+    return ("unknown", ()) if successes <= 0 else (form, tuple(literals))
+
+
 def _compiled(model: ActionModel, acts: Sequence[int]) -> list[tuple[int, list[tuple[int, int]], int, int]]:
     """(action, DNF terms (mask, want), set mask, clear mask) of the plannable actions among ``acts``."""
     out = []

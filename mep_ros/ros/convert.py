@@ -43,6 +43,7 @@ from mep_msgs_py.values import (
     true_names,
     values_to_bits,
 )
+from mep_ros.core.model_plan import planned_condition
 from mep_ros.core.port import WorldInterface
 
 #: Most features and actions a described world may have (a bound on what a peer can make us allocate).
@@ -248,7 +249,7 @@ def model_conditions(snap: LibrarySnapshot, actions: Sequence[str],
     for a in actions:
         c = by_action[a]
         lits = [(index[lit.feature], int(lit.value)) for lit in c.literals if lit.feature in index]
-        out.append((forms.get(int(c.form), "unknown"), lits))
+        out.append(planned_condition(forms.get(int(c.form), "unknown"), lits, int(c.successes)))
     return out
 
 

@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import ConfigError, UnknownNameError
-from ..model_plan import ActionModel
+from ..model_plan import ActionModel, planned_condition
 from ..naming import skill_name
 from ..port import WorldInterface, WorldPort
 from . import evaluation as _evaluation
@@ -367,7 +367,8 @@ class MepAgent:
         if not (self.config.conditions and self.config.plan_goals):
             return None
         conds = [self.preconditions.condition(a) for a in range(self.interface.n_actions)]
-        return ActionModel.of(self.interface.effects, [(c.form, c.literals) for c in conds])
+        return ActionModel.of(self.interface.effects, [planned_condition(c.form, c.literals, c.successes)
+                                                        for c in conds])
 
     # ------------------------------------------------------------------ summaries
     def conditions(self) -> list[dict[str, Any]]:

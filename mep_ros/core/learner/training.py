@@ -43,8 +43,8 @@ def reset_fn(port: WorldPort) -> Callable[[], int] | None:
 
 
 def goal_covered(conditions: Preconditions, producers: Mapping[Effect, Sequence[int]], goal: list[Effect]) -> bool:
-    """Whether every goal effect has a producing action whose learned condition is known."""
-    return all(any(conditions.condition(a).form != "unknown" for a in producers.get(e, ())) for e in goal)
+    """Whether every goal effect has a producing action that worked (its learned condition is known, not presumed)."""
+    return all(any(conditions.condition(a).successes > 0 for a in producers.get(e, ())) for e in goal)
 
 
 def train(port: WorldPort, steps: int | None, progress: Callable[[int, int], None] | None, cancel: Cancel,
