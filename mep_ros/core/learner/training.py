@@ -16,6 +16,7 @@ from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 from ..errors import ConfigError
+from ..model_plan import ActionModel, next_step, planned_condition
 from ..port import WorldInterface, WorldPort
 from . import exploration
 from .arms import ArmBook
@@ -47,6 +48,15 @@ def goal_covered(conditions: Preconditions, producers: Mapping[Effect, Sequence[
     return all(any(conditions.condition(a).successes > 0 for a in producers.get(e, ())) for e in goal)
 
 
+def goal_planned(conditions: Preconditions, interface: WorldInterface, state: int, goal: list[Effect]) -> bool:
+    """Whether the learned model (conditions of actions that worked, known effects) plans ``goal`` from ``state``."""
+    if all((state >> f) & 1 == v for f, v in goal):
+        return True
+    conds = [conditions.condition(a) for a in range(interface.n_actions)]
+    model = ActionModel.of(interface.effects, [planned_condition(c.form, c.literals, c.successes) for c in conds])
+    return next_step(model, state, goal) is not None
+
+
 def train(port: WorldPort, steps: int | None, progress: Callable[[int, int], None] | None, cancel: Cancel,
           until_learned: bool | None, *, config: MepConfig, interface: WorldInterface, rng: random.Random,
           skills: dict[Effect, Skill], conditions: Preconditions, producers: Mapping[Effect, Sequence[int]],
@@ -71,19 +81,22 @@ def train(port: WorldPort, steps: int | None, progress: Callable[[int, int], Non
     stop = "budget"
     t0 = time.perf_counter()
     ctx = Ctx(port, port.observe(), 0, cancel, False)
+    start = ctx.state  # where an episode starts: the goal must be planned from here to count as learned
     top: list[Step] = []
     ep_start = 0
     episodes = 1
     idle = 0
     last_report = 0
+    chain_memo: tuple | None = None  # (key, goal chain): reused while the state and the conditions stand
     while ctx.steps < steps and not ctx.cancelled:
         if watch is not None and watch.due(ctx.steps):
             keys = [conditions.key(a) for a in range(interface.n_actions)]
-            if watch.learned(ctx.steps, keys, goal_covered(conditions, producers, goal)):
+            if watch.learned(ctx.steps, keys, goal_covered(conditions, producers, goal)) and \
+                    (not cfg.plan_goals or goal_planned(conditions, interface, start, goal)):
                 stop = "learned"
                 break
         if reset is not None and ctx.steps - ep_start >= ep_len:
-            ctx.state = reset()
+            ctx.state = start = reset()
             top.clear()
             ep_start = ctx.steps
             episodes += 1
@@ -93,8 +106,12 @@ def train(port: WorldPort, steps: int | None, progress: Callable[[int, int], Non
         conds = conditions if cfg.conditions else None
         a = None
         if cfg.goal_tests and conds is not None and goal:  # taken below as a random primitive step
-            chain = exploration.goal_chain(ctx.state, goal, producers, conds, cfg.goal_test_depth,
-                                           untried_parents=ctx.steps >= steps * cfg.untried_after)
+            untried = ctx.steps >= steps * cfg.untried_after
+            key = (ctx.state, untried, conds.epoch)  # the chain reads the state and fresh conditions only
+            if chain_memo is None or chain_memo[0] != key:
+                chain_memo = (key, exploration.goal_chain(ctx.state, goal, producers, conds, cfg.goal_test_depth,
+                                                          untried_parents=untried))
+            chain = chain_memo[1]
             a = exploration.goal_test(rng, ctx.state, chain, conds, cfg.frontier_batch)
         if a is None and idle < 8 and rng.random() >= cfg.p_random:
             cands = targets(skills, ctx.state)
