@@ -18,7 +18,6 @@ import subprocess
 import sys
 import tempfile
 import threading
-import time
 import urllib.request
 from pathlib import Path
 
@@ -26,6 +25,13 @@ from mep_ros.report.live import REFRESH
 
 REPO = Path(__file__).resolve().parents[1]
 MEP = [sys.executable, "-c", "import sys; from mep_ros.cli import main; sys.exit(main())"]
+
+
+def own_cpu(pid: int) -> float:
+    """CPU seconds of process ``pid`` and of the children it has waited for (/proc/PID/stat utime, stime, cutime,
+    cstime): at the end of training, the orchestrator itself and the Graphviz runs of its view (the nodes still run)."""
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return sum(int(x) for x in fields[11:15]) / os.sysconf("SC_CLK_TCK")
 
 
 def one_run(out: Path, steps: int, view: bool, domain: int) -> dict:
@@ -47,8 +53,11 @@ def one_run(out: Path, steps: int, view: bool, domain: int) -> dict:
                 pass
             done.wait(REFRESH)
 
+    orchestrator_cpu = None
     for line in proc.stdout:
         lines.append(line)
+        if orchestrator_cpu is None and line.startswith("  trained "):
+            orchestrator_cpu = own_cpu(proc.pid)
         m = re.search(r"live view: (\S+)", line)
         if m:
             threading.Thread(target=poll, args=(m.group(1),), daemon=True).start()
@@ -59,7 +68,8 @@ def one_run(out: Path, steps: int, view: bool, domain: int) -> dict:
         raise SystemExit(f"run failed ({code}):\n{''.join(lines)[-2000:]}")
     train = json.loads((out / "results.json").read_text())["train"]
     return {"view": view, "seconds": train["seconds"], "learner_seconds": train["learner_seconds"],
-            "steps": train["steps"], "page_loads": loads[0], "cpu": usage.ru_utime + usage.ru_stime}
+            "steps": train["steps"], "page_loads": loads[0], "cpu": usage.ru_utime + usage.ru_stime,
+            "orchestrator_cpu": orchestrator_cpu or 0.0}
 
 
 def main() -> int:
@@ -75,7 +85,7 @@ def main() -> int:
                 rows.append(r)
                 print(f"view={'yes' if view else 'no ':<3}  training {r['seconds']:6.2f} s  (learner "
                       f"{r['learner_seconds']:.2f} s, {r['steps']} steps, {r['page_loads']} page loads); the run's CPU "
-                      f"{r['cpu']:.1f} s", flush=True)
+                      f"{r['cpu']:.1f} s, the orchestrator's until trained {r['orchestrator_cpu']:.2f} s", flush=True)
     without = statistics.median(r["seconds"] for r in rows if not r["view"])
     with_view = statistics.median(r["seconds"] for r in rows if r["view"])
     cpu0 = statistics.median(r["cpu"] for r in rows if not r["view"])
@@ -84,6 +94,11 @@ def main() -> int:
           f"ratio {with_view / without:.3f}")
     print(f"median CPU seconds of the whole run (all its processes): without the view {cpu0:.1f}, with it "
           f"{cpu1:.1f}: ratio {cpu1 / cpu0:.3f}")
+    own0 = statistics.median(r["orchestrator_cpu"] for r in rows if not r["view"])
+    own1 = statistics.median(r["orchestrator_cpu"] for r in rows if r["view"])
+    print(f"median CPU seconds of the orchestrator (and its Graphviz runs) until trained: without the view "
+          f"{own0:.2f}, with it {own1:.2f}: the view's own cost {own1 - own0:.2f} s, "
+          f"{(own1 - own0) / cpu0:.1%} of the run's CPU without it")
     return 0
 
 
