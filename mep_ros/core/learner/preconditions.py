@@ -208,11 +208,11 @@ class ActionEvidence:
     """The (state -> success/failure counts) samples of one action and its fitted condition, refit lazily."""
 
     __slots__ = ("_fit", "_fit_prefer", "_pending", "_total", "cap", "counts", "failed_on", "monotone",
-                 "n_features", "noise", "on_worked", "prefer", "prior", "worked")
+                 "n_features", "noise", "on_due", "on_worked", "prefer", "prior", "worked")
 
     def __init__(self, n_features: int, noise: float, cap: int, prior: tuple[Literal, ...] = (),
                  monotone: bool = False, prefer: Callable[[], int] | None = None,
-                 on_worked: Callable[[], None] | None = None) -> None:
+                 on_worked: Callable[[], None] | None = None, on_due: Callable[[], None] | None = None) -> None:
         self.counts: dict[int, list[int]] = {}
         #: the features on at some failure of the action, as a bit mask (kept with ``monotone`` only)
         self.failed_on = 0
@@ -233,9 +233,12 @@ class ActionEvidence:
         self.worked = 0
         #: called when ``worked`` turns from 0 to positive or back (:meth:`Preconditions.reachable` keeps a cache)
         self.on_worked = on_worked
+        #: called when a sample makes the fit due for a refit (its condition may change at the next question)
+        self.on_due = on_due
 
     def record(self, state: int, success: bool) -> None:
         had = self.worked > 0
+        was_due = self._fit is None or self._pending > self._total // 20
         c = self.counts.get(state)
         if c is None:
             if len(self.counts) >= self.cap:
@@ -251,6 +254,8 @@ class ActionEvidence:
         self._pending += 1
         if self._fit is not None and self._fit[0].holds(state) is not bool(success):
             self._fit = None  # the current condition got this one wrong: refit at the next question
+        if not was_due and self.on_due is not None and (self._fit is None or self._pending > self._total // 20):
+            self.on_due()
 
     def new_features(self, state: int) -> int:
         """How many features on at ``state`` were off at every failure of the action (its candidate parents here)."""
@@ -335,11 +340,17 @@ class Preconditions:
         self.reachable_ties = reachable_ties
         prefer = self.reachable if reachable_ties else None
         self._reachable: int | None = None  # cache of reachable(), dropped when an action starts or stops working
+        #: bumped whenever some action's condition may change at its next fit (a sample made it due, a refresh or
+        #: a load): while it stands, every condition that was fresh stays what it is (callers may cache on it)
+        self.epoch = 0
         self.evidence = [ActionEvidence(n_features, noise, cap, consumed(e) if consumed_prior else (), monotone,
-                                        prefer, self._forget_reachable) for e in self.effects]
+                                        prefer, self._forget_reachable, self._bump) for e in self.effects]
 
     def _forget_reachable(self) -> None:
         self._reachable = None
+
+    def _bump(self) -> None:
+        self.epoch += 1
 
     def reachable(self) -> int:
         """The features some action was seen to set (a known effect ``f := 1`` of an action that worked), as a bit mask."""
@@ -428,6 +439,7 @@ class Preconditions:
         """Refit every condition that has unseen samples or whose tie preference moved since its fit (so a saved
         and a loaded library decide alike)."""
         reach = self.reachable() if self.reachable_ties else 0
+        self.epoch += 1
         for ev in self.evidence:
             if ev._fit is None or ev._pending or ev._fit_prefer != reach:
                 ev._fit = None
@@ -457,3 +469,4 @@ class Preconditions:
             ev._fit = None
             ev._pending = 0
         self._reachable = None
+        self.epoch += 1
