@@ -221,6 +221,11 @@ def test_report_bad_input_is_one_line(tmp_path, live_run):
     (corrupt / "bag" / "bag_0.mcap").write_bytes(b"\x89MCAP0\r\n" + os.urandom(200))
     r = mep("report", str(corrupt))
     assert r.returncode == 1 and "bag" in r.stderr and r.stderr.count("\n") == 1, r.stderr
+    # inside a run the same problem is one line of its output, never an exception that would fail the run
+    from mep_ros.orchestrator.report import write_report
+
+    line = write_report(corrupt)
+    assert line.startswith("  (no report.html: BagError:") and "\n" not in line, line
     # the run's own folder regenerates the same table
     again = tmp_path / "again.html"
     r = mep("report", str(live_run["out"]), "--out", str(again))
