@@ -138,8 +138,9 @@ def live_run(tmp_path_factory):
                                procs=[proc])
                 net = tmp / f"live{k}.netlog.json"
                 dom = chromium(tmp, url, "--dump-dom", netlog=net)
-                shot = tmp / f"live{k}.png"
-                chromium(tmp, url, f"--screenshot={shot}", "--window-size=1400,1800")
+                shot = tmp / f"live{k}.png" if k == 0 else None  # one screenshot: the run may be over soon
+                if shot is not None:
+                    chromium(tmp, url, f"--screenshot={shot}", "--window-size=1400,1800")
                 steps = int(re.search(r'id="steps">(\d+)<', dom).group(1))
                 loads.append({"dom": dom, "steps": steps, "netlog": net, "screenshot": shot})
         code = proc.wait(timeout=300)
@@ -187,8 +188,7 @@ def test_chromium_shows_the_report_and_it_asks_for_nothing(live_run):
     if os.environ.get("MEP_REPORT_SCREENSHOTS"):  # docs/report.md's pictures
         dest = Path(os.environ["MEP_REPORT_SCREENSHOTS"])
         shutil.copy(shot, dest / "report_page.png")
-        for k, load in enumerate(live_run["loads"]):
-            shutil.copy(load["screenshot"], dest / f"live_view_{k}.png")
+        shutil.copy(live_run["loads"][0]["screenshot"], dest / "live_view_0.png")
 
 
 @needs_chromium
@@ -196,8 +196,8 @@ def test_the_live_view_grows_between_two_loads_and_stays_on_the_loopback(live_ru
     loads = live_run["loads"]
     assert len(loads) == 2
     assert loads[1]["steps"] > loads[0]["steps"] > 0
+    assert loads[0]["screenshot"].read_bytes()[:4] == b"\x89PNG"
     for load in loads:
-        assert load["screenshot"].read_bytes()[:4] == b"\x89PNG"
         assert external_urls(load["dom"]) == []
         page, _own, addresses = page_requests(load["netlog"])
         assert page and all(re.match(r"^http://127\.0\.0\.1:\d+/", u) for u in page), page
