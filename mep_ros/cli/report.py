@@ -13,7 +13,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                        description="Write RUN_DIR/report.html (or --out): the run's parameters, training over time, "
                                    "the evaluation table, each episode as a strip of steps, the learned model graph "
                                    "and links to the bag and the library; one self-contained file. See docs/report.md.")
-    p.add_argument("run_dir", metavar="RUN_DIR", help="a folder written by mep run / mep serve (results.json, bag/)")
+    p.add_argument("run_dir", metavar="RUN_DIR",
+                   help="a folder written by mep run / mep serve (results.json, bag/), or a bag folder on its own")
     p.add_argument("--out", help="the HTML file to write (default RUN_DIR/report.html)")
     p.set_defaults(func=cmd_report)
 

@@ -195,6 +195,8 @@ def run_data(directory: str | Path, graph: bool = True) -> dict[str, Any]:
     # the bag inside the folder (results.json's path names it; the folder may have moved since)
     names_ = [Path(str(results["bag"])).name] if results and results.get("bag") else []
     bag = next((d / n for n in [*names_, "bag"] if (d / n).exists()), None)
+    if bag is None and results is None and ((d / "metadata.yaml").is_file() or any(d.glob("*.mcap"))):
+        bag = d  # a bag folder given on its own: its report without results.json's table
     if results is None and bag is None:
         raise ConfigError(f"{str(directory)[:200]}: no results.json and no bag: not a run folder")
     results = results or {}
@@ -210,6 +212,8 @@ def run_data(directory: str | Path, graph: bool = True) -> dict[str, Any]:
     else:
         out["notes"].append("no bag recorded (--no-record): no training timeline and no episode steps")
     library = d / "library.json"
+    if bag == d and not library.is_file():
+        library = d.parent / "library.json"  # a bag folder inside its run folder
     if library.is_file():
         out["links"].append(("library", _rel(library, d)))
     for name in ("results.json", "results.png"):
