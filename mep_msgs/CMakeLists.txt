@@ -6,6 +6,15 @@ find_package(rosidl_default_generators REQUIRED)
 find_package(builtin_interfaces REQUIRED)
 find_package(action_msgs REQUIRED)
 
+# MEP_MSGS_PYTHON_ONLY (scripts/build_interfaces.sh sets it): generate only what rclpy uses, i.e. the C generator,
+# the C type supports (introspection, Fast DDS), the type descriptions and the Python generator; no C++ headers and
+# no C++ type supports. Off (colcon, a plain cmake build): every generator rosidl_default_generators brings.
+option(MEP_MSGS_PYTHON_ONLY "build only the interface code rclpy needs (C, C type supports, Python)" OFF)
+if(MEP_MSGS_PYTHON_ONLY)
+  list(FILTER AMENT_EXTENSIONS_rosidl_generate_idl_interfaces EXCLUDE REGEX "^rosidl_(generator|typesupport[a-z_]*)_cpp:")
+  message(STATUS "mep_msgs: MEP_MSGS_PYTHON_ONLY: generators ${AMENT_EXTENSIONS_rosidl_generate_idl_interfaces}")
+endif()
+
 file(GLOB _msgs RELATIVE "${CMAKE_CURRENT_SOURCE_DIR}" CONFIGURE_DEPENDS "msg/*.msg")
 file(GLOB _srvs RELATIVE "${CMAKE_CURRENT_SOURCE_DIR}" CONFIGURE_DEPENDS "srv/*.srv")
 file(GLOB _actions RELATIVE "${CMAKE_CURRENT_SOURCE_DIR}" CONFIGURE_DEPENDS "action/*.action")

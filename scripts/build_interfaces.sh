@@ -1,11 +1,36 @@
-# Sourced by setup_env.sh: build the typed interfaces (mep_msgs, rosidl) into $VENV with the
-# ros-jazzy-* build wheels and the cmake wheel of the venv, once per change of mep_msgs/.
-# Needs a C/C++ compiler and Python's headers; says which one is missing.
+# Sourced by setup_env.sh: how the typed interfaces (mep_msgs, rosidl) are built into $VENV, once per change of
+# mep_msgs/, with the ros-jazzy-* build wheels and the venv's cmake wheel. Only what rclpy uses is generated
+# (MEP_MSGS_PYTHON_ONLY: C, the C type supports and Python; colcon builds every generator, C++ too), compiled
+# with one job per core. Needs a C/C++ compiler and Python's headers; says which one is missing.
 MSGS_SRC="$ROOT/mep_msgs"
 MSGS_STAMP="$VENV/.mep_msgs_built"
-MSGS_WANT="$(cd "$MSGS_SRC" && find . -type f \( -name '*.msg' -o -name '*.srv' -o -name '*.action' -o -name CMakeLists.txt -o -name package.xml \) | LC_ALL=C sort | xargs cat | "$PY" -c 'import hashlib,sys;print(hashlib.sha256(sys.stdin.buffer.read()).hexdigest())')"
-if [ ! -f "$MSGS_STAMP" ] || [ "$(cat "$MSGS_STAMP")" != "$MSGS_WANT" ] || ! "$PY" -c 'import mep_msgs.action' 2>/dev/null; then
-  missing=""
+MSGS_LOG="$VENV/mep_msgs_build.log"
+
+mep_msgs_wanted() {
+  (cd "$MSGS_SRC" && find . -type f \( -name '*.msg' -o -name '*.srv' -o -name '*.action' -o -name CMakeLists.txt -o -name package.xml \) | LC_ALL=C sort | xargs cat) \
+    | "$PY" -c 'import hashlib,sys;print(hashlib.sha256(sys.stdin.buffer.read()).hexdigest())'
+}
+
+# Whether the built interfaces are those of mep_msgs/ and import.
+mep_msgs_current() {
+  [ -f "$MSGS_STAMP" ] && [ "$(cat "$MSGS_STAMP")" = "$(mep_msgs_wanted)" ] && "$PY" -c 'import mep_msgs.action' 2>/dev/null
+}
+
+mep_msgs_compile() {
+  local build="$1" jobs="$2"
+  export PATH="$VENV/bin:$PATH" CMAKE_PREFIX_PATH="$VENV" AMENT_PREFIX_PATH="$VENV"
+  unset _ROS_WHEELS_BOOTSTRAP_COMPLETE
+  rm -rf "$build"
+  "$VENV/bin/cmake" -S "$MSGS_SRC" -B "$build" -DCMAKE_BUILD_TYPE=Release -DBUILD_TESTING=OFF \
+    -DMEP_MSGS_PYTHON_ONLY=ON -DCMAKE_INSTALL_PREFIX="$VENV" -DPython3_EXECUTABLE="$PY" \
+    && "$VENV/bin/cmake" --build "$build" -j"$jobs" \
+    && "$VENV/bin/cmake" --install "$build" \
+    && "$PY" -c 'import mep_msgs.action'
+}
+
+mep_msgs_build() {
+  local missing="" want t0=$SECONDS rc=0 jobs build="$VENV/.mep_msgs_build_c"
+  want="$(mep_msgs_wanted)"
   [ -x "$VENV/bin/cmake" ] || missing="cmake (pip install cmake into $VENV failed?)"
   command -v "${CC:-cc}" >/dev/null 2>&1 || missing="${missing:+$missing, }a C compiler (cc/gcc: apt-get install build-essential)"
   command -v "${CXX:-c++}" >/dev/null 2>&1 || missing="${missing:+$missing, }a C++ compiler (c++/g++: apt-get install g++)"
@@ -13,25 +38,16 @@ if [ ! -f "$MSGS_STAMP" ] || [ "$(cat "$MSGS_STAMP")" != "$MSGS_WANT" ] || ! "$P
     || missing="${missing:+$missing, }Python's headers (Python.h; apt-get install python3-dev)"
   if [ -n "$missing" ]; then
     echo "mep_ros: cannot build the mep_msgs interfaces: missing $missing" >&2
-    exit 2
+    return 2
   fi
-  echo "mep_ros: building the mep_msgs interfaces into $VENV (about 1-2 min, once) ..." >&2
-  MSGS_BUILD="$VENV/.mep_msgs_build"
-  MSGS_LOG="$MSGS_BUILD.log"
-  rm -rf "$MSGS_BUILD"
-  t0=$(date +%s)
-  if ! ( export PATH="$VENV/bin:$PATH" CMAKE_PREFIX_PATH="$VENV" AMENT_PREFIX_PATH="$VENV"
-         unset _ROS_WHEELS_BOOTSTRAP_COMPLETE
-         "$VENV/bin/cmake" -S "$MSGS_SRC" -B "$MSGS_BUILD" -DCMAKE_BUILD_TYPE=Release -DBUILD_TESTING=OFF \
-           -DCMAKE_INSTALL_PREFIX="$VENV" -DPython3_EXECUTABLE="$PY" \
-         && "$VENV/bin/cmake" --build "$MSGS_BUILD" -j"$(nproc 2>/dev/null || echo 2)" \
-         && "$VENV/bin/cmake" --install "$MSGS_BUILD" ) > "$MSGS_LOG" 2>&1; then
-    echo "mep_ros: building mep_msgs failed; the last lines of $MSGS_LOG:" >&2
-    tail -n 25 "$MSGS_LOG" >&2
-    exit 2
+  jobs="$(nproc 2>/dev/null || echo 2)"
+  ( mep_msgs_compile "$build" "$jobs" ) > "$MSGS_LOG" 2>&1 || rc=$?
+  if [ "$rc" != 0 ]; then
+    echo "mep_ros: building mep_msgs failed (exit $rc); the last lines of $MSGS_LOG (the full log):" >&2
+    tail -n 20 "$MSGS_LOG" | sed 's/^/  | /' >&2
+    return 2
   fi
-  "$PY" -c 'import mep_msgs.action' || { echo "mep_ros: mep_msgs was built but does not import (see $MSGS_LOG)" >&2; exit 2; }
-  rm -rf "$MSGS_BUILD"
-  echo "$MSGS_WANT" > "$MSGS_STAMP"
-  echo "mep_ros: mep_msgs built in $(( $(date +%s) - t0 )) s" >&2
-fi
+  rm -rf "$build"
+  echo "$want" > "$MSGS_STAMP"
+  printf 'mep_ros:   %-46s %4d s\n' "mep_msgs interfaces (C and Python, $jobs jobs)" $(( SECONDS - t0 )) >&2
+}

@@ -1,5 +1,9 @@
-# Sourced by scripts/run and scripts/test: create or reuse .venv and install mep_ros into it
-# with the pinned dependencies (constraints.txt). Needs only Python >= 3.10 on PATH.
+# Sourced by scripts/run and scripts/test: create or reuse .venv and install mep_ros into it with the pinned
+# dependencies (constraints.txt), then build the typed interfaces (scripts/build_interfaces.sh). Needs only
+# Python >= 3.10 on PATH (and, for the interfaces, a C/C++ compiler and Python's headers).
+# Prints one line per phase with its time; the full pip and CMake output goes to $VENV/setup.log, which an
+# error names. The pip install of what the interface build needs comes first; the build then runs while pip
+# installs the rest. Concurrent set-ups of one venv wait for each other (flock).
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 VENV="${MEP_VENV:-$ROOT/.venv}"
@@ -10,22 +14,94 @@ if [ -z "$PY_BOOT" ]; then
   done
 fi
 [ -n "$PY_BOOT" ] || { echo "mep_ros: no python3 found on PATH (need Python 3.10-3.13)" >&2; exit 2; }
-if [ ! -x "$VENV/bin/python" ]; then
-  echo "mep_ros: creating virtual environment $VENV with $PY_BOOT" >&2
-  "$PY_BOOT" -m venv "$VENV"
-fi
 PY="$VENV/bin/python"
-# Reinstall only when what we install from changed.
+SETUP_LOG="$VENV/setup.log"
 STAMP="$VENV/.mep_ros_installed"
-WANT="$(cat "$ROOT/constraints.txt" "$ROOT/setup.py" "$ROOT/package.xml" | "$PY" -c 'import hashlib,sys;print(hashlib.sha256(sys.stdin.buffer.read()).hexdigest())')"
-if [ ! -f "$STAMP" ] || [ "$(cat "$STAMP")" != "$WANT" ]; then
-  echo "mep_ros: installing dependencies (pinned by constraints.txt) into $VENV ..." >&2
-  "$PY" -m pip install -q --disable-pip-version-check --upgrade pip setuptools wheel >&2
-  "$PY" -m pip install -q --disable-pip-version-check -c "$ROOT/constraints.txt" -e "$ROOT[ros,build,dev,cluster,stacks]" >&2
-  echo "$WANT" > "$STAMP"
+source "$ROOT/scripts/build_interfaces.sh"  # defines mep_msgs_wanted, mep_msgs_current, mep_msgs_build
+
+# Reinstall only when what we install from changed.
+mep_ros_wanted() {
+  cat "$ROOT/constraints.txt" "$ROOT/setup.py" "$ROOT/package.xml" | "$PY" -c 'import hashlib,sys;print(hashlib.sha256(sys.stdin.buffer.read()).hexdigest())'
+}
+
+# One phase: run "$@" with its output appended to the log; print "<what>  <seconds> s", or name the log on failure.
+mep_phase() {
+  local what="$1" t0=$SECONDS rc=0
+  shift
+  echo "=== $what: $*" >> "$SETUP_LOG"
+  "$@" >> "$SETUP_LOG" 2>&1 || rc=$?
+  if [ "$rc" != 0 ]; then
+    echo "mep_ros: set-up failed in '$what' (exit $rc); the last lines of $SETUP_LOG (the full log):" >&2
+    tail -n 20 "$SETUP_LOG" | sed 's/^/  | /' >&2
+    return "$rc"
+  fi
+  printf 'mep_ros:   %-46s %4d s\n' "$what" $(( SECONDS - t0 )) >&2
+}
+
+# What building mep_msgs needs (the ros and build extras of setup.py), installed before the rest.
+mep_build_requirements() {
+  "$PY" - "$ROOT/setup.py" <<'EOF'
+import ast, sys
+tree = ast.parse(open(sys.argv[1], encoding="utf-8").read())
+for node in ast.walk(tree):
+    if isinstance(node, ast.keyword) and node.arg == "extras_require":
+        extras = ast.literal_eval(node.value)
+        print("\n".join(["numpy"] + extras["ros"] + extras["build"]))
+EOF
+}
+
+mep_pip() {
+  "$PY" -m pip install --disable-pip-version-check --no-input -c "$ROOT/constraints.txt" "$@"
+}
+
+mep_setup() {
+  local t0=$SECONDS need_pip=0 need_msgs=0 want msgs_pid="" fresh=0
+  mkdir -p "$VENV"
+  exec 9>"$VENV/.setup.lock"
+  if ! flock -n 9; then
+    echo "mep_ros: waiting for another set-up of $VENV to finish ..." >&2
+    flock 9
+  fi
+  if [ ! -x "$PY" ]; then
+    fresh=1
+    echo "=== $(date -u +%FT%TZ) set-up of $VENV from $ROOT" > "$SETUP_LOG"
+    echo "mep_ros: setting up $VENV (full log: $SETUP_LOG)" >&2
+    mep_phase "virtual environment ($PY_BOOT)" "$PY_BOOT" -m venv "$VENV"
+  fi
+  want="$(mep_ros_wanted)"
+  [ -f "$STAMP" ] && [ "$(cat "$STAMP")" = "$want" ] || need_pip=1
+  mep_msgs_current || need_msgs=1
+  if [ "$need_pip" = 1 ] || [ "$need_msgs" = 1 ]; then
+    if [ "$fresh" = 0 ]; then
+      echo "=== $(date -u +%FT%TZ) update of $VENV from $ROOT" >> "$SETUP_LOG"
+      echo "mep_ros: updating $VENV (full log: $SETUP_LOG)" >&2
+    fi
+    if [ "$need_pip" = 1 ]; then
+      mep_phase "pip: pip and what the interface build needs" mep_pip --upgrade pip setuptools wheel -r <(mep_build_requirements)
+    fi
+    if [ "$need_msgs" = 1 ]; then
+      mep_msgs_build &  # in parallel with pip's second part (it writes other files of the venv)
+      msgs_pid=$!
+    fi
+    if [ "$need_pip" = 1 ]; then
+      if ! mep_phase "pip: mep_ros and the rest" mep_pip --no-build-isolation -e "$ROOT[ros,build,dev,cluster,stacks]"; then
+        [ -z "$msgs_pid" ] || wait "$msgs_pid" || true
+        exit 2
+      fi
+      echo "$want" > "$STAMP"
+    fi
+    if [ -n "$msgs_pid" ]; then
+      wait "$msgs_pid" || exit 2
+    fi
+    echo "mep_ros: set-up done in $(( SECONDS - t0 )) s" >&2
+  fi
+  flock -u 9
+  exec 9>&-
+}
+
+if ! { [ -x "$PY" ] && [ -f "$STAMP" ] && [ "$(cat "$STAMP")" = "$(mep_ros_wanted)" ] && mep_msgs_current; }; then
+  mep_setup || exit 2
 fi
-# The typed interfaces (mep_msgs) are a rosidl package: built with cmake into the venv.
-source "$ROOT/scripts/build_interfaces.sh"
 # Keep DDS on this machine unless the caller said otherwise; never export the wheels' guard.
 export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"
 unset _ROS_WHEELS_BOOTSTRAP_COMPLETE || true
