@@ -22,6 +22,9 @@ from functools import lru_cache
 Literal = tuple[int, int]
 #: most states a plan may expand before it gives up (``None``: the caller falls back)
 MAX_EXPANSIONS = 20_000
+#: successes before an action's learned condition is planned over (``MepConfig.plan_support``'s default and
+#: the goal executor's): conditions fitted on one or two successes are often stand-ins (docs/pddl.md)
+PLAN_SUPPORT = 3
 
 
 @dataclass(frozen=True)
@@ -43,10 +46,11 @@ class ActionModel:
                    tuple((str(form), tuple((int(f), int(v)) for f, v in lits)) for form, lits in conditions))
 
 
-def planned_condition(form: str, literals: Iterable[Literal], successes: int) -> tuple[str, tuple[Literal, ...]]:
-    """The condition a plan may rely on: an action never seen to work (its condition only presumed, e.g. from
-    what it consumes) is ``unknown`` until it works once."""
-    return ("unknown", ()) if successes <= 0 else (form, tuple(literals))
+def planned_condition(form: str, literals: Iterable[Literal], successes: int,
+                      support: int = PLAN_SUPPORT) -> tuple[str, tuple[Literal, ...]]:
+    """The condition a plan may rely on: an action seen to work fewer than ``support`` times (never: its
+    condition only presumed, e.g. from what it consumes) is ``unknown`` to the plan."""
+    return ("unknown", ()) if successes < max(1, support) else (form, tuple(literals))
 
 
 def _compiled(model: ActionModel, acts: Sequence[int]) -> list[tuple[int, list[tuple[int, int]], int, int]]:

@@ -367,7 +367,8 @@ class MepAgent:
         if not (self.config.conditions and self.config.plan_goals):
             return None
         conds = [self.preconditions.condition(a) for a in range(self.interface.n_actions)]
-        return ActionModel.of(self.interface.effects, [planned_condition(c.form, c.literals, c.successes)
+        support = self.config.plan_support
+        return ActionModel.of(self.interface.effects, [planned_condition(c.form, c.literals, c.successes, support)
                                                         for c in conds])
 
     # ------------------------------------------------------------------ summaries

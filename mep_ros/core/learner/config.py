@@ -15,6 +15,7 @@ import dataclasses
 from collections.abc import Mapping
 from typing import Any
 
+from ..model_plan import PLAN_SUPPORT
 from ..params import choice, describe, flag, from_mapping, integer, number, settings
 
 #: Names of the success models :func:`mep_ros.core.learner.models.make_model` understands.
@@ -116,6 +117,8 @@ class MepConfig:
     plan_goals: bool = flag(True, "a goal's next literal is the one the first action of the shortest plan over the "
                                   "learned model serves (re-planned after every skill call), that action run by its "
                                   "skill; goal order where the model has no plan (mep_ros.core.model_plan)")
+    plan_support: int = integer(PLAN_SUPPORT, "plan_goals: an action's learned condition is planned over once it worked this "
+                                   "often (fewer: unknown to the plan, whose skill then decides)", min=1)
     frontier: float = number(0.0, "at a random training step, chance of testing an action that never "
                                   "worked where no failure rules it out, or reaching such a state first",
                              min=0.0, max=1.0)
@@ -179,6 +182,8 @@ ABLATIONS: dict[str, MepConfig] = {
     "no_untried_parents": MepConfig(untried_after=1.0),
     "no_reachable_ties": MepConfig(reachable_ties=False),
     "no_plan_goals": MepConfig(plan_goals=False),
+    "plan_support1": MepConfig(plan_support=1),
+    "plan_support10": MepConfig(plan_support=10),
     "no_clean_traces": MepConfig(clean_traces=False),
     "no_intended_only": MepConfig(intended_only=False),
     "no_length_by_steps": MepConfig(length_by_steps=False),

@@ -48,12 +48,14 @@ def goal_covered(conditions: Preconditions, producers: Mapping[Effect, Sequence[
     return all(any(conditions.condition(a).successes > 0 for a in producers.get(e, ())) for e in goal)
 
 
-def goal_planned(conditions: Preconditions, interface: WorldInterface, state: int, goal: list[Effect]) -> bool:
+def goal_planned(conditions: Preconditions, interface: WorldInterface, state: int, goal: list[Effect],
+                 support: int) -> bool:
     """Whether the learned model (conditions of actions that worked, known effects) plans ``goal`` from ``state``."""
     if all((state >> f) & 1 == v for f, v in goal):
         return True
     conds = [conditions.condition(a) for a in range(interface.n_actions)]
-    model = ActionModel.of(interface.effects, [planned_condition(c.form, c.literals, c.successes) for c in conds])
+    model = ActionModel.of(interface.effects, [planned_condition(c.form, c.literals, c.successes, support)
+                                               for c in conds])
     return next_step(model, state, goal) is not None
 
 
@@ -92,7 +94,7 @@ def train(port: WorldPort, steps: int | None, progress: Callable[[int, int], Non
         if watch is not None and watch.due(ctx.steps):
             keys = [conditions.key(a) for a in range(interface.n_actions)]
             if watch.learned(ctx.steps, keys, goal_covered(conditions, producers, goal)) and \
-                    (not cfg.plan_goals or goal_planned(conditions, interface, start, goal)):
+                    (not cfg.plan_goals or goal_planned(conditions, interface, start, goal, cfg.plan_support)):
                 stop = "learned"
                 break
         if reset is not None and ctx.steps - ep_start >= ep_len:
