@@ -38,7 +38,9 @@ def test_mep_run_robot_learns_reloads_and_records(tmp_path: Path) -> None:
     p = mep("run", "--robot", str(TABLETOP), "--out", str(run), "--namespace", "/mep_robot")
     assert p.returncode == 0, p.stdout[-3000:] + p.stderr[-3000:]
     res = json.loads((run / "results.json").read_text())
-    assert res["world"] == "tabletop" and res["train"]["steps"] == spec.training.steps
+    # the robot file's budget is 800 steps or 1.5 minutes, whichever ends first (a loaded machine: the minutes)
+    assert res["world"] == "tabletop" and (res["train"]["steps"] == spec.training.steps
+                                           or res["train"]["stop"] == "time"), res["train"]
     assert res["train"]["seconds"] < 120, res["train"]
     wins = sum(e["success"] for e in res["episodes"])
     assert len(res["episodes"]) == spec.training.episodes and wins >= 9, p.stdout[-3000:]
