@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import ConfigError, UnknownNameError
-from ..model_plan import ActionModel, planned_condition
+from ..model_plan import ActionModel
 from ..naming import skill_name
 from ..port import WorldInterface, WorldPort
 from . import evaluation as _evaluation
@@ -366,10 +366,7 @@ class MepAgent:
         learned conditions or with ``plan_goals`` off."""
         if not (self.config.conditions and self.config.plan_goals):
             return None
-        conds = [self.preconditions.condition(a) for a in range(self.interface.n_actions)]
-        support = self.config.plan_support
-        return ActionModel.of(self.interface.effects, [planned_condition(c.form, c.literals, c.successes, support)
-                                                        for c in conds])
+        return _training.learned_model(self.preconditions, self.interface, self.config.plan_support)
 
     # ------------------------------------------------------------------ summaries
     def conditions(self) -> list[dict[str, Any]]:

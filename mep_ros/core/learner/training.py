@@ -53,10 +53,15 @@ def goal_planned(conditions: Preconditions, interface: WorldInterface, state: in
     """Whether the learned model (conditions of actions that worked, known effects) plans ``goal`` from ``state``."""
     if all((state >> f) & 1 == v for f, v in goal):
         return True
+    return next_step(learned_model(conditions, interface, support), state, goal) is not None
+
+
+def learned_model(conditions: Preconditions, interface: WorldInterface, support: int) -> ActionModel:
+    """The model a goal is planned over: known effects, and the learned condition of every action that worked
+    ``support`` times (the others unknown to the plan; :func:`mep_ros.core.model_plan.planned_condition`)."""
     conds = [conditions.condition(a) for a in range(interface.n_actions)]
-    model = ActionModel.of(interface.effects, [planned_condition(c.form, c.literals, c.successes, support)
-                                               for c in conds])
-    return next_step(model, state, goal) is not None
+    return ActionModel.of(interface.effects, [planned_condition(c.form, c.literals, c.successes, support)
+                                              for c in conds])
 
 
 def train(port: WorldPort, steps: int | None, progress: Callable[[int, int], None] | None, cancel: Cancel,
