@@ -5,6 +5,11 @@ and sets ``func`` on the parser to a callable ``(args) -> int``. ``MepError`` be
 one-line message on stderr and exit code 1 (2 for usage errors, from argparse); a reader that
 closes the pipe early (``mep worlds show mining | head``) ends the command quietly with 141, as a
 shell's own tools do on SIGPIPE.
+
+Files, one sub-command each: :mod:`.worlds` (``mep worlds``), :mod:`.experiment`, :mod:`.library`
+(``mep library`` and ``mep train``), :mod:`.run` (``mep run`` and ``mep serve``), :mod:`.attach`,
+:mod:`.bag` (its tools live in :mod:`mep_ros.bag.cli`), :mod:`.robot`, :mod:`.report`;
+:mod:`.options` holds the options ``run``, ``serve`` and ``attach`` share.
 """
 
 from __future__ import annotations

@@ -1,4 +1,16 @@
-"""The experiment harness behind ``mep experiment``: runs, seeds, resume, and the results table."""
+"""The experiment harness behind ``mep experiment``: runs, seeds, resume, and the results table.
+
+Files:
+
+- :mod:`.runner`: :class:`ExperimentSpec`, the tasks of a spec and :func:`run_experiment` (in
+  parallel over local processes, resumable from ``runs.jsonl``);
+- :mod:`.worker`: one task (world, method, run) run into its record, in whichever process;
+- :mod:`.cluster`: the same tasks on a Dask cluster (``--scheduler``);
+- :mod:`.report`: records aggregated into the results table (JSON, CSV, Markdown, PNG);
+- :mod:`.paper`: the seed paper's Table 2, to compare with;
+- :mod:`.goals`: goals never trained, planned over the learned model vs composed of skills;
+- :mod:`.pddl_suite`: PDDLGym problems fetched and grounded into worlds.
+"""
 
 from __future__ import annotations
 
