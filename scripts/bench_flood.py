@@ -21,16 +21,13 @@ import tempfile
 import threading
 import time
 import uuid
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from benchkit import node_command, rss_mb, stop, wait_for_skill_server  # noqa: E402
 
 NODES = ("world_sim", "skill_server", "goal_executor", "recorder")
-
-
-def rss_mb(pid: int) -> float:
-    with open(f"/proc/{pid}/status") as f:
-        for line in f:
-            if line.startswith("VmRSS:"):
-                return int(line.split()[1]) / 1024.0
-    return float("nan")
 
 
 def rss_parts(pid: int) -> dict[str, float]:
@@ -43,25 +40,75 @@ def rss_parts(pid: int) -> dict[str, float]:
     return out
 
 
+def start_nodes(env: dict[str, str], ns: str, tmp: str) -> dict[str, subprocess.Popen]:
+    """The four nodes as processes in folder ``tmp`` (their logs there), no autosave."""
+    params = {"world_sim": ["world:=mining"], "skill_server": ["autosave_period:=0.0", "autosave_observations:=0"],
+              "goal_executor": [], "recorder": [f"bag_path:={tmp}/bag"]}
+    return {name: subprocess.Popen(node_command(name, ns, params[name]), env=env, cwd=tmp,
+                                   stdout=open(f"{tmp}/{name}.log", "wb"), stderr=subprocess.STDOUT,
+                                   stdin=subprocess.DEVNULL) for name in NODES}
+
+
+class PeakSampler:
+    """Each process's highest RSS, sampled every 50 ms on a thread between ``start`` and ``stop``."""
+
+    def __init__(self, procs: dict[str, subprocess.Popen]) -> None:
+        self.procs = procs
+        self.peak = {n: 0.0 for n in procs}
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, daemon=True)
+
+    def _run(self) -> None:
+        while not self._stop.wait(0.05):
+            for n, p in self.procs.items():
+                self.peak[n] = max(self.peak[n], rss_mb(p.pid))
+
+    def start(self) -> None:
+        self._thread.start()
+
+    def stop(self) -> None:
+        self._stop.set()
+        if self._thread.is_alive():
+            self._thread.join(5)
+
+
+def flood_publisher(c, depth: int):
+    """A ``world/transitions`` writer ``depth`` deep, once the skill server and the recorder read it."""
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+    from mep_msgs.msg import Transition
+    from mep_msgs_py import names
+
+    pub = c.node.create_publisher(Transition, names.WORLD_TRANSITIONS, QoSProfile(
+        history=HistoryPolicy.KEEP_LAST, depth=depth, reliability=ReliabilityPolicy.RELIABLE,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL))  # as the world: the recorder takes it too
+    end = time.monotonic() + 30
+    while pub.get_subscription_count() < 2 and time.monotonic() < end:  # the skill server and the recorder
+        c.spin(0.05)
+    c.spin(2.0)
+    return pub
+
+
+def publish_flood(pub, count: int, mib: float) -> float:
+    """Publish ``count`` transitions of ``mib`` MiB each as fast as ``publish`` returns; their seconds."""
+    from mep_msgs.msg import Transition
+
+    noise = os.urandom(int(mib * 2 ** 20) // 2).hex()
+    t0 = time.monotonic()
+    for i in range(count):
+        pub.publish(Transition(seq=10 ** 9 + i, session=noise[i:] + noise[:i], world="mining", action="get_wood",
+                               action_index=0, before=[False] * 22, after=[True] + [False] * 21))
+    return time.monotonic() - t0
+
+
 def flood(domain: int, count: int = 1000, mib: float = 1.0, depth: int = 1000, settle: float = 5.0,
           ns: str | None = None, log_dir: str | None = None) -> dict:
     """Start the four nodes, flood, measure; returns ``{"nodes": {name: {...}}, "seconds": s, ...}``."""
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", PYTHONUNBUFFERED="1")
     ns = ns or f"/flood{uuid.uuid4().hex[:6]}"
-    tmp = log_dir or tempfile.mkdtemp(prefix="mep_flood_")
-    params = {"world_sim": ["world:=mining"], "skill_server": ["autosave_period:=0.0", "autosave_observations:=0"],
-              "goal_executor": [], "recorder": [f"bag_path:={tmp}/bag"]}
-    procs = {}
-    for name in NODES:
-        cmd = [sys.executable, "-m", f"mep_ros.nodes.{name}", "--ros-args", "-r", f"__ns:={ns}"]
-        for p in params[name]:
-            cmd += ["-p", p]
-        procs[name] = subprocess.Popen(cmd, env=env, cwd=tmp, stdout=open(f"{tmp}/{name}.log", "wb"),
-                                       stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
+    procs = start_nodes(env, ns, log_dir or tempfile.mkdtemp(prefix="mep_flood_"))
     import rclpy
-    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-    from mep_msgs.msg import Transition
     from mep_msgs.srv import ListSkills
     from mep_msgs_py import names
     from mep_ros.client import ServiceCaller
@@ -69,63 +116,26 @@ def flood(domain: int, count: int = 1000, mib: float = 1.0, depth: int = 1000, s
     ctx = rclpy.Context()
     rclpy.init(context=ctx, domain_id=domain)
     c = ServiceCaller(context=ctx, namespace=ns, name="bench_flood")
-    peak = {n: 0.0 for n in NODES}
-    stop = threading.Event()
+    sampler = PeakSampler(procs)
     try:
-        end = time.monotonic() + 90
-        while True:
-            try:
-                if c.call(ListSkills, names.SKILL_SERVER_LIST, timeout=2, discovery_timeout=2).list.world:
-                    break
-            except Exception:  # noqa: BLE001 - not up yet
-                pass
-            if time.monotonic() > end:
-                raise SystemExit("skill_server did not come up within 90 s")
-        pub = c.node.create_publisher(Transition, names.WORLD_TRANSITIONS, QoSProfile(
-            history=HistoryPolicy.KEEP_LAST, depth=depth, reliability=ReliabilityPolicy.RELIABLE,
-            durability=DurabilityPolicy.TRANSIENT_LOCAL))  # as the world: the recorder takes it too
-        end = time.monotonic() + 30
-        while pub.get_subscription_count() < 2 and time.monotonic() < end:  # the skill server and the recorder
-            c.spin(0.05)
-        c.spin(2.0)
+        wait_for_skill_server(c, 90)
+        pub = flood_publisher(c, depth)
         before = {n: rss_mb(p.pid) for n, p in procs.items()}
-
-        def sample() -> None:
-            while not stop.wait(0.05):
-                for n, p in procs.items():
-                    try:
-                        peak[n] = max(peak[n], rss_mb(p.pid))
-                    except OSError:
-                        pass
-        th = threading.Thread(target=sample, daemon=True)
-        th.start()
-        noise = os.urandom(int(mib * 2 ** 20) // 2).hex()
-        t0 = time.monotonic()
-        for i in range(count):
-            pub.publish(Transition(seq=10 ** 9 + i, session=noise[i:] + noise[:i], world="mining", action="get_wood",
-                                   action_index=0, before=[False] * 22, after=[True] + [False] * 21))
-        seconds = time.monotonic() - t0
+        sampler.start()
+        seconds = publish_flood(pub, count, mib)
         c.spin(settle)
-        stop.set()
-        th.join(5)
+        sampler.stop()
         after = {n: rss_mb(p.pid) for n, p in procs.items()}
         parts = {n: rss_parts(p.pid) for n, p in procs.items()}
         alive = {n: p.poll() is None for n, p in procs.items()}
         lst = c.call(ListSkills, names.SKILL_SERVER_LIST, timeout=10).list
         c.node.destroy_publisher(pub)
     finally:
-        stop.set()
+        sampler.stop()
         c.close()
         rclpy.try_shutdown(context=ctx)
-        for p in procs.values():
-            if p.poll() is None:
-                p.send_signal(2)
-        for p in procs.values():
-            try:
-                p.wait(20)
-            except subprocess.TimeoutExpired:
-                p.kill()
-                p.wait(5)
+        stop(procs.values())
+    peak = sampler.peak
     return {"count": count, "mib": mib, "depth": depth, "seconds": round(seconds, 2), "rejected": int(lst.rejected),
             "nodes": {n: {"before_mb": round(before[n], 1), "peak_mb": round(peak[n], 1), "after_mb": round(after[n], 1),
                           "growth_mb": round(after[n] - before[n], 1), "peak_growth_mb": round(peak[n] - before[n], 1),

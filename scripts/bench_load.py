@@ -23,26 +23,27 @@ import argparse
 import json
 import os
 import random
-import signal
 import statistics
 import subprocess
 import sys
 import time
 import uuid
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from benchkit import node_command, rss_mb, stop, wait_for_skill_server  # noqa: E402
 
 #: world/act calls in flight at a time (an episode: reset, then this many random steps)
 BURST = 500
 
-
-def rss_mb(pid: int) -> float:
-    with open(f"/proc/{pid}/status") as f:
-        for line in f:
-            if line.startswith("VmRSS:"):
-                return int(line.split()[1]) / 1024.0
-    return float("nan")
+#: the printed columns: key, width, decimals
+COLS = [("transitions", 11, 0), ("observed", 9, 0), ("arms", 5, 0), ("rss_mb", 7, 1), ("skill_arms", 10, 0),
+        ("decision_ms", 11, 2), ("biggest_arms", 12, 0), ("decision_biggest_ms", 19, 2),
+        ("list_ms", 8, 2), ("observe_ms", 10, 2), ("steps_s", 9, 1), ("drain_s", 7, 1)]
 
 
-def main(argv: list[str] | None = None) -> int:
+def parse(argv: list[str] | None) -> argparse.Namespace:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--transitions", type=int, default=50000)
     p.add_argument("--block", type=int, default=5000)
@@ -54,141 +55,150 @@ def main(argv: list[str] | None = None) -> int:
                    help="most seconds the server may take to learn a block")
     p.add_argument("--server-log", help="write the skill server's output to this file")
     p.add_argument("--verbose", action="store_true")
-    a = p.parse_args(argv)
+    return p.parse_args(argv)
 
+
+class Load:
+    """The third party's side: its world/act steps, and what it measures of the skill server."""
+
+    def __init__(self, c, a: argparse.Namespace, server: subprocess.Popen) -> None:
+        from mep_msgs.msg import LibrarySnapshot
+        from mep_msgs_py import names
+        from mep_msgs_py.qos import LATCHED
+        from mep_ros.core.port import WorldInterface
+        from mep_ros.core.world_file import load_world
+
+        self.c, self.a, self.server = c, a, server
+        self.snap: dict = {}
+        self.rows: list[dict] = []
+        self.seq = 0
+        self.rng = random.Random(1)
+        self.actions = WorldInterface.of(load_world(a.world)).actions
+        c.node.create_subscription(LibrarySnapshot, names.SKILL_SERVER_LIBRARY, self.on_library, LATCHED)
+        c.spin(1.5)  # match
+
+    def on_library(self, m) -> None:
+        per = {sk.name: len(sk.arms) for sk in m.skills}
+        big = max(per, key=per.get) if per else self.a.skill
+        self.snap.update(observations=int(m.observations), arms=int(m.n_arms), skill_arms=per.get(self.a.skill, 0),
+                         biggest=big, biggest_arms=per.get(big, 0))
+
+    def median_ms(self, srv: type, service: str, request: object = None, n: int = 21) -> float:
+        self.c.call(srv, service, request, timeout=30)
+        ts = []
+        for _ in range(n):
+            t0 = time.perf_counter()
+            self.c.call(srv, service, request, timeout=30)
+            ts.append((time.perf_counter() - t0) * 1000)
+        return statistics.median(ts)
+
+    def drained(self, target: int, timeout: float = 120.0) -> float:
+        """Seconds until the server's snapshot counts ``target`` observations (or the timeout)."""
+        from mep_msgs.srv import ListSkills
+        from mep_msgs_py import names
+
+        t0 = time.monotonic()
+        while self.snap.get("observations", -1) < target and time.monotonic() - t0 < timeout:
+            self.c.call(ListSkills, names.SKILL_SERVER_LIST, timeout=30)
+            self.c.spin(0.25)
+            if self.a.verbose:
+                print(f"  {time.monotonic() - t0:6.2f} s: observed {self.snap.get('observations')}", flush=True)
+        return time.monotonic() - t0
+
+    def measure(self, pub_s: float) -> dict:
+        from mep_msgs.srv import ListSkills, Observe, Propose
+        from mep_msgs_py import names
+
+        drain_s = self.drained(self.seq, self.a.drain_timeout)
+        snap, skill = self.snap, self.a.skill
+        row = {"transitions": self.seq, "observed": snap.get("observations", 0), "arms": snap.get("arms", 0),
+               "skill_arms": snap.get("skill_arms", 0), "rss_mb": rss_mb(self.server.pid),
+               "decision_ms": self.median_ms(Propose, names.SKILL_SERVER_PROPOSE, Propose.Request(skill=skill)),
+               "biggest": snap.get("biggest", ""), "biggest_arms": snap.get("biggest_arms", 0),
+               "decision_biggest_ms": self.median_ms(Propose, names.SKILL_SERVER_PROPOSE,
+                                                     Propose.Request(skill=snap.get("biggest") or skill)),
+               "list_ms": self.median_ms(ListSkills, names.SKILL_SERVER_LIST),
+               "observe_ms": self.median_ms(Observe, names.WORLD_OBSERVE),
+               "steps_s": pub_s, "drain_s": drain_s}
+        self.rows.append(row)
+        print(" ".join(f"{row[k]:>{w}.{d}f}" if isinstance(row[k], float) else f"{row[k]:>{w}}"
+                       for k, w, d in COLS), flush=True)
+        return row
+
+    def block(self, n: int) -> None:
+        """``n`` random-policy steps, BURST in flight at a time, an episode each."""
+        from mep_msgs.srv import Act, Reset
+        from mep_msgs_py import names
+
+        c, rng, actions = self.c, self.rng, self.actions
+        left = n
+        while left > 0:
+            c.call(Reset, names.WORLD_RESET, Reset.Request(seed=rng.randrange(10 ** 6)), timeout=30)
+            futs = [c.call_async(Act, names.WORLD_ACT, Act.Request(action=actions[rng.randrange(
+                len(actions))])) for _ in range(min(BURST, left))]
+            end = time.monotonic() + 60
+            while not all(f.done() for f in futs) and time.monotonic() < end:
+                c.poll(futs[-1], 0.05)
+            self.seq += sum(1 for f in futs if f.done() and f.result().reply.code == 0)
+            left -= len(futs)
+
+
+def ratios(rows: list[dict]) -> dict[str, float]:
+    """Last block over first (medians of 3 blocks where one noisy block on a shared machine is not a trend)."""
+    first, second, last = rows[0], rows[1], rows[-1]
+    head, tail = rows[1:4], rows[-3:]
+
+    def med(rs: list, k: str) -> float:
+        return statistics.median(r[k] for r in rs)
+    return {"rss_last_over_first_block": last["rss_mb"] / second["rss_mb"],
+            "rss_last_over_start": last["rss_mb"] / first["rss_mb"],
+            "decision_last_over_first_block": last["decision_ms"] / second["decision_ms"],
+            "decision_last3_over_first3": med(tail, "decision_ms") / med(head, "decision_ms"),
+            "decision_biggest_last3_over_first3": (med(tail, "decision_biggest_ms")
+                                                   / med(head, "decision_biggest_ms")),
+            "list_last_over_first_block": last["list_ms"] / second["list_ms"],
+            "arms_last_over_first_block": last["arms"] / max(1, second["arms"]),
+            "observed_over_made": last["observed"] / max(1, last["transitions"])}
+
+
+def main(argv: list[str] | None = None) -> int:
+    a = parse(argv)
     env = dict(os.environ, ROS_DOMAIN_ID=str(a.domain_id), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
     os.environ.update(ROS_DOMAIN_ID=str(a.domain_id), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
     ns = f"/load{uuid.uuid4().hex[:6]}"
-    base = [sys.executable, "-m"]
-    procs = [subprocess.Popen(base + ["mep_ros.nodes.world_sim", "--ros-args", "-r", f"__ns:={ns}", "-p",
-                                      f"world:={a.world}"], env=env, stdout=subprocess.DEVNULL,
-                              stderr=subprocess.DEVNULL),
-             subprocess.Popen(base + ["mep_ros.nodes.skill_server", "--ros-args", "-r", f"__ns:={ns}", "-p",
-                                      "events:=none"], env=env,
+    procs = [subprocess.Popen(node_command("world_sim", ns, [f"world:={a.world}"]), env=env,
+                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL),
+             subprocess.Popen(node_command("skill_server", ns, ["events:=none"]), env=env,
                               stdout=open(a.server_log, "w") if a.server_log else subprocess.DEVNULL,
                               stderr=subprocess.STDOUT)]
-    server = procs[1]
     import rclpy
 
-    from mep_msgs.msg import LibrarySnapshot
-    from mep_msgs.srv import Act, ListSkills, Observe, Propose, Reset
+    from mep_msgs.srv import Act
     from mep_msgs_py import names
-    from mep_msgs_py.qos import LATCHED
     from mep_ros.client import ServiceCaller
-    from mep_ros.core.port import WorldInterface
-    from mep_ros.core.world_file import load_world
 
-    rows = []
     rclpy.init()
     c = ServiceCaller(namespace=ns, name="bench_load")
     try:
-        end = time.monotonic() + 60
-        while True:
-            try:
-                if c.call(ListSkills, names.SKILL_SERVER_LIST, timeout=2, discovery_timeout=2).list.world:
-                    break
-            except Exception:  # noqa: BLE001 - not up yet
-                pass
-            if time.monotonic() > end:
-                raise SystemExit("skill_server did not come up within 60 s")
-            time.sleep(0.2)
+        wait_for_skill_server(c, 60)
         if not c.wait_for(Act, names.WORLD_ACT, 30):
             raise SystemExit("world_sim did not come up within 30 s")
-        snap: dict = {}
-
-        def on_library(m: LibrarySnapshot) -> None:
-            per = {sk.name: len(sk.arms) for sk in m.skills}
-            big = max(per, key=per.get) if per else a.skill
-            snap.update(observations=int(m.observations), arms=int(m.n_arms), skill_arms=per.get(a.skill, 0),
-                        biggest=big, biggest_arms=per.get(big, 0))
-        c.node.create_subscription(LibrarySnapshot, names.SKILL_SERVER_LIBRARY, on_library, LATCHED)
-        c.spin(1.5)  # match
-        actions = WorldInterface.of(load_world(a.world)).actions
-        rng = random.Random(1)
-        seq = 0
-
-        def median_ms(srv: type, service: str, request: object = None, n: int = 21) -> float:
-            c.call(srv, service, request, timeout=30)
-            ts = []
-            for _ in range(n):
-                t0 = time.perf_counter()
-                c.call(srv, service, request, timeout=30)
-                ts.append((time.perf_counter() - t0) * 1000)
-            return statistics.median(ts)
-
-        def drained(target: int, timeout: float = 120.0) -> float:
-            """Seconds until the server's snapshot counts ``target`` observations (or the timeout)."""
-            t0 = time.monotonic()
-            while snap.get("observations", -1) < target and time.monotonic() - t0 < timeout:
-                c.call(ListSkills, names.SKILL_SERVER_LIST, timeout=30)
-                c.spin(0.25)
-                if a.verbose:
-                    print(f"  {time.monotonic() - t0:6.2f} s: observed {snap.get('observations')}", flush=True)
-            return time.monotonic() - t0
-
-        def measure(pub_s: float) -> dict:
-            drain_s = drained(seq, a.drain_timeout)
-            row = {"transitions": seq, "observed": snap.get("observations", 0), "arms": snap.get("arms", 0),
-                   "skill_arms": snap.get("skill_arms", 0), "rss_mb": rss_mb(server.pid),
-                   "decision_ms": median_ms(Propose, names.SKILL_SERVER_PROPOSE, Propose.Request(skill=a.skill)),
-                   "biggest": snap.get("biggest", ""), "biggest_arms": snap.get("biggest_arms", 0),
-                   "decision_biggest_ms": median_ms(Propose, names.SKILL_SERVER_PROPOSE,
-                                                    Propose.Request(skill=snap.get("biggest") or a.skill)),
-                   "list_ms": median_ms(ListSkills, names.SKILL_SERVER_LIST),
-                   "observe_ms": median_ms(Observe, names.WORLD_OBSERVE),
-                   "steps_s": pub_s, "drain_s": drain_s}
-            rows.append(row)
-            print(" ".join(f"{row[k]:>{w}.{d}f}" if isinstance(row[k], float) else f"{row[k]:>{w}}"
-                           for k, w, d in COLS), flush=True)
-            return row
-
-        COLS = [("transitions", 11, 0), ("observed", 9, 0), ("arms", 5, 0), ("rss_mb", 7, 1), ("skill_arms", 10, 0),
-                ("decision_ms", 11, 2), ("biggest_arms", 12, 0), ("decision_biggest_ms", 19, 2),
-                ("list_ms", 8, 2), ("observe_ms", 10, 2), ("steps_s", 9, 1), ("drain_s", 7, 1)]
+        load = Load(c, a, procs[1])
         print(" ".join(f"{k:>{w}}" for k, w, _ in COLS))
-        measure(0.0)
-        while seq < a.transitions:
+        load.measure(0.0)
+        while load.seq < a.transitions:
             t0 = time.monotonic()
-            left = min(a.block, a.transitions - seq)
-            while left > 0:  # a third party's random-policy steps, BURST in flight at a time, an episode each
-                c.call(Reset, names.WORLD_RESET, Reset.Request(seed=rng.randrange(10 ** 6)), timeout=30)
-                futs = [c.call_async(Act, names.WORLD_ACT, Act.Request(action=actions[rng.randrange(
-                    len(actions))])) for _ in range(min(BURST, left))]
-                end = time.monotonic() + 60
-                while not all(f.done() for f in futs) and time.monotonic() < end:
-                    c.poll(futs[-1], 0.05)
-                made = sum(1 for f in futs if f.done() and f.result().reply.code == 0)
-                seq += made
-                left -= len(futs)
-            measure(time.monotonic() - t0)
-        first, second, last = rows[0], rows[1], rows[-1]
-        head, tail = rows[1:4], rows[-3:]  # medians of 3 blocks: one noisy block on a shared machine is not a trend
-
-        def med(rs: list, k: str) -> float:
-            return statistics.median(r[k] for r in rs)
-        ratios = {"rss_last_over_first_block": last["rss_mb"] / second["rss_mb"],
-                  "rss_last_over_start": last["rss_mb"] / first["rss_mb"],
-                  "decision_last_over_first_block": last["decision_ms"] / second["decision_ms"],
-                  "decision_last3_over_first3": med(tail, "decision_ms") / med(head, "decision_ms"),
-                  "decision_biggest_last3_over_first3": (med(tail, "decision_biggest_ms")
-                                                         / med(head, "decision_biggest_ms")),
-                  "list_last_over_first_block": last["list_ms"] / second["list_ms"],
-                  "arms_last_over_first_block": last["arms"] / max(1, second["arms"]),
-                  "observed_over_made": last["observed"] / max(1, last["transitions"])}
-        print("ratios: " + ", ".join(f"{k} {v:.2f}" for k, v in ratios.items()))
+            load.block(min(a.block, a.transitions - load.seq))
+            load.measure(time.monotonic() - t0)
+        r = ratios(load.rows)
+        print("ratios: " + ", ".join(f"{k} {v:.2f}" for k, v in r.items()))
         if a.json:
             with open(a.json, "w") as f:
-                json.dump({"rows": rows, "ratios": ratios}, f, indent=1)
+                json.dump({"rows": load.rows, "ratios": r}, f, indent=1)
     finally:
         c.close()
         rclpy.try_shutdown()
-        for q in procs:
-            q.send_signal(signal.SIGINT)
-        for q in procs:
-            try:
-                q.wait(15)
-            except subprocess.TimeoutExpired:
-                q.kill()
+        stop(procs, 15)
     return 0
 
 

@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import argparse
 import os
-import signal
 import statistics
 import subprocess
 import sys
@@ -25,6 +24,9 @@ import uuid
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO / "scripts"))
+
+from benchkit import node_command, stop  # noqa: E402
 
 
 def _call(node, executor, cli, req, timeout: float = 10.0):
@@ -53,9 +55,8 @@ def run(latency: float, calls: int, rate: float, domain: int) -> dict[str, float
         subprocess.Popen([sys.executable, str(REPO / "examples" / "tabletop_robot.py")] + ros
                          + ["-p", f"latency:={latency}", "-p", f"rate:={rate}"], env=env, stdout=subprocess.DEVNULL,
                          stderr=subprocess.DEVNULL),
-        subprocess.Popen([sys.executable, "-m", "mep_ros.nodes.robot_bridge"] + ros
-                         + ["-p", f"config:={REPO / 'config' / 'robots' / 'tabletop.yaml'}",
-                            "-p", "introspection:=false"],
+        subprocess.Popen(node_command("robot_bridge", ns, [f"config:={REPO / 'config' / 'robots' / 'tabletop.yaml'}",
+                                                          "introspection:=false"]),
                          env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL),
     ]
     ctx = rclpy.Context()
@@ -97,14 +98,7 @@ def run(latency: float, calls: int, rate: float, domain: int) -> dict[str, float
         ex.shutdown(timeout_sec=1)
         node.destroy_node()
         rclpy.try_shutdown(context=ctx)
-        for p in procs:
-            p.send_signal(signal.SIGINT)
-        for p in procs:
-            try:
-                p.wait(timeout=5)
-            except subprocess.TimeoutExpired:
-                p.kill()
-                p.wait(timeout=5)
+        stop(procs, 5)
 
 
 def main() -> int:

@@ -22,6 +22,11 @@ import statistics
 import subprocess
 import sys
 import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from benchkit import node_command, pct, stop  # noqa: E402
 
 BARE_SERVER = """
 import rclpy
@@ -41,11 +46,6 @@ except (KeyboardInterrupt, ExternalShutdownException):
 finally:
     rclpy.try_shutdown()
 """
-
-
-def pct(xs: list[float], q: float) -> float:
-    xs = sorted(xs)
-    return xs[min(len(xs) - 1, int(q * len(xs)))]
 
 
 def set_feedback_period(c, value: float) -> None:
@@ -69,11 +69,10 @@ def main() -> int:
     devnull = subprocess.DEVNULL
     procs = [
         subprocess.Popen([sys.executable, "-c", BARE_SERVER], env=env, stdout=devnull, stderr=devnull),
-        subprocess.Popen([sys.executable, "-m", "mep_ros.nodes.world_sim", "--ros-args", "-r", "__ns:=/bench",
-                          "-p", "introspection:=false"], env=env, stdout=devnull, stderr=devnull),
-        subprocess.Popen([sys.executable, "-m", "mep_ros.nodes.skill_server", "--ros-args", "-r", "__ns:=/bench",
-                          "-p", "introspection:=false", "-p", "train_steps:=1000"], env=env, stdout=devnull,
+        subprocess.Popen(node_command("world_sim", "/bench", ["introspection:=false"]), env=env, stdout=devnull,
                          stderr=devnull),
+        subprocess.Popen(node_command("skill_server", "/bench", ["introspection:=false", "train_steps:=1000"]),
+                         env=env, stdout=devnull, stderr=devnull),
     ]
     try:
         import rclpy
@@ -159,13 +158,7 @@ def main() -> int:
         rclpy.try_shutdown()
         return 0
     finally:
-        for p in procs:
-            p.send_signal(2)
-        for p in procs:
-            try:
-                p.wait(10)
-            except subprocess.TimeoutExpired:
-                p.kill()
+        stop(procs, 10)
 
 
 if __name__ == "__main__":

@@ -23,22 +23,11 @@ import tempfile
 import time
 from pathlib import Path
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from benchkit import node_command, pct, rss_mb, stop  # noqa: E402
+
 NODES = ("world_sim", "skill_server", "recorder")
-
-
-def rss_mb(pid: int) -> float:
-    try:
-        for line in Path(f"/proc/{pid}/status").read_text().splitlines():
-            if line.startswith("VmRSS:"):
-                return int(line.split()[1]) / 1024
-    except OSError:
-        pass
-    return float("nan")
-
-
-def pct(xs: list[float], q: float) -> float:
-    xs = sorted(xs)
-    return xs[min(len(xs) - 1, int(q * len(xs)))]
 
 
 def in_process_ms(world_file: str, steps: int) -> float:
@@ -74,10 +63,8 @@ def one(label: str, world_file: str, a: argparse.Namespace, domain: int, tmp: Pa
         p = [f"world:={world_file}"] if n == "world_sim" else []
         if n == "recorder":
             p = [f"bag_path:={bag}", f"allowed_dirs:={tmp}"]
-        cmd = [sys.executable, "-m", f"mep_ros.nodes.{n}", "--ros-args", "-r", f"__ns:={ns}"]
-        for item in p:
-            cmd += ["-p", item]
-        procs[n] = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, cwd=tmp)
+        procs[n] = subprocess.Popen(node_command(n, ns, p), env=env, stdout=subprocess.DEVNULL,
+                                    stderr=subprocess.DEVNULL, cwd=tmp)
     out: dict = {"label": label, "features": w.n_features}
     try:
         os.environ.update(ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
@@ -114,13 +101,7 @@ def one(label: str, world_file: str, a: argparse.Namespace, domain: int, tmp: Pa
         c.close()
         rclpy.try_shutdown(context=ctx)
     finally:
-        for p in procs.values():
-            p.send_signal(2)
-        for p in procs.values():
-            try:
-                p.wait(20)
-            except subprocess.TimeoutExpired:
-                p.kill()
+        stop(procs.values())
     total_steps = 20 + a.calls + a.steps
     if not a.no_record:
         size = sum(f.stat().st_size for f in bag.glob("*.mcap"))
