@@ -2,7 +2,7 @@
 """Tick a BehaviorTree.CPP v4 tree of learned skills (exported by ``mep library export --bt``, or hand-written) on a system.
 
 The tree is ticked by real BehaviorTree.CPP (``behaviortreepy``); its skill nodes are
-:class:`mep_ros.behavior_tree.SkillNodes`: each node sends an ``ExecuteSkill`` goal when it
+:class:`mep_ros.client.behavior_tree.SkillNodes`: each node sends an ``ExecuteSkill`` goal when it
 starts, polls it while running, and cancels it when the tree halts it (a ``Timeout``, a reactive
 node, ``--timeout``, Ctrl-C or SIGTERM). A tree without a TreeNodesModel may use every skill the
 server offers, as node IDs. Exit code: 0 when the tree ends SUCCESS, 1 when it fails or is halted
@@ -25,8 +25,8 @@ import rclpy
 from rclpy.signals import SignalHandlerOptions
 
 from mep_msgs_py import names
-from mep_ros.behavior_tree import SkillNodes, load_tree
 from mep_ros.client import SkillClient
+from mep_ros.client.behavior_tree import SkillNodes, load_tree
 from mep_ros.core.errors import MepError
 
 

@@ -147,13 +147,15 @@ RULES = {
     "mep_ros.experiment": ("mep_ros.nodes", "mep_ros.orchestrator"),
     "mep_ros.orchestrator": ("argparse", "mep_ros.cli"),  # it takes a plain Options; the command line is cli/
     "mep_msgs_py": ("mep_ros",),
-    "mep_ros.ros.convert": ("rclpy",),
+    "mep_ros.ros.world.messages": ("rclpy",),
+    "mep_ros.ros.skill.messages": ("rclpy",),
 }
 
 #: modules that load no rclpy when imported (the offline bag tools; the message conversions; the type importer)
 RCLPY_FREE = sorted(m for m in GRAPH if _within(m, "mep_ros.bag") or m in (
-    "mep_ros.ros.convert", "mep_ros.ros.interfaces", "mep_ros.ros.robot_resolve", "mep_ros.ros.skill_service",
-    "mep_ros.ros.gate", "mep_ros.ros.record_gaps", "mep_ros.ros.admission"))
+    "mep_ros.ros.world.messages", "mep_ros.ros.skill.messages", "mep_ros.ros.robot.interfaces",
+    "mep_ros.ros.robot.resolve", "mep_ros.ros.skill.service", "mep_ros.ros.requests.slot",
+    "mep_ros.ros.recording.gaps", "mep_ros.ros.world.admission"))
 
 @pytest.mark.parametrize("layer", sorted(RULES))
 def test_a_layer_imports_nothing_it_must_not(layer):

@@ -98,7 +98,7 @@ def cmd_info(args: argparse.Namespace) -> int:
 # ------------------------------------------------------------------------------------ learn
 def world_of(b: Any) -> tuple[Any, Any]:
     """``(WorldInterface, message)`` of the recorded ``world/description`` (the last one; validated)."""
-    from mep_ros.ros.convert import interface_of
+    from mep_ros.ros.world.messages import interface_of
 
     last = None
     for _t, msg in b.mep(names.WORLD_DESCRIPTION):
@@ -118,14 +118,14 @@ def has_record(b: Any) -> bool:
 
 def transitions_of(b: Any, iface: Any, unconfirmed: bool = False) -> tuple[list[Any], Any]:
     """What a learner takes of the recorded transitions of world ``iface``, by the live intake's rules
-    (:mod:`mep_ros.ros.admission`): the world's record (``world/record``, its history as the recorder copied it),
+    (:mod:`mep_ros.ros.world.admission`): the world's record (``world/record``, its history as the recorder copied it),
     each (session, seq) once, in seq order; the topic copies (``world/transitions``) only judged against it.
-    Returns the steps and the :class:`~mep_ros.ros.admission.OfflineIntake` (its counts).
+    Returns the steps and the :class:`~mep_ros.ros.world.admission.OfflineIntake` (its counts).
 
     A bag without a world record (recorded before the recorder copied it, with ``world_record:=false``, or of a
     world whose history never answered) is refused unless ``unconfirmed``: then its topic copies stand for the
     record, the copies of a (session, seq) that disagree refused."""
-    from mep_ros.ros.admission import OfflineIntake
+    from mep_ros.ros.world.admission import OfflineIntake
 
     intake = OfflineIntake(iface)
     if has_record(b):
@@ -185,7 +185,7 @@ def cmd_learn(args: argparse.Namespace) -> int:
             raise ConfigError(f"--config: not JSON: {e}") from e
         if not isinstance(cfg, dict):
             raise ConfigError("--config: expected a JSON object of MepConfig fields")
-    from mep_ros.ros.admission import refusal_text
+    from mep_ros.ros.world.admission import refusal_text
 
     r = learn_from_bag(args.bag, args.out, args.seed, cfg, args.unconfirmed)
     refused = f" ({r['refused']} refused: {refusal_text(r['refused_by_reason'])})" if r["refused"] else ""
@@ -317,7 +317,7 @@ def cmd_report(args: argparse.Namespace) -> int:
           f"mean steps when successful {ms}; {r['transitions']} transitions, {r['arms_created']} arms created")
     ln = r["learnable"]
     if ln is not None:
-        from mep_ros.ros.admission import refusal_text
+        from mep_ros.ros.world.admission import refusal_text
 
         where = "the world's record" if ln["from_record"] else "world/transitions (no world record: unconfirmed)"
         refused = f"; refused {ln['refused']} ({refusal_text(ln['refused_by_reason'])})" if ln["refused"] else ""

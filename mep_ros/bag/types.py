@@ -37,7 +37,7 @@ from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
 from mep_msgs_py import names
 from mep_ros.core.errors import BagError
-from mep_ros.ros.interfaces import interface_class
+from mep_ros.ros.robot.interfaces import interface_class
 
 SEP = "=" * 80
 

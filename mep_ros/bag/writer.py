@@ -96,7 +96,7 @@ class BagWriter:
                  flush_period: float = 0.25, compression: str = "zstd", library: str = "mep_ros",
                  dir_fd: int | None = None, max_message_bytes: int = 0, max_total_bytes: int = 0,
                  max_files: int = 0) -> None:
-        """``dir_fd``: the bag directory already opened (e.g. by :func:`mep_ros.ros.paths.open_folder`;
+        """``dir_fd``: the bag directory already opened (e.g. by :func:`mep_ros.ros.process.paths.open_folder`;
         the writer owns it then): every file is created and renamed relative to it, never by path."""
         self.path = Path(path)
         if dir_fd is None:

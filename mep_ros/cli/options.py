@@ -10,7 +10,7 @@ from pathlib import Path
 from mep_msgs_py import names
 from mep_ros.core.errors import MepError
 from mep_ros.orchestrator.options import DEFAULT_TRAIN_CAP, Options
-from mep_ros.ros.domain import MAX_DOMAIN_ID, check_domain_id
+from mep_ros.ros.process.domain import MAX_DOMAIN_ID, check_domain_id
 
 
 def out_dir(value: str) -> str:

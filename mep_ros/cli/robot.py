@@ -54,7 +54,7 @@ def _summary(spec: RobotSpec) -> list[str]:
 def cmd_check(args: argparse.Namespace) -> int:
     spec = load_robot(args.file)
     try:  # through ros.robot: it needs rclpy, so a missing ROS 2 install is told here (or tolerated by --offline)
-        from ..ros.robot import resolve
+        from ..ros.robot.resolve import resolve
     except ImportError as e:
         if not args.offline:
             raise MepError(f"the ROS 2 wheels are not importable ({e}); use --offline to only validate") from None
@@ -73,8 +73,8 @@ def _check_live(spec: RobotSpec, namespace: str, wait: float) -> int:
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.node import Node
 
-    from ..ros.robot import RobotLink
-    from ..ros.robot_resolve import resolve
+    from ..ros.robot.link import RobotLink
+    from ..ros.robot.resolve import resolve
 
     ctx = rclpy.Context()
     rclpy.init(args=[], context=ctx)

@@ -31,9 +31,10 @@ from functools import lru_cache
 from pathlib import Path
 from typing import Any, Callable
 
-from .client import SkillCall, SkillClient
-from .core.errors import ConfigError
-from .core.stacks.extra import require
+from mep_ros.core.errors import ConfigError
+from mep_ros.core.stacks.extra import require
+
+from .skills import SkillCall, SkillClient
 
 #: BehaviorTree.CPP nodes whose timer thread halts a child (and so calls Python): trees with one tick GIL-free
 TIMER_HALTS = frozenset({"Timeout"})

@@ -66,7 +66,7 @@ class BagError(MepError):
 
 
 class BusyError(MepError):
-    """A request arrived while another one runs (raised by :class:`~mep_ros.ros.skill_service.SkillService`)."""
+    """A request arrived while another one runs (raised by :class:`~mep_ros.ros.skill.service.SkillService`)."""
 
 
 class CancelledError(MepError):

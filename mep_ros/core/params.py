@@ -8,7 +8,7 @@ Every setting of the package is declared once as a :class:`Spec` built by :func:
   the deep world generator's options);
 - a function or a mutable object checks its values with :func:`check_all` against a mapping of
   specs (the random world generator, the stacks' ``tree_xml``/``solve``, ``ExperimentSpec``);
-- a ROS node declares ``mep_ros.ros.params.Param(name, spec)``, whose descriptor carries the
+- a ROS node declares ``mep_ros.ros.process.params.Param(name, spec)``, whose descriptor carries the
   spec's range and doc and whose values the spec checks.
 
 A refused value always reads ``<Owner>.<name>: got <value>; allowed: <what> (default <default>)``.

@@ -38,7 +38,7 @@ A robot file::
 
 Only the strict safe loader is used (:mod:`mep_ros.core.strict_yaml`, as for world files: no aliases,
 merge keys, tags or duplicate keys) and no ROS type is imported here: the types and field paths are
-checked against the installed interfaces when the bridge starts (:mod:`mep_ros.ros.robot_resolve`). Every
+checked against the installed interfaces when the bridge starts (:mod:`mep_ros.ros.robot.resolve`). Every
 problem raises :class:`RobotFileError` naming the file, the entry and the field. The result is a
 :class:`~mep_ros.core.robot_spec.RobotSpec`; the running robot's state is :mod:`mep_ros.core.robot_state`.
 """

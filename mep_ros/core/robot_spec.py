@@ -1,7 +1,7 @@
 """A validated robot as plain data: its features, actions (call, known effect, safety guard), reset and budgets.
 
 :mod:`.robot_file` builds a :class:`RobotSpec` from a robot file; the bridge resolves it against the installed
-interfaces (:mod:`mep_ros.ros.robot_resolve`) and runs it (:mod:`mep_ros.ros.robot`).
+interfaces (:mod:`mep_ros.ros.robot.resolve`) and runs it (:mod:`mep_ros.ros.robot.link`).
 """
 
 from __future__ import annotations

@@ -1,6 +1,6 @@
 """A robot's state while it runs: the latest value and arrival time of every feature, and why a guard refuses.
 
-Pure bookkeeping without ROS (the bridge, :mod:`mep_ros.ros.robot`, feeds it from the feature topics).
+Pure bookkeeping without ROS (the bridge, :mod:`mep_ros.ros.robot.link`, feeds it from the feature topics).
 """
 
 from __future__ import annotations

@@ -1,6 +1,6 @@
 """The ROS 2 nodes, one thin module per executable; a node process exits 0 on SIGINT/SIGTERM from its first line."""
 
-from mep_ros.ros import signals as _signals
+from mep_ros.ros.process import signals as _signals
 
 #: the executables (``ros2 run mep_ros <name>``), one module each
 NODES = ("world_sim", "skill_server", "goal_executor", "recorder", "robot_bridge")

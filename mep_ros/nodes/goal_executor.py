@@ -37,11 +37,11 @@ from mep_ros.core.model_plan import ActionModel, next_step
 from mep_ros.core.naming import skill_name
 from mep_ros.core.params import flag, integer, number, text
 from mep_ros.core.world import parse_goal
-from mep_ros.ros.convert import model_conditions, refused_goal
-from mep_ros.ros.guard import BusyWait, RequestGuard
-from mep_ros.ros.params import RESULT_TIMEOUT, Param, declare
-from mep_ros.ros.runtime import action_server, introspect, run
-from mep_ros.ros.world_port import describe
+from mep_ros.ros.process.params import RESULT_TIMEOUT, Param, declare
+from mep_ros.ros.process.runtime import action_server, introspect, run
+from mep_ros.ros.requests.runner import BusyWait, RequestRunner
+from mep_ros.ros.skill.messages import model_conditions, refused_goal
+from mep_ros.ros.world.port import describe
 
 NODE_NAME = "goal_executor"
 
@@ -68,7 +68,7 @@ class GoalExecutor(Node):
         if self.p["goal"].strip():
             parse_goal(self.p["goal"])  # ConfigError at start, naming the text
         self.group = ReentrantCallbackGroup()
-        self.guard = RequestGuard(self, NODE_NAME)
+        self.runner = RequestRunner(self, NODE_NAME)
         self.runs = 0
         self.pub_feedback = self.create_publisher(Feedback, names.GOAL_EXECUTOR_FEEDBACK, EVENTS)
         self.pub_result = self.create_publisher(GoalResult, names.GOAL_EXECUTOR_RESULT, EVENTS)
@@ -87,11 +87,11 @@ class GoalExecutor(Node):
         self.get_logger().info(f"ready (pid {os.getpid()})")
 
     def on_shutdown(self) -> None:
-        self.guard.shutdown(timeout=5.0)
+        self.runner.shutdown(timeout=5.0)
 
     def _cancel(self) -> str:
         """Stop the running goal and the skill it is running; what was running."""
-        running = self.guard.cancel()
+        running = self.runner.cancel()
         if running:
             try:
                 self.cancel_caller.call(Cancel, names.SKILL_SERVER_CANCEL, timeout=2.0, discovery_timeout=0.5)
@@ -106,14 +106,14 @@ class GoalExecutor(Node):
         return response
 
     async def _on_run(self, request: Run.Request, response: Run.Response) -> Run.Response:
-        response.result = await self._guarded(request.goal, request.budget, None, self.guard.cancel_event.is_set)
+        response.result = await self._guarded(request.goal, request.budget, None, self.runner.cancel_event.is_set)
         return response
 
     async def _on_goal_run(self, goal_handle: Any) -> RunGoal.Result:
-        guard = self.guard
+        runner = self.runner
 
         def cancel() -> bool:
-            return guard.cancel_event.is_set() or goal_handle.is_cancel_requested
+            return runner.cancel_event.is_set() or goal_handle.is_cancel_requested
 
         res = RunGoal.Result()
         res.result = await self._guarded(goal_handle.request.goal, goal_handle.request.budget,
@@ -130,7 +130,7 @@ class GoalExecutor(Node):
                        cancel: Callable[[], bool]) -> GoalResult:
         def refuse(code: int, message: str) -> GoalResult:
             return refused_goal(code, message, goal, budget, self.runs)
-        return await self.guard.run("goal run", lambda: self._pursue(goal, budget, on_feedback, cancel), refuse)
+        return await self.runner.run("goal run", lambda: self._pursue(goal, budget, on_feedback, cancel), refuse)
 
     def _on_library(self, msg: LibrarySnapshot) -> None:
         self.library = msg

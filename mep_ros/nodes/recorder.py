@@ -15,7 +15,7 @@ are counted as dropped). Publishes ``recorder/status`` (``mep_msgs/msg/RecorderS
 latched) whenever the set of recorded topics changes, and at most once a second while the
 refused/dropped counts change or when the bag stops (also logged, rate-limited).
 A world's ``world/transitions`` that DDS dropped are fetched from its ``world/history`` and written
-once (parameter ``fill_gaps``; :mod:`mep_ros.ros.record_gaps`); what the history no longer held is
+once (parameter ``fill_gaps``; :mod:`mep_ros.ros.recording.gaps`); what the history no longer held is
 counted (``RecorderStatus.unrecovered``). Beside it, each world's own record (its ``world/history``, each
 seq once, the topic a hint only) is copied to ``<world>/world/record`` (parameter ``world_record``): that
 is what ``mep bag learn`` learns, by the live intake's rules, so a forged copy on the topic is recorded
@@ -44,10 +44,10 @@ from mep_ros.bag.writer import BagWriter, qos_dict
 from mep_ros.client import SERVICE_QOS
 from mep_ros.core.errors import ConfigError
 from mep_ros.core.params import flag, integer, number, text
-from mep_ros.ros.params import Param, declare
-from mep_ros.ros.paths import ALLOWED_DIRS_DOC, allowed_dirs, confine, open_folder
-from mep_ros.ros.record_gaps import BATCH, RecordGaps, WorldRecord
-from mep_ros.ros.runtime import RateLimitedLog, run, steady_timer
+from mep_ros.ros.process.params import Param, declare
+from mep_ros.ros.process.paths import ALLOWED_DIRS_DOC, allowed_dirs, confine, open_folder
+from mep_ros.ros.process.runtime import RateLimitedLog, run, steady_timer
+from mep_ros.ros.recording.gaps import BATCH, RecordGaps, WorldRecord
 
 NODE_NAME = "recorder"
 STATUS_TOPIC = "recorder/status"

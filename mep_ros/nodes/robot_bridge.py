@@ -4,7 +4,7 @@
 ``world/reset``, ``world/observe``, ``world/describe``; publishes ``world/transitions``
 (lossless), ``world/state`` and ``world/description`` (latched). Wiring only: the robot file is
 read by :mod:`mep_ros.core.robot_file`, the robot side (features, guards, calls, readback) is
-:class:`mep_ros.ros.robot.RobotLink`, the messages are built by :mod:`mep_ros.ros.convert`.
+:class:`mep_ros.ros.robot.link.RobotLink`, the messages are built by :mod:`mep_ros.ros.world.messages`.
 """
 
 from __future__ import annotations
@@ -24,11 +24,11 @@ from mep_ros.client import SERVICE_QOS
 from mep_ros.core.errors import ConfigError
 from mep_ros.core.params import flag, text
 from mep_ros.core.robot_file import load_robot
-from mep_ros.ros.convert import description_msg, state_msg, transition_msg
-from mep_ros.ros.params import Param, declare
-from mep_ros.ros.robot import RobotLink, resolve
-from mep_ros.ros.runtime import RateLimitedLog, introspect, run
-from mep_ros.ros.world_topics import HISTORY_DEPTH, WorldTopics
+from mep_ros.ros.process.params import Param, declare
+from mep_ros.ros.process.runtime import RateLimitedLog, introspect, run
+from mep_ros.ros.robot.link import RobotLink, resolve
+from mep_ros.ros.world.messages import description_msg, state_msg, transition_msg
+from mep_ros.ros.world.topics import HISTORY_DEPTH, WorldTopics
 
 NODE_NAME = "robot_bridge"
 

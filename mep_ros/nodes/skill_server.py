@@ -5,9 +5,9 @@ Services ``skill_server/{execute,propose,train,list,save,load,cancel,export_pddl
 cancel at the next step boundary) and ``skill_server/train_skills`` (progress, cancel); topics
 ``skill_server/{events,library,feedback,result}`` (the library latched; the result of every execution).
 It learns every step of its world (and of its ``peers``) it did not cause, as the world recorded it
-(:mod:`mep_ros.ros.intake`). What each request does is :class:`mep_ros.ros.skill_service.SkillService`;
-its parameters are :mod:`mep_ros.ros.skill_params`, the port to the world :mod:`mep_ros.ros.world_port`,
-one request at a time :mod:`mep_ros.ros.guard`, message conversion :mod:`mep_ros.ros.convert`.
+(:mod:`mep_ros.ros.world.intake`). What each request does is :class:`mep_ros.ros.skill.service.SkillService`;
+its parameters are :mod:`mep_ros.ros.skill.params`, the port to the world :mod:`mep_ros.ros.world.port`,
+one request at a time :mod:`mep_ros.ros.requests.runner`, message conversion :mod:`mep_ros.ros.skill.messages`.
 """
 
 from __future__ import annotations
@@ -29,21 +29,21 @@ from mep_msgs_py.values import MAX_TEXT, reply
 from mep_ros.client import SERVICE_QOS, ServiceCaller
 from mep_ros.core.errors import CommunicationError, MepError
 from mep_ros.core.learner import MepConfig
-from mep_ros.ros import convert
-from mep_ros.ros.autosave import AutosavePolicy
-from mep_ros.ros.guard import RequestGuard, code_of
-from mep_ros.ros.intake import TransitionIntake
-from mep_ros.ros.params import current, declare
-from mep_ros.ros.runtime import RateLimitedLog, action_server, finish_goal, introspect, run, steady_timer
-from mep_ros.ros.skill_params import FEEDBACK_PERIOD, PARAMS, RENAMED, TRAIN_STEPS, learner_params, settings_of
-from mep_ros.ros.skill_service import SkillService
-from mep_ros.ros.world_port import RosWorldPort, history_fetch
+from mep_ros.ros.process.params import current, declare
+from mep_ros.ros.process.runtime import RateLimitedLog, action_server, finish_goal, introspect, run, steady_timer
+from mep_ros.ros.requests.runner import RequestRunner, code_of
+from mep_ros.ros.skill import messages as convert
+from mep_ros.ros.skill.autosave import AutosavePolicy
+from mep_ros.ros.skill.params import FEEDBACK_PERIOD, PARAMS, RENAMED, TRAIN_STEPS, learner_params, settings_of
+from mep_ros.ros.skill.service import SkillService
+from mep_ros.ros.world.intake import TransitionIntake
+from mep_ros.ros.world.port import RosWorldPort, history_fetch
 
 NODE_NAME = "skill_server"
 
 
 class SkillServer(Node):
-    """The skill server node: ROS endpoints wired to a :class:`~mep_ros.ros.skill_service.SkillService`."""
+    """The skill server node: ROS endpoints wired to a :class:`~mep_ros.ros.skill.service.SkillService`."""
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(NODE_NAME, **kwargs)
@@ -52,10 +52,10 @@ class SkillServer(Node):
         self.train_param = next(q for q in learner if q.name == TRAIN_STEPS.name)
         config = MepConfig.from_dict(declare(self, learner))  # ConfigError names the setting
         self.log_bad = RateLimitedLog(self)
-        self.guard = RequestGuard(self, NODE_NAME)
+        self.runner = RequestRunner(self, NODE_NAME)
         self.service = SkillService(
             config, settings_of(p), autosave=AutosavePolicy(p["autosave_period"], p["autosave_observations"]),
-            gate=self.guard.gate, learn=lambda agent, limit: self.intake.learn(agent, limit),
+            slot=self.runner.slot, learn=lambda agent, limit: self.intake.learn(agent, limit),
             on_event=lambda ev: self.pub_events.publish(convert.event_msg(ev, self.service.interface.features)),
             warn=self.get_logger().warning, warn_often=self.log_bad.warn,
             on_feedback=lambda *f: self.pub_feedback.publish(convert.feedback_msg(NODE_NAME, *f)),
@@ -120,7 +120,7 @@ class SkillServer(Node):
 
     def on_shutdown(self) -> None:
         """Stop a running request, then save the library (called by main)."""
-        if not self.guard.shutdown(timeout=10.0):
+        if not self.runner.shutdown(timeout=10.0):
             print("skill_server: a request did not stop within 10 s; library not saved", flush=True)
             return
         try:
@@ -159,13 +159,13 @@ class SkillServer(Node):
             return refuse(Reply.NO_WORLD, "no world yet: waiting for world/describe")
         if what in ("execute", "propose"):
             what = f"{what} {request.skill[:MAX_TEXT]}"
-        return await self.guard.run(what, work, refuse, before=self.service.before, after=self.service.after)
+        return await self.runner.run(what, work, refuse, before=self.service.before, after=self.service.after)
 
     def _cancelled(self, goal_handle: Any) -> Callable[[], bool]:
         """Cancel polled by a request: skill_server/cancel, or a cancel of its action goal."""
         if goal_handle is None:
-            return self.guard.cancel_event.is_set
-        return lambda: self.guard.cancel_event.is_set() or goal_handle.is_cancel_requested
+            return self.runner.cancel_event.is_set
+        return lambda: self.runner.cancel_event.is_set() or goal_handle.is_cancel_requested
 
     def _run_skill(self, goal: Any, out: Any, goal_handle: Any = None) -> Any:
         """Execute the requested skill (worker thread): ``out.result``, also published on skill_server/result."""
@@ -203,7 +203,7 @@ class SkillServer(Node):
         s = self.service
         response.list = SkillList(world=s.interface.name if s.interface else "",
                                   skills=list(s.agent.skill_names()) if s.agent else [],
-                                  busy=self.guard.busy(), running=self.guard.running,
+                                  busy=self.runner.busy(), running=self.runner.running,
                                   observations=self.intake.learned, rejected=self.intake.rejected,
                                   unrecovered=self.intake.unrecovered)
         response.reply = reply(Reply.OK if s.agent else Reply.NO_WORLD, "" if s.agent else "no world yet")
@@ -225,7 +225,7 @@ class SkillServer(Node):
         return response
 
     def _load(self, request: LoadLibrary.Request, response: LoadLibrary.Response) -> LoadLibrary.Response:
-        loaded = self.service.load(request.path, self.guard.cancel_event.is_set)
+        loaded = self.service.load(request.path, self.runner.cancel_event.is_set)
         if loaded is None:
             response.reply = reply(Reply.CONFIG, "load: no path given and parameter library_path is not set")
         else:
@@ -233,7 +233,7 @@ class SkillServer(Node):
         return response
 
     def _on_cancel(self, request: Cancel.Request, response: Cancel.Response) -> Cancel.Response:
-        response.cancelled = running = self.guard.cancel()
+        response.cancelled = running = self.runner.cancel()
         response.reply = reply(Reply.OK, f"cancelling {running}" if running else "nothing to cancel")
         return response
 

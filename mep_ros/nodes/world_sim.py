@@ -25,10 +25,10 @@ from mep_ros.core.params import choice, flag, integer, number, text
 from mep_ros.core.port import WorldInterface
 from mep_ros.core.world import Noise
 from mep_ros.core.world_file import load_world
-from mep_ros.ros.convert import description_msg, state_msg, transition_msg
-from mep_ros.ros.params import Param, current, declare
-from mep_ros.ros.runtime import RateLimitedLog, introspect, run
-from mep_ros.ros.world_topics import HISTORY_DEPTH, WorldTopics
+from mep_ros.ros.process.params import Param, current, declare
+from mep_ros.ros.process.runtime import RateLimitedLog, introspect, run
+from mep_ros.ros.world.messages import description_msg, state_msg, transition_msg
+from mep_ros.ros.world.topics import HISTORY_DEPTH, WorldTopics
 
 NODE_NAME = "world_sim"
 

@@ -14,7 +14,7 @@ Files, one concern each:
 
 from __future__ import annotations
 
-from mep_ros.ros.domain import MAX_DOMAIN_ID
+from mep_ros.ros.process.domain import MAX_DOMAIN_ID
 
 from .fleet import Fleet, fleet_node_commands
 from .options import DEFAULT_TRAIN_CAP, Options

@@ -106,7 +106,7 @@ def make_plan(opts: Options) -> Plan:
     robot = None
     if opts.robot:  # fail fast: the robot file and its types, before starting anything
         from mep_ros.core.robot_file import load_robot
-        from mep_ros.ros.robot import resolve
+        from mep_ros.ros.robot.resolve import resolve
 
         robot = resolve(load_robot(opts.robot)).spec
     else:

@@ -12,7 +12,7 @@ from pathlib import Path
 from typing import Any
 
 from mep_ros.core.errors import MepError
-from mep_ros.ros.domain import env_domain_id
+from mep_ros.ros.process.domain import env_domain_id
 
 NODES = ("recorder", "world_sim", "skill_server", "goal_executor")
 RESTARTABLE = ("skill_server", "recorder")

@@ -21,7 +21,7 @@ def world_session(n: int, world: str = "mining", seed: int = 1, session: str = "
     """``(iface, WorldDescription, [Transition])`` of ``n`` random primitive steps in a built-in world."""
     from mep_ros.core.port import WorldInterface
     from mep_ros.core.world_file import load_world
-    from mep_ros.ros.convert import description_msg, transition_msg
+    from mep_ros.ros.world.messages import description_msg, transition_msg
 
     w = load_world(world)
     iface = WorldInterface.of(w)

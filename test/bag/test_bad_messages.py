@@ -109,7 +109,7 @@ def test_one_bad_message_and_forgeries_spoil_nothing(tmp_path, capsys):
     from mep_ros.core.learner import MepAgent, MepConfig, load_library
     from mep_ros.core.port import WorldInterface
     from mep_ros.core.world_file import load_world
-    from mep_ros.ros.convert import read_transition
+    from mep_ros.ros.world.messages import read_transition
 
     bag, real, put = forged_bag(tmp_path / "bag")
     rep = mep_here(capsys, "bag", "report", str(bag), "--json", "--png", str(tmp_path / "r.png"))

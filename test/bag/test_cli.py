@@ -21,7 +21,7 @@ MEP_CLI = "import sys; from mep_ros.cli import main; sys.exit(main(sys.argv[1:])
 
 def session_bag(path, n: int = 300):  # noqa: ANN001, ANN201
     from mep_msgs.msg import GoalResult, Reply
-    from mep_ros.ros.convert import event_msg, snapshot_msg
+    from mep_ros.ros.skill.messages import event_msg, snapshot_msg
 
     iface, desc, trans = world_session(n)
     snap = {"world": iface.name, "totals": {"skills": 1, "arms": 1, "retired": 0, "steps": n},
@@ -60,7 +60,7 @@ print(json.dumps({{"rclpy": sorted(m for m in sys.modules if m.split('.')[0] == 
 def test_learn_equals_observing_the_transitions(tmp_path):
     from mep_ros.bag.cli import learn_from_bag
     from mep_ros.core.learner import MepAgent, MepConfig, save_library
-    from mep_ros.ros.convert import read_transition
+    from mep_ros.ros.world.messages import read_transition
 
     iface, trans, bag = session_bag(tmp_path / "bag")
     r = learn_from_bag(str(bag), str(tmp_path / "from_bag.json"), seed=3)

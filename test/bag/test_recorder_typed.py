@@ -112,7 +112,8 @@ def test_recorder_typed_bag_decodes_everywhere(procs, tmp_path):
     from mep_msgs.srv import Act
     from mep_msgs_py.values import feature_values
     from mep_ros.bag.recover import scan
-    from mep_ros.ros.convert import event_msg, snapshot_msg, state_msg
+    from mep_ros.ros.skill.messages import event_msg, snapshot_msg
+    from mep_ros.ros.world.messages import state_msg
 
     domain = domain_id()
     tag = uuid.uuid4().hex[:8]

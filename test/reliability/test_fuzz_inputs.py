@@ -17,7 +17,7 @@ from mep_ros.core.learner import MepAgent, MepConfig
 from mep_ros.core.learner.library_files import load_library, save_library
 from mep_ros.core.port import LocalPort, WorldInterface
 from mep_ros.core.world_file import load_world
-from mep_ros.ros.convert import Step, description_msg, interface_of, read_transition
+from mep_ros.ros.world.messages import Step, description_msg, interface_of, read_transition
 
 MINING = WorldInterface.of(load_world("mining"))
 N, K = MINING.n_features, MINING.n_actions

@@ -65,7 +65,7 @@ def test_racing_saves_in_process_stay_inside(tmp_path):
     """Four threads save 300 times through the path layer while a sub-folder is swapped: nothing outside."""
     from mep_ros.core.errors import PathError
     from mep_ros.core.learner import save_library
-    from mep_ros.ros.paths import allowed_dirs, open_place
+    from mep_ros.ros.process.paths import allowed_dirs, open_place
 
     allowed, outside = tmp_path / "allowed", tmp_path / "outside"
     (allowed / "libs").mkdir(parents=True)
@@ -177,7 +177,7 @@ def test_save_never_overwrites_a_recording_or_a_foreign_file_and_load_refuses_od
 def test_a_symlink_above_the_allowed_folder_is_the_operators_choice(tmp_path):
     """A path through a symlink above the allowed folder is placed (resolved); below it, a symlink is refused."""
     from mep_ros.core.errors import ConfigError, PathError
-    from mep_ros.ros.paths import allowed_dirs, open_place
+    from mep_ros.ros.process.paths import allowed_dirs, open_place
 
     (tmp_path / "real" / "runs" / "sub").mkdir(parents=True)
     (tmp_path / "outside").mkdir()

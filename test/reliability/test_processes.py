@@ -234,16 +234,16 @@ WAITS = {"wait", "join", "acquire", "wait_for_service", "get", "spin", "result",
 
 #: ``.result()`` of futures already known to be done (no wait at all), with the reason.
 DONE_FUTURES = {
-    "mep_ros/ros/runtime.py: pf.result()": "inside the future's done-callback",
+    "mep_ros/ros/process/runtime.py: pf.result()": "inside the future's done-callback",
     "mep_ros/experiment/runner.py: fut.result()": "yielded by concurrent.futures.as_completed",
     "mep_ros/client/caller.py: fut.result()": "after the spin loop saw fut.done()",
     "mep_ros/client/goal.py: f.result()": "only of the goal futures f.done() says are done (Goal.poll)",
     "mep_ros/client/skills.py: self._result_future.result()": "after self._result_future.done()",
     "mep_ros/experiment/cluster.py: fut.result()": "yielded by distributed.as_completed",
     "mep_ros/orchestrator/session.py: fut.result()": "after the poll loop saw it done",
-    "mep_ros/ros/robot.py: fut.result()": "after _within() saw it done",
-    "mep_ros/ros/robot.py: gfut.result()": "after _within() saw it done",
-    "mep_ros/ros/robot.py: rfut.result()": "after _within() saw it done",
+    "mep_ros/ros/robot/link.py: fut.result()": "after _within() saw it done",
+    "mep_ros/ros/robot/link.py: gfut.result()": "after _within() saw it done",
+    "mep_ros/ros/robot/link.py: rfut.result()": "after _within() saw it done",
     "scripts/bench_robot.py: fut.result()": "after the spin loop saw fut.done()",
     "scripts/bench_load.py: f.result()": "after f.done()",
     "mep_ros/experiment/goals.py: fut.result()": "yielded by concurrent.futures.as_completed",
@@ -300,7 +300,7 @@ def test_a_teardown_that_hangs_still_ends_the_process_with_the_nodes_code(code):
     """After a node's work is done (bag finished, library saved), a hang in what follows (DDS teardown,
     interpreter exit: here a thread that never ends) does not keep the process alive: it ends with the
     node's exit code within TEARDOWN_TIMEOUT and says where each thread was."""
-    prog = ("import threading, mep_ros.ros.runtime as r\n"
+    prog = ("import threading, mep_ros.ros.process.runtime as r\n"
             "threading.Thread(target=threading.Event().wait, name='stuck').start()  # never ends: exit waits\n"
             f"r.exit_after_teardown('probe', {code}, timeout=0.5)\n")
     p = subprocess.run([sys.executable, "-c", prog], capture_output=True, text=True, timeout=120)

@@ -60,7 +60,7 @@ def test_recorder_kill9_with_rotation_bounded_loss(recorder, tmp_path):
     from mep_ros.bag.recover import scan
     from mep_ros.core.port import WorldInterface
     from mep_ros.core.world_file import load_world
-    from mep_ros.ros.convert import transition_msg
+    from mep_ros.ros.world.messages import transition_msg
 
     domain = domain_id()
     ns = f"/rec{uuid.uuid4().hex[:8]}"

@@ -17,7 +17,7 @@ pytestmark = [pytest.mark.ros, pytest.mark.timeout(180)]
 
 def test_confine_unit(tmp_path, monkeypatch):
     from mep_ros.core.errors import ConfigError
-    from mep_ros.ros.paths import allowed_dirs, confine
+    from mep_ros.ros.process.paths import allowed_dirs, confine
 
     monkeypatch.chdir(tmp_path)
     (tmp_path / "ok").mkdir()
@@ -29,7 +29,7 @@ def test_confine_unit(tmp_path, monkeypatch):
             confine(bad, allowed, "library_path")
     (tmp_path / "ok" / "link").symlink_to("/etc")  # a symlink out of the allowed directory: refused where it is met
     from mep_ros.core.errors import PathError
-    from mep_ros.ros.paths import open_place
+    from mep_ros.ros.process.paths import open_place
 
     with pytest.raises(PathError, match=r"library_path 'ok/link/x': 'link' is a symbolic link \(not followed\)"):
         open_place("ok/link/x", allowed, "library_path")

@@ -15,7 +15,7 @@ from mep_msgs.msg import Reply
 from mep_msgs_py.values import values_to_bits
 from mep_ros.core.learner import VARIANTS, MepAgent
 from mep_ros.core.robot_file import load_robot
-from mep_ros.ros.convert import interface_of
+from mep_ros.ros.world.messages import interface_of
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 

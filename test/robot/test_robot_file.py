@@ -135,7 +135,7 @@ def _error(tmp_path: Path, data: object, ros: bool) -> str:
     with pytest.raises(RobotFileError) as info:
         spec = load_robot(path)
         if ros:
-            from mep_ros.ros.robot_resolve import resolve
+            from mep_ros.ros.robot.resolve import resolve
 
             resolve(spec)
     return str(info.value)

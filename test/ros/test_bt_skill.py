@@ -112,7 +112,7 @@ def first_feedback(runner, nodes, timeout=30.0) -> None:
 
 
 def test_exported_tree_reaches_the_goal(system, library, tmp_path):
-    from mep_ros.behavior_tree import SkillNodes, load_tree
+    from mep_ros.client.behavior_tree import SkillNodes, load_tree
 
     xml = exported_tree(library, tmp_path)
     assert 'BTCPP_format="4"' in xml and "<stone_pickaxe_to_1" in xml and "<TreeNodesModel>" in xml
@@ -136,7 +136,7 @@ def test_exported_tree_reaches_the_goal(system, library, tmp_path):
 
 
 def test_halting_the_tree_cancels_the_running_skill_within_one_step(system, library, tmp_path):
-    from mep_ros.behavior_tree import SkillNodes, load_tree
+    from mep_ros.client.behavior_tree import SkillNodes, load_tree
 
     system.fresh(0.4)  # a step takes longer than a cancel takes to arrive, even on a loaded machine
     nodes = SkillNodes(system.client, tick_wait=0.02)
@@ -153,7 +153,7 @@ def test_halting_the_tree_cancels_the_running_skill_within_one_step(system, libr
 
 
 def test_a_tree_naming_what_is_not_a_skill_is_refused_in_one_line(system):
-    from mep_ros.behavior_tree import SkillNodes, load_tree
+    from mep_ros.client.behavior_tree import SkillNodes, load_tree
     from mep_ros.core.errors import ConfigError
 
     nodes = SkillNodes(system.client)
@@ -166,7 +166,7 @@ def test_a_tree_naming_what_is_not_a_skill_is_refused_in_one_line(system):
 
 def test_timeout_cancels_a_longer_skill_and_the_server_serves_the_next(system):
     """The issue's tree: a Timeout fires from BT.CPP's timer thread while necklace_to_1 runs (13 steps x 0.1 s)."""
-    from mep_ros.behavior_tree import SkillNodes, load_tree
+    from mep_ros.client.behavior_tree import SkillNodes, load_tree
 
     def jewel(msec: int) -> str:
         return tree_xml('<Sequence><Fallback><wood_to_1/><AlwaysFailure/></Fallback><SubTree ID="Jewel"/></Sequence>',
@@ -216,7 +216,7 @@ def test_a_skill_cancelled_before_the_server_accepted_it_stops(system):
     ("ReactiveFallback", S, S),   # a higher-priority condition now holds: the running skill is halted, it succeeds
 ])
 def test_reactive_control_preempts_a_running_skill(system, control, condition_flips_to, tree_ends):
-    from mep_ros.behavior_tree import SkillNodes, load_tree
+    from mep_ros.client.behavior_tree import SkillNodes, load_tree
 
     system.fresh(0.4)
     before = F if condition_flips_to == S else S
@@ -235,7 +235,7 @@ def test_reactive_control_preempts_a_running_skill(system, control, condition_fl
 
 
 def test_retry_until_successful_reruns_a_failing_skill(system):
-    from mep_ros.behavior_tree import SkillNodes, load_tree
+    from mep_ros.client.behavior_tree import SkillNodes, load_tree
 
     system.fresh(0.0)
     nodes = SkillNodes(system.client, budget=1, tick_wait=0.05)  # one step: necklace_to_1 cannot succeed
@@ -250,7 +250,7 @@ def test_retry_until_successful_reruns_a_failing_skill(system):
 def test_parallel_skills_on_one_server_one_is_busy(system):
     """One skill server runs one skill at a time: the second goal's result is BUSY (FAILURE); with failure_count 1
     the Parallel fails and halts the first, which is cancelled."""
-    from mep_ros.behavior_tree import SkillNodes, load_tree
+    from mep_ros.client.behavior_tree import SkillNodes, load_tree
 
     system.fresh(0.2)
     nodes = SkillNodes(system.client, tick_wait=0.02)
@@ -268,7 +268,7 @@ def test_parallel_skills_on_one_server_one_is_busy(system):
     '<Sequence><wood_to_1/><Timeout msec="60000"><necklace_to_1/></Timeout></Sequence>',  # ticked GIL-free
 ])
 def test_halt_from_another_thread_while_the_tree_ticks(system, body):
-    from mep_ros.behavior_tree import SkillNodes, load_tree
+    from mep_ros.client.behavior_tree import SkillNodes, load_tree
 
     system.fresh(0.2)
     nodes = SkillNodes(system.client, tick_wait=0.05)
@@ -299,7 +299,7 @@ def test_halt_from_another_thread_while_the_tree_ticks(system, body):
 
 def test_halt_from_another_thread_during_a_delay(system):
     """A Delay waiting on its timer thread, halted by a supervisor: the tree stops, its skill never starts."""
-    from mep_ros.behavior_tree import SkillNodes, load_tree
+    from mep_ros.client.behavior_tree import SkillNodes, load_tree
 
     nodes = SkillNodes(system.client, tick_wait=0.05)
     runner = load_tree(tree_xml('<Delay delay_msec="60000"><wood_to_1/></Delay>'), nodes)
@@ -313,7 +313,7 @@ def test_halt_from_another_thread_during_a_delay(system):
 
 
 def test_the_same_tree_run_20_times_leaves_no_thread_or_memory_behind(system):
-    from mep_ros.behavior_tree import SkillNodes, load_tree
+    from mep_ros.client.behavior_tree import SkillNodes, load_tree
 
     system.fresh(0.0)
     nodes = SkillNodes(system.client, tick_wait=0.05)

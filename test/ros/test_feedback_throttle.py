@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from mep_ros.ros.feedback import FeedbackThrottle
+from mep_ros.ros.skill.feedback import FeedbackThrottle
 
 
 class Clock:

@@ -18,8 +18,8 @@ from mep_msgs.srv import History  # noqa: E402
 from mep_ros.core.errors import CommunicationError  # noqa: E402
 from mep_ros.core.port import WorldInterface  # noqa: E402
 from mep_ros.core.world_file import load_world  # noqa: E402
-from mep_ros.ros.convert import transition_msg  # noqa: E402
-from mep_ros.ros.intake import POLL, TransitionIntake  # noqa: E402
+from mep_ros.ros.world.intake import POLL, TransitionIntake  # noqa: E402
+from mep_ros.ros.world.messages import transition_msg  # noqa: E402
 
 WORLD = load_world("mining")
 IFACE = WorldInterface.of(WORLD)
@@ -119,7 +119,7 @@ def _setup(peers: int = 0, depth: int = 10_000):
 
 
 def _content(t) -> tuple[int, int, int]:
-    from mep_ros.ros.convert import read_transition
+    from mep_ros.ros.world.messages import read_transition
     s = read_transition(t, IFACE)
     return s.before, s.action, s.after
 

@@ -1,4 +1,5 @@
-"""mep_msgs_py and mep_ros.ros.convert: values to and from typed fields, validation naming the field, names."""
+"""mep_msgs_py and the message modules (world and skill): values to and from typed fields, validation naming
+the field, names."""
 
 from __future__ import annotations
 
@@ -23,7 +24,8 @@ from mep_msgs_py.values import (
 )
 from mep_ros.core.port import WorldInterface
 from mep_ros.core.world_file import load_world
-from mep_ros.ros.convert import description_msg, interface_of, read_transition, snapshot_msg, state_msg, transition_msg
+from mep_ros.ros.skill.messages import snapshot_msg
+from mep_ros.ros.world.messages import description_msg, interface_of, read_transition, state_msg, transition_msg
 
 
 @pytest.mark.parametrize("n", [0, 1, 7, 22, 64, 1000])

@@ -7,8 +7,8 @@ import pytest
 from mep_ros.core.errors import ConfigError
 from mep_ros.core.learner import VARIANTS, MepConfig
 from mep_ros.core.params import choice, integer, number, text
-from mep_ros.ros.params import Param
-from mep_ros.ros.skill_params import PARAMS, TRAIN_STEPS, learner_params
+from mep_ros.ros.process.params import Param
+from mep_ros.ros.skill.params import PARAMS, TRAIN_STEPS, learner_params
 
 
 def test_descriptor_carries_the_spec():

@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
-from mep_ros.ros import record_gaps
-from mep_ros.ros.record_gaps import RecordGaps
+from mep_ros.ros.recording import gaps as record_gaps
+from mep_ros.ros.recording.gaps import RecordGaps
 
 
 class Clock:

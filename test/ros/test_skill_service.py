@@ -12,8 +12,8 @@ from mep_ros.core.errors import BusyError, CommunicationError, LibraryError, Mep
 from mep_ros.core.learner import MepConfig
 from mep_ros.core.port import LocalPort
 from mep_ros.core.world_file import world_from_dict
-from mep_ros.ros.autosave import AutosavePolicy
-from mep_ros.ros.skill_service import DEFAULT, EXPLORE, GREEDY, NAME_SHOWN, Settings, SkillService, event_filter
+from mep_ros.ros.skill.autosave import AutosavePolicy
+from mep_ros.ros.skill.service import DEFAULT, EXPLORE, GREEDY, NAME_SHOWN, Settings, SkillService, event_filter
 
 pytestmark = pytest.mark.timeout(120)
 
@@ -71,7 +71,7 @@ def service(tmp_path=None, port=None, rec=None, config=None, **settings) -> tupl
 
 
 def test_importing_the_service_imports_no_ros_and_no_messages():
-    code = ("import sys, mep_ros.ros.skill_service; "
+    code = ("import sys, mep_ros.ros.skill.service; "
             "print(sorted(m for m in sys.modules if m.split('.')[0] in ('rclpy', 'mep_msgs', 'mep_msgs_py')))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip() == "[]"
@@ -135,7 +135,7 @@ def test_a_request_while_another_runs_is_refused_naming_it_and_a_cancel_stops_tr
     report = out["report"]
     assert report["cancelled"] and 0 < report["steps"] < 10 ** 6
     assert report["steps"] == port.steps  # every step taken is counted: it stopped between two steps
-    assert s.cancel() == "" and not s.gate.busy()
+    assert s.cancel() == "" and not s.slot.busy()
 
 
 def test_an_unknown_skill_is_named_and_the_skills_there_are_listed():
@@ -215,7 +215,7 @@ def test_a_training_whose_world_stays_silent_fails_and_an_execution_is_not_resum
     s, port = service(port=InProcessPort(chain_world(), cut_at=50, silent=10 ** 9), outage_timeout=0.0)
     with pytest.raises(CommunicationError, match="world/act did not answer"):
         s.call("train", lambda: s.train(400))
-    assert not s.gate.busy()
+    assert not s.slot.busy()
     s2, port2 = service(port=InProcessPort(chain_world(), cut_at=0))
     ex = s2.execute("f0_to_1")
     assert isinstance(ex.error, CommunicationError) and not ex.result.success and ex.result.steps == 0

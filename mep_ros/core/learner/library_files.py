@@ -117,7 +117,7 @@ def save_library(agent: MepAgent, path: str | os.PathLike[str] | Place) -> Path:
     """Write the agent's library to ``path`` atomically (temp file in the same opened folder, fsync, rename).
 
     ``path`` is a file name (its folder made if missing) or a :class:`Place` (an opened folder and a
-    name, e.g. from :func:`mep_ros.ros.paths.open_place`). An existing file is replaced only if it
+    name, e.g. from :func:`mep_ros.ros.process.paths.open_place`). An existing file is replaced only if it
     is a library (or empty): :class:`PathError` otherwise, and for any file-system failure. The temp
     file is ``.{name}.{pid}.{random}.tmp``; temp files of dead savers are removed first.
     """

@@ -94,7 +94,7 @@ def declare(node: Node, params: Iterable[Param], renamed: Mapping[str, str] | No
 #: rclpy's own parameters that change how a node keeps time: taken at start only. ``use_sim_time:=true`` set by a
 #: peer while the node runs would move its ROS clock to /clock: with no /clock its action servers' result
 #: expiry and every timer on that clock stop (the nodes' own housekeeping timers are steady anyway,
-#: :func:`~mep_ros.ros.runtime.steady_timer`).
+#: :func:`~mep_ros.ros.process.runtime.steady_timer`).
 FIXED_AT_START = ("use_sim_time",)
 
 

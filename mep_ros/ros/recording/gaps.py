@@ -165,9 +165,9 @@ class RecordGaps:
 class WorldRecord:
     """One world's own record, ``world/history``, copied into the bag seq by seq (``<world>/world/record``).
 
-    The topic is a hint only ("seq N happened"), as for the live intake (:mod:`mep_ros.ros.intake`): what is
+    The topic is a hint only ("seq N happened"), as for the live intake (:mod:`mep_ros.ros.world.intake`): what is
     copied is what the world's history answers, each seq of its session once, in order, from the oldest step it
-    held when first asked. Offline learning learns this record and nothing else (:mod:`mep_ros.ros.admission`),
+    held when first asked. Offline learning learns this record and nothing else (:mod:`mep_ros.ros.world.admission`),
     so a forged copy on the topic, recorded on ``world/transitions`` as it came, is never learned. What the
     history no longer held when asked is counted (:attr:`missed`). Pure bookkeeping: the recorder does the calls.
     """

@@ -1,7 +1,7 @@
-"""One long request at a time: the request guard of the skill server and the goal executor.
+"""One long request at a time on a ROS node: the request runner of the skill server and the goal executor.
 
 A second long request while one runs is refused at once with ``Reply.BUSY`` (never queued, never
-blocking the executor); the work runs on the node's worker thread (:class:`~mep_ros.ros.runtime.Offload`)
+blocking the executor); the work runs on the node's worker thread (:class:`~mep_ros.ros.process.runtime.Offload`)
 so list, cancel and subscriptions keep being served; a cancel sets :attr:`cancel_event`, which
 the work polls at step boundaries; every error becomes a typed refusal with its code.
 """
@@ -26,9 +26,9 @@ from mep_ros.core.errors import (
     PathError,
     UnknownNameError,
 )
+from mep_ros.ros.process.runtime import Offload
 
-from .gate import RequestGate
-from .runtime import Offload
+from .slot import RequestSlot
 
 #: exception class -> reply code (the first match in this order wins)
 CODES: tuple[tuple[type[BaseException], int], ...] = (
@@ -48,49 +48,49 @@ def code_of(e: BaseException) -> int:
     return Reply.INTERNAL
 
 
-class RequestGuard:
+class RequestRunner:
     """Run long requests one at a time on a worker thread; refuse the others at once.
 
-    Admission is a :class:`~mep_ros.ros.gate.RequestGate` (``gate``: a service's own, shared).
+    Admission is a :class:`~mep_ros.ros.requests.slot.RequestSlot` (``slot``: a service's own, shared).
     """
 
-    def __init__(self, node: Any, name: str, gate: RequestGate | None = None) -> None:
+    def __init__(self, node: Any, name: str, slot: RequestSlot | None = None) -> None:
         self.node = node
         self.offload = Offload(node, f"{name}_worker")
-        self.gate = gate if gate is not None else RequestGate()
+        self.slot = slot if slot is not None else RequestSlot()
 
     @property
     def lock(self) -> threading.Lock:
-        return self.gate.lock
+        return self.slot.lock
 
     @property
     def cancel_event(self) -> threading.Event:
-        return self.gate.cancel_event
+        return self.slot.cancel_event
 
     @property
     def running(self) -> str:
-        return self.gate.running
+        return self.slot.running
 
     def busy(self) -> bool:
-        return self.gate.busy()
+        return self.slot.busy()
 
     async def run(self, what: str, work: Callable[[], Any], refuse: Callable[[int, str], Any],
                   before: Callable[[], None] | None = None, after: Callable[[], None] | None = None) -> Any:
         """``work()`` on the worker thread, or ``refuse(code, message)`` (busy, or an error in ``work``)."""
-        busy = self.gate.enter(what)
+        busy = self.slot.enter(what)
         if busy:
             return refuse(Reply.BUSY, busy)
         try:
             return await self.offload.run(lambda: self._locked(what, work, refuse, before, after))
         finally:
-            self.gate.leave()
+            self.slot.leave()
 
     def _locked(self, what: str, work: Callable[[], Any], refuse: Callable[[int, str], Any],
                 before: Callable[[], None] | None, after: Callable[[], None] | None) -> Any:
         def after_failed(e: Exception) -> None:
             self.node.get_logger().warning(f"after {what}: {e}")
         try:
-            return self.gate.hold(work, before, after, after_failed)
+            return self.slot.hold(work, before, after, after_failed)
         except ExternalShutdownException:  # the node is stopping (SIGINT/SIGTERM): not a bug
             return refuse(Reply.CANCELLED, f"{what}: stopped, the node is shutting down")
         except Exception as e:  # noqa: BLE001 - every failure becomes a typed answer; the node keeps serving
@@ -102,11 +102,11 @@ class RequestGuard:
 
     def cancel(self) -> str:
         """Ask the running request to stop; what was running ('' = nothing)."""
-        return self.gate.cancel()
+        return self.slot.cancel()
 
     def shutdown(self, timeout: float = 10.0) -> bool:
         """Cancel the running request and wait for the worker to let go (True if it did)."""
-        ok = self.gate.stop(timeout)
+        ok = self.slot.stop(timeout)
         self.offload.shutdown()
         return ok
 

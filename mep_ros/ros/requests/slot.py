@@ -1,7 +1,7 @@
-"""One long request at a time, without ROS: who runs, the busy refusal naming it, and the cancel flag.
+"""The one slot for a long request, without ROS: who holds it, the busy refusal naming it, the cancel flag.
 
-:class:`~mep_ros.ros.guard.RequestGuard` runs a node's requests through a gate on its worker
-thread; :class:`~mep_ros.ros.skill_service.SkillService` shares its gate with the node's guard, so
+:class:`~mep_ros.ros.requests.runner.RequestRunner` runs a node's requests through a slot on its worker
+thread; :class:`~mep_ros.ros.skill.service.SkillService` shares its slot with the node's runner, so
 in process and behind ROS the same request is refused with the same words.
 """
 
@@ -11,7 +11,7 @@ import threading
 from typing import Any, Callable
 
 
-class RequestGate:
+class RequestSlot:
     """Admit one request at a time (never queued): :meth:`enter` says at once why a second one cannot run."""
 
     def __init__(self) -> None:

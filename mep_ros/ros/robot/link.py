@@ -1,6 +1,6 @@
 """The robot side of the bridge on a node: feature subscriptions, guarded calls of the robot, readback.
 
-:class:`RobotLink` lives on a node with a robot checked by :func:`~mep_ros.ros.robot_resolve.resolve` (importable
+:class:`RobotLink` lives on a node with a robot checked by :func:`~mep_ros.ros.robot.resolve.resolve` (importable
 from here too, as the robot bridge does): one subscription per feature
 topic feeding a :class:`~mep_ros.core.robot_state.FeatureBoard`, one client per robot service or
 action, and :meth:`RobotLink.act`, a coroutine for the node's executor that refuses (stale
@@ -27,7 +27,7 @@ from rclpy.task import Future
 
 from mep_ros.core.robot_spec import ActionSpec, CallSpec
 from mep_ros.core.robot_state import FeatureBoard, guard_reason
-from mep_ros.ros.robot_resolve import ResolvedCall, ResolvedRobot, resolve
+from mep_ros.ros.robot.resolve import ResolvedCall, ResolvedRobot, resolve
 
 _STATUS = {GoalStatus.STATUS_UNKNOWN: "unknown", GoalStatus.STATUS_ACCEPTED: "accepted",
            GoalStatus.STATUS_EXECUTING: "executing", GoalStatus.STATUS_CANCELING: "canceling",

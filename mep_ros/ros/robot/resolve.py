@@ -3,8 +3,8 @@
 :func:`resolve` checks a validated :class:`~mep_ros.core.robot_spec.RobotSpec` against the installed
 interfaces (every type imported by name, every field path walked through the type, every constant
 request field set) and raises :class:`~mep_ros.core.robot_file.RobotFileError` naming the file,
-the entry and the field. The result, a :class:`ResolvedRobot`, is what :class:`mep_ros.ros.robot.RobotLink` runs.
-Nothing here loads rclpy: message classes are imported by name (:mod:`mep_ros.ros.interfaces`).
+the entry and the field. The result, a :class:`ResolvedRobot`, is what :class:`mep_ros.ros.robot.link.RobotLink` runs.
+Nothing here loads rclpy: message classes are imported by name (:mod:`mep_ros.ros.robot.interfaces`).
 """
 
 from __future__ import annotations
@@ -16,7 +16,7 @@ from typing import Any
 
 from mep_ros.core.robot_file import RobotFileError, parse_field_path
 from mep_ros.core.robot_spec import CallSpec, RobotSpec
-from mep_ros.ros.interfaces import interface_class
+from mep_ros.ros.robot.interfaces import interface_class
 
 Path = tuple[tuple[str, tuple[int, ...]], ...]
 

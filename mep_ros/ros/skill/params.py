@@ -7,10 +7,10 @@ from typing import Any, Mapping
 
 from mep_ros.core.learner import VARIANTS, MepConfig
 from mep_ros.core.params import choice, flag, integer, number, specs, text
+from mep_ros.ros.process.params import RESULT_TIMEOUT, Param
+from mep_ros.ros.process.paths import ALLOWED_DIRS_DOC, allowed_dirs, confine
 
-from .params import RESULT_TIMEOUT, Param
-from .paths import ALLOWED_DIRS_DOC, allowed_dirs, confine
-from .skill_service import EVENT_KINDS, Settings, event_filter
+from .service import EVENT_KINDS, Settings, event_filter
 
 #: execute_skill feedback rate (read at each execution)
 FEEDBACK_PERIOD = Param("feedback_period", number(0.05, "send an execute_skill feedback at most every N seconds (0 = "

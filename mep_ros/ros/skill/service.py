@@ -1,12 +1,12 @@
 """The skill server's behaviour without ROS: execute, propose, train through outages, save and load the library.
 
 :class:`SkillService` holds the learner and what it needs as named inputs: a world port (any
-:class:`~mep_ros.core.port.LivePort`: :class:`~mep_ros.ros.world_port.RosWorldPort` in the node, an in-process port
+:class:`~mep_ros.core.port.LivePort`: :class:`~mep_ros.ros.world.port.RosWorldPort` in the node, an in-process port
 over a :mod:`mep_ros.core` world in the tests), a clock, a save policy
-(:class:`~mep_ros.ros.autosave.AutosavePolicy`), a one-at-a-time gate
-(:class:`~mep_ros.ros.gate.RequestGate`) and plain callables that publish events, snapshots and
+(:class:`~mep_ros.ros.skill.autosave.AutosavePolicy`), a one-at-a-time request slot
+(:class:`~mep_ros.ros.requests.slot.RequestSlot`) and plain callables that publish events, snapshots and
 feedback. It takes and returns plain values (states as bitsets, dicts, :class:`Execution`); the
-node (:mod:`mep_ros.nodes.skill_server`) converts messages (:mod:`mep_ros.ros.convert`) and
+node (:mod:`mep_ros.nodes.skill_server`) converts messages (:mod:`mep_ros.ros.skill.messages`) and
 wires endpoints to it. Every method that reads the world runs on the caller's thread and polls
 ``cancel`` at step boundaries.
 """
@@ -27,11 +27,11 @@ from mep_ros.core.port import LivePort, WorldInterface
 from mep_ros.core.safe_files import lstat_at
 from mep_ros.core.stacks.export import pddl_texts
 from mep_ros.core.stacks.pddl import learned_model
+from mep_ros.ros.process.paths import allowed_dirs, open_place
+from mep_ros.ros.requests.slot import RequestSlot
 
 from .autosave import AutosavePolicy
 from .feedback import FeedbackThrottle
-from .gate import RequestGate
-from .paths import allowed_dirs, open_place
 
 #: the SkillEvent kinds a learner emits
 EVENT_KINDS = ("arm_created", "arm_refined", "arm_retired", "arm_selected", "skill_executed")
@@ -105,7 +105,7 @@ class SkillService:
     """The skill server's learner and requests; see the module docstring for its inputs."""
 
     def __init__(self, config: MepConfig, settings: Settings | None = None, *,
-                 autosave: AutosavePolicy | None = None, gate: RequestGate | None = None,
+                 autosave: AutosavePolicy | None = None, slot: RequestSlot | None = None,
                  learn: Callable[[MepAgent, int], int] | None = None,
                  on_event: Callable[[dict[str, Any]], None] = _quiet,
                  on_library: Callable[[dict[str, Any]], None] = _quiet,
@@ -119,7 +119,7 @@ class SkillService:
         self.config = config
         self.settings = settings if settings is not None else Settings()
         self.autosave = autosave if autosave is not None else AutosavePolicy(0.0, 0, clock)
-        self.gate = gate if gate is not None else RequestGate()
+        self.slot = slot if slot is not None else RequestSlot()
         self.learn = learn
         self.on_event, self.on_library, self.on_feedback = on_event, on_library, on_feedback
         self.warn, self.warn_often = warn, warn_often or warn
@@ -172,17 +172,17 @@ class SkillService:
 
         :class:`~mep_ros.core.errors.BusyError` naming what runs when another request runs.
         """
-        busy = self.gate.enter(what)
+        busy = self.slot.enter(what)
         if busy:
             raise BusyError(busy)
         try:
-            return self.gate.hold(work, self.before, self.after, lambda e: self.warn(f"after {what}: {e}"))
+            return self.slot.hold(work, self.before, self.after, lambda e: self.warn(f"after {what}: {e}"))
         finally:
-            self.gate.leave()
+            self.slot.leave()
 
     def cancel(self) -> str:
         """Ask the running request to stop at its next step boundary; what was running ('' = nothing)."""
-        return self.gate.cancel()
+        return self.slot.cancel()
 
     def before(self) -> None:
         """Before a request: learn the steps others caused meanwhile."""
@@ -196,7 +196,7 @@ class SkillService:
 
     def tick(self) -> None:
         """When idle (no request runs): learn others' steps, publish the snapshot when due, autosave."""
-        if self.agent is None or not self.gate.lock.acquire(blocking=False):
+        if self.agent is None or not self.slot.lock.acquire(blocking=False):
             return
         try:
             if self.learn_queued(2000):
@@ -205,10 +205,10 @@ class SkillService:
                 self.publish_library()
             self.maybe_autosave()
         finally:
-            self.gate.lock.release()
+            self.slot.lock.release()
 
     def learn_queued(self, limit: int) -> int:
-        """Learn up to ``limit`` steps others caused (the caller holds the gate); how many."""
+        """Learn up to ``limit`` steps others caused (the caller holds the slot); how many."""
         if self.agent is None or self.learn is None:
             return 0
         n = self.learn(self.agent, limit)
@@ -280,7 +280,7 @@ class SkillService:
                 raise UnknownNameError(f"execute {skill[:NAME_SHOWN]!r}: world {port.interface.name!r} has no "
                                        f"action {action[:NAME_SHOWN]!r}")
             prefer = port.interface.actions.index(action)
-        cancel = cancel or self.gate.cancel_event.is_set
+        cancel = cancel or self.slot.cancel_event.is_set
         t0 = self.clock()
         start_state = port.refresh()
         budget = self.budget(budget)
@@ -338,7 +338,7 @@ class SkillService:
         until = agent.config.until_learned if until_learned is None else bool(until_learned)
         if steps > self.settings.max_train_steps:
             raise MepError(f"steps: got {steps}, expected at most {self.settings.max_train_steps}")
-        cancel = cancel or self.gate.cancel_event.is_set
+        cancel = cancel or self.slot.cancel_event.is_set
         saved_at = [0]
 
         def progress(done: int, total: int) -> None:
@@ -442,7 +442,7 @@ class SkillService:
         if not target:
             return None
         with self._library_place(target) as place:
-            agent = load_library(place, self.interface, cancel or self.gate.cancel_event.is_set)
+            agent = load_library(place, self.interface, cancel or self.slot.cancel_event.is_set)
             where = place.path
         self.install(agent)
         return where, len(agent.skill_names())

@@ -5,7 +5,7 @@ live intake fetches and the recorder copies into a bag as ``<world>/world/record
 session, each ``(session, seq)`` once, within the size a transition of that world can have and valid for
 its signature (feature count, action names). A copy on the topic ``world/transitions`` is a hint only:
 one whose content differs from the record of its seq, of a session the record does not have, or of a
-seq the record does not hold, is refused. :class:`~mep_ros.ros.intake.TransitionIntake` applies these
+seq the record does not hold, is refused. :class:`~mep_ros.ros.world.intake.TransitionIntake` applies these
 rules live; :class:`OfflineIntake` applies them to a recording. Imports no rclpy.
 """
 
@@ -18,7 +18,7 @@ from mep_msgs_py.errors import MessageError
 from mep_msgs_py.values import MAX_TEXT
 from mep_ros.core.port import WorldInterface
 
-from .convert import read_transition
+from .messages import read_transition
 
 #: features assumed before the world is known (the most a library may have)
 MAX_FEATURES = 1 << 16

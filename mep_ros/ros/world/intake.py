@@ -1,7 +1,7 @@
 """Transitions others caused enter here: announced on ``world/transitions``, learned as the world itself recorded them.
 
 A topic message is only a hint ("seq N happened in session S"): what the learner learns is fetched from
-the world's own record, ``world/history`` (:class:`~mep_ros.ros.world_topics.WorldTopics`), in batches
+the world's own record, ``world/history`` (:class:`~mep_ros.ros.world.topics.WorldTopics`), in batches
 of up to 1,000 by seq. So a message forged on the topic (any session, any seq, any content) is never
 learned and cannot pre-empt the real step of that seq; a message DDS dropped (a flood, a cut link) is
 recovered from the history, and a gap is seen even when no message comes (the world's seq in every act
@@ -10,9 +10,9 @@ reply, a poll every :data:`POLL` s). What is gone from the history before it was
 ``own`` keys) are skipped without a fetch.
 
 The rules (the size a transition of the world can have, its validity, what two copies of a seq must agree
-on) have one home, :mod:`mep_ros.ros.admission`, which ``mep bag learn`` applies to a recording too.
+on) have one home, :mod:`mep_ros.ros.world.admission`, which ``mep bag learn`` applies to a recording too.
 Size comes first: the subscriptions take the serialized (CDR) bytes, and a message longer than the
-largest valid transition of the world (:func:`~mep_ros.ros.admission.max_transition_bytes`) is counted
+largest valid transition of the world (:func:`~mep_ros.ros.world.admission.max_transition_bytes`) is counted
 (:attr:`TransitionIntake.oversized`, also in ``rejected``) and dropped before it is decoded; nothing waits
 in a queue (the first hint a spin reads takes the others waiting with it).
 

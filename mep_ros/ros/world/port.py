@@ -17,7 +17,7 @@ from mep_ros.core.errors import CommunicationError
 from mep_ros.core.learner.library import world_signature
 from mep_ros.core.port import WorldInterface
 
-from .convert import interface_of, read_state, read_transition
+from .messages import interface_of, read_state, read_transition
 
 
 def describe(caller: ServiceCaller, timeout: float, discovery_timeout: float | None = None) -> tuple[WorldInterface, Any]:

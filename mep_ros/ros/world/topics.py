@@ -14,8 +14,7 @@ from mep_msgs_py.qos import LATCHED, LOSSLESS
 from mep_msgs_py.values import reply
 from mep_ros.client import SERVICE_QOS
 from mep_ros.core.params import integer
-
-from .params import Param
+from mep_ros.ros.process.params import Param
 
 HISTORY_DEPTH = Param("history_depth", integer(10000, "transitions the world keeps for world/history (a learner "
                                                      "fetches what the topic lost from there; ~1 KB each at 22 "
