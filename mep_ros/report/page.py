@@ -12,7 +12,7 @@ import html
 import os
 import re
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable
 
 from .graph import COLOURS, KINDS
 
@@ -48,6 +48,15 @@ def _fmt(v: Any) -> str:
     if isinstance(v, float):
         return f"{v:.3g}" if abs(v) < 1000 else f"{v:.0f}"
     return str(v)
+
+
+def _table(table_id: str, cols: list[tuple[str, str]], rows: list[dict[str, Any]],
+           cell: Callable[[str, Any], str]) -> str:
+    """An HTML table: a heading per column of ``cols`` (key, heading), then a row per row of ``rows``,
+    each cell ``cell(key, value)`` (one ``<td>``)."""
+    out = [f'<table id="{table_id}"><tr>' + "".join(f"<th>{t}</th>" for _, t in cols) + "</tr>"]
+    out += ["<tr>" + "".join(cell(k, r.get(k)) for k, _t in cols) + "</tr>" for r in rows]
+    return "".join(out) + "</table>"
 
 
 def line_chart(points: list[tuple[float, float]], title: str, y_label: str, y_max: float | None = None,
@@ -104,20 +113,16 @@ def _evaluation(results: dict[str, Any]) -> str:
     cols = [("episode", "ep"), ("success", "success"), ("steps", "steps"), ("skill_calls", "calls"),
             ("seconds", "seconds"), ("message", "message")]
     cols = [c for c in cols if any(c[0] in r for r in eps)]
-    rows = ["<table id=\"evaluation\"><tr>" + "".join(f"<th>{t}</th>" for _, t in cols) + "</tr>"]
-    for r in eps:
-        cells = []
-        for k, _t in cols:
-            v = r.get(k)
-            if k == "success":
-                cells.append(f'<td class="{"yes" if v else "no"}" data-key="success" data-value="{int(bool(v))}">'
-                             f'{"yes" if v else "no"}</td>')
-            elif k == "message":
-                cells.append(f'<td class="message">{_e(v)}</td>')
-            else:
-                cells.append(f'<td class="num" data-key="{k}" data-value="{_e(v)}">{_e(_fmt(v))}</td>')
-        rows.append("<tr>" + "".join(cells) + "</tr>")
-    rows.append("</table>")
+
+    def cell(k: str, v: Any) -> str:
+        if k == "success":
+            return (f'<td class="{"yes" if v else "no"}" data-key="success" data-value="{int(bool(v))}">'
+                    f'{"yes" if v else "no"}</td>')
+        if k == "message":
+            return f'<td class="message">{_e(v)}</td>'
+        return f'<td class="num" data-key="{k}" data-value="{_e(v)}">{_e(_fmt(v))}</td>'
+
+    table = _table("evaluation", cols, eps, cell)
     n = len(eps)
     wins = sum(bool(r.get("success")) for r in eps)
     line = f"success {wins}/{n} = {wins / n:.0%}"
@@ -126,7 +131,7 @@ def _evaluation(results: dict[str, Any]) -> str:
         line += f" (95 % CI {lo:.0%}-{hi:.0%})"
     if results.get("mean_steps_success") is not None:
         line += f", mean steps when successful {results['mean_steps_success']:.1f}"
-    return "".join(rows) + f'<p id="summary">{_e(line)}</p>'
+    return table + f'<p id="summary">{_e(line)}</p>'
 
 
 def _strips(strips: list[dict[str, Any]]) -> str:
@@ -211,9 +216,13 @@ def render_page(data: dict[str, Any], refresh: float | None = None) -> str:
 
 def write_page(data: dict[str, Any], path: str | os.PathLike[str]) -> Path:
     """Write :func:`render_page` of ``data`` to ``path`` atomically."""
-    out = Path(path)
+    return _write(Path(path), render_page(data))
+
+
+def _write(out: Path, page: str) -> Path:
+    """Write ``page`` to ``out`` through a temporary file beside it (a reader never sees half a page)."""
     tmp = out.with_name(f".{out.name}.tmp")
-    tmp.write_text(render_page(data), encoding="utf-8")
+    tmp.write_text(page, encoding="utf-8")
     os.replace(tmp, out)
     return out
 
@@ -251,29 +260,21 @@ def experiment_page(directory: str | os.PathLike[str]) -> Path:
     if not isinstance(rows, list):
         raise ConfigError(f"{d / 'results.json'}: expected a list of rows")
     cols = [c for c in EXPERIMENT_COLUMNS if any(c[0] in r for r in rows)]
-    table = ['<table id="experiment"><tr>' + "".join(f"<th>{t}</th>" for _, t in cols) + "</tr>"]
-    for r in rows:
-        cells = []
-        for k, _t in cols:
-            v = r.get(k)
-            if k == "success_rate" and v is not None:
-                text = f"{v:.0%}"
-            elif k == "success_ci95" and v:
-                text = f"{v[0]:.0%}-{v[1]:.0%}"
-            else:
-                text = _fmt(v)
-            cells.append(f'<td class="{k}" data-value="{_e(v)}">{_e(text)}</td>')
-        table.append("<tr>" + "".join(cells) + "</tr>")
-    table.append("</table>")
+
+    def cell(k: str, v: Any) -> str:
+        if k == "success_rate" and v is not None:
+            text = f"{v:.0%}"
+        elif k == "success_ci95" and v:
+            text = f"{v[0]:.0%}-{v[1]:.0%}"
+        else:
+            text = _fmt(v)
+        return f'<td class="{k}" data-value="{_e(v)}">{_e(text)}</td>'
+
     body = ["<h1>mep experiment</h1>", f'<p class="note">{len(rows)} cell(s); the same rows as results.json, '
-            "results.csv and results.md</p>", "<h2>Results</h2>", "".join(table)]
+            "results.csv and results.md</p>", "<h2>Results</h2>", _table("experiment", cols, rows, cell)]
     for name, title in (("results.png", "Results"), ("learning_curve.png", "Learning curve")):
         if (d / name).is_file():
             body.append(f"<h2>{title}</h2>" + _image(d / name, name))
     page = ('<!DOCTYPE html>\n<html lang="en"><head><meta charset="utf-8"><title>mep experiment</title>'
             f"<style>{CSS}</style></head><body>" + "".join(body) + "</body></html>\n")
-    out = d / "report.html"
-    tmp = out.with_name(".report.html.tmp")
-    tmp.write_text(page, encoding="utf-8")
-    os.replace(tmp, out)
-    return out
+    return _write(d / "report.html", page)
