@@ -31,17 +31,38 @@ sys.exit(Fleet(opts, int(n)).run())
 
 def _run(n: int, seed: int, a: argparse.Namespace) -> dict | None:
     out = a.out / f"n{n}_s{seed}"
-    env = dict(os.environ, ROS_DOMAIN_ID=str(a.domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
-               PYTHONPATH=str(REPO))
+    env = dict(
+        os.environ,
+        ROS_DOMAIN_ID=str(a.domain),
+        ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
+        PYTHONPATH=str(REPO),
+    )
     env.pop("ROS_STATIC_PEERS", None)
     # Its own process group: Ctrl-C reaches it once, from here, and it gets the time to stop its nodes
     # (subprocess.run kills a child 0.25 s after a KeyboardInterrupt, which left the robots' nodes running).
-    p = subprocess.Popen([sys.executable, "-c", CODE, str(n), str(a.train_steps), str(a.episodes), str(seed),
-                          str(out), a.world], env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-                         start_new_session=True)
+    p = subprocess.Popen(
+        [
+            sys.executable,
+            "-c",
+            CODE,
+            str(n),
+            str(a.train_steps),
+            str(a.episodes),
+            str(seed),
+            str(out),
+            a.world,
+        ],
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+        start_new_session=True,
+    )
     try:
         log, _ = p.communicate(timeout=3600)
-    except BaseException:  # Ctrl-C, or the hour is up: the fleet stops its nodes, then this script stops
+    except (
+        BaseException
+    ):  # Ctrl-C, or the hour is up: the fleet stops its nodes, then this script stops
         p.send_signal(signal.SIGINT)
         try:
             p.wait(60)
@@ -50,11 +71,17 @@ def _run(n: int, seed: int, a: argparse.Namespace) -> dict | None:
         raise
     (a.out / f"n{n}_s{seed}.log").write_text(log)
     if p.returncode != 0:
-        print(f"N={n} seed {seed}: exit {p.returncode}, see {a.out / f'n{n}_s{seed}.log'}", file=sys.stderr)
+        print(
+            f"N={n} seed {seed}: exit {p.returncode}, see {a.out / f'n{n}_s{seed}.log'}",
+            file=sys.stderr,
+        )
         return None
     res = json.loads((out / "results.json").read_text())
-    print(f"N={n} seed {seed}: training wall {res['train_wall_seconds']:.1f} s, "
-          f"{res['pooled']['successes']}/{a.episodes * n} episodes reached the goal", file=sys.stderr)
+    print(
+        f"N={n} seed {seed}: training wall {res['train_wall_seconds']:.1f} s, "
+        f"{res['pooled']['successes']}/{a.episodes * n} episodes reached the goal",
+        file=sys.stderr,
+    )
     return res
 
 
@@ -62,9 +89,15 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--robots", default="1,2,4")
     ap.add_argument("--train-steps", type=int, default=5000)
-    ap.add_argument("--episodes", type=int, default=10, help="evaluation episodes per robot and seed")
-    ap.add_argument("--seed", type=int, default=0, help="first seed (robot k of a run uses seed + k - 1)")
-    ap.add_argument("--seeds", type=int, default=1, help="runs per N, seeds seed .. seed + seeds - 1")
+    ap.add_argument(
+        "--episodes", type=int, default=10, help="evaluation episodes per robot and seed"
+    )
+    ap.add_argument(
+        "--seed", type=int, default=0, help="first seed (robot k of a run uses seed + k - 1)"
+    )
+    ap.add_argument(
+        "--seeds", type=int, default=1, help="runs per N, seeds seed .. seed + seeds - 1"
+    )
     ap.add_argument("--world", default="mining")
     ap.add_argument("--domain", type=int, default=178)
     ap.add_argument("--json", type=Path)
@@ -86,24 +119,37 @@ def main() -> int:
             total = sum(k for _, k in ok)
             return sum(m * k for m, k in ok) / total if total else None
 
-        rows.append({"robots": n, "runs": len(runs), "train_steps_each": r1[0]["train"]["steps"],
-                     "train_wall_seconds_median": walls[len(walls) // 2], "train_wall_seconds": walls,
-                     "robot1_successes": sum(x["successes"] for x in r1), "robot1_episodes": a.episodes * len(runs),
-                     "robot1_mean_steps": steps(r1),
-                     "pooled_successes": sum(x["successes"] for x in pooled),
-                     "pooled_episodes": a.episodes * n * len(runs), "pooled_mean_steps": steps(pooled),
-                     "peer_observations_robot1": [x.get("peer_observations") for x in r1]})
-    print(f"| robots | steps each (total {a.train_steps}) | runs | training wall time (median) | robot 1 success "
-          "[95 % Wilson] | robot 1 steps | all robots success [95 % Wilson] | all robots steps |")
+        rows.append(
+            {
+                "robots": n,
+                "runs": len(runs),
+                "train_steps_each": r1[0]["train"]["steps"],
+                "train_wall_seconds_median": walls[len(walls) // 2],
+                "train_wall_seconds": walls,
+                "robot1_successes": sum(x["successes"] for x in r1),
+                "robot1_episodes": a.episodes * len(runs),
+                "robot1_mean_steps": steps(r1),
+                "pooled_successes": sum(x["successes"] for x in pooled),
+                "pooled_episodes": a.episodes * n * len(runs),
+                "pooled_mean_steps": steps(pooled),
+                "peer_observations_robot1": [x.get("peer_observations") for x in r1],
+            }
+        )
+    print(
+        f"| robots | steps each (total {a.train_steps}) | runs | training wall time (median) | robot 1 success "
+        "[95 % Wilson] | robot 1 steps | all robots success [95 % Wilson] | all robots steps |"
+    )
     print("|---|---|---|---|---|---|---|---|")
     for r in rows:
         st = "--" if r["robot1_mean_steps"] is None else f"{r['robot1_mean_steps']:.1f}"
         ps = "--" if r["pooled_mean_steps"] is None else f"{r['pooled_mean_steps']:.1f}"
         lo1, hi1 = wilson_interval(r["robot1_successes"], r["robot1_episodes"])
         lo, hi = wilson_interval(r["pooled_successes"], r["pooled_episodes"])
-        print(f"| {r['robots']} | {r['train_steps_each']} | {r['runs']} | {r['train_wall_seconds_median']:.1f} s | "
-              f"{r['robot1_successes']}/{r['robot1_episodes']} [{lo1:.2f}, {hi1:.2f}] | {st} | "
-              f"{r['pooled_successes']}/{r['pooled_episodes']} [{lo:.2f}, {hi:.2f}] | {ps} |")
+        print(
+            f"| {r['robots']} | {r['train_steps_each']} | {r['runs']} | {r['train_wall_seconds_median']:.1f} s | "
+            f"{r['robot1_successes']}/{r['robot1_episodes']} [{lo1:.2f}, {hi1:.2f}] | {st} | "
+            f"{r['pooled_successes']}/{r['pooled_episodes']} [{lo:.2f}, {hi:.2f}] | {ps} |"
+        )
     if a.json:
         a.json.write_text(json.dumps(rows, indent=1) + "\n")
     return 0
@@ -113,5 +159,7 @@ if __name__ == "__main__":
     try:
         sys.exit(main())
     except KeyboardInterrupt:
-        print("bench_fleet: interrupted (the running fleet stopped its nodes first)", file=sys.stderr)
+        print(
+            "bench_fleet: interrupted (the running fleet stopped its nodes first)", file=sys.stderr
+        )
         sys.exit(130)

@@ -42,11 +42,23 @@ def rss_parts(pid: int) -> dict[str, float]:
 
 def start_nodes(env: dict[str, str], ns: str, tmp: str) -> dict[str, subprocess.Popen]:
     """The four nodes as processes in folder ``tmp`` (their logs there), no autosave."""
-    params = {"world_sim": ["world:=mining"], "skill_server": ["autosave_period:=0.0", "autosave_observations:=0"],
-              "goal_executor": [], "recorder": [f"bag_path:={tmp}/bag"]}
-    return {name: subprocess.Popen(node_command(name, ns, params[name]), env=env, cwd=tmp,
-                                   stdout=open(f"{tmp}/{name}.log", "wb"), stderr=subprocess.STDOUT,
-                                   stdin=subprocess.DEVNULL) for name in NODES}
+    params = {
+        "world_sim": ["world:=mining"],
+        "skill_server": ["autosave_period:=0.0", "autosave_observations:=0"],
+        "goal_executor": [],
+        "recorder": [f"bag_path:={tmp}/bag"],
+    }
+    return {
+        name: subprocess.Popen(
+            node_command(name, ns, params[name]),
+            env=env,
+            cwd=tmp,
+            stdout=open(f"{tmp}/{name}.log", "wb"),
+            stderr=subprocess.STDOUT,
+            stdin=subprocess.DEVNULL,
+        )
+        for name in NODES
+    }
 
 
 class PeakSampler:
@@ -79,11 +91,20 @@ def flood_publisher(c, depth: int):
     from mep_msgs.msg import Transition
     from mep_msgs_py import names
 
-    pub = c.node.create_publisher(Transition, names.WORLD_TRANSITIONS, QoSProfile(
-        history=HistoryPolicy.KEEP_LAST, depth=depth, reliability=ReliabilityPolicy.RELIABLE,
-        durability=DurabilityPolicy.TRANSIENT_LOCAL))  # as the world: the recorder takes it too
+    pub = c.node.create_publisher(
+        Transition,
+        names.WORLD_TRANSITIONS,
+        QoSProfile(
+            history=HistoryPolicy.KEEP_LAST,
+            depth=depth,
+            reliability=ReliabilityPolicy.RELIABLE,
+            durability=DurabilityPolicy.TRANSIENT_LOCAL,
+        ),
+    )  # as the world: the recorder takes it too
     end = time.monotonic() + 30
-    while pub.get_subscription_count() < 2 and time.monotonic() < end:  # the skill server and the recorder
+    while (
+        pub.get_subscription_count() < 2 and time.monotonic() < end
+    ):  # the skill server and the recorder
         c.spin(0.05)
     c.spin(2.0)
     return pub
@@ -93,18 +114,39 @@ def publish_flood(pub, count: int, mib: float) -> float:
     """Publish ``count`` transitions of ``mib`` MiB each as fast as ``publish`` returns; their seconds."""
     from mep_msgs.msg import Transition
 
-    noise = os.urandom(int(mib * 2 ** 20) // 2).hex()
+    noise = os.urandom(int(mib * 2**20) // 2).hex()
     t0 = time.monotonic()
     for i in range(count):
-        pub.publish(Transition(seq=10 ** 9 + i, session=noise[i:] + noise[:i], world="mining", action="get_wood",
-                               action_index=0, before=[False] * 22, after=[True] + [False] * 21))
+        pub.publish(
+            Transition(
+                seq=10**9 + i,
+                session=noise[i:] + noise[:i],
+                world="mining",
+                action="get_wood",
+                action_index=0,
+                before=[False] * 22,
+                after=[True] + [False] * 21,
+            )
+        )
     return time.monotonic() - t0
 
 
-def flood(domain: int, count: int = 1000, mib: float = 1.0, depth: int = 1000, settle: float = 5.0,
-          ns: str | None = None, log_dir: str | None = None) -> dict:
+def flood(
+    domain: int,
+    count: int = 1000,
+    mib: float = 1.0,
+    depth: int = 1000,
+    settle: float = 5.0,
+    ns: str | None = None,
+    log_dir: str | None = None,
+) -> dict:
     """Start the four nodes, flood, measure; returns ``{"nodes": {name: {...}}, "seconds": s, ...}``."""
-    env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", PYTHONUNBUFFERED="1")
+    env = dict(
+        os.environ,
+        ROS_DOMAIN_ID=str(domain),
+        ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
+        PYTHONUNBUFFERED="1",
+    )
     ns = ns or f"/flood{uuid.uuid4().hex[:6]}"
     procs = start_nodes(env, ns, log_dir or tempfile.mkdtemp(prefix="mep_flood_"))
     import rclpy
@@ -136,28 +178,60 @@ def flood(domain: int, count: int = 1000, mib: float = 1.0, depth: int = 1000, s
         rclpy.try_shutdown(context=ctx)
         stop(procs.values())
     peak = sampler.peak
-    return {"count": count, "mib": mib, "depth": depth, "seconds": round(seconds, 2), "rejected": int(lst.rejected),
-            "nodes": {n: {"before_mb": round(before[n], 1), "peak_mb": round(peak[n], 1), "after_mb": round(after[n], 1),
-                          "growth_mb": round(after[n] - before[n], 1), "peak_growth_mb": round(peak[n] - before[n], 1),
-                          "after_parts_mb": parts[n], "alive": alive[n]} for n in NODES}}
+    return {
+        "count": count,
+        "mib": mib,
+        "depth": depth,
+        "seconds": round(seconds, 2),
+        "rejected": int(lst.rejected),
+        "nodes": {
+            n: {
+                "before_mb": round(before[n], 1),
+                "peak_mb": round(peak[n], 1),
+                "after_mb": round(after[n], 1),
+                "growth_mb": round(after[n] - before[n], 1),
+                "peak_growth_mb": round(peak[n] - before[n], 1),
+                "after_parts_mb": parts[n],
+                "alive": alive[n],
+            }
+            for n in NODES
+        },
+    }
 
 
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--count", type=int, default=1000, help="messages (default 1000)")
     p.add_argument("--mib", type=float, default=1.0, help="MiB of text per message (default 1)")
-    p.add_argument("--depth", type=int, default=1000, help="the flooding writer's KEEP_LAST depth (default 1000)")
-    p.add_argument("--settle", type=float, default=5.0, help="seconds measured after the last message (default 5)")
-    p.add_argument("--domain-id", type=int, default=int(os.environ.get("ROS_DOMAIN_ID", "0") or 0) or 89)
+    p.add_argument(
+        "--depth",
+        type=int,
+        default=1000,
+        help="the flooding writer's KEEP_LAST depth (default 1000)",
+    )
+    p.add_argument(
+        "--settle",
+        type=float,
+        default=5.0,
+        help="seconds measured after the last message (default 5)",
+    )
+    p.add_argument(
+        "--domain-id", type=int, default=int(os.environ.get("ROS_DOMAIN_ID", "0") or 0) or 89
+    )
     p.add_argument("--json", help="also write the result to this file")
     a = p.parse_args(argv)
     r = flood(a.domain_id, a.count, a.mib, a.depth, a.settle)
-    print(f"{r['count']} x {r['mib']:g} MiB transitions published in {r['seconds']:.1f} s (writer depth {r['depth']}); "
-          f"skill server rejected {r['rejected']}")
+    print(
+        f"{r['count']} x {r['mib']:g} MiB transitions published in {r['seconds']:.1f} s (writer depth {r['depth']}); "
+        f"skill server rejected {r['rejected']}"
+    )
     print(f"{'node':<14} {'before':>8} {'peak':>8} {'after':>8} {'growth':>8}  (MB RSS)")
     for n, d in r["nodes"].items():
-        print(f"{n:<14} {d['before_mb']:>8.0f} {d['peak_mb']:>8.0f} {d['after_mb']:>8.0f} {d['growth_mb']:>+8.0f}"
-              + f"  {d['after_parts_mb']}" + ("" if d["alive"] else "  (died)"))
+        print(
+            f"{n:<14} {d['before_mb']:>8.0f} {d['peak_mb']:>8.0f} {d['after_mb']:>8.0f} {d['growth_mb']:>+8.0f}"
+            + f"  {d['after_parts_mb']}"
+            + ("" if d["alive"] else "  (died)")
+        )
     if a.json:
         with open(a.json, "w") as fh:
             json.dump(r, fh, indent=1)

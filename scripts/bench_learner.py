@@ -84,8 +84,18 @@ def scale_worker(world_file: str, steps: int, seed: int) -> None:
     rep = ag.train(port, steps)
     dt, dc = time.perf_counter() - t0, time.process_time() - c0
     n = max(1, rep["steps"])
-    print(json.dumps({"ms": dt / n * 1e3, "cpu_ms": dc / n * 1e3, "steps": rep["steps"], "arms": rep["arms"],
-                      "skills": rep["skills"], "rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}))
+    print(
+        json.dumps(
+            {
+                "ms": dt / n * 1e3,
+                "cpu_ms": dc / n * 1e3,
+                "steps": rep["steps"],
+                "arms": rep["arms"],
+                "skills": rep["skills"],
+                "rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
+            }
+        )
+    )
 
 
 def scale(args: argparse.Namespace) -> int:
@@ -100,11 +110,16 @@ def scale(args: argparse.Namespace) -> int:
         """mep_ros and worlds of git revision ``rev``, unpacked into the temporary folder."""
         root = tmp / f"rev_{len(os.listdir(tmp))}"
         root.mkdir()
-        archive = subprocess.run(["git", "-C", repo, "archive", rev, "mep_ros", "worlds"], capture_output=True,
-                                 check=False)
+        archive = subprocess.run(
+            ["git", "-C", repo, "archive", rev, "mep_ros", "worlds"],
+            capture_output=True,
+            check=False,
+        )
         if archive.returncode:
-            sys.exit(f"bench_learner: {option} {rev[:40]!r}: git archive failed: "
-                     f"{archive.stderr.decode(errors='replace').strip()[:200]}")
+            sys.exit(
+                f"bench_learner: {option} {rev[:40]!r}: git archive failed: "
+                f"{archive.stderr.decode(errors='replace').strip()[:200]}"
+            )
         subprocess.run(["tar", "-x", "-C", str(root)], input=archive.stdout, check=True)
         return str(root)
 
@@ -123,23 +138,50 @@ def scale(args: argparse.Namespace) -> int:
         res = {}
         for name, root in trees.items():  # alternately, world by world
             env = dict(os.environ, PYTHONPATH=root)
-            out = subprocess.run([sys.executable, __file__, "--scale-worker", wf, "--steps", str(args.steps),
-                                  "--seed", str(args.seed)], env=env, cwd=tmp, capture_output=True, text=True)
+            out = subprocess.run(
+                [
+                    sys.executable,
+                    __file__,
+                    "--scale-worker",
+                    wf,
+                    "--steps",
+                    str(args.steps),
+                    "--seed",
+                    str(args.seed),
+                ],
+                env=env,
+                cwd=tmp,
+                capture_output=True,
+                text=True,
+            )
             if out.returncode:
-                sys.exit(f"bench_learner: the {name} training on {label} failed: {out.stderr.strip()[-400:]}")
+                sys.exit(
+                    f"bench_learner: the {name} training on {label} failed: {out.stderr.strip()[-400:]}"
+                )
             res[name] = json.loads(out.stdout.strip().splitlines()[-1])
-            print(f"  {label}, {name}: {res[name]['ms']:.2f} ms/step ({res[name]['cpu_ms']:.2f} CPU), "
-                  f"{res[name]['rss_mb']:.0f} MB", flush=True)
+            print(
+                f"  {label}, {name}: {res[name]['ms']:.2f} ms/step ({res[name]['cpu_ms']:.2f} CPU), "
+                f"{res[name]['rss_mb']:.0f} MB",
+                flush=True,
+            )
         rows.append((label, n, res))
     names = list(trees)
-    print(f"\nbench_learner --scale: mep_plus, {args.steps} training steps, seed {args.seed}; CPU ms per step (the "
-          "process's CPU time: what a busy machine changes least), wall ms per step, peak RSS")
+    print(
+        f"\nbench_learner --scale: mep_plus, {args.steps} training steps, seed {args.seed}; CPU ms per step (the "
+        "process's CPU time: what a busy machine changes least), wall ms per step, peak RSS"
+    )
     head = " | ".join(f"{x} CPU ms/step | wall | MB" for x in names)
     print(f"| world | actions | {head} |" + (" speed-up |" if len(names) > 1 else ""))
     print("|---|---|" + "---|---|---|" * len(names) + ("---|" if len(names) > 1 else ""))
     for label, n, res in rows:
-        cells = " | ".join(f"{res[x]['cpu_ms']:.2f} | {res[x]['ms']:.2f} | {res[x]['rss_mb']:.0f}" for x in names)
-        extra = f" {res[names[0]]['cpu_ms'] / res[names[-1]]['cpu_ms']:.1f}x |" if len(names) > 1 else ""
+        cells = " | ".join(
+            f"{res[x]['cpu_ms']:.2f} | {res[x]['ms']:.2f} | {res[x]['rss_mb']:.0f}" for x in names
+        )
+        extra = (
+            f" {res[names[0]]['cpu_ms'] / res[names[-1]]['cpu_ms']:.1f}x |"
+            if len(names) > 1
+            else ""
+        )
         print(f"| {label} | {n} | {cells} |{extra}")
     return 0
 
@@ -147,12 +189,26 @@ def scale(args: argparse.Namespace) -> int:
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--world", default="mining")
-    ap.add_argument("--steps", type=int, default=None, help="training steps (default 5000; --scale: 1000)")
+    ap.add_argument(
+        "--steps", type=int, default=None, help="training steps (default 5000; --scale: 1000)"
+    )
     ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--scale", action="store_true", help="training cost and memory against the number of actions")
-    ap.add_argument("--sizes", default="22,300,1000,2400,6000", help="--scale: action counts (22 = Mining)")
-    ap.add_argument("--baseline", metavar="REV", help="--scale: also the learner at git revision REV, alternately")
-    ap.add_argument("--at", metavar="REV", help="--scale: the learner at git revision REV instead of this tree")
+    ap.add_argument(
+        "--scale",
+        action="store_true",
+        help="training cost and memory against the number of actions",
+    )
+    ap.add_argument(
+        "--sizes", default="22,300,1000,2400,6000", help="--scale: action counts (22 = Mining)"
+    )
+    ap.add_argument(
+        "--baseline",
+        metavar="REV",
+        help="--scale: also the learner at git revision REV, alternately",
+    )
+    ap.add_argument(
+        "--at", metavar="REV", help="--scale: the learner at git revision REV instead of this tree"
+    )
     ap.add_argument("--scale-worker", metavar="WORLD", help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.scale_worker:
@@ -174,9 +230,12 @@ def main() -> int:
             rep = ag.train(port, args.steps)
             dt = time.perf_counter() - t0
             per = dt / max(1, rep["steps"])
-            print(f"{wname} {name}: {rep['steps']} training steps in {dt:.2f} s = {per * 1e3:.3f} ms/step "
-                  f"= {per / bare:.0f}x the bare world step ({bare * 1e6:.2f} us); {rep['arms']} arms, "
-                  f"{rep['skills']} skills", flush=True)
+            print(
+                f"{wname} {name}: {rep['steps']} training steps in {dt:.2f} s = {per * 1e3:.3f} ms/step "
+                f"= {per / bare:.0f}x the bare world step ({bare * 1e6:.2f} us); {rep['arms']} arms, "
+                f"{rep['skills']} skills",
+                flush=True,
+            )
     world = load_world(args.world.split(",")[0])
     for model in ("svm", "logistic", "beta"):
         row = []

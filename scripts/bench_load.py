@@ -38,9 +38,20 @@ from benchkit import node_command, rss_mb, stop, wait_for_skill_server  # noqa: 
 BURST = 500
 
 #: the printed columns: key, width, decimals
-COLS = [("transitions", 11, 0), ("observed", 9, 0), ("arms", 5, 0), ("rss_mb", 7, 1), ("skill_arms", 10, 0),
-        ("decision_ms", 11, 2), ("biggest_arms", 12, 0), ("decision_biggest_ms", 19, 2),
-        ("list_ms", 8, 2), ("observe_ms", 10, 2), ("steps_s", 9, 1), ("drain_s", 7, 1)]
+COLS = [
+    ("transitions", 11, 0),
+    ("observed", 9, 0),
+    ("arms", 5, 0),
+    ("rss_mb", 7, 1),
+    ("skill_arms", 10, 0),
+    ("decision_ms", 11, 2),
+    ("biggest_arms", 12, 0),
+    ("decision_biggest_ms", 19, 2),
+    ("list_ms", 8, 2),
+    ("observe_ms", 10, 2),
+    ("steps_s", 9, 1),
+    ("drain_s", 7, 1),
+]
 
 
 def parse(argv: list[str] | None) -> argparse.Namespace:
@@ -49,10 +60,16 @@ def parse(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument("--block", type=int, default=5000)
     p.add_argument("--world", default="mining")
     p.add_argument("--skill", default="necklace_to_1")
-    p.add_argument("--domain-id", type=int, default=int(os.environ.get("ROS_DOMAIN_ID", "0") or 0) or 88)
+    p.add_argument(
+        "--domain-id", type=int, default=int(os.environ.get("ROS_DOMAIN_ID", "0") or 0) or 88
+    )
     p.add_argument("--json", help="also write the rows to this file")
-    p.add_argument("--drain-timeout", type=float, default=120.0,
-                   help="most seconds the server may take to learn a block")
+    p.add_argument(
+        "--drain-timeout",
+        type=float,
+        default=120.0,
+        help="most seconds the server may take to learn a block",
+    )
     p.add_argument("--server-log", help="write the skill server's output to this file")
     p.add_argument("--verbose", action="store_true")
     return p.parse_args(argv)
@@ -74,14 +91,21 @@ class Load:
         self.seq = 0
         self.rng = random.Random(1)
         self.actions = WorldInterface.of(load_world(a.world)).actions
-        c.node.create_subscription(LibrarySnapshot, names.SKILL_SERVER_LIBRARY, self.on_library, LATCHED)
+        c.node.create_subscription(
+            LibrarySnapshot, names.SKILL_SERVER_LIBRARY, self.on_library, LATCHED
+        )
         c.spin(1.5)  # match
 
     def on_library(self, m) -> None:
         per = {sk.name: len(sk.arms) for sk in m.skills}
         big = max(per, key=per.get) if per else self.a.skill
-        self.snap.update(observations=int(m.observations), arms=int(m.n_arms), skill_arms=per.get(self.a.skill, 0),
-                         biggest=big, biggest_arms=per.get(big, 0))
+        self.snap.update(
+            observations=int(m.observations),
+            arms=int(m.n_arms),
+            skill_arms=per.get(self.a.skill, 0),
+            biggest=big,
+            biggest_arms=per.get(big, 0),
+        )
 
     def median_ms(self, srv: type, service: str, request: object = None, n: int = 21) -> float:
         self.c.call(srv, service, request, timeout=30)
@@ -102,7 +126,10 @@ class Load:
             self.c.call(ListSkills, names.SKILL_SERVER_LIST, timeout=30)
             self.c.spin(0.25)
             if self.a.verbose:
-                print(f"  {time.monotonic() - t0:6.2f} s: observed {self.snap.get('observations')}", flush=True)
+                print(
+                    f"  {time.monotonic() - t0:6.2f} s: observed {self.snap.get('observations')}",
+                    flush=True,
+                )
         return time.monotonic() - t0
 
     def measure(self, pub_s: float) -> dict:
@@ -111,18 +138,35 @@ class Load:
 
         drain_s = self.drained(self.seq, self.a.drain_timeout)
         snap, skill = self.snap, self.a.skill
-        row = {"transitions": self.seq, "observed": snap.get("observations", 0), "arms": snap.get("arms", 0),
-               "skill_arms": snap.get("skill_arms", 0), "rss_mb": rss_mb(self.server.pid),
-               "decision_ms": self.median_ms(Propose, names.SKILL_SERVER_PROPOSE, Propose.Request(skill=skill)),
-               "biggest": snap.get("biggest", ""), "biggest_arms": snap.get("biggest_arms", 0),
-               "decision_biggest_ms": self.median_ms(Propose, names.SKILL_SERVER_PROPOSE,
-                                                     Propose.Request(skill=snap.get("biggest") or skill)),
-               "list_ms": self.median_ms(ListSkills, names.SKILL_SERVER_LIST),
-               "observe_ms": self.median_ms(Observe, names.WORLD_OBSERVE),
-               "steps_s": pub_s, "drain_s": drain_s}
+        row = {
+            "transitions": self.seq,
+            "observed": snap.get("observations", 0),
+            "arms": snap.get("arms", 0),
+            "skill_arms": snap.get("skill_arms", 0),
+            "rss_mb": rss_mb(self.server.pid),
+            "decision_ms": self.median_ms(
+                Propose, names.SKILL_SERVER_PROPOSE, Propose.Request(skill=skill)
+            ),
+            "biggest": snap.get("biggest", ""),
+            "biggest_arms": snap.get("biggest_arms", 0),
+            "decision_biggest_ms": self.median_ms(
+                Propose,
+                names.SKILL_SERVER_PROPOSE,
+                Propose.Request(skill=snap.get("biggest") or skill),
+            ),
+            "list_ms": self.median_ms(ListSkills, names.SKILL_SERVER_LIST),
+            "observe_ms": self.median_ms(Observe, names.WORLD_OBSERVE),
+            "steps_s": pub_s,
+            "drain_s": drain_s,
+        }
         self.rows.append(row)
-        print(" ".join(f"{row[k]:>{w}.{d}f}" if isinstance(row[k], float) else f"{row[k]:>{w}}"
-                       for k, w, d in COLS), flush=True)
+        print(
+            " ".join(
+                f"{row[k]:>{w}.{d}f}" if isinstance(row[k], float) else f"{row[k]:>{w}}"
+                for k, w, d in COLS
+            ),
+            flush=True,
+        )
         return row
 
     def block(self, n: int) -> None:
@@ -133,9 +177,13 @@ class Load:
         c, rng, actions = self.c, self.rng, self.actions
         left = n
         while left > 0:
-            c.call(Reset, names.WORLD_RESET, Reset.Request(seed=rng.randrange(10 ** 6)), timeout=30)
-            futs = [c.call_async(Act, names.WORLD_ACT, Act.Request(action=actions[rng.randrange(
-                len(actions))])) for _ in range(min(BURST, left))]
+            c.call(Reset, names.WORLD_RESET, Reset.Request(seed=rng.randrange(10**6)), timeout=30)
+            futs = [
+                c.call_async(
+                    Act, names.WORLD_ACT, Act.Request(action=actions[rng.randrange(len(actions))])
+                )
+                for _ in range(min(BURST, left))
+            ]
             end = time.monotonic() + 60
             while not all(f.done() for f in futs) and time.monotonic() < end:
                 c.poll(futs[-1], 0.05)
@@ -150,27 +198,42 @@ def ratios(rows: list[dict]) -> dict[str, float]:
 
     def med(rs: list, k: str) -> float:
         return statistics.median(r[k] for r in rs)
-    return {"rss_last_over_first_block": last["rss_mb"] / second["rss_mb"],
-            "rss_last_over_start": last["rss_mb"] / first["rss_mb"],
-            "decision_last_over_first_block": last["decision_ms"] / second["decision_ms"],
-            "decision_last3_over_first3": med(tail, "decision_ms") / med(head, "decision_ms"),
-            "decision_biggest_last3_over_first3": (med(tail, "decision_biggest_ms")
-                                                   / med(head, "decision_biggest_ms")),
-            "list_last_over_first_block": last["list_ms"] / second["list_ms"],
-            "arms_last_over_first_block": last["arms"] / max(1, second["arms"]),
-            "observed_over_made": last["observed"] / max(1, last["transitions"])}
+
+    return {
+        "rss_last_over_first_block": last["rss_mb"] / second["rss_mb"],
+        "rss_last_over_start": last["rss_mb"] / first["rss_mb"],
+        "decision_last_over_first_block": last["decision_ms"] / second["decision_ms"],
+        "decision_last3_over_first3": med(tail, "decision_ms") / med(head, "decision_ms"),
+        "decision_biggest_last3_over_first3": (
+            med(tail, "decision_biggest_ms") / med(head, "decision_biggest_ms")
+        ),
+        "list_last_over_first_block": last["list_ms"] / second["list_ms"],
+        "arms_last_over_first_block": last["arms"] / max(1, second["arms"]),
+        "observed_over_made": last["observed"] / max(1, last["transitions"]),
+    }
 
 
 def main(argv: list[str] | None = None) -> int:
     a = parse(argv)
-    env = dict(os.environ, ROS_DOMAIN_ID=str(a.domain_id), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    env = dict(
+        os.environ, ROS_DOMAIN_ID=str(a.domain_id), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST"
+    )
     os.environ.update(ROS_DOMAIN_ID=str(a.domain_id), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
     ns = f"/load{uuid.uuid4().hex[:6]}"
-    procs = [subprocess.Popen(node_command("world_sim", ns, [f"world:={a.world}"]), env=env,
-                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL),
-             subprocess.Popen(node_command("skill_server", ns, ["events:=none"]), env=env,
-                              stdout=open(a.server_log, "w") if a.server_log else subprocess.DEVNULL,
-                              stderr=subprocess.STDOUT)]
+    procs = [
+        subprocess.Popen(
+            node_command("world_sim", ns, [f"world:={a.world}"]),
+            env=env,
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+        ),
+        subprocess.Popen(
+            node_command("skill_server", ns, ["events:=none"]),
+            env=env,
+            stdout=open(a.server_log, "w") if a.server_log else subprocess.DEVNULL,
+            stderr=subprocess.STDOUT,
+        ),
+    ]
     import rclpy
 
     from mep_msgs.srv import Act

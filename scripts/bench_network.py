@@ -36,40 +36,68 @@ def _pct(xs: list[float], q: float) -> float:
     return xs[min(len(xs) - 1, round(q * (len(xs) - 1)))]
 
 
-def measure(loss: int, profile: bool, calls: int, timeout: float, domain: int, logdir: Path) -> dict:
+def measure(
+    loss: int, profile: bool, calls: int, timeout: float, domain: int, logdir: Path
+) -> dict:
     """One configuration on fresh hosts: server on B, client on A, ``loss`` % dropped by each host."""
-    env = dict(os.environ, PYTHONPATH=str(REPO), ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="SUBNET",
-               PYTHONUNBUFFERED="1", MEP_PEER_DEADLINE=str(60 + calls * timeout))
+    env = dict(
+        os.environ,
+        PYTHONPATH=str(REPO),
+        ROS_DOMAIN_ID=str(domain),
+        ROS_AUTOMATIC_DISCOVERY_RANGE="SUBNET",
+        PYTHONUNBUFFERED="1",
+        MEP_PEER_DEADLINE=str(60 + calls * timeout),
+    )
     env.pop("ROS_STATIC_PEERS", None)
     env.pop("FASTRTPS_DEFAULT_PROFILES_FILE", None)
     if profile:
         env["FASTRTPS_DEFAULT_PROFILES_FILE"] = str(PROFILE)
     tag = f"loss{loss}_{'profile' if profile else 'default'}"
     with Hosts(("A", "B")) as net:
-        net.spawn("B", [sys.executable, str(PEER), "serve"], env=env, log=logdir / f"{tag}_serve.log")
+        net.spawn(
+            "B", [sys.executable, str(PEER), "serve"], env=env, log=logdir / f"{tag}_serve.log"
+        )
         if loss:
             net.loss("A", loss)
             net.loss("B", loss)
         t0 = time.monotonic()
-        client = net.spawn("A", [sys.executable, str(PEER), "call", str(calls), str(timeout)], env=env,
-                           log=logdir / f"{tag}_call.log")
+        client = net.spawn(
+            "A",
+            [sys.executable, str(PEER), "call", str(calls), str(timeout)],
+            env=env,
+            log=logdir / f"{tag}_call.log",
+        )
         client.wait(timeout=120 + calls * timeout)
         wall = time.monotonic() - t0
-    lines = [ln for ln in (logdir / f"{tag}_call.log").read_text().splitlines() if ln.startswith("{")]
+    lines = [
+        ln for ln in (logdir / f"{tag}_call.log").read_text().splitlines() if ln.startswith("{")
+    ]
     if not lines:
-        raise RuntimeError(f"{tag}: the client printed no result (see {logdir / f'{tag}_call.log'})")
+        raise RuntimeError(
+            f"{tag}: the client printed no result (see {logdir / f'{tag}_call.log'})"
+        )
     res = json.loads(lines[-1])
     rtts = res["rtts"] + [timeout] * res["failures"]
-    return {"loss_percent": loss, "profile": profile, "calls": calls, "failures": res["failures"],
-            "discovery_s": res["discovery_s"], "median_ms": 1000 * statistics.median(rtts),
-            "p99_ms": 1000 * _pct(rtts, 0.99), "max_ms": 1000 * max(rtts),
-            "over_500ms": sum(r > 0.5 for r in rtts), "wall_s": wall}
+    return {
+        "loss_percent": loss,
+        "profile": profile,
+        "calls": calls,
+        "failures": res["failures"],
+        "discovery_s": res["discovery_s"],
+        "median_ms": 1000 * statistics.median(rtts),
+        "p99_ms": 1000 * _pct(rtts, 0.99),
+        "max_ms": 1000 * max(rtts),
+        "over_500ms": sum(r > 0.5 for r in rtts),
+        "wall_s": wall,
+    }
 
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--calls", type=int, default=300)
-    ap.add_argument("--loss", type=int, default=5, help="percent of packets each host drops (default 5)")
+    ap.add_argument(
+        "--loss", type=int, default=5, help="percent of packets each host drops (default 5)"
+    )
     ap.add_argument("--timeout", type=float, default=10.0, help="seconds per call (default 10)")
     ap.add_argument("--domain", type=int, default=172)
     ap.add_argument("--json", type=Path, default=None)
@@ -85,14 +113,19 @@ def main() -> int:
         for profile in (False, True):
             rows.append(measure(loss, profile, args.calls, args.timeout, args.domain, args.logdir))
             r = rows[-1]
-            print(f"loss {loss}% {'profile' if profile else 'default'}: p99 {r['p99_ms']:.0f} ms", file=sys.stderr)
+            print(
+                f"loss {loss}% {'profile' if profile else 'default'}: p99 {r['p99_ms']:.0f} ms",
+                file=sys.stderr,
+            )
     print("| loss | DDS profile | calls | timed out | median | p99 | max | > 0.5 s | discovery |")
     print("|---|---|---|---|---|---|---|---|---|")
     for r in rows:
         disc = "--" if r["discovery_s"] is None else f"{r['discovery_s']:.2f} s"
-        print(f"| {r['loss_percent']} % | {'lossy_links.xml' if r['profile'] else 'default'} | {r['calls']} | "
-              f"{r['failures']} | {r['median_ms']:.1f} ms | {r['p99_ms']:.0f} ms | {r['max_ms']:.0f} ms | "
-              f"{r['over_500ms']} | {disc} |")
+        print(
+            f"| {r['loss_percent']} % | {'lossy_links.xml' if r['profile'] else 'default'} | {r['calls']} | "
+            f"{r['failures']} | {r['median_ms']:.1f} ms | {r['p99_ms']:.0f} ms | {r['max_ms']:.0f} ms | "
+            f"{r['over_500ms']} | {disc} |"
+        )
     if args.json:
         args.json.write_text(json.dumps(rows, indent=1) + "\n", encoding="utf-8")
     return 0

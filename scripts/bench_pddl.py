@@ -27,15 +27,21 @@ from mep_ros.experiment.pddl_suite import DOMAINS, build_suite  # noqa: E402
 
 
 def main() -> int:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     ap.add_argument("--runs", type=int, default=5)
-    ap.add_argument("--steps", default="500,1000,5000", help="training budgets (auto = until learned)")
+    ap.add_argument(
+        "--steps", default="500,1000,5000", help="training budgets (auto = until learned)"
+    )
     ap.add_argument("--noise", default="none", help="none, or single-flip probability (e.g. 0.05)")
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--methods", default="mep_plus")
     ap.add_argument("--domains", default=",".join(DOMAINS))
     ap.add_argument("--out", default="runs/pddl")
-    ap.add_argument("--seed", type=int, default=7000, help="base seed of the runs (choose one not tuned on)")
+    ap.add_argument(
+        "--seed", type=int, default=7000, help="base seed of the runs (choose one not tuned on)"
+    )
     a = ap.parse_args()
     suite = build_suite(tuple(a.domains.split(",")))
     worlds = [str(w.path) for w in suite]
@@ -53,9 +59,26 @@ def main() -> int:
             out.append(str(p))
         worlds = out
     out_dir = Path(a.out)
-    cmd = [sys.executable, "-c", "import sys; from mep_ros.cli import main; sys.exit(main(sys.argv[1:]))",
-           "experiment", "--worlds", ",".join(worlds), "--methods", f"{a.methods},oracle", "--runs", str(a.runs),
-           "--jobs", str(a.jobs), "--train-steps", a.steps, "--seed", str(a.seed), "--out", str(out_dir)]
+    cmd = [
+        sys.executable,
+        "-c",
+        "import sys; from mep_ros.cli import main; sys.exit(main(sys.argv[1:]))",
+        "experiment",
+        "--worlds",
+        ",".join(worlds),
+        "--methods",
+        f"{a.methods},oracle",
+        "--runs",
+        str(a.runs),
+        "--jobs",
+        str(a.jobs),
+        "--train-steps",
+        a.steps,
+        "--seed",
+        str(a.seed),
+        "--out",
+        str(out_dir),
+    ]
     r = subprocess.run(cmd)
     if r.returncode != 0:
         return r.returncode
@@ -83,12 +106,21 @@ def print_table(suite, rows, methods) -> None:  # noqa: ANN001
             if ratio is not None:
                 ratios[c].append(ratio)
             exact = row.get("exact_share")
-            cells.append(f"{row['successes']}/{row['runs']}" + (f", {ratio:.2f}x" if ratio is not None else "")
-                         + (f", exact {exact:.0%}" if exact is not None else ""))
-        print(f"| {w.domain}/{w.problem} | {w.features} | {w.actions} | {w.plan} | " + " | ".join(cells) + " |")
+            cells.append(
+                f"{row['successes']}/{row['runs']}"
+                + (f", {ratio:.2f}x" if ratio is not None else "")
+                + (f", exact {exact:.0%}" if exact is not None else "")
+            )
+        print(
+            f"| {w.domain}/{w.problem} | {w.features} | {w.actions} | {w.plan} | "
+            + " | ".join(cells)
+            + " |"
+        )
     for c in cols:
         if ratios[c]:
-            print(f"{c}: median steps/oracle {statistics.median(ratios[c]):.2f}x, max {max(ratios[c]):.2f}x")
+            print(
+                f"{c}: median steps/oracle {statistics.median(ratios[c]):.2f}x, max {max(ratios[c]):.2f}x"
+            )
 
 
 if __name__ == "__main__":

@@ -93,7 +93,11 @@ def main() -> int:
             succ[w, m] = ok
             if work:
                 per_step[w, m] = 1e6 * inner / work
-            print(f"  {w:<10} {m:<10} {secs[w, m]:8.3f} s/run  ({ok}/{args.runs} success)", file=sys.stderr, flush=True)
+            print(
+                f"  {w:<10} {m:<10} {secs[w, m]:8.3f} s/run  ({ok}/{args.runs} success)",
+                file=sys.stderr,
+                flush=True,
+            )
 
     width = max(len(m) for m in methods)
     print(f"\nSeconds per run (mean of {args.runs}; one process)\n")
@@ -101,13 +105,18 @@ def main() -> int:
     print(f"|{'-' * (width + 2)}|" + "|".join("-" * 12 for _ in worlds) + "|-------|")
     for m in methods:
         row = [secs[w, m] for w in worlds]
-        print(f"| {m:<{width}} | " + " | ".join(f"{x:10.3f}" for x in row) + f" | {sum(row):5.1f} |")
+        print(
+            f"| {m:<{width}} | " + " | ".join(f"{x:10.3f}" for x in row) + f" | {sum(row):5.1f} |"
+        )
     print("\nAs a multiple of the oracle's time on the same world\n")
     print(f"| {'method':<{width}} | " + " | ".join(f"{w:>10}" for w in worlds) + " |")
     print(f"|{'-' * (width + 2)}|" + "|".join("-" * 12 for _ in worlds) + "|")
     for m in methods:
-        print(f"| {m:<{width}} | " + " | ".join(
-            f"{secs[w, m] / max(secs[w, 'oracle'], 1e-9):10.1f}" for w in worlds) + " |")
+        print(
+            f"| {m:<{width}} | "
+            + " | ".join(f"{secs[w, m] / max(secs[w, 'oracle'], 1e-9):10.1f}" for w in worlds)
+            + " |"
+        )
     print("\nHot loops: microseconds per simulated primitive step (and x bare World.step)\n")
     lw = max(width + 14, 24)
     print(f"| {'loop':<{lw}} | " + " | ".join(f"{w:>14}" for w in worlds) + " |")
@@ -115,14 +124,26 @@ def main() -> int:
     bare = {w: bare_step_us(load_world(w)) for w in worlds}
     fast = {w: fastsim_step_us(load_world(w)) for w in worlds}
     print(f"| {'World.step':<{lw}} | " + " | ".join(f"{bare[w]:14.3f}" for w in worlds) + " |")
-    print(f"| {'FastSim.step':<{lw}} | " + " | ".join(
-        f"{fast[w]:7.3f} ({fast[w] / bare[w]:3.1f}x)" for w in worlds) + " |")
+    print(
+        f"| {'FastSim.step':<{lw}} | "
+        + " | ".join(f"{fast[w]:7.3f} ({fast[w] / bare[w]:3.1f}x)" for w in worlds)
+        + " |"
+    )
     for m in methods:
         if any((w, m) in per_step for w in worlds):
             label = "qlearning training step" if m == "qlearning" else f"{m} simulated step"
-            print(f"| {label:<{lw}} | " + " | ".join(
-                (f"{per_step[w, m]:7.3f} ({per_step[w, m] / bare[w]:3.1f}x)" if (w, m) in per_step else f"{'-':>14}")
-                for w in worlds) + " |")
+            print(
+                f"| {label:<{lw}} | "
+                + " | ".join(
+                    (
+                        f"{per_step[w, m]:7.3f} ({per_step[w, m] / bare[w]:3.1f}x)"
+                        if (w, m) in per_step
+                        else f"{'-':>14}"
+                    )
+                    for w in worlds
+                )
+                + " |"
+            )
     return 0
 
 

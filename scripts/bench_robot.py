@@ -48,16 +48,32 @@ def run(latency: float, calls: int, rate: float, domain: int) -> dict[str, float
     from mep_msgs.srv import Act, Observe
 
     ns = f"/bench{uuid.uuid4().hex[:6]}"
-    env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
-               PYTHONPATH=str(REPO) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    env = dict(
+        os.environ,
+        ROS_DOMAIN_ID=str(domain),
+        ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
+        PYTHONPATH=str(REPO) + os.pathsep + os.environ.get("PYTHONPATH", ""),
+    )
     ros = ["--ros-args", "-r", f"__ns:={ns}"]
     procs = [
-        subprocess.Popen([sys.executable, str(REPO / "examples" / "tabletop_robot.py")] + ros
-                         + ["-p", f"latency:={latency}", "-p", f"rate:={rate}"], env=env, stdout=subprocess.DEVNULL,
-                         stderr=subprocess.DEVNULL),
-        subprocess.Popen(node_command("robot_bridge", ns, [f"config:={REPO / 'config' / 'robots' / 'tabletop.yaml'}",
-                                                          "introspection:=false"]),
-                         env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL),
+        subprocess.Popen(
+            [sys.executable, str(REPO / "examples" / "tabletop_robot.py")]
+            + ros
+            + ["-p", f"latency:={latency}", "-p", f"rate:={rate}"],
+            env=env,
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+        ),
+        subprocess.Popen(
+            node_command(
+                "robot_bridge",
+                ns,
+                [f"config:={REPO / 'config' / 'robots' / 'tabletop.yaml'}", "introspection:=false"],
+            ),
+            env=env,
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+        ),
     ]
     ctx = rclpy.Context()
     rclpy.init(args=[], context=ctx, domain_id=domain)
@@ -69,7 +85,9 @@ def run(latency: float, calls: int, rate: float, domain: int) -> dict[str, float
         act = node.create_client(Act, "world/act")
         observe = node.create_client(Observe, "world/observe")
         end = time.monotonic() + 30
-        while not (grip.service_is_ready() and act.service_is_ready() and observe.service_is_ready()):
+        while not (
+            grip.service_is_ready() and act.service_is_ready() and observe.service_is_ready()
+        ):
             if time.monotonic() > end:
                 raise RuntimeError("the robot or the bridge did not come up")
             ex.spin_once(timeout_sec=0.05)
@@ -92,8 +110,14 @@ def run(latency: float, calls: int, rate: float, domain: int) -> dict[str, float
             if r.reply.code != 0:
                 raise RuntimeError(f"world/act release: {r.reply.message}")
         d, b = statistics.median(direct), statistics.median(bridged)
-        return {"latency": latency, "direct_ms": d * 1e3, "bridge_ms": b * 1e3, "overhead_ms": (b - d) * 1e3,
-                "direct_mean_ms": statistics.fmean(direct) * 1e3, "bridge_mean_ms": statistics.fmean(bridged) * 1e3}
+        return {
+            "latency": latency,
+            "direct_ms": d * 1e3,
+            "bridge_ms": b * 1e3,
+            "overhead_ms": (b - d) * 1e3,
+            "direct_mean_ms": statistics.fmean(direct) * 1e3,
+            "bridge_mean_ms": statistics.fmean(bridged) * 1e3,
+        }
     finally:
         ex.shutdown(timeout_sec=1)
         node.destroy_node()
@@ -104,17 +128,30 @@ def run(latency: float, calls: int, rate: float, domain: int) -> dict[str, float
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--calls", type=int, default=200)
-    ap.add_argument("--rate", type=float, default=100.0, help="the robot's sensor publishing rate (Hz)")
-    ap.add_argument("--latency", type=float, default=0.02, help="the robot's call latency (s, jittered 0.5x-1.5x)")
+    ap.add_argument(
+        "--rate", type=float, default=100.0, help="the robot's sensor publishing rate (Hz)"
+    )
+    ap.add_argument(
+        "--latency",
+        type=float,
+        default=0.02,
+        help="the robot's call latency (s, jittered 0.5x-1.5x)",
+    )
     ap.add_argument("--domain", type=int, default=165)
     a = ap.parse_args()
-    print(f"{'robot latency':>14} {'direct (median)':>16} {'bridge (median)':>16} {'overhead':>9}  means direct/bridge")
+    print(
+        f"{'robot latency':>14} {'direct (median)':>16} {'bridge (median)':>16} {'overhead':>9}  means direct/bridge"
+    )
     for lat in (a.latency, 0.0):
         r = run(lat, a.calls, a.rate, a.domain)
-        print(f"{lat * 1e3:11.0f} ms {r['direct_ms']:13.1f} ms {r['bridge_ms']:13.1f} ms {r['overhead_ms']:6.1f} ms  "
-              f"{r['direct_mean_ms']:.1f}/{r['bridge_mean_ms']:.1f} ms")
-    print(f"({a.calls} calls each, sensors at {a.rate:g} Hz: the readback waits for a message newer than the call, "
-          f"on average half a period = {500 / a.rate:.1f} ms)")
+        print(
+            f"{lat * 1e3:11.0f} ms {r['direct_ms']:13.1f} ms {r['bridge_ms']:13.1f} ms {r['overhead_ms']:6.1f} ms  "
+            f"{r['direct_mean_ms']:.1f}/{r['bridge_mean_ms']:.1f} ms"
+        )
+    print(
+        f"({a.calls} calls each, sensors at {a.rate:g} Hz: the readback waits for a message newer than the call, "
+        f"on average half a period = {500 / a.rate:.1f} ms)"
+    )
     return 0
 
 

@@ -53,26 +53,46 @@ def set_feedback_period(c, value: float) -> None:
     from rcl_interfaces.srv import SetParameters
     from rclpy.parameter import Parameter
 
-    req = SetParameters.Request(parameters=[Parameter("feedback_period", value=value).to_parameter_msg()])
-    if not c.call(SetParameters, "skill_server/set_parameters", req, timeout=10).results[0].successful:
+    req = SetParameters.Request(
+        parameters=[Parameter("feedback_period", value=value).to_parameter_msg()]
+    )
+    if (
+        not c.call(SetParameters, "skill_server/set_parameters", req, timeout=10)
+        .results[0]
+        .successful
+    ):
         raise SystemExit("bench_ros: could not set skill_server feedback_period")
 
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--calls", type=int, default=1000)
-    ap.add_argument("--domain-id", type=int, default=int(os.environ.get("ROS_DOMAIN_ID", "48") or 48))
+    ap.add_argument(
+        "--domain-id", type=int, default=int(os.environ.get("ROS_DOMAIN_ID", "48") or 48)
+    )
     ap.add_argument("--skill-calls", type=int, default=30)
     a = ap.parse_args()
-    env = dict(os.environ, ROS_DOMAIN_ID=str(a.domain_id), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    env = dict(
+        os.environ, ROS_DOMAIN_ID=str(a.domain_id), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST"
+    )
     os.environ.update(ROS_DOMAIN_ID=str(a.domain_id), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
     devnull = subprocess.DEVNULL
     procs = [
-        subprocess.Popen([sys.executable, "-c", BARE_SERVER], env=env, stdout=devnull, stderr=devnull),
-        subprocess.Popen(node_command("world_sim", "/bench", ["introspection:=false"]), env=env, stdout=devnull,
-                         stderr=devnull),
-        subprocess.Popen(node_command("skill_server", "/bench", ["introspection:=false", "train_steps:=1000"]),
-                         env=env, stdout=devnull, stderr=devnull),
+        subprocess.Popen(
+            [sys.executable, "-c", BARE_SERVER], env=env, stdout=devnull, stderr=devnull
+        ),
+        subprocess.Popen(
+            node_command("world_sim", "/bench", ["introspection:=false"]),
+            env=env,
+            stdout=devnull,
+            stderr=devnull,
+        ),
+        subprocess.Popen(
+            node_command("skill_server", "/bench", ["introspection:=false", "train_steps:=1000"]),
+            env=env,
+            stdout=devnull,
+            stderr=devnull,
+        ),
     ]
     try:
         import rclpy
@@ -82,7 +102,11 @@ def main() -> int:
 
         rclpy.init()
         c = ServiceCaller(namespace="/bench", name="bench_client")
-        for srv, svc in ((Act, "bare"), (Describe, "world/describe"), (ListSkills, "skill_server/list")):
+        for srv, svc in (
+            (Act, "bare"),
+            (Describe, "world/describe"),
+            (ListSkills, "skill_server/list"),
+        ):
             if not c.wait_for(srv, svc, 30):
                 print(f"bench_ros: {svc} did not come up", file=sys.stderr)
                 return 1
@@ -128,8 +152,9 @@ def main() -> int:
                 r = skills.execute("necklace_to_1", mode=Execute.Request.GREEDY, timeout=60)
             else:
                 fb = []
-                r = skills.execute("necklace_to_1", mode=Execute.Request.GREEDY, timeout=60,
-                                   feedback_cb=fb.append)
+                r = skills.execute(
+                    "necklace_to_1", mode=Execute.Request.GREEDY, timeout=60, feedback_cb=fb.append
+                )
                 feedbacks[kind] += len(fb)
             dt = time.perf_counter() - t0
             if r.steps:
@@ -137,23 +162,39 @@ def main() -> int:
         skills.close()
         node.destroy_node()
         mb, mp = statistics.median(bare), statistics.median(prim)
-        print(f"bench_ros ({a.calls} calls each; medians, p99 in brackets; ROS_DOMAIN_ID={a.domain_id})")
-        print(f"  bare typed service round trip (mep_msgs/Act): {mb * 1e3:7.3f} ms [{pct(bare, .99) * 1e3:.3f}]")
-        print(f"  primitive step world/act:                     {mp * 1e3:7.3f} ms [{pct(prim, .99) * 1e3:.3f}]"
-              f"   ratio to bare {mp / mb:.2f}x (target <= 2x)")
+        print(
+            f"bench_ros ({a.calls} calls each; medians, p99 in brackets; ROS_DOMAIN_ID={a.domain_id})"
+        )
+        print(
+            f"  bare typed service round trip (mep_msgs/Act): {mb * 1e3:7.3f} ms [{pct(bare, 0.99) * 1e3:.3f}]"
+        )
+        print(
+            f"  primitive step world/act:                     {mp * 1e3:7.3f} ms [{pct(prim, 0.99) * 1e3:.3f}]"
+            f"   ratio to bare {mp / mb:.2f}x (target <= 2x)"
+        )
         if via["service"] and via["action"]:
             ms, ma = statistics.median(via["service"]), statistics.median(via["action"])
-            print(f"  skill step via skill_server/execute:          {ms * 1e3:7.3f} ms per primitive step"
-                  f"   ratio to primitive {ms / mp:.2f}x ({len(via['service'])} executions)")
+            print(
+                f"  skill step via skill_server/execute:          {ms * 1e3:7.3f} ms per primitive step"
+                f"   ratio to primitive {ms / mp:.2f}x ({len(via['service'])} executions)"
+            )
             m0 = statistics.median(via["action0"])
-            print(f"  skill step via action execute_skill:          {ma * 1e3:7.3f} ms per primitive step"
-                  f"   ratio to the service {ma / ms:.2f}x (target <= 1.2x; feedback_period 50 ms: "
-                  f"{feedbacks['action']} feedbacks)")
-            print(f"  the same, a feedback after every step:        {m0 * 1e3:7.3f} ms per primitive step"
-                  f"   ratio to the service {m0 / ms:.2f}x (feedback_period 0: {feedbacks['action0']} feedbacks)")
-        print(f"  textbook spin_until_future_complete loop:     first 100 {statistics.median(text[:100]) * 1e3:.3f} ms,"
-              f" last 100 {statistics.median(text[-100:]) * 1e3:.3f} ms (ratio to bare {statistics.median(text) / mb:.1f}x)")
-        print(f"  skill_server/train of 3000 steps:             {train_s:.2f} s = {train_s / 3:.2f} ms per step incl. learning")
+            print(
+                f"  skill step via action execute_skill:          {ma * 1e3:7.3f} ms per primitive step"
+                f"   ratio to the service {ma / ms:.2f}x (target <= 1.2x; feedback_period 50 ms: "
+                f"{feedbacks['action']} feedbacks)"
+            )
+            print(
+                f"  the same, a feedback after every step:        {m0 * 1e3:7.3f} ms per primitive step"
+                f"   ratio to the service {m0 / ms:.2f}x (feedback_period 0: {feedbacks['action0']} feedbacks)"
+            )
+        print(
+            f"  textbook spin_until_future_complete loop:     first 100 {statistics.median(text[:100]) * 1e3:.3f} ms,"
+            f" last 100 {statistics.median(text[-100:]) * 1e3:.3f} ms (ratio to bare {statistics.median(text) / mb:.1f}x)"
+        )
+        print(
+            f"  skill_server/train of 3000 steps:             {train_s:.2f} s = {train_s / 3:.2f} ms per step incl. learning"
+        )
         c.close()
         rclpy.try_shutdown()
         return 0

@@ -63,8 +63,13 @@ def one(label: str, world_file: str, a: argparse.Namespace, domain: int, tmp: Pa
         p = [f"world:={world_file}"] if n == "world_sim" else []
         if n == "recorder":
             p = [f"bag_path:={bag}", f"allowed_dirs:={tmp}"]
-        procs[n] = subprocess.Popen(node_command(n, ns, p), env=env, stdout=subprocess.DEVNULL,
-                                    stderr=subprocess.DEVNULL, cwd=tmp)
+        procs[n] = subprocess.Popen(
+            node_command(n, ns, p),
+            env=env,
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+            cwd=tmp,
+        )
     out: dict = {"label": label, "features": w.n_features}
     try:
         os.environ.update(ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
@@ -112,11 +117,17 @@ def one(label: str, world_file: str, a: argparse.Namespace, domain: int, tmp: Pa
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--calls", type=int, default=500, help="world/act calls per world (default 500)")
-    ap.add_argument("--steps", type=int, default=1000, help="training steps per world (default 1000)")
+    ap.add_argument(
+        "--calls", type=int, default=500, help="world/act calls per world (default 500)"
+    )
+    ap.add_argument(
+        "--steps", type=int, default=1000, help="training steps per world (default 1000)"
+    )
     ap.add_argument("--big", action="store_true", help="also 3,000 features")
     ap.add_argument("--no-record", action="store_true", help="without the recorder")
-    ap.add_argument("--domain-id", type=int, default=int(os.environ.get("ROS_DOMAIN_ID", "0") or 0) or 77)
+    ap.add_argument(
+        "--domain-id", type=int, default=int(os.environ.get("ROS_DOMAIN_ID", "0") or 0) or 77
+    )
     a = ap.parse_args()
     import yaml
 
@@ -132,23 +143,34 @@ def main() -> int:
     for label, wf in worlds:
         r = one(label, wf, a, a.domain_id, tmp)
         rows.append(r)
-        print(f"  {label}: ready {r['ready_s']:.1f} s, act {r['act_median_ms']:.2f} ms, "
-              f"train {r['train_ros_ms']:.2f} ms/step", flush=True)
+        print(
+            f"  {label}: ready {r['ready_s']:.1f} s, act {r['act_median_ms']:.2f} ms, "
+            f"train {r['train_ros_ms']:.2f} ms/step",
+            flush=True,
+        )
     base = rows[0]
-    print(f"\nbench_scale ({a.calls} world/act calls, {a.steps} training steps per world; ratios to mining)")
-    print("| world | features | readiness s | act median ms | act p90 ms | train ROS ms/step | train in-process "
-          "ms/step | RSS world / server / recorder MB | bag KB per 1k steps | endpoints world / server |")
+    print(
+        f"\nbench_scale ({a.calls} world/act calls, {a.steps} training steps per world; ratios to mining)"
+    )
+    print(
+        "| world | features | readiness s | act median ms | act p90 ms | train ROS ms/step | train in-process "
+        "ms/step | RSS world / server / recorder MB | bag KB per 1k steps | endpoints world / server |"
+    )
     print("|---|---|---|---|---|---|---|---|---|---|")
     for r in rows:
         rss = r["rss_mb"]
         rr = " / ".join(f"{rss.get(n, float('nan')):.0f}" for n in NODES)
+
         def ratio(k: str) -> str:
             return "" if r is base else f" ({r[k] / base[k]:.2f}x)"
+
         bag = f"{r['bag_kb_per_1000']:.0f}" if "bag_kb_per_1000" in r else "-"
-        print(f"| {r['label']} | {r['features']} | {r['ready_s']:.1f}{ratio('ready_s')} | "
-              f"{r['act_median_ms']:.2f}{ratio('act_median_ms')} | {r['act_p90_ms']:.2f} | "
-              f"{r['train_ros_ms']:.2f}{ratio('train_ros_ms')} | {r['train_inproc_ms']:.2f} | {rr} | {bag} | "
-              f"{r['endpoints']['world_sim']} / {r['endpoints']['skill_server']} |")
+        print(
+            f"| {r['label']} | {r['features']} | {r['ready_s']:.1f}{ratio('ready_s')} | "
+            f"{r['act_median_ms']:.2f}{ratio('act_median_ms')} | {r['act_p90_ms']:.2f} | "
+            f"{r['train_ros_ms']:.2f}{ratio('train_ros_ms')} | {r['train_inproc_ms']:.2f} | {rr} | {bag} | "
+            f"{r['endpoints']['world_sim']} / {r['endpoints']['skill_server']} |"
+        )
     return 0
 
 

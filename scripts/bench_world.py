@@ -82,8 +82,10 @@ def import_graph_env(folder: str):
     """LPH's ``GraphEnv`` class from a checkout at ``folder`` (a ``gym`` stand-in when gym is missing)."""
     root = Path(folder)
     if not (root / "lph" / "envs" / "AbsEnv.py").is_file():
-        sys.exit(f"bench_world: --lph {str(folder)[:200]!r}: no lph/envs/AbsEnv.py there (expected a checkout of "
-                 "the LPH authors' code)")
+        sys.exit(
+            f"bench_world: --lph {str(folder)[:200]!r}: no lph/envs/AbsEnv.py there (expected a checkout of "
+            "the LPH authors' code)"
+        )
     try:
         import gym  # noqa: F401
     except ImportError:
@@ -95,8 +97,14 @@ def import_graph_env(folder: str):
         discrete.Discrete = type("Discrete", (), {"__init__": lambda self, n: None})
         multi.MultiDiscrete = type("MultiDiscrete", (), {"__init__": lambda self, nvec: None})
         gym.spaces = spaces
-        sys.modules.update({"gym": gym, "gym.spaces": spaces, "gym.spaces.discrete": discrete,
-                            "gym.spaces.multi_discrete": multi})
+        sys.modules.update(
+            {
+                "gym": gym,
+                "gym.spaces": spaces,
+                "gym.spaces.discrete": discrete,
+                "gym.spaces.multi_discrete": multi,
+            }
+        )
     sys.path.insert(0, str(root))
     from lph.envs.AbsEnv import GraphEnv
 
@@ -154,26 +162,46 @@ def versus_lph(graph_env, name: str, steps: int, reps: int) -> None:
         theirs.append(time_lph(env, acts, r))
     o, t = statistics.median(ours), statistics.median(theirs)
     ratios = sorted(a / b for a, b in zip(ours, theirs))
-    print(f"{name:<10} {1e6 / o:>9.3f} {1e6 / t:>10.2f} {o / t:>7.1f}x   ({ratios[0]:.1f}-{ratios[-1]:.1f}x over "
-          f"{reps} alternating reps, noise {world.noise.p})")
+    print(
+        f"{name:<10} {1e6 / o:>9.3f} {1e6 / t:>10.2f} {o / t:>7.1f}x   ({ratios[0]:.1f}-{ratios[-1]:.1f}x over "
+        f"{reps} alternating reps, noise {world.noise.p})"
+    )
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--steps", type=int, default=200_000, help="steps per repetition (default 200000)")
-    ap.add_argument("--reps", type=int, default=5, help="repetitions; the median is reported (default 5)")
-    ap.add_argument("--worlds", default=",".join(sorted(builtin_worlds())), help="comma-separated worlds")
-    ap.add_argument("--lph", metavar="DIR", help="a checkout of the LPH authors' code: also time their GraphEnv.step")
+    ap = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    ap.add_argument(
+        "--steps", type=int, default=200_000, help="steps per repetition (default 200000)"
+    )
+    ap.add_argument(
+        "--reps", type=int, default=5, help="repetitions; the median is reported (default 5)"
+    )
+    ap.add_argument(
+        "--worlds", default=",".join(sorted(builtin_worlds())), help="comma-separated worlds"
+    )
+    ap.add_argument(
+        "--lph",
+        metavar="DIR",
+        help="a checkout of the LPH authors' code: also time their GraphEnv.step",
+    )
     args = ap.parse_args()
     names = args.worlds.split(",")
-    print(f"{'world':<10} {'step/s':>12} {'simulate/s':>12} {'apply/s':>12} {'step us':>8} {'apply/step':>10}")
+    print(
+        f"{'world':<10} {'step/s':>12} {'simulate/s':>12} {'apply/s':>12} {'step us':>8} {'apply/step':>10}"
+    )
     for name in names:
         r = bench(load_world(name), args.steps, args.reps)
-        print(f"{name:<10} {r['step']:>12,.0f} {r['simulate']:>12,.0f} {r['apply']:>12,.0f} "
-              f"{1e6 / r['step']:>8.2f} {r['apply'] / r['step']:>10.2f}x")
+        print(
+            f"{name:<10} {r['step']:>12,.0f} {r['simulate']:>12,.0f} {r['apply']:>12,.0f} "
+            f"{1e6 / r['step']:>8.2f} {r['apply'] / r['step']:>10.2f}x"
+        )
     if args.lph:
         graph_env = import_graph_env(args.lph)
-        print(f"\n{'world':<10} {'World us':>9} {'GraphEnv us':>10} {'speedup':>8}   (World.step vs LPH GraphEnv.step)")
+        print(
+            f"\n{'world':<10} {'World us':>9} {'GraphEnv us':>10} {'speedup':>8}   (World.step vs LPH GraphEnv.step)"
+        )
         for name in names:
             versus_lph(graph_env, name, args.steps, args.reps)
 

@@ -32,18 +32,28 @@ def chain_world_text(n: int, dag: bool) -> str:
     lines += [f"  - f{i}" for i in range(n)]
     lines.append("actions:")
     lines.append("  - {name: a0, effects: {f0: 1}}")
-    lines += [f"  - {{name: a{i}, effects: {{f{i}: 1}}, condition: f{i - 1} == 1}}" for i in range(1, n)]
+    lines += [
+        f"  - {{name: a{i}, effects: {{f{i}: 1}}, condition: f{i - 1} == 1}}" for i in range(1, n)
+    ]
     lines += ["noise: {model: none, p: 0.0}", "episode_length: 10", f"goal: {{f{n - 1}: 1}}", ""]
     return "\n".join(lines)
 
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--sizes", type=int, nargs="+", default=[1000, 10000, 40000, 100000], help="feature counts")
-    ap.add_argument("--no-dag", action="store_true", help="only dag: false (the DAG check is skipped)")
-    ap.add_argument("--repeat", type=int, default=1, help="loads per size; the best time is shown (default 1)")
+    ap.add_argument(
+        "--sizes", type=int, nargs="+", default=[1000, 10000, 40000, 100000], help="feature counts"
+    )
+    ap.add_argument(
+        "--no-dag", action="store_true", help="only dag: false (the DAG check is skipped)"
+    )
+    ap.add_argument(
+        "--repeat", type=int, default=1, help="loads per size; the best time is shown (default 1)"
+    )
     a = ap.parse_args(argv)
-    print(f"{'features':>9} {'dag':>5} {'KB':>8} {'load s':>8} {'cpu s':>8} {'us/KB':>8} {'cpu us/KB':>10}")
+    print(
+        f"{'features':>9} {'dag':>5} {'KB':>8} {'load s':>8} {'cpu s':>8} {'us/KB':>8} {'cpu us/KB':>10}"
+    )
     with tempfile.TemporaryDirectory() as tmp:
         for dag in (False,) if a.no_dag else (False, True):
             for n in a.sizes:
@@ -54,10 +64,16 @@ def main(argv: list[str] | None = None) -> int:
                 for _ in range(a.repeat):
                     t0, c0 = time.perf_counter(), time.process_time()
                     world = load_world(path)
-                    best, cpu = min(best, time.perf_counter() - t0), min(cpu, time.process_time() - c0)
+                    best, cpu = (
+                        min(best, time.perf_counter() - t0),
+                        min(cpu, time.process_time() - c0),
+                    )
                 assert world.n_features == n
-                print(f"{n:>9} {str(dag).lower():>5} {kb:>8.0f} {best:>8.2f} {cpu:>8.2f} {best / kb * 1e6:>8.0f} "
-                      f"{cpu / kb * 1e6:>10.0f}", flush=True)
+                print(
+                    f"{n:>9} {str(dag).lower():>5} {kb:>8.0f} {best:>8.2f} {cpu:>8.2f} {best / kb * 1e6:>8.0f} "
+                    f"{cpu / kb * 1e6:>10.0f}",
+                    flush=True,
+                )
     return 0
 
 

@@ -64,7 +64,9 @@ def wait_for_skill_server(caller: Any, seconds: float) -> None:
     end = time.monotonic() + seconds
     while True:
         try:
-            if caller.call(ListSkills, names.SKILL_SERVER_LIST, timeout=2, discovery_timeout=2).list.world:
+            if caller.call(
+                ListSkills, names.SKILL_SERVER_LIST, timeout=2, discovery_timeout=2
+            ).list.world:
                 return
         except Exception:  # noqa: BLE001 - not up yet
             pass

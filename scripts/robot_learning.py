@@ -53,36 +53,69 @@ def _move(cell: Any, target: int) -> bool:
     return True
 
 
-def tabletop() -> tuple[Callable[[int], Any], dict[str, str], dict[str, Callable[[Any], Any]], Callable]:
+def tabletop() -> tuple[
+    Callable[[int], Any], dict[str, str], dict[str, Callable[[Any], Any]], Callable
+]:
     m = _module("tabletop_robot")
-    readings = {"arm_at_cup": "x", "holding": "in_gripper", "cup_on_shelf": "weight", "area_clear": "area_clear"}
-    calls = {"grasp": lambda c: c.grip(True), "release": lambda c: c.grip(False),
-             "move_to_cup": lambda c: _move(c, m.CUP), "move_to_shelf": lambda c: _move(c, m.SHELF),
-             "place": lambda c: c.grip(False)}
+    readings = {
+        "arm_at_cup": "x",
+        "holding": "in_gripper",
+        "cup_on_shelf": "weight",
+        "area_clear": "area_clear",
+    }
+    calls = {
+        "grasp": lambda c: c.grip(True),
+        "release": lambda c: c.grip(False),
+        "move_to_cup": lambda c: _move(c, m.CUP),
+        "move_to_shelf": lambda c: _move(c, m.SHELF),
+        "place": lambda c: c.grip(False),
+    }
 
     def oracle(s: dict[str, int]) -> str:
         if s["holding"]:
             return "move_to_shelf" if s["arm_at_cup"] else "release"
         return "grasp" if s["arm_at_cup"] else "move_to_cup"
+
     return m.Cell, readings, calls, oracle
 
 
-def parcel() -> tuple[Callable[[int], Any], dict[str, str], dict[str, Callable[[Any], Any]], Callable]:
+def parcel() -> tuple[
+    Callable[[int], Any], dict[str, str], dict[str, Callable[[Any], Any]], Callable
+]:
     m = _module("parcel_robot")
-    readings = {"door_closed": "door_closed", "parcel_on_belt": "belt_load", "parcel_at_scanner": "beam",
-                "label_read": "code", "diverter_to_cart": "diverter", "cart_docked": "cart_x",
-                "parcel_in_cart": "cart_weight"}
-    calls = {"close_door": lambda c: c.door(True), "open_door": lambda c: c.door(False),
-             "release_parcel": lambda c: c.release(), "advance_belt": lambda c: c.advance(),
-             "read_label": lambda c: c.read(), "divert_to_cart": lambda c: c.divert(True),
-             "divert_to_reject": lambda c: c.divert(False), "dock_cart": lambda c: _move(c, m.DOCKED),
-             "park_cart": lambda c: _move(c, m.PARKED), "push_parcel": lambda c: c.push()}
-    order = [("door_closed", "close_door"), ("parcel_on_belt", "release_parcel"),
-             ("parcel_at_scanner", "advance_belt"), ("label_read", "read_label"),
-             ("diverter_to_cart", "divert_to_cart"), ("cart_docked", "dock_cart")]
+    readings = {
+        "door_closed": "door_closed",
+        "parcel_on_belt": "belt_load",
+        "parcel_at_scanner": "beam",
+        "label_read": "code",
+        "diverter_to_cart": "diverter",
+        "cart_docked": "cart_x",
+        "parcel_in_cart": "cart_weight",
+    }
+    calls = {
+        "close_door": lambda c: c.door(True),
+        "open_door": lambda c: c.door(False),
+        "release_parcel": lambda c: c.release(),
+        "advance_belt": lambda c: c.advance(),
+        "read_label": lambda c: c.read(),
+        "divert_to_cart": lambda c: c.divert(True),
+        "divert_to_reject": lambda c: c.divert(False),
+        "dock_cart": lambda c: _move(c, m.DOCKED),
+        "park_cart": lambda c: _move(c, m.PARKED),
+        "push_parcel": lambda c: c.push(),
+    }
+    order = [
+        ("door_closed", "close_door"),
+        ("parcel_on_belt", "release_parcel"),
+        ("parcel_at_scanner", "advance_belt"),
+        ("label_read", "read_label"),
+        ("diverter_to_cart", "divert_to_cart"),
+        ("cart_docked", "dock_cart"),
+    ]
 
     def oracle(s: dict[str, int]) -> str:
         return next((a for f, a in order if not s[f]), "push_parcel")
+
     return m.Cell, readings, calls, oracle
 
 
@@ -92,14 +125,19 @@ CELLS = {"tabletop": tabletop, "parcel": parcel}
 class CellPort:
     """A WorldPort over a robot cell's physics that does what the bridge does (predicates, guards, readback)."""
 
-    def __init__(self, spec: RobotSpec, cell: Any, readings: dict[str, str], calls: dict[str, Callable]) -> None:
+    def __init__(
+        self, spec: RobotSpec, cell: Any, readings: dict[str, str], calls: dict[str, Callable]
+    ) -> None:
         self.spec, self.cell, self.readings = spec, cell, readings
         self.interface = spec.interface()
         self.calls = [calls[a.name] for a in spec.actions]
 
     def observe(self) -> int:
         r = self.cell.readings()
-        return sum(int(f.predicate(r[self.readings[f.name]])) << i for i, f in enumerate(self.spec.features))
+        return sum(
+            int(f.predicate(r[self.readings[f.name]])) << i
+            for i, f in enumerate(self.spec.features)
+        )
 
     def reset(self) -> int:
         self.cell.reset()
@@ -118,7 +156,9 @@ class CellPort:
 def _spec(cell: str, place: bool | str) -> RobotSpec:
     """The cell's robot file; for the tabletop with ``place``, plus a 'place' action (a string: its ``allowed`` guard)."""
     spec = load_robot(REPO / "config" / "robots" / f"{cell}.yaml")
-    if cell == "tabletop" and place:  # the docs' alternative for mep_plus: the goal as a known effect of 'place'
+    if (
+        cell == "tabletop" and place
+    ):  # the docs' alternative for mep_plus: the goal as a known effect of 'place'
         import yaml
 
         data = yaml.safe_load(Path(spec.source).read_text())
@@ -171,9 +211,19 @@ def one_run(task: tuple[str, str, str, int, bool | str]) -> dict[str, Any]:
             if all(oport.named()[f] == v for f, v in goal.items()):
                 ostp.append(k)
                 break
-    return {"cell": cell_name, "variant": variant, "budget": budget, "seed": seed, "place": place,
-            "train_steps": rep["steps"], "stop": rep["stop"], "wins": sum(wins), "episodes": len(wins),
-            "steps": used, "oracle_steps": ostp}
+    return {
+        "cell": cell_name,
+        "variant": variant,
+        "budget": budget,
+        "seed": seed,
+        "place": place,
+        "train_steps": rep["steps"],
+        "stop": rep["stop"],
+        "wins": sum(wins),
+        "episodes": len(wins),
+        "steps": used,
+        "oracle_steps": ostp,
+    }
 
 
 def summarise(rows: list[dict[str, Any]]) -> dict[str, Any]:
@@ -185,21 +235,37 @@ def summarise(rows: list[dict[str, Any]]) -> dict[str, Any]:
     ostp = [s for r in rows for s in r["oracle_steps"]]
     lo, hi = wilson_interval(good, n)
     elo, ehi = wilson_interval(wins, eps)
-    return {"runs": n, "runs_9of10": good, "runs_9of10_ci95": [lo, hi], "episode_success": wins / eps,
-            "episode_ci95": [elo, ehi], "steps_mean": statistics.fmean(steps) if steps else None,
-            "oracle_steps_mean": statistics.fmean(ostp) if ostp else None,
-            "steps_vs_oracle": (statistics.fmean(steps) / statistics.fmean(ostp)) if steps and ostp else None,
-            "train_steps_median": statistics.median(r["train_steps"] for r in rows),
-            "stopped_learned": sum(r["stop"] == "learned" for r in rows)}
+    return {
+        "runs": n,
+        "runs_9of10": good,
+        "runs_9of10_ci95": [lo, hi],
+        "episode_success": wins / eps,
+        "episode_ci95": [elo, ehi],
+        "steps_mean": statistics.fmean(steps) if steps else None,
+        "oracle_steps_mean": statistics.fmean(ostp) if ostp else None,
+        "steps_vs_oracle": (statistics.fmean(steps) / statistics.fmean(ostp))
+        if steps and ostp
+        else None,
+        "train_steps_median": statistics.median(r["train_steps"] for r in rows),
+        "stopped_learned": sum(r["stop"] == "learned" for r in rows),
+    }
 
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--cells", default="tabletop,parcel")
     ap.add_argument("--variants", default="mep,mep_plus")
-    ap.add_argument("--budgets", default="400,800,auto:800", help="steps, or auto:CAP = until learned")
-    ap.add_argument("--place", action="store_true", help="tabletop: add a 'place' action whose known effect is the goal")
-    ap.add_argument("--place-allowed", default="", help="with --place: its safety guard, e.g. 'arm_at_cup == 0'")
+    ap.add_argument(
+        "--budgets", default="400,800,auto:800", help="steps, or auto:CAP = until learned"
+    )
+    ap.add_argument(
+        "--place",
+        action="store_true",
+        help="tabletop: add a 'place' action whose known effect is the goal",
+    )
+    ap.add_argument(
+        "--place-allowed", default="", help="with --place: its safety guard, e.g. 'arm_at_cup == 0'"
+    )
     ap.add_argument("--runs", type=int, default=50)
     ap.add_argument("--seed", type=int, default=1000, help="runs use seeds SEED..SEED+RUNS-1")
     ap.add_argument("--jobs", type=int, default=2)
@@ -208,25 +274,43 @@ def main(argv: list[str] | None = None) -> int:
     place = (a.place_allowed or True) if a.place else False
     for v in a.variants.split(","):
         _config(v)  # an unknown name stops here, before any run
-    tasks = [(c, v, b, a.seed + i, place) for c in a.cells.split(",") for v in a.variants.split(",")
-             for b in a.budgets.split(",") for i in range(a.runs)]
+    tasks = [
+        (c, v, b, a.seed + i, place)
+        for c in a.cells.split(",")
+        for v in a.variants.split(",")
+        for b in a.budgets.split(",")
+        for i in range(a.runs)
+    ]
     with ProcessPoolExecutor(a.jobs) as pool:
         rows = list(pool.map(one_run, tasks, chunksize=4))
     table = []
-    print("| cell | variant | budget | runs >= 9/10 (95 % CI) | episodes | steps (oracle) | vs oracle | train steps |")
+    print(
+        "| cell | variant | budget | runs >= 9/10 (95 % CI) | episodes | steps (oracle) | vs oracle | train steps |"
+    )
     print("|---|---|---|---|---|---|---|---|")
     for c in a.cells.split(","):
         for v in a.variants.split(","):
             for b in a.budgets.split(","):
-                s = summarise([r for r in rows if (r["cell"], r["variant"], r["budget"]) == (c, v, b)])
+                s = summarise(
+                    [r for r in rows if (r["cell"], r["variant"], r["budget"]) == (c, v, b)]
+                )
                 table.append({"cell": c, "variant": v, "budget": b, "place": place, **s})
                 lo, hi = s["runs_9of10_ci95"]
-                st = f"{s['steps_mean']:.2f} ({s['oracle_steps_mean']:.2f})" if s["steps_mean"] else "-"
+                st = (
+                    f"{s['steps_mean']:.2f} ({s['oracle_steps_mean']:.2f})"
+                    if s["steps_mean"]
+                    else "-"
+                )
                 ratio = f"{s['steps_vs_oracle']:.2f}x" if s["steps_vs_oracle"] else "-"
-                print(f"| {c} | {v} | {b} | {s['runs_9of10']}/{s['runs']} ({lo:.0%}-{hi:.0%}) | "
-                      f"{s['episode_success']:.1%} | {st} | {ratio} | {s['train_steps_median']:.0f} |", flush=True)
+                print(
+                    f"| {c} | {v} | {b} | {s['runs_9of10']}/{s['runs']} ({lo:.0%}-{hi:.0%}) | "
+                    f"{s['episode_success']:.1%} | {st} | {ratio} | {s['train_steps_median']:.0f} |",
+                    flush=True,
+                )
     if a.out:
-        Path(a.out).write_text(json.dumps({"args": vars(a), "table": table, "runs": rows}, indent=1))
+        Path(a.out).write_text(
+            json.dumps({"args": vars(a), "table": table, "runs": rows}, indent=1)
+        )
     return 0
 
 

@@ -38,7 +38,9 @@ def regular_file(p: Path) -> Path:
     except OSError as e:
         raise BagError(f"{shown(p)}: cannot read: {e.strerror or e}") from None
     if not stat.S_ISREG(st.st_mode):
-        raise BagError(f"{shown(p)}: not a regular file ({kind(st.st_mode)}); a bag holds regular files only")
+        raise BagError(
+            f"{shown(p)}: not a regular file ({kind(st.st_mode)}); a bag holds regular files only"
+        )
     return p
 
 
@@ -46,7 +48,9 @@ def bag_paths(path: str | os.PathLike[str]) -> list[Path]:
     """What to give AnyReader: a bag directory with metadata.yaml, or a single .mcap file (regular files only)."""
     try:
         return _bag_paths(Path(path))
-    except OSError as e:  # a name too long, a loop of symlinks, no permission: one line, the path clipped
+    except (
+        OSError
+    ) as e:  # a name too long, a loop of symlinks, no permission: one line, the path clipped
         raise BagError(f"{shown(path)}: {e.strerror or e}") from None
 
 
@@ -69,7 +73,11 @@ def _bag_paths(p: Path) -> list[Path]:
         if files:
             return [regular_file(f) for f in files]
         active = sorted(p.glob("*.mcap.active"))
-        hint = f" (found {len(active)} unfinished .mcap.active: run 'mep bag recover {p}')" if active else ""
+        hint = (
+            f" (found {len(active)} unfinished .mcap.active: run 'mep bag recover {p}')"
+            if active
+            else ""
+        )
         raise BagError(f"{shown(p)}: no metadata.yaml and no finished .mcap file{hint}")
     if p.name.endswith(".mcap.active") and p.exists():
         regular_file(p)
@@ -110,15 +118,22 @@ class Bag:
         except BagError:
             raise
         except Exception as e:  # noqa: BLE001 - rosbags raises many types
-            raise BagError(f"{path}: cannot open: {type(e).__name__}: {str(e)[:200]} (try 'mep bag recover')") from e
+            raise BagError(
+                f"{path}: cannot open: {type(e).__name__}: {str(e)[:200]} (try 'mep bag recover')"
+            ) from e
         try:
             if not allow_old:
-                old = sorted(c.topic for c in self.reader.connections
-                             if c.msgtype == STRING and suffix_of(c.topic) is not None)
+                old = sorted(
+                    c.topic
+                    for c in self.reader.connections
+                    if c.msgtype == STRING and suffix_of(c.topic) is not None
+                )
                 if old:
-                    raise BagError(f"{path}: recorded in the old {OLD_FORMAT}: {', '.join(old[:3])} carry "
-                                   f"{STRING}; this mep_ros reads typed bags only (re-record the run, or read the "
-                                   "bag with an mep_ros release from before the typed interfaces)")
+                    raise BagError(
+                        f"{path}: recorded in the old {OLD_FORMAT}: {', '.join(old[:3])} carry "
+                        f"{STRING}; this mep_ros reads typed bags only (re-record the run, or read the "
+                        "bag with an mep_ros release from before the typed interfaces)"
+                    )
             self.typestore = typestore_of(list(self.reader.connections))
         except BaseException:
             self.reader.close()
@@ -160,9 +175,13 @@ class Bag:
         try:
             return self.typestore.deserialize_cdr(raw, msgtype)
         except Exception as e:  # noqa: BLE001 - KeyError for an unknown type, SerdeError, ...
-            raise BagError(f"{self.path}: cannot decode a {msgtype}: {type(e).__name__}: {str(e)[:200]}") from e
+            raise BagError(
+                f"{self.path}: cannot decode a {msgtype}: {type(e).__name__}: {str(e)[:200]}"
+            ) from e
 
-    def decoded(self, topics: list[str] | None = None, raw: bool = False) -> Iterator[tuple[str, int, Any]]:
+    def decoded(
+        self, topics: list[str] | None = None, raw: bool = False
+    ) -> Iterator[tuple[str, int, Any]]:
         """``(topic, timestamp_ns, message)`` of ``topics`` (default: all), decoded one by one, in time order
         (with ``raw``: ``(topic, timestamp_ns, (message, cdr_bytes))``).
 
@@ -188,21 +207,29 @@ class Bag:
         self._skipped_keys.add(key)
         self.undecodable[topic] += 1
         if len(self.skipped) < MAX_SKIPPED_SHOWN:
-            self.skipped.append({"topic": topic, "index": index, "time_ns": int(t), "bytes": size, "error": why})
+            self.skipped.append(
+                {"topic": topic, "index": index, "time_ns": int(t), "bytes": size, "error": why}
+            )
 
     def mep(self, rel: str, raw: bool = False) -> Iterator[tuple[int, Any]]:
         """``(timestamp_ns, message)`` of the typed mep topics ending in ``rel`` (e.g. ``world/transitions``);
         with ``raw``, ``(timestamp_ns, (message, cdr_bytes))``. Undecodable ones are skipped (:meth:`decoded`)."""
         want = MEP_TOPICS.get(rel)
-        topics = [c.topic for c in self.reader.connections
-                  if suffix_of(c.topic) == rel and (want is None or c.msgtype == want)]
+        topics = [
+            c.topic
+            for c in self.reader.connections
+            if suffix_of(c.topic) == rel and (want is None or c.msgtype == want)
+        ]
         for _topic, t, msg in self.decoded(topics, raw) if topics else ():
             yield t, msg
 
     def skips(self) -> dict[str, Any]:
         """What did not decode so far: the count per topic and the first :data:`MAX_SKIPPED_SHOWN` (topic, index)."""
-        return {"undecodable": sum(self.undecodable.values()), "per_topic": dict(sorted(self.undecodable.items())),
-                "first": list(self.skipped)}
+        return {
+            "undecodable": sum(self.undecodable.values()),
+            "per_topic": dict(sorted(self.undecodable.items())),
+            "first": list(self.skipped),
+        }
 
     def duration_ns(self) -> int:
         return int(self.reader.duration)

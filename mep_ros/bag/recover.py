@@ -67,7 +67,9 @@ class FileReport:
     complete: bool = True
     error: str = ""
     undecodable: int = 0
-    skipped: list[tuple[str, int, str]] = field(default_factory=list)  # (topic, index in topic, why), the first few
+    skipped: list[tuple[str, int, str]] = field(
+        default_factory=list
+    )  # (topic, index in topic, why), the first few
 
 
 @dataclass
@@ -98,7 +100,9 @@ def _listed(src: Path) -> list[Path]:
         return [regular_file(src)]
     if not src.is_dir():
         raise BagError(f"{shown(src)}: no such bag directory or file")
-    files = [p for p in src.iterdir() if p.name.endswith(".mcap") or p.name.endswith(".mcap" + ACTIVE)]
+    files = [
+        p for p in src.iterdir() if p.name.endswith(".mcap") or p.name.endswith(".mcap" + ACTIVE)
+    ]
     for p in files:
         regular_file(p)
 
@@ -123,7 +127,9 @@ def _qos(channel: Channel) -> list[dict[str, Any]]:
     return [qos_dict()]
 
 
-def recover(src: str | os.PathLike[str], out: str | os.PathLike[str] | None = None) -> RecoverReport:
+def recover(
+    src: str | os.PathLike[str], out: str | os.PathLike[str] | None = None
+) -> RecoverReport:
     """Rewrite every readable message of bag ``src`` into the new bag ``out`` (default ``<src>_recovered``)."""
     src = Path(src)
     files = _files(src)
@@ -140,7 +146,9 @@ def recover(src: str | os.PathLike[str], out: str | os.PathLike[str] | None = No
             index: dict[str, int] = {}
             try:
                 with open(path, "rb") as fh:
-                    for rec in StreamReader(fh, skip_magic=False, record_size_limit=256 * 2**20).records:
+                    for rec in StreamReader(
+                        fh, skip_magic=False, record_size_limit=256 * 2**20
+                    ).records:
                         if isinstance(rec, Schema):
                             schemas[rec.id] = rec
                         elif isinstance(rec, Channel):
@@ -160,8 +168,13 @@ def recover(src: str | os.PathLike[str], out: str | os.PathLike[str] | None = No
                                 sc = schemas.get(ch.schema_id)
                                 msgtype = sc.name if sc else "std_msgs/msg/String"
                                 text = sc.data.decode("utf-8", "replace") if sc else None
-                                writer.add_topic(ch.topic, msgtype, _qos(ch), ch.metadata.get("topic_type_hash", ""),
-                                                 msgdef_text=text)
+                                writer.add_topic(
+                                    ch.topic,
+                                    msgtype,
+                                    _qos(ch),
+                                    ch.metadata.get("topic_type_hash", ""),
+                                    msgdef_text=text,
+                                )
                             writer.write(ch.topic, rec.log_time, rec.data)
                             fr.messages += 1
             except Exception as e:  # noqa: BLE001 - truncated data raises EndOfFile, struct.error, ...
@@ -184,7 +197,9 @@ def scan(src: str | os.PathLike[str]) -> dict[str, int]:
         channels: dict[int, str] = {}
         try:
             with open(path, "rb") as fh:
-                for rec in StreamReader(fh, skip_magic=False, record_size_limit=256 * 2**20).records:
+                for rec in StreamReader(
+                    fh, skip_magic=False, record_size_limit=256 * 2**20
+                ).records:
                     if isinstance(rec, Channel):
                         channels[rec.id] = rec.topic
                     elif isinstance(rec, Message) and rec.channel_id in channels:

@@ -67,13 +67,40 @@ def suffix_of(topic: str) -> str | None:
 
 
 #: built-in field types of the .msg format
-PRIMITIVES = frozenset({"bool", "byte", "char", "float32", "float64", "int8", "uint8", "int16", "uint16", "int32",
-                        "uint32", "int64", "uint64", "string", "wstring"})
+PRIMITIVES = frozenset(
+    {
+        "bool",
+        "byte",
+        "char",
+        "float32",
+        "float64",
+        "int8",
+        "uint8",
+        "int16",
+        "uint16",
+        "int32",
+        "uint32",
+        "int64",
+        "uint64",
+        "string",
+        "wstring",
+    }
+)
 
 #: suffixes of the types rosidl derives from a .srv / .action file, longest first
 _SRV_PARTS = ("_Request", "_Response", "_Event")
-_ACTION_PARTS = ("_SendGoal_Request", "_SendGoal_Response", "_SendGoal_Event", "_GetResult_Request",
-                 "_GetResult_Response", "_GetResult_Event", "_FeedbackMessage", "_Feedback", "_Result", "_Goal")
+_ACTION_PARTS = (
+    "_SendGoal_Request",
+    "_SendGoal_Response",
+    "_SendGoal_Event",
+    "_GetResult_Request",
+    "_GetResult_Response",
+    "_GetResult_Event",
+    "_FeedbackMessage",
+    "_Feedback",
+    "_Result",
+    "_Goal",
+)
 
 _FIELD = re.compile(r"^(\s*)([A-Za-z][A-Za-z0-9_/]*)((?:<=\d+)?(?:\[[^\]]*\])?)(\s+[A-Za-z].*)$")
 _PART_SEP = re.compile(r"^---\s*$", re.MULTILINE)
@@ -118,8 +145,10 @@ def _share(package: str) -> Path:
     for prefix in _prefixes():
         if (prefix / "share" / package).is_dir():
             return prefix / "share" / package
-    raise BagError(f"interface package {package!r} is not installed (looked in the ament index and "
-                   f"{', '.join(str(p) for p in _prefixes())})")
+    raise BagError(
+        f"interface package {package!r} is not installed (looked in the ament index and "
+        f"{', '.join(str(p) for p in _prefixes())})"
+    )
 
 
 @lru_cache(maxsize=None)
@@ -134,7 +163,9 @@ def _file(package: str, ns: str, base: str) -> str:
 def _parts(package: str, ns: str, base: str, n: int) -> list[str]:
     parts = _PART_SEP.split(_file(package, ns, base))
     if len(parts) != n:
-        raise BagError(f"{package}/{ns}/{base}.{ns}: expected {n} parts separated by ---, found {len(parts)}")
+        raise BagError(
+            f"{package}/{ns}/{base}.{ns}: expected {n} parts separated by ---, found {len(parts)}"
+        )
     return [_qualify(p, package) for p in parts]
 
 
@@ -143,18 +174,31 @@ def _qualify(text: str, package: str) -> str:
     out = []
     for line in text.splitlines():
         m = _FIELD.match(line)
-        if m and "/" not in m.group(2) and m.group(2) not in PRIMITIVES and not line.lstrip().startswith("#"):
+        if (
+            m
+            and "/" not in m.group(2)
+            and m.group(2) not in PRIMITIVES
+            and not line.lstrip().startswith("#")
+        ):
             line = f"{m.group(1)}{package}/{m.group(2)}{m.group(3)}{m.group(4)}"
         out.append(line)
     return "\n".join(out).strip("\n") + "\n"
 
 
 def _event(package: str, ns: str, service: str) -> str:
-    return (f"service_msgs/ServiceEventInfo info\n{package}/{ns}/{service}_Request[<=1] request\n"
-            f"{package}/{ns}/{service}_Response[<=1] response\n")
+    return (
+        f"service_msgs/ServiceEventInfo info\n{package}/{ns}/{service}_Request[<=1] request\n"
+        f"{package}/{ns}/{service}_Response[<=1] response\n"
+    )
 
 
-_BASIC = {"boolean": "bool", "octet": "byte", "float": "float32", "double": "float64", "long double": "float64"}
+_BASIC = {
+    "boolean": "bool",
+    "octet": "byte",
+    "float": "float32",
+    "double": "float64",
+    "long double": "float64",
+}
 
 
 def _slot_text(slot: Any) -> str:
@@ -167,11 +211,15 @@ def _slot_text(slot: Any) -> str:
         return f"{_slot_text(slot.value_type)}[<={slot.maximum_size}]"
     if isinstance(slot, d.UnboundedSequence):
         return f"{_slot_text(slot.value_type)}[]"
-    if isinstance(slot, d.NamespacedType):  # pkg/Type for messages (as .msg files write them), else pkg/srv/Type
+    if isinstance(
+        slot, d.NamespacedType
+    ):  # pkg/Type for messages (as .msg files write them), else pkg/srv/Type
         ns = slot.namespaces[1:] if list(slot.namespaces[1:]) != ["msg"] else []
         return "/".join([slot.namespaces[0], *ns, slot.name])
     if isinstance(slot, (d.BoundedString, d.BoundedWString)):
-        return ("wstring" if isinstance(slot, d.BoundedWString) else "string") + f"<={slot.maximum_size}"
+        return (
+            "wstring" if isinstance(slot, d.BoundedWString) else "string"
+        ) + f"<={slot.maximum_size}"
     if isinstance(slot, d.UnboundedWString):
         return "wstring"
     if isinstance(slot, d.UnboundedString):
@@ -326,7 +374,9 @@ def register_schema(ts: Any, text: str, msgtype: str) -> None:
         have = ts.fielddefs.get(name)
         if have is not None and have != typs[name]:
             if _wire(have[1]) != _wire(typs[name][1]):
-                raise BagError(f"schema of {msgtype}: type {name} has other fields than the known {name}")
+                raise BagError(
+                    f"schema of {msgtype}: type {name} has other fields than the known {name}"
+                )
             del typs[name]
     try:
         ts.register(typs)

@@ -41,12 +41,24 @@ ACTIVE = ".active"
 _NOFOLLOW = getattr(os, "O_NOFOLLOW", 0)
 
 
-def qos_dict(history: str = "keep_last", depth: int = 10, reliability: str = "reliable",
-             durability: str = "volatile") -> dict[str, Any]:
+def qos_dict(
+    history: str = "keep_last",
+    depth: int = 10,
+    reliability: str = "reliable",
+    durability: str = "volatile",
+) -> dict[str, Any]:
     """One rosbag2 (metadata v9) QoS profile; every key present (rosbag2's decoder requires them all)."""
-    return {"history": history, "depth": int(depth), "reliability": reliability, "durability": durability,
-            "deadline": dict(INFINITE), "lifespan": dict(INFINITE), "liveliness": "automatic",
-            "liveliness_lease_duration": dict(INFINITE), "avoid_ros_namespace_conventions": False}
+    return {
+        "history": history,
+        "depth": int(depth),
+        "reliability": reliability,
+        "durability": durability,
+        "deadline": dict(INFINITE),
+        "lifespan": dict(INFINITE),
+        "liveliness": "automatic",
+        "liveliness_lease_duration": dict(INFINITE),
+        "avoid_ros_namespace_conventions": False,
+    }
 
 
 def dump_qos(profiles: list[dict[str, Any]]) -> str:
@@ -91,11 +103,21 @@ class FileInfo:
 class BagWriter:
     """Write a bag directory; see the module doc. Not thread-safe (callers serialise)."""
 
-    def __init__(self, path: str | os.PathLike[str], *, chunk_size: int = 32 * 1024,
-                 max_file_bytes: int = 64 * 1024 * 1024, max_file_seconds: float = 300.0,
-                 flush_period: float = 0.25, compression: str = "zstd", library: str = "mep_ros",
-                 dir_fd: int | None = None, max_message_bytes: int = 0, max_total_bytes: int = 0,
-                 max_files: int = 0) -> None:
+    def __init__(
+        self,
+        path: str | os.PathLike[str],
+        *,
+        chunk_size: int = 32 * 1024,
+        max_file_bytes: int = 64 * 1024 * 1024,
+        max_file_seconds: float = 300.0,
+        flush_period: float = 0.25,
+        compression: str = "zstd",
+        library: str = "mep_ros",
+        dir_fd: int | None = None,
+        max_message_bytes: int = 0,
+        max_total_bytes: int = 0,
+        max_files: int = 0,
+    ) -> None:
         """``dir_fd``: the bag directory already opened (e.g. by :func:`mep_ros.ros.process.paths.open_folder`;
         the writer owns it then): every file is created and renamed relative to it, never by path."""
         self.path = Path(path)
@@ -113,11 +135,17 @@ class BagWriter:
         self.max_file_bytes = int(max_file_bytes)
         self.max_file_seconds = float(max_file_seconds)
         self.flush_period = float(flush_period)
-        self.compression = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4,
-                            "none": CompressionType.NONE}[compression]
+        self.compression = {
+            "zstd": CompressionType.ZSTD,
+            "lz4": CompressionType.LZ4,
+            "none": CompressionType.NONE,
+        }[compression]
         self.library = library
-        self.max_message_bytes, self.max_total_bytes, self.max_files = (int(max_message_bytes), int(max_total_bytes),
-                                                                        int(max_files))
+        self.max_message_bytes, self.max_total_bytes, self.max_files = (
+            int(max_message_bytes),
+            int(max_total_bytes),
+            int(max_files),
+        )
         self.topics: dict[str, Topic] = {}
         self.files: list[FileInfo] = []
         self.current: _File | None = None
@@ -134,8 +162,15 @@ class BagWriter:
     def _open_file(self) -> None:
         index = len(self.files)
         final = self.path / f"{self.path.name}_{index}.mcap"
-        fd = os.open(final.name + ACTIVE, os.O_WRONLY | os.O_CREAT | os.O_EXCL | _NOFOLLOW, 0o644, dir_fd=self.dir_fd)
-        stream = os.fdopen(fd, "wb")  # Writer.flush() pushes it to the OS: flushed chunks survive SIGKILL
+        fd = os.open(
+            final.name + ACTIVE,
+            os.O_WRONLY | os.O_CREAT | os.O_EXCL | _NOFOLLOW,
+            0o644,
+            dir_fd=self.dir_fd,
+        )
+        stream = os.fdopen(
+            fd, "wb"
+        )  # Writer.flush() pushes it to the OS: flushed chunks survive SIGKILL
         w = Writer(stream, chunk_size=self.chunk_size, compression=self.compression)
         w.start(profile="ros2", library=self.library)
         self.current = _File(final, w, stream, time.monotonic())
@@ -151,9 +186,12 @@ class BagWriter:
         if sid is None:
             sid = w.register_schema(name=t.msgtype, encoding="ros2msg", data=t.msgdef.encode())
             self._schemas[t.msgtype] = sid
-        t.channel_id = w.register_channel(topic=t.name, message_encoding="cdr", schema_id=sid,
-                                          metadata={"offered_qos_profiles": dump_qos(t.qos),
-                                                    "topic_type_hash": t.type_hash})
+        t.channel_id = w.register_channel(
+            topic=t.name,
+            message_encoding="cdr",
+            schema_id=sid,
+            metadata={"offered_qos_profiles": dump_qos(t.qos), "topic_type_hash": t.type_hash},
+        )
 
     def _close_file(self) -> None:
         f = self.current
@@ -163,7 +201,9 @@ class BagWriter:
         f.stream.flush()
         os.fsync(f.stream.fileno())
         f.stream.close()
-        os.replace(f.path.name + ACTIVE, f.path.name, src_dir_fd=self.dir_fd, dst_dir_fd=self.dir_fd)
+        os.replace(
+            f.path.name + ACTIVE, f.path.name, src_dir_fd=self.dir_fd, dst_dir_fd=self.dir_fd
+        )
         self.finished_bytes += os.stat(f.path.name, dir_fd=self.dir_fd).st_size
         self.files.append(FileInfo(f.path.name, f.count, f.start_ns, f.end_ns))
         self.current = None
@@ -187,13 +227,21 @@ class BagWriter:
         return self.finished_bytes + (self.current.stream.tell() if self.current is not None else 0)
 
     # --------------------------------------------------------------------------- writing
-    def add_topic(self, name: str, msgtype: str, qos: list[dict[str, Any]] | None = None,
-                  type_hash_: str = "", msgdef_text: str | None = None) -> Topic:
+    def add_topic(
+        self,
+        name: str,
+        msgtype: str,
+        qos: list[dict[str, Any]] | None = None,
+        type_hash_: str = "",
+        msgdef_text: str | None = None,
+    ) -> Topic:
         """Register ``name`` (idempotent for the same type); ``qos`` = the offered profiles."""
         t = self.topics.get(name)
         if t is not None:
             if t.msgtype != msgtype:
-                raise BagError(f"topic {name}: type {msgtype} differs from the recorded {t.msgtype}")
+                raise BagError(
+                    f"topic {name}: type {msgtype} differs from the recorded {t.msgtype}"
+                )
             return t
         # rosbags refuses a bag whose stored type hash differs from the one it computes from the
         # schema; it cannot compute the right one for pkg/srv/* types (it files them under
@@ -216,15 +264,26 @@ class BagWriter:
         if self.max_message_bytes and len(data) > self.max_message_bytes:
             self.oversized += 1
             return False
-        if not self.stopped and self.max_total_bytes and self.total_bytes() + len(data) > self.max_total_bytes:
-            self._stop(f"max_total_bytes: the bag has {self.total_bytes()} bytes, a message of {len(data)} more "
-                       f"would pass the {self.max_total_bytes} allowed")
+        if (
+            not self.stopped
+            and self.max_total_bytes
+            and self.total_bytes() + len(data) > self.max_total_bytes
+        ):
+            self._stop(
+                f"max_total_bytes: the bag has {self.total_bytes()} bytes, a message of {len(data)} more "
+                f"would pass the {self.max_total_bytes} allowed"
+            )
         f = self.current
         if self.stopped or f is None:
             self.dropped += 1
             return False
-        f.writer.add_message(channel_id=t.channel_id, log_time=stamp_ns, publish_time=stamp_ns, data=data,
-                             sequence=t.count)
+        f.writer.add_message(
+            channel_id=t.channel_id,
+            log_time=stamp_ns,
+            publish_time=stamp_ns,
+            data=data,
+            sequence=t.count,
+        )
         t.count += 1
         f.count += 1
         self.count += 1
@@ -263,7 +322,9 @@ class BagWriter:
         write_metadata(self.path, self.files, list(self.topics.values()), self.dir_fd)
 
 
-def write_metadata(path: Path, files: list[FileInfo], topics: list[Topic], dir_fd: int | None = None) -> None:
+def write_metadata(
+    path: Path, files: list[FileInfo], topics: list[Topic], dir_fd: int | None = None
+) -> None:
     """Write a rosbag2 v9 ``metadata.yaml`` describing ``files`` and ``topics`` (in ``dir_fd`` if given, else ``path``)."""
     starts = [f.start_ns for f in files if f.count]
     ends = [f.end_ns for f in files if f.count]
@@ -276,17 +337,30 @@ def write_metadata(path: Path, files: list[FileInfo], topics: list[Topic], dir_f
         "starting_time": {"nanoseconds_since_epoch": start},
         "message_count": sum(f.count for f in files),
         "topics_with_message_count": [
-            {"topic_metadata": {"name": t.name, "type": t.msgtype, "serialization_format": "cdr",
-                                "offered_qos_profiles": t.qos, "type_description_hash": t.type_hash},
-             "message_count": t.count}
+            {
+                "topic_metadata": {
+                    "name": t.name,
+                    "type": t.msgtype,
+                    "serialization_format": "cdr",
+                    "offered_qos_profiles": t.qos,
+                    "type_description_hash": t.type_hash,
+                },
+                "message_count": t.count,
+            }
             for t in topics
         ],
         "compression_format": "",
         "compression_mode": "",
         "relative_file_paths": [f.path for f in files],
-        "files": [{"path": f.path, "starting_time": {"nanoseconds_since_epoch": f.start_ns},
-                   "duration": {"nanoseconds": max(0, f.end_ns - f.start_ns)}, "message_count": f.count}
-                  for f in files],
+        "files": [
+            {
+                "path": f.path,
+                "starting_time": {"nanoseconds_since_epoch": f.start_ns},
+                "duration": {"nanoseconds": max(0, f.end_ns - f.start_ns)},
+                "message_count": f.count,
+            }
+            for f in files
+        ],
         "custom_data": {"writer": "mep_ros"},
         "ros_distro": "jazzy",
     }
@@ -294,8 +368,12 @@ def write_metadata(path: Path, files: list[FileInfo], topics: list[Topic], dir_f
     fd = os.open(path, os.O_RDONLY | getattr(os, "O_DIRECTORY", 0)) if dir_fd is None else dir_fd
     try:
         flags = os.O_WRONLY | os.O_CREAT | os.O_TRUNC | _NOFOLLOW
-        with os.fdopen(os.open("metadata.yaml.tmp", flags, 0o644, dir_fd=fd), "w", encoding="utf-8") as fh:
-            yaml.safe_dump({"rosbag2_bagfile_information": info}, fh, default_flow_style=False, sort_keys=False)
+        with os.fdopen(
+            os.open("metadata.yaml.tmp", flags, 0o644, dir_fd=fd), "w", encoding="utf-8"
+        ) as fh:
+            yaml.safe_dump(
+                {"rosbag2_bagfile_information": info}, fh, default_flow_style=False, sort_keys=False
+            )
             fh.flush()
             os.fsync(fh.fileno())
         os.replace("metadata.yaml.tmp", "metadata.yaml", src_dir_fd=fd, dst_dir_fd=fd)

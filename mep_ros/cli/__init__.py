@@ -52,8 +52,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         return int(args.func(args) or 0)
     except MepError as e:
         text = str(e)  # clipped: an error may quote what it was given (a path, a field, a value)
-        print(f"mep {args.command}: error: {text if len(text) <= MAX_ERROR else text[:MAX_ERROR - 3] + '...'}",
-              file=sys.stderr)
+        print(
+            f"mep {args.command}: error: {text if len(text) <= MAX_ERROR else text[: MAX_ERROR - 3] + '...'}",
+            file=sys.stderr,
+        )
         return 1
     except KeyboardInterrupt:
         print(f"mep {args.command}: interrupted", file=sys.stderr)

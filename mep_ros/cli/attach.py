@@ -17,15 +17,25 @@ from .options import add_arguments, options_from_args
 
 def register(sub: argparse._SubParsersAction) -> None:
     """Add ``mep attach``."""
-    p = sub.add_parser("attach", help="train, evaluate and report with nodes started elsewhere (starts none)",
-                       description=__doc__.split("\n\n", 1)[1].replace("``", "'"),
-                       formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = sub.add_parser(
+        "attach",
+        help="train, evaluate and report with nodes started elsewhere (starts none)",
+        description=__doc__.split("\n\n", 1)[1].replace("``", "'"),
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     add_arguments(p, attach=True)
-    p.add_argument("--robots", type=int, default=1,
-                   help="a fleet of N robots under /robot1../robotN, as 'mep run --robots N' (default 1)")
-    p.add_argument("--commands", action="store_true",
-                   help="print the command line of every node these options need, one per line as "
-                        "'NAME: COMMAND' (a fleet: '# robotK' before each robot's), and exit; nothing is created")
+    p.add_argument(
+        "--robots",
+        type=int,
+        default=1,
+        help="a fleet of N robots under /robot1../robotN, as 'mep run --robots N' (default 1)",
+    )
+    p.add_argument(
+        "--commands",
+        action="store_true",
+        help="print the command line of every node these options need, one per line as "
+        "'NAME: COMMAND' (a fleet: '# robotK' before each robot's), and exit; nothing is created",
+    )
     p.set_defaults(func=cmd_attach)
 
 

@@ -29,7 +29,9 @@ def out_dir(value: str) -> str:
             if any(path.iterdir()):
                 raise argparse.ArgumentTypeError(f"{value}: exists and is not empty")
         parent = path
-        while not parent.exists():  # the nearest existing folder, where the first new one would be created
+        while (
+            not parent.exists()
+        ):  # the nearest existing folder, where the first new one would be created
             parent = parent.parent
         if not parent.is_dir():
             raise argparse.ArgumentTypeError(f"{value}: {parent} is not a directory")
@@ -38,7 +40,9 @@ def out_dir(value: str) -> str:
     try:
         os.rmdir(tempfile.mkdtemp(prefix=".mep-out-probe-", dir=parent))
     except OSError as e:
-        raise argparse.ArgumentTypeError(f"{value}: cannot create a directory in {parent}: {e.strerror}") from None
+        raise argparse.ArgumentTypeError(
+            f"{value}: cannot create a directory in {parent}: {e.strerror}"
+        ) from None
     return value
 
 
@@ -66,45 +70,109 @@ def port_arg(value: str) -> int:
 def add_arguments(p: argparse.ArgumentParser, *, attach: bool = False) -> None:
     """The options of ``mep run`` (``attach``: those of ``mep attach``, which starts no node: ``--out`` is required
     and may hold the nodes' own files; no ``--restart`` or ``--library``)."""
-    p.add_argument("--world", default="mining", help="built-in world or world file (default mining)")
-    p.add_argument("--robot", default="", metavar="FILE",
-                   help="a robot file (docs/robot.md): start its robot and robot_bridge instead of world_sim; "
-                        "its training budget and episodes are the defaults")
-    p.add_argument("--train-steps", type=train_steps_arg, default=None,
-                   help="primitive steps of training: N, or 'auto' / 'auto:CAP' = until learned (MepConfig.until_learned), "
-                        f"at most CAP steps (default {DEFAULT_TRAIN_CAP}, or the robot file's steps); default: auto, "
-                        "or the robot file's budget")
-    p.add_argument("--episodes", type=int, default=None, help="evaluation episodes (default 10, or the robot file's)")
-    p.add_argument("--seed", type=int, default=0, help="seed of world noise and learner (default 0)")
-    p.add_argument("--namespace", default=names.DEFAULT_NAMESPACE, help="ROS namespace (default /mep)")
+    p.add_argument(
+        "--world", default="mining", help="built-in world or world file (default mining)"
+    )
+    p.add_argument(
+        "--robot",
+        default="",
+        metavar="FILE",
+        help="a robot file (docs/robot.md): start its robot and robot_bridge instead of world_sim; "
+        "its training budget and episodes are the defaults",
+    )
+    p.add_argument(
+        "--train-steps",
+        type=train_steps_arg,
+        default=None,
+        help="primitive steps of training: N, or 'auto' / 'auto:CAP' = until learned (MepConfig.until_learned), "
+        f"at most CAP steps (default {DEFAULT_TRAIN_CAP}, or the robot file's steps); default: auto, "
+        "or the robot file's budget",
+    )
+    p.add_argument(
+        "--episodes",
+        type=int,
+        default=None,
+        help="evaluation episodes (default 10, or the robot file's)",
+    )
+    p.add_argument(
+        "--seed", type=int, default=0, help="seed of world noise and learner (default 0)"
+    )
+    p.add_argument(
+        "--namespace", default=names.DEFAULT_NAMESPACE, help="ROS namespace (default /mep)"
+    )
     if attach:
-        p.add_argument("--out", required=True, metavar="DIR",
-                       help="the run folder the nodes were given (their library.json and bag) and where results.json "
-                            "goes; it may hold the nodes' logs, not an earlier results.json")
+        p.add_argument(
+            "--out",
+            required=True,
+            metavar="DIR",
+            help="the run folder the nodes were given (their library.json and bag) and where results.json "
+            "goes; it may hold the nodes' logs, not an earlier results.json",
+        )
         p.add_argument("--no-record", action="store_true", help="the nodes run without a recorder")
     else:
-        p.add_argument("--out", type=out_dir, help="output directory, empty or new (default runs/<timestamp>)")
+        p.add_argument(
+            "--out", type=out_dir, help="output directory, empty or new (default runs/<timestamp>)"
+        )
         p.add_argument("--no-record", action="store_true", help="do not start the recorder")
-        p.add_argument("--restart", action="store_true", help="restart skill_server/recorder when they die")
-    p.add_argument("--goal", default="", help="goal feature=0|1[,...] (default: the world's test goal)")
-    p.add_argument("--max-steps", type=int, default=0, help="step budget per episode (default: episode length)")
-    p.add_argument("--domain-id", type=int, help=f"ROS_DOMAIN_ID, 0..{MAX_DOMAIN_ID} (default: $ROS_DOMAIN_ID, else "
-                                                 "10 + pid %% 90)")
-    p.add_argument("--subnet", action="store_true", help="let DDS discover beyond this machine (default LOCALHOST)")
-    p.add_argument("--ready-timeout", type=float, default=60.0, help="seconds to wait for the nodes (default 60)")
-    p.add_argument("-p", "--param", action="append", default=[], metavar="NODE:NAME:=VALUE",
-                   help="extra node parameter, e.g. skill_server:gamma:=0.3 (repeatable)")
+        p.add_argument(
+            "--restart", action="store_true", help="restart skill_server/recorder when they die"
+        )
+    p.add_argument(
+        "--goal", default="", help="goal feature=0|1[,...] (default: the world's test goal)"
+    )
+    p.add_argument(
+        "--max-steps", type=int, default=0, help="step budget per episode (default: episode length)"
+    )
+    p.add_argument(
+        "--domain-id",
+        type=int,
+        help=f"ROS_DOMAIN_ID, 0..{MAX_DOMAIN_ID} (default: $ROS_DOMAIN_ID, else 10 + pid %% 90)",
+    )
+    p.add_argument(
+        "--subnet",
+        action="store_true",
+        help="let DDS discover beyond this machine (default LOCALHOST)",
+    )
+    p.add_argument(
+        "--ready-timeout",
+        type=float,
+        default=60.0,
+        help="seconds to wait for the nodes (default 60)",
+    )
+    p.add_argument(
+        "-p",
+        "--param",
+        action="append",
+        default=[],
+        metavar="NODE:NAME:=VALUE",
+        help="extra node parameter, e.g. skill_server:gamma:=0.3 (repeatable)",
+    )
     p.add_argument("--no-plot", action="store_true", help="skip results.png")
     if attach:
         return
-    p.add_argument("--library", help="a library file to start from (copied into the run directory; with "
-                                     "--train-steps 0 it is evaluated or served as it is)")
-    p.add_argument("--no-report", action="store_true", help="do not write report.html (mep report DIR writes it later)")
-    p.add_argument("--view", action="store_true",
-                   help="serve the live view (the run's report, updated while it trains and executes) on 127.0.0.1 "
-                        "and print its URL; see docs/report.md")
-    p.add_argument("--view-port", type=port_arg, default=0, metavar="PORT",
-                   help="the live view's port on 127.0.0.1, 0..65535 (default 0: a free one)")
+    p.add_argument(
+        "--library",
+        help="a library file to start from (copied into the run directory; with "
+        "--train-steps 0 it is evaluated or served as it is)",
+    )
+    p.add_argument(
+        "--no-report",
+        action="store_true",
+        help="do not write report.html (mep report DIR writes it later)",
+    )
+    p.add_argument(
+        "--view",
+        action="store_true",
+        help="serve the live view (the run's report, updated while it trains and executes) on 127.0.0.1 "
+        "and print its URL; see docs/report.md",
+    )
+    p.add_argument(
+        "--view-port",
+        type=port_arg,
+        default=0,
+        metavar="PORT",
+        help="the live view's port on 127.0.0.1, 0..65535 (default 0: a free one)",
+    )
 
 
 def add_serve_arguments(p: argparse.ArgumentParser) -> None:
@@ -134,10 +202,27 @@ def options_from_args(a: argparse.Namespace, serve: bool = False) -> Options:
         until = True  # the default budget: until learned, at most DEFAULT_TRAIN_CAP steps
     steps = DEFAULT_TRAIN_CAP if steps is None else steps
     episodes = 10 if episodes is None else episodes
-    return Options(world=a.world, train_steps=steps, until_learned=until, episodes=episodes, seed=a.seed, robot=a.robot,
-                   namespace=a.namespace, out=a.out, record=not a.no_record, restart=getattr(a, "restart", False), goal=a.goal,
-                   max_steps=a.max_steps, domain_id=a.domain_id, discovery="SUBNET" if a.subnet else "LOCALHOST",
-                   ready_timeout=a.ready_timeout, params=list(a.param), plot=not a.no_plot and not serve,
-                   serve=serve, library=getattr(a, "library", None), report=not getattr(a, "no_report", True),
-                   view=getattr(a, "view", False),
-                   view_port=getattr(a, "view_port", 0))
+    return Options(
+        world=a.world,
+        train_steps=steps,
+        until_learned=until,
+        episodes=episodes,
+        seed=a.seed,
+        robot=a.robot,
+        namespace=a.namespace,
+        out=a.out,
+        record=not a.no_record,
+        restart=getattr(a, "restart", False),
+        goal=a.goal,
+        max_steps=a.max_steps,
+        domain_id=a.domain_id,
+        discovery="SUBNET" if a.subnet else "LOCALHOST",
+        ready_timeout=a.ready_timeout,
+        params=list(a.param),
+        plot=not a.no_plot and not serve,
+        serve=serve,
+        library=getattr(a, "library", None),
+        report=not getattr(a, "no_report", True),
+        view=getattr(a, "view", False),
+        view_port=getattr(a, "view_port", 0),
+    )

@@ -14,40 +14,66 @@ from ..core.robot_spec import RobotSpec
 
 def register(sub: argparse._SubParsersAction) -> None:
     """Add ``mep robot``."""
-    p = sub.add_parser("robot", help="robot files: check one against the running robot",
-                       description="Robot files (docs/robot.md): an existing robot's topics, services and actions "
-                                   "as an MEP world.")
+    p = sub.add_parser(
+        "robot",
+        help="robot files: check one against the running robot",
+        description="Robot files (docs/robot.md): an existing robot's topics, services and actions "
+        "as an MEP world.",
+    )
     rsub = p.add_subparsers(dest="robot_command", metavar="<robot command>")
     rsub.required = True
-    c = rsub.add_parser("check", help="validate a robot file, list what it uses and whether it is up, read the state",
-                        description="Validate FILE (types imported by name, field paths, constants), list the "
-                                    "topics, services and actions the bridge will use and whether they are up now, "
-                                    "and read the robot's state once. Exit 0 when the file is valid and everything "
-                                    "is up, 1 otherwise.")
+    c = rsub.add_parser(
+        "check",
+        help="validate a robot file, list what it uses and whether it is up, read the state",
+        description="Validate FILE (types imported by name, field paths, constants), list the "
+        "topics, services and actions the bridge will use and whether they are up now, "
+        "and read the robot's state once. Exit 0 when the file is valid and everything "
+        "is up, 1 otherwise.",
+    )
     c.add_argument("file", help="the robot file (YAML)")
-    c.add_argument("--namespace", default="", help="namespace the robot's relative names resolve in (default: /)")
-    c.add_argument("--wait", type=float, default=3.0, help="seconds to wait for the robot (default 3)")
+    c.add_argument(
+        "--namespace",
+        default="",
+        help="namespace the robot's relative names resolve in (default: /)",
+    )
+    c.add_argument(
+        "--wait", type=float, default=3.0, help="seconds to wait for the robot (default 3)"
+    )
     c.add_argument("--offline", action="store_true", help="only validate the file (no ROS)")
     c.set_defaults(func=cmd_check)
 
 
 def _summary(spec: RobotSpec) -> list[str]:
-    out = [(f"robot {spec.name!r} ({spec.source}): {len(spec.features)} features, {len(spec.actions)} actions, "
-            f"episode_length {spec.episode_length}, goal {dict(spec.goal)}")]
+    out = [
+        (
+            f"robot {spec.name!r} ({spec.source}): {len(spec.features)} features, {len(spec.actions)} actions, "
+            f"episode_length {spec.episode_length}, goal {dict(spec.goal)}"
+        )
+    ]
     t = spec.training
-    out.append(f"  training: {t.steps} steps" + (" at most (until learned)" if t.until_learned else "")
-               + (f" or {t.minutes:g} min" if t.minutes else "") + f", {t.episodes} evaluation episodes"
-               + f", learner {t.variant or 'the skill server default (mep_plus)'}")
+    out.append(
+        f"  training: {t.steps} steps"
+        + (" at most (until learned)" if t.until_learned else "")
+        + (f" or {t.minutes:g} min" if t.minutes else "")
+        + f", {t.episodes} evaluation episodes"
+        + f", learner {t.variant or 'the skill server default (mep_plus)'}"
+    )
     if spec.reset.none:
         out.append("  reset: none (training runs without resets)")
     elif spec.reset.call is not None:
-        out.append(f"  reset: {spec.reset.call.kind} {spec.reset.call.name} ({spec.reset.call.type})")
+        out.append(
+            f"  reset: {spec.reset.call.kind} {spec.reset.call.name} ({spec.reset.call.type})"
+        )
     else:
-        out.append(f"  reset: actions {', '.join(spec.actions[i].name for i in spec.reset.actions)}")
+        out.append(
+            f"  reset: actions {', '.join(spec.actions[i].name for i in spec.reset.actions)}"
+        )
     for a in spec.actions:
         eff = ", ".join(f"{spec.features[f].name}={v}" for f, v in a.effects)
         guard = f"  allowed: {a.allowed_text}" if a.allowed_text else ""
-        out.append(f"  action {a.name}: {a.call.kind} {a.call.name} ({a.call.type}) -> {eff}{guard}")
+        out.append(
+            f"  action {a.name}: {a.call.kind} {a.call.name} ({a.call.type}) -> {eff}{guard}"
+        )
     return out
 
 
@@ -57,7 +83,9 @@ def cmd_check(args: argparse.Namespace) -> int:
         from ..ros.robot.resolve import resolve
     except ImportError as e:
         if not args.offline:
-            raise MepError(f"the ROS 2 wheels are not importable ({e}); use --offline to only validate") from None
+            raise MepError(
+                f"the ROS 2 wheels are not importable ({e}); use --offline to only validate"
+            ) from None
         resolve = None
     if resolve is not None:
         resolve(spec)  # type imports, field paths, constants
@@ -101,13 +129,21 @@ def _check_live(spec: RobotSpec, namespace: str, wait: float) -> int:
         for c in calls:
             up = link.ready(c)
             problems += not up
-            full = node.resolve_service_name(c.name) if c.kind == "service" else node.resolve_topic_name(c.name)
+            full = (
+                node.resolve_service_name(c.name)
+                if c.kind == "service"
+                else node.resolve_topic_name(c.name)
+            )
             print(f"  {c.kind:7s} {full:24s} {c.type:30s} {'up' if up else 'DOWN'}")
         print("state:")
         stale = {s.split("'")[1]: s for s in link.stale()}
         bits = link.state()
         for i, f in enumerate(spec.features):
-            shown = f"unknown ({stale[f.name].split(': ', 1)[1]})" if f.name in stale else str((bits >> i) & 1)
+            shown = (
+                f"unknown ({stale[f.name].split(': ', 1)[1]})"
+                if f.name in stale
+                else str((bits >> i) & 1)
+            )
             print(f"  {f.name:20s} {shown:8s} from {f.topic} {f.field_text} {f.predicate}")
         if problems or stale:
             print(f"not ready: {problems} topic(s)/call(s) not up, {len(stale)} feature(s) unknown")

@@ -31,7 +31,9 @@ def _import_distributed():
     try:
         import distributed
     except ImportError:
-        raise ConfigError("--scheduler needs the 'distributed' package: pip install 'mep_ros[cluster]'") from None
+        raise ConfigError(
+            "--scheduler needs the 'distributed' package: pip install 'mep_ros[cluster]'"
+        ) from None
     return distributed
 
 
@@ -59,7 +61,9 @@ def run_task(task: Task, world_text: str | None) -> dict[str, Any]:
     worker.init_worker()
     if world_text is None:
         return worker.execute_task(task)
-    return worker.execute_task(dataclasses.replace(task, world_ref=worker.cache_world_text(world_text, task.world_ref)))
+    return worker.execute_task(
+        dataclasses.replace(task, world_ref=worker.cache_world_text(world_text, task.world_ref))
+    )
 
 
 def task_key(task: Task) -> str:
@@ -67,8 +71,9 @@ def task_key(task: Task) -> str:
     return f"mep-run-{task.world}-{task.method}-{task.run}-{task.seed}"
 
 
-def iterate(tasks: Sequence[Task], address: str,
-            log: Callable[[str], None] | None = None) -> Iterator[dict[str, Any]]:
+def iterate(
+    tasks: Sequence[Task], address: str, log: Callable[[str], None] | None = None
+) -> Iterator[dict[str, Any]]:
     """Yield the record of every task as the cluster at ``address`` finishes it (at most one per run key).
 
     Raises:
@@ -85,7 +90,9 @@ def iterate(tasks: Sequence[Task], address: str,
     for t in tasks:
         if t.world_ref not in texts:
             generated = t.world_ref.startswith(DEEP_PREFIX)
-            texts[t.world_ref] = None if generated else resolve_world_path(t.world_ref).read_text(encoding="utf-8")
+            texts[t.world_ref] = (
+                None if generated else resolve_world_path(t.world_ref).read_text(encoding="utf-8")
+            )
     try:
         client = distributed.Client(address, timeout=CONNECT_TIMEOUT, set_as_default=False)
     except (OSError, TimeoutError) as e:
@@ -94,23 +101,42 @@ def iterate(tasks: Sequence[Task], address: str,
         try:
             client.wait_for_workers(1, timeout=CONNECT_TIMEOUT)
         except TimeoutError:
-            raise ConfigError(f"--scheduler {address}: no worker joined in {CONNECT_TIMEOUT:.0f} s") from None
+            raise ConfigError(
+                f"--scheduler {address}: no worker joined in {CONNECT_TIMEOUT:.0f} s"
+            ) from None
         mine = _package_version()
         infos = client.run(worker_info)
         other = sorted({i["mep_ros"] for i in infos.values()} - {mine})
         if other:
-            raise ConfigError(f"--scheduler {address}: workers run mep_ros {', '.join(other)}, this is {mine}")
-        log(f"cluster {address}: {len(infos)} worker(s) on {len({i['host'] for i in infos.values()})} host(s)")
-        futures = [client.submit(run_task, t, texts[t.world_ref], key=task_key(t), pure=False,
-                                 priority=len(tasks) - i) for i, t in enumerate(tasks)]
+            raise ConfigError(
+                f"--scheduler {address}: workers run mep_ros {', '.join(other)}, this is {mine}"
+            )
+        log(
+            f"cluster {address}: {len(infos)} worker(s) on {len({i['host'] for i in infos.values()})} host(s)"
+        )
+        futures = [
+            client.submit(
+                run_task,
+                t,
+                texts[t.world_ref],
+                key=task_key(t),
+                pure=False,
+                priority=len(tasks) - i,
+            )
+            for i, t in enumerate(tasks)
+        ]
         seen: set[tuple[str, str, int]] = set()
         for fut in distributed.as_completed(futures, loop=client.loop):
             try:
                 rec = fut.result()
             except distributed.KilledWorker as e:
-                raise MepError(f"a run lost its worker too often (scheduler's allowed-failures): {e}") from None
+                raise MepError(
+                    f"a run lost its worker too often (scheduler's allowed-failures): {e}"
+                ) from None
             key = (rec["world"], rec["method"], int(rec["run"]))
-            if key in seen:  # pragma: no cover - Dask delivers one result per future; kept as a guard
+            if (
+                key in seen
+            ):  # pragma: no cover - Dask delivers one result per future; kept as a guard
                 continue
             seen.add(key)
             yield rec

@@ -53,7 +53,9 @@ def draw_goal(world: World, rng: random.Random, tries: int = 200) -> dict[str, i
         except PlanningError:
             continue
         return goal
-    raise PlanningError(f"no reachable 2-3 feature goal found in world {world.name!r} after {tries} draws")
+    raise PlanningError(
+        f"no reachable 2-3 feature goal found in world {world.name!r} after {tries} draws"
+    )
 
 
 def _episode(world: World, seed: int) -> World:
@@ -74,14 +76,32 @@ def run_one(ref: str, run: int, base_seed: int = 0, steps: int = 5000) -> list[d
     agent = MepAgent(port.interface, PLUS_CONFIG, mep_seed(seed, "agent"))
     agent.train(port, steps)
     mask, want = world.goal_masks(goal)
-    base = {"world": world.name, "run": run, "seed": seed, "goal": goal,
-            "oracle_length": len(shortest_plan(world, goal=goal))}
+    base = {
+        "world": world.name,
+        "run": run,
+        "seed": seed,
+        "goal": goal,
+        "oracle_length": len(shortest_plan(world, goal=goal)),
+    }
     out = []
     a1 = copy.deepcopy(agent)
     env = _episode(world, seed)
-    res = plan_and_execute(lambda: learned_model(a1.interface, a1.preconditions), a1.observe, LocalPort(env), goal,
-                           budget)
-    out.append({**base, "method": "plan", "success": res["success"], "steps": res["steps"], "plans": res["plans"]})
+    res = plan_and_execute(
+        lambda: learned_model(a1.interface, a1.preconditions),
+        a1.observe,
+        LocalPort(env),
+        goal,
+        budget,
+    )
+    out.append(
+        {
+            **base,
+            "method": "plan",
+            "success": res["success"],
+            "steps": res["steps"],
+            "plans": res["plans"],
+        }
+    )
     a2 = copy.deepcopy(agent)
     env = _episode(world, seed)
     res = a2.pursue(goal, LocalPort(env), budget)
@@ -99,11 +119,19 @@ def run_one(ref: str, run: int, base_seed: int = 0, steps: int = 5000) -> list[d
     return out
 
 
-def run_all(refs: Sequence[str], runs: int, jobs: int = 1, base_seed: int = 0,
-            on_record: Callable[[dict[str, Any]], None] | None = None, first: int = 0) -> list[dict[str, Any]]:
+def run_all(
+    refs: Sequence[str],
+    runs: int,
+    jobs: int = 1,
+    base_seed: int = 0,
+    on_record: Callable[[dict[str, Any]], None] | None = None,
+    first: int = 0,
+) -> list[dict[str, Any]]:
     """Runs ``first .. first + runs - 1`` of every world, in ``jobs`` processes; returns the records (also passed to
     ``on_record`` as they come)."""
-    tasks = [(ref, r) for r in range(first, first + runs) for ref in refs]  # interleaved: a stopped sweep covers every world
+    tasks = [
+        (ref, r) for r in range(first, first + runs) for ref in refs
+    ]  # interleaved: a stopped sweep covers every world
     records: list[dict[str, Any]] = []
 
     def take(recs: list[dict[str, Any]]) -> None:
@@ -133,10 +161,22 @@ def summary(records: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
             rs = [r for r in records if r["world"] == w and r["method"] == m]
             k, n = sum(bool(r["success"]) for r in rs), len(rs)
             both = [r for r in rs if r["success"] and oracle.get(r["run"], {}).get("success")]
-            ratio = (sum(r["steps"] for r in both) / max(1, sum(oracle[r["run"]]["steps"] for r in both))
-                     if both else None)
+            ratio = (
+                sum(r["steps"] for r in both) / max(1, sum(oracle[r["run"]]["steps"] for r in both))
+                if both
+                else None
+            )
             good = [r["steps"] for r in rs if r["success"]]
             lo, hi = wilson_interval(k, n)
-            rows.append({"world": w, "method": m, "successes": k, "runs": n, "success_ci95": [lo, hi],
-                         "steps_mean": sum(good) / len(good) if good else None, "steps_vs_oracle": ratio})
+            rows.append(
+                {
+                    "world": w,
+                    "method": m,
+                    "successes": k,
+                    "runs": n,
+                    "success_ci95": [lo, hi],
+                    "steps_mean": sum(good) / len(good) if good else None,
+                    "steps_vs_oracle": ratio,
+                }
+            )
     return rows

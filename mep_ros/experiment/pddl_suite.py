@@ -23,9 +23,26 @@ from ..core.errors import MepError, PlanningError
 from ..core.pddl_worlds import PddlError, import_world, pddl_problems
 
 WHEEL = "pddlgym==0.0.7"
-DOMAINS = ("blocks", "gripper", "easygripper", "onearmedgripper", "hanoi", "manyferry", "elevator", "travel",
-           "rearrangement", "depot", "manylogistics", "minecraft", "baking", "spannerlearning", "newspapers",
-           "visit_all", "manymiconic", "hiking")
+DOMAINS = (
+    "blocks",
+    "gripper",
+    "easygripper",
+    "onearmedgripper",
+    "hanoi",
+    "manyferry",
+    "elevator",
+    "travel",
+    "rearrangement",
+    "depot",
+    "manylogistics",
+    "minecraft",
+    "baking",
+    "spannerlearning",
+    "newspapers",
+    "visit_all",
+    "manymiconic",
+    "hiking",
+)
 PER_DOMAIN = 2
 MAX_FEATURES, MAX_ACTIONS, MAX_PLAN = 100, 300, 20
 
@@ -44,7 +61,9 @@ class SuiteWorld:
 
 def cache_dir() -> Path:
     """Where the wheel, its PDDL files and the suite's worlds are kept."""
-    return Path(os.environ.get("MEP_CACHE") or Path.home() / ".cache" / "mep_ros") / WHEEL.replace("==", "-")
+    return Path(os.environ.get("MEP_CACHE") or Path.home() / ".cache" / "mep_ros") / WHEEL.replace(
+        "==", "-"
+    )
 
 
 def pddl_dir(progress=print) -> Path:  # noqa: ANN001
@@ -57,11 +76,27 @@ def pddl_dir(progress=print) -> Path:  # noqa: ANN001
     wheels = sorted(root.glob("pddlgym-*.whl"))
     if not wheels:
         progress(f"fetching {WHEEL} (PDDL files only are used) into {root} ...")
-        r = subprocess.run([sys.executable, "-m", "pip", "download", "-q", "--no-deps", "--disable-pip-version-check",
-                            WHEEL, "-d", str(root)], capture_output=True, text=True)
+        r = subprocess.run(
+            [
+                sys.executable,
+                "-m",
+                "pip",
+                "download",
+                "-q",
+                "--no-deps",
+                "--disable-pip-version-check",
+                WHEEL,
+                "-d",
+                str(root),
+            ],
+            capture_output=True,
+            text=True,
+        )
         wheels = sorted(root.glob("pddlgym-*.whl"))
         if r.returncode != 0 or not wheels:
-            raise MepError(f"pddl suite: pip download {WHEEL} failed: {(r.stderr or r.stdout).strip()[-300:]}")
+            raise MepError(
+                f"pddl suite: pip download {WHEEL} failed: {(r.stderr or r.stdout).strip()[-300:]}"
+            )
     with zipfile.ZipFile(wheels[0]) as z:
         for name in z.namelist():
             if name.startswith("pddlgym/pddl/") and name.endswith(".pddl"):
@@ -69,8 +104,9 @@ def pddl_dir(progress=print) -> Path:  # noqa: ANN001
     return out
 
 
-def build_suite(domains: tuple[str, ...] = DOMAINS, per_domain: int = PER_DOMAIN,
-                progress=print) -> list[SuiteWorld]:  # noqa: ANN001
+def build_suite(
+    domains: tuple[str, ...] = DOMAINS, per_domain: int = PER_DOMAIN, progress=print
+) -> list[SuiteWorld]:  # noqa: ANN001
     """The suite's worlds (written once into ``<cache>/worlds/``, reused after)."""
     src = pddl_dir(progress)
     wdir = cache_dir() / "worlds"
@@ -83,8 +119,10 @@ def build_suite(domains: tuple[str, ...] = DOMAINS, per_domain: int = PER_DOMAIN
         if key not in known:
             known[key] = _choose(src, d, per_domain, wdir, progress)
             index.write_text(yaml.safe_dump(known))
-        out.extend(SuiteWorld(d, e["problem"], wdir / e["file"], e["features"], e["actions"], e["plan"])
-                   for e in known[key])
+        out.extend(
+            SuiteWorld(d, e["problem"], wdir / e["file"], e["features"], e["actions"], e["plan"])
+            for e in known[key]
+        )
     return out
 
 

@@ -14,11 +14,33 @@ from .paper import PAPER_LABELS, paper_cell
 
 #: Columns of ``results.csv`` (and the scalar keys of every ``results.json`` row).
 CSV_COLUMNS = [
-    "world", "method", "runs", "successes", "success_rate", "success_ci95_low", "success_ci95_high",
-    "steps_mean", "steps_std", "steps_min", "steps_max", "steps_vs_oracle", "oracle_steps_mean",
-    "train_steps", "train_seconds", "plan_seconds", "run_seconds", "errors", "gave_up",
-    "paper_success_rate", "paper_steps_mean", "paper_steps_std", "method_base", "train_budget",
-    "train_steps_median", "train_learned", "exact_share",
+    "world",
+    "method",
+    "runs",
+    "successes",
+    "success_rate",
+    "success_ci95_low",
+    "success_ci95_high",
+    "steps_mean",
+    "steps_std",
+    "steps_min",
+    "steps_max",
+    "steps_vs_oracle",
+    "oracle_steps_mean",
+    "train_steps",
+    "train_seconds",
+    "plan_seconds",
+    "run_seconds",
+    "errors",
+    "gave_up",
+    "paper_success_rate",
+    "paper_steps_mean",
+    "paper_steps_std",
+    "method_base",
+    "train_budget",
+    "train_steps_median",
+    "train_learned",
+    "exact_share",
 ]
 
 
@@ -63,7 +85,9 @@ def _std(xs: Sequence[float]) -> float | None:
     return math.sqrt(sum((x - m) ** 2 for x in xs) / len(xs))
 
 
-def aggregate(records: Iterable[dict[str, Any]], worlds: Sequence[str], methods: Sequence[str]) -> list[dict[str, Any]]:
+def aggregate(
+    records: Iterable[dict[str, Any]], worlds: Sequence[str], methods: Sequence[str]
+) -> list[dict[str, Any]]:
     """One row per (world, method), in the given order, from run records (``runs.jsonl`` lines).
 
     Steps statistics are over the successful runs only (as the paper reports them); times are
@@ -74,7 +98,9 @@ def aggregate(records: Iterable[dict[str, Any]], worlds: Sequence[str], methods:
         cells.setdefault((r["world"], r["method"]), []).append(r)
     rows: list[dict[str, Any]] = []
     for world in worlds:
-        oracle_steps = [r["steps"] for r in cells.get((world, "oracle"), []) if r["status"] == "success"]
+        oracle_steps = [
+            r["steps"] for r in cells.get((world, "oracle"), []) if r["status"] == "success"
+        ]
         oracle_mean = _mean(oracle_steps)
         for method in methods:
             rs = sorted(cells.get((world, method), []), key=lambda r: r["run"])
@@ -85,38 +111,49 @@ def aggregate(records: Iterable[dict[str, Any]], worlds: Sequence[str], methods:
             paper = paper_cell(method, world)
             mean = _mean(steps)
             base, _, budget = method.partition("@")
-            rows.append({
-                "world": world,
-                "method": method,
-                "method_base": base,
-                "train_budget": int(budget) if budget.isdigit() else None,
-                "runs": n,
-                "successes": len(ok),
-                "success_rate": len(ok) / n if n else None,
-                "success_ci95": [low, high],
-                "steps_mean": mean,
-                "steps_std": _std(steps),
-                "steps_min": min(steps) if steps else None,
-                "steps_max": max(steps) if steps else None,
-                "oracle_steps_mean": oracle_mean,
-                "steps_vs_oracle": (mean / oracle_mean) if mean is not None and oracle_mean else None,
-                "train_steps": _mean([float(r.get("train_steps", 0)) for r in rs]),
-                "train_steps_median": _median([float(r.get("train_steps", 0)) for r in rs]),
-                # why each run's training ended (the MEP methods: budget, learned, cancelled)
-                "train_stops": _counts(r.get("extra", {}).get("train_stop") for r in rs),
-                "train_learned": sum(1 for r in rs if r.get("extra", {}).get("train_stop") == "learned"),
-                # the mean share of actions whose learned condition is exactly the true one (model_compare)
-                "exact_share": _mean([float(r["extra"]["exact_share"]) for r in rs
-                                      if r.get("extra", {}).get("exact_share") is not None]),
-                "train_seconds": _mean([float(r.get("train_seconds", 0.0)) for r in rs]),
-                "plan_seconds": _mean([float(r.get("plan_seconds", 0.0)) for r in rs]),
-                "run_seconds": _mean([float(r.get("wall_seconds", 0.0)) for r in rs]),
-                "errors": sum(1 for r in rs if r["status"] == "error"),
-                "gave_up": sum(1 for r in rs if r["status"] == "gave_up"),
-                "paper_success_rate": paper[0] if paper else None,
-                "paper_steps_mean": paper[1] if paper else None,
-                "paper_steps_std": paper[2] if paper else None,
-            })
+            rows.append(
+                {
+                    "world": world,
+                    "method": method,
+                    "method_base": base,
+                    "train_budget": int(budget) if budget.isdigit() else None,
+                    "runs": n,
+                    "successes": len(ok),
+                    "success_rate": len(ok) / n if n else None,
+                    "success_ci95": [low, high],
+                    "steps_mean": mean,
+                    "steps_std": _std(steps),
+                    "steps_min": min(steps) if steps else None,
+                    "steps_max": max(steps) if steps else None,
+                    "oracle_steps_mean": oracle_mean,
+                    "steps_vs_oracle": (mean / oracle_mean)
+                    if mean is not None and oracle_mean
+                    else None,
+                    "train_steps": _mean([float(r.get("train_steps", 0)) for r in rs]),
+                    "train_steps_median": _median([float(r.get("train_steps", 0)) for r in rs]),
+                    # why each run's training ended (the MEP methods: budget, learned, cancelled)
+                    "train_stops": _counts(r.get("extra", {}).get("train_stop") for r in rs),
+                    "train_learned": sum(
+                        1 for r in rs if r.get("extra", {}).get("train_stop") == "learned"
+                    ),
+                    # the mean share of actions whose learned condition is exactly the true one (model_compare)
+                    "exact_share": _mean(
+                        [
+                            float(r["extra"]["exact_share"])
+                            for r in rs
+                            if r.get("extra", {}).get("exact_share") is not None
+                        ]
+                    ),
+                    "train_seconds": _mean([float(r.get("train_seconds", 0.0)) for r in rs]),
+                    "plan_seconds": _mean([float(r.get("plan_seconds", 0.0)) for r in rs]),
+                    "run_seconds": _mean([float(r.get("wall_seconds", 0.0)) for r in rs]),
+                    "errors": sum(1 for r in rs if r["status"] == "error"),
+                    "gave_up": sum(1 for r in rs if r["status"] == "gave_up"),
+                    "paper_success_rate": paper[0] if paper else None,
+                    "paper_steps_mean": paper[1] if paper else None,
+                    "paper_steps_std": paper[2] if paper else None,
+                }
+            )
     return rows
 
 
@@ -152,7 +189,12 @@ def write_csv(rows: list[dict[str, Any]], path: Path) -> None:
         for r in rows:
             flat = {k: r.get(k) for k in CSV_COLUMNS}
             flat["success_ci95_low"], flat["success_ci95_high"] = r["success_ci95"]
-            w.writerow({k: ("" if v is None else (f"{v:.6g}" if isinstance(v, float) else v)) for k, v in flat.items()})
+            w.writerow(
+                {
+                    k: ("" if v is None else (f"{v:.6g}" if isinstance(v, float) else v))
+                    for k, v in flat.items()
+                }
+            )
     os.replace(tmp, path)
 
 
@@ -185,8 +227,12 @@ def _label(method: str) -> str:
     return PAPER_LABELS.get(method, method)
 
 
-def render_markdown(rows: list[dict[str, Any]], worlds: Sequence[str], methods: Sequence[str],
-                    meta: dict[str, Any] | None = None) -> str:
+def render_markdown(
+    rows: list[dict[str, Any]],
+    worlds: Sequence[str],
+    methods: Sequence[str],
+    meta: dict[str, Any] | None = None,
+) -> str:
     """``results.md``: our table in the paper's layout, the paper's Table 2 beside it, then details."""
     meta = meta or {}
     by = {(r["world"], r["method"]): r for r in rows}
@@ -194,21 +240,37 @@ def render_markdown(rows: list[dict[str, Any]], worlds: Sequence[str], methods: 
     if meta.get("command"):
         out += ["Command:", "", "```", str(meta["command"]), "```", ""]
     facts = []
-    for key, label in (("runs", "runs per cell"), ("seed", "seed"), ("jobs", "jobs"),
-                       ("elapsed_seconds", "wall time (s)"), ("started", "started"), ("host", "host"),
-                       ("git_commit", "code")):
+    for key, label in (
+        ("runs", "runs per cell"),
+        ("seed", "seed"),
+        ("jobs", "jobs"),
+        ("elapsed_seconds", "wall time (s)"),
+        ("started", "started"),
+        ("host", "host"),
+        ("git_commit", "code"),
+    ):
         if meta.get(key) is not None:
             v = meta[key]
             facts.append(f"{label}: {v:.0f}" if isinstance(v, float) else f"{label}: {v}")
     if facts:
         out += ["; ".join(facts) + ".", ""]
     if meta.get("git_modified"):
-        out += ["Uncommitted changes in the working tree during the run: " + ", ".join(meta["git_modified"]) + ".", ""]
+        out += [
+            "Uncommitted changes in the working tree during the run: "
+            + ", ".join(meta["git_modified"])
+            + ".",
+            "",
+        ]
     out += [
-        ("Success = goal reached within the world's episode length (95% Wilson interval in brackets); steps = "
-         "primitive actions of the successful runs, mean ± population std (as the paper reports them)."), "",
-        "## Ours vs the paper's Table 2", "",
-        "Each cell: **ours** success [95% CI], steps — *paper* success, steps.", "",
+        (
+            "Success = goal reached within the world's episode length (95% Wilson interval in brackets); steps = "
+            "primitive actions of the successful runs, mean ± population std (as the paper reports them)."
+        ),
+        "",
+        "## Ours vs the paper's Table 2",
+        "",
+        "Each cell: **ours** success [95% CI], steps — *paper* success, steps.",
+        "",
     ]
     out.append("| method | " + " | ".join(worlds) + " |")
     out.append("|---|" + "---|" * len(worlds))
@@ -228,15 +290,27 @@ def render_markdown(rows: list[dict[str, Any]], worlds: Sequence[str], methods: 
     out.append("")
     oracle = [by.get((w, "oracle")) for w in worlds]
     if any(o and o["steps_mean"] is not None for o in oracle):
-        out.append("Oracle steps (shortest plans re-planned under noise; the floor on steps): " + ", ".join(
-            f"{w} {_steps(o['steps_mean'], o['steps_std'])}" for w, o in zip(worlds, oracle) if o and o["runs"]) + ".")
+        out.append(
+            "Oracle steps (shortest plans re-planned under noise; the floor on steps): "
+            + ", ".join(
+                f"{w} {_steps(o['steps_mean'], o['steps_std'])}"
+                for w, o in zip(worlds, oracle)
+                if o and o["runs"]
+            )
+            + "."
+        )
         out.append("")
     out += ["## Details per world", ""]
     for w in worlds:
-        out += [f"### {w}", "",
-                ("| method | runs | success [95% CI] | paper | steps | paper steps | steps / oracle | train steps "
-                 "(median) | conditions exact | train s/run | plan s/run | errors |"),
-                "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+        out += [
+            f"### {w}",
+            "",
+            (
+                "| method | runs | success [95% CI] | paper | steps | paper steps | steps / oracle | train steps "
+                "(median) | conditions exact | train s/run | plan s/run | errors |"
+            ),
+            "|---|---|---|---|---|---|---|---|---|---|---|---|",
+        ]
         for m in methods:
             r = by.get((w, m))
             if r is None:
@@ -248,18 +322,26 @@ def render_markdown(rows: list[dict[str, Any]], worlds: Sequence[str], methods: 
                 f"{_pct(r['paper_success_rate'])} | {_steps(r['steps_mean'], r['steps_std'])} | "
                 f"{_steps(r['paper_steps_mean'], r['paper_steps_std']) if r['paper_success_rate'] is not None else '-'} | "
                 f"{ratio} | {_train_steps(r)} | {_pct(r.get('exact_share'))} | {_secs(r['train_seconds'])} | "
-                f"{_secs(r['plan_seconds'])} | {r['errors']} |")
+                f"{_secs(r['plan_seconds'])} | {r['errors']} |"
+            )
         out.append("")
     return "\n".join(out) + "\n"
 
 
-def write_markdown(rows: list[dict[str, Any]], worlds: Sequence[str], methods: Sequence[str], path: Path,
-                   meta: dict[str, Any] | None = None) -> None:
+def write_markdown(
+    rows: list[dict[str, Any]],
+    worlds: Sequence[str],
+    methods: Sequence[str],
+    path: Path,
+    meta: dict[str, Any] | None = None,
+) -> None:
     """Write :func:`render_markdown` to ``path``."""
     _atomic_write(path, render_markdown(rows, worlds, methods, meta))
 
 
-def write_png(rows: list[dict[str, Any]], worlds: Sequence[str], methods: Sequence[str], path: Path) -> None:
+def write_png(
+    rows: list[dict[str, Any]], worlds: Sequence[str], methods: Sequence[str], path: Path
+) -> None:
     """``results.png``: success (with Wilson intervals) and steps per method, one column per world.
 
     The paper's values are drawn as black diamonds, the oracle's mean steps as a dashed line.
@@ -282,12 +364,19 @@ def write_png(rows: list[dict[str, Any]], worlds: Sequence[str], methods: Sequen
                 continue
             rate = r["success_rate"] or 0.0
             lo, hi = r["success_ci95"]
-            ax_s.bar(i, 100 * rate, color=colours(i % 10),
-                     yerr=[[100 * (rate - lo)], [100 * (hi - rate)]], capsize=3)
+            ax_s.bar(
+                i,
+                100 * rate,
+                color=colours(i % 10),
+                yerr=[[100 * (rate - lo)], [100 * (hi - rate)]],
+                capsize=3,
+            )
             if r["paper_success_rate"] is not None:
                 ax_s.plot(i, 100 * r["paper_success_rate"], "kD", markersize=4)
             if r["steps_mean"] is not None:
-                ax_t.bar(i, r["steps_mean"], color=colours(i % 10), yerr=r["steps_std"] or 0.0, capsize=3)
+                ax_t.bar(
+                    i, r["steps_mean"], color=colours(i % 10), yerr=r["steps_std"] or 0.0, capsize=3
+                )
             if r["paper_steps_mean"] is not None:
                 ax_t.plot(i, r["paper_steps_mean"], "kD", markersize=4)
         o = by.get((w, "oracle"))
@@ -301,8 +390,10 @@ def write_png(rows: list[dict[str, Any]], worlds: Sequence[str], methods: Sequen
         if j == 0:
             ax_s.set_ylabel("success % (95% Wilson CI)")
             ax_t.set_ylabel("steps of successful runs")
-    fig.suptitle("mep experiment (bars: ours; black diamonds: seed paper Table 2; dashed: oracle steps)",
-                 fontsize=9)
+    fig.suptitle(
+        "mep experiment (bars: ours; black diamonds: seed paper Table 2; dashed: oracle steps)",
+        fontsize=9,
+    )
     fig.tight_layout()
     tmp = path.with_name(path.stem + ".tmp.png")
     fig.savefig(tmp, dpi=110)
@@ -341,8 +432,11 @@ def render_curve_markdown(rows: list[dict[str, Any]], worlds: Sequence[str]) -> 
             cells.append("-" if r is None or not r["runs"] else f"{r['successes']}/{r['runs']}")
         if any(c != "-" for c in cells):
             lines.append(f"| {ref} | - | " + " | ".join(cells) + " |")
-    return "\n".join(lines) + "\n\nCells: successes/runs [Wilson 95 % interval, %], mean steps of the successful runs / " \
+    return (
+        "\n".join(lines)
+        + "\n\nCells: successes/runs [Wilson 95 % interval, %], mean steps of the successful runs / "
         "the oracle's.\n"
+    )
 
 
 def write_curve_png(rows: list[dict[str, Any]], worlds: Sequence[str], path: Path) -> None:
@@ -360,19 +454,34 @@ def write_curve_png(rows: list[dict[str, Any]], worlds: Sequence[str], path: Pat
     for j, w in enumerate(worlds):
         ax_s, ax_r = axes[0][j], axes[1][j]
         for k, base in enumerate(bases):
-            pts = sorted((r["train_budget"], r) for r in cr if r["world"] == w and r["method_base"] == base)
+            pts = sorted(
+                (r["train_budget"], r) for r in cr if r["world"] == w and r["method_base"] == base
+            )
             if not pts:
                 continue
             xs = [n for n, _ in pts]
-            ax_s.plot(xs, [100 * (r["success_rate"] or 0.0) for _, r in pts], "o-", label=base, color=f"C{k}")
-            ax_s.fill_between(xs, [100 * r["success_ci95"][0] for _, r in pts],
-                              [100 * r["success_ci95"][1] for _, r in pts], alpha=0.15, color=f"C{k}")
+            ax_s.plot(
+                xs,
+                [100 * (r["success_rate"] or 0.0) for _, r in pts],
+                "o-",
+                label=base,
+                color=f"C{k}",
+            )
+            ax_s.fill_between(
+                xs,
+                [100 * r["success_ci95"][0] for _, r in pts],
+                [100 * r["success_ci95"][1] for _, r in pts],
+                alpha=0.15,
+                color=f"C{k}",
+            )
             rp = [(n, r["steps_vs_oracle"]) for n, r in pts if r["steps_vs_oracle"] is not None]
             if rp:
                 ax_r.plot([n for n, _ in rp], [v for _, v in rp], "o-", label=base, color=f"C{k}")
         rnd = by.get((w, "random"))
         if rnd and rnd["runs"]:
-            ax_s.axhline(100 * (rnd["success_rate"] or 0.0), color="grey", linestyle=":", label="random")
+            ax_s.axhline(
+                100 * (rnd["success_rate"] or 0.0), color="grey", linestyle=":", label="random"
+            )
         ax_r.axhline(1.0, color="grey", linestyle="--", linewidth=1)
         budgets = sorted({r["train_budget"] for r in cr})
         for ax in (ax_s, ax_r):
@@ -395,8 +504,13 @@ def write_curve_png(rows: list[dict[str, Any]], worlds: Sequence[str], path: Pat
     os.replace(tmp, path)
 
 
-def write_all(records: list[dict[str, Any]], worlds: Sequence[str], methods: Sequence[str], out: Path,
-              meta: dict[str, Any] | None = None) -> list[dict[str, Any]]:
+def write_all(
+    records: list[dict[str, Any]],
+    worlds: Sequence[str],
+    methods: Sequence[str],
+    out: Path,
+    meta: dict[str, Any] | None = None,
+) -> list[dict[str, Any]]:
     """Aggregate and write ``results.{json,csv,md,png}`` into ``out``; returns the rows."""
     rows = aggregate(records, worlds, methods)
     write_json(rows, out / "results.json")

@@ -27,7 +27,13 @@ from typing import Any
 
 from ..core.errors import ConfigError, MepError, UnknownNameError
 from ..core.params import check_all, integer
-from ..core.planners import budgeted_names, is_method, method_names, split_budget, until_learned_names
+from ..core.planners import (
+    budgeted_names,
+    is_method,
+    method_names,
+    split_budget,
+    until_learned_names,
+)
 from ..core.seeds import derive_seed
 from ..core.world import World
 from .paper import PAPER_METHODS, PAPER_WORLDS
@@ -35,7 +41,9 @@ from .report import write_all
 from .worker import DEEP_PREFIX, PDDL_PREFIX, Task, execute_task, init_worker, load_ref
 
 #: The default methods: the paper's seven, our default learner mep_plus, and the two references.
-DEFAULT_METHODS: list[str] = PAPER_METHODS[:1] + ["mep_plus"] + PAPER_METHODS[1:] + ["oracle", "random"]
+DEFAULT_METHODS: list[str] = (
+    PAPER_METHODS[:1] + ["mep_plus"] + PAPER_METHODS[1:] + ["oracle", "random"]
+)
 DEFAULT_WORLDS: list[str] = list(PAPER_WORLDS)
 DEFAULT_RUNS = 10
 #: The numbers of an :class:`ExperimentSpec` (checked on construction).
@@ -50,12 +58,26 @@ QUICK_RUNS = 2
 
 #: Rough seconds per run (scripts/bench_planners.py on this machine), to start the longest tasks first.
 _COST = {
-    ("mcts5000", "mining_v2"): 8.4, ("mcts5000", "baking"): 6.9, ("mcts5000", "mining"): 3.5,
-    ("mcts5000", "random"): 1.5, ("qlearning", "mining_v2"): 2.5, ("mcts1000", "mining_v2"): 1.5,
+    ("mcts5000", "mining_v2"): 8.4,
+    ("mcts5000", "baking"): 6.9,
+    ("mcts5000", "mining"): 3.5,
+    ("mcts5000", "random"): 1.5,
+    ("qlearning", "mining_v2"): 2.5,
+    ("mcts1000", "mining_v2"): 1.5,
     ("mcts1000", "baking"): 1.3,
 }
-_METHOD_COST = {"mcts5000": 5.0, "mep": 2.5, "mep_plus": 1.0, "qlearning": 1.4, "mcts1000": 0.8, "mcts100": 0.15,
-                "rrt10000": 0.1, "rrt1000": 0.05, "oracle": 0.01, "random": 0.001}
+_METHOD_COST = {
+    "mcts5000": 5.0,
+    "mep": 2.5,
+    "mep_plus": 1.0,
+    "qlearning": 1.4,
+    "mcts1000": 0.8,
+    "mcts100": 0.15,
+    "rrt10000": 0.1,
+    "rrt1000": 0.05,
+    "oracle": 0.01,
+    "random": 0.001,
+}
 
 
 def _cost(method: str, world: str) -> float:
@@ -95,12 +117,16 @@ class ExperimentSpec:
     overwrite: bool = False
     progress: bool = True
     command: str = ""
-    scheduler: str | None = None  # a Dask scheduler address: run the tasks on that cluster (see .cluster)
+    scheduler: str | None = (
+        None  # a Dask scheduler address: run the tasks on that cluster (see .cluster)
+    )
 
     def __post_init__(self) -> None:
         self.out = Path(self.out)
         self.worlds = expand_worlds(self.worlds)
-        check_all("ExperimentSpec", SPEC_COUNTS, {"runs": self.runs, "seed": self.seed, "jobs": self.jobs})
+        check_all(
+            "ExperimentSpec", SPEC_COUNTS, {"runs": self.runs, "seed": self.seed, "jobs": self.jobs}
+        )
         if not self.worlds:
             raise ConfigError("worlds: the list is empty")
         if not self.methods:
@@ -125,12 +151,14 @@ def expand_worlds(refs: Sequence[str]) -> list[str]:
         if not ref.startswith(GEN_PREFIX):
             out.append(ref)
             continue
-        body = ref[len(GEN_PREFIX):]
+        body = ref[len(GEN_PREFIX) :]
         count, _, start = body.partition("@")
         try:
             n, s0 = int(count), int(start or 0)
         except ValueError:
-            raise ConfigError(f"worlds: {ref!r}: expected gen:N or gen:N@SEED (N worlds, seeds from SEED)") from None
+            raise ConfigError(
+                f"worlds: {ref!r}: expected gen:N or gen:N@SEED (N worlds, seeds from SEED)"
+            ) from None
         if not 1 <= n <= 1000 or s0 < 0:
             raise ConfigError(f"worlds: {ref!r}: N must be 1-1000 and SEED >= 0")
         out.extend(f"{DEEP_PREFIX}{s}" for s in range(s0, s0 + n))
@@ -141,7 +169,7 @@ def _pddl_refs(ref: str) -> list[str]:
     """``pddl:DOMAIN:FOLDER`` -> one ``pddl:DOMAIN:PROBLEM`` per problem file of FOLDER; a problem ref as it is."""
     from ..core.pddl_worlds import pddl_problems
 
-    domain, _, problem = ref[len(PDDL_PREFIX):].partition(":")
+    domain, _, problem = ref[len(PDDL_PREFIX) :].partition(":")
     if problem and os.path.isdir(problem):
         return [f"{PDDL_PREFIX}{domain}:{p}" for p in pddl_problems(problem)]
     return [ref]
@@ -163,14 +191,33 @@ def suite_summary(rows: Sequence[dict[str, Any]], methods: Sequence[str]) -> lis
         rs = [r for r in deep if r["method"] == m]
         k = sum(r["successes"] for r in rs)
         n = sum(r["runs"] for r in rs)
-        ratios = [r["steps_mean"] / r["oracle_steps_mean"] for r in rs
-                  if r["steps_mean"] is not None and r.get("oracle_steps_mean")]
-        num = sum(r["steps_mean"] for r in rs if r["steps_mean"] is not None and r.get("oracle_steps_mean"))
-        den = sum(r["oracle_steps_mean"] for r in rs if r["steps_mean"] is not None and r.get("oracle_steps_mean"))
+        ratios = [
+            r["steps_mean"] / r["oracle_steps_mean"]
+            for r in rs
+            if r["steps_mean"] is not None and r.get("oracle_steps_mean")
+        ]
+        num = sum(
+            r["steps_mean"]
+            for r in rs
+            if r["steps_mean"] is not None and r.get("oracle_steps_mean")
+        )
+        den = sum(
+            r["oracle_steps_mean"]
+            for r in rs
+            if r["steps_mean"] is not None and r.get("oracle_steps_mean")
+        )
         lo, hi = wilson_interval(k, n)
-        out.append({"method": m, "worlds": len(rs), "successes": k, "runs": n, "success_ci95": [lo, hi],
-                    "steps_ratio": sum(ratios) / len(ratios) if ratios else None,
-                    "pooled_ratio": num / den if den else None})
+        out.append(
+            {
+                "method": m,
+                "worlds": len(rs),
+                "successes": k,
+                "runs": n,
+                "success_ci95": [lo, hi],
+                "steps_ratio": sum(ratios) / len(ratios) if ratios else None,
+                "pooled_ratio": num / den if den else None,
+            }
+        )
     return out
 
 
@@ -202,13 +249,18 @@ def check_methods(methods: Sequence[str]) -> None:
         raise UnknownNameError(
             f"unknown method{'s' if len(bad) > 1 else ''} {', '.join(map(repr, bad))}; "
             f"methods: {', '.join(sorted(known))} (and <id>@<steps> for {', '.join(budgeted_names())}; "
-            f"<id>@auto, <id>@auto:CAP for {', '.join(until_learned_names())})")
+            f"<id>@auto, <id>@auto:CAP for {', '.join(until_learned_names())})"
+        )
 
 
 def make_tasks(spec: ExperimentSpec, worlds: dict[str, World]) -> list[Task]:
     """Every (world, method, run) of the spec, the most expensive first."""
-    tasks = [Task(ref, worlds[ref].name, m, r, run_seed(spec.seed, worlds[ref].name, r))
-             for ref in spec.worlds for m in spec.methods for r in range(spec.runs)]
+    tasks = [
+        Task(ref, worlds[ref].name, m, r, run_seed(spec.seed, worlds[ref].name, r))
+        for ref in spec.worlds
+        for m in spec.methods
+        for r in range(spec.runs)
+    ]
     tasks.sort(key=lambda t: -_cost(t.method, t.world))
     return tasks
 
@@ -231,7 +283,9 @@ def read_runs(path: Path) -> list[dict[str, Any]]:
             if i >= len(lines) - 2:  # the last line: an interrupted append
                 break
             raise MepError(f"{path}: line {i + 1} is not valid JSON") from None
-        if not isinstance(rec, dict) or not {"world", "method", "run", "status", "seed"} <= set(rec):
+        if not isinstance(rec, dict) or not {"world", "method", "run", "status", "seed"} <= set(
+            rec
+        ):
             raise MepError(f"{path}: line {i + 1} is not a run record")
         records.append(rec)
     return records
@@ -258,7 +312,9 @@ class _RunsWriter:
 
 
 # ------------------------------------------------------------------------------ driver
-def run_experiment(spec: ExperimentSpec, log: Callable[[str], None] | None = None) -> list[dict[str, Any]]:
+def run_experiment(
+    spec: ExperimentSpec, log: Callable[[str], None] | None = None
+) -> list[dict[str, Any]]:
     """Run (or resume) an experiment and write its results; returns the result rows.
 
     Raises:
@@ -279,8 +335,10 @@ def run_experiment(spec: ExperimentSpec, log: Callable[[str], None] | None = Non
         if spec.overwrite:
             runs_path.unlink()
         elif not spec.resume:
-            raise ConfigError(f"{runs_path} already holds runs; pass --resume to continue it, "
-                              "--overwrite to start again, or choose another --out")
+            raise ConfigError(
+                f"{runs_path} already holds runs; pass --resume to continue it, "
+                "--overwrite to start again, or choose another --out"
+            )
         else:
             previous = read_runs(runs_path)
             if meta_path.exists():
@@ -290,7 +348,9 @@ def run_experiment(spec: ExperimentSpec, log: Callable[[str], None] | None = Non
                 except (ValueError, OSError):
                     old = {}
                 if "seed" in old and old["seed"] != spec.seed:
-                    raise ConfigError(f"--resume with seed {spec.seed}, but {out} was started with seed {old['seed']}")
+                    raise ConfigError(
+                        f"--resume with seed {spec.seed}, but {out} was started with seed {old['seed']}"
+                    )
     tasks = make_tasks(spec, worlds)
     wanted = {t.key: t for t in tasks}
     done: dict[tuple[str, str, int], dict[str, Any]] = {}
@@ -298,15 +358,22 @@ def run_experiment(spec: ExperimentSpec, log: Callable[[str], None] | None = Non
         key = (r["world"], r["method"], int(r["run"]))
         if key in wanted:
             if r["seed"] != wanted[key].seed:
-                raise ConfigError(f"{runs_path}: run {key} has seed {r['seed']}, expected {wanted[key].seed} "
-                                  "(another --seed?)")
+                raise ConfigError(
+                    f"{runs_path}: run {key} has seed {r['seed']}, expected {wanted[key].seed} "
+                    "(another --seed?)"
+                )
             done[key] = r
     todo = [t for t in tasks if t.key not in done]
     if previous:
         log(f"resuming {out}: {len(done)} of {len(tasks)} runs already done")
     meta: dict[str, Any] = {
-        "command": spec.command, "worlds": spec.worlds, "methods": spec.methods, "runs": spec.runs,
-        "seed": spec.seed, "jobs": spec.jobs, "started": time.strftime("%Y-%m-%d %H:%M:%S"),
+        "command": spec.command,
+        "worlds": spec.worlds,
+        "methods": spec.methods,
+        "runs": spec.runs,
+        "seed": spec.seed,
+        "jobs": spec.jobs,
+        "started": time.strftime("%Y-%m-%d %H:%M:%S"),
         "scheduler": spec.scheduler,
         "host": f"{platform.node()} ({os.cpu_count()} cpus), Python {platform.python_version()}",
         "git_commit": _git_commit(),
@@ -318,11 +385,17 @@ def run_experiment(spec: ExperimentSpec, log: Callable[[str], None] | None = Non
     try:
         if spec.scheduler:
             from . import cluster
-        for rec in cluster.iterate(todo, spec.scheduler, log) if spec.scheduler else _iterate(todo, spec.jobs):
+        for rec in (
+            cluster.iterate(todo, spec.scheduler, log)
+            if spec.scheduler
+            else _iterate(todo, spec.jobs)
+        ):
             writer.write(rec)
             done[(rec["world"], rec["method"], rec["run"])] = rec
             if bar is not None:
-                bar.set_postfix_str(f"{rec['world']}/{rec['method']}#{rec['run']} {rec['status']}", refresh=False)
+                bar.set_postfix_str(
+                    f"{rec['world']}/{rec['method']}#{rec['run']} {rec['status']}", refresh=False
+                )
                 bar.update(1)
     finally:
         writer.close()
@@ -337,8 +410,10 @@ def run_experiment(spec: ExperimentSpec, log: Callable[[str], None] | None = Non
     labels = [worlds[ref].name for ref in spec.worlds]
     errors = [r for r in records if r["status"] == "error"]
     if errors:
-        log(f"{len(errors)} run(s) raised; first: {errors[0]['world']}/{errors[0]['method']}#{errors[0]['run']}: "
-            f"{errors[0]['message']}")
+        log(
+            f"{len(errors)} run(s) raised; first: {errors[0]['world']}/{errors[0]['method']}#{errors[0]['run']}: "
+            f"{errors[0]['message']}"
+        )
     return write_all(records, labels, spec.methods, out, meta)
 
 
@@ -348,8 +423,13 @@ def _git_commit() -> str | None:
 
     try:
         root = Path(__file__).resolve().parents[2]
-        out = subprocess.run(["git", "-C", str(root), "rev-parse", "HEAD"], capture_output=True, text=True,
-                             timeout=5, check=False)
+        out = subprocess.run(
+            ["git", "-C", str(root), "rev-parse", "HEAD"],
+            capture_output=True,
+            text=True,
+            timeout=5,
+            check=False,
+        )
         return out.stdout.strip() or None
     except (OSError, subprocess.SubprocessError):
         return None
@@ -361,9 +441,18 @@ def _git_modified() -> list[str] | None:
 
     try:
         root = Path(__file__).resolve().parents[2]
-        out = subprocess.run(["git", "-C", str(root), "status", "--porcelain", "--", "mep_ros", "worlds"],
-                             capture_output=True, text=True, timeout=5, check=False)
-        return [line[3:] for line in out.stdout.splitlines() if line.strip()] if out.returncode == 0 else None
+        out = subprocess.run(
+            ["git", "-C", str(root), "status", "--porcelain", "--", "mep_ros", "worlds"],
+            capture_output=True,
+            text=True,
+            timeout=5,
+            check=False,
+        )
+        return (
+            [line[3:] for line in out.stdout.splitlines() if line.strip()]
+            if out.returncode == 0
+            else None
+        )
     except (OSError, subprocess.SubprocessError):
         return None
 
@@ -375,7 +464,9 @@ def _progress(total: int, initial: int, enabled: bool):
         from tqdm import tqdm
     except ImportError:  # pragma: no cover
         return None
-    return tqdm(total=total, initial=initial, desc="runs", unit="run", dynamic_ncols=True, file=sys.stderr)
+    return tqdm(
+        total=total, initial=initial, desc="runs", unit="run", dynamic_ncols=True, file=sys.stderr
+    )
 
 
 def _iterate(tasks: list[Task], jobs: int):

@@ -45,16 +45,18 @@ def load_ref(ref: str) -> World:
         from ..core.generator import deep_world
 
         try:
-            seed = int(ref[len(DEEP_PREFIX):])
+            seed = int(ref[len(DEEP_PREFIX) :])
         except ValueError:
             raise ConfigError(f"worlds: {ref!r}: expected deep:<seed>") from None
         return deep_world(seed)
     if ref.startswith(PDDL_PREFIX):
         from ..core.pddl_worlds import load_pddl_world
 
-        domain, sep, problem = ref[len(PDDL_PREFIX):].partition(":")
+        domain, sep, problem = ref[len(PDDL_PREFIX) :].partition(":")
         if not sep or not domain or not problem:
-            raise ConfigError(f"worlds: {ref!r}: expected pddl:DOMAIN.pddl:PROBLEM.pddl (or pddl:DOMAIN.pddl:FOLDER)")
+            raise ConfigError(
+                f"worlds: {ref!r}: expected pddl:DOMAIN.pddl:PROBLEM.pddl (or pddl:DOMAIN.pddl:FOLDER)"
+            )
         return load_pddl_world(domain, problem)
     return load_world(ref)
 
@@ -81,7 +83,12 @@ def cache_world_text(text: str, ref: str) -> str:
 def execute_task(task: Task) -> dict[str, Any]:
     """Run one task and return its record (a planner's exception becomes ``status: error``)."""
     t0 = time.perf_counter()
-    record: dict[str, Any] = {"world": task.world, "method": task.method, "run": task.run, "seed": task.seed}
+    record: dict[str, Any] = {
+        "world": task.world,
+        "method": task.method,
+        "run": task.run,
+        "seed": task.seed,
+    }
     try:
         world = _WORLD_CACHE.get(task.world_ref)
         if world is None:
@@ -94,8 +101,17 @@ def execute_task(task: Task) -> dict[str, Any]:
         d.pop("seed", None)
         record.update(d)
     except Exception as e:  # noqa: BLE001 - a failing run is a result, not a crash of the table
-        record.update({"status": "error", "steps": 0, "trajectory": [], "train_steps": 0, "train_seconds": 0.0,
-                       "plan_seconds": 0.0, "message": f"{type(e).__name__}: {e}",
-                       "extra": {"traceback": traceback.format_exc(limit=8)}})
+        record.update(
+            {
+                "status": "error",
+                "steps": 0,
+                "trajectory": [],
+                "train_steps": 0,
+                "train_seconds": 0.0,
+                "plan_seconds": 0.0,
+                "message": f"{type(e).__name__}: {e}",
+                "extra": {"traceback": traceback.format_exc(limit=8)},
+            }
+        )
     record["wall_seconds"] = time.perf_counter() - t0
     return record

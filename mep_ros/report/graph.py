@@ -23,11 +23,19 @@ from typing import Any
 from mep_ros.core.errors import ConfigError
 
 #: edge colours: without the world's conditions, and the overlay's three kinds
-COLOURS = {"learned": "#444444", "learned_and_true": "#1a9850", "learned_not_true": "#d73027",
-           "true_not_learned": "#4575b4"}
+COLOURS = {
+    "learned": "#444444",
+    "learned_and_true": "#1a9850",
+    "learned_not_true": "#d73027",
+    "true_not_learned": "#4575b4",
+}
 #: what each kind means (the report's legend and docs/report.md say the same)
-KINDS = {"learned": "learned (no world to compare with)", "learned_and_true": "learned and true",
-         "learned_not_true": "learned but not true", "true_not_learned": "true but not learned"}
+KINDS = {
+    "learned": "learned (no world to compare with)",
+    "learned_and_true": "learned and true",
+    "learned_not_true": "learned but not true",
+    "true_not_learned": "true but not learned",
+}
 FORM_TEXT = {"all": "ALL", "any": "ANY", "none": "none", "unknown": "?", "presumed": "ALL?"}
 #: font sizes (points; at Graphviz's 72 dpi one point is one pixel of the PNG)
 FEATURE_FONT = 13
@@ -79,8 +87,12 @@ def learned_conditions(rows: Iterable[Mapping[str, Any]]) -> dict[str, Learned]:
         form = str(r["form"])
         if form == "all" and not r.get("successes"):
             form = "presumed"
-        out[str(r["action"])] = Learned(form, tuple((str(f), int(v)) for f, v in r.get("literals", ())),
-                                        int(r.get("successes", 0)), int(r.get("failures", 0)))
+        out[str(r["action"])] = Learned(
+            form,
+            tuple((str(f), int(v)) for f, v in r.get("literals", ())),
+            int(r.get("successes", 0)),
+            int(r.get("failures", 0)),
+        )
     return out
 
 
@@ -101,7 +113,9 @@ def true_conditions(world: Any) -> dict[str, Truth]:
     return {a.name: Truth(frozenset(_units(a.condition)), str(a.condition)) for a in world.actions}
 
 
-def _producers(actions: Sequence[str], effects: Sequence[Sequence[tuple[int, int]]]) -> dict[int, list[int]]:
+def _producers(
+    actions: Sequence[str], effects: Sequence[Sequence[tuple[int, int]]]
+) -> dict[int, list[int]]:
     """Feature index -> the actions whose first known effect sets it (the feature an action produces)."""
     out: dict[int, list[int]] = {}
     for a, eff in enumerate(effects):
@@ -110,8 +124,12 @@ def _producers(actions: Sequence[str], effects: Sequence[Sequence[tuple[int, int
     return out
 
 
-def depths(features: Sequence[str], actions: Sequence[str], effects: Sequence[Sequence[tuple[int, int]]],
-           learned: Mapping[str, Learned]) -> dict[str, int | None]:
+def depths(
+    features: Sequence[str],
+    actions: Sequence[str],
+    effects: Sequence[Sequence[tuple[int, int]]],
+    learned: Mapping[str, Learned],
+) -> dict[str, int | None]:
     """Per feature, how many learned conditions deep it is: 0 when an action makes it with no positive literal
     needed, else 1 + the depth of the deepest feature its cheapest producer's condition names (for ANY: of those
     reached), so every positive literal's edge points right; None when no chain of known conditions reaches it."""
@@ -145,9 +163,15 @@ def depths(features: Sequence[str], actions: Sequence[str], effects: Sequence[Se
     return {features[i]: v for i, v in d.items()}
 
 
-def _keep(features: Sequence[str], actions: Sequence[str], effects: Sequence[Sequence[tuple[int, int]]],
-          learned: Mapping[str, Learned], goal: Iterable[str] | None,
-          depth: int | None, dep: Mapping[str, int | None]) -> list[str]:
+def _keep(
+    features: Sequence[str],
+    actions: Sequence[str],
+    effects: Sequence[Sequence[tuple[int, int]]],
+    learned: Mapping[str, Learned],
+    goal: Iterable[str] | None,
+    depth: int | None,
+    dep: Mapping[str, int | None],
+) -> list[str]:
     """The features to draw: every one, or (``goal``) the goal's and what their producers' learned conditions need,
     ``depth`` levels back; without a goal, ``depth`` keeps the features at most that deep."""
     if not goal:
@@ -177,9 +201,16 @@ def _q(s: str) -> str:
     return html.escape(s, quote=True)
 
 
-def model_graph(features: Sequence[str], actions: Sequence[str], effects: Sequence[Sequence[tuple[int, int]]],
-                learned: Mapping[str, Learned], truth: Mapping[str, Truth] | None = None,
-                goal: Iterable[str] | None = None, depth: int | None = None, title: str = "") -> Graph:
+def model_graph(
+    features: Sequence[str],
+    actions: Sequence[str],
+    effects: Sequence[Sequence[tuple[int, int]]],
+    learned: Mapping[str, Learned],
+    truth: Mapping[str, Truth] | None = None,
+    goal: Iterable[str] | None = None,
+    depth: int | None = None,
+    title: str = "",
+) -> Graph:
     """The learned model as a :class:`Graph` (DOT source and what it shows); see the module doc.
 
     Args:
@@ -204,17 +235,41 @@ def model_graph(features: Sequence[str], actions: Sequence[str], effects: Sequen
     shown_set = set(shown)
     prod = _producers(actions, effects)
     index = {f: i for i, f in enumerate(features)}
-    g = graphviz.Digraph("mep_model", graph_attr={
-        "rankdir": "LR", "ranksep": "0.22", "nodesep": "0.12", "fontname": "Helvetica", "fontsize": str(ROW_FONT),
-        "labelloc": "b", "labeljust": "l", "newrank": "true", "bgcolor": "white", "pad": "0.1"},
-        node_attr={"shape": "plain", "fontname": "Helvetica"})
+    g = graphviz.Digraph(
+        "mep_model",
+        graph_attr={
+            "rankdir": "LR",
+            "ranksep": "0.22",
+            "nodesep": "0.12",
+            "fontname": "Helvetica",
+            "fontsize": str(ROW_FONT),
+            "labelloc": "b",
+            "labeljust": "l",
+            "newrank": "true",
+            "bgcolor": "white",
+            "pad": "0.1",
+        },
+        node_attr={"shape": "plain", "fontname": "Helvetica"},
+    )
     # the columns: the learned depth; a feature no learned chain reaches goes where the true conditions put it
     # (with a world), else into one last column
     layout = dep
     if truth is not None:
-        stand_in = {a: (c if c.form != "unknown" or a not in truth
-                        else Learned("all", tuple(sorted(truth[a].literals)))) for a, c in learned.items()}
-        stand_in.update({a: Learned("all", tuple(sorted(t.literals))) for a, t in truth.items() if a not in learned})
+        stand_in = {
+            a: (
+                c
+                if c.form != "unknown" or a not in truth
+                else Learned("all", tuple(sorted(truth[a].literals)))
+            )
+            for a, c in learned.items()
+        }
+        stand_in.update(
+            {
+                a: Learned("all", tuple(sorted(t.literals)))
+                for a, t in truth.items()
+                if a not in learned
+            }
+        )
         layout = depths(features, actions, effects, stand_in)
     top = max((v for v in layout.values() if v is not None), default=0)
     rank_of = {f: (layout[f] if layout[f] is not None else top + 1) for f in shown}
@@ -230,7 +285,11 @@ def model_graph(features: Sequence[str], actions: Sequence[str], effects: Sequen
                     c = learned.get(name, Learned("unknown"))
                     value = effects[a][0][1]
                     form = FORM_TEXT.get(c.form, c.form)
-                    n = f" of {len(c.literals)}" if c.form in ("all", "any", "presumed") and len(c.literals) > 1 else ""
+                    n = (
+                        f" of {len(c.literals)}"
+                        if c.form in ("all", "any", "presumed") and len(c.literals) > 1
+                        else ""
+                    )
                     text = f"{_q(name)}{'' if value == 1 else ' (:= 0)'}  {form}{n}"
                     tip = f"{name}: learned {c.form}"
                     if c.literals:
@@ -239,13 +298,22 @@ def model_graph(features: Sequence[str], actions: Sequence[str], effects: Sequen
                         tip += f"; true: {truth[name].text}"
                     colour = "#eeeeee" if c.form in ("unknown", "presumed") else "white"
                     style = "<I>" + text + "</I>" if c.form in ("unknown", "presumed") else text
-                    rows.append(f'<TR><TD PORT="a{a}" ALIGN="LEFT" BGCOLOR="{colour}" TITLE="{_q(tip)}">'
-                                f'<FONT POINT-SIZE="{ROW_FONT}">{style}</FONT></TD></TR>')
+                    rows.append(
+                        f'<TR><TD PORT="a{a}" ALIGN="LEFT" BGCOLOR="{colour}" TITLE="{_q(tip)}">'
+                        f'<FONT POINT-SIZE="{ROW_FONT}">{style}</FONT></TD></TR>'
+                    )
                 head = "#d9ead3" if dep[f] is not None else "#f4cccc"
-                label = (f'<<TABLE BORDER="0" CELLBORDER="1" CELLSPACING="0" CELLPADDING="2">'
-                         f'<TR><TD BGCOLOR="{head}"><FONT POINT-SIZE="{FEATURE_FONT}"><B>{_q(f)}</B></FONT></TD></TR>'
-                         + "".join(rows) + "</TABLE>>")
-                s.node(f, label, tooltip=f"{f}: depth {dep[f] if dep[f] is not None else 'not reached'}")
+                label = (
+                    f'<<TABLE BORDER="0" CELLBORDER="1" CELLSPACING="0" CELLPADDING="2">'
+                    f'<TR><TD BGCOLOR="{head}"><FONT POINT-SIZE="{FEATURE_FONT}"><B>{_q(f)}</B></FONT></TD></TR>'
+                    + "".join(rows)
+                    + "</TABLE>>"
+                )
+                s.node(
+                    f,
+                    label,
+                    tooltip=f"{f}: depth {dep[f] if dep[f] is not None else 'not reached'}",
+                )
     edges: list[dict[str, Any]] = []
     for f in shown:
         for a in prod.get(index[f], []):
@@ -254,26 +322,40 @@ def model_graph(features: Sequence[str], actions: Sequence[str], effects: Sequen
             lits = {lit: "learned" for lit in c.literals}
             if truth is not None and name in truth:
                 t = truth[name].literals
-                lits = {lit: ("learned_and_true" if lit in t else "learned_not_true") for lit in c.literals}
+                lits = {
+                    lit: ("learned_and_true" if lit in t else "learned_not_true")
+                    for lit in c.literals
+                }
                 for lit in sorted(t - set(c.literals)):
                     lits[lit] = "true_not_learned"
             for (src, v), kind in lits.items():
                 if src not in shown_set:
                     continue
-                edges.append({"action": name, "feature": src, "value": v, "produces": f, "kind": kind})
+                edges.append(
+                    {"action": name, "feature": src, "value": v, "produces": f, "kind": kind}
+                )
                 back = rank_of[src] >= rank_of[f]
-                g.edge(f"{src}:e" if src != f else src, f"{f}:a{a}:w", color=COLOURS[kind],
-                       style="dashed" if v == 0 else "solid",
-                       penwidth={"learned_not_true": "2.4", "true_not_learned": "1.2"}.get(kind, "1.4"),
-                       arrowhead="onormal" if kind == "true_not_learned" else "normal",
-                       constraint="false" if back else "true",
-                       tooltip=f"{name} needs {src}={v}: {KINDS[kind]}", **{"class": kind})
+                g.edge(
+                    f"{src}:e" if src != f else src,
+                    f"{f}:a{a}:w",
+                    color=COLOURS[kind],
+                    style="dashed" if v == 0 else "solid",
+                    penwidth={"learned_not_true": "2.4", "true_not_learned": "1.2"}.get(
+                        kind, "1.4"
+                    ),
+                    arrowhead="onormal" if kind == "true_not_learned" else "normal",
+                    constraint="false" if back else "true",
+                    tooltip=f"{name} needs {src}={v}: {KINDS[kind]}",
+                    **{"class": kind},
+                )
     precision = recall = None
     lines = [title] if title else []
     n_unknown = sum(1 for a in actions if learned.get(a, Learned("unknown")).form == "unknown")
-    lines.append(f"{len(shown)} of {len(features)} features, {len(actions)} actions"
-                 + (f" ({n_unknown} condition(s) unknown)" if n_unknown else "")
-                 + ("; solid: needs =1, dashed: needs =0" if edges else ""))
+    lines.append(
+        f"{len(shown)} of {len(features)} features, {len(actions)} actions"
+        + (f" ({n_unknown} condition(s) unknown)" if n_unknown else "")
+        + ("; solid: needs =1, dashed: needs =0" if edges else "")
+    )
     if truth is not None:
         # over every action of the world (not only those drawn): (action, literal) pairs
         both = learned_n = true_n = 0
@@ -288,7 +370,9 @@ def model_graph(features: Sequence[str], actions: Sequence[str], effects: Sequen
         p = f"{precision:.0%} ({both}/{learned_n})" if precision is not None else "-"
         r = f"{recall:.0%} ({both}/{true_n})" if recall is not None else "-"
         lines.append(f"against the world's true conditions: precision {p}, recall {r}")
-        lines.append("green: learned and true, red: learned but not true, blue hollow: true but not learned")
+        lines.append(
+            "green: learned and true, red: learned but not true, blue hollow: true but not learned"
+        )
     caption = "\n".join(lines)
     g.attr(label="".join(_q(x) + "\\l" for x in lines))
     return Graph(g.source, shown, edges, precision, recall, caption)
@@ -308,8 +392,10 @@ def render(source: str, fmt: str) -> bytes:
     import graphviz
 
     if not have_dot():
-        raise ConfigError(f"drawing {fmt.upper()} needs Graphviz's dot program, which is not installed "
-                          "(Debian: apt-get install graphviz); write .dot instead")
+        raise ConfigError(
+            f"drawing {fmt.upper()} needs Graphviz's dot program, which is not installed "
+            "(Debian: apt-get install graphviz); write .dot instead"
+        )
     try:
         return graphviz.Source(source).pipe(format=fmt, engine="dot")
     except (graphviz.ExecutableNotFound, graphviz.CalledProcessError, OSError) as e:
@@ -324,16 +410,31 @@ def svg_inline(source: str) -> str:
     return text[start:] if start >= 0 else text
 
 
-def agent_graph(agent: Any, world: Any = None, goal: Iterable[str] | None = None, depth: int | None = None) -> Graph:
+def agent_graph(
+    agent: Any, world: Any = None, goal: Iterable[str] | None = None, depth: int | None = None
+) -> Graph:
     """:func:`model_graph` of a :class:`~mep_ros.core.learner.MepAgent`'s library (and ``world``'s truth, if given)."""
     iface = agent.interface
     title = f"learned model of world {iface.name} ({agent.total_steps} training steps)"
-    return model_graph(iface.features, iface.actions, iface.effects, learned_conditions(agent.conditions()),
-                       true_conditions(world) if world is not None else None, goal, depth, title)
+    return model_graph(
+        iface.features,
+        iface.actions,
+        iface.effects,
+        learned_conditions(agent.conditions()),
+        true_conditions(world) if world is not None else None,
+        goal,
+        depth,
+        title,
+    )
 
 
-def write_graph(agent: Any, out: str | Any, world: Any = None, goal: Iterable[str] | None = None,
-                depth: int | None = None) -> str:
+def write_graph(
+    agent: Any,
+    out: str | Any,
+    world: Any = None,
+    goal: Iterable[str] | None = None,
+    depth: int | None = None,
+) -> str:
     """Write :func:`agent_graph` to ``out`` (``.dot``/``.gv`` text, ``.png`` or ``.svg``); the line to print.
 
     Raises:
@@ -344,7 +445,9 @@ def write_graph(agent: Any, out: str | Any, world: Any = None, goal: Iterable[st
     path = Path(out)
     ext = path.suffix.lower()
     if ext not in (".dot", ".gv", ".png", ".svg"):
-        raise ConfigError(f"--out {str(out)[:120]}: unsupported file type {path.suffix[:20]!r}; use .dot, .png or .svg")
+        raise ConfigError(
+            f"--out {str(out)[:120]}: unsupported file type {path.suffix[:20]!r}; use .dot, .png or .svg"
+        )
     g = agent_graph(agent, world, goal, depth)
     data = g.source.encode("utf-8") if ext in (".dot", ".gv") else render(g.source, ext[1:])
     try:
@@ -354,6 +457,9 @@ def write_graph(agent: Any, out: str | Any, world: Any = None, goal: Iterable[st
     pr = ""
     if g.precision is not None or g.recall is not None:
         pr = "; against the world: " + ", ".join(
-            f"{k} {v:.0%}" for k, v in (("precision", g.precision), ("recall", g.recall)) if v is not None)
+            f"{k} {v:.0%}"
+            for k, v in (("precision", g.precision), ("recall", g.recall))
+            if v is not None
+        )
     kinds = ", ".join(f"{n} {KINDS[k]}" for k, n in sorted(g.counts().items()))
     return f"wrote {path}: {len(g.features)} features, {len(g.edges)} edges ({kinds or 'none'}){pr}"

@@ -65,8 +65,14 @@ class LiveState:
             self.features = [str(f) for f in msg.features]
             index = {f: i for i, f in enumerate(self.features)}
             self.actions = [str(a.name) for a in msg.actions]
-            self.effects = [[(index[str(e.feature)], int(bool(e.value))) for e in a.effects if str(e.feature) in index]
-                            for a in msg.actions]
+            self.effects = [
+                [
+                    (index[str(e.feature)], int(bool(e.value)))
+                    for e in a.effects
+                    if str(e.feature) in index
+                ]
+                for a in msg.actions
+            ]
 
     def on_feedback(self, msg: Any) -> None:
         if msg.kind != "train":
@@ -89,8 +95,16 @@ class LiveState:
     def on_transition(self, msg: Any) -> None:
         with self.lock:
             self.steps_seen += 1
-            self.transitions.append((time.monotonic(), str(msg.action), int(msg.action_index), int(msg.episode),
-                                     list(msg.before), list(msg.after)))
+            self.transitions.append(
+                (
+                    time.monotonic(),
+                    str(msg.action),
+                    int(msg.action_index),
+                    int(msg.episode),
+                    list(msg.before),
+                    list(msg.after),
+                )
+            )
 
     def on_event(self, msg: Any) -> None:
         if msg.event != "skill_executed":
@@ -103,8 +117,15 @@ class LiveState:
     def on_result(self, msg: Any) -> None:
         with self.lock:
             self.phase = "executing"
-            self.results.append({"t": time.monotonic(), "success": bool(msg.success), "steps": int(msg.steps),
-                                 "message": str(msg.reply.message), "episode": len(self.results)})
+            self.results.append(
+                {
+                    "t": time.monotonic(),
+                    "success": bool(msg.success),
+                    "steps": int(msg.steps),
+                    "message": str(msg.reply.message),
+                    "episode": len(self.results),
+                }
+            )
 
     def set_phase(self, phase: str) -> None:
         with self.lock:
@@ -122,14 +143,31 @@ class LiveState:
             results = list(self.results)[-KEEP_EPISODES:]
             everything = list(self.results)
             d: dict[str, Any] = {
-                "title": self.title, "params": list(self.params) + [("phase", self.phase)],
-                "training": list(self.training), "links": [], "notes": [],
-                "live": {"steps_seen": self.steps_seen, "train_done": self.train["done"],
-                         "steps": self.train["done"] + self.steps_seen,
-                         "train_total": self.train["total"], "phase": self.phase, "episodes": len(self.results),
-                         "seconds": self.now()},
-                "results": {"episodes": [{"episode": r["episode"], "success": r["success"], "steps": r["steps"],
-                                          "message": r["message"]} for r in self.results]},
+                "title": self.title,
+                "params": list(self.params) + [("phase", self.phase)],
+                "training": list(self.training),
+                "links": [],
+                "notes": [],
+                "live": {
+                    "steps_seen": self.steps_seen,
+                    "train_done": self.train["done"],
+                    "steps": self.train["done"] + self.steps_seen,
+                    "train_total": self.train["total"],
+                    "phase": self.phase,
+                    "episodes": len(self.results),
+                    "seconds": self.now(),
+                },
+                "results": {
+                    "episodes": [
+                        {
+                            "episode": r["episode"],
+                            "success": r["success"],
+                            "steps": r["steps"],
+                            "message": r["message"],
+                        }
+                        for r in self.results
+                    ]
+                },
             }
             effects = list(self.effects)
         strips = []
@@ -137,10 +175,25 @@ class LiveState:
             prev = everything[r["episode"] - 1]["t"] if r["episode"] > 0 else 0.0
             window = [x for x in transitions if prev < x[0] <= r["t"]]
             episode = window[-1][3] if window else None
-            steps = [{"action": x[1], "skill": next((s for te, s in executed if te >= x[0]), ""),
-                      "outcome": step_outcome(effects[x[2]] if x[2] < len(effects) else None, x[4], x[5])}
-                     for x in window if x[3] == episode]
-            strips.append({"episode": r["episode"], "success": r["success"], "steps": steps, "message": r["message"]})
+            steps = [
+                {
+                    "action": x[1],
+                    "skill": next((s for te, s in executed if te >= x[0]), ""),
+                    "outcome": step_outcome(
+                        effects[x[2]] if x[2] < len(effects) else None, x[4], x[5]
+                    ),
+                }
+                for x in window
+                if x[3] == episode
+            ]
+            strips.append(
+                {
+                    "episode": r["episode"],
+                    "success": r["success"],
+                    "steps": steps,
+                    "message": r["message"],
+                }
+            )
         d["strips"] = strips
         if graph:
             d["graph"] = self.graph()
@@ -152,18 +205,37 @@ class LiveState:
 
         with self.lock:
             key = json.dumps(self.conditions, sort_keys=True)
-            recent = self._graph and time.monotonic() - self._graph_at < GRAPH_PERIOD and self.phase != "stopping"
+            recent = (
+                self._graph
+                and time.monotonic() - self._graph_at < GRAPH_PERIOD
+                and self.phase != "stopping"
+            )
             if key == self._graph_key or recent:
                 return self._graph
-            features, actions, effects, rows = list(self.features), list(self.actions), list(self.effects), \
-                list(self.conditions)
+            features, actions, effects, rows = (
+                list(self.features),
+                list(self.actions),
+                list(self.effects),
+                list(self.conditions),
+            )
         if not rows or not features:
             return {"error": "no learned conditions yet"}
         try:
             truth = true_conditions(self.world) if self.world is not None else None
-            g = model_graph(features, actions, effects, learned_conditions(rows), truth,
-                            title=f"learned model (live, {len(rows)} conditions)")
-            out = {"svg": svg_inline(g.source), "caption": g.caption, "precision": g.precision, "recall": g.recall}
+            g = model_graph(
+                features,
+                actions,
+                effects,
+                learned_conditions(rows),
+                truth,
+                title=f"learned model (live, {len(rows)} conditions)",
+            )
+            out = {
+                "svg": svg_inline(g.source),
+                "caption": g.caption,
+                "precision": g.precision,
+                "recall": g.recall,
+            }
         except Exception as e:  # noqa: BLE001 - the view shows what went wrong, the run goes on
             out = {"error": f"{type(e).__name__}: {str(e)[:200]}"}
         with self.lock:
@@ -183,19 +255,40 @@ def subscribe(node: Any, state: LiveState, steps: bool = False) -> list[Any]:
     """
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-    from mep_msgs.msg import Feedback, GoalResult, LibrarySnapshot, SkillEvent, Transition, WorldDescription
+    from mep_msgs.msg import (
+        Feedback,
+        GoalResult,
+        LibrarySnapshot,
+        SkillEvent,
+        Transition,
+        WorldDescription,
+    )
     from mep_msgs_py import names
     from mep_msgs_py.qos import EVENTS, LATCHED
 
     if steps:
-        best_effort = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
-                                 reliability=ReliabilityPolicy.BEST_EFFORT, durability=DurabilityPolicy.VOLATILE)
-        return [node.create_subscription(SkillEvent, names.SKILL_SERVER_EVENTS, state.on_event, EVENTS),
-                node.create_subscription(Transition, names.WORLD_TRANSITIONS, state.on_transition, best_effort)]
-    return [node.create_subscription(WorldDescription, names.WORLD_DESCRIPTION, state.on_description, LATCHED),
-            node.create_subscription(Feedback, names.SKILL_SERVER_FEEDBACK, state.on_feedback, EVENTS),
-            node.create_subscription(LibrarySnapshot, names.SKILL_SERVER_LIBRARY, state.on_library, LATCHED),
-            node.create_subscription(GoalResult, names.GOAL_EXECUTOR_RESULT, state.on_result, EVENTS)]
+        best_effort = QoSProfile(
+            history=HistoryPolicy.KEEP_LAST,
+            depth=1000,
+            reliability=ReliabilityPolicy.BEST_EFFORT,
+            durability=DurabilityPolicy.VOLATILE,
+        )
+        return [
+            node.create_subscription(SkillEvent, names.SKILL_SERVER_EVENTS, state.on_event, EVENTS),
+            node.create_subscription(
+                Transition, names.WORLD_TRANSITIONS, state.on_transition, best_effort
+            ),
+        ]
+    return [
+        node.create_subscription(
+            WorldDescription, names.WORLD_DESCRIPTION, state.on_description, LATCHED
+        ),
+        node.create_subscription(Feedback, names.SKILL_SERVER_FEEDBACK, state.on_feedback, EVENTS),
+        node.create_subscription(
+            LibrarySnapshot, names.SKILL_SERVER_LIBRARY, state.on_library, LATCHED
+        ),
+        node.create_subscription(GoalResult, names.GOAL_EXECUTOR_RESULT, state.on_result, EVENTS),
+    ]
 
 
 class LiveServer:
@@ -236,12 +329,18 @@ class LiveServer:
         try:
             self.httpd = ThreadingHTTPServer((HOST, port), Handler)
         except OSError as e:
-            raise ConfigError(f"--view-port {port}: cannot serve on {HOST}:{port}: {e.strerror or e}") from e
+            raise ConfigError(
+                f"--view-port {port}: cannot serve on {HOST}:{port}: {e.strerror or e}"
+            ) from e
         self.httpd.daemon_threads = True
         self.port = int(self.httpd.server_address[1])
         self.url = f"http://{HOST}:{self.port}/"
-        self.thread = threading.Thread(target=self.httpd.serve_forever, kwargs={"poll_interval": 0.5},
-                                       name="mep-live-view", daemon=True)
+        self.thread = threading.Thread(
+            target=self.httpd.serve_forever,
+            kwargs={"poll_interval": 0.5},
+            name="mep-live-view",
+            daemon=True,
+        )
 
     def start(self) -> LiveServer:
         self.thread.start()

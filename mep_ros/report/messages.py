@@ -22,8 +22,12 @@ def snapshot_point(msg: Any) -> dict[str, Any]:
     n_s = sum(int(a.n_s) for s in msg.skills for a in s.arms)
     n_t = sum(int(a.n_t) for s in msg.skills for a in s.arms)
     working = sum(1 for s in msg.skills if any(int(a.n_s) > 0 for a in s.arms))
-    return {"arms": int(msg.n_arms), "working": working, "skills": int(msg.n_skills),
-            "success": round(n_s / n_t, 4) if n_t else None}
+    return {
+        "arms": int(msg.n_arms),
+        "working": working,
+        "skills": int(msg.n_skills),
+        "success": round(n_s / n_t, 4) if n_t else None,
+    }
 
 
 FORMS = {0: "unknown", 1: "all", 2: "any", 3: "none"}
@@ -31,6 +35,13 @@ FORMS = {0: "unknown", 1: "all", 2: "any", 3: "none"}
 
 def snapshot_conditions(msg: Any) -> list[dict[str, Any]]:
     """The learned conditions of a snapshot as rows :func:`mep_ros.report.graph.learned_conditions` reads."""
-    return [{"action": str(c.action), "form": FORMS.get(int(c.form), "unknown"),
-             "literals": [[str(lit.feature), int(bool(lit.value))] for lit in c.literals],
-             "successes": int(c.successes), "failures": int(c.failures)} for c in msg.conditions]
+    return [
+        {
+            "action": str(c.action),
+            "form": FORMS.get(int(c.form), "unknown"),
+            "literals": [[str(lit.feature), int(bool(lit.value))] for lit in c.literals],
+            "successes": int(c.successes),
+            "failures": int(c.failures),
+        }
+        for c in msg.conditions
+    ]

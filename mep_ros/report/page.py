@@ -18,8 +18,11 @@ from .graph import COLOURS, KINDS
 
 #: step outcome -> colour of its square in an episode strip
 STEP_COLOURS = {"ok": "#1a9850", "failed": "#d73027", "noop": "#bdbdbd"}
-STEP_TEXT = {"ok": "its known effect happened", "failed": "its effect did not happen (its condition did not hold)",
-             "noop": "its effect held already"}
+STEP_TEXT = {
+    "ok": "its known effect happened",
+    "failed": "its effect did not happen (its condition did not hold)",
+    "noop": "its effect held already",
+}
 
 CSS = """
 body{font:14px/1.4 system-ui,-apple-system,'Segoe UI',Helvetica,Arial,sans-serif;margin:1.2em 2em;color:#222}
@@ -50,8 +53,12 @@ def _fmt(v: Any) -> str:
     return str(v)
 
 
-def _table(table_id: str, cols: list[tuple[str, str]], rows: list[dict[str, Any]],
-           cell: Callable[[str, Any], str]) -> str:
+def _table(
+    table_id: str,
+    cols: list[tuple[str, str]],
+    rows: list[dict[str, Any]],
+    cell: Callable[[str, Any], str],
+) -> str:
     """An HTML table: a heading per column of ``cols`` (key, heading), then a row per row of ``rows``,
     each cell ``cell(key, value)`` (one ``<td>``)."""
     out = [f'<table id="{table_id}"><tr>' + "".join(f"<th>{t}</th>" for _, t in cols) + "</tr>"]
@@ -59,15 +66,25 @@ def _table(table_id: str, cols: list[tuple[str, str]], rows: list[dict[str, Any]
     return "".join(out) + "</table>"
 
 
-def line_chart(points: list[tuple[float, float]], title: str, y_label: str, y_max: float | None = None,
-               width: int = 320, height: int = 170) -> str:
+def line_chart(
+    points: list[tuple[float, float]],
+    title: str,
+    y_label: str,
+    y_max: float | None = None,
+    width: int = 320,
+    height: int = 170,
+) -> str:
     """A small SVG line chart of ``points`` (x: training steps)."""
     pad_l, pad_r, pad_t, pad_b = 44, 10, 22, 30
     w, h = width - pad_l - pad_r, height - pad_t - pad_b
-    out = [f'<svg class="chart" width="{width}" height="{height}" viewBox="0 0 {width} {height}" role="img">'
-           f'<title>{_e(title)}</title><text x="{pad_l}" y="15" font-size="12" font-weight="600">{_e(title)}</text>']
+    out = [
+        f'<svg class="chart" width="{width}" height="{height}" viewBox="0 0 {width} {height}" role="img">'
+        f'<title>{_e(title)}</title><text x="{pad_l}" y="15" font-size="12" font-weight="600">{_e(title)}</text>'
+    ]
     if not points:
-        out.append(f'<text x="{pad_l}" y="{pad_t + h / 2}" font-size="12" fill="#888">no data</text></svg>')
+        out.append(
+            f'<text x="{pad_l}" y="{pad_t + h / 2}" font-size="12" fill="#888">no data</text></svg>'
+        )
         return "".join(out)
     xs = [p[0] for p in points]
     ys = [p[1] for p in points]
@@ -78,19 +95,29 @@ def line_chart(points: list[tuple[float, float]], title: str, y_label: str, y_ma
     def sy(y: float) -> float:
         return pad_t + h - (y / y1) * h if y1 else pad_t + h
 
-    out.append(f'<line x1="{pad_l}" y1="{pad_t + h}" x2="{pad_l + w}" y2="{pad_t + h}" stroke="#999"/>'
-               f'<line x1="{pad_l}" y1="{pad_t}" x2="{pad_l}" y2="{pad_t + h}" stroke="#999"/>')
+    out.append(
+        f'<line x1="{pad_l}" y1="{pad_t + h}" x2="{pad_l + w}" y2="{pad_t + h}" stroke="#999"/>'
+        f'<line x1="{pad_l}" y1="{pad_t}" x2="{pad_l}" y2="{pad_t + h}" stroke="#999"/>'
+    )
     for y in (0, y1 / 2, y1):
         label = f"{y:.0%}" if y_max == 1 else f"{y:.0f}"
-        out.append(f'<text x="{pad_l - 4}" y="{sy(y) + 4:.1f}" font-size="10" text-anchor="end">{label}</text>')
+        out.append(
+            f'<text x="{pad_l - 4}" y="{sy(y) + 4:.1f}" font-size="10" text-anchor="end">{label}</text>'
+        )
     for x in (x0, x1):
-        out.append(f'<text x="{sx(x):.1f}" y="{pad_t + h + 13}" font-size="10" text-anchor="middle">{x:.0f}</text>')
-    out.append(f'<text x="{pad_l + w / 2}" y="{height - 3}" font-size="10" text-anchor="middle">training steps'
-               f' ({_e(y_label)})</text>')
+        out.append(
+            f'<text x="{sx(x):.1f}" y="{pad_t + h + 13}" font-size="10" text-anchor="middle">{x:.0f}</text>'
+        )
+    out.append(
+        f'<text x="{pad_l + w / 2}" y="{height - 3}" font-size="10" text-anchor="middle">training steps'
+        f" ({_e(y_label)})</text>"
+    )
     path = " ".join(f"{sx(x):.1f},{sy(y):.1f}" for x, y in points)
     out.append(f'<polyline fill="none" stroke="#2c7fb8" stroke-width="2" points="{path}"/>')
     if len(points) <= 40:
-        out.extend(f'<circle cx="{sx(x):.1f}" cy="{sy(y):.1f}" r="2.5" fill="#2c7fb8"/>' for x, y in points)
+        out.extend(
+            f'<circle cx="{sx(x):.1f}" cy="{sy(y):.1f}" r="2.5" fill="#2c7fb8"/>' for x, y in points
+        )
     out.append("</svg>")
     return "".join(out)
 
@@ -101,23 +128,35 @@ def _training(points: list[dict[str, Any]]) -> str:
     arms = [(p["steps"], p["arms"]) for p in points if "arms" in p]
     working = [(p["steps"], p["working"]) for p in points if "working" in p]
     success = [(p["steps"], p["success"]) for p in points if p.get("success") is not None]
-    return ('<div class="charts">' + line_chart(arms, "arms", "arms in the library")
-            + line_chart(working, "skills with a working arm", "from library snapshots")
-            + line_chart(success, "success estimate", "arm successes / executions", y_max=1) + "</div>")
+    return (
+        '<div class="charts">'
+        + line_chart(arms, "arms", "arms in the library")
+        + line_chart(working, "skills with a working arm", "from library snapshots")
+        + line_chart(success, "success estimate", "arm successes / executions", y_max=1)
+        + "</div>"
+    )
 
 
 def _evaluation(results: dict[str, Any]) -> str:
     eps = results.get("episodes") or []
     if not eps:
         return '<p class="note">no evaluation episodes</p>'
-    cols = [("episode", "ep"), ("success", "success"), ("steps", "steps"), ("skill_calls", "calls"),
-            ("seconds", "seconds"), ("message", "message")]
+    cols = [
+        ("episode", "ep"),
+        ("success", "success"),
+        ("steps", "steps"),
+        ("skill_calls", "calls"),
+        ("seconds", "seconds"),
+        ("message", "message"),
+    ]
     cols = [c for c in cols if any(c[0] in r for r in eps)]
 
     def cell(k: str, v: Any) -> str:
         if k == "success":
-            return (f'<td class="{"yes" if v else "no"}" data-key="success" data-value="{int(bool(v))}">'
-                    f'{"yes" if v else "no"}</td>')
+            return (
+                f'<td class="{"yes" if v else "no"}" data-key="success" data-value="{int(bool(v))}">'
+                f"{'yes' if v else 'no'}</td>"
+            )
         if k == "message":
             return f'<td class="message">{_e(v)}</td>'
         return f'<td class="num" data-key="{k}" data-value="{_e(v)}">{_e(_fmt(v))}</td>'
@@ -137,9 +176,14 @@ def _evaluation(results: dict[str, Any]) -> str:
 def _strips(strips: list[dict[str, Any]]) -> str:
     if not strips:
         return '<p class="note">no episode steps recorded</p>'
-    out = ['<p class="legend">' + "".join(f'<span><i class="sw" style="background:{c}"></i>{_e(k)}: {_e(STEP_TEXT[k])}'
-                                          f'</span>' for k, c in STEP_COLOURS.items())
-           + '<span>above each run of steps: the skill the goal executor called</span></p>']
+    out = [
+        '<p class="legend">'
+        + "".join(
+            f'<span><i class="sw" style="background:{c}"></i>{_e(k)}: {_e(STEP_TEXT[k])}</span>'
+            for k, c in STEP_COLOURS.items()
+        )
+        + "<span>above each run of steps: the skill the goal executor called</span></p>"
+    ]
     for s in strips:
         segs: list[tuple[str, list[tuple[int, dict[str, Any]]]]] = []
         for i, st in enumerate(s["steps"]):
@@ -149,15 +193,21 @@ def _strips(strips: list[dict[str, Any]]) -> str:
         parts = []
         for skill, steps in segs:
             where = f" in {_e(skill)}" if skill else ""
-            boxes = "".join(f'<i class="st" style="background:{STEP_COLOURS.get(st["outcome"], "#000")}" '
-                            f'title="step {i + 1}: {_e(st["action"])} ({_e(st["outcome"])}){where}"></i>'
-                            for i, st in steps)
+            boxes = "".join(
+                f'<i class="st" style="background:{STEP_COLOURS.get(st["outcome"], "#000")}" '
+                f'title="step {i + 1}: {_e(st["action"])} ({_e(st["outcome"])}){where}"></i>'
+                for i, st in steps
+            )
             label = _e(skill or "-")
-            parts.append(f'<span class="seg"><span class="sk" title="{label}">{label}</span>'
-                         f'<span class="steps">{boxes}</span></span>')
+            parts.append(
+                f'<span class="seg"><span class="sk" title="{label}">{label}</span>'
+                f'<span class="steps">{boxes}</span></span>'
+            )
         mark = '<span class="yes">yes</span>' if s["success"] else '<span class="no">no</span>'
-        out.append(f'<div class="strip" data-episode="{s["episode"]}"><span class="ep">ep {s["episode"]} {mark} '
-                   f'<small>{len(s["steps"])}</small></span>{"".join(parts) or "<span class=note>no steps</span>"}</div>')
+        out.append(
+            f'<div class="strip" data-episode="{s["episode"]}"><span class="ep">ep {s["episode"]} {mark} '
+            f"<small>{len(s['steps'])}</small></span>{''.join(parts) or '<span class=note>no steps</span>'}</div>"
+        )
     return "".join(out)
 
 
@@ -166,11 +216,16 @@ def _graph(g: dict[str, Any] | None) -> str:
         return '<p class="note">not drawn</p>'
     if "error" in g:
         return f'<p class="note">the model graph is not drawn: {_e(g["error"])}</p>'
-    legend = ('<p class="legend"><span>node: a feature; its rows: the actions that produce it and the form of each '
-              'one\'s learned condition (ALL, ANY, none, ? unknown, ALL? presumed)</span><br>'
-              '<span>edge: a literal of that condition (solid: the feature must be 1, dashed: must be 0)</span><br>'
-              + "".join(f'<span><i class="sw" style="background:{COLOURS[k]}"></i>{_e(v)}</span>'
-                        for k, v in KINDS.items()) + "</p>")
+    legend = (
+        '<p class="legend"><span>node: a feature; its rows: the actions that produce it and the form of each '
+        "one's learned condition (ALL, ANY, none, ? unknown, ALL? presumed)</span><br>"
+        "<span>edge: a literal of that condition (solid: the feature must be 1, dashed: must be 0)</span><br>"
+        + "".join(
+            f'<span><i class="sw" style="background:{COLOURS[k]}"></i>{_e(v)}</span>'
+            for k, v in KINDS.items()
+        )
+        + "</p>"
+    )
     return legend + f'<div class="graph">{_clean_svg(g["svg"])}</div>'
 
 
@@ -179,39 +234,58 @@ def _clean_svg(svg: str) -> str:
     go, so the page holds no address at all."""
     svg = re.sub(r'\s+xmlns(:\w+)?="[^"]*"', "", svg)
     svg = re.sub(r"<!--.*?-->", "", svg, flags=re.S)
-    return svg.replace("<svg ", '<svg style="max-width:100%;height:auto" ', 1)  # fits the page; zoom for detail
+    return svg.replace(
+        "<svg ", '<svg style="max-width:100%;height:auto" ', 1
+    )  # fits the page; zoom for detail
 
 
 def render_page(data: dict[str, Any], refresh: float | None = None) -> str:
     """The report page (``refresh``: seconds after which the browser loads it again: the live view)."""
     title = data.get("title", "mep run")
-    head = [f'<meta charset="utf-8"><title>{_e(title)}</title>',
-            '<meta name="viewport" content="width=device-width, initial-scale=1">',
-            f"<style>{CSS}</style>"]
+    head = [
+        f'<meta charset="utf-8"><title>{_e(title)}</title>',
+        '<meta name="viewport" content="width=device-width, initial-scale=1">',
+        f"<style>{CSS}</style>",
+    ]
     if refresh:
         head.append(f'<meta http-equiv="refresh" content="{refresh:g}">')
     body = [f"<h1>{_e(title)}</h1>"]
     live = data.get("live")
     if live:
         total = f"/{live['train_total']}" if live.get("train_total") else ""
-        body.append(f'<p class="live" id="live">live: {_e(live["phase"])}, <b id="steps">{live["steps"]}</b> steps '
-                    f'(training <b id="train-done">{live["train_done"]}</b>{total}, then '
-                    f'<b id="steps-seen">{live["steps_seen"]}</b>), <b id="episodes-done">{live["episodes"]}</b> '
-                    f'episodes, {live["seconds"]:.0f} s (this page reloads every {refresh or 0:g} s)</p>')
+        body.append(
+            f'<p class="live" id="live">live: {_e(live["phase"])}, <b id="steps">{live["steps"]}</b> steps '
+            f'(training <b id="train-done">{live["train_done"]}</b>{total}, then '
+            f'<b id="steps-seen">{live["steps_seen"]}</b>), <b id="episodes-done">{live["episodes"]}</b> '
+            f"episodes, {live['seconds']:.0f} s (this page reloads every {refresh or 0:g} s)</p>"
+        )
     for n in data.get("notes", []):
         body.append(f'<p class="note">{_e(n)}</p>')
-    body.append("<h2>Parameters</h2><table id=\"parameters\">" + "".join(
-        f"<tr><th>{_e(k)}</th><td>{_e(v)}</td></tr>" for k, v in data.get("params", [])) + "</table>")
+    body.append(
+        '<h2>Parameters</h2><table id="parameters">'
+        + "".join(f"<tr><th>{_e(k)}</th><td>{_e(v)}</td></tr>" for k, v in data.get("params", []))
+        + "</table>"
+    )
     body.append("<h2>Training over time</h2>" + _training(data.get("training", [])))
     body.append("<h2>Evaluation</h2>" + _evaluation(data.get("results") or {}))
     body.append("<h2>Episodes, step by step</h2>" + _strips(data.get("strips", [])))
     body.append("<h2>Learned model</h2>" + _graph(data.get("graph")))
     links = data.get("links", [])
     if links:
-        body.append("<h2>Files</h2><ul>" + "".join(f'<li><a href="{_e(href)}">{_e(name)}</a>: {_e(href)}</li>'
-                                                   for name, href in links) + "</ul>")
-    return ("<!DOCTYPE html>\n<html lang=\"en\"><head>" + "".join(head) + "</head><body>" + "".join(body)
-            + "</body></html>\n")
+        body.append(
+            "<h2>Files</h2><ul>"
+            + "".join(
+                f'<li><a href="{_e(href)}">{_e(name)}</a>: {_e(href)}</li>' for name, href in links
+            )
+            + "</ul>"
+        )
+    return (
+        '<!DOCTYPE html>\n<html lang="en"><head>'
+        + "".join(head)
+        + "</head><body>"
+        + "".join(body)
+        + "</body></html>\n"
+    )
 
 
 def write_page(data: dict[str, Any], path: str | os.PathLike[str]) -> Path:
@@ -228,10 +302,19 @@ def _write(out: Path, page: str) -> Path:
 
 
 #: the columns of an experiment's table in its report: (results.json key, heading)
-EXPERIMENT_COLUMNS = (("world", "world"), ("method", "method"), ("runs", "runs"), ("successes", "successes"),
-                      ("success_rate", "success"), ("success_ci95", "95 % CI"), ("steps_mean", "steps (mean)"),
-                      ("steps_std", "steps (std)"), ("train_steps_median", "training steps (median)"),
-                      ("train_seconds", "train s"), ("plan_seconds", "plan s"))
+EXPERIMENT_COLUMNS = (
+    ("world", "world"),
+    ("method", "method"),
+    ("runs", "runs"),
+    ("successes", "successes"),
+    ("success_rate", "success"),
+    ("success_ci95", "95 % CI"),
+    ("steps_mean", "steps (mean)"),
+    ("steps_std", "steps (std)"),
+    ("train_steps_median", "training steps (median)"),
+    ("train_seconds", "train s"),
+    ("plan_seconds", "plan s"),
+)
 
 
 def _image(path: Path, alt: str) -> str:
@@ -270,11 +353,18 @@ def experiment_page(directory: str | os.PathLike[str]) -> Path:
             text = _fmt(v)
         return f'<td class="{k}" data-value="{_e(v)}">{_e(text)}</td>'
 
-    body = ["<h1>mep experiment</h1>", f'<p class="note">{len(rows)} cell(s); the same rows as results.json, '
-            "results.csv and results.md</p>", "<h2>Results</h2>", _table("experiment", cols, rows, cell)]
+    body = [
+        "<h1>mep experiment</h1>",
+        f'<p class="note">{len(rows)} cell(s); the same rows as results.json, '
+        "results.csv and results.md</p>",
+        "<h2>Results</h2>",
+        _table("experiment", cols, rows, cell),
+    ]
     for name, title in (("results.png", "Results"), ("learning_curve.png", "Learning curve")):
         if (d / name).is_file():
             body.append(f"<h2>{title}</h2>" + _image(d / name, name))
-    page = ('<!DOCTYPE html>\n<html lang="en"><head><meta charset="utf-8"><title>mep experiment</title>'
-            f"<style>{CSS}</style></head><body>" + "".join(body) + "</body></html>\n")
+    page = (
+        '<!DOCTYPE html>\n<html lang="en"><head><meta charset="utf-8"><title>mep experiment</title>'
+        f"<style>{CSS}</style></head><body>" + "".join(body) + "</body></html>\n"
+    )
     return _write(d / "report.html", page)

@@ -17,7 +17,16 @@ from mep_ros.core.errors import BagError, ConfigError, MepError
 from .messages import step_outcome
 
 #: the keys of results.json shown as the run's parameters, in this order
-PARAMETERS = ("world", "mode", "seed", "train_steps", "namespace", "domain_id", "status", "seconds_total")
+PARAMETERS = (
+    "world",
+    "mode",
+    "seed",
+    "train_steps",
+    "namespace",
+    "domain_id",
+    "status",
+    "seconds_total",
+)
 
 
 def read_results(directory: Path) -> dict[str, Any] | None:
@@ -66,15 +75,26 @@ def bag_data(bag_path: Path) -> dict[str, Any]:
     from .messages import snapshot_point
 
     with Bag(bag_path) as b:
-        wanted = {names.WORLD_DESCRIPTION, names.SKILL_SERVER_FEEDBACK, names.SKILL_SERVER_LIBRARY,
-                  names.SKILL_SERVER_EVENTS, names.WORLD_TRANSITIONS, names.GOAL_EXECUTOR_RESULT}
-        topics = {c.topic: suffix_of(c.topic) for c in b.connections
-                  if suffix_of(c.topic) in wanted and c.msgtype == MEP_TOPICS[suffix_of(c.topic)]}
+        wanted = {
+            names.WORLD_DESCRIPTION,
+            names.SKILL_SERVER_FEEDBACK,
+            names.SKILL_SERVER_LIBRARY,
+            names.SKILL_SERVER_EVENTS,
+            names.WORLD_TRANSITIONS,
+            names.GOAL_EXECUTOR_RESULT,
+        }
+        topics = {
+            c.topic: suffix_of(c.topic)
+            for c in b.connections
+            if suffix_of(c.topic) in wanted and c.msgtype == MEP_TOPICS[suffix_of(c.topic)]
+        }
         desc = None
         feedback, snaps, arm_events, executed, raw_transitions, results = [], [], [], [], [], []
         for topic, msgtype, t, raw in b.messages(list(topics)):
             rel = topics[topic]
-            if rel == names.WORLD_TRANSITIONS:  # decoded below, only those of the evaluation (most are training's)
+            if (
+                rel == names.WORLD_TRANSITIONS
+            ):  # decoded below, only those of the evaluation (most are training's)
                 raw_transitions.append((t, raw, msgtype))
                 continue
             m = b.deserialize(raw, msgtype)
@@ -84,28 +104,45 @@ def bag_data(bag_path: Path) -> dict[str, Any]:
                 feedback.append((t, int(m.done), int(m.total)))
             elif rel == names.SKILL_SERVER_LIBRARY:
                 snaps.append((t, snapshot_point(m)))
-            elif rel == names.SKILL_SERVER_EVENTS and m.event in ("arm_created", "arm_refined", "arm_retired"):
+            elif rel == names.SKILL_SERVER_EVENTS and m.event in (
+                "arm_created",
+                "arm_refined",
+                "arm_retired",
+            ):
                 arm_events.append((t, str(m.event)))
             elif rel == names.SKILL_SERVER_EVENTS and m.event == "skill_executed":
                 if {kv.key: kv.value for kv in m.data}.get("depth", "0") == "0":
                     executed.append((t, str(m.skill)))
             elif rel == names.GOAL_EXECUTOR_RESULT:
                 results.append((t, m))
-        after = feedback[-1][0] if feedback else 0  # the evaluation's steps come after the last training feedback
-        transitions = [(t, b.deserialize(raw, msgtype)) for t, raw, msgtype in raw_transitions if t > after]
+        after = (
+            feedback[-1][0] if feedback else 0
+        )  # the evaluation's steps come after the last training feedback
+        transitions = [
+            (t, b.deserialize(raw, msgtype)) for t, raw, msgtype in raw_transitions if t > after
+        ]
         n_transitions = len(raw_transitions)
     effects: dict[int, list[tuple[int, int]]] = {}
     if desc is not None:
         index = {str(f): i for i, f in enumerate(desc.features)}
         for a, act in enumerate(desc.actions):
-            effects[a] = [(index[str(e.feature)], int(e.value)) for e in act.effects
-                          if str(e.feature) in index and int(e.value) in (0, 1)]
-    return {"training": _training(feedback, snaps, arm_events), "strips": _strips(transitions, results, executed, effects),
-            "transitions": n_transitions}
+            effects[a] = [
+                (index[str(e.feature)], int(e.value))
+                for e in act.effects
+                if str(e.feature) in index and int(e.value) in (0, 1)
+            ]
+    return {
+        "training": _training(feedback, snaps, arm_events),
+        "strips": _strips(transitions, results, executed, effects),
+        "transitions": n_transitions,
+    }
 
 
-def _training(feedback: list[tuple[int, int, int]], snaps: list[tuple[int, dict[str, Any]]],
-              arm_events: list[tuple[int, str]]) -> list[dict[str, Any]]:
+def _training(
+    feedback: list[tuple[int, int, int]],
+    snaps: list[tuple[int, dict[str, Any]]],
+    arm_events: list[tuple[int, str]],
+) -> list[dict[str, Any]]:
     if not feedback:
         return []
     t0, t_end = feedback[0][0], feedback[-1][0]
@@ -119,15 +156,21 @@ def _training(feedback: list[tuple[int, int, int]], snaps: list[tuple[int, dict[
             nxt = next(ev, None)
         points.append({"t": round((t - t0) / 1e9, 3), "steps": done, "arms": arms})
     for t, snap in snaps:
-        if t0 <= t <= t_end + 5e9:  # the snapshots of the training (one may come just after its last feedback)
+        if (
+            t0 <= t <= t_end + 5e9
+        ):  # the snapshots of the training (one may come just after its last feedback)
             done = max((d for tf, d, _ in feedback if tf <= t), default=0)
             points.append({"t": round((t - t0) / 1e9, 3), "steps": done, **snap})
     points.sort(key=lambda p: (p["t"], "working" in p))
     return points
 
 
-def _strips(transitions: list[tuple[int, Any]], results: list[tuple[int, Any]], executed: list[tuple[int, str]],
-            effects: dict[int, list[tuple[int, int]]]) -> list[dict[str, Any]]:
+def _strips(
+    transitions: list[tuple[int, Any]],
+    results: list[tuple[int, Any]],
+    executed: list[tuple[int, str]],
+    effects: dict[int, list[tuple[int, int]]],
+) -> list[dict[str, Any]]:
     strips = []
     prev = 0
     for k, (t_res, res) in enumerate(results):
@@ -138,14 +181,30 @@ def _strips(transitions: list[tuple[int, Any]], results: list[tuple[int, Any]], 
             if not prev < t <= t_res or m.episode != episode:
                 continue
             skill = next((s for te, s in executed if te >= t), "")
-            steps.append({"action": str(m.action), "skill": skill,
-                          "outcome": step_outcome(effects.get(int(m.action_index)), list(m.before), list(m.after))})
-        strips.append({"episode": k, "success": bool(res.success), "steps": steps, "message": str(res.reply.message)})
+            steps.append(
+                {
+                    "action": str(m.action),
+                    "skill": skill,
+                    "outcome": step_outcome(
+                        effects.get(int(m.action_index)), list(m.before), list(m.after)
+                    ),
+                }
+            )
+        strips.append(
+            {
+                "episode": k,
+                "success": bool(res.success),
+                "steps": steps,
+                "message": str(res.reply.message),
+            }
+        )
         prev = t_res
     return strips
 
 
-def library_graph(library: Path, world_name: str | None, goal: list[str] | None = None) -> dict[str, Any]:
+def library_graph(
+    library: Path, world_name: str | None, goal: list[str] | None = None
+) -> dict[str, Any]:
     """The learned model graph of a library file as inline SVG (``svg``), its caption and precision/recall; with the
     world's true conditions overlaid when ``world_name`` is a world that loads (a robot's run has none).
     ``{"error": text}`` when it cannot be drawn (no library, no ``dot``)."""
@@ -175,8 +234,14 @@ def library_graph(library: Path, world_name: str | None, goal: list[str] | None 
         if world is None:
             agent = MepAgent.from_dict(d, interface_from_library(d))
         g = agent_graph(agent, world, goal)
-        return {"svg": svg_inline(g.source), "caption": g.caption, "precision": g.precision, "recall": g.recall,
-                "counts": g.counts(), "dot": g.source}
+        return {
+            "svg": svg_inline(g.source),
+            "caption": g.caption,
+            "precision": g.precision,
+            "recall": g.recall,
+            "counts": g.counts(),
+            "dot": g.source,
+        }
     except MepError as e:
         return {"error": str(e)}
 
@@ -195,22 +260,36 @@ def run_data(directory: str | Path, graph: bool = True) -> dict[str, Any]:
     # the bag inside the folder (results.json's path names it; the folder may have moved since)
     names_ = [Path(str(results["bag"])).name] if results and results.get("bag") else []
     bag = next((d / n for n in [*names_, "bag"] if (d / n).exists()), None)
-    if bag is None and results is None and ((d / "metadata.yaml").is_file() or any(d.glob("*.mcap"))):
+    if (
+        bag is None
+        and results is None
+        and ((d / "metadata.yaml").is_file() or any(d.glob("*.mcap")))
+    ):
         bag = d  # a bag folder given on its own: its report without results.json's table
     if results is None and bag is None:
         raise ConfigError(f"{str(directory)[:200]}: no results.json and no bag: not a run folder")
     results = results or {}
-    out: dict[str, Any] = {"title": f"mep {results.get('mode', 'run')}: world {results.get('world', '?')}",
-                           "params": parameters(results), "results": results, "training": [], "strips": [],
-                           "links": [], "notes": []}
+    out: dict[str, Any] = {
+        "title": f"mep {results.get('mode', 'run')}: world {results.get('world', '?')}",
+        "params": parameters(results),
+        "results": results,
+        "training": [],
+        "strips": [],
+        "links": [],
+        "notes": [],
+    }
     if bag is not None:
         try:
             out.update(bag_data(bag))
-        except BagError as e:  # it names the bag; the reader's message may quote a parser's lines: one line here
+        except (
+            BagError
+        ) as e:  # it names the bag; the reader's message may quote a parser's lines: one line here
             raise BagError(" ".join(str(e).split())[:400]) from e
         out["links"].append(("bag", _rel(bag, d)))
     else:
-        out["notes"].append("no bag recorded (--no-record): no training timeline and no episode steps")
+        out["notes"].append(
+            "no bag recorded (--no-record): no training timeline and no episode steps"
+        )
     library = d / "library.json"
     if bag == d and not library.is_file():
         library = d.parent / "library.json"  # a bag folder inside its run folder
