@@ -42,6 +42,8 @@ REPO = Path(__file__).resolve().parents[2]
 VENV = Path(sys.prefix)
 # The README's workspace lines, run as written (test_the_readme_gives_these_lines keeps them in step).
 CLONE_LINE = "mkdir -p ~/ws/src && cd ~/ws/src && git clone <this repository> mep_ros && cd ~/ws"
+# Stood in for, not run: rosdep's database is not reachable from here; the venv holds what its keys name.
+ROSDEP_LINE = "rosdep install --from-paths src --ignore-src -y"
 BUILD_LINES = ["colcon build", "colcon build --packages-up-to mep_ros"]
 SOURCE_LINE = "source install/setup.bash"
 NS = f"/mep_ws{uuid.uuid4().hex[:6]}"
@@ -120,7 +122,7 @@ def py(env: dict[str, str], code: str, timeout: float = 120) -> str:
 def test_the_readme_gives_these_lines():
     for doc in ("README.md", "docs/ros.md"):
         text = (REPO / doc).read_text()
-        for line in [CLONE_LINE, *BUILD_LINES, SOURCE_LINE]:
+        for line in [CLONE_LINE, ROSDEP_LINE, *BUILD_LINES, SOURCE_LINE]:
             assert line in text, f"{doc} does not say {line!r}"
 
 
