@@ -1,10 +1,13 @@
-"""The fleet table of docs/fleet.md: N = 1, 2, 4 robots sharing one total of training steps, on one machine.
+"""The fleet table of docs/fleet.md: N = 1, 2, 4 robots sharing one total of training steps, on one
+machine.
 
-Each N is ``--seeds`` ``Fleet`` runs (``mep run --robots N``; N = 1 is the same code with one robot) in its own
-process and DDS domain (LOCALHOST), the total ``--train-steps`` split across the robots, every
-robot evaluated for ``--episodes`` episodes. Prints a markdown table; ``--json`` keeps the rows.
+Each N is ``--seeds`` ``Fleet`` runs (``mep run --robots N``; N = 1 is the same code with one robot)
+in its own process and DDS domain (LOCALHOST), the total ``--train-steps`` split across the robots,
+every robot evaluated for ``--episodes`` episodes. Prints a markdown table; ``--json`` keeps the
+rows.
 
-    .venv/bin/python scripts/bench_fleet.py --train-steps 5000 --episodes 10 --robots 1,2,4 --seeds 5
+    .venv/bin/python scripts/bench_fleet.py --train-steps 5000 --episodes 10 --robots 1,2,4 --seeds
+    5
 """
 
 from __future__ import annotations
@@ -38,8 +41,9 @@ def _run(n: int, seed: int, a: argparse.Namespace) -> dict | None:
         PYTHONPATH=str(REPO),
     )
     env.pop("ROS_STATIC_PEERS", None)
-    # Its own process group: Ctrl-C reaches it once, from here, and it gets the time to stop its nodes
-    # (subprocess.run kills a child 0.25 s after a KeyboardInterrupt, which left the robots' nodes running).
+    # Its own process group: Ctrl-C reaches it once, from here, and it gets the time to stop its
+    # nodes (subprocess.run kills a child 0.25 s after a KeyboardInterrupt, which left the robots'
+    # nodes running).
     p = subprocess.Popen(
         [
             sys.executable,

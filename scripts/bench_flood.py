@@ -1,11 +1,13 @@
 #!/usr/bin/env python3
-"""Memory under an unpaced flood of big transitions: RSS of every node before, at its peak and after (real processes).
+"""Memory under an unpaced flood of big transitions: RSS of every node before, at its peak and after
+(real processes).
 
-Starts world_sim, skill_server, goal_executor and recorder (own ROS_DOMAIN_ID, LOCALHOST discovery, a temp
-folder), waits until they are up, then publishes ``--count`` ``Transition`` messages carrying ``--mib`` MiB
-of random text each on ``world/transitions`` as fast as ``publish`` returns (no pacing: a reliable KEEP_LAST
-writer ``--depth`` deep, as a peer would), and samples each node's RSS (``/proc/<pid>/status``) every 50 ms
-until ``--settle`` s after the last message. Prints one row per node: before, peak, after, growth.
+Starts world_sim, skill_server, goal_executor and recorder (own ROS_DOMAIN_ID, LOCALHOST discovery,
+a temp folder), waits until they are up, then publishes ``--count`` ``Transition`` messages carrying
+``--mib`` MiB of random text each on ``world/transitions`` as fast as ``publish`` returns (no
+pacing: a reliable KEEP_LAST writer ``--depth`` deep, as a peer would), and samples each node's RSS
+(``/proc/<pid>/status``) every 50 ms until ``--settle`` s after the last message. Prints one row per
+node: before, peak, after, growth.
 
     python scripts/bench_flood.py --count 1000 --mib 1 --json flood.json
 """
@@ -62,7 +64,8 @@ def start_nodes(env: dict[str, str], ns: str, tmp: str) -> dict[str, subprocess.
 
 
 class PeakSampler:
-    """Each process's highest RSS, sampled every 50 ms on a thread between ``start`` and ``stop``."""
+    """Each process's highest RSS, sampled every 50 ms on a thread between ``start`` and
+    ``stop``."""
 
     def __init__(self, procs: dict[str, subprocess.Popen]) -> None:
         self.procs = procs
@@ -85,7 +88,8 @@ class PeakSampler:
 
 
 def flood_publisher(c, depth: int):
-    """A ``world/transitions`` writer ``depth`` deep, once the skill server and the recorder read it."""
+    """A ``world/transitions`` writer ``depth`` deep, once the skill server and the recorder read
+    it."""
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
     from mep_msgs.msg import Transition
@@ -111,7 +115,8 @@ def flood_publisher(c, depth: int):
 
 
 def publish_flood(pub, count: int, mib: float) -> float:
-    """Publish ``count`` transitions of ``mib`` MiB each as fast as ``publish`` returns; their seconds."""
+    """Publish ``count`` transitions of ``mib`` MiB each as fast as ``publish`` returns; their
+    seconds."""
     from mep_msgs.msg import Transition
 
     noise = os.urandom(int(mib * 2**20) // 2).hex()
@@ -140,7 +145,8 @@ def flood(
     ns: str | None = None,
     log_dir: str | None = None,
 ) -> dict:
-    """Start the four nodes, flood, measure; returns ``{"nodes": {name: {...}}, "seconds": s, ...}``."""
+    """Start the four nodes, flood, measure; returns ``{"nodes": {name: {...}}, "seconds": s,
+    ...}``."""
     env = dict(
         os.environ,
         ROS_DOMAIN_ID=str(domain),

@@ -1,15 +1,18 @@
 #!/usr/bin/env python3
-"""MEP cost benchmark: training cost per primitive step of every named variant, also as a multiple of the bare
-world step, and the decision cost (arm selection, batched P + UCB) as a skill's arm count grows (10, 100, 1000).
+"""MEP cost benchmark: training cost per primitive step of every named variant, also as a multiple
+of the bare world step, and the decision cost (arm selection, batched P + UCB) as a skill's arm
+count grows (10, 100, 1000).
 
-With ``--scale``: training cost per step and peak memory against the world's size instead: Mining (22
-actions) and generated worlds of 300, 1,000, 2,400 and 6,000 actions (``generator.wide_world_dict``, about
-8.7 actions per feature: 2,400 actions over 276 features), mep_plus, each training in its own process;
-with ``--baseline REV`` the same trainings of the learner at git revision REV run alternately with this
-tree's (or, with ``--at REV2``, with those of revision REV2), and the table shows both side by side.
+With ``--scale``: training cost per step and peak memory against the world's size instead: Mining
+(22 actions) and generated worlds of 300, 1,000, 2,400 and 6,000 actions
+(``generator.wide_world_dict``, about 8.7 actions per feature: 2,400 actions over 276 features),
+mep_plus, each training in its own process; with ``--baseline REV`` the same trainings of the
+learner at git revision REV run alternately with this tree's (or, with ``--at REV2``, with those of
+revision REV2), and the table shows both side by side.
 
 Usage: scripts/bench_learner.py [--world mining[,mining_v2,...]] [--steps 5000] [--seed 0]
-       scripts/bench_learner.py --scale [--steps 1000] [--sizes 22,300,1000,2400,6000] [--baseline REV] [--at REV]
+       scripts/bench_learner.py --scale [--steps 1000] [--sizes 22,300,1000,2400,6000] [--baseline
+       REV] [--at REV]
 Ratios are measured within one run, so they hold on a shared, noisy machine.
 """
 
@@ -72,7 +75,8 @@ SCALE_FEATURES = {300: 35, 1000: 115, 2400: 276, 6000: 690}
 
 
 def scale_worker(world_file: str, steps: int, seed: int) -> None:
-    """One training in this process: print ms per step, peak RSS and the library's size as one JSON line."""
+    """One training in this process: print ms per step, peak RSS and the library's size as one JSON
+    line."""
     import sklearn.linear_model  # noqa: F401  (imported by the first model fit: seconds, not training)
     import sklearn.svm  # noqa: F401
 

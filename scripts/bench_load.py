@@ -4,12 +4,13 @@
 Starts world_sim and skill_server (own ROS_DOMAIN_ID, LOCALHOST discovery), makes ``--transitions``
 random-policy steps of the world through ``world/act`` as a third party (bursts of 500 in flight,
 one episode each: the server did not cause them, so it learns them from the world's record,
-``world/history``), in blocks, and after each block waits until the server has learned all of them (``observations`` of its
-latched ``skill_server/library`` snapshot; a shortfall is reported as lost), then prints its RSS
-(``/proc/<pid>/status``), its arm count, and round-trip medians of ``skill_server/propose`` (the
-decision: arm choice by UCB over the skill's arms, plus a ``world/observe``), with two controls:
-``skill_server/list`` (no learner, no worker thread) and ``world/observe`` straight to world_sim.
-Ends with the ratios last/first block: memory bounded and decisions flat mean ratios near 1.
+``world/history``), in blocks, and after each block waits until the server has learned all of them
+(``observations`` of its latched ``skill_server/library`` snapshot; a shortfall is reported as
+lost), then prints its RSS (``/proc/<pid>/status``), its arm count, and round-trip medians of
+``skill_server/propose`` (the decision: arm choice by UCB over the skill's arms, plus a
+``world/observe``), with two controls: ``skill_server/list`` (no learner, no worker thread) and
+``world/observe`` straight to world_sim. Ends with the ratios last/first block: memory bounded and
+decisions flat mean ratios near 1.
 
     python scripts/bench_load.py --transitions 50000 --block 5000 --json load.json
 
@@ -192,7 +193,8 @@ class Load:
 
 
 def ratios(rows: list[dict]) -> dict[str, float]:
-    """Last block over first (medians of 3 blocks where one noisy block on a shared machine is not a trend)."""
+    """Last block over first (medians of 3 blocks where one noisy block on a shared machine is not a
+    trend)."""
     first, second, last = rows[0], rows[1], rows[-1]
     head, tail = rows[1:4], rows[-3:]
 

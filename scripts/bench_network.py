@@ -1,9 +1,10 @@
-"""Round trips of a typed service across two simulated hosts under loss, with/without the DDS profile.
+"""Round trips of a typed service across two simulated hosts under loss, with/without the DDS
+profile.
 
 The profile is config/dds/lossy_links.xml (Fast DDS: data writers' heartbeat period 100 ms).
 
 Needs root (network namespaces, nftables): the server runs on host B, the client on host A
-(test/multihost/netns.py builds them on a private bridge; nothing leaves the machine), the loss is
+(test/system/multihost/netns.py builds them on a private bridge; nothing leaves the machine), the loss is
 an nftables rule dropping LOSS % of the packets each host sends (both directions lossy). Each
 configuration makes CALLS calls one after another (10 s timeout each, longer than Fast DDS's 3 s
 default heartbeat period; a call that times out counts as a failure and as the timeout in the
@@ -23,12 +24,12 @@ import time
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(REPO / "test" / "multihost"))
+sys.path.insert(0, str(REPO / "test" / "system" / "multihost"))
 
 from netns import Hosts, nft_reason  # noqa: E402
 
 PROFILE = REPO / "config" / "dds" / "lossy_links.xml"
-PEER = REPO / "test" / "multihost" / "peer.py"
+PEER = REPO / "test" / "system" / "multihost" / "peer.py"
 
 
 def _pct(xs: list[float], q: float) -> float:
@@ -39,7 +40,8 @@ def _pct(xs: list[float], q: float) -> float:
 def measure(
     loss: int, profile: bool, calls: int, timeout: float, domain: int, logdir: Path
 ) -> dict:
-    """One configuration on fresh hosts: server on B, client on A, ``loss`` % dropped by each host."""
+    """One configuration on fresh hosts: server on B, client on A, ``loss`` % dropped by each
+    host."""
     env = dict(
         os.environ,
         PYTHONPATH=str(REPO),

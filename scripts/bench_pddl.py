@@ -1,14 +1,17 @@
 #!/usr/bin/env python3
-"""The PDDL benchmark suite: PDDLGym's smallest solvable problems as worlds, the learner against the oracle.
+"""The PDDL benchmark suite: PDDLGym's smallest solvable problems as worlds, the learner against the
+oracle.
 
-Fetches the PDDL files of the ``pddlgym`` 0.0.7 wheel into a cache (mep_ros.experiment.pddl_suite; nothing
-of its gym code is imported), grounds the two smallest solvable problems of each of 18 domains (<= 100
-features, <= 300 ground actions, plans <= 20 steps), runs ``mep experiment`` on them and prints one
-markdown table: features, actions, plan length, then per training budget the success (of the runs) and
-the mean steps over the oracle's on the successful runs, and the share of exactly learned conditions.
+Fetches the PDDL files of the ``pddlgym`` 0.0.7 wheel into a cache (mep_ros.experiment.pddl_suite;
+nothing of its gym code is imported), grounds the two smallest solvable problems of each of 18
+domains (<= 100 features, <= 300 ground actions, plans <= 20 steps), runs ``mep experiment`` on them
+and prints one markdown table: features, actions, plan length, then per training budget the success
+(of the runs) and the mean steps over the oracle's on the successful runs, and the share of exactly
+learned conditions.
 
 Usage: scripts/bench_pddl.py [--runs 5] [--steps 500,1000,5000] [--noise none|0.05] [--jobs 2]
-                             [--methods mep_plus] [--domains blocks,hanoi] [--out runs/pddl] [--seed 7000]
+                             [--methods mep_plus] [--domains blocks,hanoi] [--out runs/pddl] [--seed
+                             7000]
 """
 
 from __future__ import annotations

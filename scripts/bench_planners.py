@@ -40,7 +40,8 @@ def bare_step_us(world, n: int = 200_000) -> float:  # noqa: ANN001
 
 
 def fastsim_step_us(world, n: int = 200_000) -> float:  # noqa: ANN001
-    """Microseconds per ``FastSim.step`` (the method-call form of the planners' inlined transition)."""
+    """Microseconds per ``FastSim.step`` (the method-call form of the planners' inlined
+    transition)."""
     sim = FastSim(world)
     rng = random.Random(0)
     acts = [rng.randrange(world.n_actions) for _ in range(n)]

@@ -1,14 +1,15 @@
 #!/usr/bin/env python3
-"""ROS round-trip costs in one run: a bare typed service, one primitive step, one skill step (ratios).
+"""ROS round-trip costs in one run: a bare typed service, one primitive step, one skill step
+(ratios).
 
 1. bare: a ``mep_msgs/srv/Act`` server process that answers at once (the world's own request
    and response types, so the ratio isolates the world's work); a client (persistent executor +
    spin_once, the fast pattern) in this process.
 2. primitive: ``world/act`` of a world_sim process (one step, two typed publishes).
 3. skill step: ``skill_server/execute`` (service) and ``skill_server/execute_skill`` (action, at the
-   default ``feedback_period`` of 50 ms and at 0 = a feedback after every step) through the full stack
-   (this process -> skill_server -> world_sim), divided by the primitive steps taken; the three
-   interleaved on the same skill.
+   default ``feedback_period`` of 50 ms and at 0 = a feedback after every step) through the full
+   stack (this process -> skill_server -> world_sim), divided by the primitive steps taken; the
+   three interleaved on the same skill.
 Also the textbook ``spin_until_future_complete`` loop for contrast (grows with the call count).
 
 Usage: scripts/bench_ros.py [--calls 1000] [--domain-id 48]

@@ -1,5 +1,6 @@
 #!/usr/bin/env python3
-"""Cost through ROS as the world grows: readiness, primitive step, training per step, RSS, bag size, endpoints.
+"""Cost through ROS as the world grows: readiness, primitive step, training per step, RSS, bag size,
+endpoints.
 
 For worlds of 22 (mining), 100, 300 and 1,000 (and 3,000 with ``--big``) features (generated with
 ``mep worlds generate --nodes N --seed 4242``), in one run: world_sim + skill_server (+ recorder)

@@ -1,11 +1,13 @@
 #!/usr/bin/env python3
-"""Goals never trained (mep_ros.experiment.goals): planning over the learned model vs composing skills vs the oracle.
+"""Goals never trained (mep_ros.experiment.goals): planning over the learned model vs composing
+skills vs the oracle.
 
 Prints one row per world and method (success with its Wilson 95 % interval, mean steps of the
 successes, steps vs the oracle over the runs both solved) and writes every record to OUT/goals.jsonl
 (``--first N`` appends runs N.. to it, so a sweep continues where it stopped).
 
-    .venv/bin/python scripts/bench_stacks_goals.py --worlds baking,mining,mining_v2,random --runs 100 --jobs 2
+    .venv/bin/python scripts/bench_stacks_goals.py --worlds baking,mining,mining_v2,random --runs
+    100 --jobs 2
 """
 
 from __future__ import annotations

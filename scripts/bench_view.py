@@ -1,8 +1,9 @@
 #!/usr/bin/env python3
-"""Benchmark: what the live view costs training. ``mep run`` with and without ``--view`` (alternating, same seed,
-a fixed training budget), the view's page loaded as often as a browser on it reloads it; prints the
-training seconds of each run (results.json's ``train.seconds``), the CPU seconds of the whole run (its nodes
-included: a figure the machine's load does not change much) and the ratios of the medians.
+"""Benchmark: what the live view costs training. ``mep run`` with and without ``--view``
+(alternating, same seed, a fixed training budget), the view's page loaded as often as a browser on
+it reloads it; prints the training seconds of each run (results.json's ``train.seconds``), the CPU
+seconds of the whole run (its nodes included: a figure the machine's load does not change much) and
+the ratios of the medians.
 
     .venv/bin/python scripts/bench_view.py --pairs 3 --steps 5000
 """
@@ -28,8 +29,9 @@ MEP = [sys.executable, "-c", "import sys; from mep_ros.cli import main; sys.exit
 
 
 def own_cpu(pid: int) -> float:
-    """CPU seconds of process ``pid`` and of the children it has waited for (/proc/PID/stat utime, stime, cutime,
-    cstime): at the end of training, the orchestrator itself and the Graphviz runs of its view (the nodes still run)."""
+    """CPU seconds of process ``pid`` and of the children it has waited for (/proc/PID/stat utime,
+    stime, cutime, cstime): at the end of training, the orchestrator itself and the Graphviz runs of
+    its view (the nodes still run)."""
     fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
     return sum(int(x) for x in fields[11:15]) / os.sysconf("SC_CLK_TCK")
 

@@ -1,5 +1,6 @@
 #!/usr/bin/env python3
-"""Benchmark: primitive steps per second of the world engine, and World.step against LPH's GraphEnv.step.
+"""Benchmark: primitive steps per second of the world engine, and World.step against LPH's
+GraphEnv.step.
 
 Measures three paths, each over random actions (seeded): ``World.step`` (the environment, with
 its StepInfo), ``World.simulate`` (planners' noisy simulator) and ``World.apply`` (noise-free).
@@ -77,9 +78,11 @@ def bench(world, steps: int, reps: int) -> dict[str, float]:
     return out
 
 
-# ------------------------------------------------------------------------------------------ LPH's GraphEnv
+# ------------------------------------------------------------------------------------------ LPH's
+# GraphEnv
 def import_graph_env(folder: str):
-    """LPH's ``GraphEnv`` class from a checkout at ``folder`` (a ``gym`` stand-in when gym is missing)."""
+    """LPH's ``GraphEnv`` class from a checkout at ``folder`` (a ``gym`` stand-in when gym is
+    missing)."""
     root = Path(folder)
     if not (root / "lph" / "envs" / "AbsEnv.py").is_file():
         sys.exit(
@@ -112,7 +115,8 @@ def import_graph_env(folder: str):
 
 
 def lph_conditions(world) -> list | None:
-    """The world's conditions in LPH's encoding (tuple = AND, list = OR), or ``None`` if it has no such form."""
+    """The world's conditions in LPH's encoding (tuple = AND, list = OR), or ``None`` if it has no
+    such form."""
     out = []
     for i, a in enumerate(world.actions):
         e = a.effect

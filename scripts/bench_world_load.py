@@ -1,16 +1,18 @@
 #!/usr/bin/env python3
-"""World-file load benchmark: time to load generated chain worlds of 1k to 100k features, and time per byte.
+"""World-file load benchmark: time to load generated chain worlds of 1k to 100k features, and time
+per byte.
 
 Each world is a chain: feature ``fi`` is made by action ``ai`` whose condition is ``f(i-1) == 1``
 (so under ``dag: true`` the condition graph is one path as long as the world). The file is written
 to a temporary folder and read with :func:`mep_ros.core.world_file.load_world` (size cap, UTF-8
 check, YAML, validation, the DAG check), so the figure is what ``world_sim`` and ``mep run`` pay.
 
-    python scripts/bench_world_load.py                 # 1k, 10k, 40k, 100k features, dag: false and true
-    python scripts/bench_world_load.py --sizes 1000 10000 --no-dag
+    python scripts/bench_world_load.py                 # 1k, 10k, 40k, 100k features, dag: false and
+    true python scripts/bench_world_load.py --sizes 1000 10000 --no-dag
 
-``cpu s`` is this process's CPU time for the same load (steadier than the wall clock on a shared machine);
-``us/KB`` is time per kilobyte of file (wall, CPU): a flat column means loading is linear in the file size.
+``cpu s`` is this process's CPU time for the same load (steadier than the wall clock on a shared
+machine); ``us/KB`` is time per kilobyte of file (wall, CPU): a flat column means loading is linear
+in the file size.
 """
 
 from __future__ import annotations

@@ -1,7 +1,7 @@
 """What the benchmarks in scripts/ share: node processes started and stopped, RSS, percentiles.
 
 A benchmark imports it as ``benchkit`` (scripts/ is on ``sys.path`` when a script runs; a script
-loaded by path, as test/reliability/test_flood_memory.py does, puts it there first).
+loaded by path, as test/nodes/test_flood_memory.py does, puts it there first).
 """
 
 from __future__ import annotations
@@ -23,7 +23,8 @@ def node_command(name: str, namespace: str, params: Iterable[str] = ()) -> list[
 
 
 def stop(procs: Iterable[subprocess.Popen], timeout: float = 20.0) -> None:
-    """SIGINT to every process still running, then wait up to ``timeout`` s for each (killed after)."""
+    """SIGINT to every process still running, then wait up to ``timeout`` s for each (killed
+    after)."""
     procs = list(procs)
     for p in procs:
         if p.poll() is None:

@@ -1,18 +1,21 @@
 #!/usr/bin/env python3
-"""Experiment: how well each learner variant learns the demo robot cells, in process, on the robots' own physics.
+"""Experiment: how well each learner variant learns the demo robot cells, in process, on the robots'
+own physics.
 
-The robot processes' physics (``Cell`` of ``examples/tabletop_robot.py`` and ``examples/parcel_robot.py``:
-hidden success rules, failed calls, sensor noise) are driven without ROS through a port that does what
-the bridge does: the features are the robot file's predicates over the sensors' readings, a guard that
-does not hold refuses the step (no call), a failed call is still a step. A run = a fresh cell and learner
-with the run's seed, training for the budget (or until learned, the budget the cap), then the robot file's
-evaluation episodes (10), each from a reset, at most ``episode_length`` steps, as ``mep run --robot`` does.
-An oracle (the hand-written shortest policy, re-planned after every step) plays the same number of episodes
-on a cell of the same seed: the floor on steps.
+The robot processes' physics (``Cell`` of ``examples/tabletop_robot.py`` and
+``examples/parcel_robot.py``: hidden success rules, failed calls, sensor noise) are driven without
+ROS through a port that does what the bridge does: the features are the robot file's predicates over
+the sensors' readings, a guard that does not hold refuses the step (no call), a failed call is still
+a step. A run = a fresh cell and learner with the run's seed, training for the budget (or until
+learned, the budget the cap), then the robot file's evaluation episodes (10), each from a reset, at
+most ``episode_length`` steps, as ``mep run --robot`` does. An oracle (the hand-written shortest
+policy, re-planned after every step) plays the same number of episodes on a cell of the same seed:
+the floor on steps.
 
-    python scripts/robot_learning.py [--cells tabletop,parcel] [--variants mep,mep_plus] [--budgets 400,800,auto:800]
-                                     [--place [--place-allowed EXPR]] [--runs 50] [--seed 1000] [--jobs 2]
-                                     [--out /tmp/robot_learning.json]
+    python scripts/robot_learning.py [--cells tabletop,parcel] [--variants mep,mep_plus] [--budgets
+    400,800,auto:800]
+                                     [--place [--place-allowed EXPR]] [--runs 50] [--seed 1000]
+                                     [--jobs 2] [--out /tmp/robot_learning.json]
 """
 
 from __future__ import annotations
@@ -123,7 +126,8 @@ CELLS = {"tabletop": tabletop, "parcel": parcel}
 
 
 class CellPort:
-    """A WorldPort over a robot cell's physics that does what the bridge does (predicates, guards, readback)."""
+    """A WorldPort over a robot cell's physics that does what the bridge does (predicates, guards,
+    readback)."""
 
     def __init__(
         self, spec: RobotSpec, cell: Any, readings: dict[str, str], calls: dict[str, Callable]
@@ -154,7 +158,8 @@ class CellPort:
 
 
 def _spec(cell: str, place: bool | str) -> RobotSpec:
-    """The cell's robot file; for the tabletop with ``place``, plus a 'place' action (a string: its ``allowed`` guard)."""
+    """The cell's robot file; for the tabletop with ``place``, plus a 'place' action (a string: its
+    ``allowed`` guard)."""
     spec = load_robot(REPO / "config" / "robots" / f"{cell}.yaml")
     if (
         cell == "tabletop" and place
@@ -173,7 +178,8 @@ def _spec(cell: str, place: bool | str) -> RobotSpec:
 
 
 def _config(variant: str):
-    """The learner settings of an MEP method id of the experiment (``mep``, ``mep_plus-no_goal_share``, ...)."""
+    """The learner settings of an MEP method id of the experiment (``mep``,
+    ``mep_plus-no_goal_share``, ...)."""
     try:
         config = getattr(get_planner(variant), "config", None)
     except UnknownNameError as e:

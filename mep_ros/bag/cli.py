@@ -1,4 +1,5 @@
-"""``mep bag info|learn|report|replay|recover``: offline tools on the typed bags the recorder writes.
+"""``mep bag info|learn|report|replay|recover``: offline tools on the typed bags the recorder
+writes.
 
 ``info``, ``learn`` and ``report`` read with rosbags and import no rclpy (only ``replay`` does,
 when it runs). Bags of the old JSON-in-String format are refused, naming the format.
@@ -121,7 +122,8 @@ def cmd_info(args: argparse.Namespace) -> int:
 
 # ------------------------------------------------------------------------------------ learn
 def world_of(b: Any) -> tuple[Any, Any]:
-    """``(WorldInterface, message)`` of the recorded ``world/description`` (the last one; validated)."""
+    """``(WorldInterface, message)`` of the recorded ``world/description`` (the last one;
+    validated)."""
     from mep_ros.ros.world.messages import interface_of
 
     last = None
@@ -143,14 +145,16 @@ def has_record(b: Any) -> bool:
 
 
 def transitions_of(b: Any, iface: Any, unconfirmed: bool = False) -> tuple[list[Any], Any]:
-    """What a learner takes of the recorded transitions of world ``iface``, by the live intake's rules
-    (:mod:`mep_ros.ros.world.admission`): the world's record (``world/record``, its history as the recorder copied it),
-    each (session, seq) once, in seq order; the topic copies (``world/transitions``) only judged against it.
-    Returns the steps and the :class:`~mep_ros.ros.world.admission.OfflineIntake` (its counts).
+    """What a learner takes of the recorded transitions of world ``iface``, by the live intake's
+    rules (:mod:`mep_ros.ros.world.admission`): the world's record (``world/record``, its history as
+    the recorder copied it), each (session, seq) once, in seq order; the topic copies
+    (``world/transitions``) only judged against it. Returns the steps and the
+    :class:`~mep_ros.ros.world.admission.OfflineIntake` (its counts).
 
-    A bag without a world record (recorded before the recorder copied it, with ``world_record:=false``, or of a
-    world whose history never answered) is refused unless ``unconfirmed``: then its topic copies stand for the
-    record, the copies of a (session, seq) that disagree refused."""
+    A bag without a world record (recorded before the recorder copied it, with
+    ``world_record:=false``, or of a world whose history never answered) is refused unless
+    ``unconfirmed``: then its topic copies stand for the record, the copies of a (session, seq) that
+    disagree refused."""
     from mep_ros.ros.world.admission import OfflineIntake
 
     intake = OfflineIntake(iface)
@@ -178,7 +182,8 @@ def learn_from_bag(
     config: dict[str, Any] | None = None,
     unconfirmed: bool = False,
 ) -> dict[str, Any]:
-    """Rebuild a library from a bag's transitions (learning from someone else's log); save it to ``out``."""
+    """Rebuild a library from a bag's transitions (learning from someone else's log); save it to
+    ``out``."""
     from mep_ros.core.learner import MepAgent, MepConfig, save_library
 
     with _open(path) as b:
@@ -504,7 +509,8 @@ def replay(
     wait: float = 1.0,
     context: Any = None,
 ) -> dict[str, Any]:
-    """Republish a bag's topics (raw CDR) with the recorded QoS and timing; returns counts per topic."""
+    """Republish a bag's topics (raw CDR) with the recorded QoS and timing; returns counts per
+    topic."""
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
 

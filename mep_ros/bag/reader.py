@@ -1,4 +1,5 @@
-"""Reading mep bags with rosbags (an independent reader): connections, raw and decoded typed messages.
+"""Reading mep bags with rosbags (an independent reader): connections, raw and decoded typed
+messages.
 
 Messages are decoded with a typestore built from the Jazzy standard types plus the bag's own
 ``ros2msg`` schemas (see :mod:`mep_ros.bag.types`), so any recorded type decodes without the
@@ -29,9 +30,11 @@ OLD_FORMAT = "mep JSON-in-std_msgs/msg/String format (mep_ros before the typed m
 
 
 def regular_file(p: Path) -> Path:
-    """``p`` if it is a regular file (not followed if a symlink to one is fine); else a one-line BagError.
+    """``p`` if it is a regular file (not followed if a symlink to one is fine); else a one-line
+    BagError.
 
-    A FIFO named ``x.mcap`` would block the reader's open() forever, a device would be read without end.
+    A FIFO named ``x.mcap`` would block the reader's open() forever, a device would be read without
+    end.
     """
     try:
         st = p.stat()
@@ -45,7 +48,8 @@ def regular_file(p: Path) -> Path:
 
 
 def bag_paths(path: str | os.PathLike[str]) -> list[Path]:
-    """What to give AnyReader: a bag directory with metadata.yaml, or a single .mcap file (regular files only)."""
+    """What to give AnyReader: a bag directory with metadata.yaml, or a single .mcap file (regular
+    files only)."""
     try:
         return _bag_paths(Path(path))
     except (
@@ -88,7 +92,8 @@ def _bag_paths(p: Path) -> list[Path]:
 
 
 def typestore_of(connections: list[Any]) -> Any:
-    """A rosbags typestore: Jazzy's standard types plus every ``ros2msg`` schema of ``connections``."""
+    """A rosbags typestore: Jazzy's standard types plus every ``ros2msg`` schema of
+    ``connections``."""
     ts = jazzy()
     done: set[str] = set()
     for c in connections:
@@ -104,7 +109,8 @@ MAX_SKIPPED_SHOWN = 20
 
 
 class Bag:
-    """A read-only view of a bag: connections, raw messages and messages decoded to structured objects."""
+    """A read-only view of a bag: connections, raw messages and messages decoded to structured
+    objects."""
 
     def __init__(self, path: str | os.PathLike[str], *, allow_old: bool = False) -> None:
         self.path = Path(path)
@@ -171,7 +177,8 @@ class Bag:
             yield c.topic, c.msgtype, t, raw
 
     def deserialize(self, raw: bytes, msgtype: str) -> Any:
-        """One message decoded with the bag's typestore (a rosbags dataclass with the message's fields)."""
+        """One message decoded with the bag's typestore (a rosbags dataclass with the message's
+        fields)."""
         try:
             return self.typestore.deserialize_cdr(raw, msgtype)
         except Exception as e:  # noqa: BLE001 - KeyError for an unknown type, SerdeError, ...
@@ -182,12 +189,12 @@ class Bag:
     def decoded(
         self, topics: list[str] | None = None, raw: bool = False
     ) -> Iterator[tuple[str, int, Any]]:
-        """``(topic, timestamp_ns, message)`` of ``topics`` (default: all), decoded one by one, in time order
-        (with ``raw``: ``(topic, timestamp_ns, (message, cdr_bytes))``).
+        """``(topic, timestamp_ns, message)`` of ``topics`` (default: all), decoded one by one, in
+        time order (with ``raw``: ``(topic, timestamp_ns, (message, cdr_bytes))``).
 
-        A message that does not decode is skipped and counted in :attr:`undecodable` with where it is
-        (:attr:`skipped`: topic, its index among that topic's messages, its time and why); one bad
-        message never spoils the rest of the bag.
+        A message that does not decode is skipped and counted in :attr:`undecodable` with where it
+        is (:attr:`skipped`: topic, its index among that topic's messages, its time and why); one
+        bad message never spoils the rest of the bag.
         """
         index: Counter[str] = Counter()
         for topic, msgtype, t, data in self.messages(topics):
@@ -212,8 +219,9 @@ class Bag:
             )
 
     def mep(self, rel: str, raw: bool = False) -> Iterator[tuple[int, Any]]:
-        """``(timestamp_ns, message)`` of the typed mep topics ending in ``rel`` (e.g. ``world/transitions``);
-        with ``raw``, ``(timestamp_ns, (message, cdr_bytes))``. Undecodable ones are skipped (:meth:`decoded`)."""
+        """``(timestamp_ns, message)`` of the typed mep topics ending in ``rel`` (e.g.
+        ``world/transitions``); with ``raw``, ``(timestamp_ns, (message, cdr_bytes))``. Undecodable
+        ones are skipped (:meth:`decoded`)."""
         want = MEP_TOPICS.get(rel)
         topics = [
             c.topic
@@ -224,7 +232,8 @@ class Bag:
             yield t, msg
 
     def skips(self) -> dict[str, Any]:
-        """What did not decode so far: the count per topic and the first :data:`MAX_SKIPPED_SHOWN` (topic, index)."""
+        """What did not decode so far: the count per topic and the first :data:`MAX_SKIPPED_SHOWN`
+        (topic, index)."""
         return {
             "undecodable": sum(self.undecodable.values()),
             "per_topic": dict(sorted(self.undecodable.items())),

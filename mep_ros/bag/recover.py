@@ -33,7 +33,8 @@ MAX_LISTED = 20
 
 
 class _Decoder:
-    """Decodes a message of a channel against its schema (a typestore per schema); None if it can."""
+    """Decodes a message of a channel against its schema (a typestore per schema); None if it
+    can."""
 
     def __init__(self) -> None:
         self.stores: dict[int, tuple[Any, str] | None] = {}
@@ -130,7 +131,8 @@ def _qos(channel: Channel) -> list[dict[str, Any]]:
 def recover(
     src: str | os.PathLike[str], out: str | os.PathLike[str] | None = None
 ) -> RecoverReport:
-    """Rewrite every readable message of bag ``src`` into the new bag ``out`` (default ``<src>_recovered``)."""
+    """Rewrite every readable message of bag ``src`` into the new bag ``out`` (default
+    ``<src>_recovered``)."""
     src = Path(src)
     files = _files(src)
     dst = Path(out) if out else src.with_name(src.name.split(".mcap")[0] + "_recovered")
@@ -186,8 +188,9 @@ def recover(
 
 
 def scan(src: str | os.PathLike[str]) -> dict[str, int]:
-    """Messages per topic readable now in bag ``src``, the file being written included (stream-read up to the
-    last flushed chunk); for watching a live recording. Never raises on a damaged or growing file."""
+    """Messages per topic readable now in bag ``src``, the file being written included (stream-read
+    up to the last flushed chunk); for watching a live recording. Never raises on a damaged or
+    growing file."""
     counts: dict[str, int] = {}
     try:
         files = _files(Path(src))

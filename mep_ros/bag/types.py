@@ -1,4 +1,5 @@
-"""Full ``ros2msg`` schema texts of installed interface types, and a rosbags typestore that reads them back.
+"""Full ``ros2msg`` schema texts of installed interface types, and a rosbags typestore that reads
+them back.
 
 The MCAP schema of a channel is, as rosbag2 writes it, the type's own definition followed, for
 each type it uses (recursively, each once), by a line of 80 ``=``, a line ``MSG: pkg/msg/Type``
@@ -11,7 +12,8 @@ rosidl composes them:
 * ``pkg/srv/X_Event`` (service introspection): ``service_msgs/ServiceEventInfo info``,
   ``X_Request[<=1] request``, ``X_Response[<=1] response``;
 * ``pkg/action/X_Goal`` / ``X_Result`` / ``X_Feedback``: the three parts of ``X.action``;
-* ``pkg/action/X_FeedbackMessage`` (topic ``<action>/_action/feedback``): ``goal_id`` and ``feedback``;
+* ``pkg/action/X_FeedbackMessage`` (topic ``<action>/_action/feedback``): ``goal_id`` and
+  ``feedback``;
 * ``pkg/action/X_SendGoal_*`` / ``X_GetResult_*`` (the action's services, their events too).
 
 In the parts of ``.srv`` and ``.action`` files a type name without a package is written out as
@@ -41,10 +43,12 @@ from mep_ros.ros.robot.interfaces import interface_class
 
 SEP = "=" * 80
 
-#: the channel where the recorder copies a world's own record (its world/history): a bag name, never a topic
+#: the channel where the recorder copies a world's own record (its world/history): a bag name, never
+#: a topic
 WORLD_RECORD = "world/record"
 
-#: mep topics (relative names) and the typed message each carries; the old format had String on all of them
+#: mep topics (relative names) and the typed message each carries; the old format had String on all
+#: of them
 MEP_TOPICS = {
     names.WORLD_STATE: "mep_msgs/msg/State",
     names.WORLD_TRANSITIONS: "mep_msgs/msg/Transition",
@@ -107,7 +111,8 @@ _PART_SEP = re.compile(r"^---\s*$", re.MULTILINE)
 
 
 def split_type(msgtype: str) -> tuple[str, str, str]:
-    """``("pkg", "msg"|"srv"|"action", "Type")`` of ``pkg/msg/Type`` (``pkg/Type`` means ``pkg/msg/Type``)."""
+    """``("pkg", "msg"|"srv"|"action", "Type")`` of ``pkg/msg/Type`` (``pkg/Type`` means
+    ``pkg/msg/Type``)."""
     parts = msgtype.split("/")
     if len(parts) == 2:
         parts = [parts[0], "msg", parts[1]]
@@ -117,7 +122,8 @@ def split_type(msgtype: str) -> tuple[str, str, str]:
 
 
 def full_name(ref: str, package: str) -> str:
-    """The ``pkg/ns/Type`` a field type names inside ``package`` (a bare name is ``package/msg/Type``)."""
+    """The ``pkg/ns/Type`` a field type names inside ``package`` (a bare name is
+    ``package/msg/Type``)."""
     if "/" not in ref:
         return f"{package}/msg/{ref}"
     pkg, ns, name = split_type(ref)
@@ -125,7 +131,8 @@ def full_name(ref: str, package: str) -> str:
 
 
 def _prefixes() -> list[Path]:
-    """Install prefixes to look in: AMENT_PREFIX_PATH, then this interpreter's (the venv holds the wheels)."""
+    """Install prefixes to look in: AMENT_PREFIX_PATH, then this interpreter's (the venv holds the
+    wheels)."""
     out = [Path(p) for p in os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep) if p]
     for p in (sys.prefix, sys.base_prefix):
         if Path(p) not in out:
@@ -135,7 +142,8 @@ def _prefixes() -> list[Path]:
 
 @lru_cache(maxsize=None)
 def _share(package: str) -> Path:
-    """``share/<package>`` of an installed interface package (ament index first, then the prefixes)."""
+    """``share/<package>`` of an installed interface package (ament index first, then the
+    prefixes)."""
     try:
         from ament_index_python.packages import get_package_share_directory
 
@@ -202,7 +210,8 @@ _BASIC = {
 
 
 def _slot_text(slot: Any) -> str:
-    """The .msg type of a rosidl type (``rosidl_parser.definition``) of a generated message class."""
+    """The .msg type of a rosidl type (``rosidl_parser.definition``) of a generated message
+    class."""
     from rosidl_parser import definition as d
 
     if isinstance(slot, d.Array):
@@ -228,8 +237,8 @@ def _slot_text(slot: Any) -> str:
 
 
 def definition_from_class(msgtype: str) -> str:
-    """The definition of ``msgtype`` from its generated Python class (fields only: no comments or constants);
-    for types installed without their interface files."""
+    """The definition of ``msgtype`` from its generated Python class (fields only: no comments or
+    constants); for types installed without their interface files."""
     cls = message_class(msgtype)
     fields = cls.get_fields_and_field_types()
     lines = [f"{_slot_text(slot)} {name}" for name, slot in zip(fields, cls.SLOT_TYPES)]
@@ -237,7 +246,8 @@ def definition_from_class(msgtype: str) -> str:
 
 
 def own_definition(msgtype: str) -> str:
-    """The definition of ``msgtype`` alone (no dependencies): its installed interface file, else its class."""
+    """The definition of ``msgtype`` alone (no dependencies): its installed interface file, else its
+    class."""
     try:
         return _own_definition(msgtype)
     except BagError as e:
@@ -295,7 +305,8 @@ def dependencies(text: str, package: str) -> list[str]:
 
 @lru_cache(maxsize=256)
 def msgdef(msgtype: str) -> str:
-    """The full ``ros2msg`` schema text of ``msgtype`` (its definition, then every dependency once)."""
+    """The full ``ros2msg`` schema text of ``msgtype`` (its definition, then every dependency
+    once)."""
     pkg, ns, name = split_type(msgtype)
     root = f"{pkg}/{ns}/{name}"
     try:
@@ -322,7 +333,8 @@ def msgdef(msgtype: str) -> str:
 
 
 def _from_typestore(msgtype: str) -> str | None:
-    """rosbags' own text of a standard type whose interface package is not installed (None if unknown)."""
+    """rosbags' own text of a standard type whose interface package is not installed (None if
+    unknown)."""
     ts = jazzy()
     if msgtype not in ts.fielddefs:
         return None
@@ -331,8 +343,9 @@ def _from_typestore(msgtype: str) -> str | None:
 
 
 def message_class(msgtype: str) -> Any:
-    """The Python class of an installed ``pkg/msg/T``, ``pkg/srv/T_Event`` (and _Request, _Response) or
-    ``pkg/action/T_FeedbackMessage`` (and the other action parts): needed even for raw subscriptions."""
+    """The Python class of an installed ``pkg/msg/T``, ``pkg/srv/T_Event`` (and _Request, _Response)
+    or ``pkg/action/T_FeedbackMessage`` (and the other action parts): needed even for raw
+    subscriptions."""
     pkg, ns, name = split_type(msgtype)
     try:
         return interface_class(pkg, ns, name)
@@ -346,7 +359,8 @@ def jazzy() -> Any:
 
 
 def types_of_schema(text: str, msgtype: str) -> dict[str, Any]:
-    """rosbags type definitions of one schema text, with ``pkg/srv/X`` types also under their real names."""
+    """rosbags type definitions of one schema text, with ``pkg/srv/X`` types also under their real
+    names."""
     typs = dict(get_types_from_msg(text, msgtype))
     for key in list(typs):
         if "/srv/msg/" in key:
@@ -355,7 +369,8 @@ def types_of_schema(text: str, msgtype: str) -> dict[str, Any]:
 
 
 def _wire(value: Any) -> Any:
-    """A rosbags field list with the aliases of one byte (char, byte = uint8) made equal, tuples as lists."""
+    """A rosbags field list with the aliases of one byte (char, byte = uint8) made equal, tuples as
+    lists."""
     if isinstance(value, (list, tuple)):
         return [_wire(v) for v in value]
     return "uint8" if value in ("char", "byte", "octet") else value
@@ -364,8 +379,9 @@ def _wire(value: Any) -> Any:
 def register_schema(ts: Any, text: str, msgtype: str) -> None:
     """Register a bag schema in rosbags typestore ``ts`` (see the module doc for service names).
 
-    A type ``ts`` already has with the same fields is kept as it is (a schema may lack its constants,
-    or word them differently); one with other fields is a conflict, named in the BagError."""
+    A type ``ts`` already has with the same fields is kept as it is (a schema may lack its
+    constants, or word them differently); one with other fields is a conflict, named in the
+    BagError."""
     try:
         typs = types_of_schema(text, msgtype)
     except Exception as e:  # noqa: BLE001 - rosbags raises TypesysError and parser errors

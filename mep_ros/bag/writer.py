@@ -47,7 +47,8 @@ def qos_dict(
     reliability: str = "reliable",
     durability: str = "volatile",
 ) -> dict[str, Any]:
-    """One rosbag2 (metadata v9) QoS profile; every key present (rosbag2's decoder requires them all)."""
+    """One rosbag2 (metadata v9) QoS profile; every key present (rosbag2's decoder requires them
+    all)."""
     return {
         "history": history,
         "depth": int(depth),
@@ -118,8 +119,9 @@ class BagWriter:
         max_total_bytes: int = 0,
         max_files: int = 0,
     ) -> None:
-        """``dir_fd``: the bag directory already opened (e.g. by :func:`mep_ros.ros.process.paths.open_folder`;
-        the writer owns it then): every file is created and renamed relative to it, never by path."""
+        """``dir_fd``: the bag directory already opened (e.g. by
+        :func:`mep_ros.ros.process.paths.open_folder`; the writer owns it then): every file is
+        created and renamed relative to it, never by path."""
         self.path = Path(path)
         if dir_fd is None:
             try:
@@ -210,7 +212,8 @@ class BagWriter:
         self.write_metadata()
 
     def rotate(self) -> None:
-        """Finish the current file and start the next one (or stop, when ``max_files`` are written)."""
+        """Finish the current file and start the next one (or stop, when ``max_files`` are
+        written)."""
         self._close_file()
         if self.max_files and len(self.files) >= self.max_files:
             self._stop(f"max_files: {len(self.files)} file(s) written, the most allowed")
@@ -218,7 +221,8 @@ class BagWriter:
         self._open_file()
 
     def _stop(self, why: str) -> None:
-        """Finish the open file (if any) and write nothing more: later messages are counted in ``dropped``."""
+        """Finish the open file (if any) and write nothing more: later messages are counted in
+        ``dropped``."""
         self._close_file()
         self.stopped = why
 
@@ -257,7 +261,8 @@ class BagWriter:
         return t
 
     def write(self, topic: str, stamp_ns: int, data: bytes) -> bool:
-        """Write one serialized (CDR) message on a registered topic; False if refused (oversized) or dropped (stopped)."""
+        """Write one serialized (CDR) message on a registered topic; False if refused (oversized) or
+        dropped (stopped)."""
         t = self.topics.get(topic)
         if t is None:
             raise BagError(f"topic {topic} was not added to the bag")
@@ -325,7 +330,8 @@ class BagWriter:
 def write_metadata(
     path: Path, files: list[FileInfo], topics: list[Topic], dir_fd: int | None = None
 ) -> None:
-    """Write a rosbag2 v9 ``metadata.yaml`` describing ``files`` and ``topics`` (in ``dir_fd`` if given, else ``path``)."""
+    """Write a rosbag2 v9 ``metadata.yaml`` describing ``files`` and ``topics`` (in ``dir_fd`` if
+    given, else ``path``)."""
     starts = [f.start_ns for f in files if f.count]
     ends = [f.end_ns for f in files if f.count]
     start = min(starts) if starts else 0

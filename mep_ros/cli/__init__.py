@@ -62,7 +62,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 130
     except BrokenPipeError:
         # the reader is gone: what is still buffered for stdout would fail again at exit (Python's
-        # "Exception ignored ... BrokenPipeError"), so stdout goes to /dev/null first (Python docs, SIGPIPE)
+        # "Exception ignored ... BrokenPipeError"), so stdout goes to /dev/null first (Python docs,
+        # SIGPIPE)
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 141
 

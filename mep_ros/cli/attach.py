@@ -1,9 +1,11 @@
-"""``mep attach``: train, evaluate and report with nodes started elsewhere (other hosts, containers), starting none.
+"""``mep attach``: train, evaluate and report with nodes started elsewhere (other hosts,
+containers), starting none.
 
-``mep attach --commands --out DIR ...`` prints the command line of every node a run with those options
-needs (start each where it should run); ``mep attach --out DIR ...`` with the same options then waits
-for them, trains, evaluates and writes ``DIR/results.json`` as ``mep run`` does, and leaves the nodes
-running. The domain and discovery come from the options or the environment, as for ``mep run``.
+``mep attach --commands --out DIR ...`` prints the command line of every node a run with those
+options needs (start each where it should run); ``mep attach --out DIR ...`` with the same options
+then waits for them, trains, evaluates and writes ``DIR/results.json`` as ``mep run`` does, and
+leaves the nodes running. The domain and discovery come from the options or the environment, as for
+``mep run``.
 """
 
 from __future__ import annotations

@@ -1,4 +1,5 @@
-"""``mep bag info|learn|report|replay|recover``: registers the sub-commands of :mod:`mep_ros.bag.cli`."""
+"""``mep bag info|learn|report|replay|recover``: registers the sub-commands of
+:mod:`mep_ros.bag.cli`."""
 
 from __future__ import annotations
 

@@ -1,4 +1,5 @@
-"""The command line of ``mep run`` / ``mep serve``: its options, their argparse types, and the ``Options`` they make."""
+"""The command line of ``mep run`` / ``mep serve``: its options, their argparse types, and the
+``Options`` they make."""
 
 from __future__ import annotations
 
@@ -14,10 +15,12 @@ from mep_ros.ros.process.domain import MAX_DOMAIN_ID, check_domain_id
 
 
 def out_dir(value: str) -> str:
-    """``--out``: a directory that is empty or can be created (checked by creating and removing a probe in it).
+    """``--out``: a directory that is empty or can be created (checked by creating and removing a
+    probe in it).
 
     Raises:
-        argparse.ArgumentTypeError: naming the path and the reason (argparse prints it on one line, exit 2).
+        argparse.ArgumentTypeError: naming the path and the reason (argparse prints it on one line,
+        exit 2).
     """
     if not value:
         return value  # the default, runs/<timestamp>
@@ -47,7 +50,8 @@ def out_dir(value: str) -> str:
 
 
 def train_steps_arg(value: str) -> tuple[int | None, bool]:
-    """``--train-steps``: an integer >= 0, ``auto`` or ``auto:CAP`` -> (steps or None, until learned)."""
+    """``--train-steps``: an integer >= 0, ``auto`` or ``auto:CAP`` -> (steps or None, until
+    learned)."""
     from mep_ros.core.learner.stopping import parse_budget
 
     try:
@@ -68,8 +72,8 @@ def port_arg(value: str) -> int:
 
 
 def add_arguments(p: argparse.ArgumentParser, *, attach: bool = False) -> None:
-    """The options of ``mep run`` (``attach``: those of ``mep attach``, which starts no node: ``--out`` is required
-    and may hold the nodes' own files; no ``--restart`` or ``--library``)."""
+    """The options of ``mep run`` (``attach``: those of ``mep attach``, which starts no node:
+    ``--out`` is required and may hold the nodes' own files; no ``--restart`` or ``--library``)."""
     p.add_argument(
         "--world", default="mining", help="built-in world or world file (default mining)"
     )
@@ -182,8 +186,9 @@ def add_serve_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def options_from_args(a: argparse.Namespace, serve: bool = False) -> Options:
-    """The :class:`Options` of parsed ``mep run`` / ``mep serve`` arguments: the training budget and episodes from
-    the options, else the robot file's, else until learned (at most :data:`DEFAULT_TRAIN_CAP` steps) and 10.
+    """The :class:`Options` of parsed ``mep run`` / ``mep serve`` arguments: the training budget and
+    episodes from the options, else the robot file's, else until learned (at most
+    :data:`DEFAULT_TRAIN_CAP` steps) and 10.
 
     Raises:
         ConfigError: ``--domain-id`` outside 0..232, or a robot file that does not load.

@@ -1,4 +1,5 @@
-"""``mep report RUN_DIR``: write (again) the HTML report of a run from its folder (results.json, bag, library)."""
+"""``mep report RUN_DIR``: write (again) the HTML report of a run from its folder (results.json,
+bag, library)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,5 @@
-"""``mep robot check FILE``: validate a robot file, list what it uses and whether that is up, read the state once."""
+"""``mep robot check FILE``: validate a robot file, list what it uses and whether that is up, read
+the state once."""
 
 from __future__ import annotations
 
@@ -79,7 +80,9 @@ def _summary(spec: RobotSpec) -> list[str]:
 
 def cmd_check(args: argparse.Namespace) -> int:
     spec = load_robot(args.file)
-    try:  # through ros.robot: it needs rclpy, so a missing ROS 2 install is told here (or tolerated by --offline)
+    # through ros.robot: it needs rclpy, so a missing ROS 2 install is told here (or tolerated by
+    # --offline)
+    try:
         from ..ros.robot.resolve import resolve
     except ImportError as e:
         if not args.offline:

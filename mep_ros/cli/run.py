@@ -1,4 +1,5 @@
-"""``mep run`` and ``mep serve``: the orchestrated ROS 2 system (start the nodes, train, evaluate or serve, report)."""
+"""``mep run`` and ``mep serve``: the orchestrated ROS 2 system (start the nodes, train, evaluate or
+serve, report)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,5 @@
-"""Run the experiment's tasks on an existing Dask distributed cluster (``mep experiment --scheduler ADDRESS``).
+"""Run the experiment's tasks on an existing Dask distributed cluster (``mep experiment --scheduler
+ADDRESS``).
 
 The driver (this process) stays the only writer of ``runs.jsonl``, exactly as with local processes:
 the cluster only computes records. So resume works unchanged, and a task whose worker dies is
@@ -54,7 +55,8 @@ def worker_info() -> dict[str, Any]:
 
 
 def run_task(task: Task, world_text: str | None) -> dict[str, Any]:
-    """Worker side: the record of ``task``, its world built from ``world_text`` (cached per content).
+    """Worker side: the record of ``task``, its world built from ``world_text`` (cached per
+    content).
 
     ``None``: a generated world (``deep:<seed>``), which the worker generates itself from its seed.
     """
@@ -67,14 +69,16 @@ def run_task(task: Task, world_text: str | None) -> dict[str, Any]:
 
 
 def task_key(task: Task) -> str:
-    """The Dask key of a task: its run key and seed, so a resubmission is recognisably the same run."""
+    """The Dask key of a task: its run key and seed, so a resubmission is recognisably the same
+    run."""
     return f"mep-run-{task.world}-{task.method}-{task.run}-{task.seed}"
 
 
 def iterate(
     tasks: Sequence[Task], address: str, log: Callable[[str], None] | None = None
 ) -> Iterator[dict[str, Any]]:
-    """Yield the record of every task as the cluster at ``address`` finishes it (at most one per run key).
+    """Yield the record of every task as the cluster at ``address`` finishes it (at most one per run
+    key).
 
     Raises:
         ConfigError: no ``distributed`` package, the scheduler does not answer, no worker joins,

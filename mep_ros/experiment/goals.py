@@ -1,4 +1,5 @@
-"""Goals never trained: random conjunctions of 2-3 reachable features, by planning over the learned model vs composing skills.
+"""Goals never trained: random conjunctions of 2-3 reachable features, by planning over the learned
+model vs composing skills.
 
 Run *r* on a world: an agent trains as ``mep_plus`` does (5,000 steps, the seeds of
 :class:`~mep_ros.core.learner.planner.MepPlanner`), a goal is drawn from the run seed (2 or 3
@@ -40,7 +41,8 @@ METHODS = ("plan", "compose", "oracle")
 
 
 def draw_goal(world: World, rng: random.Random, tries: int = 200) -> dict[str, int]:
-    """A reachable conjunction of 2-3 features at the value they do not have initially (not the test goal)."""
+    """A reachable conjunction of 2-3 features at the value they do not have initially (not the test
+    goal)."""
     test = dict(world.goal)
     for _ in range(tries):
         k = rng.choice((2, 3))
@@ -127,8 +129,8 @@ def run_all(
     on_record: Callable[[dict[str, Any]], None] | None = None,
     first: int = 0,
 ) -> list[dict[str, Any]]:
-    """Runs ``first .. first + runs - 1`` of every world, in ``jobs`` processes; returns the records (also passed to
-    ``on_record`` as they come)."""
+    """Runs ``first .. first + runs - 1`` of every world, in ``jobs`` processes; returns the records
+    (also passed to ``on_record`` as they come)."""
     tasks = [
         (ref, r) for r in range(first, first + runs) for ref in refs
     ]  # interleaved: a stopped sweep covers every world
@@ -151,8 +153,8 @@ def run_all(
 
 
 def summary(records: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
-    """Per (world, method): success with its Wilson interval, mean steps of the successes, and the ratio of
-    mean steps to the oracle's over the runs both solved."""
+    """Per (world, method): success with its Wilson interval, mean steps of the successes, and the
+    ratio of mean steps to the oracle's over the runs both solved."""
     rows = []
     worlds = list(dict.fromkeys(r["world"] for r in records))
     for w in worlds:

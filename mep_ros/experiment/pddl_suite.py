@@ -1,11 +1,12 @@
-"""The PDDL benchmark suite: PDDLGym's problem files fetched into a cache, the smallest solvable ones grounded to worlds.
+"""The PDDL benchmark suite: PDDLGym's problem files fetched into a cache, the smallest solvable
+ones grounded to worlds.
 
 The files come from the ``pddlgym`` 0.0.7 wheel on the package index (MIT): ``pip download`` into
-``~/.cache/mep_ros/pddlgym-0.0.7`` (``MEP_CACHE`` moves it), and only its ``pddlgym/pddl/`` folder is
-read; its gym code is never imported or installed, and nothing is copied into the repository. For each
-domain of :data:`DOMAINS`, the problems are grounded (cheap), ordered by size (features, then actions),
-and the first :data:`PER_DOMAIN` within the limits (<= 100 features, <= 300 ground actions, a shortest
-plan of <= 20 steps) become world files in ``<cache>/worlds/``. docs/pddl.md.
+``~/.cache/mep_ros/pddlgym-0.0.7`` (``MEP_CACHE`` moves it), and only its ``pddlgym/pddl/`` folder
+is read; its gym code is never imported or installed, and nothing is copied into the repository. For
+each domain of :data:`DOMAINS`, the problems are grounded (cheap), ordered by size (features, then
+actions), and the first :data:`PER_DOMAIN` within the limits (<= 100 features, <= 300 ground
+actions, a shortest plan of <= 20 steps) become world files in ``<cache>/worlds/``. docs/pddl.md.
 """
 
 from __future__ import annotations
@@ -67,7 +68,8 @@ def cache_dir() -> Path:
 
 
 def pddl_dir(progress=print) -> Path:  # noqa: ANN001
-    """PDDLGym's ``pddl/`` folder, fetched once (``pip download --no-deps``) and extracted from the wheel."""
+    """PDDLGym's ``pddl/`` folder, fetched once (``pip download --no-deps``) and extracted from the
+    wheel."""
     root = cache_dir()
     out = root / "pddlgym" / "pddl"
     if out.is_dir():

@@ -136,7 +136,8 @@ def aggregate(
                     "train_learned": sum(
                         1 for r in rs if r.get("extra", {}).get("train_stop") == "learned"
                     ),
-                    # the mean share of actions whose learned condition is exactly the true one (model_compare)
+                    # the mean share of actions whose learned condition is exactly the true one
+                    # (model_compare)
                     "exact_share": _mean(
                         [
                             float(r["extra"]["exact_share"])
@@ -215,7 +216,8 @@ def _secs(x: float | None) -> str:
 
 
 def _train_steps(r: dict[str, Any]) -> str:
-    """The median training steps of a row, and its runs' stop reasons when one stopped before its budget."""
+    """The median training steps of a row, and its runs' stop reasons when one stopped before its
+    budget."""
     if not r.get("train_steps_median"):
         return "-"
     stops = r.get("train_stops") or {}
@@ -233,7 +235,8 @@ def render_markdown(
     methods: Sequence[str],
     meta: dict[str, Any] | None = None,
 ) -> str:
-    """``results.md``: our table in the paper's layout, the paper's Table 2 beside it, then details."""
+    """``results.md``: our table in the paper's layout, the paper's Table 2 beside it, then
+    details."""
     meta = meta or {}
     by = {(r["world"], r["method"]): r for r in rows}
     out: list[str] = ["# Experiment results", ""]
@@ -407,7 +410,8 @@ def curve_rows(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
 
 
 def render_curve_markdown(rows: list[dict[str, Any]], worlds: Sequence[str]) -> str:
-    """The learning curve as a table: one row per (method, budget), per world success [Wilson 95 %] and steps/oracle."""
+    """The learning curve as a table: one row per (method, budget), per world success [Wilson 95 %]
+    and steps/oracle."""
     cr = curve_rows(rows)
     by = {(r["world"], r["method"]): r for r in rows}
     methods = list(dict.fromkeys((r["method_base"], r["train_budget"]) for r in cr))
@@ -440,7 +444,8 @@ def render_curve_markdown(rows: list[dict[str, Any]], worlds: Sequence[str]) -> 
 
 
 def write_curve_png(rows: list[dict[str, Any]], worlds: Sequence[str], path: Path) -> None:
-    """``learning_curve.png``: success and steps/oracle against training steps (log x), one line per method."""
+    """``learning_curve.png``: success and steps/oracle against training steps (log x), one line per
+    method."""
     import matplotlib
 
     matplotlib.use("Agg", force=True)

@@ -56,7 +56,8 @@ SPEC_COUNTS = {
 QUICK_METHODS: list[str] = ["mep", "qlearning", "mcts100", "rrt1000", "oracle", "random"]
 QUICK_RUNS = 2
 
-#: Rough seconds per run (scripts/bench_planners.py on this machine), to start the longest tasks first.
+#: Rough seconds per run (scripts/bench_planners.py on this machine), to start the longest tasks
+#: first.
 _COST = {
     ("mcts5000", "mining_v2"): 8.4,
     ("mcts5000", "baking"): 6.9,
@@ -87,9 +88,10 @@ def _cost(method: str, world: str) -> float:
 
 
 def with_budgets(methods: Sequence[str], budgets: Sequence[str | int]) -> list[str]:
-    """Every method that takes a training budget once per budget (``mep_plus@500``, ``mep_plus@auto``, ...); the
-    others once. A budget is ``N``, ``auto`` or ``auto:CAP`` (:func:`~mep_ros.core.learner.stopping.parse_budget`);
-    the until-learned ones go only to the methods that train until learned (the MEP variants)."""
+    """Every method that takes a training budget once per budget (``mep_plus@500``,
+    ``mep_plus@auto``, ...); the others once. A budget is ``N``, ``auto`` or ``auto:CAP``
+    (:func:`~mep_ros.core.learner.stopping.parse_budget`); the until-learned ones go only to the
+    methods that train until learned (the MEP variants)."""
     takes, until = set(budgeted_names()), set(until_learned_names())
     out: list[str] = []
     for m in methods:
@@ -105,7 +107,8 @@ RUNS_FILE = "runs.jsonl"
 
 @dataclass
 class ExperimentSpec:
-    """What to run: worlds (names or files), method ids, runs per cell, base seed, jobs, output folder."""
+    """What to run: worlds (names or files), method ids, runs per cell, base seed, jobs, output
+    folder."""
 
     worlds: list[str] = field(default_factory=lambda: list(DEFAULT_WORLDS))
     methods: list[str] = field(default_factory=lambda: list(DEFAULT_METHODS))
@@ -137,7 +140,8 @@ class ExperimentSpec:
                 raise ConfigError(f"{kind}s: listed more than once: {', '.join(dup)}")
 
 
-#: ``--worlds gen:N`` (or ``gen:N@S``): N deep generated worlds, seeds 0..N-1 (or S..S+N-1), as ``deep:<seed>`` refs.
+#: ``--worlds gen:N`` (or ``gen:N@S``): N deep generated worlds, seeds 0..N-1 (or S..S+N-1), as
+#: ``deep:<seed>`` refs.
 GEN_PREFIX = "gen:"
 
 
@@ -166,7 +170,8 @@ def expand_worlds(refs: Sequence[str]) -> list[str]:
 
 
 def _pddl_refs(ref: str) -> list[str]:
-    """``pddl:DOMAIN:FOLDER`` -> one ``pddl:DOMAIN:PROBLEM`` per problem file of FOLDER; a problem ref as it is."""
+    """``pddl:DOMAIN:FOLDER`` -> one ``pddl:DOMAIN:PROBLEM`` per problem file of FOLDER; a problem
+    ref as it is."""
     from ..core.pddl_worlds import pddl_problems
 
     domain, _, problem = ref[len(PDDL_PREFIX) :].partition(":")
@@ -176,10 +181,12 @@ def _pddl_refs(ref: str) -> list[str]:
 
 
 def suite_summary(rows: Sequence[dict[str, Any]], methods: Sequence[str]) -> list[dict[str, Any]]:
-    """Per method, over the generated (``deep_s*``) worlds: pooled success with its Wilson interval and steps vs the oracle.
+    """Per method, over the generated (``deep_s*``) worlds: pooled success with its Wilson interval
+    and steps vs the oracle.
 
     ``steps_ratio`` is the mean over worlds of (method's mean steps / oracle's mean steps), over
-    the worlds where both succeeded at least once; ``pooled_ratio`` is total steps over total oracle steps there.
+    the worlds where both succeeded at least once; ``pooled_ratio`` is total steps over total oracle
+    steps there.
     """
     from .report import wilson_interval
 
@@ -267,7 +274,8 @@ def make_tasks(spec: ExperimentSpec, worlds: dict[str, World]) -> list[Task]:
 
 # ------------------------------------------------------------------------------ runs.jsonl
 def read_runs(path: Path) -> list[dict[str, Any]]:
-    """The records of a ``runs.jsonl`` (a truncated last line, from an interrupted write, is ignored)."""
+    """The records of a ``runs.jsonl`` (a truncated last line, from an interrupted write, is
+    ignored)."""
     if not path.exists():
         return []
     records: list[dict[str, Any]] = []

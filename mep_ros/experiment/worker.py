@@ -1,4 +1,5 @@
-"""The worker side of an experiment: a task (one run), the process's world cache, and a task run into its record.
+"""The worker side of an experiment: a task (one run), the process's world cache, and a task run
+into its record.
 
 One module owns this state, whoever runs the tasks: this process (``jobs == 1``), a pool of local
 processes (:mod:`.runner`), or Dask workers on other hosts (:mod:`.cluster`).
@@ -20,7 +21,8 @@ from ..core.world_file import load_world, world_from_text
 
 #: A generated deep world as a world ref: ``deep:<seed>``.
 DEEP_PREFIX = "deep:"
-#: ``pddl:DOMAIN.pddl:PROBLEM.pddl``: a PDDL problem grounded into a world (mep_ros.core.pddl_worlds)
+#: ``pddl:DOMAIN.pddl:PROBLEM.pddl``: a PDDL problem grounded into a world
+#: (mep_ros.core.pddl_worlds)
 PDDL_PREFIX = "pddl:"
 
 
@@ -40,7 +42,8 @@ class Task:
 
 
 def load_ref(ref: str) -> World:
-    """A world from a ref: a built-in name, a world file, or ``deep:<seed>`` (a generated deep world)."""
+    """A world from a ref: a built-in name, a world file, or ``deep:<seed>`` (a generated deep
+    world)."""
     if ref.startswith(DEEP_PREFIX):
         from ..core.generator import deep_world
 
@@ -61,19 +64,22 @@ def load_ref(ref: str) -> World:
     return load_world(ref)
 
 
-#: This process's worlds by ref (or by ``sha256:`` of a world's text, :func:`cache_world_text`), each built once.
+#: This process's worlds by ref (or by ``sha256:`` of a world's text, :func:`cache_world_text`),
+#: each built once.
 _WORLD_CACHE: dict[str, World] = {}
 
 
 def init_worker() -> None:
-    """Set up a worker process: one core for the numeric libraries (the parallelism is one process per core)."""
+    """Set up a worker process: one core for the numeric libraries (the parallelism is one process
+    per core)."""
     for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
         os.environ.setdefault(var, "1")
 
 
 def cache_world_text(text: str, ref: str) -> str:
-    """Build the world of a world file's ``text`` (``ref`` names it in errors) once per content; its cache key,
-    a world ref for :func:`execute_task` (a worker on another host need not have the file)."""
+    """Build the world of a world file's ``text`` (``ref`` names it in errors) once per content; its
+    cache key, a world ref for :func:`execute_task` (a worker on another host need not have the
+    file)."""
     key = "sha256:" + hashlib.sha256(text.encode("utf-8")).hexdigest()
     if key not in _WORLD_CACHE:
         _WORLD_CACHE[key] = world_from_text(text, ref)

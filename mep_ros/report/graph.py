@@ -1,15 +1,17 @@
-"""The learned model as a graph a person reads: one node per feature, an edge from each literal of a primitive action's
-learned condition to the feature that action produces, laid out by depth from left to right (Graphviz ``dot``).
+"""The learned model as a graph a person reads: one node per feature, an edge from each literal of a
+primitive action's learned condition to the feature that action produces, laid out by depth from
+left to right (Graphviz ``dot``).
 
-Each feature node is a small table: the feature's name, then one row per primitive action that produces it,
-with the form of that action's learned condition (``ALL`` of its literals, ``ANY`` of them, ``none``, or ``?``
-while it is unknown). The edges of one action end at its row, so an AND or an OR group arrives together.
-A literal ``f = 0`` (the feature must be off) is a dashed edge. With the world's true conditions
-(:func:`true_conditions`) each edge is drawn in one of three styles: learned and true (green), learned but
-not true (red, thick), true but not learned (blue, hollow arrow); the caption gives precision and recall
-over the (action, literal) pairs. :func:`model_graph` takes plain data (names, effects, the learned
-conditions as :meth:`MepAgent.conditions` and the ``skill_server/library`` topic give them), so the same
-drawing serves ``mep library export``, the run report and the live view.
+Each feature node is a small table: the feature's name, then one row per primitive action that
+produces it, with the form of that action's learned condition (``ALL`` of its literals, ``ANY`` of
+them, ``none``, or ``?`` while it is unknown). The edges of one action end at its row, so an AND or
+an OR group arrives together. A literal ``f = 0`` (the feature must be off) is a dashed edge. With
+the world's true conditions (:func:`true_conditions`) each edge is drawn in one of three styles:
+learned and true (green), learned but not true (red, thick), true but not learned (blue, hollow
+arrow); the caption gives precision and recall over the (action, literal) pairs. :func:`model_graph`
+takes plain data (names, effects, the learned conditions as :meth:`MepAgent.conditions` and the
+``skill_server/library`` topic give them), so the same drawing serves ``mep library export``, the
+run report and the live view.
 """
 
 from __future__ import annotations
@@ -44,7 +46,8 @@ ROW_FONT = 11
 
 @dataclass(frozen=True)
 class Learned:
-    """One primitive action's learned condition: form (all, any, none, unknown, presumed) and literals."""
+    """One primitive action's learned condition: form (all, any, none, unknown, presumed) and
+    literals."""
 
     form: str
     literals: tuple[tuple[str, int], ...] = ()
@@ -54,7 +57,8 @@ class Learned:
 
 @dataclass(frozen=True)
 class Truth:
-    """One action's true condition: the literals it mentions and its text (``stone == 1 and stick == 1``)."""
+    """One action's true condition: the literals it mentions and its text (``stone == 1 and stick ==
+    1``)."""
 
     literals: frozenset[tuple[str, int]]
     text: str
@@ -62,7 +66,8 @@ class Truth:
 
 @dataclass
 class Graph:
-    """The DOT source and what it shows: the features drawn, edges by kind, precision and recall (or None)."""
+    """The DOT source and what it shows: the features drawn, edges by kind, precision and recall (or
+    None)."""
 
     source: str
     features: list[str]
@@ -79,9 +84,10 @@ class Graph:
 
 
 def learned_conditions(rows: Iterable[Mapping[str, Any]]) -> dict[str, Learned]:
-    """Per action name, its :class:`Learned` condition, from rows shaped as :meth:`MepAgent.conditions` gives them
-    (``action``, ``form``, ``literals`` as ``[feature, value]``, ``successes``, ``failures``). An ALL that never
-    worked is the presumed condition (the features the action consumes), marked ``presumed``."""
+    """Per action name, its :class:`Learned` condition, from rows shaped as
+    :meth:`MepAgent.conditions` gives them (``action``, ``form``, ``literals`` as ``[feature,
+    value]``, ``successes``, ``failures``). An ALL that never worked is the presumed condition (the
+    features the action consumes), marked ``presumed``."""
     out = {}
     for r in rows:
         form = str(r["form"])
@@ -109,14 +115,16 @@ def _units(c: Any) -> set[tuple[str, int]]:
 
 
 def true_conditions(world: Any) -> dict[str, Truth]:
-    """Per action of a :class:`~mep_ros.core.world.World`, the literals its hidden condition mentions."""
+    """Per action of a :class:`~mep_ros.core.world.World`, the literals its hidden condition
+    mentions."""
     return {a.name: Truth(frozenset(_units(a.condition)), str(a.condition)) for a in world.actions}
 
 
 def _producers(
     actions: Sequence[str], effects: Sequence[Sequence[tuple[int, int]]]
 ) -> dict[int, list[int]]:
-    """Feature index -> the actions whose first known effect sets it (the feature an action produces)."""
+    """Feature index -> the actions whose first known effect sets it (the feature an action
+    produces)."""
     out: dict[int, list[int]] = {}
     for a, eff in enumerate(effects):
         if eff:
@@ -130,9 +138,10 @@ def depths(
     effects: Sequence[Sequence[tuple[int, int]]],
     learned: Mapping[str, Learned],
 ) -> dict[str, int | None]:
-    """Per feature, how many learned conditions deep it is: 0 when an action makes it with no positive literal
-    needed, else 1 + the depth of the deepest feature its cheapest producer's condition names (for ANY: of those
-    reached), so every positive literal's edge points right; None when no chain of known conditions reaches it."""
+    """Per feature, how many learned conditions deep it is: 0 when an action makes it with no
+    positive literal needed, else 1 + the depth of the deepest feature its cheapest producer's
+    condition names (for ANY: of those reached), so every positive literal's edge points right; None
+    when no chain of known conditions reaches it."""
     index = {f: i for i, f in enumerate(features)}
     prod = _producers(actions, effects)
     d: dict[int, int | None] = {i: None for i in range(len(features))}
@@ -172,8 +181,9 @@ def _keep(
     depth: int | None,
     dep: Mapping[str, int | None],
 ) -> list[str]:
-    """The features to draw: every one, or (``goal``) the goal's and what their producers' learned conditions need,
-    ``depth`` levels back; without a goal, ``depth`` keeps the features at most that deep."""
+    """The features to draw: every one, or (``goal``) the goal's and what their producers' learned
+    conditions need, ``depth`` levels back; without a goal, ``depth`` keeps the features at most
+    that deep."""
     if not goal:
         if depth is None:
             return list(features)
@@ -214,10 +224,11 @@ def model_graph(
     """The learned model as a :class:`Graph` (DOT source and what it shows); see the module doc.
 
     Args:
-        features, actions, effects: the world's public interface (effects per action as (feature index, value)).
-        learned: per action name its learned condition (:func:`learned_conditions`).
+        features, actions, effects: the world's public interface (effects per action as (feature
+        index, value)). learned: per action name its learned condition (:func:`learned_conditions`).
         truth: per action name its true condition (:func:`true_conditions`), or None for no overlay.
-        goal: draw only these features and what their producers' learned conditions need (true literals are drawn
+        goal: draw only these features and what their producers' learned conditions need (true
+        literals are drawn
             between the features shown; precision and recall count every action).
         depth: with ``goal``, how many conditions back from it; without, the deepest feature drawn.
         title: the first line of the caption.
@@ -251,8 +262,8 @@ def model_graph(
         },
         node_attr={"shape": "plain", "fontname": "Helvetica"},
     )
-    # the columns: the learned depth; a feature no learned chain reaches goes where the true conditions put it
-    # (with a world), else into one last column
+    # the columns: the learned depth; a feature no learned chain reaches goes where the true
+    # conditions put it (with a world), else into one last column
     layout = dep
     if truth is not None:
         stand_in = {
@@ -413,7 +424,8 @@ def svg_inline(source: str) -> str:
 def agent_graph(
     agent: Any, world: Any = None, goal: Iterable[str] | None = None, depth: int | None = None
 ) -> Graph:
-    """:func:`model_graph` of a :class:`~mep_ros.core.learner.MepAgent`'s library (and ``world``'s truth, if given)."""
+    """:func:`model_graph` of a :class:`~mep_ros.core.learner.MepAgent`'s library (and ``world``'s
+    truth, if given)."""
     iface = agent.interface
     title = f"learned model of world {iface.name} ({agent.total_steps} training steps)"
     return model_graph(
@@ -435,7 +447,8 @@ def write_graph(
     goal: Iterable[str] | None = None,
     depth: int | None = None,
 ) -> str:
-    """Write :func:`agent_graph` to ``out`` (``.dot``/``.gv`` text, ``.png`` or ``.svg``); the line to print.
+    """Write :func:`agent_graph` to ``out`` (``.dot``/``.gv`` text, ``.png`` or ``.svg``); the line
+    to print.
 
     Raises:
         ConfigError: another file type, ``dot`` missing for PNG/SVG, or the file cannot be written.

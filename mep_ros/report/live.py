@@ -1,11 +1,13 @@
-"""The live view of a running system: the run's report served on 127.0.0.1 while it trains and executes.
+"""The live view of a running system: the run's report served on 127.0.0.1 while it trains and
+executes.
 
-:class:`LiveState` keeps what the topics said (the world's description, training progress, library snapshots
-and their learned conditions, the newest transitions and goal results), thread-safe; :func:`subscribe` feeds
-it from an rclpy node (the orchestrator's own); :class:`LiveServer` serves it with the standard library's
-``http.server`` on the loopback address only: ``/`` is the report page (it reloads itself every
-:data:`REFRESH` seconds), ``/state.json`` the same data as JSON. The page is drawn only when it is asked for,
-in the server's thread, so a run nobody watches does no drawing at all.
+:class:`LiveState` keeps what the topics said (the world's description, training progress, library
+snapshots and their learned conditions, the newest transitions and goal results), thread-safe;
+:func:`subscribe` feeds it from an rclpy node (the orchestrator's own); :class:`LiveServer` serves
+it with the standard library's ``http.server`` on the loopback address only: ``/`` is the report
+page (it reloads itself every :data:`REFRESH` seconds), ``/state.json`` the same data as JSON. The
+page is drawn only when it is asked for, in the server's thread, so a run nobody watches does no
+drawing at all.
 """
 
 from __future__ import annotations
@@ -27,8 +29,8 @@ KEEP_TRANSITIONS = 2000
 KEEP_EPISODES = 20
 #: seconds between the page's reloads in the browser
 REFRESH = 5.0
-#: the model graph is drawn again at most this often (seconds): Graphviz takes a fraction of a second of the
-#: machine that trains
+#: the model graph is drawn again at most this often (seconds): Graphviz takes a fraction of a
+#: second of the machine that trains
 GRAPH_PERIOD = 10.0
 
 
@@ -133,8 +135,8 @@ class LiveState:
 
     # ------------------------------------------------------------------ read by the server
     def data(self, graph: bool = True) -> dict[str, Any]:
-        """The report's data (as :func:`mep_ros.report.run_data.run_data` gives it for a finished run); ``graph``:
-        with the model graph (drawn again when due, see :meth:`graph`)."""
+        """The report's data (as :func:`mep_ros.report.run_data.run_data` gives it for a finished
+        run); ``graph``: with the model graph (drawn again when due, see :meth:`graph`)."""
         from .messages import step_outcome
 
         with self.lock:
@@ -200,7 +202,8 @@ class LiveState:
         return d
 
     def graph(self) -> dict[str, Any]:
-        """The model graph of the newest snapshot's conditions, drawn again only when they changed."""
+        """The model graph of the newest snapshot's conditions, drawn again only when they
+        changed."""
         from .graph import learned_conditions, model_graph, svg_inline, true_conditions
 
         with self.lock:
@@ -246,12 +249,13 @@ class LiveState:
 def subscribe(node: Any, state: LiveState, steps: bool = False) -> list[Any]:
     """Feed ``state`` from the mep topics seen by ``node`` (its namespace); the subscriptions.
 
-    Without ``steps``: the world's description, training feedback, library snapshots and goal results, what the
-    view shows while the system trains. With ``steps``: ``world/transitions`` and ``skill_server/events``, the
-    episodes' steps and their skills, subscribed once training is over (training's thousands of steps and arm
-    events would cost it, and the view shows no training step one by one). ``world/transitions`` is read best
-    effort: the view may miss a step under load, the recorder (reliable) never does, and the world's publisher
-    waits for no acknowledgement from the view.
+    Without ``steps``: the world's description, training feedback, library snapshots and goal
+    results, what the view shows while the system trains. With ``steps``: ``world/transitions`` and
+    ``skill_server/events``, the episodes' steps and their skills, subscribed once training is over
+    (training's thousands of steps and arm events would cost it, and the view shows no training step
+    one by one). ``world/transitions`` is read best effort: the view may miss a step under load, the
+    recorder (reliable) never does, and the world's publisher waits for no acknowledgement from the
+    view.
     """
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
@@ -292,7 +296,8 @@ def subscribe(node: Any, state: LiveState, steps: bool = False) -> list[Any]:
 
 
 class LiveServer:
-    """``http.server`` on ``127.0.0.1:port`` (0: a free port) serving ``state`` as the report page, in a thread.
+    """``http.server`` on ``127.0.0.1:port`` (0: a free port) serving ``state`` as the report page,
+    in a thread.
 
     Raises:
         ConfigError: the port cannot be bound (in use, or not allowed), naming it.

@@ -1,9 +1,10 @@
-"""The run report as one self-contained HTML page: inline CSS and SVG, no script, no font, no request to anywhere.
+"""The run report as one self-contained HTML page: inline CSS and SVG, no script, no font, no
+request to anywhere.
 
 :func:`render_page` draws what :func:`mep_ros.report.run_data.run_data` (a finished run) or
-:meth:`mep_ros.report.live.LiveState.data` (a running one) gathered: the parameters, training over time,
-the evaluation table (results.json's rows, as they are), each episode as a strip of its steps, the learned
-model graph and links to the run's files. :func:`write_page` writes it atomically.
+:meth:`mep_ros.report.live.LiveState.data` (a running one) gathered: the parameters, training over
+time, the evaluation table (results.json's rows, as they are), each episode as a strip of its steps,
+the learned model graph and links to the run's files. :func:`write_page` writes it atomically.
 """
 
 from __future__ import annotations
@@ -59,8 +60,8 @@ def _table(
     rows: list[dict[str, Any]],
     cell: Callable[[str, Any], str],
 ) -> str:
-    """An HTML table: a heading per column of ``cols`` (key, heading), then a row per row of ``rows``,
-    each cell ``cell(key, value)`` (one ``<td>``)."""
+    """An HTML table: a heading per column of ``cols`` (key, heading), then a row per row of
+    ``rows``, each cell ``cell(key, value)`` (one ``<td>``)."""
     out = [f'<table id="{table_id}"><tr>' + "".join(f"<th>{t}</th>" for _, t in cols) + "</tr>"]
     out += ["<tr>" + "".join(cell(k, r.get(k)) for k, _t in cols) + "</tr>" for r in rows]
     return "".join(out) + "</table>"
@@ -230,8 +231,8 @@ def _graph(g: dict[str, Any] | None) -> str:
 
 
 def _clean_svg(svg: str) -> str:
-    """Graphviz's SVG for an HTML page: the namespace declarations (URIs that name, never fetched) and comments
-    go, so the page holds no address at all."""
+    """Graphviz's SVG for an HTML page: the namespace declarations (URIs that name, never fetched)
+    and comments go, so the page holds no address at all."""
     svg = re.sub(r'\s+xmlns(:\w+)?="[^"]*"', "", svg)
     svg = re.sub(r"<!--.*?-->", "", svg, flags=re.S)
     return svg.replace(
@@ -240,7 +241,8 @@ def _clean_svg(svg: str) -> str:
 
 
 def render_page(data: dict[str, Any], refresh: float | None = None) -> str:
-    """The report page (``refresh``: seconds after which the browser loads it again: the live view)."""
+    """The report page (``refresh``: seconds after which the browser loads it again: the live
+    view)."""
     title = data.get("title", "mep run")
     head = [
         f'<meta charset="utf-8"><title>{_e(title)}</title>',
@@ -294,7 +296,8 @@ def write_page(data: dict[str, Any], path: str | os.PathLike[str]) -> Path:
 
 
 def _write(out: Path, page: str) -> Path:
-    """Write ``page`` to ``out`` through a temporary file beside it (a reader never sees half a page)."""
+    """Write ``page`` to ``out`` through a temporary file beside it (a reader never sees half a
+    page)."""
     tmp = out.with_name(f".{out.name}.tmp")
     tmp.write_text(page, encoding="utf-8")
     os.replace(tmp, out)
@@ -325,8 +328,8 @@ def _image(path: Path, alt: str) -> str:
 
 
 def experiment_page(directory: str | os.PathLike[str]) -> Path:
-    """Write ``directory/report.html`` for an experiment folder: its table (``results.json``'s rows) and its
-    pictures (``results.png``, ``learning_curve.png``) inline, one self-contained file.
+    """Write ``directory/report.html`` for an experiment folder: its table (``results.json``'s rows)
+    and its pictures (``results.png``, ``learning_curve.png``) inline, one self-contained file.
 
     Raises:
         ConfigError: no readable ``results.json`` list there.

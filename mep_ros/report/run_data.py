@@ -1,9 +1,10 @@
-"""What a run's report shows, gathered from its folder: results.json (parameters, the evaluation table), the bag
-(training over time, each evaluation episode's steps) and library.json (the learned model graph).
+"""What a run's report shows, gathered from its folder: results.json (parameters, the evaluation
+table), the bag (training over time, each evaluation episode's steps) and library.json (the learned
+model graph).
 
-:func:`run_data` returns plain data that :mod:`.page` turns into HTML; the live view (:mod:`.live`) builds
-the same shape from the topics while the run goes on. Imports no rclpy: the bag is read with the project's
-rosbags reader (:class:`mep_ros.bag.reader.Bag`).
+:func:`run_data` returns plain data that :mod:`.page` turns into HTML; the live view (:mod:`.live`)
+builds the same shape from the topics while the run goes on. Imports no rclpy: the bag is read with
+the project's rosbags reader (:class:`mep_ros.bag.reader.Bag`).
 """
 
 from __future__ import annotations
@@ -61,9 +62,10 @@ def bag_data(bag_path: Path) -> dict[str, Any]:
     """Training over time and the evaluation episodes' steps from a bag.
 
     Returns ``{"training": [points], "strips": [episodes], "transitions": n}``: a point per training
-    feedback or library snapshot (``t`` seconds from the first, ``steps``, ``arms``, and from snapshots
-    ``working`` skills and the ``success`` estimate); a strip per goal_executor result, its steps in order
-    (``action``, ``outcome``: ok / failed / noop, ``skill``: the skill the goal executor called).
+    feedback or library snapshot (``t`` seconds from the first, ``steps``, ``arms``, and from
+    snapshots ``working`` skills and the ``success`` estimate); a strip per goal_executor result,
+    its steps in order (``action``, ``outcome``: ok / failed / noop, ``skill``: the skill the goal
+    executor called).
 
     Raises:
         BagError: the bag cannot be opened or decoded.
@@ -205,9 +207,10 @@ def _strips(
 def library_graph(
     library: Path, world_name: str | None, goal: list[str] | None = None
 ) -> dict[str, Any]:
-    """The learned model graph of a library file as inline SVG (``svg``), its caption and precision/recall; with the
-    world's true conditions overlaid when ``world_name`` is a world that loads (a robot's run has none).
-    ``{"error": text}`` when it cannot be drawn (no library, no ``dot``)."""
+    """The learned model graph of a library file as inline SVG (``svg``), its caption and
+    precision/recall; with the world's true conditions overlaid when ``world_name`` is a world that
+    loads (a robot's run has none). ``{"error": text}`` when it cannot be drawn (no library, no
+    ``dot``)."""
     from mep_ros.core.learner import MepAgent
     from mep_ros.core.learner.library import interface_from_library
     from mep_ros.core.learner.library_files import read_library_json
