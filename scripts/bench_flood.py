@@ -27,7 +27,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from benchkit import node_command, rss_mb, stop, wait_for_skill_server  # noqa: E402
+from benchkit import node_command, rss_mb, stop, wait_for_skill_server
 
 NODES = ("world_sim", "skill_server", "goal_executor", "recorder")
 

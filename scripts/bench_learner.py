@@ -77,7 +77,7 @@ SCALE_FEATURES = {300: 35, 1000: 115, 2400: 276, 6000: 690}
 def scale_worker(world_file: str, steps: int, seed: int) -> None:
     """One training in this process: print ms per step, peak RSS and the library's size as one JSON
     line."""
-    import sklearn.linear_model  # noqa: F401  (imported by the first model fit: seconds, not training)
+    import sklearn.linear_model  # (imported by the first model fit: seconds, not training)
     import sklearn.svm  # noqa: F401
 
     w = load_world(world_file)

@@ -33,7 +33,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from benchkit import node_command, rss_mb, stop, wait_for_skill_server  # noqa: E402
+from benchkit import node_command, rss_mb, stop, wait_for_skill_server
 
 #: world/act calls in flight at a time (an episode: reset, then this many random steps)
 BURST = 500

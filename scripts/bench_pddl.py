@@ -90,7 +90,7 @@ def main() -> int:
     return 0
 
 
-def print_table(suite, rows, methods) -> None:  # noqa: ANN001
+def print_table(suite, rows, methods) -> None:
     oracle = {r["world"]: r for r in rows if r["method"] == "oracle"}
     cols = sorted({r["method"] for r in rows if r["method"] != "oracle"})
     print("| problem | features | actions | plan | " + " | ".join(cols) + " |")

@@ -21,13 +21,13 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from mep_ros.core.baselines import FastSim  # noqa: E402
-from mep_ros.core.planners import get_planner, method_names  # noqa: E402
-from mep_ros.core.world_file import load_world  # noqa: E402
-from mep_ros.experiment.runner import DEFAULT_METHODS, DEFAULT_WORLDS, run_seed  # noqa: E402
+from mep_ros.core.baselines import FastSim
+from mep_ros.core.planners import get_planner, method_names
+from mep_ros.core.world_file import load_world
+from mep_ros.experiment.runner import DEFAULT_METHODS, DEFAULT_WORLDS, run_seed
 
 
-def bare_step_us(world, n: int = 200_000) -> float:  # noqa: ANN001
+def bare_step_us(world, n: int = 200_000) -> float:
     """Microseconds per ``World.step`` with uniformly random actions."""
     env = world.copy()
     env.reset(seed=0)
@@ -39,7 +39,7 @@ def bare_step_us(world, n: int = 200_000) -> float:  # noqa: ANN001
     return 1e6 * (time.perf_counter() - t0) / n
 
 
-def fastsim_step_us(world, n: int = 200_000) -> float:  # noqa: ANN001
+def fastsim_step_us(world, n: int = 200_000) -> float:
     """Microseconds per ``FastSim.step`` (the method-call form of the planners' inlined
     transition)."""
     sim = FastSim(world)

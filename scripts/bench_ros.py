@@ -27,7 +27,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from benchkit import node_command, pct, stop  # noqa: E402
+from benchkit import node_command, pct, stop
 
 BARE_SERVER = """
 import rclpy

@@ -26,7 +26,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from benchkit import node_command, pct, rss_mb, stop  # noqa: E402
+from benchkit import node_command, pct, rss_mb, stop
 
 NODES = ("world_sim", "skill_server", "recorder")
 

@@ -90,7 +90,7 @@ def import_graph_env(folder: str):
             "the LPH authors' code)"
         )
     try:
-        import gym  # noqa: F401
+        import gym
     except ImportError:
         gym = types.ModuleType("gym")
         spaces = types.ModuleType("gym.spaces")

@@ -69,7 +69,7 @@ def wait_for_skill_server(caller: Any, seconds: float) -> None:
                 ListSkills, names.SKILL_SERVER_LIST, timeout=2, discovery_timeout=2
             ).list.world:
                 return
-        except Exception:  # noqa: BLE001 - not up yet
+        except Exception:  # not up yet
             pass
         if time.monotonic() > end:
             raise SystemExit(f"skill_server did not come up within {seconds:g} s")

@@ -383,7 +383,7 @@ def bag_report(path: str, png: str | None = None) -> dict[str, Any]:
     try:
         _plot(out, [(t - first) / 1e9 for t in created], runs)
         rep["png"] = str(out)
-    except Exception as e:  # noqa: BLE001 - the numbers still count
+    except Exception as e:  # the numbers still count
         rep["png_error"] = str(e)
     return rep
 

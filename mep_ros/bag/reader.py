@@ -123,7 +123,7 @@ class Bag:
             self.reader.open()
         except BagError:
             raise
-        except Exception as e:  # noqa: BLE001 - rosbags raises many types
+        except Exception as e:  # rosbags raises many types
             raise BagError(
                 f"{path}: cannot open: {type(e).__name__}: {str(e)[:200]} (try 'mep bag recover')"
             ) from e
@@ -181,7 +181,7 @@ class Bag:
         fields)."""
         try:
             return self.typestore.deserialize_cdr(raw, msgtype)
-        except Exception as e:  # noqa: BLE001 - KeyError for an unknown type, SerdeError, ...
+        except Exception as e:  # KeyError for an unknown type, SerdeError, ...
             raise BagError(
                 f"{self.path}: cannot decode a {msgtype}: {type(e).__name__}: {str(e)[:200]}"
             ) from e
@@ -202,7 +202,7 @@ class Bag:
             index[topic] += 1
             try:
                 msg = self.typestore.deserialize_cdr(data, msgtype)
-            except Exception as e:  # noqa: BLE001 - SerdeError, IndexError, struct.error, ...: one message
+            except Exception as e:  # SerdeError, IndexError, struct.error, ...: one message
                 self._skip(topic, i, t, len(data), f"{type(e).__name__}: {str(e)[:120]}")
                 continue
             yield topic, t, ((msg, data) if raw else msg)

@@ -47,14 +47,14 @@ class _Decoder:
                 ts = jazzy()
                 register_schema(ts, schema.data.decode("utf-8", "replace"), schema.name)
                 self.stores[schema.id] = (ts, schema.name)
-            except Exception:  # noqa: BLE001 - a schema rosbags cannot read: its messages are kept unjudged
+            except Exception:  # a schema rosbags cannot read: its messages are kept unjudged
                 self.stores[schema.id] = None
         store = self.stores[schema.id]
         if store is None:
             return None
         try:
             store[0].deserialize_cdr(raw, store[1])
-        except Exception as e:  # noqa: BLE001 - SerdeError, IndexError, struct.error, ...
+        except Exception as e:  # SerdeError, IndexError, struct.error, ...
             return f"{type(e).__name__}: {str(e)[:120]}"
         return None
 
@@ -179,7 +179,7 @@ def recover(
                                 )
                             writer.write(ch.topic, rec.log_time, rec.data)
                             fr.messages += 1
-            except Exception as e:  # noqa: BLE001 - truncated data raises EndOfFile, struct.error, ...
+            except Exception as e:  # truncated data raises EndOfFile, struct.error, ...
                 fr.complete = False
                 fr.error = f"{type(e).__name__}: {e}"[:200]
     finally:
@@ -208,6 +208,6 @@ def scan(src: str | os.PathLike[str]) -> dict[str, int]:
                     elif isinstance(rec, Message) and rec.channel_id in channels:
                         t = channels[rec.channel_id]
                         counts[t] = counts.get(t, 0) + 1
-        except Exception:  # noqa: BLE001 - the end of a growing file is not a record yet
+        except Exception:  # the end of a growing file is not a record yet
             continue
     return counts

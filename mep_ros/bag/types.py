@@ -148,7 +148,7 @@ def _share(package: str) -> Path:
         from ament_index_python.packages import get_package_share_directory
 
         return Path(get_package_share_directory(package))
-    except Exception:  # noqa: BLE001 - no AMENT_PREFIX_PATH (a plain venv) or not indexed: search the prefixes
+    except Exception:  # no AMENT_PREFIX_PATH (a plain venv) or not indexed: search the prefixes
         pass
     for prefix in _prefixes():
         if (prefix / "share" / package).is_dir():
@@ -384,7 +384,7 @@ def register_schema(ts: Any, text: str, msgtype: str) -> None:
     BagError."""
     try:
         typs = types_of_schema(text, msgtype)
-    except Exception as e:  # noqa: BLE001 - rosbags raises TypesysError and parser errors
+    except Exception as e:  # rosbags raises TypesysError and parser errors
         raise BagError(f"schema of {msgtype} does not parse: {e}") from e
     for name in list(typs):
         have = ts.fielddefs.get(name)
@@ -396,7 +396,7 @@ def register_schema(ts: Any, text: str, msgtype: str) -> None:
             del typs[name]
     try:
         ts.register(typs)
-    except Exception as e:  # noqa: BLE001
+    except Exception as e:
         raise BagError(f"schema of {msgtype} conflicts with a known type: {e}") from e
 
 
@@ -406,5 +406,5 @@ def type_hash(msgtype: str, text: str | None = None) -> str:
         ts = jazzy()
         register_schema(ts, text or msgdef(msgtype), msgtype)
         return str(ts.hash_rihs01(msgtype))
-    except Exception:  # noqa: BLE001 - rosbags cannot hash some names (pkg/srv/...): then no hash
+    except Exception:  # rosbags cannot hash some names (pkg/srv/...): then no hash
         return ""

@@ -180,7 +180,7 @@ def cmd_experiment(args: argparse.Namespace) -> int:
         from ..report.page import experiment_page
 
         print(f"wrote {experiment_page(spec.out)}")
-    except Exception as e:  # noqa: BLE001
+    except Exception as e:
         print(
             f"mep experiment: no report.html: {type(e).__name__}: {str(e)[:200]}", file=sys.stderr
         )

@@ -67,7 +67,7 @@ def cache_dir() -> Path:
     )
 
 
-def pddl_dir(progress=print) -> Path:  # noqa: ANN001
+def pddl_dir(progress=print) -> Path:
     """PDDLGym's ``pddl/`` folder, fetched once (``pip download --no-deps``) and extracted from the
     wheel."""
     root = cache_dir()
@@ -108,7 +108,7 @@ def pddl_dir(progress=print) -> Path:  # noqa: ANN001
 
 def build_suite(
     domains: tuple[str, ...] = DOMAINS, per_domain: int = PER_DOMAIN, progress=print
-) -> list[SuiteWorld]:  # noqa: ANN001
+) -> list[SuiteWorld]:
     """The suite's worlds (written once into ``<cache>/worlds/``, reused after)."""
     src = pddl_dir(progress)
     wdir = cache_dir() / "worlds"
@@ -128,7 +128,7 @@ def build_suite(
     return out
 
 
-def _choose(src: Path, domain: str, per_domain: int, wdir: Path, progress) -> list[dict]:  # noqa: ANN001
+def _choose(src: Path, domain: str, per_domain: int, wdir: Path, progress) -> list[dict]:
     dom = src / f"{domain}.pddl"
     sized = []
     for p in pddl_problems(src / domain):

@@ -308,7 +308,7 @@ class _RunsWriter:
             if not data.endswith(b"\n"):
                 with open(path, "r+b") as f:
                     f.truncate(data.rfind(b"\n") + 1)
-        self.f = open(path, "a", encoding="utf-8")  # noqa: SIM115 - closed by close()
+        self.f = open(path, "a", encoding="utf-8")  # closed by close()
 
     def write(self, record: dict[str, Any]) -> None:
         self.f.write(json.dumps(record, separators=(",", ":")) + "\n")

@@ -106,7 +106,7 @@ def execute_task(task: Task) -> dict[str, Any]:
         d.pop("method", None)
         d.pop("seed", None)
         record.update(d)
-    except Exception as e:  # noqa: BLE001 - a failing run is a result, not a crash of the table
+    except Exception as e:  # a failing run is a result, not a crash of the table
         record.update(
             {
                 "status": "error",

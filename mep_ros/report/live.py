@@ -239,7 +239,7 @@ class LiveState:
                 "precision": g.precision,
                 "recall": g.recall,
             }
-        except Exception as e:  # noqa: BLE001 - the view shows what went wrong, the run goes on
+        except Exception as e:  # the view shows what went wrong, the run goes on
             out = {"error": f"{type(e).__name__}: {str(e)[:200]}"}
         with self.lock:
             self._graph_key, self._graph, self._graph_at = key, out, time.monotonic()
@@ -309,7 +309,7 @@ class LiveServer:
         self.state = state
 
         class Handler(BaseHTTPRequestHandler):
-            def do_GET(self) -> None:  # noqa: N802 - http.server's name
+            def do_GET(self) -> None:  # http.server's name
                 path = self.path.split("?", 1)[0]
                 if path in ("/", "/index.html", "/report.html"):
                     body = render_page(state.data(), refresh=refresh).encode("utf-8")
