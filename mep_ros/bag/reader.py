@@ -22,7 +22,8 @@ from rosbags.interfaces import MessageDefinitionFormat
 from mep_ros.core.errors import BagError
 from mep_ros.core.safe_files import kind
 
-from .types import MEP_TOPICS, jazzy, register_schema, suffix_of
+from .types import MEP_TOPICS, suffix_of
+from .typestore import jazzy, register_schema
 
 STRING = "std_msgs/msg/String"
 

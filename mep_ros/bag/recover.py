@@ -25,7 +25,7 @@ from mcap.stream_reader import StreamReader
 from mep_ros.core.errors import BagError
 
 from .reader import regular_file, shown
-from .types import jazzy, register_schema
+from .typestore import jazzy, register_schema
 from .writer import ACTIVE, BagWriter, qos_dict
 
 #: undecodable messages listed per file (the rest only counted)

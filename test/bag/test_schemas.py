@@ -10,6 +10,7 @@ import re
 import pytest
 
 from mep_ros.bag import types as T
+from mep_ros.bag.typestore import jazzy, register_schema
 
 rclpy = pytest.importorskip("rclpy")
 
@@ -93,8 +94,8 @@ def test_schema_decodes_rclpy_cdr_field_for_field(msgtype):
     assert all(re.fullmatch(r"MSG: [a-z_]+/(msg|srv|action)/[A-Za-z0-9_]+", h) for h in heads), heads
     assert len(set(heads)) == len(heads)
     msg = populate(get_message(msgtype)())
-    ts = T.jazzy()
-    T.register_schema(ts, text, msgtype)
+    ts = jazzy()
+    register_schema(ts, text, msgtype)
     back = ts.deserialize_cdr(serialize_message(msg), msgtype)
     assert plain(back) == plain(msg)
     assert not any(isinstance(x, float) and math.isnan(x) for x in plain(msg).values())
@@ -140,8 +141,8 @@ def test_types_installed_without_interface_files_get_their_schema_from_the_class
     text = T.msgdef.__wrapped__(msgtype)  # not the cached text of the files
     assert "#" not in text and "\nMSG: " in text  # no comments: the text came from the class
     msg = populate(T.message_class(msgtype)())
-    ts = T.jazzy()
-    T.register_schema(ts, text, msgtype)
+    ts = jazzy()
+    register_schema(ts, text, msgtype)
     assert plain(ts.deserialize_cdr(serialize_message(msg), msgtype)) == plain(msg)
 
 
