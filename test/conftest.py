@@ -1,5 +1,6 @@
 """Shared test tooling: ``wait_until`` (the one polling helper), ``domain_id`` (the one DDS domain allocator), the
-repo root, the built-in worlds and the hypothesis profile."""
+repo root, the built-in worlds, the hypothesis profile, and the fixtures over test/kit's harnesses (``procs``,
+``ros``, ``cell``, ``running``, ``dask_cluster``)."""
 
 from __future__ import annotations
 
@@ -25,6 +26,7 @@ if settings is not None:
     settings.load_profile(os.environ.get("MEP_HYPOTHESIS_PROFILE", "deterministic"))
 
 REPO = Path(__file__).resolve().parents[1]
+os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 BENCHMARK_WORLDS = ["mining", "mining_v2", "baking", "random"]
 
 #: The ROS_DOMAIN_IDs of the processes a test starts. scripts/test's per-run domain (the default of in-process
@@ -69,6 +71,70 @@ def wait_until(cond: Callable[[], Any], timeout: float, what: str = "condition",
 @pytest.fixture(scope="session")
 def repo_root() -> Path:
     return REPO
+
+
+@pytest.fixture
+def procs(tmp_path: Path):
+    """Node processes of this test (test/kit/nodes.py ``Procs``), each stopped by its PID at the end."""
+    pytest.importorskip("rclpy")
+    from .kit.nodes import Procs
+
+    p = Procs(tmp_path)
+    try:
+        yield p
+    finally:
+        p.close()
+
+
+@pytest.fixture
+def ros():
+    """In-process nodes of this test (test/kit/ros.py ``RosHarness``), destroyed at the end."""
+    pytest.importorskip("rclpy")
+    from .kit.ros import RosHarness
+
+    h = RosHarness()
+    try:
+        yield h
+    finally:
+        h.close()
+
+
+@pytest.fixture
+def cell(tmp_path: Path):
+    """The demo robot and the bridge of this test, not started yet (test/kit/robot.py ``Cell``)."""
+    pytest.importorskip("rclpy")
+    pytest.importorskip("test_msgs")
+    pytest.importorskip("sensor_msgs")
+    from .kit.robot import Cell
+
+    c = Cell(tmp_path)
+    try:
+        yield c
+    finally:
+        c.close()
+
+
+@pytest.fixture
+def running(cell):  # noqa: ANN001 - a test/kit/robot.py Cell
+    """The demo robot and the bridge, up and reading every feature."""
+    cell.start_robot()
+    cell.start_bridge()
+    cell.ready()
+    return cell
+
+
+@pytest.fixture()
+def dask_cluster(tmp_path: Path):
+    """A started two-worker Dask cluster on loopback (test/kit/dask.py), always stopped (its processes by PID)."""
+    pytest.importorskip("distributed")
+    from .kit.dask import DaskCluster
+
+    cluster = DaskCluster(tmp_path / "dask", workers=2)
+    cluster.tmp.mkdir()
+    try:
+        yield cluster.start()
+    finally:
+        cluster.stop()
 
 
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:

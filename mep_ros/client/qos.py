@@ -13,7 +13,7 @@ from mep_msgs_py.qos import EVENTS
 #: QoS of every mep service and service client (both ends use it). The ROS default (reliable,
 #: KEEP_LAST 10) silently drops requests beyond ~10 in flight: a burst of 1,000 ``call_async``
 #: calls got 22 answers and 978 never came back. A depth of 1,000 on the client's request writer
-#: and the server's request reader keeps a burst of 1,000 (tested in test/reliability/test_load.py);
+#: and the server's request reader keeps a burst of 1,000 (tested in test/nodes/test_load.py);
 #: beyond that the oldest requests are dropped and their callers time out.
 SERVICE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000, reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.VOLATILE)

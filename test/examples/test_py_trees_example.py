@@ -1,0 +1,148 @@
+"""The py_trees integration example runs learned skills in a behaviour tree: in sequence, under a Timeout, pre-empted."""
+
+from __future__ import annotations
+
+import importlib.util
+import time
+from pathlib import Path
+
+import pytest
+
+from mep_msgs.msg import Reply
+from mep_msgs.srv import ListSkills, Observe, Reset
+from mep_msgs_py import names
+from mep_msgs_py.values import values_to_bits
+from mep_ros.core.learner import MepAgent, save_library
+from mep_ros.core.port import LocalPort
+from mep_ros.core.world_file import load_world
+from mep_ros.nodes.skill_server import SkillServer
+from mep_ros.nodes.world_sim import WorldSim
+
+from ..conftest import wait_until
+from ..kit.ros import RosHarness
+
+py_trees = pytest.importorskip("py_trees")
+pytestmark = [pytest.mark.ros, pytest.mark.timeout(120)]
+Status = py_trees.common.Status
+
+
+def load_example():
+    path = Path(__file__).resolve().parents[2] / "examples" / "py_trees_skill.py"
+    spec = importlib.util.spec_from_file_location("py_trees_skill", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+@pytest.fixture(scope="module")
+def system(tmp_path_factory):
+    """world_sim and a skill_server with a library trained 1,000 steps (necklace_to_1: 13 steps) for the module,
+    real nodes over DDS, and a node for the trees."""
+    import rclpy
+    from rclpy.parameter import Parameter
+
+    world_model = load_world("mining")
+    world_model.reset(seed=3)
+    port = LocalPort(world_model)
+    agent = MepAgent(port.interface, seed=3)
+    agent.train(port, 1000)
+    library = save_library(agent, tmp_path_factory.mktemp("lib") / "mining.json")
+    ros = RosHarness()
+    world = ros.start(WorldSim, world="mining", seed=0, noise_model="none")
+    ros.start(SkillServer, seed=0, library_path=str(library), allowed_dirs=str(library.parent), autosave_period=0.0,
+              autosave_observations=0, feedback_period=0.0)  # 0: a feedback after every step
+    c = ros.caller()
+    wait_until(lambda: c.call(ListSkills, names.SKILL_SERVER_LIST).list.world, 20, "the skill server's world")
+    node = rclpy.create_node("bt_test", context=ros.context, namespace=ros.ns)
+
+    def fresh(step_delay: float) -> None:
+        world.set_parameters([Parameter("step_delay", value=step_delay)])
+        assert c.call(Reset, names.WORLD_RESET).reply.code == Reply.OK
+
+    try:
+        yield node, c, fresh
+    finally:
+        node.destroy_node()
+        ros.close()
+
+
+def tick_until_done(tree, timeout=30.0, until=None):
+    end = time.monotonic() + timeout
+    while tree.root.status not in (Status.SUCCESS, Status.FAILURE) and time.monotonic() < end:
+        tree.tick()
+        if until is not None and until():
+            return
+    assert tree.root.status in (Status.SUCCESS, Status.FAILURE), tree.root.status
+
+
+def test_behaviour_tree_runs_skills(system):
+    node, c, fresh = system
+    ex = load_example()
+    fresh(0.0)
+    tree = ex.build_tree(node, ["wood_to_1", "stick_to_1"])
+    try:
+        tree.setup(timeout=15.0)
+        ticks = 0
+        running_seen = False
+        end = time.monotonic() + 30
+        while tree.root.status not in (Status.SUCCESS, Status.FAILURE) and time.monotonic() < end:
+            tree.tick()
+            ticks += 1
+            running_seen |= tree.root.status == Status.RUNNING
+        assert running_seen, (ticks, tree.root.status, [(ch.status, ch.feedback_message) for ch in tree.root.children])
+        assert tree.root.status == Status.SUCCESS, [ch.feedback_message for ch in tree.root.children]
+        results = [ch.result for ch in tree.root.children]
+        assert [r.skill for r in results] == ["wood_to_1", "stick_to_1"] and all(r.success for r in results)
+        assert all(ch.feedbacks == ch.result.steps for ch in tree.root.children)  # feedback per primitive step
+        s = values_to_bits(c.call(Observe, names.WORLD_OBSERVE).state.values, 22)
+        assert s & 0b10001 == 0b10001  # wood (bit 0) and stick (bit 4) hold in the world
+    finally:
+        tree.shutdown()
+
+
+def test_timeout_decorator_cancels_the_running_skill(system):
+    """py_trees' Timeout stops its child (tick-driven, no timer thread): the goal is cancelled at the next step."""
+    node, _, fresh = system
+    ex = load_example()
+    fresh(0.1)  # necklace_to_1 from the start: 13 steps, 1.3 s at least
+    skill = ex.RunSkill("necklace_to_1", node)
+    tree = py_trees.trees.BehaviourTree(py_trees.decorators.Timeout("timeout", skill, duration=0.3))
+    try:
+        tree.setup(timeout=15.0)
+        t0 = time.monotonic()
+        tick_until_done(tree)
+        assert tree.root.status == Status.FAILURE and tree.root.feedback_message == "timed out"
+        assert time.monotonic() - t0 < 0.3 + 2.0
+        assert skill.result is None and len(skill.cancelled) == 1
+        result = skill.cancelled[0].result(30.0)
+        assert result.cancelled and not result.success and result.reply.code == Reply.CANCELLED, result
+    finally:
+        tree.shutdown()
+
+
+def test_a_higher_priority_branch_preempts_the_running_skill(system):
+    """A Selector without memory: when the condition before the skill succeeds, the running skill is stopped."""
+    node, _, fresh = system
+    ex = load_example()
+    fresh(0.4)  # a step takes longer than a cancel takes to arrive, even on a loaded machine
+    done = {"now": False}
+
+    class Enough(py_trees.behaviour.Behaviour):
+        def update(self):
+            return Status.SUCCESS if done["now"] else Status.FAILURE
+
+    skill = ex.RunSkill("necklace_to_1", node)
+    root = py_trees.composites.Selector("first that works", memory=False, children=[Enough("enough"), skill])
+    tree = py_trees.trees.BehaviourTree(root)
+    try:
+        tree.setup(timeout=15.0)
+        tick_until_done(tree, until=lambda: skill.feedbacks >= 1)
+        assert skill.status == Status.RUNNING
+        steps = skill.feedbacks
+        done["now"] = True
+        tree.tick()
+        assert root.status == Status.SUCCESS and skill.status == Status.INVALID
+        result = skill.cancelled[0].result(30.0)
+        assert result.cancelled and result.steps <= steps + 1, (result.steps, steps)
+    finally:
+        tree.shutdown()
