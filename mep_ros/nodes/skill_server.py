@@ -21,21 +21,23 @@ from rclpy.node import Node
 
 from mep_msgs.action import ExecuteSkill
 from mep_msgs.action import Train as TrainAction
-from mep_msgs.msg import Feedback, LibrarySnapshot, Reply, SkillEvent, SkillList, SkillResult, Transition
+from mep_msgs.msg import Reply, SkillList, Transition
 from mep_msgs.srv import Cancel, Execute, ExportPddl, ListSkills, LoadLibrary, Propose, SaveLibrary, Train
 from mep_msgs_py import names
-from mep_msgs_py.qos import EVENTS, HINTS, LATCHED
+from mep_msgs_py.qos import EVENTS, HINTS
 from mep_msgs_py.values import MAX_TEXT, reply
 from mep_ros.client import SERVICE_QOS, ServiceCaller
 from mep_ros.core.errors import CommunicationError, MepError
 from mep_ros.core.learner import MepConfig
-from mep_ros.ros.process.params import current, declare
+from mep_ros.ros.process.params import declare
 from mep_ros.ros.process.runtime import RateLimitedLog, action_server, finish_goal, introspect, run, steady_timer
 from mep_ros.ros.requests.runner import RequestRunner, code_of
+from mep_ros.ros.requests.slot import RequestSlot
 from mep_ros.ros.skill import messages as convert
 from mep_ros.ros.skill.autosave import AutosavePolicy
-from mep_ros.ros.skill.params import FEEDBACK_PERIOD, PARAMS, RENAMED, TRAIN_STEPS, learner_params, settings_of
+from mep_ros.ros.skill.params import PARAMS, RENAMED, TRAIN_STEPS, LiveParams, learner_params, static_params
 from mep_ros.ros.skill.service import SkillService
+from mep_ros.ros.skill.topics import GoalChannel, SkillTopics, TrainProgress
 from mep_ros.ros.world.intake import TransitionIntake
 from mep_ros.ros.world.port import RosWorldPort, history_fetch
 
@@ -49,25 +51,23 @@ class SkillServer(Node):
         super().__init__(NODE_NAME, **kwargs)
         p = self.p = declare(self, PARAMS, RENAMED)
         learner = learner_params(p["variant"])
-        self.train_param = next(q for q in learner if q.name == TRAIN_STEPS.name)
+        train_param = next(q for q in learner if q.name == TRAIN_STEPS.name)
         config = MepConfig.from_dict(declare(self, learner))  # ConfigError names the setting
-        self.log_bad = RateLimitedLog(self)
-        self.runner = RequestRunner(self, NODE_NAME)
+        log = RateLimitedLog(self)
+        slot = RequestSlot()  # one request at a time: the runner admits it, the service polls its cancel
+        self.runner = RequestRunner(self, NODE_NAME, slot)
+        self.topics = SkillTopics(self, NODE_NAME)
+        # the port's private node carries the transitions subscriptions (drained by the worker in a request,
+        # by the housekeeping timer when idle); each world's topic is a hint, its world/history what is learned
+        self.caller = ServiceCaller(parent=self, name="skill_server_port")
+        self.intake = TransitionIntake(self.caller.node, Transition, log, self._feeds(p))
         self.service = SkillService(
-            config, settings_of(p), autosave=AutosavePolicy(p["autosave_period"], p["autosave_observations"]),
-            slot=self.runner.slot, learn=lambda agent, limit: self.intake.learn(agent, limit),
-            on_event=lambda ev: self.pub_events.publish(convert.event_msg(ev, self.service.interface.features)),
-            warn=self.get_logger().warning, warn_often=self.log_bad.warn,
-            on_feedback=lambda *f: self.pub_feedback.publish(convert.feedback_msg(NODE_NAME, *f)),
-            on_library=lambda snap: self.pub_library.publish(convert.snapshot_msg(snap, self.intake.learned)),
-            train_steps=lambda: current(self, self.train_param), feedback_period=lambda: current(self, FEEDBACK_PERIOD))
+            config, static_params(p), slot=slot, intake=self.intake, outputs=self.topics, log=log,
+            autosave=AutosavePolicy(p["autosave_period"], p["autosave_observations"]),
+            params=LiveParams(self, train_param))
         self.started = time.monotonic()
 
         group = ReentrantCallbackGroup()
-        self.pub_events = self.create_publisher(SkillEvent, names.SKILL_SERVER_EVENTS, EVENTS)
-        self.pub_library = self.create_publisher(LibrarySnapshot, names.SKILL_SERVER_LIBRARY, LATCHED)
-        self.pub_feedback = self.create_publisher(Feedback, names.SKILL_SERVER_FEEDBACK, EVENTS)
-        self.pub_result = self.create_publisher(SkillResult, names.SKILL_SERVER_RESULT, EVENTS)
         guarded = ((Execute, names.SKILL_SERVER_EXECUTE, "execute", self._run_skill),
                    (Propose, names.SKILL_SERVER_PROPOSE, "propose", self._propose),
                    (Train, names.SKILL_SERVER_TRAIN, "train", self._train),
@@ -85,19 +85,18 @@ class SkillServer(Node):
         self.train_action = action_server(self, TrainAction, names.SKILL_SERVER_TRAIN_SKILLS,
                                           self._act("train", TrainAction.Result, self._train),
                                           p["result_timeout"], callback_group=group)
-        # the port's private node carries the transitions subscriptions (drained by the worker in a request,
-        # by the housekeeping timer when idle); each world's topic is a hint, its world/history what is learned
-        self.caller = ServiceCaller(parent=self, name="skill_server_port")
-        peers = [ns.strip().rstrip("/") for ns in p["peers"].split(",") if ns.strip()]
-        self.intake = TransitionIntake(
-            self.caller.node, Transition, self.log_bad,
-            [("", names.WORLD_TRANSITIONS, HINTS, history_fetch(self.caller, names.WORLD_HISTORY, p["act_timeout"]))]
-            + [(ns, f"{ns}/{names.WORLD_TRANSITIONS}", HINTS,
-                history_fetch(self.caller, f"{ns}/{names.WORLD_HISTORY}", min(2.0, p["act_timeout"]))) for ns in peers])
         steady_timer(self, 0.25, self._housekeeping, callback_group=MutuallyExclusiveCallbackGroup())  # not on /clock
         self.get_logger().info(f"waiting for the world (world/describe), pid {os.getpid()}")
 
     # ----------------------------------------------------------------------- the world, topics
+    def _feeds(self, p: Any) -> list[tuple[str, str, Any, Any]]:
+        """The worlds this server learns from: its own, then its ``peers`` (name, topic, QoS, history fetch)."""
+        peers = [ns.strip().rstrip("/") for ns in p["peers"].split(",") if ns.strip()]
+        own = [("", names.WORLD_TRANSITIONS, HINTS, history_fetch(self.caller, names.WORLD_HISTORY, p["act_timeout"]))]
+        return own + [(ns, f"{ns}/{names.WORLD_TRANSITIONS}", HINTS,
+                       history_fetch(self.caller, f"{ns}/{names.WORLD_HISTORY}", min(2.0, p["act_timeout"])))
+                      for ns in peers]
+
     def _housekeeping(self) -> None:
         """Timer: connect to the world, then (when idle) learn queued transitions, publish, autosave."""
         if self.service.agent is not None:
@@ -105,7 +104,6 @@ class SkillServer(Node):
             return
         try:
             port = RosWorldPort.connect(self.caller, self.p["act_timeout"])
-            self.intake.attach(port.interface, port)
             loaded = self.service.connect(port)
         except CommunicationError as e:
             waited = time.monotonic() - self.started
@@ -161,21 +159,15 @@ class SkillServer(Node):
             what = f"{what} {request.skill[:MAX_TEXT]}"
         return await self.runner.run(what, work, refuse, before=self.service.before, after=self.service.after)
 
-    def _cancelled(self, goal_handle: Any) -> Callable[[], bool]:
-        """Cancel polled by a request: skill_server/cancel, or a cancel of its action goal."""
-        if goal_handle is None:
-            return self.runner.cancel_event.is_set
-        return lambda: self.runner.cancel_event.is_set() or goal_handle.is_cancel_requested
-
     def _run_skill(self, goal: Any, out: Any, goal_handle: Any = None) -> Any:
         """Execute the requested skill (worker thread): ``out.result``, also published on skill_server/result."""
-        n = self.service.interface.n_features
-        send = None if goal_handle is None else (lambda f: goal_handle.publish_feedback(convert.step_feedback_msg(f, n)))
-        ex = self.service.execute(goal.skill, goal.budget, goal.mode, send, self._cancelled(goal_handle),
-                                  getattr(goal, "action", ""))
-        out.result = convert.skill_result_msg(ex.result, self.service.interface, ex.budget, ex.seconds,
+        s = self.service
+        goal_ch = None if goal_handle is None else GoalChannel(goal_handle, self.runner.slot, s.interface.n_features)
+        ex = s.execute(goal.skill, goal.budget, goal.mode, goal_ch and goal_ch.step, goal_ch and goal_ch.cancelled,
+                       getattr(goal, "action", ""))
+        out.result = convert.skill_result_msg(ex.result, s.interface, ex.budget, ex.seconds,
                                               None if ex.error is None else code_of(ex.error))
-        self.pub_result.publish(out.result)  # the bag holds every execution's result, also the action's
+        self.topics.result(out.result)
         if out.result.cancelled:
             self.get_logger().info(f"execute {goal.skill[:MAX_TEXT]}: cancelled after {out.result.steps} step(s)")
         return out
@@ -189,11 +181,12 @@ class SkillServer(Node):
     def _train(self, request: Any, out: Any, goal_handle: Any = None) -> Any:
         """Train (worker thread): ``out`` with its report and reply (a goal's progress as its feedback)."""
         s = self.service
-        def progress(done: int, total: int) -> None:
-            goal_handle.publish_feedback(TrainAction.Feedback(done=done, total=total, arms=s.arm_count(),
-                                                              skills=len(s.agent.skill_names())))
         until = convert.read_train_stop(request)
-        r = s.train(request.steps, None if goal_handle is None else progress, self._cancelled(goal_handle), until)
+        if goal_handle is None:
+            r = s.train(request.steps, None, None, until)
+        else:
+            goal_ch = GoalChannel(goal_handle, self.runner.slot)
+            r = s.train(request.steps, TrainProgress(goal_handle, s.agent), goal_ch.cancelled, until)
         out.report = convert.train_report_msg(r, s.agent.skill_names(), s.agent.total_steps)
         out.reply = reply(Reply.CANCELLED if out.report.cancelled else Reply.OK,
                           f"trained {out.report.steps} steps (stopped: {out.report.stopped_because})")
@@ -225,7 +218,7 @@ class SkillServer(Node):
         return response
 
     def _load(self, request: LoadLibrary.Request, response: LoadLibrary.Response) -> LoadLibrary.Response:
-        loaded = self.service.load(request.path, self.runner.cancel_event.is_set)
+        loaded = self.service.load(request.path)
         if loaded is None:
             response.reply = reply(Reply.CONFIG, "load: no path given and parameter library_path is not set")
         else:

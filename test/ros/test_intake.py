@@ -20,6 +20,7 @@ from mep_ros.core.port import WorldInterface  # noqa: E402
 from mep_ros.core.world_file import load_world  # noqa: E402
 from mep_ros.ros.world.intake import POLL, TransitionIntake  # noqa: E402
 from mep_ros.ros.world.messages import transition_msg  # noqa: E402
+from mep_ros.ros.world.port import OwnSteps  # noqa: E402
 
 WORLD = load_world("mining")
 IFACE = WorldInterface.of(WORLD)
@@ -84,7 +85,7 @@ class World:
 
 class Port:
     def __init__(self, world: World) -> None:
-        self.session, self.key, self.own = world.session, (0, world.seq), set()
+        self.session, self.key, self.own = world.session, (0, world.seq), OwnSteps()
 
 
 class Agent:
@@ -170,13 +171,13 @@ def test_own_steps_are_skipped_without_a_fetch():
     calls = world.calls
     for k in range(100):
         t = world.step(k % 5)
-        port.own.add(("real", t.seq))
+        port.own.add("real", t.seq)
         port.key = (0, t.seq)
         topic.queue.append(t)
     assert intake.learn(agent, 1000) == 0 and world.calls == calls and not port.own
     foreign = world.step(1)  # a third party's step between two of ours
     mine = world.step(2)
-    port.own.add(("real", mine.seq))
+    port.own.add("real", mine.seq)
     port.key = (0, mine.seq)
     assert intake.learn(agent, 1000) == 1 and agent.seen == [_content(foreign)] and world.calls == calls + 1
 
@@ -228,7 +229,7 @@ def test_the_own_world_is_asked_again_as_soon_as_its_acts_are_answered():
     assert agent.seen == []
     world.down = False
     mine = world.step(1)
-    port.own.add(("real", mine.seq))
+    port.own.add("real", mine.seq)
     port.key = (0, mine.seq)
     intake.learn(agent, 100)
     assert agent.seen == [_content(lost)]

@@ -13,7 +13,7 @@ from mep_ros.core.learner import MepConfig
 from mep_ros.core.port import LocalPort
 from mep_ros.core.world_file import world_from_dict
 from mep_ros.ros.skill.autosave import AutosavePolicy
-from mep_ros.ros.skill.service import DEFAULT, EXPLORE, GREEDY, NAME_SHOWN, Settings, SkillService, event_filter
+from mep_ros.ros.skill.service import DEFAULT, EXPLORE, GREEDY, NAME_SHOWN, SkillService, StaticParams, event_filter
 
 pytestmark = pytest.mark.timeout(120)
 
@@ -50,21 +50,44 @@ class InProcessPort(LocalPort):
 
 
 class Recorder:
-    """The service's outputs, kept for the assertions."""
+    """The service's outputs and log, kept for the assertions."""
 
     def __init__(self) -> None:
-        self.events, self.snapshots, self.feedback, self.warnings = [], [], [], []
+        self.events, self.snapshots, self.progress, self.warnings = [], [], [], []
+
+    def event(self, ev, _features) -> None:
+        self.events.append(ev)
+
+    def library(self, snapshot, _observations) -> None:
+        self.snapshots.append(snapshot)
+
+    def feedback(self, *f) -> None:
+        self.progress.append(f)
+
+    def warning(self, text) -> None:
+        self.warnings.append(text)
+
+    warn = warning
 
     def outputs(self) -> dict:
-        return {"on_event": self.events.append, "on_library": self.snapshots.append,
-                "on_feedback": lambda *f: self.feedback.append(f), "warn": self.warnings.append}
+        return {"outputs": self, "log": self}
+
+
+class Intake:
+    """The intake's part: steps others caused, taught to the learner (``learn(agent, limit)``)."""
+
+    def __init__(self, learn) -> None:
+        self.learn, self.learned = learn, 0
+
+    def attach(self, interface, port) -> None:
+        return None
 
 
 def service(tmp_path=None, port=None, rec=None, config=None, **settings) -> tuple[SkillService, InProcessPort]:
     port = port or InProcessPort(chain_world())
     if tmp_path is not None:
         settings.setdefault("allowed", [tmp_path])
-    s = SkillService(config or MepConfig(), Settings(seed=3, **settings), autosave=AutosavePolicy(0.0, 0),
+    s = SkillService(config or MepConfig(), StaticParams(seed=3, **settings), autosave=AutosavePolicy(0.0, 0),
                      **(rec.outputs() if rec else {}))
     s.connect(port)
     return s, port
@@ -91,7 +114,7 @@ def test_train_then_execute_succeeds_on_an_easy_world():
     r = s.call("train", lambda: s.train(600))
     assert r["steps"] == 600 == port.steps and not r["cancelled"] and r["interruptions"] == 0
     assert rec.snapshots and rec.snapshots[-1]["totals"]["steps"] >= 600
-    assert ("train", 600, 600, "") in rec.feedback
+    assert ("train", 600, 600, "") in rec.progress
     port.world.reset(seed=1)
     steps = []
     ex = s.call("execute f2_to_1", lambda: s.execute("f2_to_1", on_step=steps.append))
@@ -99,7 +122,7 @@ def test_train_then_execute_succeeds_on_an_easy_world():
     assert ex.error is None and ex.budget == 12 and 3 <= ex.result.steps <= 12
     assert port.world.state & 0b100  # f2 holds in the world itself
     assert steps and steps[-1].steps_done == ex.result.steps and steps[-1].action == "a2"
-    assert rec.feedback[-1] == ("execute", ex.result.steps, 12, "f2_to_1: effect reached")
+    assert rec.progress[-1] == ("execute", ex.result.steps, 12, "f2_to_1: effect reached")
     assert any(e["event"] == "skill_executed" for e in rec.events)  # executions publish every event kind
 
 
@@ -185,13 +208,13 @@ def test_save_then_load_round_trips_the_library(tmp_path):
 def test_autosave_when_due_and_a_failure_is_warned_not_raised(tmp_path):
     rec = Recorder()
     port = InProcessPort(chain_world())
-    s = SkillService(MepConfig(), Settings(library_path=str(tmp_path / "lib.json"), allowed=[tmp_path]),
+    s = SkillService(MepConfig(), StaticParams(library_path=str(tmp_path / "lib.json"), allowed=[tmp_path]),
                      autosave=AutosavePolicy(0.0, 100), **rec.outputs())
     s.connect(port)
     s.call("train", lambda: s.train(250))
     assert (tmp_path / "lib.json").exists() and s.autosave.unsaved < 100
     blocked = tmp_path / "blocked.json"
-    failing = SkillService(MepConfig(), Settings(library_path=str(blocked), allowed=[tmp_path]),
+    failing = SkillService(MepConfig(), StaticParams(library_path=str(blocked), allowed=[tmp_path]),
                            autosave=AutosavePolicy(0.0, 1), **rec.outputs())
     failing.connect(InProcessPort(chain_world()))
     blocked.mkdir()  # a folder where the file should be: every save fails
@@ -205,7 +228,7 @@ def test_a_training_resumes_after_an_outage_and_reports_it():
     s, _ = service(rec=rec, port=port, outage_timeout=60.0)
     r = s.call("train", lambda: s.train(400))
     assert r["steps"] == 400 == port.steps and r["interruptions"] == 1 and not r["cancelled"]
-    messages = [f[3] for f in rec.feedback if f[0] == "train" and f[3]]
+    messages = [f[3] for f in rec.progress if f[0] == "train" and f[3]]
     assert messages[0].startswith("training step failed: world/act did not answer") and "60 s" in messages[0]
     assert messages[1] == "the world answers again: training resumes (280 steps left)"
     assert rec.warnings == [messages[0]]
@@ -235,7 +258,7 @@ def test_events_during_training_are_filtered_and_others_steps_are_learned_betwee
         return 0
 
     port = InProcessPort(chain_world())
-    s = SkillService(MepConfig(), Settings(), learn=learn, **rec.outputs())
+    s = SkillService(MepConfig(), StaticParams(), intake=Intake(learn), **rec.outputs())
     s.connect(port)
     s.call("train", lambda: s.train(200))
     assert learned == [20000]  # learned before the request

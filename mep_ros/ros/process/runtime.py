@@ -71,10 +71,15 @@ def finish_goal(goal_handle: Any, cancelled: bool, ok: bool) -> None:
 
 
 class RateLimitedLog:
-    """Log a warning at most once per ``period`` seconds (with the count of suppressed ones)."""
+    """Log a warning at most once per ``period`` seconds (with the count of suppressed ones): :meth:`warn`;
+    :meth:`warning` logs every one."""
 
     def __init__(self, node: Node, period: float = 5.0) -> None:
         self.node, self.period, self.last, self.suppressed = node, period, 0.0, 0
+
+    def warning(self, text: str) -> None:
+        """A warning that is never held back."""
+        self.node.get_logger().warning(text)
 
     def warn(self, text: str) -> None:
         now = time.monotonic()

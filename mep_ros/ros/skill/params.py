@@ -7,10 +7,10 @@ from typing import Any, Mapping
 
 from mep_ros.core.learner import VARIANTS, MepConfig
 from mep_ros.core.params import choice, flag, integer, number, specs, text
-from mep_ros.ros.process.params import RESULT_TIMEOUT, Param
+from mep_ros.ros.process.params import RESULT_TIMEOUT, Param, current
 from mep_ros.ros.process.paths import ALLOWED_DIRS_DOC, allowed_dirs, confine
 
-from .service import EVENT_KINDS, Settings, event_filter
+from .service import EVENT_KINDS, StaticParams, event_filter
 
 #: execute_skill feedback rate (read at each execution)
 FEEDBACK_PERIOD = Param("feedback_period", number(0.05, "send an execute_skill feedback at most every N seconds (0 = "
@@ -68,11 +68,25 @@ def learner_params(variant: str) -> list[Param]:
     return out
 
 
-def settings_of(p: Mapping[str, Any]) -> Settings:
-    """The service settings of the declared parameters (ConfigError naming a bad one)."""
+def static_params(p: Mapping[str, Any]) -> StaticParams:
+    """The service's static parameters of the declared ones (ConfigError naming a bad one)."""
     allowed = allowed_dirs(p["allowed_dirs"])
     if p["library_path"]:
         confine(p["library_path"], allowed, "parameter library_path")
-    return Settings(p["seed"], p["library_path"], allowed, p["execute_budget"], p["outage_timeout"],
+    return StaticParams(p["seed"], p["library_path"], allowed, p["execute_budget"], p["outage_timeout"],
                     p["library_period"], event_filter(p["events"], "events"),
                     event_filter(p["train_events"], "train_events"), TRAIN_STEPS.spec.max)
+
+
+class LiveParams:
+    """The skill service's dynamic parameters, read from ``node`` at each use (validated):
+    ``train_param`` (the variant's :data:`TRAIN_STEPS`) and :data:`FEEDBACK_PERIOD`."""
+
+    def __init__(self, node: Any, train_param: Param) -> None:
+        self.node, self.train_param = node, train_param
+
+    def train_steps(self) -> int:
+        return int(current(self.node, self.train_param))
+
+    def feedback_period(self) -> float:
+        return float(current(self.node, FEEDBACK_PERIOD))

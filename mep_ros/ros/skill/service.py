@@ -1,37 +1,39 @@
-"""The skill server's behaviour without ROS: execute, propose, train through outages, save and load the library.
+"""The skill server's behaviour without ROS: execute, propose, train through outages, save and load.
 
-:class:`SkillService` holds the learner and what it needs as named inputs: a world port (any
-:class:`~mep_ros.core.port.LivePort`: :class:`~mep_ros.ros.world.port.RosWorldPort` in the node, an in-process port
-over a :mod:`mep_ros.core` world in the tests), a clock, a save policy
-(:class:`~mep_ros.ros.skill.autosave.AutosavePolicy`), a one-at-a-time request slot
-(:class:`~mep_ros.ros.requests.slot.RequestSlot`) and plain callables that publish events, snapshots and
-feedback. It takes and returns plain values (states as bitsets, dicts, :class:`Execution`); the
-node (:mod:`mep_ros.nodes.skill_server`) converts messages (:mod:`mep_ros.ros.skill.messages`) and
-wires endpoints to it. Every method that reads the world runs on the caller's thread and polls
-``cancel`` at step boundaries.
+:class:`SkillService` holds the learner and what it needs, each handed once and fully built: a world
+port (any :class:`~mep_ros.core.port.LivePort`: :class:`~mep_ros.ros.world.port.RosWorldPort` in the
+node, an in-process port over a :mod:`mep_ros.core` world in the tests), a request slot
+(:class:`~mep_ros.ros.requests.slot.RequestSlot`, shared with the node's runner), a save policy
+(:class:`~mep_ros.ros.skill.autosave.AutosavePolicy`) and the collaborators of
+:mod:`mep_ros.ros.skill.collaborators` (outputs, log, dynamic parameters, intake). It takes and
+returns plain values (states as bitsets, dicts, :class:`Execution`); the node
+(:mod:`mep_ros.nodes.skill_server`) converts messages (:mod:`mep_ros.ros.skill.messages`) and wires
+endpoints to it. Every method that reads the world runs on the caller's thread and polls ``cancel``
+at step boundaries.
 """
 
 from __future__ import annotations
 
-import contextlib
 import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Iterator, Sequence
+from typing import Any, Callable, Sequence
 
-from mep_ros.core.errors import BusyError, CommunicationError, ConfigError, MepError, PathError, UnknownNameError
-from mep_ros.core.learner import MepAgent, MepConfig, load_library, save_library
+from mep_ros.core.errors import BusyError, CommunicationError, MepError, UnknownNameError
+from mep_ros.core.learner import MepAgent, MepConfig
 from mep_ros.core.learner.agent import ExecutionResult
 from mep_ros.core.port import LivePort, WorldInterface
-from mep_ros.core.safe_files import lstat_at
 from mep_ros.core.stacks.export import pddl_texts
 from mep_ros.core.stacks.pddl import learned_model
-from mep_ros.ros.process.paths import allowed_dirs, open_place
+from mep_ros.ros.process.paths import allowed_dirs
 from mep_ros.ros.requests.slot import RequestSlot
 
 from .autosave import AutosavePolicy
+from .collaborators import DynamicParams, FixedParams, Intake, Log, NoOutputs, Outputs, QuietLog
 from .feedback import FeedbackThrottle
+from .library import LibraryFile
+from .training import CallbackList, Outage, train_through_outages
 
 #: the SkillEvent kinds a learner emits
 EVENT_KINDS = ("arm_created", "arm_refined", "arm_retired", "arm_selected", "skill_executed")
@@ -61,8 +63,8 @@ def event_filter(text: str, param: str) -> frozenset[str] | None:
 
 
 @dataclass(frozen=True)
-class Settings:
-    """The static settings of a skill service (the node's parameters of the same names)."""
+class StaticParams:
+    """The parameters a skill service reads once (the node's static parameters of the same names)."""
 
     seed: int = 0
     library_path: str = ""
@@ -97,56 +99,53 @@ class Execution:
     error: CommunicationError | None = None
 
 
-def _quiet(*_args: Any) -> None:
-    return None
+def arm_count(agent: MepAgent) -> int:
+    """Arms of every skill of ``agent`` now."""
+    return sum(len(s.arms) for s in agent.skills.values())
 
 
 class SkillService:
     """The skill server's learner and requests; see the module docstring for its inputs."""
 
-    def __init__(self, config: MepConfig, settings: Settings | None = None, *,
-                 autosave: AutosavePolicy | None = None, slot: RequestSlot | None = None,
-                 learn: Callable[[MepAgent, int], int] | None = None,
-                 on_event: Callable[[dict[str, Any]], None] = _quiet,
-                 on_library: Callable[[dict[str, Any]], None] = _quiet,
-                 on_feedback: Callable[[str, int, int, str], None] = _quiet,
-                 warn: Callable[[str], None] = _quiet, warn_often: Callable[[str], None] | None = None,
-                 train_steps: Callable[[], int] | None = None, feedback_period: Callable[[], float] = lambda: 0.0,
-                 clock: Callable[[], float] = time.monotonic) -> None:
-        """``learn(agent, limit)`` learns the steps others caused (the intake); ``warn_often`` is rate-limited
-        (default ``warn``); ``train_steps`` and ``feedback_period`` are read at each use (default: the config's
-        ``train_steps``, 0 s)."""
+    def __init__(self, config: MepConfig, static: StaticParams | None = None, *,
+                 slot: RequestSlot | None = None, autosave: AutosavePolicy | None = None,
+                 intake: Intake | None = None, outputs: Outputs | None = None, log: Log | None = None,
+                 params: DynamicParams | None = None, clock: Callable[[], float] = time.monotonic) -> None:
+        """Defaults: a slot of its own, never autosaved, no intake, outputs and log that go nowhere,
+        ``train_steps`` the config's and a feedback after every step."""
         self.config = config
-        self.settings = settings if settings is not None else Settings()
-        self.autosave = autosave if autosave is not None else AutosavePolicy(0.0, 0, clock)
+        self.static = static if static is not None else StaticParams()
         self.slot = slot if slot is not None else RequestSlot()
-        self.learn = learn
-        self.on_event, self.on_library, self.on_feedback = on_event, on_library, on_feedback
-        self.warn, self.warn_often = warn, warn_often or warn
-        self.train_steps = train_steps or (lambda: config.train_steps)
-        self.feedback_period = feedback_period
+        self.autosave = autosave if autosave is not None else AutosavePolicy(0.0, 0, clock)
+        self.intake = intake
+        self.outputs = outputs if outputs is not None else NoOutputs()
+        self.log = log if log is not None else QuietLog()
+        self.params = params if params is not None else FixedParams(config.train_steps)
         self.clock = clock
+        self.library_file = LibraryFile(self.static.library_path, self.static.allowed, self.autosave,
+                                        self.log)
+        self.outage = Outage(self.static.outage_timeout, clock, self.log, self.outputs)
         self.agent: MepAgent | None = None
         self.port: LivePort | None = None
         self.interface: WorldInterface | None = None
-        self.event_filter = self.settings.events
+        self.event_filter = self.static.events
         self.last_library = -float("inf")
         self.library_due = False
 
     # ----------------------------------------------------------------------- the world and the learner
     def connect(self, port: LivePort) -> bool:
-        """Serve the world behind ``port``: the library at ``library_path`` when present, else a new learner.
+        """Serve the world behind ``port``: the library at ``library_path`` when present, else a new learner;
+        the intake learns others' steps of that world from now on.
 
         True when a library was loaded (a bad file raises :class:`~mep_ros.core.errors.LibraryError`).
         """
-        iface, agent, path = port.interface, None, self.settings.library_path
-        if path:
-            with open_place(path, self.settings.allowed, "parameter library_path", create=True) as place:
-                if lstat_at(place.dir_fd, place.name) is not None:
-                    agent = load_library(place, iface)
+        iface = port.interface
+        agent = self.library_file.at_start(iface)
         loaded = agent is not None
         if agent is None:
-            agent = MepAgent(iface, self.config, seed=self.settings.seed)
+            agent = MepAgent(iface, self.config, seed=self.static.seed)
+        if self.intake is not None:
+            self.intake.attach(iface, port)
         self.port, self.interface = port, iface
         self.install(agent)
         return loaded
@@ -164,11 +163,12 @@ class SkillService:
 
     def arm_count(self) -> int:
         """Arms of every skill now."""
-        return sum(len(s.arms) for s in self.agent.skills.values()) if self.agent is not None else 0
+        return arm_count(self.agent) if self.agent is not None else 0
 
     # ----------------------------------------------------------------------- requests, in process
     def call(self, what: str, work: Callable[[], Any]) -> Any:
-        """Run ``work()`` as the request ``what``, as the node runs one (others' steps learned before and after).
+        """Run ``work()`` as the request ``what``, as the node runs one (others' steps learned before and
+        after).
 
         :class:`~mep_ros.core.errors.BusyError` naming what runs when another request runs.
         """
@@ -176,13 +176,18 @@ class SkillService:
         if busy:
             raise BusyError(busy)
         try:
-            return self.slot.hold(work, self.before, self.after, lambda e: self.warn(f"after {what}: {e}"))
+            return self.slot.hold(work, self.before, self.after,
+                                  lambda e: self.log.warning(f"after {what}: {e}"))
         finally:
             self.slot.leave()
 
     def cancel(self) -> str:
         """Ask the running request to stop at its next step boundary; what was running ('' = nothing)."""
         return self.slot.cancel()
+
+    def cancelled(self) -> bool:
+        """Whether the running request was asked to stop."""
+        return self.slot.cancel_event.is_set()
 
     def before(self) -> None:
         """Before a request: learn the steps others caused meanwhile."""
@@ -209,9 +214,9 @@ class SkillService:
 
     def learn_queued(self, limit: int) -> int:
         """Learn up to ``limit`` steps others caused (the caller holds the slot); how many."""
-        if self.agent is None or self.learn is None:
+        if self.agent is None or self.intake is None:
             return 0
-        n = self.learn(self.agent, limit)
+        n = self.intake.learn(self.agent, limit)
         if n:
             self.autosave.changed(n)
         return n
@@ -223,27 +228,27 @@ class SkillService:
             self.autosave.changed(0)
         if self.event_filter is None or kind in self.event_filter:
             try:
-                self.on_event(ev)
+                self.outputs.event(ev, self.interface.features if self.interface else ())
             except Exception as e:  # noqa: BLE001 - an event must never break learning
-                self.warn_often(f"event not published: {e}")
+                self.log.warn(f"event not published: {e}")
 
     def publish_library(self, force: bool = False) -> None:
         """Publish the learner's snapshot; at most once per ``library_period`` unless forced."""
         if self.agent is None:
             return
         now = self.clock()
-        if not force and now - self.last_library < self.settings.library_period:
+        if not force and now - self.last_library < self.static.library_period:
             self.library_due = True
             return
         self.library_due = False
         self.last_library = now
-        self.on_library(self.agent.snapshot())
+        self.outputs.library(self.agent.snapshot(), self.intake.learned if self.intake else 0)
 
     # ----------------------------------------------------------------------- skills
     def budget(self, asked: int) -> int:
         """The step budget of an execution asking for ``asked`` (0: ``execute_budget``, else the episode length)."""
         length = self.interface.episode_length if self.interface is not None else 0
-        return int(asked) or self.settings.execute_budget or length or 100
+        return int(asked) or self.static.execute_budget or length or 100
 
     def greedy(self, mode: int) -> bool:
         """Whether ``mode`` executes greedily (DEFAULT: the learner setting ``greedy_eval``)."""
@@ -280,14 +285,14 @@ class SkillService:
                 raise UnknownNameError(f"execute {skill[:NAME_SHOWN]!r}: world {port.interface.name!r} has no "
                                        f"action {action[:NAME_SHOWN]!r}")
             prefer = port.interface.actions.index(action)
-        cancel = cancel or self.slot.cancel_event.is_set
+        cancel = cancel or self.cancelled
         t0 = self.clock()
         start_state = port.refresh()
         budget = self.budget(budget)
-        self.on_feedback("execute", 0, budget, skill)
+        self.outputs.feedback("execute", 0, budget, skill)
         actions = port.interface.actions
         ran: list[Any] = [0, []]  # steps and arm so far (the result of an interrupted execution)
-        throttle = FeedbackThrottle(self.feedback_period(), on_step, self.clock)
+        throttle = FeedbackThrottle(self.params.feedback_period(), on_step, self.clock)
 
         def step(done: int, action: int, arm: Sequence[str], element: str, state: int) -> None:
             names = tuple(arm)
@@ -300,12 +305,12 @@ class SkillService:
         except CommunicationError as e:
             error = e
             message = f"{skill}: step {ran[0] + 1} failed, execution stopped after {ran[0]} steps: {e}"
-            self.warn(f"execution failed: {message}")
+            self.log.warning(f"execution failed: {message}")
             r = ExecutionResult(skill, False, int(ran[0]), start_state, port.observe(), ran[1], message)
         finally:
             throttle.flush()  # the last step's feedback always goes out, before the result
         self.autosave.changed(int(r.steps))
-        self.on_feedback("execute", r.steps, budget, f"{skill}: {r.message}")
+        self.outputs.feedback("execute", r.steps, budget, f"{skill}: {r.message}")
         return Execution(r, budget, self.clock() - t0, error)
 
     def propose(self, skill: str, mode: int = DEFAULT) -> tuple[int, dict[str, Any]]:
@@ -330,137 +335,61 @@ class SkillService:
         """Train ``steps`` primitive steps (0: ``train_steps``), through outages; the learner's train report
         (``steps`` used, ``stop``: why it ended) with the request's ``budget`` and ``until_learned``.
 
-        ``until_learned``: stop once learned, ``steps`` being the cap (``None``: the learner's config decides,
-        as before the request had a say).
+        ``until_learned``: stop once learned, ``steps`` being the cap (``None``: the learner's config
+        decides, as before the request had a say). The training loop calls, as it goes: the progress
+        feedback, ``on_progress``, the snapshot and the autosave (:class:`TrainingSaves`).
         """
         agent, port = self._ready()
-        steps = int(steps) or int(self.train_steps())
+        steps = int(steps) or int(self.params.train_steps())
         until = agent.config.until_learned if until_learned is None else bool(until_learned)
-        if steps > self.settings.max_train_steps:
-            raise MepError(f"steps: got {steps}, expected at most {self.settings.max_train_steps}")
-        cancel = cancel or self.slot.cancel_event.is_set
-        saved_at = [0]
-
-        def progress(done: int, total: int) -> None:
-            self.on_feedback("train", done, total, "")
-            if on_progress is not None:
-                on_progress(done, total)
-            self.publish_library()
-            self.autosave.changed(done - saved_at[0])
-            saved_at[0] = done
-            self.maybe_autosave()
-
+        if steps > self.static.max_train_steps:
+            raise MepError(f"steps: got {steps}, expected at most {self.static.max_train_steps}")
+        saves = TrainingSaves(self.autosave, self.publish_library, self.maybe_autosave)
+        callbacks = CallbackList(self._train_feedback, on_progress, saves)
         port.refresh()
-        self.event_filter = self.settings.train_events  # a training selects and executes ~4 times per step
+        self.event_filter = self.static.train_events  # a training selects and executes ~4 times per step
         try:
-            r = self._train_through_outages(agent, port, steps, progress, cancel, until)
+            r = train_through_outages(agent, port, steps, callbacks, cancel or self.cancelled, until,
+                                      self.outage)
         finally:
-            self.event_filter = self.settings.events
-        self.autosave.changed(int(r.get("steps", 0)) - saved_at[0])
-        self.publish_library(force=True)
+            self.event_filter = self.static.events
+        saves.done(int(r.get("steps", 0)))
         return {**r, "budget": steps, "until_learned": until}
 
-    def _train_through_outages(self, agent: MepAgent, port: LivePort, steps: int,
-                               progress: Callable[[int, int], None], cancel: Cancel,
-                               until_learned: bool) -> dict[str, Any]:
-        """``agent.train``, resumed when a step fails because the world does not answer (a cut link).
-
-        The failed step is reported (``warn`` and feedback with the reason); the training waits up to
-        ``outage_timeout`` s for the world to answer again, then trains the remaining steps from the
-        world's current state. A step whose request reached the world but whose reply was lost comes
-        back from the world's record and is learned from there, once.
-        """
-        total = {"steps": 0, "interruptions": 0}
-        t0 = self.clock()
-
-        def overall(done: int, _part: int) -> None:  # progress of the whole training, across its resumptions
-            progress(total["steps"] + done, steps)
-
-        while True:
-            start = port.steps
-            try:
-                r = agent.train(port, steps - total["steps"], progress=overall, cancel=cancel,
-                                until_learned=until_learned)
-            except CommunicationError as e:
-                total["steps"] += port.steps - start
-                total["interruptions"] += 1
-                msg = (f"training step failed: {e}; waiting up to {self.settings.outage_timeout:.0f} s "
-                       f"for the world")
-                self.warn(msg)
-                self.on_feedback("train", total["steps"], steps, msg)
-                if not self._await_world(port, cancel):
-                    raise
-                self.on_feedback("train", total["steps"], steps, f"the world answers again: training resumes "
-                                                                   f"({steps - total['steps']} steps left)")
-                continue
-            r["steps"] += total["steps"]
-            r["seconds"] = self.clock() - t0
-            r["interruptions"] = total["interruptions"]
-            return r
-
-    def _await_world(self, port: LivePort, cancel: Cancel) -> bool:
-        """Whether the world answers within ``outage_timeout`` s (False on cancel or time-out)."""
-        end = self.clock() + float(self.settings.outage_timeout)
-        while self.clock() < end and not cancel():
-            try:
-                port.refresh()
-                return True
-            except CommunicationError:
-                continue  # each try waits as long as the port's own timeout
-        return False
+    def _train_feedback(self, done: int, total: int) -> None:
+        self.outputs.feedback("train", done, total, "")
 
     # ----------------------------------------------------------------------- the library file
     def save(self, path: str = "") -> Path | None:
-        """Save the library to ``path`` (or ``library_path``); the file written, None without a path or learner."""
-        target = path or self.settings.library_path
-        if not target or self.agent is None:
-            return None
-        with self._library_place(target, create=True, not_in_recording=True) as place:
-            written = save_library(self.agent, place)
-        if not path or path == self.settings.library_path:
-            self.autosave.saved()
-        return written
-
-    @contextlib.contextmanager
-    def _library_place(self, target: str, **kw: Any) -> Iterator[Any]:
-        """The opened place of library file ``target``, closed after the block; every error names it "library
-        path '...'" once (the library's reader and writer prefix "library" to some of theirs already)."""
-        try:
-            with open_place(target, self.settings.allowed, "path", **kw) as place:
-                yield place
-        except (PathError, ConfigError) as e:
-            text = str(e)
-            raise type(e)(text if text.startswith("library ") else f"library {text}") from None
+        """Save the library to ``path`` (or ``library_path``); the file written, None without a path or
+        learner."""
+        return None if self.agent is None else self.library_file.save(self.agent, path)
 
     def load(self, path: str = "", cancel: Cancel | None = None) -> tuple[str, int] | None:
-        """Serve the library at ``path`` (or ``library_path``): the file and its skill count; None without a path.
+        """Serve the library at ``path`` (or ``library_path``): the file and its skill count; None without
+        a path.
 
         Nothing changes on an error (:class:`~mep_ros.core.errors.LibraryError`, ``PathError``).
         """
         self._ready()
-        target = path or self.settings.library_path
-        if not target:
+        loaded = self.library_file.load(path, self.interface, cancel or self.cancelled)
+        if loaded is None:
             return None
-        with self._library_place(target) as place:
-            agent = load_library(place, self.interface, cancel or self.slot.cancel_event.is_set)
-            where = place.path
+        agent, where = loaded
         self.install(agent)
         return where, len(agent.skill_names())
 
     def maybe_autosave(self) -> None:
-        """Save to ``library_path`` when the save policy says it is due (a failure is warned, not retried at once)."""
-        if self.settings.library_path and self.agent is not None and self.autosave.due():
-            try:
-                self.save()
-            except (OSError, MepError) as e:
-                self.autosave.saved()  # do not retry at every tick; the next change makes it due again
-                self.warn_often(f"autosave to {self.settings.library_path} failed: {e}")
+        """Save to ``library_path`` when the save policy says it is due (a failure is warned, not retried
+        at once)."""
+        if self.agent is not None:
+            self.library_file.save_if_due(self.agent)
 
     def final_save(self) -> Path | None:
         """On shutdown (no request runs): learn what others left queued, then save to ``library_path``.
 
-        A stop can take the ROS context down first (SIGTERM during a request): learning the queue may then fail
-        ("context is invalid"); what was learned is saved all the same.
+        A stop can take the ROS context down first (SIGTERM during a request): learning the queue may then
+        fail ("context is invalid"); what was learned is saved all the same.
         """
         try:
             self.learn_queued(10 ** 6)
@@ -468,3 +397,24 @@ class SkillService:
             print(f"skill_server: queued transitions not learned at shutdown ({e}); saving the rest",
                   file=sys.stderr, flush=True)
         return self.save()
+
+
+class TrainingSaves:
+    """A training's callback that publishes the snapshot (``publish(force)``, at its own rate) and saves
+    the library when due (``save_if_due()``), counting the steps as changes in ``autosave``; :meth:`done`
+    counts the last ones and publishes the final snapshot."""
+
+    def __init__(self, autosave: AutosavePolicy, publish: Callable[[bool], None],
+                 save_if_due: Callable[[], None]) -> None:
+        self.autosave, self.publish, self.save_if_due = autosave, publish, save_if_due
+        self.saved_at = 0
+
+    def __call__(self, done: int, _total: int) -> None:
+        self.publish(False)
+        self.autosave.changed(done - self.saved_at)
+        self.saved_at = done
+        self.save_if_due()
+
+    def done(self, steps: int) -> None:
+        self.autosave.changed(steps - self.saved_at)
+        self.publish(True)

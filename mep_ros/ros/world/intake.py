@@ -7,7 +7,7 @@ learned and cannot pre-empt the real step of that seq; a message DDS dropped (a 
 recovered from the history, and a gap is seen even when no message comes (the world's seq in every act
 reply, a poll every :data:`POLL` s). What is gone from the history before it was fetched is counted
 (:attr:`TransitionIntake.unrecovered`), never silent. Steps this server caused itself (the port's
-``own`` keys) are skipped without a fetch.
+:class:`~mep_ros.ros.world.port.OwnSteps`) are skipped without a fetch.
 
 The rules (the size a transition of the world can have, its validity, what two copies of a seq must agree
 on) have one home, :mod:`mep_ros.ros.world.admission`, which ``mep bag learn`` applies to a recording too.
@@ -34,9 +34,8 @@ from mep_ros.core.errors import CommunicationError, MepError
 from mep_ros.core.port import WorldInterface
 
 from .admission import MAX_FEATURES, content, max_transition_bytes, read_step
+from .port import OwnSteps
 
-#: own (session, seq) keys remembered whose seq the intake has not passed yet
-MAX_OWN = 100_000
 #: topic copies remembered per world until compared with the record (the rest are only hints)
 MAX_PENDING = 20_000
 #: seconds between two history polls of a world that announced nothing (a lost last message is found)
@@ -170,10 +169,7 @@ class TransitionIntake:
         n0 = self.learned
         for i, feed in enumerate(self.feeds):
             self._sync(feed, agent, limit - (self.learned - n0), own=i == 0)
-        own = self.port.own
-        if len(own) > MAX_OWN:  # replies whose seq the intake never reached: forget the oldest
-            for key in sorted(own, key=lambda k: k[1])[: MAX_OWN // 2]:
-                own.discard(key)
+        self.port.own.trim()  # replies whose seq the intake never reached: the oldest forgotten
         return self.learned - n0
 
     def _sync(self, feed: WorldFeed, agent: Any, limit: int, own: bool) -> None:
@@ -182,14 +178,13 @@ class TransitionIntake:
             return
         if now < feed.retry_at and not (own and tuple(self.port.key) != feed.retry_key):
             return  # its history did not answer lately (the own world: unless its acts were answered since)
-        keys: set[tuple[str, int]] = self.port.own if own else set()
+        keys = self.port.own if own else OwnSteps()  # a peer's steps are never ours
         if own and self.port.session != feed.session:  # the port adopted a restarted world: read it from its start
             self._restart(feed, self.port.session, 1)
         latest = max(feed.hint, int(self.port.key[1]) if own else 0)
         ask = bool(feed.strangers) or not feed.session or now - feed.polled_at >= POLL
         while limit > 0:
-            while 0 < feed.next_seq <= latest and (feed.session, feed.next_seq) in keys:
-                keys.discard((feed.session, feed.next_seq))
+            while 0 < feed.next_seq <= latest and keys.claim((feed.session, feed.next_seq)):
                 feed.pending.pop(feed.next_seq, None)
                 feed.next_seq += 1
             if not ask and not 0 < feed.next_seq <= latest:
@@ -215,9 +210,7 @@ class TransitionIntake:
             self._settle_strangers(feed)
             if r.first_seq > feed.next_seq:  # dropped by DDS and gone from the history: counted, not silent
                 for s in range(feed.next_seq, int(r.first_seq)):
-                    if (feed.session, s) in keys:
-                        keys.discard((feed.session, s))
-                    else:
+                    if not keys.claim((feed.session, s)):
                         feed.unrecovered += 1
                     feed.pending.pop(s, None)
                 feed.next_seq = int(r.first_seq)
@@ -234,7 +227,7 @@ class TransitionIntake:
             if not r.transitions:
                 return
 
-    def _learn_one(self, feed: WorldFeed, agent: Any, msg: Any, keys: set[tuple[str, int]]) -> int:
+    def _learn_one(self, feed: WorldFeed, agent: Any, msg: Any, keys: OwnSteps) -> int:
         """Learn one transition of the record (unless ours); 1 if learned."""
         assert self.interface is not None
         try:
@@ -248,8 +241,7 @@ class TransitionIntake:
             return 0
         feed.next_seq = t.seq + 1
         copy = feed.pending.pop(t.seq, None)
-        if (t.session, t.seq) in keys:
-            keys.discard((t.session, t.seq))
+        if keys.claim((t.session, t.seq)):
             return 0
         if copy is not None and copy[0] != content(t):
             self.rejected += 1  # a topic message claimed this seq with other content: forged

@@ -42,13 +42,55 @@ def history_fetch(caller: ServiceCaller, service: str, timeout: float) -> Callab
     return fetch
 
 
+#: own steps remembered whose seq the intake has not passed yet (then the oldest half is forgotten)
+MAX_OWN = 100_000
+
+
+class OwnSteps:
+    """The steps this server caused in its world, by ``(session, seq)``: the one record of them.
+
+    The port adds each step the world answered (:meth:`add`); the intake claims one when its seq comes
+    by (:meth:`claim`) (a step of ours, never fetched or learned twice). Holds at most :data:`MAX_OWN`: replies
+    whose seq the intake never reached are forgotten, the oldest first.
+    """
+
+    def __init__(self) -> None:
+        self._keys: set[tuple[str, int]] = set()
+
+    def __contains__(self, key: tuple[str, int]) -> bool:
+        return key in self._keys
+
+    def __len__(self) -> int:
+        return len(self._keys)
+
+    def add(self, session: str, seq: int) -> None:
+        self._keys.add((session, seq))
+
+    def claim(self, key: tuple[str, int]) -> bool:
+        """Whether ``key`` is a step of ours (then it is forgotten: its seq has come by)."""
+        if key in self._keys:
+            self._keys.discard(key)
+            return True
+        return False
+
+    def clear(self) -> None:
+        """Forget every step (the world restarted: a new session)."""
+        self._keys.clear()
+
+    def trim(self) -> None:
+        """Forget the oldest half when more than :data:`MAX_OWN` are held."""
+        if len(self._keys) > MAX_OWN:
+            for key in sorted(self._keys, key=lambda k: k[1])[: MAX_OWN // 2]:
+                self._keys.discard(key)
+
+
 class RosWorldPort:
     """A :class:`~mep_ros.core.port.WorldPort` over the world interface's services.
 
     ``act`` calls ``world/act`` and returns the state after the step; ``observe`` returns the
     state of the last reply (:meth:`refresh` re-reads it with ``world/observe``: others may have
-    moved the world); ``reset`` calls ``world/reset``. ``own`` holds the ``(session, seq)`` of every
-    transition this port caused, so the learner does not learn them twice from the topic.
+    moved the world); ``reset`` calls ``world/reset``. ``own`` (:class:`OwnSteps`) holds the
+    ``(session, seq)`` of every transition this port caused, so the learner does not learn them twice.
     A step the world refuses (``REFUSED``:
     a safety guard, a stale feature) changed nothing and counts as a failed step; so does a step
     whose robot call failed (``WORLD_ERROR`` from ``robot_bridge``: the robot's service was down or
@@ -66,7 +108,7 @@ class RosWorldPort:
         self.act_timeout = act_timeout
         self.state = int(state)
         self.key = (0, 0)
-        self.own: set[tuple[str, int]] = set()
+        self.own = OwnSteps()
         self.steps = 0
         self.refused = 0
         self.last_refusal = ""
@@ -129,7 +171,7 @@ class RosWorldPort:
             t = read_transition(res.transition, self.interface)
         except MessageError as e:
             raise CommunicationError(f"the world answered with a transition that does not fit: {e}") from e
-        self.own.add((t.session, t.seq))
+        self.own.add(t.session, t.seq)
         self.steps += 1
         key = (t.episode, t.seq)
         if key >= self.key:

@@ -1,0 +1,86 @@
+"""A skill server's training: the learner's own loop, resumed when the world stops answering for a while.
+
+:func:`train_through_outages` runs ``agent.train`` and, when a step fails because the world does not
+answer (a cut link), reports it, waits up to ``outage_timeout`` s for the world to answer again and
+trains the remaining steps from the world's current state. A step whose request reached the world but
+whose reply was lost comes back from the world's record and is learned from there, once. Imports no
+rclpy.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Callable
+
+from mep_ros.core.errors import CommunicationError
+from mep_ros.core.learner import MepAgent
+from mep_ros.core.port import LivePort
+
+from .collaborators import Log, Outputs
+
+Cancel = Callable[[], bool]
+#: called with ``(done, total)`` steps of the whole training as it goes
+Progress = Callable[[int, int], None]
+
+
+class CallbackList:
+    """Progress callbacks called in order, each with ``(done, total)``."""
+
+    def __init__(self, *callbacks: Progress | None) -> None:
+        self.callbacks = [c for c in callbacks if c is not None]
+
+    def __call__(self, done: int, total: int) -> None:
+        for callback in self.callbacks:
+            callback(done, total)
+
+
+class Outage:
+    """How a training waits for a world that stopped answering: ``timeout`` s, told to ``log`` and
+    ``outputs``."""
+
+    def __init__(self, timeout: float, clock: Callable[[], float], log: Log, outputs: Outputs) -> None:
+        self.timeout, self.clock, self.log, self.outputs = float(timeout), clock, log, outputs
+
+    def wait(self, port: LivePort, cancel: Cancel) -> bool:
+        """Whether the world answers within ``timeout`` s (False on cancel or time-out)."""
+        end = self.clock() + self.timeout
+        while self.clock() < end and not cancel():
+            try:
+                port.refresh()
+                return True
+            except CommunicationError:
+                continue  # each try waits as long as the port's own timeout
+        return False
+
+
+def train_through_outages(agent: MepAgent, port: LivePort, steps: int, progress: Progress,
+                          cancel: Cancel, until_learned: bool, outage: Outage) -> dict[str, Any]:
+    """``agent.train`` for ``steps`` steps, resumed after an outage the world recovers from within
+    ``outage.timeout``; the learner's report with ``steps`` (of every part), ``seconds`` and
+    ``interruptions``."""
+    total = {"steps": 0, "interruptions": 0}
+    t0 = outage.clock()
+
+    def overall(done: int, _part: int) -> None:  # progress of the whole training, across resumptions
+        progress(total["steps"] + done, steps)
+
+    while True:
+        start = port.steps
+        try:
+            r = agent.train(port, steps - total["steps"], progress=overall, cancel=cancel,
+                            until_learned=until_learned)
+        except CommunicationError as e:
+            total["steps"] += port.steps - start
+            total["interruptions"] += 1
+            msg = f"training step failed: {e}; waiting up to {outage.timeout:.0f} s for the world"
+            outage.log.warning(msg)
+            outage.outputs.feedback("train", total["steps"], steps, msg)
+            if not outage.wait(port, cancel):
+                raise
+            left = steps - total["steps"]
+            outage.outputs.feedback("train", total["steps"], steps,
+                                    f"the world answers again: training resumes ({left} steps left)")
+            continue
+        r["steps"] += total["steps"]
+        r["seconds"] = outage.clock() - t0
+        r["interruptions"] = total["interruptions"]
+        return r
