@@ -107,7 +107,7 @@ def main() -> int:
     ap.add_argument("--json", type=Path)
     ap.add_argument("--out", type=Path, default=Path(tempfile.mkdtemp(prefix="bench_fleet_")))
     a = ap.parse_args()
-    from mep_ros.experiment.report import wilson_interval
+    from mep_ros.experiment.table import wilson_interval
 
     rows = []
     for n in (int(x) for x in a.robots.split(",")):

@@ -38,7 +38,7 @@ from mep_ros.core.learner import MepAgent  # noqa: E402
 from mep_ros.core.planners import get_planner  # noqa: E402
 from mep_ros.core.robot_file import load_robot  # noqa: E402
 from mep_ros.core.robot_spec import RobotSpec  # noqa: E402
-from mep_ros.experiment.report import wilson_interval  # noqa: E402
+from mep_ros.experiment.table import wilson_interval  # noqa: E402
 
 
 def _module(name: str) -> Any:

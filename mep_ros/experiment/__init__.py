@@ -6,7 +6,8 @@ Files:
   parallel over local processes, resumable from ``runs.jsonl``);
 - :mod:`.worker`: one task (world, method, run) run into its record, in whichever process;
 - :mod:`.cluster`: the same tasks on a Dask cluster (``--scheduler``);
-- :mod:`.report`: records aggregated into the results table (JSON, CSV, Markdown, PNG);
+- :mod:`.table`: run records aggregated into the results table (one row per world and method);
+- :mod:`.report`: the results files (JSON, CSV), with :mod:`.markdown` and :mod:`.plots`;
 - :mod:`.paper`: the seed paper's Table 2, to compare with;
 - :mod:`.goals`: goals never trained, planned over the learned model vs composed of skills;
 - :mod:`.pddl_suite`: PDDLGym problems fetched and grounded into worlds.
@@ -14,8 +15,9 @@ Files:
 
 from __future__ import annotations
 
+from .markdown import render_markdown
 from .paper import PAPER_LABELS, PAPER_METHODS, PAPER_TABLE2, PAPER_WORLDS, paper_cell
-from .report import aggregate, render_markdown, wilson_interval, write_all
+from .report import write_all
 from .runner import (
     DEFAULT_METHODS,
     DEFAULT_RUNS,
@@ -27,6 +29,7 @@ from .runner import (
     run_experiment,
     run_seed,
 )
+from .table import aggregate, wilson_interval
 from .worker import Task, execute_task
 
 __all__ = [

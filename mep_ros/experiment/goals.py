@@ -34,7 +34,7 @@ from ..core.seeds import derive_seed, mep_seed
 from ..core.stacks.method import plan_and_execute
 from ..core.stacks.pddl import learned_model
 from ..core.world import World
-from .report import wilson_interval
+from .table import wilson_interval
 from .worker import load_ref
 
 METHODS = ("plan", "compose", "oracle")

@@ -188,7 +188,7 @@ def suite_summary(rows: Sequence[dict[str, Any]], methods: Sequence[str]) -> lis
     the worlds where both succeeded at least once; ``pooled_ratio`` is total steps over total oracle
     steps there.
     """
-    from .report import wilson_interval
+    from .table import wilson_interval
 
     out = []
     deep = [r for r in rows if str(r["world"]).startswith("deep_s")]

@@ -9,7 +9,7 @@ from typing import Any, Callable
 
 from mep_msgs_py import names
 from mep_ros.core.errors import MepError
-from mep_ros.experiment.report import wilson_interval
+from mep_ros.experiment.table import wilson_interval
 
 
 def train_row(rep: Any, seconds: float, stop: str) -> dict[str, Any]:
