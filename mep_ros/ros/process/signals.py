@@ -25,14 +25,17 @@ def _install(handler: Any) -> None:
         signal.signal(sig, handler)
 
 
-def node_process(modules: tuple[str, ...]) -> bool:
-    """Whether this process was started as one of ``modules`` (``python -m <module>`` or its console script)."""
+def node_process(modules: tuple[str, ...]) -> str:
+    """Which of ``modules`` this process was started as (``python -m <module>`` or its console script):
+    its last part, the node's name ('' = none)."""
     argv = list(getattr(sys, "orig_argv", sys.argv))
+    names = {m.rsplit(".", 1)[-1]: m for m in modules}
     if "-m" in argv:
         i = argv.index("-m")
-        return i + 1 < len(argv) and argv[i + 1] in modules
-    scripts = {m.rsplit(".", 1)[-1] for m in modules}
-    return len(argv) > 1 and os.path.basename(argv[1]) in scripts
+        started = argv[i + 1] if i + 1 < len(argv) else ""
+        return started.rsplit(".", 1)[-1] if started in modules else ""
+    script = os.path.basename(argv[1]) if len(argv) > 1 else ""
+    return script if script in names else ""
 
 
 def while_importing() -> None:
