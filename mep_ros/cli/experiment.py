@@ -18,9 +18,9 @@ from ..experiment.runner import (
     QUICK_RUNS,
     ExperimentSpec,
     run_experiment,
-    suite_summary,
     with_budgets,
 )
+from ..experiment.table import suite_summary
 
 
 def _names(text: str, what: str) -> list[str]:

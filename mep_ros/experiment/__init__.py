@@ -4,6 +4,7 @@ Files:
 
 - :mod:`.runner`: :class:`ExperimentSpec`, the tasks of a spec and :func:`run_experiment` (in
   parallel over local processes, resumable from ``runs.jsonl``);
+- :mod:`.records`: the folder's ``runs.jsonl`` (read back to resume) and ``meta.json``;
 - :mod:`.worker`: one task (world, method, run) run into its record, in whichever process;
 - :mod:`.cluster`: the same tasks on a Dask cluster (``--scheduler``);
 - :mod:`.table`: run records aggregated into the results table (one row per world and method);
@@ -17,6 +18,7 @@ from __future__ import annotations
 
 from .markdown import render_markdown
 from .paper import PAPER_LABELS, PAPER_METHODS, PAPER_TABLE2, PAPER_WORLDS, paper_cell
+from .records import read_runs
 from .report import write_all
 from .runner import (
     DEFAULT_METHODS,
@@ -25,7 +27,6 @@ from .runner import (
     QUICK_METHODS,
     ExperimentSpec,
     make_tasks,
-    read_runs,
     run_experiment,
     run_seed,
 )

@@ -5,7 +5,7 @@
   repeats exactly whatever the number of jobs or the order tasks finish in.
 - Every finished run is appended to ``DIR/runs.jsonl`` (one JSON object a line, flushed and
   fsynced) as it completes; ``resume=True`` skips the runs already there, so an interrupted
-  experiment loses nothing.
+  experiment loses nothing (:mod:`.records`).
 - Tasks run in a ``ProcessPoolExecutor`` with the ``spawn`` context (``jobs > 1``), the most
   expensive first so the pool drains evenly; ``jobs == 1`` runs in this process.
 - At the end the aggregate is written as ``results.{json,csv,md,png}`` (see :mod:`.report`).
@@ -17,7 +17,6 @@ import concurrent.futures as cf
 import json
 import multiprocessing
 import os
-import platform
 import sys
 import time
 from collections.abc import Callable, Sequence
@@ -25,7 +24,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from ..core.errors import ConfigError, MepError, UnknownNameError
+from ..core.errors import ConfigError, UnknownNameError
 from ..core.params import check_all, integer
 from ..core.planners import (
     budgeted_names,
@@ -37,6 +36,7 @@ from ..core.planners import (
 from ..core.seeds import derive_seed
 from ..core.world import World
 from .paper import PAPER_METHODS, PAPER_WORLDS
+from .records import META_FILE, RUNS_FILE, RunsWriter, done_runs, previous_runs, run_meta
 from .report import write_all
 from .worker import DEEP_PREFIX, PDDL_PREFIX, Task, execute_task, init_worker, load_ref
 
@@ -100,9 +100,6 @@ def with_budgets(methods: Sequence[str], budgets: Sequence[str | int]) -> list[s
         else:
             out.append(m)
     return out
-
-
-RUNS_FILE = "runs.jsonl"
 
 
 @dataclass
@@ -180,54 +177,6 @@ def _pddl_refs(ref: str) -> list[str]:
     return [ref]
 
 
-def suite_summary(rows: Sequence[dict[str, Any]], methods: Sequence[str]) -> list[dict[str, Any]]:
-    """Per method, over the generated (``deep_s*``) worlds: pooled success with its Wilson interval
-    and steps vs the oracle.
-
-    ``steps_ratio`` is the mean over worlds of (method's mean steps / oracle's mean steps), over
-    the worlds where both succeeded at least once; ``pooled_ratio`` is total steps over total oracle
-    steps there.
-    """
-    from .table import wilson_interval
-
-    out = []
-    deep = [r for r in rows if str(r["world"]).startswith("deep_s")]
-    if not deep:
-        return out
-    for m in methods:
-        rs = [r for r in deep if r["method"] == m]
-        k = sum(r["successes"] for r in rs)
-        n = sum(r["runs"] for r in rs)
-        ratios = [
-            r["steps_mean"] / r["oracle_steps_mean"]
-            for r in rs
-            if r["steps_mean"] is not None and r.get("oracle_steps_mean")
-        ]
-        num = sum(
-            r["steps_mean"]
-            for r in rs
-            if r["steps_mean"] is not None and r.get("oracle_steps_mean")
-        )
-        den = sum(
-            r["oracle_steps_mean"]
-            for r in rs
-            if r["steps_mean"] is not None and r.get("oracle_steps_mean")
-        )
-        lo, hi = wilson_interval(k, n)
-        out.append(
-            {
-                "method": m,
-                "worlds": len(rs),
-                "successes": k,
-                "runs": n,
-                "success_ci95": [lo, hi],
-                "steps_ratio": sum(ratios) / len(ratios) if ratios else None,
-                "pooled_ratio": num / den if den else None,
-            }
-        )
-    return out
-
-
 def run_seed(base_seed: int, world: str, run: int) -> int:
     """The seed of run ``run`` on ``world`` (the same for every method)."""
     return derive_seed(base_seed, "run", world, run)
@@ -272,53 +221,6 @@ def make_tasks(spec: ExperimentSpec, worlds: dict[str, World]) -> list[Task]:
     return tasks
 
 
-# ------------------------------------------------------------------------------ runs.jsonl
-def read_runs(path: Path) -> list[dict[str, Any]]:
-    """The records of a ``runs.jsonl`` (a truncated last line, from an interrupted write, is
-    ignored)."""
-    if not path.exists():
-        return []
-    records: list[dict[str, Any]] = []
-    with open(path, encoding="utf-8") as f:
-        lines = f.read().split("\n")
-    for i, line in enumerate(lines):
-        line = line.strip()
-        if not line:
-            continue
-        try:
-            rec = json.loads(line)
-        except json.JSONDecodeError:
-            if i >= len(lines) - 2:  # the last line: an interrupted append
-                break
-            raise MepError(f"{path}: line {i + 1} is not valid JSON") from None
-        if not isinstance(rec, dict) or not {"world", "method", "run", "status", "seed"} <= set(
-            rec
-        ):
-            raise MepError(f"{path}: line {i + 1} is not a run record")
-        records.append(rec)
-    return records
-
-
-class _RunsWriter:
-    def __init__(self, path: Path) -> None:
-        self.path = path
-        # drop a truncated last line (an interrupted append) so every record starts on its own line
-        if path.exists() and path.stat().st_size:
-            data = path.read_bytes()
-            if not data.endswith(b"\n"):
-                with open(path, "r+b") as f:
-                    f.truncate(data.rfind(b"\n") + 1)
-        self.f = open(path, "a", encoding="utf-8")  # closed by close()
-
-    def write(self, record: dict[str, Any]) -> None:
-        self.f.write(json.dumps(record, separators=(",", ":")) + "\n")
-        self.f.flush()
-        os.fsync(self.f.fileno())
-
-    def close(self) -> None:
-        self.f.close()
-
-
 # ------------------------------------------------------------------------------ driver
 def run_experiment(
     spec: ExperimentSpec, log: Callable[[str], None] | None = None
@@ -336,59 +238,15 @@ def run_experiment(
     out = spec.out
     out.mkdir(parents=True, exist_ok=True)
     runs_path = out / RUNS_FILE
-    meta_path = out / "meta.json"
-    previous: list[dict[str, Any]] = []
-    prior_elapsed = 0.0
-    if runs_path.exists() and runs_path.stat().st_size:
-        if spec.overwrite:
-            runs_path.unlink()
-        elif not spec.resume:
-            raise ConfigError(
-                f"{runs_path} already holds runs; pass --resume to continue it, "
-                "--overwrite to start again, or choose another --out"
-            )
-        else:
-            previous = read_runs(runs_path)
-            if meta_path.exists():
-                try:
-                    old = json.loads(meta_path.read_text(encoding="utf-8"))
-                    prior_elapsed = float(old.get("elapsed_seconds") or 0.0)
-                except (ValueError, OSError):
-                    old = {}
-                if "seed" in old and old["seed"] != spec.seed:
-                    raise ConfigError(
-                        f"--resume with seed {spec.seed}, but {out} was started with seed {old['seed']}"
-                    )
+    previous, prior_elapsed = previous_runs(out, spec.seed, spec.resume, spec.overwrite)
     tasks = make_tasks(spec, worlds)
-    wanted = {t.key: t for t in tasks}
-    done: dict[tuple[str, str, int], dict[str, Any]] = {}
-    for r in previous:
-        key = (r["world"], r["method"], int(r["run"]))
-        if key in wanted:
-            if r["seed"] != wanted[key].seed:
-                raise ConfigError(
-                    f"{runs_path}: run {key} has seed {r['seed']}, expected {wanted[key].seed} "
-                    "(another --seed?)"
-                )
-            done[key] = r
+    done = done_runs(previous, {t.key: t for t in tasks}, runs_path)
     todo = [t for t in tasks if t.key not in done]
     if previous:
         log(f"resuming {out}: {len(done)} of {len(tasks)} runs already done")
-    meta: dict[str, Any] = {
-        "command": spec.command,
-        "worlds": spec.worlds,
-        "methods": spec.methods,
-        "runs": spec.runs,
-        "seed": spec.seed,
-        "jobs": spec.jobs,
-        "started": time.strftime("%Y-%m-%d %H:%M:%S"),
-        "scheduler": spec.scheduler,
-        "host": f"{platform.node()} ({os.cpu_count()} cpus), Python {platform.python_version()}",
-        "git_commit": _git_commit(),
-        "git_modified": _git_modified(),
-    }
+    meta = run_meta(spec)
     t0 = time.perf_counter()
-    writer = _RunsWriter(runs_path)
+    writer = RunsWriter(runs_path)
     bar = _progress(len(tasks), len(done), spec.progress)
     try:
         if spec.scheduler:
@@ -413,7 +271,7 @@ def run_experiment(
         meta["this_session_seconds"] = time.perf_counter() - t0
         meta["finished_runs"] = len(done)
         meta["total_runs"] = len(tasks)
-        meta_path.write_text(json.dumps(meta, indent=1) + "\n", encoding="utf-8")
+        (out / META_FILE).write_text(json.dumps(meta, indent=1) + "\n", encoding="utf-8")
     records = [done[t.key] for t in sorted(tasks, key=lambda t: (t.world, t.method, t.run))]
     labels = [worlds[ref].name for ref in spec.worlds]
     errors = [r for r in records if r["status"] == "error"]
@@ -423,46 +281,6 @@ def run_experiment(
             f"{errors[0]['message']}"
         )
     return write_all(records, labels, spec.methods, out, meta)
-
-
-def _git_commit() -> str | None:
-    """The commit of the code that ran (``None`` outside a git checkout)."""
-    import subprocess
-
-    try:
-        root = Path(__file__).resolve().parents[2]
-        out = subprocess.run(
-            ["git", "-C", str(root), "rev-parse", "HEAD"],
-            capture_output=True,
-            text=True,
-            timeout=5,
-            check=False,
-        )
-        return out.stdout.strip() or None
-    except (OSError, subprocess.SubprocessError):
-        return None
-
-
-def _git_modified() -> list[str] | None:
-    """Package files that differ from the commit (uncommitted edits that took part in the run)."""
-    import subprocess
-
-    try:
-        root = Path(__file__).resolve().parents[2]
-        out = subprocess.run(
-            ["git", "-C", str(root), "status", "--porcelain", "--", "mep_ros", "worlds"],
-            capture_output=True,
-            text=True,
-            timeout=5,
-            check=False,
-        )
-        return (
-            [line[3:] for line in out.stdout.splitlines() if line.strip()]
-            if out.returncode == 0
-            else None
-        )
-    except (OSError, subprocess.SubprocessError):
-        return None
 
 
 def _progress(total: int, initial: int, enabled: bool):

@@ -135,3 +135,49 @@ def _counts(values: Iterable[Any]) -> dict[str, int]:
 def curve_rows(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
     """The rows of methods given a training budget (``<id>@<steps>``), for the learning curve."""
     return [r for r in rows if r.get("train_budget")]
+
+
+def suite_summary(rows: Sequence[dict[str, Any]], methods: Sequence[str]) -> list[dict[str, Any]]:
+    """Per method, over the generated (``deep_s*``) worlds: pooled success with its Wilson interval
+    and steps vs the oracle.
+
+    ``steps_ratio`` is the mean over worlds of (method's mean steps / oracle's mean steps), over
+    the worlds where both succeeded at least once; ``pooled_ratio`` is total steps over total oracle
+    steps there.
+    """
+    out = []
+    deep = [r for r in rows if str(r["world"]).startswith("deep_s")]
+    if not deep:
+        return out
+    for m in methods:
+        rs = [r for r in deep if r["method"] == m]
+        k = sum(r["successes"] for r in rs)
+        n = sum(r["runs"] for r in rs)
+        ratios = [
+            r["steps_mean"] / r["oracle_steps_mean"]
+            for r in rs
+            if r["steps_mean"] is not None and r.get("oracle_steps_mean")
+        ]
+        num = sum(
+            r["steps_mean"]
+            for r in rs
+            if r["steps_mean"] is not None and r.get("oracle_steps_mean")
+        )
+        den = sum(
+            r["oracle_steps_mean"]
+            for r in rs
+            if r["steps_mean"] is not None and r.get("oracle_steps_mean")
+        )
+        lo, hi = wilson_interval(k, n)
+        out.append(
+            {
+                "method": m,
+                "worlds": len(rs),
+                "successes": k,
+                "runs": n,
+                "success_ci95": [lo, hi],
+                "steps_ratio": sum(ratios) / len(ratios) if ratios else None,
+                "pooled_ratio": num / den if den else None,
+            }
+        )
+    return out

@@ -210,7 +210,8 @@ def test_an_interrupted_experiment_keeps_its_finished_runs(tmp_path, tiny_file, 
 
 def test_generated_suite_refs_and_summary(tmp_path):
     """--worlds gen:N@S expands to N deep worlds; the suite summary pools them against the oracle."""
-    from mep_ros.experiment.runner import expand_worlds, suite_summary
+    from mep_ros.experiment.runner import expand_worlds
+    from mep_ros.experiment.table import suite_summary
     from mep_ros.experiment.worker import load_ref
 
     assert expand_worlds(["mining", "gen:3@5"]) == ["mining", "deep:5", "deep:6", "deep:7"]
