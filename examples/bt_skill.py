@@ -1,5 +1,6 @@
 #!/usr/bin/env python3
-"""Tick a BehaviorTree.CPP v4 tree of learned skills (exported by ``mep library export --bt``, or hand-written) on a system.
+"""Tick a BehaviorTree.CPP v4 tree of learned skills (exported by ``mep library export --bt``, or
+hand-written) on a system.
 
 The tree is ticked by real BehaviorTree.CPP (``behaviortreepy``); its skill nodes are
 :class:`mep_ros.client.behavior_tree.SkillNodes`: each node sends an ``ExecuteSkill`` goal when it
@@ -32,11 +33,17 @@ from mep_ros.core.errors import MepError
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("tree", help="a BTCPP_format=\"4\" tree file (e.g. written by 'mep library export LIB --bt FILE')")
+    ap.add_argument(
+        "tree",
+        help="a BTCPP_format=\"4\" tree file (e.g. written by 'mep library export LIB --bt FILE')",
+    )
     ap.add_argument("--namespace", default=names.DEFAULT_NAMESPACE)
-    ap.add_argument("--timeout", type=float, default=300.0, help="halt the tree after this many seconds")
+    ap.add_argument(
+        "--timeout", type=float, default=300.0, help="halt the tree after this many seconds"
+    )
     a = ap.parse_args(argv)
-    # rclpy's own handlers would shut the context down on Ctrl-C, before the halted skills' cancels are sent
+    # rclpy's own handlers would shut the context down on Ctrl-C, before the halted skills' cancels
+    # are sent
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
     node = rclpy.create_node("mep_bt_cpp_example", namespace=a.namespace)
     client = SkillClient(node)
@@ -61,7 +68,11 @@ def main(argv: list[str] | None = None) -> int:
         settled = runner.close()  # waits for the cancelled skills' results
         for run in skill_nodes.runs:
             r = run.result
-            how = "" if r is None else f" ({r.steps} step{'' if r.steps == 1 else 's'}: {r.reply.message[:80]})"
+            how = (
+                ""
+                if r is None
+                else f" ({r.steps} step{'' if r.steps == 1 else 's'}: {r.reply.message[:80]})"
+            )
             print(f"{run.skill}: {run.outcome or 'running'}{how}")
         if not settled:
             print("bt_skill: a cancelled skill's result did not come within 10 s", file=sys.stderr)

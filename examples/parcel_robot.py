@@ -1,32 +1,39 @@
 #!/usr/bin/env python3
-"""A second demo robot cell, its own ROS 2 API of standard types only: a parcel line with a door, a belt, a scanner and a cart.
+"""A second demo robot cell, its own ROS 2 API of standard types only: a parcel line with a door, a
+belt, a scanner and a cart.
 
 This process stands for a robot that is not ours to change: it knows nothing of mep. Its API:
 
-========================  =============================  ==============================================
-name                      type                           what
-========================  =============================  ==============================================
-``door/set``              std_srvs/srv/SetBool           close (true) or open (false) the cell's door
-``infeed/release``        std_srvs/srv/Trigger           drop the waiting parcel onto the belt (success
+========================  =============================
+============================================== name                      type
+what ========================  =============================
+============================================== ``door/set``              std_srvs/srv/SetBool
+close (true) or open (false) the cell's door ``infeed/release``        std_srvs/srv/Trigger
+drop the waiting parcel onto the belt (success
                                                          false when no parcel is waiting)
-``belt/advance``          test_msgs/action/Fibonacci     run the belt until the parcel is at the scanner
+``belt/advance``          test_msgs/action/Fibonacci     run the belt until the parcel is at the
+scanner
                                                          (aborted while the door is open)
-``scanner/read``          std_srvs/srv/Trigger           read the parcel's label (success false: no read)
-``diverter/set``          std_srvs/srv/SetBool           swing the diverter to the cart chute (true) or
+``scanner/read``          std_srvs/srv/Trigger           read the parcel's label (success false: no
+read) ``diverter/set``          std_srvs/srv/SetBool           swing the diverter to the cart chute
+(true) or
                                                          the reject chute (false)
 ``cart/move``             test_msgs/action/Fibonacci     drive the cart to pose ``order`` (0 parked,
                                                          1 docked under the chute); a long motion
 ``pusher/push``           std_srvs/srv/Trigger           push the parcel at the scanner off the belt
-``cell/reset``            std_srvs/srv/Trigger           door open, a new parcel waiting, diverter to
+``cell/reset``            std_srvs/srv/Trigger           door open, a new parcel waiting, diverter
+to
                                                          reject, cart parked, label cleared
 ``door/closed``           std_msgs/msg/Bool              the door switch
 ``belt/load``             std_msgs/msg/Float64           the belt's load cell in kg (noisy)
 ``scanner/beam``          std_msgs/msg/Bool              the light barrier at the scanner (flickers)
 ``scanner/code``          std_msgs/msg/Int32             the last label read (0: none)
 ``joint_states``          sensor_msgs/msg/JointState     ``diverter`` angle (rad) and ``cart_rail``
-                                                         position (m), noisy; all topics at ``rate`` Hz
+                                                         position (m), noisy; all topics at ``rate``
+                                                         Hz
 ``cart/weight``           std_msgs/msg/Float64           the cart's scale in kg (noisy)
-========================  =============================  ==============================================
+========================  =============================
+==============================================
 
 Hidden physics decides success (the robot's controllers refuse what they cannot do): the infeed
 releases its one parcel; the belt runs only with the door closed and a parcel on it; the scanner
@@ -38,8 +45,8 @@ close the door, release, advance, read, divert, dock, push (:data:`PLAN`). The `
 service (Trigger: JSON of the calls each robot service and action received) is the test bench's
 panel, not part of the robot.
 
-Run: ``python examples/parcel_robot.py [--ros-args -r __ns:=/mep -p seed:=0 -p latency:=0.01 -p motion_time:=0.06
--p rate:=100.0 -p read_p:=0.85 -p move_p:=0.95 -p flicker:=0.01]``.
+Run: ``python examples/parcel_robot.py [--ros-args -r __ns:=/mep -p seed:=0 -p latency:=0.01 -p
+motion_time:=0.06 -p rate:=100.0 -p read_p:=0.85 -p move_p:=0.95 -p flicker:=0.01]``.
 """
 
 from __future__ import annotations
@@ -56,13 +63,24 @@ CART_POSES = {PARKED: 0.0, DOCKED: 2.0}
 DIVERTER = {False: 0.0, True: 0.8}  # rad: reject chute, cart chute
 INFEED, BELT, SCANNER, CART = "infeed", "belt", "scanner", "cart"
 #: The shortest plan from a reset (one name per robot call, as the robot file names them).
-PLAN = ("close_door", "release_parcel", "advance_belt", "read_label", "divert_to_cart", "dock_cart", "push_parcel")
+PLAN = (
+    "close_door",
+    "release_parcel",
+    "advance_belt",
+    "read_label",
+    "divert_to_cart",
+    "dock_cart",
+    "push_parcel",
+)
 
 
 class Cell:
-    """The cell's physics (no ROS): what the robot's calls do, with hidden success rules and noise."""
+    """The cell's physics (no ROS): what the robot's calls do, with hidden success rules and
+    noise."""
 
-    def __init__(self, seed: int = 0, read_p: float = 0.85, move_p: float = 0.95, flicker: float = 0.01) -> None:
+    def __init__(
+        self, seed: int = 0, read_p: float = 0.85, move_p: float = 0.95, flicker: float = 0.01
+    ) -> None:
         self.rng = random.Random(seed)
         self.read_p, self.move_p, self.flicker = read_p, move_p, flicker
         self.lock = threading.Lock()
@@ -86,9 +104,14 @@ class Cell:
             return True, "parcel on the belt"
 
     def advance(self) -> bool:
-        """Run the belt to the scanner: False if it aborted (door open, nothing to carry, or a fault)."""
+        """Run the belt to the scanner: False if it aborted (door open, nothing to carry, or a
+        fault)."""
         with self.lock:
-            if not self.door_closed or self.parcel not in (BELT, SCANNER) or self.rng.random() >= self.move_p:
+            if (
+                not self.door_closed
+                or self.parcel not in (BELT, SCANNER)
+                or self.rng.random() >= self.move_p
+            ):
                 return False
             self.parcel = SCANNER
             return True
@@ -117,7 +140,8 @@ class Cell:
             return True, "parcel in the cart"
 
     def start_move(self, target: int) -> float | None:
-        """The start position of a cart motion to ``target``, or None if it fails (hidden); then :meth:`move_step`."""
+        """The start position of a cart motion to ``target``, or None if it fails (hidden); then
+        :meth:`move_step`."""
         with self.lock:
             if target not in CART_POSES or self.rng.random() >= self.move_p:
                 return None
@@ -163,14 +187,37 @@ def main(argv: list[str] | None = None) -> int:
 
         def __init__(self) -> None:
             super().__init__("parcel_robot")
-            for name, default in (("seed", 0), ("latency", 0.01), ("motion_time", 0.06), ("rate", 100.0),
-                                  ("read_p", 0.85), ("move_p", 0.95), ("flicker", 0.01)):
+            for name, default in (
+                ("seed", 0),
+                ("latency", 0.01),
+                ("motion_time", 0.06),
+                ("rate", 100.0),
+                ("read_p", 0.85),
+                ("move_p", 0.95),
+                ("flicker", 0.01),
+            ):
                 self.declare_parameter(name, default)
             value = lambda name: self.get_parameter(name).value
-            self.cell = Cell(int(value("seed")), float(value("read_p")), float(value("move_p")), float(value("flicker")))
+            self.cell = Cell(
+                int(value("seed")),
+                float(value("read_p")),
+                float(value("move_p")),
+                float(value("flicker")),
+            )
             self.latency, self.motion_time = float(value("latency")), float(value("motion_time"))
-            self.counts = {name: 0 for name in ("door/set", "infeed/release", "belt/advance", "scanner/read",
-                                                "diverter/set", "cart/move", "pusher/push", "cell/reset")}
+            self.counts = {
+                name: 0
+                for name in (
+                    "door/set",
+                    "infeed/release",
+                    "belt/advance",
+                    "scanner/read",
+                    "diverter/set",
+                    "cart/move",
+                    "pusher/push",
+                    "cell/reset",
+                )
+            }
             g = self.group = ReentrantCallbackGroup()
             self.pubs = {
                 "door_closed": self.create_publisher(Bool, "door/closed", 10),
@@ -180,12 +227,25 @@ def main(argv: list[str] | None = None) -> int:
                 "cart_weight": self.create_publisher(Float64, "cart/weight", 10),
             }
             self.pub_joints = self.create_publisher(JointState, "joint_states", 10)
-            self.create_service(SetBool, "door/set", self._set("door/set", self.cell.door), callback_group=g)
-            self.create_service(SetBool, "diverter/set", self._set("diverter/set", self.cell.divert), callback_group=g)
-            for name, fn in (("infeed/release", self.cell.release), ("scanner/read", self.cell.read),
-                             ("pusher/push", self.cell.push), ("cell/reset", self._reset)):
+            self.create_service(
+                SetBool, "door/set", self._set("door/set", self.cell.door), callback_group=g
+            )
+            self.create_service(
+                SetBool,
+                "diverter/set",
+                self._set("diverter/set", self.cell.divert),
+                callback_group=g,
+            )
+            for name, fn in (
+                ("infeed/release", self.cell.release),
+                ("scanner/read", self.cell.read),
+                ("pusher/push", self.cell.push),
+                ("cell/reset", self._reset),
+            ):
                 self.create_service(Trigger, name, self._trigger(name, fn), callback_group=g)
-            self.belt = ActionServer(self, Fibonacci, "belt/advance", self.on_advance, callback_group=g)
+            self.belt = ActionServer(
+                self, Fibonacci, "belt/advance", self.on_advance, callback_group=g
+            )
             self.cart = ActionServer(self, Fibonacci, "cart/move", self.on_cart, callback_group=g)
             self.create_service(Trigger, "sim/counts", self.on_counts, callback_group=g)
             self.create_timer(1.0 / float(value("rate")), self.publish, callback_group=g)
@@ -203,6 +263,7 @@ def main(argv: list[str] | None = None) -> int:
                 self._wait()
                 res.success, res.message = fn(bool(req.data))
                 return res
+
             return on_call
 
         def _trigger(self, name: str, fn: Any) -> Any:
@@ -211,6 +272,7 @@ def main(argv: list[str] | None = None) -> int:
                 self._wait()
                 res.success, res.message = fn()
                 return res
+
             return on_call
 
         def publish(self) -> None:

@@ -1,5 +1,6 @@
 #!/usr/bin/env python3
-"""A py_trees behaviour that runs a learned MEP skill through the skill server's ExecuteSkill action.
+"""A py_trees behaviour that runs a learned MEP skill through the skill server's ExecuteSkill
+action.
 
 ``RunSkill("necklace_to_1", node)`` sends an ``ExecuteSkill`` goal when it is first ticked,
 returns RUNNING while the skill runs (each tick spins the client once, so the tree keeps ticking
@@ -35,8 +36,15 @@ from mep_ros.core.errors import MepError
 class RunSkill(py_trees.behaviour.Behaviour):
     """Execute one learned skill; SUCCESS when the skill reports success."""
 
-    def __init__(self, skill: str, node: Any, budget: int = 0, timeout: float = 60.0, name: str | None = None,
-                 tick_wait: float = 0.0) -> None:
+    def __init__(
+        self,
+        skill: str,
+        node: Any,
+        budget: int = 0,
+        timeout: float = 60.0,
+        name: str | None = None,
+        tick_wait: float = 0.0,
+    ) -> None:
         super().__init__(name or skill)
         self.skill = skill
         self.client = SkillClient(node)
@@ -44,7 +52,9 @@ class RunSkill(py_trees.behaviour.Behaviour):
         self.timeout = timeout
         self.tick_wait = tick_wait  # how long one tick may wait (0 = never blocks)
         self.call: SkillCall | None = None
-        self.cancelled: list[SkillCall] = []  # calls cancelled while running (their results say how they ended)
+        self.cancelled: list[
+            SkillCall
+        ] = []  # calls cancelled while running (their results say how they ended)
         self.started = 0.0
         self.result: SkillResult | None = None
         self.feedbacks = 0
@@ -56,7 +66,9 @@ class RunSkill(py_trees.behaviour.Behaviour):
 
     def initialise(self) -> None:
         self.result = None
-        self.call = self.client.execute_async(self.skill, budget=self.budget, feedback_cb=self._on_feedback)
+        self.call = self.client.execute_async(
+            self.skill, budget=self.budget, feedback_cb=self._on_feedback
+        )
         self.started = time.monotonic()
 
     def _on_feedback(self, fb: Any) -> None:
@@ -75,7 +87,11 @@ class RunSkill(py_trees.behaviour.Behaviour):
         self.result = self.call.result(0.0)
         self.call = None
         self.feedback_message = self.result.reply.message[:120]
-        return py_trees.common.Status.SUCCESS if self.result.success else py_trees.common.Status.FAILURE
+        return (
+            py_trees.common.Status.SUCCESS
+            if self.result.success
+            else py_trees.common.Status.FAILURE
+        )
 
     def terminate(self, new_status: py_trees.common.Status) -> None:
         self._cancel()  # a call still here was stopped before its result: pre-empted or timed out
@@ -99,11 +115,14 @@ def build_tree(node: Any, skills: list[str]) -> py_trees.trees.BehaviourTree:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("skills", nargs="+", help="skills to run in sequence, e.g. stone_pickaxe_to_1 necklace_to_1")
+    ap.add_argument(
+        "skills", nargs="+", help="skills to run in sequence, e.g. stone_pickaxe_to_1 necklace_to_1"
+    )
     ap.add_argument("--namespace", default=names.DEFAULT_NAMESPACE)
     ap.add_argument("--timeout", type=float, default=120.0, help="give up after this many seconds")
     a = ap.parse_args(argv)
-    # rclpy's own handlers would shut the context down on Ctrl-C, before the running skill's cancel is sent
+    # rclpy's own handlers would shut the context down on Ctrl-C, before the running skill's cancel
+    # is sent
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
     node = rclpy.create_node("mep_bt_example", namespace=a.namespace)
     tree = build_tree(node, a.skills)
@@ -112,19 +131,26 @@ def main(argv: list[str] | None = None) -> int:
         tree.setup(timeout=15.0)
         end = time.monotonic() + a.timeout
         try:
-            while tree.root.status not in (py_trees.common.Status.SUCCESS, py_trees.common.Status.FAILURE):
+            while tree.root.status not in (
+                py_trees.common.Status.SUCCESS,
+                py_trees.common.Status.FAILURE,
+            ):
                 tree.tick()
                 if time.monotonic() > end:
                     break
             code = 0 if tree.root.status == py_trees.common.Status.SUCCESS else 1
         except KeyboardInterrupt:
             code = 130
-        if tree.root.status == py_trees.common.Status.RUNNING:  # --timeout or Ctrl-C: stop (cancel) the running skill
+        if (
+            tree.root.status == py_trees.common.Status.RUNNING
+        ):  # --timeout or Ctrl-C: stop (cancel) the running skill
             tree.root.stop(py_trees.common.Status.INVALID)
         for skill in tree.root.iterate():
             for call in getattr(skill, "cancelled", ()):
                 r = call.result(10.0)
-                skill.feedback_message = f"cancelled after {r.steps} step(s)" if r.cancelled else r.reply.message[:120]
+                skill.feedback_message = (
+                    f"cancelled after {r.steps} step(s)" if r.cancelled else r.reply.message[:120]
+                )
         print(py_trees.display.unicode_tree(tree.root, show_status=True))
         return code
     except MepError as e:

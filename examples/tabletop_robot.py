@@ -1,23 +1,30 @@
 #!/usr/bin/env python3
-"""A demo robot cell with its own ROS 2 API of standard types only: a gripper, a sliding arm, a cup and a shelf.
+"""A demo robot cell with its own ROS 2 API of standard types only: a gripper, a sliding arm, a cup
+and a shelf.
 
 This process stands for a robot that is not ours to change: it knows nothing of mep. Its API:
 
-========================  =============================  ==============================================
-name                      type                           what
-========================  =============================  ==============================================
-``gripper/grip``          std_srvs/srv/SetBool           close on what is under the gripper (true; success
-                                                         false if it closed on nothing) or open (false)
-``arm/move``              test_msgs/action/Fibonacci     move the arm to pose ``order`` (0 home, 1 cup,
+========================  =============================
+============================================== name                      type
+what ========================  =============================
+============================================== ``gripper/grip``          std_srvs/srv/SetBool
+close on what is under the gripper (true; success
+                                                         false if it closed on nothing) or open
+                                                         (false)
+``arm/move``              test_msgs/action/Fibonacci     move the arm to pose ``order`` (0 home, 1
+cup,
                                                          2 shelf); a long motion with feedback
-``cell/reset``            std_srvs/srv/Trigger           arm parked over the shelf, gripper open, cup back
+``cell/reset``            std_srvs/srv/Trigger           arm parked over the shelf, gripper open,
+cup back
                                                          on the table
-``joint_states``          sensor_msgs/msg/JointState     ``arm_slide`` position (m, noisy), ``finger``
+``joint_states``          sensor_msgs/msg/JointState     ``arm_slide`` position (m, noisy),
+``finger``
                                                          opening (m); all topics at ``rate`` Hz
 ``cup/in_gripper``        std_msgs/msg/Bool              the cup detector in the gripper (flickers)
 ``shelf/weight``          std_msgs/msg/Float64           the shelf's scale in kg (noisy)
 ``safety/area_clear``     std_msgs/msg/Bool              false while a person is in the cell
-========================  =============================  ==============================================
+========================  =============================
+==============================================
 
 Hidden physics decides success: closing the gripper grasps the cup only if the arm is at the cup
 and the cup is on the table (and then 90 % of the time); opening it drops a held cup, onto the
@@ -27,9 +34,9 @@ the robot: ``sim/intrusion`` (SetBool: a person enters the cell), ``sim/gripper_
 (SetBool: the gripper's service disappears), ``sim/mute_weight`` (SetBool: the scale stops
 publishing) and ``sim/counts`` (Trigger: JSON of the calls each robot service and action received).
 
-Run: ``python examples/tabletop_robot.py [--ros-args -r __ns:=/mep -p seed:=0 -p latency:=0.02 -p motion_time:=0.06
--p rate:=100.0 -p grasp_p:=0.9 -p move_p:=0.95 -p flicker:=0.01]`` (``flicker``: how often the cup detector
-reads wrong).
+Run: ``python examples/tabletop_robot.py [--ros-args -r __ns:=/mep -p seed:=0 -p latency:=0.02 -p
+motion_time:=0.06 -p rate:=100.0 -p grasp_p:=0.9 -p move_p:=0.95 -p flicker:=0.01]`` (``flicker``:
+how often the cup detector reads wrong).
 """
 
 from __future__ import annotations
@@ -47,9 +54,12 @@ TABLE, GRIPPER, ON_SHELF = "table", "gripper", "shelf"
 
 
 class Cell:
-    """The cell's physics (no ROS): what the robot's calls do, with hidden success rules and noise."""
+    """The cell's physics (no ROS): what the robot's calls do, with hidden success rules and
+    noise."""
 
-    def __init__(self, seed: int = 0, grasp_p: float = 0.9, move_p: float = 0.95, flicker: float = 0.01) -> None:
+    def __init__(
+        self, seed: int = 0, grasp_p: float = 0.9, move_p: float = 0.95, flicker: float = 0.01
+    ) -> None:
         self.rng = random.Random(seed)
         self.grasp_p, self.move_p, self.flicker = grasp_p, move_p, flicker
         self.lock = threading.Lock()
@@ -58,10 +68,16 @@ class Cell:
 
     def reset(self) -> None:
         with self.lock:
-            self.pose, self.x, self.closed, self.cup = SHELF, POSES[SHELF], False, TABLE  # parked over the shelf
+            self.pose, self.x, self.closed, self.cup = (
+                SHELF,
+                POSES[SHELF],
+                False,
+                TABLE,
+            )  # parked over the shelf
 
     def grip(self, close: bool) -> tuple[bool, str]:
-        """Close the gripper on whatever is under it (True) or open it (False): (success, message)."""
+        """Close the gripper on whatever is under it (True) or open it (False): (success,
+        message)."""
         with self.lock:
             if not close:
                 self.closed = False
@@ -78,7 +94,8 @@ class Cell:
             return False, "closed on nothing"
 
     def start_move(self, target: int) -> float | None:
-        """The start position of a motion to ``target``, or None if it fails (hidden); then :meth:`move_step`."""
+        """The start position of a motion to ``target``, or None if it fails (hidden); then
+        :meth:`move_step`."""
         with self.lock:
             if target not in POSES or self.intrusion or self.rng.random() >= self.move_p:
                 return None
@@ -130,16 +147,21 @@ def main(argv: list[str] | None = None) -> int:
             self.declare_parameter("move_p", 0.95)
             self.declare_parameter("flicker", 0.01)
             value = lambda name: self.get_parameter(name).value
-            self.cell = Cell(int(value("seed")), float(value("grasp_p")), float(value("move_p")),
-                             float(value("flicker")))
+            self.cell = Cell(
+                int(value("seed")),
+                float(value("grasp_p")),
+                float(value("move_p")),
+                float(value("flicker")),
+            )
             self.latency = float(self.get_parameter("latency").value)
             self.motion_time = float(self.get_parameter("motion_time").value)
             self.counts = {"gripper/grip": 0, "arm/move": 0, "cell/reset": 0}
             self.mute_weight = False
             self.group = ReentrantCallbackGroup()
-            # the gripper's service and the panel that takes it away share one exclusive group: rclpy sends a
-            # response after the callback returns, and a service destroyed in between makes the executor raise
-            # InvalidHandle out of spin (the robot died when the panel came during a grip)
+            # the gripper's service and the panel that takes it away share one exclusive group:
+            # rclpy sends a response after the callback returns, and a service destroyed in between
+            # makes the executor raise InvalidHandle out of spin (the robot died when the panel came
+            # during a grip)
             self.gripper_group = MutuallyExclusiveCallbackGroup()
             self.pub_joints = self.create_publisher(JointState, "joint_states", 10)
             self.pub_cup = self.create_publisher(Bool, "cup/in_gripper", 10)
@@ -147,16 +169,27 @@ def main(argv: list[str] | None = None) -> int:
             self.pub_clear = self.create_publisher(Bool, "safety/area_clear", 10)
             self.gripper_srv = self._gripper_service()
             self.create_service(Trigger, "cell/reset", self.on_reset, callback_group=self.group)
-            self.arm = ActionServer(self, Fibonacci, "arm/move", self.on_move, callback_group=self.group)
-            self.create_service(SetBool, "sim/intrusion", self.on_intrusion, callback_group=self.group)
-            self.create_service(SetBool, "sim/gripper_offline", self.on_offline,
-                                callback_group=self.gripper_group)
+            self.arm = ActionServer(
+                self, Fibonacci, "arm/move", self.on_move, callback_group=self.group
+            )
+            self.create_service(
+                SetBool, "sim/intrusion", self.on_intrusion, callback_group=self.group
+            )
+            self.create_service(
+                SetBool, "sim/gripper_offline", self.on_offline, callback_group=self.gripper_group
+            )
             self.create_service(SetBool, "sim/mute_weight", self.on_mute, callback_group=self.group)
             self.create_service(Trigger, "sim/counts", self.on_counts, callback_group=self.group)
-            self.create_timer(1.0 / float(self.get_parameter("rate").value), self.publish, callback_group=self.group)
+            self.create_timer(
+                1.0 / float(self.get_parameter("rate").value),
+                self.publish,
+                callback_group=self.group,
+            )
 
         def _gripper_service(self) -> Any:
-            return self.create_service(SetBool, "gripper/grip", self.on_gripper, callback_group=self.gripper_group)
+            return self.create_service(
+                SetBool, "gripper/grip", self.on_gripper, callback_group=self.gripper_group
+            )
 
         def _wait(self) -> None:
             time.sleep(self.latency * (0.5 + self.cell.rng.random()))

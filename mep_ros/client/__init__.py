@@ -1,9 +1,9 @@
 """Blocking, timeout-bounded clients for the mep services, usable from any rclpy node or script.
 
-One module per concern: :mod:`.qos` (``SERVICE_QOS``, :func:`action_client`), :mod:`.goal` (:class:`Goal`, an
-action goal resent with the same id when its response was lost), :mod:`.caller` (:class:`ServiceCaller`, the
-thread-shared service caller), :mod:`.skills` (:class:`SkillClient` and :class:`SkillCall`, the facade over the
-skill server, and :func:`train_request`).
+One module per concern: :mod:`.qos` (``SERVICE_QOS``, :func:`action_client`), :mod:`.goal`
+(:class:`Goal`, an action goal resent with the same id when its response was lost), :mod:`.caller`
+(:class:`ServiceCaller`, the thread-shared service caller), :mod:`.skills` (:class:`SkillClient` and
+:class:`SkillCall`, the facade over the skill server, and :func:`train_request`).
 
 Example::
 
@@ -23,5 +23,14 @@ from .goal import GOAL_RESEND, Goal
 from .qos import SERVICE_QOS, action_client
 from .skills import FEEDBACK_GRACE, SkillCall, SkillClient, train_request
 
-__all__ = ["FEEDBACK_GRACE", "GOAL_RESEND", "SERVICE_QOS", "Goal", "ServiceCaller", "SkillCall", "SkillClient",
-           "action_client", "train_request"]
+__all__ = [
+    "FEEDBACK_GRACE",
+    "GOAL_RESEND",
+    "SERVICE_QOS",
+    "Goal",
+    "ServiceCaller",
+    "SkillCall",
+    "SkillClient",
+    "action_client",
+    "train_request",
+]

@@ -1,4 +1,5 @@
-"""BehaviorTree.CPP v4 trees (through ``behaviortreepy``) whose actions run learned skills, ticked and halted from any thread.
+"""BehaviorTree.CPP v4 trees (through ``behaviortreepy``) whose actions run learned skills, ticked
+and halted from any thread.
 
 :class:`SkillNodes` registers one stateful action node type per skill on a
 ``behaviortreepy.BehaviorTreeFactory``: ``on_start`` sends the ``ExecuteSkill`` goal and returns
@@ -36,13 +37,15 @@ from mep_ros.core.stacks.extra import require
 
 from .skills import SkillCall, SkillClient
 
-#: BehaviorTree.CPP nodes whose timer thread halts a child (and so calls Python): trees with one tick GIL-free
+#: BehaviorTree.CPP nodes whose timer thread halts a child (and so calls Python): trees with one
+#tick GIL-free
 TIMER_HALTS = frozenset({"Timeout"})
 
 
 @dataclass
 class NodeRun:
-    """One run of a skill node: its call, and how it ended (``succeeded``, ``failed``, ``timed out``, ``halted``)."""
+    """One run of a skill node: its call, and how it ended (``succeeded``, ``failed``, ``timed
+    out``, ``halted``)."""
 
     skill: str
     call: SkillCall
@@ -53,14 +56,16 @@ class NodeRun:
 
 @dataclass
 class SkillNodes:
-    """Skill node types for BehaviorTree.CPP: each ``execute_skill`` goal started, polled, and cancelled on halt.
+    """Skill node types for BehaviorTree.CPP: each ``execute_skill`` goal started, polled, and
+    cancelled on halt.
 
     Args:
         client: the skill client (its node's namespace is the system's).
         budget: step budget of each skill (0 = the server's default).
         tick_wait: seconds one tick may wait for the result (0 = never blocks).
         timeout: seconds a skill may run before its node fails (and cancels it).
-        keep: how many runs :attr:`runs` keeps (the latest; a tree ticked for days starts skills without end).
+        keep: how many runs :attr:`runs` keeps (the latest; a tree ticked for days starts skills
+        without end).
     """
 
     client: SkillClient
@@ -71,17 +76,22 @@ class SkillNodes:
     runs: deque[NodeRun] = field(init=False)  # the latest ``keep`` runs, in start order
     _active: dict[int, NodeRun] = field(default_factory=dict)
     _stopped: list[NodeRun] = field(default_factory=list)  # halted or timed out, result not yet in
-    _factories: list[Any] = field(default_factory=list)  # kept alive as long as their trees call back
+    _factories: list[Any] = field(
+        default_factory=list
+    )  # kept alive as long as their trees call back
 
     def __post_init__(self) -> None:
         self.runs = deque(maxlen=self.keep)
 
     def register(self, factory: Any, skills: Iterable[str]) -> list[str]:
-        """Register one stateful action type per skill (named as the skill) on ``factory``; returns the names."""
+        """Register one stateful action type per skill (named as the skill) on ``factory``; returns
+        the names."""
         require("behaviortreepy")
         names = list(dict.fromkeys(skills))
         for s in names:
-            factory.register_simple_stateful_action(s, self._on_start(s), self._on_running, self._on_halted)
+            factory.register_simple_stateful_action(
+                s, self._on_start(s), self._on_running, self._on_halted
+            )
         return names
 
     def _on_start(self, skill: str) -> Any:
@@ -114,7 +124,8 @@ class SkillNodes:
         return bt.NodeStatus.SUCCESS if run.result.success else bt.NodeStatus.FAILURE
 
     def _on_halted(self, node: Any) -> None:
-        """Called on whichever thread halts the node: the ticking one, BehaviorTree.CPP's timer thread, a supervisor."""
+        """Called on whichever thread halts the node: the ticking one, BehaviorTree.CPP's timer
+        thread, a supervisor."""
         run = self._active.pop(node.uid(), None)
         if run is not None:
             self._stop(run, "halted")
@@ -122,17 +133,20 @@ class SkillNodes:
     def _stop(self, run: NodeRun, outcome: str) -> None:
         run.outcome = outcome
         self._stopped.append(run)
-        run.call.cancel()  # any thread; a goal not yet accepted is cancelled once a poll sees it accepted
+        # any thread; a goal not yet accepted is cancelled once a poll sees it accepted
+        run.call.cancel()
 
     def chase(self) -> None:
-        """Poll the halted and timed-out skills: a cancel still owed goes out, results that came are kept."""
+        """Poll the halted and timed-out skills: a cancel still owed goes out, results that came are
+        kept."""
         for run in list(self._stopped):
             if run.call.poll(0.0):
                 run.result = run.call.result(0.0)
                 self._stopped.remove(run)
 
     def settle(self, timeout: float = 10.0) -> bool:
-        """Wait up to ``timeout`` s until every halted or timed-out skill's result is in; whether all are."""
+        """Wait up to ``timeout`` s until every halted or timed-out skill's result is in; whether
+        all are."""
         end = time.monotonic() + timeout
         self.chase()
         while self._stopped and time.monotonic() < end:
@@ -155,7 +169,8 @@ def _native() -> Any:
         return f"BT::Tree::tickOnce/haltTree not found in {Path(so).name}: {e}"
     tick.argtypes, tick.restype = [ctypes.c_void_p], ctypes.c_int
     halt.argtypes, halt.restype = [ctypes.c_void_p], None
-    # pybind11's cross-module conduit hands out the C++ pointer of a Tree, given the module's platform ABI id
+    # pybind11's cross-module conduit hands out the C++ pointer of a Tree, given the module's
+    # platform ABI id
     found = re.search(rb"__pybind11_internals_v\d+_(\w+?)__\x00", Path(so).read_bytes())
     if found is None:
         return f"no pybind11 ABI id in {Path(so).name}"
@@ -164,13 +179,20 @@ def _native() -> Any:
 
 def _tree_pointer(tree: Any, abi: bytes) -> int | None:
     """The ``BT::Tree*`` behind a ``behaviortreepy.Tree`` (pybind11's ``_pybind11_conduit_v1_``), or None."""
-    name = ctypes.create_string_buffer(b"N2BT4TreeE")  # typeid(BT::Tree).name(): pybind11 finds types by name
-    type_info = (ctypes.c_void_p * 2)(None, ctypes.cast(name, ctypes.c_void_p).value)  # {vtable, name}
-    # own prototypes: setting argtypes on ctypes.pythonapi's functions would change them for everyone
-    new_capsule = ctypes.PYFUNCTYPE(ctypes.py_object, ctypes.c_void_p, ctypes.c_char_p, ctypes.c_void_p)(
-        ("PyCapsule_New", ctypes.pythonapi))
+    name = ctypes.create_string_buffer(
+        b"N2BT4TreeE"
+    )  # typeid(BT::Tree).name(): pybind11 finds types by name
+    type_info = (ctypes.c_void_p * 2)(
+        None, ctypes.cast(name, ctypes.c_void_p).value
+    )  # {vtable, name}
+    # own prototypes: setting argtypes on ctypes.pythonapi's functions would change them for
+    # everyone
+    new_capsule = ctypes.PYFUNCTYPE(
+        ctypes.py_object, ctypes.c_void_p, ctypes.c_char_p, ctypes.c_void_p
+    )(("PyCapsule_New", ctypes.pythonapi))
     get_pointer = ctypes.PYFUNCTYPE(ctypes.c_void_p, ctypes.py_object, ctypes.c_char_p)(
-        ("PyCapsule_GetPointer", ctypes.pythonapi))
+        ("PyCapsule_GetPointer", ctypes.pythonapi)
+    )
     capsule = new_capsule(ctypes.addressof(type_info), b"St9type_info", None)
     try:
         out = tree._pybind11_conduit_v1_(abi, capsule, b"raw_pointer_ephemeral")  # noqa: SLF001
@@ -180,7 +202,8 @@ def _tree_pointer(tree: Any, abi: bytes) -> int | None:
 
 
 class TreeRunner:
-    """One BehaviorTree.CPP tree, ticked by one thread and halted from any (a supervisor, a signal handler).
+    """One BehaviorTree.CPP tree, ticked by one thread and halted from any (a supervisor, a signal
+    handler).
 
     :meth:`halt` waits for the tick in progress (at most about ``tick_wait`` plus a node's
     callback), then halts the tree, which cancels its running skills; called on the ticking thread
@@ -202,9 +225,11 @@ class TreeRunner:
             native = _native()
             pointer = None if isinstance(native, str) else _tree_pointer(tree, native[3])
             if pointer is None:
-                raise ConfigError("behavior tree: a Timeout halts its child from BehaviorTree.CPP's timer thread, "
-                                  "which deadlocks unless the tree is ticked without the GIL, and this "
-                                  f"behaviortreepy does not allow it ({native if isinstance(native, str) else 'no conduit'})")
+                raise ConfigError(
+                    "behavior tree: a Timeout halts its child from BehaviorTree.CPP's timer thread, "
+                    "which deadlocks unless the tree is ticked without the GIL, and this "
+                    f"behaviortreepy does not allow it ({native if isinstance(native, str) else 'no conduit'})"
+                )
             import behaviortreepy as bt
 
             _, tick, halt, _ = native
@@ -231,10 +256,11 @@ class TreeRunner:
         return status
 
     def run(self, timeout: float | None = None, period: float = 0.01) -> Any:
-        """Tick until the tree ends, is halted, or ``timeout`` s have passed (then halt it); the last status.
+        """Tick until the tree ends, is halted, or ``timeout`` s have passed (then halt it); the
+        last status.
 
-        ``period``: seconds between ticks (slept with the GIL released; a skill node's tick also waits
-        up to ``tick_wait`` for its result).
+        ``period``: seconds between ticks (slept with the GIL released; a skill node's tick also
+        waits up to ``tick_wait`` for its result).
         """
         import behaviortreepy as bt
 
@@ -262,11 +288,13 @@ class TreeRunner:
             self._halt()
 
     def close(self, settle: float = 10.0) -> bool:
-        """Halt the tree if it still runs and wait up to ``settle`` s for the stopped skills' results."""
+        """Halt the tree if it still runs and wait up to ``settle`` s for the stopped skills'
+        results."""
         self.halt()
         if self.gil_free:
-            # a Timeout whose timer fired as the tree was halted may still be in its handler, which takes the GIL:
-            # let it finish before the tree (and the timer thread it joins when destroyed) goes
+            # a Timeout whose timer fired as the tree was halted may still be in its handler, which
+            # takes the GIL: let it finish before the tree (and the timer thread it joins when
+            # destroyed) goes
             time.sleep(0.02)
         return True if self.nodes is None else self.nodes.settle(settle)
 
@@ -279,16 +307,22 @@ def _parse(xml: str) -> ET.Element:
 
 
 def palette(xml: str) -> list[str]:
-    """The action node IDs of a tree's ``TreeNodesModel`` (the learned skills it was exported with)."""
+    """The action node IDs of a tree's ``TreeNodesModel`` (the learned skills it was exported
+    with)."""
     root = _parse(xml)
     model = root.find("TreeNodesModel")
     if root.get("BTCPP_format") != "4" or model is None:
-        raise ConfigError("behavior tree: expected BTCPP_format=\"4\" with a TreeNodesModel (mep library export --bt)")
+        raise ConfigError(
+            'behavior tree: expected BTCPP_format="4" with a TreeNodesModel (mep library export --bt)'
+        )
     return [a.get("ID", "") for a in model.findall("Action")]
 
 
-def load_tree(xml: str, nodes: SkillNodes, factory: Any = None, skills: Iterable[str] | None = None) -> TreeRunner:
-    """A :class:`TreeRunner` of ``xml``, its skill nodes registered on ``factory`` (a new one by default).
+def load_tree(
+    xml: str, nodes: SkillNodes, factory: Any = None, skills: Iterable[str] | None = None
+) -> TreeRunner:
+    """A :class:`TreeRunner` of ``xml``, its skill nodes registered on ``factory`` (a new one by
+    default).
 
     The skills registered: ``skills``; by default those of the file's TreeNodesModel (an exported
     tree), or, for a tree written by hand (no TreeNodesModel), every skill the server offers.
@@ -298,15 +332,25 @@ def load_tree(xml: str, nodes: SkillNodes, factory: Any = None, skills: Iterable
 
     root = _parse(xml)
     if root.get("BTCPP_format") != "4":
-        raise ConfigError("behavior tree: expected <root BTCPP_format=\"4\"> (a BehaviorTree.CPP v4 file)")
+        raise ConfigError(
+            'behavior tree: expected <root BTCPP_format="4"> (a BehaviorTree.CPP v4 file)'
+        )
     if skills is None:
-        skills = palette(xml) if root.find("TreeNodesModel") is not None else nodes.client.list_skills()
+        skills = (
+            palette(xml) if root.find("TreeNodesModel") is not None else nodes.client.list_skills()
+        )
     factory = factory if factory is not None else bt.BehaviorTreeFactory()
     nodes.register(factory, skills)
     nodes._factories.append(factory)  # noqa: SLF001 - the tree's nodes call back through the factory's builders
     try:
         tree = factory.create_tree_from_text(xml)
     except Exception as e:  # noqa: BLE001 - the bindings raise RuntimeError subclasses of many kinds
-        raise ConfigError(f"behavior tree: BehaviorTree.CPP refused the tree: {' '.join(str(e).split())[:200]}") from None
+        raise ConfigError(
+            f"behavior tree: BehaviorTree.CPP refused the tree: {' '.join(str(e).split())[:200]}"
+        ) from None
     # a tree that includes other files may have a Timeout there too
-    return TreeRunner(tree, nodes, gil_free=any(el.tag in TIMER_HALTS or el.tag == "include" for el in root.iter()))
+    return TreeRunner(
+        tree,
+        nodes,
+        gil_free=any(el.tag in TIMER_HALTS or el.tag == "include" for el in root.iter()),
+    )

@@ -31,24 +31,35 @@ class ServiceCaller:
 
     Thread-safe, and calls from several threads run side by side: a call holds no lock while it
     waits, only while it spins the private executor (at most 0.1 s at a time), and whichever thread
-    spins delivers every thread's answers (a long ``train`` on one thread does not hold up a ``list``
-    on another). ``close()`` destroys the helper node.
+    spins delivers every thread's answers (a long ``train`` on one thread does not hold up a
+    ``list`` on another). ``close()`` destroys the helper node.
     """
 
-    def __init__(self, context: Any = None, name: str = "mep_caller", namespace: str | None = None,
-                 parent: Node | None = None) -> None:
+    def __init__(
+        self,
+        context: Any = None,
+        name: str = "mep_caller",
+        namespace: str | None = None,
+        parent: Node | None = None,
+    ) -> None:
         if parent is not None:
             context = parent.context
             namespace = parent.get_namespace() if namespace is None else namespace
         self.context = context
-        self.node = rclpy.create_node(f"{name}_{next(_ids)}", context=context, namespace=namespace or "",
-                                      use_global_arguments=False, start_parameter_services=False,
-                                      enable_rosout=False)
+        self.node = rclpy.create_node(
+            f"{name}_{next(_ids)}",
+            context=context,
+            namespace=namespace or "",
+            use_global_arguments=False,
+            start_parameter_services=False,
+            enable_rosout=False,
+        )
         self.executor = SingleThreadedExecutor(context=context)
         self.executor.add_node(self.node)
         self._clients: dict[str, Any] = {}
         self._clients_lock = threading.Lock()
-        # one thread at a time spins the executor (and touches an ActionClient, which rclpy does not lock)
+        # one thread at a time spins the executor (and touches an ActionClient, which rclpy does not
+        # lock)
         self._lock = threading.RLock()
         self.calls = 0
 
@@ -60,21 +71,31 @@ class ServiceCaller:
                 cli = self.node.create_client(srv_type, service, qos_profile=SERVICE_QOS)
                 self._clients[service] = cli
         if cli.srv_type is not srv_type:
-            raise CommunicationError(f"service {self._full(service)}: already used as {cli.srv_type.__name__}")
+            raise CommunicationError(
+                f"service {self._full(service)}: already used as {cli.srv_type.__name__}"
+            )
         return cli
 
     def spin_once(self, timeout: float) -> None:
-        """Process callbacks for up to ``timeout`` s; if another thread is spinning, wait (that long at most) instead."""
-        got = self._lock.acquire(timeout=timeout) if timeout > 0 else self._lock.acquire(blocking=False)
+        """Process callbacks for up to ``timeout`` s; if another thread is spinning, wait (that long
+        at most) instead."""
+        got = (
+            self._lock.acquire(timeout=timeout)
+            if timeout > 0
+            else self._lock.acquire(blocking=False)
+        )
         if got:
             try:
                 self.executor.spin_once(timeout_sec=timeout)
             except Exception:
                 if self.context_ok():
                     raise
-                # rclpy raises RCLError / ExternalShutdownException when the context ends mid-spin (Ctrl-C)
-                raise CommunicationError(f"{self.node.get_fully_qualified_name()}: the ROS context was shut down "
-                                         f"during a call") from None
+                # rclpy raises RCLError / ExternalShutdownException when the context ends mid-spin
+                # (Ctrl-C)
+                raise CommunicationError(
+                    f"{self.node.get_fully_qualified_name()}: the ROS context was shut down "
+                    f"during a call"
+                ) from None
             finally:
                 self._lock.release()
 
@@ -101,32 +122,43 @@ class ServiceCaller:
         return self.context.ok() if self.context is not None else rclpy.ok()
 
     def prepare(self, *services: tuple[Any, str]) -> None:
-        """Create the clients of ``(srv_type, service)`` pairs now, so discovery is long done at their first call.
+        """Create the clients of ``(srv_type, service)`` pairs now, so discovery is long done at
+        their first call.
 
         A server drops its response to a client whose response reader it has not matched yet (see
-        :class:`Goal`); a client made at its first call (a save at the end of a training) meets that.
+        :class:`Goal`); a client made at its first call (a save at the end of a training) meets
+        that.
         """
         for srv_type, service in services:
             self.client(srv_type, service)
 
-    def call(self, srv_type: Any, service: str, request: Any = None, timeout: float = 10.0,
-             discovery_timeout: float | None = None, cancel: Callable[[], bool] | None = None,
-             resend: float | None = None) -> Any:
+    def call(
+        self,
+        srv_type: Any,
+        service: str,
+        request: Any = None,
+        timeout: float = 10.0,
+        discovery_timeout: float | None = None,
+        cancel: Callable[[], bool] | None = None,
+        resend: float | None = None,
+    ) -> Any:
         """Call ``service`` with ``request`` (default: an empty one) and return its response.
 
         :class:`CommunicationError` when the server does not appear or answer in time.
 
         ``discovery_timeout`` (default: ``timeout``) bounds the wait for the server to appear;
-        ``cancel`` (polled) abandons the wait early. ``resend`` (for requests that are safe to repeat:
-        a list, a save, an observation) sends the request again when no answer came within ``resend``
-        s (then 2x, 4x ...): the first answer wins, so a response lost to discovery costs seconds, not
-        the whole timeout.
+        ``cancel`` (polled) abandons the wait early. ``resend`` (for requests that are safe to
+        repeat: a list, a save, an observation) sends the request again when no answer came within
+        ``resend`` s (then 2x, 4x ...): the first answer wins, so a response lost to discovery costs
+        seconds, not the whole timeout.
         """
         cli = self.client(srv_type, service)
         start = time.monotonic()
         dt = timeout if discovery_timeout is None else discovery_timeout
         if not cli.service_is_ready() and not self.wait_for(srv_type, service, dt):
-            raise CommunicationError(f"service {self._full(service)} is not available (waited {dt:.1f} s)")
+            raise CommunicationError(
+                f"service {self._full(service)} is not available (waited {dt:.1f} s)"
+            )
         req = request if request is not None else srv_type.Request()
         futs = [cli.call_async(req)]
         wait = resend
@@ -139,7 +171,9 @@ class ServiceCaller:
                 for f in futs:
                     cli.remove_pending_request(f)
                 if left <= 0:
-                    raise CommunicationError(f"service {self._full(service)} did not answer within {timeout:.1f} s")
+                    raise CommunicationError(
+                        f"service {self._full(service)} did not answer within {timeout:.1f} s"
+                    )
                 raise CommunicationError(f"call to {self._full(service)} abandoned")
             if now >= again:
                 futs.append(cli.call_async(req))
@@ -196,4 +230,3 @@ class ServiceCaller:
                 self.node.destroy_node()
             except Exception:  # noqa: BLE001
                 pass
-

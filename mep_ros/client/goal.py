@@ -10,7 +10,8 @@ from rclpy.action import ActionClient
 from rclpy.action.client import ClientGoalHandle
 from unique_identifier_msgs.msg import UUID
 
-#: a goal whose response has not come within this many seconds is sent again, same goal id (the wait doubles)
+#: a goal whose response has not come within this many seconds is sent again, same goal id (the wait
+#doubles)
 GOAL_RESEND = 1.0
 
 
@@ -22,31 +23,45 @@ class Goal:
     while the goal runs: CI lost the first of 200 goals sent right after ``server_is_ready()``, and
     under 5 % packet loss such a match can lag by seconds. So the request is sent again with the
     same goal id when no response came within ``resend`` s (then 2x, 4x ...). A server that already
-    has the goal rejects the copy (rclpy refuses a known id), so a rejection after a copy was sent is
-    settled by asking for the goal's result: :attr:`assumed` is set and a ``STATUS_UNKNOWN`` result
-    means the server never had it. Drive the node's executor and call :meth:`poll` until it is True.
+    has the goal rejects the copy (rclpy refuses a known id), so a rejection after a copy was sent
+    is settled by asking for the goal's result: :attr:`assumed` is set and a ``STATUS_UNKNOWN``
+    result means the server never had it. Drive the node's executor and call :meth:`poll` until it
+    is True.
     """
 
-    def __init__(self, client: ActionClient, goal: Any, feedback_cb: Callable[[Any], None] | None = None,
-                 resend: float = GOAL_RESEND, goal_id: UUID | None = None) -> None:
+    def __init__(
+        self,
+        client: ActionClient,
+        goal: Any,
+        feedback_cb: Callable[[Any], None] | None = None,
+        resend: float = GOAL_RESEND,
+        goal_id: UUID | None = None,
+    ) -> None:
         self.client, self.goal, self.feedback_cb = client, goal, feedback_cb
         self.goal_id = goal_id if goal_id is not None else UUID(uuid=list(uuid.uuid4().bytes))
-        self.handle: ClientGoalHandle | None = None  #: the accepted goal's handle (its result, its cancel)
+        self.handle: ClientGoalHandle | None = (
+            None  #: the accepted goal's handle (its result, its cancel)
+        )
         self.rejected = False
-        self.assumed = False  #: accepted only by inference (every answer was to a copy): see the class text
+        self.assumed = (
+            False  #: accepted only by inference (every answer was to a copy): see the class text
+        )
         self.sent = 0
         self._wait = resend
         self._futures: list[Any] = []
         self._send()
 
     def _send(self) -> None:
-        self._futures.append(self.client.send_goal_async(self.goal, self.feedback_cb, goal_uuid=self.goal_id))
+        self._futures.append(
+            self.client.send_goal_async(self.goal, self.feedback_cb, goal_uuid=self.goal_id)
+        )
         self.sent += 1
         self._next = time.monotonic() + self._wait
         self._wait *= 2
 
     def poll(self) -> bool:
-        """Whether the goal is settled (:attr:`handle` set, or :attr:`rejected`); sends a copy when due."""
+        """Whether the goal is settled (:attr:`handle` set, or :attr:`rejected`); sends a copy when
+        due."""
         if self.handle is not None or self.rejected:
             return True
         answers = [f.result() for f in self._futures if f.done()]
@@ -56,10 +71,11 @@ class Goal:
                 return True
         if answers and self.sent == 1:
             self.rejected = True
-        elif answers:  # a copy was rejected: the server has the goal (its answer to the first was lost) or refused it
+        # a copy was rejected: the server has the goal (its answer to the first was lost) or refused
+        # it
+        elif answers:
             response = self.client._action_type.Impl.SendGoalService.Response(accepted=True)  # noqa: SLF001
             self.handle, self.assumed = ClientGoalHandle(self.client, self.goal_id, response), True
         elif time.monotonic() >= self._next:
             self._send()
         return self.handle is not None or self.rejected
-

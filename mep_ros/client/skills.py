@@ -25,15 +25,21 @@ from .qos import action_client
 
 
 def train_request(steps: int = 0, until_learned: bool | None = None) -> Any:
-    """A ``Train`` request: ``steps`` (0 = the server's ``train_steps``) and its stop rule (``until_learned``
-    True: stop once learned, ``steps`` the cap; False: all the steps; None: the server's parameter decides)."""
-    stop = (Train.Request.DEFAULT if until_learned is None else
-            Train.Request.UNTIL_LEARNED if until_learned else Train.Request.FIXED)
+    """A ``Train`` request: ``steps`` (0 = the server's ``train_steps``) and its stop rule
+    (``until_learned`` True: stop once learned, ``steps`` the cap; False: all the steps; None: the
+    server's parameter decides)."""
+    stop = (
+        Train.Request.DEFAULT
+        if until_learned is None
+        else Train.Request.UNTIL_LEARNED
+        if until_learned
+        else Train.Request.FIXED
+    )
     return Train.Request(steps=int(steps), stop=stop)
 
 
-
-#: after an action's result, how long a client waits at most for the last step's feedback (sent before it)
+#: after an action's result, how long a client waits at most for the last step's feedback (sent
+#before it)
 FEEDBACK_GRACE = 2.0
 
 
@@ -44,14 +50,21 @@ class SkillCall:
     (so it works from a behaviour tree's tick), :attr:`feedback` is the latest feedback.
     """
 
-    def __init__(self, client: "SkillClient", skill: str, goal: Goal | None,
-                 feedback_cb: Callable[[Any], None] | None) -> None:
+    def __init__(
+        self,
+        client: "SkillClient",
+        skill: str,
+        goal: Goal | None,
+        feedback_cb: Callable[[Any], None] | None,
+    ) -> None:
         self.client, self.skill = client, skill
         self._goal: Goal | None = goal
         self._goal_handle: Any = None
         self._result_future: Any = None
         self._result: SkillResult | None = None
-        self._arrived: SkillResult | None = None  # the result, held until the last step's feedback is in
+        self._arrived: SkillResult | None = (
+            None  # the result, held until the last step's feedback is in
+        )
         self._drain_until = 0.0
         self._cancel = ""  # "" | "wanted" (sent once the goal is accepted) | "sent"
         self._user_cb = feedback_cb
@@ -69,8 +82,11 @@ class SkillCall:
             return
         if self._goal_handle is None and self._goal is not None and self._goal.poll():
             if self._goal.rejected:
-                self._result = SkillResult(reply=Reply(code=Reply.BUSY, message="goal rejected by the skill server"),
-                                           skill=self.skill, success=False)
+                self._result = SkillResult(
+                    reply=Reply(code=Reply.BUSY, message="goal rejected by the skill server"),
+                    skill=self.skill,
+                    success=False,
+                )
                 return
             self._goal_handle = self._goal.handle
             self._result_future = self._goal_handle.get_result_async()
@@ -78,15 +94,32 @@ class SkillCall:
         if self._arrived is None and self._result_future is not None and self._result_future.done():
             res = self._result_future.result()
             if res is None:
-                self._arrived = SkillResult(reply=Reply(code=Reply.INTERNAL, message="no result"), skill=self.skill,
-                                            success=False)
-            elif res.status == GoalStatus.STATUS_UNKNOWN and self._goal is not None and self._goal.assumed:
-                self._arrived = SkillResult(reply=Reply(code=Reply.BUSY, message="goal rejected by the skill server"),
-                                            skill=self.skill, success=False)
+                self._arrived = SkillResult(
+                    reply=Reply(code=Reply.INTERNAL, message="no result"),
+                    skill=self.skill,
+                    success=False,
+                )
+            elif (
+                res.status == GoalStatus.STATUS_UNKNOWN
+                and self._goal is not None
+                and self._goal.assumed
+            ):
+                self._arrived = SkillResult(
+                    reply=Reply(code=Reply.BUSY, message="goal rejected by the skill server"),
+                    skill=self.skill,
+                    success=False,
+                )
             elif res.status == GoalStatus.STATUS_UNKNOWN:  # asked after the server's result_timeout
-                self._arrived = SkillResult(reply=Reply(code=Reply.INTERNAL, message=(
-                    "the skill server no longer keeps this goal's result (asked later than its result_timeout)")),
-                    skill=self.skill, success=False)
+                self._arrived = SkillResult(
+                    reply=Reply(
+                        code=Reply.INTERNAL,
+                        message=(
+                            "the skill server no longer keeps this goal's result (asked later than its result_timeout)"
+                        ),
+                    ),
+                    skill=self.skill,
+                    success=False,
+                )
             else:
                 self._arrived = res.result.result
             self._drain_until = time.monotonic() + FEEDBACK_GRACE
@@ -110,7 +143,8 @@ class SkillCall:
         return self._result is not None
 
     def result(self, timeout: float = 60.0) -> SkillResult:
-        """Wait up to ``timeout`` s for the result (:class:`CommunicationError` if it does not come)."""
+        """Wait up to ``timeout`` s for the result (:class:`CommunicationError` if it does not
+        come)."""
         end = time.monotonic() + timeout
         while not self.poll(min(0.1, max(0.0, end - time.monotonic()))):
             if time.monotonic() >= end:
@@ -119,8 +153,9 @@ class SkillCall:
         return self._result
 
     def cancel(self) -> None:
-        """Ask the server to stop this skill at its next step boundary (the result reports what ran); from any
-        thread. A goal not yet accepted is cancelled as soon as a later poll sees it accepted."""
+        """Ask the server to stop this skill at its next step boundary (the result reports what
+        ran); from any thread. A goal not yet accepted is cancelled as soon as a later poll sees it
+        accepted."""
         with self.client.caller._lock:  # noqa: SLF001
             self._cancel = self._cancel or "wanted"
             if self._goal_handle is None:
@@ -134,20 +169,32 @@ class SkillCall:
 
 
 class SkillClient:
-    """A facade over the skill server's services and its ``ExecuteSkill`` action, for any rclpy node or script.
+    """A facade over the skill server's services and its ``ExecuteSkill`` action, for any rclpy node
+    or script.
 
     ``SkillClient(node)`` creates a private helper node in ``node``'s context and namespace, so
     it neither needs nor disturbs the executor that spins ``node``.
     """
 
-    def __init__(self, node: Node, namespace: str | None = None, server_timeout: float = 10.0) -> None:
-        self.caller = ServiceCaller(parent=node, name=f"{node.get_name()}_skill_client", namespace=namespace)
+    def __init__(
+        self, node: Node, namespace: str | None = None, server_timeout: float = 10.0
+    ) -> None:
+        self.caller = ServiceCaller(
+            parent=node, name=f"{node.get_name()}_skill_client", namespace=namespace
+        )
         self.server_timeout = server_timeout
-        self._action = action_client(self.caller.node, ExecuteSkill, names.SKILL_SERVER_EXECUTE_SKILL)
+        self._action = action_client(
+            self.caller.node, ExecuteSkill, names.SKILL_SERVER_EXECUTE_SKILL
+        )
 
     def _call(self, srv: Any, service: str, request: Any = None, timeout: float = 10.0) -> Any:
-        return self.caller.call(srv, service, request, timeout=timeout,
-                                discovery_timeout=min(timeout, self.server_timeout))
+        return self.caller.call(
+            srv,
+            service,
+            request,
+            timeout=timeout,
+            discovery_timeout=min(timeout, self.server_timeout),
+        )
 
     def wait_ready(self, timeout: float = 10.0) -> bool:
         """Whether the skill server's ``skill_server/list`` is up within ``timeout``."""
@@ -160,52 +207,89 @@ class SkillClient:
             raise CommunicationError(f"skill_server/list: {res.reply.message}")
         return list(res.list.skills)
 
-    def execute(self, skill: str, budget: int = 0, mode: int = Execute.Request.DEFAULT, timeout: float = 60.0,
-                feedback_cb: Callable[[Any], None] | None = None) -> SkillResult:
-        """Run ``skill`` from the current state; the typed result says whether it reached its effect.
+    def execute(
+        self,
+        skill: str,
+        budget: int = 0,
+        mode: int = Execute.Request.DEFAULT,
+        timeout: float = 60.0,
+        feedback_cb: Callable[[Any], None] | None = None,
+    ) -> SkillResult:
+        """Run ``skill`` from the current state; the typed result says whether it reached its
+        effect.
 
         Without ``feedback_cb`` this calls the ``skill_server/execute`` service; with it, the
-        ``ExecuteSkill`` action, and ``feedback_cb(feedback)`` is called with the server's step feedback
-        (at most every ``feedback_period`` s, a skill server parameter; the last step's always comes, before
-        this returns).
+        ``ExecuteSkill`` action, and ``feedback_cb(feedback)`` is called with the server's step
+        feedback (at most every ``feedback_period`` s, a skill server parameter; the last step's
+        always comes, before this returns).
         """
         if feedback_cb is not None:
-            return self.execute_async(skill, budget, mode, feedback_cb=feedback_cb,
-                                      timeout=min(timeout, self.server_timeout)).result(timeout)
-        res = self._call(Execute, names.SKILL_SERVER_EXECUTE, Execute.Request(skill=skill, budget=budget, mode=mode),
-                         timeout=timeout)
+            return self.execute_async(
+                skill,
+                budget,
+                mode,
+                feedback_cb=feedback_cb,
+                timeout=min(timeout, self.server_timeout),
+            ).result(timeout)
+        res = self._call(
+            Execute,
+            names.SKILL_SERVER_EXECUTE,
+            Execute.Request(skill=skill, budget=budget, mode=mode),
+            timeout=timeout,
+        )
         return res.result
 
-    def execute_async(self, skill: str, budget: int = 0, mode: int = Execute.Request.DEFAULT,
-                      feedback_cb: Callable[[Any], None] | None = None, timeout: float = 10.0) -> SkillCall:
-        """Start ``skill`` through the ``ExecuteSkill`` action and return at once (see :class:`SkillCall`)."""
+    def execute_async(
+        self,
+        skill: str,
+        budget: int = 0,
+        mode: int = Execute.Request.DEFAULT,
+        feedback_cb: Callable[[Any], None] | None = None,
+        timeout: float = 10.0,
+    ) -> SkillCall:
+        """Start ``skill`` through the ``ExecuteSkill`` action and return at once (see
+        :class:`SkillCall`)."""
         with self.caller._lock:  # noqa: SLF001
             end = time.monotonic() + timeout
             while not self._action.server_is_ready():
                 if time.monotonic() >= end:
-                    raise CommunicationError(f"action {self.caller._full(names.SKILL_SERVER_EXECUTE_SKILL)} "  # noqa: SLF001
-                                             f"is not available (waited {timeout:.1f} s)")
+                    raise CommunicationError(
+                        f"action {self.caller._full(names.SKILL_SERVER_EXECUTE_SKILL)} "  # noqa: SLF001
+                        f"is not available (waited {timeout:.1f} s)"
+                    )
                 self.caller.spin_once(0.02)
             call = SkillCall(self, skill, None, feedback_cb)
-            call._goal = Goal(self._action, ExecuteSkill.Goal(skill=skill, budget=budget, mode=mode),  # noqa: SLF001
-                              feedback_cb=call._on_feedback)  # noqa: SLF001
+            call._goal = Goal(
+                self._action,
+                ExecuteSkill.Goal(skill=skill, budget=budget, mode=mode),  # noqa: SLF001
+                feedback_cb=call._on_feedback,
+            )  # noqa: SLF001
         return call
 
-    def propose(self, skill: str, mode: int = Execute.Request.DEFAULT, timeout: float = 10.0) -> Any:
-        """The arm ``execute`` would run now for ``skill`` (``mep_msgs/Proposal``), without acting."""
-        res = self._call(Propose, names.SKILL_SERVER_PROPOSE, Propose.Request(skill=skill, mode=mode), timeout)
+    def propose(
+        self, skill: str, mode: int = Execute.Request.DEFAULT, timeout: float = 10.0
+    ) -> Any:
+        """The arm ``execute`` would run now for ``skill`` (``mep_msgs/Proposal``), without
+        acting."""
+        res = self._call(
+            Propose, names.SKILL_SERVER_PROPOSE, Propose.Request(skill=skill, mode=mode), timeout
+        )
         if res.reply.code != Reply.OK:
             raise CommunicationError(f"propose {skill}: {res.reply.message}")
         return res.proposal
 
-    def train(self, steps: int = 0, timeout: float = 600.0, until_learned: bool | None = None) -> Any:
-        """Train for ``steps`` primitive steps (0 = the server's ``train_steps``); the ``Train`` response (its
-        ``report.steps`` used, ``report.stopped_because``).
+    def train(
+        self, steps: int = 0, timeout: float = 600.0, until_learned: bool | None = None
+    ) -> Any:
+        """Train for ``steps`` primitive steps (0 = the server's ``train_steps``); the ``Train``
+        response (its ``report.steps`` used, ``report.stopped_because``).
 
-        ``until_learned``: True stops once learned (``steps`` the cap), False trains all the steps, None lets the
-        server's parameter ``until_learned`` decide.
+        ``until_learned``: True stops once learned (``steps`` the cap), False trains all the steps,
+        None lets the server's parameter ``until_learned`` decide.
         """
-        return self._call(Train, names.SKILL_SERVER_TRAIN, train_request(steps, until_learned), timeout)
+        return self._call(
+            Train, names.SKILL_SERVER_TRAIN, train_request(steps, until_learned), timeout
+        )
 
     def cancel(self, timeout: float = 5.0) -> Any:
         """Ask the server to stop its running execution or training (the ``Cancel`` response)."""
@@ -213,11 +297,15 @@ class SkillClient:
 
     def save(self, path: str = "", timeout: float = 30.0) -> Any:
         """Save the library now (to ``path``, or the server's ``library_path``)."""
-        return self._call(SaveLibrary, names.SKILL_SERVER_SAVE, SaveLibrary.Request(path=path), timeout)
+        return self._call(
+            SaveLibrary, names.SKILL_SERVER_SAVE, SaveLibrary.Request(path=path), timeout
+        )
 
     def load(self, path: str = "", timeout: float = 30.0) -> Any:
         """Replace the server's library by the file at ``path`` (or its ``library_path``)."""
-        return self._call(LoadLibrary, names.SKILL_SERVER_LOAD, LoadLibrary.Request(path=path), timeout)
+        return self._call(
+            LoadLibrary, names.SKILL_SERVER_LOAD, LoadLibrary.Request(path=path), timeout
+        )
 
     def close(self) -> None:
         try:

@@ -1,8 +1,8 @@
 """The ROS 2 nodes, one thin module per executable.
 
-A node process exits 0 on SIGINT/SIGTERM from its first line, and exits 1 with one line when a Python
-module it needs is missing (:mod:`mep_ros.ros.process.requirements`), before it imports or serves
-anything.
+A node process exits 0 on SIGINT/SIGTERM from its first line, and exits 1 with one line when a
+Python module it needs is missing (:mod:`mep_ros.ros.process.requirements`), before it imports or
+serves anything.
 """
 
 from mep_ros.ros.process import requirements as _requirements

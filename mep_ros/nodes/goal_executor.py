@@ -29,7 +29,14 @@ from mep_msgs.msg import Feedback, GoalResult, LibrarySnapshot, Reply
 from mep_msgs.srv import Cancel, Execute, Run
 from mep_msgs_py import names
 from mep_msgs_py.qos import EVENTS, LATCHED
-from mep_msgs_py.values import assignment, bits_to_values, feature_values, reply, stamp, values_to_bits
+from mep_msgs_py.values import (
+    assignment,
+    bits_to_values,
+    feature_values,
+    reply,
+    stamp,
+    values_to_bits,
+)
 from mep_ros.client import SERVICE_QOS, ServiceCaller
 from mep_ros.core.errors import ConfigError
 from mep_ros.core.goal_loop import Attempt, GoalRun, pursue_goal
@@ -46,14 +53,30 @@ from mep_ros.ros.world.port import describe
 NODE_NAME = "goal_executor"
 
 PARAMS = (
-    Param("goal", text("", "default goal as feature=0|1[,feature=0|1] ('' = the world's test goal)")),
-    Param("max_steps", integer(0, "default primitive step budget of one run (0 = the world's episode length)",
-                               min=0, max=10 ** 6)),
-    Param("max_attempts", integer(50, "most skill calls in one run", min=1, max=10 ** 5)),
+    Param(
+        "goal", text("", "default goal as feature=0|1[,feature=0|1] ('' = the world's test goal)")
+    ),
+    Param(
+        "max_steps",
+        integer(
+            0,
+            "default primitive step budget of one run (0 = the world's episode length)",
+            min=0,
+            max=10**6,
+        ),
+    ),
+    Param("max_attempts", integer(50, "most skill calls in one run", min=1, max=10**5)),
     Param("skill_timeout", number(60.0, "timeout of one skill call (s)", min=0.1, max=86400.0)),
-    Param("busy_timeout", number(10.0, "longest a run waits in all for a skill server busy with another request "
-                                       "(s), then it ends with BUSY and the server's reason (0 = at the first BUSY)",
-                                 min=0.0, max=86400.0)),
+    Param(
+        "busy_timeout",
+        number(
+            10.0,
+            "longest a run waits in all for a skill server busy with another request "
+            "(s), then it ends with BUSY and the server's reason (0 = at the first BUSY)",
+            min=0.0,
+            max=86400.0,
+        ),
+    ),
     Param("introspection", flag(True, "publish service events for the recorder")),
     RESULT_TIMEOUT,
 )
@@ -72,15 +95,33 @@ class GoalExecutor(Node):
         self.runs = 0
         self.pub_feedback = self.create_publisher(Feedback, names.GOAL_EXECUTOR_FEEDBACK, EVENTS)
         self.pub_result = self.create_publisher(GoalResult, names.GOAL_EXECUTOR_RESULT, EVENTS)
-        for srv_type, name, cb in ((Run, names.GOAL_EXECUTOR_RUN, self._on_run),
-                                   (Cancel, names.GOAL_EXECUTOR_CANCEL, self._on_cancel)):
-            srv = self.create_service(srv_type, name, cb, qos_profile=SERVICE_QOS, callback_group=self.group)
+        for srv_type, name, cb in (
+            (Run, names.GOAL_EXECUTOR_RUN, self._on_run),
+            (Cancel, names.GOAL_EXECUTOR_CANCEL, self._on_cancel),
+        ):
+            srv = self.create_service(
+                srv_type, name, cb, qos_profile=SERVICE_QOS, callback_group=self.group
+            )
             introspect(self, srv, self.p["introspection"])
-        self.action = action_server(self, RunGoal, names.GOAL_EXECUTOR_RUN_GOAL, self._on_goal_run,
-                                    self.p["result_timeout"], lambda _gh: self._cancel(), callback_group=self.group)
-        self.library: LibrarySnapshot | None = None  # the newest learned model, planned over before each call
-        self.create_subscription(LibrarySnapshot, names.SKILL_SERVER_LIBRARY, self._on_library, LATCHED,
-                                 callback_group=self.group)
+        self.action = action_server(
+            self,
+            RunGoal,
+            names.GOAL_EXECUTOR_RUN_GOAL,
+            self._on_goal_run,
+            self.p["result_timeout"],
+            lambda _gh: self._cancel(),
+            callback_group=self.group,
+        )
+        self.library: LibrarySnapshot | None = (
+            None  # the newest learned model, planned over before each call
+        )
+        self.create_subscription(
+            LibrarySnapshot,
+            names.SKILL_SERVER_LIBRARY,
+            self._on_library,
+            LATCHED,
+            callback_group=self.group,
+        )
         self.caller = ServiceCaller(parent=self, name="goal_executor_client")
         # a second caller: the first is busy inside the worker's skill call when a cancel comes
         self.cancel_caller = ServiceCaller(parent=self, name="goal_executor_cancel")
@@ -94,7 +135,9 @@ class GoalExecutor(Node):
         running = self.runner.cancel()
         if running:
             try:
-                self.cancel_caller.call(Cancel, names.SKILL_SERVER_CANCEL, timeout=2.0, discovery_timeout=0.5)
+                self.cancel_caller.call(
+                    Cancel, names.SKILL_SERVER_CANCEL, timeout=2.0, discovery_timeout=0.5
+                )
             except Exception as e:  # noqa: BLE001 - the run stops at its next step boundary anyway
                 self.get_logger().warning(f"forwarding the cancel to the skill server failed: {e}")
         return running
@@ -102,11 +145,15 @@ class GoalExecutor(Node):
     def _on_cancel(self, request: Cancel.Request, response: Cancel.Response) -> Cancel.Response:
         running = self._cancel()
         response.cancelled = running
-        response.reply = reply(Reply.OK, f"cancelling {running}" if running else "nothing to cancel")
+        response.reply = reply(
+            Reply.OK, f"cancelling {running}" if running else "nothing to cancel"
+        )
         return response
 
     async def _on_run(self, request: Run.Request, response: Run.Response) -> Run.Response:
-        response.result = await self._guarded(request.goal, request.budget, None, self.runner.cancel_event.is_set)
+        response.result = await self._guarded(
+            request.goal, request.budget, None, self.runner.cancel_event.is_set
+        )
         return response
 
     async def _on_goal_run(self, goal_handle: Any) -> RunGoal.Result:
@@ -116,8 +163,12 @@ class GoalExecutor(Node):
             return runner.cancel_event.is_set() or goal_handle.is_cancel_requested
 
         res = RunGoal.Result()
-        res.result = await self._guarded(goal_handle.request.goal, goal_handle.request.budget,
-                                         goal_handle.publish_feedback, cancel)
+        res.result = await self._guarded(
+            goal_handle.request.goal,
+            goal_handle.request.budget,
+            goal_handle.publish_feedback,
+            cancel,
+        )
         if res.result.cancelled and goal_handle.is_cancel_requested:
             goal_handle.canceled()
         elif res.result.success:
@@ -126,21 +177,42 @@ class GoalExecutor(Node):
             goal_handle.abort()
         return res
 
-    async def _guarded(self, goal: Sequence[Any], budget: int, on_feedback: Callable[[Any], None] | None,
-                       cancel: Callable[[], bool]) -> GoalResult:
+    async def _guarded(
+        self,
+        goal: Sequence[Any],
+        budget: int,
+        on_feedback: Callable[[Any], None] | None,
+        cancel: Callable[[], bool],
+    ) -> GoalResult:
         def refuse(code: int, message: str) -> GoalResult:
             return refused_goal(code, message, goal, budget, self.runs)
-        return await self.runner.run("goal run", lambda: self._pursue(goal, budget, on_feedback, cancel), refuse)
+
+        return await self.runner.run(
+            "goal run", lambda: self._pursue(goal, budget, on_feedback, cancel), refuse
+        )
 
     def _on_library(self, msg: LibrarySnapshot) -> None:
         self.library = msg
 
     def _feedback(self, done: int, total: int, message: str) -> None:
-        self.pub_feedback.publish(Feedback(stamp=stamp(), source=NODE_NAME, kind="goal", done=int(done),
-                                           total=int(total), message=message[:1000]))
+        self.pub_feedback.publish(
+            Feedback(
+                stamp=stamp(),
+                source=NODE_NAME,
+                kind="goal",
+                done=int(done),
+                total=int(total),
+                message=message[:1000],
+            )
+        )
 
-    def _pursue(self, goal_msg: Sequence[Any], budget: int, on_feedback: Callable[[Any], None] | None,
-                cancel: Callable[[], bool]) -> GoalResult:
+    def _pursue(
+        self,
+        goal_msg: Sequence[Any],
+        budget: int,
+        on_feedback: Callable[[Any], None] | None,
+        cancel: Callable[[], bool],
+    ) -> GoalResult:
         """The goal run (worker thread)."""
         t0 = time.perf_counter()
         self.runs += 1
@@ -152,7 +224,9 @@ class GoalExecutor(Node):
         else:
             goal = dict(iface.goal)
         if not goal:
-            raise ConfigError("goal: the request's goal is empty, parameter goal is empty and the world has no test goal")
+            raise ConfigError(
+                "goal: the request's goal is empty, parameter goal is empty and the world has no test goal"
+            )
         unknown = [f for f in goal if f not in iface.features]
         if unknown:
             raise ConfigError(f"goal: world {iface.name!r} has no feature {unknown[0]!r}")
@@ -161,19 +235,28 @@ class GoalExecutor(Node):
         lits = [(feats.index(f), int(v)) for f, v in goal.items()]
         start = values_to_bits(desc.state, n, "description.state")
         busy = BusyWait(self.p["busy_timeout"])
-        failure: list[tuple[int, str]] = []  # the code and message of a run the server ended (BUSY, an error)
+        failure: list[
+            tuple[int, str]
+        ] = []  # the code and message of a run the server ended (BUSY, an error)
 
-        failed: list[tuple[int, int]] = []  # (planned action, state) of calls that did not reach their effect
+        failed: list[
+            tuple[int, int]
+        ] = []  # (planned action, state) of calls that did not reach their effect
 
         def stopped(run: GoalRun) -> str | None:
             if cancel():
                 return "cancelled"
             return "budget" if run.steps >= max_steps else None
 
-        def choose(unmet: list[tuple[int, int]], run: GoalRun) -> tuple[tuple[int, int], int] | None:
+        def choose(
+            unmet: list[tuple[int, int]], run: GoalRun
+        ) -> tuple[tuple[int, int], int] | None:
             snap = self.library
-            conds = None if snap is None or snap.world != iface.name else \
-                model_conditions(snap, iface.actions, feats)
+            conds = (
+                None
+                if snap is None or snap.world != iface.name
+                else model_conditions(snap, iface.actions, feats)
+            )
             if conds is None:
                 return None
             return next_step(ActionModel.of(iface.effects, conds), run.state, lits, avoid=failed)
@@ -183,13 +266,17 @@ class GoalExecutor(Node):
             action = iface.actions[run.planned] if run.planned is not None else ""
             while True:
                 self._feedback(run.steps, max_steps, f"calling {skill}")
-                res = self.caller.call(Execute, names.SKILL_SERVER_EXECUTE,
-                                       Execute.Request(skill=skill, budget=max_steps - run.steps, action=action),
-                                       timeout=self.p["skill_timeout"],
-                                       discovery_timeout=min(self.p["skill_timeout"], 5.0)).result
+                res = self.caller.call(
+                    Execute,
+                    names.SKILL_SERVER_EXECUTE,
+                    Execute.Request(skill=skill, budget=max_steps - run.steps, action=action),
+                    timeout=self.p["skill_timeout"],
+                    discovery_timeout=min(self.p["skill_timeout"], 5.0),
+                ).result
                 if res.reply.code != Reply.BUSY:
                     break
-                # someone else's request: wait a moment and try again (not an attempt), within busy_timeout
+                # someone else's request: wait a moment and try again (not an attempt), within
+                # busy_timeout
                 if busy.spent(res.reply.message):
                     failure.append((Reply.BUSY, busy.reason()))
                     return Attempt(run.state, 0, stop="server", made=False)
@@ -200,33 +287,69 @@ class GoalExecutor(Node):
             if res.reply.code not in (Reply.OK, Reply.FAILED, Reply.CANCELLED):
                 failure.append((res.reply.code, f"{skill}: {res.reply.message}"))
                 return Attempt(run.state, res.steps, stop="server")
-            state = values_to_bits(res.end_state, n, "result.end_state") if len(res.end_state) else run.state
+            state = (
+                values_to_bits(res.end_state, n, "result.end_state")
+                if len(res.end_state)
+                else run.state
+            )
             steps = run.steps + res.steps
             if on_feedback is not None:
                 unmet = [(feats[f], v) for f, v in lits if ((state >> f) & 1) != v]
-                on_feedback(RunGoal.Feedback(attempt=run.attempts, steps_done=steps, budget=max_steps, skill=skill,
-                                             skill_success=res.success, unmet=feature_values(unmet)))
+                on_feedback(
+                    RunGoal.Feedback(
+                        attempt=run.attempts,
+                        steps_done=steps,
+                        budget=max_steps,
+                        skill=skill,
+                        skill_success=res.success,
+                        unmet=feature_values(unmet),
+                    )
+                )
             self._feedback(steps, max_steps, f"{skill}: {res.reply.message}")
             if run.planned is not None and not res.success:
                 failed.append((run.planned, run.state))
-            return Attempt(state, res.steps, res.success, stop="cancelled" if res.cancelled else None)
+            return Attempt(
+                state, res.steps, res.success, stop="cancelled" if res.cancelled else None
+            )
 
-        run = pursue_goal(lits, start, attempt, stopped=stopped, max_attempts=self.p["max_attempts"], choose=choose)
-        code, message = {"reached": (Reply.OK, "goal reached"), "cancelled": (Reply.CANCELLED, "cancelled"),
-                         "budget": (Reply.FAILED, f"step budget of {max_steps} spent"),
-                         "attempts": (Reply.FAILED, f"{run.attempts} skill calls made without reaching the goal"),
-                         }.get(run.stop) or failure[0]
-        result = GoalResult(reply=reply(code, message), goal=feature_values(goal), success=not run.unmet(lits),
-                            steps=run.steps, budget=max_steps, attempts=run.attempts,
-                            skills=[skill_name(feats[f], v) for f, v in run.called], cancelled=run.stop == "cancelled",
-                            seconds=time.perf_counter() - t0, start_state=bits_to_values(start, n),
-                            end_state=bits_to_values(run.state, n), run=self.runs)
+        run = pursue_goal(
+            lits,
+            start,
+            attempt,
+            stopped=stopped,
+            max_attempts=self.p["max_attempts"],
+            choose=choose,
+        )
+        code, message = {
+            "reached": (Reply.OK, "goal reached"),
+            "cancelled": (Reply.CANCELLED, "cancelled"),
+            "budget": (Reply.FAILED, f"step budget of {max_steps} spent"),
+            "attempts": (
+                Reply.FAILED,
+                f"{run.attempts} skill calls made without reaching the goal",
+            ),
+        }.get(run.stop) or failure[0]
+        result = GoalResult(
+            reply=reply(code, message),
+            goal=feature_values(goal),
+            success=not run.unmet(lits),
+            steps=run.steps,
+            budget=max_steps,
+            attempts=run.attempts,
+            skills=[skill_name(feats[f], v) for f, v in run.called],
+            cancelled=run.stop == "cancelled",
+            seconds=time.perf_counter() - t0,
+            start_state=bits_to_values(start, n),
+            end_state=bits_to_values(run.state, n),
+            run=self.runs,
+        )
         self.pub_result.publish(result)
         return result
 
 
 def main(args: Sequence[str] | None = None) -> int:
-    """Entry point (``ros2 run mep_ros goal_executor``, ``python -m mep_ros.nodes.goal_executor``)."""
+    """Entry point (``ros2 run mep_ros goal_executor``, ``python -m
+    mep_ros.nodes.goal_executor``)."""
     return run(NODE_NAME, GoalExecutor, args)
 
 

@@ -1,4 +1,5 @@
-"""recorder: writes every mep topic, service event and action topic, typed, into a rosbag2-compatible MCAP bag.
+"""recorder: writes every mep topic, service event and action topic, typed, into a
+rosbag2-compatible MCAP bag.
 
 It subscribes with ``raw=True`` (the CDR bytes go to the file without a decode/encode round
 trip) to every topic under its namespace (by default its own: ``/mep``): the typed mep topics,
@@ -15,11 +16,12 @@ are counted as dropped). Publishes ``recorder/status`` (``mep_msgs/msg/RecorderS
 latched) whenever the set of recorded topics changes, and at most once a second while the
 refused/dropped counts change or when the bag stops (also logged, rate-limited).
 A world's ``world/transitions`` that DDS dropped are fetched from its ``world/history`` and written
-once (parameter ``fill_gaps``; :mod:`mep_ros.ros.recording.gaps`); what the history no longer held is
-counted (``RecorderStatus.unrecovered``). Beside it, each world's own record (its ``world/history``, each
-seq once, the topic a hint only) is copied to ``<world>/world/record`` (parameter ``world_record``): that
-is what ``mep bag learn`` learns, by the live intake's rules, so a forged copy on the topic is recorded
-as it came (for who analyses the bag) and never learned (docs/bags.md).
+once (parameter ``fill_gaps``; :mod:`mep_ros.ros.recording.gaps`); what the history no longer held
+is counted (``RecorderStatus.unrecovered``). Beside it, each world's own record (its
+``world/history``, each seq once, the topic a hint only) is copied to ``<world>/world/record``
+(parameter ``world_record``): that is what ``mep bag learn`` learns, by the live intake's rules, so
+a forged copy on the topic is recorded as it came (for who analyses the bag) and never learned
+(docs/bags.md).
 """
 
 from __future__ import annotations
@@ -59,29 +61,87 @@ HISTORY_TIMEOUT = 10.0
 
 PARAMS = (
     Param("bag_path", text("", "bag directory to create ('' = bags/mep_<timestamp>)")),
-    Param("prefix", text("", "record every topic under this namespace ('' = the node's namespace)")),
-    Param("extra_topics", text("", "more topics to record, comma- or space-separated (relative names resolve in "
-                                   "the node's namespace), e.g. '/robot1/battery, /robot1/odom'")),
-    Param("topic_regex", text("", "also record every topic whose full name matches this Python regex ('' = none)")),
-    Param("chunk_size", integer(32 * 1024, "MCAP chunk size in bytes (a crash loses at most one chunk)",
-                                min=1024, max=2 ** 30)),
+    Param(
+        "prefix", text("", "record every topic under this namespace ('' = the node's namespace)")
+    ),
+    Param(
+        "extra_topics",
+        text(
+            "",
+            "more topics to record, comma- or space-separated (relative names resolve in "
+            "the node's namespace), e.g. '/robot1/battery, /robot1/odom'",
+        ),
+    ),
+    Param(
+        "topic_regex",
+        text("", "also record every topic whose full name matches this Python regex ('' = none)"),
+    ),
+    Param(
+        "chunk_size",
+        integer(
+            32 * 1024,
+            "MCAP chunk size in bytes (a crash loses at most one chunk)",
+            min=1024,
+            max=2**30,
+        ),
+    ),
     Param("max_file_mb", number(64.0, "rotate to a new file after this many MiB", min=0.001)),
-    Param("max_file_seconds", number(300.0, "rotate to a new file after this many seconds", min=0.001)),
-    Param("max_total_mb", number(4096.0, "stop the bag when its files together would pass this many MiB (0 = no "
-                                         "cap); later messages are counted as dropped", min=0.0, max=2.0 ** 30)),
-    Param("max_files", integer(0, "stop the bag after this many files (max splits; 0 = no limit)", min=0, max=10 ** 6)),
-    Param("max_message_kb", number(1024.0, "refuse (and count) a message longer than this many KiB (0 = no limit)",
-                                   min=0.0, max=2.0 ** 22)),
-    Param("flush_period", number(0.25, "flush the open chunk to the OS at least this often (s)", min=0.001)),
+    Param(
+        "max_file_seconds", number(300.0, "rotate to a new file after this many seconds", min=0.001)
+    ),
+    Param(
+        "max_total_mb",
+        number(
+            4096.0,
+            "stop the bag when its files together would pass this many MiB (0 = no "
+            "cap); later messages are counted as dropped",
+            min=0.0,
+            max=2.0**30,
+        ),
+    ),
+    Param(
+        "max_files",
+        integer(
+            0, "stop the bag after this many files (max splits; 0 = no limit)", min=0, max=10**6
+        ),
+    ),
+    Param(
+        "max_message_kb",
+        number(
+            1024.0,
+            "refuse (and count) a message longer than this many KiB (0 = no limit)",
+            min=0.0,
+            max=2.0**22,
+        ),
+    ),
+    Param(
+        "flush_period",
+        number(0.25, "flush the open chunk to the OS at least this often (s)", min=0.001),
+    ),
     Param("discovery_period", number(0.5, "look for new topics this often (s)", min=0.01)),
     Param("service_events", flag(True, "record <service>/_service_event topics")),
-    Param("action_topics", flag(True, "record <action>/_action/feedback and <action>/_action/status")),
-    Param("fill_gaps", flag(True, "fetch the world/transitions that DDS dropped from the world's world/history and "
-                                  "write them once (the rest counted as unrecovered)")),
-    Param("world_record", flag(True, "copy each world's world/history (its own record of its steps, each once) to "
-                                     "<world>/world/record: what 'mep bag learn' learns")),
+    Param(
+        "action_topics", flag(True, "record <action>/_action/feedback and <action>/_action/status")
+    ),
+    Param(
+        "fill_gaps",
+        flag(
+            True,
+            "fetch the world/transitions that DDS dropped from the world's world/history and "
+            "write them once (the rest counted as unrecovered)",
+        ),
+    ),
+    Param(
+        "world_record",
+        flag(
+            True,
+            "copy each world's world/history (its own record of its steps, each once) to "
+            "<world>/world/record: what 'mep bag learn' learns",
+        ),
+    ),
     Param("allowed_dirs", text("", ALLOWED_DIRS_DOC)),
 )
+
 
 def _policy_name(p: Any) -> str:
     return getattr(p, "name", str(p)).lower()
@@ -89,8 +149,12 @@ def _policy_name(p: Any) -> str:
 
 def offered_qos(profile: Any) -> dict[str, Any]:
     """A rclpy QoSProfile as a rosbag2 metadata dict."""
-    d = qos_dict(history=_policy_name(profile.history), depth=int(profile.depth),
-                 reliability=_policy_name(profile.reliability), durability=_policy_name(profile.durability))
+    d = qos_dict(
+        history=_policy_name(profile.history),
+        depth=int(profile.depth),
+        reliability=_policy_name(profile.reliability),
+        durability=_policy_name(profile.durability),
+    )
     for key in ("deadline", "lifespan", "liveliness_lease_duration"):
         dur = getattr(profile, key, None)
         ns = getattr(dur, "nanoseconds", None)
@@ -129,39 +193,53 @@ class Recorder(Node):
         try:
             self.regex = re.compile(p["topic_regex"]) if p["topic_regex"] else None
         except re.error as e:
-            raise ConfigError(f"parameter topic_regex: {p['topic_regex']!r} is not a regular expression: {e}") from e
+            raise ConfigError(
+                f"parameter topic_regex: {p['topic_regex']!r} is not a regular expression: {e}"
+            ) from e
         bag, allowed = p["bag_path"] or f"bags/mep_{stamp_text}", allowed_dirs(p["allowed_dirs"])
         self.bag_path = confine(bag, allowed, "parameter bag_path")
-        # opened from the allowed folder with no symlink followed: every bag file is made relative to it
-        self.writer = BagWriter(self.bag_path, chunk_size=self.chunk_size,
-                                max_file_bytes=int(p["max_file_mb"] * 2**20),
-                                max_file_seconds=float(p["max_file_seconds"]), flush_period=float(p["flush_period"]),
-                                dir_fd=open_folder(bag, allowed, "parameter bag_path", create=True),
-                                max_message_bytes=int(p["max_message_kb"] * 1024),
-                                max_total_bytes=int(p["max_total_mb"] * 2**20), max_files=int(p["max_files"]))
+        # opened from the allowed folder with no symlink followed: every bag file is made relative
+        # to it
+        self.writer = BagWriter(
+            self.bag_path,
+            chunk_size=self.chunk_size,
+            max_file_bytes=int(p["max_file_mb"] * 2**20),
+            max_file_seconds=float(p["max_file_seconds"]),
+            flush_period=float(p["flush_period"]),
+            dir_fd=open_folder(bag, allowed, "parameter bag_path", create=True),
+            max_message_bytes=int(p["max_message_kb"] * 1024),
+            max_total_bytes=int(p["max_total_mb"] * 2**20),
+            max_files=int(p["max_files"]),
+        )
         self.reported: tuple[Any, ...] = ()
         self.fill_gaps = bool(p["fill_gaps"])
         self.world_record = bool(p["world_record"])
-        # bag topic written from a world's history -> (RecordGaps of world/transitions or WorldRecord of
-        # world/record, the world's history client)
+        # bag topic written from a world's history -> (RecordGaps of world/transitions or
+        # WorldRecord of world/record, the world's history client)
         self.fetchers: dict[str, tuple[Any, Any]] = {}
-        self.pending: dict[str, tuple[Any, float]] = {}     # bag topic -> (history call, when sent)
+        self.pending: dict[str, tuple[Any, float]] = {}  # bag topic -> (history call, when sent)
         self.subs: dict[str, Any] = {}
         self.errors = RateLimitedLog(self)
         self.pub_status = self.create_publisher(RecorderStatus, STATUS_TOPIC, LATCHED)
-        steady_timer(self, self.discovery_period, self.discover)  # steady: not stopped by use_sim_time
+        steady_timer(
+            self, self.discovery_period, self.discover
+        )  # steady: not stopped by use_sim_time
         self.last_report = 0.0
         steady_timer(self, min(0.1, float(p["flush_period"])), self.tick)
         self.discover()
         extra = f" and {len(self.extra)} extra topic(s)" if self.extra else ""
         extra += f" and topics matching {self.regex.pattern!r}" if self.regex else ""
-        self.get_logger().info(f"recording {self.prefix or '/'}/**{extra} to {self.bag_path} (pid {os.getpid()})")
+        self.get_logger().info(
+            f"recording {self.prefix or '/'}/**{extra} to {self.bag_path} (pid {os.getpid()})"
+        )
 
     def wanted(self, topic: str) -> bool:
         """Whether ``topic`` (a full name) is to be recorded."""
         if topic in IGNORED or topic == self.resolve_topic_name(STATUS_TOPIC):
             return False
-        if topic.endswith("/" + WORLD_RECORD):  # the recorder's own copy of a world's history: never from the wire
+        if topic.endswith(
+            "/" + WORLD_RECORD
+        ):  # the recorder's own copy of a world's history: never from the wire
             return False
         if topic in self.extra or (self.regex is not None and self.regex.fullmatch(topic)):
             return True
@@ -180,12 +258,19 @@ class Recorder(Node):
             if topic in self.subs or not self.wanted(topic) or not types:
                 continue
             msgtype = types[0]
-            expected = MEP_TOPICS.get(suffix_of(topic) or "") if topic.startswith(self.prefix + "/") else None
+            expected = (
+                MEP_TOPICS.get(suffix_of(topic) or "")
+                if topic.startswith(self.prefix + "/")
+                else None
+            )
             if expected is not None and expected != msgtype:
-                # a mep topic is recorded with its own type only: a stranger publishing another type on it
-                # first must not take the channel (the real publisher's messages would then be lost)
+                # a mep topic is recorded with its own type only: a stranger publishing another type
+                # on it first must not take the channel (the real publisher's messages would then be
+                # lost)
                 if expected not in types:
-                    self.errors.warn(f"not recording {topic} yet: offered as {', '.join(types)}, not {expected}")
+                    self.errors.warn(
+                        f"not recording {topic} yet: offered as {', '.join(types)}, not {expected}"
+                    )
                     continue
                 msgtype = expected
             infos = [i for i in self.get_publishers_info_by_topic(topic) if i.topic_type == msgtype]
@@ -205,27 +290,44 @@ class Recorder(Node):
         return sorted(t for t, s in self.subs.items() if s is not None)
 
     def counts(self) -> tuple[Any, ...]:
-        """What the status reports besides the topics: (stopped, oversized, dropped, recovered, unrecovered)."""
+        """What the status reports besides the topics: (stopped, oversized, dropped, recovered,
+        unrecovered)."""
         w = self.writer
         gaps = [g for g, _ in self.fetchers.values() if isinstance(g, RecordGaps)]
-        return (w.stopped, w.oversized, w.dropped, sum(g.recovered for g in gaps), sum(g.unrecovered for g in gaps))
+        return (
+            w.stopped,
+            w.oversized,
+            w.dropped,
+            sum(g.recovered for g in gaps),
+            sum(g.unrecovered for g in gaps),
+        )
 
     def records(self) -> tuple[int, int]:
-        """Steps copied into the worlds' records, and those gone from a history before they were copied."""
+        """Steps copied into the worlds' records, and those gone from a history before they were
+        copied."""
         recs = [r for r, _ in self.fetchers.values() if isinstance(r, WorldRecord)]
         return sum(r.copied for r in recs), sum(r.missed for r in recs)
 
     def publish_status(self) -> None:
         w = self.writer
         self.reported = self.counts()
-        self.pub_status.publish(RecorderStatus(stamp=stamp(), bag=str(self.bag_path), topics=self.recorded(),
-                                               messages=int(w.count), oversized=w.oversized, dropped=w.dropped,
-                                               stopped=w.stopped, recovered=self.reported[3],
-                                               unrecovered=self.reported[4]))
+        self.pub_status.publish(
+            RecorderStatus(
+                stamp=stamp(),
+                bag=str(self.bag_path),
+                topics=self.recorded(),
+                messages=int(w.count),
+                oversized=w.oversized,
+                dropped=w.dropped,
+                stopped=w.stopped,
+                recovered=self.reported[3],
+                unrecovered=self.reported[4],
+            )
+        )
 
     def tick(self) -> None:
-        """Timer: flush/rotate the bag; fill gaps from the worlds' histories; say (log and status, at a bounded
-        rate) when the bag stops, refuses messages or misses steps."""
+        """Timer: flush/rotate the bag; fill gaps from the worlds' histories; say (log and status,
+        at a bounded rate) when the bag stops, refuses messages or misses steps."""
         self.writer.tick()
         self.fill()
         w = self.writer
@@ -235,16 +337,21 @@ class Recorder(Node):
             if w.stopped and w.stopped != before[0]:
                 self.get_logger().warning(f"bag {self.bag_path} stopped growing: {w.stopped}")
             if now[1:3] != before[1:3]:
-                self.errors.warn(f"bag {self.bag_path}: {w.oversized} oversized message(s) refused (parameter "
-                                 f"max_message_kb), {w.dropped} dropped after the bag stopped")
+                self.errors.warn(
+                    f"bag {self.bag_path}: {w.oversized} oversized message(s) refused (parameter "
+                    f"max_message_kb), {w.dropped} dropped after the bag stopped"
+                )
             if now[4] != before[4]:
-                self.errors.warn(f"bag {self.bag_path}: {now[4]} world step(s) lost by DDS and gone from the "
-                                 f"world's history before they could be fetched")
+                self.errors.warn(
+                    f"bag {self.bag_path}: {now[4]} world step(s) lost by DDS and gone from the "
+                    f"world's history before they could be fetched"
+                )
             self.last_report = time.monotonic()
             self.publish_status()
 
     def fill(self) -> None:
-        """Ask each world's history for what its topic lost (one call per world at a time), write what came."""
+        """Ask each world's history for what its topic lost (one call per world at a time), write
+        what came."""
         for topic, (gaps, client) in self.fetchers.items():
             call = self.pending.get(topic)
             if call is not None:
@@ -260,8 +367,10 @@ class Recorder(Node):
             req = gaps.request()
             if req is None or not client.service_is_ready():
                 continue
-            self.pending[topic] = (client.call_async(History.Request(from_seq=req[0], max_count=req[1])),
-                                   time.monotonic())
+            self.pending[topic] = (
+                client.call_async(History.Request(from_seq=req[0], max_count=req[1])),
+                time.monotonic(),
+            )
             gaps.sent()
 
     def _write_fetched(self, topic: str, gaps: Any, res: Any) -> None:
@@ -270,7 +379,9 @@ class Recorder(Node):
             return
         by_seq = {int(t.seq): t for t in res.transitions}
         write = gaps.answered(res.session, int(res.first_seq), int(res.last_seq), by_seq)
-        if write and topic not in self.writer.topics:  # a world record: its channel once it has a step
+        if (
+            write and topic not in self.writer.topics
+        ):  # a world record: its channel once it has a step
             self.writer.add_topic(topic, TRANSITION_TYPE, [qos_dict(depth=BATCH)])
         for seq in write:
             try:
@@ -285,21 +396,30 @@ class Recorder(Node):
         best_effort = all(p["reliability"] == "best_effort" for p in profiles)
         keep_all = any(p["history"] == "keep_all" for p in profiles)
         depth = max([p["depth"] for p in profiles] + [1])
-        # Discovery does not carry the writer's depth (rclpy reports 0), and a transient-local writer
-        # replays its whole history to a late joiner at once (world/transitions: up to LOSSLESS.depth,
-        # 10,000): a reader shallower than that lost the middle of the replay when a restarted recorder
-        # joined during training (1,000 deep: 582 of 1,793 replayed transitions, in CI).
+        # Discovery does not carry the writer's depth (rclpy reports 0), and a transient-local
+        # writer replays its whole history to a late joiner at once (world/transitions: up to
+        # LOSSLESS.depth, 10,000): a reader shallower than that lost the middle of the replay when a
+        # restarted recorder joined during training (1,000 deep: 582 of 1,793 replayed transitions,
+        # in CI).
         floor = LOSSLESS.depth if latched else 1000
-        if self.world_record and msgtype == TRANSITION_TYPE and topic.endswith("/world/transitions"):
-            # the world's steps come into the bag from its history (world/record): the topic copies are kept for
-            # who analyses the wire, and a reader as shallow as the skill server's keeps what a flood of big
-            # messages can leave in this node at HINTS.depth samples (world_record:=false: the deep reader)
+        if (
+            self.world_record
+            and msgtype == TRANSITION_TYPE
+            and topic.endswith("/world/transitions")
+        ):
+            # the world's steps come into the bag from its history (world/record): the topic copies
+            # are kept for who analyses the wire, and a reader as shallow as the skill server's
+            # keeps what a flood of big messages can leave in this node at HINTS.depth samples
+            # (world_record:=false: the deep reader)
             floor = depth = HINTS.depth
         qos = QoSProfile(
             history=HistoryPolicy.KEEP_ALL if keep_all else HistoryPolicy.KEEP_LAST,
             depth=max(depth, floor),
-            reliability=ReliabilityPolicy.BEST_EFFORT if best_effort else ReliabilityPolicy.RELIABLE,
-            durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
+            reliability=ReliabilityPolicy.BEST_EFFORT
+            if best_effort
+            else ReliabilityPolicy.RELIABLE,
+            durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE,
+        )
         # Record one profile per distinct offer (rosbag2 stores the list of publishers' offers).
         uniq: list[dict[str, Any]] = []
         for p in profiles:
@@ -311,18 +431,29 @@ class Recorder(Node):
         self.writer.add_topic(topic, msgtype, uniq, live_hash)
 
         gaps = record = None
-        if msgtype == TRANSITION_TYPE and topic.endswith("/world/transitions") and (self.fill_gaps or self.world_record):
-            history = self.create_client(History, topic[: -len("transitions")] + "history", qos_profile=SERVICE_QOS)
+        if (
+            msgtype == TRANSITION_TYPE
+            and topic.endswith("/world/transitions")
+            and (self.fill_gaps or self.world_record)
+        ):
+            history = self.create_client(
+                History, topic[: -len("transitions")] + "history", qos_profile=SERVICE_QOS
+            )
             if self.fill_gaps:
                 gaps = RecordGaps()
                 self.fetchers[topic] = (gaps, history)
             if self.world_record:
                 record = WorldRecord()
-                self.fetchers[topic[: -len("transitions")] + "record"] = (record, history)  # a channel at its 1st step
+                self.fetchers[topic[: -len("transitions")] + "record"] = (
+                    record,
+                    history,
+                )  # a channel at its 1st step
 
         def on_msg(data: bytes, _topic: str = topic) -> None:
             if self.writer.max_message_bytes and len(data) > self.writer.max_message_bytes:
-                self.writer.write(_topic, 0, data)  # refused and counted, never decoded (a flood of big ones is cheap)
+                self.writer.write(
+                    _topic, 0, data
+                )  # refused and counted, never decoded (a flood of big ones is cheap)
                 return
             if gaps is not None or record is not None:
                 try:
@@ -346,13 +477,17 @@ class Recorder(Node):
         w = self.writer
         text = f"bag {self.bag_path}: {w.count} messages in {len(w.files)} file(s)"
         if w.oversized or w.dropped or w.stopped:
-            text += f"; {w.oversized} oversized refused, {w.dropped} dropped" + (f" ({w.stopped})" if w.stopped else "")
+            text += f"; {w.oversized} oversized refused, {w.dropped} dropped" + (
+                f" ({w.stopped})" if w.stopped else ""
+            )
         _, _, _, recovered, unrecovered = self.counts()
         if recovered or unrecovered:
             text += f"; {recovered} world step(s) fetched from the history, {unrecovered} lost"
         copied, missed = self.records()
         if copied or missed:
-            text += f"; world record: {copied} step(s) copied" + (f", {missed} gone from the history first" if missed else "")
+            text += f"; world record: {copied} step(s) copied" + (
+                f", {missed} gone from the history first" if missed else ""
+            )
         if self.context.ok():
             self.get_logger().info(text)
         else:  # after Ctrl-C the context is gone and the logger cannot reach /rosout
@@ -364,10 +499,12 @@ def _executor() -> Any:
     if kind == "events":
         try:
             from rclpy.experimental import EventsExecutor
+
             return EventsExecutor()
         except Exception:  # noqa: BLE001 - fall back to the standard one
             pass
     from rclpy.executors import SingleThreadedExecutor
+
     return SingleThreadedExecutor()
 
 

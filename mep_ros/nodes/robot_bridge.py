@@ -1,10 +1,12 @@
-"""robot_bridge: an existing robot's topics, services and actions served as an MEP world (the world_sim interface).
+"""robot_bridge: an existing robot's topics, services and actions served as an MEP world (the
+world_sim interface).
 
 ``ros2 run mep_ros robot_bridge --ros-args -p config:=robot.yaml``. Serves ``world/act``,
 ``world/reset``, ``world/observe``, ``world/describe``; publishes ``world/transitions``
 (lossless), ``world/state`` and ``world/description`` (latched). Wiring only: the robot file is
 read by :mod:`mep_ros.core.robot_file`, the robot side (features, guards, calls, readback) is
-:class:`mep_ros.ros.robot.link.RobotLink`, the messages are built by :mod:`mep_ros.ros.world.messages`.
+:class:`mep_ros.ros.robot.link.RobotLink`, the messages are built by
+:mod:`mep_ros.ros.world.messages`.
 """
 
 from __future__ import annotations
@@ -34,7 +36,10 @@ NODE_NAME = "robot_bridge"
 
 PARAMS = (
     Param("config", text("", "path to the robot file (YAML, see docs/robot.md)")),
-    Param("introspection", flag(True, "publish service events (<service>/_service_event) for the recorder")),
+    Param(
+        "introspection",
+        flag(True, "publish service events (<service>/_service_event) for the recorder"),
+    ),
     HISTORY_DEPTH,
 )
 
@@ -47,7 +52,9 @@ class RobotBridge(Node):
         p = declare(self, PARAMS)
         path = p["config"]
         if not path:
-            raise ConfigError("parameter 'config' is not set: give the robot file, -p config:=robot.yaml")
+            raise ConfigError(
+                "parameter 'config' is not set: give the robot file, -p config:=robot.yaml"
+            )
         self.robot = resolve(load_robot(str(path)))
         self.iface = self.robot.spec.interface()
         self.index = {a: i for i, a in enumerate(self.iface.actions)}
@@ -57,35 +64,49 @@ class RobotBridge(Node):
         self.log = RateLimitedLog(self)
         self.link = RobotLink(self, self.robot)
         g = self.link.group
-        self.topics = WorldTopics(self, self.log, self.session, p["history_depth"], callback_group=g)
-        for srv_type, name, cb in ((Act, names.WORLD_ACT, self._on_act), (Reset, names.WORLD_RESET, self._on_reset),
-                                   (Observe, names.WORLD_OBSERVE, self._on_observe),
-                                   (Describe, names.WORLD_DESCRIBE, self._on_describe)):
+        self.topics = WorldTopics(
+            self, self.log, self.session, p["history_depth"], callback_group=g
+        )
+        for srv_type, name, cb in (
+            (Act, names.WORLD_ACT, self._on_act),
+            (Reset, names.WORLD_RESET, self._on_reset),
+            (Observe, names.WORLD_OBSERVE, self._on_observe),
+            (Describe, names.WORLD_DESCRIBE, self._on_describe),
+        ):
             srv = self.create_service(srv_type, name, cb, qos_profile=SERVICE_QOS, callback_group=g)
             introspect(self, srv, p["introspection"])
         self.topics.description.publish(description_msg(self.iface, 0, self.session))
         self._first = self.create_timer(0.05, self._publish_first_state, callback_group=g)
-        self.get_logger().info(f"robot {self.iface.name!r} from {path}: {self.iface.n_features} features, "
-                               f"{self.iface.n_actions} actions, reset: "
-                               f"{'none' if self.robot.spec.reset.none else 'yes'}, session {self.session} "
-                               f"(pid {os.getpid()})")
+        self.get_logger().info(
+            f"robot {self.iface.name!r} from {path}: {self.iface.n_features} features, "
+            f"{self.iface.n_actions} actions, reset: "
+            f"{'none' if self.robot.spec.reset.none else 'yes'}, session {self.session} "
+            f"(pid {os.getpid()})"
+        )
 
     def _state(self) -> Any:
-        return state_msg(self.iface, self.link.state(), self.session, self.episode, self.step, self.seq)
+        return state_msg(
+            self.iface, self.link.state(), self.session, self.episode, self.step, self.seq
+        )
 
     def _publish_first_state(self) -> None:
         """Publish the state and description once every feature has been read."""
         if not self.link.stale():
             self._first.cancel()
-            self.topics.description.publish(description_msg(self.iface, self.link.state(), self.session))
+            self.topics.description.publish(
+                description_msg(self.iface, self.link.state(), self.session)
+            )
             self.topics.state.publish(self._state())
 
     # ---------------------------------------------------------------- services
     async def _on_act(self, request: Act.Request, response: Act.Response) -> Act.Response:
         i = self.index.get(request.action)
         if i is None:
-            response.reply = reply(Reply.UNKNOWN_ACTION, f"robot {self.iface.name!r} has no action "
-                                   f"{request.action[:MAX_TEXT]!r}; actions: {', '.join(self.iface.actions)}")
+            response.reply = reply(
+                Reply.UNKNOWN_ACTION,
+                f"robot {self.iface.name!r} has no action "
+                f"{request.action[:MAX_TEXT]!r}; actions: {', '.join(self.iface.actions)}",
+            )
             return response
         if self.busy:
             response.reply = reply(Reply.BUSY, "another act or reset is running on the robot")
@@ -102,7 +123,16 @@ class RobotBridge(Node):
         if out.executed:
             self.seq += 1
             self.step += 1
-            t = transition_msg(self.iface, self.session, self.seq, i, out.before, out.after, self.episode, self.step)
+            t = transition_msg(
+                self.iface,
+                self.session,
+                self.seq,
+                i,
+                out.before,
+                out.after,
+                self.episode,
+                self.step,
+            )
             self.topics.step(t, self._state())
             response.transition = t
         return response
@@ -131,12 +161,16 @@ class RobotBridge(Node):
 
     def _on_observe(self, request: Observe.Request, response: Observe.Response) -> Observe.Response:
         stale = self.link.stale()
-        response.reply = reply(Reply.REFUSED if stale else Reply.OK,
-                               f"the state is unknown: {'; '.join(stale)}" if stale else "")
+        response.reply = reply(
+            Reply.REFUSED if stale else Reply.OK,
+            f"the state is unknown: {'; '.join(stale)}" if stale else "",
+        )
         response.state = self._state()
         return response
 
-    def _on_describe(self, request: Describe.Request, response: Describe.Response) -> Describe.Response:
+    def _on_describe(
+        self, request: Describe.Request, response: Describe.Response
+    ) -> Describe.Response:
         response.reply = reply()
         response.description = description_msg(self.iface, self.link.state(), self.session)
         return response

@@ -1,4 +1,5 @@
-"""The orchestrator behind ``mep run`` and ``mep serve``: the ROS 2 system as processes, no launch files.
+"""The orchestrator behind ``mep run`` and ``mep serve``: the ROS 2 system as processes, no launch
+files.
 
 Files, one concern each:
 
@@ -22,5 +23,17 @@ from .plan import Plan, make_plan, node_commands
 from .session import Hook, Session
 from .supervision import ChildDied, pick_domain_id
 
-__all__ = ["DEFAULT_TRAIN_CAP", "MAX_DOMAIN_ID", "ChildDied", "Fleet", "Hook", "Options", "Plan", "Session",
-           "fleet_node_commands", "make_plan", "node_commands", "pick_domain_id"]
+__all__ = [
+    "DEFAULT_TRAIN_CAP",
+    "MAX_DOMAIN_ID",
+    "ChildDied",
+    "Fleet",
+    "Hook",
+    "Options",
+    "Plan",
+    "Session",
+    "fleet_node_commands",
+    "make_plan",
+    "node_commands",
+    "pick_domain_id",
+]

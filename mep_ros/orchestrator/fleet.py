@@ -1,4 +1,5 @@
-"""A fleet that learns together (``mep run --robots N``): N robots trained in parallel, each learning from all.
+"""A fleet that learns together (``mep run --robots N``): N robots trained in parallel, each
+learning from all.
 
 Robot *k* is one :class:`~.session.Session` (world_sim, skill_server, goal_executor; the recorder
 on robot 1 only) under namespace ``/robot<k>`` with world and learner seed ``seed + k - 1``, and
@@ -34,7 +35,8 @@ from .plan import node_commands
 from .session import Session
 from .supervision import pick_domain_id
 
-#: seconds to wait, after training, for every server to have learned the others' training transitions
+#: seconds to wait, after training, for every server to have learned the others' training
+#transitions
 SYNC_TIMEOUT = 120.0
 
 
@@ -51,20 +53,34 @@ class RobotSession(Session):
 
 
 def robot_options(opts: Options, robots: int, directory: Path) -> list[Options]:
-    """The options of each robot: its namespace, folder ``directory/robot<k>``, seed, share of the training steps
-    (the first ones take the remainder), the recorder on robot 1 only, and the other robots as its peers."""
-    share = [opts.train_steps // robots + (1 if k < opts.train_steps % robots else 0) for k in range(robots)]
+    """The options of each robot: its namespace, folder ``directory/robot<k>``, seed, share of the
+    training steps (the first ones take the remainder), the recorder on robot 1 only, and the other
+    robots as its peers."""
+    share = [
+        opts.train_steps // robots + (1 if k < opts.train_steps % robots else 0)
+        for k in range(robots)
+    ]
     out = []
     for k in range(1, robots + 1):
         peers = ",".join(robot_namespace(j) for j in range(1, robots + 1) if j != k)
-        out.append(replace(opts, namespace=robot_namespace(k), out=str(directory / f"robot{k}"), seed=opts.seed + k - 1,
-                           train_steps=share[k - 1], record=opts.record and k == 1, plot=False,
-                           params=list(opts.params) + ([f"skill_server:peers:={peers}"] if peers else [])))
+        out.append(
+            replace(
+                opts,
+                namespace=robot_namespace(k),
+                out=str(directory / f"robot{k}"),
+                seed=opts.seed + k - 1,
+                train_steps=share[k - 1],
+                record=opts.record and k == 1,
+                plot=False,
+                params=list(opts.params) + ([f"skill_server:peers:={peers}"] if peers else []),
+            )
+        )
     return out
 
 
 def fleet_node_commands(opts: Options, robots: int) -> list[dict[str, list[str]]]:
-    """The command lines of every robot's nodes (robot 1 first), as ``mep run --robots N`` starts them.
+    """The command lines of every robot's nodes (robot 1 first), as ``mep run --robots N`` starts
+    them.
 
     As :func:`.plan.node_commands`: ``opts.out`` names the fleet's folder; nothing is created.
     """
@@ -74,20 +90,29 @@ def fleet_node_commands(opts: Options, robots: int) -> list[dict[str, list[str]]
 
 
 class Fleet:
-    """``robots`` sessions sharing one DDS domain; see the module doc. ``opts`` is read, never changed."""
+    """``robots`` sessions sharing one DDS domain; see the module doc. ``opts`` is read, never
+    changed."""
 
-    def __init__(self, opts: Options, robots: int, out_stream: Any = None, *, attach: bool = False) -> None:
+    def __init__(
+        self, opts: Options, robots: int, out_stream: Any = None, *, attach: bool = False
+    ) -> None:
         if robots < 1 or robots > 32:
             raise ConfigError(f"--robots {robots}: expected 1..32")
         if opts.serve:
             raise ConfigError("--robots works with mep run, not mep serve")
         self.options = opts
         self.n = robots
-        self.dir = Path(opts.out) if opts.out else Path("runs") / time.strftime("fleet_%Y%m%d_%H%M%S")
+        self.dir = (
+            Path(opts.out) if opts.out else Path("runs") / time.strftime("fleet_%Y%m%d_%H%M%S")
+        )
         check_out_dir(self.dir, attach)
-        self.domain = opts.domain_id if opts.domain_id is not None else pick_domain_id()  # one: they see each other
-        self.sessions: list[Session] = [RobotSession(replace(ro, domain_id=self.domain), out_stream, attach=attach)
-                                        for ro in robot_options(opts, robots, self.dir)]
+        self.domain = (
+            opts.domain_id if opts.domain_id is not None else pick_domain_id()
+        )  # one: they see each other
+        self.sessions: list[Session] = [
+            RobotSession(replace(ro, domain_id=self.domain), out_stream, attach=attach)
+            for ro in robot_options(opts, robots, self.dir)
+        ]
         self.out = self.sessions[0].out
         self.status: dict[int, str] = {k: "ok" for k in range(1, robots + 1)}
         self.results: dict[str, Any] = {}
@@ -99,7 +124,8 @@ class Fleet:
         return [(k, s) for k, s in enumerate(self.sessions, 1) if self.status[k] == "ok"]
 
     def _parallel(self, what: str, fn: Callable[[Session], Any]) -> None:
-        """Run ``fn(session)`` for every live robot at once; a robot whose call raises is marked failed."""
+        """Run ``fn(session)`` for every live robot at once; a robot whose call raises is marked
+        failed."""
         errors: dict[int, str] = {}
 
         def work(k: int, s: Session) -> None:
@@ -112,7 +138,8 @@ class Fleet:
         threads = [threading.Thread(target=work, args=(k, s), daemon=True) for k, s in alive]
         for t in threads:
             t.start()
-        # every call inside is bounded (training, episodes, readiness); this bound only catches a bug
+        # every call inside is bounded (training, episodes, readiness); this bound only catches a
+        # bug
         o = self.options
         bound = o.ready_timeout + o.train_timeout + (o.episodes or 0) * o.episode_timeout + 60
         end = time.monotonic() + bound
@@ -130,7 +157,9 @@ class Fleet:
 
         end = time.monotonic() + SYNC_TIMEOUT
         for k, s in self._alive():
-            want = sum(o.results.get("train", {}).get("steps", 0) for j, o in self._alive() if j != k)
+            want = sum(
+                o.results.get("train", {}).get("steps", 0) for j, o in self._alive() if j != k
+            )
             while True:
                 got = s.call(ListSkills, names.SKILL_SERVER_LIST, timeout=5.0).list.observations
                 if got >= want or time.monotonic() > end:
@@ -141,10 +170,14 @@ class Fleet:
     def run(self) -> int:
         o = self.options
         t_start = time.monotonic()
-        self.say(f"mep run --robots {self.n}: world {o.world}, {o.train_steps} training steps split across "
-                 f"{self.n} robots, {o.episodes} episodes each, seed {o.seed}")
-        self.say(f"  output {self.dir}  (ROS_DOMAIN_ID={self.domain}, discovery {o.discovery}, namespaces "
-                 f"/robot1../robot{self.n})")
+        self.say(
+            f"mep run --robots {self.n}: world {o.world}, {o.train_steps} training steps split across "
+            f"{self.n} robots, {o.episodes} episodes each, seed {o.seed}"
+        )
+        self.say(
+            f"  output {self.dir}  (ROS_DOMAIN_ID={self.domain}, discovery {o.discovery}, namespaces "
+            f"/robot1../robot{self.n})"
+        )
         code = 0
         train_wall = None
         try:
@@ -179,23 +212,50 @@ class Fleet:
         pooled: list[dict[str, Any]] = []
         for k, s in enumerate(self.sessions, 1):
             eps = s.results.get("episodes", [])
-            row = {"robot": k, "namespace": s.ns, "seed": s.options.seed, "status": self.status[k],
-                   "train": s.results.get("train"), "peer_observations": s.results.get("peer_observations"),
-                   **report.summary(eps)} if eps else {"robot": k, "namespace": s.ns, "status": self.status[k],
-                                                       "train": s.results.get("train")}
+            row = (
+                {
+                    "robot": k,
+                    "namespace": s.ns,
+                    "seed": s.options.seed,
+                    "status": self.status[k],
+                    "train": s.results.get("train"),
+                    "peer_observations": s.results.get("peer_observations"),
+                    **report.summary(eps),
+                }
+                if eps
+                else {
+                    "robot": k,
+                    "namespace": s.ns,
+                    "status": self.status[k],
+                    "train": s.results.get("train"),
+                }
+            )
             robots.append(row)
             pooled += eps if self.status[k] == "ok" else []
             s.results["status"] = "ok" if self.status[k] == "ok" else "failed"
-            s.results["train_steps"] = s.results.get("train", {}).get("steps", 0) if s.results.get("train") else 0
+            s.results["train_steps"] = (
+                s.results.get("train", {}).get("steps", 0) if s.results.get("train") else 0
+            )
             report.write_results(s.results, s.dir, plot=False)
-        self.results = {"world": self.options.world, "robots": self.n, "seed": self.options.seed,
-                        "train_steps_total": self.options.train_steps, "train_wall_seconds": train_wall,
-                        "seconds_total": round(total, 2), "domain_id": self.domain,
-                        "pooled": report.summary(pooled) if pooled else None, "per_robot": robots,
-                        "status": "ok" if all(v == "ok" for v in self.status.values()) else "degraded"}
+        self.results = {
+            "world": self.options.world,
+            "robots": self.n,
+            "seed": self.options.seed,
+            "train_steps_total": self.options.train_steps,
+            "train_wall_seconds": train_wall,
+            "seconds_total": round(total, 2),
+            "domain_id": self.domain,
+            "pooled": report.summary(pooled) if pooled else None,
+            "per_robot": robots,
+            "status": "ok" if all(v == "ok" for v in self.status.values()) else "degraded",
+        }
         self.dir.mkdir(parents=True, exist_ok=True)
-        (self.dir / "results.json").write_text(json.dumps(self.results, indent=1) + "\n", encoding="utf-8")
+        (self.dir / "results.json").write_text(
+            json.dumps(self.results, indent=1) + "\n", encoding="utf-8"
+        )
         if self.results["pooled"]:
             self.say("  fleet: " + report.summary_line(self.results["pooled"], len(pooled)))
-        self.say(f"results: {self.dir / 'results.json'}   training wall {train_wall or 0:.1f} s   "
-                 f"total {total:.1f} s")
+        self.say(
+            f"results: {self.dir / 'results.json'}   training wall {train_wall or 0:.1f} s   "
+            f"total {total:.1f} s"
+        )

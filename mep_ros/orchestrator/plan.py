@@ -1,4 +1,5 @@
-"""What a run will start, decided before anything starts: its namespace, folder, world or robot, and every node's command line.
+"""What a run will start, decided before anything starts: its namespace, folder, world or robot, and
+every node's command line.
 
 :func:`make_plan` checks the options (the world or robot file loads, the namespace is valid) and
 creates nothing; :meth:`Plan.commands` gives the command line of every node in start order, the
@@ -21,7 +22,8 @@ from .supervision import config_file
 
 @dataclass(frozen=True)
 class Plan:
-    """A checked run: the options, the namespace (``/mep``), the run folder, the world's name, the robot (or None)."""
+    """A checked run: the options, the namespace (``/mep``), the run folder, the world's name, the
+    robot (or None)."""
 
     options: Options
     namespace: str
@@ -43,7 +45,8 @@ class Plan:
 
     @property
     def nodes(self) -> tuple[str, ...]:
-        """The nodes of the run in start order (the recorder first, so it records from the first step)."""
+        """The nodes of the run in start order (the recorder first, so it records from the first
+        step)."""
         recorder = ("recorder",) if self.options.record else ()
         robot = ("robot",) if self.robot and self.robot.start else ()
         return (*recorder, *robot, self.world_node, "skill_server", "goal_executor")
@@ -53,13 +56,21 @@ class Plan:
         return {name: self.command(name) for name in self.nodes}
 
     def command(self, name: str, bag: Path | None = None) -> list[str]:
-        """The command line of node ``name``; ``bag``: the recorder's bag when not :attr:`bag` (a restarted recorder)."""
+        """The command line of node ``name``; ``bag``: the recorder's bag when not :attr:`bag` (a
+        restarted recorder)."""
         o = self.options
         if name == "robot":  # the robot file's own start command, in our namespace
             from mep_ros.core.robot_file import start_command
 
             return start_command(self.robot) + ["--ros-args", "-r", f"__ns:={self.namespace}"]
-        cmd = [sys.executable, "-m", f"mep_ros.nodes.{name}", "--ros-args", "-r", f"__ns:={self.namespace}"]
+        cmd = [
+            sys.executable,
+            "-m",
+            f"mep_ros.nodes.{name}",
+            "--ros-args",
+            "-r",
+            f"__ns:={self.namespace}",
+        ]
         cfg = config_file(name)
         if cfg is not None:
             cmd += ["--params-file", str(cfg)]
@@ -69,7 +80,11 @@ class Plan:
         elif name == "robot_bridge":
             p += [f"config:={Path(o.robot).resolve()}"]
         elif name == "skill_server":
-            p += [f"seed:={o.seed}", f"library_path:={self.library}", f"allowed_dirs:={self.directory.resolve()}"]
+            p += [
+                f"seed:={o.seed}",
+                f"library_path:={self.library}",
+                f"allowed_dirs:={self.directory.resolve()}",
+            ]
             if self.robot and self.robot.training.variant:
                 p += [f"variant:={self.robot.training.variant}"]
             if o.train_steps:
@@ -96,7 +111,8 @@ class Plan:
 
 
 def make_plan(opts: Options) -> Plan:
-    """Check ``opts`` and decide the run (``out`` unset: ``runs/<timestamp>``); nothing is created or started.
+    """Check ``opts`` and decide the run (``out`` unset: ``runs/<timestamp>``); nothing is created
+    or started.
 
     Raises:
         ConfigError: a negative budget, a world or robot file that does not load, a bad namespace.
@@ -114,15 +130,18 @@ def make_plan(opts: Options) -> Plan:
 
         load_world(opts.world)  # fail fast with the loader's message, before starting anything
     ns = opts.namespace if opts.namespace.startswith("/") else "/" + opts.namespace
-    if not all(t and (t[0].isalpha() or t[0] == "_") and t.replace("_", "a").isalnum()
-               for t in ns.strip("/").split("/")):
+    if not all(
+        t and (t[0].isalpha() or t[0] == "_") and t.replace("_", "a").isalnum()
+        for t in ns.strip("/").split("/")
+    ):
         raise ConfigError(f"--namespace {opts.namespace!r} is not a valid ROS namespace")
     directory = Path(opts.out) if opts.out else Path("runs") / time.strftime("%Y%m%d_%H%M%S")
     return Plan(opts, ns.rstrip("/") or "/", directory, robot.name if robot else opts.world, robot)
 
 
 def node_commands(opts: Options) -> dict[str, list[str]]:
-    """The command line of every node a session with ``opts`` would start, in start order, by node name.
+    """The command line of every node a session with ``opts`` would start, in start order, by node
+    name.
 
     For starting the nodes elsewhere (another host, a container) and then driving them with
     ``Session(opts, attach=True)``: the nodes write their library and bag under ``opts.out``, which
@@ -132,5 +151,7 @@ def node_commands(opts: Options) -> dict[str, list[str]]:
         ConfigError: ``opts.out`` is unset, or as :func:`make_plan`.
     """
     if not opts.out:
-        raise ConfigError("node_commands: Options.out must name the run folder (the nodes' library and bag go there)")
+        raise ConfigError(
+            "node_commands: Options.out must name the run folder (the nodes' library and bag go there)"
+        )
     return make_plan(opts).commands()

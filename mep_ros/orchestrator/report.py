@@ -1,4 +1,5 @@
-"""What a run reports: the rows of results.json (training, episodes), the lines it prints, results.json and results.png."""
+"""What a run reports: the rows of results.json (training, episodes), the lines it prints,
+results.json and results.png."""
 
 from __future__ import annotations
 
@@ -13,24 +14,41 @@ from mep_ros.experiment.table import wilson_interval
 
 
 def train_row(rep: Any, seconds: float, stop: str) -> dict[str, Any]:
-    """``results["train"]`` from a ``skill_server/train`` report: steps, arms, skills, seconds, why it stopped
-    (``stop``: the server's reason, or ``time`` when the robot file's minutes ran out)."""
-    return {"steps": rep.steps, "arms": rep.arms, "skills": len(rep.skills), "seconds": round(seconds, 2),
-            "learner_seconds": rep.seconds, "until_learned": bool(rep.until_learned), "max_steps": int(rep.budget),
-            "stop": stop}
+    """``results["train"]`` from a ``skill_server/train`` report: steps, arms, skills, seconds, why
+    it stopped (``stop``: the server's reason, or ``time`` when the robot file's minutes ran
+    out)."""
+    return {
+        "steps": rep.steps,
+        "arms": rep.arms,
+        "skills": len(rep.skills),
+        "seconds": round(seconds, 2),
+        "learner_seconds": rep.seconds,
+        "until_learned": bool(rep.until_learned),
+        "max_steps": int(rep.budget),
+        "stop": stop,
+    }
 
 
 def train_line(row: dict[str, Any]) -> str:
-    """``  trained 300 steps in 2.1 s: 12 skills, 40 arms`` (and why it stopped, when until learned or early)."""
-    return (f"  trained {row['steps']} steps in {row['seconds']:.1f} s: {row['skills']} skills, {row['arms']} arms"
-            + (f" (stopped: {row['stop']})" if row["until_learned"] or row["stop"] != "budget" else ""))
+    """``  trained 300 steps in 2.1 s: 12 skills, 40 arms`` (and why it stopped, when until learned
+    or early)."""
+    return (
+        f"  trained {row['steps']} steps in {row['seconds']:.1f} s: {row['skills']} skills, {row['arms']} arms"
+        + (f" (stopped: {row['stop']})" if row["until_learned"] or row["stop"] != "budget" else "")
+    )
 
 
 def episode_row(episode: int, res: Any) -> dict[str, Any]:
     """One row of ``results["episodes"]`` from a ``goal_executor/run`` result."""
-    return {"episode": episode, "success": bool(res.success), "steps": int(res.steps),
-            "skill_calls": int(res.attempts), "seconds": round(float(res.seconds), 3),
-            "message": str(res.reply.message), "skills": list(res.skills)}
+    return {
+        "episode": episode,
+        "success": bool(res.success),
+        "steps": int(res.steps),
+        "skill_calls": int(res.attempts),
+        "seconds": round(float(res.seconds), 3),
+        "message": str(res.reply.message),
+        "skills": list(res.skills),
+    }
 
 
 def summary(episodes: list[dict[str, Any]]) -> dict[str, Any]:
@@ -39,8 +57,12 @@ def summary(episodes: list[dict[str, Any]]) -> dict[str, Any]:
     wins = sum(bool(r["success"]) for r in episodes)
     lo, hi = wilson_interval(wins, n)
     steps = [r["steps"] for r in episodes if r["success"]]
-    return {"successes": wins, "success_rate": wins / n if n else None, "success_ci95": [round(lo, 3), round(hi, 3)],
-            "mean_steps_success": (sum(steps) / len(steps)) if steps else None}
+    return {
+        "successes": wins,
+        "success_rate": wins / n if n else None,
+        "success_ci95": [round(lo, 3), round(hi, 3)],
+        "mean_steps_success": (sum(steps) / len(steps)) if steps else None,
+    }
 
 
 def summary_line(s: dict[str, Any], n: int) -> str:
@@ -56,26 +78,37 @@ HEADER = f"{'ep':>3} {'success':>7} {'steps':>5} {'calls':>5} {'seconds':>7}  me
 
 
 def episode_line(row: dict[str, Any], wins: int) -> str:
-    return (f"{row['episode']:>3} {'yes' if row['success'] else 'no':>7} {row['steps']:>5} {row['skill_calls']:>5} "
-            f"{row['seconds']:>7.2f}  {row['message'][:60]}   [{wins}/{row['episode'] + 1}]")
+    return (
+        f"{row['episode']:>3} {'yes' if row['success'] else 'no':>7} {row['steps']:>5} {row['skill_calls']:>5} "
+        f"{row['seconds']:>7.2f}  {row['message'][:60]}   [{wins}/{row['episode'] + 1}]"
+    )
 
 
 def serve_lines(namespace: str, skills: list[str]) -> list[str]:
-    """What ``mep serve`` prints about the actions and services a task stack calls, and the skills."""
+    """What ``mep serve`` prints about the actions and services a task stack calls, and the
+    skills."""
     ns = namespace.rstrip("/")
-    lines = [f"  action  {ns}/{names.SKILL_SERVER_EXECUTE_SKILL}  mep_msgs/action/ExecuteSkill  "
-             "{skill: <name>, budget: <steps>}",
-             f"  action  {ns}/{names.GOAL_EXECUTOR_RUN_GOAL}  mep_msgs/action/RunGoal  "
-             "{goal: [{feature: <f>, value: true}], budget: <steps>}"]
-    for svc, typ in ((names.SKILL_SERVER_EXECUTE, "Execute"), (names.SKILL_SERVER_LIST, "ListSkills"),
-                     (names.SKILL_SERVER_PROPOSE, "Propose"), (names.GOAL_EXECUTOR_RUN, "Run"),
-                     (names.WORLD_RESET, "Reset"), (names.WORLD_OBSERVE, "Observe")):
+    lines = [
+        f"  action  {ns}/{names.SKILL_SERVER_EXECUTE_SKILL}  mep_msgs/action/ExecuteSkill  "
+        "{skill: <name>, budget: <steps>}",
+        f"  action  {ns}/{names.GOAL_EXECUTOR_RUN_GOAL}  mep_msgs/action/RunGoal  "
+        "{goal: [{feature: <f>, value: true}], budget: <steps>}",
+    ]
+    for svc, typ in (
+        (names.SKILL_SERVER_EXECUTE, "Execute"),
+        (names.SKILL_SERVER_LIST, "ListSkills"),
+        (names.SKILL_SERVER_PROPOSE, "Propose"),
+        (names.GOAL_EXECUTOR_RUN, "Run"),
+        (names.WORLD_RESET, "Reset"),
+        (names.WORLD_OBSERVE, "Observe"),
+    ):
         lines.append(f"  service {ns}/{svc}  mep_msgs/srv/{typ}")
     return lines + [f"  skills: {', '.join(skills[:12])}{' ...' if len(skills) > 12 else ''}"]
 
 
 def recover_bags(bags: list[Path], say: Callable[[str], None]) -> list[str]:
-    """The bags of recorders that died: each recovered into a finished bag (``<bag>_recovered``) when it can be.
+    """The bags of recorders that died: each recovered into a finished bag (``<bag>_recovered``)
+    when it can be.
 
     A restarted recorder also receives the last 10,000 transitions it missed (``world/transitions``
     is transient local), so the bags together hold every step; ``mep bag learn`` drops the overlap.
@@ -117,7 +150,11 @@ def plot_results(results: dict[str, Any], path: Path) -> None:
     eps = results["episodes"]
     x = [r["episode"] for r in eps]
     fig, ax = plt.subplots(figsize=(7, 3.5))
-    ax.bar(x, [r["steps"] for r in eps], color=["tab:green" if r["success"] else "tab:red" for r in eps])
+    ax.bar(
+        x,
+        [r["steps"] for r in eps],
+        color=["tab:green" if r["success"] else "tab:red" for r in eps],
+    )
     ax.set_xlabel("evaluation episode")
     ax.set_ylabel("primitive steps")
     ax2 = ax.twinx()
@@ -135,11 +172,10 @@ def plot_results(results: dict[str, Any], path: Path) -> None:
     plt.close(fig)
 
 
-
-
 def write_report(directory: Path) -> str:
-    """Write ``directory/report.html`` (:mod:`mep_ros.report`) and return the line to print. Never raises: a run is
-    never failed by its report (a bag it cannot read, no ``dot``: the line says so)."""
+    """Write ``directory/report.html`` (:mod:`mep_ros.report`) and return the line to print. Never
+    raises: a run is never failed by its report (a bag it cannot read, no ``dot``: the line says
+    so)."""
     try:
         from mep_ros.report.page import write_page
         from mep_ros.report.run_data import run_data
@@ -147,18 +183,24 @@ def write_report(directory: Path) -> str:
         data = run_data(directory)
         out = write_page(data, directory / "report.html")
         g = data.get("graph") or {}
-        return f"report: {out}" + (f"  (model graph not drawn: {g['error'][:120]})" if "error" in g else "")
+        return f"report: {out}" + (
+            f"  (model graph not drawn: {g['error'][:120]})" if "error" in g else ""
+        )
     except Exception as e:  # noqa: BLE001 - the report must not fail the run
         return f"  (no report.html: {type(e).__name__}: {str(e)[:200]})"
 
 
 class LiveView:
-    """The live view of one run (``--view``): its state, fed from the session's node, served on 127.0.0.1.
+    """The live view of one run (``--view``): its state, fed from the session's node, served on
+    127.0.0.1.
 
-    Made before the nodes start, so a port that cannot be bound ends the run at once (ConfigError naming it).
+    Made before the nodes start, so a port that cannot be bound ends the run at once (ConfigError
+    naming it).
     """
 
-    def __init__(self, title: str, params: list[tuple[str, str]], world: str | None, port: int) -> None:
+    def __init__(
+        self, title: str, params: list[tuple[str, str]], world: str | None, port: int
+    ) -> None:
         from mep_ros.report.live import LiveServer, LiveState
 
         w = None
@@ -188,7 +230,8 @@ class LiveView:
         self.server.start()
 
     def phase(self, text: str) -> None:
-        """The run's phase (training, evaluating, serving, stopping); after training, the episodes' steps too."""
+        """The run's phase (training, evaluating, serving, stopping); after training, the episodes'
+        steps too."""
         from mep_ros.report.live import subscribe
 
         self.state.set_phase(text)

@@ -1,5 +1,5 @@
-"""One run of the ROS 2 system and its phases: start the nodes (or attach to running ones), wait until ready, train,
-evaluate or serve, stop, report.
+"""One run of the ROS 2 system and its phases: start the nodes (or attach to running ones), wait
+until ready, train, evaluate or serve, stop, report.
 
 No launch files. Each node is a separate process (its command line from :mod:`.plan`, run by
 :mod:`.supervision`) in an isolated DDS domain, under one namespace (default ``/mep``). The
@@ -44,13 +44,24 @@ STOP_ORDER = ("goal_executor", "skill_server", "world_sim", "robot_bridge", "rob
 class Session:
     """Runs one session; see the module doc. ``opts`` is read, never changed."""
 
-    def __init__(self, opts: Options, out_stream: Any = None, *, attach: bool = False,
-                 after_training: Hook | None = None, after_evaluation: Hook | None = None) -> None:
+    def __init__(
+        self,
+        opts: Options,
+        out_stream: Any = None,
+        *,
+        attach: bool = False,
+        after_training: Hook | None = None,
+        after_evaluation: Hook | None = None,
+    ) -> None:
         if attach and opts.restart:
-            raise ConfigError("--restart: an attached session starts no node, so it cannot restart one")
+            raise ConfigError(
+                "--restart: an attached session starts no node, so it cannot restart one"
+            )
         if attach and opts.library:
-            raise ConfigError(f"--library {opts.library}: an attached session starts no skill_server; put the "
-                              "library at the library_path of the skill_server that was started")
+            raise ConfigError(
+                f"--library {opts.library}: an attached session starts no skill_server; put the "
+                "library at the library_path of the skill_server that was started"
+            )
         self.options = opts
         self.attach = attach
         self.after_training = after_training
@@ -74,7 +85,9 @@ class Session:
             src = Path(opts.library)
             if not src.is_file():
                 raise ConfigError(f"--library {opts.library}: no such file")
-            self.library.write_bytes(src.read_bytes())  # the server loads it at start and saves into the run
+            self.library.write_bytes(
+                src.read_bytes()
+            )  # the server loads it at start and saves into the run
         self.env = dict(os.environ)
         self.env["ROS_DOMAIN_ID"] = str(self.domain)
         self.env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = opts.discovery
@@ -83,12 +96,19 @@ class Session:
         self.failures: list[str] = []
         self.results: dict[str, Any] = {}
         self._output_closed = False
-        self.link = NodeLink(self.ns, opts.ready_timeout, self.say, getattr(self.out, "isatty", lambda: False)(),
-                             check=self.check, stop_waiting=self._stop_waiting)
+        self.link = NodeLink(
+            self.ns,
+            opts.ready_timeout,
+            self.say,
+            getattr(self.out, "isatty", lambda: False)(),
+            check=self.check,
+            stop_waiting=self._stop_waiting,
+        )
 
     # ------------------------------------------------------------------------------ output
     def say(self, text: str = "", end: str = "\n") -> None:
-        """Print progress; a closed output (``mep run | head``) silences it but never stops the run's cleanup."""
+        """Print progress; a closed output (``mep run | head``) silences it but never stops the
+        run's cleanup."""
         if self.options.quiet or self._output_closed:
             return
         try:
@@ -103,7 +123,8 @@ class Session:
 
     # ------------------------------------------------------------------------------ the nodes
     def node_commands(self) -> dict[str, list[str]]:
-        """The command line of every node this session starts (attached: expects), in start order."""
+        """The command line of every node this session starts (attached: expects), in start
+        order."""
         return self.plan.commands()
 
     def start(self) -> None:
@@ -122,7 +143,8 @@ class Session:
         return self.dead() is not None
 
     def check(self) -> None:
-        """Raise :class:`ChildDied` when a node this session started has died (or restart it with ``--restart``)."""
+        """Raise :class:`ChildDied` when a node this session started has died (or restart it with
+        ``--restart``)."""
         c = self.dead()
         if c is None:
             return
@@ -131,7 +153,9 @@ class Session:
             self.say(f"\n! {msg}\n! restarting {c.name}")
             self.failures.append(msg)
             c.restarts += 1
-            if c.name == "recorder":  # a crashed recorder leaves a bag to recover; record on in a new one
+            if (
+                c.name == "recorder"
+            ):  # a crashed recorder leaves a bag to recover; record on in a new one
                 self.bags.append(self.bag)
                 self.bag = self.dir / f"bag_{c.restarts}"
                 c.cmd = self.plan.command("recorder", bag=self.bag)
@@ -144,7 +168,8 @@ class Session:
         self.link.open(self.domain, self.options.discovery)
 
     def stop(self) -> None:
-        """Close the ROS link, then stop the nodes this session started, in :data:`STOP_ORDER` (attached: none)."""
+        """Close the ROS link, then stop the nodes this session started, in :data:`STOP_ORDER`
+        (attached: none)."""
         try:
             self.link.close()
         finally:
@@ -157,9 +182,16 @@ class Session:
         """The session's rclpy node, for more clients in a hook (None before :meth:`connect`)."""
         return self.link.node
 
-    def call(self, srv: Any, service: str, request: Any = None, timeout: float = 10.0,
-             resend: float | None = None) -> Any:
-        """Call a mep service; a node's death abandons the wait (ChildDied). ``resend``: see ServiceCaller.call."""
+    def call(
+        self,
+        srv: Any,
+        service: str,
+        request: Any = None,
+        timeout: float = 10.0,
+        resend: float | None = None,
+    ) -> Any:
+        """Call a mep service; a node's death abandons the wait (ChildDied). ``resend``: see
+        ServiceCaller.call."""
         return self.link.call(srv, service, request, timeout, resend)
 
     # ------------------------------------------------------------------------------ the phases
@@ -177,7 +209,8 @@ class Session:
         return self.link.wait_ready(self.robot is not None, self.options.record)
 
     def reset(self, tries: int = 3) -> Any:
-        """``world/reset`` (a new episode), tried again when its reply is lost (a lossy link): a reset is idempotent here."""
+        """``world/reset`` (a new episode), tried again when its reply is lost (a lossy link): a
+        reset is idempotent here."""
         from mep_msgs.srv import Reset
 
         for i in range(tries):
@@ -192,24 +225,30 @@ class Session:
         raise AssertionError("unreachable")
 
     def _stop_running_request(self, timeout: float = 30.0) -> None:
-        """Cancel what the skill server still runs for an abandoned call and wait until it is free."""
+        """Cancel what the skill server still runs for an abandoned call and wait until it is
+        free."""
         from mep_msgs.srv import Cancel, ListSkills
 
         end = time.monotonic() + timeout
         while time.monotonic() < end:
-            if not self.call(ListSkills, names.SKILL_SERVER_LIST, timeout=5.0, resend=1.0).list.busy:
+            if not self.call(
+                ListSkills, names.SKILL_SERVER_LIST, timeout=5.0, resend=1.0
+            ).list.busy:
                 return
             self.call(Cancel, names.SKILL_SERVER_CANCEL, timeout=5.0)
             self.link.spin(0.2)
         raise CommunicationError(f"skill_server still busy {timeout:.0f} s after cancel")
 
     def _call_train(self, steps: int) -> Any:
-        """``skill_server/train``; with a robot file's ``minutes`` budget, cancelled when the time is up."""
+        """``skill_server/train``; with a robot file's ``minutes`` budget, cancelled when the time
+        is up."""
         from mep_msgs.srv import Cancel, Train
         from mep_ros.client import train_request
 
         o = self.options
-        request = train_request(steps, True if o.until_learned else None)  # None: the server's parameter
+        request = train_request(
+            steps, True if o.until_learned else None
+        )  # None: the server's parameter
         minutes = self.robot.training.minutes if self.robot else 0.0
         if not minutes:
             return self.call(Train, names.SKILL_SERVER_TRAIN, request, o.train_timeout)
@@ -225,12 +264,15 @@ class Session:
                 self.call(Cancel, names.SKILL_SERVER_CANCEL, timeout=10.0)
                 cancelled = True
             if waited > o.train_timeout:
-                raise CommunicationError(f"skill_server/train did not answer within {o.train_timeout:.0f} s")
+                raise CommunicationError(
+                    f"skill_server/train did not answer within {o.train_timeout:.0f} s"
+                )
         return fut.result()
 
     def train(self) -> None:
-        """Train for ``train_steps`` (through skill server restarts with ``--restart``), reset the world, then
-        run the ``after_training`` hook. ``results["train"]``: steps, arms, skills, seconds, why it stopped."""
+        """Train for ``train_steps`` (through skill server restarts with ``--restart``), reset the
+        world, then run the ``after_training`` hook. ``results["train"]``: steps, arms, skills,
+        seconds, why it stopped."""
         from mep_msgs.msg import Reply
 
         o = self.options
@@ -243,7 +285,8 @@ class Session:
                 if attempt == 3 or not o.restart:
                     raise
                 self.wait_ready()  # the restarted skill server loaded the last autosaved library
-                self._stop_running_request()  # another child died: the server still trains the old call
+                # another child died: the server still trains the old call
+                self._stop_running_request()
                 self.say("  training again after the restart")
         self.say("")
         minutes = self.robot.training.minutes if self.robot else 0.0
@@ -256,8 +299,10 @@ class Session:
         self.results["train"] = report.train_row(res.report, time.monotonic() - t0, stop)
         self.say(report.train_line(self.results["train"]))
         state = self.reset()
-        self.say(f"  world reset after training (training left it wherever it ended): "
-                 f"{len(state.true_features)} of {len(state.values)} features true")
+        self.say(
+            f"  world reset after training (training left it wherever it ended): "
+            f"{len(state.true_features)} of {len(state.values)} features true"
+        )
         if self.after_training is not None:
             self.after_training(self)
 
@@ -265,14 +310,27 @@ class Session:
         """What results.json says about the run before any phase."""
         o = self.options
         if o.serve:
-            return {"world": self.world, "seed": o.seed, "namespace": self.ns, "domain_id": self.domain,
-                    "library": str(self.library), "mode": "serve"}
-        return {"world": self.world, "seed": o.seed, "train_steps": o.train_steps, "episodes": [],
-                "namespace": self.ns, "domain_id": self.domain, "library": str(self.library)}
+            return {
+                "world": self.world,
+                "seed": o.seed,
+                "namespace": self.ns,
+                "domain_id": self.domain,
+                "library": str(self.library),
+                "mode": "serve",
+            }
+        return {
+            "world": self.world,
+            "seed": o.seed,
+            "train_steps": o.train_steps,
+            "episodes": [],
+            "namespace": self.ns,
+            "domain_id": self.domain,
+            "library": str(self.library),
+        }
 
     def evaluate(self) -> int:
-        """``episodes`` evaluation episodes (each: reset, ``goal_executor/run``), the summary, the library saved,
-        then the ``after_evaluation`` hook. ``results["episodes"]``: one row each."""
+        """``episodes`` evaluation episodes (each: reset, ``goal_executor/run``), the summary, the
+        library saved, then the ``after_evaluation`` hook. ``results["episodes"]``: one row each."""
         from mep_msgs.srv import Run, SaveLibrary
 
         o = self.options
@@ -284,7 +342,9 @@ class Session:
             for attempt in range(2):
                 try:
                     self.reset()
-                    res = self.call(Run, names.GOAL_EXECUTOR_RUN, Run.Request(), o.episode_timeout).result
+                    res = self.call(
+                        Run, names.GOAL_EXECUTOR_RUN, Run.Request(), o.episode_timeout
+                    ).result
                     break
                 except ChildDied:
                     if attempt or not o.restart:
@@ -305,13 +365,18 @@ class Session:
         return 0
 
     def serve(self) -> None:
-        """Save the library, print the names a task stack calls, keep the skills up until Ctrl-C (or a node dies)."""
+        """Save the library, print the names a task stack calls, keep the skills up until Ctrl-C (or
+        a node dies)."""
         from mep_msgs.srv import ListSkills, SaveLibrary
 
-        skills = list(self.call(ListSkills, names.SKILL_SERVER_LIST, timeout=10.0, resend=1.0).list.skills)
+        skills = list(
+            self.call(ListSkills, names.SKILL_SERVER_LIST, timeout=10.0, resend=1.0).list.skills
+        )
         self.call(SaveLibrary, names.SKILL_SERVER_SAVE, timeout=30.0, resend=2.0)
-        self.say(f"\nserving {len(skills)} skills of world {self.world} on ROS_DOMAIN_ID={self.domain} "
-                 f"(ROS_AUTOMATIC_DISCOVERY_RANGE={self.options.discovery}); Ctrl-C stops")
+        self.say(
+            f"\nserving {len(skills)} skills of world {self.world} on ROS_DOMAIN_ID={self.domain} "
+            f"(ROS_AUTOMATIC_DISCOVERY_RANGE={self.options.discovery}); Ctrl-C stops"
+        )
         for line in report.serve_lines(self.ns, skills):
             self.say(line)
         self.results["skills"] = skills
@@ -322,23 +387,36 @@ class Session:
 
     # ------------------------------------------------------------------------------ the run
     def run(self) -> int:
-        """The whole run: start (or attach), ready, train, evaluate or serve, stop, results.json. The exit code:
-        0 done (serve: stopped by Ctrl-C), 1 an error, 3 a node died, 130 interrupted."""
+        """The whole run: start (or attach), ready, train, evaluate or serve, stop, results.json.
+        The exit code: 0 done (serve: stopped by Ctrl-C), 1 an error, 3 a node died, 130
+        interrupted."""
         o = self.options
         t_start = time.monotonic()
         what = "serve" if o.serve else "run"
-        budget = f"{o.train_steps} training steps" + (" at most (until learned)" if o.until_learned else "")
-        self.say(f"mep {what}: {'robot ' + o.robot if o.robot else 'world ' + o.world}, {budget}"
-                 + ("" if o.serve else f", {o.episodes} episodes") + f", seed {o.seed}")
-        self.say(f"  output {self.dir}  (ROS_DOMAIN_ID={self.domain}, discovery {o.discovery}, namespace {self.ns})"
-                 + ("  attached to nodes started elsewhere" if self.attach else ""))
+        budget = f"{o.train_steps} training steps" + (
+            " at most (until learned)" if o.until_learned else ""
+        )
+        self.say(
+            f"mep {what}: {'robot ' + o.robot if o.robot else 'world ' + o.world}, {budget}"
+            + ("" if o.serve else f", {o.episodes} episodes")
+            + f", seed {o.seed}"
+        )
+        self.say(
+            f"  output {self.dir}  (ROS_DOMAIN_ID={self.domain}, discovery {o.discovery}, namespace {self.ns})"
+            + ("  attached to nodes started elsewhere" if self.attach else "")
+        )
         code = 0
         interrupted = False
         self.view = None
-        if o.view:  # bound before any node starts: a port in use ends the run here (one line, exit 1)
-            self.view = report.LiveView(f"mep {what}: {'robot ' + o.robot if o.robot else 'world ' + self.world} "
-                                        f"(live)", [(k, str(v)) for k, v in self._fields().items() if k != "episodes"],
-                                        None if self.robot else o.world, o.view_port)
+        if (
+            o.view
+        ):  # bound before any node starts: a port in use ends the run here (one line, exit 1)
+            self.view = report.LiveView(
+                f"mep {what}: {'robot ' + o.robot if o.robot else 'world ' + self.world} (live)",
+                [(k, str(v)) for k, v in self._fields().items() if k != "episodes"],
+                None if self.robot else o.world,
+                o.view_port,
+            )
         previous = sigterm_as_interrupt()
         try:
             self.start()
@@ -360,8 +438,14 @@ class Session:
         except KeyboardInterrupt:
             interrupted = True
             code = 0 if o.serve else 130
-            self.say("\n  interrupted: " + ("the nodes started elsewhere keep running" if self.attach
-                                          else "stopping the nodes (the bag is finished on the way out)"))
+            self.say(
+                "\n  interrupted: "
+                + (
+                    "the nodes started elsewhere keep running"
+                    if self.attach
+                    else "stopping the nodes (the bag is finished on the way out)"
+                )
+            )
         except ChildDied as e:
             code = 3
             self.say(f"\nmep {what}: error: {e}")
@@ -386,9 +470,12 @@ class Session:
             self.view.phase(text)
 
     def _finish(self, interrupted: bool, code: int, seconds: float) -> None:
-        """Complete and write results.json (and results.png), then report.html (which never fails the run)."""
+        """Complete and write results.json (and results.png), then report.html (which never fails
+        the run)."""
         o = self.options
-        self.results.setdefault("status", "interrupted" if interrupted else ("ok" if code == 0 else "failed"))
+        self.results.setdefault(
+            "status", "interrupted" if interrupted else ("ok" if code == 0 else "failed")
+        )
         self.results["failures"] = self.failures
         self.results["seconds_total"] = round(seconds, 2)
         self.results["bag"] = str(self.bag) if o.record else None
@@ -398,7 +485,10 @@ class Session:
         err = report.write_results(self.results, self.dir, o.plot)
         if err:
             self.say(f"  (no plot: {err})")
-        self.say(f"results: {self.dir / 'results.json'}" + (f"   bag: {self.bag}" if o.record else "")
-                 + f"   total {self.results['seconds_total']:.1f} s")
+        self.say(
+            f"results: {self.dir / 'results.json'}"
+            + (f"   bag: {self.bag}" if o.record else "")
+            + f"   total {self.results['seconds_total']:.1f} s"
+        )
         if o.report:
             self.say(report.write_report(self.dir))

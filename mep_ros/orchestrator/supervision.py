@@ -1,4 +1,5 @@
-"""Node processes of a run: start them in their own sessions, watch them, stop them in order, name the dead."""
+"""Node processes of a run: start them in their own sessions, watch them, stop them in order, name
+the dead."""
 
 from __future__ import annotations
 
@@ -23,10 +24,12 @@ class ChildDied(MepError):
 
 
 def pick_domain_id() -> int:
-    """The run's DDS domain: ``$ROS_DOMAIN_ID`` when set (honoured for every id 0..232), else ``10 + pid % 90``.
+    """The run's DDS domain: ``$ROS_DOMAIN_ID`` when set (honoured for every id 0..232), else ``10 +
+    pid % 90``.
 
     Raises:
-        ConfigError: ``ROS_DOMAIN_ID`` is set but not an integer 0..232; it is never silently replaced.
+        ConfigError: ``ROS_DOMAIN_ID`` is set but not an integer 0..232; it is never silently
+        replaced.
     """
     env = env_domain_id("; unset it or use --domain-id")
     return 10 + os.getpid() % 90 if env is None else env
@@ -57,7 +60,8 @@ def tail(path: Path, lines: int = 15) -> str:
 
 
 def sigterm_as_interrupt() -> Any:
-    """SIGTERM stops a run like Ctrl-C (the children are in their own sessions and would outlive it otherwise).
+    """SIGTERM stops a run like Ctrl-C (the children are in their own sessions and would outlive it
+    otherwise).
 
     Returns the previous handler (None when not on the main thread, where signals cannot be set).
     """
@@ -85,8 +89,14 @@ class Child:
         self._fh = open(self.log, "ab")
         self._fh.write(f"\n=== start {time.strftime('%H:%M:%S')}: {' '.join(self.cmd)}\n".encode())
         self._fh.flush()
-        self.proc = subprocess.Popen(self.cmd, env=env, stdout=self._fh, stderr=subprocess.STDOUT,
-                                     stdin=subprocess.DEVNULL, start_new_session=True)
+        self.proc = subprocess.Popen(
+            self.cmd,
+            env=env,
+            stdout=self._fh,
+            stderr=subprocess.STDOUT,
+            stdin=subprocess.DEVNULL,
+            start_new_session=True,
+        )
 
     def alive(self) -> bool:
         return self.proc is not None and self.proc.poll() is None
@@ -108,8 +118,11 @@ class Child:
         how = "not started"
         if p is not None:
             how = "already exited"
-            for sig, wait in ((signal.SIGINT, sigint_timeout), (signal.SIGTERM, sigterm_timeout),
-                              (signal.SIGKILL, 5.0)):
+            for sig, wait in (
+                (signal.SIGINT, sigint_timeout),
+                (signal.SIGTERM, sigterm_timeout),
+                (signal.SIGKILL, 5.0),
+            ):
                 if p.poll() is not None:
                     break
                 try:
@@ -125,5 +138,3 @@ class Child:
             self._fh.close()
             self._fh = None
         return how
-
-

@@ -1,4 +1,5 @@
-"""The Python modules each node needs, checked as its process starts, before it imports or serves anything.
+"""The Python modules each node needs, checked as its process starts, before it imports or serves
+anything.
 
 A module that cannot be found ends the process with exit 1 and one line naming it and how to install
 it, e.g. ``skill_server: missing Python module 'sklearn': pip install scikit-learn (a colcon

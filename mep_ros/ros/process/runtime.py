@@ -1,4 +1,5 @@
-"""How a mep node runs: the Jazzy main pattern, work offloaded from the executor, rate-limited logs, introspection."""
+"""How a mep node runs: the Jazzy main pattern, work offloaded from the executor, rate-limited logs,
+introspection."""
 
 from __future__ import annotations
 
@@ -25,43 +26,67 @@ from .domain import env_domain_id
 
 #: the longest error line a node prints (a hostile input must not make a megabyte of log)
 MAX_ERROR = 2000
-#: seconds the ROS teardown after ``on_shutdown`` may take before the process ends anyway (its work is done)
+#: seconds the ROS teardown after ``on_shutdown`` may take before the process ends anyway (its work
+#is done)
 TEARDOWN_TIMEOUT = 5.0
 
 
 def steady_timer(node: Node, period: float, callback: Callable[[], Any], **kw: Any) -> Any:
-    """A timer of ``node`` on the steady clock: it fires every ``period`` s whatever ``use_sim_time`` says (a
-    timer on the node's ROS clock stops when sim time is on and no /clock comes)."""
+    """A timer of ``node`` on the steady clock: it fires every ``period`` s whatever
+    ``use_sim_time`` says (a timer on the node's ROS clock stops when sim time is on and no /clock
+    comes)."""
     from rclpy.clock import Clock, ClockType
 
     return node.create_timer(period, callback, clock=Clock(clock_type=ClockType.STEADY_TIME), **kw)
 
 
 def introspect(node: Node, service: Any, enabled: bool = True) -> None:
-    """Publish the service's request/response events on ``<service>/_service_event`` (for the recorder)."""
+    """Publish the service's request/response events on ``<service>/_service_event`` (for the
+    recorder)."""
     if enabled:
-        service.configure_introspection(node.get_clock(), SERVICE_EVENTS, ServiceIntrospectionState.CONTENTS)
+        service.configure_introspection(
+            node.get_clock(), SERVICE_EVENTS, ServiceIntrospectionState.CONTENTS
+        )
 
 
-def action_server(node: Node, action_type: Any, name: str, execute_callback: Callable[..., Any],
-                  result_timeout: float, cancel_callback: Callable[[Any], Any] | None = None,
-                  **kw: Any) -> ActionServer:
-    """An rclpy ActionServer that accepts every goal, with goal, result and cancel services as deep as every
-    mep service (:data:`~mep_ros.client.SERVICE_QOS`): rclpy's default depth of 10 answered 11 of 50
-    concurrent goals. A goal that cannot run now gets a typed BUSY result, never silence. Every cancel is
-    accepted (the request stops at its next step boundary); ``cancel_callback`` is told first."""
+def action_server(
+    node: Node,
+    action_type: Any,
+    name: str,
+    execute_callback: Callable[..., Any],
+    result_timeout: float,
+    cancel_callback: Callable[[Any], Any] | None = None,
+    **kw: Any,
+) -> ActionServer:
+    """An rclpy ActionServer that accepts every goal, with goal, result and cancel services as deep
+    as every mep service (:data:`~mep_ros.client.SERVICE_QOS`): rclpy's default depth of 10 answered
+    11 of 50 concurrent goals. A goal that cannot run now gets a typed BUSY result, never silence.
+    Every cancel is accepted (the request stops at its next step boundary); ``cancel_callback`` is
+    told first."""
+
     def accept_cancel(goal_handle: Any) -> CancelResponse:
         if cancel_callback is not None:
             cancel_callback(goal_handle)
         return CancelResponse.ACCEPT
-    return ActionServer(node, action_type, name, execute_callback=execute_callback,
-                        goal_callback=lambda _goal: GoalResponse.ACCEPT, cancel_callback=accept_cancel,
-                        goal_service_qos_profile=SERVICE_QOS, result_service_qos_profile=SERVICE_QOS,
-                        cancel_service_qos_profile=SERVICE_QOS, result_timeout=result_timeout, **kw)
+
+    return ActionServer(
+        node,
+        action_type,
+        name,
+        execute_callback=execute_callback,
+        goal_callback=lambda _goal: GoalResponse.ACCEPT,
+        cancel_callback=accept_cancel,
+        goal_service_qos_profile=SERVICE_QOS,
+        result_service_qos_profile=SERVICE_QOS,
+        cancel_service_qos_profile=SERVICE_QOS,
+        result_timeout=result_timeout,
+        **kw,
+    )
 
 
 def finish_goal(goal_handle: Any, cancelled: bool, ok: bool) -> None:
-    """End an action goal: canceled when its cancel was asked and honoured, else succeeded or aborted."""
+    """End an action goal: canceled when its cancel was asked and honoured, else succeeded or
+    aborted."""
     if cancelled and goal_handle.is_cancel_requested:
         goal_handle.canceled()
     elif ok:
@@ -71,8 +96,8 @@ def finish_goal(goal_handle: Any, cancelled: bool, ok: bool) -> None:
 
 
 class RateLimitedLog:
-    """Log a warning at most once per ``period`` seconds (with the count of suppressed ones): :meth:`warn`;
-    :meth:`warning` logs every one."""
+    """Log a warning at most once per ``period`` seconds (with the count of suppressed ones):
+    :meth:`warn`; :meth:`warning` logs every one."""
 
     def __init__(self, node: Node, period: float = 5.0) -> None:
         self.node, self.period, self.last, self.suppressed = node, period, 0.0, 0
@@ -91,17 +116,19 @@ class RateLimitedLog:
             self.suppressed += 1
 
 
-#: allocations from this size on get their own mapping, returned to the OS when freed (glibc's M_MMAP_THRESHOLD)
+#: allocations from this size on get their own mapping, returned to the OS when freed (glibc's
+#M_MMAP_THRESHOLD)
 MMAP_THRESHOLD = 256 * 1024
 
 
 def return_big_buffers() -> bool:
-    """Make glibc give every big buffer (a received 1 MiB message, its copies) back to the OS when it is freed.
+    """Make glibc give every big buffer (a received 1 MiB message, its copies) back to the OS when
+    it is freed.
 
-    By default glibc raises its mmap threshold to the size of the last freed mapped block (up to 32 MiB), so
-    after the first 1 MiB message is freed every later one comes from the heap, which keeps the memory: a
-    flood of 1 MiB transitions left each node ~0.9 GB larger for good. A fixed threshold (``mallopt``)
-    turns that off. False where there is no glibc (nothing changes)."""
+    By default glibc raises its mmap threshold to the size of the last freed mapped block (up to 32
+    MiB), so after the first 1 MiB message is freed every later one comes from the heap, which keeps
+    the memory: a flood of 1 MiB transitions left each node ~0.9 GB larger for good. A fixed
+    threshold (``mallopt``) turns that off. False where there is no glibc (nothing changes)."""
     import ctypes
     import ctypes.util
 
@@ -113,13 +140,18 @@ def return_big_buffers() -> bool:
 
 
 def _quiet_when_stopping(unraisable: Any) -> None:
-    """Drop the errors of half-built rclpy objects' ``__del__`` once a stop was requested (else the default)."""
+    """Drop the errors of half-built rclpy objects' ``__del__`` once a stop was requested (else the
+    default)."""
     if rclpy.ok() and not signals.requested:
         sys.__unraisablehook__(unraisable)
 
 
-def run(name: str, make_node: Callable[[], Node], args: Sequence[str] | None = None,
-        make_executor: Callable[[], Any] | None = None) -> int:
+def run(
+    name: str,
+    make_node: Callable[[], Node],
+    args: Sequence[str] | None = None,
+    make_executor: Callable[[], Any] | None = None,
+) -> int:
     """The Jazzy main pattern: init, spin, clean shutdown on Ctrl-C / SIGTERM / external shutdown.
 
     A ``ROS_DOMAIN_ID`` that is not an integer 0..232 ends it at once with a one-line error, exit 2.
@@ -149,7 +181,8 @@ def run(name: str, make_node: Callable[[], Node], args: Sequence[str] | None = N
     except Exception as e:  # noqa: BLE001 - a bug: show it, exit non-zero, never a silent hang
         if not rclpy.ok() or signals.requested:
             # SIGINT/SIGTERM shut the context down while a callback ran (a timer asking the graph, a
-            # publish): rcl then raises "context is invalid". That is the requested stop, not a crash.
+            # publish): rcl then raises "context is invalid". That is the requested stop, not a
+            # crash.
             pass
         elif isinstance(e, MepError):
             print(f"{name}: error: {str(e)[:MAX_ERROR]}", file=sys.stderr)
@@ -179,16 +212,22 @@ def run(name: str, make_node: Callable[[], Node], args: Sequence[str] | None = N
 
 
 def exit_after_teardown(name: str, code: int, timeout: float = TEARDOWN_TIMEOUT) -> threading.Timer:
-    """End the process with ``code`` if what follows (executor, node and context teardown, interpreter exit)
-    has not ended it within ``timeout`` s; the stacks of its threads go to stderr first.
+    """End the process with ``code`` if what follows (executor, node and context teardown,
+    interpreter exit) has not ended it within ``timeout`` s; the stacks of its threads go to stderr
+    first.
 
-    The node's own work (a bag finished, a library saved) is done by then. Once in a fresh-clone CI a
-    recorder whose bag was finished was still alive 30 s after SIGINT (a multihost run after a link
-    cut): a teardown stuck inside DDS must not turn a clean stop into a kill.
+    The node's own work (a bag finished, a library saved) is done by then. Once in a fresh-clone CI
+    a recorder whose bag was finished was still alive 30 s after SIGINT (a multihost run after a
+    link cut): a teardown stuck inside DDS must not turn a clean stop into a kill.
     """
+
     def stuck() -> None:
-        print(f"{name}: the ROS teardown did not finish within {timeout:g} s after the node's work was done; "
-              f"exiting with {code}. Where each thread was:", file=sys.stderr, flush=True)
+        print(
+            f"{name}: the ROS teardown did not finish within {timeout:g} s after the node's work was done; "
+            f"exiting with {code}. Where each thread was:",
+            file=sys.stderr,
+            flush=True,
+        )
         faulthandler.dump_traceback(file=sys.stderr, all_threads=True)
         sys.stderr.flush()
         os._exit(code)

@@ -1,4 +1,5 @@
-"""A node process's SIGINT/SIGTERM before rclpy's handlers take over: exit 0 while importing, a stop request while starting."""
+"""A node process's SIGINT/SIGTERM before rclpy's handlers take over: exit 0 while importing, a stop
+request while starting."""
 
 from __future__ import annotations
 
@@ -26,8 +27,8 @@ def _install(handler: Any) -> None:
 
 
 def node_process(modules: tuple[str, ...]) -> str:
-    """Which of ``modules`` this process was started as (``python -m <module>`` or its console script):
-    its last part, the node's name ('' = none)."""
+    """Which of ``modules`` this process was started as (``python -m <module>`` or its console
+    script): its last part, the node's name ('' = none)."""
     argv = list(getattr(sys, "orig_argv", sys.argv))
     names = {m.rsplit(".", 1)[-1]: m for m in modules}
     if "-m" in argv:

@@ -1,9 +1,11 @@
-"""One long request at a time on a ROS node: the request runner of the skill server and the goal executor.
+"""One long request at a time on a ROS node: the request runner of the skill server and the goal
+executor.
 
 A second long request while one runs is refused at once with ``Reply.BUSY`` (never queued, never
-blocking the executor); the work runs on the node's worker thread (:class:`~mep_ros.ros.process.runtime.Offload`)
-so list, cancel and subscriptions keep being served; a cancel sets :attr:`cancel_event`, which
-the work polls at step boundaries; every error becomes a typed refusal with its code.
+blocking the executor); the work runs on the node's worker thread
+(:class:`~mep_ros.ros.process.runtime.Offload`) so list, cancel and subscriptions keep being served;
+a cancel sets :attr:`cancel_event`, which the work polls at step boundaries; every error becomes a
+typed refusal with its code.
 """
 
 from __future__ import annotations
@@ -32,11 +34,15 @@ from .slot import RequestSlot
 
 #: exception class -> reply code (the first match in this order wins)
 CODES: tuple[tuple[type[BaseException], int], ...] = (
-    (CommunicationError, Reply.WORLD_ERROR), (UnknownNameError, Reply.UNKNOWN_SKILL),
-    (LibraryError, Reply.LIBRARY_ERROR), (PathError, Reply.FILE_ERROR), (CancelledError, Reply.CANCELLED),
+    (CommunicationError, Reply.WORLD_ERROR),
+    (UnknownNameError, Reply.UNKNOWN_SKILL),
+    (LibraryError, Reply.LIBRARY_ERROR),
+    (PathError, Reply.FILE_ERROR),
+    (CancelledError, Reply.CANCELLED),
     (BusyError, Reply.BUSY),
     (MessageError, Reply.BAD_REQUEST),
-    (ConfigError, Reply.BAD_REQUEST), (MepError, Reply.BAD_REQUEST),
+    (ConfigError, Reply.BAD_REQUEST),
+    (MepError, Reply.BAD_REQUEST),
 )
 
 
@@ -51,7 +57,8 @@ def code_of(e: BaseException) -> int:
 class RequestRunner:
     """Run long requests one at a time on a worker thread; refuse the others at once.
 
-    Admission is a :class:`~mep_ros.ros.requests.slot.RequestSlot` (``slot``: a service's own, shared).
+    Admission is a :class:`~mep_ros.ros.requests.slot.RequestSlot` (``slot``: a service's own,
+    shared).
     """
 
     def __init__(self, node: Any, name: str, slot: RequestSlot | None = None) -> None:
@@ -74,9 +81,16 @@ class RequestRunner:
     def busy(self) -> bool:
         return self.slot.busy()
 
-    async def run(self, what: str, work: Callable[[], Any], refuse: Callable[[int, str], Any],
-                  before: Callable[[], None] | None = None, after: Callable[[], None] | None = None) -> Any:
-        """``work()`` on the worker thread, or ``refuse(code, message)`` (busy, or an error in ``work``)."""
+    async def run(
+        self,
+        what: str,
+        work: Callable[[], Any],
+        refuse: Callable[[int, str], Any],
+        before: Callable[[], None] | None = None,
+        after: Callable[[], None] | None = None,
+    ) -> Any:
+        """``work()`` on the worker thread, or ``refuse(code, message)`` (busy, or an error in
+        ``work``)."""
         busy = self.slot.enter(what)
         if busy:
             return refuse(Reply.BUSY, busy)
@@ -85,10 +99,17 @@ class RequestRunner:
         finally:
             self.slot.leave()
 
-    def _locked(self, what: str, work: Callable[[], Any], refuse: Callable[[int, str], Any],
-                before: Callable[[], None] | None, after: Callable[[], None] | None) -> Any:
+    def _locked(
+        self,
+        what: str,
+        work: Callable[[], Any],
+        refuse: Callable[[int, str], Any],
+        before: Callable[[], None] | None,
+        after: Callable[[], None] | None,
+    ) -> Any:
         def after_failed(e: Exception) -> None:
             self.node.get_logger().warning(f"after {what}: {e}")
+
         try:
             return self.slot.hold(work, before, after, after_failed)
         except ExternalShutdownException:  # the node is stopping (SIGINT/SIGTERM): not a bug
@@ -112,7 +133,8 @@ class RequestRunner:
 
 
 class BusyWait:
-    """The time a caller has waited, in all, for a peer that answers BUSY; spent after ``timeout`` seconds.
+    """The time a caller has waited, in all, for a peer that answers BUSY; spent after ``timeout``
+    seconds.
 
     The first BUSY starts the clock; :meth:`pause` grows from 50 ms to 0.5 s (a long training is not
     polled 20 times a second); :meth:`reason` says how long and what the peer was busy with.
@@ -142,5 +164,7 @@ class BusyWait:
         return max(0.0, min(0.05 * 2 ** min(self.tries - 1, 4), 0.5, left))
 
     def reason(self) -> str:
-        return (f"the skill server stayed busy for {self.waited():.1f} s ({self.tries} tries; parameter "
-                f"busy_timeout = {self.timeout:g} s): {self.last}")
+        return (
+            f"the skill server stayed busy for {self.waited():.1f} s ({self.tries} tries; parameter "
+            f"busy_timeout = {self.timeout:g} s): {self.last}"
+        )

@@ -1,4 +1,5 @@
-"""When the skill server saves its library: after so many new observations, or so many seconds after a change."""
+"""When the skill server saves its library: after so many new observations, or so many seconds after
+a change."""
 
 from __future__ import annotations
 

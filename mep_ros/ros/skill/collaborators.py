@@ -1,11 +1,12 @@
-"""What a :class:`~mep_ros.ros.skill.service.SkillService` is handed, once and fully built, and the defaults.
+"""What a :class:`~mep_ros.ros.skill.service.SkillService` is handed, once and fully built, and the
+defaults.
 
-The service's outputs (:class:`Outputs`: events, library snapshots, progress), its log (:class:`Log`),
-the parameters it reads at each use (:class:`DynamicParams`) and the intake of the steps others caused
-(:class:`Intake`). The skill server node hands it the ROS ones (:mod:`mep_ros.ros.skill.topics`,
-:class:`~mep_ros.ros.process.runtime.RateLimitedLog`, :class:`~mep_ros.ros.skill.params.LiveParams`,
-:class:`~mep_ros.ros.world.intake.TransitionIntake`); in process the defaults here stand in. Imports no
-rclpy.
+The service's outputs (:class:`Outputs`: events, library snapshots, progress), its log
+(:class:`Log`), the parameters it reads at each use (:class:`DynamicParams`) and the intake of the
+steps others caused (:class:`Intake`). The skill server node hands it the ROS ones
+(:mod:`mep_ros.ros.skill.topics`, :class:`~mep_ros.ros.process.runtime.RateLimitedLog`,
+:class:`~mep_ros.ros.skill.params.LiveParams`, :class:`~mep_ros.ros.world.intake.TransitionIntake`);
+in process the defaults here stand in. Imports no rclpy.
 """
 
 from __future__ import annotations

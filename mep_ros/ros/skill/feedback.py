@@ -1,4 +1,5 @@
-"""Per-step feedback at a bounded rate: at most one message every ``period`` seconds, the last step always sent."""
+"""Per-step feedback at a bounded rate: at most one message every ``period`` seconds, the last step
+always sent."""
 
 from __future__ import annotations
 
@@ -7,19 +8,25 @@ from typing import Any, Callable
 
 
 class FeedbackThrottle:
-    """Pass step feedback to ``send`` at most every ``period`` s, counted from the throttle's creation (the
-    goal's start); :meth:`flush` sends the last one held back.
+    """Pass step feedback to ``send`` at most every ``period`` s, counted from the throttle's
+    creation (the goal's start); :meth:`flush` sends the last one held back.
 
-    So an execution shorter than ``period`` gets one feedback, its last step's, and a robot whose steps
-    take longer than ``period`` gets every step's. Sending the first step's at once would double the
-    client's wake-ups on fast executions (``scripts/bench_ros.py``: 60 vs 30 feedbacks for 30 executions).
+    So an execution shorter than ``period`` gets one feedback, its last step's, and a robot whose
+    steps take longer than ``period`` gets every step's. Sending the first step's at once would
+    double the client's wake-ups on fast executions (``scripts/bench_ros.py``: 60 vs 30 feedbacks
+    for 30 executions).
 
     A step's message is built only when it is sent (``offer`` takes a factory), so a held-back step
-    costs no message. ``period`` 0 sends every step. ``send`` None: nothing is sent (a service call).
+    costs no message. ``period`` 0 sends every step. ``send`` None: nothing is sent (a service
+    call).
     """
 
-    def __init__(self, period: float, send: Callable[[Any], None] | None,
-                 clock: Callable[[], float] = time.monotonic) -> None:
+    def __init__(
+        self,
+        period: float,
+        send: Callable[[Any], None] | None,
+        clock: Callable[[], float] = time.monotonic,
+    ) -> None:
         self.period, self.send, self.clock = float(period), send, clock
         self.last = clock()
         self.pending: Callable[[], Any] | None = None

@@ -1,4 +1,5 @@
-"""The skill server's library file: read at start when present, saved on request, when due and at shutdown.
+"""The skill server's library file: read at start when present, saved on request, when due and at
+shutdown.
 
 A path is confined to the allowed directories and opened without a race
 (:func:`~mep_ros.ros.process.paths.open_place`); every error names it "library path '...'" once.
@@ -22,13 +23,17 @@ from .collaborators import Log
 
 
 class LibraryFile:
-    """The library at ``path`` ('' = none) within ``allowed``, saved when ``autosave`` says it is due."""
+    """The library at ``path`` ('' = none) within ``allowed``, saved when ``autosave`` says it is
+    due."""
 
-    def __init__(self, path: str, allowed: Sequence[Path], autosave: AutosavePolicy, log: Log) -> None:
+    def __init__(
+        self, path: str, allowed: Sequence[Path], autosave: AutosavePolicy, log: Log
+    ) -> None:
         self.path, self.allowed, self.autosave, self.log = path, allowed, autosave, log
 
     def at_start(self, interface: WorldInterface) -> MepAgent | None:
-        """The learner saved at ``path`` when the file is there (a bad file raises LibraryError), else None."""
+        """The learner saved at ``path`` when the file is there (a bad file raises LibraryError),
+        else None."""
         if not self.path:
             return None
         with open_place(self.path, self.allowed, "parameter library_path", create=True) as place:
@@ -37,7 +42,8 @@ class LibraryFile:
             return load_library(place, interface)
 
     def save(self, agent: MepAgent, path: str = "") -> Path | None:
-        """Save ``agent`` to ``path`` (or the library path); the file written, None without a path."""
+        """Save ``agent`` to ``path`` (or the library path); the file written, None without a
+        path."""
         target = path or self.path
         if not target:
             return None
@@ -47,9 +53,11 @@ class LibraryFile:
             self.autosave.saved()
         return written
 
-    def load(self, path: str, interface: WorldInterface,
-             cancel: Callable[[], bool]) -> tuple[MepAgent, str] | None:
-        """The learner saved at ``path`` (or the library path) and the file read; None without a path."""
+    def load(
+        self, path: str, interface: WorldInterface, cancel: Callable[[], bool]
+    ) -> tuple[MepAgent, str] | None:
+        """The learner saved at ``path`` (or the library path) and the file read; None without a
+        path."""
         target = path or self.path
         if not target:
             return None
@@ -62,14 +70,15 @@ class LibraryFile:
             try:
                 self.save(agent)
             except (OSError, MepError) as e:
-                self.autosave.saved()  # do not retry at every tick; the next change makes it due again
+                # do not retry at every tick; the next change makes it due again
+                self.autosave.saved()
                 self.log.warn(f"autosave to {self.path} failed: {e}")
 
     @contextlib.contextmanager
     def _place(self, target: str, **kw: Any) -> Iterator[Any]:
         """The opened place of library file ``target``, closed after the block; every error names it
-        "library path '...'" once (the library's reader and writer prefix "library" to some of theirs
-        already)."""
+        "library path '...'" once (the library's reader and writer prefix "library" to some of
+        theirs already)."""
         try:
             with open_place(target, self.allowed, "path", **kw) as place:
                 yield place

@@ -39,7 +39,8 @@ from .training import CallbackList, Outage, train_through_outages
 EVENT_KINDS = ("arm_created", "arm_refined", "arm_retired", "arm_selected", "skill_executed")
 #: execution modes (the values of Execute.Request.DEFAULT, GREEDY, EXPLORE)
 DEFAULT, GREEDY, EXPLORE = 0, 1, 2
-#: the longest skill name quoted in a refusal (mep_msgs_py.values.MAX_TEXT, the longest text a message carries)
+#: the longest skill name quoted in a refusal (mep_msgs_py.values.MAX_TEXT, the longest text a
+#message carries)
 NAME_SHOWN = 256
 #: skill names listed in an unknown-skill refusal (skill_server/list has them all)
 NAMES_LISTED = 12
@@ -48,7 +49,8 @@ Cancel = Callable[[], bool]
 
 
 def event_filter(text: str, param: str) -> frozenset[str] | None:
-    """The events to publish of a parameter's text ('all' = None, 'none', or a comma list of EVENT_KINDS)."""
+    """The events to publish of a parameter's text ('all' = None, 'none', or a comma list of
+    EVENT_KINDS)."""
     text = text.strip()
     if text == "all":
         return None
@@ -57,14 +59,17 @@ def event_filter(text: str, param: str) -> frozenset[str] | None:
     kinds = {e.strip() for e in text.split(",") if e.strip()}
     bad = sorted(kinds - set(EVENT_KINDS))
     if bad:
-        raise MepError(f"parameter {param}: unknown event {bad[0]!r}; expected 'all', 'none' or a comma list of "
-                       f"{', '.join(EVENT_KINDS)}")
+        raise MepError(
+            f"parameter {param}: unknown event {bad[0]!r}; expected 'all', 'none' or a comma list of "
+            f"{', '.join(EVENT_KINDS)}"
+        )
     return frozenset(kinds)
 
 
 @dataclass(frozen=True)
 class StaticParams:
-    """The parameters a skill service reads once (the node's static parameters of the same names)."""
+    """The parameters a skill service reads once (the node's static parameters of the same
+    names)."""
 
     seed: int = 0
     library_path: str = ""
@@ -74,7 +79,7 @@ class StaticParams:
     library_period: float = 2.0
     events: frozenset[str] | None = None
     train_events: frozenset[str] | None = frozenset({"arm_created", "arm_refined", "arm_retired"})
-    max_train_steps: int = 10 ** 7
+    max_train_steps: int = 10**7
 
 
 @dataclass(frozen=True)
@@ -91,7 +96,8 @@ class StepFeedback:
 
 @dataclass(frozen=True)
 class Execution:
-    """One execution: the learner's result, its budget and duration, and the error that stopped it (if any)."""
+    """One execution: the learner's result, its budget and duration, and the error that stopped it
+    (if any)."""
 
     result: ExecutionResult
     budget: int
@@ -107,10 +113,19 @@ def arm_count(agent: MepAgent) -> int:
 class SkillService:
     """The skill server's learner and requests; see the module docstring for its inputs."""
 
-    def __init__(self, config: MepConfig, static: StaticParams | None = None, *,
-                 slot: RequestSlot | None = None, autosave: AutosavePolicy | None = None,
-                 intake: Intake | None = None, outputs: Outputs | None = None, log: Log | None = None,
-                 params: DynamicParams | None = None, clock: Callable[[], float] = time.monotonic) -> None:
+    def __init__(
+        self,
+        config: MepConfig,
+        static: StaticParams | None = None,
+        *,
+        slot: RequestSlot | None = None,
+        autosave: AutosavePolicy | None = None,
+        intake: Intake | None = None,
+        outputs: Outputs | None = None,
+        log: Log | None = None,
+        params: DynamicParams | None = None,
+        clock: Callable[[], float] = time.monotonic,
+    ) -> None:
         """Defaults: a slot of its own, never autosaved, no intake, outputs and log that go nowhere,
         ``train_steps`` the config's and a feedback after every step."""
         self.config = config
@@ -122,8 +137,9 @@ class SkillService:
         self.log = log if log is not None else QuietLog()
         self.params = params if params is not None else FixedParams(config.train_steps)
         self.clock = clock
-        self.library_file = LibraryFile(self.static.library_path, self.static.allowed, self.autosave,
-                                        self.log)
+        self.library_file = LibraryFile(
+            self.static.library_path, self.static.allowed, self.autosave, self.log
+        )
         self.outage = Outage(self.static.outage_timeout, clock, self.log, self.outputs)
         self.agent: MepAgent | None = None
         self.port: LivePort | None = None
@@ -132,12 +148,14 @@ class SkillService:
         self.last_library = -float("inf")
         self.library_due = False
 
-    # ----------------------------------------------------------------------- the world and the learner
+    # ----------------------------------------------------------------------- the world and the
+    # learner
     def connect(self, port: LivePort) -> bool:
-        """Serve the world behind ``port``: the library at ``library_path`` when present, else a new learner;
-        the intake learns others' steps of that world from now on.
+        """Serve the world behind ``port``: the library at ``library_path`` when present, else a new
+        learner; the intake learns others' steps of that world from now on.
 
-        True when a library was loaded (a bad file raises :class:`~mep_ros.core.errors.LibraryError`).
+        True when a library was loaded (a bad file raises
+        :class:`~mep_ros.core.errors.LibraryError`).
         """
         iface = port.interface
         agent = self.library_file.at_start(iface)
@@ -167,8 +185,8 @@ class SkillService:
 
     # ----------------------------------------------------------------------- requests, in process
     def call(self, what: str, work: Callable[[], Any]) -> Any:
-        """Run ``work()`` as the request ``what``, as the node runs one (others' steps learned before and
-        after).
+        """Run ``work()`` as the request ``what``, as the node runs one (others' steps learned
+        before and after).
 
         :class:`~mep_ros.core.errors.BusyError` naming what runs when another request runs.
         """
@@ -176,13 +194,15 @@ class SkillService:
         if busy:
             raise BusyError(busy)
         try:
-            return self.slot.hold(work, self.before, self.after,
-                                  lambda e: self.log.warning(f"after {what}: {e}"))
+            return self.slot.hold(
+                work, self.before, self.after, lambda e: self.log.warning(f"after {what}: {e}")
+            )
         finally:
             self.slot.leave()
 
     def cancel(self) -> str:
-        """Ask the running request to stop at its next step boundary; what was running ('' = nothing)."""
+        """Ask the running request to stop at its next step boundary; what was running ('' =
+        nothing)."""
         return self.slot.cancel()
 
     def cancelled(self) -> bool:
@@ -200,7 +220,8 @@ class SkillService:
         self.maybe_autosave()
 
     def tick(self) -> None:
-        """When idle (no request runs): learn others' steps, publish the snapshot when due, autosave."""
+        """When idle (no request runs): learn others' steps, publish the snapshot when due,
+        autosave."""
         if self.agent is None or not self.slot.lock.acquire(blocking=False):
             return
         try:
@@ -221,7 +242,8 @@ class SkillService:
             self.autosave.changed(n)
         return n
 
-    # ----------------------------------------------------------------------- events, snapshots, feedback
+    # ----------------------------------------------------------------------- events, snapshots,
+    # feedback
     def _on_event(self, ev: dict[str, Any]) -> None:
         kind = str(ev.get("event", ""))
         if kind == "arm_created":
@@ -246,7 +268,8 @@ class SkillService:
 
     # ----------------------------------------------------------------------- skills
     def budget(self, asked: int) -> int:
-        """The step budget of an execution asking for ``asked`` (0: ``execute_budget``, else the episode length)."""
+        """The step budget of an execution asking for ``asked`` (0: ``execute_budget``, else the
+        episode length)."""
         length = self.interface.episode_length if self.interface is not None else 0
         return int(asked) or self.static.execute_budget or length or 100
 
@@ -255,35 +278,48 @@ class SkillService:
         return mode == GREEDY or (mode == DEFAULT and self.config.greedy_eval)
 
     def check(self, skill: str, mode: int) -> None:
-        """A bad mode: MepError; an unknown skill: UnknownNameError naming it and the skills there are."""
+        """A bad mode: MepError; an unknown skill: UnknownNameError naming it and the skills there
+        are."""
         if mode not in (DEFAULT, GREEDY, EXPLORE):
             raise MepError(f"mode: got {mode}, expected 0 (DEFAULT), 1 (GREEDY) or 2 (EXPLORE)")
         agent, _port = self._ready()
         names = agent.skill_names()
         if skill not in names:
             shown = ", ".join(names[:NAMES_LISTED]) + (", ..." if len(names) > NAMES_LISTED else "")
-            raise UnknownNameError(f"no skill {skill[:NAME_SHOWN]!r} (skill_server/list has the {len(names)} "
-                                   f"skills: {shown or 'none yet'})")
+            raise UnknownNameError(
+                f"no skill {skill[:NAME_SHOWN]!r} (skill_server/list has the {len(names)} "
+                f"skills: {shown or 'none yet'})"
+            )
 
-    def execute(self, skill: str, budget: int = 0, mode: int = DEFAULT,
-                on_step: Callable[[StepFeedback], None] | None = None, cancel: Cancel | None = None,
-                action: str = "") -> Execution:
-        """Execute ``skill`` from the world's current state within ``budget`` steps (0: :meth:`budget`);
-        ``action``: the primitive a goal plan chose for it ('' = the skill chooses).
+    def execute(
+        self,
+        skill: str,
+        budget: int = 0,
+        mode: int = DEFAULT,
+        on_step: Callable[[StepFeedback], None] | None = None,
+        cancel: Cancel | None = None,
+        action: str = "",
+    ) -> Execution:
+        """Execute ``skill`` from the world's current state within ``budget`` steps (0:
+        :meth:`budget`); ``action``: the primitive a goal plan chose for it ('' = the skill
+        chooses).
 
-        ``on_step`` gets a :class:`StepFeedback` at most every ``feedback_period`` s, the last step's always.
-        A step the world does not answer ends the execution at once with the error and the steps that
-        did run (each learned once); it is not resumed as a training is: the caller asked for a
-        behaviour from the state it saw, and decides what to do next (try again, re-plan). The failed
-        step may still have run: its transition then comes back from the world's record.
+        ``on_step`` gets a :class:`StepFeedback` at most every ``feedback_period`` s, the last
+        step's always. A step the world does not answer ends the execution at once with the error
+        and the steps that did run (each learned once); it is not resumed as a training is: the
+        caller asked for a behaviour from the state it saw, and decides what to do next (try again,
+        re-plan). The failed step may still have run: its transition then comes back from the
+        world's record.
         """
         agent, port = self._ready()
         self.check(skill, mode)
         prefer = None
         if action:
             if action not in port.interface.actions:
-                raise UnknownNameError(f"execute {skill[:NAME_SHOWN]!r}: world {port.interface.name!r} has no "
-                                       f"action {action[:NAME_SHOWN]!r}")
+                raise UnknownNameError(
+                    f"execute {skill[:NAME_SHOWN]!r}: world {port.interface.name!r} has no "
+                    f"action {action[:NAME_SHOWN]!r}"
+                )
             prefer = port.interface.actions.index(action)
         cancel = cancel or self.cancelled
         t0 = self.clock()
@@ -297,16 +333,30 @@ class SkillService:
         def step(done: int, action: int, arm: Sequence[str], element: str, state: int) -> None:
             names = tuple(arm)
             ran[0], ran[1] = done, list(names)
-            throttle.offer(lambda: StepFeedback(done, budget, actions[action], element, names, state))
+            throttle.offer(
+                lambda: StepFeedback(done, budget, actions[action], element, names, state)
+            )
 
         error = None
         try:
-            r = agent.execute(skill, port, budget, cancel=cancel, greedy=self.greedy(mode), on_step=step, prefer=prefer)
+            r = agent.execute(
+                skill,
+                port,
+                budget,
+                cancel=cancel,
+                greedy=self.greedy(mode),
+                on_step=step,
+                prefer=prefer,
+            )
         except CommunicationError as e:
             error = e
-            message = f"{skill}: step {ran[0] + 1} failed, execution stopped after {ran[0]} steps: {e}"
+            message = (
+                f"{skill}: step {ran[0] + 1} failed, execution stopped after {ran[0]} steps: {e}"
+            )
             self.log.warning(f"execution failed: {message}")
-            r = ExecutionResult(skill, False, int(ran[0]), start_state, port.observe(), ran[1], message)
+            r = ExecutionResult(
+                skill, False, int(ran[0]), start_state, port.observe(), ran[1], message
+            )
         finally:
             throttle.flush()  # the last step's feedback always goes out, before the result
         self.autosave.changed(int(r.steps))
@@ -314,7 +364,8 @@ class SkillService:
         return Execution(r, budget, self.clock() - t0, error)
 
     def propose(self, skill: str, mode: int = DEFAULT) -> tuple[int, dict[str, Any]]:
-        """The world's current state and what ``execute(skill, mode=mode)`` would run first there (nothing runs)."""
+        """The world's current state and what ``execute(skill, mode=mode)`` would run first there
+        (nothing runs)."""
         agent, port = self._ready()
         self.check(skill, mode)
         state = port.refresh()
@@ -326,18 +377,26 @@ class SkillService:
         model = learned_model(port.interface, agent.preconditions)
         try:
             return pddl_texts(model, port.refresh(), goal[:2048], port.interface.goal, durative)
-        except UnknownNameError as e:  # a goal feature, not a skill: a bad request, not an unknown skill
+        except (
+            UnknownNameError
+        ) as e:  # a goal feature, not a skill: a bad request, not an unknown skill
             raise MepError(str(e)) from None
 
     # ----------------------------------------------------------------------- training
-    def train(self, steps: int = 0, on_progress: Callable[[int, int], None] | None = None,
-              cancel: Cancel | None = None, until_learned: bool | None = None) -> dict[str, Any]:
-        """Train ``steps`` primitive steps (0: ``train_steps``), through outages; the learner's train report
-        (``steps`` used, ``stop``: why it ended) with the request's ``budget`` and ``until_learned``.
+    def train(
+        self,
+        steps: int = 0,
+        on_progress: Callable[[int, int], None] | None = None,
+        cancel: Cancel | None = None,
+        until_learned: bool | None = None,
+    ) -> dict[str, Any]:
+        """Train ``steps`` primitive steps (0: ``train_steps``), through outages; the learner's
+        train report (``steps`` used, ``stop``: why it ended) with the request's ``budget`` and
+        ``until_learned``.
 
-        ``until_learned``: stop once learned, ``steps`` being the cap (``None``: the learner's config
-        decides, as before the request had a say). The training loop calls, as it goes: the progress
-        feedback, ``on_progress``, the snapshot and the autosave (:class:`TrainingSaves`).
+        ``until_learned``: stop once learned, ``steps`` being the cap (``None``: the learner's
+        config decides, as before the request had a say). The training loop calls, as it goes: the
+        progress feedback, ``on_progress``, the snapshot and the autosave (:class:`TrainingSaves`).
         """
         agent, port = self._ready()
         steps = int(steps) or int(self.params.train_steps())
@@ -347,10 +406,13 @@ class SkillService:
         saves = TrainingSaves(self.autosave, self.publish_library, self.maybe_autosave)
         callbacks = CallbackList(self._train_feedback, on_progress, saves)
         port.refresh()
-        self.event_filter = self.static.train_events  # a training selects and executes ~4 times per step
+        self.event_filter = (
+            self.static.train_events
+        )  # a training selects and executes ~4 times per step
         try:
-            r = train_through_outages(agent, port, steps, callbacks, cancel or self.cancelled, until,
-                                      self.outage)
+            r = train_through_outages(
+                agent, port, steps, callbacks, cancel or self.cancelled, until, self.outage
+            )
         finally:
             self.event_filter = self.static.events
         saves.done(int(r.get("steps", 0)))
@@ -361,13 +423,13 @@ class SkillService:
 
     # ----------------------------------------------------------------------- the library file
     def save(self, path: str = "") -> Path | None:
-        """Save the library to ``path`` (or ``library_path``); the file written, None without a path or
-        learner."""
+        """Save the library to ``path`` (or ``library_path``); the file written, None without a path
+        or learner."""
         return None if self.agent is None else self.library_file.save(self.agent, path)
 
     def load(self, path: str = "", cancel: Cancel | None = None) -> tuple[str, int] | None:
-        """Serve the library at ``path`` (or ``library_path``): the file and its skill count; None without
-        a path.
+        """Serve the library at ``path`` (or ``library_path``): the file and its skill count; None
+        without a path.
 
         Nothing changes on an error (:class:`~mep_ros.core.errors.LibraryError`, ``PathError``).
         """
@@ -380,32 +442,40 @@ class SkillService:
         return where, len(agent.skill_names())
 
     def maybe_autosave(self) -> None:
-        """Save to ``library_path`` when the save policy says it is due (a failure is warned, not retried
-        at once)."""
+        """Save to ``library_path`` when the save policy says it is due (a failure is warned, not
+        retried at once)."""
         if self.agent is not None:
             self.library_file.save_if_due(self.agent)
 
     def final_save(self) -> Path | None:
-        """On shutdown (no request runs): learn what others left queued, then save to ``library_path``.
+        """On shutdown (no request runs): learn what others left queued, then save to
+        ``library_path``.
 
-        A stop can take the ROS context down first (SIGTERM during a request): learning the queue may then
-        fail ("context is invalid"); what was learned is saved all the same.
+        A stop can take the ROS context down first (SIGTERM during a request): learning the queue
+        may then fail ("context is invalid"); what was learned is saved all the same.
         """
         try:
-            self.learn_queued(10 ** 6)
+            self.learn_queued(10**6)
         except Exception as e:  # noqa: BLE001 - the library must not be lost to a shutdown race
-            print(f"skill_server: queued transitions not learned at shutdown ({e}); saving the rest",
-                  file=sys.stderr, flush=True)
+            print(
+                f"skill_server: queued transitions not learned at shutdown ({e}); saving the rest",
+                file=sys.stderr,
+                flush=True,
+            )
         return self.save()
 
 
 class TrainingSaves:
-    """A training's callback that publishes the snapshot (``publish(force)``, at its own rate) and saves
-    the library when due (``save_if_due()``), counting the steps as changes in ``autosave``; :meth:`done`
-    counts the last ones and publishes the final snapshot."""
+    """A training's callback that publishes the snapshot (``publish(force)``, at its own rate) and
+    saves the library when due (``save_if_due()``), counting the steps as changes in ``autosave``;
+    :meth:`done` counts the last ones and publishes the final snapshot."""
 
-    def __init__(self, autosave: AutosavePolicy, publish: Callable[[bool], None],
-                 save_if_due: Callable[[], None]) -> None:
+    def __init__(
+        self,
+        autosave: AutosavePolicy,
+        publish: Callable[[bool], None],
+        save_if_due: Callable[[], None],
+    ) -> None:
         self.autosave, self.publish, self.save_if_due = autosave, publish, save_if_due
         self.saved_at = 0
 

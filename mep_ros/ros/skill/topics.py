@@ -1,8 +1,10 @@
-"""What the skill server publishes, and its actions' feedback and cancel: the ROS side of a skill service.
+"""What the skill server publishes, and its actions' feedback and cancel: the ROS side of a skill
+service.
 
-:class:`SkillTopics` is the service's :class:`~mep_ros.ros.skill.collaborators.Outputs` over the topics
-``skill_server/{events,library,feedback,result}`` (the library latched); :class:`GoalChannel` is one
-action goal's step feedback, training progress and cancel, handed to the service for that request.
+:class:`SkillTopics` is the service's :class:`~mep_ros.ros.skill.collaborators.Outputs` over the
+topics ``skill_server/{events,library,feedback,result}`` (the library latched); :class:`GoalChannel`
+is one action goal's step feedback, training progress and cancel, handed to the service for that
+request.
 """
 
 from __future__ import annotations
@@ -62,11 +64,18 @@ class GoalChannel:
 
 
 class TrainProgress:
-    """A training goal's progress feedback: steps done of the total, the skills and arms ``agent`` has."""
+    """A training goal's progress feedback: steps done of the total, the skills and arms ``agent``
+    has."""
 
     def __init__(self, goal_handle: Any, agent: Any) -> None:
         self.goal_handle, self.agent = goal_handle, agent
 
     def __call__(self, done: int, total: int) -> None:
-        self.goal_handle.publish_feedback(TrainAction.Feedback(
-            done=done, total=total, arms=arm_count(self.agent), skills=len(self.agent.skill_names())))
+        self.goal_handle.publish_feedback(
+            TrainAction.Feedback(
+                done=done,
+                total=total,
+                arms=arm_count(self.agent),
+                skills=len(self.agent.skill_names()),
+            )
+        )

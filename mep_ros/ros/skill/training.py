@@ -1,10 +1,11 @@
-"""A skill server's training: the learner's own loop, resumed when the world stops answering for a while.
+"""A skill server's training: the learner's own loop, resumed when the world stops answering for a
+while.
 
 :func:`train_through_outages` runs ``agent.train`` and, when a step fails because the world does not
 answer (a cut link), reports it, waits up to ``outage_timeout`` s for the world to answer again and
-trains the remaining steps from the world's current state. A step whose request reached the world but
-whose reply was lost comes back from the world's record and is learned from there, once. Imports no
-rclpy.
+trains the remaining steps from the world's current state. A step whose request reached the world
+but whose reply was lost comes back from the world's record and is learned from there, once. Imports
+no rclpy.
 """
 
 from __future__ import annotations
@@ -37,7 +38,9 @@ class Outage:
     """How a training waits for a world that stopped answering: ``timeout`` s, told to ``log`` and
     ``outputs``."""
 
-    def __init__(self, timeout: float, clock: Callable[[], float], log: Log, outputs: Outputs) -> None:
+    def __init__(
+        self, timeout: float, clock: Callable[[], float], log: Log, outputs: Outputs
+    ) -> None:
         self.timeout, self.clock, self.log, self.outputs = float(timeout), clock, log, outputs
 
     def wait(self, port: LivePort, cancel: Cancel) -> bool:
@@ -52,22 +55,36 @@ class Outage:
         return False
 
 
-def train_through_outages(agent: MepAgent, port: LivePort, steps: int, progress: Progress,
-                          cancel: Cancel, until_learned: bool, outage: Outage) -> dict[str, Any]:
+def train_through_outages(
+    agent: MepAgent,
+    port: LivePort,
+    steps: int,
+    progress: Progress,
+    cancel: Cancel,
+    until_learned: bool,
+    outage: Outage,
+) -> dict[str, Any]:
     """``agent.train`` for ``steps`` steps, resumed after an outage the world recovers from within
     ``outage.timeout``; the learner's report with ``steps`` (of every part), ``seconds`` and
     ``interruptions``."""
     total = {"steps": 0, "interruptions": 0}
     t0 = outage.clock()
 
-    def overall(done: int, _part: int) -> None:  # progress of the whole training, across resumptions
+    def overall(
+        done: int, _part: int
+    ) -> None:  # progress of the whole training, across resumptions
         progress(total["steps"] + done, steps)
 
     while True:
         start = port.steps
         try:
-            r = agent.train(port, steps - total["steps"], progress=overall, cancel=cancel,
-                            until_learned=until_learned)
+            r = agent.train(
+                port,
+                steps - total["steps"],
+                progress=overall,
+                cancel=cancel,
+                until_learned=until_learned,
+            )
         except CommunicationError as e:
             total["steps"] += port.steps - start
             total["interruptions"] += 1
@@ -77,8 +94,12 @@ def train_through_outages(agent: MepAgent, port: LivePort, steps: int, progress:
             if not outage.wait(port, cancel):
                 raise
             left = steps - total["steps"]
-            outage.outputs.feedback("train", total["steps"], steps,
-                                    f"the world answers again: training resumes ({left} steps left)")
+            outage.outputs.feedback(
+                "train",
+                total["steps"],
+                steps,
+                f"the world answers again: training resumes ({left} steps left)",
+            )
             continue
         r["steps"] += total["steps"]
         r["seconds"] = outage.clock() - t0

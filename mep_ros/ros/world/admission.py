@@ -1,12 +1,14 @@
-"""What a learner takes of a world's transitions: the one home of the rules the live intake and offline learning share.
+"""What a learner takes of a world's transitions: the one home of the rules the live intake and
+offline learning share.
 
-A transition is learned only if it is the world's own record of a step (its ``world/history``, which the
-live intake fetches and the recorder copies into a bag as ``<world>/world/record``), of the world's own
-session, each ``(session, seq)`` once, within the size a transition of that world can have and valid for
-its signature (feature count, action names). A copy on the topic ``world/transitions`` is a hint only:
-one whose content differs from the record of its seq, of a session the record does not have, or of a
-seq the record does not hold, is refused. :class:`~mep_ros.ros.world.intake.TransitionIntake` applies these
-rules live; :class:`OfflineIntake` applies them to a recording. Imports no rclpy.
+A transition is learned only if it is the world's own record of a step (its ``world/history``, which
+the live intake fetches and the recorder copies into a bag as ``<world>/world/record``), of the
+world's own session, each ``(session, seq)`` once, within the size a transition of that world can
+have and valid for its signature (feature count, action names). A copy on the topic
+``world/transitions`` is a hint only: one whose content differs from the record of its seq, of a
+session the record does not have, or of a seq the record does not hold, is refused.
+:class:`~mep_ros.ros.world.intake.TransitionIntake` applies these rules live; :class:`OfflineIntake`
+applies them to a recording. Imports no rclpy.
 """
 
 from __future__ import annotations
@@ -25,17 +27,19 @@ MAX_FEATURES = 1 << 16
 
 
 def max_transition_bytes(n_features: int) -> int:
-    """The longest serialized ``Transition`` that can be valid for a world of ``n_features`` features.
+    """The longest serialized ``Transition`` that can be valid for a world of ``n_features``
+    features.
 
-    CDR: header, stamp, seq, three strings of at most MAX_TEXT characters (4 bytes each in UTF-8), the
-    uint32s and two bool arrays of ``n_features``; rounded up generously (1 KiB slack).
+    CDR: header, stamp, seq, three strings of at most MAX_TEXT characters (4 bytes each in UTF-8),
+    the uint32s and two bool arrays of ``n_features``; rounded up generously (1 KiB slack).
     """
     return 1024 + 64 + 3 * (8 + 4 * MAX_TEXT) + 2 * (8 + int(n_features))
 
 
 def read_step(msg: Any, iface: WorldInterface) -> Any:
-    """The validated step of a decoded ``Transition`` (any object with its fields); MessageError if it does not
-    fit the world (a value of the wrong type, too long, another world's action or features)."""
+    """The validated step of a decoded ``Transition`` (any object with its fields); MessageError if
+    it does not fit the world (a value of the wrong type, too long, another world's action or
+    features)."""
     try:
         return read_transition(msg, iface)
     except MessageError:
@@ -52,16 +56,19 @@ def content(step: Any) -> tuple[int, int, int]:
 class OfflineIntake:
     """A recording's transitions of one world, taken by the live intake's rules.
 
-    :meth:`record` is given the world's record (``world/record`` of a bag: the world's history as the
-    recorder fetched it), :meth:`copy` the topic copies (``world/transitions``); :meth:`steps` is what a
-    learner learns, in seq order per session. Refusals are counted by reason in :attr:`refused`.
+    :meth:`record` is given the world's record (``world/record`` of a bag: the world's history as
+    the recorder fetched it), :meth:`copy` the topic copies (``world/transitions``); :meth:`steps`
+    is what a learner learns, in seq order per session. Refusals are counted by reason in
+    :attr:`refused`.
     """
 
     def __init__(self, iface: WorldInterface) -> None:
         self.iface = iface
         self.max_bytes = max_transition_bytes(iface.n_features)
-        self.learned: dict[tuple[str, int], Any] = {}    # (session, seq) -> step, from the record
-        self.conflicts: set[tuple[str, int]] = set()       # seqs the record itself holds twice, differently
+        self.learned: dict[tuple[str, int], Any] = {}  # (session, seq) -> step, from the record
+        self.conflicts: set[tuple[str, int]] = (
+            set()
+        )  # seqs the record itself holds twice, differently
         self.copies: list[tuple[tuple[str, int], tuple[int, int, int]]] = []
         self.refused: Counter[str] = Counter()
         self.confirmed = 0  # topic copies the record has, the same
@@ -94,14 +101,16 @@ class OfflineIntake:
             self.refused["conflicting"] += 2
 
     def copy(self, msg: Any, size: int) -> None:
-        """One copy of the topic (judged against the record once all of it is read: :meth:`steps`)."""
+        """One copy of the topic (judged against the record once all of it is read:
+        :meth:`steps`)."""
         step = self._step(msg, size)
         if step is not None:
             self.copies.append(((step.session, int(step.seq)), content(step)))
 
     def steps(self) -> list[Any]:
-        """What is learned: the record's steps, in seq order per session (sessions in order of first seq seen);
-        the topic copies are judged here: the same as the record (confirmed), or refused."""
+        """What is learned: the record's steps, in seq order per session (sessions in order of first
+        seq seen); the topic copies are judged here: the same as the record (confirmed), or
+        refused."""
         sessions = set(self.sessions())
         for key, c in self.copies:
             have = self.learned.get(key)
@@ -125,4 +134,3 @@ class OfflineIntake:
 def refusal_text(refused: Counter[str] | dict[str, int]) -> str:
     """``'3 oversized, 1 invalid'`` (most first)."""
     return ", ".join(f"{n} {why}" for why, n in sorted(refused.items(), key=lambda kv: -kv[1]))
-

@@ -1,20 +1,22 @@
-"""Transitions others caused enter here: announced on ``world/transitions``, learned as the world itself recorded them.
+"""Transitions others caused enter here: announced on ``world/transitions``, learned as the world
+itself recorded them.
 
-A topic message is only a hint ("seq N happened in session S"): what the learner learns is fetched from
-the world's own record, ``world/history`` (:class:`~mep_ros.ros.world.topics.WorldTopics`), in batches
-of up to 1,000 by seq. So a message forged on the topic (any session, any seq, any content) is never
-learned and cannot pre-empt the real step of that seq; a message DDS dropped (a flood, a cut link) is
-recovered from the history, and a gap is seen even when no message comes (the world's seq in every act
-reply, a poll every :data:`POLL` s). What is gone from the history before it was fetched is counted
-(:attr:`TransitionIntake.unrecovered`), never silent. Steps this server caused itself (the port's
-:class:`~mep_ros.ros.world.port.OwnSteps`) are skipped without a fetch.
+A topic message is only a hint ("seq N happened in session S"): what the learner learns is fetched
+from the world's own record, ``world/history`` (:class:`~mep_ros.ros.world.topics.WorldTopics`), in
+batches of up to 1,000 by seq. So a message forged on the topic (any session, any seq, any content)
+is never learned and cannot pre-empt the real step of that seq; a message DDS dropped (a flood, a
+cut link) is recovered from the history, and a gap is seen even when no message comes (the world's
+seq in every act reply, a poll every :data:`POLL` s). What is gone from the history before it was
+fetched is counted (:attr:`TransitionIntake.unrecovered`), never silent. Steps this server caused
+itself (the port's :class:`~mep_ros.ros.world.port.OwnSteps`) are skipped without a fetch.
 
-The rules (the size a transition of the world can have, its validity, what two copies of a seq must agree
-on) have one home, :mod:`mep_ros.ros.world.admission`, which ``mep bag learn`` applies to a recording too.
-Size comes first: the subscriptions take the serialized (CDR) bytes, and a message longer than the
-largest valid transition of the world (:func:`~mep_ros.ros.world.admission.max_transition_bytes`) is counted
-(:attr:`TransitionIntake.oversized`, also in ``rejected``) and dropped before it is decoded; nothing waits
-in a queue (the first hint a spin reads takes the others waiting with it).
+The rules (the size a transition of the world can have, its validity, what two copies of a seq must
+agree on) have one home, :mod:`mep_ros.ros.world.admission`, which ``mep bag learn`` applies to a
+recording too. Size comes first: the subscriptions take the serialized (CDR) bytes, and a message
+longer than the largest valid transition of the world
+(:func:`~mep_ros.ros.world.admission.max_transition_bytes`) is counted
+(:attr:`TransitionIntake.oversized`, also in ``rejected``) and dropped before it is decoded; nothing
+waits in a queue (the first hint a spin reads takes the others waiting with it).
 
 Who may teach: the own world and the peers the operator lists (parameter ``peers``); rclpy's message
 info carries no publisher identity, so the topic itself is trusted for nothing. Without SROS2 a node
@@ -38,7 +40,8 @@ from .port import OwnSteps
 
 #: topic copies remembered per world until compared with the record (the rest are only hints)
 MAX_PENDING = 20_000
-#: seconds between two history polls of a world that announced nothing (a lost last message is found)
+#: seconds between two history polls of a world that announced nothing (a lost last message is
+#found)
 POLL = 2.0
 #: seconds before a world whose history did not answer is asked again
 RETRY = 5.0
@@ -50,20 +53,28 @@ Fetch = Callable[[int, int], Any]
 
 
 class WorldFeed:
-    """One world this server learns from: the hints its topic gives, and how far its record has been read."""
+    """One world this server learns from: the hints its topic gives, and how far its record has been
+    read."""
 
     def __init__(self, name: str, fetch: Fetch) -> None:
-        self.name = name            # '' = the server's own world, else the peer's namespace
+        self.name = name  # '' = the server's own world, else the peer's namespace
         self.fetch = fetch
-        self.session = ""           # the world's real session (from its history, or the port's)
-        self.next_seq = 0           # every seq below is accounted for (own, learned or unrecovered); 0 = from the oldest
-        self.hint = 0               # the highest seq announced on the topic for ``session``
-        # seq -> ((action, before, after), arrival number) of topic copies not yet compared with the record
+        self.session = ""  # the world's real session (from its history, or the port's)
+        self.next_seq = (
+            0  # every seq below is accounted for (own, learned or unrecovered); 0 = from the oldest
+        )
+        self.hint = 0  # the highest seq announced on the topic for ``session``
+        # seq -> ((action, before, after), arrival number) of topic copies not yet compared with the
+        # record
         self.pending: dict[int, tuple[tuple[int, int, int], int]] = {}
-        self.arrivals = 0           # topic copies of ``session`` read so far (orders them against a fetch)
-        self.strangers: collections.Counter[str] = collections.Counter()  # messages of other sessions
+        self.arrivals = 0  # topic copies of ``session`` read so far (orders them against a fetch)
+        self.strangers: collections.Counter[str] = (
+            collections.Counter()
+        )  # messages of other sessions
         self.retry_at = 0.0
-        self.retry_key: tuple[int, ...] = ()  # the own world's port key when its history last failed
+        self.retry_key: tuple[
+            int, ...
+        ] = ()  # the own world's port key when its history last failed
         self.polled_at = 0.0
         self.unrecovered = 0
 
@@ -74,19 +85,30 @@ class WorldFeed:
 
 
 class TransitionIntake:
-    """Subscriptions to ``world/transitions`` (hints) and the worlds' histories (what is learned)."""
+    """Subscriptions to ``world/transitions`` (hints) and the worlds' histories (what is
+    learned)."""
 
-    def __init__(self, node: Any, msg_type: Any, log: Any, feeds: Sequence[tuple[str, str, Any, Fetch]],
-                 clock: Callable[[], float] = time.monotonic) -> None:
+    def __init__(
+        self,
+        node: Any,
+        msg_type: Any,
+        log: Any,
+        feeds: Sequence[tuple[str, str, Any, Fetch]],
+        clock: Callable[[], float] = time.monotonic,
+    ) -> None:
         """``feeds``: ``(name, topic, qos, fetch)`` per world, the own world first (name '')."""
         self.msg_type = msg_type
         self.log = log
         self.clock = clock
         self.feeds = [WorldFeed(name, fetch) for name, _t, _q, fetch in feeds]
-        # the callback runs when the node's executor spins (during the port's act calls) and drains what else
-        # waits; take() drains otherwise
-        self.subs = [node.create_subscription(msg_type, topic, lambda data, feed=feed: self._arrived(feed, data), qos,
-                                              raw=True) for feed, (_n, topic, qos, _f) in zip(self.feeds, feeds)]
+        # the callback runs when the node's executor spins (during the port's act calls) and drains
+        # what else waits; take() drains otherwise
+        self.subs = [
+            node.create_subscription(
+                msg_type, topic, lambda data, feed=feed: self._arrived(feed, data), qos, raw=True
+            )
+            for feed, (_n, topic, qos, _f) in zip(self.feeds, feeds)
+        ]
         self.interface: WorldInterface | None = None
         self.port: Any = None
         self.learned = 0
@@ -96,11 +118,13 @@ class TransitionIntake:
 
     @property
     def unrecovered(self) -> int:
-        """Steps of the worlds neither caused nor learned by this server: gone from their history before fetched."""
+        """Steps of the worlds neither caused nor learned by this server: gone from their history
+        before fetched."""
         return sum(f.unrecovered for f in self.feeds)
 
     def attach(self, interface: WorldInterface, port: Any) -> None:
-        """Validate against ``interface``; the own world is ``port``'s from its current seq on (its own steps skipped)."""
+        """Validate against ``interface``; the own world is ``port``'s from its current seq on (its
+        own steps skipped)."""
         self.interface, self.port = interface, port
         self.max_bytes = max_transition_bytes(interface.n_features)
         own = self.feeds[0]
@@ -108,12 +132,15 @@ class TransitionIntake:
 
     # ------------------------------------------------------------------ hints
     def take(self, limit: int) -> int:
-        """Read up to ``limit`` waiting topic messages as hints (no executor needed); how many were read."""
+        """Read up to ``limit`` waiting topic messages as hints (no executor needed); how many were
+        read."""
         n = 0
         for feed, sub in zip(self.feeds, self.subs):
             with sub.handle:
                 while n < limit:
-                    taken = sub.handle.take_message(self.msg_type, True)  # raw: the size is checked first
+                    taken = sub.handle.take_message(
+                        self.msg_type, True
+                    )  # raw: the size is checked first
                     if taken is None:
                         break
                     self._hint(feed, taken[0])
@@ -121,10 +148,12 @@ class TransitionIntake:
         return n
 
     def _arrived(self, feed: WorldFeed, data: bytes) -> None:
-        """A subscription callback: this message, then every other one waiting (up to :data:`BATCH`).
+        """A subscription callback: this message, then every other one waiting (up to
+        :data:`BATCH`).
 
-        An executor spin runs one callback; a worker's spin (one per act call) would otherwise read one hint
-        per step, and a flood faster than the steps would wait in the DDS reader (1 MiB messages: +447 MiB kept).
+        An executor spin runs one callback; a worker's spin (one per act call) would otherwise read
+        one hint per step, and a flood faster than the steps would wait in the DDS reader (1 MiB
+        messages: +447 MiB kept).
         """
         self._hint(feed, data)
         self.take(BATCH)
@@ -136,8 +165,10 @@ class TransitionIntake:
         if len(data) > self.max_bytes:
             self.oversized += 1
             self.rejected += 1
-            self.log.warn(f"rejected a message on {where}: {len(data)} bytes, more than the {self.max_bytes} a "
-                          f"transition of this world can have ({self.oversized} oversized so far)")
+            self.log.warn(
+                f"rejected a message on {where}: {len(data)} bytes, more than the {self.max_bytes} a "
+                f"transition of this world can have ({self.oversized} oversized so far)"
+            )
             return
         try:
             t = read_step(deserialize_message(data, self.msg_type), self.interface)
@@ -162,7 +193,8 @@ class TransitionIntake:
 
     # ------------------------------------------------------------------ the record
     def learn(self, agent: Any, limit: int) -> int:
-        """Read the hints, then learn up to ``limit`` transitions from the worlds' records; how many were learned."""
+        """Read the hints, then learn up to ``limit`` transitions from the worlds' records; how many
+        were learned."""
         if self.interface is None:
             return 0
         self.take(limit)
@@ -177,9 +209,12 @@ class TransitionIntake:
         if limit <= 0:
             return
         if now < feed.retry_at and not (own and tuple(self.port.key) != feed.retry_key):
-            return  # its history did not answer lately (the own world: unless its acts were answered since)
+            # its history did not answer lately (the own world: unless its acts were answered since)
+            return
         keys = self.port.own if own else OwnSteps()  # a peer's steps are never ours
-        if own and self.port.session != feed.session:  # the port adopted a restarted world: read it from its start
+        if (
+            own and self.port.session != feed.session
+        ):  # the port adopted a restarted world: read it from its start
             self._restart(feed, self.port.session, 1)
         latest = max(feed.hint, int(self.port.key[1]) if own else 0)
         ask = bool(feed.strangers) or not feed.session or now - feed.polled_at >= POLL
@@ -192,23 +227,33 @@ class TransitionIntake:
             count = BATCH
             if 0 < feed.next_seq <= latest:  # up to the next step of our own (it needs no fetch)
                 span = min(BATCH, latest - feed.next_seq + 1)
-                count = next((k for k in range(span) if (feed.session, feed.next_seq + k) in keys), span)
-            asked = feed.arrivals  # copies read up to here were published before the world answers this
+                count = next(
+                    (k for k in range(span) if (feed.session, feed.next_seq + k) in keys), span
+                )
+            asked = (
+                feed.arrivals
+            )  # copies read up to here were published before the world answers this
             try:
                 r = feed.fetch(feed.next_seq, min(count, limit))
             except CommunicationError as e:
                 feed.retry_at = now + RETRY
                 feed.retry_key = tuple(self.port.key) if own else ()
-                self.log.warn(f"{feed.name or 'own world'}: world/history did not answer ({e}); transitions of "
-                              f"others wait (asked again in {RETRY:.0f} s)")
+                self.log.warn(
+                    f"{feed.name or 'own world'}: world/history did not answer ({e}); transitions of "
+                    f"others wait (asked again in {RETRY:.0f} s)"
+                )
                 return
             feed.polled_at, ask = now, False
             if r.session != feed.session:
-                if own:  # the world restarted and the port has not seen it yet: wait for the port to adopt it
+                # the world restarted and the port has not seen it yet: wait for the port to adopt
+                # it
+                if own:
                     return
                 self._restart(feed, r.session, int(r.first_seq))
             self._settle_strangers(feed)
-            if r.first_seq > feed.next_seq:  # dropped by DDS and gone from the history: counted, not silent
+            if (
+                r.first_seq > feed.next_seq
+            ):  # dropped by DDS and gone from the history: counted, not silent
                 for s in range(feed.next_seq, int(r.first_seq)):
                     if not keys.claim((feed.session, s)):
                         feed.unrecovered += 1
@@ -216,13 +261,18 @@ class TransitionIntake:
                 feed.next_seq = int(r.first_seq)
             for msg in r.transitions:
                 limit -= self._learn_one(feed, agent, msg, keys)
-            if feed.hint > r.last_seq:  # announced before the fetch, never made by the world: forged
-                # (a copy read while the fetch was under way may be of a step made after the world answered)
+            if (
+                feed.hint > r.last_seq
+            ):  # announced before the fetch, never made by the world: forged
+                # (a copy read while the fetch was under way may be of a step made after the world
+                # answered)
                 ahead = [s for s, (_, n) in feed.pending.items() if s > r.last_seq and n <= asked]
                 self.rejected += len(ahead)
                 for s in ahead:
                     del feed.pending[s]
-                feed.hint = max((s for s in feed.pending if s > r.last_seq), default=int(r.last_seq))
+                feed.hint = max(
+                    (s for s in feed.pending if s > r.last_seq), default=int(r.last_seq)
+                )
             latest = int(r.last_seq)
             if not r.transitions:
                 return
@@ -260,7 +310,8 @@ class TransitionIntake:
         feed.pending.clear()
 
     def _settle_strangers(self, feed: WorldFeed) -> None:
-        """Messages naming a session other than the world's real one are forged (or of a world that is gone)."""
+        """Messages naming a session other than the world's real one are forged (or of a world that
+        is gone)."""
         for session, n in feed.strangers.items():
             if session != feed.session:
                 self.rejected += n

@@ -1,4 +1,5 @@
-"""The learner's port to a world over ROS: act, observe and reset through the world interface's services.
+"""The learner's port to a world over ROS: act, observe and reset through the world interface's
+services.
 
 Any node serving the world interface (``world_sim``, ``robot_bridge``) is a world: ``world/act``
 takes the action's name in the request, so one client serves every action.
@@ -20,9 +21,13 @@ from mep_ros.core.port import WorldInterface
 from .messages import interface_of, read_state, read_transition
 
 
-def describe(caller: ServiceCaller, timeout: float, discovery_timeout: float | None = None) -> tuple[WorldInterface, Any]:
+def describe(
+    caller: ServiceCaller, timeout: float, discovery_timeout: float | None = None
+) -> tuple[WorldInterface, Any]:
     """Call ``world/describe``: the world's interface and the description message (validated)."""
-    res = caller.call(Describe, names.WORLD_DESCRIBE, timeout=timeout, discovery_timeout=discovery_timeout)
+    res = caller.call(
+        Describe, names.WORLD_DESCRIBE, timeout=timeout, discovery_timeout=discovery_timeout
+    )
     if res.reply.code != Reply.OK:
         raise CommunicationError(f"world/describe: {res.reply.message}")
     try:
@@ -32,13 +37,21 @@ def describe(caller: ServiceCaller, timeout: float, discovery_timeout: float | N
 
 
 def history_fetch(caller: ServiceCaller, service: str, timeout: float) -> Callable[[int, int], Any]:
-    """``fetch(from_seq, count)`` of a world's ``world/history`` (CommunicationError if it does not answer)."""
+    """``fetch(from_seq, count)`` of a world's ``world/history`` (CommunicationError if it does not
+    answer)."""
+
     def fetch(from_seq: int, count: int) -> Any:
-        res = caller.call(History, service, History.Request(from_seq=from_seq, max_count=count),
-                          timeout=timeout, discovery_timeout=min(timeout, 0.5))
+        res = caller.call(
+            History,
+            service,
+            History.Request(from_seq=from_seq, max_count=count),
+            timeout=timeout,
+            discovery_timeout=min(timeout, 0.5),
+        )
         if res.reply.code != Reply.OK:
             raise CommunicationError(f"{service}: {res.reply.message}")
         return res
+
     return fetch
 
 
@@ -49,9 +62,9 @@ MAX_OWN = 100_000
 class OwnSteps:
     """The steps this server caused in its world, by ``(session, seq)``: the one record of them.
 
-    The port adds each step the world answered (:meth:`add`); the intake claims one when its seq comes
-    by (:meth:`claim`) (a step of ours, never fetched or learned twice). Holds at most :data:`MAX_OWN`: replies
-    whose seq the intake never reached are forgotten, the oldest first.
+    The port adds each step the world answered (:meth:`add`); the intake claims one when its seq
+    comes by (:meth:`claim`) (a step of ours, never fetched or learned twice). Holds at most
+    :data:`MAX_OWN`: replies whose seq the intake never reached are forgotten, the oldest first.
     """
 
     def __init__(self) -> None:
@@ -90,18 +103,24 @@ class RosWorldPort:
     ``act`` calls ``world/act`` and returns the state after the step; ``observe`` returns the
     state of the last reply (:meth:`refresh` re-reads it with ``world/observe``: others may have
     moved the world); ``reset`` calls ``world/reset``. ``own`` (:class:`OwnSteps`) holds the
-    ``(session, seq)`` of every transition this port caused, so the learner does not learn them twice.
-    A step the world refuses (``REFUSED``:
-    a safety guard, a stale feature) changed nothing and counts as a failed step; so does a step
-    whose robot call failed (``WORLD_ERROR`` from ``robot_bridge``: the robot's service was down or
-    did not answer; with a transition when the robot got the command, whose state is then taken);
-    any other refusal raises :class:`~mep_ros.core.errors.CommunicationError`. A world that
-    declares no reset (``world/reset`` replies ``CONFIG``) is trained without resets:
-    :meth:`reset` returns the current state and ``no_reset`` says why.
+    ``(session, seq)`` of every transition this port caused, so the learner does not learn them
+    twice. A step the world refuses (``REFUSED``: a safety guard, a stale feature) changed nothing
+    and counts as a failed step; so does a step whose robot call failed (``WORLD_ERROR`` from
+    ``robot_bridge``: the robot's service was down or did not answer; with a transition when the
+    robot got the command, whose state is then taken); any other refusal raises
+    :class:`~mep_ros.core.errors.CommunicationError`. A world that declares no reset
+    (``world/reset`` replies ``CONFIG``) is trained without resets: :meth:`reset` returns the
+    current state and ``no_reset`` says why.
     """
 
-    def __init__(self, caller: ServiceCaller, interface: WorldInterface, state: int, session: str,
-                 act_timeout: float = 5.0) -> None:
+    def __init__(
+        self,
+        caller: ServiceCaller,
+        interface: WorldInterface,
+        state: int,
+        session: str,
+        act_timeout: float = 5.0,
+    ) -> None:
         self.caller = caller
         self.interface = interface
         self.session = session
@@ -117,7 +136,8 @@ class RosWorldPort:
 
     @classmethod
     def connect(cls, caller: ServiceCaller, act_timeout: float) -> RosWorldPort:
-        """A port to the world that answers ``world/describe`` now, its state read (CommunicationError if none)."""
+        """A port to the world that answers ``world/describe`` now, its state read
+        (CommunicationError if none)."""
         iface, desc = describe(caller, timeout=5.0, discovery_timeout=0.2)
         port = cls(caller, iface, 0, desc.session, act_timeout)
         port.refresh()
@@ -125,8 +145,12 @@ class RosWorldPort:
 
     def refresh(self) -> int:
         """Fetch the world's current state (``world/observe``)."""
-        res = self.caller.call(Observe, names.WORLD_OBSERVE, timeout=self.act_timeout,
-                               discovery_timeout=self.act_timeout)
+        res = self.caller.call(
+            Observe,
+            names.WORLD_OBSERVE,
+            timeout=self.act_timeout,
+            discovery_timeout=self.act_timeout,
+        )
         if res.reply.code != Reply.OK:
             raise CommunicationError(f"world/observe: {res.reply.message}")
         if res.state.session != self.session:
@@ -141,11 +165,14 @@ class RosWorldPort:
             raise CommunicationError(f"the world sent a state that does not fit: {e}") from e
 
     def _adopt(self, session: str) -> None:
-        """The world restarted (a new session): continue with it if it is the same world, else refuse."""
+        """The world restarted (a new session): continue with it if it is the same world, else
+        refuse."""
         iface, _ = describe(self.caller, self.act_timeout, self.act_timeout)
         if world_signature(iface) != world_signature(self.interface):
-            raise CommunicationError(f"the world restarted as a different world ({iface.name!r}, session {session}; "
-                                     f"this library is for {self.interface.name!r}): restart the skill server")
+            raise CommunicationError(
+                f"the world restarted as a different world ({iface.name!r}, session {session}; "
+                f"this library is for {self.interface.name!r}): restart the skill server"
+            )
         self.session = session
         self.own.clear()
         self.key = (0, 0)
@@ -154,23 +181,37 @@ class RosWorldPort:
         return self.state
 
     def act(self, action: int) -> int:
-        res = self.caller.call(Act, names.WORLD_ACT, self._requests[action], timeout=self.act_timeout,
-                               discovery_timeout=self.act_timeout)
+        res = self.caller.call(
+            Act,
+            names.WORLD_ACT,
+            self._requests[action],
+            timeout=self.act_timeout,
+            discovery_timeout=self.act_timeout,
+        )
         executed = res.transition.seq > 0
-        if res.reply.code == Reply.REFUSED or (res.reply.code == Reply.WORLD_ERROR and not executed):
-            # a safety guard, a stale feature, a robot service that is down: nothing happened, a failed step
+        if res.reply.code == Reply.REFUSED or (
+            res.reply.code == Reply.WORLD_ERROR and not executed
+        ):
+            # a safety guard, a stale feature, a robot service that is down: nothing happened, a
+            # failed step
             self.refused += 1
             self.last_refusal = res.reply.message[:200]
             return self.state
-        if res.reply.code == Reply.WORLD_ERROR:  # the robot got the command but did not answer in time
+        if (
+            res.reply.code == Reply.WORLD_ERROR
+        ):  # the robot got the command but did not answer in time
             self.refused += 1
             self.last_refusal = res.reply.message[:200]
         elif res.reply.code != Reply.OK:
-            raise CommunicationError(f"world/act {self.interface.actions[action]}: {res.reply.message[:200]}")
+            raise CommunicationError(
+                f"world/act {self.interface.actions[action]}: {res.reply.message[:200]}"
+            )
         try:
             t = read_transition(res.transition, self.interface)
         except MessageError as e:
-            raise CommunicationError(f"the world answered with a transition that does not fit: {e}") from e
+            raise CommunicationError(
+                f"the world answered with a transition that does not fit: {e}"
+            ) from e
         self.own.add(t.session, t.seq)
         self.steps += 1
         key = (t.episode, t.seq)
