@@ -43,6 +43,8 @@ from mep_ros.core.world_file import load_world  # noqa: E402
 #: (world, training steps) of each case; the generated world is drawn from a fixed seed.
 WORLDS = (("mining", 1500), ("mining_v2", 1200), ("baking", 1000), ("random", 800), ("deep", 800))
 SEEDS = (1, 2, 3)
+#: the training report's fields printed (its wall seconds left out)
+REPORT_KEYS = ("arms", "cancelled", "episodes", "skills", "steps", "stop")
 
 
 def _sha(data: Any) -> str:
@@ -71,7 +73,7 @@ def case(name: str, steps: int, seed: int, variant: str, until_learned: bool) ->
     port = LocalPort(train_world)
     agent = MepAgent(port.interface, VARIANTS[variant], seed)
     report = _plain(agent.train(port, steps, until_learned=until_learned))
-    report.pop("seconds", None)
+    report = {k: report[k] for k in REPORT_KEYS}
     outcomes = []
     for k in range(2):
         eval_world = world.copy()

@@ -49,7 +49,7 @@ class WorldInterface:
 
 @runtime_checkable
 class WorldPort(Protocol):
-    """Observe the current state; act with a primitive action and get the next state."""
+    """Observe the current state; act with a primitive action and get the next state; reset the world."""
 
     interface: WorldInterface
 
@@ -59,6 +59,10 @@ class WorldPort(Protocol):
 
     def act(self, action: int) -> int:
         """Execute primitive ``action`` (an index) and return the state after it."""
+        ...
+
+    def reset(self) -> int:
+        """Put the world back in its initial state and return that state (training's episodes)."""
         ...
 
 
@@ -99,3 +103,6 @@ class LocalPort:
         if self.listener is not None:
             self.listener(before, action, after)
         return after
+
+    def reset(self) -> int:
+        return self.world.reset()

@@ -114,7 +114,7 @@ def test_train_until_learned_stops_early_and_says_why():
     port = LocalPort(w)
     agent = MepAgent(port.interface, MepConfig(until_learned=True, stable_steps=200), seed=5)
     rep = agent.train(port, 5000)
-    assert rep["stop"] == "learned" and rep["steps"] < 5000
+    assert rep.stop == "learned" and rep.steps < 5000
     # learned: the goal's action has a known condition
     assert {c["action"]: c["form"] for c in agent.conditions()}["make_necklace"] != "unknown"
     # the fixed budget: all of it, and the report says so
@@ -122,7 +122,7 @@ def test_train_until_learned_stops_early_and_says_why():
     w2.reset(seed=5)
     port2 = LocalPort(w2)
     rep2 = MepAgent(port2.interface, MepConfig(), seed=5).train(port2, 300)
-    assert rep2["stop"] == "budget" and rep2["steps"] == 300
+    assert rep2.stop == "budget" and rep2.steps == 300
 
 
 def test_learned_watch_needs_stable_conditions_and_the_goal():
@@ -163,12 +163,12 @@ def test_eval_frontier_reaches_a_state_no_failure_rules_out_before_trying_again(
     world = _chain_world()
     cfg = MepConfig(skip_covered=False)
     res = _agent_that_never_saw_get_g_work(cfg).pursue({"g": 1}, LocalPort(world.copy()), 12)
-    assert res["success"], res
+    assert res.success, res
     # get_g once where it failed before, then the way to b (a, b), then get_g again
-    assert res["actions"] == ["get_g", "get_a", "get_b", "get_g"]
+    assert res.actions == ["get_g", "get_a", "get_b", "get_g"]
     # without it, the same failing primitive again and again
     res = _agent_that_never_saw_get_g_work(cfg.replace(eval_frontier=False)).pursue({"g": 1}, LocalPort(world.copy()), 12)
-    assert not res["success"] and set(res["actions"]) == {"get_g"}
+    assert not res.success and set(res.actions) == {"get_g"}
 
 
 def test_skip_covered_never_tries_a_never_working_action_where_its_failures_cover_every_feature_on():
@@ -181,7 +181,7 @@ def test_skip_covered_never_tries_a_never_working_action_where_its_failures_cove
     assert not agent.preconditions.evidence[1].stale(0b000)  # get_b worked: its learned condition decides
     assert not agent.preconditions.uncertain(2, 0b001) and agent.preconditions.uncertain(2, 0b011)
     res = agent.pursue({"g": 1}, LocalPort(world.copy()), 12)
-    assert res["success"] and res["actions"] == ["get_a", "get_b", "get_g"], res
+    assert res.success and res.actions == ["get_a", "get_b", "get_g"], res
     # a random training step at {a}: get_b (its outcome is open or known to work), never get_g
     picks = {choose_primitive(random.Random(i), 0b001, agent.memory.known, agent.preconditions) for i in range(40)}
     assert 2 not in picks
@@ -204,7 +204,7 @@ def test_eval_frontier_does_not_rerun_a_known_action_from_a_state_it_failed_from
     w = world.copy()
     w.reset(state=0b001)
     res = agent.pursue({"g": 1}, LocalPort(w), 12)
-    assert res["success"] and res["actions"] == ["get_b", "get_g"], res
+    assert res.success and res.actions == ["get_b", "get_g"], res
 
 
 def test_training_does_not_rerun_an_arm_that_failed_from_this_very_state():
@@ -282,8 +282,8 @@ def test_frontier_batch_reaches_several_new_features_before_one_test():
                 agent.observe(0, a, 1 << a)
             agent.observe(0, 3, 0)
         res = agent.pursue({"g": 1}, LocalPort(world.copy()), 12)
-        assert res["success"], res
-        return res["actions"].count("get_g")
+        assert res.success, res
+        return res.actions.count("get_g")
 
     assert MepConfig().frontier_batch >= 3 and MepConfig.paper().frontier_batch == 0
     assert all(g_tries(MepConfig(), seed) == 1 for seed in range(8))

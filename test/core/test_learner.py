@@ -163,7 +163,7 @@ def test_selection_untried_first_shortest_first():
     ag.arms.add_arm(sk, (1, 2), 0, None, initial=False)
     sk.arms[(2,)].n_t = 5
     sk.arms[(2,)].n_s = 5
-    assert ag.propose("f2_to_1", 0)["arm"] == ["a1", "a2"]  # untried before tried, the shortest untried first
+    assert ag.propose("f2_to_1", 0).arm == ["a1", "a2"]  # untried before tried, the shortest untried first
 
 
 def test_greedy_prefers_best_exploitation_score():
@@ -173,7 +173,7 @@ def test_greedy_prefers_best_exploitation_score():
     for _ in range(4):
         ag.arms.update(sk, (1, 2), 0, True)
         ag.arms.update(sk, (2,), 0, False)
-    assert ag.propose("f2_to_1", 0, greedy=True)["arm"] == ["a1", "a2"]
+    assert ag.propose("f2_to_1", 0, greedy=True).arm == ["a1", "a2"]
 
 
 # --------------------------------------------------------------------------- refinement
@@ -245,9 +245,9 @@ def test_propose_does_not_act():
     port = LocalPort(w)
     ag = MepAgent(port.interface, MepConfig.paper(), 0)
     d = ag.propose("f1_to_1", 0)
-    json.dumps(d)
-    assert d["arm"] == ["a1"] and d["reason"] == "ucb" and d["scores"][0]["n_t"] == 0
-    assert set(d["scores"][0]) >= {"arm", "p", "ucb", "n_s", "n_t"}
+    json.dumps(d.to_dict())
+    assert d.arm == ["a1"] and d.reason == "ucb" and d.scores[0]["n_t"] == 0
+    assert set(d.scores[0]) >= {"arm", "p", "ucb", "n_s", "n_t"}
     assert w.state == 0
 
 
@@ -330,7 +330,7 @@ def test_mep_solves_a_chain_world_reliably():
         ew = w.copy()
         ew.reset(seed=100 + seed)
         r = ag.pursue(dict(w.goal), LocalPort(ew), w.episode_length)
-        wins += r["success"]
+        wins += r.success
     assert wins >= 8
 
 
@@ -340,8 +340,8 @@ def test_train_report_and_progress():
     ag = MepAgent(port.interface, MepConfig.paper(), 0)
     seen = []
     rep = ag.train(port, 250, progress=lambda a, b: seen.append((a, b)))
-    assert rep["steps"] == 250 and seen[-1] == (250, 250)
-    assert rep["arms"] >= 3 and rep["skills"] >= 3
+    assert rep.steps == 250 and seen[-1] == (250, 250)
+    assert rep.arms >= 3 and rep.skills >= 3
 
 
 # --------------------------------------------------------------------------- library
@@ -367,7 +367,7 @@ def test_library_round_trip_selects_the_same_arms(tmp_path):
         picks = []
         agent.add_listener(lambda e, picks=picks: picks.append((e["event"], e["skill"], tuple(e["arm"]))))
         r = agent.pursue(dict(w.goal), LocalPort(ew), 40)
-        runs.append((r["actions"], picks))
+        runs.append((r.actions, picks))
     assert runs[0] == runs[1]
     assert len(runs[0][0]) > 0
 

@@ -225,7 +225,7 @@ def test_real_library_round_trip_2000_steps(tmp_path):
         ag.reseed(5)
         ew = WORLD.copy()
         ew.reset(seed=9)
-        runs.append(ag.pursue(dict(WORLD.goal), LocalPort(ew), 200)["actions"])
+        runs.append(ag.pursue(dict(WORLD.goal), LocalPort(ew), 200).actions)
     assert runs[0] == runs[1] and runs[0]
 
 

@@ -78,8 +78,8 @@ def test_the_learner_reaches_a_goal_listed_against_its_order(tmp_path: Path) -> 
     env = w.copy()
     env.reset(seed=1)
     r = agent.pursue(dict(w.goal), LocalPort(env), w.episode_length)
-    assert r["success"] and r["steps"] == 4, r
-    assert r["actions"] == ["pick_b", "put_b_c", "pick_a", "put_a_b"]
+    assert r.success and r.steps == 4, r
+    assert r.actions == ["pick_b", "put_b_c", "pick_a", "put_a_b"]
 
     c = compare(agent.conditions(), w)
     assert c.recall > 0.5 and c.exact >= 2, c.to_dict()

@@ -110,13 +110,13 @@ def test_repair_orders_prerequisites_under_consumption():
     ag, _ = _trained(_consuming_world())
     assert _conds(ag)["make_g"] == ("all", [("a", 1), ("b", 1)])
     d = ag.propose("g_to_1", 0b000, greedy=True)
-    assert d["reason"] == "repair"
-    assert d["arm"] == ["skill:b_to_1", "skill:a_to_1", "make_g"]
+    assert d.reason == "repair"
+    assert d.arm == ["skill:b_to_1", "skill:a_to_1", "make_g"]
     # a already holds, only b is missing, but making b uses a up: a is made again after b
     d = ag.propose("g_to_1", 0b001, greedy=True)
-    assert d["arm"] == ["skill:b_to_1", "skill:a_to_1", "make_g"]
+    assert d.arm == ["skill:b_to_1", "skill:a_to_1", "make_g"]
     # both hold: the action runs directly
-    assert ag.propose("g_to_1", 0b011, greedy=True)["reason"] == "direct"
+    assert ag.propose("g_to_1", 0b011, greedy=True).reason == "direct"
     ew = _consuming_world()
     r = ag.execute("g_to_1", LocalPort(ew), 20, greedy=True)
     assert r.success and r.steps == 4
@@ -128,7 +128,7 @@ def test_a_repair_that_undoes_a_needed_feature_is_not_built():
                 {"name": "make_g", "effects": {"g": 1}, "condition": "a == 1 and b == 1"}], ["a", "b", "g"], {"g": 1})
     ag, _ = _trained(w, steps=300)
     d = ag.propose("g_to_1", 0b000, greedy=True)
-    assert d["reason"] != "repair"
+    assert d.reason != "repair"
 
 
 def test_propose_is_what_execute_runs():
@@ -145,9 +145,9 @@ def test_propose_is_what_execute_runs():
         w = world.copy()
         w.reset(seed=k, state=state)
         r = ag.execute(skill, LocalPort(w), 30, greedy=greedy)
-        assert r.arm == d["arm"], (skill, state, greedy, d["reason"])
-        assert 0.0 <= d["probability"] <= 1.0
-        reasons.add(d["reason"])
+        assert r.arm == d.arm, (skill, state, greedy, d.reason)
+        assert 0.0 <= d.probability <= 1.0
+        reasons.add(d.reason)
     assert {"direct", "repair"} <= reasons
 
 
@@ -206,7 +206,7 @@ def test_library_keeps_conditions_and_show_prints_them(tmp_path, capsys):
     path = save_library(ag, tmp_path / "lib.json")
     ag2 = load_library(path, LocalPort(_consuming_world()).interface)
     assert ag2.snapshot()["conditions"] == ag.snapshot()["conditions"]
-    assert ag2.propose("g_to_1", 0, greedy=True)["arm"] == ag.propose("g_to_1", 0, greedy=True)["arm"]
+    assert ag2.propose("g_to_1", 0, greedy=True).arm == ag.propose("g_to_1", 0, greedy=True).arm
     assert main(["library", "show", str(path)]) == 0
     out = capsys.readouterr().out
     assert "make_g" in out and "needs ALL of a=1, b=1" in out and "needs nothing" in out

@@ -24,6 +24,6 @@ def test_until_learned_waits_for_the_goal_producer_to_work() -> None:
     w = world_from_dict(LOCKED)
     agent = MepAgent(WorldInterface.of(w), MepConfig(until_learned=True, stable_steps=25), seed=0)
     report = agent.train(LocalPort(w.copy()), steps=800)
-    assert report["stop"] == "budget" and report["steps"] == 800, report
+    assert report.stop == "budget" and report.steps == 800, report
     cond = {c["action"]: c for c in agent.conditions()}["seal_it"]
     assert cond["successes"] == 0 and cond["failures"] > 0

@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import random
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -28,34 +27,17 @@ from . import evaluation as _evaluation
 from . import library as _library
 from . import training as _training
 from .arms import ArmBook
+from .callbacks import Callbacks, as_callback
 from .config import MepConfig
-from .context import Cancel, Ctx, StepCallback
+from .context import Cancel, Ctx, LearnerParts, StepCallback
 from .memory import StateMemory
 from .preconditions import Preconditions
 from .repair import Repairer
+from .results import ExecutionResult, Proposal, PursuitResult, TrainReport
 from .selection import Selector
 from .skills import Arm, ArmStats, Effect, Skill, Step, element_effect, holds, is_skill
 
 Listener = Callable[[dict], None]
-
-
-@dataclass
-class ExecutionResult:
-    """The outcome of one top-level skill execution."""
-
-    skill: str
-    success: bool
-    steps: int
-    start_state: int
-    end_state: int
-    arm: list[str] = field(default_factory=list)
-    message: str = ""
-    cancelled: bool = False
-
-    def to_dict(self) -> dict[str, Any]:
-        return {"skill": self.skill, "success": self.success, "steps": self.steps,
-                "start_state": self.start_state, "end_state": self.end_state, "arm": list(self.arm),
-                "message": self.message, "cancelled": self.cancelled}
 
 
 class MepAgent:
@@ -112,6 +94,10 @@ class MepAgent:
         #: trace mining and each skill's arms
         self.arms = ArmBook(self.config, self._rng, self.memory, self.preconditions, self.selector, self.skills,
                             self.skill, interface.effects, self.emit)
+        #: what training and goal pursuit use, by name
+        self.parts = LearnerParts(self.config, interface, self._rng, self.skills, self.skill, self.preconditions,
+                                  producers, self.memory.known, self.arms, self.act, self.run_skill,
+                                  self.action_model)
 
     # ------------------------------------------------------------------ names
     def skill_names(self) -> list[str]:
@@ -285,7 +271,7 @@ class MepAgent:
             msg = "effect not reached"
         return ExecutionResult(skill, ok, ctx.steps, s0, ctx.state, names, msg)
 
-    def propose(self, skill: str, state: int, greedy: bool = False) -> dict[str, Any]:
+    def propose(self, skill: str, state: int, greedy: bool = False) -> Proposal:
         """The arm ``execute(skill, ..., greedy=greedy)`` would run first at ``state``, why, and every arm's score.
 
         The decision is :meth:`~mep_ros.core.learner.selection.Selector.select`, the same one
@@ -293,29 +279,28 @@ class MepAgent:
         changes and the next execute from ``state`` runs the arm reported here.
 
         Returns:
-            ``{"arm": [element names], "reason": one of ucb|greedy|direct|repair|holds,
-            "probability": P(success | state) of that arm, "scores": [{"arm", "p", "ucb",
-            "n_s", "n_t"}, ...]}`` (plus ``skill``, ``state`` and ``holds``).
+            a :class:`~.results.Proposal`: the arm's element names, the reason (ucb, greedy,
+            direct, repair or holds), P(success | state) of that arm and every arm's score.
         """
         eff = self.effect_of(skill)
         sk = self.skills[eff]
         state = int(state)
         table = self.selector.score_table(sk, state, greedy)
-        base = {"skill": skill, "state": state, "holds": holds(state, eff), "scores": table}
-        if holds(state, eff):
-            return {**base, "arm": [], "reason": "holds", "probability": 1.0}
+        here = holds(state, eff)
+        if here:
+            return Proposal(skill, state, here, table, [], "holds", 1.0)
         saved = self._rng.getstate()
         try:
             choice = self.selector.select(sk, state, greedy, [])
         finally:
             self._rng.setstate(saved)
         if choice.arm is None:
-            return {**base, "arm": [], "reason": choice.reason, "probability": 0.0}
+            return Proposal(skill, state, here, table, [], choice.reason, 0.0)
         names = self.arm_names(choice.arm)
         p = next((row["p"] for row in table if row["arm"] == names), None)
         if p is None:
             p = ArmStats(choice.arm).count_p
-        return {**base, "arm": names, "reason": choice.reason, "probability": float(p)}
+        return Proposal(skill, state, here, table, names, choice.reason, float(p))
 
     def observe(self, s: int, a: int, s2: int) -> None:
         """Learn from a primitive transition someone else caused (windows of that stream, conditions)."""
@@ -333,33 +318,31 @@ class MepAgent:
 
     # ------------------------------------------------------------------ training and evaluation
     def train(self, port: WorldPort, steps: int | None = None, progress: Callable[[int, int], None] | None = None,
-              cancel: Cancel = None, until_learned: bool | None = None) -> dict[str, Any]:
+              cancel: Cancel = None, until_learned: bool | None = None, *, max_seconds: float | None = None,
+              callback: Callbacks = None) -> TrainReport:
         """Explore for ``steps`` primitive steps (default ``config.train_steps``), learning arms and conditions.
 
         At each top-level decision: with probability ``p_random`` a uniformly random primitive
         action, else the skill of a uniformly chosen effect that does not hold. The top-level
-        sequence of decisions is a trace too. If the port has a ``reset() -> int`` method (or is
-        a :class:`~mep_ros.core.port.LocalPort`), the world is reset to its initial state every
+        sequence of decisions is a trace too. The world is reset (``port.reset()``) every
         ``train_episode_length`` steps. With ``until_learned`` (default ``config.until_learned``)
         training stops early once the learned model stopped changing (:mod:`.stopping`); ``steps``
-        is then the hard cap. Returns ``{steps, seconds, arms, skills, cancelled, episodes, stop}``,
-        ``stop`` being why it ended: ``budget``, ``learned`` or ``cancelled``.
+        is then the hard cap; ``max_seconds`` is a wall-time budget. ``callback``: one
+        :class:`~.callbacks.TrainCallback` or a list, called as training goes (progress, autosave);
+        ``progress(done, budget)``: the same as a plain function (transitional, as ``callback``).
+        ``cancel()`` is polled between steps. Returns a :class:`~.results.TrainReport` (``stop``: why
+        it ended: ``budget``, ``learned``, ``time`` or ``cancelled``).
         """
-        return _training.train(port, steps, progress, cancel, until_learned, config=self.config,
-                               interface=self.interface, rng=self._rng, skills=self.skills,
-                               conditions=self.preconditions, producers=self.producers, known=self.memory.known,
-                               arms=self.arms, act=self.act, run_skill=self.run_skill)
+        if progress is not None:
+            callback = [as_callback(callback), as_callback(progress)]
+        return _training.train(port, self.parts, steps, until_learned=until_learned, max_seconds=max_seconds,
+                               cancel=cancel, callback=callback)
 
     def pursue(self, goal: Mapping[str, int], port: WorldPort, max_steps: int, cancel: Cancel = None,
-               greedy: bool | None = None) -> dict[str, Any]:
-        """Reach ``goal`` (feature -> 0/1) by executing its features' skills until it holds or the budget is spent.
-
-        Returns a dict with ``success``, ``steps``, ``skills`` (names called, in order),
-        ``actions`` (primitive action names taken), ``cancelled``, ``message`` and ``end_state``.
-        """
-        return _evaluation.pursue(goal, port, max_steps, cancel, greedy, config=self.config,
-                                  interface=self.interface, skill=self.skill, arms=self.arms,
-                                  run_skill=self.run_skill, model=self.action_model)
+               greedy: bool | None = None) -> PursuitResult:
+        """Reach ``goal`` (feature -> 0/1) by executing its features' skills until it holds or the budget is spent
+        (a :class:`~.results.PursuitResult`: success, steps, skills called, actions taken, why it ended)."""
+        return _evaluation.pursue(goal, port, max_steps, self.parts, cancel=cancel, greedy=greedy)
 
     def action_model(self) -> ActionModel | None:
         """The learned model a goal is planned over (known effects, learned conditions); ``None`` without

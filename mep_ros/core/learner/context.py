@@ -1,12 +1,21 @@
-"""One skill execution's running state (:class:`Ctx`) and the callback types around it, shared by the agent,
-training and goal pursuit."""
+"""One skill execution's running state (:class:`Ctx`), the callback types around it, and the learner's
+parts the loops use (:class:`LearnerParts`), shared by the agent, training and goal pursuit."""
 
 from __future__ import annotations
 
-from collections.abc import Callable
+import random
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
-from ..port import WorldPort
-from .skills import Arm, Effect
+from ..port import WorldInterface, WorldPort
+from .skills import Arm, Effect, Skill
+
+if TYPE_CHECKING:
+    from ..model_plan import ActionModel
+    from .arms import ArmBook
+    from .config import MepConfig
+    from .preconditions import Preconditions
 
 Cancel = Callable[[], bool] | None
 #: ``on_step(steps_done, action, top_arm, element, state)`` after every primitive step of an execution
@@ -57,3 +66,33 @@ class Ctx:
 Act = Callable[[Ctx, int], None]
 #: ``run_skill(effect, ctx, depth, stack) -> (success, arm run)``: execute a skill hierarchically from ``ctx.state``
 RunSkill = Callable[[Effect, Ctx, int, list[Effect]], tuple[bool, Arm | None]]
+
+
+@dataclass(frozen=True)
+class LearnerParts:
+    """What the training loop and goal pursuit use of a learner, by name (never the agent itself)."""
+
+    #: the learner's settings
+    config: MepConfig
+    #: names and known effects of the world
+    interface: WorldInterface
+    #: the learner's one random generator
+    rng: random.Random
+    #: effect -> its skill
+    skills: dict[Effect, Skill]
+    #: the skill of an effect, created (without arms) if missing
+    skill: Callable[[Effect], Skill]
+    #: the learned preconditions
+    conditions: Preconditions
+    #: effect -> the actions whose known effect sets it
+    producers: Mapping[Effect, Sequence[int]]
+    #: per action, its known effect as bit masks (:attr:`.memory.StateMemory.known`)
+    known: Sequence[tuple[int, int]]
+    #: trace mining and each skill's arms (the top-level trace's windows)
+    arms: ArmBook
+    #: take a primitive through a context and learn from it
+    act: Act
+    #: execute a skill hierarchically
+    run_skill: RunSkill
+    #: the learned model a goal is planned over (``None``: goal order)
+    model: Callable[[], ActionModel | None]

@@ -7,17 +7,15 @@ never-working action happens inside skill selection (:meth:`.selection.Selector.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
-from typing import Any
+from collections.abc import Mapping
 
 from ..errors import ConfigError, UnknownNameError
 from ..goal_loop import Attempt, GoalRun, pursue_goal
-from ..model_plan import ActionModel, next_step
+from ..model_plan import next_step
 from ..port import WorldInterface, WorldPort
-from .arms import ArmBook
-from .config import MepConfig
-from .context import Cancel, Ctx, RunSkill
-from .skills import Effect, Skill, Step, holds, skill_element
+from .context import Cancel, Ctx, LearnerParts
+from .results import PursuitResult
+from .skills import Effect, Step, holds, skill_element
 
 
 class _Recorder:
@@ -35,6 +33,9 @@ class _Recorder:
     def act(self, a: int) -> int:
         self.actions.append(self.names[a])
         return self.inner.act(a)
+
+    def reset(self) -> int:
+        return self.inner.reset()
 
 
 #: the result's message for each reason the goal loop ended
@@ -56,16 +57,14 @@ def goal_effects(interface: WorldInterface, goal: Mapping[str, int]) -> list[Eff
     return effs
 
 
-def pursue(goal: Mapping[str, int], port: WorldPort, max_steps: int, cancel: Cancel, greedy: bool | None, *,
-           config: MepConfig, interface: WorldInterface, skill: Callable[[Effect], Skill], arms: ArmBook,
-           run_skill: RunSkill, model: Callable[[], ActionModel | None] = lambda: None) -> dict[str, Any]:
-    """See :meth:`MepAgent.pursue`.
-
-    Args (after the call's own): the learner's settings, world interface, the skill factory (a goal
-    literal's skill is created if missing), arm book (the top-level trace's windows), how to
-    execute a skill (``run_skill``), and the learned model to plan the next literal over (``model()``,
-    asked before every call: it learns as it goes; ``None``: goal order).
-    """
+def pursue(goal: Mapping[str, int], port: WorldPort, max_steps: int, parts: LearnerParts, *, cancel: Cancel = None,
+           greedy: bool | None = None) -> PursuitResult:
+    """See :meth:`MepAgent.pursue`. ``parts``: the learner's settings, world interface, skill factory (a goal
+    literal's skill is created if missing), arm book (the top-level trace's windows), how to execute a skill,
+    and the learned model to plan the next literal over (``model()``, asked before every call: it learns as it
+    goes; ``None``: goal order)."""
+    config, interface, skill, arms, run_skill, model = (parts.config, parts.interface, parts.skill, parts.arms,
+                                                        parts.run_skill, parts.model)
     effs = goal_effects(interface, goal)
     greedy = config.greedy_eval if greedy is None else greedy
     rec = _Recorder(port, interface.actions)
@@ -96,5 +95,5 @@ def pursue(goal: Mapping[str, int], port: WorldPort, max_steps: int, cancel: Can
 
     run = pursue_goal(effs, ctx.state, attempt, stopped=stopped, max_idle=config.max_idle, choose=choose)
     success = all(holds(ctx.state, e) for e in effs)
-    return {"success": success, "steps": ctx.steps, "skills": called, "actions": rec.actions,
-            "cancelled": ctx.cancelled, "message": _MESSAGES[run.stop], "end_state": ctx.state}
+    return PursuitResult(success=success, steps=ctx.steps, skills=called, actions=rec.actions,
+                         cancelled=ctx.cancelled, message=_MESSAGES[run.stop], end_state=ctx.state)

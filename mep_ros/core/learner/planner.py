@@ -22,6 +22,7 @@ from ..seeds import mep_seed
 from ..world import World
 from .agent import MepAgent
 from .config import ABLATIONS, PAPER_READINGS, VARIANTS, MepConfig
+from .results import TrainReport
 
 #: The paper's mechanisms and settings (our readings where it is silent; see docs/learner.md).
 PAPER_CONFIG = VARIANTS["mep"]
@@ -29,7 +30,7 @@ PAPER_CONFIG = VARIANTS["mep"]
 PLUS_CONFIG = VARIANTS["mep_plus"]
 
 
-def trained_for_run(world: World, config: MepConfig, seed: int) -> tuple[MepAgent, dict[str, Any]]:
+def trained_for_run(world: World, config: MepConfig, seed: int) -> tuple[MepAgent, TrainReport]:
     """Run ``seed``'s learner and its training report: trained on a copy of ``world`` reset with the run's
     training seed (every MEP method of the table trains so, which pairs their rows)."""
     train_world = world.copy()
@@ -67,17 +68,17 @@ class MepPlanner:
             return RunResult(self.name, world.name, seed, Status.ERROR, 0,
                              message=f"{type(e).__name__}: {e}\n{traceback.format_exc(limit=5)}",
                              train_seconds=time.perf_counter() - t0)
-        status = Status.SUCCESS if res["success"] else (Status.FAILURE if res["steps"] >= world.episode_length
-                                                        else Status.GAVE_UP)
-        extra: dict[str, Any] = {"arms": report["arms"], "skills": report["skills"], "skills_called": res["skills"],
-                                 "train_stop": report["stop"], "config": self.config.to_dict()}
+        status = Status.SUCCESS if res.success else (Status.FAILURE if res.steps >= world.episode_length
+                                                     else Status.GAVE_UP)
+        extra: dict[str, Any] = {"arms": report.arms, "skills": report.skills, "skills_called": res.skills,
+                                 "train_stop": report.stop, "config": self.config.to_dict()}
         if self.config.conditions:
             from ..model_compare import compare
 
             extra["exact_share"] = compare(agent.conditions(), world).to_dict()["share_exact"]
-        return RunResult(self.name, world.name, seed, status, res["steps"], trajectory=res["actions"],
-                         train_steps=report["steps"], train_seconds=t1 - t0, plan_seconds=t2 - t1,
-                         message=res["message"], extra=extra)
+        return RunResult(self.name, world.name, seed, status, res.steps, trajectory=res.actions,
+                         train_steps=report.steps, train_seconds=t1 - t0, plan_seconds=t2 - t1,
+                         message=res.message, extra=extra)
 
 
 def _factory(name: str, config: MepConfig) -> Callable[[], MepPlanner]:

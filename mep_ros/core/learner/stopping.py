@@ -1,22 +1,24 @@
-"""The "train until learned" rule: training stops once the learned model has stopped changing, with a hard cap.
+"""When training stops: the "until learned" rule (the learned model stopped changing) and the time budget.
 
 :class:`LearnedWatch` is fed, every :data:`CHECK_EVERY` training steps, the learner's own evidence:
 the learned condition of every primitive action (form and literals) and whether each goal effect
 (when the world names one) has a producing action whose condition is known. The model counts as
 learned when no condition changed for ``stable_steps`` steps and every goal effect is covered;
 the caller's step budget stays the hard cap. See ``docs/learner.md`` for what it measured.
+:class:`TimeBudget` stops training once its wall seconds are spent (a robot file's ``minutes``).
 """
 
 from __future__ import annotations
 
-from collections.abc import Hashable, Sequence
+import time
+from collections.abc import Callable, Hashable, Sequence
 
 from ..errors import ConfigError
 
 #: Training steps between two looks at the evidence.
 CHECK_EVERY = 25
 #: Why a training run ended.
-STOP_REASONS = ("budget", "learned", "cancelled")
+STOP_REASONS = ("budget", "learned", "time", "cancelled")
 
 
 def parse_budget(value: str | int, name: str = "steps") -> tuple[int | None, bool]:
@@ -65,3 +67,23 @@ class LearnedWatch:
             self.changed_at = step
             return False
         return goal_covered and step - self.changed_at >= self.stable_steps
+
+
+class TimeBudget:
+    """Training's wall-time budget: :meth:`spent` once ``seconds`` have passed since it was made.
+
+    Args:
+        seconds: the budget; ``None`` or 0: no time budget (never spent).
+        clock: seconds as a float (``time.monotonic``).
+    """
+
+    def __init__(self, seconds: float | None, clock: Callable[[], float] = time.monotonic) -> None:
+        bad = isinstance(seconds, bool) or not isinstance(seconds, (int, float)) or not seconds >= 0
+        if seconds is not None and bad:
+            raise ConfigError(f"max_seconds: expected a number >= 0 or None, got {seconds!r}")
+        self.clock = clock
+        self.end = clock() + float(seconds) if seconds else None
+
+    def spent(self) -> bool:
+        """Whether the budget is spent."""
+        return self.end is not None and self.clock() >= self.end

@@ -10,37 +10,24 @@ after ``untried_after`` of the budget, the candidate parents of a goal action th
 
 from __future__ import annotations
 
-import random
 import time
-from collections.abc import Callable, Mapping, Sequence
-from typing import Any
+from collections.abc import Mapping, Sequence
 
 from ..errors import ConfigError
 from ..model_plan import ActionModel, next_step, planned_condition
 from ..port import WorldInterface, WorldPort
 from . import exploration
-from .arms import ArmBook
-from .config import MepConfig
-from .context import Act, Cancel, Ctx, RunSkill
+from .callbacks import EVERY, Callbacks, TrainCallback, as_callback
+from .context import Cancel, Ctx, LearnerParts
 from .preconditions import Preconditions
+from .results import TrainReport
 from .skills import Effect, Skill, Step, holds, skill_element
-from .stopping import LearnedWatch
+from .stopping import LearnedWatch, TimeBudget
 
 
 def targets(skills: Mapping[Effect, Skill], state: int) -> list[Effect]:
     """The effects that do not hold at ``state`` and whose skills have arms (training targets)."""
     return [e for e, sk in skills.items() if sk.arms and not holds(state, e)]
-
-
-def reset_fn(port: WorldPort) -> Callable[[], int] | None:
-    """The port's ``reset() -> state``, or its in-process world's, or ``None``."""
-    fn = getattr(port, "reset", None)
-    if callable(fn):
-        return fn
-    world = getattr(port, "world", None)
-    if world is not None and hasattr(world, "reset"):
-        return lambda: world.reset()
-    return None
 
 
 def goal_covered(conditions: Preconditions, producers: Mapping[Effect, Sequence[int]], goal: list[Effect]) -> bool:
@@ -64,100 +51,152 @@ def learned_model(conditions: Preconditions, interface: WorldInterface, support:
                                               for c in conds])
 
 
-def train(port: WorldPort, steps: int | None, progress: Callable[[int, int], None] | None, cancel: Cancel,
-          until_learned: bool | None, *, config: MepConfig, interface: WorldInterface, rng: random.Random,
-          skills: dict[Effect, Skill], conditions: Preconditions, producers: Mapping[Effect, Sequence[int]],
-          known: Sequence[tuple[int, int]], arms: ArmBook, act: Act, run_skill: RunSkill) -> dict[str, Any]:
-    """Explore for ``steps`` primitive steps (default ``config.train_steps``); see :meth:`MepAgent.train`.
-
-    Args (after the call's own): the learner's settings, world interface, random generator, skills,
-    learned conditions, producers (effect -> actions setting it), known effects as bit masks
-    (:attr:`StateMemory.known`), arm book (the top-level trace's windows), and how to take a
-    primitive (``act``) and execute a skill (``run_skill``).
-    """
-    cfg = config
+def train(port: WorldPort, parts: LearnerParts, steps: int | None = None, *, until_learned: bool | None = None,
+          max_seconds: float | None = None, cancel: Cancel = None, callback: Callbacks = None) -> TrainReport:
+    """Explore for ``steps`` primitive steps (default ``config.train_steps``); see :meth:`MepAgent.train`."""
+    cfg = parts.config
     steps = cfg.train_steps if steps is None else steps
     if isinstance(steps, bool) or not isinstance(steps, int) or steps < 0:
         raise ConfigError(f"train: steps must be a non-negative integer, got {steps!r}")
-    ep_len = cfg.train_episode_length or interface.episode_length or steps
-    reset = reset_fn(port)
-    feats = interface.features
-    goal = [(feats.index(f), int(v)) for f, v in interface.goal if f in feats and v in (0, 1)]
-    until_learned = cfg.until_learned if until_learned is None else bool(until_learned)
-    watch = LearnedWatch(cfg.stable_steps) if until_learned and cfg.conditions else None
-    stop = "budget"
+    until = cfg.until_learned if until_learned is None else bool(until_learned)
+    cb = as_callback(callback)
     t0 = time.perf_counter()
-    ctx = Ctx(port, port.observe(), 0, cancel, False)
-    start = ctx.state  # where an episode starts: the goal must be planned from here to count as learned
-    top: list[Step] = []
-    ep_start = 0
-    episodes = 1
-    idle = 0
-    last_report = 0
-    chain_memo: tuple | None = None  # (key, goal chain): reused while the state and the conditions stand
-    while ctx.steps < steps and not ctx.cancelled:
-        if watch is not None and watch.due(ctx.steps):
-            keys = [conditions.key(a) for a in range(interface.n_actions)]
-            if watch.learned(ctx.steps, keys, goal_covered(conditions, producers, goal)) and \
-                    (not cfg.plan_goals or goal_planned(conditions, interface, start, goal, cfg.plan_support)):
-                stop = "learned"
+    run = _Run(port, parts, steps, until, TimeBudget(max_seconds), cancel)
+    cb.on_start(steps)
+    stop = run.loop(cb)
+    cb.on_step(run.ctx.steps, steps)
+    report = TrainReport(steps=run.ctx.steps, seconds=time.perf_counter() - t0,
+                         arms=sum(len(s.arms) for s in parts.skills.values()), skills=len(parts.skills),
+                         cancelled=run.ctx.cancelled, episodes=run.episodes,
+                         stop="cancelled" if run.ctx.cancelled else stop, budget=steps, until_learned=until)
+    cb.on_end(report)
+    return report
+
+
+class _Run:
+    """One training run's state and its decisions (see the module docstring)."""
+
+    def __init__(self, port: WorldPort, parts: LearnerParts, steps: int, until_learned: bool, clock: TimeBudget,
+                 cancel: Cancel) -> None:
+        cfg = self.cfg = parts.config
+        self.p = parts
+        self.port = port
+        self.steps = steps
+        self.time = clock
+        self.ep_len = cfg.train_episode_length or parts.interface.episode_length or steps
+        feats = parts.interface.features
+        self.goal = [(feats.index(f), int(v)) for f, v in parts.interface.goal if f in feats and v in (0, 1)]
+        self.watch = LearnedWatch(cfg.stable_steps) if until_learned and cfg.conditions else None
+        self.conds = parts.conditions if cfg.conditions else None
+        self.ctx = Ctx(port, port.observe(), 0, cancel, False)
+        self.start = self.ctx.state  # where an episode starts: the goal must be planned from here to count as learned
+        self.top: list[Step] = []
+        self.ep_start = 0
+        self.episodes = 1
+        self.idle = 0
+        self.chain_memo: tuple | None = None  # (key, goal chain): reused while the state and the conditions stand
+
+    def loop(self, cb: TrainCallback) -> str:
+        """Decide and take steps until the budget, a stop rule or a cancel ends the run; why it ended."""
+        ctx, steps = self.ctx, self.steps
+        last_report = 0
+        while ctx.steps < steps and not ctx.cancelled:
+            if self.learned():
+                return "learned"
+            if self.time.spent():
+                return "time"
+            self.next_episode()
+            ctx.limit = min(steps, self.ep_start + self.ep_len)
+            taken = self.decide_and_take()
+            if taken is None:
                 break
-        if reset is not None and ctx.steps - ep_start >= ep_len:
-            ctx.state = start = reset()
-            top.clear()
-            ep_start = ctx.steps
-            episodes += 1
-        ctx.limit = min(steps, ep_start + ep_len) if reset is not None else steps
+            if taken and ctx.steps - last_report >= EVERY:
+                last_report = ctx.steps
+                cb.on_step(ctx.steps, steps)
+        return "budget"
+
+    def learned(self) -> bool:
+        """The until-learned rule, at the steps it looks (:mod:`.stopping`)."""
+        watch, p, ctx = self.watch, self.p, self.ctx
+        if watch is None or not watch.due(ctx.steps):
+            return False
+        keys = [p.conditions.key(a) for a in range(p.interface.n_actions)]
+        return watch.learned(ctx.steps, keys, goal_covered(p.conditions, p.producers, self.goal)) and (
+            not self.cfg.plan_goals or goal_planned(p.conditions, p.interface, self.start, self.goal,
+                                                    self.cfg.plan_support))
+
+    def next_episode(self) -> None:
+        """Reset the world once the episode's steps are spent."""
+        if self.ctx.steps - self.ep_start >= self.ep_len:
+            self.ctx.state = self.start = self.port.reset()
+            self.top.clear()
+            self.ep_start = self.ctx.steps
+            self.episodes += 1
+
+    def decide_and_take(self) -> bool | None:
+        """One decision, taken: ``True`` when it extended the top-level trace, ``False`` when it left no
+        trace (a no-op or an idle skill), ``None`` when the run must stop."""
+        ctx = self.ctx
         before = ctx.state
-        target = None
-        conds = conditions if cfg.conditions else None
-        a = None
-        if cfg.goal_tests and conds is not None and goal:  # taken below as a random primitive step
-            untried = ctx.steps >= steps * cfg.untried_after
-            key = (ctx.state, untried, conds.epoch)  # the chain reads the state and fresh conditions only
-            if chain_memo is None or chain_memo[0] != key:
-                chain_memo = (key, exploration.goal_chain(ctx.state, goal, producers, conds, cfg.goal_test_depth,
-                                                          untried_parents=untried))
-            chain = chain_memo[1]
-            a = exploration.goal_test(rng, ctx.state, chain, conds, cfg.frontier_batch)
-        if a is None and idle < 8 and rng.random() >= cfg.p_random:
-            cands = targets(skills, ctx.state)
-            if cands and goal and cfg.goal_share > 0 and ctx.steps >= steps * cfg.goal_after and rng.random() < cfg.goal_share:
-                cands = [e for e in goal if e in cands] or cands
-            if cands:
-                target = cands[rng.randrange(len(cands))]
-        elif a is None and idle < 8 and cfg.frontier > 0 and conds is not None and rng.random() < cfg.frontier:
-            a, target = exploration.frontier(rng, ctx.state, known, conds, producers)
-            sk = skills.get(target) if target is not None else None
-            if sk is None or not sk.arms:
-                target = None
+        a = self.goal_test()
+        a, target = self.choose(a)
         if target is None:
             if ctx.stopped():
-                break
-            if a is None and cfg.explore_primitives:
-                a = exploration.choose_primitive(rng, ctx.state, known, conds, cfg.prefer_working)
-            if a is None:
-                a = rng.randrange(interface.n_actions)
-            act(ctx, a)
-            idle = 0
-            if ctx.state == before and cfg.skip_noops:
-                continue
-            arms.extend(top, Step(a, before, ctx.state, None), None, True)
-        else:
-            n0 = ctx.steps
-            _, inner = run_skill(target, ctx, 0, [])
-            if ctx.steps == n0:
-                idle += 1
-                continue
-            idle = 0
-            if ctx.state == before and cfg.skip_noops:
-                continue
-            arms.extend(top, Step(skill_element(target), before, ctx.state, inner), None, True)
-        if progress is not None and ctx.steps - last_report >= 100:
-            last_report = ctx.steps
-            progress(ctx.steps, steps)
-    if progress is not None:
-        progress(ctx.steps, steps)
-    return {"steps": ctx.steps, "arms": sum(len(s.arms) for s in skills.values()),
-            "skills": len(skills), "seconds": time.perf_counter() - t0, "cancelled": ctx.cancelled,
-            "episodes": episodes, "stop": "cancelled" if ctx.cancelled else stop}
+                return None
+            return self.take_primitive(a, before)
+        return self.take_skill(target, before)
+
+    def goal_test(self) -> int | None:
+        """An action the goal may need, tried where the state can teach about it (or ``None``)."""
+        cfg, conds, ctx = self.cfg, self.conds, self.ctx
+        if not (cfg.goal_tests and conds is not None and self.goal):
+            return None
+        untried = ctx.steps >= self.steps * cfg.untried_after
+        key = (ctx.state, untried, conds.epoch)  # the chain reads the state and fresh conditions only
+        if self.chain_memo is None or self.chain_memo[0] != key:
+            self.chain_memo = (key, exploration.goal_chain(ctx.state, self.goal, self.p.producers, conds,
+                                                           cfg.goal_test_depth, untried_parents=untried))
+        return exploration.goal_test(self.p.rng, ctx.state, self.chain_memo[1], conds, cfg.frontier_batch)
+
+    def choose(self, a: int | None) -> tuple[int | None, Effect | None]:
+        """The decision: a skill's effect to reach (``target``) or a primitive (``a``, ``None``: drawn later)."""
+        cfg, p, rng, state = self.cfg, self.p, self.p.rng, self.ctx.state
+        if a is not None or self.idle >= 8:
+            return a, None
+        if rng.random() >= cfg.p_random:
+            cands = targets(p.skills, state)
+            if cands and self.goal and cfg.goal_share > 0 and self.ctx.steps >= self.steps * cfg.goal_after \
+                    and rng.random() < cfg.goal_share:
+                cands = [e for e in self.goal if e in cands] or cands
+            return None, (cands[rng.randrange(len(cands))] if cands else None)
+        if cfg.frontier > 0 and self.conds is not None and rng.random() < cfg.frontier:
+            a, target = exploration.frontier(rng, state, p.known, self.conds, p.producers)
+            sk = p.skills.get(target) if target is not None else None
+            return a, (target if sk is not None and sk.arms else None)
+        return None, None
+
+    def take_primitive(self, a: int | None, before: int) -> bool:
+        p, ctx = self.p, self.ctx
+        if a is None and self.cfg.explore_primitives:
+            a = exploration.choose_primitive(p.rng, ctx.state, p.known, self.conds, self.cfg.prefer_working)
+        if a is None:
+            a = p.rng.randrange(p.interface.n_actions)
+        p.act(ctx, a)
+        self.idle = 0
+        if ctx.state == before and self.cfg.skip_noops:
+            return False
+        p.arms.extend(self.top, Step(a, before, ctx.state, None), None, True)
+        return True
+
+    def take_skill(self, target: Effect, before: int) -> bool:
+        ctx = self.ctx
+        n0 = ctx.steps
+        _, inner = self.p.run_skill(target, ctx, 0, [])
+        if ctx.steps == n0:
+            self.idle += 1
+            return False
+        self.idle = 0
+        if ctx.state == before and self.cfg.skip_noops:
+            return False
+        self.p.arms.extend(self.top, Step(skill_element(target), before, ctx.state, inner), None, True)
+        return True
