@@ -38,7 +38,7 @@ from mep_ros.core.stacks.extra import require
 from .skills import SkillCall, SkillClient
 
 #: BehaviorTree.CPP nodes whose timer thread halts a child (and so calls Python): trees with one
-#tick GIL-free
+# tick GIL-free
 TIMER_HALTS = frozenset({"Timeout"})
 
 
@@ -157,11 +157,11 @@ class SkillNodes:
 
 @lru_cache(maxsize=1)
 def _native() -> Any:
-    """The binding's own ``BT::Tree::tickOnce`` / ``haltTree`` as ctypes functions (which release the GIL), or an
-    error text saying why they cannot be had."""
+    """The binding's own ``BT::Tree::tickOnce`` / ``haltTree`` as ctypes functions (which release
+    the GIL), or an error text saying why they cannot be had."""
     import behaviortreepy as bt
 
-    so = bt._behaviortreepy.__file__  # noqa: SLF001
+    so = bt._behaviortreepy.__file__
     try:
         lib = ctypes.CDLL(so)
         tick, halt = lib._ZN2BT4Tree8tickOnceEv, lib._ZN2BT4Tree8haltTreeEv
@@ -178,10 +178,10 @@ def _native() -> Any:
 
 
 def _tree_pointer(tree: Any, abi: bytes) -> int | None:
-    """The ``BT::Tree*`` behind a ``behaviortreepy.Tree`` (pybind11's ``_pybind11_conduit_v1_``), or None."""
-    name = ctypes.create_string_buffer(
-        b"N2BT4TreeE"
-    )  # typeid(BT::Tree).name(): pybind11 finds types by name
+    """The ``BT::Tree*`` behind a ``behaviortreepy.Tree`` (pybind11's ``_pybind11_conduit_v1_``), or
+    None."""
+    # typeid(BT::Tree).name(): pybind11 finds types by name
+    name = ctypes.create_string_buffer(b"N2BT4TreeE")
     type_info = (ctypes.c_void_p * 2)(
         None, ctypes.cast(name, ctypes.c_void_p).value
     )  # {vtable, name}
@@ -195,7 +195,7 @@ def _tree_pointer(tree: Any, abi: bytes) -> int | None:
     )
     capsule = new_capsule(ctypes.addressof(type_info), b"St9type_info", None)
     try:
-        out = tree._pybind11_conduit_v1_(abi, capsule, b"raw_pointer_ephemeral")  # noqa: SLF001
+        out = tree._pybind11_conduit_v1_(abi, capsule, b"raw_pointer_ephemeral")
     except (AttributeError, RuntimeError, TypeError):
         return None
     return None if out is None else get_pointer(out, b"N2BT4TreeE")
@@ -226,9 +226,10 @@ class TreeRunner:
             pointer = None if isinstance(native, str) else _tree_pointer(tree, native[3])
             if pointer is None:
                 raise ConfigError(
-                    "behavior tree: a Timeout halts its child from BehaviorTree.CPP's timer thread, "
-                    "which deadlocks unless the tree is ticked without the GIL, and this "
-                    f"behaviortreepy does not allow it ({native if isinstance(native, str) else 'no conduit'})"
+                    "behavior tree: a Timeout halts its child from BehaviorTree.CPP's timer "
+                    "thread, which deadlocks unless the tree is ticked without the GIL, and this "
+                    "behaviortreepy does not allow it "
+                    f"({native if isinstance(native, str) else 'no conduit'})"
                 )
             import behaviortreepy as bt
 
@@ -313,7 +314,8 @@ def palette(xml: str) -> list[str]:
     model = root.find("TreeNodesModel")
     if root.get("BTCPP_format") != "4" or model is None:
         raise ConfigError(
-            'behavior tree: expected BTCPP_format="4" with a TreeNodesModel (mep library export --bt)'
+            'behavior tree: expected BTCPP_format="4" with a TreeNodesModel '
+            "(mep library export --bt)"
         )
     return [a.get("ID", "") for a in model.findall("Action")]
 
@@ -341,10 +343,10 @@ def load_tree(
         )
     factory = factory if factory is not None else bt.BehaviorTreeFactory()
     nodes.register(factory, skills)
-    nodes._factories.append(factory)  # noqa: SLF001 - the tree's nodes call back through the factory's builders
+    nodes._factories.append(factory)  # the tree's nodes call back through the factory's builders
     try:
         tree = factory.create_tree_from_text(xml)
-    except Exception as e:  # noqa: BLE001 - the bindings raise RuntimeError subclasses of many kinds
+    except Exception as e:  # the bindings raise RuntimeError subclasses of many kinds
         raise ConfigError(
             f"behavior tree: BehaviorTree.CPP refused the tree: {' '.join(str(e).split())[:200]}"
         ) from None

@@ -224,9 +224,9 @@ class ServiceCaller:
             try:
                 self.executor.remove_node(self.node)
                 self.executor.shutdown(timeout_sec=0.5)
-            except Exception:  # noqa: BLE001 - shutting down a dead context
+            except Exception:  # shutting down a dead context
                 pass
             try:
                 self.node.destroy_node()
-            except Exception:  # noqa: BLE001
+            except Exception:
                 pass

@@ -11,7 +11,7 @@ from rclpy.action.client import ClientGoalHandle
 from unique_identifier_msgs.msg import UUID
 
 #: a goal whose response has not come within this many seconds is sent again, same goal id (the wait
-#doubles)
+#: doubles)
 GOAL_RESEND = 1.0
 
 
@@ -74,7 +74,7 @@ class Goal:
         # a copy was rejected: the server has the goal (its answer to the first was lost) or refused
         # it
         elif answers:
-            response = self.client._action_type.Impl.SendGoalService.Response(accepted=True)  # noqa: SLF001
+            response = self.client._action_type.Impl.SendGoalService.Response(accepted=True)
             self.handle, self.assumed = ClientGoalHandle(self.client, self.goal_id, response), True
         elif time.monotonic() >= self._next:
             self._send()

@@ -39,7 +39,7 @@ def train_request(steps: int = 0, until_learned: bool | None = None) -> Any:
 
 
 #: after an action's result, how long a client waits at most for the last step's feedback (sent
-#before it)
+# before it)
 FEEDBACK_GRACE = 2.0
 
 
@@ -114,7 +114,8 @@ class SkillCall:
                     reply=Reply(
                         code=Reply.INTERNAL,
                         message=(
-                            "the skill server no longer keeps this goal's result (asked later than its result_timeout)"
+                            "the skill server no longer keeps this goal's result (asked later than "
+                            "its result_timeout)"
                         ),
                     ),
                     skill=self.skill,
@@ -132,7 +133,7 @@ class SkillCall:
 
     def poll(self, timeout: float = 0.0) -> bool:
         """Process callbacks for up to ``timeout`` s; whether the result has arrived."""
-        with self.client.caller._lock:  # noqa: SLF001 - the caller's executor is shared with the action client
+        with self.client.caller._lock:  # the caller's executor is shared with the action client
             self._advance()
             if self._result is None:
                 self.client.caller.spin_once(timeout)
@@ -156,7 +157,7 @@ class SkillCall:
         """Ask the server to stop this skill at its next step boundary (the result reports what
         ran); from any thread. A goal not yet accepted is cancelled as soon as a later poll sees it
         accepted."""
-        with self.client.caller._lock:  # noqa: SLF001
+        with self.client.caller._lock:
             self._cancel = self._cancel or "wanted"
             if self._goal_handle is None:
                 self.poll(0.0)
@@ -249,21 +250,21 @@ class SkillClient:
     ) -> SkillCall:
         """Start ``skill`` through the ``ExecuteSkill`` action and return at once (see
         :class:`SkillCall`)."""
-        with self.caller._lock:  # noqa: SLF001
+        with self.caller._lock:
             end = time.monotonic() + timeout
             while not self._action.server_is_ready():
                 if time.monotonic() >= end:
                     raise CommunicationError(
-                        f"action {self.caller._full(names.SKILL_SERVER_EXECUTE_SKILL)} "  # noqa: SLF001
+                        f"action {self.caller._full(names.SKILL_SERVER_EXECUTE_SKILL)} "
                         f"is not available (waited {timeout:.1f} s)"
                     )
                 self.caller.spin_once(0.02)
             call = SkillCall(self, skill, None, feedback_cb)
             call._goal = Goal(
                 self._action,
-                ExecuteSkill.Goal(skill=skill, budget=budget, mode=mode),  # noqa: SLF001
+                ExecuteSkill.Goal(skill=skill, budget=budget, mode=mode),
                 feedback_cb=call._on_feedback,
-            )  # noqa: SLF001
+            )
         return call
 
     def propose(
@@ -310,6 +311,6 @@ class SkillClient:
     def close(self) -> None:
         try:
             self._action.destroy()
-        except Exception:  # noqa: BLE001 - shutting down a dead context
+        except Exception:  # shutting down a dead context
             pass
         self.caller.close()

@@ -138,7 +138,7 @@ class GoalExecutor(Node):
                 self.cancel_caller.call(
                     Cancel, names.SKILL_SERVER_CANCEL, timeout=2.0, discovery_timeout=0.5
                 )
-            except Exception as e:  # noqa: BLE001 - the run stops at its next step boundary anyway
+            except Exception as e:  # the run stops at its next step boundary anyway
                 self.get_logger().warning(f"forwarding the cancel to the skill server failed: {e}")
         return running
 
@@ -225,7 +225,8 @@ class GoalExecutor(Node):
             goal = dict(iface.goal)
         if not goal:
             raise ConfigError(
-                "goal: the request's goal is empty, parameter goal is empty and the world has no test goal"
+                "goal: the request's goal is empty, parameter goal is empty and the world has no "
+                "test goal"
             )
         unknown = [f for f in goal if f not in iface.features]
         if unknown:

@@ -279,7 +279,7 @@ class Recorder(Node):
             try:
                 self._subscribe(topic, msgtype, infos)
                 changed = True
-            except Exception as e:  # noqa: BLE001 - one odd topic must not stop the recording
+            except Exception as e:  # one odd topic must not stop the recording
                 self.errors.warn(f"cannot record {topic} ({msgtype}): {e}")
                 self.subs[topic] = None
         if changed:
@@ -386,7 +386,7 @@ class Recorder(Node):
         for seq in write:
             try:
                 self.writer.write(topic, time.time_ns(), serialize_message(by_seq[seq]))
-            except Exception as e:  # noqa: BLE001
+            except Exception as e:
                 self.errors.warn(f"write failed on {topic}: {e}")
 
     def _subscribe(self, topic: str, msgtype: str, infos: list[Any]) -> None:
@@ -462,11 +462,11 @@ class Recorder(Node):
                         record.hint(t.session, int(t.seq))
                     if gaps is not None and not gaps.seen(t.session, int(t.seq)):
                         return  # written from the world's history already
-                except Exception:  # noqa: BLE001 - not a transition after all: recorded as it came
+                except Exception:  # not a transition after all: recorded as it came
                     pass
             try:
                 self.writer.write(_topic, time.time_ns(), data)
-            except Exception as e:  # noqa: BLE001
+            except Exception as e:
                 self.errors.warn(f"write failed on {_topic}: {e}")
 
         self.subs[topic] = self.create_subscription(cls, topic, on_msg, qos, raw=True)
@@ -501,7 +501,7 @@ def _executor() -> Any:
             from rclpy.experimental import EventsExecutor
 
             return EventsExecutor()
-        except Exception:  # noqa: BLE001 - fall back to the standard one
+        except Exception:  # fall back to the standard one
             pass
     from rclpy.executors import SingleThreadedExecutor
 

@@ -114,7 +114,7 @@ class RobotBridge(Node):
         self.busy = True
         try:
             out = await self.link.act(i)
-        except Exception as e:  # noqa: BLE001 - a bug: say so, keep serving
+        except Exception as e:  # a bug: say so, keep serving
             response.reply = reply(Reply.INTERNAL, f"act {request.action}: {type(e).__name__}: {e}")
             return response
         finally:
@@ -145,7 +145,7 @@ class RobotBridge(Node):
         self.busy = True
         try:
             out = await self.link.reset()
-        except Exception as e:  # noqa: BLE001
+        except Exception as e:
             out = None
             response.reply = reply(Reply.INTERNAL, f"reset: {type(e).__name__}: {e}")
         finally:

@@ -187,7 +187,8 @@ class SkillServer(Node):
         if loaded:
             self.get_logger().info(f"loaded library {self.p['library_path']}: {n} skills")
         self.get_logger().info(
-            f"world {iface.name!r} ({iface.n_features} features, {iface.n_actions} actions): {n} skills"
+            f"world {iface.name!r} ({iface.n_features} features, {iface.n_actions} actions): {n} "
+            "skills"
         )
 
     def on_shutdown(self) -> None:

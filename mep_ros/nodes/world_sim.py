@@ -34,7 +34,7 @@ from mep_ros.ros.world.topics import HISTORY_DEPTH, WorldTopics
 NODE_NAME = "world_sim"
 
 #: a slow robot: seconds every world/act takes before it steps (dynamic: may be set while the node
-#runs)
+#: runs)
 STEP_DELAY = Param(
     "step_delay",
     number(

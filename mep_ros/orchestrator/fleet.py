@@ -36,7 +36,7 @@ from .session import Session
 from .supervision import pick_domain_id
 
 #: seconds to wait, after training, for every server to have learned the others' training
-#transitions
+# transitions
 SYNC_TIMEOUT = 120.0
 
 
@@ -171,11 +171,13 @@ class Fleet:
         o = self.options
         t_start = time.monotonic()
         self.say(
-            f"mep run --robots {self.n}: world {o.world}, {o.train_steps} training steps split across "
+            f"mep run --robots {self.n}: world {o.world}, {o.train_steps} training steps split "
+            "across "
             f"{self.n} robots, {o.episodes} episodes each, seed {o.seed}"
         )
         self.say(
-            f"  output {self.dir}  (ROS_DOMAIN_ID={self.domain}, discovery {o.discovery}, namespaces "
+            f"  output {self.dir}  (ROS_DOMAIN_ID={self.domain}, discovery {o.discovery}, "
+            "namespaces "
             f"/robot1../robot{self.n})"
         )
         code = 0

@@ -10,7 +10,7 @@ from mep_msgs_py import names
 from mep_ros.core.errors import ConfigError
 
 #: The default training budget of ``mep run`` / ``mep serve``: until learned, at most this many
-#steps.
+#: steps.
 DEFAULT_TRAIN_CAP = 5000
 
 

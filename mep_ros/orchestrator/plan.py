@@ -152,6 +152,7 @@ def node_commands(opts: Options) -> dict[str, list[str]]:
     """
     if not opts.out:
         raise ConfigError(
-            "node_commands: Options.out must name the run folder (the nodes' library and bag go there)"
+            "node_commands: Options.out must name the run folder (the nodes' library and bag go "
+            "there)"
         )
     return make_plan(opts).commands()

@@ -33,7 +33,8 @@ def train_line(row: dict[str, Any]) -> str:
     """``  trained 300 steps in 2.1 s: 12 skills, 40 arms`` (and why it stopped, when until learned
     or early)."""
     return (
-        f"  trained {row['steps']} steps in {row['seconds']:.1f} s: {row['skills']} skills, {row['arms']} arms"
+        f"  trained {row['steps']} steps in {row['seconds']:.1f} s: {row['skills']} skills, "
+        f"{row['arms']} arms"
         + (f" (stopped: {row['stop']})" if row["until_learned"] or row["stop"] != "budget" else "")
     )
 
@@ -79,7 +80,8 @@ HEADER = f"{'ep':>3} {'success':>7} {'steps':>5} {'calls':>5} {'seconds':>7}  me
 
 def episode_line(row: dict[str, Any], wins: int) -> str:
     return (
-        f"{row['episode']:>3} {'yes' if row['success'] else 'no':>7} {row['steps']:>5} {row['skill_calls']:>5} "
+        f"{row['episode']:>3} {'yes' if row['success'] else 'no':>7} {row['steps']:>5} "
+        f"{row['skill_calls']:>5} "
         f"{row['seconds']:>7.2f}  {row['message'][:60]}   [{wins}/{row['episode'] + 1}]"
     )
 
@@ -135,7 +137,7 @@ def write_results(results: dict[str, Any], directory: Path, plot: bool = True) -
     if plot and results.get("episodes"):
         try:
             plot_results(results, directory / "results.png")
-        except Exception as e:  # noqa: BLE001 - a plot must not fail the run
+        except Exception as e:  # a plot must not fail the run
             return str(e)
     return None
 
@@ -186,7 +188,7 @@ def write_report(directory: Path) -> str:
         return f"report: {out}" + (
             f"  (model graph not drawn: {g['error'][:120]})" if "error" in g else ""
         )
-    except Exception as e:  # noqa: BLE001 - the report must not fail the run
+    except Exception as e:  # the report must not fail the run
         return f"  (no report.html: {type(e).__name__}: {str(e)[:200]})"
 
 

@@ -148,7 +148,8 @@ class Session:
         c = self.dead()
         if c is None:
             return
-        msg = f"{c.name} (pid {c.proc.pid if c.proc else '?'}) died: {c.status()}; last log lines:\n{tail(c.log)}"
+        pid = c.proc.pid if c.proc else "?"
+        msg = f"{c.name} (pid {pid}) died: {c.status()}; last log lines:\n{tail(c.log)}"
         if self.options.restart and c.name in RESTARTABLE and c.restarts < 3:
             self.say(f"\n! {msg}\n! restarting {c.name}")
             self.failures.append(msg)
@@ -402,7 +403,8 @@ class Session:
             + f", seed {o.seed}"
         )
         self.say(
-            f"  output {self.dir}  (ROS_DOMAIN_ID={self.domain}, discovery {o.discovery}, namespace {self.ns})"
+            f"  output {self.dir}  (ROS_DOMAIN_ID={self.domain}, discovery {o.discovery}, "
+            f"namespace {self.ns})"
             + ("  attached to nodes started elsewhere" if self.attach else "")
         )
         code = 0

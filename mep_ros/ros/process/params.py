@@ -113,9 +113,9 @@ def declare(
 
 
 #: rclpy's own parameters that change how a node keeps time: taken at start only.
-#``use_sim_time:=true`` set by a : peer while the node runs would move its ROS clock to /clock: with
-#no /clock its action servers' result : expiry and every timer on that clock stop (the nodes' own
-#housekeeping timers are steady anyway, : :func:`~mep_ros.ros.process.runtime.steady_timer`).
+#: ``use_sim_time:=true`` set by a peer while the node runs would move its ROS clock to /clock: with
+#: no /clock its action servers' result expiry and every timer on that clock stop (the nodes' own
+#: housekeeping timers are steady anyway, :func:`~mep_ros.ros.process.runtime.steady_timer`).
 FIXED_AT_START = ("use_sim_time",)
 
 
@@ -130,8 +130,9 @@ def refuse_timing_changes(node: Node) -> None:
                 return SetParametersResult(
                     successful=False,
                     reason=(
-                        f"{owner}.{c.name}: set at start only (--ros-args -p {c.name}:=...); a change while the node "
-                        "runs is refused (it would move the node's clock to /clock)"
+                        f"{owner}.{c.name}: set at start only (--ros-args -p {c.name}:=...); "
+                        "a change while the node runs is refused (it would move the node's clock "
+                        "to /clock)"
                     ),
                 )
         return SetParametersResult(successful=True)
@@ -142,7 +143,7 @@ def refuse_timing_changes(node: Node) -> None:
 def _override(node: Node, name: str) -> Any:
     """The value given for ``name`` on the command line or in a params file (for error messages)."""
     try:
-        ov = node._parameter_overrides.get(name)  # noqa: SLF001 - rclpy keeps them here; for the error text only
+        ov = node._parameter_overrides.get(name)  # rclpy keeps them here; for the error text only
         return ov.value if ov is not None else None
     except AttributeError:  # pragma: no cover
         return None
@@ -154,10 +155,10 @@ def current(node: Node, param: Param) -> Any:
 
 
 #: How long an action server keeps a finished goal's result for a client that asks for it late.
-#Every : status message of an action carries all kept goals, and a client spends ~13 us per goal per
-#message : turning it into Python (measured, docs/ros.md): rclpy's default of 900 s made a client
-#that ran 80 : skills in a row spend 2.4 ms on each status message. Clients ask for the result when
-#the goal is : accepted (mep_ros.client, rclcpp, the ros2 CLI), so a few seconds of margin suffice.
+#: Every status message of an action carries all kept goals, and a client spends ~13 us per goal per
+#: message turning it into Python (measured, docs/ros.md): rclpy's default of 900 s made a client
+#: that ran 80 skills in a row spend 2.4 ms on each status message. Clients ask for the result when
+#: the goal is accepted (mep_ros.client, rclcpp, the ros2 CLI), so a few seconds of margin suffice.
 RESULT_TIMEOUT = Param(
     "result_timeout",
     number(

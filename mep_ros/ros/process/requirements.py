@@ -25,11 +25,9 @@ PIP = {
     "rosbags": "rosbags",
 }
 #: how the ROS modules come
-ROS = {
-    "rclpy": "source /opt/ros/jazzy/setup.bash, or pip install 'ros-jazzy-rclpy[fastrtps]'",
-    "mep_msgs": "build the interfaces (scripts/run does; a colcon workspace: colcon build, then source "
-    "install/setup.bash)",
-}
+RCLPY = "source /opt/ros/jazzy/setup.bash, or pip install 'ros-jazzy-rclpy[fastrtps]'"
+MEP_MSGS = "build the interfaces (scripts/run does it; a workspace: colcon build, then source)"
+ROS = {"rclpy": RCLPY, "mep_msgs": MEP_MSGS}
 
 #: what every node imports (ROS: rclpy and the interfaces; the core: numpy, world files: PyYAML)
 COMMON = ("rclpy", "mep_msgs", "numpy", "yaml")

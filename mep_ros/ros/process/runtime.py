@@ -27,7 +27,7 @@ from .domain import env_domain_id
 #: the longest error line a node prints (a hostile input must not make a megabyte of log)
 MAX_ERROR = 2000
 #: seconds the ROS teardown after ``on_shutdown`` may take before the process ends anyway (its work
-#is done)
+# is done)
 TEARDOWN_TIMEOUT = 5.0
 
 
@@ -117,7 +117,7 @@ class RateLimitedLog:
 
 
 #: allocations from this size on get their own mapping, returned to the OS when freed (glibc's
-#M_MMAP_THRESHOLD)
+# M_MMAP_THRESHOLD)
 MMAP_THRESHOLD = 256 * 1024
 
 
@@ -178,7 +178,7 @@ def run(
             executor.spin_once(timeout_sec=0.5)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except Exception as e:  # noqa: BLE001 - a bug: show it, exit non-zero, never a silent hang
+    except Exception as e:  # a bug: show it, exit non-zero, never a silent hang
         if not rclpy.ok() or signals.requested:
             # SIGINT/SIGTERM shut the context down while a callback ran (a timer asking the graph, a
             # publish): rcl then raises "context is invalid". That is the requested stop, not a
@@ -194,18 +194,18 @@ def run(
         if node is not None and hasattr(node, "on_shutdown"):
             try:
                 node.on_shutdown()
-            except Exception as e:  # noqa: BLE001
+            except Exception as e:
                 print(f"{node.get_name()}: shutdown error: {e}", file=sys.stderr)
         exit_after_teardown(name, code)
         if executor is not None:
             try:
                 executor.shutdown(timeout_sec=1.0)
-            except Exception:  # noqa: BLE001
+            except Exception:
                 pass
         if node is not None:
             try:
                 node.destroy_node()
-            except Exception:  # noqa: BLE001
+            except Exception:
                 pass
         rclpy.try_shutdown()
     return code
@@ -223,7 +223,8 @@ def exit_after_teardown(name: str, code: int, timeout: float = TEARDOWN_TIMEOUT)
 
     def stuck() -> None:
         print(
-            f"{name}: the ROS teardown did not finish within {timeout:g} s after the node's work was done; "
+            f"{name}: the ROS teardown did not finish within {timeout:g} s after the node's work "
+            "was done; "
             f"exiting with {code}. Where each thread was:",
             file=sys.stderr,
             flush=True,
@@ -267,7 +268,7 @@ class Offload:
                     fut.set_exception(exc)
                 else:
                     fut.set_result(pf.result())
-            except Exception:  # noqa: BLE001 - the executor is gone: a stop, nobody waits for this any more
+            except Exception:  # the executor is gone: a stop, nobody waits for this any more
                 if rclpy.ok() and not signals.requested:
                     raise
 

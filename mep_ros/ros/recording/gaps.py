@@ -21,19 +21,19 @@ from typing import Callable, Iterable
 #: seconds between two looks at the world's newest seq when the topic gave no sign of a loss
 POLL = 2.0
 #: seconds a missing seq is given to come on the topic before it is fetched (copies in flight are
-#not fetched)
+#: not fetched)
 GRACE = 0.5
 #: seconds before a history that did not answer is asked again
 RETRY = 5.0
 #: transitions per ``world/history`` call (the service's MAX_COUNT)
 BATCH = 1000
 #: seqs held above the first missing one before that gap is given up as unrecovered (bounds the
-#memory)
+#: memory)
 MAX_HELD = 200_000
 #: sessions other than the world's remembered (forged ones beyond are just recorded)
 MAX_SESSIONS = 32
 #: seqs remembered per such session, and of those written from the history (their copies may still
-#come)
+#: come)
 MAX_EARLY = 10_000
 
 

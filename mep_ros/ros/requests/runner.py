@@ -114,7 +114,7 @@ class RequestRunner:
             return self.slot.hold(work, before, after, after_failed)
         except ExternalShutdownException:  # the node is stopping (SIGINT/SIGTERM): not a bug
             return refuse(Reply.CANCELLED, f"{what}: stopped, the node is shutting down")
-        except Exception as e:  # noqa: BLE001 - every failure becomes a typed answer; the node keeps serving
+        except Exception as e:  # every failure becomes a typed answer; the node keeps serving
             code = code_of(e)
             if code == Reply.INTERNAL:
                 self.node.get_logger().error(f"{what}: internal error {type(e).__name__}: {e}")
@@ -165,6 +165,7 @@ class BusyWait:
 
     def reason(self) -> str:
         return (
-            f"the skill server stayed busy for {self.waited():.1f} s ({self.tries} tries; parameter "
+            f"the skill server stayed busy for {self.waited():.1f} s ({self.tries} tries; "
+            "parameter "
             f"busy_timeout = {self.timeout:g} s): {self.last}"
         )

@@ -57,7 +57,7 @@ class RequestSlot:
                 if after is not None:
                     try:
                         after()
-                    except Exception as e:  # noqa: BLE001
+                    except Exception as e:
                         if after_failed is not None:
                             after_failed(e)
 

@@ -10,7 +10,7 @@ from typing import Any
 #: the class of ``pkg/srv/T<suffix>``: the service's attribute
 _SRV_PARTS = {"_Request": ("Request",), "_Response": ("Response",), "_Event": ("Event",)}
 #: the class of ``pkg/action/T<suffix>``: the attribute path below the action (through ``Impl`` but
-#for the : goal, result and feedback)
+#: for the goal, result and feedback)
 _ACTION_PARTS = {
     "_SendGoal_Request": ("SendGoalService", "Request"),
     "_SendGoal_Response": ("SendGoalService", "Response"),

@@ -120,7 +120,8 @@ class RobotLink:
                     value = features[i].predicate(getters[i](msg))
                 except (AttributeError, IndexError, TypeError, ValueError) as e:
                     self.bad[i] = (
-                        f"{features[i].field_text} unreadable in the last message ({type(e).__name__}: {e})"
+                        f"{features[i].field_text} unreadable in the last message "
+                        f"({type(e).__name__}: {e})"
                     )
                     continue
                 self.bad.pop(i, None)

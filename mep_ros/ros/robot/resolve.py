@@ -267,7 +267,8 @@ def resolve(spec: RobotSpec) -> ResolvedRobot:
         cls = import_type(f.type, f"{where}.type")
         if f.topic in topic_types and topic_first[f.topic] != f.type:
             raise RobotFileError(
-                f"{where}.type: topic {f.topic} is read as {topic_first[f.topic]} by another feature; "
+                f"{where}.type: topic {f.topic} is read as {topic_first[f.topic]} by another "
+                "feature; "
                 f"one topic has one type"
             )
         topic_types[f.topic], topic_first[f.topic] = cls, f.type
@@ -283,7 +284,8 @@ def resolve(spec: RobotSpec) -> ResolvedRobot:
             "boolean",
         ):
             raise RobotFileError(
-                f"{where}.predicate: {f.predicate} compares numbers but {f.field_text!r} is a {leaf}"
+                f"{where}.predicate: {f.predicate} compares numbers but {f.field_text!r} is a "
+                f"{leaf}"
             )
         getters.append(getter(f.field))
     calls = [_resolve_call(a.call, f"{src}: action {a.name!r}") for a in spec.actions]

@@ -226,7 +226,7 @@ def train_report_msg(r: Mapping[str, Any], skills: Sequence[str], total_steps: i
 
 
 #: ``Train`` request ``stop`` (srv and action goal alike) -> ``until_learned`` of the request (None:
-#the learner's : config decides)
+#: the learner's config decides)
 TRAIN_STOPS = {
     Train.Request.DEFAULT: None,
     Train.Request.FIXED: False,

@@ -40,7 +40,7 @@ EVENT_KINDS = ("arm_created", "arm_refined", "arm_retired", "arm_selected", "ski
 #: execution modes (the values of Execute.Request.DEFAULT, GREEDY, EXPLORE)
 DEFAULT, GREEDY, EXPLORE = 0, 1, 2
 #: the longest skill name quoted in a refusal (mep_msgs_py.values.MAX_TEXT, the longest text a
-#message carries)
+# message carries)
 NAME_SHOWN = 256
 #: skill names listed in an unknown-skill refusal (skill_server/list has them all)
 NAMES_LISTED = 12
@@ -60,7 +60,8 @@ def event_filter(text: str, param: str) -> frozenset[str] | None:
     bad = sorted(kinds - set(EVENT_KINDS))
     if bad:
         raise MepError(
-            f"parameter {param}: unknown event {bad[0]!r}; expected 'all', 'none' or a comma list of "
+            f"parameter {param}: unknown event {bad[0]!r}; expected 'all', 'none' or a comma list "
+            "of "
             f"{', '.join(EVENT_KINDS)}"
         )
     return frozenset(kinds)
@@ -251,7 +252,7 @@ class SkillService:
         if self.event_filter is None or kind in self.event_filter:
             try:
                 self.outputs.event(ev, self.interface.features if self.interface else ())
-            except Exception as e:  # noqa: BLE001 - an event must never break learning
+            except Exception as e:  # an event must never break learning
                 self.log.warn(f"event not published: {e}")
 
     def publish_library(self, force: bool = False) -> None:
@@ -456,7 +457,7 @@ class SkillService:
         """
         try:
             self.learn_queued(10**6)
-        except Exception as e:  # noqa: BLE001 - the library must not be lost to a shutdown race
+        except Exception as e:  # the library must not be lost to a shutdown race
             print(
                 f"skill_server: queued transitions not learned at shutdown ({e}); saving the rest",
                 file=sys.stderr,

@@ -41,7 +41,7 @@ from .port import OwnSteps
 #: topic copies remembered per world until compared with the record (the rest are only hints)
 MAX_PENDING = 20_000
 #: seconds between two history polls of a world that announced nothing (a lost last message is
-#found)
+# found)
 POLL = 2.0
 #: seconds before a world whose history did not answer is asked again
 RETRY = 5.0
@@ -166,7 +166,8 @@ class TransitionIntake:
             self.oversized += 1
             self.rejected += 1
             self.log.warn(
-                f"rejected a message on {where}: {len(data)} bytes, more than the {self.max_bytes} a "
+                f"rejected a message on {where}: {len(data)} bytes, more than the {self.max_bytes} "
+                "a "
                 f"transition of this world can have ({self.oversized} oversized so far)"
             )
             return
@@ -239,7 +240,8 @@ class TransitionIntake:
                 feed.retry_at = now + RETRY
                 feed.retry_key = tuple(self.port.key) if own else ()
                 self.log.warn(
-                    f"{feed.name or 'own world'}: world/history did not answer ({e}); transitions of "
+                    f"{feed.name or 'own world'}: world/history did not answer ({e}); transitions "
+                    "of "
                     f"others wait (asked again in {RETRY:.0f} s)"
                 )
                 return

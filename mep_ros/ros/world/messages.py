@@ -27,7 +27,7 @@ from mep_msgs_py.values import (
 from mep_ros.core.port import WorldInterface
 
 #: Most features and actions a described world may have (a bound on what a peer can make us
-#allocate).
+#: allocate).
 MAX_FEATURES = 100_000
 
 

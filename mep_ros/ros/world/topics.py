@@ -64,7 +64,7 @@ class WorldTopics:
         try:
             self.transitions.publish(transition)
             self.state.publish(state)
-        except Exception as e:  # noqa: BLE001
+        except Exception as e:
             self.log.warn(f"publish failed (a subscriber went away?): {e}")
 
     def on_history(self, request: Any, response: Any) -> Any:
