@@ -22,7 +22,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from mep_ros.core.baselines import FastSim
-from mep_ros.core.planners import get_planner, method_names
+from mep_ros.core.methods import get_method, method_names
 from mep_ros.core.world_file import load_world
 from mep_ros.experiment.runner import DEFAULT_METHODS, DEFAULT_WORLDS, run_seed
 
@@ -79,7 +79,7 @@ def main() -> int:
             work = 0
             inner = 0.0
             for r in range(args.runs):
-                planner = get_planner(m)
+                planner = get_method(m)
                 t0 = time.perf_counter()
                 res = planner.run(world.copy(), run_seed(args.seed, world.name, r))
                 total += time.perf_counter() - t0

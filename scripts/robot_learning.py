@@ -35,7 +35,7 @@ sys.path.insert(0, str(REPO))
 from mep_ros.core.baselines._sim import derive_seed  # noqa: E402
 from mep_ros.core.errors import UnknownNameError  # noqa: E402
 from mep_ros.core.learner import MepAgent  # noqa: E402
-from mep_ros.core.planners import get_planner  # noqa: E402
+from mep_ros.core.methods import get_method  # noqa: E402
 from mep_ros.core.robot_file import load_robot  # noqa: E402
 from mep_ros.core.robot_spec import RobotSpec  # noqa: E402
 from mep_ros.experiment.table import wilson_interval  # noqa: E402
@@ -181,7 +181,7 @@ def _config(variant: str):
     """The learner settings of an MEP method id of the experiment (``mep``,
     ``mep_plus-no_goal_share``, ...)."""
     try:
-        config = getattr(get_planner(variant), "config", None)
+        config = getattr(get_method(variant), "config", None)
     except UnknownNameError as e:
         raise SystemExit(f"--variants: {e}") from None
     if config is None:

@@ -9,7 +9,7 @@ import time
 
 from ..core.errors import ConfigError
 from ..core.learner.stopping import parse_budget
-from ..core.planners import method_names
+from ..core.methods import method_names
 from ..experiment.runner import (
     DEFAULT_METHODS,
     DEFAULT_RUNS,

@@ -2,7 +2,7 @@
 model vs composing skills.
 
 Run *r* on a world: an agent trains as ``mep_plus`` does (5,000 steps, the seeds of
-:class:`~mep_ros.core.learner.planner.MepPlanner`), a goal is drawn from the run seed (2 or 3
+:class:`~mep_ros.core.learner.method.MepMethod`), a goal is drawn from the run seed (2 or 3
 features set to the value they do not have in the initial state, not the world's test goal, and
 reachable: the oracle finds a plan), and three methods pursue it from the initial state on the same
 noisy episode seed within the same budget (twice the world's episode length):
@@ -27,7 +27,7 @@ from typing import Any
 
 from ..core.errors import PlanningError
 from ..core.learner.agent import MepAgent
-from ..core.learner.planner import PLUS_CONFIG
+from ..core.learner.method import PLUS_CONFIG
 from ..core.oracle import OraclePolicy, shortest_plan
 from ..core.port import LocalPort
 from ..core.seeds import derive_seed, mep_seed

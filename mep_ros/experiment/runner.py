@@ -26,7 +26,7 @@ from typing import Any
 
 from ..core.errors import ConfigError, UnknownNameError
 from ..core.params import check_all, integer
-from ..core.planners import (
+from ..core.methods import (
     budgeted_names,
     is_method,
     method_names,

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from ..core.errors import ConfigError
-from ..core.planners import get_planner
+from ..core.methods import get_method
 from ..core.world import World
 from ..core.world_file import load_world, world_from_text
 
@@ -99,7 +99,7 @@ def execute_task(task: Task) -> dict[str, Any]:
         world = _WORLD_CACHE.get(task.world_ref)
         if world is None:
             world = _WORLD_CACHE[task.world_ref] = load_ref(task.world_ref)
-        planner = get_planner(task.method)
+        planner = get_method(task.method)
         result = planner.run(world.copy(), task.seed)
         d = result.to_dict()
         d.pop("world", None)

@@ -9,7 +9,7 @@ import pytest
 from mep_ros.core.baselines import FastSim, MctsConfig, MctsPlanner, QLearningPlanner, RrtConfig, RrtPlanner
 from mep_ros.core.baselines.qlearning import QLearningConfig, _greedy
 from mep_ros.core.errors import ConfigError, UnknownNameError
-from mep_ros.core.planners import REGISTRY, Status, get_planner, method_names
+from mep_ros.core.methods import REGISTRY, Status, get_method, method_names
 from mep_ros.core.seeds import derive_seed, mep_seed
 from mep_ros.core.world_file import load_world, world_from_dict
 
@@ -41,9 +41,9 @@ def test_every_baseline_is_registered():
     names = method_names()
     for m in BASELINES:
         assert m in names and m in REGISTRY
-    assert get_planner("mcts5000").config.simulations == 5000
-    assert get_planner("rrt10000").config.nodes == 10000
-    assert get_planner("qlearning").config == QLearningConfig(20_000, 0.99, 0.1, 0.1)
+    assert get_method("mcts5000").config.simulations == 5000
+    assert get_method("rrt10000").config.nodes == 10000
+    assert get_method("qlearning").config == QLearningConfig(20_000, 0.99, 0.1, 0.1)
 
 
 @pytest.mark.parametrize("method", SOLVERS)
@@ -51,7 +51,7 @@ def test_every_baseline_is_registered():
 def test_baseline_solves_tiny_world(method, consume):
     world = world_from_dict(tiny_dict(consume=consume))
     for seed in range(2):
-        r = get_planner(method).run(world, seed)
+        r = get_method(method).run(world, seed)
         assert r.status is Status.SUCCESS, (method, seed, r)
         assert r.trajectory[-1] == "make_goal"
         assert 4 <= r.steps <= 12
@@ -61,11 +61,11 @@ def test_baseline_solves_tiny_world(method, consume):
 
 
 def test_random_planner_acts_uniformly_and_fails_long_chains(tiny):
-    r = get_planner("random").run(world_from_dict({**tiny_dict(), "episode_length": 3}), 0)
+    r = get_method("random").run(world_from_dict({**tiny_dict(), "episode_length": 3}), 0)
     assert r.status is Status.FAILURE and r.steps == 3  # a 4-step chain cannot be done in 3
     counts = {}
     for seed in range(30):
-        for a in get_planner("random").run(tiny, seed).trajectory:
+        for a in get_method("random").run(tiny, seed).trajectory:
             counts[a] = counts.get(a, 0) + 1
     assert set(counts) == {a.name for a in tiny.actions}
 
@@ -79,7 +79,7 @@ def test_planners_repeat_exactly_under_a_seed(method):
     def make():
         if method == "qlearning":  # fewer episodes: the same code path, a fraction of the time
             return QLearningPlanner(QLearningConfig(episodes=3000))
-        return get_planner(method)
+        return get_method(method)
 
     a = make().run(world, 7).to_dict()
     b = make().run(world, 7).to_dict()
@@ -178,7 +178,7 @@ def test_configs_reject_bad_values():
     with pytest.raises(ConfigError, match=r"^QLearningConfig\.episodes: got True; allowed: an integer >= 0"):
         QLearningConfig(episodes=True)
     with pytest.raises(UnknownNameError, match="mcts7"):
-        get_planner("mcts7")
+        get_method("mcts7")
 
 
 def test_derive_seed_is_stable_and_distinct():

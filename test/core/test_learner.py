@@ -423,9 +423,9 @@ def test_snapshot_is_json():
 
 
 def test_planner_registered_and_runs():
-    from mep_ros.core.planners import get_planner
+    from mep_ros.core.methods import get_method
 
-    p = get_planner("mep")
+    p = get_method("mep")
     r = p.run(chain_world(noise=0.05, n=3), 0)
     assert r.method == "mep" and r.train_steps == 5000
     r2 = p.run(chain_world(noise=0.05, n=3), 0)
@@ -435,10 +435,10 @@ def test_planner_registered_and_runs():
 def test_mep_plus_reaches_the_mining_goal():
     """After 5,000 training steps, mep_plus reaches the necklace in >= 9 of 10 seeds (measured: 100/100),
     within 1.25x the oracle's 13 steps on average (measured 13.2)."""
-    from mep_ros.core.planners import get_planner
+    from mep_ros.core.methods import get_method
 
     w = load_world("mining")
-    p = get_planner("mep_plus")
+    p = get_method("mep_plus")
     runs = [p.run(w, seed) for seed in range(10)]
     wins = [r for r in runs if r.success]
     assert len(wins) >= 9, [(r.status.value, r.steps, r.message) for r in runs]
@@ -449,19 +449,19 @@ def test_mep_plus_reaches_the_mining_goal():
 @pytest.mark.parametrize("world,min_wins", [("mining_v2", 9), ("baking", 9), ("random", 9)])
 def test_mep_plus_reaches_the_other_goals(world, min_wins):
     """mep_plus on the other benchmark worlds (measured at 100 runs: 100 %, 100 %, 100 %)."""
-    from mep_ros.core.planners import get_planner
+    from mep_ros.core.methods import get_method
 
     w = load_world(world)
-    p = get_planner("mep_plus")
+    p = get_method("mep_plus")
     wins = sum(p.run(w, seed).success for seed in range(10))
     assert wins >= min_wins
 
 
 def test_paper_mep_runs_and_reports():
     """The paper's reading stays available as 'mep' and produces a well-formed result."""
-    from mep_ros.core.planners import Status, get_planner
+    from mep_ros.core.methods import Status, get_method
 
-    r = get_planner("mep").run(load_world("mining"), 0)
+    r = get_method("mep").run(load_world("mining"), 0)
     assert r.status in (Status.SUCCESS, Status.FAILURE, Status.GAVE_UP) and r.train_steps == 5000
 
 

@@ -237,10 +237,10 @@ def test_consumed_features_are_the_presumed_condition_until_the_data_speak():
 
 def test_the_consumed_prior_carries_mining_v2_at_300_steps():
     """MiningV2's deep actions rarely work within 300 steps; presuming their consumed ingredients reaches the goal."""
-    from mep_ros.core.learner.planner import MepPlanner
+    from mep_ros.core.learner.method import MepMethod
 
     world = load_world("mining_v2")
-    wins = {on: sum(MepPlanner("x", MepConfig(train_steps=300, consumed_prior=on)).run(world.copy(), seed)
+    wins = {on: sum(MepMethod("x", MepConfig(train_steps=300, consumed_prior=on)).run(world.copy(), seed)
                     .status.value == "success" for seed in range(10)) for on in (True, False)}
     assert wins[True] >= 9 and wins[True] > wins[False], wins
 

@@ -13,7 +13,7 @@ from mep_ros.core.generator import deep_world
 from mep_ros.core.learner import MepAgent, save_library
 from mep_ros.core.learner.preconditions import Condition
 from mep_ros.core.oracle import shortest_plan
-from mep_ros.core.planners import get_planner
+from mep_ros.core.methods import get_method
 from mep_ros.core.port import LocalPort
 from mep_ros.core.stacks.bt import tree_xml
 from mep_ros.core.stacks.export import export_pddl
@@ -229,7 +229,7 @@ def test_bt_tree_ticks_in_behaviortree_cpp():
 
 
 def test_mep_plus_fd_run_reaches_the_goal():
-    res = get_planner("mep_plus_fd").run(load_world("mining"), 5)
+    res = get_method("mep_plus_fd").run(load_world("mining"), 5)
     assert res.status.value == "success", res.message
     assert res.extra["plans"] >= 1 and res.extra["first_plan_length"] >= len(shortest_plan(load_world("mining")))
     json.dumps(res.to_dict())

@@ -252,9 +252,9 @@ def test_training_budgets_make_a_learning_curve(tmp_path, tiny_file, capsys):
                  "--out", str(tmp_path / "bad"), "--no-progress"]) == 1
     assert "--train-steps" in capsys.readouterr().err
     with pytest.raises(UnknownNameError, match="takes no training budget"):
-        from mep_ros.core.planners import get_planner
+        from mep_ros.core.methods import get_method
 
-        get_planner("oracle@100")
+        get_method("oracle@100")
 
 
 def test_an_until_learned_budget_records_each_runs_steps_and_stop_and_the_median(tmp_path, capsys):
@@ -278,12 +278,12 @@ def test_an_until_learned_budget_records_each_runs_steps_and_stop_and_the_median
     assert rows["mep_plus@100"]["train_stops"] == {"budget": 3}
     assert f"train {auto['train_steps_median']:.0f} steps (median), 3 learned" in printed
     assert f"| {auto['train_steps_median']:,.0f} (learned 3) |" in (out / "results.md").read_text()
-    from mep_ros.core.planners import get_planner, split_budget
+    from mep_ros.core.methods import get_method, split_budget
 
     assert split_budget("mep@auto") == ("mep", None, True) and split_budget("mep@auto:9") == ("mep", 9, True)
-    assert get_planner("mep_plus@auto:300").config.until_learned
+    assert get_method("mep_plus@auto:300").config.until_learned
     for bad in ("mep@auto:0", "mep@0", "mep@autox"):
         with pytest.raises(UnknownNameError, match="'auto' or 'auto:CAP'"):
             split_budget(bad)
     with pytest.raises(UnknownNameError, match="does not train until learned"):
-        get_planner("qlearning@auto")
+        get_method("qlearning@auto")

@@ -1,7 +1,7 @@
-"""The baselines of the experiment table, all behind the :class:`~mep_ros.core.planners.Planner` interface.
+"""The baselines of the experiment table, all behind the :class:`~mep_ros.core.methods.Method` interface.
 
 Importing this package registers ``qlearning``, ``mcts100``, ``mcts1000``, ``mcts5000``,
-``rrt1000``, ``rrt10000``, ``oracle`` and ``random`` in :data:`mep_ros.core.planners.REGISTRY`.
+``rrt1000``, ``rrt10000``, ``oracle`` and ``random`` in :data:`mep_ros.core.methods.REGISTRY`.
 """
 
 from __future__ import annotations

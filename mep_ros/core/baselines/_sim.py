@@ -18,7 +18,7 @@ import time
 from typing import Callable
 
 from ..conditions import dnf_holds
-from ..planners import RunResult, Status
+from ..methods import RunResult, Status
 from ..seeds import derive_seed
 from ..world import World
 

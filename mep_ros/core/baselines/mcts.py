@@ -20,7 +20,7 @@ import math
 import random
 
 from ..params import integer, number, settings
-from ..planners import RunResult, register
+from ..methods import RunResult, register
 from ..seeds import derive_seed
 from ..world import World
 from ._sim import ALL_OF, ALWAYS, ANY_BIT, FastSim, evaluate

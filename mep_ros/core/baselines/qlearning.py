@@ -20,7 +20,7 @@ import random
 import time
 
 from ..params import integer, number, settings
-from ..planners import RunResult, register, register_budgeted
+from ..methods import RunResult, register, register_budgeted
 from ..seeds import derive_seed
 from ..world import World
 from ._sim import ALL_OF, ALWAYS, ANY_BIT, FastSim, evaluate

@@ -24,7 +24,7 @@ import random
 import numpy as np
 
 from ..params import integer, number, settings
-from ..planners import RunResult, register
+from ..methods import RunResult, register
 from ..seeds import derive_seed
 from ..world import World
 from ._sim import FastSim, evaluate

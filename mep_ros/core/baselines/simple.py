@@ -11,7 +11,7 @@ import random
 import time
 
 from ..oracle import OraclePolicy
-from ..planners import RunResult, register
+from ..methods import RunResult, register
 from ..seeds import derive_seed
 from ..world import World
 from ._sim import evaluate

@@ -19,8 +19,8 @@ from typing import Any
 
 from ..errors import MepError, PlanningError
 from ..learner.config import MepConfig
-from ..learner.planner import PLUS_CONFIG, eval_port, trained_for_run
-from ..planners import RunResult, Status, register
+from ..learner.method import PLUS_CONFIG, eval_port, trained_for_run
+from ..methods import RunResult, Status, register
 from ..port import WorldPort
 from ..world import World
 from .extra import require

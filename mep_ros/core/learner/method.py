@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from ..errors import MepError
-from ..planners import RunResult, Status, register, register_budgeted
+from ..methods import RunResult, Status, register, register_budgeted
 from ..port import LocalPort
 from ..seeds import mep_seed
 from ..world import World
@@ -48,7 +48,7 @@ def eval_port(world: World, seed: int) -> LocalPort:
 
 
 @dataclass
-class MepPlanner:
+class MepMethod:
     """``run(world, seed) -> RunResult`` for one MEP configuration."""
 
     name: str = "mep"
@@ -81,8 +81,8 @@ class MepPlanner:
                          message=res.message, extra=extra)
 
 
-def _factory(name: str, config: MepConfig) -> Callable[[], MepPlanner]:
-    return lambda: MepPlanner(name, config)
+def _factory(name: str, config: MepConfig) -> Callable[[], MepMethod]:
+    return lambda: MepMethod(name, config)
 
 
 for _name, _config in VARIANTS.items():
@@ -93,13 +93,13 @@ for _name, _config in PAPER_READINGS.items():
     register(f"mep-{_name}")(_factory(f"mep-{_name}", _config))
 
 
-def _budget_factory(name: str, config: MepConfig) -> Callable[..., MepPlanner]:
+def _budget_factory(name: str, config: MepConfig) -> Callable[..., MepMethod]:
     """``name@N`` (N steps), ``name@auto`` (until learned, capped at the variant's ``train_steps``), ``name@auto:CAP``."""
-    def make(steps: int | None, until_learned: bool = False) -> MepPlanner:
+    def make(steps: int | None, until_learned: bool = False) -> MepMethod:
         if not until_learned:
-            return MepPlanner(f"{name}@{steps}", config.replace(train_steps=steps))
+            return MepMethod(f"{name}@{steps}", config.replace(train_steps=steps))
         label = "auto" if steps is None else f"auto:{steps}"
-        return MepPlanner(f"{name}@{label}", config.replace(train_steps=steps or config.train_steps,
+        return MepMethod(f"{name}@{label}", config.replace(train_steps=steps or config.train_steps,
                                                             until_learned=True))
     return make
 

@@ -1,6 +1,6 @@
-"""One interface for every method of the experiment table, and the registry that names them.
+"""The method registry: one interface for every method of the experiment table, and the names.
 
-A :class:`Planner` gets a fresh copy of a world and a seed, does whatever learning it needs
+A :class:`Method` gets a fresh copy of a world and a seed, does whatever learning it needs
 (MEP and Q-learning train; MCTS and RRT plan through the world as a simulator), then runs one
 evaluation episode from the world's initial state within ``episode_length`` primitive steps
 on the real (noisy) environment, and returns a :class:`RunResult`.
@@ -51,7 +51,7 @@ class RunResult:
         return d
 
 
-class Planner(Protocol):
+class Method(Protocol):
     """A method of the table: ``run(world, seed) -> RunResult``."""
 
     name: str
@@ -60,31 +60,31 @@ class Planner(Protocol):
         ...
 
 
-#: method id -> factory of a configured planner
-REGISTRY: dict[str, Callable[[], Planner]] = {}
+#: method id -> factory of a configured method
+REGISTRY: dict[str, Callable[[], Method]] = {}
 
 
-def register(name: str) -> Callable[[Callable[[], Planner]], Callable[[], Planner]]:
-    """Decorator: register a planner factory under ``name``."""
-    def deco(factory: Callable[[], Planner]) -> Callable[[], Planner]:
+def register(name: str) -> Callable[[Callable[[], Method]], Callable[[], Method]]:
+    """Decorator: register a method factory under ``name``."""
+    def deco(factory: Callable[[], Method]) -> Callable[[], Method]:
         REGISTRY[name] = factory
         return factory
     return deco
 
 
 #: method id -> factory of that method given a training budget of primitive steps (method ids ``<id>@<steps>``)
-BUDGETED: dict[str, Callable[..., Planner]] = {}
+BUDGETED: dict[str, Callable[..., Method]] = {}
 #: the budgeted ids that also train until learned (``<id>@auto``, ``<id>@auto:CAP``): ``factory(cap, until_learned=True)``
 UNTIL_LEARNED: set[str] = set()
 BUDGET_SEP = "@"
 
 
-def register_budgeted(name: str, until_learned: bool = False) -> Callable[[Callable[..., Planner]],
-                                                                          Callable[..., Planner]]:
+def register_budgeted(name: str, until_learned: bool = False) -> Callable[[Callable[..., Method]],
+                                                                          Callable[..., Method]]:
     """Decorator: register ``factory(steps)`` so that method id ``name@steps`` trains for ``steps`` primitive steps;
     with ``until_learned``, ``factory(cap, until_learned=True)`` makes ``name@auto`` (cap ``None``: the method's
     default) and ``name@auto:CAP``, which train until learned."""
-    def deco(factory: Callable[..., Planner]) -> Callable[..., Planner]:
+    def deco(factory: Callable[..., Method]) -> Callable[..., Method]:
         BUDGETED[name] = factory
         if until_learned:
             UNTIL_LEARNED.add(name)
@@ -135,8 +135,8 @@ def is_method(name: str) -> bool:
     return base in (UNTIL_LEARNED if until else BUDGETED)
 
 
-def get_planner(name: str) -> Planner:
-    """A new planner for method id ``name`` or ``<id>@<steps>`` (imports the modules that register methods)."""
+def get_method(name: str) -> Method:
+    """A new method for id ``name`` or ``<id>@<steps>`` (imports the modules that register methods)."""
     _load_all()
     base, steps, until = split_budget(name)
     if until:
@@ -164,9 +164,9 @@ def method_names() -> list[str]:
 def _load_all() -> None:
     import importlib
 
-    for mod in PLANNER_MODULES:
+    for mod in METHOD_MODULES:
         importlib.import_module(mod)
 
 
 #: Modules whose import registers methods (baselines, oracle, MEP variants).
-PLANNER_MODULES: list[str] = ["mep_ros.core.learner.planner", "mep_ros.core.baselines", "mep_ros.core.stacks.method"]
+METHOD_MODULES: list[str] = ["mep_ros.core.learner.method", "mep_ros.core.baselines", "mep_ros.core.stacks.method"]
