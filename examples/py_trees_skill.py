@@ -141,9 +141,8 @@ def main(argv: list[str] | None = None) -> int:
             code = 0 if tree.root.status == py_trees.common.Status.SUCCESS else 1
         except KeyboardInterrupt:
             code = 130
-        if (
-            tree.root.status == py_trees.common.Status.RUNNING
-        ):  # --timeout or Ctrl-C: stop (cancel) the running skill
+        # --timeout or Ctrl-C: stop (cancel) the running skill
+        if tree.root.status == py_trees.common.Status.RUNNING:
             tree.root.stop(py_trees.common.Status.INVALID)
         for skill in tree.root.iterate():
             for call in getattr(skill, "cancelled", ()):

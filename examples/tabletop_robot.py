@@ -68,12 +68,13 @@ class Cell:
 
     def reset(self) -> None:
         with self.lock:
+            # parked over the shelf
             self.pose, self.x, self.closed, self.cup = (
                 SHELF,
                 POSES[SHELF],
                 False,
                 TABLE,
-            )  # parked over the shelf
+            )
 
     def grip(self, close: bool) -> tuple[bool, str]:
         """Close the gripper on whatever is under it (True) or open it (False): (success,

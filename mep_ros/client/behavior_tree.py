@@ -76,9 +76,8 @@ class SkillNodes:
     runs: deque[NodeRun] = field(init=False)  # the latest ``keep`` runs, in start order
     _active: dict[int, NodeRun] = field(default_factory=dict)
     _stopped: list[NodeRun] = field(default_factory=list)  # halted or timed out, result not yet in
-    _factories: list[Any] = field(
-        default_factory=list
-    )  # kept alive as long as their trees call back
+    # kept alive as long as their trees call back
+    _factories: list[Any] = field(default_factory=list)
 
     def __post_init__(self) -> None:
         self.runs = deque(maxlen=self.keep)
@@ -182,9 +181,8 @@ def _tree_pointer(tree: Any, abi: bytes) -> int | None:
     None."""
     # typeid(BT::Tree).name(): pybind11 finds types by name
     name = ctypes.create_string_buffer(b"N2BT4TreeE")
-    type_info = (ctypes.c_void_p * 2)(
-        None, ctypes.cast(name, ctypes.c_void_p).value
-    )  # {vtable, name}
+    # {vtable, name}
+    type_info = (ctypes.c_void_p * 2)(None, ctypes.cast(name, ctypes.c_void_p).value)
     # own prototypes: setting argtypes on ctypes.pythonapi's functions would change them for
     # everyone
     new_capsule = ctypes.PYFUNCTYPE(

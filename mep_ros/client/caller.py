@@ -93,8 +93,8 @@ class ServiceCaller:
                 # rclpy raises RCLError / ExternalShutdownException when the context ends mid-spin
                 # (Ctrl-C)
                 raise CommunicationError(
-                    f"{self.node.get_fully_qualified_name()}: the ROS context was shut down "
-                    f"during a call"
+                    f"{self.node.get_fully_qualified_name()}: the ROS context was shut down during "
+                    "a call"
                 ) from None
             finally:
                 self._lock.release()

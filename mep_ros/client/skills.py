@@ -114,8 +114,8 @@ class SkillCall:
                     reply=Reply(
                         code=Reply.INTERNAL,
                         message=(
-                            "the skill server no longer keeps this goal's result (asked later than "
-                            "its result_timeout)"
+                            "the skill server no longer keeps this goal's result (asked later "
+                            "than its result_timeout)"
                         ),
                     ),
                     skill=self.skill,

@@ -221,9 +221,8 @@ class Recorder(Node):
         self.subs: dict[str, Any] = {}
         self.errors = RateLimitedLog(self)
         self.pub_status = self.create_publisher(RecorderStatus, STATUS_TOPIC, LATCHED)
-        steady_timer(
-            self, self.discovery_period, self.discover
-        )  # steady: not stopped by use_sim_time
+        # steady: not stopped by use_sim_time
+        steady_timer(self, self.discovery_period, self.discover)
         self.last_report = 0.0
         steady_timer(self, min(0.1, float(p["flush_period"])), self.tick)
         self.discover()
@@ -237,9 +236,8 @@ class Recorder(Node):
         """Whether ``topic`` (a full name) is to be recorded."""
         if topic in IGNORED or topic == self.resolve_topic_name(STATUS_TOPIC):
             return False
-        if topic.endswith(
-            "/" + WORLD_RECORD
-        ):  # the recorder's own copy of a world's history: never from the wire
+        # the recorder's own copy of a world's history: never from the wire
+        if topic.endswith("/" + WORLD_RECORD):
             return False
         if topic in self.extra or (self.regex is not None and self.regex.fullmatch(topic)):
             return True
@@ -379,9 +377,8 @@ class Recorder(Node):
             return
         by_seq = {int(t.seq): t for t in res.transitions}
         write = gaps.answered(res.session, int(res.first_seq), int(res.last_seq), by_seq)
-        if (
-            write and topic not in self.writer.topics
-        ):  # a world record: its channel once it has a step
+        # a world record: its channel once it has a step
+        if write and topic not in self.writer.topics:
             self.writer.add_topic(topic, TRANSITION_TYPE, [qos_dict(depth=BATCH)])
         for seq in write:
             try:
@@ -444,16 +441,16 @@ class Recorder(Node):
                 self.fetchers[topic] = (gaps, history)
             if self.world_record:
                 record = WorldRecord()
+                # a channel at its 1st step
                 self.fetchers[topic[: -len("transitions")] + "record"] = (
                     record,
                     history,
-                )  # a channel at its 1st step
+                )
 
         def on_msg(data: bytes, _topic: str = topic) -> None:
             if self.writer.max_message_bytes and len(data) > self.writer.max_message_bytes:
-                self.writer.write(
-                    _topic, 0, data
-                )  # refused and counted, never decoded (a flood of big ones is cheap)
+                # refused and counted, never decoded (a flood of big ones is cheap)
+                self.writer.write(_topic, 0, data)
                 return
             if gaps is not None or record is not None:
                 try:

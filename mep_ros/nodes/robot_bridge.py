@@ -80,8 +80,8 @@ class RobotBridge(Node):
         self.get_logger().info(
             f"robot {self.iface.name!r} from {path}: {self.iface.n_features} features, "
             f"{self.iface.n_actions} actions, reset: "
-            f"{'none' if self.robot.spec.reset.none else 'yes'}, session {self.session} "
-            f"(pid {os.getpid()})"
+            f"{'none' if self.robot.spec.reset.none else 'yes'}, session {self.session} (pid "
+            f"{os.getpid()})"
         )
 
     def _state(self) -> Any:

@@ -79,9 +79,8 @@ class SkillServer(Node):
         train_param = next(q for q in learner if q.name == TRAIN_STEPS.name)
         config = MepConfig.from_dict(declare(self, learner))  # ConfigError names the setting
         log = RateLimitedLog(self)
-        slot = (
-            RequestSlot()
-        )  # one request at a time: the runner admits it, the service polls its cancel
+        # one request at a time: the runner admits it, the service polls its cancel
+        slot = RequestSlot()
         self.runner = RequestRunner(self, NODE_NAME, slot)
         self.topics = SkillTopics(self, NODE_NAME)
         # the port's private node carries the transitions subscriptions (drained by the worker in a
@@ -136,9 +135,10 @@ class SkillServer(Node):
             p["result_timeout"],
             callback_group=group,
         )
+        # not on /clock
         steady_timer(
             self, 0.25, self._housekeeping, callback_group=MutuallyExclusiveCallbackGroup()
-        )  # not on /clock
+        )
         self.get_logger().info(f"waiting for the world (world/describe), pid {os.getpid()}")
 
     # ----------------------------------------------------------------------- the world, topics

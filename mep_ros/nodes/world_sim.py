@@ -147,9 +147,8 @@ class WorldSim(Node):
             return response
         delay = current(self, STEP_DELAY)
         if delay > 0:
-            time.sleep(
-                delay
-            )  # a slow robot: the step takes this long (one callback at a time, like its driver)
+            # a slow robot: the step takes this long (one callback at a time, like its driver)
+            time.sleep(delay)
         before = self.world.state
         after, _info = self.world.step(action)
         self.seq += 1

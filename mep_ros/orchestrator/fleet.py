@@ -106,9 +106,8 @@ class Fleet:
             Path(opts.out) if opts.out else Path("runs") / time.strftime("fleet_%Y%m%d_%H%M%S")
         )
         check_out_dir(self.dir, attach)
-        self.domain = (
-            opts.domain_id if opts.domain_id is not None else pick_domain_id()
-        )  # one: they see each other
+        # one: they see each other
+        self.domain = opts.domain_id if opts.domain_id is not None else pick_domain_id()
         self.sessions: list[Session] = [
             RobotSession(replace(ro, domain_id=self.domain), out_stream, attach=attach)
             for ro in robot_options(opts, robots, self.dir)
@@ -172,13 +171,11 @@ class Fleet:
         t_start = time.monotonic()
         self.say(
             f"mep run --robots {self.n}: world {o.world}, {o.train_steps} training steps split "
-            "across "
-            f"{self.n} robots, {o.episodes} episodes each, seed {o.seed}"
+            f"across {self.n} robots, {o.episodes} episodes each, seed {o.seed}"
         )
         self.say(
             f"  output {self.dir}  (ROS_DOMAIN_ID={self.domain}, discovery {o.discovery}, "
-            "namespaces "
-            f"/robot1../robot{self.n})"
+            f"namespaces /robot1../robot{self.n})"
         )
         code = 0
         train_wall = None
@@ -258,6 +255,6 @@ class Fleet:
         if self.results["pooled"]:
             self.say("  fleet: " + report.summary_line(self.results["pooled"], len(pooled)))
         self.say(
-            f"results: {self.dir / 'results.json'}   training wall {train_wall or 0:.1f} s   "
-            f"total {total:.1f} s"
+            f"results: {self.dir / 'results.json'}   training wall {train_wall or 0:.1f} s   total "
+            f"{total:.1f} s"
         )

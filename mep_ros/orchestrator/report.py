@@ -81,8 +81,8 @@ HEADER = f"{'ep':>3} {'success':>7} {'steps':>5} {'calls':>5} {'seconds':>7}  me
 def episode_line(row: dict[str, Any], wins: int) -> str:
     return (
         f"{row['episode']:>3} {'yes' if row['success'] else 'no':>7} {row['steps']:>5} "
-        f"{row['skill_calls']:>5} "
-        f"{row['seconds']:>7.2f}  {row['message'][:60]}   [{wins}/{row['episode'] + 1}]"
+        f"{row['skill_calls']:>5} {row['seconds']:>7.2f}  {row['message'][:60]}   "
+        f"[{wins}/{row['episode'] + 1}]"
     )
 
 

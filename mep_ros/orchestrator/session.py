@@ -85,9 +85,8 @@ class Session:
             src = Path(opts.library)
             if not src.is_file():
                 raise ConfigError(f"--library {opts.library}: no such file")
-            self.library.write_bytes(
-                src.read_bytes()
-            )  # the server loads it at start and saves into the run
+            # the server loads it at start and saves into the run
+            self.library.write_bytes(src.read_bytes())
         self.env = dict(os.environ)
         self.env["ROS_DOMAIN_ID"] = str(self.domain)
         self.env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = opts.discovery
@@ -154,9 +153,8 @@ class Session:
             self.say(f"\n! {msg}\n! restarting {c.name}")
             self.failures.append(msg)
             c.restarts += 1
-            if (
-                c.name == "recorder"
-            ):  # a crashed recorder leaves a bag to recover; record on in a new one
+            # a crashed recorder leaves a bag to recover; record on in a new one
+            if c.name == "recorder":
                 self.bags.append(self.bag)
                 self.bag = self.dir / f"bag_{c.restarts}"
                 c.cmd = self.plan.command("recorder", bag=self.bag)
@@ -247,9 +245,8 @@ class Session:
         from mep_ros.client import train_request
 
         o = self.options
-        request = train_request(
-            steps, True if o.until_learned else None
-        )  # None: the server's parameter
+        # None: the server's parameter
+        request = train_request(steps, True if o.until_learned else None)
         minutes = self.robot.training.minutes if self.robot else 0.0
         if not minutes:
             return self.call(Train, names.SKILL_SERVER_TRAIN, request, o.train_timeout)
@@ -410,9 +407,8 @@ class Session:
         code = 0
         interrupted = False
         self.view = None
-        if (
-            o.view
-        ):  # bound before any node starts: a port in use ends the run here (one line, exit 1)
+        # bound before any node starts: a port in use ends the run here (one line, exit 1)
+        if o.view:
             self.view = report.LiveView(
                 f"mep {what}: {'robot ' + o.robot if o.robot else 'world ' + self.world} (live)",
                 [(k, str(v)) for k, v in self._fields().items() if k != "episodes"],

@@ -11,20 +11,13 @@ import pytest
 from mep_ros.core.errors import BusyError, CommunicationError, LibraryError, MepError, UnknownNameError
 from mep_ros.core.learner import MepConfig
 from mep_ros.core.port import LocalPort
-from mep_ros.core.world_file import world_from_dict
 from mep_ros.ros.skill.autosave import AutosavePolicy
-from mep_ros.ros.skill.service import DEFAULT, EXPLORE, GREEDY, NAME_SHOWN, SkillService, StaticParams, event_filter
+from mep_ros.ros.skill.service import SkillService
+from mep_ros.ros.skill.values import DEFAULT, EXPLORE, GREEDY, NAME_SHOWN, StaticParams, event_filter
+
+from ..kit.worlds import chain_world
 
 pytestmark = pytest.mark.timeout(120)
-
-
-def chain_world(n: int = 3):
-    """f0 <- a0; f_i <- a_i, which needs f_{i-1}: the skill of f_{n-1} is a chain of n actions."""
-    actions = [{"name": "a0", "effects": {"f0": 1}}]
-    actions += [{"name": f"a{i}", "effects": {f"f{i}": 1}, "condition": f"f{i - 1} == 1"} for i in range(1, n)]
-    return world_from_dict({"version": 1, "name": f"chain{n}", "features": [f"f{i}" for i in range(n)],
-                            "actions": actions, "noise": {"model": "none", "p": 0.0}, "episode_length": 4 * n,
-                            "goal": {f"f{n - 1}": 1}})
 
 
 class InProcessPort(LocalPort):

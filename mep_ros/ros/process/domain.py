@@ -30,7 +30,7 @@ def check_domain_id(value: int, what: str = "--domain-id") -> int:
     if not 0 <= int(value) <= MAX_DOMAIN_ID:
         raise ConfigError(
             f"{what} {value}: expected 0..{MAX_DOMAIN_ID} (a higher domain's DDS ports would "
-            f"exceed 65535)"
+            "exceed 65535)"
         )
     return int(value)
 

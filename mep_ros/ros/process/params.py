@@ -130,9 +130,9 @@ def refuse_timing_changes(node: Node) -> None:
                 return SetParametersResult(
                     successful=False,
                     reason=(
-                        f"{owner}.{c.name}: set at start only (--ros-args -p {c.name}:=...); "
-                        "a change while the node runs is refused (it would move the node's clock "
-                        "to /clock)"
+                        f"{owner}.{c.name}: set at start only (--ros-args -p {c.name}:=...); a "
+                        "change while the node runs is refused (it would move the node's clock to "
+                        "/clock)"
                     ),
                 )
         return SetParametersResult(successful=True)

@@ -43,9 +43,8 @@ def _placed(path: str, allowed: list[Path], what: str) -> tuple[Path, list[str]]
         if resolve:
             try:
                 p = os.path.realpath(p)
-            except (
-                OSError
-            ) as e:  # a component changed while it was resolved (readlink of a swapped link)
+            # a component changed while it was resolved (readlink of a swapped link)
+            except OSError as e:
                 raise PathError(
                     f"{what} {str(path)[:200]!r}: changed while it was resolved: {reason(e)}"
                 ) from None

@@ -224,8 +224,7 @@ def exit_after_teardown(name: str, code: int, timeout: float = TEARDOWN_TIMEOUT)
     def stuck() -> None:
         print(
             f"{name}: the ROS teardown did not finish within {timeout:g} s after the node's work "
-            "was done; "
-            f"exiting with {code}. Where each thread was:",
+            f"was done; exiting with {code}. Where each thread was:",
             file=sys.stderr,
             flush=True,
         )

@@ -49,9 +49,8 @@ class RecordGaps:
         self.early: dict[
             str, set[int]
         ] = {}  # seqs of sessions other than the known one, in case one becomes it
-        self.fetched: collections.OrderedDict[int, None] = (
-            collections.OrderedDict()
-        )  # written from the history
+        # written from the history
+        self.fetched: collections.OrderedDict[int, None] = collections.OrderedDict()
         self.known = 0  # the newest seq the world made, as far as known (its history is the truth)
         self.owed = 0  # seqs up to this one may be fetched once ``owed_at`` has passed
         self.owed_at = float("inf")
@@ -82,9 +81,8 @@ class RecordGaps:
             return False
         if seq < self.next_seq:
             return True  # accounted for already: a late or forged copy, recorded as it came
-        if (
-            seq > self.known + 1
-        ):  # the topic skipped seqs: fetched after the grace (unless they come)
+        # the topic skipped seqs: fetched after the grace (unless they come)
+        if seq > self.known + 1:
             self._owe(seq - 1)
         self.known = max(self.known, seq)
         self.held.add(seq)
@@ -108,10 +106,11 @@ class RecordGaps:
                 count += 1
             return (self.next_seq, count)
         if now - self.polled_at >= POLL:
+            # one transition: the answer says the newest seq
             return (
                 self.known + 1 if self.session else 0,
                 1,
-            )  # one transition: the answer says the newest seq
+            )
         return None
 
     def sent(self) -> None:
@@ -139,9 +138,8 @@ class RecordGaps:
         while len(self.fetched) > MAX_EARLY:
             self.fetched.popitem(last=False)
         self.recovered += len(write)
-        if (
-            last_seq > self.known
-        ):  # made, never seen: fetched after the grace unless the copies come
+        # made, never seen: fetched after the grace unless the copies come
+        if last_seq > self.known:
             self._owe(last_seq)
         self.known = (
             last_seq  # the world's own word (a topic copy beyond it was forged or is in flight)
@@ -172,9 +170,8 @@ class RecordGaps:
         self.early.clear()
         self.fetched.clear()
         self.owed, self.owed_at = 0, float("inf")
-        if (
-            self.held
-        ):  # the recording of this session started with its first copy on the topic (what it
+        # the recording of this session started with its first copy on the topic (what it
+        if self.held:
             # missed since and the history no longer holds is counted by the caller)
             self.next_seq, self.known = min(self.held), max(self.held)
             self._owe(self.known)
@@ -228,9 +225,8 @@ class WorldRecord:
         history")."""
         if session == self.session:
             self.hinted = max(self.hinted, seq)
-        elif (
-            self.clock() - self.stranger_at >= GRACE
-        ):  # another session (a restart, or a forger): ask soon
+        # another session (a restart, or a forger): ask soon
+        elif self.clock() - self.stranger_at >= GRACE:
             self.stranger_at, self.polled_at = self.clock(), float("-inf")
 
     def request(self) -> tuple[int, int] | None:
@@ -255,16 +251,14 @@ class WorldRecord:
     ) -> list[int]:
         """The history's answer; the seqs to copy into the record, in order."""
         self.asking, self.polled_at = False, self.clock()
-        if (
-            session != self.session
-        ):  # the world (re)started: its record from the oldest step it holds
+        # the world (re)started: its record from the oldest step it holds
+        if session != self.session:
             if self.session:
                 self.missed += max(0, self.hinted - self.next_seq + 1)
             self.session, self.next_seq, self.hinted = session, first_seq or last_seq + 1, 0
         seqs = sorted(set(seqs))
-        if (
-            seqs and first_seq <= self.next_seq < seqs[0]
-        ):  # a hole in the answer (a history is consecutive)
+        # a hole in the answer (a history is consecutive)
+        if seqs and first_seq <= self.next_seq < seqs[0]:
             first_seq = seqs[0]
         if first_seq > self.next_seq:  # gone from the history before it was asked for
             self.missed += first_seq - self.next_seq

@@ -166,6 +166,5 @@ class BusyWait:
     def reason(self) -> str:
         return (
             f"the skill server stayed busy for {self.waited():.1f} s ({self.tries} tries; "
-            "parameter "
-            f"busy_timeout = {self.timeout:g} s): {self.last}"
+            f"parameter busy_timeout = {self.timeout:g} s): {self.last}"
         )

@@ -268,8 +268,7 @@ def resolve(spec: RobotSpec) -> ResolvedRobot:
         if f.topic in topic_types and topic_first[f.topic] != f.type:
             raise RobotFileError(
                 f"{where}.type: topic {f.topic} is read as {topic_first[f.topic]} by another "
-                "feature; "
-                f"one topic has one type"
+                "feature; one topic has one type"
             )
         topic_types[f.topic], topic_first[f.topic] = cls, f.type
         leaf = walk_path(cls, f.field, f.field_text, f.type, f"{where}.field")

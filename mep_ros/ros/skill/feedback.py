@@ -1,10 +1,12 @@
-"""Per-step feedback at a bounded rate: at most one message every ``period`` seconds, the last step
-always sent."""
+"""Per-step feedback of an execution at a bounded rate: at most one message every ``period`` s,
+the last step always sent."""
 
 from __future__ import annotations
 
 import time
-from typing import Any, Callable
+from typing import Any, Callable, Sequence
+
+from .values import StepFeedback
 
 
 class FeedbackThrottle:
@@ -52,3 +54,21 @@ class FeedbackThrottle:
             self.last = self.clock()
             self.sent += 1
             self.send(make())
+
+
+class ExecutionSteps:
+    """An execution's ``on_step`` callback: what ran so far (``done`` steps, the ``arm``) and each
+    step's :class:`~mep_ros.ros.skill.values.StepFeedback` offered to ``throttle``."""
+
+    def __init__(self, budget: int, actions: Sequence[str], throttle: FeedbackThrottle) -> None:
+        self.budget, self.actions, self.throttle = budget, actions, throttle
+        self.done = 0
+        self.arm: list[str] = []
+
+    def __call__(
+        self, done: int, action: int, arm: Sequence[str], element: str, state: int
+    ) -> None:
+        names = tuple(arm)
+        self.done, self.arm = done, list(names)
+        name = self.actions[action]
+        self.throttle.offer(lambda: StepFeedback(done, self.budget, name, element, names, state))

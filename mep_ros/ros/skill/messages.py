@@ -60,7 +60,7 @@ def skill_result_msg(
 
 
 def step_feedback_msg(f: Any, n_features: int) -> ExecuteSkill.Feedback:
-    """An ``execute_skill`` feedback of a :class:`~mep_ros.ros.skill.service.StepFeedback`."""
+    """An ``execute_skill`` feedback of a :class:`~mep_ros.ros.skill.values.StepFeedback`."""
     return ExecuteSkill.Feedback(
         steps_done=int(f.steps_done),
         budget=int(f.budget),

@@ -11,7 +11,7 @@ from mep_ros.core.params import choice, flag, integer, number, specs, text
 from mep_ros.ros.process.params import RESULT_TIMEOUT, Param, current
 from mep_ros.ros.process.paths import ALLOWED_DIRS_DOC, allowed_dirs, confine
 
-from .service import EVENT_KINDS, StaticParams, event_filter
+from .values import EVENT_KINDS, StaticParams, event_filter
 
 #: execute_skill feedback rate (read at each execution)
 FEEDBACK_PERIOD = Param(

@@ -6,7 +6,7 @@ node, an in-process port over a :mod:`mep_ros.core` world in the tests), a reque
 (:class:`~mep_ros.ros.requests.slot.RequestSlot`, shared with the node's runner), a save policy
 (:class:`~mep_ros.ros.skill.autosave.AutosavePolicy`) and the collaborators of
 :mod:`mep_ros.ros.skill.collaborators` (outputs, log, dynamic parameters, intake). It takes and
-returns plain values (states as bitsets, dicts, :class:`Execution`); the node
+returns plain values (states as bitsets, dicts, :mod:`~mep_ros.ros.skill.values`); the node
 (:mod:`mep_ros.nodes.skill_server`) converts messages (:mod:`mep_ros.ros.skill.messages`) and wires
 endpoints to it. Every method that reads the world runs on the caller's thread and polls ``cancel``
 at step boundaries.
@@ -16,94 +16,32 @@ from __future__ import annotations
 
 import sys
 import time
-from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Sequence
+from typing import Any, Callable
 
 from mep_ros.core.errors import BusyError, CommunicationError, MepError, UnknownNameError
-from mep_ros.core.learner import MepAgent, MepConfig
-from mep_ros.core.learner.agent import ExecutionResult
+from mep_ros.core.learner import ExecutionResult, MepAgent, MepConfig
 from mep_ros.core.port import LivePort, WorldInterface
 from mep_ros.core.stacks.export import pddl_texts
 from mep_ros.core.stacks.pddl import learned_model
-from mep_ros.ros.process.paths import allowed_dirs
 from mep_ros.ros.requests.slot import RequestSlot
 
 from .autosave import AutosavePolicy
 from .collaborators import DynamicParams, FixedParams, Intake, Log, NoOutputs, Outputs, QuietLog
-from .feedback import FeedbackThrottle
+from .feedback import ExecutionSteps, FeedbackThrottle
 from .library import LibraryFile
-from .training import CallbackList, Outage, train_through_outages
-
-#: the SkillEvent kinds a learner emits
-EVENT_KINDS = ("arm_created", "arm_refined", "arm_retired", "arm_selected", "skill_executed")
-#: execution modes (the values of Execute.Request.DEFAULT, GREEDY, EXPLORE)
-DEFAULT, GREEDY, EXPLORE = 0, 1, 2
-#: the longest skill name quoted in a refusal (mep_msgs_py.values.MAX_TEXT, the longest text a
-# message carries)
-NAME_SHOWN = 256
-#: skill names listed in an unknown-skill refusal (skill_server/list has them all)
-NAMES_LISTED = 12
-
-Cancel = Callable[[], bool]
-
-
-def event_filter(text: str, param: str) -> frozenset[str] | None:
-    """The events to publish of a parameter's text ('all' = None, 'none', or a comma list of
-    EVENT_KINDS)."""
-    text = text.strip()
-    if text == "all":
-        return None
-    if text == "none":
-        return frozenset()
-    kinds = {e.strip() for e in text.split(",") if e.strip()}
-    bad = sorted(kinds - set(EVENT_KINDS))
-    if bad:
-        raise MepError(
-            f"parameter {param}: unknown event {bad[0]!r}; expected 'all', 'none' or a comma list "
-            "of "
-            f"{', '.join(EVENT_KINDS)}"
-        )
-    return frozenset(kinds)
-
-
-@dataclass(frozen=True)
-class StaticParams:
-    """The parameters a skill service reads once (the node's static parameters of the same
-    names)."""
-
-    seed: int = 0
-    library_path: str = ""
-    allowed: Sequence[Path] = field(default_factory=lambda: allowed_dirs(""))
-    execute_budget: int = 0
-    outage_timeout: float = 60.0
-    library_period: float = 2.0
-    events: frozenset[str] | None = None
-    train_events: frozenset[str] | None = frozenset({"arm_created", "arm_refined", "arm_retired"})
-    max_train_steps: int = 10**7
-
-
-@dataclass(frozen=True)
-class StepFeedback:
-    """One step of an execution, as its feedback reports it."""
-
-    steps_done: int
-    budget: int
-    action: str
-    element: str
-    arm: tuple[str, ...]
-    state: int
-
-
-@dataclass(frozen=True)
-class Execution:
-    """One execution: the learner's result, its budget and duration, and the error that stopped it
-    (if any)."""
-
-    result: ExecutionResult
-    budget: int
-    seconds: float
-    error: CommunicationError | None = None
+from .training import CallbackList, Outage, TrainingSaves, train_through_outages
+from .values import (
+    DEFAULT,
+    EXPLORE,
+    GREEDY,
+    NAME_SHOWN,
+    NAMES_LISTED,
+    Cancel,
+    Execution,
+    StaticParams,
+    StepFeedback,
+)
 
 
 def arm_count(agent: MepAgent) -> int:
@@ -149,8 +87,7 @@ class SkillService:
         self.last_library = -float("inf")
         self.library_due = False
 
-    # ----------------------------------------------------------------------- the world and the
-    # learner
+    # -------------------------------------------------------------------- the world and the learner
     def connect(self, port: LivePort) -> bool:
         """Serve the world behind ``port``: the library at ``library_path`` when present, else a new
         learner; the intake learns others' steps of that world from now on.
@@ -243,8 +180,7 @@ class SkillService:
             self.autosave.changed(n)
         return n
 
-    # ----------------------------------------------------------------------- events, snapshots,
-    # feedback
+    # ------------------------------------------------------------------ events, snapshots, feedback
     def _on_event(self, ev: dict[str, Any]) -> None:
         kind = str(ev.get("event", ""))
         if kind == "arm_created":
@@ -314,30 +250,14 @@ class SkillService:
         """
         agent, port = self._ready()
         self.check(skill, mode)
-        prefer = None
-        if action:
-            if action not in port.interface.actions:
-                raise UnknownNameError(
-                    f"execute {skill[:NAME_SHOWN]!r}: world {port.interface.name!r} has no "
-                    f"action {action[:NAME_SHOWN]!r}"
-                )
-            prefer = port.interface.actions.index(action)
+        prefer = self._action_index(skill, action)
         cancel = cancel or self.cancelled
         t0 = self.clock()
         start_state = port.refresh()
         budget = self.budget(budget)
         self.outputs.feedback("execute", 0, budget, skill)
-        actions = port.interface.actions
-        ran: list[Any] = [0, []]  # steps and arm so far (the result of an interrupted execution)
         throttle = FeedbackThrottle(self.params.feedback_period(), on_step, self.clock)
-
-        def step(done: int, action: int, arm: Sequence[str], element: str, state: int) -> None:
-            names = tuple(arm)
-            ran[0], ran[1] = done, list(names)
-            throttle.offer(
-                lambda: StepFeedback(done, budget, actions[action], element, names, state)
-            )
-
+        steps = ExecutionSteps(budget, port.interface.actions, throttle)
         error = None
         try:
             r = agent.execute(
@@ -346,23 +266,32 @@ class SkillService:
                 budget,
                 cancel=cancel,
                 greedy=self.greedy(mode),
-                on_step=step,
+                on_step=steps,
                 prefer=prefer,
             )
         except CommunicationError as e:
             error = e
-            message = (
-                f"{skill}: step {ran[0] + 1} failed, execution stopped after {ran[0]} steps: {e}"
-            )
+            n = steps.done
+            message = f"{skill}: step {n + 1} failed, execution stopped after {n} steps: {e}"
             self.log.warning(f"execution failed: {message}")
-            r = ExecutionResult(
-                skill, False, int(ran[0]), start_state, port.observe(), ran[1], message
-            )
+            r = ExecutionResult(skill, False, n, start_state, port.observe(), steps.arm, message)
         finally:
             throttle.flush()  # the last step's feedback always goes out, before the result
         self.autosave.changed(int(r.steps))
         self.outputs.feedback("execute", r.steps, budget, f"{skill}: {r.message}")
         return Execution(r, budget, self.clock() - t0, error)
+
+    def _action_index(self, skill: str, action: str) -> int | None:
+        """The index of the primitive ``action`` a goal plan chose ('' = None: the skill picks)."""
+        if not action:
+            return None
+        iface = self.interface
+        if action not in iface.actions:
+            raise UnknownNameError(
+                f"execute {skill[:NAME_SHOWN]!r}: world {iface.name!r} has no "
+                f"action {action[:NAME_SHOWN]!r}"
+            )
+        return iface.actions.index(action)
 
     def propose(self, skill: str, mode: int = DEFAULT) -> tuple[int, dict[str, Any]]:
         """The world's current state and what ``execute(skill, mode=mode)`` would run first there
@@ -378,9 +307,8 @@ class SkillService:
         model = learned_model(port.interface, agent.preconditions)
         try:
             return pddl_texts(model, port.refresh(), goal[:2048], port.interface.goal, durative)
-        except (
-            UnknownNameError
-        ) as e:  # a goal feature, not a skill: a bad request, not an unknown skill
+        # a goal feature, not a skill: a bad request, not an unknown skill
+        except UnknownNameError as e:
             raise MepError(str(e)) from None
 
     # ----------------------------------------------------------------------- training
@@ -407,9 +335,8 @@ class SkillService:
         saves = TrainingSaves(self.autosave, self.publish_library, self.maybe_autosave)
         callbacks = CallbackList(self._train_feedback, on_progress, saves)
         port.refresh()
-        self.event_filter = (
-            self.static.train_events
-        )  # a training selects and executes ~4 times per step
+        # a training selects and executes ~4 times per step
+        self.event_filter = self.static.train_events
         try:
             r = train_through_outages(
                 agent, port, steps, callbacks, cancel or self.cancelled, until, self.outage
@@ -464,28 +391,3 @@ class SkillService:
                 flush=True,
             )
         return self.save()
-
-
-class TrainingSaves:
-    """A training's callback that publishes the snapshot (``publish(force)``, at its own rate) and
-    saves the library when due (``save_if_due()``), counting the steps as changes in ``autosave``;
-    :meth:`done` counts the last ones and publishes the final snapshot."""
-
-    def __init__(
-        self,
-        autosave: AutosavePolicy,
-        publish: Callable[[bool], None],
-        save_if_due: Callable[[], None],
-    ) -> None:
-        self.autosave, self.publish, self.save_if_due = autosave, publish, save_if_due
-        self.saved_at = 0
-
-    def __call__(self, done: int, _total: int) -> None:
-        self.publish(False)
-        self.autosave.changed(done - self.saved_at)
-        self.saved_at = done
-        self.save_if_due()
-
-    def done(self, steps: int) -> None:
-        self.autosave.changed(steps - self.saved_at)
-        self.publish(True)

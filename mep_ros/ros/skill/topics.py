@@ -59,7 +59,7 @@ class GoalChannel:
         return self.slot.cancel_event.is_set() or self.goal_handle.is_cancel_requested
 
     def step(self, feedback: Any) -> None:
-        """An execution's step feedback (a :class:`~mep_ros.ros.skill.service.StepFeedback`)."""
+        """An execution's step feedback (a :class:`~mep_ros.ros.skill.values.StepFeedback`)."""
         self.goal_handle.publish_feedback(messages.step_feedback_msg(feedback, self.n_features))
 
 

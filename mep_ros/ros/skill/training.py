@@ -16,6 +16,7 @@ from mep_ros.core.errors import CommunicationError
 from mep_ros.core.learner import MepAgent
 from mep_ros.core.port import LivePort
 
+from .autosave import AutosavePolicy
 from .collaborators import Log, Outputs
 
 Cancel = Callable[[], bool]
@@ -70,9 +71,8 @@ def train_through_outages(
     total = {"steps": 0, "interruptions": 0}
     t0 = outage.clock()
 
-    def overall(
-        done: int, _part: int
-    ) -> None:  # progress of the whole training, across resumptions
+    # progress of the whole training, across resumptions
+    def overall(done: int, _part: int) -> None:
         progress(total["steps"] + done, steps)
 
     while True:
@@ -105,3 +105,28 @@ def train_through_outages(
         r["seconds"] = outage.clock() - t0
         r["interruptions"] = total["interruptions"]
         return r
+
+
+class TrainingSaves:
+    """A training's callback that publishes the snapshot (``publish(force)``, at its own rate) and
+    saves the library when due (``save_if_due()``), counting the steps as changes in ``autosave``;
+    :meth:`done` counts the last ones and publishes the final snapshot."""
+
+    def __init__(
+        self,
+        autosave: AutosavePolicy,
+        publish: Callable[[bool], None],
+        save_if_due: Callable[[], None],
+    ) -> None:
+        self.autosave, self.publish, self.save_if_due = autosave, publish, save_if_due
+        self.saved_at = 0
+
+    def __call__(self, done: int, _total: int) -> None:
+        self.publish(False)
+        self.autosave.changed(done - self.saved_at)
+        self.saved_at = done
+        self.save_if_due()
+
+    def done(self, steps: int) -> None:
+        self.autosave.changed(steps - self.saved_at)
+        self.publish(True)

@@ -66,9 +66,8 @@ class OfflineIntake:
         self.iface = iface
         self.max_bytes = max_transition_bytes(iface.n_features)
         self.learned: dict[tuple[str, int], Any] = {}  # (session, seq) -> step, from the record
-        self.conflicts: set[tuple[str, int]] = (
-            set()
-        )  # seqs the record itself holds twice, differently
+        # seqs the record itself holds twice, differently
+        self.conflicts: set[tuple[str, int]] = set()
         self.copies: list[tuple[tuple[str, int], tuple[int, int, int]]] = []
         self.refused: Counter[str] = Counter()
         self.confirmed = 0  # topic copies the record has, the same

@@ -68,9 +68,8 @@ class WorldFeed:
         # record
         self.pending: dict[int, tuple[tuple[int, int, int], int]] = {}
         self.arrivals = 0  # topic copies of ``session`` read so far (orders them against a fetch)
-        self.strangers: collections.Counter[str] = (
-            collections.Counter()
-        )  # messages of other sessions
+        # messages of other sessions
+        self.strangers: collections.Counter[str] = collections.Counter()
         self.retry_at = 0.0
         self.retry_key: tuple[
             int, ...
@@ -138,9 +137,8 @@ class TransitionIntake:
         for feed, sub in zip(self.feeds, self.subs):
             with sub.handle:
                 while n < limit:
-                    taken = sub.handle.take_message(
-                        self.msg_type, True
-                    )  # raw: the size is checked first
+                    # raw: the size is checked first
+                    taken = sub.handle.take_message(self.msg_type, True)
                     if taken is None:
                         break
                     self._hint(feed, taken[0])
@@ -167,8 +165,7 @@ class TransitionIntake:
             self.rejected += 1
             self.log.warn(
                 f"rejected a message on {where}: {len(data)} bytes, more than the {self.max_bytes} "
-                "a "
-                f"transition of this world can have ({self.oversized} oversized so far)"
+                f"a transition of this world can have ({self.oversized} oversized so far)"
             )
             return
         try:
@@ -213,9 +210,8 @@ class TransitionIntake:
             # its history did not answer lately (the own world: unless its acts were answered since)
             return
         keys = self.port.own if own else OwnSteps()  # a peer's steps are never ours
-        if (
-            own and self.port.session != feed.session
-        ):  # the port adopted a restarted world: read it from its start
+        # the port adopted a restarted world: read it from its start
+        if own and self.port.session != feed.session:
             self._restart(feed, self.port.session, 1)
         latest = max(feed.hint, int(self.port.key[1]) if own else 0)
         ask = bool(feed.strangers) or not feed.session or now - feed.polled_at >= POLL
@@ -231,9 +227,8 @@ class TransitionIntake:
                 count = next(
                     (k for k in range(span) if (feed.session, feed.next_seq + k) in keys), span
                 )
-            asked = (
-                feed.arrivals
-            )  # copies read up to here were published before the world answers this
+            # copies read up to here were published before the world answers this
+            asked = feed.arrivals
             try:
                 r = feed.fetch(feed.next_seq, min(count, limit))
             except CommunicationError as e:
@@ -241,8 +236,7 @@ class TransitionIntake:
                 feed.retry_key = tuple(self.port.key) if own else ()
                 self.log.warn(
                     f"{feed.name or 'own world'}: world/history did not answer ({e}); transitions "
-                    "of "
-                    f"others wait (asked again in {RETRY:.0f} s)"
+                    f"of others wait (asked again in {RETRY:.0f} s)"
                 )
                 return
             feed.polled_at, ask = now, False
@@ -253,9 +247,8 @@ class TransitionIntake:
                     return
                 self._restart(feed, r.session, int(r.first_seq))
             self._settle_strangers(feed)
-            if (
-                r.first_seq > feed.next_seq
-            ):  # dropped by DDS and gone from the history: counted, not silent
+            # dropped by DDS and gone from the history: counted, not silent
+            if r.first_seq > feed.next_seq:
                 for s in range(feed.next_seq, int(r.first_seq)):
                     if not keys.claim((feed.session, s)):
                         feed.unrecovered += 1
@@ -263,9 +256,8 @@ class TransitionIntake:
                 feed.next_seq = int(r.first_seq)
             for msg in r.transitions:
                 limit -= self._learn_one(feed, agent, msg, keys)
-            if (
-                feed.hint > r.last_seq
-            ):  # announced before the fetch, never made by the world: forged
+            # announced before the fetch, never made by the world: forged
+            if feed.hint > r.last_seq:
                 # (a copy read while the fetch was under way may be of a step made after the world
                 # answered)
                 ahead = [s for s, (_, n) in feed.pending.items() if s > r.last_seq and n <= asked]

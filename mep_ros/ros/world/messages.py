@@ -79,8 +79,8 @@ def interface_of(msg: Any) -> WorldInterface:
     features = [_text(f, f"description.features[{i}]") for i, f in enumerate(msg.features)]
     if len(features) > MAX_FEATURES or len(msg.actions) > MAX_FEATURES:
         raise MessageError(
-            f"description: {len(features)} features, {len(msg.actions)} actions; "
-            f"at most {MAX_FEATURES} each"
+            f"description: {len(features)} features, {len(msg.actions)} actions; at most "
+            f"{MAX_FEATURES} each"
         )
     if len(set(features)) != len(features):
         raise MessageError("description.features: duplicate feature names")

@@ -197,9 +197,8 @@ class RosWorldPort:
             self.refused += 1
             self.last_refusal = res.reply.message[:200]
             return self.state
-        if (
-            res.reply.code == Reply.WORLD_ERROR
-        ):  # the robot got the command but did not answer in time
+        # the robot got the command but did not answer in time
+        if res.reply.code == Reply.WORLD_ERROR:
             self.refused += 1
             self.last_refusal = res.reply.message[:200]
         elif res.reply.code != Reply.OK:

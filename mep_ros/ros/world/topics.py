@@ -76,9 +76,8 @@ class WorldTopics:
         response.last_seq = int(h[-1].seq) if h else 0
         count = min(int(request.max_count) or History.Request.MAX_COUNT, History.Request.MAX_COUNT)
         if h:
-            start = (
-                max(int(request.from_seq), response.first_seq) - response.first_seq
-            )  # seqs are consecutive
+            # seqs are consecutive
+            start = max(int(request.from_seq), response.first_seq) - response.first_seq
             if start < len(h):
                 response.transitions = list(itertools.islice(h, start, start + count))
         response.reply = reply(Reply.OK, "")
