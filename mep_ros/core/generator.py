@@ -15,7 +15,7 @@ from __future__ import annotations
 import numpy as np
 
 from .errors import ConfigError, MepError
-from .params import check_all, describe, integer, number, settings
+from .params import check_all, checked_dataclass, describe, integer, number
 from .world import World
 from .world_file import world_from_dict
 
@@ -92,7 +92,7 @@ def wide_world_dict(features: int, actions: int, seed: int, name: str | None = N
     }
 
 
-@settings
+@checked_dataclass
 class DeepOptions:
     """The options of :func:`deep_world_dict` (also the ``mep worlds generate --deep`` options)."""
 

@@ -3,7 +3,7 @@
 Every setting of the package is declared once as a :class:`Spec` built by :func:`integer`,
 :func:`number`, :func:`flag`, :func:`choice` or :func:`text`, and checked by it:
 
-- a class decorated with :func:`settings` declares its fields as specs and becomes a frozen
+- a class decorated with :func:`checked_dataclass` declares its fields as specs and becomes a frozen
   dataclass that validates every field on construction (``MepConfig``, the baselines' configs,
   the deep world generator's options);
 - a function or a mutable object checks its values with :func:`check_all` against a mapping of
@@ -148,7 +148,7 @@ def text(default: str, doc: str) -> Spec:
     return Spec("str", default, doc)
 
 
-def settings(cls: type) -> type:
+def checked_dataclass(cls: type) -> type:
     """Make ``cls`` a frozen dataclass whose class attributes that are :class:`Spec` are its validated fields.
 
     Construction (and ``dataclasses.replace``) checks every field with :func:`validate`, then runs
@@ -169,7 +169,7 @@ def settings(cls: type) -> type:
 
 
 def specs(owner: type | Mapping[str, Spec]) -> dict[str, Spec]:
-    """The specs of a :func:`settings` class's fields, or the mapping itself."""
+    """The specs of a :func:`checked_dataclass` class's fields, or the mapping itself."""
     if isinstance(owner, Mapping):
         return dict(owner)
     return {f.name: f.metadata[SPEC_KEY] for f in dataclasses.fields(owner) if SPEC_KEY in f.metadata}
@@ -182,19 +182,19 @@ def check_all(owner: str, declared: Mapping[str, Spec], values: Mapping[str, Any
 
 
 def validate(obj: Any) -> None:
-    """Check every field of the :func:`settings` instance ``obj`` (owner: its class name)."""
+    """Check every field of the :func:`checked_dataclass` instance ``obj`` (owner: its class name)."""
     declared = specs(type(obj))
     check_all(type(obj).__name__, declared, {n: getattr(obj, n) for n in declared})
 
 
 def describe(owner: type | Mapping[str, Spec]) -> list[dict[str, Any]]:
-    """Every setting of a :func:`settings` class (or mapping of specs) as a row: name, kind, default, allowed, doc,
+    """Every setting of a :func:`checked_dataclass` class (or mapping of specs) as a row: name, kind, default, allowed, doc,
     min, max, choices (``min``/``max`` None: unbounded; an open bound is only in ``allowed``)."""
     return [s.row(name) for name, s in specs(owner).items()]
 
 
 def from_mapping(cls: type, d: Any) -> Any:
-    """``cls(**d)`` for a :func:`settings` class: unknown keys refused by name, numbers coerced (:meth:`Spec.coerce`)."""
+    """``cls(**d)`` for a :func:`checked_dataclass` class: unknown keys refused by name, numbers coerced (:meth:`Spec.coerce`)."""
     if not isinstance(d, Mapping):
         raise ConfigError(f"{cls.__name__}: expected a mapping, got {type(d).__name__}")
     declared = specs(cls)

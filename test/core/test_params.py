@@ -1,4 +1,4 @@
-"""The one settings validator (mep_ros.core.params): each rule, the one message shape, describe, settings classes."""
+"""The one settings validator (mep_ros.core.params): each rule, the one message shape, describe, checked dataclasses."""
 
 from __future__ import annotations
 
@@ -10,13 +10,13 @@ import pytest
 from mep_ros.core.errors import ConfigError
 from mep_ros.core.params import (
     check_all,
+    checked_dataclass,
     choice,
     describe,
     flag,
     from_mapping,
     integer,
     number,
-    settings,
     text,
 )
 
@@ -86,9 +86,9 @@ def test_coerce_only_where_nothing_is_lost():
     assert flag(True, "x").coerce(1) == 1
 
 
-@settings
+@checked_dataclass
 class _Demo:
-    """A settings class as the package declares them."""
+    """A checked dataclass as the package declares them."""
 
     n: int = integer(2, "count", min=1)
     rate: float = number(0.5, "rate", min=0.0, max=1.0)

@@ -19,7 +19,7 @@ from __future__ import annotations
 import math
 import random
 
-from ..params import integer, number, settings
+from ..params import checked_dataclass, integer, number
 from ..methods import RunResult, register
 from ..seeds import derive_seed
 from ..world import World
@@ -29,7 +29,7 @@ from ._sim import ALL_OF, ALWAYS, ANY_BIT, FastSim, evaluate
 C_UCT = 1.0 / math.sqrt(2.0)
 
 
-@settings
+@checked_dataclass
 class MctsConfig:
     """Settings of :class:`MctsPlanner`."""
 

@@ -19,14 +19,14 @@ from __future__ import annotations
 import random
 import time
 
-from ..params import integer, number, settings
+from ..params import checked_dataclass, integer, number
 from ..methods import RunResult, register, register_budgeted
 from ..seeds import derive_seed
 from ..world import World
 from ._sim import ALL_OF, ALWAYS, ANY_BIT, FastSim, evaluate
 
 
-@settings
+@checked_dataclass
 class QLearningConfig:
     """Settings of :class:`QLearningPlanner` (defaults: the seed paper's)."""
 

@@ -23,7 +23,7 @@ import random
 
 import numpy as np
 
-from ..params import integer, number, settings
+from ..params import checked_dataclass, integer, number
 from ..methods import RunResult, register
 from ..seeds import derive_seed
 from ..world import World
@@ -32,7 +32,7 @@ from ._sim import FastSim, evaluate
 _M64 = (1 << 64) - 1
 
 
-@settings
+@checked_dataclass
 class RrtConfig:
     """Settings of :class:`RrtPlanner`."""
 

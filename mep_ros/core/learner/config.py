@@ -3,7 +3,7 @@
 ``MepConfig()`` is ``mep_plus``, the learner the skill server runs by default;
 :meth:`MepConfig.paper` is the paper's reading (``mep``). Every field carries its allowed range
 (or choices) in its :class:`~mep_ros.core.params.Spec`, and construction validates all of them from that
-one declaration (:func:`mep_ros.core.params.settings`), with errors naming the parameter, the value given
+one declaration (:func:`mep_ros.core.params.checked_dataclass`), with errors naming the parameter, the value given
 and what is allowed.
 :meth:`MepConfig.from_dict` / :meth:`MepConfig.to_dict` carry it through ROS parameters and the
 library file. See ``docs/learner.md`` for what each mechanism does and what it measured.
@@ -16,13 +16,13 @@ from collections.abc import Mapping
 from typing import Any
 
 from ..model_plan import PLAN_SUPPORT
-from ..params import choice, describe, flag, from_mapping, integer, number, settings
+from ..params import checked_dataclass, choice, describe, flag, from_mapping, integer, number
 
 #: Names of the success models :func:`mep_ros.core.learner.models.make_model` understands.
 SUCCESS_MODELS = ("svm", "logistic", "beta")
 
 
-@settings
+@checked_dataclass
 class MepConfig:
     """Settings of a :class:`~mep_ros.core.learner.agent.MepAgent`; the defaults are ``mep_plus``.
 
