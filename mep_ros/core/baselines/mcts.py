@@ -19,8 +19,8 @@ from __future__ import annotations
 import math
 import random
 
-from ..params import checked_dataclass, integer, number
 from ..methods import RunResult, register
+from ..params import checked_dataclass, integer, number
 from ..seeds import derive_seed
 from ..world import World
 from ._sim import ALL_OF, ALWAYS, ANY_BIT, FastSim, evaluate

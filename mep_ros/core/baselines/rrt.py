@@ -23,8 +23,8 @@ import random
 
 import numpy as np
 
-from ..params import checked_dataclass, integer, number
 from ..methods import RunResult, register
+from ..params import checked_dataclass, integer, number
 from ..seeds import derive_seed
 from ..world import World
 from ._sim import FastSim, evaluate

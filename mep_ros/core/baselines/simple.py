@@ -10,8 +10,8 @@ from __future__ import annotations
 import random
 import time
 
-from ..oracle import OraclePolicy
 from ..methods import RunResult, register
+from ..oracle import OraclePolicy
 from ..seeds import derive_seed
 from ..world import World
 from ._sim import evaluate
