@@ -25,7 +25,6 @@ from pathlib import Path
 from typing import Any
 
 from ..core.errors import ConfigError, UnknownNameError
-from ..core.params import check_all, integer
 from ..core.methods import (
     budgeted_names,
     is_method,
@@ -33,6 +32,7 @@ from ..core.methods import (
     split_budget,
     until_learned_names,
 )
+from ..core.params import check_all, integer
 from ..core.seeds import derive_seed
 from ..core.world import World
 from .paper import PAPER_METHODS, PAPER_WORLDS

@@ -12,8 +12,8 @@ from mep_ros.core.errors import ConfigError, MepError, PlanningError, UnknownNam
 from mep_ros.core.generator import deep_world
 from mep_ros.core.learner import MepAgent, save_library
 from mep_ros.core.learner.preconditions import Condition
-from mep_ros.core.oracle import shortest_plan
 from mep_ros.core.methods import get_method
+from mep_ros.core.oracle import shortest_plan
 from mep_ros.core.port import LocalPort
 from mep_ros.core.stacks.bt import tree_xml
 from mep_ros.core.stacks.export import export_pddl
