@@ -2,8 +2,10 @@
 
 Files:
 
-- :mod:`.graph`: the learned model as a Graphviz graph against the world's true conditions
-  (``mep library export --out lib.png``);
+- :mod:`.conditions`: the learned model as plain data: each action's learned and true condition,
+  feature depths, which features to draw;
+- :mod:`.graph`: that model as a Graphviz graph against the world's true conditions
+  (``mep library export --out lib.png``), drawn by :mod:`.dot`;
 - :mod:`.run_data`: what a run's report shows, gathered from its folder (results.json, bag,
   library);
 - :mod:`.messages`: the mep messages a report reads, as plain data;

@@ -204,7 +204,9 @@ class LiveState:
     def graph(self) -> dict[str, Any]:
         """The model graph of the newest snapshot's conditions, drawn again only when they
         changed."""
-        from .graph import learned_conditions, model_graph, svg_inline, true_conditions
+        from .conditions import learned_conditions, true_conditions
+        from .dot import svg_inline
+        from .graph import model_graph
 
         with self.lock:
             key = json.dumps(self.conditions, sort_keys=True)

@@ -35,8 +35,8 @@ FORMS = {0: "unknown", 1: "all", 2: "any", 3: "none"}
 
 
 def snapshot_conditions(msg: Any) -> list[dict[str, Any]]:
-    """The learned conditions of a snapshot as rows :func:`mep_ros.report.graph.learned_conditions`
-    reads."""
+    """The learned conditions of a snapshot as rows
+    :func:`mep_ros.report.conditions.learned_conditions` reads."""
     return [
         {
             "action": str(c.action),

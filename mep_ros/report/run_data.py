@@ -217,7 +217,8 @@ def library_graph(
     from mep_ros.core.port import WorldInterface
     from mep_ros.core.world_file import load_world
 
-    from .graph import agent_graph, svg_inline
+    from .dot import svg_inline
+    from .graph import agent_graph
 
     if not library.is_file():
         return {"error": f"no library at {library}"}

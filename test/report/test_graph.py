@@ -13,7 +13,9 @@ from mep_ros.cli import main as mep
 from mep_ros.core.learner import MepAgent, MepConfig, load_library, save_library
 from mep_ros.core.port import LocalPort, WorldInterface
 from mep_ros.core.world_file import load_world, world_from_text
-from mep_ros.report.graph import COLOURS, Learned, agent_graph, have_dot, model_graph, render
+from mep_ros.report.conditions import Learned
+from mep_ros.report.dot import have_dot, render
+from mep_ros.report.graph import COLOURS, agent_graph, model_graph
 
 #: Graphviz's dot draws PNG and SVG (.ci/run installs it when root; there, MEP_REQUIRE_ROOT_TESTS=1 turns the skip
 #: into a failure)
