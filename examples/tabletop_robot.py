@@ -4,27 +4,17 @@ and a shelf.
 
 This process stands for a robot that is not ours to change: it knows nothing of mep. Its API:
 
-========================  =============================
-============================================== name                      type
-what ========================  =============================
-============================================== ``gripper/grip``          std_srvs/srv/SetBool
-close on what is under the gripper (true; success
-                                                         false if it closed on nothing) or open
-                                                         (false)
-``arm/move``              test_msgs/action/Fibonacci     move the arm to pose ``order`` (0 home, 1
-cup,
-                                                         2 shelf); a long motion with feedback
-``cell/reset``            std_srvs/srv/Trigger           arm parked over the shelf, gripper open,
-cup back
-                                                         on the table
-``joint_states``          sensor_msgs/msg/JointState     ``arm_slide`` position (m, noisy),
-``finger``
-                                                         opening (m); all topics at ``rate`` Hz
-``cup/in_gripper``        std_msgs/msg/Bool              the cup detector in the gripper (flickers)
-``shelf/weight``          std_msgs/msg/Float64           the shelf's scale in kg (noisy)
-``safety/area_clear``     std_msgs/msg/Bool              false while a person is in the cell
-========================  =============================
-==============================================
+- ``gripper/grip`` (std_srvs/srv/SetBool): close on what is under the gripper (true; success false
+  if it closed on nothing) or open (false);
+- ``arm/move`` (test_msgs/action/Fibonacci): move the arm to pose ``order`` (0 home, 1 cup,
+  2 shelf); a long motion with feedback;
+- ``cell/reset`` (std_srvs/srv/Trigger): arm parked over the shelf, gripper open, cup back on the
+  table;
+- ``joint_states`` (sensor_msgs/msg/JointState): ``arm_slide`` position (m, noisy), ``finger``
+  opening (m); all topics at ``rate`` Hz;
+- ``cup/in_gripper`` (std_msgs/msg/Bool): the cup detector in the gripper (flickers);
+- ``shelf/weight`` (std_msgs/msg/Float64): the shelf's scale in kg (noisy);
+- ``safety/area_clear`` (std_msgs/msg/Bool): false while a person is in the cell.
 
 Hidden physics decides success: closing the gripper grasps the cup only if the arm is at the cup
 and the cup is on the table (and then 90 % of the time); opening it drops a held cup, onto the
@@ -47,6 +37,16 @@ import sys
 import threading
 import time
 from typing import Any
+
+import rclpy
+from rclpy.action import ActionServer
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
+from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Bool, Float64
+from std_srvs.srv import SetBool, Trigger
+from test_msgs.action import Fibonacci
 
 HOME, CUP, SHELF = 0, 1, 2
 POSES = {HOME: 0.0, CUP: 1.0, SHELF: 2.0}
@@ -123,142 +123,133 @@ class Cell:
             }
 
 
+class TabletopRobot(Node):
+    """The robot's ROS face."""
+
+    def __init__(self) -> None:
+        super().__init__("tabletop_robot")
+        self.declare_parameter("seed", 0)
+        self.declare_parameter("latency", 0.02)
+        self.declare_parameter("motion_time", 0.06)
+        self.declare_parameter("rate", 100.0)
+        self.declare_parameter("grasp_p", 0.9)
+        self.declare_parameter("move_p", 0.95)
+        self.declare_parameter("flicker", 0.01)
+        self.cell = Cell(
+            int(self._value("seed")),
+            float(self._value("grasp_p")),
+            float(self._value("move_p")),
+            float(self._value("flicker")),
+        )
+        self.latency = float(self.get_parameter("latency").value)
+        self.motion_time = float(self.get_parameter("motion_time").value)
+        self.counts = {"gripper/grip": 0, "arm/move": 0, "cell/reset": 0}
+        self.mute_weight = False
+        self.group = ReentrantCallbackGroup()
+        # the gripper's service and the panel that takes it away share one exclusive group:
+        # rclpy sends a response after the callback returns, and a service destroyed in between
+        # makes the executor raise InvalidHandle out of spin (the robot died when the panel came
+        # during a grip)
+        self.gripper_group = MutuallyExclusiveCallbackGroup()
+        self.pub_joints = self.create_publisher(JointState, "joint_states", 10)
+        self.pub_cup = self.create_publisher(Bool, "cup/in_gripper", 10)
+        self.pub_weight = self.create_publisher(Float64, "shelf/weight", 10)
+        self.pub_clear = self.create_publisher(Bool, "safety/area_clear", 10)
+        self.gripper_srv = self._gripper_service()
+        self.create_service(Trigger, "cell/reset", self.on_reset, callback_group=self.group)
+        self.arm = ActionServer(
+            self, Fibonacci, "arm/move", self.on_move, callback_group=self.group
+        )
+        self.create_service(SetBool, "sim/intrusion", self.on_intrusion, callback_group=self.group)
+        self.create_service(
+            SetBool, "sim/gripper_offline", self.on_offline, callback_group=self.gripper_group
+        )
+        self.create_service(SetBool, "sim/mute_weight", self.on_mute, callback_group=self.group)
+        self.create_service(Trigger, "sim/counts", self.on_counts, callback_group=self.group)
+        self.create_timer(
+            1.0 / float(self.get_parameter("rate").value),
+            self.publish,
+            callback_group=self.group,
+        )
+
+    def _gripper_service(self) -> Any:
+        return self.create_service(
+            SetBool, "gripper/grip", self.on_gripper, callback_group=self.gripper_group
+        )
+
+    def _value(self, name: str) -> Any:
+        return self.get_parameter(name).value
+
+    def _wait(self) -> None:
+        time.sleep(self.latency * (0.5 + self.cell.rng.random()))
+
+    def publish(self) -> None:
+        r = self.cell.readings()
+        js = JointState(name=["arm_slide", "finger"], position=[r["x"], r["finger"]])
+        js.header.stamp = self.get_clock().now().to_msg()
+        self.pub_joints.publish(js)
+        self.pub_cup.publish(Bool(data=r["in_gripper"]))
+        if not self.mute_weight:
+            self.pub_weight.publish(Float64(data=r["weight"]))
+        self.pub_clear.publish(Bool(data=r["area_clear"]))
+
+    def on_gripper(self, req: SetBool.Request, res: SetBool.Response) -> SetBool.Response:
+        self.counts["gripper/grip"] += 1
+        self._wait()
+        res.success, res.message = self.cell.grip(bool(req.data))
+        return res
+
+    def on_reset(self, req: Trigger.Request, res: Trigger.Response) -> Trigger.Response:
+        self.counts["cell/reset"] += 1
+        self._wait()
+        self.cell.reset()
+        res.success, res.message = True, "cell reset"
+        return res
+
+    def on_move(self, goal_handle: Any) -> Any:
+        self.counts["arm/move"] += 1
+        target = int(goal_handle.request.order)
+        self._wait()
+        result = Fibonacci.Result()
+        start = self.cell.start_move(target)
+        if start is None:
+            goal_handle.abort()
+            return result
+        steps = 4
+        for k in range(1, steps + 1):
+            time.sleep(self.motion_time / steps)
+            self.cell.move_step(target, start, k / steps)
+            goal_handle.publish_feedback(Fibonacci.Feedback(sequence=list(range(k))))
+        goal_handle.succeed()
+        result.sequence = [target]
+        return result
+
+    def on_intrusion(self, req: SetBool.Request, res: SetBool.Response) -> SetBool.Response:
+        self.cell.intrusion = bool(req.data)
+        res.success = True
+        return res
+
+    def on_offline(self, req: SetBool.Request, res: SetBool.Response) -> SetBool.Response:
+        if req.data and self.gripper_srv is not None:
+            self.destroy_service(self.gripper_srv)
+            self.gripper_srv = None
+        elif not req.data and self.gripper_srv is None:
+            self.gripper_srv = self._gripper_service()
+        res.success = True
+        return res
+
+    def on_mute(self, req: SetBool.Request, res: SetBool.Response) -> SetBool.Response:
+        self.mute_weight = bool(req.data)
+        res.success = True
+        return res
+
+    def on_counts(self, req: Trigger.Request, res: Trigger.Response) -> Trigger.Response:
+        res.success, res.message = True, json.dumps(self.counts)
+        return res
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the demo robot until Ctrl-C / SIGTERM."""
-    import rclpy
-    from rclpy.action import ActionServer
-    from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
-    from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
-    from rclpy.node import Node
-    from sensor_msgs.msg import JointState
-    from std_msgs.msg import Bool, Float64
-    from std_srvs.srv import SetBool, Trigger
-    from test_msgs.action import Fibonacci
-
-    class TabletopRobot(Node):
-        """The robot's ROS face."""
-
-        def __init__(self) -> None:
-            super().__init__("tabletop_robot")
-            self.declare_parameter("seed", 0)
-            self.declare_parameter("latency", 0.02)
-            self.declare_parameter("motion_time", 0.06)
-            self.declare_parameter("rate", 100.0)
-            self.declare_parameter("grasp_p", 0.9)
-            self.declare_parameter("move_p", 0.95)
-            self.declare_parameter("flicker", 0.01)
-            value = lambda name: self.get_parameter(name).value
-            self.cell = Cell(
-                int(value("seed")),
-                float(value("grasp_p")),
-                float(value("move_p")),
-                float(value("flicker")),
-            )
-            self.latency = float(self.get_parameter("latency").value)
-            self.motion_time = float(self.get_parameter("motion_time").value)
-            self.counts = {"gripper/grip": 0, "arm/move": 0, "cell/reset": 0}
-            self.mute_weight = False
-            self.group = ReentrantCallbackGroup()
-            # the gripper's service and the panel that takes it away share one exclusive group:
-            # rclpy sends a response after the callback returns, and a service destroyed in between
-            # makes the executor raise InvalidHandle out of spin (the robot died when the panel came
-            # during a grip)
-            self.gripper_group = MutuallyExclusiveCallbackGroup()
-            self.pub_joints = self.create_publisher(JointState, "joint_states", 10)
-            self.pub_cup = self.create_publisher(Bool, "cup/in_gripper", 10)
-            self.pub_weight = self.create_publisher(Float64, "shelf/weight", 10)
-            self.pub_clear = self.create_publisher(Bool, "safety/area_clear", 10)
-            self.gripper_srv = self._gripper_service()
-            self.create_service(Trigger, "cell/reset", self.on_reset, callback_group=self.group)
-            self.arm = ActionServer(
-                self, Fibonacci, "arm/move", self.on_move, callback_group=self.group
-            )
-            self.create_service(
-                SetBool, "sim/intrusion", self.on_intrusion, callback_group=self.group
-            )
-            self.create_service(
-                SetBool, "sim/gripper_offline", self.on_offline, callback_group=self.gripper_group
-            )
-            self.create_service(SetBool, "sim/mute_weight", self.on_mute, callback_group=self.group)
-            self.create_service(Trigger, "sim/counts", self.on_counts, callback_group=self.group)
-            self.create_timer(
-                1.0 / float(self.get_parameter("rate").value),
-                self.publish,
-                callback_group=self.group,
-            )
-
-        def _gripper_service(self) -> Any:
-            return self.create_service(
-                SetBool, "gripper/grip", self.on_gripper, callback_group=self.gripper_group
-            )
-
-        def _wait(self) -> None:
-            time.sleep(self.latency * (0.5 + self.cell.rng.random()))
-
-        def publish(self) -> None:
-            r = self.cell.readings()
-            js = JointState(name=["arm_slide", "finger"], position=[r["x"], r["finger"]])
-            js.header.stamp = self.get_clock().now().to_msg()
-            self.pub_joints.publish(js)
-            self.pub_cup.publish(Bool(data=r["in_gripper"]))
-            if not self.mute_weight:
-                self.pub_weight.publish(Float64(data=r["weight"]))
-            self.pub_clear.publish(Bool(data=r["area_clear"]))
-
-        def on_gripper(self, req: SetBool.Request, res: SetBool.Response) -> SetBool.Response:
-            self.counts["gripper/grip"] += 1
-            self._wait()
-            res.success, res.message = self.cell.grip(bool(req.data))
-            return res
-
-        def on_reset(self, req: Trigger.Request, res: Trigger.Response) -> Trigger.Response:
-            self.counts["cell/reset"] += 1
-            self._wait()
-            self.cell.reset()
-            res.success, res.message = True, "cell reset"
-            return res
-
-        def on_move(self, goal_handle: Any) -> Any:
-            self.counts["arm/move"] += 1
-            target = int(goal_handle.request.order)
-            self._wait()
-            result = Fibonacci.Result()
-            start = self.cell.start_move(target)
-            if start is None:
-                goal_handle.abort()
-                return result
-            steps = 4
-            for k in range(1, steps + 1):
-                time.sleep(self.motion_time / steps)
-                self.cell.move_step(target, start, k / steps)
-                goal_handle.publish_feedback(Fibonacci.Feedback(sequence=list(range(k))))
-            goal_handle.succeed()
-            result.sequence = [target]
-            return result
-
-        def on_intrusion(self, req: SetBool.Request, res: SetBool.Response) -> SetBool.Response:
-            self.cell.intrusion = bool(req.data)
-            res.success = True
-            return res
-
-        def on_offline(self, req: SetBool.Request, res: SetBool.Response) -> SetBool.Response:
-            if req.data and self.gripper_srv is not None:
-                self.destroy_service(self.gripper_srv)
-                self.gripper_srv = None
-            elif not req.data and self.gripper_srv is None:
-                self.gripper_srv = self._gripper_service()
-            res.success = True
-            return res
-
-        def on_mute(self, req: SetBool.Request, res: SetBool.Response) -> SetBool.Response:
-            self.mute_weight = bool(req.data)
-            res.success = True
-            return res
-
-        def on_counts(self, req: Trigger.Request, res: Trigger.Response) -> Trigger.Response:
-            res.success, res.message = True, json.dumps(self.counts)
-            return res
-
     rclpy.init(args=argv)
     node = TabletopRobot()
     executor = MultiThreadedExecutor(num_threads=4)

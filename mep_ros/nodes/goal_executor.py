@@ -206,17 +206,9 @@ class GoalExecutor(Node):
             )
         )
 
-    def _pursue(
-        self,
-        goal_msg: Sequence[Any],
-        budget: int,
-        on_feedback: Callable[[Any], None] | None,
-        cancel: Callable[[], bool],
-    ) -> GoalResult:
-        """The goal run (worker thread)."""
-        t0 = time.perf_counter()
-        self.runs += 1
-        iface, desc = describe(self.caller, timeout=5.0)
+    def _goal_of(self, goal_msg: Sequence[Any], iface: Any) -> dict[str, int]:
+        """The goal of a run: the request's, else parameter ``goal``, else the world's test goal
+        (ConfigError when there is none, or it names a feature the world does not have)."""
         if goal_msg:
             goal = assignment(goal_msg, iface.features, "goal")
         elif self.p["goal"].strip():
@@ -231,18 +223,29 @@ class GoalExecutor(Node):
         unknown = [f for f in goal if f not in iface.features]
         if unknown:
             raise ConfigError(f"goal: world {iface.name!r} has no feature {unknown[0]!r}")
+        return goal
+
+    def _pursue(
+        self,
+        goal_msg: Sequence[Any],
+        budget: int,
+        on_feedback: Callable[[Any], None] | None,
+        cancel: Callable[[], bool],
+    ) -> GoalResult:
+        """The goal run (worker thread)."""
+        t0 = time.perf_counter()
+        self.runs += 1
+        iface, desc = describe(self.caller, timeout=5.0)
+        goal = self._goal_of(goal_msg, iface)
         max_steps = int(budget) or self.p["max_steps"] or int(iface.episode_length)
         feats, n = iface.features, iface.n_features
         lits = [(feats.index(f), int(v)) for f, v in goal.items()]
         start = values_to_bits(desc.state, n, "description.state")
         busy = BusyWait(self.p["busy_timeout"])
-        failure: list[
-            tuple[int, str]
-        ] = []  # the code and message of a run the server ended (BUSY, an error)
-
-        failed: list[
-            tuple[int, int]
-        ] = []  # (planned action, state) of calls that did not reach their effect
+        # the code and message of a run the server ended (BUSY, an error)
+        failure: list[tuple[int, str]] = []
+        # (planned action, state) of calls that did not reach their effect
+        failed: list[tuple[int, int]] = []
 
         def stopped(run: GoalRun) -> str | None:
             if cancel():

@@ -33,23 +33,23 @@ import time
 from typing import Any, Sequence
 
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message, serialize_message
 
 from mep_msgs.msg import RecorderStatus, Transition
 from mep_msgs.srv import History
-from mep_msgs_py.qos import HINTS, LATCHED, LOSSLESS
+from mep_msgs_py.qos import LATCHED
 from mep_msgs_py.values import stamp
 from mep_ros.bag.types import MEP_TOPICS, WORLD_RECORD, suffix_of
 from mep_ros.bag.types import message_class as get_message
 from mep_ros.bag.writer import BagWriter, qos_dict
 from mep_ros.client import SERVICE_QOS
 from mep_ros.core.errors import ConfigError
-from mep_ros.core.params import flag, integer, number, text
-from mep_ros.ros.process.params import Param, declare
-from mep_ros.ros.process.paths import ALLOWED_DIRS_DOC, allowed_dirs, confine, open_folder
+from mep_ros.ros.process.params import declare
+from mep_ros.ros.process.paths import allowed_dirs, confine, open_folder
 from mep_ros.ros.process.runtime import RateLimitedLog, run, steady_timer
 from mep_ros.ros.recording.gaps import BATCH, RecordGaps, WorldRecord
+from mep_ros.ros.recording.params import PARAMS
+from mep_ros.ros.recording.qos import distinct, offered_qos, reader_qos
 
 NODE_NAME = "recorder"
 STATUS_TOPIC = "recorder/status"
@@ -58,115 +58,6 @@ ACTION_TOPICS = ("/_action/feedback", "/_action/status")
 TRANSITION_TYPE = "mep_msgs/msg/Transition"
 #: seconds a world/history call may take before it counts as not answered
 HISTORY_TIMEOUT = 10.0
-
-PARAMS = (
-    Param("bag_path", text("", "bag directory to create ('' = bags/mep_<timestamp>)")),
-    Param(
-        "prefix", text("", "record every topic under this namespace ('' = the node's namespace)")
-    ),
-    Param(
-        "extra_topics",
-        text(
-            "",
-            "more topics to record, comma- or space-separated (relative names resolve in "
-            "the node's namespace), e.g. '/robot1/battery, /robot1/odom'",
-        ),
-    ),
-    Param(
-        "topic_regex",
-        text("", "also record every topic whose full name matches this Python regex ('' = none)"),
-    ),
-    Param(
-        "chunk_size",
-        integer(
-            32 * 1024,
-            "MCAP chunk size in bytes (a crash loses at most one chunk)",
-            min=1024,
-            max=2**30,
-        ),
-    ),
-    Param("max_file_mb", number(64.0, "rotate to a new file after this many MiB", min=0.001)),
-    Param(
-        "max_file_seconds", number(300.0, "rotate to a new file after this many seconds", min=0.001)
-    ),
-    Param(
-        "max_total_mb",
-        number(
-            4096.0,
-            "stop the bag when its files together would pass this many MiB (0 = no "
-            "cap); later messages are counted as dropped",
-            min=0.0,
-            max=2.0**30,
-        ),
-    ),
-    Param(
-        "max_files",
-        integer(
-            0, "stop the bag after this many files (max splits; 0 = no limit)", min=0, max=10**6
-        ),
-    ),
-    Param(
-        "max_message_kb",
-        number(
-            1024.0,
-            "refuse (and count) a message longer than this many KiB (0 = no limit)",
-            min=0.0,
-            max=2.0**22,
-        ),
-    ),
-    Param(
-        "flush_period",
-        number(0.25, "flush the open chunk to the OS at least this often (s)", min=0.001),
-    ),
-    Param("discovery_period", number(0.5, "look for new topics this often (s)", min=0.01)),
-    Param("service_events", flag(True, "record <service>/_service_event topics")),
-    Param(
-        "action_topics", flag(True, "record <action>/_action/feedback and <action>/_action/status")
-    ),
-    Param(
-        "fill_gaps",
-        flag(
-            True,
-            "fetch the world/transitions that DDS dropped from the world's world/history and "
-            "write them once (the rest counted as unrecovered)",
-        ),
-    ),
-    Param(
-        "world_record",
-        flag(
-            True,
-            "copy each world's world/history (its own record of its steps, each once) to "
-            "<world>/world/record: what 'mep bag learn' learns",
-        ),
-    ),
-    Param("allowed_dirs", text("", ALLOWED_DIRS_DOC)),
-)
-
-
-def _policy_name(p: Any) -> str:
-    return getattr(p, "name", str(p)).lower()
-
-
-def offered_qos(profile: Any) -> dict[str, Any]:
-    """A rclpy QoSProfile as a rosbag2 metadata dict."""
-    d = qos_dict(
-        history=_policy_name(profile.history),
-        depth=int(profile.depth),
-        reliability=_policy_name(profile.reliability),
-        durability=_policy_name(profile.durability),
-    )
-    for key in ("deadline", "lifespan", "liveliness_lease_duration"):
-        dur = getattr(profile, key, None)
-        ns = getattr(dur, "nanoseconds", None)
-        if ns is not None and 0 < ns < 9223372036854775807:
-            d[key] = {"sec": int(ns // 10**9), "nsec": int(ns % 10**9)}
-    d["liveliness"] = _policy_name(profile.liveliness)
-    if d["liveliness"] in ("system_default", "unknown", "best_available"):
-        d["liveliness"] = "automatic"
-    for k in ("history", "reliability", "durability"):
-        if d[k] in ("system_default", "unknown", "best_available"):
-            d[k] = {"history": "keep_last", "reliability": "reliable", "durability": "volatile"}[k]
-    return d
 
 
 def topic_list(text: str) -> list[str]:
@@ -389,50 +280,16 @@ class Recorder(Node):
     def _subscribe(self, topic: str, msgtype: str, infos: list[Any]) -> None:
         cls = get_message(msgtype)
         profiles = [offered_qos(i.qos_profile) for i in infos]
-        latched = any(p["durability"] == "transient_local" for p in profiles)
-        best_effort = all(p["reliability"] == "best_effort" for p in profiles)
-        keep_all = any(p["history"] == "keep_all" for p in profiles)
-        depth = max([p["depth"] for p in profiles] + [1])
-        # Discovery does not carry the writer's depth (rclpy reports 0), and a transient-local
-        # writer replays its whole history to a late joiner at once (world/transitions: up to
-        # LOSSLESS.depth, 10,000): a reader shallower than that lost the middle of the replay when a
-        # restarted recorder joined during training (1,000 deep: 582 of 1,793 replayed transitions,
-        # in CI).
-        floor = LOSSLESS.depth if latched else 1000
-        if (
-            self.world_record
-            and msgtype == TRANSITION_TYPE
-            and topic.endswith("/world/transitions")
-        ):
-            # the world's steps come into the bag from its history (world/record): the topic copies
-            # are kept for who analyses the wire, and a reader as shallow as the skill server's
-            # keeps what a flood of big messages can leave in this node at HINTS.depth samples
-            # (world_record:=false: the deep reader)
-            floor = depth = HINTS.depth
-        qos = QoSProfile(
-            history=HistoryPolicy.KEEP_ALL if keep_all else HistoryPolicy.KEEP_LAST,
-            depth=max(depth, floor),
-            reliability=ReliabilityPolicy.BEST_EFFORT
-            if best_effort
-            else ReliabilityPolicy.RELIABLE,
-            durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE,
-        )
-        # Record one profile per distinct offer (rosbag2 stores the list of publishers' offers).
-        uniq: list[dict[str, Any]] = []
-        for p in profiles:
-            if p not in uniq:
-                uniq.append(p)
+        transitions = msgtype == TRANSITION_TYPE and topic.endswith("/world/transitions")
+        qos = reader_qos(profiles, shallow=self.world_record and transitions)
+        uniq = distinct(profiles)
         live_hash = str(getattr(infos[0], "topic_type_hash", "") or "")
         if not live_hash.startswith("RIHS01_"):
             live_hash = ""
         self.writer.add_topic(topic, msgtype, uniq, live_hash)
 
         gaps = record = None
-        if (
-            msgtype == TRANSITION_TYPE
-            and topic.endswith("/world/transitions")
-            and (self.fill_gaps or self.world_record)
-        ):
+        if transitions and (self.fill_gaps or self.world_record):
             history = self.create_client(
                 History, topic[: -len("transitions")] + "history", qos_profile=SERVICE_QOS
             )

@@ -8,7 +8,8 @@ Files, one concern each:
 - :mod:`.plan`: the checked run and every node's command line (:func:`node_commands`);
 - :mod:`.supervision`: the node processes: start, watch, stop in order, name the dead;
 - :mod:`.link`: the orchestrator's own ROS side: service calls, progress, readiness;
-- :mod:`.session`: one run and its phases (start or attach, ready, train, evaluate or serve, stop);
+- :mod:`.session`: one run (start or attach, ready, the phases, stop, results);
+- :mod:`.phases`: the phases of a run: train, reset, evaluate, serve;
 - :mod:`.fleet`: N robots that train in parallel and learn from each other (``--robots N``);
 - :mod:`.report`: the rows and lines of a run, results.json and the picture.
 """

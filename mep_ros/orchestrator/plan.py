@@ -74,13 +74,24 @@ class Plan:
         cfg = config_file(name)
         if cfg is not None:
             cmd += ["--params-file", str(cfg)]
-        p: list[str] = []
+        p = self.node_params(name, bag)
+        for extra in o.params:  # node:name:=value
+            node, _, rest = extra.partition(":")
+            if node == name and rest:
+                p.append(rest)
+        for item in p:
+            cmd += ["-p", item]
+        return cmd
+
+    def node_params(self, name: str, bag: Path | None = None) -> list[str]:
+        """The ``name:=value`` parameters the run gives node ``name`` (before ``-p node:...``)."""
+        o = self.options
         if name == "world_sim":
-            p += [f"world:={o.world}", f"seed:={o.seed}"]
-        elif name == "robot_bridge":
-            p += [f"config:={Path(o.robot).resolve()}"]
-        elif name == "skill_server":
-            p += [
+            return [f"world:={o.world}", f"seed:={o.seed}"]
+        if name == "robot_bridge":
+            return [f"config:={Path(o.robot).resolve()}"]
+        if name == "skill_server":
+            p = [
                 f"seed:={o.seed}",
                 f"library_path:={self.library}",
                 f"allowed_dirs:={self.directory.resolve()}",
@@ -91,23 +102,18 @@ class Plan:
                 p += [f"train_steps:={o.train_steps}"]
             if o.until_learned:
                 p += ["until_learned:=true"]
-        elif name == "goal_executor":
-            if o.goal:
-                p += [f"goal:={o.goal}"]
-            if o.max_steps:
-                p += [f"max_steps:={o.max_steps}"]
-        elif name == "recorder":
-            p += [f"bag_path:={bag or self.bag}", f"allowed_dirs:={self.directory.resolve()}"]
+            return p
+        if name == "goal_executor":
+            return ([f"goal:={o.goal}"] if o.goal else []) + (
+                [f"max_steps:={o.max_steps}"] if o.max_steps else []
+            )
+        if name == "recorder":
+            p = [f"bag_path:={bag or self.bag}", f"allowed_dirs:={self.directory.resolve()}"]
             outside = [t for t, _ in self.robot.topics() if t.startswith("/")] if self.robot else []
             if outside:  # the robot's own topics outside our namespace, next to ours
                 p += [f"extra_topics:={','.join(outside)}"]
-        for extra in o.params:  # node:name:=value
-            node, _, rest = extra.partition(":")
-            if node == name and rest:
-                p.append(rest)
-        for item in p:
-            cmd += ["-p", item]
-        return cmd
+            return p
+        return []
 
 
 def make_plan(opts: Options) -> Plan:

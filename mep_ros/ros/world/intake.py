@@ -216,17 +216,10 @@ class TransitionIntake:
         latest = max(feed.hint, int(self.port.key[1]) if own else 0)
         ask = bool(feed.strangers) or not feed.session or now - feed.polled_at >= POLL
         while limit > 0:
-            while 0 < feed.next_seq <= latest and keys.claim((feed.session, feed.next_seq)):
-                feed.pending.pop(feed.next_seq, None)
-                feed.next_seq += 1
+            self._skip_own(feed, latest, keys)
             if not ask and not 0 < feed.next_seq <= latest:
                 return
-            count = BATCH
-            if 0 < feed.next_seq <= latest:  # up to the next step of our own (it needs no fetch)
-                span = min(BATCH, latest - feed.next_seq + 1)
-                count = next(
-                    (k for k in range(span) if (feed.session, feed.next_seq + k) in keys), span
-                )
+            count = self._batch(feed, latest, keys)
             # copies read up to here were published before the world answers this
             asked = feed.arrivals
             try:
@@ -247,29 +240,52 @@ class TransitionIntake:
                     return
                 self._restart(feed, r.session, int(r.first_seq))
             self._settle_strangers(feed)
-            # dropped by DDS and gone from the history: counted, not silent
-            if r.first_seq > feed.next_seq:
-                for s in range(feed.next_seq, int(r.first_seq)):
-                    if not keys.claim((feed.session, s)):
-                        feed.unrecovered += 1
-                    feed.pending.pop(s, None)
-                feed.next_seq = int(r.first_seq)
+            self._gone(feed, int(r.first_seq), keys)
             for msg in r.transitions:
                 limit -= self._learn_one(feed, agent, msg, keys)
-            # announced before the fetch, never made by the world: forged
-            if feed.hint > r.last_seq:
-                # (a copy read while the fetch was under way may be of a step made after the world
-                # answered)
-                ahead = [s for s, (_, n) in feed.pending.items() if s > r.last_seq and n <= asked]
-                self.rejected += len(ahead)
-                for s in ahead:
-                    del feed.pending[s]
-                feed.hint = max(
-                    (s for s in feed.pending if s > r.last_seq), default=int(r.last_seq)
-                )
+            self._forged(feed, int(r.last_seq), asked)
             latest = int(r.last_seq)
             if not r.transitions:
                 return
+
+    @staticmethod
+    def _skip_own(feed: WorldFeed, latest: int, keys: OwnSteps) -> None:
+        """Pass the steps of our own from ``next_seq`` on (they need no fetch)."""
+        while 0 < feed.next_seq <= latest and keys.claim((feed.session, feed.next_seq)):
+            feed.pending.pop(feed.next_seq, None)
+            feed.next_seq += 1
+
+    @staticmethod
+    def _batch(feed: WorldFeed, latest: int, keys: OwnSteps) -> int:
+        """How many seqs to fetch from ``next_seq``: up to the next step of our own."""
+        if not 0 < feed.next_seq <= latest:
+            return BATCH
+        span = min(BATCH, latest - feed.next_seq + 1)
+        return next((k for k in range(span) if (feed.session, feed.next_seq + k) in keys), span)
+
+    @staticmethod
+    def _gone(feed: WorldFeed, first_seq: int, keys: OwnSteps) -> None:
+        """Seqs dropped by DDS and gone from the history (it starts at ``first_seq``): counted, not
+        silent."""
+        if first_seq <= feed.next_seq:
+            return
+        for s in range(feed.next_seq, first_seq):
+            if not keys.claim((feed.session, s)):
+                feed.unrecovered += 1
+            feed.pending.pop(s, None)
+        feed.next_seq = first_seq
+
+    def _forged(self, feed: WorldFeed, last_seq: int, asked: int) -> None:
+        """Copies announced before the fetch of a seq past the world's ``last_seq``: never made by
+        the world, forged (a copy read while the fetch was under way may be of a step made after
+        the world answered: ``asked``, the arrivals before it)."""
+        if feed.hint <= last_seq:
+            return
+        ahead = [s for s, (_, n) in feed.pending.items() if s > last_seq and n <= asked]
+        self.rejected += len(ahead)
+        for s in ahead:
+            del feed.pending[s]
+        feed.hint = max((s for s in feed.pending if s > last_seq), default=last_seq)
 
     def _learn_one(self, feed: WorldFeed, agent: Any, msg: Any, keys: OwnSteps) -> int:
         """Learn one transition of the record (unless ours); 1 if learned."""
