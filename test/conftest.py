@@ -1,6 +1,7 @@
 """Shared test tooling: ``wait_until`` (the one polling helper), ``domain_id`` (the one DDS domain allocator), the
-repo root, the built-in worlds, the hypothesis profile, and the fixtures over test/kit's harnesses (``procs``,
-``ros``, ``cell``, ``running``, ``dask_cluster``)."""
+built-in worlds, the hypothesis profile, and the fixtures over test/kit's harnesses (``procs``, ``children``,
+``ros``, ``cell``, ``running``, ``dask_cluster``). The rest of the kit (paths, small worlds, calls to the nodes,
+process harnesses) is in test/kit/."""
 
 from __future__ import annotations
 
@@ -12,6 +13,8 @@ from pathlib import Path
 from typing import Any
 
 import pytest
+
+from .kit.paths import REPO
 
 try:
     from hypothesis import settings
@@ -25,7 +28,7 @@ if settings is not None:
     settings.register_profile("explore", derandomize=False)
     settings.load_profile(os.environ.get("MEP_HYPOTHESIS_PROFILE", "deterministic"))
 
-REPO = Path(__file__).resolve().parents[1]
+__all__ = ["BENCHMARK_WORLDS", "REPO", "domain_id", "wait_until"]
 os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 BENCHMARK_WORLDS = ["mining", "mining_v2", "baking", "random"]
 
@@ -52,9 +55,11 @@ def domain_id() -> int:
 
 
 def wait_until(cond: Callable[[], Any], timeout: float, what: str = "condition", *, step: float = 0.05,
-               procs: Iterable[Any] = ()) -> Any:
+               procs: Iterable[Any] = (), spin: Callable[[float], Any] | None = None) -> Any:
     """Poll ``cond()`` every ``step`` s until it is truthy and return that value; fail the test (AssertionError
-    naming ``what``) after ``timeout`` s, or at once when a process of ``procs`` (``subprocess.Popen``) has exited."""
+    naming ``what``) after ``timeout`` s, or at once when a process of ``procs`` (``subprocess.Popen``) has exited.
+    ``spin(step)`` (e.g. a ``ServiceCaller``'s ``spin``) runs between two polls instead of a sleep, for conditions
+    that need the test's own node to process callbacks."""
     end = time.monotonic() + timeout
     while True:
         v = cond()
@@ -65,7 +70,10 @@ def wait_until(cond: Callable[[], Any], timeout: float, what: str = "condition",
                 raise AssertionError(f"{what}: process {p.args[:3]} exited with {p.returncode}")
         if time.monotonic() > end:
             raise AssertionError(f"timed out after {timeout:.0f} s waiting for {what}")
-        time.sleep(step)
+        if spin is None:
+            time.sleep(step)
+        else:
+            spin(step)
 
 
 @pytest.fixture(scope="session")
@@ -77,13 +85,31 @@ def repo_root() -> Path:
 def procs(tmp_path: Path):
     """Node processes of this test (test/kit/nodes.py ``Procs``), each stopped by its PID at the end."""
     pytest.importorskip("rclpy")
-    from .kit.nodes import Procs
+    from .kit.procs import Procs
 
     p = Procs(tmp_path)
     try:
         yield p
     finally:
         p.close()
+
+
+@pytest.fixture
+def children(tmp_path: Path):
+    """``children(cmd, name, env)`` starts a command (test/kit/procs.py ``Proc``, its log in the test's folder);
+    every one is stopped by its PID at the end."""
+    from .kit.procs import Proc
+
+    started: list[Proc] = []
+
+    def start(cmd: list[str], name: str, env: dict[str, str]) -> Proc:
+        p = Proc(cmd, env, tmp_path / f"{name}.{len(started)}.log")
+        started.append(p)
+        return p
+
+    yield start
+    for p in started:
+        p.stop(5)
 
 
 @pytest.fixture

@@ -10,7 +10,9 @@ from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parents[1]
+from .kit.paths import REPO
+
+ROOT = REPO
 PACKAGES = ("mep_ros", "mep_msgs_py")
 
 

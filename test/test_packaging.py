@@ -12,7 +12,8 @@ import pytest
 
 from mep_ros.nodes import NODES
 
-REPO = Path(__file__).resolve().parents[1]
+from .kit.paths import REPO
+
 EXECUTABLES = [*NODES, "mep"]
 
 

@@ -5,7 +5,8 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
-REPO = Path(__file__).resolve().parents[1]
+from .kit.paths import REPO
+
 FORBIDDEN = [
     (re.compile(r"(?<![\w.])eval\s*\("), "eval("),
     (re.compile(r"(?<![\w.])exec\s*\("), "exec("),

@@ -11,17 +11,16 @@ import json
 import os
 import struct
 import subprocess
-import sys
 import time
 from pathlib import Path
 
 import pytest
 
-from .conftest import world_session
+from ..kit.bags import world_session
+from ..kit.procs import MEP
 
 pytestmark = pytest.mark.ros
 
-MEP_CLI = "import sys; from mep_ros.cli import main; sys.exit(main(sys.argv[1:]))"
 N = 300
 
 
@@ -90,7 +89,7 @@ def forged_bag(path: Path) -> tuple[Path, list, dict]:
 
 def mep(*args: str, timeout: float = 120) -> subprocess.CompletedProcess:
     """The ``mep`` command in a process of its own."""
-    return subprocess.run([sys.executable, "-c", MEP_CLI, *args], capture_output=True, text=True, timeout=timeout)
+    return subprocess.run([*MEP, *args], capture_output=True, text=True, timeout=timeout)
 
 
 def mep_here(capsys, *args: str) -> subprocess.CompletedProcess:  # noqa: ANN001

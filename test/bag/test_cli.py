@@ -11,12 +11,12 @@ import uuid
 import pytest
 
 from ..conftest import domain_id, wait_until
-from .conftest import ros_env, world_session, write_bag
+from ..kit.bags import world_session, write_bag
+from ..kit.procs import MEP, ros_env
 
 pytestmark = [pytest.mark.timeout(240)]
 rclpy = pytest.importorskip("rclpy")
 
-MEP_CLI = "import sys; from mep_ros.cli import main; sys.exit(main(sys.argv[1:]))"
 
 
 def session_bag(path, n: int = 300):  # noqa: ANN001, ANN201
@@ -78,7 +78,7 @@ def test_old_json_format_refused_by_name(tmp_path):
 
     bag = write_bag(tmp_path / "old", [("world/transitions", String(data='{"type": "transition", "seq": 1}'))])
     for cmd in (["info", str(bag)], ["report", str(bag)], ["learn", str(bag), "--out", str(tmp_path / "l.json")]):
-        p = subprocess.run([sys.executable, "-c", MEP_CLI, "bag", *cmd], capture_output=True, text=True, timeout=60)
+        p = subprocess.run([*MEP, "bag", *cmd], capture_output=True, text=True, timeout=60)
         assert p.returncode == 1, p.stdout + p.stderr
         assert "old mep JSON-in-std_msgs/msg/String format" in p.stderr and "/mep/world/transitions" in p.stderr
 
@@ -94,7 +94,7 @@ def test_a_bag_without_description_says_so(tmp_path):
 
 
 @pytest.mark.ros
-def test_replay_republishes_typed_transitions(tmp_path, procs):
+def test_replay_republishes_typed_transitions(tmp_path, children):
     from rclpy.executors import SingleThreadedExecutor
 
     from mep_msgs.msg import Transition
@@ -111,7 +111,7 @@ def test_replay_republishes_typed_transitions(tmp_path, procs):
     got: list = []
     node.create_subscription(Transition, f"{ns}/world/transitions", got.append, LOSSLESS_LIVE)
     try:
-        p = procs([sys.executable, "-c", MEP_CLI, "bag", "replay", str(bag), "--rate", "0", "--namespace", ns,
+        p = children([*MEP, "bag", "replay", str(bag), "--rate", "0", "--namespace", ns,
                    "--topics", "/mep/world/transitions", "--wait", "30"], "replay", ros_env(domain))
 
         def received() -> bool:

@@ -3,26 +3,19 @@ event decodes with rosbags' Jazzy typestore plus the bag's own schemas, and ``me
 
 from __future__ import annotations
 
-import sys
 import uuid
 
 import pytest
 
 from ..conftest import domain_id, wait_until
-from .conftest import recorder_cmd, ros_env
+from ..kit.bags import recorder_cmd
+from ..kit.procs import node_cmd, ros_env
 
 pytestmark = [pytest.mark.ros, pytest.mark.timeout(300)]
 rclpy = pytest.importorskip("rclpy")
 
 
-def node_cmd(node: str, ns: str, **params) -> list[str]:  # noqa: ANN003
-    cmd = [sys.executable, "-m", f"mep_ros.nodes.{node}", "--ros-args", "-r", f"__ns:={ns}"]
-    for k, v in params.items():
-        cmd += ["-p", f"{k}:={v}"]
-    return cmd
-
-
-def test_bag_of_the_nodes_decodes_every_message(procs, tmp_path):
+def test_bag_of_the_nodes_decodes_every_message(children, tmp_path):
     from mep_msgs.msg import RecorderStatus, Reply
     from mep_msgs.srv import Reset, Run
     from mep_msgs_py.qos import LATCHED
@@ -34,10 +27,10 @@ def test_bag_of_the_nodes_decodes_every_message(procs, tmp_path):
     ns = f"/n{uuid.uuid4().hex[:8]}"
     env = ros_env(domain)
     bag = tmp_path / "bag"
-    rec = procs(recorder_cmd(ns, bag_path=str(bag), allowed_dirs=str(tmp_path)), "recorder", env)
-    nodes = [procs(node_cmd("world_sim", ns, world="mining", seed=1), "world_sim", env),
-             procs(node_cmd("skill_server", ns, seed=1), "skill_server", env),
-             procs(node_cmd("goal_executor", ns), "goal_executor", env)]
+    rec = children(recorder_cmd(ns, bag_path=str(bag), allowed_dirs=str(tmp_path)), "recorder", env)
+    nodes = [children(node_cmd("world_sim", ns, world="mining", seed=1), "world_sim", env),
+             children(node_cmd("skill_server", ns, seed=1), "skill_server", env),
+             children(node_cmd("goal_executor", ns), "goal_executor", env)]
     ctx = rclpy.Context()
     rclpy.init(context=ctx, domain_id=domain)
     node = rclpy.create_node("driver", namespace=ns, context=ctx, use_global_arguments=False)

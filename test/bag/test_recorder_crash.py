@@ -6,7 +6,6 @@ from __future__ import annotations
 import os
 import signal
 import subprocess
-import sys
 import time
 import uuid
 
@@ -16,8 +15,8 @@ pytestmark = [pytest.mark.ros, pytest.mark.timeout(300)]
 rclpy = pytest.importorskip("rclpy")
 
 from ..conftest import domain_id, wait_until  # noqa: E402
-
-MEP_CLI = "import sys; from mep_ros.cli import main; sys.exit(main(sys.argv[1:]))"
+from ..kit.bags import recorder_cmd  # noqa: E402
+from ..kit.procs import MEP, Proc  # noqa: E402
 
 
 def transitions_in(path) -> int:  # noqa: ANN001
@@ -32,23 +31,18 @@ def transitions_in(path) -> int:  # noqa: ANN001
 
 @pytest.fixture
 def recorder(tmp_path):
-    started: list[subprocess.Popen] = []
+    """``recorder(env, ns, **params)`` starts a recorder process; any still running is killed (-9) at the end."""
+    started: list[Proc] = []
 
     def start(env: dict[str, str], ns: str, **params) -> subprocess.Popen:  # noqa: ANN003
-        cmd = [sys.executable, "-m", "mep_ros.nodes.recorder", "--ros-args", "-r", f"__ns:={ns}"]
-        for k, v in params.items():
-            cmd += ["-p", f"{k}:={v}"]
-        log = open(tmp_path / "recorder.log", "wb")
-        p = subprocess.Popen(cmd, env=env, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
-        log.close()
-        started.append(p)
-        return p
+        started.append(Proc(recorder_cmd(ns, **params), env, tmp_path / "recorder.log"))
+        return started[-1].p
 
     yield start
     for p in started:
-        if p.poll() is None:
-            os.kill(p.pid, signal.SIGKILL)
-            p.wait(10)
+        if p.p.poll() is None:
+            p.p.kill()
+            p.p.wait(10)
 
 
 def test_recorder_kill9_with_rotation_bounded_loss(recorder, tmp_path):
@@ -104,7 +98,7 @@ def test_recorder_kill9_with_rotation_bounded_loss(recorder, tmp_path):
     in_finished = sum(transitions_in(f) for f in finished)  # complete files: summary and all
     # only the open file can lose anything, and it holds at most ~max_file_seconds of data
     assert sent - in_finished <= rate * 1.5 + 50, (sent, in_finished, rate)
-    p = subprocess.run([sys.executable, "-c", MEP_CLI, "bag", "recover", str(bag), "--out", str(tmp_path / "rec")],
+    p = subprocess.run([*MEP, "bag", "recover", str(bag), "--out", str(tmp_path / "rec")],
                        capture_output=True, text=True, timeout=120, env=env)
     assert p.returncode == 0, p.stdout + p.stderr
     with Bag(tmp_path / "rec") as b:

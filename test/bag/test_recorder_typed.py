@@ -5,19 +5,18 @@ from __future__ import annotations
 
 import json
 import subprocess
-import sys
 import uuid
 
 import pytest
 
 from ..conftest import domain_id, wait_until
-from .conftest import recorder_cmd, ros_env, world_session
+from ..kit.bags import recorder_cmd, world_session
+from ..kit.procs import MEP, ros_env
 
 pytestmark = [pytest.mark.ros, pytest.mark.timeout(240)]
 rclpy = pytest.importorskip("rclpy")
 
 N_TRANSITIONS = 40
-MEP_CLI = "import sys; from mep_ros.cli import main; sys.exit(main(sys.argv[1:]))"
 
 
 class Peer:
@@ -104,7 +103,7 @@ class Peer:
         rclpy.try_shutdown(context=self.ctx)
 
 
-def test_recorder_typed_bag_decodes_everywhere(procs, tmp_path):
+def test_recorder_typed_bag_decodes_everywhere(children, tmp_path):
     from std_msgs.msg import Float32, Int32, String
 
     from mep_msgs.action import ExecuteSkill
@@ -122,7 +121,7 @@ def test_recorder_typed_bag_decodes_everywhere(procs, tmp_path):
     iface, desc, transitions = world_session(N_TRANSITIONS)
     peer = Peer(domain, ns, robot)
     try:
-        rec = procs(recorder_cmd(ns, bag_path=str(bag), allowed_dirs=str(tmp_path), extra_topics=f"{robot}/battery",
+        rec = children(recorder_cmd(ns, bag_path=str(bag), allowed_dirs=str(tmp_path), extra_topics=f"{robot}/battery",
                                  topic_regex=f"{robot}/odom.*"), "recorder", ros_env(domain))
         want = {f"{ns}/{t}" for t in ("world/description", "world/state", "world/transitions", "skill_server/events",
                                       "skill_server/library", "skill_server/feedback", "goal_executor/result",
@@ -293,7 +292,7 @@ def test_recorder_typed_bag_decodes_everywhere(procs, tmp_path):
     env = ros_env(domain)
 
     def mep(*args: str) -> subprocess.CompletedProcess:
-        p = subprocess.run([sys.executable, "-c", MEP_CLI, "bag", *args], capture_output=True, text=True, timeout=120,
+        p = subprocess.run([*MEP, "bag", *args], capture_output=True, text=True, timeout=120,
                            env=env)
         assert p.returncode == 0, p.stdout + p.stderr
         return p
@@ -315,7 +314,7 @@ def test_recorder_typed_bag_decodes_everywhere(procs, tmp_path):
     assert "unconfirmed: the bag has no world record" in out
 
 
-def test_a_stranger_type_on_a_mep_topic_does_not_take_the_channel(procs, tmp_path):
+def test_a_stranger_type_on_a_mep_topic_does_not_take_the_channel(children, tmp_path):
     """A String publisher on world/transitions that appears first: the recorder waits for the typed publisher."""
     from rclpy.executors import SingleThreadedExecutor
     from std_msgs.msg import String
@@ -349,7 +348,7 @@ def test_a_stranger_type_on_a_mep_topic_does_not_take_the_channel(procs, tmp_pat
         state = node.create_publisher(State, f"{ns}/world/state", LATCHED)
         status: list = []
         node.create_subscription(RecorderStatus, f"{ns}/recorder/status", status.append, LATCHED)
-        rec = procs(recorder_cmd(ns, bag_path=str(bag), allowed_dirs=str(tmp_path)), "recorder", ros_env(domain))
+        rec = children(recorder_cmd(ns, bag_path=str(bag), allowed_dirs=str(tmp_path)), "recorder", ros_env(domain))
         spin_until(lambda: status and f"{ns}/world/state" in status[-1].topics, "recorder recording world/state")
         assert topic not in status[-1].topics  # only the stranger's type is offered so far
         right = node.create_publisher(Transition, topic, LOSSLESS)
@@ -373,7 +372,7 @@ def test_a_stranger_type_on_a_mep_topic_does_not_take_the_channel(procs, tmp_pat
         assert [int(m.seq) for _t, m in b.mep("world/transitions")] == [1, 2, 3, 4, 5]
 
 
-def test_a_recorder_that_joins_late_records_the_whole_replayed_history(procs, tmp_path):
+def test_a_recorder_that_joins_late_records_the_whole_replayed_history(children, tmp_path):
     """3,000 transitions are published before the recorder starts and 3,000 more while it joins (a
     training going on): the transient-local writer replays its history at once and the recorder keeps
     every one. (The loss a too shallow reader had shows only when the recorder is slower than the
@@ -402,7 +401,7 @@ def test_a_recorder_that_joins_late_records_the_whole_replayed_history(procs, tm
         for t in transitions[: n // 2]:
             pub.publish(t)
         # no world/history here: the copies are the record, read by the deep reader (world_record:=false)
-        rec = procs(recorder_cmd(ns, bag_path=str(bag), allowed_dirs=str(tmp_path), world_record="false"), "recorder",
+        rec = children(recorder_cmd(ns, bag_path=str(bag), allowed_dirs=str(tmp_path), world_record="false"), "recorder",
                     ros_env(domain))
         th = threading.Thread(target=live, daemon=True)
         th.start()
@@ -420,7 +419,7 @@ def test_a_recorder_that_joins_late_records_the_whole_replayed_history(procs, tm
     assert seqs == list(range(1, n + 1)), f"{len(seqs)} of {n} recorded"
 
 
-def test_what_dds_dropped_is_fetched_from_the_worlds_history_and_written_once(procs, tmp_path):
+def test_what_dds_dropped_is_fetched_from_the_worlds_history_and_written_once(children, tmp_path):
     """A world whose topic lost every third transition and its last five (as a flood or a cut link would): the
     recorder fetches them from the world's ``world/history`` and the bag holds every seq exactly once; the seqs the
     history no longer held are counted in ``recorder/status`` (unrecovered), the fetched ones too (recovered)."""
@@ -464,7 +463,7 @@ def test_what_dds_dropped_is_fetched_from_the_worlds_history_and_written_once(pr
     topic = f"{ns}/world/transitions"
     for t in shown:
         pub.publish(t)
-    rec = procs(recorder_cmd(ns, bag_path=str(bag), allowed_dirs=str(tmp_path), flush_period=0.05), "recorder",
+    rec = children(recorder_cmd(ns, bag_path=str(bag), allowed_dirs=str(tmp_path), flush_period=0.05), "recorder",
                 ros_env(domain))
     try:
         # the world's history answers only once the recorder has what the topic replayed (the order fixed)

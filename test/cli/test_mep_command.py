@@ -3,16 +3,15 @@
 from __future__ import annotations
 
 import subprocess
-import sys
-from pathlib import Path
 
-MEP = [sys.executable, "-c", "import sys; from mep_ros.cli import main; sys.exit(main())"]
+from ..kit.paths import REPO
+from ..kit.procs import MEP
 
 
 def test_a_reader_that_closes_the_pipe_ends_the_command_quietly():
     """``mep worlds show mining | head -0``: no traceback, no "Exception ignored", exit 141 (as on SIGPIPE)."""
     p = subprocess.Popen([*MEP, "worlds", "show", "mining"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                         cwd=Path(__file__).resolve().parents[2])
+                         cwd=REPO)
     p.stdout.close()  # the reader is gone before the first line
     err = p.stderr.read().decode()
     assert p.wait(timeout=120) == 141, err

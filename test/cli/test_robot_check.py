@@ -3,17 +3,17 @@
 from __future__ import annotations
 
 import subprocess
-import sys
 from typing import Any
 
 import pytest
+
+from ..kit.procs import MEP
 
 pytestmark = pytest.mark.ros
 
 
 def _check(cell: Any, *args: str) -> subprocess.CompletedProcess:
-    code = "import sys; from mep_ros.cli import main; sys.exit(main(sys.argv[1:]))"  # the mep command
-    return subprocess.run([sys.executable, "-c", code, "robot", "check", *args, "--namespace", cell.ns], check=False,
+    return subprocess.run([*MEP, "robot", "check", *args, "--namespace", cell.ns], check=False,
                           env=cell.env, capture_output=True, text=True, timeout=60)
 
 

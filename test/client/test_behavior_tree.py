@@ -11,7 +11,7 @@ import time
 import pytest
 
 from mep_msgs.msg import Reply
-from mep_msgs.srv import ListSkills, Observe, Reset
+from mep_msgs.srv import Observe, Reset
 from mep_msgs_py import names
 from mep_msgs_py.values import values_to_bits
 from mep_ros.cli import main as mep
@@ -23,6 +23,7 @@ from mep_ros.nodes.skill_server import SkillServer
 from mep_ros.nodes.world_sim import WorldSim
 
 from ..conftest import wait_until
+from ..kit.calls import wait_server
 from ..kit.ros import RosHarness
 
 bt = pytest.importorskip("behaviortreepy")
@@ -53,7 +54,7 @@ class System:
         self.ros.start(SkillServer, seed=0, library_path=str(library), allowed_dirs=str(library.parent),
                        autosave_period=0.0, autosave_observations=0, feedback_period=0.0)
         self.c = self.ros.caller()
-        wait_until(lambda: self.c.call(ListSkills, names.SKILL_SERVER_LIST).list.skills, 30, "the skill server's skills")
+        wait_server(self.c, 30)
         self.node = rclpy.create_node(f"bt_cpp_test_{time.monotonic_ns()}", context=self.ros.context,
                                       namespace=self.ros.ns)
         self.client = SkillClient(self.node)

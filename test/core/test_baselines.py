@@ -13,23 +13,10 @@ from mep_ros.core.methods import REGISTRY, Status, get_method, method_names
 from mep_ros.core.seeds import derive_seed, mep_seed
 from mep_ros.core.world_file import load_world, world_from_dict
 
+from ..kit.worlds import tiny_dict
+
 BASELINES = ["qlearning", "mcts100", "mcts1000", "mcts5000", "rrt1000", "rrt10000", "oracle", "random"]
 SOLVERS = ["qlearning", "mcts100", "mcts1000", "mcts5000", "rrt1000", "rrt10000", "oracle"]
-
-
-def tiny_dict(noise: str = "none", consume: bool = True) -> dict:
-    """A chain a -> b -> c -> goal (4 steps), plus a distractor; ``consume``: make_c uses up b."""
-    actions = [
-        {"name": "get_a", "effects": {"a": 1}},
-        {"name": "make_b", "effects": {"b": 1}, "condition": "a == 1"},
-        {"name": "make_c", "effects": ({"c": 1, "b": 0} if consume else {"c": 1}), "condition": "a == 1 and b == 1"},
-        {"name": "make_goal", "effects": {"goal": 1}, "condition": "c == 1"},
-        {"name": "get_junk", "effects": {"junk": 1}},
-    ]
-    return {
-        "version": 1, "name": "tiny", "features": ["a", "b", "c", "goal", "junk"], "actions": actions,
-        "episode_length": 12, "goal": {"goal": 1}, "noise": {"model": noise, "p": 0.05},
-    }
 
 
 @pytest.fixture(scope="module")

@@ -11,7 +11,8 @@ import yaml
 from mep_ros.core.robot_file import RobotFileError, load_robot, parse_predicate
 from mep_ros.core.robot_spec import Predicate
 
-REPO = Path(__file__).resolve().parents[2]
+from ..kit.paths import REPO
+
 TABLETOP = REPO / "config" / "robots" / "tabletop.yaml"
 
 

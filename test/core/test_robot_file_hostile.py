@@ -3,15 +3,14 @@
 from __future__ import annotations
 
 import subprocess
-import sys
 import time
 from pathlib import Path
 
 import pytest
 import yaml
 
-REPO = Path(__file__).resolve().parents[2]
-MEP_CLI = "import sys; from mep_ros.cli import main; sys.exit(main(sys.argv[1:]))"
+from ..kit.paths import REPO
+from ..kit.procs import MEP
 
 
 def robot_file(tmp_path: Path, field: str) -> Path:
@@ -45,7 +44,7 @@ def test_a_hostile_field_path_is_one_short_line(tmp_path, capsys, field, says):
 
 
 def test_the_5000_digit_index_as_a_process(tmp_path):
-    p = subprocess.run([sys.executable, "-c", MEP_CLI, "robot", "check", "--offline",
+    p = subprocess.run([*MEP, "robot", "check", "--offline",
                         str(robot_file(tmp_path, "position[" + "9" * 5000 + "]"))],
                        capture_output=True, text=True, timeout=60)
     assert p.returncode == 1 and "Traceback" not in p.stderr and len(p.stderr.strip().splitlines()) == 1, p.stderr

@@ -12,6 +12,8 @@ from mep_ros.core.errors import WorldFileError
 from mep_ros.core.strict_yaml import PyStrictLoader, StrictLoader
 from mep_ros.core.world_file import load_world, world_from_dict, world_from_text
 
+from ..kit.worlds import chain_dict, chain_text
+
 HEAD = "name: t\nfeatures: [a, b]\nepisode_length: 5\n"
 
 
@@ -21,15 +23,6 @@ def loader(request, monkeypatch):
     if request.param == "python":
         monkeypatch.setattr(strict_yaml, "StrictLoader", PyStrictLoader)
     return request.param
-
-
-def chain_text(n: int, dag: bool = True, back_edge: bool = False) -> str:
-    """An ``n``-feature chain world: action ``ai`` makes ``fi`` when ``f(i-1) == 1``."""
-    lines = ["name: chain", f"dag: {str(dag).lower()}", "features:"] + [f"  - f{i}" for i in range(n)]
-    lines += ["actions:", "  - {name: a0, effects: {f0: 1}" + (f", condition: f{n - 1} == 1}}" if back_edge else "}")]
-    lines += [f"  - {{name: a{i}, effects: {{f{i}: 1}}, condition: f{i - 1} == 1}}" for i in range(1, n)]
-    lines += ["episode_length: 10", f"goal: {{f{n - 1}: 1}}", ""]
-    return "\n".join(lines)
 
 
 def alias_bomb(levels: int = 9) -> str:
@@ -118,14 +111,6 @@ def test_dag_chain_of_1000_features_loads():
 def test_cycle_through_a_long_chain_still_named():
     with pytest.raises(WorldFileError, match=r"chain\.yaml: dag: .*form a cycle: f0 -> f1 -> f2 -> .* -> f1999 -> f0$"):
         world_from_text(chain_text(2000, back_edge=True), "chain.yaml")
-
-
-def chain_dict(n: int) -> dict:
-    """The mapping of :func:`chain_text` (``dag: false``), built without YAML."""
-    actions = [{"name": "a0", "effects": {"f0": 1}}]
-    actions += [{"name": f"a{i}", "effects": {f"f{i}": 1}, "condition": f"f{i - 1} == 1"} for i in range(1, n)]
-    return {"name": "chain", "features": [f"f{i}" for i in range(n)], "actions": actions,
-            "episode_length": 10, "goal": {f"f{n - 1}": 1}}
 
 
 def test_big_world_loads(tmp_path):

@@ -8,7 +8,6 @@ file, the same shortest plan, and the same successor as the cell for every actio
 
 from __future__ import annotations
 
-import importlib.util
 from collections import deque
 from pathlib import Path
 from typing import Any
@@ -18,21 +17,15 @@ from mep_ros.core.port import WorldInterface
 from mep_ros.core.robot_file import load_robot
 from mep_ros.core.world_file import load_world
 
-REPO = Path(__file__).resolve().parents[2]
+from ..kit.paths import EXAMPLES, REPO, load_file
+
 PARCEL = REPO / "config" / "robots" / "parcel.yaml"
 WORLD = Path(__file__).resolve().parent / "data" / "parcel_world.yaml"
 READINGS = {"door_closed": "door_closed", "parcel_on_belt": "belt_load", "parcel_at_scanner": "beam",
             "label_read": "code", "diverter_to_cart": "diverter", "cart_docked": "cart_x", "parcel_in_cart": "cart_weight"}
 
 
-def _robot() -> Any:
-    spec = importlib.util.spec_from_file_location("parcel_robot", REPO / "examples" / "parcel_robot.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
-
-
-m = _robot()
+m = load_file(EXAMPLES / "parcel_robot.py")
 SPEC = load_robot(PARCEL)
 
 

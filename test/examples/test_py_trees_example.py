@@ -2,14 +2,12 @@
 
 from __future__ import annotations
 
-import importlib.util
 import time
-from pathlib import Path
 
 import pytest
 
 from mep_msgs.msg import Reply
-from mep_msgs.srv import ListSkills, Observe, Reset
+from mep_msgs.srv import Observe, Reset
 from mep_msgs_py import names
 from mep_msgs_py.values import values_to_bits
 from mep_ros.core.learner import MepAgent, save_library
@@ -18,7 +16,8 @@ from mep_ros.core.world_file import load_world
 from mep_ros.nodes.skill_server import SkillServer
 from mep_ros.nodes.world_sim import WorldSim
 
-from ..conftest import wait_until
+from ..kit.calls import wait_server
+from ..kit.paths import EXAMPLES, load_file
 from ..kit.ros import RosHarness
 
 py_trees = pytest.importorskip("py_trees")
@@ -27,11 +26,7 @@ Status = py_trees.common.Status
 
 
 def load_example():
-    path = Path(__file__).resolve().parents[2] / "examples" / "py_trees_skill.py"
-    spec = importlib.util.spec_from_file_location("py_trees_skill", path)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    return load_file(EXAMPLES / "py_trees_skill.py")
 
 
 @pytest.fixture(scope="module")
@@ -52,7 +47,7 @@ def system(tmp_path_factory):
     ros.start(SkillServer, seed=0, library_path=str(library), allowed_dirs=str(library.parent), autosave_period=0.0,
               autosave_observations=0, feedback_period=0.0)  # 0: a feedback after every step
     c = ros.caller()
-    wait_until(lambda: c.call(ListSkills, names.SKILL_SERVER_LIST).list.world, 20, "the skill server's world")
+    wait_server(c, 20)
     node = rclpy.create_node("bt_test", context=ros.context, namespace=ros.ns)
 
     def fresh(step_delay: float) -> None:

@@ -13,7 +13,7 @@ from mep_ros.core.world_file import dump_world, world_from_dict
 from mep_ros.experiment import ExperimentSpec, aggregate, read_runs, run_experiment, run_seed, wilson_interval
 from mep_ros.experiment.worker import Task, execute_task
 
-from ..core.test_baselines import tiny_dict
+from ..kit.worlds import tiny_dict
 
 
 @pytest.fixture()

@@ -10,7 +10,8 @@ import subprocess
 import sys
 from pathlib import Path
 
-from ..conftest import REPO, wait_until
+from ..conftest import wait_until
+from .paths import REPO
 
 
 class DaskCluster:

@@ -8,8 +8,6 @@ and ``running`` fixtures (test/conftest.py) give a test one.
 from __future__ import annotations
 
 import json
-import os
-import signal
 import subprocess
 import sys
 import time
@@ -21,10 +19,12 @@ import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 
-from ..conftest import REPO, domain_id, wait_until
+from ..conftest import domain_id, wait_until
+from .paths import CONFIG, EXAMPLES, REPO
+from .procs import Proc, ros_env, stop
 
-ROBOT = REPO / "examples" / "tabletop_robot.py"
-TABLETOP = REPO / "config" / "robots" / "tabletop.yaml"
+ROBOT = EXAMPLES / "tabletop_robot.py"
+TABLETOP = CONFIG / "robots" / "tabletop.yaml"
 
 
 class Cell:
@@ -34,8 +34,7 @@ class Cell:
         self.domain = domain_id()
         self.ns = f"/rb{uuid.uuid4().hex[:8]}"
         self.tmp = tmp
-        self.env = dict(os.environ, ROS_DOMAIN_ID=str(self.domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
-                        PYTHONUNBUFFERED="1", PYTHONPATH=str(REPO) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+        self.env = ros_env(self.domain)
         self.procs: dict[str, subprocess.Popen] = {}
         self.context = rclpy.Context()
         rclpy.init(args=[], context=self.context, domain_id=self.domain)
@@ -46,9 +45,7 @@ class Cell:
 
     # ------------------------------------------------------------------ processes
     def start(self, name: str, cmd: list[str]) -> subprocess.Popen:
-        log = open(self.tmp / f"{name}.log", "w")  # noqa: SIM115 - closed with the process
-        p = subprocess.Popen(cmd + ["--ros-args", "-r", f"__ns:={self.ns}"], stdout=log, stderr=subprocess.STDOUT,
-                             env=self.env, cwd=REPO)
+        p = Proc(cmd + ["--ros-args", "-r", f"__ns:={self.ns}"], self.env, self.tmp / f"{name}.log", cwd=REPO).p
         self.procs[name] = p
         return p
 
@@ -69,14 +66,7 @@ class Cell:
             raise AssertionError(f"{name} exited with {p.returncode}:\n{self.log(name)[-3000:]}")
 
     def stop(self, name: str) -> None:
-        p = self.procs.pop(name)
-        if p.poll() is None:
-            p.send_signal(signal.SIGINT)
-            try:
-                p.wait(timeout=5)
-            except subprocess.TimeoutExpired:
-                p.kill()
-                p.wait(timeout=5)
+        stop(self.procs.pop(name), 5)
 
     def close(self) -> None:
         for name in list(self.procs):

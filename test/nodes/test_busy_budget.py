@@ -10,7 +10,7 @@ import pytest
 from mep_msgs_py import names
 
 from ..conftest import wait_until
-from ..kit.nodes import skill_list, wait_server
+from ..kit.calls import skill_list, wait_server
 
 pytestmark = [pytest.mark.ros, pytest.mark.timeout(240)]
 

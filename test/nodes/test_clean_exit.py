@@ -19,7 +19,8 @@ import pytest
 from mep_ros.nodes import NODES
 
 from ..conftest import wait_until
-from ..kit.nodes import REPO, skill_list
+from ..kit.calls import skill_list
+from ..kit.paths import REPO
 
 pytestmark = pytest.mark.slow
 

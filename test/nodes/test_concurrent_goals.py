@@ -14,7 +14,7 @@ import pytest
 from mep_msgs_py import names
 
 from ..conftest import wait_until
-from ..kit.nodes import wait_server
+from ..kit.calls import wait_server
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 

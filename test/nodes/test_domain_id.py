@@ -10,7 +10,7 @@ import pytest
 
 from mep_ros.nodes import NODES
 
-from ..kit.nodes import REPO
+from ..kit.paths import REPO
 
 pytestmark = [pytest.mark.ros, pytest.mark.timeout(300)]
 

@@ -2,18 +2,18 @@
 
 from __future__ import annotations
 
-import time
-
 import pytest
 
 from mep_msgs.msg import Reply
-from mep_msgs.srv import Act, ExportPddl, ListSkills
+from mep_msgs.srv import Act, ExportPddl
 from mep_msgs_py import names
 from mep_ros.core.learner import MepAgent, save_library
 from mep_ros.core.port import LocalPort
 from mep_ros.core.world_file import load_world
 from mep_ros.nodes.skill_server import SkillServer
 from mep_ros.nodes.world_sim import WorldSim
+
+from ..kit.calls import wait_server
 
 up = pytest.importorskip("unified_planning")
 pddl = pytest.importorskip("pddl")
@@ -31,9 +31,7 @@ def test_export_pddl_service(ros, tmp_path):
     ros.start(SkillServer, seed=0, library_path=str(lib), allowed_dirs=str(tmp_path), autosave_period=0.0,
               autosave_observations=0)
     c = ros.caller()
-    end = time.monotonic() + 30
-    while time.monotonic() < end and not c.call(ListSkills, names.SKILL_SERVER_LIST).list.skills:
-        c.spin(0.1)
+    wait_server(c, 30)
     assert c.call(Act, names.WORLD_ACT, Act.Request(action="get_wood")).reply.code == Reply.OK  # wood := 1
     res = c.call(ExportPddl, names.SKILL_SERVER_EXPORT_PDDL, ExportPddl.Request(goal="stone_pickaxe=1"))
     assert res.reply.code == Reply.OK, res.reply.message

@@ -8,12 +8,10 @@ others take no transitions. The paced version runs in CI: ``test_big_messages.py
 
 from __future__ import annotations
 
-import importlib.util
-from pathlib import Path
-
 import pytest
 
 from ..conftest import domain_id
+from ..kit.paths import SCRIPTS, load_file
 
 pytestmark = [pytest.mark.ros, pytest.mark.bench, pytest.mark.timeout(900)]
 
@@ -22,10 +20,7 @@ BOUND_MB = 300
 
 
 def test_an_unpaced_flood_of_1_mib_transitions_stays_under_the_bound(tmp_path):
-    path = Path(__file__).resolve().parents[2] / "scripts" / "bench_flood.py"
-    spec = importlib.util.spec_from_file_location("bench_flood", path)
-    bench = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(bench)
+    bench = load_file(SCRIPTS / "bench_flood.py")
     r = bench.flood(domain_id(), count=1000, mib=1.0, log_dir=str(tmp_path))
     for name, d in r["nodes"].items():
         print(f"{name}: {d['before_mb']} -> peak {d['peak_mb']} -> {d['after_mb']} MB")

@@ -165,7 +165,7 @@ def test_fuzz_published_transitions_at_a_running_server(procs):
     from mep_msgs_py.qos import LOSSLESS
 
     from ..conftest import wait_until
-    from ..kit.nodes import execute, skill_list, wait_server
+    from ..kit.calls import execute, skill_list, wait_server
     from .test_bad_input import publisher
 
     lib = procs.tmp / "lib.json"

@@ -16,10 +16,11 @@ import pytest
 from mep_msgs_py import names
 
 from ..conftest import domain_id, wait_until
-from ..kit.nodes import Procs, skill_list, wait_server
+from ..kit.calls import skill_list, wait_server
+from ..kit.paths import REPO
+from ..kit.procs import Procs
 
 pytestmark = [pytest.mark.ros, pytest.mark.timeout(400)]
-REPO = Path(__file__).resolve().parents[2]
 CLIENT = Path(__file__).resolve().parent / "load_client.py"
 
 

@@ -30,28 +30,10 @@ from mep_ros.nodes.goal_executor import GoalExecutor
 from mep_ros.nodes.skill_server import SkillServer
 from mep_ros.nodes.world_sim import WorldSim
 
+from ..conftest import wait_until
+from ..kit.calls import wait_server
+
 pytestmark = [pytest.mark.ros, pytest.mark.timeout(180)]
-
-
-def until(cond, timeout=20.0, caller=None, what="condition"):
-    """Wait (spinning ``caller`` if given) until ``cond()`` is truthy; its value."""
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
-        v = cond()
-        if v:
-            return v
-        if caller is not None:
-            caller.spin(0.05)
-        else:
-            time.sleep(0.05)
-    raise AssertionError(f"timed out waiting for {what}")
-
-
-def wait_skills(c, timeout=20.0):
-    def ready():
-        r = c.call(ListSkills, names.SKILL_SERVER_LIST, timeout=10).list
-        return r if r.world else None
-    return until(ready, timeout, c, "skill_server to connect to the world")
 
 
 def test_world_sim_services(ros):
@@ -93,7 +75,7 @@ def test_skill_server_services(ros, tmp_path, monkeypatch):
     ros.start(WorldSim, world="mining", seed=1)
     ros.start(SkillServer, seed=1, train_steps=300, library_path=str(lib), autosave_period=0.0)
     c = ros.caller()
-    skills = wait_skills(c)
+    skills = wait_server(c)
     assert "necklace_to_1" in skills.skills and skills.world == "mining"
     r = c.call(Train, names.SKILL_SERVER_TRAIN, timeout=120)
     assert r.reply.code == Reply.OK and r.report.steps == 300 and r.report.arms > 0
@@ -124,7 +106,7 @@ def test_a_train_request_until_learned_stops_before_its_cap_and_says_why(ros):
     ros.start(WorldSim, world="mining", seed=2)
     ros.start(SkillServer, seed=2, train_steps=300)
     c = ros.caller()
-    wait_skills(c)
+    wait_server(c)
     r = c.call(Train, names.SKILL_SERVER_TRAIN, Train.Request(steps=50), timeout=60)
     assert r.reply.code == Reply.OK and "stopped: budget" in r.reply.message
     rep = r.report
@@ -136,12 +118,12 @@ def test_a_train_request_until_learned_stops_before_its_cap_and_says_why(ros):
     assert r.reply.code == Reply.OK and rep.stopped_because == "learned" and rep.until_learned
     assert 0 < rep.steps < 5000 and rep.budget == 5000 and not rep.cancelled
     client = action_client(c.node, TrainAction, names.SKILL_SERVER_TRAIN_SKILLS)
-    until(client.server_is_ready, 15, c, "the train action server")
+    wait_until(client.server_is_ready, 15, "the train action server", spin=c.spin)
     fbs = []
     goal = Goal(client, TrainAction.Goal(steps=5000, stop=TrainAction.Goal.UNTIL_LEARNED), fbs.append)
-    until(goal.poll, 15, c, "the train goal to be accepted")
+    wait_until(goal.poll, 15, "the train goal to be accepted", spin=c.spin)
     fut = goal.handle.get_result_async()
-    until(fut.done, 120, c, "the train goal's result")
+    wait_until(fut.done, 120, "the train goal's result", spin=c.spin)
     res = fut.result().result
     assert res.reply.code == Reply.OK and res.report.stopped_because == "learned" and res.report.steps < 5000
     assert fbs and all(f.feedback.total == 5000 for f in fbs)
@@ -154,7 +136,7 @@ def test_the_parameter_until_learned_decides_a_default_request_a_fixed_one_overr
     ros.start(WorldSim, world="mining", seed=3)
     ros.start(SkillServer, seed=3, train_steps=5000, until_learned=True)
     c = ros.caller()
-    wait_skills(c)
+    wait_server(c)
     rep = c.call(Train, names.SKILL_SERVER_TRAIN, timeout=120).report
     assert rep.stopped_because == "learned" and rep.until_learned and rep.steps < 5000 == rep.budget
     rep = c.call(Train, names.SKILL_SERVER_TRAIN, Train.Request(steps=400, stop=Train.Request.FIXED), timeout=60).report
@@ -165,7 +147,7 @@ def test_every_refusal_is_typed_with_a_code(ros):
     ros.start(WorldSim, world="mining", seed=9)
     ros.start(SkillServer, seed=9, train_steps=50)
     c = ros.caller()
-    wait_skills(c)
+    wait_server(c)
     for req, code, text in ((Execute.Request(skill="unicorn_to_1"), Reply.UNKNOWN_SKILL, "no skill 'unicorn_to_1'"),
                             (Execute.Request(skill="wood_to_1", mode=7), Reply.BAD_REQUEST, "mode: got 7")):
         r = c.call(Execute, names.SKILL_SERVER_EXECUTE, req, timeout=15).result
@@ -182,7 +164,7 @@ def test_skill_budget_is_never_exceeded(ros):
     ros.start(WorldSim, world="mining", seed=11)
     ros.start(SkillServer, seed=11)
     c = ros.caller()
-    wait_skills(c)
+    wait_server(c)
     for budget in (1, 3, 7):
         c.call(Reset, names.WORLD_RESET)
         r = c.call(Execute, names.SKILL_SERVER_EXECUTE, Execute.Request(skill="necklace_to_1", budget=budget,
@@ -194,10 +176,10 @@ def test_skill_server_learns_from_others_transitions(ros):
     ros.start(WorldSim, world="mining", seed=2)
     server = ros.start(SkillServer, seed=2)
     c = ros.caller()
-    wait_skills(c)
+    wait_server(c)
     for a in ("get_wood", "make_stick", "get_stone", "make_stone_pickaxe"):
         c.call(Act, names.WORLD_ACT, Act.Request(action=a))
-    until(lambda: server.intake.learned >= 4, 10, c, "4 foreign transitions learned")
+    wait_until(lambda: server.intake.learned >= 4, 10, "4 foreign transitions learned", spin=c.spin)
     assert server.intake.learned == 4  # each foreign transition once, none of its own
     c.call(Execute, names.SKILL_SERVER_EXECUTE, Execute.Request(skill="wood_to_1"), timeout=30)  # holds: no steps
     c.call(Execute, names.SKILL_SERVER_EXECUTE, Execute.Request(skill="gold_to_1", budget=5), timeout=30)
@@ -211,11 +193,12 @@ def test_busy_cancel_and_responsiveness_during_training(ros):
     ros.start(WorldSim, world="mining", seed=4)
     ros.start(SkillServer, seed=4, train_steps=200000)
     c, c2 = ros.caller(), ros.caller()
-    wait_skills(c)
+    wait_server(c)
     out: dict = {}
     th = threading.Thread(target=lambda: out.update(r=c.call(Train, names.SKILL_SERVER_TRAIN, timeout=120)))
     th.start()
-    until(lambda: c2.call(ListSkills, names.SKILL_SERVER_LIST, timeout=5).list.busy, 20, c2, "training to start")
+    wait_until(lambda: c2.call(ListSkills, names.SKILL_SERVER_LIST, timeout=5).list.busy, 20, "training to start",
+               spin=c2.spin)
     lat = []
     for _ in range(10):
         t0 = time.monotonic()
@@ -240,7 +223,7 @@ def test_unknown_skill_and_world_gone(ros):
     world = ros.start(WorldSim, world="mining", seed=6)
     ros.start(SkillServer, seed=6, act_timeout=1.0)
     c = ros.caller()
-    wait_skills(c)
+    wait_server(c)
     for srv in list(world.services):  # the world's services vanish: a skill call answers in bounded time
         world.destroy_service(srv)
     t0 = time.monotonic()
@@ -256,7 +239,7 @@ def test_slow_world_and_an_execution_whose_world_stops_answering(ros):
     world = ros.start(WorldSim, world="mining", seed=4)
     server = ros.start(SkillServer, seed=4, act_timeout=0.5)
     c = ros.caller()
-    wait_skills(c)
+    wait_server(c)
     assert c.call(Train, names.SKILL_SERVER_TRAIN, Train.Request(steps=300), timeout=60).reply.code == Reply.OK
     r = world.set_parameters([Parameter("step_delay", value=10.5)])[0]
     assert not r.successful and "step_delay" in r.reason
@@ -264,7 +247,7 @@ def test_slow_world_and_an_execution_whose_world_stops_answering(ros):
     t0 = time.monotonic()
     c.call(Act, names.WORLD_ACT, Act.Request(action="get_wood"))
     assert time.monotonic() - t0 >= 0.2
-    until(lambda: server.intake.learned == 1, 10, c, "the foreign step learned")
+    wait_until(lambda: server.intake.learned == 1, 10, "the foreign step learned", spin=c.spin)
     assert world.set_parameters([Parameter("step_delay", value=1.5)])[0].successful  # slower than act_timeout
     c.call(Reset, names.WORLD_RESET)
     seq = world.seq
@@ -273,7 +256,8 @@ def test_slow_world_and_an_execution_whose_world_stops_answering(ros):
     took = time.monotonic() - t0
     assert r.reply.code == Reply.WORLD_ERROR and "world/act" in r.reply.message and not r.success, r.reply.message
     assert r.steps == 0 and took < 1.5  # one act_timeout, not the slow step, not outage_timeout
-    until(lambda: world.seq == seq + 1 and server.intake.learned == 2, 10, c, "the late step learned from the topic")
+    wait_until(lambda: world.seq == seq + 1 and server.intake.learned == 2, 10, "the late step learned from the topic",
+               spin=c.spin)
     assert world.set_parameters([Parameter("step_delay", value=0.0)])[0].successful
     c.call(Reset, names.WORLD_RESET)
     r = c.call(Execute, names.SKILL_SERVER_EXECUTE, Execute.Request(skill="wood_to_1"), timeout=30).result
@@ -293,7 +277,7 @@ def test_goal_executor_runs_within_budget_and_refuses_bad_goals(ros):
     ros.start(SkillServer, seed=7, train_steps=300)
     ros.start(GoalExecutor, goal="wood=1,stick=1", max_steps=40)
     c = ros.caller()
-    wait_skills(c)
+    wait_server(c)
     res = c.call(Run, names.GOAL_EXECUTOR_RUN, timeout=60).result
     assert {(g.feature, g.value) for g in res.goal} == {("wood", True), ("stick", True)}
     assert res.skills and res.skills[0] == "wood_to_1" and res.steps <= 40
@@ -354,7 +338,7 @@ def test_skill_client_facade_with_the_action(ros):
     try:
         sc = SkillClient(node)
         assert sc.wait_ready(15)
-        wait_skills(sc.caller)
+        wait_server(sc.caller)
         assert "necklace_to_1" in sc.list_skills()
         assert sc.train(timeout=120).report.steps == 1500
         sc.caller.call(Reset, names.WORLD_RESET)
@@ -372,7 +356,7 @@ def test_skill_client_facade_with_the_action(ros):
         world.set_parameters([rclpy.parameter.Parameter("step_delay", value=0.2)])
         sc.caller.call(Reset, names.WORLD_RESET)
         call = sc.execute_async("necklace_to_1", budget=40, mode=Execute.Request.EXPLORE)
-        until(lambda: call.poll(0.02) or call.feedbacks >= 2, 30, what="two feedbacks")
+        wait_until(lambda: call.poll(0.02) or call.feedbacks >= 2, 30, "two feedbacks")
         if not call.done():
             seen = call.feedbacks
             call.cancel()
@@ -396,9 +380,9 @@ def test_a_peers_transitions_from_before_the_server_started_are_learned(ros):
     ros.start(WorldSim, world="mining", seed=1)
     ros.start(SkillServer, peers=peer, seed=1)
     c = ros.caller()
-    wait_skills(c)
-    got = until(lambda: c.call(ListSkills, names.SKILL_SERVER_LIST).list.observations >= len(actions) or None,
-                20, c, f"the {len(actions)} steps the peer took before the server started")
+    wait_server(c)
+    got = wait_until(lambda: c.call(ListSkills, names.SKILL_SERVER_LIST).list.observations >= len(actions) or None,
+                     20, f"the {len(actions)} steps the peer took before the server started", spin=c.spin)
     assert got and c.call(ListSkills, names.SKILL_SERVER_LIST).list.observations == len(actions)
 
 
@@ -415,7 +399,7 @@ def test_action_feedback_at_the_default_period_ends_with_the_last_step(ros):
     try:
         sc = SkillClient(node)
         assert sc.wait_ready(15)
-        wait_skills(sc.caller)
+        wait_server(sc.caller)
         # learned, so that the necklace's skill runs its whole chain (13 steps from a reset)
         assert sc.train(5000, timeout=300, until_learned=True).report.steps > 0
         assert world.set_parameters([Parameter("step_delay", value=0.02)])[0].successful  # ~20 ms a step: slow

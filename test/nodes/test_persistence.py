@@ -25,7 +25,7 @@ from mep_ros.core.port import WorldInterface
 from mep_ros.core.world_file import load_world
 
 from ..conftest import wait_until
-from ..kit.nodes import act, skill_list, wait_server
+from ..kit.calls import act, skill_list, wait_server
 
 pytestmark = [pytest.mark.ros, pytest.mark.timeout(600)]
 

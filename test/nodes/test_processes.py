@@ -19,18 +19,18 @@ import pytest
 from mep_msgs_py import names
 
 from ..conftest import domain_id, wait_until
-from ..kit.nodes import execute, skill_list, wait_server
+from ..kit.calls import execute, skill_list, wait_server
+from ..kit.paths import REPO
+from ..kit.procs import MEP
 
 pytestmark = [pytest.mark.ros, pytest.mark.timeout(400)]
-REPO = Path(__file__).resolve().parents[2]
 
 
 def start_run(out: Path, *extra: str) -> tuple[subprocess.Popen, int]:
     dom = domain_id()
-    code = "import sys; import mep_ros.cli as cli; sys.exit(cli.main(sys.argv[1:]))"
     env = dict(os.environ, PYTHONUNBUFFERED="1")
     env.pop("ROS_AUTOMATIC_DISCOVERY_RANGE", None)  # the orchestrator must set it itself
-    p = subprocess.Popen([sys.executable, "-c", code, "run", "--world", "mining", "--seed", "2", "--out", str(out),
+    p = subprocess.Popen([*MEP, "run", "--world", "mining", "--seed", "2", "--out", str(out),
                           "--domain-id", str(dom), "--namespace", f"/orch{dom}", "--no-plot", *extra],
                          env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     return p, dom

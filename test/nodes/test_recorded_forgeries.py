@@ -19,7 +19,7 @@ from mep_msgs_py import names
 
 from ..bag.test_bad_messages import bad_transition_bytes
 from ..conftest import wait_until
-from ..kit.nodes import skill_list, wait_server
+from ..kit.calls import skill_list, wait_server
 from .test_bad_input import describe, good_transition, publisher
 from .test_teaching import _real_steps
 

@@ -10,7 +10,7 @@ import pytest
 
 from mep_msgs_py import names
 
-from ..kit.nodes import wait_server
+from ..kit.calls import wait_server
 
 pytestmark = [pytest.mark.ros, pytest.mark.timeout(180)]
 

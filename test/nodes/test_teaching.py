@@ -15,7 +15,7 @@ import pytest
 from mep_msgs_py import names
 
 from ..conftest import wait_until
-from ..kit.nodes import skill_list
+from ..kit.calls import skill_list
 from .test_bad_input import describe, good_transition, observations, publisher, start_mining
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow, pytest.mark.timeout(400)]

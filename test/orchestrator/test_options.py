@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import os
 import subprocess
-import sys
-from pathlib import Path
 
 import pytest
 
@@ -14,7 +12,8 @@ from mep_ros.cli.options import options_from_args, out_dir
 from mep_ros.core.errors import ConfigError
 from mep_ros.orchestrator import MAX_DOMAIN_ID, Options, Session, pick_domain_id
 
-REPO = Path(__file__).resolve().parents[2]
+from ..kit.paths import REPO
+from ..kit.procs import MEP
 
 
 def test_max_domain_id_is_the_last_one_whose_rtps_ports_fit_in_16_bits():
@@ -90,8 +89,7 @@ def test_mep_run_out_file_exits_2_with_one_line(tmp_path):
     f = tmp_path / "file"
     f.write_text("x")
     env = {**os.environ, "PYTHONPATH": str(REPO) + os.pathsep + os.environ.get("PYTHONPATH", "")}
-    p = subprocess.run([sys.executable, "-c", "import sys; from mep_ros.cli import main; sys.exit(main())",
-                        "run", "--out", str(f)], check=False, capture_output=True, text=True,
+    p = subprocess.run([*MEP, "run", "--out", str(f)], check=False, capture_output=True, text=True,
                        timeout=60, env=env)
     assert p.returncode == 2 and "Traceback" not in p.stderr, p.stderr
     assert p.stderr.strip().splitlines()[-1] == f"mep run: error: argument --out: {f}: exists and is not a directory"

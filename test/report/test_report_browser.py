@@ -14,7 +14,6 @@ import re
 import shutil
 import socket
 import subprocess
-import sys
 import threading
 import urllib.request
 from html.parser import HTMLParser
@@ -22,11 +21,12 @@ from pathlib import Path
 
 import pytest
 
-from ..conftest import REPO, domain_id, wait_until
+from ..conftest import domain_id, wait_until
+from ..kit.paths import REPO
+from ..kit.procs import MEP
 
 pytestmark = pytest.mark.ros
 
-MEP = [sys.executable, "-c", "import sys; from mep_ros.cli import main; sys.exit(main())"]
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 REQUIRED = os.environ.get("MEP_REQUIRE_ROOT_TESTS") == "1"
 needs_chromium = pytest.mark.skipif(CHROMIUM is None and not REQUIRED,

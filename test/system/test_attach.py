@@ -6,9 +6,7 @@ from __future__ import annotations
 import json
 import os
 import shlex
-import signal
 import subprocess
-import sys
 from pathlib import Path
 
 import pytest
@@ -17,22 +15,14 @@ from mep_ros.core.errors import ConfigError
 from mep_ros.orchestrator import Options, Session, node_commands
 
 from ..conftest import domain_id
+from ..kit.procs import MEP, stop_all
 
 pytestmark = [pytest.mark.ros, pytest.mark.timeout(400)]
 
 
 def _stop(procs: dict[str, subprocess.Popen]) -> dict[str, int]:
-    """SIGINT every node (the recorder finishes its bag), SIGKILL after 30 s; the exit codes."""
-    for p in procs.values():
-        if p.poll() is None:
-            p.send_signal(signal.SIGINT)
-    for p in procs.values():
-        try:
-            p.wait(timeout=30)
-        except subprocess.TimeoutExpired:
-            p.kill()
-            p.wait(timeout=10)
-    return {name: p.returncode for name, p in procs.items()}
+    """SIGINT every node at once (the recorder finishes its bag), SIGKILL after 30 s; the exit codes."""
+    return dict(zip(procs, stop_all(procs.values(), 30)))
 
 
 def test_an_attached_session_trains_and_evaluates_nodes_it_did_not_start(tmp_path, monkeypatch):
@@ -134,7 +124,7 @@ def test_mep_attach_prints_the_node_commands_then_drives_the_nodes_started_from_
     out = tmp_path / "run"
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", PYTHONUNBUFFERED="1")
     env.pop("ROS_STATIC_PEERS", None)
-    mep = [sys.executable, "-c", "import sys; from mep_ros.cli import main; sys.exit(main(sys.argv[1:]))", "attach",
+    mep = [*MEP, "attach",
            "--out", str(out), "--namespace", "/mep_cli", "--train-steps", "300", "--episodes", "2", "--seed", "1",
            "--no-plot"]
     listed = subprocess.run([*mep, "--commands"], env=env, capture_output=True, text=True, timeout=120, check=True)

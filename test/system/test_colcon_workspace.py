@@ -21,7 +21,6 @@ import os
 import re
 import resource
 import shutil
-import signal
 import subprocess
 import sys
 import textwrap
@@ -35,10 +34,11 @@ import yaml
 from mep_ros.nodes import NODES
 
 from ..conftest import domain_id
+from ..kit.paths import REPO
+from ..kit.procs import stop
 
 pytestmark = [pytest.mark.slow, pytest.mark.ros, pytest.mark.timeout(1800)]
 
-REPO = Path(__file__).resolve().parents[2]
 VENV = Path(sys.prefix)
 # The README's workspace lines, run as written (test_the_readme_gives_these_lines keeps them in step).
 CLONE_LINE = "mkdir -p ~/ws/src && cd ~/ws/src && git clone <this repository> mep_ros && cd ~/ws"
@@ -231,18 +231,6 @@ print(json.dumps(out))
 """
 
 
-def stop(p: subprocess.Popen, timeout: float = 30) -> int:
-    """Ctrl-C, as in the terminal of `ros2 run`; the exit code."""
-    if p.poll() is None:
-        p.send_signal(signal.SIGINT)
-    try:
-        return p.wait(timeout=timeout)
-    except subprocess.TimeoutExpired:
-        p.kill()
-        p.wait()
-        return -9
-
-
 @pytest.fixture(scope="module")
 def served(workspace, tmp_path_factory):
     """world_sim and skill_server as `ros2 run` starts them, the venv's recorder, a client's calls."""
@@ -272,7 +260,7 @@ def served(workspace, tmp_path_factory):
         client = json.loads(r.stdout.strip().splitlines()[-1])
         libs = {n: mapped_mep_msgs_libraries(p.pid) for n, p in procs.items() if p.poll() is None}
     finally:
-        codes = {n: stop(p) for n, p in reversed(list(procs.items()))}
+        codes = {n: stop(p, 30) for n, p in reversed(list(procs.items()))}
     return {"ws": ws, "env": env, "client": client, "libs": libs, "codes": codes, "bag": bag,
             "logs": {n: p.log.read_text() for n, p in procs.items()}}
 

@@ -7,17 +7,16 @@ import os
 import re
 import signal
 import subprocess
-import sys
 import threading
 import time
 
 import pytest
 
 from ..conftest import domain_id
+from ..kit.procs import MEP
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow, pytest.mark.timeout(600)]
 
-CODE = "import sys; from mep_ros.cli import main; sys.exit(main(sys.argv[1:]))"
 
 
 def _env(domain: int) -> dict[str, str]:
@@ -28,7 +27,7 @@ def _env(domain: int) -> dict[str, str]:
 
 def test_two_robots_train_in_parallel_and_learn_from_each_other(tmp_path):
     out = tmp_path / "fleet"
-    p = subprocess.run([sys.executable, "-c", CODE, "run", "--robots", "2", "--world", "mining", "--train-steps",
+    p = subprocess.run([*MEP, "run", "--robots", "2", "--world", "mining", "--train-steps",
                         "1000", "--episodes", "2", "--seed", "4", "--out", str(out), "--no-plot"],
                        env=_env(domain_id()), capture_output=True, text=True, timeout=500)
     assert p.returncode == 0, p.stdout[-3000:] + p.stderr[-3000:]
@@ -44,7 +43,7 @@ def test_two_robots_train_in_parallel_and_learn_from_each_other(tmp_path):
 
 def test_a_robot_that_dies_mid_training_does_not_stop_the_others(tmp_path):
     out = tmp_path / "fleet"
-    p = subprocess.Popen([sys.executable, "-c", CODE, "run", "--robots", "2", "--world", "mining", "--train-steps",
+    p = subprocess.Popen([*MEP, "run", "--robots", "2", "--world", "mining", "--train-steps",
                           "6000", "--episodes", "1", "--seed", "5", "--out", str(out), "--no-plot", "--no-record",
                           "-p", "skill_server:act_timeout:=2.0", "-p", "skill_server:outage_timeout:=3.0"],
                          env=_env(domain_id()), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)

@@ -11,7 +11,6 @@ from __future__ import annotations
 import json
 import os
 import subprocess
-import sys
 from pathlib import Path
 
 import pytest
@@ -19,18 +18,18 @@ import pytest
 from mep_ros.core.robot_file import load_robot
 
 from ..conftest import domain_id
+from ..kit.paths import REPO
+from ..kit.procs import MEP
 
 pytestmark = [pytest.mark.ros, pytest.mark.timeout(600)]
 
-REPO = Path(__file__).resolve().parents[2]
 PARCEL = REPO / "config" / "robots" / "parcel.yaml"
 SHORTEST = 7  # examples/parcel_robot.py PLAN (test_parcel_cell.py checks it)
 
 
 def mep(*args: str, timeout: float = 400) -> subprocess.CompletedProcess:
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id()), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
-    code = "import sys; from mep_ros.cli import main; sys.exit(main(sys.argv[1:]))"
-    return subprocess.run([sys.executable, "-c", code, *args], env=env, capture_output=True, text=True,
+    return subprocess.run([*MEP, *args], env=env, capture_output=True, text=True,
                           timeout=timeout, check=False)
 
 

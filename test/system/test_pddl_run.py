@@ -10,12 +10,12 @@ from __future__ import annotations
 import json
 import os
 import subprocess
-import sys
 from pathlib import Path
 
 import pytest
 
 from ..conftest import domain_id
+from ..kit.procs import MEP
 
 pytestmark = [pytest.mark.ros, pytest.mark.timeout(400)]
 
@@ -46,9 +46,8 @@ PROBLEM = """
 
 
 def run_mep(args: list[str], timeout: float = 300) -> subprocess.CompletedProcess:
-    code = "import sys; from mep_ros.cli import main; sys.exit(main(sys.argv[1:]))"
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id()), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
-    return subprocess.run([sys.executable, "-c", code, *args], env=env, capture_output=True, text=True,
+    return subprocess.run([*MEP, *args], env=env, capture_output=True, text=True,
                           timeout=timeout)
 
 

@@ -18,17 +18,17 @@ import pytest
 from mep_ros.core.robot_file import load_robot
 
 from ..conftest import domain_id
+from ..kit.paths import REPO
+from ..kit.procs import MEP
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow, pytest.mark.timeout(600)]
 
-REPO = Path(__file__).resolve().parents[2]
 TABLETOP = REPO / "config" / "robots" / "tabletop.yaml"
 
 
 def mep(*args: str, timeout: float = 400) -> subprocess.CompletedProcess:
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id()), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
-    code = "import sys; from mep_ros.cli import main; sys.exit(main(sys.argv[1:]))"
-    return subprocess.run([sys.executable, "-c", code, *args], env=env, capture_output=True, text=True,
+    return subprocess.run([*MEP, *args], env=env, capture_output=True, text=True,
                           timeout=timeout, check=False)
 
 

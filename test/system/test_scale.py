@@ -5,12 +5,12 @@ from __future__ import annotations
 import json
 import os
 import subprocess
-import sys
 
 import pytest
 import yaml
 
 from ..conftest import domain_id
+from ..kit.procs import MEP
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow, pytest.mark.timeout(600)]
 
@@ -23,8 +23,7 @@ def test_300_feature_world_trains_evaluates_and_records_everything(tmp_path):
     world.write_text(yaml.safe_dump(random_world_dict(300, 4242)), encoding="utf-8")
     out = tmp_path / "run"
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_DOMAIN_ID=str(domain_id()))
-    code = "import sys; from mep_ros.cli import main; sys.exit(main(sys.argv[1:]))"
-    p = subprocess.run([sys.executable, "-c", code, "run", "--world", str(world), "--train-steps", "800",
+    p = subprocess.run([*MEP, "run", "--world", str(world), "--train-steps", "800",
                         "--episodes", "3", "--out", str(out), "--namespace", "/scale300", "--ready-timeout", "120"],
                        env=env, capture_output=True, text=True, timeout=540)
     assert p.returncode == 0, p.stdout[-3000:] + p.stderr[-3000:]

@@ -6,12 +6,12 @@ import json
 import os
 import signal
 import subprocess
-import sys
 
 import pytest
 import yaml
 
 from ..conftest import domain_id
+from ..kit.procs import MEP
 
 pytestmark = [pytest.mark.ros, pytest.mark.timeout(400)]
 
@@ -26,8 +26,7 @@ def env() -> dict[str, str]:
 
 
 def run_mep(args: list[str], timeout: float = 300) -> subprocess.CompletedProcess:
-    code = "import sys; from mep_ros.cli import main; sys.exit(main(sys.argv[1:]))"
-    return subprocess.run([sys.executable, "-c", code, *args], env=env(), capture_output=True, text=True,
+    return subprocess.run([*MEP, *args], env=env(), capture_output=True, text=True,
                           timeout=timeout)
 
 
@@ -131,8 +130,7 @@ def test_orchestrator_names_a_dead_child(tmp_path):
 def test_serve_prints_the_names_and_serves_until_ctrl_c(tmp_path):
     """mep serve: ready system, action and service names printed, a skill executes through the action, SIGTERM."""
     out = tmp_path / "serve"
-    code = "import sys; from mep_ros.cli import main; sys.exit(main(sys.argv[1:]))"
-    p = subprocess.Popen([sys.executable, "-c", code, "serve", "--train-steps", "1500", "--namespace", "/mep_srv",
+    p = subprocess.Popen([*MEP, "serve", "--train-steps", "1500", "--namespace", "/mep_srv",
                           "--no-record", "--out", str(out)], env=env(), stdout=subprocess.PIPE,
                          stderr=subprocess.STDOUT, text=True)
     lines = []

@@ -9,9 +9,9 @@ from pathlib import Path
 
 import pytest
 
+from ...kit.paths import REPO
 from .netns import Hosts, nft_reason, our_namespaces, prefix, root_reason
 
-REPO = Path(__file__).resolve().parents[3]
 PEER = str(Path(__file__).with_name("peer.py"))
 
 

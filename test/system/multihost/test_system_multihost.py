@@ -19,6 +19,7 @@ from typing import Any, Callable
 import pytest
 
 from ...conftest import domain_id, wait_until
+from ...kit.procs import MEP
 from .conftest import REPO, ros_env
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow, pytest.mark.timeout(900)]
@@ -42,11 +43,10 @@ def _comparable(res: dict) -> dict:
 def one_host(tmp_path_factory):
     """The reference: ``mep run`` with every node on this host (loopback, LOCALHOST discovery)."""
     out = tmp_path_factory.mktemp("onehost") / "r"
-    code = "import sys; from mep_ros.cli import main; sys.exit(main(sys.argv[1:]))"
     env = dict(os.environ, PYTHONPATH=str(REPO), ROS_DOMAIN_ID=str(domain_id()),
                ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
     env.pop("ROS_STATIC_PEERS", None)
-    p = subprocess.run([sys.executable, "-c", code, "run", "--world", WORLD, "--train-steps", str(TRAIN),
+    p = subprocess.run([*MEP, "run", "--world", WORLD, "--train-steps", str(TRAIN),
                         "--episodes", str(EPISODES), "--seed", str(SEED), "--out", str(out), "--no-plot"],
                        env=env, capture_output=True, text=True, timeout=600)
     assert p.returncode == 0, p.stdout[-3000:] + p.stderr[-3000:]
