@@ -5,7 +5,8 @@ from __future__ import annotations
 import random
 
 from mep_ros.core.learner import MepAgent, MepConfig
-from mep_ros.core.learner.exploration import candidate_parents, choose_primitive, frontier, goal_chain, goal_test, informative
+from mep_ros.core.learner.exploration import choose_primitive, frontier, informative
+from mep_ros.core.learner.goal_tests import candidate_parents, goal_chain, goal_test
 from mep_ros.core.learner.preconditions import Preconditions, fit_condition
 from mep_ros.core.port import LocalPort, WorldInterface
 from mep_ros.core.world_file import load_world

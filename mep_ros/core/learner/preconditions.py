@@ -32,10 +32,14 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .condition_table import ConditionTable, FailureRows
+
 #: Condition forms: all literals (AND), any literal (OR), no condition, not known yet.
 FORMS = ("all", "any", "none", "unknown")
 #: A literal: (feature index, required value 0/1).
 Literal = tuple[int, int]
+#: open_at reads the failures of an action with this many distinct sample states as one array operation
+ROWS_FROM = 48
 #: Cost of one literal in the fit score, in errors (the smaller hypothesis wins near-ties).
 LITERAL_COST = 0.5
 
@@ -207,12 +211,13 @@ def fit_condition(states: Sequence[int], succ: Sequence[float], fail: Sequence[f
 class ActionEvidence:
     """The (state -> success/failure counts) samples of one action and its fitted condition, refit lazily."""
 
-    __slots__ = ("_fit", "_fit_prefer", "_pending", "_total", "cap", "counts", "failed_on", "monotone",
-                 "n_features", "noise", "on_due", "on_worked", "prefer", "prior", "worked")
+    __slots__ = ("_failures", "_fit", "_fit_prefer", "_pending", "_total", "cap", "counts", "failed_on", "index", "monotone",
+                 "n_features", "noise", "on_worked", "prefer", "prior", "table", "worked")
 
     def __init__(self, n_features: int, noise: float, cap: int, prior: tuple[Literal, ...] = (),
                  monotone: bool = False, prefer: Callable[[], int] | None = None,
-                 on_worked: Callable[[], None] | None = None, on_due: Callable[[], None] | None = None) -> None:
+                 on_worked: Callable[[], None] | None = None, table: ConditionTable | None = None,
+                 index: int = 0) -> None:
         self.counts: dict[int, list[int]] = {}
         #: the features on at some failure of the action, as a bit mask (kept with ``monotone`` only)
         self.failed_on = 0
@@ -226,6 +231,7 @@ class ActionEvidence:
         #: the features whose literals win ties at the next fit (see :func:`fit_condition`), or ``None``
         self.prefer = prefer
         self._fit: tuple[Condition, Condition] | None = None
+        self._failures: FailureRows | None = None  # the samples as arrays, once open_at reads many of them
         self._fit_prefer = 0
         self._pending = 0
         self._total = 0
@@ -233,18 +239,23 @@ class ActionEvidence:
         self.worked = 0
         #: called when ``worked`` turns from 0 to positive or back (:meth:`Preconditions.reachable` keeps a cache)
         self.on_worked = on_worked
-        #: called when a sample makes the fit due for a refit (its condition may change at the next question)
-        self.on_due = on_due
+        #: the table this evidence writes its fit and samples to (row ``index``), or ``None``
+        self.table = table
+        self.index = index
 
     def record(self, state: int, success: bool) -> None:
         had = self.worked > 0
-        was_due = self._fit is None or self._pending > self._total // 20
         c = self.counts.get(state)
         if c is None:
             if len(self.counts) >= self.cap:
-                self.worked -= self.counts.pop(next(iter(self.counts)))[0]  # the oldest distinct state goes
+                old = next(iter(self.counts))
+                self.worked -= self.counts.pop(old)[0]  # the oldest distinct state goes
+                if self._failures is not None:
+                    self._failures.drop(old)
             c = self.counts[state] = [0, 0]
         c[0 if success else 1] += 1
+        if self._failures is not None and not success:
+            self._failures.set(state, c[1])
         self.worked += int(bool(success))
         if (self.worked > 0) is not had and self.on_worked is not None:
             self.on_worked()
@@ -254,8 +265,13 @@ class ActionEvidence:
         self._pending += 1
         if self._fit is not None and self._fit[0].holds(state) is not bool(success):
             self._fit = None  # the current condition got this one wrong: refit at the next question
-        if not was_due and self.on_due is not None and (self._fit is None or self._pending > self._total // 20):
-            self.on_due()
+        if self.table is not None:
+            self.table.set_live(self.index, self.worked > 0, self.failed_on, True, self.due)
+
+    @property
+    def due(self) -> bool:
+        """Whether the next question refits (the data contradicted the fit or grew by 5 % since)."""
+        return self._fit is None or self._pending > self._total // 20
 
     def new_features(self, state: int) -> int:
         """How many features on at ``state`` were off at every failure of the action (its candidate parents here)."""
@@ -276,6 +292,8 @@ class ActionEvidence:
             if self._fit[0].form == "unknown" and self.prior:
                 self._fit = self._presumed(self._fit[0])
             self._pending = 0
+            if self.table is not None:
+                self.table.set_fit(self.index, *self._fit)
         return self._fit
 
     def _presumed(self, unknown: Condition) -> tuple[Condition, Condition]:
@@ -302,12 +320,13 @@ class ActionEvidence:
             return bound.holds(state) != best.holds(state)
         if bound.holds(state):
             return False  # every consistent AND holds here: it works
-        mask = want = 0
-        for f, v in bound.literals:
-            if ((state >> f) & 1) == v:
-                mask |= 1 << f
-                want |= v << f
+        want = bound.on & state
+        mask = want | (bound.off & ~state)  # the edge's literals true here
         allowed = self.noise * best.failures + 1e-9
+        if len(self.counts) >= ROWS_FROM:  # read every failure at once
+            if self._failures is None:
+                self._failures = FailureRows(self.counts, (self.n_features + 63) // 64 or 1)
+            return self._failures.agreeing(want, mask) <= allowed
         bad = 0
         for st, (_, k) in self.counts.items():
             if k and not ((st ^ want) & mask):
@@ -340,17 +359,20 @@ class Preconditions:
         self.reachable_ties = reachable_ties
         prefer = self.reachable if reachable_ties else None
         self._reachable: int | None = None  # cache of reachable(), dropped when an action starts or stops working
-        #: bumped whenever some action's condition may change at its next fit (a sample made it due, a refresh or
-        #: a load): while it stands, every condition that was fresh stays what it is (callers may cache on it)
-        self.epoch = 0
+        self.monotone = monotone
+        #: every action's fit and evidence as arrays, for questions about many actions at one state
+        self.table = ConditionTable(self.effects, n_features)
         self.evidence = [ActionEvidence(n_features, noise, cap, consumed(e) if consumed_prior else (), monotone,
-                                        prefer, self._forget_reachable, self._bump) for e in self.effects]
+                                        prefer, self._forget_reachable, self.table, a)
+                         for a, e in enumerate(self.effects)]
 
     def _forget_reachable(self) -> None:
         self._reachable = None
 
-    def _bump(self) -> None:
-        self.epoch += 1
+    def fresh(self, actions: np.ndarray) -> None:
+        """Refit the due fits among ``actions`` (what asking each of them for its condition would do)."""
+        for a in actions[self.table.due[actions]].tolist():
+            self.evidence[a].fitted()
 
     def reachable(self) -> int:
         """The features some action was seen to set (a known effect ``f := 1`` of an action that worked), as a bit mask."""
@@ -439,7 +461,6 @@ class Preconditions:
         """Refit every condition that has unseen samples or whose tie preference moved since its fit (so a saved
         and a loaded library decide alike)."""
         reach = self.reachable() if self.reachable_ties else 0
-        self.epoch += 1
         for ev in self.evidence:
             if ev._fit is None or ev._pending or ev._fit_prefer != reach:
                 ev._fit = None
@@ -455,6 +476,7 @@ class Preconditions:
             raise ValueError(f"conditions: {len(data)} actions, expected {len(self.evidence)}")
         for ev, rows in zip(self.evidence, data):
             ev.counts.clear()
+            ev._failures = None
             ev.failed_on = 0
             ev.worked = 0
             for s, k, m in rows:
@@ -468,5 +490,5 @@ class Preconditions:
                     ev.failed_on |= int(s)
             ev._fit = None
             ev._pending = 0
+            self.table.set_live(ev.index, ev.worked > 0, ev.failed_on, bool(ev.counts), True)
         self._reachable = None
-        self.epoch += 1

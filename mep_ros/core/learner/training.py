@@ -4,7 +4,7 @@ A training decision is a random primitive (``p_random``; which one: :mod:`.explo
 skill of an unmet effect, drawn uniformly, except that after ``goal_after`` of the budget a share
 ``goal_share`` of these targets is the world's goal (when it names one): the last part of the
 budget rehearses the task the learner will be asked to do. Before every decision, an action the
-goal may need is tried where the state can teach about it (``goal_tests``, :func:`.exploration.goal_test`;
+goal may need is tried where the state can teach about it (``goal_tests``, :func:`.goal_tests.goal_test`;
 after ``untried_after`` of the budget, the candidate parents of a goal action that never worked count too).
 """
 
@@ -16,7 +16,7 @@ from collections.abc import Mapping, Sequence
 from ..errors import ConfigError
 from ..model_plan import ActionModel, next_step, planned_condition
 from ..port import WorldInterface, WorldPort
-from . import exploration
+from . import exploration, goal_tests
 from .callbacks import EVERY, Callbacks, TrainCallback, as_callback
 from .context import Cancel, Ctx, LearnerParts
 from .preconditions import Preconditions
@@ -94,7 +94,6 @@ class _Run:
         self.ep_start = 0
         self.episodes = 1
         self.idle = 0
-        self.chain_memo: tuple | None = None  # (key, goal chain): reused while the state and the conditions stand
 
     def loop(self, cb: TrainCallback) -> str:
         """Decide and take steps until the budget, a stop rule or a cancel ends the run; why it ended."""
@@ -152,11 +151,8 @@ class _Run:
         if not (cfg.goal_tests and conds is not None and self.goal):
             return None
         untried = ctx.steps >= self.steps * cfg.untried_after
-        key = (ctx.state, untried, conds.epoch)  # the chain reads the state and fresh conditions only
-        if self.chain_memo is None or self.chain_memo[0] != key:
-            self.chain_memo = (key, exploration.goal_chain(ctx.state, self.goal, self.p.producers, conds,
-                                                           cfg.goal_test_depth, untried_parents=untried))
-        return exploration.goal_test(self.p.rng, ctx.state, self.chain_memo[1], conds, cfg.frontier_batch)
+        return goal_tests.goal_step(self.p.rng, ctx.state, self.goal, self.p.producers, conds, cfg.goal_test_depth,
+                                    untried, cfg.frontier_batch)
 
     def choose(self, a: int | None) -> tuple[int | None, Effect | None]:
         """The decision: a skill's effect to reach (``target``) or a primitive (``a``, ``None``: drawn later)."""
