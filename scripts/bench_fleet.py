@@ -26,8 +26,8 @@ CODE = """
 import sys
 from mep_ros.orchestrator import Fleet, Options
 n, steps, episodes, seed, out, world = sys.argv[1:7]
-opts = Options(world=world, train_steps=int(steps), episodes=int(episodes), seed=int(seed), out=out, record=False,
-               plot=False)
+opts = Options(world=world, train_steps=int(steps), episodes=int(episodes), seed=int(seed),
+               out=out, record=False, plot=False)
 sys.exit(Fleet(opts, int(n)).run())
 """
 
@@ -140,7 +140,8 @@ def main() -> int:
             }
         )
     print(
-        f"| robots | steps each (total {a.train_steps}) | runs | training wall time (median) | robot 1 success "
+        f"| robots | steps each (total {a.train_steps}) | runs | training wall time (median) | "
+        f"robot 1 success "
         "[95 % Wilson] | robot 1 steps | all robots success [95 % Wilson] | all robots steps |"
     )
     print("|---|---|---|---|---|---|---|---|")
@@ -150,7 +151,8 @@ def main() -> int:
         lo1, hi1 = wilson_interval(r["robot1_successes"], r["robot1_episodes"])
         lo, hi = wilson_interval(r["pooled_successes"], r["pooled_episodes"])
         print(
-            f"| {r['robots']} | {r['train_steps_each']} | {r['runs']} | {r['train_wall_seconds_median']:.1f} s | "
+            f"| {r['robots']} | {r['train_steps_each']} | {r['runs']} | "
+            f"{r['train_wall_seconds_median']:.1f} s | "
             f"{r['robot1_successes']}/{r['robot1_episodes']} [{lo1:.2f}, {hi1:.2f}] | {st} | "
             f"{r['pooled_successes']}/{r['pooled_episodes']} [{lo:.2f}, {hi:.2f}] | {ps} |"
         )

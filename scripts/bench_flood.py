@@ -228,13 +228,15 @@ def main(argv: list[str] | None = None) -> int:
     a = p.parse_args(argv)
     r = flood(a.domain_id, a.count, a.mib, a.depth, a.settle)
     print(
-        f"{r['count']} x {r['mib']:g} MiB transitions published in {r['seconds']:.1f} s (writer depth {r['depth']}); "
+        f"{r['count']} x {r['mib']:g} MiB transitions published in {r['seconds']:.1f} s (writer "
+        f"depth {r['depth']}); "
         f"skill server rejected {r['rejected']}"
     )
     print(f"{'node':<14} {'before':>8} {'peak':>8} {'after':>8} {'growth':>8}  (MB RSS)")
     for n, d in r["nodes"].items():
         print(
-            f"{n:<14} {d['before_mb']:>8.0f} {d['peak_mb']:>8.0f} {d['after_mb']:>8.0f} {d['growth_mb']:>+8.0f}"
+            f"{n:<14} {d['before_mb']:>8.0f} {d['peak_mb']:>8.0f} {d['after_mb']:>8.0f} "
+            f"{d['growth_mb']:>+8.0f}"
             + f"  {d['after_parts_mb']}"
             + ("" if d["alive"] else "  (died)")
         )

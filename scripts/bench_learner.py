@@ -160,18 +160,21 @@ def scale(args: argparse.Namespace) -> int:
             )
             if out.returncode:
                 sys.exit(
-                    f"bench_learner: the {name} training on {label} failed: {out.stderr.strip()[-400:]}"
+                    f"bench_learner: the {name} training on {label} failed: "
+                    f"{out.stderr.strip()[-400:]}"
                 )
             res[name] = json.loads(out.stdout.strip().splitlines()[-1])
             print(
-                f"  {label}, {name}: {res[name]['ms']:.2f} ms/step ({res[name]['cpu_ms']:.2f} CPU), "
+                f"  {label}, {name}: {res[name]['ms']:.2f} ms/step ({res[name]['cpu_ms']:.2f} "
+                f"CPU), "
                 f"{res[name]['rss_mb']:.0f} MB",
                 flush=True,
             )
         rows.append((label, n, res))
     names = list(trees)
     print(
-        f"\nbench_learner --scale: mep_plus, {args.steps} training steps, seed {args.seed}; CPU ms per step (the "
+        f"\nbench_learner --scale: mep_plus, {args.steps} training steps, seed {args.seed}; CPU "
+        f"ms per step (the "
         "process's CPU time: what a busy machine changes least), wall ms per step, peak RSS"
     )
     head = " | ".join(f"{x} CPU ms/step | wall | MB" for x in names)
@@ -235,8 +238,10 @@ def main() -> int:
             dt = time.perf_counter() - t0
             per = dt / max(1, rep["steps"])
             print(
-                f"{wname} {name}: {rep['steps']} training steps in {dt:.2f} s = {per * 1e3:.3f} ms/step "
-                f"= {per / bare:.0f}x the bare world step ({bare * 1e6:.2f} us); {rep['arms']} arms, "
+                f"{wname} {name}: {rep['steps']} training steps in {dt:.2f} s = {per * 1e3:.3f} "
+                f"ms/step "
+                f"= {per / bare:.0f}x the bare world step ({bare * 1e6:.2f} us); {rep['arms']} "
+                f"arms, "
                 f"{rep['skills']} skills",
                 flush=True,
             )

@@ -4,10 +4,10 @@ profile.
 The profile is config/dds/lossy_links.xml (Fast DDS: data writers' heartbeat period 100 ms).
 
 Needs root (network namespaces, nftables): the server runs on host B, the client on host A
-(test/system/multihost/netns.py builds them on a private bridge; nothing leaves the machine), the loss is
-an nftables rule dropping LOSS % of the packets each host sends (both directions lossy). Each
-configuration makes CALLS calls one after another (10 s timeout each, longer than Fast DDS's 3 s
-default heartbeat period; a call that times out counts as a failure and as the timeout in the
+(test/system/multihost/netns.py builds them on a private bridge; nothing leaves the machine), the
+loss is an nftables rule dropping LOSS % of the packets each host sends (both directions lossy).
+Each configuration makes CALLS calls one after another (10 s timeout each, longer than Fast DDS's
+3 s default heartbeat period; a call that times out counts as a failure and as the timeout in the
 percentiles). Prints a markdown table and writes JSON with --json.
 
     sudo .venv/bin/python scripts/bench_network.py --calls 300 --loss 5
@@ -124,8 +124,10 @@ def main() -> int:
     for r in rows:
         disc = "--" if r["discovery_s"] is None else f"{r['discovery_s']:.2f} s"
         print(
-            f"| {r['loss_percent']} % | {'lossy_links.xml' if r['profile'] else 'default'} | {r['calls']} | "
-            f"{r['failures']} | {r['median_ms']:.1f} ms | {r['p99_ms']:.0f} ms | {r['max_ms']:.0f} ms | "
+            f"| {r['loss_percent']} % | {'lossy_links.xml' if r['profile'] else 'default'} | "
+            f"{r['calls']} | "
+            f"{r['failures']} | {r['median_ms']:.1f} ms | {r['p99_ms']:.0f} ms | "
+            f"{r['max_ms']:.0f} ms | "
             f"{r['over_500ms']} | {disc} |"
         )
     if args.json:

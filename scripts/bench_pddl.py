@@ -122,7 +122,8 @@ def print_table(suite, rows, methods) -> None:
     for c in cols:
         if ratios[c]:
             print(
-                f"{c}: median steps/oracle {statistics.median(ratios[c]):.2f}x, max {max(ratios[c]):.2f}x"
+                f"{c}: median steps/oracle {statistics.median(ratios[c]):.2f}x, max "
+                f"{max(ratios[c]):.2f}x"
             )
 
 

@@ -140,16 +140,19 @@ def main() -> int:
     ap.add_argument("--domain", type=int, default=165)
     a = ap.parse_args()
     print(
-        f"{'robot latency':>14} {'direct (median)':>16} {'bridge (median)':>16} {'overhead':>9}  means direct/bridge"
+        f"{'robot latency':>14} {'direct (median)':>16} {'bridge (median)':>16} {'overhead':>9}  "
+        f"means direct/bridge"
     )
     for lat in (a.latency, 0.0):
         r = run(lat, a.calls, a.rate, a.domain)
         print(
-            f"{lat * 1e3:11.0f} ms {r['direct_ms']:13.1f} ms {r['bridge_ms']:13.1f} ms {r['overhead_ms']:6.1f} ms  "
+            f"{lat * 1e3:11.0f} ms {r['direct_ms']:13.1f} ms {r['bridge_ms']:13.1f} ms "
+            f"{r['overhead_ms']:6.1f} ms  "
             f"{r['direct_mean_ms']:.1f}/{r['bridge_mean_ms']:.1f} ms"
         )
     print(
-        f"({a.calls} calls each, sensors at {a.rate:g} Hz: the readback waits for a message newer than the call, "
+        f"({a.calls} calls each, sensors at {a.rate:g} Hz: the readback waits for a message newer "
+        f"than the call, "
         f"on average half a period = {500 / a.rate:.1f} ms)"
     )
     return 0

@@ -164,37 +164,47 @@ def main() -> int:
         node.destroy_node()
         mb, mp = statistics.median(bare), statistics.median(prim)
         print(
-            f"bench_ros ({a.calls} calls each; medians, p99 in brackets; ROS_DOMAIN_ID={a.domain_id})"
+            f"bench_ros ({a.calls} calls each; medians, p99 in brackets; "
+            f"ROS_DOMAIN_ID={a.domain_id})"
         )
         print(
-            f"  bare typed service round trip (mep_msgs/Act): {mb * 1e3:7.3f} ms [{pct(bare, 0.99) * 1e3:.3f}]"
+            f"  bare typed service round trip (mep_msgs/Act): {mb * 1e3:7.3f} ms "
+            f"[{pct(bare, 0.99) * 1e3:.3f}]"
         )
         print(
-            f"  primitive step world/act:                     {mp * 1e3:7.3f} ms [{pct(prim, 0.99) * 1e3:.3f}]"
+            f"  primitive step world/act:                     {mp * 1e3:7.3f} ms "
+            f"[{pct(prim, 0.99) * 1e3:.3f}]"
             f"   ratio to bare {mp / mb:.2f}x (target <= 2x)"
         )
         if via["service"] and via["action"]:
             ms, ma = statistics.median(via["service"]), statistics.median(via["action"])
             print(
-                f"  skill step via skill_server/execute:          {ms * 1e3:7.3f} ms per primitive step"
+                f"  skill step via skill_server/execute:          {ms * 1e3:7.3f} ms per "
+                f"primitive step"
                 f"   ratio to primitive {ms / mp:.2f}x ({len(via['service'])} executions)"
             )
             m0 = statistics.median(via["action0"])
             print(
-                f"  skill step via action execute_skill:          {ma * 1e3:7.3f} ms per primitive step"
+                f"  skill step via action execute_skill:          {ma * 1e3:7.3f} ms per "
+                f"primitive step"
                 f"   ratio to the service {ma / ms:.2f}x (target <= 1.2x; feedback_period 50 ms: "
                 f"{feedbacks['action']} feedbacks)"
             )
             print(
-                f"  the same, a feedback after every step:        {m0 * 1e3:7.3f} ms per primitive step"
-                f"   ratio to the service {m0 / ms:.2f}x (feedback_period 0: {feedbacks['action0']} feedbacks)"
+                f"  the same, a feedback after every step:        {m0 * 1e3:7.3f} ms per "
+                f"primitive step"
+                f"   ratio to the service {m0 / ms:.2f}x (feedback_period 0: "
+                f"{feedbacks['action0']} feedbacks)"
             )
         print(
-            f"  textbook spin_until_future_complete loop:     first 100 {statistics.median(text[:100]) * 1e3:.3f} ms,"
-            f" last 100 {statistics.median(text[-100:]) * 1e3:.3f} ms (ratio to bare {statistics.median(text) / mb:.1f}x)"
+            f"  textbook spin_until_future_complete loop:     first 100 "
+            f"{statistics.median(text[:100]) * 1e3:.3f} ms,"
+            f" last 100 {statistics.median(text[-100:]) * 1e3:.3f} ms (ratio to bare "
+            f"{statistics.median(text) / mb:.1f}x)"
         )
         print(
-            f"  skill_server/train of 3000 steps:             {train_s:.2f} s = {train_s / 3:.2f} ms per step incl. learning"
+            f"  skill_server/train of 3000 steps:             {train_s:.2f} s = {train_s / 3:.2f} "
+            f"ms per step incl. learning"
         )
         c.close()
         rclpy.try_shutdown()

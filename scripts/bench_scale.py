@@ -151,11 +151,14 @@ def main() -> int:
         )
     base = rows[0]
     print(
-        f"\nbench_scale ({a.calls} world/act calls, {a.steps} training steps per world; ratios to mining)"
+        f"\nbench_scale ({a.calls} world/act calls, {a.steps} training steps per world; ratios to "
+        f"mining)"
     )
     print(
-        "| world | features | readiness s | act median ms | act p90 ms | train ROS ms/step | train in-process "
-        "ms/step | RSS world / server / recorder MB | bag KB per 1k steps | endpoints world / server |"
+        "| world | features | readiness s | act median ms | act p90 ms | train ROS ms/step | "
+        "train in-process "
+        "ms/step | RSS world / server / recorder MB | bag KB per 1k steps | endpoints world / "
+        "server |"
     )
     print("|---|---|---|---|---|---|---|---|---|---|")
     for r in rows:
@@ -169,7 +172,8 @@ def main() -> int:
         print(
             f"| {r['label']} | {r['features']} | {r['ready_s']:.1f}{ratio('ready_s')} | "
             f"{r['act_median_ms']:.2f}{ratio('act_median_ms')} | {r['act_p90_ms']:.2f} | "
-            f"{r['train_ros_ms']:.2f}{ratio('train_ros_ms')} | {r['train_inproc_ms']:.2f} | {rr} | {bag} | "
+            f"{r['train_ros_ms']:.2f}{ratio('train_ros_ms')} | {r['train_inproc_ms']:.2f} | {rr} "
+            f"| {bag} | "
             f"{r['endpoints']['world_sim']} / {r['endpoints']['skill_server']} |"
         )
     return 0

@@ -67,7 +67,8 @@ def main(argv: list[str] | None = None) -> int:
         steps = f"{r['steps_mean']:.1f}" if r["steps_mean"] is not None else "-"
         ratio = f"{r['steps_vs_oracle']:.3f}" if r["steps_vs_oracle"] is not None else "-"
         print(
-            f"| {r['world']} | {r['method']} | {r['successes']}/{r['runs']} | {lo:.3f}-{hi:.3f} | {steps} | {ratio} |"
+            f"| {r['world']} | {r['method']} | {r['successes']}/{r['runs']} | {lo:.3f}-{hi:.3f} | "
+            f"{steps} | {ratio} |"
         )
     return 0
 

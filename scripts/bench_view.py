@@ -117,8 +117,10 @@ def main() -> int:
                 rows.append(r)
                 print(
                     f"view={'yes' if view else 'no ':<3}  training {r['seconds']:6.2f} s  (learner "
-                    f"{r['learner_seconds']:.2f} s, {r['steps']} steps, {r['page_loads']} page loads); the run's CPU "
-                    f"{r['cpu']:.1f} s, the orchestrator's until trained {r['orchestrator_cpu']:.2f} s",
+                    f"{r['learner_seconds']:.2f} s, {r['steps']} steps, {r['page_loads']} page "
+                    f"loads); the run's CPU "
+                    f"{r['cpu']:.1f} s, the orchestrator's until trained "
+                    f"{r['orchestrator_cpu']:.2f} s",
                     flush=True,
                 )
     without = statistics.median(r["seconds"] for r in rows if not r["view"])
@@ -130,13 +132,15 @@ def main() -> int:
         f"ratio {with_view / without:.3f}"
     )
     print(
-        f"median CPU seconds of the whole run (all its processes): without the view {cpu0:.1f}, with it "
+        f"median CPU seconds of the whole run (all its processes): without the view {cpu0:.1f}, "
+        f"with it "
         f"{cpu1:.1f}: ratio {cpu1 / cpu0:.3f}"
     )
     own0 = statistics.median(r["orchestrator_cpu"] for r in rows if not r["view"])
     own1 = statistics.median(r["orchestrator_cpu"] for r in rows if r["view"])
     print(
-        f"median CPU seconds of the orchestrator (and its Graphviz runs) until trained: without the view "
+        f"median CPU seconds of the orchestrator (and its Graphviz runs) until trained: without "
+        f"the view "
         f"{own0:.2f}, with it {own1:.2f}: the view's own cost {own1 - own0:.2f} s, "
         f"{(own1 - own0) / cpu0:.1%} of the run's CPU without it"
     )

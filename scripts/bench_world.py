@@ -86,7 +86,8 @@ def import_graph_env(folder: str):
     root = Path(folder)
     if not (root / "lph" / "envs" / "AbsEnv.py").is_file():
         sys.exit(
-            f"bench_world: --lph {str(folder)[:200]!r}: no lph/envs/AbsEnv.py there (expected a checkout of "
+            f"bench_world: --lph {str(folder)[:200]!r}: no lph/envs/AbsEnv.py there (expected a "
+            f"checkout of "
             "the LPH authors' code)"
         )
     try:
@@ -167,7 +168,8 @@ def versus_lph(graph_env, name: str, steps: int, reps: int) -> None:
     o, t = statistics.median(ours), statistics.median(theirs)
     ratios = sorted(a / b for a, b in zip(ours, theirs))
     print(
-        f"{name:<10} {1e6 / o:>9.3f} {1e6 / t:>10.2f} {o / t:>7.1f}x   ({ratios[0]:.1f}-{ratios[-1]:.1f}x over "
+        f"{name:<10} {1e6 / o:>9.3f} {1e6 / t:>10.2f} {o / t:>7.1f}x   "
+        f"({ratios[0]:.1f}-{ratios[-1]:.1f}x over "
         f"{reps} alternating reps, noise {world.noise.p})"
     )
 
@@ -193,7 +195,8 @@ def main() -> None:
     args = ap.parse_args()
     names = args.worlds.split(",")
     print(
-        f"{'world':<10} {'step/s':>12} {'simulate/s':>12} {'apply/s':>12} {'step us':>8} {'apply/step':>10}"
+        f"{'world':<10} {'step/s':>12} {'simulate/s':>12} {'apply/s':>12} {'step us':>8} "
+        f"{'apply/step':>10}"
     )
     for name in names:
         r = bench(load_world(name), args.steps, args.reps)
@@ -204,7 +207,8 @@ def main() -> None:
     if args.lph:
         graph_env = import_graph_env(args.lph)
         print(
-            f"\n{'world':<10} {'World us':>9} {'GraphEnv us':>10} {'speedup':>8}   (World.step vs LPH GraphEnv.step)"
+            f"\n{'world':<10} {'World us':>9} {'GraphEnv us':>10} {'speedup':>8}   (World.step vs "
+            f"LPH GraphEnv.step)"
         )
         for name in names:
             versus_lph(graph_env, name, args.steps, args.reps)

@@ -54,7 +54,8 @@ def main(argv: list[str] | None = None) -> int:
     )
     a = ap.parse_args(argv)
     print(
-        f"{'features':>9} {'dag':>5} {'KB':>8} {'load s':>8} {'cpu s':>8} {'us/KB':>8} {'cpu us/KB':>10}"
+        f"{'features':>9} {'dag':>5} {'KB':>8} {'load s':>8} {'cpu s':>8} {'us/KB':>8} "
+        f"{'cpu us/KB':>10}"
     )
     with tempfile.TemporaryDirectory() as tmp:
         for dag in (False,) if a.no_dag else (False, True):
@@ -72,7 +73,8 @@ def main(argv: list[str] | None = None) -> int:
                     )
                 assert world.n_features == n
                 print(
-                    f"{n:>9} {str(dag).lower():>5} {kb:>8.0f} {best:>8.2f} {cpu:>8.2f} {best / kb * 1e6:>8.0f} "
+                    f"{n:>9} {str(dag).lower():>5} {kb:>8.0f} {best:>8.2f} {cpu:>8.2f} "
+                    f"{best / kb * 1e6:>8.0f} "
                     f"{cpu / kb * 1e6:>10.0f}",
                     flush=True,
                 )

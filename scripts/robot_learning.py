@@ -291,7 +291,8 @@ def main(argv: list[str] | None = None) -> int:
         rows = list(pool.map(one_run, tasks, chunksize=4))
     table = []
     print(
-        "| cell | variant | budget | runs >= 9/10 (95 % CI) | episodes | steps (oracle) | vs oracle | train steps |"
+        "| cell | variant | budget | runs >= 9/10 (95 % CI) | episodes | steps (oracle) | vs "
+        "oracle | train steps |"
     )
     print("|---|---|---|---|---|---|---|---|")
     for c in a.cells.split(","):
@@ -310,7 +311,8 @@ def main(argv: list[str] | None = None) -> int:
                 ratio = f"{s['steps_vs_oracle']:.2f}x" if s["steps_vs_oracle"] else "-"
                 print(
                     f"| {c} | {v} | {b} | {s['runs_9of10']}/{s['runs']} ({lo:.0%}-{hi:.0%}) | "
-                    f"{s['episode_success']:.1%} | {st} | {ratio} | {s['train_steps_median']:.0f} |",
+                    f"{s['episode_success']:.1%} | {st} | {ratio} | {s['train_steps_median']:.0f} "
+                    f"|",
                     flush=True,
                 )
     if a.out:

@@ -3,7 +3,8 @@ bags the recorder writes, and what each prints.
 
 The tools themselves: :mod:`.summary` (info, report), :mod:`.learn`, :mod:`.replay`,
 :mod:`.recover`. ``info``, ``learn`` and ``report`` read with rosbags and import no rclpy (only
-``replay`` does, when it runs). Bags of the old JSON-in-String format are refused, naming the format.
+``replay`` does, when it runs). Bags of the old JSON-in-String format are refused, naming the
+format.
 """
 
 from __future__ import annotations
@@ -126,12 +127,14 @@ def cmd_learn(args: argparse.Namespace) -> int:
         f" ({r['refused']} refused: {refusal_text(r['refused_by_reason'])})" if r["refused"] else ""
     )
     print(
-        f"learned from {r['transitions']} transitions{refused} of world {r['world']!r}: {r['skills']} skills, "
+        f"learned from {r['transitions']} transitions{refused} of world {r['world']!r}: "
+        f"{r['skills']} skills, "
         f"{r['arms']} arms -> {r['out']}"
     )
     if not r["from_record"]:
         print(
-            "  (unconfirmed: the bag has no world record; its world/transitions copies were learned)"
+            "  (unconfirmed: the bag has no world record; its world/transitions copies were "
+            "learned)"
         )
     for line in skipped_lines(r["undecodable"]):
         print(line)
@@ -146,8 +149,10 @@ def cmd_report(args: argparse.Namespace) -> int:
     rate = f"{r['success_rate']:.0%}" if r["success_rate"] is not None else "-"
     ms = f"{r['mean_steps_success']:.1f}" if r["mean_steps_success"] is not None else "-"
     print(
-        f"{r['bag']}: {r['episodes']} goal runs, success {r['successes']}/{r['episodes']} ({rate}), "
-        f"mean steps when successful {ms}; {r['transitions']} transitions, {r['arms_created']} arms created"
+        f"{r['bag']}: {r['episodes']} goal runs, success {r['successes']}/{r['episodes']} "
+        f"({rate}), "
+        f"mean steps when successful {ms}; {r['transitions']} transitions, {r['arms_created']} "
+        f"arms created"
     )
     ln = r["learnable"]
     if ln is not None:
@@ -177,14 +182,17 @@ def cmd_report(args: argparse.Namespace) -> int:
     if lib:
         ar = f"{lib['arm_success_rate']:.0%}" if lib["arm_success_rate"] is not None else "-"
         print(
-            f"  library ({r['library_snapshots']} snapshots, last): {lib['skills']} skills, {lib['arms']} arms, "
-            f"{lib['retired']} retired, {lib['steps']} learner steps; arms ran {lib['arm_executions']} times, "
+            f"  library ({r['library_snapshots']} snapshots, last): {lib['skills']} skills, "
+            f"{lib['arms']} arms, "
+            f"{lib['retired']} retired, {lib['steps']} learner steps; arms ran "
+            f"{lib['arm_executions']} times, "
             f"{ar} succeeded"
         )
         for s in lib["per_skill"]:
             best = f"{s['best_arm_rate']:.0%}" if s["best_arm_rate"] is not None else "-"
             print(
-                f"    {s['skill']:<28} {len(s['arms']):>3} arms  {s['successes']}/{s['attempts']} ok  "
+                f"    {s['skill']:<28} {len(s['arms']):>3} arms  {s['successes']}/{s['attempts']} "
+                f"ok  "
                 f"best arm {best}"
             )
     if "png" in r:

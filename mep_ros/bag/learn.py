@@ -63,8 +63,10 @@ def transitions_of(b: Any, iface: Any, unconfirmed: bool = False) -> tuple[list[
             intake.record(msg, len(data))
     else:
         raise BagError(
-            f"{b.path}: no {WORLD_RECORD} in the bag (the world's own record, which the recorder copies "
-            f"from its world/history): its {names.WORLD_TRANSITIONS} copies are hints nobody confirmed; "
+            f"{b.path}: no {WORLD_RECORD} in the bag (the world's own record, which the recorder "
+            f"copies "
+            f"from its world/history): its {names.WORLD_TRANSITIONS} copies are hints nobody "
+            f"confirmed; "
             "pass --unconfirmed to learn them anyway (copies of one seq that disagree are refused)"
         )
     return intake.steps(), intake

@@ -138,7 +138,8 @@ class Bag:
                 if old:
                     raise BagError(
                         f"{path}: recorded in the old {OLD_FORMAT}: {', '.join(old[:3])} carry "
-                        f"{STRING}; this mep_ros reads typed bags only (re-record the run, or read the "
+                        f"{STRING}; this mep_ros reads typed bags only (re-record the run, or "
+                        f"read the "
                         "bag with an mep_ros release from before the typed interfaces)"
                     )
             self.typestore = typestore_of(list(self.reader.connections))

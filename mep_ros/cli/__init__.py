@@ -30,7 +30,8 @@ def build_parser() -> argparse.ArgumentParser:
     """The ``mep`` argument parser with every sub-command registered."""
     parser = argparse.ArgumentParser(
         prog="mep",
-        description="Markov Encapsulation Process: worlds, learning, experiments and the ROS 2 system.",
+        description="Markov Encapsulation Process: worlds, learning, experiments and the ROS 2 "
+        "system.",
         epilog="Run 'mep <command> --help' for the options of a command.",
     )
     sub = parser.add_subparsers(dest="command", metavar="<command>")
@@ -53,7 +54,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     except MepError as e:
         text = str(e)  # clipped: an error may quote what it was given (a path, a field, a value)
         print(
-            f"mep {args.command}: error: {text if len(text) <= MAX_ERROR else text[: MAX_ERROR - 3] + '...'}",
+            f"mep {args.command}: error: "
+            f"{text if len(text) <= MAX_ERROR else text[: MAX_ERROR - 3] + '...'}",
             file=sys.stderr,
         )
         return 1

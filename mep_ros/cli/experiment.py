@@ -35,14 +35,16 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "experiment",
         help="run the benchmark table (worlds x methods x runs) in parallel",
-        description="Run every (world, method, run) of the table in parallel processes, append each finished run "
+        description="Run every (world, method, run) of the table in parallel processes, append "
+        "each finished run "
         "to DIR/runs.jsonl, and write DIR/results.{json,csv,md,png}. The defaults reproduce the "
         "seed paper's protocol: 4 worlds, its 7 methods plus oracle and random, 10 runs.",
     )
     p.add_argument(
         "--worlds",
         default=",".join(DEFAULT_WORLDS),
-        help=f"comma-separated built-in world names, world files, or gen:N[@SEED] (N generated deep worlds, "
+        help=f"comma-separated built-in world names, world files, or gen:N[@SEED] (N generated "
+        f"deep worlds, "
         f"seeds SEED..SEED+N-1, default SEED 0) (default {','.join(DEFAULT_WORLDS)})",
     )
     p.add_argument(
@@ -55,8 +57,10 @@ def register(sub: argparse._SubParsersAction) -> None:
         "--train-steps",
         default=None,
         metavar="N[,N...]",
-        help="training budgets in primitive steps, e.g. 100,250,500,1000,2000,5000: every method that "
-        "takes one (mep, mep_plus, qlearning) runs once per budget as <id>@<N> (the learning curve, "
+        help="training budgets in primitive steps, e.g. 100,250,500,1000,2000,5000: every method "
+        "that "
+        "takes one (mep, mep_plus, qlearning) runs once per budget as <id>@<N> (the learning "
+        "curve, "
         "learning_curve.{md,png}); the others once. 'auto' / 'auto:CAP' = until learned "
         "(MepConfig.until_learned; the MEP variants only, as <id>@auto), at most CAP steps "
         "(default the variant's train_steps)",
@@ -172,7 +176,8 @@ def cmd_experiment(args: argparse.Namespace) -> int:
             else f"{sm['steps_ratio']:.2f}x (pooled {sm['pooled_ratio']:.2f}x)"
         )
         print(
-            f"generated suite ({sm['worlds']} worlds) {sm['method']:<{width}}  success {sm['successes']}/{sm['runs']} "
+            f"generated suite ({sm['worlds']} worlds) {sm['method']:<{width}}  success "
+            f"{sm['successes']}/{sm['runs']} "
             f"[{100 * lo:.1f}-{100 * hi:.1f}%]  steps vs oracle {ratio}"
         )
     print(f"wrote {spec.out}/results.json, results.csv, results.md, results.png ({elapsed:.1f} s)")

@@ -47,7 +47,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         "export",
         help="draw the learned model (.dot, .png, .svg), or export it as PDDL or a "
         "BehaviorTree.CPP tree",
-        description="Draw the learned model as a graph (--out: one node per feature, an edge from each "
+        description="Draw the learned model as a graph (--out: one node per feature, an edge from "
+        "each "
         "literal of a learned condition to the feature its action produces; with --world "
         "the true conditions overlaid; --skill NAME draws that skill's arms instead; see "
         "docs/report.md), write it as PDDL (--pddl DIR: domain.pddl, problem.pddl), or write "
@@ -77,7 +78,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     q.add_argument(
         "--no-check",
         action="store_true",
-        help="--pddl: write without planning first (default: refuse a goal Fast Downward cannot reach)",
+        help="--pddl: write without planning first (default: refuse a goal Fast Downward cannot "
+        "reach)",
     )
     q.add_argument(
         "--world",
@@ -93,7 +95,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         "--depth",
         type=int,
         default=None,
-        help="--out: conditions drawn back from --goal, or without it the deepest feature drawn (default "
+        help="--out: conditions drawn back from --goal, or without it the deepest feature drawn "
+        "(default "
         "all); --skill: nesting depth (default 2)",
     )
     q.add_argument("--top", type=int, default=2, help="--skill: arms per skill (default 2)")
@@ -102,7 +105,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     q = ls.add_parser(
         "compare",
         help="the learned conditions against a world's true ones (precision, recall, exact)",
-        description="Per action, the learned and the true condition; in total the literal precision "
+        description="Per action, the learned and the true condition; in total the literal "
+        "precision "
         "and recall over (action, literal) pairs and the count of exactly learned "
         "conditions.",
     )
@@ -129,7 +133,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     t.add_argument(
         "--steps",
         default="5000",
-        help="primitive training steps (default 5000); 'auto' or 'auto:CAP' = until learned, at most CAP "
+        help="primitive training steps (default 5000); 'auto' or 'auto:CAP' = until learned, at "
+        "most CAP "
         "steps (default 5000)",
     )
     t.add_argument(
@@ -216,7 +221,8 @@ def _export_stacks(agent: MepAgent, args: argparse.Namespace) -> int:
         return 0
     palette = [sk.name for sk in agent.skills.values() if sk.arms]
     desc = {
-        sk.name: f"{agent.interface.features[sk.effect[0]]} := {sk.effect[1]}; {len(sk.arms)} arm(s), "
+        sk.name: f"{agent.interface.features[sk.effect[0]]} := {sk.effect[1]}; {len(sk.arms)} "
+        f"arm(s), "
         f"{sk.successes}/{sk.attempts} successes"
         for sk in agent.skills.values()
         if sk.arms
@@ -272,10 +278,12 @@ def cmd_compare(args: argparse.Namespace) -> int:
             )
             learned = {"unknown": "(unknown)", "none": "(none)"}.get(a.learned_form, lt or "(none)")
             print(
-                f"{a.action:<{width}}  {'yes' if a.exact else 'no':<5}  {learned:<35} {a.true_text or '(none)'}"
+                f"{a.action:<{width}}  {'yes' if a.exact else 'no':<5}  {learned:<35} "
+                f"{a.true_text or '(none)'}"
             )
     print(
-        f"{world.name}: {c.exact} of {len(c.actions)} conditions learned exactly; literal precision "
+        f"{world.name}: {c.exact} of {len(c.actions)} conditions learned exactly; literal "
+        f"precision "
         f"{pct(c.precision)}, recall {pct(c.recall)} ({c.both} literals learned and true)"
     )
     return 0
@@ -312,7 +320,8 @@ def cmd_train(args: argparse.Namespace) -> int:
         bar.close()
     save_library(agent, args.out)
     print(
-        f"wrote {args.out}: {rep['skills']} skills, {rep['arms']} arms, {rep['steps']} steps in {rep['seconds']:.1f} s "
+        f"wrote {args.out}: {rep['skills']} skills, {rep['arms']} arms, {rep['steps']} steps in "
+        f"{rep['seconds']:.1f} s "
         f"(stopped: {rep['stop']})",
         file=sys.stderr,
     )

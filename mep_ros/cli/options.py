@@ -88,8 +88,10 @@ def add_arguments(p: argparse.ArgumentParser, *, attach: bool = False) -> None:
         "--train-steps",
         type=train_steps_arg,
         default=None,
-        help="primitive steps of training: N, or 'auto' / 'auto:CAP' = until learned (MepConfig.until_learned), "
-        f"at most CAP steps (default {DEFAULT_TRAIN_CAP}, or the robot file's steps); default: auto, "
+        help="primitive steps of training: N, or 'auto' / 'auto:CAP' = until learned "
+        "(MepConfig.until_learned), "
+        f"at most CAP steps (default {DEFAULT_TRAIN_CAP}, or the robot file's steps); default: "
+        f"auto, "
         "or the robot file's budget",
     )
     p.add_argument(
@@ -109,7 +111,8 @@ def add_arguments(p: argparse.ArgumentParser, *, attach: bool = False) -> None:
             "--out",
             required=True,
             metavar="DIR",
-            help="the run folder the nodes were given (their library.json and bag) and where results.json "
+            help="the run folder the nodes were given (their library.json and bag) and where "
+            "results.json "
             "goes; it may hold the nodes' logs, not an earlier results.json",
         )
         p.add_argument("--no-record", action="store_true", help="the nodes run without a recorder")
@@ -167,7 +170,8 @@ def add_arguments(p: argparse.ArgumentParser, *, attach: bool = False) -> None:
     p.add_argument(
         "--view",
         action="store_true",
-        help="serve the live view (the run's report, updated while it trains and executes) on 127.0.0.1 "
+        help="serve the live view (the run's report, updated while it trains and executes) on "
+        "127.0.0.1 "
         "and print its URL; see docs/report.md",
     )
     p.add_argument(

@@ -13,14 +13,16 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "report",
         help="write the HTML report of a run folder (runs/<ts>/report.html)",
-        description="Write RUN_DIR/report.html (or --out): the run's parameters, training over time, "
+        description="Write RUN_DIR/report.html (or --out): the run's parameters, training over "
+        "time, "
         "the evaluation table, each episode as a strip of steps, the learned model graph "
         "and links to the bag and the library; one self-contained file. See docs/report.md.",
     )
     p.add_argument(
         "run_dir",
         metavar="RUN_DIR",
-        help="a folder written by mep run / mep serve (results.json, bag/), or a bag folder on its own",
+        help="a folder written by mep run / mep serve (results.json, bag/), or a bag folder on "
+        "its own",
     )
     p.add_argument("--out", help="the HTML file to write (default RUN_DIR/report.html)")
     p.set_defaults(func=cmd_report)
@@ -35,8 +37,8 @@ def cmd_report(args: argparse.Namespace) -> int:
     n = len((data.get("results") or {}).get("episodes") or [])
     g = data.get("graph") or {}
     print(
-        f"wrote {out}: {n} episode(s), {len(data['strips'])} strip(s), {len(data['training'])} training point(s)"
-        + (f"; model graph not drawn: {g['error']}" if "error" in g else ""),
+        f"wrote {out}: {n} episode(s), {len(data['strips'])} strip(s), {len(data['training'])} "
+        f"training point(s)" + (f"; model graph not drawn: {g['error']}" if "error" in g else ""),
         file=sys.stderr,
     )
     return 0

@@ -47,7 +47,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 def _summary(spec: RobotSpec) -> list[str]:
     out = [
         (
-            f"robot {spec.name!r} ({spec.source}): {len(spec.features)} features, {len(spec.actions)} actions, "
+            f"robot {spec.name!r} ({spec.source}): {len(spec.features)} features, "
+            f"{len(spec.actions)} actions, "
             f"episode_length {spec.episode_length}, goal {dict(spec.goal)}"
         )
     ]

@@ -22,7 +22,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         "--robots",
         type=int,
         default=1,
-        help="a fleet of N robots under /robot1../robotN that train in parallel (the --train-steps split "
+        help="a fleet of N robots under /robot1../robotN that train in parallel (the "
+        "--train-steps split "
         "across them) and learn from each other's transitions; see docs/fleet.md (default 1)",
     )
     p.set_defaults(func=cmd_run)

@@ -72,7 +72,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         "--depth",
         type=int,
         default=d["depth"],
-        help=f"deep: layers above the raw materials; longest required chain = depth + 1 (default {d['depth']})",
+        help=f"deep: layers above the raw materials; longest required chain = depth + 1 (default "
+        f"{d['depth']})",
     )
     q.add_argument(
         "--width",
@@ -147,13 +148,15 @@ def register(sub: argparse._SubParsersAction) -> None:
         "--episode-factor",
         type=float,
         default=EPISODE_FACTOR,
-        help=f"episode length = this times the shortest plan, at least 10 (default {EPISODE_FACTOR:g})",
+        help=f"episode length = this times the shortest plan, at least 10 (default "
+        f"{EPISODE_FACTOR:g})",
     )
     q.add_argument(
         "--action-predicates",
         choices=ACTION_PREDICATES,
         default="auto",
-        help="PDDLGym's action predicates (named in a '; (:actions ...)' comment of the domain) hold "
+        help="PDDLGym's action predicates (named in a '; (:actions ...)' comment of the domain) "
+        "hold "
         "for every typed grounding: auto (when the comment is there, default), pddlgym, none",
     )
     q.set_defaults(func=cmd_import)
@@ -164,7 +167,8 @@ def cmd_list(args: argparse.Namespace) -> int:
         w = load_world(path)
         goal = ",".join(f"{f}={v}" for f, v in w.goal)
         print(
-            f"{name:<12} {w.n_features:>4} features  episode {w.episode_length:>4}  goal {goal:<24} {path}"
+            f"{name:<12} {w.n_features:>4} features  episode {w.episode_length:>4}  goal "
+            f"{goal:<24} {path}"
         )
     return 0
 
@@ -220,7 +224,8 @@ def cmd_stats(args: argparse.Namespace) -> int:
         return 0
     print(
         f"{s.name}: {s.nodes} nodes, {s.actions} actions, edges per node "
-        f"{s.edges_per_node_mean:.2f} ± {s.edges_per_node_std:.2f}, state space {float(s.state_space):.3g}"
+        f"{s.edges_per_node_mean:.2f} ± {s.edges_per_node_std:.2f}, state space "
+        f"{float(s.state_space):.3g}"
     )
     return 0
 
@@ -236,7 +241,8 @@ def cmd_plan(args: argparse.Namespace) -> int:
         print(json.dumps({"world": w.name, "goal": goal, "length": len(plan), "actions": names}))
         return 0
     print(
-        f"{w.name}: shortest plan to {', '.join(f'{f}={v}' for f, v in goal.items())}: {len(plan)} actions"
+        f"{w.name}: shortest plan to {', '.join(f'{f}={v}' for f, v in goal.items())}: "
+        f"{len(plan)} actions"
     )
     for i, n in enumerate(names, 1):
         print(f"  {i:>3}. {n}")
@@ -306,7 +312,8 @@ def cmd_import(args: argparse.Namespace) -> int:
     w = world_from_dict(data, args.problem)  # the file as written must load
     text = dump_world(w)
     what = (
-        f"world {w.name!r}: {w.n_features} features, {w.n_actions} actions, goal of {len(w.goal)} literal(s), "
+        f"world {w.name!r}: {w.n_features} features, {w.n_actions} actions, goal of {len(w.goal)} "
+        f"literal(s), "
         f"episode {w.episode_length} ({time.perf_counter() - t0:.2f} s)"
     )
     if args.out:

@@ -116,7 +116,8 @@ def iterate(
                 f"--scheduler {address}: workers run mep_ros {', '.join(other)}, this is {mine}"
             )
         log(
-            f"cluster {address}: {len(infos)} worker(s) on {len({i['host'] for i in infos.values()})} host(s)"
+            f"cluster {address}: {len(infos)} worker(s) on "
+            f"{len({i['host'] for i in infos.values()})} host(s)"
         )
         futures = [
             client.submit(

@@ -77,8 +77,10 @@ def render_markdown(
         ]
     out += [
         (
-            "Success = goal reached within the world's episode length (95% Wilson interval in brackets); steps = "
-            "primitive actions of the successful runs, mean ± population std (as the paper reports them)."
+            "Success = goal reached within the world's episode length (95% Wilson interval in "
+            "brackets); steps = "
+            "primitive actions of the successful runs, mean ± population std (as the paper "
+            "reports them)."
         ),
         "",
         "## Ours vs the paper's Table 2",
@@ -96,9 +98,11 @@ def render_markdown(
                 cells.append("-")
                 continue
             lo, hi = r["success_ci95"]
-            ours = f"**{_pct(r['success_rate'])}** [{100 * lo:.0f}-{100 * hi:.0f}], {_steps(r['steps_mean'], r['steps_std'])}"
+            steps = _steps(r["steps_mean"], r["steps_std"])
+            ours = f"**{_pct(r['success_rate'])}** [{100 * lo:.0f}-{100 * hi:.0f}], {steps}"
             if r["paper_success_rate"] is not None:
-                ours += f" — *{_pct(r['paper_success_rate'])}, {_steps(r['paper_steps_mean'], r['paper_steps_std'])}*"
+                paper_steps = _steps(r["paper_steps_mean"], r["paper_steps_std"])
+                ours += f" — *{_pct(r['paper_success_rate'])}, {paper_steps}*"
             cells.append(ours)
         out.append(f"| {_label(m)} | " + " | ".join(cells) + " |")
     out.append("")
@@ -120,8 +124,8 @@ def render_markdown(
             f"### {w}",
             "",
             (
-                "| method | runs | success [95% CI] | paper | steps | paper steps | steps / oracle | train steps "
-                "(median) | conditions exact | train s/run | plan s/run | errors |"
+                "| method | runs | success [95% CI] | paper | steps | paper steps | steps / oracle "
+                "| train steps (median) | conditions exact | train s/run | plan s/run | errors |"
             ),
             "|---|---|---|---|---|---|---|---|---|---|---|---|",
         ]
@@ -131,12 +135,17 @@ def render_markdown(
                 continue
             lo, hi = r["success_ci95"]
             ratio = "-" if r["steps_vs_oracle"] is None else f"{r['steps_vs_oracle']:.2f}"
+            paper_steps = (
+                _steps(r["paper_steps_mean"], r["paper_steps_std"])
+                if r["paper_success_rate"] is not None
+                else "-"
+            )
             out.append(
-                f"| {_label(m)} | {r['runs']} | {_pct(r['success_rate'])} [{100 * lo:.0f}-{100 * hi:.0f}] | "
+                f"| {_label(m)} | {r['runs']} | {_pct(r['success_rate'])} "
+                f"[{100 * lo:.0f}-{100 * hi:.0f}] | "
                 f"{_pct(r['paper_success_rate'])} | {_steps(r['steps_mean'], r['steps_std'])} | "
-                f"{_steps(r['paper_steps_mean'], r['paper_steps_std']) if r['paper_success_rate'] is not None else '-'} | "
-                f"{ratio} | {_train_steps(r)} | {_pct(r.get('exact_share'))} | {_secs(r['train_seconds'])} | "
-                f"{_secs(r['plan_seconds'])} | {r['errors']} |"
+                f"{paper_steps} | {ratio} | {_train_steps(r)} | {_pct(r.get('exact_share'))} | "
+                f"{_secs(r['train_seconds'])} | {_secs(r['plan_seconds'])} | {r['errors']} |"
             )
         out.append("")
     return "\n".join(out) + "\n"
@@ -171,6 +180,7 @@ def render_curve_markdown(rows: list[dict[str, Any]], worlds: Sequence[str]) -> 
             lines.append(f"| {ref} | - | " + " | ".join(cells) + " |")
     return (
         "\n".join(lines)
-        + "\n\nCells: successes/runs [Wilson 95 % interval, %], mean steps of the successful runs / "
+        + "\n\nCells: successes/runs [Wilson 95 % interval, %], mean steps of the successful runs "
+        "/ "
         "the oracle's.\n"
     )

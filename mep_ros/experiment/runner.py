@@ -204,7 +204,8 @@ def check_methods(methods: Sequence[str]) -> None:
     if bad:
         raise UnknownNameError(
             f"unknown method{'s' if len(bad) > 1 else ''} {', '.join(map(repr, bad))}; "
-            f"methods: {', '.join(sorted(known))} (and <id>@<steps> for {', '.join(budgeted_names())}; "
+            f"methods: {', '.join(sorted(known))} (and <id>@<steps> for "
+            f"{', '.join(budgeted_names())}; "
             f"<id>@auto, <id>@auto:CAP for {', '.join(until_learned_names())})"
         )
 
@@ -277,7 +278,8 @@ def run_experiment(
     errors = [r for r in records if r["status"] == "error"]
     if errors:
         log(
-            f"{len(errors)} run(s) raised; first: {errors[0]['world']}/{errors[0]['method']}#{errors[0]['run']}: "
+            f"{len(errors)} run(s) raised; first: "
+            f"{errors[0]['world']}/{errors[0]['method']}#{errors[0]['run']}: "
             f"{errors[0]['message']}"
         )
     return write_all(records, labels, spec.methods, out, meta)

@@ -58,7 +58,8 @@ def load_ref(ref: str) -> World:
         domain, sep, problem = ref[len(PDDL_PREFIX) :].partition(":")
         if not sep or not domain or not problem:
             raise ConfigError(
-                f"worlds: {ref!r}: expected pddl:DOMAIN.pddl:PROBLEM.pddl (or pddl:DOMAIN.pddl:FOLDER)"
+                f"worlds: {ref!r}: expected pddl:DOMAIN.pddl:PROBLEM.pddl (or "
+                f"pddl:DOMAIN.pddl:FOLDER)"
             )
         return load_pddl_world(domain, problem)
     return load_world(ref)

@@ -26,21 +26,28 @@ STEP_TEXT = {
     "noop": "its effect held already",
 }
 
-CSS = """
-body{font:14px/1.4 system-ui,-apple-system,'Segoe UI',Helvetica,Arial,sans-serif;margin:1.2em 2em;color:#222}
-h1{font-size:1.4em;margin:.2em 0} h2{font-size:1.15em;margin:1.4em 0 .4em;border-bottom:1px solid #ddd}
-table{border-collapse:collapse} td,th{padding:2px 8px;border-bottom:1px solid #eee;text-align:left}
-th{background:#f5f5f5} td.num{text-align:right;font-variant-numeric:tabular-nums}
-.yes{color:#1a7a40;font-weight:600} .no{color:#c0392b;font-weight:600}
-.charts{display:flex;flex-wrap:wrap;gap:18px} .chart{border:1px solid #eee}
-.strip{display:flex;align-items:flex-end;gap:0;margin:2px 0 6px} .ep{width:6.5em;flex:none}
-.seg{display:inline-flex;flex-direction:column;margin-right:3px}
-.seg .sk{font-size:10px;color:#555;white-space:nowrap;overflow:hidden;max-width:none;border-top:2px solid #999}
-.steps{display:flex;gap:1px} .st{width:11px;height:14px;display:inline-block}
-.legend span{display:inline-block;margin-right:1.2em} .sw{width:12px;height:12px;display:inline-block;
-vertical-align:middle;margin-right:4px} .graph{overflow:auto;border:1px solid #eee;max-width:100%}
-.note{color:#666} .live{background:#fff7d6;padding:4px 8px;display:inline-block}
-"""
+CSS = (
+    "\n"
+    "body{font:14px/1.4 system-ui,-apple-system,'Segoe UI',Helvetica,Arial,sans-serif;"
+    "margin:1.2em 2em;color:#222}\n"
+    "h1{font-size:1.4em;margin:.2em 0} h2{font-size:1.15em;margin:1.4em 0 .4em;"
+    "border-bottom:1px solid #ddd}\n"
+    "table{border-collapse:collapse} td,th{padding:2px 8px;border-bottom:1px solid #eee;"
+    "text-align:left}\n"
+    "th{background:#f5f5f5} td.num{text-align:right;font-variant-numeric:tabular-nums}\n"
+    ".yes{color:#1a7a40;font-weight:600} .no{color:#c0392b;font-weight:600}\n"
+    ".charts{display:flex;flex-wrap:wrap;gap:18px} .chart{border:1px solid #eee}\n"
+    ".strip{display:flex;align-items:flex-end;gap:0;margin:2px 0 6px} .ep{width:6.5em;flex:none}\n"
+    ".seg{display:inline-flex;flex-direction:column;margin-right:3px}\n"
+    ".seg .sk{font-size:10px;color:#555;white-space:nowrap;overflow:hidden;max-width:none;"
+    "border-top:2px solid #999}\n"
+    ".steps{display:flex;gap:1px} .st{width:11px;height:14px;display:inline-block}\n"
+    ".legend span{display:inline-block;margin-right:1.2em} .sw{width:12px;height:12px;"
+    "display:inline-block;\n"
+    "vertical-align:middle;margin-right:4px} .graph{overflow:auto;border:1px solid #eee;"
+    "max-width:100%}\n"
+    ".note{color:#666} .live{background:#fff7d6;padding:4px 8px;display:inline-block}\n"
+)
 
 
 def _e(x: Any) -> str:
@@ -80,8 +87,10 @@ def line_chart(
     pad_l, pad_r, pad_t, pad_b = 44, 10, 22, 30
     w, h = width - pad_l - pad_r, height - pad_t - pad_b
     out = [
-        f'<svg class="chart" width="{width}" height="{height}" viewBox="0 0 {width} {height}" role="img">'
-        f'<title>{_e(title)}</title><text x="{pad_l}" y="15" font-size="12" font-weight="600">{_e(title)}</text>'
+        f'<svg class="chart" width="{width}" height="{height}" viewBox="0 0 {width} {height}" '
+        f'role="img">'
+        f'<title>{_e(title)}</title><text x="{pad_l}" y="15" font-size="12" '
+        f'font-weight="600">{_e(title)}</text>'
     ]
     if not points:
         out.append(
@@ -104,14 +113,17 @@ def line_chart(
     for y in (0, y1 / 2, y1):
         label = f"{y:.0%}" if y_max == 1 else f"{y:.0f}"
         out.append(
-            f'<text x="{pad_l - 4}" y="{sy(y) + 4:.1f}" font-size="10" text-anchor="end">{label}</text>'
+            f'<text x="{pad_l - 4}" y="{sy(y) + 4:.1f}" font-size="10" '
+            f'text-anchor="end">{label}</text>'
         )
     for x in (x0, x1):
         out.append(
-            f'<text x="{sx(x):.1f}" y="{pad_t + h + 13}" font-size="10" text-anchor="middle">{x:.0f}</text>'
+            f'<text x="{sx(x):.1f}" y="{pad_t + h + 13}" font-size="10" '
+            f'text-anchor="middle">{x:.0f}</text>'
         )
     out.append(
-        f'<text x="{pad_l + w / 2}" y="{height - 3}" font-size="10" text-anchor="middle">training steps'
+        f'<text x="{pad_l + w / 2}" y="{height - 3}" font-size="10" text-anchor="middle">training '
+        f"steps"
         f" ({_e(y_label)})</text>"
     )
     path = " ".join(f"{sx(x):.1f},{sy(y):.1f}" for x, y in points)
@@ -156,7 +168,8 @@ def _evaluation(results: dict[str, Any]) -> str:
     def cell(k: str, v: Any) -> str:
         if k == "success":
             return (
-                f'<td class="{"yes" if v else "no"}" data-key="success" data-value="{int(bool(v))}">'
+                f'<td class="{"yes" if v else "no"}" data-key="success" '
+                f'data-value="{int(bool(v))}">'
                 f"{'yes' if v else 'no'}</td>"
             )
         if k == "message":
@@ -206,9 +219,10 @@ def _strips(strips: list[dict[str, Any]]) -> str:
                 f'<span class="steps">{boxes}</span></span>'
             )
         mark = '<span class="yes">yes</span>' if s["success"] else '<span class="no">no</span>'
+        shown = "".join(parts) or "<span class=note>no steps</span>"
         out.append(
-            f'<div class="strip" data-episode="{s["episode"]}"><span class="ep">ep {s["episode"]} {mark} '
-            f"<small>{len(s['steps'])}</small></span>{''.join(parts) or '<span class=note>no steps</span>'}</div>"
+            f'<div class="strip" data-episode="{s["episode"]}"><span class="ep">ep {s["episode"]} '
+            f"{mark} <small>{len(s['steps'])}</small></span>{shown}</div>"
         )
     return "".join(out)
 
@@ -219,9 +233,11 @@ def _graph(g: dict[str, Any] | None) -> str:
     if "error" in g:
         return f'<p class="note">the model graph is not drawn: {_e(g["error"])}</p>'
     legend = (
-        '<p class="legend"><span>node: a feature; its rows: the actions that produce it and the form of each '
+        '<p class="legend"><span>node: a feature; its rows: the actions that produce it and the '
+        "form of each "
         "one's learned condition (ALL, ANY, none, ? unknown, ALL? presumed)</span><br>"
-        "<span>edge: a literal of that condition (solid: the feature must be 1, dashed: must be 0)</span><br>"
+        "<span>edge: a literal of that condition (solid: the feature must be 1, dashed: must be "
+        "0)</span><br>"
         + "".join(
             f'<span><i class="sw" style="background:{COLOURS[k]}"></i>{_e(v)}</span>'
             for k, v in KINDS.items()
@@ -257,9 +273,11 @@ def render_page(data: dict[str, Any], refresh: float | None = None) -> str:
     if live:
         total = f"/{live['train_total']}" if live.get("train_total") else ""
         body.append(
-            f'<p class="live" id="live">live: {_e(live["phase"])}, <b id="steps">{live["steps"]}</b> steps '
+            f'<p class="live" id="live">live: {_e(live["phase"])}, <b '
+            f'id="steps">{live["steps"]}</b> steps '
             f'(training <b id="train-done">{live["train_done"]}</b>{total}, then '
-            f'<b id="steps-seen">{live["steps_seen"]}</b>), <b id="episodes-done">{live["episodes"]}</b> '
+            f'<b id="steps-seen">{live["steps_seen"]}</b>), <b '
+            f'id="episodes-done">{live["episodes"]}</b> '
             f"episodes, {live['seconds']:.0f} s (this page reloads every {refresh or 0:g} s)</p>"
         )
     for n in data.get("notes", []):
