@@ -13,20 +13,9 @@ from mep_ros.core.learner import MepAgent, MepConfig, format_tree, load_library,
 from mep_ros.core.learner.models import BatchPredictor, BetaModel, LogisticModel, SvmPlattModel, fit_platt
 from mep_ros.core.learner.skills import skill_element
 from mep_ros.core.port import LocalPort, WorldInterface
-from mep_ros.core.world_file import load_world, world_from_dict
+from mep_ros.core.world_file import load_world
 
-
-def chain_world(noise: float = 0.0, n: int = 3) -> World:  # noqa: F821
-    """f0 <- a0 (no condition), f_i <- a_i (needs f_{i-1}); goal f_{n-1} = 1."""
-    feats = [f"f{i}" for i in range(n)]
-    actions = [{"name": "a0", "effects": {"f0": 1}}]
-    for i in range(1, n):
-        actions.append({"name": f"a{i}", "effects": {f"f{i}": 1}, "condition": f"f{i - 1} == 1"})
-    return world_from_dict({
-        "version": 1, "name": f"chain{n}", "features": feats, "actions": actions,
-        "noise": {"model": "single_flip" if noise else "none", "p": noise},
-        "episode_length": 4 * n, "goal": {feats[-1]: 1},
-    })
+from ..kit.worlds import chain_world
 
 
 def iface(n: int = 3) -> WorldInterface:
