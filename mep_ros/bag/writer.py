@@ -32,6 +32,7 @@ import yaml
 from mcap.writer import CompressionType, Writer
 
 from mep_ros.core.errors import BagError
+from mep_ros.core.safe_files import atomic_write_at
 
 from .types import msgdef, type_hash
 
@@ -373,16 +374,10 @@ def write_metadata(
     own = dir_fd is None
     fd = os.open(path, os.O_RDONLY | getattr(os, "O_DIRECTORY", 0)) if dir_fd is None else dir_fd
     try:
-        flags = os.O_WRONLY | os.O_CREAT | os.O_TRUNC | _NOFOLLOW
-        with os.fdopen(
-            os.open("metadata.yaml.tmp", flags, 0o644, dir_fd=fd), "w", encoding="utf-8"
-        ) as fh:
-            yaml.safe_dump(
-                {"rosbag2_bagfile_information": info}, fh, default_flow_style=False, sort_keys=False
-            )
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace("metadata.yaml.tmp", "metadata.yaml", src_dir_fd=fd, dst_dir_fd=fd)
+        text = yaml.safe_dump(
+            {"rosbag2_bagfile_information": info}, default_flow_style=False, sort_keys=False
+        )
+        atomic_write_at(fd, "metadata.yaml", text.encode("utf-8"), 0o644)
     finally:
         if own:
             os.close(fd)

@@ -3,21 +3,27 @@
 A path is never checked and then opened by name: :func:`open_dir` walks it one component at a
 time from an opened directory (``O_DIRECTORY | O_NOFOLLOW`` at every step, ``mkdir`` relative to
 the parent's descriptor), so a folder swapped for a symlink between two calls is refused at the
-step where it is met, never followed. :func:`write_atomic` creates its temp file and renames it
-inside that one opened directory; :func:`read_regular` opens with ``O_NONBLOCK`` and ``fstat`` s
+step where it is met, never followed. Every atomic write of the package is :func:`atomic_write_at`
+(one guarantee: a temp file in the same folder, fsync it, rename, fsync the folder; path and
+file-object forms :func:`atomic_write`, :func:`atomic_file`, :func:`atomic_write_all`), its temp
+file created and renamed inside one opened directory; :func:`read_regular` opens with ``O_NONBLOCK`` and ``fstat`` s
 before reading, so a FIFO, a device or a directory is refused without blocking, and reads a bounded
-number of bytes in chunks, polling ``cancelled``. Every failure is a :class:`PathError` naming the
-path and the reason (never a bare ``OSError``).
+number of bytes in chunks, polling ``cancelled``. Every failure of the descriptor-based functions is a
+:class:`PathError` naming the path and the reason (never a bare ``OSError``); the path forms of the
+atomic write raise ``OSError`` as ``open`` does.
 """
 
 from __future__ import annotations
 
+import contextlib
 import errno
 import os
 import secrets
 import stat
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
+from pathlib import Path
+from typing import IO, Any
 
 from .errors import CancelledError, PathError
 
@@ -152,39 +158,155 @@ def temp_name(name: str) -> str:
     return f".{name}.{os.getpid()}.{secrets.token_hex(6)}.tmp"
 
 
-def write_atomic(dir_fd: int, name: str, data: bytes, shown: str) -> None:
-    """Write ``data`` to ``name`` in ``dir_fd`` atomically: a temp file in the same opened folder, fsync, rename.
+class _Staged:
+    """A temp file beside ``name`` in the opened folder ``dir_fd`` that becomes ``name`` on :meth:`commit`.
 
-    The temp file is created ``O_EXCL | O_NOFOLLOW`` relative to ``dir_fd`` and renamed within it,
-    so neither can land elsewhere whatever is swapped meanwhile; a symlink named ``name`` is
-    replaced, never followed. Nothing is left half-written: on failure the temp file is removed.
+    The temp file is created ``O_EXCL | O_NOFOLLOW`` relative to ``dir_fd`` and renamed within it, so
+    neither can land elsewhere whatever is swapped meanwhile; a symlink named ``name`` is replaced,
+    never followed.
     """
-    tmp = temp_name(name)
-    try:
-        fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL | _NOFOLLOW | _CLOEXEC, 0o600, dir_fd=dir_fd)
-    except OSError as e:
-        raise PathError(f"{shown}: cannot create a temp file beside it: {reason(e)}") from None
-    try:
+
+    def __init__(self, dir_fd: int, name: str, mode: int) -> None:
+        self.dir_fd, self.name, self.tmp = dir_fd, name, temp_name(name)
+        self.fd = os.open(self.tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL | _NOFOLLOW | _CLOEXEC, mode,
+                          dir_fd=dir_fd)
+
+    def synced(self) -> None:
+        """The data is on disk: fsync the temp file and close it."""
         try:
-            view = memoryview(data)
-            while view:
-                view = view[os.write(fd, view):]
-            os.fsync(fd)
+            os.fsync(self.fd)
         finally:
-            os.close(fd)
-        os.replace(tmp, name, src_dir_fd=dir_fd, dst_dir_fd=dir_fd)
-    except BaseException as e:
+            self.close()
+
+    def close(self) -> None:
+        if self.fd >= 0:
+            os.close(self.fd)
+            self.fd = -1
+
+    def rename(self) -> None:
+        os.replace(self.tmp, self.name, src_dir_fd=self.dir_fd, dst_dir_fd=self.dir_fd)
+
+    def discard(self) -> None:
+        """Close and remove the temp file (after a failure)."""
         try:
-            os.unlink(tmp, dir_fd=dir_fd)
+            self.close()
+            os.unlink(self.tmp, dir_fd=self.dir_fd)
         except OSError:
             pass
-        if isinstance(e, OSError):
-            raise PathError(f"{shown}: cannot write: {reason(e)}") from None
-        raise
-    try:  # make the rename durable too
+
+
+def sync_dir(dir_fd: int) -> None:
+    """Make renames in the opened folder durable (fsync it; a file system that cannot is let be)."""
+    try:
         os.fsync(dir_fd)
     except OSError:
         pass
+
+
+def atomic_write_at(dir_fd: int, name: str, data: bytes, mode: int = 0o600, shown: str | None = None) -> None:
+    """The one atomic write: ``data`` to a temp file in the same opened folder, fsync it, rename it to ``name``,
+    fsync the folder. A reader sees the old file or the whole new one; on failure the temp file is removed.
+
+    Raises the ``OSError``; with ``shown``, a :class:`PathError` naming ``shown`` instead.
+    """
+    try:
+        staged = _Staged(dir_fd, name, mode)
+    except OSError as e:
+        if shown is None:
+            raise
+        raise PathError(f"{shown}: cannot create a temp file beside it: {reason(e)}") from None
+    try:
+        view = memoryview(data)
+        while view:
+            view = view[os.write(staged.fd, view):]
+        staged.synced()
+        staged.rename()
+    except BaseException as e:
+        staged.discard()
+        if shown is None or not isinstance(e, OSError):
+            raise
+        raise PathError(f"{shown}: cannot write: {reason(e)}") from None
+    sync_dir(dir_fd)
+
+
+def write_atomic(dir_fd: int, name: str, data: bytes, shown: str, mode: int = 0o600) -> None:
+    """:func:`atomic_write_at`, every failure a :class:`PathError` naming ``shown``."""
+    atomic_write_at(dir_fd, name, data, mode, shown)
+
+
+def _open_folder(folder: str) -> int:
+    return os.open(folder or ".", os.O_RDONLY | getattr(os, "O_DIRECTORY", 0) | _CLOEXEC)
+
+
+def atomic_write(path: str | os.PathLike[str], data: str | bytes, mode: int = 0o666) -> None:
+    """:func:`atomic_write_at` for a path (its folder opened by name; text as UTF-8; ``mode`` minus the
+    umask, as ``open`` does). Raises ``OSError``."""
+    folder, name = os.path.split(os.fspath(path))
+    fd = _open_folder(folder)
+    try:
+        atomic_write_at(fd, name, data.encode("utf-8") if isinstance(data, str) else data, mode)
+    finally:
+        os.close(fd)
+
+
+@contextlib.contextmanager
+def atomic_file(path: str | os.PathLike[str], mode: str = "w", *, encoding: str | None = "utf-8",
+                newline: str | None = None) -> Iterator[IO[Any]]:
+    """A file object to write ``path`` through, with :func:`atomic_write_at`'s guarantee: the temp file
+    becomes ``path`` when the block ends (flushed, fsynced, renamed, folder fsynced), or is removed if
+    the block raises. ``mode``: ``"w"`` or ``"wb"``."""
+    if mode not in ("w", "wb"):
+        raise ValueError(f"atomic_file: mode must be 'w' or 'wb', got {mode!r}")
+    folder, name = os.path.split(os.fspath(path))
+    dir_fd = _open_folder(folder)
+    try:
+        staged = _Staged(dir_fd, name, 0o666)
+        try:
+            text = {"encoding": encoding, "newline": newline} if mode == "w" else {}
+            with os.fdopen(os.dup(staged.fd), mode, **text) as f:
+                yield f
+                f.flush()
+            staged.synced()
+            staged.rename()
+        except BaseException:
+            staged.discard()
+            raise
+        sync_dir(dir_fd)
+    finally:
+        os.close(dir_fd)
+
+
+def atomic_write_all(files: Mapping[str | os.PathLike[str], str]) -> list[Path]:
+    """Write every ``path -> text`` all-or-nothing: each to its temp file, fsynced, and only then every rename
+    (then each folder fsynced). A failure before the renames leaves every target as it was. Folders are created
+    as needed."""
+    staged: list[_Staged] = []
+    folders: dict[str, int] = {}
+    try:
+        for path, text in files.items():
+            folder, name = os.path.split(os.fspath(path))
+            if folder not in folders:
+                if folder:
+                    os.makedirs(folder, exist_ok=True)
+                folders[folder] = _open_folder(folder)
+            st = _Staged(folders[folder], name, 0o666)
+            staged.append(st)
+            view = memoryview(text.encode("utf-8"))
+            while view:
+                view = view[os.write(st.fd, view):]
+            st.synced()
+        for st in staged:
+            st.rename()
+        for fd in folders.values():
+            sync_dir(fd)
+    except BaseException:
+        for st in staged:
+            st.discard()
+        raise
+    finally:
+        for fd in folders.values():
+            os.close(fd)
+    return [Path(p) for p in files]
 
 
 @dataclass

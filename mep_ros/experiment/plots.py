@@ -3,11 +3,11 @@
 
 from __future__ import annotations
 
-import os
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from ..core.safe_files import atomic_file
 from .table import curve_rows
 
 
@@ -137,7 +137,8 @@ def _save(fig: Any, path: Path) -> None:
     """Save ``fig`` as ``path`` through a temporary file beside it, then close it."""
     import matplotlib.pyplot as plt
 
-    tmp = path.with_name(path.stem + ".tmp.png")
-    fig.savefig(tmp, dpi=110)
-    plt.close(fig)
-    os.replace(tmp, path)
+    try:
+        with atomic_file(path, "wb") as f:
+            fig.savefig(f, format=path.suffix.lstrip(".") or "png", dpi=110)
+    finally:
+        plt.close(fig)

@@ -8,11 +8,11 @@ from __future__ import annotations
 
 import csv
 import json
-import os
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from ..core.safe_files import atomic_file, atomic_write
 from .markdown import render_curve_markdown, render_markdown
 from .plots import write_curve_png, write_png
 from .table import aggregate, curve_rows
@@ -49,24 +49,14 @@ CSV_COLUMNS = [
 ]
 
 
-def _atomic_write(path: Path, text: str) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    with open(tmp, "w", encoding="utf-8") as f:
-        f.write(text)
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
-
-
 def write_json(rows: list[dict[str, Any]], path: Path) -> None:
     """``results.json``: the list of rows."""
-    _atomic_write(path, json.dumps(rows, indent=1) + "\n")
+    atomic_write(path, json.dumps(rows, indent=1) + "\n")
 
 
 def write_csv(rows: list[dict[str, Any]], path: Path) -> None:
     """``results.csv``: one line per row, :data:`CSV_COLUMNS`."""
-    tmp = path.with_name(path.name + ".tmp")
-    with open(tmp, "w", encoding="utf-8", newline="") as f:
+    with atomic_file(path, newline="") as f:
         w = csv.DictWriter(f, fieldnames=CSV_COLUMNS)
         w.writeheader()
         for r in rows:
@@ -78,7 +68,6 @@ def write_csv(rows: list[dict[str, Any]], path: Path) -> None:
                     for k, v in flat.items()
                 }
             )
-    os.replace(tmp, path)
 
 
 def write_markdown(
@@ -89,7 +78,7 @@ def write_markdown(
     meta: dict[str, Any] | None = None,
 ) -> None:
     """Write :func:`render_markdown` to ``path``."""
-    _atomic_write(path, render_markdown(rows, worlds, methods, meta))
+    atomic_write(path, render_markdown(rows, worlds, methods, meta))
 
 
 def write_all(
@@ -106,6 +95,6 @@ def write_all(
     write_markdown(rows, worlds, methods, out / "results.md", meta)
     write_png(rows, worlds, methods, out / "results.png")
     if curve_rows(rows):
-        _atomic_write(out / "learning_curve.md", render_curve_markdown(rows, worlds))
+        atomic_write(out / "learning_curve.md", render_curve_markdown(rows, worlds))
         write_curve_png(rows, worlds, out / "learning_curve.png")
     return rows

@@ -4,12 +4,12 @@ results.json and results.png."""
 from __future__ import annotations
 
 import json
-import os
 from pathlib import Path
 from typing import Any, Callable
 
 from mep_msgs_py import names
 from mep_ros.core.errors import MepError
+from mep_ros.core.safe_files import atomic_write
 from mep_ros.experiment.table import wilson_interval
 
 
@@ -130,10 +130,7 @@ def recover_bags(bags: list[Path], say: Callable[[str], None]) -> list[str]:
 
 def write_results(results: dict[str, Any], directory: Path, plot: bool = True) -> str | None:
     """Write results.json atomically (and results.png); the plot error, if any."""
-    path = directory / "results.json"
-    tmp = path.with_suffix(".json.tmp")
-    tmp.write_text(json.dumps(results, indent=2, default=str), encoding="utf-8")
-    os.replace(tmp, path)
+    atomic_write(directory / "results.json", json.dumps(results, indent=2, default=str))
     if plot and results.get("episodes"):
         try:
             plot_results(results, directory / "results.png")

@@ -15,6 +15,7 @@ import re
 from pathlib import Path
 from typing import Any, Callable
 
+from ..core.safe_files import atomic_write
 from .graph import COLOURS, KINDS
 
 #: step outcome -> colour of its square in an episode strip
@@ -316,9 +317,7 @@ def write_page(data: dict[str, Any], path: str | os.PathLike[str]) -> Path:
 def _write(out: Path, page: str) -> Path:
     """Write ``page`` to ``out`` through a temporary file beside it (a reader never sees half a
     page)."""
-    tmp = out.with_name(f".{out.name}.tmp")
-    tmp.write_text(page, encoding="utf-8")
-    os.replace(tmp, out)
+    atomic_write(out, page)
     return out
 
 

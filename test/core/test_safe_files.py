@@ -67,3 +67,22 @@ def test_a_read_is_cancelled_between_chunks(tmp_path, monkeypatch):
         assert len(calls) == 3
     finally:
         os.close(fd)
+
+
+def test_the_path_forms_of_the_atomic_write_leave_the_old_file_or_the_new_one(tmp_path):
+    from mep_ros.core.safe_files import atomic_file, atomic_write, atomic_write_all
+
+    target = tmp_path / "r.json"
+    atomic_write(target, "old")
+    with pytest.raises(RuntimeError), atomic_file(target) as f:
+        f.write("half")
+        raise RuntimeError("the writer failed")
+    assert target.read_text() == "old" and [p.name for p in tmp_path.iterdir()] == ["r.json"]
+    with atomic_file(target, newline="") as f:
+        f.write("new\r\n")
+    assert target.read_bytes() == b"new\r\n"
+    written = atomic_write_all({tmp_path / "d" / "a.txt": "a", tmp_path / "d" / "b.txt": "b"})
+    assert [p.read_text() for p in written] == ["a", "b"]
+    with pytest.raises(OSError):
+        atomic_write_all({tmp_path / "d" / "a.txt": "A", tmp_path / "d" / "b.txt" / "x": "B"})
+    assert (tmp_path / "d" / "a.txt").read_text() == "a" and sorted(os.listdir(tmp_path / "d")) == ["a.txt", "b.txt"]

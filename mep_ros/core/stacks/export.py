@@ -1,7 +1,7 @@
 """Exporting the learned model to files: ``domain.pddl`` + ``problem.pddl`` (checked by planning), or a BT XML tree.
 
 Every check runs before anything is written, and the files are written all-or-nothing
-(:func:`~mep_ros.core.stacks.files.write_all`): a bad goal or a goal no plan reaches leaves the
+(:func:`~mep_ros.core.safe_files.atomic_write_all`): a bad goal or a goal no plan reaches leaves the
 folder as it was.
 """
 
@@ -13,9 +13,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ..errors import ConfigError
+from ..safe_files import atomic_write_all
 from ..world import parse_goal
 from .bt import goal_skills, tree_xml
-from .files import write_all
 from .pddl import PlanningModel, domain_text, problem_text
 from .planning import Plan, solve
 
@@ -46,7 +46,7 @@ def export_pddl(model: PlanningModel, state: int, goal: Mapping[str, int], folde
     problem = problem_text(model, state, goal)
     plan = solve(model, state, goal) if check else None  # the classical domain: Fast Downward takes no durations
     folder = Path(folder)
-    files = write_all({folder / DOMAIN_FILE: domain, folder / PROBLEM_FILE: problem})
+    files = atomic_write_all({folder / DOMAIN_FILE: domain, folder / PROBLEM_FILE: problem})
     left = tuple(model.actions[a] for a in range(len(model.actions)) if not model.usable(a))
     return PddlExport(tuple(files), len(model.actions) - len(left), left, plan)
 
@@ -78,4 +78,4 @@ def export_bt(features: Sequence[str], goal: Mapping[str, int], palette: Sequenc
               attempts: int = 3) -> Path:
     """Write the BehaviorTree.CPP tree of ``goal`` over the learned skills ``palette`` to ``out``."""
     text = tree_xml(goal_skills(features, goal), palette, attempts, descriptions)
-    return write_all({out: text})[0]
+    return atomic_write_all({out: text})[0]
