@@ -2,6 +2,8 @@
 
 Importing this package registers ``qlearning``, ``mcts100``, ``mcts1000``, ``mcts5000``,
 ``rrt1000``, ``rrt10000``, ``oracle`` and ``random`` in :data:`mep_ros.core.methods.REGISTRY`.
+Where to look: :mod:`.qlearning`, :mod:`.mcts`, :mod:`.rrt`, :mod:`.simple` (oracle and random), and
+:mod:`._sim`, the flat simulator and evaluation episode they share.
 """
 
 from __future__ import annotations

@@ -111,10 +111,6 @@ class FastSim:
                     state ^= 1 << k
         return state
 
-    def at_goal(self, state: int) -> bool:
-        """Whether ``state`` meets the world's test goal."""
-        return state & self.goal_mask == self.goal_want
-
 
 def evaluate(
     method: str,

@@ -6,6 +6,14 @@ Public API (the contract the ROS skill server and the experiment harness code ag
 the training callbacks (:mod:`.callbacks`), :func:`save_library`,
 :func:`load_library`, :func:`ucb_score`, the success models, and the introspection helpers
 :func:`format_tree`, :func:`to_dot`, :func:`render`.
+
+Where to look: :mod:`.agent` (the facade) over :mod:`.skills` (data), :mod:`.arms` (trace mining,
+arm book), :mod:`.selection` (the arm decision), :mod:`.preconditions` (learned conditions),
+:mod:`.repair`, :mod:`.models` (success models) and :mod:`.memory`; :mod:`.training`,
+:mod:`.callbacks`, :mod:`.stopping` (the training loop, what it calls, when it stops);
+:mod:`.evaluation` (goal pursuit); :mod:`.results` (what the calls return); :mod:`.library`,
+:mod:`.library_files`, :mod:`.library_views` (the library file and its pictures); :mod:`.method`
+(MEP as methods of the experiment table); :mod:`.config` (every setting). docs/learner.md.
 """
 
 from .agent import MepAgent

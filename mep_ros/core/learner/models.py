@@ -376,7 +376,3 @@ class BatchPredictor:
             z = self.lr_w @ x.astype(float) + self.lr_b
             p[self.lr_idx] = 1.0 / (1.0 + np.exp(-z))
         return p
-
-    def predict_many(self, X: np.ndarray) -> np.ndarray:
-        """Success probabilities ``(n, k)`` at many states (used for marginal probabilities)."""
-        return np.stack([self.predict(x) for x in np.asarray(X, dtype=np.uint8)]) if len(X) else np.zeros((0, self.k))
