@@ -1,7 +1,7 @@
-"""Shared test tooling: ``wait_until`` (the one polling helper), ``domain_id`` (the one DDS domain allocator), the
-built-in worlds, the hypothesis profile, and the fixtures over test/kit's harnesses (``procs``, ``children``,
-``ros``, ``cell``, ``running``, ``dask_cluster``). The rest of the kit (paths, small worlds, calls to the nodes,
-process harnesses) is in test/kit/."""
+"""Shared test tooling: ``wait_until`` (the one polling helper), ``domain_id`` (the one DDS domain
+allocator), the built-in worlds, the hypothesis profile, and the fixtures over test/kit's harnesses
+(``procs``, ``children``, ``ros``, ``cell``, ``running``, ``dask_cluster``). The rest of the kit
+(paths, small worlds, calls to the nodes, process harnesses) is in test/kit/."""
 
 from __future__ import annotations
 
@@ -32,34 +32,45 @@ __all__ = ["BENCHMARK_WORLDS", "REPO", "domain_id", "wait_until"]
 os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 BENCHMARK_WORLDS = ["mining", "mining_v2", "baking", "random"]
 
-#: The ROS_DOMAIN_IDs of the processes a test starts. scripts/test's per-run domain (the default of in-process
-#: nodes and of ``mep run``) is in 10..99, so a test's own processes never meet those of another run's in-process
-#: nodes; two runs at once start at different points of this range (by pid), so they rarely share a domain either.
-#: Parallel workers (pytest-xdist, ``-n``) each take their own slice of it, and each its own in-process domain.
+#: The ROS_DOMAIN_IDs of the processes a test starts. scripts/test's per-run domain (the default of
+#: in-process nodes and of ``mep run``) is in 10..99, so a test's own processes never meet those of
+#: another run's in-process nodes; two runs at once start at different points of this range (by
+#: pid), so they rarely share a domain either. Parallel workers (pytest-xdist, ``-n``) each take
+#: their own slice of it, and each its own in-process domain.
 TEST_DOMAINS = range(150, 220)
 _WORKER = int(os.environ.get("PYTEST_XDIST_WORKER", "gw0").removeprefix("gw") or 0)
 _WORKERS = max(1, int(os.environ.get("PYTEST_XDIST_WORKER_COUNT", "1")))
-_SLICE = TEST_DOMAINS[_WORKER * len(TEST_DOMAINS) // _WORKERS:(_WORKER + 1) * len(TEST_DOMAINS) // _WORKERS]
+_SLICE = TEST_DOMAINS[
+    _WORKER * len(TEST_DOMAINS) // _WORKERS : (_WORKER + 1) * len(TEST_DOMAINS) // _WORKERS
+]
 _domains = itertools.count(os.getpid() % len(_SLICE))
 if _WORKER and "ROS_DOMAIN_ID" in os.environ:
-    # Worker N's in-process nodes (rclpy reads ROS_DOMAIN_ID at init) sit N/_WORKERS of the way round 10..99
-    # from scripts/test's domain, so two workers' nodes never meet.
+    # Worker N's in-process nodes (rclpy reads ROS_DOMAIN_ID at init) sit N/_WORKERS of the way
+    # round 10..99 from scripts/test's domain, so two workers' nodes never meet.
     _base = int(os.environ["ROS_DOMAIN_ID"])
     os.environ["ROS_DOMAIN_ID"] = str(10 + (_base - 10 + _WORKER * (90 // _WORKERS)) % 90)
 
 
 def domain_id() -> int:
-    """A ROS_DOMAIN_ID of :data:`TEST_DOMAINS` (this worker's slice) for one test: each call the next one, so
-    consecutive tests differ."""
+    """A ROS_DOMAIN_ID of :data:`TEST_DOMAINS` (this worker's slice) for one test: each call the
+    next one, so consecutive tests differ."""
     return _SLICE[next(_domains) % len(_SLICE)]
 
 
-def wait_until(cond: Callable[[], Any], timeout: float, what: str = "condition", *, step: float = 0.05,
-               procs: Iterable[Any] = (), spin: Callable[[float], Any] | None = None) -> Any:
-    """Poll ``cond()`` every ``step`` s until it is truthy and return that value; fail the test (AssertionError
-    naming ``what``) after ``timeout`` s, or at once when a process of ``procs`` (``subprocess.Popen``) has exited.
-    ``spin(step)`` (e.g. a ``ServiceCaller``'s ``spin``) runs between two polls instead of a sleep, for conditions
-    that need the test's own node to process callbacks."""
+def wait_until(
+    cond: Callable[[], Any],
+    timeout: float,
+    what: str = "condition",
+    *,
+    step: float = 0.05,
+    procs: Iterable[Any] = (),
+    spin: Callable[[float], Any] | None = None,
+) -> Any:
+    """Poll ``cond()`` every ``step`` s until it is truthy and return that value; fail the test
+    (AssertionError naming ``what``) after ``timeout`` s, or at once when a process of ``procs``
+    (``subprocess.Popen``) has exited. ``spin(step)`` (e.g. a ``ServiceCaller``'s ``spin``) runs
+    between two polls instead of a sleep, for conditions that need the test's own node to process
+    callbacks."""
     end = time.monotonic() + timeout
     while True:
         v = cond()
@@ -83,7 +94,8 @@ def repo_root() -> Path:
 
 @pytest.fixture
 def procs(tmp_path: Path):
-    """Node processes of this test (test/kit/nodes.py ``Procs``), each stopped by its PID at the end."""
+    """Node processes of this test (test/kit/nodes.py ``Procs``), each stopped by its PID at the
+    end."""
     pytest.importorskip("rclpy")
     from .kit.procs import Procs
 
@@ -96,8 +108,8 @@ def procs(tmp_path: Path):
 
 @pytest.fixture
 def children(tmp_path: Path):
-    """``children(cmd, name, env)`` starts a command (test/kit/procs.py ``Proc``, its log in the test's folder);
-    every one is stopped by its PID at the end."""
+    """``children(cmd, name, env)`` starts a command (test/kit/procs.py ``Proc``, its log in the
+    test's folder); every one is stopped by its PID at the end."""
     from .kit.procs import Proc
 
     started: list[Proc] = []
@@ -151,7 +163,8 @@ def running(cell):  # noqa: ANN001 - a test/kit/robot.py Cell
 
 @pytest.fixture()
 def dask_cluster(tmp_path: Path):
-    """A started two-worker Dask cluster on loopback (test/kit/dask.py), always stopped (its processes by PID)."""
+    """A started two-worker Dask cluster on loopback (test/kit/dask.py), always stopped (its
+    processes by PID)."""
     pytest.importorskip("distributed")
     from .kit.dask import DaskCluster
 
@@ -164,17 +177,21 @@ def dask_cluster(tmp_path: Path):
 
 
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
-    """Benchmarks (``bench``) run only when the marker expression names them (``-m bench``): ``-m slow`` or
-    ``-m "slow or not slow"`` leave them out too; files with more slow tests run first."""
+    """Benchmarks (``bench``) run only when the marker expression names them (``-m bench``): ``-m
+    slow`` or ``-m "slow or not slow"`` leave them out too; files with more slow tests run first."""
     if "bench" not in (config.getoption("markexpr") or ""):
         keep = [i for i in items if i.get_closest_marker("bench") is None]
         if len(keep) < len(items):
-            config.hook.pytest_deselected(items=[i for i in items if i.get_closest_marker("bench") is not None])
+            config.hook.pytest_deselected(
+                items=[i for i in items if i.get_closest_marker("bench") is not None]
+            )
             items[:] = keep
-    # Files with the most slow tests first (stable otherwise): scripts/test runs the files on parallel workers
-    # (``--dist loadfile``, in the order collected), so the long ones start first and the short ones fill in;
-    # a long file handed out last would end the run alone on one worker.
+    # Files with the most slow tests first (stable otherwise): scripts/test runs the files on
+    # parallel workers (``--dist loadfile``, in the order collected), so the long ones start first
+    # and the short ones fill in; a long file handed out last would end the run alone on one worker.
     slow: dict[str, int] = {}
     for i in items:
-        slow[i.nodeid.split("::")[0]] = slow.get(i.nodeid.split("::")[0], 0) + bool(i.get_closest_marker("slow"))
+        slow[i.nodeid.split("::")[0]] = slow.get(i.nodeid.split("::")[0], 0) + bool(
+            i.get_closest_marker("slow")
+        )
     items.sort(key=lambda i: -slow[i.nodeid.split("::")[0]])

@@ -18,7 +18,8 @@ EXECUTABLES = [*NODES, "mep"]
 
 
 def test_setup_py_installs_every_node():
-    """setup.py keeps its own node list (it does not import the package at build time): the same as the package's."""
+    """setup.py keeps its own node list (it does not import the package at build time): the same as
+    the package's."""
     m = re.search(r"^NODES = \[(.*?)\]", (REPO / "setup.py").read_text(), re.M)
     assert m and [x.strip().strip('"') for x in m.group(1).split(",")] == list(NODES)
 
@@ -33,13 +34,26 @@ def test_versions_agree():
 
 def test_package_xml_declares_runtime_deps():
     xml = (REPO / "package.xml").read_text()
-    assert "<package format=\"3\">" in xml and "<build_type>ament_cmake</build_type>" in xml
-    for dep in ["rclpy", "std_msgs", "std_srvs", "python3-numpy", "python3-sklearn", "python3-yaml",
-                "rosidl_default_runtime", "python3-mcap-ros2-support-pip", "python3-rosbags-pip"]:
+    assert '<package format="3">' in xml and "<build_type>ament_cmake</build_type>" in xml
+    for dep in [
+        "rclpy",
+        "std_msgs",
+        "std_srvs",
+        "python3-numpy",
+        "python3-sklearn",
+        "python3-yaml",
+        "rosidl_default_runtime",
+        "python3-mcap-ros2-support-pip",
+        "python3-rosbags-pip",
+    ]:
         assert f"<exec_depend>{dep}</exec_depend>" in xml, dep
     # CMakeLists.txt builds the nested mep_msgs/: mep_ros needs what building it needs
-    for tag, dep in [("buildtool_depend", "ament_cmake"), ("buildtool_depend", "rosidl_default_generators"),
-                     ("depend", "builtin_interfaces"), ("depend", "action_msgs")]:
+    for tag, dep in [
+        ("buildtool_depend", "ament_cmake"),
+        ("buildtool_depend", "rosidl_default_generators"),
+        ("depend", "builtin_interfaces"),
+        ("depend", "action_msgs"),
+    ]:
         assert f"<{tag}>{dep}</{tag}>" in xml, dep
     msgs = (REPO / "mep_msgs" / "package.xml").read_text()
     for dep in ["builtin_interfaces", "action_msgs"]:
@@ -54,21 +68,45 @@ def test_setup_cfg_uses_underscored_keys():
 
 @pytest.mark.slow
 def test_colcon_style_install(tmp_path):
-    """`setup.py install --prefix P` (what CMakeLists.txt runs in a colcon build) gives the ros2 run layout."""
+    """`setup.py install --prefix P` (what CMakeLists.txt runs in a colcon build) gives the ros2 run
+    layout."""
     prefix = tmp_path / "install"
     build = tmp_path / "build"
-    site = prefix / "lib" / f"python{sys.version_info.major}.{sys.version_info.minor}" / "site-packages"
+    site = (
+        prefix
+        / "lib"
+        / f"python{sys.version_info.major}.{sys.version_info.minor}"
+        / "site-packages"
+    )
     env = dict(os.environ, PYTHONPATH=str(site))
     env.pop("_ROS_WHEELS_BOOTSTRAP_COMPLETE", None)
     r = subprocess.run(
-        [sys.executable, "setup.py", "-q", "build", "--build-base", str(build), "install", "--prefix", str(prefix),
-         "--single-version-externally-managed", "--record", str(tmp_path / "record.txt")],
-        cwd=REPO, env=env, capture_output=True, text=True, timeout=300,
+        [
+            sys.executable,
+            "setup.py",
+            "-q",
+            "build",
+            "--build-base",
+            str(build),
+            "install",
+            "--prefix",
+            str(prefix),
+            "--single-version-externally-managed",
+            "--record",
+            str(tmp_path / "record.txt"),
+        ],
+        cwd=REPO,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=300,
     )
     assert r.returncode == 0, r.stderr[-3000:]
     for exe in EXECUTABLES:
         assert (prefix / "lib" / "mep_ros" / exe).is_file(), f"missing lib/mep_ros/{exe}"
-    for init in sorted((REPO / "mep_ros").rglob("__init__.py")):  # every subpackage (mep_ros/client/ ...) installed
+    for init in sorted(
+        (REPO / "mep_ros").rglob("__init__.py")
+    ):  # every subpackage (mep_ros/client/ ...) installed
         assert (site / init.relative_to(REPO)).is_file(), f"missing {init.relative_to(REPO)}"
     share = prefix / "share"
     assert (share / "ament_index" / "resource_index" / "packages" / "mep_ros").is_file()
@@ -76,11 +114,19 @@ def test_colcon_style_install(tmp_path):
     for w in ["mining", "mining_v2", "baking", "random"]:
         assert (share / "mep_ros" / "worlds" / f"{w}.yaml").is_file()
     # the installed world finder resolves share/ data when run from the prefix
-    code = ("from mep_ros.core.world_file import resolve_world_path; import mep_ros; "
-            "print(mep_ros.__file__); print(resolve_world_path('baking'))")
+    code = (
+        "from mep_ros.core.world_file import resolve_world_path; import mep_ros; "
+        "print(mep_ros.__file__); print(resolve_world_path('baking'))"
+    )
     site = env["PYTHONPATH"]
-    out = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, env=dict(env, PYTHONPATH=site),
-                         capture_output=True, text=True, timeout=60)
+    out = subprocess.run(
+        [sys.executable, "-c", code],
+        cwd=tmp_path,
+        env=dict(env, PYTHONPATH=site),
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert out.returncode == 0, out.stderr
     mod_file, world_file = out.stdout.split()
     assert mod_file.startswith(str(prefix)), "imported the source tree, not the installed package"

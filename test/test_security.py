@@ -10,7 +10,10 @@ from .kit.paths import REPO
 FORBIDDEN = [
     (re.compile(r"(?<![\w.])eval\s*\("), "eval("),
     (re.compile(r"(?<![\w.])exec\s*\("), "exec("),
-    (re.compile(r"^\s*(import|from)\s+(pickle|cPickle|marshal|dill|shelve)\b", re.M), "pickle/marshal import"),
+    (
+        re.compile(r"^\s*(import|from)\s+(pickle|cPickle|marshal|dill|shelve)\b", re.M),
+        "pickle/marshal import",
+    ),
     (re.compile(r"yaml\.load\s*\("), "yaml.load("),
     (re.compile(r"yaml\.(unsafe_load|full_load)\s*\("), "unsafe yaml loader"),
     (re.compile(r"Loader\s*=\s*yaml\.(Unsafe)?Loader"), "yaml Loader="),
@@ -20,7 +23,9 @@ FORBIDDEN = [
 def _sources():
     for p in REPO.rglob("*.py"):
         rel = p.relative_to(REPO)
-        if rel.parts[0] in (".venv", "build", "install", "log") or rel == Path("test/test_security.py"):
+        if rel.parts[0] in (".venv", "build", "install", "log") or rel == Path(
+            "test/test_security.py"
+        ):
             continue
         yield rel, p.read_text(encoding="utf-8", errors="replace")
 

@@ -1,5 +1,6 @@
-"""``mep bag info|report|learn|replay`` on typed bags written offline: no rclpy for the offline commands, the old
-JSON format refused by name, learn equal to observing the same transitions, replay republishing typed messages."""
+"""``mep bag info|report|learn|replay`` on typed bags written offline: no rclpy for the offline
+commands, the old JSON format refused by name, learn equal to observing the same transitions, replay
+republishing typed messages."""
 
 from __future__ import annotations
 
@@ -18,20 +19,42 @@ pytestmark = [pytest.mark.timeout(240)]
 rclpy = pytest.importorskip("rclpy")
 
 
-
 def session_bag(path, n: int = 300):  # noqa: ANN001, ANN201
     from mep_msgs.msg import GoalResult, Reply
     from mep_ros.ros.skill.messages import event_msg, snapshot_msg
 
     iface, desc, trans = world_session(n)
-    snap = {"world": iface.name, "totals": {"skills": 1, "arms": 1, "retired": 0, "steps": n},
-            "skills": [{"skill": "x_to_1", "feature": iface.features[1], "value": 1, "attempts": 2, "successes": 1,
-                        "arms": [{"arm": [iface.actions[0]], "n_s": 1, "n_t": 2, "length": 1}]}]}
-    msgs = [("world/description", desc)] + [(rel, t) for t in trans for rel in ("world/transitions", "world/record")]
+    snap = {
+        "world": iface.name,
+        "totals": {"skills": 1, "arms": 1, "retired": 0, "steps": n},
+        "skills": [
+            {
+                "skill": "x_to_1",
+                "feature": iface.features[1],
+                "value": 1,
+                "attempts": 2,
+                "successes": 1,
+                "arms": [{"arm": [iface.actions[0]], "n_s": 1, "n_t": 2, "length": 1}],
+            }
+        ],
+    }
+    msgs = [("world/description", desc)] + [
+        (rel, t) for t in trans for rel in ("world/transitions", "world/record")
+    ]
     msgs += [("world/transitions", trans[0])]  # a duplicate (session, seq): learned once
-    msgs += [("skill_server/events", event_msg({"event": "arm_created", "skill": "x_to_1", "arm": ["a"]}, ()))]
+    msgs += [
+        (
+            "skill_server/events",
+            event_msg({"event": "arm_created", "skill": "x_to_1", "arm": ["a"]}, ()),
+        )
+    ]
     msgs += [("skill_server/library", snapshot_msg(snap, 0))]
-    msgs += [("goal_executor/result", GoalResult(reply=Reply(code=0, message="ok"), success=True, steps=4, run=1))]
+    msgs += [
+        (
+            "goal_executor/result",
+            GoalResult(reply=Reply(code=0, message="ok"), success=True, steps=4, run=1),
+        )
+    ]
     return iface, trans, write_bag(path, msgs)
 
 
@@ -41,8 +64,8 @@ def test_info_report_learn_import_no_rclpy(tmp_path):
 import json, sys
 import mep_ros.bag.cli as c
 info = c.bag_info({str(bag)!r})
-rep = c.bag_report({str(bag)!r}, {str(tmp_path / 'r.png')!r})
-lib = c.learn_from_bag({str(bag)!r}, {str(tmp_path / 'lib.json')!r})
+rep = c.bag_report({str(bag)!r}, {str(tmp_path / "r.png")!r})
+lib = c.learn_from_bag({str(bag)!r}, {str(tmp_path / "lib.json")!r})
 print(json.dumps({{"rclpy": sorted(m for m in sys.modules if m.split('.')[0] == 'rclpy'), "info": info, "rep": rep,
                   "lib": lib}}))
 """
@@ -50,11 +73,16 @@ print(json.dumps({{"rclpy": sorted(m for m in sys.modules if m.split('.')[0] == 
     assert p.returncode == 0, p.stderr
     out = json.loads(p.stdout)
     assert out["rclpy"] == []
-    assert out["info"]["topics"]["/mep/world/transitions"] == {"type": "mep_msgs/msg/Transition",
-                                                                "count": len(trans) + 1, "durability": ["volatile"]}
+    assert out["info"]["topics"]["/mep/world/transitions"] == {
+        "type": "mep_msgs/msg/Transition",
+        "count": len(trans) + 1,
+        "durability": ["volatile"],
+    }
     assert out["info"]["topics"]["/mep/world/description"]["durability"] == ["transient_local"]
     assert out["lib"]["transitions"] == len(trans) and out["lib"]["world"] == iface.name
-    assert out["rep"]["episodes"] == 1 and out["rep"]["library"]["arms"] == 1 and "png" in out["rep"]
+    assert (
+        out["rep"]["episodes"] == 1 and out["rep"]["library"]["arms"] == 1 and "png" in out["rep"]
+    )
 
 
 def test_learn_equals_observing_the_transitions(tmp_path):
@@ -76,11 +104,20 @@ def test_learn_equals_observing_the_transitions(tmp_path):
 def test_old_json_format_refused_by_name(tmp_path):
     from std_msgs.msg import String
 
-    bag = write_bag(tmp_path / "old", [("world/transitions", String(data='{"type": "transition", "seq": 1}'))])
-    for cmd in (["info", str(bag)], ["report", str(bag)], ["learn", str(bag), "--out", str(tmp_path / "l.json")]):
+    bag = write_bag(
+        tmp_path / "old", [("world/transitions", String(data='{"type": "transition", "seq": 1}'))]
+    )
+    for cmd in (
+        ["info", str(bag)],
+        ["report", str(bag)],
+        ["learn", str(bag), "--out", str(tmp_path / "l.json")],
+    ):
         p = subprocess.run([*MEP, "bag", *cmd], capture_output=True, text=True, timeout=60)
         assert p.returncode == 1, p.stdout + p.stderr
-        assert "old mep JSON-in-std_msgs/msg/String format" in p.stderr and "/mep/world/transitions" in p.stderr
+        assert (
+            "old mep JSON-in-std_msgs/msg/String format" in p.stderr
+            and "/mep/world/transitions" in p.stderr
+        )
 
 
 def test_a_bag_without_description_says_so(tmp_path):
@@ -111,14 +148,32 @@ def test_replay_republishes_typed_transitions(tmp_path, children):
     got: list = []
     node.create_subscription(Transition, f"{ns}/world/transitions", got.append, LOSSLESS_LIVE)
     try:
-        p = children([*MEP, "bag", "replay", str(bag), "--rate", "0", "--namespace", ns,
-                   "--topics", "/mep/world/transitions", "--wait", "30"], "replay", ros_env(domain))
+        p = children(
+            [
+                *MEP,
+                "bag",
+                "replay",
+                str(bag),
+                "--rate",
+                "0",
+                "--namespace",
+                ns,
+                "--topics",
+                "/mep/world/transitions",
+                "--wait",
+                "30",
+            ],
+            "replay",
+            ros_env(domain),
+        )
 
         def received() -> bool:
             ex.spin_once(timeout_sec=0.05)
             return len(got) >= len(trans) + 1
 
-        wait_until(received, 60, f"{len(trans) + 1} replayed transitions (got {len(got)})", step=0.0)
+        wait_until(
+            received, 60, f"{len(trans) + 1} replayed transitions (got {len(got)})", step=0.0
+        )
         assert p.p.wait(30) == 0, p.text()
     finally:
         ex.shutdown(timeout_sec=1.0)

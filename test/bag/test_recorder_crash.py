@@ -1,5 +1,6 @@
-"""Recorder crash with rotation (a real recorder process, typed transitions from the test): kill -9 mid-run; every
-rotated file is complete, only the open one is damaged, and ``mep bag recover`` salvages >= 95 % into a typed bag."""
+"""Recorder crash with rotation (a real recorder process, typed transitions from the test): kill -9
+mid-run; every rotated file is complete, only the open one is damaged, and ``mep bag recover``
+salvages >= 95 % into a typed bag."""
 
 from __future__ import annotations
 
@@ -25,13 +26,17 @@ def transitions_in(path) -> int:  # noqa: ANN001
     with open(path, "rb") as f:
         summary = make_reader(f).get_summary()
     chans = {cid: c.topic for cid, c in summary.channels.items()}
-    return sum(n for cid, n in summary.statistics.channel_message_counts.items()
-               if chans[cid].endswith("world/transitions"))
+    return sum(
+        n
+        for cid, n in summary.statistics.channel_message_counts.items()
+        if chans[cid].endswith("world/transitions")
+    )
 
 
 @pytest.fixture
 def recorder(tmp_path):
-    """``recorder(env, ns, **params)`` starts a recorder process; any still running is killed (-9) at the end."""
+    """``recorder(env, ns, **params)`` starts a recorder process; any still running is killed (-9)
+    at the end."""
     started: list[Proc] = []
 
     def start(env: dict[str, str], ns: str, **params) -> subprocess.Popen:  # noqa: ANN003
@@ -58,9 +63,21 @@ def test_recorder_kill9_with_rotation_bounded_loss(recorder, tmp_path):
 
     domain = domain_id()
     ns = f"/rec{uuid.uuid4().hex[:8]}"
-    env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", PYTHONUNBUFFERED="1")
+    env = dict(
+        os.environ,
+        ROS_DOMAIN_ID=str(domain),
+        ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
+        PYTHONUNBUFFERED="1",
+    )
     bag = tmp_path / "bag"
-    rec = recorder(env, ns, bag_path=str(bag), allowed_dirs=str(tmp_path), max_file_mb=0.03, max_file_seconds=1.0)
+    rec = recorder(
+        env,
+        ns,
+        bag_path=str(bag),
+        allowed_dirs=str(tmp_path),
+        max_file_mb=0.03,
+        max_file_seconds=1.0,
+    )
     ctx = rclpy.Context()
     rclpy.init(context=ctx, domain_id=domain)
     node = rclpy.create_node("rec_test", context=ctx, use_global_arguments=False)
@@ -71,21 +88,36 @@ def test_recorder_kill9_with_rotation_bounded_loss(recorder, tmp_path):
         status: list = []
         node.create_subscription(RecorderStatus, f"{ns}/recorder/status", status.append, LATCHED)
         topic = f"{ns}/world/transitions"
-        wait_until(lambda: (ex.spin_once(timeout_sec=0.05), status and topic in status[-1].topics
-                            and node.count_subscribers(topic) >= 1)[1], 60, "recorder subscribed to world/transitions",
-                   step=0.0)
+        wait_until(
+            lambda: (
+                ex.spin_once(timeout_sec=0.05),
+                status and topic in status[-1].topics and node.count_subscribers(topic) >= 1,
+            )[1],
+            60,
+            "recorder subscribed to world/transitions",
+            step=0.0,
+        )
         iface = WorldInterface.of(load_world("mining"))
         sent = 0
         t_end = time.monotonic() + 4.0
         while time.monotonic() < t_end:
             for _ in range(50):
                 sent += 1
-                pub.publish(transition_msg(iface, "s", sent, sent % iface.n_actions, sent % 7, sent % 11, 0, sent))
+                pub.publish(
+                    transition_msg(
+                        iface, "s", sent, sent % iface.n_actions, sent % 7, sent % 11, 0, sent
+                    )
+                )
             ex.spin_once(timeout_sec=0.05)
         rate = sent / 4.0
-        # what the recorder received is flushed to the OS (at least flush_period apart): then kill it
-        wait_until(lambda: (ex.spin_once(timeout_sec=0.05), scan(bag).get(topic, 0) >= 0.97 * sent)[1], 60,
-                   "the recorder flushed what it received", step=0.0)
+        # what the recorder received is flushed to the OS (at least flush_period apart): then kill
+        # it
+        wait_until(
+            lambda: (ex.spin_once(timeout_sec=0.05), scan(bag).get(topic, 0) >= 0.97 * sent)[1],
+            60,
+            "the recorder flushed what it received",
+            step=0.0,
+        )
         os.kill(rec.pid, signal.SIGKILL)
         rec.wait(10)
     finally:
@@ -98,13 +130,20 @@ def test_recorder_kill9_with_rotation_bounded_loss(recorder, tmp_path):
     in_finished = sum(transitions_in(f) for f in finished)  # complete files: summary and all
     # only the open file can lose anything, and it holds at most ~max_file_seconds of data
     assert sent - in_finished <= rate * 1.5 + 50, (sent, in_finished, rate)
-    p = subprocess.run([*MEP, "bag", "recover", str(bag), "--out", str(tmp_path / "rec")],
-                       capture_output=True, text=True, timeout=120, env=env)
+    p = subprocess.run(
+        [*MEP, "bag", "recover", str(bag), "--out", str(tmp_path / "rec")],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        env=env,
+    )
     assert p.returncode == 0, p.stdout + p.stderr
     with Bag(tmp_path / "rec") as b:
         seqs = [int(m.seq) for _t, m in b.mep("world/transitions")]
         assert b.connections[0].msgtype == "mep_msgs/msg/Transition"
     assert len(seqs) >= 0.95 * sent, (len(seqs), sent)
     assert len(set(seqs)) == len(seqs)  # no duplicates from overlapping files
-    print(f"recorder kill -9 with rotation: sent {sent}, in {len(finished)} finished files {in_finished}, "
-          f"recovered {len(seqs)} ({len(seqs) / sent:.1%})")
+    print(
+        f"recorder kill -9 with rotation: sent {sent}, in {len(finished)} finished files {in_finished}, "
+        f"recovered {len(seqs)} ({len(seqs) / sent:.1%})"
+    )

@@ -1,5 +1,6 @@
-"""The ros2msg schema texts the recorder writes: every mep type (and the service event and action types) decodes
-rclpy's CDR with rosbags from the text alone, field for field, and hashes as rosidl does."""
+"""The ros2msg schema texts the recorder writes: every mep type (and the service event and action
+types) decodes rclpy's CDR with rosbags from the text alone, field for field, and hashes as rosidl
+does."""
 
 from __future__ import annotations
 
@@ -17,9 +18,12 @@ rclpy = pytest.importorskip("rclpy")
 MSGS = sorted(p.stem for p in (T._share("mep_msgs") / "msg").glob("*.msg"))
 SRVS = sorted(p.stem for p in (T._share("mep_msgs") / "srv").glob("*.srv"))
 ACTIONS = sorted(p.stem for p in (T._share("mep_msgs") / "action").glob("*.action"))
-TYPES = ([f"mep_msgs/msg/{m}" for m in MSGS] + [f"mep_msgs/srv/{s}_Event" for s in SRVS]
-         + [f"mep_msgs/action/{a}_{p}" for a in ACTIONS for p in ("FeedbackMessage", "Goal", "Result")]
-         + ["action_msgs/msg/GoalStatusArray", "std_srvs/srv/Trigger_Event", "std_msgs/msg/Float32"])
+TYPES = (
+    [f"mep_msgs/msg/{m}" for m in MSGS]
+    + [f"mep_msgs/srv/{s}_Event" for s in SRVS]
+    + [f"mep_msgs/action/{a}_{p}" for a in ACTIONS for p in ("FeedbackMessage", "Goal", "Result")]
+    + ["action_msgs/msg/GoalStatusArray", "std_srvs/srv/Trigger_Event", "std_msgs/msg/Float32"]
+)
 
 
 def sample(slot, k: int):  # noqa: ANN001, ANN201
@@ -58,8 +62,15 @@ def plain(v):  # noqa: ANN001, ANN201
     if hasattr(v, "get_fields_and_field_types"):
         return {n: plain(getattr(v, n)) for n in v.get_fields_and_field_types()}
     if hasattr(v, "__dataclass_fields__"):
-        skip = ("__msgtype__", "structure_needs_at_least_one_member")  # the byte rosidl gives an empty message
-        return {n: plain(getattr(v, n)) for n in v.__dataclass_fields__ if n not in skip and not n.isupper()}
+        skip = (
+            "__msgtype__",
+            "structure_needs_at_least_one_member",
+        )  # the byte rosidl gives an empty message
+        return {
+            n: plain(getattr(v, n))
+            for n in v.__dataclass_fields__
+            if n not in skip and not n.isupper()
+        }
     if isinstance(v, (bytes, bytearray)):
         return list(v)
     if hasattr(v, "tolist"):
@@ -91,7 +102,9 @@ def test_schema_decodes_rclpy_cdr_field_for_field(msgtype):
     chunks = text.split("\n" + T.SEP + "\n")
     assert chunks[0].rstrip("\n") == T.own_definition(msgtype).rstrip("\n")
     heads = [c.split("\n", 1)[0] for c in chunks[1:]]
-    assert all(re.fullmatch(r"MSG: [a-z_]+/(msg|srv|action)/[A-Za-z0-9_]+", h) for h in heads), heads
+    assert all(re.fullmatch(r"MSG: [a-z_]+/(msg|srv|action)/[A-Za-z0-9_]+", h) for h in heads), (
+        heads
+    )
     assert len(set(heads)) == len(heads)
     msg = populate(get_message(msgtype)())
     ts = jazzy()
@@ -103,7 +116,8 @@ def test_schema_decodes_rclpy_cdr_field_for_field(msgtype):
 
 @pytest.mark.parametrize("msgtype", [t for t in TYPES if "/srv/" not in t])
 def test_schema_hash_matches_rosidl(msgtype):
-    """rosbags checks a stored type hash against the schema: for msg and action types ours agree with rosidl's."""
+    """rosbags checks a stored type hash against the schema: for msg and action types ours agree
+    with rosidl's."""
     want = installed_hash(msgtype)
     assert want and T.type_hash(msgtype) == want
 
@@ -129,9 +143,18 @@ def plain_mcap(v):  # noqa: ANN001, ANN201
     return plain(v)
 
 
-@pytest.mark.parametrize("msgtype", ["mep_msgs/msg/LibrarySnapshot", "mep_msgs/srv/Act_Event",
-                                     "mep_msgs/action/ExecuteSkill_FeedbackMessage", "action_msgs/msg/GoalStatusArray"])
-def test_types_installed_without_interface_files_get_their_schema_from_the_class(msgtype, monkeypatch):
+@pytest.mark.parametrize(
+    "msgtype",
+    [
+        "mep_msgs/msg/LibrarySnapshot",
+        "mep_msgs/srv/Act_Event",
+        "mep_msgs/action/ExecuteSkill_FeedbackMessage",
+        "action_msgs/msg/GoalStatusArray",
+    ],
+)
+def test_types_installed_without_interface_files_get_their_schema_from_the_class(
+    msgtype, monkeypatch
+):
     from rclpy.serialization import serialize_message
 
     def missing(package: str, ns: str, base: str) -> str:

@@ -1,5 +1,6 @@
-"""Learned skills in BehaviorTree.CPP trees ticked by real BehaviorTree.CPP against running nodes: exported trees,
-Timeout, reactive pre-emption, retries, Parallel, halts from another thread, repeated runs."""
+"""Learned skills in BehaviorTree.CPP trees ticked by real BehaviorTree.CPP against running nodes:
+exported trees, Timeout, reactive pre-emption, retries, Parallel, halts from another thread,
+repeated runs."""
 
 from __future__ import annotations
 
@@ -30,7 +31,12 @@ bt = pytest.importorskip("behaviortreepy")
 pytestmark = [pytest.mark.ros, pytest.mark.timeout(240)]
 
 GOAL = {"stone_pickaxe": 1}  # mining: wood, stick, wooden pickaxe, stone, then the stone pickaxe
-S, F, IDLE, RUNNING = bt.NodeStatus.SUCCESS, bt.NodeStatus.FAILURE, bt.NodeStatus.IDLE, bt.NodeStatus.RUNNING
+S, F, IDLE, RUNNING = (
+    bt.NodeStatus.SUCCESS,
+    bt.NodeStatus.FAILURE,
+    bt.NodeStatus.IDLE,
+    bt.NodeStatus.RUNNING,
+)
 
 
 @pytest.fixture(scope="module")
@@ -51,12 +57,20 @@ class System:
 
         self.ros = RosHarness()
         self.world = self.ros.start(WorldSim, world="mining", seed=0, noise_model="none")
-        self.ros.start(SkillServer, seed=0, library_path=str(library), allowed_dirs=str(library.parent),
-                       autosave_period=0.0, autosave_observations=0, feedback_period=0.0)
+        self.ros.start(
+            SkillServer,
+            seed=0,
+            library_path=str(library),
+            allowed_dirs=str(library.parent),
+            autosave_period=0.0,
+            autosave_observations=0,
+            feedback_period=0.0,
+        )
         self.c = self.ros.caller()
         wait_server(self.c, 30)
-        self.node = rclpy.create_node(f"bt_cpp_test_{time.monotonic_ns()}", context=self.ros.context,
-                                      namespace=self.ros.ns)
+        self.node = rclpy.create_node(
+            f"bt_cpp_test_{time.monotonic_ns()}", context=self.ros.context, namespace=self.ros.ns
+        )
         self.client = SkillClient(self.node)
         assert self.client.wait_ready(15.0)
 
@@ -87,14 +101,32 @@ def system(library):
 
 def exported_tree(library, tmp_path, goal="stone_pickaxe=1"):
     out = tmp_path / "tree.xml"
-    assert mep(["library", "export", str(library), "--world", "mining", "--bt", str(out), "--goal", goal]) == 0
+    assert (
+        mep(
+            [
+                "library",
+                "export",
+                str(library),
+                "--world",
+                "mining",
+                "--bt",
+                str(out),
+                "--goal",
+                goal,
+            ]
+        )
+        == 0
+    )
     return out.read_text(encoding="utf-8")
 
 
 def tree_xml(body: str, *subtrees: str) -> str:
-    """A hand-written v4 file: the main tree ``body`` (and subtrees ``<BehaviorTree ID=...>...``), no TreeNodesModel."""
-    return (f'<root BTCPP_format="4" main_tree_to_execute="Main"><BehaviorTree ID="Main">{body}</BehaviorTree>'
-            f'{"".join(subtrees)}</root>')
+    """A hand-written v4 file: the main tree ``body`` (and subtrees ``<BehaviorTree ID=...>...``),
+    no TreeNodesModel."""
+    return (
+        f'<root BTCPP_format="4" main_tree_to_execute="Main"><BehaviorTree ID="Main">{body}</BehaviorTree>'
+        f"{''.join(subtrees)}</root>"
+    )
 
 
 def os_threads() -> int:
@@ -109,7 +141,9 @@ def first_feedback(runner, nodes, timeout=30.0) -> None:
     """Tick until the last started skill has reported a step."""
     end = time.monotonic() + timeout
     while not (nodes.runs and nodes.runs[-1].call.feedbacks >= 1):
-        assert runner.tick() == RUNNING and time.monotonic() < end, [(r.skill, r.outcome) for r in nodes.runs]
+        assert runner.tick() == RUNNING and time.monotonic() < end, [
+            (r.skill, r.outcome) for r in nodes.runs
+        ]
 
 
 def test_exported_tree_reaches_the_goal(system, library, tmp_path):
@@ -120,7 +154,9 @@ def test_exported_tree_reaches_the_goal(system, library, tmp_path):
     system.fresh(0.0)
     nodes = SkillNodes(system.client, tick_wait=0.05)
     runner = load_tree(xml, nodes)
-    assert not runner.gil_free  # no Timeout: the binding's own tick (its C++ errors raise RuntimeError)
+    assert (
+        not runner.gil_free
+    )  # no Timeout: the binding's own tick (its C++ errors raise RuntimeError)
     mask, want = load_world("mining").goal_masks(GOAL)
     status, ticks, end = RUNNING, 0, time.monotonic() + 120
     while time.monotonic() < end:
@@ -133,7 +169,9 @@ def test_exported_tree_reaches_the_goal(system, library, tmp_path):
     assert status == S, [(r.skill, r.outcome) for r in nodes.runs]
     assert system.state() & mask == want
     assert ticks > 1 and nodes.runs and nodes.runs[-1].skill == "stone_pickaxe_to_1"
-    assert all(r.result is not None and r.result.success for r in nodes.runs if r.outcome == "succeeded")
+    assert all(
+        r.result is not None and r.result.success for r in nodes.runs if r.outcome == "succeeded"
+    )
 
 
 def test_halting_the_tree_cancels_the_running_skill_within_one_step(system, library, tmp_path):
@@ -158,7 +196,9 @@ def test_a_tree_naming_what_is_not_a_skill_is_refused_in_one_line(system):
     from mep_ros.core.errors import ConfigError
 
     nodes = SkillNodes(system.client)
-    with pytest.raises(ConfigError, match="BehaviorTree.CPP refused the tree: .*no_such_skill") as e:
+    with pytest.raises(
+        ConfigError, match="BehaviorTree.CPP refused the tree: .*no_such_skill"
+    ) as e:
         load_tree(tree_xml("<Sequence><wood_to_1/><no_such_skill/></Sequence>"), nodes)
     assert "\n" not in str(e.value) and len(str(e.value)) < 300
     with pytest.raises(ConfigError, match='expected <root BTCPP_format="4">'):
@@ -166,13 +206,16 @@ def test_a_tree_naming_what_is_not_a_skill_is_refused_in_one_line(system):
 
 
 def test_timeout_cancels_a_longer_skill_and_the_server_serves_the_next(system):
-    """The issue's tree: a Timeout fires from BT.CPP's timer thread while necklace_to_1 runs (13 steps x 0.1 s)."""
+    """The issue's tree: a Timeout fires from BT.CPP's timer thread while necklace_to_1 runs (13
+    steps x 0.1 s)."""
     from mep_ros.client.behavior_tree import SkillNodes, load_tree
 
     def jewel(msec: int) -> str:
-        return tree_xml('<Sequence><Fallback><wood_to_1/><AlwaysFailure/></Fallback><SubTree ID="Jewel"/></Sequence>',
-                        f'<BehaviorTree ID="Jewel"><ReactiveSequence><AlwaysSuccess/><Timeout msec="{msec}">'
-                        '<necklace_to_1/></Timeout></ReactiveSequence></BehaviorTree>')
+        return tree_xml(
+            '<Sequence><Fallback><wood_to_1/><AlwaysFailure/></Fallback><SubTree ID="Jewel"/></Sequence>',
+            f'<BehaviorTree ID="Jewel"><ReactiveSequence><AlwaysSuccess/><Timeout msec="{msec}">'
+            "<necklace_to_1/></Timeout></ReactiveSequence></BehaviorTree>",
+        )
 
     system.fresh(0.1)
     gc.collect()
@@ -185,7 +228,10 @@ def test_timeout_cancels_a_longer_skill_and_the_server_serves_the_next(system):
     took = time.monotonic() - t0
     assert status == F, [(r.skill, r.outcome) for r in nodes.runs]
     necklace = nodes.runs[-1]
-    assert [r.skill for r in nodes.runs] == ["wood_to_1", "necklace_to_1"] and necklace.outcome == "halted"
+    assert [r.skill for r in nodes.runs] == [
+        "wood_to_1",
+        "necklace_to_1",
+    ] and necklace.outcome == "halted"
     assert took - (necklace.started - t0) < 0.3 + 2.0, took  # FAILURE within 2 s of the timeout
     assert runner.close()  # the cancelled skill's result is in
     assert necklace.result.cancelled and not necklace.result.success, necklace.result
@@ -193,18 +239,23 @@ def test_timeout_cancels_a_longer_skill_and_the_server_serves_the_next(system):
     del runner
     gc.collect()
     assert py_threads() == python_threads
-    wait_until(lambda: os_threads() <= threads, 5, f"the tree's timer threads gone ({threads} before)")
-    # the server then serves the next goal: the same tree with a Timeout of 60 s reaches the necklace
+    wait_until(
+        lambda: os_threads() <= threads, 5, f"the tree's timer threads gone ({threads} before)"
+    )
+    # the server then serves the next goal: the same tree with a Timeout of 60 s reaches the
+    # necklace
     nodes = SkillNodes(system.client, tick_wait=0.05)
     runner = load_tree(jewel(60000), nodes)
-    assert runner.run(timeout=60) == S, [(r.skill, r.outcome, r.result and r.result.reply.message) for r in nodes.runs]
+    assert runner.run(timeout=60) == S, [
+        (r.skill, r.outcome, r.result and r.result.reply.message) for r in nodes.runs
+    ]
     assert nodes.runs[-1].result.success and nodes.runs[-1].skill == "necklace_to_1"
     runner.close()
 
 
 def test_a_skill_cancelled_before_the_server_accepted_it_stops(system):
-    """What a Timeout that fires before the goal's acceptance does (a node's on_halted calls cancel()): the cancel
-    is sent once the goal is accepted, not lost."""
+    """What a Timeout that fires before the goal's acceptance does (a node's on_halted calls
+    cancel()): the cancel is sent once the goal is accepted, not lost."""
     system.fresh(0.4)
     call = system.client.execute_async("necklace_to_1")
     call.cancel()  # no poll yet: the goal's acceptance has not been seen
@@ -212,10 +263,21 @@ def test_a_skill_cancelled_before_the_server_accepted_it_stops(system):
     assert result.cancelled and result.steps <= 1, result
 
 
-@pytest.mark.parametrize("control, condition_flips_to, tree_ends", [
-    ("ReactiveSequence", F, F),   # the condition no longer holds: the running skill is halted, the sequence fails
-    ("ReactiveFallback", S, S),   # a higher-priority condition now holds: the running skill is halted, it succeeds
-])
+@pytest.mark.parametrize(
+    "control, condition_flips_to, tree_ends",
+    [
+        (
+            "ReactiveSequence",
+            F,
+            F,
+        ),  # the condition no longer holds: the running skill is halted, the sequence fails
+        (
+            "ReactiveFallback",
+            S,
+            S,
+        ),  # a higher-priority condition now holds: the running skill is halted, it succeeds
+    ],
+)
 def test_reactive_control_preempts_a_running_skill(system, control, condition_flips_to, tree_ends):
     from mep_ros.client.behavior_tree import SkillNodes, load_tree
 
@@ -239,35 +301,51 @@ def test_retry_until_successful_reruns_a_failing_skill(system):
     from mep_ros.client.behavior_tree import SkillNodes, load_tree
 
     system.fresh(0.0)
-    nodes = SkillNodes(system.client, budget=1, tick_wait=0.05)  # one step: necklace_to_1 cannot succeed
-    runner = load_tree(tree_xml('<RetryUntilSuccessful num_attempts="3"><necklace_to_1/></RetryUntilSuccessful>'), nodes)
+    nodes = SkillNodes(
+        system.client, budget=1, tick_wait=0.05
+    )  # one step: necklace_to_1 cannot succeed
+    runner = load_tree(
+        tree_xml('<RetryUntilSuccessful num_attempts="3"><necklace_to_1/></RetryUntilSuccessful>'),
+        nodes,
+    )
     assert runner.run(timeout=30) == F
-    assert [(r.skill, r.outcome, r.result.steps, r.result.reply.code) for r in nodes.runs] == \
-        [("necklace_to_1", "failed", 1, Reply.FAILED)] * 3
+    assert [(r.skill, r.outcome, r.result.steps, r.result.reply.code) for r in nodes.runs] == [
+        ("necklace_to_1", "failed", 1, Reply.FAILED)
+    ] * 3
     nodes.budget = 0  # the server's budget: the first attempt succeeds
     assert runner.run(timeout=30) == S and len(nodes.runs) == 4 and nodes.runs[-1].result.success
 
 
 def test_parallel_skills_on_one_server_one_is_busy(system):
-    """One skill server runs one skill at a time: the second goal's result is BUSY (FAILURE); with failure_count 1
-    the Parallel fails and halts the first, which is cancelled."""
+    """One skill server runs one skill at a time: the second goal's result is BUSY (FAILURE); with
+    failure_count 1 the Parallel fails and halts the first, which is cancelled."""
     from mep_ros.client.behavior_tree import SkillNodes, load_tree
 
     system.fresh(0.2)
     nodes = SkillNodes(system.client, tick_wait=0.02)
-    runner = load_tree(tree_xml('<Parallel success_count="2" failure_count="1"><necklace_to_1/><bow_to_1/></Parallel>'),
-                       nodes)
+    runner = load_tree(
+        tree_xml(
+            '<Parallel success_count="2" failure_count="1"><necklace_to_1/><bow_to_1/></Parallel>'
+        ),
+        nodes,
+    )
     assert runner.run(timeout=30) == F
     assert runner.close()
     busy = [r for r in nodes.runs if r.outcome == "failed" and r.result.reply.code == Reply.BUSY]
     halted = [r for r in nodes.runs if r.outcome == "halted" and r.result.cancelled]
-    assert len(nodes.runs) == 2 and len(busy) == 1 and len(halted) == 1, [(r.skill, r.outcome) for r in nodes.runs]
+    assert len(nodes.runs) == 2 and len(busy) == 1 and len(halted) == 1, [
+        (r.skill, r.outcome) for r in nodes.runs
+    ]
 
 
-@pytest.mark.parametrize("body", [
-    "<Sequence><wood_to_1/><necklace_to_1/></Sequence>",                       # ticked through the binding
-    '<Sequence><wood_to_1/><Timeout msec="60000"><necklace_to_1/></Timeout></Sequence>',  # ticked GIL-free
-])
+@pytest.mark.parametrize(
+    "body",
+    [
+        "<Sequence><wood_to_1/><necklace_to_1/></Sequence>",  # ticked through the binding
+        # ticked GIL-free
+        '<Sequence><wood_to_1/><Timeout msec="60000"><necklace_to_1/></Timeout></Sequence>',
+    ],
+)
 def test_halt_from_another_thread_while_the_tree_ticks(system, body):
     from mep_ros.client.behavior_tree import SkillNodes, load_tree
 
@@ -290,7 +368,10 @@ def test_halt_from_another_thread_while_the_tree_ticks(system, body):
     status = runner.run(timeout=60)
     done.set()
     th.join(10)
-    assert halted_at, (status, [(r.skill, r.outcome, r.result and r.result.reply.message) for r in nodes.runs])
+    assert halted_at, (
+        status,
+        [(r.skill, r.outcome, r.result and r.result.reply.message) for r in nodes.runs],
+    )
     assert not th.is_alive() and status == IDLE and runner.halted
     assert time.monotonic() - halted_at[0] < 2.0
     necklace = nodes.runs[-1]
@@ -299,7 +380,8 @@ def test_halt_from_another_thread_while_the_tree_ticks(system, body):
 
 
 def test_halt_from_another_thread_during_a_delay(system):
-    """A Delay waiting on its timer thread, halted by a supervisor: the tree stops, its skill never starts."""
+    """A Delay waiting on its timer thread, halted by a supervisor: the tree stops, its skill never
+    starts."""
     from mep_ros.client.behavior_tree import SkillNodes, load_tree
 
     nodes = SkillNodes(system.client, tick_wait=0.05)
@@ -318,8 +400,13 @@ def test_the_same_tree_run_20_times_leaves_no_thread_or_memory_behind(system):
 
     system.fresh(0.0)
     nodes = SkillNodes(system.client, tick_wait=0.05)
-    runner = load_tree(tree_xml('<Sequence><Delay delay_msec="10"><AlwaysSuccess/></Delay>'
-                                '<Timeout msec="5000"><wood_to_1/></Timeout></Sequence>'), nodes)
+    runner = load_tree(
+        tree_xml(
+            '<Sequence><Delay delay_msec="10"><AlwaysSuccess/></Delay>'
+            '<Timeout msec="5000"><wood_to_1/></Timeout></Sequence>'
+        ),
+        nodes,
+    )
     assert runner.run(timeout=30) == S  # warm-up: the first run gets the wood
     gc.collect()
     threads, python_threads, rss = os_threads(), py_threads(), rss_kib()

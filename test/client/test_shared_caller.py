@@ -1,4 +1,5 @@
-"""One ``ServiceCaller`` shared by threads: a long call on one thread does not hold up the calls of another."""
+"""One ``ServiceCaller`` shared by threads: a long call on one thread does not hold up the calls of
+another."""
 
 from __future__ import annotations
 
@@ -16,26 +17,33 @@ pytestmark = [pytest.mark.ros, pytest.mark.timeout(240)]
 
 
 def test_one_caller_shared_by_threads_answers_each_while_a_training_runs(procs):
-    """A training called on a second thread runs while the first thread lists the skills through the same caller.
+    """A training called on a second thread runs while the first thread lists the skills through the
+    same caller.
 
-    Before, a call held the caller's lock for its whole wait: the lists waited for the training's end
-    (and then found the server idle).
+    Before, a call held the caller's lock for its whole wait: the lists waited for the training's
+    end (and then found the server idle).
     """
     from mep_msgs.srv import Cancel, Train
 
     procs.start("world_sim", world="mining", seed=2, step_delay=0.005)
-    procs.start("skill_server", seed=2, train_steps=5000, autosave_period=0.0, autosave_observations=0)
+    procs.start(
+        "skill_server", seed=2, train_steps=5000, autosave_period=0.0, autosave_observations=0
+    )
     c = procs.caller()
     wait_server(c)
     out: dict = {}
-    th = threading.Thread(target=lambda: out.setdefault("r", c.call(Train, names.SKILL_SERVER_TRAIN, timeout=200)),
-                          daemon=True)
+    th = threading.Thread(
+        target=lambda: out.setdefault("r", c.call(Train, names.SKILL_SERVER_TRAIN, timeout=200)),
+        daemon=True,
+    )
     th.start()
     wait_until(lambda: skill_list(c).busy, 30, "the training to start", step=0.1)
     took = []
     for _ in range(10):
         t0 = time.monotonic()
-        assert skill_list(c, timeout=10).busy  # answered while the training (the other thread's call) runs
+        assert skill_list(
+            c, timeout=10
+        ).busy  # answered while the training (the other thread's call) runs
         took.append(time.monotonic() - t0)
     print(f"\n10 lists beside a training on one caller: slowest {max(took) * 1000:.0f} ms")
     assert th.is_alive() and "r" not in out
@@ -45,8 +53,8 @@ def test_one_caller_shared_by_threads_answers_each_while_a_training_runs(procs):
 
 
 def test_a_caller_whose_context_is_shut_down_mid_spin_says_so():
-    """Ctrl-C ends the ROS context while another thread spins the caller: a CommunicationError naming that, not
-    rclpy's RCLError from inside the executor."""
+    """Ctrl-C ends the ROS context while another thread spins the caller: a CommunicationError
+    naming that, not rclpy's RCLError from inside the executor."""
     import rclpy
 
     from mep_ros.client import ServiceCaller

@@ -1,4 +1,5 @@
-"""The baselines: each solves a tiny hand-made world, repeats exactly under a seed, and its parts behave."""
+"""The baselines: each solves a tiny hand-made world, repeats exactly under a seed, and its parts
+behave."""
 
 from __future__ import annotations
 
@@ -6,7 +7,14 @@ import random
 
 import pytest
 
-from mep_ros.core.baselines import FastSim, MctsConfig, MctsPlanner, QLearningPlanner, RrtConfig, RrtPlanner
+from mep_ros.core.baselines import (
+    FastSim,
+    MctsConfig,
+    MctsPlanner,
+    QLearningPlanner,
+    RrtConfig,
+    RrtPlanner,
+)
 from mep_ros.core.baselines.qlearning import QLearningConfig, _greedy
 from mep_ros.core.errors import ConfigError, UnknownNameError
 from mep_ros.core.methods import REGISTRY, Status, get_method, method_names
@@ -15,7 +23,16 @@ from mep_ros.core.world_file import load_world, world_from_dict
 
 from ..kit.worlds import tiny_dict
 
-BASELINES = ["qlearning", "mcts100", "mcts1000", "mcts5000", "rrt1000", "rrt10000", "oracle", "random"]
+BASELINES = [
+    "qlearning",
+    "mcts100",
+    "mcts1000",
+    "mcts5000",
+    "rrt1000",
+    "rrt10000",
+    "oracle",
+    "random",
+]
 SOLVERS = ["qlearning", "mcts100", "mcts1000", "mcts5000", "rrt1000", "rrt10000", "oracle"]
 
 
@@ -108,7 +125,7 @@ def test_qlearning_values_converge_on_a_deterministic_chain(tiny):
     q, steps = QLearningPlanner(QLearningConfig(episodes=3000)).train(tiny, 0)
     s0 = tiny.initial_state
     # optimal: -1 - 0.99 - 0.99^2 (three -1 steps, then 0 on the goal transition)
-    assert q[s0][tiny.action_id("get_a")] == pytest.approx(-1 - 0.99 - 0.99 ** 2, abs=0.05)
+    assert q[s0][tiny.action_id("get_a")] == pytest.approx(-1 - 0.99 - 0.99**2, abs=0.05)
     assert max(q[s0].values()) == q[s0][tiny.action_id("get_a")]
     assert steps >= 3000 * 4
     assert all(v <= 0.0 for row in q.values() for v in row.values())
@@ -138,10 +155,13 @@ def test_rrt_picks_the_first_action_of_a_path_to_the_goal():
     planner = RrtPlanner(RrtConfig(nodes=1000))
     near = w.from_array([1, 0, 1, 0, 0])
     picks = {w.actions[planner.search(sim, near, random.Random(seed))].name for seed in range(20)}
-    # RRT paths need not be shortest (a detour via make_b or get_junk is a path too), but a path never starts
-    # with an action that changes nothing here (get_a: a already holds)
+    # RRT paths need not be shortest (a detour via make_b or get_junk is a path too), but a path
+    # never starts with an action that changes nothing here (get_a: a already holds)
     assert "make_goal" in picks and "get_a" not in picks
-    picks = {w.actions[planner.search(sim, w.initial_state, random.Random(seed))].name for seed in range(20)}
+    picks = {
+        w.actions[planner.search(sim, w.initial_state, random.Random(seed))].name
+        for seed in range(20)
+    }
     assert "get_a" in picks and picks <= {"get_a", "get_junk"}
     assert planner.goal_trees == 40  # every tree reached the goal
 
@@ -154,15 +174,27 @@ def test_rrt_handles_wide_states():
 
 
 def test_configs_reject_bad_values():
-    with pytest.raises(ConfigError, match=r"^MctsConfig\.simulations: got 0; allowed: an integer >= 1 \(default 1000\)$"):
+    with pytest.raises(
+        ConfigError,
+        match=r"^MctsConfig\.simulations: got 0; allowed: an integer >= 1 \(default 1000\)$",
+    ):
         MctsConfig(simulations=0)
-    with pytest.raises(ConfigError, match=r"^MctsConfig\.c: got nan; allowed: a number in \[0\.0, inf\)"):
+    with pytest.raises(
+        ConfigError, match=r"^MctsConfig\.c: got nan; allowed: a number in \[0\.0, inf\)"
+    ):
         MctsConfig(c=float("nan"))
-    with pytest.raises(ConfigError, match=r"^RrtConfig\.goal_bias: got 2\.0; allowed: a number in \[0\.0, 1\.0\]"):
+    with pytest.raises(
+        ConfigError, match=r"^RrtConfig\.goal_bias: got 2\.0; allowed: a number in \[0\.0, 1\.0\]"
+    ):
         RrtConfig(goal_bias=2.0)
-    with pytest.raises(ConfigError, match=r"^QLearningConfig\.alpha: got -0\.1; allowed: a number in \[0\.0, 1\.0\]"):
+    with pytest.raises(
+        ConfigError,
+        match=r"^QLearningConfig\.alpha: got -0\.1; allowed: a number in \[0\.0, 1\.0\]",
+    ):
         QLearningConfig(alpha=-0.1)
-    with pytest.raises(ConfigError, match=r"^QLearningConfig\.episodes: got True; allowed: an integer >= 0"):
+    with pytest.raises(
+        ConfigError, match=r"^QLearningConfig\.episodes: got True; allowed: an integer >= 0"
+    ):
         QLearningConfig(episodes=True)
     with pytest.raises(UnknownNameError, match="mcts7"):
         get_method("mcts7")
@@ -172,11 +204,11 @@ def test_derive_seed_is_stable_and_distinct():
     assert derive_seed(0, "x") == derive_seed(0, "x")
     assert derive_seed(0, "x") != derive_seed(1, "x") != derive_seed(0, "y")
     assert derive_seed(3, "env") == 4657501583389589075  # sha256-based: the same in every process
-    assert 0 <= derive_seed(123, "a", 4) < 2 ** 63
+    assert 0 <= derive_seed(123, "a", 4) < 2**63
 
 
 def test_mep_seed_keeps_the_seeds_the_mep_figures_were_measured_with():
     assert [mep_seed(5, p) for p in ("agent", "train", "eval")] == [5_007_934, 5_015_853, 5_023_772]
-    assert mep_seed(10 ** 6, "train") == (10 ** 12 + 10 ** 6 * 3 + 2 * 7_919) % (2 ** 31 - 1)
+    assert mep_seed(10**6, "train") == (10**12 + 10**6 * 3 + 2 * 7_919) % (2**31 - 1)
     with pytest.raises(KeyError):
         mep_seed(1, "other")

@@ -1,4 +1,5 @@
-"""Tests of the exploration mechanisms (mep_ros.core.learner.exploration) and of the AND version-space test."""
+"""Tests of the exploration mechanisms (mep_ros.core.learner.exploration) and of the AND
+version-space test."""
 
 from __future__ import annotations
 
@@ -32,8 +33,13 @@ def test_informative_leaves_out_actions_whose_effects_hold():
 
 def test_choose_primitive_never_a_noop_nor_one_known_to_fail():
     # action 1 needs feature 0 (learned: it worked with 0 on, failed with it off, 6 times each)
-    p = _conds([(1, 0b0001, True)] * 6 + [(1, 0b0000, False)] * 6 + [(0, 0, True)] * 3
-               + [(2, 0b0011, True)] * 3 + [(3, 0, True)] * 3)
+    p = _conds(
+        [(1, 0b0001, True)] * 6
+        + [(1, 0b0000, False)] * 6
+        + [(0, 0, True)] * 3
+        + [(2, 0b0011, True)] * 3
+        + [(3, 0, True)] * 3
+    )
     assert p.condition(1).form == "all" and p.condition(1).literals == ((0, 1),)
     rng = random.Random(0)
     # at state 0b1100 (2 and 3 hold): 0 works; 1 is known to fail (feature 0 off); 2, 3 are no-ops
@@ -47,15 +53,19 @@ def test_choose_primitive_never_a_noop_nor_one_known_to_fail():
 
 def test_choose_primitive_prefers_an_open_question():
     # action 2 never tried: its outcome is open everywhere; 0 and 3 are known to work anywhere
-    p = _conds([(0, 0, True)] * 3 + [(3, 0, True)] * 3 + [(1, 0b0001, True)] * 6 + [(1, 0, False)] * 6)
+    p = _conds(
+        [(0, 0, True)] * 3 + [(3, 0, True)] * 3 + [(1, 0b0001, True)] * 6 + [(1, 0, False)] * 6
+    )
     rng = random.Random(1)
     assert {choose_primitive(rng, 0b0000, KNOWN, p) for _ in range(50)} == {2}
 
 
 def test_choose_primitive_prefer_working_moves_the_state_on_first():
-    # 0 and 3 known to work anywhere, 2 never tried (open): prefer_working 1 takes a working one always,
-    # 0.5 both kinds; where nothing known works, the open one all the same
-    p = _conds([(0, 0, True)] * 3 + [(3, 0, True)] * 3 + [(1, 0b0001, True)] * 6 + [(1, 0, False)] * 6)
+    # 0 and 3 known to work anywhere, 2 never tried (open): prefer_working 1 takes a working one
+    # always, 0.5 both kinds; where nothing known works, the open one all the same
+    p = _conds(
+        [(0, 0, True)] * 3 + [(3, 0, True)] * 3 + [(1, 0b0001, True)] * 6 + [(1, 0, False)] * 6
+    )
     rng = random.Random(2)
     assert {choose_primitive(rng, 0b0000, KNOWN, p, 1.0) for _ in range(50)} == {0, 3}
     picks = [choose_primitive(rng, 0b0000, KNOWN, p, 0.5) for _ in range(400)]
@@ -64,7 +74,8 @@ def test_choose_primitive_prefer_working_moves_the_state_on_first():
 
 
 def test_open_at_sees_past_a_redundant_literal():
-    """Failures explained by feature 0 alone: a state with 0 on and 1 off is still open (the AND may need only 0)."""
+    """Failures explained by feature 0 alone: a state with 0 on and 1 off is still open (the AND may
+    need only 0)."""
     p = _conds([(2, 0b0011, True)] * 5 + [(2, 0b0000, False)] * 5 + [(2, 0b0010, False)] * 3)
     assert p.condition(2).holds(0b0011) is True
     assert not p.open_at(2, 0b0011)  # every consistent AND holds: it works
@@ -73,7 +84,8 @@ def test_open_at_sees_past_a_redundant_literal():
 
 
 def test_fit_prunes_a_literal_made_redundant_by_a_later_one():
-    # true condition: feature 0; feature 1 is on in most states where 0 is, so greedy cover may take it first
+    # true condition: feature 0; feature 1 is on in most states where 0 is, so greedy cover may take
+    # it first
     rng = random.Random(3)
     counts: dict[int, list[int]] = {}
     for _ in range(400):
@@ -88,11 +100,15 @@ def test_fit_prunes_a_literal_made_redundant_by_a_later_one():
 
 def test_frontier_tests_where_no_failure_rules_it_out_else_reaches_first():
     # action 3 never worked; it failed at 0b0011; actions 0-2 are learned (no condition)
-    p = _conds([(3, 0b0011, False)] * 4 + [(0, 0, True)] * 3 + [(1, 0, True)] * 3 + [(2, 0, True)] * 3)
+    p = _conds(
+        [(3, 0b0011, False)] * 4 + [(0, 0, True)] * 3 + [(1, 0, True)] * 3 + [(2, 0, True)] * 3
+    )
     rng = random.Random(0)
-    # at 0b0001 the failure at 0b0011 covers the state: reach feature 2 first (off in the covering failure)
+    # at 0b0001 the failure at 0b0011 covers the state: reach feature 2 first (off in the covering
+    # failure)
     assert frontier(rng, 0b0001, KNOWN, p, PRODUCERS) == (None, (2, 1))
-    # a skill being executed (on the stack) is never the feature to reach first: nothing left to propose here
+    # a skill being executed (on the stack) is never the feature to reach first: nothing left to
+    # propose here
     assert frontier(rng, 0b0001, KNOWN, p, PRODUCERS, avoid={(2, 1)}) == (None, None)
     # at 0b0100 no failure covers the state: test action 3 now
     assert frontier(rng, 0b0100, KNOWN, p, PRODUCERS) == (3, None)
@@ -141,12 +157,21 @@ def test_learned_watch_needs_stable_conditions_and_the_goal():
 def _chain_world():
     from mep_ros.core.world_file import world_from_dict
 
-    return world_from_dict({
-        "version": 1, "name": "chain3", "features": ["a", "b", "g"],
-        "actions": [{"name": "get_a", "effects": {"a": 1}},
-                    {"name": "get_b", "effects": {"b": 1}, "condition": "a == 1"},
-                    {"name": "get_g", "effects": {"g": 1}, "condition": "b == 1"}],
-        "episode_length": 12, "goal": {"g": 1}, "noise": {"model": "none", "p": 0.0}})
+    return world_from_dict(
+        {
+            "version": 1,
+            "name": "chain3",
+            "features": ["a", "b", "g"],
+            "actions": [
+                {"name": "get_a", "effects": {"a": 1}},
+                {"name": "get_b", "effects": {"b": 1}, "condition": "a == 1"},
+                {"name": "get_g", "effects": {"g": 1}, "condition": "b == 1"},
+            ],
+            "episode_length": 12,
+            "goal": {"g": 1},
+            "noise": {"model": "none", "p": 0.0},
+        }
+    )
 
 
 def _agent_that_never_saw_get_g_work(config: MepConfig) -> MepAgent:
@@ -168,32 +193,44 @@ def test_eval_frontier_reaches_a_state_no_failure_rules_out_before_trying_again(
     # get_g once where it failed before, then the way to b (a, b), then get_g again
     assert res.actions == ["get_g", "get_a", "get_b", "get_g"]
     # without it, the same failing primitive again and again
-    res = _agent_that_never_saw_get_g_work(cfg.replace(eval_frontier=False)).pursue({"g": 1}, LocalPort(world.copy()), 12)
+    res = _agent_that_never_saw_get_g_work(cfg.replace(eval_frontier=False)).pursue(
+        {"g": 1}, LocalPort(world.copy()), 12
+    )
     assert not res.success and set(res.actions) == {"get_g"}
 
 
 def test_skip_covered_never_tries_a_never_working_action_where_its_failures_cover_every_feature_on():
-    """get_g failed at {} and {a}: every feature on at {} and at {a} was on at a failure, so it cannot work there
-    (none of them is its parent); b is new to it. Evaluation goes straight to b, training skips the probe."""
+    """get_g failed at {} and {a}: every feature on at {} and at {a} was on at a failure, so it
+    cannot work there (none of them is its parent); b is new to it. Evaluation goes straight to b,
+    training skips the probe."""
     world = _chain_world()
     agent = _agent_that_never_saw_get_g_work(MepConfig())
     ev = agent.preconditions.evidence[2]
     assert ev.stale(0b000) and ev.stale(0b001) and not ev.stale(0b010) and not ev.stale(0b011)
-    assert not agent.preconditions.evidence[1].stale(0b000)  # get_b worked: its learned condition decides
+    assert not agent.preconditions.evidence[1].stale(
+        0b000
+    )  # get_b worked: its learned condition decides
     assert not agent.preconditions.uncertain(2, 0b001) and agent.preconditions.uncertain(2, 0b011)
     res = agent.pursue({"g": 1}, LocalPort(world.copy()), 12)
     assert res.success and res.actions == ["get_a", "get_b", "get_g"], res
     # a random training step at {a}: get_b (its outcome is open or known to work), never get_g
-    picks = {choose_primitive(random.Random(i), 0b001, agent.memory.known, agent.preconditions) for i in range(40)}
+    picks = {
+        choose_primitive(random.Random(i), 0b001, agent.memory.known, agent.preconditions)
+        for i in range(40)
+    }
     assert 2 not in picks
     off = _agent_that_never_saw_get_g_work(MepConfig(skip_covered=False))
     assert not off.preconditions.evidence[2].stale(0b001)
-    assert 2 in {choose_primitive(random.Random(i), 0b001, off.memory.known, off.preconditions) for i in range(40)}
+    assert 2 in {
+        choose_primitive(random.Random(i), 0b001, off.memory.known, off.preconditions)
+        for i in range(40)
+    }
 
 
 def test_eval_frontier_does_not_rerun_a_known_action_from_a_state_it_failed_from():
-    """get_g worked once at {a, b} (its one-success condition names a, not b) and then failed at {a}: evaluation at
-    {a} does not run it again there but reaches b first (a feature off at every failure, that get_b sets)."""
+    """get_g worked once at {a, b} (its one-success condition names a, not b) and then failed at
+    {a}: evaluation at {a} does not run it again there but reaches b first (a feature off at every
+    failure, that get_b sets)."""
     world = _chain_world()
     agent = MepAgent(WorldInterface.of(world), MepConfig(), seed=0)
     for _ in range(3):
@@ -209,7 +246,8 @@ def test_eval_frontier_does_not_rerun_a_known_action_from_a_state_it_failed_from
 
 
 def test_training_does_not_rerun_an_arm_that_failed_from_this_very_state():
-    """Arm (0,) has the better record but failed from state 0; training picks (1,) there, evaluation still (0,)."""
+    """Arm (0,) has the better record but failed from state 0; training picks (1,) there, evaluation
+    still (0,)."""
     from mep_ros.core.learner.memory import StateMemory
     from mep_ros.core.learner.repair import Repairer
     from mep_ros.core.learner.selection import Selector, failed_from
@@ -228,19 +266,29 @@ def test_training_does_not_rerun_an_arm_that_failed_from_this_very_state():
     conds = Preconditions(EFFECTS, 4)
 
     def select(cfg, greedy):
-        sel = Selector(cfg, random.Random(0), StateMemory(EFFECTS, 4, 8), conds, Repairer(conds, PRODUCERS, EFFECTS, 4),
-                       {(3, 1): sk}, lambda arm: [str(e) for e in arm])
+        sel = Selector(
+            cfg,
+            random.Random(0),
+            StateMemory(EFFECTS, 4, 8),
+            conds,
+            Repairer(conds, PRODUCERS, EFFECTS, 4),
+            {(3, 1): sk},
+            lambda arm: [str(e) for e in arm],
+        )
         return sel.select(sk, 0, greedy, []).arm
 
     cfg = MepConfig(conditions=False, epsilon=0.0)
     assert select(cfg, greedy=False) == (1,)
-    assert select(cfg, greedy=True) == (0,)  # evaluation keeps the best record (measured better, docs/learner.md)
+    assert select(cfg, greedy=True) == (
+        0,
+    )  # evaluation keeps the best record (measured better, docs/learner.md)
     assert select(cfg.replace(avoid_failed=False), greedy=False) == (0,)
     assert not MepConfig.paper().avoid_failed and MepConfig().avoid_failed
 
 
 def test_goal_share_rehearses_the_goal_late_in_the_budget():
-    """After goal_after of the budget, goal_share of the skill targets are the world's goal (Mining: necklace)."""
+    """After goal_after of the budget, goal_share of the skill targets are the world's goal (Mining:
+    necklace)."""
     world = load_world("mining")
 
     def goal_calls(cfg):
@@ -250,31 +298,56 @@ def test_goal_share_rehearses_the_goal_late_in_the_budget():
         w = world.copy()
         w.reset(seed=3)
         port = LocalPort(w)
-        # top-level calls in the second half while the goal does not hold (once it holds, the episode goes elsewhere)
-        agent.add_listener(lambda e: calls.append(e["skill"]) if e["event"] == "skill_executed" and e["depth"] == 0
-                           and not e["start_state"] & necklace and agent.total_steps >= 200 else None)
+        # top-level calls in the second half while the goal does not hold (once it holds, the
+        # episode goes elsewhere)
+        agent.add_listener(
+            lambda e: (
+                calls.append(e["skill"])
+                if e["event"] == "skill_executed"
+                and e["depth"] == 0
+                and not e["start_state"] & necklace
+                and agent.total_steps >= 200
+                else None
+            )
+        )
         agent.train(port, 400)
         return sum(1 for s in calls if "necklace" in s), len(calls)
 
     focused, n_focused = goal_calls(MepConfig(goal_share=1.0, goal_after=0.5))
     plain, n_plain = goal_calls(MepConfig(goal_share=0.0))
     assert n_focused and n_plain
-    assert focused / n_focused > 2 * (plain / n_plain) and focused >= 10, (focused, n_focused, plain, n_plain)
+    assert focused / n_focused > 2 * (plain / n_plain) and focused >= 10, (
+        focused,
+        n_focused,
+        plain,
+        n_plain,
+    )
     assert MepConfig.paper().goal_share == 0.0
 
 
 def test_frontier_batch_reaches_several_new_features_before_one_test():
-    """get_g (needs c) failed only at {}; a, b and c are each one known-working step away. With the batch the
-    evaluation turns on all three before it tries get_g once (a failure would have ruled out all three at once);
-    without it get_g is tried after each new feature until c happens to be on."""
+    """get_g (needs c) failed only at {}; a, b and c are each one known-working step away. With the
+    batch the evaluation turns on all three before it tries get_g once (a failure would have ruled
+    out all three at once); without it get_g is tried after each new feature until c happens to be
+    on."""
     from mep_ros.core.world_file import world_from_dict
 
-    world = world_from_dict({
-        "version": 1, "name": "fan3", "features": ["a", "b", "c", "g"],
-        "actions": [{"name": "get_a", "effects": {"a": 1}}, {"name": "get_b", "effects": {"b": 1}},
-                    {"name": "get_c", "effects": {"c": 1}},
-                    {"name": "get_g", "effects": {"g": 1}, "condition": "c == 1"}],
-        "episode_length": 12, "goal": {"g": 1}, "noise": {"model": "none", "p": 0.0}})
+    world = world_from_dict(
+        {
+            "version": 1,
+            "name": "fan3",
+            "features": ["a", "b", "c", "g"],
+            "actions": [
+                {"name": "get_a", "effects": {"a": 1}},
+                {"name": "get_b", "effects": {"b": 1}},
+                {"name": "get_c", "effects": {"c": 1}},
+                {"name": "get_g", "effects": {"g": 1}, "condition": "c == 1"},
+            ],
+            "episode_length": 12,
+            "goal": {"g": 1},
+            "noise": {"model": "none", "p": 0.0},
+        }
+    )
 
     def g_tries(cfg, seed):
         agent = MepAgent(WorldInterface.of(world), cfg, seed=seed)
@@ -292,20 +365,24 @@ def test_frontier_batch_reaches_several_new_features_before_one_test():
 
 
 def test_goal_chain_names_the_goals_producers_then_those_of_their_unmet_literals():
-    """Action 3 (the goal f3) learned to need f2; action 2 never worked. The chain is [3], then 2 (f2 is off)."""
+    """Action 3 (the goal f3) learned to need f2; action 2 never worked. The chain is [3], then 2
+    (f2 is off)."""
     p = _conds([(3, 0b0100, True)] * 3 + [(3, 0b0000, False)] * 3 + [(2, 0b0000, False)])
     assert p.condition(3).literals == ((2, 1),)
     assert goal_chain(0b0000, [(3, 1)], PRODUCERS, p, 0) == [3]
     assert goal_chain(0b0000, [(3, 1)], PRODUCERS, p, 1) == [3, 2]
-    assert goal_chain(0b0000, [(3, 1)], PRODUCERS, p, 4) == [3, 2]  # 2's condition is unknown: nothing below it
+    assert goal_chain(0b0000, [(3, 1)], PRODUCERS, p, 4) == [
+        3,
+        2,
+    ]  # 2's condition is unknown: nothing below it
     assert goal_chain(0b0100, [(3, 1)], PRODUCERS, p, 1) == [3]  # f2 holds already
     assert goal_chain(0b1000, [(3, 1)], PRODUCERS, p, 1) == []  # the goal holds
 
 
 def test_goal_chain_reaches_for_a_never_working_goal_actions_candidate_parents():
-    """Action 3 (the goal f3) failed at {} and {0} and never worked: read monotonically, one of f1, f2 must be on for
-    it, so with untried_parents the chain takes their producers (not 0's: f0 was on at a failure); by default, and
-    once 3 has worked, it does not."""
+    """Action 3 (the goal f3) failed at {} and {0} and never worked: read monotonically, one of f1,
+    f2 must be on for it, so with untried_parents the chain takes their producers (not 0's: f0 was
+    on at a failure); by default, and once 3 has worked, it does not."""
     p = Preconditions(EFFECTS, 4, monotone=True)
     for before in (0b0000, 0b0001):
         p.observe(3, before, before)
@@ -313,34 +390,49 @@ def test_goal_chain_reaches_for_a_never_working_goal_actions_candidate_parents()
     assert candidate_parents(p, 3, 0b0100) == [(1, 1)]  # f2 is on already: only f1 is left to reach
     assert goal_chain(0b0000, [(3, 1)], PRODUCERS, p, 2) == [3]
     assert goal_chain(0b0000, [(3, 1)], PRODUCERS, p, 2, untried_parents=True) == [3, 1, 2]
-    assert goal_chain(0b0000, [(3, 1)], PRODUCERS, p, 0, untried_parents=True) == [3]  # no level below the goal's
+    assert goal_chain(0b0000, [(3, 1)], PRODUCERS, p, 0, untried_parents=True) == [
+        3
+    ]  # no level below the goal's
     assert candidate_parents(_conds([(3, 0, False)]), 3, 0) == []  # failures not read monotonically
     p.observe(3, 0b0011, 0b1011)
     assert p.evidence[3].worked and candidate_parents(p, 3, 0b0000) == []
 
 
 def test_goal_test_tries_where_features_new_to_the_action_are_on():
-    """Action 3 never worked and failed at {} and {0}: at {0, 1, 2} two features are new to it (1 and 2), so it is
-    tested when two suffice, not when three are asked. Action 1 worked once, at {0} (learned: needs 0): run where
-    that holds but the one success does not settle it, not where it surely works, tested where it says no only
-    when new features are on."""
+    """Action 3 never worked and failed at {} and {0}: at {0, 1, 2} two features are new to it (1
+    and 2), so it is tested when two suffice, not when three are asked. Action 1 worked once, at {0}
+    (learned: needs 0): run where that holds but the one success does not settle it, not where it
+    surely works, tested where it says no only when new features are on."""
     p = Preconditions(EFFECTS, 4, monotone=True)
-    for before, ok, a in [(0b0000, False, 3), (0b0001, False, 3), (0b0001, True, 1), (0b0000, False, 1)]:
+    for before, ok, a in [
+        (0b0000, False, 3),
+        (0b0001, False, 3),
+        (0b0001, True, 1),
+        (0b0000, False, 1),
+    ]:
         p.observe(a, before, before | (1 << a) if ok else before)
     rng = random.Random(0)
     assert p.evidence[3].new_features(0b0111) == 2
     assert goal_test(rng, 0b0111, [3], p, 2) == 3
     assert goal_test(rng, 0b0111, [3], p, 3) is None
     assert goal_test(rng, 0b0001, [3], p, 1) is None  # nothing new to it there
-    assert goal_test(rng, 0b0101, [1], p, 4) == 1  # holds, but {0, 2} is not the success state: open
-    assert goal_test(rng, 0b0001, [1], p, 4) is None  # the very success state: it works, nothing to learn
-    assert goal_test(rng, 0b1100, [1], p, 2) == 1  # its condition says no, yet 2 and 3 are new to it
-    assert goal_test(rng, 0b0000, [1], p, 1) is None  # says no, and nothing new to it (it failed right here)
+    assert (
+        goal_test(rng, 0b0101, [1], p, 4) == 1
+    )  # holds, but {0, 2} is not the success state: open
+    assert (
+        goal_test(rng, 0b0001, [1], p, 4) is None
+    )  # the very success state: it works, nothing to learn
+    assert (
+        goal_test(rng, 0b1100, [1], p, 2) == 1
+    )  # its condition says no, yet 2 and 3 are new to it
+    assert (
+        goal_test(rng, 0b0000, [1], p, 1) is None
+    )  # says no, and nothing new to it (it failed right here)
 
 
 def test_goal_tests_get_the_goals_action_working_in_more_training_runs():
-    """Random world, 300 training steps, 20 seeds: the goal's action (a99, behind two OR levels) works during
-    training in more runs with the goal tests than without."""
+    """Random world, 300 training steps, 20 seeds: the goal's action (a99, behind two OR levels)
+    works during training in more runs with the goal tests than without."""
     world = load_world("random")
 
     def runs_where_it_worked(cfg):
@@ -353,6 +445,9 @@ def test_goal_tests_get_the_goals_action_working_in_more_training_runs():
             n += agent.preconditions.evidence[99].worked > 0
         return n
 
-    with_tests, without = runs_where_it_worked(MepConfig()), runs_where_it_worked(MepConfig(goal_tests=False))
+    with_tests, without = (
+        runs_where_it_worked(MepConfig()),
+        runs_where_it_worked(MepConfig(goal_tests=False)),
+    )
     assert with_tests > without, (with_tests, without)
     assert not MepConfig.paper().goal_tests

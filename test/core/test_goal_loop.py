@@ -1,4 +1,5 @@
-"""Tests of the goal loop shared by the learner's pursue and the goal executor node, on hand-made skill calls."""
+"""Tests of the goal loop shared by the learner's pursue and the goal executor node, on hand-made
+skill calls."""
 
 from __future__ import annotations
 
@@ -33,9 +34,13 @@ def test_limits_stop_the_loop_in_their_order():
     def failing(lit, run):
         return Attempt(run.state, 1, False)
 
-    run = pursue_goal(GOAL, 0, failing, stopped=lambda r: "budget" if r.steps >= 5 else None, max_attempts=3)
+    run = pursue_goal(
+        GOAL, 0, failing, stopped=lambda r: "budget" if r.steps >= 5 else None, max_attempts=3
+    )
     assert (run.stop, run.attempts, run.steps) == ("attempts", 3, 3)
-    run = pursue_goal(GOAL, 0, failing, stopped=lambda r: "budget" if r.steps >= 2 else None, max_attempts=3)
+    run = pursue_goal(
+        GOAL, 0, failing, stopped=lambda r: "budget" if r.steps >= 2 else None, max_attempts=3
+    )
     assert (run.stop, run.attempts, run.steps) == ("budget", 2, 2)
     assert run.called == [(0, 1), (0, 1)]
 

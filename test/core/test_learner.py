@@ -9,8 +9,22 @@ import numpy as np
 import pytest
 
 from mep_ros.core.errors import ConfigError, LibraryError, UnknownNameError
-from mep_ros.core.learner import MepAgent, MepConfig, format_tree, load_library, save_library, to_dot, ucb_score
-from mep_ros.core.learner.models import BatchPredictor, BetaModel, LogisticModel, SvmPlattModel, fit_platt
+from mep_ros.core.learner import (
+    MepAgent,
+    MepConfig,
+    format_tree,
+    load_library,
+    save_library,
+    to_dot,
+    ucb_score,
+)
+from mep_ros.core.learner.models import (
+    BatchPredictor,
+    BetaModel,
+    LogisticModel,
+    SvmPlattModel,
+    fit_platt,
+)
 from mep_ros.core.learner.skills import skill_element
 from mep_ros.core.port import LocalPort, WorldInterface
 from mep_ros.core.world_file import load_world
@@ -47,7 +61,8 @@ def test_initial_skills_and_names():
 
 # --------------------------------------------------------------------------- arm creation
 def test_arm_creation_from_a_known_trace():
-    """Trace a0 (f0 appears), a1 (f1 appears): windows ending at a1 give arms (a1) and (a0, a1) for f1."""
+    """Trace a0 (f0 appears), a1 (f1 appears): windows ending at a1 give arms (a1) and (a0, a1) for
+    f1."""
     ag = MepAgent(iface(), MepConfig.paper(), 0)
     ag.observe(0b000, 0, 0b001)
     ag.observe(0b001, 1, 0b011)
@@ -60,7 +75,8 @@ def test_arm_creation_from_a_known_trace():
 
 
 def test_side_effects_and_new_skills():
-    """An unexpected effect (here a noise-like flip of f2 to 1 after a0) makes a new arm of that skill."""
+    """An unexpected effect (here a noise-like flip of f2 to 1 after a0) makes a new arm of that
+    skill."""
     ag = MepAgent(iface(), MepConfig.paper(), 0)
     ag.observe(0b000, 0, 0b101)  # f0 and f2 appear together
     assert (0,) in ag.skills[(2, 1)].arms
@@ -105,7 +121,7 @@ def test_max_arm_length_caps_windows():
 def test_max_arms_evicts_lowest_ucb():
     ag = MepAgent(iface(), MepConfig.paper().replace(max_arms=3), 0)
     sk = ag.skills[(2, 1)]
-    ag.arms.add_arm(sk, (0, 2), 0, False, initial=False)   # a failure: lowest UCB
+    ag.arms.add_arm(sk, (0, 2), 0, False, initial=False)  # a failure: lowest UCB
     ag.arms.add_arm(sk, (1, 2), 0, True, initial=False)
     assert len(sk.arms) == 3
     ag.arms.add_arm(sk, (0, 1, 2), 0, True, initial=False)
@@ -116,7 +132,9 @@ def test_max_arms_evicts_lowest_ucb():
 
 # --------------------------------------------------------------------------- retirement
 def test_retirement_after_min_tries():
-    ag = MepAgent(iface(), MepConfig.paper().replace(min_tries=3, delta=0.1, success_model="beta"), 0)
+    ag = MepAgent(
+        iface(), MepConfig.paper().replace(min_tries=3, delta=0.1, success_model="beta"), 0
+    )
     sk = ag.skills[(2, 1)]
     ag.arms.add_arm(sk, (0, 2), 0, None, initial=False)
     events = []
@@ -139,7 +157,9 @@ def test_retirement_after_min_tries():
 def test_ucb_score_hand_computed():
     # p=0.8, n_s=3, n_t=4, length 2, total 10, gamma 0.5:
     # 0.8 * 3 / (2 * 4) = 0.3 ; 0.5 * sqrt(ln 10 / 4) = 0.5 * sqrt(0.575646...) = 0.379357...
-    assert ucb_score(0.8, 3, 4, 2, 10, 0.5) == pytest.approx(0.3 + 0.5 * math.sqrt(math.log(10) / 4))
+    assert ucb_score(0.8, 3, 4, 2, 10, 0.5) == pytest.approx(
+        0.3 + 0.5 * math.sqrt(math.log(10) / 4)
+    )
     assert ucb_score(0.8, 3, 4, 2, 10, 0.5) == pytest.approx(0.679357, abs=1e-6)
     assert ucb_score(0.5, 0, 0, 1, 10, 0.5) == math.inf
     assert ucb_score(1.0, 1, 1, 1, 1, 2.0) == 1.0  # ln(1) = 0: no bonus
@@ -152,7 +172,10 @@ def test_selection_untried_first_shortest_first():
     ag.arms.add_arm(sk, (1, 2), 0, None, initial=False)
     sk.arms[(2,)].n_t = 5
     sk.arms[(2,)].n_s = 5
-    assert ag.propose("f2_to_1", 0).arm == ["a1", "a2"]  # untried before tried, the shortest untried first
+    assert ag.propose("f2_to_1", 0).arm == [
+        "a1",
+        "a2",
+    ]  # untried before tried, the shortest untried first
 
 
 def test_greedy_prefers_best_exploitation_score():
@@ -305,7 +328,8 @@ def test_count_fallback_while_small():
     assert p2[0] == pytest.approx(2 / 3)
 
 
-# --------------------------------------------------------------------------- training and evaluation
+# --------------------------------------------------------------------------- training and
+# evaluation
 def test_mep_solves_a_chain_world_reliably():
     w = chain_world(noise=0.05, n=4)
     wins = 0
@@ -354,7 +378,9 @@ def test_library_round_trip_selects_the_same_arms(tmp_path):
         ew = w.copy()
         ew.reset(seed=11)
         picks = []
-        agent.add_listener(lambda e, picks=picks: picks.append((e["event"], e["skill"], tuple(e["arm"]))))
+        agent.add_listener(
+            lambda e, picks=picks: picks.append((e["event"], e["skill"], tuple(e["arm"])))
+        )
         r = agent.pursue(dict(w.goal), LocalPort(ew), 40)
         runs.append((r.actions, picks))
     assert runs[0] == runs[1]
@@ -383,7 +409,7 @@ def test_library_refuses_bad_files(tmp_path):
     with pytest.raises(LibraryError, match="no_such_action"):
         load_library(bad, WorldInterface.of(w))
     d = json.loads(text)
-    d["skills"][0]["arms"][0]["n_s"] = 10 ** 6
+    d["skills"][0]["arms"][0]["n_s"] = 10**6
     bad.write_text(json.dumps(d))
     with pytest.raises(LibraryError, match="inconsistent"):
         load_library(bad, WorldInterface.of(w))
@@ -400,6 +426,7 @@ def test_introspection_tree_and_dot(tmp_path):
     dot = to_dot(ag, "f2_to_1")
     assert dot.startswith("digraph") and "f2_to_1" in dot
     from mep_ros.core.learner import render
+
     out = render(ag, tmp_path / "lib.png")
     assert out.read_bytes()[:4] == b"\x89PNG"
 
@@ -422,8 +449,8 @@ def test_planner_registered_and_runs():
 
 
 def test_mep_plus_reaches_the_mining_goal():
-    """After 5,000 training steps, mep_plus reaches the necklace in >= 9 of 10 seeds (measured: 100/100),
-    within 1.25x the oracle's 13 steps on average (measured 13.2)."""
+    """After 5,000 training steps, mep_plus reaches the necklace in >= 9 of 10 seeds (measured:
+    100/100), within 1.25x the oracle's 13 steps on average (measured 13.2)."""
     from mep_ros.core.methods import get_method
 
     w = load_world("mining")
@@ -455,7 +482,8 @@ def test_paper_mep_runs_and_reports():
 
 
 def test_retired_arms_are_bounded():
-    """A skill remembers at most max_retired retired arms, oldest forgotten first (bounded memory)."""
+    """A skill remembers at most max_retired retired arms, oldest forgotten first (bounded
+    memory)."""
     from mep_ros.core.learner.skills import Skill
 
     sk = Skill((0, 1), "a_to_1")

@@ -1,4 +1,5 @@
-"""Hand-made libraries: every field checked against the world and the config, and temp files of killed saves cleaned."""
+"""Hand-made libraries: every field checked against the world and the config, and temp files of
+killed saves cleaned."""
 
 from __future__ import annotations
 
@@ -32,20 +33,29 @@ def _models() -> list[dict]:
     rng = np.random.default_rng(0)
     x = rng.integers(0, 2, size=(40, N), dtype=np.uint8)
     y = (x[:, 0] | x[:, 1]).astype(int)
-    return [SvmPlattModel().fit(x, y).to_dict(), LogisticModel().fit(x, y).to_dict(), BetaModel().fit(x, y).to_dict()]
+    return [
+        SvmPlattModel().fit(x, y).to_dict(),
+        LogisticModel().fit(x, y).to_dict(),
+        BetaModel().fit(x, y).to_dict(),
+    ]
 
 
 @pytest.fixture(scope="module")
 def base(tmp_path_factory):
-    """A real mep_plus library of Mining (600 steps), with one fitted model of each kind put on arms with data."""
+    """A real mep_plus library of Mining (600 steps), with one fitted model of each kind put on arms
+    with data."""
     agent = MepAgent(IFACE, MepConfig(), seed=0)
     env = WORLD.copy()
     env.reset(seed=0)
     agent.train(LocalPort(env), 600)
     path = save_library(agent, tmp_path_factory.mktemp("lib") / "lib.json")
     d = json.loads(path.read_text())
-    mixed = [a for s in d["skills"] for a in s["arms"]
-             if len(a["labels"]) >= 8 and 0 < sum(a["labels"]) < len(a["labels"])]
+    mixed = [
+        a
+        for s in d["skills"]
+        for a in s["arms"]
+        if len(a["labels"]) >= 8 and 0 < sum(a["labels"]) < len(a["labels"])
+    ]
     for a, m in zip(mixed, _models()):
         a["model"] = m
         a["fit_seen"] = a["seen"]  # current: the loaded agent predicts with it instead of refitting
@@ -113,19 +123,31 @@ def test_states_outside_the_world_are_refused_with_the_field_path(base, tmp_path
 
 def test_counts_and_positions_out_of_range_are_refused(base, tmp_path):
     cases = [
-        (lambda d: d.__setitem__("recent_pos", len(d["recent_states"])), r"recent_pos: \d+ is outside 0\.\."),
+        (
+            lambda d: d.__setitem__("recent_pos", len(d["recent_states"])),
+            r"recent_pos: \d+ is outside 0\.\.",
+        ),
         (lambda d: d.__setitem__("recent_pos", -1), "recent_pos"),
-        (lambda d: _arm(d).__setitem__("n_t", 10**400), r"\.n_t: an integer of \d+ bits is outside 0\.\."),
+        (
+            lambda d: _arm(d).__setitem__("n_t", 10**400),
+            r"\.n_t: an integer of \d+ bits is outside 0\.\.",
+        ),
         (lambda d: _arm(d).__setitem__("n_s", _arm(d)["n_t"] + 1), r"\.n_s: \d+ is outside"),
         (lambda d: _arm(d).__setitem__("seen", -3), r"\.seen"),
         (lambda d: _arm(d).__setitem__("cost", 10**13), r"\.cost"),
         (lambda d: _arm(d)["labels"].__setitem__(0, 2), r"\.labels\[0\]: 2 is outside 0\.\.1"),
-        (lambda d: d["skills"][0].__setitem__("successes", d["skills"][0]["attempts"] + 1), r"skills\[0\]\.successes"),
+        (
+            lambda d: d["skills"][0].__setitem__("successes", d["skills"][0]["attempts"] + 1),
+            r"skills\[0\]\.successes",
+        ),
         (lambda d: d.__setitem__("total_steps", -1), "total_steps"),
         (lambda d: d["rng_state"]["internal"].__setitem__(5, -1), r"rng_state\.internal\[5\]"),
         (lambda d: d["rng_state"].__setitem__("version", 2), r"rng_state\.version"),
         (lambda d: _arm(d).__setitem__("built", [99, "all", []]), r"\.built\[0\]: 99 is outside"),
-        (lambda d: _arm(d).__setitem__("elements", ["x" * 5000]), r"\.elements\[0\]: unknown element 'xxx"),
+        (
+            lambda d: _arm(d).__setitem__("elements", ["x" * 5000]),
+            r"\.elements\[0\]: unknown element 'xxx",
+        ),
         (lambda d: _arm(d).__setitem__("elements", []), r"\.elements: 0 items"),
         (lambda d: d["config"].__setitem__("dataset_cap", 10**9), r"config\.dataset_cap"),
         (lambda d: d["config"].__setitem__("gamma", "x" * 500), r"config\.gamma: a string of 500"),
@@ -229,7 +251,8 @@ def test_real_library_round_trip_2000_steps(tmp_path):
     assert runs[0] == runs[1] and runs[0]
 
 
-# ------------------------------------------------------------------------------- property: accepted => usable
+# ------------------------------------------------------------------------------- property: accepted
+# => usable
 def _paths(node, prefix=()):
     yield prefix
     if isinstance(node, dict):
@@ -249,26 +272,75 @@ def _groups(doc: dict) -> dict[tuple, list[tuple]]:
 
 
 values = st.one_of(
-    st.none(), st.booleans(), st.integers(-3, 300), st.integers(-2**70, 2**70),
+    st.none(),
+    st.booleans(),
+    st.integers(-3, 300),
+    st.integers(-(2**70), 2**70),
     st.sampled_from([2**N - 1, 2**N, 2**64, 10**12, 10**13, 10**400, -(2**63)]),
-    st.floats(allow_nan=True, allow_infinity=True), st.text(max_size=6),
-    st.sampled_from(["0", "1", "-1", str(HI), str(HI + 1), str(2**64), "1e3", "", "mine_stone", "skill:stone_to_1"]),
-    st.lists(st.integers(-1, 3), max_size=3), st.dictionaries(st.text(max_size=4), st.integers(), max_size=2),
+    st.floats(allow_nan=True, allow_infinity=True),
+    st.text(max_size=6),
+    st.sampled_from(
+        [
+            "0",
+            "1",
+            "-1",
+            str(HI),
+            str(HI + 1),
+            str(2**64),
+            "1e3",
+            "",
+            "mine_stone",
+            "skill:stone_to_1",
+        ]
+    ),
+    st.lists(st.integers(-1, 3), max_size=3),
+    st.dictionaries(st.text(max_size=4), st.integers(), max_size=2),
 )
 _ARM = ("skills", "*", "arms", "*")
 #: fields whose values the learner computes with (half the mutations go there; the rest anywhere)
-HOT = [("recent_pos",), ("recent_states", "*"), ("noisy",), ("seed",), ("total_steps",), ("rng_state", "gauss"),
-       ("conditions", "*", "*", 0), ("conditions", "*", "*", 1), ("conditions", "*", "*", 2),
-       ("skills", "*", "attempts"), ("skills", "*", "successes"), ("skills", "*", "value"),
-       ("config", "dataset_cap"), ("config", "state_memory"), ("config", "max_arms"), ("config", "min_fit_samples")]
-HOT += [_ARM + (k,) for k in ("n_t", "n_s", "seen", "fit_seen", "n_exec", "cost", "initial", "built")]
-HOT += [_ARM + ("states", "*"), _ARM + ("labels", "*"), _ARM + ("elements", "*"), _ARM + ("built", 0)]
-HOT += [_ARM + ("model", k) for k in ("d", "gamma", "intercept", "a", "b", "constant", "p", "C", "sv", "coef")]
+HOT = [
+    ("recent_pos",),
+    ("recent_states", "*"),
+    ("noisy",),
+    ("seed",),
+    ("total_steps",),
+    ("rng_state", "gauss"),
+    ("conditions", "*", "*", 0),
+    ("conditions", "*", "*", 1),
+    ("conditions", "*", "*", 2),
+    ("skills", "*", "attempts"),
+    ("skills", "*", "successes"),
+    ("skills", "*", "value"),
+    ("config", "dataset_cap"),
+    ("config", "state_memory"),
+    ("config", "max_arms"),
+    ("config", "min_fit_samples"),
+]
+HOT += [
+    _ARM + (k,) for k in ("n_t", "n_s", "seen", "fit_seen", "n_exec", "cost", "initial", "built")
+]
+HOT += [
+    _ARM + ("states", "*"),
+    _ARM + ("labels", "*"),
+    _ARM + ("elements", "*"),
+    _ARM + ("built", 0),
+]
+HOT += [
+    _ARM + ("model", k)
+    for k in ("d", "gamma", "intercept", "a", "b", "constant", "p", "C", "sv", "coef")
+]
 HOT += [_ARM + ("model", "coef", "*"), _ARM + ("model", "sv", "*")]
-mutations = st.lists(st.tuples(st.integers(0, 10**6) | st.sampled_from(HOT), st.integers(0, 10**6),
-                               st.sampled_from(["tweak"] * 4 + ["set", "set", "delete", "add", "truncate"]), values,
-                               st.integers(-2, 2**N + 1)),
-                     min_size=1, max_size=6)
+mutations = st.lists(
+    st.tuples(
+        st.integers(0, 10**6) | st.sampled_from(HOT),
+        st.integers(0, 10**6),
+        st.sampled_from(["tweak"] * 4 + ["set", "set", "delete", "add", "truncate"]),
+        values,
+        st.integers(-2, 2**N + 1),
+    ),
+    min_size=1,
+    max_size=6,
+)
 
 
 def _mutate(doc: dict, groups: dict, keys: list, muts) -> None:
@@ -285,15 +357,24 @@ def _mutate(doc: dict, groups: dict, keys: list, muts) -> None:
             node = parent[key]
         except (KeyError, IndexError, TypeError):
             continue  # an earlier mutation removed it
-        if op == "tweak":  # a value of the same type, often in range: what gets past the type checks
+        if (
+            op == "tweak"
+        ):  # a value of the same type, often in range: what gets past the type checks
             if isinstance(node, bool):
                 parent[key] = not node
             elif isinstance(node, int):  # near, negative, beyond the state space, anything
                 parent[key] = [r % (2 * node + 3), -1 - r % 3, node + 2**N + r % 3, r][r % 4]
             elif isinstance(node, float):
-                parent[key] = [node * (r % 7 - 3) + (r % 5) / 4, math.nan, -math.inf, 1e300 * r][r % 4]
+                parent[key] = [node * (r % 7 - 3) + (r % 5) / 4, math.nan, -math.inf, 1e300 * r][
+                    r % 4
+                ]
             elif isinstance(node, str) and node.isdigit():
-                parent[key] = [str(abs(r) % 2**N), "-" + str(abs(r) % 5 + 1), str(2**N + abs(r)), str(2**64)][r % 4]
+                parent[key] = [
+                    str(abs(r) % 2**N),
+                    "-" + str(abs(r) % 5 + 1),
+                    str(2**N + abs(r)),
+                    str(2**64),
+                ][r % 4]
             elif isinstance(node, list) and node:
                 node.insert(r % (len(node) + 1), node[r % len(node)])
         elif op == "set":
@@ -321,16 +402,22 @@ def _use(agent: MepAgent, seed: int, tmp_path) -> None:
     assert again.to_dict() == agent.to_dict()
 
 
-@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture,
-                                                                  HealthCheck.too_slow])
+@settings(
+    max_examples=150,
+    deadline=None,
+    suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow],
+)
 @given(muts=mutations, seed=st.integers(0, 3))
-@example(muts=[(("recent_pos",), 0, "set", 100, 0)], seed=0)  # the issue's reports, then random ones
+@example(
+    muts=[(("recent_pos",), 0, "set", 100, 0)], seed=0
+)  # the issue's reports, then random ones
 @example(muts=[(("conditions", "*", "*", 0), 0, "set", "-1", 0)], seed=0)
 @example(muts=[(("skills", "*", "arms", "*", "model", "d"), 0, "set", N - 1, 0)], seed=0)
 @example(muts=[(("skills", "*", "arms", "*", "states", "*"), 5, "set", str(2**300), 0)], seed=0)
 @example(muts=[(("skills", "*", "arms", "*", "n_t"), 3, "set", 10**400, 0)], seed=0)
 def test_any_accepted_library_executes_and_trains(base, tmp_path, muts, seed):
-    """Mutated real libraries: either LibraryError on load, or execute/train/save/load raise nothing but MepError."""
+    """Mutated real libraries: either LibraryError on load, or execute/train/save/load raise nothing
+    but MepError."""
     groups = _groups(base)
     keys = sorted(groups, key=str)
     doc = _doc(base)
@@ -350,7 +437,9 @@ def test_any_accepted_library_executes_and_trains(base, tmp_path, muts, seed):
         pass
 
 
-@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@settings(
+    max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
+)
 @given(cut=st.floats(0.0, 0.9999))
 def test_truncated_library_text_is_refused(base, tmp_path, cut):
     text = json.dumps(base)
@@ -360,7 +449,8 @@ def test_truncated_library_text_is_refused(base, tmp_path, cut):
         load_library(p, IFACE)
 
 
-# ------------------------------------------------------------------------------- temp files of killed saves
+# ------------------------------------------------------------------------------- temp files of
+# killed saves
 def _dead_pid() -> int:
     proc = subprocess.Popen([sys.executable, "-c", "pass"])
     proc.wait()
@@ -374,9 +464,12 @@ def test_stale_temp_files_are_removed_and_live_ones_kept(tmp_path):
     outside = tmp_path / "outside.txt"
     outside.write_text("keep")
     names = {
-        "dead": f".lib.json.{dead}.0123456789ab.tmp", "live": f".lib.json.{live}.0123456789ab.tmp",
-        "own": f".lib.json.{own}.0123456789ab.tmp", "other": f".other.json.{dead}.0123456789ab.tmp",
-        "old": ".lib.json.abcd1234.tmp", "young": ".lib.json.wxyz5678.tmp",
+        "dead": f".lib.json.{dead}.0123456789ab.tmp",
+        "live": f".lib.json.{live}.0123456789ab.tmp",
+        "own": f".lib.json.{own}.0123456789ab.tmp",
+        "other": f".other.json.{dead}.0123456789ab.tmp",
+        "old": ".lib.json.abcd1234.tmp",
+        "young": ".lib.json.wxyz5678.tmp",
     }
     for n in names.values():
         (tmp_path / n).write_text("{")
@@ -388,7 +481,11 @@ def test_stale_temp_files_are_removed_and_live_ones_kept(tmp_path):
     assert names["dead"] not in left and names["old"] not in left
     assert {names[k] for k in ("live", "own", "other", "young")} <= left
     assert link.is_symlink() and outside.read_text() == "keep"
-    assert left == {names[k] for k in ("live", "own", "other", "young")} | {"lib.json", "outside.txt", link.name}
+    assert left == {names[k] for k in ("live", "own", "other", "young")} | {
+        "lib.json",
+        "outside.txt",
+        link.name,
+    }
     (tmp_path / names["dead"]).write_text("{")  # a save killed again: the next load cleans it too
     load_library(lib, IFACE)
     assert not (tmp_path / names["dead"]).exists()

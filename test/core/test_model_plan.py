@@ -1,4 +1,5 @@
-"""Planning over a learned model (mep_ros.core.model_plan) and how right a learned model is (model_compare)."""
+"""Planning over a learned model (mep_ros.core.model_plan) and how right a learned model is
+(model_compare)."""
 
 from __future__ import annotations
 
@@ -18,25 +19,54 @@ MEP = [sys.executable, "-c", "import sys; from mep_ros.cli import main; sys.exit
 
 # a tower: the goal lists it top down (goal order alone stacks c on b first, then must undo it)
 TOWER = {
-    "name": "tower", "features": ["on_a_b", "on_b_c", "clear_a", "clear_b", "clear_c", "hold_a", "hold_b", "free"],
+    "name": "tower",
+    "features": ["on_a_b", "on_b_c", "clear_a", "clear_b", "clear_c", "hold_a", "hold_b", "free"],
     "initial_state": {"clear_a": 1, "clear_b": 1, "clear_c": 1, "free": 1},
     "actions": [
-        {"name": "pick_a", "effects": {"hold_a": 1, "clear_a": 0, "free": 0},
-         "condition": "clear_a == 1 and free == 1"},
-        {"name": "pick_b", "effects": {"hold_b": 1, "clear_b": 0, "free": 0},
-         "condition": "clear_b == 1 and free == 1"},
-        {"name": "put_a_b", "effects": {"on_a_b": 1, "clear_a": 1, "free": 1, "hold_a": 0, "clear_b": 0},
-         "condition": "hold_a == 1 and clear_b == 1"},
-        {"name": "put_b_c", "effects": {"on_b_c": 1, "clear_b": 1, "free": 1, "hold_b": 0, "clear_c": 0},
-         "condition": "hold_b == 1 and clear_c == 1"},
-        {"name": "drop_a", "effects": {"clear_a": 1, "free": 1, "hold_a": 0}, "condition": "hold_a == 1"},
-        {"name": "drop_b", "effects": {"clear_b": 1, "free": 1, "hold_b": 0}, "condition": "hold_b == 1"},
-        {"name": "lift_a_b", "effects": {"hold_a": 1, "clear_b": 1, "on_a_b": 0, "clear_a": 0, "free": 0},
-         "condition": "on_a_b == 1 and clear_a == 1 and free == 1"},
-        {"name": "lift_b_c", "effects": {"hold_b": 1, "clear_c": 1, "on_b_c": 0, "clear_b": 0, "free": 0},
-         "condition": "on_b_c == 1 and clear_b == 1 and free == 1"},
+        {
+            "name": "pick_a",
+            "effects": {"hold_a": 1, "clear_a": 0, "free": 0},
+            "condition": "clear_a == 1 and free == 1",
+        },
+        {
+            "name": "pick_b",
+            "effects": {"hold_b": 1, "clear_b": 0, "free": 0},
+            "condition": "clear_b == 1 and free == 1",
+        },
+        {
+            "name": "put_a_b",
+            "effects": {"on_a_b": 1, "clear_a": 1, "free": 1, "hold_a": 0, "clear_b": 0},
+            "condition": "hold_a == 1 and clear_b == 1",
+        },
+        {
+            "name": "put_b_c",
+            "effects": {"on_b_c": 1, "clear_b": 1, "free": 1, "hold_b": 0, "clear_c": 0},
+            "condition": "hold_b == 1 and clear_c == 1",
+        },
+        {
+            "name": "drop_a",
+            "effects": {"clear_a": 1, "free": 1, "hold_a": 0},
+            "condition": "hold_a == 1",
+        },
+        {
+            "name": "drop_b",
+            "effects": {"clear_b": 1, "free": 1, "hold_b": 0},
+            "condition": "hold_b == 1",
+        },
+        {
+            "name": "lift_a_b",
+            "effects": {"hold_a": 1, "clear_b": 1, "on_a_b": 0, "clear_a": 0, "free": 0},
+            "condition": "on_a_b == 1 and clear_a == 1 and free == 1",
+        },
+        {
+            "name": "lift_b_c",
+            "effects": {"hold_b": 1, "clear_c": 1, "on_b_c": 0, "clear_b": 0, "free": 0},
+            "condition": "on_b_c == 1 and clear_b == 1 and free == 1",
+        },
     ],
-    "noise": {"model": "none"}, "episode_length": 12, "goal": {"on_a_b": 1, "on_b_c": 1},
+    "noise": {"model": "none"},
+    "episode_length": 12,
+    "goal": {"on_a_b": 1, "on_b_c": 1},
 }
 
 
@@ -44,9 +74,18 @@ def true_model(world) -> ActionModel:  # noqa: ANN001
     iface = WorldInterface.of(world)
     from mep_ros.core.conditions import Unit
 
-    conds = [("all", [(world.feature_index[u.feature], u.value)
-                      for u in (a.condition.children if not isinstance(a.condition, Unit) else [a.condition])])
-             for a in world.actions]
+    conds = [
+        (
+            "all",
+            [
+                (world.feature_index[u.feature], u.value)
+                for u in (
+                    a.condition.children if not isinstance(a.condition, Unit) else [a.condition]
+                )
+            ],
+        )
+        for a in world.actions
+    ]
     return ActionModel.of(iface.effects, conds)
 
 
@@ -55,7 +94,9 @@ def test_plan_over_the_true_model_is_the_oracle_plan() -> None:
     steps = plan(true_model(w), w.initial_state, [(w.feature_index[f], v) for f, v in w.goal])
     assert steps is not None and len(steps) == len(shortest_plan(w)) == 4
     assert [w.actions[a].name for a in steps] == ["pick_b", "put_b_c", "pick_a", "put_a_b"]
-    lit, action = next_step(true_model(w), w.initial_state, [(w.feature_index[f], v) for f, v in w.goal])
+    lit, action = next_step(
+        true_model(w), w.initial_state, [(w.feature_index[f], v) for f, v in w.goal]
+    )
     assert w.actions[action].name == "pick_b" and lit == (w.feature_index["hold_b"], 1)
 
 
@@ -66,7 +107,8 @@ def test_unknown_conditions_are_never_planned_and_failures_are_avoided() -> None
     conds = list(m.conditions)
     conds[1] = ("unknown", ())  # pick_b never worked
     assert plan(ActionModel(m.effects, tuple(conds)), w.initial_state, goal) is None
-    # pick_b just failed from this very state: it is not planned from here again (no other plan exists)
+    # pick_b just failed from this very state: it is not planned from here again (no other plan
+    # exists)
     assert plan(m, w.initial_state, goal, avoid=[(1, w.initial_state)]) is None
     assert plan(m, w.initial_state, goal, avoid=[(1, w.initial_state + 1)]) is not None
 
@@ -89,17 +131,27 @@ def test_the_learner_reaches_a_goal_listed_against_its_order(tmp_path: Path) -> 
     import yaml
 
     wf.write_text(yaml.safe_dump(TOWER, sort_keys=False))
-    r = subprocess.run([*MEP, "library", "compare", str(lib), "--world", str(wf), "--json"],
-                       capture_output=True, text=True)
+    r = subprocess.run(
+        [*MEP, "library", "compare", str(lib), "--world", str(wf), "--json"],
+        capture_output=True,
+        text=True,
+    )
     assert r.returncode == 0, r.stderr
     out = json.loads(r.stdout)
-    assert (out["exact"], out["n_actions"], out["precision"], out["recall"]) == (c.exact, 8, c.precision, c.recall)
+    assert (out["exact"], out["n_actions"], out["precision"], out["recall"]) == (
+        c.exact,
+        8,
+        c.precision,
+        c.recall,
+    )
 
 
 def test_compare_counts_a_wrong_literal() -> None:
     w = world_from_dict(TOWER)
-    rows = [{"action": "pick_a", "form": "all", "literals": [["clear_a", 1], ["clear_c", 1]]},
-            {"action": "pick_b", "form": "all", "literals": [["clear_b", 1], ["free", 1]]}]
+    rows = [
+        {"action": "pick_a", "form": "all", "literals": [["clear_a", 1], ["clear_c", 1]]},
+        {"action": "pick_b", "form": "all", "literals": [["clear_b", 1], ["free", 1]]},
+    ]
     c = compare(rows, w)
     assert c.exact == 1  # pick_b; pick_a has a stand-in, the others are unknown
     assert c.both == 3 and c.precision == 3 / 4 and c.recall == 3 / 16

@@ -1,4 +1,5 @@
-"""The one settings validator (mep_ros.core.params): each rule, the one message shape, describe, checked dataclasses."""
+"""The one settings validator (mep_ros.core.params): each rule, the one message shape, describe,
+checked dataclasses."""
 
 from __future__ import annotations
 
@@ -32,9 +33,14 @@ def test_integer_rules():
     assert [s.check(v, "O.n") for v in (1, 3, 10)] == [1, 3, 10]
     for bad in (0, 11, True, 2.0, "3", None):
         assert not s.accepts(bad), bad
-    assert integer(0, "x", min=0).accepts(10 ** 30) and integer(0, "x").accepts(-5)
-    assert integer(0, "x", max=4).allowed() == "an integer <= 4" and integer(0, "x").allowed() == "an integer"
-    assert _refused(integer(1, "x", min=1, max=10), 2 ** 400).startswith("Owner.name: got an integer of 401 bits;")
+    assert integer(0, "x", min=0).accepts(10**30) and integer(0, "x").accepts(-5)
+    assert (
+        integer(0, "x", max=4).allowed() == "an integer <= 4"
+        and integer(0, "x").allowed() == "an integer"
+    )
+    assert _refused(integer(1, "x", min=1, max=10), 2**400).startswith(
+        "Owner.name: got an integer of 401 bits;"
+    )
 
 
 def test_number_rules_bounds_open_and_finite():
@@ -54,7 +60,9 @@ def test_flag_choice_and_text_rules():
     f = flag(True, "on")
     assert f.check(False, "O.n") is False and not f.accepts(1) and not f.accepts("true")
     c = choice("svm", ("svm", "logistic"), "model")
-    assert c.check("logistic", "O.n") == "logistic" and not c.accepts("tree") and not c.accepts(None)
+    assert (
+        c.check("logistic", "O.n") == "logistic" and not c.accepts("tree") and not c.accepts(None)
+    )
     assert c.allowed() == "one of 'svm', 'logistic'"
     empty = choice("", ("", "none"), "override")  # '' is a choice and shows as one
     assert empty.accepts("") and empty.allowed() == "one of '', 'none'"
@@ -63,12 +71,22 @@ def test_flag_choice_and_text_rules():
 
 
 def test_one_message_shape_names_owner_value_allowed_and_default():
-    assert _refused(number(0.5, "g", min=0.0, max=1.0), 1.5, "MepConfig.probe") == \
-        "MepConfig.probe: got 1.5; allowed: a number in [0.0, 1.0] (default 0.5)"
-    assert _refused(choice("a", ("a", "b"), "c"), "z", "world_sim.mode") == \
-        "world_sim.mode: got 'z'; allowed: one of 'a', 'b' (default 'a')"
-    assert _refused(flag(False, "f"), "yes") == "Owner.name: got 'yes'; allowed: true or false (default False)"
-    assert _refused(integer(None, "n", min=1, max=4096), 0) == "Owner.name: got 0; allowed: an integer in [1, 4096]"
+    assert (
+        _refused(number(0.5, "g", min=0.0, max=1.0), 1.5, "MepConfig.probe")
+        == "MepConfig.probe: got 1.5; allowed: a number in [0.0, 1.0] (default 0.5)"
+    )
+    assert (
+        _refused(choice("a", ("a", "b"), "c"), "z", "world_sim.mode")
+        == "world_sim.mode: got 'z'; allowed: one of 'a', 'b' (default 'a')"
+    )
+    assert (
+        _refused(flag(False, "f"), "yes")
+        == "Owner.name: got 'yes'; allowed: true or false (default False)"
+    )
+    assert (
+        _refused(integer(None, "n", min=1, max=4096), 0)
+        == "Owner.name: got 0; allowed: an integer in [1, 4096]"
+    )
     long = _refused(text("", "t"), ["x"] * 1000)
     assert long == "Owner.name: got a list of 1000 item(s); allowed: a string (default '')"
 
@@ -105,7 +123,10 @@ def test_settings_class_is_frozen_validated_and_keeps_its_own_rules():
     assert (d.n, d.rate, d.mode, d.on) == (2, 0.5, "a", True)
     with pytest.raises(dataclasses.FrozenInstanceError):
         d.n = 3  # type: ignore[misc]
-    with pytest.raises(ConfigError, match=r"^_Demo\.rate: got 2; allowed: a number in \[0\.0, 1\.0\] \(default 0\.5\)$"):
+    with pytest.raises(
+        ConfigError,
+        match=r"^_Demo\.rate: got 2; allowed: a number in \[0\.0, 1\.0\] \(default 0\.5\)$",
+    ):
         _Demo(rate=2)
     with pytest.raises(ConfigError, match=r"^_Demo\.n: got 0;"):
         dataclasses.replace(d, n=0)  # replace validates too
@@ -117,20 +138,39 @@ def test_settings_class_is_frozen_validated_and_keeps_its_own_rules():
 def test_describe_rows_and_from_mapping():
     rows = {r["name"]: r for r in describe(_Demo)}
     assert list(rows) == ["n", "rate", "mode", "on"]
-    assert rows["n"] == {"name": "n", "kind": "int", "default": 2, "allowed": "an integer >= 1", "doc": "count",
-                         "min": 1, "max": None, "choices": ()}
-    assert rows["rate"]["min"] == 0.0 and rows["rate"]["max"] == 1.0 and rows["mode"]["choices"] == ("a", "b")
+    assert rows["n"] == {
+        "name": "n",
+        "kind": "int",
+        "default": 2,
+        "allowed": "an integer >= 1",
+        "doc": "count",
+        "min": 1,
+        "max": None,
+        "choices": (),
+    }
+    assert (
+        rows["rate"]["min"] == 0.0
+        and rows["rate"]["max"] == 1.0
+        and rows["mode"]["choices"] == ("a", "b")
+    )
     assert from_mapping(_Demo, {"n": 4.0, "rate": 1}) == _Demo(n=4, rate=1.0)
-    with pytest.raises(ConfigError, match=r"^_Demo: unknown field\(s\) bogus; known: mode, n, on, rate$"):
+    with pytest.raises(
+        ConfigError, match=r"^_Demo: unknown field\(s\) bogus; known: mode, n, on, rate$"
+    ):
         from_mapping(_Demo, {"bogus": 1})
     with pytest.raises(ConfigError, match="expected a mapping, got list"):
         from_mapping(_Demo, [1])
 
 
 def test_check_all_for_function_arguments():
-    declared = {"nodes": integer(100, "features", min=1, max=4096), "lam": number(2.0, "rate", min=0.0, min_open=True)}
+    declared = {
+        "nodes": integer(100, "features", min=1, max=4096),
+        "lam": number(2.0, "rate", min=0.0, min_open=True),
+    }
     check_all("random_world_dict", declared, {"nodes": 10, "lam": 0.5})
-    with pytest.raises(ConfigError, match=r"^random_world_dict\.lam: got 0\.0; allowed: a number in \(0\.0, inf\)"):
+    with pytest.raises(
+        ConfigError, match=r"^random_world_dict\.lam: got 0\.0; allowed: a number in \(0\.0, inf\)"
+    ):
         check_all("random_world_dict", declared, {"nodes": 10, "lam": 0.0})
     assert [r["name"] for r in describe(declared)] == ["nodes", "lam"]
 
@@ -146,5 +186,8 @@ def test_the_package_settings_use_it():
         assert [r["name"] for r in rows] == [f.name for f in dataclasses.fields(cls)], cls
     assert DEEP_DEFAULTS == dataclasses.asdict(DeepOptions())
     assert MepConfig.describe() == describe(MepConfig)
-    with pytest.raises(ConfigError, match=r"^random_world_dict\.nodes: got 4097; allowed: an integer in \[1, 4096\]"):
+    with pytest.raises(
+        ConfigError,
+        match=r"^random_world_dict\.nodes: got 4097; allowed: an integer in \[1, 4096\]",
+    ):
         random_world_dict(4097, 0)

@@ -1,4 +1,5 @@
-"""PDDL problems as worlds: what the importer reads, grounds and refuses (``mep worlds import``), on files written here."""
+"""PDDL problems as worlds: what the importer reads, grounds and refuses (``mep worlds import``), on
+files written here."""
 
 from __future__ import annotations
 
@@ -49,8 +50,8 @@ PROBLEM = """
   (:goal (and (lit vault) (not (locked vault)))))
 """
 
-# PDDLGym's conventions: action predicates named in a comment, :goal before :init, a numeric problem name,
-# no :requirements
+# PDDLGym's conventions: action predicates named in a comment, :goal before :init, a numeric problem
+# name, no :requirements
 GYM_DOMAIN = """
 (define (domain gym)
   (:types block)
@@ -83,15 +84,29 @@ def test_typed_domain_with_constants_negation_equality_and_quantifiers(tmp_path:
     feats = set(data["features"])
     # static atoms folded: link, keyfor never change; has_k2 is reachable (take k2)
     assert not any(f.startswith(("link", "keyfor")) for f in feats)
-    assert {"at_hall", "at_study", "at_vault", "locked_vault", "has_k1", "has_k2", "lit_vault"} <= feats
+    assert {
+        "at_hall",
+        "at_study",
+        "at_vault",
+        "locked_vault",
+        "has_k1",
+        "has_k2",
+        "lit_vault",
+    } <= feats
     names = {a["name"] for a in data["actions"]}
     assert "go_hall_hall" not in names  # (not (= ?from ?to))
     assert "go_hall_vault" not in names  # no link: pruned while binding
     go = next(a for a in data["actions"] if a["name"] == "go_study_vault")
-    assert go["effects"] == {"at_vault": 1, "seen_vault": 1, "at_study": 0}  # the first add effect acts
+    assert go["effects"] == {
+        "at_vault": 1,
+        "seen_vault": 1,
+        "at_study": 0,
+    }  # the first add effect acts
     assert "locked_vault == 0" in str(go["condition"])  # a negative precondition
     light = next(a for a in data["actions"] if a["name"] == "light_vault")
-    assert "has_k1 == 1" in str(light["condition"]) and "has_k2 == 1" in str(light["condition"])  # forall
+    assert "has_k1 == 1" in str(light["condition"]) and "has_k2 == 1" in str(
+        light["condition"]
+    )  # forall
     unlock = next(a for a in data["actions"] if a["name"] == "unlock_k1_vault")
     assert "at_study == 1" in str(unlock["condition"])  # exists, grounded over the linked places
     assert data["goal"] == {"lit_vault": 1, "locked_vault": 0}
@@ -105,20 +120,35 @@ def test_typed_domain_with_constants_negation_equality_and_quantifiers(tmp_path:
 
 
 def test_pddlgym_conventions(tmp_path: Path) -> None:
-    world = load_pddl_world(write(tmp_path, "gym.pddl", GYM_DOMAIN), write(tmp_path, "7.pddl", GYM_PROBLEM))
+    world = load_pddl_world(
+        write(tmp_path, "gym.pddl", GYM_DOMAIN), write(tmp_path, "7.pddl", GYM_PROBLEM)
+    )
     assert world.name == "gym_7"  # file stems: a numeric problem name is fine
-    assert not any(f.startswith(("pick", "put")) for f in world.features)  # action predicates are the choice
+    assert not any(
+        f.startswith(("pick", "put")) for f in world.features
+    )  # action predicates are the choice
     assert len(shortest_plan(world)) == 4  # pick b, put b c, pick a, put a b
-    with pytest.raises(PddlError, match="never"):  # read as plain PDDL, no action is ever applicable
+    with pytest.raises(
+        PddlError, match="never"
+    ):  # read as plain PDDL, no action is ever applicable
         import_world(tmp_path / "gym.pddl", tmp_path / "7.pddl", action_predicates="none")
 
 
 REFUSED = [
     ("(:action a :parameters () :precondition () :effect (when (p) (q)))", "conditional effects"),
     ("(:action a :parameters () :precondition () :effect (increase (total) 1))", "numeric effects"),
-    ("(:action a :parameters () :precondition () :effect (probabilistic 0.5 (q)))", "probabilistic effects"),
-    ("(:functions (total)) (:action a :parameters () :precondition () :effect (q))", "numeric fluents"),
-    ("(:derived (r) (p)) (:action a :parameters () :precondition () :effect (q))", "derived predicates"),
+    (
+        "(:action a :parameters () :precondition () :effect (probabilistic 0.5 (q)))",
+        "probabilistic effects",
+    ),
+    (
+        "(:functions (total)) (:action a :parameters () :precondition () :effect (q))",
+        "numeric fluents",
+    ),
+    (
+        "(:derived (r) (p)) (:action a :parameters () :precondition () :effect (q))",
+        "derived predicates",
+    ),
 ]
 
 
@@ -133,9 +163,13 @@ def test_refused_constructs_name_file_and_construct(tmp_path: Path, body: str, w
 
 
 def test_refused_goals_and_broken_files(tmp_path: Path) -> None:
-    dom = write(tmp_path, "d.pddl", "(define (domain x) (:predicates (p) (q) (r) (s)) "
-                                    "(:action a :parameters () :precondition (p) :effect (q)) "
-                                    "(:action b :parameters () :precondition (p) :effect (r)))")
+    dom = write(
+        tmp_path,
+        "d.pddl",
+        "(define (domain x) (:predicates (p) (q) (r) (s)) "
+        "(:action a :parameters () :precondition (p) :effect (q)) "
+        "(:action b :parameters () :precondition (p) :effect (r)))",
+    )
     cases = {
         "(:goal (or (q) (r)))": "disjunctive goal",
         "(:goal (s))": "no plan reaches the goal",
@@ -153,16 +187,39 @@ def test_refused_goals_and_broken_files(tmp_path: Path) -> None:
 def test_cli_writes_a_world_file_and_writes_nothing_on_refusal(tmp_path: Path) -> None:
     d, p = write(tmp_path, "d.pddl", DOMAIN), write(tmp_path, "p.pddl", PROBLEM)
     out = tmp_path / "w.yaml"
-    r = subprocess.run([*MEP, "worlds", "import", str(d), str(p), "--out", str(out),
-                        "--noise", "0.05", "--episode-factor", "2"], capture_output=True, text=True)
+    r = subprocess.run(
+        [
+            *MEP,
+            "worlds",
+            "import",
+            str(d),
+            str(p),
+            "--out",
+            str(out),
+            "--noise",
+            "0.05",
+            "--episode-factor",
+            "2",
+        ],
+        capture_output=True,
+        text=True,
+    )
     assert r.returncode == 0, r.stderr
     w = load_world(out)
     assert (w.noise.model, w.noise.p) == ("single_flip", 0.05) and w.episode_length == 12
     assert w.pddl["actions"]["light_vault"] == "(light vault)"
-    bad = write(tmp_path, "bad.pddl", DOMAIN.replace("(:effect (lit ?p))", "(:effect (when (at ?p) (lit ?p)))")
-                .replace(":effect (lit ?p)))", ":effect (when (at ?p) (lit ?p))))"))
+    bad = write(
+        tmp_path,
+        "bad.pddl",
+        DOMAIN.replace("(:effect (lit ?p))", "(:effect (when (at ?p) (lit ?p)))").replace(
+            ":effect (lit ?p)))", ":effect (when (at ?p) (lit ?p))))"
+        ),
+    )
     out2 = tmp_path / "never.yaml"
-    r = subprocess.run([*MEP, "worlds", "import", str(bad), str(p), "--out", str(out2)],
-                       capture_output=True, text=True)
+    r = subprocess.run(
+        [*MEP, "worlds", "import", str(bad), str(p), "--out", str(out2)],
+        capture_output=True,
+        text=True,
+    )
     assert r.returncode == 1 and not out2.exists()
     assert r.stderr.strip().count("\n") == 0 and "conditional effects" in r.stderr

@@ -1,4 +1,5 @@
-"""Tests of learned preconditions, precondition repair, and propose == execute, through the public API."""
+"""Tests of learned preconditions, precondition repair, and propose == execute, through the public
+API."""
 
 from __future__ import annotations
 
@@ -58,9 +59,17 @@ def test_condition_with_a_negative_literal():
 
 # --------------------------------------------------------------------------- through the agent
 def _world(actions, features, goal, noise=0.0):
-    return world_from_dict({"version": 1, "name": "t", "features": features, "actions": actions,
-                            "noise": {"model": "single_flip" if noise else "none", "p": noise},
-                            "episode_length": 30, "goal": goal})
+    return world_from_dict(
+        {
+            "version": 1,
+            "name": "t",
+            "features": features,
+            "actions": actions,
+            "noise": {"model": "single_flip" if noise else "none", "p": noise},
+            "episode_length": 30,
+            "goal": goal,
+        }
+    )
 
 
 def _trained(world, steps=600, seed=0, config=None):
@@ -72,15 +81,24 @@ def _trained(world, steps=600, seed=0, config=None):
 
 
 def _conds(ag):
-    return {c["action"]: (c["form"], sorted(map(tuple, c["literals"]))) for c in ag.snapshot()["conditions"]}
+    return {
+        c["action"]: (c["form"], sorted(map(tuple, c["literals"])))
+        for c in ag.snapshot()["conditions"]
+    }
 
 
 def test_agent_learns_conditions_from_observed_transitions():
-    w = _world([{"name": "get_a", "effects": {"a": 1}}, {"name": "get_b", "effects": {"b": 1}},
-                {"name": "make_c", "effects": {"c": 1}, "condition": "a == 1 and b == 1"},
-                {"name": "make_d", "effects": {"d": 1}, "condition": "a == 1 or b == 1"},
-                {"name": "make_e", "effects": {"e": 1}, "condition": "c == 1 and d == 0"}],
-               ["a", "b", "c", "d", "e"], {"e": 1})
+    w = _world(
+        [
+            {"name": "get_a", "effects": {"a": 1}},
+            {"name": "get_b", "effects": {"b": 1}},
+            {"name": "make_c", "effects": {"c": 1}, "condition": "a == 1 and b == 1"},
+            {"name": "make_d", "effects": {"d": 1}, "condition": "a == 1 or b == 1"},
+            {"name": "make_e", "effects": {"e": 1}, "condition": "c == 1 and d == 0"},
+        ],
+        ["a", "b", "c", "d", "e"],
+        {"e": 1},
+    )
     ag = MepAgent(LocalPort(w).interface, MepConfig(), 0)
     rng = random.Random(0)
     for _ in range(400):  # transitions someone else caused, from random states
@@ -100,10 +118,15 @@ def test_agent_learns_conditions_from_observed_transitions():
 
 def _consuming_world():
     """make_b uses up a; make_g needs a and b: from nothing, b must be made before a."""
-    return _world([{"name": "get_a", "effects": {"a": 1}},
-                   {"name": "make_b", "effects": {"b": 1, "a": 0}, "condition": "a == 1"},
-                   {"name": "make_g", "effects": {"g": 1}, "condition": "a == 1 and b == 1"}],
-                  ["a", "b", "g"], {"g": 1})
+    return _world(
+        [
+            {"name": "get_a", "effects": {"a": 1}},
+            {"name": "make_b", "effects": {"b": 1, "a": 0}, "condition": "a == 1"},
+            {"name": "make_g", "effects": {"g": 1}, "condition": "a == 1 and b == 1"},
+        ],
+        ["a", "b", "g"],
+        {"g": 1},
+    )
 
 
 def test_repair_orders_prerequisites_under_consumption():
@@ -124,8 +147,15 @@ def test_repair_orders_prerequisites_under_consumption():
 
 def test_a_repair_that_undoes_a_needed_feature_is_not_built():
     """get_a clears b and get_b clears a: no order gives both, so no repaired arm is built."""
-    w = _world([{"name": "get_a", "effects": {"a": 1, "b": 0}}, {"name": "get_b", "effects": {"b": 1, "a": 0}},
-                {"name": "make_g", "effects": {"g": 1}, "condition": "a == 1 and b == 1"}], ["a", "b", "g"], {"g": 1})
+    w = _world(
+        [
+            {"name": "get_a", "effects": {"a": 1, "b": 0}},
+            {"name": "get_b", "effects": {"b": 1, "a": 0}},
+            {"name": "make_g", "effects": {"g": 1}, "condition": "a == 1 and b == 1"},
+        ],
+        ["a", "b", "g"],
+        {"g": 1},
+    )
     ag, _ = _trained(w, steps=300)
     d = ag.propose("g_to_1", 0b000, greedy=True)
     assert d.reason != "repair"
@@ -174,11 +204,17 @@ def test_on_step_and_budget():
 def test_variants_and_validation_messages():
     assert VARIANTS["mep_plus"] == MepConfig() and VARIANTS["mep"] == MepConfig.paper()
     assert MepConfig().conditions and not MepConfig.paper().conditions
-    with pytest.raises(ConfigError, match=r"MepConfig\.probe: got 1\.5; allowed: a number in \[0\.0, 1\.0\]"):
+    with pytest.raises(
+        ConfigError, match=r"MepConfig\.probe: got 1\.5; allowed: a number in \[0\.0, 1\.0\]"
+    ):
         MepConfig(probe=1.5)
-    with pytest.raises(ConfigError, match=r"repair_max: got 0; allowed: an integer >= 1 \(default 6\)"):
+    with pytest.raises(
+        ConfigError, match=r"repair_max: got 0; allowed: an integer >= 1 \(default 6\)"
+    ):
         MepConfig(repair_max=0)
-    with pytest.raises(ConfigError, match="success_model: got 'forest'; allowed: one of 'svm', 'logistic', 'beta'"):
+    with pytest.raises(
+        ConfigError, match="success_model: got 'forest'; allowed: one of 'svm', 'logistic', 'beta'"
+    ):
         MepConfig(success_model="forest")
     names = {d["name"] for d in MepConfig.describe()}
     assert {"conditions", "repair", "probe", "protect_repairs"} <= names
@@ -188,12 +224,19 @@ def test_deep_worlds_have_8_to_20_step_plans():
     for seed in range(4):
         d, n = deep_world_dict(seed)
         assert 8 <= n <= 20 and f"oracle plan {n} steps" in d["description"]
-        assert any(len(a.get("effects", {})) > 1 for a in d["actions"]) or seed  # consuming effects occur
+        assert (
+            any(len(a.get("effects", {})) > 1 for a in d["actions"]) or seed
+        )  # consuming effects occur
     d, n = deep_world_dict(0, depth=3, min_plan=1, max_plan=100, consume=0.0, irrelevant=0)
     assert all(len(a["effects"]) == 1 for a in d["actions"])
-    with pytest.raises(ConfigError, match=r"^DeepOptions\.depth: got 0; allowed: an integer in \[1, 64\] \(default 6\)$"):
+    with pytest.raises(
+        ConfigError,
+        match=r"^DeepOptions\.depth: got 0; allowed: an integer in \[1, 64\] \(default 6\)$",
+    ):
         deep_world_dict(0, depth=0)
-    with pytest.raises(ConfigError, match=r"^DeepOptions\.max_plan: got 4; allowed: an integer >= min_plan \(5\)$"):
+    with pytest.raises(
+        ConfigError, match=r"^DeepOptions\.max_plan: got 4; allowed: an integer >= min_plan \(5\)$"
+    ):
         deep_world_dict(0, min_plan=5, max_plan=4)
 
 
@@ -213,7 +256,8 @@ def test_library_keeps_conditions_and_show_prints_them(tmp_path, capsys):
 
 
 def test_consumed_features_are_the_presumed_condition_until_the_data_speak():
-    """An action that uses up features 0 and 1 (effects f0 := 0, f1 := 0, f2 := 1) is presumed to need them."""
+    """An action that uses up features 0 and 1 (effects f0 := 0, f1 := 0, f2 := 1) is presumed to
+    need them."""
 
     effects = [[(0, 1)], [(1, 1)], [(2, 1), (0, 0), (1, 0)], [(3, 1)]]
     p = Preconditions(effects, 4, consumed_prior=True)
@@ -222,13 +266,17 @@ def test_consumed_features_are_the_presumed_condition_until_the_data_speak():
     assert p.open_at(2, 0b0000)  # a presumption, not evidence: its outcome is still open everywhere
     assert Preconditions(effects, 4).condition(2).form == "unknown"  # off: nothing is presumed
     assert p.condition(3).form == "unknown"  # consumes nothing: nothing presumed
-    p.observe(2, 0b0001, 0b0001)  # a failure where the presumption does not hold: consistent with it
+    p.observe(
+        2, 0b0001, 0b0001
+    )  # a failure where the presumption does not hold: consistent with it
     assert p.condition(2).literals == ((0, 1), (1, 1))
     p.observe(2, 0b1011, 0b1011)  # failures where it holds refute it (beyond the noise share)
     p.observe(2, 0b0011, 0b0011)
     assert p.condition(2).form == "unknown"
     q = Preconditions(effects, 4, consumed_prior=True)
-    for _ in range(3):  # successes: the data's fit replaces the presumption (here: only feature 3 matters)
+    for _ in range(
+        3
+    ):  # successes: the data's fit replaces the presumption (here: only feature 3 matters)
         q.observe(2, 0b1000, 0b1100)
         q.observe(2, 0b0000, 0b0000)
     c = q.condition(2)
@@ -236,12 +284,21 @@ def test_consumed_features_are_the_presumed_condition_until_the_data_speak():
 
 
 def test_the_consumed_prior_carries_mining_v2_at_300_steps():
-    """MiningV2's deep actions rarely work within 300 steps; presuming their consumed ingredients reaches the goal."""
+    """MiningV2's deep actions rarely work within 300 steps; presuming their consumed ingredients
+    reaches the goal."""
     from mep_ros.core.learner.method import MepMethod
 
     world = load_world("mining_v2")
-    wins = {on: sum(MepMethod("x", MepConfig(train_steps=300, consumed_prior=on)).run(world.copy(), seed)
-                    .status.value == "success" for seed in range(10)) for on in (True, False)}
+    wins = {
+        on: sum(
+            MepMethod("x", MepConfig(train_steps=300, consumed_prior=on))
+            .run(world.copy(), seed)
+            .status.value
+            == "success"
+            for seed in range(10)
+        )
+        for on in (True, False)
+    }
     assert wins[True] >= 9 and wins[True] > wins[False], wins
 
 
@@ -249,14 +306,19 @@ def test_library_show_marks_a_presumed_condition():
     from mep_ros.core.learner.library_views import format_conditions
 
     world = load_world("mining_v2")
-    out = format_conditions(MepAgent(LocalPort(world.copy()).interface, MepConfig(), 0), ["make_necklace"])
-    assert "presumed ALL of diamond=1, gold=1 (what it consumes)" in out and "0 successes" in out, out
+    out = format_conditions(
+        MepAgent(LocalPort(world.copy()).interface, MepConfig(), 0), ["make_necklace"]
+    )
+    assert "presumed ALL of diamond=1, gold=1 (what it consumes)" in out and "0 successes" in out, (
+        out
+    )
 
 
 def test_reachable_ties_name_a_feature_the_learner_has_seen_set():
-    """Action 3 worked once, at {f0, f2}, and failed at {}: f0 and f2 explain that alike. Plain ties take the
-    lowest index (f0); with reachable_ties, f2, which action 2 was seen to set (f0 only ever came on by noise).
-    A refresh refits a condition whose preference moved since its fit, so a saved library decides alike."""
+    """Action 3 worked once, at {f0, f2}, and failed at {}: f0 and f2 explain that alike. Plain ties
+    take the lowest index (f0); with reachable_ties, f2, which action 2 was seen to set (f0 only
+    ever came on by noise). A refresh refits a condition whose preference moved since its fit, so a
+    saved library decides alike."""
     effects = [[(i, 1)] for i in range(4)]
 
     def learner(reachable_ties):
@@ -267,7 +329,9 @@ def test_reachable_ties_name_a_feature_the_learner_has_seen_set():
 
     assert learner(False).condition(3).literals == ((0, 1),)
     p = learner(True)
-    assert p.reachable() == 0b1000 and p.condition(3).literals == ((0, 1),)  # only f3 seen set: the plain tie
+    assert p.reachable() == 0b1000 and p.condition(3).literals == (
+        (0, 1),
+    )  # only f3 seen set: the plain tie
     p.observe(2, 0b0000, 0b0100)
     assert p.reachable() == 0b1100
     p.refresh()

@@ -1,4 +1,5 @@
-"""The race-free file layer: no symlink followed at any component, odd files refused without blocking, cancellable reads."""
+"""The race-free file layer: no symlink followed at any component, odd files refused without
+blocking, cancellable reads."""
 
 from __future__ import annotations
 
@@ -16,10 +17,14 @@ def test_an_opened_folder_keeps_writes_inside_when_its_path_is_swapped(tmp_path)
     (tmp_path / "out").mkdir()
     root = open_root(str(tmp_path / "a"))
     fd = open_dir(root, ["libs"], "x")
-    os.rename(tmp_path / "a" / "libs", tmp_path / "a" / "parked")  # the path now names a symlink to outside
+    os.rename(
+        tmp_path / "a" / "libs", tmp_path / "a" / "parked"
+    )  # the path now names a symlink to outside
     (tmp_path / "a" / "libs").symlink_to(tmp_path / "out")
     write_atomic(fd, "lib.json", b"{}", "x")
-    assert (tmp_path / "a" / "parked" / "lib.json").read_bytes() == b"{}" and list((tmp_path / "out").iterdir()) == []
+    assert (tmp_path / "a" / "parked" / "lib.json").read_bytes() == b"{}" and list(
+        (tmp_path / "out").iterdir()
+    ) == []
     with pytest.raises(PathError, match=r"'libs' is a symbolic link \(not followed\)"):
         open_dir(root, ["libs"], "x")
     with pytest.raises(PathError, match="a/libs' is a symbolic link"):
@@ -36,7 +41,12 @@ def test_odd_files_are_refused_without_blocking(tmp_path):
     fd = open_root(str(tmp_path))
     dev = open_root("/dev")
     try:
-        for name, why in (("fifo", "a FIFO"), ("dir", "a folder"), ("link", "symbolic link"), ("big", "1000 bytes")):
+        for name, why in (
+            ("fifo", "a FIFO"),
+            ("dir", "a folder"),
+            ("link", "symbolic link"),
+            ("big", "1000 bytes"),
+        ):
             with pytest.raises(PathError, match=why):
                 read_regular(fd, name, 100, name)
         with pytest.raises(PathError, match="a character device"):
@@ -61,6 +71,7 @@ def test_a_read_is_cancelled_between_chunks(tmp_path, monkeypatch):
         if len(calls) == 3:
             stop.set()
         return stop.is_set()
+
     try:
         with pytest.raises(CancelledError, match="reading cancelled"):
             read_regular(fd, "f", 1 << 20, "f", cancelled=cancelled)
@@ -85,4 +96,7 @@ def test_the_path_forms_of_the_atomic_write_leave_the_old_file_or_the_new_one(tm
     assert [p.read_text() for p in written] == ["a", "b"]
     with pytest.raises(OSError):
         atomic_write_all({tmp_path / "d" / "a.txt": "A", tmp_path / "d" / "b.txt" / "x": "B"})
-    assert (tmp_path / "d" / "a.txt").read_text() == "a" and sorted(os.listdir(tmp_path / "d")) == ["a.txt", "b.txt"]
+    assert (tmp_path / "d" / "a.txt").read_text() == "a" and sorted(os.listdir(tmp_path / "d")) == [
+        "a.txt",
+        "b.txt",
+    ]

@@ -1,4 +1,5 @@
-"""Train until learned never stops while the learned model plans no way to the goal from where episodes start."""
+"""Train until learned never stops while the learned model plans no way to the goal from where
+episodes start."""
 
 from __future__ import annotations
 
@@ -6,17 +7,20 @@ from mep_ros.core.learner import MepAgent, MepConfig
 from mep_ros.core.port import LocalPort, WorldInterface
 from mep_ros.core.world_file import world_from_dict
 
-# 'seal' (the goal) consumes 'wax', so before it ever works its condition is presumed (wax == 1); it really
-# needs 'key', which no action sets: it never works, and the model is never learned
+# 'seal' (the goal) consumes 'wax', so before it ever works its condition is presumed (wax == 1); it
+# really needs 'key', which no action sets: it never works, and the model is never learned
 LOCKED = {
-    "name": "locked", "features": ["wax", "key", "seal", "lamp"],
+    "name": "locked",
+    "features": ["wax", "key", "seal", "lamp"],
     "actions": [
         {"name": "melt", "effects": {"wax": 1}},
         {"name": "light", "effects": {"lamp": 1}, "condition": "wax == 1"},
         {"name": "dim", "effects": {"lamp": 0}},
         {"name": "seal_it", "effects": {"seal": 1, "wax": 0}, "condition": "key == 1 and wax == 1"},
     ],
-    "noise": {"model": "none"}, "episode_length": 10, "goal": {"seal": 1},
+    "noise": {"model": "none"},
+    "episode_length": 10,
+    "goal": {"seal": 1},
 }
 
 

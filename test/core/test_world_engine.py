@@ -49,7 +49,9 @@ def test_table1_edge_counts():
     assert sum(not features_of(a.condition) for a in rnd.actions) == 15  # roots
 
 
-@pytest.mark.parametrize("name,length", [("mining", 13), ("mining_v2", 15), ("baking", 24), ("random", 3)])
+@pytest.mark.parametrize(
+    "name,length", [("mining", 13), ("mining_v2", 15), ("baking", 24), ("random", 3)]
+)
 def test_shortest_plans(name, length):
     w = load_world(name)
     plan = shortest_plan(w)
@@ -129,7 +131,8 @@ def _flip_counts(world, steps, seed):
 
 
 def test_single_flip_rate():
-    """p = 0.05: 100k steps flip 5,000 ± 4 sigma (sigma ~ 69), never more than one, never the acting feature."""
+    """p = 0.05: 100k steps flip 5,000 ± 4 sigma (sigma ~ 69), never more than one, never the acting
+    feature."""
     w = load_world("mining")
     n = 100_000
     flips, multi, prim = _flip_counts(w, n, seed=5)
@@ -201,7 +204,12 @@ def test_round_trip_world_dict():
         assert w2.features == w.features and w2.goal == w.goal and w2.curriculum == w.curriculum
         for a, b in zip(w.actions, w2.actions):
             assert (a.name, a.dnf, a.effect.set_mask, a.effect.clear_mask, a.primary) == (
-                b.name, b.dnf, b.effect.set_mask, b.effect.clear_mask, b.primary)
+                b.name,
+                b.dnf,
+                b.effect.set_mask,
+                b.effect.clear_mask,
+                b.primary,
+            )
 
 
 def test_generator_seeded_and_acyclic():
@@ -209,7 +217,9 @@ def test_generator_seeded_and_acyclic():
     assert [x.dnf for x in a.actions] == [x.dnf for x in b.actions]
     assert [x.dnf for x in a.actions] != [x.dnf for x in c.actions]
     assert a.dag  # generated worlds are validated acyclic
-    assert shortest_plan(a)  # the last node is reachable (node 0 has no condition; OR keeps it reachable)
+    assert shortest_plan(
+        a
+    )  # the last node is reachable (node 0 has no condition; OR keeps it reachable)
 
 
 def test_unknown_names():

@@ -20,7 +20,11 @@ BASE = {
     "actions": [
         {"name": "get_a", "effects": {"a": 1}},
         {"name": "make_b", "effects": {"b": 1}, "condition": "a == 1"},
-        {"name": "make_c", "effects": {"c": 1, "a": 0}, "condition": {"all": ["a == 1", {"any": ["b == 1", "c == 1"]}]}},
+        {
+            "name": "make_c",
+            "effects": {"c": 1, "a": 0},
+            "condition": {"all": ["a == 1", {"any": ["b == 1", "c == 1"]}]},
+        },
     ],
     "episode_length": 10,
     "goal": {"c": 1},
@@ -58,7 +62,11 @@ def test_base_loads():
         (("features",), ["a", "a"], r"features\[1\]: duplicate feature name 'a'"),
         (("features",), ["a", "2b"], r"features\[1\]: expected a name"),
         (("actions", 1, "name"), "get_a", "action 'get_a'.name: duplicate action name"),
-        (("actions", 1, "condition"), "wod == 1", r"action 'make_b'\.condition: unknown feature 'wod'"),
+        (
+            ("actions", 1, "condition"),
+            "wod == 1",
+            r"action 'make_b'\.condition: unknown feature 'wod'",
+        ),
         (("actions", 1, "condition"), "a === 1", r"action 'make_b'\.condition: .*"),
         (("actions", 1, "condition"), "a == 1 and", "unexpected end of expression"),
         (("actions", 1, "condition"), "(a == 1", "missing"),
@@ -116,10 +124,14 @@ def test_not_a_mapping_and_binary_file(tmp_path):
 
 
 def test_unsafe_yaml_tags_refused():
-    with pytest.raises(WorldFileError,
-                       match=r"evil\.yaml: line 1, column 7: tag '.*python/object/apply:os.system' is not allowed"):
+    with pytest.raises(
+        WorldFileError,
+        match=r"evil\.yaml: line 1, column 7: tag '.*python/object/apply:os.system' is not allowed",
+    ):
         world_from_text("name: !!python/object/apply:os.system ['echo hi']\n", "evil.yaml")
-    with pytest.raises(WorldFileError, match="invalid YAML"):  # a tagged scalar: no safe constructor for it
+    with pytest.raises(
+        WorldFileError, match="invalid YAML"
+    ):  # a tagged scalar: no safe constructor for it
         world_from_text("name: !!python/name:os.system x\n", "evil.yaml")
 
 
@@ -136,8 +148,16 @@ def test_comparison_operators():
     idx = {"a": 0}
     from mep_ros.core.conditions import compile_dnf, dnf_holds
 
-    for text, ok0, ok1 in [("a == 1", 0, 1), ("a != 1", 1, 0), ("a < 1", 1, 0), ("a <= 0", 1, 0),
-                           ("a > 0", 0, 1), ("a >= 1", 0, 1), ("a >= 0", 1, 1), ("a > 1", 0, 0)]:
+    for text, ok0, ok1 in [
+        ("a == 1", 0, 1),
+        ("a != 1", 1, 0),
+        ("a < 1", 1, 0),
+        ("a <= 0", 1, 0),
+        ("a > 0", 0, 1),
+        ("a >= 1", 0, 1),
+        ("a >= 0", 1, 1),
+        ("a > 1", 0, 0),
+    ]:
         dnf = compile_dnf(parse_expression(text), idx)
         assert (dnf_holds(dnf, 0), dnf_holds(dnf, 1)) == (bool(ok0), bool(ok1)), text
 
@@ -150,21 +170,48 @@ def test_deep_nesting_is_an_error_not_a_crash():
 
 
 # --------------------------------------------------------------------------- fuzzing
-yaml_scalars = st.one_of(st.none(), st.booleans(), st.integers(-3, 3), st.text(max_size=12),
-                         st.sampled_from(["a == 1", "b", "toggle", "a == 1 or (", "all", "any"]))
+yaml_scalars = st.one_of(
+    st.none(),
+    st.booleans(),
+    st.integers(-3, 3),
+    st.text(max_size=12),
+    st.sampled_from(["a == 1", "b", "toggle", "a == 1 or (", "all", "any"]),
+)
 yaml_values = st.recursive(
     yaml_scalars,
-    lambda kids: st.one_of(st.lists(kids, max_size=4),
-                           st.dictionaries(st.sampled_from(["all", "any", "a", "b", "name", "effects", "condition"])
-                                           | st.text(max_size=6), kids, max_size=4)),
+    lambda kids: st.one_of(
+        st.lists(kids, max_size=4),
+        st.dictionaries(
+            st.sampled_from(["all", "any", "a", "b", "name", "effects", "condition"])
+            | st.text(max_size=6),
+            kids,
+            max_size=4,
+        ),
+    ),
     max_leaves=20,
 )
 
 
 @settings(max_examples=400, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(st.sampled_from([("name",), ("features",), ("actions",), ("actions", 1), ("actions", 1, "condition"),
-                        ("actions", 1, "effects"), ("goal",), ("noise",), ("episode_length",), ("curriculum",),
-                        ("initial_state",), ("version",)]), yaml_values)
+@given(
+    st.sampled_from(
+        [
+            ("name",),
+            ("features",),
+            ("actions",),
+            ("actions", 1),
+            ("actions", 1, "condition"),
+            ("actions", 1, "effects"),
+            ("goal",),
+            ("noise",),
+            ("episode_length",),
+            ("curriculum",),
+            ("initial_state",),
+            ("version",),
+        ]
+    ),
+    yaml_values,
+)
 def test_fuzz_structured(path, value):
     """Any field replaced by any YAML value: loads, or raises a MepError with a message."""
     try:

@@ -1,4 +1,5 @@
-"""World.step (written out flat for speed) makes the same transitions as World.simulate on the world's generator."""
+"""World.step (written out flat for speed) makes the same transitions as World.simulate on the
+world's generator."""
 
 from __future__ import annotations
 
@@ -10,7 +11,9 @@ from mep_ros.core.world import Noise
 from mep_ros.core.world_file import builtin_worlds, load_world
 
 
-@pytest.mark.parametrize("noise", [None, Noise("independent_flip", 0.05), Noise("none"), Noise("single_flip", 0.5)])
+@pytest.mark.parametrize(
+    "noise", [None, Noise("independent_flip", 0.05), Noise("none"), Noise("single_flip", 0.5)]
+)
 @pytest.mark.parametrize("name", sorted(builtin_worlds()))
 def test_step_matches_simulate(name, noise):
     w = load_world(name) if noise is None else load_world(name).with_noise(noise)

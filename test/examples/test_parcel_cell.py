@@ -1,9 +1,11 @@
-"""The parcel demo cell's physics (examples/parcel_robot.py, no ROS): its goal needs 7 steps, and its world file agrees.
+"""The parcel demo cell's physics (examples/parcel_robot.py, no ROS): its goal needs 7 steps, and
+its world file agrees.
 
-A breadth-first search over the cell's hidden state (failures and noise off) finds no plan shorter than
-the documented 7-step ``PLAN``, which reaches the goal as the robot file reads the sensors; the
+A breadth-first search over the cell's hidden state (failures and noise off) finds no plan shorter
+than the documented 7-step ``PLAN``, which reaches the goal as the robot file reads the sensors; the
 in-process world file (``test/examples/data/parcel_world.yaml``) has the same interface as the robot
-file, the same shortest plan, and the same successor as the cell for every action in every reachable state.
+file, the same shortest plan, and the same successor as the cell for every action in every reachable
+state.
 """
 
 from __future__ import annotations
@@ -21,8 +23,15 @@ from ..kit.paths import EXAMPLES, REPO, load_file
 
 PARCEL = REPO / "config" / "robots" / "parcel.yaml"
 WORLD = Path(__file__).resolve().parent / "data" / "parcel_world.yaml"
-READINGS = {"door_closed": "door_closed", "parcel_on_belt": "belt_load", "parcel_at_scanner": "beam",
-            "label_read": "code", "diverter_to_cart": "diverter", "cart_docked": "cart_x", "parcel_in_cart": "cart_weight"}
+READINGS = {
+    "door_closed": "door_closed",
+    "parcel_on_belt": "belt_load",
+    "parcel_at_scanner": "beam",
+    "label_read": "code",
+    "diverter_to_cart": "diverter",
+    "cart_docked": "cart_x",
+    "parcel_in_cart": "cart_weight",
+}
 
 
 m = load_file(EXAMPLES / "parcel_robot.py")
@@ -34,10 +43,19 @@ def _call(cell: Any, name: str) -> None:
         start = cell.start_move(target)
         if start is not None:
             cell.move_step(target, start, 1.0)
-    {"close_door": lambda: cell.door(True), "open_door": lambda: cell.door(False), "release_parcel": cell.release,
-     "advance_belt": cell.advance, "read_label": cell.read, "divert_to_cart": lambda: cell.divert(True),
-     "divert_to_reject": lambda: cell.divert(False), "dock_cart": lambda: move(m.DOCKED),
-     "park_cart": lambda: move(m.PARKED), "push_parcel": cell.push}[name]()
+
+    {
+        "close_door": lambda: cell.door(True),
+        "open_door": lambda: cell.door(False),
+        "release_parcel": cell.release,
+        "advance_belt": cell.advance,
+        "read_label": cell.read,
+        "divert_to_cart": lambda: cell.divert(True),
+        "divert_to_reject": lambda: cell.divert(False),
+        "dock_cart": lambda: move(m.DOCKED),
+        "park_cart": lambda: move(m.PARKED),
+        "push_parcel": cell.push,
+    }[name]()
 
 
 def _bits(cell: Any) -> int:
@@ -47,7 +65,8 @@ def _bits(cell: Any) -> int:
 
 
 def _act(cell: Any, name: str) -> None:
-    """One step as the bridge makes it: refused (no call) when the robot file's guard does not hold."""
+    """One step as the bridge makes it: refused (no call) when the robot file's guard does not
+    hold."""
     a = SPEC.actions[SPEC.interface().actions.index(name)]
     if a.guard_holds(_bits(cell)):
         _call(cell, name)
@@ -115,7 +134,10 @@ def test_the_robot_refuses_out_of_order_steps() -> None:
 def test_the_world_file_is_the_cells_physics() -> None:
     world = load_world(WORLD)
     assert WorldInterface.of(world).effects == SPEC.interface().effects
-    assert world.features == SPEC.feature_names and tuple(a.name for a in world.actions) == SPEC.interface().actions
+    assert (
+        world.features == SPEC.feature_names
+        and tuple(a.name for a in world.actions) == SPEC.interface().actions
+    )
     assert [world.actions[a].name for a in shortest_plan(world)] == list(m.PLAN)
     cell = _exact()
     seen, queue = {_hidden(cell)}, deque([_hidden(cell)])

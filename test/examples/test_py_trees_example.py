@@ -1,4 +1,5 @@
-"""The py_trees integration example runs learned skills in a behaviour tree: in sequence, under a Timeout, pre-empted."""
+"""The py_trees integration example runs learned skills in a behaviour tree: in sequence, under a
+Timeout, pre-empted."""
 
 from __future__ import annotations
 
@@ -31,8 +32,8 @@ def load_example():
 
 @pytest.fixture(scope="module")
 def system(tmp_path_factory):
-    """world_sim and a skill_server with a library trained 1,000 steps (necklace_to_1: 13 steps) for the module,
-    real nodes over DDS, and a node for the trees."""
+    """world_sim and a skill_server with a library trained 1,000 steps (necklace_to_1: 13 steps) for
+    the module, real nodes over DDS, and a node for the trees."""
     import rclpy
     from rclpy.parameter import Parameter
 
@@ -44,8 +45,15 @@ def system(tmp_path_factory):
     library = save_library(agent, tmp_path_factory.mktemp("lib") / "mining.json")
     ros = RosHarness()
     world = ros.start(WorldSim, world="mining", seed=0, noise_model="none")
-    ros.start(SkillServer, seed=0, library_path=str(library), allowed_dirs=str(library.parent), autosave_period=0.0,
-              autosave_observations=0, feedback_period=0.0)  # 0: a feedback after every step
+    ros.start(
+        SkillServer,
+        seed=0,
+        library_path=str(library),
+        allowed_dirs=str(library.parent),
+        autosave_period=0.0,
+        autosave_observations=0,
+        feedback_period=0.0,
+    )  # 0: a feedback after every step
     c = ros.caller()
     wait_server(c, 20)
     node = rclpy.create_node("bt_test", context=ros.context, namespace=ros.ns)
@@ -84,11 +92,21 @@ def test_behaviour_tree_runs_skills(system):
             tree.tick()
             ticks += 1
             running_seen |= tree.root.status == Status.RUNNING
-        assert running_seen, (ticks, tree.root.status, [(ch.status, ch.feedback_message) for ch in tree.root.children])
-        assert tree.root.status == Status.SUCCESS, [ch.feedback_message for ch in tree.root.children]
+        assert running_seen, (
+            ticks,
+            tree.root.status,
+            [(ch.status, ch.feedback_message) for ch in tree.root.children],
+        )
+        assert tree.root.status == Status.SUCCESS, [
+            ch.feedback_message for ch in tree.root.children
+        ]
         results = [ch.result for ch in tree.root.children]
-        assert [r.skill for r in results] == ["wood_to_1", "stick_to_1"] and all(r.success for r in results)
-        assert all(ch.feedbacks == ch.result.steps for ch in tree.root.children)  # feedback per primitive step
+        assert [r.skill for r in results] == ["wood_to_1", "stick_to_1"] and all(
+            r.success for r in results
+        )
+        assert all(
+            ch.feedbacks == ch.result.steps for ch in tree.root.children
+        )  # feedback per primitive step
         s = values_to_bits(c.call(Observe, names.WORLD_OBSERVE).state.values, 22)
         assert s & 0b10001 == 0b10001  # wood (bit 0) and stick (bit 4) hold in the world
     finally:
@@ -96,7 +114,8 @@ def test_behaviour_tree_runs_skills(system):
 
 
 def test_timeout_decorator_cancels_the_running_skill(system):
-    """py_trees' Timeout stops its child (tick-driven, no timer thread): the goal is cancelled at the next step."""
+    """py_trees' Timeout stops its child (tick-driven, no timer thread): the goal is cancelled at
+    the next step."""
     node, _, fresh = system
     ex = load_example()
     fresh(0.1)  # necklace_to_1 from the start: 13 steps, 1.3 s at least
@@ -110,13 +129,16 @@ def test_timeout_decorator_cancels_the_running_skill(system):
         assert time.monotonic() - t0 < 0.3 + 2.0
         assert skill.result is None and len(skill.cancelled) == 1
         result = skill.cancelled[0].result(30.0)
-        assert result.cancelled and not result.success and result.reply.code == Reply.CANCELLED, result
+        assert result.cancelled and not result.success and result.reply.code == Reply.CANCELLED, (
+            result
+        )
     finally:
         tree.shutdown()
 
 
 def test_a_higher_priority_branch_preempts_the_running_skill(system):
-    """A Selector without memory: when the condition before the skill succeeds, the running skill is stopped."""
+    """A Selector without memory: when the condition before the skill succeeds, the running skill is
+    stopped."""
     node, _, fresh = system
     ex = load_example()
     fresh(0.4)  # a step takes longer than a cancel takes to arrive, even on a loaded machine
@@ -127,7 +149,9 @@ def test_a_higher_priority_branch_preempts_the_running_skill(system):
             return Status.SUCCESS if done["now"] else Status.FAILURE
 
     skill = ex.RunSkill("necklace_to_1", node)
-    root = py_trees.composites.Selector("first that works", memory=False, children=[Enough("enough"), skill])
+    root = py_trees.composites.Selector(
+        "first that works", memory=False, children=[Enough("enough"), skill]
+    )
     tree = py_trees.trees.BehaviourTree(root)
     try:
         tree.setup(timeout=15.0)

@@ -1,4 +1,5 @@
-"""``mep experiment --scheduler``: the same records as a local run, resume, and a killed worker's runs re-run once."""
+"""``mep experiment --scheduler``: the same records as a local run, resume, and a killed worker's
+runs re-run once."""
 
 from __future__ import annotations
 
@@ -23,7 +24,8 @@ TIMING = {"wall_seconds", "train_seconds", "plan_seconds"}
 
 
 def _results(path):
-    """The records of a runs.jsonl without the timing fields, keyed by run key (asserting each key once)."""
+    """The records of a runs.jsonl without the timing fields, keyed by run key (asserting each key
+    once)."""
     recs = read_runs(path)
     keys = [(r["world"], r["method"], r["run"]) for r in recs]
     assert len(keys) == len(set(keys)), f"a run was recorded twice: {sorted(keys)}"
@@ -31,7 +33,8 @@ def _results(path):
 
 
 def _cli(argv):
-    """``mep ARGV`` with only the experiment sub-command registered (what ``mep experiment`` parses)."""
+    """``mep ARGV`` with only the experiment sub-command registered (what ``mep experiment``
+    parses)."""
     parser = argparse.ArgumentParser(prog="mep")
     experiment_cli.register(parser.add_subparsers(dest="command"))
     args = parser.parse_args(argv)
@@ -39,8 +42,15 @@ def _cli(argv):
 
 
 def _spec(out, **kw):
-    base = {"worlds": ["mining", "random"], "methods": ["mcts100", "qlearning", "oracle", "random"], "runs": 2,
-            "seed": 7, "jobs": 1, "out": out, "progress": False}
+    base = {
+        "worlds": ["mining", "random"],
+        "methods": ["mcts100", "qlearning", "oracle", "random"],
+        "runs": 2,
+        "seed": 7,
+        "jobs": 1,
+        "out": out,
+        "progress": False,
+    }
     base.update(kw)
     return ExperimentSpec(**base)
 
@@ -61,13 +71,30 @@ def test_cluster_run_gives_the_same_records_as_a_local_run_and_resumes(tmp_path,
     meta = json.loads((tmp_path / "cluster" / "meta.json").read_text())
     assert meta["scheduler"] == dask_cluster.address and meta["finished_runs"] == 16
 
-    # interrupted after 5 runs (and half a line): --resume through the cluster runs only the other 11
+    # interrupted after 5 runs (and half a line): --resume through the cluster runs only the other
+    # 11
     runs = tmp_path / "cluster" / "runs.jsonl"
     lines = runs.read_text().splitlines()
     runs.write_text("\n".join(lines[:5]) + "\n" + lines[5][:20], encoding="utf-8")
-    rc = _cli(["experiment", "--worlds", "mining,random", "--methods", "mcts100,qlearning,oracle,random",
-               "--runs", "2", "--seed", "7", "--out", str(tmp_path / "cluster"), "--resume", "--no-progress",
-               "--scheduler", dask_cluster.address])
+    rc = _cli(
+        [
+            "experiment",
+            "--worlds",
+            "mining,random",
+            "--methods",
+            "mcts100,qlearning,oracle,random",
+            "--runs",
+            "2",
+            "--seed",
+            "7",
+            "--out",
+            str(tmp_path / "cluster"),
+            "--resume",
+            "--no-progress",
+            "--scheduler",
+            dask_cluster.address,
+        ]
+    )
     assert rc == 0
     assert runs.read_text().splitlines()[:5] == lines[:5]
     assert _results(runs) == local
@@ -75,8 +102,13 @@ def test_cluster_run_gives_the_same_records_as_a_local_run_and_resumes(tmp_path,
 
 def test_a_killed_workers_runs_are_rerun_and_counted_once(tmp_path, dask_cluster):
     distributed = pytest.importorskip("distributed")
-    spec = _spec(tmp_path / "cluster", worlds=["mining"], methods=["mcts1000"], runs=6,
-                 scheduler=dask_cluster.address)
+    spec = _spec(
+        tmp_path / "cluster",
+        worlds=["mining"],
+        methods=["mcts1000"],
+        runs=6,
+        scheduler=dask_cluster.address,
+    )
     box: dict = {}
 
     def drive():
@@ -99,7 +131,9 @@ def test_a_killed_workers_runs_are_rerun_and_counted_once(tmp_path, dask_cluster
 
         addr, keys = wait_until(busy_worker, 60, "a worker running a task")
         pid = watcher.run(os.getpid, workers=[addr])[addr]
-        victim = next(p for p in dask_cluster.workers if p.pid == pid)  # one we started: end it by its PID
+        victim = next(
+            p for p in dask_cluster.workers if p.pid == pid
+        )  # one we started: end it by its PID
         os.kill(pid, signal.SIGKILL)
         victim.wait(timeout=10)
         driver.join(timeout=300)
@@ -115,7 +149,8 @@ def test_a_killed_workers_runs_are_rerun_and_counted_once(tmp_path, dask_cluster
 
 
 def test_generated_worlds_run_on_the_cluster(tmp_path, dask_cluster):
-    """``gen:N`` worlds have no file: the workers generate them from their seeds, with the same records."""
+    """``gen:N`` worlds have no file: the workers generate them from their seeds, with the same
+    records."""
     kw = {"worlds": ["gen:2"], "methods": ["oracle", "random"], "runs": 2}
     run_experiment(_spec(tmp_path / "local", **kw))
     run_experiment(_spec(tmp_path / "cluster", scheduler=dask_cluster.address, **kw))

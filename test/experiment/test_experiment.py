@@ -1,4 +1,5 @@
-"""The experiment harness: Wilson intervals, aggregation, the four output files, resume, errors, the CLI."""
+"""The experiment harness: Wilson intervals, aggregation, the four output files, resume, errors, the
+CLI."""
 
 from __future__ import annotations
 
@@ -10,7 +11,14 @@ import pytest
 from mep_ros.cli import main
 from mep_ros.core.errors import ConfigError, UnknownNameError
 from mep_ros.core.world_file import dump_world, world_from_dict
-from mep_ros.experiment import ExperimentSpec, aggregate, read_runs, run_experiment, run_seed, wilson_interval
+from mep_ros.experiment import (
+    ExperimentSpec,
+    aggregate,
+    read_runs,
+    run_experiment,
+    run_seed,
+    wilson_interval,
+)
 from mep_ros.experiment.worker import Task, execute_task
 
 from ..kit.worlds import tiny_dict
@@ -23,14 +31,17 @@ def tiny_file(tmp_path):
     return str(path)
 
 
-@pytest.mark.parametrize("k,n,low,high", [
-    (5, 10, 0.236593, 0.763407),
-    (0, 10, 0.0, 0.277533),
-    (10, 10, 0.722467, 1.0),
-    (8, 10, 0.490160, 0.943318),
-    (1, 1, 0.206549, 1.0),
-    (45, 100, 0.356143, 0.547553),
-])
+@pytest.mark.parametrize(
+    "k,n,low,high",
+    [
+        (5, 10, 0.236593, 0.763407),
+        (0, 10, 0.0, 0.277533),
+        (10, 10, 0.722467, 1.0),
+        (8, 10, 0.490160, 0.943318),
+        (1, 1, 0.206549, 1.0),
+        (45, 100, 0.356143, 0.547553),
+    ],
+)
 def test_wilson_against_hand_computed_values(k, n, low, high):
     lo, hi = wilson_interval(k, n)
     assert lo == pytest.approx(low, abs=1e-5)
@@ -44,19 +55,36 @@ def test_wilson_edge_cases():
 
 
 def _rec(world, method, run, status, steps, train=0.0):
-    return {"world": world, "method": method, "run": run, "seed": run, "status": status, "steps": steps,
-            "train_steps": 10, "train_seconds": train, "plan_seconds": 0.5, "wall_seconds": 1.0}
+    return {
+        "world": world,
+        "method": method,
+        "run": run,
+        "seed": run,
+        "status": status,
+        "steps": steps,
+        "train_steps": 10,
+        "train_seconds": train,
+        "plan_seconds": 0.5,
+        "wall_seconds": 1.0,
+    }
 
 
 def test_aggregate_statistics_over_successful_runs():
-    recs = [_rec("mining", "mcts100", 0, "success", 10), _rec("mining", "mcts100", 1, "success", 20),
-            _rec("mining", "mcts100", 2, "failure", 40), _rec("mining", "mcts100", 3, "error", 0),
-            _rec("mining", "oracle", 0, "success", 13), _rec("mining", "oracle", 1, "success", 15)]
+    recs = [
+        _rec("mining", "mcts100", 0, "success", 10),
+        _rec("mining", "mcts100", 1, "success", 20),
+        _rec("mining", "mcts100", 2, "failure", 40),
+        _rec("mining", "mcts100", 3, "error", 0),
+        _rec("mining", "oracle", 0, "success", 13),
+        _rec("mining", "oracle", 1, "success", 15),
+    ]
     rows = aggregate(recs, ["mining"], ["mcts100", "oracle"])
     r = rows[0]
     assert (r["runs"], r["successes"], r["errors"]) == (4, 2, 1)
     assert r["success_rate"] == 0.5
-    assert r["steps_mean"] == 15.0 and r["steps_std"] == 5.0  # population std over the successful runs
+    assert (
+        r["steps_mean"] == 15.0 and r["steps_std"] == 5.0
+    )  # population std over the successful runs
     assert r["oracle_steps_mean"] == 14.0 and r["steps_vs_oracle"] == pytest.approx(15 / 14)
     assert r["success_ci95"] == pytest.approx(list(wilson_interval(2, 4)))
     assert (r["paper_success_rate"], r["paper_steps_mean"]) == (0.10, 63.8)
@@ -65,13 +93,23 @@ def test_aggregate_statistics_over_successful_runs():
 
 def test_harness_end_to_end_writes_all_four_files(tmp_path, tiny_file):
     out = tmp_path / "exp"
-    spec = ExperimentSpec(worlds=[tiny_file], methods=["oracle", "random"], runs=2, seed=3, jobs=1, out=out,
-                          progress=False, command="mep experiment (test)")
+    spec = ExperimentSpec(
+        worlds=[tiny_file],
+        methods=["oracle", "random"],
+        runs=2,
+        seed=3,
+        jobs=1,
+        out=out,
+        progress=False,
+        command="mep experiment (test)",
+    )
     rows = run_experiment(spec)
     assert [(r["world"], r["method"]) for r in rows] == [("tiny", "oracle"), ("tiny", "random")]
     runs = read_runs(out / "runs.jsonl")
     assert len(runs) == 4
-    assert {(r["method"], r["run"]) for r in runs} == {(m, i) for m in ("oracle", "random") for i in range(2)}
+    assert {(r["method"], r["run"]) for r in runs} == {
+        (m, i) for m in ("oracle", "random") for i in range(2)
+    }
     for r in runs:
         assert r["seed"] == run_seed(3, "tiny", r["run"])  # the same seed for every method
     oracle = [r for r in runs if r["method"] == "oracle"]
@@ -79,8 +117,18 @@ def test_harness_end_to_end_writes_all_four_files(tmp_path, tiny_file):
 
     data = json.loads((out / "results.json").read_text())
     assert data == rows
-    for key in ("world", "method", "runs", "successes", "success_rate", "success_ci95", "steps_mean", "steps_std",
-                "train_seconds", "plan_seconds"):
+    for key in (
+        "world",
+        "method",
+        "runs",
+        "successes",
+        "success_rate",
+        "success_ci95",
+        "steps_mean",
+        "steps_std",
+        "train_seconds",
+        "plan_seconds",
+    ):
         assert key in data[0]
     assert data[0]["runs"] == 2 and data[0]["successes"] == 2 and data[0]["success_rate"] == 1.0
     assert len(data[0]["success_ci95"]) == 2
@@ -101,23 +149,41 @@ def test_harness_end_to_end_writes_all_four_files(tmp_path, tiny_file):
 def test_parallel_run_gives_the_same_records_as_serial(tmp_path, tiny_file):
     specs = {}
     for jobs in (1, 2):
-        spec = ExperimentSpec(worlds=[tiny_file], methods=["mcts100", "random"], runs=2, seed=1, jobs=jobs,
-                              out=tmp_path / f"j{jobs}", progress=False)
+        spec = ExperimentSpec(
+            worlds=[tiny_file],
+            methods=["mcts100", "random"],
+            runs=2,
+            seed=1,
+            jobs=jobs,
+            out=tmp_path / f"j{jobs}",
+            progress=False,
+        )
         run_experiment(spec)
-        specs[jobs] = sorted((r["method"], r["run"], r["status"], r["steps"], tuple(r["trajectory"]))
-                             for r in read_runs(spec.out / "runs.jsonl"))
+        specs[jobs] = sorted(
+            (r["method"], r["run"], r["status"], r["steps"], tuple(r["trajectory"]))
+            for r in read_runs(spec.out / "runs.jsonl")
+        )
     assert specs[1] == specs[2]
 
 
 def test_resume_after_a_partial_runs_file(tmp_path, tiny_file):
     out = tmp_path / "exp"
-    spec = ExperimentSpec(worlds=[tiny_file], methods=["oracle", "random"], runs=2, seed=0, jobs=1, out=out,
-                          progress=False)
+    spec = ExperimentSpec(
+        worlds=[tiny_file],
+        methods=["oracle", "random"],
+        runs=2,
+        seed=0,
+        jobs=1,
+        out=out,
+        progress=False,
+    )
     run_experiment(spec)
     lines = (out / "runs.jsonl").read_text().splitlines()
     kept = json.loads(lines[0])
     # interrupted: one finished run and half a line
-    (out / "runs.jsonl").write_text(lines[0] + "\n" + lines[1][: len(lines[1]) // 2], encoding="utf-8")
+    (out / "runs.jsonl").write_text(
+        lines[0] + "\n" + lines[1][: len(lines[1]) // 2], encoding="utf-8"
+    )
     with pytest.raises(ConfigError, match="--resume"):
         run_experiment(spec)
     spec.resume = True
@@ -143,10 +209,15 @@ def test_a_raising_planner_becomes_an_error_record(tiny_file):
 
 def test_unknown_names_are_clear_errors(tmp_path):
     with pytest.raises(UnknownNameError, match="atlantis"):
-        run_experiment(ExperimentSpec(worlds=["atlantis"], methods=["oracle"], out=tmp_path, progress=False))
+        run_experiment(
+            ExperimentSpec(worlds=["atlantis"], methods=["oracle"], out=tmp_path, progress=False)
+        )
     with pytest.raises(UnknownNameError, match=r"'dijkstra'.*methods: .*mcts100"):
-        run_experiment(ExperimentSpec(worlds=["mining"], methods=["oracle", "dijkstra"], out=tmp_path,
-                                      progress=False))
+        run_experiment(
+            ExperimentSpec(
+                worlds=["mining"], methods=["oracle", "dijkstra"], out=tmp_path, progress=False
+            )
+        )
     with pytest.raises(ConfigError, match="runs"):
         ExperimentSpec(runs=0)
     with pytest.raises(ConfigError, match="more than once"):
@@ -155,14 +226,36 @@ def test_unknown_names_are_clear_errors(tmp_path):
 
 def test_cli_experiment(tmp_path, tiny_file, capsys):
     out = tmp_path / "cli"
-    rc = main(["experiment", "--worlds", tiny_file, "--methods", "oracle,random", "--runs", "2", "--out", str(out),
-               "--no-progress"])
+    rc = main(
+        [
+            "experiment",
+            "--worlds",
+            tiny_file,
+            "--methods",
+            "oracle,random",
+            "--runs",
+            "2",
+            "--out",
+            str(out),
+            "--no-progress",
+        ]
+    )
     assert rc == 0
     text = capsys.readouterr().out
     assert "tiny" in text and "oracle" in text and "results.md" in text
     assert (out / "results.md").exists()
-    rc = main(["experiment", "--worlds", "mining", "--methods", "nope", "--out", str(tmp_path / "x"),
-               "--no-progress"])
+    rc = main(
+        [
+            "experiment",
+            "--worlds",
+            "mining",
+            "--methods",
+            "nope",
+            "--out",
+            str(tmp_path / "x"),
+            "--no-progress",
+        ]
+    )
     assert rc == 1
     err = capsys.readouterr().err
     assert "unknown method 'nope'" in err
@@ -196,7 +289,9 @@ def test_an_interrupted_experiment_keeps_its_finished_runs(tmp_path, tiny_file, 
 
     monkeypatch.setattr(runner, "execute_task", flaky)
     out = tmp_path / "exp"
-    spec = ExperimentSpec(worlds=[tiny_file], methods=["oracle", "random"], runs=2, jobs=1, out=out, progress=False)
+    spec = ExperimentSpec(
+        worlds=[tiny_file], methods=["oracle", "random"], runs=2, jobs=1, out=out, progress=False
+    )
     with pytest.raises(KeyboardInterrupt):
         run_experiment(spec)
     assert len(read_runs(out / "runs.jsonl")) == 2
@@ -209,7 +304,8 @@ def test_an_interrupted_experiment_keeps_its_finished_runs(tmp_path, tiny_file, 
 
 
 def test_generated_suite_refs_and_summary(tmp_path):
-    """--worlds gen:N@S expands to N deep worlds; the suite summary pools them against the oracle."""
+    """--worlds gen:N@S expands to N deep worlds; the suite summary pools them against the
+    oracle."""
     from mep_ros.experiment.runner import expand_worlds
     from mep_ros.experiment.table import suite_summary
     from mep_ros.experiment.worker import load_ref
@@ -219,8 +315,13 @@ def test_generated_suite_refs_and_summary(tmp_path):
     assert load_ref("deep:5").name == "deep_s5"
     with pytest.raises(ConfigError, match="gen:N"):
         expand_worlds(["gen:x"])
-    spec = ExperimentSpec(worlds=["gen:2@40"], methods=["oracle", "random"], runs=2, out=tmp_path / "g",
-                          progress=False)
+    spec = ExperimentSpec(
+        worlds=["gen:2@40"],
+        methods=["oracle", "random"],
+        runs=2,
+        out=tmp_path / "g",
+        progress=False,
+    )
     rows = run_experiment(spec, log=lambda m: None)
     summ = {s["method"]: s for s in suite_summary(rows, spec.methods)}
     assert summ["oracle"]["worlds"] == 2 and summ["oracle"]["successes"] == 4
@@ -230,14 +331,36 @@ def test_generated_suite_refs_and_summary(tmp_path):
 
 
 def test_training_budgets_make_a_learning_curve(tmp_path, tiny_file, capsys):
-    """--train-steps: every method that takes a budget once per budget, its runs train exactly that many steps."""
+    """--train-steps: every method that takes a budget once per budget, its runs train exactly that
+    many steps."""
     out = tmp_path / "curve"
-    rc = main(["experiment", "--worlds", tiny_file, "--methods", "mep_plus,qlearning,oracle,random", "--runs", "2",
-               "--train-steps", "30,60", "--out", str(out), "--no-progress"])
+    rc = main(
+        [
+            "experiment",
+            "--worlds",
+            tiny_file,
+            "--methods",
+            "mep_plus,qlearning,oracle,random",
+            "--runs",
+            "2",
+            "--train-steps",
+            "30,60",
+            "--out",
+            str(out),
+            "--no-progress",
+        ]
+    )
     assert rc == 0
     rows = json.loads((out / "results.json").read_text())
     methods = {r["method"] for r in rows}
-    assert methods == {"mep_plus@30", "mep_plus@60", "qlearning@30", "qlearning@60", "oracle", "random"}
+    assert methods == {
+        "mep_plus@30",
+        "mep_plus@60",
+        "qlearning@30",
+        "qlearning@60",
+        "oracle",
+        "random",
+    }
     runs = read_runs(out / "runs.jsonl")
     for r in runs:
         if "@" in r["method"]:
@@ -248,8 +371,23 @@ def test_training_budgets_make_a_learning_curve(tmp_path, tiny_file, capsys):
     assert "| mep_plus | 30 |" in table and "| qlearning | 60 |" in table
     assert (out / "learning_curve.png").stat().st_size > 0
     capsys.readouterr()
-    assert main(["experiment", "--worlds", tiny_file, "--methods", "mep", "--train-steps", "10,x",
-                 "--out", str(tmp_path / "bad"), "--no-progress"]) == 1
+    assert (
+        main(
+            [
+                "experiment",
+                "--worlds",
+                tiny_file,
+                "--methods",
+                "mep",
+                "--train-steps",
+                "10,x",
+                "--out",
+                str(tmp_path / "bad"),
+                "--no-progress",
+            ]
+        )
+        == 1
+    )
     assert "--train-steps" in capsys.readouterr().err
     with pytest.raises(UnknownNameError, match="takes no training budget"):
         from mep_ros.core.methods import get_method
@@ -258,15 +396,36 @@ def test_training_budgets_make_a_learning_curve(tmp_path, tiny_file, capsys):
 
 
 def test_an_until_learned_budget_records_each_runs_steps_and_stop_and_the_median(tmp_path, capsys):
-    """--train-steps auto / auto:CAP: the MEP variants train until learned (as <id>@auto), others skip it; every run
-    records its steps used and why training stopped, the table the median steps used."""
+    """--train-steps auto / auto:CAP: the MEP variants train until learned (as <id>@auto), others
+    skip it; every run records its steps used and why training stopped, the table the median steps
+    used."""
     out = tmp_path / "auto"
-    rc = main(["experiment", "--worlds", "mining", "--methods", "mep_plus,qlearning,oracle", "--runs", "3",
-               "--train-steps", "auto,auto:200,100", "--out", str(out), "--no-progress"])
+    rc = main(
+        [
+            "experiment",
+            "--worlds",
+            "mining",
+            "--methods",
+            "mep_plus,qlearning,oracle",
+            "--runs",
+            "3",
+            "--train-steps",
+            "auto,auto:200,100",
+            "--out",
+            str(out),
+            "--no-progress",
+        ]
+    )
     assert rc == 0
     printed = capsys.readouterr().out
     rows = {r["method"]: r for r in json.loads((out / "results.json").read_text())}
-    assert set(rows) == {"mep_plus@auto", "mep_plus@auto:200", "mep_plus@100", "qlearning@100", "oracle"}
+    assert set(rows) == {
+        "mep_plus@auto",
+        "mep_plus@auto:200",
+        "mep_plus@100",
+        "qlearning@100",
+        "oracle",
+    }
     runs = [r for r in read_runs(out / "runs.jsonl") if r["method"] == "mep_plus@auto"]
     assert all(r["extra"]["train_stop"] == "learned" and 0 < r["train_steps"] < 5000 for r in runs)
     auto = rows["mep_plus@auto"]
@@ -274,13 +433,20 @@ def test_an_until_learned_budget_records_each_runs_steps_and_stop_and_the_median
     assert auto["train_steps_median"] == sorted(r["train_steps"] for r in runs)[1]
     assert auto["train_budget"] is None  # not a point of the learning curve
     capped = rows["mep_plus@auto:200"]
-    assert capped["train_steps_median"] <= 200 and set(capped["train_stops"]) <= {"learned", "budget"}
+    assert capped["train_steps_median"] <= 200 and set(capped["train_stops"]) <= {
+        "learned",
+        "budget",
+    }
     assert rows["mep_plus@100"]["train_stops"] == {"budget": 3}
     assert f"train {auto['train_steps_median']:.0f} steps (median), 3 learned" in printed
     assert f"| {auto['train_steps_median']:,.0f} (learned 3) |" in (out / "results.md").read_text()
     from mep_ros.core.methods import get_method, split_budget
 
-    assert split_budget("mep@auto") == ("mep", None, True) and split_budget("mep@auto:9") == ("mep", 9, True)
+    assert split_budget("mep@auto") == ("mep", None, True) and split_budget("mep@auto:9") == (
+        "mep",
+        9,
+        True,
+    )
     assert get_method("mep_plus@auto:300").config.until_learned
     for bad in ("mep@auto:0", "mep@0", "mep@autox"):
         with pytest.raises(UnknownNameError, match="'auto' or 'auto:CAP'"):

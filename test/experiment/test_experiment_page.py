@@ -1,4 +1,5 @@
-"""``mep experiment`` writes report.html for its table: the rows of results.json, its pictures inline, no address."""
+"""``mep experiment`` writes report.html for its table: the rows of results.json, its pictures
+inline, no address."""
 
 from __future__ import annotations
 
@@ -10,8 +11,23 @@ from mep_ros.cli import main as mep
 
 def test_experiment_writes_a_self_contained_page_of_its_table(tmp_path, capsys):
     out = tmp_path / "exp"
-    assert mep(["experiment", "--worlds", "mining", "--methods", "oracle,random", "--runs", "2", "--out", str(out),
-                "--no-progress"]) == 0
+    assert (
+        mep(
+            [
+                "experiment",
+                "--worlds",
+                "mining",
+                "--methods",
+                "oracle,random",
+                "--runs",
+                "2",
+                "--out",
+                str(out),
+                "--no-progress",
+            ]
+        )
+        == 0
+    )
     assert f"wrote {out / 'report.html'}" in capsys.readouterr().out
     page = (out / "report.html").read_text()
     rows = json.loads((out / "results.json").read_text())

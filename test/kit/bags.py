@@ -1,5 +1,6 @@
-"""Bags for tests: the typed mep messages of a short session of a real world, and a finished bag of messages
-written by BagWriter (offline, no node); ``recorder_cmd``: the recorder node's command line."""
+"""Bags for tests: the typed mep messages of a short session of a real world, and a finished bag of
+messages written by BagWriter (offline, no node); ``recorder_cmd``: the recorder node's command
+line."""
 
 from __future__ import annotations
 
@@ -11,8 +12,11 @@ from typing import Any
 from .procs import node_cmd
 
 
-def world_session(n: int, world: str = "mining", seed: int = 1, session: str = "s1") -> tuple[Any, Any, list[Any]]:
-    """``(iface, WorldDescription, [Transition])`` of ``n`` random primitive steps in a built-in world."""
+def world_session(
+    n: int, world: str = "mining", seed: int = 1, session: str = "s1"
+) -> tuple[Any, Any, list[Any]]:
+    """``(iface, WorldDescription, [Transition])`` of ``n`` random primitive steps in a built-in
+    world."""
     from mep_ros.core.port import WorldInterface
     from mep_ros.core.world_file import load_world
     from mep_ros.ros.world.messages import description_msg, transition_msg
@@ -34,7 +38,8 @@ def world_session(n: int, world: str = "mining", seed: int = 1, session: str = "
 
 
 def write_bag(path: Path, messages: list[tuple[str, Any]], ns: str = "/mep") -> Path:
-    """A finished bag with ``(relative topic, rclpy message)`` pairs, serialized by rclpy, written by BagWriter."""
+    """A finished bag with ``(relative topic, rclpy message)`` pairs, serialized by rclpy, written
+    by BagWriter."""
     from rclpy.serialization import serialize_message
 
     from mep_ros.bag.writer import BagWriter, qos_dict
@@ -47,8 +52,16 @@ def write_bag(path: Path, messages: list[tuple[str, Any]], ns: str = "/mep") -> 
             mod = type(msg).__module__.split(".")
             msgtype = f"{mod[0]}/{mod[1]}/{type(msg).__name__}"
             latched = rel in ("world/description", "world/state", "skill_server/library")
-            w.add_topic(topic, msgtype, [qos_dict(depth=1 if latched else 10000,
-                                                  durability="transient_local" if latched else "volatile")])
+            w.add_topic(
+                topic,
+                msgtype,
+                [
+                    qos_dict(
+                        depth=1 if latched else 10000,
+                        durability="transient_local" if latched else "volatile",
+                    )
+                ],
+            )
         w.write(topic, t + i * 1000, serialize_message(msg))
     w.close()
     return path

@@ -1,5 +1,5 @@
-"""The calls tests make to a skill server and a world through a ``ServiceCaller`` (in process or to processes):
-list, wait until the server has a world, act, execute."""
+"""The calls tests make to a skill server and a world through a ``ServiceCaller`` (in process or to
+processes): list, wait until the server has a world, act, execute."""
 
 from __future__ import annotations
 
@@ -9,11 +9,14 @@ from ..conftest import wait_until
 
 
 def skill_list(c: Any, timeout: float = 5.0, discovery_timeout: float | None = None) -> Any:
-    """The skill server's ``SkillList`` (``mep_msgs/msg/SkillList``) through ``skill_server/list``."""
+    """The skill server's ``SkillList`` (``mep_msgs/msg/SkillList``) through
+    ``skill_server/list``."""
     from mep_msgs.srv import ListSkills
     from mep_msgs_py import names
 
-    return c.call(ListSkills, names.SKILL_SERVER_LIST, timeout=timeout, discovery_timeout=discovery_timeout).list
+    return c.call(
+        ListSkills, names.SKILL_SERVER_LIST, timeout=timeout, discovery_timeout=discovery_timeout
+    ).list
 
 
 def wait_server(c: Any, timeout: float = 60.0) -> Any:
@@ -26,6 +29,7 @@ def wait_server(c: Any, timeout: float = 60.0) -> Any:
         except CommunicationError:
             return None
         return m if m.world else None
+
     return wait_until(ready, timeout, "skill_server connected to the world", step=0.1)
 
 
@@ -42,5 +46,9 @@ def execute(c: Any, skill: str, budget: int = 0, timeout: float = 30.0) -> Any:
     from mep_msgs.srv import Execute
     from mep_msgs_py import names
 
-    return c.call(Execute, names.SKILL_SERVER_EXECUTE, Execute.Request(skill=skill, budget=budget),
-                  timeout=timeout).result
+    return c.call(
+        Execute,
+        names.SKILL_SERVER_EXECUTE,
+        Execute.Request(skill=skill, budget=budget),
+        timeout=timeout,
+    ).result

@@ -1,5 +1,5 @@
-"""Where things are in this checkout, for tests: the repository root and its folders; ``load_file`` imports an
-example or a script by its path."""
+"""Where things are in this checkout, for tests: the repository root and its folders; ``load_file``
+imports an example or a script by its path."""
 
 from __future__ import annotations
 
@@ -14,7 +14,8 @@ CONFIG = REPO / "config"
 
 
 def load_file(path: Path) -> ModuleType:
-    """The Python file ``path`` (an example or a script, not a package module) imported as a module of its name."""
+    """The Python file ``path`` (an example or a script, not a package module) imported as a module
+    of its name."""
     spec = importlib.util.spec_from_file_location(path.stem, path)
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)

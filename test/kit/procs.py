@@ -1,9 +1,9 @@
 """Child processes of a test, each with a log file, stopped by its PID (SIGINT, then SIGKILL).
 
-``Proc``: one command; ``Procs``: the mep nodes of one test (its own DDS domain, namespace and folder);
-``MEP``: the mep command's argv; ``node_cmd``: a node's; ``ros_env``: the environment of a ROS process;
-``stop`` / ``stop_all``: by PID. The ``procs`` and ``children`` fixtures (test/conftest.py) stop what they
-started.
+``Proc``: one command; ``Procs``: the mep nodes of one test (its own DDS domain, namespace and
+folder); ``MEP``: the mep command's argv; ``node_cmd``: a node's; ``ros_env``: the environment of a
+ROS process; ``stop`` / ``stop_all``: by PID. The ``procs`` and ``children`` fixtures
+(test/conftest.py) stop what they started.
 """
 
 from __future__ import annotations
@@ -23,15 +23,25 @@ from .paths import REPO
 
 _n = itertools.count()
 #: The ``mep`` command as a child process's argv (``[*MEP, "run", ...]``), with this interpreter.
-MEP = [sys.executable, "-c", "import sys; from mep_ros.cli import main; sys.exit(main(sys.argv[1:]))"]
+MEP = [
+    sys.executable,
+    "-c",
+    "import sys; from mep_ros.cli import main; sys.exit(main(sys.argv[1:]))",
+]
 
 
 def ros_env(domain: int, **extra: str) -> dict[str, str]:
-    """The environment of a ROS process a test starts: its DDS domain, LOCALHOST discovery, unbuffered output,
-    this checkout first on PYTHONPATH."""
+    """The environment of a ROS process a test starts: its DDS domain, LOCALHOST discovery,
+    unbuffered output, this checkout first on PYTHONPATH."""
     path = os.pathsep.join(x for x in (str(REPO), os.environ.get("PYTHONPATH", "")) if x)
-    return dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
-                PYTHONUNBUFFERED="1", PYTHONPATH=path, **extra)
+    return dict(
+        os.environ,
+        ROS_DOMAIN_ID=str(domain),
+        ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
+        PYTHONUNBUFFERED="1",
+        PYTHONPATH=path,
+        **extra,
+    )
 
 
 def stop(p: subprocess.Popen, timeout: float = 15.0) -> int:
@@ -40,8 +50,8 @@ def stop(p: subprocess.Popen, timeout: float = 15.0) -> int:
 
 
 def stop_all(ps: Iterable[subprocess.Popen], timeout: float = 15.0) -> list[int]:
-    """SIGINT to every process of ``ps`` at once, then SIGKILL to each still there after ``timeout`` s; the exit
-    codes, in order."""
+    """SIGINT to every process of ``ps`` at once, then SIGKILL to each still there after ``timeout``
+    s; the exit codes, in order."""
     ps = list(ps)
     for p in ps:
         if p.poll() is None:
@@ -58,11 +68,14 @@ def stop_all(ps: Iterable[subprocess.Popen], timeout: float = 15.0) -> list[int]
 class Proc:
     """One child process started by a test, its output (stdout and stderr) in ``log``."""
 
-    def __init__(self, cmd: list[str], env: dict[str, str], log: Path, cwd: Path | None = None) -> None:
+    def __init__(
+        self, cmd: list[str], env: dict[str, str], log: Path, cwd: Path | None = None
+    ) -> None:
         self.log = log
         with open(log, "wb") as fh:
-            self.p = subprocess.Popen(cmd, env=env, stdout=fh, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
-                                      cwd=cwd)
+            self.p = subprocess.Popen(
+                cmd, env=env, stdout=fh, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, cwd=cwd
+            )
 
     def text(self) -> str:
         try:
@@ -75,7 +88,8 @@ class Proc:
 
 
 def node_cmd(node: str, ns: str, **params: Any) -> list[str]:
-    """The command line of mep node ``node`` (a module of mep_ros.nodes) in namespace ``ns`` with ROS parameters."""
+    """The command line of mep node ``node`` (a module of mep_ros.nodes) in namespace ``ns`` with
+    ROS parameters."""
     cmd = [sys.executable, "-m", f"mep_ros.nodes.{node}", "--ros-args", "-r", f"__ns:={ns}"]
     for k, v in params.items():
         cmd += ["-p", f"{k}:={v}"]
@@ -83,8 +97,8 @@ def node_cmd(node: str, ns: str, **params: Any) -> list[str]:
 
 
 class Procs:
-    """The mep node processes of one test, on a DDS domain and namespace of their own, run in the test's folder,
-    plus an in-process rclpy context for the test's callers and nodes."""
+    """The mep node processes of one test, on a DDS domain and namespace of their own, run in the
+    test's folder, plus an in-process rclpy context for the test's callers and nodes."""
 
     def __init__(self, tmp: Path) -> None:
         self.domain = domain_id()
@@ -99,19 +113,25 @@ class Procs:
 
     # ------------------------------------------------------------------ processes
     def start(self, node: str, name: str | None = None, **params: Any) -> subprocess.Popen:
-        return self.start_cmd(name or node, [sys.executable, "-m", f"mep_ros.nodes.{node}"], **params)
+        return self.start_cmd(
+            name or node, [sys.executable, "-m", f"mep_ros.nodes.{node}"], **params
+        )
 
     def start_cmd(self, name: str, cmd: list[str], **params: Any) -> subprocess.Popen:
-        """Start ``cmd`` (a node's command line) in the test's namespace with ``params`` as ROS parameters."""
+        """Start ``cmd`` (a node's command line) in the test's namespace with ``params`` as ROS
+        parameters."""
         cmd = list(cmd) + ["--ros-args", "-r", f"__ns:={self.ns}"]
         for k, v in params.items():
             cmd += ["-p", f"{k}:={v}"]
         log = self.tmp / f"{name}.{next(_n)}.log"
         self.logs[name] = log
-        # in the test's directory: the nodes' default allowed_dirs (the working directory) is the test's own
+        # in the test's directory: the nodes' default allowed_dirs (the working directory) is the
+        # test's own
         p = Proc(cmd, self.env, log, cwd=self.tmp).p
         self.procs[name] = p
-        self.started.append(p)  # a later start under the same name must not hide this one from close()
+        self.started.append(
+            p
+        )  # a later start under the same name must not hide this one from close()
         return p
 
     def log(self, name: str) -> str:
@@ -146,8 +166,13 @@ class Procs:
         import rclpy
 
         self.caller()  # makes the context
-        return rclpy.create_node(f"{name}_{next(_n)}", context=self.context, namespace=self.ns,
-                                 start_parameter_services=False, enable_rosout=False)
+        return rclpy.create_node(
+            f"{name}_{next(_n)}",
+            context=self.context,
+            namespace=self.ns,
+            start_parameter_services=False,
+            enable_rosout=False,
+        )
 
     def close(self) -> None:
         for c in self.callers:

@@ -1,8 +1,9 @@
-"""The demo robot and the robot bridge as real processes of one test (``Cell``), and a client node to call them.
+"""The demo robot and the robot bridge as real processes of one test (``Cell``), and a client node
+to call them.
 
-The test talks to them with plain rclpy clients in a private Context of the same per-test DDS domain and
-namespace. Every process started here is stopped (SIGINT, then SIGKILL) by its PID at the end. The ``cell``
-and ``running`` fixtures (test/conftest.py) give a test one.
+The test talks to them with plain rclpy clients in a private Context of the same per-test DDS domain
+and namespace. Every process started here is stopped (SIGINT, then SIGKILL) by its PID at the end.
+The ``cell`` and ``running`` fixtures (test/conftest.py) give a test one.
 """
 
 from __future__ import annotations
@@ -45,17 +46,33 @@ class Cell:
 
     # ------------------------------------------------------------------ processes
     def start(self, name: str, cmd: list[str]) -> subprocess.Popen:
-        p = Proc(cmd + ["--ros-args", "-r", f"__ns:={self.ns}"], self.env, self.tmp / f"{name}.log", cwd=REPO).p
+        p = Proc(
+            cmd + ["--ros-args", "-r", f"__ns:={self.ns}"],
+            self.env,
+            self.tmp / f"{name}.log",
+            cwd=REPO,
+        ).p
         self.procs[name] = p
         return p
 
     def start_robot(self, **params: Any) -> subprocess.Popen:
         args = [a for k, v in params.items() for a in ("-p", f"{k}:={v}")]
-        return self.start("robot", [sys.executable, str(ROBOT)] + (["--ros-args"] + args if args else []))
+        return self.start(
+            "robot", [sys.executable, str(ROBOT)] + (["--ros-args"] + args if args else [])
+        )
 
     def start_bridge(self, config: Path = TABLETOP) -> subprocess.Popen:
-        return self.start("bridge", [sys.executable, "-m", "mep_ros.nodes.robot_bridge", "--ros-args",
-                                     "-p", f"config:={config}"])
+        return self.start(
+            "bridge",
+            [
+                sys.executable,
+                "-m",
+                "mep_ros.nodes.robot_bridge",
+                "--ros-args",
+                "-p",
+                f"config:={config}",
+            ],
+        )
 
     def log(self, name: str) -> str:
         return (self.tmp / f"{name}.log").read_text()
@@ -83,7 +100,9 @@ class Cell:
         end = time.monotonic() + timeout
         while not cli.service_is_ready():
             if time.monotonic() > end:
-                raise AssertionError(f"service {self.ns}/{name} did not come up within {timeout:g} s")
+                raise AssertionError(
+                    f"service {self.ns}/{name} did not come up within {timeout:g} s"
+                )
             self.executor.spin_once(timeout_sec=0.05)
         fut = cli.call_async(srv_type.Request(**fields))
         while not fut.done():
@@ -100,20 +119,24 @@ class Cell:
 
     def act(self, action: str, timeout: float = 10.0) -> Any:
         from mep_msgs.srv import Act
+
         return self.call(Act, "world/act", timeout, action=action)
 
     def reset(self) -> Any:
         from mep_msgs.srv import Reset
+
         return self.call(Reset, "world/reset")
 
     def observe(self) -> Any:
         from mep_msgs.srv import Observe
+
         return self.call(Observe, "world/observe")
 
     def sim(self, panel: str, on: bool) -> None:
-        """The demo robot's test panel, called from a participant of its own made for this call (a fresh
-        client sees the service at once, whatever the test node's discovery data hold); a robot that exited
-        is said with its log's tail rather than as a service that did not come up."""
+        """The demo robot's test panel, called from a participant of its own made for this call (a
+        fresh client sees the service at once, whatever the test node's discovery data hold); a
+        robot that exited is said with its log's tail rather than as a service that did not come
+        up."""
         from rclpy.executors import SingleThreadedExecutor
         from std_srvs.srv import SetBool
 
@@ -127,7 +150,9 @@ class Cell:
             end = time.monotonic() + 30
             while not cli.service_is_ready():
                 self.assert_alive("robot")
-                assert time.monotonic() < end, f"service {self.ns}/sim/{panel} did not come up within 30 s"
+                assert time.monotonic() < end, (
+                    f"service {self.ns}/sim/{panel} did not come up within 30 s"
+                )
                 ex.spin_once(timeout_sec=0.05)
             fut = cli.call_async(SetBool.Request(data=on))
             while not fut.done():
@@ -141,6 +166,7 @@ class Cell:
 
     def counts(self) -> dict[str, int]:
         from std_srvs.srv import Trigger
+
         return json.loads(self.call(Trigger, "sim/counts").message)
 
     until = staticmethod(wait_until)
@@ -153,6 +179,9 @@ class Cell:
         def ok() -> bool:
             try:
                 return self.call(Observe, "world/observe", timeout=3.0).reply.code == 0
-            except AssertionError:  # a reply lost just after discovery (CI, once): observe is idempotent, ask again
+            except (
+                AssertionError
+            ):  # a reply lost just after discovery (CI, once): observe is idempotent, ask again
                 return False
+
         wait_until(ok, timeout, "the bridge to read every feature")

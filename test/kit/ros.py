@@ -1,5 +1,5 @@
-"""In-process nodes of one test (``RosHarness``): a private rclpy Context on its own domain, each node spun on a
-background thread; the ``ros`` fixture (test/conftest.py) gives each test one."""
+"""In-process nodes of one test (``RosHarness``): a private rclpy Context on its own domain, each
+node spun on a background thread; the ``ros`` fixture (test/conftest.py) gives each test one."""
 
 from __future__ import annotations
 
@@ -17,7 +17,8 @@ _count = itertools.count()
 
 
 class RosHarness:
-    """Nodes of one test, each on its own SingleThreadedExecutor thread, in one private Context on its own domain."""
+    """Nodes of one test, each on its own SingleThreadedExecutor thread, in one private Context on
+    its own domain."""
 
     def __init__(self) -> None:
         self.context = rclpy.Context()
@@ -28,7 +29,9 @@ class RosHarness:
 
     def start(self, cls, namespace=None, **params):
         overrides = [Parameter(k, value=v) for k, v in params.items()]
-        node = cls(context=self.context, namespace=namespace or self.ns, parameter_overrides=overrides)
+        node = cls(
+            context=self.context, namespace=namespace or self.ns, parameter_overrides=overrides
+        )
         ex = SingleThreadedExecutor(context=self.context)
         ex.add_node(node)
         stop = threading.Event()
@@ -50,7 +53,10 @@ class RosHarness:
 
     def caller(self, namespace=None):
         from mep_ros.client import ServiceCaller
-        c = ServiceCaller(context=self.context, name=f"test_caller_{next(_count)}", namespace=namespace or self.ns)
+
+        c = ServiceCaller(
+            context=self.context, name=f"test_caller_{next(_count)}", namespace=namespace or self.ns
+        )
         self.callers.append(c)
         return c
 

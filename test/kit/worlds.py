@@ -1,5 +1,6 @@
-"""Small worlds for tests: the chain (``a_i`` makes ``f_i`` once ``f_{i-1}`` holds) as a mapping, a World and
-YAML text, and the tiny world of the baselines (a -> b -> c -> goal, a distractor, a consuming action)."""
+"""Small worlds for tests: the chain (``a_i`` makes ``f_i`` once ``f_{i-1}`` holds) as a mapping, a
+World and YAML text, and the tiny world of the baselines (a -> b -> c -> goal, a distractor, a
+consuming action)."""
 
 from __future__ import annotations
 
@@ -7,14 +8,24 @@ from typing import Any
 
 
 def chain_dict(n: int = 3, noise: float = 0.0) -> dict[str, Any]:
-    """The ``n``-feature chain: ``a0`` makes ``f0``, ``a_i`` makes ``f_i`` and needs ``f_{i-1}``; the goal
-    ``f_{n-1} = 1`` (a chain of ``n`` actions), ``4 n`` steps an episode, single-flip noise ``noise`` (or none)."""
+    """The ``n``-feature chain: ``a0`` makes ``f0``, ``a_i`` makes ``f_i`` and needs ``f_{i-1}``;
+    the goal ``f_{n-1} = 1`` (a chain of ``n`` actions), ``4 n`` steps an episode, single-flip noise
+    ``noise`` (or none)."""
     feats = [f"f{i}" for i in range(n)]
     actions: list[dict[str, Any]] = [{"name": "a0", "effects": {"f0": 1}}]
-    actions += [{"name": f"a{i}", "effects": {f"f{i}": 1}, "condition": f"f{i - 1} == 1"} for i in range(1, n)]
-    return {"version": 1, "name": f"chain{n}", "features": feats, "actions": actions,
-            "noise": {"model": "single_flip" if noise else "none", "p": noise},
-            "episode_length": 4 * n, "goal": {feats[-1]: 1}}
+    actions += [
+        {"name": f"a{i}", "effects": {f"f{i}": 1}, "condition": f"f{i - 1} == 1"}
+        for i in range(1, n)
+    ]
+    return {
+        "version": 1,
+        "name": f"chain{n}",
+        "features": feats,
+        "actions": actions,
+        "noise": {"model": "single_flip" if noise else "none", "p": noise},
+        "episode_length": 4 * n,
+        "goal": {feats[-1]: 1},
+    }
 
 
 def chain_world(n: int = 3, noise: float = 0.0) -> Any:
@@ -25,11 +36,18 @@ def chain_world(n: int = 3, noise: float = 0.0) -> Any:
 
 
 def chain_text(n: int, dag: bool = True, back_edge: bool = False) -> str:
-    """The chain as a world file's YAML (``name: chain``, 10 steps an episode); ``back_edge``: ``a0`` needs
-    ``f_{n-1}``, which closes a cycle."""
-    lines = ["name: chain", f"dag: {str(dag).lower()}", "features:"] + [f"  - f{i}" for i in range(n)]
-    lines += ["actions:", "  - {name: a0, effects: {f0: 1}" + (f", condition: f{n - 1} == 1}}" if back_edge else "}")]
-    lines += [f"  - {{name: a{i}, effects: {{f{i}: 1}}, condition: f{i - 1} == 1}}" for i in range(1, n)]
+    """The chain as a world file's YAML (``name: chain``, 10 steps an episode); ``back_edge``:
+    ``a0`` needs ``f_{n-1}``, which closes a cycle."""
+    lines = ["name: chain", f"dag: {str(dag).lower()}", "features:"] + [
+        f"  - f{i}" for i in range(n)
+    ]
+    lines += [
+        "actions:",
+        "  - {name: a0, effects: {f0: 1}" + (f", condition: f{n - 1} == 1}}" if back_edge else "}"),
+    ]
+    lines += [
+        f"  - {{name: a{i}, effects: {{f{i}: 1}}, condition: f{i - 1} == 1}}" for i in range(1, n)
+    ]
     lines += ["episode_length: 10", f"goal: {{f{n - 1}: 1}}", ""]
     return "\n".join(lines)
 
@@ -39,11 +57,20 @@ def tiny_dict(noise: str = "none", consume: bool = True) -> dict[str, Any]:
     actions = [
         {"name": "get_a", "effects": {"a": 1}},
         {"name": "make_b", "effects": {"b": 1}, "condition": "a == 1"},
-        {"name": "make_c", "effects": ({"c": 1, "b": 0} if consume else {"c": 1}), "condition": "a == 1 and b == 1"},
+        {
+            "name": "make_c",
+            "effects": ({"c": 1, "b": 0} if consume else {"c": 1}),
+            "condition": "a == 1 and b == 1",
+        },
         {"name": "make_goal", "effects": {"goal": 1}, "condition": "c == 1"},
         {"name": "get_junk", "effects": {"junk": 1}},
     ]
     return {
-        "version": 1, "name": "tiny", "features": ["a", "b", "c", "goal", "junk"], "actions": actions,
-        "episode_length": 12, "goal": {"goal": 1}, "noise": {"model": noise, "p": 0.05},
+        "version": 1,
+        "name": "tiny",
+        "features": ["a", "b", "c", "goal", "junk"],
+        "actions": actions,
+        "episode_length": 12,
+        "goal": {"goal": 1},
+        "noise": {"model": noise, "p": 0.05},
     }

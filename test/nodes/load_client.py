@@ -1,8 +1,10 @@
-"""A load client process for ``test_load.py``: seq or burst calls of ``skill_server/execute``, records as JSON.
+"""A load client process for ``test_load.py``: seq or burst calls of ``skill_server/execute``,
+records as JSON.
 
     python test/nodes/load_client.py --ns /r1 --mode seq --calls 25 --skills wood_to_1,stone_to_1 \
         --start-at <time.time()> --out out.json
-    python test/nodes/load_client.py --ns /r1 --mode burst --calls 1000 --skills wood_to_1 --out out.json
+    python test/nodes/load_client.py --ns /r1 --mode burst --calls 1000 --skills wood_to_1 --out
+    out.json
 
 ``seq``: N blocking Execute calls in a row (skills in turn). ``burst``: N calls started at once with
 ``call_async`` (all in flight), then spun until every one is answered or the deadline passes. One
@@ -21,7 +23,8 @@ from typing import Any
 
 
 def classify(res: Any, rec: dict[str, Any] | None = None) -> str:
-    """served (the skill ran: OK or FAILED; steps and message go into ``rec``), busy (BUSY), or other:<code> <text>."""
+    """served (the skill ran: OK or FAILED; steps and message go into ``rec``), busy (BUSY), or
+    other:<code> <text>."""
     from mep_msgs.msg import Reply
     from mep_msgs_py.values import code_name
 
@@ -72,7 +75,9 @@ def main(argv: list[str] | None = None) -> int:
                 t0 = time.perf_counter()
                 rec: dict[str, Any] = {"i": k, "skill": skill}
                 try:
-                    rec["kind"] = classify(c.call(Execute, svc, Execute.Request(skill=skill), timeout=a.timeout), rec)
+                    rec["kind"] = classify(
+                        c.call(Execute, svc, Execute.Request(skill=skill), timeout=a.timeout), rec
+                    )
                     rec["answers"] = 1
                 except CommunicationError as e:
                     rec["kind"], rec["answers"] = f"lost:{e}", 0
@@ -82,7 +87,13 @@ def main(argv: list[str] | None = None) -> int:
             futs = []
             for k in range(a.calls):
                 skill = skills[k % len(skills)]
-                rec = {"i": k, "skill": skill, "kind": "lost", "answers": 0, "t0": time.perf_counter()}
+                rec = {
+                    "i": k,
+                    "skill": skill,
+                    "kind": "lost",
+                    "answers": 0,
+                    "t0": time.perf_counter(),
+                }
                 recs.append(rec)
                 f = c.call_async(Execute, svc, Execute.Request(skill=skill))
 
@@ -90,12 +101,15 @@ def main(argv: list[str] | None = None) -> int:
                     rec["answers"] += 1
                     rec["ms"] = (time.perf_counter() - rec.pop("t0", t_start)) * 1000
                     rec["kind"] = classify(fut.result(), rec)
+
                 f.add_done_callback(done)
                 futs.append(f)
             end = time.monotonic() + a.timeout
             pending = list(futs)
             while pending and time.monotonic() < end:
-                c.poll(pending[0], 0.05)  # poll() spins only while the future it is given is pending
+                c.poll(
+                    pending[0], 0.05
+                )  # poll() spins only while the future it is given is pending
                 pending = [f for f in pending if not f.done()]
             c.spin(0.3)  # a duplicate answer would arrive here (and be counted by the callback)
             for r in recs:

@@ -1,4 +1,5 @@
-"""Bad input through real processes: typed messages with wrong values are rejected and counted; refusals are typed."""
+"""Bad input through real processes: typed messages with wrong values are rejected and counted;
+refusals are typed."""
 
 from __future__ import annotations
 
@@ -25,25 +26,44 @@ def describe(c: Any) -> Any:
 
 
 def good_transition(desc: Any, session: str = "peer", seq: int = 1, action: int = 0) -> Any:
-    """A valid Transition of the described world (all features 0 before; the action's effect after)."""
+    """A valid Transition of the described world (all features 0 before; the action's effect
+    after)."""
     from mep_msgs.msg import Transition
 
     n = len(desc.features)
     after = [False] * n
     for fv in desc.actions[action].effects:
         after[list(desc.features).index(fv.feature)] = bool(fv.value)
-    return Transition(seq=seq, session=session, world=desc.name, action=desc.actions[action].name,
-                      action_index=action, before=[False] * n, after=after)
+    return Transition(
+        seq=seq,
+        session=session,
+        world=desc.name,
+        action=desc.actions[action].name,
+        action_index=action,
+        before=[False] * n,
+        after=after,
+    )
 
 
 def bad_transitions(desc: Any) -> list[Any]:
     """Well-typed Transitions that must each be rejected at the validation point."""
     n, k = len(desc.features), len(desc.actions)
     out = []
-    for i, change in enumerate([
-            {"before": [False] * (n - 1)}, {"before": [True] * (n + 1)}, {"before": []}, {"after": [False] * (n + 7)},
-            {"after": [True] * 1000}, {"action_index": k}, {"action_index": 2 ** 32 - 1},
-            {"action": "fly"}, {"action": "x" * 100_000}, {"world": "baking"}, {"session": "s" * 100_000}]):
+    for i, change in enumerate(
+        [
+            {"before": [False] * (n - 1)},
+            {"before": [True] * (n + 1)},
+            {"before": []},
+            {"after": [False] * (n + 7)},
+            {"after": [True] * 1000},
+            {"action_index": k},
+            {"action_index": 2**32 - 1},
+            {"action": "fly"},
+            {"action": "x" * 100_000},
+            {"world": "baking"},
+            {"session": "s" * 100_000},
+        ]
+    ):
         t = good_transition(desc, session=f"bad{i}", seq=10 + i)
         for key, value in change.items():
             setattr(t, key, value)
@@ -51,7 +71,9 @@ def bad_transitions(desc: Any) -> list[Any]:
     return out
 
 
-def publisher(procs: Any, msg_type: Any, topic: str, qos: Any, subscribers: int = 1) -> tuple[Any, Any]:
+def publisher(
+    procs: Any, msg_type: Any, topic: str, qos: Any, subscribers: int = 1
+) -> tuple[Any, Any]:
     """A node and a publisher on ``topic``, once matched by ``subscribers`` subscriptions."""
     from rclpy.executors import SingleThreadedExecutor
 
@@ -59,8 +81,11 @@ def publisher(procs: Any, msg_type: Any, topic: str, qos: Any, subscribers: int 
     pub = node.create_publisher(msg_type, topic, qos)
     ex = SingleThreadedExecutor(context=procs.context)
     ex.add_node(node)
-    wait_until(lambda: ex.spin_once(timeout_sec=0.05) or pub.get_subscription_count() >= subscribers, 30,
-               what=f"a subscriber of {topic}")
+    wait_until(
+        lambda: ex.spin_once(timeout_sec=0.05) or pub.get_subscription_count() >= subscribers,
+        30,
+        what=f"a subscriber of {topic}",
+    )
     return node, pub
 
 
@@ -90,9 +115,15 @@ def test_malformed_typed_transitions_rejected_counted_and_skills_still_work(proc
         for t in cases:
             pub.publish(t)
     sent = 3 * len(cases)
-    wait_until(lambda: skill_list(c).rejected - before.rejected >= sent, 30, what=f"{sent} rejections counted")
+    wait_until(
+        lambda: skill_list(c).rejected - before.rejected >= sent,
+        30,
+        what=f"{sent} rejections counted",
+    )
     after = skill_list(c)
-    assert after.rejected - before.rejected == sent and after.observations == before.observations, after
+    assert after.rejected - before.rejected == sent and after.observations == before.observations, (
+        after
+    )
     for name, p in procs.procs.items():
         assert p.poll() is None, (name, procs.log(name)[-3000:])
     # still learning from good transitions of others (acts it did not cause), still serving skills
@@ -105,12 +136,15 @@ def test_malformed_typed_transitions_rejected_counted_and_skills_still_work(proc
     lines = log.count("rejected a message on world/transitions")
     assert 1 <= lines <= 6, log[-3000:]  # logged, but rate-limited (one line per 5 s)
     assert "Traceback" not in log and "x" * 1000 not in log  # a peer's huge text is not echoed
-    print(f"bad typed transitions published: {sent} ({len(cases)} kinds x 3); rejected {sent}; log lines {lines}")
+    print(
+        f"bad typed transitions published: {sent} ({len(cases)} kinds x 3); rejected {sent}; log lines {lines}"
+    )
 
 
 def test_many_stranger_sessions_teach_nothing_and_do_not_stop_learning(procs):
-    """200 valid-looking transitions with distinct 60-character sessions on the world's topic: none is
-    learned (only the world's own record teaches), each is counted, and later real steps are learned."""
+    """200 valid-looking transitions with distinct 60-character sessions on the world's topic: none
+    is learned (only the world's own record teaches), each is counted, and later real steps are
+    learned."""
     from mep_msgs.msg import Transition
     from mep_msgs_py.qos import LOSSLESS
 
@@ -122,15 +156,22 @@ def test_many_stranger_sessions_teach_nothing_and_do_not_stop_learning(procs):
         pub.publish(good_transition(desc, session=f"{i:04d}".ljust(60, "s"), seq=1))
     wait_until(lambda: skill_list(c).rejected >= 200, 30, what="200 strangers' transitions counted")
     assert observations(c) == n0
-    foreign = procs.caller()  # a second client acting on the world directly: the server did not cause these
+    foreign = (
+        procs.caller()
+    )  # a second client acting on the world directly: the server did not cause these
     for i in range(20):
         act(foreign, "get_wood" if i % 2 else "get_stone")
-    wait_until(lambda: observations(c) >= n0 + 20, 20, what="20 real transitions learned after 200 strangers")
+    wait_until(
+        lambda: observations(c) >= n0 + 20,
+        20,
+        what="20 real transitions learned after 200 strangers",
+    )
     assert observations(c) == n0 + 20 and skill_list(c).rejected == 200
 
 
 def test_foreign_high_seq_in_the_real_session_does_not_silence_learning(procs):
-    """One Transition with world_sim's real session and seq 2**62: later real acts are still learned."""
+    """One Transition with world_sim's real session and seq 2**62: later real acts are still
+    learned."""
     from mep_msgs.msg import Transition
     from mep_msgs.srv import Observe
     from mep_msgs_py.qos import LOSSLESS
@@ -140,17 +181,27 @@ def test_foreign_high_seq_in_the_real_session_does_not_silence_learning(procs):
     session = c.call(Observe, names.WORLD_OBSERVE, timeout=5).state.session
     assert session
     _, pub = publisher(procs, Transition, names.WORLD_TRANSITIONS, LOSSLESS)
-    foreign = procs.caller()  # a second client acting on the world directly: the server did not cause these
+    foreign = (
+        procs.caller()
+    )  # a second client acting on the world directly: the server did not cause these
     for _ in range(3):
         act(foreign, "get_wood")
     wait_until(lambda: observations(c) >= 3, 20, what="3 real transitions learned")
     n0 = observations(c)
-    pub.publish(good_transition(desc, session=session, seq=2 ** 62))
-    wait_until(lambda: observations(c) + skill_list(c).rejected > n0, 20, what="the stranger's message taken")
+    pub.publish(good_transition(desc, session=session, seq=2**62))
+    wait_until(
+        lambda: observations(c) + skill_list(c).rejected > n0,
+        20,
+        what="the stranger's message taken",
+    )
     n1 = observations(c)
     for i in range(20):
         act(foreign, "get_wood" if i % 2 else "get_stone")
-        wait_until(lambda i=i: observations(c) >= n1 + i + 1, 20, what=f"real transition {i + 1} of 20 learned")
+        wait_until(
+            lambda i=i: observations(c) >= n1 + i + 1,
+            20,
+            what=f"real transition {i + 1} of 20 learned",
+        )
 
 
 def set_parameter(c: Any, node: str, name: str, value: Any) -> Any:
@@ -163,31 +214,49 @@ def set_parameter(c: Any, node: str, name: str, value: Any) -> Any:
 
 
 def test_static_parameters_refused_at_run_time_and_train_steps_bounded(procs):
-    c = start_mining(procs, seed=4, library_path=str(procs.tmp / "lib.json"), allowed_dirs=str(procs.tmp))
-    for name, value in (("library_path", "/tmp/elsewhere.json"), ("allowed_dirs", "/"), ("gamma", 0.9),
-                        ("max_arms", 3), ("train_steps", 10 ** 12), ("train_steps", 0), ("train_steps", "abc")):
+    c = start_mining(
+        procs, seed=4, library_path=str(procs.tmp / "lib.json"), allowed_dirs=str(procs.tmp)
+    )
+    for name, value in (
+        ("library_path", "/tmp/elsewhere.json"),
+        ("allowed_dirs", "/"),
+        ("gamma", 0.9),
+        ("max_arms", 3),
+        ("train_steps", 10**12),
+        ("train_steps", 0),
+        ("train_steps", "abc"),
+    ):
         r = set_parameter(c, "skill_server", name, value)
         assert not r.successful and r.reason, (name, value, r)
         print(f"set {name} := {value!r}: refused: {r.reason}")
-    r = set_parameter(c, "skill_server", "train_steps", 50)  # the one that is read at each use, within range
+    r = set_parameter(
+        c, "skill_server", "train_steps", 50
+    )  # the one that is read at each use, within range
     assert r.successful, r
     from mep_msgs.srv import Train
+
     rep = c.call(Train, names.SKILL_SERVER_TRAIN, Train.Request(steps=0), timeout=60)
     assert rep.report.steps == 50, rep
 
 
-@pytest.mark.parametrize("param,value", [("train_steps", "abc"), ("act_timeout", "-1.0"), ("variant", "nope")])
+@pytest.mark.parametrize(
+    "param,value", [("train_steps", "abc"), ("act_timeout", "-1.0"), ("variant", "nope")]
+)
 def test_bad_parameter_at_start_is_a_one_line_error(procs, param, value):
     p = procs.start("skill_server", **{param: value})
     try:
         p.wait(60)
     except subprocess.TimeoutExpired:
-        pytest.fail(f"skill_server with {param}:={value} did not exit: {procs.log('skill_server')[-2000:]}")
+        pytest.fail(
+            f"skill_server with {param}:={value} did not exit: {procs.log('skill_server')[-2000:]}"
+        )
     log = procs.log("skill_server")
     errors = [line for line in log.splitlines() if "error" in line]
     assert p.returncode == 1, log
     assert len(errors) == 1 and "Traceback" not in log, log
-    assert f"skill_server: error: skill_server.{param}: got " in errors[0] and value in errors[0], errors[0]
+    assert f"skill_server: error: skill_server.{param}: got " in errors[0] and value in errors[0], (
+        errors[0]
+    )
     assert "; allowed: " in errors[0], errors[0]
 
 
@@ -209,8 +278,11 @@ def test_service_refusals_are_typed_and_clear(procs):
     c, c2 = procs.caller(), procs.caller()
     assert c.wait_for(Train, names.SKILL_SERVER_TRAIN, 30)
     # no world yet
-    for srv, svc in ((Train, names.SKILL_SERVER_TRAIN), (LoadLibrary, names.SKILL_SERVER_LOAD),
-                     (SaveLibrary, names.SKILL_SERVER_SAVE)):
+    for srv, svc in (
+        (Train, names.SKILL_SERVER_TRAIN),
+        (LoadLibrary, names.SKILL_SERVER_LOAD),
+        (SaveLibrary, names.SKILL_SERVER_SAVE),
+    ):
         m = c.call(srv, svc, timeout=5)
         assert m.reply.code == Reply.NO_WORLD and "world" in m.reply.message, (svc, m)
     assert execute(c, "wood_to_1").reply.code == Reply.NO_WORLD
@@ -222,34 +294,52 @@ def test_service_refusals_are_typed_and_clear(procs):
     # an unknown skill, a bad mode: typed refusals at once, no hang
     t0 = time.monotonic()
     r = execute(c, "unicorn_to_1", timeout=10)
-    assert r.reply.code == Reply.UNKNOWN_SKILL and "unicorn_to_1" in r.reply.message and not r.success, r
+    assert (
+        r.reply.code == Reply.UNKNOWN_SKILL and "unicorn_to_1" in r.reply.message and not r.success
+    ), r
     assert time.monotonic() - t0 < 5
-    r = c.call(Execute, names.SKILL_SERVER_EXECUTE, Execute.Request(skill="wood_to_1", mode=7), timeout=10).result
+    r = c.call(
+        Execute, names.SKILL_SERVER_EXECUTE, Execute.Request(skill="wood_to_1", mode=7), timeout=10
+    ).result
     assert r.reply.code == Reply.BAD_REQUEST and "mode" in r.reply.message, r
     r = c.call(Propose, names.SKILL_SERVER_PROPOSE, Propose.Request(skill="x" * 10_000), timeout=10)
     assert r.reply.code == Reply.UNKNOWN_SKILL and len(r.reply.message) < 1000, r.reply
-    assert c.call(SaveLibrary, names.SKILL_SERVER_SAVE, timeout=10).reply.code == Reply.CONFIG  # no library_path
-    # a malformed default goal: the node refuses to start, naming it; an unknown goal feature in a request
+    assert (
+        c.call(SaveLibrary, names.SKILL_SERVER_SAVE, timeout=10).reply.code == Reply.CONFIG
+    )  # no library_path
+    # a malformed default goal: the node refuses to start, naming it; an unknown goal feature in a
+    # request
     bad_goal.wait(60)
     assert bad_goal.returncode == 1 and "necklace=2" in procs.log("bad_goal"), procs.log("bad_goal")
     assert "Traceback" not in procs.log("bad_goal")
     assert c.wait_for(Run, names.GOAL_EXECUTOR_RUN, 30)
-    g = c.call(Run, names.GOAL_EXECUTOR_RUN, Run.Request(goal=[FeatureValue(feature="unicorn", value=True)]),
-               timeout=30).result
+    g = c.call(
+        Run,
+        names.GOAL_EXECUTOR_RUN,
+        Run.Request(goal=[FeatureValue(feature="unicorn", value=True)]),
+        timeout=30,
+    ).result
     assert g.reply.code == Reply.BAD_REQUEST and "unicorn" in g.reply.message, g.reply
     # busy, and reset during a running request
     out: dict = {}
-    th = threading.Thread(target=lambda: out.update(r=c.call(Train, names.SKILL_SERVER_TRAIN, timeout=60)))
+    th = threading.Thread(
+        target=lambda: out.update(r=c.call(Train, names.SKILL_SERVER_TRAIN, timeout=60))
+    )
     th.start()
     try:
         wait_until(lambda: skill_list(c2).busy, 10, what="busy")
-        for srv, svc, req in ((Execute, names.SKILL_SERVER_EXECUTE, Execute.Request(skill="wood_to_1")),
-                              (Propose, names.SKILL_SERVER_PROPOSE, Propose.Request(skill="wood_to_1")),
-                              (Train, names.SKILL_SERVER_TRAIN, None), (LoadLibrary, names.SKILL_SERVER_LOAD, None)):
+        for srv, svc, req in (
+            (Execute, names.SKILL_SERVER_EXECUTE, Execute.Request(skill="wood_to_1")),
+            (Propose, names.SKILL_SERVER_PROPOSE, Propose.Request(skill="wood_to_1")),
+            (Train, names.SKILL_SERVER_TRAIN, None),
+            (LoadLibrary, names.SKILL_SERVER_LOAD, None),
+        ):
             m = c2.call(srv, svc, req, timeout=5)
             rep = m.result.reply if srv is Execute else m.reply
             assert rep.code == Reply.BUSY and "busy: train is running" in rep.message, (svc, rep)
-        assert c2.call(Reset, names.WORLD_RESET, timeout=5).reply.code == Reply.OK  # reset under a running request
+        assert (
+            c2.call(Reset, names.WORLD_RESET, timeout=5).reply.code == Reply.OK
+        )  # reset under a running request
         assert c2.call(Cancel, names.SKILL_SERVER_CANCEL, timeout=5).cancelled == "train"
     finally:
         th.join(30)
@@ -261,10 +351,15 @@ def test_service_refusals_are_typed_and_clear(procs):
 def test_orchestrator_takes_odd_feedback(tmp_path):
     from mep_msgs.msg import Feedback, RecorderStatus
     from mep_ros.orchestrator import Options, Session
+
     s = Session(Options(out=str(tmp_path / "o"), quiet=True))
-    for fb in (Feedback(), Feedback(kind="train", done=5, total=0), Feedback(kind="train", done=10 ** 9, total=1),
-               Feedback(kind="x" * 10_000, done=2 ** 32 - 1, total=2 ** 32 - 1),
-               Feedback(kind="train", done=1, total=3)):
+    for fb in (
+        Feedback(),
+        Feedback(kind="train", done=5, total=0),
+        Feedback(kind="train", done=10**9, total=1),
+        Feedback(kind="x" * 10_000, done=2**32 - 1, total=2**32 - 1),
+        Feedback(kind="train", done=1, total=3),
+    ):
         s.link._on_feedback(fb)
     s.link._on_recorder(RecorderStatus())
     assert s.link.recorder_topics == []

@@ -1,7 +1,9 @@
-"""Every node exits 0, without a traceback, on SIGINT or SIGTERM at a random moment (import, discovery, training,
-execution, saving), with two CPU-burning processes beside it; the skill server's library is saved.
+"""Every node exits 0, without a traceback, on SIGINT or SIGTERM at a random moment (import,
+discovery, training, execution, saving), with two CPU-burning processes beside it; the skill
+server's library is saved.
 
-``MEP_SIGNAL_ROUNDS`` sets the rounds per node (CI: 6; the acceptance run of docs/reliability.md: 50).
+``MEP_SIGNAL_ROUNDS`` sets the rounds per node (CI: 6; the acceptance run of docs/reliability.md:
+50).
 """
 
 from __future__ import annotations
@@ -28,8 +30,9 @@ ROUNDS = int(os.environ.get("MEP_SIGNAL_ROUNDS", "6"))
 
 
 #: a CPU-burning process (users run the tests beside other work); a fresh interpreter, not a fork of
-#: this one, which holds DDS participants: with forked burners, test_skill_client_facade_with_the_action
-#: run after this file got 2 and 8 of 13 per-step feedbacks (2 of 2 runs); with fresh ones 13 of 13 (3 of 3)
+#: this one, which holds DDS participants: with forked burners,
+#: test_skill_client_facade_with_the_action run after this file got 2 and 8 of 13 per-step feedbacks
+#: (2 of 2 runs); with fresh ones 13 of 13 (3 of 3)
 BURN = "while True: sum(i * i for i in range(10_000))"
 
 
@@ -67,15 +70,27 @@ def _keep_busy(procs, node: str, stop: threading.Event) -> None:
                     continue
                 what = random.choice(("train", "execute", "save"))
                 if what == "train":
-                    c.call(Train, names.SKILL_SERVER_TRAIN, Train.Request(steps=2000), timeout=3.0,
-                           cancel=stop.is_set)
+                    c.call(
+                        Train,
+                        names.SKILL_SERVER_TRAIN,
+                        Train.Request(steps=2000),
+                        timeout=3.0,
+                        cancel=stop.is_set,
+                    )
                 elif what == "execute":
-                    c.call(Execute, names.SKILL_SERVER_EXECUTE, Execute.Request(skill="wood_to_1"), timeout=3.0,
-                           cancel=stop.is_set)
+                    c.call(
+                        Execute,
+                        names.SKILL_SERVER_EXECUTE,
+                        Execute.Request(skill="wood_to_1"),
+                        timeout=3.0,
+                        cancel=stop.is_set,
+                    )
                 else:
                     c.call(SaveLibrary, names.SKILL_SERVER_SAVE, timeout=3.0, cancel=stop.is_set)
             else:
-                time.sleep(0.05)  # world_sim, recorder, robot_bridge: the world's own traffic is enough
+                time.sleep(
+                    0.05
+                )  # world_sim, recorder, robot_bridge: the world's own traffic is enough
         except CommunicationError:
             time.sleep(0.05)
 
@@ -106,11 +121,17 @@ def test_random_moment_signal_exits_0(procs, burners, tmp_path, node):
         stop = threading.Event()
         driver = threading.Thread(target=_keep_busy, args=(procs, node, stop), daemon=True)
         driver.start()
-        # From the first moment the process handles SIGTERM (its first line of code: before that only the
-        # interpreter's own start-up runs, ~50 ms, where no program can catch a signal)...
-        wait_until(lambda: proc.poll() is not None or _catches_sigterm(proc.pid), 60, step=0.005,
-                   what="the node's signal handlers")
-        time.sleep(rng.uniform(0.0, 6.0))  # ...a random moment (the moment itself, not a wait for a condition)
+        # From the first moment the process handles SIGTERM (its first line of code: before that
+        # only the interpreter's own start-up runs, ~50 ms, where no program can catch a signal)...
+        wait_until(
+            lambda: proc.poll() is not None or _catches_sigterm(proc.pid),
+            60,
+            step=0.005,
+            what="the node's signal handlers",
+        )
+        time.sleep(
+            rng.uniform(0.0, 6.0)
+        )  # ...a random moment (the moment itself, not a wait for a condition)
         sig = signal.SIGINT if k % 2 == 0 else signal.SIGTERM
         proc.send_signal(sig)
         try:
@@ -123,7 +144,9 @@ def test_random_moment_signal_exits_0(procs, burners, tmp_path, node):
         log = procs.log(name)
         if code != 0 or "Traceback" in log:
             failures.append(f"round {k} ({sig.name}): exit {code}\n{log[-1500:]}")
-        if node == "skill_server" and "world 'mining'" in log:  # it had connected: its library was saved
+        if (
+            node == "skill_server" and "world 'mining'" in log
+        ):  # it had connected: its library was saved
             wait_until(lib.exists, 5, what="library saved")
         if node == "goal_executor":
             procs.stop(f"ss{k}")

@@ -1,8 +1,9 @@
-"""A node started without one of its Python modules exits 1 with one line naming it and its install command.
+"""A node started without one of its Python modules exits 1 with one line naming it and its install
+command.
 
-Real processes: a ``sitecustomize`` on PYTHONPATH makes ``import <module>`` raise ModuleNotFoundError, as
-when the module is not installed; the node is started as ``ros2 run`` starts it (its module with
-``--ros-args``).
+Real processes: a ``sitecustomize`` on PYTHONPATH makes ``import <module>`` raise
+ModuleNotFoundError, as when the module is not installed; the node is started as ``ros2 run`` starts
+it (its module with ``--ros-args``).
 """
 
 from __future__ import annotations
@@ -19,7 +20,7 @@ from ..kit.procs import node_cmd, ros_env
 pytestmark = pytest.mark.timeout(120)
 
 #: a sitecustomize that hides one module (its name replaces MODULE)
-HIDE = '''import sys
+HIDE = """import sys
 
 
 class Hidden:
@@ -30,10 +31,15 @@ class Hidden:
 
 
 sys.meta_path.insert(0, Hidden())
-'''
+"""
 
-CASES = [("skill_server", "sklearn"), ("recorder", "mcap"), ("world_sim", "yaml"),
-         ("goal_executor", "numpy"), ("robot_bridge", "rclpy")]
+CASES = [
+    ("skill_server", "sklearn"),
+    ("recorder", "mcap"),
+    ("world_sim", "yaml"),
+    ("goal_executor", "numpy"),
+    ("robot_bridge", "rclpy"),
+]
 
 
 def test_every_node_lists_what_it_needs():
@@ -54,4 +60,5 @@ def test_a_node_without_a_module_it_needs_exits_1_with_one_line(tmp_path, node, 
     if module == "sklearn":
         assert r.stderr.strip() == (
             "skill_server: missing Python module 'sklearn': pip install scikit-learn "
-            "(a colcon workspace: rosdep install --from-paths src --ignore-src -y)")
+            "(a colcon workspace: rosdep install --from-paths src --ignore-src -y)"
+        )

@@ -1,4 +1,5 @@
-"""skill_server/export_pddl: the running system's learned model as PDDL text, read by two parsers and planned."""
+"""skill_server/export_pddl: the running system's learned model as PDDL text, read by two parsers
+and planned."""
 
 from __future__ import annotations
 
@@ -28,12 +29,22 @@ def test_export_pddl_service(ros, tmp_path):
     agent.train(port, 3000)
     lib = save_library(agent, tmp_path / "mining.json")
     ros.start(WorldSim, world="mining", seed=0, noise=0.0)
-    ros.start(SkillServer, seed=0, library_path=str(lib), allowed_dirs=str(tmp_path), autosave_period=0.0,
-              autosave_observations=0)
+    ros.start(
+        SkillServer,
+        seed=0,
+        library_path=str(lib),
+        allowed_dirs=str(tmp_path),
+        autosave_period=0.0,
+        autosave_observations=0,
+    )
     c = ros.caller()
     wait_server(c, 30)
-    assert c.call(Act, names.WORLD_ACT, Act.Request(action="get_wood")).reply.code == Reply.OK  # wood := 1
-    res = c.call(ExportPddl, names.SKILL_SERVER_EXPORT_PDDL, ExportPddl.Request(goal="stone_pickaxe=1"))
+    assert (
+        c.call(Act, names.WORLD_ACT, Act.Request(action="get_wood")).reply.code == Reply.OK
+    )  # wood := 1
+    res = c.call(
+        ExportPddl, names.SKILL_SERVER_EXPORT_PDDL, ExportPddl.Request(goal="stone_pickaxe=1")
+    )
     assert res.reply.code == Reply.OK, res.reply.message
     assert "(:init (wood))" in res.problem  # the world's current state, not its initial one
     assert "(:goal (and (stone_pickaxe)))" in res.problem
@@ -42,10 +53,14 @@ def test_export_pddl_service(ros, tmp_path):
     from unified_planning.environment import Environment
     from unified_planning.io import PDDLReader
 
-    problem = PDDLReader(environment=Environment()).parse_problem(str(tmp_path / "domain.pddl"),
-                                                                  str(tmp_path / "problem.pddl"))
-    assert len(problem.actions) == len(pddl.parse_domain(str(tmp_path / "domain.pddl")).actions) \
+    problem = PDDLReader(environment=Environment()).parse_problem(
+        str(tmp_path / "domain.pddl"), str(tmp_path / "problem.pddl")
+    )
+    assert (
+        len(problem.actions)
+        == len(pddl.parse_domain(str(tmp_path / "domain.pddl")).actions)
         == world.n_actions - len(res.left_out)
+    )
     from mep_ros.core.stacks.pddl import learned_model
     from mep_ros.core.stacks.planning import solve
 
@@ -58,7 +73,14 @@ def test_export_pddl_service(ros, tmp_path):
     default = c.call(ExportPddl, names.SKILL_SERVER_EXPORT_PDDL, ExportPddl.Request(durative=True))
     assert default.reply.code == Reply.OK and "(:goal (and (necklace)))" in default.problem
     assert ":durative-actions" in default.domain and "(at end" in default.domain
-    for goal, part in (("unobtainium=1", "no feature 'unobtainium'"), ("wood=2", "expected feature=0|1")):
+    for goal, part in (
+        ("unobtainium=1", "no feature 'unobtainium'"),
+        ("wood=2", "expected feature=0|1"),
+    ):
         bad = c.call(ExportPddl, names.SKILL_SERVER_EXPORT_PDDL, ExportPddl.Request(goal=goal))
-        assert bad.reply.code == Reply.BAD_REQUEST and part in bad.reply.message and "\n" not in bad.reply.message
+        assert (
+            bad.reply.code == Reply.BAD_REQUEST
+            and part in bad.reply.message
+            and "\n" not in bad.reply.message
+        )
         assert bad.domain == "" and bad.problem == ""

@@ -1,9 +1,11 @@
-"""What an unpaced flood of 1 MiB transitions leaves in each node (real processes; benchmark: ``-m bench``).
+"""What an unpaced flood of 1 MiB transitions leaves in each node (real processes; benchmark: ``-m
+bench``).
 
-``scripts/bench_flood.py`` starts the four nodes and publishes 1,000 transitions of 1 MiB each as fast as
-``publish`` returns. Every node must end within the documented bound (docs/reliability.md): the skill server's
-and the recorder's ``world/transitions`` readers are 250 deep (``HINTS``), so at most ~250 MiB stays; the
-others take no transitions. The paced version runs in CI: ``test_big_messages.py``.
+``scripts/bench_flood.py`` starts the four nodes and publishes 1,000 transitions of 1 MiB each as
+fast as ``publish`` returns. Every node must end within the documented bound (docs/reliability.md):
+the skill server's and the recorder's ``world/transitions`` readers are 250 deep (``HINTS``), so at
+most ~250 MiB stays; the others take no transitions. The paced version runs in CI:
+``test_big_messages.py``.
 """
 
 from __future__ import annotations
@@ -15,7 +17,8 @@ from ..kit.paths import SCRIPTS, load_file
 
 pytestmark = [pytest.mark.ros, pytest.mark.bench, pytest.mark.timeout(900)]
 
-#: MB of RSS a node may keep after the flood (250 samples of 1 MiB, plus what a node's own work grows)
+#: MB of RSS a node may keep after the flood (250 samples of 1 MiB, plus what a node's own work
+#: grows)
 BOUND_MB = 300
 
 

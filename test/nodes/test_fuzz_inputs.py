@@ -1,4 +1,5 @@
-"""Fuzzing the typed validation point (convert, values), a running skill server, and the skill library loader."""
+"""Fuzzing the typed validation point (convert, values), a running skill server, and the skill
+library loader."""
 
 from __future__ import annotations
 
@@ -23,22 +24,35 @@ MINING = WorldInterface.of(load_world("mining"))
 N, K = MINING.n_features, MINING.n_actions
 
 json_values = st.recursive(
-    st.none() | st.booleans() | st.integers(-2**70, 2**70) | st.floats(allow_nan=True) | st.text(max_size=10),
-    lambda kids: st.lists(kids, max_size=4) | st.dictionaries(st.text(max_size=8), kids, max_size=4),
+    st.none()
+    | st.booleans()
+    | st.integers(-(2**70), 2**70)
+    | st.floats(allow_nan=True)
+    | st.text(max_size=10),
+    lambda kids: (
+        st.lists(kids, max_size=4) | st.dictionaries(st.text(max_size=8), kids, max_size=4)
+    ),
     max_leaves=15,
 )
-#: what a duck-typed peer (or a decoded bag) may put in a field: any ints, strings, lists, floats, None
+#: what a duck-typed peer (or a decoded bag) may put in a field: any ints, strings, lists, floats,
+#: None
 anything = st.recursive(
     st.none() | st.booleans() | st.integers() | st.floats(allow_nan=True) | st.text(max_size=80),
-    lambda kids: st.lists(kids, max_size=30), max_leaves=40)
-bool_lists = st.lists(st.booleans(), min_size=0, max_size=2 * N + 2) | st.builds(lambda v: [bool(v)] * N, st.booleans())
-names = st.sampled_from(list(MINING.actions) + ["", "fly", "get_wood ", "x" * 300]) | st.text(max_size=70)
+    lambda kids: st.lists(kids, max_size=30),
+    max_leaves=40,
+)
+bool_lists = st.lists(st.booleans(), min_size=0, max_size=2 * N + 2) | st.builds(
+    lambda v: [bool(v)] * N, st.booleans()
+)
+names = st.sampled_from(list(MINING.actions) + ["", "fly", "get_wood ", "x" * 300]) | st.text(
+    max_size=70
+)
 
 
 def check_step(step: Step) -> None:
     """A Step is only ever made of values that fit the world."""
-    assert 0 <= step.action < K and 0 <= step.before < 2 ** N and 0 <= step.after < 2 ** N
-    assert isinstance(step.session, str) and len(step.session) <= 64 and 0 <= step.seq < 2 ** 64
+    assert 0 <= step.action < K and 0 <= step.before < 2**N and 0 <= step.after < 2**N
+    assert isinstance(step.session, str) and len(step.session) <= 64 and 0 <= step.seq < 2**64
 
 
 def read_or_refuse(msg: Any) -> Step | None:
@@ -74,40 +88,95 @@ def test_bits_round_trip_any_int(bits, n):
 
 
 @settings(max_examples=300, deadline=None)
-@given(st.integers(0, 2 ** 64 - 1), st.text(max_size=80), st.text(max_size=20) | st.just(MINING.name), names,
-       st.integers(0, 2 ** 32 - 1) | st.integers(0, K), st.integers(0, 2 ** 32 - 1), bool_lists, bool_lists)
+@given(
+    st.integers(0, 2**64 - 1),
+    st.text(max_size=80),
+    st.text(max_size=20) | st.just(MINING.name),
+    names,
+    st.integers(0, 2**32 - 1) | st.integers(0, K),
+    st.integers(0, 2**32 - 1),
+    bool_lists,
+    bool_lists,
+)
 def test_fuzz_typed_transition(seq, session, world, action, index, episode, before, after):
     """Any well-typed Transition (the only kind DDS delivers): a valid Step or MessageError."""
     from mep_msgs.msg import Transition
 
-    msg = Transition(seq=seq, session=session, world=world, action=action, action_index=index, episode=episode,
-                     before=before, after=after)
+    msg = Transition(
+        seq=seq,
+        session=session,
+        world=world,
+        action=action,
+        action_index=index,
+        episode=episode,
+        before=before,
+        after=after,
+    )
     step = read_or_refuse(msg)
     if step is not None:
-        assert (msg.world, msg.action, len(before), len(after)) == (MINING.name, MINING.actions[index], N, N)
+        assert (msg.world, msg.action, len(before), len(after)) == (
+            MINING.name,
+            MINING.actions[index],
+            N,
+            N,
+        )
 
 
 @settings(max_examples=400, deadline=None)
-@given(st.fixed_dictionaries({k: anything | st.just(v) for k, v in dict(
-    seq=1, session="s", world=MINING.name, action=MINING.actions[0], action_index=0, episode=0,
-    before=[False] * N, after=[False] * N).items()}))
+@given(
+    st.fixed_dictionaries(
+        {
+            k: anything | st.just(v)
+            for k, v in dict(
+                seq=1,
+                session="s",
+                world=MINING.name,
+                action=MINING.actions[0],
+                action_index=0,
+                episode=0,
+                before=[False] * N,
+                after=[False] * N,
+            ).items()
+        }
+    )
+)
 def test_fuzz_duck_typed_transition(fields):
-    """Any ints, strings and lists in any field of a duck-typed transition: a valid Step or MessageError."""
+    """Any ints, strings and lists in any field of a duck-typed transition: a valid Step or
+    MessageError."""
     read_or_refuse(SimpleNamespace(**fields))
 
 
 def description_like(features: Any, actions: Any, goal: Any, length: Any, name: Any) -> Any:
-    return SimpleNamespace(name=name, features=features, actions=actions, episode_length=length,
-                           goal=SimpleNamespace(values=goal), curriculum=[])
+    return SimpleNamespace(
+        name=name,
+        features=features,
+        actions=actions,
+        episode_length=length,
+        goal=SimpleNamespace(values=goal),
+        curriculum=[],
+    )
 
 
-fv = st.builds(lambda f, v: SimpleNamespace(feature=f, value=v), anything | st.sampled_from(MINING.features), anything)
+fv = st.builds(
+    lambda f, v: SimpleNamespace(feature=f, value=v),
+    anything | st.sampled_from(MINING.features),
+    anything,
+)
 
 
 @settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(st.lists(anything | st.sampled_from(MINING.features), max_size=8),
-       st.lists(st.builds(lambda n, e: SimpleNamespace(name=n, effects=e), anything, st.lists(fv, max_size=3)),
-                max_size=4), st.lists(fv, max_size=3), anything, anything)
+@given(
+    st.lists(anything | st.sampled_from(MINING.features), max_size=8),
+    st.lists(
+        st.builds(
+            lambda n, e: SimpleNamespace(name=n, effects=e), anything, st.lists(fv, max_size=3)
+        ),
+        max_size=4,
+    ),
+    st.lists(fv, max_size=3),
+    anything,
+    anything,
+)
 def test_fuzz_world_description(features, actions, goal, length, name):
     """A peer's WorldDescription: a WorldInterface whose names are unique texts, or MessageError."""
     try:
@@ -115,7 +184,9 @@ def test_fuzz_world_description(features, actions, goal, length, name):
     except MessageError as e:
         assert str(e)
         return
-    assert len(set(iface.features)) == len(iface.features) and all(isinstance(f, str) for f in iface.features)
+    assert len(set(iface.features)) == len(iface.features) and all(
+        isinstance(f, str) for f in iface.features
+    )
     assert iface.episode_length >= 0
 
 
@@ -123,16 +194,29 @@ def test_description_round_trip():
     assert interface_of(description_msg(MINING)) == MINING
 
 
-# ------------------------------------------------------------------------------- a running skill server
+# ------------------------------------------------------------------------------- a running skill
+# server
 transitions = st.builds(
-    dict, seq=st.integers(0, 2 ** 64 - 1), session=st.text(max_size=70),
-    world=st.just(MINING.name) | st.text(max_size=9), action=st.sampled_from(MINING.actions) | st.text(max_size=9),
-    action_index=st.integers(0, K) | st.integers(0, 2 ** 32 - 1),
-    episode=st.integers(0, 2 ** 32 - 1), before=bool_lists, after=bool_lists) | st.builds(
-    lambda a, **kw: dict(kw, action_index=a, action=MINING.actions[a], world=MINING.name),  # right names, any states
-    st.integers(0, K - 1), seq=st.integers(0, 2 ** 64 - 1), session=st.text(max_size=64),
-    episode=st.integers(0, 2 ** 32 - 1), before=st.lists(st.booleans(), min_size=N, max_size=N),
-    after=st.lists(st.booleans(), min_size=N, max_size=N))
+    dict,
+    seq=st.integers(0, 2**64 - 1),
+    session=st.text(max_size=70),
+    world=st.just(MINING.name) | st.text(max_size=9),
+    action=st.sampled_from(MINING.actions) | st.text(max_size=9),
+    action_index=st.integers(0, K) | st.integers(0, 2**32 - 1),
+    episode=st.integers(0, 2**32 - 1),
+    before=bool_lists,
+    after=bool_lists,
+) | st.builds(
+    lambda a, **kw: dict(
+        kw, action_index=a, action=MINING.actions[a], world=MINING.name
+    ),  # right names, any states
+    st.integers(0, K - 1),
+    seq=st.integers(0, 2**64 - 1),
+    session=st.text(max_size=64),
+    episode=st.integers(0, 2**32 - 1),
+    before=st.lists(st.booleans(), min_size=N, max_size=N),
+    after=st.lists(st.booleans(), min_size=N, max_size=N),
+)
 
 
 def rss_mb(pid: int) -> float:
@@ -144,11 +228,17 @@ def drawn(strategy: Any, n: int) -> list[Any]:
     """``n`` examples of ``strategy`` as hypothesis generates them (varied, edge cases included)."""
     out: list[Any] = []
 
-    @settings(max_examples=n, deadline=None, database=None, phases=[Phase.generate],
-              suppress_health_check=list(HealthCheck))
+    @settings(
+        max_examples=n,
+        deadline=None,
+        database=None,
+        phases=[Phase.generate],
+        suppress_health_check=list(HealthCheck),
+    )
     @given(strategy)
     def collect(x: Any) -> None:
         out.append(x)
+
     collect()
     return out
 
@@ -170,8 +260,14 @@ def test_fuzz_published_transitions_at_a_running_server(procs):
 
     lib = procs.tmp / "lib.json"
     procs.start("world_sim", world="mining", seed=7)
-    server = procs.start("skill_server", seed=7, library_path=str(lib), allowed_dirs=str(procs.tmp),
-                         autosave_period=0.0, autosave_observations=0)
+    server = procs.start(
+        "skill_server",
+        seed=7,
+        library_path=str(lib),
+        allowed_dirs=str(procs.tmp),
+        autosave_period=0.0,
+        autosave_observations=0,
+    )
     c = procs.caller()
     wait_server(c)
     rss0 = rss_mb(server.pid)
@@ -181,14 +277,27 @@ def test_fuzz_published_transitions_at_a_running_server(procs):
     n0 = skill_list(c)
     for i, fields in enumerate(batch):
         pub.publish(Transition(**fields))
-        if i % 100 == 99:  # in bursts no deeper than the skill server's hint reader (HINTS, 250): each is read
+        if (
+            i % 100 == 99
+        ):  # in bursts no deeper than the skill server's hint reader (HINTS, 250): each is read
             assert skill_list(c).world == MINING.name  # still answering while it takes them
-            wait_until(lambda i=i: skill_list(c).rejected - n0.rejected >= i + 1, 60, what=f"{i + 1} counted")
-    wait_until(lambda: skill_list(c).rejected - n0.rejected >= len(batch), 60,
-               what="every published transition counted as rejected")
+            wait_until(
+                lambda i=i: skill_list(c).rejected - n0.rejected >= i + 1,
+                60,
+                what=f"{i + 1} counted",
+            )
+    wait_until(
+        lambda: skill_list(c).rejected - n0.rejected >= len(batch),
+        60,
+        what="every published transition counted as rejected",
+    )
     m = skill_list(c)
     # none is learned: only the world's own record (world/history) teaches; every one is counted
-    assert m.rejected - n0.rejected == len(batch) and m.observations == n0.observations and server.poll() is None
+    assert (
+        m.rejected - n0.rejected == len(batch)
+        and m.observations == n0.observations
+        and server.poll() is None
+    )
     assert rss_mb(server.pid) < 1.2 * rss0 + 5, (rss0, rss_mb(server.pid))
     assert c.call(SaveLibrary, ros_names.SKILL_SERVER_SAVE, timeout=30).reply.code == Reply.OK
     assert c.call(LoadLibrary, ros_names.SKILL_SERVER_LOAD, timeout=30).reply.code == Reply.OK
@@ -197,15 +306,23 @@ def test_fuzz_published_transitions_at_a_running_server(procs):
         assert r.reply.code in (Reply.OK, Reply.FAILED), r.reply
     # and the skills still reach the Mining goal after the usual training
     from mep_msgs.srv import Reset, Train
-    assert c.call(Train, ros_names.SKILL_SERVER_TRAIN, Train.Request(steps=5000), timeout=300).reply.code == Reply.OK
+
+    assert (
+        c.call(
+            Train, ros_names.SKILL_SERVER_TRAIN, Train.Request(steps=5000), timeout=300
+        ).reply.code
+        == Reply.OK
+    )
     reached = 0
     for _ in range(3):
         c.call(Reset, ros_names.WORLD_RESET, timeout=10)
         reached += execute(c, "necklace_to_1", timeout=60).success
     assert reached >= 2, reached
     assert "Traceback" not in procs.log("skill_server")
-    print(f"published {len(batch)}: learned {m.observations - n0.observations}, rejected {m.rejected - n0.rejected}; "
-          f"RSS {rss0:.0f} -> {rss_mb(server.pid):.0f} MB")
+    print(
+        f"published {len(batch)}: learned {m.observations - n0.observations}, rejected {m.rejected - n0.rejected}; "
+        f"RSS {rss0:.0f} -> {rss_mb(server.pid):.0f} MB"
+    )
 
 
 # ------------------------------------------------------------------------------- libraries
@@ -264,13 +381,29 @@ def _paths(node, prefix=()):
 
 
 def test_library_field_mutations(trained):
-    """Every field of a real library replaced by wrong values: LibraryError with a short message, or an agent
-    that then trains without an internal error (a sample once hid an OverflowError)."""
+    """Every field of a real library replaced by wrong values: LibraryError with a short message, or
+    an agent that then trains without an internal error (a sample once hid an OverflowError)."""
     iface, path = trained
     base = json.loads(path.read_text())
     paths = [p for p in _paths(base) if p]
-    bad_values = [None, -1, 10**30, 10**400, "x", "-1", str(2**64), [], {}, 1.5, float("nan"), float("inf"), True,
-                  [[1, 2]], {"a": 1}, "y" * 10_000]
+    bad_values = [
+        None,
+        -1,
+        10**30,
+        10**400,
+        "x",
+        "-1",
+        str(2**64),
+        [],
+        {},
+        1.5,
+        float("nan"),
+        float("inf"),
+        True,
+        [[1, 2]],
+        {"a": 1},
+        "y" * 10_000,
+    ]
     tried = accepted = 0
     world = load_world("mining")
     for p in paths:

@@ -37,15 +37,26 @@ def n_arms(d: dict) -> int:
 
 
 def arm_stats(d: dict) -> dict[tuple, tuple[int, int]]:
-    return {(s["skill"], tuple(a["elements"])): (a["n_t"], a["n_s"]) for s in d["skills"] for a in s["arms"]}
+    return {
+        (s["skill"], tuple(a["elements"])): (a["n_t"], a["n_s"])
+        for s in d["skills"]
+        for a in s["arms"]
+    }
 
 
 class Watcher(threading.Thread):
-    """Reads the library file whenever it changes; remembers the largest total_steps seen on disk."""
+    """Reads the library file whenever it changes; remembers the largest total_steps seen on
+    disk."""
 
     def __init__(self, path: Path) -> None:
         super().__init__(daemon=True)
-        self.path, self.stop, self.max_steps, self.versions, self.bad = path, threading.Event(), -1, 0, []
+        self.path, self.stop, self.max_steps, self.versions, self.bad = (
+            path,
+            threading.Event(),
+            -1,
+            0,
+            [],
+        )
         self.last_key = None
 
     def run(self) -> None:
@@ -66,8 +77,14 @@ class Watcher(threading.Thread):
 
 
 def start_server(procs, lib: Path, **extra):
-    params = dict(seed=3, library_path=str(lib), train_steps=1_000_000, autosave_observations=150,
-                  autosave_period=0.4, world_timeout=30.0)
+    params = dict(
+        seed=3,
+        library_path=str(lib),
+        train_steps=1_000_000,
+        autosave_observations=150,
+        autosave_period=0.4,
+        world_timeout=30.0,
+    )
     params.update(extra)
     return procs.start("skill_server", **params)
 
@@ -77,9 +94,12 @@ def train_in_background(c, proc) -> dict:
 
     def go() -> None:
         try:
-            out["r"] = c.call(Train, names.SKILL_SERVER_TRAIN, timeout=120, cancel=lambda: proc.poll() is not None)
+            out["r"] = c.call(
+                Train, names.SKILL_SERVER_TRAIN, timeout=120, cancel=lambda: proc.poll() is not None
+            )
         except CommunicationError as e:
             out["err"] = str(e)
+
     th = threading.Thread(target=go, daemon=True)
     th.start()
     out["thread"] = th
@@ -113,11 +133,14 @@ def crash_trials(procs, tmp_path: Path, trials: int, seed: int) -> list[dict]:
             assert d["total_steps"] >= w.max_steps  # never behind a save already completed
             if prev is not None:  # continued from the previous trial's save, lost nothing of it
                 assert d["total_steps"] >= prev["total_steps"]
-                # every skill's counters kept (an arm's own n_t may restart: mep_plus retires arms and
-                # re-admits condition-built ones with fresh statistics while it trains)
+                # every skill's counters kept (an arm's own n_t may restart: mep_plus retires arms
+                # and re-admits condition-built ones with fresh statistics while it trains)
                 attempts = {sk["skill"]: sk["attempts"] for sk in d["skills"]}
                 for sk in prev["skills"]:
-                    assert attempts.get(sk["skill"], 0) >= sk["attempts"], (sk["skill"], sk["attempts"])
+                    assert attempts.get(sk["skill"], 0) >= sk["attempts"], (
+                        sk["skill"],
+                        sk["attempts"],
+                    )
                 assert n_arms(d) >= 0.8 * n_arms(prev)  # arm caps may retire some, never wipe them
             rec.update(total_steps=d["total_steps"], arms=n_arms(d))
             prev = d
@@ -133,7 +156,10 @@ def crash_trials(procs, tmp_path: Path, trials: int, seed: int) -> list[dict]:
     wait_server(c)
     rep = c.call(Train, names.SKILL_SERVER_TRAIN, timeout=120)
     assert rep.reply.code == Reply.OK, rep.reply
-    assert rep.report.total_steps - rep.report.steps == prev["total_steps"], (rep.report, prev["total_steps"])
+    assert rep.report.total_steps - rep.report.steps == prev["total_steps"], (
+        rep.report,
+        prev["total_steps"],
+    )
     m = c.call(SaveLibrary, names.SKILL_SERVER_SAVE, timeout=30)
     assert m.reply.code == Reply.OK, m.reply
     d = read_library_json(lib)
@@ -155,10 +181,13 @@ def test_kill9_during_training_20_trials(procs, tmp_path):
 
 
 def test_save_on_request_period_observations_and_shutdown(procs, tmp_path):
-    """save service; autosave after M observations (others' transitions); by period; on SIGINT; load at start."""
+    """save service; autosave after M observations (others' transitions); by period; on SIGINT; load
+    at start."""
     lib = tmp_path / "a.json"
     procs.start("world_sim", world="mining", seed=1)
-    procs.start("skill_server", seed=1, library_path=str(lib), autosave_observations=40, autosave_period=0.0)
+    procs.start(
+        "skill_server", seed=1, library_path=str(lib), autosave_observations=40, autosave_period=0.0
+    )
     c = procs.caller()
     wait_server(c)
     assert not lib.exists()  # nothing learned yet, nothing saved
@@ -181,13 +210,22 @@ def test_save_on_request_period_observations_and_shutdown(procs, tmp_path):
     assert after != saved and after["recent_states"] != saved["recent_states"]
     # period-based autosave (observations off) during training, then loaded at start
     lib2 = tmp_path / "b.json"
-    proc = procs.start("skill_server", name="s2", seed=1, library_path=str(lib2), autosave_observations=0,
-                       autosave_period=0.3, train_steps=100000)
+    proc = procs.start(
+        "skill_server",
+        name="s2",
+        seed=1,
+        library_path=str(lib2),
+        autosave_observations=0,
+        autosave_period=0.3,
+        train_steps=100000,
+    )
     c2 = procs.caller()
     wait_server(c2)
     job = train_in_background(c2, proc)
     wait_until(lib2.exists, 15, what="autosave by period during training")
-    assert procs.caller().call(Cancel, names.SKILL_SERVER_CANCEL, timeout=5).cancelled == "train"  # (c2 is busy)
+    assert (
+        procs.caller().call(Cancel, names.SKILL_SERVER_CANCEL, timeout=5).cancelled == "train"
+    )  # (c2 is busy)
     job["thread"].join(30)
     assert not job["thread"].is_alive() and job["r"].report.cancelled, job
     assert procs.stop("s2") == 0
@@ -196,7 +234,9 @@ def test_save_on_request_period_observations_and_shutdown(procs, tmp_path):
     c3 = procs.caller()
     wait_server(c3)
     rep = c3.call(Train, names.SKILL_SERVER_TRAIN, timeout=60)
-    assert rep.reply.code == Reply.OK and rep.report.total_steps - rep.report.steps == saved  # loaded at start
+    assert (
+        rep.reply.code == Reply.OK and rep.report.total_steps - rep.report.steps == saved
+    )  # loaded at start
     assert "loaded library" in procs.log("s3")
 
 
@@ -207,18 +247,26 @@ def _bad_files(good: dict) -> dict[str, tuple[str, str]]:
     other_version = dict(good, version=99)
     edited = json.loads(text)
     edited["skills"][0]["arms"][0]["n_t"] = "lots"
-    return {"truncated": (text[: len(text) // 2], "not valid JSON"),
-            "edited": (json.dumps(edited), "n_t"),
-            "version": (json.dumps(other_version), "version"),
-            "world": (json.dumps(other_world), "world"),
-            "code": ('{"format": "!!python/object/apply:os.system [\\"touch /tmp/pwn\\"]"}', "format")}
+    return {
+        "truncated": (text[: len(text) // 2], "not valid JSON"),
+        "edited": (json.dumps(edited), "n_t"),
+        "version": (json.dumps(other_version), "version"),
+        "world": (json.dumps(other_world), "world"),
+        "code": ('{"format": "!!python/object/apply:os.system [\\"touch /tmp/pwn\\"]"}', "format"),
+    }
 
 
 def test_bad_library_refused_by_load_service_and_at_start(procs, tmp_path):
     lib = tmp_path / "lib.json"
     procs.start("world_sim", world="mining", seed=2)
-    procs.start("skill_server", seed=2, library_path=str(lib), train_steps=200, autosave_period=0.0,
-                autosave_observations=0)
+    procs.start(
+        "skill_server",
+        seed=2,
+        library_path=str(lib),
+        train_steps=200,
+        autosave_period=0.0,
+        autosave_observations=0,
+    )
     c = procs.caller()
     wait_server(c)
     assert c.call(Train, names.SKILL_SERVER_TRAIN, timeout=60).reply.code == Reply.OK
@@ -232,10 +280,12 @@ def test_bad_library_refused_by_load_service_and_at_start(procs, tmp_path):
         assert word in m.message and "Traceback" not in m.message, (kind, m.message)
         assert list(skill_list(c).skills) == skills, kind  # still serving, library unchanged
     assert not Path("/tmp/pwn").exists()
-    # the last file ("code") is not a library (another format field): a save never overwrites it (issue 19, F6)
+    # the last file ("code") is not a library (another format field): a save never overwrites it
+    # (issue 19, F6)
     m = c.call(SaveLibrary, names.SKILL_SERVER_SAVE, timeout=30).reply
     assert m.code == Reply.FILE_ERROR and "not a mep_ros skill library" in m.message, m
-    # a damaged library is one: the server kept its in-memory library, saving writes the good one back, and it loads
+    # a damaged library is one: the server kept its in-memory library, saving writes the good one
+    # back, and it loads
     lib.write_text(_bad_files(good)["truncated"][0])
     assert c.call(SaveLibrary, names.SKILL_SERVER_SAVE, timeout=30).reply.code == Reply.OK
     assert read_library_json(lib)["total_steps"] == good["total_steps"]
@@ -243,6 +293,8 @@ def test_bad_library_refused_by_load_service_and_at_start(procs, tmp_path):
     assert m.reply.code == Reply.OK and m.skills == len(skills), m
     # a bad file at start: the node refuses to start, naming the problem
     lib.write_text(_bad_files(good)["version"][0])
-    p = procs.start("skill_server", name="bad", seed=2, library_path=str(lib), allowed_dirs=str(tmp_path))
+    p = procs.start(
+        "skill_server", name="bad", seed=2, library_path=str(lib), allowed_dirs=str(tmp_path)
+    )
     p.wait(30)
     assert p.returncode != 0 and "version" in procs.log("bad"), procs.log("bad")

@@ -1,4 +1,5 @@
-"""The robot bridge over the demo robot (real processes): world interface, guards, staleness, a vanishing service."""
+"""The robot bridge over the demo robot (real processes): world interface, guards, staleness, a
+vanishing service."""
 
 from __future__ import annotations
 
@@ -35,17 +36,28 @@ def test_describe_act_reset_and_transitions(cell: Cell) -> None:
     assert r.reply.code == Reply.OK and r.state.episode == 1
     assert list(r.state.values) == [False, False, False, True]
     for action in ("move_to_cup", "grasp", "move_to_shelf", "release"):
-        for _ in range(5):  # the robot's hidden physics may fail a grasp or a motion; then try again
+        for _ in range(
+            5
+        ):  # the robot's hidden physics may fail a grasp or a motion; then try again
             res = c.act(action)
             assert res.reply.code == Reply.OK, res.reply.message
             after = res.transition.after
-            if {"move_to_cup": after[0], "grasp": after[1], "move_to_shelf": not after[0], "release": after[2]}[action]:
+            if {
+                "move_to_cup": after[0],
+                "grasp": after[1],
+                "move_to_shelf": not after[0],
+                "release": after[2],
+            }[action]:
                 break
         else:
             pytest.fail(f"{action} never showed its effect")
     assert res.transition.after[2], "the cup is on the shelf"
     assert res.transition.action == "release" and res.transition.action_index == 1
-    c.until(lambda: (c.spin(0.05), len(seen) >= res.transition.seq)[1], 10, "the transitions on the topic")
+    c.until(
+        lambda: (c.spin(0.05), len(seen) >= res.transition.seq)[1],
+        10,
+        "the transitions on the topic",
+    )
     assert [t.seq for t in seen] == list(range(1, res.transition.seq + 1))
     assert latched and latched[-1].name == "tabletop"
     bad = c.act("fly")
@@ -59,7 +71,10 @@ def test_guard_blocks_unsafe_action_and_the_robot_never_gets_the_call(running: C
     before = c.counts()
     res = c.act("move_to_cup")
     assert res.reply.code == Reply.REFUSED
-    assert "guard of action 'move_to_cup'" in res.reply.message and "area_clear == 1" in res.reply.message
+    assert (
+        "guard of action 'move_to_cup'" in res.reply.message
+        and "area_clear == 1" in res.reply.message
+    )
     assert res.transition.seq == 0, "a refused step is not a transition"
     assert c.counts()["arm/move"] == before["arm/move"], "the robot received the call"
     ok = c.act("grasp")  # unguarded actions still run
@@ -74,12 +89,17 @@ def test_guard_blocks_unsafe_action_and_the_robot_never_gets_the_call(running: C
 def test_stale_feature_refuses_acting_with_the_reason(running: Cell) -> None:
     c = running
     c.sim("mute_weight", True)
-    obs = c.until(lambda: (o := c.observe()).reply.code == Reply.REFUSED and o, 10, "the weight to go stale")
+    obs = c.until(
+        lambda: (o := c.observe()).reply.code == Reply.REFUSED and o, 10, "the weight to go stale"
+    )
     assert "cup_on_shelf" in obs.reply.message and "shelf/weight" in obs.reply.message
     before = c.counts()
     res = c.act("grasp")
     assert res.reply.code == Reply.REFUSED
-    assert "the state is unknown" in res.reply.message and "feature 'cup_on_shelf'" in res.reply.message
+    assert (
+        "the state is unknown" in res.reply.message
+        and "feature 'cup_on_shelf'" in res.reply.message
+    )
     assert "stale_after 0.5 s" in res.reply.message
     assert c.counts() == before, "a refused step reached the robot"
     c.sim("mute_weight", False)
@@ -91,28 +111,42 @@ def test_robot_service_disappears_and_returns(running: Cell) -> None:
     c = running
     assert c.act("release").reply.code == Reply.OK
     c.sim("gripper_offline", True)
-    res = c.until(lambda: (r := c.act("grasp")).reply.code != Reply.OK and r, 15, "the gripper service to vanish")
+    res = c.until(
+        lambda: (r := c.act("grasp")).reply.code != Reply.OK and r,
+        15,
+        "the gripper service to vanish",
+    )
     assert res.reply.code == Reply.WORLD_ERROR
     assert "gripper/grip" in res.reply.message
     assert "not available" in res.reply.message or "did not answer" in res.reply.message
     c.sim("gripper_offline", False)
-    back = c.until(lambda: (r := c.act("grasp")).reply.code == Reply.OK and r, 15, "the gripper service to return")
+    back = c.until(
+        lambda: (r := c.act("grasp")).reply.code == Reply.OK and r,
+        15,
+        "the gripper service to return",
+    )
     assert back.transition.seq > 0
 
 
 def test_bridge_refuses_a_bad_robot_file_at_start(cell: Cell, tmp_path) -> None:
     bad = tmp_path / "bad.yaml"
-    bad.write_text(cell.tabletop.read_text().replace("std_msgs/msg/Float64", "std_msgs/msg/Float65"))
+    bad.write_text(
+        cell.tabletop.read_text().replace("std_msgs/msg/Float64", "std_msgs/msg/Float65")
+    )
     assert cell.start_bridge(bad).wait(timeout=30) == 1
     log = cell.log("bridge")
-    assert f"{bad}: feature 'cup_on_shelf'.type: type 'std_msgs/msg/Float65' is not installed" in log, log
+    assert (
+        f"{bad}: feature 'cup_on_shelf'.type: type 'std_msgs/msg/Float65' is not installed" in log
+    ), log
 
 
 def test_no_reset_and_a_call_that_times_out(cell: Cell, tmp_path) -> None:
     text = cell.tabletop.read_text()
-    text = text[:text.index("reset:")] + "reset: none\n" + text[text.index("episode_length:"):]
-    text = text.replace("goal: {order: 1}                 # pose 1: above the cup\n    timeout: 3.0",
-                        "goal: {order: 1}\n    timeout: 0.05")
+    text = text[: text.index("reset:")] + "reset: none\n" + text[text.index("episode_length:") :]
+    text = text.replace(
+        "goal: {order: 1}                 # pose 1: above the cup\n    timeout: 3.0",
+        "goal: {order: 1}\n    timeout: 0.05",
+    )
     robot = tmp_path / "no_reset.yaml"
     robot.write_text(text)
     cell.start_robot(move_p=1.0)  # the motion only times out, never fails by itself

@@ -1,7 +1,7 @@
 """Learning over the bridge (real robot and bridge processes, the MEP learner in this process).
 
-The demo goal is learned, and a robot service that vanishes mid-training fails steps with a reason while
-training goes on."""
+The demo goal is learned, and a robot service that vanishes mid-training fails steps with a reason
+while training goes on."""
 
 from __future__ import annotations
 
@@ -21,7 +21,8 @@ pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
 
 class BridgePort:
-    """A WorldPort over the bridge's world/act, world/reset and world/observe (as the skill server's port is)."""
+    """A WorldPort over the bridge's world/act, world/reset and world/observe (as the skill server's
+    port is)."""
 
     def __init__(self, cell: Any) -> None:
         from mep_msgs.srv import Describe
@@ -66,7 +67,9 @@ def test_learns_the_demo_goal_through_the_bridge_despite_a_vanishing_service(run
     c = running
     spec = load_robot(c.tabletop)
     port = BridgePort(c)
-    agent = MepAgent(port.interface, VARIANTS[spec.training.variant or "mep_plus"], seed=spec.training.seed)
+    agent = MepAgent(
+        port.interface, VARIANTS[spec.training.variant or "mep_plus"], seed=spec.training.seed
+    )
     outage: dict[str, float] = {}
 
     def back() -> None:
@@ -91,9 +94,12 @@ def test_learns_the_demo_goal_through_the_bridge_despite_a_vanishing_service(run
     assert port.errors and all("gripper/grip" in e for e in port.errors), port.errors[:3]
     assert train_s < 120, f"training took {train_s:.0f} s"
     ok = _evaluate(agent, port, spec.training.episodes)
-    print(f"trained {report['steps']} steps in {train_s:.1f} s ({len(port.errors)} failed steps during the outage); "
-          f"success {ok}/{spec.training.episodes}")
-    # the skills at work, not a quality figure (that is docs/robot.md's experiment): 8/10 once in CI after the outage
+    print(
+        f"trained {report['steps']} steps in {train_s:.1f} s ({len(port.errors)} failed steps during the outage); "
+        f"success {ok}/{spec.training.episodes}"
+    )
+    # the skills at work, not a quality figure (that is docs/robot.md's experiment): 8/10 once in CI
+    # after the outage
     assert ok >= 8, f"success {ok}/{spec.training.episodes}"
     # the library loads again in a fresh learner and still reaches the goal
     fresh = MepAgent.from_dict(agent.to_dict(), port.interface)

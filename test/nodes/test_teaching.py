@@ -22,15 +22,20 @@ pytestmark = [pytest.mark.ros, pytest.mark.slow, pytest.mark.timeout(400)]
 
 
 def _real_steps(c, n: int, burst: int = 500) -> int:
-    """``n`` world/act calls of a third party, ``burst`` in flight at a time; the steps the world made."""
+    """``n`` world/act calls of a third party, ``burst`` in flight at a time; the steps the world
+    made."""
     from mep_msgs.msg import Reply
     from mep_msgs.srv import Act
 
     assert c.wait_for(Act, names.WORLD_ACT, 30)
     made = 0
     for start in range(0, n, burst):
-        futs = [c.call_async(Act, names.WORLD_ACT, Act.Request(action="get_wood" if k % 2 else "get_stone"))
-                for k in range(start, min(n, start + burst))]
+        futs = [
+            c.call_async(
+                Act, names.WORLD_ACT, Act.Request(action="get_wood" if k % 2 else "get_stone")
+            )
+            for k in range(start, min(n, start + burst))
+        ]
         end = time.monotonic() + 60
         while not all(f.done() for f in futs) and time.monotonic() < end:
             c.poll(futs[-1], 0.05)
@@ -47,8 +52,12 @@ def test_forged_future_seqs_are_not_learned_and_the_real_steps_are(procs):
     desc = describe(c)
     state = c.call(Observe, names.WORLD_OBSERVE, timeout=5).state
     _, pub = publisher(procs, Transition, names.WORLD_TRANSITIONS, LOSSLESS)
-    for k in range(1, 501):  # in bursts no deeper than the skill server's hint reader (HINTS, 250): each is read
-        pub.publish(good_transition(desc, session=state.session, seq=int(state.seq) + k, action=k % 3))
+    for k in range(
+        1, 501
+    ):  # in bursts no deeper than the skill server's hint reader (HINTS, 250): each is read
+        pub.publish(
+            good_transition(desc, session=state.session, seq=int(state.seq) + k, action=k % 3)
+        )
         if k % 100 == 0:
             wait_until(lambda k=k: skill_list(c).rejected >= k, 30, what=f"{k} forged seqs counted")
     third = procs.caller()  # a third party acting on the world directly
@@ -56,7 +65,9 @@ def test_forged_future_seqs_are_not_learned_and_the_real_steps_are(procs):
     wait_until(lambda: observations(c) >= 500, 30, what="the 500 real steps learned")
     time.sleep(1.0)  # the absence of more: nothing to wait for (4 housekeeping ticks)
     lst = skill_list(c)
-    print(f"\nforged 500 future seqs: rejected {lst.rejected}; real steps learned {lst.observations}/500")
+    print(
+        f"\nforged 500 future seqs: rejected {lst.rejected}; real steps learned {lst.observations}/500"
+    )
     assert lst.observations == 500 and lst.rejected == 500 and lst.unrecovered == 0
 
 
@@ -73,9 +84,13 @@ def test_a_flood_of_forgeries_beside_real_bursts_loses_nothing_and_teaches_nothi
 
     def flood() -> None:
         for k in range(20_000):
-            pub.publish(good_transition(desc, session=session if k % 2 else "forger", seq=1 + k % 7000,
-                                        action=k % 5))
+            pub.publish(
+                good_transition(
+                    desc, session=session if k % 2 else "forger", seq=1 + k % 7000, action=k % 5
+                )
+            )
         done.set()
+
     th = threading.Thread(target=flood, daemon=True)
     t0 = time.monotonic()
     th.start()
@@ -85,6 +100,8 @@ def test_a_flood_of_forgeries_beside_real_bursts_loses_nothing_and_teaches_nothi
     assert done.is_set() and made == 5000
     wait_until(lambda: observations(c) >= 5000, 60, what="the 5,000 real steps learned")
     lst = skill_list(c)
-    print(f"\n20,000 forged messages + 5,000 real steps in {flood_s:.1f} s: learned {lst.observations}, "
-          f"rejected {lst.rejected}, unrecovered {lst.unrecovered}")
+    print(
+        f"\n20,000 forged messages + 5,000 real steps in {flood_s:.1f} s: learned {lst.observations}, "
+        f"rejected {lst.rejected}, unrecovered {lst.unrecovered}"
+    )
     assert lst.observations == 5000 and lst.unrecovered == 0

@@ -1,5 +1,5 @@
-"""The learned model as a graph: Mining's picture fits 2,000 px with readable text, the overlay marks a known wrong
-condition, filters, and one-line errors of ``mep library export``."""
+"""The learned model as a graph: Mining's picture fits 2,000 px with readable text, the overlay
+marks a known wrong condition, filters, and one-line errors of ``mep library export``."""
 
 from __future__ import annotations
 
@@ -17,10 +17,12 @@ from mep_ros.report.conditions import Learned
 from mep_ros.report.dot import have_dot, render
 from mep_ros.report.graph import COLOURS, agent_graph, model_graph
 
-#: Graphviz's dot draws PNG and SVG (.ci/run installs it when root; there, MEP_REQUIRE_ROOT_TESTS=1 turns the skip
-#: into a failure)
-needs_dot = pytest.mark.skipif(not have_dot() and os.environ.get("MEP_REQUIRE_ROOT_TESTS") != "1",
-                               reason="Graphviz's dot program is not installed (Debian: apt-get install graphviz)")
+#: Graphviz's dot draws PNG and SVG (.ci/run installs it when root; there, MEP_REQUIRE_ROOT_TESTS=1
+#: turns the skip into a failure)
+needs_dot = pytest.mark.skipif(
+    not have_dot() and os.environ.get("MEP_REQUIRE_ROOT_TESTS") != "1",
+    reason="Graphviz's dot program is not installed (Debian: apt-get install graphviz)",
+)
 
 #: a small world: make_c needs b (the truth a library trained on LIAR learns wrong)
 TRUTH = """
@@ -42,8 +44,9 @@ def _train(world, steps: int | str = "auto"):
     world.reset(seed=0)
     port = LocalPort(world)
     until = steps == "auto"
-    cfg = MepConfig.from_dict({**MepConfig().to_dict(), "train_steps": 5000 if until else steps,
-                               "until_learned": until})
+    cfg = MepConfig.from_dict(
+        {**MepConfig().to_dict(), "train_steps": 5000 if until else steps, "until_learned": until}
+    )
     agent = MepAgent(port.interface, cfg, 0)
     agent.train(port, 5000 if until else steps)
     return agent
@@ -51,7 +54,9 @@ def _train(world, steps: int | str = "auto"):
 
 @pytest.fixture(scope="module")
 def mining_lib(tmp_path_factory):
-    return save_library(_train(load_world("mining")), tmp_path_factory.mktemp("lib") / "mining.json")
+    return save_library(
+        _train(load_world("mining")), tmp_path_factory.mktemp("lib") / "mining.json"
+    )
 
 
 def _png_size(data: bytes) -> tuple[int, int]:
@@ -61,12 +66,39 @@ def _png_size(data: bytes) -> tuple[int, int]:
 
 @needs_dot
 def test_mining_png_fits_2000_px_and_its_text_is_at_least_10_px(mining_lib, tmp_path, capsys):
-    assert mep(["library", "export", str(mining_lib), "--world", "mining", "--out", str(tmp_path / "m.png")]) == 0
+    assert (
+        mep(
+            [
+                "library",
+                "export",
+                str(mining_lib),
+                "--world",
+                "mining",
+                "--out",
+                str(tmp_path / "m.png"),
+            ]
+        )
+        == 0
+    )
     assert "22 features" in capsys.readouterr().err
     w, h = _png_size((tmp_path / "m.png").read_bytes())
     assert max(w, h) <= 2000, (w, h)
-    # the same drawing as SVG: its size in points and every text's font size; at the PNG's scale each is >= 10 px
-    assert mep(["library", "export", str(mining_lib), "--world", "mining", "--out", str(tmp_path / "m.svg")]) == 0
+    # the same drawing as SVG: its size in points and every text's font size; at the PNG's scale
+    # each is >= 10 px
+    assert (
+        mep(
+            [
+                "library",
+                "export",
+                str(mining_lib),
+                "--world",
+                "mining",
+                "--out",
+                str(tmp_path / "m.svg"),
+            ]
+        )
+        == 0
+    )
     svg = (tmp_path / "m.svg").read_text()
     width_pt = float(re.search(r'<svg width="([\d.]+)pt"', svg).group(1))
     sizes = [float(x) for x in re.findall(r'font-size="([\d.]+)"', svg)]
@@ -97,7 +129,11 @@ def test_a_known_wrong_condition_is_drawn_learned_but_not_true(tmp_path):
 
 def test_negative_literals_are_dashed_and_unknown_conditions_marked():
     iface = WorldInterface.of(world_from_text(TRUTH, "abc.yaml"))
-    learned = {"get_a": Learned("none"), "get_b": Learned("unknown"), "make_c": Learned("all", (("a", 0), ("b", 1)), 3)}
+    learned = {
+        "get_a": Learned("none"),
+        "get_b": Learned("unknown"),
+        "make_c": Learned("all", (("a", 0), ("b", 1)), 3),
+    }
     g = model_graph(iface.features, iface.actions, iface.effects, learned)
     neg = next(x for x in g.source.splitlines() if "a:e -> c:a2:w" in x)
     assert "style=dashed" in neg
@@ -112,19 +148,36 @@ def test_goal_and_depth_filters_keep_the_chain_behind_the_goal(mining_lib):
     one = agent_graph(agent, world, goal=["necklace"], depth=1)
     assert set(one.features) == {"necklace", "diamond", "gold"}
     chain = agent_graph(agent, world, goal=["necklace"])
-    assert "necklace" in chain.features and "string" not in chain.features  # string is not on necklace's chain
+    assert (
+        "necklace" in chain.features and "string" not in chain.features
+    )  # string is not on necklace's chain
     shallow = agent_graph(agent, world, depth=0)
     assert set(shallow.features) == {"wood", "stone", "string"}
 
 
 def test_export_bad_input_is_one_line(mining_lib, tmp_path, capsys):
-    for args, message in ((["--out", str(tmp_path / "x.txt")], "unsupported file type"),
-                          (["--out", str(tmp_path / "x.dot"), "--goal", "nope=1"], "no feature 'nope'"),
-                          (["--out", str(tmp_path / "x.dot"), "--skill", "nope"], "unknown skill 'nope'"),
-                          (["--out", str(tmp_path / "x.dot"), "--depth", "-1"], "--depth")):
+    for args, message in (
+        (["--out", str(tmp_path / "x.txt")], "unsupported file type"),
+        (["--out", str(tmp_path / "x.dot"), "--goal", "nope=1"], "no feature 'nope'"),
+        (["--out", str(tmp_path / "x.dot"), "--skill", "nope"], "unknown skill 'nope'"),
+        (["--out", str(tmp_path / "x.dot"), "--depth", "-1"], "--depth"),
+    ):
         assert mep(["library", "export", str(mining_lib), *args]) == 1
         err = capsys.readouterr().err
         assert message in err and err.count("\n") == 1, err
     # the arms view of one skill is still there
-    assert mep(["library", "export", str(mining_lib), "--skill", "necklace_to_1", "--out", str(tmp_path / "a.dot")]) == 0
+    assert (
+        mep(
+            [
+                "library",
+                "export",
+                str(mining_lib),
+                "--skill",
+                "necklace_to_1",
+                "--out",
+                str(tmp_path / "a.dot"),
+            ]
+        )
+        == 0
+    )
     assert "necklace_to_1__arm0" in (tmp_path / "a.dot").read_text()

@@ -1,9 +1,10 @@
-"""The run report and the live view in a real browser: one short real ``mep run --view`` (shared by the module),
-headless Chromium loads the live view twice while it trains (the step count grows) and the finished report.html
-(its evaluation table equals results.json's), takes screenshots, and no request goes anywhere but 127.0.0.1.
+"""The run report and the live view in a real browser: one short real ``mep run --view`` (shared by
+the module), headless Chromium loads the live view twice while it trains (the step count grows) and
+the finished report.html (its evaluation table equals results.json's), takes screenshots, and no
+request goes anywhere but 127.0.0.1.
 
-Chromium is Debian's ``chromium`` (``.ci/run`` installs it when root); without it the browser tests skip, unless
-``MEP_REQUIRE_ROOT_TESTS=1`` (CI as root), where they fail.
+Chromium is Debian's ``chromium`` (``.ci/run`` installs it when root); without it the browser tests
+skip, unless ``MEP_REQUIRE_ROOT_TESTS=1`` (CI as root), where they fail.
 """
 
 from __future__ import annotations
@@ -29,19 +30,34 @@ pytestmark = pytest.mark.ros
 
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 REQUIRED = os.environ.get("MEP_REQUIRE_ROOT_TESTS") == "1"
-needs_chromium = pytest.mark.skipif(CHROMIUM is None and not REQUIRED,
-                                    reason="headless Chromium is not installed (Debian: apt-get install chromium)")
+needs_chromium = pytest.mark.skipif(
+    CHROMIUM is None and not REQUIRED,
+    reason="headless Chromium is not installed (Debian: apt-get install chromium)",
+)
 
-#: Chromium without its own background traffic; whatever it still tries goes to a refused proxy on the loopback
-CHROMIUM_FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
-                  "--disable-component-update", "--disable-sync", "--disable-default-apps", "--no-first-run",
-                  "--disable-extensions", "--no-pings", "--disable-features=DnsOverHttps,NetworkTimeServiceQuerying",
-                  "--proxy-server=http://127.0.0.1:9"]
+#: Chromium without its own background traffic; whatever it still tries goes to a refused proxy on
+#: the loopback
+CHROMIUM_FLAGS = [
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--disable-default-apps",
+    "--no-first-run",
+    "--disable-extensions",
+    "--no-pings",
+    "--disable-features=DnsOverHttps,NetworkTimeServiceQuerying",
+    "--proxy-server=http://127.0.0.1:9",
+]
 
 
 def chromium(tmp: Path, url: str, *args: str, netlog: Path | None = None) -> str:
     """Run headless Chromium on ``url`` with ``args`` (its own profile in ``tmp``); its stdout."""
-    assert CHROMIUM is not None, "chromium is required here (MEP_REQUIRE_ROOT_TESTS=1) but not installed"
+    assert CHROMIUM is not None, (
+        "chromium is required here (MEP_REQUIRE_ROOT_TESTS=1) but not installed"
+    )
     cmd = [CHROMIUM, *CHROMIUM_FLAGS, f"--user-data-dir={tmp / 'profile'}", *args]
     if netlog is not None:
         cmd.append(f"--log-net-log={netlog}")
@@ -51,9 +67,9 @@ def chromium(tmp: Path, url: str, *args: str, netlog: Path | None = None) -> str
 
 
 def page_requests(netlog: Path) -> tuple[list[str], list[str], list[str]]:
-    """From a Chromium net log: the URLs the page asked for (a file:// page's own load is not a network request),
-    the URLs Chromium asked for on its own (request type ``other``: updates, accounts), and the address of every
-    TCP connection it opened."""
+    """From a Chromium net log: the URLs the page asked for (a file:// page's own load is not a
+    network request), the URLs Chromium asked for on its own (request type ``other``: updates,
+    accounts), and the address of every TCP connection it opened."""
     d = json.loads(netlog.read_text())
     types = {v: k for k, v in d["constants"]["logEventTypes"].items()}
     page, own, addresses = [], [], []
@@ -68,8 +84,8 @@ def page_requests(netlog: Path) -> tuple[list[str], list[str], list[str]]:
 
 
 class Cells(HTMLParser):
-    """The ``data-value`` of every cell of the table with ``id="evaluation"``, row by row, by ``data-key``; and every
-    URL in an attribute."""
+    """The ``data-value`` of every cell of the table with ``id="evaluation"``, row by row, by
+    ``data-key``; and every URL in an attribute."""
 
     def __init__(self) -> None:
         super().__init__()
@@ -101,44 +117,91 @@ def table_of(page: str) -> tuple[list[dict[str, str]], list[str]]:
 
 
 def external_urls(page: str) -> list[str]:
-    """Every absolute URL in a page's attributes or CSS that is not 127.0.0.1 (a data: image is not a request)."""
+    """Every absolute URL in a page's attributes or CSS that is not 127.0.0.1 (a data: image is not
+    a request)."""
     _rows, urls = table_of(page)
-    found = re.findall(r"(?:https?:)?//[^\s\"'<>)]+", page) + [u for u in urls if re.match(r"^[a-z]+:", u)]
-    return [u for u in found if not re.match(r"^(https?:)?//127\.0\.0\.1[:/]", u) and not u.startswith("data:")]
+    found = re.findall(r"(?:https?:)?//[^\s\"'<>)]+", page) + [
+        u for u in urls if re.match(r"^[a-z]+:", u)
+    ]
+    return [
+        u
+        for u in found
+        if not re.match(r"^(https?:)?//127\.0\.0\.1[:/]", u) and not u.startswith("data:")
+    ]
 
 
 @pytest.fixture(scope="module")
 def live_run(tmp_path_factory):
-    """One short real run with the live view: its folder, the live view's two loads (text) and their screenshots."""
+    """One short real run with the live view: its folder, the live view's two loads (text) and their
+    screenshots."""
     tmp = tmp_path_factory.mktemp("report")
     out = tmp / "run"
-    env = {**os.environ, "ROS_DOMAIN_ID": str(domain_id()), "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST",
-           "PYTHONUNBUFFERED": "1"}
-    cmd = [*MEP, "run", "--world", "mining", "--train-steps", "3000", "--episodes", "5",
-           "--seed", "3", "--out", str(out), "--view", "--no-plot"]
-    proc = subprocess.Popen(cmd, cwd=REPO, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    env = {
+        **os.environ,
+        "ROS_DOMAIN_ID": str(domain_id()),
+        "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST",
+        "PYTHONUNBUFFERED": "1",
+    }
+    cmd = [
+        *MEP,
+        "run",
+        "--world",
+        "mining",
+        "--train-steps",
+        "3000",
+        "--episodes",
+        "5",
+        "--seed",
+        "3",
+        "--out",
+        str(out),
+        "--view",
+        "--no-plot",
+    ]
+    proc = subprocess.Popen(
+        cmd, cwd=REPO, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True
+    )
     lines: list[str] = []
-    reader = threading.Thread(target=lambda: lines.extend(iter(proc.stdout.readline, "")), daemon=True)
+    reader = threading.Thread(
+        target=lambda: lines.extend(iter(proc.stdout.readline, "")), daemon=True
+    )
     reader.start()
     loads: list[dict] = []
     try:
-        url = wait_until(lambda: next((m.group(1) for m in map(re.compile(r"live view: (\S+)").search, lines) if m),
-                                      None), 90, "the live view's URL", procs=[proc])
+        url = wait_until(
+            lambda: next(
+                (m.group(1) for m in map(re.compile(r"live view: (\S+)").search, lines) if m), None
+            ),
+            90,
+            "the live view's URL",
+            procs=[proc],
+        )
         assert url.startswith("http://127.0.0.1:")
 
         def state() -> dict:
             with urllib.request.urlopen(url + "state.json", timeout=10) as r:
                 return json.loads(r.read())
 
-        wait_until(lambda: state()["live"]["steps"] > 0, 90, "the first steps in the live view", procs=[proc])
+        wait_until(
+            lambda: state()["live"]["steps"] > 0,
+            90,
+            "the first steps in the live view",
+            procs=[proc],
+        )
         if CHROMIUM is not None:
             for k in range(2):
                 if k:  # the second load once more steps were seen than at the first
-                    wait_until(lambda: state()["live"]["steps"] > loads[0]["steps"], 60, "more steps",
-                               procs=[proc])
+                    wait_until(
+                        lambda: state()["live"]["steps"] > loads[0]["steps"],
+                        60,
+                        "more steps",
+                        procs=[proc],
+                    )
                 net = tmp / f"live{k}.netlog.json"
                 dom = chromium(tmp, url, "--dump-dom", netlog=net)
-                shot = tmp / f"live{k}.png" if k == 0 else None  # one screenshot: the run may be over soon
+                shot = (
+                    tmp / f"live{k}.png" if k == 0 else None
+                )  # one screenshot: the run may be over soon
                 if shot is not None:
                     chromium(tmp, url, f"--screenshot={shot}", "--window-size=1400,1800")
                 steps = int(re.search(r'id="steps">(\d+)<', dom).group(1))
@@ -181,10 +244,16 @@ def test_chromium_shows_the_report_and_it_asks_for_nothing(live_run):
     assert shot.read_bytes()[:4] == b"\x89PNG"
     rows, _ = table_of(dom)
     episodes = json.loads((out / "results.json").read_text())["episodes"]
-    assert [(int(r["steps"]), int(r["success"])) for r in rows] == [(e["steps"], int(e["success"])) for e in episodes]
+    assert [(int(r["steps"]), int(r["success"])) for r in rows] == [
+        (e["steps"], int(e["success"])) for e in episodes
+    ]
     page, _own, addresses = page_requests(net)
-    assert page == []  # the file asks for nothing: no script, style sheet, font or image from anywhere
-    assert all(a.startswith("127.0.0.1:") for a in addresses), addresses  # Chromium's own tries: the refused proxy
+    assert (
+        page == []
+    )  # the file asks for nothing: no script, style sheet, font or image from anywhere
+    assert all(a.startswith("127.0.0.1:") for a in addresses), (
+        addresses
+    )  # Chromium's own tries: the refused proxy
     if os.environ.get("MEP_REPORT_SCREENSHOTS"):  # docs/report.md's pictures
         dest = Path(os.environ["MEP_REPORT_SCREENSHOTS"])
         shutil.copy(shot, dest / "report_page.png")
@@ -206,12 +275,14 @@ def test_the_live_view_grows_between_two_loads_and_stays_on_the_loopback(live_ru
 
 def test_report_bad_input_is_one_line(tmp_path, live_run):
     def mep(*args: str) -> subprocess.CompletedProcess:
-        return subprocess.run([*MEP, *args], cwd=REPO, capture_output=True, text=True,
-                              timeout=120)
+        return subprocess.run([*MEP, *args], cwd=REPO, capture_output=True, text=True, timeout=120)
 
     empty = tmp_path / "empty"
     empty.mkdir()
-    for folder, message in ((empty, "no results.json and no bag"), (tmp_path / "missing", "no such folder")):
+    for folder, message in (
+        (empty, "no results.json and no bag"),
+        (tmp_path / "missing", "no such folder"),
+    ):
         r = mep("report", str(folder))
         assert r.returncode == 1 and message in r.stderr and r.stderr.count("\n") == 1, r.stderr
     corrupt = tmp_path / "corrupt"
@@ -221,7 +292,8 @@ def test_report_bad_input_is_one_line(tmp_path, live_run):
     (corrupt / "bag" / "bag_0.mcap").write_bytes(b"\x89MCAP0\r\n" + os.urandom(200))
     r = mep("report", str(corrupt))
     assert r.returncode == 1 and "bag" in r.stderr and r.stderr.count("\n") == 1, r.stderr
-    # inside a run the same problem is one line of its output, never an exception that would fail the run
+    # inside a run the same problem is one line of its output, never an exception that would fail
+    # the run
     from mep_ros.orchestrator.report import write_report
 
     line = write_report(corrupt)
@@ -230,11 +302,15 @@ def test_report_bad_input_is_one_line(tmp_path, live_run):
     again = tmp_path / "again.html"
     r = mep("report", str(live_run["out"]), "--out", str(again))
     assert r.returncode == 0, r.stderr
-    assert table_of(again.read_text())[0] == table_of((live_run["out"] / "report.html").read_text())[0]
+    assert (
+        table_of(again.read_text())[0] == table_of((live_run["out"] / "report.html").read_text())[0]
+    )
     # a port in use: one line naming it, before any node starts
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         s.listen()
         port = s.getsockname()[1]
         r = mep("run", "--view", "--view-port", str(port), "--out", str(tmp_path / "busy"))
-    assert r.returncode == 1 and f"--view-port {port}" in r.stderr and r.stderr.count("\n") == 1, r.stdout + r.stderr
+    assert r.returncode == 1 and f"--view-port {port}" in r.stderr and r.stderr.count("\n") == 1, (
+        r.stdout + r.stderr
+    )

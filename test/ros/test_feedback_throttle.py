@@ -1,4 +1,5 @@
-"""FeedbackThrottle: at most one feedback per period, the last step always sent, messages built only when sent."""
+"""FeedbackThrottle: at most one feedback per period, the last step always sent, messages built only
+when sent."""
 
 from __future__ import annotations
 
@@ -29,6 +30,7 @@ def test_steps_within_a_period_are_held_and_the_last_is_flushed():
         def build():
             built.append(i)
             return i
+
         return build
 
     th = FeedbackThrottle(0.05, sent.append, clock)
@@ -36,7 +38,9 @@ def test_steps_within_a_period_are_held_and_the_last_is_flushed():
         th.offer(make(i))
         clock.t += 0.01
     th.flush()
-    assert sent[0] == 6 and sent[-1] == 10  # the first after a period from the start, the last always
+    assert (
+        sent[0] == 6 and sent[-1] == 10
+    )  # the first after a period from the start, the last always
     assert sent == sorted(sent) and len(sent) < 10
     assert all(b - a >= 5 for a, b in zip(sent[:-2], sent[1:-1]))  # 50 ms apart (5 steps)
     assert built == sent  # held-back steps never built a message

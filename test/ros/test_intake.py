@@ -1,8 +1,10 @@
-"""TransitionIntake: others' steps are learned as the world recorded them (world/history), never as the topic says.
+"""TransitionIntake: others' steps are learned as the world recorded them (world/history), never as
+the topic says.
 
-The world's record and the topic are plain objects here (the record is the real ``History`` response type);
-what is checked is what reaches the learner: forged messages never, dropped ones always (while the history
-holds them), the server's own steps never twice, and what the history lost is counted.
+The world's record and the topic are plain objects here (the record is the real ``History`` response
+type); what is checked is what reaches the learner: forged messages never, dropped ones always
+(while the history holds them), the server's own steps never twice, and what the history lost is
+counted.
 """
 
 from __future__ import annotations
@@ -59,7 +61,9 @@ class World:
     def __init__(self, session: str = "real", depth: int = 10_000) -> None:
         self.session, self.depth, self.seq, self.record, self.calls = session, depth, 0, [], 0
         self.down = False
-        self.during_fetch = None  # called after the world answered a fetch, before the reply arrives
+        self.during_fetch = (
+            None  # called after the world answered a fetch, before the reply arrives
+        )
         WORLD.reset(seed=1)
 
     def step(self, action: int) -> object:
@@ -67,7 +71,7 @@ class World:
         after, _ = WORLD.step(action)
         self.seq += 1
         t = transition_msg(IFACE, self.session, self.seq, action, before, after, 0, self.seq)
-        self.record = (self.record + [t])[-self.depth:]
+        self.record = (self.record + [t])[-self.depth :]
         return t
 
     def fetch(self, from_seq: int, count: int) -> object:
@@ -77,7 +81,7 @@ class World:
         r = History.Response(reply=Reply(code=Reply.OK), session=self.session)
         r.first_seq = self.record[0].seq if self.record else 0
         r.last_seq = self.seq
-        r.transitions = [t for t in self.record if t.seq >= from_seq][:min(count, 1000)]
+        r.transitions = [t for t in self.record if t.seq >= from_seq][: min(count, 1000)]
         if self.during_fetch is not None:
             self.during_fetch()
         return r
@@ -111,9 +115,14 @@ class Log:
 def _setup(peers: int = 0, depth: int = 10_000):
     worlds = [World("real", depth)] + [World(f"peer{i}") for i in range(peers)]
     node, clock = Node(), Clock()
-    intake = TransitionIntake(node, Transition, Log(), [("", "world/transitions", None, worlds[0].fetch)]
-                              + [(f"/r{i}", f"/r{i}/world/transitions", None, w.fetch) for i, w in enumerate(worlds[1:])],
-                              clock=clock)
+    intake = TransitionIntake(
+        node,
+        Transition,
+        Log(),
+        [("", "world/transitions", None, worlds[0].fetch)]
+        + [(f"/r{i}", f"/r{i}/world/transitions", None, w.fetch) for i, w in enumerate(worlds[1:])],
+        clock=clock,
+    )
     port = Port(worlds[0])
     intake.attach(IFACE, port)
     return worlds, node.topics, port, intake, clock
@@ -121,6 +130,7 @@ def _setup(peers: int = 0, depth: int = 10_000):
 
 def _content(t) -> tuple[int, int, int]:
     from mep_ros.ros.world.messages import read_transition
+
     s = read_transition(t, IFACE)
     return s.before, s.action, s.after
 
@@ -141,17 +151,23 @@ def test_forged_content_for_a_real_seq_is_counted_and_the_record_learned():
     (world,), (topic,), _port, intake, _clock = _setup()
     agent = Agent()
     t = world.step(0)
-    topic.queue.append(transition_msg(IFACE, "real", t.seq, 3, 0, 0, 0, 1))  # the right seq, other content
+    topic.queue.append(
+        transition_msg(IFACE, "real", t.seq, 3, 0, 0, 0, 1)
+    )  # the right seq, other content
     assert intake.learn(agent, 100) == 1 and agent.seen == [_content(t)] and intake.rejected == 1
 
 
 def test_what_the_topic_dropped_is_fetched_from_the_history():
     (world,), (topic,), _port, intake, _clock = _setup(depth=20_000)
     agent = Agent()
-    steps = [world.step(k % 5) for k in range(20_000)]  # a flood; the topic delivers one in a hundred
+    steps = [
+        world.step(k % 5) for k in range(20_000)
+    ]  # a flood; the topic delivers one in a hundred
     topic.queue.extend(steps[::100])
     assert intake.learn(agent, 100_000) == 20_000  # every step, in order, in 20 calls of 1,000
-    assert world.calls == 20 and agent.seen == [_content(t) for t in steps] and intake.unrecovered == 0
+    assert (
+        world.calls == 20 and agent.seen == [_content(t) for t in steps] and intake.unrecovered == 0
+    )
 
 
 def test_a_lost_last_message_is_found_by_the_poll():
@@ -179,7 +195,11 @@ def test_own_steps_are_skipped_without_a_fetch():
     mine = world.step(2)
     port.own.add("real", mine.seq)
     port.key = (0, mine.seq)
-    assert intake.learn(agent, 1000) == 1 and agent.seen == [_content(foreign)] and world.calls == calls + 1
+    assert (
+        intake.learn(agent, 1000) == 1
+        and agent.seen == [_content(foreign)]
+        and world.calls == calls + 1
+    )
 
 
 def test_what_the_history_no_longer_holds_is_counted():
@@ -200,7 +220,9 @@ def test_a_peer_is_read_from_its_oldest_step_and_a_silent_history_is_asked_again
     assert intake.learn(agent, 1000) == 0  # not yet
     clock.t += 10
     assert intake.learn(agent, 1000) == 30 and agent.seen == [_content(t) for t in before]
-    peer_topic.queue.append(transition_msg(IFACE, "someone", 99, 0, 0, 0, 0, 1))  # a stranger's session
+    peer_topic.queue.append(
+        transition_msg(IFACE, "someone", 99, 0, 0, 0, 0, 1)
+    )  # a stranger's session
     intake.learn(agent, 1000)
     clock.t += POLL
     intake.learn(agent, 1000)
@@ -219,7 +241,8 @@ def test_an_oversized_message_is_refused_before_it_is_decoded():
 
 
 def test_the_own_world_is_asked_again_as_soon_as_its_acts_are_answered():
-    """A cut link: world/history fails once; the next act reply shows the world back: no waiting for RETRY."""
+    """A cut link: world/history fails once; the next act reply shows the world back: no waiting for
+    RETRY."""
     (world,), (_topic,), port, intake, _clock = _setup()
     agent = Agent()
     lost = world.step(0)  # its reply was lost in the cut (not ours), its topic copy too
@@ -236,8 +259,9 @@ def test_the_own_world_is_asked_again_as_soon_as_its_acts_are_answered():
 
 
 def test_a_real_step_announced_while_a_fetch_is_under_way_is_not_counted_as_forged():
-    """The executor spins while the fetch waits, so a step made after the world answered can be read as a
-    hint before the reply arrives: ahead of the reply's last seq, but real (learned at the next look)."""
+    """The executor spins while the fetch waits, so a step made after the world answered can be read
+    as a hint before the reply arrives: ahead of the reply's last seq, but real (learned at the next
+    look)."""
     (world,), (topic,), _port, intake, clock = _setup()
     agent = Agent()
     first = world.step(0)

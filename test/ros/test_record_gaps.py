@@ -1,4 +1,5 @@
-"""RecordGaps: which of a world's seqs a recording misses, what to fetch from world/history, what is lost."""
+"""RecordGaps: which of a world's seqs a recording misses, what to fetch from world/history, what is
+lost."""
 
 from __future__ import annotations
 
@@ -39,11 +40,15 @@ def drain(gaps: RecordGaps, world: History, clock: Clock) -> list[int]:
     return written
 
 
-def test_the_seqs_the_topic_skipped_are_fetched_once_and_their_late_copies_not_written_again() -> None:
+def test_the_seqs_the_topic_skipped_are_fetched_once_and_their_late_copies_not_written_again() -> (
+    None
+):
     clock = Clock()
     g = RecordGaps(clock)
     world = History("s", 1, 10)
-    assert world.answer(g, g.request()) == []  # the first look: the session; the recording starts after seq 10
+    assert (
+        world.answer(g, g.request()) == []
+    )  # the first look: the session; the recording starts after seq 10
     world.last = 30
     shown = [s for s in range(11, 31) if s % 3]  # the topic lost 12, 15, ... 30
     assert all(g.seen("s", s) for s in shown)
@@ -52,7 +57,7 @@ def test_the_seqs_the_topic_skipped_are_fetched_once_and_their_late_copies_not_w
     assert sorted(written) == [s for s in range(11, 31) if not s % 3]
     assert g.recovered == len(written) and g.unrecovered == 0
     assert g.seen("s", 12) is False  # its copy came after all: the bag has it already
-    assert g.seen("s", 13) is True   # a copy of a step that came on the topic: recorded as it came
+    assert g.seen("s", 13) is True  # a copy of a step that came on the topic: recorded as it came
 
 
 def test_a_lost_last_message_is_found_by_the_poll() -> None:
@@ -73,7 +78,7 @@ def test_what_the_history_no_longer_holds_is_counted() -> None:
     world.answer(g, g.request())
     g.seen("s", 1)
     g.seen("s", 2)
-    g.seen("s", 50)          # 3..49 lost on the topic
+    g.seen("s", 50)  # 3..49 lost on the topic
     world.first, world.last = 20, 60  # and 3..19 already gone from the history
     written = drain(g, world, clock)
     assert sorted(written) == [s for s in range(20, 61) if s != 50]
@@ -85,11 +90,11 @@ def test_a_forged_copy_never_keeps_the_real_step_out() -> None:
     g = RecordGaps(clock)
     world = History("s", 1, 3)
     world.answer(g, g.request())
-    assert g.seen("s", 9000)           # forged, far ahead: recorded as it came
-    assert g.seen("other", 4)          # another session: recorded as it came
-    drain(g, world, clock)             # the history says 3 is the newest: nothing to fetch, no endless asking
+    assert g.seen("s", 9000)  # forged, far ahead: recorded as it came
+    assert g.seen("other", 4)  # another session: recorded as it came
+    drain(g, world, clock)  # the history says 3 is the newest: nothing to fetch, no endless asking
     world.last = 9000
-    assert g.seen("s", 9000)           # the real step of that seq, when the world makes it, is written too
+    assert g.seen("s", 9000)  # the real step of that seq, when the world makes it, is written too
 
 
 def test_a_restarted_world_is_followed_and_what_its_old_session_missed_is_counted() -> None:
@@ -98,8 +103,8 @@ def test_a_restarted_world_is_followed_and_what_its_old_session_missed_is_counte
     old = History("a", 1, 0)
     old.answer(g, g.request())
     g.seen("a", 1)
-    g.seen("a", 3)                      # 2 lost ...
-    new = History("b", 1, 4)           # ... and the world restarted before it was fetched
+    g.seen("a", 3)  # 2 lost ...
+    new = History("b", 1, 4)  # ... and the world restarted before it was fetched
     for s in (1, 2, 4):
         g.seen("b", s)
     written = drain(g, new, clock)
@@ -111,7 +116,7 @@ def test_a_history_that_does_not_answer_is_asked_again_later() -> None:
     g = RecordGaps(clock)
     req = g.request()
     g.sent()
-    assert g.request() is None         # one call at a time
+    assert g.request() is None  # one call at a time
     g.failed()
     clock.t += record_gaps.RETRY / 2
     assert g.request() is None
@@ -119,12 +124,19 @@ def test_a_history_that_does_not_answer_is_asked_again_later() -> None:
     assert g.request() == req
 
 
-def test_a_copy_that_came_before_the_first_answer_but_is_newer_than_it_is_not_fetched_again() -> None:
+def test_a_copy_that_came_before_the_first_answer_but_is_newer_than_it_is_not_fetched_again() -> (
+    None
+):
     clock = Clock()
     g = RecordGaps(clock)
     world = History("s", 1, 3)
     req = g.request()
-    for s in (1, 2, 3, 5):   # 5 was published while the world's answer (newest: 3) was under way; 4 was lost
+    for s in (
+        1,
+        2,
+        3,
+        5,
+    ):  # 5 was published while the world's answer (newest: 3) was under way; 4 was lost
         g.seen("s", s)
     assert world.answer(g, req) == []
     world.last = 5

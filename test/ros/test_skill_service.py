@@ -1,4 +1,5 @@
-"""SkillService in process: the skill server's behaviour over a core world, with no ROS node and no messages."""
+"""SkillService in process: the skill server's behaviour over a core world, with no ROS node and no
+messages."""
 
 from __future__ import annotations
 
@@ -8,12 +9,25 @@ import threading
 
 import pytest
 
-from mep_ros.core.errors import BusyError, CommunicationError, LibraryError, MepError, UnknownNameError
+from mep_ros.core.errors import (
+    BusyError,
+    CommunicationError,
+    LibraryError,
+    MepError,
+    UnknownNameError,
+)
 from mep_ros.core.learner import MepConfig
 from mep_ros.core.port import LocalPort
 from mep_ros.ros.skill.autosave import AutosavePolicy
 from mep_ros.ros.skill.service import SkillService
-from mep_ros.ros.skill.values import DEFAULT, EXPLORE, GREEDY, NAME_SHOWN, StaticParams, event_filter
+from mep_ros.ros.skill.values import (
+    DEFAULT,
+    EXPLORE,
+    GREEDY,
+    NAME_SHOWN,
+    StaticParams,
+    event_filter,
+)
 
 from ..kit.worlds import chain_world
 
@@ -21,8 +35,8 @@ pytestmark = pytest.mark.timeout(120)
 
 
 class InProcessPort(LocalPort):
-    """A LivePort over an in-process world; ``cut_at`` makes the step after that many fail as a lost link would,
-    and the world then stays silent for ``silent`` refreshes."""
+    """A LivePort over an in-process world; ``cut_at`` makes the step after that many fail as a lost
+    link would, and the world then stays silent for ``silent`` refreshes."""
 
     def __init__(self, world, cut_at: int = -1, silent: int = 0) -> None:
         super().__init__(world)
@@ -76,20 +90,30 @@ class Intake:
         return None
 
 
-def service(tmp_path=None, port=None, rec=None, config=None, **settings) -> tuple[SkillService, InProcessPort]:
+def service(
+    tmp_path=None, port=None, rec=None, config=None, **settings
+) -> tuple[SkillService, InProcessPort]:
     port = port or InProcessPort(chain_world())
     if tmp_path is not None:
         settings.setdefault("allowed", [tmp_path])
-    s = SkillService(config or MepConfig(), StaticParams(seed=3, **settings), autosave=AutosavePolicy(0.0, 0),
-                     **(rec.outputs() if rec else {}))
+    s = SkillService(
+        config or MepConfig(),
+        StaticParams(seed=3, **settings),
+        autosave=AutosavePolicy(0.0, 0),
+        **(rec.outputs() if rec else {}),
+    )
     s.connect(port)
     return s, port
 
 
 def test_importing_the_service_imports_no_ros_and_no_messages():
-    code = ("import sys, mep_ros.ros.skill.service; "
-            "print(sorted(m for m in sys.modules if m.split('.')[0] in ('rclpy', 'mep_msgs', 'mep_msgs_py')))")
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    code = (
+        "import sys, mep_ros.ros.skill.service; "
+        "print(sorted(m for m in sys.modules if m.split('.')[0] in ('rclpy', 'mep_msgs', 'mep_msgs_py')))"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, check=True
+    ).stdout
     assert out.strip() == "[]"
 
 
@@ -97,7 +121,11 @@ def test_modes_are_the_message_constants():
     from mep_msgs.srv import Execute
     from mep_msgs_py.values import MAX_TEXT
 
-    assert (DEFAULT, GREEDY, EXPLORE) == (Execute.Request.DEFAULT, Execute.Request.GREEDY, Execute.Request.EXPLORE)
+    assert (DEFAULT, GREEDY, EXPLORE) == (
+        Execute.Request.DEFAULT,
+        Execute.Request.GREEDY,
+        Execute.Request.EXPLORE,
+    )
     assert NAME_SHOWN == MAX_TEXT
 
 
@@ -116,7 +144,9 @@ def test_train_then_execute_succeeds_on_an_easy_world():
     assert port.world.state & 0b100  # f2 holds in the world itself
     assert steps and steps[-1].steps_done == ex.result.steps and steps[-1].action == "a2"
     assert rec.progress[-1] == ("execute", ex.result.steps, 12, "f2_to_1: effect reached")
-    assert any(e["event"] == "skill_executed" for e in rec.events)  # executions publish every event kind
+    assert any(
+        e["event"] == "skill_executed" for e in rec.events
+    )  # executions publish every event kind
 
 
 def test_a_training_until_learned_stops_before_its_cap_and_says_why_a_fixed_one_spends_its_budget():
@@ -124,9 +154,13 @@ def test_a_training_until_learned_stops_before_its_cap_and_says_why_a_fixed_one_
     r = s.call("train", lambda: s.train(5000, until_learned=True))
     assert r["stop"] == "learned" and r["until_learned"] and r["budget"] == 5000
     assert 0 < r["steps"] < 5000 and r["steps"] == port.steps
-    r = s.call("train", lambda: s.train(300))  # as before the request had a say: the config decides (a fixed budget)
+    r = s.call(
+        "train", lambda: s.train(300)
+    )  # as before the request had a say: the config decides (a fixed budget)
     assert (r["stop"], r["steps"], r["budget"], r["until_learned"]) == ("budget", 300, 300, False)
-    s2, _ = service(config=MepConfig(until_learned=True))  # what the node parameter until_learned sets
+    s2, _ = service(
+        config=MepConfig(until_learned=True)
+    )  # what the node parameter until_learned sets
     r = s2.call("train", lambda: s2.train(5000))
     assert r["stop"] == "learned" and r["until_learned"] and r["steps"] < 5000
     r = s2.call("train", lambda: s2.train(400, until_learned=False))  # the request overrides it
@@ -139,7 +173,9 @@ def test_a_request_while_another_runs_is_refused_naming_it_and_a_cancel_stops_tr
     out: dict = {}
 
     def train() -> None:
-        out["report"] = s.call("train", lambda: s.train(10 ** 6, on_progress=lambda done, _t: running.set()))
+        out["report"] = s.call(
+            "train", lambda: s.train(10**6, on_progress=lambda done, _t: running.set())
+        )
 
     t = threading.Thread(target=train)
     t.start()
@@ -149,8 +185,10 @@ def test_a_request_while_another_runs_is_refused_naming_it_and_a_cancel_stops_tr
     assert s.cancel() == "train"
     t.join(60)
     report = out["report"]
-    assert report["cancelled"] and 0 < report["steps"] < 10 ** 6
-    assert report["steps"] == port.steps  # every step taken is counted: it stopped between two steps
+    assert report["cancelled"] and 0 < report["steps"] < 10**6
+    assert (
+        report["steps"] == port.steps
+    )  # every step taken is counted: it stopped between two steps
     assert s.cancel() == "" and not s.slot.busy()
 
 
@@ -159,13 +197,18 @@ def test_an_unknown_skill_is_named_and_the_skills_there_are_listed():
     with pytest.raises(UnknownNameError) as e:
         s.execute("unicorn_to_1")
     text = str(e.value)
-    assert text == "no skill 'unicorn_to_1' (skill_server/list has the 3 skills: f0_to_1, f1_to_1, f2_to_1)"
+    assert (
+        text
+        == "no skill 'unicorn_to_1' (skill_server/list has the 3 skills: f0_to_1, f1_to_1, f2_to_1)"
+    )
     big, _ = service(port=InProcessPort(chain_world(14)))
     with pytest.raises(UnknownNameError, match=r"the 14 skills: f0_to_1, .*, f11_to_1, \.\.\.\)$"):
         big.execute("unicorn_to_1")  # the first twelve
     with pytest.raises(UnknownNameError, match="x" * NAME_SHOWN + "'"):  # a long name is clipped
         s.propose("x" * 10_000)
-    with pytest.raises(MepError, match=r"mode: got 7, expected 0 \(DEFAULT\), 1 \(GREEDY\) or 2 \(EXPLORE\)"):
+    with pytest.raises(
+        MepError, match=r"mode: got 7, expected 0 \(DEFAULT\), 1 \(GREEDY\) or 2 \(EXPLORE\)"
+    ):
         s.execute("f0_to_1", mode=7)
 
 
@@ -188,10 +231,14 @@ def test_save_then_load_round_trips_the_library(tmp_path):
     assert s.agent.snapshot()["totals"]["steps"] == 500
     assert s.load() == (str(lib), len(before["skills"]))
     assert s.agent.snapshot() == before  # the saved learner, not the one trained since
-    fresh, _ = service(tmp_path, library_path=str(lib))  # a server starting with the library loads it
+    fresh, _ = service(
+        tmp_path, library_path=str(lib)
+    )  # a server starting with the library loads it
     assert fresh.agent.snapshot() == before
     empty, _ = service(tmp_path)
-    assert empty.save() is None and empty.load() is None  # no path: nothing to do (the node answers CONFIG)
+    assert (
+        empty.save() is None and empty.load() is None
+    )  # no path: nothing to do (the node answers CONFIG)
     (tmp_path / "bad.json").write_text("{}")
     with pytest.raises(LibraryError):
         s.load(str(tmp_path / "bad.json"))
@@ -201,14 +248,22 @@ def test_save_then_load_round_trips_the_library(tmp_path):
 def test_autosave_when_due_and_a_failure_is_warned_not_raised(tmp_path):
     rec = Recorder()
     port = InProcessPort(chain_world())
-    s = SkillService(MepConfig(), StaticParams(library_path=str(tmp_path / "lib.json"), allowed=[tmp_path]),
-                     autosave=AutosavePolicy(0.0, 100), **rec.outputs())
+    s = SkillService(
+        MepConfig(),
+        StaticParams(library_path=str(tmp_path / "lib.json"), allowed=[tmp_path]),
+        autosave=AutosavePolicy(0.0, 100),
+        **rec.outputs(),
+    )
     s.connect(port)
     s.call("train", lambda: s.train(250))
     assert (tmp_path / "lib.json").exists() and s.autosave.unsaved < 100
     blocked = tmp_path / "blocked.json"
-    failing = SkillService(MepConfig(), StaticParams(library_path=str(blocked), allowed=[tmp_path]),
-                           autosave=AutosavePolicy(0.0, 1), **rec.outputs())
+    failing = SkillService(
+        MepConfig(),
+        StaticParams(library_path=str(blocked), allowed=[tmp_path]),
+        autosave=AutosavePolicy(0.0, 1),
+        **rec.outputs(),
+    )
     failing.connect(InProcessPort(chain_world()))
     blocked.mkdir()  # a folder where the file should be: every save fails
     failing.call("train", lambda: failing.train(150))
@@ -222,21 +277,30 @@ def test_a_training_resumes_after_an_outage_and_reports_it():
     r = s.call("train", lambda: s.train(400))
     assert r["steps"] == 400 == port.steps and r["interruptions"] == 1 and not r["cancelled"]
     messages = [f[3] for f in rec.progress if f[0] == "train" and f[3]]
-    assert messages[0].startswith("training step failed: world/act did not answer") and "60 s" in messages[0]
+    assert (
+        messages[0].startswith("training step failed: world/act did not answer")
+        and "60 s" in messages[0]
+    )
     assert messages[1] == "the world answers again: training resumes (280 steps left)"
     assert rec.warnings == [messages[0]]
 
 
 def test_a_training_whose_world_stays_silent_fails_and_an_execution_is_not_resumed():
-    s, port = service(port=InProcessPort(chain_world(), cut_at=50, silent=10 ** 9), outage_timeout=0.0)
+    s, port = service(
+        port=InProcessPort(chain_world(), cut_at=50, silent=10**9), outage_timeout=0.0
+    )
     with pytest.raises(CommunicationError, match="world/act did not answer"):
         s.call("train", lambda: s.train(400))
     assert not s.slot.busy()
     s2, port2 = service(port=InProcessPort(chain_world(), cut_at=0))
     ex = s2.execute("f0_to_1")
-    assert isinstance(ex.error, CommunicationError) and not ex.result.success and ex.result.steps == 0
-    assert ex.result.message == ("f0_to_1: step 1 failed, execution stopped after 0 steps: "
-                                 "world/act did not answer within 0.5 s")
+    assert (
+        isinstance(ex.error, CommunicationError) and not ex.result.success and ex.result.steps == 0
+    )
+    assert ex.result.message == (
+        "f0_to_1: step 1 failed, execution stopped after 0 steps: "
+        "world/act did not answer within 0.5 s"
+    )
 
 
 def test_events_during_training_are_filtered_and_others_steps_are_learned_between_requests():
@@ -256,7 +320,11 @@ def test_events_during_training_are_filtered_and_others_steps_are_learned_betwee
     s.call("train", lambda: s.train(200))
     assert learned == [20000]  # learned before the request
     kinds = {e["event"] for e in rec.events}
-    assert kinds <= {"arm_created", "arm_refined", "arm_retired"}  # train_events: no selections or executions
+    assert kinds <= {
+        "arm_created",
+        "arm_refined",
+        "arm_retired",
+    }  # train_events: no selections or executions
     assert event_filter("all", "events") is None and event_filter(" none ", "events") == frozenset()
     with pytest.raises(MepError, match="parameter train_events: unknown event 'bogus'"):
         event_filter("arm_created,bogus", "train_events")

@@ -1,8 +1,9 @@
-"""An imported PDDL problem through the ROS system: `mep worlds import`, then `mep run --world` reaches its goal.
+"""An imported PDDL problem through the ROS system: `mep worlds import`, then `mep run --world`
+reaches its goal.
 
-The goal lists the tower top down (on a b before on b c), so pursuing it literal by literal in goal order
-stacks a first and strands b; the goal executor plans each skill call over the learned model instead
-(mep_ros.core.model_plan) and takes the oracle's four steps.
+The goal lists the tower top down (on a b before on b c), so pursuing it literal by literal in goal
+order stacks a first and strands b; the goal executor plans each skill call over the learned model
+instead (mep_ros.core.model_plan) and takes the oracle's four steps.
 """
 
 from __future__ import annotations
@@ -46,22 +47,48 @@ PROBLEM = """
 
 
 def run_mep(args: list[str], timeout: float = 300) -> subprocess.CompletedProcess:
-    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id()), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
-    return subprocess.run([*MEP, *args], env=env, capture_output=True, text=True,
-                          timeout=timeout)
+    env = dict(
+        os.environ, ROS_DOMAIN_ID=str(domain_id()), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST"
+    )
+    return subprocess.run([*MEP, *args], env=env, capture_output=True, text=True, timeout=timeout)
 
 
 def test_imported_world_goal_reached_through_the_nodes(tmp_path: Path) -> None:
     (tmp_path / "d.pddl").write_text(DOMAIN)
     (tmp_path / "p.pddl").write_text(PROBLEM)
     world = tmp_path / "tower3.yaml"
-    r = run_mep(["worlds", "import", str(tmp_path / "d.pddl"), str(tmp_path / "p.pddl"), "--out", str(world)])
+    r = run_mep(
+        [
+            "worlds",
+            "import",
+            str(tmp_path / "d.pddl"),
+            str(tmp_path / "p.pddl"),
+            "--out",
+            str(world),
+        ]
+    )
     assert r.returncode == 0, r.stderr
     r = run_mep(["worlds", "plan", str(world), "--json"])
     assert json.loads(r.stdout)["length"] == 4
     out = tmp_path / "run"
-    r = run_mep(["run", "--world", str(world), "--train-steps", "1500", "--episodes", "2", "--seed", "2",
-                 "--out", str(out), "--no-record", "--namespace", "/mep_pddl"])
+    r = run_mep(
+        [
+            "run",
+            "--world",
+            str(world),
+            "--train-steps",
+            "1500",
+            "--episodes",
+            "2",
+            "--seed",
+            "2",
+            "--out",
+            str(out),
+            "--no-record",
+            "--namespace",
+            "/mep_pddl",
+        ]
+    )
     assert r.returncode == 0, r.stdout + r.stderr
     episodes = json.loads((out / "results.json").read_text())["episodes"]
     assert [e["success"] for e in episodes] == [True, True], episodes

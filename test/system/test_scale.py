@@ -1,4 +1,5 @@
-"""A 300-feature generated world through the whole system: trains, evaluates, records every transition."""
+"""A 300-feature generated world through the whole system: trains, evaluates, records every
+transition."""
 
 from __future__ import annotations
 
@@ -22,10 +23,31 @@ def test_300_feature_world_trains_evaluates_and_records_everything(tmp_path):
     world = tmp_path / "gen300.yaml"
     world.write_text(yaml.safe_dump(random_world_dict(300, 4242)), encoding="utf-8")
     out = tmp_path / "run"
-    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_DOMAIN_ID=str(domain_id()))
-    p = subprocess.run([*MEP, "run", "--world", str(world), "--train-steps", "800",
-                        "--episodes", "3", "--out", str(out), "--namespace", "/scale300", "--ready-timeout", "120"],
-                       env=env, capture_output=True, text=True, timeout=540)
+    env = dict(
+        os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_DOMAIN_ID=str(domain_id())
+    )
+    p = subprocess.run(
+        [
+            *MEP,
+            "run",
+            "--world",
+            str(world),
+            "--train-steps",
+            "800",
+            "--episodes",
+            "3",
+            "--out",
+            str(out),
+            "--namespace",
+            "/scale300",
+            "--ready-timeout",
+            "120",
+        ],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=540,
+    )
     assert p.returncode == 0, p.stdout[-3000:] + p.stderr[-3000:]
     res = json.loads((out / "results.json").read_text())
     steps = res["train"]["steps"] + sum(e["steps"] for e in res["episodes"])

@@ -26,15 +26,29 @@ def env() -> dict[str, str]:
 
 
 def run_mep(args: list[str], timeout: float = 300) -> subprocess.CompletedProcess:
-    return subprocess.run([*MEP, *args], env=env(), capture_output=True, text=True,
-                          timeout=timeout)
+    return subprocess.run([*MEP, *args], env=env(), capture_output=True, text=True, timeout=timeout)
 
 
 @pytest.fixture(scope="module")
 def orchestrated(tmp_path_factory):
     out = tmp_path_factory.mktemp("run") / "r"
-    p = run_mep(["run", "--world", "mining", "--train-steps", "300", "--episodes", "2", "--seed", "1",
-                 "--out", str(out), "--namespace", "/mep_sys"])
+    p = run_mep(
+        [
+            "run",
+            "--world",
+            "mining",
+            "--train-steps",
+            "300",
+            "--episodes",
+            "2",
+            "--seed",
+            "1",
+            "--out",
+            str(out),
+            "--namespace",
+            "/mep_sys",
+        ]
+    )
     assert p.returncode == 0, p.stdout + p.stderr
     return out, p.stdout
 
@@ -51,7 +65,8 @@ def test_orchestrator_outputs(orchestrated):
 
 
 def test_bag_decodes_with_rosbags_into_structured_messages(orchestrated):
-    """Jazzy typestore + the types registered from the bag's own schemas: every topic decodes, field by field."""
+    """Jazzy typestore + the types registered from the bag's own schemas: every topic decodes, field
+    by field."""
     from rosbags.highlevel import AnyReader
     from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
@@ -68,15 +83,31 @@ def test_bag_decodes_with_rosbags_into_structured_messages(orchestrated):
             ts.register(get_types_from_msg(c.msgdef.data, c.msgtype))
         conns = {c.topic: c for c in r.connections}
         ns = "/mep_sys"
-        for t in ("world/state", "world/transitions", "world/description", "skill_server/events",
-                  "skill_server/library", "skill_server/feedback", "goal_executor/result", "goal_executor/feedback",
-                  "world/reset/_service_event", "goal_executor/run/_service_event",
-                  "skill_server/execute/_service_event", "skill_server/train/_service_event"):
+        for t in (
+            "world/state",
+            "world/transitions",
+            "world/description",
+            "skill_server/events",
+            "skill_server/library",
+            "skill_server/feedback",
+            "goal_executor/result",
+            "goal_executor/feedback",
+            "world/reset/_service_event",
+            "goal_executor/run/_service_event",
+            "skill_server/execute/_service_event",
+            "skill_server/train/_service_event",
+        ):
             assert f"{ns}/{t}" in conns, t
         assert conns[f"{ns}/world/transitions"].msgtype == "mep_msgs/msg/Transition"
         decoded: dict[str, list] = {}
-        for c, _t, raw in r.messages():  # every message decodes (rosbags 0.11 files pkg/srv/X as pkg/srv/msg/X)
-            name = c.msgtype if c.msgtype in ts.fielddefs else c.msgtype.replace("/srv/", "/srv/msg/")
+        for (
+            c,
+            _t,
+            raw,
+        ) in r.messages():  # every message decodes (rosbags 0.11 files pkg/srv/X as pkg/srv/msg/X)
+            name = (
+                c.msgtype if c.msgtype in ts.fielddefs else c.msgtype.replace("/srv/", "/srv/msg/")
+            )
             decoded.setdefault(c.topic, []).append(ts.deserialize_cdr(raw, name))
         assert sum(len(v) for v in decoded.values()) == meta["message_count"]
         trans = decoded[f"{ns}/world/transitions"]
@@ -112,6 +143,7 @@ def test_bag_tools_on_the_run(orchestrated, tmp_path):
     from mep_ros.core.learner import load_library
     from mep_ros.core.port import WorldInterface
     from mep_ros.core.world_file import load_world
+
     agent = load_library(lib, WorldInterface.of(load_world("mining")))
     assert len(agent.skill_names()) >= 22
 
@@ -121,18 +153,48 @@ def test_orchestrator_names_a_dead_child(tmp_path):
     p = run_mep(["run", "--world", "nope_world", "--out", str(tmp_path / "x")], 60)
     assert p.returncode == 1 and "nope_world" in p.stderr
     # a bad learner parameter makes skill_server exit at start: the run names it and exits non-zero
-    p = run_mep(["run", "--train-steps", "10", "--episodes", "1", "--no-record", "--out", str(tmp_path / "y"),
-                 "-p", "skill_server:gamma:=-5.0", "--ready-timeout", "30"], 120)
+    p = run_mep(
+        [
+            "run",
+            "--train-steps",
+            "10",
+            "--episodes",
+            "1",
+            "--no-record",
+            "--out",
+            str(tmp_path / "y"),
+            "-p",
+            "skill_server:gamma:=-5.0",
+            "--ready-timeout",
+            "30",
+        ],
+        120,
+    )
     assert p.returncode == 3, p.stdout + p.stderr
     assert "skill_server" in p.stdout and "died" in p.stdout and "gamma" in p.stdout
 
 
 def test_serve_prints_the_names_and_serves_until_ctrl_c(tmp_path):
-    """mep serve: ready system, action and service names printed, a skill executes through the action, SIGTERM."""
+    """mep serve: ready system, action and service names printed, a skill executes through the
+    action, SIGTERM."""
     out = tmp_path / "serve"
-    p = subprocess.Popen([*MEP, "serve", "--train-steps", "1500", "--namespace", "/mep_srv",
-                          "--no-record", "--out", str(out)], env=env(), stdout=subprocess.PIPE,
-                         stderr=subprocess.STDOUT, text=True)
+    p = subprocess.Popen(
+        [
+            *MEP,
+            "serve",
+            "--train-steps",
+            "1500",
+            "--namespace",
+            "/mep_srv",
+            "--no-record",
+            "--out",
+            str(out),
+        ],
+        env=env(),
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
     lines = []
     try:
         for line in p.stdout:
@@ -140,11 +202,14 @@ def test_serve_prints_the_names_and_serves_until_ctrl_c(tmp_path):
             if "skills:" in line:
                 break
         text = "".join(lines)
-        assert "action  /mep_srv/skill_server/execute_skill  mep_msgs/action/ExecuteSkill" in text, text
+        assert (
+            "action  /mep_srv/skill_server/execute_skill  mep_msgs/action/ExecuteSkill" in text
+        ), text
         assert "world reset after training" in text
         import rclpy
 
         from mep_ros.client import SkillClient
+
         os.environ.update(ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
         ctx = rclpy.Context()
         rclpy.init(context=ctx, domain_id=DOMAIN)
@@ -152,12 +217,17 @@ def test_serve_prints_the_names_and_serves_until_ctrl_c(tmp_path):
         sc = SkillClient(node)
         fbs = []
         r = sc.execute("wood_to_1", budget=10, feedback_cb=fbs.append, timeout=60)
-        assert r.success and r.steps >= 1 and fbs and fbs[-1].steps_done == r.steps, (r, fbs)  # the skill at work
+        assert r.success and r.steps >= 1 and fbs and fbs[-1].steps_done == r.steps, (
+            r,
+            fbs,
+        )  # the skill at work
         sc.close()
         node.destroy_node()
         rclpy.try_shutdown(context=ctx)
     finally:
-        p.send_signal(signal.SIGTERM)  # like Ctrl-C: the children (in their own sessions) are stopped too
+        p.send_signal(
+            signal.SIGTERM
+        )  # like Ctrl-C: the children (in their own sessions) are stopped too
         rest, _ = p.communicate(timeout=60)
     assert p.returncode == 0, text + rest
     for node in ("goal_executor", "skill_server", "world_sim"):

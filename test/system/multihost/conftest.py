@@ -1,4 +1,5 @@
-"""Fixtures for tests across simulated hosts: root checks, a ``hosts`` factory, and a leftover-namespace check."""
+"""Fixtures for tests across simulated hosts: root checks, a ``hosts`` factory, and a
+leftover-namespace check."""
 
 from __future__ import annotations
 
@@ -26,18 +27,30 @@ def require(reason: str | None) -> None:
 
 @pytest.fixture(scope="session", autouse=True)
 def no_leftover_namespaces():
-    """After the session: ``ip netns list`` holds none of the namespaces this test process created."""
+    """After the session: ``ip netns list`` holds none of the namespaces this test process
+    created."""
     yield
     if root_reason() is None:
         left = our_namespaces() + [str(p) for p in Path("/dev/shm").glob(prefix() + "*")]
         assert not left, f"network namespaces or host /dev/shm directories left behind: {left}"
 
 
-def ros_env(domain: int, discovery: str = "SUBNET", peers: str | None = None, **extra: str) -> dict[str, str]:
+def ros_env(
+    domain: int, discovery: str = "SUBNET", peers: str | None = None, **extra: str
+) -> dict[str, str]:
     """The environment of a ROS process on a simulated host."""
-    env = {k: v for k, v in os.environ.items() if k not in ("ROS_STATIC_PEERS", "FASTRTPS_DEFAULT_PROFILES_FILE")}
-    env.update(PYTHONPATH=str(REPO), ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE=discovery,
-               PYTHONUNBUFFERED="1", **extra)
+    env = {
+        k: v
+        for k, v in os.environ.items()
+        if k not in ("ROS_STATIC_PEERS", "FASTRTPS_DEFAULT_PROFILES_FILE")
+    }
+    env.update(
+        PYTHONPATH=str(REPO),
+        ROS_DOMAIN_ID=str(domain),
+        ROS_AUTOMATIC_DISCOVERY_RANGE=discovery,
+        PYTHONUNBUFFERED="1",
+        **extra,
+    )
     if peers:
         env["ROS_STATIC_PEERS"] = peers
     return env
@@ -56,7 +69,8 @@ def last_json(path: Path) -> dict:
 
 @pytest.fixture()
 def hosts():
-    """``hosts(names)`` builds simulated hosts; all are torn down after the test, whatever happened."""
+    """``hosts(names)`` builds simulated hosts; all are torn down after the test, whatever
+    happened."""
     require(root_reason())
     made: list[Hosts] = []
 

@@ -1,4 +1,5 @@
-"""Drive a mep session whose nodes run on other (simulated) hosts: the orchestrator's attach mode, no children.
+"""Drive a mep session whose nodes run on other (simulated) hosts: the orchestrator's attach mode,
+no children.
 
 ``drive.py [--robots N | --slow-execution DELAY] OPTIONS_JSON``: the fields of
 :class:`mep_ros.orchestrator.Options` as JSON, the same ones the nodes' command lines were made
@@ -42,10 +43,13 @@ def _again(session: Session, srv: type, service: str, tries: int = 3) -> Any:
 
 
 def counts(session: Session) -> None:
-    """``after_evaluation``: transitions the server learned from the topic (``observations``), the world's seq."""
+    """``after_evaluation``: transitions the server learned from the topic (``observations``), the
+    world's seq."""
     from mep_msgs.srv import ListSkills, Observe
 
-    session.results["observations"] = int(_again(session, ListSkills, names.SKILL_SERVER_LIST).list.observations)
+    session.results["observations"] = int(
+        _again(session, ListSkills, names.SKILL_SERVER_LIST).list.observations
+    )
     session.results["world_seq"] = int(_again(session, Observe, names.WORLD_OBSERVE).state.seq)
 
 
@@ -54,49 +58,82 @@ def _step_delay(session: Session, seconds: float) -> None:
     from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
     from rcl_interfaces.srv import SetParameters
 
-    req = SetParameters.Request(parameters=[Parameter(name="step_delay", value=ParameterValue(
-        type=ParameterType.PARAMETER_DOUBLE, double_value=float(seconds)))])
+    req = SetParameters.Request(
+        parameters=[
+            Parameter(
+                name="step_delay",
+                value=ParameterValue(
+                    type=ParameterType.PARAMETER_DOUBLE, double_value=float(seconds)
+                ),
+            )
+        ]
+    )
     res = session.call(SetParameters, "world_sim/set_parameters", req, timeout=10.0)
     if not res.results[0].successful:
         raise CommunicationError(f"world_sim refused step_delay {seconds}: {res.results[0].reason}")
     session.say(f"  world_sim step_delay = {seconds} s")
 
 
-def _execute(session: Session, client: Any, phase: str, skill: str, feedback: bool = False,
-             timeout: float = 60.0) -> dict[str, Any]:
-    """Reset (seed EXEC_SEED), run ``skill`` through the ExecuteSkill action; the outcome as the client saw it."""
+def _execute(
+    session: Session,
+    client: Any,
+    phase: str,
+    skill: str,
+    feedback: bool = False,
+    timeout: float = 60.0,
+) -> dict[str, Any]:
+    """Reset (seed EXEC_SEED), run ``skill`` through the ExecuteSkill action; the outcome as the
+    client saw it."""
     from mep_msgs.msg import Reply
     from mep_msgs.srv import Reset
 
     session.call(Reset, names.WORLD_RESET, Reset.Request(seed=EXEC_SEED), timeout=10.0)
 
     def on_feedback(fb: Any) -> None:
-        session.say(f"  {phase} execution feedback: {fb.steps_done}/{fb.budget} {fb.element or fb.action}")
+        session.say(
+            f"  {phase} execution feedback: {fb.steps_done}/{fb.budget} {fb.element or fb.action}"
+        )
 
     t0 = time.monotonic()
     call = client.execute_async(skill, feedback_cb=on_feedback if feedback else None, timeout=10.0)
     row: dict[str, Any] = {"phase": phase, "skill": skill}
     try:
         r = call.result(timeout)
-    except CommunicationError as e:  # the server (or the link to it) never answered: say so, do not hang
-        row.update(outcome="no result", message=str(e), steps=0, wall=round(time.monotonic() - t0, 2))
+    except (
+        CommunicationError
+    ) as e:  # the server (or the link to it) never answered: say so, do not hang
+        row.update(
+            outcome="no result", message=str(e), steps=0, wall=round(time.monotonic() - t0, 2)
+        )
         session.say(f"  {phase} execution of {skill}: no result within {timeout:.0f} s")
         return row
-    row.update(outcome="result", code=int(r.reply.code), ok=r.reply.code == Reply.OK, success=bool(r.success),
-               message=str(r.reply.message), steps=int(r.steps), seconds=round(float(r.seconds), 2),
-               wall=round(time.monotonic() - t0, 2), feedbacks=call.feedbacks)
-    session.say(f"  {phase} execution of {skill}: code {row['code']}, {row['steps']} steps, server "
-                f"{row['seconds']} s, client {row['wall']} s: {row['message']}")
+    row.update(
+        outcome="result",
+        code=int(r.reply.code),
+        ok=r.reply.code == Reply.OK,
+        success=bool(r.success),
+        message=str(r.reply.message),
+        steps=int(r.steps),
+        seconds=round(float(r.seconds), 2),
+        wall=round(time.monotonic() - t0, 2),
+        feedbacks=call.feedbacks,
+    )
+    session.say(
+        f"  {phase} execution of {skill}: code {row['code']}, {row['steps']} steps, server "
+        f"{row['seconds']} s, client {row['wall']} s: {row['message']}"
+    )
     return row
 
 
 def slow_execution(delay: float) -> Hook:
-    """``after_training``: a skill execution on a slow world (``step_delay`` = ``delay``), then the same at full speed.
+    """``after_training``: a skill execution on a slow world (``step_delay`` = ``delay``), then the
+    same at full speed.
 
     The skill: the first (in name order) that, at full speed from the reset of seed EXEC_SEED,
     reaches its effect in at least MIN_STEPS steps (seeds fixed: the same choice every run).
     Every execution is in ``results["executions"]`` (its steps count in the transitions check).
     """
+
     def hook(session: Session) -> None:
         from mep_ros.client import SkillClient
 
@@ -111,7 +148,9 @@ def slow_execution(delay: float) -> Hook:
                     chosen = skill
                     break
             if not chosen:
-                raise CommunicationError(f"no skill reaches its effect in >= {MIN_STEPS} steps: nothing to slow down")
+                raise CommunicationError(
+                    f"no skill reaches its effect in >= {MIN_STEPS} steps: nothing to slow down"
+                )
             _step_delay(session, delay)
             rows.append(_execute(session, client, "slow", chosen, feedback=True))
             _step_delay(session, 0.0)
@@ -131,8 +170,12 @@ def main(argv: list[str]) -> int:
     fields.setdefault("domain_id", int(os.environ["ROS_DOMAIN_ID"]))
     if robots:
         return Fleet(Options(**fields), robots, attach=True).run()
-    return Session(Options(**fields), attach=True, after_training=slow_execution(slow) if slow else None,
-                   after_evaluation=counts).run()
+    return Session(
+        Options(**fields),
+        attach=True,
+        after_training=slow_execution(slow) if slow else None,
+        after_evaluation=counts,
+    ).run()
 
 
 if __name__ == "__main__":

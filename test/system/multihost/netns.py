@@ -1,12 +1,13 @@
-"""Simulated hosts on one machine: network namespaces on a private bridge, as measured in NETNS_NOTES.md.
+"""Simulated hosts on one machine: network namespaces on a private bridge, as measured in
+NETNS_NOTES.md.
 
-Topology: every host ``X`` is a namespace ``<prefix>X`` whose ``eth0`` is one end of a veth; the other
-end (``pX``) is a port of ``br0`` in a fourth namespace ``<prefix>BR``. Nothing is created in the root
-namespace, so no packet can leave through the machine's own interface. Processes start with
-``ip netns exec NS unshare --uts sh -c 'mount --bind SHM_X /dev/shm; hostname X; exec "$@"'`` so each
-host has its own hostname and ``/dev/shm`` (a directory ``/dev/shm/<prefix>X`` shared by that host's
-processes: Fast DDS's shared memory works within a host, never across) and ``Popen.pid`` is the
-program's own PID. Faults: :meth:`Hosts.link` takes a host's bridge port down/up (a pulled
+Topology: every host ``X`` is a namespace ``<prefix>X`` whose ``eth0`` is one end of a veth; the
+other end (``pX``) is a port of ``br0`` in a fourth namespace ``<prefix>BR``. Nothing is created in
+the root namespace, so no packet can leave through the machine's own interface. Processes start with
+``ip netns exec NS unshare --uts sh -c 'mount --bind SHM_X /dev/shm; hostname X; exec "$@"'`` so
+each host has its own hostname and ``/dev/shm`` (a directory ``/dev/shm/<prefix>X`` shared by that
+host's processes: Fast DDS's shared memory works within a host, never across) and ``Popen.pid`` is
+the program's own PID. Faults: :meth:`Hosts.link` takes a host's bridge port down/up (a pulled
 cable), :meth:`Hosts.loss` drops a share of the host's outgoing packets with nftables.
 
 Teardown (``with Hosts(...)`` or :meth:`Hosts.close`) always ends the processes it started, by PID,
@@ -68,12 +69,16 @@ def root_reason() -> str | None:
 
 def nft_reason() -> str | None:
     """Why packet loss cannot be injected here (``None`` when it can)."""
-    return root_reason() or (None if shutil.which("nft") else "needs nftables ('apt-get install nftables')")
+    return root_reason() or (
+        None if shutil.which("nft") else "needs nftables ('apt-get install nftables')"
+    )
 
 
 def our_namespaces(pid: int | None = None) -> list[str]:
     """The namespaces of ``ip netns list`` that this process (or ``pid``) created."""
-    out = subprocess.run(["ip", "netns", "list"], capture_output=True, text=True, check=False).stdout
+    out = subprocess.run(
+        ["ip", "netns", "list"], capture_output=True, text=True, check=False
+    ).stdout
     mine = prefix(pid)
     return [line.split()[0] for line in out.splitlines() if line.strip().startswith(mine)]
 
@@ -97,8 +102,8 @@ class Hosts:
         self.bridge = f"{self.tag}BR"
         self.ns = {n: f"{self.tag}{n}" for n in self.names}
         self._addr = {n: f"{SUBNET}.{i + 1}" for i, n in enumerate(self.names)}
-        #: each host's /dev/shm: one directory (on the machine's tmpfs) shared by all its processes, so
-        #: Fast DDS's shared-memory transport works within a host and never across hosts
+        #: each host's /dev/shm: one directory (on the machine's tmpfs) shared by all its processes,
+        #: so Fast DDS's shared-memory transport works within a host and never across hosts
         self.shm = {n: f"/dev/shm/{self.tag}{n}" for n in self.names}
         self.procs: list[subprocess.Popen] = []
         self._created: list[str] = []
@@ -132,14 +137,28 @@ class Hosts:
             os.chmod(self.shm[n], 0o1777)
             ns = self.ns[n]
             self._add_ns(ns)
-            _ip("link", "add", "eth0", "netns", ns, "type", "veth", "peer", "name", f"p{n}", "netns", self.bridge)
+            _ip(
+                "link",
+                "add",
+                "eth0",
+                "netns",
+                ns,
+                "type",
+                "veth",
+                "peer",
+                "name",
+                f"p{n}",
+                "netns",
+                self.bridge,
+            )
             _ip("-n", self.bridge, "link", "set", f"p{n}", "master", "br0")
             _ip("-n", self.bridge, "link", "set", f"p{n}", "up")
             _ip("-n", ns, "addr", "add", f"{self._addr[n]}/24", "dev", "eth0")
             _ip("-n", ns, "link", "set", "eth0", "up")
 
     def close(self) -> None:
-        """End every process started here (SIGTERM, then SIGKILL, by PID) and delete the namespaces."""
+        """End every process started here (SIGTERM, then SIGKILL, by PID) and delete the
+        namespaces."""
         for p in self.procs:
             if p.poll() is None:
                 p.send_signal(signal.SIGTERM)
@@ -153,7 +172,9 @@ class Hosts:
         for f in self._logs:
             f.close()
         for name in reversed(self._created):
-            subprocess.run(["ip", "netns", "del", name], capture_output=True, timeout=30, check=False)
+            subprocess.run(
+                ["ip", "netns", "del", name], capture_output=True, timeout=30, check=False
+            )
         self._created.clear()
         for d in self.shm.values():
             shutil.rmtree(d, ignore_errors=True)
@@ -164,13 +185,33 @@ class Hosts:
         return self._addr[name]
 
     def command(self, name: str, argv: Sequence[str]) -> list[str]:
-        """The argv that runs ``argv`` on host ``name``: own hostname and /dev/shm, exec'd (so its PID is ours)."""
+        """The argv that runs ``argv`` on host ``name``: own hostname and /dev/shm, exec'd (so its
+        PID is ours)."""
         script = f'mount --bind {self.shm[name]} /dev/shm && hostname {name} && exec "$@"'
-        return ["ip", "netns", "exec", self.ns[name], "unshare", "--uts", "sh", "-c", script, "_", *argv]
+        return [
+            "ip",
+            "netns",
+            "exec",
+            self.ns[name],
+            "unshare",
+            "--uts",
+            "sh",
+            "-c",
+            script,
+            "_",
+            *argv,
+        ]
 
-    def spawn(self, name: str, argv: Sequence[str], env: dict[str, str] | None = None,
-              log: str | os.PathLike[str] | None = None, **kw: object) -> subprocess.Popen:
-        """Start ``argv`` on host ``name``; it is ended at teardown. Output goes to ``log`` if given."""
+    def spawn(
+        self,
+        name: str,
+        argv: Sequence[str],
+        env: dict[str, str] | None = None,
+        log: str | os.PathLike[str] | None = None,
+        **kw: object,
+    ) -> subprocess.Popen:
+        """Start ``argv`` on host ``name``; it is ended at teardown. Output goes to ``log`` if
+        given."""
         if log is not None:
             out = open(log, "wb")  # noqa: SIM115 - closed at teardown
             self._logs.append(out)
@@ -181,14 +222,26 @@ class Hosts:
         self.procs.append(p)
         return p
 
-    def run(self, name: str, argv: Sequence[str], timeout: float = 60, **kw: object) -> subprocess.CompletedProcess:
-        """Run ``argv`` in host ``name``'s network namespace to completion (no own /dev/shm; for tools)."""
-        return subprocess.run(["ip", "netns", "exec", self.ns[name], *argv], capture_output=True, text=True,
-                              timeout=timeout, check=False, **kw)  # type: ignore[call-overload]
+    def run(
+        self, name: str, argv: Sequence[str], timeout: float = 60, **kw: object
+    ) -> subprocess.CompletedProcess:
+        """Run ``argv`` in host ``name``'s network namespace to completion (no own /dev/shm; for
+        tools)."""
+        return subprocess.run(
+            ["ip", "netns", "exec", self.ns[name], *argv],
+            capture_output=True,
+            text=True,
+            timeout=timeout,
+            check=False,
+            **kw,
+        )  # type: ignore[call-overload]
 
     def ping(self, src: str, dst: str, timeout: float = 1.0) -> bool:
-        """Whether host ``src`` gets an ICMP echo reply from host ``dst`` within ``timeout`` seconds."""
-        r = self.run(src, [sys.executable, "-c", _PING, self.addr(dst), str(timeout)], timeout=timeout + 30)
+        """Whether host ``src`` gets an ICMP echo reply from host ``dst`` within ``timeout``
+        seconds."""
+        r = self.run(
+            src, [sys.executable, "-c", _PING, self.addr(dst), str(timeout)], timeout=timeout + 30
+        )
         return r.returncode == 0
 
     def link(self, name: str, up: bool) -> None:
@@ -196,16 +249,25 @@ class Hosts:
         _ip("-n", self.bridge, "link", "set", f"p{name}", "up" if up else "down")
 
     def loss(self, name: str, percent: int) -> None:
-        """Drop ``percent`` % of host ``name``'s outgoing packets at random (nftables; 0 removes the rule)."""
+        """Drop ``percent`` % of host ``name``'s outgoing packets at random (nftables; 0 removes the
+        rule)."""
         reason = nft_reason()
         if reason:
             raise RuntimeError(reason)
         self.run(name, ["nft", "delete", "table", "inet", "meploss"])
         if percent <= 0:
             return
-        rules = ("table inet meploss {\n chain out {\n  type filter hook output priority 0; policy accept;\n"
-                 f'  oifname "eth0" numgen random mod 100 < {int(percent)} drop\n }}\n}}\n')
-        r = subprocess.run(["ip", "netns", "exec", self.ns[name], "nft", "-f", "-"], input=rules, text=True,
-                           capture_output=True, timeout=30, check=False)
+        rules = (
+            "table inet meploss {\n chain out {\n  type filter hook output priority 0; policy accept;\n"
+            f'  oifname "eth0" numgen random mod 100 < {int(percent)} drop\n }}\n}}\n'
+        )
+        r = subprocess.run(
+            ["ip", "netns", "exec", self.ns[name], "nft", "-f", "-"],
+            input=rules,
+            text=True,
+            capture_output=True,
+            timeout=30,
+            check=False,
+        )
         if r.returncode != 0:
             raise RuntimeError(f"nft in {name}: {r.stderr.strip()}")

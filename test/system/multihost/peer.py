@@ -1,11 +1,13 @@
-"""A tiny rclpy program for network tests: talk/listen on a mep_msgs/State topic, serve/call a mep_msgs/Act service.
+"""A tiny rclpy program for network tests: talk/listen on a mep_msgs/State topic, serve/call a
+mep_msgs/Act service.
 
 Roles (one JSON line with the measurements on stdout at the end):
 - ``talk``: publish ``net/state`` at 50 Hz until ended.
-- ``listen COUNT``: wait for ``COUNT`` messages; report the time to the first one (discovery) and the gaps.
+- ``listen COUNT``: wait for ``COUNT`` messages; report the time to the first one (discovery) and
+  the gaps.
 - ``serve``: answer ``net/act`` (the reply's transition echoes the requested action) until ended.
-- ``call N TIMEOUT``: wait for ``net/act``, then make ``N`` calls one after another, each with ``TIMEOUT``
-  seconds; report discovery time, every round-trip time and the failures.
+- ``call N TIMEOUT``: wait for ``net/act``, then make ``N`` calls one after another, each with
+  ``TIMEOUT`` seconds; report discovery time, every round-trip time and the failures.
 Every waiting loop is bounded (``MEP_PEER_DEADLINE`` seconds, 60 by default).
 """
 
@@ -50,12 +52,18 @@ def main(argv: list[str]) -> int:
         elif role == "listen":
             want = int(argv[1])
             got: list[tuple[float, int]] = []
-            node.create_subscription(State, "net/state", lambda m: got.append((time.monotonic(), m.seq)), qos)
+            node.create_subscription(
+                State, "net/state", lambda m: got.append((time.monotonic(), m.seq)), qos
+            )
             while len(got) < want and time.monotonic() < deadline:
                 ex.spin_once(timeout_sec=0.1)
-            out.update(received=len(got), discovery_s=(got[0][0] - t_init) if got else None,
-                       seqs_in_order=[s for _, s in got] == sorted(s for _, s in got))
+            out.update(
+                received=len(got),
+                discovery_s=(got[0][0] - t_init) if got else None,
+                seqs_in_order=[s for _, s in got] == sorted(s for _, s in got),
+            )
         elif role == "serve":
+
             def act(req: Act.Request, resp: Act.Response) -> Act.Response:
                 resp.transition.action = req.action
                 return resp
@@ -75,7 +83,11 @@ def main(argv: list[str]) -> int:
                 t0 = time.monotonic()
                 fut = cli.call_async(Act.Request(action=f"a{i}"))
                 ex.spin_until_future_complete(fut, timeout_sec=timeout)
-                if fut.done() and fut.result() is not None and fut.result().transition.action == f"a{i}":
+                if (
+                    fut.done()
+                    and fut.result() is not None
+                    and fut.result().transition.action == f"a{i}"
+                ):
                     rtts.append(time.monotonic() - t0)
                 else:
                     cli.remove_pending_request(fut)

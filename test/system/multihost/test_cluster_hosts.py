@@ -1,4 +1,5 @@
-"""``mep experiment --scheduler`` across simulated hosts: scheduler on A, a worker each on B and C, the driver on A."""
+"""``mep experiment --scheduler`` across simulated hosts: scheduler on A, a worker each on B and C,
+the driver on A."""
 
 from __future__ import annotations
 
@@ -31,7 +32,9 @@ def _records(path: Path) -> dict:
     recs = read_runs(path)
     keys = [(r["world"], r["method"], r["run"]) for r in recs]
     assert len(keys) == len(set(keys)), "a run was recorded twice"
-    return {k: {f: v for f, v in r.items() if not f.endswith("seconds")} for k, r in zip(keys, recs)}
+    return {
+        k: {f: v for f, v in r.items() if not f.endswith("seconds")} for k, r in zip(keys, recs)
+    }
 
 
 def test_sweep_on_a_cluster_of_simulated_hosts_with_a_worker_killed(hosts, tmp_path):
@@ -40,8 +43,23 @@ def test_sweep_on_a_cluster_of_simulated_hosts_with_a_worker_killed(hosts, tmp_p
     net = hosts(("A", "B", "C"))
     env = dict(os.environ, PYTHONPATH=str(REPO), OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1")
     sched_file = tmp_path / "scheduler.json"
-    net.spawn("A", [sys.executable, "-m", "distributed.cli.dask_scheduler", "--host", net.addr("A"), "--port", "0",
-                    "--no-dashboard", "--scheduler-file", str(sched_file)], env=env, log=tmp_path / "scheduler.log")
+    net.spawn(
+        "A",
+        [
+            sys.executable,
+            "-m",
+            "distributed.cli.dask_scheduler",
+            "--host",
+            net.addr("A"),
+            "--port",
+            "0",
+            "--no-dashboard",
+            "--scheduler-file",
+            str(sched_file),
+        ],
+        env=env,
+        log=tmp_path / "scheduler.log",
+    )
 
     def address():
         try:
@@ -50,21 +68,62 @@ def test_sweep_on_a_cluster_of_simulated_hosts_with_a_worker_killed(hosts, tmp_p
             return None
 
     addr = wait_until(address, 60, "scheduler address")
-    workers = {h: net.spawn(h, [sys.executable, "-m", "distributed.cli.dask_worker", addr, "--nthreads", "1",
-                                "--no-nanny", "--no-dashboard", "--host", net.addr(h), "--death-timeout", "60"],
-                            env=env, log=tmp_path / f"worker_{h}.log") for h in ("B", "C")}
-    wait_until(lambda: all("Registered to" in (tmp_path / f"worker_{h}.log").read_text(errors="replace")
-                      for h in ("B", "C")), 60, "both workers registered")
-    spec = {"worlds": ["mining"], "methods": ["mcts1000", "oracle"], "runs": 4, "seed": 11, "jobs": 1,
-            "progress": False}
+    workers = {
+        h: net.spawn(
+            h,
+            [
+                sys.executable,
+                "-m",
+                "distributed.cli.dask_worker",
+                addr,
+                "--nthreads",
+                "1",
+                "--no-nanny",
+                "--no-dashboard",
+                "--host",
+                net.addr(h),
+                "--death-timeout",
+                "60",
+            ],
+            env=env,
+            log=tmp_path / f"worker_{h}.log",
+        )
+        for h in ("B", "C")
+    }
+    wait_until(
+        lambda: all(
+            "Registered to" in (tmp_path / f"worker_{h}.log").read_text(errors="replace")
+            for h in ("B", "C")
+        ),
+        60,
+        "both workers registered",
+    )
+    spec = {
+        "worlds": ["mining"],
+        "methods": ["mcts1000", "oracle"],
+        "runs": 4,
+        "seed": 11,
+        "jobs": 1,
+        "progress": False,
+    }
     t0 = time.monotonic()
-    driver = net.spawn("A", [sys.executable, "-c", DRIVER,
-                             json.dumps({**spec, "out": str(tmp_path / "cluster"), "scheduler": addr})],
-                       env=env, log=tmp_path / "driver.log")
+    driver = net.spawn(
+        "A",
+        [
+            sys.executable,
+            "-c",
+            DRIVER,
+            json.dumps({**spec, "out": str(tmp_path / "cluster"), "scheduler": addr}),
+        ],
+        env=env,
+        log=tmp_path / "driver.log",
+    )
     runs = tmp_path / "cluster" / "runs.jsonl"
     wait_until(lambda: runs.exists() and runs.read_text().count("\n") >= 1, 120, "a first record")
     victim = workers["C"]
-    os.kill(victim.pid, signal.SIGKILL)  # the worker on host C (exec'd: this PID is the worker itself)
+    os.kill(
+        victim.pid, signal.SIGKILL
+    )  # the worker on host C (exec'd: this PID is the worker itself)
     try:
         rc = driver.wait(timeout=400)
     except subprocess.TimeoutExpired:
@@ -77,5 +136,7 @@ def test_sweep_on_a_cluster_of_simulated_hosts_with_a_worker_killed(hosts, tmp_p
     local_wall = time.monotonic() - t0
     got = _records(runs)
     assert len(got) == 8 and got == _records(tmp_path / "local" / "runs.jsonl")
-    print(f"\n8 runs: cluster on hosts A/B/C (worker on C killed after the first record) {wall:.1f} s, "
-          f"local jobs=1 {local_wall:.1f} s; records equal")
+    print(
+        f"\n8 runs: cluster on hosts A/B/C (worker on C killed after the first record) {wall:.1f} s, "
+        f"local jobs=1 {local_wall:.1f} s; records equal"
+    )

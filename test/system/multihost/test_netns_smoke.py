@@ -1,4 +1,5 @@
-"""Two rclpy processes on two simulated hosts find each other: SUBNET discovery, and LOCALHOST + ROS_STATIC_PEERS."""
+"""Two rclpy processes on two simulated hosts find each other: SUBNET discovery, and LOCALHOST +
+ROS_STATIC_PEERS."""
 
 from __future__ import annotations
 
@@ -16,24 +17,34 @@ DOMAIN = domain_id()
 
 def _talk_listen(net, tmp_path, talker_env, listener_env):
     net.spawn("A", peer_argv("talk"), env=talker_env, log=tmp_path / "talk.log")
-    listener = net.spawn("B", peer_argv("listen", "20"), env=listener_env, log=tmp_path / "listen.log")
+    listener = net.spawn(
+        "B", peer_argv("listen", "20"), env=listener_env, log=tmp_path / "listen.log"
+    )
     try:
         listener.wait(timeout=90)
     except subprocess.TimeoutExpired:
         pytest.fail("listener did not finish in 90 s")
     res = last_json(tmp_path / "listen.log")
-    print(f"\nlistener on {res['host']}: {res['received']} messages, first after {res['discovery_s']}")
+    print(
+        f"\nlistener on {res['host']}: {res['received']} messages, first after {res['discovery_s']}"
+    )
     return res
 
 
 def test_hosts_are_separate_machines(hosts, tmp_path):
     net = hosts(("A", "B"))
     assert net.ping("A", "B", timeout=5)
-    p = net.spawn("B", ["sh", "-c", "hostname; ls /dev/shm | wc -l; echo $$"],
-                  stdout=subprocess.PIPE, text=True)
+    p = net.spawn(
+        "B",
+        ["sh", "-c", "hostname; ls /dev/shm | wc -l; echo $$"],
+        stdout=subprocess.PIPE,
+        text=True,
+    )
     out, _ = p.communicate(timeout=30)
     name, shm, pid = out.split()
-    assert name == "B" and shm == "0" and int(pid) == p.pid  # exec'd: the PID we hold is the program's
+    assert (
+        name == "B" and shm == "0" and int(pid) == p.pid
+    )  # exec'd: the PID we hold is the program's
     # a pulled cable: B's bridge port down, then up again
     net.link("B", up=False)
     assert not net.ping("A", "B", timeout=1)
@@ -50,8 +61,12 @@ def test_subnet_discovery_across_hosts(hosts, tmp_path):
 
 def test_localhost_range_with_static_peers_across_hosts(hosts, tmp_path):
     net = hosts(("A", "B"))
-    res = _talk_listen(net, tmp_path, ros_env(DOMAIN, "LOCALHOST"),
-                       ros_env(DOMAIN, "LOCALHOST", peers=net.addr("A")))
+    res = _talk_listen(
+        net,
+        tmp_path,
+        ros_env(DOMAIN, "LOCALHOST"),
+        ros_env(DOMAIN, "LOCALHOST", peers=net.addr("A")),
+    )
     assert res["received"] == 20 and res["seqs_in_order"]
 
 
