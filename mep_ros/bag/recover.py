@@ -16,7 +16,7 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Iterator
 
 import yaml
 from mcap.records import Channel, Message, Schema
@@ -128,6 +128,13 @@ def _qos(channel: Channel) -> list[dict[str, Any]]:
     return [qos_dict()]
 
 
+def _records(path: Path) -> Iterator[Any]:
+    """The records of MCAP file ``path``, stream-read (chunks decompressed as they come); raises
+    where the file is damaged or ends."""
+    with open(path, "rb") as fh:
+        yield from StreamReader(fh, skip_magic=False, record_size_limit=256 * 2**20).records
+
+
 def recover(
     src: str | os.PathLike[str], out: str | os.PathLike[str] | None = None
 ) -> RecoverReport:
@@ -147,38 +154,35 @@ def recover(
             decoder = _Decoder()
             index: dict[str, int] = {}
             try:
-                with open(path, "rb") as fh:
-                    for rec in StreamReader(
-                        fh, skip_magic=False, record_size_limit=256 * 2**20
-                    ).records:
-                        if isinstance(rec, Schema):
-                            schemas[rec.id] = rec
-                        elif isinstance(rec, Channel):
-                            channels[rec.id] = rec
-                        elif isinstance(rec, Message):
-                            ch = channels.get(rec.channel_id)
-                            if ch is None:
-                                continue
-                            i = index[ch.topic] = index.get(ch.topic, -1) + 1
-                            why = decoder.error(schemas.get(ch.schema_id), rec.data)
-                            if why is not None:
-                                fr.undecodable += 1
-                                if len(fr.skipped) < MAX_LISTED:
-                                    fr.skipped.append((ch.topic, i, why))
-                                continue
-                            if ch.topic not in writer.topics:
-                                sc = schemas.get(ch.schema_id)
-                                msgtype = sc.name if sc else "std_msgs/msg/String"
-                                text = sc.data.decode("utf-8", "replace") if sc else None
-                                writer.add_topic(
-                                    ch.topic,
-                                    msgtype,
-                                    _qos(ch),
-                                    ch.metadata.get("topic_type_hash", ""),
-                                    msgdef_text=text,
-                                )
-                            writer.write(ch.topic, rec.log_time, rec.data)
-                            fr.messages += 1
+                for rec in _records(path):
+                    if isinstance(rec, Schema):
+                        schemas[rec.id] = rec
+                    elif isinstance(rec, Channel):
+                        channels[rec.id] = rec
+                    elif isinstance(rec, Message):
+                        ch = channels.get(rec.channel_id)
+                        if ch is None:
+                            continue
+                        i = index[ch.topic] = index.get(ch.topic, -1) + 1
+                        why = decoder.error(schemas.get(ch.schema_id), rec.data)
+                        if why is not None:
+                            fr.undecodable += 1
+                            if len(fr.skipped) < MAX_LISTED:
+                                fr.skipped.append((ch.topic, i, why))
+                            continue
+                        if ch.topic not in writer.topics:
+                            sc = schemas.get(ch.schema_id)
+                            msgtype = sc.name if sc else "std_msgs/msg/String"
+                            text = sc.data.decode("utf-8", "replace") if sc else None
+                            writer.add_topic(
+                                ch.topic,
+                                msgtype,
+                                _qos(ch),
+                                ch.metadata.get("topic_type_hash", ""),
+                                msgdef_text=text,
+                            )
+                        writer.write(ch.topic, rec.log_time, rec.data)
+                        fr.messages += 1
             except Exception as e:  # truncated data raises EndOfFile, struct.error, ...
                 fr.complete = False
                 fr.error = f"{type(e).__name__}: {e}"[:200]
@@ -199,15 +203,12 @@ def scan(src: str | os.PathLike[str]) -> dict[str, int]:
     for path in files:
         channels: dict[int, str] = {}
         try:
-            with open(path, "rb") as fh:
-                for rec in StreamReader(
-                    fh, skip_magic=False, record_size_limit=256 * 2**20
-                ).records:
-                    if isinstance(rec, Channel):
-                        channels[rec.id] = rec.topic
-                    elif isinstance(rec, Message) and rec.channel_id in channels:
-                        t = channels[rec.channel_id]
-                        counts[t] = counts.get(t, 0) + 1
+            for rec in _records(path):
+                if isinstance(rec, Channel):
+                    channels[rec.id] = rec.topic
+                elif isinstance(rec, Message) and rec.channel_id in channels:
+                    t = channels[rec.channel_id]
+                    counts[t] = counts.get(t, 0) + 1
         except Exception:  # the end of a growing file is not a record yet
             continue
     return counts

@@ -70,23 +70,8 @@ def suffix_of(topic: str) -> str | None:
 
 #: built-in field types of the .msg format
 PRIMITIVES = frozenset(
-    {
-        "bool",
-        "byte",
-        "char",
-        "float32",
-        "float64",
-        "int8",
-        "uint8",
-        "int16",
-        "uint16",
-        "int32",
-        "uint32",
-        "int64",
-        "uint64",
-        "string",
-        "wstring",
-    }
+    "bool byte char float32 float64 int8 uint8 int16 uint16 int32 uint32 int64 uint64 "
+    "string wstring".split()
 )
 
 #: suffixes of the types rosidl derives from a .srv / .action file, longest first
