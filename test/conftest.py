@@ -153,7 +153,7 @@ def cell(tmp_path: Path):
 
 
 @pytest.fixture
-def running(cell):  # noqa: ANN001 - a test/kit/robot.py Cell
+def running(cell):
     """The demo robot and the bridge, up and reading every feature."""
     cell.start_robot()
     cell.start_bridge()

@@ -26,7 +26,7 @@ pytestmark = pytest.mark.ros
 N = 300
 
 
-def bad_transition_bytes(msg) -> bytes:  # noqa: ANN001
+def bad_transition_bytes(msg) -> bytes:
     """The CDR of ``msg`` with the length field of its ``before`` array set to 2^31 (its elements
     left as they are)."""
     from rclpy.serialization import serialize_message
@@ -106,7 +106,7 @@ def mep(*args: str, timeout: float = 120) -> subprocess.CompletedProcess:
     return subprocess.run([*MEP, *args], capture_output=True, text=True, timeout=timeout)
 
 
-def mep_here(capsys, *args: str) -> subprocess.CompletedProcess:  # noqa: ANN001
+def mep_here(capsys, *args: str) -> subprocess.CompletedProcess:
     """The ``mep`` command's main in this process (no interpreter start): its exit code and
     output."""
     from mep_ros.cli import main

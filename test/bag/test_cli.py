@@ -19,7 +19,7 @@ pytestmark = [pytest.mark.timeout(240)]
 rclpy = pytest.importorskip("rclpy")
 
 
-def session_bag(path, n: int = 300):  # noqa: ANN001, ANN201
+def session_bag(path, n: int = 300):
     from mep_msgs.msg import GoalResult, Reply
     from mep_ros.ros.skill.messages import event_msg, snapshot_msg
 

@@ -20,7 +20,7 @@ from ..kit.bags import recorder_cmd  # noqa: E402
 from ..kit.procs import MEP, Proc  # noqa: E402
 
 
-def transitions_in(path) -> int:  # noqa: ANN001
+def transitions_in(path) -> int:
     from mcap.reader import make_reader
 
     with open(path, "rb") as f:
@@ -39,7 +39,7 @@ def recorder(tmp_path):
     at the end."""
     started: list[Proc] = []
 
-    def start(env: dict[str, str], ns: str, **params) -> subprocess.Popen:  # noqa: ANN003
+    def start(env: dict[str, str], ns: str, **params) -> subprocess.Popen:
         started.append(Proc(recorder_cmd(ns, **params), env, tmp_path / "recorder.log"))
         return started[-1].p
 

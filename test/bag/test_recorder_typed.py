@@ -89,7 +89,7 @@ class Peer:
         )
         self.act_client = n.create_client(Act, f"{ns}/world/act")
 
-        def execute(goal_handle):  # noqa: ANN001, ANN202
+        def execute(goal_handle):
             for k in range(1, 4):
                 goal_handle.publish_feedback(
                     ExecuteSkill.Feedback(
@@ -113,8 +113,8 @@ class Peer:
         )
         self.action_client = ActionClient(n, ExecuteSkill, f"{ns}/skill_server/execute_skill")
 
-    def spin_until(self, cond, timeout: float, what: str):  # noqa: ANN001, ANN201
-        def step():  # noqa: ANN202
+    def spin_until(self, cond, timeout: float, what: str):
+        def step():
             self.ex.spin_once(timeout_sec=0.05)
             return cond()
 
@@ -525,8 +525,8 @@ def test_a_stranger_type_on_a_mep_topic_does_not_take_the_channel(children, tmp_
     rclpy.init(context=ctx2, domain_id=domain)
     node2 = rclpy.create_node("stranger2", context=ctx2, use_global_arguments=False)
 
-    def spin_until(cond, what: str):  # noqa: ANN001, ANN202
-        def step():  # noqa: ANN202
+    def spin_until(cond, what: str):
+        def step():
             ex.spin_once(timeout_sec=0.05)
             return cond()
 
@@ -655,7 +655,7 @@ def test_what_dds_dropped_is_fetched_from_the_worlds_history_and_written_once(ch
     pub = node.create_publisher(Transition, "world/transitions", LOSSLESS)
     asked: list[tuple[int, int]] = []
 
-    def history(req, res):  # noqa: ANN001, ANN202 - the world's record: seqs oldest_held..n
+    def history(req, res):
         asked.append((int(req.from_seq), int(req.max_count)))
         res.session, res.first_seq, res.last_seq = "s1", oldest_held, n
         res.transitions = [t for t in transitions[oldest_held - 1 :] if t.seq >= req.from_seq][
@@ -666,7 +666,7 @@ def test_what_dds_dropped_is_fetched_from_the_worlds_history_and_written_once(ch
     status: list = []
     node.create_subscription(RecorderStatus, "recorder/status", status.append, LATCHED)
 
-    def spin_until(cond, timeout, what):  # noqa: ANN001, ANN202
+    def spin_until(cond, timeout, what):
         return wait_until(
             lambda: (ex.spin_once(timeout_sec=0.02), cond())[1], timeout, what, procs=[rec.p]
         )

@@ -26,7 +26,7 @@ TYPES = (
 )
 
 
-def sample(slot, k: int):  # noqa: ANN001, ANN201
+def sample(slot, k: int):
     """A value of rosidl type ``slot`` that is not the default (so a decoder mix-up shows)."""
     from rosidl_parser import definition as d
 
@@ -51,13 +51,13 @@ def sample(slot, k: int):  # noqa: ANN001, ANN201
     return k % 100 + 1
 
 
-def populate(msg, k: int = 1):  # noqa: ANN001, ANN201
+def populate(msg, k: int = 1):
     for i, (name, slot) in enumerate(zip(msg.get_fields_and_field_types(), msg.SLOT_TYPES)):
         setattr(msg, name, sample(slot, k + i))
     return msg
 
 
-def plain(v):  # noqa: ANN001, ANN201
+def plain(v):
     """A comparable value of an rclpy message or a rosbags-decoded one."""
     if hasattr(v, "get_fields_and_field_types"):
         return {n: plain(getattr(v, n)) for n in v.get_fields_and_field_types()}
@@ -135,7 +135,7 @@ def test_schema_parses_in_mcap_ros2(msgtype):
     assert plain_mcap(back) == plain(msg)
 
 
-def plain_mcap(v):  # noqa: ANN001, ANN201
+def plain_mcap(v):
     if hasattr(v, "__slots__") and hasattr(v, "_type"):
         return {n: plain_mcap(getattr(v, n)) for n in v.__slots__}
     if isinstance(v, (list, tuple)):

@@ -71,7 +71,7 @@ def test_a_caller_whose_context_is_shut_down_mid_spin_says_so():
         try:
             caller.spin(60)
             out.append(None)
-        except Exception as e:  # noqa: BLE001 - the test looks at what came out
+        except Exception as e:
             out.append(e)
 
     th = threading.Thread(target=spin, daemon=True)

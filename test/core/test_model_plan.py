@@ -70,7 +70,7 @@ TOWER = {
 }
 
 
-def true_model(world) -> ActionModel:  # noqa: ANN001
+def true_model(world) -> ActionModel:
     iface = WorldInterface.of(world)
     from mep_ros.core.conditions import Unit
 

@@ -114,7 +114,7 @@ def test_a_killed_workers_runs_are_rerun_and_counted_once(tmp_path, dask_cluster
     def drive():
         try:
             box["rows"] = run_experiment(spec)
-        except BaseException as e:  # noqa: BLE001 - reported by the test thread
+        except BaseException as e:
             box["error"] = e
 
     watcher = distributed.Client(dask_cluster.address, timeout=30, set_as_default=False)

@@ -38,7 +38,7 @@ class DaskCluster:
         self.address = ""
 
     def _spawn(self, args: list[str], log: str) -> subprocess.Popen:
-        out = open(self.tmp / log, "wb")  # noqa: SIM115 - closed with the process in stop()
+        out = open(self.tmp / log, "wb")
         p = subprocess.Popen(
             self.prefix + args,
             env=self.env,

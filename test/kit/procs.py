@@ -180,7 +180,7 @@ class Procs:
         for name in list(self.procs):
             try:
                 self.stop(name, timeout=10.0)
-            except Exception:  # noqa: BLE001
+            except Exception:
                 pass
         for p in self.started:  # replaced under their name: stopped by PID too
             if p.poll() is None:

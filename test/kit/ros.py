@@ -40,7 +40,7 @@ class RosHarness:
             while not stop.is_set() and self.context.ok():
                 try:
                     ex.spin_once(timeout_sec=0.05)
-                except Exception:  # noqa: BLE001 - shutdown races
+                except Exception:
                     if stop.is_set() or not self.context.ok():
                         return
                     raise

@@ -136,7 +136,7 @@ def test_random_moment_signal_exits_0(procs, burners, tmp_path, node):
         proc.send_signal(sig)
         try:
             code = proc.wait(30)
-        except Exception:  # noqa: BLE001
+        except Exception:
             proc.kill()
             code = "hung"
         stop.set()

@@ -29,7 +29,7 @@ pytestmark = [pytest.mark.ros, pytest.mark.slow, pytest.mark.timeout(300)]
 REAL = 200
 
 
-def refuse_sim_time(c) -> None:  # noqa: ANN001
+def refuse_sim_time(c) -> None:
     """A peer's ``use_sim_time:=true`` on each node: refused in one line naming it; nobody's value
     changed."""
     from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
@@ -151,7 +151,7 @@ def test_forged_and_undecodable_copies_are_recorded_and_never_learned(procs):
     }, r
 
 
-def _record_count(bag) -> int:  # noqa: ANN001
+def _record_count(bag) -> int:
     from mep_ros.bag.recover import scan
 
     return sum(n for t, n in scan(bag).items() if t.endswith("/world/record"))

@@ -13,16 +13,16 @@ import pytest
 
 pytest.importorskip("mep_msgs")
 
-from rclpy.serialization import serialize_message  # noqa: E402
+from rclpy.serialization import serialize_message
 
-from mep_msgs.msg import Reply, Transition  # noqa: E402
-from mep_msgs.srv import History  # noqa: E402
-from mep_ros.core.errors import CommunicationError  # noqa: E402
-from mep_ros.core.port import WorldInterface  # noqa: E402
-from mep_ros.core.world_file import load_world  # noqa: E402
-from mep_ros.ros.world.intake import POLL, TransitionIntake  # noqa: E402
-from mep_ros.ros.world.messages import transition_msg  # noqa: E402
-from mep_ros.ros.world.port import OwnSteps  # noqa: E402
+from mep_msgs.msg import Reply, Transition
+from mep_msgs.srv import History
+from mep_ros.core.errors import CommunicationError
+from mep_ros.core.port import WorldInterface
+from mep_ros.core.world_file import load_world
+from mep_ros.ros.world.intake import POLL, TransitionIntake
+from mep_ros.ros.world.messages import transition_msg
+from mep_ros.ros.world.port import OwnSteps
 
 WORLD = load_world("mining")
 IFACE = WorldInterface.of(WORLD)

@@ -92,7 +92,7 @@ def test_mep_run_robot_learns_reloads_and_records(tmp_path: Path) -> None:
     )
 
 
-def test_training_goes_on_while_a_robot_service_is_down(cell, tmp_path: Path) -> None:  # noqa: ANN001
+def test_training_goes_on_while_a_robot_service_is_down(cell, tmp_path: Path) -> None:
     """The real skill server trains over the bridge; the gripper's service vanishes for a while
     mid-training: those steps fail with the reason (seen in the bridge's act replies), training
     finishes its budget, the learned skills stay, and acting works again once the service is
@@ -170,7 +170,7 @@ def test_training_goes_on_while_a_robot_service_is_down(cell, tmp_path: Path) ->
     assert time.monotonic() - t0 < 170
 
 
-def test_the_demo_robot_outlives_its_gripper_going_offline_mid_grip(cell) -> None:  # noqa: ANN001
+def test_the_demo_robot_outlives_its_gripper_going_offline_mid_grip(cell) -> None:
     """Grips in flight while the panel takes the gripper's service away and back: the robot stays up
     and answers every panel call (it once died of rclpy's InvalidHandle when the service went
     mid-grip)."""

@@ -213,7 +213,7 @@ class Hosts:
         """Start ``argv`` on host ``name``; it is ended at teardown. Output goes to ``log`` if
         given."""
         if log is not None:
-            out = open(log, "wb")  # noqa: SIM115 - closed at teardown
+            out = open(log, "wb")
             self._logs.append(out)
             kw.setdefault("stdout", out)
             kw.setdefault("stderr", subprocess.STDOUT)

@@ -85,6 +85,6 @@ def test_teardown_deletes_the_namespaces_even_when_the_body_fails(tmp_path):
     with pytest.raises(ZeroDivisionError), Hosts(("A", "B")) as net:
         net.spawn("A", ["sleep", "300"])
         assert len(our_namespaces()) == 3
-        1 / 0  # noqa: B018
+        1 / 0
     assert our_namespaces() == []
     assert all(p.poll() is not None for p in net.procs)
