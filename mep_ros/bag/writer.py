@@ -276,8 +276,8 @@ class BagWriter:
             and self.total_bytes() + len(data) > self.max_total_bytes
         ):
             self._stop(
-                f"max_total_bytes: the bag has {self.total_bytes()} bytes, a message of {len(data)} more "
-                f"would pass the {self.max_total_bytes} allowed"
+                f"max_total_bytes: the bag has {self.total_bytes()} bytes, "
+                f"a message of {len(data)} more would pass the {self.max_total_bytes} allowed"
             )
         f = self.current
         if self.stopped or f is None:
