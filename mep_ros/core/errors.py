@@ -15,7 +15,8 @@ CLIP = 60
 
 
 def clip(v: Any, n: int = CLIP) -> str:
-    """A short, safe rendering of a foreign value for an error message (bounded, whatever was given)."""
+    """A short, safe rendering of a foreign value for an error message (bounded, whatever was
+    given)."""
     if isinstance(v, int) and not isinstance(v, bool) and v.bit_length() > 190:
         return f"an integer of {v.bit_length()} bits"
     if isinstance(v, (list, tuple)):
@@ -58,7 +59,8 @@ class LibraryError(MepError):
 
 
 class PathError(MepError):
-    """A file path is refused (a symlink met, not a regular file, a recording's file, too big) or the OS refused it."""
+    """A file path is refused (a symlink met, not a regular file, a recording's file, too big) or
+    the OS refused it."""
 
 
 class BagError(MepError):
@@ -66,7 +68,8 @@ class BagError(MepError):
 
 
 class BusyError(MepError):
-    """A request arrived while another one runs (raised by :class:`~mep_ros.ros.skill.service.SkillService`)."""
+    """A request arrived while another one runs (raised by
+    :class:`~mep_ros.ros.skill.service.SkillService`)."""
 
 
 class CancelledError(MepError):

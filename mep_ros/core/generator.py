@@ -1,4 +1,5 @@
-"""Seeded random worlds: the original authors' procedure, and deeper layered worlds with a chosen plan length.
+"""Seeded random worlds: the original authors' procedure, and deeper layered worlds with a chosen
+plan length.
 
 :func:`random_world_dict` is the published procedure: node *i* draws ``min(i, Poisson(lam))``
 distinct parents uniformly from nodes ``0..i-1`` (so the graph is acyclic); action *i* sets
@@ -26,8 +27,13 @@ RANDOM_OPTIONS = {
 }
 
 
-def random_world_dict(nodes: int, seed: int, lam: float = RANDOM_OPTIONS["lam"].default, name: str | None = None,
-                      episode_length: int | None = None) -> dict:
+def random_world_dict(
+    nodes: int,
+    seed: int,
+    lam: float = RANDOM_OPTIONS["lam"].default,
+    name: str | None = None,
+    episode_length: int | None = None,
+) -> dict:
     """A world-file mapping for a random world of ``nodes`` features (:data:`RANDOM_OPTIONS`)."""
     check_all("random_world_dict", RANDOM_OPTIONS, {"nodes": nodes, "lam": lam})
     rng = np.random.default_rng(seed)
@@ -56,19 +62,29 @@ def random_world_dict(nodes: int, seed: int, lam: float = RANDOM_OPTIONS["lam"].
 
 def random_world(nodes: int, seed: int, lam: float = RANDOM_OPTIONS["lam"].default) -> World:
     """A compiled random world (see :func:`random_world_dict`)."""
-    return world_from_dict(random_world_dict(nodes, seed, lam), f"<random nodes={nodes} seed={seed}>")
+    return world_from_dict(
+        random_world_dict(nodes, seed, lam), f"<random nodes={nodes} seed={seed}>"
+    )
 
 
 def wide_world_dict(features: int, actions: int, seed: int, name: str | None = None) -> dict:
-    """A seeded world with many actions per feature, the shape of a grounded planning problem (for cost benchmarks).
+    """A seeded world with many actions per feature, the shape of a grounded planning problem (for
+    cost benchmarks).
 
-    Action ``j`` sets feature ``j % features``, so each feature has about ``actions / features`` producers, each
-    with its own condition: the first producer of each of the first ``max(2, features // 20)`` features needs
-    nothing; every other producer needs all of 1-3 features of lower index, and uses one of them up (sets it to
+    Action ``j`` sets feature ``j % features``, so each feature has about ``actions / features``
+    producers, each with its own condition: the first producer of each of the first ``max(2,
+    features // 20)`` features needs nothing; every other producer needs all of 1-3 features of
+    lower index, and uses one of them up (sets it to
     0) with probability 0.3. The goal is the last feature; noise single_flip 0.05.
     """
-    check_all("wide_world_dict", {"features": RANDOM_OPTIONS["nodes"], "actions": integer(None, "actions", min=1,
-              max=65536)}, {"features": features, "actions": actions})
+    check_all(
+        "wide_world_dict",
+        {
+            "features": RANDOM_OPTIONS["nodes"],
+            "actions": integer(None, "actions", min=1, max=65536),
+        },
+        {"features": features, "actions": actions},
+    )
     rng = np.random.default_rng(seed)
     width = max(2, len(str(features - 1)))
     fname = [f"f{i:0{width}d}" for i in range(features)]
@@ -85,10 +101,15 @@ def wide_world_dict(features: int, actions: int, seed: int, name: str | None = N
                 a["effects"][fname[int(rng.choice(parents))]] = 0
         out.append(a)
     return {
-        "version": 1, "name": name or f"wide_{features}x{actions}_s{seed}",
+        "version": 1,
+        "name": name or f"wide_{features}x{actions}_s{seed}",
         "description": f"Wide generated world: {features} features, {actions} actions, seed {seed}.",
-        "dag": True, "features": fname, "actions": out, "noise": {"model": "single_flip", "p": 0.05},
-        "episode_length": 100, "goal": {fname[-1]: 1},
+        "dag": True,
+        "features": fname,
+        "actions": out,
+        "noise": {"model": "single_flip", "p": 0.05},
+        "episode_length": 100,
+        "goal": {fname[-1]: 1},
     }
 
 
@@ -96,31 +117,58 @@ def wide_world_dict(features: int, actions: int, seed: int, name: str | None = N
 class DeepOptions:
     """The options of :func:`deep_world_dict` (also the ``mep worlds generate --deep`` options)."""
 
-    depth: int = integer(6, "layers above the raw features (the longest required chain is depth + 1 actions)",
-                         min=1, max=64)
+    depth: int = integer(
+        6,
+        "layers above the raw features (the longest required chain is depth + 1 actions)",
+        min=1,
+        max=64,
+    )
     width: int = integer(3, "nodes per layer below the top one", min=1, max=64)
-    and_share: float = number(0.6, "probability that an action needs all its parents (AND) rather than one (OR)",
-                              min=0.0, max=1.0)
-    max_parents: int = integer(3, "most parents of a node (one from the layer below, the rest from any lower one)",
-                               min=1, max=8)
-    consume: float = number(0.25, "probability that an AND action uses up one of its ingredients", min=0.0, max=1.0)
-    irrelevant: int = integer(6, "extra features whose actions the goal never needs", min=0, max=256)
+    and_share: float = number(
+        0.6,
+        "probability that an action needs all its parents (AND) rather than one (OR)",
+        min=0.0,
+        max=1.0,
+    )
+    max_parents: int = integer(
+        3,
+        "most parents of a node (one from the layer below, the rest from any lower one)",
+        min=1,
+        max=8,
+    )
+    consume: float = number(
+        0.25, "probability that an AND action uses up one of its ingredients", min=0.0, max=1.0
+    )
+    irrelevant: int = integer(
+        6, "extra features whose actions the goal never needs", min=0, max=256
+    )
     noise: float = number(0.05, "single-flip noise probability (0 = none)", min=0.0, max=1.0)
     min_plan: int = integer(8, "shortest allowed oracle plan to the goal", min=1, max=10_000)
-    max_plan: int = integer(20, "longest allowed oracle plan to the goal (>= min_plan)", min=1, max=10_000)
+    max_plan: int = integer(
+        20, "longest allowed oracle plan to the goal (>= min_plan)", min=1, max=10_000
+    )
 
     def __post_init__(self) -> None:
         if self.min_plan > self.max_plan:
-            raise ConfigError(f"DeepOptions.max_plan: got {self.max_plan!r}; allowed: an integer >= min_plan "
-                              f"({self.min_plan})")
+            raise ConfigError(
+                f"DeepOptions.max_plan: got {self.max_plan!r}; allowed: an integer >= min_plan "
+                f"({self.min_plan})"
+            )
 
 
 #: Defaults of :func:`deep_world_dict` (the ``mep worlds generate --deep`` option defaults).
 DEEP_DEFAULTS = {row["name"]: row["default"] for row in describe(DeepOptions)}
 
 
-def _deep_candidate(rng: np.random.Generator, depth: int, width: int, and_share: float, max_parents: int,
-                    consume: float, irrelevant: int) -> tuple[list[str], list[dict], str]:
+def _deep_candidate(
+    rng: np.random.Generator,
+    depth: int,
+    width: int,
+    and_share: float,
+    max_parents: int,
+    consume: float,
+    irrelevant: int,
+) -> tuple[list[str], list[dict], str]:
     layers: list[list[int]] = []
     names: list[str] = []
     actions: list[dict] = []
@@ -136,9 +184,15 @@ def _deep_candidate(rng: np.random.Generator, depth: int, width: int, and_share:
                 first = int(rng.choice(layers[-1]))
                 extra = [x for x in below if x != first]
                 n_extra = min(len(extra), int(rng.integers(0, max_parents)))
-                parents = [first] + ([int(x) for x in rng.choice(extra, size=n_extra, replace=False)] if n_extra else [])
+                parents = [first] + (
+                    [int(x) for x in rng.choice(extra, size=n_extra, replace=False)]
+                    if n_extra
+                    else []
+                )
                 is_and = len(parents) == 1 or rng.random() < and_share
-                a["condition"] = (" and " if is_and else " or ").join(f"{names[p]} == 1" for p in parents)
+                a["condition"] = (" and " if is_and else " or ").join(
+                    f"{names[p]} == 1" for p in parents
+                )
                 if is_and and rng.random() < consume:
                     a["effects"][names[int(rng.choice(parents))]] = 0  # uses up one ingredient
             actions.append(a)
@@ -149,15 +203,22 @@ def _deep_candidate(rng: np.random.Generator, depth: int, width: int, and_share:
         names.append(f"x{j}")
         a = {"name": f"make_x{j}", "effects": {names[i]: 1}}
         if rng.random() < 0.7:
-            parents = [int(x) for x in rng.choice(relevant, size=min(len(relevant), int(rng.integers(1, 3))),
-                                                  replace=False)]
+            parents = [
+                int(x)
+                for x in rng.choice(
+                    relevant, size=min(len(relevant), int(rng.integers(1, 3))), replace=False
+                )
+            ]
             a["condition"] = " and ".join(f"{names[p]} == 1" for p in parents)
         actions.append(a)
     return names, actions, names[layers[-1][0]]
 
 
-def deep_world_dict(seed: int, name: str | None = None, tries: int = 200, **options: int | float) -> tuple[dict, int]:
-    """A seeded layered world whose goal's shortest plan has ``min_plan``-``max_plan`` steps (``options``: :class:`DeepOptions`).
+def deep_world_dict(
+    seed: int, name: str | None = None, tries: int = 200, **options: int | float
+) -> tuple[dict, int]:
+    """A seeded layered world whose goal's shortest plan has ``min_plan``-``max_plan`` steps
+    (``options``: :class:`DeepOptions`).
 
     Layer 0 holds ``width`` raw features (actions without a condition); each node of layers
     ``1..depth`` needs one node of the layer below (so the longest required chain is ``depth + 1``
@@ -178,10 +239,19 @@ def deep_world_dict(seed: int, name: str | None = None, tries: int = 200, **opti
     o = DeepOptions(**options)  # type: ignore[arg-type]
     rng = np.random.default_rng(seed)
     for _ in range(tries):
-        names, actions, goal = _deep_candidate(rng, o.depth, o.width, o.and_share, o.max_parents, o.consume, o.irrelevant)
-        d = {"version": 1, "name": name or f"deep_s{seed}", "dag": True, "features": names, "actions": actions,
-             "noise": {"model": "single_flip" if o.noise > 0 else "none", "p": float(o.noise)},
-             "episode_length": 40, "goal": {goal: 1}}
+        names, actions, goal = _deep_candidate(
+            rng, o.depth, o.width, o.and_share, o.max_parents, o.consume, o.irrelevant
+        )
+        d = {
+            "version": 1,
+            "name": name or f"deep_s{seed}",
+            "dag": True,
+            "features": names,
+            "actions": actions,
+            "noise": {"model": "single_flip" if o.noise > 0 else "none", "p": float(o.noise)},
+            "episode_length": 40,
+            "goal": {goal: 1},
+        }
         world = world_from_dict(d, "<deep candidate>")
         try:
             n = len(shortest_plan(world, world.initial_state, {goal: 1}))
@@ -189,11 +259,15 @@ def deep_world_dict(seed: int, name: str | None = None, tries: int = 200, **opti
             continue
         if o.min_plan <= n <= o.max_plan:
             d["episode_length"] = max(40, 4 * n)
-            d["description"] = (f"Deep generated world: seed {seed}, depth {o.depth}, width {o.width}, AND share "
-                                f"{o.and_share}, consume {o.consume}, {o.irrelevant} irrelevant features; oracle plan {n} steps.")
+            d["description"] = (
+                f"Deep generated world: seed {seed}, depth {o.depth}, width {o.width}, AND share "
+                f"{o.and_share}, consume {o.consume}, {o.irrelevant} irrelevant features; oracle plan {n} steps."
+            )
             return d, n
-    raise ConfigError(f"deep world seed {seed}: no candidate with a {o.min_plan}-{o.max_plan}-step plan in {tries} draws "
-                      "(change depth, width or the plan range)")
+    raise ConfigError(
+        f"deep world seed {seed}: no candidate with a {o.min_plan}-{o.max_plan}-step plan in {tries} draws "
+        "(change depth, width or the plan range)"
+    )
 
 
 def deep_world(seed: int, **options: object) -> World:

@@ -1,13 +1,14 @@
-"""The goal loop: run the skill of the next goal literal, take the state it left, until the goal holds or a limit.
+"""The goal loop: run the skill of the next goal literal, take the state it left, until the goal
+holds or a limit.
 
 One home for "pursue a goal with skills", used by the learner's :meth:`MepAgent.pursue` (skills
 executed in process) and by the goal executor node (skills called on the skill server). The loop
 takes what it uses by name: the goal's literals, the start state, how to attempt one literal's
 skill, when to stop, which literal comes next, and its limits; the callers keep their own defaults
-(``max_idle`` for the learner, ``max_attempts`` for the node) and turn :class:`GoalRun` into their own
-results. Which literal comes next: ``choose(unmet, run)``, by both callers a plan over the learned
-model (:func:`mep_ros.core.model_plan.next_step`: the literal the first planned action serves, and
-that action in ``run.planned``), else the first unmet goal literal in goal order.
+(``max_idle`` for the learner, ``max_attempts`` for the node) and turn :class:`GoalRun` into their
+own results. Which literal comes next: ``choose(unmet, run)``, by both callers a plan over the
+learned model (:func:`mep_ros.core.model_plan.next_step`: the literal the first planned action
+serves, and that action in ``run.planned``), else the first unmet goal literal in goal order.
 
 Each round: the goal holds -> ``reached``; ``stopped(run)`` names a reason -> that reason;
 ``max_attempts`` skill calls made -> ``attempts``; else ``attempt(literal, run)`` (counted in
@@ -37,7 +38,8 @@ class Attempt:
     success: bool = False
     #: a reason to end the loop now (cancelled, an error, ...), else ``None``
     stop: str | None = None
-    #: ``False``: no call was made after all (e.g. the server stayed busy): not counted as an attempt
+    #: ``False``: no call was made after all (e.g. the server stayed busy): not counted as an
+    #: attempt
     made: bool = True
 
 
@@ -60,23 +62,31 @@ class GoalRun:
         return [(f, v) for f, v in goal if (self.state >> f) & 1 != v]
 
 
-#: ``choose(unmet, run)``: the literal to pursue next and the action planned for it, or ``None`` (first unmet)
+#: ``choose(unmet, run)``: the literal to pursue next and the action planned for it, or ``None``
+#: (first unmet)
 Chooser = Callable[[list[Literal], "GoalRun"], "tuple[Literal, int | None] | None"]
 
 
-def pursue_goal(goal: Sequence[Literal], state: int, attempt: Callable[[Literal, GoalRun], Attempt], *,
-                stopped: Callable[[GoalRun], str | None], max_attempts: int | None = None,
-                max_idle: int | None = None, choose: Chooser | None = None) -> GoalRun:
+def pursue_goal(
+    goal: Sequence[Literal],
+    state: int,
+    attempt: Callable[[Literal, GoalRun], Attempt],
+    *,
+    stopped: Callable[[GoalRun], str | None],
+    max_attempts: int | None = None,
+    max_idle: int | None = None,
+    choose: Chooser | None = None,
+) -> GoalRun:
     """Pursue ``goal`` from ``state`` by skill calls (see module docstring).
 
     Args:
         goal: the literals to make hold.
         state: the start state.
-        attempt: run the skill of one literal (the run so far given, its ``attempts`` counting this call).
-        stopped: a reason to stop before the next call (budget spent, cancelled), else ``None``.
-        max_attempts: most skill calls (``None``: no limit).
-        max_idle: most skill calls in a row that take no step (``None``: no limit).
-        choose: the next literal and its planned action (``None`` or a ``None`` answer: the first unmet literal).
+        attempt: run the skill of one literal (the run so far given, its ``attempts`` counting this
+        call). stopped: a reason to stop before the next call (budget spent, cancelled), else
+        ``None``. max_attempts: most skill calls (``None``: no limit). max_idle: most skill calls in
+        a row that take no step (``None``: no limit). choose: the next literal and its planned
+        action (``None`` or a ``None`` answer: the first unmet literal).
     """
     run = GoalRun(state)
     idle = 0

@@ -56,8 +56,7 @@ class Method(Protocol):
 
     name: str
 
-    def run(self, world: World, seed: int) -> RunResult:
-        ...
+    def run(self, world: World, seed: int) -> RunResult: ...
 
 
 #: method id -> factory of a configured method
@@ -66,36 +65,44 @@ REGISTRY: dict[str, Callable[[], Method]] = {}
 
 def register(name: str) -> Callable[[Callable[[], Method]], Callable[[], Method]]:
     """Decorator: register a method factory under ``name``."""
+
     def deco(factory: Callable[[], Method]) -> Callable[[], Method]:
         REGISTRY[name] = factory
         return factory
+
     return deco
 
 
-#: method id -> factory of that method given a training budget of primitive steps (method ids ``<id>@<steps>``)
+#: method id -> factory of that method given a training budget of primitive steps (method ids
+#: ``<id>@<steps>``)
 BUDGETED: dict[str, Callable[..., Method]] = {}
-#: the budgeted ids that also train until learned (``<id>@auto``, ``<id>@auto:CAP``): ``factory(cap, until_learned=True)``
+#: the budgeted ids that also train until learned (``<id>@auto``, ``<id>@auto:CAP``): ``factory(cap,
+#: until_learned=True)``
 UNTIL_LEARNED: set[str] = set()
 BUDGET_SEP = "@"
 
 
-def register_budgeted(name: str, until_learned: bool = False) -> Callable[[Callable[..., Method]],
-                                                                          Callable[..., Method]]:
-    """Decorator: register ``factory(steps)`` so that method id ``name@steps`` trains for ``steps`` primitive steps;
-    with ``until_learned``, ``factory(cap, until_learned=True)`` makes ``name@auto`` (cap ``None``: the method's
-    default) and ``name@auto:CAP``, which train until learned."""
+def register_budgeted(
+    name: str, until_learned: bool = False
+) -> Callable[[Callable[..., Method]], Callable[..., Method]]:
+    """Decorator: register ``factory(steps)`` so that method id ``name@steps`` trains for ``steps``
+    primitive steps; with ``until_learned``, ``factory(cap, until_learned=True)`` makes
+    ``name@auto`` (cap ``None``: the method's default) and ``name@auto:CAP``, which train until
+    learned."""
+
     def deco(factory: Callable[..., Method]) -> Callable[..., Method]:
         BUDGETED[name] = factory
         if until_learned:
             UNTIL_LEARNED.add(name)
         return factory
+
     return deco
 
 
 def split_budget(name: str) -> tuple[str, int | None, bool]:
-    """``mep_plus@500`` -> (``mep_plus``, 500, False); ``mep_plus@auto`` -> (``mep_plus``, None, True) and
-    ``mep_plus@auto:800`` -> (``mep_plus``, 800, True) (until learned, the cap); a plain id -> (id, None, False).
-    Raises UnknownNameError on a bad budget."""
+    """``mep_plus@500`` -> (``mep_plus``, 500, False); ``mep_plus@auto`` -> (``mep_plus``, None,
+    True) and ``mep_plus@auto:800`` -> (``mep_plus``, 800, True) (until learned, the cap); a plain
+    id -> (id, None, False). Raises UnknownNameError on a bad budget."""
     from .learner.stopping import parse_budget
 
     base, sep, tail = name.partition(BUDGET_SEP)
@@ -106,8 +113,10 @@ def split_budget(name: str) -> tuple[str, int | None, bool]:
     except ConfigError:
         steps, until = 0, False
     if not until and not steps:
-        raise UnknownNameError(f"method {name!r}: the training budget after '@' must be an integer >= 1, "
-                               f"'auto' or 'auto:CAP'")
+        raise UnknownNameError(
+            f"method {name!r}: the training budget after '@' must be an integer >= 1, "
+            f"'auto' or 'auto:CAP'"
+        )
     return base, steps, until
 
 
@@ -136,23 +145,30 @@ def is_method(name: str) -> bool:
 
 
 def get_method(name: str) -> Method:
-    """A new method for id ``name`` or ``<id>@<steps>`` (imports the modules that register methods)."""
+    """A new method for id ``name`` or ``<id>@<steps>`` (imports the modules that register
+    methods)."""
     _load_all()
     base, steps, until = split_budget(name)
     if until:
         if base not in UNTIL_LEARNED:
-            raise UnknownNameError(f"method {name!r}: {base!r} does not train until learned; those that do: "
-                                   f"{', '.join(sorted(UNTIL_LEARNED))}")
+            raise UnknownNameError(
+                f"method {name!r}: {base!r} does not train until learned; those that do: "
+                f"{', '.join(sorted(UNTIL_LEARNED))}"
+            )
         return BUDGETED[base](steps, until_learned=True)
     if steps is not None:
         if base not in BUDGETED:
-            raise UnknownNameError(f"method {name!r}: {base!r} takes no training budget; those that do: "
-                                   f"{', '.join(sorted(BUDGETED))}")
+            raise UnknownNameError(
+                f"method {name!r}: {base!r} takes no training budget; those that do: "
+                f"{', '.join(sorted(BUDGETED))}"
+            )
         return BUDGETED[base](steps)
     try:
         return REGISTRY[name]()
     except KeyError:
-        raise UnknownNameError(f"unknown method {name!r}; methods: {', '.join(sorted(REGISTRY))}") from None
+        raise UnknownNameError(
+            f"unknown method {name!r}; methods: {', '.join(sorted(REGISTRY))}"
+        ) from None
 
 
 def method_names() -> list[str]:
@@ -169,4 +185,8 @@ def _load_all() -> None:
 
 
 #: Modules whose import registers methods (baselines, oracle, MEP variants).
-METHOD_MODULES: list[str] = ["mep_ros.core.learner.method", "mep_ros.core.baselines", "mep_ros.core.stacks.method"]
+METHOD_MODULES: list[str] = [
+    "mep_ros.core.learner.method",
+    "mep_ros.core.baselines",
+    "mep_ros.core.stacks.method",
+]

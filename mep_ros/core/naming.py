@@ -1,4 +1,5 @@
-"""Names the learner gives to what it learns: one skill per unit effect, ``<feature>_to_<value>``."""
+"""Names the learner gives to what it learns: one skill per unit effect,
+``<feature>_to_<value>``."""
 
 from __future__ import annotations
 
@@ -8,7 +9,8 @@ _BAD = re.compile(r"[^A-Za-z0-9_]+")
 
 
 def sanitize_token(text: str) -> str:
-    """Turn arbitrary text into a name token of letters, digits and '_' (``pick-up`` -> ``pick_up``, ``2x`` -> ``n_2x``)."""
+    """Turn arbitrary text into a name token of letters, digits and '_' (``pick-up`` -> ``pick_up``,
+    ``2x`` -> ``n_2x``)."""
     s = _BAD.sub("_", str(text)).strip("_")
     s = re.sub(r"__+", "_", s)
     if not s:

@@ -60,7 +60,9 @@ def shortest_plan(
         PlanningError: the goal is unreachable or the budget ran out.
     """
     s0 = world.initial_state if state is None else state
-    gitems = list(world.goal if goal is None else (goal.items() if isinstance(goal, Mapping) else goal))
+    gitems = list(
+        world.goal if goal is None else (goal.items() if isinstance(goal, Mapping) else goal)
+    )
     mask, want = world.goal_masks(gitems)
     if s0 & mask == want:
         return []
@@ -73,7 +75,9 @@ def shortest_plan(
         s = frontier.popleft()
         expanded += 1
         if expanded > max_expansions:
-            raise PlanningError(f"oracle: search budget of {max_expansions} states exhausted on world {world.name!r}")
+            raise PlanningError(
+                f"oracle: search budget of {max_expansions} states exhausted on world {world.name!r}"
+            )
         for a in acts:
             t = apply(s, a)
             if t in parent:
@@ -87,7 +91,9 @@ def shortest_plan(
                 return plan[::-1]
             frontier.append(t)
     goal_txt = ", ".join(f"{f}={v}" for f, v in gitems)
-    raise PlanningError(f"oracle: goal {goal_txt} is unreachable from the given state in world {world.name!r}")
+    raise PlanningError(
+        f"oracle: goal {goal_txt} is unreachable from the given state in world {world.name!r}"
+    )
 
 
 class OraclePolicy:

@@ -1,4 +1,5 @@
-"""The one declarative validator of settings: a :class:`Spec` per setting (type, default, range or choices, doc).
+"""The one declarative validator of settings: a :class:`Spec` per setting (type, default, range or
+choices, doc).
 
 Every setting of the package is declared once as a :class:`Spec` built by :func:`integer`,
 :func:`number`, :func:`flag`, :func:`choice` or :func:`text`, and checked by it:
@@ -34,7 +35,8 @@ SPEC_KEY = "mep_spec"
 
 @dataclass(frozen=True)
 class Spec:
-    """One setting: its kind, default, allowed values and what it is for (build it with :func:`integer` & co)."""
+    """One setting: its kind, default, allowed values and what it is for (build it with
+    :func:`integer` & co)."""
 
     kind: str
     default: Any  #: None: no default (an argument that is always given)
@@ -60,16 +62,21 @@ class Spec:
             return any(type(value) is type(c) and value == c for c in self.choices)
         if kind == "str":
             return isinstance(value, str)
-        if isinstance(value, bool) or not isinstance(value, (int, float) if kind == "float" else int):
+        if isinstance(value, bool) or not isinstance(
+            value, (int, float) if kind == "float" else int
+        ):
             return False
         if isinstance(value, float) and not math.isfinite(value):
             return False
         lo, hi = self.min, self.max
-        return not ((lo is not None and (value < lo or (self.min_open and value == lo)))
-                    or (hi is not None and (value > hi or (self.max_open and value == hi))))
+        return not (
+            (lo is not None and (value < lo or (self.min_open and value == lo)))
+            or (hi is not None and (value > hi or (self.max_open and value == hi)))
+        )
 
     def allowed(self) -> str:
-        """What is allowed, in words (``an integer >= 1``, ``a number in [0.0, 1.0)``, ``one of 'a', 'b'``)."""
+        """What is allowed, in words (``an integer >= 1``, ``a number in [0.0, 1.0)``, ``one of 'a',
+        'b'``)."""
         if self.kind == "bool":
             return "true or false"
         if self.kind == "choice":
@@ -80,13 +87,20 @@ class Spec:
         if self.kind == "int":
             if lo is not None and hi is not None:
                 return f"an integer in [{lo}, {hi}]"
-            return f"an integer >= {lo}" if lo is not None else f"an integer <= {hi}" if hi is not None else "an integer"
+            return (
+                f"an integer >= {lo}"
+                if lo is not None
+                else f"an integer <= {hi}"
+                if hi is not None
+                else "an integer"
+            )
         left = "(-inf" if lo is None else f"{'(' if self.min_open else '['}{lo}"
         right = "inf)" if hi is None else f"{hi}{')' if self.max_open else ']'}"
         return f"a number in {left}, {right}"
 
     def check(self, value: Any, where: str) -> Any:
-        """``value`` if allowed (an integer widened to float for a number), else :class:`ConfigError`.
+        """``value`` if allowed (an integer widened to float for a number), else
+        :class:`ConfigError`.
 
         ``where`` names the setting as ``<Owner>.<name>``; the error reads
         ``<where>: got <value>; allowed: <what> (default <default>)``.
@@ -101,7 +115,8 @@ class Spec:
         return f"{where}: got {clip(value)}; allowed: {self.allowed()}{default}"
 
     def coerce(self, value: Any) -> Any:
-        """``value`` as this kind where that loses nothing (2.0 for an integer, 2 for a number), else unchanged.
+        """``value`` as this kind where that loses nothing (2.0 for an integer, 2 for a number),
+        else unchanged.
 
         For values that come through a format without the distinction (JSON, ROS parameters).
         """
@@ -117,20 +132,44 @@ class Spec:
 
     def row(self, name: str) -> dict[str, Any]:
         """The setting as one :func:`describe` row."""
-        return {"name": name, "kind": self.kind, "default": self.default, "allowed": self.allowed(), "doc": self.doc,
-                "min": self.min, "max": self.max, "choices": tuple(self.choices)}
+        return {
+            "name": name,
+            "kind": self.kind,
+            "default": self.default,
+            "allowed": self.allowed(),
+            "doc": self.doc,
+            "min": self.min,
+            "max": self.max,
+            "choices": tuple(self.choices),
+        }
 
 
-def integer(default: int | None, doc: str, *, min: int | None = None, max: int | None = None) -> Spec:  # noqa: A002
+def integer(
+    default: int | None, doc: str, *, min: int | None = None, max: int | None = None
+) -> Spec:  # noqa: A002
     """An integer setting in ``[min, max]`` (a bool is refused)."""
     return Spec("int", default, doc, min, max)
 
 
-def number(default: float | None, doc: str, *, min: float | None = None, max: float | None = None,  # noqa: A002
-           min_open: bool = False, max_open: bool = False) -> Spec:
+def number(
+    default: float | None,
+    doc: str,
+    *,
+    min: float | None = None,
+    max: float | None = None,  # noqa: A002
+    min_open: bool = False,
+    max_open: bool = False,
+) -> Spec:
     """A finite number (an int is accepted) in ``[min, max]``, a bound excluded when ``*_open``."""
-    return Spec("float", default, doc, None if min is None else float(min), None if max is None else float(max),
-                min_open, max_open)
+    return Spec(
+        "float",
+        default,
+        doc,
+        None if min is None else float(min),
+        None if max is None else float(max),
+        min_open,
+        max_open,
+    )
 
 
 def flag(default: bool, doc: str) -> Spec:
@@ -149,7 +188,8 @@ def text(default: str, doc: str) -> Spec:
 
 
 def checked_dataclass(cls: type) -> type:
-    """Make ``cls`` a frozen dataclass whose class attributes that are :class:`Spec` are its validated fields.
+    """Make ``cls`` a frozen dataclass whose class attributes that are :class:`Spec` are its
+    validated fields.
 
     Construction (and ``dataclasses.replace``) checks every field with :func:`validate`, then runs
     the class's own ``__post_init__`` if it has one (for rules across fields).
@@ -172,34 +212,42 @@ def specs(owner: type | Mapping[str, Spec]) -> dict[str, Spec]:
     """The specs of a :func:`checked_dataclass` class's fields, or the mapping itself."""
     if isinstance(owner, Mapping):
         return dict(owner)
-    return {f.name: f.metadata[SPEC_KEY] for f in dataclasses.fields(owner) if SPEC_KEY in f.metadata}
+    return {
+        f.name: f.metadata[SPEC_KEY] for f in dataclasses.fields(owner) if SPEC_KEY in f.metadata
+    }
 
 
 def check_all(owner: str, declared: Mapping[str, Spec], values: Mapping[str, Any]) -> None:
-    """Check each of ``values`` against its spec in ``declared``; the first refused raises :class:`ConfigError`."""
+    """Check each of ``values`` against its spec in ``declared``; the first refused raises
+    :class:`ConfigError`."""
     for name, value in values.items():
         declared[name].check(value, f"{owner}.{name}")
 
 
 def validate(obj: Any) -> None:
-    """Check every field of the :func:`checked_dataclass` instance ``obj`` (owner: its class name)."""
+    """Check every field of the :func:`checked_dataclass` instance ``obj`` (owner: its class
+    name)."""
     declared = specs(type(obj))
     check_all(type(obj).__name__, declared, {n: getattr(obj, n) for n in declared})
 
 
 def describe(owner: type | Mapping[str, Spec]) -> list[dict[str, Any]]:
-    """Every setting of a :func:`checked_dataclass` class (or mapping of specs) as a row: name, kind, default, allowed, doc,
-    min, max, choices (``min``/``max`` None: unbounded; an open bound is only in ``allowed``)."""
+    """Every setting of a :func:`checked_dataclass` class (or mapping of specs) as a row: name,
+    kind, default, allowed, doc, min, max, choices (``min``/``max`` None: unbounded; an open bound
+    is only in ``allowed``)."""
     return [s.row(name) for name, s in specs(owner).items()]
 
 
 def from_mapping(cls: type, d: Any) -> Any:
-    """``cls(**d)`` for a :func:`checked_dataclass` class: unknown keys refused by name, numbers coerced (:meth:`Spec.coerce`)."""
+    """``cls(**d)`` for a :func:`checked_dataclass` class: unknown keys refused by name, numbers
+    coerced (:meth:`Spec.coerce`)."""
     if not isinstance(d, Mapping):
         raise ConfigError(f"{cls.__name__}: expected a mapping, got {type(d).__name__}")
     declared = specs(cls)
     unknown = sorted(set(d) - set(declared), key=str)
     if unknown:
-        raise ConfigError(f"{cls.__name__}: unknown field(s) {', '.join(map(str, unknown))}; "
-                          f"known: {', '.join(sorted(declared))}")
+        raise ConfigError(
+            f"{cls.__name__}: unknown field(s) {', '.join(map(str, unknown))}; "
+            f"known: {', '.join(sorted(declared))}"
+        )
     return cls(**{k: declared[k].coerce(v) for k, v in d.items()})

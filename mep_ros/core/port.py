@@ -22,7 +22,8 @@ class WorldInterface:
     name: str
     features: tuple[str, ...]
     actions: tuple[str, ...]
-    #: per action, its known unit effects as ``(feature_index, value)``; value 0/1 (toggles excluded)
+    #: per action, its known unit effects as ``(feature_index, value)``; value 0/1 (toggles
+    #: excluded)
     effects: tuple[tuple[tuple[int, int], ...], ...]
     episode_length: int
     goal: tuple[tuple[str, int], ...] = ()
@@ -35,8 +36,15 @@ class WorldInterface:
             tuple((world.feature_index[f], int(v)) for f, v in a.effect.assignments if v in (0, 1))
             for a in world.actions
         )
-        return cls(world.name, world.features, tuple(a.name for a in world.actions), effects,
-                   world.episode_length, world.goal, world.curriculum)
+        return cls(
+            world.name,
+            world.features,
+            tuple(a.name for a in world.actions),
+            effects,
+            world.episode_length,
+            world.goal,
+            world.curriculum,
+        )
 
     @property
     def n_features(self) -> int:
@@ -49,7 +57,8 @@ class WorldInterface:
 
 @runtime_checkable
 class WorldPort(Protocol):
-    """Observe the current state; act with a primitive action and get the next state; reset the world."""
+    """Observe the current state; act with a primitive action and get the next state; reset the
+    world."""
 
     interface: WorldInterface
 

@@ -1,4 +1,4 @@
-"""Loading and validating robot files (YAML): a robot's topics, services and actions declared as an MEP world.
+"""Robot files (YAML), loaded and checked: a robot's topics, services and actions as an MEP world.
 
 A robot file::
 
@@ -10,10 +10,11 @@ A robot file::
         topic: gripper/open           # relative names follow the bridge's namespace
         type: std_msgs/msg/Bool       # any installed message type
         field: data                   # field path: a.b[2].c (default: data)
-        predicate: truthy             # truthy | falsy | == V | != V | > T | >= T | < T | <= T | in [..]
-                                      # | between [lo, hi]
-        stale_after: 1.0              # seconds without a message -> unknown, acting refused (default 1.0)
-        latched: false                # true for a transient-local topic published on change (read its last value)
+        predicate: truthy             # truthy | falsy | == V | != V | > T | >= T | < T | <= T
+                                      # | in [..] | between [lo, hi]
+        stale_after: 1.0              # s without a message -> unknown, acting refused (default 1.0)
+        latched: false                # true: a transient-local topic published on change (its last
+                                      # value is read)
     actions:                          # each a call of an existing service or action
       - name: open_gripper
         service: gripper/grip         # or  action: arm/move  (exactly one of the two)
@@ -21,26 +22,29 @@ A robot file::
         request: {data: true}         # constant request (or goal:) fields
         timeout: 2.0                  # seconds for the call (default 5)
         effects: {gripper_open: 1}    # the known effect, as in world files (0 | 1)
-        settle: 0.3                   # seconds the effect may take to show in the features (default 0.5)
-        success_field: success        # optional: response/result field; false = the robot says it failed
-        allowed: "area_clear == 1"    # optional safety guard: a condition over features, checked before calling
+        settle: 0.3                   # s the effect may take to show in the features (default 0.5)
+        success_field: success        # optional: response/result field; false = the robot failed
+        allowed: "area_clear == 1"    # optional safety guard: a condition over features, checked
+                                      # before calling
     reset:                            # a service, a list of actions, or none
       service: cell/reset
       type: std_srvs/srv/Trigger
     episode_length: 20
     goal: {cup_on_shelf: 1}
     curriculum: [{holding: 1}]        # optional
-    training: {steps: 600, minutes: 2, episodes: 10}   # budgets: steps and/or minutes, evaluation episodes
-                                                       # (until_learned: true stops earlier once learned)
+    training: {steps: 600, minutes: 2, episodes: 10}   # budgets: steps and/or minutes, evaluation
+                                      # episodes (until_learned: true stops earlier once learned)
                                       # (and variant: the skill server's learner variant, e.g. mep)
-    start: [python, ../../examples/tabletop_robot.py]   # optional: how ``mep run --robot`` starts the robot
-                                      # (a simulator, a demo); leave it out for a robot that is already up
+    start: [python, ../../examples/tabletop_robot.py]   # optional: how ``mep run --robot``
+                                      # starts the robot (a simulator, a demo); leave it out for a
+                                      # robot that is already up
 
-Only the strict safe loader is used (:mod:`mep_ros.core.strict_yaml`, as for world files: no aliases,
-merge keys, tags or duplicate keys) and no ROS type is imported here: the types and field paths are
-checked against the installed interfaces when the bridge starts (:mod:`mep_ros.ros.robot.resolve`). Every
-problem raises :class:`RobotFileError` naming the file, the entry and the field. The result is a
-:class:`~mep_ros.core.robot_spec.RobotSpec`; the running robot's state is :mod:`mep_ros.core.robot_state`.
+Only the strict safe loader is used (:mod:`mep_ros.core.strict_yaml`, as for world files: no
+aliases, merge keys, tags or duplicate keys) and no ROS type is imported here: the types and field
+paths are checked against the installed interfaces when the bridge starts
+(:mod:`mep_ros.ros.robot.resolve`). Every problem raises :class:`RobotFileError` naming the file,
+the entry and the field. The result is a :class:`~mep_ros.core.robot_spec.RobotSpec`; the running
+robot's state is :mod:`mep_ros.core.robot_state`.
 """
 
 from __future__ import annotations
@@ -54,7 +58,15 @@ from typing import Any
 
 from .conditions import compile_dnf, parse_condition
 from .errors import WorldFileError, clip
-from .file_checks import binary_mapping, built, check_header, check_name, goals, named_entries, read_text
+from .file_checks import (
+    binary_mapping,
+    built,
+    check_header,
+    check_name,
+    goals,
+    named_entries,
+    read_text,
+)
 from .robot_spec import ActionSpec, CallSpec, FeatureSpec, Predicate, ResetSpec, RobotSpec, Training
 from .strict_yaml import parse_document
 
@@ -65,24 +77,57 @@ _ROS_NAME = re.compile(r"^/?[A-Za-z_][A-Za-z0-9_]*(/[A-Za-z_][A-Za-z0-9_]*)*$")
 #: an interface type name: package/msg/Type (``srv`` and ``action`` for calls)
 _TYPE = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*)/(msg|srv|action)/([A-Z][A-Za-z0-9]*)$")
 #: a field path: a.b[2].c
-#: the longest field path a robot file may give, and the most digits of one index in it (an int of 5,000
-#: digits is past Python's int-from-text limit: it raised a ValueError traceback)
+#: the longest field path a robot file may give, and the most digits of one index in it (an int of
+#: 5,000 : digits is past Python's int-from-text limit: it raised a ValueError traceback)
 MAX_FIELD_PATH = 1000
 MAX_INDEX_DIGITS = 18
 _PATH_PART = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*)((?:\[\d+\])*)$")
 
-_TOP_KEYS = {"version", "name", "description", "features", "actions", "reset", "episode_length", "goal",
-             "curriculum", "training", "start"}
-_FEATURE_KEYS = {"name", "topic", "type", "field", "predicate", "stale_after", "latched", "description"}
-_ACTION_KEYS = {"name", "service", "action", "type", "request", "goal", "timeout", "effects", "settle",
-                "success_field", "allowed", "description"}
+_TOP_KEYS = {
+    "version",
+    "name",
+    "description",
+    "features",
+    "actions",
+    "reset",
+    "episode_length",
+    "goal",
+    "curriculum",
+    "training",
+    "start",
+}
+_FEATURE_KEYS = {
+    "name",
+    "topic",
+    "type",
+    "field",
+    "predicate",
+    "stale_after",
+    "latched",
+    "description",
+}
+_ACTION_KEYS = {
+    "name",
+    "service",
+    "action",
+    "type",
+    "request",
+    "goal",
+    "timeout",
+    "effects",
+    "settle",
+    "success_field",
+    "allowed",
+    "description",
+}
 _RESET_KEYS = {"service", "type", "request", "timeout", "settle", "actions"}
 _TRAINING_KEYS = {"steps", "minutes", "episodes", "seed", "variant", "until_learned"}
 _OPS = ("==", "!=", ">=", "<=", ">", "<", "in", "between")
 
 
 class RobotFileError(WorldFileError):
-    """A robot file is malformed: bad YAML, a missing field, an unknown name or type, a bad value."""
+    """A robot file is malformed: bad YAML, a missing field, an unknown name or type, a bad
+    value."""
 
 
 def _err(where: str, msg: str) -> RobotFileError:
@@ -91,34 +136,53 @@ def _err(where: str, msg: str) -> RobotFileError:
 
 # ----------------------------------------------------------------------------------- predicates
 def parse_predicate(node: Any, where: str) -> Predicate:
-    """``truthy``, ``falsy`` or ``OP VALUE`` (VALUE read as YAML: numbers, true/false, strings, lists)."""
+    """``truthy``, ``falsy`` or ``OP VALUE`` (VALUE read as YAML: numbers, true/false, strings,
+    lists)."""
     if node is None:
         return Predicate("truthy")
     if not isinstance(node, str):
-        raise _err(where, f"expected a string such as 'truthy', '== 1', '> 0.5', 'in [a, b]', got {clip(node)}")
+        raise _err(
+            where,
+            f"expected a string such as 'truthy', '== 1', '> 0.5', 'in [a, b]', got {clip(node)}",
+        )
     text = node.strip()
     if text in ("truthy", "falsy"):
         return Predicate(text)
     for op in _OPS:
         if text.startswith(op):
-            rest = text[len(op):].strip()
+            rest = text[len(op) :].strip()
             break
     else:
-        raise _err(where, f"unknown predicate {clip(node)}; expected truthy, falsy or one of {', '.join(_OPS)} and a value")
+        raise _err(
+            where,
+            f"unknown predicate {clip(node)}; expected truthy, falsy or one of {', '.join(_OPS)} and a value",
+        )
     if not rest:
         raise _err(where, f"predicate {clip(node)}: missing the value after {op!r}")
     try:
         arg = parse_document(rest, where, "robot", RobotFileError)
     except RobotFileError as e:
-        raise _err(where, f"predicate {clip(node)}: cannot read the value {clip(rest)} ({str(e).rsplit(': ', 1)[-1]})") from None
+        raise _err(
+            where,
+            f"predicate {clip(node)}: cannot read the value {clip(rest)} ({str(e).rsplit(': ', 1)[-1]})",
+        ) from None
     if op in ("in",):
         if not isinstance(arg, list) or not arg:
-            raise _err(where, f"predicate {clip(node)}: 'in' needs a non-empty list, e.g. 'in [1, 2]'")
+            raise _err(
+                where, f"predicate {clip(node)}: 'in' needs a non-empty list, e.g. 'in [1, 2]'"
+            )
         return Predicate(op, tuple(arg))
     if op == "between":
-        if (not isinstance(arg, list) or len(arg) != 2 or not all(_is_number(x) for x in arg)
-                or not arg[0] <= arg[1]):
-            raise _err(where, f"predicate {clip(node)}: 'between' needs [low, high] numbers with low <= high")
+        if (
+            not isinstance(arg, list)
+            or len(arg) != 2
+            or not all(_is_number(x) for x in arg)
+            or not arg[0] <= arg[1]
+        ):
+            raise _err(
+                where,
+                f"predicate {clip(node)}: 'between' needs [low, high] numbers with low <= high",
+            )
         return Predicate(op, (float(arg[0]), float(arg[1])))
     if op in (">", ">=", "<", "<="):
         if not _is_number(arg):
@@ -140,7 +204,9 @@ def _name(value: Any, where: str) -> str:
 
 def _ros_name(value: Any, where: str) -> str:
     if not isinstance(value, str) or not _ROS_NAME.match(value):
-        raise _err(where, f"expected a ROS name such as 'gripper/set' or '/arm/move', got {clip(value)}")
+        raise _err(
+            where, f"expected a ROS name such as 'gripper/set' or '/arm/move', got {clip(value)}"
+        )
     return value
 
 
@@ -156,34 +222,54 @@ def _seconds(value: Any, where: str, default: float, allow_zero: bool = False) -
     if value is None:
         return default
     if not _is_number(value) or value < 0 or (value == 0 and not allow_zero) or value > 3600:
-        raise _err(where, f"expected a number of seconds in {'[0' if allow_zero else '(0'}, 3600], got {clip(value)}")
+        raise _err(
+            where,
+            f"expected a number of seconds in {'[0' if allow_zero else '(0'}, 3600], got {clip(value)}",
+        )
     return float(value)
 
 
 def parse_field_path(value: Any, where: str) -> tuple[tuple[str, tuple[int, ...]], ...]:
-    """``a.b[2].c`` -> ``(("a", ()), ("b", (2,)), ("c", ()))`` (syntax only; types are checked at start)."""
+    """``a.b[2].c`` -> ``(("a", ()), ("b", (2,)), ("c", ()))`` (syntax only; types are checked at
+    start)."""
     if not isinstance(value, str) or not value:
-        raise _err(where, f"expected a field path such as 'data' or 'position[0]', got {clip(value)}")
+        raise _err(
+            where, f"expected a field path such as 'data' or 'position[0]', got {clip(value)}"
+        )
     if len(value) > MAX_FIELD_PATH:
-        raise _err(where, f"field path {clip(value)} is {len(value)} characters long, more than the "
-                          f"{MAX_FIELD_PATH} allowed")
+        raise _err(
+            where,
+            f"field path {clip(value)} is {len(value)} characters long, more than the "
+            f"{MAX_FIELD_PATH} allowed",
+        )
     parts = []
     for part in value.split("."):
         m = _PATH_PART.match(part)
         if m is None:
-            raise _err(where, f"bad field path {clip(value)}: {clip(part)} is not 'name' or 'name[index]'")
+            raise _err(
+                where, f"bad field path {clip(value)}: {clip(part)} is not 'name' or 'name[index]'"
+            )
         indices = re.findall(r"\[(\d+)\]", m.group(2))
         for i in indices:
             if len(i) > MAX_INDEX_DIGITS:
-                raise _err(where, f"bad field path {clip(value)}: index {clip(i)} has {len(i)} digits, more than "
-                                  f"the {MAX_INDEX_DIGITS} an array index can have")
+                raise _err(
+                    where,
+                    f"bad field path {clip(value)}: index {clip(i)} has {len(i)} digits, more than "
+                    f"the {MAX_INDEX_DIGITS} an array index can have",
+                )
         parts.append((m.group(1), tuple(int(i) for i in indices)))
     return tuple(parts)
 
 
 def _unit_effects(node: Any, index: Mapping[str, int], where: str) -> tuple[tuple[int, int], ...]:
-    pairs = binary_mapping(node, index, where, RobotFileError, "feature: 0|1 (the known effect)",
-                           "a known effect is 0 or 1 on a robot (toggle is not readable back)")
+    pairs = binary_mapping(
+        node,
+        index,
+        where,
+        RobotFileError,
+        "feature: 0|1 (the known effect)",
+        "a known effect is 0 or 1 on a robot (toggle is not readable back)",
+    )
     return tuple((index[f], v) for f, v in pairs)
 
 
@@ -196,7 +282,10 @@ def _constants(node: Any, where: str) -> dict[str, Any]:
         key = str(k) if len(str(k)) <= 80 else clip(str(k), 80)
         parse_field_path(k, f"{where}.{key}")
         if isinstance(v, Mapping):
-            raise _err(f"{where}.{key}", "nested mappings are not supported: write the field path, e.g. 'pose.x: 1.0'")
+            raise _err(
+                f"{where}.{key}",
+                "nested mappings are not supported: write the field path, e.g. 'pose.x: 1.0'",
+            )
     return dict(node)
 
 
@@ -207,8 +296,11 @@ def _call(node: Mapping[str, Any], where: str, keys: set[str]) -> CallSpec:
     kind = "service" if has_srv else "action"
     name = _ros_name(node[kind], f"{where}.{kind}")
     if "type" not in node:
-        raise _err(where, f"missing required field 'type' (the {kind} type, e.g. "
-                          f"{'std_srvs/srv/Trigger' if has_srv else 'test_msgs/action/Fibonacci'})")
+        raise _err(
+            where,
+            f"missing required field 'type' (the {kind} type, e.g. "
+            f"{'std_srvs/srv/Trigger' if has_srv else 'test_msgs/action/Fibonacci'})",
+        )
     typ = _type(node["type"], ("srv",) if has_srv else ("action",), f"{where}.type")
     const_key = "request" if has_srv else "goal"
     other = "goal" if has_srv else "request"
@@ -225,18 +317,27 @@ def _call(node: Mapping[str, Any], where: str, keys: set[str]) -> CallSpec:
 
 
 def robot_from_dict(data: Any, source: str = "<memory>") -> RobotSpec:
-    """Build and validate a :class:`RobotSpec` from the parsed YAML mapping (raises :class:`RobotFileError`)."""
+    """Build and validate a :class:`RobotSpec` from the parsed YAML mapping (raises
+    :class:`RobotFileError`)."""
     return built(_robot_from_dict, data, source, RobotFileError)
 
 
 def _robot_from_dict(data: Any, src: str) -> RobotSpec:
-    name, description = check_header(data, src, "robot", RobotFileError, _TOP_KEYS,
-                                     ("name", "features", "actions", "goal"), SCHEMA_VERSION)
+    name, description = check_header(
+        data,
+        src,
+        "robot",
+        RobotFileError,
+        _TOP_KEYS,
+        ("name", "features", "actions", "goal"),
+        SCHEMA_VERSION,
+    )
 
     features: list[FeatureSpec] = []
     index: dict[str, int] = {}
-    for fname, where, f in named_entries(data["features"], src, "feature", _FEATURE_KEYS, "name, topic, type",
-                                         RobotFileError):
+    for fname, where, f in named_entries(
+        data["features"], src, "feature", _FEATURE_KEYS, "name, topic, type", RobotFileError
+    ):
         for key in ("topic", "type"):
             if key not in f:
                 raise _err(where, f"missing required field {key!r}")
@@ -253,10 +354,18 @@ def _robot_from_dict(data: Any, src: str) -> RobotSpec:
         features.append(FeatureSpec(fname, topic, typ, path, ftext, pred, stale, latched))
 
     actions: list[ActionSpec] = []
-    for aname, where, a in named_entries(data["actions"], src, "action", _ACTION_KEYS,
-                                         "name, service or action, type, effects", RobotFileError):
+    for aname, where, a in named_entries(
+        data["actions"],
+        src,
+        "action",
+        _ACTION_KEYS,
+        "name, service or action, type, effects",
+        RobotFileError,
+    ):
         if "effects" not in a:
-            raise _err(where, "missing required field 'effects' (the known effect, e.g. {holding: 1})")
+            raise _err(
+                where, "missing required field 'effects' (the known effect, e.g. {holding: 1})"
+            )
         effects = _unit_effects(a["effects"], index, f"{where}.effects")
         call = _call(a, where, _ACTION_KEYS)
         allowed = dnf = None
@@ -280,9 +389,23 @@ def _robot_from_dict(data: Any, src: str) -> RobotSpec:
     if isinstance(start, str):
         start = start.split()
     if not isinstance(start, list) or not all(isinstance(x, str) and x for x in start):
-        raise _err(f"{src}: start", f"expected a command as a list of words, e.g. [python, robot.py], got {start!r}")
-    return RobotSpec(name, src, tuple(features), tuple(actions), reset, ep, goal, curriculum, training, description,
-                     tuple(start))
+        raise _err(
+            f"{src}: start",
+            f"expected a command as a list of words, e.g. [python, robot.py], got {start!r}",
+        )
+    return RobotSpec(
+        name,
+        src,
+        tuple(features),
+        tuple(actions),
+        reset,
+        ep,
+        goal,
+        curriculum,
+        training,
+        description,
+        tuple(start),
+    )
 
 
 def _reset(node: Any, actions: Mapping[str, int], where: str) -> ResetSpec:
@@ -291,20 +414,30 @@ def _reset(node: Any, actions: Mapping[str, int], where: str) -> ResetSpec:
     if isinstance(node, list):
         node = {"actions": node}
     if not isinstance(node, Mapping):
-        raise _err(where, f"expected none, a list of action names, or a mapping with 'service', got {node!r}")
+        raise _err(
+            where,
+            f"expected none, a list of action names, or a mapping with 'service', got {node!r}",
+        )
     extra = set(map(str, node)) - _RESET_KEYS
     if extra:
-        raise _err(where, f"unknown field(s) {clip(sorted(map(str, extra)))}; allowed: {sorted(_RESET_KEYS)}")
+        raise _err(
+            where,
+            f"unknown field(s) {clip(sorted(map(str, extra)))}; allowed: {sorted(_RESET_KEYS)}",
+        )
     if "actions" in node:
         if "service" in node or "action" in node:
             raise _err(where, "either 'actions' or a 'service', not both")
         items = node["actions"]
         if not isinstance(items, list) or not items:
-            raise _err(f"{where}.actions", f"expected a non-empty list of action names, got {items!r}")
+            raise _err(
+                f"{where}.actions", f"expected a non-empty list of action names, got {items!r}"
+            )
         out = []
         for k, n in enumerate(items):
             if n not in actions:
-                raise _err(f"{where}.actions[{k}]", f"unknown action {n!r}; actions: {', '.join(actions)}")
+                raise _err(
+                    f"{where}.actions[{k}]", f"unknown action {n!r}; actions: {', '.join(actions)}"
+                )
             out.append(actions[n])
         return ResetSpec(actions=tuple(out))
     if "service" not in node:
@@ -319,7 +452,10 @@ def _training(node: Any, where: str) -> Training:
         raise _err(where, f"expected a mapping with steps, minutes, episodes; got {node!r}")
     extra = set(map(str, node)) - _TRAINING_KEYS
     if extra:
-        raise _err(where, f"unknown field(s) {clip(sorted(map(str, extra)))}; allowed: {sorted(_TRAINING_KEYS)}")
+        raise _err(
+            where,
+            f"unknown field(s) {clip(sorted(map(str, extra)))}; allowed: {sorted(_TRAINING_KEYS)}",
+        )
     vals = {}
     for key, lo in (("steps", 0), ("episodes", 0), ("seed", 0)):
         v = node.get(key, getattr(Training, key))
@@ -328,23 +464,31 @@ def _training(node: Any, where: str) -> Training:
         vals[key] = v
     minutes = node.get("minutes", 0.0)
     if not _is_number(minutes) or minutes < 0:
-        raise _err(f"{where}.minutes", f"expected a non-negative number of minutes, got {minutes!r}")
+        raise _err(
+            f"{where}.minutes", f"expected a non-negative number of minutes, got {minutes!r}"
+        )
     if vals["steps"] == 0 and minutes == 0:
         raise _err(where, "give a budget: steps > 0 or minutes > 0")
     from .learner import VARIANTS
 
     variant = node.get("variant", "")
     if variant != "" and variant not in VARIANTS:
-        raise _err(f"{where}.variant", f"unknown learner variant {variant!r}; variants: {', '.join(VARIANTS)}")
+        raise _err(
+            f"{where}.variant",
+            f"unknown learner variant {variant!r}; variants: {', '.join(VARIANTS)}",
+        )
     until = node.get("until_learned", False)
     if not isinstance(until, bool):
         raise _err(f"{where}.until_learned", f"expected true or false, got {until!r}")
-    return Training(vals["steps"], float(minutes), vals["episodes"], vals["seed"], str(variant), until)
+    return Training(
+        vals["steps"], float(minutes), vals["episodes"], vals["seed"], str(variant), until
+    )
 
 
 def start_command(spec: RobotSpec) -> list[str]:
-    """The robot file's ``start`` command: ``python`` is this interpreter, a relative path that exists next to the
-    robot file is taken from there (so the file works from any directory). Empty when the robot is already up."""
+    """The robot file's ``start`` command: ``python`` is this interpreter, a relative path that
+    exists next to the robot file is taken from there (so the file works from any directory). Empty
+    when the robot is already up."""
     if not spec.start:
         return []
     import sys
@@ -362,8 +506,8 @@ def start_command(spec: RobotSpec) -> list[str]:
 
 
 def robot_from_text(text: str, source: str = "<memory>") -> RobotSpec:
-    """Parse robot YAML text (the strict safe loader of world files too: no aliases, merge keys, tags or duplicate
-    keys) and validate it."""
+    """Parse robot YAML text (the strict safe loader of world files too: no aliases, merge keys,
+    tags or duplicate keys) and validate it."""
     return robot_from_dict(parse_document(text, source, "robot", RobotFileError), source)
 
 
@@ -373,5 +517,14 @@ def load_robot(path: str | os.PathLike[str]) -> RobotSpec:
     return robot_from_text(read_text(p, MAX_FILE_BYTES, "robot", RobotFileError), str(p))
 
 
-__all__ = ["MAX_FILE_BYTES", "SCHEMA_VERSION", "RobotFileError", "load_robot", "parse_field_path", "parse_predicate",
-           "robot_from_dict", "robot_from_text", "start_command"]
+__all__ = [
+    "MAX_FILE_BYTES",
+    "SCHEMA_VERSION",
+    "RobotFileError",
+    "load_robot",
+    "parse_field_path",
+    "parse_predicate",
+    "robot_from_dict",
+    "robot_from_text",
+    "start_command",
+]

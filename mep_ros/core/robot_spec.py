@@ -1,7 +1,8 @@
-"""A validated robot as plain data: its features, actions (call, known effect, safety guard), reset and budgets.
+"""A validated robot as plain data: its features, actions (call, known effect, safety guard), reset
+and budgets.
 
-:mod:`.robot_file` builds a :class:`RobotSpec` from a robot file; the bridge resolves it against the installed
-interfaces (:mod:`mep_ros.ros.robot.resolve`) and runs it (:mod:`mep_ros.ros.robot.link`).
+:mod:`.robot_file` builds a :class:`RobotSpec` from a robot file; the bridge resolves it against the
+installed interfaces (:mod:`mep_ros.ros.robot.resolve`) and runs it (:mod:`mep_ros.ros.robot.link`).
 """
 
 from __future__ import annotations
@@ -45,7 +46,6 @@ class Predicate:
         return f"{self.op} {arg!r}"
 
 
-
 @dataclass(frozen=True)
 class FeatureSpec:
     """A boolean feature read from a topic."""
@@ -57,7 +57,8 @@ class FeatureSpec:
     field_text: str
     predicate: Predicate
     stale_after: float
-    latched: bool = False  #: subscribe reliable + transient-local (else best-effort, which matches any publisher)
+    #: subscribe reliable + transient-local (else best-effort, which matches any publisher)
+    latched: bool = False
 
 
 @dataclass(frozen=True)
@@ -115,7 +116,9 @@ class Training:
     episodes: int = 10
     seed: int = 0
     variant: str = ""  #: the skill server's learner variant for this robot ('' = its default)
-    until_learned: bool = False  #: stop training once learned (MepConfig.until_learned); ``steps`` is then the cap
+    until_learned: bool = (
+        False  #: stop training once learned (MepConfig.until_learned); ``steps`` is then the cap
+    )
 
 
 @dataclass(frozen=True)
@@ -139,10 +142,17 @@ class RobotSpec:
         return tuple(f.name for f in self.features)
 
     def interface(self) -> WorldInterface:
-        """The world interface the learner sees: names and known effects (the robot decides the rest)."""
-        return WorldInterface(self.name, self.feature_names, tuple(a.name for a in self.actions),
-                              tuple(a.effects for a in self.actions), self.episode_length, self.goal,
-                              self.curriculum)
+        """The world interface the learner sees: names and known effects (the robot decides the
+        rest)."""
+        return WorldInterface(
+            self.name,
+            self.feature_names,
+            tuple(a.name for a in self.actions),
+            tuple(a.effects for a in self.actions),
+            self.episode_length,
+            self.goal,
+            self.curriculum,
+        )
 
     def topics(self) -> list[tuple[str, str]]:
         """``(topic, type)`` of every feature topic, each once."""
@@ -158,4 +168,12 @@ class RobotSpec:
         return list(out.values())
 
 
-__all__ = ["ActionSpec", "CallSpec", "FeatureSpec", "Predicate", "ResetSpec", "RobotSpec", "Training"]
+__all__ = [
+    "ActionSpec",
+    "CallSpec",
+    "FeatureSpec",
+    "Predicate",
+    "ResetSpec",
+    "RobotSpec",
+    "Training",
+]

@@ -1,6 +1,8 @@
-"""A robot's state while it runs: the latest value and arrival time of every feature, and why a guard refuses.
+"""A robot's state while it runs: the latest value and arrival time of every feature, and why a
+guard refuses.
 
-Pure bookkeeping without ROS (the bridge, :mod:`mep_ros.ros.robot.link`, feeds it from the feature topics).
+Pure bookkeeping without ROS (the bridge, :mod:`mep_ros.ros.robot.link`, feeds it from the feature
+topics).
 """
 
 from __future__ import annotations
@@ -11,7 +13,8 @@ from .robot_spec import ActionSpec, FeatureSpec
 
 
 class FeatureBoard:
-    """The latest value of every feature and when it arrived: the robot's state, or why it is unknown.
+    """The latest value of every feature and when it arrived: the robot's state, or why it is
+    unknown.
 
     Pure bookkeeping (the ROS side feeds it): :meth:`update` stores a feature's value at a time,
     :meth:`bits` gives the bitset, :meth:`stale` the features that are stale at a time (no message
@@ -40,8 +43,10 @@ class FeatureBoard:
             if t is None:
                 out.append(f"feature {f.name!r}: no message on {f.topic} yet")
             elif now - t > f.stale_after:
-                out.append(f"feature {f.name!r}: no message on {f.topic} for {now - t:.1f} s "
-                           f"(stale_after {f.stale_after:g} s)")
+                out.append(
+                    f"feature {f.name!r}: no message on {f.topic} for {now - t:.1f} s "
+                    f"(stale_after {f.stale_after:g} s)"
+                )
         return out
 
     def fresh_since(self, t: float) -> bool:

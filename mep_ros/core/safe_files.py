@@ -1,4 +1,5 @@
-"""Files opened relative to an opened directory, no symlink followed at any component: the race-free file layer.
+"""Files opened relative to an opened directory, no symlink followed at any component: the race-free
+file layer.
 
 A path is never checked and then opened by name: :func:`open_dir` walks it one component at a
 time from an opened directory (``O_DIRECTORY | O_NOFOLLOW`` at every step, ``mkdir`` relative to
@@ -6,11 +7,11 @@ the parent's descriptor), so a folder swapped for a symlink between two calls is
 step where it is met, never followed. Every atomic write of the package is :func:`atomic_write_at`
 (one guarantee: a temp file in the same folder, fsync it, rename, fsync the folder; path and
 file-object forms :func:`atomic_write`, :func:`atomic_file`, :func:`atomic_write_all`), its temp
-file created and renamed inside one opened directory; :func:`read_regular` opens with ``O_NONBLOCK`` and ``fstat`` s
-before reading, so a FIFO, a device or a directory is refused without blocking, and reads a bounded
-number of bytes in chunks, polling ``cancelled``. Every failure of the descriptor-based functions is a
-:class:`PathError` naming the path and the reason (never a bare ``OSError``); the path forms of the
-atomic write raise ``OSError`` as ``open`` does.
+file created and renamed inside one opened directory; :func:`read_regular` opens with ``O_NONBLOCK``
+and ``fstat`` s before reading, so a FIFO, a device or a directory is refused without blocking, and
+reads a bounded number of bytes in chunks, polling ``cancelled``. Every failure of the
+descriptor-based functions is a :class:`PathError` naming the path and the reason (never a bare
+``OSError``); the path forms of the atomic write raise ``OSError`` as ``open`` does.
 """
 
 from __future__ import annotations
@@ -57,7 +58,9 @@ def open_dir(root_fd: int, parts: Sequence[str], shown: str, create: bool = Fals
                 nxt = os.open(part, _DIR_FLAGS, dir_fd=fd)
             except FileNotFoundError:
                 if not create:
-                    raise PathError(f"{shown}: folder {'/'.join(parts[:i + 1])!r} does not exist") from None
+                    raise PathError(
+                        f"{shown}: folder {'/'.join(parts[: i + 1])!r} does not exist"
+                    ) from None
                 try:
                     os.mkdir(part, 0o755, dir_fd=fd)
                 except FileExistsError:
@@ -67,14 +70,21 @@ def open_dir(root_fd: int, parts: Sequence[str], shown: str, create: bool = Fals
             fd = nxt
         return fd
     except OSError as e:
-        where = "/".join(parts[:i + 1]) if parts else "."
+        where = "/".join(parts[: i + 1]) if parts else "."
         try:
-            if e.errno in (errno.ELOOP, errno.ENOTDIR):  # Linux: ENOTDIR for O_DIRECTORY | O_NOFOLLOW on a symlink
+            if e.errno in (
+                errno.ELOOP,
+                errno.ENOTDIR,
+            ):  # Linux: ENOTDIR for O_DIRECTORY | O_NOFOLLOW on a symlink
                 try:
                     st = lstat_at(fd, parts[i]) if parts else None
                 except PathError:
                     st = None
-                what = "a symbolic link (not followed)" if st is not None and stat.S_ISLNK(st.st_mode) else "not a folder"
+                what = (
+                    "a symbolic link (not followed)"
+                    if st is not None and stat.S_ISLNK(st.st_mode)
+                    else "not a folder"
+                )
                 raise PathError(f"{shown}: {where!r} is {what}") from None
             raise PathError(f"{shown}: cannot open folder {where!r}: {reason(e)}") from None
         finally:
@@ -85,7 +95,8 @@ def open_dir(root_fd: int, parts: Sequence[str], shown: str, create: bool = Fals
 
 
 def open_root(path: str) -> int:
-    """A descriptor of the absolute, symlink-free directory ``path``, walked from ``/`` with no symlink followed."""
+    """A descriptor of the absolute, symlink-free directory ``path``, walked from ``/`` with no
+    symlink followed."""
     parts = [p for p in path.split("/") if p]
     root = os.open("/", _DIR_FLAGS)
     try:
@@ -95,7 +106,8 @@ def open_root(path: str) -> int:
 
 
 def lstat_at(dir_fd: int, name: str, shown: str = "") -> os.stat_result | None:
-    """``lstat`` of ``name`` in ``dir_fd`` (``None`` if there is nothing of that name; :class:`PathError` on an OS error)."""
+    """``lstat`` of ``name`` in ``dir_fd`` (``None`` if there is nothing of that name;
+    :class:`PathError` on an OS error)."""
     try:
         return os.stat(name, dir_fd=dir_fd, follow_symlinks=False)
     except FileNotFoundError:
@@ -104,9 +116,17 @@ def lstat_at(dir_fd: int, name: str, shown: str = "") -> os.stat_result | None:
         raise PathError(f"{shown or name}: cannot stat: {reason(e)}") from None
 
 
-def read_regular(dir_fd: int, name: str, max_bytes: int, shown: str, *, prefix: int = 0,
-                 cancelled: Callable[[], bool] | None = None) -> bytes:
-    """The bytes of regular file ``name`` in ``dir_fd`` (at most ``max_bytes``; ``prefix`` > 0: only that many).
+def read_regular(
+    dir_fd: int,
+    name: str,
+    max_bytes: int,
+    shown: str,
+    *,
+    prefix: int = 0,
+    cancelled: Callable[[], bool] | None = None,
+) -> bytes:
+    """The bytes of regular file ``name`` in ``dir_fd`` (at most ``max_bytes``; ``prefix`` > 0: only
+    that many).
 
     Refused with :class:`PathError`: a symlink, a FIFO, a device, a socket or a directory (opened
     ``O_NONBLOCK`` and ``fstat`` ed first, so nothing blocks), a file over ``max_bytes``.
@@ -123,7 +143,9 @@ def read_regular(dir_fd: int, name: str, max_bytes: int, shown: str, *, prefix: 
         if not stat.S_ISREG(st.st_mode):
             raise PathError(f"{shown}: not a regular file ({kind(st.st_mode)})")
         if st.st_size > max_bytes and not prefix:
-            raise PathError(f"{shown}: file is {st.st_size} bytes, more than the {max_bytes} allowed")
+            raise PathError(
+                f"{shown}: file is {st.st_size} bytes, more than the {max_bytes} allowed"
+            )
         want = min(prefix, max_bytes) if prefix else max_bytes + 1
         chunks, got = [], 0
         while got < want:
@@ -135,7 +157,9 @@ def read_regular(dir_fd: int, name: str, max_bytes: int, shown: str, *, prefix: 
             chunks.append(b)
             got += len(b)
         if got > max_bytes:
-            raise PathError(f"{shown}: more than the {max_bytes} bytes allowed (the file grew while read)")
+            raise PathError(
+                f"{shown}: more than the {max_bytes} bytes allowed (the file grew while read)"
+            )
         return b"".join(chunks)
     except OSError as e:
         raise PathError(f"{shown}: cannot read: {reason(e)}") from None
@@ -145,9 +169,15 @@ def read_regular(dir_fd: int, name: str, max_bytes: int, shown: str, *, prefix: 
 
 def kind(mode: int) -> str:
     """What a file of ``mode`` is, in words."""
-    for test, word in ((stat.S_ISDIR, "a folder"), (stat.S_ISFIFO, "a FIFO"), (stat.S_ISCHR, "a character device"),
-                       (stat.S_ISBLK, "a block device"), (stat.S_ISSOCK, "a socket"), (stat.S_ISLNK, "a symbolic link"),
-                       (stat.S_ISREG, "a regular file")):
+    for test, word in (
+        (stat.S_ISDIR, "a folder"),
+        (stat.S_ISFIFO, "a FIFO"),
+        (stat.S_ISCHR, "a character device"),
+        (stat.S_ISBLK, "a block device"),
+        (stat.S_ISSOCK, "a socket"),
+        (stat.S_ISLNK, "a symbolic link"),
+        (stat.S_ISREG, "a regular file"),
+    ):
         if test(mode):
             return word
     return "of an unknown kind"
@@ -159,17 +189,22 @@ def temp_name(name: str) -> str:
 
 
 class _Staged:
-    """A temp file beside ``name`` in the opened folder ``dir_fd`` that becomes ``name`` on :meth:`commit`.
+    """A temp file beside ``name`` in the opened folder ``dir_fd`` that becomes ``name`` on
+    :meth:`commit`.
 
-    The temp file is created ``O_EXCL | O_NOFOLLOW`` relative to ``dir_fd`` and renamed within it, so
-    neither can land elsewhere whatever is swapped meanwhile; a symlink named ``name`` is replaced,
-    never followed.
+    The temp file is created ``O_EXCL | O_NOFOLLOW`` relative to ``dir_fd`` and renamed within it,
+    so neither can land elsewhere whatever is swapped meanwhile; a symlink named ``name`` is
+    replaced, never followed.
     """
 
     def __init__(self, dir_fd: int, name: str, mode: int) -> None:
         self.dir_fd, self.name, self.tmp = dir_fd, name, temp_name(name)
-        self.fd = os.open(self.tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL | _NOFOLLOW | _CLOEXEC, mode,
-                          dir_fd=dir_fd)
+        self.fd = os.open(
+            self.tmp,
+            os.O_WRONLY | os.O_CREAT | os.O_EXCL | _NOFOLLOW | _CLOEXEC,
+            mode,
+            dir_fd=dir_fd,
+        )
 
     def synced(self) -> None:
         """The data is on disk: fsync the temp file and close it."""
@@ -203,9 +238,12 @@ def sync_dir(dir_fd: int) -> None:
         pass
 
 
-def atomic_write_at(dir_fd: int, name: str, data: bytes, mode: int = 0o600, shown: str | None = None) -> None:
-    """The one atomic write: ``data`` to a temp file in the same opened folder, fsync it, rename it to ``name``,
-    fsync the folder. A reader sees the old file or the whole new one; on failure the temp file is removed.
+def atomic_write_at(
+    dir_fd: int, name: str, data: bytes, mode: int = 0o600, shown: str | None = None
+) -> None:
+    """The one atomic write: ``data`` to a temp file in the same opened folder, fsync it, rename it
+    to ``name``, fsync the folder. A reader sees the old file or the whole new one; on failure the
+    temp file is removed.
 
     Raises the ``OSError``; with ``shown``, a :class:`PathError` naming ``shown`` instead.
     """
@@ -218,7 +256,7 @@ def atomic_write_at(dir_fd: int, name: str, data: bytes, mode: int = 0o600, show
     try:
         view = memoryview(data)
         while view:
-            view = view[os.write(staged.fd, view):]
+            view = view[os.write(staged.fd, view) :]
         staged.synced()
         staged.rename()
     except BaseException as e:
@@ -239,8 +277,8 @@ def _open_folder(folder: str) -> int:
 
 
 def atomic_write(path: str | os.PathLike[str], data: str | bytes, mode: int = 0o666) -> None:
-    """:func:`atomic_write_at` for a path (its folder opened by name; text as UTF-8; ``mode`` minus the
-    umask, as ``open`` does). Raises ``OSError``."""
+    """:func:`atomic_write_at` for a path (its folder opened by name; text as UTF-8; ``mode`` minus
+    the umask, as ``open`` does). Raises ``OSError``."""
     folder, name = os.path.split(os.fspath(path))
     fd = _open_folder(folder)
     try:
@@ -250,11 +288,16 @@ def atomic_write(path: str | os.PathLike[str], data: str | bytes, mode: int = 0o
 
 
 @contextlib.contextmanager
-def atomic_file(path: str | os.PathLike[str], mode: str = "w", *, encoding: str | None = "utf-8",
-                newline: str | None = None) -> Iterator[IO[Any]]:
-    """A file object to write ``path`` through, with :func:`atomic_write_at`'s guarantee: the temp file
-    becomes ``path`` when the block ends (flushed, fsynced, renamed, folder fsynced), or is removed if
-    the block raises. ``mode``: ``"w"`` or ``"wb"``."""
+def atomic_file(
+    path: str | os.PathLike[str],
+    mode: str = "w",
+    *,
+    encoding: str | None = "utf-8",
+    newline: str | None = None,
+) -> Iterator[IO[Any]]:
+    """A file object to write ``path`` through, with :func:`atomic_write_at`'s guarantee: the temp
+    file becomes ``path`` when the block ends (flushed, fsynced, renamed, folder fsynced), or is
+    removed if the block raises. ``mode``: ``"w"`` or ``"wb"``."""
     if mode not in ("w", "wb"):
         raise ValueError(f"atomic_file: mode must be 'w' or 'wb', got {mode!r}")
     folder, name = os.path.split(os.fspath(path))
@@ -277,9 +320,9 @@ def atomic_file(path: str | os.PathLike[str], mode: str = "w", *, encoding: str 
 
 
 def atomic_write_all(files: Mapping[str | os.PathLike[str], str]) -> list[Path]:
-    """Write every ``path -> text`` all-or-nothing: each to its temp file, fsynced, and only then every rename
-    (then each folder fsynced). A failure before the renames leaves every target as it was. Folders are created
-    as needed."""
+    """Write every ``path -> text`` all-or-nothing: each to its temp file, fsynced, and only then
+    every rename (then each folder fsynced). A failure before the renames leaves every target as it
+    was. Folders are created as needed."""
     staged: list[_Staged] = []
     folders: dict[str, int] = {}
     try:
@@ -293,7 +336,7 @@ def atomic_write_all(files: Mapping[str | os.PathLike[str], str]) -> list[Path]:
             staged.append(st)
             view = memoryview(text.encode("utf-8"))
             while view:
-                view = view[os.write(st.fd, view):]
+                view = view[os.write(st.fd, view) :]
             st.synced()
         for st in staged:
             st.rename()
@@ -311,7 +354,8 @@ def atomic_write_all(files: Mapping[str | os.PathLike[str], str]) -> list[Path]:
 
 @dataclass
 class Place:
-    """A file's place: an opened directory and a name in it (``shown``: the path as named in messages; ``path``: absolute)."""
+    """A file's place: an opened directory and a name in it (``shown``: the path as named in
+    messages; ``path``: absolute)."""
 
     dir_fd: int
     name: str
@@ -331,7 +375,8 @@ class Place:
 
 
 def place_of(path: str | os.PathLike[str], create: bool = False) -> Place:
-    """The place of a path given by the user on the command line (its folder opened by name, symlinks followed)."""
+    """The place of a path given by the user on the command line (its folder opened by name,
+    symlinks followed)."""
     p = os.fspath(path)
     folder, name = os.path.split(p)
     if not name:

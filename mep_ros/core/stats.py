@@ -51,5 +51,12 @@ def structure_stats(world: World) -> WorldStats:
     mean = sum(per_node) / len(per_node)
     std = math.sqrt(sum((x - mean) ** 2 for x in per_node) / len(per_node))
     return WorldStats(
-        world.name, world.n_features, world.n_actions, mean, std, 2 ** world.n_features, required, consumption
+        world.name,
+        world.n_features,
+        world.n_actions,
+        mean,
+        std,
+        2**world.n_features,
+        required,
+        consumption,
     )

@@ -42,8 +42,14 @@ class Noise:
 
     def __post_init__(self) -> None:
         if self.model not in NOISE_MODELS:
-            raise ConfigError(f"noise.model: unknown noise model {self.model!r}; expected one of {', '.join(NOISE_MODELS)}")
-        if isinstance(self.p, bool) or not isinstance(self.p, (int, float)) or not 0.0 <= float(self.p) <= 1.0:
+            raise ConfigError(
+                f"noise.model: unknown noise model {self.model!r}; expected one of {', '.join(NOISE_MODELS)}"
+            )
+        if (
+            isinstance(self.p, bool)
+            or not isinstance(self.p, (int, float))
+            or not 0.0 <= float(self.p) <= 1.0
+        ):
             raise ConfigError(f"noise.p: expected a probability in [0, 1], got {self.p!r}")
 
 
@@ -104,7 +110,8 @@ class World:
     version: int = 1
     source: str = "<memory>"
     dag: bool = False
-    #: an imported PDDL problem's domain, problem and original names (world file key ``pddl``), else empty
+    #: an imported PDDL problem's domain, problem and original names (world file key ``pddl``), else
+    #: empty
     pddl: dict = field(default_factory=dict)
     state: int = field(init=False, default=0)
     _rng: random.Random = field(init=False, repr=False, default_factory=lambda: random.Random(0))
@@ -123,14 +130,29 @@ class World:
         self._primary = [a.primary for a in self.actions]
         # condition kinds: 0 = one conjunctive term (s & mask == want); 1 = OR of single positive
         # bits (s & mask != 0); 2 = general DNF
-        self._kind = [0 if len(d) == 1 else 1 if d and all(m == w and m & (m - 1) == 0 for m, w in d) else 2
-                      for d in self._dnf]
-        self._mask0 = [d[0][0] if len(d) == 1 else sum(m for m, _ in d) if k == 1 else 0
-                       for d, k in zip(self._dnf, self._kind)]
+        self._kind = [
+            0 if len(d) == 1 else 1 if d and all(m == w and m & (m - 1) == 0 for m, w in d) else 2
+            for d in self._dnf
+        ]
+        self._mask0 = [
+            d[0][0] if len(d) == 1 else sum(m for m, _ in d) if k == 1 else 0
+            for d, k in zip(self._dnf, self._kind)
+        ]
         self._want0 = [d[0][1] if len(d) == 1 else 0 for d in self._dnf]
-        # step()'s table: one tuple per action, and the StepInfo of a noise-free step (shared: it is frozen)
-        self._ops = list(zip(self._kind, self._mask0, self._want0, self._set, self._clear, self._toggle,
-                             self._primary, self._dnf))
+        # step()'s table: one tuple per action, and the StepInfo of a noise-free step (shared: it is
+        # frozen)
+        self._ops = list(
+            zip(
+                self._kind,
+                self._mask0,
+                self._want0,
+                self._set,
+                self._clear,
+                self._toggle,
+                self._primary,
+                self._dnf,
+            )
+        )
         self._quiet = [(StepInfo(i, False, 0), StepInfo(i, True, 0)) for i in range(self.n_actions)]
         self.state = self.initial_state
 
@@ -144,8 +166,14 @@ class World:
                 raise UnknownNameError(
                     f"world {self.name!r} has no action {action!r}; actions: {', '.join(self.action_index)}"
                 ) from None
-        if isinstance(action, bool) or not isinstance(action, (int, np.integer)) or not 0 <= int(action) < self.n_actions:
-            raise UnknownNameError(f"world {self.name!r} has no action index {action!r} (0..{self.n_actions - 1})")
+        if (
+            isinstance(action, bool)
+            or not isinstance(action, (int, np.integer))
+            or not 0 <= int(action) < self.n_actions
+        ):
+            raise UnknownNameError(
+                f"world {self.name!r} has no action index {action!r} (0..{self.n_actions - 1})"
+            )
         return int(action)
 
     def feature_id(self, feature: int | str) -> int:
@@ -172,7 +200,8 @@ class World:
         return dnf_holds(self._dnf[action], state)
 
     def apply(self, state: int, action: int) -> int:
-        """The noise-free successor of ``state`` under ``action`` (unchanged if the condition fails)."""
+        """The noise-free successor of ``state`` under ``action`` (unchanged if the condition
+        fails)."""
         k = self._kind[action]
         if k == 0:
             if state & self._mask0[action] != self._want0[action]:
@@ -215,7 +244,8 @@ class World:
 
     # -------------------------------------------------------------------------- environment
     def reset(self, seed: int | None = None, state: int | None = None) -> int:
-        """Reset to the initial state (or ``state``); reseed the noise generator when ``seed`` is given."""
+        """Reset to the initial state (or ``state``); reseed the noise generator when ``seed`` is
+        given."""
         if seed is not None:
             self._rng = random.Random(seed)
         self.state = self.initial_state if state is None else int(state) & self.full_mask
@@ -253,7 +283,9 @@ class World:
         return s, self._quiet[action][held]
 
     # -------------------------------------------------------------------------- goals & states
-    def goal_masks(self, goal: Iterable[tuple[str, int]] | Mapping[str, int] | None = None) -> tuple[int, int]:
+    def goal_masks(
+        self, goal: Iterable[tuple[str, int]] | Mapping[str, int] | None = None
+    ) -> tuple[int, int]:
         """``(mask, want)`` such that a state meets the goal iff ``state & mask == want``."""
         items = self.goal if goal is None else (goal.items() if isinstance(goal, Mapping) else goal)
         mask = want = 0
@@ -265,7 +297,9 @@ class World:
             want |= int(v) << i
         return mask, want
 
-    def satisfies(self, state: int, goal: Iterable[tuple[str, int]] | Mapping[str, int] | None = None) -> bool:
+    def satisfies(
+        self, state: int, goal: Iterable[tuple[str, int]] | Mapping[str, int] | None = None
+    ) -> bool:
         """Whether ``state`` meets ``goal`` (the world's test goal by default)."""
         mask, want = self.goal_masks(goal)
         return state & mask == want
@@ -277,7 +311,9 @@ class World:
     def from_array(self, values: Sequence[int]) -> int:
         """A bitset state from a 0/1 sequence of length ``n_features``."""
         if len(values) != self.n_features:
-            raise ConfigError(f"state has {len(values)} values, world {self.name!r} has {self.n_features} features")
+            raise ConfigError(
+                f"state has {len(values)} values, world {self.name!r} has {self.n_features} features"
+            )
         s = 0
         for i, v in enumerate(values):
             if int(v) not in (0, 1):
@@ -293,8 +329,19 @@ class World:
     def copy(self) -> "World":
         """An independent environment on the same compiled world (own state and generator)."""
         w = World(
-            self.name, self.features, self.actions, self.initial_state, self.goal, self.episode_length,
-            self.noise, self.description, self.curriculum, self.version, self.source, self.dag, self.pddl,
+            self.name,
+            self.features,
+            self.actions,
+            self.initial_state,
+            self.goal,
+            self.episode_length,
+            self.noise,
+            self.description,
+            self.curriculum,
+            self.version,
+            self.source,
+            self.dag,
+            self.pddl,
         )
         w.state = self.state
         return w
@@ -307,7 +354,8 @@ class World:
 
 
 def parse_goal(text: str) -> dict[str, int]:
-    """Parse a goal written ``necklace=1`` or ``a=1,b=0`` into ``{feature: value}`` (ConfigError naming the bad part)."""
+    """Parse a goal written ``necklace=1`` or ``a=1,b=0`` into ``{feature: value}`` (ConfigError
+    naming the bad part)."""
     if not isinstance(text, str) or not text.strip():
         raise ConfigError("goal: empty; expected feature=0|1[,feature=0|1]")
     goal: dict[str, int] = {}
@@ -317,7 +365,9 @@ def parse_goal(text: str) -> dict[str, int]:
         name, sep, value = part.partition("=")
         name, value = name.strip(), value.strip()
         if not sep or not name or value not in ("0", "1"):
-            raise ConfigError(f"goal {text!r}: expected feature=0|1[,feature=0|1], bad part {part!r}")
+            raise ConfigError(
+                f"goal {text!r}: expected feature=0|1[,feature=0|1], bad part {part!r}"
+            )
         goal[name] = int(value)
     if not goal:
         raise ConfigError(f"goal {text!r} is empty; expected feature=0|1[,feature=0|1]")

@@ -11,7 +11,7 @@ A world file::
     actions:
       - name: make_stick
         effects: {stick: 1, wood: 0}   # feature: 0 | 1 | toggle  (first one is the acting feature)
-        condition: wood == 1           # hidden; string expression, list (all-of) or {all|any: [...]}
+        condition: wood == 1           # hidden: an expression, a list (all-of), {all|any: [...]}
         primary: stick                 # optional: the acting feature (default: first effect)
     noise: {model: single_flip, p: 0.05}   # single_flip | independent_flip | none
     episode_length: 40
@@ -20,8 +20,8 @@ A world file::
 
 Only the strict safe loader is used (:mod:`mep_ros.core.strict_yaml`, shared with robot files): it
 refuses aliases (``*a`` of an ``&a``: an alias bomb expands exponentially), merge keys (``<<``),
-tagged collections and duplicate keys, naming the line. Every problem raises :class:`WorldFileError` naming
-the file, the entry (or line) and the field. Loading is linear in the file size.
+tagged collections and duplicate keys, naming the line. Every problem raises :class:`WorldFileError`
+naming the file, the entry (or line) and the field. Loading is linear in the file size.
 """
 
 from __future__ import annotations
@@ -34,15 +34,32 @@ from typing import Any, Mapping
 import yaml
 
 from .conditions import AllOf, compile_dnf, features_of, parse_condition, required_features
-from .errors import ConditionSyntaxError, ConfigError, MepError, UnknownNameError, WorldFileError, clip
+from .errors import (
+    ConditionSyntaxError,
+    ConfigError,
+    MepError,
+    UnknownNameError,
+    WorldFileError,
+    clip,
+)
 from .file_checks import built, check_header, check_name, goals, named_entries, read_text
 from .strict_yaml import gc_paused, parse_document
 from .world import Action, Effect, Noise, World
 
 SCHEMA_VERSION = 1
 _TOP_KEYS = {
-    "version", "name", "description", "dag", "features", "initial_state", "actions",
-    "noise", "episode_length", "goal", "curriculum", "pddl",
+    "version",
+    "name",
+    "description",
+    "dag",
+    "features",
+    "initial_state",
+    "actions",
+    "noise",
+    "episode_length",
+    "goal",
+    "curriculum",
+    "pddl",
 }
 _ACTION_KEYS = {"name", "effects", "condition", "primary", "description"}
 #: Largest world file read, in bytes (a guard against accidental huge inputs).
@@ -73,8 +90,15 @@ def world_from_dict(data: Any, source: str = "<memory>") -> World:
 
 
 def _world_from_dict(data: Any, src: str) -> World:
-    name, description = check_header(data, src, "world", WorldFileError, _TOP_KEYS,
-                                     ("name", "features", "actions", "episode_length", "goal"), SCHEMA_VERSION)
+    name, description = check_header(
+        data,
+        src,
+        "world",
+        WorldFileError,
+        _TOP_KEYS,
+        ("name", "features", "actions", "episode_length", "goal"),
+        SCHEMA_VERSION,
+    )
     dag = data.get("dag", False)
     if not isinstance(dag, bool):
         raise _err(f"{src}: dag", f"expected true or false, got {dag!r}")
@@ -101,13 +125,16 @@ def _world_from_dict(data: Any, src: str) -> World:
         initial |= _binary(v, f"{src}: initial_state.{f}") << index[f]
 
     actions: list[Action] = []
-    for aname, where, a in named_entries(data["actions"], src, "action", _ACTION_KEYS, "name, effects, condition",
-                                         WorldFileError):
+    for aname, where, a in named_entries(
+        data["actions"], src, "action", _ACTION_KEYS, "name, effects, condition", WorldFileError
+    ):
         if "effects" not in a:
             raise _err(where, "missing required field 'effects'")
         eff = a["effects"]
         if not isinstance(eff, Mapping) or not eff:
-            raise _err(f"{where}.effects", f"expected a non-empty mapping feature: 0|1|toggle, got {eff!r}")
+            raise _err(
+                f"{where}.effects", f"expected a non-empty mapping feature: 0|1|toggle, got {eff!r}"
+            )
         set_m = clear_m = toggle_m = 0
         assigns: list[tuple[str, int | str]] = []
         for f, v in eff.items():
@@ -152,40 +179,62 @@ def _world_from_dict(data: Any, src: str) -> World:
     if dag:
         _check_acyclic(actions, features, src)
     return World(
-        name, tuple(features), tuple(actions), initial, goal, ep, noise, description,
-        curriculum, SCHEMA_VERSION, src, dag, _pddl_names(data.get("pddl"), index, actions, src),
+        name,
+        tuple(features),
+        tuple(actions),
+        initial,
+        goal,
+        ep,
+        noise,
+        description,
+        curriculum,
+        SCHEMA_VERSION,
+        src,
+        dag,
+        _pddl_names(data.get("pddl"), index, actions, src),
     )
 
 
-def _pddl_names(node: Any, index: Mapping[str, int], actions: list[Action], src: str) -> dict[str, Any]:
-    """The optional ``pddl`` mapping of an imported world: its domain, problem and original names."""
+def _pddl_names(
+    node: Any, index: Mapping[str, int], actions: list[Action], src: str
+) -> dict[str, Any]:
+    """The optional ``pddl`` mapping of an imported world: its domain, problem and original
+    names."""
     if node is None:
         return {}
     where = f"{src}: pddl"
     if not isinstance(node, Mapping) or set(node) - {"domain", "problem", "features", "actions"}:
         raise _err(where, "expected a mapping with domain, problem, features, actions")
     known = {"features": index, "actions": {a.name for a in actions}}
-    out: dict[str, Any] = {"domain": str(node.get("domain", "")), "problem": str(node.get("problem", ""))}
+    out: dict[str, Any] = {
+        "domain": str(node.get("domain", "")),
+        "problem": str(node.get("problem", "")),
+    }
     for key, names in known.items():
         m = node.get(key) or {}
         if not isinstance(m, Mapping):
             raise _err(f"{where}.{key}", "expected a mapping name: '(pddl text)'")
         for k, v in m.items():
             if k not in names or not isinstance(v, str):
-                raise _err(f"{where}.{key}", f"entry {clip(k)}: expected a {key[:-1]} of this world and a text")
+                raise _err(
+                    f"{where}.{key}",
+                    f"entry {clip(k)}: expected a {key[:-1]} of this world and a text",
+                )
         out[key] = dict(m)
     return out
 
 
 def _check_acyclic(actions: list[Action], features: list[str], src: str) -> None:
-    """Refuse a condition graph with a cycle (feature needed by an action that produces it, transitively)."""
+    """Refuse a condition graph with a cycle (feature needed by an action that produces it,
+    transitively)."""
     edges: dict[str, set[str]] = {f: set() for f in features}
     for a in actions:
         produced = {f for f, v in a.effect.assignments if v != 0}
         for need in features_of(a.condition):
             for p in produced:
                 edges[need].add(p)
-    # iterative depth-first search (a recursive one hit Python's recursion limit on a ~1,000-feature chain)
+    # iterative depth-first search (a recursive one hit Python's recursion limit on a ~1,000-feature
+    # chain)
     state: dict[str, int] = {}  # 1: on the current path, 2: done
     for root in features:
         if root in state:
@@ -199,8 +248,11 @@ def _check_acyclic(actions: list[Action], features: list[str], src: str) -> None
                 todo.pop()
                 state[path.pop()] = 2
             elif state.get(m) == 1:
-                cyc = path[path.index(m):] + [m]
-                raise _err(f"{src}: dag", f"the world is marked 'dag: true' but its conditions form a cycle: {' -> '.join(cyc)}")
+                cyc = path[path.index(m) :] + [m]
+                raise _err(
+                    f"{src}: dag",
+                    f"the world is marked 'dag: true' but its conditions form a cycle: {' -> '.join(cyc)}",
+                )
             elif m not in state:
                 state[m] = 1
                 path.append(m)
@@ -238,7 +290,8 @@ def data_dirs(kind: str) -> list[Path]:
         out += [Path(p) for p in env.split(os.pathsep) if p]
     here = Path(__file__).resolve()
     out.append(here.parents[2] / kind)  # source checkout / editable install
-    # an install prefix above site-packages (pip, setup.py install --prefix, colcon): <prefix>/share/mep_ros/<kind>
+    # an install prefix above site-packages (pip, setup.py install --prefix, colcon):
+    # <prefix>/share/mep_ros/<kind>
     out += [p / "share" / "mep_ros" / kind for p in here.parents[3:7]]
     out.append(Path(sys.prefix) / "share" / "mep_ros" / kind)
     try:  # colcon install: <prefix>/share/mep_ros/<kind>
@@ -271,11 +324,14 @@ def resolve_world_path(name_or_path: str | os.PathLike[str]) -> Path:
     worlds = builtin_worlds()
     if s in worlds:
         return worlds[s]
-    raise UnknownNameError(f"unknown world {s!r}; built-in worlds: {', '.join(sorted(worlds)) or '(none found)'}")
+    raise UnknownNameError(
+        f"unknown world {s!r}; built-in worlds: {', '.join(sorted(worlds)) or '(none found)'}"
+    )
 
 
 def world_to_dict(world: World) -> dict[str, Any]:
     """The world as a world-file mapping (round-trips through :func:`world_from_dict`)."""
+
     def cond_node(c):  # noqa: ANN001
         from .conditions import Unit
 
@@ -319,6 +375,16 @@ def dump_world(world: World) -> str:
 
 
 __all__ = [
-    "SCHEMA_VERSION", "builtin_worlds", "data_dirs", "dump_world", "load_world", "required_features",
-    "resolve_world_path", "world_from_dict", "world_from_text", "world_to_dict", "MepError", "UnknownNameError",
+    "SCHEMA_VERSION",
+    "builtin_worlds",
+    "data_dirs",
+    "dump_world",
+    "load_world",
+    "required_features",
+    "resolve_world_path",
+    "world_from_dict",
+    "world_from_text",
+    "world_to_dict",
+    "MepError",
+    "UnknownNameError",
 ]

@@ -1,4 +1,5 @@
-"""The baselines of the experiment table, all behind the :class:`~mep_ros.core.methods.Method` interface.
+"""The baselines of the experiment table, all behind the :class:`~mep_ros.core.methods.Method`
+interface.
 
 Importing this package registers ``qlearning``, ``mcts100``, ``mcts1000``, ``mcts5000``,
 ``rrt1000``, ``rrt10000``, ``oracle`` and ``random`` in :data:`mep_ros.core.methods.REGISTRY`.
@@ -17,6 +18,15 @@ from .rrt import RrtConfig, RrtPlanner
 from .simple import OraclePlanner, RandomPlanner
 
 __all__ = [
-    "FastSim", "derive_seed", "evaluate", "MctsConfig", "MctsPlanner", "QLearningConfig", "QLearningPlanner",
-    "RrtConfig", "RrtPlanner", "OraclePlanner", "RandomPlanner",
+    "FastSim",
+    "derive_seed",
+    "evaluate",
+    "MctsConfig",
+    "MctsPlanner",
+    "QLearningConfig",
+    "QLearningPlanner",
+    "RrtConfig",
+    "RrtPlanner",
+    "OraclePlanner",
+    "RandomPlanner",
 ]

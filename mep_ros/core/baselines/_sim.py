@@ -91,7 +91,8 @@ class FastSim:
         return state
 
     def effect(self, state: int, a: int) -> int:
-        """The state after ``a``'s *known* effect, ignoring its condition (what an agent can predict)."""
+        """The state after ``a``'s *known* effect, ignoring its condition (what an agent can
+        predict)."""
         return ((state | self.set_m[a]) & self.keep_m[a]) ^ self.tog_m[a]
 
     def step(self, state: int, a: int, rng: random.Random) -> int:
@@ -158,7 +159,15 @@ def evaluate(
         steps += 1
     plan_seconds = time.perf_counter() - t0
     return RunResult(
-        method=method, world=world.name, seed=seed, status=status, steps=steps, trajectory=trajectory,
-        train_steps=train_steps, train_seconds=train_seconds, plan_seconds=plan_seconds, message=message,
+        method=method,
+        world=world.name,
+        seed=seed,
+        status=status,
+        steps=steps,
+        trajectory=trajectory,
+        train_steps=train_steps,
+        train_seconds=train_seconds,
+        plan_seconds=plan_seconds,
+        message=message,
         extra=dict(extra or {}),
     )

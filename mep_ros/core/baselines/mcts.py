@@ -33,7 +33,9 @@ C_UCT = 1.0 / math.sqrt(2.0)
 class MctsConfig:
     """Settings of :class:`MctsPlanner`."""
 
-    simulations: int = integer(1000, "UCT iterations grown from the current state at every real step", min=1)
+    simulations: int = integer(
+        1000, "UCT iterations grown from the current state at every real step", min=1
+    )
     c: float = number(C_UCT, "UCT exploration constant (seed paper: 1/sqrt(2))", min=0.0)
 
 
@@ -68,7 +70,10 @@ class MctsPlanner:
         self.rollout_steps = 0
         horizon = world.episode_length
         return evaluate(
-            self.name, world, seed, lambda s, t: self.search(sim, s, horizon - t, rng),
+            self.name,
+            world,
+            seed,
+            lambda s, t: self.search(sim, s, horizon - t, rng),
             extra={"simulations_per_step": self.config.simulations},
         )
 
@@ -111,8 +116,12 @@ class MctsPlanner:
                 # ---- one noisy transition (inlined FastSim.step)
                 s = node.state
                 k = kind[a]
-                if (k == ALWAYS or (k == ALL_OF and s & cmask[a] == cwant[a]) or (k == ANY_BIT and s & cany[a])
-                        or (k > ANY_BIT and any(s & mk == wt for mk, wt in dnf[a]))):
+                if (
+                    k == ALWAYS
+                    or (k == ALL_OF and s & cmask[a] == cwant[a])
+                    or (k == ANY_BIT and s & cany[a])
+                    or (k > ANY_BIT and any(s & mk == wt for mk, wt in dnf[a]))
+                ):
                     s = ((s | set_m[a]) & keep_m[a]) ^ tog_m[a]
                 if single:
                     if rnd() < p:
@@ -142,9 +151,12 @@ class MctsPlanner:
                     while j < left:
                         a = int(rnd() * n)
                         k = kind[a]
-                        if (k == ALWAYS or (k == ALL_OF and s & cmask[a] == cwant[a])
-                                or (k == ANY_BIT and s & cany[a])
-                                or (k > ANY_BIT and any(s & mk == wt for mk, wt in dnf[a]))):
+                        if (
+                            k == ALWAYS
+                            or (k == ALL_OF and s & cmask[a] == cwant[a])
+                            or (k == ANY_BIT and s & cany[a])
+                            or (k > ANY_BIT and any(s & mk == wt for mk, wt in dnf[a]))
+                        ):
                             s = ((s | set_m[a]) & keep_m[a]) ^ tog_m[a]
                         if single:
                             if rnd() < p:
@@ -179,6 +191,7 @@ class MctsPlanner:
 def _factory(simulations: int):  # noqa: ANN202
     def make() -> MctsPlanner:
         return MctsPlanner(MctsConfig(simulations=simulations), name=f"mcts{simulations}")
+
     return make
 
 

@@ -30,12 +30,20 @@ from ._sim import ALL_OF, ALWAYS, ANY_BIT, FastSim, evaluate
 class QLearningConfig:
     """Settings of :class:`QLearningPlanner` (defaults: the seed paper's)."""
 
-    episodes: int = integer(20_000, "training episodes of the world's episode length from its initial state", min=0)
+    episodes: int = integer(
+        20_000, "training episodes of the world's episode length from its initial state", min=0
+    )
     gamma: float = number(0.99, "discount", min=0.0, max=1.0)
     alpha: float = number(0.1, "learning rate", min=0.0, max=1.0)
-    epsilon: float = number(0.1, "probability of a random action while training (epsilon-greedy)", min=0.0, max=1.0)
-    max_steps: int = integer(0, "stop training after this many primitive steps (the episode in progress is cut); "
-                                "0 = no cap", min=0)
+    epsilon: float = number(
+        0.1, "probability of a random action while training (epsilon-greedy)", min=0.0, max=1.0
+    )
+    max_steps: int = integer(
+        0,
+        "stop training after this many primitive steps (the episode in progress is cut); "
+        "0 = no cap",
+        min=0,
+    )
 
 
 def _greedy(q: dict[int, float] | None, n: int, rnd) -> int:  # noqa: ANN001
@@ -108,8 +116,12 @@ class QLearningPlanner:
                     a = _greedy(row, n, rnd)
                 # transition (inlined FastSim.step)
                 k = kind[a]
-                if (k == ALWAYS or (k == ALL_OF and s & cmask[a] == cwant[a]) or (k == ANY_BIT and s & cany[a])
-                        or (k > ANY_BIT and any(s & mk == wt for mk, wt in dnf[a]))):
+                if (
+                    k == ALWAYS
+                    or (k == ALL_OF and s & cmask[a] == cwant[a])
+                    or (k == ANY_BIT and s & cany[a])
+                    or (k > ANY_BIT and any(s & mk == wt for mk, wt in dnf[a]))
+                ):
                     s2 = ((s | set_m[a]) & keep_m[a]) ^ tog_m[a]
                 else:
                     s2 = s
@@ -148,10 +160,17 @@ class QLearningPlanner:
         rnd = rng.random
         n = world.n_actions
         return evaluate(
-            self.name, world, seed, lambda s, t: _greedy(Q.get(s), n, rnd),
-            train_steps=steps, train_seconds=train_seconds,
-            extra={"train_episodes": self.config.episodes, "train_episodes_at_goal": self.train_successes,
-                   "q_states": len(Q)},
+            self.name,
+            world,
+            seed,
+            lambda s, t: _greedy(Q.get(s), n, rnd),
+            train_steps=steps,
+            train_seconds=train_seconds,
+            extra={
+                "train_episodes": self.config.episodes,
+                "train_episodes_at_goal": self.train_successes,
+                "q_states": len(Q),
+            },
         )
 
 

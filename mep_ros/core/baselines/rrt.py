@@ -36,8 +36,12 @@ _M64 = (1 << 64) - 1
 class RrtConfig:
     """Settings of :class:`RrtPlanner`."""
 
-    nodes: int = integer(1000, "extension attempts (at most as many new nodes) at every real step", min=1)
-    goal_bias: float = number(0.05, "probability of sampling the goal instead of a random state", min=0.0, max=1.0)
+    nodes: int = integer(
+        1000, "extension attempts (at most as many new nodes) at every real step", min=1
+    )
+    goal_bias: float = number(
+        0.05, "probability of sampling the goal instead of a random state", min=0.0, max=1.0
+    )
 
 
 class RrtPlanner:
@@ -55,8 +59,13 @@ class RrtPlanner:
         rng = random.Random(derive_seed(seed, self.name, "search"))
         self.iterations = 0
         self.goal_trees = 0
-        result = evaluate(self.name, world, seed, lambda s, t: self.search(sim, s, rng),
-                          extra={"nodes_per_step": self.config.nodes})
+        result = evaluate(
+            self.name,
+            world,
+            seed,
+            lambda s, t: self.search(sim, s, rng),
+            extra={"nodes_per_step": self.config.nodes},
+        )
         result.extra["trees_reaching_goal"] = self.goal_trees
         result.extra["extension_attempts"] = self.iterations
         return result
@@ -83,7 +92,11 @@ class RrtPlanner:
         flatnonzero = np.flatnonzero
         set_m, keep_m, tog_m = sim.set_m, sim.keep_m, sim.tog_m
         # unit "set one bit" effects (every benchmark world but MiningV2): fast extension choice
-        unit = all(k == -1 for k in keep_m) and not any(tog_m) and all(m and m & (m - 1) == 0 for m in set_m)
+        unit = (
+            all(k == -1 for k in keep_m)
+            and not any(tog_m)
+            and all(m and m & (m - 1) == 0 for m in set_m)
+        )
         by_bit: dict[int, list[int]] = {}
         if unit:
             for a, m in enumerate(set_m):
@@ -124,7 +137,9 @@ class RrtPlanner:
                         cands.extend(acts)
                     want_on ^= low
                 if not cands:  # no known effect gets closer; the no-change actions are the best
-                    cands = [a for a in range(n) if s & set_m[a] or not tmask & set_m[a]] or list(range(n))
+                    cands = [a for a in range(n) if s & set_m[a] or not tmask & set_m[a]] or list(
+                        range(n)
+                    )
             else:
                 best = None
                 cands = []
@@ -171,6 +186,7 @@ class RrtPlanner:
 def _factory(nodes: int):  # noqa: ANN202
     def make() -> RrtPlanner:
         return RrtPlanner(RrtConfig(nodes=nodes), name=f"rrt{nodes}")
+
     return make
 
 

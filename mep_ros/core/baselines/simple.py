@@ -1,4 +1,5 @@
-"""The two reference planners of the table: the oracle (floor on steps) and random (floor on success).
+"""The two reference planners of the table: the oracle (floor on steps) and random (floor on
+success).
 
 - ``oracle`` (ours): knows the true conditions; follows :class:`~mep_ros.core.oracle.OraclePolicy`
   (a shortest noise-free plan, re-planned whenever noise moved the state off the plan).

@@ -2,8 +2,8 @@
 
 Public API (the contract the ROS skill server and the experiment harness code against):
 :class:`MepConfig` (default: ``mep_plus``), :data:`VARIANTS` (name -> config), :class:`MepAgent`,
-:class:`ExecutionResult`, :class:`TrainReport`, :class:`PursuitResult`, :class:`Proposal` (:mod:`.results`),
-the training callbacks (:mod:`.callbacks`), :func:`save_library`,
+:class:`ExecutionResult`, :class:`TrainReport`, :class:`PursuitResult`, :class:`Proposal`
+(:mod:`.results`), the training callbacks (:mod:`.callbacks`), :func:`save_library`,
 :func:`load_library`, :func:`ucb_score`, the success models, and the introspection helpers
 :func:`format_tree`, :func:`to_dot`, :func:`render`.
 

@@ -1,4 +1,5 @@
-"""The MEP agent: the public facade over skills, arms and learned preconditions, and hierarchical skill execution.
+"""The MEP agent: the public facade over skills, arms and learned preconditions, and hierarchical
+skill execution.
 
 :class:`MepAgent` executes skills hierarchically against a :class:`~mep_ros.core.port.WorldPort`
 (in process or behind ROS services). The mechanisms live in their own modules and take what they
@@ -52,15 +53,23 @@ class MepAgent:
     Not thread-safe; callers serialise access.
     """
 
-    def __init__(self, interface: WorldInterface, config: MepConfig | None = None, seed: int = 0) -> None:
+    def __init__(
+        self, interface: WorldInterface, config: MepConfig | None = None, seed: int = 0
+    ) -> None:
         if not isinstance(interface, WorldInterface):
-            raise ConfigError(f"MepAgent: interface must be a WorldInterface, got {type(interface).__name__}")
+            raise ConfigError(
+                f"MepAgent: interface must be a WorldInterface, got {type(interface).__name__}"
+            )
         self.interface = interface
         self.config = config if config is not None else MepConfig()
         if not isinstance(self.config, MepConfig):
-            raise ConfigError(f"MepAgent: config must be a MepConfig, got {type(self.config).__name__}")
+            raise ConfigError(
+                f"MepAgent: config must be a MepConfig, got {type(self.config).__name__}"
+            )
         self.seed = int(seed)
-        self._rng = random.Random(self.seed)  # one generator, shared by every mechanism: reseeded in place
+        self._rng = random.Random(
+            self.seed
+        )  # one generator, shared by every mechanism: reseeded in place
         self.n_features = interface.n_features
         self.n_actions = interface.n_actions
         self.skills: dict[Effect, Skill] = {}
@@ -81,23 +90,56 @@ class MepAgent:
                 if (a,) not in sk.arms:
                     sk.arms[(a,)] = ArmStats((a,), initial=True)
                     sk.version += 1
-        self.preconditions = Preconditions(interface.effects, self.n_features, self.config.condition_noise,
-                                           consumed_prior=self.config.consumed_prior,
-                                           monotone=self.config.skip_covered,
-                                           reachable_ties=self.config.reachable_ties)
+        self.preconditions = Preconditions(
+            interface.effects,
+            self.n_features,
+            self.config.condition_noise,
+            consumed_prior=self.config.consumed_prior,
+            monotone=self.config.skip_covered,
+            reachable_ties=self.config.reachable_ties,
+        )
         #: per unit effect, the actions whose known effect sets it
         self.producers = producers
-        self.repairer = Repairer(self.preconditions, producers, interface.effects, self.config.max_depth)
+        self.repairer = Repairer(
+            self.preconditions, producers, interface.effects, self.config.max_depth
+        )
         #: the arm decision (execute and propose)
-        self.selector = Selector(self.config, self._rng, self.memory, self.preconditions, self.repairer, self.skills,
-                                 self.arm_names)
+        self.selector = Selector(
+            self.config,
+            self._rng,
+            self.memory,
+            self.preconditions,
+            self.repairer,
+            self.skills,
+            self.arm_names,
+        )
         #: trace mining and each skill's arms
-        self.arms = ArmBook(self.config, self._rng, self.memory, self.preconditions, self.selector, self.skills,
-                            self.skill, interface.effects, self.emit)
+        self.arms = ArmBook(
+            self.config,
+            self._rng,
+            self.memory,
+            self.preconditions,
+            self.selector,
+            self.skills,
+            self.skill,
+            interface.effects,
+            self.emit,
+        )
         #: what training and goal pursuit use, by name
-        self.parts = LearnerParts(self.config, interface, self._rng, self.skills, self.skill, self.preconditions,
-                                  producers, self.memory.known, self.arms, self.act, self.run_skill,
-                                  self.action_model)
+        self.parts = LearnerParts(
+            self.config,
+            interface,
+            self._rng,
+            self.skills,
+            self.skill,
+            self.preconditions,
+            producers,
+            self.memory.known,
+            self.arms,
+            self.act,
+            self.run_skill,
+            self.action_model,
+        )
 
     # ------------------------------------------------------------------ names
     def skill_names(self) -> list[str]:
@@ -109,7 +151,9 @@ class MepAgent:
         if feature not in self.interface.features:
             raise UnknownNameError(f"world {self.interface.name!r} has no feature {feature!r}")
         if value not in (0, 1):
-            raise ConfigError(f"skill_for({feature!r}, {value!r}): features are binary, expected 0 or 1")
+            raise ConfigError(
+                f"skill_for({feature!r}, {value!r}): features are binary, expected 0 or 1"
+            )
         return skill_name(feature, int(value))
 
     def effect_of(self, skill: str) -> Effect:
@@ -117,7 +161,8 @@ class MepAgent:
         eff = self._by_name.get(skill)
         if eff is None or eff not in self.skills:
             raise UnknownNameError(
-                f"unknown skill {skill!r}; skills: {', '.join(self.skill_names()) or '(none)'}")
+                f"unknown skill {skill!r}; skills: {', '.join(self.skill_names()) or '(none)'}"
+            )
         return eff
 
     def element_name(self, element: int) -> str:
@@ -175,9 +220,13 @@ class MepAgent:
         if self.config.learn_primitives:
             self.arms.learn_primitive(a, before, ctx.state, own)
         if ctx.on_step is not None:
-            ctx.on_step(ctx.steps, a, ctx.top_arm, ctx.top_element or self.interface.actions[a], ctx.state)
+            ctx.on_step(
+                ctx.steps, a, ctx.top_arm, ctx.top_element or self.interface.actions[a], ctx.state
+            )
 
-    def run_skill(self, eff: Effect, ctx: Ctx, depth: int, stack: list[Effect]) -> tuple[bool, Arm | None]:
+    def run_skill(
+        self, eff: Effect, ctx: Ctx, depth: int, stack: list[Effect]
+    ) -> tuple[bool, Arm | None]:
         """Execute the skill of ``eff`` from ``ctx.state``; returns (success, arm run)."""
         s0 = ctx.state
         if holds(s0, eff):
@@ -186,7 +235,9 @@ class MepAgent:
         if sk is None:
             return False, None
         cfg = self.config
-        choice = self.selector.select(sk, s0, ctx.greedy, stack, prefer=ctx.prefer if depth == 0 else None)
+        choice = self.selector.select(
+            sk, s0, ctx.greedy, stack, prefer=ctx.prefer if depth == 0 else None
+        )
         arm = choice.arm
         if arm is None:
             return False, None
@@ -234,20 +285,36 @@ class MepAgent:
         success = holds(ctx.state, eff)
         self.arms.update(sk, arm, s0, success, ctx.steps - n0)
         if self._listeners:
-            self.emit("skill_executed", sk, arm, success=success, depth=depth, start_state=s0, end_state=ctx.state)
+            self.emit(
+                "skill_executed",
+                sk,
+                arm,
+                success=success,
+                depth=depth,
+                start_state=s0,
+                end_state=ctx.state,
+            )
         return success, arm
 
-    def execute(self, skill: str, port: WorldPort, budget: int, cancel: Cancel = None, greedy: bool = False,
-                on_step: StepCallback = None, prefer: int | None = None) -> ExecutionResult:
+    def execute(
+        self,
+        skill: str,
+        port: WorldPort,
+        budget: int,
+        cancel: Cancel = None,
+        greedy: bool = False,
+        on_step: StepCallback = None,
+        prefer: int | None = None,
+    ) -> ExecutionResult:
         """Execute skill ``skill`` from the port's current state within ``budget`` primitive steps.
 
         Success means the skill's effect holds at the end and did not at the start (or already
         held: then nothing runs and the result is a success with zero steps). ``cancel()`` is
         polled between primitive steps; ``on_step(steps_done, action, arm, element, state)`` is
         called after each primitive step (``arm``: the top-level arm's element names, ``element``:
-        its element now running). Never more than ``budget`` steps are taken. ``prefer``: the primitive a
-        goal plan chose (:mod:`mep_ros.core.model_plan`), run when its learned condition holds. Raises
-        :class:`UnknownNameError` for an unknown skill.
+        its element now running). Never more than ``budget`` steps are taken. ``prefer``: the
+        primitive a goal plan chose (:mod:`mep_ros.core.model_plan`), run when its learned condition
+        holds. Raises :class:`UnknownNameError` for an unknown skill.
         """
         eff = self.effect_of(skill)
         if isinstance(budget, bool) or not isinstance(budget, int) or budget < 0:
@@ -272,7 +339,8 @@ class MepAgent:
         return ExecutionResult(skill, ok, ctx.steps, s0, ctx.state, names, msg)
 
     def propose(self, skill: str, state: int, greedy: bool = False) -> Proposal:
-        """The arm ``execute(skill, ..., greedy=greedy)`` would run first at ``state``, why, and every arm's score.
+        """The arm ``execute(skill, ..., greedy=greedy)`` would run first at ``state``, why, and
+        every arm's score.
 
         The decision is :meth:`~mep_ros.core.learner.selection.Selector.select`, the same one
         execute uses, run with the agent's random generator restored afterwards, so nothing
@@ -303,9 +371,12 @@ class MepAgent:
         return Proposal(skill, state, here, table, names, choice.reason, float(p))
 
     def observe(self, s: int, a: int, s2: int) -> None:
-        """Learn from a primitive transition someone else caused (windows of that stream, conditions)."""
+        """Learn from a primitive transition someone else caused (windows of that stream,
+        conditions)."""
         if not isinstance(a, int) or not 0 <= a < self.n_actions:
-            raise UnknownNameError(f"observe: no action index {a!r} in world {self.interface.name!r}")
+            raise UnknownNameError(
+                f"observe: no action index {a!r} in world {self.interface.name!r}"
+            )
         tr = self._obs_trace
         if tr and tr[-1].after != s:
             tr.clear()
@@ -317,10 +388,19 @@ class MepAgent:
         return self.selector.probabilities(sk, state)
 
     # ------------------------------------------------------------------ training and evaluation
-    def train(self, port: WorldPort, steps: int | None = None, progress: Callable[[int, int], None] | None = None,
-              cancel: Cancel = None, until_learned: bool | None = None, *, max_seconds: float | None = None,
-              callback: Callbacks = None) -> TrainReport:
-        """Explore for ``steps`` primitive steps (default ``config.train_steps``), learning arms and conditions.
+    def train(
+        self,
+        port: WorldPort,
+        steps: int | None = None,
+        progress: Callable[[int, int], None] | None = None,
+        cancel: Cancel = None,
+        until_learned: bool | None = None,
+        *,
+        max_seconds: float | None = None,
+        callback: Callbacks = None,
+    ) -> TrainReport:
+        """Explore for ``steps`` primitive steps (default ``config.train_steps``), learning arms and
+        conditions.
 
         At each top-level decision: with probability ``p_random`` a uniformly random primitive
         action, else the skill of a uniformly chosen effect that does not hold. The top-level
@@ -330,66 +410,121 @@ class MepAgent:
         is then the hard cap; ``max_seconds`` is a wall-time budget. ``callback``: one
         :class:`~.callbacks.TrainCallback` or a list, called as training goes (progress, autosave);
         ``progress(done, budget)``: the same as a plain function (transitional, as ``callback``).
-        ``cancel()`` is polled between steps. Returns a :class:`~.results.TrainReport` (``stop``: why
-        it ended: ``budget``, ``learned``, ``time`` or ``cancelled``).
+        ``cancel()`` is polled between steps. Returns a :class:`~.results.TrainReport` (``stop``:
+        why it ended: ``budget``, ``learned``, ``time`` or ``cancelled``).
         """
         if progress is not None:
             callback = [as_callback(callback), as_callback(progress)]
-        return _training.train(port, self.parts, steps, until_learned=until_learned, max_seconds=max_seconds,
-                               cancel=cancel, callback=callback)
+        return _training.train(
+            port,
+            self.parts,
+            steps,
+            until_learned=until_learned,
+            max_seconds=max_seconds,
+            cancel=cancel,
+            callback=callback,
+        )
 
-    def pursue(self, goal: Mapping[str, int], port: WorldPort, max_steps: int, cancel: Cancel = None,
-               greedy: bool | None = None) -> PursuitResult:
-        """Reach ``goal`` (feature -> 0/1) by executing its features' skills until it holds or the budget is spent
-        (a :class:`~.results.PursuitResult`: success, steps, skills called, actions taken, why it ended)."""
+    def pursue(
+        self,
+        goal: Mapping[str, int],
+        port: WorldPort,
+        max_steps: int,
+        cancel: Cancel = None,
+        greedy: bool | None = None,
+    ) -> PursuitResult:
+        """Reach ``goal`` (feature -> 0/1) by executing its features' skills until it holds or the
+        budget is spent (a :class:`~.results.PursuitResult`: success, steps, skills called, actions
+        taken, why it ended)."""
         return _evaluation.pursue(goal, port, max_steps, self.parts, cancel=cancel, greedy=greedy)
 
     def action_model(self) -> ActionModel | None:
-        """The learned model a goal is planned over (known effects, learned conditions); ``None`` without
-        learned conditions or with ``plan_goals`` off."""
+        """The learned model a goal is planned over (known effects, learned conditions); ``None``
+        without learned conditions or with ``plan_goals`` off."""
         if not (self.config.conditions and self.config.plan_goals):
             return None
         return _training.learned_model(self.preconditions, self.interface, self.config.plan_support)
 
     # ------------------------------------------------------------------ summaries
     def conditions(self) -> list[dict[str, Any]]:
-        """Per primitive action: its learned condition (form, literals as [feature, value]) and its support."""
+        """Per primitive action: its learned condition (form, literals as [feature, value]) and its
+        support."""
         feats = self.interface.features
         out = []
         for a, name in enumerate(self.interface.actions):
             c = self.preconditions.condition(a)
-            out.append({"action": name, "form": c.form, "literals": [[feats[f], v] for f, v in c.literals],
-                        "successes": c.successes, "failures": c.failures, "errors": c.errors})
+            out.append(
+                {
+                    "action": name,
+                    "form": c.form,
+                    "literals": [[feats[f], v] for f, v in c.literals],
+                    "successes": c.successes,
+                    "failures": c.failures,
+                    "errors": c.errors,
+                }
+            )
         return out
 
     def snapshot(self) -> dict[str, Any]:
-        """A JSON-able summary: skills, their arms with n_s/n_t/length, learned conditions, totals."""
+        """A JSON-able summary: skills, their arms with n_s/n_t/length, learned conditions,
+        totals."""
         skills = []
         for sk in self.skills.values():
-            skills.append({
-                "skill": sk.name, "feature": self.interface.features[sk.effect[0]], "value": sk.effect[1],
-                "attempts": sk.attempts, "successes": sk.successes, "retired": len(sk.retired),
-                "arms": [{"arm": self.arm_names(st.arm), "n_s": st.n_s, "n_t": st.n_t, "length": len(st.arm),
-                          "initial": st.initial, "model": type(st.model).__name__ if st.model is not None else "counts"}
-                         for st in sk.arms.values()],
-            })
-        return {"world": self.interface.name, "skills": skills, "conditions": self.conditions(),
-                "totals": {"skills": len(self.skills), "arms": sum(len(s.arms) for s in self.skills.values()),
-                           "retired": sum(len(s.retired) for s in self.skills.values()),
-                           "steps": self.total_steps}}
+            skills.append(
+                {
+                    "skill": sk.name,
+                    "feature": self.interface.features[sk.effect[0]],
+                    "value": sk.effect[1],
+                    "attempts": sk.attempts,
+                    "successes": sk.successes,
+                    "retired": len(sk.retired),
+                    "arms": [
+                        {
+                            "arm": self.arm_names(st.arm),
+                            "n_s": st.n_s,
+                            "n_t": st.n_t,
+                            "length": len(st.arm),
+                            "initial": st.initial,
+                            "model": type(st.model).__name__ if st.model is not None else "counts",
+                        }
+                        for st in sk.arms.values()
+                    ],
+                }
+            )
+        return {
+            "world": self.interface.name,
+            "skills": skills,
+            "conditions": self.conditions(),
+            "totals": {
+                "skills": len(self.skills),
+                "arms": sum(len(s.arms) for s in self.skills.values()),
+                "retired": sum(len(s.retired) for s in self.skills.values()),
+                "steps": self.total_steps,
+            },
+        }
 
     def to_dict(self) -> dict[str, Any]:
         """The whole learned library as JSON-able data (see :mod:`mep_ros.core.learner.library`)."""
         m = self.memory
         return _library.library_to_dict(
-            interface=self.interface, config=self.config, seed=self.seed, rng=self._rng, recent=m.recent,
-            recent_pos=m.pos, total_steps=self.total_steps, skills=self.skills, conditions=self.preconditions,
-            noisy=m.noisy, arm_names=self.arm_names)
+            interface=self.interface,
+            config=self.config,
+            seed=self.seed,
+            rng=self._rng,
+            recent=m.recent,
+            recent_pos=m.pos,
+            total_steps=self.total_steps,
+            skills=self.skills,
+            conditions=self.preconditions,
+            noisy=m.noisy,
+            arm_names=self.arm_names,
+        )
 
     @classmethod
     def from_dict(cls, d: Any, interface: WorldInterface) -> MepAgent:
-        """Rebuild an agent from :meth:`to_dict` output, every field checked first (raises :class:`LibraryError`
-        naming the field; see :func:`~mep_ros.core.learner.library.read_library`)."""
+        """Rebuild an agent from :meth:`to_dict` output, every field checked first (raises
+        :class:`LibraryError` naming the field; see
+        :func:`~mep_ros.core.learner.library.read_library`)."""
         lib = _library.read_library(d, interface)
         agent = cls(interface, lib.config, lib.seed)
         agent._rng.setstate(lib.rng_state)

@@ -1,4 +1,5 @@
-"""Trace mining and arm bookkeeping: arms cut from trace windows, added, evicted, updated and retired.
+"""Trace mining and arm bookkeeping: arms cut from trace windows, added, evicted, updated and
+retired.
 
 :class:`ArmBook` takes what it reads and writes by name (config, generator, memory, conditions,
 selector, skills, the skill factory, known effects, the event sink), never the agent.
@@ -55,9 +56,18 @@ class ArmBook:
         emit: the event sink (arm_created, arm_retired).
     """
 
-    def __init__(self, config: MepConfig, rng: random.Random, memory: StateMemory, conditions: Preconditions,
-                 selector: Selector, skills: dict[Effect, Skill], skill: Callable[[Effect], Skill],
-                 effects: Sequence[Sequence[tuple[int, int]]], emit: Emit) -> None:
+    def __init__(
+        self,
+        config: MepConfig,
+        rng: random.Random,
+        memory: StateMemory,
+        conditions: Preconditions,
+        selector: Selector,
+        skills: dict[Effect, Skill],
+        skill: Callable[[Effect], Skill],
+        effects: Sequence[Sequence[tuple[int, int]]],
+        emit: Emit,
+    ) -> None:
         self.config = config
         self.rng = rng
         self.memory = memory
@@ -109,7 +119,11 @@ class ArmBook:
         st.cost += steps
         if success or st.n_t < cfg.min_tries or (cfg.keep_initial_arms and st.initial):
             return
-        if cfg.protect_repairs and st.built is not None and self.conditions.key(st.built[0]) == st.built:
+        if (
+            cfg.protect_repairs
+            and st.built is not None
+            and self.conditions.key(st.built[0]) == st.built
+        ):
             return
         if self.selector.marginal(sk, st) < cfg.delta:
             del sk.arms[arm]
@@ -118,14 +132,17 @@ class ArmBook:
             self.emit("arm_retired", sk, arm, reason="delta")
 
     def element_ok(self, step: Step) -> bool:
-        """Whether a trace element did what it is for (primitive: a known effect happened; skill: its effect)."""
+        """Whether a trace element did what it is for (primitive: a known effect happened; skill:
+        its effect)."""
         el = step.element
         if el >= 0:
             return bool(self.memory.explained(el, step.before, step.after))
         eff = element_effect(el)
         return holds(step.after, eff) and not holds(step.before, eff)
 
-    def extend(self, trace: list[Step], step: Step, exclude: tuple[Effect, Arm] | None, cap: bool) -> None:
+    def extend(
+        self, trace: list[Step], step: Step, exclude: tuple[Effect, Arm] | None, cap: bool
+    ) -> None:
         """Append ``step`` to ``trace`` and create arms from the windows ending at it."""
         cfg = self.config
         if cfg.clean_traces and not self.element_ok(step):
@@ -200,7 +217,8 @@ class ArmBook:
             self.emit("arm_created", sk, arm, state=state)
 
     def learn_primitive(self, a: int, before: int, after: int, own: Effect | None) -> None:
-        """Record primitive ``a`` run from ``before`` as a try of arm ``(a,)`` of each skill of its known effects.
+        """Record primitive ``a`` run from ``before`` as a try of arm ``(a,)`` of each skill of its
+        known effects.
 
         ``own`` is the skill whose selected arm is exactly ``(a,)``: its execution is recorded by
         :func:`update`, so it is skipped here.

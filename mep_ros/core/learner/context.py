@@ -1,5 +1,6 @@
-"""One skill execution's running state (:class:`Ctx`), the callback types around it, and the learner's
-parts the loops use (:class:`LearnerParts`), shared by the agent, training and goal pursuit."""
+"""One skill execution's running state (:class:`Ctx`), the callback types around it, and the
+learner's parts the loops use (:class:`LearnerParts`), shared by the agent, training and goal
+pursuit."""
 
 from __future__ import annotations
 
@@ -18,12 +19,14 @@ if TYPE_CHECKING:
     from .preconditions import Preconditions
 
 Cancel = Callable[[], bool] | None
-#: ``on_step(steps_done, action, top_arm, element, state)`` after every primitive step of an execution
+#: ``on_step(steps_done, action, top_arm, element, state)`` after every primitive step of an
+#: execution
 StepCallback = Callable[[int, int, tuple, str, int], None] | None
 
 
 class Ctx:
-    """One execution's running state: the port, the current state, the step budget, cancel, progress callback."""
+    """One execution's running state: the port, the current state, the step budget, cancel, progress
+    callback."""
 
     __slots__ = (
         "cancel",
@@ -39,8 +42,15 @@ class Ctx:
         "top_element",
     )
 
-    def __init__(self, port: WorldPort, state: int, limit: int, cancel: Cancel, greedy: bool,
-                 on_step: StepCallback = None) -> None:
+    def __init__(
+        self,
+        port: WorldPort,
+        state: int,
+        limit: int,
+        cancel: Cancel,
+        greedy: bool,
+        on_step: StepCallback = None,
+    ) -> None:
         self.port = port
         self.state = state
         self.steps = 0
@@ -64,13 +74,15 @@ class Ctx:
 
 #: ``act(ctx, action)``: take a primitive through ``ctx``'s port and learn from the transition
 Act = Callable[[Ctx, int], None]
-#: ``run_skill(effect, ctx, depth, stack) -> (success, arm run)``: execute a skill hierarchically from ``ctx.state``
+#: ``run_skill(effect, ctx, depth, stack) -> (success, arm run)``: execute a skill hierarchically
+#: from ``ctx.state``
 RunSkill = Callable[[Effect, Ctx, int, list[Effect]], tuple[bool, Arm | None]]
 
 
 @dataclass(frozen=True)
 class LearnerParts:
-    """What the training loop and goal pursuit use of a learner, by name (never the agent itself)."""
+    """What the training loop and goal pursuit use of a learner, by name (never the agent
+    itself)."""
 
     #: the learner's settings
     config: MepConfig

@@ -1,4 +1,5 @@
-"""Evaluation: pursue a goal by executing its unmet features' skills until it holds or the budget is spent.
+"""Evaluation: pursue a goal by executing its unmet features' skills until it holds or the budget is
+spent.
 
 The loop is :func:`mep_ros.core.goal_loop.pursue_goal` (shared with the goal executor node); this
 module gives it the learner's skill execution and its limit ``max_idle``; the frontier test of a
@@ -39,8 +40,12 @@ class _Recorder:
 
 
 #: the result's message for each reason the goal loop ended
-_MESSAGES = {"reached": "goal reached", "budget": "step budget spent", "cancelled": "cancelled",
-             "idle": "no arm makes progress"}
+_MESSAGES = {
+    "reached": "goal reached",
+    "budget": "step budget spent",
+    "cancelled": "cancelled",
+    "idle": "no arm makes progress",
+}
 
 
 def goal_effects(interface: WorldInterface, goal: Mapping[str, int]) -> list[Effect]:
@@ -57,14 +62,27 @@ def goal_effects(interface: WorldInterface, goal: Mapping[str, int]) -> list[Eff
     return effs
 
 
-def pursue(goal: Mapping[str, int], port: WorldPort, max_steps: int, parts: LearnerParts, *, cancel: Cancel = None,
-           greedy: bool | None = None) -> PursuitResult:
-    """See :meth:`MepAgent.pursue`. ``parts``: the learner's settings, world interface, skill factory (a goal
-    literal's skill is created if missing), arm book (the top-level trace's windows), how to execute a skill,
-    and the learned model to plan the next literal over (``model()``, asked before every call: it learns as it
-    goes; ``None``: goal order)."""
-    config, interface, skill, arms, run_skill, model = (parts.config, parts.interface, parts.skill, parts.arms,
-                                                        parts.run_skill, parts.model)
+def pursue(
+    goal: Mapping[str, int],
+    port: WorldPort,
+    max_steps: int,
+    parts: LearnerParts,
+    *,
+    cancel: Cancel = None,
+    greedy: bool | None = None,
+) -> PursuitResult:
+    """See :meth:`MepAgent.pursue`. ``parts``: the learner's settings, world interface, skill
+    factory (a goal literal's skill is created if missing), arm book (the top-level trace's
+    windows), how to execute a skill, and the learned model to plan the next literal over
+    (``model()``, asked before every call: it learns as it goes; ``None``: goal order)."""
+    config, interface, skill, arms, run_skill, model = (
+        parts.config,
+        parts.interface,
+        parts.skill,
+        parts.arms,
+        parts.run_skill,
+        parts.model,
+    )
     effs = goal_effects(interface, goal)
     greedy = config.greedy_eval if greedy is None else greedy
     rec = _Recorder(port, interface.actions)
@@ -75,7 +93,9 @@ def pursue(goal: Mapping[str, int], port: WorldPort, max_steps: int, parts: Lear
     def stopped(run: GoalRun) -> str | None:
         return ("cancelled" if ctx.cancelled else "budget") if ctx.stopped() else None
 
-    failed: list[tuple[int, int]] = []  # (planned action, state) of calls that took no step toward it
+    failed: list[
+        tuple[int, int]
+    ] = []  # (planned action, state) of calls that took no step toward it
 
     def choose(unmet: list[Effect], run: GoalRun) -> tuple[Effect, int] | None:
         m = model()
@@ -93,7 +113,16 @@ def pursue(goal: Mapping[str, int], port: WorldPort, max_steps: int, parts: Lear
             arms.extend(top, Step(skill_element(eff), before, ctx.state, inner), None, True)
         return Attempt(ctx.state, ctx.steps - n0, ok)
 
-    run = pursue_goal(effs, ctx.state, attempt, stopped=stopped, max_idle=config.max_idle, choose=choose)
+    run = pursue_goal(
+        effs, ctx.state, attempt, stopped=stopped, max_idle=config.max_idle, choose=choose
+    )
     success = all(holds(ctx.state, e) for e in effs)
-    return PursuitResult(success=success, steps=ctx.steps, skills=called, actions=rec.actions,
-                         cancelled=ctx.cancelled, message=_MESSAGES[run.stop], end_state=ctx.state)
+    return PursuitResult(
+        success=success,
+        steps=ctx.steps,
+        skills=called,
+        actions=rec.actions,
+        cancelled=ctx.cancelled,
+        message=_MESSAGES[run.stop],
+        end_state=ctx.state,
+    )

@@ -3,12 +3,14 @@
 A library holds the world signature (name, features, actions, known effects), the learner
 config, the agent's seed and generator state, and per skill its arms with N_t, N_s, datasets and
 fitted success models, so that a loaded library selects the same arms as the saved agent would.
-:func:`library_to_dict` writes the learner's parts (named inputs, not the agent); :func:`read_library`
-refuses hand-broken, other-version and other-world data with :class:`~mep_ros.core.errors.LibraryError`:
-every field is checked against the world and the config (:mod:`.library_check`) before anything is
-built, and the error names the field. :meth:`MepAgent.to_dict` and :meth:`MepAgent.from_dict` use them.
+:func:`library_to_dict` writes the learner's parts (named inputs, not the agent);
+:func:`read_library` refuses hand-broken, other-version and other-world data with
+:class:`~mep_ros.core.errors.LibraryError`: every field is checked against the world and the config
+(:mod:`.library_check`) before anything is built, and the error names the field.
+:meth:`MepAgent.to_dict` and :meth:`MepAgent.from_dict` use them.
 
-Reading and writing the files: :mod:`.library_files`; trees and pictures of a library: :mod:`.library_views`.
+Reading and writing the files: :mod:`.library_files`; trees and pictures of a library:
+:mod:`.library_views`.
 """
 
 from __future__ import annotations
@@ -34,39 +36,77 @@ VERSION = 1
 
 def world_signature(interface: WorldInterface) -> dict[str, Any]:
     """What a library must agree on with the world it is loaded for."""
-    return {"name": interface.name, "features": list(interface.features), "actions": list(interface.actions),
-            "effects": [[list(e) for e in effs] for effs in interface.effects]}
+    return {
+        "name": interface.name,
+        "features": list(interface.features),
+        "actions": list(interface.actions),
+        "effects": [[list(e) for e in effs] for effs in interface.effects],
+    }
 
 
-def library_to_dict(*, interface: WorldInterface, config: MepConfig, seed: int, rng: random.Random,
-                    recent: Sequence[int], recent_pos: int, total_steps: int, skills: Mapping[Effect, Skill],
-                    conditions: Preconditions, noisy: int, arm_names: Callable[[Arm], list[str]]) -> dict[str, Any]:
-    """A JSON-able dict of a whole learner (see module docstring): its world, settings, seed and generator
-    state, remembered states, step count, skills, learned conditions and noisy features."""
+def library_to_dict(
+    *,
+    interface: WorldInterface,
+    config: MepConfig,
+    seed: int,
+    rng: random.Random,
+    recent: Sequence[int],
+    recent_pos: int,
+    total_steps: int,
+    skills: Mapping[Effect, Skill],
+    conditions: Preconditions,
+    noisy: int,
+    arm_names: Callable[[Arm], list[str]],
+) -> dict[str, Any]:
+    """A JSON-able dict of a whole learner (see module docstring): its world, settings, seed and
+    generator state, remembered states, step count, skills, learned conditions and noisy
+    features."""
     out = []
     for sk in skills.values():
         arms = []
         for st in sk.arms.values():
-            arms.append({
-                "elements": arm_names(st.arm), "initial": st.initial, "n_t": st.n_t, "n_s": st.n_s,
-                "states": [str(s) for s in st.states], "labels": list(st.labels), "seen": st.seen,
-                "fit_seen": st.fit_seen, "model": st.model.to_dict() if st.model is not None else None,
-                "n_exec": st.n_exec, "cost": st.cost,
-                "built": None if st.built is None else [st.built[0], st.built[1], [list(x) for x in st.built[2]]],
-            })
-        out.append({
-            "skill": sk.name, "feature": interface.features[sk.effect[0]], "value": sk.effect[1],
-            "attempts": sk.attempts, "successes": sk.successes,
-            "retired": [arm_names(a) for a in sk.retired], "arms": arms,
-        })
+            arms.append(
+                {
+                    "elements": arm_names(st.arm),
+                    "initial": st.initial,
+                    "n_t": st.n_t,
+                    "n_s": st.n_s,
+                    "states": [str(s) for s in st.states],
+                    "labels": list(st.labels),
+                    "seen": st.seen,
+                    "fit_seen": st.fit_seen,
+                    "model": st.model.to_dict() if st.model is not None else None,
+                    "n_exec": st.n_exec,
+                    "cost": st.cost,
+                    "built": None
+                    if st.built is None
+                    else [st.built[0], st.built[1], [list(x) for x in st.built[2]]],
+                }
+            )
+        out.append(
+            {
+                "skill": sk.name,
+                "feature": interface.features[sk.effect[0]],
+                "value": sk.effect[1],
+                "attempts": sk.attempts,
+                "successes": sk.successes,
+                "retired": [arm_names(a) for a in sk.retired],
+                "arms": arms,
+            }
+        )
     conditions.refresh()  # the loaded agent fits on the same samples: make this one's fits current
     version, internal, gauss = rng.getstate()
     return {
-        "format": FORMAT, "version": VERSION, "world": world_signature(interface),
-        "config": config.to_dict(), "seed": seed,
+        "format": FORMAT,
+        "version": VERSION,
+        "world": world_signature(interface),
+        "config": config.to_dict(),
+        "seed": seed,
         "rng_state": {"version": version, "internal": list(internal), "gauss": gauss},
-        "recent_states": [str(s) for s in recent], "recent_pos": recent_pos,
-        "total_steps": total_steps, "skills": out,
+        "recent_states": [str(s) for s in recent],
+        "recent_pos": recent_pos,
+        "total_steps": total_steps,
+        "skills": out,
         "conditions": conditions.to_list(),
         "noisy": str(noisy),
     }
@@ -74,7 +114,8 @@ def library_to_dict(*, interface: WorldInterface, config: MepConfig, seed: int, 
 
 @dataclass(frozen=True)
 class Library:
-    """A checked library's content, ready to be taken by a new learner (see :meth:`MepAgent.from_dict`)."""
+    """A checked library's content, ready to be taken by a new learner (see
+    :meth:`MepAgent.from_dict`)."""
 
     config: MepConfig
     seed: int
@@ -84,19 +125,40 @@ class Library:
     total_steps: int
     noisy: int
     skills: list[Skill]
-    #: per action, its evidence rows ``[state as str, successes, failures]``; ``None``: the file has none
+    #: per action, its evidence rows ``[state as str, successes, failures]``; ``None``: the file has
+    #: none
     conditions: list[list[list]] | None
 
 
-_TOP = ("format", "version", "world", "config", "seed", "rng_state", "recent_states", "recent_pos", "total_steps",
-        "skills")
+_TOP = (
+    "format",
+    "version",
+    "world",
+    "config",
+    "seed",
+    "rng_state",
+    "recent_states",
+    "recent_pos",
+    "total_steps",
+    "skills",
+)
 _SKILL = ("skill", "feature", "value", "attempts", "successes", "retired", "arms")
 _ARM = ("elements", "initial", "n_t", "n_s", "states", "labels", "seen", "fit_seen")
-_MODEL = {"svm": ("kind", "C", "d", "constant", "gamma", "sv", "coef", "intercept", "a", "b"),
-          "logistic": ("kind", "C", "d", "constant", "coef", "intercept"), "beta": ("kind", "d", "p")}
+_MODEL = {
+    "svm": ("kind", "C", "d", "constant", "gamma", "sv", "coef", "intercept", "a", "b"),
+    "logistic": ("kind", "C", "d", "constant", "coef", "intercept"),
+    "beta": ("kind", "d", "p"),
+}
 #: Size limits of a loaded library's config (the config itself allows more; a library file may not).
-CONFIG_CAPS = {"dataset_cap": 1 << 16, "state_memory": 1 << 16, "max_arms": 1 << 12, "max_retired": 1 << 16,
-               "max_arm_length": 256, "repair_max": 256, "max_depth": 256}
+CONFIG_CAPS = {
+    "dataset_cap": 1 << 16,
+    "state_memory": 1 << 16,
+    "max_arms": 1 << 12,
+    "max_retired": 1 << 16,
+    "max_arm_length": 256,
+    "repair_max": 256,
+    "max_depth": 256,
+}
 #: Largest int any other config field may have in a library file.
 CONFIG_INT_MAX = 10**9
 
@@ -174,7 +236,12 @@ def _built(v: Any, where: str, n_features: int, n_actions: int) -> tuple:
     for i, lit in enumerate(chk.seq(b[2], where + "[2]", 2 * n_features)):
         w = f"{where}[2][{i}]"
         pair = chk.seq(lit, w, 2, 2)
-        lits.append((chk.integer(pair[0], w + "[0]", 0, n_features - 1), chk.integer(pair[1], w + "[1]", 0, 1)))
+        lits.append(
+            (
+                chk.integer(pair[0], w + "[0]", 0, n_features - 1),
+                chk.integer(pair[1], w + "[1]", 0, 1),
+            )
+        )
     return (action, form, tuple(lits))
 
 
@@ -183,15 +250,20 @@ def read_library(d: Any, interface: WorldInterface) -> Library:
 
     Every field is checked against ``interface`` and the library's config before anything is built
     (ranges, finite numbers, states within ``0 .. 2**n_features - 1``, model dimensions, dataset and
-    list sizes within the config's caps); a refusal is a :class:`LibraryError` naming the field path.
+    list sizes within the config's caps); a refusal is a :class:`LibraryError` naming the field
+    path.
     """
     if not isinstance(d, Mapping):
         raise LibraryError(f"library: expected a JSON object at the top, got {chk.type_name(d)}")
     if d.get("format") != FORMAT:
-        raise LibraryError(f"library: not a mep_ros skill library (its format field is not {FORMAT!r})")
+        raise LibraryError(
+            f"library: not a mep_ros skill library (its format field is not {FORMAT!r})"
+        )
     if type(d.get("version")) is not int or d["version"] != VERSION:  # not true, not 1.0
-        raise LibraryError(f"library: file version {chk.clip(d.get('version'), 20)} is not supported "
-                           f"(this build reads version {VERSION})")
+        raise LibraryError(
+            f"library: file version {chk.clip(d.get('version'), 20)} is not supported "
+            f"(this build reads version {VERSION})"
+        )
     chk.obj(d, "top", _TOP, ("conditions", "noisy"))
     want = world_signature(interface)
     sig = chk.obj(d["world"], "world", tuple(want))
@@ -199,7 +271,8 @@ def read_library(d: Any, interface: WorldInterface) -> Library:
         if sig[key] != want[key]:
             raise LibraryError(
                 f"library: made for another world: world.{key} differs (library world {chk.clip(sig['name'])}, "
-                f"loading for {interface.name!r})")
+                f"loading for {interface.name!r})"
+            )
     config = _config(d["config"])
     n, n_act = interface.n_features, interface.n_actions
     seed = chk.integer(d["seed"], "seed", -(1 << 63), (1 << 64) - 1)
@@ -220,7 +293,10 @@ def read_library(d: Any, interface: WorldInterface) -> Library:
         arm = []
         for i, e in enumerate(items):
             if not isinstance(e, str) or e not in names:
-                raise chk.fail(f"{where}[{i}]", f"unknown element {chk.clip(e)} (not an action or skill of the world)")
+                raise chk.fail(
+                    f"{where}[{i}]",
+                    f"unknown element {chk.clip(e)} (not an action or skill of the world)",
+                )
             arm.append(names[e])
         return tuple(arm)
 
@@ -243,12 +319,17 @@ def read_library(d: Any, interface: WorldInterface) -> Library:
         seen_effects.add(eff)
         sk = Skill(eff, skill_name(fname, eff[1]))
         if chk.text(sd["skill"], where + ".skill") != sk.name:
-            raise chk.fail(where + ".skill", f"name {chk.clip(sd['skill'])} does not match its effect ({sk.name!r})")
+            raise chk.fail(
+                where + ".skill",
+                f"name {chk.clip(sd['skill'])} does not match its effect ({sk.name!r})",
+            )
         sk.attempts = chk.count(sd["attempts"], where + ".attempts")
         sk.successes = chk.count(sd["successes"], where + ".successes", sk.attempts)
         for j, a in enumerate(chk.seq(sd["retired"], where + ".retired", config.max_retired)):
             sk.retired[arm_of(a, f"{where}.retired[{j}]")] = None
-        for j, av in enumerate(chk.seq(sd["arms"], where + ".arms", config.max_arms + initial_arms.get(eff, 0))):
+        for j, av in enumerate(
+            chk.seq(sd["arms"], where + ".arms", config.max_arms + initial_arms.get(eff, 0))
+        ):
             w2 = f"{where}.arms[{j}]"
             ad = chk.obj(av, w2, _ARM, ("model", "n_exec", "cost", "built"))
             arm = arm_of(ad["elements"], w2 + ".elements")
@@ -258,7 +339,10 @@ def read_library(d: Any, interface: WorldInterface) -> Library:
             st.n_t = chk.count(ad["n_t"], w2 + ".n_t")
             st.n_s = chk.count(ad["n_s"], w2 + ".n_s")
             if st.n_s > st.n_t:
-                raise chk.fail(w2 + ".n_s", f"{st.n_s} is outside 0..{st.n_t} (inconsistent statistics: n_s > n_t)")
+                raise chk.fail(
+                    w2 + ".n_s",
+                    f"{st.n_s} is outside 0..{st.n_t} (inconsistent statistics: n_s > n_t)",
+                )
             st.states = chk.states(ad["states"], w2 + ".states", n, cap)
             st.labels = chk.ints(ad["labels"], w2 + ".labels", 0, 1, len(st.states), len(st.states))
             st.seen = chk.integer(ad["seen"], w2 + ".seen", len(st.states), chk.MAX_COUNT)
@@ -300,15 +384,20 @@ def read_library(d: Any, interface: WorldInterface) -> Library:
 
 
 def interface_from_library(d: Mapping[str, Any]) -> WorldInterface:
-    """A :class:`WorldInterface` rebuilt from a library's world signature (for viewing without the world)."""
+    """A :class:`WorldInterface` rebuilt from a library's world signature (for viewing without the
+    world)."""
     if not isinstance(d, Mapping):
         raise LibraryError(f"library: expected a JSON object at the top, got {chk.type_name(d)}")
     sig = chk.obj(d.get("world"), "world", ("name", "features", "actions", "effects"))
     name = chk.text(sig["name"], "world.name")
-    feats = [chk.text(f, f"world.features[{i}]") for i, f in enumerate(chk.seq(sig["features"], "world.features",
-                                                                             1 << 16, 1))]
-    acts = [chk.text(a, f"world.actions[{i}]") for i, a in enumerate(chk.seq(sig["actions"], "world.actions",
-                                                                           1 << 16))]
+    feats = [
+        chk.text(f, f"world.features[{i}]")
+        for i, f in enumerate(chk.seq(sig["features"], "world.features", 1 << 16, 1))
+    ]
+    acts = [
+        chk.text(a, f"world.actions[{i}]")
+        for i, a in enumerate(chk.seq(sig["actions"], "world.actions", 1 << 16))
+    ]
     if len(set(feats)) != len(feats) or len(set(acts)) != len(acts):
         raise chk.fail("world", "duplicate feature or action names")
     effects = []
@@ -317,7 +406,12 @@ def interface_from_library(d: Mapping[str, Any]) -> WorldInterface:
         for i, e in enumerate(chk.seq(effs, f"world.effects[{a}]", len(feats))):
             w = f"world.effects[{a}][{i}]"
             pair = chk.seq(e, w, 2, 2)
-            row.append((chk.integer(pair[0], w + "[0]", 0, len(feats) - 1), chk.integer(pair[1], w + "[1]", 0, 1)))
+            row.append(
+                (
+                    chk.integer(pair[0], w + "[0]", 0, len(feats) - 1),
+                    chk.integer(pair[1], w + "[1]", 0, 1),
+                )
+            )
         effects.append(tuple(row))
     return WorldInterface(name, tuple(feats), tuple(acts), tuple(effects), 0)
 

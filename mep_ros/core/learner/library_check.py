@@ -1,4 +1,5 @@
-"""Field checks of a library document: each refusal is a LibraryError naming the field path, never long foreign text."""
+"""Field checks of a library document: each refusal is a LibraryError naming the field path, never
+long foreign text."""
 
 from __future__ import annotations
 
@@ -12,18 +13,30 @@ from ..errors import CLIP, LibraryError, clip
 MAX_COUNT = 10**12
 #: Largest magnitude of a model parameter (finite numbers only).
 MAX_PARAM = 1e9
+
+
 def fail(where: str, what: str) -> LibraryError:
     """The error for field ``where``."""
     return LibraryError(f"library: {where}: {what}")
 
 
 def type_name(v: Any) -> str:
-    return {bool: "a boolean", int: "an integer", float: "a number", str: "a string", list: "a list",
-            dict: "an object", type(None): "null"}.get(type(v), type(v).__name__)
+    return {
+        bool: "a boolean",
+        int: "an integer",
+        float: "a number",
+        str: "a string",
+        list: "a list",
+        dict: "an object",
+        type(None): "null",
+    }.get(type(v), type(v).__name__)
 
 
-def obj(v: Any, where: str, required: Iterable[str], optional: Iterable[str] = ()) -> Mapping[str, Any]:
-    """``v`` as an object with every ``required`` field and nothing outside ``required`` + ``optional``."""
+def obj(
+    v: Any, where: str, required: Iterable[str], optional: Iterable[str] = ()
+) -> Mapping[str, Any]:
+    """``v`` as an object with every ``required`` field and nothing outside ``required`` +
+    ``optional``."""
     if not isinstance(v, Mapping):
         raise fail(where, f"expected an object, got {type_name(v)}")
     req = tuple(required)
@@ -83,8 +96,11 @@ def seq(v: Any, where: str, max_len: int, min_len: int = 0) -> list[Any]:
     return v
 
 
-def ints(v: Any, where: str, lo: int, hi: int, min_len: int = 0, max_len: int = MAX_COUNT) -> list[int]:
-    """A list of ``min_len .. max_len`` ints in ``lo .. hi``, checked in bulk and located on failure."""
+def ints(
+    v: Any, where: str, lo: int, hi: int, min_len: int = 0, max_len: int = MAX_COUNT
+) -> list[int]:
+    """A list of ``min_len .. max_len`` ints in ``lo .. hi``, checked in bulk and located on
+    failure."""
     items = seq(v, where, max_len, min_len)
     if not items or (all(type(x) is int for x in items) and lo <= min(items) and max(items) <= hi):
         return list(items)
@@ -111,7 +127,8 @@ def state(v: Any, where: str, n_features: int) -> int:
 
 
 def states(v: Any, where: str, n_features: int, max_len: int) -> list[int]:
-    """A list of at most ``max_len`` states (see :func:`state`), checked in bulk and located on failure."""
+    """A list of at most ``max_len`` states (see :func:`state`), checked in bulk and located on
+    failure."""
     items = seq(v, where, max_len)
     hi = (1 << n_features) - 1
     width = len(str(hi)) + 2
@@ -119,7 +136,12 @@ def states(v: Any, where: str, n_features: int, max_len: int) -> list[int]:
         if not items:
             return []
         joined = "".join(items)
-        if (min(map(len, items)) >= 1 and max(map(len, items)) <= width and joined.isascii() and joined.isdigit()):
+        if (
+            min(map(len, items)) >= 1
+            and max(map(len, items)) <= width
+            and joined.isascii()
+            and joined.isdigit()
+        ):
             out = list(map(int, items))
             if max(out) <= hi:
                 return out

@@ -1,8 +1,10 @@
-"""Skill-library files on disk: atomic save, bounded load, and clean-up of temp files a killed save left.
+"""Skill-library files on disk: atomic save, bounded load, and clean-up of temp files a killed save
+left.
 
-:func:`load_library` refuses truncated, oversized, too deeply nested, non-UTF-8 and non-JSON files with
-:class:`~mep_ros.core.errors.LibraryError` and then checks the content (:meth:`MepAgent.from_dict`);
-:func:`save_library` replaces only a library (or an empty file), through a temp file in the same opened folder.
+:func:`load_library` refuses truncated, oversized, too deeply nested, non-UTF-8 and non-JSON files
+with :class:`~mep_ros.core.errors.LibraryError` and then checks the content
+(:meth:`MepAgent.from_dict`); :func:`save_library` replaces only a library (or an empty file),
+through a temp file in the same opened folder.
 """
 
 from __future__ import annotations
@@ -53,8 +55,9 @@ def clean_temp_files(path: str | os.PathLike[str] | Place) -> list[str]:
     """Remove temp files of library ``path`` left by a killed save; returns the names removed.
 
     Removed: ``.{name}.{pid}.{random}.tmp`` whose pid is not alive (never this process's own), and
-    old-style ``.{name}.{random}.tmp`` (no pid) older than :data:`OLD_TEMP_AGE` seconds. Only regular
-    files in the library's (opened) folder, never followed through symlinks; errors are ignored.
+    old-style ``.{name}.{random}.tmp`` (no pid) older than :data:`OLD_TEMP_AGE` seconds. Only
+    regular files in the library's (opened) folder, never followed through symlinks; errors are
+    ignored.
     """
     try:
         place, own = _place(path)
@@ -70,12 +73,14 @@ def clean_temp_files(path: str | os.PathLike[str] | Place) -> list[str]:
 def _clean(place: Place) -> list[str]:
     prefix, removed = "." + place.name + ".", []
     try:
-        entries = [n for n in os.listdir(place.dir_fd) if n.startswith(prefix) and n.endswith(".tmp")]
+        entries = [
+            n for n in os.listdir(place.dir_fd) if n.startswith(prefix) and n.endswith(".tmp")
+        ]
     except OSError:
         return removed
     now = time.time()
     for name in entries:
-        middle = name[len(prefix):-len(".tmp")]
+        middle = name[len(prefix) : -len(".tmp")]
         try:
             st = os.stat(name, dir_fd=place.dir_fd, follow_symlinks=False)
             if not stat.S_ISREG(st.st_mode):
@@ -99,27 +104,33 @@ _LIBRARY_HEAD = re.compile(rb'\s*\{\s*"format"\s*:\s*"' + re.escape(FORMAT.encod
 
 
 def _check_replaceable(place: Place) -> None:
-    """Refuse (:class:`PathError`) to replace anything but a library file, an empty file, or nothing."""
+    """Refuse (:class:`PathError`) to replace anything but a library file, an empty file, or
+    nothing."""
     st = lstat_at(place.dir_fd, place.name, place.shown)
     if st is None:
         return
     if not stat.S_ISREG(st.st_mode):
-        raise PathError(f"{place.shown}: is {file_kind(st.st_mode)}; a save replaces only a library file")
+        raise PathError(
+            f"{place.shown}: is {file_kind(st.st_mode)}; a save replaces only a library file"
+        )
     if st.st_size == 0:
         return
     head = read_regular(place.dir_fd, place.name, MAX_LIBRARY_BYTES, place.shown, prefix=256)
     if not _LIBRARY_HEAD.match(head):
-        raise PathError(f"{place.shown}: exists and is not a mep_ros skill library (its first bytes are not "
-                        f'{{"format": "{FORMAT}"...); a save never overwrites another kind of file')
+        raise PathError(
+            f"{place.shown}: exists and is not a mep_ros skill library (its first bytes are not "
+            f'{{"format": "{FORMAT}"...); a save never overwrites another kind of file'
+        )
 
 
 def save_library(agent: MepAgent, path: str | os.PathLike[str] | Place) -> Path:
-    """Write the agent's library to ``path`` atomically (temp file in the same opened folder, fsync, rename).
+    """Write the agent's library to ``path`` atomically (temp file in the same opened folder, fsync,
+    rename).
 
     ``path`` is a file name (its folder made if missing) or a :class:`Place` (an opened folder and a
-    name, e.g. from :func:`mep_ros.ros.process.paths.open_place`). An existing file is replaced only if it
-    is a library (or empty): :class:`PathError` otherwise, and for any file-system failure. The temp
-    file is ``.{name}.{pid}.{random}.tmp``; temp files of dead savers are removed first.
+    name, e.g. from :func:`mep_ros.ros.process.paths.open_place`). An existing file is replaced only
+    if it is a library (or empty): :class:`PathError` otherwise, and for any file-system failure.
+    The temp file is ``.{name}.{pid}.{random}.tmp``; temp files of dead savers are removed first.
     """
     data = json.dumps(agent.to_dict(), separators=(",", ":")).encode("utf-8")
     place, own = _place(path, create=True)
@@ -133,9 +144,11 @@ def save_library(agent: MepAgent, path: str | os.PathLike[str] | Place) -> Path:
     return Path(place.path or place.name)
 
 
-def read_library_json(path: str | os.PathLike[str] | Place,
-                      cancelled: Callable[[], bool] | None = None) -> dict[str, Any]:
-    """The raw JSON of a library file (raises :class:`LibraryError` on unreadable, oversized or non-JSON files).
+def read_library_json(
+    path: str | os.PathLike[str] | Place, cancelled: Callable[[], bool] | None = None
+) -> dict[str, Any]:
+    """The raw JSON of a library file (raises :class:`LibraryError` on unreadable, oversized or
+    non-JSON files).
 
     Only a regular file is read (a FIFO, device or folder is refused at once, without blocking);
     ``cancelled()`` is polled between chunks (:class:`CancelledError`).
@@ -161,10 +174,14 @@ def read_library_json(path: str | os.PathLike[str] | Place,
     try:
         d = json.loads(text)
     except json.JSONDecodeError as e:
-        raise LibraryError(f"library {name}: not valid JSON (truncated or edited?): {e.msg} at line {e.lineno} "
-                           f"column {e.colno}") from e
+        raise LibraryError(
+            f"library {name}: not valid JSON (truncated or edited?): {e.msg} at line {e.lineno} "
+            f"column {e.colno}"
+        ) from e
     except RecursionError as e:
-        raise LibraryError(f"library {name}: JSON nested too deeply (a library is a few levels deep)") from e
+        raise LibraryError(
+            f"library {name}: JSON nested too deeply (a library is a few levels deep)"
+        ) from e
     except ValueError as e:  # e.g. an integer literal of more than 4,300 digits
         raise LibraryError(f"library {name}: not a valid library: {chk.clip(str(e), 120)}") from e
     if not isinstance(d, dict):
@@ -172,17 +189,25 @@ def read_library_json(path: str | os.PathLike[str] | Place,
     return d
 
 
-def load_library(path: str | os.PathLike[str] | Place, interface: WorldInterface,
-                 cancelled: Callable[[], bool] | None = None) -> MepAgent:
-    """Load a library saved by :func:`save_library` for the world ``interface`` (``cancelled``: see :func:`read_library_json`)."""
+def load_library(
+    path: str | os.PathLike[str] | Place,
+    interface: WorldInterface,
+    cancelled: Callable[[], bool] | None = None,
+) -> MepAgent:
+    """Load a library saved by :func:`save_library` for the world ``interface`` (``cancelled``: see
+    :func:`read_library_json`)."""
     clean_temp_files(path)
     d = read_library_json(path, cancelled)
     if cancelled is not None and cancelled():
-        raise CancelledError(f"library {path.shown if isinstance(path, Place) else os.fspath(path)}: load cancelled")
+        raise CancelledError(
+            f"library {path.shown if isinstance(path, Place) else os.fspath(path)}: load cancelled"
+        )
     try:
         return MepAgent.from_dict(d, interface)
     except LibraryError as e:
-        raise LibraryError(f"{path.shown if isinstance(path, Place) else os.fspath(path)}: {e}") from e
+        raise LibraryError(
+            f"{path.shown if isinstance(path, Place) else os.fspath(path)}: {e}"
+        ) from e
 
 
 __all__ = [

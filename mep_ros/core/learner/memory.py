@@ -1,4 +1,5 @@
-"""What the learner remembers of the states it saw: recent states, unexplained (noisy) features, known effects as bits."""
+"""What the learner remembers of the states it saw: recent states, unexplained (noisy) features,
+known effects as bits."""
 
 from __future__ import annotations
 
@@ -8,28 +9,34 @@ import numpy as np
 
 
 class StateMemory:
-    """The reservoir of recently seen states, the features whose latest change no known effect explains, and per
-    action the bit masks of its known effect.
+    """The reservoir of recently seen states, the features whose latest change no known effect
+    explains, and per action the bit masks of its known effect.
 
     Args:
         effects: per action, its known unit effects ``(feature, value)``.
         n_features: the world's feature count.
-        capacity: how many recent states are kept (``MepConfig.state_memory``); the oldest is overwritten.
+        capacity: how many recent states are kept (``MepConfig.state_memory``); the oldest is
+        overwritten.
     """
 
     __slots__ = ("_nbytes", "capacity", "known", "n_features", "noisy", "pos", "recent")
 
-    def __init__(self, effects: Sequence[Sequence[tuple[int, int]]], n_features: int, capacity: int) -> None:
+    def __init__(
+        self, effects: Sequence[Sequence[tuple[int, int]]], n_features: int, capacity: int
+    ) -> None:
         self.n_features = n_features
         self._nbytes = max(1, (n_features + 7) // 8)
         self.capacity = capacity
         #: ring buffer of recently seen states, next written at ``pos`` once full
         self.recent: list[int] = []
         self.pos = 0
-        #: features whose latest change no known effect explains (noise, as far as the learner can tell)
+        #: features whose latest change no known effect explains (noise, as far as the learner can
+        #: tell)
         self.noisy = 0
         #: per action: (mask of its known-effect features, their known values as bits)
-        self.known = [(sum(1 << f for f, _ in effs), sum(v << f for f, v in effs)) for effs in effects]
+        self.known = [
+            (sum(1 << f for f, _ in effs), sum(v << f for f, v in effs)) for effs in effects
+        ]
 
     def state_row(self, state: int) -> np.ndarray:
         """A bitset state as a 0/1 ``uint8`` row of length ``n_features``."""
@@ -41,7 +48,8 @@ class StateMemory:
         return self.known[a][0]
 
     def explained(self, a: int, before: int, after: int) -> int:
-        """The features that changed from ``before`` to ``after`` as action ``a``'s known effect says."""
+        """The features that changed from ``before`` to ``after`` as action ``a``'s known effect
+        says."""
         mask, want = self.known[a]
         return (before ^ after) & mask & ~(after ^ want)
 

@@ -1,4 +1,5 @@
-"""MEP as methods of the experiment table: one per named variant in ``VARIANTS`` (``mep``, ``mep_plus``).
+"""MEP as methods of the experiment table: one per named variant in ``VARIANTS`` (``mep``,
+``mep_plus``).
 
 Each run: a fresh agent with its own seed trains on ``world.copy()`` (reset with a seed derived
 from the run seed) for ``train_steps`` primitive steps (with ``until_learned``: until learned,
@@ -31,8 +32,8 @@ PLUS_CONFIG = VARIANTS["mep_plus"]
 
 
 def trained_for_run(world: World, config: MepConfig, seed: int) -> tuple[MepAgent, TrainReport]:
-    """Run ``seed``'s learner and its training report: trained on a copy of ``world`` reset with the run's
-    training seed (every MEP method of the table trains so, which pairs their rows)."""
+    """Run ``seed``'s learner and its training report: trained on a copy of ``world`` reset with the
+    run's training seed (every MEP method of the table trains so, which pairs their rows)."""
     train_world = world.copy()
     train_world.reset(seed=mep_seed(seed, "train"))
     port = LocalPort(train_world)
@@ -41,7 +42,8 @@ def trained_for_run(world: World, config: MepConfig, seed: int) -> tuple[MepAgen
 
 
 def eval_port(world: World, seed: int) -> LocalPort:
-    """Run ``seed``'s evaluation episode: a copy of ``world`` reset with the run's evaluation seed."""
+    """Run ``seed``'s evaluation episode: a copy of ``world`` reset with the run's evaluation
+    seed."""
     eval_world = world.copy()
     eval_world.reset(seed=mep_seed(seed, "eval"))
     return LocalPort(eval_world)
@@ -62,23 +64,54 @@ class MepMethod:
             res = agent.pursue(dict(world.goal), eval_port(world, seed), world.episode_length)
             t2 = time.perf_counter()
         except MepError as e:
-            return RunResult(self.name, world.name, seed, Status.ERROR, 0, message=f"{type(e).__name__}: {e}",
-                             train_seconds=time.perf_counter() - t0)
+            return RunResult(
+                self.name,
+                world.name,
+                seed,
+                Status.ERROR,
+                0,
+                message=f"{type(e).__name__}: {e}",
+                train_seconds=time.perf_counter() - t0,
+            )
         except Exception as e:  # noqa: BLE001 - a run must report, not crash the harness
-            return RunResult(self.name, world.name, seed, Status.ERROR, 0,
-                             message=f"{type(e).__name__}: {e}\n{traceback.format_exc(limit=5)}",
-                             train_seconds=time.perf_counter() - t0)
-        status = Status.SUCCESS if res.success else (Status.FAILURE if res.steps >= world.episode_length
-                                                     else Status.GAVE_UP)
-        extra: dict[str, Any] = {"arms": report.arms, "skills": report.skills, "skills_called": res.skills,
-                                 "train_stop": report.stop, "config": self.config.to_dict()}
+            return RunResult(
+                self.name,
+                world.name,
+                seed,
+                Status.ERROR,
+                0,
+                message=f"{type(e).__name__}: {e}\n{traceback.format_exc(limit=5)}",
+                train_seconds=time.perf_counter() - t0,
+            )
+        status = (
+            Status.SUCCESS
+            if res.success
+            else (Status.FAILURE if res.steps >= world.episode_length else Status.GAVE_UP)
+        )
+        extra: dict[str, Any] = {
+            "arms": report.arms,
+            "skills": report.skills,
+            "skills_called": res.skills,
+            "train_stop": report.stop,
+            "config": self.config.to_dict(),
+        }
         if self.config.conditions:
             from ..model_compare import compare
 
             extra["exact_share"] = compare(agent.conditions(), world).to_dict()["share_exact"]
-        return RunResult(self.name, world.name, seed, status, res.steps, trajectory=res.actions,
-                         train_steps=report.steps, train_seconds=t1 - t0, plan_seconds=t2 - t1,
-                         message=res.message, extra=extra)
+        return RunResult(
+            self.name,
+            world.name,
+            seed,
+            status,
+            res.steps,
+            trajectory=res.actions,
+            train_steps=report.steps,
+            train_seconds=t1 - t0,
+            plan_seconds=t2 - t1,
+            message=res.message,
+            extra=extra,
+        )
 
 
 def _factory(name: str, config: MepConfig) -> Callable[[], MepMethod]:
@@ -94,13 +127,18 @@ for _name, _config in PAPER_READINGS.items():
 
 
 def _budget_factory(name: str, config: MepConfig) -> Callable[..., MepMethod]:
-    """``name@N`` (N steps), ``name@auto`` (until learned, capped at the variant's ``train_steps``), ``name@auto:CAP``."""
+    """``name@N`` (N steps), ``name@auto`` (until learned, capped at the variant's ``train_steps``),
+    ``name@auto:CAP``."""
+
     def make(steps: int | None, until_learned: bool = False) -> MepMethod:
         if not until_learned:
             return MepMethod(f"{name}@{steps}", config.replace(train_steps=steps))
         label = "auto" if steps is None else f"auto:{steps}"
-        return MepMethod(f"{name}@{label}", config.replace(train_steps=steps or config.train_steps,
-                                                            until_learned=True))
+        return MepMethod(
+            f"{name}@{label}",
+            config.replace(train_steps=steps or config.train_steps, until_learned=True),
+        )
+
     return make
 
 

@@ -65,15 +65,26 @@ def fit_platt(f: np.ndarray, y: np.ndarray, max_iter: int = 100) -> tuple[float,
 
     def objective(a: float, b: float) -> float:
         z = f * a + b
-        return float(np.sum(np.where(z >= 0, t * z + np.log1p(np.exp(-np.abs(z))),
-                                     (t - 1.0) * z + np.log1p(np.exp(-np.abs(z))))))
+        return float(
+            np.sum(
+                np.where(
+                    z >= 0,
+                    t * z + np.log1p(np.exp(-np.abs(z))),
+                    (t - 1.0) * z + np.log1p(np.exp(-np.abs(z))),
+                )
+            )
+        )
 
     a, b = 0.0, math.log((n0 + 1.0) / (n1 + 1.0))
     fval = objective(a, b)
     sigma = 1e-12
     for _ in range(max_iter):
         z = f * a + b
-        p = np.where(z >= 0, np.exp(-np.abs(z)) / (1.0 + np.exp(-np.abs(z))), 1.0 / (1.0 + np.exp(-np.abs(z))))
+        p = np.where(
+            z >= 0,
+            np.exp(-np.abs(z)) / (1.0 + np.exp(-np.abs(z))),
+            1.0 / (1.0 + np.exp(-np.abs(z))),
+        )
         q = 1.0 - p
         d2 = p * q
         h11 = sigma + float(np.sum(f * f * d2))
@@ -104,7 +115,8 @@ def fit_platt(f: np.ndarray, y: np.ndarray, max_iter: int = 100) -> tuple[float,
 
 
 def rbf_gamma_scale(X: np.ndarray) -> float:
-    """scikit-learn's ``gamma='scale'``: ``1 / (n_features * X.var())`` (1.0 when the variance is 0)."""
+    """scikit-learn's ``gamma='scale'``: ``1 / (n_features * X.var())`` (1.0 when the variance is
+    0)."""
     var = float(np.asarray(X, dtype=float).var())
     return 1.0 / (X.shape[1] * var) if var > 0 else 1.0
 
@@ -155,7 +167,8 @@ class SvmPlattModel:
         self.platt_b_ = math.log((1.0 - p) / p)
 
     def decision_function(self, X: np.ndarray) -> np.ndarray:
-        """SVM scores ``f(x) = sum_i alpha_i y_i k(x_i, x) + b`` (Hamming-distance RBF on 0/1 rows)."""
+        """SVM scores ``f(x) = sum_i alpha_i y_i k(x_i, x) + b`` (Hamming-distance RBF on 0/1
+        rows)."""
         X = np.asarray(X, dtype=np.uint8)
         if self.support_vectors_.shape[0] == 0:
             return np.zeros(X.shape[0])
@@ -170,10 +183,16 @@ class SvmPlattModel:
     def to_dict(self) -> dict[str, Any]:
         """Learned parameters as JSON-able values (support vectors as bitset ints)."""
         return {
-            "kind": self.kind, "C": self.C, "d": int(self.n_features_in_), "constant": self.constant_,
-            "gamma": self.gamma_, "sv": [str(_row_to_int(r)) for r in self.support_vectors_],
-            "coef": [float(c) for c in self.dual_coef_], "intercept": self.intercept_,
-            "a": self.platt_a_, "b": self.platt_b_,
+            "kind": self.kind,
+            "C": self.C,
+            "d": int(self.n_features_in_),
+            "constant": self.constant_,
+            "gamma": self.gamma_,
+            "sv": [str(_row_to_int(r)) for r in self.support_vectors_],
+            "coef": [float(c) for c in self.dual_coef_],
+            "intercept": self.intercept_,
+            "a": self.platt_a_,
+            "b": self.platt_b_,
         }
 
     @classmethod
@@ -183,7 +202,9 @@ class SvmPlattModel:
         m.n_features_in_ = n
         m.constant_ = None if d["constant"] is None else float(d["constant"])
         m.gamma_ = float(d["gamma"])
-        m.support_vectors_ = np.array([_int_to_row(int(s), n) for s in d["sv"]], dtype=np.uint8).reshape(-1, n)
+        m.support_vectors_ = np.array(
+            [_int_to_row(int(s), n) for s in d["sv"]], dtype=np.uint8
+        ).reshape(-1, n)
         m.dual_coef_ = np.array([float(c) for c in d["coef"]], dtype=float)
         if len(m.dual_coef_) != m.support_vectors_.shape[0]:
             raise LibraryError("svm model: support vectors and coefficients differ in number")
@@ -193,7 +214,8 @@ class SvmPlattModel:
 
 
 class LogisticModel:
-    """L2-regularised logistic regression. Learned: ``coef_`` ``(d,)``, ``intercept_``, ``constant_``."""
+    """L2-regularised logistic regression. Learned: ``coef_`` ``(d,)``, ``intercept_``,
+    ``constant_``."""
 
     kind = "logistic"
 
@@ -227,8 +249,14 @@ class LogisticModel:
         return np.column_stack([1.0 - p, p])
 
     def to_dict(self) -> dict[str, Any]:
-        return {"kind": self.kind, "C": self.C, "d": int(self.n_features_in_), "constant": self.constant_,
-                "coef": [float(c) for c in self.coef_], "intercept": self.intercept_}
+        return {
+            "kind": self.kind,
+            "C": self.C,
+            "d": int(self.n_features_in_),
+            "constant": self.constant_,
+            "coef": [float(c) for c in self.coef_],
+            "intercept": self.intercept_,
+        }
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> LogisticModel:
@@ -370,7 +398,10 @@ class BatchPredictor:
         if len(self.svm_idx):
             ham = (self.sv != x).sum(axis=1)
             contrib = np.exp(-self.sv_gamma * ham) * self.sv_coef
-            f = np.bincount(self.sv_seg, weights=contrib, minlength=len(self.svm_idx)) + self.svm_int
+            f = (
+                np.bincount(self.sv_seg, weights=contrib, minlength=len(self.svm_idx))
+                + self.svm_int
+            )
             p[self.svm_idx_arr] = 1.0 / (1.0 + np.exp(self.svm_a * f + self.svm_b))
         if len(self.lr_idx):
             z = self.lr_w @ x.astype(float) + self.lr_b

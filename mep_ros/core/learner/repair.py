@@ -1,4 +1,5 @@
-"""Precondition repair: the arm ``[skills of the missing literals..., action]`` built from a learned condition.
+"""Precondition repair: the arm ``[skills of the missing literals..., action]`` built from a learned
+condition.
 
 For a skill whose primitive action's learned condition does not hold, the repaired arm runs the
 skills of exactly the unmet literals (for an OR condition, the one parent that is cheapest to
@@ -24,7 +25,8 @@ UNKNOWN_COST = 4.0
 
 @dataclass(frozen=True)
 class RepairPlan:
-    """A repaired arm, the action it ends with, the condition it was built from, and its estimated steps."""
+    """A repaired arm, the action it ends with, the condition it was built from, and its estimated
+    steps."""
 
     arm: Arm
     action: int
@@ -37,7 +39,8 @@ class RepairPlan:
 
 
 class Repairer:
-    """Builds repaired arms from the learned conditions of one world's actions (see module docstring).
+    """Builds repaired arms from the learned conditions of one world's actions (see module
+    docstring).
 
     Args:
         conditions: the learned preconditions.
@@ -46,16 +49,24 @@ class Repairer:
         max_depth: how deep cost and write estimates follow conditions down.
     """
 
-    def __init__(self, conditions: Preconditions, producers: dict[Effect, list[int]],
-                 effects: Sequence[Sequence[tuple[int, int]]], max_depth: int) -> None:
+    def __init__(
+        self,
+        conditions: Preconditions,
+        producers: dict[Effect, list[int]],
+        effects: Sequence[Sequence[tuple[int, int]]],
+        max_depth: int,
+    ) -> None:
         self.conditions = conditions
         self.producers = producers
         self.effects = effects
         self.max_depth = max_depth
 
     # ------------------------------------------------------------------ estimates at one state
-    def _best(self, lit: Literal, state: int, memo: dict, depth: int) -> tuple[float, int | None, list[Literal]]:
-        """(estimated steps, action, the literals it needs first) to reach ``lit`` from ``state``."""
+    def _best(
+        self, lit: Literal, state: int, memo: dict, depth: int
+    ) -> tuple[float, int | None, list[Literal]]:
+        """(estimated steps, action, the literals it needs first) to reach ``lit`` from
+        ``state``."""
         if holds(state, lit):
             return 0.0, None, []
         if lit in memo:
@@ -71,7 +82,11 @@ class Repairer:
                     cand = (1.0, a, [])
                 elif cond.form == "all":
                     need = cond.unmet(state)
-                    cand = (1.0 + sum(self._best(x, state, memo, depth + 1)[0] for x in need), a, need)
+                    cand = (
+                        1.0 + sum(self._best(x, state, memo, depth + 1)[0] for x in need),
+                        a,
+                        need,
+                    )
                 else:
                     costs = [(self._best(x, state, memo, depth + 1)[0], x) for x in cond.literals]
                     c, x = min(costs)
@@ -81,8 +96,11 @@ class Repairer:
         memo[lit] = best
         return best
 
-    def _writes(self, lit: Literal, state: int, memo: dict, wmemo: dict, depth: int) -> dict[int, int]:
-        """Feature -> value left behind by reaching ``lit`` (its actions' known effects, following conditions down)."""
+    def _writes(
+        self, lit: Literal, state: int, memo: dict, wmemo: dict, depth: int
+    ) -> dict[int, int]:
+        """Feature -> value left behind by reaching ``lit`` (its actions' known effects, following
+        conditions down)."""
         if lit in wmemo:
             return wmemo[lit]
         wmemo[lit] = {}
@@ -97,16 +115,17 @@ class Repairer:
         return out
 
     # ------------------------------------------------------------------ the plan
-    def plan(self, goal: Effect, state: int, actions: Sequence[int], available: set[Effect],
-             max_pre: int) -> RepairPlan | None:
+    def plan(
+        self, goal: Effect, state: int, actions: Sequence[int], available: set[Effect], max_pre: int
+    ) -> RepairPlan | None:
         """The cheapest repaired arm for ``goal`` over the primitive ``actions``, or ``None``.
 
         Args:
             goal: the skill's effect.
             state: the current state.
             actions: the skill's primitive actions (its initial arms).
-            available: literals whose skills may be called (they exist and are not on the call stack).
-            max_pre: most prerequisites.
+            available: literals whose skills may be called (they exist and are not on the call
+            stack). max_pre: most prerequisites.
         """
         memo: dict = {}
         best: RepairPlan | None = None
@@ -120,11 +139,15 @@ class Repairer:
                     continue
                 required = list(cond.literals)
             else:
-                # one parent: the never-refuted literal with the least expected cost (steps / credit)
+                # one parent: the never-refuted literal with the least expected cost (steps /
+                # credit)
                 edge = self.conditions.edge(a)
                 credit = dict(zip(edge.literals, edge.credit))
-                opts = [(self._best(x, state, memo, 1)[0] / max(credit.get(x, 0.0), 0.05), x)
-                        for x in cond.literals if x in available and x != goal]
+                opts = [
+                    (self._best(x, state, memo, 1)[0] / max(credit.get(x, 0.0), 0.05), x)
+                    for x in cond.literals
+                    if x in available and x != goal
+                ]
                 if not opts:
                     continue
                 _, x = min(opts)
@@ -137,12 +160,22 @@ class Repairer:
                 best = RepairPlan(tuple(skill_element(x) for x in order) + (a,), a, cond, cost)
         return best
 
-    def _order(self, need: list[Literal], required: list[Literal], state: int, available: set[Effect],
-               memo: dict, max_pre: int) -> list[Literal] | None:
-        """An order of the prerequisites in which none undoes another or a required literal; ``None`` if none is."""
+    def _order(
+        self,
+        need: list[Literal],
+        required: list[Literal],
+        state: int,
+        available: set[Effect],
+        memo: dict,
+        max_pre: int,
+    ) -> list[Literal] | None:
+        """An order of the prerequisites in which none undoes another or a required literal;
+        ``None`` if none is."""
         need = list(need)
         wmemo: dict = {}
-        for _ in range(2):  # a second pass may add a met literal that an earlier prerequisite undoes
+        for _ in range(
+            2
+        ):  # a second pass may add a met literal that an earlier prerequisite undoes
             if len(need) > max_pre:
                 return None
             writes = {x: self._writes(x, state, memo, wmemo, 1) for x in need}
@@ -153,7 +186,8 @@ class Repairer:
             order: list[Literal] = []
             left = list(need)
             while left:
-                # ready: no other remaining prerequisite must come before it (p before q when q would undo p)
+                # ready: no other remaining prerequisite must come before it (p before q when q
+                # would undo p)
                 ready = [p for p in left if not any(undoes(q, p) for q in left if q != p)]
                 if not ready:
                     return None  # they undo each other

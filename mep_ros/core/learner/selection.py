@@ -1,4 +1,5 @@
-"""Arm selection: the one function that decides which arm a skill runs, used by both execute and propose.
+"""Arm selection: the one function that decides which arm a skill runs, used by both execute and
+propose.
 
 :func:`select` decides, in this order: ``direct`` (a primitive arm whose learned condition holds,
 or, in training, one whose condition hypotheses disagree on the state: a probe), ``repair`` (the
@@ -48,7 +49,8 @@ class Choice:
 
 
 class Selector:
-    """Success estimates, eq. (5) scores and the arm decision over one learner's skills (see module docstring).
+    """Success estimates, eq. (5) scores and the arm decision over one learner's skills (see module
+    docstring).
 
     Args:
         config: the learner settings.
@@ -60,8 +62,16 @@ class Selector:
         arm_names: an arm's element names (for :meth:`score_table`).
     """
 
-    def __init__(self, config: MepConfig, rng: random.Random, memory: StateMemory, conditions: Preconditions,
-                 repairer: Repairer, skills: dict[Effect, Skill], arm_names: Callable[[Arm], list[str]]) -> None:
+    def __init__(
+        self,
+        config: MepConfig,
+        rng: random.Random,
+        memory: StateMemory,
+        conditions: Preconditions,
+        repairer: Repairer,
+        skills: dict[Effect, Skill],
+        arm_names: Callable[[Arm], list[str]],
+    ) -> None:
         self.config = config
         self.rng = rng
         self.memory = memory
@@ -70,7 +80,7 @@ class Selector:
         self.skills = skills
         self.arm_names = arm_names
 
-    # ------------------------------------------------------------------------------------------ success models
+    # ------------------------------------------------------------------------------- success models
     def entry(self, sk: Skill, st: ArmStats) -> Any:
         """The arm's fitted model (refit when due) or its count fallback probability."""
         cfg = self.config
@@ -83,8 +93,11 @@ class Selector:
             return st.count_p
         if st.model is None or st.seen >= st.fit_seen * cfg.refit_growth:
             x = np.stack([self.memory.state_row(s) for s in st.states])
-            st.model = make_model(cfg.success_model, C=cfg.svm_c if cfg.success_model == "svm" else cfg.logistic_c,
-                                  random_state=0).fit(x, np.array(st.labels))
+            st.model = make_model(
+                cfg.success_model,
+                C=cfg.svm_c if cfg.success_model == "svm" else cfg.logistic_c,
+                random_state=0,
+            ).fit(x, np.array(st.labels))
             st.fit_seen = st.seen
             sk.version += 1
         return st.model
@@ -96,7 +109,9 @@ class Selector:
         cache = sk.cache
         if cache is None or cache[0] != sk.version:
             pos = [i for i, e in enumerate(entries) if not isinstance(e, float)]
-            pred = BatchPredictor([entries[i] for i in pos], self.memory.n_features) if pos else None
+            pred = (
+                BatchPredictor([entries[i] for i in pos], self.memory.n_features) if pos else None
+            )
             sk.cache = cache = (sk.version, pos, pred)
         _, pos, pred = cache
         p = np.array([e if isinstance(e, float) else 0.0 for e in entries])
@@ -104,7 +119,9 @@ class Selector:
             p[pos] = pred.predict(self.memory.state_row(state))
         return order, p
 
-    def scores(self, sk: Skill, state: int, gamma: float) -> tuple[list[ArmStats], np.ndarray, np.ndarray]:
+    def scores(
+        self, sk: Skill, state: int, gamma: float
+    ) -> tuple[list[ArmStats], np.ndarray, np.ndarray]:
         """Every arm, its P(success | state) and its eq. (5) score."""
         order, p = self.probabilities(sk, state)
         n_s = np.array([st.n_s for st in order], dtype=float)
@@ -121,10 +138,12 @@ class Selector:
         x = np.stack([self.memory.state_row(s) for s in self.memory.recent])
         return float(np.mean(e.predict_proba(x)[:, 1]))
 
-    # ------------------------------------------------------------------------------------------ the decision
-    def select(self, sk: Skill, state: int, greedy: bool, stack: list[Effect], prefer: int | None = None) -> Choice:
-        """The arm skill ``sk`` runs at ``state`` (see module docstring); ``stack`` = skills being executed;
-        ``prefer``: the primitive a goal plan chose, run when it is a direct candidate."""
+    # --------------------------------------------------------------------------------- the decision
+    def select(
+        self, sk: Skill, state: int, greedy: bool, stack: list[Effect], prefer: int | None = None
+    ) -> Choice:
+        """The arm skill ``sk`` runs at ``state`` (see module docstring); ``stack`` = skills being
+        executed; ``prefer``: the primitive a goal plan chose, run when it is a direct candidate."""
         cfg = self.config
         if not sk.arms:
             return Choice(None, "greedy" if greedy else "ucb")
@@ -144,37 +163,69 @@ class Selector:
                         return Choice(unsure[self.rng.randrange(len(unsure))], "direct")
                 if cfg.repair:
                     available = {e for e, s in self.skills.items() if s.arms and e not in stack}
-                    plan = self.repairer.plan(sk.effect, state, [a[0] for a in prims], available, cfg.repair_max)
+                    plan = self.repairer.plan(
+                        sk.effect, state, [a[0] for a in prims], available, cfg.repair_max
+                    )
                     if plan is not None and (cfg.protect_repairs or plan.arm not in sk.retired):
-                        rerun = not greedy and cfg.avoid_failed and failed_from(sk.arms.get(plan.arm), state)
+                        rerun = (
+                            not greedy
+                            and cfg.avoid_failed
+                            and failed_from(sk.arms.get(plan.arm), state)
+                        )
                         if not rerun:
-                            return Choice(plan.arm, "repair", new=plan.arm not in sk.arms, built=plan.key)
+                            return Choice(
+                                plan.arm, "repair", new=plan.arm not in sk.arms, built=plan.key
+                            )
         choice = self._by_ucb(sk, state, greedy)
         if cfg.conditions and (cfg.eval_frontier if greedy else cfg.skip_covered):
             return self._frontier(sk, state, stack, choice, greedy)
         return choice
 
-    def _frontier(self, sk: Skill, state: int, stack: list[Effect], choice: Choice, greedy: bool) -> Choice:
-        """Instead of a primitive that cannot teach or work here, one step of :func:`exploration.frontier` (the
-        action where no failure rules it out, or the skill of a feature to reach first); the choice itself when
-        that does not apply. The primitive is replaced when it never worked and every feature on here was on at
-        one of its failures (``skip_covered``) or fewer than ``frontier_batch`` were not, and in evaluation
-        when it failed from exactly this state."""
+    def _frontier(
+        self, sk: Skill, state: int, stack: list[Effect], choice: Choice, greedy: bool
+    ) -> Choice:
+        """Instead of a primitive that cannot teach or work here, one step of
+        :func:`exploration.frontier` (the action where no failure rules it out, or the skill of a
+        feature to reach first); the choice itself when that does not apply. The primitive is
+        replaced when it never worked and every feature on here was on at one of its failures
+        (``skip_covered``) or fewer than ``frontier_batch`` were not, and in evaluation when it
+        failed from exactly this state."""
         arm = choice.arm
         if arm is None or len(arm) != 1 or arm[0] < 0:
             return choice
         ev = self.conditions.evidence[arm[0]]
         stale = ev.stale(state)
         batch = self.config.frontier_batch
-        few = batch > 0 and ev.monotone and not ev.worked and bool(ev.counts) and ev.new_features(state) < batch
+        few = (
+            batch > 0
+            and ev.monotone
+            and not ev.worked
+            and bool(ev.counts)
+            and ev.new_features(state) < batch
+        )
         if not stale and not few and not (greedy and failed_from(sk.arms.get(arm), state)):
             return choice
-        prims = [st.arm[0] for st in sk.arms.values() if st.initial and len(st.arm) == 1 and st.arm[0] >= 0]
-        a, sub = exploration.frontier(self.rng, state, self.memory.known, self.conditions, self.repairer.producers,
-                                      prims, avoid={*stack, sk.effect}, worked=not stale, batch=batch)
+        prims = [
+            st.arm[0]
+            for st in sk.arms.values()
+            if st.initial and len(st.arm) == 1 and st.arm[0] >= 0
+        ]
+        a, sub = exploration.frontier(
+            self.rng,
+            state,
+            self.memory.known,
+            self.conditions,
+            self.repairer.producers,
+            prims,
+            avoid={*stack, sk.effect},
+            worked=not stale,
+            batch=batch,
+        )
         if a is not None:
             return Choice((a,), "frontier")
-        if sub is not None and self.skills.get(sub) is not None and self.skills[sub].arms:  # never one in avoid
+        if (
+            sub is not None and self.skills.get(sub) is not None and self.skills[sub].arms
+        ):  # never one in avoid
             return Choice((skill_element(sub),), "frontier")
         return choice
 
@@ -192,7 +243,7 @@ class Selector:
                 score = np.where(failed, -np.inf, score)
         inf = np.isposinf(score)
         if inf.any():
-            lengths = [len(order[i].arm) if inf[i] else 10 ** 9 for i in range(len(order))]
+            lengths = [len(order[i].arm) if inf[i] else 10**9 for i in range(len(order))]
             best = min(lengths)
             cand = [i for i, ln in enumerate(lengths) if ln == best]
         else:
@@ -208,14 +259,25 @@ class Selector:
         return Choice(arm, reason)
 
     def score_table(self, sk: Skill, state: int, greedy: bool) -> list[dict[str, Any]]:
-        """Every arm of ``sk`` with its P(success | state), eq. (5) score and counts (for propose and views)."""
+        """Every arm of ``sk`` with its P(success | state), eq. (5) score and counts (for propose
+        and views)."""
         order, p, score = self.scores(sk, state, 0.0 if greedy else self.config.gamma)
-        return [{"arm": self.arm_names(st.arm), "p": float(pi), "ucb": _finite(si), "n_s": st.n_s, "n_t": st.n_t,
-                 "length": len(st.arm)} for st, pi, si in zip(order, p, score)]
+        return [
+            {
+                "arm": self.arm_names(st.arm),
+                "p": float(pi),
+                "ucb": _finite(si),
+                "n_s": st.n_s,
+                "n_t": st.n_t,
+                "length": len(st.arm),
+            }
+            for st, pi, si in zip(order, p, score)
+        ]
 
 
 def failed_from(st: ArmStats | None, state: int) -> bool:
-    """Whether the arm failed from exactly ``state`` and never succeeded from it (in its dataset)."""
+    """Whether the arm failed from exactly ``state`` and never succeeded from it (in its
+    dataset)."""
     if st is None or state not in st.states:
         return False
     return not any(ok for s, ok in zip(st.states, st.labels) if s == state)

@@ -69,7 +69,8 @@ class ArmStats:
     #: executions of this arm (not window observations) and the primitive steps they took in all
     n_exec: int = 0
     cost: int = 0
-    #: for an arm built by precondition repair: (action, form, literals) of the condition it was built from
+    #: for an arm built by precondition repair: (action, form, literals) of the condition it was
+    #: built from
     built: tuple | None = None
 
     def record(self, state: int, success: bool, cap: int, rng: random.Random) -> None:
@@ -87,7 +88,8 @@ class ArmStats:
                 self.labels[j] = int(success)
 
     def length(self, by_steps: bool) -> float:
-        """``||arm||`` of eq. (5): elements, or (``by_steps``) mean primitive steps per execution."""
+        """``||arm||`` of eq. (5): elements, or (``by_steps``) mean primitive steps per
+        execution."""
         if by_steps and self.n_exec:
             return max(1.0, self.cost / self.n_exec)
         return float(len(self.arm))
@@ -115,7 +117,8 @@ class Skill:
     cache: object | None = None  # (version, order, predictor, model_positions)
 
     def retire(self, arm: Arm, cap: int) -> None:
-        """Remember ``arm`` as retired; past ``cap`` entries the oldest is forgotten (and may return)."""
+        """Remember ``arm`` as retired; past ``cap`` entries the oldest is forgotten (and may
+        return)."""
         self.retired.pop(arm, None)
         self.retired[arm] = None
         while len(self.retired) > cap:

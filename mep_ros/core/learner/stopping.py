@@ -1,4 +1,5 @@
-"""When training stops: the "until learned" rule (the learned model stopped changing) and the time budget.
+"""When training stops: the "until learned" rule (the learned model stopped changing) and the time
+budget.
 
 :class:`LearnedWatch` is fed, every :data:`CHECK_EVERY` training steps, the learner's own evidence:
 the learned condition of every primitive action (form and literals) and whether each goal effect
@@ -22,11 +23,14 @@ STOP_REASONS = ("budget", "learned", "time", "cancelled")
 
 
 def parse_budget(value: str | int, name: str = "steps") -> tuple[int | None, bool]:
-    """A training budget as given on a command line: ``N`` -> (N, False); ``auto`` -> (None, True) (until learned,
-    the default cap); ``auto:CAP`` -> (CAP, True). Raises :class:`ConfigError` naming ``name``."""
+    """A training budget as given on a command line: ``N`` -> (N, False); ``auto`` -> (None, True)
+    (until learned, the default cap); ``auto:CAP`` -> (CAP, True). Raises :class:`ConfigError`
+    naming ``name``."""
     if isinstance(value, int) and not isinstance(value, bool):
         if value < 0:
-            raise ConfigError(f"{name}: expected an integer >= 0, 'auto' or 'auto:CAP', got {value!r}")
+            raise ConfigError(
+                f"{name}: expected an integer >= 0, 'auto' or 'auto:CAP', got {value!r}"
+            )
         return value, False
     v = str(value).strip()
     if v == "auto":
@@ -37,7 +41,9 @@ def parse_budget(value: str | int, name: str = "steps") -> tuple[int | None, boo
     except ValueError:
         n = -1
     if n < (1 if auto else 0):
-        raise ConfigError(f"{name}: expected an integer >= 0, 'auto' or 'auto:CAP' (CAP >= 1), got {value!r}")
+        raise ConfigError(
+            f"{name}: expected an integer >= 0, 'auto' or 'auto:CAP' (CAP >= 1), got {value!r}"
+        )
     return n, auto
 
 
@@ -59,7 +65,8 @@ class LearnedWatch:
         return step >= self._next
 
     def learned(self, step: int, conditions: Sequence[Hashable], goal_covered: bool) -> bool:
-        """Record the evidence at ``step``; ``True`` once nothing changed for ``stable_steps`` and the goal is covered."""
+        """Record the evidence at ``step``; ``True`` once nothing changed for ``stable_steps`` and
+        the goal is covered."""
         self._next = step + CHECK_EVERY
         keys = tuple(conditions)
         if keys != self._keys:

@@ -1,11 +1,13 @@
-"""The training loop: exploration by random primitives and by skills of unmet effects, inside MEP's skill-and-arm loop.
+"""The training loop: exploration by random primitives and by skills of unmet effects, inside MEP's
+skill-and-arm loop.
 
 A training decision is a random primitive (``p_random``; which one: :mod:`.exploration`) or the
 skill of an unmet effect, drawn uniformly, except that after ``goal_after`` of the budget a share
 ``goal_share`` of these targets is the world's goal (when it names one): the last part of the
 budget rehearses the task the learner will be asked to do. Before every decision, an action the
-goal may need is tried where the state can teach about it (``goal_tests``, :func:`.goal_tests.goal_test`;
-after ``untried_after`` of the budget, the candidate parents of a goal action that never worked count too).
+goal may need is tried where the state can teach about it (``goal_tests``,
+:func:`.goal_tests.goal_test`; after ``untried_after`` of the budget, the candidate parents of a
+goal action that never worked count too).
 """
 
 from __future__ import annotations
@@ -30,30 +32,55 @@ def targets(skills: Mapping[Effect, Skill], state: int) -> list[Effect]:
     return [e for e, sk in skills.items() if sk.arms and not holds(state, e)]
 
 
-def goal_covered(conditions: Preconditions, producers: Mapping[Effect, Sequence[int]], goal: list[Effect]) -> bool:
-    """Whether every goal effect has a producing action that worked (its learned condition is known, not presumed)."""
-    return all(any(conditions.condition(a).successes > 0 for a in producers.get(e, ())) for e in goal)
+def goal_covered(
+    conditions: Preconditions, producers: Mapping[Effect, Sequence[int]], goal: list[Effect]
+) -> bool:
+    """Whether every goal effect has a producing action that worked (its learned condition is known,
+    not presumed)."""
+    return all(
+        any(conditions.condition(a).successes > 0 for a in producers.get(e, ())) for e in goal
+    )
 
 
-def goal_planned(conditions: Preconditions, interface: WorldInterface, state: int, goal: list[Effect],
-                 support: int) -> bool:
-    """Whether the learned model (conditions of actions that worked, known effects) plans ``goal`` from ``state``."""
+def goal_planned(
+    conditions: Preconditions,
+    interface: WorldInterface,
+    state: int,
+    goal: list[Effect],
+    support: int,
+) -> bool:
+    """Whether the learned model (conditions of actions that worked, known effects) plans ``goal``
+    from ``state``."""
     if all((state >> f) & 1 == v for f, v in goal):
         return True
     return next_step(learned_model(conditions, interface, support), state, goal) is not None
 
 
-def learned_model(conditions: Preconditions, interface: WorldInterface, support: int) -> ActionModel:
-    """The model a goal is planned over: known effects, and the learned condition of every action that worked
-    ``support`` times (the others unknown to the plan; :func:`mep_ros.core.model_plan.planned_condition`)."""
+def learned_model(
+    conditions: Preconditions, interface: WorldInterface, support: int
+) -> ActionModel:
+    """The model a goal is planned over: known effects, and the learned condition of every action
+    that worked ``support`` times (the others unknown to the plan;
+    :func:`mep_ros.core.model_plan.planned_condition`)."""
     conds = [conditions.condition(a) for a in range(interface.n_actions)]
-    return ActionModel.of(interface.effects, [planned_condition(c.form, c.literals, c.successes, support)
-                                              for c in conds])
+    return ActionModel.of(
+        interface.effects,
+        [planned_condition(c.form, c.literals, c.successes, support) for c in conds],
+    )
 
 
-def train(port: WorldPort, parts: LearnerParts, steps: int | None = None, *, until_learned: bool | None = None,
-          max_seconds: float | None = None, cancel: Cancel = None, callback: Callbacks = None) -> TrainReport:
-    """Explore for ``steps`` primitive steps (default ``config.train_steps``); see :meth:`MepAgent.train`."""
+def train(
+    port: WorldPort,
+    parts: LearnerParts,
+    steps: int | None = None,
+    *,
+    until_learned: bool | None = None,
+    max_seconds: float | None = None,
+    cancel: Cancel = None,
+    callback: Callbacks = None,
+) -> TrainReport:
+    """Explore for ``steps`` primitive steps (default ``config.train_steps``); see
+    :meth:`MepAgent.train`."""
     cfg = parts.config
     steps = cfg.train_steps if steps is None else steps
     if isinstance(steps, bool) or not isinstance(steps, int) or steps < 0:
@@ -65,10 +92,17 @@ def train(port: WorldPort, parts: LearnerParts, steps: int | None = None, *, unt
     cb.on_start(steps)
     stop = run.loop(cb)
     cb.on_step(run.ctx.steps, steps)
-    report = TrainReport(steps=run.ctx.steps, seconds=time.perf_counter() - t0,
-                         arms=sum(len(s.arms) for s in parts.skills.values()), skills=len(parts.skills),
-                         cancelled=run.ctx.cancelled, episodes=run.episodes,
-                         stop="cancelled" if run.ctx.cancelled else stop, budget=steps, until_learned=until)
+    report = TrainReport(
+        steps=run.ctx.steps,
+        seconds=time.perf_counter() - t0,
+        arms=sum(len(s.arms) for s in parts.skills.values()),
+        skills=len(parts.skills),
+        cancelled=run.ctx.cancelled,
+        episodes=run.episodes,
+        stop="cancelled" if run.ctx.cancelled else stop,
+        budget=steps,
+        until_learned=until,
+    )
     cb.on_end(report)
     return report
 
@@ -76,8 +110,15 @@ def train(port: WorldPort, parts: LearnerParts, steps: int | None = None, *, unt
 class _Run:
     """One training run's state and its decisions (see the module docstring)."""
 
-    def __init__(self, port: WorldPort, parts: LearnerParts, steps: int, until_learned: bool, clock: TimeBudget,
-                 cancel: Cancel) -> None:
+    def __init__(
+        self,
+        port: WorldPort,
+        parts: LearnerParts,
+        steps: int,
+        until_learned: bool,
+        clock: TimeBudget,
+        cancel: Cancel,
+    ) -> None:
         cfg = self.cfg = parts.config
         self.p = parts
         self.port = port
@@ -85,18 +126,23 @@ class _Run:
         self.time = clock
         self.ep_len = cfg.train_episode_length or parts.interface.episode_length or steps
         feats = parts.interface.features
-        self.goal = [(feats.index(f), int(v)) for f, v in parts.interface.goal if f in feats and v in (0, 1)]
+        self.goal = [
+            (feats.index(f), int(v)) for f, v in parts.interface.goal if f in feats and v in (0, 1)
+        ]
         self.watch = LearnedWatch(cfg.stable_steps) if until_learned and cfg.conditions else None
         self.conds = parts.conditions if cfg.conditions else None
         self.ctx = Ctx(port, port.observe(), 0, cancel, False)
-        self.start = self.ctx.state  # where an episode starts: the goal must be planned from here to count as learned
+        self.start = (
+            self.ctx.state
+        )  # where an episode starts: the goal must be planned from here to count as learned
         self.top: list[Step] = []
         self.ep_start = 0
         self.episodes = 1
         self.idle = 0
 
     def loop(self, cb: TrainCallback) -> str:
-        """Decide and take steps until the budget, a stop rule or a cancel ends the run; why it ended."""
+        """Decide and take steps until the budget, a stop rule or a cancel ends the run; why it
+        ended."""
         ctx, steps = self.ctx, self.steps
         last_report = 0
         while ctx.steps < steps and not ctx.cancelled:
@@ -120,9 +166,12 @@ class _Run:
         if watch is None or not watch.due(ctx.steps):
             return False
         keys = [p.conditions.key(a) for a in range(p.interface.n_actions)]
-        return watch.learned(ctx.steps, keys, goal_covered(p.conditions, p.producers, self.goal)) and (
-            not self.cfg.plan_goals or goal_planned(p.conditions, p.interface, self.start, self.goal,
-                                                    self.cfg.plan_support))
+        return watch.learned(
+            ctx.steps, keys, goal_covered(p.conditions, p.producers, self.goal)
+        ) and (
+            not self.cfg.plan_goals
+            or goal_planned(p.conditions, p.interface, self.start, self.goal, self.cfg.plan_support)
+        )
 
     def next_episode(self) -> None:
         """Reset the world once the episode's steps are spent."""
@@ -133,8 +182,8 @@ class _Run:
             self.episodes += 1
 
     def decide_and_take(self) -> bool | None:
-        """One decision, taken: ``True`` when it extended the top-level trace, ``False`` when it left no
-        trace (a no-op or an idle skill), ``None`` when the run must stop."""
+        """One decision, taken: ``True`` when it extended the top-level trace, ``False`` when it
+        left no trace (a no-op or an idle skill), ``None`` when the run must stop."""
         ctx = self.ctx
         before = ctx.state
         a = self.goal_test()
@@ -151,18 +200,32 @@ class _Run:
         if not (cfg.goal_tests and conds is not None and self.goal):
             return None
         untried = ctx.steps >= self.steps * cfg.untried_after
-        return goal_tests.goal_step(self.p.rng, ctx.state, self.goal, self.p.producers, conds, cfg.goal_test_depth,
-                                    untried, cfg.frontier_batch)
+        return goal_tests.goal_step(
+            self.p.rng,
+            ctx.state,
+            self.goal,
+            self.p.producers,
+            conds,
+            cfg.goal_test_depth,
+            untried,
+            cfg.frontier_batch,
+        )
 
     def choose(self, a: int | None) -> tuple[int | None, Effect | None]:
-        """The decision: a skill's effect to reach (``target``) or a primitive (``a``, ``None``: drawn later)."""
+        """The decision: a skill's effect to reach (``target``) or a primitive (``a``, ``None``:
+        drawn later)."""
         cfg, p, rng, state = self.cfg, self.p, self.p.rng, self.ctx.state
         if a is not None or self.idle >= 8:
             return a, None
         if rng.random() >= cfg.p_random:
             cands = targets(p.skills, state)
-            if cands and self.goal and cfg.goal_share > 0 and self.ctx.steps >= self.steps * cfg.goal_after \
-                    and rng.random() < cfg.goal_share:
+            if (
+                cands
+                and self.goal
+                and cfg.goal_share > 0
+                and self.ctx.steps >= self.steps * cfg.goal_after
+                and rng.random() < cfg.goal_share
+            ):
                 cands = [e for e in self.goal if e in cands] or cands
             return None, (cands[rng.randrange(len(cands))] if cands else None)
         if cfg.frontier > 0 and self.conds is not None and rng.random() < cfg.frontier:
@@ -174,7 +237,9 @@ class _Run:
     def take_primitive(self, a: int | None, before: int) -> bool:
         p, ctx = self.p, self.ctx
         if a is None and self.cfg.explore_primitives:
-            a = exploration.choose_primitive(p.rng, ctx.state, p.known, self.conds, self.cfg.prefer_working)
+            a = exploration.choose_primitive(
+                p.rng, ctx.state, p.known, self.conds, self.cfg.prefer_working
+            )
         if a is None:
             a = p.rng.randrange(p.interface.n_actions)
         p.act(ctx, a)
@@ -194,5 +259,7 @@ class _Run:
         self.idle = 0
         if ctx.state == before and self.cfg.skip_noops:
             return False
-        self.p.arms.extend(self.top, Step(skill_element(target), before, ctx.state, inner), None, True)
+        self.p.arms.extend(
+            self.top, Step(skill_element(target), before, ctx.state, inner), None, True
+        )
         return True

@@ -28,7 +28,9 @@ def ucb_score(p: float, n_s: int, n_t: int, length: int, total_n_t: int, gamma: 
     return p * n_s / (length * n_t) + bonus
 
 
-def ucb_scores(p: np.ndarray, n_s: np.ndarray, n_t: np.ndarray, length: np.ndarray, gamma: float) -> np.ndarray:
+def ucb_scores(
+    p: np.ndarray, n_s: np.ndarray, n_t: np.ndarray, length: np.ndarray, gamma: float
+) -> np.ndarray:
     """:func:`ucb_score` for every arm of one skill (``total_n_t`` is the sum of ``n_t``)."""
     n_t = np.asarray(n_t, dtype=float)
     total = float(n_t.sum())

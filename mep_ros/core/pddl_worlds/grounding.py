@@ -1,4 +1,5 @@
-"""Grounding a PDDL problem into a world: typed binding, relaxed reachability, static folding, names.
+"""Grounding a PDDL problem into a world: typed binding, relaxed reachability, static folding,
+names.
 
 Steps (docs/pddl.md): every schema is bound over the typed objects, pruned while binding by its
 static literals (predicates no action changes; PDDLGym's action predicates count as true for every
@@ -88,15 +89,20 @@ def _changed_predicates(dom: Domain) -> set[str]:
 class _Grounder:
     def __init__(self, dom: Domain, prob: Problem, action_predicates: str) -> None:
         if action_predicates not in ACTION_PREDICATES:
-            raise PddlError(f"action_predicates: expected one of {ACTION_PREDICATES}, got {action_predicates!r}")
+            raise PddlError(
+                f"action_predicates: expected one of {ACTION_PREDICATES}, got {action_predicates!r}"
+            )
         self.dom, self.prob = dom, prob
         objects = dict(dom.constants)
         objects.update(prob.objects)
         self.types = _Types(dom, objects)
         self.fluent_preds = _changed_predicates(dom)
-        use_ap = action_predicates == "pddlgym" or (action_predicates == "auto" and bool(dom.action_predicates))
+        use_ap = action_predicates == "pddlgym" or (
+            action_predicates == "auto" and bool(dom.action_predicates)
+        )
         self.init = set(prob.init)
-        # an action predicate the problem lists in :init is read from there (PDDLGym writes some that way)
+        # an action predicate the problem lists in :init is read from there (PDDLGym writes some
+        # that way)
         listed = {atom[0] for atom in self.init}
         self.always = set(dom.action_predicates) - self.fluent_preds - listed if use_ap else set()
         for atom in self.init:
@@ -169,7 +175,9 @@ class _Grounder:
         for combo in product(*[self.types.of(t) for _, t in typed]):
             yield dict(zip([n for n, _ in typed], combo))
 
-    def effects(self, e: Any, b: dict[str, str], add: list[Atom], dele: list[Atom], where: str) -> None:
+    def effects(
+        self, e: Any, b: dict[str, str], add: list[Atom], dele: list[Atom], where: str
+    ) -> None:
         if not isinstance(e, list) or not e:
             return
         if e[0] == "and":
@@ -212,13 +220,18 @@ class _Grounder:
                 add: list[Atom] = []
                 dele: list[Atom] = []
                 self.effects(s.effect, binding, add, dele, where)
-                out.append(GroundAction(s.name, tuple(binding[n] for n in names), cond, tuple(add), tuple(dele)))
+                out.append(
+                    GroundAction(
+                        s.name, tuple(binding[n] for n in names), cond, tuple(add), tuple(dele)
+                    )
+                )
                 if len(out) > MAX_GROUND_ACTIONS:
                     raise PddlError(f"{self.where}: more than {MAX_GROUND_ACTIONS} ground actions")
         return out
 
     def _prune_checks(self, pre: Any, names: list[str]) -> list[list[tuple[Any, bool]]]:
-        """For each parameter position, the static top-level literals whose last variable it binds."""
+        """For each parameter position, the static top-level literals whose last variable it
+        binds."""
         conj: list[Any] = []
 
         def flat(e: Any) -> None:
@@ -319,8 +332,11 @@ def _atoms(c: Cond, out: set[Atom]) -> set[Atom]:
 
 
 # -------------------------------------------------------------------- the world
-def _reachable_and_folded(acts: list[GroundAction], init: set[Atom]) -> tuple[list[GroundAction], set[Atom]]:
-    """Actions some relaxed plan reaches, with constant atoms folded, to a fixpoint; and the changeable atoms."""
+def _reachable_and_folded(
+    acts: list[GroundAction], init: set[Atom]
+) -> tuple[list[GroundAction], set[Atom]]:
+    """Actions some relaxed plan reaches, with constant atoms folded, to a fixpoint; and the
+    changeable atoms."""
     while True:
         reached = {a for a in init}
         live: list[GroundAction] = []
@@ -366,7 +382,8 @@ _BAD = re.compile(r"[^A-Za-z0-9_]+")
 
 
 def _names(keys: list[tuple[str, ...]]) -> list[str]:
-    """World names for PDDL atoms / ground actions: letters, digits, '_'; unique; never starting with a digit."""
+    """World names for PDDL atoms / ground actions: letters, digits, '_'; unique; never starting
+    with a digit."""
     out: list[str] = []
     seen: set[str] = set()
     for k in keys:
@@ -385,36 +402,57 @@ def _pddl_text(k: tuple[str, ...]) -> str:
     return "(" + " ".join(k) + ")"
 
 
-def ground_problem(dom: Domain, prob: Problem, *, noise: dict[str, Any] | None = None,
-                   episode_factor: float = EPISODE_FACTOR, action_predicates: str = "auto",
-                   name: str | None = None, max_expansions: int | None = None) -> dict[str, Any]:
-    """The world file (as a mapping) of ``prob`` under ``dom``; ``max_expansions=0`` skips the shortest plan
-    (the episode length is then a placeholder: the caller filters by size before paying for a search).
+def ground_problem(
+    dom: Domain,
+    prob: Problem,
+    *,
+    noise: dict[str, Any] | None = None,
+    episode_factor: float = EPISODE_FACTOR,
+    action_predicates: str = "auto",
+    name: str | None = None,
+    max_expansions: int | None = None,
+) -> dict[str, Any]:
+    """The world file (as a mapping) of ``prob`` under ``dom``; ``max_expansions=0`` skips the
+    shortest plan (the episode length is then a placeholder: the caller filters by size before
+    paying for a search).
 
     Raises:
         PddlError: a construct no world can hold, or a goal no plan reaches; naming the file.
     """
-    if isinstance(episode_factor, bool) or not isinstance(episode_factor, (int, float)) \
-            or not 1.0 <= episode_factor <= 100.0:
+    if (
+        isinstance(episode_factor, bool)
+        or not isinstance(episode_factor, (int, float))
+        or not 1.0 <= episode_factor <= 100.0
+    ):
         raise PddlError(f"episode_factor: expected a number in [1, 100], got {episode_factor!r}")
     g = _Grounder(dom, prob, action_predicates)
     goal = g.ground(prob.goal, {}, f"{prob.source}: :goal")
     if goal is False:
-        raise PddlError(f"{prob.source}: no plan reaches the goal: it contradicts atoms no action changes")
-    lits = [goal] if goal is not True and goal[0] == "lit" else (goal[1] if goal is not True else [])
+        raise PddlError(
+            f"{prob.source}: no plan reaches the goal: it contradicts atoms no action changes"
+        )
+    lits = (
+        [goal] if goal is not True and goal[0] == "lit" else (goal[1] if goal is not True else [])
+    )
     if goal is not True and (goal[0] == "or" or any(x[0] != "lit" for x in lits)):
-        raise PddlError(f"{prob.source}: a disjunctive goal (or, exists, imply) cannot be a world's goal")
+        raise PddlError(
+            f"{prob.source}: a disjunctive goal (or, exists, imply) cannot be a world's goal"
+        )
     acts, changeable = _reachable_and_folded(g.ground_actions(), g.init)
     goal_lits: list[tuple[Atom, int]] = []
     for _, atom, v in lits:
         if atom not in changeable:
             if int(atom in g.init) != v:
-                raise PddlError(f"{prob.source}: no plan reaches the goal: {_pddl_text(atom)} can never be "
-                                f"{'true' if v else 'false'}")
+                raise PddlError(
+                    f"{prob.source}: no plan reaches the goal: {_pddl_text(atom)} can never be "
+                    f"{'true' if v else 'false'}"
+                )
             continue
         goal_lits.append((atom, v))
     if not goal_lits:
-        raise PddlError(f"{prob.source}: the goal already holds in the initial state (nothing to learn)")
+        raise PddlError(
+            f"{prob.source}: the goal already holds in the initial state (nothing to learn)"
+        )
     if not acts:
         raise PddlError(f"{prob.source}: no ground action can ever change anything")
     order = {p: i for i, p in enumerate(dom.predicates)}
@@ -438,7 +476,8 @@ def ground_problem(dom: Domain, prob: Problem, *, noise: dict[str, Any] | None =
         actions.append(entry)
     world_name = name or _names([(dom.name, prob.name)])[0]
     data: dict[str, Any] = {
-        "version": 1, "name": world_name,
+        "version": 1,
+        "name": world_name,
         "description": f"PDDL domain {dom.name!r}, problem {prob.name!r}, grounded by mep worlds import",
         "features": fnames,
         "initial_state": {fname[x]: 1 for x in atoms if x in g.init},
@@ -446,9 +485,12 @@ def ground_problem(dom: Domain, prob: Problem, *, noise: dict[str, Any] | None =
         "noise": dict(noise) if noise else {"model": "none"},
         "episode_length": 1,
         "goal": {fname[x]: v for x, v in goal_lits},
-        "pddl": {"domain": dom.name, "problem": prob.name,
-                 "features": {fname[x]: _pddl_text(x) for x in atoms},
-                 "actions": {an: _pddl_text((a.schema,) + a.args) for a, an in zip(acts, anames)}},
+        "pddl": {
+            "domain": dom.name,
+            "problem": prob.name,
+            "features": {fname[x]: _pddl_text(x) for x in atoms},
+            "actions": {an: _pddl_text((a.schema,) + a.args) for a, an in zip(acts, anames)},
+        },
     }
     if max_expansions != 0:
         plan_len = _plan_length(data, prob.source, max_expansions)
@@ -463,6 +505,10 @@ def _plan_length(data: dict[str, Any], source: str, max_expansions: int | None) 
 
     world = world_from_dict({**data, "noise": {"model": "none"}}, source)
     try:
-        return len(shortest_plan(world) if max_expansions is None else shortest_plan(world, max_expansions=max_expansions))
+        return len(
+            shortest_plan(world)
+            if max_expansions is None
+            else shortest_plan(world, max_expansions=max_expansions)
+        )
     except PlanningError as err:
         raise PddlError(f"{source}: no plan reaches the goal ({err})") from None

@@ -25,6 +25,7 @@ MAX_FILE_BYTES = 4 * 1024 * 1024
 #: Deepest nesting of parentheses read.
 MAX_DEPTH = 200
 
+
 class PddlError(WorldFileError):
     """A PDDL file is malformed or uses a construct a world cannot hold."""
 
@@ -48,7 +49,8 @@ class Schema:
 
 @dataclass
 class Domain:
-    """A PDDL domain: types (child -> parent), constants, predicates (name -> parameter types), action schemas."""
+    """A PDDL domain: types (child -> parent), constants, predicates (name -> parameter types),
+    action schemas."""
 
     name: str
     source: str
@@ -56,7 +58,8 @@ class Domain:
     constants: dict[str, str] = field(default_factory=dict)
     predicates: dict[str, tuple[str, ...]] = field(default_factory=dict)
     schemas: list[Schema] = field(default_factory=list)
-    #: PDDLGym's ``; (:actions a b ...)`` comment: predicates that mean "the agent chose this action"
+    #: PDDLGym's ``; (:actions a b ...)`` comment: predicates that mean "the agent chose this
+    #: action"
     action_predicates: tuple[str, ...] = ()
 
 
@@ -108,7 +111,9 @@ def parse_sexpr(text: str, source: str) -> SList:
         for tok in _TOKEN.findall(line.split(";", 1)[0]):
             if tok == "(":
                 if len(stack) >= MAX_DEPTH:
-                    raise PddlError(f"{source}:{lineno}: nested deeper than {MAX_DEPTH} parentheses")
+                    raise PddlError(
+                        f"{source}:{lineno}: nested deeper than {MAX_DEPTH} parentheses"
+                    )
                 lst = SList()
                 lst.line = lineno
                 (stack[-1] if stack else top).append(lst)
@@ -133,11 +138,16 @@ def _line(x: object) -> int:
 
 
 def _typed_list(items: list, where: str) -> list[tuple[str, str]]:
-    """``a b - t c`` -> [(a, t), (b, t), (c, object)]; ``(either t1 t2)`` types read as their first."""
+    """``a b - t c`` -> [(a, t), (b, t), (c, object)]; ``(either t1 t2)`` types read as their
+    first."""
     out: list[tuple[str, str]] = []
     pending: list[str] = []
     # '?x -ball' (no space after the dash) is read as '?x - ball', as planners do
-    items = [y for x in items for y in (["-", x[1:]] if isinstance(x, str) and len(x) > 1 and x[0] == "-" else [x])]
+    items = [
+        y
+        for x in items
+        for y in (["-", x[1:]] if isinstance(x, str) and len(x) > 1 and x[0] == "-" else [x])
+    ]
     i = 0
     while i < len(items):
         tok = items[i]
@@ -162,8 +172,13 @@ def _typed_list(items: list, where: str) -> list[tuple[str, str]]:
 
 
 def _define(tree: SList, kind: str, source: str) -> tuple[str, list]:
-    if len(tree) < 2 or tree[0] != "define" or not isinstance(tree[1], list) or len(tree[1]) != 2 \
-            or tree[1][0] != kind:
+    if (
+        len(tree) < 2
+        or tree[0] != "define"
+        or not isinstance(tree[1], list)
+        or len(tree[1]) != 2
+        or tree[1][0] != kind
+    ):
         raise PddlError(f"{source}:{_line(tree)}: expected (define ({kind} NAME) ...)")
     return str(tree[1][1]), tree[2:]
 
@@ -183,7 +198,9 @@ def read_domain(path: str | Path) -> Domain:
         if key in _REFUSED_KEYS:
             what = _REFUSED_KEYS[key]
             if what:
-                raise PddlError(f"{where}: {what} cannot be a world (binary features, deterministic effects only)")
+                raise PddlError(
+                    f"{where}: {what} cannot be a world (binary features, deterministic effects only)"
+                )
         elif key == ":requirements":
             continue
         elif key == ":types":
@@ -194,9 +211,12 @@ def read_domain(path: str | Path) -> Domain:
         elif key == ":predicates":
             for p in sec[1:]:
                 if not isinstance(p, list) or not p or isinstance(p[0], list):
-                    raise PddlError(f"{source}:{_line(p) or _line(sec)}: expected (predicate ?x - type ...)")
-                dom.predicates[p[0]] = tuple(t if isinstance(t, str) else t[1]
-                                             for _, t in _typed_list(p[1:], where))
+                    raise PddlError(
+                        f"{source}:{_line(p) or _line(sec)}: expected (predicate ?x - type ...)"
+                    )
+                dom.predicates[p[0]] = tuple(
+                    t if isinstance(t, str) else t[1] for _, t in _typed_list(p[1:], where)
+                )
         elif key == ":action":
             dom.schemas.append(_schema(sec, where))
         else:
@@ -224,7 +244,9 @@ def _schema(sec: list, where: str) -> Schema:
     if not isinstance(params, list):
         raise PddlError(f"{where}: action {name!r}: :parameters must be a list")
     typed = tuple((n, t if isinstance(t, str) else t[1]) for n, t in _typed_list(params, where))
-    return Schema(name, typed, fields.get(":precondition", []), fields.get(":effect", []), _line(sec))
+    return Schema(
+        name, typed, fields.get(":precondition", []), fields.get(":effect", []), _line(sec)
+    )
 
 
 def _check_effect(eff: object, where: str) -> None:
@@ -265,8 +287,10 @@ def read_problem(path: str | Path) -> Problem:
         elif key == ":init":
             for atom in sec[1:]:
                 if not isinstance(atom, list) or not atom or any(isinstance(x, list) for x in atom):
-                    raise PddlError(f"{source}:{_line(atom) or _line(sec)}: :init holds ground atoms only "
-                                    f"(numeric fluents and 'not' cannot be a world's initial state)")
+                    raise PddlError(
+                        f"{source}:{_line(atom) or _line(sec)}: :init holds ground atoms only "
+                        f"(numeric fluents and 'not' cannot be a world's initial state)"
+                    )
                 if atom[0] in ("=",) or atom[0] in _NUMERIC:
                     raise PddlError(f"{where}: numeric fluents in :init cannot be a world")
                 prob.init.add(tuple(atom))

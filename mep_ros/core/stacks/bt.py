@@ -1,4 +1,5 @@
-"""A goal as a BehaviorTree.CPP v4 tree of learned-skill nodes, with the TreeNodesModel Groot2 reads as its palette.
+"""A goal as a BehaviorTree.CPP v4 tree of learned-skill nodes, with the TreeNodesModel Groot2 reads
+as its palette.
 
 The tree (``BTCPP_format="4"``) is ``RetryUntilSuccessful(Sequence(skill, skill, ...))``: one
 action node per goal feature whose value the goal sets, in goal order; a skill whose effect already
@@ -24,7 +25,8 @@ _ID = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 
 
 def goal_skills(features: Sequence[str], goal: Mapping[str, int]) -> list[str]:
-    """The skill names of ``goal``'s features, in goal order (one-line errors for unknown features and values)."""
+    """The skill names of ``goal``'s features, in goal order (one-line errors for unknown features
+    and values)."""
     if not isinstance(goal, Mapping) or not goal:
         raise ConfigError(f"goal: expected feature=0|1[,feature=0|1], got {goal!r}")
     out = []
@@ -41,9 +43,14 @@ def goal_skills(features: Sequence[str], goal: Mapping[str, int]) -> list[str]:
 ATTEMPTS = integer(3, "num_attempts of the retry around the goal's sequence", min=1)
 
 
-def tree_xml(goal: Sequence[str], palette: Sequence[str], attempts: int = ATTEMPTS.default,
-             descriptions: Mapping[str, str] | None = None) -> str:
-    """The BTCPP_format 4 XML: the goal's skills as a retried sequence, and the palette as TreeNodesModel.
+def tree_xml(
+    goal: Sequence[str],
+    palette: Sequence[str],
+    attempts: int = ATTEMPTS.default,
+    descriptions: Mapping[str, str] | None = None,
+) -> str:
+    """The BTCPP_format 4 XML: the goal's skills as a retried sequence, and the palette as
+    TreeNodesModel.
 
     Args:
         goal: skill names to run in order (each must be in ``palette``).

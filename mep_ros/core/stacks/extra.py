@@ -1,4 +1,5 @@
-"""The optional ``stacks`` extra: a one-line error naming it when one of its packages is not installed."""
+"""The optional ``stacks`` extra: a one-line error naming it when one of its packages is not
+installed."""
 
 from __future__ import annotations
 
@@ -10,10 +11,13 @@ EXTRA = "stacks"
 
 
 def require(*modules: str) -> None:
-    """Raise :class:`ConfigError` naming ``pip install 'mep_ros[stacks]'`` when one of ``modules`` is missing."""
+    """Raise :class:`ConfigError` naming ``pip install 'mep_ros[stacks]'`` when one of ``modules``
+    is missing."""
     for mod in modules:
         try:
             importlib.import_module(mod)
         except ImportError:
-            raise ConfigError(f"this needs the optional package {mod.split('.')[0]!r}: "
-                              f"pip install 'mep_ros[{EXTRA}]'") from None
+            raise ConfigError(
+                f"this needs the optional package {mod.split('.')[0]!r}: "
+                f"pip install 'mep_ros[{EXTRA}]'"
+            ) from None

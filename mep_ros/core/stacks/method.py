@@ -1,4 +1,5 @@
-"""``mep_plus_fd``: train as ``mep_plus``, plan over the learned model with Fast Downward, execute, re-plan when broken.
+"""``mep_plus_fd``: train as ``mep_plus``, plan over the learned model with Fast Downward, execute,
+re-plan when broken.
 
 Each run trains exactly as ``mep_plus`` does (same agent seed, same training world seed), so the
 two methods' rows are paired. The evaluation episode (same world seed as ``mep_plus``'s) plans
@@ -28,10 +29,16 @@ from .pddl import PlanningModel, learned_model
 from .planning import ENGINES, solve
 
 
-def plan_and_execute(model_now: Callable[[], PlanningModel], observe: Callable[[int, int, int], None],
-                     port: WorldPort, goal: Mapping[str, int], budget: int,
-                     engine: str = ENGINES[0]) -> dict[str, Any]:
-    """Reach ``goal`` by planning over the learned model and executing on ``port``, re-planning when broken.
+def plan_and_execute(
+    model_now: Callable[[], PlanningModel],
+    observe: Callable[[int, int, int], None],
+    port: WorldPort,
+    goal: Mapping[str, int],
+    budget: int,
+    engine: str = ENGINES[0],
+) -> dict[str, Any]:
+    """Reach ``goal`` by planning over the learned model and executing on ``port``, re-planning when
+    broken.
 
     ``model_now()`` is the learned model at this moment, ``observe(before, action, after)`` reports
     each executed transition to the learner (so a wrong condition is refitted before the re-plan).
@@ -77,13 +84,21 @@ def plan_and_execute(model_now: Callable[[], PlanningModel], observe: Callable[[
             model = model_now()  # re-plan over the refitted conditions
     if reached(state):
         message = "goal reached"
-    return {"success": reached(state), "steps": steps, "actions": actions, "plans": plans,
-            "first_plan_length": first, "planner_seconds": seconds, "message": message}
+    return {
+        "success": reached(state),
+        "steps": steps,
+        "actions": actions,
+        "plans": plans,
+        "first_plan_length": first,
+        "planner_seconds": seconds,
+        "message": message,
+    }
 
 
 @dataclass
 class MepFdPlanner:
-    """``run(world, seed) -> RunResult``: mep_plus training, then planning with Fast Downward over the learned model."""
+    """``run(world, seed) -> RunResult``: mep_plus training, then planning with Fast Downward over
+    the learned model."""
 
     name: str = "mep_plus_fd"
     config: MepConfig = PLUS_CONFIG
@@ -95,19 +110,50 @@ class MepFdPlanner:
         try:
             agent, report = trained_for_run(world, self.config, seed)
             t1 = time.perf_counter()
-            res = plan_and_execute(lambda: learned_model(agent.interface, agent.preconditions), agent.observe,
-                                   eval_port(world, seed), dict(world.goal), world.episode_length, self.engine)
+            res = plan_and_execute(
+                lambda: learned_model(agent.interface, agent.preconditions),
+                agent.observe,
+                eval_port(world, seed),
+                dict(world.goal),
+                world.episode_length,
+                self.engine,
+            )
             t2 = time.perf_counter()
         except MepError as e:
-            return RunResult(self.name, world.name, seed, Status.ERROR, 0, message=f"{type(e).__name__}: {e}",
-                             train_seconds=time.perf_counter() - t0)
-        status = Status.SUCCESS if res["success"] else (Status.FAILURE if res["steps"] >= world.episode_length
-                                                        else Status.GAVE_UP)
-        extra = {"plans": res["plans"], "first_plan_length": res["first_plan_length"],
-                 "planner_seconds": res["planner_seconds"], "engine": self.engine, "arms": report["arms"]}
-        return RunResult(self.name, world.name, seed, status, res["steps"], trajectory=res["actions"],
-                         train_steps=report["steps"], train_seconds=t1 - t0, plan_seconds=t2 - t1,
-                         message=res["message"], extra=extra)
+            return RunResult(
+                self.name,
+                world.name,
+                seed,
+                Status.ERROR,
+                0,
+                message=f"{type(e).__name__}: {e}",
+                train_seconds=time.perf_counter() - t0,
+            )
+        status = (
+            Status.SUCCESS
+            if res["success"]
+            else (Status.FAILURE if res["steps"] >= world.episode_length else Status.GAVE_UP)
+        )
+        extra = {
+            "plans": res["plans"],
+            "first_plan_length": res["first_plan_length"],
+            "planner_seconds": res["planner_seconds"],
+            "engine": self.engine,
+            "arms": report["arms"],
+        }
+        return RunResult(
+            self.name,
+            world.name,
+            seed,
+            status,
+            res["steps"],
+            trajectory=res["actions"],
+            train_steps=report["steps"],
+            train_seconds=t1 - t0,
+            plan_seconds=t2 - t1,
+            message=res["message"],
+            extra=extra,
+        )
 
 
 @register("mep_plus_fd")

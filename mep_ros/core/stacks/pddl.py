@@ -1,4 +1,5 @@
-"""The learned model of a world as PDDL text: every primitive an action with its learned precondition and known effects.
+"""The learned model of a world as PDDL text: every primitive an action with its learned
+precondition and known effects.
 
 A :class:`PlanningModel` is what a planner may use of a learner: the world's names, each
 action's known effects (``feature := 0/1``) and its learned condition (a
@@ -29,11 +30,39 @@ from ..learner.preconditions import Condition, Preconditions
 from ..port import WorldInterface
 
 #: Words a PDDL name may not be (PDDL 2.1 keywords and the durative time specifiers).
-RESERVED = frozenset({
-    "define", "domain", "problem", "and", "or", "not", "imply", "either", "exists", "forall", "when", "at",
-    "over", "all", "start", "end", "object", "number", "increase", "decrease", "assign", "scale-up",
-    "scale-down", "total-time", "minimize", "maximize", "preference", "sometime", "always",
-})
+RESERVED = frozenset(
+    {
+        "define",
+        "domain",
+        "problem",
+        "and",
+        "or",
+        "not",
+        "imply",
+        "either",
+        "exists",
+        "forall",
+        "when",
+        "at",
+        "over",
+        "all",
+        "start",
+        "end",
+        "object",
+        "number",
+        "increase",
+        "decrease",
+        "assign",
+        "scale-up",
+        "scale-down",
+        "total-time",
+        "minimize",
+        "maximize",
+        "preference",
+        "sometime",
+        "always",
+    }
+)
 _BAD = re.compile(r"[^a-z0-9_-]+")
 
 
@@ -79,12 +108,15 @@ class PddlNames:
         try:
             return self.actions.index(name.lower())
         except ValueError:
-            raise UnknownNameError(f"PDDL action {name!r} is not in the domain {self.domain!r}") from None
+            raise UnknownNameError(
+                f"PDDL action {name!r} is not in the domain {self.domain!r}"
+            ) from None
 
 
 @dataclass(frozen=True)
 class PlanningModel:
-    """What a planner may use of a learner: names, known effects, learned conditions (one per action)."""
+    """What a planner may use of a learner: names, known effects, learned conditions (one per
+    action)."""
 
     world: str
     features: tuple[str, ...]
@@ -94,21 +126,30 @@ class PlanningModel:
 
     def __post_init__(self) -> None:
         if len(self.conditions) != len(self.actions) or len(self.effects) != len(self.actions):
-            raise ConfigError(f"planning model of {self.world!r}: {len(self.actions)} actions, "
-                              f"{len(self.effects)} effect rows, {len(self.conditions)} conditions")
+            raise ConfigError(
+                f"planning model of {self.world!r}: {len(self.actions)} actions, "
+                f"{len(self.effects)} effect rows, {len(self.conditions)} conditions"
+            )
 
     @classmethod
     def learned(cls, interface: WorldInterface, conditions: Sequence[Condition]) -> PlanningModel:
-        """The model of ``interface`` with the learner's current ``conditions`` (one per action, in order)."""
-        return cls(interface.name, tuple(interface.features), tuple(interface.actions),
-                   tuple(tuple(map(tuple, e)) for e in interface.effects), tuple(conditions))
+        """The model of ``interface`` with the learner's current ``conditions`` (one per action, in
+        order)."""
+        return cls(
+            interface.name,
+            tuple(interface.features),
+            tuple(interface.actions),
+            tuple(tuple(map(tuple, e)) for e in interface.effects),
+            tuple(conditions),
+        )
 
     @property
     def names(self) -> PddlNames:
         return PddlNames.of(self.world, self.features, self.actions)
 
     def usable(self, action: int) -> bool:
-        """Whether ``action`` is in the domain (its condition is known and it has a known effect)."""
+        """Whether ``action`` is in the domain (its condition is known and it has a known
+        effect)."""
         return self.conditions[action].form != "unknown" and bool(self.effects[action])
 
     def holds(self, action: int, state: int) -> bool:
@@ -116,7 +157,8 @@ class PlanningModel:
         return bool(self.conditions[action].holds(state))
 
     def apply(self, action: int, state: int) -> int:
-        """The state the model predicts after ``action`` at ``state`` (unchanged where its condition fails)."""
+        """The state the model predicts after ``action`` at ``state`` (unchanged where its condition
+        fails)."""
         if not self.usable(action) or not self.holds(action, state):
             return state
         for f, v in self.effects[action]:
@@ -124,14 +166,17 @@ class PlanningModel:
         return state
 
     def goal_literals(self, goal: Mapping[str, int]) -> list[tuple[int, int]]:
-        """``goal`` (feature -> 0/1) as (feature index, value); a one-line error for an unknown feature or value."""
+        """``goal`` (feature -> 0/1) as (feature index, value); a one-line error for an unknown
+        feature or value."""
         if not isinstance(goal, Mapping) or not goal:
             raise ConfigError(f"goal: expected feature=0|1[,feature=0|1], got {goal!r}")
         out = []
         for f, v in goal.items():
             if f not in self.features:
-                raise UnknownNameError(f"goal: world {self.world!r} has no feature {f!r}; features: "
-                                       f"{', '.join(self.features[:12])}{', ...' if len(self.features) > 12 else ''}")
+                raise UnknownNameError(
+                    f"goal: world {self.world!r} has no feature {f!r}; features: "
+                    f"{', '.join(self.features[:12])}{', ...' if len(self.features) > 12 else ''}"
+                )
             if isinstance(v, bool) or v not in (0, 1):
                 raise ConfigError(f"goal {f}={v!r}: features are binary, expected 0 or 1")
             out.append((self.features.index(f), int(v)))
@@ -139,8 +184,11 @@ class PlanningModel:
 
 
 def learned_model(interface: WorldInterface, preconditions: Preconditions) -> PlanningModel:
-    """The current planning model: the interface's known effects and each action's learned condition now."""
-    return PlanningModel.learned(interface, [preconditions.condition(a) for a in range(interface.n_actions)])
+    """The current planning model: the interface's known effects and each action's learned condition
+    now."""
+    return PlanningModel.learned(
+        interface, [preconditions.condition(a) for a in range(interface.n_actions)]
+    )
 
 
 def _lit(names: PddlNames, f: int, v: int) -> str:
@@ -156,7 +204,9 @@ def _condition(names: PddlNames, c: Condition) -> str:
     return "(and " + " ".join(lits) + ")"
 
 
-def _requirements(model: PlanningModel, goal: Sequence[tuple[int, int]], durative: bool) -> list[str]:
+def _requirements(
+    model: PlanningModel, goal: Sequence[tuple[int, int]], durative: bool
+) -> list[str]:
     used = [c for a, c in enumerate(model.conditions) if model.usable(a)]
     req = [":strips"]
     if any(v == 0 for c in used for _, v in c.literals) or any(v == 0 for _, v in goal):
@@ -169,24 +219,33 @@ def _requirements(model: PlanningModel, goal: Sequence[tuple[int, int]], durativ
 
 
 def _describe(c: Condition) -> str:
-    return (f"learned {c.form} ({len(c.literals)} literal(s)) from {c.successes} success(es), "
-            f"{c.failures} failure(s), {c.errors} error(s)")
+    return (
+        f"learned {c.form} ({len(c.literals)} literal(s)) from {c.successes} success(es), "
+        f"{c.failures} failure(s), {c.errors} error(s)"
+    )
 
 
-def domain_text(model: PlanningModel, goal: Mapping[str, int] | None = None, durative: bool = False) -> str:
-    """The PDDL domain of ``model`` (``goal`` only decides whether the goal's negative literals need a requirement)."""
+def domain_text(
+    model: PlanningModel, goal: Mapping[str, int] | None = None, durative: bool = False
+) -> str:
+    """The PDDL domain of ``model`` (``goal`` only decides whether the goal's negative literals need
+    a requirement)."""
     names = model.names
     lits = model.goal_literals(goal) if goal else []
-    out = [f"; The learned model of world {model.world!r}, written by mep_ros (docs/stacks.md).",
-           "; Each action is a primitive: its precondition is the learned condition, its effects the known ones.",
-           f"(define (domain {names.domain})",
-           f"  (:requirements {' '.join(_requirements(model, lits, durative))})",
-           "  (:predicates " + " ".join(f"({p})" for p in names.predicates) + ")"]
+    out = [
+        f"; The learned model of world {model.world!r}, written by mep_ros (docs/stacks.md).",
+        "; Each action is a primitive: its precondition is the learned condition, its effects the known ones.",
+        f"(define (domain {names.domain})",
+        f"  (:requirements {' '.join(_requirements(model, lits, durative))})",
+        "  (:predicates " + " ".join(f"({p})" for p in names.predicates) + ")",
+    ]
     for a, aname in enumerate(model.actions):
         c = model.conditions[a]
         if c.form == "unknown":
-            out.append(f"  ; {names.actions[a]} ({aname}): left out, its condition is still unknown "
-                       f"(no informative sample yet)")
+            out.append(
+                f"  ; {names.actions[a]} ({aname}): left out, its condition is still unknown "
+                f"(no informative sample yet)"
+            )
             continue
         if not model.effects[a]:
             out.append(f"  ; {names.actions[a]} ({aname}): left out, it has no known effect")
@@ -196,23 +255,40 @@ def domain_text(model: PlanningModel, goal: Mapping[str, int] | None = None, dur
         out.append(f"  ; {aname}: {_describe(c)}")
         if durative:
             start = "(and)" if cond == "(and)" else f"(at start {cond})"
-            out.append(f"  (:durative-action {names.actions[a]}\n    :parameters ()\n    :duration (= ?duration 1)\n"
-                       f"    :condition {start}\n"
-                       f"    :effect (and {' '.join(f'(at end {e})' for e in effects)}))")
+            out.append(
+                f"  (:durative-action {names.actions[a]}\n    :parameters ()\n    :duration (= ?duration 1)\n"
+                f"    :condition {start}\n"
+                f"    :effect (and {' '.join(f'(at end {e})' for e in effects)}))"
+            )
         else:
-            out.append(f"  (:action {names.actions[a]}\n    :parameters ()\n    :precondition {cond}\n"
-                       f"    :effect (and {' '.join(effects)}))")
+            out.append(
+                f"  (:action {names.actions[a]}\n    :parameters ()\n    :precondition {cond}\n"
+                f"    :effect (and {' '.join(effects)}))"
+            )
     out.append(")")
     return "\n".join(out) + "\n"
 
 
-def problem_text(model: PlanningModel, state: int, goal: Mapping[str, int], name: str = "task") -> str:
-    """The PDDL problem: ``state`` (bitset; features at 1 are true) as ``:init``, ``goal`` as ``:goal``."""
+def problem_text(
+    model: PlanningModel, state: int, goal: Mapping[str, int], name: str = "task"
+) -> str:
+    """The PDDL problem: ``state`` (bitset; features at 1 are true) as ``:init``, ``goal`` as
+    ``:goal``."""
     names = model.names
     lits = model.goal_literals(goal)
-    if isinstance(state, bool) or not isinstance(state, int) or not 0 <= state < (1 << len(model.features)):
-        raise ConfigError(f"state: expected a bitset of {len(model.features)} features, got {state!r}")
-    init = " ".join(f"({names.predicates[f]})" for f in range(len(model.features)) if (state >> f) & 1)
-    return (f"; A task in world {model.world!r}: the state as :init, the goal as :goal.\n"
-            f"(define (problem {_token(name, 'p')})\n  (:domain {names.domain})\n  (:init {init})\n"
-            f"  (:goal (and {' '.join(_lit(names, f, v) for f, v in lits)}))\n)\n")
+    if (
+        isinstance(state, bool)
+        or not isinstance(state, int)
+        or not 0 <= state < (1 << len(model.features))
+    ):
+        raise ConfigError(
+            f"state: expected a bitset of {len(model.features)} features, got {state!r}"
+        )
+    init = " ".join(
+        f"({names.predicates[f]})" for f in range(len(model.features)) if (state >> f) & 1
+    )
+    return (
+        f"; A task in world {model.world!r}: the state as :init, the goal as :goal.\n"
+        f"(define (problem {_token(name, 'p')})\n  (:domain {names.domain})\n  (:init {init})\n"
+        f"  (:goal (and {' '.join(_lit(names, f, v) for f, v in lits)}))\n)\n"
+    )

@@ -1,4 +1,5 @@
-"""Plans over the learned model: the PDDL of :mod:`.pddl` solved by Fast Downward through unified-planning.
+"""Plans over the learned model: the PDDL of :mod:`.pddl` solved by Fast Downward through
+unified-planning.
 
 Needs the optional ``stacks`` extra (``pip install 'mep_ros[stacks]'``); without it every entry
 point raises a one-line :class:`~mep_ros.core.errors.ConfigError` naming the extra. The default
@@ -50,15 +51,26 @@ def parse(domain: str, problem: str) -> Any:
     try:
         return PDDLReader().parse_problem_string(domain, problem)
     except Exception as e:  # noqa: BLE001 - the reader raises many kinds; one line says which
-        raise PlanningError(f"unified-planning cannot read the PDDL: {type(e).__name__}: {str(e)[:200]}") from e
+        raise PlanningError(
+            f"unified-planning cannot read the PDDL: {type(e).__name__}: {str(e)[:200]}"
+        ) from e
 
 
 def build(model: PlanningModel, state: int, goal: Mapping[str, int]) -> Any:
-    """The unified-planning problem of ``model``, ``state`` and ``goal`` built directly, the same task the PDDL files
-    of :func:`~mep_ros.core.stacks.pddl.domain_text` and :func:`~mep_ros.core.stacks.pddl.problem_text` state
-    (parsing that text costs seconds; building it, milliseconds)."""
+    """The unified-planning problem of ``model``, ``state`` and ``goal`` built directly, the same
+    task the PDDL files of :func:`~mep_ros.core.stacks.pddl.domain_text` and
+    :func:`~mep_ros.core.stacks.pddl.problem_text` state (parsing that text costs seconds; building
+    it, milliseconds)."""
     _environment()
-    from unified_planning.shortcuts import And, BoolType, Fluent, InstantaneousAction, Not, Or, Problem
+    from unified_planning.shortcuts import (
+        And,
+        BoolType,
+        Fluent,
+        InstantaneousAction,
+        Not,
+        Or,
+        Problem,
+    )
 
     lits = model.goal_literals(goal)
     names = model.names
@@ -90,7 +102,8 @@ def build(model: PlanningModel, state: int, goal: Mapping[str, int]) -> Any:
 
 
 def _private_sas_file(planner: Any) -> None:
-    """Make Fast Downward write its translated task next to the plan file (a fresh temp folder per call).
+    """Make Fast Downward write its translated task next to the plan file (a fresh temp folder per
+    call).
 
     Its driver writes ``output.sas`` into the working directory by default, so two planners started
     in one folder (parallel experiment jobs, a test next to an experiment) read each other's tasks.
@@ -100,7 +113,11 @@ def _private_sas_file(planner: Any) -> None:
         return
 
     def cmd(plan_filename: str) -> list[str]:
-        return [*base(plan_filename), "--sas-file", os.path.join(os.path.dirname(plan_filename), "output.sas")]
+        return [
+            *base(plan_filename),
+            "--sas-file",
+            os.path.join(os.path.dirname(plan_filename), "output.sas"),
+        ]
 
     planner._base_cmd = cmd  # noqa: SLF001
 
@@ -112,11 +129,19 @@ SOLVE_OPTIONS = {
 }
 
 
-def solve(model: PlanningModel, state: int, goal: Mapping[str, int], engine: str = SOLVE_OPTIONS["engine"].default,
-          timeout: float = SOLVE_OPTIONS["timeout"].default) -> Plan:
-    """A plan from ``state`` to ``goal`` under ``model`` (``PlanningError`` when no plan reaches the goal)."""
+def solve(
+    model: PlanningModel,
+    state: int,
+    goal: Mapping[str, int],
+    engine: str = SOLVE_OPTIONS["engine"].default,
+    timeout: float = SOLVE_OPTIONS["timeout"].default,
+) -> Plan:
+    """A plan from ``state`` to ``goal`` under ``model`` (``PlanningError`` when no plan reaches the
+    goal)."""
     check_all("solve", SOLVE_OPTIONS, {"engine": engine, "timeout": timeout})
-    problem_text(model, state, goal)  # the same checks of the state and goal as the exported files get
+    problem_text(
+        model, state, goal
+    )  # the same checks of the state and goal as the exported files get
     problem = build(model, state, goal)
     from unified_planning.engines import PlanGenerationResultStatus as S
     from unified_planning.shortcuts import OneshotPlanner
@@ -125,9 +150,11 @@ def solve(model: PlanningModel, state: int, goal: Mapping[str, int], engine: str
         _private_sas_file(planner)
         result = planner.solve(problem, timeout=timeout)
     if result.status not in (S.SOLVED_SATISFICING, S.SOLVED_OPTIMALLY) or result.plan is None:
-        why = {S.UNSOLVABLE_PROVEN: "no plan reaches it under the learned model",
-               S.UNSOLVABLE_INCOMPLETELY: "no plan reaches it under the learned model",
-               S.TIMEOUT: f"the planner ran out of time ({timeout:g} s)"}.get(result.status, result.status.name)
+        why = {
+            S.UNSOLVABLE_PROVEN: "no plan reaches it under the learned model",
+            S.UNSOLVABLE_INCOMPLETELY: "no plan reaches it under the learned model",
+            S.TIMEOUT: f"the planner ran out of time ({timeout:g} s)",
+        }.get(result.status, result.status.name)
         goal_text = ",".join(f"{f}={v}" for f, v in goal.items())
         raise PlanningError(f"goal {goal_text}: {why}")
     names = model.names
