@@ -89,7 +89,8 @@ def check_header(
     got = data.get("version", version)
     if got != version:
         raise err(
-            f"{src}: version: unsupported schema version {clip(got)}; this mep_ros reads version {version}"
+            f"{src}: version: unsupported schema version {clip(got)}; this mep_ros reads version "
+            f"{version}"
         )
     description = data.get("description") or ""
     if not isinstance(description, str):
@@ -140,7 +141,8 @@ def check_name(value: Any, where: str, err: type[MepError]) -> str:
     """``value`` if it is a name (see :data:`NAME`)."""
     if not isinstance(value, str) or not NAME.match(value):
         raise err(
-            f"{where}: expected a name of letters, digits and '_' not starting with a digit, got {clip(value)}"
+            f"{where}: expected a name of letters, digits and '_' not starting with a digit, got "
+            f"{clip(value)}"
         )
     return value
 

@@ -103,7 +103,8 @@ def wide_world_dict(features: int, actions: int, seed: int, name: str | None = N
     return {
         "version": 1,
         "name": name or f"wide_{features}x{actions}_s{seed}",
-        "description": f"Wide generated world: {features} features, {actions} actions, seed {seed}.",
+        "description": f"Wide generated world: {features} features, {actions} actions, seed "
+        f"{seed}.",
         "dag": True,
         "features": fname,
         "actions": out,
@@ -261,11 +262,13 @@ def deep_world_dict(
             d["episode_length"] = max(40, 4 * n)
             d["description"] = (
                 f"Deep generated world: seed {seed}, depth {o.depth}, width {o.width}, AND share "
-                f"{o.and_share}, consume {o.consume}, {o.irrelevant} irrelevant features; oracle plan {n} steps."
+                f"{o.and_share}, consume {o.consume}, {o.irrelevant} irrelevant features; oracle "
+                f"plan {n} steps."
             )
             return d, n
     raise ConfigError(
-        f"deep world seed {seed}: no candidate with a {o.min_plan}-{o.max_plan}-step plan in {tries} draws "
+        f"deep world seed {seed}: no candidate with a {o.min_plan}-{o.max_plan}-step plan in "
+        f"{tries} draws "
         "(change depth, width or the plan range)"
     )
 

@@ -76,7 +76,8 @@ def shortest_plan(
         expanded += 1
         if expanded > max_expansions:
             raise PlanningError(
-                f"oracle: search budget of {max_expansions} states exhausted on world {world.name!r}"
+                f"oracle: search budget of {max_expansions} states exhausted on world "
+                f"{world.name!r}"
             )
         for a in acts:
             t = apply(s, a)

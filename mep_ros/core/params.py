@@ -146,7 +146,7 @@ class Spec:
 
 def integer(
     default: int | None, doc: str, *, min: int | None = None, max: int | None = None
-) -> Spec:  # noqa: A002
+) -> Spec:
     """An integer setting in ``[min, max]`` (a bool is refused)."""
     return Spec("int", default, doc, min, max)
 
@@ -156,7 +156,7 @@ def number(
     doc: str,
     *,
     min: float | None = None,
-    max: float | None = None,  # noqa: A002
+    max: float | None = None,
     min_open: bool = False,
     max_open: bool = False,
 ) -> Spec:

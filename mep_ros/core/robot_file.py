@@ -155,7 +155,8 @@ def parse_predicate(node: Any, where: str) -> Predicate:
     else:
         raise _err(
             where,
-            f"unknown predicate {clip(node)}; expected truthy, falsy or one of {', '.join(_OPS)} and a value",
+            f"unknown predicate {clip(node)}; expected truthy, falsy or one of {', '.join(_OPS)} "
+            "and a value",
         )
     if not rest:
         raise _err(where, f"predicate {clip(node)}: missing the value after {op!r}")
@@ -164,7 +165,8 @@ def parse_predicate(node: Any, where: str) -> Predicate:
     except RobotFileError as e:
         raise _err(
             where,
-            f"predicate {clip(node)}: cannot read the value {clip(rest)} ({str(e).rsplit(': ', 1)[-1]})",
+            f"predicate {clip(node)}: cannot read the value {clip(rest)} "
+            f"({str(e).rsplit(': ', 1)[-1]})",
         ) from None
     if op in ("in",):
         if not isinstance(arg, list) or not arg:
@@ -224,7 +226,8 @@ def _seconds(value: Any, where: str, default: float, allow_zero: bool = False) -
     if not _is_number(value) or value < 0 or (value == 0 and not allow_zero) or value > 3600:
         raise _err(
             where,
-            f"expected a number of seconds in {'[0' if allow_zero else '(0'}, 3600], got {clip(value)}",
+            f"expected a number of seconds in {'[0' if allow_zero else '(0'}, 3600], got "
+            f"{clip(value)}",
         )
     return float(value)
 

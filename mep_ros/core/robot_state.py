@@ -59,7 +59,10 @@ def guard_reason(action: ActionSpec, state: int, features: Sequence[str]) -> str
     if action.guard_holds(state):
         return ""
     now = ", ".join(f"{f}={(state >> i) & 1}" for i, f in enumerate(features))
-    return f"guard of action {action.name!r} does not hold: allowed only when {action.allowed_text} (now {now})"
+    return (
+        f"guard of action {action.name!r} does not hold: allowed only when {action.allowed_text} "
+        f"(now {now})"
+    )
 
 
 __all__ = ["FeatureBoard", "guard_reason"]

@@ -43,7 +43,8 @@ class Noise:
     def __post_init__(self) -> None:
         if self.model not in NOISE_MODELS:
             raise ConfigError(
-                f"noise.model: unknown noise model {self.model!r}; expected one of {', '.join(NOISE_MODELS)}"
+                f"noise.model: unknown noise model {self.model!r}; expected one of "
+                f"{', '.join(NOISE_MODELS)}"
             )
         if (
             isinstance(self.p, bool)
@@ -164,7 +165,8 @@ class World:
                 return self.action_index[action]
             except KeyError:
                 raise UnknownNameError(
-                    f"world {self.name!r} has no action {action!r}; actions: {', '.join(self.action_index)}"
+                    f"world {self.name!r} has no action {action!r}; actions: "
+                    f"{', '.join(self.action_index)}"
                 ) from None
         if (
             isinstance(action, bool)
@@ -183,7 +185,8 @@ class World:
                 return self.feature_index[feature]
             except KeyError:
                 raise UnknownNameError(
-                    f"world {self.name!r} has no feature {feature!r}; features: {', '.join(self.features)}"
+                    f"world {self.name!r} has no feature {feature!r}; features: "
+                    f"{', '.join(self.features)}"
                 ) from None
         if not 0 <= int(feature) < self.n_features:
             raise UnknownNameError(f"world {self.name!r} has no feature index {feature!r}")
@@ -312,7 +315,8 @@ class World:
         """A bitset state from a 0/1 sequence of length ``n_features``."""
         if len(values) != self.n_features:
             raise ConfigError(
-                f"state has {len(values)} values, world {self.name!r} has {self.n_features} features"
+                f"state has {len(values)} values, world {self.name!r} has {self.n_features} "
+                "features"
             )
         s = 0
         for i, v in enumerate(values):

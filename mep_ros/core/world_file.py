@@ -251,7 +251,8 @@ def _check_acyclic(actions: list[Action], features: list[str], src: str) -> None
                 cyc = path[path.index(m) :] + [m]
                 raise _err(
                     f"{src}: dag",
-                    f"the world is marked 'dag: true' but its conditions form a cycle: {' -> '.join(cyc)}",
+                    "the world is marked 'dag: true' but its conditions form a cycle: "
+                    f"{' -> '.join(cyc)}",
                 )
             elif m not in state:
                 state[m] = 1
@@ -298,7 +299,7 @@ def data_dirs(kind: str) -> list[Path]:
         from ament_index_python.packages import get_package_share_directory  # type: ignore
 
         out.append(Path(get_package_share_directory("mep_ros")) / kind)
-    except Exception:  # noqa: BLE001 - ament index absent or AMENT_PREFIX_PATH unset
+    except Exception:
         pass
     return out
 
@@ -332,7 +333,7 @@ def resolve_world_path(name_or_path: str | os.PathLike[str]) -> Path:
 def world_to_dict(world: World) -> dict[str, Any]:
     """The world as a world-file mapping (round-trips through :func:`world_from_dict`)."""
 
-    def cond_node(c):  # noqa: ANN001
+    def cond_node(c):
         from .conditions import Unit
 
         if isinstance(c, Unit):

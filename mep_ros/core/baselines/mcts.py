@@ -188,7 +188,7 @@ class MctsPlanner:
         return best[0] if len(best) == 1 else best[int(rnd() * len(best))]
 
 
-def _factory(simulations: int):  # noqa: ANN202
+def _factory(simulations: int):
     def make() -> MctsPlanner:
         return MctsPlanner(MctsConfig(simulations=simulations), name=f"mcts{simulations}")
 

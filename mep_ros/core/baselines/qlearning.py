@@ -46,7 +46,7 @@ class QLearningConfig:
     )
 
 
-def _greedy(q: dict[int, float] | None, n: int, rnd) -> int:  # noqa: ANN001
+def _greedy(q: dict[int, float] | None, n: int, rnd) -> int:
     """A greedy action for the row ``q`` (uniform among ties); ``rnd`` = ``rng.random``."""
     if q is None:
         return int(rnd() * n)
@@ -174,7 +174,7 @@ class QLearningPlanner:
         )
 
 
-def _independent(state: int, n_features: int, p: float, rnd) -> int:  # noqa: ANN001
+def _independent(state: int, n_features: int, p: float, rnd) -> int:
     for k in range(n_features):
         if rnd() < p:
             state ^= 1 << k

@@ -183,7 +183,7 @@ class RrtPlanner:
         return via[target]
 
 
-def _factory(nodes: int):  # noqa: ANN202
+def _factory(nodes: int):
     def make() -> RrtPlanner:
         return RrtPlanner(RrtConfig(nodes=nodes), name=f"rrt{nodes}")
 

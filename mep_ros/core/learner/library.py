@@ -270,7 +270,8 @@ def read_library(d: Any, interface: WorldInterface) -> Library:
     for key in ("name", "features", "actions", "effects"):
         if sig[key] != want[key]:
             raise LibraryError(
-                f"library: made for another world: world.{key} differs (library world {chk.clip(sig['name'])}, "
+                f"library: made for another world: world.{key} differs (library world "
+                f"{chk.clip(sig['name'])}, "
                 f"loading for {interface.name!r})"
             )
     config = _config(d["config"])

@@ -105,7 +105,8 @@ def format_conditions(agent: MepAgent, actions: Any = None) -> str:
         if r["form"] == "all" and not r["successes"]:
             what = f"presumed ALL of {lits} (what it consumes)"  # consumed_prior: never worked yet
         lines.append(
-            f"  {r['action']:<{width}}  {what:<48} ({r['successes']} successes, {r['failures']} failures, "
+            f"  {r['action']:<{width}}  {what:<48} ({r['successes']} successes, {r['failures']} "
+            "failures, "
             f"{r['errors']} misfit)"
         )
     return "\n".join(lines)

@@ -73,7 +73,7 @@ class MepMethod:
                 message=f"{type(e).__name__}: {e}",
                 train_seconds=time.perf_counter() - t0,
             )
-        except Exception as e:  # noqa: BLE001 - a run must report, not crash the harness
+        except Exception as e:
             return RunResult(
                 self.name,
                 world.name,

@@ -58,7 +58,7 @@ def _default_name(domain: str | Path, problem: str | Path) -> str:
     return _names([(Path(domain).stem, Path(problem).stem)])[0]
 
 
-def load_pddl_world(domain: str | Path, problem: str | Path, **kwargs: Any):  # noqa: ANN201
+def load_pddl_world(domain: str | Path, problem: str | Path, **kwargs: Any):
     """The :class:`~mep_ros.core.world.World` of a PDDL problem (see :func:`import_world`)."""
     from ..world_file import world_from_dict
 

@@ -478,7 +478,8 @@ def ground_problem(
     data: dict[str, Any] = {
         "version": 1,
         "name": world_name,
-        "description": f"PDDL domain {dom.name!r}, problem {prob.name!r}, grounded by mep worlds import",
+        "description": f"PDDL domain {dom.name!r}, problem {prob.name!r}, grounded by mep worlds "
+        "import",
         "features": fnames,
         "initial_state": {fname[x]: 1 for x in atoms if x in g.init},
         "actions": actions,

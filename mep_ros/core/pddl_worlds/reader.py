@@ -199,7 +199,8 @@ def read_domain(path: str | Path) -> Domain:
             what = _REFUSED_KEYS[key]
             if what:
                 raise PddlError(
-                    f"{where}: {what} cannot be a world (binary features, deterministic effects only)"
+                    f"{where}: {what} cannot be a world (binary features, deterministic effects "
+                    "only)"
                 )
         elif key == ":requirements":
             continue

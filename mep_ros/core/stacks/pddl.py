@@ -234,7 +234,8 @@ def domain_text(
     lits = model.goal_literals(goal) if goal else []
     out = [
         f"; The learned model of world {model.world!r}, written by mep_ros (docs/stacks.md).",
-        "; Each action is a primitive: its precondition is the learned condition, its effects the known ones.",
+        "; Each action is a primitive: its precondition is the learned condition, its effects the "
+        "known ones.",
         f"(define (domain {names.domain})",
         f"  (:requirements {' '.join(_requirements(model, lits, durative))})",
         "  (:predicates " + " ".join(f"({p})" for p in names.predicates) + ")",
@@ -256,7 +257,8 @@ def domain_text(
         if durative:
             start = "(and)" if cond == "(and)" else f"(at start {cond})"
             out.append(
-                f"  (:durative-action {names.actions[a]}\n    :parameters ()\n    :duration (= ?duration 1)\n"
+                f"  (:durative-action {names.actions[a]}\n    :parameters ()\n    :duration (= "
+                "?duration 1)\n"
                 f"    :condition {start}\n"
                 f"    :effect (and {' '.join(f'(at end {e})' for e in effects)}))"
             )

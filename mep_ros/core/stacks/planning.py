@@ -50,7 +50,7 @@ def parse(domain: str, problem: str) -> Any:
 
     try:
         return PDDLReader().parse_problem_string(domain, problem)
-    except Exception as e:  # noqa: BLE001 - the reader raises many kinds; one line says which
+    except Exception as e:
         raise PlanningError(
             f"unified-planning cannot read the PDDL: {type(e).__name__}: {str(e)[:200]}"
         ) from e
@@ -119,7 +119,7 @@ def _private_sas_file(planner: Any) -> None:
             os.path.join(os.path.dirname(plan_filename), "output.sas"),
         ]
 
-    planner._base_cmd = cmd  # noqa: SLF001
+    planner._base_cmd = cmd
 
 
 #: The options of :func:`solve`.
