@@ -19,6 +19,8 @@ import numpy as np
 #: form codes of :attr:`ConditionTable.form` (the order of :data:`.preconditions.FORMS`)
 ALL, ANY, NONE, UNKNOWN = 0, 1, 2, 3
 _CODE = {"all": ALL, "any": ANY, "none": NONE, "unknown": UNKNOWN}
+#: from this many actions the learner keeps a table (below it, loops over the actions cost less than numpy's calls)
+ARRAYS_FROM = 100
 
 
 def as_words(x: int, words: int) -> np.ndarray:
@@ -35,29 +37,40 @@ class ConditionTable:
     """
 
     def __init__(self, effects: Sequence[Sequence[tuple[int, int]]], n_features: int) -> None:
-        n = len(effects)
+        n = self.n = len(effects)
         w = self.words = max(1, (n_features + 63) // 64)
         self.n_features = n_features
-        #: the best fit: form code, successes > 0, literals that must be on / off (bit masks as words)
+        #: the best fit: form code, successes > 0, its literals' features and their required values (words)
         self.form = np.full(n, UNKNOWN, dtype=np.int8)
         self.succ = np.zeros(n, dtype=bool)
-        self.on = np.zeros((n, w), dtype=np.uint64)
-        self.off = np.zeros((n, w), dtype=np.uint64)
+        self.lits = np.zeros((n, w), dtype=np.uint64)
+        self.vals = np.zeros((n, w), dtype=np.uint64)
         #: the far edge of the best fit's version space, the same way
         self.bform = np.full(n, UNKNOWN, dtype=np.int8)
-        self.bon = np.zeros((n, w), dtype=np.uint64)
-        self.boff = np.zeros((n, w), dtype=np.uint64)
+        self.blits = np.zeros((n, w), dtype=np.uint64)
+        self.bvals = np.zeros((n, w), dtype=np.uint64)
         #: per action, the features of the best fit's positive literals in their order (an AND or OR only), -1 after
         self.pos = np.full((n, 1), -1, dtype=np.int32)
-        #: live evidence: the action worked (a kept sample is a success), the features on at some failure,
+        #: live evidence: the action worked (a kept sample is a success), the features never on at its failures,
         #: it was tried (has a kept sample), its fit is due for a refit at the next question
         self.worked = np.zeros(n, dtype=bool)
-        self.failed_on = np.zeros((n, w), dtype=np.uint64)
+        self.fresh_on = np.full((n, w), ~np.uint64(0), dtype=np.uint64)
         self.tried = np.zeros(n, dtype=bool)
         self.due = np.ones(n, dtype=bool)
-        #: the known effects: their features, their values as bits, the features set to 1
-        self.known_mask = np.stack([as_words(sum(1 << f for f, _ in e), w) for e in effects]) if n else self.on.copy()
-        self.known_want = np.stack([as_words(sum(v << f for f, v in e), w) for e in effects]) if n else self.on.copy()
+        #: the known effects: their features, their values as bits
+        self.known_mask = np.zeros((n, w), dtype=np.uint64)
+        self.known_want = np.zeros((n, w), dtype=np.uint64)
+        for a, e in enumerate(effects):
+            self.known_mask[a] = as_words(sum(1 << f for f, _ in e), w)
+            self.known_want[a] = as_words(sum(v << f for f, v in e), w)
+        #: actions whose rows changed since the :class:`StateView` last looked (it empties the list)
+        self.changed: list[int] = []
+        self.overflow = False
+        #: a clock that ticks at every change that can move a goal chain, and per action when it last did so: its
+        #: positive literals or form (``shape``); whether it worked, was tried, or its failures (``live``)
+        self.clock = 0
+        self.shape = np.zeros(n, dtype=np.int64)
+        self.live = np.zeros(n, dtype=np.int64)
 
     def state(self, state: int) -> np.ndarray:
         """``state`` as words."""
@@ -66,57 +79,117 @@ class ConditionTable:
     def set_fit(self, a: int, best, bound) -> None:
         """Take action ``a``'s new fit (two :class:`~.preconditions.Condition`)."""
         w = self.words
-        self.form[a] = _CODE[best.form]
-        self.succ[a] = best.successes > 0
-        self.on[a] = as_words(best.on, w)
-        self.off[a] = as_words(best.off, w)
-        self.bform[a] = _CODE[bound.form]
-        self.bon[a] = as_words(bound.on, w)
-        self.boff[a] = as_words(bound.off, w)
-        lits = [f for f, v in best.literals if v == 1] if best.form in ("all", "any") else []
+        form = _CODE[best.form]
+        lits = [f for f, v in best.literals if v == 1] if form in (ALL, ANY) else []
+        row = self.pos[a].tolist()
+        if form != self.form[a] or row[: len(lits)] != lits or (len(row) > len(lits) and row[len(lits)] >= 0):
+            self.clock += 1
+            self.shape[a] = self.clock
         if len(lits) > self.pos.shape[1]:
-            grown = np.full((self.pos.shape[0], len(lits)), -1, dtype=np.int32)
+            grown = np.full((self.n, len(lits)), -1, dtype=np.int32)
             grown[:, : self.pos.shape[1]] = self.pos
             self.pos = grown
         self.pos[a] = -1
         self.pos[a, : len(lits)] = lits
+        self.form[a] = form
+        self.succ[a] = best.successes > 0
+        self.lits[a] = as_words(best.on | best.off, w) if best.literals else 0
+        self.vals[a] = as_words(best.on, w) if best.on else 0
+        self.bform[a] = _CODE[bound.form]
+        self.blits[a] = as_words(bound.on | bound.off, w) if bound.literals else 0
+        self.bvals[a] = as_words(bound.on, w) if bound.on else 0
         self.due[a] = False
+        self._changed(a)
 
     def set_live(self, a: int, worked: bool, failed_on: int, tried: bool, due: bool) -> None:
         """Take action ``a``'s evidence after a sample (or a load)."""
+        fresh_on = ~as_words(failed_on, self.words)
+        if worked != self.worked[a] or tried != self.tried[a] or not np.array_equal(fresh_on, self.fresh_on[a]):
+            self.clock += 1
+            self.live[a] = self.clock
         self.worked[a] = worked
-        self.failed_on[a] = as_words(failed_on, self.words)
+        self.fresh_on[a] = fresh_on
         self.tried[a] = tried
         self.due[a] = due
+        self._changed(a)
 
-    # ------------------------------------------------------------------ questions at one state (s: its words)
-    def verdicts(self, idx: np.ndarray, s: np.ndarray) -> np.ndarray:
-        """Whether each of ``idx``'s best condition holds at ``s``: 1 yes, 0 no, -1 not known yet."""
-        return _holds(self.form[idx], self.on[idx], self.off[idx], s)
-
-    def bound_holds(self, idx: np.ndarray, s: np.ndarray) -> np.ndarray:
-        """Whether each of ``idx``'s far edge holds at ``s`` (1, 0, -1 as :meth:`verdicts`)."""
-        return _holds(self.bform[idx], self.bon[idx], self.boff[idx], s)
-
-    def new_features(self, idx: np.ndarray, s: np.ndarray) -> np.ndarray:
-        """Per action of ``idx``: how many features on at ``s`` were off at all its failures."""
-        return np.bitwise_count(s & ~self.failed_on[idx]).sum(axis=1)
-
-    def informative(self, s: np.ndarray) -> np.ndarray:
-        """The actions with a known effect that does not hold at ``s``, ascending."""
-        return np.flatnonzero((self.known_mask & (s ^ self.known_want)).any(axis=1))
+    def _changed(self, a: int) -> None:
+        if len(self.changed) > self.n:  # nobody looked for long: the view starts afresh instead
+            self.changed.clear()
+            self.overflow = True
+        self.changed.append(a)
 
 
-def _holds(form: np.ndarray, on: np.ndarray, off: np.ndarray, s: np.ndarray) -> np.ndarray:
+class StateView:
+    """What the table says at one state about every action: kept while the state stands, redone only for the
+    actions whose rows changed (:attr:`ConditionTable.changed`) when it is asked again at the same state.
+
+    Read an action only once its fit is fresh (:meth:`~.preconditions.Preconditions.fresh`): the view says what
+    the table holds, and a due fit changes at its refit.
+    """
+
+    def __init__(self, table: ConditionTable, evidence: Sequence, monotone: bool) -> None:
+        self.table = table
+        self.evidence = evidence
+        self.monotone = monotone
+        self.state: int | None = None
+
+    def at(self, state: int) -> StateView:
+        """The view at ``state``, every row of a changed action redone."""
+        t = self.table
+        if state != self.state or t.overflow:
+            self.state = state
+            t.overflow = False
+            self.s = s = t.state(state)
+            t.changed.clear()
+            #: per action: its best fit holds (1, 0, -1 unknown); features new to it; its known effect is unmet;
+            #: its outcome is open (1, 0, -1: the samples decide, :meth:`opened`)
+            self.verdict = _holds(t.form, t.lits, t.vals, s)
+            self.new = np.bitwise_count(s & t.fresh_on).sum(axis=1)
+            self.informative = (t.known_mask & (s ^ t.known_want)).any(axis=1)
+            self.open = self._open(np.arange(t.n))
+        elif t.changed:
+            idx = np.unique(np.array(t.changed, dtype=np.int64))
+            t.changed.clear()
+            s = self.s
+            self.verdict[idx] = _holds(t.form[idx], t.lits[idx], t.vals[idx], s)
+            self.new[idx] = np.bitwise_count(s & t.fresh_on[idx]).sum(axis=1)
+            self.open[idx] = self._open(idx)
+        return self
+
+    def _open(self, idx: np.ndarray) -> np.ndarray:
+        """:meth:`~.preconditions.ActionEvidence.open_at` of ``idx`` where the arrays settle it, else -1."""
+        t = self.table
+        out = np.ones(len(idx), dtype=np.int8)
+        form = t.form[idx]
+        unknown = (form == UNKNOWN) | ~t.succ[idx]
+        if self.monotone:  # open unless stale: never worked and nothing new to it here
+            out[unknown & ~t.worked[idx] & (self.new[idx] == 0)] = 0
+        known = np.flatnonzero(~unknown)
+        if len(known):
+            k = idx[known]
+            bound = _holds(t.bform[k], t.blits[k], t.bvals[k], self.s)
+            conj = form[known] == ALL
+            out[known] = np.where(conj, np.where(bound == 1, 0, -1), bound != self.verdict[k])
+        return out
+
+    def opened(self, idx: np.ndarray) -> np.ndarray:
+        """Whether the outcome of each of ``idx`` (fits fresh) is open here, reading the samples of an AND whose
+        far edge fails here (the answer kept until the action or the state changes)."""
+        o = self.open[idx]
+        hard = np.flatnonzero(o < 0)
+        if len(hard):
+            evidence, state = self.evidence, self.state
+            for i, a in zip(hard.tolist(), idx[hard].tolist()):
+                o[i] = self.open[a] = evidence[a].open_at(state)
+        return o == 1
+
+
+def _holds(form: np.ndarray, lits: np.ndarray, vals: np.ndarray, s: np.ndarray) -> np.ndarray:
     """:meth:`~.preconditions.Condition.holds` over rows (1 yes, 0 no, -1 unknown)."""
-    out = np.ones(len(form), dtype=np.int8)
-    conj = form == ALL
-    if conj.any():
-        miss = ((on[conj] & ~s) | (off[conj] & s)).any(axis=1)
-        out[conj] = ~miss
-    disj = form == ANY
-    if disj.any():
-        out[disj] = ((on[disj] & s) | (off[disj] & ~s)).any(axis=1)
+    false = lits & (s ^ vals)  # the literals false at s
+    out = np.where(form == ANY, (false != lits).any(axis=1), ~false.any(axis=1)).astype(np.int8)
+    out[form == NONE] = 1
     out[form == UNKNOWN] = -1
     return out
 

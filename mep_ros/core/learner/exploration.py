@@ -23,7 +23,8 @@ from __future__ import annotations
 import random
 from collections.abc import Collection, Mapping, Sequence
 
-from .goal_tests import open_mask
+import numpy as np
+
 from .preconditions import Preconditions
 from .skills import Effect
 
@@ -51,18 +52,17 @@ def choose_primitive(rng: random.Random, state: int, known: Sequence[tuple[int, 
         prefer_working: chance of choosing among the actions known to work here when there are
             both those and open ones (0: open ones first, always).
     """
-    if conditions is None:
-        cands = informative(state, known)
-        return cands[rng.randrange(len(cands))] if cands else None
-    table = conditions.table  # its known effects are ``known`` (both are the world interface's)
-    s = table.state(state)
-    cands = table.informative(s)
+    if conditions is None or conditions.view is None:
+        return _choose_loops(rng, state, known, conditions, prefer_working)
+    # the conditions' view knows the same effects as ``known`` (both are the world interface's)
+    cands = np.flatnonzero(conditions.view.at(state).informative)
     if not len(cands):
         return None
     conditions.fresh(cands)
-    unsure_at = open_mask(conditions, cands, state)
+    view = conditions.view.at(state)
+    unsure_at = view.opened(cands)
     unsure = cands[unsure_at]
-    works = cands[~unsure_at & (table.verdicts(cands, s) == 1)]
+    works = cands[~unsure_at & (view.verdict[cands] == 1)]
     if len(works) and len(unsure) and prefer_working > 0 and rng.random() < prefer_working:
         pool = works
     else:
@@ -70,6 +70,30 @@ def choose_primitive(rng: random.Random, state: int, known: Sequence[tuple[int, 
     if not len(pool):
         return None
     return int(pool[rng.randrange(len(pool))])
+
+
+def _choose_loops(rng: random.Random, state: int, known: Sequence[tuple[int, int]],
+                  conditions: Preconditions | None, prefer_working: float) -> int | None:
+    """:func:`choose_primitive` as a loop over the actions (a small world's, or without learned conditions)."""
+    cands = informative(state, known)
+    if not cands:
+        return None
+    if conditions is None:
+        return cands[rng.randrange(len(cands))]
+    unsure: list[int] = []
+    works: list[int] = []
+    for a in cands:
+        if conditions.open_at(a, state):
+            unsure.append(a)
+        elif conditions.condition(a).holds(state):
+            works.append(a)
+    if works and unsure and prefer_working > 0 and rng.random() < prefer_working:
+        pool = works
+    else:
+        pool = unsure or works
+    if not pool:
+        return None
+    return pool[rng.randrange(len(pool))]
 
 
 def frontier(rng: random.Random, state: int, known: Sequence[tuple[int, int]], conditions: Preconditions,

@@ -16,11 +16,11 @@ that worked and whose condition holds may need its samples read one by one (``op
 from __future__ import annotations
 
 import random
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 
 import numpy as np
 
-from .condition_table import ALL, UNKNOWN
+from .condition_table import UNKNOWN
 from .preconditions import Preconditions
 from .skills import Effect, holds
 
@@ -71,44 +71,83 @@ def _index(conditions: Preconditions, producers: Mapping[Effect, Sequence[int]])
     return cached[1]
 
 
+class _Levels:
+    """The chain's levels as last built, with the key they were built for and the table's clock then."""
+
+    __slots__ = ("clock", "key", "levels", "producers")
+
+    def __init__(self, key: tuple, producers: Mapping, levels: list[np.ndarray], clock: int) -> None:
+        self.key, self.producers, self.levels, self.clock = key, producers, levels, clock
+
+
 def chain_array(state: int, goal: Sequence[Effect], producers: Mapping[Effect, Sequence[int]],
                 conditions: Preconditions, depth: int, untried_parents: bool = False) -> np.ndarray:
-    """:func:`goal_chain` as an array of action indices, every fit in it fresh."""
-    n = len(conditions.evidence)
-    seen = np.zeros(n, dtype=bool)
-    first = []
-    for e in goal:
-        if not holds(state, e):
-            for a in producers.get(e, ()):
-                if not seen[a]:
-                    seen[a] = True
-                    first.append(a)
-    layer = np.array(first, dtype=np.int64)
-    parts = [layer]
+    """:func:`goal_chain` as an array of action indices, every fit in it fresh.
+
+    Level k + 1 follows from level k's members and their positive literals (level 0's: their candidate
+    parents too), so at the state of the last call it is taken over from that call while no member of the
+    levels above changed in what the chain reads of it (the table's ``shape`` and ``live`` clocks).
+    """
     table = conditions.table
-    index = _index(conditions, producers)
-    nbytes = max(1, (conditions.n_features + 7) // 8)
-    off = np.unpackbits(np.frombuffer(state.to_bytes(nbytes, "little"), dtype=np.uint8),
-                        bitorder="little")[: conditions.n_features] == 0
+    key = (state, bool(untried_parents), depth, tuple(goal))
+    last = getattr(table, "chain_levels", None)
+    old = last.levels if last is not None and last.key == key and last.producers is producers else None
+    if old is not None:
+        layer = old[0]
+    else:
+        first: list[int] = []
+        taken: set[int] = set()
+        for e in goal:
+            if not holds(state, e):
+                for a in producers.get(e, ()):
+                    if a not in taken:
+                        taken.add(a)
+                        first.append(a)
+        layer = np.array(first, dtype=np.int64)
+    levels = [layer]
+    seen = np.zeros(len(conditions.evidence), dtype=bool)
+    seen[layer] = True
+    off = None
     for level in range(depth):
         if not len(layer):
             break
         conditions.fresh(layer)
-        if untried_parents and level == 0:
-            feats = np.concatenate([_level0_features(conditions, int(a), state) for a in layer])
+        if old is not None and (len(old) <= level + 1 or table.shape[layer].max() > last.clock
+                                or (level == 0 and untried_parents and table.live[layer].max() > last.clock)):
+            old = None
+        if old is not None:
+            layer = old[level + 1]
         else:
-            feats = table.pos[layer].ravel()
-            feats = feats[feats >= 0]
-        feats = _first(feats[off[feats]])
-        layer = index.of(feats)
-        layer = layer[~seen[layer]]
-        if index.multi[layer].any():
-            layer = _first(layer)
+            if off is None:
+                off = _off(state, conditions.n_features)
+            layer = _next_level(conditions, producers, layer, level, untried_parents, state, off, seen)
         seen[layer] = True
-        parts.append(layer)
-    chain = np.concatenate(parts)
+        levels.append(layer)
+    chain = np.concatenate(levels)
     conditions.fresh(chain)
+    table.chain_levels = _Levels(key, producers, levels, table.clock)
     return chain
+
+
+def _off(state: int, n_features: int) -> np.ndarray:
+    """Per feature, whether it is off at ``state``."""
+    nbytes = max(1, (n_features + 7) // 8)
+    bits = np.unpackbits(np.frombuffer(state.to_bytes(nbytes, "little"), dtype=np.uint8), bitorder="little")
+    return bits[:n_features] == 0
+
+
+def _next_level(conditions: Preconditions, producers: Mapping[Effect, Sequence[int]], layer: np.ndarray,
+                level: int, untried_parents: bool, state: int, off: np.ndarray, seen: np.ndarray) -> np.ndarray:
+    """The producers, not in the chain yet, of the features ``layer``'s conditions name that are off here."""
+    if untried_parents and level == 0:
+        feats = np.concatenate([_level0_features(conditions, int(a), state) for a in layer])
+    else:
+        feats = conditions.table.pos[layer].ravel()
+        feats = feats[feats >= 0]
+    index = _index(conditions, producers)
+    nxt = index.of(_first(feats[off[feats]]))
+    nxt = nxt[~seen[nxt]]
+    return _first(nxt) if index.multi[nxt].any() else nxt
 
 
 def _level0_features(conditions: Preconditions, a: int, state: int) -> np.ndarray:
@@ -140,7 +179,47 @@ def goal_chain(state: int, goal: Sequence[Effect], producers: Mapping[Effect, Se
         depth: levels below the goal's producers.
         untried_parents: level 1 also takes a never-working goal producer's candidate parents (see above).
     """
+    if conditions.table is None:
+        return _chain_loops(state, goal, producers, conditions, depth, untried_parents)
     return chain_array(state, goal, producers, conditions, depth, untried_parents).tolist()
+
+
+def _chain_loops(state: int, goal: Sequence[Effect], producers: Mapping[Effect, Sequence[int]],
+                 conditions: Preconditions, depth: int, untried_parents: bool) -> list[int]:
+    """:func:`goal_chain` as loops over the actions (a small world's)."""
+    seen: set[int] = set()
+
+    def producers_of(effects: Iterable[Effect]) -> list[int]:
+        """The producers of ``effects`` not in the chain yet, in order."""
+        out = []
+        for e in effects:
+            for a in producers.get(e, ()):
+                if a not in seen:
+                    seen.add(a)
+                    out.append(a)
+        return out
+
+    layer = producers_of(e for e in goal if not holds(state, e))
+    chain = list(layer)
+    for level in range(depth):
+        unmet = []
+        listed = state  # the features already in unmet (or on): a repeated effect brings no new producer
+        for a, c in zip(layer, conditions.conditions(layer)):
+            if c.form in ("all", "any"):
+                for f, v in c.literals:
+                    if v == 1 and not (listed >> f) & 1:
+                        listed |= 1 << f
+                        unmet.append((f, 1))
+            elif untried_parents and level == 0 and c.form == "unknown":
+                for e in candidate_parents(conditions, a, state):
+                    if not (listed >> e[0]) & 1:
+                        listed |= 1 << e[0]
+                        unmet.append(e)
+        layer = producers_of(unmet)
+        if not layer:
+            break
+        chain += layer
+    return chain
 
 
 def candidate_parents(conditions: Preconditions, action: int, state: int) -> list[Effect]:
@@ -167,48 +246,20 @@ def _parent_features(conditions: Preconditions, action: int, state: int) -> np.n
                                         bitorder="little"))
 
 
-def open_mask(conditions: Preconditions, actions: np.ndarray, state: int) -> np.ndarray:
-    """:meth:`~.preconditions.ActionEvidence.open_at` of each of ``actions`` (fits fresh), as a boolean array."""
-    table = conditions.table
-    s = table.state(state)
-    out = np.zeros(len(actions), dtype=bool)
-    form = table.form[actions]
-    unknown = (form == UNKNOWN) | ~table.succ[actions]
-    if unknown.any():  # open unless stale: never worked and nothing new to it here
-        idx = actions[unknown]
-        stale = ~table.worked[idx] & (table.new_features(idx, s) == 0) if conditions.monotone else False
-        out[unknown] = ~stale
-    known = ~unknown
-    if known.any():
-        idx = actions[known]
-        bound = table.bound_holds(idx, s)
-        conj = form[known] == ALL
-        res = np.where(conj, False, bound != table.verdicts(idx, s))
-        hard = np.flatnonzero(conj & (bound != 1))
-        if len(hard):  # an AND whose far edge does not hold here: its failures decide
-            evidence = conditions.evidence
-            for i, a in zip(hard.tolist(), idx[hard].tolist()):
-                res[i] = evidence[a].open_at(state)
-        out[known] = res
-    return out
-
-
 def tests_array(state: int, chain: np.ndarray, conditions: Preconditions, batch: int) -> np.ndarray:
     """The actions of ``chain`` :func:`goal_test` may pick at ``state``, in chain order."""
     if not len(chain):
         return chain
     conditions.fresh(chain)
-    table = conditions.table
-    s = table.state(state)
-    verdict = table.verdicts(chain, s)
-    worked = table.worked[chain]
+    view = conditions.view.at(state)
+    verdict = view.verdict[chain]
+    worked = conditions.table.worked[chain]
     sure = worked & (verdict == 1)  # worked and holds here: a test while the samples leave it open
     test = np.zeros(len(chain), dtype=bool)
     if sure.any():
-        test[sure] = open_mask(conditions, chain[sure], state)
+        test[sure] = view.opened(chain[sure])
     if conditions.monotone:  # features new to it: never worked and not presumed to fail, or learned to fail
-        new = table.new_features(chain, s) >= max(1, batch)
-        test |= ~sure & new & np.where(worked, verdict == 0, verdict != 0)
+        test |= ~sure & (view.new[chain] >= max(1, batch)) & np.where(worked, verdict == 0, verdict != 0)
     return chain[test]
 
 
@@ -231,7 +282,30 @@ def goal_test(rng: random.Random, state: int, chain: Sequence[int], conditions: 
         conditions: the learned preconditions.
         batch: fewest new features (at least 1).
     """
-    tests = tests_array(state, np.asarray(chain, dtype=np.int64), conditions, batch)
+    if conditions.table is None:
+        tests = _tests_loops(state, chain, conditions, batch)
+    else:
+        tests = tests_array(state, np.asarray(chain, dtype=np.int64), conditions, batch)
+    return _pick(rng, tests)
+
+
+def _tests_loops(state: int, chain: Sequence[int], conditions: Preconditions, batch: int) -> list[int]:
+    """:func:`tests_array` as a loop over the chain (a small world's)."""
+    tests = []
+    evidence, need = conditions.evidence, max(1, batch)
+    for a, verdict in zip(chain, conditions.holds_at(chain, state)):  # verdict None: not known yet
+        ev = evidence[a]
+        if ev.worked and verdict:
+            if ev.open_at(state):
+                tests.append(a)
+        elif ev.monotone and (state & ~ev.failed_on).bit_count() >= need and (  # ev.new_features(state), inline
+                verdict is False if ev.worked else verdict is not False):
+            tests.append(a)
+    return tests
+
+
+def _pick(rng: random.Random, tests: Sequence[int]) -> int | None:
+    """One of ``tests`` (a draw only when there is a choice), or ``None``."""
     if not len(tests):
         return None
     return int(tests[0] if len(tests) == 1 else tests[rng.randrange(len(tests))])
@@ -240,8 +314,8 @@ def goal_test(rng: random.Random, state: int, chain: Sequence[int], conditions: 
 def goal_step(rng: random.Random, state: int, goal: Sequence[Effect], producers: Mapping[Effect, Sequence[int]],
               conditions: Preconditions, depth: int, untried_parents: bool, batch: int) -> int | None:
     """:func:`goal_test` over :func:`goal_chain` (what a training decision asks first)."""
+    if conditions.table is None:
+        chain = _chain_loops(state, goal, producers, conditions, depth, untried_parents)
+        return _pick(rng, _tests_loops(state, chain, conditions, batch))
     chain = chain_array(state, goal, producers, conditions, depth, untried_parents)
-    tests = tests_array(state, chain, conditions, batch)
-    if not len(tests):
-        return None
-    return int(tests[0] if len(tests) == 1 else tests[rng.randrange(len(tests))])
+    return _pick(rng, tests_array(state, chain, conditions, batch))

@@ -32,7 +32,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .condition_table import ConditionTable, FailureRows
+from .condition_table import ARRAYS_FROM, ConditionTable, FailureRows, StateView
 
 #: Condition forms: all literals (AND), any literal (OR), no condition, not known yet.
 FORMS = ("all", "any", "none", "unknown")
@@ -352,7 +352,7 @@ class Preconditions:
 
     def __init__(self, effects: Sequence[Sequence[tuple[int, int]]], n_features: int, noise: float = 0.2,
                  cap: int = 1024, consumed_prior: bool = False, monotone: bool = False,
-                 reachable_ties: bool = False) -> None:
+                 reachable_ties: bool = False, arrays: bool | None = None) -> None:
         self.effects = [tuple(map(tuple, e)) for e in effects]
         self._known = [(sum(1 << f for f, _ in e), sum(v << f for f, v in e)) for e in self.effects]
         self.n_features = n_features
@@ -360,11 +360,16 @@ class Preconditions:
         prefer = self.reachable if reachable_ties else None
         self._reachable: int | None = None  # cache of reachable(), dropped when an action starts or stops working
         self.monotone = monotone
-        #: every action's fit and evidence as arrays, for questions about many actions at one state
-        self.table = ConditionTable(self.effects, n_features)
+        #: every action's fit and evidence as arrays, for questions about many actions at one state (``None``
+        #: in a small world: there loops over the actions cost less than numpy's calls)
+        if arrays is None:
+            arrays = len(self.effects) >= ARRAYS_FROM
+        self.table = ConditionTable(self.effects, n_features) if arrays else None
         self.evidence = [ActionEvidence(n_features, noise, cap, consumed(e) if consumed_prior else (), monotone,
                                         prefer, self._forget_reachable, self.table, a)
                          for a, e in enumerate(self.effects)]
+        #: the table's answers at the state last asked about (:meth:`StateView.at`), or ``None``
+        self.view = StateView(self.table, self.evidence, monotone) if self.table is not None else None
 
     def _forget_reachable(self) -> None:
         self._reachable = None
@@ -490,5 +495,6 @@ class Preconditions:
                     ev.failed_on |= int(s)
             ev._fit = None
             ev._pending = 0
-            self.table.set_live(ev.index, ev.worked > 0, ev.failed_on, bool(ev.counts), True)
+            if self.table is not None:
+                self.table.set_live(ev.index, ev.worked > 0, ev.failed_on, bool(ev.counts), True)
         self._reachable = None
