@@ -87,15 +87,17 @@ def scale_worker(world_file: str, steps: int, seed: int) -> None:
     t0, c0 = time.perf_counter(), time.process_time()
     rep = ag.train(port, steps)
     dt, dc = time.perf_counter() - t0, time.process_time() - c0
-    n = max(1, rep["steps"])
+    if isinstance(rep, dict):  # a --baseline revision from before the typed report
+        rep = argparse.Namespace(**rep)
+    n = max(1, rep.steps)
     print(
         json.dumps(
             {
                 "ms": dt / n * 1e3,
                 "cpu_ms": dc / n * 1e3,
-                "steps": rep["steps"],
-                "arms": rep["arms"],
-                "skills": rep["skills"],
+                "steps": rep.steps,
+                "arms": rep.arms,
+                "skills": rep.skills,
                 "rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
             }
         )
@@ -236,13 +238,13 @@ def main() -> int:
             t0 = time.perf_counter()
             rep = ag.train(port, args.steps)
             dt = time.perf_counter() - t0
-            per = dt / max(1, rep["steps"])
+            per = dt / max(1, rep.steps)
             print(
-                f"{wname} {name}: {rep['steps']} training steps in {dt:.2f} s = {per * 1e3:.3f} "
+                f"{wname} {name}: {rep.steps} training steps in {dt:.2f} s = {per * 1e3:.3f} "
                 f"ms/step "
-                f"= {per / bare:.0f}x the bare world step ({bare * 1e6:.2f} us); {rep['arms']} "
+                f"= {per / bare:.0f}x the bare world step ({bare * 1e6:.2f} us); {rep.arms} "
                 f"arms, "
-                f"{rep['skills']} skills",
+                f"{rep.skills} skills",
                 flush=True,
             )
     world = load_world(args.world.split(",")[0])

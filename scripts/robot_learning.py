@@ -204,9 +204,9 @@ def one_run(task: tuple[str, str, str, int, bool | str]) -> dict[str, Any]:
     for _ in range(spec.training.episodes):
         port.reset()
         r = agent.pursue(goal, port, ep_len)
-        wins.append(bool(r["success"]))
-        if r["success"]:
-            used.append(r["steps"])
+        wins.append(bool(r.success))
+        if r.success:
+            used.append(r.steps)
     oport = CellPort(spec, make(derive_seed(seed, "oracle", cell_name)), readings, calls)
     names = spec.interface().actions
     ostp = []
@@ -223,8 +223,8 @@ def one_run(task: tuple[str, str, str, int, bool | str]) -> dict[str, Any]:
         "budget": budget,
         "seed": seed,
         "place": place,
-        "train_steps": rep["steps"],
-        "stop": rep["stop"],
+        "train_steps": rep.steps,
+        "stop": rep.stop,
         "wins": sum(wins),
         "episodes": len(wins),
         "steps": used,

@@ -315,14 +315,14 @@ def cmd_train(args: argparse.Namespace) -> int:
         if bar is not None:
             bar.update(done - bar.n)
 
-    rep = agent.train(port, steps, progress=progress)
+    rep = agent.train(port, steps, callback=progress)
     if bar is not None:
         bar.close()
     save_library(agent, args.out)
     print(
-        f"wrote {args.out}: {rep['skills']} skills, {rep['arms']} arms, {rep['steps']} steps in "
-        f"{rep['seconds']:.1f} s "
-        f"(stopped: {rep['stop']})",
+        f"wrote {args.out}: {rep.skills} skills, {rep.arms} arms, {rep.steps} steps in "
+        f"{rep.seconds:.1f} s "
+        f"(stopped: {rep.stop})",
         file=sys.stderr,
     )
     return 0

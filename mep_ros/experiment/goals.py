@@ -107,7 +107,7 @@ def run_one(ref: str, run: int, base_seed: int = 0, steps: int = 5000) -> list[d
     a2 = copy.deepcopy(agent)
     env = _episode(world, seed)
     res = a2.pursue(goal, LocalPort(env), budget)
-    out.append({**base, "method": "compose", "success": res["success"], "steps": res["steps"]})
+    out.append({**base, "method": "compose", "success": res.success, "steps": res.steps})
     env = _episode(world, seed)
     policy = OraclePolicy(world, goal)
     state, n = env.state, 0

@@ -352,7 +352,7 @@ def test_train_report_and_progress():
     port = LocalPort(w)
     ag = MepAgent(port.interface, MepConfig.paper(), 0)
     seen = []
-    rep = ag.train(port, 250, progress=lambda a, b: seen.append((a, b)))
+    rep = ag.train(port, 250, callback=lambda a, b: seen.append((a, b)))
     assert rep.steps == 250 and seen[-1] == (250, 250)
     assert rep.arms >= 3 and rep.skills >= 3
 

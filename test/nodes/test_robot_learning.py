@@ -59,7 +59,7 @@ def _evaluate(agent: MepAgent, port: BridgePort, episodes: int) -> int:
     ok = 0
     for _ in range(episodes):
         port.reset()
-        ok += bool(agent.pursue(goal, port, port.interface.episode_length)["success"])
+        ok += bool(agent.pursue(goal, port, port.interface.episode_length).success)
     return ok
 
 
@@ -87,15 +87,15 @@ def test_learns_the_demo_goal_through_the_bridge_despite_a_vanishing_service(run
 
     port.reset()
     t0 = time.monotonic()
-    report = agent.train(port, spec.training.steps, progress=progress)
+    report = agent.train(port, spec.training.steps, callback=progress)
     train_s = time.monotonic() - t0
     assert "end" in outage, "the outage did not happen during training"
-    assert report["steps"] == spec.training.steps
+    assert report.steps == spec.training.steps
     assert port.errors and all("gripper/grip" in e for e in port.errors), port.errors[:3]
     assert train_s < 120, f"training took {train_s:.0f} s"
     ok = _evaluate(agent, port, spec.training.episodes)
     print(
-        f"trained {report['steps']} steps in {train_s:.1f} s ({len(port.errors)} failed steps during the outage); "
+        f"trained {report.steps} steps in {train_s:.1f} s ({len(port.errors)} failed steps during the outage); "
         f"success {ok}/{spec.training.episodes}"
     )
     # the skills at work, not a quality figure (that is docs/robot.md's experiment): 8/10 once in CI

@@ -133,7 +133,7 @@ def test_train_then_execute_succeeds_on_an_easy_world():
     rec = Recorder()
     s, port = service(rec=rec)
     r = s.call("train", lambda: s.train(600))
-    assert r["steps"] == 600 == port.steps and not r["cancelled"] and r["interruptions"] == 0
+    assert r.steps == 600 == port.steps and not r.cancelled and r.interruptions == 0
     assert rec.snapshots and rec.snapshots[-1]["totals"]["steps"] >= 600
     assert ("train", 600, 600, "") in rec.progress
     port.world.reset(seed=1)
@@ -152,19 +152,19 @@ def test_train_then_execute_succeeds_on_an_easy_world():
 def test_a_training_until_learned_stops_before_its_cap_and_says_why_a_fixed_one_spends_its_budget():
     s, port = service()
     r = s.call("train", lambda: s.train(5000, until_learned=True))
-    assert r["stop"] == "learned" and r["until_learned"] and r["budget"] == 5000
-    assert 0 < r["steps"] < 5000 and r["steps"] == port.steps
+    assert r.stop == "learned" and r.until_learned and r.budget == 5000
+    assert 0 < r.steps < 5000 and r.steps == port.steps
     r = s.call(
         "train", lambda: s.train(300)
     )  # as before the request had a say: the config decides (a fixed budget)
-    assert (r["stop"], r["steps"], r["budget"], r["until_learned"]) == ("budget", 300, 300, False)
+    assert (r.stop, r.steps, r.budget, r.until_learned) == ("budget", 300, 300, False)
     s2, _ = service(
         config=MepConfig(until_learned=True)
     )  # what the node parameter until_learned sets
     r = s2.call("train", lambda: s2.train(5000))
-    assert r["stop"] == "learned" and r["until_learned"] and r["steps"] < 5000
+    assert r.stop == "learned" and r.until_learned and r.steps < 5000
     r = s2.call("train", lambda: s2.train(400, until_learned=False))  # the request overrides it
-    assert (r["stop"], r["steps"], r["until_learned"]) == ("budget", 400, False)
+    assert (r.stop, r.steps, r.until_learned) == ("budget", 400, False)
 
 
 def test_a_request_while_another_runs_is_refused_naming_it_and_a_cancel_stops_training_at_a_step_boundary():
@@ -185,9 +185,9 @@ def test_a_request_while_another_runs_is_refused_naming_it_and_a_cancel_stops_tr
     assert s.cancel() == "train"
     t.join(60)
     report = out["report"]
-    assert report["cancelled"] and 0 < report["steps"] < 10**6
+    assert report.cancelled and 0 < report.steps < 10**6
     assert (
-        report["steps"] == port.steps
+        report.steps == port.steps
     )  # every step taken is counted: it stopped between two steps
     assert s.cancel() == "" and not s.slot.busy()
 
@@ -218,7 +218,7 @@ def test_mode_default_follows_greedy_eval_and_propose_changes_nothing():
     s.config = MepConfig(greedy_eval=False)
     assert not s.greedy(DEFAULT)
     state, prop = s.propose("f0_to_1", GREEDY)
-    assert state == port.world.state and prop["arm"] == ["a0"] and port.steps == 0
+    assert state == port.world.state and prop.arm == ["a0"] and port.steps == 0
 
 
 def test_save_then_load_round_trips_the_library(tmp_path):
@@ -275,7 +275,7 @@ def test_a_training_resumes_after_an_outage_and_reports_it():
     port = InProcessPort(chain_world(), cut_at=120, silent=3)
     s, _ = service(rec=rec, port=port, outage_timeout=60.0)
     r = s.call("train", lambda: s.train(400))
-    assert r["steps"] == 400 == port.steps and r["interruptions"] == 1 and not r["cancelled"]
+    assert r.steps == 400 == port.steps and r.interruptions == 1 and not r.cancelled
     messages = [f[3] for f in rec.progress if f[0] == "train" and f[3]]
     assert (
         messages[0].startswith("training step failed: world/act did not answer")

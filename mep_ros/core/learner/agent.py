@@ -28,7 +28,7 @@ from . import evaluation as _evaluation
 from . import library as _library
 from . import training as _training
 from .arms import ArmBook
-from .callbacks import Callbacks, as_callback
+from .callbacks import Callbacks
 from .config import MepConfig
 from .context import Cancel, Ctx, LearnerParts, StepCallback
 from .memory import StateMemory
@@ -392,11 +392,10 @@ class MepAgent:
         self,
         port: WorldPort,
         steps: int | None = None,
-        progress: Callable[[int, int], None] | None = None,
-        cancel: Cancel = None,
-        until_learned: bool | None = None,
         *,
+        until_learned: bool | None = None,
         max_seconds: float | None = None,
+        cancel: Cancel = None,
         callback: Callbacks = None,
     ) -> TrainReport:
         """Explore for ``steps`` primitive steps (default ``config.train_steps``), learning arms and
@@ -408,13 +407,10 @@ class MepAgent:
         ``train_episode_length`` steps. With ``until_learned`` (default ``config.until_learned``)
         training stops early once the learned model stopped changing (:mod:`.stopping`); ``steps``
         is then the hard cap; ``max_seconds`` is a wall-time budget. ``callback``: one
-        :class:`~.callbacks.TrainCallback` or a list, called as training goes (progress, autosave);
-        ``progress(done, budget)``: the same as a plain function (transitional, as ``callback``).
-        ``cancel()`` is polled between steps. Returns a :class:`~.results.TrainReport` (``stop``:
-        why it ended: ``budget``, ``learned``, ``time`` or ``cancelled``).
-        """
-        if progress is not None:
-            callback = [as_callback(callback), as_callback(progress)]
+        :class:`~.callbacks.TrainCallback`, a list of them or a plain ``fn(done, budget)``, called
+        as training goes (progress, autosave). ``cancel()`` is polled between steps. Returns a
+        :class:`~.results.TrainReport` (``stop``: why it ended: ``budget``, ``learned``, ``time``
+        or ``cancelled``)."""
         return _training.train(
             port,
             self.parts,

@@ -6,31 +6,8 @@ form (the keys replies and files have always carried).
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, field, fields
+from dataclasses import asdict, dataclass, field
 from typing import Any
-
-
-class _ItemAccess:
-    """Read and write fields as ``r["steps"]`` too, while callers move from the old dict results.
-
-    Transitional: removed once no caller subscripts a result.
-    """
-
-    def __getitem__(self, key: str) -> Any:
-        if key not in self.keys():
-            raise KeyError(key)
-        return getattr(self, key)
-
-    def __setitem__(self, key: str, value: Any) -> None:
-        if key not in self.keys():
-            raise KeyError(key)
-        setattr(self, key, value)
-
-    def get(self, key: str, default: Any = None) -> Any:
-        return getattr(self, key) if key in self.keys() else default
-
-    def keys(self) -> list[str]:
-        return [f.name for f in fields(self)]  # type: ignore[arg-type]
 
 
 @dataclass
@@ -50,8 +27,8 @@ class ExecutionResult:
         return asdict(self)
 
 
-@dataclass
-class TrainReport(_ItemAccess):
+@dataclass(frozen=True)
+class TrainReport:
     """The outcome of one training run.
 
     ``stop`` says why it ended: ``budget`` (all of ``budget`` steps taken), ``learned`` (the
@@ -79,8 +56,8 @@ class TrainReport(_ItemAccess):
         return asdict(self)
 
 
-@dataclass
-class PursuitResult(_ItemAccess):
+@dataclass(frozen=True)
+class PursuitResult:
     """The outcome of pursuing a goal (:meth:`MepAgent.pursue`)."""
 
     success: bool
@@ -97,8 +74,8 @@ class PursuitResult(_ItemAccess):
         return asdict(self)
 
 
-@dataclass
-class Proposal(_ItemAccess):
+@dataclass(frozen=True)
+class Proposal:
     """What ``execute(skill)`` would run first at ``state`` and why (:meth:`MepAgent.propose`).
 
     ``reason`` is one of ``ucb``, ``greedy``, ``direct``, ``repair``, ``holds`` (or why no arm

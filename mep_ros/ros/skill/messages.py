@@ -33,6 +33,7 @@ from mep_msgs_py.values import (
     stamp,
     true_names,
 )
+from mep_ros.core.learner import results
 from mep_ros.core.model_plan import planned_condition
 from mep_ros.core.port import WorldInterface
 
@@ -104,14 +105,14 @@ def _clip(text: Any) -> str:
     return s if len(s) <= MAX_TEXT else s[:MAX_TEXT] + "..."
 
 
-def proposal_msg(skill: str, iface: WorldInterface, state: int, p: Mapping[str, Any]) -> Proposal:
-    """A ``Proposal`` of the learner's ``propose`` dict."""
+def proposal_msg(skill: str, iface: WorldInterface, state: int, p: results.Proposal) -> Proposal:
+    """A ``Proposal`` of the learner's :class:`~mep_ros.core.learner.results.Proposal`."""
     return Proposal(
         skill=skill,
         state=bits_to_values(state, iface.n_features),
-        arm=[str(x) for x in p.get("arm", ())],
-        reason=str(p.get("reason", "")),
-        probability=_num(p.get("probability", 0.0)),
+        arm=[str(x) for x in p.arm],
+        reason=str(p.reason),
+        probability=_num(p.probability),
         scores=[
             ArmScore(
                 elements=[str(x) for x in s.get("arm", ())],
@@ -120,7 +121,7 @@ def proposal_msg(skill: str, iface: WorldInterface, state: int, p: Mapping[str, 
                 n_s=int(s.get("n_s", 0)),
                 n_t=int(s.get("n_t", 0)),
             )
-            for s in p.get("scores", ())
+            for s in p.scores
         ],
     )
 
@@ -208,20 +209,22 @@ def model_conditions(
     return out
 
 
-def train_report_msg(r: Mapping[str, Any], skills: Sequence[str], total_steps: int) -> TrainReport:
-    """A ``TrainReport`` of the skill service's ``train`` dict (the learner's report, its budget and
-    stop rule)."""
+def train_report_msg(
+    r: results.TrainReport, skills: Sequence[str], total_steps: int
+) -> TrainReport:
+    """A ``TrainReport`` of the skill service's train report (the learner's, with the request's
+    budget and stop rule)."""
     return TrainReport(
-        steps=int(r.get("steps", 0)),
+        steps=int(r.steps),
         total_steps=int(total_steps),
-        seconds=float(r.get("seconds", 0.0)),
+        seconds=float(r.seconds),
         skills=list(skills),
-        arms=int(r.get("arms", 0)),
-        episodes=int(r.get("episodes", 0)),
-        cancelled=bool(r.get("cancelled", False)),
-        budget=int(r.get("budget", 0)),
-        until_learned=bool(r.get("until_learned", False)),
-        stopped_because=str(r.get("stop", "")),
+        arms=int(r.arms),
+        episodes=int(r.episodes),
+        cancelled=bool(r.cancelled),
+        budget=int(r.budget),
+        until_learned=bool(r.until_learned),
+        stopped_because=str(r.stop),
     )
 
 

@@ -20,7 +20,15 @@ from pathlib import Path
 from typing import Any, Callable
 
 from mep_ros.core.errors import BusyError, CommunicationError, MepError, UnknownNameError
-from mep_ros.core.learner import ExecutionResult, MepAgent, MepConfig
+from mep_ros.core.learner import (
+    CallbackList,
+    ExecutionResult,
+    MepAgent,
+    MepConfig,
+    ProgressCallback,
+    Proposal,
+    TrainReport,
+)
 from mep_ros.core.port import LivePort, WorldInterface
 from mep_ros.core.stacks.export import pddl_texts
 from mep_ros.core.stacks.pddl import learned_model
@@ -30,7 +38,7 @@ from .autosave import AutosavePolicy
 from .collaborators import DynamicParams, FixedParams, Intake, Log, NoOutputs, Outputs, QuietLog
 from .feedback import ExecutionSteps, FeedbackThrottle
 from .library import LibraryFile
-from .training import CallbackList, Outage, TrainingSaves, train_through_outages
+from .training import Outage, TrainingSaves, train_through_outages
 from .values import (
     DEFAULT,
     EXPLORE,
@@ -293,7 +301,7 @@ class SkillService:
             )
         return iface.actions.index(action)
 
-    def propose(self, skill: str, mode: int = DEFAULT) -> tuple[int, dict[str, Any]]:
+    def propose(self, skill: str, mode: int = DEFAULT) -> tuple[int, Proposal]:
         """The world's current state and what ``execute(skill, mode=mode)`` would run first there
         (nothing runs)."""
         agent, port = self._ready()
@@ -318,7 +326,7 @@ class SkillService:
         on_progress: Callable[[int, int], None] | None = None,
         cancel: Cancel | None = None,
         until_learned: bool | None = None,
-    ) -> dict[str, Any]:
+    ) -> TrainReport:
         """Train ``steps`` primitive steps (0: ``train_steps``), through outages; the learner's
         train report (``steps`` used, ``stop``: why it ended) with the request's ``budget`` and
         ``until_learned``.
@@ -333,7 +341,8 @@ class SkillService:
         if steps > self.static.max_train_steps:
             raise MepError(f"steps: got {steps}, expected at most {self.static.max_train_steps}")
         saves = TrainingSaves(self.autosave, self.publish_library, self.maybe_autosave)
-        callbacks = CallbackList(self._train_feedback, on_progress, saves)
+        progress = [self._train_feedback] + ([on_progress] if on_progress is not None else [])
+        callbacks = CallbackList([*map(ProgressCallback, progress), saves])
         port.refresh()
         # a training selects and executes ~4 times per step
         self.event_filter = self.static.train_events
@@ -343,8 +352,8 @@ class SkillService:
             )
         finally:
             self.event_filter = self.static.events
-        saves.done(int(r.get("steps", 0)))
-        return {**r, "budget": steps, "until_learned": until}
+        saves.done(r.steps)
+        return r
 
     def _train_feedback(self, done: int, total: int) -> None:
         self.outputs.feedback("train", done, total, "")

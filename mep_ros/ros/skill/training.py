@@ -10,29 +10,27 @@ no rclpy.
 
 from __future__ import annotations
 
-from typing import Any, Callable
+import dataclasses
+from typing import Callable
 
 from mep_ros.core.errors import CommunicationError
-from mep_ros.core.learner import MepAgent
+from mep_ros.core.learner import MepAgent, TrainCallback, TrainReport
 from mep_ros.core.port import LivePort
 
 from .autosave import AutosavePolicy
 from .collaborators import Log, Outputs
 
 Cancel = Callable[[], bool]
-#: called with ``(done, total)`` steps of the whole training as it goes
-Progress = Callable[[int, int], None]
 
 
-class CallbackList:
-    """Progress callbacks called in order, each with ``(done, total)``."""
+class _Overall(TrainCallback):
+    """The whole training's progress across its resumptions: ``done`` counts the parts before."""
 
-    def __init__(self, *callbacks: Progress | None) -> None:
-        self.callbacks = [c for c in callbacks if c is not None]
+    def __init__(self, inner: TrainCallback, steps: int) -> None:
+        self.inner, self.steps, self.before = inner, steps, 0
 
-    def __call__(self, done: int, total: int) -> None:
-        for callback in self.callbacks:
-            callback(done, total)
+    def on_step(self, done: int, budget: int) -> None:
+        self.inner.on_step(self.before + done, self.steps)
 
 
 class Outage:
@@ -60,33 +58,30 @@ def train_through_outages(
     agent: MepAgent,
     port: LivePort,
     steps: int,
-    progress: Progress,
+    callback: TrainCallback,
     cancel: Cancel,
     until_learned: bool,
     outage: Outage,
-) -> dict[str, Any]:
+) -> TrainReport:
     """``agent.train`` for ``steps`` steps, resumed after an outage the world recovers from within
-    ``outage.timeout``; the learner's report with ``steps`` (of every part), ``seconds`` and
-    ``interruptions``."""
+    ``outage.timeout``; the learner's report with ``steps`` (of every part), ``seconds``,
+    ``interruptions`` and ``budget`` (``steps``). ``callback`` sees the whole training's steps."""
     total = {"steps": 0, "interruptions": 0}
     t0 = outage.clock()
-
-    # progress of the whole training, across resumptions
-    def overall(done: int, _part: int) -> None:
-        progress(total["steps"] + done, steps)
-
+    overall = _Overall(callback, steps)
     while True:
         start = port.steps
         try:
             r = agent.train(
                 port,
                 steps - total["steps"],
-                progress=overall,
+                callback=overall,
                 cancel=cancel,
                 until_learned=until_learned,
             )
         except CommunicationError as e:
             total["steps"] += port.steps - start
+            overall.before = total["steps"]
             total["interruptions"] += 1
             msg = f"training step failed: {e}; waiting up to {outage.timeout:.0f} s for the world"
             outage.log.warning(msg)
@@ -101,13 +96,16 @@ def train_through_outages(
                 f"the world answers again: training resumes ({left} steps left)",
             )
             continue
-        r["steps"] += total["steps"]
-        r["seconds"] = outage.clock() - t0
-        r["interruptions"] = total["interruptions"]
-        return r
+        return dataclasses.replace(
+            r,
+            steps=r.steps + total["steps"],
+            seconds=outage.clock() - t0,
+            interruptions=total["interruptions"],
+            budget=steps,
+        )
 
 
-class TrainingSaves:
+class TrainingSaves(TrainCallback):
     """A training's callback that publishes the snapshot (``publish(force)``, at its own rate) and
     saves the library when due (``save_if_due()``), counting the steps as changes in ``autosave``;
     :meth:`done` counts the last ones and publishes the final snapshot."""
@@ -121,7 +119,7 @@ class TrainingSaves:
         self.autosave, self.publish, self.save_if_due = autosave, publish, save_if_due
         self.saved_at = 0
 
-    def __call__(self, done: int, _total: int) -> None:
+    def on_step(self, done: int, _budget: int) -> None:
         self.publish(False)
         self.autosave.changed(done - self.saved_at)
         self.saved_at = done
