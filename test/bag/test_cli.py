@@ -66,8 +66,8 @@ import mep_ros.bag.cli as c
 info = c.bag_info({str(bag)!r})
 rep = c.bag_report({str(bag)!r}, {str(tmp_path / "r.png")!r})
 lib = c.learn_from_bag({str(bag)!r}, {str(tmp_path / "lib.json")!r})
-print(json.dumps({{"rclpy": sorted(m for m in sys.modules if m.split('.')[0] == 'rclpy'), "info": info, "rep": rep,
-                  "lib": lib}}))
+rclpy = sorted(m for m in sys.modules if m.split('.')[0] == 'rclpy')
+print(json.dumps({{"rclpy": rclpy, "info": info, "rep": rep, "lib": lib}}))
 """
     p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert p.returncode == 0, p.stderr

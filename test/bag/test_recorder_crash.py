@@ -144,6 +144,7 @@ def test_recorder_kill9_with_rotation_bounded_loss(recorder, tmp_path):
     assert len(seqs) >= 0.95 * sent, (len(seqs), sent)
     assert len(set(seqs)) == len(seqs)  # no duplicates from overlapping files
     print(
-        f"recorder kill -9 with rotation: sent {sent}, in {len(finished)} finished files {in_finished}, "
+        f"recorder kill -9 with rotation: sent {sent}, in {len(finished)} finished files "
+        f"{in_finished}, "
         f"recovered {len(seqs)} ({len(seqs) / sent:.1%})"
     )

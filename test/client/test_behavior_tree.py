@@ -124,8 +124,8 @@ def tree_xml(body: str, *subtrees: str) -> str:
     """A hand-written v4 file: the main tree ``body`` (and subtrees ``<BehaviorTree ID=...>...``),
     no TreeNodesModel."""
     return (
-        f'<root BTCPP_format="4" main_tree_to_execute="Main"><BehaviorTree ID="Main">{body}</BehaviorTree>'
-        f"{''.join(subtrees)}</root>"
+        '<root BTCPP_format="4" main_tree_to_execute="Main">'
+        f'<BehaviorTree ID="Main">{body}</BehaviorTree>{"".join(subtrees)}</root>'
     )
 
 
@@ -212,7 +212,8 @@ def test_timeout_cancels_a_longer_skill_and_the_server_serves_the_next(system):
 
     def jewel(msec: int) -> str:
         return tree_xml(
-            '<Sequence><Fallback><wood_to_1/><AlwaysFailure/></Fallback><SubTree ID="Jewel"/></Sequence>',
+            "<Sequence><Fallback><wood_to_1/><AlwaysFailure/></Fallback>"
+            '<SubTree ID="Jewel"/></Sequence>',
             f'<BehaviorTree ID="Jewel"><ReactiveSequence><AlwaysSuccess/><Timeout msec="{msec}">'
             "<necklace_to_1/></Timeout></ReactiveSequence></BehaviorTree>",
         )

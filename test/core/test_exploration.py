@@ -199,7 +199,7 @@ def test_eval_frontier_reaches_a_state_no_failure_rules_out_before_trying_again(
     assert not res.success and set(res.actions) == {"get_g"}
 
 
-def test_skip_covered_never_tries_a_never_working_action_where_its_failures_cover_every_feature_on():
+def test_skip_covered_never_tries_an_action_where_its_failures_cover_every_feature_on():
     """get_g failed at {} and {a}: every feature on at {} and at {a} was on at a failure, so it
     cannot work there (none of them is its parent); b is new to it. Evaluation goes straight to b,
     training skips the probe."""

@@ -4,7 +4,6 @@ files written here."""
 from __future__ import annotations
 
 import subprocess
-import sys
 from pathlib import Path
 
 import pytest
@@ -13,7 +12,7 @@ from mep_ros.core.oracle import shortest_plan
 from mep_ros.core.pddl_worlds import PddlError, import_world, load_pddl_world
 from mep_ros.core.world_file import load_world
 
-MEP = [sys.executable, "-c", "import sys; from mep_ros.cli import main; sys.exit(main())"]
+from ..kit.procs import MEP
 
 # a typed domain with constants, negative preconditions, equality and a quantified precondition
 DOMAIN = """
@@ -33,7 +32,8 @@ DOMAIN = """
     :effect (has ?k))
   (:action unlock
     :parameters (?k - key ?p - place)
-    :precondition (and (has ?k) (keyfor ?k ?p) (locked ?p) (exists (?q - place) (and (at ?q) (link ?q ?p))))
+    :precondition (and (has ?k) (keyfor ?k ?p) (locked ?p)
+                       (exists (?q - place) (and (at ?q) (link ?q ?p))))
     :effect (not (locked ?p)))
   (:action light
     :parameters (?p - place)

@@ -125,7 +125,8 @@ def test_the_first_plan_alone_reaches_the_goal_in_nearly_every_world(exported):
     need a re-plan."""
     missed = [ref for ref, r in exported.items() if not r["world"].satisfies(r["end"])]
     print(
-        f"\nfirst plan reaches the goal open loop in {len(exported) - len(missed)} of {len(exported)} worlds; "
+        f"\nfirst plan reaches the goal open loop in {len(exported) - len(missed)} of "
+        f"{len(exported)} worlds; "
         f"re-planned: {missed}"
     )
     assert len(missed) <= 2, missed
@@ -328,9 +329,10 @@ from mep_ros.core.stacks.pddl import PlanningModel
 from mep_ros.core.stacks.method import plan_and_execute
 from mep_ros.core.stacks.planning import solve
 n, tag = int(sys.argv[1]), sys.argv[2]
-model = PlanningModel(tag, tuple(f"{tag}{i}" for i in range(n)), tuple(f"make_{tag}{i}" for i in range(n)),
-                      tuple(((i, 1),) for i in range(n)),
-                      (Condition("none"),) + tuple(Condition("all", ((i - 1, 1),)) for i in range(1, n)))
+features = tuple(f"{tag}{i}" for i in range(n))
+actions = tuple(f"make_{tag}{i}" for i in range(n))
+conditions = (Condition("none"),) + tuple(Condition("all", ((i - 1, 1),)) for i in range(1, n))
+model = PlanningModel(tag, features, actions, tuple(((i, 1),) for i in range(n)), conditions)
 for _ in range(6):
     plan = solve(model, 0, {f"{tag}{n - 1}": 1})
     assert plan.names == tuple(f"make_{tag}{i}" for i in range(n)), plan.names

@@ -33,12 +33,12 @@ def alias_bomb(levels: int = 9) -> str:
         HEAD.rstrip("\n"),
         "goal: {a: 1}",
         "actions:",
-        "- {name: l0, effects: {a: 1}, condition: &l0 [a==1,a==1,a==1,a==1,a==1,a==1,a==1,a==1,a==1]}",
+        "- {name: l0, effects: {a: 1}, condition: &l0 "
+        "[a==1,a==1,a==1,a==1,a==1,a==1,a==1,a==1,a==1]}",
     ]
     for i in range(1, levels):
-        lines.append(
-            f"- {{name: l{i}, effects: {{a: 1}}, condition: &l{i} [{','.join([f'*l{i - 1}'] * 9)}]}}"
-        )
+        aliases = ",".join([f"*l{i - 1}"] * 9)
+        lines.append(f"- {{name: l{i}, effects: {{a: 1}}, condition: &l{i} [{aliases}]}}")
     return "\n".join(lines) + "\n"
 
 
@@ -70,16 +70,20 @@ def test_alias_bomb_refused_fast(loader):
     [
         (
             "goal: &g {a: 1}\ncurriculum: [*g]\n",
-            "line 5, column 13: item 0 of the list is an alias of the node anchored at line 4, column 7",
+            "line 5, column 13: item 0 of the list is an alias of the node anchored at line 4, "
+            "column 7",
         ),
         (
             "description: &d x\nnoise: {model: none, p: 0.0}\ngoal: {a: 1}\n"
             "actions: [{name: x, effects: {a: 1}, condition: *d}]\n",
-            "line 7, column 38: the value of 'condition' is an alias of the node anchored at line 4, column 14",
+            "line 7, column 38: the value of 'condition' is an alias of the node anchored at line "
+            "4, column 14",
         ),
         (
-            "goal: {a: 1}\nactions:\n  - {name: x, effects: &e {a: 1}}\n  - {name: y, effects: *e}\n",
-            "line 7, column 15: the value of 'effects' is an alias of the node anchored at line 6, column 24",
+            "goal: {a: 1}\nactions:\n  - {name: x, effects: &e {a: 1}}\n  - {name: y, effects: "
+            "*e}\n",
+            "line 7, column 15: the value of 'effects' is an alias of the node anchored at line 6, "
+            "column 24",
         ),
     ],
 )
@@ -113,7 +117,8 @@ def test_undefined_alias_and_tagged_collections_refused(loader):
 def test_duplicate_top_level_key_names_key_and_lines(loader):
     text = (
         HEAD
-        + "actions:\n  - {name: x, effects: {a: 1}}\ngoal: {a: 1}\nactions:\n  - {name: y, effects: {b: 1}}\n"
+        + "actions:\n  - {name: x, effects: {a: 1}}\ngoal: {a: 1}\n"
+        + "actions:\n  - {name: y, effects: {b: 1}}\n"
     )
     with pytest.raises(
         WorldFileError,

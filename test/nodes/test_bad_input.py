@@ -137,7 +137,8 @@ def test_malformed_typed_transitions_rejected_counted_and_skills_still_work(proc
     assert 1 <= lines <= 6, log[-3000:]  # logged, but rate-limited (one line per 5 s)
     assert "Traceback" not in log and "x" * 1000 not in log  # a peer's huge text is not echoed
     print(
-        f"bad typed transitions published: {sent} ({len(cases)} kinds x 3); rejected {sent}; log lines {lines}"
+        f"bad typed transitions published: {sent} ({len(cases)} kinds x 3); rejected {sent}; log "
+        f"lines {lines}"
     )
 
 

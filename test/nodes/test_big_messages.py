@@ -165,7 +165,8 @@ def test_600_transitions_of_1_mib_are_refused_before_they_are_kept(procs):
     )
     for k in base:
         print(
-            f"{k}: RSS {base[k] / MIB:.0f} MiB before, peak {top[k] / MIB:.0f}, after {kept[k] / MIB:.0f} "
+            f"{k}: RSS {base[k] / MIB:.0f} MiB before, peak {top[k] / MIB:.0f}, after "
+            f"{kept[k] / MIB:.0f} "
             f"(+{(kept[k] - base[k]) / MIB:.0f} MiB kept, +{(top[k] - base[k]) / MIB:.0f} MiB peak)"
         )
     c.call(Cancel, names.SKILL_SERVER_CANCEL, timeout=10)

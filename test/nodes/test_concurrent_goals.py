@@ -78,7 +78,8 @@ def _check(n: int, what: str, answered: list[float], results: list[tuple[float, 
     busy = [(t, r) for t, r in results if r is not None and r.reply.code == Reply.BUSY]
     ran = [(t, r) for t, r in results if r is not None and r.reply.code != Reply.BUSY]
     print(
-        f"\n{n} {what} goals: every goal answered within {max(answered):.2f} s; {len(busy)} BUSY results, the "
+        f"\n{n} {what} goals: every goal answered within {max(answered):.2f} s; {len(busy)} BUSY "
+        "results, the "
         f"slowest {max(t for t, _ in busy):.2f} s after sending; {len(ran)} ran one after another"
     )
     assert len(results) == n  # every goal got a result (none lost)

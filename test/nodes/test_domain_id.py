@@ -38,8 +38,7 @@ def test_node_refuses_a_domain_id_out_of_range(node, tmp_path):
         err = p.stderr.strip()
         assert p.returncode == 2, (bad, p.returncode, err[-2000:])
         assert (
-            err
-            == f"{node}: error: ROS_DOMAIN_ID={bad!r}: expected an integer 0..232 (a higher domain's DDS "
-            "ports would exceed 65535)"
+            err == f"{node}: error: ROS_DOMAIN_ID={bad!r}: expected an integer 0..232 "
+            "(a higher domain's DDS ports would exceed 65535)"
         ), (bad, err[-2000:])
         assert list(tmp_path.iterdir()) == []  # nothing created (no bag folder, no library)

@@ -320,7 +320,8 @@ def test_fuzz_published_transitions_at_a_running_server(procs):
     assert reached >= 2, reached
     assert "Traceback" not in procs.log("skill_server")
     print(
-        f"published {len(batch)}: learned {m.observations - n0.observations}, rejected {m.rejected - n0.rejected}; "
+        f"published {len(batch)}: learned {m.observations - n0.observations}, rejected "
+        f"{m.rejected - n0.rejected}; "
         f"RSS {rss0:.0f} -> {rss_mb(server.pid):.0f} MB"
     )
 

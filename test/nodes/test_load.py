@@ -224,8 +224,10 @@ def test_four_client_processes_and_a_burst_of_1000(load_procs, tmp_path):
         )
         assert started == served, (started, served)
         print(
-            f"4 processes x 25: {dict(four[0])}; burst of 1000: {dict(kb)} in {b['seconds']:.2f} s; "
-            f"server: {received} requests, {sent} responses, {dup} duplicated, {started} executions started "
+            f"4 processes x 25: {dict(four[0])}; burst of 1000: {dict(kb)} in {b['seconds']:.2f} "
+            "s; "
+            f"server: {received} requests, {sent} responses, {dup} duplicated, {started} "
+            "executions started "
             f"({held} of them 'effect already holds'); list after the burst {list_s * 1000:.0f} ms"
         )
     finally:

@@ -284,7 +284,8 @@ def test_cancel_stops_between_two_primitive_steps(procs):
     ) as e:  # say which: a transition lost on the topic, or a step counted that the world never ran
         w = c2.call(Observe, names.WORLD_OBSERVE, timeout=5).state
         raise AssertionError(
-            f"{e}: {len(seen)} transitions seen of {r.report.steps} steps reported; the world's seq "
+            f"{e}: {len(seen)} transitions seen of {r.report.steps} steps reported; the world's "
+            "seq "
             f"{w.seq}, the last seen {seen[-1].seq if seen else None}"
         ) from None
     s = c2.call(Observe, names.WORLD_OBSERVE, timeout=5).state
@@ -321,10 +322,12 @@ DONE_FUTURES = {
     "mep_ros/ros/process/runtime.py: pf.result()": "inside the future's done-callback",
     "mep_ros/experiment/runner.py: fut.result()": "yielded by concurrent.futures.as_completed",
     "mep_ros/client/caller.py: fut.result()": "after the spin loop saw fut.done()",
-    "mep_ros/client/goal.py: f.result()": "only of the goal futures f.done() says are done (Goal.poll)",
+    "mep_ros/client/goal.py: f.result()": (
+        "only of the goal futures f.done() says are done (Goal.poll)"
+    ),
     "mep_ros/client/skills.py: self._result_future.result()": "after self._result_future.done()",
     "mep_ros/experiment/cluster.py: fut.result()": "yielded by distributed.as_completed",
-    "mep_ros/orchestrator/session.py: fut.result()": "after the poll loop saw it done",
+    "mep_ros/orchestrator/phases.py: fut.result()": "after the poll loop saw it done",
     "mep_ros/ros/robot/link.py: fut.result()": "after _within() saw it done",
     "mep_ros/ros/robot/link.py: gfut.result()": "after _within() saw it done",
     "mep_ros/ros/robot/link.py: rfut.result()": "after _within() saw it done",
@@ -395,13 +398,15 @@ def test_a_teardown_that_hangs_still_ends_the_process_with_the_nodes_code(code):
     ends with the node's exit code within TEARDOWN_TIMEOUT and says where each thread was."""
     prog = (
         "import threading, mep_ros.ros.process.runtime as r\n"
-        "threading.Thread(target=threading.Event().wait, name='stuck').start()  # never ends: exit waits\n"
+        "threading.Thread(target=threading.Event().wait, name='stuck').start()  # never ends: exit "
+        "waits\n"
         f"r.exit_after_teardown('probe', {code}, timeout=0.5)\n"
     )
     p = subprocess.run([sys.executable, "-c", prog], capture_output=True, text=True, timeout=120)
     assert p.returncode == code, p.stderr[-2000:]
     assert (
-        f"probe: the ROS teardown did not finish within 0.5 s after the node's work was done; exiting with {code}"
+        "probe: the ROS teardown did not finish within 0.5 s after the node's work was done; "
+        f"exiting with {code}"
         in p.stderr
         and "Thread" in p.stderr
         and "File" in p.stderr

@@ -58,7 +58,8 @@ def refuse_sim_time(c) -> None:
             .bool_value
         )
         print(
-            f"{node}: set use_sim_time -> {r.results[0].successful} ({r.results[0].reason}); now {got}"
+            f"{node}: set use_sim_time -> {r.results[0].successful} ({r.results[0].reason}); now "
+            f"{got}"
         )
         assert (
             not r.results[0].successful and "use_sim_time: set at start only" in r.results[0].reason

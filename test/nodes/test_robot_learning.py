@@ -95,7 +95,8 @@ def test_learns_the_demo_goal_through_the_bridge_despite_a_vanishing_service(run
     assert train_s < 120, f"training took {train_s:.0f} s"
     ok = _evaluate(agent, port, spec.training.episodes)
     print(
-        f"trained {report.steps} steps in {train_s:.1f} s ({len(port.errors)} failed steps during the outage); "
+        f"trained {report.steps} steps in {train_s:.1f} s ({len(port.errors)} failed steps "
+        "during the outage); "
         f"success {ok}/{spec.training.episodes}"
     )
     # the skills at work, not a quality figure (that is docs/robot.md's experiment): 8/10 once in CI

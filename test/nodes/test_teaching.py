@@ -66,7 +66,8 @@ def test_forged_future_seqs_are_not_learned_and_the_real_steps_are(procs):
     time.sleep(1.0)  # the absence of more: nothing to wait for (4 housekeeping ticks)
     lst = skill_list(c)
     print(
-        f"\nforged 500 future seqs: rejected {lst.rejected}; real steps learned {lst.observations}/500"
+        f"\nforged 500 future seqs: rejected {lst.rejected}; real steps learned "
+        f"{lst.observations}/500"
     )
     assert lst.observations == 500 and lst.rejected == 500 and lst.unrecovered == 0
 
@@ -101,7 +102,8 @@ def test_a_flood_of_forgeries_beside_real_bursts_loses_nothing_and_teaches_nothi
     wait_until(lambda: observations(c) >= 5000, 60, what="the 5,000 real steps learned")
     lst = skill_list(c)
     print(
-        f"\n20,000 forged messages + 5,000 real steps in {flood_s:.1f} s: learned {lst.observations}, "
+        f"\n20,000 forged messages + 5,000 real steps in {flood_s:.1f} s: learned "
+        f"{lst.observations}, "
         f"rejected {lst.rejected}, unrecovered {lst.unrecovered}"
     )
     assert lst.observations == 5000 and lst.unrecovered == 0

@@ -109,7 +109,8 @@ def service(
 def test_importing_the_service_imports_no_ros_and_no_messages():
     code = (
         "import sys, mep_ros.ros.skill.service; "
-        "print(sorted(m for m in sys.modules if m.split('.')[0] in ('rclpy', 'mep_msgs', 'mep_msgs_py')))"
+        "print(sorted(m for m in sys.modules if m.split('.')[0] in ('rclpy', 'mep_msgs', "
+        "'mep_msgs_py')))"
     )
     out = subprocess.run(
         [sys.executable, "-c", code], capture_output=True, text=True, check=True
@@ -167,7 +168,7 @@ def test_a_training_until_learned_stops_before_its_cap_and_says_why_a_fixed_one_
     assert (r.stop, r.steps, r.until_learned) == ("budget", 400, False)
 
 
-def test_a_request_while_another_runs_is_refused_naming_it_and_a_cancel_stops_training_at_a_step_boundary():
+def test_a_request_while_another_runs_is_refused_and_a_cancel_stops_training_at_a_step():
     s, port = service()
     running = threading.Event()
     out: dict = {}

@@ -187,10 +187,14 @@ def test_colcon_build_installs_both_packages_and_every_interface(workspace):
             env,
             """
         import json
-        from ament_index_python.packages import get_package_prefix, get_package_share_directory, get_resource
+        from ament_index_python.packages import (
+            get_package_prefix, get_package_share_directory, get_resource,
+        )
         content, _ = get_resource("rosidl_interfaces", "mep_msgs")
-        print(json.dumps({"msgs": get_package_prefix("mep_msgs"), "ros": get_package_prefix("mep_ros"),
-                          "share": get_package_share_directory("mep_msgs"), "index": content.split()}))
+        print(json.dumps({"msgs": get_package_prefix("mep_msgs"),
+                          "ros": get_package_prefix("mep_ros"),
+                          "share": get_package_share_directory("mep_msgs"),
+                          "index": content.split()}))
     """,
         )
     )
@@ -247,12 +251,14 @@ def call(srv, name, req, timeout=120):
     return fut.result()
 
 out = {}
-# ready: the skill server answers list with OK once it has the world's description (ros2 service call ... list)
+# ready: the skill server answers list with OK once it has the world's description
+# (ros2 service call ... list)
 deadline = time.monotonic() + 120
 while (code := call(ListSkills, "skill_server/list", ListSkills.Request()).reply.code) != Reply.OK:
     assert code == Reply.NO_WORLD and time.monotonic() < deadline, f"skill_server/list: code {code}"
     rclpy.spin_once(node, timeout_sec=0.2)
-# the venv's recorder records what comes after it subscribed (volatile topics, as rosbag2): wait for it
+# the venv's recorder records what comes after it subscribed (volatile topics, as rosbag2):
+# wait for it
 from mep_msgs.msg import RecorderStatus
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 status = []
@@ -273,7 +279,8 @@ out["train"], out["trained"] = r.reply.code, r.report.steps
 # ros2 service call {ns}/skill_server/list mep_msgs/srv/ListSkills "{}"
 out["skills"] = list(call(ListSkills, "skill_server/list", ListSkills.Request()).list.skills)
 call(Reset, "world/reset", Reset.Request())
-# ros2 action send_goal --feedback {ns}/skill_server/execute_skill mep_msgs/action/ExecuteSkill "{skill: wood_to_1, budget: 30}"
+# ros2 action send_goal --feedback {ns}/skill_server/execute_skill
+#   mep_msgs/action/ExecuteSkill "{skill: wood_to_1, budget: 30}"
 ac = ActionClient(node, ExecuteSkill, f"{ns}/skill_server/execute_skill")
 assert ac.wait_for_server(timeout_sec=60)
 feedback = []
@@ -288,7 +295,8 @@ out.update(accepted=handle.accepted, status=rf.result().status, feedback=feedbac
            steps=res.steps, budget=res.budget, success=res.success, code=res.reply.code)
 import mep_msgs
 out["module"] = mep_msgs.__file__
-out["libs"] = sorted(set(re.findall(r"(/\\S*libmep_msgs__\\S+\\.so)", open("/proc/self/maps").read())))
+maps = open("/proc/self/maps").read()
+out["libs"] = sorted(set(re.findall(r"(/\\S*libmep_msgs__\\S+\\.so)", maps)))
 node.destroy_node()
 rclpy.shutdown()
 print(json.dumps(out))

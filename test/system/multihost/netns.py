@@ -35,7 +35,9 @@ _serial = [0]
 _PING = r"""
 import socket, struct, sys, time
 def csum(b):
-    s = sum(struct.unpack("!%dH" % (len(b) // 2), b)); s = (s >> 16) + (s & 0xffff); return ~(s + (s >> 16)) & 0xffff
+    s = sum(struct.unpack("!%dH" % (len(b) // 2), b))
+    s = (s >> 16) + (s & 0xffff)
+    return ~(s + (s >> 16)) & 0xffff
 hdr = struct.pack("!BBHHH", 8, 0, 0, 4242, 1) + b"mep-ping"
 pkt = hdr[:2] + struct.pack("!H", csum(hdr)) + hdr[4:]
 s = socket.socket(socket.AF_INET, socket.SOCK_RAW, socket.IPPROTO_ICMP)
@@ -258,7 +260,8 @@ class Hosts:
         if percent <= 0:
             return
         rules = (
-            "table inet meploss {\n chain out {\n  type filter hook output priority 0; policy accept;\n"
+            "table inet meploss {\n chain out {\n  type filter hook output priority 0; policy "
+            "accept;\n"
             f'  oifname "eth0" numgen random mod 100 < {int(percent)} drop\n }}\n}}\n'
         )
         r = subprocess.run(

@@ -137,6 +137,7 @@ def test_sweep_on_a_cluster_of_simulated_hosts_with_a_worker_killed(hosts, tmp_p
     got = _records(runs)
     assert len(got) == 8 and got == _records(tmp_path / "local" / "runs.jsonl")
     print(
-        f"\n8 runs: cluster on hosts A/B/C (worker on C killed after the first record) {wall:.1f} s, "
+        f"\n8 runs: cluster on hosts A/B/C (worker on C killed after the first record) {wall:.1f} "
+        "s, "
         f"local jobs=1 {local_wall:.1f} s; records equal"
     )

@@ -220,7 +220,8 @@ def test_train_and_evaluate_across_three_hosts(hosts, tmp_path, one_host, discov
     assert res["status"] == "ok"
     assert _comparable(res) == _comparable(one_host)
     print(
-        f"\n{discovery}: success {res['successes']}/{EPISODES}, training {res['train']['seconds']} s "
+        f"\n{discovery}: success {res['successes']}/{EPISODES}, training {res['train']['seconds']} "
+        "s "
         f"(one host {one_host['train']['seconds']} s)"
     )
     _check_transitions(bag, res)
@@ -337,10 +338,13 @@ def test_link_cut_during_skill_execution(hosts, tmp_path):
         "WORLD_ERROR" in e["message"] or "world/act" in e["message"] for e in res["episodes"]
     )
     print(
-        f"\nlink down {cut['up'] - cut['down']:.1f} s inside a {delay} s/step execution of {slow['skill']}: "
-        f"{slow['steps']} steps, failed after {slow['seconds']} s on the server ({slow['message'][-120:]}), "
+        f"\nlink down {cut['up'] - cut['down']:.1f} s inside a {delay} s/step execution of "
+        f"{slow['skill']}: "
+        f"{slow['steps']} steps, failed after {slow['seconds']} s on the server "
+        f"({slow['message'][-120:]}), "
         f"result at the client after {slow['wall']} s; next execution: code {after['code']}, "
-        f"success {after['success']}, {after['steps']} steps in {after['seconds']} s; learned from the topic "
+        f"success {after['success']}, {after['steps']} steps in {after['seconds']} s; learned from "
+        "the topic "
         f"{res['observations']} transitions whose reply was lost"
     )
     _check_transitions(bag, res)
@@ -390,8 +394,10 @@ def test_training_under_5_percent_loss(hosts, need_nft, tmp_path, profile):
     gaps = sorted(_step_gaps(bag, 1, steps))
     p99 = gaps[int(0.99 * (len(gaps) - 1))]
     print(
-        f"\n5 % loss each way, {'lossy_links.xml' if profile else 'default DDS'}: {steps} training steps in "
-        f"{res['train']['seconds']} s, step p50 {1000 * gaps[len(gaps) // 2]:.1f} ms p99 {1000 * p99:.0f} ms "
+        f"\n5 % loss each way, {'lossy_links.xml' if profile else 'default DDS'}: {steps} training "
+        "steps in "
+        f"{res['train']['seconds']} s, step p50 {1000 * gaps[len(gaps) // 2]:.1f} ms p99 "
+        f"{1000 * p99:.0f} ms "
         f"max {1000 * gaps[-1]:.0f} ms, {sum(g > 0.5 for g in gaps)} steps > 0.5 s"
     )
     if profile:
