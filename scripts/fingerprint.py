@@ -10,7 +10,9 @@ are identical::
     .venv/bin/python scripts/fingerprint.py > /tmp/now.txt && diff /tmp/now.txt base.txt
 
 ``--tree DIR`` imports ``mep_ros`` from another checkout (e.g. a ``git worktree`` of an older
-commit) instead of the installed one. Runs in well under a minute on one core.
+commit) instead of the installed one. ``--baselines`` prints the baselines' runs instead (the
+experiment table's methods by name: each run's result without its wall seconds). Each takes
+under a minute on one core.
 """
 
 from __future__ import annotations
@@ -89,10 +91,44 @@ def case(name: str, steps: int, seed: int, variant: str, until_learned: bool) ->
     )
 
 
+#: (method, worlds) of ``--baselines``
+BASELINES = (
+    ("qlearning", ("mining",)),
+    ("mcts100", ("mining", "baking")),
+    ("rrt1000", ("mining", "baking")),
+    ("oracle", ("mining", "baking")),
+    ("random", ("mining",)),
+)
+
+
+def baselines() -> list[str]:
+    """One line per baseline run: the result's fields but its seconds, hashed."""
+    try:
+        from mep_ros.core.methods import get_method
+    except ImportError:  # a tree from before the registry's rename
+        from mep_ros.core.planners import get_planner as get_method
+    lines = []
+    for method, worlds in BASELINES:
+        for name in worlds:
+            for seed in (1, 2):
+                d = get_method(method).run(load_world(name), seed).to_dict()
+                for k in ("train_seconds", "plan_seconds"):
+                    d.pop(k, None)
+                lines.append(
+                    f"{method:<9} {name:<9} seed {seed} {d['status']:<7} {d['steps']:>3} {_sha(d)}"
+                )
+                print(lines[-1], flush=True)
+    return lines
+
+
 def main() -> int:
     import mep_ros
 
     print("mep_ros from", mep_ros.__file__.rsplit("/mep_ros/", 1)[0], file=sys.stderr)
+    if "--baselines" in sys.argv:
+        lines = baselines()
+        print("total", hashlib.sha256("\n".join(lines).encode()).hexdigest())
+        return 0
     lines = []
     for name, steps in WORLDS:
         for seed in SEEDS:
