@@ -1,13 +1,15 @@
-"""Every action's learned condition and evidence as numpy arrays: verdicts over thousands of actions at once.
+"""Every action's learned condition and evidence as numpy arrays, and what they say at one state.
 
 :class:`ConditionTable` mirrors, per primitive action, what :class:`~.preconditions.ActionEvidence`
-holds: the cached fit (its best condition and the far edge of its version space, as bit masks of
-the features that must be on and off, split into 64-bit words) and the live evidence (whether the
-action worked, the features on at some failure, whether its fit is due for a refit). The evidence
-writes to it when it records a sample or refits, so the table is always the same as the
-evidence; questions asked of many actions at one state (does the condition hold, is the outcome
-open, how many features are new to it) are then a few array operations instead of a loop over
-the actions (:mod:`.goal_tests`, :func:`.exploration.choose_primitive`).
+holds: the cached fit (its best condition and the far edge of its version space, as the features
+of their literals and the values they require, in 64-bit words) and the live evidence (whether the
+action worked, the features never on at its failures, whether its fit is due for a refit). The
+evidence writes to it at every sample and refit, so the table always says what the evidence does.
+:class:`StateView` answers, for every action at once, what the learner asks at one state (does
+the condition hold, is the outcome open, how many features are new to it, is it a goal test), and
+at the same state again redoes only the actions that changed; :mod:`.goal_tests` and
+:func:`.exploration.choose_primitive` read it. Worlds under :data:`ARRAYS_FROM` actions keep no
+table: loops over their actions cost less than numpy's calls.
 """
 
 from __future__ import annotations
@@ -21,11 +23,19 @@ ALL, ANY, NONE, UNKNOWN = 0, 1, 2, 3
 _CODE = {"all": ALL, "any": ANY, "none": NONE, "unknown": UNKNOWN}
 #: from this many actions the learner keeps a table (below it, loops over the actions cost less than numpy's calls)
 ARRAYS_FROM = 100
+#: at most this many changed actions are redone one by one at a state (more: as arrays)
+ONE_BY_ONE = 8
 
 
 def as_words(x: int, words: int) -> np.ndarray:
     """A non-negative bitset as ``words`` little-endian 64-bit words."""
     return np.frombuffer(int(x).to_bytes(8 * words, "little"), dtype="<u8")
+
+
+def _holds3(cond, state: int) -> int:
+    """:meth:`~.preconditions.Condition.holds` as 1, 0 or -1 (unknown; also for no fit yet)."""
+    h = cond.holds(state) if cond is not None else None
+    return -1 if h is None else int(h)
 
 
 class ConditionTable:
@@ -49,14 +59,20 @@ class ConditionTable:
         self.bform = np.full(n, UNKNOWN, dtype=np.int8)
         self.blits = np.zeros((n, w), dtype=np.uint64)
         self.bvals = np.zeros((n, w), dtype=np.uint64)
+        #: the same fits as conditions (best, edge), ``None`` before the first
+        self.fits: list[tuple | None] = [None] * n
+        #: actions whose fit needs a feature both on and off (read one by one: :meth:`StateView.at`)
+        self.odd: set[int] = set()
         #: per action, the features of the best fit's positive literals in their order (an AND or OR only), -1 after
         self.pos = np.full((n, 1), -1, dtype=np.int32)
-        #: live evidence: the action worked (a kept sample is a success), the features never on at its failures,
-        #: it was tried (has a kept sample), its fit is due for a refit at the next question
+        #: live evidence: the action worked (a kept sample is a success), the features on at some failure (ints)
+        #: and never on at one (words), it was tried (has a kept sample), its fit is due for a refit
         self.worked = np.zeros(n, dtype=bool)
+        self.failed_on = [0] * n
         self.fresh_on = np.full((n, w), ~np.uint64(0), dtype=np.uint64)
         self.tried = np.zeros(n, dtype=bool)
         self.due = np.ones(n, dtype=bool)
+        self.due_set = set(range(n))
         #: the known effects: their features, their values as bits
         self.known_mask = np.zeros((n, w), dtype=np.uint64)
         self.known_want = np.zeros((n, w), dtype=np.uint64)
@@ -65,12 +81,12 @@ class ConditionTable:
             self.known_want[a] = as_words(sum(v << f for f, v in e), w)
         #: actions whose rows changed since the :class:`StateView` last looked (it empties the list)
         self.changed: list[int] = []
-        self.overflow = False
-        #: a clock that ticks at every change that can move a goal chain, and per action when it last did so: its
-        #: positive literals or form (``shape``); whether it worked, was tried, or its failures (``live``)
-        self.clock = 0
-        self.shape = np.zeros(n, dtype=np.int64)
-        self.live = np.zeros(n, dtype=np.int64)
+        #: actions whose positive literals or form changed (``shaped``), or whether they worked, were tried or
+        #: their failures (``lived``), since the goal chain last looked (it empties them)
+        self.shaped: list[int] = []
+        self.lived: list[int] = []
+        #: a list grew past the actions' count unread: its reader must start afresh
+        self.overflow = {"changed": False, "chain": False}
 
     def state(self, state: int) -> np.ndarray:
         """``state`` as words."""
@@ -83,8 +99,7 @@ class ConditionTable:
         lits = [f for f, v in best.literals if v == 1] if form in (ALL, ANY) else []
         row = self.pos[a].tolist()
         if form != self.form[a] or row[: len(lits)] != lits or (len(row) > len(lits) and row[len(lits)] >= 0):
-            self.clock += 1
-            self.shape[a] = self.clock
+            self._log(self.shaped, a, "chain")
         if len(lits) > self.pos.shape[1]:
             grown = np.full((self.n, len(lits)), -1, dtype=np.int32)
             grown[:, : self.pos.shape[1]] = self.pos
@@ -98,26 +113,36 @@ class ConditionTable:
         self.bform[a] = _CODE[bound.form]
         self.blits[a] = as_words(bound.on | bound.off, w) if bound.literals else 0
         self.bvals[a] = as_words(bound.on, w) if bound.on else 0
+        self.fits[a] = (best, bound)
+        if best.on & best.off or bound.on & bound.off:  # a feature both on and off: the words cannot say it
+            self.odd.add(a)
+        else:
+            self.odd.discard(a)
         self.due[a] = False
-        self._changed(a)
+        self.due_set.discard(a)
+        self._log(self.changed, a, "changed")
 
     def set_live(self, a: int, worked: bool, failed_on: int, tried: bool, due: bool) -> None:
         """Take action ``a``'s evidence after a sample (or a load)."""
-        fresh_on = ~as_words(failed_on, self.words)
-        if worked != self.worked[a] or tried != self.tried[a] or not np.array_equal(fresh_on, self.fresh_on[a]):
-            self.clock += 1
-            self.live[a] = self.clock
+        if worked != self.worked[a] or tried != self.tried[a] or failed_on != self.failed_on[a]:
+            self._log(self.lived, a, "chain")
+        if failed_on != self.failed_on[a]:
+            self.failed_on[a] = failed_on
+            self.fresh_on[a] = ~as_words(failed_on, self.words)
         self.worked[a] = worked
-        self.fresh_on[a] = fresh_on
         self.tried[a] = tried
         self.due[a] = due
-        self._changed(a)
+        if due:
+            self.due_set.add(a)
+        else:
+            self.due_set.discard(a)
+        self._log(self.changed, a, "changed")
 
-    def _changed(self, a: int) -> None:
-        if len(self.changed) > self.n:  # nobody looked for long: the view starts afresh instead
-            self.changed.clear()
-            self.overflow = True
-        self.changed.append(a)
+    def _log(self, log: list[int], a: int, reader: str) -> None:
+        if len(log) > self.n:  # nobody read it for long: the reader starts afresh instead
+            log.clear()
+            self.overflow[reader] = True
+        log.append(a)
 
 
 class StateView:
@@ -126,6 +151,11 @@ class StateView:
 
     Read an action only once its fit is fresh (:meth:`~.preconditions.Preconditions.fresh`): the view says what
     the table holds, and a due fit changes at its refit.
+
+    Args:
+        table: the table.
+        evidence: per action, its :class:`~.preconditions.ActionEvidence` (to read an AND's samples).
+        monotone: failures are read monotonically (features new to an action count).
     """
 
     def __init__(self, table: ConditionTable, evidence: Sequence, monotone: bool) -> None:
@@ -133,28 +163,40 @@ class StateView:
         self.evidence = evidence
         self.monotone = monotone
         self.state: int | None = None
+        self.need = 1
 
-    def at(self, state: int) -> StateView:
-        """The view at ``state``, every row of a changed action redone."""
+    def at(self, state: int, need: int | None = None) -> StateView:
+        """The view at ``state`` (``need``: fewest new features for a goal test, default the last one asked)."""
         t = self.table
-        if state != self.state or t.overflow:
-            self.state = state
-            t.overflow = False
+        need = self.need if need is None else max(1, need)
+        if state != self.state or need != self.need or t.overflow["changed"]:
+            self.state, self.need = state, need
+            t.overflow["changed"] = False
             self.s = s = t.state(state)
             t.changed.clear()
             #: per action: its best fit holds (1, 0, -1 unknown); features new to it; its known effect is unmet;
-            #: its outcome is open (1, 0, -1: the samples decide, :meth:`opened`)
+            #: its outcome is open and it is a goal test here (both 1, 0, or -1: its samples decide, :meth:`opened`)
             self.verdict = _holds(t.form, t.lits, t.vals, s)
             self.new = np.bitwise_count(s & t.fresh_on).sum(axis=1)
             self.informative = (t.known_mask & (s ^ t.known_want)).any(axis=1)
             self.open = self._open(np.arange(t.n))
+            self.test = self._test(np.arange(t.n))
+            for a in t.odd:
+                self._redo(a)
         elif t.changed:
-            idx = np.unique(np.array(t.changed, dtype=np.int64))
+            if len(t.changed) <= ONE_BY_ONE:
+                for a in set(t.changed):
+                    self._redo(a)
+            else:
+                idx = np.unique(np.array(t.changed, dtype=np.int64))
+                s = self.s
+                self.verdict[idx] = _holds(t.form[idx], t.lits[idx], t.vals[idx], s)
+                self.new[idx] = np.bitwise_count(s & t.fresh_on[idx]).sum(axis=1)
+                self.open[idx] = self._open(idx)
+                self.test[idx] = self._test(idx)
+                for a in t.odd.intersection(t.changed):
+                    self._redo(a)
             t.changed.clear()
-            s = self.s
-            self.verdict[idx] = _holds(t.form[idx], t.lits[idx], t.vals[idx], s)
-            self.new[idx] = np.bitwise_count(s & t.fresh_on[idx]).sum(axis=1)
-            self.open[idx] = self._open(idx)
         return self
 
     def _open(self, idx: np.ndarray) -> np.ndarray:
@@ -173,16 +215,60 @@ class StateView:
             out[known] = np.where(conj, np.where(bound == 1, 0, -1), bound != self.verdict[k])
         return out
 
+    def _test(self, idx: np.ndarray) -> np.ndarray:
+        """Whether each of ``idx`` is a goal test here (see :func:`.goal_tests.goal_test`): 1, 0, -1 (as open)."""
+        worked = self.table.worked[idx]
+        verdict = self.verdict[idx]
+        sure = worked & (verdict == 1)  # worked and holds here: a test while the samples leave it open
+        out = np.where(sure, self.open[idx], 0).astype(np.int8)
+        if self.monotone:  # features new to it: never worked and not presumed to fail, or learned to fail
+            out[~sure & (self.new[idx] >= self.need) & np.where(worked, verdict == 0, verdict != 0)] = 1
+        return out
+
+    def _redo(self, a: int) -> None:
+        """Action ``a``'s entries, one by one (what the arrays give, from its fit as conditions)."""
+        t, state = self.table, self.state
+        fit = t.fits[a]
+        best, bound = fit if fit is not None else (None, None)
+        v = _holds3(best, state)
+        new = (state & ~t.failed_on[a]).bit_count()
+        worked = bool(t.worked[a])
+        if best is None or best.form == "unknown" or not best.successes:
+            o = 0 if self.monotone and not worked and not new else 1
+        elif best.form == "all":
+            o = 0 if _holds3(bound, state) == 1 else -1
+        else:
+            o = int(_holds3(bound, state) != v)
+        if worked and v == 1:
+            test = o
+        else:
+            test = int(self.monotone and new >= self.need and (v == 0 if worked else v != 0))
+        self.verdict[a], self.new[a], self.open[a], self.test[a] = v, new, o, test
+
     def opened(self, idx: np.ndarray) -> np.ndarray:
         """Whether the outcome of each of ``idx`` (fits fresh) is open here, reading the samples of an AND whose
         far edge fails here (the answer kept until the action or the state changes)."""
         o = self.open[idx]
         hard = np.flatnonzero(o < 0)
-        if len(hard):
-            evidence, state = self.evidence, self.state
-            for i, a in zip(hard.tolist(), idx[hard].tolist()):
-                o[i] = self.open[a] = evidence[a].open_at(state)
+        for i, a in zip(hard.tolist(), idx[hard].tolist()):
+            o[i] = self._read(a)
         return o == 1
+
+    def tests(self, idx: np.ndarray) -> np.ndarray:
+        """The goal tests among ``idx`` (fits fresh), in their order."""
+        x = self.test[idx]
+        hard = np.flatnonzero(x < 0)
+        for i, a in zip(hard.tolist(), idx[hard].tolist()):
+            x[i] = self._read(a)
+        return idx[x == 1]
+
+    def _read(self, a: int) -> int:
+        """Action ``a``'s outcome read from its samples (an AND whose far edge fails here), kept in the view."""
+        o = int(self.evidence[a].open_at(self.state))
+        self.open[a] = o
+        if self.test[a] < 0:
+            self.test[a] = o
+        return o
 
 
 def _holds(form: np.ndarray, lits: np.ndarray, vals: np.ndarray, s: np.ndarray) -> np.ndarray:

@@ -71,62 +71,82 @@ def _index(conditions: Preconditions, producers: Mapping[Effect, Sequence[int]])
     return cached[1]
 
 
-class _Levels:
-    """The chain's levels as last built, with the key they were built for and the table's clock then."""
+class _Chain:
+    """The goal chain as last built: the call it answered, its levels, and each action's level (-1: none)."""
 
-    __slots__ = ("clock", "key", "levels", "producers")
+    __slots__ = ("chain", "key", "level_of", "levels", "producers")
 
-    def __init__(self, key: tuple, producers: Mapping, levels: list[np.ndarray], clock: int) -> None:
-        self.key, self.producers, self.levels, self.clock = key, producers, levels, clock
+    def __init__(self, key: tuple, producers: Mapping, levels: list[np.ndarray], level_of: np.ndarray) -> None:
+        self.key, self.producers, self.levels, self.level_of = key, producers, levels, level_of
+        self.chain = np.concatenate(levels)
 
 
 def chain_array(state: int, goal: Sequence[Effect], producers: Mapping[Effect, Sequence[int]],
                 conditions: Preconditions, depth: int, untried_parents: bool = False) -> np.ndarray:
     """:func:`goal_chain` as an array of action indices, every fit in it fresh.
 
-    Level k + 1 follows from level k's members and their positive literals (level 0's: their candidate
-    parents too), so at the state of the last call it is taken over from that call while no member of the
-    levels above changed in what the chain reads of it (the table's ``shape`` and ``live`` clocks).
+    Level k + 1 follows from level k's members and what the chain reads of them (their positive literals;
+    level 0's candidate parents too), so when the call repeats the last one (the same state) a level is taken
+    over while no member of the level above changed in that (:attr:`.ConditionTable.shaped`, ``lived``).
     """
     table = conditions.table
     key = (state, bool(untried_parents), depth, tuple(goal))
-    last = getattr(table, "chain_levels", None)
-    old = last.levels if last is not None and last.key == key and last.producers is producers else None
-    if old is not None:
-        layer = old[0]
+    last = getattr(table, "goal_chain", None)
+    if last is None or last.key != key or last.producers is not producers or table.overflow["chain"]:
+        last = None
+    table.overflow["chain"] = False
+    if last is not None:
+        levels, level_of = last.levels, last.level_of
     else:
         first: list[int] = []
-        taken: set[int] = set()
         for e in goal:
             if not holds(state, e):
                 for a in producers.get(e, ()):
-                    if a not in taken:
-                        taken.add(a)
+                    if a not in first:
                         first.append(a)
-        layer = np.array(first, dtype=np.int64)
-    levels = [layer]
-    seen = np.zeros(len(conditions.evidence), dtype=bool)
-    seen[layer] = True
-    off = None
-    for level in range(depth):
+        levels = [np.array(first, dtype=np.int64)]
+        level_of = np.full(len(conditions.evidence), -1, dtype=np.int64)
+        level_of[levels[0]] = 0
+    rebuilt = last is None
+    for level in range(depth + 1):
+        layer = levels[level]
         if not len(layer):
             break
+        _refit(conditions, layer, level_of, level, rebuilt)
+        if level == depth:
+            break
+        if not rebuilt and not _moved(table, level_of, level, untried_parents):
+            continue
+        if not rebuilt:  # from here on, the levels are built anew
+            rebuilt = True
+            levels = levels[: level + 1]
+            level_of[level_of > level] = -1
+        nxt = _next_level(conditions, producers, layer, level, untried_parents, state, level_of)
+        level_of[nxt] = level + 1
+        levels.append(nxt)
+    table.shaped.clear()
+    table.lived.clear()
+    if rebuilt:
+        last = table.goal_chain = _Chain(key, producers, levels, level_of)
+    return last.chain
+
+
+def _refit(conditions: Preconditions, layer: np.ndarray, level_of: np.ndarray, level: int, rebuilt: bool) -> None:
+    """Refit the due fits of one level (the table's due set when it is the smaller)."""
+    due = conditions.table.due_set
+    if rebuilt or len(due) > len(layer):
         conditions.fresh(layer)
-        if old is not None and (len(old) <= level + 1 or table.shape[layer].max() > last.clock
-                                or (level == 0 and untried_parents and table.live[layer].max() > last.clock)):
-            old = None
-        if old is not None:
-            layer = old[level + 1]
-        else:
-            if off is None:
-                off = _off(state, conditions.n_features)
-            layer = _next_level(conditions, producers, layer, level, untried_parents, state, off, seen)
-        seen[layer] = True
-        levels.append(layer)
-    chain = np.concatenate(levels)
-    conditions.fresh(chain)
-    table.chain_levels = _Levels(key, producers, levels, table.clock)
-    return chain
+        return
+    evidence = conditions.evidence
+    for a in [a for a in due if level_of[a] == level]:
+        evidence[a].fitted()
+
+
+def _moved(table, level_of: np.ndarray, level: int, untried_parents: bool) -> bool:
+    """Whether a member of ``level`` changed in what the next level is built from since the chain was."""
+    if any(level_of[a] == level for a in table.shaped):
+        return True
+    return level == 0 and untried_parents and any(level_of[a] == 0 for a in table.lived)
 
 
 def _off(state: int, n_features: int) -> np.ndarray:
@@ -137,16 +157,17 @@ def _off(state: int, n_features: int) -> np.ndarray:
 
 
 def _next_level(conditions: Preconditions, producers: Mapping[Effect, Sequence[int]], layer: np.ndarray,
-                level: int, untried_parents: bool, state: int, off: np.ndarray, seen: np.ndarray) -> np.ndarray:
-    """The producers, not in the chain yet, of the features ``layer``'s conditions name that are off here."""
+                level: int, untried_parents: bool, state: int, level_of: np.ndarray) -> np.ndarray:
+    """The producers, not in the chain yet (``level_of`` -1), of the features ``layer``'s conditions name that are
+    off here."""
     if untried_parents and level == 0:
         feats = np.concatenate([_level0_features(conditions, int(a), state) for a in layer])
     else:
         feats = conditions.table.pos[layer].ravel()
         feats = feats[feats >= 0]
     index = _index(conditions, producers)
-    nxt = index.of(_first(feats[off[feats]]))
-    nxt = nxt[~seen[nxt]]
+    nxt = index.of(_first(feats[_off(state, conditions.n_features)[feats]]))
+    nxt = nxt[level_of[nxt] < 0]
     return _first(nxt) if index.multi[nxt].any() else nxt
 
 
@@ -251,16 +272,7 @@ def tests_array(state: int, chain: np.ndarray, conditions: Preconditions, batch:
     if not len(chain):
         return chain
     conditions.fresh(chain)
-    view = conditions.view.at(state)
-    verdict = view.verdict[chain]
-    worked = conditions.table.worked[chain]
-    sure = worked & (verdict == 1)  # worked and holds here: a test while the samples leave it open
-    test = np.zeros(len(chain), dtype=bool)
-    if sure.any():
-        test[sure] = view.opened(chain[sure])
-    if conditions.monotone:  # features new to it: never worked and not presumed to fail, or learned to fail
-        test |= ~sure & (view.new[chain] >= max(1, batch)) & np.where(worked, verdict == 0, verdict != 0)
-    return chain[test]
+    return conditions.view.at(state, batch).tests(chain)
 
 
 def goal_test(rng: random.Random, state: int, chain: Sequence[int], conditions: Preconditions,
@@ -317,5 +329,5 @@ def goal_step(rng: random.Random, state: int, goal: Sequence[Effect], producers:
     if conditions.table is None:
         chain = _chain_loops(state, goal, producers, conditions, depth, untried_parents)
         return _pick(rng, _tests_loops(state, chain, conditions, batch))
-    chain = chain_array(state, goal, producers, conditions, depth, untried_parents)
-    return _pick(rng, tests_array(state, chain, conditions, batch))
+    chain = chain_array(state, goal, producers, conditions, depth, untried_parents)  # its fits are fresh
+    return _pick(rng, conditions.view.at(state, batch).tests(chain) if len(chain) else chain)
