@@ -52,33 +52,15 @@ class Phases:
         raise CommunicationError(f"skill_server still busy {timeout:.0f} s after cancel")
 
     def _call_train(self, steps: int) -> Any:
-        """``skill_server/train``; with a robot file's ``minutes`` budget, cancelled when the time
-        is up."""
-        from mep_msgs.srv import Cancel, Train
+        """``skill_server/train`` (a robot file's ``minutes``: the server's parameter
+        ``train_seconds``, a stop rule of the training itself)."""
+        from mep_msgs.srv import Train
         from mep_ros.client import train_request
 
         o = self.options
         # None: the server's parameter
         request = train_request(steps, True if o.until_learned else None)
-        minutes = self.robot.training.minutes if self.robot else 0.0
-        if not minutes:
-            return self.call(Train, names.SKILL_SERVER_TRAIN, request, o.train_timeout)
-        caller = self.link.caller
-        caller.wait_for(Train, names.SKILL_SERVER_TRAIN, o.ready_timeout)
-        fut = caller.call_async(Train, names.SKILL_SERVER_TRAIN, request)
-        t0 = time.monotonic()
-        cancelled = False
-        while not caller.poll(fut, 0.1):
-            self.check()
-            waited = time.monotonic() - t0
-            if not cancelled and waited >= minutes * 60:
-                self.call(Cancel, names.SKILL_SERVER_CANCEL, timeout=10.0)
-                cancelled = True
-            if waited > o.train_timeout:
-                raise CommunicationError(
-                    f"skill_server/train did not answer within {o.train_timeout:.0f} s"
-                )
-        return fut.result()
+        return self.call(Train, names.SKILL_SERVER_TRAIN, request, o.train_timeout)
 
     def train(self) -> None:
         """Train for ``train_steps`` (through skill server restarts with ``--restart``), reset the
@@ -100,13 +82,13 @@ class Phases:
                 self._stop_running_request()
                 self.say("  training again after the restart")
         self.say("")
-        minutes = self.robot.training.minutes if self.robot else 0.0
-        stop = res.report.stopped_because  # the server's reason: budget, learned or cancelled
-        if res.reply.code == Reply.CANCELLED and minutes and time.monotonic() - t0 >= minutes * 60:
-            self.say(f"  training stopped at the robot file's time budget ({minutes:g} min)")
-            stop = "time"
-        elif res.reply.code != Reply.OK:
+        if res.reply.code != Reply.OK:
             raise MepError(f"training failed: {res.reply.message}")
+        # the server's reason: budget, learned, time (the robot file's minutes) or cancelled
+        stop = res.report.stopped_because
+        if stop == "time":
+            minutes = self.robot.training.minutes if self.robot else 0.0
+            self.say(f"  training stopped at the robot file's time budget ({minutes:g} min)")
         self.results["train"] = report.train_row(res.report, time.monotonic() - t0, stop)
         self.say(report.train_line(self.results["train"]))
         state = self.reset()

@@ -102,6 +102,8 @@ class Plan:
                 p += [f"train_steps:={o.train_steps}"]
             if o.until_learned:
                 p += ["until_learned:=true"]
+            if self.robot and self.robot.training.minutes:  # a stop rule of the training itself
+                p += [f"train_seconds:={self.robot.training.minutes * 60.0:g}"]
             return p
         if name == "goal_executor":
             return ([f"goal:={o.goal}"] if o.goal else []) + (

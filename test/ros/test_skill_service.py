@@ -19,6 +19,7 @@ from mep_ros.core.errors import (
 from mep_ros.core.learner import MepConfig
 from mep_ros.core.port import LocalPort
 from mep_ros.ros.skill.autosave import AutosavePolicy
+from mep_ros.ros.skill.collaborators import FixedParams
 from mep_ros.ros.skill.service import SkillService
 from mep_ros.ros.skill.values import (
     DEFAULT,
@@ -166,6 +167,15 @@ def test_a_training_until_learned_stops_before_its_cap_and_says_why_a_fixed_one_
     assert r.stop == "learned" and r.until_learned and r.steps < 5000
     r = s2.call("train", lambda: s2.train(400, until_learned=False))  # the request overrides it
     assert (r.stop, r.steps, r.until_learned) == ("budget", 400, False)
+
+
+def test_a_time_budget_stops_training_with_stop_time():
+    """Parameter train_seconds (the robot file's minutes): a stop rule of the training itself."""
+    port = InProcessPort(chain_world())
+    s = SkillService(MepConfig(), StaticParams(seed=3), params=FixedParams(5000, seconds=0.3))
+    s.connect(port)
+    r = s.call("train", lambda: s.train(10**6))
+    assert r.stop == "time" and not r.cancelled and 0 < r.steps == port.steps < 10**6
 
 
 def test_a_request_while_another_runs_is_refused_and_a_cancel_stops_training_at_a_step():

@@ -50,6 +50,10 @@ class DynamicParams(Protocol):
         """Seconds between two step feedbacks of an execution."""
         ...
 
+    def train_seconds(self) -> float:
+        """The wall-time budget of a train request (0: none)."""
+        ...
+
 
 class Intake(Protocol):
     """The steps others caused in the world (and its peers), learned between requests."""
@@ -94,9 +98,13 @@ class FixedParams:
 
     steps: int
     period: float = 0.0
+    seconds: float = 0.0
 
     def train_steps(self) -> int:
         return self.steps
 
     def feedback_period(self) -> float:
         return self.period
+
+    def train_seconds(self) -> float:
+        return self.seconds

@@ -25,6 +25,18 @@ FEEDBACK_PERIOD = Param(
     ),
     dynamic=True,
 )
+#: a train request's wall-time budget (read at each train request; ``mep run --robot`` sets it from
+#: the robot file's ``minutes``)
+TRAIN_SECONDS = Param(
+    "train_seconds",
+    number(
+        0.0,
+        "a train request stops after this many seconds, with stop 'time' (0 = no time budget)",
+        min=0.0,
+        max=1e7,
+    ),
+    dynamic=True,
+)
 #: the learner setting that may change while the node runs (read at each train request)
 TRAIN_STEPS = Param(
     "train_steps",
@@ -121,6 +133,7 @@ PARAMS = (
     ),
     RESULT_TIMEOUT,
     FEEDBACK_PERIOD,
+    TRAIN_SECONDS,
 )
 
 #: former parameter names -> the one setting they duplicated (refused when given)
@@ -171,7 +184,8 @@ def static_params(p: Mapping[str, Any]) -> StaticParams:
 
 class LiveParams:
     """The skill service's dynamic parameters, read from ``node`` at each use (validated):
-    ``train_param`` (the variant's :data:`TRAIN_STEPS`) and :data:`FEEDBACK_PERIOD`."""
+    ``train_param`` (the variant's :data:`TRAIN_STEPS`), :data:`TRAIN_SECONDS` and
+    :data:`FEEDBACK_PERIOD`."""
 
     def __init__(self, node: Any, train_param: Param) -> None:
         self.node, self.train_param = node, train_param
@@ -181,3 +195,6 @@ class LiveParams:
 
     def feedback_period(self) -> float:
         return float(current(self.node, FEEDBACK_PERIOD))
+
+    def train_seconds(self) -> float:
+        return float(current(self.node, TRAIN_SECONDS))

@@ -332,7 +332,8 @@ class SkillService:
         ``until_learned``.
 
         ``until_learned``: stop once learned, ``steps`` being the cap (``None``: the learner's
-        config decides, as before the request had a say). The training loop calls, as it goes: the
+        config decides, as before the request had a say); ``train_seconds`` (if set) stops it with
+        ``stop`` 'time'. The training loop calls, as it goes: the
         progress feedback, ``on_progress``, the snapshot and the autosave (:class:`TrainingSaves`).
         """
         agent, port = self._ready()
@@ -348,7 +349,14 @@ class SkillService:
         self.event_filter = self.static.train_events
         try:
             r = train_through_outages(
-                agent, port, steps, callbacks, cancel or self.cancelled, until, self.outage
+                agent,
+                port,
+                steps,
+                callbacks,
+                cancel or self.cancelled,
+                until,
+                self.outage,
+                self.params.train_seconds(),
             )
         finally:
             self.event_filter = self.static.events

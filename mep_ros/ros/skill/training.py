@@ -62,10 +62,12 @@ def train_through_outages(
     cancel: Cancel,
     until_learned: bool,
     outage: Outage,
+    max_seconds: float = 0.0,
 ) -> TrainReport:
-    """``agent.train`` for ``steps`` steps, resumed after an outage the world recovers from within
-    ``outage.timeout``; the learner's report with ``steps`` (of every part), ``seconds``,
-    ``interruptions`` and ``budget`` (``steps``). ``callback`` sees the whole training's steps."""
+    """``agent.train`` for ``steps`` steps (and ``max_seconds`` in all, 0 = no time budget), resumed
+    after an outage the world recovers from within ``outage.timeout``; the learner's report with
+    ``steps`` (of every part), ``seconds``, ``interruptions`` and ``budget`` (``steps``).
+    ``callback`` sees the whole training's steps."""
     total = {"steps": 0, "interruptions": 0}
     t0 = outage.clock()
     overall = _Overall(callback, steps)
@@ -78,6 +80,7 @@ def train_through_outages(
                 callback=overall,
                 cancel=cancel,
                 until_learned=until_learned,
+                max_seconds=_left(max_seconds, outage.clock() - t0),
             )
         except CommunicationError as e:
             total["steps"] += port.steps - start
@@ -103,6 +106,14 @@ def train_through_outages(
             interruptions=total["interruptions"],
             budget=steps,
         )
+
+
+def _left(budget: float, spent: float) -> float | None:
+    """What is left of a time budget of ``budget`` s after ``spent`` (None: no budget; a spent one
+    stops the next part at once)."""
+    if not budget:
+        return None
+    return max(budget - spent, 1e-9)
 
 
 class TrainingSaves(TrainCallback):
