@@ -23,13 +23,13 @@ from .callbacks import EVERY, Callbacks, TrainCallback, as_callback
 from .context import Cancel, Ctx, LearnerParts
 from .preconditions import Preconditions
 from .results import TrainReport
-from .skills import Effect, Skill, Step, holds, skill_element
+from .skills import Effect, Skill, Step, skill_element
 from .stopping import LearnedWatch, TimeBudget
 
 
 def targets(skills: Mapping[Effect, Skill], state: int) -> list[Effect]:
     """The effects that do not hold at ``state`` and whose skills have arms (training targets)."""
-    return [e for e, sk in skills.items() if sk.arms and not holds(state, e)]
+    return [e for e, sk in skills.items() if sk.arms and (state >> e[0]) & 1 != e[1]]  # e unmet
 
 
 def goal_covered(
