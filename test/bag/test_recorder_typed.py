@@ -1,17 +1,21 @@
 """The recorder (a real process) records typed mep topics, service events, action topics and robot
-topics; rosbags, the mcap reader and ``mep bag`` read every message back with its field values."""
+topics; rosbags, the mcap reader and ``mep bag`` read every message back with its field values.
+
+One recording (the ``recorded`` module fixture) is read by the three readers, one test each."""
 
 from __future__ import annotations
 
 import json
 import subprocess
 import uuid
+from types import SimpleNamespace
 
 import pytest
 
 from ..conftest import domain_id, wait_until
+from ..kit.bag_peer import Peer
 from ..kit.bags import recorder_cmd, world_session
-from ..kit.procs import MEP, ros_env
+from ..kit.procs import MEP, Proc, ros_env
 
 pytestmark = [pytest.mark.ros, pytest.mark.timeout(240)]
 rclpy = pytest.importorskip("rclpy")
@@ -19,126 +23,15 @@ rclpy = pytest.importorskip("rclpy")
 N_TRANSITIONS = 40
 
 
-class Peer:
-    """The test's own ROS node: typed publishers, an introspected service and an action server with
-    a client."""
+@pytest.fixture(scope="module")
+def recorded(tmp_path_factory) -> SimpleNamespace:
+    """A recorder process records what the test's Peer sends on every kind of topic, then stops
+    cleanly (exit 0, metadata.yaml written, no .active file left)."""
 
-    def __init__(self, domain: int, ns: str, robot: str) -> None:
-        from rclpy.action import ActionClient, ActionServer
-        from rclpy.executors import SingleThreadedExecutor
-        from rclpy.service_introspection import ServiceIntrospectionState
-        from std_msgs.msg import Float32, Int32, String
-
-        from mep_msgs.action import ExecuteSkill
-        from mep_msgs.msg import (
-            Feedback,
-            GoalResult,
-            LibrarySnapshot,
-            RecorderStatus,
-            SkillEvent,
-            State,
-            Transition,
-            WorldDescription,
-        )
-        from mep_msgs.srv import Act
-        from mep_msgs_py.qos import EVENTS, LATCHED, LOSSLESS, SERVICE_EVENTS
-
-        self.ctx = rclpy.Context()
-        rclpy.init(context=self.ctx, domain_id=domain)
-        self.node = rclpy.create_node("bag_test_peer", context=self.ctx, use_global_arguments=False)
-        self.ex = SingleThreadedExecutor(context=self.ctx)
-        self.ex.add_node(self.node)
-        n = self.node
-        self.pubs = {
-            "world/description": n.create_publisher(
-                WorldDescription, f"{ns}/world/description", LATCHED
-            ),
-            "world/state": n.create_publisher(State, f"{ns}/world/state", LATCHED),
-            "world/transitions": n.create_publisher(
-                Transition, f"{ns}/world/transitions", LOSSLESS
-            ),
-            "skill_server/events": n.create_publisher(
-                SkillEvent, f"{ns}/skill_server/events", EVENTS
-            ),
-            "skill_server/library": n.create_publisher(
-                LibrarySnapshot, f"{ns}/skill_server/library", LATCHED
-            ),
-            "skill_server/feedback": n.create_publisher(
-                Feedback, f"{ns}/skill_server/feedback", EVENTS
-            ),
-            "goal_executor/result": n.create_publisher(
-                GoalResult, f"{ns}/goal_executor/result", EVENTS
-            ),
-            f"{robot}/battery": n.create_publisher(Float32, f"{robot}/battery", 10),
-            f"{robot}/odom_count": n.create_publisher(Int32, f"{robot}/odom_count", 10),
-            f"{robot}/ignored": n.create_publisher(String, f"{robot}/ignored", 10),
-        }
-        self.status: list[RecorderStatus] = []
-        n.create_subscription(RecorderStatus, f"{ns}/recorder/status", self.status.append, LATCHED)
-
-        def act(req: Act.Request, res: Act.Response) -> Act.Response:
-            res.reply.code = 0
-            res.reply.message = f"did {req.action}"
-            res.transition.action = req.action
-            res.transition.seq = 1000 + len(req.action)
-            return res
-
-        self.srv = n.create_service(Act, f"{ns}/world/act", act)
-        self.srv.configure_introspection(
-            n.get_clock(), SERVICE_EVENTS, ServiceIntrospectionState.CONTENTS
-        )
-        self.act_client = n.create_client(Act, f"{ns}/world/act")
-
-        def execute(goal_handle):
-            for k in range(1, 4):
-                goal_handle.publish_feedback(
-                    ExecuteSkill.Feedback(
-                        steps_done=k,
-                        budget=goal_handle.request.budget,
-                        action=f"a{k}",
-                        element=f"a{k}",
-                        arm=["a1", "a2", "a3"],
-                        state=[k % 2 == 1, True],
-                    )
-                )
-            goal_handle.succeed()
-            res = ExecuteSkill.Result()
-            res.result.skill = goal_handle.request.skill
-            res.result.success = True
-            res.result.steps = 3
-            return res
-
-        self.action_server = ActionServer(
-            n, ExecuteSkill, f"{ns}/skill_server/execute_skill", execute
-        )
-        self.action_client = ActionClient(n, ExecuteSkill, f"{ns}/skill_server/execute_skill")
-
-    def spin_until(self, cond, timeout: float, what: str):
-        def step():
-            self.ex.spin_once(timeout_sec=0.05)
-            return cond()
-
-        return wait_until(step, timeout, what, step=0.0)
-
-    def close(self) -> None:
-        self.action_client.destroy()
-        self.action_server.destroy()
-        self.ex.shutdown(timeout_sec=1.0)
-        self.node.destroy_node()
-        rclpy.try_shutdown(context=self.ctx)
-
-
-def test_recorder_typed_bag_decodes_everywhere(children, tmp_path):
-    from std_msgs.msg import Float32, Int32, String
-
-    from mep_msgs.action import ExecuteSkill
-    from mep_msgs.msg import Feedback, GoalResult, Reply
-    from mep_msgs.srv import Act
-    from mep_msgs_py.values import feature_values
     from mep_ros.bag.recover import scan
-    from mep_ros.ros.skill.messages import event_msg, snapshot_msg
-    from mep_ros.ros.world.messages import state_msg
 
+    tmp_path = tmp_path_factory.mktemp("recorded")
+    rec = None
     domain = domain_id()
     tag = uuid.uuid4().hex[:8]
     ns, robot = f"/b{tag}", f"/rb{tag}"
@@ -146,7 +39,7 @@ def test_recorder_typed_bag_decodes_everywhere(children, tmp_path):
     iface, desc, transitions = world_session(N_TRANSITIONS)
     peer = Peer(domain, ns, robot)
     try:
-        rec = children(
+        rec = Proc(
             recorder_cmd(
                 ns,
                 bag_path=str(bag),
@@ -154,8 +47,8 @@ def test_recorder_typed_bag_decodes_everywhere(children, tmp_path):
                 extra_topics=f"{robot}/battery",
                 topic_regex=f"{robot}/odom.*",
             ),
-            "recorder",
             ros_env(domain),
+            tmp_path / "recorder.log",
         )
         want = {
             f"{ns}/{t}"
@@ -187,102 +80,7 @@ def test_recorder_typed_bag_decodes_everywhere(children, tmp_path):
             "recorder subscriptions",
         )
 
-        p = peer.pubs
-        p["world/description"].publish(desc)
-        p["world/state"].publish(state_msg(iface, 5, "s1", 0, 0, 0))
-        for t in transitions:
-            p["world/transitions"].publish(t)
-        events = [
-            event_msg(
-                {"event": "arm_created", "skill": "stone_to_1", "arm": ["get_stone"], "n": 1},
-                iface.features,
-            ),
-            event_msg(
-                {
-                    "event": "skill_executed",
-                    "skill": "stone_to_1",
-                    "arm": ["get_stone"],
-                    "success": True,
-                    "start_state": 0,
-                },
-                iface.features,
-            ),
-            event_msg(
-                {
-                    "event": "arm_selected",
-                    "skill": "stone_to_1",
-                    "arm": ["get_stone"],
-                    "probability": 0.5,
-                },
-                iface.features,
-            ),
-        ]
-        for e in events:
-            p["skill_server/events"].publish(e)
-        snap = {
-            "world": iface.name,
-            "totals": {"skills": 1, "arms": 2, "retired": 0, "steps": 77},
-            "skills": [
-                {
-                    "skill": "stone_to_1",
-                    "feature": iface.features[0],
-                    "value": 1,
-                    "attempts": 4,
-                    "successes": 3,
-                    "retired": 0,
-                    "arms": [
-                        {"arm": ["get_stone"], "n_s": 3, "n_t": 4, "length": 1, "initial": True},
-                        {"arm": ["get_wood", "get_stone"], "n_s": 0, "n_t": 0, "length": 2},
-                    ],
-                }
-            ],
-        }
-        p["skill_server/library"].publish(snapshot_msg(snap, 12))
-        for k in range(2):
-            p["skill_server/feedback"].publish(
-                Feedback(source="skill_server", kind="train", done=k + 1, total=2)
-            )
-        goal = feature_values({iface.features[0]: 1})
-        results = [
-            GoalResult(
-                reply=Reply(code=0, message="ok"),
-                goal=goal,
-                success=True,
-                steps=7,
-                budget=50,
-                attempts=2,
-                skills=["stone_to_1", "wood_to_1"],
-                run=1,
-            ),
-            GoalResult(
-                reply=Reply(code=Reply.FAILED, message="budget spent"),
-                goal=goal,
-                success=False,
-                steps=50,
-                budget=50,
-                attempts=5,
-                skills=["stone_to_1"],
-                run=2,
-            ),
-        ]
-        for r in results:
-            p["goal_executor/result"].publish(r)
-        for k in range(2):
-            p[f"{robot}/battery"].publish(Float32(data=12.5 - k))
-            p[f"{robot}/odom_count"].publish(Int32(data=100 + k))
-            p[f"{robot}/ignored"].publish(String(data="not recorded"))
-        for a in ("get_stone", "get_wood", "craft"):
-            fut = peer.act_client.call_async(Act.Request(action=a))
-            peer.spin_until(fut.done, 20, f"world/act {a}")
-        assert peer.action_client.wait_for_server(timeout_sec=10)
-        gfut = peer.action_client.send_goal_async(
-            ExecuteSkill.Goal(skill="stone_to_1", budget=9, mode=1)
-        )
-        peer.spin_until(gfut.done, 20, "goal accepted")
-        handle = gfut.result()
-        rfut = handle.get_result_async()
-        peer.spin_until(rfut.done, 20, "action result")
-        assert rfut.result().result.result.success
+        events, handle = peer.send_everything(iface, desc, transitions, robot)
 
         expect = {
             f"{ns}/world/description": 1,
@@ -307,11 +105,26 @@ def test_recorder_typed_bag_decodes_everywhere(children, tmp_path):
         wait_until(recorded_all, 60, f"every message in the bag (have {scan(bag)})", step=0.0)
     finally:
         peer.close()
-    assert rec.stop() == 0, rec.text()
+        code = rec.stop() if rec is not None else None  # stopped whatever happened above
+    assert code == 0, rec.text()
     assert (bag / "metadata.yaml").is_file() and not list(bag.glob("*.active"))
+    return SimpleNamespace(
+        bag=bag,
+        tmp=tmp_path,
+        domain=domain,
+        ns=ns,
+        robot=robot,
+        iface=iface,
+        expect=expect,
+        transitions=transitions,
+        events=events,
+        goal_id=bytes(handle.goal_id.uuid),
+    )
 
-    # ---------------------------------------------------------------- rosbags: Jazzy store + the
-    # bag's schemas
+
+def read_with_rosbags(bag) -> tuple[dict[str, list], dict[str, str]]:
+    """Every message of ``bag`` deserialized by rosbags (Jazzy store + the bag's own schemas), by
+    topic; and each topic's type."""
     from rosbags.highlevel import AnyReader
     from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
@@ -319,7 +132,6 @@ def test_recorder_typed_bag_decodes_everywhere(children, tmp_path):
     got: dict[str, list] = {}
     with AnyReader([bag], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as r:
         conns = {c.topic: c for c in r.connections}
-        assert set(conns) == set(expect), sorted(conns)
         for c in r.connections:
             assert c.msgdef.format.name == "MSG" and c.msgdef.data, c.topic
             ts.register(get_types_from_msg(c.msgdef.data, c.msgtype))
@@ -331,6 +143,17 @@ def test_recorder_typed_bag_decodes_everywhere(children, tmp_path):
             )
             got.setdefault(c.topic, []).append(ts.deserialize_cdr(raw, name))
         types = {t: c.msgtype for t, c in conns.items()}
+    return got, types
+
+
+def test_rosbags_reads_every_message_back_with_its_fields(recorded) -> None:
+    from mep_msgs.msg import Reply
+
+    r = recorded
+    ns, robot, iface, expect = r.ns, r.robot, r.iface, r.expect
+    transitions, events = r.transitions, r.events
+    got, types = read_with_rosbags(r.bag)
+    assert set(types) == set(expect), sorted(types)
     for t, n in expect.items():
         assert len(got[t]) >= n if t.endswith("/status") else len(got[t]) == n, (t, len(got[t]))
     assert types[f"{ns}/world/act/_service_event"] == "mep_msgs/srv/Act_Event"
@@ -416,13 +239,15 @@ def test_recorder_typed_bag_decodes_everywhere(children, tmp_path):
         [False, True],
         [True, True],
     ]
-    assert bytes(fb[0].goal_id.uuid) == bytes(handle.goal_id.uuid)
+    assert bytes(fb[0].goal_id.uuid) == r.goal_id
     status = got[f"{ns}/skill_server/execute_skill/_action/status"]
     assert status[-1].status_list[-1].status == 4  # SUCCEEDED
     assert [round(float(m.data), 3) for m in got[f"{robot}/battery"]] == [12.5, 11.5]
     assert [m.data for m in got[f"{robot}/odom_count"]] == [100, 101]
 
-    # ---------------------------------------------------------------- the independent mcap reader
+
+def test_the_mcap_reader_decodes_the_plain_messages(recorded) -> None:
+    bag, ns, iface = recorded.bag, recorded.ns, recorded.iface
     import yaml
     from mcap.reader import make_reader
     from mcap_ros2.decoder import DecoderFactory
@@ -463,7 +288,12 @@ def test_recorder_typed_bag_decodes_everywhere(children, tmp_path):
         decoded[f"{ns}/skill_server/execute_skill/_action/status"][-1].status_list[-1].status == 4
     )
 
-    # ---------------------------------------------------------------- mep bag info | report | learn
+
+def test_mep_bag_info_report_learn_read_the_recording(recorded) -> None:
+    r = recorded
+    bag, tmp_path, ns, iface, expect = r.bag, r.tmp, r.ns, r.iface, r.expect
+    domain = r.domain
+    got, types = read_with_rosbags(bag)
     env = ros_env(domain)
 
     def mep(*args: str) -> subprocess.CompletedProcess:
@@ -498,215 +328,3 @@ def test_recorder_typed_bag_decodes_everywhere(children, tmp_path):
         and lib_path.is_file()
     )
     assert "unconfirmed: the bag has no world record" in out
-
-
-def test_a_stranger_type_on_a_mep_topic_does_not_take_the_channel(children, tmp_path):
-    """A String publisher on world/transitions that appears first: the recorder waits for the typed
-    publisher."""
-    from rclpy.executors import SingleThreadedExecutor
-    from std_msgs.msg import String
-
-    from mep_msgs.msg import RecorderStatus, State, Transition
-    from mep_msgs_py.qos import LATCHED, LOSSLESS
-    from mep_ros.bag.reader import Bag
-    from mep_ros.bag.recover import scan
-
-    domain = domain_id()
-    ns = f"/s{uuid.uuid4().hex[:8]}"
-    bag = tmp_path / "bag"
-    ctx = rclpy.Context()
-    rclpy.init(context=ctx, domain_id=domain)
-    node = rclpy.create_node("stranger", context=ctx, use_global_arguments=False)
-    ex = SingleThreadedExecutor(context=ctx)
-    ex.add_node(node)
-    ctx2 = (
-        rclpy.Context()
-    )  # another participant: one participant cannot offer two types on one topic
-    rclpy.init(context=ctx2, domain_id=domain)
-    node2 = rclpy.create_node("stranger2", context=ctx2, use_global_arguments=False)
-
-    def spin_until(cond, what: str):
-        def step():
-            ex.spin_once(timeout_sec=0.05)
-            return cond()
-
-        return wait_until(step, 60, what, step=0.0)
-
-    try:
-        topic = f"{ns}/world/transitions"
-        wrong = node2.create_publisher(String, topic, LOSSLESS)
-        state = node.create_publisher(State, f"{ns}/world/state", LATCHED)
-        status: list = []
-        node.create_subscription(RecorderStatus, f"{ns}/recorder/status", status.append, LATCHED)
-        rec = children(
-            recorder_cmd(ns, bag_path=str(bag), allowed_dirs=str(tmp_path)),
-            "recorder",
-            ros_env(domain),
-        )
-        spin_until(
-            lambda: status and f"{ns}/world/state" in status[-1].topics,
-            "recorder recording world/state",
-        )
-        assert topic not in status[-1].topics  # only the stranger's type is offered so far
-        right = node.create_publisher(Transition, topic, LOSSLESS)
-        spin_until(
-            lambda: topic in status[-1].topics and right.get_subscription_count() >= 1,
-            "recorder recording the typed world/transitions",
-        )
-        _iface, _desc, trans = world_session(5)
-        for t in trans:
-            wrong.publish(String(data="{}"))
-            right.publish(t)
-        state.publish(State(world="w"))
-        spin_until(lambda: scan(bag).get(topic, 0) >= 5, "5 transitions in the bag")
-    finally:
-        ex.shutdown(timeout_sec=1.0)
-        node.destroy_node()
-        node2.destroy_node()
-        rclpy.try_shutdown(context=ctx)
-        rclpy.try_shutdown(context=ctx2)
-    assert rec.stop() == 0, rec.text()
-    with Bag(bag) as b:
-        assert b.topics()[topic]["type"] == "mep_msgs/msg/Transition"
-        assert [int(m.seq) for _t, m in b.mep("world/transitions")] == [1, 2, 3, 4, 5]
-
-
-def test_a_recorder_that_joins_late_records_the_whole_replayed_history(children, tmp_path):
-    """3,000 transitions are published before the recorder starts and 3,000 more while it joins (a
-    training going on): the transient-local writer replays its history at once and the recorder
-    keeps every one. (The loss a too shallow reader had shows only when the recorder is slower than
-    the replay, on a loaded machine: docs/reliability.md; this test holds the replay itself.)"""
-    import threading
-    import time
-
-    from mep_ros.bag.reader import Bag
-    from mep_ros.bag.recover import scan
-
-    domain = domain_id()
-    tag = uuid.uuid4().hex[:8]
-    ns, robot = f"/b{tag}", f"/rb{tag}"
-    bag = tmp_path / "bag"
-    n = 6000
-    _iface, _desc, transitions = world_session(n)
-    peer = Peer(domain, ns, robot)
-    pub = peer.pubs["world/transitions"]
-
-    def live() -> None:  # the second half at ~1 kHz, from another thread, while the recorder starts
-        for t in transitions[n // 2 :]:
-            pub.publish(t)
-            time.sleep(0.001)
-
-    try:
-        for t in transitions[: n // 2]:
-            pub.publish(t)
-        # no world/history here: the copies are the record, read by the deep reader
-        # (world_record:=false)
-        rec = children(
-            recorder_cmd(ns, bag_path=str(bag), allowed_dirs=str(tmp_path), world_record="false"),
-            "recorder",
-            ros_env(domain),
-        )
-        th = threading.Thread(target=live, daemon=True)
-        th.start()
-        th.join(60)
-        topic = f"{ns}/world/transitions"
-        wait_until(
-            lambda: scan(bag).get(topic, 0) >= n or rec.p.poll() is not None,
-            30,
-            f"{n} transitions in the bag",
-            step=0.2,
-        )
-    except AssertionError:
-        pass  # the check below says how many
-    finally:
-        peer.close()
-    assert rec.stop() == 0, rec.text()
-    with Bag(bag) as b:
-        seqs = sorted(int(m.seq) for _, m in b.mep("world/transitions"))
-    assert seqs == list(range(1, n + 1)), f"{len(seqs)} of {n} recorded"
-
-
-def test_what_dds_dropped_is_fetched_from_the_worlds_history_and_written_once(children, tmp_path):
-    """A world whose topic lost every third transition and its last five (as a flood or a cut link
-    would): the recorder fetches them from the world's ``world/history`` and the bag holds every seq
-    exactly once; the seqs the history no longer held are counted in ``recorder/status``
-    (unrecovered), the fetched ones too (recovered)."""
-    from rclpy.executors import SingleThreadedExecutor
-
-    from mep_msgs.msg import RecorderStatus, Transition
-    from mep_msgs.srv import History
-    from mep_msgs_py.qos import LATCHED, LOSSLESS
-    from mep_ros.bag.reader import Bag
-    from mep_ros.bag.recover import scan
-    from mep_ros.client import SERVICE_QOS
-
-    domain = domain_id()
-    ns = f"/g{uuid.uuid4().hex[:8]}"
-    bag = tmp_path / "bag"
-    n, oldest_held = 300, 31
-    _iface, _desc, transitions = world_session(n)
-    shown = [t for t in transitions[: n - 5] if t.seq % 3]  # what the topic delivered
-    lost = list(range(3, oldest_held, 3))  # dropped, and gone from the history too
-    ctx = rclpy.Context()
-    rclpy.init(context=ctx, domain_id=domain)
-    node = rclpy.create_node("gappy_world", namespace=ns, context=ctx, use_global_arguments=False)
-    ex = SingleThreadedExecutor(context=ctx)
-    ex.add_node(node)
-    pub = node.create_publisher(Transition, "world/transitions", LOSSLESS)
-    asked: list[tuple[int, int]] = []
-
-    def history(req, res):
-        asked.append((int(req.from_seq), int(req.max_count)))
-        res.session, res.first_seq, res.last_seq = "s1", oldest_held, n
-        res.transitions = [t for t in transitions[oldest_held - 1 :] if t.seq >= req.from_seq][
-            : req.max_count or History.Request.MAX_COUNT
-        ]
-        return res
-
-    status: list = []
-    node.create_subscription(RecorderStatus, "recorder/status", status.append, LATCHED)
-
-    def spin_until(cond, timeout, what):
-        return wait_until(
-            lambda: (ex.spin_once(timeout_sec=0.02), cond())[1], timeout, what, procs=[rec.p]
-        )
-
-    topic = f"{ns}/world/transitions"
-    for t in shown:
-        pub.publish(t)
-    rec = children(
-        recorder_cmd(ns, bag_path=str(bag), allowed_dirs=str(tmp_path), flush_period=0.05),
-        "recorder",
-        ros_env(domain),
-    )
-    try:
-        # the world's history answers only once the recorder has what the topic replayed (the order
-        # fixed)
-        spin_until(
-            lambda: scan(bag).get(topic, 0) >= len(shown),
-            60,
-            f"{len(shown)} replayed transitions in the bag",
-        )
-        node.create_service(History, "world/history", history, qos_profile=SERVICE_QOS)
-        spin_until(
-            lambda: status and status[-1].recovered + status[-1].unrecovered >= n - len(shown),
-            60,
-            "the recorder to fetch or count every missing seq",
-        )
-    finally:
-        code = rec.stop()
-        ex.shutdown(timeout_sec=1)
-        node.destroy_node()
-        rclpy.try_shutdown(context=ctx)
-    assert code == 0, rec.text()
-    assert (status[-1].unrecovered, status[-1].recovered) == (
-        len(lost),
-        n - len(shown) - len(lost),
-    ), rec.text()
-    with Bag(bag) as b:
-        seqs = sorted(int(m.seq) for _, m in b.mep("world/transitions"))
-    assert seqs == [s for s in range(1, n + 1) if s not in lost], (
-        f"{len(seqs)} recorded, asked {asked[:10]}"
-    )
-    assert max(c for _, c in asked) > 1, "the last five were not fetched in one call"
-    assert "fetched from the history" in rec.text()
