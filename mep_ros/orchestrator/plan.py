@@ -103,7 +103,7 @@ class Plan:
             if o.until_learned:
                 p += ["until_learned:=true"]
             if self.robot and self.robot.training.minutes:  # a stop rule of the training itself
-                p += [f"train_seconds:={self.robot.training.minutes * 60.0:g}"]
+                p += [f"train_seconds:={float(self.robot.training.minutes * 60.0)!r}"]
             return p
         if name == "goal_executor":
             return ([f"goal:={o.goal}"] if o.goal else []) + (
