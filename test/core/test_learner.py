@@ -328,8 +328,7 @@ def test_count_fallback_while_small():
     assert p2[0] == pytest.approx(2 / 3)
 
 
-# --------------------------------------------------------------------------- training and
-# evaluation
+# -------------------- training and evaluation
 def test_mep_solves_a_chain_world_reliably():
     w = chain_world(noise=0.05, n=4)
     wins = 0

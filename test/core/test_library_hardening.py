@@ -1,5 +1,5 @@
-"""Hand-made libraries: every field checked against the world and the config, and temp files of
-killed saves cleaned."""
+"""Hand-made libraries: every field checked against the world and the config, a real library's
+round trip, and temp files of killed saves cleaned (the mutation fuzz: test_library_fuzz.py)."""
 
 from __future__ import annotations
 
@@ -11,15 +11,11 @@ import subprocess
 import sys
 import time
 
-import numpy as np
 import pytest
-from hypothesis import HealthCheck, event, example, given, settings
-from hypothesis import strategies as st
 
-from mep_ros.core.errors import LibraryError, MepError
+from mep_ros.core.errors import LibraryError
 from mep_ros.core.learner import MepAgent, MepConfig, load_library, save_library
 from mep_ros.core.learner.library_files import MAX_LIBRARY_BYTES
-from mep_ros.core.learner.models import BetaModel, LogisticModel, SvmPlattModel
 from mep_ros.core.port import LocalPort, WorldInterface
 from mep_ros.core.world_file import load_world
 
@@ -29,42 +25,8 @@ N = IFACE.n_features
 HI = 2**N - 1
 
 
-def _models() -> list[dict]:
-    rng = np.random.default_rng(0)
-    x = rng.integers(0, 2, size=(40, N), dtype=np.uint8)
-    y = (x[:, 0] | x[:, 1]).astype(int)
-    return [
-        SvmPlattModel().fit(x, y).to_dict(),
-        LogisticModel().fit(x, y).to_dict(),
-        BetaModel().fit(x, y).to_dict(),
-    ]
-
-
-@pytest.fixture(scope="module")
-def base(tmp_path_factory):
-    """A real mep_plus library of Mining (600 steps), with one fitted model of each kind put on arms
-    with data."""
-    agent = MepAgent(IFACE, MepConfig(), seed=0)
-    env = WORLD.copy()
-    env.reset(seed=0)
-    agent.train(LocalPort(env), 600)
-    path = save_library(agent, tmp_path_factory.mktemp("lib") / "lib.json")
-    d = json.loads(path.read_text())
-    mixed = [
-        a
-        for s in d["skills"]
-        for a in s["arms"]
-        if len(a["labels"]) >= 8 and 0 < sum(a["labels"]) < len(a["labels"])
-    ]
-    for a, m in zip(mixed, _models()):
-        a["model"] = m
-        a["fit_seen"] = a["seen"]  # current: the loaded agent predicts with it instead of refitting
-    MepAgent.from_dict(d, IFACE)  # the models are accepted
-    return d
-
-
-def _doc(base: dict) -> dict:
-    return copy.deepcopy(base)
+def _doc(mining_doc: dict) -> dict:
+    return copy.deepcopy(mining_doc)
 
 
 def _arm(d: dict, with_model: str | None = None) -> dict:
@@ -93,35 +55,35 @@ def _refused(d: dict, tmp_path, match: str | None) -> str:
     return msg
 
 
-def test_states_outside_the_world_are_refused_with_the_field_path(base, tmp_path):
-    d = _doc(base)
+def test_states_outside_the_world_are_refused_with_the_field_path(mining_doc, tmp_path):
+    d = _doc(mining_doc)
     a = _arm(d)
     a["states"][0] = str(2**64)
     w = _where(d, a)
     msg = _refused(d, tmp_path, None)
     assert f"library: {w}.states[0]: 18446744073709551616 is outside 0..{HI} ({N} features)" in msg
     for bad in ("-1", "12a", "", " 1", "\uff11", "1.0", "9" * 5000):
-        d = _doc(base)
+        d = _doc(mining_doc)
         _arm(d)["states"][0] = bad
         msg = _refused(d, tmp_path, r"\.states\[0\]")
         assert "9" * 100 not in msg
     for bad in (-1, 5, 1.5, None):
-        d = _doc(base)
+        d = _doc(mining_doc)
         _arm(d)["states"][0] = bad
         _refused(d, tmp_path, r"\.states\[0\]: expected a state")
-    d = _doc(base)
+    d = _doc(mining_doc)
     d["recent_states"][3] = str(HI + 1)
     _refused(d, tmp_path, r"recent_states\[3\]")
-    d = _doc(base)
+    d = _doc(mining_doc)
     d["noisy"] = "-5"
     _refused(d, tmp_path, "noisy")
-    d = _doc(base)
+    d = _doc(mining_doc)
     rows = next(r for r in d["conditions"] if r)
     rows[0][0] = str(2**300)
     _refused(d, tmp_path, r"conditions\[\d+\]\[0\]\[0\]: a number of \d+ digits is outside")
 
 
-def test_counts_and_positions_out_of_range_are_refused(base, tmp_path):
+def test_counts_and_positions_out_of_range_are_refused(mining_doc, tmp_path):
     cases = [
         (
             lambda d: d.__setitem__("recent_pos", len(d["recent_states"])),
@@ -158,13 +120,13 @@ def test_counts_and_positions_out_of_range_are_refused(base, tmp_path):
         (lambda d: d.__setitem__("version", True), r"file version True is not supported"),
     ]
     for mutate, match in cases:
-        d = _doc(base)
+        d = _doc(mining_doc)
         mutate(d)
         msg = _refused(d, tmp_path, match)
         assert "x" * 100 not in msg
 
 
-def test_bad_model_parameters_and_dimensions_are_refused(base, tmp_path):
+def test_bad_model_parameters_and_dimensions_are_refused(mining_doc, tmp_path):
     for kind, field, value, match in [
         ("svm", "coef", [math.nan], r"\.model\.coef\[0\]: nan is not a finite number"),
         ("svm", "intercept", math.inf, r"\.model\.intercept: inf is not a finite"),
@@ -177,7 +139,7 @@ def test_bad_model_parameters_and_dimensions_are_refused(base, tmp_path):
         ("beta", "p", 2.0, r"\.model\.p: 2\.0 is outside"),
         ("beta", "d", 10**50, r"\.model\.d"),
     ]:
-        d = _doc(base)
+        d = _doc(mining_doc)
         m = _arm(d, kind)["model"]
         if field == "coef" and kind == "svm":
             value = [math.nan] + m["coef"][1:]
@@ -185,8 +147,8 @@ def test_bad_model_parameters_and_dimensions_are_refused(base, tmp_path):
         _refused(d, tmp_path, match)
 
 
-def test_a_huge_dataset_is_refused_fast(base, tmp_path):
-    d = _doc(base)
+def test_a_huge_dataset_is_refused_fast(mining_doc, tmp_path):
+    d = _doc(mining_doc)
     a = _arm(d)
     a["states"] = ["1"] * 3_000_000
     a["labels"] = [1] * 3_000_000
@@ -200,7 +162,7 @@ def test_a_huge_dataset_is_refused_fast(base, tmp_path):
     assert took < 10.0
 
 
-def test_deep_nesting_oversize_and_foreign_format_are_refused_clearly(base, tmp_path):
+def test_deep_nesting_oversize_and_foreign_format_are_refused_clearly(mining_doc, tmp_path):
     p = tmp_path / "deep.json"
     p.write_text('{"format": ' + "[" * 200_000 + "]" * 200_000 + "}")
     with pytest.raises(LibraryError, match="nested too deeply"):
@@ -210,7 +172,7 @@ def test_deep_nesting_oversize_and_foreign_format_are_refused_clearly(base, tmp_
     for _ in range(100_000):
         node.append([])
         node = node[0]
-    d = _doc(base)
+    d = _doc(mining_doc)
     d["skills"] = deep
     with pytest.raises(LibraryError, match=r"skills\[0\]: expected an object"):
         MepAgent.from_dict(d, IFACE)
@@ -227,7 +189,7 @@ def test_deep_nesting_oversize_and_foreign_format_are_refused_clearly(base, tmp_
     with pytest.raises(LibraryError) as e:
         load_library(p, IFACE)
     assert "1" * 100 not in str(e.value)
-    d = _doc(base)
+    d = _doc(mining_doc)
     d["world"]["name"] = "W" * 5000
     with pytest.raises(LibraryError, match="another world") as e:
         MepAgent.from_dict(d, IFACE)
@@ -251,206 +213,7 @@ def test_real_library_round_trip_2000_steps(tmp_path):
     assert runs[0] == runs[1] and runs[0]
 
 
-# ------------------------------------------------------------------------------- property: accepted
-# => usable
-def _paths(node, prefix=()):
-    yield prefix
-    if isinstance(node, dict):
-        for k, v in node.items():
-            yield from _paths(v, prefix + (k,))
-    elif isinstance(node, list):
-        for i, v in enumerate(node[:40]):
-            yield from _paths(v, prefix + (i,))
-
-
-def _groups(doc: dict) -> dict[tuple, list[tuple]]:
-    out: dict[tuple, list[tuple]] = {}
-    for p in _paths(doc):
-        if p and p[0] != "rng_state" or p[:2] == ("rng_state", "gauss"):
-            out.setdefault(tuple("*" if isinstance(k, int) else k for k in p), []).append(p)
-    return out
-
-
-values = st.one_of(
-    st.none(),
-    st.booleans(),
-    st.integers(-3, 300),
-    st.integers(-(2**70), 2**70),
-    st.sampled_from([2**N - 1, 2**N, 2**64, 10**12, 10**13, 10**400, -(2**63)]),
-    st.floats(allow_nan=True, allow_infinity=True),
-    st.text(max_size=6),
-    st.sampled_from(
-        [
-            "0",
-            "1",
-            "-1",
-            str(HI),
-            str(HI + 1),
-            str(2**64),
-            "1e3",
-            "",
-            "mine_stone",
-            "skill:stone_to_1",
-        ]
-    ),
-    st.lists(st.integers(-1, 3), max_size=3),
-    st.dictionaries(st.text(max_size=4), st.integers(), max_size=2),
-)
-_ARM = ("skills", "*", "arms", "*")
-#: fields whose values the learner computes with (half the mutations go there; the rest anywhere)
-HOT = [
-    ("recent_pos",),
-    ("recent_states", "*"),
-    ("noisy",),
-    ("seed",),
-    ("total_steps",),
-    ("rng_state", "gauss"),
-    ("conditions", "*", "*", 0),
-    ("conditions", "*", "*", 1),
-    ("conditions", "*", "*", 2),
-    ("skills", "*", "attempts"),
-    ("skills", "*", "successes"),
-    ("skills", "*", "value"),
-    ("config", "dataset_cap"),
-    ("config", "state_memory"),
-    ("config", "max_arms"),
-    ("config", "min_fit_samples"),
-]
-HOT += [
-    _ARM + (k,) for k in ("n_t", "n_s", "seen", "fit_seen", "n_exec", "cost", "initial", "built")
-]
-HOT += [
-    _ARM + ("states", "*"),
-    _ARM + ("labels", "*"),
-    _ARM + ("elements", "*"),
-    _ARM + ("built", 0),
-]
-HOT += [
-    _ARM + ("model", k)
-    for k in ("d", "gamma", "intercept", "a", "b", "constant", "p", "C", "sv", "coef")
-]
-HOT += [_ARM + ("model", "coef", "*"), _ARM + ("model", "sv", "*")]
-mutations = st.lists(
-    st.tuples(
-        st.integers(0, 10**6) | st.sampled_from(HOT),
-        st.integers(0, 10**6),
-        st.sampled_from(["tweak"] * 4 + ["set", "set", "delete", "add", "truncate"]),
-        values,
-        st.integers(-2, 2**N + 1),
-    ),
-    min_size=1,
-    max_size=6,
-)
-
-
-def _mutate(doc: dict, groups: dict, keys: list, muts) -> None:
-    for gi, pi, op, v, r in muts:
-        paths = groups.get(gi if isinstance(gi, tuple) else keys[gi % len(keys)])
-        if not paths:
-            continue
-        path = paths[pi % len(paths)]
-        parent = doc
-        try:
-            for k in path[:-1]:
-                parent = parent[k]
-            key = path[-1]
-            node = parent[key]
-        except (KeyError, IndexError, TypeError):
-            continue  # an earlier mutation removed it
-        if (
-            op == "tweak"
-        ):  # a value of the same type, often in range: what gets past the type checks
-            if isinstance(node, bool):
-                parent[key] = not node
-            elif isinstance(node, int):  # near, negative, beyond the state space, anything
-                parent[key] = [r % (2 * node + 3), -1 - r % 3, node + 2**N + r % 3, r][r % 4]
-            elif isinstance(node, float):
-                parent[key] = [node * (r % 7 - 3) + (r % 5) / 4, math.nan, -math.inf, 1e300 * r][
-                    r % 4
-                ]
-            elif isinstance(node, str) and node.isdigit():
-                parent[key] = [
-                    str(abs(r) % 2**N),
-                    "-" + str(abs(r) % 5 + 1),
-                    str(2**N + abs(r)),
-                    str(2**64),
-                ][r % 4]
-            elif isinstance(node, list) and node:
-                node.insert(r % (len(node) + 1), node[r % len(node)])
-        elif op == "set":
-            parent[key] = v
-        elif op == "delete":
-            del parent[key]
-        elif op == "add" and isinstance(node, dict):
-            node["added" if isinstance(v, (int, type(None))) else str(v)[:5]] = v
-        elif op == "add" and isinstance(node, list):
-            node.append(v)
-        elif op == "truncate" and isinstance(node, (list, str)):
-            parent[key] = node[: len(node) // 2]
-
-
-def _use(agent: MepAgent, seed: int, tmp_path) -> None:
-    env = WORLD.copy()
-    env.reset(seed=seed)
-    port = LocalPort(env)
-    agent.train(port, 250)
-    for name in agent.skill_names()[:4]:
-        agent.execute(name, port, 30)
-        agent.propose(name, port.observe())
-    agent.pursue(dict(WORLD.goal), port, 60)
-    again = load_library(save_library(agent, tmp_path / "again.json"), IFACE)
-    assert again.to_dict() == agent.to_dict()
-
-
-@settings(
-    max_examples=150,
-    deadline=None,
-    suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow],
-)
-@given(muts=mutations, seed=st.integers(0, 3))
-@example(
-    muts=[(("recent_pos",), 0, "set", 100, 0)], seed=0
-)  # the issue's reports, then random ones
-@example(muts=[(("conditions", "*", "*", 0), 0, "set", "-1", 0)], seed=0)
-@example(muts=[(("skills", "*", "arms", "*", "model", "d"), 0, "set", N - 1, 0)], seed=0)
-@example(muts=[(("skills", "*", "arms", "*", "states", "*"), 5, "set", str(2**300), 0)], seed=0)
-@example(muts=[(("skills", "*", "arms", "*", "n_t"), 3, "set", 10**400, 0)], seed=0)
-def test_any_accepted_library_executes_and_trains(base, tmp_path, muts, seed):
-    """Mutated real libraries: either LibraryError on load, or execute/train/save/load raise nothing
-    but MepError."""
-    groups = _groups(base)
-    keys = sorted(groups, key=str)
-    doc = _doc(base)
-    _mutate(doc, groups, keys, muts)
-    p = tmp_path / "mutated.json"
-    p.write_text(json.dumps(doc))
-    try:
-        agent = load_library(p, IFACE)
-    except LibraryError as e:
-        assert str(e) and len(str(e)) < 400
-        event("refused")
-        return
-    event("accepted")
-    try:
-        _use(agent, seed, tmp_path)
-    except MepError:
-        pass
-
-
-@settings(
-    max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
-)
-@given(cut=st.floats(0.0, 0.9999))
-def test_truncated_library_text_is_refused(base, tmp_path, cut):
-    text = json.dumps(base)
-    p = tmp_path / "cut.json"
-    p.write_text(text[: int(len(text) * cut)])
-    with pytest.raises(LibraryError):
-        load_library(p, IFACE)
-
-
-# ------------------------------------------------------------------------------- temp files of
-# killed saves
+# -------------------- temp files of killed saves
 def _dead_pid() -> int:
     proc = subprocess.Popen([sys.executable, "-c", "pass"])
     proc.wait()

@@ -194,8 +194,7 @@ def test_description_round_trip():
     assert interface_of(description_msg(MINING)) == MINING
 
 
-# ------------------------------------------------------------------------------- a running skill
-# server
+# -------------------- a running skill server
 transitions = st.builds(
     dict,
     seq=st.integers(0, 2**64 - 1),
