@@ -107,10 +107,14 @@ def test_fastsim_matches_world_simulate_exactly():
             assert sim.apply(s, a) == w.apply(s, a)
             seed = gen.random()
             assert sim.step(s, a, random.Random(seed)) == w.simulate(s, a, random.Random(seed))
-    w = world_from_dict(tiny_dict(noise="independent_flip"))
-    sim = FastSim(w)
-    for seed in range(50):
-        assert sim.step(0b111, 2, random.Random(seed)) == w.simulate(0b111, 2, random.Random(seed))
+            assert sim.stepper(random.Random(seed))(s, a) == w.simulate(s, a, random.Random(seed))
+    for noise in ("independent_flip", "none"):
+        w = world_from_dict(tiny_dict(noise=noise))
+        sim = FastSim(w)
+        for seed in range(50):
+            want = w.simulate(0b111, 2, random.Random(seed))
+            assert sim.step(0b111, 2, random.Random(seed)) == want
+            assert sim.stepper(random.Random(seed))(0b111, 2) == want
 
 
 def test_fastsim_condition_kinds():

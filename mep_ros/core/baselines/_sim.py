@@ -95,6 +95,50 @@ class FastSim:
         predict)."""
         return ((state | self.set_m[a]) & self.keep_m[a]) ^ self.tog_m[a]
 
+    def stepper(self, rng: random.Random) -> Callable[[int, int], int]:
+        """``step(state, a)``: :meth:`step` with ``rng``, one closure over the tables for the
+        planners' hot loops (the same generator use and result)."""
+        kind, cmask, cwant, cany, dnf = self.kind, self.cmask, self.cwant, self.cany, self.dnf
+        set_m, keep_m, tog_m, prim = self.set_m, self.keep_m, self.tog_m, self.prim
+        rnd, randrange, p = rng.random, rng.randrange, self.p
+        nf, nf1 = self.n_features, self.n_features - 1
+
+        def effect(s: int, a: int) -> int:
+            k = kind[a]
+            if (
+                k == ALWAYS
+                or (k == ALL_OF and s & cmask[a] == cwant[a])
+                or (k == ANY_BIT and s & cany[a])
+                or (k > ANY_BIT and any(s & mk == wt for mk, wt in dnf[a]))
+            ):
+                return ((s | set_m[a]) & keep_m[a]) ^ tog_m[a]
+            return s
+
+        def single(s: int, a: int) -> int:
+            k = kind[a]
+            if (
+                k == ALWAYS
+                or (k == ALL_OF and s & cmask[a] == cwant[a])
+                or (k == ANY_BIT and s & cany[a])
+                or (k > ANY_BIT and any(s & mk == wt for mk, wt in dnf[a]))
+            ):
+                s = ((s | set_m[a]) & keep_m[a]) ^ tog_m[a]
+            if rnd() < p:
+                f = randrange(nf1)
+                if f >= prim[a]:
+                    f += 1
+                s ^= 1 << f
+            return s
+
+        def independent(s: int, a: int) -> int:
+            s = effect(s, a)
+            for f in range(nf):
+                if rnd() < p:
+                    s ^= 1 << f
+            return s
+
+        return single if self.single_flip else independent if self.independent else effect
+
     def step(self, state: int, a: int, rng: random.Random) -> int:
         """One noisy transition (same generator use and result as :meth:`World.simulate`)."""
         if self.holds(state, a):

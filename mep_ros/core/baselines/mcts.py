@@ -82,110 +82,112 @@ class MctsPlanner:
         n = sim.n_actions
         if horizon <= 0:
             return int(rng.random() * n)
-        rnd = rng.random
-        randrange = rng.randrange
-        kind, cmask, cwant, cany, dnf = sim.kind, sim.cmask, sim.cwant, sim.cany, sim.dnf
-        set_m, keep_m, tog_m, prim = sim.set_m, sim.keep_m, sim.tog_m, sim.prim
-        single, indep, p = sim.single_flip, sim.independent, sim.p
-        nf, nf1 = sim.n_features, sim.n_features - 1
-        gm, gw = sim.goal_mask, sim.goal_want
-        c = self.config.c
         budget = self.config.simulations
-        isq = [0.0] + [1.0 / math.sqrt(i) for i in range(1, budget + 2)]
-        log = math.log
-        inv_h = 1.0 / horizon
+        tree = _Search(sim, rng, self.config.c, budget, horizon)
         root = _Node(root_state, n, rng)
-        rollout_steps = 0
         for _ in range(budget):
-            node = root
-            path: list[tuple[_Node, int]] = []
-            depth = 0
-            value = 0.0
-            while True:
-                # ---- select an action at this node
-                if node.untried:
-                    a = node.untried.pop()
-                    expand = True
-                else:
-                    cl = c * math.sqrt(log(node.visits))
-                    ns = node.n
-                    scores = [w / na + cl * isq[na] for w, na in zip(node.w, ns)]
-                    a = scores.index(max(scores))
-                    expand = False
-                path.append((node, a))
-                # ---- one noisy transition (inlined FastSim.step)
-                s = node.state
-                k = kind[a]
-                if (
-                    k == ALWAYS
-                    or (k == ALL_OF and s & cmask[a] == cwant[a])
-                    or (k == ANY_BIT and s & cany[a])
-                    or (k > ANY_BIT and any(s & mk == wt for mk, wt in dnf[a]))
-                ):
-                    s = ((s | set_m[a]) & keep_m[a]) ^ tog_m[a]
-                if single:
-                    if rnd() < p:
-                        f = randrange(nf1)
-                        if f >= prim[a]:
-                            f += 1
-                        s ^= 1 << f
-                elif indep:
-                    for f in range(nf):
-                        if rnd() < p:
-                            s ^= 1 << f
-                depth += 1
-                if s & gm == gw:
-                    value = 1.0 - (depth - 1) * inv_h
-                    break
-                if depth >= horizon:
-                    break
-                key = s * n + a
-                child = node.children.get(key)
-                if child is None:
-                    node.children[key] = _Node(s, n, rng)
-                    expand = True
-                if expand:
-                    # ---- random rollout from the new state
-                    left = horizon - depth
-                    j = 0
-                    while j < left:
-                        a = int(rnd() * n)
-                        k = kind[a]
-                        if (
-                            k == ALWAYS
-                            or (k == ALL_OF and s & cmask[a] == cwant[a])
-                            or (k == ANY_BIT and s & cany[a])
-                            or (k > ANY_BIT and any(s & mk == wt for mk, wt in dnf[a]))
-                        ):
-                            s = ((s | set_m[a]) & keep_m[a]) ^ tog_m[a]
-                        if single:
-                            if rnd() < p:
-                                f = randrange(nf1)
-                                if f >= prim[a]:
-                                    f += 1
-                                s ^= 1 << f
-                        elif indep:
-                            for f in range(nf):
-                                if rnd() < p:
-                                    s ^= 1 << f
-                        j += 1
-                        if s & gm == gw:
-                            value = 1.0 - (depth + j - 1) * inv_h
-                            break
-                    rollout_steps += j
-                    break
-                node = child
-            # ---- back-propagation
-            for nd, act in path:
-                nd.visits += 1
-                nd.n[act] += 1
-                nd.w[act] += value
+            tree.simulate(root)
         self.simulations_run += budget
-        self.rollout_steps += rollout_steps
+        self.rollout_steps += tree.rollout_steps
         counts = root.n
         m = max(counts)
         best = [a for a in range(n) if counts[a] == m]
-        return best[0] if len(best) == 1 else best[int(rnd() * len(best))]
+        return best[0] if len(best) == 1 else best[int(rng.random() * len(best))]
+
+
+class _Search:
+    """One UCT search's constants and its hot loop: descend, expand, roll out, back up."""
+
+    def __init__(self, sim: FastSim, rng: random.Random, c: float, budget: int, horizon: int):
+        self.sim, self.n, self.rng, self.c, self.horizon = sim, sim.n_actions, rng, c, horizon
+        self.step = sim.stepper(rng)
+        self.gm, self.gw = sim.goal_mask, sim.goal_want
+        self.isq = [0.0] + [1.0 / math.sqrt(i) for i in range(1, budget + 2)]
+        self.inv_h = 1.0 / horizon
+        self.rollout_steps = 0
+
+    def simulate(self, root: _Node) -> None:
+        """One simulation from ``root``: the path it took gets the value it found."""
+        node, path, depth, value = root, [], 0, 0.0
+        step, gm, gw, n, horizon = self.step, self.gm, self.gw, self.n, self.horizon
+        while True:
+            a, expand = self.choose(node)
+            path.append((node, a))
+            s = step(node.state, a)
+            depth += 1
+            if s & gm == gw:
+                value = 1.0 - (depth - 1) * self.inv_h
+                break
+            if depth >= horizon:
+                break
+            key = s * n + a
+            child = node.children.get(key)
+            if child is None:
+                node.children[key] = _Node(s, n, self.rng)
+                expand = True
+            if expand:
+                value = self.rollout(s, depth)
+                break
+            node = child
+        for nd, act in path:
+            nd.visits += 1
+            nd.n[act] += 1
+            nd.w[act] += value
+
+    def choose(self, node: _Node) -> tuple[int, bool]:
+        """The action to take at ``node`` (an untried one first, else the best UCB score), and
+        whether it expands the tree."""
+        if node.untried:
+            return node.untried.pop(), True
+        cl = self.c * math.sqrt(math.log(node.visits))
+        isq = self.isq
+        scores = [w / na + cl * isq[na] for w, na in zip(node.w, node.n)]
+        return scores.index(max(scores)), False
+
+    def rollout(self, s: int, depth: int) -> float:
+        """A random rollout from ``s`` after ``depth`` steps: its value (0: the goal not met).
+
+        Single-flip noise (every benchmark world's) has the transition inlined: the hottest loop.
+        """
+        gm, gw, n, rnd = self.gm, self.gw, self.n, self.rng.random
+        left = self.horizon - depth
+        j = 0
+        value = 0.0
+        sim = self.sim
+        if not sim.single_flip:
+            step = self.step
+            while j < left:
+                s = step(s, int(rnd() * n))
+                j += 1
+                if s & gm == gw:
+                    value = 1.0 - (depth + j - 1) * self.inv_h
+                    break
+            self.rollout_steps += j
+            return value
+        kind, cmask, cwant, cany, dnf = sim.kind, sim.cmask, sim.cwant, sim.cany, sim.dnf
+        set_m, keep_m, tog_m, prim = sim.set_m, sim.keep_m, sim.tog_m, sim.prim
+        randrange, p, nf1 = self.rng.randrange, sim.p, sim.n_features - 1
+        while j < left:
+            a = int(rnd() * n)
+            k = kind[a]
+            if (
+                k == ALWAYS
+                or (k == ALL_OF and s & cmask[a] == cwant[a])
+                or (k == ANY_BIT and s & cany[a])
+                or (k > ANY_BIT and any(s & mk == wt for mk, wt in dnf[a]))
+            ):
+                s = ((s | set_m[a]) & keep_m[a]) ^ tog_m[a]
+            if rnd() < p:
+                f = randrange(nf1)
+                if f >= prim[a]:
+                    f += 1
+                s ^= 1 << f
+            j += 1
+            if s & gm == gw:
+                value = 1.0 - (depth + j - 1) * self.inv_h
+                break
+        self.rollout_steps += j
+        return value
 
 
 def _factory(simulations: int):
