@@ -103,17 +103,8 @@ class QLearningPlanner:
             for _t in range(horizon):
                 if steps == cap:
                     break
-                # epsilon-greedy choice
-                if rnd() < eps or row is None:
-                    a = int(rnd() * n)
-                elif len(row) < n:
-                    while True:
-                        a = int(rnd() * n)
-                        v = row.get(a)
-                        if v is None or v >= 0.0:
-                            break
-                else:
-                    a = _greedy(row, n, rnd)
+                # epsilon-greedy choice (a state without a row: uniform, as _greedy draws it)
+                a = int(rnd() * n) if rnd() < eps else _greedy(row, n, rnd)
                 # transition (inlined FastSim.step)
                 k = kind[a]
                 if (

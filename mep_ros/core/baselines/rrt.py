@@ -20,6 +20,8 @@ tree's states packed in 64-bit words.
 from __future__ import annotations
 
 import random
+from collections.abc import Callable, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -80,79 +82,33 @@ class RrtPlanner:
         gm, gw = sim.goal_mask, sim.goal_want
         n_words = max(1, (nf + 63) // 64)
         words = [np.zeros(budget + 1, dtype=np.uint64) for _ in range(n_words)]
-        gm_w = [np.uint64((gm >> (64 * i)) & _M64) for i in range(n_words)]
-        gw_w = [np.uint64((gw >> (64 * i)) & _M64) for i in range(n_words)]
+        gm_w, gw_w = _as_words(gm, n_words), _as_words(gw, n_words)
         states = [root_state]
         parent = [-1]
         via = [-1]
         index = {root_state: 0}
         for i in range(n_words):
             words[i][0] = (root_state >> (64 * i)) & _M64
-        bitcount = np.bitwise_count
-        flatnonzero = np.flatnonzero
-        set_m, keep_m, tog_m = sim.set_m, sim.keep_m, sim.tog_m
-        # unit "set one bit" effects (every benchmark world but MiningV2): fast extension choice
-        unit = (
-            all(k == -1 for k in keep_m)
-            and not any(tog_m)
-            and all(m and m & (m - 1) == 0 for m in set_m)
-        )
-        by_bit: dict[int, list[int]] = {}
-        if unit:
-            for a, m in enumerate(set_m):
-                by_bit.setdefault(m, []).append(a)
-        step = sim.step
+        choose = _Extension(sim)
         goal_node = -1
         iters = 0
         for _ in range(budget):
             iters += 1
             cnt = len(states)
-            to_goal = rnd() < bias
             # ---- nearest node (Hamming), ties at random
-            if to_goal:
-                d = bitcount((words[0][:cnt] & gm_w[0]) ^ gw_w[0])
-                for i in range(1, n_words):
-                    d = d + bitcount((words[i][:cnt] & gm_w[i]) ^ gw_w[i])
+            if rnd() < bias:
+                d = _hamming(words, 0, cnt, gm_w, gw_w)
                 tmask, twant = gm, gw
             else:
                 sample = getrandbits(nf)
-                d = bitcount(words[0][:cnt] ^ np.uint64(sample & _M64))
-                for i in range(1, n_words):
-                    d = d + bitcount(words[i][:cnt] ^ np.uint64((sample >> (64 * i)) & _M64))
+                d = _hamming(words, 0, cnt, None, _as_words(sample, n_words))
                 tmask, twant = -1, sample
-            if cnt == 1:
-                near = 0
-            else:
-                ties = flatnonzero(d == d.min())
-                near = int(ties[int(rnd() * len(ties))]) if len(ties) > 1 else int(ties[0])
+            near = 0 if cnt == 1 else _pick(np.flatnonzero(d == d.min()), rnd)
             s = states[near]
-            # ---- the action whose known effect brings s closest to the target
-            if unit:
-                want_on = twant & tmask & ~s
-                cands: list[int] = []
-                while want_on:
-                    low = want_on & -want_on
-                    acts = by_bit.get(low)
-                    if acts:
-                        cands.extend(acts)
-                    want_on ^= low
-                if not cands:  # no known effect gets closer; the no-change actions are the best
-                    cands = [a for a in range(n) if s & set_m[a] or not tmask & set_m[a]] or list(
-                        range(n)
-                    )
-            else:
-                best = None
-                cands = []
-                for a in range(n):
-                    e = ((s | set_m[a]) & keep_m[a]) ^ tog_m[a]
-                    dist = ((e ^ twant) & tmask).bit_count()
-                    if best is None or dist < best:
-                        best, cands = dist, [a]
-                    elif dist == best:
-                        cands.append(a)
-            a = cands[0] if len(cands) == 1 else cands[int(rnd() * len(cands))]
-            # ---- simulate the extension through the world (true condition, noise)
-            s2 = step(s, a, rng)
+            # ---- the action whose known effect brings s closest to the target, simulated
+            # through the world (true condition, noise)
+            a = _pick(choose.candidates(s, tmask, twant), rnd)
+            s2 = sim.step(s, a, rng)
             if s2 in index:
                 continue
             j = len(states)
@@ -172,15 +128,85 @@ class RrtPlanner:
         elif len(states) == 1:
             return int(rnd() * n)
         else:
-            cnt = len(states)
-            d = bitcount((words[0][1:cnt] & gm_w[0]) ^ gw_w[0])
-            for i in range(1, n_words):
-                d = d + bitcount((words[i][1:cnt] & gm_w[i]) ^ gw_w[i])
-            ties = flatnonzero(d == d.min())
+            d = _hamming(words, 1, len(states), gm_w, gw_w)
+            ties = np.flatnonzero(d == d.min())
             target = 1 + int(ties[int(rnd() * len(ties))])
         while parent[target] != 0:
             target = parent[target]
         return via[target]
+
+
+def _as_words(x: int, n_words: int) -> list[np.uint64]:
+    """``x`` as 64-bit words, lowest first (``-1``: every bit)."""
+    return [np.uint64((x >> (64 * i)) & _M64) for i in range(n_words)]
+
+
+def _hamming(
+    words: list[np.ndarray], lo: int, hi: int, mask: list | None, want: list
+) -> np.ndarray:
+    """Per node ``lo..hi-1``: how many of ``mask``'s bits (``None``: all) differ from ``want``."""
+    if mask is None:
+        d = np.bitwise_count(words[0][lo:hi] ^ want[0])
+        for i in range(1, len(words)):
+            d = d + np.bitwise_count(words[i][lo:hi] ^ want[i])
+        return d
+    d = np.bitwise_count((words[0][lo:hi] & mask[0]) ^ want[0])
+    for i in range(1, len(words)):
+        d = d + np.bitwise_count((words[i][lo:hi] & mask[i]) ^ want[i])
+    return d
+
+
+def _pick(items: Sequence[Any], rnd: Callable[[], float]) -> int:
+    """One of ``items`` at random (the only one without a draw)."""
+    return int(items[0]) if len(items) == 1 else int(items[int(rnd() * len(items))])
+
+
+class _Extension:
+    """The actions whose known effect brings a state closest to a target."""
+
+    def __init__(self, sim: FastSim) -> None:
+        self.n = sim.n_actions
+        self.set_m, self.keep_m, self.tog_m = sim.set_m, sim.keep_m, sim.tog_m
+        # unit "set one bit" effects (every benchmark world but MiningV2): fast extension choice
+        self.unit = (
+            all(k == -1 for k in self.keep_m)
+            and not any(self.tog_m)
+            and all(m and m & (m - 1) == 0 for m in self.set_m)
+        )
+        self.by_bit: dict[int, list[int]] = {}
+        if self.unit:
+            for a, m in enumerate(self.set_m):
+                self.by_bit.setdefault(m, []).append(a)
+
+    def candidates(self, s: int, tmask: int, twant: int) -> list[int]:
+        if self.unit:
+            return self._unit(s, tmask, twant)
+        set_m, keep_m, tog_m = self.set_m, self.keep_m, self.tog_m
+        best = None
+        cands: list[int] = []
+        for a in range(self.n):
+            e = ((s | set_m[a]) & keep_m[a]) ^ tog_m[a]
+            dist = ((e ^ twant) & tmask).bit_count()
+            if best is None or dist < best:
+                best, cands = dist, [a]
+            elif dist == best:
+                cands.append(a)
+        return cands
+
+    def _unit(self, s: int, tmask: int, twant: int) -> list[int]:
+        want_on = twant & tmask & ~s
+        cands: list[int] = []
+        while want_on:
+            low = want_on & -want_on
+            acts = self.by_bit.get(low)
+            if acts:
+                cands.extend(acts)
+            want_on ^= low
+        if not cands:  # no known effect gets closer; the no-change actions are the best
+            set_m = self.set_m
+            cands = [a for a in range(self.n) if s & set_m[a] or not tmask & set_m[a]]
+            cands = cands or list(range(self.n))
+        return cands
 
 
 def _factory(nodes: int):
