@@ -3,7 +3,9 @@
 One module per concern: :mod:`.qos` (``SERVICE_QOS``, :func:`action_client`), :mod:`.goal`
 (:class:`Goal`, an action goal resent with the same id when its response was lost), :mod:`.caller`
 (:class:`ServiceCaller`, the thread-shared service caller), :mod:`.skills` (:class:`SkillClient` and
-:class:`SkillCall`, the facade over the skill server, and :func:`train_request`).
+:class:`SkillCall`, the facade over the skill server, and :func:`train_request`),
+:mod:`.behavior_tree` (BehaviorTree.CPP skill nodes over the ``ExecuteSkill`` action; extra
+``stacks``, not imported here).
 
 Example::
 
