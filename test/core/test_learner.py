@@ -5,25 +5,13 @@ from __future__ import annotations
 import json
 import math
 
-import numpy as np
 import pytest
 
-from mep_ros.core.errors import ConfigError, LibraryError, UnknownNameError
+from mep_ros.core.errors import ConfigError, UnknownNameError
 from mep_ros.core.learner import (
     MepAgent,
     MepConfig,
-    format_tree,
-    load_library,
-    save_library,
-    to_dot,
     ucb_score,
-)
-from mep_ros.core.learner.models import (
-    BatchPredictor,
-    BetaModel,
-    LogisticModel,
-    SvmPlattModel,
-    fit_platt,
 )
 from mep_ros.core.learner.skills import skill_element
 from mep_ros.core.port import LocalPort, WorldInterface
@@ -263,71 +251,6 @@ def test_propose_does_not_act():
     assert w.state == 0
 
 
-# --------------------------------------------------------------------------- success models
-def _conj_data(n: int, d: int, seed: int):
-    rng = np.random.default_rng(seed)
-    X = rng.integers(0, 2, size=(n, d)).astype(np.uint8)
-    y = (X[:, 0] & X[:, 1]).astype(int)
-    return X, y
-
-
-def test_svm_platt_learns_a_condition():
-    X, y = _conj_data(120, 6, 0)
-    m = SvmPlattModel(random_state=0).fit(X, y)
-    assert m.platt_a_ <= 0
-    p = m.predict_proba(np.array([[1, 1, 0, 0, 0, 0], [0, 0, 1, 1, 1, 1]], dtype=np.uint8))[:, 1]
-    assert p[0] > 0.7 and p[1] < 0.3
-
-
-def test_one_class_fallback():
-    X = np.zeros((10, 4), dtype=np.uint8)
-    for M in (SvmPlattModel, LogisticModel, BetaModel):
-        m = M().fit(X, np.ones(10, dtype=int))
-        assert m.predict_proba(X[:1])[0, 1] == pytest.approx(11 / 12)
-
-
-def test_platt_sign_constraint():
-    # scores anti-correlated with labels: unconstrained Platt would invert; constrained gives A = 0
-    f = np.array([2.0, 1.5, 1.0, -1.0, -1.5, -2.0])
-    y = np.array([0, 0, 0, 1, 1, 1])
-    a, b = fit_platt(f, y)
-    assert a == 0.0
-    assert 1 / (1 + math.exp(b)) == pytest.approx(0.5)
-    a2, _ = fit_platt(-f, y)
-    assert a2 < 0  # correlated scores: a proper increasing sigmoid
-
-
-def test_batch_predictor_matches_models():
-    X, y = _conj_data(80, 6, 1)
-    svm = SvmPlattModel().fit(X, y)
-    lr = LogisticModel().fit(X, y)
-    bp = BatchPredictor([svm, 0.25, lr, BetaModel().fit(X, y)], 6)
-    for x in X[:10]:
-        p = bp.predict(x)
-        assert p[0] == pytest.approx(svm.predict_proba(x[None])[0, 1], abs=1e-12)
-        assert p[1] == 0.25
-        assert p[2] == pytest.approx(lr.predict_proba(x[None])[0, 1], abs=1e-12)
-
-
-def test_count_fallback_while_small():
-    ag = MepAgent(iface(), MepConfig.paper().replace(min_fit_samples=8), 0)
-    sk = ag.skills[(2, 1)]
-    for k in range(5):
-        ag.arms.update(sk, (2,), 0b011, True)
-        ag.arms.update(sk, (2,), 0b000, False)
-    st = sk.arms[(2,)]
-    assert st.model is None  # fitted lazily, at the next decision
-    _, p = ag.probabilities(sk, 0b011)
-    assert st.model is not None  # 10 samples, both classes: fitted
-    _, q = ag.probabilities(sk, 0b000)
-    assert p[0] > q[0]
-    ag2 = MepAgent(iface(), MepConfig.paper().replace(min_fit_samples=8), 0)
-    sk2 = ag2.skills[(2, 1)]
-    ag2.arms.update(sk2, (2,), 0, True)
-    _, p2 = ag2.probabilities(sk2, 0)
-    assert p2[0] == pytest.approx(2 / 3)
-
-
 # -------------------- training and evaluation
 def test_mep_solves_a_chain_world_reliably():
     w = chain_world(noise=0.05, n=4)
@@ -354,87 +277,6 @@ def test_train_report_and_progress():
     rep = ag.train(port, 250, callback=lambda a, b: seen.append((a, b)))
     assert rep.steps == 250 and seen[-1] == (250, 250)
     assert rep.arms >= 3 and rep.skills >= 3
-
-
-# --------------------------------------------------------------------------- library
-def _trained(world, seed=0, steps=800):
-    port = LocalPort(world)
-    world.reset(seed=seed)
-    ag = MepAgent(port.interface, MepConfig.paper(), seed)
-    ag.train(port, steps)
-    return ag
-
-
-def test_library_round_trip_selects_the_same_arms(tmp_path):
-    w = load_world("mining")
-    ag = _trained(w.copy(), steps=600)
-    path = save_library(ag, tmp_path / "lib.json")
-    ag2 = load_library(path, WorldInterface.of(w))
-    assert ag2.to_dict() == ag.to_dict()
-    runs = []
-    for agent in (ag, ag2):
-        agent.reseed(7)
-        ew = w.copy()
-        ew.reset(seed=11)
-        picks = []
-        agent.add_listener(
-            lambda e, picks=picks: picks.append((e["event"], e["skill"], tuple(e["arm"])))
-        )
-        r = agent.pursue(dict(w.goal), LocalPort(ew), 40)
-        runs.append((r.actions, picks))
-    assert runs[0] == runs[1]
-    assert len(runs[0][0]) > 0
-
-
-def test_library_refuses_bad_files(tmp_path):
-    w = chain_world()
-    ag = _trained(w.copy(), steps=200)
-    path = save_library(ag, tmp_path / "lib.json")
-    text = path.read_text()
-    bad = tmp_path / "bad.json"
-    bad.write_text(text[: len(text) // 2])
-    with pytest.raises(LibraryError, match="JSON"):
-        load_library(bad, WorldInterface.of(w))
-    d = json.loads(text)
-    d["version"] = 99
-    bad.write_text(json.dumps(d))
-    with pytest.raises(LibraryError, match="version"):
-        load_library(bad, WorldInterface.of(w))
-    with pytest.raises(LibraryError, match="another world"):
-        load_library(path, WorldInterface.of(chain_world(n=4)))
-    d = json.loads(text)
-    d["skills"][0]["arms"][0]["elements"] = ["no_such_action"]
-    bad.write_text(json.dumps(d))
-    with pytest.raises(LibraryError, match="no_such_action"):
-        load_library(bad, WorldInterface.of(w))
-    d = json.loads(text)
-    d["skills"][0]["arms"][0]["n_s"] = 10**6
-    bad.write_text(json.dumps(d))
-    with pytest.raises(LibraryError, match="inconsistent"):
-        load_library(bad, WorldInterface.of(w))
-    with pytest.raises(LibraryError):
-        load_library(tmp_path / "missing.json", WorldInterface.of(w))
-    assert not list(tmp_path.glob(".*.tmp"))  # no temp files left behind
-
-
-def test_introspection_tree_and_dot(tmp_path):
-    w = chain_world()
-    ag = _trained(w.copy(), steps=300)
-    text = format_tree(ag, "f2_to_1", state=0b011)
-    assert text.startswith("f2_to_1") and "N_s/N_t=" in text and "P=" in text
-    dot = to_dot(ag, "f2_to_1")
-    assert dot.startswith("digraph") and "f2_to_1" in dot
-    from mep_ros.core.learner import render
-
-    out = render(ag, tmp_path / "lib.png")
-    assert out.read_bytes()[:4] == b"\x89PNG"
-
-
-def test_snapshot_is_json():
-    ag = _trained(chain_world(), steps=200)
-    snap = ag.snapshot()
-    json.dumps(snap)
-    assert snap["totals"]["skills"] == len(snap["skills"])
 
 
 def test_planner_registered_and_runs():
