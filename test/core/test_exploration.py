@@ -7,33 +7,22 @@ import random
 
 from mep_ros.core.learner import MepAgent, MepConfig
 from mep_ros.core.learner.exploration import choose_primitive, frontier, informative
-from mep_ros.core.learner.goal_tests import candidate_parents, goal_chain, goal_test
 from mep_ros.core.learner.preconditions import Preconditions, fit_condition
 from mep_ros.core.port import LocalPort, WorldInterface
 from mep_ros.core.world_file import load_world
 
-# a 4-feature chain world's interface: action i sets feature i (i = 0..3)
-EFFECTS = [[(i, 1)] for i in range(4)]
-KNOWN = [(1 << i, 1 << i) for i in range(4)]
-PRODUCERS = {(i, 1): [i] for i in range(4)}
-
-
-def _conds(samples: list[tuple[int, int, bool]]) -> Preconditions:
-    """Preconditions fed with (action, before, success) samples."""
-    p = Preconditions(EFFECTS, 4)
-    for a, before, ok in samples:
-        p.observe(a, before, before | (1 << a) if ok else before)
-    return p
+from ..kit.worlds import CHAIN4_EFFECTS, CHAIN4_KNOWN, CHAIN4_PRODUCERS
+from ..kit.worlds import chain4_preconditions as conditions
 
 
 def test_informative_leaves_out_actions_whose_effects_hold():
-    assert informative(0b0101, KNOWN) == [1, 3]
-    assert informative(0b1111, KNOWN) == []
+    assert informative(0b0101, CHAIN4_KNOWN) == [1, 3]
+    assert informative(0b1111, CHAIN4_KNOWN) == []
 
 
 def test_choose_primitive_never_a_noop_nor_one_known_to_fail():
     # action 1 needs feature 0 (learned: it worked with 0 on, failed with it off, 6 times each)
-    p = _conds(
+    p = conditions(
         [(1, 0b0001, True)] * 6
         + [(1, 0b0000, False)] * 6
         + [(0, 0, True)] * 3
@@ -43,40 +32,40 @@ def test_choose_primitive_never_a_noop_nor_one_known_to_fail():
     assert p.condition(1).form == "all" and p.condition(1).literals == ((0, 1),)
     rng = random.Random(0)
     # at state 0b1100 (2 and 3 hold): 0 works; 1 is known to fail (feature 0 off); 2, 3 are no-ops
-    picks = {choose_primitive(rng, 0b1100, KNOWN, p) for _ in range(50)}
+    picks = {choose_primitive(rng, 0b1100, CHAIN4_KNOWN, p) for _ in range(50)}
     assert picks == {0}
     # without learned conditions only the no-op filter applies
-    picks = {choose_primitive(rng, 0b1100, KNOWN, None) for _ in range(50)}
+    picks = {choose_primitive(rng, 0b1100, CHAIN4_KNOWN, None) for _ in range(50)}
     assert picks == {0, 1}
-    assert choose_primitive(rng, 0b1111, KNOWN, p) is None
+    assert choose_primitive(rng, 0b1111, CHAIN4_KNOWN, p) is None
 
 
 def test_choose_primitive_prefers_an_open_question():
     # action 2 never tried: its outcome is open everywhere; 0 and 3 are known to work anywhere
-    p = _conds(
+    p = conditions(
         [(0, 0, True)] * 3 + [(3, 0, True)] * 3 + [(1, 0b0001, True)] * 6 + [(1, 0, False)] * 6
     )
     rng = random.Random(1)
-    assert {choose_primitive(rng, 0b0000, KNOWN, p) for _ in range(50)} == {2}
+    assert {choose_primitive(rng, 0b0000, CHAIN4_KNOWN, p) for _ in range(50)} == {2}
 
 
 def test_choose_primitive_prefer_working_moves_the_state_on_first():
     # 0 and 3 known to work anywhere, 2 never tried (open): prefer_working 1 takes a working one
     # always, 0.5 both kinds; where nothing known works, the open one all the same
-    p = _conds(
+    p = conditions(
         [(0, 0, True)] * 3 + [(3, 0, True)] * 3 + [(1, 0b0001, True)] * 6 + [(1, 0, False)] * 6
     )
     rng = random.Random(2)
-    assert {choose_primitive(rng, 0b0000, KNOWN, p, 1.0) for _ in range(50)} == {0, 3}
-    picks = [choose_primitive(rng, 0b0000, KNOWN, p, 0.5) for _ in range(400)]
+    assert {choose_primitive(rng, 0b0000, CHAIN4_KNOWN, p, 1.0) for _ in range(50)} == {0, 3}
+    picks = [choose_primitive(rng, 0b0000, CHAIN4_KNOWN, p, 0.5) for _ in range(400)]
     assert set(picks) == {0, 2, 3} and 120 < picks.count(2) < 280
-    assert {choose_primitive(rng, 0b1011, KNOWN, p, 1.0) for _ in range(50)} == {2}
+    assert {choose_primitive(rng, 0b1011, CHAIN4_KNOWN, p, 1.0) for _ in range(50)} == {2}
 
 
 def test_open_at_sees_past_a_redundant_literal():
     """Failures explained by feature 0 alone: a state with 0 on and 1 off is still open (the AND may
     need only 0)."""
-    p = _conds([(2, 0b0011, True)] * 5 + [(2, 0b0000, False)] * 5 + [(2, 0b0010, False)] * 3)
+    p = conditions([(2, 0b0011, True)] * 5 + [(2, 0b0000, False)] * 5 + [(2, 0b0010, False)] * 3)
     assert p.condition(2).holds(0b0011) is True
     assert not p.open_at(2, 0b0011)  # every consistent AND holds: it works
     assert p.open_at(2, 0b0001)  # {0} alone explains every failure: open
@@ -100,21 +89,21 @@ def test_fit_prunes_a_literal_made_redundant_by_a_later_one():
 
 def test_frontier_tests_where_no_failure_rules_it_out_else_reaches_first():
     # action 3 never worked; it failed at 0b0011; actions 0-2 are learned (no condition)
-    p = _conds(
+    p = conditions(
         [(3, 0b0011, False)] * 4 + [(0, 0, True)] * 3 + [(1, 0, True)] * 3 + [(2, 0, True)] * 3
     )
     rng = random.Random(0)
     # at 0b0001 the failure at 0b0011 covers the state: reach feature 2 first (off in the covering
     # failure)
-    assert frontier(rng, 0b0001, KNOWN, p, PRODUCERS) == (None, (2, 1))
+    assert frontier(rng, 0b0001, CHAIN4_KNOWN, p, CHAIN4_PRODUCERS) == (None, (2, 1))
     # a skill being executed (on the stack) is never the feature to reach first: nothing left to
     # propose here
-    assert frontier(rng, 0b0001, KNOWN, p, PRODUCERS, avoid={(2, 1)}) == (None, None)
+    assert frontier(rng, 0b0001, CHAIN4_KNOWN, p, CHAIN4_PRODUCERS, avoid={(2, 1)}) == (None, None)
     # at 0b0100 no failure covers the state: test action 3 now
-    assert frontier(rng, 0b0100, KNOWN, p, PRODUCERS) == (3, None)
+    assert frontier(rng, 0b0100, CHAIN4_KNOWN, p, CHAIN4_PRODUCERS) == (3, None)
     # nothing on the frontier once 3 worked
     p.observe(3, 0b0111, 0b1111)
-    assert frontier(rng, 0b0001, KNOWN, p, PRODUCERS) == (None, None)
+    assert frontier(rng, 0b0001, CHAIN4_KNOWN, p, CHAIN4_PRODUCERS) == (None, None)
 
 
 def test_paper_variant_keeps_the_uniform_exploration():
@@ -263,15 +252,15 @@ def test_training_does_not_rerun_an_arm_that_failed_from_this_very_state():
     fair = stats((1,), [(0b0100, True), (0b0010, False), (0b0001, False)])
     assert failed_from(good, 0) and not failed_from(good, 0b0100) and not failed_from(fair, 0)
     sk = Skill((3, 1), "f3", {(0,): good, (1,): fair})
-    conds = Preconditions(EFFECTS, 4)
+    conds = Preconditions(CHAIN4_EFFECTS, 4)
 
     def select(cfg, greedy):
         sel = Selector(
             cfg,
             random.Random(0),
-            StateMemory(EFFECTS, 4, 8),
+            StateMemory(CHAIN4_EFFECTS, 4, 8),
             conds,
-            Repairer(conds, PRODUCERS, EFFECTS, 4),
+            Repairer(conds, CHAIN4_PRODUCERS, CHAIN4_EFFECTS, 4),
             {(3, 1): sk},
             lambda arm: [str(e) for e in arm],
         )
@@ -362,92 +351,3 @@ def test_frontier_batch_reaches_several_new_features_before_one_test():
     assert MepConfig().frontier_batch >= 3 and MepConfig.paper().frontier_batch == 0
     assert all(g_tries(MepConfig(), seed) == 1 for seed in range(8))
     assert max(g_tries(MepConfig(frontier_batch=0), seed) for seed in range(8)) > 1
-
-
-def test_goal_chain_names_the_goals_producers_then_those_of_their_unmet_literals():
-    """Action 3 (the goal f3) learned to need f2; action 2 never worked. The chain is [3], then 2
-    (f2 is off)."""
-    p = _conds([(3, 0b0100, True)] * 3 + [(3, 0b0000, False)] * 3 + [(2, 0b0000, False)])
-    assert p.condition(3).literals == ((2, 1),)
-    assert goal_chain(0b0000, [(3, 1)], PRODUCERS, p, 0) == [3]
-    assert goal_chain(0b0000, [(3, 1)], PRODUCERS, p, 1) == [3, 2]
-    assert goal_chain(0b0000, [(3, 1)], PRODUCERS, p, 4) == [
-        3,
-        2,
-    ]  # 2's condition is unknown: nothing below it
-    assert goal_chain(0b0100, [(3, 1)], PRODUCERS, p, 1) == [3]  # f2 holds already
-    assert goal_chain(0b1000, [(3, 1)], PRODUCERS, p, 1) == []  # the goal holds
-
-
-def test_goal_chain_reaches_for_a_never_working_goal_actions_candidate_parents():
-    """Action 3 (the goal f3) failed at {} and {0} and never worked: read monotonically, one of f1,
-    f2 must be on for it, so with untried_parents the chain takes their producers (not 0's: f0 was
-    on at a failure); by default, and once 3 has worked, it does not."""
-    p = Preconditions(EFFECTS, 4, monotone=True)
-    for before in (0b0000, 0b0001):
-        p.observe(3, before, before)
-    assert candidate_parents(p, 3, 0b0000) == [(1, 1), (2, 1)]  # not 3's own effect either
-    assert candidate_parents(p, 3, 0b0100) == [(1, 1)]  # f2 is on already: only f1 is left to reach
-    assert goal_chain(0b0000, [(3, 1)], PRODUCERS, p, 2) == [3]
-    assert goal_chain(0b0000, [(3, 1)], PRODUCERS, p, 2, untried_parents=True) == [3, 1, 2]
-    assert goal_chain(0b0000, [(3, 1)], PRODUCERS, p, 0, untried_parents=True) == [
-        3
-    ]  # no level below the goal's
-    assert candidate_parents(_conds([(3, 0, False)]), 3, 0) == []  # failures not read monotonically
-    p.observe(3, 0b0011, 0b1011)
-    assert p.evidence[3].worked and candidate_parents(p, 3, 0b0000) == []
-
-
-def test_goal_test_tries_where_features_new_to_the_action_are_on():
-    """Action 3 never worked and failed at {} and {0}: at {0, 1, 2} two features are new to it (1
-    and 2), so it is tested when two suffice, not when three are asked. Action 1 worked once, at {0}
-    (learned: needs 0): run where that holds but the one success does not settle it, not where it
-    surely works, tested where it says no only when new features are on."""
-    p = Preconditions(EFFECTS, 4, monotone=True)
-    for before, ok, a in [
-        (0b0000, False, 3),
-        (0b0001, False, 3),
-        (0b0001, True, 1),
-        (0b0000, False, 1),
-    ]:
-        p.observe(a, before, before | (1 << a) if ok else before)
-    rng = random.Random(0)
-    assert p.evidence[3].new_features(0b0111) == 2
-    assert goal_test(rng, 0b0111, [3], p, 2) == 3
-    assert goal_test(rng, 0b0111, [3], p, 3) is None
-    assert goal_test(rng, 0b0001, [3], p, 1) is None  # nothing new to it there
-    assert (
-        goal_test(rng, 0b0101, [1], p, 4) == 1
-    )  # holds, but {0, 2} is not the success state: open
-    assert (
-        goal_test(rng, 0b0001, [1], p, 4) is None
-    )  # the very success state: it works, nothing to learn
-    assert (
-        goal_test(rng, 0b1100, [1], p, 2) == 1
-    )  # its condition says no, yet 2 and 3 are new to it
-    assert (
-        goal_test(rng, 0b0000, [1], p, 1) is None
-    )  # says no, and nothing new to it (it failed right here)
-
-
-def test_goal_tests_get_the_goals_action_working_in_more_training_runs():
-    """Random world, 300 training steps, 20 seeds: the goal's action (a99, behind two OR levels)
-    works during training in more runs with the goal tests than without."""
-    world = load_world("random")
-
-    def runs_where_it_worked(cfg):
-        n = 0
-        for seed in range(20):
-            agent = MepAgent(LocalPort(world.copy()).interface, cfg, seed)
-            w = world.copy()
-            w.reset(seed=seed)
-            agent.train(LocalPort(w), 300)
-            n += agent.preconditions.evidence[99].worked > 0
-        return n
-
-    with_tests, without = (
-        runs_where_it_worked(MepConfig()),
-        runs_where_it_worked(MepConfig(goal_tests=False)),
-    )
-    assert with_tests > without, (with_tests, without)
-    assert not MepConfig.paper().goal_tests

@@ -74,3 +74,21 @@ def tiny_dict(noise: str = "none", consume: bool = True) -> dict[str, Any]:
         "goal": {"goal": 1},
         "noise": {"model": noise, "p": 0.05},
     }
+
+
+#: A 4-feature chain world's interface, as the learner's mechanisms see it: action ``i`` sets
+#: feature ``i`` (``CHAIN4_EFFECTS``), each action's known effect mask (``CHAIN4_KNOWN``) and the
+#: producer of each literal (``CHAIN4_PRODUCERS``).
+CHAIN4_EFFECTS = [[(i, 1)] for i in range(4)]
+CHAIN4_KNOWN = [(1 << i, 1 << i) for i in range(4)]
+CHAIN4_PRODUCERS = {(i, 1): [i] for i in range(4)}
+
+
+def chain4_preconditions(samples: list[tuple[int, int, bool]]) -> Any:
+    """``Preconditions`` of the 4-feature chain fed with ``(action, before, success)`` samples."""
+    from mep_ros.core.learner.preconditions import Preconditions
+
+    p = Preconditions(CHAIN4_EFFECTS, 4)
+    for a, before, ok in samples:
+        p.observe(a, before, before | (1 << a) if ok else before)
+    return p
