@@ -26,6 +26,7 @@ from ..naming import skill_name
 from ..port import WorldInterface, WorldPort
 from . import evaluation as _evaluation
 from . import library as _library
+from . import library_read as _library_read
 from . import training as _training
 from .arms import ArmBook
 from .callbacks import Callbacks
@@ -520,8 +521,8 @@ class MepAgent:
     def from_dict(cls, d: Any, interface: WorldInterface) -> MepAgent:
         """Rebuild an agent from :meth:`to_dict` output, every field checked first (raises
         :class:`LibraryError` naming the field; see
-        :func:`~mep_ros.core.learner.library.read_library`)."""
-        lib = _library.read_library(d, interface)
+        :func:`~mep_ros.core.learner.library_read.read_library`)."""
+        lib = _library_read.read_library(d, interface)
         agent = cls(interface, lib.config, lib.seed)
         agent._rng.setstate(lib.rng_state)
         agent.memory.restore(lib.recent, lib.recent_pos, lib.noisy)
