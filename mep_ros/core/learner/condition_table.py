@@ -59,16 +59,20 @@ class ConditionTable:
         self.bform = np.full(n, UNKNOWN, dtype=np.int8)
         self.blits = np.zeros((n, w), dtype=np.uint64)
         self.bvals = np.zeros((n, w), dtype=np.uint64)
-        #: the same fits as conditions (best, edge), ``None`` before the first
+        #: the same fits as conditions (best, edge), ``None`` before the first; and each one's positive literals
         self.fits: list[tuple | None] = [None] * n
+        self.pos_lists: list[list[int]] = [[] for _ in range(n)]
+        #: the live evidence as Python values: (worked, the features on at some failure, tried)
+        self.lives: list[tuple[bool, int, bool]] = [(False, 0, False)] * n
+        #: actions whose rows the arrays do not show yet (:meth:`flush`)
+        self.pending: set[int] = set()
         #: actions whose fit needs a feature both on and off (read one by one: :meth:`StateView.at`)
         self.odd: set[int] = set()
         #: per action, the features of the best fit's positive literals in their order (an AND or OR only), -1 after
         self.pos = np.full((n, 1), -1, dtype=np.int32)
-        #: live evidence: the action worked (a kept sample is a success), the features on at some failure (ints)
-        #: and never on at one (words), it was tried (has a kept sample), its fit is due for a refit
+        #: live evidence: the action worked (a kept sample is a success), the features never on at a failure,
+        #: it was tried (has a kept sample), its fit is due for a refit (written at once, with the due set)
         self.worked = np.zeros(n, dtype=bool)
-        self.failed_on = [0] * n
         self.fresh_on = np.full((n, w), ~np.uint64(0), dtype=np.uint64)
         self.tried = np.zeros(n, dtype=bool)
         self.due = np.ones(n, dtype=bool)
@@ -79,6 +83,13 @@ class ConditionTable:
         for a, e in enumerate(effects):
             self.known_mask[a] = as_words(sum(1 << f for f, _ in e), w)
             self.known_want[a] = as_words(sum(v << f for f, v in e), w)
+        #: the known effects as (feature, value) columns, padded with the feature ``n_features`` at value 0
+        width = max([len(e) for e in effects] + [1])
+        self.effect_f = np.full((n, width), n_features, dtype=np.int64)
+        self.effect_v = np.zeros((n, width), dtype=np.uint8)
+        for a, e in enumerate(effects):
+            for j, (f, v) in enumerate(e):
+                self.effect_f[a, j], self.effect_v[a, j] = int(f), int(v)
         #: actions whose rows changed since the :class:`StateView` last looked (it empties the list)
         self.changed: list[int] = []
         #: actions whose positive literals or form changed (``shaped``), or whether they worked, were tried or
@@ -93,26 +104,14 @@ class ConditionTable:
         return as_words(state, self.words)
 
     def set_fit(self, a: int, best, bound) -> None:
-        """Take action ``a``'s new fit (two :class:`~.preconditions.Condition`)."""
-        w = self.words
+        """Take action ``a``'s new fit (two :class:`~.preconditions.Condition`); the arrays at the next
+        :meth:`flush`."""
         form = _CODE[best.form]
         lits = [f for f, v in best.literals if v == 1] if form in (ALL, ANY) else []
-        row = self.pos[a].tolist()
-        if form != self.form[a] or row[: len(lits)] != lits or (len(row) > len(lits) and row[len(lits)] >= 0):
+        old = self.fits[a]
+        if (form != UNKNOWN if old is None else form != _CODE[old[0].form]) or lits != self.pos_lists[a]:
             self._log(self.shaped, a, "chain")
-        if len(lits) > self.pos.shape[1]:
-            grown = np.full((self.n, len(lits)), -1, dtype=np.int32)
-            grown[:, : self.pos.shape[1]] = self.pos
-            self.pos = grown
-        self.pos[a] = -1
-        self.pos[a, : len(lits)] = lits
-        self.form[a] = form
-        self.succ[a] = best.successes > 0
-        self.lits[a] = as_words(best.on | best.off, w) if best.literals else 0
-        self.vals[a] = as_words(best.on, w) if best.on else 0
-        self.bform[a] = _CODE[bound.form]
-        self.blits[a] = as_words(bound.on | bound.off, w) if bound.literals else 0
-        self.bvals[a] = as_words(bound.on, w) if bound.on else 0
+        self.pos_lists[a] = lits
         self.fits[a] = (best, bound)
         if best.on & best.off or bound.on & bound.off:  # a feature both on and off: the words cannot say it
             self.odd.add(a)
@@ -120,23 +119,55 @@ class ConditionTable:
             self.odd.discard(a)
         self.due[a] = False
         self.due_set.discard(a)
+        self.pending.add(a)
         self._log(self.changed, a, "changed")
 
     def set_live(self, a: int, worked: bool, failed_on: int, tried: bool, due: bool) -> None:
-        """Take action ``a``'s evidence after a sample (or a load)."""
-        if worked != self.worked[a] or tried != self.tried[a] or failed_on != self.failed_on[a]:
+        """Take action ``a``'s evidence after a sample (or a load); the arrays at the next :meth:`flush`."""
+        old = self.lives[a]
+        if old != (worked, failed_on, tried):
             self._log(self.lived, a, "chain")
-        if failed_on != self.failed_on[a]:
-            self.failed_on[a] = failed_on
-            self.fresh_on[a] = ~as_words(failed_on, self.words)
-        self.worked[a] = worked
-        self.tried[a] = tried
-        self.due[a] = due
-        if due:
-            self.due_set.add(a)
-        else:
-            self.due_set.discard(a)
+            self.lives[a] = (worked, failed_on, tried)
+            self.pending.add(a)
+        if due != self.due[a]:
+            self.due[a] = due
+            if due:
+                self.due_set.add(a)
+            else:
+                self.due_set.discard(a)
         self._log(self.changed, a, "changed")
+
+    def flush(self) -> None:
+        """Write the rows of the actions whose fit or evidence changed since the last flush into the arrays."""
+        if not self.pending:
+            return
+        ids = sorted(self.pending)
+        self.pending.clear()
+        idx = np.array(ids, dtype=np.int64)
+        fits = [self.fits[a] for a in ids]
+        best = [f[0] if f is not None else None for f in fits]
+        bound = [f[1] if f is not None else None for f in fits]
+        self.form[idx] = [_CODE[c.form] if c is not None else UNKNOWN for c in best]
+        self.succ[idx] = [c is not None and c.successes > 0 for c in best]
+        self.bform[idx] = [_CODE[c.form] if c is not None else UNKNOWN for c in bound]
+        w = self.words
+        self.lits[idx] = _rows([c.on | c.off if c is not None else 0 for c in best], w)
+        self.vals[idx] = _rows([c.on if c is not None else 0 for c in best], w)
+        self.blits[idx] = _rows([c.on | c.off if c is not None else 0 for c in bound], w)
+        self.bvals[idx] = _rows([c.on if c is not None else 0 for c in bound], w)
+        width = max(len(self.pos_lists[a]) for a in ids)
+        if width > self.pos.shape[1]:
+            grown = np.full((self.n, width), -1, dtype=np.int32)
+            grown[:, : self.pos.shape[1]] = self.pos
+            self.pos = grown
+        rows = np.full((len(ids), self.pos.shape[1]), -1, dtype=np.int32)
+        for i, a in enumerate(ids):
+            rows[i, : len(self.pos_lists[a])] = self.pos_lists[a]
+        self.pos[idx] = rows
+        lives = [self.lives[a] for a in ids]
+        self.worked[idx] = [x[0] for x in lives]
+        self.tried[idx] = [x[2] for x in lives]
+        self.fresh_on[idx] = ~_rows([x[1] for x in lives], w)
 
     def _log(self, log: list[int], a: int, reader: str) -> None:
         if len(log) > self.n:  # nobody read it for long: the reader starts afresh instead
@@ -170,15 +201,23 @@ class StateView:
         t = self.table
         need = self.need if need is None else max(1, need)
         if state != self.state or need != self.need or t.overflow["changed"]:
+            t.flush()
             self.state, self.need = state, need
             t.overflow["changed"] = False
             self.s = s = t.state(state)
             t.changed.clear()
             #: per action: its best fit holds (1, 0, -1 unknown); features new to it; its known effect is unmet;
             #: its outcome is open and it is a goal test here (both 1, 0, or -1: its samples decide, :meth:`opened`)
-            self.verdict = _holds(t.form, t.lits, t.vals, s)
-            self.new = np.bitwise_count(s & t.fresh_on).sum(axis=1)
-            self.informative = (t.known_mask & (s ^ t.known_want)).any(axis=1)
+            self.verdict = np.where(t.form == NONE, 1, -1).astype(np.int8)
+            rows = np.flatnonzero(t.form <= ANY)  # an AND or an OR: the others need no words
+            self.verdict[rows] = _holds(t.form[rows], t.lits[rows], t.vals[rows], s)
+            size = state.bit_count()
+            self.new = np.full(t.n, size, dtype=np.int64)
+            rows = np.flatnonzero(t.tried)  # only an action that failed can have fewer new features than on
+            self.new[rows] = np.bitwise_count(s & t.fresh_on[rows]).sum(axis=1)
+            bits = np.zeros(t.n_features + 1, dtype=np.uint8)
+            bits[: t.n_features] = _bits(state, t.n_features)
+            self.informative = (bits[t.effect_f] != t.effect_v).any(axis=1)
             self.open = self._open(np.arange(t.n))
             self.test = self._test(np.arange(t.n))
             for a in t.odd:
@@ -188,6 +227,7 @@ class StateView:
                 for a in set(t.changed):
                     self._redo(a)
             else:
+                t.flush()
                 idx = np.unique(np.array(t.changed, dtype=np.int64))
                 s = self.s
                 self.verdict[idx] = _holds(t.form[idx], t.lits[idx], t.vals[idx], s)
@@ -231,8 +271,8 @@ class StateView:
         fit = t.fits[a]
         best, bound = fit if fit is not None else (None, None)
         v = _holds3(best, state)
-        new = (state & ~t.failed_on[a]).bit_count()
-        worked = bool(t.worked[a])
+        worked, failed_on, _ = t.lives[a]
+        new = (state & ~failed_on).bit_count()
         if best is None or best.form == "unknown" or not best.successes:
             o = 0 if self.monotone and not worked and not new else 1
         elif best.form == "all":
@@ -269,6 +309,18 @@ class StateView:
         if self.test[a] < 0:
             self.test[a] = o
         return o
+
+
+def _rows(xs: list[int], words: int) -> np.ndarray:
+    """Non-negative bitsets as rows of ``words`` little-endian 64-bit words."""
+    raw = b"".join(x.to_bytes(8 * words, "little") for x in xs)
+    return np.frombuffer(raw, dtype="<u8").reshape(len(xs), words)
+
+
+def _bits(state: int, n: int) -> np.ndarray:
+    """``state``'s first ``n`` bits as 0/1 bytes."""
+    raw = np.frombuffer(state.to_bytes(max(1, (n + 7) // 8), "little"), dtype=np.uint8)
+    return np.unpackbits(raw, bitorder="little")[:n]
 
 
 def _holds(form: np.ndarray, lits: np.ndarray, vals: np.ndarray, s: np.ndarray) -> np.ndarray:

@@ -20,7 +20,6 @@ from collections.abc import Iterable, Mapping, Sequence
 
 import numpy as np
 
-from .condition_table import UNKNOWN
 from .preconditions import Preconditions
 from .skills import Effect, holds
 
@@ -137,9 +136,11 @@ def _refit(conditions: Preconditions, layer: np.ndarray, level_of: np.ndarray, l
     if rebuilt or len(due) > len(layer):
         conditions.fresh(layer)
         return
-    evidence = conditions.evidence
-    for a in [a for a in due if level_of[a] == level]:
-        evidence[a].fitted()
+    if due:
+        due_now = np.fromiter(due, dtype=np.int64, count=len(due))
+        evidence = conditions.evidence
+        for a in due_now[level_of[due_now] == level].tolist():
+            evidence[a].fitted()
 
 
 def _moved(table, level_of: np.ndarray, level: int, untried_parents: bool) -> bool:
@@ -163,6 +164,7 @@ def _next_level(conditions: Preconditions, producers: Mapping[Effect, Sequence[i
     if untried_parents and level == 0:
         feats = np.concatenate([_level0_features(conditions, int(a), state) for a in layer])
     else:
+        conditions.table.flush()
         feats = conditions.table.pos[layer].ravel()
         feats = feats[feats >= 0]
     index = _index(conditions, producers)
@@ -174,12 +176,10 @@ def _next_level(conditions: Preconditions, producers: Mapping[Effect, Sequence[i
 def _level0_features(conditions: Preconditions, a: int, state: int) -> np.ndarray:
     """The features a goal producer's condition names (its positive literals), or, when it never worked, its
     candidate parents (ascending)."""
-    table = conditions.table
-    form = table.form[a]
-    if form == UNKNOWN:
+    fit = conditions.table.fits[a]
+    if fit is None or fit[0].form == "unknown":
         return _parent_features(conditions, a, state)
-    row = table.pos[a]
-    return row[row >= 0]
+    return np.array(conditions.table.pos_lists[a], dtype=np.int64)
 
 
 def goal_chain(state: int, goal: Sequence[Effect], producers: Mapping[Effect, Sequence[int]],
