@@ -8,8 +8,8 @@ import sys
 
 from ..core.errors import ConfigError
 from ..core.learner import MepAgent, MepConfig, format_tree, load_library, render, save_library
-from ..core.learner.library_read import interface_from_library
 from ..core.learner.library_files import read_library_json
+from ..core.learner.library_read import interface_from_library
 from ..core.learner.library_views import format_conditions
 from ..core.learner.stopping import parse_budget
 from ..core.port import LocalPort, WorldInterface

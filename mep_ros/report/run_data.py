@@ -212,8 +212,8 @@ def library_graph(
     loads (a robot's run has none). ``{"error": text}`` when it cannot be drawn (no library, no
     ``dot``)."""
     from mep_ros.core.learner import MepAgent
-    from mep_ros.core.learner.library_read import interface_from_library
     from mep_ros.core.learner.library_files import read_library_json
+    from mep_ros.core.learner.library_read import interface_from_library
     from mep_ros.core.port import WorldInterface
     from mep_ros.core.world_file import load_world
 
