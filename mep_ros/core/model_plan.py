@@ -32,7 +32,7 @@ class ActionModel:
     """A learned model: per action its unit effects and its condition ``(form, literals)``.
 
     ``form`` is ``all``, ``any``, ``none`` or ``unknown`` (see
-    :class:`mep_ros.core.learner.preconditions.Condition`); literals are ``(feature, value)``.
+    :class:`mep_ros.core.learner.condition_fit.Condition`); literals are ``(feature, value)``.
     """
 
     effects: tuple[tuple[Literal, ...], ...]

@@ -6,8 +6,9 @@ from __future__ import annotations
 import random
 
 from mep_ros.core.learner import MepAgent, MepConfig
+from mep_ros.core.learner.condition_fit import fit_condition
 from mep_ros.core.learner.exploration import choose_primitive, frontier, informative
-from mep_ros.core.learner.preconditions import Preconditions, fit_condition
+from mep_ros.core.learner.preconditions import Preconditions
 from mep_ros.core.port import LocalPort, WorldInterface
 from mep_ros.core.world_file import load_world
 

@@ -10,7 +10,8 @@ import pytest
 from mep_ros.core.errors import ConfigError
 from mep_ros.core.generator import deep_world_dict
 from mep_ros.core.learner import VARIANTS, MepAgent, MepConfig
-from mep_ros.core.learner.preconditions import Preconditions, fit_condition
+from mep_ros.core.learner.condition_fit import fit_condition
+from mep_ros.core.learner.preconditions import Preconditions
 from mep_ros.core.port import LocalPort
 from mep_ros.core.world_file import load_world, world_from_dict
 

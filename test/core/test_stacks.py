@@ -12,7 +12,7 @@ from mep_ros.cli import main as mep
 from mep_ros.core.errors import ConfigError, MepError, PlanningError, UnknownNameError
 from mep_ros.core.generator import deep_world
 from mep_ros.core.learner import MepAgent, save_library
-from mep_ros.core.learner.preconditions import Condition
+from mep_ros.core.learner.condition_fit import Condition
 from mep_ros.core.methods import get_method
 from mep_ros.core.oracle import shortest_plan
 from mep_ros.core.port import LocalPort
@@ -324,7 +324,7 @@ def test_a_missing_extra_names_it(monkeypatch):
 
 _SOLVER = """
 import sys
-from mep_ros.core.learner.preconditions import Condition
+from mep_ros.core.learner.condition_fit import Condition
 from mep_ros.core.stacks.pddl import PlanningModel
 from mep_ros.core.stacks.method import plan_and_execute
 from mep_ros.core.stacks.planning import solve

@@ -18,7 +18,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-#: form codes of :attr:`ConditionTable.form` (the order of :data:`.preconditions.FORMS`)
+#: form codes of :attr:`ConditionTable.form` (the order of :data:`.condition_fit.FORMS`)
 ALL, ANY, NONE, UNKNOWN = 0, 1, 2, 3
 _CODE = {"all": ALL, "any": ANY, "none": NONE, "unknown": UNKNOWN}
 #: from this many actions the learner keeps a table (below it, loops over the actions cost less than numpy's calls)
@@ -33,7 +33,7 @@ def as_words(x: int, words: int) -> np.ndarray:
 
 
 def _holds3(cond, state: int) -> int:
-    """:meth:`~.preconditions.Condition.holds` as 1, 0 or -1 (unknown; also for no fit yet)."""
+    """:meth:`~.condition_fit.Condition.holds` as 1, 0 or -1 (unknown; also for no fit yet)."""
     h = cond.holds(state) if cond is not None else None
     return -1 if h is None else int(h)
 
@@ -104,7 +104,7 @@ class ConditionTable:
         return as_words(state, self.words)
 
     def set_fit(self, a: int, best, bound) -> None:
-        """Take action ``a``'s new fit (two :class:`~.preconditions.Condition`); the arrays at the next
+        """Take action ``a``'s new fit (two :class:`~.condition_fit.Condition`); the arrays at the next
         :meth:`flush`."""
         form = _CODE[best.form]
         lits = [f for f, v in best.literals if v == 1] if form in (ALL, ANY) else []
@@ -324,7 +324,7 @@ def _bits(state: int, n: int) -> np.ndarray:
 
 
 def _holds(form: np.ndarray, lits: np.ndarray, vals: np.ndarray, s: np.ndarray) -> np.ndarray:
-    """:meth:`~.preconditions.Condition.holds` over rows (1 yes, 0 no, -1 unknown)."""
+    """:meth:`~.condition_fit.Condition.holds` over rows (1 yes, 0 no, -1 unknown)."""
     false = lits & (s ^ vals)  # the literals false at s
     out = np.where(form == ANY, (false != lits).any(axis=1), ~false.any(axis=1)).astype(np.int8)
     out[form == NONE] = 1

@@ -16,10 +16,11 @@ from ..errors import ConfigError, LibraryError
 from ..naming import skill_name
 from ..port import WorldInterface
 from . import library_check as chk
+from .condition_fit import FORMS
 from .config import MepConfig
 from .library import FORMAT, VERSION, Library, world_signature
 from .models import model_from_dict
-from .preconditions import FORMS, Preconditions
+from .preconditions import Preconditions
 from .skills import Arm, ArmStats, Effect, Skill, skill_element
 
 _TOP = (

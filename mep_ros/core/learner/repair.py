@@ -16,7 +16,8 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from .preconditions import Condition, Literal, Preconditions
+from .condition_fit import Condition, Literal
+from .preconditions import Preconditions
 from .skills import Arm, Effect, holds, skill_element
 
 #: Estimated steps charged for a literal whose producing action's condition is not known yet.

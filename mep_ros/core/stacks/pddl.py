@@ -3,7 +3,7 @@ precondition and known effects.
 
 A :class:`PlanningModel` is what a planner may use of a learner: the world's names, each
 action's known effects (``feature := 0/1``) and its learned condition (a
-:class:`~mep_ros.core.learner.preconditions.Condition`: AND or OR of literals, negative
+:class:`~mep_ros.core.learner.condition_fit.Condition`: AND or OR of literals, negative
 literals, none, or unknown). :func:`domain_text` writes it as a STRIPS domain with
 ``:negative-preconditions`` and ``:disjunctive-preconditions`` where needed (or, with
 ``durative=True``, as unit-duration durative actions with ``at start`` conditions and
@@ -26,7 +26,8 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 from ..errors import ConfigError, UnknownNameError
-from ..learner.preconditions import Condition, Preconditions
+from ..learner.condition_fit import Condition
+from ..learner.preconditions import Preconditions
 from ..port import WorldInterface
 
 #: Words a PDDL name may not be (PDDL 2.1 keywords and the durative time specifiers).
