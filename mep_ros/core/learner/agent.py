@@ -1,15 +1,13 @@
-"""The MEP agent: the public facade over skills, arms and learned preconditions, and hierarchical
-skill execution.
+"""The MEP agent: the public facade over skills, arms, learned preconditions and execution.
 
 :class:`MepAgent` executes skills hierarchically against a :class:`~mep_ros.core.port.WorldPort`
 (in process or behind ROS services). The mechanisms live in their own modules and take what they
 use by name, never the agent: remembered states in :mod:`.memory`, trace mining and arm
-bookkeeping in :mod:`.arms` (:class:`~.arms.ArmBook`), the arm decision in :mod:`.selection`
-(:class:`~.selection.Selector`, one decision for execute and propose), learned preconditions in
-:mod:`.preconditions`, precondition repair in :mod:`.repair`, the training loop in :mod:`.training`,
-goal pursuit in :mod:`.evaluation` and the library format in :mod:`.library`. The agent builds
-them over one shared state (its skills, generator, memory and conditions) and wires them together.
-See ``docs/learner.md``.
+bookkeeping in :mod:`.arms`, the arm decision in :mod:`.selection` (one decision for execute and
+propose), execution in :mod:`.execution`, learned preconditions in :mod:`.preconditions`, repair
+in :mod:`.repair`, the training loop in :mod:`.training`, goal pursuit in :mod:`.evaluation`, the
+library format in :mod:`.library`. The agent builds them over one shared state (its skills,
+generator, memory and conditions) and wires them together. See ``docs/learner.md``.
 """
 
 from __future__ import annotations
@@ -27,11 +25,13 @@ from ..port import WorldInterface, WorldPort
 from . import evaluation as _evaluation
 from . import library as _library
 from . import library_read as _library_read
+from . import summary as _summary
 from . import training as _training
 from .arms import ArmBook
 from .callbacks import Callbacks
 from .config import MepConfig
-from .context import Cancel, Ctx, LearnerParts, StepCallback
+from .context import Cancel, LearnerParts, StepCallback
+from .execution import SkillRunner
 from .memory import StateMemory
 from .preconditions import Preconditions
 from .repair import Repairer
@@ -68,9 +68,8 @@ class MepAgent:
                 f"MepAgent: config must be a MepConfig, got {type(self.config).__name__}"
             )
         self.seed = int(seed)
-        self._rng = random.Random(
-            self.seed
-        )  # one generator, shared by every mechanism: reseeded in place
+        # one generator, shared by every mechanism: reseeded in place
+        self._rng = random.Random(self.seed)
         self.n_features = interface.n_features
         self.n_actions = interface.n_actions
         self.skills: dict[Effect, Skill] = {}
@@ -82,7 +81,6 @@ class MepAgent:
         self.memory = StateMemory(interface.effects, self.n_features, self.config.state_memory)
         self._listeners: list[Listener] = []
         self._obs_trace: list[Step] = []  # windows over transitions reported through observe()
-        self.total_steps = 0
         producers: dict[Effect, list[int]] = {}
         for a, effs in enumerate(interface.effects):
             for eff in effs:
@@ -126,6 +124,19 @@ class MepAgent:
             interface.effects,
             self.emit,
         )
+        #: hierarchical execution, every primitive step learned from
+        self.runner = SkillRunner(
+            self.config,
+            interface,
+            self.memory,
+            self.preconditions,
+            self.selector,
+            self.arms,
+            self.skills,
+            (self.element_name, self.arm_names),
+            self.emit,
+            self._listeners,
+        )
         #: what training and goal pursuit use, by name
         self.parts = LearnerParts(
             self.config,
@@ -137,8 +148,8 @@ class MepAgent:
             producers,
             self.memory.known,
             self.arms,
-            self.act,
-            self.run_skill,
+            self.runner.act,
+            self.runner.run_skill,
             self.action_model,
         )
 
@@ -203,100 +214,7 @@ class MepAgent:
         self.seed = int(seed)
         self._rng.seed(self.seed)
 
-    # ------------------------------------------------------------------ states and effects
-    def _saw(self, a: int, before: int, after: int) -> None:
-        """Book-keeping of every primitive transition: recent states, noise, preconditions."""
-        self.memory.saw(a, before, after)
-        if self.config.conditions:
-            self.preconditions.observe(a, before, after)
-
     # ------------------------------------------------------------------ execution
-    def act(self, ctx: Ctx, a: int, own: Effect | None = None) -> None:
-        """Take primitive ``a`` through the context's port and learn from the transition."""
-        before = ctx.state
-        ctx.state = ctx.port.act(a)
-        ctx.steps += 1
-        self.total_steps += 1
-        self._saw(a, before, ctx.state)
-        if self.config.learn_primitives:
-            self.arms.learn_primitive(a, before, ctx.state, own)
-        if ctx.on_step is not None:
-            ctx.on_step(
-                ctx.steps, a, ctx.top_arm, ctx.top_element or self.interface.actions[a], ctx.state
-            )
-
-    def run_skill(
-        self, eff: Effect, ctx: Ctx, depth: int, stack: list[Effect]
-    ) -> tuple[bool, Arm | None]:
-        """Execute the skill of ``eff`` from ``ctx.state``; returns (success, arm run)."""
-        s0 = ctx.state
-        if holds(s0, eff):
-            return True, None
-        sk = self.skills.get(eff)
-        if sk is None:
-            return False, None
-        cfg = self.config
-        choice = self.selector.select(
-            sk, s0, ctx.greedy, stack, prefer=ctx.prefer if depth == 0 else None
-        )
-        arm = choice.arm
-        if arm is None:
-            return False, None
-        if choice.new and self.arms.add_arm(sk, arm, s0, None, initial=False):
-            if choice.parent is not None:
-                self.emit("arm_refined", sk, arm, parent=self.arm_names(choice.parent))
-            else:
-                self.emit("arm_refined", sk, arm, parent=self.arm_names(arm[-1:]), reason="repair")
-        if choice.built is not None and arm in sk.arms:
-            sk.arms[arm].built = choice.built
-        if self._listeners:
-            self.emit("arm_selected", sk, arm, reason=choice.reason, state=s0)
-        if depth == 0:
-            ctx.top_arm = tuple(self.arm_names(arm))
-        n0 = ctx.steps
-        repaired = choice.reason == "repair"
-        stack.append(eff)
-        trace: list[Step] = []
-        exclude = (eff, arm)
-        for el in arm:
-            if ctx.stopped():
-                break
-            before = ctx.state
-            inner = None
-            if depth == 0:
-                ctx.top_element = self.element_name(el)
-            if el >= 0:
-                self.act(ctx, el, eff if len(arm) == 1 else None)
-            else:
-                sub = element_effect(el)
-                if sub in stack or depth + 1 >= cfg.max_depth or sub not in self.skills:
-                    if repaired:
-                        break  # a prerequisite cannot be reached: the action would fail
-                    continue  # guard: a skipped element counts as failed and leaves no trace
-                ok, inner = self.run_skill(sub, ctx, depth + 1, stack)
-                if repaired and not ok:
-                    if ctx.state != before or not cfg.skip_noops:
-                        self.arms.extend(trace, Step(el, before, ctx.state, inner), exclude, False)
-                    break  # a prerequisite failed: running the action now would waste a step
-            if ctx.state != before or not cfg.skip_noops:
-                self.arms.extend(trace, Step(el, before, ctx.state, inner), exclude, False)
-            if cfg.early_stop and holds(ctx.state, eff):
-                break
-        stack.pop()
-        success = holds(ctx.state, eff)
-        self.arms.update(sk, arm, s0, success, ctx.steps - n0)
-        if self._listeners:
-            self.emit(
-                "skill_executed",
-                sk,
-                arm,
-                success=success,
-                depth=depth,
-                start_state=s0,
-                end_state=ctx.state,
-            )
-        return success, arm
-
     def execute(
         self,
         skill: str,
@@ -317,27 +235,9 @@ class MepAgent:
         primitive a goal plan chose (:mod:`mep_ros.core.model_plan`), run when its learned condition
         holds. Raises :class:`UnknownNameError` for an unknown skill.
         """
-        eff = self.effect_of(skill)
-        if isinstance(budget, bool) or not isinstance(budget, int) or budget < 0:
-            raise ConfigError(f"execute: budget must be a non-negative integer, got {budget!r}")
-        s0 = port.observe()
-        ctx = Ctx(port, s0, budget, cancel, greedy, on_step)
-        ctx.prefer = prefer
-        if holds(s0, eff):
-            return ExecutionResult(skill, True, 0, s0, s0, [], "effect already holds")
-        ok, arm = self.run_skill(eff, ctx, 0, [])
-        names = self.arm_names(arm) if arm else []
-        if ctx.cancelled:
-            return ExecutionResult(skill, False, ctx.steps, s0, ctx.state, names, "cancelled", True)
-        if arm is None:
-            msg = "no arm to run"
-        elif ok:
-            msg = "effect reached"
-        elif ctx.steps >= budget:
-            msg = "step budget spent"
-        else:
-            msg = "effect not reached"
-        return ExecutionResult(skill, ok, ctx.steps, s0, ctx.state, names, msg)
+        return self.runner.execute(
+            self.effect_of(skill), skill, port, budget, cancel, greedy, on_step, prefer
+        )
 
     def propose(self, skill: str, state: int, greedy: bool = False) -> Proposal:
         """The arm ``execute(skill, ..., greedy=greedy)`` would run first at ``state``, why, and
@@ -381,7 +281,7 @@ class MepAgent:
         tr = self._obs_trace
         if tr and tr[-1].after != s:
             tr.clear()
-        self._saw(a, int(s), int(s2))
+        self.runner.saw(a, int(s), int(s2))
         self.arms.extend(tr, Step(a, int(s), int(s2), None), None, True)
 
     def probabilities(self, sk: Skill, state: int) -> tuple[list[ArmStats], np.ndarray]:
@@ -446,59 +346,23 @@ class MepAgent:
     def conditions(self) -> list[dict[str, Any]]:
         """Per primitive action: its learned condition (form, literals as [feature, value]) and its
         support."""
-        feats = self.interface.features
-        out = []
-        for a, name in enumerate(self.interface.actions):
-            c = self.preconditions.condition(a)
-            out.append(
-                {
-                    "action": name,
-                    "form": c.form,
-                    "literals": [[feats[f], v] for f, v in c.literals],
-                    "successes": c.successes,
-                    "failures": c.failures,
-                    "errors": c.errors,
-                }
-            )
-        return out
+        return _summary.conditions_summary(self.interface, self.preconditions)
 
     def snapshot(self) -> dict[str, Any]:
         """A JSON-able summary: skills, their arms with n_s/n_t/length, learned conditions,
         totals."""
-        skills = []
-        for sk in self.skills.values():
-            skills.append(
-                {
-                    "skill": sk.name,
-                    "feature": self.interface.features[sk.effect[0]],
-                    "value": sk.effect[1],
-                    "attempts": sk.attempts,
-                    "successes": sk.successes,
-                    "retired": len(sk.retired),
-                    "arms": [
-                        {
-                            "arm": self.arm_names(st.arm),
-                            "n_s": st.n_s,
-                            "n_t": st.n_t,
-                            "length": len(st.arm),
-                            "initial": st.initial,
-                            "model": type(st.model).__name__ if st.model is not None else "counts",
-                        }
-                        for st in sk.arms.values()
-                    ],
-                }
-            )
-        return {
-            "world": self.interface.name,
-            "skills": skills,
-            "conditions": self.conditions(),
-            "totals": {
-                "skills": len(self.skills),
-                "arms": sum(len(s.arms) for s in self.skills.values()),
-                "retired": sum(len(s.retired) for s in self.skills.values()),
-                "steps": self.total_steps,
-            },
-        }
+        return _summary.snapshot(
+            self.interface, self.skills, self.arm_names, self.conditions(), self.total_steps
+        )
+
+    @property
+    def total_steps(self) -> int:
+        """Primitive steps the agent took in all (a loaded library's count included)."""
+        return self.runner.steps
+
+    @total_steps.setter
+    def total_steps(self, n: int) -> None:
+        self.runner.steps = n
 
     def to_dict(self) -> dict[str, Any]:
         """The whole learned library as JSON-able data (see :mod:`mep_ros.core.learner.library`)."""
