@@ -23,8 +23,8 @@ from typing import Mapping, Sequence, Union
 
 from .errors import ConditionSyntaxError, WorldFileError, clip
 
-#: deepest nesting of parentheses or all/any mappings a condition may have (deeper: a one-line error,
-#: never a RecursionError)
+#: deepest nesting of parentheses or all/any mappings a condition may have (deeper: a one-line
+#: error, never a RecursionError)
 MAX_DEPTH = 64
 #: longest quote of a condition's text in an error
 QUOTE = 120
@@ -108,7 +108,8 @@ def _tokenize(text: str, where: str) -> list[str]:
         m = _TOKEN.match(text, pos)
         if not m or m.end() == pos:
             raise ConditionSyntaxError(
-                f"{where}: unexpected character {text[pos:].strip()[:1]!r} at position {pos} in {clip(text, QUOTE)}"
+                f"{where}: unexpected character {text[pos:].strip()[:1]!r} at position {pos} "
+                f"in {clip(text, QUOTE)}"
             )
         tokens.append(m.group(1) or m.group(2) or m.group(3))
         pos = m.end()
@@ -175,7 +176,9 @@ class _Parser:
             raise self.fail(f"expected a feature name, got {clip(tok)}")
         op = self.take()
         if op not in OPERATORS:
-            raise self.fail(f"expected one of {', '.join(OPERATORS)} after {clip(tok)}, got {clip(op)}")
+            raise self.fail(
+                f"expected one of {', '.join(OPERATORS)} after {clip(tok)}, got {clip(op)}"
+            )
         val = self.take()
         if not re.fullmatch(r"-?\d+", val):
             raise self.fail(f"expected an integer after '{tok} {op}', got {clip(val)}")
@@ -195,10 +198,13 @@ def parse_condition(node: object, where: str = "condition", depth: int = 0) -> C
     """Parse a condition from its YAML form: None, a string, a list (all-of) or {all|any: [...]}.
 
     Raises:
-        ConditionSyntaxError: naming ``where`` and what is wrong (nested more than :data:`MAX_DEPTH` deep, too).
+        ConditionSyntaxError: naming ``where`` and what is wrong (nested more than :data:`MAX_DEPTH`
+        deep, too).
     """
     if depth > MAX_DEPTH:
-        raise ConditionSyntaxError(f"{clip(where, QUOTE)}: lists or all/any mappings nested more than {MAX_DEPTH} deep")
+        raise ConditionSyntaxError(
+            f"{clip(where, QUOTE)}: lists or all/any mappings nested more than {MAX_DEPTH} deep"
+        )
     if node is None:
         return TRUE
     if isinstance(node, str):
@@ -209,7 +215,9 @@ def parse_condition(node: object, where: str = "condition", depth: int = 0) -> C
             f"got {type(node).__name__} {clip(node)}"
         )
     if isinstance(node, (list, tuple)):
-        return AllOf(tuple(parse_condition(c, f"{where}[{i}]", depth + 1) for i, c in enumerate(node)))
+        return AllOf(
+            tuple(parse_condition(c, f"{where}[{i}]", depth + 1) for i, c in enumerate(node))
+        )
     keys = set(node)
     if len(keys) != 1 or not keys <= {"all", "any"}:
         raise ConditionSyntaxError(
@@ -220,7 +228,9 @@ def parse_condition(node: object, where: str = "condition", depth: int = 0) -> C
     items = node[key]
     if not isinstance(items, (list, tuple)):
         raise ConditionSyntaxError(f"{where}.{key}: expected a list, got {type(items).__name__}")
-    children = tuple(parse_condition(c, f"{where}.{key}[{i}]", depth + 1) for i, c in enumerate(items))
+    children = tuple(
+        parse_condition(c, f"{where}.{key}[{i}]", depth + 1) for i, c in enumerate(items)
+    )
     return AllOf(children) if key == "all" else AnyOf(children)
 
 
@@ -300,7 +310,9 @@ def compile_dnf(c: Condition, index: Mapping[str, int], where: str = "condition"
 def _simplify(terms: Sequence[tuple[int, int]], where: str) -> Dnf:
     uniq = list(dict.fromkeys(terms))
     if len(uniq) > MAX_DNF_TERMS:
-        raise WorldFileError(f"{where}: condition too complex (more than {MAX_DNF_TERMS} DNF terms)")
+        raise WorldFileError(
+            f"{where}: condition too complex (more than {MAX_DNF_TERMS} DNF terms)"
+        )
     # drop terms subsumed by a more general one: (m1,w1) subsumes (m2,w2) if m1 ⊆ m2 and w2&m1 == w1
     if len(uniq) <= 64:
         keep = []

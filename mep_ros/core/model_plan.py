@@ -1,4 +1,5 @@
-"""Planning over a learned action model: the shortest action sequence to a goal under the learned conditions.
+"""Planning over a learned action model: the shortest action sequence to a goal under the learned
+conditions.
 
 The model is what a learner knows: every primitive action's known effects and its learned
 condition (``all`` / ``any`` of literals, ``none``, or ``unknown``: never seen to work, so never
@@ -22,8 +23,9 @@ from functools import lru_cache
 Literal = tuple[int, int]
 #: most states a plan may expand before it gives up (``None``: the caller falls back)
 MAX_EXPANSIONS = 20_000
-#: successes before an action's learned condition is planned over (``MepConfig.plan_support``'s default and
-#: the goal executor's): conditions fitted on one or two successes are often stand-ins (docs/pddl.md)
+#: successes before an action's learned condition is planned over (``MepConfig.plan_support``'s
+#: default and the goal executor's): conditions fitted on one or two successes are often stand-ins
+#: (docs/pddl.md)
 PLAN_SUPPORT = 3
 
 
@@ -39,22 +41,36 @@ class ActionModel:
     conditions: tuple[tuple[str, tuple[Literal, ...]], ...]
 
     @classmethod
-    def of(cls, effects: Sequence[Iterable[Literal]], conditions: Sequence[tuple[str, Iterable[Literal]]]) -> ActionModel:
+    def of(
+        cls,
+        effects: Sequence[Iterable[Literal]],
+        conditions: Sequence[tuple[str, Iterable[Literal]]],
+    ) -> ActionModel:
         if len(effects) != len(conditions):
-            raise ValueError(f"ActionModel: {len(effects)} effects but {len(conditions)} conditions")
-        return cls(tuple(tuple((int(f), int(v)) for f, v in e) for e in effects),
-                   tuple((str(form), tuple((int(f), int(v)) for f, v in lits)) for form, lits in conditions))
+            raise ValueError(
+                f"ActionModel: {len(effects)} effects but {len(conditions)} conditions"
+            )
+        return cls(
+            tuple(tuple((int(f), int(v)) for f, v in e) for e in effects),
+            tuple(
+                (str(form), tuple((int(f), int(v)) for f, v in lits)) for form, lits in conditions
+            ),
+        )
 
 
-def planned_condition(form: str, literals: Iterable[Literal], successes: int,
-                      support: int = PLAN_SUPPORT) -> tuple[str, tuple[Literal, ...]]:
-    """The condition a plan may rely on: an action seen to work fewer than ``support`` times (never: its
-    condition only presumed, e.g. from what it consumes) is ``unknown`` to the plan."""
+def planned_condition(
+    form: str, literals: Iterable[Literal], successes: int, support: int = PLAN_SUPPORT
+) -> tuple[str, tuple[Literal, ...]]:
+    """The condition a plan may rely on: an action seen to work fewer than ``support`` times (never:
+    its condition only presumed, e.g. from what it consumes) is ``unknown`` to the plan."""
     return ("unknown", ()) if successes < max(1, support) else (form, tuple(literals))
 
 
-def _compiled(model: ActionModel, acts: Sequence[int]) -> list[tuple[int, list[tuple[int, int]], int, int]]:
-    """(action, DNF terms (mask, want), set mask, clear mask) of the plannable actions among ``acts``."""
+def _compiled(
+    model: ActionModel, acts: Sequence[int]
+) -> list[tuple[int, list[tuple[int, int]], int, int]]:
+    """(action, DNF terms (mask, want), set mask, clear mask) of the plannable actions among
+    ``acts``."""
     out = []
     for a in acts:
         form, lits = model.conditions[a]
@@ -73,7 +89,8 @@ def _compiled(model: ActionModel, acts: Sequence[int]) -> list[tuple[int, list[t
 
 
 def relevant(model: ActionModel, goal_features: Iterable[int]) -> list[int]:
-    """Actions that can change a feature that matters for the goal (backward closure over learned conditions)."""
+    """Actions that can change a feature that matters for the goal (backward closure over learned
+    conditions)."""
     need = set(goal_features)
     chosen: set[int] = set()
     grew = True
@@ -87,10 +104,16 @@ def relevant(model: ActionModel, goal_features: Iterable[int]) -> list[int]:
     return sorted(chosen)
 
 
-def plan(model: ActionModel, state: int, goal: Sequence[Literal], *, avoid: Iterable[tuple[int, int]] = (),
-         max_expansions: int = MAX_EXPANSIONS) -> list[int] | None:
-    """The shortest action sequence from ``state`` to ``goal`` under ``model``; ``[]`` when the goal holds,
-    ``None`` when the model reaches it nowhere within ``max_expansions`` states."""
+def plan(
+    model: ActionModel,
+    state: int,
+    goal: Sequence[Literal],
+    *,
+    avoid: Iterable[tuple[int, int]] = (),
+    max_expansions: int = MAX_EXPANSIONS,
+) -> list[int] | None:
+    """The shortest action sequence from ``state`` to ``goal`` under ``model``; ``[]`` when the goal
+    holds, ``None`` when the model reaches it nowhere within ``max_expansions`` states."""
     mask = sum(1 << f for f, _ in goal)
     want = sum(v << f for f, v in goal)
     if state & mask == want:
@@ -127,20 +150,33 @@ def plan(model: ActionModel, state: int, goal: Sequence[Literal], *, avoid: Iter
     return None
 
 
-def next_step(model: ActionModel, state: int, goal: Sequence[Literal], *, avoid: Iterable[tuple[int, int]] = (),
-              max_expansions: int = MAX_EXPANSIONS) -> tuple[Literal, int] | None:
-    """The goal literal to pursue next and the action planned for it: the first planned action's first effect
-    that does not hold at ``state``; ``None`` when there is no plan (the caller falls back to its own order).
-    Remembered per (model, state, goal, avoided here): a loop that asks again without anything changed
-    (an idle call, a model without a plan) pays for one search."""
+def next_step(
+    model: ActionModel,
+    state: int,
+    goal: Sequence[Literal],
+    *,
+    avoid: Iterable[tuple[int, int]] = (),
+    max_expansions: int = MAX_EXPANSIONS,
+) -> tuple[Literal, int] | None:
+    """The goal literal to pursue next and the action planned for it: the first planned action's
+    first effect that does not hold at ``state``; ``None`` when there is no plan (the caller falls
+    back to its own order). Remembered per (model, state, goal, avoided here): a loop that asks
+    again without anything changed (an idle call, a model without a plan) pays for one search."""
     banned = tuple(sorted({a for a, s in avoid if s == state}))
     return _next_step(model, state, tuple(goal), banned, max_expansions)
 
 
 @lru_cache(maxsize=256)
-def _next_step(model: ActionModel, state: int, goal: tuple[Literal, ...], banned: tuple[int, ...],
-               max_expansions: int) -> tuple[Literal, int] | None:
-    steps = plan(model, state, goal, avoid=[(a, state) for a in banned], max_expansions=max_expansions)
+def _next_step(
+    model: ActionModel,
+    state: int,
+    goal: tuple[Literal, ...],
+    banned: tuple[int, ...],
+    max_expansions: int,
+) -> tuple[Literal, int] | None:
+    steps = plan(
+        model, state, goal, avoid=[(a, state) for a in banned], max_expansions=max_expansions
+    )
     if not steps:
         return None
     a = steps[0]

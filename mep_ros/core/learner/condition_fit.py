@@ -1,4 +1,5 @@
-"""Condition fitting: the smallest conjunction or disjunction of literals that explains an action's outcomes.
+"""Condition fitting: the smallest conjunction or disjunction of literals that explains an action's
+outcomes.
 
 From the distinct start states of an action (with their success and failure counts)
 :func:`fit_condition` fits, by greedy set cover,
@@ -43,10 +44,12 @@ class Condition:
     successes: int = 0
     failures: int = 0
     errors: int = 0
-    #: per literal (for the far edge of an OR's version space): its share of the credit for the successes,
-    #: each success split evenly among the never-refuted literals that held there (1.0 = the most credited)
+    #: per literal (for the far edge of an OR's version space): its share of the credit for the
+    #: successes, each success split evenly among the never-refuted literals that held there (1.0 =
+    #: the most credited)
     credit: tuple[float, ...] = ()
-    #: the features of the literals that must be on, and of those that must be off, as bit masks (for holds)
+    #: the features of the literals that must be on, and of those that must be off, as bit masks
+    #: (for holds)
     on: int = field(default=0, init=False, repr=False, compare=False)
     off: int = field(default=0, init=False, repr=False, compare=False)
 
@@ -81,13 +84,22 @@ class Condition:
 def _rows(states: Sequence[int], n_features: int) -> np.ndarray:
     nbytes = max(1, (n_features + 7) // 8)
     buf = b"".join(int(s).to_bytes(nbytes, "little") for s in states)
-    bits = np.unpackbits(np.frombuffer(buf, dtype=np.uint8).reshape(len(states), nbytes), axis=1, bitorder="little")
+    bits = np.unpackbits(
+        np.frombuffer(buf, dtype=np.uint8).reshape(len(states), nbytes), axis=1, bitorder="little"
+    )
     return bits[:, :n_features].astype(np.float64)
 
 
-def _greedy(cover: np.ndarray, weights: np.ndarray, cand: np.ndarray, penalty: np.ndarray, max_literals: int,
-            bonus: np.ndarray) -> list[int]:
-    """Greedy set cover: columns of ``cover`` (which rows a literal covers) until no gain is left."""
+def _greedy(
+    cover: np.ndarray,
+    weights: np.ndarray,
+    cand: np.ndarray,
+    penalty: np.ndarray,
+    max_literals: int,
+    bonus: np.ndarray,
+) -> list[int]:
+    """Greedy set cover: columns of ``cover`` (which rows a literal covers) until no gain is
+    left."""
     uncovered = weights.copy()
     chosen: list[int] = []
     while len(chosen) < max_literals and uncovered.sum() > 0:
@@ -101,11 +113,15 @@ def _greedy(cover: np.ndarray, weights: np.ndarray, cand: np.ndarray, penalty: n
     return chosen
 
 
-def _prune(chosen: list[int], lit: np.ndarray, ws: np.ndarray, wf: np.ndarray, conj: bool) -> list[int]:
-    """Backward elimination after the greedy cover: drop a literal while that lowers errors + LITERAL_COST per literal.
+def _prune(
+    chosen: list[int], lit: np.ndarray, ws: np.ndarray, wf: np.ndarray, conj: bool
+) -> list[int]:
+    """Backward elimination after the greedy cover: drop a literal while that lowers errors +
+    LITERAL_COST per literal.
 
-    Greedy set cover can pick a literal that is merely correlated with the true parents early (it excluded
-    the most failures), and then the true parent too; the first one is redundant afterwards.
+    Greedy set cover can pick a literal that is merely correlated with the true parents early (it
+    excluded the most failures), and then the true parent too; the first one is redundant
+    afterwards.
     """
 
     def score(cols: list[int]) -> float:
@@ -118,7 +134,7 @@ def _prune(chosen: list[int], lit: np.ndarray, ws: np.ndarray, wf: np.ndarray, c
     chosen = list(chosen)
     best = score(chosen)
     while len(chosen) > (1 if conj else 2):
-        trials = [(score(chosen[:i] + chosen[i + 1:]), i) for i in range(len(chosen))]
+        trials = [(score(chosen[:i] + chosen[i + 1 :]), i) for i in range(len(chosen))]
         sc, i = min(trials)
         if sc >= best - 1e-9:
             break
@@ -127,9 +143,16 @@ def _prune(chosen: list[int], lit: np.ndarray, ws: np.ndarray, wf: np.ndarray, c
     return chosen
 
 
-def fit_condition(states: Sequence[int], succ: Sequence[float], fail: Sequence[float], n_features: int,
-                  noise: float = 0.2, max_literals: int = 8, prune: bool = True,
-                  prefer: int = 0) -> tuple[Condition, Condition]:
+def fit_condition(
+    states: Sequence[int],
+    succ: Sequence[float],
+    fail: Sequence[float],
+    n_features: int,
+    noise: float = 0.2,
+    max_literals: int = 8,
+    prune: bool = True,
+    prefer: int = 0,
+) -> tuple[Condition, Condition]:
     """The best condition for the samples, and the far edge of its version space (see below).
 
     Args:
@@ -140,7 +163,8 @@ def fit_condition(states: Sequence[int], succ: Sequence[float], fail: Sequence[f
         noise: share of contrary samples a candidate literal may have.
         max_literals: most literals of a fitted condition.
         prune: drop redundant literals of the greedy cover (:func:`_prune`).
-        prefer: bit mask of features whose positive literal wins a tie over another positive literal.
+        prefer: bit mask of features whose positive literal wins a tie over another positive
+        literal.
     """
     ws = np.asarray(succ, dtype=float)
     wf = np.asarray(fail, dtype=float)
@@ -149,7 +173,9 @@ def fit_condition(states: Sequence[int], succ: Sequence[float], fail: Sequence[f
         c = Condition("unknown", (), int(ns), int(nf), 0)
         return c, c
     x = _rows(states, n_features)
-    lit = np.concatenate([x, 1.0 - x], axis=1)  # column f: feature f == 1; column F + f: feature f == 0
+    lit = np.concatenate(
+        [x, 1.0 - x], axis=1
+    )  # column f: feature f == 1; column F + f: feature f == 0
     names = [(f, 1) for f in range(n_features)] + [(f, 0) for f in range(n_features)]
     # ties: positive literals first, among them the preferred features'
     bonus = np.concatenate([1e-6 + 1e-6 * _rows([prefer], n_features)[0], np.zeros(n_features)])
@@ -167,8 +193,9 @@ def fit_condition(states: Sequence[int], succ: Sequence[float], fail: Sequence[f
         fits.append(Condition("all", tuple(names[i] for i in chosen), int(ns), int(nf), round(err)))
     # OR: candidates hold in (nearly) no failure; each chosen literal covers successes
     cand = sat_f <= noise * nf + 1e-9
-    # each success is split among the candidates that held there, so a literal seen in sparse successes
-    # (where little else could explain them) outranks one that is merely on in most rich states
+    # each success is split among the candidates that held there, so a literal seen in sparse
+    # successes (where little else could explain them) outranks one that is merely on in most rich
+    # states
     w_or = ws / np.maximum(lit[:, cand].sum(axis=1), 1.0)
     chosen = _greedy(lit, w_or, cand, sat_f * (w_or.sum() / max(ns, 1e-12)), max_literals, bonus)
     if len(chosen) >= 3 and prune:
@@ -180,16 +207,24 @@ def fit_condition(states: Sequence[int], succ: Sequence[float], fail: Sequence[f
     order = {"none": 0, "all": 1, "any": 2}
     fits.sort(key=lambda c: (c.score, len(c.literals), order[c.form]))
     best = fits[0]
-    # the far edge of the version space of the best's form: for an OR, every literal that never holds in a
-    # failure and holds in some success (any of them might be a parent); for an AND, every literal that holds
-    # in (nearly) all successes. Where this edge and the best fit disagree, a sample separates them.
+    # the far edge of the version space of the best's form: for an OR, every literal that never
+    # holds in a failure and holds in some success (any of them might be a parent); for an AND,
+    # every literal that holds in (nearly) all successes. Where this edge and the best fit disagree,
+    # a sample separates them.
     if best.form == "any":
         edge = np.flatnonzero((sat_f <= noise * nf + 1e-9) & (sat_s > 0))
         held = lit[:, edge]
         share = ws / np.maximum(held.sum(axis=1), 1.0)
         credit = share @ held
         credit = credit / max(float(credit.max()), 1e-12)
-        bound = Condition("any", tuple(names[i] for i in edge), int(ns), int(nf), 0, tuple(float(c) for c in credit))
+        bound = Condition(
+            "any",
+            tuple(names[i] for i in edge),
+            int(ns),
+            int(nf),
+            0,
+            tuple(float(c) for c in credit),
+        )
     elif best.form == "all":
         edge = np.flatnonzero(sat_s >= (1.0 - noise) * ns - 1e-9)
         bound = Condition("all", tuple(names[i] for i in edge), int(ns), int(nf), 0)

@@ -21,7 +21,8 @@ import numpy as np
 #: form codes of :attr:`ConditionTable.form` (the order of :data:`.condition_fit.FORMS`)
 ALL, ANY, NONE, UNKNOWN = 0, 1, 2, 3
 _CODE = {"all": ALL, "any": ANY, "none": NONE, "unknown": UNKNOWN}
-#: from this many actions the learner keeps a table (below it, loops over the actions cost less than numpy's calls)
+#: from this many actions the learner keeps a table (below it, loops over the actions cost less than
+#: numpy's calls)
 ARRAYS_FROM = 100
 #: at most this many changed actions are redone one by one at a state (more: as arrays)
 ONE_BY_ONE = 8
@@ -50,7 +51,8 @@ class ConditionTable:
         n = self.n = len(effects)
         w = self.words = max(1, (n_features + 63) // 64)
         self.n_features = n_features
-        #: the best fit: form code, successes > 0, its literals' features and their required values (words)
+        #: the best fit: form code, successes > 0, its literals' features and their required values
+        #: (words)
         self.form = np.full(n, UNKNOWN, dtype=np.int8)
         self.succ = np.zeros(n, dtype=bool)
         self.lits = np.zeros((n, w), dtype=np.uint64)
@@ -59,7 +61,8 @@ class ConditionTable:
         self.bform = np.full(n, UNKNOWN, dtype=np.int8)
         self.blits = np.zeros((n, w), dtype=np.uint64)
         self.bvals = np.zeros((n, w), dtype=np.uint64)
-        #: the same fits as conditions (best, edge), ``None`` before the first; and each one's positive literals
+        #: the same fits as conditions (best, edge), ``None`` before the first; and each one's
+        #: positive literals
         self.fits: list[tuple | None] = [None] * n
         self.pos_lists: list[list[int]] = [[] for _ in range(n)]
         #: the live evidence as Python values: (worked, the features on at some failure, tried)
@@ -68,10 +71,12 @@ class ConditionTable:
         self.pending: set[int] = set()
         #: actions whose fit needs a feature both on and off (read one by one: :meth:`StateView.at`)
         self.odd: set[int] = set()
-        #: per action, the features of the best fit's positive literals in their order (an AND or OR only), -1 after
+        #: per action, the features of the best fit's positive literals in their order (an AND or OR
+        #: only), -1 after
         self.pos = np.full((n, 1), -1, dtype=np.int32)
-        #: live evidence: the action worked (a kept sample is a success), the features never on at a failure,
-        #: it was tried (has a kept sample), its fit is due for a refit (written at once, with the due set)
+        #: live evidence: the action worked (a kept sample is a success), the features never on at a
+        #: failure, it was tried (has a kept sample), its fit is due for a refit (written at once,
+        #: with the due set)
         self.worked = np.zeros(n, dtype=bool)
         self.fresh_on = np.full((n, w), ~np.uint64(0), dtype=np.uint64)
         self.tried = np.zeros(n, dtype=bool)
@@ -83,7 +88,8 @@ class ConditionTable:
         for a, e in enumerate(effects):
             self.known_mask[a] = as_words(sum(1 << f for f, _ in e), w)
             self.known_want[a] = as_words(sum(v << f for f, v in e), w)
-        #: the known effects as (feature, value) columns, padded with the feature ``n_features`` at value 0
+        #: the known effects as (feature, value) columns, padded with the feature ``n_features`` at
+        #: value 0
         width = max([len(e) for e in effects] + [1])
         self.effect_f = np.full((n, width), n_features, dtype=np.int64)
         self.effect_v = np.zeros((n, width), dtype=np.uint8)
@@ -92,8 +98,9 @@ class ConditionTable:
                 self.effect_f[a, j], self.effect_v[a, j] = int(f), int(v)
         #: actions whose rows changed since the :class:`StateView` last looked (it empties the list)
         self.changed: list[int] = []
-        #: actions whose positive literals or form changed (``shaped``), or whether they worked, were tried or
-        #: their failures (``lived``), since the goal chain last looked (it empties them)
+        #: actions whose positive literals or form changed (``shaped``), or whether they worked,
+        #: were tried or their failures (``lived``), since the goal chain last looked (it empties
+        #: them)
         self.shaped: list[int] = []
         self.lived: list[int] = []
         #: a list grew past the actions' count unread: its reader must start afresh
@@ -104,16 +111,20 @@ class ConditionTable:
         return as_words(state, self.words)
 
     def set_fit(self, a: int, best, bound) -> None:
-        """Take action ``a``'s new fit (two :class:`~.condition_fit.Condition`); the arrays at the next
-        :meth:`flush`."""
+        """Take action ``a``'s new fit (two :class:`~.condition_fit.Condition`); the arrays at the
+        next :meth:`flush`."""
         form = _CODE[best.form]
         lits = [f for f, v in best.literals if v == 1] if form in (ALL, ANY) else []
         old = self.fits[a]
-        if (form != UNKNOWN if old is None else form != _CODE[old[0].form]) or lits != self.pos_lists[a]:
+        if (
+            form != UNKNOWN if old is None else form != _CODE[old[0].form]
+        ) or lits != self.pos_lists[a]:
             self._log(self.shaped, a, "chain")
         self.pos_lists[a] = lits
         self.fits[a] = (best, bound)
-        if best.on & best.off or bound.on & bound.off:  # a feature both on and off: the words cannot say it
+        if (
+            best.on & best.off or bound.on & bound.off
+        ):  # a feature both on and off: the words cannot say it
             self.odd.add(a)
         else:
             self.odd.discard(a)
@@ -123,7 +134,8 @@ class ConditionTable:
         self._log(self.changed, a, "changed")
 
     def set_live(self, a: int, worked: bool, failed_on: int, tried: bool, due: bool) -> None:
-        """Take action ``a``'s evidence after a sample (or a load); the arrays at the next :meth:`flush`."""
+        """Take action ``a``'s evidence after a sample (or a load); the arrays at the next
+        :meth:`flush`."""
         old = self.lives[a]
         if old != (worked, failed_on, tried):
             self._log(self.lived, a, "chain")
@@ -138,7 +150,8 @@ class ConditionTable:
         self._log(self.changed, a, "changed")
 
     def flush(self) -> None:
-        """Write the rows of the actions whose fit or evidence changed since the last flush into the arrays."""
+        """Write the rows of the actions whose fit or evidence changed since the last flush into the
+        arrays."""
         if not self.pending:
             return
         ids = sorted(self.pending)
@@ -177,16 +190,17 @@ class ConditionTable:
 
 
 class StateView:
-    """What the table says at one state about every action: kept while the state stands, redone only for the
-    actions whose rows changed (:attr:`ConditionTable.changed`) when it is asked again at the same state.
+    """What the table says at one state about every action: kept while the state stands, redone only
+    for the actions whose rows changed (:attr:`ConditionTable.changed`) when it is asked again at
+    the same state.
 
-    Read an action only once its fit is fresh (:meth:`~.preconditions.Preconditions.fresh`): the view says what
-    the table holds, and a due fit changes at its refit.
+    Read an action only once its fit is fresh (:meth:`~.preconditions.Preconditions.fresh`): the
+    view says what the table holds, and a due fit changes at its refit.
 
     Args:
         table: the table.
-        evidence: per action, its :class:`~.preconditions.ActionEvidence` (to read an AND's samples).
-        monotone: failures are read monotonically (features new to an action count).
+        evidence: per action, its :class:`~.preconditions.ActionEvidence` (to read an AND's
+        samples). monotone: failures are read monotonically (features new to an action count).
     """
 
     def __init__(self, table: ConditionTable, evidence: Sequence, monotone: bool) -> None:
@@ -197,7 +211,8 @@ class StateView:
         self.need = 1
 
     def at(self, state: int, need: int | None = None) -> StateView:
-        """The view at ``state`` (``need``: fewest new features for a goal test, default the last one asked)."""
+        """The view at ``state`` (``need``: fewest new features for a goal test, default the last
+        one asked)."""
         t = self.table
         need = self.need if need is None else max(1, need)
         if state != self.state or need != self.need or t.overflow["changed"]:
@@ -206,14 +221,17 @@ class StateView:
             t.overflow["changed"] = False
             self.s = s = t.state(state)
             t.changed.clear()
-            #: per action: its best fit holds (1, 0, -1 unknown); features new to it; its known effect is unmet;
-            #: its outcome is open and it is a goal test here (both 1, 0, or -1: its samples decide, :meth:`opened`)
+            #: per action: its best fit holds (1, 0, -1 unknown); features new to it; its known
+            #: effect is unmet; its outcome is open and it is a goal test here (both 1, 0, or -1:
+            #: its samples decide, :meth:`opened`)
             self.verdict = np.where(t.form == NONE, 1, -1).astype(np.int8)
             rows = np.flatnonzero(t.form <= ANY)  # an AND or an OR: the others need no words
             self.verdict[rows] = _holds(t.form[rows], t.lits[rows], t.vals[rows], s)
             size = state.bit_count()
             self.new = np.full(t.n, size, dtype=np.int64)
-            rows = np.flatnonzero(t.tried)  # only an action that failed can have fewer new features than on
+            rows = np.flatnonzero(
+                t.tried
+            )  # only an action that failed can have fewer new features than on
             self.new[rows] = np.bitwise_count(s & t.fresh_on[rows]).sum(axis=1)
             bits = np.zeros(t.n_features + 1, dtype=np.uint8)
             bits[: t.n_features] = _bits(state, t.n_features)
@@ -240,7 +258,8 @@ class StateView:
         return self
 
     def _open(self, idx: np.ndarray) -> np.ndarray:
-        """:meth:`~.preconditions.ActionEvidence.open_at` of ``idx`` where the arrays settle it, else -1."""
+        """:meth:`~.preconditions.ActionEvidence.open_at` of ``idx`` where the arrays settle it,
+        else -1."""
         t = self.table
         out = np.ones(len(idx), dtype=np.int8)
         form = t.form[idx]
@@ -256,13 +275,20 @@ class StateView:
         return out
 
     def _test(self, idx: np.ndarray) -> np.ndarray:
-        """Whether each of ``idx`` is a goal test here (see :func:`.goal_tests.goal_test`): 1, 0, -1 (as open)."""
+        """Whether each of ``idx`` is a goal test here (see :func:`.goal_tests.goal_test`): 1, 0, -1
+        (as open)."""
         worked = self.table.worked[idx]
         verdict = self.verdict[idx]
-        sure = worked & (verdict == 1)  # worked and holds here: a test while the samples leave it open
+        sure = worked & (
+            verdict == 1
+        )  # worked and holds here: a test while the samples leave it open
         out = np.where(sure, self.open[idx], 0).astype(np.int8)
-        if self.monotone:  # features new to it: never worked and not presumed to fail, or learned to fail
-            out[~sure & (self.new[idx] >= self.need) & np.where(worked, verdict == 0, verdict != 0)] = 1
+        if (
+            self.monotone
+        ):  # features new to it: never worked and not presumed to fail, or learned to fail
+            out[
+                ~sure & (self.new[idx] >= self.need) & np.where(worked, verdict == 0, verdict != 0)
+            ] = 1
         return out
 
     def _redo(self, a: int) -> None:
@@ -286,8 +312,8 @@ class StateView:
         self.verdict[a], self.new[a], self.open[a], self.test[a] = v, new, o, test
 
     def opened(self, idx: np.ndarray) -> np.ndarray:
-        """Whether the outcome of each of ``idx`` (fits fresh) is open here, reading the samples of an AND whose
-        far edge fails here (the answer kept until the action or the state changes)."""
+        """Whether the outcome of each of ``idx`` (fits fresh) is open here, reading the samples of
+        an AND whose far edge fails here (the answer kept until the action or the state changes)."""
         o = self.open[idx]
         hard = np.flatnonzero(o < 0)
         for i, a in zip(hard.tolist(), idx[hard].tolist()):
@@ -303,7 +329,8 @@ class StateView:
         return idx[x == 1]
 
     def _read(self, a: int) -> int:
-        """Action ``a``'s outcome read from its samples (an AND whose far edge fails here), kept in the view."""
+        """Action ``a``'s outcome read from its samples (an AND whose far edge fails here), kept in
+        the view."""
         o = int(self.evidence[a].open_at(self.state))
         self.open[a] = o
         if self.test[a] < 0:
@@ -333,8 +360,9 @@ def _holds(form: np.ndarray, lits: np.ndarray, vals: np.ndarray, s: np.ndarray) 
 
 
 class FailureRows:
-    """One action's distinct sample states as words, each with its failure count: a read of all its failures
-    that agree with a state on some features is then one array operation (:meth:`agreeing`)."""
+    """One action's distinct sample states as words, each with its failure count: a read of all its
+    failures that agree with a state on some features is then one array operation
+    (:meth:`agreeing`)."""
 
     __slots__ = ("fails", "rows", "states", "used", "words")
 

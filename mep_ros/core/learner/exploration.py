@@ -1,4 +1,5 @@
-"""Exploration that spends each training step on what is still unknown: which primitive a random step tries.
+"""Exploration that spends each training step on what is still unknown: which primitive a random
+step tries.
 
 The training loop (:mod:`.training`) asks at every random decision, and this module answers from
 the learner's own evidence (named inputs, never the agent):
@@ -30,7 +31,8 @@ from .skills import Effect
 
 
 def informative(state: int, known: Sequence[tuple[int, int]]) -> list[int]:
-    """The actions with a known effect that does not hold at ``state`` (only their outcome carries information).
+    """The actions with a known effect that does not hold at ``state`` (only their outcome carries
+    information).
 
     Args:
         state: the current bitset state.
@@ -39,9 +41,15 @@ def informative(state: int, known: Sequence[tuple[int, int]]) -> list[int]:
     return [a for a, (mask, want) in enumerate(known) if mask & (state ^ want)]
 
 
-def choose_primitive(rng: random.Random, state: int, known: Sequence[tuple[int, int]],
-                     conditions: Preconditions | None, prefer_working: float = 0.0) -> int | None:
-    """The primitive a random training step tries at ``state`` (see module docstring); ``None``: no preference.
+def choose_primitive(
+    rng: random.Random,
+    state: int,
+    known: Sequence[tuple[int, int]],
+    conditions: Preconditions | None,
+    prefer_working: float = 0.0,
+) -> int | None:
+    """The primitive a random training step tries at ``state`` (see module docstring); ``None``: no
+    preference.
 
     Args:
         rng: the learner's random generator (two draws per call at most).
@@ -72,9 +80,15 @@ def choose_primitive(rng: random.Random, state: int, known: Sequence[tuple[int, 
     return int(pool[rng.randrange(len(pool))])
 
 
-def _choose_loops(rng: random.Random, state: int, known: Sequence[tuple[int, int]],
-                  conditions: Preconditions | None, prefer_working: float) -> int | None:
-    """:func:`choose_primitive` as a loop over the actions (a small world's, or without learned conditions)."""
+def _choose_loops(
+    rng: random.Random,
+    state: int,
+    known: Sequence[tuple[int, int]],
+    conditions: Preconditions | None,
+    prefer_working: float,
+) -> int | None:
+    """:func:`choose_primitive` as a loop over the actions (a small world's, or without learned
+    conditions)."""
     cands = informative(state, known)
     if not cands:
         return None
@@ -96,11 +110,19 @@ def _choose_loops(rng: random.Random, state: int, known: Sequence[tuple[int, int
     return pool[rng.randrange(len(pool))]
 
 
-def frontier(rng: random.Random, state: int, known: Sequence[tuple[int, int]], conditions: Preconditions,
-             producers: Mapping[Effect, Sequence[int]],
-             actions: Sequence[int] | None = None, avoid: Collection[Effect] = (),
-             worked: bool = False, batch: int = 0) -> tuple[int | None, Effect | None]:
-    """A test of an action that never worked yet: ``(action, None)`` to try it now, ``(None, effect)`` to reach first.
+def frontier(
+    rng: random.Random,
+    state: int,
+    known: Sequence[tuple[int, int]],
+    conditions: Preconditions,
+    producers: Mapping[Effect, Sequence[int]],
+    actions: Sequence[int] | None = None,
+    avoid: Collection[Effect] = (),
+    worked: bool = False,
+    batch: int = 0,
+) -> tuple[int | None, Effect | None]:
+    """A test of an action that never worked yet: ``(action, None)`` to try it now, ``(None,
+    effect)`` to reach first.
 
     The frontier is the actions whose known effect does not hold, that failed at least once and
     never worked (their condition is unknown). Read as a conjunction of features that must be on,
@@ -117,30 +139,43 @@ def frontier(rng: random.Random, state: int, known: Sequence[tuple[int, int]], c
         conditions: the learned preconditions (their samples are the failures).
         producers: effect -> the actions whose known effect sets it.
         actions: only these actions count as the frontier (default: every action).
-        avoid: effects never proposed to reach first (the skills being executed: they wait on this one).
-        worked: count actions that worked before as well (their failures are read the same way).
-        batch: before a test, reach features new to the action (off at all its failures) that one known-working
-            step sets, until ``batch`` of them are on: one failure then rules out all of them at once.
+        avoid: effects never proposed to reach first (the skills being executed: they wait on this
+        one). worked: count actions that worked before as well (their failures are read the same
+        way). batch: before a test, reach features new to the action (off at all its failures) that
+        one known-working
+            step sets, until ``batch`` of them are on: one failure then rules out all of them at
+            once.
     """
     if actions is None:
         pool = informative(state, known)
     else:
         pool = [a for a in sorted(set(actions)) if known[a][0] & (state ^ known[a][1])]
     ev = conditions.evidence
-    frontier_actions = [a for a in pool if (worked or not ev[a].worked) and any(k for _, k in ev[a].counts.values())]
+    frontier_actions = [
+        a for a in pool if (worked or not ev[a].worked) and any(k for _, k in ev[a].counts.values())
+    ]
     if not frontier_actions:
         return None, None
     # first pass, cheap: an action no failure state covers (any() stops at the first cover)
-    testable = [a for a in frontier_actions
-                if not any(k and not (state & ~st) for st, (_, k) in ev[a].counts.items())]
+    testable = [
+        a
+        for a in frontier_actions
+        if not any(k and not (state & ~st) for st, (_, k) in ev[a].counts.items())
+    ]
     if testable:
         a = testable[rng.randrange(len(testable))]
         if batch > 0 and not ev[a].worked and ev[a].monotone and ev[a].new_features(state) < batch:
             seen = ev[a].failed_on
-            cheap = [(f, v) for (f, v), acts in producers.items()
-                     if v == 1 and not (state >> f) & 1 and not (seen >> f) & 1 and (f, v) not in avoid
-                     and not known[a][0] >> f & 1
-                     and any(ev[p].worked and conditions.condition(p).holds(state) for p in acts)]
+            cheap = [
+                (f, v)
+                for (f, v), acts in producers.items()
+                if v == 1
+                and not (state >> f) & 1
+                and not (seen >> f) & 1
+                and (f, v) not in avoid
+                and not known[a][0] >> f & 1
+                and any(ev[p].worked and conditions.condition(p).holds(state) for p in acts)
+            ]
             if cheap:
                 return None, cheap[rng.randrange(len(cheap))]
         return a, None

@@ -1,4 +1,5 @@
-"""Goal tests: before each training decision, an action the goal may need, run where its outcome teaches something.
+"""Goal tests: before each training decision, an action the goal may need, run where its outcome
+teaches something.
 
 :func:`goal_chain` names the actions that reaching the world's goal may need by the learned
 model, nearest first (late in training it also takes the producers of a never-working goal
@@ -33,7 +34,9 @@ class ProducerIndex:
         n_actions: the world's action count.
     """
 
-    def __init__(self, producers: Mapping[Effect, Sequence[int]], n_features: int, n_actions: int) -> None:
+    def __init__(
+        self, producers: Mapping[Effect, Sequence[int]], n_features: int, n_actions: int
+    ) -> None:
         lists = [list(producers.get((f, 1), ())) for f in range(n_features)]
         self.ptr = np.zeros(n_features + 1, dtype=np.int64)
         self.ptr[1:] = np.cumsum([len(x) for x in lists])
@@ -61,37 +64,55 @@ def _first(seq: np.ndarray) -> np.ndarray:
 
 
 def _index(conditions: Preconditions, producers: Mapping[Effect, Sequence[int]]) -> ProducerIndex:
-    """The producer index of ``producers``, kept on the conditions' table while the mapping is the same object."""
+    """The producer index of ``producers``, kept on the conditions' table while the mapping is the
+    same object."""
     table = conditions.table
     cached = getattr(table, "producer_index", None)
     if cached is None or cached[0] is not producers:
-        cached = table.producer_index = (producers, ProducerIndex(producers, conditions.n_features,
-                                                                  len(conditions.evidence)))
+        cached = table.producer_index = (
+            producers,
+            ProducerIndex(producers, conditions.n_features, len(conditions.evidence)),
+        )
     return cached[1]
 
 
 class _Chain:
-    """The goal chain as last built: the call it answered, its levels, and each action's level (-1: none)."""
+    """The goal chain as last built: the call it answered, its levels, and each action's level (-1:
+    none)."""
 
     __slots__ = ("chain", "key", "level_of", "levels", "producers")
 
-    def __init__(self, key: tuple, producers: Mapping, levels: list[np.ndarray], level_of: np.ndarray) -> None:
+    def __init__(
+        self, key: tuple, producers: Mapping, levels: list[np.ndarray], level_of: np.ndarray
+    ) -> None:
         self.key, self.producers, self.levels, self.level_of = key, producers, levels, level_of
         self.chain = np.concatenate(levels)
 
 
-def chain_array(state: int, goal: Sequence[Effect], producers: Mapping[Effect, Sequence[int]],
-                conditions: Preconditions, depth: int, untried_parents: bool = False) -> np.ndarray:
+def chain_array(
+    state: int,
+    goal: Sequence[Effect],
+    producers: Mapping[Effect, Sequence[int]],
+    conditions: Preconditions,
+    depth: int,
+    untried_parents: bool = False,
+) -> np.ndarray:
     """:func:`goal_chain` as an array of action indices, every fit in it fresh.
 
-    Level k + 1 follows from level k's members and what the chain reads of them (their positive literals;
-    level 0's candidate parents too), so when the call repeats the last one (the same state) a level is taken
-    over while no member of the level above changed in that (:attr:`.ConditionTable.shaped`, ``lived``).
+    Level k + 1 follows from level k's members and what the chain reads of them (their positive
+    literals; level 0's candidate parents too), so when the call repeats the last one (the same
+    state) a level is taken over while no member of the level above changed in that
+    (:attr:`.ConditionTable.shaped`, ``lived``).
     """
     table = conditions.table
     key = (state, bool(untried_parents), depth, tuple(goal))
     last = getattr(table, "goal_chain", None)
-    if last is None or last.key != key or last.producers is not producers or table.overflow["chain"]:
+    if (
+        last is None
+        or last.key != key
+        or last.producers is not producers
+        or table.overflow["chain"]
+    ):
         last = None
     table.overflow["chain"] = False
     if last is not None:
@@ -130,7 +151,9 @@ def chain_array(state: int, goal: Sequence[Effect], producers: Mapping[Effect, S
     return last.chain
 
 
-def _refit(conditions: Preconditions, layer: np.ndarray, level_of: np.ndarray, level: int, rebuilt: bool) -> None:
+def _refit(
+    conditions: Preconditions, layer: np.ndarray, level_of: np.ndarray, level: int, rebuilt: bool
+) -> None:
     """Refit the due fits of one level (the table's due set when it is the smaller)."""
     due = conditions.table.due_set
     if rebuilt or len(due) > len(layer):
@@ -144,7 +167,8 @@ def _refit(conditions: Preconditions, layer: np.ndarray, level_of: np.ndarray, l
 
 
 def _moved(table, level_of: np.ndarray, level: int, untried_parents: bool) -> bool:
-    """Whether a member of ``level`` changed in what the next level is built from since the chain was."""
+    """Whether a member of ``level`` changed in what the next level is built from since the chain
+    was."""
     if any(level_of[a] == level for a in table.shaped):
         return True
     return level == 0 and untried_parents and any(level_of[a] == 0 for a in table.lived)
@@ -153,14 +177,23 @@ def _moved(table, level_of: np.ndarray, level: int, untried_parents: bool) -> bo
 def _off(state: int, n_features: int) -> np.ndarray:
     """Per feature, whether it is off at ``state``."""
     nbytes = max(1, (n_features + 7) // 8)
-    bits = np.unpackbits(np.frombuffer(state.to_bytes(nbytes, "little"), dtype=np.uint8), bitorder="little")
+    bits = np.unpackbits(
+        np.frombuffer(state.to_bytes(nbytes, "little"), dtype=np.uint8), bitorder="little"
+    )
     return bits[:n_features] == 0
 
 
-def _next_level(conditions: Preconditions, producers: Mapping[Effect, Sequence[int]], layer: np.ndarray,
-                level: int, untried_parents: bool, state: int, level_of: np.ndarray) -> np.ndarray:
-    """The producers, not in the chain yet (``level_of`` -1), of the features ``layer``'s conditions name that are
-    off here."""
+def _next_level(
+    conditions: Preconditions,
+    producers: Mapping[Effect, Sequence[int]],
+    layer: np.ndarray,
+    level: int,
+    untried_parents: bool,
+    state: int,
+    level_of: np.ndarray,
+) -> np.ndarray:
+    """The producers, not in the chain yet (``level_of`` -1), of the features ``layer``'s conditions
+    name that are off here."""
     if untried_parents and level == 0:
         feats = np.concatenate([_level0_features(conditions, int(a), state) for a in layer])
     else:
@@ -174,23 +207,31 @@ def _next_level(conditions: Preconditions, producers: Mapping[Effect, Sequence[i
 
 
 def _level0_features(conditions: Preconditions, a: int, state: int) -> np.ndarray:
-    """The features a goal producer's condition names (its positive literals), or, when it never worked, its
-    candidate parents (ascending)."""
+    """The features a goal producer's condition names (its positive literals), or, when it never
+    worked, its candidate parents (ascending)."""
     fit = conditions.table.fits[a]
     if fit is None or fit[0].form == "unknown":
         return _parent_features(conditions, a, state)
     return np.array(conditions.table.pos_lists[a], dtype=np.int64)
 
 
-def goal_chain(state: int, goal: Sequence[Effect], producers: Mapping[Effect, Sequence[int]],
-               conditions: Preconditions, depth: int, untried_parents: bool = False) -> list[int]:
-    """The actions that reaching ``goal`` from ``state`` may need by the learned model, nearest first.
+def goal_chain(
+    state: int,
+    goal: Sequence[Effect],
+    producers: Mapping[Effect, Sequence[int]],
+    conditions: Preconditions,
+    depth: int,
+    untried_parents: bool = False,
+) -> list[int]:
+    """The actions that reaching ``goal`` from ``state`` may need by the learned model, nearest
+    first.
 
     Level 0 is the producers of the unmet goal effects; level k + 1 the producers of the positive
-    literals of level k's learned conditions that do not hold at ``state``. With ``untried_parents``,
-    a goal producer that never worked (its condition unknown) brings in the producers of its candidate
-    parents: the features off here and off at every one of its failures (read monotonically, one of
-    them must be on for it to work), so the goal tests reach for the part of the world it needs.
+    literals of level k's learned conditions that do not hold at ``state``. With
+    ``untried_parents``, a goal producer that never worked (its condition unknown) brings in the
+    producers of its candidate parents: the features off here and off at every one of its failures
+    (read monotonically, one of them must be on for it to work), so the goal tests reach for the
+    part of the world it needs.
 
     Args:
         state: the current state.
@@ -198,15 +239,22 @@ def goal_chain(state: int, goal: Sequence[Effect], producers: Mapping[Effect, Se
         producers: effect -> the actions whose known effect sets it.
         conditions: the learned preconditions.
         depth: levels below the goal's producers.
-        untried_parents: level 1 also takes a never-working goal producer's candidate parents (see above).
+        untried_parents: level 1 also takes a never-working goal producer's candidate parents (see
+        above).
     """
     if conditions.table is None:
         return _chain_loops(state, goal, producers, conditions, depth, untried_parents)
     return chain_array(state, goal, producers, conditions, depth, untried_parents).tolist()
 
 
-def _chain_loops(state: int, goal: Sequence[Effect], producers: Mapping[Effect, Sequence[int]],
-                 conditions: Preconditions, depth: int, untried_parents: bool) -> list[int]:
+def _chain_loops(
+    state: int,
+    goal: Sequence[Effect],
+    producers: Mapping[Effect, Sequence[int]],
+    conditions: Preconditions,
+    depth: int,
+    untried_parents: bool,
+) -> list[int]:
     """:func:`goal_chain` as loops over the actions (a small world's)."""
     seen: set[int] = set()
 
@@ -224,7 +272,9 @@ def _chain_loops(state: int, goal: Sequence[Effect], producers: Mapping[Effect, 
     chain = list(layer)
     for level in range(depth):
         unmet = []
-        listed = state  # the features already in unmet (or on): a repeated effect brings no new producer
+        listed = (
+            state  # the features already in unmet (or on): a repeated effect brings no new producer
+        )
         for a, c in zip(layer, conditions.conditions(layer)):
             if c.form in ("all", "any"):
                 for f, v in c.literals:
@@ -244,8 +294,9 @@ def _chain_loops(state: int, goal: Sequence[Effect], producers: Mapping[Effect, 
 
 
 def candidate_parents(conditions: Preconditions, action: int, state: int) -> list[Effect]:
-    """The features a never-working ``action`` may need: off at ``state``, off at every one of its failures and
-    not its own effects (``[]`` when it worked, was never tried, or its failures are not read monotonically).
+    """The features a never-working ``action`` may need: off at ``state``, off at every one of its
+    failures and not its own effects (``[]`` when it worked, was never tried, or its failures are
+    not read monotonically).
 
     Args:
         conditions: the learned preconditions (the action's samples).
@@ -263,8 +314,11 @@ def _parent_features(conditions: Preconditions, action: int, state: int) -> np.n
     own = sum(1 << f for f, _ in conditions.effects[action])
     never = ~(ev.failed_on | state | own) & ((1 << conditions.n_features) - 1)
     nbytes = max(1, (conditions.n_features + 7) // 8)
-    return np.flatnonzero(np.unpackbits(np.frombuffer(never.to_bytes(nbytes, "little"), dtype=np.uint8),
-                                        bitorder="little"))
+    return np.flatnonzero(
+        np.unpackbits(
+            np.frombuffer(never.to_bytes(nbytes, "little"), dtype=np.uint8), bitorder="little"
+        )
+    )
 
 
 def tests_array(state: int, chain: np.ndarray, conditions: Preconditions, batch: int) -> np.ndarray:
@@ -275,17 +329,19 @@ def tests_array(state: int, chain: np.ndarray, conditions: Preconditions, batch:
     return conditions.view.at(state, batch).tests(chain)
 
 
-def goal_test(rng: random.Random, state: int, chain: Sequence[int], conditions: Preconditions,
-              batch: int) -> int | None:
+def goal_test(
+    rng: random.Random, state: int, chain: Sequence[int], conditions: Preconditions, batch: int
+) -> int | None:
     """An action of the goal's chain to run at ``state`` now, or ``None`` (see module docstring).
 
     One whose learned condition holds here while its samples leave the outcome open (``open_at``: a
-    condition learned from one or two successes; it moves the state towards the goal, and its outcome
-    checks the condition), or one this state can teach about otherwise: at least ``batch`` features
-    new to it are on (one outcome then speaks for all of them), and it never worked while its presumed
-    condition (if any) does not fail here, or its learned condition says no here (a success would
-    show another parent). An action known to work here is not run for its own sake: that would
-    rehearse the plan instead of learning (the demo robot cells lost 5-9 of 50 runs to it).
+    condition learned from one or two successes; it moves the state towards the goal, and its
+    outcome checks the condition), or one this state can teach about otherwise: at least ``batch``
+    features new to it are on (one outcome then speaks for all of them), and it never worked while
+    its presumed condition (if any) does not fail here, or its learned condition says no here (a
+    success would show another parent). An action known to work here is not run for its own sake:
+    that would rehearse the plan instead of learning (the demo robot cells lost 5-9 of 50 runs to
+    it).
 
     Args:
         rng: the learner's random generator (one draw when there is a choice).
@@ -301,7 +357,9 @@ def goal_test(rng: random.Random, state: int, chain: Sequence[int], conditions: 
     return _pick(rng, tests)
 
 
-def _tests_loops(state: int, chain: Sequence[int], conditions: Preconditions, batch: int) -> list[int]:
+def _tests_loops(
+    state: int, chain: Sequence[int], conditions: Preconditions, batch: int
+) -> list[int]:
     """:func:`tests_array` as a loop over the chain (a small world's)."""
     tests = []
     evidence, need = conditions.evidence, max(1, batch)
@@ -310,8 +368,13 @@ def _tests_loops(state: int, chain: Sequence[int], conditions: Preconditions, ba
         if ev.worked and verdict:
             if ev.open_at(state):
                 tests.append(a)
-        elif ev.monotone and (state & ~ev.failed_on).bit_count() >= need and (  # ev.new_features(state), inline
-                verdict is False if ev.worked else verdict is not False):
+        elif (
+            ev.monotone
+            and (state & ~ev.failed_on).bit_count() >= need
+            and (  # ev.new_features(state), inline
+                verdict is False if ev.worked else verdict is not False
+            )
+        ):
             tests.append(a)
     return tests
 
@@ -323,11 +386,21 @@ def _pick(rng: random.Random, tests: Sequence[int]) -> int | None:
     return int(tests[0] if len(tests) == 1 else tests[rng.randrange(len(tests))])
 
 
-def goal_step(rng: random.Random, state: int, goal: Sequence[Effect], producers: Mapping[Effect, Sequence[int]],
-              conditions: Preconditions, depth: int, untried_parents: bool, batch: int) -> int | None:
+def goal_step(
+    rng: random.Random,
+    state: int,
+    goal: Sequence[Effect],
+    producers: Mapping[Effect, Sequence[int]],
+    conditions: Preconditions,
+    depth: int,
+    untried_parents: bool,
+    batch: int,
+) -> int | None:
     """:func:`goal_test` over :func:`goal_chain` (what a training decision asks first)."""
     if conditions.table is None:
         chain = _chain_loops(state, goal, producers, conditions, depth, untried_parents)
         return _pick(rng, _tests_loops(state, chain, conditions, batch))
-    chain = chain_array(state, goal, producers, conditions, depth, untried_parents)  # its fits are fresh
+    chain = chain_array(
+        state, goal, producers, conditions, depth, untried_parents
+    )  # its fits are fresh
     return _pick(rng, conditions.view.at(state, batch).tests(chain) if len(chain) else chain)

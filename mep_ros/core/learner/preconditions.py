@@ -1,4 +1,5 @@
-"""Learned preconditions: per primitive action, its samples and the condition fitted to them, refit lazily.
+"""Learned preconditions: per primitive action, its samples and the condition fitted to them, refit
+lazily.
 
 Every execution of a primitive action ``a`` from state ``s`` (wherever it happens: random
 exploration, inside an arm, or a transition reported through ``observe()``) is a sample
@@ -24,40 +25,73 @@ import numpy as np
 from .condition_fit import Condition, Literal, fit_condition
 from .condition_table import ARRAYS_FROM, ConditionTable, FailureRows, StateView
 
-#: open_at reads the failures of an action with this many distinct sample states as one array operation
+#: open_at reads the failures of an action with this many distinct sample states as one array
+#: operation
 ROWS_FROM = 48
 
 
 class ActionEvidence:
-    """The (state -> success/failure counts) samples of one action and its fitted condition, refit lazily."""
+    """The (state -> success/failure counts) samples of one action and its fitted condition, refit
+    lazily."""
 
-    __slots__ = ("_failures", "_fit", "_fit_prefer", "_pending", "_total", "cap", "counts", "failed_on", "index", "monotone",
-                 "n_features", "noise", "on_worked", "prefer", "prior", "table", "worked")
+    __slots__ = (
+        "_failures",
+        "_fit",
+        "_fit_prefer",
+        "_pending",
+        "_total",
+        "cap",
+        "counts",
+        "failed_on",
+        "index",
+        "monotone",
+        "n_features",
+        "noise",
+        "on_worked",
+        "prefer",
+        "prior",
+        "table",
+        "worked",
+    )
 
-    def __init__(self, n_features: int, noise: float, cap: int, prior: tuple[Literal, ...] = (),
-                 monotone: bool = False, prefer: Callable[[], int] | None = None,
-                 on_worked: Callable[[], None] | None = None, table: ConditionTable | None = None,
-                 index: int = 0) -> None:
+    def __init__(
+        self,
+        n_features: int,
+        noise: float,
+        cap: int,
+        prior: tuple[Literal, ...] = (),
+        monotone: bool = False,
+        prefer: Callable[[], int] | None = None,
+        on_worked: Callable[[], None] | None = None,
+        table: ConditionTable | None = None,
+        index: int = 0,
+    ) -> None:
         self.counts: dict[int, list[int]] = {}
-        #: the features on at some failure of the action, as a bit mask (kept with ``monotone`` only)
+        #: the features on at some failure of the action, as a bit mask (kept with ``monotone``
+        #: only)
         self.failed_on = 0
         #: read a never-working action's failures as monotone (see :meth:`stale`)
         self.monotone = monotone
-        #: the presumed condition before any success (the features the action consumes must be on), or ()
+        #: the presumed condition before any success (the features the action consumes must be on),
+        #: or ()
         self.prior = prior
         self.cap = cap
         self.noise = noise
         self.n_features = n_features
-        #: the features whose literals win ties at the next fit (see :func:`fit_condition`), or ``None``
+        #: the features whose literals win ties at the next fit (see :func:`fit_condition`), or
+        #: ``None``
         self.prefer = prefer
         self._fit: tuple[Condition, Condition] | None = None
-        self._failures: FailureRows | None = None  # the samples as arrays, once open_at reads many of them
+        self._failures: FailureRows | None = (
+            None  # the samples as arrays, once open_at reads many of them
+        )
         self._fit_prefer = 0
         self._pending = 0
         self._total = 0
         #: successes among the kept samples (0: the action never worked, its condition is unknown)
         self.worked = 0
-        #: called when ``worked`` turns from 0 to positive or back (:meth:`Preconditions.reachable` keeps a cache)
+        #: called when ``worked`` turns from 0 to positive or back (:meth:`Preconditions.reachable`
+        #: keeps a cache)
         self.on_worked = on_worked
         #: the table this evidence writes its fit and samples to (row ``index``), or ``None``
         self.table = table
@@ -94,11 +128,13 @@ class ActionEvidence:
         return self._fit is None or self._pending > self._total // 20
 
     def new_features(self, state: int) -> int:
-        """How many features on at ``state`` were off at every failure of the action (its candidate parents here)."""
+        """How many features on at ``state`` were off at every failure of the action (its candidate
+        parents here)."""
         return (state & ~self.failed_on).bit_count()
 
     def stale(self, state: int) -> bool:
-        """Whether the action never worked and every feature on at ``state`` was on at some failure of it."""
+        """Whether the action never worked and every feature on at ``state`` was on at some failure
+        of it."""
         return self.monotone and not self.worked and not self.new_features(state)
 
     def fitted(self) -> tuple[Condition, Condition]:
@@ -106,9 +142,14 @@ class ActionEvidence:
         if self._fit is None or self._pending > self._total // 20:
             states = list(self.counts)
             self._fit_prefer = self.prefer() if self.prefer is not None else 0
-            self._fit = fit_condition(states, [self.counts[s][0] for s in states],
-                                      [self.counts[s][1] for s in states], self.n_features, self.noise,
-                                      prefer=self._fit_prefer)
+            self._fit = fit_condition(
+                states,
+                [self.counts[s][0] for s in states],
+                [self.counts[s][1] for s in states],
+                self.n_features,
+                self.noise,
+                prefer=self._fit_prefer,
+            )
             if self._fit[0].form == "unknown" and self.prior:
                 self._fit = self._presumed(self._fit[0])
             self._pending = 0
@@ -117,7 +158,8 @@ class ActionEvidence:
         return self._fit
 
     def _presumed(self, unknown: Condition) -> tuple[Condition, Condition]:
-        """Before any success: the prior AND (every consumed feature on) unless the failures refute it."""
+        """Before any success: the prior AND (every consumed feature on) unless the failures refute
+        it."""
         presumed = Condition("all", self.prior, 0, unknown.failures)
         bad = sum(k for st, (_, k) in self.counts.items() if k and presumed.holds(st))
         if bad > self.noise * unknown.failures + 1e-9:
@@ -126,12 +168,14 @@ class ActionEvidence:
         return c, c
 
     def open_at(self, state: int) -> bool:
-        """Whether some hypothesis consistent with the samples predicts success at ``state`` and another failure.
+        """Whether some hypothesis consistent with the samples predicts success at ``state`` and
+        another failure.
 
-        For a fitted AND the version space is exact and cheap: the hypotheses are the sets of literals
-        that held in (nearly) every success (the far edge) that still exclude (nearly) every failure.
-        Failure is predicted by the far edge itself; success by the edge's literals true at ``state``,
-        when they exclude the failures. Other forms use the far-edge test of :meth:`Preconditions.uncertain`.
+        For a fitted AND the version space is exact and cheap: the hypotheses are the sets of
+        literals that held in (nearly) every success (the far edge) that still exclude (nearly)
+        every failure. Failure is predicted by the far edge itself; success by the edge's literals
+        true at ``state``, when they exclude the failures. Other forms use the far-edge test of
+        :meth:`Preconditions.uncertain`.
         """
         best, bound = self.fitted()
         if best.form == "unknown" or not best.successes:
@@ -160,7 +204,8 @@ class ActionEvidence:
 
 
 def consumed(effect: Sequence[tuple[int, int]]) -> tuple[Literal, ...]:
-    """The literals an action presumably needs because it uses them up: ``(f, 1)`` for every effect ``f := 0``.
+    """The literals an action presumably needs because it uses them up: ``(f, 1)`` for every effect
+    ``f := 0``.
 
     The STRIPS convention that an action deletes only what it requires (del(a) <= pre(a)).
     """
@@ -170,37 +215,62 @@ def consumed(effect: Sequence[tuple[int, int]]) -> tuple[Literal, ...]:
 class Preconditions:
     """The learned condition of every primitive action of a world (see module docstring)."""
 
-    def __init__(self, effects: Sequence[Sequence[tuple[int, int]]], n_features: int, noise: float = 0.2,
-                 cap: int = 1024, consumed_prior: bool = False, monotone: bool = False,
-                 reachable_ties: bool = False, arrays: bool | None = None) -> None:
+    def __init__(
+        self,
+        effects: Sequence[Sequence[tuple[int, int]]],
+        n_features: int,
+        noise: float = 0.2,
+        cap: int = 1024,
+        consumed_prior: bool = False,
+        monotone: bool = False,
+        reachable_ties: bool = False,
+        arrays: bool | None = None,
+    ) -> None:
         self.effects = [tuple(map(tuple, e)) for e in effects]
         self._known = [(sum(1 << f for f, _ in e), sum(v << f for f, v in e)) for e in self.effects]
         self.n_features = n_features
         self.reachable_ties = reachable_ties
         prefer = self.reachable if reachable_ties else None
-        self._reachable: int | None = None  # cache of reachable(), dropped when an action starts or stops working
+        self._reachable: int | None = (
+            None  # cache of reachable(), dropped when an action starts or stops working
+        )
         self.monotone = monotone
-        #: every action's fit and evidence as arrays, for questions about many actions at one state (``None``
-        #: in a small world: there loops over the actions cost less than numpy's calls)
+        #: every action's fit and evidence as arrays, for questions about many actions at one state
+        #: (``None`` in a small world: there loops over the actions cost less than numpy's calls)
         if arrays is None:
             arrays = len(self.effects) >= ARRAYS_FROM
         self.table = ConditionTable(self.effects, n_features) if arrays else None
-        self.evidence = [ActionEvidence(n_features, noise, cap, consumed(e) if consumed_prior else (), monotone,
-                                        prefer, self._forget_reachable, self.table, a)
-                         for a, e in enumerate(self.effects)]
+        self.evidence = [
+            ActionEvidence(
+                n_features,
+                noise,
+                cap,
+                consumed(e) if consumed_prior else (),
+                monotone,
+                prefer,
+                self._forget_reachable,
+                self.table,
+                a,
+            )
+            for a, e in enumerate(self.effects)
+        ]
         #: the table's answers at the state last asked about (:meth:`StateView.at`), or ``None``
-        self.view = StateView(self.table, self.evidence, monotone) if self.table is not None else None
+        self.view = (
+            StateView(self.table, self.evidence, monotone) if self.table is not None else None
+        )
 
     def _forget_reachable(self) -> None:
         self._reachable = None
 
     def fresh(self, actions: np.ndarray) -> None:
-        """Refit the due fits among ``actions`` (what asking each of them for its condition would do)."""
+        """Refit the due fits among ``actions`` (what asking each of them for its condition would
+        do)."""
         for a in actions[self.table.due[actions]].tolist():
             self.evidence[a].fitted()
 
     def reachable(self) -> int:
-        """The features some action was seen to set (a known effect ``f := 1`` of an action that worked), as a bit mask."""
+        """The features some action was seen to set (a known effect ``f := 1`` of an action that
+        worked), as a bit mask."""
         out = self._reachable
         if out is None:
             out = 0
@@ -224,7 +294,9 @@ class Preconditions:
         """The current best condition of ``action``."""
         ev = self.evidence[action]
         fit = ev._fit
-        if fit is None or ev._pending > ev._total // 20:  # ActionEvidence.fitted's test, without the call
+        if (
+            fit is None or ev._pending > ev._total // 20
+        ):  # ActionEvidence.fitted's test, without the call
             fit = ev.fitted()
         return fit[0]
 
@@ -241,7 +313,8 @@ class Preconditions:
         return out
 
     def holds_at(self, actions: Iterable[int], state: int) -> list[bool | None]:
-        """Whether each of ``actions``' current condition holds at ``state`` (:meth:`Condition.holds`), in order."""
+        """Whether each of ``actions``' current condition holds at ``state``
+        (:meth:`Condition.holds`), in order."""
         out = []
         evidence = self.evidence
         for a in actions:
@@ -260,18 +333,20 @@ class Preconditions:
         return out
 
     def key(self, action: int) -> tuple:
-        """(action, form, literals) of ``action``'s current condition: equal keys, the same learned condition."""
+        """(action, form, literals) of ``action``'s current condition: equal keys, the same learned
+        condition."""
         c = self.condition(action)
         return (action, c.form, c.literals)
 
     def edge(self, action: int) -> Condition:
-        """The far edge of the best fit's version space (for an OR: every never-refuted literal, with credit)."""
+        """The far edge of the best fit's version space (for an OR: every never-refuted literal,
+        with credit)."""
         return self.evidence[action].fitted()[1]
 
     def uncertain(self, action: int, state: int) -> bool:
-        """Whether the data leave open if ``action`` works at ``state``: the best fit and the far edge of its
-        version space disagree there (for an OR: no chosen literal holds but another never-refuted one does),
-        or nothing is known yet."""
+        """Whether the data leave open if ``action`` works at ``state``: the best fit and the far
+        edge of its version space disagree there (for an OR: no chosen literal holds but another
+        never-refuted one does), or nothing is known yet."""
         ev = self.evidence[action]
         best, bound = ev.fitted()
         if best.form == "unknown":
@@ -279,12 +354,13 @@ class Preconditions:
         return bound.holds(state) != best.holds(state)
 
     def open_at(self, action: int, state: int) -> bool:
-        """Whether the samples leave open if ``action`` works at ``state`` (see :meth:`ActionEvidence.open_at`)."""
+        """Whether the samples leave open if ``action`` works at ``state`` (see
+        :meth:`ActionEvidence.open_at`)."""
         return self.evidence[action].open_at(state)
 
     def refresh(self) -> None:
-        """Refit every condition that has unseen samples or whose tie preference moved since its fit (so a saved
-        and a loaded library decide alike)."""
+        """Refit every condition that has unseen samples or whose tie preference moved since its fit
+        (so a saved and a loaded library decide alike)."""
         reach = self.reachable() if self.reachable_ties else 0
         for ev in self.evidence:
             if ev._fit is None or ev._pending or ev._fit_prefer != reach:
