@@ -1,5 +1,6 @@
 """Mutated and truncated real libraries: each one is refused on load with one clear line, or an
-agent loaded from it executes, trains, saves and loads raising nothing but MepError."""
+agent loaded from it executes, trains, saves and loads raising nothing but MepError; field
+mutations, other worlds and versions, and any JSON document refused."""
 
 from __future__ import annotations
 
@@ -12,9 +13,11 @@ from hypothesis import HealthCheck, event, example, given, settings
 from hypothesis import strategies as st
 
 from mep_ros.core.errors import LibraryError, MepError
-from mep_ros.core.learner import MepAgent, load_library, save_library
+from mep_ros.core.learner import MepAgent, MepConfig, load_library, save_library
 from mep_ros.core.port import LocalPort, WorldInterface
 from mep_ros.core.world_file import load_world
+
+from ..kit.strategies import json_values
 
 WORLD = load_world("mining")
 IFACE = WorldInterface.of(WORLD)
@@ -226,3 +229,117 @@ def test_truncated_library_text_is_refused(mining_doc, tmp_path, cut):
     p.write_text(text[: int(len(text) * cut)])
     with pytest.raises(LibraryError):
         load_library(p, IFACE)
+
+
+# -------------------- a library trained here: truncations, other worlds, versions, mutations
+@pytest.fixture(scope="module")
+def trained(tmp_path_factory):
+    world = load_world("mining")
+    iface = WorldInterface.of(world)
+    agent = MepAgent(iface, MepConfig(), seed=0)
+    env = world.copy()
+    env.reset(seed=0)
+    agent.train(LocalPort(env), 600)
+    path = tmp_path_factory.mktemp("lib") / "lib.json"
+    save_library(agent, path)
+    return iface, path
+
+
+def test_library_truncations_refused(trained, tmp_path):
+    iface, path = trained
+    data = path.read_bytes()
+    assert load_library(path, iface) is not None
+    for frac in (0.0, 0.1, 0.5, 0.9, 0.999):
+        p = tmp_path / f"cut{frac}.json"
+        p.write_bytes(data[: int(len(data) * frac)])
+        with pytest.raises(LibraryError):
+            load_library(p, iface)
+
+
+def test_library_other_world_refused(trained):
+    _, path = trained
+    with pytest.raises(LibraryError):
+        load_library(path, WorldInterface.of(load_world("baking")))
+
+
+def test_library_other_version_refused(trained, tmp_path):
+    iface, path = trained
+    d = json.loads(path.read_text())
+    for key in ("version", "schema_version", "format_version"):
+        if key in d:
+            d[key] = 999
+            break
+    else:
+        pytest.fail(f"library has no version field: keys {sorted(d)}")
+    p = tmp_path / "v999.json"
+    p.write_text(json.dumps(d))
+    with pytest.raises(LibraryError, match="version"):
+        load_library(p, iface)
+
+
+def _first_paths(node, prefix=()):
+    yield prefix
+    if isinstance(node, dict):
+        for k, v in node.items():
+            yield from _first_paths(v, prefix + (k,))
+    elif isinstance(node, list) and node:
+        yield from _first_paths(node[0], prefix + (0,))
+
+
+def test_library_field_mutations(trained):
+    """Every field of a real library replaced by wrong values: LibraryError with a short message, or
+    an agent that then trains without an internal error (a sample once hid an OverflowError)."""
+    iface, path = trained
+    base = json.loads(path.read_text())
+    paths = [p for p in _first_paths(base) if p]
+    bad_values = [
+        None,
+        -1,
+        10**30,
+        10**400,
+        "x",
+        "-1",
+        str(2**64),
+        [],
+        {},
+        1.5,
+        float("nan"),
+        float("inf"),
+        True,
+        [[1, 2]],
+        {"a": 1},
+        "y" * 10_000,
+    ]
+    tried = accepted = 0
+    world = load_world("mining")
+    for p in paths:
+        for v in bad_values:
+            d = json.loads(json.dumps(base))
+            node = d
+            for k in p[:-1]:
+                node = node[k]
+            node[p[-1]] = v
+            tried += 1
+            try:
+                agent = MepAgent.from_dict(d, iface)
+            except LibraryError as e:
+                assert str(e) and len(str(e)) < 400 and "y" * 100 not in str(e), (p, str(e)[:500])
+                continue
+            accepted += 1
+            env = world.copy()
+            env.reset(seed=0)
+            try:
+                agent.train(LocalPort(env), 60)
+            except MepError:
+                pass
+    assert tried > 20 and accepted < tried
+
+
+@settings(max_examples=200, deadline=None)
+@given(json_values)
+def test_fuzz_library_documents(doc):
+    iface = WorldInterface.of(load_world("mining"))
+    try:
+        MepAgent.from_dict(doc, iface)
+    except MepError as e:
+        assert str(e)

@@ -1,5 +1,5 @@
-"""Process faults of the nodes (real processes): a world that goes away mid-execution and comes back,
-and a cancel that stops an execution between two primitive steps."""
+"""Process faults of the nodes (real processes): a world that goes away mid-execution and comes
+back, and a cancel that stops an execution between two primitive steps."""
 
 from __future__ import annotations
 
