@@ -12,8 +12,8 @@ from mep_ros.core.learner import (
     MepAgent,
     MepConfig,
 )
+from mep_ros.core.learner.batch_predict import BatchPredictor
 from mep_ros.core.learner.models import (
-    BatchPredictor,
     BetaModel,
     LogisticModel,
     SvmPlattModel,

@@ -23,9 +23,10 @@ from typing import Any
 import numpy as np
 
 from . import exploration
+from .batch_predict import BatchPredictor
 from .config import MepConfig
 from .memory import StateMemory
-from .models import BatchPredictor, make_model
+from .models import make_model
 from .preconditions import Preconditions
 from .repair import Repairer
 from .skills import Arm, ArmStats, Effect, Skill, skill_element
