@@ -92,6 +92,15 @@ def repo_root() -> Path:
     return REPO
 
 
+@pytest.fixture(scope="session")
+def mining_1000(tmp_path_factory) -> Path:
+    """A Mining library trained 1,000 steps with seed 3 (test/kit/skill_system.py), built once per
+    test process: the behaviour-tree tests run their skills from it."""
+    from .kit.skill_system import train_mining_library
+
+    return train_mining_library(tmp_path_factory.mktemp("mining_1000") / "mining.json")
+
+
 @pytest.fixture
 def procs(tmp_path: Path):
     """Node processes of this test (test/kit/nodes.py ``Procs``), each stopped by its PID at the

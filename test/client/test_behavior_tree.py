@@ -12,20 +12,11 @@ import time
 import pytest
 
 from mep_msgs.msg import Reply
-from mep_msgs.srv import Observe, Reset
-from mep_msgs_py import names
-from mep_msgs_py.values import values_to_bits
 from mep_ros.cli import main as mep
-from mep_ros.client import SkillClient
-from mep_ros.core.learner import MepAgent, save_library
-from mep_ros.core.port import LocalPort
 from mep_ros.core.world_file import load_world
-from mep_ros.nodes.skill_server import SkillServer
-from mep_ros.nodes.world_sim import WorldSim
 
 from ..conftest import wait_until
-from ..kit.calls import wait_server
-from ..kit.ros import RosHarness
+from ..kit.skill_system import SkillSystem
 
 bt = pytest.importorskip("behaviortreepy")
 pytestmark = [pytest.mark.ros, pytest.mark.timeout(240)]
@@ -40,59 +31,13 @@ S, F, IDLE, RUNNING = (
 
 
 @pytest.fixture(scope="module")
-def library(tmp_path_factory):
-    world = load_world("mining")
-    world.reset(seed=3)
-    port = LocalPort(world)
-    agent = MepAgent(port.interface, seed=3)
-    agent.train(port, 1000)  # enough for every mining skill (necklace_to_1: 13 steps)
-    return save_library(agent, tmp_path_factory.mktemp("lib") / "mining.json")
-
-
-class System:
-    """world_sim and skill_server of one test module (real nodes over DDS), and a skill client."""
-
-    def __init__(self, library) -> None:
-        import rclpy
-
-        self.ros = RosHarness()
-        self.world = self.ros.start(WorldSim, world="mining", seed=0, noise_model="none")
-        self.ros.start(
-            SkillServer,
-            seed=0,
-            library_path=str(library),
-            allowed_dirs=str(library.parent),
-            autosave_period=0.0,
-            autosave_observations=0,
-            feedback_period=0.0,
-        )
-        self.c = self.ros.caller()
-        wait_server(self.c, 30)
-        self.node = rclpy.create_node(
-            f"bt_cpp_test_{time.monotonic_ns()}", context=self.ros.context, namespace=self.ros.ns
-        )
-        self.client = SkillClient(self.node)
-        assert self.client.wait_ready(15.0)
-
-    def fresh(self, step_delay: float) -> None:
-        """The world back at its initial state, stepping ``step_delay`` s."""
-        from rclpy.parameter import Parameter
-
-        self.world.set_parameters([Parameter("step_delay", value=step_delay)])
-        assert self.c.call(Reset, names.WORLD_RESET).reply.code == Reply.OK
-
-    def state(self) -> int:
-        return values_to_bits(self.c.call(Observe, names.WORLD_OBSERVE).state.values, 22)
-
-    def close(self) -> None:
-        self.client.close()
-        self.node.destroy_node()
-        self.ros.close()
+def library(mining_1000):
+    return mining_1000
 
 
 @pytest.fixture(scope="module")
 def system(library):
-    s = System(library)
+    s = SkillSystem(library)
     try:
         yield s
     finally:

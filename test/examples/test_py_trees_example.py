@@ -8,18 +8,12 @@ import time
 import pytest
 
 from mep_msgs.msg import Reply
-from mep_msgs.srv import Observe, Reset
+from mep_msgs.srv import Observe
 from mep_msgs_py import names
 from mep_msgs_py.values import values_to_bits
-from mep_ros.core.learner import MepAgent, save_library
-from mep_ros.core.port import LocalPort
-from mep_ros.core.world_file import load_world
-from mep_ros.nodes.skill_server import SkillServer
-from mep_ros.nodes.world_sim import WorldSim
 
-from ..kit.calls import wait_server
 from ..kit.paths import EXAMPLES, load_file
-from ..kit.ros import RosHarness
+from ..kit.skill_system import SkillSystem
 
 py_trees = pytest.importorskip("py_trees")
 pytestmark = [pytest.mark.ros, pytest.mark.timeout(120)]
@@ -31,42 +25,14 @@ def load_example():
 
 
 @pytest.fixture(scope="module")
-def system(tmp_path_factory):
-    """world_sim and a skill_server with a library trained 1,000 steps (necklace_to_1: 13 steps) for
-    the module, real nodes over DDS, and a node for the trees."""
-    import rclpy
-    from rclpy.parameter import Parameter
-
-    world_model = load_world("mining")
-    world_model.reset(seed=3)
-    port = LocalPort(world_model)
-    agent = MepAgent(port.interface, seed=3)
-    agent.train(port, 1000)
-    library = save_library(agent, tmp_path_factory.mktemp("lib") / "mining.json")
-    ros = RosHarness()
-    world = ros.start(WorldSim, world="mining", seed=0, noise_model="none")
-    ros.start(
-        SkillServer,
-        seed=0,
-        library_path=str(library),
-        allowed_dirs=str(library.parent),
-        autosave_period=0.0,
-        autosave_observations=0,
-        feedback_period=0.0,
-    )  # 0: a feedback after every step
-    c = ros.caller()
-    wait_server(c, 20)
-    node = rclpy.create_node("bt_test", context=ros.context, namespace=ros.ns)
-
-    def fresh(step_delay: float) -> None:
-        world.set_parameters([Parameter("step_delay", value=step_delay)])
-        assert c.call(Reset, names.WORLD_RESET).reply.code == Reply.OK
-
+def system(mining_1000):
+    """world_sim and a skill_server on the 1,000-step Mining library (necklace_to_1: 13 steps) for
+    the module, real nodes over DDS, and a node for the trees: ``(node, caller, fresh)``."""
+    s = SkillSystem(mining_1000)
     try:
-        yield node, c, fresh
+        yield s.node, s.c, s.fresh
     finally:
-        node.destroy_node()
-        ros.close()
+        s.close()
 
 
 def tick_until_done(tree, timeout=30.0, until=None):

@@ -1,7 +1,9 @@
-"""The tests' shared tooling, one home per concern: ``nodes`` (node processes and the calls to
-them), ``ros`` (in-process nodes), ``robot`` (the demo robot and the bridge as processes), ``dask``
-(a Dask cluster).
+"""The tests' shared tooling, one home per concern; the fixtures over it are in test/conftest.py.
 
-The fixtures over them (``procs``, ``ros``, ``cell``, ``running``, ``dask_cluster``) and
-``wait_until`` / ``domain_id`` are in test/conftest.py.
+``paths`` (REPO and its folders, ``load_file``), ``worlds`` (the chain and tiny worlds),
+``strategies`` (hypothesis strategies over Mining), ``calls`` (list, act, execute, wait for the
+skill server), ``procs`` (child processes by PID, the mep nodes of a test, the mep argv, ROS
+environments), ``ros`` (in-process nodes), ``skill_system`` (world_sim + skill_server in process
+on a trained library), ``robot`` (the demo robot and the bridge), ``bags`` and ``bag_peer`` (typed
+sessions, offline bags, the recorder tests' peer node), ``dask`` (a Dask cluster).
 """
