@@ -35,7 +35,6 @@ import yaml
 
 from .conditions import AllOf, compile_dnf, features_of, parse_condition, required_features
 from .errors import (
-    ConditionSyntaxError,
     ConfigError,
     MepError,
     UnknownNameError,
@@ -102,75 +101,14 @@ def _world_from_dict(data: Any, src: str) -> World:
     dag = data.get("dag", False)
     if not isinstance(dag, bool):
         raise _err(f"{src}: dag", f"expected true or false, got {dag!r}")
-
-    feats = data["features"]
-    if not isinstance(feats, list) or not feats:
-        raise _err(f"{src}: features", "expected a non-empty list of feature names")
-    features: list[str] = []
-    index: dict[str, int] = {}  # the membership test is a dict's (a list's made loading quadratic)
-    for i, f in enumerate(feats):
-        fname = _name(f, f"{src}: features[{i}]")
-        if fname in index:
-            raise _err(f"{src}: features[{i}]", f"duplicate feature name {fname!r}")
-        index[fname] = i
-        features.append(fname)
-
-    init = data.get("initial_state") or {}
-    initial = 0
-    if not isinstance(init, Mapping):
-        raise _err(f"{src}: initial_state", "expected a mapping feature: 0|1")
-    for f, v in init.items():
-        if f not in index:
-            raise _err(f"{src}: initial_state", f"unknown feature {f!r}")
-        initial |= _binary(v, f"{src}: initial_state.{f}") << index[f]
-
+    features, index = _features(data["features"], src)
+    initial = _initial_state(data.get("initial_state") or {}, index, src)
     actions: list[Action] = []
     for aname, where, a in named_entries(
         data["actions"], src, "action", _ACTION_KEYS, "name, effects, condition", WorldFileError
     ):
-        if "effects" not in a:
-            raise _err(where, "missing required field 'effects'")
-        eff = a["effects"]
-        if not isinstance(eff, Mapping) or not eff:
-            raise _err(
-                f"{where}.effects", f"expected a non-empty mapping feature: 0|1|toggle, got {eff!r}"
-            )
-        set_m = clear_m = toggle_m = 0
-        assigns: list[tuple[str, int | str]] = []
-        for f, v in eff.items():
-            if f not in index:
-                raise _err(f"{where}.effects", f"unknown feature {f!r}")
-            bit = 1 << index[f]
-            if v == "toggle":
-                toggle_m |= bit
-            else:
-                if _binary(v, f"{where}.effects.{f}"):
-                    set_m |= bit
-                else:
-                    clear_m |= bit
-            assigns.append((f, v))
-        primary_name = a.get("primary", assigns[0][0])
-        if primary_name not in index:
-            raise _err(f"{where}.primary", f"unknown feature {primary_name!r}")
-        try:
-            cond = parse_condition(a.get("condition"), f"{where}.condition")
-            dnf = compile_dnf(cond, index, f"{where}.condition")
-        except ConditionSyntaxError:
-            raise
-        effect = Effect(tuple(assigns), set_m, clear_m, toggle_m)
-        actions.append(Action(aname, len(actions), effect, cond, dnf, index[primary_name]))
-
-    noise_node = data.get("noise") or {}
-    if not isinstance(noise_node, Mapping):
-        raise _err(f"{src}: noise", "expected a mapping {model: ..., p: ...}")
-    extra = set(map(str, noise_node)) - {"model", "p"}
-    if extra:
-        raise _err(f"{src}: noise", f"unknown field(s) {sorted(extra)}; allowed: ['model', 'p']")
-    try:
-        noise = Noise(noise_node.get("model", "single_flip"), noise_node.get("p", 0.05))
-    except ConfigError as e:
-        raise _err(src, str(e)) from None
-
+        actions.append(_action(aname, where, a, len(actions), index))
+    noise = _noise(data.get("noise") or {}, src)
     ep = data["episode_length"]
     if isinstance(ep, bool) or not isinstance(ep, int) or ep <= 0:
         raise _err(f"{src}: episode_length", f"expected a positive integer, got {ep!r}")
@@ -193,6 +131,77 @@ def _world_from_dict(data: Any, src: str) -> World:
         dag,
         _pddl_names(data.get("pddl"), index, actions, src),
     )
+
+
+def _features(feats: Any, src: str) -> tuple[list[str], dict[str, int]]:
+    """The feature names, and name -> index."""
+    if not isinstance(feats, list) or not feats:
+        raise _err(f"{src}: features", "expected a non-empty list of feature names")
+    features: list[str] = []
+    index: dict[str, int] = {}  # the membership test is a dict's (a list's made loading quadratic)
+    for i, f in enumerate(feats):
+        fname = _name(f, f"{src}: features[{i}]")
+        if fname in index:
+            raise _err(f"{src}: features[{i}]", f"duplicate feature name {fname!r}")
+        index[fname] = i
+        features.append(fname)
+    return features, index
+
+
+def _initial_state(init: Any, index: Mapping[str, int], src: str) -> int:
+    if not isinstance(init, Mapping):
+        raise _err(f"{src}: initial_state", "expected a mapping feature: 0|1")
+    initial = 0
+    for f, v in init.items():
+        if f not in index:
+            raise _err(f"{src}: initial_state", f"unknown feature {f!r}")
+        initial |= _binary(v, f"{src}: initial_state.{f}") << index[f]
+    return initial
+
+
+def _action(
+    aname: str, where: str, a: Mapping[str, Any], k: int, index: Mapping[str, int]
+) -> Action:
+    """Action number ``k`` of the file (its entry ``a``)."""
+    if "effects" not in a:
+        raise _err(where, "missing required field 'effects'")
+    eff = a["effects"]
+    if not isinstance(eff, Mapping) or not eff:
+        raise _err(
+            f"{where}.effects", f"expected a non-empty mapping feature: 0|1|toggle, got {eff!r}"
+        )
+    set_m = clear_m = toggle_m = 0
+    assigns: list[tuple[str, int | str]] = []
+    for f, v in eff.items():
+        if f not in index:
+            raise _err(f"{where}.effects", f"unknown feature {f!r}")
+        bit = 1 << index[f]
+        if v == "toggle":
+            toggle_m |= bit
+        elif _binary(v, f"{where}.effects.{f}"):
+            set_m |= bit
+        else:
+            clear_m |= bit
+        assigns.append((f, v))
+    primary_name = a.get("primary", assigns[0][0])
+    if primary_name not in index:
+        raise _err(f"{where}.primary", f"unknown feature {primary_name!r}")
+    cond = parse_condition(a.get("condition"), f"{where}.condition")
+    dnf = compile_dnf(cond, index, f"{where}.condition")
+    effect = Effect(tuple(assigns), set_m, clear_m, toggle_m)
+    return Action(aname, k, effect, cond, dnf, index[primary_name])
+
+
+def _noise(node: Any, src: str) -> Noise:
+    if not isinstance(node, Mapping):
+        raise _err(f"{src}: noise", "expected a mapping {model: ..., p: ...}")
+    extra = set(map(str, node)) - {"model", "p"}
+    if extra:
+        raise _err(f"{src}: noise", f"unknown field(s) {sorted(extra)}; allowed: ['model', 'p']")
+    try:
+        return Noise(node.get("model", "single_flip"), node.get("p", 0.05))
+    except ConfigError as e:
+        raise _err(src, str(e)) from None
 
 
 def _pddl_names(
