@@ -210,14 +210,7 @@ def read_domain(path: str | Path) -> Domain:
         elif key == ":constants":
             dom.constants.update(_typed_list(sec[1:], where))
         elif key == ":predicates":
-            for p in sec[1:]:
-                if not isinstance(p, list) or not p or isinstance(p[0], list):
-                    raise PddlError(
-                        f"{source}:{_line(p) or _line(sec)}: expected (predicate ?x - type ...)"
-                    )
-                dom.predicates[p[0]] = tuple(
-                    t if isinstance(t, str) else t[1] for _, t in _typed_list(p[1:], where)
-                )
+            _predicates(sec, dom, source, where)
         elif key == ":action":
             dom.schemas.append(_schema(sec, where))
         else:
@@ -227,6 +220,18 @@ def read_domain(path: str | Path) -> Domain:
     for s in dom.schemas:
         _check_effect(s.effect, f"{source}:{s.line}: action {s.name!r}")
     return dom
+
+
+def _predicates(sec: list, dom: Domain, source: str, where: str) -> None:
+    """The ``(:predicates ...)`` section into ``dom.predicates`` (name -> argument types)."""
+    for p in sec[1:]:
+        if not isinstance(p, list) or not p or isinstance(p[0], list):
+            raise PddlError(
+                f"{source}:{_line(p) or _line(sec)}: expected (predicate ?x - type ...)"
+            )
+        dom.predicates[p[0]] = tuple(
+            t if isinstance(t, str) else t[1] for _, t in _typed_list(p[1:], where)
+        )
 
 
 def _schema(sec: list, where: str) -> Schema:
