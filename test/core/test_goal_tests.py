@@ -6,7 +6,8 @@ from __future__ import annotations
 import random
 
 from mep_ros.core.learner import MepAgent, MepConfig
-from mep_ros.core.learner.goal_tests import candidate_parents, goal_chain, goal_test
+from mep_ros.core.learner.goal_chain import candidate_parents, goal_chain
+from mep_ros.core.learner.goal_tests import goal_test
 from mep_ros.core.learner.preconditions import Preconditions
 from mep_ros.core.port import LocalPort
 from mep_ros.core.world_file import load_world

@@ -23,7 +23,8 @@ from collections.abc import Callable, Iterable, Sequence
 import numpy as np
 
 from .condition_fit import Condition, Literal, fit_condition
-from .condition_table import ARRAYS_FROM, ConditionTable, FailureRows, StateView
+from .condition_table import ARRAYS_FROM, ConditionTable, FailureRows
+from .state_view import StateView
 
 #: open_at reads the failures of an action with this many distinct sample states as one array
 #: operation
