@@ -43,46 +43,44 @@ Only the strict safe loader is used (:mod:`mep_ros.core.strict_yaml`, as for wor
 aliases, merge keys, tags or duplicate keys) and no ROS type is imported here: the types and field
 paths are checked against the installed interfaces when the bridge starts
 (:mod:`mep_ros.ros.robot.resolve`). Every problem raises :class:`RobotFileError` naming the file,
-the entry and the field. The result is a :class:`~mep_ros.core.robot_spec.RobotSpec`; the running
-robot's state is :mod:`mep_ros.core.robot_state`.
+the entry and the field (each field's check: :mod:`mep_ros.core.robot_fields`). The result is a
+:class:`~mep_ros.core.robot_spec.RobotSpec`; the running robot's state is
+:mod:`mep_ros.core.robot_state`.
 """
 
 from __future__ import annotations
 
-import math
 import os
-import re
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
 from .conditions import compile_dnf, parse_condition
 from .errors import WorldFileError, clip
 from .file_checks import (
-    binary_mapping,
     built,
     check_header,
-    check_name,
     goals,
     named_entries,
     read_text,
 )
-from .robot_spec import ActionSpec, CallSpec, FeatureSpec, Predicate, ResetSpec, RobotSpec, Training
+from .robot_fields import (
+    RobotFileError,
+    call_spec,
+    err,
+    is_number,
+    parse_field_path,
+    parse_predicate,
+    ros_name,
+    ros_type,
+    seconds,
+    unit_effects,
+)
+from .robot_spec import ActionSpec, FeatureSpec, ResetSpec, RobotSpec, Training
 from .strict_yaml import parse_document
 
 SCHEMA_VERSION = 1
 MAX_FILE_BYTES = 1024 * 1024
-#: a ROS topic or service name as written in a robot file (relative or absolute, '~' not allowed)
-_ROS_NAME = re.compile(r"^/?[A-Za-z_][A-Za-z0-9_]*(/[A-Za-z_][A-Za-z0-9_]*)*$")
-#: an interface type name: package/msg/Type (``srv`` and ``action`` for calls)
-_TYPE = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*)/(msg|srv|action)/([A-Z][A-Za-z0-9]*)$")
-#: a field path: a.b[2].c
-#: the longest field path a robot file may give, and the most digits of one index in it (an int of
-#: 5,000 : digits is past Python's int-from-text limit: it raised a ValueError traceback)
-MAX_FIELD_PATH = 1000
-MAX_INDEX_DIGITS = 18
-_PATH_PART = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*)((?:\[\d+\])*)$")
-
 _TOP_KEYS = {
     "version",
     "name",
@@ -122,201 +120,6 @@ _ACTION_KEYS = {
 }
 _RESET_KEYS = {"service", "type", "request", "timeout", "settle", "actions"}
 _TRAINING_KEYS = {"steps", "minutes", "episodes", "seed", "variant", "until_learned"}
-_OPS = ("==", "!=", ">=", "<=", ">", "<", "in", "between")
-
-
-class RobotFileError(WorldFileError):
-    """A robot file is malformed: bad YAML, a missing field, an unknown name or type, a bad
-    value."""
-
-
-def _err(where: str, msg: str) -> RobotFileError:
-    return RobotFileError(f"{where}: {msg}")
-
-
-# ----------------------------------------------------------------------------------- predicates
-def parse_predicate(node: Any, where: str) -> Predicate:
-    """``truthy``, ``falsy`` or ``OP VALUE`` (VALUE read as YAML: numbers, true/false, strings,
-    lists)."""
-    if node is None:
-        return Predicate("truthy")
-    if not isinstance(node, str):
-        raise _err(
-            where,
-            f"expected a string such as 'truthy', '== 1', '> 0.5', 'in [a, b]', got {clip(node)}",
-        )
-    text = node.strip()
-    if text in ("truthy", "falsy"):
-        return Predicate(text)
-    for op in _OPS:
-        if text.startswith(op):
-            rest = text[len(op) :].strip()
-            break
-    else:
-        raise _err(
-            where,
-            f"unknown predicate {clip(node)}; expected truthy, falsy or one of {', '.join(_OPS)} "
-            "and a value",
-        )
-    if not rest:
-        raise _err(where, f"predicate {clip(node)}: missing the value after {op!r}")
-    try:
-        arg = parse_document(rest, where, "robot", RobotFileError)
-    except RobotFileError as e:
-        raise _err(
-            where,
-            f"predicate {clip(node)}: cannot read the value {clip(rest)} "
-            f"({str(e).rsplit(': ', 1)[-1]})",
-        ) from None
-    if op in ("in",):
-        if not isinstance(arg, list) or not arg:
-            raise _err(
-                where, f"predicate {clip(node)}: 'in' needs a non-empty list, e.g. 'in [1, 2]'"
-            )
-        return Predicate(op, tuple(arg))
-    if op == "between":
-        if (
-            not isinstance(arg, list)
-            or len(arg) != 2
-            or not all(_is_number(x) for x in arg)
-            or not arg[0] <= arg[1]
-        ):
-            raise _err(
-                where,
-                f"predicate {clip(node)}: 'between' needs [low, high] numbers with low <= high",
-            )
-        return Predicate(op, (float(arg[0]), float(arg[1])))
-    if op in (">", ">=", "<", "<="):
-        if not _is_number(arg):
-            raise _err(where, f"predicate {clip(node)}: {op!r} needs a number, got {clip(arg)}")
-        return Predicate(op, float(arg))
-    if isinstance(arg, (list, dict)):
-        raise _err(where, f"predicate {clip(node)}: {op!r} needs a single value, got {clip(arg)}")
-    return Predicate(op, arg)
-
-
-def _is_number(x: Any) -> bool:
-    return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
-
-
-# ----------------------------------------------------------------------------------- parsing
-def _name(value: Any, where: str) -> str:
-    return check_name(value, where, RobotFileError)
-
-
-def _ros_name(value: Any, where: str) -> str:
-    if not isinstance(value, str) or not _ROS_NAME.match(value):
-        raise _err(
-            where, f"expected a ROS name such as 'gripper/set' or '/arm/move', got {clip(value)}"
-        )
-    return value
-
-
-def _type(value: Any, kinds: Sequence[str], where: str) -> str:
-    m = _TYPE.match(value) if isinstance(value, str) else None
-    if m is None or m.group(2) not in kinds:
-        shapes = " or ".join(f"'package/{k}/Type'" for k in kinds)
-        raise _err(where, f"expected an interface type {shapes}, got {clip(value)}")
-    return value
-
-
-def _seconds(value: Any, where: str, default: float, allow_zero: bool = False) -> float:
-    if value is None:
-        return default
-    if not _is_number(value) or value < 0 or (value == 0 and not allow_zero) or value > 3600:
-        raise _err(
-            where,
-            f"expected a number of seconds in {'[0' if allow_zero else '(0'}, 3600], got "
-            f"{clip(value)}",
-        )
-    return float(value)
-
-
-def parse_field_path(value: Any, where: str) -> tuple[tuple[str, tuple[int, ...]], ...]:
-    """``a.b[2].c`` -> ``(("a", ()), ("b", (2,)), ("c", ()))`` (syntax only; types are checked at
-    start)."""
-    if not isinstance(value, str) or not value:
-        raise _err(
-            where, f"expected a field path such as 'data' or 'position[0]', got {clip(value)}"
-        )
-    if len(value) > MAX_FIELD_PATH:
-        raise _err(
-            where,
-            f"field path {clip(value)} is {len(value)} characters long, more than the "
-            f"{MAX_FIELD_PATH} allowed",
-        )
-    parts = []
-    for part in value.split("."):
-        m = _PATH_PART.match(part)
-        if m is None:
-            raise _err(
-                where, f"bad field path {clip(value)}: {clip(part)} is not 'name' or 'name[index]'"
-            )
-        indices = re.findall(r"\[(\d+)\]", m.group(2))
-        for i in indices:
-            if len(i) > MAX_INDEX_DIGITS:
-                raise _err(
-                    where,
-                    f"bad field path {clip(value)}: index {clip(i)} has {len(i)} digits, more than "
-                    f"the {MAX_INDEX_DIGITS} an array index can have",
-                )
-        parts.append((m.group(1), tuple(int(i) for i in indices)))
-    return tuple(parts)
-
-
-def _unit_effects(node: Any, index: Mapping[str, int], where: str) -> tuple[tuple[int, int], ...]:
-    pairs = binary_mapping(
-        node,
-        index,
-        where,
-        RobotFileError,
-        "feature: 0|1 (the known effect)",
-        "a known effect is 0 or 1 on a robot (toggle is not readable back)",
-    )
-    return tuple((index[f], v) for f, v in pairs)
-
-
-def _constants(node: Any, where: str) -> dict[str, Any]:
-    if node is None:
-        return {}
-    if not isinstance(node, Mapping):
-        raise _err(where, f"expected a mapping field: constant, got {clip(node)}")
-    for k, v in node.items():
-        key = str(k) if len(str(k)) <= 80 else clip(str(k), 80)
-        parse_field_path(k, f"{where}.{key}")
-        if isinstance(v, Mapping):
-            raise _err(
-                f"{where}.{key}",
-                "nested mappings are not supported: write the field path, e.g. 'pose.x: 1.0'",
-            )
-    return dict(node)
-
-
-def _call(node: Mapping[str, Any], where: str, keys: set[str]) -> CallSpec:
-    has_srv, has_act = "service" in node, "action" in node
-    if has_srv == has_act:
-        raise _err(where, "needs exactly one of 'service' or 'action' (the robot's call)")
-    kind = "service" if has_srv else "action"
-    name = _ros_name(node[kind], f"{where}.{kind}")
-    if "type" not in node:
-        raise _err(
-            where,
-            f"missing required field 'type' (the {kind} type, e.g. "
-            f"{'std_srvs/srv/Trigger' if has_srv else 'test_msgs/action/Fibonacci'})",
-        )
-    typ = _type(node["type"], ("srv",) if has_srv else ("action",), f"{where}.type")
-    const_key = "request" if has_srv else "goal"
-    other = "goal" if has_srv else "request"
-    if other in node and other in keys:
-        raise _err(f"{where}.{other}", f"a {kind} takes '{const_key}:' fields, not '{other}:'")
-    request = _constants(node.get(const_key), f"{where}.{const_key}")
-    timeout = _seconds(node.get("timeout"), f"{where}.timeout", 5.0)
-    settle = _seconds(node.get("settle"), f"{where}.settle", 0.5, allow_zero=True)
-    sf = node.get("success_field")
-    path: tuple = ()
-    if sf is not None:
-        path = parse_field_path(sf, f"{where}.success_field")
-    return CallSpec(kind, name, typ, request, timeout, settle, sf or "", path)
 
 
 def robot_from_dict(data: Any, source: str = "<memory>") -> RobotSpec:
@@ -343,16 +146,16 @@ def _robot_from_dict(data: Any, src: str) -> RobotSpec:
     ):
         for key in ("topic", "type"):
             if key not in f:
-                raise _err(where, f"missing required field {key!r}")
-        topic = _ros_name(f["topic"], f"{where}.topic")
-        typ = _type(f["type"], ("msg",), f"{where}.type")
+                raise err(where, f"missing required field {key!r}")
+        topic = ros_name(f["topic"], f"{where}.topic")
+        typ = ros_type(f["type"], ("msg",), f"{where}.type")
         ftext = f.get("field", "data")
         path = parse_field_path(ftext, f"{where}.field")
         pred = parse_predicate(f.get("predicate"), f"{where}.predicate")
-        stale = _seconds(f.get("stale_after"), f"{where}.stale_after", 1.0)
+        stale = seconds(f.get("stale_after"), f"{where}.stale_after", 1.0)
         latched = f.get("latched", False)
         if not isinstance(latched, bool):
-            raise _err(f"{where}.latched", f"expected true or false, got {clip(latched)}")
+            raise err(f"{where}.latched", f"expected true or false, got {clip(latched)}")
         index[fname] = len(features)
         features.append(FeatureSpec(fname, topic, typ, path, ftext, pred, stale, latched))
 
@@ -366,11 +169,11 @@ def _robot_from_dict(data: Any, src: str) -> RobotSpec:
         RobotFileError,
     ):
         if "effects" not in a:
-            raise _err(
+            raise err(
                 where, "missing required field 'effects' (the known effect, e.g. {holding: 1})"
             )
-        effects = _unit_effects(a["effects"], index, f"{where}.effects")
-        call = _call(a, where, _ACTION_KEYS)
+        effects = unit_effects(a["effects"], index, f"{where}.effects")
+        call = call_spec(a, where, _ACTION_KEYS)
         allowed = dnf = None
         text = ""
         if a.get("allowed") is not None:
@@ -385,14 +188,14 @@ def _robot_from_dict(data: Any, src: str) -> RobotSpec:
     reset = _reset(data.get("reset"), {a.name: i for i, a in enumerate(actions)}, f"{src}: reset")
     ep = data.get("episode_length", 20)
     if isinstance(ep, bool) or not isinstance(ep, int) or not 0 < ep <= 1_000_000:
-        raise _err(f"{src}: episode_length", f"expected a positive integer, got {ep!r}")
+        raise err(f"{src}: episode_length", f"expected a positive integer, got {ep!r}")
     goal, curriculum = goals(data, index, src, RobotFileError)
     training = _training(data.get("training"), f"{src}: training")
     start = data.get("start") or []
     if isinstance(start, str):
         start = start.split()
     if not isinstance(start, list) or not all(isinstance(x, str) and x for x in start):
-        raise _err(
+        raise err(
             f"{src}: start",
             f"expected a command as a list of words, e.g. [python, robot.py], got {start!r}",
         )
@@ -417,45 +220,45 @@ def _reset(node: Any, actions: Mapping[str, int], where: str) -> ResetSpec:
     if isinstance(node, list):
         node = {"actions": node}
     if not isinstance(node, Mapping):
-        raise _err(
+        raise err(
             where,
             f"expected none, a list of action names, or a mapping with 'service', got {node!r}",
         )
     extra = set(map(str, node)) - _RESET_KEYS
     if extra:
-        raise _err(
+        raise err(
             where,
             f"unknown field(s) {clip(sorted(map(str, extra)))}; allowed: {sorted(_RESET_KEYS)}",
         )
     if "actions" in node:
         if "service" in node or "action" in node:
-            raise _err(where, "either 'actions' or a 'service', not both")
+            raise err(where, "either 'actions' or a 'service', not both")
         items = node["actions"]
         if not isinstance(items, list) or not items:
-            raise _err(
+            raise err(
                 f"{where}.actions", f"expected a non-empty list of action names, got {items!r}"
             )
         out = []
         for k, n in enumerate(items):
             if n not in actions:
-                raise _err(
+                raise err(
                     f"{where}.actions[{k}]", f"unknown action {n!r}; actions: {', '.join(actions)}"
                 )
             out.append(actions[n])
         return ResetSpec(actions=tuple(out))
     if "service" not in node:
-        raise _err(where, "needs 'service' (and 'type') or 'actions'")
-    return ResetSpec(call=_call(node, where, _RESET_KEYS))
+        raise err(where, "needs 'service' (and 'type') or 'actions'")
+    return ResetSpec(call=call_spec(node, where, _RESET_KEYS))
 
 
 def _training(node: Any, where: str) -> Training:
     if node is None:
         return Training()
     if not isinstance(node, Mapping):
-        raise _err(where, f"expected a mapping with steps, minutes, episodes; got {node!r}")
+        raise err(where, f"expected a mapping with steps, minutes, episodes; got {node!r}")
     extra = set(map(str, node)) - _TRAINING_KEYS
     if extra:
-        raise _err(
+        raise err(
             where,
             f"unknown field(s) {clip(sorted(map(str, extra)))}; allowed: {sorted(_TRAINING_KEYS)}",
         )
@@ -463,26 +266,24 @@ def _training(node: Any, where: str) -> Training:
     for key, lo in (("steps", 0), ("episodes", 0), ("seed", 0)):
         v = node.get(key, getattr(Training, key))
         if isinstance(v, bool) or not isinstance(v, int) or v < lo:
-            raise _err(f"{where}.{key}", f"expected a non-negative integer, got {v!r}")
+            raise err(f"{where}.{key}", f"expected a non-negative integer, got {v!r}")
         vals[key] = v
     minutes = node.get("minutes", 0.0)
-    if not _is_number(minutes) or minutes < 0:
-        raise _err(
-            f"{where}.minutes", f"expected a non-negative number of minutes, got {minutes!r}"
-        )
+    if not is_number(minutes) or minutes < 0:
+        raise err(f"{where}.minutes", f"expected a non-negative number of minutes, got {minutes!r}")
     if vals["steps"] == 0 and minutes == 0:
-        raise _err(where, "give a budget: steps > 0 or minutes > 0")
+        raise err(where, "give a budget: steps > 0 or minutes > 0")
     from .learner import VARIANTS
 
     variant = node.get("variant", "")
     if variant != "" and variant not in VARIANTS:
-        raise _err(
+        raise err(
             f"{where}.variant",
             f"unknown learner variant {variant!r}; variants: {', '.join(VARIANTS)}",
         )
     until = node.get("until_learned", False)
     if not isinstance(until, bool):
-        raise _err(f"{where}.until_learned", f"expected true or false, got {until!r}")
+        raise err(f"{where}.until_learned", f"expected true or false, got {until!r}")
     return Training(
         vals["steps"], float(minutes), vals["episodes"], vals["seed"], str(variant), until
     )
