@@ -37,7 +37,7 @@ from mep_ros.nodes import NODES
 
 from ..conftest import domain_id
 from ..kit.paths import REPO
-from ..kit.procs import stop
+from ..kit.procs import Proc
 
 pytestmark = [pytest.mark.slow, pytest.mark.ros, pytest.mark.timeout(1800)]
 
@@ -217,90 +217,13 @@ def test_colcon_build_installs_both_packages_and_every_interface(workspace):
         assert os.access(install / "lib" / "mep_ros" / exe, os.X_OK), exe
 
 
-def start(cmd: list[str], env: dict[str, str], log: Path) -> subprocess.Popen:
-    with open(log, "w") as f:  # the child keeps its own copy of the descriptor
-        p = subprocess.Popen(cmd, env=env, stdout=f, stderr=subprocess.STDOUT)
-    p.log = log  # type: ignore[attr-defined]
-    return p
-
-
 def mapped_mep_msgs_libraries(pid: int) -> set[str]:
     maps = Path(f"/proc/{pid}/maps").read_text()
     return set(re.findall(r"(/\S*libmep_msgs__\S+\.so)", maps))
 
 
-CLIENT = """
-import json, os, re, sys, time
-import rclpy
-from rclpy.action import ActionClient
-from mep_msgs.action import ExecuteSkill
-from mep_msgs.msg import Reply
-from mep_msgs.srv import ListSkills, Reset, Train
-ns = sys.argv[1]
-rclpy.init()
-node = rclpy.create_node("workspace_client")
-
-clients = {}
-
-def call(srv, name, req, timeout=120):
-    c = clients.get(name) or clients.setdefault(name, node.create_client(srv, f"{ns}/{name}"))
-    assert c.wait_for_service(timeout_sec=60), f"{ns}/{name} is not served"
-    fut = c.call_async(req)
-    rclpy.spin_until_future_complete(node, fut, timeout_sec=timeout)
-    assert fut.done(), f"{name} did not answer within {timeout} s"
-    return fut.result()
-
-out = {}
-# ready: the skill server answers list with OK once it has the world's description
-# (ros2 service call ... list)
-deadline = time.monotonic() + 120
-while (code := call(ListSkills, "skill_server/list", ListSkills.Request()).reply.code) != Reply.OK:
-    assert code == Reply.NO_WORLD and time.monotonic() < deadline, f"skill_server/list: code {code}"
-    rclpy.spin_once(node, timeout_sec=0.2)
-# the venv's recorder records what comes after it subscribed (volatile topics, as rosbag2):
-# wait for it
-from mep_msgs.msg import RecorderStatus
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
-status = []
-node.create_subscription(RecorderStatus, f"{ns}/recorder/status", status.append,
-                         QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                                    durability=DurabilityPolicy.TRANSIENT_LOCAL))
-want = {f"{ns}/world/transitions", f"{ns}/skill_server/library", f"{ns}/world/act/_service_event",
-        f"{ns}/skill_server/train/_service_event"}
-deadline = time.monotonic() + 120
-while not (status and want <= set(status[-1].topics)):
-    assert time.monotonic() < deadline, f"the recorder does not record {sorted(want)}"
-    rclpy.spin_once(node, timeout_sec=0.2)
-# ros2 service call {ns}/world/reset mep_msgs/srv/Reset "{}"
-out["reset"] = call(Reset, "world/reset", Reset.Request()).reply.code
-# ros2 service call {ns}/skill_server/train mep_msgs/srv/Train "{steps: 300}"
-r = call(Train, "skill_server/train", Train.Request(steps=300), timeout=300)
-out["train"], out["trained"] = r.reply.code, r.report.steps
-# ros2 service call {ns}/skill_server/list mep_msgs/srv/ListSkills "{}"
-out["skills"] = list(call(ListSkills, "skill_server/list", ListSkills.Request()).list.skills)
-call(Reset, "world/reset", Reset.Request())
-# ros2 action send_goal --feedback {ns}/skill_server/execute_skill
-#   mep_msgs/action/ExecuteSkill "{skill: wood_to_1, budget: 30}"
-ac = ActionClient(node, ExecuteSkill, f"{ns}/skill_server/execute_skill")
-assert ac.wait_for_server(timeout_sec=60)
-feedback = []
-goal = ExecuteSkill.Goal(skill="wood_to_1", budget=30)
-gf = ac.send_goal_async(goal, feedback_callback=lambda m: feedback.append(m.feedback.steps_done))
-rclpy.spin_until_future_complete(node, gf, timeout_sec=60)
-handle = gf.result()
-rf = handle.get_result_async()
-rclpy.spin_until_future_complete(node, rf, timeout_sec=120)
-res = rf.result().result.result
-out.update(accepted=handle.accepted, status=rf.result().status, feedback=feedback, skill=res.skill,
-           steps=res.steps, budget=res.budget, success=res.success, code=res.reply.code)
-import mep_msgs
-out["module"] = mep_msgs.__file__
-maps = open("/proc/self/maps").read()
-out["libs"] = sorted(set(re.findall(r"(/\\S*libmep_msgs__\\S+\\.so)", maps)))
-node.destroy_node()
-rclpy.shutdown()
-print(json.dumps(out))
-"""
+#: the client run in the sourced workspace (a ROS user's ros2 calls, as rclpy calls)
+CLIENT = Path(__file__).with_name("workspace_client.py")
 
 
 @pytest.fixture(scope="module")
@@ -321,12 +244,12 @@ def served(workspace, tmp_path_factory):
         env, PYTHONFAULTHANDLER="1"
     )  # a crash at exit leaves its Python stack in the log
     procs = {
-        "world_sim": start(
+        "world_sim": Proc(
             [str(prefix / "lib/mep_ros/world_sim"), *ros_args, "-p", "world:=mining"],
             node_env,
             tmp / "world_sim.log",
         ),
-        "skill_server": start(
+        "skill_server": Proc(
             [str(prefix / "lib/mep_ros/skill_server"), *ros_args],
             node_env,
             tmp / "skill_server.log",
@@ -335,7 +258,7 @@ def served(workspace, tmp_path_factory):
     # The venv install (scripts/run's), not the workspace: its own mep_msgs build, no workspace
     # sourced.
     bag = tmp / "bag"
-    procs["recorder"] = start(
+    procs["recorder"] = Proc(
         [
             str(VENV / "bin" / "python"),
             "-m",
@@ -351,18 +274,20 @@ def served(workspace, tmp_path_factory):
     )
     try:
         r = subprocess.run(
-            [str(VENV / "bin" / "python"), "-c", CLIENT, NS],
+            [str(VENV / "bin" / "python"), str(CLIENT), NS],
             env=env,
             capture_output=True,
             text=True,
             timeout=600,
         )
-        logs = "\n".join(f"--- {n}\n{p.log.read_text()[-2000:]}" for n, p in procs.items())
+        logs = "\n".join(f"--- {n}\n{p.text()[-2000:]}" for n, p in procs.items())
         assert r.returncode == 0, r.stderr[-4000:] + logs
         client = json.loads(r.stdout.strip().splitlines()[-1])
-        libs = {n: mapped_mep_msgs_libraries(p.pid) for n, p in procs.items() if p.poll() is None}
+        libs = {
+            n: mapped_mep_msgs_libraries(p.p.pid) for n, p in procs.items() if p.p.poll() is None
+        }
     finally:
-        codes = {n: stop(p, 30) for n, p in reversed(list(procs.items()))}
+        codes = {n: p.stop(30) for n, p in reversed(list(procs.items()))}
     return {
         "ws": ws,
         "env": env,
@@ -370,7 +295,7 @@ def served(workspace, tmp_path_factory):
         "libs": libs,
         "codes": codes,
         "bag": bag,
-        "logs": {n: p.log.read_text() for n, p in procs.items()},
+        "logs": {n: p.text() for n, p in procs.items()},
     }
 
 

@@ -13,46 +13,26 @@ from __future__ import annotations
 import json
 import os
 import subprocess
-import sys
 import time
 from pathlib import Path
-from typing import Any, Callable
 
 import pytest
 
 from ...conftest import domain_id, wait_until
 from ...kit.procs import MEP
-from .conftest import REPO, ros_env
+from .conftest import REPO
+from .system_runs import (
+    EPISODES,
+    SEED,
+    TRAIN,
+    WORLD,
+    check_transitions,
+    comparable,
+    run_on_hosts,
+    step_gaps,
+)
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow, pytest.mark.timeout(900)]
-
-DOMAIN = domain_id()
-WORLD, TRAIN, EPISODES, SEED = "mining", 1500, 3, 3
-PLACEMENT = {"world_sim": "A", "skill_server": "B", "goal_executor": "C", "recorder": "C"}
-
-
-def _opts(out: Path, **kw) -> dict:
-    return {
-        "world": WORLD,
-        "train_steps": TRAIN,
-        "episodes": EPISODES,
-        "seed": SEED,
-        "namespace": "/mep",
-        "out": str(out),
-        "plot": False,
-        **kw,
-    }
-
-
-def _comparable(res: dict) -> dict:
-    return {
-        "train_steps": res["train"]["steps"],
-        "arms": res["train"]["arms"],
-        "skills": res["train"]["skills"],
-        "episodes": [
-            (e["success"], e["steps"], e["skill_calls"], e["skills"]) for e in res["episodes"]
-        ],
-    }
 
 
 @pytest.fixture(scope="module")
@@ -91,140 +71,24 @@ def one_host(tmp_path_factory):
     return json.loads((out / "results.json").read_text())
 
 
-def _run_on_hosts(
-    net,
-    tmp_path: Path,
-    discovery: str,
-    peers: dict[str, str] | None = None,
-    during: Callable[[Path], None] | None = None,
-    extra_env: dict[str, str] | None = None,
-    driver_args: tuple[str, ...] = (),
-    tolerate_slow_exit: bool = False,
-    **opts: Any,
-) -> tuple[dict, Path]:
-    """Nodes placed as :data:`PLACEMENT`, the driver on C; ``during(drive_log)`` runs while it
-    drives.
-
-    ``tolerate_slow_exit``: a node still exiting 30 s after SIGINT is killed and reported, not a
-    failure (under 5 % loss with default DDS a skill server that had saved its library once took
-    longer to finish exiting; what the test checks was done by then).
-    """
-    from mep_ros.orchestrator import Options, node_commands
-
-    nodes_dir = (
-        tmp_path / "nodes"
-    )  # the nodes' library, bag and logs, and the driver's results.json
-    (nodes_dir / "logs").mkdir(parents=True)
-    cmds = node_commands(Options(**_opts(nodes_dir, **opts)))
-    assert set(cmds) == set(PLACEMENT), cmds
-    for name, host in PLACEMENT.items():
-        env = ros_env(DOMAIN, discovery, peers.get(host) if peers else None, **(extra_env or {}))
-        net.spawn(host, cmds[name], env=env, log=nodes_dir / "logs" / f"{name}.log")
-    env = ros_env(DOMAIN, discovery, peers.get("C") if peers else None, **(extra_env or {}))
-    driver = net.spawn(
-        "C",
-        [
-            sys.executable,
-            str(Path(__file__).with_name("drive.py")),
-            *driver_args,
-            json.dumps(_opts(nodes_dir, **opts)),
-        ],
-        env=env,
-        log=tmp_path / "drive.log",
-    )
-    if during is not None:
-        during(tmp_path / "drive.log")
-    try:
-        rc = driver.wait(timeout=700)
-    except subprocess.TimeoutExpired:
-        pytest.fail("driver did not finish:\n" + (tmp_path / "drive.log").read_text()[-3000:])
-    log = (tmp_path / "drive.log").read_text(errors="replace")
-    assert rc == 0, log[-3000:] + _logs(nodes_dir)
-    crashed = [p.args[-1] for p in net.procs if p is not driver and p.poll() is not None]
-    assert not crashed, f"nodes ended during the run: {crashed}" + _logs(nodes_dir)
-    for p in net.procs:  # stop the nodes (SIGINT, as mep run does: the recorder finishes its bag)
-        if p is not driver and p.poll() is None:
-            p.send_signal(2)
-    stuck = []
-    for p in net.procs:  # then SIGKILL after 30 s, as mep run escalates (its timeouts are shorter)
-        try:
-            p.wait(timeout=30)
-        except subprocess.TimeoutExpired:
-            stuck.append(
-                next(
-                    (n for n, c in cmds.items() if list(p.args[-len(c) :]) == list(c)),
-                    str(p.args[-1]),
-                )
-            )
-            p.kill()
-            p.wait(timeout=10)
-    if stuck and not tolerate_slow_exit:
-        pytest.fail(f"nodes did not exit within 30 s of SIGINT: {stuck}" + _logs(nodes_dir))
-    if stuck:
-        print(f"\n(killed after 30 s: {stuck} did not finish exiting; lossy link, default DDS)")
-    res = json.loads((nodes_dir / "results.json").read_text())
-    assert res["bag"] == str(nodes_dir / "bag") and res["library"] == str(
-        nodes_dir / "library.json"
-    ), res
-    return res, nodes_dir / "bag"
-
-
-def _logs(d: Path) -> str:
-    return "".join(
-        f"\n--- {p.name}\n{p.read_text(errors='replace')[-1500:]}"
-        for p in sorted((d / "logs").glob("*"))
-    )
-
-
-def _check_transitions(bag: Path, res: dict, learned: bool = True, tail: int = 0) -> None:
-    """The bag holds every transition once (seqs 1..N); the server learned each once (own steps +
-    from the topic).
-
-    ``tail``: up to that many of the last transitions may still have been in flight when the nodes
-    were stopped (default DDS under loss resends after 3 s; delivery is in order, so only the tail
-    can miss).
-    """
-    from mep_ros.bag.reader import Bag
-
-    with Bag(bag) as b:
-        seqs = [int(m.seq) for _, m in b.mep("world/transitions")]
-    n = res["world_seq"]
-    assert sorted(seqs) == list(range(1, len(seqs) + 1)) and n - tail <= len(seqs) <= n, (
-        len(seqs),
-        n,
-    )
-    if not learned:
-        return
-    own = (
-        res["train"]["steps"]
-        + sum(e["steps"] for e in res["episodes"])
-        + sum(x["steps"] for x in res.get("executions", ()))
-    )  # drive.py --slow-execution's own executions
-    assert own + res["observations"] == res["world_seq"], (
-        own,
-        res["observations"],
-        res["world_seq"],
-    )
-
-
 @pytest.mark.parametrize("discovery", ["SUBNET", "STATIC_PEERS"])
 def test_train_and_evaluate_across_three_hosts(hosts, tmp_path, one_host, discovery):
     net = hosts(("A", "B", "C"))
     if discovery == "SUBNET":
-        res, bag = _run_on_hosts(net, tmp_path, "SUBNET")
+        res, bag = run_on_hosts(net, tmp_path, "SUBNET")
     else:  # LOCALHOST range, every host lists the other two
         peers = {
             h: ";".join(net.addr(o) for o in ("A", "B", "C") if o != h) for h in ("A", "B", "C")
         }
-        res, bag = _run_on_hosts(net, tmp_path, "LOCALHOST", peers)
+        res, bag = run_on_hosts(net, tmp_path, "LOCALHOST", peers)
     assert res["status"] == "ok"
-    assert _comparable(res) == _comparable(one_host)
+    assert comparable(res) == comparable(one_host)
     print(
         f"\n{discovery}: success {res['successes']}/{EPISODES}, training {res['train']['seconds']} "
         "s "
         f"(one host {one_host['train']['seconds']} s)"
     )
-    _check_transitions(bag, res)
+    check_transitions(bag, res)
     assert res["observations"] == 0  # a healthy link: every step's reply came back
 
 
@@ -248,7 +112,7 @@ def test_link_cut_during_training(hosts, tmp_path):
         net.link("B", up=True)
         cut["up"] = time.monotonic()
 
-    res, bag = _run_on_hosts(
+    res, bag = run_on_hosts(
         net,
         tmp_path,
         "SUBNET",
@@ -268,7 +132,7 @@ def test_link_cut_during_training(hosts, tmp_path):
         f"learned from the topic {res['observations']} transitions whose reply was lost; "
         f"training {res['train']['seconds']} s"
     )
-    _check_transitions(bag, res)
+    check_transitions(bag, res)
 
 
 def test_link_cut_during_skill_execution(hosts, tmp_path):
@@ -304,7 +168,7 @@ def test_link_cut_during_skill_execution(hosts, tmp_path):
         net.link("B", up=True)
         cut["up"] = time.monotonic()
 
-    res, bag = _run_on_hosts(
+    res, bag = run_on_hosts(
         net,
         tmp_path,
         "SUBNET",
@@ -332,7 +196,7 @@ def test_link_cut_during_skill_execution(hosts, tmp_path):
     failed = [ln for ln in log.splitlines() if "execution failed:" in ln]
     assert len(failed) == 1 and "world/act" in failed[0], log[-3000:]
     # service resumed by itself: the same skill at full speed, nothing restarted (no node ended:
-    # _run_on_hosts)
+    # run_on_hosts)
     assert after["outcome"] == "result" and after["code"] == Reply.OK and after["success"], after
     assert not any(
         "WORLD_ERROR" in e["message"] or "world/act" in e["message"] for e in res["episodes"]
@@ -347,19 +211,7 @@ def test_link_cut_during_skill_execution(hosts, tmp_path):
         "the topic "
         f"{res['observations']} transitions whose reply was lost"
     )
-    _check_transitions(bag, res)
-
-
-def _step_gaps(bag: Path, first: int, last: int) -> list[float]:
-    """Seconds between consecutive transitions ``first..last`` (world stamps): one primitive step
-    each."""
-    from mep_ros.bag.reader import Bag
-
-    with Bag(bag) as b:
-        t = {
-            int(m.seq): m.stamp.sec + m.stamp.nanosec * 1e-9 for _, m in b.mep("world/transitions")
-        }
-    return [t[s + 1] - t[s] for s in range(first, last) if s in t and s + 1 in t]
+    check_transitions(bag, res)
 
 
 @pytest.mark.parametrize("profile", [False, True], ids=["default", "lossy_links"])
@@ -377,7 +229,7 @@ def test_training_under_5_percent_loss(hosts, need_nft, tmp_path, profile):
     steps = (
         1500 if profile else 100
     )  # default DDS: 0.3-1 s a step on average (docs/fleet.md), keep CI short
-    res, bag = _run_on_hosts(
+    res, bag = run_on_hosts(
         net,
         tmp_path,
         "SUBNET",
@@ -390,8 +242,8 @@ def test_training_under_5_percent_loss(hosts, need_nft, tmp_path, profile):
     assert res["status"] == "ok" and res["train"]["steps"] == steps
     # an evaluation episode whose execute reply was lost counts 0 steps the server did take: check
     # the bag only
-    _check_transitions(bag, res, learned=False, tail=0 if profile else 20)
-    gaps = sorted(_step_gaps(bag, 1, steps))
+    check_transitions(bag, res, learned=False, tail=0 if profile else 20)
+    gaps = sorted(step_gaps(bag, 1, steps))
     p99 = gaps[int(0.99 * (len(gaps) - 1))]
     print(
         f"\n5 % loss each way, {'lossy_links.xml' if profile else 'default DDS'}: {steps} training "
