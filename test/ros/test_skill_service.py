@@ -197,9 +197,7 @@ def test_a_request_while_another_runs_is_refused_and_a_cancel_stops_training_at_
     t.join(60)
     report = out["report"]
     assert report.cancelled and 0 < report.steps < 10**6
-    assert (
-        report.steps == port.steps
-    )  # every step taken is counted: it stopped between two steps
+    assert report.steps == port.steps  # every step taken is counted: it stopped between two steps
     assert s.cancel() == "" and not s.slot.busy()
 
 
