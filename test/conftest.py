@@ -103,7 +103,7 @@ def mining_1000(tmp_path_factory) -> Path:
 
 @pytest.fixture
 def procs(tmp_path: Path):
-    """Node processes of this test (test/kit/nodes.py ``Procs``), each stopped by its PID at the
+    """Node processes of this test (test/kit/procs.py ``Procs``), each stopped by its PID at the
     end."""
     pytest.importorskip("rclpy")
     from .kit.procs import Procs
