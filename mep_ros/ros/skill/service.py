@@ -52,11 +52,6 @@ from .values import (
 )
 
 
-def arm_count(agent: MepAgent) -> int:
-    """Arms of every skill of ``agent`` now."""
-    return sum(len(s.arms) for s in agent.skills.values())
-
-
 class SkillService:
     """The skill server's learner and requests; see the module docstring for its inputs."""
 
@@ -124,10 +119,6 @@ class SkillService:
         if self.agent is None or self.port is None:
             raise CommunicationError("no world yet: waiting for world/describe")
         return self.agent, self.port
-
-    def arm_count(self) -> int:
-        """Arms of every skill now."""
-        return arm_count(self.agent) if self.agent is not None else 0
 
     # ----------------------------------------------------------------------- requests, in process
     def call(self, what: str, work: Callable[[], Any]) -> Any:
@@ -328,13 +319,11 @@ class SkillService:
         until_learned: bool | None = None,
     ) -> TrainReport:
         """Train ``steps`` primitive steps (0: ``train_steps``), through outages; the learner's
-        train report (``steps`` used, ``stop``: why it ended) with the request's ``budget`` and
-        ``until_learned``.
+        :class:`TrainReport` (``stop``: why it ended) with the request's ``budget``.
 
         ``until_learned``: stop once learned, ``steps`` being the cap (``None``: the learner's
-        config decides, as before the request had a say); ``train_seconds`` (if set) stops it with
-        ``stop`` 'time'. The training loop calls, as it goes: the
-        progress feedback, ``on_progress``, the snapshot and the autosave (:class:`TrainingSaves`).
+        config decides); ``train_seconds`` (if set) stops it with ``stop`` 'time'. The training
+        loop calls the progress feedback, ``on_progress``, the snapshot and the autosave as it goes.
         """
         agent, port = self._ready()
         steps = int(steps) or int(self.params.train_steps())
@@ -344,19 +333,13 @@ class SkillService:
         saves = TrainingSaves(self.autosave, self.publish_library, self.maybe_autosave)
         progress = [self._train_feedback] + ([on_progress] if on_progress is not None else [])
         callbacks = CallbackList([*map(ProgressCallback, progress), saves])
+        cancel, seconds = cancel or self.cancelled, self.params.train_seconds()
         port.refresh()
         # a training selects and executes ~4 times per step
         self.event_filter = self.static.train_events
         try:
             r = train_through_outages(
-                agent,
-                port,
-                steps,
-                callbacks,
-                cancel or self.cancelled,
-                until,
-                self.outage,
-                self.params.train_seconds(),
+                agent, port, steps, callbacks, cancel, until, self.outage, seconds
             )
         finally:
             self.event_filter = self.static.events

@@ -18,7 +18,6 @@ from mep_msgs_py.qos import EVENTS, LATCHED
 from mep_ros.ros.requests.slot import RequestSlot
 
 from . import messages
-from .service import arm_count
 
 
 class SkillTopics:
@@ -61,6 +60,11 @@ class GoalChannel:
     def step(self, feedback: Any) -> None:
         """An execution's step feedback (a :class:`~mep_ros.ros.skill.values.StepFeedback`)."""
         self.goal_handle.publish_feedback(messages.step_feedback_msg(feedback, self.n_features))
+
+
+def arm_count(agent: Any) -> int:
+    """Arms of every skill of ``agent`` now."""
+    return sum(len(s.arms) for s in agent.skills.values())
 
 
 class TrainProgress:
