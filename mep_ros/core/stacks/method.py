@@ -139,7 +139,7 @@ class MepFdPlanner:
             "first_plan_length": res["first_plan_length"],
             "planner_seconds": res["planner_seconds"],
             "engine": self.engine,
-            "arms": report["arms"],
+            "arms": report.arms,
         }
         return RunResult(
             self.name,
@@ -148,7 +148,7 @@ class MepFdPlanner:
             status,
             res["steps"],
             trajectory=res["actions"],
-            train_steps=report["steps"],
+            train_steps=report.steps,
             train_seconds=t1 - t0,
             plan_seconds=t2 - t1,
             message=res["message"],
