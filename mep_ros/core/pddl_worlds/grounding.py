@@ -9,6 +9,7 @@ simplified with them, and both repeat to a fixpoint. What is left: features = th
 reachable action changes; one world action per ground action (add -> 1, delete -> 0, add wins; the
 first add effect acts); its condition = the precondition over features; the goal = the problem's
 goal literals. The episode length is ``episode_factor`` times the shortest plan (the oracle's).
+Ground conditions and the reachability fixpoint: :mod:`.ground_conditions`.
 """
 
 from __future__ import annotations
@@ -16,32 +17,25 @@ from __future__ import annotations
 import math
 import re
 from collections.abc import Iterator
-from dataclasses import dataclass
 from itertools import product
 from typing import Any
 
+from .ground_conditions import (
+    Atom,
+    Cond,
+    GroundAction,
+    all_of,
+    any_of,
+    negated,
+    reachable_and_folded,
+)
 from .reader import Domain, PddlError, Problem
-
-Atom = tuple[str, ...]
-#: a ground condition: True, False, ("lit", atom, value), ("and", [...]), ("or", [...])
-Cond = Any
 
 #: most ground actions built before grounding gives up (a world this large trains too slowly anyway)
 MAX_GROUND_ACTIONS = 200_000
 #: default multiple of the shortest plan's length taken as the episode length
 EPISODE_FACTOR = 3.0
 ACTION_PREDICATES = ("auto", "pddlgym", "none")
-
-
-@dataclass
-class GroundAction:
-    """One ground action before it becomes a world action."""
-
-    schema: str
-    args: tuple[str, ...]
-    cond: Cond
-    add: tuple[Atom, ...]
-    delete: tuple[Atom, ...]
 
 
 class _Types:
@@ -129,22 +123,22 @@ class _Grounder:
             return True
         head = e[0]
         if head == "and":
-            return _and([self.ground(x, b, where) for x in e[1:]])
+            return all_of([self.ground(x, b, where) for x in e[1:]])
         if head == "or":
-            return _or([self.ground(x, b, where) for x in e[1:]])
+            return any_of([self.ground(x, b, where) for x in e[1:]])
         if head == "not":
             if len(e) != 2:
                 raise PddlError(f"{where}: (not X) takes one formula")
-            return _not(self.ground(e[1], b, where))
+            return negated(self.ground(e[1], b, where))
         if head == "imply":
             if len(e) != 3:
                 raise PddlError(f"{where}: (imply A B) takes two formulas")
-            return _or([_not(self.ground(e[1], b, where)), self.ground(e[2], b, where)])
+            return any_of([negated(self.ground(e[1], b, where)), self.ground(e[2], b, where)])
         if head in ("forall", "exists"):
             if len(e) != 3 or not isinstance(e[1], list):
                 raise PddlError(f"{where}: ({head} (?vars) formula) expected")
             parts = [self.ground(e[2], {**b, **nb}, where) for nb in self.bindings(e[1], where)]
-            return _and(parts) if head == "forall" else _or(parts)
+            return all_of(parts) if head == "forall" else any_of(parts)
         if head in ("when", "increase", "decrease", ">", "<", ">=", "<="):
             raise PddlError(f"{where}: {head} cannot be a world (numeric or conditional)")
         if not isinstance(head, str) or head.startswith("?"):
@@ -266,118 +260,6 @@ class _Grounder:
         return self.static_value(atom) == positive
 
 
-# -------------------------------------------------------------------- formula helpers
-def _and(parts: list[Cond]) -> Cond:
-    out: list[Cond] = []
-    for p in parts:
-        if p is False:
-            return False
-        if p is True:
-            continue
-        out.extend(p[1] if p[0] == "and" else [p])
-    return True if not out else out[0] if len(out) == 1 else ("and", out)
-
-
-def _or(parts: list[Cond]) -> Cond:
-    out: list[Cond] = []
-    for p in parts:
-        if p is True:
-            return True
-        if p is False:
-            continue
-        out.extend(p[1] if p[0] == "or" else [p])
-    return False if not out else out[0] if len(out) == 1 else ("or", out)
-
-
-def _not(c: Cond) -> Cond:
-    if c is True or c is False:
-        return not c
-    if c[0] == "lit":
-        return ("lit", c[1], 1 - c[2])
-    if c[0] == "and":
-        return _or([_not(x) for x in c[1]])
-    return _and([_not(x) for x in c[1]])
-
-
-def _fold(c: Cond, const: dict[Atom, int]) -> Cond:
-    if c is True or c is False:
-        return c
-    if c[0] == "lit":
-        v = const.get(c[1])
-        return c if v is None else v == c[2]
-    parts = [_fold(x, const) for x in c[1]]
-    return _and(parts) if c[0] == "and" else _or(parts)
-
-
-def _relaxed(c: Cond, reached: set[Atom]) -> bool:
-    """Whether ``c`` can hold in the delete relaxation (negative literals assumed satisfiable)."""
-    if c is True or c is False:
-        return c
-    if c[0] == "lit":
-        return c[2] == 0 or c[1] in reached
-    if c[0] == "and":
-        return all(_relaxed(x, reached) for x in c[1])
-    return any(_relaxed(x, reached) for x in c[1])
-
-
-def _atoms(c: Cond, out: set[Atom]) -> set[Atom]:
-    if c is True or c is False:
-        return out
-    if c[0] == "lit":
-        out.add(c[1])
-    else:
-        for x in c[1]:
-            _atoms(x, out)
-    return out
-
-
-# -------------------------------------------------------------------- the world
-def _reachable_and_folded(
-    acts: list[GroundAction], init: set[Atom]
-) -> tuple[list[GroundAction], set[Atom]]:
-    """Actions some relaxed plan reaches, with constant atoms folded, to a fixpoint; and the
-    changeable atoms."""
-    while True:
-        reached = {a for a in init}
-        live: list[GroundAction] = []
-        pending = list(acts)
-        grew = True
-        while grew:
-            grew = False
-            rest = []
-            for a in pending:
-                if _relaxed(a.cond, reached):
-                    live.append(a)
-                    new = [x for x in a.add if x not in reached]
-                    if new:
-                        reached.update(new)
-                        grew = True
-                else:
-                    rest.append(a)
-            pending = rest
-        changeable: set[Atom] = set()
-        for a in live:
-            adds = set(a.add)
-            changeable.update(x for x in adds if x not in init)
-            changeable.update(x for x in a.delete if x in init and x not in adds)
-        const: dict[Atom, int] = {}
-        for a in live:
-            for x in _atoms(a.cond, set()):
-                if x not in changeable:
-                    const[x] = int(x in init)
-        folded: list[GroundAction] = []
-        for a in live:
-            cond = _fold(a.cond, const)
-            add = tuple(x for x in dict.fromkeys(a.add) if x in changeable)
-            dele = tuple(x for x in dict.fromkeys(a.delete) if x in changeable and x not in a.add)
-            if cond is False or not (add or dele):
-                continue
-            folded.append(GroundAction(a.schema, a.args, cond, add, dele))
-        if len(folded) == len(acts) and all(f.cond == a.cond for f, a in zip(folded, acts)):
-            return folded, changeable
-        acts = folded
-
-
 _BAD = re.compile(r"[^A-Za-z0-9_]+")
 
 
@@ -438,7 +320,7 @@ def ground_problem(
         raise PddlError(
             f"{prob.source}: a disjunctive goal (or, exists, imply) cannot be a world's goal"
         )
-    acts, changeable = _reachable_and_folded(g.ground_actions(), g.init)
+    acts, changeable = reachable_and_folded(g.ground_actions(), g.init)
     goal_lits: list[tuple[Atom, int]] = []
     for _, atom, v in lits:
         if atom not in changeable:
