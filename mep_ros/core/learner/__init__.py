@@ -8,14 +8,14 @@ Public API (the contract the ROS skill server and the experiment harness code ag
 :func:`format_tree`, :func:`to_dot`, :func:`render`.
 
 Where to look: :mod:`.agent` (the facade) over :mod:`.skills` (data), :mod:`.arms` (trace mining,
-arm book), :mod:`.selection` (the arm decision), :mod:`.preconditions` (learned conditions; their
-fit :mod:`.condition_fit`, as arrays :mod:`.condition_table`, :mod:`.state_view`), :mod:`.repair`,
-:mod:`.models` (success models) and :mod:`.memory`; :mod:`.exploration`, :mod:`.goal_chain`,
-:mod:`.goal_tests` (what a training step tries); :mod:`.training`,
-:mod:`.callbacks`, :mod:`.stopping` (the training loop, what it calls, when it stops);
-:mod:`.evaluation` (goal pursuit); :mod:`.results` (what the calls return); :mod:`.library`,
-:mod:`.library_files`, :mod:`.library_views` (the library file and its pictures); :mod:`.method`
-(MEP as methods of the experiment table); :mod:`.config` (every setting). docs/learner.md.
+arm book), :mod:`.selection` (the arm decision), :mod:`.execution` (running skills),
+:mod:`.preconditions` (learned conditions), :mod:`.repair`, :mod:`.models` and
+:mod:`.batch_predict` (success models) and :mod:`.memory`; :mod:`.training`, :mod:`.callbacks`,
+:mod:`.stopping` (the training loop, what it calls, when it stops); :mod:`.evaluation` (goal
+pursuit); :mod:`.results` (what the calls return); :mod:`.library`, :mod:`.library_read`,
+:mod:`.library_files`, :mod:`.library_views`, :mod:`.summary` (the library file, its checks, its
+pictures and summaries); :mod:`.method` (MEP as methods of the experiment table); :mod:`.config`
+(every setting). docs/learner.md.
 """
 
 from .agent import MepAgent
