@@ -1,9 +1,11 @@
-"""Fixtures of the core tests: ``mining_doc``, a real Mining library as a JSON document (built once
-per test process; tests deep-copy it before they change it)."""
+"""Fixtures of the core tests, built once per test process: ``mining_600``, a real Mining library
+file, and ``mining_doc``, the same as a JSON document with fitted models on arms (tests deep-copy
+it before they change it)."""
 
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -30,15 +32,21 @@ def _models() -> list[dict]:
 
 
 @pytest.fixture(scope="session")
-def mining_doc(tmp_path_factory):
-    """A real mep_plus library of Mining (600 steps), with one fitted model of each kind put on arms
-    with data."""
+def mining_600(tmp_path_factory) -> Path:
+    """A real mep_plus library file of Mining (600 steps, seed 0), as saved; tests do not change
+    it."""
     agent = MepAgent(IFACE, MepConfig(), seed=0)
     env = WORLD.copy()
     env.reset(seed=0)
     agent.train(LocalPort(env), 600)
-    path = save_library(agent, tmp_path_factory.mktemp("lib") / "lib.json")
-    d = json.loads(path.read_text())
+    return save_library(agent, tmp_path_factory.mktemp("lib") / "lib.json")
+
+
+@pytest.fixture(scope="session")
+def mining_doc(mining_600: Path) -> dict:
+    """:func:`mining_600` as a document, with one fitted model of each kind put on arms with
+    data."""
+    d = json.loads(mining_600.read_text())
     mixed = [
         a
         for s in d["skills"]

@@ -13,7 +13,7 @@ from hypothesis import HealthCheck, event, example, given, settings
 from hypothesis import strategies as st
 
 from mep_ros.core.errors import LibraryError, MepError
-from mep_ros.core.learner import MepAgent, MepConfig, load_library, save_library
+from mep_ros.core.learner import MepAgent, load_library, save_library
 from mep_ros.core.port import LocalPort, WorldInterface
 from mep_ros.core.world_file import load_world
 
@@ -233,16 +233,9 @@ def test_truncated_library_text_is_refused(mining_doc, tmp_path, cut):
 
 # -------------------- a library trained here: truncations, other worlds, versions, mutations
 @pytest.fixture(scope="module")
-def trained(tmp_path_factory):
-    world = load_world("mining")
-    iface = WorldInterface.of(world)
-    agent = MepAgent(iface, MepConfig(), seed=0)
-    env = world.copy()
-    env.reset(seed=0)
-    agent.train(LocalPort(env), 600)
-    path = tmp_path_factory.mktemp("lib") / "lib.json"
-    save_library(agent, path)
-    return iface, path
+def trained(mining_600):
+    """Mining's interface and the 600-step library file (test/core/conftest.py)."""
+    return IFACE, mining_600
 
 
 def test_library_truncations_refused(trained, tmp_path):
