@@ -54,6 +54,37 @@ mep_pip() {
   "$PY" -m pip install --disable-pip-version-check --no-input -c "$ROOT/constraints.txt" "$@"
 }
 
+# The rest of the lock (constraints.txt pins every package of the venv), what is not installed yet, by
+# MEP_PIP_STREAMS (3) pip processes at once with --no-deps (the lock is the resolution), then mep_ros itself
+# (editable) and `pip check`, which fails the set-up if the lock missed a dependency.
+mep_pip_rest() {
+  local streams="${MEP_PIP_STREAMS:-3}" dir pids=() rc=0 i
+  dir="$(mktemp -d)"
+  "$PY" - "$ROOT/constraints.txt" "$dir" "$streams" <<'EOF2'
+import importlib.metadata as md, re, sys
+lock, out, n = sys.argv[1], sys.argv[2], int(sys.argv[3])
+norm = lambda s: re.sub(r"[-_.]+", "-", s).lower()
+have = {norm(d.metadata["Name"]): d.version for d in md.distributions() if d.metadata["Name"]}
+todo = []
+for line in open(lock, encoding="utf-8"):
+    line = line.split("#")[0].strip()
+    if "==" in line:
+        name, version = (x.strip() for x in line.split("==", 1))
+        if have.get(norm(name)) != version:
+            todo.append(line)
+for i in range(n):
+    open(f"{out}/{i}.txt", "w").write("\n".join(todo[i::n]) + "\n")
+EOF2
+  for ((i = 0; i < streams; i++)); do
+    mep_pip --no-deps -r "$dir/$i.txt" > "$dir/$i.log" 2>&1 &
+    pids+=($!)
+  done
+  for i in "${!pids[@]}"; do wait "${pids[$i]}" || rc=$?; cat "$dir/$i.log"; done
+  rm -rf "$dir"
+  [ "$rc" = 0 ] || return "$rc"
+  mep_pip --no-deps --no-build-isolation -e "$ROOT" && "$PY" -m pip check
+}
+
 mep_setup() {
   local t0=$SECONDS need_pip=0 need_msgs=0 want msgs_pid="" fresh=0
   mkdir -p "$VENV"
@@ -84,7 +115,7 @@ mep_setup() {
       msgs_pid=$!
     fi
     if [ "$need_pip" = 1 ]; then
-      if ! mep_phase "pip: mep_ros and the rest" mep_pip --no-build-isolation -e "$ROOT[ros,build,dev,cluster,stacks]"; then
+      if ! mep_phase "pip: mep_ros and the rest (${MEP_PIP_STREAMS:-3} at once)" mep_pip_rest; then
         [ -z "$msgs_pid" ] || wait "$msgs_pid" || true
         exit 2
       fi
