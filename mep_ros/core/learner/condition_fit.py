@@ -173,9 +173,8 @@ def fit_condition(
         c = Condition("unknown", (), int(ns), int(nf), 0)
         return c, c
     x = _rows(states, n_features)
-    lit = np.concatenate(
-        [x, 1.0 - x], axis=1
-    )  # column f: feature f == 1; column F + f: feature f == 0
+    # column f: feature f == 1; column F + f: feature f == 0
+    lit = np.concatenate([x, 1.0 - x], axis=1)
     names = [(f, 1) for f in range(n_features)] + [(f, 0) for f in range(n_features)]
     # ties: positive literals first, among them the preferred features'
     bonus = np.concatenate([1e-6 + 1e-6 * _rows([prefer], n_features)[0], np.zeros(n_features)])

@@ -99,7 +99,6 @@ def goal_step(
     if conditions.table is None:
         chain = chain_loops(state, goal, producers, conditions, depth, untried_parents)
         return _pick(rng, _tests_loops(state, chain, conditions, batch))
-    chain = chain_array(
-        state, goal, producers, conditions, depth, untried_parents
-    )  # its fits are fresh
+    # the chain's fits are fresh
+    chain = chain_array(state, goal, producers, conditions, depth, untried_parents)
     return _pick(rng, conditions.view.at(state, batch).tests(chain) if len(chain) else chain)

@@ -72,8 +72,8 @@ class StateView:
             bits = np.zeros(t.n_features + 1, dtype=np.uint8)
             bits[: t.n_features] = _bits(state, t.n_features)
             self.informative = (bits[t.effect_f] != t.effect_v).any(axis=1)
-            self.open = self._open(np.arange(t.n))
-            self.test = self._test(np.arange(t.n))
+            self.open = self._open(slice(None))
+            self.test = self._test(slice(None))
             for a in t.odd:
                 self._redo(a)
         elif t.changed:
@@ -93,38 +93,35 @@ class StateView:
             t.changed.clear()
         return self
 
-    def _open(self, idx: np.ndarray) -> np.ndarray:
+    def _open(self, idx: np.ndarray | slice) -> np.ndarray:
         """:meth:`~.preconditions.ActionEvidence.open_at` of ``idx`` where the arrays settle it,
         else -1."""
         t = self.table
-        out = np.ones(len(idx), dtype=np.int8)
         form = t.form[idx]
+        out = np.ones(len(form), dtype=np.int8)
         unknown = (form == UNKNOWN) | ~t.succ[idx]
         if self.monotone:  # open unless stale: never worked and nothing new to it here
             out[unknown & ~t.worked[idx] & (self.new[idx] == 0)] = 0
         known = np.flatnonzero(~unknown)
         if len(known):
-            k = idx[known]
+            k = known if isinstance(idx, slice) else idx[known]
             bound = _holds(t.bform[k], t.blits[k], t.bvals[k], self.s)
             conj = form[known] == ALL
             out[known] = np.where(conj, np.where(bound == 1, 0, -1), bound != self.verdict[k])
         return out
 
-    def _test(self, idx: np.ndarray) -> np.ndarray:
+    def _test(self, idx: np.ndarray | slice) -> np.ndarray:
         """Whether each of ``idx`` is a goal test here (see :func:`.goal_tests.goal_test`): 1, 0, -1
         (as open)."""
         worked = self.table.worked[idx]
         verdict = self.verdict[idx]
-        sure = worked & (
-            verdict == 1
-        )  # worked and holds here: a test while the samples leave it open
+        # worked and holds here: a test while the samples leave it open
+        sure = worked & (verdict == 1)
         out = np.where(sure, self.open[idx], 0).astype(np.int8)
-        if (
-            self.monotone
-        ):  # features new to it: never worked and not presumed to fail, or learned to fail
-            out[
-                ~sure & (self.new[idx] >= self.need) & np.where(worked, verdict == 0, verdict != 0)
-            ] = 1
+        if self.monotone:
+            # features new to it: never worked and not presumed to fail, or learned to fail
+            new = self.new[idx] >= self.need
+            out[~sure & new & np.where(worked, verdict == 0, verdict != 0)] = 1
         return out
 
     def _redo(self, a: int) -> None:
