@@ -197,6 +197,7 @@ def _use(agent: MepAgent, seed: int, tmp_path) -> None:
 @example(muts=[(("skills", "*", "arms", "*", "model", "d"), 0, "set", N - 1, 0)], seed=0)
 @example(muts=[(("skills", "*", "arms", "*", "states", "*"), 5, "set", str(2**300), 0)], seed=0)
 @example(muts=[(("skills", "*", "arms", "*", "n_t"), 3, "set", 10**400, 0)], seed=0)
+@pytest.mark.long
 def test_any_accepted_library_executes_and_trains(mining_doc, tmp_path, muts, seed):
     """Mutated real libraries: either LibraryError on load, or execute/train/save/load raise nothing
     but MepError."""
@@ -279,6 +280,7 @@ def _first_paths(node, prefix=()):
         yield from _first_paths(node[0], prefix + (0,))
 
 
+@pytest.mark.long
 def test_library_field_mutations(trained):
     """Every field of a real library replaced by wrong values: LibraryError with a short message, or
     an agent that then trains without an internal error (a sample once hid an OverflowError)."""

@@ -62,48 +62,66 @@ def read_with_both_parsers(folder):
     return problem, domain2, problem2
 
 
+def exported_row(ref: str, tmp_path_factory) -> dict:
+    """One world: trained 5,000 steps, exported, parsed twice, planned by Fast Downward, the plan
+    run in the world."""
+    world = world_of(ref)
+    agent = trained(world)
+    model = learned_model(agent.interface, agent.preconditions)
+    folder = tmp_path_factory.mktemp(world.name)
+    rep = export_pddl(model, world.initial_state, dict(world.goal), folder)
+    problem, domain2, problem2 = read_with_both_parsers(folder)
+    state = world.initial_state
+    for a in rep.plan.actions:
+        state = world.apply(state, a)  # the true, hidden conditions, no noise
+    # the same from the world's initial state, executed as mep_plus_fd does: each step reported
+    # to the learner, re-planned over the refitted model when a step does not do what the model
+    # predicts
+    quiet = world.with_noise(Noise("none", 0.0))
+    quiet.reset(seed=1)
+    run = plan_and_execute(
+        lambda agent=agent: learned_model(agent.interface, agent.preconditions),
+        agent.observe,
+        LocalPort(quiet),
+        dict(world.goal),
+        budget=4 * world.episode_length,
+    )
+    return {
+        "world": world,
+        "model": model,
+        "rep": rep,
+        "problem": problem,
+        "domain2": domain2,
+        "problem2": problem2,
+        "end": state,
+        "oracle": len(shortest_plan(world)),
+        "run": run,
+    }
+
+
+class Exported(dict):
+    """The worlds' rows, each built on first use (the deep worlds only in the long tier)."""
+
+    def __init__(self, tmp_path_factory):
+        super().__init__()
+        self.tmp_path_factory = tmp_path_factory
+
+    def __missing__(self, ref: str) -> dict:
+        self[ref] = exported_row(ref, self.tmp_path_factory)
+        return self[ref]
+
+    def every(self) -> dict[str, dict]:
+        return {ref: self[ref] for ref in WORLDS}
+
+
 @pytest.fixture(scope="module")
 def exported(tmp_path_factory):
-    """Every world: trained 5,000 steps, exported, parsed twice, planned by Fast Downward, the plan
-    run in the world."""
-    rows = {}
-    for ref in WORLDS:
-        world = world_of(ref)
-        agent = trained(world)
-        model = learned_model(agent.interface, agent.preconditions)
-        folder = tmp_path_factory.mktemp(world.name)
-        rep = export_pddl(model, world.initial_state, dict(world.goal), folder)
-        problem, domain2, problem2 = read_with_both_parsers(folder)
-        state = world.initial_state
-        for a in rep.plan.actions:
-            state = world.apply(state, a)  # the true, hidden conditions, no noise
-        # the same from the world's initial state, executed as mep_plus_fd does: each step reported
-        # to the learner, re-planned over the refitted model when a step does not do what the model
-        # predicts
-        quiet = world.with_noise(Noise("none", 0.0))
-        quiet.reset(seed=1)
-        run = plan_and_execute(
-            lambda agent=agent: learned_model(agent.interface, agent.preconditions),
-            agent.observe,
-            LocalPort(quiet),
-            dict(world.goal),
-            budget=4 * world.episode_length,
-        )
-        rows[ref] = {
-            "world": world,
-            "model": model,
-            "rep": rep,
-            "problem": problem,
-            "domain2": domain2,
-            "problem2": problem2,
-            "end": state,
-            "oracle": len(shortest_plan(world)),
-            "run": run,
-        }
-    return rows
+    return Exported(tmp_path_factory)
 
 
-@pytest.mark.parametrize("ref", WORLDS)
+@pytest.mark.parametrize(
+    "ref", [r if ":" not in r else pytest.param(r, marks=pytest.mark.long) for r in WORLDS]
+)
 def test_exported_model_parses_plans_and_reaches_the_goal(exported, ref):
     r = exported[ref]
     world, model, rep = r["world"], r["model"], r["rep"]
@@ -118,24 +136,29 @@ def test_exported_model_parses_plans_and_reaches_the_goal(exported, ref):
     )
 
 
+@pytest.mark.long
 def test_the_first_plan_alone_reaches_the_goal_in_nearly_every_world(exported):
     """Open loop (the first plan run under the true conditions, never re-planned): a learned
     condition can be looser than the truth (a parent that always held with the true one: Random at
     this seed learned ``a14: f02 or f01`` for ``f13 or f02``), so at most 2 of the 14 worlds may
     need a re-plan."""
-    missed = [ref for ref, r in exported.items() if not r["world"].satisfies(r["end"])]
+    rows = exported.every()
+    missed = [ref for ref, r in rows.items() if not r["world"].satisfies(r["end"])]
     print(
-        f"\nfirst plan reaches the goal open loop in {len(exported) - len(missed)} of "
-        f"{len(exported)} worlds; "
+        f"\nfirst plan reaches the goal open loop in {len(rows) - len(missed)} of "
+        f"{len(rows)} worlds; "
         f"re-planned: {missed}"
     )
     assert len(missed) <= 2, missed
 
 
+@pytest.mark.long
 def test_plan_length_is_within_five_percent_of_the_oracle_on_average(exported):
     """The mean plan length over the 14 worlds is at most 1.05 times the oracle's mean (one seed,
     not tuned)."""
-    lengths = {ref: (len(r["rep"].plan.actions), r["oracle"]) for ref, r in exported.items()}
+    lengths = {
+        ref: (len(r["rep"].plan.actions), r["oracle"]) for ref, r in exported.every().items()
+    }
     assert sum(n for n, _ in lengths.values()) <= 1.05 * sum(o for _, o in lengths.values()), (
         lengths
     )

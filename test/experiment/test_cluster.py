@@ -55,6 +55,7 @@ def _spec(out, **kw):
     return ExperimentSpec(**base)
 
 
+@pytest.mark.long
 def test_cluster_run_gives_the_same_records_as_a_local_run_and_resumes(tmp_path, dask_cluster):
     t0 = time.perf_counter()
     local_rows = run_experiment(_spec(tmp_path / "local"))
@@ -100,6 +101,7 @@ def test_cluster_run_gives_the_same_records_as_a_local_run_and_resumes(tmp_path,
     assert _results(runs) == local
 
 
+@pytest.mark.long
 def test_a_killed_workers_runs_are_rerun_and_counted_once(tmp_path, dask_cluster):
     distributed = pytest.importorskip("distributed")
     spec = _spec(

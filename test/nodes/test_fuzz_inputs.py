@@ -38,6 +38,7 @@ def drawn(strategy: Any, n: int) -> list[Any]:
 
 @pytest.mark.ros
 @pytest.mark.timeout(300)
+@pytest.mark.long
 def test_fuzz_published_transitions_at_a_running_server(procs):
     """Hypothesis-drawn well-typed Transitions published at a running skill server: none is learned
     (each counted), it keeps answering, its RSS stays within 1.2x, and afterwards a save/load round

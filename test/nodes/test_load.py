@@ -150,6 +150,7 @@ def _kinds(recs: list[dict[str, Any]]) -> collections.Counter:
 
 
 @pytest.mark.slow
+@pytest.mark.long
 def test_four_client_processes_and_a_burst_of_1000(load_procs, tmp_path):
     """4 client processes x 25 execute calls at once, then a burst of 1,000 calls in flight from one
     client: every call is answered once (served, or refused as busy), the server sent exactly one

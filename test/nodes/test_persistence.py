@@ -174,6 +174,7 @@ def test_kill9_during_training_fast(procs, tmp_path):
 
 
 @pytest.mark.slow
+@pytest.mark.long
 def test_kill9_during_training_20_trials(procs, tmp_path):
     recs = crash_trials(procs, tmp_path, 20, seed=2)
     print("crash trials:", json.dumps(recs))

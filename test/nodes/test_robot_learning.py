@@ -63,6 +63,7 @@ def _evaluate(agent: MepAgent, port: BridgePort, episodes: int) -> int:
     return ok
 
 
+@pytest.mark.long
 def test_learns_the_demo_goal_through_the_bridge_despite_a_vanishing_service(running: Any) -> None:
     c = running
     spec = load_robot(c.tabletop)

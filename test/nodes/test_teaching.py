@@ -72,6 +72,7 @@ def test_forged_future_seqs_are_not_learned_and_the_real_steps_are(procs):
     assert lst.observations == 500 and lst.rejected == 500 and lst.unrecovered == 0
 
 
+@pytest.mark.long
 def test_a_flood_of_forgeries_beside_real_bursts_loses_nothing_and_teaches_nothing(procs):
     from mep_msgs.msg import Transition
     from mep_msgs.srv import Observe

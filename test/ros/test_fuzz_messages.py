@@ -7,6 +7,7 @@ from __future__ import annotations
 from types import SimpleNamespace
 from typing import Any
 
+import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -108,6 +109,7 @@ def test_fuzz_typed_transition(seq, session, world, action, index, episode, befo
         }
     )
 )
+@pytest.mark.long
 def test_fuzz_duck_typed_transition(fields):
     """Any ints, strings and lists in any field of a duck-typed transition: a valid Step or
     MessageError."""
@@ -145,6 +147,7 @@ fv = st.builds(
     anything,
     anything,
 )
+@pytest.mark.long
 def test_fuzz_world_description(features, actions, goal, length, name):
     """A peer's WorldDescription: a WorldInterface whose names are unique texts, or MessageError."""
     try:

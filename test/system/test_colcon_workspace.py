@@ -178,6 +178,7 @@ def test_the_readme_gives_these_lines():
             assert line in text, f"{doc} does not say {line!r}"
 
 
+@pytest.mark.long
 def test_colcon_build_installs_both_packages_and_every_interface(workspace):
     """`ros2 interface list | grep mep_msgs`, `ros2 interface show`, `ros2 pkg executables
     mep_ros`."""
@@ -299,6 +300,7 @@ def served(workspace, tmp_path_factory):
     }
 
 
+@pytest.mark.long
 def test_installed_nodes_answer_a_typed_service_and_the_execute_skill_action(served):
     c = served["client"]
     assert c["reset"] == 0 and c["train"] == 0 and c["trained"] == 300
@@ -312,6 +314,7 @@ def test_installed_nodes_answer_a_typed_service_and_the_execute_skill_action(ser
     assert c["code"] == (0 if c["success"] else 10)  # Reply.OK / Reply.FAILED
 
 
+@pytest.mark.long
 def test_the_workspace_types_are_the_ones_loaded(served):
     """The colcon-built mep_msgs (Python module and C type support) is what the client and the nodes
     use."""
@@ -327,10 +330,12 @@ def test_the_workspace_types_are_the_ones_loaded(served):
     )
 
 
+@pytest.mark.long
 def test_nodes_stop_cleanly_on_ctrl_c(served):
     assert served["codes"] == {"recorder": 0, "skill_server": 0, "world_sim": 0}, served["logs"]
 
 
+@pytest.mark.long
 def test_a_bag_of_the_venv_install_reads_with_the_workspace_types_and_back(served):
     """Every message of the venv recorder's bag decodes with the colcon-built classes and encodes
     back to a message the bag's own schemas (rosbags) read as the same; the type hashes of both

@@ -48,6 +48,7 @@ def test_robot_check_reads_the_parcel_file() -> None:
 
 
 @pytest.mark.slow
+@pytest.mark.long
 def test_mep_run_robot_learns_the_parcel_chain(tmp_path: Path) -> None:
     spec = load_robot(PARCEL)
     run = tmp_path / "run"

@@ -16,6 +16,7 @@ from ..kit.procs import MEP
 pytestmark = [pytest.mark.ros, pytest.mark.slow, pytest.mark.timeout(600)]
 
 
+@pytest.mark.long
 def test_300_feature_world_trains_evaluates_and_records_everything(tmp_path):
     from mep_ros.bag.reader import Bag
     from mep_ros.core.generator import random_world_dict

@@ -37,6 +37,7 @@ def _records(path: Path) -> dict:
     }
 
 
+@pytest.mark.long
 def test_sweep_on_a_cluster_of_simulated_hosts_with_a_worker_killed(hosts, tmp_path):
     from mep_ros.experiment import ExperimentSpec, run_experiment
 

@@ -18,6 +18,7 @@ pytestmark = [pytest.mark.ros, pytest.mark.slow, pytest.mark.timeout(600)]
 DOMAIN = domain_id()
 
 
+@pytest.mark.long
 def test_two_robots_on_two_hosts_learn_from_each_other(hosts, tmp_path):
     from mep_ros.orchestrator import Options, fleet_node_commands
 

@@ -71,7 +71,9 @@ def one_host(tmp_path_factory):
     return json.loads((out / "results.json").read_text())
 
 
-@pytest.mark.parametrize("discovery", ["SUBNET", "STATIC_PEERS"])
+@pytest.mark.parametrize(
+    "discovery", ["SUBNET", pytest.param("STATIC_PEERS", marks=pytest.mark.long)]
+)
 def test_train_and_evaluate_across_three_hosts(hosts, tmp_path, one_host, discovery):
     net = hosts(("A", "B", "C"))
     if discovery == "SUBNET":
@@ -92,6 +94,7 @@ def test_train_and_evaluate_across_three_hosts(hosts, tmp_path, one_host, discov
     assert res["observations"] == 0  # a healthy link: every step's reply came back
 
 
+@pytest.mark.long
 def test_link_cut_during_training(hosts, tmp_path):
     """B's bridge port down for 5 s while it trains: the step fails with a reason, training resumes,
     nothing lost."""
@@ -215,6 +218,7 @@ def test_link_cut_during_skill_execution(hosts, tmp_path):
 
 
 @pytest.mark.parametrize("profile", [False, True], ids=["default", "lossy_links"])
+@pytest.mark.long
 def test_training_under_5_percent_loss(hosts, need_nft, tmp_path, profile):
     """Every host drops 5 % of what it sends: training completes; with lossy_links.xml a step's p99
     is < 0.5 s."""
