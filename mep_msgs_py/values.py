@@ -1,4 +1,5 @@
-"""Plain Python values to and from the fields of the typed mep_msgs messages, validated, in one place.
+"""Plain Python values to and from the fields of the typed mep_msgs messages, validated, in one
+place.
 
 The learner works on states as integer bitsets and on goals as ``{feature: 0|1}``; the wire
 carries ``bool[]`` arrays in the world description's feature order, ``FeatureValue`` lists,
@@ -38,13 +39,18 @@ def bits_to_values(bits: int, n: int) -> list[bool]:
 
 
 def values_to_bits(values: Sequence[bool] | Any, n: int, where: str = "values") -> int:
-    """The bitset of a ``bool[]`` that must have exactly ``n`` entries (raises MessageError naming ``where``)."""
-    if isinstance(values, (numbers.Number, str)) or values is None:  # bytes(10**12) would allocate 1 TB
+    """The bitset of a ``bool[]`` that must have exactly ``n`` entries (raises MessageError naming
+    ``where``)."""
+    if (
+        isinstance(values, (numbers.Number, str)) or values is None
+    ):  # bytes(10**12) would allocate 1 TB
         raise MessageError(f"{where}: expected {n} booleans, got {type(values).__name__}")
     try:
         raw = bytes(values)  # list of bools, numpy bool array (rosbags) or bytes
     except (TypeError, ValueError) as e:
-        raise MessageError(f"{where}: expected {n} booleans, got {type(values).__name__}: {e}") from e
+        raise MessageError(
+            f"{where}: expected {n} booleans, got {type(values).__name__}: {e}"
+        ) from e
     if len(raw) != n:
         raise MessageError(f"{where}: expected {n} values (one per feature), got {len(raw)}")
     if n == 0:
@@ -77,9 +83,11 @@ def feature_values(pairs: Iterable[tuple[str, int]] | Mapping[str, int]) -> list
     return [FeatureValue(feature=str(f), value=bool(v)) for f, v in items]
 
 
-def assignment(fvs: Iterable[Any], features: Sequence[str] | None = None, where: str = "goal") -> dict[str, int]:
-    """``{feature: 0|1}`` of ``FeatureValue`` entries; unknown features (when ``features`` is given) and
-    contradicting duplicates are refused, naming the entry."""
+def assignment(
+    fvs: Iterable[Any], features: Sequence[str] | None = None, where: str = "goal"
+) -> dict[str, int]:
+    """``{feature: 0|1}`` of ``FeatureValue`` entries; unknown features (when ``features`` is given)
+    and contradicting duplicates are refused, naming the entry."""
     out: dict[str, int] = {}
     known = set(features) if features is not None else None
     for i, fv in enumerate(fvs):
@@ -93,7 +101,8 @@ def assignment(fvs: Iterable[Any], features: Sequence[str] | None = None, where:
 
 
 def key_values(data: Mapping[str, Any]) -> list[KeyValue]:
-    """``[KeyValue]`` of a flat mapping (values turned into text; floats with 6 significant digits)."""
+    """``[KeyValue]`` of a flat mapping (values turned into text; floats with 6 significant
+    digits)."""
     out = []
     for k, v in data.items():
         if isinstance(v, float):
@@ -117,7 +126,9 @@ def reply(code: int = Reply.OK, message: str = "") -> Reply:
 
 
 #: Reply code -> its constant's name (for people and logs).
-CODE_NAMES = {getattr(Reply, n): n for n in dir(Reply) if n.isupper() and isinstance(getattr(Reply, n), int)}
+CODE_NAMES = {
+    getattr(Reply, n): n for n in dir(Reply) if n.isupper() and isinstance(getattr(Reply, n), int)
+}
 
 
 def code_name(code: int) -> str:
