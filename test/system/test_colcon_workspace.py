@@ -39,11 +39,11 @@ from ..conftest import domain_id
 from ..kit.paths import REPO
 from ..kit.procs import Proc
 
-pytestmark = [pytest.mark.slow, pytest.mark.ros, pytest.mark.timeout(1800)]
+# The long tier: a colcon build of every rosidl generator (C++ too) takes minutes of CPU.
+pytestmark = [pytest.mark.slow, pytest.mark.long, pytest.mark.ros, pytest.mark.timeout(1800)]
 
 VENV = Path(sys.prefix)
-# The README's workspace lines, run as written (test_the_readme_gives_these_lines keeps them in
-# step).
+# The README's workspace lines, run as written (test_workspace_lines.py keeps them in step).
 CLONE_LINE = "mkdir -p ~/ws/src && cd ~/ws/src && git clone <this repository> mep_ros && cd ~/ws"
 # Stood in for, not run: rosdep's database is not reachable from here; the venv holds what its keys
 # name.
@@ -171,14 +171,6 @@ def py(env: dict[str, str], code: str, timeout: float = 120) -> str:
     return r.stdout
 
 
-def test_the_readme_gives_these_lines():
-    for doc in ("README.md", "docs/ros.md"):
-        text = (REPO / doc).read_text()
-        for line in [CLONE_LINE, ROSDEP_LINE, *BUILD_LINES, SOURCE_LINE]:
-            assert line in text, f"{doc} does not say {line!r}"
-
-
-@pytest.mark.long
 def test_colcon_build_installs_both_packages_and_every_interface(workspace):
     """`ros2 interface list | grep mep_msgs`, `ros2 interface show`, `ros2 pkg executables
     mep_ros`."""
@@ -300,7 +292,6 @@ def served(workspace, tmp_path_factory):
     }
 
 
-@pytest.mark.long
 def test_installed_nodes_answer_a_typed_service_and_the_execute_skill_action(served):
     c = served["client"]
     assert c["reset"] == 0 and c["train"] == 0 and c["trained"] == 300
@@ -314,7 +305,6 @@ def test_installed_nodes_answer_a_typed_service_and_the_execute_skill_action(ser
     assert c["code"] == (0 if c["success"] else 10)  # Reply.OK / Reply.FAILED
 
 
-@pytest.mark.long
 def test_the_workspace_types_are_the_ones_loaded(served):
     """The colcon-built mep_msgs (Python module and C type support) is what the client and the nodes
     use."""
@@ -330,12 +320,10 @@ def test_the_workspace_types_are_the_ones_loaded(served):
     )
 
 
-@pytest.mark.long
 def test_nodes_stop_cleanly_on_ctrl_c(served):
     assert served["codes"] == {"recorder": 0, "skill_server": 0, "world_sim": 0}, served["logs"]
 
 
-@pytest.mark.long
 def test_a_bag_of_the_venv_install_reads_with_the_workspace_types_and_back(served):
     """Every message of the venv recorder's bag decodes with the colcon-built classes and encodes
     back to a message the bag's own schemas (rosbags) read as the same; the type hashes of both
