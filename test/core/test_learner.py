@@ -305,7 +305,11 @@ def test_mep_plus_reaches_the_mining_goal():
 @pytest.mark.slow
 @pytest.mark.parametrize(
     "world,min_wins",
-    [("mining_v2", 9), ("baking", 9), pytest.param("random", 9, marks=pytest.mark.long)],
+    [
+        pytest.param("mining_v2", 9, marks=pytest.mark.long),
+        ("baking", 9),
+        pytest.param("random", 9, marks=pytest.mark.long),
+    ],
 )
 def test_mep_plus_reaches_the_other_goals(world, min_wins):
     """mep_plus on the other benchmark worlds (measured at 100 runs: 100 %, 100 %, 100 %)."""

@@ -36,6 +36,7 @@ def mep(*args: str, timeout: float = 400) -> subprocess.CompletedProcess:
     )
 
 
+@pytest.mark.long
 def test_mep_run_robot_learns_reloads_and_records(tmp_path: Path) -> None:
     spec = load_robot(TABLETOP)
     run = tmp_path / "run"
