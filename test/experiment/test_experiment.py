@@ -254,6 +254,7 @@ def test_cli_experiment(tmp_path, tiny_file, capsys):
 
 
 @pytest.mark.slow
+@pytest.mark.long
 def test_every_baseline_on_every_benchmark_world_in_parallel(tmp_path):
     methods = ["qlearning", "mcts100", "mcts1000", "rrt1000", "rrt10000", "oracle", "random"]
     spec = ExperimentSpec(methods=methods, runs=1, jobs=2, out=tmp_path, progress=False)
