@@ -1,6 +1,6 @@
 """Salvage what a crashed writer left: stream-read every MCAP file of a bag up to the damage.
 
-Only a streaming reader gets anything out of a file without its footer (PERF_NOTES §5): the
+Only a streaming reader gets anything out of a file without its footer (docs/bags.md): the
 seeking readers and rosbags refuse it. :func:`recover` reads each ``.mcap`` /
 ``.mcap.active`` file record by record with ``mcap.stream_reader.StreamReader`` (chunks are
 decompressed as they come) until the first error, and writes the messages, with their

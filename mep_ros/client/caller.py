@@ -1,11 +1,11 @@
 """A thread-shared, timeout-bounded service caller on a private node and executor, with resend.
 
-The calling pattern decides ROS speed (PERF_NOTES §4): ``rclpy.spin_until_future_complete`` in a
-loop leaks executor tasks and grows to ~90 ms per call; a *persistent* executor driven by
-``spin_once`` until the future is done stays at ~0.3 ms. :class:`ServiceCaller` is that pattern:
-a private helper node in the caller's context with its own ``SingleThreadedExecutor``, so it
-works whether or not (and however) the user's node is being spun, including from inside a
-service callback of another executor. Every wait has a timeout.
+The calling pattern decides ROS speed (docs/ros.md, scripts/bench_ros.py):
+``rclpy.spin_until_future_complete`` in a loop leaks executor tasks and grows to ~90 ms per call; a
+*persistent* executor driven by ``spin_once`` until the future is done stays at ~0.3 ms.
+:class:`ServiceCaller` is that pattern: a private helper node in the caller's context with its own
+``SingleThreadedExecutor``, so it works whether or not (and however) the user's node is being spun,
+including from inside a service callback of another executor. Every wait has a timeout.
 """
 
 from __future__ import annotations

@@ -1,5 +1,5 @@
-"""Simulated hosts on one machine: network namespaces on a private bridge, as measured in
-NETNS_NOTES.md.
+"""Simulated hosts on one machine: network namespaces on a private bridge, as docs/fleet.md
+("Simulated hosts") describes them.
 
 Topology: every host ``X`` is a namespace ``<prefix>X`` whose ``eth0`` is one end of a veth; the
 other end (``pX``) is a port of ``br0`` in a fourth namespace ``<prefix>BR``. Nothing is created in
