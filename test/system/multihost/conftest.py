@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 
 from ...kit.paths import REPO
-from .netns import Hosts, nft_reason, our_namespaces, prefix, root_reason
+from .netns import Hosts, nft_reason, our_namespaces, prefix, remove_orphans, root_reason
 
 PEER = str(Path(__file__).with_name("peer.py"))
 
@@ -28,7 +28,9 @@ def require(reason: str | None) -> None:
 @pytest.fixture(scope="session", autouse=True)
 def no_leftover_namespaces():
     """After the session: ``ip netns list`` holds none of the namespaces this test process
-    created."""
+    created. Before it: those of earlier test processes that were killed are deleted."""
+    if root_reason() is None:
+        remove_orphans()
     yield
     if root_reason() is None:
         left = our_namespaces() + [str(p) for p in Path("/dev/shm").glob(prefix() + "*")]

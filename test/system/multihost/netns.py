@@ -24,6 +24,7 @@ import subprocess
 import sys
 import time
 from collections.abc import Sequence
+from pathlib import Path
 from typing import IO, Self
 
 #: The private /24 the hosts live in (only inside our own bridge namespace; never routed anywhere).
@@ -83,6 +84,29 @@ def our_namespaces(pid: int | None = None) -> list[str]:
     ).stdout
     mine = prefix(pid)
     return [line.split()[0] for line in out.splitlines() if line.strip().startswith(mine)]
+
+
+def remove_orphans() -> list[str]:
+    """Delete the namespaces and host /dev/shm directories of test processes that no longer run
+    (killed, e.g. by a timeout or kill -9, before their teardown); the names it deleted."""
+    out = subprocess.run(
+        ["ip", "netns", "list"], capture_output=True, text=True, check=False
+    ).stdout
+    names = [line.split()[0] for line in out.splitlines() if line.startswith("mepT")]
+    shm = [p for p in Path("/dev/shm").glob("mepT*_*") if p.is_dir()]
+    gone = []
+    for item in names + [str(p) for p in shm]:
+        pid = Path(item).name[len("mepT") :].split("_", 1)[0]
+        if not pid.isdigit() or Path(f"/proc/{pid}").exists():
+            continue
+        if item.startswith("/dev/shm/"):
+            shutil.rmtree(item, ignore_errors=True)
+        else:
+            subprocess.run(
+                ["ip", "netns", "del", item], capture_output=True, timeout=30, check=False
+            )
+        gone.append(item)
+    return gone
 
 
 def _ip(*args: str) -> None:
