@@ -76,6 +76,14 @@ def register(sub: argparse._SubParsersAction) -> None:
         "--durative", action="store_true", help="--pddl: unit-duration durative actions (PlanSys2)"
     )
     q.add_argument(
+        "--names",
+        choices=("auto", "pddl", "world"),
+        default="auto",
+        help="--pddl: 'pddl' = a world imported from PDDL (--world FILE) in its original names: "
+        "atoms (on a b), ground action (stack a b) as the action stack-a-b; 'world' = world names "
+        "(on_a_b, stack_a_b); 'auto' (default) = pddl where the --world has them, else world",
+    )
+    q.add_argument(
         "--no-check",
         action="store_true",
         help="--pddl: write without planning first (default: refuse a goal Fast Downward cannot "
@@ -205,6 +213,11 @@ def _export_stacks(agent: MepAgent, args: argparse.Namespace) -> int:
     if args.pddl:
         state = _state(agent, args.state or ("initial" if args.world else None), args.world) or 0
         model = learned_model(agent.interface, agent.preconditions)
+        mapping = load_world(args.world).pddl if args.world else {}
+        if args.names == "pddl" or (args.names == "auto" and mapping):
+            if not args.world:
+                raise ConfigError("--names pddl needs --world (the imported world file)")
+            model = model.with_pddl_names(mapping)
         rep = export_pddl(model, state, goal, args.pddl, args.durative, check=not args.no_check)
         left = (
             f", {len(rep.left_out)} left out (condition unknown or no known effect)"
@@ -214,8 +227,9 @@ def _export_stacks(agent: MepAgent, args: argparse.Namespace) -> int:
         plan = (
             f"; Fast Downward plan: {len(rep.plan.actions)} step(s)" if rep.plan is not None else ""
         )
+        named = " in the original PDDL names" if model.pddl_names is not None else ""
         print(
-            f"wrote {', '.join(map(str, rep.files))}: {rep.actions} action(s){left}{plan}",
+            f"wrote {', '.join(map(str, rep.files))}: {rep.actions} action(s){named}{left}{plan}",
             file=sys.stderr,
         )
         return 0

@@ -11,107 +11,26 @@ literals, none, or unknown). :func:`domain_text` writes it as a STRIPS domain wi
 goal as ``:init`` and ``:goal``. An action whose condition is still unknown, or which has no
 known effect, is left out with a comment saying why.
 
-Names: PDDL names are case-insensitive and may not be keywords; :class:`PddlNames` maps every
-feature to a predicate and every action to a PDDL action (lower case, ``[a-z0-9_-]``), keeping
-world names where they are valid. A feature whose name is also an action's (Baking's
-``get_egg``) becomes the predicate ``<name>-on``, so the files parse with readers that refuse
-shared names (unified-planning). Action names stay the world's, so a plan step is a
-``world/act`` name (or its skill) as it is.
+Names (:mod:`.names`): by default the world's, made valid PDDL, one 0-ary predicate per feature,
+so a plan step is a ``world/act`` name as it is. A model of a world imported from PDDL
+(:meth:`PlanningModel.with_pddl_names`) is written in the problem's original names instead: the
+atoms ``(on a b)`` over predicates of their original arity and the objects as ``:constants``, each
+ground action a parameterless action ``stack-a-b``; a plan maps back through
+:meth:`~.names.PddlNames.action_index` either way.
 """
 
 from __future__ import annotations
 
-import re
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from ..errors import ConfigError, UnknownNameError
 from ..learner.condition_fit import Condition
 from ..learner.preconditions import Preconditions
 from ..port import WorldInterface
+from .names import PddlNames, token
 
-#: Words a PDDL name may not be (PDDL 2.1 keywords and the durative time specifiers).
-RESERVED = frozenset(
-    {
-        "define",
-        "domain",
-        "problem",
-        "and",
-        "or",
-        "not",
-        "imply",
-        "either",
-        "exists",
-        "forall",
-        "when",
-        "at",
-        "over",
-        "all",
-        "start",
-        "end",
-        "object",
-        "number",
-        "increase",
-        "decrease",
-        "assign",
-        "scale-up",
-        "scale-down",
-        "total-time",
-        "minimize",
-        "maximize",
-        "preference",
-        "sometime",
-        "always",
-    }
-)
-_BAD = re.compile(r"[^a-z0-9_-]+")
-
-
-def _token(text: str, prefix: str) -> str:
-    s = _BAD.sub("_", str(text).lower()).strip("_-") or "unnamed"
-    if not s[0].isalpha():
-        s = f"{prefix}_{s}"
-    return s
-
-
-@dataclass(frozen=True)
-class PddlNames:
-    """The PDDL name of every feature (a predicate) and action, and the way back."""
-
-    domain: str
-    predicates: tuple[str, ...]
-    actions: tuple[str, ...]
-
-    @classmethod
-    def of(cls, world: str, features: Sequence[str], actions: Sequence[str]) -> PddlNames:
-        used: set[str] = set(RESERVED)
-        acts: list[str] = []
-        for a in actions:
-            n = base = _token(a, "a")
-            k = 2
-            while n in used:
-                n, k = f"{base}-{k}", k + 1
-            used.add(n)
-            acts.append(n)
-        preds: list[str] = []
-        for f in features:
-            base = _token(f, "f")
-            n = base if base not in used else f"{base}-on"
-            k = 2
-            while n in used:
-                n, k = f"{base}-on-{k}", k + 1
-            used.add(n)
-            preds.append(n)
-        return cls(_token(world, "w"), tuple(preds), tuple(acts))
-
-    def action_index(self, name: str) -> int:
-        """The world index of PDDL action ``name`` (case-insensitive, as PDDL names are)."""
-        try:
-            return self.actions.index(name.lower())
-        except ValueError:
-            raise UnknownNameError(
-                f"PDDL action {name!r} is not in the domain {self.domain!r}"
-            ) from None
+__all__ = ["PddlNames", "PlanningModel", "domain_text", "learned_model", "problem_text"]
 
 
 @dataclass(frozen=True)
@@ -124,6 +43,8 @@ class PlanningModel:
     actions: tuple[str, ...]
     effects: tuple[tuple[tuple[int, int], ...], ...]
     conditions: tuple[Condition, ...]
+    #: the PDDL names to write (None: the world's, :meth:`~.names.PddlNames.of`)
+    pddl_names: PddlNames | None = None
 
     def __post_init__(self) -> None:
         if len(self.conditions) != len(self.actions) or len(self.effects) != len(self.actions):
@@ -146,7 +67,15 @@ class PlanningModel:
 
     @property
     def names(self) -> PddlNames:
+        if self.pddl_names is not None:
+            return self.pddl_names
         return PddlNames.of(self.world, self.features, self.actions)
+
+    def with_pddl_names(self, pddl: Mapping) -> PlanningModel:
+        """This model written in an imported world's original PDDL names (``pddl``: its world
+        file's ``pddl`` mapping; ConfigError naming what it lacks)."""
+        names = PddlNames.original(pddl, self.world, self.features, self.actions)
+        return replace(self, pddl_names=names)
 
     def usable(self, action: int) -> bool:
         """Whether ``action`` is in the domain (its condition is known and it has a known
@@ -193,7 +122,7 @@ def learned_model(interface: WorldInterface, preconditions: Preconditions) -> Pl
 
 
 def _lit(names: PddlNames, f: int, v: int) -> str:
-    return f"({names.predicates[f]})" if v else f"(not ({names.predicates[f]}))"
+    return names.atom(f) if v else f"(not {names.atom(f)})"
 
 
 def _condition(names: PddlNames, c: Condition) -> str:
@@ -237,9 +166,25 @@ def domain_text(
         f"; The learned model of world {model.world!r}, written by mep_ros (docs/stacks.md).",
         "; Each action is a primitive: its precondition is the learned condition, its effects the "
         "known ones.",
+    ]
+    if model.pddl_names is not None:
+        out.append(
+            "; Names: the original PDDL problem's atoms; a ground action such as (stack a b) is "
+            "the action stack-a-b."
+        )
+    out += [
         f"(define (domain {names.domain})",
         f"  (:requirements {' '.join(_requirements(model, lits, durative))})",
-        "  (:predicates " + " ".join(f"({p})" for p in names.predicates) + ")",
+    ]
+    if names.constants():  # PDDL's order: requirements, types, constants, predicates
+        out.append(f"  (:constants {' '.join(names.constants())})")
+    out += [
+        "  (:predicates "
+        + " ".join(
+            "(" + " ".join([p, *(f"?x{i}" for i in range(n))]) + ")"
+            for p, n in names.arities().items()
+        )
+        + ")",
     ]
     for a, aname in enumerate(model.actions):
         c = model.conditions[a]
@@ -254,7 +199,8 @@ def domain_text(
             continue
         effects = [_lit(names, f, v) for f, v in model.effects[a]]
         cond = _condition(names, c)
-        out.append(f"  ; {aname}: {_describe(c)}")
+        label = aname if model.pddl_names is None else f"{names.actions[a]} (world action {aname})"
+        out.append(f"  ; {label}: {_describe(c)}")
         if durative:
             start = "(and)" if cond == "(and)" else f"(at start {cond})"
             out.append(
@@ -273,10 +219,10 @@ def domain_text(
 
 
 def problem_text(
-    model: PlanningModel, state: int, goal: Mapping[str, int], name: str = "task"
+    model: PlanningModel, state: int, goal: Mapping[str, int], name: str | None = None
 ) -> str:
-    """The PDDL problem: ``state`` (bitset; features at 1 are true) as ``:init``, ``goal`` as
-    ``:goal``."""
+    """The PDDL problem ``name`` (default: the original problem's name, else ``task``): ``state``
+    (bitset; features at 1 are true) as ``:init``, ``goal`` as ``:goal``."""
     names = model.names
     lits = model.goal_literals(goal)
     if (
@@ -287,11 +233,10 @@ def problem_text(
         raise ConfigError(
             f"state: expected a bitset of {len(model.features)} features, got {state!r}"
         )
-    init = " ".join(
-        f"({names.predicates[f]})" for f in range(len(model.features)) if (state >> f) & 1
-    )
+    init = " ".join(names.atom(f) for f in range(len(model.features)) if (state >> f) & 1)
     return (
         f"; A task in world {model.world!r}: the state as :init, the goal as :goal.\n"
-        f"(define (problem {_token(name, 'p')})\n  (:domain {names.domain})\n  (:init {init})\n"
+        f"(define (problem {token(name or names.problem, 'p')})\n"
+        f"  (:domain {names.domain})\n  (:init {init})\n"
         f"  (:goal (and {' '.join(_lit(names, f, v) for f, v in lits)}))\n)\n"
     )

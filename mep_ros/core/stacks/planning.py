@@ -68,20 +68,32 @@ def build(model: PlanningModel, state: int, goal: Mapping[str, int]) -> Any:
         Fluent,
         InstantaneousAction,
         Not,
+        Object,
         Or,
         Problem,
+        UserType,
     )
 
     lits = model.goal_literals(goal)
     names = model.names
-    fluents = [Fluent(p, BoolType()) for p in names.predicates]
+    kind = UserType("object")
+    fluent = {
+        p: Fluent(p, BoolType(), **{f"x{i}": kind for i in range(n)})
+        for p, n in names.arities().items()
+    }
+    objects = {o: Object(o, kind) for o in names.constants()}
+    atoms = [
+        fluent[names.predicates[f]](*(objects[o] for o in names.objects(f)))
+        for f in range(len(model.features))
+    ]
 
     def lit(f: int, v: int) -> Any:
-        return fluents[f]() if v else Not(fluents[f]())
+        return atoms[f] if v else Not(atoms[f])
 
     problem = Problem(names.domain)
-    for fl in fluents:
+    for fl in fluent.values():
         problem.add_fluent(fl, default_initial_value=False)
+    problem.add_objects(objects.values())
     for a in range(len(model.actions)):
         if not model.usable(a):
             continue
@@ -91,11 +103,11 @@ def build(model: PlanningModel, state: int, goal: Mapping[str, int]) -> Any:
             terms = [lit(f, v) for f, v in c.literals]
             act.add_precondition(Or(*terms) if c.form == "any" and len(terms) > 1 else And(*terms))
         for f, v in model.effects[a]:
-            act.add_effect(fluents[f], bool(v))
+            act.add_effect(atoms[f], bool(v))
         problem.add_action(act)
     for f in range(len(model.features)):
         if (state >> f) & 1:
-            problem.set_initial_value(fluents[f], True)
+            problem.set_initial_value(atoms[f], True)
     for f, v in lits:
         problem.add_goal(lit(f, v))
     return problem
