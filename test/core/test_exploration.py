@@ -303,8 +303,9 @@ def test_goal_share_rehearses_the_goal_late_in_the_budget():
         agent.train(port, 400)
         return sum(1 for s in calls if "necklace" in s), len(calls)
 
-    focused, n_focused = goal_calls(MepConfig(goal_share=1.0, goal_after=0.5))
-    plain, n_plain = goal_calls(MepConfig(goal_share=0.0))
+    # optimistic goal plans off in both: their episodes take primitive steps, not skill calls
+    focused, n_focused = goal_calls(MepConfig(goal_share=1.0, goal_after=0.5, goal_probes=0.0))
+    plain, n_plain = goal_calls(MepConfig(goal_share=0.0, goal_probes=0.0))
     assert n_focused and n_plain
     assert focused / n_focused > 2 * (plain / n_plain) and focused >= 10, (
         focused,

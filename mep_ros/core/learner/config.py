@@ -232,6 +232,15 @@ class MepConfig:
         "often (fewer: unknown to the plan, whose skill then decides)",
         min=1,
     )
+    goal_probes: float = number(
+        0.5,
+        "training: at a decision, chance of following the shortest optimistic plan to "
+        "the goal (untested actions presumed to work wherever no failure rules them "
+        "out) up to its first action that needs a test, then testing it "
+        "(learner/optimism.py; 0 = off)",
+        min=0.0,
+        max=1.0,
+    )
     frontier: float = number(
         0.0,
         "at a random training step, chance of testing an action that never "
@@ -268,6 +277,7 @@ class MepConfig:
             untried_after=1.0,
             reachable_ties=False,
             plan_goals=False,
+            goal_probes=0.0,
         )
 
     @classmethod
@@ -323,6 +333,7 @@ ABLATIONS: dict[str, MepConfig] = {
     "no_untried_parents": MepConfig(untried_after=1.0),
     "no_reachable_ties": MepConfig(reachable_ties=False),
     "no_plan_goals": MepConfig(plan_goals=False),
+    "no_goal_probes": MepConfig(goal_probes=0.0),
     "plan_support1": MepConfig(plan_support=1),
     "plan_support10": MepConfig(plan_support=10),
     "no_clean_traces": MepConfig(clean_traces=False),

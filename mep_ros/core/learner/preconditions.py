@@ -11,9 +11,9 @@ distinct states with their success and failure counts and refits its condition
 many actions the evidence also writes to a :class:`.condition_table.ConditionTable`, so questions
 about all actions at one state are array operations.
 
-Before an action ever worked its condition is unknown, unless the learner presumes one
-(``consumed_prior``): every feature the action consumes (a known effect ``f := 0``) must be on,
-the STRIPS convention del(a) <= pre(a), until failures where it held refute it (:func:`consumed`).
+Before an action ever worked (or while it never failed) its condition is unknown (or "none"),
+unless the learner presumes one (``consumed_prior``): every feature it consumes (a known effect
+``f := 0``) must be on, the STRIPS convention del(a) <= pre(a), until the samples refute it.
 """
 
 from __future__ import annotations
@@ -83,9 +83,8 @@ class ActionEvidence:
         #: ``None``
         self.prefer = prefer
         self._fit: tuple[Condition, Condition] | None = None
-        self._failures: FailureRows | None = (
-            None  # the samples as arrays, once open_at reads many of them
-        )
+        #: the samples as arrays, once open_at reads many of them
+        self._failures: FailureRows | None = None
         self._fit_prefer = 0
         self._pending = 0
         self._total = 0
@@ -151,7 +150,7 @@ class ActionEvidence:
                 self.noise,
                 prefer=self._fit_prefer,
             )
-            if self._fit[0].form == "unknown" and self.prior:
+            if self.prior and self._fit[0].form in ("unknown", "none"):
                 self._fit = self._presumed(self._fit[0])
             self._pending = 0
             if self.table is not None:
@@ -159,8 +158,15 @@ class ActionEvidence:
         return self._fit
 
     def _presumed(self, unknown: Condition) -> tuple[Condition, Condition]:
-        """Before any success: the prior AND (every consumed feature on) unless the failures refute
-        it."""
+        """The prior AND (every consumed feature on) before any success, or instead of "none" while
+        the action never failed (the prior held at every success), unless the samples refute it."""
+        if unknown.form == "none":
+            c = Condition("all", self.prior, unknown.successes)
+            if any(n and not c.holds(st) for st, (n, _) in self.counts.items()):
+                return self._fit
+            bad = sum(k for st, (_, k) in self.counts.items() if k and c.holds(st))
+            c = Condition("all", self.prior, unknown.successes, unknown.failures, bad)
+            return c, c
         presumed = Condition("all", self.prior, 0, unknown.failures)
         bad = sum(k for st, (_, k) in self.counts.items() if k and presumed.holds(st))
         if bad > self.noise * unknown.failures + 1e-9:
@@ -232,9 +238,8 @@ class Preconditions:
         self.n_features = n_features
         self.reachable_ties = reachable_ties
         prefer = self.reachable if reachable_ties else None
-        self._reachable: int | None = (
-            None  # cache of reachable(), dropped when an action starts or stops working
-        )
+        #: cache of reachable(), dropped when an action starts or stops working
+        self._reachable: int | None = None
         self.monotone = monotone
         #: every action's fit and evidence as arrays, for questions about many actions at one state
         #: (``None`` in a small world: there loops over the actions cost less than numpy's calls)
@@ -295,9 +300,7 @@ class Preconditions:
         """The current best condition of ``action``."""
         ev = self.evidence[action]
         fit = ev._fit
-        if (
-            fit is None or ev._pending > ev._total // 20
-        ):  # ActionEvidence.fitted's test, without the call
+        if fit is None or ev._pending > ev._total // 20:  # ActionEvidence.due, without the call
             fit = ev.fitted()
         return fit[0]
 

@@ -21,10 +21,14 @@ from ..port import WorldInterface, WorldPort
 from . import exploration, goal_tests
 from .callbacks import EVERY, Callbacks, TrainCallback, as_callback
 from .context import Cancel, Ctx, LearnerParts
+from .optimism import probe_plan
 from .preconditions import Preconditions
 from .results import TrainReport
 from .skills import Effect, Skill, Step, skill_element
 from .stopping import LearnedWatch, TimeBudget
+
+#: most optimistic plans one episode makes (each failed test re-plans)
+MAX_PLANS = 20
 
 
 def targets(skills: Mapping[Effect, Skill], state: int) -> list[Effect]:
@@ -139,6 +143,19 @@ class _Run:
         self.ep_start = 0
         self.episodes = 1
         self.idle = 0
+        #: the optimistic plan being followed (:meth:`probe`) and the state its next action expects
+        self.plan: list[int] = []
+        self.expect = -1
+        self.plans = 0
+        self.probing = False
+        self.start_probes()
+        self.masks = [
+            (
+                sum(1 << f for f, v in e if v),
+                sum(1 << f for f, v in e if not v) & ~sum(1 << f for f, v in e if v),
+            )
+            for e in parts.interface.effects
+        ]
 
     def loop(self, cb: TrainCallback) -> str:
         """Decide and take steps until the budget, a stop rule or a cancel ends the run; why it
@@ -173,6 +190,18 @@ class _Run:
             or goal_planned(p.conditions, p.interface, self.start, self.goal, self.cfg.plan_support)
         )
 
+    def start_probes(self) -> None:
+        """Whether this episode follows optimistic plans to the goal (:meth:`probe`)."""
+        cfg = self.cfg
+        self.plan = []
+        self.plans = 0
+        self.probing = bool(
+            cfg.goal_probes > 0
+            and self.conds is not None
+            and self.goal
+            and self.p.rng.random() < cfg.goal_probes
+        )
+
     def next_episode(self) -> None:
         """Reset the world once the episode's steps are spent."""
         if self.ctx.steps - self.ep_start >= self.ep_len:
@@ -180,19 +209,48 @@ class _Run:
             self.top.clear()
             self.ep_start = self.ctx.steps
             self.episodes += 1
+            self.start_probes()
 
     def decide_and_take(self) -> bool | None:
         """One decision, taken: ``True`` when it extended the top-level trace, ``False`` when it
         left no trace (a no-op or an idle skill), ``None`` when the run must stop."""
         ctx = self.ctx
         before = ctx.state
-        a = self.goal_test()
+        a = self.probe()
+        if a is None:
+            a = self.goal_test()
         a, target = self.choose(a)
         if target is None:
             if ctx.stopped():
                 return None
             return self.take_primitive(a, before)
         return self.take_skill(target, before)
+
+    def probe(self) -> int | None:
+        """The next action of an optimistic plan to the goal (:mod:`.optimism`), or ``None``.
+
+        A share ``goal_probes`` of the episodes follow such plans from their start, re-planned when
+        an outcome differs from the plan's, until the goal holds or no plan needs a test (then the
+        episode goes on as the others)."""
+        cfg, conds, ctx, p = self.cfg, self.conds, self.ctx, self.p
+        if not self.probing or conds is None:
+            return None
+        if not (self.plan and ctx.state == self.expect):
+            self.plans += 1
+            plan = None
+            if self.plans <= MAX_PLANS:
+                plan = probe_plan(
+                    conds, p.interface.effects, ctx.state, self.goal, cfg.plan_support
+                )
+            if not plan:
+                self.probing = False
+                self.plan = []
+                return None
+            self.plan = plan
+        a = self.plan.pop(0)
+        set_m, clear_m = self.masks[a]
+        self.expect = (ctx.state | set_m) & ~clear_m
+        return a
 
     def goal_test(self) -> int | None:
         """An action the goal may need, tried where the state can teach about it (or ``None``)."""

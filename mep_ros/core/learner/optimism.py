@@ -1,0 +1,205 @@
+"""Optimistic plans: the shortest way to the goal if every untested action works wherever nothing
+seen rules it out.
+
+Training follows such plans in a share of its episodes (:mod:`.training`, ``goal_probes``). The
+model is the learner's own evidence (named inputs, never the agent):
+
+- an action that worked ``support`` times or more: its learned condition, as the goal route plans
+  over (:func:`mep_ros.core.model_plan.planned_condition`);
+- one that worked fewer times: its learned condition, and it still needs a test;
+- one that never worked: it works where what it consumes is on (its presumed condition) and no
+  failure covers the state (read monotonically, a failure at ``f`` rules out every state with no
+  feature on beyond ``f``; otherwise only ``f``); it needs a test.
+
+:func:`probe_plan` searches over bitset states (weighted A*, the unmet goal literals as the
+estimate) among the actions relevant to the goal, and returns the plan when it has an action that
+needs a test (``None`` when the goal is planned over what is known). The caller walks it and
+re-plans when an outcome differs from the plan's: a success raises the action's support, a failure
+rules out its state, so the next plan differs. This is optimism in the face of uncertainty (as
+R-max reads it for action models): the plan is right, or it yields the sample that corrects it.
+"""
+
+from __future__ import annotations
+
+import heapq
+from collections.abc import Sequence
+
+from .preconditions import Preconditions
+
+#: a literal: (feature index, value 0/1)
+Literal = tuple[int, int]
+#: most states one optimistic search expands before it gives up
+MAX_EXPANSIONS = 5_000
+#: weight of the estimate (unmet goal literals) against the steps so far: larger searches less and
+#: finds plans a little longer than the shortest
+WEIGHT = 5
+
+
+def _maximal(states: list[int]) -> list[int]:
+    """The states of ``states`` that are no subset of another (the others cover nothing more)."""
+    out: list[int] = []
+    for s in sorted(states, key=int.bit_count, reverse=True):
+        if not any(s & ~t == 0 for t in out):
+            out.append(s)
+    return out
+
+
+def _relevant(
+    conditions: Preconditions, effects: Sequence[Sequence[Literal]], goal_mask: int
+) -> list[int]:
+    """The actions that can change a feature the goal needs, closed backwards over what each action
+    needs: the features of its learned condition, or, for one that never worked, what it consumes
+    and its candidate parents (the features some action sets that were off at all its failures)."""
+    settable = 0
+    for eff in effects:
+        for f, v in eff:
+            if v:
+                settable |= 1 << f
+    need, chosen, grew = goal_mask, set(), True
+    while grew:
+        grew = False
+        for a, eff in enumerate(effects):
+            if a in chosen or not any(need >> f & 1 for f, _ in eff):
+                continue
+            chosen.add(a)
+            ev = conditions.evidence[a]
+            if ev.worked:
+                c = conditions.condition(a)
+                more = c.on | c.off
+            else:
+                more = sum(1 << f for f, _ in ev.prior)
+                more |= settable & ~ev.failed_on if ev.monotone else settable
+            if more & ~need:
+                need |= more
+                grew = True
+    return sorted(chosen)
+
+
+#: an action in the search: (action, condition mask, condition values, failure states to avoid
+#: (``None``: none; a list: monotone; a set: exact), monotone, set mask, clear mask)
+Entry = tuple[int, int, int, object, bool, int, int]
+
+
+def _entries(
+    conditions: Preconditions,
+    effects: Sequence[Sequence[Literal]],
+    support: int,
+    acts: Sequence[int],
+) -> tuple[dict[int, list[Entry]], list[Entry], set[int]]:
+    """The search's actions among ``acts``, each under one feature its condition needs on (a state
+    looks only at the groups of the features on there), the rest free; and the actions that need a
+    test."""
+    keyed: dict[int, list[Entry]] = {}
+    free: list[Entry] = []
+    tests: set[int] = set()
+    for a in acts:
+        eff = effects[a]
+        if not eff:
+            continue
+        ev = conditions.evidence[a]
+        set_m = sum(1 << f for f, v in eff if v)
+        clear_m = sum(1 << f for f, v in eff if not v) & ~set_m
+        avoid: object = None
+        if ev.worked:
+            c = conditions.condition(a)
+            if c.form == "unknown":
+                continue
+            if c.form == "none" or not c.literals:
+                terms = [(0, 0)]
+            elif c.form == "all":
+                terms = [(c.on | c.off, c.on)]
+            else:
+                terms = [(1 << f, v << f) for f, v in c.literals]
+            if c.successes < support:
+                tests.add(a)
+        else:
+            prior = sum(1 << f for f, v in ev.prior if v)
+            terms = [(prior, prior)]
+            fails = [st for st, (_, k) in ev.counts.items() if k]
+            avoid = _maximal(fails) if ev.monotone else frozenset(fails)
+            tests.add(a)
+        for m, w in terms:
+            entry = (a, m, w, avoid, ev.monotone, set_m, clear_m)
+            if w:
+                keyed.setdefault((w & -w).bit_length() - 1, []).append(entry)
+            else:
+                free.append(entry)
+    return keyed, free, tests
+
+
+def probe_plan(
+    conditions: Preconditions,
+    effects: Sequence[Sequence[Literal]],
+    state: int,
+    goal: Sequence[Literal],
+    support: int,
+    max_expansions: int = MAX_EXPANSIONS,
+) -> list[int] | None:
+    """The optimistic plan from ``state`` to ``goal`` (see module docstring); ``None`` when the goal
+    holds, no plan is found within ``max_expansions`` states, or the plan found needs no test.
+
+    Args:
+        conditions: the learned preconditions (their evidence: successes, failures, presumed
+            conditions).
+        effects: per action its known effects ``(feature, value)``.
+        state: the state to plan from.
+        goal: the literals to reach.
+        support: successes after which an action's learned condition needs no more tests.
+        max_expansions: search limit.
+    """
+    mask = sum(1 << f for f, _ in goal)
+    want = sum(v << f for f, v in goal)
+    if state & mask == want:
+        return None
+    keyed, free, tests = _entries(
+        conditions, effects, support, _relevant(conditions, effects, mask)
+    )
+    parent: dict[int, tuple[int, int]] = {state: (-1, -1)}
+    depth = {state: 0}
+    queue = [(WEIGHT * ((state ^ want) & mask).bit_count(), 0, state)]
+    for _ in range(max_expansions):
+        if not queue:
+            return None
+        s = heapq.heappop(queue)[2]
+        g = depth[s] + 1
+        groups = [free]
+        rest = s
+        while rest:
+            low = rest & -rest
+            groups.append(keyed.get(low.bit_length() - 1, ()))
+            rest ^= low
+        for group in groups:
+            for a, m, w, avoid, mono, set_m, clear_m in group:
+                if s & m != w:
+                    continue
+                t = (s | set_m) & ~clear_m
+                if t in parent or (avoid is not None and _ruled_out(s, avoid, mono)):
+                    continue
+                parent[t] = (s, a)
+                depth[t] = g
+                if t & mask == want:
+                    return _plan(parent, state, t, tests)
+                heapq.heappush(
+                    queue, (g + WEIGHT * ((t ^ want) & mask).bit_count(), len(parent), t)
+                )
+    return None
+
+
+def _ruled_out(state: int, avoid, monotone: bool) -> bool:
+    """Whether a failure of a never-working action rules out ``state`` (see module docstring)."""
+    if monotone:
+        return any(state & ~st == 0 for st in avoid)
+    return state in avoid
+
+
+def _plan(
+    parent: dict[int, tuple[int, int]], start: int, end: int, tests: set[int]
+) -> list[int] | None:
+    """The plan ending at ``end`` (``None``: none of its actions is in ``tests``)."""
+    steps = []
+    t = end
+    while t != start:
+        t, a = parent[t]
+        steps.append(a)
+    steps.reverse()
+    return steps if any(a in tests for a in steps) else None
