@@ -11,8 +11,9 @@ From the distinct start states of an action (with their success and failure coun
 
 and keeps the better fit (errors plus half an error per literal; "none" when the action never
 failed). Where literals explain the samples equally (a condition from one success: every feature
-on there and at no failure does), positive ones win, and among them those of the features in
-``prefer`` (the learner passes the features some action was seen to set), so the condition names
+on there and at no failure does), positive ones win, among them first those of the features the
+action consumes (``consumed``: STRIPS deletes only what it requires), then those in ``prefer`` (the
+learner passes the features some action was seen to set), so the condition names
 what the learner can reach rather than a feature that only noise turned on. A literal is
 ``(feature, value)``, so ``value == 0`` (a feature that must be off) is as expressible as
 ``value == 1``. ``noise`` is the share of contrary samples a literal may have and still be a
@@ -152,6 +153,7 @@ def fit_condition(
     max_literals: int = 8,
     prune: bool = True,
     prefer: int = 0,
+    consumed: int = 0,
 ) -> tuple[Condition, Condition]:
     """The best condition for the samples, and the far edge of its version space (see below).
 
@@ -165,6 +167,8 @@ def fit_condition(
         prune: drop redundant literals of the greedy cover (:func:`_prune`).
         prefer: bit mask of features whose positive literal wins a tie over another positive
         literal.
+        consumed: bit mask of the features the action consumes (a known effect ``f := 0``): their
+        positive literals win a tie before ``prefer``'s (STRIPS: del(a) <= pre(a)).
     """
     ws = np.asarray(succ, dtype=float)
     wf = np.asarray(fail, dtype=float)
@@ -177,7 +181,12 @@ def fit_condition(
     lit = np.concatenate([x, 1.0 - x], axis=1)
     names = [(f, 1) for f in range(n_features)] + [(f, 0) for f in range(n_features)]
     # ties: positive literals first, among them the preferred features'
-    bonus = np.concatenate([1e-6 + 1e-6 * _rows([prefer], n_features)[0], np.zeros(n_features)])
+    bonus = np.concatenate(
+        [
+            1e-6 + 1e-6 * _rows([prefer], n_features)[0] + 1e-3 * _rows([consumed], n_features)[0],
+            np.zeros(n_features),
+        ]
+    )
     sat_s = ws @ lit
     sat_f = wf @ lit
     fits = [Condition("none", (), int(ns), int(nf), round(nf))]

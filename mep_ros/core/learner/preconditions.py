@@ -149,30 +149,38 @@ class ActionEvidence:
                 self.n_features,
                 self.noise,
                 prefer=self._fit_prefer,
+                consumed=sum(1 << f for f, _ in self.prior),
             )
-            if self.prior and self._fit[0].form in ("unknown", "none"):
+            if self.prior and self._fit[0].form != "any":
                 self._fit = self._presumed(self._fit[0])
             self._pending = 0
             if self.table is not None:
                 self.table.set_fit(self.index, *self._fit)
         return self._fit
 
-    def _presumed(self, unknown: Condition) -> tuple[Condition, Condition]:
-        """The prior AND (every consumed feature on) before any success, or instead of "none" while
-        the action never failed (the prior held at every success), unless the samples refute it."""
-        if unknown.form == "none":
-            c = Condition("all", self.prior, unknown.successes)
-            if any(n and not c.holds(st) for st, (n, _) in self.counts.items()):
-                return self._fit
+    def _presumed(self, fit: Condition) -> tuple[Condition, Condition]:
+        """The fit with the prior (every consumed feature on): before any success the prior AND
+        unless failures where it held refute it; after, the prior literals that held at every
+        success join an AND (or replace "none"), as a safe model keeps what each success had."""
+        if fit.form == "unknown":
+            c = Condition("all", self.prior, 0, fit.failures)
             bad = sum(k for st, (_, k) in self.counts.items() if k and c.holds(st))
-            c = Condition("all", self.prior, unknown.successes, unknown.failures, bad)
+            if bad > self.noise * fit.failures + 1e-9:
+                return fit, fit
+            c = Condition("all", self.prior, 0, fit.failures, bad)
             return c, c
-        presumed = Condition("all", self.prior, 0, unknown.failures)
-        bad = sum(k for st, (_, k) in self.counts.items() if k and presumed.holds(st))
-        if bad > self.noise * unknown.failures + 1e-9:
-            return unknown, unknown
-        c = Condition("all", self.prior, 0, unknown.failures, bad)
-        return c, c
+        won = [st for st, (n, _) in self.counts.items() if n]
+        extra = [
+            (f, v)
+            for f, v in self.prior
+            if (f, v) not in fit.literals and all(st >> f & 1 for st in won)
+        ]
+        if not extra:
+            return self._fit
+        c = Condition("all", tuple(sorted((*fit.literals, *extra))), fit.successes)
+        bad = sum(k for st, (_, k) in self.counts.items() if k and c.holds(st))
+        c = Condition("all", c.literals, fit.successes, fit.failures, bad)
+        return c, (self._fit[1] if fit.form == "all" else c)
 
     def open_at(self, state: int) -> bool:
         """Whether some hypothesis consistent with the samples predicts success at ``state`` and
@@ -326,14 +334,7 @@ class Preconditions:
             fit = ev._fit
             if fit is None or ev._pending > ev._total // 20:
                 fit = ev.fitted()
-            c = fit[0]
-            form = c.form
-            if form == "all":
-                out.append(state & c.on == c.on and not state & c.off)
-            elif form == "any":
-                out.append(bool(state & c.on) or bool(c.off & ~state))
-            else:
-                out.append(None if form == "unknown" else True)
+            out.append(fit[0].holds(state))
         return out
 
     def key(self, action: int) -> tuple:
@@ -343,8 +344,7 @@ class Preconditions:
         return (action, c.form, c.literals)
 
     def edge(self, action: int) -> Condition:
-        """The far edge of the best fit's version space (for an OR: every never-refuted literal,
-        with credit)."""
+        """The far edge of the best fit's version space (an OR's: every never-refuted literal)."""
         return self.evidence[action].fitted()[1]
 
     def uncertain(self, action: int, state: int) -> bool:
