@@ -22,6 +22,7 @@ R-max reads it for action models): the plan is right, or it yields the sample th
 from __future__ import annotations
 
 import heapq
+import math
 from collections.abc import Sequence
 
 from .preconditions import Preconditions
@@ -76,8 +77,8 @@ def _relevant(
 
 
 #: an action in the search: (action, condition mask, condition values, failure states to avoid
-#: (``None``: none; a list: monotone; a set: exact), monotone, set mask, clear mask)
-Entry = tuple[int, int, int, object, bool, int, int]
+#: (``None``: none; a list: monotone; a set: exact), monotone, set mask, clear mask, step cost)
+Entry = tuple[int, int, int, object, bool, int, int, float]
 
 
 def _entries(
@@ -110,16 +111,19 @@ def _entries(
                 terms = [(c.on | c.off, c.on)]
             else:
                 terms = [(1 << f, v << f) for f, v in c.literals]
+            cost = 1.0
             if c.successes < support:
                 tests.add(a)
+                cost += math.log2((c.successes + c.failures + 2) / (c.successes + 1))
         else:
             prior = sum(1 << f for f, v in ev.prior if v)
             terms = [(prior, prior)]
             fails = [st for st, (_, k) in ev.counts.items() if k]
             avoid = _maximal(fails) if ev.monotone else frozenset(fails)
             tests.add(a)
+            cost = 1.0 + math.log2(sum(k for _, k in ev.counts.values()) + 2)
         for m, w in terms:
-            entry = (a, m, w, avoid, ev.monotone, set_m, clear_m)
+            entry = (a, m, w, avoid, ev.monotone, set_m, clear_m, cost)
             if w:
                 keyed.setdefault((w & -w).bit_length() - 1, []).append(entry)
             else:
@@ -155,13 +159,18 @@ def probe_plan(
         conditions, effects, support, _relevant(conditions, effects, mask)
     )
     parent: dict[int, tuple[int, int]] = {state: (-1, -1)}
-    depth = {state: 0}
-    queue = [(WEIGHT * ((state ^ want) & mask).bit_count(), 0, state)]
+    cost_to = {state: 0.0}
+    queue = [(WEIGHT * ((state ^ want) & mask).bit_count(), 0.0, state)]
+    done: set[int] = set()
     for _ in range(max_expansions):
         if not queue:
             return None
-        s = heapq.heappop(queue)[2]
-        g = depth[s] + 1
+        _, g0, s = heapq.heappop(queue)
+        if s in done or g0 > cost_to[s]:
+            continue
+        if s & mask == want:
+            return _plan(parent, state, s, tests)
+        done.add(s)
         groups = [free]
         rest = s
         while rest:
@@ -169,19 +178,18 @@ def probe_plan(
             groups.append(keyed.get(low.bit_length() - 1, ()))
             rest ^= low
         for group in groups:
-            for a, m, w, avoid, mono, set_m, clear_m in group:
+            for a, m, w, avoid, mono, set_m, clear_m, cost in group:
                 if s & m != w:
                     continue
                 t = (s | set_m) & ~clear_m
-                if t in parent or (avoid is not None and _ruled_out(s, avoid, mono)):
+                g = g0 + cost
+                if t == s or g >= cost_to.get(t, math.inf):
+                    continue
+                if avoid is not None and _ruled_out(s, avoid, mono):
                     continue
                 parent[t] = (s, a)
-                depth[t] = g
-                if t & mask == want:
-                    return _plan(parent, state, t, tests)
-                heapq.heappush(
-                    queue, (g + WEIGHT * ((t ^ want) & mask).bit_count(), len(parent), t)
-                )
+                cost_to[t] = g
+                heapq.heappush(queue, (g + WEIGHT * ((t ^ want) & mask).bit_count(), g, t))
     return None
 
 
