@@ -7,7 +7,8 @@ skill of an unmet effect, drawn uniformly, except that after ``goal_after`` of t
 budget rehearses the task the learner will be asked to do. Before every decision, an action the
 goal may need is tried where the state can teach about it (``goal_tests``,
 :func:`.goal_tests.goal_test`; after ``untried_after`` of the budget, the candidate parents of a
-goal action that never worked count too).
+goal action that never worked count too). A share ``goal_probes`` of the episodes first follow
+optimistic plans to the goal (:mod:`.optimism`) until it holds or nothing on the way needs a test.
 """
 
 from __future__ import annotations
@@ -149,13 +150,6 @@ class _Run:
         self.plans = 0
         self.probing = False
         self.start_probes()
-        self.masks = [
-            (
-                sum(1 << f for f, v in e if v),
-                sum(1 << f for f, v in e if not v) & ~sum(1 << f for f, v in e if v),
-            )
-            for e in parts.interface.effects
-        ]
 
     def loop(self, cb: TrainCallback) -> str:
         """Decide and take steps until the budget, a stop rule or a cancel ends the run; why it
@@ -248,8 +242,8 @@ class _Run:
                 return None
             self.plan = plan
         a = self.plan.pop(0)
-        set_m, clear_m = self.masks[a]
-        self.expect = (ctx.state | set_m) & ~clear_m
+        mask, want = p.known[a]
+        self.expect = (ctx.state & ~mask) | want
         return a
 
     def goal_test(self) -> int | None:
