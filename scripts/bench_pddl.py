@@ -27,6 +27,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from mep_ros.experiment.pddl_suite import DOMAINS, build_suite  # noqa: E402
+from mep_ros.experiment.table import wilson_interval  # noqa: E402
 
 
 def main() -> int:
@@ -45,8 +46,13 @@ def main() -> int:
     ap.add_argument(
         "--seed", type=int, default=7000, help="base seed of the runs (choose one not tuned on)"
     )
+    ap.add_argument(
+        "--table-only", action="store_true", help="print the table of the runs already in --out"
+    )
     a = ap.parse_args()
     suite = build_suite(tuple(a.domains.split(",")))
+    if a.table_only:
+        return _table(Path(a.out), suite, a.methods)
     worlds = [str(w.path) for w in suite]
     if a.noise != "none":
         import yaml
@@ -85,8 +91,16 @@ def main() -> int:
     r = subprocess.run(cmd)
     if r.returncode != 0:
         return r.returncode
-    rows = json.loads((out_dir / "results.json").read_text())["rows"]
-    print_table(suite, rows, a.methods.split(","))
+    return _table(out_dir, suite, a.methods)
+
+
+def _table(out_dir: Path, suite, methods: str) -> int:
+    path = out_dir / "results.json"
+    if not path.is_file():
+        print(f"bench_pddl: no {path} (run the suite first)", file=sys.stderr)
+        return 1
+    rows = json.loads(path.read_text())
+    print_table(suite, rows if isinstance(rows, list) else rows["rows"], methods.split(","))
     return 0
 
 
@@ -119,12 +133,19 @@ def print_table(suite, rows, methods) -> None:
             + " | ".join(cells)
             + " |"
         )
+    names = {w.path.stem for w in suite}
     for c in cols:
+        mine = [r for r in rows if r["method"] == c and r["world"] in names]
+        won, n = sum(r["successes"] for r in mine), sum(r["runs"] for r in mine)
+        lo, hi = wilson_interval(won, n)
+        full = sum(r["successes"] == r["runs"] for r in mine)
+        line = f"{c}: {won}/{n} runs [{lo:.0%}-{hi:.0%}], {full}/{len(mine)} problems in every run"
         if ratios[c]:
-            print(
-                f"{c}: median steps/oracle {statistics.median(ratios[c]):.2f}x, max "
+            line += (
+                f"; steps/oracle median {statistics.median(ratios[c]):.2f}x, max "
                 f"{max(ratios[c]):.2f}x"
             )
+        print(line)
 
 
 if __name__ == "__main__":

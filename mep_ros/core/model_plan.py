@@ -104,6 +104,31 @@ def relevant(model: ActionModel, goal_features: Iterable[int]) -> list[int]:
     return sorted(chosen)
 
 
+def independent_parts(model: ActionModel, goal: Sequence[Literal]) -> list[list[Literal]]:
+    """The goal split into parts whose relevant actions read and change disjoint features (in goal
+    order): the shortest plan of the whole is then the shortest plans of the parts one after the
+    other (three elevators of three buildings are three small searches, not one over their
+    product)."""
+    parts: list[tuple[list[Literal], int]] = []
+    for lit in goal:
+        touched = 1 << lit[0]
+        for a in relevant(model, [lit[0]]):
+            for f, _ in (*model.effects[a], *model.conditions[a][1]):
+                touched |= 1 << f
+        merged = [lit]
+        joined = True
+        while joined:  # a part joins when it shares a feature with what was merged so far
+            keep = [p for p in parts if not p[1] & touched]
+            joined = len(keep) < len(parts)
+            for other, feats in (p for p in parts if p[1] & touched):
+                merged += other
+                touched |= feats
+            parts = keep
+        parts.append((merged, touched))
+    order = {lit: i for i, lit in enumerate(goal)}
+    return sorted((sorted(p, key=order.__getitem__) for p, _ in parts), key=lambda p: order[p[0]])
+
+
 def plan(
     model: ActionModel,
     state: int,
@@ -113,7 +138,32 @@ def plan(
     max_expansions: int = MAX_EXPANSIONS,
 ) -> list[int] | None:
     """The shortest action sequence from ``state`` to ``goal`` under ``model``; ``[]`` when the goal
-    holds, ``None`` when the model reaches it nowhere within ``max_expansions`` states."""
+    holds, ``None`` when the model reaches it nowhere within ``max_expansions`` states (per
+    :func:`independent_parts` part)."""
+    parts = independent_parts(model, goal) if len(goal) > 1 else [list(goal)]
+    if len(parts) == 1:
+        return _search(model, state, goal, avoid, max_expansions)
+    out: list[int] = []
+    for part in parts:
+        steps = _search(model, state, part, avoid, max_expansions)
+        if steps is None:
+            return None
+        for a in steps:
+            set_m = sum(1 << f for f, v in model.effects[a] if v)
+            clear_m = sum(1 << f for f, v in model.effects[a] if not v) & ~set_m
+            state = (state | set_m) & ~clear_m
+        out += steps
+    return out
+
+
+def _search(
+    model: ActionModel,
+    state: int,
+    goal: Sequence[Literal],
+    avoid: Iterable[tuple[int, int]],
+    max_expansions: int,
+) -> list[int] | None:
+    """Breadth-first search of :func:`plan` over the actions relevant to ``goal``."""
     mask = sum(1 << f for f, _ in goal)
     want = sum(v << f for f, v in goal)
     if state & mask == want:

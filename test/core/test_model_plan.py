@@ -155,3 +155,50 @@ def test_compare_counts_a_wrong_literal() -> None:
     c = compare(rows, w)
     assert c.exact == 1  # pick_b; pick_a has a stand-in, the others are unknown
     assert c.both == 3 and c.precision == 3 / 4 and c.recall == 3 / 16
+
+
+def _lifts(n_lifts: int, floors: int) -> ActionModel:
+    """``n_lifts`` independent lifts (features: lift i at floor k, then served i): move between any
+    two floors, serve at the top floor."""
+    effects, conds = [], []
+
+    def at(i: int, k: int) -> int:
+        return i * (floors + 1) + k
+
+    for i in range(n_lifts):
+        for k in range(floors):
+            for j in range(floors):
+                if j != k:
+                    effects.append([(at(i, j), 1), (at(i, k), 0)])
+                    conds.append(("all", [(at(i, k), 1)]))
+        effects.append([(at(i, floors), 1)])
+        conds.append(("all", [(at(i, floors - 1), 1)]))
+    return ActionModel.of(effects, conds)
+
+
+def test_independent_goal_parts_are_planned_apart_and_joined():
+    """Three lifts of 8 floors: three searches of a few states each (one per lift: no feature
+    shared) give the shortest plan of the whole within 200 expansions (their product has 9^3
+    states)."""
+    from mep_ros.core.model_plan import independent_parts
+
+    floors = 8
+    model = _lifts(3, floors)
+    goal = [(i * (floors + 1) + floors, 1) for i in range(3)]
+    start = sum(1 << (i * (floors + 1)) for i in range(3))
+    parts = independent_parts(model, goal)
+    assert parts == [[g] for g in goal]
+    steps = plan(model, start, goal, max_expansions=200)
+    assert steps is not None and len(steps) == 6  # per lift: move to the top floor, serve
+    state = start
+    for a in steps:
+        for f, v in model.effects[a]:
+            state = state | (1 << f) if v else state & ~(1 << f)
+    assert all((state >> f) & 1 == v for f, v in goal)
+    # a shared feature joins the parts: lift 0's serving also needs lift 1 at its top floor
+    effects = list(model.effects)
+    conds = list(model.conditions)
+    served0 = floors * (floors - 1)
+    conds[served0] = ("all", ((floors - 1, 1), (floors + 1 + floors - 1, 1)))
+    joined = independent_parts(ActionModel.of(effects, conds), goal)
+    assert joined == [goal[:2], goal[2:]]
