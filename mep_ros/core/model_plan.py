@@ -109,22 +109,31 @@ def independent_parts(model: ActionModel, goal: Sequence[Literal]) -> list[list[
     order): the shortest plan of the whole is then the shortest plans of the parts one after the
     other (three elevators of three buildings are three small searches, not one over their
     product)."""
-    parts: list[tuple[list[Literal], int]] = []
+    touched = []
     for lit in goal:
-        touched = 1 << lit[0]
+        feats = 1 << lit[0]
         for a in relevant(model, [lit[0]]):
             for f, _ in (*model.effects[a], *model.conditions[a][1]):
-                touched |= 1 << f
+                feats |= 1 << f
+        touched.append(feats)
+    return join_overlapping(goal, touched)
+
+
+def join_overlapping(goal: Sequence[Literal], touched: Sequence[int]) -> list[list[Literal]]:
+    """The goal literals grouped so that literals whose ``touched`` feature masks overlap (directly
+    or through others) share a group; groups and their literals in goal order."""
+    parts: list[tuple[list[Literal], int]] = []
+    for lit, feats in zip(goal, touched):
         merged = [lit]
         joined = True
         while joined:  # a part joins when it shares a feature with what was merged so far
-            keep = [p for p in parts if not p[1] & touched]
+            keep = [p for p in parts if not p[1] & feats]
             joined = len(keep) < len(parts)
-            for other, feats in (p for p in parts if p[1] & touched):
+            for other, more in (p for p in parts if p[1] & feats):
                 merged += other
-                touched |= feats
+                feats |= more
             parts = keep
-        parts.append((merged, touched))
+        parts.append((merged, feats))
     order = {lit: i for i, lit in enumerate(goal)}
     return sorted((sorted(p, key=order.__getitem__) for p, _ in parts), key=lambda p: order[p[0]])
 
@@ -136,16 +145,20 @@ def plan(
     *,
     avoid: Iterable[tuple[int, int]] = (),
     max_expansions: int = MAX_EXPANSIONS,
+    partial: bool = False,
 ) -> list[int] | None:
     """The shortest action sequence from ``state`` to ``goal`` under ``model``; ``[]`` when the goal
     holds, ``None`` when the model reaches it nowhere within ``max_expansions`` states (per
-    :func:`independent_parts` part)."""
+    :func:`independent_parts` part). ``partial``: the parts that have a plan, the others left out
+    (``None`` only when no part has one)."""
     parts = independent_parts(model, goal) if len(goal) > 1 else [list(goal)]
     if len(parts) == 1:
         return _search(model, state, goal, avoid, max_expansions)
     out: list[int] = []
     for part in parts:
         steps = _search(model, state, part, avoid, max_expansions)
+        if steps is None and partial:
+            continue
         if steps is None:
             return None
         for a in steps:
@@ -153,7 +166,7 @@ def plan(
             clear_m = sum(1 << f for f, v in model.effects[a] if not v) & ~set_m
             state = (state | set_m) & ~clear_m
         out += steps
-    return out
+    return out if out or not partial else None
 
 
 def _search(
@@ -207,13 +220,21 @@ def next_step(
     *,
     avoid: Iterable[tuple[int, int]] = (),
     max_expansions: int = MAX_EXPANSIONS,
+    fallback: ActionModel | None = None,
 ) -> tuple[Literal, int] | None:
     """The goal literal to pursue next and the action planned for it: the first planned action's
-    first effect that does not hold at ``state``; ``None`` when there is no plan (the caller falls
-    back to its own order). Remembered per (model, state, goal, avoided here): a loop that asks
-    again without anything changed (an idle call, a model without a plan) pays for one search."""
+    first effect that does not hold at ``state`` (of the plan of the :func:`independent_parts` that
+    have one: the caller takes the others in its own order once these hold); when ``model`` has no
+    plan, ``fallback``'s (the
+    conditions of actions that worked fewer than ``plan_support`` times too: a plan over them beats
+    goal order); ``None`` when neither has one (the caller falls back to its own order). Remembered
+    per (model, state, goal, avoided here): a loop that asks again without anything changed (an
+    idle call, a model without a plan) pays for one search."""
     banned = tuple(sorted({a for a, s in avoid if s == state}))
-    return _next_step(model, state, tuple(goal), banned, max_expansions)
+    step = _next_step(model, state, tuple(goal), banned, max_expansions)
+    if step is None and fallback is not None and fallback != model:
+        step = _next_step(fallback, state, tuple(goal), banned, max_expansions)
+    return step
 
 
 @lru_cache(maxsize=256)
@@ -225,7 +246,12 @@ def _next_step(
     max_expansions: int,
 ) -> tuple[Literal, int] | None:
     steps = plan(
-        model, state, goal, avoid=[(a, state) for a in banned], max_expansions=max_expansions
+        model,
+        state,
+        goal,
+        avoid=[(a, state) for a in banned],
+        max_expansions=max_expansions,
+        partial=True,
     )
     if not steps:
         return None

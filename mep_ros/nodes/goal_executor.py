@@ -256,14 +256,14 @@ class GoalExecutor(Node):
             unmet: list[tuple[int, int]], run: GoalRun
         ) -> tuple[tuple[int, int], int] | None:
             snap = self.library
-            conds = (
-                None
-                if snap is None or snap.world != iface.name
-                else model_conditions(snap, iface.actions, feats)
-            )
+            if snap is None or snap.world != iface.name:
+                return None
+            conds = model_conditions(snap, iface.actions, feats)
             if conds is None:
                 return None
-            return next_step(ActionModel.of(iface.effects, conds), run.state, lits, avoid=failed)
+            weak = ActionModel.of(iface.effects, model_conditions(snap, iface.actions, feats, 1))
+            model = ActionModel.of(iface.effects, conds)
+            return next_step(model, run.state, lits, avoid=failed, fallback=weak)
 
         def attempt(lit: tuple[int, int], run: GoalRun) -> Attempt:
             skill = skill_name(feats[lit[0]], lit[1])

@@ -335,12 +335,14 @@ class MepAgent:
         taken, why it ended)."""
         return _evaluation.pursue(goal, port, max_steps, self.parts, cancel=cancel, greedy=greedy)
 
-    def action_model(self) -> ActionModel | None:
-        """The learned model a goal is planned over (known effects, learned conditions); ``None``
-        without learned conditions or with ``plan_goals`` off."""
+    def action_model(self, support: int | None = None) -> ActionModel | None:
+        """The learned model a goal is planned over (known effects, the learned conditions of the
+        actions that worked ``support`` times, default ``plan_support``); ``None`` without learned
+        conditions or with ``plan_goals`` off."""
         if not (self.config.conditions and self.config.plan_goals):
             return None
-        return _training.learned_model(self.preconditions, self.interface, self.config.plan_support)
+        support = self.config.plan_support if support is None else support
+        return _training.learned_model(self.preconditions, self.interface, support)
 
     # ------------------------------------------------------------------ summaries
     def conditions(self) -> list[dict[str, Any]]:

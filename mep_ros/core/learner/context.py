@@ -106,5 +106,6 @@ class LearnerParts:
     act: Act
     #: execute a skill hierarchically
     run_skill: RunSkill
-    #: the learned model a goal is planned over (``None``: goal order)
-    model: Callable[[], ActionModel | None]
+    #: the learned model a goal is planned over (``model(support)``: over the actions that worked
+    #: that often, default ``plan_support``; ``None``: goal order)
+    model: Callable[..., ActionModel | None]

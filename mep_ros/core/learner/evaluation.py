@@ -99,7 +99,9 @@ def pursue(
 
     def choose(unmet: list[Effect], run: GoalRun) -> tuple[Effect, int] | None:
         m = model()
-        return None if m is None else next_step(m, run.state, effs, avoid=failed)
+        if m is None:
+            return None
+        return next_step(m, run.state, effs, avoid=failed, fallback=model(1))
 
     def attempt(eff: Effect, run: GoalRun) -> Attempt:
         called.append(skill(eff).name)

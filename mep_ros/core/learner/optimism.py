@@ -12,11 +12,12 @@ model is the learner's own evidence (named inputs, never the agent):
   feature on beyond ``f``; otherwise only ``f``); it needs a test.
 
 :func:`probe_plan` searches over bitset states (weighted A*, the unmet goal literals as the
-estimate) among the actions relevant to the goal, and returns the plan when it has an action that
-needs a test (``None`` when the goal is planned over what is known). The caller walks it and
-re-plans when an outcome differs from the plan's: a success raises the action's support, a failure
-rules out its state, so the next plan differs. This is optimism in the face of uncertainty (as
-R-max reads it for action models): the plan is right, or it yields the sample that corrects it.
+estimate) among the actions relevant to the goal, each independent part of the goal apart,
+and returns the plan when it has an action that needs a test (``None`` when the goal is planned
+over what is known). The caller walks it and re-plans when an outcome differs from the plan's: a
+success raises the action's support, a failure rules out its state, so the next plan differs.
+This is optimism in the face of uncertainty (as R-max reads it for action models): the plan is
+right, or it yields the sample that corrects it.
 """
 
 from __future__ import annotations
@@ -25,6 +26,7 @@ import heapq
 import math
 from collections.abc import Sequence
 
+from ..model_plan import join_overlapping
 from .preconditions import Preconditions
 
 #: a literal: (feature index, value 0/1)
@@ -47,16 +49,17 @@ def _maximal(states: list[int]) -> list[int]:
 
 def _relevant(
     conditions: Preconditions, effects: Sequence[Sequence[Literal]], goal_mask: int
-) -> list[int]:
+) -> tuple[list[int], int]:
     """The actions that can change a feature the goal needs, closed backwards over what each action
     needs: the features of its learned condition, or, for one that never worked, what it consumes
-    and its candidate parents (the features some action sets that were off at all its failures)."""
+    and its candidate parents (the features some action sets that were off at all its failures);
+    and the features they change or surely read (learned conditions, what is consumed), a mask."""
     settable = 0
     for eff in effects:
         for f, v in eff:
             if v:
                 settable |= 1 << f
-    need, chosen, grew = goal_mask, set(), True
+    need, touched, chosen, grew = goal_mask, goal_mask, set(), True
     while grew:
         grew = False
         for a, eff in enumerate(effects):
@@ -66,14 +69,18 @@ def _relevant(
             ev = conditions.evidence[a]
             if ev.worked:
                 c = conditions.condition(a)
-                more = c.on | c.off
+                firm = more = c.on | c.off
             else:
-                more = sum(1 << f for f, _ in ev.prior)
+                firm = more = sum(1 << f for f, _ in ev.prior)
                 more |= settable & ~ev.failed_on if ev.monotone else settable
+            touched |= firm
             if more & ~need:
                 need |= more
                 grew = True
-    return sorted(chosen)
+    for a in chosen:
+        for f, _ in effects[a]:
+            touched |= 1 << f
+    return sorted(chosen), touched
 
 
 #: an action in the search: (action, condition mask, condition values, failure states to avoid
@@ -139,8 +146,11 @@ def probe_plan(
     support: int,
     max_expansions: int = MAX_EXPANSIONS,
 ) -> list[int] | None:
-    """The optimistic plan from ``state`` to ``goal`` (see module docstring); ``None`` when the goal
-    holds, no plan is found within ``max_expansions`` states, or the plan found needs no test.
+    """The optimistic plan from ``state`` to ``goal`` (see module docstring): the goal's
+    independent parts (:func:`mep_ros.core.model_plan.join_overlapping` of what each literal's
+    relevant actions touch) searched apart and joined; a part without a plan within
+    ``max_expansions`` states is tried literal by literal, what has none left out; ``None`` when
+    the goal holds, nothing has a plan, or the plan needs no test.
 
     Args:
         conditions: the learned preconditions (their evidence: successes, failures, presumed
@@ -155,9 +165,47 @@ def probe_plan(
     want = sum(v << f for f, v in goal)
     if state & mask == want:
         return None
-    keyed, free, tests = _entries(
-        conditions, effects, support, _relevant(conditions, effects, mask)
-    )
+    found = [_relevant(conditions, effects, 1 << f) for f, _ in goal]
+    parts = join_overlapping(goal, [t for _, t in found])
+    out: list[int] = []
+    tests: set[int] = set()
+    rel = dict(zip(goal, (r for r, _ in found)))
+    # a part without a plan is tried literal by literal (the literals' own searches are smaller)
+    todo = [(part, True) for part in parts]
+    while todo:
+        part, whole = todo.pop(0)
+        acts = sorted({a for lit in part for a in rel[lit]})
+        keyed, free, needs_test = _entries(conditions, effects, support, acts)
+        # a joint search gets a fifth of the budget: its literals get theirs if it fails
+        limit = max_expansions // 5 if whole and len(part) > 1 else max_expansions
+        steps = _search(keyed, free, state, part, limit)
+        if steps is None:
+            if whole and len(part) > 1:
+                todo[:0] = [([lit], False) for lit in part]
+            continue  # no plan here: the others still teach
+        for a in steps:
+            mask_a, want_a = _masks(effects[a])
+            state = (state & ~mask_a) | want_a
+        out += steps
+        tests |= needs_test
+    return out if any(a in tests for a in out) else None
+
+
+def _masks(effect: Sequence[Literal]) -> tuple[int, int]:
+    """(the features of ``effect``, their values as bits)."""
+    return sum(1 << f for f, _ in effect), sum(v << f for f, v in effect)
+
+
+def _search(
+    keyed: dict[int, list[Entry]],
+    free: list[Entry],
+    state: int,
+    goal: Sequence[Literal],
+    max_expansions: int,
+) -> list[int] | None:
+    """Weighted A* of :func:`probe_plan` from ``state`` to ``goal`` over the entries."""
+    mask = sum(1 << f for f, _ in goal)
+    want = sum(v << f for f, v in goal)
     parent: dict[int, tuple[int, int]] = {state: (-1, -1)}
     cost_to = {state: 0.0}
     queue = [(WEIGHT * ((state ^ want) & mask).bit_count(), 0.0, state)]
@@ -169,7 +217,7 @@ def probe_plan(
         if s in done or g0 > cost_to[s]:
             continue
         if s & mask == want:
-            return _plan(parent, state, s, tests)
+            return _plan(parent, state, s)
         done.add(s)
         groups = [free]
         rest = s
@@ -200,14 +248,12 @@ def _ruled_out(state: int, avoid, monotone: bool) -> bool:
     return state in avoid
 
 
-def _plan(
-    parent: dict[int, tuple[int, int]], start: int, end: int, tests: set[int]
-) -> list[int] | None:
-    """The plan ending at ``end`` (``None``: none of its actions is in ``tests``)."""
+def _plan(parent: dict[int, tuple[int, int]], start: int, end: int) -> list[int]:
+    """The plan from ``start`` ending at ``end``."""
     steps = []
     t = end
     while t != start:
         t, a = parent[t]
         steps.append(a)
     steps.reverse()
-    return steps if any(a in tests for a in steps) else None
+    return steps

@@ -34,7 +34,7 @@ from mep_msgs_py.values import (
     true_names,
 )
 from mep_ros.core.learner import results
-from mep_ros.core.model_plan import planned_condition
+from mep_ros.core.model_plan import PLAN_SUPPORT, planned_condition
 from mep_ros.core.port import WorldInterface
 
 
@@ -191,11 +191,14 @@ def snapshot_msg(snap: Mapping[str, Any], observations: int) -> LibrarySnapshot:
 
 
 def model_conditions(
-    snap: LibrarySnapshot, actions: Sequence[str], features: Sequence[str]
+    snap: LibrarySnapshot,
+    actions: Sequence[str],
+    features: Sequence[str],
+    support: int = PLAN_SUPPORT,
 ) -> list[tuple[str, list[tuple[int, int]]]] | None:
     """Per action (in ``actions`` order) its learned ``(form, literals)`` from a library snapshot,
-    for :class:`mep_ros.core.model_plan.ActionModel`; ``None`` when the snapshot is of another world
-    or has none."""
+    for :class:`mep_ros.core.model_plan.ActionModel` (``unknown`` until it worked ``support``
+    times); ``None`` when the snapshot is of another world or has none."""
     forms = {v: k for k, v in _FORMS.items()}
     index = {f: i for i, f in enumerate(features)}
     by_action = {c.action: c for c in snap.conditions}
@@ -205,7 +208,8 @@ def model_conditions(
     for a in actions:
         c = by_action[a]
         lits = [(index[lit.feature], int(lit.value)) for lit in c.literals if lit.feature in index]
-        out.append(planned_condition(forms.get(int(c.form), "unknown"), lits, int(c.successes)))
+        form = forms.get(int(c.form), "unknown")
+        out.append(planned_condition(form, lits, int(c.successes), support))
     return out
 
 
