@@ -129,7 +129,7 @@ def print_table(suite, rows, methods) -> None:
                 + (f", exact {exact:.0%}" if exact is not None else "")
             )
         print(
-            f"| {w.domain}/{w.problem} | {w.features} | {w.actions} | {w.plan} | "
+            f"| {w.domain}/{Path(w.problem).stem} | {w.features} | {w.actions} | {w.plan} | "
             + " | ".join(cells)
             + " |"
         )

@@ -17,7 +17,7 @@ import time
 from collections.abc import Mapping, Sequence
 
 from ..errors import ConfigError
-from ..model_plan import ActionModel, next_step, planned_condition
+from ..model_plan import ActionModel, plan, planned_condition
 from ..port import WorldInterface, WorldPort
 from . import exploration, goal_tests
 from .callbacks import EVERY, Callbacks, TrainCallback, as_callback
@@ -54,11 +54,11 @@ def goal_planned(
     goal: list[Effect],
     support: int,
 ) -> bool:
-    """Whether the learned model (conditions of actions that worked, known effects) plans ``goal``
-    from ``state``."""
+    """Whether the learned model (conditions of actions that worked, known effects) plans the whole
+    of ``goal`` from ``state`` (every part of it: not :func:`next_step`'s partial plan)."""
     if all((state >> f) & 1 == v for f, v in goal):
         return True
-    return next_step(learned_model(conditions, interface, support), state, goal) is not None
+    return plan(learned_model(conditions, interface, support), state, goal) is not None
 
 
 def learned_model(
@@ -185,7 +185,9 @@ class _Run:
         )
 
     def start_probes(self) -> None:
-        """Whether this episode follows optimistic plans to the goal (:meth:`probe`)."""
+        """Whether this episode follows optimistic plans to the goal (:meth:`probe`): a share
+        ``goal_probes`` of the episodes from whose start the learned model has no plan of the
+        goal."""
         cfg = self.cfg
         self.plan = []
         self.plans = 0
@@ -194,6 +196,9 @@ class _Run:
             and self.conds is not None
             and self.goal
             and self.p.rng.random() < cfg.goal_probes
+            and not goal_planned(
+                self.conds, self.p.interface, self.ctx.state, self.goal, cfg.plan_support
+            )
         )
 
     def next_episode(self) -> None:
