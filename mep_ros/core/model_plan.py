@@ -15,7 +15,7 @@ from the identical state. Used by the learner's goal pursuit and by the goal exe
 from __future__ import annotations
 
 from collections import deque
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 from functools import lru_cache
 
@@ -138,6 +138,13 @@ def join_overlapping(goal: Sequence[Literal], touched: Sequence[int]) -> list[li
     return sorted((sorted(p, key=order.__getitem__) for p, _ in parts), key=lambda p: order[p[0]])
 
 
+def apply_effect(state: int, effect: Iterable[Literal]) -> int:
+    """``state`` after a unit effect ``(feature, value)...`` (the state a plan predicts)."""
+    for f, v in effect:
+        state = state | (1 << f) if v else state & ~(1 << f)
+    return state
+
+
 def plan(
     model: ActionModel,
     state: int,
@@ -162,9 +169,7 @@ def plan(
         if steps is None:
             return None
         for a in steps:
-            set_m = sum(1 << f for f, v in model.effects[a] if v)
-            clear_m = sum(1 << f for f, v in model.effects[a] if not v) & ~set_m
-            state = (state | set_m) & ~clear_m
+            state = apply_effect(state, model.effects[a])
         out += steps
     return out if out or not partial else None
 
@@ -220,20 +225,21 @@ def next_step(
     *,
     avoid: Iterable[tuple[int, int]] = (),
     max_expansions: int = MAX_EXPANSIONS,
-    fallback: ActionModel | None = None,
+    fallback: Callable[[], ActionModel | None] | None = None,
 ) -> tuple[Literal, int] | None:
     """The goal literal to pursue next and the action planned for it: the first planned action's
     first effect that does not hold at ``state`` (of the plan of the :func:`independent_parts` that
     have one: the caller takes the others in its own order once these hold); when ``model`` has no
-    plan, ``fallback``'s (the
-    conditions of actions that worked fewer than ``plan_support`` times too: a plan over them beats
-    goal order); ``None`` when neither has one (the caller falls back to its own order). Remembered
-    per (model, state, goal, avoided here): a loop that asks again without anything changed (an
-    idle call, a model without a plan) pays for one search."""
+    plan, that of the model ``fallback()`` builds (asked only then: the conditions of actions that
+    worked fewer than ``plan_support`` times too; a plan over them beats goal order); ``None`` when
+    neither has one (the caller falls back to its own order). Remembered per (model, state, goal,
+    avoided here): a loop that asks again without anything changed (an idle call, a model without
+    a plan) pays for one search."""
     banned = tuple(sorted({a for a, s in avoid if s == state}))
     step = _next_step(model, state, tuple(goal), banned, max_expansions)
-    if step is None and fallback is not None and fallback != model:
-        step = _next_step(fallback, state, tuple(goal), banned, max_expansions)
+    weak = fallback() if step is None and fallback is not None else None
+    if weak is not None and weak != model:
+        step = _next_step(weak, state, tuple(goal), banned, max_expansions)
     return step
 
 

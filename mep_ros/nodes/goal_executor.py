@@ -261,7 +261,12 @@ class GoalExecutor(Node):
             conds = model_conditions(snap, iface.actions, feats)
             if conds is None:
                 return None
-            weak = ActionModel.of(iface.effects, model_conditions(snap, iface.actions, feats, 1))
+
+            def weak() -> ActionModel:
+                return ActionModel.of(
+                    iface.effects, model_conditions(snap, iface.actions, feats, 1)
+                )
+
             model = ActionModel.of(iface.effects, conds)
             return next_step(model, run.state, lits, avoid=failed, fallback=weak)
 

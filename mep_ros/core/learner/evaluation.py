@@ -101,7 +101,7 @@ def pursue(
         m = model()
         if m is None:
             return None
-        return next_step(m, run.state, effs, avoid=failed, fallback=model(1))
+        return next_step(m, run.state, effs, avoid=failed, fallback=lambda: model(1))
 
     def attempt(eff: Effect, run: GoalRun) -> Attempt:
         called.append(skill(eff).name)

@@ -26,7 +26,7 @@ import heapq
 import math
 from collections.abc import Sequence
 
-from ..model_plan import join_overlapping
+from ..model_plan import apply_effect, join_overlapping
 from .preconditions import Preconditions
 
 #: a literal: (feature index, value 0/1)
@@ -184,16 +184,10 @@ def probe_plan(
                 todo[:0] = [([lit], False) for lit in part]
             continue  # no plan here: the others still teach
         for a in steps:
-            mask_a, want_a = _masks(effects[a])
-            state = (state & ~mask_a) | want_a
+            state = apply_effect(state, effects[a])
         out += steps
         tests |= needs_test
     return out if any(a in tests for a in out) else None
-
-
-def _masks(effect: Sequence[Literal]) -> tuple[int, int]:
-    """(the features of ``effect``, their values as bits)."""
-    return sum(1 << f for f, _ in effect), sum(v << f for f, v in effect)
 
 
 def _search(
