@@ -104,6 +104,7 @@ class Recorder(Node):
         )
         self.reported: tuple[Any, ...] = ()
         self.fill_gaps = bool(p["fill_gaps"])
+        self.fill_from_oldest = bool(p["fill_from_oldest"])
         self.world_record = bool(p["world_record"])
         # bag topic written from a world's history -> (RecordGaps of world/transitions or
         # WorldRecord of world/record, the world's history client)
@@ -294,7 +295,7 @@ class Recorder(Node):
                 History, topic[: -len("transitions")] + "history", qos_profile=SERVICE_QOS
             )
             if self.fill_gaps:
-                gaps = RecordGaps()
+                gaps = RecordGaps(from_oldest=self.fill_from_oldest)
                 self.fetchers[topic] = (gaps, history)
             if self.world_record:
                 record = WorldRecord()

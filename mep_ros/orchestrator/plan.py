@@ -111,6 +111,8 @@ class Plan:
             )
         if name == "recorder":
             p = [f"bag_path:={bag or self.bag}", f"allowed_dirs:={self.directory.resolve()}"]
+            if bag is not None:  # a restarted recorder: on from where the world's history starts
+                p += ["fill_from_oldest:=true"]
             outside = [t for t, _ in self.robot.topics() if t.startswith("/")] if self.robot else []
             if outside:  # the robot's own topics outside our namespace, next to ours
                 p += [f"extra_topics:={','.join(outside)}"]

@@ -112,8 +112,9 @@ def recover_bags(bags: list[Path], say: Callable[[str], None]) -> list[str]:
     """The bags of recorders that died: each recovered into a finished bag (``<bag>_recovered``)
     when it can be.
 
-    A restarted recorder also receives the last 10,000 transitions it missed (``world/transitions``
-    is transient local), so the bags together hold every step; ``mep bag learn`` drops the overlap.
+    A restarted recorder records the world's transitions from the oldest its ``world/history`` holds
+    (``fill_from_oldest``), so the bags together hold every step; ``mep bag learn`` drops the
+    overlap.
     """
     from mep_ros.bag.recover import recover
 

@@ -170,8 +170,10 @@ def test_orchestrator_restart_of_skill_server_and_recorder(tmp_path):
     from mep_ros.bag.reader import Bag
 
     seqs: dict[str, set] = {}
+    last: set = set()
     for b in res["bags"]:
         with Bag(b) as bag:
+            last = {m.seq for _, m in bag.mep("world/transitions")}
             for _, m in bag.mep("world/transitions"):
                 seqs.setdefault(m.session, set()).add(m.seq)
     assert len(seqs) == 1  # one world_sim session
@@ -179,3 +181,6 @@ def test_orchestrator_restart_of_skill_server_and_recorder(tmp_path):
     assert got == set(range(1, max(got) + 1)), sorted(set(range(1, max(got) + 1)) - got)[
         :20
     ]  # no gap
+    # the restarted recorder's bag alone starts at the world's oldest step (its history holds all
+    # 1,500), however little of the latched replay its reader kept
+    assert last == set(range(1, max(last) + 1)), sorted(set(range(1, max(last) + 1)) - last)[:20]

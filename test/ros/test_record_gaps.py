@@ -141,3 +141,19 @@ def test_a_copy_that_came_before_the_first_answer_but_is_newer_than_it_is_not_fe
     assert world.answer(g, req) == []
     world.last = 5
     assert drain(g, world, clock) == [4]
+
+
+def test_a_restarted_recorder_starts_at_the_oldest_step_the_history_holds() -> None:
+    # the latched replay a late reader keeps is only its newest samples (a 250-deep reader of a
+    # 10,000-deep writer): without from_oldest the recording starts there and the steps before it,
+    # which the dead recorder never flushed, are in no bag
+    for from_oldest, first in ((False, 1701), (True, 1)):
+        clock = Clock()
+        g = RecordGaps(clock, from_oldest=from_oldest)
+        world = History("s", 1, 2000)
+        for s in range(1701, 1951):
+            g.seen("s", s)
+        written = drain(g, world, clock)
+        held = set(written) | set(range(1701, 1951))
+        assert min(held) == first and held == set(range(first, 2001))
+        assert g.unrecovered == 0

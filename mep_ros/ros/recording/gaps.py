@@ -7,9 +7,10 @@ world's ``(session, seq)`` numbering as the bag holds it and says what to ask ``
 the seqs the topic skipped, and, every :data:`POLL` s, whether steps were made that never came at
 all (a lost last message). A seq fetched from the history is written once: its topic copy, if it
 comes later, is not written again. What the history no longer holds is counted
-(:attr:`RecordGaps.unrecovered`), never silent. The recording starts where the topic starts (a
-restarted recorder gets the writer's latched history), not at the world's oldest step. Pure
-bookkeeping: the recorder node does the calls.
+(:attr:`RecordGaps.unrecovered`), never silent. The recording starts where the topic starts, or,
+``from_oldest`` (a restarted recorder), at the oldest step the world's history holds: the latched
+replay a late reader gets is only as deep as that reader, so it cannot say where the last bag
+ended. Pure bookkeeping: the recorder node does the calls.
 """
 
 from __future__ import annotations
@@ -41,8 +42,11 @@ class RecordGaps:
     """One world's transitions in the bag: the seqs held, the gaps, what to fetch and what is
     lost."""
 
-    def __init__(self, clock: Callable[[], float] = time.monotonic) -> None:
+    def __init__(
+        self, clock: Callable[[], float] = time.monotonic, from_oldest: bool = False
+    ) -> None:
         self.clock = clock
+        self.from_oldest = from_oldest  # the first session's recording starts at its oldest step
         self.session = ""  # the world's session, from its history ('' until it answered once)
         self.next_seq = 0  # every seq below is in the bag or counted lost (0: nothing yet)
         self.held: set[int] = set()  # seqs >= next_seq of the session that are in the bag
@@ -159,6 +163,7 @@ class RecordGaps:
     def _adopt(self, session: str, first_seq: int, last_seq: int) -> None:
         """The world's (new) session: the bag's record of it so far; what an old session still
         missed is lost."""
+        first = not self.session
         if self.session:
             self.unrecovered += sum(
                 1 for s in range(self.next_seq, self.owed + 1) if s not in self.held
@@ -178,6 +183,11 @@ class RecordGaps:
         # nothing of it on the topic yet: the recording starts after what the world has made so far
         else:
             self.next_seq, self.known = last_seq + 1, last_seq
+        if first and self.from_oldest and first_seq:
+            # a restarted recorder: from the oldest step held, whatever the topic replayed
+            self.next_seq = min(self.next_seq, first_seq)
+            self.known = max(self.known, last_seq)
+            self._owe(self.known)
         self._compact()
 
     def _give_up(self, upto: int) -> None:

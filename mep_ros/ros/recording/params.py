@@ -79,6 +79,15 @@ PARAMS = (
         ),
     ),
     Param(
+        "fill_from_oldest",
+        flag(
+            False,
+            "with fill_gaps: start each world's world/transitions at the oldest step its "
+            "world/history holds, not at the topic's first copy (a restarted recorder: the "
+            "orchestrator sets it)",
+        ),
+    ),
+    Param(
         "world_record",
         flag(
             True,
