@@ -19,6 +19,8 @@ from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 from functools import lru_cache
 
+from .relaxed import out_of_reach, reaches
+
 #: a literal: (feature index, value 0/1)
 Literal = tuple[int, int]
 #: most states a plan may expand before it gives up (``None``: the caller falls back)
@@ -145,6 +147,20 @@ def apply_effect(state: int, effect: Iterable[Literal]) -> int:
     return state
 
 
+def follows(model: ActionModel, state: int, goal: Sequence[Literal], steps: Sequence[int]) -> bool:
+    """Whether ``steps`` from ``state`` reach ``goal`` under ``model``: each one's condition holds
+    where it is taken (an ``unknown`` one never does), and the goal holds at the end."""
+    for a in steps:
+        form, lits = model.conditions[a]
+        if form == "unknown":
+            return False
+        met = [(state >> f) & 1 == v for f, v in lits]
+        if lits and form != "none" and not (all(met) if form == "all" else any(met)):
+            return False
+        state = apply_effect(state, model.effects[a])
+    return all((state >> f) & 1 == v for f, v in goal)
+
+
 def plan(
     model: ActionModel,
     state: int,
@@ -181,12 +197,19 @@ def _search(
     avoid: Iterable[tuple[int, int]],
     max_expansions: int,
 ) -> list[int] | None:
-    """Breadth-first search of :func:`plan` over the actions relevant to ``goal``."""
+    """Breadth-first search of :func:`plan` over the actions relevant to ``goal``; the states from
+    which a goal literal is out of reach even relaxed (:mod:`mep_ros.core.relaxed`) are not searched
+    (no plan is lost: the plans stay the shortest)."""
     mask = sum(1 << f for f, _ in goal)
     want = sum(v << f for f, v in goal)
     if state & mask == want:
         return []
     acts = _compiled(model, relevant(model, [f for f, _ in goal]))
+    reach = reaches(
+        [(w, set_m, clear_m, 1.0) for _, terms, set_m, clear_m in acts for _, w in terms], goal
+    )
+    if out_of_reach(state, goal, reach):
+        return None
     banned = {a for a, s in avoid if s == state}
     parent: dict[int, tuple[int, int]] = {state: (-1, -1)}
     frontier = deque([state])
@@ -206,6 +229,9 @@ def _search(
                 continue
             t = (s | set_m) & ~clear_m
             if t in parent:
+                continue
+            if out_of_reach(t, goal, reach):
+                parent[t] = (-1, -1)  # seen: never searched from
                 continue
             parent[t] = (s, a)
             if t & mask == want:

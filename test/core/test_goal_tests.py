@@ -86,7 +86,8 @@ def test_goal_test_tries_where_features_new_to_the_action_are_on():
 
 def test_goal_tests_get_the_goals_action_working_in_more_training_runs():
     """Random world, 300 training steps, 20 seeds: the goal's action (a99, behind two OR levels)
-    works during training in more runs with the goal tests than without."""
+    works during training in more runs with the goal tests than without (the optimistic goal plans
+    off: they reach it too, 17 of 20 runs either way)."""
     world = load_world("random")
 
     def runs_where_it_worked(cfg):
@@ -100,8 +101,8 @@ def test_goal_tests_get_the_goals_action_working_in_more_training_runs():
         return n
 
     with_tests, without = (
-        runs_where_it_worked(MepConfig()),
-        runs_where_it_worked(MepConfig(goal_tests=False)),
+        runs_where_it_worked(MepConfig(goal_probes=0)),
+        runs_where_it_worked(MepConfig(goal_tests=False, goal_probes=0)),
     )
     assert with_tests > without, (with_tests, without)
     assert not MepConfig.paper().goal_tests

@@ -11,9 +11,10 @@ model is the learner's own evidence (named inputs, never the agent):
   failure covers the state (read monotonically, a failure at ``f`` rules out every state with no
   feature on beyond ``f``; otherwise only ``f``); it needs a test.
 
-:func:`probe_plan` searches over bitset states (weighted A*, the unmet goal literals as the
-estimate) among the actions relevant to the goal, each independent part of the goal apart,
-and returns the plan when it has an action that needs a test (``None`` when the goal is planned
+:func:`probe_plan` searches over bitset states (weighted A*, the relaxed cost of
+:mod:`mep_ros.core.relaxed` as the estimate) among the actions relevant to the goal, each
+independent part of the goal apart, and returns the plan when it has an action that needs a test
+(``None`` when the goal is planned
 over what is known). The caller walks it and re-plans when an outcome differs from the plan's: a
 success raises the action's support, a failure rules out its state, so the next plan differs.
 This is optimism in the face of uncertainty (as R-max reads it for action models): the plan is
@@ -27,14 +28,15 @@ import math
 from collections.abc import Sequence
 
 from ..model_plan import apply_effect, join_overlapping
+from ..relaxed import estimate, reaches
 from .preconditions import Preconditions
 
 #: a literal: (feature index, value 0/1)
 Literal = tuple[int, int]
 #: most states one optimistic search expands before it gives up
 MAX_EXPANSIONS = 5_000
-#: weight of the estimate (unmet goal literals) against the steps so far: larger searches less and
-#: finds plans a little longer than the shortest
+#: weight of the estimate (:func:`mep_ros.core.relaxed.estimate`) against the cost so far: larger
+#: searches less and finds plans a little longer than the cheapest
 WEIGHT = 5
 
 
@@ -197,12 +199,20 @@ def _search(
     goal: Sequence[Literal],
     max_expansions: int,
 ) -> list[int] | None:
-    """Weighted A* of :func:`probe_plan` from ``state`` to ``goal`` over the entries."""
+    """Weighted A* of :func:`probe_plan` from ``state`` to ``goal`` over the entries, the relaxed
+    cost (:func:`mep_ros.core.relaxed.estimate`) as the estimate; a state from which a goal literal
+    is out of reach even relaxed is not searched."""
     mask = sum(1 << f for f, _ in goal)
     want = sum(v << f for f, v in goal)
+    reach = reaches(
+        [(e[2], e[5], e[6], e[7]) for group in (*keyed.values(), free) for e in group], goal
+    )
+    h0 = estimate(state, goal, reach)
+    if h0 == math.inf:
+        return None
     parent: dict[int, tuple[int, int]] = {state: (-1, -1)}
     cost_to = {state: 0.0}
-    queue = [(WEIGHT * ((state ^ want) & mask).bit_count(), 0.0, state)]
+    queue = [(WEIGHT * h0, 0.0, state)]
     done: set[int] = set()
     for _ in range(max_expansions):
         if not queue:
@@ -229,9 +239,12 @@ def _search(
                     continue
                 if avoid is not None and _ruled_out(s, avoid, mono):
                     continue
+                h = estimate(t, goal, reach)
+                if h == math.inf:
+                    continue
                 parent[t] = (s, a)
                 cost_to[t] = g
-                heapq.heappush(queue, (g + WEIGHT * ((t ^ want) & mask).bit_count(), g, t))
+                heapq.heappush(queue, (g + WEIGHT * h, g, t))
     return None
 
 

@@ -17,7 +17,7 @@ import time
 from collections.abc import Mapping, Sequence
 
 from ..errors import ConfigError
-from ..model_plan import ActionModel, plan, planned_condition
+from ..model_plan import ActionModel, follows, plan, planned_condition
 from ..port import WorldInterface, WorldPort
 from . import exploration, goal_tests
 from .callbacks import EVERY, Callbacks, TrainCallback, as_callback
@@ -47,18 +47,22 @@ def goal_covered(
     )
 
 
-def goal_planned(
+def goal_route(
     conditions: Preconditions,
     interface: WorldInterface,
     state: int,
     goal: list[Effect],
     support: int,
-) -> bool:
-    """Whether the learned model (conditions of actions that worked, known effects) plans the whole
-    of ``goal`` from ``state`` (every part of it: not :func:`next_step`'s partial plan)."""
-    if all((state >> f) & 1 == v for f, v in goal):
-        return True
-    return plan(learned_model(conditions, interface, support), state, goal) is not None
+    last: Sequence[int] | None = None,
+) -> list[int] | None:
+    """A plan of the whole of ``goal`` from ``state`` (every part of it: not :func:`next_step`'s
+    partial plan) under the learned model (conditions of actions that worked, known effects), or
+    ``None``: ``last`` when the model still follows it there (no search: training asks at every
+    episode's start, and a model that grew rarely breaks the plan it had), else a search."""
+    model = learned_model(conditions, interface, support)
+    if last is not None and follows(model, state, goal, last):
+        return list(last)
+    return plan(model, state, goal)
 
 
 def learned_model(
@@ -149,6 +153,8 @@ class _Run:
         self.expect = -1
         self.plans = 0
         self.probing = False
+        #: the plan of the goal last found from an episode's start (:meth:`goal_planned`)
+        self.routes: dict[int, list[int]] = {}
         self.start_probes()
 
     def loop(self, cb: TrainCallback) -> str:
@@ -179,10 +185,7 @@ class _Run:
         keys = [p.conditions.key(a) for a in range(p.interface.n_actions)]
         return watch.learned(
             ctx.steps, keys, goal_covered(p.conditions, p.producers, self.goal)
-        ) and (
-            not self.cfg.plan_goals
-            or goal_planned(p.conditions, p.interface, self.start, self.goal, self.cfg.plan_support)
-        )
+        ) and (not self.cfg.plan_goals or self.goal_planned(p.conditions, self.start))
 
     def start_probes(self) -> None:
         """Whether this episode follows optimistic plans to the goal (:meth:`probe`): a share
@@ -196,10 +199,25 @@ class _Run:
             and self.conds is not None
             and self.goal
             and self.p.rng.random() < cfg.goal_probes
-            and not goal_planned(
-                self.conds, self.p.interface, self.ctx.state, self.goal, cfg.plan_support
-            )
+            and not self.goal_planned(self.conds, self.ctx.state)
         )
+
+    def goal_planned(self, conditions: Preconditions, state: int) -> bool:
+        """Whether the learned model plans the whole goal from ``state`` (:func:`goal_route`; the
+        plan last found from there is checked first)."""
+        route = goal_route(
+            conditions,
+            self.p.interface,
+            state,
+            self.goal,
+            self.cfg.plan_support,
+            self.routes.get(state),
+        )
+        if route is None:
+            self.routes.pop(state, None)
+        else:
+            self.routes = {state: route}  # episodes start from few states: the last one kept
+        return route is not None
 
     def next_episode(self) -> None:
         """Reset the world once the episode's steps are spent."""
