@@ -21,13 +21,14 @@ A refusal is a typed result with ``success == False``, not an exception (see :mo
 """
 
 from .caller import ServiceCaller
-from .goal import GOAL_RESEND, Goal
+from .goal import GOAL_RESEND, Goal, GoalResult
 from .qos import SERVICE_QOS, action_client
 from .skills import FEEDBACK_GRACE, SkillCall, SkillClient, train_request
 
 __all__ = [
     "FEEDBACK_GRACE",
     "GOAL_RESEND",
+    "GoalResult",
     "SERVICE_QOS",
     "Goal",
     "ServiceCaller",

@@ -1,4 +1,5 @@
-"""An action goal sent again with the same goal id when its response was lost to discovery."""
+"""An action goal sent again with the same goal id when its response was lost to discovery, and its
+result asked again when that answer was lost."""
 
 from __future__ import annotations
 
@@ -79,3 +80,45 @@ class Goal:
         elif time.monotonic() >= self._next:
             self._send()
         return self.handle is not None or self.rejected
+
+
+class GoalResult:
+    """The result of an accepted goal, asked again when no answer came.
+
+    A result response is lost the way a goal response is (:class:`Goal`): the server answers a
+    result request before it matched the client's reader of the result service, which is a
+    service of its own and matched apart from the goal service. CI under load lost 104 of 200 BUSY
+    results this way: each goal was accepted and ended at once, and its result never came. So the
+    request is sent again when no answer came within ``resend`` s (then 2x, 4x ...: a goal that
+    runs long is asked a few times in all; the server answers each request when the goal ends).
+    Drive the node's executor and call :meth:`done` until it is True.
+    """
+
+    def __init__(self, handle: ClientGoalHandle, resend: float = GOAL_RESEND) -> None:
+        self.handle = handle
+        self.asked = 0
+        self._wait = resend
+        self._futures: list[Any] = []
+        self._ask()
+
+    def _ask(self) -> None:
+        self._futures.append(self.handle.get_result_async())
+        self.asked += 1
+        self._next = time.monotonic() + self._wait
+        self._wait *= 2
+
+    def done(self) -> bool:
+        """Whether an answer came; asks again when one is due."""
+        if any(f.done() for f in self._futures):
+            return True
+        if time.monotonic() >= self._next:
+            self._ask()
+        return False
+
+    def result(self) -> Any:
+        """The answer (the action's ``GetResult`` response: ``status`` and ``result``; ``None``
+        before :meth:`done`)."""
+        for f in self._futures:
+            if f.done():
+                return f.result()
+        return None

@@ -20,7 +20,7 @@ from mep_msgs_py import names
 from mep_ros.core.errors import CommunicationError
 
 from .caller import ServiceCaller
-from .goal import Goal
+from .goal import Goal, GoalResult
 from .qos import action_client
 
 
@@ -89,9 +89,13 @@ class SkillCall:
                 )
                 return
             self._goal_handle = self._goal.handle
-            self._result_future = self._goal_handle.get_result_async()
+            self._result_future = GoalResult(self._goal_handle)
             self._send_cancel()
-        if self._arrived is None and self._result_future is not None and self._result_future.done():
+        if (
+            self._arrived is None
+            and self._result_future is not None
+            and self._result_future.done()
+        ):
             res = self._result_future.result()
             if res is None:
                 self._arrived = SkillResult(

@@ -35,7 +35,7 @@ def _fire(
     each result."""
     from rclpy.executors import SingleThreadedExecutor
 
-    from mep_ros.client import Goal, action_client
+    from mep_ros.client import Goal, GoalResult, action_client
 
     node = procs.node("goals")
     ex = SingleThreadedExecutor(context=procs.context)
@@ -59,7 +59,7 @@ def _fire(
             if i not in answered and f.poll():
                 answered[i] = time.monotonic() - t0
                 if f.handle is not None:
-                    pending[i] = f.handle.get_result_async()
+                    pending[i] = GoalResult(f.handle)  # a lost answer is asked again
                 else:
                     results[i] = (answered[i], None)
         for i, r in list(pending.items()):

@@ -54,8 +54,11 @@ def _train(world, steps: int | str = "auto"):
 
 @pytest.fixture(scope="module")
 def mining_lib(tmp_path_factory):
+    # a fixed budget: "until learned" stops once the goal is planned, and the conditions off the
+    # goal's plan may still be a literal off (seed 0: 585 steps, precision 0.88; 5 of 30 seeds
+    # exact)
     return save_library(
-        _train(load_world("mining")), tmp_path_factory.mktemp("lib") / "mining.json"
+        _train(load_world("mining"), 5000), tmp_path_factory.mktemp("lib") / "mining.json"
     )
 
 
