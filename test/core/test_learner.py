@@ -307,7 +307,8 @@ def test_mep_plus_reaches_the_mining_goal():
     "world,min_wins",
     [
         pytest.param("mining_v2", 9, marks=pytest.mark.long),
-        ("baking", 9),
+        # CI keeps the Mining goal test and the baking plan of test_stacks
+        pytest.param("baking", 9, marks=pytest.mark.long),
         pytest.param("random", 9, marks=pytest.mark.long),
     ],
 )

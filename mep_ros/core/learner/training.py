@@ -155,6 +155,9 @@ class _Run:
         self.probing = False
         #: the plan of the goal last found from an episode's start (:meth:`goal_planned`)
         self.routes: dict[int, list[int]] = {}
+        #: the episode before which the probes' last "no plan" holds, and the next wait
+        #: (:meth:`gate`)
+        self.gate_next, self.gate_wait = 0, 1
         self.start_probes()
 
     def loop(self, cb: TrainCallback) -> str:
@@ -199,8 +202,21 @@ class _Run:
             and self.conds is not None
             and self.goal
             and self.p.rng.random() < cfg.goal_probes
-            and not self.goal_planned(self.conds, self.ctx.state)
+            and not self.gate(self.conds, self.ctx.state)
         )
+
+    def gate(self, conditions: Preconditions, state: int) -> bool:
+        """:meth:`goal_planned` for the probes, with a search that found no plan trusted for 1, 2,
+        4 ... episodes: a failing search is the longest (baking: 0.2 s, the 20,000 states), and a
+        stale "no plan" costs only an optimistic plan, which is ``None`` when it needs no test."""
+        if state not in self.routes and self.episodes < self.gate_next:
+            return False
+        planned = self.goal_planned(conditions, state)
+        if planned:
+            self.gate_wait = 1
+        else:
+            self.gate_next, self.gate_wait = self.episodes + self.gate_wait, 2 * self.gate_wait
+        return planned
 
     def goal_planned(self, conditions: Preconditions, state: int) -> bool:
         """Whether the learned model plans the whole goal from ``state`` (:func:`goal_route`; the
