@@ -50,8 +50,10 @@ for node in ast.walk(tree):
 EOF
 }
 
+# --no-compile: pip byte-compiles every file it installs (28 s of 127 s of set-up here); Python compiles
+# what is imported on first use instead
 mep_pip() {
-  "$PY" -m pip install --disable-pip-version-check --no-input -c "$ROOT/constraints.txt" "$@"
+  "$PY" -m pip install --disable-pip-version-check --no-input --no-compile -c "$ROOT/constraints.txt" "$@"
 }
 
 # The rest of the lock (constraints.txt pins every package of the venv), what is not installed yet, by

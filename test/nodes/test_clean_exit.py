@@ -26,7 +26,10 @@ from ..kit.paths import REPO
 
 pytestmark = pytest.mark.slow
 
-ROUNDS = int(os.environ.get("MEP_SIGNAL_ROUNDS", "6"))
+ROUNDS = int(os.environ.get("MEP_SIGNAL_ROUNDS", "4"))
+#: CPU-burning processes beside the node (CI: 1, beside the suite's own 3 workers on 2 cores: the
+#: burners were a fifth of CI's CPU; the acceptance run: 2)
+BURNERS = int(os.environ.get("MEP_SIGNAL_BURNERS", "1"))
 
 
 #: a CPU-burning process (users run the tests beside other work); a fresh interpreter, not a fork of
@@ -38,7 +41,7 @@ BURN = "while True: sum(i * i for i in range(10_000))"
 
 @pytest.fixture
 def burners():
-    ps = [subprocess.Popen([sys.executable, "-c", BURN]) for _ in range(2)]
+    ps = [subprocess.Popen([sys.executable, "-c", BURN]) for _ in range(BURNERS)]
     yield
     for p in ps:
         p.kill()

@@ -27,6 +27,7 @@ def _stop(procs: dict[str, subprocess.Popen]) -> dict[str, int]:
     return dict(zip(procs, stop_all(procs.values(), 30)))
 
 
+@pytest.mark.long  # CI runs the command-line way of it (the last test of this file)
 def test_an_attached_session_trains_and_evaluates_nodes_it_did_not_start(tmp_path, monkeypatch):
     from mep_msgs.srv import ListSkills
     from mep_msgs_py import names
