@@ -50,10 +50,8 @@ for node in ast.walk(tree):
 EOF
 }
 
-# --no-compile: pip byte-compiles every file it installs (28 s of 127 s of set-up here); Python compiles
-# what is imported on first use instead
 mep_pip() {
-  "$PY" -m pip install --disable-pip-version-check --no-input --no-compile -c "$ROOT/constraints.txt" "$@"
+  "$PY" -m pip install --disable-pip-version-check --no-input -c "$ROOT/constraints.txt" "$@"
 }
 
 # The rest of the lock (constraints.txt pins every package of the venv), what is not installed yet, by
@@ -135,6 +133,11 @@ mep_setup() {
 if ! { [ -x "$PY" ] && [ -f "$STAMP" ] && [ "$(cat "$STAMP")" = "$(mep_ros_wanted)" ] && mep_msgs_current; }; then
   mep_setup || exit 2
 fi
+# Byte-compile our own source (up to date: a look at the mtimes). pip compiled the rest at install, and with
+# PYTHONDONTWRITEBYTECODE=1 (set on this machine) no process writes a cache, so each node process compiled
+# mep_ros anew: 1.5 s of CPU to import the skill server instead of 1.05 s, in each of the suite's hundreds
+# of processes.
+"$PY" -m compileall -q -j 0 "$ROOT/mep_ros" "$ROOT/mep_msgs_py" > /dev/null 2>&1 || true
 # Keep DDS on this machine unless the caller said otherwise; never export the wheels' guard.
 export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"
 unset _ROS_WHEELS_BOOTSTRAP_COMPLETE || true
