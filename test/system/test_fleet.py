@@ -72,6 +72,8 @@ def test_two_robots_train_in_parallel_and_learn_from_each_other(tmp_path):
     assert res["pooled"] is not None
 
 
+# CI keeps the fleet's parallel training above and the kill -9 and restart tests of single nodes
+@pytest.mark.long
 def test_a_robot_that_dies_mid_training_does_not_stop_the_others(tmp_path):
     out = tmp_path / "fleet"
     p = subprocess.Popen(

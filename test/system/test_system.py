@@ -126,6 +126,8 @@ def test_bag_decodes_with_rosbags_into_structured_messages(orchestrated):
         assert snap.n_skills == 22 and len(snap.skills) == 22 and len(snap.skills[0].arms)
 
 
+# CI keeps test/bag/test_recorder_typed.py's info, report and learn on a recording
+@pytest.mark.long
 def test_bag_tools_on_the_run(orchestrated, tmp_path):
     out, _ = orchestrated
     bag = str(out / "bag")
