@@ -29,6 +29,8 @@ import tempfile
 import time
 from pathlib import Path
 
+from benchkit import tree_at
+
 from mep_ros.core.learner import VARIANTS, MepAgent, MepConfig
 from mep_ros.core.port import LocalPort
 from mep_ros.core.world_file import load_world
@@ -112,26 +114,12 @@ def scale(args: argparse.Namespace) -> int:
     tmp = Path(tempfile.mkdtemp(prefix="bench_learner_"))
     repo = str(Path(__file__).resolve().parents[1])
 
-    def tree_at(rev: str, option: str) -> str:
-        """mep_ros and worlds of git revision ``rev``, unpacked into the temporary folder."""
-        root = tmp / f"rev_{len(os.listdir(tmp))}"
-        root.mkdir()
-        archive = subprocess.run(
-            ["git", "-C", repo, "archive", rev, "mep_ros", "worlds"],
-            capture_output=True,
-            check=False,
-        )
-        if archive.returncode:
-            sys.exit(
-                f"bench_learner: {option} {rev[:40]!r}: git archive failed: "
-                f"{archive.stderr.decode(errors='replace').strip()[:200]}"
-            )
-        subprocess.run(["tar", "-x", "-C", str(root)], input=archive.stdout, check=True)
-        return str(root)
+    def tree_of(rev: str, option: str) -> str:
+        return tree_at(repo, rev, tmp, f"bench_learner: {option}")
 
-    trees = {f"at {args.at}": tree_at(args.at, "--at")} if args.at else {"this tree": repo}
+    trees = {f"at {args.at}": tree_of(args.at, "--at")} if args.at else {"this tree": repo}
     if args.baseline:
-        trees = {f"at {args.baseline}": tree_at(args.baseline, "--baseline"), **trees}
+        trees = {f"at {args.baseline}": tree_of(args.baseline, "--baseline"), **trees}
     sizes = [int(x) for x in args.sizes.split(",")]
     rows = []
     for n in sizes:

@@ -12,10 +12,13 @@ from __future__ import annotations
 
 import argparse
 import json
+import shutil
 import subprocess
 import sys
 import tempfile
 from pathlib import Path
+
+from benchkit import tree_at
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -64,15 +67,11 @@ def main() -> int:
     ap.add_argument("--baseline", help="a git revision to measure beside this tree")
     a = ap.parse_args()
     trees = [("now", ROOT)]
-    tmp = None
+    tmp = Path(tempfile.mkdtemp(prefix="bench_probes_"))
     if a.baseline:
-        tmp = tempfile.mkdtemp(prefix="bench_probes_")
-        subprocess.run(
-            ["git", "-C", str(ROOT), "worktree", "add", "--detach", tmp, a.baseline],
-            check=True,
-            capture_output=True,
+        trees.insert(
+            0, (a.baseline, Path(tree_at(str(ROOT), a.baseline, tmp, "bench_probes: --baseline")))
         )
-        trees.insert(0, (a.baseline, Path(tmp)))
     try:
         head = "| world | steps | " + " | ".join(
             f"{name} probes on (s) | {name} off (s) | {name} on/off" for name, _ in trees
@@ -90,10 +89,7 @@ def main() -> int:
                 extra = f" {on[1] / on[0]:.2f}x |" if a.baseline else ""
                 print(f"| {world} | {steps} | " + " | ".join(cells) + " |" + extra, flush=True)
     finally:
-        if tmp:
-            subprocess.run(
-                ["git", "-C", str(ROOT), "worktree", "remove", "--force", tmp], capture_output=True
-            )
+        shutil.rmtree(tmp, ignore_errors=True)
     return 0
 
 

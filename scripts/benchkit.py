@@ -6,10 +6,12 @@ loaded by path, as test/nodes/test_flood_memory.py does, puts it there first).
 
 from __future__ import annotations
 
+import os
 import signal
 import subprocess
 import sys
 import time
+from pathlib import Path
 from typing import Any, Iterable, Sequence
 
 
@@ -74,3 +76,21 @@ def wait_for_skill_server(caller: Any, seconds: float) -> None:
         if time.monotonic() > end:
             raise SystemExit(f"skill_server did not come up within {seconds:g} s")
         caller.spin(0.2)
+
+
+def tree_at(repo: str, rev: str, into: Path, what: str) -> str:
+    """``mep_ros`` and ``worlds`` of git revision ``rev`` of ``repo``, unpacked into a new folder of
+    ``into`` (a benchmark's baseline); exits with a line naming ``what`` (the script and option)
+    when git cannot read ``rev``."""
+    root = into / f"rev_{len(os.listdir(into))}"
+    root.mkdir()
+    archive = subprocess.run(
+        ["git", "-C", repo, "archive", rev, "mep_ros", "worlds"], capture_output=True, check=False
+    )
+    if archive.returncode:
+        sys.exit(
+            f"{what} {rev[:40]!r}: git archive failed: "
+            f"{archive.stderr.decode(errors='replace').strip()[:200]}"
+        )
+    subprocess.run(["tar", "-x", "-C", str(root)], input=archive.stdout, check=True)
+    return str(root)
