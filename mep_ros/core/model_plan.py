@@ -149,15 +149,16 @@ def apply_effect(state: int, effect: Iterable[Literal]) -> int:
 
 def follows(model: ActionModel, state: int, goal: Sequence[Literal], steps: Sequence[int]) -> bool:
     """Whether ``steps`` from ``state`` reach ``goal`` under ``model``: each one's condition holds
-    where it is taken (an ``unknown`` one never does), and the goal holds at the end."""
+    where it is taken (an ``unknown`` one never does), and the goal holds at the end; read as the
+    search reads the model (:func:`_compiled`)."""
+    known = {a: (terms, s, c) for a, terms, s, c in _compiled(model, sorted(set(steps)))}
     for a in steps:
-        form, lits = model.conditions[a]
-        if form == "unknown":
+        if a not in known:
             return False
-        met = [(state >> f) & 1 == v for f, v in lits]
-        if lits and form != "none" and not (all(met) if form == "all" else any(met)):
+        terms, set_m, clear_m = known[a]
+        if not any(state & m == w for m, w in terms):
             return False
-        state = apply_effect(state, model.effects[a])
+        state = (state | set_m) & ~clear_m
     return all((state >> f) & 1 == v for f, v in goal)
 
 
