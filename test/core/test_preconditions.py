@@ -340,3 +340,19 @@ def test_reachable_ties_name_a_feature_the_learner_has_seen_set():
     q = Preconditions(effects, 4, reachable_ties=True)
     q.load(p.to_list())
     assert q.condition(3).literals == p.condition(3).literals
+
+
+def test_a_failure_that_noise_half_completes_is_not_a_success():
+    """An action's success is its whole known effect: a failed try in which noise set one of the
+    effect's features is a failure, so one such sample cannot cost a rarely working action the
+    literal every real success had."""
+    effects = [[(0, 1), (1, 0)]]  # sets f0, clears f1; truly needs f2
+    p = Preconditions(effects, 4)
+    assert p.observe(0, 0b0110, 0b0101) is True  # the whole effect: a success
+    assert p.observe(0, 0b0010, 0b0000) is False  # f1 flipped off by noise, f0 not set: failure
+    assert p.observe(0, 0b0010, 0b0010) is False
+    for _ in range(3):
+        assert p.observe(0, 0b0110, 0b0101) is True
+        p.observe(0, 0b1010, 0b1000)  # more noise-half-completed failures without f2
+    c = p.condition(0)
+    assert c.form == "all" and (2, 1) in c.literals and c.errors == 0

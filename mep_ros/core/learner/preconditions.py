@@ -300,7 +300,10 @@ class Preconditions:
         todo = mask & (before ^ want)  # known-effect features not at their value yet
         if not todo:
             return None
-        success = bool(todo & ~(after ^ want))
+        # success: every feature the effect still had to set got its value. One noise flip then
+        # cannot pass a failure off as a success (it would, were one changed feature enough, and a
+        # rarely working action's condition would lose its true literal to that one sample)
+        success = not todo & (after ^ want)
         self.evidence[action].record(before, success)
         return success
 
