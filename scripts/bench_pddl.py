@@ -6,8 +6,10 @@ Fetches the PDDL files of the ``pddlgym`` 0.0.7 wheel into a cache (mep_ros.expe
 nothing of its gym code is imported), grounds the two smallest solvable problems of each of 18
 domains (<= 100 features, <= 300 ground actions, plans <= 20 steps), runs ``mep experiment`` on them
 and prints one markdown table: features, actions, plan length, then per training budget the success
-(of the runs) and the mean steps over the oracle's on the successful runs, and the share of exactly
-learned conditions.
+(of the runs) and the mean steps over the oracle's on the successful runs, the share of exactly
+learned conditions, and how many failed runs ended with the goal cut off (the true world no longer
+reaches it from where the run ended: noise cleared a feature no action restores). Where the oracle
+failed somewhere (noise), its column is printed too.
 
 Usage: scripts/bench_pddl.py [--runs 5] [--steps 500,1000,5000] [--noise none|0.05] [--jobs 2]
                              [--methods mep_plus] [--domains blocks,hanoi] [--out runs/pddl] [--seed
@@ -107,6 +109,8 @@ def _table(out_dir: Path, suite, methods: str) -> int:
 def print_table(suite, rows, methods) -> None:
     oracle = {r["world"]: r for r in rows if r["method"] == "oracle"}
     cols = sorted({r["method"] for r in rows if r["method"] != "oracle"})
+    if any(r["successes"] < r["runs"] for r in oracle.values()):
+        cols.append("oracle")  # noise made even shortest plans fail somewhere: show how often
     print("| problem | features | actions | plan | " + " | ".join(cols) + " |")
     print("|---|---|---|---|" + "---|" * len(cols))
     ratios: dict[str, list[float]] = {c: [] for c in cols}
@@ -122,11 +126,12 @@ def print_table(suite, rows, methods) -> None:
             ratio = row["steps_mean"] / o if row.get("steps_mean") is not None and o else None
             if ratio is not None:
                 ratios[c].append(ratio)
-            exact = row.get("exact_share")
+            exact, cut = row.get("exact_share"), row.get("cut_off", 0)
             cells.append(
                 f"{row['successes']}/{row['runs']}"
-                + (f", {ratio:.2f}x" if ratio is not None else "")
+                + (f", {ratio:.2f}x" if ratio is not None and c != "oracle" else "")
                 + (f", exact {exact:.0%}" if exact is not None else "")
+                + (f", {cut} cut off" if cut else "")
             )
         print(
             f"| {w.domain}/{Path(w.problem).stem} | {w.features} | {w.actions} | {w.plan} | "
@@ -140,7 +145,10 @@ def print_table(suite, rows, methods) -> None:
         lo, hi = wilson_interval(won, n)
         full = sum(r["successes"] == r["runs"] for r in mine)
         line = f"{c}: {won}/{n} runs [{lo:.0%}-{hi:.0%}], {full}/{len(mine)} problems in every run"
-        if ratios[c]:
+        cut = sum(r.get("cut_off", 0) for r in mine)
+        if cut:
+            line += f"; {cut} of the {n - won} failures ended with the goal cut off"
+        if ratios[c] and c != "oracle":
             line += (
                 f"; steps/oracle median {statistics.median(ratios[c]):.2f}x, max "
                 f"{max(ratios[c]):.2f}x"

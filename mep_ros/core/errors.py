@@ -54,6 +54,10 @@ class PlanningError(MepError):
     """A planner could not produce a plan (unreachable goal, exhausted budget)."""
 
 
+class SearchBudgetError(PlanningError):
+    """A planner's search ran out of its budget before it found a plan or proved there is none."""
+
+
 class LibraryError(MepError):
     """A skill library file is unreadable, of another version, or made for another world."""
 

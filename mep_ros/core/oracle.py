@@ -12,7 +12,7 @@ from collections import deque
 from typing import Iterable, Mapping
 
 from .conditions import features_of
-from .errors import PlanningError
+from .errors import PlanningError, SearchBudgetError
 from .world import World
 
 #: Default cap on expanded states before a search gives up.
@@ -75,7 +75,7 @@ def shortest_plan(
         s = frontier.popleft()
         expanded += 1
         if expanded > max_expansions:
-            raise PlanningError(
+            raise SearchBudgetError(
                 f"oracle: search budget of {max_expansions} states exhausted on world "
                 f"{world.name!r}"
             )

@@ -114,6 +114,11 @@ def aggregate(
                     "train_seconds": _mean([float(r.get("train_seconds", 0.0)) for r in rs]),
                     "plan_seconds": _mean([float(r.get("plan_seconds", 0.0)) for r in rs]),
                     "run_seconds": _mean([float(r.get("wall_seconds", 0.0)) for r in rs]),
+                    # failed runs that ended where the true world no longer reaches the goal (noise
+                    # or an irreversible step cut it off: no agent could have succeeded from there)
+                    "cut_off": sum(
+                        1 for r in rs if r.get("extra", {}).get("goal_reachable_at_end") is False
+                    ),
                     "errors": sum(1 for r in rs if r["status"] == "error"),
                     "gave_up": sum(1 for r in rs if r["status"] == "gave_up"),
                     "paper_success_rate": paper[0] if paper else None,

@@ -10,6 +10,9 @@ import pytest
 
 from mep_ros.cli import main
 from mep_ros.core.errors import ConfigError, UnknownNameError
+from mep_ros.core.learner.method import goal_reachable
+from mep_ros.core.methods import get_method
+from mep_ros.core.world_file import world_from_dict
 from mep_ros.experiment import (
     ExperimentSpec,
     aggregate,
@@ -319,3 +322,37 @@ def test_generated_suite_refs_and_summary(tmp_path):
     assert summ["oracle"]["steps_ratio"] == pytest.approx(1.0)
     lo, hi = summ["random"]["success_ci95"]
     assert 0.0 <= lo <= hi <= 1.0
+
+
+def _tool_world(tool: int):
+    return world_from_dict(
+        {
+            "version": 1,
+            "name": "tool",
+            "features": ["tool", "done", "other"],
+            "actions": [
+                {"name": "use", "effects": {"done": 1}, "condition": "tool == 1"},
+                {"name": "drop", "effects": {"tool": 0}},
+                {"name": "poke", "effects": {"other": 1}},
+            ],
+            "initial_state": {"tool": tool},
+            "noise": {"model": "none", "p": 0.0},
+            "episode_length": 4,
+            "goal": {"done": 1},
+        }
+    )
+
+
+def test_a_failed_run_says_whether_the_goal_was_cut_off():
+    """A MEP run that fails records whether the true world still reached the goal from where it
+    ended; the table counts the runs where it did not (``cut_off``)."""
+    reachable, lost = _tool_world(1), _tool_world(0)
+    assert goal_reachable(reachable, reachable.initial_state) is True
+    assert goal_reachable(lost, lost.initial_state) is False  # nothing gives the tool back
+    rec = get_method("mep_plus@50").run(lost.copy(), 3).to_dict()
+    assert rec["status"] != "success" and rec["extra"]["goal_reachable_at_end"] is False
+    recs = [
+        dict(rec, world="tool", method="mep_plus@50", run=0),
+        _rec("tool", "mep_plus@50", 1, "success", 1),
+    ]
+    assert aggregate(recs, ["tool"], ["mep_plus@50"])[0]["cut_off"] == 1

@@ -16,8 +16,9 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
-from ..errors import MepError
+from ..errors import MepError, PlanningError, SearchBudgetError
 from ..methods import RunResult, Status, register, register_budgeted
+from ..oracle import shortest_plan
 from ..port import LocalPort
 from ..seeds import mep_seed
 from ..world import World
@@ -95,6 +96,8 @@ class MepMethod:
             "train_stop": report.stop,
             "config": self.config.to_dict(),
         }
+        if not res.success:
+            extra["goal_reachable_at_end"] = goal_reachable(world, res.end_state)
         if self.config.conditions:
             from ..model_compare import compare
 
@@ -112,6 +115,23 @@ class MepMethod:
             message=res.message,
             extra=extra,
         )
+
+
+#: States a failed run's reachability check may expand (then "not known": ``None``).
+REACH_CHECK_STATES = 200_000
+
+
+def goal_reachable(world: World, state: int) -> bool | None:
+    """Whether the true world, noise-free, still reaches its goal from ``state``: a failed run whose
+    end state cannot (noise cleared a feature no action restores) failed where no agent could
+    succeed. ``None`` when the search ran out of states."""
+    try:
+        shortest_plan(world, state, max_expansions=REACH_CHECK_STATES)
+    except SearchBudgetError:
+        return None
+    except PlanningError:
+        return False
+    return True
 
 
 def _factory(name: str, config: MepConfig) -> Callable[[], MepMethod]:
