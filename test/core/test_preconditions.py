@@ -356,3 +356,18 @@ def test_a_failure_that_noise_half_completes_is_not_a_success():
         p.observe(0, 0b1010, 0b1000)  # more noise-half-completed failures without f2
     c = p.condition(0)
     assert c.form == "all" and (2, 1) in c.literals and c.errors == 0
+
+
+def test_consumed_literals_outbid_a_coincidental_or():
+    """Successes where f0, f1 (both consumed) and f4 held, and f2 or f3 happened to be on;
+    failures where one of f0, f1, f4 was off, and f2 and f3 too. The OR (f2, f3) explains the
+    samples with two literals; the consumed literals are presumed, so the AND wins."""
+    won = [0b10111, 0b11011, 0b11111]
+    lost = [0b10010, 0b10001, 0b00011]
+    states = won + lost
+    succ = [3] * 3 + [0] * 3
+    fail = [0] * 3 + [3] * 3
+    before, _ = fit_condition(states, succ, fail, 5)
+    assert before.form == "any" and set(before.literals) == {(2, 1), (3, 1)}
+    c, _ = fit_condition(states, succ, fail, 5, consumed=0b00011)
+    assert c.form == "all" and set(c.literals) == {(0, 1), (1, 1), (4, 1)}

@@ -10,7 +10,12 @@ From the distinct start states of an action (with their success and failure coun
   states,
 
 and keeps the better fit (errors plus half an error per literal; "none" when the action never
-failed). Where literals explain the samples equally (a condition from one success: every feature
+failed). The positive literals of the features the action consumes that held in (nearly) every
+success (``consumed``; STRIPS: an action deletes only what it requires) start the AND's cover and
+cost nothing: they are presumed, so an OR of features that merely co-occurred with the successes
+(where depot's crate2 was while crate1 got lifted) does not outbid the consumed literals.
+
+Where literals explain the samples equally (a condition from one success: every feature
 on there and at no failure does), positive ones win, among them first those of the features the
 action consumes (``consumed``: STRIPS deletes only what it requires), then those in ``prefer`` (the
 learner passes the features some action was seen to set), so the condition names
@@ -115,14 +120,19 @@ def _greedy(
 
 
 def _prune(
-    chosen: list[int], lit: np.ndarray, ws: np.ndarray, wf: np.ndarray, conj: bool
+    chosen: list[int],
+    lit: np.ndarray,
+    ws: np.ndarray,
+    wf: np.ndarray,
+    conj: bool,
+    fixed: Sequence[int] = (),
 ) -> list[int]:
     """Backward elimination after the greedy cover: drop a literal while that lowers errors +
     LITERAL_COST per literal.
 
     Greedy set cover can pick a literal that is merely correlated with the true parents early (it
     excluded the most failures), and then the true parent too; the first one is redundant
-    afterwards.
+    afterwards. ``fixed`` literals stay (and cost nothing).
     """
 
     def score(cols: list[int]) -> float:
@@ -135,7 +145,13 @@ def _prune(
     chosen = list(chosen)
     best = score(chosen)
     while len(chosen) > (1 if conj else 2):
-        trials = [(score(chosen[:i] + chosen[i + 1 :]), i) for i in range(len(chosen))]
+        trials = [
+            (score(chosen[:i] + chosen[i + 1 :]), i)
+            for i in range(len(chosen))
+            if chosen[i] not in fixed
+        ]
+        if not trials:
+            break
         sc, i = min(trials)
         if sc >= best - 1e-9:
             break
@@ -190,15 +206,22 @@ def fit_condition(
     sat_s = ws @ lit
     sat_f = wf @ lit
     fits = [Condition("none", (), int(ns), int(nf), round(nf))]
-    # AND: candidates hold in (nearly) every success; each chosen literal excludes failures
+    # AND: candidates hold in (nearly) every success; each chosen literal excludes failures. The
+    # consumed features that held there are presumed (STRIPS: del(a) <= pre(a)): they start the
+    # cover and cost nothing in the score, so a coincidental OR does not outbid them
     cand = sat_s >= (1.0 - noise) * ns - 1e-9
-    chosen = _greedy(1.0 - lit, wf, cand, ns - sat_s, max_literals, bonus)
+    free = [
+        int(i) for i in np.flatnonzero(cand[:n_features] & (_rows([consumed], n_features)[0] > 0))
+    ]
+    left = wf * lit[:, free].min(axis=1) if free else wf
+    chosen = free + _greedy(1.0 - lit, left, cand, ns - sat_s, max_literals, bonus)
     if chosen and prune:
-        chosen = _prune(chosen, lit, ws, wf, True)
+        chosen = _prune(chosen, lit, ws, wf, True, free)
     if chosen:
         all_sat = lit[:, chosen].min(axis=1)
         err = float(ws @ (1.0 - all_sat) + wf @ all_sat)
         fits.append(Condition("all", tuple(names[i] for i in chosen), int(ns), int(nf), round(err)))
+    discount = {id(fits[-1]): len(free)} if len(fits) > 1 else {}
     # OR: candidates hold in (nearly) no failure; each chosen literal covers successes
     cand = sat_f <= noise * nf + 1e-9
     # each success is split among the candidates that held there, so a literal seen in sparse
@@ -213,7 +236,13 @@ def fit_condition(
         err = float(wf @ any_sat + ws @ (1.0 - any_sat))
         fits.append(Condition("any", tuple(names[i] for i in chosen), int(ns), int(nf), round(err)))
     order = {"none": 0, "all": 1, "any": 2}
-    fits.sort(key=lambda c: (c.score, len(c.literals), order[c.form]))
+    fits.sort(
+        key=lambda c: (
+            c.score - LITERAL_COST * discount.get(id(c), 0),
+            len(c.literals) - discount.get(id(c), 0),
+            order[c.form],
+        )
+    )
     best = fits[0]
     # the far edge of the version space of the best's form: for an OR, every literal that never
     # holds in a failure and holds in some success (any of them might be a parent); for an AND,
