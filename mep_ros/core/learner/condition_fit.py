@@ -196,23 +196,20 @@ def fit_condition(
     # column f: feature f == 1; column F + f: feature f == 0
     lit = np.concatenate([x, 1.0 - x], axis=1)
     names = [(f, 1) for f in range(n_features)] + [(f, 0) for f in range(n_features)]
+    consumed_row = _rows([consumed], n_features)[0]
     # ties: positive literals first, among them the preferred features'
     bonus = np.concatenate(
-        [
-            1e-6 + 1e-6 * _rows([prefer], n_features)[0] + 1e-3 * _rows([consumed], n_features)[0],
-            np.zeros(n_features),
-        ]
+        [1e-6 + 1e-6 * _rows([prefer], n_features)[0] + 1e-3 * consumed_row, np.zeros(n_features)]
     )
     sat_s = ws @ lit
     sat_f = wf @ lit
-    fits = [Condition("none", (), int(ns), int(nf), round(nf))]
+    # each fit with how many of its literals are presumed (they cost nothing in the score)
+    fits = [(Condition("none", (), int(ns), int(nf), round(nf)), 0)]
     # AND: candidates hold in (nearly) every success; each chosen literal excludes failures. The
     # consumed features that held there are presumed (STRIPS: del(a) <= pre(a)): they start the
     # cover and cost nothing in the score, so a coincidental OR does not outbid them
     cand = sat_s >= (1.0 - noise) * ns - 1e-9
-    free = [
-        int(i) for i in np.flatnonzero(cand[:n_features] & (_rows([consumed], n_features)[0] > 0))
-    ]
+    free = [int(i) for i in np.flatnonzero(cand[:n_features] & (consumed_row > 0))]
     left = wf * lit[:, free].min(axis=1) if free else wf
     chosen = free + _greedy(1.0 - lit, left, cand, ns - sat_s, max_literals, bonus)
     if chosen and prune:
@@ -220,8 +217,8 @@ def fit_condition(
     if chosen:
         all_sat = lit[:, chosen].min(axis=1)
         err = float(ws @ (1.0 - all_sat) + wf @ all_sat)
-        fits.append(Condition("all", tuple(names[i] for i in chosen), int(ns), int(nf), round(err)))
-    discount = {id(fits[-1]): len(free)} if len(fits) > 1 else {}
+        c = Condition("all", tuple(names[i] for i in chosen), int(ns), int(nf), round(err))
+        fits.append((c, len(free)))
     # OR: candidates hold in (nearly) no failure; each chosen literal covers successes
     cand = sat_f <= noise * nf + 1e-9
     # each success is split among the candidates that held there, so a literal seen in sparse
@@ -234,16 +231,18 @@ def fit_condition(
     if len(chosen) >= 2:
         any_sat = lit[:, chosen].max(axis=1)
         err = float(wf @ any_sat + ws @ (1.0 - any_sat))
-        fits.append(Condition("any", tuple(names[i] for i in chosen), int(ns), int(nf), round(err)))
-    order = {"none": 0, "all": 1, "any": 2}
-    fits.sort(
-        key=lambda c: (
-            c.score - LITERAL_COST * discount.get(id(c), 0),
-            len(c.literals) - discount.get(id(c), 0),
-            order[c.form],
+        fits.append(
+            (Condition("any", tuple(names[i] for i in chosen), int(ns), int(nf), round(err)), 0)
         )
-    )
-    best = fits[0]
+    order = {"none": 0, "all": 1, "any": 2}
+    best = min(
+        fits,
+        key=lambda ck: (
+            ck[0].score - LITERAL_COST * ck[1],
+            len(ck[0].literals) - ck[1],
+            order[ck[0].form],
+        ),
+    )[0]
     # the far edge of the version space of the best's form: for an OR, every literal that never
     # holds in a failure and holds in some success (any of them might be a parent); for an AND,
     # every literal that holds in (nearly) all successes. Where this edge and the best fit disagree,
