@@ -204,10 +204,20 @@ def check_methods(methods: Sequence[str]) -> None:
     if bad:
         raise UnknownNameError(
             f"unknown method{'s' if len(bad) > 1 else ''} {', '.join(map(repr, bad))}; "
-            f"methods: {', '.join(sorted(known))} (and <id>@<steps> for "
-            f"{', '.join(budgeted_names())}; "
-            f"<id>@auto, <id>@auto:CAP for {', '.join(until_learned_names())})"
+            f"methods: {', '.join(sorted(known))} ({_budget_forms()})"
         )
+
+
+def _budget_forms() -> str:
+    """Which methods take ``@<steps>``, ``@auto`` and ``@auto:CAP``, in a few words."""
+    until = until_learned_names()
+    steps_only = [m for m in budgeted_names() if m not in set(until)]
+    bases = [m for m in until if "-" not in m]
+    out = (
+        f"<id>@<steps>, <id>@auto and <id>@auto:CAP for {', '.join(bases)} and their variants "
+        f"({', '.join(f'{b}-*' for b in bases)})"
+    )
+    return out + (f"; <id>@<steps> for {', '.join(steps_only)}" if steps_only else "")
 
 
 def make_tasks(spec: ExperimentSpec, worlds: dict[str, World]) -> list[Task]:

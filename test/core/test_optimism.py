@@ -86,3 +86,21 @@ def test_training_follows_optimistic_plans_to_a_deep_goal():
     result = agent.pursue(dict(world.goal), LocalPort(w), 200)
     assert result.success, result
     assert "goal_probes" in {d["name"] for d in MepConfig.describe()}
+
+
+def test_a_failure_explained_by_a_feature_off_does_not_rule_out_the_states_below_it():
+    """bake (souffle := 1, consumes the egg) needs the egg in and the flour out; it failed only with
+    both in. Read monotonically that rules out {egg} too, but one literal "flour off" explains the
+    failure: the plan tests bake at {egg}, after every test no failure covers. A failure at {egg}
+    itself rules it out."""
+    # features: 0 flour, 1 egg, 2 souffle; actions: 0 put_flour, 1 put_egg, 2 bake
+    effects = [[(0, 1)], [(1, 1)], [(2, 1), (1, 0)]]
+    goal = [(2, 1)]
+    c = Preconditions(effects, 3, consumed_prior=True, monotone=True)
+    for _ in range(3):
+        c.observe(0, 0b000, 0b001)
+        c.observe(1, 0b000, 0b010)
+        c.observe(2, 0b011, 0b011)  # bake fails with flour and egg in
+    assert probe_plan(c, effects, 0b000, goal, 3) == [1, 2]
+    c.observe(2, 0b010, 0b010)
+    assert probe_plan(c, effects, 0b000, goal, 3) is None

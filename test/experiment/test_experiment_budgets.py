@@ -15,8 +15,8 @@ from mep_ros.experiment import (
 
 
 def test_training_budgets_make_a_learning_curve(tmp_path, tiny_file, capsys):
-    """--train-steps: every method that takes a budget once per budget, its runs train exactly that
-    many steps."""
+    """--train-steps: every method that takes a budget once per budget (an ablation too), its runs
+    train exactly that many steps."""
     out = tmp_path / "curve"
     rc = main(
         [
@@ -24,7 +24,7 @@ def test_training_budgets_make_a_learning_curve(tmp_path, tiny_file, capsys):
             "--worlds",
             tiny_file,
             "--methods",
-            "mep_plus,qlearning,oracle,random",
+            "mep_plus,mep_plus-no_goal_probes,qlearning,oracle,random",
             "--runs",
             "2",
             "--train-steps",
@@ -40,6 +40,8 @@ def test_training_budgets_make_a_learning_curve(tmp_path, tiny_file, capsys):
     assert methods == {
         "mep_plus@30",
         "mep_plus@60",
+        "mep_plus-no_goal_probes@30",
+        "mep_plus-no_goal_probes@60",
         "qlearning@30",
         "qlearning@60",
         "oracle",
@@ -50,6 +52,8 @@ def test_training_budgets_make_a_learning_curve(tmp_path, tiny_file, capsys):
         if "@" in r["method"]:
             assert r["train_steps"] <= int(r["method"].split("@")[1])
     assert any(r["method"] == "qlearning@60" and r["train_steps"] == 60 for r in runs)
+    ablation = {r["train_steps"] for r in runs if r["method"] == "mep_plus-no_goal_probes@60"}
+    assert ablation == {60}
     assert {r["train_budget"] for r in rows if r["method_base"] == "mep_plus"} == {30, 60}
     table = (out / "learning_curve.md").read_text()
     assert "| mep_plus | 30 |" in table and "| qlearning | 60 |" in table

@@ -164,3 +164,9 @@ def _budget_factory(name: str, config: MepConfig) -> Callable[..., MepMethod]:
 
 for _name, _config in VARIANTS.items():
     register_budgeted(_name, until_learned=True)(_budget_factory(_name, _config))
+for _name, _config in ABLATIONS.items():
+    register_budgeted(f"mep_plus-{_name}", until_learned=True)(
+        _budget_factory(f"mep_plus-{_name}", _config)
+    )
+for _name, _config in PAPER_READINGS.items():
+    register_budgeted(f"mep-{_name}", until_learned=True)(_budget_factory(f"mep-{_name}", _config))

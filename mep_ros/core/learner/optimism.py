@@ -1,24 +1,26 @@
 """Optimistic plans: the shortest way to the goal if every untested action works wherever nothing
 seen rules it out.
 
-Training follows such plans in a share of its episodes (:mod:`.training`, ``goal_probes``). The
-model is the learner's own evidence (named inputs, never the agent):
+Training follows such plans in a share of its episodes (:mod:`.training`, ``goal_probes``), and
+evaluation takes the first step of one where the learned model has no plan (:func:`probe_step`,
+``eval_probes``). The model is the learner's own evidence (named inputs, never the agent):
 
 - an action that worked ``support`` times or more: its learned condition, as the goal route plans
   over (:func:`mep_ros.core.model_plan.planned_condition`);
 - one that worked fewer times: its learned condition, and it still needs a test;
 - one that never worked: it works where what it consumes is on (its presumed condition) and no
-  failure covers the state (read monotonically, a failure at ``f`` rules out every state with no
-  feature on beyond ``f``; otherwise only ``f``); it needs a test.
+  failure rules the state out (:func:`untested_cost`: read monotonically, a failure at ``f``
+  rules out every state with no feature on beyond ``f``, unless a literal "feature off" explains
+  it; otherwise only ``f``); it needs a test, which costs more where fewer of its candidate
+  parents are on.
 
 :func:`probe_plan` searches over bitset states (weighted A*, the relaxed cost of
 :mod:`mep_ros.core.relaxed` as the estimate) among the actions relevant to the goal, each
 independent part of the goal apart, and returns the plan when it has an action that needs a test
-(``None`` when the goal is planned
-over what is known). The caller walks it and re-plans when an outcome differs from the plan's: a
-success raises the action's support, a failure rules out its state, so the next plan differs.
-This is optimism in the face of uncertainty (as R-max reads it for action models): the plan is
-right, or it yields the sample that corrects it.
+(``None`` when the goal is planned over what is known). The caller walks it and re-plans when an
+outcome differs from the plan's: a success raises the action's support, a failure rules out its
+state, so the next plan differs. This is optimism in the face of uncertainty (as R-max reads it for
+action models): the plan is right, or it yields the sample that corrects it.
 """
 
 from __future__ import annotations
@@ -38,15 +40,10 @@ MAX_EXPANSIONS = 5_000
 #: weight of the estimate (:func:`mep_ros.core.relaxed.estimate`) against the cost so far: larger
 #: searches less and finds plans a little longer than the cheapest
 WEIGHT = 5
-
-
-def _maximal(states: list[int]) -> list[int]:
-    """The states of ``states`` that are no subset of another (the others cover nothing more)."""
-    out: list[int] = []
-    for s in sorted(states, key=int.bit_count, reverse=True):
-        if not any(s & ~t == 0 for t in out):
-            out.append(s)
-    return out
+#: extra cost of testing a never-working action at a state its failures rule out only if its
+#: condition is all positive literals (one literal "feature off" explains them): such a test comes
+#: after every test no failure covers
+NEGATIVE_COST = 3.0
 
 
 def _relevant(
@@ -85,8 +82,9 @@ def _relevant(
     return sorted(chosen), touched
 
 
-#: an action in the search: (action, condition mask, condition values, failure states to avoid
-#: (``None``: none; a list: monotone; a set: exact), monotone, set mask, clear mask, step cost)
+#: an action in the search: (action, condition mask, condition values, what :func:`untested_cost`
+#: reads of its failures (``None``: no failure, the step cost holds), monotone, set mask, clear
+#: mask, step cost (with failures: its least, for the estimate))
 Entry = tuple[int, int, int, object, bool, int, int, float]
 
 
@@ -102,6 +100,11 @@ def _entries(
     keyed: dict[int, list[Entry]] = {}
     free: list[Entry] = []
     tests: set[int] = set()
+    settable = 0
+    for eff in effects:
+        for f, v in eff:
+            if v:
+                settable |= 1 << f
     for a in acts:
         eff = effects[a]
         if not eff:
@@ -128,9 +131,14 @@ def _entries(
             prior = sum(1 << f for f, v in ev.prior if v)
             terms = [(prior, prior)]
             fails = [st for st, (_, k) in ev.counts.items() if k]
-            avoid = _maximal(fails) if ev.monotone else frozenset(fails)
             tests.add(a)
             cost = 1.0 + math.log2(sum(k for _, k in ev.counts.values()) + 2)
+            if fails and ev.monotone:
+                # its candidate parents: features some action sets, off at all its failures
+                cand = settable & ~ev.failed_on & ~(set_m | clear_m)
+                avoid = (fails, cand, cand.bit_count(), cost)
+            elif fails:
+                avoid = (frozenset(fails), cost)
         for m, w in terms:
             entry = (a, m, w, avoid, ev.monotone, set_m, clear_m, cost)
             if w:
@@ -192,6 +200,25 @@ def probe_plan(
     return out if any(a in tests for a in out) else None
 
 
+def probe_step(
+    conditions: Preconditions,
+    effects: Sequence[Sequence[Literal]],
+    state: int,
+    goal: Sequence[Literal],
+    support: int,
+) -> tuple[Literal, int] | None:
+    """The first action of :func:`probe_plan` and the first of its known effects that does not
+    hold at ``state`` (the literal whose skill runs it), or ``None`` when there is no such plan."""
+    steps = probe_plan(conditions, effects, state, goal, support)
+    if not steps:
+        return None
+    a = steps[0]
+    for f, v in effects[a]:
+        if (state >> f) & 1 != v:
+            return (f, v), a
+    return None
+
+
 def _search(
     keyed: dict[int, list[Entry]],
     free: list[Entry],
@@ -237,8 +264,10 @@ def _search(
                 g = g0 + cost
                 if t == s or g >= cost_to.get(t, math.inf):
                     continue
-                if avoid is not None and _ruled_out(s, avoid, mono):
-                    continue
+                if avoid is not None:
+                    g = g0 + untested_cost(s, avoid, mono)
+                    if g >= cost_to.get(t, math.inf):
+                        continue
                 h = estimate(t, goal, reach)
                 if h == math.inf:
                     continue
@@ -248,11 +277,31 @@ def _search(
     return None
 
 
-def _ruled_out(state: int, avoid, monotone: bool) -> bool:
-    """Whether a failure of a never-working action rules out ``state`` (see module docstring)."""
-    if monotone:
-        return any(state & ~st == 0 for st in avoid)
-    return state in avoid
+def untested_cost(state: int, avoid: tuple, monotone: bool) -> float:
+    """The cost of testing a never-working action at ``state`` given its failures: ``inf`` where
+    they rule it out, else its step cost (``1 + log2(tries + 2)``) plus the surprisal of a success
+    here.
+
+    Monotone (``avoid`` = (failures, candidate parents, their count, step cost)): the failures say
+    its condition needs more features on than it consumes, presumed among its candidate parents
+    (off at every failure); with ``n`` of the ``|C|`` candidates on here the surprisal is
+    ``log2((1 + |C|) / (1 + n))`` (0 with all of them on). A state with no feature beyond a
+    failure's (covered) is ruled out unless a literal "feature off" explains every failure that
+    covers it (a feature on at each of them, off here: a negative precondition); such a test costs
+    :data:`NEGATIVE_COST` more. Otherwise (``avoid`` = (failure states, step cost)): ruled out at a
+    failure state."""
+    if not monotone:
+        fails, cost = avoid
+        return math.inf if state in fails else cost
+    fails, cand, n_cand, cost = avoid
+    common = -1
+    for st in fails:
+        if state & ~st == 0:
+            common &= st & ~state
+            if not common:
+                return math.inf
+    cost += math.log2((1 + n_cand) / (1 + (state & cand).bit_count()))
+    return cost if common == -1 else cost + NEGATIVE_COST
 
 
 def _plan(parent: dict[int, tuple[int, int]], start: int, end: int) -> list[int]:
