@@ -177,7 +177,7 @@ def _agent_that_never_saw_get_g_work(config: MepConfig) -> MepAgent:
 
 def test_eval_frontier_reaches_a_state_no_failure_rules_out_before_trying_again():
     world = _chain_world()
-    cfg = MepConfig(skip_covered=False, eval_probes=False)  # the frontier alone
+    cfg = MepConfig(skip_covered=False)
     res = _agent_that_never_saw_get_g_work(cfg).pursue({"g": 1}, LocalPort(world.copy()), 12)
     assert res.success, res
     # get_g once where it failed before, then the way to b (a, b), then get_g again
@@ -186,20 +186,6 @@ def test_eval_frontier_reaches_a_state_no_failure_rules_out_before_trying_again(
     res = _agent_that_never_saw_get_g_work(cfg.replace(eval_frontier=False)).pursue(
         {"g": 1}, LocalPort(world.copy()), 12
     )
-    assert not res.success and set(res.actions) == {"get_g"}
-
-
-def test_evaluation_follows_an_optimistic_plan_where_the_model_has_none():
-    """get_g never worked, so the learned model has no plan of g: evaluation runs the first step of
-    the shortest optimistic plan (get_g presumed to work where its failures do not rule it out, at
-    {a, b}), each by its skill: a straight line to the goal. Without it (and without the frontier),
-    the same failing primitive again and again."""
-    world = _chain_world()
-    for cfg in (MepConfig(), MepConfig(skip_covered=False, eval_frontier=False)):
-        res = _agent_that_never_saw_get_g_work(cfg).pursue({"g": 1}, LocalPort(world.copy()), 12)
-        assert res.success and res.actions == ["get_a", "get_b", "get_g"], res
-    off = MepConfig(skip_covered=False, eval_frontier=False, eval_probes=False)
-    res = _agent_that_never_saw_get_g_work(off).pursue({"g": 1}, LocalPort(world.copy()), 12)
     assert not res.success and set(res.actions) == {"get_g"}
 
 
@@ -365,6 +351,5 @@ def test_frontier_batch_reaches_several_new_features_before_one_test():
         return res.actions.count("get_g")
 
     assert MepConfig().frontier_batch >= 3 and MepConfig.paper().frontier_batch == 0
-    frontier = MepConfig(eval_probes=False)  # the frontier alone (optimistic plans test sooner)
-    assert all(g_tries(frontier, seed) == 1 for seed in range(8))
-    assert max(g_tries(frontier.replace(frontier_batch=0), seed) for seed in range(8)) > 1
+    assert all(g_tries(MepConfig(), seed) == 1 for seed in range(8))
+    assert max(g_tries(MepConfig(frontier_batch=0), seed) for seed in range(8)) > 1

@@ -241,12 +241,6 @@ class MepConfig:
         min=0.0,
         max=1.0,
     )
-    eval_probes: bool = flag(
-        True,
-        "evaluation: where the learned model has no plan of the goal (plan_goals), the "
-        "next action is the first of the shortest optimistic plan (learner/optimism.py), "
-        "an untested one run by its skill; goal order where that has none either",
-    )
     frontier: float = number(
         0.0,
         "at a random training step, chance of testing an action that never "
@@ -284,7 +278,6 @@ class MepConfig:
             reachable_ties=False,
             plan_goals=False,
             goal_probes=0.0,
-            eval_probes=False,
         )
 
     @classmethod
@@ -341,7 +334,6 @@ ABLATIONS: dict[str, MepConfig] = {
     "no_reachable_ties": MepConfig(reachable_ties=False),
     "no_plan_goals": MepConfig(plan_goals=False),
     "no_goal_probes": MepConfig(goal_probes=0.0),
-    "no_eval_probes": MepConfig(eval_probes=False),
     "plan_support1": MepConfig(plan_support=1),
     "plan_support10": MepConfig(plan_support=10),
     "no_clean_traces": MepConfig(clean_traces=False),

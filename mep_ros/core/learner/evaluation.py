@@ -15,7 +15,6 @@ from ..goal_loop import Attempt, GoalRun, pursue_goal
 from ..model_plan import next_step
 from ..port import WorldInterface, WorldPort
 from .context import Cancel, Ctx, LearnerParts
-from .optimism import probe_step
 from .results import PursuitResult
 from .skills import Effect, Step, holds, skill_element
 
@@ -102,12 +101,7 @@ def pursue(
         m = model()
         if m is None:
             return None
-        step = next_step(m, run.state, effs, avoid=failed, fallback=lambda: model(1))
-        if step is None and config.eval_probes:
-            step = probe_step(
-                parts.conditions, interface.effects, run.state, effs, config.plan_support
-            )
-        return step
+        return next_step(m, run.state, effs, avoid=failed, fallback=lambda: model(1))
 
     def attempt(eff: Effect, run: GoalRun) -> Attempt:
         called.append(skill(eff).name)

@@ -1,9 +1,8 @@
 """Optimistic plans: the shortest way to the goal if every untested action works wherever nothing
 seen rules it out.
 
-Training follows such plans in a share of its episodes (:mod:`.training`, ``goal_probes``), and
-evaluation takes the first step of one where the learned model has no plan (:func:`probe_step`,
-``eval_probes``). The model is the learner's own evidence (named inputs, never the agent):
+Training follows such plans in a share of its episodes (:mod:`.training`, ``goal_probes``). The
+model is the learner's own evidence (named inputs, never the agent):
 
 - an action that worked ``support`` times or more: its learned condition, as the goal route plans
   over (:func:`mep_ros.core.model_plan.planned_condition`);
@@ -198,25 +197,6 @@ def probe_plan(
         out += steps
         tests |= needs_test
     return out if any(a in tests for a in out) else None
-
-
-def probe_step(
-    conditions: Preconditions,
-    effects: Sequence[Sequence[Literal]],
-    state: int,
-    goal: Sequence[Literal],
-    support: int,
-) -> tuple[Literal, int] | None:
-    """The first action of :func:`probe_plan` and the first of its known effects that does not
-    hold at ``state`` (the literal whose skill runs it), or ``None`` when there is no such plan."""
-    steps = probe_plan(conditions, effects, state, goal, support)
-    if not steps:
-        return None
-    a = steps[0]
-    for f, v in effects[a]:
-        if (state >> f) & 1 != v:
-            return (f, v), a
-    return None
 
 
 def _search(

@@ -153,10 +153,7 @@ class Selector:
             if prims:
                 conds = self.conditions
                 direct = [a for a in prims if conds.condition(a[0]).holds(state) is True]
-                if prefer is not None and (
-                    (prefer,) in direct
-                    or ((prefer,) in prims and conds.condition(prefer).holds(state) is not False)
-                ):
+                if prefer is not None and (prefer,) in direct:
                     return Choice((prefer,), "direct")
                 if direct:
                     arm = max(direct, key=lambda a: conds.condition(a[0]).successes)
