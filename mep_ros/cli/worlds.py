@@ -319,7 +319,11 @@ def cmd_import(args: argparse.Namespace) -> int:
     if args.out:
         from pathlib import Path
 
-        Path(args.out).write_text(text, encoding="utf-8")
+        out = Path(args.out)
+        if out.is_dir():
+            raise ConfigError(f"--out {args.out}: is a folder; give the world file's path")
+        out.parent.mkdir(parents=True, exist_ok=True)  # as mep experiment --out does
+        out.write_text(text, encoding="utf-8")
         print(f"wrote {args.out}: {what}", file=sys.stderr)
     else:
         sys.stdout.write(text)

@@ -223,3 +223,16 @@ def test_cli_writes_a_world_file_and_writes_nothing_on_refusal(tmp_path: Path) -
     )
     assert r.returncode == 1 and not out2.exists()
     assert r.stderr.strip().count("\n") == 0 and "conditional effects" in r.stderr
+
+
+def test_cli_out_makes_its_folder_and_refuses_a_folder(tmp_path: Path, capsys) -> None:
+    from mep_ros.cli import main
+
+    d, p = write(tmp_path, "d.pddl", DOMAIN), write(tmp_path, "p.pddl", PROBLEM)
+    out = tmp_path / "new" / "folder" / "w.yaml"
+    assert main(["worlds", "import", str(d), str(p), "--out", str(out)]) == 0
+    assert load_world(out).n_actions > 0
+    capsys.readouterr()
+    assert main(["worlds", "import", str(d), str(p), "--out", str(tmp_path)]) == 1
+    err = capsys.readouterr().err
+    assert "--out" in err and "is a folder" in err and "Traceback" not in err
