@@ -119,7 +119,10 @@ def crash_trials(procs, tmp_path: Path, trials: int, seed: int) -> list[dict]:
         w = Watcher(lib)
         w.start()
         job = train_in_background(c, proc)
-        time.sleep(rng.uniform(0.3, 2.5))  # a random moment of the training (or of a save)
+        # a library on disk (the first trial: its training's first autosave, by period), then a
+        # random moment of the training (or of a save): the restart has a save to continue from
+        wait_until(lambda: w.versions >= 1, 60, what="a library on disk")
+        time.sleep(rng.uniform(0.0, 2.2))
         procs.kill9("skill_server")
         job["thread"].join(20)
         w.stop.set()
