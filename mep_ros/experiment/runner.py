@@ -211,7 +211,7 @@ def check_methods(methods: Sequence[str]) -> None:
 def _budget_forms() -> str:
     """Which methods take ``@<steps>``, ``@auto`` and ``@auto:CAP``, in a few words."""
     until = until_learned_names()
-    steps_only = [m for m in budgeted_names() if m not in set(until)]
+    steps_only = sorted(set(budgeted_names()) - set(until))
     bases = [m for m in until if "-" not in m]
     out = (
         f"<id>@<steps>, <id>@auto and <id>@auto:CAP for {', '.join(bases)} and their variants "

@@ -45,18 +45,27 @@ WEIGHT = 5
 NEGATIVE_COST = 3.0
 
 
+def _settable(effects: Sequence[Sequence[Literal]]) -> int:
+    """The features some action sets (turns on), a mask."""
+    out = 0
+    for eff in effects:
+        for f, v in eff:
+            if v:
+                out |= 1 << f
+    return out
+
+
 def _relevant(
-    conditions: Preconditions, effects: Sequence[Sequence[Literal]], goal_mask: int
+    conditions: Preconditions,
+    effects: Sequence[Sequence[Literal]],
+    goal_mask: int,
+    settable: int,
 ) -> tuple[list[int], int]:
     """The actions that can change a feature the goal needs, closed backwards over what each action
     needs: the features of its learned condition, or, for one that never worked, what it consumes
     and its candidate parents (the features some action sets that were off at all its failures);
-    and the features they change or surely read (learned conditions, what is consumed), a mask."""
-    settable = 0
-    for eff in effects:
-        for f, v in eff:
-            if v:
-                settable |= 1 << f
+    and the features they change or surely read (learned conditions, what is consumed), a mask.
+    ``settable``: :func:`_settable` of ``effects``."""
     need, touched, chosen, grew = goal_mask, goal_mask, set(), True
     while grew:
         grew = False
@@ -92,6 +101,7 @@ def _entries(
     effects: Sequence[Sequence[Literal]],
     support: int,
     acts: Sequence[int],
+    settable: int,
 ) -> tuple[dict[int, list[Entry]], list[Entry], set[int]]:
     """The search's actions among ``acts``, each under one feature its condition needs on (a state
     looks only at the groups of the features on there), the rest free; and the actions that need a
@@ -99,11 +109,6 @@ def _entries(
     keyed: dict[int, list[Entry]] = {}
     free: list[Entry] = []
     tests: set[int] = set()
-    settable = 0
-    for eff in effects:
-        for f, v in eff:
-            if v:
-                settable |= 1 << f
     for a in acts:
         eff = effects[a]
         if not eff:
@@ -174,7 +179,8 @@ def probe_plan(
     want = sum(v << f for f, v in goal)
     if state & mask == want:
         return None
-    found = [_relevant(conditions, effects, 1 << f) for f, _ in goal]
+    settable = _settable(effects)
+    found = [_relevant(conditions, effects, 1 << f, settable) for f, _ in goal]
     parts = join_overlapping(goal, [t for _, t in found])
     out: list[int] = []
     tests: set[int] = set()
@@ -184,7 +190,7 @@ def probe_plan(
     while todo:
         part, whole = todo.pop(0)
         acts = sorted({a for lit in part for a in rel[lit]})
-        keyed, free, needs_test = _entries(conditions, effects, support, acts)
+        keyed, free, needs_test = _entries(conditions, effects, support, acts, settable)
         # a joint search gets a fifth of the budget: its literals get theirs if it fails
         limit = max_expansions // 5 if whole and len(part) > 1 else max_expansions
         steps = _search(keyed, free, state, part, limit)
