@@ -36,15 +36,23 @@ def main() -> int:
     ap = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
-    ap.add_argument("--runs", type=int, default=5)
+    ap.add_argument("--runs", type=int, default=5, help="runs per problem and method (default 5)")
     ap.add_argument(
         "--steps", default="500,1000,5000", help="training budgets (auto = until learned)"
     )
     ap.add_argument("--noise", default="none", help="none, or single-flip probability (e.g. 0.05)")
-    ap.add_argument("--jobs", type=int, default=2)
-    ap.add_argument("--methods", default="mep_plus")
-    ap.add_argument("--domains", default=",".join(DOMAINS))
-    ap.add_argument("--out", default="runs/pddl")
+    ap.add_argument("--jobs", type=int, default=2, help="runs in parallel (default 2)")
+    ap.add_argument(
+        "--methods",
+        default="mep_plus",
+        help="learners, comma-separated (mep experiment's names); the oracle always runs",
+    )
+    ap.add_argument(
+        "--domains", default=",".join(DOMAINS), help="PDDLGym domains, comma-separated (all 18)"
+    )
+    ap.add_argument(
+        "--out", default="runs/pddl", help="folder of the runs and the table (default runs/pddl)"
+    )
     ap.add_argument(
         "--seed", type=int, default=7000, help="base seed of the runs (choose one not tuned on)"
     )

@@ -259,8 +259,10 @@ def summarise(rows: list[dict[str, Any]]) -> dict[str, Any]:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--cells", default="tabletop,parcel")
-    ap.add_argument("--variants", default="mep,mep_plus")
+    ap.add_argument("--cells", default="tabletop,parcel", help="demo robot cells, comma-separated")
+    ap.add_argument(
+        "--variants", default="mep,mep_plus", help="learner variants, comma-separated"
+    )
     ap.add_argument(
         "--budgets", default="400,800,auto:800", help="steps, or auto:CAP = until learned"
     )
@@ -272,10 +274,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument(
         "--place-allowed", default="", help="with --place: its safety guard, e.g. 'arm_at_cup == 0'"
     )
-    ap.add_argument("--runs", type=int, default=50)
+    ap.add_argument("--runs", type=int, default=50, help="runs per cell, variant and budget")
     ap.add_argument("--seed", type=int, default=1000, help="runs use seeds SEED..SEED+RUNS-1")
-    ap.add_argument("--jobs", type=int, default=2)
-    ap.add_argument("--out", default="")
+    ap.add_argument("--jobs", type=int, default=2, help="runs in parallel (default 2)")
+    ap.add_argument("--out", default="", help="also write the table and the runs to this JSON file")
     a = ap.parse_args(argv)
     place = (a.place_allowed or True) if a.place else False
     for v in a.variants.split(","):
