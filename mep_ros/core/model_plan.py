@@ -9,7 +9,9 @@ model allows; :func:`next_step` is what a goal loop asks before each skill call:
 action and the goal literal it serves (its first effect that does not hold yet). Callers re-plan
 from the state a call left, so a surprise (noise, a wrong condition) costs one plan, not the goal.
 ``avoid`` holds (action, state) pairs that just failed, so a failed action is never planned again
-from the identical state. Used by the learner's goal pursuit and by the goal executor node alike.
+from the identical state: not first, nor later in a plan that would come back to that state (a
+plan through it would loop: leave the state, return, be barred again). Used by the learner's goal
+pursuit and by the goal executor node alike.
 """
 
 from __future__ import annotations
@@ -211,7 +213,7 @@ def _search(
     )
     if out_of_reach(state, goal, reach):
         return None
-    banned = {a for a, s in avoid if s == state}
+    banned = {(a, s) for a, s in avoid}
     parent: dict[int, tuple[int, int]] = {state: (-1, -1)}
     frontier = deque([state])
     expanded = 0
@@ -221,7 +223,7 @@ def _search(
         if expanded > max_expansions:
             return None
         for a, terms, set_m, clear_m in acts:
-            if s == state and a in banned:
+            if banned and (a, s) in banned:
                 continue
             for m, w in terms:
                 if s & m == w:
@@ -260,9 +262,9 @@ def next_step(
     plan, that of the model ``fallback()`` builds (asked only then: the conditions of actions that
     worked fewer than ``plan_support`` times too; a plan over them beats goal order); ``None`` when
     neither has one (the caller falls back to its own order). Remembered per (model, state, goal,
-    avoided here): a loop that asks again without anything changed (an idle call, a model without
+    avoided pairs): a loop that asks again without anything changed (an idle call, a model without
     a plan) pays for one search."""
-    banned = tuple(sorted({a for a, s in avoid if s == state}))
+    banned = tuple(sorted(set(avoid)))
     step = _next_step(model, state, tuple(goal), banned, max_expansions)
     weak = fallback() if step is None and fallback is not None else None
     if weak is not None and weak != model:
@@ -275,14 +277,14 @@ def _next_step(
     model: ActionModel,
     state: int,
     goal: tuple[Literal, ...],
-    banned: tuple[int, ...],
+    banned: tuple[tuple[int, int], ...],
     max_expansions: int,
 ) -> tuple[Literal, int] | None:
     steps = plan(
         model,
         state,
         goal,
-        avoid=[(a, state) for a in banned],
+        avoid=banned,
         max_expansions=max_expansions,
         partial=True,
     )

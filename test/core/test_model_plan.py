@@ -113,6 +113,35 @@ def test_unknown_conditions_are_never_planned_and_failures_are_avoided() -> None
     assert plan(m, w.initial_state, goal, avoid=[(1, w.initial_state + 1)]) is not None
 
 
+def test_a_plan_never_comes_back_to_where_its_action_failed() -> None:
+    # features door_closed (0), cart_docked (1), label_read (2), shipped (3): read needs the door
+    # open, parking the cart needs it closed, shipping needs the label and the cart. A read failed
+    # with the door open and the cart docked (a reader that fails at random does that): closing and
+    # reopening the door returns to that very state, where the read stays barred, so that loop is
+    # no plan; the plan that parks the cart first reads from a state it has not failed at.
+    close, open_, park, dock, read, ship = range(6)
+    m = ActionModel.of(
+        [((0, 1),), ((0, 0),), ((1, 0),), ((1, 1),), ((2, 1),), ((3, 1),)],
+        [
+            ("none", ()),
+            ("all", ((0, 1),)),
+            ("all", ((0, 1),)),
+            ("none", ()),
+            ("all", ((0, 0),)),
+            ("all", ((1, 1), (2, 1))),
+        ],
+    )
+    failed_at = 0b0010  # door open, cart docked, no label
+    goal = [(3, 1)]
+    assert plan(m, failed_at, goal) == [read, ship]
+    steps = plan(m, failed_at, goal, avoid=[(read, failed_at)])
+    assert steps == [close, park, open_, read, dock, ship], steps
+    # after the door is closed, the next step is to park (not to reopen the door and loop)
+    closed = 0b0011
+    assert next_step(m, closed, goal, avoid=[(read, failed_at)]) == ((1, 0), park)
+    assert next_step(m, closed, goal) == ((0, 0), open_)  # nothing failed: reopen and read
+
+
 def test_the_learner_reaches_a_goal_listed_against_its_order(tmp_path: Path) -> None:
     w = world_from_dict(TOWER)
     agent = MepAgent(WorldInterface.of(w), MepConfig(), seed=3)
