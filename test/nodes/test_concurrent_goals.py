@@ -24,8 +24,9 @@ pytestmark = [pytest.mark.ros, pytest.mark.slow]
 #: default depth of 10: 39 of 50 goals had no answer in 60 s). The acceptance figure, 2 s, is met on
 #: a quiet machine (0.8 s at 200 goals, docs/ros.md); the time also holds this client's own work
 #: (every status message lists every goal the server keeps, up to 200), and CI on a slow hour of the
-#: host with 3 test workers saw 2.01 s: a tighter bound here would time the machine, not the server.
-ANSWERED_WITHIN = 10.0
+#: host with 3 test workers saw 2.01 s, beside two benchmark jobs 12.5 s: a tighter bound here would
+#: time the machine, not the server. The client waits 60 s for the goals it never hears of.
+ANSWERED_WITHIN = 30.0
 
 
 def _fire(

@@ -145,11 +145,13 @@ def test_no_reset_and_a_call_that_times_out(cell: Cell, tmp_path) -> None:
     text = text[: text.index("reset:")] + "reset: none\n" + text[text.index("episode_length:") :]
     text = text.replace(
         "goal: {order: 1}                 # pose 1: above the cup\n    timeout: 3.0",
-        "goal: {order: 1}\n    timeout: 0.05",
+        "goal: {order: 1}\n    timeout: 1.0",
     )
     robot = tmp_path / "no_reset.yaml"
     robot.write_text(text)
-    cell.start_robot(move_p=1.0)  # the motion only times out, never fails by itself
+    # the motion never fails by itself and takes 8 s: the robot accepts the goal well within the
+    # call's 1 s (on a loaded machine too), then the call times out during the motion
+    cell.start_robot(move_p=1.0, motion_time=8.0)
     cell.start_bridge(robot)
     cell.ready()
     r = cell.reset()
@@ -158,6 +160,6 @@ def test_no_reset_and_a_call_that_times_out(cell: Cell, tmp_path) -> None:
     before = cell.counts()["arm/move"]
     res = cell.act("move_to_cup")
     assert res.reply.code == Reply.WORLD_ERROR
-    assert "action arm/move did not finish within 0.05 s" in res.reply.message
+    assert "action arm/move did not finish within 1 s" in res.reply.message, res.reply.message
     assert res.transition.seq == 1, "the robot got the goal: the step is a transition"
     assert cell.counts()["arm/move"] == before + 1
