@@ -80,16 +80,25 @@ def _compiled(
         form, lits = model.conditions[a]
         if form == "unknown":
             continue
-        if form == "none" or not lits:
-            terms = [(0, 0)]
-        elif form == "all":
-            terms = [(sum(1 << f for f, _ in lits), sum(v << f for f, v in lits))]
-        else:
-            terms = [(1 << f, v << f) for f, v in lits]
-        set_m = sum(1 << f for f, v in model.effects[a] if v)
-        clear_m = sum(1 << f for f, v in model.effects[a] if not v)
-        out.append((a, terms, set_m, clear_m & ~set_m))
+        out.append((a, condition_terms(form, lits), *effect_masks(model.effects[a])))
     return out
+
+
+def condition_terms(form: str, literals: Sequence[Literal]) -> list[tuple[int, int]]:
+    """A known condition as DNF terms ``(mask, want)``: one term for ``all`` (and for ``none``,
+    which always holds), one per literal for ``any``."""
+    if form == "none" or not literals:
+        return [(0, 0)]
+    if form == "all":
+        return [(sum(1 << f for f, _ in literals), sum(v << f for f, v in literals))]
+    return [(1 << f, v << f) for f, v in literals]
+
+
+def effect_masks(effects: Iterable[Literal]) -> tuple[int, int]:
+    """Unit effects as (set mask, clear mask); a feature both set and cleared is set."""
+    effects = tuple(effects)
+    set_m = sum(1 << f for f, v in effects if v)
+    return set_m, sum(1 << f for f, v in effects if not v) & ~set_m
 
 
 def relevant(model: ActionModel, goal_features: Iterable[int]) -> list[int]:

@@ -28,7 +28,7 @@ import heapq
 import math
 from collections.abc import Sequence
 
-from ..model_plan import apply_effect, join_overlapping
+from ..model_plan import apply_effect, condition_terms, effect_masks, join_overlapping
 from ..relaxed import estimate, reaches
 from .preconditions import Preconditions
 
@@ -114,19 +114,13 @@ def _entries(
         if not eff:
             continue
         ev = conditions.evidence[a]
-        set_m = sum(1 << f for f, v in eff if v)
-        clear_m = sum(1 << f for f, v in eff if not v) & ~set_m
+        set_m, clear_m = effect_masks(eff)
         avoid: object = None
         if ev.worked:
             c = conditions.condition(a)
             if c.form == "unknown":
                 continue
-            if c.form == "none" or not c.literals:
-                terms = [(0, 0)]
-            elif c.form == "all":
-                terms = [(c.on | c.off, c.on)]
-            else:
-                terms = [(1 << f, v << f) for f, v in c.literals]
+            terms = condition_terms(c.form, c.literals)
             cost = 1.0
             if c.successes < support:
                 tests.add(a)
